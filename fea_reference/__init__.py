@@ -1,0 +1,1 @@
+"""Open finite-element reference models of the robot (scikit-fem): beam/frame and 3D solid."""

@@ -1,0 +1,82 @@
+"""Generalised symmetric eigenproblems K x = lambda M x for the FE models, and mode labels."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape"]
+
+
+def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
+                              tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+    """The ``n_modes`` lowest eigenpairs of K x = lambda M x by shift-invert Lanczos.
+
+    ``sigma`` (rad^2/s^2) is the explicit shift; ``None`` chooses a small negative
+    shift ``-1e-3 * |diag K| / |diag M|`` scaled to the problem so that
+    K - sigma M is positive definite (the factorisation never hits a zero pivot, and the
+    eigenvalues nearest sigma are the lowest).  Returns ``(frequencies_hz, vectors)``
+    ascending, vectors M-orthonormal, shape (n_dofs, n_modes).
+    """
+    if n_modes < 1:
+        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+    n = K.shape[0]
+    if n_modes >= n - 1:
+        raise ValueError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}")
+    K = sp.csc_matrix(K)
+    M = sp.csc_matrix(M)
+    if sigma is None:
+        dk = np.abs(K.diagonal()).mean()
+        dm = np.abs(M.diagonal()).mean() or 1.0
+        sigma = -1e-6 * dk / dm
+    # operator (K - sigma M)^{-1} M, factorised once with SuperLU
+    lu = spla.splu((K - sigma * M).tocsc())
+    op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+    vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol)
+    order = np.argsort(vals)
+    vals, vecs = vals[order], vecs[:, order]
+    if np.any(vals < -1e-8 * abs(vals).max()):
+        raise RuntimeError(f"negative eigenvalues {vals[vals < 0]}: the model is not restrained")
+    freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
+    return freqs, vecs
+
+
+def normalise_shape(shape: np.ndarray) -> np.ndarray:
+    """Scale a mode shape (n_points, 3) to unit maximum displacement, largest component positive."""
+    shape = np.asarray(shape, dtype=float)
+    norms = np.linalg.norm(shape, axis=-1)
+    k = int(np.argmax(norms))
+    if norms[k] == 0:
+        return shape
+    big = np.argmax(np.abs(shape[k]))
+    sign = 1.0 if shape[k, big] >= 0 else -1.0
+    return sign * shape / norms[k]
+
+
+def classify_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float = 0.0,
+                  threshold: float = 0.6) -> str:
+    """Label a mode from its disk-centre displacements ``disp`` (n, 3) and rotations ``rot`` (n, 3).
+
+    Rotations about z are weighted by ``radius_m`` (a length that turns them into a
+    displacement, e.g. the disk radius).  The label is the component carrying more
+    than ``threshold`` of the squared amplitude: "bending-x" (x translation with
+    y rotation), "bending-y", "torsion" (z rotation) or "axial" (z translation);
+    otherwise "mixed".
+    """
+    disp = np.asarray(disp, dtype=float)
+    parts = {
+        "bending-x": float(np.sum(disp[:, 0] ** 2)),
+        "bending-y": float(np.sum(disp[:, 1] ** 2)),
+        "axial": float(np.sum(disp[:, 2] ** 2)),
+        "torsion": 0.0,
+    }
+    if rot is not None:
+        parts["torsion"] = float(np.sum((radius_m * np.asarray(rot)[:, 2]) ** 2))
+    total = sum(parts.values())
+    if total == 0:
+        return "mixed"
+    best = max(parts, key=parts.get)
+    return best if parts[best] / total >= threshold else "mixed"

@@ -1,0 +1,1 @@
+"""Cross-validation harness: cases, metrics, studies, plots, renders, report and CLI."""

@@ -1,0 +1,21 @@
+"""Run a benchmark: ``python -m validation.bench statics|dynamics|beam|solid [options]``."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+NAMES = ("statics", "dynamics", "beam", "solid")
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in NAMES:
+        print(f"usage: python -m validation.bench {{{'|'.join(NAMES)}}} [options]", file=sys.stderr)
+        return 2
+    mod = importlib.import_module(f"validation.bench.{argv[0]}")
+    return int(mod.main(argv[1:]) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

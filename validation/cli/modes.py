@@ -1,0 +1,35 @@
+"""``vpfea modes``: natural frequencies and mode shapes with the VP, beam or solid model."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_common, add_load_args, emit, load_case_from_args, load_robot, positive_int
+from .static import add_model_args, model_module
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("modes", help="natural frequencies and mode shapes",
+                       description="Natural frequencies (Hz) and mode shapes sampled at the disks.")
+    add_common(p)
+    add_load_args(p)
+    add_model_args(p)
+    p.add_argument("--n-modes", type=positive_int, default=6, help="number of lowest modes (default 6)")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from validation.cases import list_cases
+
+    if args.list_cases:
+        print(list_cases())
+        return 0
+    design = load_robot(args)
+    load = load_case_from_args(args, design)
+    result = model_module(args.model).run_modes(args, design, load)
+    lines = [f"{result.model} modes: dofs={result.dofs} wall time={result.wall_time_s:.3f} s"]
+    for k, f in enumerate(result.frequencies_hz):
+        lab = result.labels[k] if k < len(result.labels) else ""
+        lines.append(f"  mode {k + 1}: {f:10.4f} Hz  {lab}")
+    emit(args, result.to_dict(), "\n".join(lines))
+    return 0

@@ -1,0 +1,566 @@
+"""The robot's physical description: one source of truth for every model.
+
+A :class:`RobotDesign` is a frozen tree of dataclasses (segments, disks, wires,
+materials) in SI units.  Every model derives what it needs from it: the VP model
+its lumped bodies (:mod:`vp_model.lumping`), the beam model its sections and rigid
+disks, the mesher its solids.  Nobody re-types Table 1.
+
+Conventions (paper, Secs. 2.2, 3, 5, 6.6)
+-----------------------------------------
+* Base frame x0 y0 z0: z0 is the robot axis at the clamp, gravity acts along -x0
+  for the prototype (the axis is horizontal).
+* Disks are numbered 1..n from the base; disk i's centre sits at arc length
+  ``s_i = sum of the spacings up to i`` along the core (the VP frame at the end of
+  subsegment i).  The core runs from the clamp (s = 0) to the last disk's centre.
+* Rods are named ``"s-j"``: rod j of segment s, terminating at the last disk of
+  segment s (or at ``rod_termination_disk``) and passing through every disk before
+  it.  Hole angles follow Eq. (52) unless given explicitly.
+
+The prototype (:func:`prototype`) is Table 1 as reconstructed in
+``shared/paper/READING-NOTES.md`` with the Sec. 6.6 geometry.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "Material",
+    "Wire",
+    "Disk",
+    "Segment",
+    "RobotDesign",
+    "RodInfo",
+    "STEEL_A228",
+    "ABS",
+    "prototype",
+    "bare_wire",
+    "load_design",
+    "save_design",
+    "design_from_dict",
+    "design_to_dict",
+    "disk_rigid_bodies",
+]
+
+
+def _check_positive(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
+
+
+def _check_nonneg_int(owner: str, name: str, value: int, minimum: int = 0) -> None:
+    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
+        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Material:
+    """An isotropic linear-elastic material."""
+
+    #: Display name.
+    name: str
+    #: Young's modulus E (Pa).
+    youngs_modulus_pa: float
+    #: Mass density rho (kg/m^3).
+    density_kg_m3: float
+    #: Poisson ratio nu (-), in [0, 0.5).
+    poisson_ratio: float
+    #: Where the numbers come from ("Table 1", "assumed: typical ...").
+    provenance: str = ""
+
+    def __post_init__(self) -> None:
+        _check_positive("Material", "youngs_modulus_pa", self.youngs_modulus_pa)
+        _check_positive("Material", "density_kg_m3", self.density_kg_m3)
+        if not (0.0 <= self.poisson_ratio < 0.5):
+            raise ValueError(
+                f"Material.poisson_ratio must lie in [0, 0.5), got {self.poisson_ratio!r}"
+            )
+
+    @property
+    def shear_modulus_pa(self) -> float:
+        """G = E / (2 (1 + nu)) (Pa)."""
+        return self.youngs_modulus_pa / (2.0 * (1.0 + self.poisson_ratio))
+
+
+@dataclass(frozen=True)
+class Wire:
+    """A straight wire of circular cross-section (the core or an actuation rod)."""
+
+    #: Diameter d (m).
+    diameter_m: float
+    material: Material
+
+    def __post_init__(self) -> None:
+        _check_positive("Wire", "diameter_m", self.diameter_m)
+
+    @property
+    def area_m2(self) -> float:
+        """Cross-section area pi d^2 / 4 (m^2)."""
+        return math.pi * self.diameter_m**2 / 4.0
+
+    @property
+    def second_moment_m4(self) -> float:
+        """Second moment of area J_xx = pi d^4 / 64 (m^4), Table 1's J_xx,c and J_xx,r."""
+        return math.pi * self.diameter_m**4 / 64.0
+
+    @property
+    def polar_moment_m4(self) -> float:
+        """Polar second moment J_p = pi d^4 / 32 (m^4)."""
+        return 2.0 * self.second_moment_m4
+
+    @property
+    def bending_stiffness_n_m2(self) -> float:
+        """E J (N m^2), the factor of Eqs. (23) and (27)."""
+        return self.material.youngs_modulus_pa * self.second_moment_m4
+
+    @property
+    def line_density_kg_m(self) -> float:
+        """Mass per unit length rho A (kg/m)."""
+        return self.material.density_kg_m3 * self.area_m2
+
+
+@dataclass(frozen=True)
+class Disk:
+    """A rigid spacer disk mounted on the core (a solid cylinder with routing holes)."""
+
+    #: Outer diameter (m).
+    diameter_m: float
+    #: Thickness along the core (m).
+    thickness_m: float
+    material: Material
+    #: Diameter of each routing hole (m); 0 means the holes are ignored.
+    hole_diameter_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_positive("Disk", "diameter_m", self.diameter_m)
+        _check_positive("Disk", "thickness_m", self.thickness_m)
+        if not (math.isfinite(self.hole_diameter_m) and self.hole_diameter_m >= 0):
+            raise ValueError(
+                f"Disk.hole_diameter_m must be >= 0 and finite, got {self.hole_diameter_m!r}"
+            )
+
+    @property
+    def radius_m(self) -> float:
+        return self.diameter_m / 2.0
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One actuated segment: ``n_disks`` disks, equally spaced, and its rods.
+
+    The segment's rods terminate at its last disk (Sec. 5) unless
+    ``rod_termination_disk`` names another (global, 1-based) disk.
+    """
+
+    #: Number of disks in the segment (>= 1).
+    n_disks: int
+    #: Spacing L_0 between consecutive disks, and from the previous segment's last
+    #: disk (or the base) to this segment's first disk (m).
+    disk_spacing_m: float
+    #: The elastic core within this segment.
+    core: Wire
+    #: The actuation rods that terminate in this segment.
+    rod: Wire
+    #: The disks of this segment; ``None`` for a bare wire (stations without bodies).
+    disk: Disk | None
+    #: Number of rods terminating in this segment (3 in the paper; 0 allowed).
+    n_rods: int = 3
+    #: Routing-hole radius r_h: distance of every hole from the disk centre (m).
+    hole_radius_m: float = 0.0125
+    #: Explicit hole angles alpha (rad) of this segment's rods; ``None`` = Eq. (52).
+    hole_angles_rad: tuple[float, ...] | None = None
+    #: Global 1-based disk where this segment's rods end; ``None`` = its last disk.
+    rod_termination_disk: int | None = None
+    #: Table 1's lumped disk mass m_i (kg) (disk + core + rods), if published.
+    published_disk_mass_kg: float | None = None
+    #: Table 1's printed radial inertia I_xx,lcl (kg m^2), if published (doubtful).
+    published_radial_inertia_kg_m2: float | None = None
+
+    def __post_init__(self) -> None:
+        _check_nonneg_int("Segment", "n_disks", self.n_disks, minimum=1)
+        _check_positive("Segment", "disk_spacing_m", self.disk_spacing_m)
+        _check_nonneg_int("Segment", "n_rods", self.n_rods, minimum=0)
+        if self.n_rods > 0:
+            _check_positive("Segment", "hole_radius_m", self.hole_radius_m)
+        if self.hole_angles_rad is not None:
+            object.__setattr__(self, "hole_angles_rad", tuple(float(a) for a in self.hole_angles_rad))
+            if len(self.hole_angles_rad) != self.n_rods:
+                raise ValueError(
+                    f"Segment.hole_angles_rad must have n_rods = {self.n_rods} entries, "
+                    f"got {len(self.hole_angles_rad)}"
+                )
+        for name in ("published_disk_mass_kg", "published_radial_inertia_kg_m2"):
+            value = getattr(self, name)
+            if value is not None:
+                _check_positive("Segment", name, value)
+        if self.disk is not None and self.n_rods > 0:
+            r_out = self.hole_radius_m + self.disk.hole_diameter_m / 2.0
+            if r_out >= self.disk.radius_m:
+                raise ValueError(
+                    f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes outside the "
+                    f"disk: hole_radius_m + hole_diameter_m/2 must be < disk radius "
+                    f"{self.disk.radius_m} m"
+                )
+            r_in = self.hole_radius_m - max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2.0
+            if r_in <= self.core.diameter_m / 2.0:
+                raise ValueError(
+                    f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes into the core: "
+                    f"it must exceed core radius + hole radius = "
+                    f"{self.core.diameter_m / 2 + max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2} m"
+                )
+        if self.disk is not None and self.rod.diameter_m > self.disk.hole_diameter_m > 0:
+            raise ValueError(
+                f"Disk.hole_diameter_m = {self.disk.hole_diameter_m} m is smaller than the rod "
+                f"diameter {self.rod.diameter_m} m"
+            )
+
+    @property
+    def length_m(self) -> float:
+        """Core length inside the segment (m)."""
+        return self.n_disks * self.disk_spacing_m
+
+
+@dataclass(frozen=True)
+class RodInfo:
+    """A derived description of one actuation rod (not stored in TOML)."""
+
+    #: Paper name "s-j" (segment s, counter-clockwise position j), Eq. (51).
+    name: str
+    #: Segment index s (1-based) whose rods it belongs to.
+    segment: int
+    #: Position j (1-based) within its segment.
+    position: int
+    #: Hole angle alpha (rad), Eq. (52).
+    angle_rad: float
+    #: Hole position in the disk frame r_{j,hl,lcl} = r_h [cos a, sin a, 0] (m), Eq. (52).
+    hole_local_m: tuple[float, float, float]
+    #: Global 1-based index of the disk where the rod terminates.
+    termination_disk: int
+    wire: Wire
+
+
+@dataclass(frozen=True)
+class RobotDesign:
+    """A multisegment rod-driven continuum robot (Fig. 1), in SI units."""
+
+    segments: tuple[Segment, ...]
+    name: str = "custom"
+    #: Free-text provenance of the design's numbers.
+    provenance: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "segments", tuple(self.segments))
+        if len(self.segments) == 0:
+            raise ValueError("RobotDesign.segments must hold at least one segment, got 0")
+        n_total = self.n_disks
+        first = 1
+        for s, seg in enumerate(self.segments, start=1):
+            if not isinstance(seg, Segment):
+                raise TypeError(f"RobotDesign.segments[{s - 1}] must be a Segment")
+            last = first + seg.n_disks - 1
+            if seg.rod_termination_disk is not None:
+                t = seg.rod_termination_disk
+                if not isinstance(t, (int, np.integer)) or not (1 <= t <= n_total):
+                    raise ValueError(
+                        f"segments[{s - 1}].rod_termination_disk = {t!r}: rods must end at a disk "
+                        f"in 1..{n_total} (the last disk)"
+                    )
+            first = last + 1
+        # holes of all rods must not collide on any disk they share
+        rods = self.rods
+        for a in range(len(rods)):
+            for b in range(a + 1, len(rods)):
+                ra, rb = np.array(rods[a].hole_local_m), np.array(rods[b].hole_local_m)
+                gap = float(np.linalg.norm(ra - rb))
+                need = max(rods[a].wire.diameter_m, rods[b].wire.diameter_m)
+                if gap < need:
+                    raise ValueError(
+                        f"holes of rods {rods[a].name} and {rods[b].name} overlap: centre distance "
+                        f"{gap:.3e} m < rod diameter {need:.3e} m (check hole_angles_rad/hole_radius_m)"
+                    )
+
+    # --- derived geometry -------------------------------------------------------------
+    @property
+    def n_segments(self) -> int:
+        return len(self.segments)
+
+    @property
+    def n_disks(self) -> int:
+        return sum(seg.n_disks for seg in self.segments)
+
+    @property
+    def has_disks(self) -> bool:
+        return any(seg.disk is not None for seg in self.segments)
+
+    @property
+    def disk_spacings_m(self) -> np.ndarray:
+        """Spacing before each disk, L_0 of Table 1 (m), shape (n_disks,)."""
+        return np.concatenate([np.full(seg.n_disks, seg.disk_spacing_m) for seg in self.segments])
+
+    @property
+    def disk_arc_lengths_m(self) -> np.ndarray:
+        """Arc length s_i of each disk centre along the core from the clamp (m)."""
+        return np.cumsum(self.disk_spacings_m)
+
+    @property
+    def length_m(self) -> float:
+        """Core length from the clamp to the last disk's centre (m)."""
+        return float(self.disk_arc_lengths_m[-1])
+
+    @property
+    def disk_segment(self) -> np.ndarray:
+        """Segment index (0-based) of each disk, shape (n_disks,)."""
+        return np.concatenate([np.full(seg.n_disks, s) for s, seg in enumerate(self.segments)])
+
+    def segment_last_disk(self, s: int) -> int:
+        """Global 1-based index of the last disk of segment ``s`` (1-based)."""
+        return sum(seg.n_disks for seg in self.segments[:s])
+
+    @property
+    def rods(self) -> tuple[RodInfo, ...]:
+        """All rods ordered as the tension vector T of Eq. (51)."""
+        out = []
+        N = self.n_segments
+        for s, seg in enumerate(self.segments, start=1):
+            term = seg.rod_termination_disk or self.segment_last_disk(s)
+            for j in range(1, seg.n_rods + 1):
+                if seg.hole_angles_rad is not None:
+                    alpha = seg.hole_angles_rad[j - 1]
+                else:  # Eq. (52), generalised to n_rods per segment
+                    alpha = 2 * math.pi * (s - 1) / (seg.n_rods * N) + 2 * math.pi * (j - 1) / seg.n_rods
+                r = seg.hole_radius_m
+                hole = (r * math.cos(alpha), r * math.sin(alpha), 0.0)
+                out.append(RodInfo(f"{s}-{j}", s, j, alpha, hole, term, seg.rod))
+        return tuple(out)
+
+    @property
+    def rod_names(self) -> tuple[str, ...]:
+        return tuple(r.name for r in self.rods)
+
+    def rod(self, name: str) -> RodInfo:
+        for r in self.rods:
+            if r.name == name:
+                return r
+        raise ValueError(f"unknown rod {name!r}; this design has rods {', '.join(self.rod_names) or 'none'}")
+
+    def replace(self, **changes: Any) -> "RobotDesign":
+        return dataclasses.replace(self, **changes)
+
+    def with_segments(self, **changes: Any) -> "RobotDesign":
+        """A copy with ``changes`` applied to every segment (e.g. ``disk=None``)."""
+        return dataclasses.replace(
+            self, segments=tuple(dataclasses.replace(seg, **changes) for seg in self.segments)
+        )
+
+    def fingerprint(self) -> str:
+        """A stable hash of the design (for caches)."""
+        import hashlib
+        import json
+
+        blob = json.dumps(design_to_dict(self), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+
+# --- the paper's prototype --------------------------------------------------------------
+
+#: Spring steel ASTM A228 (Sec. 6.6).  E from Table 1; density and Poisson ratio are
+#: typical handbook values (not in the paper).
+STEEL_A228 = Material(
+    name="spring steel ASTM A228",
+    youngs_modulus_pa=2.100e11,
+    density_kg_m3=7850.0,
+    poisson_ratio=0.30,
+    provenance="E: Table 1; density, Poisson ratio: assumed (typical ASTM A228 values)",
+)
+
+#: ABS plastic (Sec. 6.6).  The paper gives no ABS properties: typical values, assumed.
+#: The density reproduces the disk mass implied by Table 1 (about 1.48 g).
+ABS = Material(
+    name="ABS",
+    youngs_modulus_pa=2.2e9,
+    density_kg_m3=1050.0,
+    poisson_ratio=0.35,
+    provenance="assumed: typical ABS (E 2.0-2.4 GPa, rho 1040-1060 kg/m^3, nu 0.35)",
+)
+
+
+def prototype() -> RobotDesign:
+    """The paper's two-segment, eight-disk, six-rod prototype (Table 1, Sec. 6.6)."""
+    wire = Wire(diameter_m=1.04e-3, material=STEEL_A228)
+    disk = Disk(diameter_m=30e-3, thickness_m=2e-3, material=ABS, hole_diameter_m=1.75e-3)
+    common = dict(disk_spacing_m=30e-3, core=wire, rod=wire, disk=disk, n_rods=3, hole_radius_m=12.5e-3)
+    return RobotDesign(
+        segments=(
+            Segment(n_disks=4, published_disk_mass_kg=2.869e-3,
+                    published_radial_inertia_kg_m2=7.690e-6, **common),
+            Segment(n_disks=4, published_disk_mass_kg=2.269e-3,
+                    published_radial_inertia_kg_m2=3.894e-6, **common),
+        ),
+        name="Rone & Ben-Tzvi 2014 prototype",
+        provenance="Table 1 (reconstructed, READING-NOTES.md) and Sec. 6.6",
+    )
+
+
+def bare_wire(length_m: float = 0.24, diameter_m: float = 1.04e-3, stations: int = 8,
+              material: Material = STEEL_A228) -> RobotDesign:
+    """A clamped wire without disks or rods (for closed-form checks)."""
+    _check_positive("bare_wire", "length_m", length_m)
+    _check_nonneg_int("bare_wire", "stations", stations, minimum=1)
+    w = Wire(diameter_m=diameter_m, material=material)
+    return RobotDesign(
+        segments=(Segment(n_disks=stations, disk_spacing_m=length_m / stations, core=w, rod=w,
+                          disk=None, n_rods=0),),
+        name="bare wire",
+    )
+
+
+# --- TOML --------------------------------------------------------------------------------
+
+def design_to_dict(design: RobotDesign) -> dict:
+    """A plain nested dict (TOML-ready) of the design."""
+
+    def conv(obj: Any) -> Any:
+        if dataclasses.is_dataclass(obj):
+            return {f.name: conv(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                    if getattr(obj, f.name) is not None}
+        if isinstance(obj, tuple):
+            return [conv(x) for x in obj]
+        return obj
+
+    return conv(design)
+
+
+def design_from_dict(data: dict) -> RobotDesign:
+    """Build a design from a nested dict (as read from TOML); unknown keys are errors."""
+
+    def build(cls: type, d: Any, where: str) -> Any:
+        if not isinstance(d, dict):
+            raise ValueError(f"{where} must be a table, got {type(d).__name__}")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(names)}")
+        kw = dict(d)
+        if cls is Wire:
+            kw["material"] = build(Material, d.get("material"), f"{where}.material")
+        if cls is Disk:
+            kw["material"] = build(Material, d.get("material"), f"{where}.material")
+        if cls is Segment:
+            for key in ("core", "rod"):
+                kw[key] = build(Wire, d.get(key), f"{where}.{key}")
+            kw["disk"] = build(Disk, d["disk"], f"{where}.disk") if "disk" in d else None
+            if "hole_angles_rad" in d:
+                kw["hole_angles_rad"] = tuple(d["hole_angles_rad"])
+        if cls is RobotDesign:
+            segs = d.get("segments", [])
+            kw["segments"] = tuple(build(Segment, sd, f"segments[{i}]") for i, sd in enumerate(segs))
+        try:
+            return cls(**kw)
+        except TypeError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+
+    return build(RobotDesign, data, "design")
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_table(d: dict, prefix: str, lines: list[str]) -> None:
+    scalars = {k: v for k, v in d.items() if not isinstance(v, dict)
+               and not (isinstance(v, list) and v and isinstance(v[0], dict))}
+    for k, v in scalars.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in d.items():
+        if isinstance(v, dict):
+            lines.append("")
+            lines.append(f"[{prefix}{k}]")
+            _toml_table(v, f"{prefix}{k}.", lines)
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            for item in v:
+                lines.append("")
+                lines.append(f"[[{prefix}{k}]]")
+                _toml_table(item, f"{prefix}{k}.", lines)
+
+
+def save_design(design: RobotDesign, path: str | Path) -> Path:
+    """Write the design as TOML (atomically); :func:`load_design` reads it back equal."""
+    lines = ["# RobotDesign (SI units) written by vp_model.design.save_design"]
+    _toml_table(design_to_dict(design), "", lines)
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def load_design(path: str | Path) -> RobotDesign:
+    """Read a design from a TOML file."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib  # type: ignore[no-redef]
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"--robot: no such file {str(path)!r}")
+    with path.open("rb") as fh:
+        data = tomllib.load(fh)
+    return design_from_dict(data)
+
+
+# --- rigid-body properties of the disks (geometry only) ----------------------------------
+
+def disk_rigid_bodies(design: RobotDesign) -> tuple[np.ndarray, np.ndarray]:
+    """Mass (kg) and principal inertia about each disk's own centre (kg m^2) of the bare disks.
+
+    Each disk is a solid cylinder with the core bore (core diameter) and the routing
+    holes of the rods that pass or end there removed (the wires themselves are not
+    included: models add them as wires).  Returns ``mass`` shape (n_disks,) and
+    ``inertia`` shape (n_disks, 3) holding (I_xx, I_yy, I_zz) in the disk frame
+    (x, y radial, z along the core).  Disks of a bare wire (``disk=None``) are zero.
+    """
+    n = design.n_disks
+    mass = np.zeros(n)
+    inertia = np.zeros((n, 3))
+    rods = design.rods
+    seg_of = design.disk_segment
+    for i in range(n):
+        seg = design.segments[seg_of[i]]
+        disk = seg.disk
+        if disk is None:
+            continue
+        rho, h = disk.material.density_kg_m3, disk.thickness_m
+
+        def cyl(radius: float, x: float, y: float) -> tuple[float, np.ndarray]:
+            m = rho * math.pi * radius**2 * h
+            ixx = m * (3 * radius**2 + h**2) / 12 + m * y**2
+            iyy = m * (3 * radius**2 + h**2) / 12 + m * x**2
+            izz = m * radius**2 / 2 + m * (x**2 + y**2)
+            return m, np.array([ixx, iyy, izz])
+
+        m, I = cyl(disk.radius_m, 0.0, 0.0)
+        mc, Ic = cyl(seg.core.diameter_m / 2, 0.0, 0.0)
+        m, I = m - mc, I - Ic
+        if disk.hole_diameter_m > 0:
+            for r in rods:
+                if r.termination_disk >= i + 1:
+                    mh, Ih = cyl(disk.hole_diameter_m / 2, r.hole_local_m[0], r.hole_local_m[1])
+                    m, I = m - mh, I - Ih
+        mass[i], inertia[i] = m, I
+    return mass, inertia

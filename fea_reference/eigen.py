@@ -8,7 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape"]
+__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes"]
 
 
 def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
@@ -80,3 +80,30 @@ def classify_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: flo
         return "mixed"
     best = max(parts, key=parts.get)
     return best if parts[best] / total >= threshold else "mixed"
+
+
+def align_degenerate_modes(frequencies_hz: np.ndarray, vectors: np.ndarray, selector,
+                           rtol: float = 1e-6) -> np.ndarray:
+    """Rotate each cluster of (numerically) repeated eigenvalues to a canonical basis.
+
+    Within a cluster of frequencies equal to ``rtol`` any M-orthonormal basis is an
+    eigenbasis, and the Lanczos solver returns an arbitrary one (a bending pair of a
+    round wire comes out at some random angle).  The cluster's vectors V are replaced
+    by V Q with Q the orthogonal eigenvectors of V^T S^T S V, ``S = selector`` (sparse or
+    dense, e.g. the x translations of the sampled nodes), sorted by decreasing content.
+    Q is orthogonal, so the new vectors stay M-orthonormal and still span the cluster.
+    Returns the new ``vectors`` (same shape); frequencies are unchanged.
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    V = np.array(vectors, dtype=float, copy=True)
+    k = 0
+    while k < f.size:
+        j = k + 1
+        while j < f.size and abs(f[j] - f[k]) <= rtol * max(abs(f[k]), 1e-300):
+            j += 1
+        if j - k > 1:
+            SV = selector @ V[:, k:j]
+            w, Q = np.linalg.eigh(SV.T @ SV)
+            V[:, k:j] = V[:, k:j] @ Q[:, ::-1]
+        k = j
+    return V

@@ -1,0 +1,429 @@
+"""Beam/frame finite-element model of a rod-driven continuum robot (scikit-fem + scipy.sparse).
+
+The core and every actuation rod are straight 3D frame beams along z (axial stretch,
+torsion, bending in both planes; :mod:`fea_reference.beam_elements`), the disks rigid
+bodies on the core, the rod-disk couplings exact multi-point constraints
+(:mod:`fea_reference.beam_constraints`).  Everything is derived from one
+:class:`~vp_model.design.RobotDesign`.
+
+Model
+-----
+* **Core**: nodes at ``z = 0`` (clamped, all six dofs) to the last disk, ``n_e =
+  elements_per_spacing`` elements in every disk spacing, so a node sits at each disk
+  centre ``s_i``.  The core runs through the disks unstiffened (the 2 mm disk
+  thickness is not modelled as a rigid length of core).
+* **Disks**: a rigid body at the core node at ``s_i`` (glued to the core, Sec. 6.6): mass
+  and principal inertia about the disk's own centre from
+  :func:`~vp_model.design.disk_rigid_bodies` (bore and routing holes removed, wires
+  excluded, so nothing is counted twice), or with ``disk_inertia="table1"`` the radial
+  inertias I_xx = I_yy replaced by Table 1's printed ``published_radial_inertia_kg_m2``
+  (mass and I_zz stay geometric: Table 1's m_i lumps the wires, which are modelled here).
+* **Rods**: separate beams on the line ``(x, y) = hole_local_m`` from the base (z = 0)
+  to their terminating disk, nodes at the same z as the core's.  Couplings (``rods``):
+
+  ============  ======================================  ==========================  ==============
+  coupling      base (z = 0)                            each disk passed            terminating disk
+  ============  ======================================  ==========================  ==============
+  ``sliding``   u_x, u_y, th_x, th_y fixed              u_x, u_y, th_x, th_y tied   all 6 tied
+  ``bonded``    all 6 fixed                             all 6 tied                  all 6 tied
+  ``free``      u_x, u_y fixed                          --                          all 6 tied
+  ``smeared``   no rod beams: see below                 --                          --
+  ============  ======================================  ==========================  ==============
+
+  "tied" is the rigid-offset tie ``u_rod = u_disk + th_disk x r``, ``th_rod = th_disk``
+  (``r = hole_local_m``) of the listed components, eliminated exactly (master-slave).
+  ``sliding`` is the VP model's assumption (Sec. 4.2: rods held tangent to the disks,
+  free to slide axially), with the actuator end slack (zero actuation).
+* **smeared**: per disk spacing the core section gains, for each rod passing it, the
+  rod's *own* bending stiffness E_r J_r -- no parallel-axis (Steiner) term, exactly as
+  the VP model's Eq. (27)-(28) sum -- and the rod's own torsional stiffness G_r J_p,r
+  (a lower bound: the offset rods' lateral resistance to twist is neglected).  Axial
+  stiffness is the core's only (sliding rods, free at the base, carry no axial force
+  from core stretch).  Mass: the rods' line density and own rotary inertia are added;
+  the twist inertia adds rho_r A_r r_h^2 per rod (the rods move tangentially with a
+  twisting disk), the bending rotary inertia gets no offset term (sliding rods do not
+  follow a disk's tilt axially).
+
+Loads and analyses: linear statics under gravity (load ``f = M r_g`` with ``r_g`` the
+rigid translation along the gravity vector: the consistent load for the consistent mass,
+exact nodal weights for the lumped one), and the modal problem ``K x = omega^2 M x`` by
+shift-invert Lanczos (:func:`fea_reference.eigen.lowest_modes_shift_invert`).  Rod
+tensions are not supported (the FE models take gravity only; tension loads are VP-only).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from vp_model.design import RobotDesign, Wire, disk_rigid_bodies
+from vp_model.loadcase import LoadCase
+from vp_model.results import ModalResult, StaticResult
+
+from .beam_constraints import ConstraintSet
+from .beam_elements import (BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, FrameSection, assemble_line,
+                            circular_section)
+from .eigen import align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape
+
+__all__ = [
+    "BeamOptions",
+    "BeamModel",
+    "build_beam_model",
+    "solve_static",
+    "solve_modes",
+    "wire_section",
+    "ROD_COUPLINGS",
+    "DISK_INERTIA_SOURCES",
+]
+
+#: Rod-disk couplings (see the module docstring).
+ROD_COUPLINGS = ("sliding", "bonded", "free", "smeared")
+#: Where the disks' radial inertia comes from.
+DISK_INERTIA_SOURCES = ("geometry", "table1")
+
+# components of a frame node
+UX, UY, UZ, RX, RY, RZ = range(6)
+_LATERAL_AND_SLOPE = (UX, UY, RX, RY)
+_ALL = (UX, UY, UZ, RX, RY, RZ)
+_BASE_FIXED = {"sliding": _LATERAL_AND_SLOPE, "bonded": _ALL, "free": (UX, UY)}
+_DISK_TIED = {"sliding": _LATERAL_AND_SLOPE, "bonded": _ALL, "free": ()}
+
+
+@dataclass(frozen=True)
+class BeamOptions:
+    """Discretisation and modelling choices of the beam model."""
+
+    #: Rod-disk coupling, one of :data:`ROD_COUPLINGS`.
+    rods: str = "sliding"
+    #: Frame elements per disk spacing (>= 1).
+    elements_per_spacing: int = 4
+    #: "consistent" or "lumped" (HRZ) mass.
+    mass: str = "consistent"
+    #: "euler" (Euler-Bernoulli, assembled by scikit-fem) or "timoshenko" (IIE, native).
+    beam: str = "euler"
+    #: Disk radial inertia source, one of :data:`DISK_INERTIA_SOURCES`.
+    disk_inertia: str = "geometry"
+    #: Include the wires' section rotary inertia rho I (Rayleigh beam).
+    section_rotary_inertia: bool = True
+    #: Shear coefficient kappa of the wires; ``None`` = Cowper's circle value.
+    shear_coefficient: float | None = None
+    #: "skfem" (Euler only) or "native" element matrices; ``None`` = skfem for Euler.
+    backend: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.rods not in ROD_COUPLINGS:
+            raise ValueError(f"BeamOptions.rods (rod coupling) must be one of {', '.join(ROD_COUPLINGS)}; "
+                             f"got {self.rods!r}")
+        n = self.elements_per_spacing
+        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+            raise ValueError(f"BeamOptions.elements_per_spacing must be an integer >= 1, got {n!r}")
+        if self.mass not in MASS_MODELS:
+            raise ValueError(f"BeamOptions.mass must be one of {', '.join(MASS_MODELS)}; got {self.mass!r}")
+        if self.beam not in BEAM_TYPES:
+            raise ValueError(f"BeamOptions.beam must be one of {', '.join(BEAM_TYPES)}; got {self.beam!r}")
+        if self.disk_inertia not in DISK_INERTIA_SOURCES:
+            raise ValueError(f"BeamOptions.disk_inertia must be one of {', '.join(DISK_INERTIA_SOURCES)}; "
+                             f"got {self.disk_inertia!r}")
+        if self.shear_coefficient is not None and not (
+                math.isfinite(self.shear_coefficient) and self.shear_coefficient > 0):
+            raise ValueError(f"BeamOptions.shear_coefficient must be > 0, got {self.shear_coefficient!r}")
+        backend = self.backend or ("skfem" if self.beam == "euler" else "native")
+        if backend not in ("skfem", "native"):
+            raise ValueError(f"BeamOptions.backend must be 'skfem' or 'native', got {self.backend!r}")
+        if backend == "skfem" and self.beam != "euler":
+            raise ValueError("BeamOptions.backend='skfem' supports beam='euler' only")
+        object.__setattr__(self, "backend", backend)
+
+
+def wire_section(wire: Wire, shear_coefficient: float | None = None) -> FrameSection:
+    """The :class:`FrameSection` of a design wire (steel section and density from the design)."""
+    mat = wire.material
+    return circular_section(mat.youngs_modulus_pa, mat.shear_modulus_pa, mat.density_kg_m3,
+                            wire.diameter_m, shear_coefficient=shear_coefficient,
+                            poisson_ratio=mat.poisson_ratio)
+
+
+@dataclass
+class BeamModel:
+    """The assembled, constrained beam model (full operators plus the reduction T)."""
+
+    design: RobotDesign
+    options: BeamOptions
+    #: Full stiffness and mass (6 dofs per node, node-major), csr.
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    #: Master-slave transformation u_full = T q, shape (n_full, n_reduced).
+    T: sp.csr_matrix
+    #: Node coordinates (n_nodes, 3) (m).
+    nodes_m: np.ndarray
+    #: Core node index of each disk centre, shape (n_disks,).
+    disk_nodes: np.ndarray
+    #: Core node indices in order from the clamp.
+    core_nodes: np.ndarray
+    #: Rod name -> node indices from base to terminating disk.
+    rod_nodes: dict[str, np.ndarray] = field(default_factory=dict)
+    n_fixed: int = 0
+    n_slaves: int = 0
+    n_elements: int = 0
+    assembly_time_s: float = 0.0
+
+    @property
+    def n_full(self) -> int:
+        return self.K.shape[0]
+
+    @property
+    def dofs(self) -> int:
+        """Unknowns of the reduced (solved) system."""
+        return self.T.shape[1]
+
+    def reduced(self) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+        Tt = self.T.T.tocsr()
+        return (Tt @ self.K @ self.T).tocsc(), (Tt @ self.M @ self.T).tocsc()
+
+    def rigid_translation(self, direction) -> np.ndarray:
+        """Full vector of a unit rigid translation of every node along ``direction``."""
+        r = np.zeros(self.n_full)
+        d = np.asarray(direction, dtype=float)
+        for c in range(3):
+            r[c::DOFS_PER_NODE] = d[c]
+        return r
+
+    @property
+    def total_mass_kg(self) -> float:
+        r = self.rigid_translation((1.0, 0.0, 0.0))
+        return float(r @ (self.M @ r))
+
+    def node_dofs(self, nodes: np.ndarray, components) -> np.ndarray:
+        nodes = np.asarray(nodes)
+        return DOFS_PER_NODE * nodes[:, None] + np.asarray(components)[None, :]
+
+    def details(self) -> dict:
+        o = self.options
+        elem = ("3D frame, 12 dofs (axial, torsion, bending x-z and y-z); "
+                + ("Euler-Bernoulli, cubic Hermite bending + P1 axial/torsion" if o.beam == "euler"
+                   else "Timoshenko, interdependent interpolation element (exact shear stiffness)"))
+        return {
+            "beam": o.beam,
+            "element": elem,
+            "assembly": ("scikit-fem MeshLine1 + ElementLineHermite/ElementLineP1" if o.backend == "skfem"
+                         else "native element matrices, scipy.sparse"),
+            "mass_model": o.mass,
+            "rods": o.rods,
+            "rods_coupling": _COUPLING_TEXT[o.rods],
+            "constraints": "exact master-slave elimination (K_red = T^T K T)",
+            "elements_per_spacing": int(o.elements_per_spacing),
+            "n_elements": int(self.n_elements),
+            "n_nodes": int(self.nodes_m.shape[0]),
+            "full_dofs": int(self.n_full),
+            "fixed_dofs": int(self.n_fixed),
+            "slave_dofs": int(self.n_slaves),
+            "disk_inertia": o.disk_inertia,
+            "disk_inertia_source": _INERTIA_TEXT[o.disk_inertia],
+            "section_rotary_inertia": bool(o.section_rotary_inertia),
+            "total_mass_kg": self.total_mass_kg,
+            "assembly_time_s": float(self.assembly_time_s),
+        }
+
+
+_COUPLING_TEXT = {
+    "sliding": "rods guided laterally and in slope at the base and every disk passed, free axially "
+               "and in torsion there; all 6 dofs tied at the terminating disk",
+    "bonded": "rods tied in all 6 dofs at the base and at every disk",
+    "free": "rods guided laterally only at the base, all 6 dofs tied at the terminating disk, "
+            "untouched by the disks between",
+    "smeared": "no rod beams; per spacing the core gains the rods' own E_r J_r (no parallel-axis term, "
+               "VP Eq. (27)), own G_r J_p,r, their mass and rotary inertia (twist: + rho A r_h^2); "
+               "axial: core only",
+}
+_INERTIA_TEXT = {
+    "geometry": "disk_rigid_bodies(design): bare ABS disks, bore and holes removed",
+    "table1": "radial I_xx = I_yy from Table 1 (Segment.published_radial_inertia_kg_m2, doubtful); "
+              "mass and I_zz from geometry",
+}
+
+
+def _disk_bodies(design: RobotDesign, source: str) -> tuple[np.ndarray, np.ndarray]:
+    mass, inertia = disk_rigid_bodies(design)
+    if source == "table1":
+        inertia = inertia.copy()
+        for i, s in enumerate(design.disk_segment):
+            seg = design.segments[s]
+            if seg.disk is None:
+                continue
+            if seg.published_radial_inertia_kg_m2 is None:
+                raise ValueError(f"disk_inertia='table1' needs segments[{s}].published_radial_inertia_kg_m2 "
+                                 "(Table 1's I_xx,lcl); this design does not give it")
+            inertia[i, 0] = inertia[i, 1] = seg.published_radial_inertia_kg_m2
+    return mass, inertia
+
+
+def _smeared_section(core: FrameSection, passing, shear_coefficient) -> FrameSection:
+    """Core section plus the rods ``passing`` a spacing, smeared (see the module docstring)."""
+    out = core
+    extra_twist_inertia = 0.0
+    for r in passing:
+        out = out + wire_section(r.wire, shear_coefficient)
+        extra_twist_inertia += r.wire.line_density_kg_m * (r.hole_local_m[0] ** 2 + r.hole_local_m[1] ** 2)
+    return dataclasses.replace(out, axial_stiffness_n=core.axial_stiffness_n,
+                               polar_inertia_kg_m=out.polar_inertia_kg_m + extra_twist_inertia)
+
+
+def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) -> BeamModel:
+    """Assemble K, M and the constraint transformation T of ``design``."""
+    t0 = time.perf_counter()
+    o = options or BeamOptions()
+    ne = o.elements_per_spacing
+    spacings = design.disk_spacings_m
+    seg_of = design.disk_segment
+    n_disks = design.n_disks
+    # core nodes: ne elements per spacing
+    z = np.concatenate([[0.0]] + [
+        np.cumsum(np.r_[0.0, spacings])[k] + spacings[k] * np.arange(1, ne + 1) / ne for k in range(n_disks)
+    ])
+    disk_nodes = ne * np.arange(1, n_disks + 1)
+    kap = o.shear_coefficient
+    rods = design.rods if o.rods != "smeared" else ()
+
+    # sections of the core elements, per spacing
+    core_sec = []
+    for k in range(n_disks):
+        seg = design.segments[seg_of[k]]
+        sec = wire_section(seg.core, kap)
+        if o.rods == "smeared":
+            sec = _smeared_section(sec, [r for r in design.rods if r.termination_disk >= k + 1], kap)
+        core_sec += [sec] * ne
+
+    lines = [(np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), core_sec)]
+    for r in rods:
+        nz = ne * r.termination_disk + 1
+        xyz = np.column_stack([np.full(nz, r.hole_local_m[0]), np.full(nz, r.hole_local_m[1]), z[:nz]])
+        lines.append((xyz, [wire_section(r.wire, kap)] * (nz - 1)))
+
+    blocks_k, blocks_m, offsets, nodes = [], [], [], []
+    off = 0
+    for xyz, secs in lines:
+        K, M = assemble_line(xyz[:, 2], secs, beam=o.beam, mass=o.mass, backend=o.backend,
+                             rotary_inertia=o.section_rotary_inertia)
+        blocks_k.append(K); blocks_m.append(M); offsets.append(off); nodes.append(xyz)
+        off += xyz.shape[0]
+    K = sp.block_diag(blocks_k, format="lil")
+    M = sp.block_diag(blocks_m, format="lil")
+    n_full = K.shape[0]
+
+    # rigid disks on the core nodes
+    dmass, dinertia = _disk_bodies(design, o.disk_inertia)
+    for i in range(n_disks):
+        if dmass[i] == 0.0:
+            continue
+        base = DOFS_PER_NODE * disk_nodes[i]
+        for c in range(3):
+            M[base + c, base + c] += dmass[i]
+            M[base + 3 + c, base + 3 + c] += dinertia[i, c]
+    K, M = K.tocsr(), M.tocsr()
+
+    # constraints
+    cs = ConstraintSet(n_full)
+    cs.fix(np.arange(6))  # clamp the core
+    rod_nodes = {}
+    for r, node0 in zip(rods, offsets[1:]):
+        idx = node0 + np.arange(ne * r.termination_disk + 1)
+        rod_nodes[r.name] = idx
+        cs.fix(DOFS_PER_NODE * idx[0] + np.array(_BASE_FIXED[o.rods]))
+        offset = np.array(r.hole_local_m)
+        for i in range(1, r.termination_disk + 1):
+            comps = _ALL if i == r.termination_disk else _DISK_TIED[o.rods]
+            if comps:
+                cs.tie_rigid(idx[ne * i], disk_nodes[i - 1], offset, comps)
+    T, _ = cs.transformation()
+    return BeamModel(design=design, options=o, K=K, M=M, T=T, nodes_m=np.vstack(nodes),
+                     disk_nodes=disk_nodes, core_nodes=np.arange(z.size), rod_nodes=rod_nodes,
+                     n_fixed=cs.n_fixed, n_slaves=cs.n_slaves, n_elements=sum(len(s) for _, s in lines),
+                     assembly_time_s=time.perf_counter() - t0)
+
+
+def _check_load(load: LoadCase | None) -> LoadCase:
+    load = load if load is not None else LoadCase()
+    active = {k: v for k, v in load.tensions_n.items() if v != 0.0}
+    if active:
+        named = ", ".join(f"{k}={v:g} N" for k, v in active.items())
+        raise ValueError(f"the FE beam model takes gravity only (tension loads are VP-only); "
+                         f"got rod tensions {named}")
+    return load
+
+
+def solve_static(design: RobotDesign, load: LoadCase | None = None,
+                 options: BeamOptions | None = None) -> StaticResult:
+    """Linear static deflection under gravity, clamped base; disk centre positions."""
+    t0 = time.perf_counter()
+    load = _check_load(load)
+    model = build_beam_model(design, options)
+    Kr, _ = model.reduced()
+    g = load.gravity_vector_m_s2
+    f = model.T.T @ (model.M @ model.rigid_translation(g))
+    if np.any(f):
+        q = spla.spsolve(Kr, f)
+        fnorm = float(np.linalg.norm(f))
+        residual = float(np.linalg.norm(Kr @ q - f)) / fnorm
+    else:
+        q = np.zeros(model.dofs)
+        residual = 0.0
+    u = model.T @ q
+    ud = u[model.node_dofs(model.disk_nodes, [UX, UY, UZ])]
+    th = u[model.node_dofs(model.disk_nodes, [RX, RY, RZ])]
+    s = design.disk_arc_lengths_m
+    pos = np.column_stack([np.zeros_like(s), np.zeros_like(s), s]) + ud
+    wall = time.perf_counter() - t0
+    details = model.details()
+    details.update({
+        "gravity_vector_m_s2": g.tolist(),
+        "disk_displacements_m": ud,
+        "disk_rotations_rad": th,
+        "tip_deflection_m": ud[-1],
+        "residual_unit": "relative, ||K q - f|| / ||f||",
+    })
+    return StaticResult(model="beam", converged=bool(residual < 1e-8), disk_positions_m=pos,
+                        dofs=model.dofs, wall_time_s=wall, iterations=1, residual=residual,
+                        message="linear solve (scipy.sparse.linalg.spsolve)", details=details)
+
+
+def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | None = None,
+                load: LoadCase | None = None, sigma: float | None = None) -> ModalResult:
+    """The ``n_modes`` lowest natural frequencies and mode shapes sampled at the disks.
+
+    Linear modes about the straight configuration (gravity does not enter: no geometric
+    stiffness); ``load`` is only checked for rod tensions, which are refused.
+    """
+    t0 = time.perf_counter()
+    _check_load(load)
+    model = build_beam_model(design, options)
+    Kr, Mr = model.reduced()
+    freqs, q = lowest_modes_shift_invert(Kr, Mr, n_modes, sigma=sigma)
+    # canonical basis for repeated (bending pair) frequencies: maximise x content at the disks
+    sel_x = model.T[DOFS_PER_NODE * model.disk_nodes + UX]
+    q = align_degenerate_modes(freqs, q, sel_x)
+    u = model.T @ q
+    radius = max((seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2)
+                 for seg in design.segments)
+    shapes, labels, rots = [], [], []
+    for k in range(freqs.size):
+        disp = u[model.node_dofs(model.disk_nodes, [UX, UY, UZ]), k]
+        rot = u[model.node_dofs(model.disk_nodes, [RX, RY, RZ]), k]
+        labels.append(classify_mode(disp, rot, radius_m=radius))
+        scale = np.linalg.norm(disp, axis=1).max()
+        shapes.append(normalise_shape(disp) if scale > 0 else disp)
+        rots.append(rot / scale if scale > 0 else rot)
+    wall = time.perf_counter() - t0
+    details = model.details()
+    details.update({
+        "eigensolver": "scipy.sparse.linalg.eigsh shift-invert (SuperLU), explicit sigma",
+        "mode_rotations_rad": np.array(rots),
+        "classification_radius_m": radius,
+    })
+    return ModalResult(model="beam", frequencies_hz=freqs, mode_shapes=np.array(shapes),
+                       dofs=model.dofs, wall_time_s=wall, labels=tuple(labels), details=details)

@@ -1,0 +1,55 @@
+"""``--model beam`` for ``vpfea static`` and ``vpfea modes``: flags and handlers."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import CLIError, positive_int
+
+
+def add_args(group) -> None:
+    """Beam flags (``--rods`` is common to the FE models and defined by the caller)."""
+    from fea_reference.beam import BeamOptions
+
+    d = BeamOptions()
+    group.add_argument("--elements-per-spacing", type=positive_int, default=d.elements_per_spacing,
+                       metavar="N", help=f"beam elements per disk spacing (default {d.elements_per_spacing})")
+    group.add_argument("--mass", choices=["consistent", "lumped"], default=d.mass,
+                       help=f"beam mass model (default {d.mass})")
+    group.add_argument("--beam", choices=["euler", "timoshenko"], default=d.beam,
+                       help=f"beam theory (default {d.beam}; euler is assembled by scikit-fem)")
+    group.add_argument("--disk-inertia", choices=["geometry", "table1"], default=d.disk_inertia,
+                       help="disk radial inertia: from the disk geometry (default) or Table 1's printed "
+                            "I_xx,lcl (doubtful, ~30x larger)")
+
+
+def options_from_args(args: argparse.Namespace):
+    from fea_reference.beam import BeamOptions
+
+    try:
+        return BeamOptions(rods=args.rods or "sliding", elements_per_spacing=args.elements_per_spacing,
+                           mass=args.mass, beam=args.beam, disk_inertia=args.disk_inertia)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _check_tensions(load) -> None:
+    active = {k: v for k, v in load.tensions_n.items() if v != 0.0}
+    if active:
+        named = ", ".join(f"{k}={v:g} N" for k, v in active.items())
+        raise CLIError(f"--tension/--case: the FE beam model takes gravity only (tension loads are VP-only); "
+                       f"got {named}")
+
+
+def run_static(args: argparse.Namespace, design, load):
+    from fea_reference.beam import solve_static
+
+    _check_tensions(load)
+    return solve_static(design, load, options_from_args(args))
+
+
+def run_modes(args: argparse.Namespace, design, load):
+    from fea_reference.beam import solve_modes
+
+    _check_tensions(load)
+    return solve_modes(design, n_modes=args.n_modes, options=options_from_args(args), load=load)

@@ -1,4 +1,8 @@
-"""``--model beam`` for ``vpfea static`` and ``vpfea modes``: flags and handlers."""
+"""``--model beam`` for ``vpfea static`` and ``vpfea modes``: flags and handlers.
+
+Rod tensions are refused by :mod:`fea_reference.beam` with a ValueError (the FE models
+take gravity only; tension loads are VP-only), which ``vpfea`` reports as a usage error.
+"""
 
 from __future__ import annotations
 
@@ -33,23 +37,13 @@ def options_from_args(args: argparse.Namespace):
         raise CLIError(str(exc)) from None
 
 
-def _check_tensions(load) -> None:
-    active = {k: v for k, v in load.tensions_n.items() if v != 0.0}
-    if active:
-        named = ", ".join(f"{k}={v:g} N" for k, v in active.items())
-        raise CLIError(f"--tension/--case: the FE beam model takes gravity only (tension loads are VP-only); "
-                       f"got {named}")
-
-
 def run_static(args: argparse.Namespace, design, load):
     from fea_reference.beam import solve_static
 
-    _check_tensions(load)
     return solve_static(design, load, options_from_args(args))
 
 
 def run_modes(args: argparse.Namespace, design, load):
     from fea_reference.beam import solve_modes
 
-    _check_tensions(load)
     return solve_modes(design, n_modes=args.n_modes, options=options_from_args(args), load=load)

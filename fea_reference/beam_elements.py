@@ -313,7 +313,7 @@ def _assemble_line_skfem(z, sections, rotary_inertia):
     from skfem.helpers import dd, ddot, dot, grad
 
     nn = z.size
-    mesh = MeshLine1(z[None, :], np.vstack([np.arange(nn - 1), np.arange(1, nn)]))
+    mesh = MeshLine1(np.ascontiguousarray(z[None, :]), np.vstack([np.arange(nn - 1), np.arange(1, nn)]))
     herm = Basis(mesh, ElementLineHermite(), intorder=6)
     lin = Basis(mesh, ElementLineP1(), intorder=2)
 

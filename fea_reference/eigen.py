@@ -8,7 +8,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes"]
+__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes",
+           "rayleigh_shift"]
 
 
 def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
@@ -107,3 +108,86 @@ def align_degenerate_modes(frequencies_hz: np.ndarray, vectors: np.ndarray, sele
             V[:, k:j] = V[:, k:j] @ Q[:, ::-1]
         k = j
     return V
+
+
+def rigid_body_modes(points: np.ndarray) -> np.ndarray:
+    """The six rigid-body displacement fields of 3D elasticity at ``points`` (3, n).
+
+    Returned as (3 n, 6) with the DOFs interleaved per point (x0 y0 z0 x1 ...): three
+    translations and three rotations about the centroid.  pyamg's smoothed aggregation
+    uses them as the near-null space of elasticity.
+    """
+    p = np.asarray(points, dtype=float)
+    n = p.shape[1]
+    c = p - p.mean(axis=1, keepdims=True)
+    B = np.zeros((3 * n, 6))
+    for k in range(3):
+        B[k::3, k] = 1.0
+    x, y, z = c
+    B[0::3, 3], B[1::3, 3] = -y, x      # about z
+    B[1::3, 4], B[2::3, 4] = -z, y      # about x
+    B[0::3, 5], B[2::3, 5] = z, -x      # about y
+    return B
+
+
+def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
+                        tol: float = 1e-8, maxiter: int = 400, extra: int = 4,
+                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The ``n_modes`` lowest eigenpairs of K x = lambda M x by LOBPCG with an AMG preconditioner.
+
+    For problems too large to factorise: pyamg's smoothed-aggregation hierarchy of K
+    (``near_null`` = rigid-body modes, shape (n, k), improves it a lot for elasticity)
+    preconditions scipy's LOBPCG on a block of ``n_modes + extra`` vectors.  Returns
+    ``(frequencies_hz, vectors, info)`` ascending, vectors M-orthonormal; ``info`` has
+    the iteration count and the relative residual norms.  Raises ``RuntimeError`` if the
+    wanted pairs do not meet ``tol`` within ``maxiter`` iterations.
+    """
+    import pyamg
+
+    if n_modes < 1:
+        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    n = K.shape[0]
+    k = n_modes + max(extra, 0)
+    if 5 * k >= n:
+        raise ValueError(f"LOBPCG needs dofs >> modes: dofs = {n}, block = {k}; use shift-invert")
+    ml = pyamg.smoothed_aggregation_solver(K, B=near_null, max_coarse=2000)
+    prec = ml.aspreconditioner(cycle="V")
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((n, k))
+    vals, vecs, hist = spla.lobpcg(K, X, B=M, M=prec, tol=tol, maxiter=maxiter, largest=False,
+                                   retResidualNormsHistory=True)
+    order = np.argsort(vals)
+    vals, vecs = vals[order], vecs[:, order]
+    vals, vecs = vals[:n_modes], vecs[:, :n_modes]
+    res = np.linalg.norm(K @ vecs - (M @ vecs) * vals, axis=0) / np.maximum(
+        np.linalg.norm(K @ vecs, axis=0), 1e-300)
+    info = {"iterations": len(hist), "relative_residuals": res.tolist(), "amg_levels": len(ml.levels)}
+    if np.any(res > 100 * tol):
+        raise RuntimeError(f"LOBPCG did not converge in {maxiter} iterations: relative residuals {res}")
+    freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
+    return freqs, vecs, info
+
+
+def rayleigh_shift(K, M, force: np.ndarray, fraction: float = 0.5) -> float:
+    """A shift ``sigma = -fraction * lambda_R`` scaled to the lowest eigenvalue.
+
+    ``lambda_R = x^T K x / x^T M x`` is the Rayleigh quotient of the static response
+    ``x = K^{-1} force`` (e.g. ``force = M r`` with r a rigid lateral translation: a
+    self-weight load) (one extra factorisation of K, which must be positive
+    definite: a restrained model).  For a cantilever loaded along a lateral direction
+    it is within about 1 % of the fundamental eigenvalue (and never below the lowest),
+    so the shift is negative (K - sigma M stays positive definite) yet of the order of
+    the wanted eigenvalues, which keeps shift-invert Lanczos accurate on fine meshes; a
+    shift from the matrix diagonals can be 1e5 times too large there, and the relative
+    accuracy of the lowest eigenvalues degrades by that factor.
+    """
+    if not (0.0 < fraction):
+        raise ValueError(f"fraction must be > 0, got {fraction!r}")
+    K = sp.csc_matrix(K)
+    x = spla.spsolve(K, np.asarray(force, dtype=float))
+    num, den = float(x @ (K @ x)), float(x @ (M @ x))
+    if not (den > 0 and num > 0):
+        raise ValueError("rayleigh_shift: the force produces no inertia; choose another force vector")
+    return -fraction * num / den

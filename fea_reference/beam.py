@@ -69,8 +69,7 @@ from vp_model.results import ModalResult, StaticResult
 from .beam_constraints import ConstraintSet
 from .beam_elements import (BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, FrameSection, assemble_line,
                             circular_section)
-from .eigen import (align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape,
-                    rayleigh_shift)
+from .eigen import align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape
 
 __all__ = [
     "BeamOptions",
@@ -397,8 +396,10 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | No
                 load: LoadCase | None = None, sigma: float | None = None) -> ModalResult:
     """The ``n_modes`` lowest natural frequencies and mode shapes sampled at the disks.
 
-    ``sigma`` (rad^2/s^2) is the shift; ``None`` = :func:`~fea_reference.eigen.rayleigh_shift`
-    of a self-weight load along x (half the Rayleigh estimate of the fundamental, negated).
+    ``sigma`` (rad^2/s^2) is the shift; ``None`` = the scaled negative default of
+    :func:`~fea_reference.eigen.lowest_modes_shift_invert`.  Refining beyond about 16
+    elements per 30 mm spacing only adds round-off (cond K grows as n^4: relative f1
+    noise about 1e-8 at 16, 1e-7 at 32, 1e-6 at 64 elements per spacing), whatever the shift.
 
     Linear modes about the straight configuration (gravity does not enter: no geometric
     stiffness); ``load`` is only checked for rod tensions, which are refused.
@@ -407,8 +408,6 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | No
     _check_load(load)
     model = build_beam_model(design, options)
     Kr, Mr = model.reduced()
-    if sigma is None:  # shift of the order of the fundamental (accurate on fine meshes)
-        sigma = rayleigh_shift(Kr, Mr, model.T.T @ (model.M @ model.rigid_translation((1.0, 0.0, 0.0))))
     freqs, q = lowest_modes_shift_invert(Kr, Mr, n_modes, sigma=sigma)
     # canonical basis for repeated (bending pair) frequencies: maximise x content at the disks
     sel_x = model.T[DOFS_PER_NODE * model.disk_nodes + UX]
@@ -428,7 +427,7 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | No
     details = model.details()
     details.update({
         "eigensolver": "scipy.sparse.linalg.eigsh shift-invert (SuperLU), explicit sigma",
-        "shift_sigma_rad2_s2": float(sigma),
+        "shift_sigma_rad2_s2": "default of lowest_modes_shift_invert" if sigma is None else float(sigma),
         "mode_rotations_rad": np.array(rots),
         "classification_radius_m": radius,
     })

@@ -8,8 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes",
-           "rayleigh_shift"]
+__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes"]
 
 
 def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
@@ -169,25 +168,3 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
     return freqs, vecs, info
 
-
-def rayleigh_shift(K, M, force: np.ndarray, fraction: float = 0.5) -> float:
-    """A shift ``sigma = -fraction * lambda_R`` scaled to the lowest eigenvalue.
-
-    ``lambda_R = x^T K x / x^T M x`` is the Rayleigh quotient of the static response
-    ``x = K^{-1} force`` (e.g. ``force = M r`` with r a rigid lateral translation: a
-    self-weight load) (one extra factorisation of K, which must be positive
-    definite: a restrained model).  For a cantilever loaded along a lateral direction
-    it is within about 1 % of the fundamental eigenvalue (and never below the lowest),
-    so the shift is negative (K - sigma M stays positive definite) yet of the order of
-    the wanted eigenvalues, which keeps shift-invert Lanczos accurate on fine meshes; a
-    shift from the matrix diagonals can be 1e5 times too large there, and the relative
-    accuracy of the lowest eigenvalues degrades by that factor.
-    """
-    if not (0.0 < fraction):
-        raise ValueError(f"fraction must be > 0, got {fraction!r}")
-    K = sp.csc_matrix(K)
-    x = spla.spsolve(K, np.asarray(force, dtype=float))
-    num, den = float(x @ (K @ x)), float(x @ (M @ x))
-    if not (den > 0 and num > 0):
-        raise ValueError("rayleigh_shift: the force produces no inertia; choose another force vector")
-    return -fraction * num / den

@@ -408,10 +408,15 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | No
     _check_load(load)
     model = build_beam_model(design, options)
     Kr, Mr = model.reduced()
-    freqs, q = lowest_modes_shift_invert(Kr, Mr, n_modes, sigma=sigma)
+    if n_modes < 1:
+        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+    # two extra modes so that a bending pair cut by n_modes is still complete when aligned
+    n_solve = min(n_modes + 2, model.dofs - 2) if n_modes < model.dofs - 1 else n_modes
+    freqs, q = lowest_modes_shift_invert(Kr, Mr, n_solve, sigma=sigma)
     # canonical basis for repeated (bending pair) frequencies: maximise x content at the disks
     sel_x = model.T[DOFS_PER_NODE * model.disk_nodes + UX]
     q = align_degenerate_modes(freqs, q, sel_x)
+    freqs, q = freqs[:n_modes], q[:, :n_modes]
     u = model.T @ q
     radius = max((seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2)
                  for seg in design.segments)

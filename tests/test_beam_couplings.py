@@ -185,3 +185,10 @@ def test_gravity_off_gives_the_straight_robot():
     res = solve_static(PROTO, LoadCase(gravity_m_s2=0.0))
     np.testing.assert_array_equal(res.disk_positions_m[:, :2], 0.0)
     np.testing.assert_allclose(res.disk_positions_m[:, 2], PROTO.disk_arc_lengths_m)
+
+
+def test_a_bending_pair_cut_by_n_modes_is_still_aligned():
+    """Mode 6 of the smeared model is half of a repeated pair; it must still be a clean bending mode."""
+    res = solve_modes(PROTO, 6, BeamOptions(rods="smeared", mass="lumped"))
+    assert "mixed" not in res.labels
+    assert res.frequencies_hz.size == 6 and res.mode_shapes.shape == (6, 8, 3)

@@ -44,15 +44,15 @@ def refinement(design, base: BeamOptions, levels: list[int], repeats: int) -> No
         prev = (f1, sag)
 
 
-def table(design, n: int, beam: str) -> None:
+def table(design, n: int, beam: str, repeats: int) -> None:
     print(f"beam model, {n} elements per spacing, {beam}; tip sag = -x of disk 8 under gravity 9.81 m/s^2")
     print("| rods | mass | disk inertia | tip sag (mm) | f1 | f2 | f3 | f4 | f5 | f6 (Hz) | modes | dofs | "
           "t static (ms) | t modes (ms) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for rods, mass, inertia in itertools.product(ROD_COUPLINGS, ("consistent", "lumped"), DISK_INERTIA_SOURCES):
         o = BeamOptions(rods=rods, mass=mass, disk_inertia=inertia, elements_per_spacing=n, beam=beam)
-        st, ts = _timed(lambda: solve_static(design, LoadCase(), o), 3)
-        md, tm = _timed(lambda: solve_modes(design, 6, o), 3)
+        st, ts = _timed(lambda: solve_static(design, LoadCase(), o), repeats)
+        md, tm = _timed(lambda: solve_modes(design, 6, o), repeats)
         fs = " | ".join(f"{f:.3f}" for f in md.frequencies_hz)
         labels = " ".join({"bending-x": "bx", "bending-y": "by", "torsion": "t", "axial": "a"}.get(l, "m")
                           for l in md.labels)
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     design = load_design(a.robot) if a.robot else prototype()
     if a.table:
-        table(design, a.elements_per_spacing, a.beam)
+        table(design, a.elements_per_spacing, a.beam, a.repeats)
     else:
         refinement(design, BeamOptions(rods=a.rods, mass=a.mass, beam=a.beam, disk_inertia=a.disk_inertia),
                    a.levels, a.repeats)

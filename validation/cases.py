@@ -6,7 +6,13 @@ from dataclasses import dataclass
 
 from vp_model.loadcase import LoadCase
 
-__all__ = ["Case", "STATIC_CASES", "DYNAMIC_CASES", "get_case", "list_cases"]
+__all__ = ["PAPER_MU_ESTIMATE", "Case", "STATIC_CASES", "DYNAMIC_CASES", "get_case", "list_cases"]
+
+
+#: Friction coefficient used for the paper's cases.  Table 1's value was lost; this estimate
+#: matches the first friction iterations of Table 2's T_2-2 = 30 N column (the Table 2 study
+#: in validation.studies refits it and predicts the T_1-1 column).
+PAPER_MU_ESTIMATE = 0.3
 
 
 @dataclass(frozen=True)

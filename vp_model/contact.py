@@ -1,0 +1,305 @@
+"""Rod-disk contact and friction forces, Eqs. (31)-(41), (45)-(50).
+
+For each tensioned rod j the contact magnitudes f_{c,j} at the disks it passes follow from
+the rod's static equilibrium (Eqs. (32)-(34), with friction (47)-(48)).  For fixed friction
+signs these residuals are *linear* in the magnitudes::
+
+    [f_eq; m_eq] = A f + b,   A[:, c] = [f_hat_c ; p_rod,c x f_hat_c]   (Eq. (59))
+
+so the paper's nonlinear least squares is a linear least-squares problem.  ``method="direct"``
+solves it in closed form (minimum norm where the rod has more contacts than equations,
+ordinary least squares where it has fewer), batched over complex-step lanes;
+``method="iterative"`` keeps the paper's route: :func:`scipy.optimize.least_squares` from
+zero with the analytic Jacobian of Eq. (59).
+
+Friction iteration (Secs. 4.4, 4.5, 6.2): starting from a constant axial force
+(T_end = T_base, no friction), alternate contact solve and friction update
+f_fr,c = -mu |f_c| sigma_c z_c (force on the disk; sigma = sgn of the sliding displacement
+in statics, Eq. (46), or sat(d-dot/d_sat) in dynamics, Eq. (45)) and
+T_end = T_base - mu sum |f_c| sigma_c (Eq. (41)), a fixed number of times (6 in the paper) or
+to a tolerance.  Contact normals are magnitudes of normal force: friction uses |f_c|.
+
+Moments: contact forces act in the disk plane through the hole; the paper drops their
+torsional moment (Eqs. (38)-(39)), keeps the end moment r x F_end and the friction moment
+r x f_fr (Eq. (50)).  We do the same.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinematics import ChainKinematics
+from .loads import sliding_displacements
+from .lumping import Frames
+
+__all__ = ["Friction", "RodContact", "ContactSolution", "actuation_loads", "sat"]
+
+_PLANAR_ROWS = np.array([0, 2, 4])  # f_x, f_z, m_y (Sec. 6.1)
+_KMIN = 1e-9  # 1/m: below it the bending plane of a subsegment is undefined
+_REG_FLOOR = 1e-12  # contact_regularization 0 means this: exact to round-off, never singular
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Sliding friction and the contact/friction iteration (Secs. 4.5, 6.2)."""
+
+    #: Coefficient of sliding friction mu (-); Table 1's value was lost.
+    mu: float = 0.0
+    #: Fixed number of contact/friction iterations (Sec. 6.2: 6); used when ``tol`` is None.
+    iterations: int = 6
+    #: Iterate until the relative change of the contact magnitudes is below ``tol``.
+    tol: float | None = None
+    #: Cap on iterations in tolerance mode.
+    max_iterations: int = 200
+    #: Saturation velocity of Eq. (45) (m/s).
+    d_sat_m_s: float = 0.05
+    #: Static direction rule: sgn(d) (0) or sat(d / scale) with this scale (m).
+    static_sign_scale_m: float = 0.0
+    #: Relative Tikhonov weight of the contact least squares (see :func:`_min_norm_solve`);
+    #: 0 gives the minimum-norm solution (floored at 1e-12 to stay solvable; ill-posed near
+    #: equal consecutive curvatures).
+    contact_regularization: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"Friction.mu must be >= 0, got {self.mu!r}")
+        if not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
+            raise ValueError(f"Friction.iterations must be an integer >= 1, got {self.iterations!r}")
+        if self.tol is not None and not (self.tol > 0):
+            raise ValueError(f"Friction.tol must be > 0, got {self.tol!r}")
+        if not (self.d_sat_m_s > 0):
+            raise ValueError(f"Friction.d_sat_m_s must be > 0 (m/s), got {self.d_sat_m_s!r}")
+        if not (math.isfinite(self.contact_regularization) and self.contact_regularization >= 0):
+            raise ValueError("Friction.contact_regularization must be >= 0, got "
+                             f"{self.contact_regularization!r}")
+        if not (self.static_sign_scale_m >= 0):
+            raise ValueError(f"Friction.static_sign_scale_m must be >= 0 (m), got {self.static_sign_scale_m!r}")
+
+
+def sat(x, scale: float):
+    """sat(x/scale) of Eq. (45); sgn(x) for scale 0.  Complex-safe (decides on the real part)."""
+    xr = np.real(x)
+    if scale == 0:
+        return np.sign(xr)
+    return np.where(np.abs(xr) <= scale, x / scale, np.sign(xr))
+
+
+def _cabs(x):
+    """|x| that is analytic for complex-step (sign decided on the real part)."""
+    return x * np.sign(np.real(x))
+
+
+@dataclass(frozen=True, eq=False)
+class RodContact:
+    """Contact solution for one rod (real part of lane 0 when batched)."""
+
+    name: str
+    #: 1-based disk numbers of the contacts.
+    disks: np.ndarray
+    #: Contact magnitudes f_C (N) at those disks.
+    magnitudes_n: np.ndarray
+    #: Friction force magnitudes mu |f_C| sigma (N), positive opposing a rod drawn to the base.
+    friction_n: np.ndarray
+    T_base_n: float
+    T_end_n: float
+    #: Rod-equilibrium least-squares residual |[f_eq; m_eq]| after the final solve (N, N m mixed).
+    equilibrium_residual: float
+    #: Contact magnitudes after each iteration (n_iter, n_contacts) (N).
+    history_n: np.ndarray
+    iterations: int
+    converged: bool
+
+
+@dataclass(frozen=True, eq=False)
+class ContactSolution:
+    rods: tuple[RodContact, ...] = ()
+
+    @property
+    def converged(self) -> bool:
+        return all(r.converged for r in self.rods)
+
+    def to_dict(self) -> dict:
+        return {r.name: {"disks": r.disks.tolist(), "contact_forces_n": r.magnitudes_n.tolist(),
+                         "friction_forces_n": r.friction_n.tolist(), "T_base_n": r.T_base_n,
+                         "T_end_n": r.T_end_n, "iterations": r.iterations,
+                         "equilibrium_residual": r.equilibrium_residual,
+                         "history_n": r.history_n.tolist()} for r in self.rods}
+
+
+def _contact_directions(kin: ChainKinematics, q, contact: np.ndarray, planar: bool):
+    """f_hat at contact frames c: R_c [c_phi, s_phi, 0] of subsegment c+1 (Eq. (35))."""
+    Rc = kin.R[..., contact, :, :]
+    if planar:
+        d = np.zeros(q.shape[:-2] + (contact.size, 3), dtype=Rc.dtype)
+        d[..., 0] = 1.0
+    else:
+        nxt = q[..., contact + 1, :]
+        k2 = np.sum(nxt * nxt, axis=-1)
+        ok = np.real(k2) > _KMIN**2
+        k = np.sqrt(np.where(ok, k2, 1.0))
+        c = np.where(ok, nxt[..., 0] / k, 1.0)
+        s = np.where(ok, nxt[..., 1] / k, 0.0)
+        d = np.stack([c, s, np.zeros_like(c)], -1)
+    return np.einsum("...cij,...cj->...ci", Rc, d)
+
+
+def _min_norm_solve(A, b, reg: float = 1e-3):
+    """x minimising |A x + b|^2 + (reg |A|_F)^2 |x|^2, analytic for complex step.
+
+    A: (..., neq, nc), b: (..., neq).  For ``reg`` -> 0 this is the minimum-norm least-squares
+    solution (both over- and underdetermined).  Solved through the augmented system
+    [[a I, A], [A^T, -(lambda/a) I]] [r/a; x] = [-b; 0] (condition ~ cond(A), not its square as
+    the normal equations), lambda = (reg |A|_F)^2.
+
+    Why a regularisation: in planar bending the contact normals of disks c and c+1 meet at
+    the centre of arc c+1, so the normals of three consecutive disks are concurrent and A is
+    exactly singular (the moment row a combination of the force rows) whenever two
+    consecutive arcs have equal curvature, e.g. a tendon-bent segment without gravity.  Near
+    there the exact contact magnitudes grow like 1/|k_c - k_c+1|.  The Tikhonov term caps
+    them smoothly at about |b| / (2 reg |A|_F); its effect is mapped by the stability study.
+    """
+    neq, nc = A.shape[-2], A.shape[-1]
+    Ar = np.real(A)
+    fro = np.sqrt(np.sum(Ar * Ar, axis=(-2, -1)))[..., None, None]
+    a = fro / np.sqrt(neq * nc)
+    lam = (reg * fro) ** 2
+    n = neq + nc
+    K = np.zeros(A.shape[:-2] + (n, n), dtype=A.dtype)
+    rhs = np.zeros(A.shape[:-2] + (n,), dtype=np.result_type(A.dtype, b.dtype))
+    if reg == 0 and nc > neq:
+        # exact minimum norm: [[a I, A^T], [A, 0]] [x; y] = [0; -b]
+        K[..., :nc, :nc] = a * np.eye(nc)
+        K[..., :nc, nc:] = np.swapaxes(A, -1, -2)
+        K[..., nc:, :nc] = A
+        rhs[..., nc:] = -b
+        return np.linalg.solve(K, rhs[..., None])[..., :nc, 0]
+    K[..., :neq, :neq] = a * np.eye(neq)
+    K[..., :neq, neq:] = A
+    K[..., neq:, :neq] = np.swapaxes(A, -1, -2)
+    K[..., neq:, neq:] = -(lam / a) * np.eye(nc)
+    rhs[..., :neq] = -b
+    return np.linalg.solve(K, rhs[..., None])[..., neq:, 0]
+
+
+def _iterative_solve(A, b, reg: float = 1e-3):
+    """The paper's route: lsqnonlin-style least squares from zero with Jacobian Eq. (59).
+
+    Minimises the same objective as :func:`_min_norm_solve`: |A x + b|^2 + (reg |A|_F)^2 |x|^2,
+    the first block of the Jacobian being Eq. (59)'s columns [f_hat; p x f_hat].
+    """
+    from scipy.optimize import least_squares
+
+    A = np.real(A)
+    b = np.real(b)
+    out = np.empty(A.shape[:-2] + (A.shape[-1],))
+    for idx in np.ndindex(A.shape[:-2]):
+        Ai, bi = A[idx], b[idx]
+        nc = Ai.shape[1]
+        w = reg * np.sqrt(np.sum(Ai * Ai))
+        Jac = np.vstack([Ai, w * np.eye(nc)])
+        sol = least_squares(lambda x: np.concatenate([Ai @ x + bi, w * x]), np.zeros(nc),
+                            jac=lambda x: Jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        out[idx] = sol.x
+    return out
+
+
+def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarray,
+                    friction: Friction, *, planar: bool, qdot=None, method: str = "direct",
+                    contacts: bool = True, record: bool = False):
+    """Actuation wrenches on the frames (Eqs. (31), (38)-(41), (49)-(50)).
+
+    ``q`` (..., S, 2); ``tensions`` (R,) base tensions (N); ``qdot`` given -> dynamic friction
+    with sat(d-dot/d_sat), else the static sign rule.  ``contacts=False`` applies only the end
+    forces with T_end = T_base (the first step of the paper's two-step statics, Sec. 6.1).
+    Returns (F, M, ContactSolution or None): F, M (..., S, 3) in N and N m.
+    """
+    batch = q.shape[:-2]
+    S = frames.n_frames
+    dtype = np.result_type(q.dtype, float)
+    F = np.zeros(batch + (S, 3), dtype=dtype)
+    M = np.zeros(batch + (S, 3), dtype=dtype)
+    rods_out = []
+    rows = _PLANAR_ROWS if planar else slice(None)
+    z0 = np.array([0.0, 0.0, 1.0])
+    for j in np.flatnonzero(tensions):
+        T = float(tensions[j])
+        n = int(frames.rod_end_frames[j])
+        r_loc = np.array([frames.holes_m[j, 0], frames.holes_m[j, 1], 0.0])
+        zn = kin.R[..., n, :, 2]
+        r_n = np.einsum("...ij,j->...i", kin.R[..., n, :, :], r_loc)
+        p_rod_n = kin.p[..., n, :] + r_n - r_loc
+        contact = frames.contact_frames(j)
+        if not contacts or contact.size == 0:
+            Fend = -T * zn
+            F[..., n, :] += Fend
+            M[..., n, :] += np.cross(r_n, Fend)
+            if record:
+                rods_out.append(RodContact(frames.design.rods[j].name, np.array([], int), np.array([]),
+                                           np.array([]), T, T, 0.0, np.zeros((0, 0)), 0, True))
+            continue
+        fhat = _contact_directions(kin, q, contact, planar)               # (..., nc, 3)
+        Rc = kin.R[..., contact, :, :]
+        zc = Rc[..., :, 2]
+        r_c = np.einsum("...cij,j->...ci", Rc, r_loc)
+        p_rod = kin.p[..., contact, :] + r_c - r_loc                       # Eq. (37)
+        A = np.concatenate([fhat, np.cross(p_rod, fhat)], axis=-1)        # (..., nc, 6), Eq. (59)
+        A = np.swapaxes(A, -1, -2)[..., rows, :]                           # (..., neq, nc)
+        if qdot is None:
+            d = sliding_displacements(frames, q, j, contact)
+            sigma = sat(d, friction.static_sign_scale_m)
+        else:
+            dd = sliding_displacements(frames, qdot, j, contact)
+            sigma = sat(dd, friction.d_sat_m_s)
+        mu = friction.mu
+        fmag = np.zeros(batch + (contact.size,), dtype=dtype)
+        ffr = np.zeros_like(fmag)           # friction magnitudes (signed by sigma)
+        T_end = np.full(batch, T, dtype=dtype)
+        history = []
+        max_it = friction.iterations if friction.tol is None else friction.max_iterations
+        converged = True
+        it = 0
+        for it in range(1, max_it + 1):
+            # rod equilibrium rhs for the current friction estimate, Eqs. (47)-(48)
+            fr_vec = -ffr[..., None] * zc                                   # force on disks
+            f_rhs = T * z0 - T_end[..., None] * zn + np.sum(fr_vec, axis=-2)
+            m_rhs = np.sum(np.cross(p_rod, fr_vec), axis=-2) - np.cross(p_rod_n, T_end[..., None] * zn)
+            b = np.concatenate([f_rhs, m_rhs], axis=-1)[..., rows]
+            reg = max(friction.contact_regularization, _REG_FLOOR)
+            f_new = _iterative_solve(A, b, reg) if method == "iterative" else _min_norm_solve(A, b, reg)
+            change = np.max(np.abs(np.real(f_new - fmag)))
+            scale = max(np.max(np.abs(np.real(f_new))), 1e-300)
+            fmag = f_new
+            if record:
+                history.append(np.real(fmag[(0,) * len(batch)] if batch else fmag).copy())
+            if mu == 0:
+                break
+            if it == max_it:
+                if friction.tol is not None:
+                    converged = change <= friction.tol * scale
+                break
+            ffr_next = mu * _cabs(fmag) * sigma
+            T_next = T - np.sum(ffr_next, axis=-1)
+            if friction.tol is not None and change <= friction.tol * scale and it > 1:
+                break
+            ffr, T_end = ffr_next, T_next
+        fr_vec = -ffr[..., None] * zc
+        F[..., contact, :] += fmag[..., None] * fhat + fr_vec               # Eq. (49)
+        M[..., contact, :] += np.cross(r_c, fr_vec)                         # Eq. (50)
+        Fend = -T_end[..., None] * zn                                       # Eq. (31)
+        F[..., n, :] += Fend
+        M[..., n, :] += np.cross(r_n, Fend)
+        if record:
+            lane = (0,) * len(batch)
+            resid = np.real((A @ fmag[..., None])[..., 0] + b)
+            rods_out.append(RodContact(
+                name=frames.design.rods[j].name,
+                disks=np.searchsorted(frames.disk_frames, contact) + 1,
+                magnitudes_n=np.real(fmag[lane]).copy(),
+                friction_n=np.real(ffr[lane]).copy(),
+                T_base_n=T, T_end_n=float(np.real(T_end[lane])),
+                equilibrium_residual=float(np.linalg.norm(resid[lane])),
+                history_n=np.array(history), iterations=it, converged=bool(converged)))
+    return F, M, (ContactSolution(tuple(rods_out)) if record else None)

@@ -1,0 +1,90 @@
+"""The assembled virtual-power model: frames + loads -> generalised forces, Eq. (4)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import Friction, actuation_loads
+from .design import RobotDesign
+from .kinematics import chain_kinematics, generalised_forces
+from .loadcase import LoadCase
+from .loads import elastic_energy, elastic_forces, gravity_energy, gravity_forces
+from .lumping import Frames, Lumping, build_frames
+
+__all__ = ["VPModel", "is_planar"]
+
+
+def is_planar(frames: Frames, tensions: np.ndarray, gravity: np.ndarray, tol: float = 1e-12) -> bool:
+    """Does the load keep the robot in the x-z plane (gamma = 0 an exact invariant)?
+
+    True when every tensioned rod's hole lies in the x-z plane, gravity has no y component,
+    and the rod layout (holes, stiffness, terminations) is mirror-symmetric about that plane,
+    so that the gamma residuals vanish identically at gamma = 0 (Sec. 6.1's planar actuation).
+    """
+    holes = frames.holes_m
+    scale = max(np.abs(holes).max(initial=0.0), 1e-30)
+    if np.any(np.abs(holes[np.flatnonzero(tensions), 1]) > tol * scale):
+        return False
+    if abs(gravity[1]) > tol * max(np.linalg.norm(gravity), 1e-30):
+        return False
+    for j in range(frames.n_rods):
+        mirror = np.flatnonzero(
+            (np.abs(holes[:, 0] - holes[j, 0]) <= tol * scale)
+            & (np.abs(holes[:, 1] + holes[j, 1]) <= tol * scale)
+            & (frames.rod_end_frames == frames.rod_end_frames[j])
+        )
+        if mirror.size == 0 or not np.allclose(frames.rod_ej[:, mirror[0]], frames.rod_ej[:, j]):
+            return False
+    return True
+
+
+@dataclass(eq=False)
+class VPModel:
+    """Frames of a design and the virtual-power generalised forces on them."""
+
+    frames: Frames
+
+    @classmethod
+    def from_design(cls, design: RobotDesign, subsegments: int = 1, lumping: Lumping | None = None) -> "VPModel":
+        return cls(build_frames(design, subsegments, lumping))
+
+    @property
+    def design(self) -> RobotDesign:
+        return self.frames.design
+
+    @property
+    def n_frames(self) -> int:
+        return self.frames.n_frames
+
+    def kinematics(self, q):
+        return chain_kinematics(q, self.frames.lengths_m)
+
+    def disk_positions(self, q) -> np.ndarray:
+        """Disk centre positions (m), shape (..., n_disks, 3)."""
+        kin = self.kinematics(q)
+        return kin.p[..., self.frames.disk_frames, :]
+
+    def generalised_forces(self, q, load: LoadCase, friction: Friction, *, planar: bool,
+                           qdot=None, contacts: bool = True, method: str = "direct",
+                           record: bool = False, kin=None):
+        """Sum of elastic, gravitational and actuation generalised forces (N m^2), (..., S, 2).
+
+        Elastic via Eqs. (23)-(29) (telescoped, :mod:`vp_model.loads`); gravity Eq. (30) and
+        actuation Eqs. (31)-(50) as frame wrenches through Eq. (4).
+        """
+        q = np.asarray(q)
+        if kin is None:
+            kin = self.kinematics(q)
+        tensions = load.tension_vector(self.design)
+        Fg = gravity_forces(self.frames, load.gravity_vector_m_s2)
+        Fa, Ma, info = actuation_loads(self.frames, kin, q, tensions, friction, planar=planar, qdot=qdot,
+                                       method=method, contacts=contacts, record=record)
+        Q = elastic_forces(self.frames, q) + generalised_forces(kin, Fa + Fg, Ma)
+        return (Q, info) if record else Q
+
+    def potential_energy(self, q, load: LoadCase) -> np.ndarray:
+        """Elastic (fixed-plane) plus gravitational energy (J)."""
+        kin = self.kinematics(q)
+        return elastic_energy(self.frames, q) + gravity_energy(self.frames, kin.p, load.gravity_vector_m_s2)

@@ -1,0 +1,227 @@
+"""Error measures, FFT peaks, convergence orders and Pareto fronts (numpy only).
+
+Disk position errors come in three measures, because the paper's one hides how large
+an error is against the deflection it describes:
+
+* **paper %** (Secs. 6.4-6.6, Table 3): |p - p_ref| / |p_ref| * 100, the error relative
+  to the disk's distance from the base.  Table 3's "2.2165 %, or 5.3 mm" at disk 8
+  (about 239 mm from the base) is this measure (READING-NOTES.md);
+* **mm**: |p - p_ref| * 1000;
+* **% of deflection**: |p - p_ref| / |p_ref - p_0| * 100 with p_0 the undeformed
+  (straight) position: the error relative to how far the disk moved.
+
+Frequencies: error in Hz and in percent of the reference.  An FFT answer carries its bin
+width 1/T (T the record length): :func:`fft_peak` returns both, :func:`fft_bin_frequency`
+gives where a pure tone lands on a record's grid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "position_errors",
+    "PositionErrors",
+    "paper_percent",
+    "percent_to_mm",
+    "frequency_error",
+    "fft_peak",
+    "fft_bin_frequency",
+    "fft_bin_width",
+    "observed_order",
+    "richardson",
+    "ConvergenceFit",
+    "fit_convergence",
+    "pareto_front",
+    "relative_error",
+]
+
+
+@dataclass(frozen=True)
+class PositionErrors:
+    """Per-disk position errors (arrays of shape (n_disks,))."""
+
+    mm: np.ndarray
+    paper_percent: np.ndarray
+    deflection_percent: np.ndarray
+
+    @property
+    def max_mm(self) -> float:
+        return float(np.max(self.mm))
+
+    @property
+    def max_paper_percent(self) -> float:
+        return float(np.max(self.paper_percent))
+
+    @property
+    def max_deflection_percent(self) -> float:
+        return float(np.max(self.deflection_percent))
+
+    @property
+    def worst_disk(self) -> int:
+        """1-based disk with the largest paper-% error."""
+        return int(np.argmax(self.paper_percent)) + 1
+
+    def to_dict(self) -> dict:
+        return {"mm": self.mm.tolist(), "paper_percent": self.paper_percent.tolist(),
+                "deflection_percent": self.deflection_percent.tolist(), "max_mm": self.max_mm,
+                "max_paper_percent": self.max_paper_percent,
+                "max_deflection_percent": self.max_deflection_percent, "worst_disk": self.worst_disk}
+
+
+def paper_percent(p, p_ref) -> np.ndarray:
+    """|p - p_ref| / |p_ref| * 100 per disk (positions in the base frame, rows = disks)."""
+    p, p_ref = np.atleast_2d(np.asarray(p, float)), np.atleast_2d(np.asarray(p_ref, float))
+    return np.linalg.norm(p - p_ref, axis=-1) / np.linalg.norm(p_ref, axis=-1) * 100.0
+
+
+def percent_to_mm(percent: float, distance_m: float) -> float:
+    """The paper's percentage at a disk ``distance_m`` from the base, in millimetres."""
+    return percent / 100.0 * distance_m * 1e3
+
+
+def position_errors(p, p_ref, p_undeformed=None) -> PositionErrors:
+    """All three position measures; ``p_undeformed`` defaults to the straight robot
+    (x = y = 0, z = |p_ref|, i.e. each disk's distance along the axis)."""
+    p, p_ref = np.atleast_2d(np.asarray(p, float)), np.atleast_2d(np.asarray(p_ref, float))
+    if p.shape != p_ref.shape:
+        raise ValueError(f"position arrays differ in shape: {p.shape} vs {p_ref.shape}")
+    if p_undeformed is None:
+        p0 = np.zeros_like(p_ref)
+        p0[:, 2] = np.linalg.norm(p_ref, axis=-1)
+    else:
+        p0 = np.atleast_2d(np.asarray(p_undeformed, float))
+    d = np.linalg.norm(p - p_ref, axis=-1)
+    defl = np.linalg.norm(p_ref - p0, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_defl = np.where(defl > 0, d / defl * 100.0, np.where(d > 0, np.inf, 0.0))
+    return PositionErrors(mm=d * 1e3, paper_percent=paper_percent(p, p_ref), deflection_percent=rel_defl)
+
+
+def relative_error(value: float, ref: float) -> float:
+    """|value - ref| / |ref| * 100 (%)."""
+    return abs(value - ref) / abs(ref) * 100.0
+
+
+def frequency_error(f_hz: float, f_ref_hz: float) -> tuple[float, float]:
+    """(f - f_ref in Hz, (f - f_ref) / f_ref in %)."""
+    d = float(f_hz) - float(f_ref_hz)
+    return d, d / float(f_ref_hz) * 100.0
+
+
+def fft_bin_width(record_s: float) -> float:
+    """Frequency resolution 1/T (Hz) of a record of length T (s)."""
+    if not record_s > 0:
+        raise ValueError(f"record length must be > 0 s, got {record_s!r}")
+    return 1.0 / record_s
+
+
+def fft_bin_frequency(f_hz: float, record_s: float) -> float:
+    """The bin of a T-second record's FFT nearest to a tone at ``f_hz`` (Hz)."""
+    df = fft_bin_width(record_s)
+    return round(f_hz / df) * df
+
+
+def fft_peak(t_s, x, *, detrend: bool = True, f_min_hz: float = 0.0) -> tuple[float, float]:
+    """(peak frequency, bin width) of a uniformly sampled signal's amplitude spectrum (Hz).
+
+    The record length is N * dt (the FFT's period), so the bin width is 1 / (N dt);
+    ``detrend`` removes the mean first (the static offset would otherwise be bin 0).
+    """
+    t_s, x = np.asarray(t_s, float), np.asarray(x, float)
+    if t_s.size != x.size or t_s.size < 4:
+        raise ValueError("fft_peak needs matching t and x with at least 4 samples")
+    dt = float(np.mean(np.diff(t_s)))
+    if not np.allclose(np.diff(t_s), dt, rtol=1e-6, atol=1e-12):
+        raise ValueError("fft_peak needs uniform sampling (resample first)")
+    y = x - np.mean(x) if detrend else x
+    spec = np.abs(np.fft.rfft(y))
+    f = np.fft.rfftfreq(y.size, dt)
+    spec[f < max(f_min_hz, 1e-300)] = 0.0
+    return float(f[int(np.argmax(spec))]), 1.0 / (y.size * dt)
+
+
+def observed_order(f1: float, f2: float, f3: float, ratio: float) -> float:
+    """Order p from three solutions at h, h/r, h/r^2: p = log(|f1-f2| / |f2-f3|) / log r."""
+    a, b = abs(f1 - f2), abs(f2 - f3)
+    if a == 0 or b == 0:
+        return math.nan
+    return math.log(a / b) / math.log(ratio)
+
+
+def richardson(f_coarse: float, f_fine: float, ratio: float, order: float) -> float:
+    """Extrapolated limit f_fine + (f_fine - f_coarse) / (r^p - 1)."""
+    if not (order > 0 and math.isfinite(order)):
+        return math.nan
+    return f_fine + (f_fine - f_coarse) / (ratio**order - 1.0)
+
+
+@dataclass(frozen=True)
+class ConvergenceFit:
+    """Refinement study summary: fitted order, Richardson limit, finest value."""
+
+    order: float
+    limit: float
+    finest: float
+    #: Estimated relative error of the finest value (|finest - limit| / |limit|).
+    finest_error: float
+    #: "asymptotic", "round-off" (changes at machine/solver noise), "oscillating" or "too few".
+    status: str
+    #: Least-squares slope of log|f - limit| against log h (when defined).
+    slope: float = math.nan
+
+    def to_dict(self) -> dict:
+        return {"order": self.order, "limit": self.limit, "finest": self.finest,
+                "finest_error": self.finest_error, "status": self.status, "slope": self.slope}
+
+
+def fit_convergence(h, values, *, noise_rel: float = 1e-9) -> ConvergenceFit:
+    """Order and Richardson limit from a refinement sequence (h decreasing by a constant ratio).
+
+    Uses the three finest levels for the order; changes below ``noise_rel`` relative
+    are round-off (status "round-off": limit = finest, order undefined); non-monotone
+    changes are "oscillating" (limit = finest, error estimated by the last change).
+    """
+    h = np.asarray(h, float)
+    v = np.asarray(values, float)
+    if h.size != v.size:
+        raise ValueError("h and values differ in length")
+    ok = np.isfinite(v)
+    h, v = h[ok], v[ok]
+    if v.size < 2:
+        return ConvergenceFit(math.nan, v[-1] if v.size else math.nan, v[-1] if v.size else math.nan,
+                              math.nan, "too few")
+    scale = max(abs(v[-1]), 1e-300)
+    if abs(v[-1] - v[-2]) <= noise_rel * scale:
+        return ConvergenceFit(math.nan, float(v[-1]), float(v[-1]), abs(v[-1] - v[-2]) / scale, "round-off")
+    if v.size < 3:
+        return ConvergenceFit(math.nan, float(v[-1]), float(v[-1]), abs(v[-1] - v[-2]) / scale, "too few")
+    r = h[-2] / h[-1]
+    d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
+    if d1 * d2 <= 0 or abs(d2) >= abs(d1):
+        return ConvergenceFit(math.nan, float(v[-1]), float(v[-1]), abs(d2) / scale, "oscillating")
+    p = observed_order(v[-3], v[-2], v[-1], r)
+    lim = richardson(v[-2], v[-1], r, p)
+    err = np.abs(v - lim)
+    good = err > noise_rel * abs(lim)
+    slope = math.nan
+    if np.sum(good) >= 2:
+        slope = float(np.polyfit(np.log(h[good]), np.log(err[good]), 1)[0])
+    return ConvergenceFit(float(p), float(lim), float(v[-1]), abs(v[-1] - lim) / abs(lim), "asymptotic", slope)
+
+
+def pareto_front(cost, error) -> np.ndarray:
+    """Boolean mask of the points no other point beats in both cost and error (lower is better)."""
+    c, e = np.asarray(cost, float), np.asarray(error, float)
+    n = c.size
+    mask = np.ones(n, bool)
+    for i in range(n):
+        if not (np.isfinite(c[i]) and np.isfinite(e[i])):
+            mask[i] = False
+            continue
+        dom = (c <= c[i]) & (e <= e[i]) & ((c < c[i]) | (e < e[i]))
+        mask[i] = not np.any(dom)
+    return mask

@@ -1,0 +1,108 @@
+"""The validation studies: each a function over a parameter grid returning tables.
+
+Every study module exposes ``NAME``, ``TITLE`` and ``run(ctx) -> StudyResult``; the order
+of :data:`STUDIES` is the order of the report (later studies reuse earlier ones' cached
+points through the same :class:`~validation.studies.runner.GridRunner`, never by
+recomputing them).  Computation only: plots and renders are made by the report from the
+tables.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["STUDIES", "Context", "StudyResult", "get_study", "run_study"]
+
+#: study name -> module (report order)
+STUDIES = {
+    "friction": "validation.studies.friction",
+    "convergence": "validation.studies.convergence",
+    "speed": "validation.studies.speed",
+    "stability": "validation.studies.stability",
+    "discrepancy": "validation.studies.discrepancy",
+    "selection": "validation.studies.selection",
+    "reproduction": "validation.studies.reproduction",
+}
+
+
+@dataclass
+class Context:
+    """What a study needs: grid size, cache, progress bars, the design."""
+
+    quick: bool = False
+    cache_dir: str | Path | None = None
+    progress: Any = None          # tqdm-like callable or None
+    design: Any = None            # RobotDesign; None = the prototype
+    fingerprint: str | None = None
+    #: results of studies run earlier in this session (name -> StudyResult)
+    results: dict = field(default_factory=dict)
+    _runner: Any = None
+
+    def __post_init__(self) -> None:
+        if self.design is None:
+            from vp_model.design import prototype
+
+            self.design = prototype()
+
+    @property
+    def runner(self):
+        if self._runner is None:
+            from .runner import GridRunner, code_fingerprint
+
+            fp = self.fingerprint or code_fingerprint()
+            self._runner = GridRunner(self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress)
+        return self._runner
+
+    def grid(self, study: str, points: list[dict], fn, desc: str | None = None) -> list[dict]:
+        return self.runner.run(study, points, fn, desc)
+
+    def need(self, name: str) -> "StudyResult":
+        """Another study's result (run now, from its cache, if not run yet)."""
+        if name not in self.results:
+            self.results[name] = run_study(name, self)
+        return self.results[name]
+
+
+@dataclass
+class StudyResult:
+    """Tables (name -> list of row dicts), notes, and what could not be computed."""
+
+    name: str
+    title: str
+    tables: dict[str, list[dict]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    #: what was skipped, with the reason (e.g. the solid model not available)
+    skipped: list[str] = field(default_factory=list)
+    #: free-form data for plots (JSON-serialisable)
+    data: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    points_computed: int = 0
+    points_cached: int = 0
+
+
+def get_study(name: str):
+    if name not in STUDIES:
+        raise KeyError(f"unknown study {name!r}; choose one of: {', '.join(STUDIES)}")
+    return importlib.import_module(STUDIES[name])
+
+
+def run_study(name: str, ctx: Context) -> StudyResult:
+    import time
+
+    mod = get_study(name)
+    t0 = time.perf_counter()
+    r0c, r0l = _counts(ctx)
+    res = mod.run(ctx)
+    res.wall_time_s = time.perf_counter() - t0
+    c, l = _counts(ctx)
+    res.points_computed, res.points_cached = c - r0c, l - r0l
+    ctx.results[name] = res
+    return res
+
+
+def _counts(ctx: Context) -> tuple[int, int]:
+    r = ctx.runner
+    return getattr(r, "total_computed", 0), getattr(r, "total_loaded", 0)

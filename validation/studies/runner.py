@@ -1,0 +1,121 @@
+"""A small cached, resumable grid runner.
+
+Each grid point's result is one JSON file, written atomically (temporary file in the
+same directory, then :func:`os.replace`), in ``cache_dir/<study>/`` under a name keyed by
+a hash of the study name, the point's parameters and a fingerprint of the code and the
+design.  A rerun loads finished points and computes only the missing ones, so an
+interrupted study resumes where it stopped; a code or design change starts afresh
+(old files stay, unused).
+
+A point function returns a JSON-serialisable dict.  Failures *inside* a point are the
+point function's business (stability studies record them as data); an exception that
+escapes is recorded as ``{"error": ...}`` and cached as well, unless it is a
+:class:`KeyboardInterrupt`, which stops the run with finished points kept.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from vp_model.results import to_jsonable
+
+__all__ = ["GridRunner", "code_fingerprint", "point_key"]
+
+#: Packages whose source text keys the cache.
+FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies")
+
+
+def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = FINGERPRINT_PACKAGES) -> str:
+    """sha256 (16 hex) over the ``*.py`` files of the model packages and the studies."""
+    root = Path(root) if root else Path(__file__).resolve().parents[2]
+    h = hashlib.sha256()
+    for pkg in packages:
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def point_key(study: str, params: dict, fingerprint: str) -> str:
+    blob = json.dumps({"study": study, "params": to_jsonable(params), "fp": fingerprint}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def _atomic_write_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(to_jsonable(data), fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+class GridRunner:
+    """Run ``fn(point)`` over a list of parameter dicts with a per-point JSON cache.
+
+    ``cache_dir`` None disables caching.  ``progress`` is a callable
+    ``progress(iterable, total=, desc=)`` (e.g. tqdm) or None.
+    Counters ``computed`` and ``loaded`` say what the last :meth:`run` did.
+    """
+
+    def __init__(self, cache_dir: str | Path | None, fingerprint: str | None = None, progress=None):
+        self.cache_dir = Path(cache_dir) if cache_dir else None
+        self.fingerprint = fingerprint if fingerprint is not None else code_fingerprint()
+        self.progress = progress
+        self.computed = 0
+        self.loaded = 0
+        #: totals over every run of this runner
+        self.total_computed = 0
+        self.total_loaded = 0
+
+    def path(self, study: str, params: dict) -> Path | None:
+        if self.cache_dir is None:
+            return None
+        return self.cache_dir / study / f"{point_key(study, params, self.fingerprint)}.json"
+
+    def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None) -> list[dict]:
+        """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``."""
+        self.computed = self.loaded = 0
+        out: list[dict] = []
+        it = points
+        if self.progress is not None:
+            it = self.progress(points, total=len(points), desc=desc or study, leave=False)
+        for p in it:
+            path = self.path(study, p)
+            if path is not None and path.exists():
+                try:
+                    with open(path) as fh:
+                        out.append(json.load(fh))
+                    self.loaded += 1
+                    self.total_loaded += 1
+                    continue
+                except (OSError, json.JSONDecodeError):
+                    pass  # a damaged file is recomputed
+            t0 = time.perf_counter()
+            try:
+                res = dict(fn(dict(p)))
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:  # recorded, never hidden
+                res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
+            res.setdefault("point_wall_time_s", time.perf_counter() - t0)
+            rec = to_jsonable({"params": p, **res})
+            if path is not None:
+                _atomic_write_json(path, rec)
+            self.computed += 1
+            self.total_computed += 1
+            out.append(rec)
+        return out

@@ -87,6 +87,13 @@ def sat(x, scale: float):
     return np.where(np.abs(xr) <= scale, x / scale, np.sign(xr))
 
 
+def cross(a, b):
+    """a x b over the last axis (faster than np.cross for small stacked arrays; complex-safe)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
 def _cabs(x):
     """|x| that is analytic for complex-step (sign decided on the real part)."""
     return x * np.sign(np.real(x))
@@ -184,6 +191,34 @@ def _min_norm_solve(A, b, reg: float = 1e-3):
     return np.linalg.solve(K, rhs[..., None])[..., neq:, 0]
 
 
+def _ls_operator(A, reg: float = 1e-3):
+    """X with x = -X b the solution of :func:`_min_norm_solve` for any b: (..., nc, neq).
+
+    Factorised once per configuration and reused by every friction iteration.
+    """
+    neq, nc = A.shape[-2], A.shape[-1]
+    eye = np.broadcast_to(np.eye(neq), A.shape[:-2] + (neq, neq))
+    n = neq + nc
+    K = np.zeros(A.shape[:-2] + (n, n), dtype=A.dtype)
+    Ar = np.real(A)
+    fro = np.sqrt(np.sum(Ar * Ar, axis=(-2, -1)))[..., None, None]
+    a = fro / np.sqrt(neq * nc)
+    lam = (reg * fro) ** 2
+    rhs = np.zeros(A.shape[:-2] + (n, neq), dtype=A.dtype)
+    if reg == 0 and nc > neq:
+        K[..., :nc, :nc] = a * np.eye(nc)
+        K[..., :nc, nc:] = np.swapaxes(A, -1, -2)
+        K[..., nc:, :nc] = A
+        rhs[..., nc:, :] = eye
+        return np.linalg.solve(K, rhs)[..., :nc, :]
+    K[..., :neq, :neq] = a * np.eye(neq)
+    K[..., :neq, neq:] = A
+    K[..., neq:, :neq] = np.swapaxes(A, -1, -2)
+    K[..., neq:, neq:] = -(lam / a) * np.eye(nc)
+    rhs[..., :neq, :] = eye
+    return np.linalg.solve(K, rhs)[..., neq:, :]
+
+
 def _iterative_solve(A, b, reg: float = 1e-3):
     """The paper's route: lsqnonlin-style least squares from zero with Jacobian Eq. (59).
 
@@ -235,7 +270,7 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
         if not contacts or contact.size == 0:
             Fend = -T * zn
             F[..., n, :] += Fend
-            M[..., n, :] += np.cross(r_n, Fend)
+            M[..., n, :] += cross(r_n, Fend)
             if record:
                 rods_out.append(RodContact(frames.design.rods[j].name, np.array([], int), np.array([]),
                                            np.array([]), T, T, 0.0, np.zeros((0, 0)), 0, True))
@@ -245,8 +280,13 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
         zc = Rc[..., :, 2]
         r_c = np.einsum("...cij,j->...ci", Rc, r_loc)
         p_rod = kin.p[..., contact, :] + r_c - r_loc                       # Eq. (37)
-        A = np.concatenate([fhat, np.cross(p_rod, fhat)], axis=-1)        # (..., nc, 6), Eq. (59)
+        A = np.concatenate([fhat, cross(p_rod, fhat)], axis=-1)           # (..., nc, 6), Eq. (59)
         A = np.swapaxes(A, -1, -2)[..., rows, :]                           # (..., neq, nc)
+        # the rhs b of Eqs. (47)-(48) is affine in (T_end, friction magnitudes):
+        #   b = b_T0 - T_end c_n - sum_c ffr_c c_c   with c = [z; p_rod x z]
+        c_n = np.concatenate([zn, cross(p_rod_n, zn)], axis=-1)[..., rows]        # (..., neq)
+        c_c = np.concatenate([zc, cross(p_rod, zc)], axis=-1)[..., rows]          # (..., nc, neq)
+        b_T0 = np.concatenate([T * z0, np.zeros(3)])[rows]
         if qdot is None:
             d = sliding_displacements(frames, q, j, contact)
             sigma = sat(d, friction.static_sign_scale_m)
@@ -254,6 +294,8 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             dd = sliding_displacements(frames, qdot, j, contact)
             sigma = sat(dd, friction.d_sat_m_s)
         mu = friction.mu
+        reg = max(friction.contact_regularization, _REG_FLOOR)
+        X = None if method == "iterative" else _ls_operator(A, reg)
         fmag = np.zeros(batch + (contact.size,), dtype=dtype)
         ffr = np.zeros_like(fmag)           # friction magnitudes (signed by sigma)
         T_end = np.full(batch, T, dtype=dtype)
@@ -263,12 +305,11 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
         it = 0
         for it in range(1, max_it + 1):
             # rod equilibrium rhs for the current friction estimate, Eqs. (47)-(48)
-            fr_vec = -ffr[..., None] * zc                                   # force on disks
-            f_rhs = T * z0 - T_end[..., None] * zn + np.sum(fr_vec, axis=-2)
-            m_rhs = np.sum(np.cross(p_rod, fr_vec), axis=-2) - np.cross(p_rod_n, T_end[..., None] * zn)
-            b = np.concatenate([f_rhs, m_rhs], axis=-1)[..., rows]
-            reg = max(friction.contact_regularization, _REG_FLOOR)
-            f_new = _iterative_solve(A, b, reg) if method == "iterative" else _min_norm_solve(A, b, reg)
+            b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
+            if X is None:
+                f_new = _iterative_solve(A, b, reg)
+            else:
+                f_new = -np.einsum("...ce,...e->...c", X, b)
             change = np.max(np.abs(np.real(f_new - fmag)))
             scale = max(np.max(np.abs(np.real(f_new))), 1e-300)
             fmag = f_new
@@ -287,10 +328,10 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             ffr, T_end = ffr_next, T_next
         fr_vec = -ffr[..., None] * zc
         F[..., contact, :] += fmag[..., None] * fhat + fr_vec               # Eq. (49)
-        M[..., contact, :] += np.cross(r_c, fr_vec)                         # Eq. (50)
+        M[..., contact, :] += cross(r_c, fr_vec)                            # Eq. (50)
         Fend = -T_end[..., None] * zn                                       # Eq. (31)
         F[..., n, :] += Fend
-        M[..., n, :] += np.cross(r_n, Fend)
+        M[..., n, :] += cross(r_n, Fend)
         if record:
             lane = (0,) * len(batch)
             resid = np.real((A @ fmag[..., None])[..., 0] + b)

@@ -23,6 +23,7 @@ The prototype (:func:`prototype`) is Table 1 as reconstructed in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -322,7 +323,7 @@ class RobotDesign:
         """Global 1-based index of the last disk of segment ``s`` (1-based)."""
         return sum(seg.n_disks for seg in self.segments[:s])
 
-    @property
+    @functools.cached_property
     def rods(self) -> tuple[RodInfo, ...]:
         """All rods ordered as the tension vector T of Eq. (51)."""
         out = []
@@ -339,7 +340,7 @@ class RobotDesign:
                 out.append(RodInfo(f"{s}-{j}", s, j, alpha, hole, term, seg.rod))
         return tuple(out)
 
-    @property
+    @functools.cached_property
     def rod_names(self) -> tuple[str, ...]:
         return tuple(r.name for r in self.rods)
 

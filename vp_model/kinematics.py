@@ -13,7 +13,7 @@ z = k^2 they are analytic everywhere::
     R_loc = exp([rho]x),  rho = L (-gamma, beta, 0)   (= Rz(phi) Ry(theta) Rz(-phi), Eq. (10))
 
 with w = theta^2 = z L^2, S = sin(theta)/theta, A = (1 - cos theta)/theta^2 and
-B = (theta - sin theta)/theta^3, evaluated by their Taylor series for |w| < 1 and in closed
+B = (theta - sin theta)/theta^3, evaluated by their Taylor series for |w| < 0.1 and in closed
 form otherwise.  All functions accept complex arguments analytically, so complex-step
 derivatives (:mod:`vp_model.statics`, :mod:`vp_model.dynamics`) are exact.
 
@@ -51,14 +51,19 @@ __all__ = [
     "series_functions",
     "ChainKinematics",
     "chain_kinematics",
+    "chain_kinematics_planar",
     "generalised_forces",
     "frame_velocities",
     "partial_velocity_matrices",
+    "frame_accelerations",
+    "local_rates",
     "skew",
 ]
 
-_NTERMS = 12
-_SERIES_LIMIT = 1.0  # |w| below which Taylor series are used (theta < 1 rad)
+_NTERMS = 8
+_SERIES_LIMIT = 0.1  # |w| below which Taylor series are used (theta < 0.32 rad); the
+# truncation error there is below 0.1^8/16! ~ 5e-22, the closed forms above it lose at most
+# ~6 eps / w ~ 1e-14 relative to cancellation
 _K = np.arange(_NTERMS)
 _SIGN = (-1.0) ** _K
 _CS = _SIGN / np.array([factorial(2 * k) for k in _K], dtype=float)       # cos theta
@@ -67,37 +72,40 @@ _AS = _SIGN / np.array([factorial(2 * k + 2) for k in _K], dtype=float)   # (1-c
 _BS = _SIGN / np.array([factorial(2 * k + 3) for k in _K], dtype=float)   # (theta-sin)/theta^3
 
 
-def _poly(coef: np.ndarray, w):
-    out = coef[-1] * np.ones_like(w)
-    for c in coef[-2::-1]:
-        out = out * w + c
-    return out
+def _series_matrix() -> np.ndarray:
+    """Columns: Taylor coefficients in w of C, S, A, B, dS/dw, dA/dw."""
+    M = np.zeros((_NTERMS, 6))
+    M[:, 0], M[:, 1], M[:, 2], M[:, 3] = _CS, _SS, _AS, _BS
+    M[:-1, 4] = _SS[1:] * np.arange(1, _NTERMS)
+    M[:-1, 5] = _AS[1:] * np.arange(1, _NTERMS)
+    return M
 
 
-def _dpoly(coef: np.ndarray, w):
-    d = coef[1:] * np.arange(1, coef.size)
-    return _poly(d, w)
+_SERIES = _series_matrix()
+_POW = np.arange(_NTERMS)
 
 
 def series_functions(w):
     """C, S, A, B and dS/dw, dA/dw of w = theta^2 (analytic, complex-safe, exact at 0).
 
     C = cos theta, S = sin theta / theta, A = (1 - cos theta) / theta^2,
-    B = (theta - sin theta) / theta^3.
+    B = (theta - sin theta) / theta^3.  Taylor series for |w| < 0.1, closed forms above.
     """
     w = np.asarray(w)
     small = np.abs(w) < _SERIES_LIMIT
     ws = np.where(small, w, 0.0)
-    wl = np.where(small, 1.0, w)
-    th = np.sqrt(wl)
-    c, s = np.cos(th), np.sin(th)
-    C = np.where(small, _poly(_CS, ws), c)
-    S = np.where(small, _poly(_SS, ws), s / th)
-    A = np.where(small, _poly(_AS, ws), (1 - c) / wl)
-    B = np.where(small, _poly(_BS, ws), (th - s) / (th * wl))
-    dS = np.where(small, _dpoly(_SS, ws), (c - s / th) / (2 * wl))
-    dA = np.where(small, _dpoly(_AS, ws), (s / (2 * th) - (1 - c) / wl) / wl)
-    return C, S, A, B, dS, dA
+    series = (ws[..., None] ** _POW) @ _SERIES
+    if np.all(small):
+        out = series
+    else:
+        wl = np.where(small, 1.0, w)
+        th = np.sqrt(wl)
+        c, s = np.cos(th), np.sin(th)
+        S = s / th
+        A = (1 - c) / wl
+        closed = np.stack([c, S, A, (th - s) / (th * wl), (c - S) / (2 * wl), (S / 2 - A) / wl], -1)
+        out = np.where(small[..., None], series, closed)
+    return tuple(np.moveaxis(out, -1, 0))
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -201,6 +209,68 @@ def chain_kinematics(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
                            p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P)
 
 
+def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
+    """:func:`chain_kinematics` for gamma = 0 (x-z plane), without the frame recursion loop.
+
+    In the plane every R_loc is a rotation about y by theta_m = beta_m L_m, so orientations
+    are cumulative sums of angles and positions cumulative sums of rotated chords: the
+    planar case does not pay for spatial kinematics.  ``q[..., 1]`` must be zero (its
+    partial velocities are still returned exactly, evaluated at gamma = 0).
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    S = lengths.size
+    q = np.asarray(q)
+    if q.shape[-1] != 2 or (q.ndim >= 2 and q.shape[-2] != S):
+        q = q.reshape(q.shape[:-1] + (S, 2))
+    b = q[..., 0]
+    L = lengths
+    th = b * L
+    C, Sf, A, B, dS, dA = series_functions(th * th)
+    f1 = L * L * A
+    sL = L * Sf
+    f1z = L**4 * dA
+    sz = L**3 * dS
+    sn = b * sL                      # sin(theta)
+    z = np.zeros_like(b)
+    one = np.ones_like(b)
+    Th = np.cumsum(th, axis=-1)
+    Thp = Th - th
+    cT, sT = np.cos(Th), np.sin(Th)
+    cP, sP = np.cos(Thp), np.sin(Thp)
+
+    def roty(c, s_):
+        return np.stack([np.stack([c, z, s_], -1), np.stack([z, one, z], -1),
+                         np.stack([-s_, z, c], -1)], -2)
+
+    def rot_vec(c, s_, v):  # Ry v for v (..., S, 3)
+        return np.stack([c * v[..., 0] + s_ * v[..., 2], v[..., 1], -s_ * v[..., 0] + c * v[..., 2]], -1)
+
+    p_loc = np.stack([b * f1, z, sL], -1)
+    R_loc = roty(C, sn)
+    dp_b = np.stack([f1 + 2 * b * b * f1z, z, 2 * b * sz], -1)
+    dp_g = np.stack([z, f1, z], -1)
+    dp_loc = np.stack([dp_b, dp_g], -2)
+    BL2 = B * L * L
+    w_b = np.stack([z, one, z], -1) * L[..., None]
+    w_g = np.stack([-one + BL2 * b * b, z, A * L * b], -1) * L[..., None]
+    w_loc = np.stack([w_b, w_g], -2)
+    R = roty(cT, sT)
+    Rp = roty(cP, sP)
+    chord = rot_vec(cP, sP, p_loc)
+    p = np.cumsum(chord, axis=-2)
+    pp = p - chord
+    Omega = np.stack([rot_vec(cP, sP, w_b), rot_vec(cP, sP, w_g)], -2)
+    P = np.stack([rot_vec(cP, sP, dp_b), rot_vec(cP, sP, dp_g)], -2)
+    return ChainKinematics(q=q, p_loc=p_loc, R_loc=R_loc, dp_loc=dp_loc, w_loc=w_loc,
+                           p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P)
+
+
+def _cross(a, b):
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
 def generalised_forces(kin: ChainKinematics, F: np.ndarray, M: np.ndarray) -> np.ndarray:
     """Q_k = sum_i (M_i . omega_{i,k} + F_i . v_{i,k}), Eq. (4), for frame wrenches.
 
@@ -208,8 +278,8 @@ def generalised_forces(kin: ChainKinematics, F: np.ndarray, M: np.ndarray) -> np
     frame.  Returns (..., S, 2) generalised forces (N m^2, per unit curvature rate).
     """
     Fsuf = np.flip(np.cumsum(np.flip(F, -2), -2), -2)
-    Msuf = np.flip(np.cumsum(np.flip(M + np.cross(kin.p, F), -2), -2), -2)
-    Mm = Msuf - np.cross(kin.p, Fsuf)
+    Msuf = np.flip(np.cumsum(np.flip(M + _cross(kin.p, F), -2), -2), -2)
+    Mm = Msuf - _cross(kin.p, Fsuf)
     return np.einsum("...mai,...mi->...ma", kin.Omega, Mm) + np.einsum("...mai,...mi->...ma", kin.P, Fsuf)
 
 
@@ -242,3 +312,57 @@ def frame_velocities(kin: ChainKinematics, qdot: np.ndarray) -> tuple[np.ndarray
     pm = np.einsum("...mai,...ma->...mi", kin.P, qdot)
     v = np.cumsum(pm, -2) + np.cross(omega, kin.p) - np.cumsum(np.cross(wm, kin.p), -2)
     return v, omega
+
+
+def local_rates(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, lengths: np.ndarray):
+    """Local velocities and accelerations of every subsegment, inputs of Eqs. (17)-(19).
+
+    Returns ``pdot_loc``, ``pddot_loc``, ``w_loc``, ``wdot_loc`` (S, 3) (real q only): the rates
+    of p_loc and the local angular velocity and its derivative.  First derivatives from
+    the analytic partials; the q-dot-squared terms from one complex-step directional
+    derivative (exact).
+    """
+    h = 1e-30
+    q = np.asarray(q, dtype=float)
+    qdot = np.asarray(qdot, dtype=float).reshape(q.shape)
+    qddot = np.asarray(qddot, dtype=float).reshape(q.shape)
+    _, _, dp, wl = local_kinematics(q + 1j * h * qdot, lengths)
+    pdot_c = np.einsum("...mai,...ma->...mi", dp, qdot)
+    w_c = np.einsum("...mai,...ma->...mi", wl, qdot)
+    pdot, w = np.real(pdot_c), np.real(w_c)
+    pddot = np.imag(pdot_c) / h + np.einsum("...mai,...ma->...mi", np.real(dp), qddot)
+    wdot = np.imag(w_c) / h + np.einsum("...mai,...ma->...mi", np.real(wl), qddot)
+    return pdot, pddot, w, wdot
+
+
+def frame_accelerations(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, lengths: np.ndarray):
+    """Velocities and accelerations of all frames by the recursions of Eqs. (16)-(19).
+
+    Returns ``v, omega, a, alpha`` (S, 3) in the base frame (m/s, rad/s, m/s^2, rad/s^2)
+    for one state (q, q-dot, q-ddot) of shape (S, 2).  Written as the paper's recursion
+    (with Eq. (19) as corrected in READING-NOTES.md), independent of the partial-velocity
+    route, so the tests can check one against the other and both against finite
+    differences.
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    S = lengths.size
+    q = np.asarray(q, dtype=float).reshape(S, 2)
+    kin = chain_kinematics(q, lengths)
+    pdot, pddot, wl, wdl = local_rates(q, qdot, qddot, lengths)
+    v = np.zeros((S, 3))
+    om = np.zeros((S, 3))
+    a = np.zeros((S, 3))
+    al = np.zeros((S, 3))
+    for i in range(S):
+        if i == 0:
+            v[i], om[i], a[i], al[i] = pdot[0], wl[0], pddot[0], wdl[0]
+            continue
+        Rp = kin.R[i - 1]
+        rp = Rp @ kin.p_loc[i]
+        rv = Rp @ pdot[i]
+        om[i] = om[i - 1] + Rp @ wl[i]                                                   # Eq. (16)
+        v[i] = v[i - 1] + np.cross(om[i - 1], rp) + rv                                   # Eq. (17)
+        al[i] = al[i - 1] + np.cross(om[i - 1], Rp @ wl[i]) + Rp @ wdl[i]               # Eq. (18)
+        a[i] = (a[i - 1] + np.cross(al[i - 1], rp) + 2 * np.cross(om[i - 1], rv)        # Eq. (19)
+                + np.cross(om[i - 1], np.cross(om[i - 1], rp)) + Rp @ pddot[i])
+    return v, om, a, al

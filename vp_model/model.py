@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contact import Friction, actuation_loads
 from .design import RobotDesign
-from .kinematics import chain_kinematics, generalised_forces
+from .kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
 from .loadcase import LoadCase
 from .loads import elastic_energy, elastic_forces, gravity_energy, gravity_forces
 from .lumping import Frames, Lumping, build_frames
@@ -29,6 +30,14 @@ def is_planar(frames: Frames, tensions: np.ndarray, gravity: np.ndarray, tol: fl
         return False
     if abs(gravity[1]) > tol * max(np.linalg.norm(gravity), 1e-30):
         return False
+    return _mirror_symmetric(frames, tol)
+
+
+@functools.lru_cache(maxsize=64)
+def _mirror_symmetric(frames: Frames, tol: float) -> bool:
+    """Is the rod layout mirror-symmetric about the x-z plane?"""
+    holes = frames.holes_m
+    scale = max(np.abs(holes).max(initial=0.0), 1e-30)
     for j in range(frames.n_rods):
         mirror = np.flatnonzero(
             (np.abs(holes[:, 0] - holes[j, 0]) <= tol * scale)
@@ -58,7 +67,10 @@ class VPModel:
     def n_frames(self) -> int:
         return self.frames.n_frames
 
-    def kinematics(self, q):
+    def kinematics(self, q, planar: bool = False):
+        """Frame kinematics; ``planar`` (gamma = 0) uses the loop-free planar chain."""
+        if planar:
+            return chain_kinematics_planar(q, self.frames.lengths_m)
         return chain_kinematics(q, self.frames.lengths_m)
 
     def disk_positions(self, q) -> np.ndarray:
@@ -76,7 +88,7 @@ class VPModel:
         """
         q = np.asarray(q)
         if kin is None:
-            kin = self.kinematics(q)
+            kin = self.kinematics(q, planar)
         tensions = load.tension_vector(self.design)
         Fg = gravity_forces(self.frames, load.gravity_vector_m_s2)
         Fa, Ma, info = actuation_loads(self.frames, kin, q, tensions, friction, planar=planar, qdot=qdot,

@@ -65,10 +65,9 @@ def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_ite
         v = np.max(np.abs(r)) / scale
         return v if np.isfinite(v) else np.inf
 
-    r = None
+    lanes = fun_lanes(x[None, :] + E)
     res = np.inf
     for it in range(max_iterations + 1):
-        lanes = fun_lanes(x[None, :] + E)
         r = np.real(lanes[0])
         res = norm(r)
         if res <= tol:
@@ -83,21 +82,23 @@ def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_ite
         big = np.max(np.abs(dx))
         if big > max_step:
             dx *= max_step / big
+        # full step: evaluate residual and Jacobian together (lanes); backtrack on residual only
+        x_try = x + dx
+        lanes_try = fun_lanes(x_try[None, :] + E)
+        r_try = np.real(lanes_try[0])
         t = 1.0
-        while True:
+        while not norm(r_try) <= (1 - 1e-4 * t) * res and t >= 1e-6:
+            t *= 0.5
             x_try = x + t * dx
             r_try = np.real(fun_lanes(x_try[None, :])[0])
-            if norm(r_try) <= (1 - 1e-4 * t) * res or t < 1e-6:
-                break
-            t *= 0.5
+            lanes_try = None
         if t < 1e-6 and not norm(r_try) < res:
             if res <= floor * tol:
                 return NewtonReport(x, True, it, res, "converged to the round-off floor "
                                     f"(residual {res:.3e} 1/m <= {floor:g} tol)")
             return NewtonReport(x, False, it + 1, res, f"line search failed (residual {res:.3e} 1/m)")
         x = x_try
-        if np.max(np.abs(t * dx)) <= xtol * max(1.0, np.max(np.abs(x))) and norm(r_try) <= 1e3 * tol:
-            return NewtonReport(x, True, it + 1, norm(r_try), "converged (step below xtol)")
+        lanes = lanes_try if lanes_try is not None else fun_lanes(x[None, :] + E)
     return NewtonReport(x, False, max_iterations, res,
                         f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)")
 
@@ -214,7 +215,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegmen
         if lam == 1.0:
             rep = rc
     q = to_q(rep.x)
-    kin = model.kinematics(q)
+    kin = model.kinematics(q, planar)
     _, info = model.generalised_forces(q, load, friction, planar=planar, method=contact_method,
                                        record=True, kin=kin)
     wall = time.perf_counter() - t0

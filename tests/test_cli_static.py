@@ -1,0 +1,64 @@
+"""``vpfea static`` (VP model) through the in-process CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from validation.cli import main
+
+
+def run_json(capsys, *argv):
+    code = main(list(argv) + ["--json"])
+    out = capsys.readouterr().out
+    return code, json.loads(out)
+
+
+def test_static_zero_actuation_json(capsys):
+    code, d = run_json(capsys, "static", "--case", "zero-actuation")
+    assert code == 0
+    for key in ("model", "converged", "iterations", "residual", "beta", "gamma", "disk_positions_m",
+                "tip_position_m", "wall_time_s", "dofs", "contact_forces", "lumping"):
+        assert key in d
+    assert d["model"] == "vp" and d["converged"] and d["dofs"] == 8
+    assert len(d["disk_positions_m"]) == 8 and d["tip_position_m"][0] < 0
+
+
+def test_static_tension_flags_and_friction(capsys):
+    code, d = run_json(capsys, "static", "--tension", "1-1=10", "--mu", "0.2", "--friction-iterations", "4",
+                       "--subsegments", "2", "--wire", "tributary")
+    assert code == 0 and d["dofs"] == 16 and d["friction"]["iterations"] == 4
+    c = d["contact_forces"]["1-1"]
+    assert c["disks"] == [1, 2, 3] and c["T_end_n"] < 10.0
+
+
+def test_gravity_off_and_robot_file(capsys, tmp_path):
+    from vp_model.design import prototype, save_design
+
+    path = save_design(prototype(), tmp_path / "r.toml")
+    code, d = run_json(capsys, "static", "--robot", str(path), "--gravity", "0")
+    assert code == 0 and np.allclose(d["tip_position_m"], [0, 0, 0.24])
+
+
+def test_list_cases(capsys):
+    assert main(["static", "--list-cases"]) == 0
+    out = capsys.readouterr().out
+    for name in ("zero-actuation", "rod11-10N", "rod22-30N", "rod11-25N-rod22-15N"):
+        assert name in out
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["static", "--subsegments", "0"], "--subsegments"),
+    (["static", "--tension", "9-9=3"], "--tension"),
+    (["static", "--tension", "1-1"], "--tension"),
+    (["static", "--case", "nope"], "--case"),
+    (["static", "--gravity", "-1"], "--gravity"),
+    (["static", "--mu", "-0.5"], "--mu"),
+    (["static", "--robot", "/nonexistent.toml"], "--robot"),
+    (["static", "--model", "vp", "--rods", "bonded"], "--rods"),
+])
+def test_bad_arguments_name_the_flag(argv, flag, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert flag in capsys.readouterr().err

@@ -70,11 +70,18 @@ _D1 = {k: _COEF[k][1:] * np.arange(1, _NTERMS) for k in range(4)}
 _D2 = {k: _COEF[k][2:] * np.arange(2, _NTERMS) * np.arange(1, _NTERMS - 1) for k in range(4)}
 
 
-def _horner(coef: np.ndarray, w):
-    out = coef[-1] + 0 * w
-    for c in coef[-2::-1]:
-        out = out * w + c
-    return out
+#: (NTERMS, 9): columns C, S, A, B, S', A', B', S'', A'' as power-series coefficients in w
+_MAT = np.zeros((_NTERMS, 9))
+for _col, (_k, _d) in enumerate([(0, 0), (1, 0), (2, 0), (3, 0), (1, 1), (2, 1), (3, 1), (1, 2), (2, 2)]):
+    _c = _COEF[_k] if _d == 0 else np.concatenate([_D1[_k] if _d == 1 else _D2[_k], np.zeros(_d)])
+    _MAT[:, _col] = _c
+
+
+def _series(w):
+    """All nine functions by their Taylor series: one power table and one matrix product."""
+    P = np.asarray(w)[..., None] ** _J
+    out = P @ _MAT
+    return tuple(np.moveaxis(out, -1, 0))
 
 
 def series_derivatives(w):
@@ -85,10 +92,7 @@ def series_derivatives(w):
     w = np.asarray(w)
     small = np.abs(w) < _SERIES_LIMIT
     if np.all(small):
-        vals = [_horner(_COEF[k], w) for k in range(4)]
-        d1 = [_horner(_D1[k], w) for k in (1, 2, 3)]
-        d2 = [_horner(_D2[k], w) for k in (1, 2)]
-        return (*vals, *d1, *d2)
+        return _series(w)
     ws = np.where(small, w, 0.0)
     wl = np.where(small, 1.0, w)
     th = np.sqrt(wl)
@@ -102,9 +106,7 @@ def series_derivatives(w):
     S2 = (-S / 2 - 3 * S1) / (2 * wl)
     A2 = (S1 - 4 * A1) / (2 * wl)
     closed = (C, S, A, B, S1, A1, B1, S2, A2)
-    ser = [_horner(_COEF[k], ws) for k in range(4)] + [_horner(_D1[k], ws) for k in (1, 2, 3)] \
-        + [_horner(_D2[k], ws) for k in (1, 2)]
-    return tuple(np.where(small, s, c) for s, c in zip(ser, closed))
+    return tuple(np.where(small, s, c) for s, c in zip(_series(ws), closed))
 
 
 def local_bias(q: np.ndarray, qd: np.ndarray, lengths: np.ndarray):
@@ -170,9 +172,9 @@ class FramePose:
 class PlanarChain:
     """Planar (gamma = 0) kinematics of a chain with arc lengths ``lengths`` (S,).
 
-    :meth:`evaluate` takes beta and beta-dot (B, S) and returns the pose, the linear partial
-    velocities V (B, 2, S, S) (component x or z, frame i, coordinate k), the positions
-    ``pos`` and bias accelerations ``a`` (B, 2, S), the frame angles ``theta_global`` (B, S)
+    :meth:`evaluate` takes beta and beta-dot (B, S) and returns the linear partial
+    velocities ``Vx``, ``Vz`` (B, S, S) (frame i, coordinate k), the positions ``x``, ``z``
+    and bias accelerations ``ax``, ``az`` (B, S), the frame angles ``theta_global`` (B, S)
     and (``pose=True``) a :class:`FramePose`; the angular partials ``T`` (S, S) = L_k [k <= i] are constant and the angular
     bias is zero.
     """
@@ -196,30 +198,28 @@ class PlanarChain:
         _, sig, _, _, s1, _, _, s2, _ = series_derivatives(h * h)
         # sigma(h) = S(h^2); d sigma/dh = 2 h S'; d^2 sigma/dh^2 = 2 S' + 4 h^2 S''
         sig_h = 2 * h * s1
-        sig_hh = 2 * s1 + 4 * h * h * s2
         sm, cm = np.sin(mu), np.cos(mu)
         Ls = L * sig
-        chord = np.stack([Ls * sm, Ls * cm], -2)             # (B, 2, S) x, z
-        pos = np.cumsum(chord, -1)                           # (B, 2, S)
-        e = np.stack([sm, cm], -2)                           # (B, 2, S)
-        eperp = np.stack([cm, -sm], -2)
-        # dchord_m/dbeta_k = L_m [sigma_h L_m/2 delta_mk e_m + sigma_m D_mk eperp_m]
-        # G[..., c, m, k]: component c of d chord_m / d beta_k
-        G = (Ls[..., None, :, None] * eperp[..., :, :, None]) * self.D
-        G = G + ((L * L / 2 * sig_h)[..., None, :, None] * e[..., :, :, None]) * self.eye
-        V = np.cumsum(G, -2)                                 # (B, 2, S(i), S(k))
-        out = {"theta_global": Theta, "V": V, "pos": pos}
+        # d chord_m / d beta_k = L_m [sigma_h L_m/2 delta_mk e_m + sigma_m D_mk eperp_m],
+        # e = (sin mu, cos mu), eperp = de/dmu = (cos mu, -sin mu); V_i = sum_{m <= i}
+        diag = L * L / 2 * sig_h
+        Vx = np.cumsum((Ls * cm)[..., :, None] * self.D + (diag * sm)[..., :, None] * self.eye, -2)
+        Vz = np.cumsum((-Ls * sm)[..., :, None] * self.D + (diag * cm)[..., :, None] * self.eye, -2)
+        out = {"theta_global": Theta, "Vx": Vx, "Vz": Vz,
+               "x": np.cumsum(Ls * sm, -1), "z": np.cumsum(Ls * cm, -1)}
         if beta_dot is not None:
+            sig_hh = 2 * s1 + 4 * h * h * s2
             hd = beta_dot * L / 2
             mud = beta_dot @ self.D.T
-            acc = L * ((sig_hh * hd * hd - sig * mud * mud) * e + (2 * sig_h * hd * mud) * eperp)
-            out["a"] = np.cumsum(acc, -1)                    # (B, 2, S)
-            out["v"] = np.einsum("...cik,...k->...ci", V, beta_dot)
+            ce = L * (sig_hh * hd * hd - sig * mud * mud)
+            cp = L * (2 * sig_h * hd * mud)
+            out["ax"] = np.cumsum(ce * sm + cp * cm, -1)
+            out["az"] = np.cumsum(ce * cm - cp * sm, -1)
         if pose:
             c, s = np.cos(Theta), np.sin(Theta)
             z = np.zeros_like(c)
             o = np.ones_like(c)
             R = np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-            p = np.stack([pos[..., 0, :], z, pos[..., 1, :]], -1)
+            p = np.stack([out["x"], z, out["z"]], -1)
             out["pose"] = FramePose(p=p, R=R)
         return out

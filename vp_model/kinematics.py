@@ -231,38 +231,50 @@ def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinemati
     f1z = L**4 * dA
     sz = L**3 * dS
     sn = b * sL                      # sin(theta)
-    z = np.zeros_like(b)
-    one = np.ones_like(b)
     Th = np.cumsum(th, axis=-1)
     Thp = Th - th
     cT, sT = np.cos(Th), np.sin(Th)
     cP, sP = np.cos(Thp), np.sin(Thp)
+    shape, dt = b.shape, np.result_type(b.dtype, float)
 
     def roty(c, s_):
-        return np.stack([np.stack([c, z, s_], -1), np.stack([z, one, z], -1),
-                         np.stack([-s_, z, c], -1)], -2)
+        out = np.zeros(shape + (3, 3), dtype=dt)
+        out[..., 0, 0] = c
+        out[..., 0, 2] = s_
+        out[..., 1, 1] = 1.0
+        out[..., 2, 0] = -s_
+        out[..., 2, 2] = c
+        return out
 
-    def rot_vec(c, s_, v):  # Ry v for v (..., S, 3)
-        return np.stack([c * v[..., 0] + s_ * v[..., 2], v[..., 1], -s_ * v[..., 0] + c * v[..., 2]], -1)
+    def xz(x, y, zc, extra=()):
+        out = np.empty(shape + extra + (3,), dtype=dt)
+        out[..., 0], out[..., 1], out[..., 2] = x, y, zc
+        return out
 
-    p_loc = np.stack([b * f1, z, sL], -1)
-    R_loc = roty(C, sn)
-    dp_b = np.stack([f1 + 2 * b * b * f1z, z, 2 * b * sz], -1)
-    dp_g = np.stack([z, f1, z], -1)
-    dp_loc = np.stack([dp_b, dp_g], -2)
-    BL2 = B * L * L
-    w_b = np.stack([z, one, z], -1) * L[..., None]
-    w_g = np.stack([-one + BL2 * b * b, z, A * L * b], -1) * L[..., None]
-    w_loc = np.stack([w_b, w_g], -2)
-    R = roty(cT, sT)
-    Rp = roty(cP, sP)
-    chord = rot_vec(cP, sP, p_loc)
+    zero = np.zeros(shape, dtype=dt)
+    # local quantities (frame m-1 coordinates)
+    p_loc = xz(b * f1, zero, sL)
+    dp_loc = np.empty(shape + (2, 3), dtype=dt)
+    dp_loc[..., 0, :] = xz(f1 + 2 * b * b * f1z, zero, 2 * b * sz)
+    dp_loc[..., 1, :] = xz(zero, f1, zero)
+    w_loc = np.zeros(shape + (2, 3), dtype=dt)
+    w_loc[..., 0, 1] = L
+    w_loc[..., 1, 0] = (-1.0 + B * L * L * b * b) * L
+    w_loc[..., 1, 2] = A * L * b * L
+
+    def rot(v):  # Ry(Theta_{m-1}) v, v (..., S, [2,] 3)
+        c, s_ = (cP, sP) if v.ndim == cP.ndim + 1 else (cP[..., None], sP[..., None])
+        out = np.empty_like(v)
+        out[..., 0] = c * v[..., 0] + s_ * v[..., 2]
+        out[..., 1] = v[..., 1]
+        out[..., 2] = -s_ * v[..., 0] + c * v[..., 2]
+        return out
+
+    chord = rot(p_loc)
     p = np.cumsum(chord, axis=-2)
-    pp = p - chord
-    Omega = np.stack([rot_vec(cP, sP, w_b), rot_vec(cP, sP, w_g)], -2)
-    P = np.stack([rot_vec(cP, sP, dp_b), rot_vec(cP, sP, dp_g)], -2)
-    return ChainKinematics(q=q, p_loc=p_loc, R_loc=R_loc, dp_loc=dp_loc, w_loc=w_loc,
-                           p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P)
+    return ChainKinematics(q=q, p_loc=p_loc, R_loc=roty(C, sn), dp_loc=dp_loc, w_loc=w_loc,
+                           p=p, R=roty(cT, sT), p_parent=p - chord, R_parent=roty(cP, sP),
+                           Omega=rot(w_loc), P=rot(dp_loc))
 
 
 def _cross(a, b):

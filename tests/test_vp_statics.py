@@ -157,3 +157,27 @@ def test_bad_solver_inputs():
         Friction(mu=-0.1)
     with pytest.raises(ValueError, match="gravity_m_s2"):
         LoadCase(gravity_m_s2=-1.0)
+
+
+def test_general_design_three_segments_four_rods():
+    """Any N, disks and rods per segment: a distal rod bends every segment it passes."""
+    import dataclasses
+
+    from vp_model.design import RobotDesign
+
+    base = DESIGN.segments[0]
+    seg = dataclasses.replace(base, n_disks=3, n_rods=4, published_disk_mass_kg=None,
+                              published_radial_inertia_kg_m2=None)
+    d3 = RobotDesign(segments=(seg, seg, dataclasses.replace(seg, disk_spacing_m=0.025)))
+    assert len(d3.rods) == 12 and d3.rods[4].name == "2-1"
+    rod = d3.rod("3-1")
+    r = solve_static(d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), friction=Friction(mu=0.1))
+    assert r.converged and not r.details["planar"]
+    assert r.details["contact_forces"]["3-1"]["disks"] == list(range(1, 9))
+    k = np.hypot(r.details["beta"], r.details["gamma"])
+    assert np.all(k > 0)
+    # every segment bends towards the pulled rod's hole angle
+    phi = np.arctan2(r.details["gamma"], r.details["beta"])
+    assert np.allclose(phi, rod.angle_rad, atol=1e-6)
+    # stiffer proximal segments (12 rods pass) bend less than the distal one (4 rods)
+    assert k[:3].mean() < k[6:].mean()

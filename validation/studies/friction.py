@@ -44,6 +44,11 @@ def _point(p: dict) -> dict:
     h = np.asarray(c.get("history_n", []), float)
     out = {"converged": res.converged, "newton_iterations": res.iterations, "message": res.message,
            "wall_time_s": res.wall_time_s}
+    if p["mu"] == 0 and h.ndim == 2 and h.shape[0] >= 1:
+        out.update({"errors_pct": [0.0] * (REFERENCE_ITERATIONS - 1), "contact_forces_n": h[-1].tolist(),
+                    "disks": c.get("disks"), "T_end_n": c.get("T_end_n"), "contraction": 0.0,
+                    "note": "mu = 0: no friction, one contact solve is exact"})
+        return out
     if h.ndim != 2 or h.shape[0] < REFERENCE_ITERATIONS:
         out["error"] = f"friction history has {h.shape[0] if h.ndim == 2 else 0} rows, expected 10"
         return out

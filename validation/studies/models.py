@@ -241,6 +241,8 @@ class DynamicRecord:
     wall_time_s: float
     success: bool
     nfev: int = -1
+    #: coordinates (n_t, S, 2) (1/m), when the model gives them
+    q: np.ndarray | None = None
 
 
 def vp_dynamics(design: RobotDesign, load: LoadCase, *, t_end_s: float, start: str = "straight",
@@ -257,11 +259,15 @@ def vp_dynamics(design: RobotDesign, load: LoadCase, *, t_end_s: float, start: s
         res = fn(design, load, t_end_s=t_end_s, start=start, **kw)
     except TypeError as exc:
         raise Unavailable(f"vp_model.dynamics API differs from the harness contract: {exc}") from None
+    except ImportError as exc:  # a half-landed module (e.g. vp_model.modes missing)
+        raise Unavailable(f"vp_model.dynamics failed to run: {exc}") from None
     t = getattr(res, "t_s", None)
     if t is None:
         t = getattr(res, "t", None)
     pos = getattr(res, "disk_positions_m", None)
     if t is None or pos is None:
         raise Unavailable("vp_model.dynamics result lacks t/t_s and disk_positions_m")
+    q = getattr(res, "q", None)
     return DynamicRecord(np.asarray(t), np.asarray(pos), time.perf_counter() - t0,
-                         bool(getattr(res, "success", True)), int(getattr(res, "nfev", -1)))
+                         bool(getattr(res, "success", True)), int(getattr(res, "nfev", -1)),
+                         None if q is None else np.asarray(q))

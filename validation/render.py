@@ -1,0 +1,152 @@
+"""Off-screen pyvista renders: the robot's 3D shape, the solid's deformed mesh, mode shapes.
+
+``pyvista.Plotter(off_screen=True)`` then ``screenshot(path)``; pyvista is imported only
+inside the functions.  Geometry comes from the one design and the VP kinematics: the core
+is a tube through points sampled along every circular arc, the disks are cylinders at the
+disk frames (axis = the frame's tangent), the rods tubes through the hole positions of
+the disks they pass, from the base to their terminating disk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["robot_geometry", "render_robot", "render_modes", "render_solid", "render_cases"]
+
+
+def robot_geometry(design, beta, gamma, samples_per_arc: int = 6) -> dict:
+    """Core polyline, disk frames and rod polylines (m) from the VP coordinates (one arc per spacing)."""
+    from vp_model.kinematics import chain_kinematics
+
+    S = len(beta)
+    L = np.asarray(design.disk_spacings_m, float)
+    q = np.column_stack([beta, gamma])
+    # sample each arc: sub-arcs of the same curvature compose exactly
+    n = samples_per_arc
+    qf = np.repeat(q, n, axis=0)
+    kin = chain_kinematics(qf, np.repeat(L / n, n))
+    core = np.vstack([[0.0, 0.0, 0.0], kin.p])
+    disk_idx = np.arange(1, S + 1) * n - 1
+    R = kin.R[disk_idx]
+    p = kin.p[disk_idx]
+    rods = []
+    for rod in design.rods:
+        r = np.array(rod.hole_local_m)
+        pts = [r.copy()]
+        for k in range(rod.termination_disk):
+            pts.append(p[k] + R[k] @ r)
+        rods.append((rod.name, np.array(pts)))
+    return {"core": core, "disk_centres": p, "disk_R": R, "rods": rods}
+
+
+def _add_robot(pl, design, geom, color="lightsteelblue", opacity=1.0):
+    import pyvista as pv
+
+    core = pv.Spline(geom["core"], max(200, len(geom["core"]) * 4)).tube(radius=design.segments[0].core.diameter_m / 2
+                                                                         * 1.5)
+    pl.add_mesh(core, color="dimgray", opacity=opacity)
+    seg_of = design.disk_segment
+    for k, (c, R) in enumerate(zip(geom["disk_centres"], geom["disk_R"])):
+        disk = design.segments[seg_of[k]].disk
+        if disk is None:
+            continue
+        cyl = pv.Cylinder(center=c, direction=R[:, 2], radius=disk.radius_m, height=disk.thickness_m, resolution=48)
+        pl.add_mesh(cyl, color=color, opacity=opacity)
+    for i, (name, pts) in enumerate(geom["rods"]):
+        if len(pts) < 2:
+            continue
+        tube = pv.lines_from_points(pts).tube(radius=design.segments[0].rod.diameter_m / 2 * 1.5)
+        pl.add_mesh(tube, color=["firebrick", "darkorange", "goldenrod", "seagreen", "royalblue", "purple"][i % 6],
+                    opacity=opacity)
+
+
+def _camera(pl):
+    pl.camera_position = [(0.30, 0.42, 0.05), (0.0, 0.0, 0.12), (1.0, 0.0, 0.0)]
+    pl.camera.zoom(1.25)
+
+
+def render_robot(design, beta, gamma, path, title: str = "", window=(900, 700)) -> str:
+    """One static VP shape (3D): core, disks, rods."""
+    import pyvista as pv
+
+    geom = robot_geometry(design, beta, gamma)
+    pl = pv.Plotter(off_screen=True, window_size=list(window))
+    pl.set_background("white")
+    _add_robot(pl, design, geom)
+    pl.add_mesh(pv.Plane(center=(0, 0, 0), direction=(0, 0, 1), i_size=0.06, j_size=0.06), color="tan", opacity=0.6)
+    pl.add_text(title, font_size=10, color="black")
+    pl.add_axes(color="black")
+    _camera(pl)
+    pl.screenshot(str(path))
+    pl.close()
+    return str(path)
+
+
+def render_cases(design, shapes: dict, path, window=(1500, 900), cols: int = 3) -> str:
+    """Several static VP shapes side by side: ``shapes`` = {label: (beta, gamma)}."""
+    import pyvista as pv
+
+    n = len(shapes)
+    rows = int(np.ceil(n / cols))
+    pl = pv.Plotter(off_screen=True, shape=(rows, cols), window_size=list(window), border=False)
+    for i, (lab, (b, g)) in enumerate(shapes.items()):
+        pl.subplot(i // cols, i % cols)
+        pl.set_background("white")
+        _add_robot(pl, design, robot_geometry(design, b, g))
+        pl.add_text(lab, font_size=9, color="black")
+        _camera(pl)
+    pl.screenshot(str(path))
+    pl.close()
+    return str(path)
+
+
+def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1500, 600)) -> str:
+    """First mode shape of each model side by side: ``modes`` = {label: (f_hz, shape (n_disks, 3))}.
+
+    Undeformed axis in grey, the mode (disk centres + scale x shape) as a tube with the disks
+    as spheres, coloured by displacement magnitude.
+    """
+    import pyvista as pv
+
+    z = np.concatenate([[0.0], np.asarray(design.disk_arc_lengths_m)])
+    base = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    n = max(1, len(modes))
+    pl = pv.Plotter(off_screen=True, shape=(1, n), window_size=list(window), border=False)
+    for i, (lab, (f, shape)) in enumerate(modes.items()):
+        pl.subplot(0, i)
+        pl.set_background("white")
+        sh = np.vstack([[0, 0, 0], np.asarray(shape, float)])
+        pts = base + scale_m * sh
+        pl.add_mesh(pv.lines_from_points(base).tube(radius=0.6e-3), color="lightgray")
+        line = pv.Spline(pts, 120)
+        mag = np.linalg.norm(np.interp(np.linspace(0, 1, line.n_points), np.linspace(0, 1, len(sh)),
+                                       np.linalg.norm(sh, axis=1))[:, None], axis=1)
+        line["|u|"] = mag
+        pl.add_mesh(line.tube(radius=1.2e-3), scalars="|u|", cmap="viridis", show_scalar_bar=False)
+        for p in pts[1:]:
+            pl.add_mesh(pv.Sphere(radius=3e-3, center=p), color="steelblue")
+        pl.add_text(f"{lab}\nf = {f:.3f} Hz", font_size=9, color="black")
+        pl.camera_position = [(0.0, 0.5, 0.12), (0.0, 0.0, 0.12), (1.0, 0.0, 0.0)]
+        pl.camera.zoom(1.5)
+    pl.screenshot(str(path))
+    pl.close()
+    return str(path)
+
+
+def render_solid(vtu_path, path, field: str = "displacement_m", scale: float = 10.0, window=(1000, 700)) -> str:
+    """The solid model's deformed mesh (warped by ``scale`` x displacement), coloured by |u|."""
+    import pyvista as pv
+
+    mesh = pv.read(str(vtu_path))
+    if field not in mesh.point_data:
+        raise KeyError(f"{vtu_path} has no point field {field!r} (has {list(mesh.point_data)})")
+    mesh["|u| (mm)"] = np.linalg.norm(mesh.point_data[field], axis=1) * 1e3
+    warped = mesh.warp_by_vector(field, factor=scale)
+    pl = pv.Plotter(off_screen=True, window_size=list(window))
+    pl.set_background("white")
+    pl.add_mesh(warped, scalars="|u| (mm)", cmap="viridis", scalar_bar_args={"color": "black"})
+    pl.add_text(f"solid model under gravity, displacement x {scale:g}", font_size=10, color="black")
+    _camera(pl)
+    pl.screenshot(str(path))
+    pl.close()
+    return str(path)

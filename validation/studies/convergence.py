@@ -1,0 +1,179 @@
+"""Study 2: convergence versus discretisation, with fitted orders and Richardson limits.
+
+Families (h = the discretisation length):
+
+* ``vp``: VP subsegments per disk spacing n (h = L_0 / n), wire mass tributary to every
+  frame (``Lumping(mass="geometry", inertia="geometry", wire="tributary")``: the VP
+  model that can converge to the continuum); outputs f1..f3, the zero-actuation tip
+  sag, and the tip of the tension cases (VP only: the FE models take gravity only).
+* ``vp-paper``: the same refinement with the paper's lumping (Table 1 masses at the disks,
+  massless intermediate frames) -- it converges too, to a different limit.
+* ``beam-sliding`` / ``beam-smeared``: beam elements per spacing (h = L_0 / n).
+* ``solid``: P2 structured tetrahedra, element length along the wire (full run only,
+  when :mod:`fea_reference.solid` exists).
+
+f1..f3 are the first three bending modes in the gravity plane (x0-z0: what the paper's
+FFT of the disks' x displacements sees).  Each point also times its solves (median of
+repeats in the same run), which the speed study reuses.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import numpy as np
+
+from validation.cases import STATIC_CASES
+from validation.metrics import fit_convergence
+
+from . import Context, StudyResult
+
+NAME = "convergence"
+TITLE = "Convergence versus discretisation"
+
+#: tension cases tracked by the VP refinement
+TENSION_CASES = ("rod11-10N", "rod22-10N", "rod11-30N")
+QUANTITIES = ("f1_hz", "f2_hz", "f3_hz", "tip_sag_mm")
+
+
+def levels(ctx: Context, family: str) -> list:
+    if family.startswith("vp"):
+        return [1, 2, 4, 8] if ctx.quick else [1, 2, 4, 8, 16]
+    if family.startswith("beam"):
+        return [1, 2, 4, 8] if ctx.quick else [1, 2, 4, 8, 16]
+    if family == "solid":
+        return [] if ctx.quick else [16e-3, 8e-3, 4e-3]
+    raise KeyError(family)
+
+
+def repeats(ctx: Context) -> int:
+    return 3 if ctx.quick else 5
+
+
+def _timed(fn, n: int):
+    times, out = [], None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times), times
+
+
+def bending_x(modal, k: int = 3) -> list[float]:
+    """The first k gravity-plane bending frequencies (Hz), NaN-padded."""
+    f = [float(fr) for fr, lab in zip(modal.frequencies_hz, modal.labels) if lab == "bending-x"]
+    return (f + [math.nan] * k)[:k]
+
+
+def _vp_lumping(family: str):
+    from vp_model.lumping import Lumping
+
+    if family == "vp":
+        return Lumping(mass="geometry", inertia="geometry", wire="tributary")
+    return Lumping(mass="table1", inertia="geometry", wire="paper")
+
+
+def _point(p: dict, design, reps: int) -> dict:
+    from vp_model.loadcase import LoadCase
+
+    from . import models
+
+    fam, lev = p["family"], p["level"]
+    zero = LoadCase()
+    out: dict = {"family": fam, "level": lev}
+    if fam.startswith("vp"):
+        lump = _vp_lumping(fam)
+        st, ts, _ = _timed(lambda: models.vp_static(design, zero, subsegments=lev, lumping=lump), reps)
+        md, tm, _ = _timed(lambda: models.vp_modes(design, zero, n_modes=8, subsegments=lev, lumping=lump), reps)
+        out["h_m"] = 0.03 / lev
+        out["modes_source"] = md.details.get("source", "")
+        out["tension"] = {}
+        if fam == "vp":
+            from vp_model.contact import Friction
+
+            from validation.cases import PAPER_MU_ESTIMATE
+
+            for name in TENSION_CASES:
+                case = STATIC_CASES[name]
+                r, tt, _ = _timed(lambda: models.vp_static(design, case.load, subsegments=lev, lumping=lump,
+                                                           friction=Friction(mu=PAPER_MU_ESTIMATE)), reps)
+                out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,
+                                        "wall_time_s": tt, "dofs": r.dofs}
+    elif fam.startswith("beam"):
+        rods = fam.split("-", 1)[1]
+        st, ts, _ = _timed(lambda: models.beam_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
+        md, tm, _ = _timed(lambda: models.beam_modes(design, 10, rods=rods, elements_per_spacing=lev), reps)
+        out["h_m"] = 0.03 / lev
+    elif fam == "solid":
+        mesh = {"order": 2, "element_length_m": lev}
+        st, ts, _ = _timed(lambda: models.solid_static(design, zero, **mesh), 1)
+        md, tm, _ = _timed(lambda: models.solid_modes(design, 6, **mesh), 1)
+        out["h_m"] = lev
+        out["elements"] = md.details.get("elements")
+    else:
+        raise KeyError(fam)
+    f = bending_x(md)
+    out.update({"f1_hz": f[0], "f2_hz": f[1], "f3_hz": f[2], "frequencies_hz": md.frequencies_hz,
+                "mode_labels": list(md.labels), "mode_shapes": md.mode_shapes[:2],
+                "tip_sag_mm": float(-st.tip_position_m[0] * 1e3), "disk_positions_m": st.disk_positions_m,
+                "static_converged": st.converged, "dofs_static": st.dofs, "dofs_modes": md.dofs,
+                "time_static_s": ts, "time_modes_s": tm, "repeats": reps})
+    return out
+
+
+def families(ctx: Context) -> list[str]:
+    fams = ["vp", "vp-paper", "beam-sliding", "beam-smeared"]
+    from .models import is_available
+
+    if not ctx.quick and is_available("solid"):
+        fams.append("solid")
+    return fams
+
+
+def run(ctx: Context) -> StudyResult:
+    from .models import availability
+
+    res = StudyResult(NAME, TITLE)
+    avail = availability()
+    if ctx.quick:
+        res.skipped.append("solid refinement: skipped in --quick (tens of seconds per mesh)")
+    elif not avail["solid"].startswith("available"):
+        res.skipped.append(f"solid refinement: {avail['solid']}")
+    reps = repeats(ctx)
+    pts = [{"family": f, "level": lev, "repeats": reps} for f in families(ctx) for lev in levels(ctx, f)]
+    rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design, reps), desc="convergence")
+    points, fits = [], []
+    by_fam: dict[str, list[dict]] = {}
+    for r in rows:
+        if "error" in r:
+            res.notes.append(f"{r['params']}: failed: {r['error']}")
+            continue
+        by_fam.setdefault(r["family"], []).append(r)
+        points.append({"family": r["family"], "level": r["level"], "h_mm": r["h_m"] * 1e3,
+                       "dofs": r["dofs_modes"], "f1_hz": r["f1_hz"], "f2_hz": r["f2_hz"], "f3_hz": r["f3_hz"],
+                       "tip_sag_mm": r["tip_sag_mm"], "time_modes_s": r["time_modes_s"],
+                       "time_static_s": r["time_static_s"]})
+    limits: dict = {}
+    for fam, rs in by_fam.items():
+        rs = sorted(rs, key=lambda r: -r["h_m"])
+        h = [r["h_m"] for r in rs]
+        for q in QUANTITIES:
+            fit = fit_convergence(h, [r[q] for r in rs])
+            limits.setdefault(fam, {})[q] = fit.limit
+            fits.append({"family": fam, "quantity": q, **fit.to_dict()})
+        if fam == "vp":
+            for case in TENSION_CASES:
+                tips = [np.asarray(r["tension"][case]["disk_positions_m"])[-1] for r in rs]
+                for ax, lab in ((0, "x"), (2, "z")):
+                    fit = fit_convergence(h, [t[ax] * 1e3 for t in tips])
+                    fits.append({"family": fam, "quantity": f"{case}_tip_{lab}_mm", **fit.to_dict()})
+                    limits[fam][f"{case}_tip_{lab}_mm"] = fit.limit
+    res.tables["points"] = points
+    res.tables["fits"] = fits
+    res.data = {"limits": limits, "raw": rows}
+    res.notes.append("Status 'round-off' means the change between the two finest levels is below 1e-9 "
+                     "relative: the beam's Hermite elements with nodes at the disks are exact for the "
+                     "piecewise-cubic static field, so sag and f1 converge at the first level.")
+    return res

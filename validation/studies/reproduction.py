@@ -1,0 +1,240 @@
+"""Study 1: the reproduction table -- every published number beside this suite's answer.
+
+One row per :data:`validation.cases.PUBLISHED` record: the paper's value, ours, the
+difference, and a verdict with its reason.  Verdicts:
+
+* ``reproduced`` -- within the stated tolerance;
+* ``differs`` -- outside it; the reason says by how much and, where known, why;
+* ``input`` -- a Table 1 / Sec. 6.6 value the design holds (checked, not computed);
+* ``not available`` -- needs a model that does not exist yet (the reason names it);
+* ``not reproducible`` -- needs data the paper did not publish (experimental shapes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from validation.cases import PUBLISHED, STATIC_CASES, TABLE3, PublishedNumber
+from validation.metrics import paper_percent, percent_to_mm
+
+from . import Context, StudyResult
+
+NAME = "reproduction"
+TITLE = "Reproduction table: every published number"
+#: dynamic-record length of the dynamic comparisons (s) (Figs. 8-12 show about 2.5 s)
+T_DYNAMIC_S = 2.56
+
+
+def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale: float = 1.0, unit: str | None = None) -> dict:
+    pv = p.value * scale
+    ov = None if ours is None or (isinstance(ours, float) and not math.isfinite(ours)) else float(ours) * scale
+    diff = None if ov is None else ov - pv
+    rel = None if ov is None or pv == 0 else diff / abs(pv) * 100
+    return {"key": p.key, "quantity": p.quantity, "source": p.source, "unit": unit or p.unit, "paper": pv,
+            "ours": ov, "difference": diff, "difference_pct": rel, "verdict": verdict, "reason": reason}
+
+
+def _dyn_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.lumping import Lumping
+
+    from . import models
+
+    case = STATIC_CASES[p["case"]]
+    start = "straight" if p["case"] == "zero-actuation" else "equilibrium"
+    rec = models.vp_dynamics(design, case.load, t_end_s=T_DYNAMIC_S, start=start, friction=Friction(mu=p["mu"]),
+                             lumping=Lumping(*p["lumping"]))
+    n = rec.t_s.size
+    half = rec.disk_positions_m[n // 2:]
+    tipx = rec.disk_positions_m[:, -1, 0]
+    step = max(1, n // 600)
+    out = {"success": rec.success, "steady_m": half.mean(axis=0), "tip_x_p2p_m": float(tipx.max() - tipx.min()),
+           "tip_x_mean_m": float(tipx.mean()), "wall_time_s": rec.wall_time_s,
+           "history_t_s": rec.t_s[::step], "history_tip_x_m": tipx[::step]}
+    q = getattr(rec, "q", None)
+    if q is not None:
+        out["history_beta"] = np.asarray(q)[::step, :, 0]
+        out["history_gamma"] = np.asarray(q)[::step, :, 1]
+    return out
+
+
+def _static_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.lumping import Lumping
+
+    from . import models
+
+    r = models.vp_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]),
+                         lumping=Lumping(*p["lumping"]))
+    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
+
+
+def run(ctx: Context) -> StudyResult:
+    from vp_model.lumping import Lumping, build_frames
+
+    from .models import availability
+
+    res = StudyResult(NAME, TITLE)
+    av = availability()
+    d = ctx.design
+    fric = ctx.need("friction")
+    conv = ctx.need("convergence")
+    disc = ctx.need("discrepancy")
+    stab = ctx.need("stability")
+    mu = fric.data["mu"]
+    mu_suite = fric.data["mu_suite"]
+    built = ("table1", "table1", "paper")
+    statics = {c: r for c, r in zip(
+        ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"],
+        ctx.grid(NAME, [{"kind": "static", "case": c, "mu": mu_suite, "lumping": built} for c in
+                        ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"]],
+                 lambda p: _static_point(p, d), desc="reproduction statics"))}
+    use_dyn = (not ctx.quick) and av["vp dynamics"].startswith("available")
+    dyn = {}
+    if use_dyn:
+        pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built}
+               for c in ("zero-actuation", "rod11-10N", "rod22-10N")]
+        dyn = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, lambda p: _dyn_point(p, d), desc="dynamics"))}
+    dyn_reason = "skipped in --quick" if ctx.quick else av["vp dynamics"]
+    geo = build_frames(d, 1, Lumping("table1", "geometry", "paper"))
+    seg = d.segments
+    wire = seg[0].core
+    inputs = {
+        "table1-mass-P": seg[0].published_disk_mass_kg, "table1-mass-D": seg[1].published_disk_mass_kg,
+        "table1-J": wire.second_moment_m4, "table1-E": wire.material.youngs_modulus_pa,
+        "table1-rh": seg[0].hole_radius_m, "table1-Ixx-P": seg[0].published_radial_inertia_kg_m2,
+        "table1-Ixx-D": seg[1].published_radial_inertia_kg_m2, "sec66-L0": seg[0].disk_spacing_m,
+        "sec66-d": wire.diameter_m, "sec66-length": d.length_m, "sec66-disk-d": seg[0].disk.diameter_m,
+        "sec66-disk-t": seg[0].disk.thickness_m, "sec66-hole-d": seg[0].disk.hole_diameter_m,
+    }
+    from vp_model.contact import Friction
+
+    inputs["table1-dsat"] = Friction().d_sat_m_s
+    ixx_geo = {"table1-Ixx-P": geo.inertia_kg_m2[geo.disk_frames[0], 0],
+               "table1-Ixx-D": geo.inertia_kg_m2[geo.disk_frames[-1], 0]}
+    table2 = {row["iteration"]: row for row in fric.tables["table2"]}
+    fits = {r["fitted_to"]: r for r in fric.tables["mu_fit"]}
+    wf = disc.tables["waterfall"]
+    lim = conv.data["limits"]
+    fe_name = "solid (Richardson limit)" if np.isfinite(lim.get("solid", {}).get("f1_hz", math.nan)) else \
+        "beam, rods sliding (converged)"
+    fe_f1 = lim["solid"]["f1_hz"] if fe_name.startswith("solid") else lim["beam-sliding"]["f1_hz"]
+    tension_ok = [r for r in stab.tables["tension_sweep"] if r["converged"]]
+    rows = []
+    for p in PUBLISHED:
+        k = p.key
+        if p.kind == "input" and k in inputs:
+            ours = inputs[k]
+            if k in ixx_geo:
+                rows.append(_row(p, ours, "input", f"held by the design as a named alternative; the geometry gives "
+                                 f"{ixx_geo[k]:.3e} kg m^2 ({p.value / ixx_geo[k]:.0f}x smaller), the default"))
+            else:
+                ok = abs(ours - p.value) <= 1e-3 * abs(p.value)
+                rows.append(_row(p, ours, "input" if ok else "differs",
+                                 "design value" + ("" if ok else " differs from the paper")))
+        elif k == "sec62-max-tension":
+            tmax = max((r["tension_n"] for r in tension_ok), default=math.nan)
+            rows.append(_row(p, 30.0, "input", f"tension range of the cases; the static solve converges up to "
+                             f"{tmax:g} N in the stability sweep"))
+        elif k.startswith("table2-"):
+            col, it = k.split("-")[1], p.index
+            other = "T22" if col == "T11" else "T11"
+            ours = table2[it][f"fitted_{col}_pct"]
+            pred = table2[it][f"predicted_{col}_pct"]
+            ratio = ours / p.value if ours and p.value else math.nan
+            ok = np.isfinite(ratio) and 0.5 <= ratio <= 2.0
+            rows.append(_row(p, ours, "reproduced" if ok else "differs",
+                             f"mu = {mu[col]:.3g} fitted to this column (x{ratio:.2g}); with mu fitted to {other} "
+                             f"({mu[other]:.3g}) the prediction is {pred:.3g} %"))
+        elif k == "sec62-iterations":
+            n = fits["T11"]["iterations_below_1pct_T11"]
+            rows.append(_row(p, n, "reproduced" if n <= 6 else "differs",
+                             f"first iteration below 1 % for T_1-1 at the fitted mu {mu['T11']:.3g}; six iterations "
+                             "are enough here too"))
+        elif k == "sec61-beta0":
+            allok = all(r["converged"] and r["tip_change_mm"] < 1e-6 for r in stab.tables["straight_starts"])
+            rows.append(_row(p, 0.0, "reproduced" if allok else "differs",
+                             "not needed: the kinematics are exact at k = 0; starts at 0, 1e-12, 1e-6 and -0.001 1/m "
+                             + ("all reach the same equilibrium" if allok else "do NOT all agree (stability study)")))
+        elif p.kind == "oscillation":
+            z = statics["zero-actuation"]
+            tip_x = float(np.asarray(z["disk_positions_m"])[-1, 0])
+            if "zero-actuation" in dyn and "tip_x_p2p_m" in dyn["zero-actuation"]:
+                r = dyn["zero-actuation"]
+                ours = r["tip_x_p2p_m"] if k == "fig8-tip-p2p" else r["tip_x_mean_m"]
+                src = "VP dynamics, 2.56 s from straight, frictionless"
+            else:
+                ours = 2 * abs(tip_x) if k == "fig8-tip-p2p" else tip_x
+                src = ("linear estimate from the static sag (released from straight, undamped: peak to peak = "
+                       f"2 x sag, centre = static tip); VP dynamics: {dyn_reason}")
+            rel = abs(ours - p.value) / abs(p.value) * 100
+            rows.append(_row(p, ours, "reproduced" if rel <= 5 else "differs", f"{src}; {rel:.1f} % off",
+                             scale=1e3, unit="mm"))
+        elif p.kind == "dynamic-vs-static":
+            case = p.case
+            st = np.asarray(statics[case]["disk_positions_m"])
+            if k == "table3-mm":
+                mm = percent_to_mm(TABLE3[-1], float(np.linalg.norm(st[-1])))
+                rows.append(_row(p, mm / 1e3, "reproduced" if abs(mm - 5.3) < 0.15 else "differs",
+                                 f"2.2165 % of our disk 8's distance from the base ({np.linalg.norm(st[-1]) * 1e3:.1f} mm)"
+                                 " in the paper's measure", scale=1e3, unit="mm"))
+                continue
+            if case in dyn and "steady_m" in dyn[case]:
+                err = paper_percent(np.asarray(dyn[case]["steady_m"]), st)
+                ours = float(err[p.index - 1]) if p.key.startswith("table3") else float(np.max(err))
+                rows.append(_row(p, ours, "reproduced" if abs(ours - p.value) <= max(0.5 * p.value, 0.05) else "differs",
+                                 "mean of the last half of a 2.56 s VP dynamic run vs the static equilibrium "
+                                 "(the dynamic model's friction vanishes at rest, so it settles where friction "
+                                 "does not hold it)"))
+            else:
+                rows.append(_row(p, None, "not available", f"needs VP dynamics: {dyn_reason}"))
+        elif k == "sec65-vp-vs-fea":
+            vp = np.asarray(statics["zero-actuation"]["disk_positions_m"])
+            fe_pts = [r for r in conv.data["raw"] if r.get("family") == ("solid" if fe_name.startswith("solid") else
+                                                                         "beam-sliding")]
+            fe = np.asarray(sorted(fe_pts, key=lambda r: r["h_m"])[0]["disk_positions_m"])
+            err = paper_percent(vp, fe)
+            defl = np.linalg.norm(fe[-1, :2])
+            rows.append(_row(p, float(np.max(err)), "reproduced" if abs(np.max(err) - p.value) <= 0.15 else "differs",
+                             f"VP as built vs {fe_name}: max {np.max(err):.3f} % = "
+                             f"{np.max(np.linalg.norm(vp - fe, axis=1)) * 1e3:.3f} mm = "
+                             f"{np.linalg.norm(vp[-1] - fe[-1]) / defl * 100:.1f} % of the tip deflection"))
+        elif k == "sec65-f1-vp":
+            ours = wf[1]["f1_hz"]
+            rows.append(_row(p, ours, "reproduced" if abs(ours - p.value) <= 0.2 else "differs",
+                             f"{wf[1]['assumption']} ({wf[1]['note']}); eigenvalue {wf[2]['f1_hz']:.3f} Hz; "
+                             "see the discrepancy budget"))
+        elif k == "sec65-f1-fea":
+            rows.append(_row(p, fe_f1, "reproduced" if abs(fe_f1 - p.value) <= 0.2 else "differs",
+                             f"{fe_name} eigenvalue; the published value is an FFT answer (+-0.2 Hz); see the "
+                             "discrepancy budget"))
+        elif k == "sec65-fea-elements":
+            el = [r for r in wf if "COMSOL-like" in r["assumption"]]
+            rows.append(_row(p, None, "not available" if not el else "input",
+                             "COMSOL mesh size; our COMSOL-like mesh: " + (el[0]["assumption"] if el else
+                                                                           "needs the solid model (skipped)")))
+        elif k in ("sec44-coords", "sec65-states"):
+            n1 = [r for r in conv.data["raw"] if r.get("family") == "vp" and r["level"] == 1][0]["dofs_modes"]
+            ours = n1 if k == "sec44-coords" else 2 * n1
+            rows.append(_row(p, ours, "reproduced" if ours == p.value else "differs",
+                             "2 curvatures per subsegment x 8 subsegments" + ("" if k == "sec44-coords" else
+                                                                              ", doubled for the rates")))
+        elif p.kind == "experiment":
+            extra = ""
+            if p.case in statics:
+                tip = np.asarray(statics[p.case]["disk_positions_m"])[-1] * 1e3
+                extra = f"; our VP static tip for the case: x = {tip[0]:.1f} mm, z = {tip[2]:.1f} mm"
+            rows.append(_row(p, None, "not reproducible", "measured shapes were only in the lost figures" + extra))
+        else:
+            rows.append(_row(p, None, "not available", "no comparison implemented"))
+    res.tables["reproduction"] = rows
+    res.data = {"statics": {c: r.get("disk_positions_m") for c, r in statics.items()},
+                "dynamics": dyn, "dynamics_reason": "" if dyn else dyn_reason}
+    counts = {}
+    for r in rows:
+        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+    res.notes.append("Verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items())) +
+                     f" of {len(rows)} published numbers.")
+    return res

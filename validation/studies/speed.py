@@ -1,0 +1,54 @@
+"""Study 3: speed versus accuracy, with the Pareto front.
+
+Every model and discretisation of the convergence study is a point (median wall time of
+repeated solves measured in one run of that point, error against the best converged
+reference).  The reference is the solid model's Richardson limit when the solid
+refinement ran, else the beam model's converged ``sliding`` answer (the FE model with
+the VP's rod assumption).  Errors below 1e-10 % are plotted at that floor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from validation.metrics import pareto_front
+
+from . import Context, StudyResult
+
+NAME = "speed"
+TITLE = "Speed versus accuracy (Pareto front)"
+ERROR_FLOOR_PCT = 1e-10
+#: (quantity, cost column) pairs charted
+TARGETS = (("f1_hz", "time_modes_s"), ("tip_sag_mm", "time_static_s"))
+
+
+def reference(conv) -> tuple[str, dict]:
+    lim = conv.data["limits"]
+    if "solid" in lim and all(np.isfinite(lim["solid"].get(q, math.nan)) for q, _ in TARGETS):
+        return "solid (Richardson limit)", lim["solid"]
+    return "beam-sliding (converged)", lim["beam-sliding"]
+
+
+def run(ctx: Context) -> StudyResult:
+    conv = ctx.need("convergence")
+    res = StudyResult(NAME, TITLE)
+    ref_name, ref = reference(conv)
+    for q, cost in TARGETS:
+        rows = []
+        for p in conv.tables["points"]:
+            err = abs(p[q] - ref[q]) / abs(ref[q]) * 100.0
+            rows.append({"model": p["family"], "level": p["level"], "dofs": p["dofs"], "wall_time_s": p[cost],
+                         q: p[q], "error_pct": err, "error_pct_plotted": max(err, ERROR_FLOOR_PCT)})
+        front = pareto_front([r["wall_time_s"] for r in rows], [r["error_pct_plotted"] for r in rows])
+        for r, f in zip(rows, front):
+            r["pareto"] = bool(f)
+        res.tables[f"pareto_{q}"] = rows
+    res.data = {"reference": ref_name, "reference_values": ref}
+    res.notes.append(f"Reference: {ref_name}: f1 = {ref['f1_hz']:.6g} Hz, tip sag = {ref['tip_sag_mm']:.6g} mm. "
+                     "Times are medians of repeated solves measured within one run of each point; a cached point "
+                     "keeps the times of the run that computed it.")
+    if conv.skipped:
+        res.skipped.extend(conv.skipped)
+    return res

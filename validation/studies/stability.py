@@ -1,0 +1,323 @@
+"""Study 4: where the methods fail -- maps of success, iterations and error.
+
+Maps (every failure is a row with ``converged = False`` and the solver's message, never
+a silent number):
+
+* ``straight``: k -> 0 starts.  The paper starts zero-actuation runs from beta = -0.001 1/m
+  to dodge the k = 0 singularity (Sec. 6.1); our kinematics is exact at k = 0, so starts
+  at exactly 0, 1e-12, 1e-6 and -0.001 1/m (planar and spatial solves) must all reach
+  the same equilibrium.
+* ``tension``: rod 1-1 and rod 2-2 tensions up to failure of the static solve (or of
+  the model: k r_h -> 1 makes a rod's radius of curvature vanish, Eq. (26)), with the
+  Euler load of a core span between disks (pinned, pi^2 E J / L_0^2) as the buckling mark
+  for the compressed core.
+* ``friction``: contraction of the contact/friction fixed-point iteration against mu
+  (median ratio of successive Table-2 errors; >= 1 means it stopped contracting).
+* ``regularisation``: the contact least squares' condition number and the effect of the
+  Tikhonov weight (``Friction.contact_regularization``) against tension, including the
+  gravity-free case where consecutive arcs have equal curvature and the problem is
+  exactly singular.
+* ``solid``: P1 vs P2 on one coarse mesh (locking), full run only, solid model present.
+* explicit vs implicit integrators against d_sat and mu: waits for VP dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from validation.cases import STATIC_CASES
+
+from . import Context, StudyResult
+
+NAME = "stability"
+TITLE = "Stability maps: where the solvers and models fail"
+
+
+def _tip_mm(res) -> list[float]:
+    return (np.asarray(res.disk_positions_m)[-1] * 1e3).tolist()
+
+
+# --- straight starts ----------------------------------------------------------------------
+
+def _straight_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.statics import cached_model, solve_static
+
+    from validation.cases import PAPER_MU_ESTIMATE
+
+    case = STATIC_CASES[p["case"]]
+    S = cached_model(design, 1).frames.n_frames
+    q0 = np.zeros((S, 2))
+    q0[:, 0] = p["beta0"]
+    planar = None if p["planar"] == "auto" else False
+    try:
+        r = solve_static(design, case.load, q0=q0, planar=planar, continuation=False,
+                         friction=Friction(mu=PAPER_MU_ESTIMATE))
+    except Exception as exc:  # a crash at k = 0 is the finding this map looks for
+        return {"converged": False, "message": f"{type(exc).__name__}: {exc}", "iterations": -1}
+    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
+            "tip_mm": _tip_mm(r), "finite": bool(np.all(np.isfinite(r.disk_positions_m)))}
+
+
+def straight_map(ctx: Context) -> list[dict]:
+    cases = ["zero-actuation", "rod11-10N", "rod22-10N"] if ctx.quick else \
+        ["zero-actuation", "rod11-10N", "rod22-10N", "rod11-30N", "rod11-25N-rod22-10N"]
+    pts = [{"map": "straight", "case": c, "beta0": b, "planar": pl}
+           for c in cases for b in (0.0, 1e-12, 1e-6, -1e-3) for pl in ("auto", "spatial")]
+    rows = ctx.grid(NAME, pts, lambda p: _straight_point(p, ctx.design), desc="k->0 starts")
+    out = []
+    ref = {}
+    for r in rows:
+        p = r["params"]
+        if p["beta0"] == 0.0 and p["planar"] == "auto" and r.get("converged"):
+            ref[p["case"]] = np.asarray(r["tip_mm"])
+    for r in rows:
+        p = r["params"]
+        d = (float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[p["case"]]))
+             if r.get("converged") and p["case"] in ref else math.nan)
+        out.append({"case": p["case"], "beta0_per_m": p["beta0"], "solve": p["planar"],
+                    "converged": bool(r.get("converged")), "newton_iterations": r.get("iterations"),
+                    "tip_change_mm": d, "message": r.get("message", r.get("error", ""))})
+    return out
+
+
+# --- tension sweep ---------------------------------------------------------------------------
+
+def _tension_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.loadcase import LoadCase
+    from vp_model.statics import solve_static
+
+    from validation.cases import PAPER_MU_ESTIMATE
+
+    r = solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), friction=Friction(mu=PAPER_MU_ESTIMATE))
+    beta = np.asarray(r.details["beta"])
+    rh = max(s.hole_radius_m for s in design.segments)
+    c = r.details["contact_forces"].get(p["rod"], {})
+    f = np.asarray(c.get("contact_forces_n", []), float)
+    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
+            "steps": len(r.details.get("steps", [])), "tip_mm": _tip_mm(r),
+            "max_k_rh": float(np.max(np.abs(beta)) * rh), "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
+            "T_end_n": c.get("T_end_n"), "finite": bool(np.all(np.isfinite(r.disk_positions_m)))}
+
+
+def tension_map(ctx: Context) -> list[dict]:
+    from vp_model.design import prototype  # noqa: F401
+
+    tens = [10.0, 30.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0,
+                                                          200.0, 300.0, 500.0]
+    pts = [{"map": "tension", "rod": rod, "tension_n": t} for rod in ("1-1", "2-2") for t in tens]
+    rows = ctx.grid(NAME, pts, lambda p: _tension_point(p, ctx.design), desc="tension sweep")
+    seg = ctx.design.segments[0]
+    p_span = math.pi**2 * seg.core.bending_stiffness_n_m2 / seg.disk_spacing_m**2
+    out = []
+    for r in rows:
+        p = r["params"]
+        ok = bool(r.get("converged")) and r.get("finite", False)
+        verdict = "ok"
+        if not ok:
+            verdict = "static solve failed"
+        elif r["max_k_rh"] >= 0.5:
+            verdict = "k r_h >= 0.5: rod radius of curvature within 2 r_h (model near its limit)"
+        if p["tension_n"] >= p_span:
+            verdict += "; tension above the core span's Euler load (buckling between disks possible)"
+        out.append({"rod": p["rod"], "tension_n": p["tension_n"], "converged": ok,
+                    "newton_iterations": r.get("iterations"), "attempts": r.get("steps"),
+                    "tip_x_mm": r.get("tip_mm", [math.nan])[0], "max_k_rh": r.get("max_k_rh"),
+                    "max_contact_n": r.get("max_contact_n"), "span_euler_load_n": p_span,
+                    "verdict": verdict, "message": r.get("message", r.get("error", ""))})
+    return out
+
+
+# --- friction contraction ----------------------------------------------------------------------
+
+def friction_map(ctx: Context) -> list[dict]:
+    from . import friction
+
+    mus = [0.0, 0.2, 0.5, 1.0, 2.0, 4.0] if ctx.quick else [0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0,
+                                                           4.0, 6.0]
+    out = []
+    for col in friction.COLUMNS:
+        for r in friction.evaluate(ctx, col, mus):
+            err = r.get("errors_pct") or []
+            rho = r.get("contraction")
+            last = err[-1] if err else math.nan
+            if "error" in r:
+                verdict = f"failed: {r['error']}"
+            elif r["params"]["mu"] == 0:
+                verdict = "no friction: one contact solve"
+            elif rho is not None and np.isfinite(rho) and rho < 1 and last < 1e-2:
+                verdict = "contracting"
+            else:
+                verdict = "not contracting (fixed-point iteration stalls or diverges)"
+            out.append({"column": col, "mu": r["params"]["mu"], "converged": r.get("converged"),
+                        "contraction_ratio": rho, "error_it1_pct": err[0] if err else math.nan,
+                        "error_it9_pct": last, "verdict": verdict})
+    return out
+
+
+# --- contact regularisation and conditioning ----------------------------------------------------
+
+def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int = 1) -> float:
+    """cond(A) of the planar contact least squares of Eqs. (32)-(34), (59) at coordinates q.
+
+    A[:, c] = [f_hat_c . x, f_hat_c . z, (p_rod,c x f_hat_c) . y] with f_hat_c = R_c x0
+    (planar) and p_rod,c = p_c + R_c r - r (Eq. (37)).
+    """
+    from vp_model.statics import cached_model
+
+    model = cached_model(design, subsegments)
+    fr = model.frames
+    kin = model.kinematics(np.asarray(q, float))
+    j = list(design.rod_names).index(rod)
+    r = np.array([fr.holes_m[j, 0], fr.holes_m[j, 1], 0.0])
+    cols = []
+    for c in fr.contact_frames(j):
+        R = kin.R[c]
+        fh = R[:, 0]
+        pr = kin.p[c] + R @ r - r
+        m = np.cross(pr, fh)
+        cols.append([fh[0], fh[2], m[1]])
+    A = np.array(cols).T
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+def _reg_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.loadcase import LoadCase
+    from vp_model.statics import solve_static
+
+    from validation.cases import PAPER_MU_ESTIMATE
+
+    load = LoadCase({"1-1": p["tension_n"]}, gravity_m_s2=p["gravity"])
+    r = solve_static(design, load, friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
+    q = np.column_stack([r.details["beta"], r.details["gamma"]])
+    c = r.details["contact_forces"].get("1-1", {})
+    f = np.asarray(c.get("contact_forces_n", []), float)
+    return {"converged": r.converged, "iterations": r.iterations, "message": r.message, "tip_mm": _tip_mm(r),
+            "cond_A": contact_matrix_condition(design, q, "1-1"),
+            "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
+            "equilibrium_residual": c.get("equilibrium_residual")}
+
+
+def regularisation_map(ctx: Context) -> list[dict]:
+    regs = [0.0, 1e-6, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
+    tens = [1.0, 30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
+    pts = [{"map": "regularisation", "tension_n": t, "gravity": g, "reg": reg}
+           for g in (9.81, 0.0) for t in tens for reg in regs]
+    rows = ctx.grid(NAME, pts, lambda p: _reg_point(p, ctx.design), desc="contact regularisation")
+    ref, ref_reg = {}, {}
+    for r in sorted(rows, key=lambda r: r["params"]["reg"]):
+        p = r["params"]
+        key = (p["tension_n"], p["gravity"])
+        if key not in ref and r.get("converged"):  # the smallest weight that converged
+            ref[key] = np.asarray(r["tip_mm"])
+            ref_reg[key] = p["reg"]
+    out = []
+    for r in rows:
+        p = r["params"]
+        key = (p["tension_n"], p["gravity"])
+        d = (float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[key])) if r.get("converged") and key in ref
+             else math.nan)
+        out.append({"tension_n": p["tension_n"], "gravity_m_s2": p["gravity"], "regularization": p["reg"],
+                    "converged": bool(r.get("converged")), "cond_A": r.get("cond_A"),
+                    "max_contact_n": r.get("max_contact_n"), "tip_change_mm_vs_smallest_converged": d,
+                    "reference_regularization": ref_reg.get(key),
+                    "message": r.get("message", r.get("error", ""))})
+    return out
+
+
+# --- solid: P1 vs P2 locking ------------------------------------------------------------------------
+
+def _solid_point(p: dict, design) -> dict:
+    from . import models
+    from .convergence import bending_x
+
+    m = models.solid_modes(design, 4, order=p["order"], element_length_m=p["h"], circumferential=p["circ"])
+    return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs, "wall_time_s": m.wall_time_s}
+
+
+def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
+    from .models import availability
+
+    av = availability()["solid"]
+    if ctx.quick:
+        res.skipped.append("solid P1 vs P2 / coarse meshes: skipped in --quick")
+        return []
+    if not av.startswith("available"):
+        res.skipped.append(f"solid P1 vs P2 / coarse meshes: {av}")
+        return []
+    pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
+    rows = ctx.grid(NAME, pts, lambda p: _solid_point(p, ctx.design), desc="solid P1/P2")
+    conv = ctx.need("convergence").data["limits"].get("solid", {})
+    ref = conv.get("f1_hz", math.nan)
+    out = []
+    for r in rows:
+        p = r["params"]
+        f1 = r.get("f1_hz", math.nan)
+        out.append({"order": p["order"], "element_length_mm": p["h"] * 1e3, "circumferential": p["circ"],
+                    "dofs": r.get("dofs"), "f1_hz": f1,
+                    "f1_error_pct_vs_solid_limit": (f1 - ref) / ref * 100 if np.isfinite(ref) else math.nan,
+                    "message": r.get("error", "")})
+    return out
+
+
+# --- dynamics: explicit vs implicit against d_sat and mu ------------------------------------------
+
+def _dyn_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+
+    from . import models
+
+    case = STATIC_CASES["rod11-10N"]
+    rec = models.vp_dynamics(design, case.load, t_end_s=p["t_end"], start="equilibrium", method=p["method"],
+                             friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
+    return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s,
+            "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3)}
+
+
+def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
+    from .models import availability
+
+    av = availability()["vp dynamics"]
+    label = "explicit vs implicit integrators against d_sat and mu"
+    if ctx.quick:
+        res.skipped.append(f"{label}: skipped in --quick")
+        return []
+    if not av.startswith("available"):
+        res.skipped.append(f"{label}: {av}")
+        return []
+    pts = [{"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.25}
+           for m in ("RK45", "Radau") for d in (0.05, 0.005) for mu in (0.3, 1.0)]
+    rows = ctx.grid(NAME, pts, lambda p: _dyn_point(p, ctx.design), desc="integrators")
+    out = []
+    for r in rows:
+        p = r["params"]
+        out.append({"method": p["method"], "d_sat_m_s": p["d_sat"], "mu": p["mu"], "t_end_s": p["t_end"],
+                    "converged": bool(r.get("success")), "nfev": r.get("nfev"), "wall_time_s": r.get("wall_time_s"),
+                    "tip_x_end_mm": r.get("tip_x_end_mm"), "message": r.get("error", "")})
+    return out
+
+
+def run(ctx: Context) -> StudyResult:
+    res = StudyResult(NAME, TITLE)
+    res.tables["straight_starts"] = straight_map(ctx)
+    res.tables["tension_sweep"] = tension_map(ctx)
+    res.tables["friction_contraction"] = friction_map(ctx)
+    res.tables["contact_regularisation"] = regularisation_map(ctx)
+    solid = solid_map(ctx, res)
+    if solid:
+        res.tables["solid_p1_p2"] = solid
+    dyn = dynamics_map(ctx, res)
+    if dyn:
+        res.tables["integrators"] = dyn
+    fails = [t for t, rows in res.tables.items() for r in rows if r.get("converged") is False]
+    res.notes.append(f"{len(fails)} failed points detected and listed (converged = False) across the maps"
+                     + (f": {', '.join(sorted(set(fails)))}" if fails else "."))
+    bad = [r for r in res.tables["straight_starts"] if r["converged"] and not (r["tip_change_mm"] < 1e-6)]
+    if bad:
+        res.notes.append(f"{len(bad)} straight starts converged to a different tip (> 1e-6 mm).")
+    return res

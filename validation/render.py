@@ -60,9 +60,10 @@ def _add_robot(pl, design, geom, color="lightsteelblue", opacity=1.0):
                     opacity=opacity)
 
 
-def _camera(pl):
-    pl.camera_position = [(0.30, 0.42, 0.05), (0.0, 0.0, 0.12), (1.0, 0.0, 0.0)]
-    pl.camera.zoom(1.25)
+def _camera(pl, zoom: float = 1.3):
+    pl.view_vector((0.30, 0.42, -0.07), viewup=(1.0, 0.0, 0.0))
+    pl.reset_camera()
+    pl.camera.zoom(zoom)
 
 
 def render_robot(design, beta, gamma, path, title: str = "", window=(900, 700)) -> str:
@@ -94,7 +95,7 @@ def render_cases(design, shapes: dict, path, window=(1500, 900), cols: int = 3) 
         pl.set_background("white")
         _add_robot(pl, design, robot_geometry(design, b, g))
         pl.add_text(lab, font_size=9, color="black")
-        _camera(pl)
+        _camera(pl, 0.9)
     pl.screenshot(str(path))
     pl.close()
     return str(path)
@@ -126,8 +127,9 @@ def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1500,
         for p in pts[1:]:
             pl.add_mesh(pv.Sphere(radius=3e-3, center=p), color="steelblue")
         pl.add_text(f"{lab}\nf = {f:.3f} Hz", font_size=9, color="black")
-        pl.camera_position = [(0.0, 0.5, 0.12), (0.0, 0.0, 0.12), (1.0, 0.0, 0.0)]
-        pl.camera.zoom(1.5)
+        pl.view_vector((0.0, 1.0, 0.0), viewup=(1.0, 0.0, 0.0))
+        pl.reset_camera()
+        pl.camera.zoom(1.2)
     pl.screenshot(str(path))
     pl.close()
     return str(path)

@@ -40,16 +40,16 @@ QUANTITIES = ("f1_hz", "f2_hz", "f3_hz", "tip_sag_mm")
 
 def levels(ctx: Context, family: str) -> list:
     if family.startswith("vp"):
-        return [1, 2, 4, 8] if ctx.quick else [1, 2, 4, 8, 16]
+        return [1, 2, 4] if ctx.quick else [1, 2, 4, 8, 16]
     if family.startswith("beam"):
-        return [1, 2, 4, 8] if ctx.quick else [1, 2, 4, 8, 16]
+        return [1, 2, 4] if ctx.quick else [1, 2, 4, 8, 16]
     if family == "solid":
         return [] if ctx.quick else [16e-3, 8e-3, 4e-3]
     raise KeyError(family)
 
 
 def repeats(ctx: Context) -> int:
-    return 3 if ctx.quick else 5
+    return 2 if ctx.quick else 5
 
 
 def _timed(fn, n: int):

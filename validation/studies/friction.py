@@ -81,7 +81,7 @@ def objective(errors_pct, column: str) -> float:
 
 def fit_mu(ctx: Context, column: str) -> tuple[float, list[dict]]:
     """Grid scan then golden-section refinement of mu for one column."""
-    grid = np.round(np.geomspace(0.03, 2.0, 10 if ctx.quick else 24), 5)
+    grid = np.round(np.geomspace(0.03, 2.0, 8 if ctx.quick else 24), 5)
     rows = evaluate(ctx, column, grid)
     obj = [objective(r.get("errors_pct", []), column) if "errors_pct" in r else math.inf for r in rows]
     k = int(np.argmin(obj))
@@ -92,7 +92,7 @@ def fit_mu(ctx: Context, column: str) -> tuple[float, list[dict]]:
     a, b = lo, hi
     c, d = b - g * (b - a), a + g * (b - a)
     fc, fd = f(c), f(d)
-    for _ in range(8 if ctx.quick else 16):
+    for _ in range(7 if ctx.quick else 16):
         if fc < fd:
             b, d, fd = d, c, fc
             c = b - g * (b - a)

@@ -119,13 +119,22 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, *, n_modes: int 
     """VP natural frequencies: ``vp_model.modes`` when present, else :func:`vp_linear_modes`."""
     m = _module("vp_model.modes")
     load = load or LoadCase()
+    why = "vp_model.modes not present"
     if m is not None and hasattr(m, "vp_modes"):
-        res = m.vp_modes(design, load, n_modes=n_modes, subsegments=subsegments, lumping=lumping,
-                         friction=friction)
-        res.details.setdefault("source", "vp_model.modes")
-        return res
-    return vp_linear_modes(design, load, n_modes=n_modes, subsegments=subsegments, lumping=lumping,
-                           friction=friction)
+        try:
+            res = m.vp_modes(design, load, n_modes=n_modes, subsegments=subsegments, lumping=lumping,
+                             friction=friction)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            # e.g. a singular mass matrix (massless intermediate frames with wire="paper"): the
+            # harness linearisation solves M x = K x / omega^2 instead; say so in the result
+            why = f"vp_model.modes failed: {type(exc).__name__}: {str(exc)[:120]}"
+        else:
+            res.details.setdefault("source", "vp_model.modes")
+            return res
+    res = vp_linear_modes(design, load, n_modes=n_modes, subsegments=subsegments, lumping=lumping,
+                          friction=friction)
+    res.details["source"] = f"harness linearisation ({why})"
+    return res
 
 
 def vp_linear_modes(design: RobotDesign, load: LoadCase | None = None, *, n_modes: int = 3,

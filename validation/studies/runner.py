@@ -29,7 +29,7 @@ from vp_model.results import to_jsonable
 __all__ = ["GridRunner", "code_fingerprint", "point_key"]
 
 #: Packages whose source text keys the cache.
-FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies")
+FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies", "validation/cases.py")
 
 
 def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = FINGERPRINT_PACKAGES) -> str:
@@ -37,7 +37,9 @@ def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = F
     root = Path(root) if root else Path(__file__).resolve().parents[2]
     h = hashlib.sha256()
     for pkg in packages:
-        for f in sorted((root / pkg).rglob("*.py")):
+        base = root / pkg
+        files = [base] if base.is_file() else sorted(base.rglob("*.py"))
+        for f in files:
             h.update(str(f.relative_to(root)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]

@@ -106,7 +106,7 @@ def _tension_point(p: dict, design) -> dict:
 def tension_map(ctx: Context) -> list[dict]:
     from vp_model.design import prototype  # noqa: F401
 
-    tens = [10.0, 30.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0,
+    tens = [10.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0,
                                                           200.0, 300.0, 500.0]
     pts = [{"map": "tension", "rod": rod, "tension_n": t} for rod in ("1-1", "2-2") for t in tens]
     rows = ctx.grid(NAME, pts, lambda p: _tension_point(p, ctx.design), desc="tension sweep")
@@ -204,8 +204,8 @@ def _reg_point(p: dict, design) -> dict:
 
 
 def regularisation_map(ctx: Context) -> list[dict]:
-    regs = [0.0, 1e-6, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
-    tens = [1.0, 30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
+    regs = [0.0, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
+    tens = [30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
     pts = [{"map": "regularisation", "tension_n": t, "gravity": g, "reg": reg}
            for g in (9.81, 0.0) for t in tens for reg in regs]
     rows = ctx.grid(NAME, pts, lambda p: _reg_point(p, ctx.design), desc="contact regularisation")

@@ -1,0 +1,96 @@
+"""``vpfea validate --quick`` end to end: report, valid non-blank PNGs, every published number."""
+
+import json
+
+import numpy as np
+import pytest
+
+from validation.cases import PUBLISHED
+
+
+def _png_ok(path) -> float:
+    import matplotlib.image as mpimg
+
+    with open(path, "rb") as fh:
+        assert fh.read(8) == b"\x89PNG\r\n\x1a\n", path
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 50 and img.shape[1] > 50
+    return float(np.std(img[..., :3]))
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    from validation.cli import main
+
+    out = tmp_path_factory.mktemp("report")
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["validate", "--quick", "--out", str(out), "--json"])
+    assert rc == 0
+    return out, json.loads(buf.getvalue())
+
+
+def test_quick_validate_writes_report_and_valid_pngs(quick_report):
+    out, summary = quick_report
+    assert set(summary) >= {"report", "figures"}
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    assert "Reproduction table" in md and "data:image/png;base64," in html
+    assert len(summary["figures"]) >= 12
+    for f in summary["figures"]:
+        assert _png_ok(f) > 0.0, f"blank image {f}"
+    assert any("render_" in f for f in summary["figures"])
+    assert (out / "tables" / "reproduction_reproduction.csv").exists()
+    for name, s in summary["studies"].items():
+        assert s["wall_time_s"] >= 0
+    assert "wall time" in md and "python" in md
+
+
+def test_reproduction_table_has_every_published_number(quick_report):
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "reproduction_reproduction.json").read_text())
+    keys = [r["key"] for r in rows]
+    assert sorted(keys) == sorted(p.key for p in PUBLISHED)
+    for p in PUBLISHED:
+        r = rows[keys.index(p.key)]
+        assert r["verdict"] in ("reproduced", "differs", "input", "not available", "not reproducible")
+        assert r["reason"]
+        assert r["paper"] is not None
+    md = (out / "report.md").read_text()
+    for key in ("table2-T11-it1", "table3-disk8", "sec65-f1-vp", "sec65-f1-fea", "fig8-tip-p2p"):
+        assert key in md
+    # numbers the harness can answer without dynamics or the solid are answered
+    by = {r["key"]: r for r in rows}
+    for key in ("sec65-f1-vp", "sec65-f1-fea", "sec65-vp-vs-fea", "table3-mm", "sec44-coords", "table2-T22-it1"):
+        assert by[key]["ours"] is not None, key
+    assert round(by["table3-mm"]["ours"], 0) == 5.0
+
+
+def test_quick_discrepancy_budget_adds_up(quick_report):
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "discrepancy_waterfall.json").read_text())
+    total = sum(r["change_hz"] for r in rows if r["change_hz"] == r["change_hz"])
+    assert total == pytest.approx(9.76 - 7.81, abs=1e-9)
+    assert rows[0]["f1_hz"] == 7.81 and rows[-1]["f1_hz"] == 9.76
+
+
+def test_stability_failures_are_reported_not_hidden(quick_report):
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "stability_tension_sweep.json").read_text())
+    for r in rows:
+        assert r["converged"] in (True, False)
+        if not r["converged"]:
+            assert "failed" in r["verdict"] and r["message"]
+
+
+def test_select_cli(tmp_path, capsys):
+    from validation.cli import main
+
+    rc = main(["select", "--case", "rod22-10N", "--output", "tip", "--tol", "1", "--cache", str(tmp_path), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["choice"]["error_pct"] <= 1.0
+    with pytest.raises(SystemExit):
+        main(["select", "--tol", "-1"])

@@ -1,0 +1,48 @@
+"""``vpfea validate``: run the validation studies and write the report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .common import add_common, emit
+
+
+def add_parser(sub) -> None:
+    from validation.studies import STUDIES
+
+    p = sub.add_parser("validate", help="run the validation studies, write a report",
+                       description="Run the cross-validation studies (cached, resumable) and write DIR/report.md, "
+                                   "DIR/report.html, figures (PNG) and tables (CSV/JSON).")
+    add_common(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--quick", action="store_true", help="reduced grids, no solid/dynamics points (a few minutes)")
+    p.add_argument("--only", metavar="STUDY", action="append", choices=list(STUDIES),
+                   help=f"run only this study (repeatable; others it needs run from the cache): {', '.join(STUDIES)}")
+    p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache (default DIR/cache)")
+    p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from validation.report import build_report
+
+    from .common import load_robot, progress_enabled
+
+    progress = None
+    if progress_enabled(args):
+        from tqdm import tqdm
+
+        def progress(it, total=None, desc=None, leave=True):
+            return tqdm(it, total=total, desc=desc, leave=leave, file=sys.stderr)
+    design = load_robot(args)
+    summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=args.cache, progress=progress,
+                           render=not args.no_render, design=design)
+    human = [f"report: {summary['report']}", f"html:   {summary['report_html']}",
+             f"{len(summary['figures'])} figures, {len(summary['tables']) // 2} tables, "
+             f"{summary['wall_time_s']:.1f} s"]
+    for name, s in summary["studies"].items():
+        human.append(f"  {name:13s} {s['wall_time_s']:7.2f} s  computed {s['points_computed']:4d}  "
+                     f"cached {s['points_cached']:4d}" + (f"  ({len(s['skipped'])} parts skipped)" if s["skipped"] else ""))
+    emit(args, summary, "\n".join(human))
+    return 0

@@ -1,0 +1,359 @@
+"""Run the studies and write the report: report.md, a self-contained report.html, PNGs, CSV/JSON.
+
+:func:`build_report` runs the requested studies through one
+:class:`~validation.studies.Context` (cached, resumable), makes the charts
+(:mod:`validation.plots`) and renders (:mod:`validation.render`), writes every table as
+CSV and JSON under ``out/tables``, every figure under ``out/figures``, and the two
+reports.  The HTML embeds the PNGs as base64 (one file to mail around).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import datetime
+import html
+import json
+import math
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from vp_model.results import to_jsonable
+
+from .studies import STUDIES, Context, StudyResult, run_study
+
+__all__ = ["build_report", "environment", "write_table"]
+
+#: rows shown per table in the report (all rows are in the CSV/JSON)
+MAX_ROWS = 80
+#: long columns left out of the report tables (kept in CSV/JSON)
+_HIDE = {"traceback", "error_pct_plotted"}
+
+
+def environment() -> dict:
+    """Versions, machine and code revision."""
+    import importlib
+
+    vers = {}
+    for mod in ("numpy", "scipy", "skfem", "matplotlib", "pyvista", "meshio", "gmsh", "tqdm"):
+        try:
+            m = importlib.import_module(mod)
+            vers[mod] = getattr(m, "__version__", "?")
+        except Exception as exc:  # an optional package missing is a fact to report
+            vers[mod] = f"not importable ({type(exc).__name__})"
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parents[1], timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=Path(__file__).resolve().parents[1], timeout=10).stdout.strip()
+    except Exception:
+        rev, dirty = "unknown", ""
+    return {"python": platform.python_version(), "packages": vers, "platform": platform.platform(),
+            "machine": platform.machine(), "processor": platform.processor() or "unknown",
+            "cpu_count": os.cpu_count(), "git_revision": rev + (" (working tree modified)" if dirty else ""),
+            "date": datetime.datetime.now().isoformat(timespec="seconds")}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return str(v)
+        if v == 0:
+            return "0"
+        a = abs(v)
+        return f"{v:.4g}" if 1e-3 <= a < 1e5 else f"{v:.3e}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v[:4]) + (", ..." if len(v) > 4 else "") + "]"
+    return str(v).replace("|", "/").replace("\n", " ")
+
+
+def _columns(rows: list[dict]) -> list[str]:
+    cols: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in cols and k not in _HIDE:
+                cols.append(k)
+    return cols
+
+
+def write_table(rows: list[dict], base: Path) -> list[str]:
+    """``base``.csv and ``base``.json; returns the paths."""
+    base.parent.mkdir(parents=True, exist_ok=True)
+    cols = _columns(rows)
+    with open(f"{base}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([json.dumps(to_jsonable(r.get(c))) if isinstance(r.get(c), (list, dict)) else r.get(c)
+                        for c in cols])
+    with open(f"{base}.json", "w") as fh:
+        json.dump(to_jsonable(rows), fh, indent=1)
+    return [f"{base}.csv", f"{base}.json"]
+
+
+def _md_table(rows: list[dict]) -> str:
+    if not rows:
+        return "_(empty)_\n"
+    cols = _columns(rows)
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows[:MAX_ROWS]:
+        out.append("| " + " | ".join(_fmt(r.get(c)) for c in cols) + " |")
+    if len(rows) > MAX_ROWS:
+        out.append(f"\n_{len(rows) - MAX_ROWS} more rows in the CSV._")
+    return "\n".join(out) + "\n"
+
+
+def _html_table(rows: list[dict]) -> str:
+    if not rows:
+        return "<p><em>(empty)</em></p>"
+    cols = _columns(rows)
+    h = ["<table><thead><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr></thead><tbody>"]
+    for r in rows[:MAX_ROWS]:
+        cls = ""
+        v = str(r.get("verdict", "")) + str(r.get("converged", ""))
+        if "differs" in v or "False" in v:
+            cls = ' class="bad"'
+        h.append(f"<tr{cls}>" + "".join(f"<td>{html.escape(_fmt(r.get(c)))}</td>" for c in cols) + "</tr>")
+    h.append("</tbody></table>")
+    if len(rows) > MAX_ROWS:
+        h.append(f"<p><em>{len(rows) - MAX_ROWS} more rows in the CSV.</em></p>")
+    return "\n".join(h)
+
+
+# --- figures -------------------------------------------------------------------------------------
+
+def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
+    from . import plots
+
+    out: list[str] = []
+
+    def save(fig_ax, fname):
+        out.append(plots.save(fig_ax[0], figdir / fname))
+
+    if name == "friction":
+        save(plots.friction_table2(res), "friction_table2.png")
+    elif name == "convergence":
+        save(plots.convergence(res, "f1_hz"), "convergence_f1.png")
+        save(plots.convergence(res, "tip_sag_mm"), "convergence_tip_sag.png")
+    elif name == "speed":
+        for q in ("f1_hz", "tip_sag_mm"):
+            save(plots.pareto(res.tables[f"pareto_{q}"], q, res.data["reference"]), f"pareto_{q}.png")
+    elif name == "stability":
+        save(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
+        save(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")
+        save(plots.friction_contraction(res.tables["friction_contraction"]), "stability_friction_mu.png")
+        save(plots.regularisation(res.tables["contact_regularisation"]), "stability_regularisation.png")
+    elif name == "discrepancy":
+        save(plots.waterfall(res.tables["waterfall"]), "discrepancy_waterfall.png")
+    elif name == "reproduction":
+        out.extend(_shape_figures(res, ctx, figdir, render, notes))
+    return out
+
+
+def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
+    from vp_model.contact import Friction
+    from vp_model.loadcase import LoadCase
+
+    from validation.cases import STATIC_CASES
+
+    from . import plots
+    from .studies import models
+
+    out = []
+    d = ctx.design
+    st = res.data.get("statics", {})
+    conv = ctx.need("convergence")
+    fe = sorted([r for r in conv.data["raw"] if r.get("family") == "beam-sliding"], key=lambda r: r["h_m"])
+    shapes = {"VP static (as built), zero actuation": st.get("zero-actuation")}
+    if fe:
+        shapes["beam FE, rods sliding"] = fe[0]["disk_positions_m"]
+    solid = sorted([r for r in conv.data["raw"] if r.get("family") == "solid"], key=lambda r: r["h_m"])
+    if solid:
+        shapes["solid FE (finest)"] = solid[0]["disk_positions_m"]
+    dyn = res.data.get("dynamics", {})
+    if "zero-actuation" in dyn and "steady_m" in dyn["zero-actuation"]:
+        shapes["VP dynamic, steady state"] = dyn["zero-actuation"]["steady_m"]
+    fig, ax = plots.static_shapes({k: v for k, v in shapes.items() if v is not None},
+                                  title="Zero actuation: VP vs FE (Fig. 13 style; x exaggerated by equal axes)")
+    out.append(plots.save(fig, figdir / "shapes_zero_actuation.png"))
+    # Figs. 11-12, 16-19 style: the VP static shapes of the tension cases
+    mu = res.data.get("mu_suite")
+    fric = ctx.need("friction").data["mu_suite"]
+    cases = ["rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-15N",
+             "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N"]
+    if ctx.quick:
+        cases = ["rod11-10N", "rod11-30N", "rod22-10N", "rod11-25N-rod22-5N"]
+    sols = {}
+    for c in cases:
+        r = models.vp_static(d, STATIC_CASES[c].load, friction=Friction(mu=fric))
+        sols[c] = r
+    fig, ax = plots.static_shapes({c: r.disk_positions_m for c, r in sols.items()},
+                                  title=f"VP static shapes of the paper's cases (mu = {fric:.3g}; Figs. 11-12, 16-19)")
+    out.append(plots.save(fig, figdir / "shapes_cases.png"))
+    for c in ("rod11-10N", "rod22-10N"):
+        if c in dyn and "steady_m" in dyn[c] and c in st:
+            fig, ax = plots.static_shapes({"VP static": st[c], "VP dynamic steady state": dyn[c]["steady_m"]},
+                                          title=f"{c}: static vs dynamic steady state (Figs. 11-12)")
+            out.append(plots.save(fig, figdir / f"shapes_static_vs_dynamic_{c}.png"))
+    for c, r in dyn.items():
+        if "history_beta" in r:
+            fig, ax = plots.curvatures(r["history_t_s"], r["history_beta"], title=f"{c}: beta curvatures (Figs. 8-10)")
+            out.append(plots.save(fig, figdir / f"curvatures_{c}.png"))
+    if not any("history_beta" in r for r in dyn.values()):
+        notes.append("beta/gamma curvature histories (Figs. 8-10): " + (res.data.get("dynamics_reason") or
+                                                                          "no history recorded")
+                     + "; the static curvature profiles are in reproduction_statics.csv.")
+    if render:
+        try:
+            zero = models.vp_static(d, LoadCase())
+            sh = {"zero actuation": (zero.details["beta"], zero.details["gamma"])}
+            sh.update({c: (r.details["beta"], r.details["gamma"]) for c, r in sols.items()})
+            from . import render as rnd
+
+            out.append(rnd.render_cases(d, sh, figdir / "render_static_cases.png"))
+            out.append(rnd.render_robot(d, sols["rod11-30N"].details["beta"], sols["rod11-30N"].details["gamma"],
+                                        figdir / "render_rod11-30N.png", "VP static, rod 1-1 at 30 N"))
+            modes = {}
+            for fam, lab in (("vp-paper", "VP, paper lumping"), ("vp", "VP, tributary wire"), ("beam-sliding", "beam, sliding"),
+                             ("solid", "solid")):
+                rs = sorted([r for r in conv.data["raw"] if r.get("family") == fam], key=lambda r: -r["h_m"])
+                if not rs:
+                    continue
+                r = rs[0] if fam.startswith("vp") else rs[-1]
+                labels = r["mode_labels"][:2]
+                k = labels.index("bending-x") if "bending-x" in labels else 0
+                f1 = r["frequencies_hz"][k]
+                modes[f"{lab} ({r['level']})"] = (f1, np.asarray(r["mode_shapes"][k]))
+            out.append(rnd.render_modes(d, modes, figdir / "render_first_modes.png"))
+            if models.is_available("solid") and not ctx.quick:
+                vtu = figdir.parent / "tables" / "solid_gravity.vtu"
+                from fea_reference.solid import solve_static
+
+                solve_static(d, LoadCase(), models.solid_mesh_params(), export=str(vtu))
+                out.append(rnd.render_solid(vtu, figdir / "render_solid_deformed.png", scale=10.0))
+            elif ctx.quick:
+                notes.append("solid deformed-mesh render: skipped in --quick")
+            else:
+                notes.append(f"solid deformed-mesh render: {models.availability()['solid']}")
+        except Exception as exc:  # a render failure is reported, the report still gets written
+            notes.append(f"renders failed: {type(exc).__name__}: {exc}")
+    stat_rows = [{"case": c, "disk": k + 1, "beta_per_m": float(r.details["beta"][k]),
+                  "gamma_per_m": float(r.details["gamma"][k]),
+                  "x_mm": float(r.disk_positions_m[k, 0] * 1e3), "z_mm": float(r.disk_positions_m[k, 2] * 1e3)}
+                 for c, r in sols.items() for k in range(r.disk_positions_m.shape[0])]
+    res.tables["statics"] = stat_rows
+    _ = mu
+    return out
+
+
+# --- the report ------------------------------------------------------------------------------------
+
+def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None = None, cache_dir=None,
+                 progress=None, render: bool = True, design=None) -> dict:
+    """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}."""
+    t_all = time.perf_counter()
+    out = Path(out)
+    figdir, tabdir = out / "figures", out / "tables"
+    figdir.mkdir(parents=True, exist_ok=True)
+    tabdir.mkdir(parents=True, exist_ok=True)
+    names = list(STUDIES) if not only else [n for n in STUDIES if n in only]
+    unknown = [n for n in (only or []) if n not in STUDIES]
+    if unknown:
+        raise ValueError(f"--only: unknown study {', '.join(unknown)}; choose from {', '.join(STUDIES)}")
+    ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else out / "cache", progress=progress,
+                  design=design)
+    results: list[StudyResult] = []
+    figures: dict[str, list[str]] = {}
+    tables: list[str] = []
+    fig_notes: dict[str, list[str]] = {}
+    it = names
+    if progress is not None:
+        it = progress(names, desc="studies", total=len(names))
+    for n in it:
+        res = ctx.results.get(n) or run_study(n, ctx)
+        t0 = time.perf_counter()
+        fig_notes[n] = []
+        figures[n] = _figures_for(n, res, ctx, figdir, render, fig_notes[n])
+        res.data["figure_time_s"] = time.perf_counter() - t0
+        for tname, rows in res.tables.items():
+            tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
+        results.append(res)
+    env = environment()
+    from .studies.models import availability
+
+    avail = availability()
+    wall = time.perf_counter() - t_all
+    md = _markdown(results, figures, fig_notes, env, avail, quick, wall, out)
+    (out / "report.md").write_text(md)
+    (out / "report.html").write_text(_html(results, figures, fig_notes, env, avail, quick, wall))
+    summary = {"report": str(out / "report.md"), "report_html": str(out / "report.html"),
+               "figures": [f for n in names for f in figures[n]], "tables": tables,
+               "studies": {r.name: {"wall_time_s": r.wall_time_s, "points_computed": r.points_computed,
+                                    "points_cached": r.points_cached, "skipped": r.skipped} for r in results},
+               "wall_time_s": wall, "quick": quick, "availability": avail}
+    with open(out / "summary.json", "w") as fh:
+        json.dump(to_jsonable(summary), fh, indent=1)
+    return summary
+
+
+def _header(env, avail, quick, wall) -> list[tuple[str, str]]:
+    return [("mode", "quick (reduced grids)" if quick else "full"), ("total wall time", f"{wall:.1f} s"),
+            ("git revision", env["git_revision"]), ("date", env["date"]),
+            ("machine", f"{env['platform']}, {env['machine']}, {env['cpu_count']} cores"),
+            ("python", env["python"]),
+            ("packages", ", ".join(f"{k} {v}" for k, v in env["packages"].items()))] + \
+        [(f"model: {k}", v) for k, v in avail.items()]
+
+
+def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -> str:
+    lines = ["# Validation report: VP model vs FE reference vs the paper", ""]
+    lines += [f"- **{k}**: {v}" for k, v in _header(env, avail, quick, wall)]
+    lines += ["", "| study | wall time (s) | points computed | points from cache |", "|---|---|---|---|"]
+    lines += [f"| {r.name} | {r.wall_time_s:.2f} (+{r.data.get('figure_time_s', 0):.1f} figures) | "
+              f"{r.points_computed} | {r.points_cached} |" for r in results]
+    for r in results:
+        lines += ["", f"## {r.title}", "",
+                  f"_study `{r.name}`: {r.wall_time_s:.2f} s, {r.points_computed} points computed, "
+                  f"{r.points_cached} from cache_", ""]
+        lines += [f"- {n}" for n in r.notes + fig_notes.get(r.name, [])]
+        lines += [f"- **not computed**: {s}" for s in r.skipped]
+        for f in figures.get(r.name, []):
+            lines += ["", f"![{Path(f).stem}]({os.path.relpath(f, out)})"]
+        for t, rows in r.tables.items():
+            lines += ["", f"### {t}", "", f"CSV: `tables/{r.name}_{t}.csv`", "", _md_table(rows)]
+    return "\n".join(lines) + "\n"
+
+
+def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
+    css = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;font-size:14px}"
+           "table{border-collapse:collapse;font-size:11px;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 5px}"
+           "th{background:#eee}tr.bad td{background:#fde}img{max-width:100%;border:1px solid #ddd;margin:4px 0}"
+           "h2{border-bottom:2px solid #446;margin-top:2em}")
+    h = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Validation report</title><style>{css}</style>"
+         "</head><body><h1>Validation report: VP model vs FE reference vs the paper</h1><ul>"]
+    h += [f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in _header(env, avail, quick, wall)]
+    h.append("</ul>")
+    h.append(_html_table([{"study": r.name, "wall_time_s": r.wall_time_s, "points_computed": r.points_computed,
+                           "points_cached": r.points_cached} for r in results]))
+    for r in results:
+        h.append(f"<h2>{html.escape(r.title)}</h2><ul>")
+        h += [f"<li>{html.escape(n)}</li>" for n in r.notes + fig_notes.get(r.name, [])]
+        h += [f"<li><b>not computed</b>: {html.escape(s)}</li>" for s in r.skipped]
+        h.append("</ul>")
+        for f in figures.get(r.name, []):
+            b64 = base64.b64encode(Path(f).read_bytes()).decode()
+            h.append(f"<img alt='{html.escape(Path(f).stem)}' src='data:image/png;base64,{b64}'/>")
+        for t, rows in r.tables.items():
+            h.append(f"<h3>{html.escape(t)}</h3>")
+            h.append(_html_table(rows))
+    h.append("</body></html>")
+    return "\n".join(h)

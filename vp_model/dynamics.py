@@ -273,7 +273,8 @@ class VPDynamics:
             return M, None
         # Eq. (56)-(57): frame forces in (x, z) are gravity - m a_bias (alpha_bias = 0 and the
         # gyroscopic term vanishes in planar motion: omega is along the principal axis y)
-        q = self.full_q(beta)
+        # complex q when only q-dot is complex: actuation_loads takes its dtype from q
+        q = self.full_q(beta).astype(np.result_type(beta, beta_dot), copy=False)
         Q = (self.Fg[:, 0] @ Vx + self.Fg[:, 2] @ Vz - (ch["ax"][..., None, :] @ mVx)[..., 0, :]
              - (ch["az"][..., None, :] @ mVz)[..., 0, :])
         if act:
@@ -286,7 +287,7 @@ class VPDynamics:
 
     def _terms_general(self, x, xd, t, forces):
         fr = self.frames
-        q = self.full_q(x)
+        q = self.full_q(x).astype(np.result_type(x, xd), copy=False)   # see _terms_planar
         qd = self.full_q(xd)
         kin = chain_kinematics(q, fr.lengths_m)
         V, W = partial_velocity_matrices(kin)          # (..., S, 3, 2S)
@@ -397,7 +398,7 @@ class VPDynamics:
             Tj = np.zeros_like(T)
             Tj[j] = T[j]
             F, _, _ = actuation_loads(fr, kin, q, Tj, self.friction, planar=self.planar, qdot=qd)
-            zc = kin.R[..., contact, :, 2]
+            zc = kin.R[..., contact, :, :][..., :, 2]
             ffr = -np.sum(F[..., contact, :] * zc, -1)          # F = f n_hat - f_fr z_c
             dd = sliding_displacements(fr, qd, j, contact)
             out = out + np.sum(ffr * dd, -1)
@@ -558,8 +559,8 @@ class DynamicResult:
         """One row per output time: t, beta/gamma per subsegment, rates, disk positions, energies."""
         S = self.q.shape[1]
         nd = self.disk_positions_m.shape[1]
-        head = ["t_s"] + [f"beta_{m + 1}_1_m" for m in range(S)] + [f"gamma_{m + 1}_1_m" for m in range(S)]
-        head += [f"beta_dot_{m + 1}_1_ms" for m in range(S)] + [f"gamma_dot_{m + 1}_1_ms" for m in range(S)]
+        head = ["t_s"] + [f"beta_{m + 1}_per_m" for m in range(S)] + [f"gamma_{m + 1}_per_m" for m in range(S)]
+        head += [f"beta_dot_{m + 1}_per_m_s" for m in range(S)] + [f"gamma_dot_{m + 1}_per_m_s" for m in range(S)]
         head += [f"disk{d + 1}_{c}_m" for d in range(nd) for c in "xyz"]
         head += ["kinetic_j", "elastic_j", "gravity_j", "energy_j", "friction_work_j", "tension_work_j"]
         cols = [self.t[:, None], self.q[..., 0], self.q[..., 1], self.qdot[..., 0], self.qdot[..., 1],
@@ -596,7 +597,7 @@ def _cumtrapz(t, y):
 
 
 def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float = 2.56, *,
-             tension: TensionInput | None = None, method: str = "Radau", rtol: float = 1e-6,
+             tension: TensionInput | None = None, method: str = "Radau", rtol: float = 1e-3,
              atol: float | None = None, subsegments: int = 1, lumping: Lumping | None = None,
              friction: Friction | None = None, planar: bool | None = None,
              start: str | None = "straight", q0=None, qdot0=None, dt_out: float = 1e-3,
@@ -616,8 +617,8 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     method
         A solve_ivp method (:data:`METHODS`); RK45 is the paper's ode45 analogue.
     rtol, atol
-        Integrator tolerances; ``atol`` (default rtol * 1e-3) applies to curvatures (1/m) and
-        curvature rates (1/(m s)).
+        Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45);
+        ``atol`` applies to curvatures (1/m) and curvature rates (1/(m s)).
     friction
         :class:`vp_model.contact.Friction` (mu, iteration count or tolerance, d_sat).
     planar

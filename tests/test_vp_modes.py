@@ -1,0 +1,126 @@
+"""VP natural frequencies (linearisation, FFT route) and the vpfea dynamic / modes commands."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from validation.cli import main
+from vp_model.contact import Friction
+from vp_model.design import prototype
+from vp_model.dynamics import SingularMassError
+from vp_model.loadcase import LoadCase
+from vp_model.lumping import Lumping
+from vp_model.modes import fft_peak, linearise, vp_modes
+
+DESIGN = prototype()
+
+
+def test_modes_solve_the_generalised_eigenproblem_in_pairs():
+    r = vp_modes(DESIGN, LoadCase(), n_modes=6)
+    lin = linearise(DESIGN, LoadCase())
+    assert r.model == "vp" and r.dofs == 16 and r.frequencies_hz.shape == (6,)
+    assert lin.asymmetry < 1e-9
+    assert np.all(np.diff(r.frequencies_hz) >= 0) and r.frequencies_hz[0] > 0
+    w2 = np.asarray(r.details["omega2_rad2_s2"])
+    for k in range(6):
+        # K phi = w^2 M phi for the eigenvector behind each frequency
+        ev = np.linalg.eigvals(np.linalg.solve(lin.M, lin.K))
+        assert np.min(np.abs(ev - w2[k])) < 1e-8 * w2[k]
+    # the prototype is axisymmetric in stiffness (gravity sag breaks it slightly): bending pairs
+    assert r.frequencies_hz[1] == pytest.approx(r.frequencies_hz[0], rel=1e-3)
+    assert set(r.labels[:2]) == {"bending-x", "bending-y"}
+    assert r.mode_shapes.shape == (6, 8, 3)
+    assert np.allclose(np.max(np.abs(r.mode_shapes), axis=(1, 2)), 1.0)
+
+
+def test_planar_modes_are_the_in_plane_subset():
+    sp = vp_modes(DESIGN, LoadCase(), n_modes=6)
+    pl = vp_modes(DESIGN, LoadCase(), n_modes=3, planar=True)
+    inplane = sp.frequencies_hz[[i for i, lab in enumerate(sp.labels) if lab == "bending-x"]]
+    assert np.allclose(pl.frequencies_hz, inplane[:3], rtol=1e-9)
+    assert pl.labels == ("bending-x",) * 3
+
+
+def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
+    geo = vp_modes(DESIGN, LoadCase(), n_modes=2, planar=True).frequencies_hz[0]
+    t1 = vp_modes(DESIGN, LoadCase(), n_modes=2, planar=True, lumping=Lumping(inertia="table1")).frequencies_hz[0]
+    assert t1 < geo
+    lump = Lumping(wire="tributary")
+    f = [vp_modes(DESIGN, LoadCase(), n_modes=1, planar=True, subsegments=n, lumping=lump).frequencies_hz[0]
+         for n in (1, 2, 4)]
+    assert abs(f[2] - f[1]) < abs(f[1] - f[0])
+    with pytest.raises(SingularMassError, match="tributary"):
+        vp_modes(DESIGN, LoadCase(), subsegments=4, lumping=Lumping(wire="paper"))
+
+
+def test_tensioned_modes_use_the_general_eigensolver_and_friction_damps():
+    r = vp_modes(DESIGN, LoadCase(tensions_n={"2-2": 10.0}), n_modes=2, planar=True, friction=Friction(mu=0.3))
+    assert r.details["stiffness_asymmetry"] > 1e-9 and "eig " in r.details["method"]
+    damped = r.details["damped_modes"]
+    assert damped and 0 < damped[0]["damping_ratio"] < 1
+    assert damped[0]["frequency_hz"] == pytest.approx(r.frequencies_hz[0], rel=0.05)
+
+
+def test_fft_peak_bin_width_and_uncertainty():
+    T, dt, f0 = 2.56, 1e-3, 8.8357
+    t = np.arange(0, T + dt / 2, dt)
+    pk = fft_peak(t, 0.3 * np.cos(2 * np.pi * f0 * t) + 1.0)
+    assert pk.n_samples == 2560 and pk.record_s == pytest.approx(T) and pk.bin_hz == pytest.approx(1 / T)
+    assert pk.uncertainty_hz == pytest.approx(0.5 / T)
+    assert abs(pk.frequency_hz - f0) <= pk.uncertainty_hz
+    assert abs(pk.frequency_hz / pk.bin_hz - round(pk.frequency_hz / pk.bin_hz)) < 1e-9
+    assert abs(pk.refined_hz - f0) < abs(pk.frequency_hz - f0)
+    with pytest.raises(ValueError, match="uniformly"):
+        fft_peak(np.array([0, 1, 3, 4, 5.0]), np.zeros(5))
+
+
+def test_cli_modes_vp_json(capsys):
+    assert main(["modes", "--model", "vp", "--n-modes", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"] == "vp" and out["dofs"] == 16 and len(out["frequencies_hz"]) == 4
+    assert out["wall_time_s"] > 0 and out["frequencies_hz"][0] > 0
+    assert main(["modes", "--model", "vp", "--case", "rod11-10N", "--subsegments", "2", "--wire", "tributary",
+                 "--n-modes", "2", "--json"]) == 0
+    out2 = json.loads(capsys.readouterr().out)
+    assert out2["dofs"] == 32 and out2["frequencies_hz"][0] != out["frequencies_hz"][0]
+
+
+def test_cli_dynamic_json_and_files(capsys, tmp_path):
+    npz = tmp_path / "run.npz"
+    assert main(["dynamic", "--t-end", "0.03", "--json", "--out", str(npz)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("success", "t_end_s", "tip_x_mean_m", "tip_x_peak_to_peak_m", "fft_peak_hz", "fft_bin_hz",
+                "wall_time_s", "nfev", "njev", "steady_state_disk_positions_m", "dofs"):
+        assert key in out
+    assert out["success"] and out["t_end_s"] == pytest.approx(0.03) and out["dofs"] == 16
+    assert out["fft_bin_hz"] == pytest.approx(1 / 0.03) and out["start"] == "straight"
+    assert len(out["steady_state_disk_positions_m"]) == 8 and out["tip_x_mean_m"] < 0
+    assert np.load(npz)["q"].shape == (31, 8, 2)
+    csvf = tmp_path / "run.csv"
+    assert main(["dynamic", "--case", "rod11-10N", "--t-end", "0.01", "--mu", "0.3", "--out", str(csvf),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["start"] == "equilibrium" and out["friction"]["mu"] == 0.3 and out["energy_j"]["tension_work_final"] != 0
+    assert csvf.read_text().startswith("t_s,beta_1_per_m")
+    tcsv = tmp_path / "tension.csv"
+    tcsv.write_text("t_s,2-2\n0,0\n0.005,5\n0.01,5\n")
+    assert main(["dynamic", "--tension-csv", str(tcsv), "--t-end", "0.01", "--method", "BDF", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["tension_input"]["kind"] == "samples" and out["method"] == "BDF"
+
+
+@pytest.mark.parametrize("argv,flag", [
+    (["--case", "nope"], "--case"),
+    (["--tension", "9-9=3"], "--tension"),
+    (["--fft-disk", "12"], "--fft-disk"),
+    (["--subsegments", "4"], "--wire"),
+    (["--out", "x.txt"], "--out"),
+])
+def test_cli_dynamic_errors_name_the_flag(capsys, argv, flag):
+    with pytest.raises(SystemExit) as exc:
+        main(["dynamic", "--t-end", "0.01"] + argv)
+    assert exc.value.code == 2
+    assert flag in capsys.readouterr().err

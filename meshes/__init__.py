@@ -1,1 +1,31 @@
-"""gmsh geometry and meshes of the robot, with a cache keyed by design and mesh parameters."""
+"""gmsh geometry and meshes of the robot, with a cache keyed by design and mesh parameters.
+
+Public API (gmsh itself is only ever imported in a child process, see :mod:`meshes._gmsh`):
+
+* :class:`meshes.params.MeshParams` -- resolution controls and route;
+* :func:`meshes.cache.get_mesh` -- the cached mesh of a design (``SolidMesh``);
+* :func:`meshes.structured.build_structured`, :func:`meshes.free.build_free_msh`;
+* :func:`meshes.io.read_msh`, :func:`meshes.io.write_msh`, :func:`meshes.io.export_vtu`;
+* :func:`meshes.geometry.robot_solids` -- the solids derived from the design.
+"""
+
+__all__ = ["MeshParams", "get_mesh", "read_msh", "write_msh", "export_vtu", "robot_solids", "MeshingError"]
+
+
+def __getattr__(name):  # lazy: importing meshes costs nothing until used
+    if name == "MeshParams":
+        from .params import MeshParams
+        return MeshParams
+    if name == "get_mesh":
+        from .cache import get_mesh
+        return get_mesh
+    if name in ("read_msh", "write_msh", "export_vtu"):
+        from . import io
+        return getattr(io, name)
+    if name == "robot_solids":
+        from .geometry import robot_solids
+        return robot_solids
+    if name == "MeshingError":
+        from ._gmsh import MeshingError
+        return MeshingError
+    raise AttributeError(name)

@@ -1,0 +1,426 @@
+"""3D linear elasticity of the robot in scikit-fem: static gravity deflection and modes.
+
+The mesh (:mod:`meshes`) comes from the one design; every element's material is found
+by its subdomain name: ``core`` -> the core wire's material of the segment the element
+lies in, ``disk_k`` -> disk k's material, ``rod_s_j`` -> rod s-j's wire.  Vector P1 or
+P2 tetrahedra (``ElementVector(ElementTetP1/ElementTetP2)``; the P2 geometry is curved,
+so the wires are true circles); isotropic Hooke's law
+
+    sigma = lambda tr(eps) I + 2 mu eps,   lambda = E nu / ((1 + nu)(1 - 2 nu)),  mu = E / (2 (1 + nu)),
+
+consistent mass ``rho u . v``, gravity body force ``rho g`` (``LoadCase.gravity_vector_m_s2``)
+and a clamp (all displacements zero) on the ``clamp`` boundary: the wires' faces at z = 0.
+
+Rod representations (``rods``):
+
+* ``smeared`` -- no rod solids; the core's Young's modulus and density are scaled where
+  rods run beside it (rods with termination point beyond the element's centroid z) so
+  that its bending stiffness and its mass per length equal the core's plus the rods'
+  (each rod bending about its own axis): the 3D counterpart of the VP assumption.  The
+  scaling also stiffens the core axially and in torsion by the same factor (those modes
+  are far above the bending ones; reported, not hidden).
+* ``bonded`` -- the rods are steel solids fused to every disk they pass and clamped at
+  z = 0 (the upper bound: full composite action).
+
+Nonzero rod tensions are rejected: the solid model takes gravity only.
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from vp_model.design import RobotDesign
+from vp_model.loadcase import LoadCase
+from vp_model.results import ModalResult, StaticResult
+
+from .eigen import (classify_mode, lowest_modes_lobpcg, lowest_modes_shift_invert, normalise_shape,
+                    rigid_body_modes)
+
+__all__ = ["SolidSystem", "assemble", "element_materials", "solve_static", "solve_modes",
+           "smeared_factors", "peak_memory_mb", "elasticity_matrices", "EIGENSOLVERS", "DIRECT_DOF_LIMIT"]
+
+#: Eigen-solver choices: "auto" = shift-invert up to DIRECT_DOF_LIMIT dofs, LOBPCG above.
+EIGENSOLVERS = ("auto", "shift-invert", "lobpcg")
+#: Largest system (free dofs) factorised directly by default (SuperLU; memory grows fast).
+DIRECT_DOF_LIMIT = 400_000
+#: Explicit shift of the shift-invert Lanczos (rad^2/s^2): -(2 pi * 0.1 Hz)^2, below every
+#: mode of a clamped robot, so K - sigma M stays positive definite.
+DEFAULT_SIGMA = -(2 * math.pi * 0.1) ** 2
+
+
+def peak_memory_mb() -> float:
+    """Peak resident memory of this process so far (MB, from getrusage ru_maxrss)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _check_load(load: LoadCase | None) -> None:
+    if load is None:
+        return
+    nonzero = {k: v for k, v in load.tensions_n.items() if v != 0}
+    if nonzero:
+        raise ValueError(
+            f"the solid model takes gravity only; nonzero rod tensions {nonzero} are not supported "
+            "(use --model vp or beam for actuated cases)")
+
+
+def smeared_factors(design: RobotDesign, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scale factors of the core's E and rho at axial positions ``z`` for ``smeared`` rods.
+
+    A rod runs beside the core from the clamp to its terminating disk's centre
+    ``s_term``; at z < s_term it adds ``E_r J_r`` to the bending stiffness and ``rho_r A_r``
+    to the mass per length.  Returns ``(E factor, rho factor, rods passing)`` per z.
+    """
+    z = np.asarray(z, dtype=float)
+    s = design.disk_arc_lengths_m
+    seg_of = design.disk_segment
+    fe = np.ones_like(z)
+    fr = np.ones_like(z)
+    count = np.zeros(z.shape, dtype=int)
+    bounds = np.concatenate([[0.0], [s[design.segment_last_disk(k + 1) - 1] for k in range(design.n_segments)]])
+    seg_z = np.clip(np.searchsorted(bounds, z, side="right") - 1, 0, design.n_segments - 1)
+    for k, seg in enumerate(design.segments):
+        core = seg.core
+        sel = seg_z == k
+        for r in design.rods:
+            passing = sel & (z < s[r.termination_disk - 1])
+            fe[passing] += r.wire.bending_stiffness_n_m2 / core.bending_stiffness_n_m2
+            fr[passing] += r.wire.line_density_kg_m / core.line_density_kg_m
+            count[passing] += 1
+    del seg_of
+    return fe, fr, count
+
+
+def element_materials(sm, design: RobotDesign, rods: str) -> dict[str, np.ndarray]:
+    """Per-element E (Pa), nu (-), rho (kg/m^3) and the smeared factors, by subdomain name."""
+    names = sm.element_names()
+    ne = sm.n_elements
+    E, nu, rho = np.zeros(ne), np.zeros(ne), np.zeros(ne)
+    zc = sm.mesh.p[2, sm.mesh.t].mean(axis=0)
+    s = design.disk_arc_lengths_m
+    bounds = np.concatenate([[0.0], [s[design.segment_last_disk(k + 1) - 1] for k in range(design.n_segments)]])
+    seg_z = np.clip(np.searchsorted(bounds, zc, side="right") - 1, 0, design.n_segments - 1)
+    fe = np.ones(ne)
+    fr = np.ones(ne)
+    for name in np.unique(names):
+        sel = names == name
+        if name == "core":
+            for k, seg in enumerate(design.segments):
+                m = sel & (seg_z == k)
+                E[m], nu[m], rho[m] = (seg.core.material.youngs_modulus_pa, seg.core.material.poisson_ratio,
+                                       seg.core.material.density_kg_m3)
+            if rods == "smeared":
+                a, b, _ = smeared_factors(design, zc[sel])
+                fe[sel], fr[sel] = a, b
+        elif name.startswith("disk_"):
+            k = int(name.split("_")[1])
+            mat = design.segments[design.disk_segment[k - 1]].disk.material
+            E[sel], nu[sel], rho[sel] = mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_m3
+        elif name.startswith("rod_"):
+            mat = design.rod(name[4:].replace("_", "-")).wire.material
+            E[sel], nu[sel], rho[sel] = mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_m3
+        else:
+            raise ValueError(f"mesh subdomain {name!r} has no material (expected core, disk_k, rod_s_j)")
+    return {"E": E * fe, "nu": nu, "rho": rho * fr, "E_factor": fe, "rho_factor": fr}
+
+
+@dataclass
+class SolidSystem:
+    """Assembled K, M with the clamp and the sampling DOFs.
+
+    DOF numbering: node-interleaved, ``3 * node + component``, nodes in the order of
+    ``mesh.doflocs`` (vertices, then for P2 the edge nodes).
+    """
+
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    #: Node locations (3, n_nodes).
+    nodes: np.ndarray
+    #: Constrained (clamped) DOFs.
+    fixed: np.ndarray
+    #: Unconstrained DOFs.
+    free: np.ndarray
+    #: DOFs (n_disks, 3) of the node at each disk centre.
+    centre_dofs: np.ndarray
+    #: DOFs (n_disks, 3) of a node off the axis at each disk (to measure rotation about z).
+    rim_dofs: np.ndarray
+    #: x coordinate of those off-axis nodes (m).
+    rim_x: np.ndarray
+    materials: dict
+    info: dict = field(default_factory=dict)
+
+    @property
+    def dofs(self) -> int:
+        return int(len(self.free))
+
+    def gravity_load(self, g: np.ndarray) -> np.ndarray:
+        """Nodal body force of a uniform acceleration ``g`` (m/s^2): M times the constant field."""
+        gv = np.tile(np.asarray(g, dtype=float), self.nodes.shape[1])
+        return self.M @ gv
+
+    def field_on_nodes(self, u: np.ndarray) -> np.ndarray:
+        """A DOF vector as (n_nodes, 3) on the mesh nodes."""
+        return np.asarray(u).reshape(-1, 3)
+
+    def near_null_space(self, dofs: np.ndarray | None = None) -> np.ndarray:
+        """Rigid-body modes (n_dofs, 6), restricted to ``dofs`` if given (for pyamg)."""
+        B = rigid_body_modes(self.nodes)
+        return B if dofs is None else B[dofs]
+
+
+def _nearest_node(locs: np.ndarray, point: np.ndarray) -> tuple[int, float]:
+    d = np.linalg.norm(locs - point[:, None], axis=0)
+    j = int(np.argmin(d))
+    return j, float(d[j])
+
+
+#: Elements per assembly chunk (bounds the memory of the element-matrix arrays).
+ASSEMBLY_CHUNK = 20_000
+
+
+def elasticity_matrices(mesh, order: int, lam: np.ndarray, mu: np.ndarray, rho: np.ndarray,
+                        chunk: int = ASSEMBLY_CHUNK) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """K and M of isotropic elasticity with element-wise lambda, mu, rho (node-interleaved DOFs).
+
+    Element matrices are formed with numpy from scikit-fem's scalar P1/P2 basis gradients
+    (curved P2 geometry included):  for test ``phi_i e_a`` and trial ``phi_j e_b``,
+    ``K = int lambda d_a phi_i d_b phi_j + mu (delta_ab grad phi_i . grad phi_j + d_b phi_i d_a phi_j)``,
+    ``M = int rho phi_i phi_j delta_ab``.  Equivalent to assembling
+    ``ElementVector(ElementTetP2())`` with ``skfem.models.elasticity`` (checked by a test)
+    but several times faster, in chunks of ``chunk`` elements.
+    """
+    from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, asm
+
+    elem = ElementTetP2() if order == 2 else ElementTetP1()
+    nloc = 10 if order == 2 else 4
+    ne = mesh.t.shape[1]
+    nn = mesh.doflocs.shape[1] if order == 2 else mesh.nvertices
+    ndof = 3 * nn
+    K = sp.csr_matrix((ndof, ndof))
+    Ms = sp.csr_matrix((nn, nn))
+    eye = np.eye(3)
+
+    @BilinearForm
+    def scalar_mass(u, v, w):
+        return w.rho * u * v
+
+    for lo in range(0, ne, chunk):
+        idx = np.arange(lo, min(lo + chunk, ne))
+        b = Basis(mesh, elem, elements=idx)
+        G = np.array([b.basis[i][0].grad for i in range(nloc)])  # (nloc, 3, nel, nq)
+        dx = b.dx
+        ldx = lam[idx, None] * dx
+        mdx = mu[idx, None] * dx
+        Ke = np.einsum("iaeq,jbeq,eq->eiajb", G, G, ldx, optimize=True)
+        Ke += np.einsum("ibeq,jaeq,eq->eiajb", G, G, mdx, optimize=True)
+        Kd = np.einsum("iceq,jceq,eq->eij", G, G, mdx, optimize=True)
+        Ke += Kd[:, :, None, :, None] * eye[None, None, :, None, :]
+        dofs = b.element_dofs  # (nloc, len(idx)): the chunk's elements
+        gd = (3 * dofs.T[:, :, None] + np.arange(3)[None, None, :]).reshape(len(idx), 3 * nloc)
+        rows = np.repeat(gd, 3 * nloc, axis=1).ravel()
+        cols = np.tile(gd, (1, 3 * nloc)).ravel()
+        K = K + sp.coo_matrix((Ke.reshape(-1), (rows, cols)), shape=(ndof, ndof)).tocsr()
+        del G, Ke, Kd
+        r = np.repeat(rho[idx, None], dx.shape[1], axis=1)
+        Ms = Ms + asm(scalar_mass, b, rho=r).tocsr()
+    M = sp.kron(Ms, sp.identity(3, format="csr"), format="csr")
+    return K.tocsr(), M
+
+
+def assemble(sm, design: RobotDesign, rods: str = "smeared") -> SolidSystem:
+    """K, M of the solid mesh ``sm`` with the design's materials (see the module docstring)."""
+    from skfem import ElementTetP1, ElementTetP2
+    from skfem.assembly import Dofs
+
+    if "clamp" not in sm.boundaries or len(sm.boundaries["clamp"]) == 0:
+        raise ValueError("the mesh has no 'clamp' boundary")
+    t0 = time.perf_counter()
+    mats = element_materials(sm, design, rods)
+    E, nu, rho = mats["E"], mats["nu"], mats["rho"]
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    K, M = elasticity_matrices(sm.mesh, sm.order, lam, mu, rho)
+    nodes = sm.mesh.doflocs if sm.order == 2 else sm.mesh.p[:, :sm.mesh.nvertices]
+    scalar = Dofs(sm.mesh, ElementTetP2() if sm.order == 2 else ElementTetP1())
+    clamp_nodes = np.unique(scalar.get_facet_dofs(sm.boundaries["clamp"]).flatten())
+    fixed = (3 * clamp_nodes[:, None] + np.arange(3)).ravel()
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    centres = np.column_stack([np.zeros(design.n_disks), np.zeros(design.n_disks), design.disk_arc_lengths_m])
+    cd, rd, rx, dist = [], [], [], []
+    for i, c in enumerate(centres):
+        seg = design.segments[design.disk_segment[i]]
+        r_rim = seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2
+        j, dd = _nearest_node(nodes, c)
+        k, _ = _nearest_node(nodes, c + np.array([r_rim, 0.0, 0.0]))
+        cd.append(3 * j + np.arange(3))
+        rd.append(3 * k + np.arange(3))
+        rx.append(nodes[0, k])
+        dist.append(dd)
+    info = {
+        "assembly_time_s": time.perf_counter() - t0,
+        "sample_distance_m": float(max(dist)),
+        "E_factor_range": [float(mats["E_factor"].min()), float(mats["E_factor"].max())],
+    }
+    return SolidSystem(K, M, nodes, fixed, free, np.array(cd), np.array(rd), np.array(rx), mats, info)
+
+
+def _total_mass(system: SolidSystem) -> float:
+    ones = np.tile([1.0, 0.0, 0.0], system.nodes.shape[1])
+    return float(ones @ (system.M @ ones))
+
+
+def _get_mesh(design, params, sm, use_cache, cache_dir, verbose):
+    from meshes.cache import get_mesh
+
+    if sm is not None:
+        return sm, 0.0
+    t0 = time.perf_counter()
+    sm = get_mesh(design, params, use_cache=use_cache, cache_dir_override=cache_dir, verbose=verbose)
+    return sm, time.perf_counter() - t0
+
+
+def _linear_solve(A: sp.csr_matrix, b: np.ndarray, near_null: np.ndarray | None) -> tuple[np.ndarray, str, int]:
+    """Direct (SuperLU) up to DIRECT_DOF_LIMIT unknowns, else AMG-preconditioned CG."""
+    if A.shape[0] <= DIRECT_DOF_LIMIT:
+        return spla.splu(A.tocsc()).solve(b), "superlu", 1
+    import pyamg
+
+    ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=2000)
+    res: list[float] = []
+    x = ml.solve(b, tol=1e-12, accel="cg", maxiter=2000, residuals=res)
+    return x, "pyamg-sa-cg", len(res)
+
+
+def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver) -> dict:
+    return {
+        "elements": sm.n_elements,
+        "nodes": sm.n_nodes,
+        "order": sm.order,
+        "rods": rods,
+        "route": sm.info.get("route"),
+        "mesh_params": params_dict,
+        "mesh_cached": sm.info.get("cached"),
+        "mesh_path": sm.info.get("path"),
+        "mesh_time_s": mesh_time,
+        "assembly_time_s": system.info["assembly_time_s"],
+        "solve_time_s": t_solve,
+        "solver": solver,
+        "peak_memory_mb": peak_memory_mb(),
+        "peak_memory_note": "process peak resident set size (getrusage ru_maxrss)",
+        "total_mass_kg": _total_mass(system),
+        "sample_distance_m": system.info["sample_distance_m"],
+        "E_factor_range": system.info["E_factor_range"],
+    }
+
+
+def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None, *, sm=None,
+                 use_cache: bool = True, cache_dir=None, export: str | None = None,
+                 verbose: bool = False) -> StaticResult:
+    """Static gravity deflection; disk-centre positions in the base frame.
+
+    ``params`` is a :class:`meshes.params.MeshParams` (default: its defaults); ``sm`` a
+    prebuilt mesh (then ``params`` only documents it).  ``export`` writes a VTU/XDMF with
+    the displacement and the materials.
+    """
+    from meshes.params import MeshParams
+
+    t_all = time.perf_counter()
+    load = LoadCase() if load is None else load
+    _check_load(load)
+    params = MeshParams() if params is None else params
+    sm, mesh_time = _get_mesh(design, params, sm, use_cache, cache_dir, verbose)
+    system = assemble(sm, design, params.rods)
+    t0 = time.perf_counter()
+    f = system.gravity_load(load.gravity_vector_m_s2)
+    Kff = system.K[system.free][:, system.free]
+    uf, solver, iters = _linear_solve(Kff, f[system.free], system.near_null_space(system.free))
+    u = np.zeros(system.K.shape[0])
+    u[system.free] = uf
+    resid = float(np.linalg.norm(Kff @ uf - f[system.free]) / max(np.linalg.norm(f[system.free]), 1e-300))
+    t_solve = time.perf_counter() - t0
+    centres = np.column_stack([np.zeros(design.n_disks), np.zeros(design.n_disks), design.disk_arc_lengths_m])
+    disp = u[system.centre_dofs]
+    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
+    details.update({
+        "residual_unit": "relative residual ||K u - f|| / ||f||",
+        "disk_displacements_m": disp,
+        "tip_sag_m": float(disp[-1] @ np.asarray(load.gravity_direction)) if load.gravity_m_s2 else 0.0,
+        "gravity_m_s2": load.gravity_vector_m_s2,
+    })
+    if export:
+        from meshes.io import export_vtu
+
+        export_vtu(export, sm, point_data={"displacement_m": system.field_on_nodes(u)},
+                   cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
+        details["export"] = str(export)
+    wall = time.perf_counter() - t_all
+    return StaticResult(model="solid", converged=bool(resid < 1e-8), disk_positions_m=centres + disp,
+                        dofs=system.dofs, wall_time_s=wall, iterations=iters, residual=resid,
+                        message=f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}",
+                        details=details)
+
+
+def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: LoadCase | None = None,
+                sm=None, eigensolver: str = "auto", sigma: float | None = None, use_cache: bool = True,
+                cache_dir=None, export: str | None = None, verbose: bool = False,
+                lobpcg_tol: float = 1e-8) -> ModalResult:
+    """The ``n_modes`` lowest natural frequencies and mode shapes at the disk centres.
+
+    ``eigensolver``: "shift-invert" (eigsh, explicit ``sigma`` rad^2/s^2, default
+    :data:`DEFAULT_SIGMA`), "lobpcg" (pyamg-preconditioned LOBPCG) or "auto".
+    """
+    from meshes.params import MeshParams
+
+    if eigensolver not in EIGENSOLVERS:
+        raise ValueError(f"--eigensolver must be one of {', '.join(EIGENSOLVERS)}, got {eigensolver!r}")
+    if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ValueError(f"--n-modes must be an integer >= 1, got {n_modes!r}")
+    _check_load(load)
+    t_all = time.perf_counter()
+    params = MeshParams() if params is None else params
+    sm, mesh_time = _get_mesh(design, params, sm, use_cache, cache_dir, verbose)
+    system = assemble(sm, design, params.rods)
+    t0 = time.perf_counter()
+    Kff = system.K[system.free][:, system.free]
+    Mff = system.M[system.free][:, system.free]
+    solver = eigensolver
+    if solver == "auto":
+        solver = "shift-invert" if system.dofs <= DIRECT_DOF_LIMIT else "lobpcg"
+    extra: dict = {}
+    if solver == "shift-invert":
+        sig = DEFAULT_SIGMA if sigma is None else float(sigma)
+        freqs, vecs = lowest_modes_shift_invert(Kff, Mff, int(n_modes), sigma=sig)
+        extra["sigma_rad2_s2"] = sig
+    else:
+        freqs, vecs, info = lowest_modes_lobpcg(Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free),
+                                                tol=lobpcg_tol)
+        extra["lobpcg"] = info
+    t_solve = time.perf_counter() - t0
+    full = np.zeros((system.K.shape[0], vecs.shape[1]))
+    full[system.free] = vecs
+    shapes, labels = [], []
+    for k in range(vecs.shape[1]):
+        disp = full[system.centre_dofs, k]
+        rot_z = (full[system.rim_dofs[:, 1], k] - disp[:, 1]) / system.rim_x
+        rot = np.column_stack([np.zeros_like(rot_z), np.zeros_like(rot_z), rot_z])
+        r_rim = float(np.mean(system.rim_x))
+        labels.append(classify_mode(disp, rot, radius_m=r_rim))
+        shapes.append(normalise_shape(disp))
+    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
+    details.update(extra)
+    details["eigensolver"] = solver
+    if export:
+        from meshes.io import export_vtu
+
+        pdata = {f"mode_{k + 1}_{freqs[k]:.4g}Hz": system.field_on_nodes(full[:, k]) for k in range(len(freqs))}
+        export_vtu(export, sm, point_data=pdata, cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
+        details["export"] = str(export)
+    return ModalResult(model="solid", frequencies_hz=np.asarray(freqs), mode_shapes=np.array(shapes),
+                       dofs=system.dofs, wall_time_s=time.perf_counter() - t_all, labels=tuple(labels),
+                       details=details)

@@ -366,6 +366,36 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None,
                         details=details)
 
 
+#: Relative frequency gap below which two modes count as a degenerate pair (the two
+#: bending planes of a nearly axisymmetric robot).
+DEGENERATE_GAP = 1e-3
+
+
+def _align_degenerate_pairs(vecs: np.ndarray, freqs: np.ndarray, tip_dofs: np.ndarray) -> int:
+    """Rotate each near-degenerate pair (in place) so the first moves the tip along x only.
+
+    Within a pair closer than :data:`DEGENERATE_GAP` any orthonormal combination is an
+    equally good eigenvector (its Rayleigh quotient stays inside the pair); the rotation
+    makes the labels "bending-x"/"bending-y" meaningful.  Returns the pairs rotated.
+    """
+    n = 0
+    k = 0
+    while k + 1 < len(freqs):
+        if abs(freqs[k + 1] - freqs[k]) <= DEGENERATE_GAP * max(freqs[k], 1e-300):
+            a, b = vecs[:, k].copy(), vecs[:, k + 1].copy()
+            ax, bx = a[tip_dofs[0]], b[tip_dofs[0]]
+            r = math.hypot(ax, bx)
+            if r > 0:
+                c, s_ = ax / r, bx / r
+                vecs[:, k] = c * a + s_ * b
+                vecs[:, k + 1] = -s_ * a + c * b
+                n += 1
+            k += 2
+        else:
+            k += 1
+    return n
+
+
 def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: LoadCase | None = None,
                 sm=None, eigensolver: str = "auto", sigma: float | None = None, use_cache: bool = True,
                 cache_dir=None, export: str | None = None, verbose: bool = False,
@@ -404,6 +434,7 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: Loa
     t_solve = time.perf_counter() - t0
     full = np.zeros((system.K.shape[0], vecs.shape[1]))
     full[system.free] = vecs
+    n_rotated = _align_degenerate_pairs(full, np.asarray(freqs), system.centre_dofs[-1])
     shapes, labels = [], []
     for k in range(vecs.shape[1]):
         disp = full[system.centre_dofs, k]
@@ -415,6 +446,7 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: Loa
     details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
     details.update(extra)
     details["eigensolver"] = solver
+    details["aligned_degenerate_pairs"] = n_rotated
     if export:
         from meshes.io import export_vtu
 

@@ -10,10 +10,12 @@ __all__ = ["PAPER_MU_ESTIMATE", "Case", "STATIC_CASES", "DYNAMIC_CASES", "FRICTI
            "PublishedNumber", "PUBLISHED", "TABLE2", "TABLE3", "PAPER_FFT_RECORD_S", "published"]
 
 
-#: Friction coefficient used for the paper's cases.  Table 1's value was lost; this estimate
-#: matches the first friction iterations of Table 2's T_2-2 = 30 N column (the Table 2 study
-#: in validation.studies refits it and predicts the T_1-1 column).
-PAPER_MU_ESTIMATE = 0.3
+#: Friction coefficient used for the paper's cases.  Table 1's value was lost.  The Table 2
+#: study (:mod:`validation.studies.friction`) fits mu = 0.218 to the T_2-2 = 30 N column
+#: (RMS 0.12 decades over iterations 1-5) and mu = 1.39 to the T_1-1 column (RMS 0.65 decades:
+#: no mu reproduces that column's slow contraction); no single mu fits both, so the suite uses
+#: the column that one mu does reproduce.  (Was 0.3, a first estimate from the same column.)
+PAPER_MU_ESTIMATE = 0.22
 
 
 @dataclass(frozen=True)

@@ -145,17 +145,20 @@ def run(ctx: Context) -> StudyResult:
             f"iterations_below_1pct_{col}": iterations_for(curves[(col, col)]),
             f"iterations_below_1pct_{other}": iterations_for(curves[(col, other)]),
         })
-    mus = [mu[c] for c in COLUMNS]
+    best = min(fit_rows, key=lambda r: r["fit_log10_rms"])
     res.tables["table2"] = table
     res.tables["mu_fit"] = fit_rows
     res.tables["mu_scan"] = fits["T11"][1] + fits["T22"][1]
     res.data = {"mu": mu, "curves": {f"{a}->{b}": v for (a, b), v in curves.items()},
-                "paper": TABLE2, "mu_suite": float(np.exp(np.mean(np.log(mus))))}
+                "paper": TABLE2, "mu_suite": float(best["mu"]),
+                "mu_suite_column": best["fitted_to"]}
     res.notes.append(
         f"mu fitted to T_1-1: {mu['T11']:.4g}; fitted to T_2-2: {mu['T22']:.4g}. One mu cannot match both "
         f"columns to better than a factor {max(r['prediction_factor'] for r in fit_rows):.3g} (RMS over the "
         f"iterations with published error >= {FIT_FLOOR_PCT:g} %): the paper's contraction per iteration "
         "differs from ours, so the lost mu is not pinned down by Table 2 alone.")
+    res.notes.append(f"The suite uses mu = {best['mu']:.3g} (the column one mu reproduces best: {best['fitted_to']}, "
+                     f"RMS {best['fit_log10_rms']:.2f} decades); validation.cases.PAPER_MU_ESTIMATE holds it.")
     res.notes.append("Errors at the equilibrium solved with 10 iterations, as Table 2 ('relative to the "
                      "final result at iteration 10'); direct (closed-form) contact least squares.")
     return res

@@ -252,6 +252,8 @@ class DynamicRecord:
     nfev: int = -1
     #: coordinates (n_t, S, 2) (1/m), when the model gives them
     q: np.ndarray | None = None
+    #: accepted integrator steps (-1 unknown)
+    steps: int = -1
 
 
 def vp_dynamics(design: RobotDesign, load: LoadCase, *, t_end_s: float, start: str = "straight",
@@ -279,4 +281,4 @@ def vp_dynamics(design: RobotDesign, load: LoadCase, *, t_end_s: float, start: s
     q = getattr(res, "q", None)
     return DynamicRecord(np.asarray(t), np.asarray(pos), time.perf_counter() - t0,
                          bool(getattr(res, "success", True)), int(getattr(res, "nfev", -1)),
-                         None if q is None else np.asarray(q))
+                         None if q is None else np.asarray(q), int(getattr(res, "steps", -1)))

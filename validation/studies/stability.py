@@ -275,7 +275,7 @@ def _dyn_point(p: dict, design) -> dict:
     case = STATIC_CASES["rod11-10N"]
     rec = models.vp_dynamics(design, case.load, t_end_s=p["t_end"], start="equilibrium", method=p["method"],
                              friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
-    return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s,
+    return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s, "steps": rec.steps,
             "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3)}
 
 
@@ -290,14 +290,15 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
     if not av.startswith("available"):
         res.skipped.append(f"{label}: {av}")
         return []
-    pts = [{"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.25}
-           for m in ("RK45", "Radau") for d in (0.05, 0.005) for mu in (0.3, 1.0)]
+    pts = [{"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.1}
+           for m in ("RK45", "Radau") for d in (0.05, 0.005) for mu in (0.22,)]
     rows = ctx.grid(NAME, pts, lambda p: _dyn_point(p, ctx.design), desc="integrators")
     out = []
     for r in rows:
         p = r["params"]
         out.append({"method": p["method"], "d_sat_m_s": p["d_sat"], "mu": p["mu"], "t_end_s": p["t_end"],
-                    "converged": bool(r.get("success")), "nfev": r.get("nfev"), "wall_time_s": r.get("wall_time_s"),
+                    "converged": bool(r.get("success")), "nfev": r.get("nfev"), "steps": r.get("steps"),
+                    "wall_time_s": r.get("wall_time_s"),
                     "tip_x_end_mm": r.get("tip_x_end_mm"), "message": r.get("error", "")})
     return out
 

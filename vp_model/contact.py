@@ -250,10 +250,13 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
     with sat(d-dot/d_sat), else the static sign rule.  ``contacts=False`` applies only the end
     forces with T_end = T_base (the first step of the paper's two-step statics, Sec. 6.1).
     Returns (F, M, ContactSolution or None): F, M (..., S, 3) in N and N m.
+
+    Of ``kin`` only the frame positions ``kin.p`` and orientations ``kin.R`` are read, so any
+    object carrying those two arrays (e.g. a planar chain's) may be passed.
     """
     batch = q.shape[:-2]
     S = frames.n_frames
-    dtype = np.result_type(q.dtype, float)
+    dtype = np.result_type(q, float) if qdot is None else np.result_type(q, qdot, float)
     F = np.zeros(batch + (S, 3), dtype=dtype)
     M = np.zeros(batch + (S, 3), dtype=dtype)
     rods_out = []

@@ -80,16 +80,18 @@ class VPModel:
 
     def generalised_forces(self, q, load: LoadCase, friction: Friction, *, planar: bool,
                            qdot=None, contacts: bool = True, method: str = "direct",
-                           record: bool = False, kin=None):
+                           record: bool = False, kin=None, tensions: np.ndarray | None = None):
         """Sum of elastic, gravitational and actuation generalised forces (N m^2), (..., S, 2).
 
         Elastic via Eqs. (23)-(29) (telescoped, :mod:`vp_model.loads`); gravity Eq. (30) and
-        actuation Eqs. (31)-(50) as frame wrenches through Eq. (4).
+        actuation Eqs. (31)-(50) as frame wrenches through Eq. (4).  ``tensions`` (R,) in N,
+        ordered as Eq. (51), overrides the load case's (for time-varying inputs).
         """
         q = np.asarray(q)
         if kin is None:
             kin = self.kinematics(q, planar)
-        tensions = load.tension_vector(self.design)
+        if tensions is None:
+            tensions = load.tension_vector(self.design)
         Fg = gravity_forces(self.frames, load.gravity_vector_m_s2)
         Fa, Ma, info = actuation_loads(self.frames, kin, q, tensions, friction, planar=planar, qdot=qdot,
                                        method=method, contacts=contacts, record=record)

@@ -66,4 +66,4 @@ def run_modes(args: argparse.Namespace, design, load):
     _check_rods(args)
     opts = options(args)
     return vp_modes(design, load, n_modes=args.n_modes, subsegments=opts["subsegments"],
-                    lumping=opts["lumping"], friction=opts["friction"])
+                    lumping=opts["lumping"], friction=opts["friction"], planar=bool(opts["planar"]))

@@ -136,7 +136,10 @@ def free(gmsh, payload: dict) -> dict:
     for name, x, y, r, z0, z1 in payload["rods"]:
         pieces.append((3, occ.addCylinder(x, y, z0, 0, 0, z1 - z0, r)))
         names.append(name)
-    out, out_map = occ.fragment(pieces[:1], pieces[1:])
+    if len(pieces) > 1:
+        out, out_map = occ.fragment(pieces[:1], pieces[1:])
+    else:
+        out_map = [[pieces[0]]]
     occ.synchronize()
     for name, children in zip(names, out_map):
         for dt in children:

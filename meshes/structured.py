@@ -129,6 +129,15 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
                 covered = (ring >= 0) & (radii_sorted[np.clip(ring, 0, len(radii_sorted) - 1)]
                                          <= d.radius + 1e-12)
                 lab[covered] = name_id[d.name]
+                # circles that are neither the core, nor a rod present here, nor one of this
+                # disk's own holes are disk material (e.g. the holes of rods ended earlier)
+                for k, c in enumerate(circles):
+                    if k == core_k or c in d.holes:
+                        continue
+                    if k in rod_of_circle and rod_of_circle[k].z0 <= zm < rod_of_circle[k].z1:
+                        continue
+                    if math.hypot(c.x, c.y) + c.radius <= d.radius + 1e-12:
+                        lab[circ == k] = name_id[d.name]
         act = np.nonzero(lab >= 0)[0]
         if len(act) == 0:
             continue

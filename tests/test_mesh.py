@@ -1,0 +1,215 @@
+"""Meshes of the robot: named groups, curved P2 geometry, quadratic-mesh loading, cache, gmsh errors."""
+
+from __future__ import annotations
+
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+from meshes._gmsh import MeshingError, run_gmsh_job
+from meshes.cache import cache_key, get_mesh
+from meshes.geometry import robot_solids
+from meshes.io import export_vtu, read_msh, write_msh
+from meshes.params import MeshParams
+from meshes.structured import build_structured
+from vp_model.design import bare_wire, disk_rigid_bodies, prototype
+
+COARSE = dict(circumferential=8, element_length_m=8e-3, disk_size_m=8e-3)
+
+
+def _volumes(sm, idx):
+    from skfem import Basis, ElementTetP1, Functional
+
+    b = Basis(sm.mesh, ElementTetP1(), elements=idx)
+    return Functional(lambda w: 1.0 + 0 * w.x[0]).assemble(b)
+
+
+def _second_moment(sm, idx):
+    """int x^2 dV over the elements ``idx`` (= I L for a straight wire)."""
+    from skfem import Basis, ElementTetP1, Functional
+
+    b = Basis(sm.mesh, ElementTetP1(), elements=idx)
+    return Functional(lambda w: w.x[0] ** 2).assemble(b)
+
+
+# --- parameters ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kw, flag", [
+    ({"order": 3}, "--order"),
+    ({"circumferential": 0}, "--circumferential"),
+    ({"rods": "sliding"}, "--rods"),
+    ({"rods": "nonsense"}, "--rods"),
+    ({"element_length_m": 0.0}, "--mesh-size"),
+    ({"route": "magic"}, "route"),
+])
+def test_bad_mesh_params_name_the_flag(kw, flag):
+    with pytest.raises(ValueError, match=flag):
+        MeshParams(**kw)
+
+
+def test_bad_cli_inputs_fail_with_clear_errors(capsys):
+    from validation.cli import main
+
+    for argv, text in [(["mesh", "--order", "3"], "--order"),
+                       (["mesh", "--circumferential", "0"], "--circumferential"),
+                       (["modes", "--model", "solid", "--rods", "sliding"], "--rods sliding"),
+                       (["static", "--model", "solid", "--tension", "1-1=5"], "gravity only")]:
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        assert text in capsys.readouterr().err
+
+
+# --- structured route -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("rods", ["smeared", "bonded"])
+def test_structured_prototype_has_every_named_solid_and_the_clamp(rods):
+    d = prototype()
+    sm = build_structured(d, MeshParams(rods=rods, **COARSE))
+    expected = {"core"} | {f"disk_{k}" for k in range(1, 9)}
+    if rods == "bonded":
+        expected |= {"rod_" + r.name.replace("-", "_") for r in d.rods}
+    assert set(sm.subdomains) == expected
+    # every element belongs to exactly one group
+    counts = np.zeros(sm.n_elements, int)
+    for idx in sm.subdomains.values():
+        counts[idx] += 1
+    assert np.all(counts == 1)
+    # the clamp: boundary facets at z = 0 covering the wires' base faces
+    clamp = sm.boundaries["clamp"]
+    zf = sm.mesh.p[2, sm.mesh.facets[:, clamp]]
+    assert np.all(np.abs(zf) < 1e-12)
+    n_wires = 1 + (len(d.rods) if rods == "bonded" else 0)
+    assert len(clamp) >= n_wires * 8  # at least the fan of each wire's section
+    # disk volumes equal the geometry (bore and routing holes removed), curved P2 geometry
+    mass, _ = disk_rigid_bodies(d)
+    rho = d.segments[0].disk.material.density_kg_m3
+    for k in (1, 5, 8):
+        vol = _volumes(sm, sm.subdomains[f"disk_{k}"])
+        if rods == "smeared":  # bonded: the rods fill their holes instead
+            assert vol == pytest.approx(mass[k - 1] / rho, rel=2e-3)
+
+
+def test_quadratic_nodes_lie_on_the_true_circle():
+    """A straight-sided 8-gon loses 10 % of the area and ~19 % of I; the curved P2 mesh neither."""
+    d = bare_wire(length_m=0.02)
+    r = d.segments[0].core.diameter_m / 2
+    L = d.length_m
+    p2 = build_structured(d, MeshParams(order=2, circumferential=8, element_length_m=5e-3))
+    p1 = build_structured(d, MeshParams(order=1, circumferential=8, element_length_m=5e-3))
+    I_true = math.pi * r**4 / 4
+    # curved P2 geometry integrates x^2 with the quadratic map; P1 sees the polygon
+    from skfem import Basis, ElementTetP2, Functional
+
+    b2 = Basis(p2.mesh, ElementTetP2())
+    vol2 = Functional(lambda w: 1.0 + 0 * w.x[0]).assemble(b2)
+    I2 = Functional(lambda w: w.x[0] ** 2).assemble(b2) / L
+    vol1 = _volumes(p1, np.arange(p1.n_elements))
+    I1 = _second_moment(p1, np.arange(p1.n_elements)) / L
+    assert vol2 == pytest.approx(math.pi * r**2 * L, rel=2e-3)
+    assert I2 == pytest.approx(I_true, rel=5e-3)
+    assert vol1 / (math.pi * r**2 * L) < 0.91
+    assert I1 / I_true < 0.85
+    # radial distance of every boundary node (vertices and edge nodes) is r
+    nodes = p2.mesh.doflocs
+    rad = np.hypot(nodes[0], nodes[1])
+    on = rad > 0.9 * r
+    assert np.allclose(rad[on], r, rtol=1e-12)
+
+
+# --- loading quadratic gmsh meshes --------------------------------------------------------------
+
+def test_roundtrip_of_a_quadratic_structured_mesh_keeps_groups_and_clamp(tmp_path):
+    sm = build_structured(prototype(), MeshParams(rods="bonded", **COARSE))
+    path = write_msh(sm, tmp_path / "robot.msh")
+    back = read_msh(path)
+    assert back.order == 2
+    assert {k: len(v) for k, v in back.subdomains.items()} == {k: len(v) for k, v in sm.subdomains.items()}
+    assert len(back.boundaries["clamp"]) == len(sm.boundaries["clamp"])
+    assert np.all(np.abs(back.mesh.p[2, back.mesh.facets[:, back.boundaries["clamp"]]]) < 1e-12)
+    # the curved nodes survive the file
+    assert np.allclose(np.sort(np.hypot(*back.mesh.doflocs[:2]))[-50:],
+                       np.sort(np.hypot(*sm.mesh.doflocs[:2]))[-50:])
+    # the geometric clamp (all boundary facets at z = 0) equals the tagged one
+    geo = back.mesh.facets_satisfying(lambda x: np.abs(x[2]) < 1e-12, boundaries_only=True)
+    assert set(geo.tolist()) == set(back.boundaries["clamp"].tolist())
+
+
+def test_loading_a_quadratic_gmsh_mesh_keeps_every_subdomain_and_the_clamp(tmp_path):
+    """A real gmsh (OCC, fragment) second-order mesh: skfem's reader would drop the triangle6 clamp."""
+    d = prototype()
+    params = MeshParams(route="free", rods="bonded", circumferential=4, element_length_m=3e-3,
+                        disk_size_m=8e-3)
+    sm = get_mesh(d, params, cache_dir_override=tmp_path)
+    raw = meshio.read(sm.info["path"])
+    assert "tetra10" in raw.cells_dict and "triangle6" in raw.cells_dict
+    expected = {"core"} | {f"disk_{k}" for k in range(1, 9)} | {"rod_" + r.name.replace("-", "_") for r in d.rods}
+    assert set(sm.subdomains) == expected
+    assert sm.order == 2
+    clamp = sm.boundaries["clamp"]
+    assert len(clamp) > 0
+    assert np.all(np.abs(sm.mesh.p[2, sm.mesh.facets[:, clamp]]) < 1e-9)
+    geo = sm.mesh.facets_satisfying(lambda x: np.abs(x[2]) < 1e-9, boundaries_only=True)
+    assert set(geo.tolist()) == set(clamp.tolist())
+    # seven wires end on the clamp: core + six rods, each of area pi r^2 (curved triangles)
+    solids = robot_solids(d, "bonded")
+    assert len(solids.rods) == 6
+    # the disk centres are mesh nodes (embedded points), so sampling is exact
+    nodes = sm.mesh.doflocs
+    for c in solids.disk_centres_m:
+        assert np.min(np.linalg.norm(nodes - c[:, None], axis=0)) < 1e-9
+
+
+# --- cache ----------------------------------------------------------------------------------
+
+def test_cache_hits_keys_and_atomic_files(tmp_path, monkeypatch):
+    d = bare_wire(length_m=0.05)
+    p = MeshParams(circumferential=8, element_length_m=5e-3)
+    a = get_mesh(d, p, cache_dir_override=tmp_path)
+    b = get_mesh(d, p, cache_dir_override=tmp_path)
+    assert a.info["cached"] is False and b.info["cached"] is True
+    assert a.info["path"] == b.info["path"]
+    assert np.array_equal(a.mesh.t, b.mesh.t)
+    assert cache_key(d, p) != cache_key(d, p.replace(circumferential=12))
+    assert cache_key(d, p) != cache_key(bare_wire(length_m=0.06), p)
+    files = sorted(x.name for x in (tmp_path / "meshes").iterdir())
+    assert files == [f"{cache_key(d, p)}.msh"]  # no temporary left behind
+    monkeypatch.setenv("VPFEA_CACHE", str(tmp_path / "env"))
+    c = get_mesh(d, p)
+    assert c.info["path"].startswith(str(tmp_path / "env"))
+
+
+# --- gmsh failures ----------------------------------------------------------------------------
+
+def test_gmsh_errors_surface_as_exceptions():
+    with pytest.raises(MeshingError, match="radius"):
+        run_gmsh_job("cross_section", {"circles": [[0, 0, -1.0, 8]], "outer_radii": [],
+                                       "disk_size": 1.0, "out": "/nonexistent/x.npz"})
+    with pytest.raises(MeshingError, match="unknown gmsh job"):
+        run_gmsh_job("no_such_job", {})
+
+
+def test_gmsh_time_limit_is_enforced():
+    d = prototype()
+    s = robot_solids(d, "smeared")
+    payload = {"core": [s.core.radius, s.core_length_m], "disks": [], "rods": [],
+               "wire_size": 1e-5, "disk_size": 1e-5, "order": 1, "circumferential": 64,
+               "centres": [], "out": "/tmp/never.msh"}
+    with pytest.raises(MeshingError, match="time limit"):
+        run_gmsh_job("free", payload, timeout_s=2.0)
+
+
+# --- export ---------------------------------------------------------------------------------
+
+def test_export_vtu_roundtrip(tmp_path):
+    sm = build_structured(bare_wire(length_m=0.05), MeshParams(element_length_m=5e-3))
+    u = np.random.default_rng(0).standard_normal((sm.n_nodes, 3))
+    path = export_vtu(tmp_path / "u.vtu", sm, point_data={"u": u}, cell_data={"E": np.ones(sm.n_elements)})
+    back = meshio.read(path)
+    assert back.points.shape[0] == sm.n_nodes
+    assert np.allclose(back.point_data["u"], u)
+    assert "tetra10" in back.cells_dict
+    with pytest.raises(ValueError, match="--export"):
+        export_vtu(tmp_path / "u.txt", sm)

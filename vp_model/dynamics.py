@@ -46,10 +46,12 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg.lapack import dposv as _dposv
 
 from .contact import Friction, actuation_loads
 from .design import RobotDesign
 from .dynamics_kinematics import PlanarChain, chain_bias_accelerations
+from .dynamics_planar import PlanarDynamics
 from .kinematics import chain_kinematics, generalised_forces, partial_velocity_matrices
 from .loadcase import LoadCase
 from .loads import elastic_energy, elastic_forces, gravity_energy, sliding_displacements
@@ -227,6 +229,10 @@ class VPDynamics:
             # constant rotational part of M_wgt: sum_i I_yy,i T_i^T T_i
             self.M_rot = self.chain.T.T @ (self.Iloc[:, 1][:, None] * self.chain.T)
             self.sqrt_m = np.sqrt(self.m)
+            self.pd = PlanarDynamics(fr, self.gravity, self.friction)
+            # the fast contact path: fixed friction iterations, rods with holes in the x-z plane
+            self._pd_contact = PlanarDynamics.supports(self.friction)
+            self._hole_in_plane = np.abs(fr.holes_m[:, 1]) <= 1e-12 * max(np.abs(fr.holes_m).max(initial=0), 1e-30)
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)
@@ -263,6 +269,15 @@ class VPDynamics:
 
     def _terms_planar(self, beta, beta_dot, t, forces):
         tensions = self.tension(t) if forces else None
+        if not forces:
+            return self.pd.terms(beta)
+        if not np.any(tensions) or (self._pd_contact and np.all(self._hole_in_plane[tensions != 0])):
+            return self.pd.terms(beta, beta_dot, tensions)
+        return self._terms_planar_chain(beta, beta_dot, tensions)
+
+    def _terms_planar_chain(self, beta, beta_dot, tensions):
+        """The planar chain with the general contact routine (tolerance-mode friction)."""
+        forces = True
         act = forces and bool(np.any(tensions))
         ch = self.chain.evaluate(beta, beta_dot if forces else None, pose=act)
         Vx, Vz = ch["Vx"], ch["Vz"]                   # (..., S, S)
@@ -355,7 +370,20 @@ class VPDynamics:
         return np.concatenate([xd, xdd], -1)
 
     def rhs(self, t: float, X: np.ndarray) -> np.ndarray:
+        """X-dot for one real state (2 n,): the path every integrator step takes."""
         self.stats["rhs_calls"] += 1
+        if self.fast and X.dtype == np.float64:
+            n = self.n
+            xd = X[n:]
+            M, Q = self._terms_planar(X[:n], xd, t, True)
+            _, a, info = _dposv(M, Q)          # Cholesky: M_wgt is SPD
+            if info != 0:
+                a = np.linalg.solve(M, Q)
+            self.stats["rhs_lanes"] += 1
+            out = np.empty(2 * n)
+            out[:n] = xd
+            out[n:] = a
+            return out
         return self.rhs_batch(t, X[None, :])[0]
 
     def jac(self, t: float, X: np.ndarray) -> np.ndarray:

@@ -101,7 +101,7 @@ def render_cases(design, shapes: dict, path, window=(1500, 900), cols: int = 3) 
     return str(path)
 
 
-def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1500, 600)) -> str:
+def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1800, 560)) -> str:
     """First mode shape of each model side by side: ``modes`` = {label: (f_hz, shape (n_disks, 3))}.
 
     Undeformed axis in grey, the mode (disk centres + scale x shape) as a tube with the disks
@@ -129,7 +129,7 @@ def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1500,
         pl.add_text(f"{lab}\nf = {f:.3f} Hz", font_size=9, color="black")
         pl.view_vector((0.0, 1.0, 0.0), viewup=(1.0, 0.0, 0.0))
         pl.reset_camera()
-        pl.camera.zoom(1.2)
+        pl.camera.zoom(0.95)
     pl.screenshot(str(path))
     pl.close()
     return str(path)

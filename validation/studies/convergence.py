@@ -123,6 +123,24 @@ def _point(p: dict, design, reps: int) -> dict:
     return out
 
 
+#: a Richardson limit is trusted as a reference only if the finest level is this close to it
+TRUST_FINEST_ERROR = 5e-3
+
+
+def trusted(conv, family: str, quantity: str) -> tuple[float, str]:
+    """(value, label) of a family's converged answer: its Richardson limit when the fit is
+    asymptotic and the finest level within :data:`TRUST_FINEST_ERROR` of it (or round-off
+    converged), else the finest computed value labelled as not converged (NaN if none)."""
+    fits = {(f["family"], f["quantity"]): f for f in conv.tables["fits"]}
+    f = fits.get((family, quantity))
+    if f is None:
+        return math.nan, f"{family}: no data"
+    if f["status"] == "round-off" or (f["status"] == "asymptotic" and f["finest_error"] <= TRUST_FINEST_ERROR):
+        return f["limit"], f"{family} (converged)"
+    return f["finest"], (f"{family} (finest mesh, NOT converged: {f['status']}, order {f['order']:.2f}, "
+                         f"Richardson estimate {f['limit']:.4g}, finest off by ~{f['finest_error'] * 100:.1f} %)")
+
+
 def families(ctx: Context) -> list[str]:
     fams = ["vp", "vp-paper", "beam-sliding", "beam-smeared"]
     from .models import is_available

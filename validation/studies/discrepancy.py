@@ -152,7 +152,10 @@ def run(ctx: Context) -> StudyResult:
                   f({"kind": "beam", "rods": "smeared", "beam": "euler"}), ""))
     steps.append(("shear and rotary inertia (Timoshenko)", f({"kind": "beam", "rods": "smeared", "beam": "timoshenko"}), ""))
     if use_solid and np.isfinite(lim.get("solid", {}).get("f1_hz", math.nan)):
-        steps.append(("3D effects: solid model, smeared rods, converged P2", lim["solid"]["f1_hz"], "Richardson limit"))
+        from .convergence import trusted
+
+        v, lab = trusted(conv, "solid", "f1_hz")
+        steps.append(("3D effects: solid model, smeared rods, structured P2", v, lab))
         r = get.get(json_key({"kind": "solid", "mesh": {"route": "free", "order": 2}}), {})
         if "f1_hz" in r:
             steps.append((f"COMSOL-like mesh: free P2 tetrahedra ({r.get('elements')} elements)", r["f1_hz"], ""))

@@ -118,9 +118,11 @@ def run(ctx: Context) -> StudyResult:
     fits = {r["fitted_to"]: r for r in fric.tables["mu_fit"]}
     wf = disc.tables["waterfall"]
     lim = conv.data["limits"]
-    fe_name = "solid (Richardson limit)" if np.isfinite(lim.get("solid", {}).get("f1_hz", math.nan)) else \
-        "beam, rods sliding (converged)"
-    fe_f1 = lim["solid"]["f1_hz"] if fe_name.startswith("solid") else lim["beam-sliding"]["f1_hz"]
+    from .speed import reference
+
+    ref_name, ref_vals = reference(conv)
+    fe_name = ref_name if ref_name.startswith("solid") else "beam, rods sliding (converged)"
+    fe_f1 = ref_vals["f1_hz"]
     tension_ok = [r for r in stab.tables["tension_sweep"] if r["converged"]]
     rows = []
     for p in PUBLISHED:
@@ -207,9 +209,14 @@ def run(ctx: Context) -> StudyResult:
                              f"{wf[1]['assumption']} ({wf[1]['note']}); eigenvalue {wf[2]['f1_hz']:.3f} Hz; "
                              "see the discrepancy budget"))
         elif k == "sec65-f1-fea":
+            extra = ""
+            if "solid" in lim and not fe_name.startswith("solid"):
+                from .convergence import trusted
+
+                extra = f"; solid: {trusted(conv, 'solid', 'f1_hz')[1]}"
             rows.append(_row(p, fe_f1, "reproduced" if abs(fe_f1 - p.value) <= 0.2 else "differs",
                              f"{fe_name} eigenvalue; the published value is an FFT answer (+-0.2 Hz); see the "
-                             "discrepancy budget"))
+                             "discrepancy budget" + extra))
         elif k == "sec65-fea-elements":
             el = [r for r in wf if "COMSOL-like" in r["assumption"]]
             rows.append(_row(p, None, "not available" if not el else "input",

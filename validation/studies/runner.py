@@ -28,8 +28,11 @@ from vp_model.results import to_jsonable
 
 __all__ = ["GridRunner", "code_fingerprint", "point_key"]
 
-#: Packages whose source text keys the cache.
-FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies", "validation/cases.py")
+#: Packages (and files) whose source text keys the cache: the models, the model adapter and
+#: the cases.  The studies' aggregation code is not part of the key (editing a table does not
+#: recompute the grid); a study that changes what a point computes changes its point
+#: parameters or its ``POINT_VERSION`` (part of the study name given to the runner).
+FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies/models.py", "validation/cases.py")
 
 
 def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = FINGERPRINT_PACKAGES) -> str:

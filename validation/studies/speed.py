@@ -25,9 +25,14 @@ TARGETS = (("f1_hz", "time_modes_s"), ("tip_sag_mm", "time_static_s"))
 
 
 def reference(conv) -> tuple[str, dict]:
+    """The solid's converged answers when its refinement is trustworthy, else the beam's (sliding)."""
+    from .convergence import trusted
+
     lim = conv.data["limits"]
-    if "solid" in lim and all(np.isfinite(lim["solid"].get(q, math.nan)) for q, _ in TARGETS):
-        return "solid (Richardson limit)", lim["solid"]
+    if "solid" in lim:
+        vals = {q: trusted(conv, "solid", q) for q, _ in TARGETS}
+        if all(lab.endswith("(converged)") for _, lab in vals.values()):
+            return "solid (converged)", {q: v for q, (v, _) in vals.items()}
     return "beam-sliding (converged)", lim["beam-sliding"]
 
 
@@ -46,6 +51,11 @@ def run(ctx: Context) -> StudyResult:
             r["pareto"] = bool(f)
         res.tables[f"pareto_{q}"] = rows
     res.data = {"reference": ref_name, "reference_values": ref}
+    if "solid" in conv.data["limits"] and not ref_name.startswith("solid"):
+        from .convergence import trusted
+
+        res.notes.append("The solid refinement is not used as the reference: "
+                         + "; ".join(trusted(conv, "solid", q)[1] for q, _ in TARGETS))
     res.notes.append(f"Reference: {ref_name}: f1 = {ref['f1_hz']:.6g} Hz, tip sag = {ref['tip_sag_mm']:.6g} mm. "
                      "Times are medians of repeated solves measured within one run of each point; a cached point "
                      "keeps the times of the run that computed it.")

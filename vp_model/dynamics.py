@@ -52,6 +52,7 @@ from .contact import Friction, actuation_loads
 from .design import RobotDesign
 from .dynamics_kinematics import PlanarChain, chain_bias_accelerations
 from .dynamics_planar import PlanarDynamics
+from .integrators import GeneralizedAlpha, NewtonConvergenceError, integrate_fixed
 from .kinematics import chain_kinematics, generalised_forces, partial_velocity_matrices
 from .loadcase import LoadCase
 from .loads import elastic_energy, elastic_forces, gravity_energy, sliding_displacements
@@ -64,14 +65,16 @@ __all__ = [
     "VPDynamics",
     "DynamicResult",
     "SingularMassError",
+    "NewtonConvergenceError",
     "simulate",
     "METHODS",
     "START_RULES",
 ]
 
-#: solve_ivp methods accepted (RK45 is the analogue of the paper's ode45).
-METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-IMPLICIT = ("Radau", "BDF", "LSODA")
+#: Methods accepted: solve_ivp's (RK45 is the analogue of the paper's ode45) and "newmark", the
+#: fixed-step trapezoidal Newmark / generalised-alpha solver of :mod:`vp_model.integrators`.
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "newmark")
+IMPLICIT = ("Radau", "BDF", "LSODA", "newmark")
 #: Initial states: released from straight, or from the zero-actuation equilibrium (Sec. 6.1).
 START_RULES = ("straight", "equilibrium")
 _H = 1e-30  # complex step
@@ -630,7 +633,8 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
              friction: Friction | None = None, planar: bool | None = None,
              start: str | None = "straight", q0=None, qdot0=None, dt_out: float = 1e-3,
              jac: bool = True, max_step: float = np.inf, first_step: float | None = None,
-             fast_planar: bool = True, energy: bool = True) -> DynamicResult:
+             fast_planar: bool = True, energy: bool = True, rho_inf: float = 1.0,
+             period_tol: float = 1e-3, newton_tol: float = 1e-8) -> DynamicResult:
     """Time response of the VP model (Secs. 6.1, 6.3) through :func:`scipy.integrate.solve_ivp`.
 
     Parameters
@@ -643,10 +647,17 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     tension
         A :class:`TensionInput` (step, ramp or sampled series); overrides the load's tensions.
     method
-        A solve_ivp method (:data:`METHODS`); RK45 is the paper's ode45 analogue.
+        A solve_ivp method (:data:`METHODS`); RK45 is the paper's ode45 analogue; "newmark" the
+        fixed-step implicit trapezoidal Newmark (``rho_inf = 1``) or generalised-alpha
+        (``rho_inf < 1``) solver of :mod:`vp_model.integrators`, step from ``period_tol``.
     rtol, atol
         Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45);
-        ``atol`` applies to curvatures (1/m) and curvature rates (1/(m s)).
+        ``atol`` applies to curvatures (1/m) and curvature rates (1/(m s)).  Not used by
+        "newmark" (fixed step).
+    rho_inf, period_tol, newton_tol
+        "newmark" only: spectral radius at infinite step (1: no numerical dissipation), the
+        period error of the lowest linearised mode that sets the step (``first_step``
+        overrides it), and the Newton tolerance (relative to the largest |q-ddot|).
     friction
         :class:`vp_model.contact.Friction` (mu, iteration count or tolerance, d_sat).
     planar
@@ -714,6 +725,11 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
         kw["first_step"] = first_step
     if method in IMPLICIT and jac:
         kw["jac"] = sys_.jac
+    solvers: list = []
+    ivp_method = method
+    if method == "newmark":
+        ivp_method = GeneralizedAlpha
+        kw.update(rho_inf=rho_inf, period_tol=period_tol, newton_tol=newton_tol, monitor=solvers)
     edges = [0.0] + [b for b in sorted(set(breaks)) if 0 < b < t_end_s] + [float(t_end_s)]
     t_out = np.arange(0.0, t_end_s + 0.5 * dt_out, dt_out)
     t_out = t_out[t_out <= t_end_s + 1e-12 * t_end_s]
@@ -724,13 +740,25 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     success, message = True, ""
     X = X0
     for a, b in zip(edges[:-1], edges[1:]):
-        sol = solve_ivp(sys_.rhs, (a, b), X, method=method, **kw)
+        last = b == edges[-1]
+        sel = (t_out >= a) & ((t_out <= b) if last else (t_out < b))
+        if method == "newmark":
+            # the fixed-step driver: same steps as solve_ivp(method=GeneralizedAlpha), less overhead
+            opts = {k: v for k, v in kw.items() if k != "dense_output"}
+            Ysel, sv, ts, ys = integrate_fixed(sys_.rhs, (a, b), X, t_out[sel], **opts)
+            Y[sel] = Ysel
+            nfev += sv.nfev
+            njev += sv.njev
+            nlu += sv.nlu
+            steps += ts.size - 1
+            message = "fixed-step generalised-alpha: reached the end of the span"
+            X = ys[-1]
+            continue
+        sol = solve_ivp(sys_.rhs, (a, b), X, method=ivp_method, **kw)
         nfev += sol.nfev
         njev += sol.njev
         nlu += sol.nlu
         steps += sol.t.size - 1
-        last = b == edges[-1]
-        sel = (t_out >= a) & ((t_out <= b) if last else (t_out < b))
         if sol.sol is not None and sel.any():
             Y[sel] = sol.sol(np.clip(t_out[sel], a, sol.t[-1])).T
         message = sol.message
@@ -781,13 +809,22 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
         "gravity_m_s2": load.gravity_m_s2,
         "friction": {"mu": friction.mu, "iterations": friction.iterations, "tol": friction.tol,
                      "d_sat_m_s": friction.d_sat_m_s},
-        "jacobian": ("complex step" if jac else "finite differences (solve_ivp)") if method in IMPLICIT else "none",
+        "jacobian": ("complex step" if jac else "finite differences (solve_ivp)" if method != "newmark"
+                     else "forward differences (integrator)") if method in IMPLICIT else "none",
         "subsegments": subsegments,
         "lumping": lumping.describe(),
         "rhs_lanes": sys_.stats["rhs_lanes"],
         "energy_quadrature": "trapezoid on the output samples",
         "dt_out_s": dt_out,
     }
+    if solvers:
+        info = dict(solvers[0].info)
+        info["segments"] = [{"t0_s": float(sv.t_start), "step_s": sv.info["step_s"], "steps": sv.nsteps_planned}
+                            for sv in solvers]
+        info["newton_iterations"] = int(sum(sv.newton_iterations for sv in solvers))
+        info["jacobian_refreshes"] = int(sum(sv.jac_refreshes for sv in solvers))
+        info["step_halvings"] = int(sum(sv.halvings for sv in solvers))
+        details["integrator"] = info
     return DynamicResult(success=success, message=message, method=method, t=t_out, q=q, qdot=qd,
                          disk_positions_m=disks, kinetic_j=kinetic, elastic_j=elastic, gravity_j=grav,
                          friction_work_j=Wf, tension_work_j=Wt, nfev=nfev, njev=njev, nlu=nlu, steps=steps,

@@ -3,9 +3,13 @@
 Parts (default ``speed``):
 
 ``speed``
-    The 2.56 s zero-actuation response (frictionless, from straight) and the rod 1-1 10 N
-    step with friction (from the zero-actuation equilibrium), for RK45 and the implicit
-    methods: wall time, real-time factor (simulated s per wall s), nfev, njev, nlu, steps.
+    The right-hand side's per-call cost (fast planar path and the previous planar chain, side
+    by side), then the 2.56 s zero-actuation response (frictionless, from straight) and the
+    rod 1-1 10 N step with friction (mu = PAPER_MU_ESTIMATE, from the zero-actuation
+    equilibrium), for RK45, Radau, LSODA and the fixed-step Newmark ("newmark"): wall time,
+    real-time factor (simulated s per wall s), nfev, njev, nlu, steps, step, and the errors of
+    the tip x history against a tight reference (DOP853 / Radau at rtol 1e-8, cached in
+    ``--ref-cache``): mean, peak-to-peak, FFT peak (parabolic refinement), max abs.
 ``profile``
     cProfile of one run (``--case``, ``--method``): the hot spots.
 ``modes``
@@ -24,6 +28,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import os
 import pstats
 import statistics
 import time
@@ -46,22 +51,117 @@ def _case(name: str):
     return c.load, c.start
 
 
-def speed(design, methods, t_end, rtol, repeats, mu) -> None:
-    print(f"VP dynamics speed, t_end = {t_end} s, rtol = {rtol:g}, atol = {rtol * 1e-3:g}, "
-          f"median of {repeats} (shared machine: timings noisy)")
-    print("| case | method | wall (s) | real-time factor | nfev | njev | nlu | steps | tip x mean (mm) | tip x p2p (mm) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, fr in (("zero-actuation", Friction()), ("rod11-10N", Friction(mu=mu))):
+#: Tight references of the speed part: (method, rtol, atol).
+REFERENCE = {"zero-actuation": ("DOP853", 1e-8, 1e-11), "rod11-10N": ("Radau", 1e-8, 1e-11)}
+#: The speed part's method list: solve_ivp's and the fixed-step Newmark of vp_model.integrators.
+SPEED_METHODS = ["RK45", "Radau", "LSODA", "newmark"]
+
+
+def _friction(name: str, mu: float) -> Friction:
+    return Friction() if name == "zero-actuation" else Friction(mu=mu)
+
+
+def reference(design, name: str, t_end: float, mu: float, cache_dir: str | None):
+    """(t, tip x (m)) of the tight reference run for a speed case, cached as NPZ in ``cache_dir``."""
+    import hashlib
+    import os
+
+    method, rtol, atol = REFERENCE[name]
+    key = hashlib.sha1(repr((repr(design), name, t_end, mu, method, rtol,
+                             atol, 1e-3)).encode()).hexdigest()[:12]
+    path = os.path.join(cache_dir, f"dyn-ref-{name}-{key}.npz") if cache_dir else None
+    if path and os.path.exists(path):
+        d = np.load(path)
+        return d["t"], d["tip_x"], float(d["wall"]), str(d["label"])
+    load, start = _case(name)
+    r = simulate(design, load, t_end, method=method, rtol=rtol, atol=atol, start=start,
+                 friction=_friction(name, mu), energy=False)
+    if not r.success:
+        raise RuntimeError(f"reference run {name} {method} failed: {r.message}")
+    label = f"{method} rtol {rtol:g} atol {atol:g} ({r.steps} steps, {r.nfev} nfev)"
+    if path:
+        os.makedirs(cache_dir, exist_ok=True)
+        tmp = path + ".tmp.npz"
+        np.savez(tmp, t=r.t, tip_x=r.tip_path_m[:, 0], wall=r.wall_time_s, label=label)
+        os.replace(tmp, path)
+    return r.t, r.tip_path_m[:, 0], r.wall_time_s, label
+
+
+def tip_errors(t, x, t_ref, x_ref) -> dict:
+    """Errors of a tip-x history against the reference on the same samples."""
+    from vp_model.modes import fft_peak
+
+    if t.shape != t_ref.shape or not np.allclose(t, t_ref):
+        raise ValueError("tip histories must share their output samples")
+    pk, pk_ref = fft_peak(t, x), fft_peak(t_ref, x_ref)
+    return {"mean_rel": (x.mean() - x_ref.mean()) / abs(x_ref.mean()),
+            "p2p_rel": (np.ptp(x) - np.ptp(x_ref)) / np.ptp(x_ref),
+            "fft_hz": pk.refined_hz, "fft_ref_hz": pk_ref.refined_hz, "fft_bin_hz": pk.frequency_hz,
+            "fft_bin_ref_hz": pk_ref.frequency_hz,
+            "max_abs_m": float(np.max(np.abs(x - x_ref))), "rms_m": float(np.sqrt(np.mean((x - x_ref) ** 2)))}
+
+
+def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=None) -> None:
+    """Side by side in one run: wall (median of ``repeats``), real-time factor, counts, errors."""
+    newmark_kw = newmark_kw or {}
+    print(f"VP dynamics speed, t_end = {t_end} s, rtol = {rtol:g}, atol = {rtol * 1e-3:g} (solve_ivp methods); "
+          f"newmark {newmark_kw or 'defaults (rho_inf 1, period_tol 1e-3)'}; median of {repeats} "
+          f"(shared machine: timings noisy, compare within this table)")
+    for name in ("zero-actuation", "rod11-10N"):
+        t_ref, x_ref, w_ref, label = reference(design, name, t_end, mu, cache_dir)
+        print(f"\n{name} (mu = {_friction(name, mu).mu}); reference {label}, wall {w_ref:.1f} s: tip x mean "
+              f"{x_ref.mean() * 1e3:.4f} mm, p2p {np.ptp(x_ref) * 1e3:.4f} mm")
+        print("| method | wall (s) | real-time factor | nfev | njev | nlu | steps | step (ms) | mean tip x err (%) "
+              "| p2p err (%) | FFT peak (Hz) [ref] | max abs err (mm) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         load, start = _case(name)
         for m in methods:
             walls, r = [], None
             for _ in range(repeats):
-                r = simulate(design, load, t_end, method=m, rtol=rtol, start=start, friction=fr, energy=False)
+                kw = newmark_kw if m == "newmark" else {}
+                r = simulate(design, load, t_end, method=m, rtol=rtol, start=start, friction=_friction(name, mu),
+                             energy=False, **kw)
                 walls.append(r.wall_time_s)
             w = statistics.median(walls)
-            tip = r.tip_x_stats()
-            print(f"| {name} | {m} | {w:.2f} | {t_end / w:.3f} | {r.nfev} | {r.njev} | {r.nlu} | {r.steps} | "
-                  f"{tip['mean_m'] * 1e3:.4f} | {tip['peak_to_peak_m'] * 1e3:.4f} |", flush=True)
+            e = tip_errors(r.t, r.tip_path_m[:, 0], t_ref, x_ref)
+            h = r.details.get("integrator", {}).get("step_s")
+            hs = f"{h * 1e3:.3f}" if h else f"{t_end / max(r.steps, 1) * 1e3:.3f} (mean)"
+            print(f"| {m} | {w:.3f} | {t_end / w:.2f} | {r.nfev} | {r.njev} | {r.nlu} | {r.steps} | {hs} | "
+                  f"{100 * e['mean_rel']:+.4f} | {100 * e['p2p_rel']:+.4f} | {e['fft_hz']:.4f} [{e['fft_ref_hz']:.4f}] | "
+                  f"{e['max_abs_m'] * 1e3:.4f} |", flush=True)
+
+
+def rhs_cost(design, mu, n=2000) -> None:
+    """Per-call cost of the right-hand side and the complex-step Jacobian, side by side."""
+    from vp_model.dynamics import VPDynamics
+    from vp_model.statics import cached_model
+
+    model = cached_model(design, 1, Lumping())
+    print("\nRight-hand side cost per call (us), one real state / the 2n-lane complex-step Jacobian")
+    print("| case | path | rhs (us) | jac (us) |")
+    print("|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for name in ("zero-actuation", "rod11-10N"):
+        load, _ = _case(name)
+        for label, fast in (("fast planar (dynamics_planar)", True), ("planar chain (PlanarChain + actuation_loads)", False)):
+            sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, _friction(name, mu),
+                              planar=True)
+            rhs = sysd.rhs
+            if not fast:   # the previous planar path: PlanarChain + actuation_loads, batched rhs
+                sysd._terms_planar = lambda b, bd, t, forces, s=sysd: (
+                    s._terms_planar_chain(b, bd, s.tension(t)) if forces else s.pd.terms(b))
+                rhs = lambda t, X, s=sysd: s.rhs_batch(t, X[None, :])[0]  # noqa: E731
+            X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
+            for f in (rhs, sysd.jac):
+                f(0.0, X)
+            t0 = time.perf_counter()
+            for _ in range(n):
+                rhs(0.0, X)
+            t1 = time.perf_counter()
+            for _ in range(n // 10):
+                sysd.jac(0.0, X)
+            t2 = time.perf_counter()
+            print(f"| {name} | {label} | {(t1 - t0) / n * 1e6:.1f} | {(t2 - t1) / (n // 10) * 1e6:.1f} |", flush=True)
 
 
 def profile(design, name, method, t_end, rtol, mu, top) -> None:
@@ -137,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m validation.bench dynamics", description=__doc__.splitlines()[0])
     p.add_argument("--robot", help="robot TOML (default: the prototype)")
     p.add_argument("--part", choices=("speed", "profile", "modes", "table3", "all"), default="speed")
-    p.add_argument("--methods", nargs="+", default=["RK45", "Radau", "BDF", "LSODA"])
+    p.add_argument("--methods", nargs="+", default=SPEED_METHODS)
     p.add_argument("--method", default="Radau", help="for profile / table3 / the FFT run")
     p.add_argument("--case", default="zero-actuation", help="for profile")
     p.add_argument("--t-end", type=float, default=2.56)
@@ -145,11 +245,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mu", type=float, default=PAPER_MU_ESTIMATE)
     p.add_argument("--repeats", type=int, default=1)
     p.add_argument("--top", type=int, default=20)
+    p.add_argument("--ref-cache", default=os.path.join(os.path.expanduser("~"), ".cache", "vpfea"),
+                   help="directory caching the tight reference runs ('' disables)")
+    p.add_argument("--rho-inf", type=float, default=1.0, help="newmark: spectral radius at infinity")
+    p.add_argument("--period-tol", type=float, default=1e-3, help="newmark: period error of mode 1 setting the step")
     a = p.parse_args(argv)
     design = load_design(a.robot) if a.robot else prototype()
     t0 = time.perf_counter()
     if a.part in ("speed", "all"):
-        speed(design, a.methods, a.t_end, a.rtol, a.repeats, a.mu)
+        rhs_cost(design, a.mu)
+        speed(design, a.methods, a.t_end, a.rtol, a.repeats, a.mu, a.ref_cache or None,
+              {"rho_inf": a.rho_inf, "period_tol": a.period_tol})
     if a.part in ("profile", "all"):
         profile(design, a.case, a.method, a.t_end, a.rtol, a.mu, a.top)
     if a.part in ("modes", "all"):

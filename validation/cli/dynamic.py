@@ -33,7 +33,12 @@ def add_parser(sub) -> None:
     p.add_argument("--t-end", type=positive_float, default=2.56, metavar="S",
                    help="end time (s, default 2.56: the paper's FFT record)")
     p.add_argument("--method", choices=list(METHODS), default="Radau",
-                   help="solve_ivp method (default Radau; RK45 is the paper's ode45 analogue)")
+                   help="solve_ivp method or 'newmark' (fixed-step implicit trapezoidal / generalised-alpha, "
+                        "step from mode 1's period error; default Radau; RK45 is the paper's ode45 analogue)")
+    p.add_argument("--rho-inf", type=float, default=1.0, metavar="R",
+                   help="newmark: spectral radius at infinite step, 1 = no numerical dissipation (default 1)")
+    p.add_argument("--period-tol", type=positive_float, default=1e-3, metavar="E",
+                   help="newmark: period error of the lowest mode that sets the step (default 1e-3)")
     p.add_argument("--rtol", type=positive_float, default=1e-3, help="relative tolerance (default 1e-3, as ode45)")
     p.add_argument("--atol", type=positive_float, default=1e-6,
                    help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default 1e-6, as ode45)")
@@ -78,7 +83,7 @@ def _read_tension_csv(path: str):
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from vp_model.dynamics import SingularMassError, TensionInput, simulate
+    from vp_model.dynamics import NewtonConvergenceError, SingularMassError, TensionInput, simulate
     from vp_model.loadcase import LoadCase
 
     from validation.cases import get_case, list_cases
@@ -126,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
     fft_disk = args.fft_disk or design.n_disks
     if fft_disk > design.n_disks:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
+    if not (0.0 <= args.rho_inf <= 1.0):
+        raise CLIError(f"--rho-inf must be in [0, 1], got {args.rho_inf!r}")
     if args.out and not str(args.out).lower().endswith((".npz", ".csv")):
         raise CLIError(f"--out must end in .npz or .csv, got {args.out!r}")
     if not args.json:
@@ -135,9 +142,12 @@ def run(args: argparse.Namespace) -> int:
         res = simulate(design, load, args.t_end, tension=tension, method=args.method, rtol=args.rtol,
                        atol=args.atol, subsegments=opts["subsegments"], lumping=opts["lumping"],
                        friction=friction, planar=opts["planar"], start=start, dt_out=args.dt_out,
-                       jac=not args.no_jac)
+                       jac=not args.no_jac, rho_inf=args.rho_inf, period_tol=args.period_tol)
     except SingularMassError as exc:
         raise CLIError(f"--wire: {exc}") from None
+    except NewtonConvergenceError as exc:
+        print(f"vpfea dynamic: {exc}", file=sys.stderr)
+        return 1
     payload = res.summary(fft_disk=fft_disk)
     payload["case"] = load.label()
     if args.out:

@@ -168,3 +168,34 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
     return freqs, vecs, info
 
+
+
+def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A",
+                            tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen fill ordering.
+
+    SuperLU's default column ordering (COLAMD) ignores the symmetry of K - sigma M;
+    minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill and the time for the
+    3D solid model.  ``sigma`` (rad^2/s^2) is explicit.  Returns ``(frequencies_hz,
+    vectors, info)`` with the factor's fill (``lu_nnz``) and factorisation time in ``info``.
+    """
+    import time
+
+    if n_modes < 1:
+        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+    n = K.shape[0]
+    if n_modes >= n - 1:
+        raise ValueError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}")
+    K = sp.csc_matrix(K)
+    M = sp.csc_matrix(M)
+    t0 = time.perf_counter()
+    lu = spla.splu((K - sigma * M).tocsc(), permc_spec=permc_spec)
+    t_lu = time.perf_counter() - t0
+    op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+    vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol)
+    order = np.argsort(vals)
+    vals, vecs = vals[order], vecs[:, order]
+    if np.any(vals < -1e-8 * abs(vals).max()):
+        raise RuntimeError(f"negative eigenvalues {vals[vals < 0]}: the model is not restrained")
+    freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
+    return freqs, vecs, {"lu_nnz": int(lu.L.nnz + lu.U.nnz), "factor_time_s": t_lu, "permc_spec": permc_spec}

@@ -40,7 +40,7 @@ from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
 from vp_model.results import ModalResult, StaticResult
 
-from .eigen import (classify_mode, lowest_modes_lobpcg, lowest_modes_shift_invert, normalise_shape,
+from .eigen import (classify_mode, lowest_modes_factorised, lowest_modes_lobpcg, normalise_shape,
                     rigid_body_modes)
 
 __all__ = ["SolidSystem", "assemble", "element_materials", "solve_static", "solve_modes",
@@ -233,6 +233,14 @@ def elasticity_matrices(mesh, order: int, lam: np.ndarray, mu: np.ndarray, rho: 
     return K.tocsr(), M
 
 
+def _core_factor_range(sm, factor: np.ndarray) -> list[float]:
+    """[min, max] of the smeared E factor over the core's elements (1 = plain core)."""
+    idx = sm.subdomains.get("core")
+    if idx is None or len(idx) == 0:
+        return [1.0, 1.0]
+    return [float(factor[idx].min()), float(factor[idx].max())]
+
+
 def assemble(sm, design: RobotDesign, rods: str = "smeared") -> SolidSystem:
     """K, M of the solid mesh ``sm`` with the design's materials (see the module docstring)."""
     from skfem import ElementTetP1, ElementTetP2
@@ -265,7 +273,7 @@ def assemble(sm, design: RobotDesign, rods: str = "smeared") -> SolidSystem:
     info = {
         "assembly_time_s": time.perf_counter() - t0,
         "sample_distance_m": float(max(dist)),
-        "E_factor_range": [float(mats["E_factor"].min()), float(mats["E_factor"].max())],
+        "E_factor_range": _core_factor_range(sm, mats["E_factor"]),
     }
     return SolidSystem(K, M, nodes, fixed, free, np.array(cd), np.array(rd), np.array(rx), mats, info)
 
@@ -288,7 +296,7 @@ def _get_mesh(design, params, sm, use_cache, cache_dir, verbose):
 def _linear_solve(A: sp.csr_matrix, b: np.ndarray, near_null: np.ndarray | None) -> tuple[np.ndarray, str, int]:
     """Direct (SuperLU) up to DIRECT_DOF_LIMIT unknowns, else AMG-preconditioned CG."""
     if A.shape[0] <= DIRECT_DOF_LIMIT:
-        return spla.splu(A.tocsc()).solve(b), "superlu", 1
+        return spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b), "superlu", 1
     import pyamg
 
     ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=2000)
@@ -342,13 +350,17 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None,
     uf, solver, iters = _linear_solve(Kff, f[system.free], system.near_null_space(system.free))
     u = np.zeros(system.K.shape[0])
     u[system.free] = uf
-    resid = float(np.linalg.norm(Kff @ uf - f[system.free]) / max(np.linalg.norm(f[system.free]), 1e-300))
+    # normwise backward error ||K u - f|| / (||K|| ||u|| + ||f||): K of a slender wire has a
+    # condition number ~1e12, so the plain relative residual floors at ~1e-5 in round-off
+    ff = f[system.free]
+    k_norm = float(spla.norm(Kff, 1))
+    resid = float(np.linalg.norm(Kff @ uf - ff, 1) / max(k_norm * np.linalg.norm(uf, 1) + np.linalg.norm(ff, 1), 1e-300))
     t_solve = time.perf_counter() - t0
     centres = np.column_stack([np.zeros(design.n_disks), np.zeros(design.n_disks), design.disk_arc_lengths_m])
     disp = u[system.centre_dofs]
     details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
     details.update({
-        "residual_unit": "relative residual ||K u - f|| / ||f||",
+        "residual_unit": "normwise backward error ||K u - f||_1 / (||K||_1 ||u||_1 + ||f||_1)",
         "disk_displacements_m": disp,
         "tip_sag_m": float(disp[-1] @ np.asarray(load.gravity_direction)) if load.gravity_m_s2 else 0.0,
         "gravity_m_s2": load.gravity_vector_m_s2,
@@ -360,7 +372,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None,
                    cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
         details["export"] = str(export)
     wall = time.perf_counter() - t_all
-    return StaticResult(model="solid", converged=bool(resid < 1e-8), disk_positions_m=centres + disp,
+    return StaticResult(model="solid", converged=bool(resid < 1e-12), disk_positions_m=centres + disp,
                         dofs=system.dofs, wall_time_s=wall, iterations=iters, residual=resid,
                         message=f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}",
                         details=details)
@@ -425,8 +437,9 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: Loa
     extra: dict = {}
     if solver == "shift-invert":
         sig = DEFAULT_SIGMA if sigma is None else float(sigma)
-        freqs, vecs = lowest_modes_shift_invert(Kff, Mff, int(n_modes), sigma=sig)
+        freqs, vecs, lu_info = lowest_modes_factorised(Kff, Mff, int(n_modes), sigma=sig)
         extra["sigma_rad2_s2"] = sig
+        extra["factorisation"] = lu_info
     else:
         freqs, vecs, info = lowest_modes_lobpcg(Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free),
                                                 tol=lobpcg_tol)

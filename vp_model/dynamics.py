@@ -28,8 +28,19 @@ saturation decides its branch on real parts), so d f / dX is evaluated exactly b
 step, all 2 n lanes X + i h e_k in one batched call, and passed to the implicit methods as
 ``jac``.
 
-Planar cases (Sec. 6.1) integrate only beta and beta-dot and use the planar chain of
-:class:`vp_model.dynamics_kinematics.PlanarChain`.
+Planar cases (Sec. 6.1) integrate only beta and beta-dot; their right-hand side is the fast
+planar path of :mod:`vp_model.dynamics_planar` (equal to the general chain to round-off; the
+planar chain of :class:`vp_model.dynamics_kinematics.PlanarChain` with
+:func:`vp_model.contact.actuation_loads` remains for tolerance-mode friction).  One real state
+goes through :meth:`VPDynamics.rhs` with a LAPACK Cholesky solve of M_wgt.
+
+Integrators: the solve_ivp methods, and ``method="newmark"``, the fixed-step implicit
+trapezoidal Newmark / generalised-alpha solver of :mod:`vp_model.integrators` (an
+:class:`scipy.integrate.OdeSolver`).  Releasing the robot from straight excites all its
+planar modes (8.8 ... 900 Hz for the prototype) and the model has no damping, so an
+error-controlled method must resolve the highest one (~5 kHz steps); Newmark's step is set by
+the lowest mode's period error instead (1e-3: h ~ 2 ms) and the unresolved modes are aliased
+(period elongation, amplitude kept), which the result reports (``details["integrator"]``).
 
 Energy bookkeeping: kinetic + elastic + gravitational energy at the output samples; the
 dissipated friction work int sum_c f_fr,c d-dot_c dt and the work of the rod tensions

@@ -45,8 +45,22 @@ the prototype has modes up to ~900 Hz).  ``first_step`` overrides h; ``max_step`
 :attr:`GeneralizedAlpha.info` reports h, omega_1, the period error of every linearised mode
 and its aliased frequency.
 
+Failure handling: a step whose Newton iteration does not converge with a fresh Jacobian is
+halved (up to ``max_halvings`` times; the grid step is resumed one level per completed grid
+step); the tension step with friction needs this at t = 0+ (the friction law's saturation
+band makes V_wgt non-smooth in q-dot).  Beyond that :class:`NewtonConvergenceError` is raised.
+
 Dense output: the quintic Hermite interpolant of q through (q, v, a) at both ends of a step
-(v its derivative), one order above the method.
+(v its derivative), one order above the method.  Note that energies evaluated *between* step
+points see the interpolant of the aliased high modes, not the scheme: the scheme's energy
+error at the step points is O(h^2) and small (2e-6 of the kinetic energy over 1 s for the
+prototype released from straight at h = 2 ms), the interpolated samples' up to ~5e-3.
+
+Accuracy (prototype, 2.56 s, against DOP853 / Radau at rtol 1e-8; ``validation.bench
+dynamics``): released from straight, mean and peak-to-peak tip x within 0.08 %, FFT peak
+within 0.15 %, max pointwise error 0.7 mm of a 9.6 mm swing (mode 1's 1e-3 period error
+accumulated over 22 periods); rod 1-1 10 N step with friction: mean 0.05 %, peak-to-peak
+0.16 %, max pointwise 1.8 mm of a 62 mm swing (the friction reversals are smeared over a step).
 """
 
 from __future__ import annotations

@@ -55,6 +55,8 @@ def _case(name: str):
 REFERENCE = {"zero-actuation": ("DOP853", 1e-8, 1e-11), "rod11-10N": ("Radau", 1e-8, 1e-11)}
 #: The speed part's method list: solve_ivp's and the fixed-step Newmark of vp_model.integrators.
 SPEED_METHODS = ["RK45", "Radau", "LSODA", "newmark"]
+#: Runs longer than this (s) are not repeated by ``--repeats``.
+CHEAP_S = 5.0
 
 
 def _friction(name: str, mu: float) -> Friction:
@@ -105,7 +107,8 @@ def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=
     """Side by side in one run: wall (median of ``repeats``), real-time factor, counts, errors."""
     newmark_kw = newmark_kw or {}
     print(f"VP dynamics speed, t_end = {t_end} s, rtol = {rtol:g}, atol = {rtol * 1e-3:g} (solve_ivp methods); "
-          f"newmark {newmark_kw or 'defaults (rho_inf 1, period_tol 1e-3)'}; median of {repeats} "
+          f"newmark {newmark_kw or 'defaults (rho_inf 1, period_tol 1e-3)'}; median of {repeats} for runs "
+          f"under {CHEAP_S:g} s "
           f"(shared machine: timings noisy, compare within this table)")
     for name in ("zero-actuation", "rod11-10N"):
         t_ref, x_ref, w_ref, label = reference(design, name, t_end, mu, cache_dir)
@@ -122,6 +125,8 @@ def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=
                 r = simulate(design, load, t_end, method=m, rtol=rtol, start=start, friction=_friction(name, mu),
                              energy=False, **kw)
                 walls.append(r.wall_time_s)
+                if r.wall_time_s > CHEAP_S:      # repeat only the cheap runs
+                    break
             w = statistics.median(walls)
             e = tip_errors(r.t, r.tip_path_m[:, 0], t_ref, x_ref)
             h = r.details.get("integrator", {}).get("step_s")

@@ -1,4 +1,4 @@
-"""``vpfea dynamic``: time response of the VP model (Secs. 6.1, 6.3) through solve_ivp."""
+"""``vpfea dynamic``: time response of the VP model (Secs. 6.1, 6.3): fixed-step Newmark or solve_ivp."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
 
     p = sub.add_parser("dynamic", help="VP time response (steps, ramps or sampled tensions)",
                        description="Time response of the virtual-power model, Eqs. (53)-(58), integrated "
-                                   "with scipy.integrate.solve_ivp.")
+                                   "with the fixed-step Newmark / generalised-alpha solver (default) or "
+                                   "scipy.integrate.solve_ivp.")
     add_common(p)
     p.add_argument("--case", metavar="NAME", default=None,
                    help="a dynamic case of Sec. 6.3 (zero-actuation, rod11-10N, rod22-10N; see --list-cases); "
@@ -32,14 +33,15 @@ def add_parser(sub) -> None:
                    help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)")
     p.add_argument("--t-end", type=positive_float, default=2.56, metavar="S",
                    help="end time (s, default 2.56: the paper's FFT record)")
-    p.add_argument("--method", choices=list(METHODS), default="Radau",
-                   help="solve_ivp method or 'newmark' (fixed-step implicit trapezoidal / generalised-alpha, "
-                        "step from mode 1's period error; default Radau; RK45 is the paper's ode45 analogue)")
+    p.add_argument("--method", choices=list(METHODS), default="newmark",
+                   help="'newmark' (default: fixed-step implicit trapezoidal / generalised-alpha, step from mode "
+                        "1's period error; Fig. 8's mean and peak-to-peak tip x within 0.1 %% of a tight reference) "
+                        "or a solve_ivp method (RK45 is the paper's ode45 analogue; Radau for stiff settings)")
     p.add_argument("--rho-inf", type=float, default=1.0, metavar="R",
                    help="newmark: spectral radius at infinite step, 1 = no numerical dissipation (default 1)")
     p.add_argument("--period-tol", type=positive_float, default=1e-3, metavar="E",
                    help="newmark: period error of the lowest mode that sets the step (default 1e-3)")
-    p.add_argument("--rtol", type=positive_float, default=1e-3, help="relative tolerance (default 1e-3, as ode45)")
+    p.add_argument("--rtol", type=positive_float, default=1e-3, help="relative tolerance (default 1e-3, as ode45; solve_ivp methods only)")
     p.add_argument("--atol", type=positive_float, default=1e-6,
                    help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default 1e-6, as ode45)")
     p.add_argument("--start", choices=list(START_RULES), default=None,

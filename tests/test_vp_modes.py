@@ -124,3 +124,22 @@ def test_cli_dynamic_errors_name_the_flag(capsys, argv, flag):
         main(["dynamic", "--t-end", "0.01"] + argv)
     assert exc.value.code == 2
     assert flag in capsys.readouterr().err
+
+
+def test_massless_frames_are_handled_and_converge_at_second_order():
+    """wire='paper' with subsegments > 1 leaves frames massless (M_wgt singular): the modes
+    come from M x = K x / omega^2 with the infinite-frequency directions dropped."""
+    from vp_model.design import prototype
+    from vp_model.lumping import Lumping
+    from vp_model.modes import vp_modes
+
+    f1 = []
+    for n in (1, 2, 4, 8):
+        r = vp_modes(prototype(), n_modes=2, subsegments=n, lumping=Lumping(wire="paper"), planar=True)
+        assert np.all(np.isfinite(r.frequencies_hz))
+        if n >= 4:
+            assert "infinite-frequency modes dropped" in r.details["method"]
+        f1.append(r.frequencies_hz[0])
+    d = np.abs(np.diff(f1))
+    orders = np.log2(d[:-1] / d[1:])
+    assert np.all((orders > 1.7) & (orders < 2.3)), orders

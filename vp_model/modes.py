@@ -95,7 +95,9 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
         q_eq = np.stack([st.details["beta"], st.details["gamma"]], -1)
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
-    sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, friction, planar=planar)
+    # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
+    sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, friction, planar=planar,
+                      check_mass=False)
     x = sysd.free(q_eq)
     n = x.size
     E = (1j * _H) * np.eye(n)
@@ -130,6 +132,15 @@ def mode_labels(shapes: np.ndarray) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _positive_definite(M: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(0.5 * (M + M.T))
+    except np.linalg.LinAlgError:
+        return False
+    w = np.linalg.eigvalsh(0.5 * (M + M.T))
+    return bool(w[0] > 1e-10 * w[-1])
+
+
 def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, *, subsegments: int = 1,
              lumping: Lumping | None = None, friction: Friction | None = None,
              planar: bool = False) -> ModalResult:
@@ -140,9 +151,24 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6
     lin = linearise(design, load, subsegments=subsegments, lumping=lumping, friction=friction, planar=planar)
     n = lin.M.shape[0]
     k = min(int(n_modes), n)
-    if lin.asymmetry <= _SYMMETRY_TOL:
+    mass_pd = _positive_definite(lin.M)
+    if lin.asymmetry <= _SYMMETRY_TOL and mass_pd:
         w2, phi = scipy.linalg.eigh(0.5 * (lin.K + lin.K.T), lin.M)
         solver = "scipy.linalg.eigh (K symmetric)"
+    elif lin.asymmetry <= _SYMMETRY_TOL:
+        # massless intermediate frames (wire="paper" with subsegments > 1): M is singular, so
+        # solve M x = (1/omega^2) K x (K positive definite at a stable equilibrium); the
+        # massless directions have 1/omega^2 = 0 (infinite frequency) and are dropped
+        Ks = 0.5 * (lin.K + lin.K.T)
+        inv_w2, phi = scipy.linalg.eigh(0.5 * (lin.M + lin.M.T), Ks)
+        order = np.argsort(-inv_w2)
+        inv_w2, phi = inv_w2[order], phi[:, order]
+        keep = inv_w2 > 1e-12 * inv_w2[0]
+        k = min(k, int(np.count_nonzero(keep)))
+        w2 = 1.0 / inv_w2[:k]
+        phi = phi[:, :k]
+        solver = ("scipy.linalg.eigh(M, K) (M singular: massless frames; "
+                  f"{n - int(np.count_nonzero(keep))} infinite-frequency modes dropped)")
     else:
         # tensioned rods: the contact forces are not derivable from a potential and K is
         # not symmetric; solve the general problem and keep the real parts
@@ -158,8 +184,11 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6
         i = np.unravel_index(np.argmax(np.abs(shapes[m])), shapes[m].shape)
         shapes[m] /= big * np.sign(shapes[m][i])
     # damped eigenvalues of the state matrix (friction inside the saturation band)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
-    lam = np.linalg.eigvals(A) if np.any(lin.C) else None
+    lam = None
+    if np.any(lin.C) and mass_pd:
+        A = np.block([[np.zeros((n, n)), np.eye(n)],
+                      [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
+        lam = np.linalg.eigvals(A)
     damping = []
     if lam is not None:
         lam = lam[np.imag(lam) > 0]

@@ -52,8 +52,14 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
     f = [vp_modes(DESIGN, LoadCase(), n_modes=1, planar=True, subsegments=n, lumping=lump).frequencies_hz[0]
          for n in (1, 2, 4)]
     assert abs(f[2] - f[1]) < abs(f[1] - f[0])
+    # the time integration cannot use a singular M_wgt (massless frames) and says so;
+    # the modes handle it (test_massless_frames_are_handled_and_converge_at_second_order)
+    from vp_model.dynamics import VPDynamics
+    from vp_model.model import VPModel
+
+    model = VPModel.from_design(DESIGN, 4, Lumping(wire="paper"))
     with pytest.raises(SingularMassError, match="tributary"):
-        vp_modes(DESIGN, LoadCase(), subsegments=4, lumping=Lumping(wire="paper"))
+        VPDynamics(model, np.zeros(6), np.array([-9.81, 0, 0]), Friction(), planar=True)
 
 
 def test_tensioned_modes_use_the_general_eigensolver_and_friction_damps():

@@ -144,12 +144,12 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
     k = next(i for i in range(len(grid) - 1) if vals[i] * vals[i + 1] < 0)
     l1 = brentq(eq, grid[k], grid[k + 1])
     f_ref = l1**2 / (2 * math.pi) * math.sqrt(w.bending_stiffness_n_m2 / (w.line_density_kg_m * L**4))
-    f_no_j = None
     p = MeshParams(circumferential=8, element_length_m=1e-3, disk_size_m=6e-3)
     res = solve_modes(d, 2, p, use_cache=False)
     assert m > 5 and j > 0.02  # the tip body dominates: a meaningful check
+    print(f"tip disk: m = {m:.3f}, j = {j:.4f}, beta L = {l1:.5f}, closed form {f_ref:.5f} Hz, "
+          f"solid {res.frequencies_hz[0]:.5f} Hz")
     assert res.frequencies_hz[0] == pytest.approx(f_ref, rel=2e-2)
-    del f_no_j
 
 
 def test_prototype_smeared_mass_and_factors():

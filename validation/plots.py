@@ -191,22 +191,22 @@ def straight_starts(rows, ax=None):
 
 def waterfall(rows, ax=None):
     """The discrepancy budget as a waterfall from 7.81 Hz to 9.76 Hz."""
-    fig, ax = _axes(ax, figsize=(13, 5.2))
+    fig, ax = _axes(ax, figsize=(max(13.0, 1.45 * len(rows)), 5.6))
     prev = rows[0]["f1_hz"]
     ax.bar(0, prev, color="C7", width=0.6)
     labels = ["published VP"]
     for i, r in enumerate(rows[1:], start=1):
         d = r["change_hz"]
         if not (d == d):
-            labels.append(textwrap.fill(r["assumption"] + " (n/a)", 26))
+            labels.append(textwrap.fill(r["assumption"] + " (n/a)", 19))
             continue
         last = i == len(rows) - 1
         color = "C7" if last else ("C2" if d >= 0 else "C3")
         ax.bar(i, d, bottom=prev, color=color, width=0.6)
         ax.text(i, prev + d + (0.03 if d >= 0 else -0.08), f"{d:+.2f}", ha="center", fontsize=7)
         prev = prev + d
-        labels.append(textwrap.fill(r["assumption"], 26))
-    ax.set_xticks(range(len(labels)), labels, rotation=0, fontsize=5.5)
+        labels.append(textwrap.fill(r["assumption"], 19))
+    ax.set_xticks(range(len(labels)), labels, rotation=0, fontsize=6)
     ax.set_ylim(min(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) - 0.5,
                 max(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) + 0.3)
     ax.axhline(rows[0]["f1_hz"], color="C0", ls=":", lw=0.8)

@@ -9,7 +9,8 @@ Families (h = the discretisation length):
 * ``vp-paper``: the same refinement with the paper's lumping (Table 1 masses at the disks,
   massless intermediate frames) -- it converges too, to a different limit.
 * ``beam-sliding`` / ``beam-smeared``: beam elements per spacing (h = L_0 / n).
-* ``solid``: P2 structured tetrahedra, element length along the wire (full run only,
+* ``solid``: P2 structured tetrahedra, element length along the wire and circumferential
+  count refined together (full run only,
   when :mod:`fea_reference.solid` exists).
 
 f1..f3 are the first three bending modes in the gravity plane (x0-z0: what the paper's
@@ -33,6 +34,9 @@ from . import Context, StudyResult
 NAME = "convergence"
 TITLE = "Convergence versus discretisation"
 
+#: solid refinement: circumferential elements N = SOLID_N_TIMES_H_M / h (6, 12, 24 at 6, 3, 1.5 mm)
+SOLID_N_TIMES_H_M = 0.036
+
 #: tension cases tracked by the VP refinement
 TENSION_CASES = ("rod11-10N", "rod22-10N", "rod11-30N")
 QUANTITIES = ("f1_hz", "f2_hz", "f3_hz", "tip_sag_mm")
@@ -44,7 +48,10 @@ def levels(ctx: Context, family: str) -> list:
     if family.startswith("beam"):
         return [1, 2, 4] if ctx.quick else [1, 2, 4, 8, 16]
     if family == "solid":
-        return [] if ctx.quick else [16e-3, 8e-3, 4e-3]
+        # paired refinement: element length along the wire and the cross-section size
+        # (2 pi r / N) are halved together -- refining h at fixed N converges to the fixed-N
+        # limit, about 3 % off (split-prism P2 errors fall with both sizes)
+        return [] if ctx.quick else [6e-3, 3e-3, 1.5e-3]
     raise KeyError(family)
 
 
@@ -107,7 +114,8 @@ def _point(p: dict, design, reps: int) -> dict:
         md, tm, _ = _timed(lambda: models.beam_modes(design, 10, rods=rods, elements_per_spacing=lev), reps)
         out["h_m"] = 0.03 / lev
     elif fam == "solid":
-        mesh = {"order": 2, "element_length_m": lev}
+        mesh = {"order": 2, "element_length_m": lev, "circumferential": int(round(SOLID_N_TIMES_H_M / lev)),
+                "disk_size_m": 4e-3}
         st, ts, _ = _timed(lambda: models.solid_static(design, zero, **mesh), 1)
         md, tm, _ = _timed(lambda: models.solid_modes(design, 6, **mesh), 1)
         out["h_m"] = lev

@@ -38,6 +38,11 @@ NAME = "discrepancy"
 TITLE = "The 7.81 Hz vs 9.76 Hz discrepancy budget"
 
 
+#: a COMSOL-like mesh: free P2 tetrahedra at coarse settings (validation.bench.solid's COMSOL_LIKE)
+COMSOL_LIKE_MESH = {"route": "free", "order": 2, "circumferential": 4, "element_length_m": 3e-3,
+                    "disk_size_m": 6e-3}
+
+
 def _vp_f1(design, mass: str, inertia: str, wire: str, n: int = 1) -> dict:
     from vp_model.lumping import Lumping
 
@@ -118,7 +123,9 @@ def run(ctx: Context) -> StudyResult:
     if use_dyn:
         pts.append({"kind": "vp-fft"})
     if use_solid:
-        pts.append({"kind": "solid", "mesh": {"route": "free", "order": 2}})
+        # COMSOL-like: free P2 tetrahedra at coarse settings (~9k elements; the paper's "Fine"
+        # mesh had 6964), as validation.bench.solid's COMSOL_LIKE
+        pts.append({"kind": "solid", "mesh": COMSOL_LIKE_MESH})
     rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design), desc="discrepancy")
     get = {json_key(r["params"]): r for r in rows}
 
@@ -156,7 +163,7 @@ def run(ctx: Context) -> StudyResult:
 
         v, lab = trusted(conv, "solid", "f1_hz")
         steps.append(("3D effects: solid model, smeared rods, structured P2", v, lab))
-        r = get.get(json_key({"kind": "solid", "mesh": {"route": "free", "order": 2}}), {})
+        r = get.get(json_key({"kind": "solid", "mesh": COMSOL_LIKE_MESH}), {})
         if "f1_hz" in r:
             steps.append((f"COMSOL-like mesh: free P2 tetrahedra ({r.get('elements')} elements)", r["f1_hz"], ""))
         else:

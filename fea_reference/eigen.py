@@ -16,31 +16,16 @@ def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
     """The ``n_modes`` lowest eigenpairs of K x = lambda M x by shift-invert Lanczos.
 
     ``sigma`` (rad^2/s^2) is the explicit shift; ``None`` chooses a small negative
-    shift ``-1e-3 * |diag K| / |diag M|`` scaled to the problem so that
+    shift ``-1e-6 * |diag K| / |diag M|`` scaled to the problem so that
     K - sigma M is positive definite (the factorisation never hits a zero pivot, and the
     eigenvalues nearest sigma are the lowest).  Returns ``(frequencies_hz, vectors)``
     ascending, vectors M-orthonormal, shape (n_dofs, n_modes).
     """
-    if n_modes < 1:
-        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
-    n = K.shape[0]
-    if n_modes >= n - 1:
-        raise ValueError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}")
-    K = sp.csc_matrix(K)
-    M = sp.csc_matrix(M)
     if sigma is None:
-        dk = np.abs(K.diagonal()).mean()
-        dm = np.abs(M.diagonal()).mean() or 1.0
+        dk = np.abs(sp.csc_matrix(K).diagonal()).mean()
+        dm = np.abs(sp.csc_matrix(M).diagonal()).mean() or 1.0
         sigma = -1e-6 * dk / dm
-    # operator (K - sigma M)^{-1} M, factorised once with SuperLU
-    lu = spla.splu((K - sigma * M).tocsc())
-    op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-    vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol)
-    order = np.argsort(vals)
-    vals, vecs = vals[order], vecs[:, order]
-    if np.any(vals < -1e-8 * abs(vals).max()):
-        raise RuntimeError(f"negative eigenvalues {vals[vals < 0]}: the model is not restrained")
-    freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
+    freqs, vecs, _ = lowest_modes_factorised(K, M, n_modes, sigma, permc_spec="COLAMD", tol=tol)
     return freqs, vecs
 
 

@@ -168,27 +168,7 @@ def _min_norm_solve(A, b, reg: float = 1e-3):
     there the exact contact magnitudes grow like 1/|k_c - k_c+1|.  The Tikhonov term caps
     them smoothly at about |b| / (2 reg |A|_F); its effect is mapped by the stability study.
     """
-    neq, nc = A.shape[-2], A.shape[-1]
-    Ar = np.real(A)
-    fro = np.sqrt(np.sum(Ar * Ar, axis=(-2, -1)))[..., None, None]
-    a = fro / np.sqrt(neq * nc)
-    lam = (reg * fro) ** 2
-    n = neq + nc
-    K = np.zeros(A.shape[:-2] + (n, n), dtype=A.dtype)
-    rhs = np.zeros(A.shape[:-2] + (n,), dtype=np.result_type(A.dtype, b.dtype))
-    if reg == 0 and nc > neq:
-        # exact minimum norm: [[a I, A^T], [A, 0]] [x; y] = [0; -b]
-        K[..., :nc, :nc] = a * np.eye(nc)
-        K[..., :nc, nc:] = np.swapaxes(A, -1, -2)
-        K[..., nc:, :nc] = A
-        rhs[..., nc:] = -b
-        return np.linalg.solve(K, rhs[..., None])[..., :nc, 0]
-    K[..., :neq, :neq] = a * np.eye(neq)
-    K[..., :neq, neq:] = A
-    K[..., neq:, :neq] = np.swapaxes(A, -1, -2)
-    K[..., neq:, neq:] = -(lam / a) * np.eye(nc)
-    rhs[..., :neq] = -b
-    return np.linalg.solve(K, rhs[..., None])[..., neq:, 0]
+    return -np.einsum("...ce,...e->...c", _ls_operator(A, reg), b)
 
 
 def _ls_operator(A, reg: float = 1e-3):

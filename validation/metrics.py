@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "median_timed",
     "position_errors",
     "PositionErrors",
     "paper_percent",
@@ -225,3 +226,20 @@ def pareto_front(cost, error) -> np.ndarray:
         dom = (c <= c[i]) & (e <= e[i]) & ((c < c[i]) | (e < e[i]))
         mask[i] = not np.any(dom)
     return mask
+
+
+def median_timed(fn, repeats: int):
+    """Call ``fn`` ``repeats`` times; return (last result, median wall time in s, all times in s).
+
+    Speed is measured, not asserted: benchmarks and the speed study time with this, side by
+    side in one run.
+    """
+    import statistics
+    import time
+
+    times, out = [], None
+    for _ in range(max(1, int(repeats))):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times), times

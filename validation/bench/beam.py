@@ -10,21 +10,17 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import statistics
-import time
 
 from fea_reference.beam import DISK_INERTIA_SOURCES, ROD_COUPLINGS, BeamOptions, solve_modes, solve_static
 from vp_model.design import load_design, prototype
 from vp_model.loadcase import LoadCase
 
+from validation.metrics import median_timed
+
 
 def _timed(fn, repeats: int):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return out, statistics.median(times)
+    out, median, _ = median_timed(fn, repeats)
+    return out, median
 
 
 def refinement(design, base: BeamOptions, levels: list[int], repeats: int) -> None:

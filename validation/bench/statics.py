@@ -10,19 +10,15 @@ from __future__ import annotations
 
 import argparse
 import platform
-import statistics
-import time
 
 import numpy as np
 
+from validation.metrics import median_timed
+
 
 def _median_time(fn, repeat: int):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+    out, median, _ = median_timed(fn, repeat)
+    return median, out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import CLIError, positive_float, positive_int
+from .common import CLIError, int_at_least, positive_float, positive_int
 
 #: Defaults of the solid model's mesh flags (MeshParams' defaults).
 SOLID_ROD_DEFAULT = "smeared"
@@ -25,14 +25,7 @@ def _order(text: str) -> int:
     return int(text)
 
 
-def _circumferential(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 4, got {text!r}") from None
-    if v < 4:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 4 (elements around a wire), got {v}")
-    return v
+_circumferential = int_at_least(4, "elements around a wire")
 
 
 def add_mesh_args(group, with_rods: bool = False) -> None:

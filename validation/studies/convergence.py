@@ -21,13 +21,11 @@ repeats in the same run), which the speed study reuses.
 from __future__ import annotations
 
 import math
-import statistics
-import time
 
 import numpy as np
 
 from validation.cases import STATIC_CASES
-from validation.metrics import fit_convergence
+from validation.metrics import fit_convergence, median_timed
 
 from . import Context, StudyResult
 
@@ -59,13 +57,6 @@ def repeats(ctx: Context) -> int:
     return 2 if ctx.quick else 5
 
 
-def _timed(fn, n: int):
-    times, out = [], None
-    for _ in range(n):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return out, statistics.median(times), times
 
 
 def bending_x(modal, k: int = 3) -> list[float]:
@@ -92,8 +83,8 @@ def _point(p: dict, design, reps: int) -> dict:
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = _timed(lambda: models.vp_static(design, zero, subsegments=lev, lumping=lump), reps)
-        md, tm, _ = _timed(lambda: models.vp_modes(design, zero, n_modes=8, subsegments=lev, lumping=lump), reps)
+        st, ts, _ = median_timed(lambda: models.vp_static(design, zero, subsegments=lev, lumping=lump), reps)
+        md, tm, _ = median_timed(lambda: models.vp_modes(design, zero, n_modes=8, subsegments=lev, lumping=lump), reps)
         out["h_m"] = 0.03 / lev
         out["modes_source"] = md.details.get("source", "")
         out["tension"] = {}
@@ -104,20 +95,20 @@ def _point(p: dict, design, reps: int) -> dict:
 
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
-                r, tt, _ = _timed(lambda: models.vp_static(design, case.load, subsegments=lev, lumping=lump,
+                r, tt, _ = median_timed(lambda: models.vp_static(design, case.load, subsegments=lev, lumping=lump,
                                                            friction=Friction(mu=PAPER_MU_ESTIMATE)), reps)
                 out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,
                                         "wall_time_s": tt, "dofs": r.dofs}
     elif fam.startswith("beam"):
         rods = fam.split("-", 1)[1]
-        st, ts, _ = _timed(lambda: models.beam_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
-        md, tm, _ = _timed(lambda: models.beam_modes(design, 10, rods=rods, elements_per_spacing=lev), reps)
+        st, ts, _ = median_timed(lambda: models.beam_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
+        md, tm, _ = median_timed(lambda: models.beam_modes(design, 10, rods=rods, elements_per_spacing=lev), reps)
         out["h_m"] = 0.03 / lev
     elif fam == "solid":
         mesh = {"order": 2, "element_length_m": lev, "circumferential": int(round(SOLID_N_TIMES_H_M / lev)),
                 "disk_size_m": 4e-3}
-        st, ts, _ = _timed(lambda: models.solid_static(design, zero, **mesh), 1)
-        md, tm, _ = _timed(lambda: models.solid_modes(design, 6, **mesh), 1)
+        st, ts, _ = median_timed(lambda: models.solid_static(design, zero, **mesh), 1)
+        md, tm, _ = median_timed(lambda: models.solid_modes(design, 6, **mesh), 1)
         out["h_m"] = lev
         out["elements"] = md.details.get("elements")
     else:

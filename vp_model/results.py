@@ -60,7 +60,16 @@ class StaticResult:
     #: Final residual norm (model-specific unit, stated in ``details['residual_unit']``).
     residual: float = 0.0
     message: str = ""
-    #: Model-specific extras (curvatures, contact forces, discretisation, lumping ...).
+    #: Per-span core curvature components (beta, gamma) (1/m), shape (n_spans, 2): the
+    #: VP's arc curvatures (Eqs. (6)-(8)), or a continuum model's mean curvature per span
+    #: (bending angle over arc length, components in the span's start frame).  ``None``
+    #: for models without a curvature description.
+    curvatures_per_m: np.ndarray | None = None
+    #: Contact forces on each rod at the disks it passes (N), rod name -> array (n, 3) in
+    #: the base frame, row k = global disk k+1 up to the rod's end disk (last row: the
+    #: end-disk reaction).  ``None`` for models without rods in contact.
+    contact_forces_n: dict | None = None
+    #: Model-specific extras (discretisation, lumping, convergence attempts ...).
     details: dict = field(default_factory=dict)
 
     @property
@@ -80,6 +89,10 @@ class StaticResult:
             "wall_time_s": float(self.wall_time_s),
             "dofs": int(self.dofs),
         }
+        if self.curvatures_per_m is not None:
+            out["curvatures_per_m"] = np.asarray(self.curvatures_per_m).tolist()
+        if self.contact_forces_n is not None:
+            out["contact_forces_n"] = {k: np.asarray(v).tolist() for k, v in self.contact_forces_n.items()}
         out.update(to_jsonable(self.details))
         return out
 

@@ -243,4 +243,5 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegmen
     details.update(fr.describe())
     return StaticResult(model="vp", converged=bool(rep.converged and (info is None or info.converged)),
                         disk_positions_m=kin.p[fr.disk_frames], dofs=rep.x.size, wall_time_s=wall,
-                        iterations=total_it, residual=rep.residual, message=message, details=details)
+                        iterations=total_it, residual=rep.residual, message=message,
+                        curvatures_per_m=np.array(q, dtype=float), details=details)

@@ -19,6 +19,18 @@ in statics, Eq. (46), or sat(d-dot/d_sat) in dynamics, Eq. (45)) and
 T_end = T_base - mu sum |f_c| sigma_c (Eq. (41)), a fixed number of times (6 in the paper) or
 to a tolerance.  Contact normals are magnitudes of normal force: friction uses |f_c|.
 
+One kernel: for fixed sliding directions the rod's least squares is linear in the friction
+magnitudes, f = f_T + H f_fr (:func:`affine_contact_map`), so every pass of the iteration is
+the affine fixed point f <- f_T + H (mu sigma |f|) (:func:`friction_fixed_point`).  The
+statics (:func:`actuation_loads`) and the fast planar dynamics
+(:mod:`vp_model.dynamics_planar`) both run it; only the assembly of A, c_n, c_c differs
+(spatial here, closed-form planar there).  The paper's iterative route runs the same
+fixed point with a least-squares solve per pass.
+
+Recorded contact force vectors (:attr:`RodContact.forces_on_rod_n`) are the forces the disks
+exert on the rod, in the base frame: -(f_c f_hat_c - f_fr,c z_c) at each contact disk, and
+T_end z_n at the end disk (the end disk's reaction, pulling the rod towards the tip).
+
 Moments: contact forces act in the disk plane through the hole; the paper drops their
 torsional moment (Eqs. (38)-(39)), keeps the end moment r x F_end and the friction moment
 r x f_fr (Eq. (50)).  We do the same.
@@ -35,7 +47,8 @@ from .kinematics import ChainKinematics
 from .loads import sliding_displacements
 from .lumping import Frames
 
-__all__ = ["Friction", "RodContact", "ContactSolution", "actuation_loads", "sat"]
+__all__ = ["Friction", "RodContact", "ContactSolution", "actuation_loads", "sat", "ls_operator",
+           "affine_contact_map", "friction_fixed_point"]
 
 _PLANAR_ROWS = np.array([0, 2, 4])  # f_x, f_z, m_y (Sec. 6.1)
 _KMIN = 1e-9  # 1/m: below it the bending plane of a subsegment is undefined
@@ -118,6 +131,11 @@ class RodContact:
     history_n: np.ndarray
     iterations: int
     converged: bool
+    #: Force of each contact disk on the rod, then of the end disk (n_contacts + 1, 3) (N, base
+    #: frame): -(f_c f_hat_c - f_fr,c z_c) at the contacts, T_end z_n at the end disk.
+    forces_on_rod_n: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: 1-based number of the rod's end disk.
+    end_disk: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,10 +186,10 @@ def _min_norm_solve(A, b, reg: float = 1e-3):
     there the exact contact magnitudes grow like 1/|k_c - k_c+1|.  The Tikhonov term caps
     them smoothly at about |b| / (2 reg |A|_F); its effect is mapped by the stability study.
     """
-    return -np.einsum("...ce,...e->...c", _ls_operator(A, reg), b)
+    return -np.einsum("...ce,...e->...c", ls_operator(A, reg), b)
 
 
-def _ls_operator(A, reg: float = 1e-3):
+def ls_operator(A, reg: float = 1e-3):
     """X with x = -X b the solution of :func:`_min_norm_solve` for any b: (..., nc, neq).
 
     Factorised once per configuration and reused by every friction iteration.
@@ -197,6 +215,64 @@ def _ls_operator(A, reg: float = 1e-3):
     K[..., neq:, neq:] = -(lam / a) * np.eye(nc)
     rhs[..., :neq, :] = eye
     return np.linalg.solve(K, rhs)[..., neq:, :]
+
+
+_ls_operator = ls_operator  # the former private name
+
+
+def affine_contact_map(X, c_n, c_c, b_T0, T):
+    """(f_T, H) with the contact magnitudes f = f_T + H f_fr for friction magnitudes f_fr.
+
+    The rod equilibrium rhs of Eqs. (47)-(48) is b = b_T0 - T_end c_n - c_c^T f_fr with
+    T_end = T - sum f_fr (Eq. (41)) and f = -X b (:func:`ls_operator`), so
+    f_T = X (T c_n - b_T0) and H = X c_c^T - (X c_n) 1^T.  Shapes: X (..., nc, neq), c_n
+    (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).
+    """
+    gn = (X @ c_n[..., None])[..., 0]
+    fT = (X @ (T * c_n - b_T0)[..., None])[..., 0]
+    H = X @ np.swapaxes(c_c, -1, -2) - gn[..., None]
+    return fT, H
+
+
+def friction_fixed_point(f0, step, musig, friction: Friction, history: list | None = None):
+    """The contact/friction iteration of Secs. 4.4-4.5 and 6.2: f <- step(mu sigma |f|).
+
+    ``f0`` (..., nc): the contact magnitudes without friction (T_end = T_base); ``step(f_fr)``
+    the magnitudes for friction magnitudes f_fr (``lambda ffr: fT + H @ ffr`` for the affine
+    map of :func:`affine_contact_map`); ``musig`` (..., nc) = mu sigma.  Runs
+    ``friction.iterations`` solves, or (``friction.tol``) until the largest change of the
+    magnitudes is below tol times the largest magnitude (at most ``friction.max_iterations``).
+    ``history`` (a list) receives the magnitudes after every solve.
+
+    Returns (f, f_fr, iterations, converged); f_fr is the friction that produced f, ``None``
+    when no friction acted (mu = 0 or a single solve).
+    """
+    tol = friction.tol
+    max_it = friction.iterations if tol is None else friction.max_iterations
+    mu = friction.mu
+    f = f0
+    ffr = None
+    converged = True
+    change = scale = 0.0
+    it = 1
+    for it in range(1, max_it + 1):
+        f_new = f0 if ffr is None else step(ffr)
+        if tol is not None:
+            change = np.max(np.abs(np.real(f_new - (f if it > 1 else 0.0))))
+            scale = max(np.max(np.abs(np.real(f_new))), 1e-300)
+        f = f_new
+        if history is not None:
+            history.append(f)
+        if mu == 0:
+            break
+        if it == max_it:
+            if tol is not None:
+                converged = bool(change <= tol * scale)
+            break
+        if tol is not None and change <= tol * scale and it > 1:
+            break
+        ffr = musig * (np.abs(f) if not np.iscomplexobj(f) else _cabs(f))
+    return f, ffr, it, converged
 
 
 def _iterative_solve(A, b, reg: float = 1e-3):
@@ -255,8 +331,11 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             F[..., n, :] += Fend
             M[..., n, :] += cross(r_n, Fend)
             if record:
+                lane = (0,) * len(batch)
                 rods_out.append(RodContact(frames.design.rods[j].name, np.array([], int), np.array([]),
-                                           np.array([]), T, T, 0.0, np.zeros((0, 0)), 0, True))
+                                           np.array([]), T, T, 0.0, np.zeros((0, 0)), 0, True,
+                                           forces_on_rod_n=-np.real(Fend[lane])[None, :],
+                                           end_disk=int(np.searchsorted(frames.disk_frames, n) + 1)))
             continue
         fhat = _contact_directions(kin, q, contact, planar)               # (..., nc, 3)
         Rc = kin.R[..., contact, :, :]
@@ -276,54 +355,45 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
         else:
             dd = sliding_displacements(frames, qdot, j, contact)
             sigma = sat(dd, friction.d_sat_m_s)
-        mu = friction.mu
+        musig = friction.mu * sigma
         reg = max(friction.contact_regularization, _REG_FLOOR)
-        X = None if method == "iterative" else _ls_operator(A, reg)
-        fmag = np.zeros(batch + (contact.size,), dtype=dtype)
-        ffr = np.zeros_like(fmag)           # friction magnitudes (signed by sigma)
-        T_end = np.full(batch, T, dtype=dtype)
-        history = []
-        max_it = friction.iterations if friction.tol is None else friction.max_iterations
-        converged = True
-        it = 0
-        for it in range(1, max_it + 1):
-            # rod equilibrium rhs for the current friction estimate, Eqs. (47)-(48)
-            b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
-            if X is None:
-                f_new = _iterative_solve(A, b, reg)
-            else:
-                f_new = -np.einsum("...ce,...e->...c", X, b)
-            change = np.max(np.abs(np.real(f_new - fmag)))
-            scale = max(np.max(np.abs(np.real(f_new))), 1e-300)
-            fmag = f_new
-            if record:
-                history.append(np.real(fmag[(0,) * len(batch)] if batch else fmag).copy())
-            if mu == 0:
-                break
-            if it == max_it:
-                if friction.tol is not None:
-                    converged = change <= friction.tol * scale
-                break
-            ffr_next = mu * _cabs(fmag) * sigma
-            T_next = T - np.sum(ffr_next, axis=-1)
-            if friction.tol is not None and change <= friction.tol * scale and it > 1:
-                break
-            ffr, T_end = ffr_next, T_next
+        if method == "iterative":   # the paper's route: a least-squares solve per pass
+            def step(ffr, A=A, b_T0=b_T0, c_n=c_n, c_c=c_c, T=T, reg=reg):
+                T_end = T - np.sum(ffr, axis=-1)
+                b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
+                return _iterative_solve(A, b, reg)
+            f0 = _iterative_solve(A, b_T0 - T * c_n, reg)
+        else:
+            fT, H = affine_contact_map(ls_operator(A, reg), c_n, c_c, b_T0, T)
+
+            def step(ffr, fT=fT, H=H):
+                return fT + (H @ ffr[..., None])[..., 0]
+            f0 = fT
+        history = [] if record else None
+        fmag, ffr, it, converged = friction_fixed_point(f0, step, musig, friction, history)
+        if ffr is None:
+            ffr = np.zeros_like(fmag)
+        T_end = T - np.sum(ffr, axis=-1)
         fr_vec = -ffr[..., None] * zc
-        F[..., contact, :] += fmag[..., None] * fhat + fr_vec               # Eq. (49)
+        Fc = fmag[..., None] * fhat + fr_vec
+        F[..., contact, :] += Fc                                             # Eq. (49)
         M[..., contact, :] += cross(r_c, fr_vec)                            # Eq. (50)
         Fend = -T_end[..., None] * zn                                       # Eq. (31)
         F[..., n, :] += Fend
         M[..., n, :] += cross(r_n, Fend)
         if record:
             lane = (0,) * len(batch)
+            b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
             resid = np.real((A @ fmag[..., None])[..., 0] + b)
+            on_rod = np.concatenate([-np.real(Fc[lane]), -np.real(Fend[lane])[None, :]], axis=0)
             rods_out.append(RodContact(
                 name=frames.design.rods[j].name,
                 disks=np.searchsorted(frames.disk_frames, contact) + 1,
                 magnitudes_n=np.real(fmag[lane]).copy(),
                 friction_n=np.real(ffr[lane]).copy(),
-                T_base_n=T, T_end_n=float(np.real(T_end[lane])),
+                T_base_n=T, T_end_n=float(np.real(np.asarray(T_end)[lane])),
                 equilibrium_residual=float(np.linalg.norm(resid[lane])),
-                history_n=np.array(history), iterations=it, converged=bool(converged)))
+                history_n=np.array([np.real(h[lane]) for h in history]), iterations=it,
+                converged=bool(converged), forces_on_rod_n=on_rod,
+                end_disk=int(np.searchsorted(frames.disk_frames, n) + 1)))
     return F, M, (ContactSolution(tuple(rods_out)) if record else None)

@@ -43,9 +43,11 @@ so generalised forces of frame wrenches (F_i, M_i) need only suffix sums
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import factorial
 
 import numpy as np
+
+from .newton import COMPLEX_STEP
+from .series import TERMS_SMALL, taylor, taylor_matrix
 
 __all__ = [
     "series_functions",
@@ -60,29 +62,11 @@ __all__ = [
     "skew",
 ]
 
-_NTERMS = 8
 _SERIES_LIMIT = 0.1  # |w| below which Taylor series are used (theta < 0.32 rad); the
-# truncation error there is below 0.1^8/16! ~ 5e-22, the closed forms above it lose at most
-# ~6 eps / w ~ 1e-14 relative to cancellation
-_K = np.arange(_NTERMS)
-_SIGN = (-1.0) ** _K
-_CS = _SIGN / np.array([factorial(2 * k) for k in _K], dtype=float)       # cos theta
-_SS = _SIGN / np.array([factorial(2 * k + 1) for k in _K], dtype=float)   # sin(theta)/theta
-_AS = _SIGN / np.array([factorial(2 * k + 2) for k in _K], dtype=float)   # (1-cos)/theta^2
-_BS = _SIGN / np.array([factorial(2 * k + 3) for k in _K], dtype=float)   # (theta-sin)/theta^3
-
-
-def _series_matrix() -> np.ndarray:
-    """Columns: Taylor coefficients in w of C, S, A, B, dS/dw, dA/dw."""
-    M = np.zeros((_NTERMS, 6))
-    M[:, 0], M[:, 1], M[:, 2], M[:, 3] = _CS, _SS, _AS, _BS
-    M[:-1, 4] = _SS[1:] * np.arange(1, _NTERMS)
-    M[:-1, 5] = _AS[1:] * np.arange(1, _NTERMS)
-    return M
-
-
-_SERIES = _series_matrix()
-_POW = np.arange(_NTERMS)
+# truncation error there is below 0.1^8/16! ~ 5e-22 (vp_model.series.TERMS_SMALL terms), the
+# closed forms above it lose at most ~6 eps / w ~ 1e-14 relative to cancellation
+#: Columns: Taylor coefficients in w of C, S, A, B, dS/dw, dA/dw.
+_SERIES = taylor_matrix([(0, 0), (1, 0), (2, 0), (3, 0), (1, 1), (2, 1)], TERMS_SMALL)
 
 
 def series_functions(w):
@@ -94,7 +78,7 @@ def series_functions(w):
     w = np.asarray(w)
     small = np.abs(w) < _SERIES_LIMIT
     ws = np.where(small, w, 0.0)
-    series = (ws[..., None] ** _POW) @ _SERIES
+    series = taylor(ws, _SERIES)
     if np.all(small):
         out = series
     else:
@@ -334,7 +318,7 @@ def local_rates(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, lengths: np.
     the analytic partials; the q-dot-squared terms from one complex-step directional
     derivative (exact).
     """
-    h = 1e-30
+    h = COMPLEX_STEP
     q = np.asarray(q, dtype=float)
     qdot = np.asarray(qdot, dtype=float).reshape(q.shape)
     qddot = np.asarray(qddot, dtype=float).reshape(q.shape)
@@ -352,9 +336,10 @@ def frame_accelerations(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, leng
 
     Returns ``v, omega, a, alpha`` (S, 3) in the base frame (m/s, rad/s, m/s^2, rad/s^2)
     for one state (q, q-dot, q-ddot) of shape (S, 2).  Written as the paper's recursion
-    (with Eq. (19) as corrected in READING-NOTES.md), independent of the partial-velocity
-    route, so the tests can check one against the other and both against finite
-    differences.
+    (Eq. (19), printed split over lines in the paper, read as a_i = a_{i-1} + alpha_{i-1} x
+    R_{i-1} p_loc + 2 omega_{i-1} x R_{i-1} pdot_loc + omega_{i-1} x (omega_{i-1} x R_{i-1}
+    p_loc) + R_{i-1} pddot_loc), independent of the partial-velocity route, so the tests can
+    check one against the other and both against finite differences.
     """
     lengths = np.asarray(lengths, dtype=float)
     S = lengths.size

@@ -14,7 +14,7 @@ from .loadcase import LoadCase
 from .loads import elastic_energy, elastic_forces, gravity_energy, gravity_forces
 from .lumping import Frames, Lumping, build_frames
 
-__all__ = ["VPModel", "is_planar"]
+__all__ = ["VPModel", "is_planar", "cached_model"]
 
 
 def is_planar(frames: Frames, tensions: np.ndarray, gravity: np.ndarray, tol: float = 1e-12) -> bool:
@@ -102,3 +102,9 @@ class VPModel:
         """Elastic (fixed-plane) plus gravitational energy (J)."""
         kin = self.kinematics(q)
         return elastic_energy(self.frames, q) + gravity_energy(self.frames, kin.p, load.gravity_vector_m_s2)
+
+
+@functools.lru_cache(maxsize=64)
+def cached_model(design: RobotDesign, subsegments: int = 1, lumping: Lumping | None = None) -> VPModel:
+    """The VP model of a design (cached: designs are frozen and hashable)."""
+    return VPModel.from_design(design, subsegments, lumping or Lumping())

@@ -15,138 +15,82 @@ Residuals are reported as an equivalent curvature, |Q|_inf / min_m(L_m E_c J_c) 
 
 from __future__ import annotations
 
-import functools
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from .contact import Friction
 from .design import RobotDesign
 from .loadcase import LoadCase
-from .lumping import Lumping
-from .model import VPModel, is_planar
+from .model import VPModel, cached_model, is_planar
+from .newton import NewtonReport, newton_solve
+from .options import VPOptions
 from .results import ConvergenceError, StaticResult
 
+# cached_model, NewtonReport and newton_solve live in vp_model.model / vp_model.newton; the
+# names stay importable from here for existing callers
 __all__ = ["solve_static", "cached_model", "NewtonReport", "newton_solve"]
 
-_H = 1e-30  # complex step
 
-
-@functools.lru_cache(maxsize=64)
-def cached_model(design: RobotDesign, subsegments: int = 1, lumping: Lumping | None = None) -> VPModel:
-    """The VP model of a design (cached: designs are frozen and hashable)."""
-    return VPModel.from_design(design, subsegments, lumping or Lumping())
-
-
-@dataclass(frozen=True)
-class NewtonReport:
-    x: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    message: str
-
-
-def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_iterations: int,
-                 xtol: float = 1e-12, max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
-    """Damped Newton for r(x) = 0 with complex-step Jacobian.
-
-    ``fun_lanes(X)`` evaluates the residual on a batch X (B, n) (complex allowed) and returns
-    (B, n).  Convergence: |r|_inf / scale <= tol, or, when no step can reduce the residual any
-    further (round-off of ill-conditioned contact solves), <= ``floor * tol``.  Steps are capped at ``max_step`` in the
-    infinity norm (1/m: a curvature change) and backtracked until the residual decreases.
-    """
-    x = np.array(x0, dtype=float)
-    n = x.size
-    E = np.eye(n) * (1j * _H)
-
-    def norm(r):
-        v = np.max(np.abs(r)) / scale
-        return v if np.isfinite(v) else np.inf
-
-    lanes = fun_lanes(x[None, :] + E)
-    res = np.inf
-    for it in range(max_iterations + 1):
-        r = np.real(lanes[0])
-        res = norm(r)
-        if res <= tol:
-            return NewtonReport(x, True, it, res, "converged")
-        if it == max_iterations:
-            break
-        J = np.imag(lanes).T / _H  # J[:, k] = dr/dx_k
-        try:
-            dx = np.linalg.solve(J, -r)
-        except np.linalg.LinAlgError:
-            return NewtonReport(x, False, it, res, "singular Jacobian")
-        big = np.max(np.abs(dx))
-        if big > max_step:
-            dx *= max_step / big
-        # full step: evaluate residual and Jacobian together (lanes); backtrack on residual only
-        x_try = x + dx
-        lanes_try = fun_lanes(x_try[None, :] + E)
-        r_try = np.real(lanes_try[0])
-        t = 1.0
-        while not norm(r_try) <= (1 - 1e-4 * t) * res and t >= 1e-6:
-            t *= 0.5
-            x_try = x + t * dx
-            r_try = np.real(fun_lanes(x_try[None, :])[0])
-            lanes_try = None
-        if t < 1e-6 and not norm(r_try) < res:
-            if res <= floor * tol:
-                return NewtonReport(x, True, it, res, "converged to the round-off floor "
-                                    f"(residual {res:.3e} 1/m <= {floor:g} tol)")
-            return NewtonReport(x, False, it + 1, res, f"line search failed (residual {res:.3e} 1/m)")
-        x = x_try
-        lanes = lanes_try if lanes_try is not None else fun_lanes(x[None, :] + E)
-    return NewtonReport(x, False, max_iterations, res,
-                        f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)")
-
-
-def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegments: int = 1,
-                 lumping: Lumping | None = None, friction: Friction | None = None,
-                 contact_method: str = "direct", planar: bool | None = None,
-                 q0: np.ndarray | None = None, two_step: bool = True, tol: float = 1e-9,
-                 max_iterations: int = 50, raise_on_failure: bool = False, continuation: bool = True,
-                 record: bool = True) -> StaticResult:
+def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPOptions | None = None, *,
+                 q0: np.ndarray | None = None, **overrides) -> StaticResult:
     """Static equilibrium of the VP model (Secs. 4-6.1).
 
     Parameters
     ----------
     design, load
         The robot and the load case (tensions in N, gravity in m/s^2).
-    subsegments
-        Circular arcs per disk spacing (1 = the paper; 2 n coordinates per spacing).
-    lumping
-        Mass and inertia lumping (:class:`vp_model.lumping.Lumping`); statics uses masses only.
-    friction
-        Friction coefficient and iteration rule (:class:`vp_model.contact.Friction`).
-    contact_method
-        ``"direct"`` (closed-form least squares) or ``"iterative"`` (the paper's lsqnonlin
-        route with the Jacobian of Eq. (59)).  The Newton Jacobian always uses the direct
-        solver (both give the same contact forces).
-    planar
-        Solve only the beta unknowns; ``None`` decides from the load (:func:`is_planar`).
+    options
+        :class:`vp_model.options.VPOptions`: subsegments, lumping, friction, contact method
+        (``"direct"`` closed-form least squares or ``"iterative"``, the paper's lsqnonlin
+        route with the Jacobian of Eq. (59); the Newton Jacobian always uses the direct
+        solver, both give the same contact forces), planar (``None`` decides from the load,
+        :func:`is_planar`), Newton tolerance (1/m, an equivalent curvature) and iterations,
+        two-step start, continuation and ``raise_on_failure``.
+    **overrides
+        Any :class:`VPOptions` field as a keyword (``friction=Friction(mu=0.2)``); overrides
+        ``options``.
     q0
         Initial coordinates (S, 2) in 1/m; default straight (a regular point here).
-    tol
-        Residual tolerance as an equivalent curvature (1/m).
-    continuation
-        If Newton fails from the two-step start, ramp the tensions from zero in 4, then 16,
-        steps (each from the previous equilibrium); every attempt is listed in
-        ``details['steps']``.
 
-    Returns a :class:`~vp_model.results.StaticResult`; ``converged`` False (or
+    Continuation: if Newton fails from the two-step start, the tensions are ramped from zero
+    with adaptive increments (each from the previous equilibrium); every attempt is listed in
+    ``details['steps']``.
+
+    Returns a :class:`~vp_model.results.StaticResult` with the arc curvatures
+    ``curvatures_per_m`` (S, 2) = (beta, gamma) and ``contact_forces_n``: for every rod of the
+    design, the forces of the disks on it (N, base frame), rows = disks 1 .. the rod's end
+    disk: -(f_c f_hat_c - f_fr,c z_c) at the contact disks and, in the end disk's row, its
+    reaction T_end z_n (zeros for an untensioned rod).  ``converged`` False (or
     :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails.
     """
+    opts = VPOptions.resolve(options, **overrides)
+    return _solve(design, load, opts, q0)
+
+
+def _contact_forces_on_rods(model: VPModel, info) -> dict:
+    """rod name -> (end disk, 3) forces of the disks on the rod (see :func:`solve_static`)."""
+    fr = model.frames
+    out = {}
+    solved = {r.name: r for r in (info.rods if info is not None else ())}
+    for j, rod in enumerate(fr.design.rods):
+        end_disk = int(np.searchsorted(fr.disk_frames, fr.rod_end_frames[j]) + 1)
+        arr = np.zeros((end_disk, 3))
+        rc = solved.get(rod.name)
+        if rc is not None:
+            if rc.disks.size:
+                arr[rc.disks - 1] = rc.forces_on_rod_n[:-1]
+            arr[rc.end_disk - 1] = rc.forces_on_rod_n[-1]
+        out[rod.name] = arr
+    return out
+
+
+def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> StaticResult:
     t0 = time.perf_counter()
     load = load or LoadCase()
-    friction = friction or Friction()
-    if contact_method not in ("direct", "iterative"):
-        raise ValueError(f"contact_method must be 'direct' or 'iterative', got {contact_method!r}")
-    if not (tol > 0):
-        raise ValueError(f"tol must be > 0 (1/m), got {tol!r}")
-    model = cached_model(design, subsegments, lumping or Lumping())
+    friction = opts.friction
+    contact_method, planar, tol = opts.contact_method, opts.planar, opts.tol
+    model = cached_model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     S = fr.n_frames
     tensions = load.tension_vector(design)
@@ -188,18 +132,18 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegmen
     def attempt(x_start, ld, contacts, method, label):
         nonlocal total_it
         rep_ = newton_solve(make(ld, contacts, method), x_start, scale=scale, tol=tol,
-                            max_iterations=max_iterations)
+                            max_iterations=opts.max_iterations)
         steps.append({"step": label, "iterations": rep_.iterations, "residual": rep_.residual,
                       "converged": rep_.converged})
         total_it += rep_.iterations
         return rep_
 
-    if two_step and actuated:
+    if opts.two_step and actuated:
         rep1 = attempt(x, load, False, "direct", "without contact forces")
         if rep1.converged:
             x = rep1.x
     rep = attempt(x, load, True, contact_method, "with contact and friction" if actuated else "single step")
-    if not rep.converged and actuated and continuation:
+    if not rep.converged and actuated and opts.continuation:
         # adaptive load continuation: ramp the tensions from zero, halving the increment
         # after a failed step and growing it after a success
         lam, dlam, xc = 0.0, 0.25, from_q(q_init)
@@ -225,7 +169,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegmen
     if not rep.converged:
         message = (f"VP static solve failed: {rep.message} after {total_it} Newton iterations, "
                    f"residual {rep.residual:.3e} 1/m (tol {tol:g})")
-        if raise_on_failure:
+        if opts.raise_on_failure:
             raise ConvergenceError(message, total_it, rep.residual)
     details = {
         "beta": q[:, 0],
@@ -244,4 +188,5 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, *, subsegmen
     return StaticResult(model="vp", converged=bool(rep.converged and (info is None or info.converged)),
                         disk_positions_m=kin.p[fr.disk_frames], dofs=rep.x.size, wall_time_s=wall,
                         iterations=total_it, residual=rep.residual, message=message,
-                        curvatures_per_m=np.array(q, dtype=float), details=details)
+                        curvatures_per_m=np.array(q, dtype=float),
+                        contact_forces_n=_contact_forces_on_rods(model, info), details=details)

@@ -1,0 +1,96 @@
+"""Complex-step derivatives and the damped Newton solver of the VP model.
+
+Every function of the model is analytic in its coordinates (the kinematics, elastic forces,
+contact solve and friction saturation decide their branches on real parts), so derivatives
+come exactly, to round-off, from the complex step: d f / dx_k = Im f(x + i h e_k) / h with
+h = :data:`COMPLEX_STEP`, all lanes x + i h e_k evaluated in one batched call.  The statics
+(Newton Jacobian), the dynamics (the implicit integrators' Jacobian) and the modes
+(stiffness and damping of the linearisation) use the helpers here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["COMPLEX_STEP", "complex_step_lanes", "complex_step_jacobian", "NewtonReport", "newton_solve"]
+
+#: The complex step h: small enough that h^2 terms vanish below round-off, and no
+#: subtraction, so the derivative is exact to round-off whatever h.
+COMPLEX_STEP = 1e-30
+
+
+def complex_step_lanes(x: np.ndarray) -> np.ndarray:
+    """The lanes x + i h e_k, shape (n, n) for x of shape (n,): lane k perturbs x_k."""
+    x = np.asarray(x)
+    return x[None, :] + (1j * COMPLEX_STEP) * np.eye(x.size)
+
+
+def complex_step_jacobian(values: np.ndarray) -> np.ndarray:
+    """J[:, k] = d f / d x_k from f evaluated on :func:`complex_step_lanes` (lane axis first)."""
+    return np.imag(values).T / COMPLEX_STEP
+
+
+@dataclass(frozen=True)
+class NewtonReport:
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+
+def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_iterations: int,
+                 xtol: float = 1e-12, max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
+    """Damped Newton for r(x) = 0 with complex-step Jacobian.
+
+    ``fun_lanes(X)`` evaluates the residual on a batch X (B, n) (complex allowed) and returns
+    (B, n).  Convergence: |r|_inf / scale <= tol, or, when no step can reduce the residual any
+    further (round-off of ill-conditioned contact solves), <= ``floor * tol``.  Steps are
+    capped at ``max_step`` in the infinity norm (1/m: a curvature change) and backtracked
+    until the residual decreases.  (``xtol`` is accepted and unused.)
+    """
+    x = np.array(x0, dtype=float)
+    E = complex_step_lanes(np.zeros(x.size))
+
+    def norm(r):
+        v = np.max(np.abs(r)) / scale
+        return v if np.isfinite(v) else np.inf
+
+    lanes = fun_lanes(x[None, :] + E)
+    res = np.inf
+    for it in range(max_iterations + 1):
+        r = np.real(lanes[0])
+        res = norm(r)
+        if res <= tol:
+            return NewtonReport(x, True, it, res, "converged")
+        if it == max_iterations:
+            break
+        J = complex_step_jacobian(lanes)  # J[:, k] = dr/dx_k
+        try:
+            dx = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            return NewtonReport(x, False, it, res, "singular Jacobian")
+        big = np.max(np.abs(dx))
+        if big > max_step:
+            dx *= max_step / big
+        # full step: evaluate residual and Jacobian together (lanes); backtrack on residual only
+        x_try = x + dx
+        lanes_try = fun_lanes(x_try[None, :] + E)
+        r_try = np.real(lanes_try[0])
+        t = 1.0
+        while not norm(r_try) <= (1 - 1e-4 * t) * res and t >= 1e-6:
+            t *= 0.5
+            x_try = x + t * dx
+            r_try = np.real(fun_lanes(x_try[None, :])[0])
+            lanes_try = None
+        if t < 1e-6 and not norm(r_try) < res:
+            if res <= floor * tol:
+                return NewtonReport(x, True, it, res, "converged to the round-off floor "
+                                    f"(residual {res:.3e} 1/m <= {floor:g} tol)")
+            return NewtonReport(x, False, it + 1, res, f"line search failed (residual {res:.3e} 1/m)")
+        x = x_try
+        lanes = lanes_try if lanes_try is not None else fun_lanes(x[None, :] + E)
+    return NewtonReport(x, False, max_iterations, res,
+                        f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)")

@@ -1,0 +1,97 @@
+"""The VP model's options: one frozen dataclass for statics, modes and dynamics.
+
+Every model of the suite takes ``solve_static(design, load, options)`` and
+``solve_modes(design, load, n_modes, options)`` with its own options dataclass
+(:class:`VPOptions` here).  The VP entry points also accept the fields as keywords
+(``solve_static(design, load, friction=Friction(mu=0.2))``), which override ``options``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import Friction
+from .lumping import Lumping
+
+__all__ = ["VPOptions", "CONTACT_METHODS"]
+
+#: Contact solvers: closed-form least squares, or the paper's lsqnonlin route.
+CONTACT_METHODS = ("direct", "iterative")
+
+
+@dataclass(frozen=True)
+class VPOptions:
+    """How the VP model is discretised and solved (SI units).
+
+    Model
+        ``subsegments``: circular arcs per disk spacing (1 = the paper; 2 n coordinates per
+        spacing).  ``lumping``: mass and inertia lumping (:class:`vp_model.lumping.Lumping`).
+        ``friction``: friction coefficient and contact/friction iteration rule
+        (:class:`vp_model.contact.Friction`; mu (-), d_sat (m/s)).  ``planar``: solve only the
+        in-plane unknowns beta; ``None`` decides from the load (statics and dynamics, see
+        :func:`vp_model.model.is_planar`); the modes read ``None`` as ``False`` (both bending
+        planes, so out-of-plane modes are found).
+    Statics (:func:`vp_model.statics.solve_static`)
+        ``contact_method``: ``"direct"`` (closed-form least squares) or ``"iterative"`` (the
+        paper's lsqnonlin route; the Newton Jacobian always uses the direct solver).
+        ``tol``: Newton residual tolerance as an equivalent curvature (1/m).
+        ``max_iterations``: Newton iterations per attempt.  ``two_step``: first solve without
+        contact forces, then with them (Sec. 6.1).  ``continuation``: if Newton fails, ramp the
+        tensions from zero with adaptive increments.  ``raise_on_failure``: raise
+        :class:`vp_model.results.ConvergenceError` instead of returning ``converged=False``.
+    """
+
+    subsegments: int = 1
+    lumping: Lumping = Lumping()
+    friction: Friction = Friction()
+    planar: bool | None = None
+    contact_method: str = "direct"
+    tol: float = 1e-9
+    max_iterations: int = 50
+    two_step: bool = True
+    continuation: bool = True
+    raise_on_failure: bool = False
+
+    def __post_init__(self) -> None:
+        # None means the default, as the keyword interface always allowed
+        if self.lumping is None:
+            object.__setattr__(self, "lumping", Lumping())
+        if self.friction is None:
+            object.__setattr__(self, "friction", Friction())
+        if not isinstance(self.lumping, Lumping):
+            raise ValueError(f"VPOptions.lumping must be a Lumping, got {type(self.lumping).__name__}")
+        if not isinstance(self.friction, Friction):
+            raise ValueError(f"VPOptions.friction must be a Friction, got {type(self.friction).__name__}")
+        s = self.subsegments
+        if not isinstance(s, (int, np.integer)) or isinstance(s, bool) or s < 1:
+            raise ValueError(f"subsegments must be an integer >= 1, got {s!r}")
+        if self.contact_method not in CONTACT_METHODS:
+            raise ValueError(f"contact_method must be 'direct' or 'iterative', got {self.contact_method!r}")
+        if not (self.tol > 0):
+            raise ValueError(f"tol must be > 0 (1/m), got {self.tol!r}")
+        m = self.max_iterations
+        if not isinstance(m, (int, np.integer)) or isinstance(m, bool) or m < 0:
+            raise ValueError(f"max_iterations must be an integer >= 0, got {m!r}")
+        if self.planar is not None:
+            object.__setattr__(self, "planar", bool(self.planar))
+
+    @classmethod
+    def resolve(cls, options: "VPOptions | None" = None, **overrides) -> "VPOptions":
+        """``options`` (default: the defaults) with ``overrides`` (field names) applied."""
+        if options is not None and not isinstance(options, cls):
+            raise TypeError(f"options must be a VPOptions, got {type(options).__name__}")
+        names = {f.name for f in dataclasses.fields(cls)}
+        bad = sorted(set(overrides) - names)
+        if bad:
+            raise TypeError(f"unexpected keyword argument(s) {', '.join(map(repr, bad))}; "
+                            f"VPOptions fields: {', '.join(sorted(names))}")
+        if options is None:
+            return cls(**overrides)
+        return dataclasses.replace(options, **overrides) if overrides else options
+
+    def modes_planar(self) -> bool:
+        """``planar`` as the modes read it (None -> False: both bending planes)."""
+        return bool(self.planar)

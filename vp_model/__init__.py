@@ -5,21 +5,41 @@ ASME J. Mechanisms Robotics 6(4), 2014.  Equation numbers in docstrings are the 
 
 Public API (numpy/scipy only; nothing heavy is imported here)::
 
-    from vp_model import prototype, LoadCase, Friction, Lumping, solve_static
-    result = solve_static(prototype(), LoadCase(tensions_n={"1-1": 10.0}), friction=Friction(mu=0.3))
+    from vp_model import prototype, LoadCase, Friction, VPOptions, solve_static, solve_modes, simulate
+    opts = VPOptions(friction=Friction(mu=0.3))
+    result = solve_static(prototype(), LoadCase(tensions_n={"1-1": 10.0}), opts)
+    modes = solve_modes(prototype(), None, 6, opts)
+    response = simulate(prototype(), LoadCase(tensions_n={"1-1": 10.0}), 2.56, options=opts, method="newmark")
+
+The model contract shared with the other models of the suite: ``solve_static(design, load,
+options) -> StaticResult`` and ``solve_modes(design, load, n_modes, options) -> ModalResult``
+with :class:`VPOptions`; the options' fields are also accepted as keywords.
 """
 
 from .contact import Friction
 from .design import (Disk, Material, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies, load_design,
                      prototype, save_design)
-from .loadcase import LoadCase
+from .dynamic_result import DynamicResult
+from .dynamic_system import SingularMassError, VPDynamics
+from .dynamics import INTEGRATORS, simulate
+from .integrators import NewtonConvergenceError
+from .loadcase import LoadCase, TensionInput
 from .lumping import Lumping, build_frames
-from .model import VPModel
+from .model import VPModel, cached_model
+from .modes import linearise, solve_modes, vp_modes
+from .options import VPOptions
 from .results import ConvergenceError, ModalResult, StaticResult
+from .spectrum import FFTPeak, fft_peak
 from .statics import solve_static
 
 __all__ = [
+    # the contract
+    "VPOptions", "solve_static", "solve_modes", "simulate", "StaticResult", "ModalResult", "DynamicResult",
+    "ConvergenceError", "NewtonConvergenceError", "SingularMassError",
+    # inputs
     "Disk", "Material", "RobotDesign", "Segment", "Wire", "bare_wire", "disk_rigid_bodies", "load_design",
-    "prototype", "save_design", "LoadCase", "Friction", "Lumping", "build_frames", "VPModel",
-    "ConvergenceError", "ModalResult", "StaticResult", "solve_static",
+    "prototype", "save_design", "LoadCase", "TensionInput", "Friction", "Lumping",
+    # the model and its analyses
+    "VPModel", "cached_model", "build_frames", "VPDynamics", "INTEGRATORS", "linearise", "vp_modes",
+    "FFTPeak", "fft_peak",
 ]

@@ -220,16 +220,19 @@ def ls_operator(A, reg: float = 1e-3):
 _ls_operator = ls_operator  # the former private name
 
 
-def affine_contact_map(X, c_n, c_c, b_T0, T):
+def affine_contact_map(X, c_n, c_c, b_T0, T, *, friction: bool = True):
     """(f_T, H) with the contact magnitudes f = f_T + H f_fr for friction magnitudes f_fr.
 
     The rod equilibrium rhs of Eqs. (47)-(48) is b = b_T0 - T_end c_n - c_c^T f_fr with
     T_end = T - sum f_fr (Eq. (41)) and f = -X b (:func:`ls_operator`), so
     f_T = X (T c_n - b_T0) and H = X c_c^T - (X c_n) 1^T.  Shapes: X (..., nc, neq), c_n
-    (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).
+    (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).  ``friction=False``
+    skips H (returned as ``None``: no friction to iterate on).
     """
-    gn = (X @ c_n[..., None])[..., 0]
     fT = (X @ (T * c_n - b_T0)[..., None])[..., 0]
+    if not friction:
+        return fT, None
+    gn = (X @ c_n[..., None])[..., 0]
     H = X @ np.swapaxes(c_c, -1, -2) - gn[..., None]
     return fT, H
 
@@ -364,7 +367,7 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
                 return _iterative_solve(A, b, reg)
             f0 = _iterative_solve(A, b_T0 - T * c_n, reg)
         else:
-            fT, H = affine_contact_map(ls_operator(A, reg), c_n, c_c, b_T0, T)
+            fT, H = affine_contact_map(ls_operator(A, reg), c_n, c_c, b_T0, T, friction=friction.mu > 0)
 
             def step(ffr, fT=fT, H=H):
                 return fT + (H @ ffr[..., None])[..., 0]

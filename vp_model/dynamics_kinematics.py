@@ -38,50 +38,31 @@ Planar chain
 ------------
 For gamma = 0 (Sec. 6.1's planar cases) every frame rotates about y0 by Theta_i = sum_{m<=i}
 beta_m L_m, and the chord of arc m is L_m sinc(h_m) [sin mu_m, 0, cos mu_m] with the half
-angle h_m = beta_m L_m / 2 and the chord angle mu_m = Theta_{m-1} + h_m.  :class:`PlanarChain`
-evaluates positions, the dense partial velocities and the bias accelerations from these
-S-vectors only (the angular partials are the constant matrix L_k [k <= i]), which makes the
-planar right-hand side several times cheaper than the general chain.  Tests check it
-against :func:`vp_model.kinematics.chain_kinematics`.
+angle h_m = beta_m L_m / 2 and the chord angle mu_m = Theta_{m-1} + h_m.  The planar chain
+of the dynamics is evaluated from these S-vectors only by :mod:`vp_model.dynamics_planar`
+(tested against :func:`vp_model.kinematics.chain_kinematics`); :class:`FramePose` carries its
+frame poses to the contact routine.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import factorial
 
 import numpy as np
 
 from .kinematics import ChainKinematics
+from .series import TERMS, taylor, taylor_matrix
 
-__all__ = ["series_derivatives", "local_bias", "chain_bias_accelerations", "PlanarChain", "FramePose"]
+__all__ = ["series_derivatives", "local_bias", "chain_bias_accelerations", "FramePose"]
 
-_NTERMS = 14
 _SERIES_LIMIT = 1.0
-_J = np.arange(_NTERMS)
-
-
-def _coef(k: int) -> np.ndarray:
-    return (-1.0) ** _J / np.array([factorial(2 * j + k) for j in _J], dtype=float)
-
-
-_COEF = {k: _coef(k) for k in range(4)}
-_D1 = {k: _COEF[k][1:] * np.arange(1, _NTERMS) for k in range(4)}
-_D2 = {k: _COEF[k][2:] * np.arange(2, _NTERMS) * np.arange(1, _NTERMS - 1) for k in range(4)}
-
-
-#: (NTERMS, 9): columns C, S, A, B, S', A', B', S'', A'' as power-series coefficients in w
-_MAT = np.zeros((_NTERMS, 9))
-for _col, (_k, _d) in enumerate([(0, 0), (1, 0), (2, 0), (3, 0), (1, 1), (2, 1), (3, 1), (1, 2), (2, 2)]):
-    _c = _COEF[_k] if _d == 0 else np.concatenate([_D1[_k] if _d == 1 else _D2[_k], np.zeros(_d)])
-    _MAT[:, _col] = _c
+#: (TERMS, 9): columns C, S, A, B, S', A', B', S'', A'' as power-series coefficients in w
+_MAT = taylor_matrix([(0, 0), (1, 0), (2, 0), (3, 0), (1, 1), (2, 1), (3, 1), (1, 2), (2, 2)], TERMS)
 
 
 def _series(w):
     """All nine functions by their Taylor series: one power table and one matrix product."""
-    P = np.asarray(w)[..., None] ** _J
-    out = P @ _MAT
-    return tuple(np.moveaxis(out, -1, 0))
+    return tuple(np.moveaxis(taylor(w, _MAT), -1, 0))
 
 
 def series_derivatives(w):
@@ -162,64 +143,9 @@ class FramePose:
     """Positions ``p`` (..., S, 3) and orientations ``R`` (..., S, 3, 3) of the frames.
 
     What :func:`vp_model.contact.actuation_loads` reads from a :class:`ChainKinematics`
-    (``kin.p`` and ``kin.R``); the planar chain supplies it without the general recursion.
+    (``kin.p`` and ``kin.R``); the planar chain of :mod:`vp_model.dynamics_planar` supplies it
+    without the general recursion.
     """
 
     p: np.ndarray
     R: np.ndarray
-
-
-class PlanarChain:
-    """Planar (gamma = 0) kinematics of a chain with arc lengths ``lengths`` (S,).
-
-    :meth:`evaluate` takes beta and beta-dot (B, S) and returns the linear partial
-    velocities ``Vx``, ``Vz`` (B, S, S) (frame i, coordinate k), the positions ``x``, ``z``
-    and bias accelerations ``ax``, ``az`` (B, S), the frame angles ``theta_global`` (B, S)
-    and (``pose=True``) a :class:`FramePose`; the angular partials ``T`` (S, S) = L_k [k <= i] are constant and the angular
-    bias is zero.
-    """
-
-    def __init__(self, lengths: np.ndarray):
-        self.L = np.asarray(lengths, dtype=float)
-        S = self.L.size
-        self.S = S
-        tri = np.tril(np.ones((S, S)))
-        self.T = tri * self.L[None, :]                       # dTheta_i / dbeta_k
-        # d mu_m / d beta_k = L_k [k < m] + L_m / 2 [k = m]
-        self.D = np.tril(np.ones((S, S)), -1) * self.L[None, :] + np.diag(self.L / 2)
-        self.eye = np.eye(S)
-
-    def evaluate(self, beta: np.ndarray, beta_dot: np.ndarray | None = None, *, pose: bool = True):
-        L = self.L
-        theta = beta * L
-        Theta = np.cumsum(theta, -1)
-        h = theta / 2
-        mu = Theta - h
-        _, sig, _, _, s1, _, _, s2, _ = series_derivatives(h * h)
-        # sigma(h) = S(h^2); d sigma/dh = 2 h S'; d^2 sigma/dh^2 = 2 S' + 4 h^2 S''
-        sig_h = 2 * h * s1
-        sm, cm = np.sin(mu), np.cos(mu)
-        Ls = L * sig
-        # d chord_m / d beta_k = L_m [sigma_h L_m/2 delta_mk e_m + sigma_m D_mk eperp_m],
-        # e = (sin mu, cos mu), eperp = de/dmu = (cos mu, -sin mu); V_i = sum_{m <= i}
-        diag = L * L / 2 * sig_h
-        Vx = np.cumsum((Ls * cm)[..., :, None] * self.D + (diag * sm)[..., :, None] * self.eye, -2)
-        Vz = np.cumsum((-Ls * sm)[..., :, None] * self.D + (diag * cm)[..., :, None] * self.eye, -2)
-        out = {"theta_global": Theta, "Vx": Vx, "Vz": Vz,
-               "x": np.cumsum(Ls * sm, -1), "z": np.cumsum(Ls * cm, -1)}
-        if beta_dot is not None:
-            sig_hh = 2 * s1 + 4 * h * h * s2
-            hd = beta_dot * L / 2
-            mud = beta_dot @ self.D.T
-            ce = L * (sig_hh * hd * hd - sig * mud * mud)
-            cp = L * (2 * sig_h * hd * mud)
-            out["ax"] = np.cumsum(ce * sm + cp * cm, -1)
-            out["az"] = np.cumsum(ce * cm - cp * sm, -1)
-        if pose:
-            c, s = np.cos(Theta), np.sin(Theta)
-            z = np.zeros_like(c)
-            o = np.ones_like(c)
-            R = np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-            p = np.stack([out["x"], z, out["z"]], -1)
-            out["pose"] = FramePose(p=p, R=R)
-        return out

@@ -2,9 +2,10 @@
 
 The planar cases of Sec. 6.1 (the paper's dynamic cases) have 8 unknowns; at that size every
 numpy call costs ~1 us of overhead whatever its work, so the right-hand side of
-:class:`vp_model.dynamics.VPDynamics` is dominated by call counts, not arithmetic.  This
-module evaluates the same quantities as :class:`vp_model.dynamics_kinematics.PlanarChain`
-+ :func:`vp_model.contact.actuation_loads` + :func:`vp_model.loads.elastic_forces` with
+:class:`vp_model.dynamic_system.VPDynamics` is dominated by call counts, not arithmetic.  This
+module is the planar chain of the dynamics (the chord form of :mod:`vp_model.dynamics_kinematics`)
+and evaluates what the general path computes with :func:`vp_model.kinematics.chain_kinematics`
++ :func:`vp_model.contact.actuation_loads` + :func:`vp_model.loads.elastic_forces`, with
 
 * x and z stacked into 2 S-vectors, prefix sums as products with constant triangular
   matrices (cheaper than ``cumsum`` on small arrays), one ``sin`` for sin and cos;
@@ -12,44 +13,41 @@ module evaluates the same quantities as :class:`vp_model.dynamics_kinematics.Pla
   power table and one product (closed forms when |h| >= 1, never in practice);
 * M_wgt = G^T diag(m) G + M_rot with G (2 S, S) the stacked linear partials, and every frame
   force (gravity, inertial bias, actuation) in one product Q = F G (Eqs. (56)-(57));
-* the rod-contact least squares of Eq. (59) factorised once per evaluation, and the friction
-  iteration of Sec. 4.5 reduced to its nc x nc affine map: with X the (Tikhonov) least-squares
-  operator of ``contact._ls_operator``, f = -X b(T_end, f_fr) is affine in the friction
-  magnitudes, f = f_T + H f_fr with f_T = X (T c_n - b_T0), H = X (c_n 1^T - c_c^T), and each
-  of the ``Friction.iterations`` passes is f <- f_T + H (mu sigma |f|) (algebraically the
-  lead's iteration; equal to round-off, which the tests check);
+* the rod-contact least squares of Eq. (59) factorised once per evaluation
+  (:func:`vp_model.contact.ls_operator`), and the friction iteration of Sec. 4.5 run by the
+  contact kernel of :mod:`vp_model.contact` (:func:`~vp_model.contact.affine_contact_map`,
+  :func:`~vp_model.contact.friction_fixed_point`: f <- f_T + H (mu sigma |f|)); only A, c_n
+  and c_c are assembled here, in planar closed form.  For one real lane (the integrators'
+  hot path) the operator is assembled and factorised by LAPACK directly
+  (:meth:`PlanarDynamics._operator_1`, tested equal to the kernel's);
 * the planar moments in closed form: r_c x f_fr,c = x_j f_fr,c and r_n x F_end = x_j T_end
   about y (the hole at x_j in the disk plane).
 
 Everything stays analytic in (beta, beta-dot) for the complex-step Jacobian; leading batch
-dimensions are accepted.  Tolerance-mode friction (``Friction.tol``) falls back to the
-general routine (see :meth:`PlanarDynamics.supports`).
+dimensions are accepted.  Rods the closed form does not cover -- tolerance-mode friction
+(``Friction.tol``, whose stopping test couples the lanes of a batch) or a hole off the x-z
+plane -- go through :func:`vp_model.contact.actuation_loads` on the same planar chain
+(:meth:`PlanarDynamics.supports`).
 """
 
 from __future__ import annotations
 
-from math import factorial
-
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
-from .contact import Friction
-from .dynamics_kinematics import series_derivatives
+from .contact import Friction, actuation_loads, affine_contact_map, friction_fixed_point, ls_operator, sat
+from .dynamics_kinematics import FramePose, series_derivatives
 from .lumping import Frames
+from .series import TERMS, taylor, taylor_matrix
 
 __all__ = ["PlanarDynamics"]
 
-_NT = 12
-_JJ = np.arange(_NT)
-_C1 = np.array([(-1.0) ** j / factorial(2 * j + 1) for j in _JJ])
-#: (NT, 3): power-series coefficients in w of S = c_1, S' and S''
-_MAT = np.zeros((_NT, 3))
-_MAT[:, 0] = _C1
-_MAT[:-1, 1] = _C1[1:] * _JJ[1:]
-_MAT[:-2, 2] = _C1[2:] * _JJ[2:] * _JJ[1:-1]
+#: (TERMS, 3): power-series coefficients in w of S = c_1, S' and S'' (vp_model.series)
+_MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
 _OFFS = np.array([[0.0], [np.pi / 2]])        # sin(mu + [0, pi/2]) = [sin mu, cos mu]
 _FLIP = np.array([[1.0], [-1.0]])
 _REG_FLOOR = 1e-12                             # as vp_model.contact
+_B_T0 = np.array([0.0, 1.0, 0.0])              # b_T0 / T in the planar rows (f_x, f_z, m_y)
 
 
 class _Rod:
@@ -68,7 +66,9 @@ class _Rod:
         m = np.arange(S)
         self.SdT = ((m[None, :] > self.contact[:, None]) & (m[None, :] <= self.end)).astype(float).T \
             * (L * self.hx)[:, None]                                    # (S, nc)
-        self.eye3 = np.eye(3)
+        #: can the closed-form planar contact take this rod (hole in the x-z plane)?
+        scale = max(np.abs(frames.holes_m).max(initial=0), 1e-30)
+        self.in_plane = bool(abs(frames.holes_m[j, 1]) <= 1e-12 * scale)
         # work arrays of the single-lane path
         self.K = np.zeros((3 + nc, 3 + nc), order="F")
         self.diag_c = np.arange(3, 3 + nc)
@@ -117,7 +117,7 @@ class PlanarDynamics:
 
     @staticmethod
     def supports(friction: Friction) -> bool:
-        """The fast contact path covers the fixed-iteration friction rule (the paper's)."""
+        """The closed-form contact path covers the fixed-iteration friction rule (the paper's)."""
         return friction.tol is None
 
     def _rod(self, j: int) -> _Rod:
@@ -137,7 +137,7 @@ class PlanarDynamics:
         mu = Theta - h
         w = h * h
         if (w.max() if w.dtype == np.float64 else np.abs(w).max()) < 1.0:
-            ser = (w[..., None] ** _JJ) @ _MAT
+            ser = taylor(w, _MAT)
             sig, s1, s2 = ser[..., 0], ser[..., 1], ser[..., 2]
         else:
             _, sig, _, _, s1, _, _, s2, _ = series_derivatives(w)
@@ -145,7 +145,7 @@ class PlanarDynamics:
         sc = np.sin(mu[..., None, :] + _OFFS)                     # (..., 2, S): [sin mu; cos mu]
         cs = sc[..., ::-1, :] * _FLIP                             # [cos mu; -sin mu]
         Ls = L * sig
-        # stacked linear partials G = [Vx; Vz] (..., 2S, S), cf. PlanarChain.evaluate
+        # stacked linear partials G = [Vx; Vz] (..., 2S, S)
         u = (cs * Ls[..., None, :]).reshape(bshape + (2 * S,))
         dg = (sc * (self.hL2 * sig_h)[..., None, :]).reshape(bshape + (2 * S,))
         G = self.C2 @ (u[..., :, None] * self.D2 + dg[..., :, None] * self.I2)
@@ -175,9 +175,16 @@ class PlanarDynamics:
                 F = F.astype(dt, copy=True)
                 My = np.zeros(bshape + (S,), dtype=dt)
                 pos = (sc * Ls[..., None, :]).reshape(bshape + (2 * S,)) @ self.C2T   # [x; z]
-                act = self._actuation_1 if (F.ndim == 1 and dt == np.float64) else self._actuation
+                single = F.ndim == 1 and dt == np.float64
+                closed = self.supports(self.friction)
+                general = []
                 for j in nz:
-                    act(j, float(tensions[j]), Theta, pos, beta_dot, F, My)
+                    if closed and self._rod(j).in_plane:
+                        self._actuation(j, float(tensions[j]), Theta, pos, beta_dot, F, My, single)
+                    else:
+                        general.append(j)
+                if general:
+                    self._actuation_general(general, tensions, Theta, pos, beta, beta_dot, F, My)
                 Q = Q + My @ self.T
         if F.ndim == 1:
             Q = Q + F @ G
@@ -185,124 +192,87 @@ class PlanarDynamics:
             Q = Q + (F[..., None, :] @ G)[..., 0, :]
         return M, Q
 
-    def _actuation(self, j, T, Theta, pos, beta_dot, F, My):
-        """Add rod j's contact, friction and end wrenches to F [Fx; Fz] and My (in place)."""
+    def _actuation(self, j, T, Theta, pos, beta_dot, F, My, single=False):
+        """Add rod j's contact, friction and end wrenches to F [Fx; Fz] and My (in place).
+
+        ``single``: one real lane (1-D arrays), the operator from :meth:`_operator_1`.
+        """
         S = self.S
         rod = self._rod(j)
         hx, nc, idx = rod.hx, rod.nc, rod.idx
         th = Theta[..., idx]
         s, c = np.sin(th), np.cos(th)
-        px, pz = pos[..., idx], pos[..., idx + S]
         # p_rod = p + r - r_loc, r = x_j (cos, 0, -sin)
-        prx = px + hx * c - hx
-        prz = pz - hx * s
+        prx = pos[..., idx] + hx * c - hx
+        prz = pos[..., idx + S] - hx * s
         lever = prz * s - prx * c                     # (p_rod x z_hat)_y; z_hat = (sin, 0, cos)
-        mu_f = self.friction.mu
-        if nc == 0:
-            Tend = T
-        else:
+        ffr = None
+        if nc:
             cC, sC = c[..., :nc], s[..., :nc]
-            # A (..., 3, nc): columns [f_hat_x, f_hat_z, (p_rod x f_hat)_y], f_hat = (cos, 0, -sin)
-            A = np.stack([cC, -sC, prz[..., :nc] * cC + prx[..., :nc] * sC], -2)
+            la = prz[..., :nc] * cC + prx[..., :nc] * sC          # (p_rod x f_hat)_y
+            reg = max(self.friction.contact_regularization, _REG_FLOOR)
+            if single:
+                X = self._operator_1(rod, cC, sC, la, reg)
+            else:
+                # A (..., 3, nc): columns [f_hat_x, f_hat_z, (p_rod x f_hat)_y], f_hat = (cos, 0, -sin)
+                X = ls_operator(np.stack([cC, -sC, la], -2), reg)
             cc = np.stack([sC, cC, lever[..., :nc]], -1)             # (..., nc, 3) = [z; p x z]
             cn = np.stack([s[..., nc], c[..., nc], lever[..., nc]], -1)   # (..., 3)
-            # Tikhonov least-squares operator X (..., nc, 3) exactly as contact._ls_operator
-            reg = max(self.friction.contact_regularization, _REG_FLOOR)
-            Ar = np.real(A)
-            fro = np.sqrt(np.sum(Ar * Ar, axis=(-2, -1)))[..., None, None]
-            a = fro / np.sqrt(3 * nc)
-            lam = (reg * fro) ** 2
-            K = np.zeros(A.shape[:-2] + (3 + nc, 3 + nc), dtype=A.dtype)
-            K[..., :3, :3] = a * rod.eye3
-            K[..., :3, 3:] = A
-            K[..., 3:, :3] = np.swapaxes(A, -1, -2)
-            K[..., 3:, 3:] = -(lam / a) * np.eye(nc)
-            X = np.linalg.solve(K, np.broadcast_to(rod.rhs, K.shape[:-1] + (3,)))[..., 3:, :]
-            # f = -X b, b = [0, T, 0] - T_end c_n - c_c^T f_fr, T_end = T - sum f_fr
-            bT = T * cn
-            bT[..., 1] -= T
-            gn = (X @ cn[..., None])[..., 0]
-            fT = (X @ bT[..., None])[..., 0]
-            f = fT
-            ffr = None
-            if mu_f > 0:
-                sigma_arg = beta_dot @ rod.SdT
-                dsat = self.friction.d_sat_m_s
-                re = np.real(sigma_arg)
-                sigma = np.where(np.abs(re) <= dsat, sigma_arg / dsat, np.sign(re))
-                H = X @ np.swapaxes(cc, -1, -2) - gn[..., :, None]      # f = fT + H f_fr
-                musig = mu_f * sigma
-                real = not np.iscomplexobj(f)
-                for _ in range(self.friction.iterations - 1):
-                    af = np.abs(f) if real else f * np.sign(np.real(f))
-                    ffr = musig * af
-                    f = fT + (H @ ffr[..., None])[..., 0]
+            fr = self.friction
+            fT, H = affine_contact_map(X, cn, cc, T * _B_T0, T, friction=fr.mu > 0)
+            musig = fr.mu * sat(beta_dot @ rod.SdT, fr.d_sat_m_s) if fr.mu > 0 else None
+            f, ffr, _, _ = friction_fixed_point(fT, lambda x: fT + (H @ x[..., None])[..., 0], musig, fr)
             if ffr is None:
-                Tend = T
                 F[..., rod.contact] += f * cC
                 F[..., rod.contact + S] -= f * sC
             else:
-                Tend = T - np.sum(ffr, axis=-1)
                 F[..., rod.contact] += f * cC - ffr * sC
                 F[..., rod.contact + S] -= f * sC + ffr * cC
                 My[..., rod.contact] += hx * ffr
+        Tend = T if ffr is None else T - np.sum(ffr, axis=-1)
         n = rod.end
         F[..., n] -= Tend * s[..., nc]
         F[..., n + S] -= Tend * c[..., nc]
         My[..., n] += hx * Tend
 
-    def _actuation_1(self, j, T, Theta, pos, beta_dot, F, My):
-        """:meth:`_actuation` for one real lane (1-D arrays): the integrators' hot path."""
+    @staticmethod
+    def _operator_1(rod: _Rod, cC, sC, la, reg: float) -> np.ndarray:
+        """:func:`vp_model.contact.ls_operator` of A = [cos; -sin; la] (3, nc) for one real lane.
+
+        The same augmented system, assembled in a preallocated Fortran array (|A|_F^2 = nc +
+        |la|^2 in closed form: each column [cos, -sin, la] has norm^2 1 + la^2) and solved by
+        LAPACK ``gesv`` without numpy's per-call overhead.
+        """
+        nc = rod.nc
+        fro = np.sqrt(nc + la @ la)
+        a = fro / np.sqrt(3 * nc)
+        K = rod.K
+        K[0, 0] = K[1, 1] = K[2, 2] = a
+        K[0, 3:] = K[3:, 0] = cC
+        K[1, 3:] = K[3:, 1] = -sC
+        K[2, 3:] = K[3:, 2] = la
+        K[rod.diag_c, rod.diag_c] = -(reg * fro) ** 2 / a
+        _, _, sol, info = _dgesv(K, rod.rhs)
+        if info != 0:
+            sol = np.linalg.solve(K, rod.rhs)
+        return sol[3:]                              # (nc, 3)
+
+    def _actuation_general(self, rods, tensions, Theta, pos, beta, beta_dot, F, My):
+        """Rods outside the closed form through :func:`vp_model.contact.actuation_loads`."""
         S = self.S
-        rod = self._rod(j)
-        hx, nc, idx = rod.hx, rod.nc, rod.idx
-        th = Theta[idx]
-        s, c = np.sin(th), np.cos(th)
-        prx = pos[idx] + hx * c - hx
-        prz = pos[idx + S] - hx * s
-        lever = prz * s - prx * c
-        n = rod.end
-        if nc == 0:
-            Tend = T
-        else:
-            cC, sC = c[:nc], s[:nc]
-            reg = max(self.friction.contact_regularization, _REG_FLOOR)
-            lc = lever[:nc]
-            la = prz[:nc] * cC + prx[:nc] * sC      # (p_rod x f_hat)_y
-            fro = np.sqrt(nc + la @ la)            # |A|_F: each column [cos, -sin, la] has norm^2 1 + la^2
-            a = fro / np.sqrt(3 * nc)
-            K = rod.K
-            K[0, 0] = K[1, 1] = K[2, 2] = a
-            K[0, 3:] = K[3:, 0] = cC
-            K[1, 3:] = K[3:, 1] = -sC
-            K[2, 3:] = K[3:, 2] = la
-            K[rod.diag_c, rod.diag_c] = -(reg * fro) ** 2 / a
-            _, _, sol, info = _dgesv(K, rod.rhs)
-            if info != 0:
-                sol = np.linalg.solve(K, rod.rhs)
-            X = sol[3:]                              # (nc, 3)
-            cn = np.array([s[nc], c[nc], lever[nc]])
-            gn = X @ cn
-            fT = T * gn - T * X[:, 1]
-            f = fT
-            mu_f = self.friction.mu
-            if mu_f > 0 and self.friction.iterations > 1:
-                rod.cc[:, 0] = sC
-                rod.cc[:, 1] = cC
-                rod.cc[:, 2] = lc
-                H = X @ rod.cc.T - gn[:, None]
-                musig = mu_f * np.clip((beta_dot @ rod.SdT) / self.friction.d_sat_m_s, -1.0, 1.0)
-                for _ in range(self.friction.iterations - 1):
-                    ffr = musig * np.abs(f)
-                    f = fT + H @ ffr
-                Tend = T - ffr.sum()
-                F[rod.contact] += f * cC - ffr * sC
-                F[rod.contact + S] -= f * sC + ffr * cC
-                My[rod.contact] += hx * ffr
-            else:
-                Tend = T
-                F[rod.contact] += f * cC
-                F[rod.contact + S] -= f * sC
-        F[n] -= Tend * s[nc]
-        F[n + S] -= Tend * c[nc]
-        My[n] += hx * Tend
+        c, s = np.cos(Theta), np.sin(Theta)
+        z = np.zeros_like(c)
+        o = np.ones_like(c)
+        R = np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+        p = np.stack([pos[..., :S], z, pos[..., S:]], -1)
+        dt = F.dtype
+        q = np.zeros(beta.shape + (2,), dtype=dt)
+        q[..., 0] = beta
+        qd = np.zeros(beta_dot.shape + (2,), dtype=np.result_type(beta_dot, float))
+        qd[..., 0] = beta_dot
+        T = np.zeros(len(tensions))
+        T[rods] = np.asarray(tensions, dtype=float)[rods]
+        Fa, Ma, _ = actuation_loads(self.frames, FramePose(p=p, R=R), q, T, self.friction, planar=True, qdot=qd)
+        F[..., :S] += Fa[..., 0]
+        F[..., S:] += Fa[..., 2]
+        My += Ma[..., 1]

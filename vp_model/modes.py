@@ -23,11 +23,8 @@ partial linear velocities of the disk frames), normalised to unit maximum displa
 
 FFT route (Sec. 6.5)
 --------------------
-The paper took the FFT of the disks' x displacement of the simulated free response; the
-frequency resolution is one bin, 1/T for a record of length T (2.56 s: 0.390625 Hz, and both
-published frequencies sit on that grid).  :func:`fft_peak` reports the peak bin with its
-+-half-bin uncertainty and, separately, a refined peak by parabolic interpolation of the
-log-magnitude over the three bins around it.
+:func:`fft_peak` and :class:`FFTPeak` (the FFT of a simulated free response) live in
+:mod:`vp_model.spectrum` and are importable from here.
 """
 
 from __future__ import annotations
@@ -40,13 +37,18 @@ import scipy.linalg
 
 from .contact import Friction
 from .design import RobotDesign
+from .dynamic_system import VPDynamics
+from .kinematics import chain_kinematics, partial_velocity_matrices
 from .loadcase import LoadCase
 from .lumping import Lumping
+from .model import cached_model
+from .newton import complex_step_jacobian, complex_step_lanes
+from .options import VPOptions
 from .results import ConvergenceError, ModalResult
+from .spectrum import FFTPeak, fft_peak
+from .statics import solve_static
 
-__all__ = ["Linearisation", "linearise", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
-
-_H = 1e-30
+__all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
 #: Share of a mode's squared disk displacement in one direction to call it bending in it.
 _LABEL_SHARE = 0.9
 #: Relative asymmetry of K up to which the symmetric eigensolver is used.
@@ -77,10 +79,6 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
     ``planar=False`` (default) keeps both bending planes (2 S unknowns), so in- and
     out-of-plane modes are found; ``q_eq`` (S, 2) overrides the equilibrium solve.
     """
-    from .dynamics import VPDynamics
-    from .kinematics import chain_kinematics, partial_velocity_matrices
-    from .statics import cached_model, solve_static
-
     load = load or LoadCase()
     lumping = lumping or Lumping()
     friction = friction or Friction()
@@ -92,7 +90,7 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
                           friction=replace(friction, mu=0.0), planar=None if not planar else True)
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
-        q_eq = np.stack([st.details["beta"], st.details["gamma"]], -1)
+        q_eq = np.array(st.curvatures_per_m, dtype=float)
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
@@ -100,10 +98,9 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
                       check_mass=False)
     x = sysd.free(q_eq)
     n = x.size
-    E = (1j * _H) * np.eye(n)
-    zero = np.zeros(n)
-    K = -np.imag(sysd.forcing(x[None, :] + E, np.broadcast_to(zero, (n, n)))).T / _H
-    C = -np.imag(sysd.forcing(np.broadcast_to(x, (n, n)), E)).T / _H
+    lanes = complex_step_lanes(x)
+    K = -complex_step_jacobian(sysd.forcing(lanes, np.zeros((n, n))))
+    C = -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
     M = sysd.mass_matrix(x)
     kin = chain_kinematics(q_eq, fr.lengths_m)
     V, _ = partial_velocity_matrices(kin)
@@ -141,14 +138,36 @@ def _positive_definite(M: np.ndarray) -> bool:
     return bool(w[0] > 1e-10 * w[-1])
 
 
+def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
+                options: VPOptions | None = None, **overrides) -> ModalResult:
+    """Lowest ``n_modes`` natural frequencies (Hz) and disk mode shapes of the VP model.
+
+    ``options`` (:class:`VPOptions`; the fields as keywords override it): subsegments,
+    lumping, friction (its damping inside the saturation band is reported), planar (``None``
+    and ``False``: both bending planes).  Massless frames (``wire="paper"`` with subsegments
+    > 1: M_wgt singular) are handled by solving M x = K x / omega^2 and dropping the
+    infinite-frequency directions; tensioned loads (K asymmetric) by the general eigensolver.
+    """
+    opts = VPOptions.resolve(options, **overrides)
+    return _modes(design, load, n_modes, opts)
+
+
 def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, *, subsegments: int = 1,
              lumping: Lumping | None = None, friction: Friction | None = None,
              planar: bool = False) -> ModalResult:
-    """Lowest ``n_modes`` natural frequencies (Hz) and disk mode shapes of the VP model."""
+    """:func:`solve_modes` with the model options as keywords (the original call style)."""
+    return _modes(design, load, n_modes, VPOptions(subsegments=subsegments, lumping=lumping, friction=friction,
+                                                     planar=bool(planar)))
+
+
+def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOptions) -> ModalResult:
     t0 = time.perf_counter()
     if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
         raise ValueError(f"n_modes must be an integer >= 1, got {n_modes!r}")
-    lin = linearise(design, load, subsegments=subsegments, lumping=lumping, friction=friction, planar=planar)
+    planar = opts.modes_planar()
+    subsegments = opts.subsegments
+    lin = linearise(design, load, subsegments=subsegments, lumping=opts.lumping, friction=opts.friction,
+                    planar=planar)
     n = lin.M.shape[0]
     k = min(int(n_modes), n)
     mass_pd = _positive_definite(lin.M)
@@ -196,7 +215,7 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6
         damping = [{"frequency_hz": float(np.abs(z) / (2 * np.pi)), "damping_ratio": float(-np.real(z) / np.abs(z))}
                    for z in lam]
     wall = time.perf_counter() - t0
-    fr = lumping or Lumping()
+    fr = opts.lumping
     details = {
         "subsegments": subsegments,
         "lumping": fr.describe(),
@@ -213,65 +232,3 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6
     }
     return ModalResult(model="vp", frequencies_hz=freqs, mode_shapes=shapes, dofs=n, wall_time_s=wall,
                        labels=mode_labels(shapes), details=details)
-
-
-@dataclass(frozen=True)
-class FFTPeak:
-    """Peak of a one-sided amplitude spectrum (Hz)."""
-
-    #: Frequency of the peak bin, k / T.
-    frequency_hz: float
-    #: Bin width 1 / T.
-    bin_hz: float
-    #: Half a bin: the peak's uncertainty from the grid alone.
-    uncertainty_hz: float
-    #: Parabolic interpolation of log|X| over the three bins at the peak (a separate estimate).
-    refined_hz: float
-    record_s: float
-    n_samples: int
-    #: Peak bin index and amplitude (signal units).
-    bin_index: int
-    amplitude: float
-
-    def to_dict(self) -> dict:
-        return {"fft_peak_hz": self.frequency_hz, "fft_bin_hz": self.bin_hz,
-                "fft_uncertainty_hz": self.uncertainty_hz, "fft_refined_hz": self.refined_hz,
-                "fft_record_s": self.record_s, "fft_samples": self.n_samples}
-
-
-def fft_peak(t: np.ndarray, y: np.ndarray, *, f_min_hz: float = 0.0, window: str | None = None) -> FFTPeak:
-    """FFT peak of a uniformly sampled signal ``y(t)`` with its bin width (Sec. 6.5's route).
-
-    The samples are taken to span the closed interval [t_0, t_0 + T]; the last one closes it
-    and is dropped, leaving N samples on [t_0, t_0 + T) with T = N dt (2561 samples at 1 ms
-    on [0, 2.56] s: N = 2560, bins of 0.390625 Hz).  The mean is removed;
-    ``window="hann"`` applies a Hann window (only the refined estimate changes materially);
-    bins below ``f_min_hz`` (and DC) are skipped.
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if t.size < 5 or t.shape != y.shape:
-        raise ValueError("fft_peak needs matching t and y with at least 5 samples")
-    dt = np.diff(t)
-    if not np.allclose(dt, dt[0], rtol=1e-6, atol=0):
-        raise ValueError("fft_peak needs uniformly spaced samples")
-    dt = float(dt[0])
-    N = t.size - 1
-    y = y[:N] - np.mean(y[:N])
-    if window == "hann":
-        y = y * np.hanning(N)
-    elif window is not None:
-        raise ValueError(f"window must be None or 'hann', got {window!r}")
-    T = N * dt
-    spec = np.abs(np.fft.rfft(y)) * 2.0 / N
-    f = np.arange(spec.size) / T
-    ok = (f > 0) & (f >= f_min_hz)
-    k = int(np.flatnonzero(ok)[np.argmax(spec[ok])])
-    refined = f[k]
-    if 0 < k < spec.size - 1 and spec[k - 1] > 0 and spec[k + 1] > 0:
-        a, b, c = np.log(spec[k - 1]), np.log(spec[k]), np.log(spec[k + 1])
-        den = a - 2 * b + c
-        if den < 0:
-            refined = (k + 0.5 * (a - c) / den) / T
-    return FFTPeak(frequency_hz=float(f[k]), bin_hz=1.0 / T, uncertainty_hz=0.5 / T, refined_hz=float(refined),
-                   record_s=T, n_samples=N, bin_index=k, amplitude=float(spec[k]))

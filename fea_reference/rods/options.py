@@ -1,0 +1,105 @@
+"""Options of the multi-backbone Kirchhoff-rod reference (:class:`RodsOptions`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["RodsOptions", "HOLE_MODELS", "TENSION_READINGS", "METHODS"]
+
+#: Hole models: "free" (rod slope free through the thin disk) or "tied" (rod held along
+#: the disk normal in every hole, the VP's kinematic assumption).
+HOLE_MODELS = ("free", "tied")
+#: What the tension T of a load case means: the actuator force behind the base guide, or
+#: the axial force in the rod just in front of the base plate.
+TENSION_READINGS = ("actuator", "plate")
+#: "shooting": primary method (RK4 / RKMK4 shooting, planar or spatial);
+#: "energy": the independent cross-check (discrete elastica energy, KKT Newton; planar only).
+METHODS = ("shooting", "energy")
+
+
+def _bad(field: str, allowed: str, value) -> ValueError:
+    return ValueError(f"RodsOptions.{field} must be {allowed}, got {value!r}")
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class RodsOptions:
+    """Modelling and solver choices of the rods reference model (SI units).
+
+    Attributes
+    ----------
+    holes
+        ``"free"`` (default) or ``"tied"``, see :data:`HOLE_MODELS`.
+    tension_at
+        ``"actuator"`` (default): T is the actuator force behind the slope-holding base
+        guide; the axial force just in front of the plate is then T - m0^2 / (2 E I)
+        (m0 the rod's bending moment at the guide, the sliding-sleeve configurational
+        force).  ``"plate"``: T is the axial force just in front of the plate.
+    mu
+        Coulomb friction coefficient at the holes (-).  Only 0 is implemented; mu > 0
+        raises ValueError.
+    method
+        ``"shooting"`` (primary) or ``"energy"`` (independent cross-check, planar cases).
+    steps_per_spacing
+        Shooting: RK4 (planar) / RKMK4 (spatial) steps per span between two disks (>= 1).
+        The default 8 converges the tips to well below 0.01 mm (4th order).
+    elements_per_spacing
+        Energy method: elements per span (>= 1; 2nd order).
+    planar
+        Solve the in-plane (x-z) problem only; ``None`` decides from the load (planar when
+        tensioned rods and gravity lie in the x-z plane and the rod layout is mirror
+        symmetric about it).  ``True`` on a non-planar case raises ValueError.
+    tol
+        Newton tolerance on the residual, as an equivalent length (m): position mismatch
+        (m), angle mismatch times the disk spacing, force / moment residuals converted by
+        the core stiffness (see ``details['residual_unit']``).
+    max_iterations
+        Newton iterations per continuation step (>= 1).
+    continuation_steps
+        Tension ramps tried in turn when Newton fails from the previous start, e.g.
+        (1, 4, 16): first the full load at once, then 4 equal steps, then 16.
+    raise_on_failure
+        Raise :class:`vp_model.results.ConvergenceError` instead of returning
+        ``converged=False``.
+    """
+
+    holes: str = "free"
+    tension_at: str = "actuator"
+    mu: float = 0.0
+    method: str = "shooting"
+    steps_per_spacing: int = 8
+    elements_per_spacing: int = 16
+    planar: bool | None = None
+    tol: float = 1e-11
+    max_iterations: int = 30
+    continuation_steps: tuple[int, ...] = (1, 4, 16)
+    raise_on_failure: bool = False
+
+    def __post_init__(self) -> None:
+        if self.holes not in HOLE_MODELS:
+            raise _bad("holes", f"one of {', '.join(HOLE_MODELS)}", self.holes)
+        if self.tension_at not in TENSION_READINGS:
+            raise _bad("tension_at", f"one of {', '.join(TENSION_READINGS)}", self.tension_at)
+        if not (isinstance(self.mu, (int, float)) and math.isfinite(self.mu) and self.mu >= 0):
+            raise _bad("mu", "a finite number >= 0", self.mu)
+        if self.mu > 0:
+            raise ValueError(f"RodsOptions.mu = {self.mu!r}: Coulomb friction at the holes is not "
+                             f"implemented in the rods reference; only mu = 0 (frictionless) is allowed")
+        if self.method not in METHODS:
+            raise _bad("method", f"one of {', '.join(METHODS)}", self.method)
+        for name in ("steps_per_spacing", "elements_per_spacing", "max_iterations"):
+            v = getattr(self, name)
+            if not _is_int(v) or v < 1:
+                raise _bad(name, "an integer >= 1", v)
+        if self.planar not in (None, True, False):
+            raise _bad("planar", "None, True or False", self.planar)
+        if not (isinstance(self.tol, (int, float)) and math.isfinite(self.tol) and self.tol > 0):
+            raise _bad("tol", "a finite number > 0 (m)", self.tol)
+        steps = tuple(self.continuation_steps)
+        if not steps or any(not _is_int(s) or s < 1 for s in steps):
+            raise _bad("continuation_steps", "a non-empty tuple of integers >= 1", self.continuation_steps)
+        object.__setattr__(self, "continuation_steps", steps)

@@ -1,0 +1,110 @@
+"""``solve_static``: the rods reference model's entry point (shooting or energy method)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from vp_model.design import RobotDesign
+from vp_model.loadcase import LoadCase
+from vp_model.results import ConvergenceError, StaticResult
+
+from .layout import Layout, build_layout, is_planar_case
+from .newton import newton
+from .options import RodsOptions
+from .unknowns import build_unknowns
+
+__all__ = ["solve_static", "build_problem"]
+
+RESIDUAL_UNIT = ("m, equivalent length: max of rod-to-hole position mismatch (m), slope mismatch (rad) "
+                 "times the disk spacing, core tip force times L^3/(3 EI_core) and tip moment times "
+                 "L^2/(2 EI_core)")
+
+
+def _planar_decision(design: RobotDesign, load: LoadCase, o: RodsOptions) -> bool:
+    auto = is_planar_case(design, load.tension_vector(design), load.gravity_vector_m_s2)
+    if o.planar is None:
+        return auto
+    if o.planar and not auto:
+        raise ValueError("RodsOptions.planar=True but the case is not planar (a tensioned rod or gravity "
+                         "leaves the x-z plane, or the rod layout is not mirror-symmetric about it)")
+    return bool(o.planar)
+
+
+def build_problem(design: RobotDesign, load: LoadCase, o: RodsOptions, planar: bool):
+    """(layout, residual function object) for the shooting method."""
+    from .shooting_planar import PlanarShooting
+    from .shooting_spatial import SpatialShooting
+
+    lay = build_layout(design, load, planar)
+    unk = build_unknowns(lay, planar, o.holes == "tied")
+    cls = PlanarShooting if planar else SpatialShooting
+    return lay, cls(lay, unk, tied=o.holes == "tied", actuator=o.tension_at == "actuator",
+                    steps=o.steps_per_spacing)
+
+
+def initial_guess(prob) -> np.ndarray:
+    lay, unk = prob.lay, prob.unk
+    x = np.zeros(unk.n + 1)
+    s0 = np.concatenate([[0.0], np.cumsum(lay.spans_m)[:-1]])     # arc length at each span start
+    T = float(np.sum(lay.tension))
+    if prob.planar:
+        x[unk.core0] = [0.0, -T, 0.0]
+        x[unk.core_state[:, 1]] = s0
+        x[unk.core_state[:, 4]] = -T
+        for r in range(lay.n_rods):
+            x[unk.rod_state[r, :, 0]] = lay.hole_local_m[r, 0]
+            x[unk.rod_state[r, :, 1]] = s0
+            x[unk.rod_state[r, :, 4]] = lay.tension[r]
+    else:
+        x[unk.core0] = [0.0, 0.0, -T, 0.0, 0.0, 0.0]
+        x[unk.core_state[:, 2]] = s0
+        x[unk.core_state[:, 8]] = -T
+        for r in range(lay.n_rods):
+            x[unk.rod_state[r, :, 0]] = lay.hole_local_m[r, 0]
+            x[unk.rod_state[r, :, 1]] = lay.hole_local_m[r, 1]
+            x[unk.rod_state[r, :, 2]] = s0
+            x[unk.rod_state[r, :, 8]] = lay.tension[r]
+    for r in range(lay.n_rods):
+        x[unk.ell[r]] = lay.spans_m
+    return x[:-1]
+
+
+def scaled_problem(prob, lam: float):
+    """The same residual with every tension scaled by ``lam``."""
+    p2 = prob.__class__.__new__(prob.__class__)
+    p2.__dict__.update(prob.__dict__)
+    p2.lay = dataclasses.replace(prob.lay, tension=prob.lay.tension * lam)
+    return p2
+
+
+def continuation(prob, x_start: np.ndarray, o: RodsOptions):
+    """Newton on the full load, then ramps of ``o.continuation_steps`` steps; returns
+    (x, converged, total iterations, residual, message, attempts)."""
+    attempts = []
+    total = 0
+    last = None
+    for nsteps in o.continuation_steps:
+        x = x_start.copy()
+        ok = True
+        steps = []
+        for i in range(1, nsteps + 1):
+            lam = i / nsteps
+            rep = newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol,
+                         max_iterations=o.max_iterations)
+            total += rep.iterations
+            steps.append({"load_factor": lam, "iterations": rep.iterations, "residual": rep.residual,
+                          "converged": rep.converged, "message": rep.message})
+            last = rep
+            if not rep.converged:
+                ok = False
+                break
+            x = rep.x
+        attempts.append({"ramp_steps": nsteps, "converged": ok, "steps": steps})
+        if ok:
+            return x, True, total, last.residual, f"converged ({nsteps} load step(s))", attempts
+    return (last.x, False, total, last.residual,
+            f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
+            f"last residual {last.residual:.3e} m ({last.message})", attempts)

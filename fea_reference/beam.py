@@ -69,6 +69,7 @@ from vp_model.results import ModalResult, StaticResult
 from .beam_constraints import ConstraintSet
 from .beam_elements import (BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, FrameSection, assemble_line,
                             circular_section)
+from ._contract import modes_call
 from .eigen import align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape
 
 __all__ = [
@@ -392,9 +393,14 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
                         message="linear solve (scipy.sparse.linalg.spsolve)", details=details)
 
 
-def solve_modes(design: RobotDesign, n_modes: int = 6, options: BeamOptions | None = None,
-                load: LoadCase | None = None, sigma: float | None = None) -> ModalResult:
+@modes_call(legacy_positional=("n_modes", "options", "load", "sigma"))
+def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
+                options: BeamOptions | None = None, *, sigma: float | None = None) -> ModalResult:
     """The ``n_modes`` lowest natural frequencies and mode shapes sampled at the disks.
+
+    The contract's order ``(design, load, n_modes, options)``; the deprecated order
+    ``solve_modes(design, n_modes, options, load, sigma)`` (an integer second argument)
+    is still accepted.
 
     ``sigma`` (rad^2/s^2) is the shift; ``None`` = the scaled negative default of
     :func:`~fea_reference.eigen.lowest_modes_shift_invert`.  Refining beyond about 16

@@ -1,4 +1,11 @@
-"""Generalised symmetric eigenproblems K x = lambda M x for the FE models, and mode labels."""
+"""Generalised symmetric eigenproblems K x = lambda M x for the FE models.
+
+Mode labels, shape normalisation and the alignment of degenerate pairs live beside
+:class:`~vp_model.results.ModalResult` in :mod:`vp_model.results` (one rule for every
+model); ``classify_mode``, ``normalise_shape`` and ``align_degenerate_modes`` are
+re-exported here for existing imports (``classify_mode`` is
+:func:`vp_model.results.label_mode`).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +15,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["lowest_modes_shift_invert", "classify_mode", "normalise_shape", "align_degenerate_modes"]
+from vp_model.results import InputError, align_degenerate_modes, normalise_shape
+from vp_model.results import label_mode as classify_mode
+
+__all__ = ["lowest_modes_shift_invert", "lowest_modes_factorised", "lowest_modes_lobpcg", "rigid_body_modes",
+           "classify_mode", "normalise_shape", "align_degenerate_modes"]
 
 
 def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
@@ -27,71 +38,6 @@ def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
         sigma = -1e-6 * dk / dm
     freqs, vecs, _ = lowest_modes_factorised(K, M, n_modes, sigma, permc_spec="COLAMD", tol=tol)
     return freqs, vecs
-
-
-def normalise_shape(shape: np.ndarray) -> np.ndarray:
-    """Scale a mode shape (n_points, 3) to unit maximum displacement, largest component positive."""
-    shape = np.asarray(shape, dtype=float)
-    norms = np.linalg.norm(shape, axis=-1)
-    k = int(np.argmax(norms))
-    if norms[k] == 0:
-        return shape
-    big = np.argmax(np.abs(shape[k]))
-    sign = 1.0 if shape[k, big] >= 0 else -1.0
-    return sign * shape / norms[k]
-
-
-def classify_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float = 0.0,
-                  threshold: float = 0.6) -> str:
-    """Label a mode from its disk-centre displacements ``disp`` (n, 3) and rotations ``rot`` (n, 3).
-
-    Rotations about z are weighted by ``radius_m`` (a length that turns them into a
-    displacement, e.g. the disk radius).  The label is the component carrying more
-    than ``threshold`` of the squared amplitude: "bending-x" (x translation with
-    y rotation), "bending-y", "torsion" (z rotation) or "axial" (z translation);
-    otherwise "mixed".
-    """
-    disp = np.asarray(disp, dtype=float)
-    parts = {
-        "bending-x": float(np.sum(disp[:, 0] ** 2)),
-        "bending-y": float(np.sum(disp[:, 1] ** 2)),
-        "axial": float(np.sum(disp[:, 2] ** 2)),
-        "torsion": 0.0,
-    }
-    if rot is not None:
-        parts["torsion"] = float(np.sum((radius_m * np.asarray(rot)[:, 2]) ** 2))
-    total = sum(parts.values())
-    if total == 0:
-        return "mixed"
-    best = max(parts, key=parts.get)
-    return best if parts[best] / total >= threshold else "mixed"
-
-
-def align_degenerate_modes(frequencies_hz: np.ndarray, vectors: np.ndarray, selector,
-                           rtol: float = 1e-6) -> np.ndarray:
-    """Rotate each cluster of (numerically) repeated eigenvalues to a canonical basis.
-
-    Within a cluster of frequencies equal to ``rtol`` any M-orthonormal basis is an
-    eigenbasis, and the Lanczos solver returns an arbitrary one (a bending pair of a
-    round wire comes out at some random angle).  The cluster's vectors V are replaced
-    by V Q with Q the orthogonal eigenvectors of V^T S^T S V, ``S = selector`` (sparse or
-    dense, e.g. the x translations of the sampled nodes), sorted by decreasing content.
-    Q is orthogonal, so the new vectors stay M-orthonormal and still span the cluster.
-    Returns the new ``vectors`` (same shape); frequencies are unchanged.
-    """
-    f = np.asarray(frequencies_hz, dtype=float)
-    V = np.array(vectors, dtype=float, copy=True)
-    k = 0
-    while k < f.size:
-        j = k + 1
-        while j < f.size and abs(f[j] - f[k]) <= rtol * max(abs(f[k]), 1e-300):
-            j += 1
-        if j - k > 1:
-            SV = selector @ V[:, k:j]
-            w, Q = np.linalg.eigh(SV.T @ SV)
-            V[:, k:j] = V[:, k:j] @ Q[:, ::-1]
-        k = j
-    return V
 
 
 def rigid_body_modes(points: np.ndarray) -> np.ndarray:
@@ -129,13 +75,14 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     import pyamg
 
     if n_modes < 1:
-        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+        raise InputError(f"n_modes must be >= 1, got {n_modes}", field="n_modes")
     K = sp.csr_matrix(K)
     M = sp.csr_matrix(M)
     n = K.shape[0]
     k = n_modes + max(extra, 0)
     if 5 * k >= n:
-        raise ValueError(f"LOBPCG needs dofs >> modes: dofs = {n}, block = {k}; use shift-invert")
+        raise InputError(f"LOBPCG needs dofs >> modes: dofs = {n}, block = {k}; use shift-invert",
+                         field="eigensolver")
     ml = pyamg.smoothed_aggregation_solver(K, B=near_null, max_coarse=2000)
     prec = ml.aspreconditioner(cycle="V")
     rng = np.random.default_rng(seed)
@@ -154,7 +101,6 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     return freqs, vecs, info
 
 
-
 def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A",
                             tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray, dict]:
     """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen fill ordering.
@@ -167,10 +113,10 @@ def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = 
     import time
 
     if n_modes < 1:
-        raise ValueError(f"n_modes must be >= 1, got {n_modes}")
+        raise InputError(f"n_modes must be >= 1, got {n_modes}", field="n_modes")
     n = K.shape[0]
     if n_modes >= n - 1:
-        raise ValueError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}")
+        raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}", field="n_modes")
     K = sp.csc_matrix(K)
     M = sp.csc_matrix(M)
     t0 = time.perf_counter()

@@ -1,8 +1,8 @@
 """3D linear elasticity of the robot in scikit-fem: static gravity deflection and modes.
 
-The mesh (:mod:`meshes`) comes from the one design; every element's material is found
-by its subdomain name: ``core`` -> the core wire's material of the segment the element
-lies in, ``disk_k`` -> disk k's material, ``rod_s_j`` -> rod s-j's wire.  Vector P1 or
+The mesh (:mod:`meshes`) comes from the one design, and with it the
+:class:`~meshes.geometry.MeshSolid` of every subdomain: the core (its wire's material
+per segment, by the element's z), each disk and each rod solid with its material.  Vector P1 or
 P2 tetrahedra (``ElementVector(ElementTetP1/ElementTetP2)``; the P2 geometry is curved,
 so the wires are true circles); isotropic Hooke's law
 
@@ -23,6 +23,9 @@ Rod representations (``rods``):
   z = 0 (the upper bound: full composite action).
 
 Nonzero rod tensions are rejected: the solid model takes gravity only.
+
+Contract (as every model of the suite): ``solve_static(design, load, options)`` and
+``solve_modes(design, load, n_modes, options)`` with ``options`` a :class:`SolidOptions`.
 """
 
 from __future__ import annotations
@@ -36,15 +39,19 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from meshes.geometry import robot_solids, segment_bounds, segment_index
+from meshes.params import MeshParams
 from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
-from vp_model.results import ModalResult, StaticResult
+from vp_model.results import (InputError, ModalResult, StaticResult, align_degenerate_modes, degenerate_clusters,
+                              label_mode, normalise_shape)
 
-from .eigen import (classify_mode, lowest_modes_factorised, lowest_modes_lobpcg, normalise_shape,
-                    rigid_body_modes)
+from ._contract import modes_call
+from .eigen import lowest_modes_factorised, lowest_modes_lobpcg, rigid_body_modes
 
-__all__ = ["SolidSystem", "assemble", "element_materials", "solve_static", "solve_modes",
-           "smeared_factors", "peak_memory_mb", "elasticity_matrices", "EIGENSOLVERS", "DIRECT_DOF_LIMIT"]
+__all__ = ["SolidOptions", "SolidSystem", "assemble", "element_materials", "solve_static", "solve_modes",
+           "smeared_factors", "peak_memory_mb", "elasticity_matrices", "EIGENSOLVERS", "DIRECT_DOF_LIMIT",
+           "DEFAULT_SIGMA", "DEGENERATE_GAP"]
 
 #: Eigen-solver choices: "auto" = shift-invert up to DIRECT_DOF_LIMIT dofs, LOBPCG above.
 EIGENSOLVERS = ("auto", "shift-invert", "lobpcg")
@@ -53,6 +60,71 @@ DIRECT_DOF_LIMIT = 400_000
 #: Explicit shift of the shift-invert Lanczos (rad^2/s^2): -(2 pi * 0.1 Hz)^2, below every
 #: mode of a clamped robot, so K - sigma M stays positive definite.
 DEFAULT_SIGMA = -(2 * math.pi * 0.1) ** 2
+#: Relative frequency gap below which two modes count as a degenerate pair (the two
+#: bending planes of a nearly axisymmetric robot).
+DEGENERATE_GAP = 1e-3
+
+
+@dataclass(frozen=True)
+class SolidOptions:
+    """Discretisation and solver choices of the solid model."""
+
+    #: How to mesh the robot (resolution, order, route, rod representation).
+    mesh: MeshParams = field(default_factory=MeshParams)
+    #: Eigen-solver, one of :data:`EIGENSOLVERS`.
+    eigensolver: str = "auto"
+    #: Shift of the shift-invert Lanczos (rad^2/s^2); ``None`` = :data:`DEFAULT_SIGMA`.
+    sigma: float | None = None
+    #: Relative residual tolerance of LOBPCG.
+    lobpcg_tol: float = 1e-8
+    #: Read and write the mesh cache (:mod:`meshes.cache`).
+    use_cache: bool = True
+    #: Cache folder; ``None`` = ``$VPFEA_CACHE`` or ``~/.cache/vpfea``.
+    cache_dir: str | None = None
+    #: Write the displacement / mode shapes and the materials to this VTU or XDMF file.
+    export: str | None = None
+    #: Echo gmsh's messages.
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mesh, MeshParams):
+            raise InputError(f"SolidOptions.mesh must be a MeshParams, got {type(self.mesh).__name__}",
+                             field="mesh")
+        if self.eigensolver not in EIGENSOLVERS:
+            raise InputError(f"SolidOptions.eigensolver must be one of {', '.join(EIGENSOLVERS)}, "
+                             f"got {self.eigensolver!r}", field="eigensolver")
+        if self.sigma is not None and not (isinstance(self.sigma, (int, float)) and math.isfinite(self.sigma)):
+            raise InputError(f"SolidOptions.sigma must be a finite number (rad^2/s^2) or None, got {self.sigma!r}",
+                             field="sigma")
+        if not (isinstance(self.lobpcg_tol, (int, float)) and self.lobpcg_tol > 0):
+            raise InputError(f"SolidOptions.lobpcg_tol must be > 0, got {self.lobpcg_tol!r}", field="lobpcg_tol")
+
+    @property
+    def rods(self) -> str:
+        """The rod representation (``mesh.rods``): "smeared" or "bonded"."""
+        return self.mesh.rods
+
+
+#: Keyword arguments of the solvers before :class:`SolidOptions` (deprecated; still accepted).
+_LEGACY_KEYWORDS = ("use_cache", "cache_dir", "export", "verbose", "eigensolver", "sigma", "lobpcg_tol")
+
+
+def _options(options, legacy: dict) -> SolidOptions:
+    """A :class:`SolidOptions` from ``options`` (``None``, a SolidOptions or a bare MeshParams)
+    with the deprecated keyword arguments ``legacy`` applied on top."""
+    import dataclasses
+
+    bad = sorted(set(legacy) - set(_LEGACY_KEYWORDS))
+    if bad:
+        raise TypeError(f"unexpected keyword argument(s) {', '.join(bad)}")
+    if options is None:
+        options = SolidOptions()
+    elif isinstance(options, MeshParams):
+        options = SolidOptions(mesh=options)
+    elif not isinstance(options, SolidOptions):
+        raise InputError(f"options must be a SolidOptions (or a MeshParams), got {type(options).__name__}",
+                         field="options")
+    return dataclasses.replace(options, **legacy) if legacy else options
 
 
 def peak_memory_mb() -> float:
@@ -65,9 +137,9 @@ def _check_load(load: LoadCase | None) -> None:
         return
     nonzero = {k: v for k, v in load.tensions_n.items() if v != 0}
     if nonzero:
-        raise ValueError(
+        raise InputError(
             f"the solid model takes gravity only; nonzero rod tensions {nonzero} are not supported "
-            "(use --model vp or beam for actuated cases)")
+            "(the VP model takes rod tensions)", field="load")
 
 
 def smeared_factors(design: RobotDesign, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,12 +151,10 @@ def smeared_factors(design: RobotDesign, z: np.ndarray) -> tuple[np.ndarray, np.
     """
     z = np.asarray(z, dtype=float)
     s = design.disk_arc_lengths_m
-    seg_of = design.disk_segment
     fe = np.ones_like(z)
     fr = np.ones_like(z)
     count = np.zeros(z.shape, dtype=int)
-    bounds = np.concatenate([[0.0], [s[design.segment_last_disk(k + 1) - 1] for k in range(design.n_segments)]])
-    seg_z = np.clip(np.searchsorted(bounds, z, side="right") - 1, 0, design.n_segments - 1)
+    seg_z = segment_index(segment_bounds(design), z)
     for k, seg in enumerate(design.segments):
         core = seg.core
         sel = seg_z == k
@@ -93,40 +163,37 @@ def smeared_factors(design: RobotDesign, z: np.ndarray) -> tuple[np.ndarray, np.
             fe[passing] += r.wire.bending_stiffness_n_m2 / core.bending_stiffness_n_m2
             fr[passing] += r.wire.line_density_kg_m / core.line_density_kg_m
             count[passing] += 1
-    del seg_of
     return fe, fr, count
 
 
 def element_materials(sm, design: RobotDesign, rods: str) -> dict[str, np.ndarray]:
-    """Per-element E (Pa), nu (-), rho (kg/m^3) and the smeared factors, by subdomain name."""
+    """Per-element E (Pa), nu (-), rho (kg/m^3) and the smeared factors.
+
+    Each subdomain's material comes from its :class:`~meshes.geometry.MeshSolid`
+    (``sm.solids``, or derived from ``design`` for a mesh read without them); a solid of
+    several pieces along z (the core across segments) takes the piece at each element's
+    centroid.  With ``rods="smeared"`` the core is scaled by :func:`smeared_factors`.
+    """
+    parts = sm.solids or robot_solids(design, rods).parts()
     names = sm.element_names()
     ne = sm.n_elements
     E, nu, rho = np.zeros(ne), np.zeros(ne), np.zeros(ne)
     zc = sm.mesh.p[2, sm.mesh.t].mean(axis=0)
-    s = design.disk_arc_lengths_m
-    bounds = np.concatenate([[0.0], [s[design.segment_last_disk(k + 1) - 1] for k in range(design.n_segments)]])
-    seg_z = np.clip(np.searchsorted(bounds, zc, side="right") - 1, 0, design.n_segments - 1)
     fe = np.ones(ne)
     fr = np.ones(ne)
     for name in np.unique(names):
+        part = parts.get(name)
+        if part is None:
+            raise InputError(f"mesh subdomain {name!r} is none of the design's solids "
+                             f"({', '.join(parts)})", field="sm")
         sel = names == name
-        if name == "core":
-            for k, seg in enumerate(design.segments):
-                m = sel & (seg_z == k)
-                E[m], nu[m], rho[m] = (seg.core.material.youngs_modulus_pa, seg.core.material.poisson_ratio,
-                                       seg.core.material.density_kg_m3)
-            if rods == "smeared":
-                a, b, _ = smeared_factors(design, zc[sel])
-                fe[sel], fr[sel] = a, b
-        elif name.startswith("disk_"):
-            k = int(name.split("_")[1])
-            mat = design.segments[design.disk_segment[k - 1]].disk.material
-            E[sel], nu[sel], rho[sel] = mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_m3
-        elif name.startswith("rod_"):
-            mat = design.rod(name[4:].replace("_", "-")).wire.material
-            E[sel], nu[sel], rho[sel] = mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_m3
-        else:
-            raise ValueError(f"mesh subdomain {name!r} has no material (expected core, disk_k, rod_s_j)")
+        piece = part.piece_at(zc)
+        for k, mat in enumerate(part.materials):
+            m = sel & (piece == k)
+            E[m], nu[m], rho[m] = mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_m3
+        if part.kind == "core" and rods == "smeared":
+            a, b, _ = smeared_factors(design, zc[sel])
+            fe[sel], fr[sel] = a, b
     return {"E": E * fe, "nu": nu, "rho": rho * fr, "E_factor": fe, "rho_factor": fr}
 
 
@@ -327,22 +394,24 @@ def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver) -
     }
 
 
-def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None, *, sm=None,
-                 use_cache: bool = True, cache_dir=None, export: str | None = None,
-                 verbose: bool = False) -> StaticResult:
+def solve_static(design: RobotDesign, load: LoadCase | None = None, options: SolidOptions | None = None, *,
+                 sm=None, **legacy) -> StaticResult:
     """Static gravity deflection; disk-centre positions in the base frame.
 
-    ``params`` is a :class:`meshes.params.MeshParams` (default: its defaults); ``sm`` a
-    prebuilt mesh (then ``params`` only documents it).  ``export`` writes a VTU/XDMF with
-    the displacement and the materials.
+    ``options`` is a :class:`SolidOptions` (default: its defaults; a bare
+    :class:`~meshes.params.MeshParams` is taken as ``SolidOptions(mesh=...)``); ``sm`` a
+    prebuilt mesh (then ``options.mesh`` only documents it).  ``options.export`` writes
+    a VTU/XDMF with the displacement and the materials.  The keyword arguments
+    ``use_cache``, ``cache_dir``, ``export``, ``verbose`` are the deprecated spelling of
+    the :class:`SolidOptions` fields (still accepted, applied on top of ``options``).
     """
-    from meshes.params import MeshParams
-
+    opts = _options(options, legacy)
+    params = opts.mesh
     t_all = time.perf_counter()
     load = LoadCase() if load is None else load
     _check_load(load)
-    params = MeshParams() if params is None else params
-    sm, mesh_time = _get_mesh(design, params, sm, use_cache, cache_dir, verbose)
+    export = opts.export
+    sm, mesh_time = _get_mesh(design, params, sm, opts.use_cache, opts.cache_dir, opts.verbose)
     system = assemble(sm, design, params.rods)
     t0 = time.perf_counter()
     f = system.gravity_load(load.gravity_vector_m_s2)
@@ -378,55 +447,31 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, params=None,
                         details=details)
 
 
-#: Relative frequency gap below which two modes count as a degenerate pair (the two
-#: bending planes of a nearly axisymmetric robot).
-DEGENERATE_GAP = 1e-3
-
-
-def _align_degenerate_pairs(vecs: np.ndarray, freqs: np.ndarray, tip_dofs: np.ndarray) -> int:
-    """Rotate each near-degenerate pair (in place) so the first moves the tip along x only.
-
-    Within a pair closer than :data:`DEGENERATE_GAP` any orthonormal combination is an
-    equally good eigenvector (its Rayleigh quotient stays inside the pair); the rotation
-    makes the labels "bending-x"/"bending-y" meaningful.  Returns the pairs rotated.
-    """
-    n = 0
-    k = 0
-    while k + 1 < len(freqs):
-        if abs(freqs[k + 1] - freqs[k]) <= DEGENERATE_GAP * max(freqs[k], 1e-300):
-            a, b = vecs[:, k].copy(), vecs[:, k + 1].copy()
-            ax, bx = a[tip_dofs[0]], b[tip_dofs[0]]
-            r = math.hypot(ax, bx)
-            if r > 0:
-                c, s_ = ax / r, bx / r
-                vecs[:, k] = c * a + s_ * b
-                vecs[:, k + 1] = -s_ * a + c * b
-                n += 1
-            k += 2
-        else:
-            k += 1
-    return n
-
-
-def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: LoadCase | None = None,
-                sm=None, eigensolver: str = "auto", sigma: float | None = None, use_cache: bool = True,
-                cache_dir=None, export: str | None = None, verbose: bool = False,
-                lobpcg_tol: float = 1e-8) -> ModalResult:
+@modes_call(legacy_positional=("n_modes", "options"))
+def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
+                options: SolidOptions | None = None, *, sm=None, **legacy) -> ModalResult:
     """The ``n_modes`` lowest natural frequencies and mode shapes at the disk centres.
 
-    ``eigensolver``: "shift-invert" (eigsh, explicit ``sigma`` rad^2/s^2, default
-    :data:`DEFAULT_SIGMA`), "lobpcg" (pyamg-preconditioned LOBPCG) or "auto".
-    """
-    from meshes.params import MeshParams
+    ``options`` as for :func:`solve_static`; ``options.eigensolver``: "shift-invert"
+    (eigsh, explicit ``options.sigma`` rad^2/s^2, default :data:`DEFAULT_SIGMA`),
+    "lobpcg" (pyamg-preconditioned LOBPCG to ``options.lobpcg_tol``) or "auto"
+    (shift-invert up to :data:`DIRECT_DOF_LIMIT` dofs).  Degenerate pairs (closer than
+    :data:`DEGENERATE_GAP`) are rotated so that the first moves the tip along x only;
+    labels and normalisation are :func:`vp_model.results.label_mode` and
+    :func:`vp_model.results.normalise_shape`.
 
-    if eigensolver not in EIGENSOLVERS:
-        raise ValueError(f"--eigensolver must be one of {', '.join(EIGENSOLVERS)}, got {eigensolver!r}")
-    if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
-        raise ValueError(f"--n-modes must be an integer >= 1, got {n_modes!r}")
+    Deprecated, still accepted: the order ``solve_modes(design, n_modes, params)`` (an
+    integer second argument) and the keyword arguments ``eigensolver``, ``sigma``,
+    ``lobpcg_tol``, ``use_cache``, ``cache_dir``, ``export``, ``verbose``.
+    """
+    if not isinstance(n_modes, (int, np.integer)) or isinstance(n_modes, bool) or n_modes < 1:
+        raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
+    opts = _options(options, legacy)
+    params = opts.mesh
+    eigensolver, sigma, export = opts.eigensolver, opts.sigma, opts.export
     _check_load(load)
     t_all = time.perf_counter()
-    params = MeshParams() if params is None else params
-    sm, mesh_time = _get_mesh(design, params, sm, use_cache, cache_dir, verbose)
+    sm, mesh_time = _get_mesh(design, params, sm, opts.use_cache, opts.cache_dir, opts.verbose)
     system = assemble(sm, design, params.rods)
     t0 = time.perf_counter()
     Kff = system.K[system.free][:, system.free]
@@ -442,19 +487,23 @@ def solve_modes(design: RobotDesign, n_modes: int = 6, params=None, *, load: Loa
         extra["factorisation"] = lu_info
     else:
         freqs, vecs, info = lowest_modes_lobpcg(Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free),
-                                                tol=lobpcg_tol)
+                                                tol=opts.lobpcg_tol)
         extra["lobpcg"] = info
     t_solve = time.perf_counter() - t0
     full = np.zeros((system.K.shape[0], vecs.shape[1]))
     full[system.free] = vecs
-    n_rotated = _align_degenerate_pairs(full, np.asarray(freqs), system.centre_dofs[-1])
+    # canonical basis of each degenerate pair: the first mode moves the tip along x only
+    tip_x = sp.csr_matrix(([1.0], ([0], [system.centre_dofs[-1][0]])), shape=(1, full.shape[0]))
+    pairs = [(k, j) for k, j in degenerate_clusters(freqs, DEGENERATE_GAP, max_size=2) if np.any(tip_x @ full[:, k:j])]
+    full = align_degenerate_modes(freqs, full, tip_x, rtol=DEGENERATE_GAP, max_size=2)
+    n_rotated = len(pairs)
     shapes, labels = [], []
+    r_rim = float(np.mean(system.rim_x))
     for k in range(vecs.shape[1]):
         disp = full[system.centre_dofs, k]
         rot_z = (full[system.rim_dofs[:, 1], k] - disp[:, 1]) / system.rim_x
         rot = np.column_stack([np.zeros_like(rot_z), np.zeros_like(rot_z), rot_z])
-        r_rim = float(np.mean(system.rim_x))
-        labels.append(classify_mode(disp, rot, radius_m=r_rim))
+        labels.append(label_mode(disp, rot, radius_m=r_rim))
         shapes.append(normalise_shape(disp))
     details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
     details.update(extra)

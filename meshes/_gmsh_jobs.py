@@ -184,9 +184,10 @@ def free(gmsh, payload: dict) -> dict:
     # from them; gmsh's curvature sizing puts `circumferential` elements around circles
     wire_size = float(payload["wire_size"])
     disk_size = float(payload["disk_size"])
+    disk_names = {d[0] for d in payload["disks"]}
     wire_faces = []
     for dt, name in owners.items():
-        if not name.startswith("disk"):
+        if name not in disk_names:
             for bd, bt in gmsh.model.getBoundary([dt], combined=False, oriented=False):
                 if gmsh.model.getType(bd, bt) == "Cylinder":
                     wire_faces.append(bt)

@@ -45,9 +45,11 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
     """The mesh of ``design`` for ``params``: from the cache, or built, cached and loaded.
 
     The returned mesh's ``info`` holds ``path``, ``key``, ``cached`` (was it a hit?) and
-    ``route``.  With ``use_cache=False`` the mesh is built in memory (structured) or in
+    ``route``; its ``solids`` the :class:`~meshes.geometry.MeshSolid` of every subdomain
+    (derived from the design, not stored in the file: the cache format is unchanged).  With ``use_cache=False`` the mesh is built in memory (structured) or in
     a temporary folder (free) and nothing is stored.
     """
+    from .geometry import robot_solids
     from .structured import build_structured
 
     key = cache_key(design, params)
@@ -62,6 +64,7 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
             summary = _build_free(design, params, path, timeout_s, verbose)
             sm = read_msh(path)
         sm.info.update(info, cached=False, path=None, gmsh=summary)
+        sm.solids = robot_solids(design, params.rods).parts()
         return sm
     folder = cache_dir(cache_dir_override)
     path = folder / f"{key}.msh"
@@ -84,6 +87,7 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
     sm = read_msh(path)
     sm.info.update(extra)
     sm.info.update(info, cached=hit, path=str(path))
+    sm.solids = robot_solids(design, params.rods).parts()
     return sm
 
 

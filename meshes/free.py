@@ -18,6 +18,7 @@ import math
 from pathlib import Path
 
 from vp_model.design import RobotDesign
+from vp_model.results import InputError
 
 from .geometry import robot_solids
 from .params import MeshParams
@@ -31,7 +32,7 @@ def build_free_msh(design: RobotDesign, params: MeshParams, out: str | Path,
     from ._gmsh import run_gmsh_job
 
     if params.route != "free":
-        raise ValueError(f"build_free_msh needs route='free', got {params.route!r}")
+        raise InputError(f"build_free_msh needs route='free', got {params.route!r}", field="route")
     s = robot_solids(design, params.rods)
     r = s.core.radius
     payload = {

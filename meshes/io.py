@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vp_model.results import InputError
+
 __all__ = ["SolidMesh", "read_msh", "write_msh", "export_vtu"]
 
 _VOLUME_TYPES = {"tetra": 1, "tetra10": 2}
@@ -40,6 +42,9 @@ class SolidMesh:
     order: int
     #: Free-form provenance: route, parameters, cache key, path.
     info: dict = field(default_factory=dict)
+    #: Subdomain name -> :class:`meshes.geometry.MeshSolid` (kind, z-bounds, materials), as the
+    #: geometry made them; empty for a mesh read from a file without its design.
+    solids: dict = field(default_factory=dict)
 
     @property
     def n_elements(self) -> int:
@@ -285,7 +290,7 @@ def export_vtu(path: str | Path, sm: SolidMesh, point_data: dict | None = None,
     out = meshio.Mesh(mesh.doflocs.T, [("tetra10" if quad else "tetra", t.T.astype(np.int64))],
                       point_data={k: np.asarray(v) for k, v in (point_data or {}).items()}, cell_data=cd)
     if path.suffix not in (".vtu", ".xdmf"):
-        raise ValueError(f"--export: expected a .vtu or .xdmf file, got {str(path)!r}")
+        raise InputError(f"export: expected a .vtu or .xdmf file, got {str(path)!r}", field="export")
     if path.suffix == ".xdmf":  # its heavy data sits in a sibling .h5 named after the file
         meshio.write(path, out)
         return path

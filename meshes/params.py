@@ -28,6 +28,8 @@ import json
 import math
 from dataclasses import dataclass
 
+from vp_model.results import InputError
+
 __all__ = ["MeshParams", "ROUTES", "ROD_OPTIONS", "ORDERS"]
 
 ROUTES = ("structured", "free")
@@ -57,25 +59,24 @@ class MeshParams:
 
     def __post_init__(self) -> None:
         if self.order not in ORDERS or isinstance(self.order, bool):
-            raise ValueError(f"--order / MeshParams.order must be 1 or 2, got {self.order!r}")
+            raise InputError(f"MeshParams.order must be 1 or 2, got {self.order!r}", field="order")
         c = self.circumferential
         if not isinstance(c, int) or isinstance(c, bool) or c < 4:
-            raise ValueError(
-                f"--circumferential / MeshParams.circumferential must be an integer >= 4 "
-                f"(elements around a wire), got {c!r}")
-        for name, flag in (("element_length_m", "--mesh-size"), ("disk_size_m", "--disk-size")):
+            raise InputError(f"MeshParams.circumferential must be an integer >= 4 (elements around a wire), "
+                             f"got {c!r}", field="circumferential")
+        for name in ("element_length_m", "disk_size_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{flag} / MeshParams.{name} must be a finite length > 0 (m), got {v!r}")
+                raise InputError(f"MeshParams.{name} must be a finite length > 0 (m), got {v!r}", field=name)
         if not isinstance(self.disk_layers, int) or self.disk_layers < 1:
-            raise ValueError(f"--disk-layers / MeshParams.disk_layers must be an integer >= 1, "
-                             f"got {self.disk_layers!r}")
+            raise InputError(f"MeshParams.disk_layers must be an integer >= 1, got {self.disk_layers!r}",
+                             field="disk_layers")
         if self.route not in ROUTES:
-            raise ValueError(f"MeshParams.route must be one of {ROUTES} (--structured/--free), "
-                             f"got {self.route!r}")
+            raise InputError(f"MeshParams.route must be one of {', '.join(ROUTES)}, got {self.route!r}",
+                             field="route")
         if self.rods not in ROD_OPTIONS:
-            raise ValueError(f"--rods {self.rods!r} is not supported by the solid model; "
-                             f"choose one of {', '.join(ROD_OPTIONS)}")
+            raise InputError(f"MeshParams.rods={self.rods!r} is not supported by the solid model; "
+                             f"choose one of {', '.join(ROD_OPTIONS)}", field="rods")
 
     def replace(self, **changes) -> "MeshParams":
         return dataclasses.replace(self, **changes)

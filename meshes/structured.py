@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from vp_model.design import RobotDesign
+from vp_model.results import InputError
 
-from .geometry import RobotSolids, robot_solids
+from .geometry import CORE_NAME, RobotSolids, robot_solids
 from .io import SolidMesh
 from .params import MeshParams
 
@@ -102,7 +103,7 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
     from skfem import MeshTet1, MeshTet2
 
     if params.route != "structured":
-        raise ValueError(f"build_structured needs route='structured', got {params.route!r}")
+        raise InputError(f"build_structured needs route='structured', got {params.route!r}", field="route")
     solids = robot_solids(design, params.rods)
     xs = cross_section(solids, params, timeout_s=timeout_s, verbose=verbose)
     pts2, tri = xs["points"], np.sort(xs["triangles"], axis=1)  # sorted: the split rule
@@ -120,7 +121,7 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
         zm = 0.5 * (za + zb)
         lab = np.full(len(tri), -1)
         if zm < solids.core_length_m:
-            lab[circ == core_k] = name_id["core"]
+            lab[circ == core_k] = name_id[CORE_NAME]
         for k, r in rod_of_circle.items():
             if r.z0 <= zm < r.z1:
                 lab[circ == k] = name_id[r.name]
@@ -147,7 +148,7 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
                      np.column_stack([a, A, B, C])])
         labels.extend([lab[act]] * 3)
     if not tets:
-        raise ValueError("the design has no solid to mesh")
+        raise InputError("the design has no solid to mesh")
     t = np.vstack(tets)
     lab = np.concatenate(labels)
     used = np.unique(t)
@@ -170,14 +171,16 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
     subdomains = {n: np.nonzero(lab == i)[0] for n, i in name_id.items() if np.any(lab == i)}
     missing = [n for n in names if n not in subdomains]
     if missing:
-        raise ValueError(f"solids without elements: {missing} (refine the mesh)")
+        raise InputError(f"solids without elements: {missing} (refine the mesh: element_length_m, disk_size_m)",
+                         field="element_length_m")
     clamp = mesh.facets_satisfying(lambda xx: np.abs(xx[2]) < 1e-12 * max(solids.z_max, 1.0),
                                    boundaries_only=True)
     boundaries = {"clamp": np.asarray(clamp, dtype=np.int64)}
     mesh = mesh.with_subdomains(subdomains).with_boundaries(boundaries)
     return SolidMesh(mesh, subdomains, boundaries, params.order,
                      {"route": "structured", "z_planes": int(len(zs)),
-                      "cross_section_triangles": int(len(tri)), "cross_section_points": int(nv2)})
+                      "cross_section_triangles": int(len(tri)), "cross_section_points": int(nv2)},
+                     solids=solids.parts())
 
 
 def _curved_p2(mesh1, vertex_2d: np.ndarray, xs: dict):

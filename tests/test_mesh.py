@@ -15,6 +15,7 @@ from meshes.io import export_vtu, read_msh, write_msh
 from meshes.params import MeshParams
 from meshes.structured import build_structured
 from vp_model.design import bare_wire, disk_rigid_bodies, prototype
+from vp_model.results import InputError
 
 COARSE = dict(circumferential=8, element_length_m=8e-3, disk_size_m=8e-3)
 
@@ -36,25 +37,35 @@ def _second_moment(sm, idx):
 
 # --- parameters ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kw, flag", [
-    ({"order": 3}, "--order"),
-    ({"circumferential": 0}, "--circumferential"),
-    ({"rods": "sliding"}, "--rods"),
-    ({"rods": "nonsense"}, "--rods"),
-    ({"element_length_m": 0.0}, "--mesh-size"),
+@pytest.mark.parametrize("kw, field", [
+    ({"order": 3}, "order"),
+    ({"circumferential": 0}, "circumferential"),
+    ({"rods": "sliding"}, "rods"),
+    ({"rods": "nonsense"}, "rods"),
+    ({"element_length_m": 0.0}, "element_length_m"),
+    ({"disk_size_m": -1.0}, "disk_size_m"),
+    ({"disk_layers": 0}, "disk_layers"),
     ({"route": "magic"}, "route"),
 ])
-def test_bad_mesh_params_name_the_flag(kw, flag):
-    with pytest.raises(ValueError, match=flag):
+def test_bad_mesh_params_name_the_field(kw, field):
+    """The library names its own field (MeshParams.<field>), never a command-line flag."""
+    with pytest.raises(InputError, match=rf"MeshParams\.{field}") as exc:
         MeshParams(**kw)
+    assert exc.value.field == field
+    assert "--" not in str(exc.value)
+    assert isinstance(exc.value, ValueError)
 
 
 def test_bad_cli_inputs_fail_with_clear_errors(capsys):
+    """The command line names its flags (the library's errors name fields, see above)."""
     from validation.cli import main
 
     for argv, text in [(["mesh", "--order", "3"], "--order"),
                        (["mesh", "--circumferential", "0"], "--circumferential"),
+                       (["mesh", "--mesh-size", "0"], "--mesh-size"),
+                       (["mesh", "--rods", "nonsense"], "--rods"),
                        (["modes", "--model", "solid", "--rods", "sliding"], "--rods sliding"),
+                       (["modes", "--model", "solid", "--eigensolver", "arpack"], "--eigensolver"),
                        (["static", "--model", "solid", "--tension", "1-1=5"], "gravity only")]:
         with pytest.raises(SystemExit) as exc:
             main(argv)
@@ -90,6 +101,35 @@ def test_structured_prototype_has_every_named_solid_and_the_clamp(rods):
         vol = _volumes(sm, sm.subdomains[f"disk_{k}"])
         if rods == "smeared":  # bonded: the rods fill their holes instead
             assert vol == pytest.approx(mass[k - 1] / rho, rel=2e-3)
+
+
+@pytest.mark.parametrize("rods", ["smeared", "bonded"])
+def test_the_mesh_carries_each_solids_kind_bounds_and_material(rods):
+    """MeshSolid records come with the mesh: no name parsing, no trip back to the design."""
+    d = prototype()
+    sm = build_structured(d, MeshParams(rods=rods, **COARSE))
+    assert set(sm.solids) == set(sm.subdomains)
+    core = sm.solids["core"]
+    assert core.kind == "core" and core.z0 == 0.0 and core.z1 == d.length_m
+    assert len(core.materials) == d.n_segments and len(core.bounds_m) == d.n_segments + 1
+    assert core.materials == tuple(seg.core.material for seg in d.segments)
+    s = d.disk_arc_lengths_m
+    assert core.bounds_m[-1] == pytest.approx(s[-1])
+    for k in range(1, d.n_disks + 1):
+        disk = sm.solids[f"disk_{k}"]
+        seg = d.segments[d.disk_segment[k - 1]]
+        assert disk.kind == "disk" and disk.disk == k and disk.segment == d.disk_segment[k - 1]
+        assert disk.material == seg.disk.material
+        assert 0.5 * (disk.z0 + disk.z1) == pytest.approx(s[k - 1])
+    rods_ = [p for p in sm.solids.values() if p.kind == "rod"]
+    assert len(rods_) == (len(d.rods) if rods == "bonded" else 0)
+    for part in rods_:
+        r = d.rod(part.rod)
+        assert part.material == r.wire.material and part.z0 == 0.0
+        assert part.segment == d.disk_segment[r.termination_disk - 1]
+    # a cached mesh (read back from its file) carries the same records
+    cached = get_mesh(d, MeshParams(rods=rods, **COARSE), use_cache=False)
+    assert cached.solids == sm.solids
 
 
 def test_quadratic_nodes_lie_on_the_true_circle():
@@ -211,5 +251,6 @@ def test_export_vtu_roundtrip(tmp_path):
     assert back.points.shape[0] == sm.n_nodes
     assert np.allclose(back.point_data["u"], u)
     assert "tetra10" in back.cells_dict
-    with pytest.raises(ValueError, match="--export"):
+    with pytest.raises(InputError, match="export") as exc:
         export_vtu(tmp_path / "u.txt", sm)
+    assert exc.value.field == "export"

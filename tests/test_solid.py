@@ -15,14 +15,19 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from fea_reference.solid import elasticity_matrices, solve_modes, solve_static
+from fea_reference.solid import SolidOptions, elasticity_matrices, solve_modes, solve_static
 from meshes.params import MeshParams
 from meshes.structured import build_structured
 from vp_model.design import (STEEL_A228, Disk, Material, RobotDesign, Segment, Wire, bare_wire,
                              disk_rigid_bodies, load_design, prototype, save_design)
 from vp_model.loadcase import LoadCase
+from vp_model.results import InputError
 
 BETA_L = (1.8751040687, 4.6940911330)
+
+
+def _uncached(mesh: MeshParams) -> SolidOptions:
+    return SolidOptions(mesh=mesh, use_cache=False)
 
 
 def _eb(design, beta_l):
@@ -74,13 +79,13 @@ def test_element_matrices_match_skfem_vector_assembly():
 
 def test_bare_wire_p2_matches_euler_bernoulli(toml_wire):
     p = MeshParams(order=2, circumferential=8, element_length_m=1e-3)
-    modes = solve_modes(toml_wire, 4, p, use_cache=False)
+    modes = solve_modes(toml_wire, None, 4, _uncached(p))
     f = modes.frequencies_hz
     # two degenerate pairs: first and second bending mode in x and y
     assert modes.labels == ("bending-x", "bending-y", "bending-x", "bending-y")
     for k, bl in ((0, BETA_L[0]), (1, BETA_L[0]), (2, BETA_L[1]), (3, BETA_L[1])):
         assert f[k] == pytest.approx(_eb(toml_wire, bl), rel=1e-2)
-    static = solve_static(toml_wire, LoadCase(), p, use_cache=False)
+    static = solve_static(toml_wire, LoadCase(), _uncached(p))
     w = toml_wire.segments[0].core
     L = toml_wire.length_m
     q = w.line_density_kg_m * 9.81
@@ -95,7 +100,7 @@ def test_p1_locks_p2_does_not_on_the_same_coarse_mesh(toml_wire):
     err = {}
     for order in (1, 2):
         p = MeshParams(order=order, circumferential=8, element_length_m=4e-3, disk_layers=2)
-        err[order] = abs(solve_modes(toml_wire, 1, p, use_cache=False).frequencies_hz[0] / f_ref - 1)
+        err[order] = abs(solve_modes(toml_wire, None, 1, _uncached(p)).frequencies_hz[0] / f_ref - 1)
     # "several times": P1 tetrahedra lock in bending (and see the polygon), P2 do not
     assert err[1] > 10 * err[2]
     assert err[1] > 0.5  # P1 more than 50 % too stiff here
@@ -103,8 +108,8 @@ def test_p1_locks_p2_does_not_on_the_same_coarse_mesh(toml_wire):
 
 def test_f1_converges_with_the_fitted_order_and_extrapolates_to_euler_bernoulli(toml_wire):
     hs = np.array([4e-3, 2e-3, 1e-3])
-    f = np.array([solve_modes(toml_wire, 1, MeshParams(circumferential=8, element_length_m=h),
-                              use_cache=False).frequencies_hz[0] for h in hs])
+    f = np.array([solve_modes(toml_wire, None, 1, _uncached(MeshParams(circumferential=8, element_length_m=h)))
+                  .frequencies_hz[0] for h in hs])
     order = math.log((f[0] - f[1]) / (f[1] - f[2])) / math.log(2.0)
     f_rich = f[2] - (f[1] - f[2]) / (2**order - 1)
     fit = np.polyfit(np.log(hs[:2]), np.log(f[:2] - f_rich), 1)[0]
@@ -145,7 +150,7 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
     l1 = brentq(eq, grid[k], grid[k + 1])
     f_ref = l1**2 / (2 * math.pi) * math.sqrt(w.bending_stiffness_n_m2 / (w.line_density_kg_m * L**4))
     p = MeshParams(circumferential=8, element_length_m=1e-3, disk_size_m=6e-3)
-    res = solve_modes(d, 2, p, use_cache=False)
+    res = solve_modes(d, None, 2, _uncached(p))
     assert m > 5 and j > 0.02  # the tip body dominates: a meaningful check
     print(f"tip disk: m = {m:.3f}, j = {j:.4f}, beta L = {l1:.5f}, closed form {f_ref:.5f} Hz, "
           f"solid {res.frequencies_hz[0]:.5f} Hz")
@@ -154,8 +159,8 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
 
 def test_prototype_smeared_mass_and_factors():
     d = prototype()
-    sm = solve_modes(d, 2, MeshParams(rods="smeared", circumferential=8, element_length_m=6e-3,
-                                      disk_size_m=8e-3), use_cache=False)
+    sm = solve_modes(d, None, 2, _uncached(MeshParams(rods="smeared", circumferential=8, element_length_m=6e-3,
+                                                      disk_size_m=8e-3)))
     assert sm.labels[0] == "bending-x"
     # the smeared model carries the mass of core + rods (to their terminating disks) + disks
     core = d.segments[0].core
@@ -174,20 +179,47 @@ def test_bonded_rods_stiffen_far_beyond_smeared():
     d = RobotDesign(segments=(dataclasses.replace(base, n_disks=2, published_disk_mass_kg=None,
                                                   published_radial_inertia_kg_m2=None),), name="2 disks")
     coarse = dict(circumferential=8, element_length_m=4e-3, disk_size_m=8e-3)
-    sm = solve_modes(d, 1, MeshParams(rods="smeared", **coarse), use_cache=False)
-    bo = solve_modes(d, 1, MeshParams(rods="bonded", **coarse), use_cache=False)
+    sm = solve_modes(d, None, 1, _uncached(MeshParams(rods="smeared", **coarse)))
+    bo = solve_modes(d, None, 1, _uncached(MeshParams(rods="bonded", **coarse)))
     assert bo.details["elements"] > sm.details["elements"]
     assert bo.frequencies_hz[0] > 2 * sm.frequencies_hz[0]
 
 
 def test_solid_rejects_tensions_and_bad_options():
+    """Library errors name the library's fields (the CLI names its flags: tests/test_mesh.py)."""
     d = bare_wire(length_m=0.05)
-    with pytest.raises(ValueError, match="gravity only"):
-        solve_static(d, LoadCase(tensions_n={"1-1": 5.0}), use_cache=False)
-    with pytest.raises(ValueError, match="--eigensolver"):
-        solve_modes(d, 2, eigensolver="arpack", use_cache=False)
-    with pytest.raises(ValueError, match="--rods"):
-        solve_modes(d, 2, MeshParams(rods="free"), use_cache=False)
+    with pytest.raises(InputError, match="gravity only") as exc:
+        solve_static(d, LoadCase(tensions_n={"1-1": 5.0}), SolidOptions(use_cache=False))
+    assert exc.value.field == "load"
+    with pytest.raises(InputError, match="eigensolver") as exc:
+        SolidOptions(eigensolver="arpack")
+    assert exc.value.field == "eigensolver" and "--" not in str(exc.value)
+    with pytest.raises(InputError, match="rods") as exc:
+        SolidOptions(mesh=MeshParams(rods="free"))
+    assert exc.value.field == "rods" and "--" not in str(exc.value)
+    with pytest.raises(InputError, match="n_modes") as exc:
+        solve_modes(d, None, 0, SolidOptions(use_cache=False))
+    assert exc.value.field == "n_modes"
+
+
+def test_contract_signature_and_the_deprecated_forms_agree():
+    """solve_modes(design, load, n_modes, options); the old (design, n_modes, params, **kw) still works."""
+    import inspect
+
+    assert list(inspect.signature(solve_modes).parameters)[:4] == ["design", "load", "n_modes", "options"]
+    assert list(inspect.signature(solve_static).parameters)[:3] == ["design", "load", "options"]
+    d = bare_wire(length_m=0.05)
+    p = MeshParams(circumferential=8, element_length_m=5e-3)
+    sm = build_structured(d, p)
+    new = solve_modes(d, LoadCase(), 2, SolidOptions(mesh=p, eigensolver="shift-invert", use_cache=False), sm=sm)
+    old = solve_modes(d, 2, p, eigensolver="shift-invert", use_cache=False, sm=sm)
+    assert new.frequencies_hz == pytest.approx(old.frequencies_hz, rel=1e-9)
+    assert new.labels == old.labels
+    st_new = solve_static(d, None, SolidOptions(mesh=p), sm=sm)
+    st_old = solve_static(d, None, p, use_cache=False, sm=sm)
+    assert np.allclose(st_new.disk_positions_m, st_old.disk_positions_m, rtol=0, atol=1e-15)
+    with pytest.raises(TypeError, match="multiple values"):
+        solve_modes(d, 2, p, n_modes=3)
 
 
 def test_lobpcg_amg_agrees_with_shift_invert_on_a_compact_solid():
@@ -245,8 +277,8 @@ def test_cli_solid_json_and_export(tmp_path, capsys):
 def test_free_comsol_like_mesh_is_close_to_structured():
     """Free P2 tetrahedra (gmsh OCC) and the structured route agree on the prototype's f1."""
     d = prototype()
-    free = solve_modes(d, 2, MeshParams(route="free", circumferential=6, element_length_m=1.5e-3,
-                                        disk_size_m=4e-3), use_cache=False)
-    struct = solve_modes(d, 2, MeshParams(circumferential=12, element_length_m=1.5e-3,
-                                          disk_size_m=4e-3), use_cache=False)
+    free = solve_modes(d, None, 2, _uncached(MeshParams(route="free", circumferential=6, element_length_m=1.5e-3,
+                                        disk_size_m=4e-3)))
+    struct = solve_modes(d, None, 2, _uncached(MeshParams(circumferential=12, element_length_m=1.5e-3,
+                                          disk_size_m=4e-3)))
     assert free.frequencies_hz[0] == pytest.approx(struct.frequencies_hz[0], rel=2e-2)

@@ -12,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["StaticResult", "ModalResult", "ConvergenceError", "to_jsonable"]
+__all__ = ["StaticResult", "ModalResult", "ConvergenceError", "InputError", "to_jsonable",
+           "MODE_LABELS", "LABEL_THRESHOLD", "label_mode", "mode_labels", "normalise_shape",
+           "degenerate_clusters", "align_degenerate_modes"]
 
 
 class ConvergenceError(RuntimeError):
@@ -22,6 +24,20 @@ class ConvergenceError(RuntimeError):
         super().__init__(message)
         self.iterations = iterations
         self.residual = residual
+
+
+class InputError(ValueError):
+    """An input a model cannot take, explained in the library's own terms.
+
+    ``field`` names the offending parameter as the library spells it (a dataclass field
+    such as ``"order"`` of :class:`meshes.params.MeshParams`, or a keyword argument such
+    as ``"eigensolver"``), or is ``None``; a command line maps it to its own flag.  A
+    subclass of ``ValueError``, so ``except ValueError`` still catches it.
+    """
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.field = field
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -124,3 +140,118 @@ class ModalResult:
         }
         out.update(to_jsonable(self.details))
         return out
+
+
+# --- mode shapes: labels, normalisation, degenerate clusters -------------------------------
+#
+# One rule for every model (VP, beam, solid), so that "bending-x" means the same thing in
+# every column of a comparison.
+
+#: The labels :func:`label_mode` gives.
+MODE_LABELS = ("bending-x", "bending-y", "axial", "torsion", "mixed")
+#: Share of the squared amplitude a component must carry to name the mode.
+LABEL_THRESHOLD = 0.6
+
+
+def label_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float = 0.0,
+               threshold: float = LABEL_THRESHOLD) -> str:
+    """Label one mode from its disk-centre displacements ``disp`` (n, 3) and rotations ``rot`` (n, 3).
+
+    The squared amplitude is split into four parts: x translation ("bending-x"), y
+    translation ("bending-y"), z translation ("axial") and, when ``rot`` is given, the
+    rotation about z weighted by ``radius_m`` (a length that turns it into a displacement,
+    e.g. the disk radius: "torsion").  The label is the part carrying at least
+    ``threshold`` of the total, else "mixed" (also for a zero shape).  Sign and scale of
+    the shape do not matter.
+    """
+    disp = np.asarray(disp, dtype=float)
+    parts = {
+        "bending-x": float(np.sum(disp[:, 0] ** 2)),
+        "bending-y": float(np.sum(disp[:, 1] ** 2)),
+        "axial": float(np.sum(disp[:, 2] ** 2)),
+        "torsion": 0.0,
+    }
+    if rot is not None:
+        parts["torsion"] = float(np.sum((radius_m * np.asarray(rot, dtype=float)[:, 2]) ** 2))
+    total = sum(parts.values())
+    if total == 0:
+        return "mixed"
+    best = max(parts, key=parts.get)
+    return best if parts[best] / total >= threshold else "mixed"
+
+
+def mode_labels(shapes: np.ndarray, rotations: np.ndarray | None = None, radius_m: float = 0.0,
+                threshold: float = LABEL_THRESHOLD) -> tuple[str, ...]:
+    """:func:`label_mode` of every mode: ``shapes`` (n_modes, n, 3), ``rotations`` likewise or ``None``."""
+    rots = [None] * len(shapes) if rotations is None else rotations
+    return tuple(label_mode(d, r, radius_m=radius_m, threshold=threshold) for d, r in zip(shapes, rots))
+
+
+def normalise_shape(shape: np.ndarray, by: str = "displacement") -> np.ndarray:
+    """Scale a mode shape (n_points, 3) to unit maximum, its largest entry positive.
+
+    ``by="displacement"``: unit maximum displacement norm over the points, the sign making
+    the largest component of that point positive (the convention of
+    :attr:`ModalResult.mode_shapes`).  ``by="component"``: unit maximum absolute component,
+    that component positive.  A zero shape is returned unchanged.
+    """
+    shape = np.asarray(shape, dtype=float)
+    if by == "displacement":
+        norms = np.linalg.norm(shape, axis=-1)
+        k = int(np.argmax(norms))
+        if norms[k] == 0:
+            return shape
+        big = np.argmax(np.abs(shape[k]))
+        sign = 1.0 if shape[k, big] >= 0 else -1.0
+        return sign * shape / norms[k]
+    if by == "component":
+        i = np.unravel_index(np.argmax(np.abs(shape)), shape.shape)
+        big = shape[i]
+        if big == 0:
+            return shape
+        return shape / big
+    raise InputError(f"normalise_shape: by must be 'displacement' or 'component', got {by!r}", field="by")
+
+
+def degenerate_clusters(frequencies_hz: np.ndarray, rtol: float = 1e-6,
+                        max_size: int | None = None) -> list[tuple[int, int]]:
+    """Index ranges ``[k, j)`` of (numerically) repeated frequencies, each of two or more modes.
+
+    A cluster starts at mode k and takes the following modes within ``rtol * |f_k|`` of
+    f_k, at most ``max_size`` of them (``None``: no limit; 2: pairs only).
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    limit = f.size if max_size is None else int(max_size)
+    out = []
+    k = 0
+    while k < f.size:
+        j = k + 1
+        while j < f.size and j - k < limit and abs(f[j] - f[k]) <= rtol * max(abs(f[k]), 1e-300):
+            j += 1
+        if j - k > 1:
+            out.append((k, j))
+        k = j
+    return out
+
+
+def align_degenerate_modes(frequencies_hz: np.ndarray, vectors: np.ndarray, selector,
+                           rtol: float = 1e-6, max_size: int | None = None) -> np.ndarray:
+    """Rotate each cluster of repeated eigenvalues (:func:`degenerate_clusters`) to a canonical basis.
+
+    Within a cluster any orthonormal basis is an eigenbasis, and an eigensolver returns an
+    arbitrary one (a bending pair of a round wire comes out at some random angle).  The
+    cluster's vectors V (columns of ``vectors``) are replaced by V Q with Q the orthogonal
+    eigenvectors of V^T S^T S V, ``S = selector`` (sparse or dense, e.g. the x
+    translations of the sampled nodes), sorted by decreasing content: the first vector
+    carries the most of what S selects.  Q is orthogonal, so the vectors stay
+    (M-)orthonormal and span the cluster; a cluster S does not see (S V = 0) is left as
+    it is.  Returns the new ``vectors`` (a copy, same shape); frequencies are unchanged.
+    """
+    V = np.array(vectors, dtype=float, copy=True)
+    for k, j in degenerate_clusters(frequencies_hz, rtol, max_size):
+        SV = selector @ V[:, k:j]
+        if not np.any(SV):
+            continue
+        _, Q = np.linalg.eigh(SV.T @ SV)
+        V[:, k:j] = V[:, k:j] @ Q[:, ::-1]
+    return V

@@ -15,7 +15,7 @@ from vp_model.kinematics import frame_velocities
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
 from vp_model.modes import linearise
-from vp_model.statics import cached_model, solve_static
+from vp_model import cached_model, solve_static
 
 DESIGN = prototype()
 GRAVITY = LoadCase().gravity_vector_m_s2
@@ -149,7 +149,7 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     fr = Friction(mu=0.3, d_sat_m_s=0.005)
     st_mu = solve_static(DESIGN, ROD22, friction=fr)
     st_0 = solve_static(DESIGN, ROD22, friction=Friction(mu=0.0))
-    q0 = np.stack([st_mu.details["beta"], st_mu.details["gamma"]], -1)
+    q0 = st_mu.curvatures_per_m
     r = simulate(DESIGN, ROD22, 1.0, method="Radau", rtol=1e-4, q0=q0, friction=fr, dt_out=1e-3)
     assert r.success
     dist = np.linalg.norm(st_0.disk_positions_m, axis=1)   # ~ disk distance from the base

@@ -18,7 +18,7 @@ from vp_model.integrators import (GeneralizedAlpha, NewtonConvergenceError, alph
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
 from vp_model.modes import linearise
-from vp_model.statics import cached_model, solve_static
+from vp_model import cached_model, solve_static
 
 DESIGN = prototype()
 ROD11 = LoadCase(tensions_n={"1-1": 10.0})
@@ -198,7 +198,7 @@ def test_friction_settles_at_the_same_state_as_radau():
     fr = Friction(mu=0.3, d_sat_m_s=0.005)
     st_mu = solve_static(DESIGN, ROD22, friction=fr)
     st_0 = solve_static(DESIGN, ROD22, friction=Friction(mu=0.0))
-    q0 = np.stack([st_mu.details["beta"], st_mu.details["gamma"]], -1)
+    q0 = st_mu.curvatures_per_m
     kw = dict(q0=q0, friction=fr, dt_out=1e-3)
     nm = simulate(DESIGN, ROD22, 1.0, method="newmark", **kw)
     rd = simulate(DESIGN, ROD22, 1.0, method="Radau", rtol=1e-4, energy=False, **kw)

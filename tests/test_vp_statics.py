@@ -24,18 +24,18 @@ def test_single_rod_gives_constant_curvature_tendon_result(tension):
     r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": tension}, gravity_m_s2=0.0))
     assert r.converged
     k_ref = tension * R_H / (7 * EJ)  # core + six rods in segment 1
-    beta = r.details["beta"]
+    beta = r.curvatures_per_m[:, 0]
     assert np.all(np.abs(beta[:4] / k_ref - 1) < 5e-3 * tension / 0.1)
     assert np.all(beta[:4] > 0)  # towards rod 1-1 at +x
     assert np.abs(beta[4:]).max() < 1e-9 * k_ref  # segment 2 straight
-    assert np.all(r.details["gamma"] == 0)
+    assert np.all(r.curvatures_per_m[:, 1] == 0)
 
 
 def test_tendon_deviation_from_constant_curvature_is_linear_in_tension():
     devs = []
     for t in (0.05, 0.1, 0.2):
         r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": t}, gravity_m_s2=0.0))
-        devs.append(np.abs(r.details["beta"][:4] / (t * R_H / (7 * EJ)) - 1).max())
+        devs.append(np.abs(r.curvatures_per_m[:, 0][:4] / (t * R_H / (7 * EJ)) - 1).max())
     ratios = np.log2(np.array(devs[1:]) / np.array(devs[:-1]))
     assert np.allclose(ratios, 1.0, atol=0.05)
 
@@ -57,8 +57,8 @@ def test_planar_cases_have_zero_gamma_and_match_spatial_solve(name):
     rp = solve_static(DESIGN, load, friction=fr)
     rs = solve_static(DESIGN, load, friction=fr, planar=False)
     assert rp.details["planar"] and rp.dofs == 8 and rs.dofs == 16
-    assert np.all(rp.details["gamma"] == 0.0)
-    assert np.abs(rs.details["gamma"]).max() < 1e-10
+    assert np.all(rp.curvatures_per_m[:, 1] == 0.0)
+    assert np.abs(rs.curvatures_per_m[:, 1]).max() < 1e-10
     assert np.abs(rp.disk_positions_m - rs.disk_positions_m).max() < 1e-10
 
 
@@ -174,10 +174,10 @@ def test_general_design_three_segments_four_rods():
     r = solve_static(d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), friction=Friction(mu=0.1))
     assert r.converged and not r.details["planar"]
     assert r.details["contact_forces"]["3-1"]["disks"] == list(range(1, 9))
-    k = np.hypot(r.details["beta"], r.details["gamma"])
+    k = np.hypot(r.curvatures_per_m[:, 0], r.curvatures_per_m[:, 1])
     assert np.all(k > 0)
     # every segment bends towards the pulled rod's hole angle
-    phi = np.arctan2(r.details["gamma"], r.details["beta"])
+    phi = np.arctan2(r.curvatures_per_m[:, 1], r.curvatures_per_m[:, 0])
     assert np.allclose(phi, rod.angle_rad, atol=1e-6)
     # stiffer proximal segments (12 rods pass) bend less than the distal one (4 rods)
     assert k[:3].mean() < k[6:].mean()

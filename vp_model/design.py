@@ -16,8 +16,13 @@ Conventions (paper, Secs. 2.2, 3, 5, 6.6)
   segment s (or at ``rod_termination_disk``) and passing through every disk before
   it.  Hole angles follow Eq. (52) unless given explicitly.
 
-The prototype (:func:`prototype`) is Table 1 as reconstructed in
-``shared/paper/READING-NOTES.md`` with the Sec. 6.6 geometry.
+The prototype (:func:`prototype`) is Table 1 of the paper with the Sec. 6.6 geometry; the
+print's illegible values are assumed (gravity, :mod:`vp_model.loadcase`) or derived from the
+geometry (axial inertia, :mod:`vp_model.lumping`).
+
+Length: about 570 lines in one module on purpose: the dataclasses, their validation and
+their TOML round trip (:func:`save_design` / :func:`load_design`) are one schema, kept
+together so that a field is added in one place.
 """
 
 from __future__ import annotations

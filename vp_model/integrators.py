@@ -53,14 +53,15 @@ band makes V_wgt non-smooth in q-dot).  Beyond that :class:`NewtonConvergenceErr
 Dense output: the quintic Hermite interpolant of q through (q, v, a) at both ends of a step
 (v its derivative), one order above the method.  Note that energies evaluated *between* step
 points see the interpolant of the aliased high modes, not the scheme: the scheme's energy
-error at the step points is O(h^2) and small (2e-6 of the kinetic energy over 1 s for the
-prototype released from straight at h = 2 ms), the interpolated samples' up to ~5e-3.
+error at the step points is O(h^2) and small, the interpolated samples' larger (the tests
+fit the order).
 
-Accuracy (prototype, 2.56 s, against DOP853 / Radau at rtol 1e-8; ``validation.bench
-dynamics``): released from straight, mean and peak-to-peak tip x within 0.08 %, FFT peak
-within 0.15 %, max pointwise error 0.7 mm of a 9.6 mm swing (mode 1's 1e-3 period error
-accumulated over 22 periods); rod 1-1 10 N step with friction: mean 0.05 %, peak-to-peak
-0.16 %, max pointwise 1.8 mm of a 62 mm swing (the friction reversals are smeared over a step).
+Length: about 430 lines in one module on purpose: the solver, its step rule, its dense output
+and the fixed-step driver share the scheme's constants and state.
+
+Accuracy and speed against tight references (DOP853 / Radau at rtol 1e-8) and the solve_ivp
+methods, for the prototype's zero-actuation and rod 1-1 cases: ``python -m validation.bench
+dynamics`` prints them (mean, peak-to-peak, FFT peak and pointwise errors of tip x).
 """
 
 from __future__ import annotations

@@ -245,5 +245,4 @@ def solve_static_literal(design: RobotDesign, load: LoadCase | None = None, *,
     pos = np.array(kin["p"])[lit.fr.disk_frames]
     return StaticResult(model="vp-literal", converged=bool(res <= accept), disk_positions_m=pos, dofs=x.size,
                         wall_time_s=time.perf_counter() - t0, iterations=nfev, residual=res,
-                        message=msg, details={"beta": q[:, 0], "gamma": q[:, 1], "planar": planar,
-                                              "nfev": nfev})
+                        message=msg, curvatures_per_m=q.copy(), details={"planar": planar, "nfev": nfev})

@@ -3,8 +3,8 @@
 Parts (default ``speed``):
 
 ``speed``
-    The right-hand side's per-call cost (fast planar path and the previous planar chain, side
-    by side), then the 2.56 s zero-actuation response (frictionless, from straight) and the
+    The right-hand side's per-call cost (fast planar path and the general chain, side by
+    side), then the 2.56 s zero-actuation response (frictionless, from straight) and the
     rod 1-1 10 N step with friction (mu = PAPER_MU_ESTIMATE, from the zero-actuation
     equilibrium), for RK45, Radau, LSODA and the fixed-step Newmark ("newmark"): wall time,
     real-time factor (simulated s per wall s), nfev, njev, nlu, steps, step, and the errors of
@@ -35,13 +35,8 @@ import time
 
 import numpy as np
 
-from vp_model.contact import Friction
-from vp_model.design import load_design, prototype
-from vp_model.dynamics import simulate
-from vp_model.loadcase import LoadCase
-from vp_model.lumping import Lumping
-from vp_model.modes import vp_modes
-from vp_model.statics import solve_static
+from vp_model import (Friction, LoadCase, Lumping, VPDynamics, cached_model, fft_peak, load_design, prototype,
+                      simulate, solve_static, vp_modes)
 
 from validation.cases import PAPER_MU_ESTIMATE, get_case
 
@@ -91,8 +86,6 @@ def reference(design, name: str, t_end: float, mu: float, cache_dir: str | None)
 
 def tip_errors(t, x, t_ref, x_ref) -> dict:
     """Errors of a tip-x history against the reference on the same samples."""
-    from vp_model.modes import fft_peak
-
     if t.shape != t_ref.shape or not np.allclose(t, t_ref):
         raise ValueError("tip histories must share their output samples")
     pk, pk_ref = fft_peak(t, x), fft_peak(t_ref, x_ref)
@@ -138,9 +131,6 @@ def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=
 
 def rhs_cost(design, mu, n=2000) -> None:
     """Per-call cost of the right-hand side and the complex-step Jacobian, side by side."""
-    from vp_model.dynamics import VPDynamics
-    from vp_model.statics import cached_model
-
     model = cached_model(design, 1, Lumping())
     print("\nRight-hand side cost per call (us), one real state / the 2n-lane complex-step Jacobian")
     print("| case | path | rhs (us) | jac (us) |")
@@ -148,20 +138,15 @@ def rhs_cost(design, mu, n=2000) -> None:
     rng = np.random.default_rng(0)
     for name in ("zero-actuation", "rod11-10N"):
         load, _ = _case(name)
-        for label, fast in (("fast planar (dynamics_planar)", True), ("planar chain (PlanarChain + actuation_loads)", False)):
+        for label, fast in (("fast planar (dynamics_planar)", True), ("general chain, beta columns", False)):
             sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, _friction(name, mu),
-                              planar=True)
-            rhs = sysd.rhs
-            if not fast:   # the previous planar path: PlanarChain + actuation_loads, batched rhs
-                sysd._terms_planar = lambda b, bd, t, forces, s=sysd: (
-                    s._terms_planar_chain(b, bd, s.tension(t)) if forces else s.pd.terms(b))
-                rhs = lambda t, X, s=sysd: s.rhs_batch(t, X[None, :])[0]  # noqa: E731
+                              planar=True, fast_planar=fast)
             X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
-            for f in (rhs, sysd.jac):
+            for f in (sysd.rhs, sysd.jac):
                 f(0.0, X)
             t0 = time.perf_counter()
             for _ in range(n):
-                rhs(0.0, X)
+                sysd.rhs(0.0, X)
             t1 = time.perf_counter()
             for _ in range(n // 10):
                 sysd.jac(0.0, X)

@@ -22,10 +22,8 @@ def _median_time(fn, repeat: int):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from vp_model.contact import Friction
-    from vp_model.design import prototype
+    from vp_model import Friction, VPOptions, prototype, solve_static
     from vp_model.literal import solve_static_literal
-    from vp_model.statics import solve_static
 
     from validation.cases import PAPER_MU_ESTIMATE, get_case
 
@@ -44,8 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, mu in cases:
         load = get_case(name).load
         fr = Friction(mu=mu)
-        solve_static(design, load, friction=fr)  # warm the model cache
-        t_opt, r_opt = _median_time(lambda: solve_static(design, load, friction=fr), args.repeat)
+        opts = VPOptions(friction=fr)
+        solve_static(design, load, opts)  # warm the model cache
+        t_opt, r_opt = _median_time(lambda: solve_static(design, load, opts), args.repeat)
         t_lit, r_lit = _median_time(lambda: solve_static_literal(design, load, friction=fr), args.literal_repeat)
         diff = float(np.max(np.abs(r_opt.disk_positions_m - r_lit.disk_positions_m)))
         flag = "" if (r_opt.converged and r_lit.converged) else "  (not converged!)"

@@ -18,7 +18,7 @@ from fea_reference.beam_elements import (assemble_line, bending_plane_matrices, 
 from vp_model.design import ABS, STEEL_A228, Disk, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies
 from vp_model.loadcase import LoadCase
 
-#: Accuracy demanded of the model against closed forms (relative), issue 4.
+#: Accuracy demanded of the model against closed forms (relative).
 REL_TOL_CLOSED_FORM = 1e-3
 #: Agreement of two assemblies of the same matrices (relative to the largest entry).  Round-off
 #: only: scikit-fem's ElementGlobal (Hermite) builds its basis by inverting a per-element
@@ -26,7 +26,7 @@ REL_TOL_CLOSED_FORM = 1e-3
 REL_TOL_SAME_MATRIX = 1e-9
 
 L_WIRE = 0.24
-#: beta_n L of the clamped-free Euler-Bernoulli beam as printed in issue 4.
+#: beta_n L of the clamped-free Euler-Bernoulli beam (Blevins, Table 8-1).
 BETA_L_PRINTED = (1.8751, 4.6941, 7.8548)
 
 
@@ -150,7 +150,7 @@ def test_lumped_mass_converges_with_order_two_to_closed_form():
     wire = design.segments[0].core
     exact = _ebl_frequency_hz(_cantilever_roots(1)[0], wire, L_WIRE)
     ns = np.array([8, 16, 32])
-    errs = [abs(solve_modes(design, 2, BeamOptions(elements_per_spacing=int(n), mass="lumped",
+    errs = [abs(solve_modes(design, None, 2, BeamOptions(elements_per_spacing=int(n), mass="lumped",
                                                    section_rotary_inertia=False)).frequencies_hz[0] - exact) / exact
             for n in ns]
     slope = np.polyfit(np.log(1.0 / ns), np.log(errs), 1)[0]
@@ -196,8 +196,8 @@ def test_timoshenko_element_stiffness_is_the_closed_form():
 def test_shear_is_negligible_for_the_wire():
     """Timoshenko lowers f1 of a 1.04 mm wire by a tiny, nonzero amount."""
     design = bare_wire(length_m=L_WIRE)
-    eb = solve_modes(design, 2, BeamOptions(beam="euler")).frequencies_hz[0]
-    ti = solve_modes(design, 2, BeamOptions(beam="timoshenko")).frequencies_hz[0]
+    eb = solve_modes(design, None, 2, BeamOptions(beam="euler")).frequencies_hz[0]
+    ti = solve_modes(design, None, 2, BeamOptions(beam="timoshenko")).frequencies_hz[0]
     assert 0 < (eb - ti) / eb < 1e-4
 
 

@@ -10,7 +10,7 @@ from fea_reference.beam_constraints import rigid_offset_rows
 from vp_model.design import disk_rigid_bodies, prototype
 from vp_model.loadcase import LoadCase
 
-#: "Sliding and smeared agree within a few percent" (issue 4), on f1 and the static sag.
+#: "Sliding and smeared agree within a few percent", on f1 and the static sag.
 SLIDING_VS_SMEARED_REL = 0.03
 #: Constraint residuals: round-off of one product T q.
 CONSTRAINT_ABS = 1e-13
@@ -20,7 +20,7 @@ PROTO = prototype()
 
 @pytest.fixture(scope="module")
 def f1_by_coupling():
-    return {c: solve_modes(PROTO, 2, BeamOptions(rods=c)).frequencies_hz[0] for c in ROD_COUPLINGS}
+    return {c: solve_modes(PROTO, None, 2, BeamOptions(rods=c)).frequencies_hz[0] for c in ROD_COUPLINGS}
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ def test_total_mass_is_counted_once_in_every_coupling():
 
 def test_smeared_model_has_core_dofs_only():
     ne = 3
-    res = solve_modes(PROTO, 2, BeamOptions(rods="smeared", elements_per_spacing=ne))
+    res = solve_modes(PROTO, None, 2, BeamOptions(rods="smeared", elements_per_spacing=ne))
     assert res.dofs == 6 * (8 * ne + 1) - 6
     assert res.details["rods"] == "smeared"
 
@@ -125,8 +125,8 @@ def test_lumped_and_consistent_mass_converge_to_the_same_frequencies():
     ns = np.array([1, 2, 4, 8])
     gaps = []
     for n in ns:
-        fc = solve_modes(PROTO, 6, BeamOptions(elements_per_spacing=int(n), mass="consistent")).frequencies_hz
-        fl = solve_modes(PROTO, 6, BeamOptions(elements_per_spacing=int(n), mass="lumped")).frequencies_hz
+        fc = solve_modes(PROTO, None, 6, BeamOptions(elements_per_spacing=int(n), mass="consistent")).frequencies_hz
+        fl = solve_modes(PROTO, None, 6, BeamOptions(elements_per_spacing=int(n), mass="lumped")).frequencies_hz
         gaps.append(np.abs(fl - fc) / fc)
     gaps = np.array(gaps)
     assert np.all(np.diff(gaps, axis=0) < 0)  # the gap closes at every refinement, every mode
@@ -146,13 +146,13 @@ def test_table1_disk_inertia_replaces_the_radial_inertia():
         np.testing.assert_allclose(dM[6 * node + 3:6 * node + 5], published[i] - inertia[i, :2], rtol=1e-12)
         assert dM[6 * node + 5] == 0.0  # I_zz stays geometric
     assert np.count_nonzero(dM) == 2 * PROTO.n_disks
-    f_geo = solve_modes(PROTO, 2, BeamOptions(disk_inertia="geometry")).frequencies_hz[0]
-    f_tab = solve_modes(PROTO, 2, BeamOptions(disk_inertia="table1")).frequencies_hz[0]
+    f_geo = solve_modes(PROTO, None, 2, BeamOptions(disk_inertia="geometry")).frequencies_hz[0]
+    f_tab = solve_modes(PROTO, None, 2, BeamOptions(disk_inertia="table1")).frequencies_hz[0]
     assert f_tab < 0.97 * f_geo  # ~30x the rotary inertia lowers f1 measurably
 
 
 def test_prototype_modes_are_classified_and_normalised():
-    res = solve_modes(PROTO, 6)
+    res = solve_modes(PROTO, None, 6)
     assert res.labels[:4] == ("bending-x", "bending-y", "bending-x", "bending-y")
     assert "torsion" in res.labels
     assert np.all(np.diff(res.frequencies_hz) >= 0)
@@ -165,8 +165,8 @@ def test_prototype_modes_are_classified_and_normalised():
 
 
 def test_timoshenko_changes_the_prototype_frequencies_negligibly():
-    fe = solve_modes(PROTO, 6, BeamOptions(beam="euler")).frequencies_hz
-    ft = solve_modes(PROTO, 6, BeamOptions(beam="timoshenko")).frequencies_hz
+    fe = solve_modes(PROTO, None, 6, BeamOptions(beam="euler")).frequencies_hz
+    ft = solve_modes(PROTO, None, 6, BeamOptions(beam="timoshenko")).frequencies_hz
     rel = (fe - ft) / fe
     assert np.all(rel >= -1e-12)  # shear flexibility can only lower frequencies
     assert rel[0] < 1e-4
@@ -176,7 +176,7 @@ def test_tension_loads_are_refused_with_the_rod_named():
     with pytest.raises(ValueError, match=r"gravity only.*VP-only.*1-1=10 N"):
         solve_static(PROTO, LoadCase(tensions_n={"1-1": 10.0}))
     with pytest.raises(ValueError, match="2-2"):
-        solve_modes(PROTO, 2, load=LoadCase(tensions_n={"2-2": 5.0}))
+        solve_modes(PROTO, LoadCase(tensions_n={"2-2": 5.0}), 2)
     # a zero tension is no load and is accepted
     assert solve_static(PROTO, LoadCase(tensions_n={"1-1": 0.0})).converged
 
@@ -187,8 +187,22 @@ def test_gravity_off_gives_the_straight_robot():
     np.testing.assert_allclose(res.disk_positions_m[:, 2], PROTO.disk_arc_lengths_m)
 
 
+def test_contract_order_and_the_deprecated_order_agree():
+    """solve_modes(design, load, n_modes, options); the old (design, n_modes, options) still works."""
+    import inspect
+
+    assert list(inspect.signature(solve_modes).parameters)[:4] == ["design", "load", "n_modes", "options"]
+    o = BeamOptions(rods="smeared")
+    new = solve_modes(PROTO, LoadCase(), 4, o)
+    old = solve_modes(PROTO, 4, o)
+    assert new.frequencies_hz == pytest.approx(old.frequencies_hz, rel=1e-8)
+    assert new.labels == old.labels
+    with pytest.raises(TypeError, match="multiple values"):
+        solve_modes(PROTO, 4, o, options=o)
+
+
 def test_a_bending_pair_cut_by_n_modes_is_still_aligned():
     """Mode 6 of the smeared model is half of a repeated pair; it must still be a clean bending mode."""
-    res = solve_modes(PROTO, 6, BeamOptions(rods="smeared", mass="lumped"))
+    res = solve_modes(PROTO, None, 6, BeamOptions(rods="smeared", mass="lumped"))
     assert "mixed" not in res.labels
     assert res.frequencies_hz.size == 6 and res.mode_shapes.shape == (6, 8, 3)

@@ -94,6 +94,8 @@ class Friction:
 
 def sat(x, scale: float):
     """sat(x/scale) of Eq. (45); sgn(x) for scale 0.  Complex-safe (decides on the real part)."""
+    if scale != 0 and not np.iscomplexobj(x):
+        return np.minimum(np.maximum(x / scale, -1.0), 1.0)   # the same numbers, fewer calls
     xr = np.real(x)
     if scale == 0:
         return np.sign(xr)
@@ -229,6 +231,11 @@ def affine_contact_map(X, c_n, c_c, b_T0, T, *, friction: bool = True):
     (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).  ``friction=False``
     skips H (returned as ``None``: no friction to iterate on).
     """
+    if X.ndim == 2:     # one lane: plain products
+        fT = X @ (T * c_n - b_T0)
+        if not friction:
+            return fT, None
+        return fT, X @ c_c.T - (X @ c_n)[:, None]
     fT = (X @ (T * c_n - b_T0)[..., None])[..., 0]
     if not friction:
         return fT, None
@@ -257,6 +264,7 @@ def friction_fixed_point(f0, step, musig, friction: Friction, history: list | No
     ffr = None
     converged = True
     change = scale = 0.0
+    real = not np.iscomplexobj(f0)
     it = 1
     for it in range(1, max_it + 1):
         f_new = f0 if ffr is None else step(ffr)
@@ -274,7 +282,7 @@ def friction_fixed_point(f0, step, musig, friction: Friction, history: list | No
             break
         if tol is not None and change <= tol * scale and it > 1:
             break
-        ffr = musig * (np.abs(f) if not np.iscomplexobj(f) else _cabs(f))
+        ffr = musig * (np.abs(f) if real else _cabs(f))
     return f, ffr, it, converged
 
 

@@ -216,12 +216,20 @@ class PlanarDynamics:
             else:
                 # A (..., 3, nc): columns [f_hat_x, f_hat_z, (p_rod x f_hat)_y], f_hat = (cos, 0, -sin)
                 X = ls_operator(np.stack([cC, -sC, la], -2), reg)
-            cc = np.stack([sC, cC, lever[..., :nc]], -1)             # (..., nc, 3) = [z; p x z]
-            cn = np.stack([s[..., nc], c[..., nc], lever[..., nc]], -1)   # (..., 3)
+            if single:
+                cc = rod.cc                                          # (nc, 3) = [z; p x z]
+                cc[:, 0], cc[:, 1], cc[:, 2] = sC, cC, lever[:nc]
+                cn = np.array([s[nc], c[nc], lever[nc]])
+            else:
+                cc = np.stack([sC, cC, lever[..., :nc]], -1)         # (..., nc, 3) = [z; p x z]
+                cn = np.stack([s[..., nc], c[..., nc], lever[..., nc]], -1)   # (..., 3)
             fr = self.friction
             fT, H = affine_contact_map(X, cn, cc, T * _B_T0, T, friction=fr.mu > 0)
             musig = fr.mu * sat(beta_dot @ rod.SdT, fr.d_sat_m_s) if fr.mu > 0 else None
-            f, ffr, _, _ = friction_fixed_point(fT, lambda x: fT + (H @ x[..., None])[..., 0], musig, fr)
+            if single:
+                f, ffr, _, _ = friction_fixed_point(fT, lambda x: fT + H @ x, musig, fr)
+            else:
+                f, ffr, _, _ = friction_fixed_point(fT, lambda x: fT + (H @ x[..., None])[..., 0], musig, fr)
             if ffr is None:
                 F[..., rod.contact] += f * cC
                 F[..., rod.contact + S] -= f * sC

@@ -21,8 +21,44 @@ class NewtonResult:
     message: str
 
 
+def color_columns(pattern: np.ndarray) -> np.ndarray:
+    """Greedy column colouring of a boolean sparsity pattern (rows, cols): columns of one
+    colour share no row, so one complex-step lane per colour recovers all of them."""
+    n = pattern.shape[1]
+    colors = np.full(n, -1, dtype=int)
+    used_rows: list[np.ndarray] = []
+    order = np.argsort(-pattern.sum(axis=0), kind="stable")
+    for j in order:
+        rows = pattern[:, j]
+        for c, u in enumerate(used_rows):
+            if not np.any(u & rows):
+                colors[j] = c
+                u |= rows
+                break
+        else:
+            colors[j] = len(used_rows)
+            used_rows.append(rows.copy())
+    return colors
+
+
+def colored_jacobian(fun, x: np.ndarray, pattern: np.ndarray, colors: np.ndarray):
+    """r(x) and J from one lane per colour (exact to round-off where ``pattern`` holds)."""
+    nc = int(colors.max()) + 1
+    X = np.repeat(x[None, :].astype(complex), nc, axis=0)
+    X[colors, np.arange(x.size)] += 1j * _H
+    out = fun(X)
+    D = np.imag(out) / _H                         # (nc, rows)
+    J = np.where(pattern, D[colors].T, 0.0)
+    return np.real(out[0]), J
+
+
 def complex_step_jacobian(fun, x: np.ndarray, chunk: int | None = None):
-    """r(x) and J = dr/dx, exact to round-off: J e_k = Im r(x + i h e_k) / h."""
+    """r(x) and J = dr/dx, exact to round-off: J e_k = Im r(x + i h e_k) / h.
+
+    ``fun`` may carry a ``sparsity`` attribute (pattern, colours): then one lane per colour."""
+    sparsity = getattr(fun, "sparsity", None)
+    if sparsity is not None:
+        return colored_jacobian(fun, x, *sparsity)
     n = x.size
     chunk = chunk or n
     r = None

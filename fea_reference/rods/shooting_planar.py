@@ -48,10 +48,10 @@ class PlanarShooting:
         self.span_unknown = unk.rod_span_unknown.T
 
     def _rhs(self, y):
-        x, z, th, nx, nz, m, _, _ = y
+        x, z, th, nx, nz, m = y[:6]
         s, c = np.sin(th), np.cos(th)
         return (s, c, m / self.ei, -self.wx + 0 * x, -self.wz + 0 * z, nz * s - nx * c,
-                m * m / (2 * self.ei), -(self.wx * x + self.wz * z))
+                m * m / (2 * self.ei), -(self.wx * x + self.wz * z), x, z)
 
     def _rk4(self, y, h):
         k1 = self._rhs(y)
@@ -89,10 +89,10 @@ class PlanarShooting:
         cpl = np.transpose(xp[:, unk.couple][..., 0], (0, 2, 1))
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
         zero = 0.0 * S[..., 0]
-        y = tuple(S[..., i] for i in range(6)) + (zero, zero)
+        y = tuple(S[..., i] for i in range(6)) + (zero, zero, zero, zero)
         for _ in range(self.steps):
             y = self._rk4(y, h)
-        x, z, th, nx, nz, m, eb, vg = y
+        x, z, th, nx, nz, m, eb, vg, ix, iz = y
         xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]                 # (B, nd, 1)
         cc, sc = np.cos(tc), np.sin(tc)
         qx, qz = xc + self.hx * cc, zc - self.hx * sc                   # (B, nd, nr)
@@ -134,6 +134,6 @@ class PlanarShooting:
             "force_on_rod_xz": np.stack([Fx, Fz], axis=-1), "couple_on_rod_y": C,
             "rod_end_xz": np.stack([xr, zr], axis=-1), "rod_theta": tr, "rod_moment_before": mr,
             "rod_moment_after": mplus, "start": S, "ell": ell,
-            "bending_energy_j": eb.sum(axis=(1, 2)), "gravity_potential_j": vg_total,
+            "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds_xz": np.stack([ix.sum(axis=1), iz.sum(axis=1)], axis=-1), "gravity_potential_j": vg_total,
             "disk_force_on_core_xz": np.stack([Gx, Gz], axis=-1), "disk_moment_on_core_y": M,
         }

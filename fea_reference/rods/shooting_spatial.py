@@ -85,10 +85,10 @@ class SpatialShooting:
         d3 = R[..., :, 2]
         mb = np.einsum("...ji,...j->...i", R, m)          # R^T m
         u = self.kinv * mb
-        return d3, u, -self.w + 0 * n, -_cross(d3, n), 0.5 * _dot(u, mb), -_dot(self.w, p)
+        return d3, u, -self.w + 0 * n, -_cross(d3, n), 0.5 * _dot(u, mb), -_dot(self.w, p), p
 
     def _step(self, y, h):
-        p, R, n, m, eb, vg = y
+        p, R, n, m, eb, vg, ip = y
         hh = h[..., None]
         k = []
         psi = None
@@ -101,14 +101,14 @@ class SpatialShooting:
                 psi = c * kpsi
                 Ri = R @ expm_so3(psi)
                 pi, ni, mi = p + c * kp, n + c * kn, m + c * km
-            dp, u, dn, dm, de, dv = self._rhs(pi, Ri, ni, mi)
+            dp, u, dn, dm, de, dv, dip = self._rhs(pi, Ri, ni, mi)
             if psi is not None:
                 pxu = _cross(psi, u)
                 u = u - 0.5 * pxu + _cross(psi, pxu) / 12.0
-            k.append((hh * dp, hh * u, hh * dn, hh * dm, h * de, h * dv))
+            k.append((hh * dp, hh * u, hh * dn, hh * dm, h * de, h * dv, hh * dip))
         w6 = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
-        inc = [sum(wi * ki[j] for wi, ki in zip(w6, k)) for j in range(6)]
-        return (p + inc[0], R @ expm_so3(inc[1]), n + inc[2], m + inc[3], eb + inc[4], vg + inc[5])
+        inc = [sum(wi * ki[j] for wi, ki in zip(w6, k)) for j in range(7)]
+        return (p + inc[0], R @ expm_so3(inc[1]), n + inc[2], m + inc[3], eb + inc[4], vg + inc[5], ip + inc[6])
 
     def __call__(self, X, record: bool = False):
         lay, unk = self.lay, self.unk
@@ -131,10 +131,10 @@ class SpatialShooting:
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
         Rs = expm_so3(S[..., 3:6])
         zero = 0.0 * S[..., 0]
-        y = (S[..., 0:3], Rs, S[..., 6:9], S[..., 9:12], zero, zero)
+        y = (S[..., 0:3], Rs, S[..., 6:9], S[..., 9:12], zero, zero, 0.0 * S[..., 0:3])
         for _ in range(self.steps):
             y = self._step(y, h)
-        p, R, n, m, eb, vg = y
+        p, R, n, m, eb, vg, ip = y
         pc, Rc = p[:, :, 0], R[:, :, 0]                                  # (B, nd, 3), (B, nd, 3, 3)
         q = pc[:, :, None, :] + np.einsum("bkij,rj->bkri", Rc, lay.hole_local_m)
         pr, Rr, mr = p[:, :, 1:], R[:, :, 1:], m[:, :, 1:]
@@ -180,7 +180,7 @@ class SpatialShooting:
         return r, {
             "disk_p": pc, "disk_R": Rc, "force_on_rod": F, "couple_on_rod": C, "rod_end_p": pr,
             "rod_R": Rr, "rod_moment_before": mr, "rod_moment_after": mplus, "start": S, "ell": ell,
-            "bending_energy_j": eb.sum(axis=(1, 2)), "gravity_potential_j": vg_total,
+            "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds": ip.sum(axis=1), "gravity_potential_j": vg_total,
             "disk_force_on_core": G, "disk_moment_on_core": M,
         }
 

@@ -41,8 +41,31 @@ def build_problem(design: RobotDesign, load: LoadCase, o: RodsOptions, planar: b
     lay = build_layout(design, load, planar)
     unk = build_unknowns(lay, planar, o.holes == "tied")
     cls = PlanarShooting if planar else SpatialShooting
-    return lay, cls(lay, unk, tied=o.holes == "tied", actuator=o.tension_at == "actuator",
-                    steps=o.steps_per_spacing)
+    kw = dict(tied=o.holes == "tied", actuator=o.tension_at == "actuator")
+    prob = cls(lay, unk, steps=o.steps_per_spacing, **kw)
+    prob.sparsity = _sparsity(cls, lay, unk, kw)
+    return lay, prob
+
+
+_SPARSITY_CACHE: dict = {}
+
+
+def _sparsity(cls, lay: Layout, unk, kw):
+    """Structural Jacobian pattern (one dense complex-step Jacobian of a one-step copy at a
+    generic point) and its column colouring; cached per problem structure."""
+    from .newton import color_columns, complex_step_jacobian
+
+    key = (cls.__name__, lay.n_disks, tuple(lay.term), tuple(lay.hole_local_m.ravel()), tuple(lay.count),
+           tuple(sorted(kw.items())))
+    if key not in _SPARSITY_CACHE:
+        coarse = cls(dataclasses.replace(lay, tension=lay.tension + 1.0, gravity=lay.gravity + 1.0), unk,
+                     steps=1, **kw)
+        rng = np.random.default_rng(0)
+        coarse_x = initial_guess(coarse) + 1e-3 * rng.standard_normal(unk.n)
+        _, J = complex_step_jacobian(coarse, coarse_x)
+        pattern = J != 0.0
+        _SPARSITY_CACHE[key] = (pattern, color_columns(pattern))
+    return _SPARSITY_CACHE[key]
 
 
 def initial_guess(prob) -> np.ndarray:

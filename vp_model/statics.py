@@ -172,8 +172,6 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
         if opts.raise_on_failure:
             raise ConvergenceError(message, total_it, rep.residual)
     details = {
-        "beta": q[:, 0],
-        "gamma": q[:, 1],
         "planar": bool(planar),
         "residual_unit": "1/m (|Q|_inf / min L E_c J_c)",
         "contact_forces": info.to_dict() if info is not None else {},

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import resource
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -112,8 +112,6 @@ _LEGACY_KEYWORDS = ("use_cache", "cache_dir", "export", "verbose", "eigensolver"
 def _options(options, legacy: dict) -> SolidOptions:
     """A :class:`SolidOptions` from ``options`` (``None``, a SolidOptions or a bare MeshParams)
     with the deprecated keyword arguments ``legacy`` applied on top."""
-    import dataclasses
-
     bad = sorted(set(legacy) - set(_LEGACY_KEYWORDS))
     if bad:
         raise TypeError(f"unexpected keyword argument(s) {', '.join(bad)}")
@@ -124,7 +122,7 @@ def _options(options, legacy: dict) -> SolidOptions:
     elif not isinstance(options, SolidOptions):
         raise InputError(f"options must be a SolidOptions (or a MeshParams), got {type(options).__name__}",
                          field="options")
-    return dataclasses.replace(options, **legacy) if legacy else options
+    return replace(options, **legacy) if legacy else options
 
 
 def peak_memory_mb() -> float:

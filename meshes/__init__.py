@@ -6,10 +6,13 @@ Public API (gmsh itself is only ever imported in a child process, see :mod:`mesh
 * :func:`meshes.cache.get_mesh` -- the cached mesh of a design (``SolidMesh``);
 * :func:`meshes.structured.build_structured`, :func:`meshes.free.build_free_msh`;
 * :func:`meshes.io.read_msh`, :func:`meshes.io.write_msh`, :func:`meshes.io.export_vtu`;
-* :func:`meshes.geometry.robot_solids` -- the solids derived from the design.
+* :func:`meshes.geometry.robot_solids` -- the solids derived from the design, and
+  :class:`meshes.geometry.MeshSolid` -- what a mesh's ``solids`` say about each named
+  volume (kind, z-bounds, materials).
 """
 
-__all__ = ["MeshParams", "get_mesh", "read_msh", "write_msh", "export_vtu", "robot_solids", "MeshingError"]
+__all__ = ["MeshParams", "get_mesh", "read_msh", "write_msh", "export_vtu", "robot_solids", "MeshSolid",
+           "MeshingError"]
 
 
 def __getattr__(name):  # lazy: importing meshes costs nothing until used
@@ -22,9 +25,9 @@ def __getattr__(name):  # lazy: importing meshes costs nothing until used
     if name in ("read_msh", "write_msh", "export_vtu"):
         from . import io
         return getattr(io, name)
-    if name == "robot_solids":
-        from .geometry import robot_solids
-        return robot_solids
+    if name in ("robot_solids", "MeshSolid"):
+        from . import geometry
+        return getattr(geometry, name)
     if name == "MeshingError":
         from ._gmsh import MeshingError
         return MeshingError

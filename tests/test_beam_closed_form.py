@@ -151,7 +151,8 @@ def test_lumped_mass_converges_with_order_two_to_closed_form():
     exact = _ebl_frequency_hz(_cantilever_roots(1)[0], wire, L_WIRE)
     ns = np.array([8, 16, 32])
     errs = [abs(solve_modes(design, None, 2, BeamOptions(elements_per_spacing=int(n), mass="lumped",
-                                                   section_rotary_inertia=False)).frequencies_hz[0] - exact) / exact
+                                                         section_rotary_inertia=False)).frequencies_hz[0] - exact)
+            / exact
             for n in ns]
     slope = np.polyfit(np.log(1.0 / ns), np.log(errs), 1)[0]
     assert 1.7 < slope < 2.3

@@ -8,7 +8,8 @@ import meshio
 import numpy as np
 import pytest
 
-from meshes._gmsh import MeshingError, run_gmsh_job
+from meshes import MeshingError
+from meshes._gmsh import run_gmsh_job
 from meshes.cache import cache_key, get_mesh
 from meshes.geometry import robot_solids
 from meshes.io import export_vtu, read_msh, write_msh

@@ -121,11 +121,12 @@ class ModalResult:
     #: Natural frequencies (Hz), ascending, shape (n_modes,).
     frequencies_hz: np.ndarray
     #: Mode shapes sampled at the disk centres, shape (n_modes, n_disks, 3),
-    #: each normalised to unit maximum displacement (dimensionless).
+    #: each normalised to unit maximum displacement (dimensionless; :func:`normalise_shape`).
     mode_shapes: np.ndarray
     dofs: int
     wall_time_s: float
-    #: Classification per mode: "bending-x", "bending-y", "torsion", "axial" or "mixed".
+    #: Classification per mode: "bending-x", "bending-y", "torsion", "axial" or "mixed"
+    #: (:func:`label_mode`, the one rule of every model).
     labels: tuple[str, ...] = ()
     details: dict = field(default_factory=dict)
 

@@ -13,7 +13,7 @@ Modules: :mod:`.options` (RodsOptions), :mod:`.layout` (arrays from the design),
 :mod:`.unknowns` (multiple-shooting bookkeeping), :mod:`.shooting_planar` (RK4) and
 :mod:`.shooting_spatial` (RKMK4), :mod:`.newton` (complex-step Newton, column colouring),
 :mod:`.solve` (problem set-up, continuation), :mod:`.result` (StaticResult fields),
-:mod:`.energy_planar` (the independent discrete-energy cross-check), :mod:`.api`.
+:mod:`.api`.
 """
 
 from .api import solve_static

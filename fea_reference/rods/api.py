@@ -12,7 +12,7 @@ from vp_model.results import ConvergenceError, StaticResult
 
 from .options import RodsOptions
 from .result import assemble
-from .solve import RESIDUAL_UNIT, _planar_decision, build_problem, continuation, initial_guess
+from .solve import RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation, initial_guess
 
 __all__ = ["solve_static"]
 
@@ -38,21 +38,22 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
     if not isinstance(o, RodsOptions):
         raise ValueError(f"options must be a RodsOptions, got {type(o).__name__}")
     planar = _planar_decision(design, load, o)
-    if o.method == "energy":
-        from .energy_planar import solve_energy
-
-        return solve_energy(design, load, o, planar, t0)
     lay, prob = build_problem(design, load, o, planar)
     x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
+    if o.method == "ivp" and ok:
+        x, ok, it2, res, msg = chord_ivp(prob, x, o)
+        iters += it2
+        attempts.append({"ivp_chord_iterations": it2, "residual": res, "converged": ok})
     disk_p, curv, contact, details = assemble(design, load, prob, x)
     wall = time.perf_counter() - t0
     if not ok and o.raise_on_failure:
         raise ConvergenceError(f"rods reference: {msg}", iterations=iters, residual=res)
     details.update({
-        "holes": o.holes, "tension_at": o.tension_at, "mu": o.mu, "method": "shooting",
+        "holes": o.holes, "tension_at": o.tension_at, "mu": o.mu, "method": o.method,
         "path": "planar" if planar else "spatial",
         "discretisation": {"steps_per_spacing": o.steps_per_spacing,
-                           "integrator": "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)",
+                           "integrator": ("scipy DOP853, rtol 1e-13 (adaptive)" if o.method == "ivp" else
+                                          "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)"),
                            "formulation": "multiple shooting, one start state per span and backbone"},
         "attempts": attempts, "residual_unit": RESIDUAL_UNIT,
         "jacobian_lanes": int(prob.sparsity[1].max() + 1),

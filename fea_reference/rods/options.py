@@ -13,9 +13,10 @@ HOLE_MODELS = ("free", "tied")
 #: What the tension T of a load case means: the actuator force behind the base guide, or
 #: the axial force in the rod just in front of the base plate.
 TENSION_READINGS = ("actuator", "plate")
-#: "shooting": primary method (RK4 / RKMK4 shooting, planar or spatial);
-#: "energy": the independent cross-check (discrete elastica energy, KKT Newton; planar only).
-METHODS = ("shooting", "energy")
+#: "shooting": primary method (multiple shooting, fixed-step RK4 planar / RKMK4 spatial);
+#: "ivp": the cross-check discretisation (same equations, every span by scipy's adaptive
+#: DOP853 at rtol 1e-13; planar cases only).
+METHODS = ("shooting", "ivp")
 
 
 def _bad(field: str, allowed: str, value) -> ValueError:
@@ -43,12 +44,10 @@ class RodsOptions:
         Coulomb friction coefficient at the holes (-).  Only 0 is implemented; mu > 0
         raises ValueError.
     method
-        ``"shooting"`` (primary) or ``"energy"`` (independent cross-check, planar cases).
+        ``"shooting"`` (primary) or ``"ivp"`` (cross-check discretisation, planar cases).
     steps_per_spacing
         Shooting: RK4 (planar) / RKMK4 (spatial) steps per span between two disks (>= 1).
         The default 8 converges the tips to well below 0.01 mm (4th order).
-    elements_per_spacing
-        Energy method: elements per span (>= 1; 2nd order).
     planar
         Solve the in-plane (x-z) problem only; ``None`` decides from the load (planar when
         tensioned rods and gravity lie in the x-z plane and the rod layout is mirror
@@ -72,7 +71,6 @@ class RodsOptions:
     mu: float = 0.0
     method: str = "shooting"
     steps_per_spacing: int = 8
-    elements_per_spacing: int = 16
     planar: bool | None = None
     tol: float = 1e-11
     max_iterations: int = 30
@@ -91,7 +89,7 @@ class RodsOptions:
                              f"implemented in the rods reference; only mu = 0 (frictionless) is allowed")
         if self.method not in METHODS:
             raise _bad("method", f"one of {', '.join(METHODS)}", self.method)
-        for name in ("steps_per_spacing", "elements_per_spacing", "max_iterations"):
+        for name in ("steps_per_spacing", "max_iterations"):
             v = getattr(self, name)
             if not _is_int(v) or v < 1:
                 raise _bad(name, "an integer >= 1", v)

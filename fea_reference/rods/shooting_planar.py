@@ -60,6 +60,32 @@ class PlanarShooting:
         k4 = self._rhs(tuple(a + h * b for a, b in zip(y, k3)))
         return tuple(a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
 
+    def _integrate(self, y, h):
+        """All spans of all backbones over their length ``steps * h``: ``steps`` RK4 steps, or
+        (``self.ivp``, real batch of one) scipy's adaptive DOP853 at rtol 1e-13 per span."""
+        if not getattr(self, "ivp", False):
+            for _ in range(self.steps):
+                y = self._rk4(y, h)
+            return y
+        from scipy.integrate import solve_ivp
+
+        y = tuple(np.array(a, dtype=float) for a in y)
+        nb = y[0].shape[-1]
+        out = [a.copy() for a in y]
+        for k in range(y[0].shape[1]):
+            L = h[0, k] * self.steps
+
+            def f(_, v):
+                d = self._rhs(tuple(v.reshape(10, nb)))
+                return (np.array(d) * L).ravel()
+
+            y0 = np.array([a[0, k] for a in y]).ravel()
+            sol = solve_ivp(f, (0.0, 1.0), y0, method="DOP853", rtol=1e-13, atol=1e-15)
+            yk = sol.y[:, -1].reshape(10, nb)
+            for i in range(10):
+                out[i][0, k] = yk[i]
+        return tuple(out)
+
     def start_states(self, xp):
         """(x, z, th, nx, nz, m) start states (B, nd, nb) from padded unknowns."""
         lay, unk = self.lay, self.unk
@@ -90,8 +116,7 @@ class PlanarShooting:
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
         zero = 0.0 * S[..., 0]
         y = tuple(S[..., i] for i in range(6)) + (zero, zero, zero, zero)
-        for _ in range(self.steps):
-            y = self._rk4(y, h)
+        y = self._integrate(y, h)
         x, z, th, nx, nz, m, eb, vg, ix, iz = y
         xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]                 # (B, nd, 1)
         cc, sc = np.cos(tc), np.sin(tc)

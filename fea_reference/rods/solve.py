@@ -131,3 +131,27 @@ def continuation(prob, x_start: np.ndarray, o: RodsOptions):
     return (last.x, False, total, last.residual,
             f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
             f"last residual {last.residual:.3e} m ({last.message})", attempts)
+
+
+def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
+    """The cross-check method: the same equations with every span integrated by scipy's
+    adaptive DOP853 (rtol 1e-13) instead of fixed-step RK4, solved by chord iterations
+    from the RK4 solution with the RK4 Jacobian (planar path only)."""
+    from .newton import complex_step_jacobian
+
+    if not prob.planar:
+        raise ValueError("RodsOptions.method='ivp' (the adaptive-integrator cross-check) is planar only; "
+                         "use method='shooting' for spatial cases")
+    _, J = complex_step_jacobian(prob, x)
+    lu = np.linalg.inv(J)
+    p2 = prob.__class__.__new__(prob.__class__)
+    p2.__dict__.update(prob.__dict__)
+    p2.ivp = True
+    res = np.inf
+    for it in range(1, max_iterations + 1):
+        r = p2(x[None, :])[0]
+        res = float(np.max(np.abs(r)))
+        if res <= max(o.tol, 1e-12):
+            return x, True, it, res, f"converged (RK4 start, {it} DOP853 chord iteration(s))"
+        x = x - lu @ r
+    return x, False, max_iterations, res, f"not converged: {max_iterations} DOP853 chord iterations, residual {res:.3e} m"

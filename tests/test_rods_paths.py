@@ -1,0 +1,129 @@
+"""Planar vs spatial path, cross-check method, refinement order, VP convergence, bad input."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from fea_reference.rods import RodsOptions, solve_static
+from vp_model import LoadCase, prototype
+
+D = prototype()
+
+
+def test_planar_equals_spatial():
+    load = LoadCase(tensions_n={"1-1": 30.0})
+    p = solve_static(D, load, RodsOptions(holes="tied"))
+    s = solve_static(D, load, RodsOptions(holes="tied", planar=False))
+    assert p.details["path"] == "planar" and s.details["path"] == "spatial"
+    assert p.converged and s.converged
+    assert np.max(np.abs(p.disk_positions_m - s.disk_positions_m)) < 1e-9
+    assert p.dofs < s.dofs
+
+
+def test_rod12_is_rod11_rotated():
+    """No gravity: rod 1-2 alone (hole at 120 deg) = rod 1-1 alone rotated by 120 deg about z0."""
+    a = solve_static(D, LoadCase(tensions_n={"1-1": 20.0}, gravity_m_s2=0.0))
+    b = solve_static(D, LoadCase(tensions_n={"1-2": 20.0}, gravity_m_s2=0.0))
+    assert b.details["path"] == "spatial" and b.converged
+    ang = D.rod("1-2").angle_rad
+    Rz = np.array([[math.cos(ang), -math.sin(ang), 0], [math.sin(ang), math.cos(ang), 0], [0, 0, 1]])
+    assert np.max(np.abs(a.disk_positions_m @ Rz.T - b.disk_positions_m)) < 1e-9
+
+
+def test_spatial_out_of_plane_twists():
+    """Rod 1-2 at 20 N with gravity along -x0: out of plane, the core twists."""
+    r = solve_static(D, LoadCase(tensions_n={"1-2": 20.0}))
+    assert r.converged and r.details["path"] == "spatial"
+    twist = np.asarray(r.details["core_twist_per_span_rad"])
+    assert np.max(np.abs(twist)) > 1e-5
+    assert np.max(np.abs(r.details["global_force_balance_n"])) < 1e-9
+    assert np.max(np.abs(r.details["global_moment_balance_n_m"])) < 1e-9
+
+
+@pytest.mark.parametrize("rod", ["1-1", "2-2"])
+def test_methods_agree(rod):
+    """Fixed-step RK4 (8 steps per spacing) and adaptive DOP853 agree to 1e-3 mm (tip)."""
+    load = LoadCase(tensions_n={rod: 30.0})
+    for holes in ("free", "tied"):
+        a = solve_static(D, load, RodsOptions(holes=holes))
+        b = solve_static(D, load, RodsOptions(holes=holes, method="ivp"))
+        assert a.converged and b.converged
+        assert np.linalg.norm(a.tip_position_m - b.tip_position_m) < 1e-6
+
+
+def test_refinement_order():
+    """Tip converges with 4th order in the RK4 step (fitted from 2, 4, 8, 16 steps per spacing)."""
+    load = LoadCase(tensions_n={"2-2": 30.0})
+    tips = [solve_static(D, load, RodsOptions(steps_per_spacing=n)).tip_position_m for n in (2, 4, 8, 16)]
+    d = [np.linalg.norm(tips[i + 1] - tips[i]) for i in range(3)]
+    orders = [math.log2(d[i] / d[i + 1]) for i in range(2)]
+    assert all(3.5 < p < 4.5 for p in orders)
+    assert d[-1] < 1e-6          # 8 -> 16 changes the tip by less than 1e-3 mm: 8 meets 0.01 mm
+
+
+def test_vp_converges_but_not_to_tied_reference():
+    """VP (exact contact solve, regularisation 0) with 1, 2, 4, 8 subsegments against the tied
+    reference on the rod 1-1 cases with gravity.  Finding (measured): the VP converges as n
+    grows (successive changes shrink), but to a limit about 0.29-0.31 mm from the tied
+    reference at 10, 20 and 30 N -- the same as its gravity-only offset (VP sag 4.696 mm vs
+    4.393 mm reference / 4.394 mm beam), i.e. the VP's gravity lumping, not its actuated
+    kinematics, dominates the limit distance."""
+    from vp_model import Friction
+    from vp_model import solve_static as vp_solve
+
+    fr = Friction(mu=0, contact_regularization=0.0)
+    g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied")).tip_position_m
+    g_vp = vp_solve(D, LoadCase(), subsegments=8, friction=fr).tip_position_m
+    g_off = np.linalg.norm(g_vp - g_ref)
+    assert 0.29e-3 < g_off < 0.31e-3
+    for T in (10.0, 20.0, 30.0):
+        load = LoadCase(tensions_n={"1-1": T})
+        ref = solve_static(D, load, RodsOptions(holes="tied")).tip_position_m
+        tips = [vp_solve(D, load, subsegments=n, friction=fr).tip_position_m for n in (2, 4, 8)]
+        steps = [np.linalg.norm(tips[1] - tips[0]), np.linalg.norm(tips[2] - tips[1])]
+        assert steps[1] < steps[0]
+        dist = np.linalg.norm(tips[2] - ref)
+        assert 0.25e-3 < dist < 0.32e-3
+        assert abs(dist - g_off) < 0.02e-3
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"holes": "glued"}, "holes"), ({"tol": -1.0}, "tol"), ({"tension_at": "motor"}, "tension_at"),
+    ({"mu": 0.2}, "mu"), ({"steps_per_spacing": 0}, "steps_per_spacing"), ({"method": "fem"}, "method"),
+    ({"continuation_steps": ()}, "continuation_steps"),
+])
+def test_bad_options(kw, field):
+    with pytest.raises(ValueError, match=field):
+        RodsOptions(**kw)
+
+
+def test_zero_stiffness_rod_rejected():
+    from vp_model.design import Material, Wire
+
+    with pytest.raises(ValueError, match="diameter_m"):
+        Wire(diameter_m=0.0, material=D.segments[0].rod.material)
+    soft = dataclasses.replace(D.segments[0].rod.material)
+    object.__setattr__(soft, "youngs_modulus_pa", 0.0)        # bypass the design's own check
+    wire = Wire(diameter_m=1.04e-3, material=soft)
+    bad = D.replace(segments=(dataclasses.replace(D.segments[0], rod=wire),) + D.segments[1:])
+    with pytest.raises(ValueError, match="rod.bending_stiffness_n_m2"):
+        solve_static(bad, LoadCase())
+    assert isinstance(Material, type)
+
+
+def test_planar_forced_on_spatial_case_rejected():
+    with pytest.raises(ValueError, match="planar"):
+        solve_static(D, LoadCase(tensions_n={"1-2": 5.0}), RodsOptions(planar=True))
+
+
+def test_not_converged_is_reported_and_raises():
+    from vp_model.results import ConvergenceError
+
+    o = RodsOptions(max_iterations=1, continuation_steps=(1,))
+    r = solve_static(D, LoadCase(tensions_n={"2-2": 30.0}), o)
+    assert not r.converged and "iterations" in r.message and "residual" in r.message
+    with pytest.raises(ConvergenceError) as e:
+        solve_static(D, LoadCase(tensions_n={"2-2": 30.0}), dataclasses.replace(o, raise_on_failure=True))
+    assert e.value.iterations >= 1 and e.value.residual > 0

@@ -1,0 +1,65 @@
+"""Benchmark of the rods reference: ``python -m validation.bench rods [--spatial all|some|none]``.
+
+Prints, for every actuated case of the paper (rod 1-1 at 10/20/30 N, rod 2-2 at 5/10/15/30 N,
+rod 1-1 25 N with rod 2-2 at 5/10/15 N), with and without gravity, free and tied holes,
+actuator reading: the tip (mm), Newton iterations, wall time of the planar path, of the
+spatial path (``--spatial``), their largest disk difference, the cross-check method's tip
+difference (``--crosscheck``), and the VP's default solve time for the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+import warnings
+
+import numpy as np
+
+CASES = [("rod11-10N", {"1-1": 10.0}), ("rod11-20N", {"1-1": 20.0}), ("rod11-30N", {"1-1": 30.0}),
+         ("rod22-5N", {"2-2": 5.0}), ("rod22-10N", {"2-2": 10.0}), ("rod22-15N", {"2-2": 15.0}),
+         ("rod22-30N", {"2-2": 30.0}), ("rod11-25N+22-5N", {"1-1": 25.0, "2-2": 5.0}),
+         ("rod11-25N+22-10N", {"1-1": 25.0, "2-2": 10.0}), ("rod11-25N+22-15N", {"1-1": 25.0, "2-2": 15.0})]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fea_reference.rods import RodsOptions, solve_static
+    from vp_model import LoadCase, prototype
+    from vp_model import solve_static as vp_solve
+
+    ap = argparse.ArgumentParser(prog="python -m validation.bench rods")
+    ap.add_argument("--spatial", choices=("all", "some", "none"), default="some",
+                    help="run the spatial path too: on every case, on the 30 N cases, or never")
+    ap.add_argument("--crosscheck", action="store_true", help="also run the DOP853 cross-check method")
+    ap.add_argument("--tension-at", choices=("actuator", "plate"), default="actuator")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    d = prototype()
+    solve_static(d, LoadCase(tensions_n={"1-1": 1.0}))            # warm the sparsity caches
+    print(f"rods reference benchmark on {platform.processor() or platform.machine()}, "
+          f"Python {platform.python_version()}, numpy {np.__version__}; tension_at={args.tension_at}")
+    print(f"{'case':18s} {'g':>4s} {'holes':5s} {'tip x mm':>9s} {'tip z mm':>9s} {'it':>3s} {'planar s':>8s} "
+          f"{'spatial s':>9s} {'|dp| m':>8s} {'ivp |dtip| mm':>13s} {'vp s':>6s}")
+    for name, tens in CASES:
+        for g in (9.81, 0.0):
+            load = LoadCase(tensions_n=tens, gravity_m_s2=g)
+            t = time.perf_counter()
+            vp_solve(d, load)
+            t_vp = time.perf_counter() - t
+            for holes in ("free", "tied"):
+                o = RodsOptions(holes=holes, tension_at=args.tension_at)
+                r = solve_static(d, load, o)
+                sp = dp = "-"
+                if args.spatial == "all" or (args.spatial == "some" and "30N" in name and holes == "free"):
+                    s = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, planar=False))
+                    sp = f"{s.wall_time_s:9.2f}"
+                    dp = f"{np.max(np.abs(s.disk_positions_m - r.disk_positions_m)):8.1e}"
+                cc = "-"
+                if args.crosscheck:
+                    c = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, method="ivp"))
+                    cc = f"{np.linalg.norm(c.tip_position_m - r.tip_position_m) * 1e3:13.1e}"
+                tip = r.tip_position_m * 1e3
+                flag = "" if r.converged else "  NOT CONVERGED"
+                print(f"{name:18s} {g:4.2f} {holes:5s} {tip[0]:9.3f} {tip[2]:9.3f} {r.iterations:3d} "
+                      f"{r.wall_time_s:8.3f} {sp:>9s} {dp:>8s} {cc:>13s} {t_vp:6.3f}{flag}")
+    return 0

@@ -47,7 +47,7 @@ def test_modes_beam_json_keys_and_flags(capsys):
     for key in ("model", "frequencies_hz", "dofs", "wall_time_s", "mode_labels"):
         assert key in data
     assert len(data["frequencies_hz"]) == 4
-    ref = solve_modes(prototype(), 4, BeamOptions(rods="smeared", mass="lumped", elements_per_spacing=3,
+    ref = solve_modes(prototype(), None, 4, BeamOptions(rods="smeared", mass="lumped", elements_per_spacing=3,
                                                   beam="timoshenko", disk_inertia="table1"))
     assert data["frequencies_hz"] == pytest.approx(ref.frequencies_hz.tolist(), rel=1e-9)
     assert data["dofs"] == 6 * (8 * 3 + 1) - 6

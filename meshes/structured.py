@@ -100,7 +100,7 @@ def _classify_triangles(xs: dict, solids: RobotSolids) -> tuple[np.ndarray, np.n
 def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float | None = None,
                      verbose: bool = False) -> SolidMesh:
     """The structured tetrahedral mesh of ``design`` (see the module docstring)."""
-    from skfem import MeshTet1, MeshTet2
+    from skfem import MeshTet1
 
     if params.route != "structured":
         raise InputError(f"build_structured needs route='structured', got {params.route!r}", field="route")

@@ -8,7 +8,7 @@ import pytest
 
 from fea_reference.beam import BeamOptions, build_beam_model, solve_modes
 from fea_reference.beam_constraints import ConstraintSet
-from fea_reference.beam_elements import FrameSection, assemble_line, circular_section
+from fea_reference.beam_elements import assemble_line, circular_section
 from vp_model.design import STEEL_A228, Material, bare_wire, prototype
 
 

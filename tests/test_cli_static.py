@@ -1,23 +1,21 @@
 """``vpfea static`` (VP model) through the in-process CLI."""
 
-import json
 
 import numpy as np
 import pytest
 
+from conftest import run_cli_json
 from validation.cli import main
 
 
 def run_json(capsys, *argv):
-    code = main(list(argv) + ["--json"])
-    out = capsys.readouterr().out
-    return code, json.loads(out)
+    return run_cli_json(capsys, *argv, expect=None)
 
 
 def test_static_zero_actuation_json(capsys):
     code, d = run_json(capsys, "static", "--case", "zero-actuation")
     assert code == 0
-    for key in ("model", "converged", "iterations", "residual", "beta", "gamma", "disk_positions_m",
+    for key in ("model", "converged", "iterations", "residual", "curvatures_per_m", "disk_positions_m",
                 "tip_position_m", "wall_time_s", "dofs", "contact_forces", "lumping"):
         assert key in d
     assert d["model"] == "vp" and d["converged"] and d["dofs"] == 8

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from vp_model.design import (Disk, Material, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies,
+from vp_model.design import (Disk, Material, RobotDesign, Wire, bare_wire, disk_rigid_bodies,
                              load_design, prototype, save_design)
 from vp_model.lumping import Lumping, build_frames
 
@@ -37,7 +37,7 @@ def test_inertia_choices_are_visible_and_differ():
     g = build_frames(prototype(), 1, Lumping(inertia="geometry"))
     t = build_frames(prototype(), 1, Lumping(inertia="table1"))
     assert t.inertia_kg_m2[0, 0] == 7.690e-6 and t.inertia_kg_m2[7, 0] == 3.894e-6
-    # the printed value is ~30x the geometric one (READING-NOTES.md)
+    # the printed value is ~30x the geometric one (docs/READING-NOTES.md)
     assert 10 < t.inertia_kg_m2[0, 0] / g.inertia_kg_m2[0, 0] < 50
     assert g.describe()["lumping"]["inertia"] == "geometry"
 

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from validation.cli import main
 from vp_model.contact import Friction
 from vp_model.design import prototype
 from vp_model.dynamics import VPDynamics, simulate
@@ -234,17 +232,6 @@ def test_fast_planar_rhs_equals_the_general_chain(load, fr):
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(b))
         c = fast.rhs_batch(0.0, np.stack([X, X]))       # the batched path
         assert np.max(np.abs(c - b)) < 1e-11 * np.max(np.abs(b))
-
-
-def test_cli_dynamic_newmark(capsys):
-    assert main(["dynamic", "--method", "newmark", "--t-end", "0.2", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["success"] and out["method"] == "newmark"
-    assert out["integrator"]["rho_inf"] == 1.0 and out["integrator"]["step_s"] > 1e-3
-    assert main(["dynamic", "--method", "newmark", "--rho-inf", "0.8", "--period-tol", "1e-4", "--t-end", "0.05",
-                 "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["integrator"]["rho_inf"] == 0.8 and out["integrator"]["step_s"] < 1e-3
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from validation.studies import Context, StudyResult
+from validation.studies.data import ConvergenceData
 from validation.studies.selection import candidates, select
 
 
@@ -18,7 +19,7 @@ def _fake_convergence():
                     "time_static_s": cost, "h_mm": 30 / lev, "f2_hz": math.nan, "f3_hz": math.nan})
     r = StudyResult("convergence", "fake")
     r.tables["points"] = pts
-    r.data = {"limits": {"beam-sliding": {"f1_hz": 9.1989719, "tip_sag_mm": 4.3938359}, "vp": {}}, "raw": []}
+    r.data = ConvergenceData(limits={"beam-sliding": {"f1_hz": 9.1989719, "tip_sag_mm": 4.3938359}, "vp": {}}, raw=[])
     return r
 
 

@@ -79,11 +79,11 @@ FRICTION_CASES: dict[str, Case] = {
 }
 
 #: Record length implied by the published frequencies (s): both sit on the 1/2.56 s grid
-#: (7.8125 Hz = 20 bins, 9.765625 Hz = 25 bins; READING-NOTES.md).
+#: (7.8125 Hz = 20 bins, 9.765625 Hz = 25 bins; docs/READING-NOTES.md).
 PAPER_FFT_RECORD_S = 2.56
 
 
-# --- every published number (READING-NOTES.md), declared with its source ----------------
+# --- every published number (docs/READING-NOTES.md), declared with its source ----------------
 
 @dataclass(frozen=True)
 class PublishedNumber:

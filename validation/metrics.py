@@ -5,7 +5,7 @@ an error is against the deflection it describes:
 
 * **paper %** (Secs. 6.4-6.6, Table 3): |p - p_ref| / |p_ref| * 100, the error relative
   to the disk's distance from the base.  Table 3's "2.2165 %, or 5.3 mm" at disk 8
-  (about 239 mm from the base) is this measure (READING-NOTES.md);
+  (about 239 mm from the base) is this measure (docs/READING-NOTES.md);
 * **mm**: |p - p_ref| * 1000;
 * **% of deflection**: |p - p_ref| / |p_ref - p_0| * 100 with p_0 the undeformed
   (straight) position: the error relative to how far the disk moved.
@@ -129,20 +129,14 @@ def fft_bin_frequency(f_hz: float, record_s: float) -> float:
 def fft_peak(t_s, x, *, detrend: bool = True, f_min_hz: float = 0.0) -> tuple[float, float]:
     """(peak frequency, bin width) of a uniformly sampled signal's amplitude spectrum (Hz).
 
-    The record length is N * dt (the FFT's period), so the bin width is 1 / (N dt);
-    ``detrend`` removes the mean first (the static offset would otherwise be bin 0).
+    The record length is N * dt (the FFT's period, ``endpoint="open"``), so the bin width is
+    1 / (N dt); ``detrend`` removes the mean first.  One implementation:
+    :func:`vp_model.spectrum.fft_peak`.
     """
-    t_s, x = np.asarray(t_s, float), np.asarray(x, float)
-    if t_s.size != x.size or t_s.size < 4:
-        raise ValueError("fft_peak needs matching t and x with at least 4 samples")
-    dt = float(np.mean(np.diff(t_s)))
-    if not np.allclose(np.diff(t_s), dt, rtol=1e-6, atol=1e-12):
-        raise ValueError("fft_peak needs uniform sampling (resample first)")
-    y = x - np.mean(x) if detrend else x
-    spec = np.abs(np.fft.rfft(y))
-    f = np.fft.rfftfreq(y.size, dt)
-    spec[f < max(f_min_hz, 1e-300)] = 0.0
-    return float(f[int(np.argmax(spec))]), 1.0 / (y.size * dt)
+    from vp_model import fft_peak as _fft_peak
+
+    pk = _fft_peak(t_s, x, endpoint="open", detrend=detrend, f_min_hz=f_min_hz)
+    return pk.frequency_hz, pk.bin_hz
 
 
 def observed_order(f1: float, f2: float, f3: float, ratio: float) -> float:

@@ -12,7 +12,8 @@ import textwrap
 import numpy as np
 
 __all__ = ["friction_table2", "convergence", "pareto", "tension_sweep", "friction_contraction",
-           "regularisation", "straight_starts", "waterfall", "static_shapes", "curvatures", "save"]
+           "regularization", "straight_starts", "waterfall", "static_shapes", "curvatures", "save",
+           "actuated_errors", "actuated_shapes"]
 
 _FAMILY_STYLE = {"vp": ("C0", "o"), "vp-paper": ("C1", "s"), "beam-sliding": ("C2", "^"),
                  "beam-smeared": ("C3", "v"), "solid": ("C4", "D")}
@@ -43,7 +44,7 @@ def friction_table2(res, ax=None):
     fig, ax = _axes(ax)
     rows = res.tables["table2"]
     it = [r["iteration"] for r in rows]
-    mu = res.data["mu"]
+    mu = res.data.mu
     for col, c in (("T11", "C0"), ("T22", "C3")):
         rod = "1-1" if col == "T11" else "2-2"
         other = "T22" if col == "T11" else "T11"
@@ -64,7 +65,7 @@ def friction_table2(res, ax=None):
 def convergence(res, quantity: str = "f1_hz", ax=None):
     """|value - own limit| / |limit| against DOFs, one line per family (log-log)."""
     fig, ax = _axes(ax)
-    lim = res.data["limits"]
+    lim = res.data.limits
     fits = {(f["family"], f["quantity"]): f for f in res.tables["fits"]}
     fams = sorted({p["family"] for p in res.tables["points"]}, key=list(_FAMILY_STYLE).index)
     plotted = False
@@ -148,7 +149,7 @@ def friction_contraction(rows, ax=None):
     return fig, ax
 
 
-def regularisation(rows, ax=None):
+def regularization(rows, ax=None):
     fig, ax = _axes(ax)
     keys = sorted({(r["tension_n"], r["gravity_m_s2"]) for r in rows})
     for i, (t, g) in enumerate(keys):
@@ -162,9 +163,9 @@ def regularisation(rows, ax=None):
         bad = [xx for xx, r in zip(x, rs) if not r["converged"]]
         if bad:
             ax.loglog(bad, [1e-12] * len(bad), "x", color=f"C{i % 10}", ms=10, mew=2)
-    ax.set_xlabel("contact regularisation weight (0 plotted at 1e-12)")
+    ax.set_xlabel("contact regularization weight (0 plotted at 1e-12)")
     ax.set_ylabel("tip change vs smallest converged weight (mm)")
-    ax.set_title("Contact least squares: regularisation effect (x = solve failed)", fontsize=9)
+    ax.set_title("Contact least squares: regularization effect (x = solve failed)", fontsize=9)
     ax.legend(fontsize=6)
     return fig, ax
 
@@ -241,3 +242,68 @@ def curvatures(t, beta, ax=None, title: str = "beta curvatures"):
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=6, ncol=2)
     return fig, ax
+
+
+def _tension_of(case: str) -> float:
+    """Total rod tension (N) of a named case (for the x axis of the actuated charts)."""
+    from validation.cases import STATIC_CASES
+
+    return float(sum(STATIC_CASES[case].load.tensions_n.values()))
+
+
+def actuated_errors(rows, gravity: float = 9.81, mu: float = 0.0, ax=None, family: str = "rod11"):
+    """VP tip error (% of the reference tip deflection, log scale) against tension, one line per
+    VP variant, for the single-rod cases of ``family`` ("rod11" or "rod22"); failures are x at the top."""
+    fig, ax = _axes(ax, figsize=(7.2, 4.6))
+    sel = [r for r in rows if r["gravity_m_s2"] == gravity and r["mu"] == mu and r["case"].startswith(family)
+           and "-rod" not in r["case"][5:] and r["model"].startswith(("VP", "rods tied"))]
+    models = list(dict.fromkeys(r["model"] for r in sel))
+    top = max([r["tip_error_pct"] for r in sel if r["tip_error_pct"] is not None] + [1.0]) * 2
+    for i, m in enumerate(models):
+        pts = sorted((_tension_of(r["case"]), r) for r in sel if r["model"] == m)
+        ok = [(t, r["tip_error_pct"]) for t, r in pts if r["tip_error_pct"] is not None]
+        bad = [t for t, r in pts if r["tip_error_pct"] is None]
+        style = "--" if m.startswith("rods") else "-"
+        color = "k" if m.startswith("rods") else f"C{i % 10}"
+        if ok:
+            ax.plot(*zip(*[(t, max(e, 1e-4)) for t, e in ok]), style, marker="o", ms=3, color=color, label=m, lw=1)
+        if bad:
+            ax.plot(bad, [top] * len(bad), "x", color=color, ms=7, label=None if ok else f"{m} (failed)")
+    ax.set_yscale("log")
+    ax.axhline(1.0, color="C7", lw=0.7, ls=":")
+    ax.set_xlabel("rod tension (N)")
+    ax.set_ylabel("tip error (% of the reference tip deflection)")
+    ax.set_title(f"{family}: VP variants against the free-hole rods reference (g = {gravity:g}, mu = {mu:g}; "
+                 "x = not converged)", fontsize=8)
+    ax.legend(fontsize=5.5, ncol=2)
+    return fig, ax
+
+
+def actuated_shapes(shapes: dict, cases: list, axes=None, title: str = ""):
+    """Per case, disk centres x against z (mm) of several labelled solutions; ``shapes`` maps
+    case -> {label: disk positions (n, 3) m or a backbone polyline}."""
+    import matplotlib.pyplot as plt
+
+    n = len(cases)
+    cols = min(3, n)
+    rows_ = int(math.ceil(n / cols))
+    fig, axs = plt.subplots(rows_, cols, figsize=(4.0 * cols, 3.6 * rows_), constrained_layout=True, squeeze=False)
+    for k, case in enumerate(cases):
+        ax = axs[k // cols][k % cols]
+        for i, (lab, pos) in enumerate(shapes.get(case, {}).items()):
+            if pos is None:
+                continue
+            p = np.vstack([[0, 0, 0], np.asarray(pos)]) * 1e3
+            ax.plot(p[:, 2], p[:, 0], ["-", "--", ":", "-."][i % 4], marker="o" if len(p) < 40 else None, ms=3,
+                    label=lab, color=f"C{i % 10}", mfc="none", lw=1)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(case, fontsize=8)
+        ax.set_xlabel("z (mm)", fontsize=7)
+        ax.set_ylabel("x (mm)", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.legend(fontsize=5)
+    for k in range(n, rows_ * cols):
+        axs[k // cols][k % cols].set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig, axs

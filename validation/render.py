@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["robot_geometry", "render_robot", "render_modes", "render_solid", "render_cases"]
+__all__ = ["robot_geometry", "render_robot", "render_modes", "render_solid", "render_cases", "render_reference"]
 
 
 def robot_geometry(design, beta, gamma, samples_per_arc: int = 6) -> dict:
@@ -148,6 +148,60 @@ def render_solid(vtu_path, path, field: str = "displacement_m", scale: float = 1
     pl.set_background("white")
     pl.add_mesh(warped, scalars="|u| (mm)", cmap="viridis", scalar_bar_args={"color": "black"})
     pl.add_text(f"solid model under gravity, displacement x {scale:g}", font_size=10, color="black")
+    _camera(pl)
+    pl.screenshot(str(path))
+    pl.close()
+    return str(path)
+
+
+def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_forces_n: dict | None, path,
+                     title: str = "", force_scale_m_per_n: float | None = None, window=(1000, 760)) -> str:
+    """A reference (rods model) shape: every backbone as a tube through its own polyline
+    ``backbones`` {name: (n, 3) m}, disks at ``disk_positions_m`` with rotations ``disk_R``
+    (n_disks, 3, 3), and the contact forces on the rods (N, ``contact_forces_n`` {rod: (n, 3)},
+    row k at global disk k+1) as arrows at the hole points, length ``force_scale_m_per_n``
+    per newton (default: the largest force drawn as 20 mm)."""
+    import pyvista as pv
+
+    P = np.asarray(disk_positions_m, float)
+    R = np.asarray(disk_R, float)
+    pl = pv.Plotter(off_screen=True, window_size=list(window))
+    pl.set_background("white")
+    colours = ["firebrick", "darkorange", "goldenrod", "seagreen", "royalblue", "purple"]
+    for i, (name, pts) in enumerate(backbones.items()):
+        pts = np.asarray(pts, float)
+        if len(pts) < 2:
+            continue
+        wire = design.segments[0].core if name == "core" else design.rod(name).wire
+        color = "dimgray" if name == "core" else colours[(i - 1) % 6]
+        pl.add_mesh(pv.lines_from_points(pts).tube(radius=wire.diameter_m / 2 * 1.5), color=color)
+    seg_of = design.disk_segment
+    for k in range(P.shape[0]):
+        disk = design.segments[seg_of[k]].disk
+        if disk is not None:
+            pl.add_mesh(pv.Cylinder(center=P[k], direction=R[k][:, 2], radius=disk.radius_m, height=disk.thickness_m,
+                                    resolution=48), color="lightsteelblue", opacity=0.55)
+    if contact_forces_n:
+        fmax = max((float(np.max(np.linalg.norm(np.asarray(f, float), axis=1))) for f in contact_forces_n.values()
+                    if np.size(f)), default=0.0)
+        scale = force_scale_m_per_n or (0.02 / fmax if fmax > 0 else 0.0)
+        starts, vecs = [], []
+        for rod, F in contact_forces_n.items():
+            h = np.array(design.rod(rod).hole_local_m)
+            for k, f in enumerate(np.asarray(F, float)):
+                if np.linalg.norm(f) > 0:
+                    starts.append(P[k] + R[k] @ h)
+                    vecs.append(f * scale)
+        if starts:
+            arrows = pv.merge([pv.Arrow(start=s, direction=v, scale=float(np.linalg.norm(v)))
+                               for s, v in zip(starts, vecs)])
+            pl.add_mesh(arrows, color="crimson")
+            pl.add_text(f"{title}\ncontact forces on the rods: arrows, largest {fmax:.2f} N = 20 mm",
+                        font_size=9, color="black")
+    else:
+        pl.add_text(title, font_size=9, color="black")
+    pl.add_mesh(pv.Plane(center=(0, 0, 0), direction=(0, 0, 1), i_size=0.06, j_size=0.06), color="tan", opacity=0.6)
+    pl.add_axes(color="black")
     _camera(pl)
     pl.screenshot(str(path))
     pl.close()

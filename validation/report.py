@@ -26,6 +26,7 @@ import numpy as np
 from vp_model.results import to_jsonable
 
 from .studies import STUDIES, Context, StudyResult, run_study
+from .studies.runner import default_cache_dir
 
 __all__ = ["build_report", "environment", "write_table"]
 
@@ -146,12 +147,12 @@ def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render
         save(plots.convergence(res, "tip_sag_mm"), "convergence_tip_sag.png")
     elif name == "speed":
         for q in ("f1_hz", "tip_sag_mm"):
-            save(plots.pareto(res.tables[f"pareto_{q}"], q, res.data["reference"]), f"pareto_{q}.png")
+            save(plots.pareto(res.tables[f"pareto_{q}"], q, res.data.reference), f"pareto_{q}.png")
     elif name == "stability":
         save(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
         save(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")
         save(plots.friction_contraction(res.tables["friction_contraction"]), "stability_friction_mu.png")
-        save(plots.regularisation(res.tables["contact_regularisation"]), "stability_regularisation.png")
+        save(plots.regularization(res.tables["contact_regularization"]), "stability_regularization.png")
     elif name == "discrepancy":
         save(plots.waterfall(res.tables["waterfall"]), "discrepancy_waterfall.png")
     elif name == "reproduction":
@@ -160,44 +161,33 @@ def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render
 
 
 def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
-    from vp_model.contact import Friction
-    from vp_model.loadcase import LoadCase
-
-    from validation.cases import STATIC_CASES
-
+    """Shapes, curvature histories and renders of the reproduction study (drawing only: every
+    solve is a cached grid point of the studies)."""
     from . import plots
-    from .studies import models
 
     out = []
     d = ctx.design
-    st = res.data.get("statics", {})
+    data = res.data
+    st = data.statics
     conv = ctx.need("convergence")
-    fe = sorted([r for r in conv.data["raw"] if r.get("family") == "beam-sliding"], key=lambda r: r["h_m"])
+    fe = sorted([r for r in conv.data.raw if r.get("family") == "beam-sliding"], key=lambda r: r["h_m"])
     shapes = {"VP static (as built), zero actuation": st.get("zero-actuation")}
     if fe:
         shapes["beam FE, rods sliding"] = fe[0]["disk_positions_m"]
-    solid = sorted([r for r in conv.data["raw"] if r.get("family") == "solid"], key=lambda r: r["h_m"])
+    solid = sorted([r for r in conv.data.raw if r.get("family") == "solid"], key=lambda r: r["h_m"])
     if solid:
         shapes["solid FE (finest)"] = solid[0]["disk_positions_m"]
-    dyn = res.data.get("dynamics", {})
+    dyn = data.dynamics
     if "zero-actuation" in dyn and "steady_m" in dyn["zero-actuation"]:
         shapes["VP dynamic, steady state"] = dyn["zero-actuation"]["steady_m"]
     fig, ax = plots.static_shapes({k: v for k, v in shapes.items() if v is not None},
                                   title="Zero actuation: VP vs FE (Fig. 13 style; x exaggerated by equal axes)")
     out.append(plots.save(fig, figdir / "shapes_zero_actuation.png"))
     # Figs. 11-12, 16-19 style: the VP static shapes of the tension cases
-    mu = res.data.get("mu_suite")
-    fric = ctx.need("friction").data["mu_suite"]
-    cases = ["rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-15N",
-             "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N"]
-    if ctx.quick:
-        cases = ["rod11-10N", "rod11-30N", "rod22-10N", "rod11-25N-rod22-5N"]
-    sols = {}
-    for c in cases:
-        r = models.vp_static(d, STATIC_CASES[c].load, friction=Friction(mu=fric))
-        sols[c] = r
-    fig, ax = plots.static_shapes({c: r.disk_positions_m for c, r in sols.items()},
-                                  title=f"VP static shapes of the paper's cases (mu = {fric:.3g}; Figs. 11-12, 16-19)")
+    sols = data.shapes
+    mu = next(iter(sols.values())).mu if sols else float("nan")
+    fig, ax = plots.static_shapes({c: np.asarray(r.disk_positions_m) for c, r in sols.items()},
+                                  title=f"VP static shapes of the paper's cases (mu = {mu:.3g}; Figs. 11-12, 16-19)")
     out.append(plots.save(fig, figdir / "shapes_cases.png"))
     for c in ("rod11-10N", "rod22-10N"):
         if c in dyn and "steady_m" in dyn[c] and c in st:
@@ -209,23 +199,26 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
             fig, ax = plots.curvatures(r["history_t_s"], r["history_beta"], title=f"{c}: beta curvatures (Figs. 8-10)")
             out.append(plots.save(fig, figdir / f"curvatures_{c}.png"))
     if not any("history_beta" in r for r in dyn.values()):
-        notes.append("beta/gamma curvature histories (Figs. 8-10): " + (res.data.get("dynamics_reason") or
-                                                                          "no history recorded")
+        notes.append("beta/gamma curvature histories (Figs. 8-10): " + (data.dynamics_reason or "no history recorded")
                      + "; the static curvature profiles are in reproduction_statics.csv.")
     if render:
         try:
-            zero = models.vp_static(d, LoadCase())
-            sh = {"zero actuation": (zero.details["beta"], zero.details["gamma"])}
-            sh.update({c: (r.details["beta"], r.details["gamma"]) for c, r in sols.items()})
             from . import render as rnd
 
+            def bg(rec):
+                q = np.asarray(rec.curvatures_per_m)
+                return q[:, 0], q[:, 1]
+
+            sh = {"zero actuation": bg(data.zero_shape)} if data.zero_shape is not None else {}
+            sh.update({c: bg(r) for c, r in sols.items()})
             out.append(rnd.render_cases(d, sh, figdir / "render_static_cases.png"))
-            out.append(rnd.render_robot(d, sols["rod11-30N"].details["beta"], sols["rod11-30N"].details["gamma"],
-                                        figdir / "render_rod11-30N.png", "VP static, rod 1-1 at 30 N"))
+            if "rod11-30N" in sols:
+                out.append(rnd.render_robot(d, *bg(sols["rod11-30N"]), figdir / "render_rod11-30N.png",
+                                            "VP static, rod 1-1 at 30 N"))
             modes = {}
             for fam, lab in (("vp-paper", "VP, paper lumping"), ("vp", "VP, tributary wire"), ("beam-sliding", "beam, sliding"),
                              ("solid", "solid")):
-                rs = sorted([r for r in conv.data["raw"] if r.get("family") == fam], key=lambda r: -r["h_m"])
+                rs = sorted([r for r in conv.data.raw if r.get("family") == fam], key=lambda r: -r["h_m"])
                 if not rs:
                     continue
                 r = rs[0] if fam.startswith("vp") else rs[-1]
@@ -234,24 +227,16 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
                 f1 = r["frequencies_hz"][k]
                 modes[f"{lab} ({r['level']})"] = (f1, np.asarray(r["mode_shapes"][k]))
             out.append(rnd.render_modes(d, modes, figdir / "render_first_modes.png"))
-            if models.is_available("solid") and not ctx.quick:
-                vtu = figdir.parent / "tables" / "solid_gravity.vtu"
-                from fea_reference.solid import solve_static
+            if data.solid_vtu:
+                import shutil
 
-                solve_static(d, LoadCase(), models.solid_mesh_params(), export=str(vtu))
+                vtu = figdir.parent / "tables" / "solid_gravity.vtu"
+                shutil.copyfile(data.solid_vtu, vtu)
                 out.append(rnd.render_solid(vtu, figdir / "render_solid_deformed.png", scale=10.0))
-            elif ctx.quick:
-                notes.append("solid deformed-mesh render: skipped in --quick")
             else:
-                notes.append(f"solid deformed-mesh render: {models.availability()['solid']}")
+                notes.append(data.solid_note)
         except Exception as exc:  # a render failure is reported, the report still gets written
             notes.append(f"renders failed: {type(exc).__name__}: {exc}")
-    stat_rows = [{"case": c, "disk": k + 1, "beta_per_m": float(r.details["beta"][k]),
-                  "gamma_per_m": float(r.details["gamma"][k]),
-                  "x_mm": float(r.disk_positions_m[k, 0] * 1e3), "z_mm": float(r.disk_positions_m[k, 2] * 1e3)}
-                 for c, r in sols.items() for k in range(r.disk_positions_m.shape[0])]
-    res.tables["statics"] = stat_rows
-    _ = mu
     return out
 
 
@@ -269,7 +254,7 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
     unknown = [n for n in (only or []) if n not in STUDIES]
     if unknown:
         raise ValueError(f"--only: unknown study {', '.join(unknown)}; choose from {', '.join(STUDIES)}")
-    ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else out / "cache", progress=progress,
+    ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else default_cache_dir(), progress=progress,
                   design=design)
     results: list[StudyResult] = []
     figures: dict[str, list[str]] = {}
@@ -283,12 +268,12 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
         t0 = time.perf_counter()
         fig_notes[n] = []
         figures[n] = _figures_for(n, res, ctx, figdir, render, fig_notes[n])
-        res.data["figure_time_s"] = time.perf_counter() - t0
+        res.figure_time_s = time.perf_counter() - t0
         for tname, rows in res.tables.items():
             tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
         results.append(res)
     env = environment()
-    from .studies.models import availability
+    from .registry import availability
 
     avail = availability()
     wall = time.perf_counter() - t_all
@@ -318,7 +303,7 @@ def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -
     lines = ["# Validation report: VP model vs FE reference vs the paper", ""]
     lines += [f"- **{k}**: {v}" for k, v in _header(env, avail, quick, wall)]
     lines += ["", "| study | wall time (s) | points computed | points from cache |", "|---|---|---|---|"]
-    lines += [f"| {r.name} | {r.wall_time_s:.2f} (+{r.data.get('figure_time_s', 0):.1f} figures) | "
+    lines += [f"| {r.name} | {r.wall_time_s:.2f} (+{r.figure_time_s:.1f} figures) | "
               f"{r.points_computed} | {r.points_cached} |" for r in results]
     for r in results:
         lines += ["", f"## {r.title}", "",

@@ -44,13 +44,12 @@ from .lumping import Lumping
 from .model import cached_model
 from .newton import complex_step_jacobian, complex_step_lanes
 from .options import VPOptions
-from .results import ConvergenceError, ModalResult
+from .results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
 from .spectrum import FFTPeak, fft_peak
 from .statics import solve_static
 
 __all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
 #: Share of a mode's squared disk displacement in one direction to call it bending in it.
-_LABEL_SHARE = 0.9
 #: Relative asymmetry of K up to which the symmetric eigensolver is used.
 _SYMMETRY_TOL = 1e-9
 
@@ -112,23 +111,6 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
                          static_message=msg)
 
 
-def mode_labels(shapes: np.ndarray) -> tuple[str, ...]:
-    """'bending-x' / 'bending-y' when >= 90 % of sum |u_d|^2 is in x / y, else 'mixed'."""
-    out = []
-    for u in shapes:
-        e = np.sum(u * u, axis=0)
-        tot = max(e.sum(), 1e-300)
-        if e[0] >= _LABEL_SHARE * tot:
-            out.append("bending-x")
-        elif e[1] >= _LABEL_SHARE * tot:
-            out.append("bending-y")
-        elif e[2] >= _LABEL_SHARE * tot:
-            out.append("axial")
-        else:
-            out.append("mixed")
-    return tuple(out)
-
-
 def _positive_definite(M: np.ndarray) -> bool:
     try:
         np.linalg.cholesky(0.5 * (M + M.T))
@@ -163,7 +145,7 @@ def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6
 def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOptions) -> ModalResult:
     t0 = time.perf_counter()
     if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
-        raise ValueError(f"n_modes must be an integer >= 1, got {n_modes!r}")
+        raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
     planar = opts.modes_planar()
     subsegments = opts.subsegments
     lin = linearise(design, load, subsegments=subsegments, lumping=opts.lumping, friction=opts.friction,
@@ -199,9 +181,7 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
     freqs = np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi)
     shapes = np.einsum("dcn,nm->mdc", lin.V_disks, phi)
     for m in range(k):
-        big = np.max(np.abs(shapes[m]))
-        i = np.unravel_index(np.argmax(np.abs(shapes[m])), shapes[m].shape)
-        shapes[m] /= big * np.sign(shapes[m][i])
+        shapes[m] = normalise_shape(shapes[m], by="component")
     # damped eigenvalues of the state matrix (friction inside the saturation band)
     lam = None
     if np.any(lin.C) and mass_pd:

@@ -2,7 +2,7 @@
 
 Default: a refinement study (elements per disk spacing 1, 2, 4, ...) of the prototype
 printing DOFs, median wall time, f1 and the tip sag with their change per refinement.
-``--table``: the modelling-choice table of issue 4 (every rod coupling x mass model x
+``--table``: the modelling-choice table (every rod coupling x mass model x
 disk-inertia source: tip sag and the first six frequencies, DOFs, wall time).
 """
 
@@ -31,7 +31,7 @@ def refinement(design, base: BeamOptions, levels: list[int], repeats: int) -> No
     for n in levels:
         o = BeamOptions(rods=base.rods, mass=base.mass, beam=base.beam, disk_inertia=base.disk_inertia,
                         elements_per_spacing=n)
-        modes, tm = _timed(lambda: solve_modes(design, 6, o), repeats)
+        modes, tm = _timed(lambda: solve_modes(design, None, 6, o), repeats)
         stat, ts = _timed(lambda: solve_static(design, LoadCase(), o), repeats)
         f1, sag = modes.frequencies_hz[0], -stat.tip_position_m[0]
         df = "" if prev is None else f"{abs(f1 - prev[0]) / f1:9.1e}"
@@ -48,7 +48,7 @@ def table(design, n: int, beam: str, repeats: int) -> None:
     for rods, mass, inertia in itertools.product(ROD_COUPLINGS, ("consistent", "lumped"), DISK_INERTIA_SOURCES):
         o = BeamOptions(rods=rods, mass=mass, disk_inertia=inertia, elements_per_spacing=n, beam=beam)
         st, ts = _timed(lambda: solve_static(design, LoadCase(), o), repeats)
-        md, tm = _timed(lambda: solve_modes(design, 6, o), repeats)
+        md, tm = _timed(lambda: solve_modes(design, None, 6, o), repeats)
         fs = " | ".join(f"{f:.3f}" for f in md.frequencies_hz)
         labels = " ".join({"bending-x": "bx", "bending-y": "by", "torsion": "t", "axial": "a"}.get(l, "m")
                           for l in md.labels)

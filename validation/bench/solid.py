@@ -38,14 +38,14 @@ COMSOL_LIKE = ("COMSOL-like free P2", dict(route="free", circumferential=4, elem
 
 def _child(kw: dict, n_modes: int, change: dict | None = None) -> dict:
     """Run one configuration (in this process) and return its numbers."""
-    from fea_reference.solid import solve_modes, solve_static
+    from fea_reference.solid import SolidOptions, solve_modes, solve_static
     from meshes.params import MeshParams
 
     t0 = time.perf_counter()
     d = varied_prototype(change or {})
     p = MeshParams(**kw)
-    r = solve_modes(d, n_modes, p, use_cache=False)
-    s = solve_static(d, None, p, use_cache=False)
+    r = solve_modes(d, None, n_modes, SolidOptions(mesh=p, use_cache=False))
+    s = solve_static(d, None, SolidOptions(mesh=p, use_cache=False))
     return {"params": p.to_dict(), "dofs": r.dofs, "elements": r.details["elements"],
             "mesh_time_s": r.details["mesh_time_s"], "assembly_time_s": r.details["assembly_time_s"],
             "eigen_time_s": r.details["solve_time_s"], "modes_wall_time_s": r.wall_time_s,

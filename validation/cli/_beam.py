@@ -1,7 +1,7 @@
 """``--model beam`` for ``vpfea static`` and ``vpfea modes``: flags and handlers.
 
-Rod tensions are refused by :mod:`fea_reference.beam` with a ValueError (the FE models
-take gravity only; tension loads are VP-only), which ``vpfea`` reports as a usage error.
+The registry refuses rod tensions for the beam (it takes gravity only), which ``vpfea``
+reports as a usage error.
 """
 
 from __future__ import annotations
@@ -35,15 +35,3 @@ def options_from_args(args: argparse.Namespace):
                            mass=args.mass, beam=args.beam, disk_inertia=args.disk_inertia)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-
-
-def run_static(args: argparse.Namespace, design, load):
-    from fea_reference.beam import solve_static
-
-    return solve_static(design, load, options_from_args(args))
-
-
-def run_modes(args: argparse.Namespace, design, load):
-    from fea_reference.beam import solve_modes
-
-    return solve_modes(design, n_modes=args.n_modes, options=options_from_args(args), load=load)

@@ -84,26 +84,12 @@ def mesh_params_from_args(args: argparse.Namespace):
         raise CLIError(str(exc)) from None
 
 
-def _check_tensions(load) -> None:
-    nonzero = {k: v for k, v in load.tensions_n.items() if v}
-    if nonzero:
-        raise CLIError(f"--tension/--case: the solid model takes gravity only; nonzero rod tensions "
-                       f"{nonzero} are not supported (use --model vp or beam)")
+def options_from_args(args: argparse.Namespace):
+    """:class:`fea_reference.solid.SolidOptions` from the flags."""
+    from fea_reference.solid import SolidOptions
 
-
-def run_static(args: argparse.Namespace, design, load):
-    from fea_reference.solid import solve_static
-
-    _check_tensions(load)
-    params = mesh_params_from_args(args)
-    return solve_static(design, load, params, use_cache=not args.no_cache, cache_dir=args.cache_dir,
-                        export=args.export)
-
-
-def run_modes(args: argparse.Namespace, design, load):
-    from fea_reference.solid import solve_modes
-
-    _check_tensions(load)
-    params = mesh_params_from_args(args)
-    return solve_modes(design, args.n_modes, params, load=load, eigensolver=args.eigensolver,
-                       use_cache=not args.no_cache, cache_dir=args.cache_dir, export=args.export)
+    try:
+        return SolidOptions(mesh=mesh_params_from_args(args), eigensolver=args.eigensolver,
+                            use_cache=not args.no_cache, cache_dir=args.cache_dir, export=args.export)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None

@@ -30,9 +30,9 @@ def add_args(group) -> None:
                        help="solve only the in-plane unknowns (auto: when the load allows it)")
 
 
-def options(args: argparse.Namespace) -> dict:
-    from vp_model.contact import Friction
-    from vp_model.lumping import Lumping
+def options_from_args(args: argparse.Namespace):
+    """:class:`vp_model.VPOptions` from the flags (bad values name their flag)."""
+    from vp_model import Friction, Lumping, VPOptions
 
     from validation.cases import PAPER_MU_ESTIMATE
 
@@ -44,26 +44,5 @@ def options(args: argparse.Namespace) -> dict:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     planar = {"auto": None, "yes": True, "no": False}[args.planar]
-    return dict(subsegments=args.subsegments, friction=friction, lumping=lumping, planar=planar,
-                contact_method=args.contact)
-
-
-def _check_rods(args: argparse.Namespace) -> None:
-    if args.rods is not None:
-        raise CLIError("--rods applies to the FE models (--model beam|solid), not to --model vp")
-
-
-def run_static(args: argparse.Namespace, design, load):
-    from vp_model.statics import solve_static
-
-    _check_rods(args)
-    return solve_static(design, load, **options(args))
-
-
-def run_modes(args: argparse.Namespace, design, load):
-    from vp_model.modes import vp_modes
-
-    _check_rods(args)
-    opts = options(args)
-    return vp_modes(design, load, n_modes=args.n_modes, subsegments=opts["subsegments"],
-                    lumping=opts["lumping"], friction=opts["friction"], planar=bool(opts["planar"]))
+    return VPOptions(subsegments=args.subsegments, friction=friction, lumping=lumping, planar=planar,
+                     contact_method=args.contact)

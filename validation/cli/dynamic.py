@@ -126,10 +126,9 @@ def run(args: argparse.Namespace) -> int:
     if args.contact != "direct":
         raise CLIError("--contact iterative is a statics option; dynamics uses the closed-form contact solve "
                        "(it must be complex-step differentiable for the Jacobian)")
-    opts = _vp.options(args)
-    friction = opts["friction"]
+    opts = _vp.options_from_args(args)
     if args.d_sat is not None:
-        friction = replace(friction, d_sat_m_s=args.d_sat)
+        opts = replace(opts, friction=replace(opts.friction, d_sat_m_s=args.d_sat))
     fft_disk = args.fft_disk or design.n_disks
     if fft_disk > design.n_disks:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
@@ -142,8 +141,7 @@ def run(args: argparse.Namespace) -> int:
               f"t_end={args.t_end:g} s ...", file=sys.stderr)
     try:
         res = simulate(design, load, args.t_end, tension=tension, method=args.method, rtol=args.rtol,
-                       atol=args.atol, subsegments=opts["subsegments"], lumping=opts["lumping"],
-                       friction=friction, planar=opts["planar"], start=start, dt_out=args.dt_out,
+                       atol=args.atol, options=opts, start=start, dt_out=args.dt_out,
                        jac=not args.no_jac, rho_inf=args.rho_inf, period_tol=args.period_tol)
     except SingularMassError as exc:
         raise CLIError(f"--wire: {exc}") from None

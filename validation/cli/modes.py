@@ -1,11 +1,11 @@
-"""``vpfea modes``: natural frequencies and mode shapes with the VP, beam or solid model."""
+"""``vpfea modes``: natural frequencies and mode shapes with any registered model that has modes."""
 
 from __future__ import annotations
 
 import argparse
 
 from .common import add_common, add_load_args, emit, load_case_from_args, load_robot, positive_int
-from .static import add_model_args, model_module
+from .models import add_model_args, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -13,7 +13,7 @@ def add_parser(sub) -> None:
                        description="Natural frequencies (Hz) and mode shapes sampled at the disks.")
     add_common(p)
     add_load_args(p)
-    add_model_args(p)
+    add_model_args(p, "modes")
     p.add_argument("--n-modes", type=positive_int, default=6, help="number of lowest modes (default 6)")
     p.set_defaults(handler=run)
 
@@ -26,7 +26,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     design = load_robot(args)
     load = load_case_from_args(args, design)
-    result = model_module(args.model).run_modes(args, design, load)
+    spec, options = model_adapter(args)
+    result = spec.solve_modes(design, load, args.n_modes, options)
     lines = [f"{result.model} modes: dofs={result.dofs} wall time={result.wall_time_s:.3f} s"]
     for k, f in enumerate(result.frequencies_hz):
         lab = result.labels[k] if k < len(result.labels) else ""

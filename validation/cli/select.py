@@ -17,20 +17,20 @@ def add_parser(sub) -> None:
     p.add_argument("--output", choices=["f1", "tip"], default="tip", help="what the scene needs (default tip)")
     p.add_argument("--tol", type=positive_float, required=True, help="tolerance on that output (%%)")
     p.add_argument("--cache", metavar="DIR", default=None,
-                   help="grid-point cache shared with vpfea validate (default ~/.cache/vpfea/validation)")
+                   help="grid-point cache shared with vpfea validate (default $VPFEA_CACHE/validation or "
+                        "~/.cache/vpfea/validation)")
     p.add_argument("--full", action="store_true", help="use the full convergence grids (default: quick grids)")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
-
     from validation.studies import Context
+    from validation.studies.runner import default_cache_dir
     from validation.studies.selection import select
 
     from .common import load_robot
 
-    cache = args.cache or os.path.join(os.path.expanduser("~"), ".cache", "vpfea", "validation")
+    cache = args.cache or default_cache_dir()
     ctx = Context(quick=not args.full, cache_dir=cache, design=load_robot(args))
     conv = ctx.need("convergence")
     try:

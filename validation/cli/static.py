@@ -1,30 +1,11 @@
-"""``vpfea static``: static equilibrium of a load case with the VP, beam or solid model."""
+"""``vpfea static``: static equilibrium of a load case with any registered model."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 
 from .common import add_common, add_load_args, emit, load_case_from_args, load_robot
-
-#: --model -> module with add_args(parser) and run_static(args, design, load) -> StaticResult
-MODEL_MODULES = {"vp": "validation.cli._vp", "beam": "validation.cli._beam", "solid": "validation.cli._solid"}
-
-
-def model_module(name: str):
-    return importlib.import_module(MODEL_MODULES[name])
-
-
-def add_model_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", choices=list(MODEL_MODULES), default="vp", help="which model (default vp)")
-    parser.add_argument("--rods", choices=["sliding", "bonded", "free", "smeared"], default=None,
-                        help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)")
-    for name in MODEL_MODULES:
-        try:
-            mod = model_module(name)
-        except ModuleNotFoundError:
-            continue
-        mod.add_args(parser.add_argument_group(f"{name} model options"))
+from .models import add_model_args, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -32,7 +13,7 @@ def add_parser(sub) -> None:
                        description="Static equilibrium of the robot under rod tensions and gravity.")
     add_common(p)
     add_load_args(p)
-    add_model_args(p)
+    add_model_args(p, "static")
     p.set_defaults(handler=run)
 
 
@@ -44,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     design = load_robot(args)
     load = load_case_from_args(args, design)
-    result = model_module(args.model).run_static(args, design, load)
+    spec, options = model_adapter(args)
+    result = spec.solve_static(design, load, options)
     tip = result.tip_position_m * 1e3
     human = (f"{result.model} static, case {load.label()}: converged={result.converged} "
              f"iterations={result.iterations} residual={result.residual:.3e}\n"

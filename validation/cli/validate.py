@@ -19,7 +19,8 @@ def add_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="reduced grids, no solid/dynamics points (a few minutes)")
     p.add_argument("--only", metavar="STUDY", action="append", choices=list(STUDIES),
                    help=f"run only this study (repeatable; others it needs run from the cache): {', '.join(STUDIES)}")
-    p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache (default DIR/cache)")
+    p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache, shared with vpfea select (default $VPFEA_CACHE/validation "
+                                                          "or ~/.cache/vpfea/validation)")
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
     p.set_defaults(handler=run)
 

@@ -76,9 +76,11 @@ class StudyResult:
     notes: list[str] = field(default_factory=list)
     #: what was skipped, with the reason (e.g. the solid model not available)
     skipped: list[str] = field(default_factory=list)
-    #: free-form data for plots (JSON-serialisable)
-    data: dict = field(default_factory=dict)
+    #: what other studies and the figures read: a record of :mod:`validation.studies.data`
+    data: Any = None
     wall_time_s: float = 0.0
+    #: time the report spent drawing this study's figures (s)
+    figure_time_s: float = 0.0
     points_computed: int = 0
     points_cached: int = 0
 

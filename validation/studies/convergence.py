@@ -28,6 +28,7 @@ from validation.cases import STATIC_CASES
 from validation.metrics import fit_convergence, median_timed
 
 from . import Context, StudyResult
+from .data import ConvergenceData
 
 NAME = "convergence"
 TITLE = "Convergence versus discretisation"
@@ -73,20 +74,26 @@ def _vp_lumping(family: str):
     return Lumping(mass="table1", inertia="geometry", wire="paper")
 
 
+def spacing_m(design) -> float:
+    """The design's largest disk spacing L_0 (m): h = L_0 / n for the VP and beam families."""
+    return float(np.max(design.disk_spacings_m))
+
+
 def _point(p: dict, design, reps: int) -> dict:
+    from meshes.params import MeshParams
     from vp_model.loadcase import LoadCase
 
-    from . import models
+    from validation.registry import get_model
 
+    vp, beam, solid = get_model("vp"), get_model("beam"), get_model("solid")
     fam, lev = p["family"], p["level"]
     zero = LoadCase()
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = median_timed(lambda: models.vp_static(design, zero, subsegments=lev, lumping=lump), reps)
-        md, tm, _ = median_timed(lambda: models.vp_modes(design, zero, n_modes=8, subsegments=lev, lumping=lump), reps)
-        out["h_m"] = 0.03 / lev
-        out["modes_source"] = md.details.get("source", "")
+        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, subsegments=lev, lumping=lump), reps)
+        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, subsegments=lev, lumping=lump), reps)
+        out["h_m"] = spacing_m(design) / lev
         out["tension"] = {}
         if fam == "vp":
             from vp_model.contact import Friction
@@ -95,20 +102,21 @@ def _point(p: dict, design, reps: int) -> dict:
 
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
-                r, tt, _ = median_timed(lambda: models.vp_static(design, case.load, subsegments=lev, lumping=lump,
+                r, tt, _ = median_timed(lambda: vp.solve_static(design, case.load, subsegments=lev, lumping=lump,
                                                            friction=Friction(mu=PAPER_MU_ESTIMATE)), reps)
                 out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,
                                         "wall_time_s": tt, "dofs": r.dofs}
     elif fam.startswith("beam"):
         rods = fam.split("-", 1)[1]
-        st, ts, _ = median_timed(lambda: models.beam_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
-        md, tm, _ = median_timed(lambda: models.beam_modes(design, 10, rods=rods, elements_per_spacing=lev), reps)
-        out["h_m"] = 0.03 / lev
+        st, ts, _ = median_timed(lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
+        md, tm, _ = median_timed(lambda: beam.solve_modes(design, zero, 10, rods=rods, elements_per_spacing=lev),
+                                 reps)
+        out["h_m"] = spacing_m(design) / lev
     elif fam == "solid":
-        mesh = {"order": 2, "element_length_m": lev, "circumferential": int(round(SOLID_N_TIMES_H_M / lev)),
-                "disk_size_m": 4e-3}
-        st, ts, _ = median_timed(lambda: models.solid_static(design, zero, **mesh), 1)
-        md, tm, _ = median_timed(lambda: models.solid_modes(design, 6, **mesh), 1)
+        mesh = MeshParams(order=2, element_length_m=lev, circumferential=int(round(SOLID_N_TIMES_H_M / lev)),
+                          disk_size_m=4e-3)
+        st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
+        md, tm, _ = median_timed(lambda: solid.solve_modes(design, zero, 6, mesh=mesh), 1)
         out["h_m"] = lev
         out["elements"] = md.details.get("elements")
     else:
@@ -142,7 +150,7 @@ def trusted(conv, family: str, quantity: str) -> tuple[float, str]:
 
 def families(ctx: Context) -> list[str]:
     fams = ["vp", "vp-paper", "beam-sliding", "beam-smeared"]
-    from .models import is_available
+    from validation.registry import is_available
 
     if not ctx.quick and is_available("solid"):
         fams.append("solid")
@@ -150,7 +158,7 @@ def families(ctx: Context) -> list[str]:
 
 
 def run(ctx: Context) -> StudyResult:
-    from .models import availability
+    from validation.registry import availability
 
     res = StudyResult(NAME, TITLE)
     avail = availability()
@@ -189,7 +197,7 @@ def run(ctx: Context) -> StudyResult:
                     limits[fam][f"{case}_tip_{lab}_mm"] = fit.limit
     res.tables["points"] = points
     res.tables["fits"] = fits
-    res.data = {"limits": limits, "raw": rows}
+    res.data = ConvergenceData(limits=limits, raw=rows)
     res.notes.append("Status 'round-off' means the change between the two finest levels is below 1e-9 "
                      "relative: the beam's Hermite elements with nodes at the disks are exact for the "
                      "piecewise-cubic static field, so sag and f1 converge at the first level.")

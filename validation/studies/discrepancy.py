@@ -33,6 +33,7 @@ from validation.cases import PAPER_FFT_RECORD_S, published
 from validation.metrics import fft_bin_frequency, fft_bin_width, fft_peak
 
 from . import Context, StudyResult
+from .data import DiscrepancyData
 
 NAME = "discrepancy"
 TITLE = "The 7.81 Hz vs 9.76 Hz discrepancy budget"
@@ -46,22 +47,23 @@ COMSOL_LIKE_MESH = {"route": "free", "order": 2, "circumferential": 4, "element_
 def _vp_f1(design, mass: str, inertia: str, wire: str, n: int = 1) -> dict:
     from vp_model.lumping import Lumping
 
-    from . import models
+    from validation.registry import get_model
+
     from .convergence import bending_x
 
-    m = models.vp_modes(design, None, n_modes=8, subsegments=n, lumping=Lumping(mass, inertia, wire))
-    return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs, "source": m.details.get("source", "")}
+    m = get_model("vp").solve_modes(design, None, 8, subsegments=n, lumping=Lumping(mass, inertia, wire))
+    return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs}
 
 
 def _vp_fft(design) -> dict:
     from vp_model.lumping import Lumping
     from vp_model.loadcase import LoadCase
 
-    from . import models
+    from validation.registry import get_model
 
-    rec = models.vp_dynamics(design, LoadCase(), t_end_s=PAPER_FFT_RECORD_S + 0.01, start="straight",
-                             lumping=Lumping("table1", "table1", "paper"), method="RK45")
-    t = rec.t_s
+    rec = get_model("vp").simulate(design, LoadCase(), PAPER_FFT_RECORD_S + 0.01, start="straight",
+                                   lumping=Lumping("table1", "table1", "paper"), method="RK45")
+    t = rec.t
     keep = t < PAPER_FFT_RECORD_S - 1e-9
     f, df = fft_peak(t[keep], rec.disk_positions_m[keep, -1, 0])
     return {"f1_hz": f, "bin_hz": df, "record_s": float(np.sum(keep) * np.mean(np.diff(t))),
@@ -69,18 +71,22 @@ def _vp_fft(design) -> dict:
 
 
 def _beam_f1(design, **opt) -> dict:
-    from . import models
+    from validation.registry import get_model
+
     from .convergence import bending_x
 
-    m = models.beam_modes(design, 10, **opt)
+    m = get_model("beam").solve_modes(design, None, 10, **opt)
     return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs}
 
 
 def _solid_f1(design, **mesh) -> dict:
-    from . import models
+    from meshes.params import MeshParams
+
+    from validation.registry import get_model
+
     from .convergence import bending_x
 
-    m = models.solid_modes(design, 4, **mesh)
+    m = get_model("solid").solve_modes(design, None, 4, mesh=MeshParams(**mesh))
     return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs, "elements": m.details.get("elements")}
 
 
@@ -100,14 +106,14 @@ def _point(p: dict, design) -> dict:
 
 
 def run(ctx: Context) -> StudyResult:
-    from .models import availability
+    from validation.registry import availability
 
     res = StudyResult(NAME, TITLE)
     av = availability()
     f_vp_pub = published("sec65-f1-vp").value
     f_fea_pub = published("sec65-f1-fea").value
     gap = f_fea_pub - f_vp_pub
-    use_dyn = (not ctx.quick) and av["vp dynamics"].startswith("available")
+    use_dyn = (not ctx.quick) and av["vp"].startswith("available")
     use_solid = (not ctx.quick) and av["solid"].startswith("available")
     pts = [
         {"kind": "vp", "mass": "table1", "inertia": "table1", "wire": "paper"},
@@ -134,7 +140,7 @@ def run(ctx: Context) -> StudyResult:
         return r.get("f1_hz", math.nan)
 
     conv = ctx.need("convergence")
-    lim = conv.data["limits"]
+    lim = conv.data.limits
     steps = []
     built = {"kind": "vp", "mass": "table1", "inertia": "table1", "wire": "paper"}
     f_built = f(built)
@@ -196,7 +202,7 @@ def run(ctx: Context) -> StudyResult:
                           ("no rods (core and disks only)", {"kind": "beam-norods"})):
         side.append({"fe_rod_coupling": label, "f1_hz": f(params), "vs_published_fea_hz": f(params) - f_fea_pub})
     res.tables["rod_coupling_alternatives"] = side
-    res.data = {"gap_hz": gap, "published_vp_hz": f_vp_pub, "published_fea_hz": f_fea_pub, "remaining_hz": rem}
+    res.data = DiscrepancyData(gap_hz=gap, published_vp_hz=f_vp_pub, published_fea_hz=f_fea_pub, remaining_hz=rem)
     first = table[1]["f1_hz"]
     res.notes.append(
         f"Our VP model as the paper built it gives {first:.3f} Hz where the paper printed 7.81 Hz: "

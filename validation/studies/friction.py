@@ -21,6 +21,7 @@ import numpy as np
 from validation.cases import FRICTION_CASES, TABLE2
 
 from . import Context, StudyResult
+from .data import FrictionData
 
 NAME = "friction"
 TITLE = "Friction iterations (Table 2) and the fitted friction coefficient"
@@ -36,10 +37,10 @@ ROD = {"T11": "1-1", "T22": "2-2"}
 def _point(p: dict) -> dict:
     from vp_model.contact import Friction
 
-    from .models import vp_static
+    from validation.registry import get_model
 
     case = FRICTION_CASES[f"{p['column']}-30N"]
-    res = vp_static(p["_design"], case.load, friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS))
+    res = get_model("vp").solve_static(p["_design"], case.load, friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS))
     c = res.details["contact_forces"].get(ROD[p["column"]], {})
     h = np.asarray(c.get("history_n", []), float)
     out = {"converged": res.converged, "newton_iterations": res.iterations, "message": res.message,
@@ -149,9 +150,8 @@ def run(ctx: Context) -> StudyResult:
     res.tables["table2"] = table
     res.tables["mu_fit"] = fit_rows
     res.tables["mu_scan"] = fits["T11"][1] + fits["T22"][1]
-    res.data = {"mu": mu, "curves": {f"{a}->{b}": v for (a, b), v in curves.items()},
-                "paper": TABLE2, "mu_suite": float(best["mu"]),
-                "mu_suite_column": best["fitted_to"]}
+    res.data = FrictionData(mu=mu, curves={f"{a}->{b}": v for (a, b), v in curves.items()}, paper=TABLE2,
+                            mu_suite=float(best["mu"]), mu_suite_column=best["fitted_to"])
     res.notes.append(
         f"mu fitted to T_1-1: {mu['T11']:.4g}; fitted to T_2-2: {mu['T22']:.4g}. One mu cannot match both "
         f"columns to better than a factor {max(r['prediction_factor'] for r in fit_rows):.3g} (RMS over the "

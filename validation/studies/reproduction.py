@@ -13,6 +13,7 @@ difference, and a verdict with its reason.  Verdicts:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from validation.cases import PUBLISHED, STATIC_CASES, TABLE3, PublishedNumber
 from validation.metrics import paper_percent, percent_to_mm
 
 from . import Context, StudyResult
+from .data import ReproductionData, ShapeRecord
 
 NAME = "reproduction"
 TITLE = "Reproduction table: every published number"
@@ -40,19 +42,19 @@ def _dyn_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
     from vp_model.lumping import Lumping
 
-    from . import models
+    from validation.registry import get_model
 
     case = STATIC_CASES[p["case"]]
     start = "straight" if p["case"] == "zero-actuation" else "equilibrium"
-    rec = models.vp_dynamics(design, case.load, t_end_s=T_DYNAMIC_S, start=start, friction=Friction(mu=p["mu"]),
+    rec = get_model("vp").simulate(design, case.load, T_DYNAMIC_S, start=start, friction=Friction(mu=p["mu"]),
                              lumping=Lumping(*p["lumping"]))
-    n = rec.t_s.size
+    n = rec.t.size
     half = rec.disk_positions_m[n // 2:]
     tipx = rec.disk_positions_m[:, -1, 0]
     step = max(1, n // 600)
     out = {"success": rec.success, "steady_m": half.mean(axis=0), "tip_x_p2p_m": float(tipx.max() - tipx.min()),
            "tip_x_mean_m": float(tipx.mean()), "wall_time_s": rec.wall_time_s,
-           "history_t_s": rec.t_s[::step], "history_tip_x_m": tipx[::step]}
+           "history_t_s": rec.t[::step], "history_tip_x_m": tipx[::step]}
     q = getattr(rec, "q", None)
     if q is not None:
         out["history_beta"] = np.asarray(q)[::step, :, 0]
@@ -64,17 +66,72 @@ def _static_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
     from vp_model.lumping import Lumping
 
-    from . import models
+    from validation.registry import get_model
 
-    r = models.vp_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]),
+    r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]),
                          lumping=Lumping(*p["lumping"]))
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
+
+
+#: the paper's actuated cases drawn as VP static shapes (Figs. 11-12, 16-19)
+SHAPE_CASES = ("rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-15N",
+               "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N")
+SHAPE_CASES_QUICK = ("rod11-10N", "rod11-30N", "rod22-10N", "rod11-25N-rod22-5N")
+
+
+def _shape_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+
+    from validation.registry import get_model
+
+    r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]))
+    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "curvatures_per_m": r.curvatures_per_m}
+
+
+def _solid_vtu_point(p: dict, design, path) -> dict:
+    from vp_model.loadcase import LoadCase
+
+    from validation.registry import get_model
+
+    r = get_model("solid").solve_static(design, LoadCase(), export=str(path))
+    return {"vtu": str(path), "converged": r.converged, "dofs": r.dofs}
+
+
+def shapes(ctx: Context, mu: float) -> tuple[dict, ShapeRecord]:
+    """The VP static shapes of the paper's cases at ``mu`` and of zero actuation (cached points)."""
+    cases = SHAPE_CASES_QUICK if ctx.quick else SHAPE_CASES
+    pts = [{"kind": "shape", "case": c, "mu": mu} for c in ("zero-actuation",) + tuple(cases)]
+    rows = ctx.grid(NAME, pts, lambda p: _shape_point(p, ctx.design), desc="reproduction shapes")
+    recs = {p["case"]: ShapeRecord(p["case"], p["mu"], bool(r.get("converged")), r.get("disk_positions_m"),
+                                   r.get("curvatures_per_m")) for p, r in zip(pts, rows) if "error" not in r}
+    return {c: recs[c] for c in cases if c in recs}, recs.get("zero-actuation")
+
+
+def solid_render_mesh(ctx: Context) -> tuple[str, str]:
+    """(path of the solid's deformed mesh under gravity, note): a cached grid point (full run only)."""
+    import tempfile
+
+    from validation.registry import availability
+
+    if ctx.quick:
+        return "", "solid deformed-mesh render: skipped in --quick"
+    av = availability()["solid"]
+    if not av.startswith("available"):
+        return "", f"solid deformed-mesh render: {av}"
+    pt = {"kind": "solid-vtu", "mesh": "default"}
+    path = ctx.runner.artifact_path(NAME, pt, ".vtu") or Path(tempfile.mkdtemp()) / "solid_gravity.vtu"
+    (r,) = ctx.grid(NAME, [pt], lambda p: _solid_vtu_point(p, ctx.design, path), desc="solid render mesh")
+    if "error" in r:
+        return "", f"solid deformed-mesh render: {r['error']}"
+    if not Path(r["vtu"]).exists():  # the JSON survived, the mesh file did not: recompute it
+        _solid_vtu_point(pt, ctx.design, r["vtu"])
+    return r["vtu"], ""
 
 
 def run(ctx: Context) -> StudyResult:
     from vp_model.lumping import Lumping, build_frames
 
-    from .models import availability
+    from validation.registry import availability
 
     res = StudyResult(NAME, TITLE)
     av = availability()
@@ -83,21 +140,21 @@ def run(ctx: Context) -> StudyResult:
     conv = ctx.need("convergence")
     disc = ctx.need("discrepancy")
     stab = ctx.need("stability")
-    mu = fric.data["mu"]
-    mu_suite = fric.data["mu_suite"]
+    mu = fric.data.mu
+    mu_suite = fric.data.mu_suite
     built = ("table1", "table1", "paper")
     statics = {c: r for c, r in zip(
         ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"],
         ctx.grid(NAME, [{"kind": "static", "case": c, "mu": mu_suite, "lumping": built} for c in
                         ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"]],
                  lambda p: _static_point(p, d), desc="reproduction statics"))}
-    use_dyn = (not ctx.quick) and av["vp dynamics"].startswith("available")
+    use_dyn = (not ctx.quick) and av["vp"].startswith("available")
     dyn = {}
     if use_dyn:
         pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built}
                for c in ("zero-actuation", "rod11-10N", "rod22-10N")]
         dyn = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, lambda p: _dyn_point(p, d), desc="dynamics"))}
-    dyn_reason = "skipped in --quick" if ctx.quick else av["vp dynamics"]
+    dyn_reason = "skipped in --quick" if ctx.quick else av["vp"]
     geo = build_frames(d, 1, Lumping("table1", "geometry", "paper"))
     seg = d.segments
     wire = seg[0].core
@@ -117,7 +174,7 @@ def run(ctx: Context) -> StudyResult:
     table2 = {row["iteration"]: row for row in fric.tables["table2"]}
     fits = {r["fitted_to"]: r for r in fric.tables["mu_fit"]}
     wf = disc.tables["waterfall"]
-    lim = conv.data["limits"]
+    lim = conv.data.limits
     from .speed import reference
 
     ref_name, ref_vals = reference(conv)
@@ -194,7 +251,7 @@ def run(ctx: Context) -> StudyResult:
                 rows.append(_row(p, None, "not available", f"needs VP dynamics: {dyn_reason}"))
         elif k == "sec65-vp-vs-fea":
             vp = np.asarray(statics["zero-actuation"]["disk_positions_m"])
-            fe_pts = [r for r in conv.data["raw"] if r.get("family") == ("solid" if fe_name.startswith("solid") else
+            fe_pts = [r for r in conv.data.raw if r.get("family") == ("solid" if fe_name.startswith("solid") else
                                                                          "beam-sliding")]
             fe = np.asarray(sorted(fe_pts, key=lambda r: r["h_m"])[0]["disk_positions_m"])
             err = paper_percent(vp, fe)
@@ -223,7 +280,7 @@ def run(ctx: Context) -> StudyResult:
                              "COMSOL mesh size; our COMSOL-like mesh: " + (el[0]["assumption"] if el else
                                                                            "needs the solid model (skipped)")))
         elif k in ("sec44-coords", "sec65-states"):
-            n1 = [r for r in conv.data["raw"] if r.get("family") == "vp" and r["level"] == 1][0]["dofs_modes"]
+            n1 = [r for r in conv.data.raw if r.get("family") == "vp" and r["level"] == 1][0]["dofs_modes"]
             ours = n1 if k == "sec44-coords" else 2 * n1
             rows.append(_row(p, ours, "reproduced" if ours == p.value else "differs",
                              "2 curvatures per subsegment x 8 subsegments" + ("" if k == "sec44-coords" else
@@ -237,8 +294,16 @@ def run(ctx: Context) -> StudyResult:
         else:
             rows.append(_row(p, None, "not available", "no comparison implemented"))
     res.tables["reproduction"] = rows
-    res.data = {"statics": {c: r.get("disk_positions_m") for c, r in statics.items()},
-                "dynamics": dyn, "dynamics_reason": "" if dyn else dyn_reason}
+    shape_recs, zero = shapes(ctx, mu_suite)
+    vtu, vtu_note = solid_render_mesh(ctx)
+    res.data = ReproductionData(statics={c: r.get("disk_positions_m") for c, r in statics.items()},
+                                dynamics=dyn, dynamics_reason="" if dyn else dyn_reason, shapes=shape_recs,
+                                zero_shape=zero, solid_vtu=vtu, solid_note=vtu_note)
+    res.tables["statics"] = [{"case": c, "disk": k + 1, "beta_per_m": float(s.curvatures_per_m[k][0]),
+                              "gamma_per_m": float(s.curvatures_per_m[k][1]),
+                              "x_mm": float(s.disk_positions_m[k][0] * 1e3),
+                              "z_mm": float(s.disk_positions_m[k][2] * 1e3)}
+                             for c, s in shape_recs.items() for k in range(len(s.disk_positions_m))]
     counts = {}
     for r in rows:
         counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1

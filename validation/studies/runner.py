@@ -26,13 +26,20 @@ from typing import Any, Callable, Iterable
 
 from vp_model.results import to_jsonable
 
-__all__ = ["GridRunner", "code_fingerprint", "point_key"]
+__all__ = ["GridRunner", "code_fingerprint", "point_key", "default_cache_dir"]
+
+
+def default_cache_dir() -> Path:
+    """The grid-point cache shared by ``vpfea validate`` and ``vpfea select``:
+    ``$VPFEA_CACHE/validation`` if the variable is set, else ``~/.cache/vpfea/validation``."""
+    base = os.environ.get("VPFEA_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "vpfea")
+    return Path(base) / "validation"
 
 #: Packages (and files) whose source text keys the cache: the models, the model adapter and
 #: the cases.  The studies' aggregation code is not part of the key (editing a table does not
 #: recompute the grid); a study that changes what a point computes changes its point
-#: parameters or its ``POINT_VERSION`` (part of the study name given to the runner).
-FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/studies/models.py", "validation/cases.py")
+#: parameters (which key its cache entries).
+FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/registry.py", "validation/cases.py")
 
 
 def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = FINGERPRINT_PACKAGES) -> str:
@@ -90,6 +97,14 @@ class GridRunner:
         if self.cache_dir is None:
             return None
         return self.cache_dir / study / f"{point_key(study, params, self.fingerprint)}.json"
+
+    def artifact_path(self, study: str, params: dict, suffix: str) -> Path | None:
+        """Where a grid point keeps a file beside its JSON record (None without a cache)."""
+        p = self.path(study, params)
+        if p is None:
+            return None
+        p.parent.mkdir(parents=True, exist_ok=True)
+        return p.with_suffix(suffix)
 
     def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None) -> list[dict]:
         """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``."""

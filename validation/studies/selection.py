@@ -42,13 +42,13 @@ def candidates(conv, case: str, output: str) -> list[dict]:
         return out
     if output != "tip":
         raise ValueError(f"case {case!r}: only output 'tip' (VP statics) is available for tension cases")
-    lim = conv.data["limits"]["vp"]
+    lim = conv.data.limits["vp"]
     kx, kz = f"{case}_tip_x_mm", f"{case}_tip_z_mm"
     if kx not in lim:
         raise ValueError(f"case {case!r} is not in the convergence data (tracked: "
                          f"{', '.join(k[:-9] for k in lim if k.endswith('_tip_x_mm'))})")
     ref = np.array([lim[kx], lim[kz]])
-    for r in conv.data["raw"]:
+    for r in conv.data.raw:
         if r.get("family") != "vp" or "tension" not in r:
             continue
         t = r["tension"][case]

@@ -9,13 +9,12 @@ the VP's rod assumption).  Errors below 1e-10 % are plotted at that floor.
 
 from __future__ import annotations
 
-import math
 
-import numpy as np
 
 from validation.metrics import pareto_front
 
 from . import Context, StudyResult
+from .data import SpeedData
 
 NAME = "speed"
 TITLE = "Speed versus accuracy (Pareto front)"
@@ -28,7 +27,7 @@ def reference(conv) -> tuple[str, dict]:
     """The solid's converged answers when its refinement is trustworthy, else the beam's (sliding)."""
     from .convergence import trusted
 
-    lim = conv.data["limits"]
+    lim = conv.data.limits
     if "solid" in lim:
         vals = {q: trusted(conv, "solid", q) for q, _ in TARGETS}
         if all(lab.endswith("(converged)") for _, lab in vals.values()):
@@ -50,8 +49,8 @@ def run(ctx: Context) -> StudyResult:
         for r, f in zip(rows, front):
             r["pareto"] = bool(f)
         res.tables[f"pareto_{q}"] = rows
-    res.data = {"reference": ref_name, "reference_values": ref}
-    if "solid" in conv.data["limits"] and not ref_name.startswith("solid"):
+    res.data = SpeedData(reference=ref_name, reference_values=ref)
+    if "solid" in conv.data.limits and not ref_name.startswith("solid"):
         from .convergence import trusted
 
         res.notes.append("The solid refinement is not used as the reference: "

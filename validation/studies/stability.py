@@ -13,7 +13,7 @@ a silent number):
   for the compressed core.
 * ``friction``: contraction of the contact/friction fixed-point iteration against mu
   (median ratio of successive Table-2 errors; >= 1 means it stopped contracting).
-* ``regularisation``: the contact least squares' condition number and the effect of the
+* ``regularization``: the contact least squares' condition number and the effect of the
   Tikhonov weight (``Friction.contact_regularization``) against tension, including the
   gravity-free case where consecutive arcs have equal curvature and the problem is
   exactly singular.
@@ -29,6 +29,8 @@ import numpy as np
 
 from validation.cases import STATIC_CASES
 
+from validation.registry import get_model
+
 from . import Context, StudyResult
 
 NAME = "stability"
@@ -43,7 +45,8 @@ def _tip_mm(res) -> list[float]:
 
 def _straight_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
-    from vp_model.statics import cached_model, solve_static
+    from vp_model import solve_static as vp_solve_static
+    from vp_model import cached_model
 
     from validation.cases import PAPER_MU_ESTIMATE
 
@@ -53,7 +56,8 @@ def _straight_point(p: dict, design) -> dict:
     q0[:, 0] = p["beta0"]
     planar = None if p["planar"] == "auto" else False
     try:
-        r = solve_static(design, case.load, q0=q0, planar=planar, continuation=False,
+        # a VP-specific start (q0) beside the options: the VP's own entry point, not the registry
+        r = vp_solve_static(design, case.load, q0=q0, planar=planar, continuation=False,
                          friction=Friction(mu=PAPER_MU_ESTIMATE))
     except Exception as exc:  # a crash at k = 0 is the finding this map looks for
         return {"converged": False, "message": f"{type(exc).__name__}: {exc}", "iterations": -1}
@@ -88,12 +92,11 @@ def straight_map(ctx: Context) -> list[dict]:
 def _tension_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
     from vp_model.loadcase import LoadCase
-    from vp_model.statics import solve_static
 
     from validation.cases import PAPER_MU_ESTIMATE
 
-    r = solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), friction=Friction(mu=PAPER_MU_ESTIMATE))
-    beta = np.asarray(r.details["beta"])
+    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), friction=Friction(mu=PAPER_MU_ESTIMATE))
+    beta = np.asarray(r.curvatures_per_m)[:, 0]
     rh = max(s.hole_radius_m for s in design.segments)
     c = r.details["contact_forces"].get(p["rod"], {})
     f = np.asarray(c.get("contact_forces_n", []), float)
@@ -158,7 +161,7 @@ def friction_map(ctx: Context) -> list[dict]:
     return out
 
 
-# --- contact regularisation and conditioning ----------------------------------------------------
+# --- contact regularization and conditioning ----------------------------------------------------
 
 def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int = 1) -> float:
     """cond(A) of the planar contact least squares of Eqs. (32)-(34), (59) at coordinates q.
@@ -166,7 +169,7 @@ def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int =
     A[:, c] = [f_hat_c . x, f_hat_c . z, (p_rod,c x f_hat_c) . y] with f_hat_c = R_c x0
     (planar) and p_rod,c = p_c + R_c r - r (Eq. (37)).
     """
-    from vp_model.statics import cached_model
+    from vp_model import cached_model
 
     model = cached_model(design, subsegments)
     fr = model.frames
@@ -188,13 +191,12 @@ def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int =
 def _reg_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
     from vp_model.loadcase import LoadCase
-    from vp_model.statics import solve_static
 
     from validation.cases import PAPER_MU_ESTIMATE
 
     load = LoadCase({"1-1": p["tension_n"]}, gravity_m_s2=p["gravity"])
-    r = solve_static(design, load, friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
-    q = np.column_stack([r.details["beta"], r.details["gamma"]])
+    r = get_model("vp").solve_static(design, load, friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
+    q = np.asarray(r.curvatures_per_m)
     c = r.details["contact_forces"].get("1-1", {})
     f = np.asarray(c.get("contact_forces_n", []), float)
     return {"converged": r.converged, "iterations": r.iterations, "message": r.message, "tip_mm": _tip_mm(r),
@@ -203,12 +205,12 @@ def _reg_point(p: dict, design) -> dict:
             "equilibrium_residual": c.get("equilibrium_residual")}
 
 
-def regularisation_map(ctx: Context) -> list[dict]:
+def regularization_map(ctx: Context) -> list[dict]:
     regs = [0.0, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
     tens = [30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
-    pts = [{"map": "regularisation", "tension_n": t, "gravity": g, "reg": reg}
+    pts = [{"map": "regularization", "tension_n": t, "gravity": g, "reg": reg}
            for g in (9.81, 0.0) for t in tens for reg in regs]
-    rows = ctx.grid(NAME, pts, lambda p: _reg_point(p, ctx.design), desc="contact regularisation")
+    rows = ctx.grid(NAME, pts, lambda p: _reg_point(p, ctx.design), desc="contact regularization")
     ref, ref_reg = {}, {}
     for r in sorted(rows, key=lambda r: r["params"]["reg"]):
         p = r["params"]
@@ -233,15 +235,18 @@ def regularisation_map(ctx: Context) -> list[dict]:
 # --- solid: P1 vs P2 locking ------------------------------------------------------------------------
 
 def _solid_point(p: dict, design) -> dict:
-    from . import models
+    from meshes.params import MeshParams
+
+
     from .convergence import bending_x
 
-    m = models.solid_modes(design, 4, order=p["order"], element_length_m=p["h"], circumferential=p["circ"])
+    mesh = MeshParams(order=p["order"], element_length_m=p["h"], circumferential=p["circ"])
+    m = get_model("solid").solve_modes(design, None, 4, mesh=mesh)
     return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs, "wall_time_s": m.wall_time_s}
 
 
 def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
-    from .models import availability
+    from validation.registry import availability
 
     av = availability()["solid"]
     if ctx.quick:
@@ -252,7 +257,7 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
         return []
     pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
     rows = ctx.grid(NAME, pts, lambda p: _solid_point(p, ctx.design), desc="solid P1/P2")
-    conv = ctx.need("convergence").data["limits"].get("solid", {})
+    conv = ctx.need("convergence").data.limits.get("solid", {})
     ref = conv.get("f1_hz", math.nan)
     out = []
     for r in rows:
@@ -270,19 +275,18 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
 def _dyn_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
 
-    from . import models
 
     case = STATIC_CASES["rod11-10N"]
-    rec = models.vp_dynamics(design, case.load, t_end_s=p["t_end"], start="equilibrium", method=p["method"],
-                             friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
+    rec = get_model("vp").simulate(design, case.load, p["t_end"], start="equilibrium", method=p["method"],
+                                   friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
     return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s, "steps": rec.steps,
             "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3)}
 
 
 def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
-    from .models import availability
+    from validation.registry import availability
 
-    av = availability()["vp dynamics"]
+    av = availability()["vp"]
     label = "explicit vs implicit integrators against d_sat and mu"
     if ctx.quick:
         res.skipped.append(f"{label}: skipped in --quick")
@@ -308,7 +312,7 @@ def run(ctx: Context) -> StudyResult:
     res.tables["straight_starts"] = straight_map(ctx)
     res.tables["tension_sweep"] = tension_map(ctx)
     res.tables["friction_contraction"] = friction_map(ctx)
-    res.tables["contact_regularisation"] = regularisation_map(ctx)
+    res.tables["contact_regularization"] = regularization_map(ctx)
     solid = solid_map(ctx, res)
     if solid:
         res.tables["solid_p1_p2"] = solid

@@ -2,25 +2,23 @@
 
 from __future__ import annotations
 
-import json
 import math
 
 import pytest
 
 from fea_reference.beam import BeamOptions, solve_modes, solve_static
+from conftest import run_cli_json
 from validation.cli import main
 from vp_model.design import STEEL_A228, bare_wire, prototype, save_design
 
-#: Closed-form accuracy demanded from the command line as from the API (issue 4).
+#: Closed-form accuracy demanded from the command line as from the API.
 REL_TOL_CLOSED_FORM = 1e-3
-#: beta_n L of the clamped-free Euler-Bernoulli beam (issue 4).
+#: beta_n L of the clamped-free Euler-Bernoulli beam.
 BETA_L = (1.8751, 4.6941, 7.8548)
 
 
 def _run_json(capsys, argv):
-    assert main(argv) == 0
-    out = capsys.readouterr().out
-    return json.loads(out)
+    return run_cli_json(capsys, *argv)[1]
 
 
 @pytest.fixture
@@ -106,7 +104,7 @@ def test_tension_is_refused_by_the_beam_model(capsys):
         main(["static", "--model", "beam", "--tension", "1-1=10", "--json"])
     assert exc.value.code == 2
     captured = capsys.readouterr()
-    assert "VP-only" in captured.err and "1-1" in captured.err
+    assert "gravity only" in captured.err and "1-1" in captured.err
     assert captured.out == ""
 
 

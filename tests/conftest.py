@@ -1,0 +1,46 @@
+"""Shared fixtures: the paper's prototype and the in-process ``vpfea ... --json`` runner."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from vp_model import prototype as _prototype
+
+
+@pytest.fixture(scope="session")
+def prototype():
+    """The paper's prototype design (frozen, so one instance serves every test)."""
+    return _prototype()
+
+
+def run_cli_json(capsys, *argv, expect: int | None = 0):
+    """Run ``vpfea ARGV --json`` in-process; return (exit code, the parsed JSON object).
+
+    ``expect`` (default 0) asserts the exit code; None accepts any.  The JSON is parsed
+    strictly: ``NaN``/``Infinity`` tokens are refused, stdout must hold one object only.
+    """
+    from validation.cli import main
+
+    argv = list(argv)
+    if "--json" not in argv:
+        argv.append("--json")
+    code = main(argv)
+    out = capsys.readouterr().out
+
+    def refuse(token):
+        raise ValueError(f"non-standard JSON token {token} in the output of vpfea {' '.join(argv)}")
+
+    data = json.loads(out, parse_constant=refuse)
+    if expect is not None:
+        assert code == expect, f"vpfea {' '.join(argv)} exited {code}, expected {expect}"
+    return code, data
+
+
+@pytest.fixture
+def cli_json(capsys):
+    """``cli_json(*argv, expect=0) -> (code, data)``: see :func:`run_cli_json`."""
+    def run(*argv, expect: int | None = 0):
+        return run_cli_json(capsys, *argv, expect=expect)
+    return run

@@ -1,0 +1,70 @@
+"""``--model`` and the per-model flags, read from the model registry.
+
+Every registered model (:data:`validation.registry.MODELS`) has a command-line adapter
+with ``add_args(group)`` and ``options_from_args(args)``; :func:`add_model_args` gives each
+its argument group.  Two models may declare the same flag (``--rods`` for the FE models,
+``--mu`` for the VP and the rods reference): it is defined once and belongs to both.  A
+flag given on the command line that belongs to none of the chosen model's flags is refused
+(:func:`check_flags`), never silently ignored.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from validation.registry import MODELS, get_model
+
+from .common import CLIError
+
+__all__ = ["add_model_args", "check_flags", "model_adapter"]
+
+
+class _SharedGroup:
+    """An argument group that skips flags already defined and records who owns each."""
+
+    def __init__(self, parser: argparse.ArgumentParser, group, model: str, owners: dict):
+        self._parser, self._group, self._model, self._owners = parser, group, model, owners
+
+    def add_argument(self, *flags, **kw):
+        dest = kw.get("dest") or flags[0].lstrip("-").replace("-", "_")
+        self._owners.setdefault(dest, set()).add(self._model)
+        if any(f in self._parser._option_string_actions for f in flags):
+            return None
+        return self._group.add_argument(*flags, **kw)
+
+    def add_mutually_exclusive_group(self, **kw):
+        return _SharedGroup(self._parser, self._group.add_mutually_exclusive_group(**kw), self._model, self._owners)
+
+
+def add_model_args(parser: argparse.ArgumentParser, capability: str) -> None:
+    """``--model`` (the registered models with ``capability``) and every model's flags."""
+    names = [n for n, m in MODELS.items() if m.can(capability)]
+    parser.add_argument("--model", choices=names, default="vp", help=f"which model (default vp): " +
+                        "; ".join(f"{n}: {MODELS[n].summary}" for n in names))
+    parser.add_argument("--rods", choices=["sliding", "bonded", "free", "smeared"], default=None,
+                        help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)")
+    owners: dict[str, set] = {"rods": {"beam", "solid"}}
+    for name in names:
+        mod = MODELS[name].cli_adapter()
+        mod.add_args(_SharedGroup(parser, parser.add_argument_group(f"{name} model options"), name, owners))
+    parser.set_defaults(_flag_owners=owners, _flag_defaults={d: parser.get_default(d) for d in owners})
+
+
+def check_flags(args: argparse.Namespace) -> None:
+    """Refuse flags that the chosen ``--model`` does not read (set to a non-default value)."""
+    owners = getattr(args, "_flag_owners", {})
+    defaults = getattr(args, "_flag_defaults", {})
+    for dest, models in owners.items():
+        if args.model in models:
+            continue
+        if getattr(args, dest, None) != defaults.get(dest):
+            flag = "--" + dest.replace("_", "-")
+            raise CLIError(f"{flag} does not apply to --model {args.model} (it is a flag of "
+                           f"{', '.join(sorted(models))})")
+
+
+def model_adapter(args: argparse.Namespace):
+    """(ModelSpec, options) for ``args.model`` from the parsed flags."""
+    check_flags(args)
+    spec = get_model(args.model)
+    return spec, spec.cli_adapter().options_from_args(args)

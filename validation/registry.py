@@ -1,0 +1,192 @@
+"""The model registry: every model of the suite by name, behind one contract.
+
+In the way :func:`scipy.integrate.solve_ivp` keeps ``METHODS`` and meshio keeps
+``register_format``, the harness knows its models only through this table.  A model is a
+module that implements the contract
+
+* ``solve_static(design, load, options) -> vp_model.results.StaticResult``
+* ``solve_modes(design, load, n_modes, options) -> vp_model.results.ModalResult`` (if it
+  can compute modes)
+* ``simulate(design, load, t_end_s, options, **run) -> DynamicResult`` (if it can
+  integrate in time)
+
+with one frozen options dataclass (``VPOptions``, ``BeamOptions``, ...), plus a command
+line adapter (``add_args(group)`` and ``options_from_args(args) -> options``) in
+``validation/cli/``.  Adding a model is adding its module and one :func:`register_model`
+line below; the CLI (``vpfea static|modes --model``), the studies and ``vpfea select`` all
+read :data:`MODELS`.
+
+Modules are imported lazily, on first use, so ``vpfea static --model vp`` never imports
+scikit-fem or gmsh.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, fields, is_dataclass
+from typing import Any
+
+from vp_model.results import InputError
+
+__all__ = ["ModelSpec", "MODELS", "CAPABILITIES", "register_model", "get_model", "model_names", "availability",
+           "is_available"]
+
+#: What a model can do: static equilibria, natural modes, time integration, rod tensions
+#: as loads, gravity as a load, export of a field file (VTU).
+CAPABILITIES = frozenset({"static", "modes", "dynamics", "tensions", "gravity", "export"})
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """One registered model: where it lives and what it can do."""
+
+    #: The name used by ``--model`` and in every result and table.
+    name: str
+    #: Module implementing the contract (``solve_static`` / ``solve_modes`` / ``simulate``).
+    module: str
+    #: Name of the options dataclass in :attr:`module`.
+    options: str
+    #: Command-line adapter module (``add_args``, ``options_from_args``).
+    cli: str
+    #: Subset of :data:`CAPABILITIES`.
+    capabilities: frozenset
+    #: One line for ``--help`` and the report.
+    summary: str = ""
+
+    def __post_init__(self) -> None:
+        unknown = set(self.capabilities) - CAPABILITIES
+        if unknown:
+            raise ValueError(f"ModelSpec {self.name!r}: unknown capabilities {sorted(unknown)}; "
+                             f"allowed: {sorted(CAPABILITIES)}")
+        object.__setattr__(self, "capabilities", frozenset(self.capabilities))
+
+    # --- lazy access -------------------------------------------------------------------------
+    def implementation(self):
+        """The model's module (imported on first use)."""
+        return importlib.import_module(self.module)
+
+    def options_class(self) -> type:
+        return getattr(self.implementation(), self.options)
+
+    def make_options(self, options: Any = None, **overrides) -> Any:
+        """An options instance: ``options`` (default: the class defaults) with ``overrides``.
+
+        Overrides are field names of the options dataclass; an unknown name raises
+        :class:`~vp_model.results.InputError` naming it and the allowed fields.
+        """
+        cls = self.options_class()
+        if options is None and not overrides:
+            return cls()
+        if options is not None and not isinstance(options, cls):
+            raise InputError(f"model {self.name!r} takes {cls.__name__}, got {type(options).__name__}",
+                             field="options")
+        if is_dataclass(cls):
+            allowed = {f.name for f in fields(cls)}
+            bad = sorted(set(overrides) - allowed)
+            if bad:
+                raise InputError(f"{cls.__name__} has no field {', '.join(bad)}; fields: {', '.join(sorted(allowed))}",
+                                 field=bad[0])
+        if options is None:
+            return cls(**overrides)
+        from dataclasses import replace
+
+        return replace(options, **overrides)
+
+    def can(self, capability: str) -> bool:
+        return capability in self.capabilities
+
+    def require(self, capability: str, what: str = "") -> None:
+        """Raise :class:`InputError` if the model lacks ``capability``."""
+        if capability not in CAPABILITIES:
+            raise ValueError(f"unknown capability {capability!r}")
+        if capability not in self.capabilities:
+            able = [m.name for m in MODELS.values() if capability in m.capabilities]
+            raise InputError(f"model {self.name!r} cannot {what or capability} (models that can: "
+                             f"{', '.join(able) or 'none'})", field="model")
+
+    def check_load(self, load) -> None:
+        """Refuse a load the model cannot take (tensions on a gravity-only model)."""
+        nonzero = {} if load is None else {k: v for k, v in load.tensions_n.items() if v}
+        if nonzero and "tensions" not in self.capabilities:
+            able = [m.name for m in MODELS.values() if "tensions" in m.capabilities]
+            raise InputError(f"model {self.name!r} takes gravity only; rod tensions {nonzero} (N) need a model "
+                             f"that takes them ({', '.join(able)})", field="tensions_n")
+
+    # --- the contract ------------------------------------------------------------------------
+    def solve_static(self, design, load=None, options=None, **overrides):
+        self.require("static", "solve statics")
+        self.check_load(load)
+        return self.implementation().solve_static(design, load, self.make_options(options, **overrides))
+
+    def solve_modes(self, design, load=None, n_modes: int = 6, options=None, **overrides):
+        self.require("modes", "compute natural modes")
+        self.check_load(load)
+        return self.implementation().solve_modes(design, load, n_modes, self.make_options(options, **overrides))
+
+    def simulate(self, design, load=None, t_end_s: float = 2.56, options=None, **kw):
+        """A time response; keywords that are fields of the options class go into the
+        options, the rest (method, start, rtol, ...) to the model's ``simulate``."""
+        self.require("dynamics", "integrate in time")
+        names = {f.name for f in fields(self.options_class())}
+        opts = self.make_options(options, **{k: v for k, v in kw.items() if k in names})
+        run = {k: v for k, v in kw.items() if k not in names}
+        return self.implementation().simulate(design, load, t_end_s=t_end_s, options=opts, **run)
+
+    def cli_adapter(self):
+        return importlib.import_module(self.cli)
+
+    def describe(self) -> dict:
+        return {"name": self.name, "module": self.module, "options": self.options,
+                "capabilities": sorted(self.capabilities), "summary": self.summary}
+
+
+#: name -> :class:`ModelSpec`, in the order of ``--model`` choices.
+MODELS: dict[str, ModelSpec] = {}
+
+
+def register_model(spec: ModelSpec) -> ModelSpec:
+    """Add a model to :data:`MODELS` (a name may be registered once)."""
+    if spec.name in MODELS:
+        raise ValueError(f"model {spec.name!r} is already registered ({MODELS[spec.name].module})")
+    MODELS[spec.name] = spec
+    return spec
+
+
+def get_model(name: str) -> ModelSpec:
+    try:
+        return MODELS[name]
+    except KeyError:
+        raise InputError(f"unknown model {name!r}; choose one of: {', '.join(MODELS)}", field="model") from None
+
+
+def model_names(capability: str | None = None) -> list[str]:
+    """Registered names, optionally only those with ``capability``."""
+    return [n for n, m in MODELS.items() if capability is None or capability in m.capabilities]
+
+
+register_model(ModelSpec("vp", "vp_model", "VPOptions", "validation.cli._vp",
+                         {"static", "modes", "dynamics", "tensions", "gravity"},
+                         "virtual-power (Kane) model of the paper: constant-curvature arcs, rod contact"))
+register_model(ModelSpec("beam", "fea_reference.beam", "BeamOptions", "validation.cli._beam",
+                         {"static", "modes", "gravity"},
+                         "linear 3D frame FE (scikit-fem): core and rods as beams tied to rigid disks"))
+register_model(ModelSpec("solid", "fea_reference.solid", "SolidOptions", "validation.cli._solid",
+                         {"static", "modes", "gravity", "export"},
+                         "linear 3D elasticity FE (scikit-fem, gmsh tetrahedra)"))
+
+
+def availability() -> dict[str, str]:
+    """Model name -> ``"available"`` or why its module cannot be imported (for the report)."""
+    out = {}
+    for name, spec in MODELS.items():
+        try:
+            spec.implementation()
+        except ImportError as exc:
+            out[name] = f"not available: importing {spec.module} failed ({exc})"
+        else:
+            out[name] = "available"
+    return out
+
+
+def is_available(name: str) -> bool:
+    return availability().get(name, "").startswith("available")

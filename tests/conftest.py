@@ -3,10 +3,23 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
 from vp_model import prototype as _prototype
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Every cache (meshes, validation grid points) in a per-session folder, never the user's."""
+    old = os.environ.get("VPFEA_CACHE")
+    os.environ["VPFEA_CACHE"] = str(tmp_path_factory.mktemp("vpfea-cache"))
+    yield
+    if old is None:
+        os.environ.pop("VPFEA_CACHE", None)
+    else:
+        os.environ["VPFEA_CACHE"] = old
 
 
 @pytest.fixture(scope="session")

@@ -84,3 +84,20 @@ def test_stability_failures_are_reported_not_hidden(quick_report):
         assert r["converged"] in (True, False)
         if not r["converged"]:
             assert "failed" in r["verdict"] and r["message"]
+
+
+def test_report_only_draws_every_solve_is_a_cached_point(quick_report, tmp_path, monkeypatch):
+    """A second quick report over the same cache computes no grid point and calls no model:
+    every solve the figures need is a cached point of a study."""
+    from validation import registry
+    from validation.report import build_report
+
+    def refuse(*a, **k):
+        raise AssertionError("the report called a model")
+
+    for name in ("solve_static", "solve_modes", "simulate"):
+        monkeypatch.setattr(registry.ModelSpec, name, refuse)
+    _, first = quick_report
+    summary = build_report(tmp_path / "again", quick=True)
+    assert all(s["points_computed"] == 0 for s in summary["studies"].values()), summary["studies"]
+    assert len(summary["figures"]) == len(first["figures"])

@@ -28,14 +28,14 @@ from .lumping import Lumping, build_frames
 from .model import VPModel, cached_model
 from .modes import linearise, solve_modes, vp_modes
 from .options import VPOptions
-from .results import ConvergenceError, ModalResult, StaticResult
+from .results import ConvergenceError, InputError, ModalResult, StaticResult
 from .spectrum import FFTPeak, fft_peak
 from .statics import solve_static
 
 __all__ = [
     # the contract
     "VPOptions", "solve_static", "solve_modes", "simulate", "StaticResult", "ModalResult", "DynamicResult",
-    "ConvergenceError", "NewtonConvergenceError", "SingularMassError",
+    "ConvergenceError", "NewtonConvergenceError", "SingularMassError", "InputError",
     # inputs
     "Disk", "Material", "RobotDesign", "Segment", "Wire", "bare_wire", "disk_rigid_bodies", "load_design",
     "prototype", "save_design", "LoadCase", "TensionInput", "Friction", "Lumping",

@@ -1,0 +1,148 @@
+"""The model registry: one contract, one entry per model, read by the CLI, the studies and select."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from validation.registry import MODELS, ModelSpec, get_model, model_names, register_model
+from vp_model import LoadCase, StaticResult
+from vp_model.results import InputError
+
+
+# --- a toy model: a rigid robot that only knows gravity --------------------------------------------
+
+@dataclass(frozen=True)
+class RigidOptions:
+    """Options of the toy rigid model (for the registry test only)."""
+
+    #: added to every disk's x (m), to see the options reach the model
+    offset_m: float = 0.0
+
+
+def solve_static(design, load=None, options=None):
+    """The straight robot: disks at their arc-length stations (m), shifted by ``offset_m``."""
+    options = options or RigidOptions()
+    z = np.asarray(design.disk_arc_lengths_m, float)
+    pos = np.column_stack([np.full_like(z, options.offset_m), np.zeros_like(z), z])
+    return StaticResult(model="rigid", converged=True, disk_positions_m=pos, dofs=0, wall_time_s=0.0)
+
+
+@pytest.fixture
+def toy_model():
+    spec = register_model(ModelSpec("rigid", __name__, "RigidOptions", __name__, {"static", "gravity"},
+                                    "a rigid robot (test)"))
+    yield spec
+    del MODELS["rigid"]
+
+
+def add_args(group) -> None:
+    group.add_argument("--offset", type=float, default=0.0, help="rigid: x offset (m)")
+
+
+def options_from_args(args):
+    return RigidOptions(offset_m=args.offset)
+
+
+def test_a_new_model_is_one_module_and_one_entry(toy_model, prototype, cli_json):
+    """Registering the toy model (this module) makes it a --model choice of vpfea static with its
+    own flag, and the registry's contract call gives the model's answer."""
+    r = toy_model.solve_static(prototype, LoadCase(), offset_m=0.002)
+    assert r.tip_position_m == pytest.approx([0.002, 0.0, prototype.length_m], abs=1e-15)
+    code, d = cli_json("static", "--model", "rigid", "--offset", "0.003")
+    assert d["model"] == "rigid" and d["tip_position_m"][0] == pytest.approx(0.003, abs=1e-15)
+    assert "rigid" in model_names("static") and "rigid" not in model_names("modes")
+
+
+def test_capabilities_refuse_what_a_model_cannot_do(toy_model, prototype):
+    with pytest.raises(InputError, match="gravity only") as exc:
+        toy_model.solve_static(prototype, LoadCase(tensions_n={"1-1": 5.0}))
+    assert exc.value.field == "tensions_n" and "1-1" in str(exc.value)
+    with pytest.raises(InputError, match="cannot compute natural modes"):
+        toy_model.solve_modes(prototype)
+    with pytest.raises(InputError, match="no field nonsense"):
+        toy_model.solve_static(prototype, nonsense=1)
+
+
+def test_every_registered_model_honours_the_contract(prototype):
+    """solve_static(design, load, options) for every model with statics: common result shape, the
+    sag under gravity along -x.  VP and beam agree to 7 % (the VP's Table 1 lumping, 4.67 vs
+    4.39 mm); the solid runs on a coarse locking mesh here (its accuracy is test_solid's business),
+    so only its sign and shape are checked."""
+    from meshes.params import MeshParams
+
+    opts = {"solid": get_model("solid").make_options(mesh=MeshParams(element_length_m=0.02, circumferential=6,
+                                                                        disk_size_m=8e-3, order=1))}
+    sags = {}
+    for name in model_names("static"):
+        if name in ("rigid", "rods"):
+            continue
+        spec = get_model(name)
+        r = spec.solve_static(prototype, LoadCase(), opts.get(name))
+        assert isinstance(r, StaticResult) and r.converged and r.model == name
+        assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0 and r.wall_time_s > 0
+        assert np.all(np.diff(-r.disk_positions_m[:, 0]) > 0)     # sag grows toward the tip
+        sags[name] = -r.tip_position_m[0]
+    assert set(sags) >= {"vp", "beam", "solid"}
+    assert sags["beam"] == pytest.approx(4.3938e-3, rel=1e-3)
+    assert sags["vp"] == pytest.approx(sags["beam"], rel=0.07)
+
+
+def test_unknown_model_names_the_choices():
+    with pytest.raises(InputError, match="choose one of: vp, beam"):
+        get_model("comsol")
+
+
+def test_flags_of_other_models_are_refused(capsys):
+    from validation.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["static", "--model", "beam", "--mu", "0.2"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--mu does not apply to --model beam" in err and "vp" in err
+    with pytest.raises(SystemExit) as exc:
+        main(["static", "--model", "vp", "--elements-per-spacing", "8"])
+    assert exc.value.code == 2
+
+
+def test_input_errors_from_the_library_name_the_flag(capsys):
+    """A library InputError (field 'element_length_m') reaches the user naming --mesh-size, exit 2."""
+    from validation.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["modes", "--model", "vp", "--n-modes", "3", "--subsegments", "1", "--tension", "9-9=1"])
+    assert exc.value.code == 2 and "9-9" in capsys.readouterr().err
+    from validation.cli import flag_for, build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["modes", "--model", "solid"])
+    assert flag_for("element_length_m", parser, args) == "--mesh-size"
+    assert flag_for("order", parser, args) == "--order"
+    assert flag_for("no_such_field", parser, args) is None
+
+
+def test_results_are_frozen(prototype):
+    r = get_model("vp").solve_static(prototype, LoadCase())
+    with pytest.raises(Exception):
+        r.converged = False  # type: ignore[misc]
+    assert math.isfinite(r.residual)
+
+
+def test_package_faces_are_lazy():
+    """The package faces and the registry import no heavy dependency until a model is used."""
+    import subprocess
+    import sys
+
+    code = ("import sys, vp_model, fea_reference, validation, validation.registry;"
+            "print(sorted(m for m in ('skfem', 'gmsh', 'matplotlib', 'pyvista', 'meshio') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    import fea_reference
+    import validation
+
+    assert set(fea_reference.__all__) >= {"BeamOptions", "SolidOptions", "RodsOptions"}
+    assert validation.get_model("beam").options == "BeamOptions"

@@ -91,12 +91,18 @@ def test_vp_converges_but_not_to_tied_reference():
 
 @pytest.mark.parametrize("kw, field", [
     ({"holes": "glued"}, "holes"), ({"tol": -1.0}, "tol"), ({"tension_at": "motor"}, "tension_at"),
-    ({"mu": 0.2}, "mu"), ({"steps_per_spacing": 0}, "steps_per_spacing"), ({"method": "fem"}, "method"),
-    ({"continuation_steps": ()}, "continuation_steps"),
+    ({"mu": -0.2}, "mu"), ({"mu": float("nan")}, "mu"), ({"steps_per_spacing": 0}, "steps_per_spacing"),
+    ({"method": "fem"}, "method"), ({"continuation_steps": ()}, "continuation_steps"),
+    ({"elements_per_spacing": 1}, "elements_per_spacing"), ({"max_iterations": 0}, "max_iterations"),
+    ({"planar": "yes"}, "planar"),
 ])
 def test_bad_options(kw, field):
-    with pytest.raises(ValueError, match=field):
+    """Bad options raise InputError (a ValueError) naming the field and its allowed range."""
+    from vp_model.results import InputError
+
+    with pytest.raises(InputError, match=field) as e:
         RodsOptions(**kw)
+    assert e.value.field == field and "must be" in str(e.value)
 
 
 def test_zero_stiffness_rod_rejected():

@@ -8,13 +8,39 @@ import numpy as np
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
-from vp_model.results import ConvergenceError, StaticResult
+from vp_model.results import ConvergenceError, InputError, StaticResult
 
 from .options import RodsOptions
-from .result import assemble
-from .solve import RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation, initial_guess
+from .result import assemble, assemble_energy
+from .solve import (RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation,
+                    friction_signs, initial_guess, solve_friction)
 
 __all__ = ["solve_static"]
+
+
+def _energy(design, load, o: RodsOptions, planar: bool):
+    from .energy_planar import PlanarEnergy
+    from .layout import build_layout
+
+    if not planar:
+        raise InputError("RodsOptions.method='energy' (the discrete-energy cross-check) is planar only; "
+                         "use method='shooting' or 'ivp' for spatial cases", field="method")
+    lay = build_layout(design, load, True)
+    kw = dict(tied=o.holes == "tied", actuator=o.tension_at == "actuator", n_el=o.elements_per_spacing)
+    pe = PlanarEnergy(lay, **kw)
+    v, ok, iters, res, msg, attempts = pe.solve(o.tol, o.max_iterations, o.continuation_steps)
+    signs = None
+    if o.mu > 0 and ok:
+        st = pe.state(v)
+        ell = np.stack([np.pad(e, (0, lay.n_disks - e.size)) for e in st["ell"][1:]], axis=1)   # (nd, nr)
+        signs = friction_signs(lay, ell)
+        pe = PlanarEnergy(lay, friction_mu=o.mu, friction_sign=signs.T, **kw)
+        v, ok, it2, res, msg, att2 = pe.solve(o.tol, o.max_iterations, o.continuation_steps, v0=v)
+        iters += it2
+        attempts += [{"friction": True, **a} for a in att2]
+    disk_p, curv, contact, details = assemble_energy(design, load, pe, v)
+    details["friction_sign"] = None if signs is None else signs
+    return lay, pe.n, v, ok, iters, res, msg, attempts, disk_p, curv, contact, details
 
 
 def solve_static(design: RobotDesign, load: LoadCase | None = None,
@@ -22,43 +48,57 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
     """Static equilibrium of the multi-backbone Kirchhoff-rod reference.
 
     Every backbone (core and each rod) is an inextensible, unshearable Kirchhoff rod;
-    disks are rigid and fixed to the core; rods slide frictionless through the holes
-    (``options.holes``), are clamped to their end disk and pass a slope-holding guide in
-    the base plate where T acts (``options.tension_at``).  ``options.method`` picks the
-    multiple-shooting solver (default) or the independent discrete-energy cross-check
-    (planar cases).  Never returns a silently non-converged answer: ``converged=False``
-    with iterations and residual in ``message``, or ConvergenceError with
-    ``options.raise_on_failure``.
+    disks are rigid and fixed to the core; rods slide through the holes (``options.holes``,
+    Coulomb friction ``options.mu``), are clamped to their end disk and pass a slope-holding
+    guide in the base plate where T acts (``options.tension_at``).  ``options.method`` picks
+    the multiple-shooting solver (default), the same equations by an adaptive integrator
+    (``"ivp"``) or the independent discrete-energy / KKT method (``"energy"``, planar).
+    Never returns a silently non-converged answer: ``converged=False`` with iterations and
+    residual in ``message``, or ConvergenceError with ``options.raise_on_failure``.
     """
     t0 = time.perf_counter()
     if not isinstance(design, RobotDesign):
-        raise ValueError(f"design must be a RobotDesign, got {type(design).__name__}")
+        raise InputError(f"design must be a RobotDesign, got {type(design).__name__}", field="design")
     load = LoadCase() if load is None else load
     o = RodsOptions() if options is None else options
     if not isinstance(o, RodsOptions):
-        raise ValueError(f"options must be a RodsOptions, got {type(o).__name__}")
+        raise InputError(f"options must be a RodsOptions, got {type(o).__name__}", field="options")
     planar = _planar_decision(design, load, o)
-    lay, prob = build_problem(design, load, o, planar)
-    x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
-    if o.method == "ivp" and ok:
-        x, ok, it2, res, msg = chord_ivp(prob, x, o)
-        iters += it2
-        attempts.append({"ivp_chord_iterations": it2, "residual": res, "converged": ok})
-    disk_p, curv, contact, details = assemble(design, load, prob, x)
+    if o.method == "energy":
+        lay, dofs, x, ok, iters, res, msg, attempts, disk_p, curv, contact, details = _energy(design, load, o, planar)
+        disc = {"elements_per_spacing": o.elements_per_spacing,
+                "formulation": "discrete energy + KKT (trapezoidal inextensibility, midpoint bending), "
+                               "Newton with element complex-step tangents (sparse LU)"}
+        lanes = None
+    else:
+        lay, prob = build_problem(design, load, o, planar)
+        x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
+        signs = None
+        if o.mu > 0 and ok:
+            x, ok, it2, res, msg, att2, signs = solve_friction(prob, x, o)
+            iters += it2
+            attempts += att2
+        if o.method == "ivp" and ok:
+            x, ok, it2, res, msg = chord_ivp(prob, x, o)
+            iters += it2
+            attempts.append({"ivp_chord_iterations": it2, "residual": res, "converged": ok})
+        disk_p, curv, contact, details = assemble(design, load, prob, x)
+        details["friction_sign"] = signs
+        dofs = prob.unk.n
+        disc = {"steps_per_spacing": o.steps_per_spacing,
+                "integrator": ("scipy DOP853, rtol 1e-13 (adaptive)" if o.method == "ivp" else
+                               "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)"),
+                "formulation": "multiple shooting, one start state per span and backbone"}
+        lanes = int(prob.sparsity[1].max() + 1)
     wall = time.perf_counter() - t0
     if not ok and o.raise_on_failure:
         raise ConvergenceError(f"rods reference: {msg}", iterations=iters, residual=res)
     details.update({
         "holes": o.holes, "tension_at": o.tension_at, "mu": o.mu, "method": o.method,
-        "path": "planar" if planar else "spatial",
-        "discretisation": {"steps_per_spacing": o.steps_per_spacing,
-                           "integrator": ("scipy DOP853, rtol 1e-13 (adaptive)" if o.method == "ivp" else
-                                          "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)"),
-                           "formulation": "multiple shooting, one start state per span and backbone"},
-        "attempts": attempts, "residual_unit": RESIDUAL_UNIT,
-        "jacobian_lanes": int(prob.sparsity[1].max() + 1),
+        "path": "planar" if planar else "spatial", "discretisation": disc,
+        "attempts": attempts, "residual_unit": RESIDUAL_UNIT, "jacobian_lanes": lanes,
     })
-    return StaticResult(model="rods", converged=bool(ok), disk_positions_m=disk_p, dofs=int(prob.unk.n),
+    return StaticResult(model="rods", converged=bool(ok), disk_positions_m=disk_p, dofs=int(dofs),
                         wall_time_s=wall, iterations=int(iters), residual=float(res),
                         message=msg if ok else f"rods reference {msg}", curvatures_per_m=curv,
                         contact_forces_n=contact, details=details)

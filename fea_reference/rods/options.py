@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["RodsOptions", "HOLE_MODELS", "TENSION_READINGS", "METHODS"]
+from vp_model.results import InputError
+
+__all__ = ["HOLE_MODELS", "METHODS", "TENSION_READINGS", "RodsOptions"]
 
 #: Hole models: "free" (rod slope free through the thin disk) or "tied" (rod held along
 #: the disk normal in every hole, the VP's kinematic assumption).
@@ -14,13 +16,14 @@ HOLE_MODELS = ("free", "tied")
 #: the axial force in the rod just in front of the base plate.
 TENSION_READINGS = ("actuator", "plate")
 #: "shooting": primary method (multiple shooting, fixed-step RK4 planar / RKMK4 spatial);
-#: "ivp": the cross-check discretisation (same equations, every span by scipy's adaptive
-#: DOP853 at rtol 1e-13; planar cases only).
-METHODS = ("shooting", "ivp")
+#: "ivp": the same shooting equations with every span integrated by scipy's adaptive DOP853
+#: at rtol 1e-13 (planar: theta form; spatial: rotation-matrix form, re-orthonormalised);
+#: "energy": the independent discretised-energy / KKT formulation (planar cases).
+METHODS = ("shooting", "ivp", "energy")
 
 
-def _bad(field: str, allowed: str, value) -> ValueError:
-    return ValueError(f"RodsOptions.{field} must be {allowed}, got {value!r}")
+def _bad(field: str, allowed: str, value) -> InputError:
+    return InputError(f"RodsOptions.{field} must be {allowed}, got {value!r}", field=field)
 
 
 def _is_int(v) -> bool:
@@ -41,13 +44,21 @@ class RodsOptions:
         (m0 the rod's bending moment at the guide, the sliding-sleeve configurational
         force).  ``"plate"``: T is the axial force just in front of the plate.
     mu
-        Coulomb friction coefficient at the holes (-).  Only 0 is implemented; mu > 0
-        raises ValueError.
+        Coulomb friction coefficient at the holes (-), >= 0 (default 0: frictionless).  At
+        every hole the friction force on the rod, mu |f_n| (f_n the normal contact force),
+        opposes the rod's sliding there (Eq. (46)'s displacement d_c, sign taken from the
+        frictionless solution), so the axial force drops by mu |f_n| across the hole for a
+        rod drawn toward the base.
     method
-        ``"shooting"`` (primary) or ``"ivp"`` (cross-check discretisation, planar cases).
+        ``"shooting"`` (primary), ``"ivp"`` (the shooting equations by an adaptive
+        integrator) or ``"energy"`` (the independent discrete-energy / KKT method, planar
+        cases), see :data:`METHODS`.
     steps_per_spacing
         Shooting: RK4 (planar) / RKMK4 (spatial) steps per span between two disks (>= 1).
         The default 8 converges the tips to well below 0.01 mm (4th order).
+    elements_per_spacing
+        Energy method: elements per span of every backbone (>= 2).  Second order: the
+        default 32 is within 4e-4 mm of the converged tip on the 30 N cases.
     planar
         Solve the in-plane (x-z) problem only; ``None`` decides from the load (planar when
         tensioned rods and gravity lie in the x-z plane and the rod layout is mirror
@@ -71,6 +82,7 @@ class RodsOptions:
     mu: float = 0.0
     method: str = "shooting"
     steps_per_spacing: int = 8
+    elements_per_spacing: int = 32
     planar: bool | None = None
     tol: float = 1e-11
     max_iterations: int = 30
@@ -82,17 +94,17 @@ class RodsOptions:
             raise _bad("holes", f"one of {', '.join(HOLE_MODELS)}", self.holes)
         if self.tension_at not in TENSION_READINGS:
             raise _bad("tension_at", f"one of {', '.join(TENSION_READINGS)}", self.tension_at)
-        if not (isinstance(self.mu, (int, float)) and math.isfinite(self.mu) and self.mu >= 0):
+        if not (isinstance(self.mu, (int, float)) and not isinstance(self.mu, bool)
+                and math.isfinite(self.mu) and self.mu >= 0):
             raise _bad("mu", "a finite number >= 0", self.mu)
-        if self.mu > 0:
-            raise ValueError(f"RodsOptions.mu = {self.mu!r}: Coulomb friction at the holes is not "
-                             f"implemented in the rods reference; only mu = 0 (frictionless) is allowed")
         if self.method not in METHODS:
             raise _bad("method", f"one of {', '.join(METHODS)}", self.method)
         for name in ("steps_per_spacing", "max_iterations"):
             v = getattr(self, name)
             if not _is_int(v) or v < 1:
                 raise _bad(name, "an integer >= 1", v)
+        if not _is_int(self.elements_per_spacing) or self.elements_per_spacing < 2:
+            raise _bad("elements_per_spacing", "an integer >= 2", self.elements_per_spacing)
         if self.planar not in (None, True, False):
             raise _bad("planar", "None, True or False", self.planar)
         if not (isinstance(self.tol, (int, float)) and math.isfinite(self.tol) and self.tol > 0):

@@ -15,7 +15,9 @@ from its own start state (:mod:`.unknowns`), all at once (arrays (batch, span, b
 Jump conditions at disk k, with F and C the force and couple of the disk on the rod:
 rod n+ = n- - F, m+ = m- - C; F = f d1 normal to the rod (frictionless) plus, for a tied
 hole (slope held while the rod slides), the configurational force along the rod
-F . d3 = (m+^2 - m-^2) / (2 EI) (sliding-sleeve energy release); the disk takes -F, -C at
+F . d3 = (m+^2 - m-^2) / (2 EI) (sliding-sleeve energy release), and with Coulomb friction
+s mu |f| along d3 (s = +1 for a rod drawn toward the base there: the axial force drops by
+mu |f| across the hole); the disk takes -F, -C at
 the hole point and its weight, the core the disk's resultant.  At the base guide the
 axial force in front of the plate is N0 = T - m0^2 / (2 EI) (``tension_at="actuator"``) or
 N0 = T (``"plate"``).  At the end disk the rod is clamped (position and slope).
@@ -46,6 +48,8 @@ class PlanarShooting:
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
+        #: (nd, nr) signed friction coefficient s mu at each hole (None: frictionless)
+        self.fric = None
 
     def _rhs(self, y):
         x, z, th, nx, nz, m = y[:6]
@@ -60,12 +64,17 @@ class PlanarShooting:
         k4 = self._rhs(tuple(a + h * b for a, b in zip(y, k3)))
         return tuple(a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
 
-    def _integrate(self, y, h):
+    def _integrate(self, y, h, trace=None):
         """All spans of all backbones over their length ``steps * h``: ``steps`` RK4 steps, or
-        (``self.ivp``, real batch of one) scipy's adaptive DOP853 at rtol 1e-13 per span."""
+        (``self.ivp``, real batch of one) scipy's adaptive DOP853 at rtol 1e-13 per span.
+        ``trace`` (a list) receives the positions (x, z) at every step."""
         if not getattr(self, "ivp", False):
+            if trace is not None:
+                trace.append(np.stack([y[0], y[1]], axis=-1))
             for _ in range(self.steps):
                 y = self._rk4(y, h)
+                if trace is not None:
+                    trace.append(np.stack([y[0], y[1]], axis=-1))
             return y
         from scipy.integrate import solve_ivp
 
@@ -116,7 +125,8 @@ class PlanarShooting:
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
         zero = 0.0 * S[..., 0]
         y = tuple(S[..., i] for i in range(6)) + (zero, zero, zero, zero)
-        y = self._integrate(y, h)
+        trace = [] if record else None
+        y = self._integrate(y, h, trace)
         x, z, th, nx, nz, m, eb, vg, ix, iz = y
         xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]                 # (B, nd, 1)
         cc, sc = np.cos(tc), np.sin(tc)
@@ -129,6 +139,8 @@ class PlanarShooting:
         C = np.where(hole, cpl, 0.0) if self.tied else 0.0 * f
         mplus = mr - C
         ft = (mplus * mplus - mr * mr) / (2 * lay.rod_ei) if self.tied else 0.0 * f
+        if self.fric is not None:                                        # Coulomb: s mu |f| along d3
+            ft = ft + self.fric * f * np.sign(np.real(f))
         cr, sr = np.cos(tr), np.sin(tr)
         Fx = np.where(end, nx[..., 1:], f * cr + ft * sr)
         Fz = np.where(end, nz[..., 1:], -f * sr + ft * cr)
@@ -159,6 +171,9 @@ class PlanarShooting:
             "force_on_rod_xz": np.stack([Fx, Fz], axis=-1), "couple_on_rod_y": C,
             "rod_end_xz": np.stack([xr, zr], axis=-1), "rod_theta": tr, "rod_moment_before": mr,
             "rod_moment_after": mplus, "start": S, "ell": ell,
+            "rod_axial_before": nx[..., 1:] * sr + nz[..., 1:] * cr,
+            "rod_axial_after": (nx[..., 1:] - Fx) * sr + (nz[..., 1:] - Fz) * cr, "normal_force": f,
             "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds_xz": np.stack([ix.sum(axis=1), iz.sum(axis=1)], axis=-1), "gravity_potential_j": vg_total,
             "disk_force_on_core_xz": np.stack([Gx, Gz], axis=-1), "disk_moment_on_core_y": M,
+            "trace": np.stack(trace, axis=2) if trace else None,          # (B, nd, steps+1, nb, 2)
         }

@@ -80,6 +80,8 @@ class SpatialShooting:
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
+        #: (nd, nr) signed friction coefficient s mu at each hole (None: frictionless)
+        self.fric = None
 
     def _rhs(self, p, R, n, m):
         d3 = R[..., :, 2]
@@ -132,8 +134,11 @@ class SpatialShooting:
         Rs = expm_so3(S[..., 3:6])
         zero = 0.0 * S[..., 0]
         y = (S[..., 0:3], Rs, S[..., 6:9], S[..., 9:12], zero, zero, 0.0 * S[..., 0:3])
+        trace = [y[0]] if record else None
         for _ in range(self.steps):
             y = self._step(y, h)
+            if record:
+                trace.append(y[0])
         p, R, n, m, eb, vg, ip = y
         pc, Rc = p[:, :, 0], R[:, :, 0]                                  # (B, nd, 3), (B, nd, 3, 3)
         q = pc[:, :, None, :] + np.einsum("bkij,rj->bkri", Rc, lay.hole_local_m)
@@ -152,6 +157,9 @@ class SpatialShooting:
             F = F + ((b2p - b2m) / (2 * lay.rod_ei))[..., None] * d3
         else:
             C = 0.0 * F
+        if self.fric is not None:                                        # Coulomb: s mu |f_n| along d3
+            fn = np.sqrt(frc[..., 0] ** 2 + frc[..., 1] ** 2 + 1e-300)
+            F = F + np.where(hm, (self.fric * fn)[..., None] * d3, 0.0)
         mplus = mr - C
         F = np.where(rm, np.where(em, n[:, :, 1:], F), 0.0)
         C = np.where(rm, np.where(em, mr, C), 0.0)
@@ -180,8 +188,11 @@ class SpatialShooting:
         return r, {
             "disk_p": pc, "disk_R": Rc, "force_on_rod": F, "couple_on_rod": C, "rod_end_p": pr,
             "rod_R": Rr, "rod_moment_before": mr, "rod_moment_after": mplus, "start": S, "ell": ell,
+            "rod_axial_before": _dot(n[:, :, 1:], d3), "rod_axial_after": _dot(n[:, :, 1:] - F, d3),
+            "normal_force": np.sqrt(frc[..., 0] ** 2 + frc[..., 1] ** 2),
             "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds": ip.sum(axis=1), "gravity_potential_j": vg_total,
             "disk_force_on_core": G, "disk_moment_on_core": M,
+            "trace": np.stack(trace, axis=2),                            # (B, nd, steps+1, nb, 3)
         }
 
 

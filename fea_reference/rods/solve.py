@@ -3,20 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
-from vp_model.results import ConvergenceError, StaticResult
+
+from vp_model.results import InputError
 
 from .layout import Layout, build_layout, is_planar_case
 from .newton import newton
 from .options import RodsOptions
 from .unknowns import build_unknowns
 
-__all__ = ["solve_static", "build_problem"]
+__all__ = ["build_problem", "chord_ivp", "continuation", "friction_signs", "initial_guess", "solve_friction"]
 
 RESIDUAL_UNIT = ("m, equivalent length: max of rod-to-hole position mismatch (m), slope mismatch (rad) "
                  "times the disk spacing, core tip force times L^3/(3 EI_core) and tip moment times "
@@ -28,8 +28,8 @@ def _planar_decision(design: RobotDesign, load: LoadCase, o: RodsOptions) -> boo
     if o.planar is None:
         return auto
     if o.planar and not auto:
-        raise ValueError("RodsOptions.planar=True but the case is not planar (a tensioned rod or gravity "
-                         "leaves the x-z plane, or the rod layout is not mirror-symmetric about it)")
+        raise InputError("RodsOptions.planar=True but the case is not planar (a tensioned rod or gravity "
+                         "leaves the x-z plane, or the rod layout is not mirror-symmetric about it)", field="planar")
     return bool(o.planar)
 
 
@@ -41,7 +41,7 @@ def build_problem(design: RobotDesign, load: LoadCase, o: RodsOptions, planar: b
     lay = build_layout(design, load, planar)
     unk = build_unknowns(lay, planar, o.holes == "tied")
     cls = PlanarShooting if planar else SpatialShooting
-    kw = dict(tied=o.holes == "tied", actuator=o.tension_at == "actuator")
+    kw = {"tied": o.holes == "tied", "actuator": o.tension_at == "actuator"}
     prob = cls(lay, unk, steps=o.steps_per_spacing, **kw)
     prob.sparsity = _sparsity(cls, lay, unk, kw)
     return lay, prob
@@ -129,8 +129,54 @@ def continuation(prob, x_start: np.ndarray, o: RodsOptions):
         if ok:
             return x, True, total, last.residual, f"converged ({nsteps} load step(s))", attempts
     return (last.x, False, total, last.residual,
-            f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
-            f"last residual {last.residual:.3e} m ({last.message})", attempts)
+            (f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
+             f"last residual {last.residual:.3e} m ({last.message})"), attempts)
+
+
+def friction_signs(lay: Layout, ell: np.ndarray) -> np.ndarray:
+    """(nd, nr) sgn(d_c) at every hole (0 elsewhere): d_c = sum_{j > c} (L_j - l_j) is the rod's
+    displacement at disk c toward the base (Eq. (46)), from span lengths ``ell`` (nd, nr)."""
+    d = np.zeros((lay.n_disks, lay.n_rods))
+    for r in range(lay.n_rods):
+        t = int(lay.term[r])
+        per = lay.spans_m[:t] - ell[:t, r]
+        suffix = np.cumsum(per[::-1])[::-1]                      # suffix[c] = sum_{idx >= c}
+        d[: t - 1, r] = suffix[1:t]
+    return np.sign(d)
+
+
+def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
+    """Coulomb friction mu at the holes from the frictionless solution ``x0``: sliding signs
+    from it (:func:`friction_signs`), then Newton with the friction ramped in (1, 4, 16 ...
+    steps); returns (x, converged, iterations, residual, message, attempts, signs)."""
+    _, rec = prob(x0[None, :], record=True)
+    signs = friction_signs(prob.lay, rec["ell"][0])
+    attempts, total, last = [], 0, None
+    for nsteps in o.continuation_steps:
+        x, ok, steps = x0.copy(), True, []
+        for i in range(1, nsteps + 1):
+            prob.fric = signs * (o.mu * i / nsteps)
+            rep = newton(prob, x, tol=o.tol, max_iterations=o.max_iterations)
+            total += rep.iterations
+            last = rep
+            steps.append({"friction_factor": i / nsteps, "iterations": rep.iterations, "residual": rep.residual,
+                          "converged": rep.converged, "message": rep.message})
+            if not rep.converged:
+                ok = False
+                break
+            x = rep.x
+        attempts.append({"friction_ramp_steps": nsteps, "converged": ok, "steps": steps})
+        if ok:
+            _, rec = prob(x[None, :], record=True)
+            if np.any(friction_signs(prob.lay, rec["ell"][0]) != signs):
+                prob.fric = None
+                return (x, False, total, last.residual, "not converged: the sliding direction at a hole "
+                        "reverses under friction (sticking not modelled)", attempts, signs)
+            return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts, signs
+    prob.fric = None
+    return (last.x, False, total, last.residual,
+            f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})",
+            attempts, signs)
 
 
 def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
@@ -140,8 +186,8 @@ def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
     from .newton import complex_step_jacobian
 
     if not prob.planar:
-        raise ValueError("RodsOptions.method='ivp' (the adaptive-integrator cross-check) is planar only; "
-                         "use method='shooting' for spatial cases")
+        raise InputError("RodsOptions.method='ivp' (the adaptive-integrator cross-check) is planar only; "
+                         "use method='shooting' for spatial cases", field="method")
     _, J = complex_step_jacobian(prob, x)
     lu = np.linalg.inv(J)
     p2 = prob.__class__.__new__(prob.__class__)

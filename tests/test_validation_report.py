@@ -101,3 +101,40 @@ def test_report_only_draws_every_solve_is_a_cached_point(quick_report, tmp_path,
     summary = build_report(tmp_path / "again", quick=True)
     assert all(s["points_computed"] == 0 for s in summary["studies"].values()), summary["studies"]
     assert len(summary["figures"]) == len(first["figures"])
+
+
+def test_actuated_cross_validation_tables(quick_report):
+    """The actuated study: the reference against itself is zero, tied-vs-free is the distance of
+    the two reference tips, failures carry no numbers, and the VP default errs by several % of
+    the tip deflection at 30 N (the finding the study exists to show)."""
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "actuated_tip_errors.json").read_text())
+    by = {(r["case"], r["model"]): r for r in rows}
+    cases = {r["case"] for r in rows}
+    assert {"rod11-30N", "rod22-30N"} <= cases
+    for c in cases:
+        ref, tied = by[(c, "rods free (reference)")], by[(c, "rods tied")]
+        assert ref["converged"] and ref["tip_error_mm"] == 0.0
+        d = np.linalg.norm([tied["tip_x_mm"] - ref["tip_x_mm"], tied["tip_y_mm"] - ref["tip_y_mm"],
+                            tied["tip_z_mm"] - ref["tip_z_mm"]])
+        assert tied["tip_error_mm"] == pytest.approx(d, rel=1e-9)
+    for r in rows:
+        if not r["converged"]:
+            assert r["tip_error_mm"] is None and r["tip_x_mm"] is None and r["message"]
+    default = by[("rod11-30N", "VP reg 0.001, n=1")]
+    assert 3.0 < default["tip_error_pct"] < 20.0
+    dec = {r["case"]: r for r in json.loads((out / "tables" / "actuated_decomposition.json").read_text())}
+    assert dec["rod11-30N"]["vp_default_vs_free_mm (total)"] == pytest.approx(default["tip_error_mm"], rel=1e-12)
+
+
+def test_selection_of_actuated_scenes_never_picks_the_reference_itself(quick_report):
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "selection_choices.json").read_text())
+    act = [r for r in rows if r["case"] in ("rod11-30N", "rod22-30N")]
+    assert act
+    for r in act:
+        assert r["model"] != "rods free (reference)" and (r["level"] or "") != "rods free (reference)"
+        if r["model"] != "none":
+            assert r["expected_error_pct"] <= r["tol_pct"] and "rods" in r["reference"]
+        else:
+            assert "only the reference itself" in r["message"]

@@ -173,6 +173,9 @@ register_model(ModelSpec("beam", "fea_reference.beam", "BeamOptions", "validatio
 register_model(ModelSpec("solid", "fea_reference.solid", "SolidOptions", "validation.cli._solid",
                          {"static", "modes", "gravity", "export"},
                          "linear 3D elasticity FE (scikit-fem, gmsh tetrahedra)"))
+register_model(ModelSpec("rods", "fea_reference.rods", "RodsOptions", "validation.cli._rods",
+                         {"static", "tensions", "gravity"},
+                         "exact multi-backbone Kirchhoff rods (every backbone its own rod), rod-actuated statics"))
 
 
 def availability() -> dict[str, str]:

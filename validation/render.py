@@ -160,7 +160,7 @@ def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_
     ``backbones`` {name: (n, 3) m}, disks at ``disk_positions_m`` with rotations ``disk_R``
     (n_disks, 3, 3), and the contact forces on the rods (N, ``contact_forces_n`` {rod: (n, 3)},
     row k at global disk k+1) as arrows at the hole points, length ``force_scale_m_per_n``
-    per newton (default: the largest force drawn as 20 mm)."""
+    per newton (default: the largest hole force drawn as 40 mm)."""
     import pyvista as pv
 
     P = np.asarray(disk_positions_m, float)
@@ -180,29 +180,31 @@ def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_
         disk = design.segments[seg_of[k]].disk
         if disk is not None:
             pl.add_mesh(pv.Cylinder(center=P[k], direction=R[k][:, 2], radius=disk.radius_m, height=disk.thickness_m,
-                                    resolution=48), color="lightsteelblue", opacity=0.55)
+                                    resolution=48), color="lightsteelblue", opacity=0.25)
     if contact_forces_n:
-        fmax = max((float(np.max(np.linalg.norm(np.asarray(f, float), axis=1))) for f in contact_forces_n.values()
-                    if np.size(f)), default=0.0)
-        scale = force_scale_m_per_n or (0.02 / fmax if fmax > 0 else 0.0)
-        starts, vecs = [], []
-        for rod, F in contact_forces_n.items():
+        # hole contact forces (every row but the last: the last is the end-disk clamp reaction,
+        # about T along the rod, which would dwarf them)
+        holes = {rod: np.asarray(F, float)[:-1] for rod, F in contact_forces_n.items()}
+        fmax = max((float(np.max(np.linalg.norm(F, axis=1))) for F in holes.values() if F.size), default=0.0)
+        scale = force_scale_m_per_n or (0.04 / fmax if fmax > 0 else 0.0)
+        arrows = []
+        for rod, F in holes.items():
             h = np.array(design.rod(rod).hole_local_m)
-            for k, f in enumerate(np.asarray(F, float)):
-                if np.linalg.norm(f) > 0:
-                    starts.append(P[k] + R[k] @ h)
-                    vecs.append(f * scale)
-        if starts:
-            arrows = pv.merge([pv.Arrow(start=s, direction=v, scale=float(np.linalg.norm(v)))
-                               for s, v in zip(starts, vecs)])
-            pl.add_mesh(arrows, color="crimson")
-            pl.add_text(f"{title}\ncontact forces on the rods: arrows, largest {fmax:.2f} N = 20 mm",
-                        font_size=9, color="black")
+            for k, f in enumerate(F):
+                if np.linalg.norm(f) > 1e-9 * max(fmax, 1e-300):
+                    arrows.append(pv.Arrow(start=P[k] + R[k] @ h, direction=f, scale=float(np.linalg.norm(f) * scale),
+                                           tip_radius=0.15, shaft_radius=0.05))
+        if arrows:
+            pl.add_mesh(pv.merge(arrows), color="crimson")
+        pl.add_text(f"{title}\nhole contact forces on the rods (arrows): largest {fmax:.2f} N = 40 mm "
+                    "(end-disk reactions not drawn)", font_size=9, color="black")
     else:
         pl.add_text(title, font_size=9, color="black")
     pl.add_mesh(pv.Plane(center=(0, 0, 0), direction=(0, 0, 1), i_size=0.06, j_size=0.06), color="tan", opacity=0.6)
     pl.add_axes(color="black")
-    _camera(pl)
+    pl.view_vector((0.25, 1.0, 0.15), viewup=(1.0, 0.0, 0.0))   # across the bending plane x0-z0
+    pl.reset_camera()
+    pl.camera.zoom(1.25)
     pl.screenshot(str(path))
     pl.close()
     return str(path)

@@ -148,6 +148,11 @@ def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render
     elif name == "speed":
         for q in ("f1_hz", "tip_sag_mm"):
             save(plots.pareto(res.tables[f"pareto_{q}"], q, res.data.reference), f"pareto_{q}.png")
+        if "pareto_actuated_tip" in res.tables:
+            save(plots.pareto(res.tables["pareto_actuated_tip"], "actuated tip, worst case",
+                              "rods, free holes"), "pareto_actuated_tip.png")
+    elif name == "actuated":
+        out.extend(_actuated_figures(res, ctx, figdir, render, notes))
     elif name == "stability":
         save(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
         save(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")
@@ -157,6 +162,57 @@ def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render
         save(plots.waterfall(res.tables["waterfall"]), "discrepancy_waterfall.png")
     elif name == "reproduction":
         out.extend(_shape_figures(res, ctx, figdir, render, notes))
+    return out
+
+
+def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
+    """Tip error against tension per VP variant, shapes of VP and reference overlaid, a render
+    of the reference with its contact forces (drawing only: the solves are the study's points)."""
+    from . import plots
+    from .studies.actuated import VP_DEFAULT, variant_label
+
+    data = res.data
+    if not data.scenes:
+        return []
+    out = []
+    rows = res.tables["tip_errors"]
+    for g in sorted({s["gravity"] for s in data.scenes}, reverse=True):
+        for fam in ("rod11", "rod22"):
+            if any(r["case"].startswith(fam) and r["gravity_m_s2"] == g for r in rows):
+                fig, _ = plots.actuated_errors(rows, gravity=g, mu=0.0, family=fam)
+                out.append(plots.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
+    cases = list(dict.fromkeys(s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0))
+    exact = [v for v in data.variants if v["contact_regularization"] == 0 and v["contact_method"] == "direct"]
+    best = variant_label(max(exact, key=lambda v: v["subsegments"])) if exact else variant_label(VP_DEFAULT)
+    shapes = {}
+    for c in cases:
+        key = f"{c}|9.81|0.0"
+        sh = {}
+        for holes in ("free", "tied"):
+            r = data.reference.get(f"{key}|{holes}") or {}
+            if r.get("converged"):
+                sh[f"rods, {holes} holes"] = r["disk_positions_m"]
+        for lab, name in ((variant_label(VP_DEFAULT), "VP default"), (best, "VP exact contact, refined")):
+            r = data.vp.get(f"{key}|{lab}") or {}
+            if r.get("converged"):
+                sh[f"{name} ({lab[3:]})"] = r["disk_positions_m"]
+        shapes[c] = sh
+    fig, _ = plots.actuated_shapes(shapes, cases, title="Actuated shapes (disk centres, g = 9.81, mu = 0): "
+                                                        "VP against the exact rods reference")
+    out.append(plots.save(fig, figdir / "actuated_shapes.png"))
+    if render:
+        try:
+            from . import render as rnd
+
+            for c in ("rod11-30N", "rod22-30N"):
+                r = data.reference.get(f"{c}|9.81|0.0|free") or {}
+                if r.get("converged") and r.get("backbones_m"):
+                    out.append(rnd.render_reference(ctx.design, r["disk_positions_m"], r["disk_rotations"],
+                                                    r["backbones_m"], r["contact_forces_n"],
+                                                    figdir / f"render_rods_{c}.png",
+                                                    f"rods reference, free holes, {c}, g = 9.81"))
+        except Exception as exc:  # a render failure is reported, the report still gets written
+            notes.append(f"rods render failed: {type(exc).__name__}: {exc}")
     return out
 
 

@@ -13,7 +13,8 @@ def add_parser(sub) -> None:
                                    "model and discretisation whose measured error meets --tol.")
     add_common(p)
     p.add_argument("--case", default="zero-actuation",
-                   help="load case (zero-actuation, rod11-10N, rod22-10N, rod11-30N; default zero-actuation)")
+                   help="load case: zero-actuation or an actuated case of the paper (rod11-30N, rod22-30N, ...; "
+                        "default zero-actuation)")
     p.add_argument("--output", choices=["f1", "tip"], default="tip", help="what the scene needs (default tip)")
     p.add_argument("--tol", type=positive_float, required=True, help="tolerance on that output (%%)")
     p.add_argument("--cache", metavar="DIR", default=None,
@@ -33,8 +34,9 @@ def run(args: argparse.Namespace) -> int:
     cache = args.cache or default_cache_dir()
     ctx = Context(quick=not args.full, cache_dir=cache, design=load_robot(args))
     conv = ctx.need("convergence")
+    act = ctx.need("actuated") if args.case != "zero-actuation" else None
     try:
-        s = select(conv, args.case, args.output, args.tol)
+        s = select(conv, args.case, args.output, args.tol, act)
     except ValueError as exc:
         raise CLIError(f"--case/--output: {exc}") from None
     c = s["choice"]
@@ -44,5 +46,7 @@ def run(args: argparse.Namespace) -> int:
         human = (f"case {args.case}, output {args.output}, tolerance {args.tol:g} %:\n"
                  f"  choose {c['model']} at level {c['level']} ({c['dofs']} dofs)\n"
                  f"  expected error {c['error_pct']:.3g} % against {c['reference']}, cost {c['cost_s'] * 1e3:.2f} ms")
+        if s["message"]:
+            human += f"\n  {s['message']}"
     emit(args, {k: v for k, v in s.items()}, human)
     return 0 if c is not None else 1

@@ -20,6 +20,7 @@ __all__ = ["STUDIES", "Context", "StudyResult", "get_study", "run_study"]
 STUDIES = {
     "friction": "validation.studies.friction",
     "convergence": "validation.studies.convergence",
+    "actuated": "validation.studies.actuated",
     "speed": "validation.studies.speed",
     "stability": "validation.studies.stability",
     "discrepancy": "validation.studies.discrepancy",

@@ -80,7 +80,8 @@ class ReproductionData:
 @dataclass(frozen=True)
 class ActuatedData:
     """The actuated cross-validation's records, keyed "case|gravity|mu|holes" (reference) or
-    "case|gravity|mu|variant label" (VP); each record has disk positions (m), converged, time (s)."""
+    "case|gravity|mu|variant label" (VP); each record has disk positions (m), converged, time (s).
+    ``variants``: the VP variants (dicts of contact_regularization, subsegments, contact_method)."""
 
     scenes: list
     reference: dict

@@ -128,6 +128,29 @@ def solid_render_mesh(ctx: Context) -> tuple[str, str]:
     return r["vtu"], ""
 
 
+def vp_vs_exact_pct(act, case: str, disk: int | None, mu: float) -> tuple[float | None, str]:
+    """The paper's VP (its default contact: regularization 1e-3, 1 subsegment) against the exact
+    rods reference (free holes) at ``disk``, in the paper's measure |p - p_ref| / |p_ref| x 100
+    (at mu if the reference ran with friction, else frictionless), and what was compared."""
+    from vp_model import Friction
+
+    from .actuated import VP_DEFAULT, variant_label
+
+    if not case or disk is None or act is None or act.data is None or not act.data.scenes:
+        return None, "ours: no actuated cross-validation data"
+    lab = variant_label({**VP_DEFAULT, "contact_regularization": Friction().contact_regularization})
+    for m in (mu, 0.0):
+        ref = act.data.reference.get(f"{case}|9.81|{m}|free") or {}
+        vp = act.data.vp.get(f"{case}|9.81|{m}|{lab}") or {}
+        if ref.get("converged") and vp.get("converged"):
+            pct = float(paper_percent(np.asarray(vp["disk_positions_m"])[disk - 1],
+                                      np.asarray(ref["disk_positions_m"])[disk - 1])[0])
+            return pct, (f"ours = the paper's VP ({lab}) against the exact rods reference (free holes, mu = {m:g}) "
+                         f"at disk {disk} in the paper's % measure: the model error alone, beside the paper's "
+                         "model-vs-experiment figure")
+    return None, f"ours: case {case} not in the actuated grid of this run (quick grids hold fewer cases)"
+
+
 def run(ctx: Context) -> StudyResult:
     from vp_model.lumping import Lumping, build_frames
 
@@ -140,6 +163,7 @@ def run(ctx: Context) -> StudyResult:
     conv = ctx.need("convergence")
     disc = ctx.need("discrepancy")
     stab = ctx.need("stability")
+    act = ctx.need("actuated")
     mu = fric.data.mu
     mu_suite = fric.data.mu_suite
     built = ("table1", "table1", "paper")
@@ -290,7 +314,8 @@ def run(ctx: Context) -> StudyResult:
             if p.case in statics:
                 tip = np.asarray(statics[p.case]["disk_positions_m"])[-1] * 1e3
                 extra = f"; our VP static tip for the case: x = {tip[0]:.1f} mm, z = {tip[2]:.1f} mm"
-            rows.append(_row(p, None, "not reproducible", "measured shapes were only in the lost figures" + extra))
+            ours, why = vp_vs_exact_pct(act, p.case, p.index, mu_suite)
+            rows.append(_row(p, ours, "not reproducible", "measured shapes were only in the lost figures; " + why + extra))
         else:
             rows.append(_row(p, None, "not available", "no comparison implemented"))
     res.tables["reproduction"] = rows

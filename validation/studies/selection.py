@@ -5,9 +5,12 @@ discretisation whose *measured* error (from the convergence data, against the be
 converged reference) meets the tolerance; never one whose measured error exceeds it.
 
 Outputs: ``f1`` (first gravity-plane bending frequency; zero actuation), ``tip`` (tip
-position: the sag under gravity for zero actuation, the paper's % measure for tension
-cases).  Tension cases have only the VP model (the FE models take gravity only), whose
-reference is its own Richardson limit in subsegments.
+position: the sag under gravity for zero actuation; for tension cases the tip error in % of
+the tip deflection).  Tension cases are measured against the exact rods reference
+(:mod:`validation.studies.actuated`, free holes, frictionless, g = 9.81): the candidates are
+the VP variants and the rods model with tied holes; the reference itself is never a
+candidate (a model is not measured against itself).  A tension case the actuated study did
+not run falls back to the VP against its own Richardson limit in subsegments, and says so.
 """
 
 from __future__ import annotations
@@ -26,8 +29,24 @@ DEFAULT_SCENES = [("zero-actuation", "f1", t) for t in (10.0, 1.0, 0.1, 1e-3)] +
                  [("rod22-10N", "tip", t) for t in (1.0, 0.1, 0.01, 1e-3)]
 
 
-def candidates(conv, case: str, output: str) -> list[dict]:
-    """(model, level, error %, cost s, dofs) for every discretisation that answers the scene."""
+def actuated_candidates(act, case: str, mu: float = 0.0, gravity: float = 9.81) -> list[dict]:
+    """Candidates of a tension case from the actuated cross-validation (empty if it lacks the case)."""
+    rows = act.tables.get("tip_errors", []) if act is not None else []
+    out = []
+    for r in rows:
+        if r["case"] != case or r["mu"] != mu or r["gravity_m_s2"] != gravity or "reference" in r["model"]:
+            continue
+        model, _, level = r["model"].partition(",")
+        out.append({"model": "vp" if model.startswith("VP") else "rods", "level": r["model"], "dofs": r["dofs"],
+                    "cost_s": r["wall_time_s"],
+                    "error_pct": r["tip_error_pct"] if r["tip_error_pct"] is not None else math.inf,
+                    "reference": "rods, free holes (exact multi-backbone reference)"})
+    return out
+
+
+def candidates(conv, case: str, output: str, act=None) -> list[dict]:
+    """(model, level, error %, cost s, dofs) for every discretisation that answers the scene;
+    tension cases from ``act`` (the actuated study) when it has the case."""
     from .speed import reference
 
     if output not in OUTPUTS:
@@ -41,7 +60,10 @@ def candidates(conv, case: str, output: str) -> list[dict]:
                         "error_pct": abs(p[q] - ref[q]) / abs(ref[q]) * 100, "reference": ref_name})
         return out
     if output != "tip":
-        raise ValueError(f"case {case!r}: only output 'tip' (VP statics) is available for tension cases")
+        raise ValueError(f"case {case!r}: only output 'tip' is available for tension cases")
+    act_rows = actuated_candidates(act, case)
+    if act_rows:
+        return act_rows
     lim = conv.data.limits["vp"]
     kx, kz = f"{case}_tip_x_mm", f"{case}_tip_z_mm"
     if kx not in lim:
@@ -59,23 +81,34 @@ def candidates(conv, case: str, output: str) -> list[dict]:
     return out
 
 
-def select(conv, case: str, output: str, tol_pct: float) -> dict:
+def select(conv, case: str, output: str, tol_pct: float, act=None) -> dict:
     """The cheapest candidate with measured error <= tol_pct (``choice`` None if none)."""
     if not (tol_pct > 0):
         raise ValueError(f"--tol must be > 0 (%), got {tol_pct!r}")
-    cands = candidates(conv, case, output)
+    cands = candidates(conv, case, output, act)
     ok = [c for c in cands if c["error_pct"] <= tol_pct]
     choice = min(ok, key=lambda c: (c["cost_s"], c["dofs"])) if ok else None
+    message = ""
+    if choice is None:
+        message = f"no model in the data meets {tol_pct:g} %"
+        if cands and cands[0]["reference"].startswith("rods"):
+            message += (" against the rods reference; only the reference itself (vpfea static --model rods) "
+                        "answers this scene to that tolerance")
+    elif choice["reference"].startswith("vp (Richardson"):
+        message = ("reference: the VP's own Richardson limit in subsegments (the actuated cross-validation "
+                   "did not run this case)")
     return {"case": case, "output": output, "tol_pct": tol_pct, "choice": choice, "candidates": cands,
-            "message": "" if choice else f"no model in the convergence data meets {tol_pct:g} %"}
+            "message": message}
 
 
 def run(ctx: Context) -> StudyResult:
     conv = ctx.need("convergence")
+    act = ctx.need("actuated")
     res = StudyResult(NAME, TITLE)
     rows = []
-    for case, out, tol in DEFAULT_SCENES:
-        s = select(conv, case, out, tol)
+    scenes = list(DEFAULT_SCENES) + [(c, "tip", t) for c in ("rod11-30N", "rod22-30N") for t in (10.0, 5.0, 1.0)]
+    for case, out, tol in scenes:
+        s = select(conv, case, out, tol, act)
         c = s["choice"] or {}
         rows.append({"case": case, "output": out, "tol_pct": tol, "model": c.get("model", "none"),
                      "level": c.get("level"), "expected_error_pct": c.get("error_pct"), "cost_s": c.get("cost_s"),

@@ -9,7 +9,7 @@ the VP's rod assumption).  Errors below 1e-10 % are plotted at that floor.
 
 from __future__ import annotations
 
-
+import numpy as np
 
 from validation.metrics import pareto_front
 
@@ -35,6 +35,34 @@ def reference(conv) -> tuple[str, dict]:
     return "beam-sliding (converged)", lim["beam-sliding"]
 
 
+def actuated_pareto(act) -> list[dict]:
+    """Cost against error on the actuated cases: per model (VP variant, rods tied/free), the
+    median wall time of one solve over the scenes and the worst tip error (% of the free-hole
+    reference deflection); a model that failed on any scene is kept with ``failures`` > 0 and
+    its worst error over the scenes it solved (and says so in its label).  The reference itself
+    is left out (zero error by definition)."""
+    rows = act.tables.get("tip_errors", []) if act is not None else []
+    out = []
+    for model in dict.fromkeys(r["model"] for r in rows):
+        if "reference" in model:        # the reference is not measured against itself
+            continue
+        rs = [r for r in rows if r["model"] == model]
+        errs = [r["tip_error_pct"] for r in rs if r["tip_error_pct"] is not None]
+        times = [r["wall_time_s"] for r in rs if r["wall_time_s"] is not None]
+        if not errs or not times:
+            continue
+        e = max(errs)
+        fails = sum(not r["converged"] for r in rs)
+        out.append({"model": "rods" if model.startswith("rods") else "vp",
+                    "level": model + (f" ({fails} of {len(rs)} failed)" if fails else ""), "scenes": len(rs),
+                    "failures": fails, "wall_time_s": float(np.median(times)),
+                    "error_pct": e, "error_pct_plotted": max(e, ERROR_FLOOR_PCT)})
+    front = pareto_front([r["wall_time_s"] for r in out], [r["error_pct_plotted"] for r in out])
+    for r, f in zip(out, front):
+        r["pareto"] = bool(f) and r["failures"] == 0
+    return out
+
+
 def run(ctx: Context) -> StudyResult:
     conv = ctx.need("convergence")
     res = StudyResult(NAME, TITLE)
@@ -49,6 +77,11 @@ def run(ctx: Context) -> StudyResult:
         for r, f in zip(rows, front):
             r["pareto"] = bool(f)
         res.tables[f"pareto_{q}"] = rows
+    act = actuated_pareto(ctx.need("actuated"))
+    if act:
+        res.tables["pareto_actuated_tip"] = act
+    else:
+        res.skipped.append("actuated Pareto: no actuated cross-validation data")
     res.data = SpeedData(reference=ref_name, reference_values=ref)
     if "solid" in conv.data.limits and not ref_name.startswith("solid"):
         from .convergence import trusted

@@ -1,0 +1,203 @@
+"""Study: actuated cross-validation -- the VP model against the exact multi-backbone rods reference.
+
+Where the robot is used (rod tensions, large deflection, contact) the beam and solid
+models cannot follow (they take gravity only); the reference is
+:mod:`fea_reference.rods`, every backbone its own Kirchhoff rod.  Per scene (a paper case,
+with and without gravity, frictionless and at the suite's mu):
+
+* the reference tip with ``holes="free"`` (the physical default: the rod's slope through
+  the thin disk is free) and ``holes="tied"`` (rods along the disk normals: the VP's
+  kinematic assumption);
+* every VP variant (contact regularization, subsegments per spacing, direct or iterative
+  contact solve): tip error in mm and in % of the reference tip deflection, converged or
+  not, wall time;
+* the decomposition: VP vs the tied reference (the VP's contact-solution and
+  discretisation error, same kinematic assumption) and tied vs free (the cost of the
+  assumption itself).
+
+The paper's own % measure (|p - p_ref| / |p_ref| per disk) is reported too, for the
+reproduction table's Sec. 6.6 rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from validation.cases import PAPER_MU_ESTIMATE, STATIC_CASES
+from validation.registry import get_model
+
+from . import Context, StudyResult
+from .data import ActuatedData
+
+NAME = "actuated"
+TITLE = "Actuated cross-validation: VP against the exact rods reference"
+
+#: every actuated case of the paper (Secs. 6.2, 6.6)
+CASES = ("rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-15N", "rod22-30N",
+         "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N")
+QUICK_CASES = ("rod11-30N", "rod22-10N", "rod22-30N", "rod11-25N-rod22-5N")   # Table 2 and Sec. 6.6 cases
+HOLES = ("free", "tied")
+#: the VP's default (the suite's choice before this study): regularization 1e-3, 1 subsegment, direct
+VP_DEFAULT = {"contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
+REGULARIZATIONS = (0.0, 1e-9, 1e-6, 1e-3)
+SUBSEGMENTS = (1, 2, 4, 8)
+
+
+def vp_variants(quick: bool) -> list[dict]:
+    """Regularization x subsegments with the direct contact solve, plus the iterative solve at n = 1."""
+    if quick:
+        return [{"contact_regularization": r, "subsegments": n, "contact_method": "direct"}
+                for r in (0.0, 1e-3) for n in (1, 4)]
+    out = [{"contact_regularization": r, "subsegments": n, "contact_method": "direct"}
+           for r in REGULARIZATIONS for n in SUBSEGMENTS]
+    out += [{"contact_regularization": r, "subsegments": 1, "contact_method": "iterative"} for r in REGULARIZATIONS]
+    return out
+
+
+def variant_label(v: dict) -> str:
+    return (f"VP reg {v['contact_regularization']:g}, n={v['subsegments']}"
+            + ("" if v["contact_method"] == "direct" else ", iterative"))
+
+
+def scenes(ctx: Context) -> list[dict]:
+    """(case, gravity m/s^2, mu) of the grid."""
+    if ctx.quick:
+        return [{"case": c, "gravity": 9.81, "mu": 0.0} for c in QUICK_CASES]
+    return [{"case": c, "gravity": g, "mu": mu} for c in CASES for g in (9.81, 0.0) for mu in (0.0, PAPER_MU_ESTIMATE)]
+
+
+def _load(scene: dict):
+    from dataclasses import replace
+
+    base = STATIC_CASES[scene["case"]].load
+    return replace(base, gravity_m_s2=scene["gravity"], name="")
+
+
+def _ref_point(p: dict, design) -> dict:
+    r = get_model("rods").solve_static(design, _load(p), holes=p["holes"], mu=p["mu"])
+    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": r.wall_time_s,
+            "dofs": r.dofs, "iterations": r.iterations, "residual": r.residual, "message": r.message,
+            "contact_forces_n": r.contact_forces_n, "backbones_m": r.details.get("backbones_m"),
+            "disk_rotations": r.details.get("disk_rotations"),
+            "curvatures_per_m": r.curvatures_per_m}
+
+
+def _vp_point(p: dict, design) -> dict:
+    from vp_model import Friction
+
+    from validation.metrics import median_timed
+
+    fr = Friction(mu=p["mu"], contact_regularization=p["contact_regularization"])
+    vp = get_model("vp")
+    r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], friction=fr,
+                                                   contact_method=p["contact_method"]), 1)
+    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": t, "dofs": r.dofs,
+            "iterations": r.iterations, "residual": r.residual, "message": r.message,
+            "curvatures_per_m": r.curvatures_per_m}
+
+
+def tip_deflection_m(design, tip) -> float:
+    """|tip - straight tip| (m): the scale of the % errors."""
+    straight = np.array([0.0, 0.0, design.length_m])
+    return float(np.linalg.norm(np.asarray(tip) - straight))
+
+
+def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
+    """One model's tip error against a reference record (mm and % of the reference deflection)."""
+    ok = bool(rec.get("converged")) and "error" not in rec and bool(ref.get("converged"))
+    row = {"case": scene["case"], "gravity_m_s2": scene["gravity"], "mu": scene["mu"], "model": model,
+           "converged": bool(rec.get("converged")), "wall_time_s": rec.get("wall_time_s"), "dofs": rec.get("dofs"),
+           "tip_x_mm": None, "tip_y_mm": None, "tip_z_mm": None, "tip_error_mm": None, "tip_error_pct": None,
+           "paper_pct_tip": None, "message": rec.get("message", rec.get("error", ""))}
+    if rec.get("converged") and "error" not in rec:
+        tip = np.asarray(rec["disk_positions_m"])[-1]
+        row.update({"tip_x_mm": tip[0] * 1e3, "tip_y_mm": tip[1] * 1e3, "tip_z_mm": tip[2] * 1e3})
+    if ok:
+        tip, rtip = np.asarray(rec["disk_positions_m"])[-1], np.asarray(ref["disk_positions_m"])[-1]
+        e = float(np.linalg.norm(tip - rtip))
+        row["tip_error_mm"] = e * 1e3
+        row["tip_error_pct"] = e / tip_deflection_m(design, rtip) * 100.0
+        row["paper_pct_tip"] = e / float(np.linalg.norm(rtip)) * 100.0
+    return row
+
+
+def run(ctx: Context) -> StudyResult:
+    from validation.registry import availability
+
+    res = StudyResult(NAME, TITLE)
+    av = availability().get("rods", "not registered")
+    if not av.startswith("available"):
+        res.skipped.append(f"actuated cross-validation: rods reference {av}")
+        res.data = ActuatedData(scenes=[], reference={}, vp={}, variants=[])
+        return res
+    d = ctx.design
+    sc = scenes(ctx)
+    variants = vp_variants(ctx.quick)
+    ref_pts = [{"kind": "rods", **s, "holes": h} for s in sc for h in HOLES]
+    ref_rows = ctx.grid(NAME, ref_pts, lambda p: _ref_point(p, d), desc="rods reference")
+    vp_pts = [{"kind": "vp", **s, **v} for s in sc for v in variants]
+    vp_rows = ctx.grid(NAME, vp_pts, lambda p: _vp_point(p, d), desc="VP variants")
+
+    def key(s):
+        return (s["case"], s["gravity"], s["mu"])
+
+    ref = {(key(p), p["holes"]): r for p, r in zip(ref_pts, ref_rows)}
+    vp = {(key(p), variant_label(p)): r for p, r in zip(vp_pts, vp_rows)}
+    table, decomposition = [], []
+    for s in sc:
+        free, tied = ref[(key(s), "free")], ref[(key(s), "tied")]
+        table.append(error_row(d, s, "rods free (reference)", free, free))
+        table.append(error_row(d, s, "rods tied", tied, free))
+        for v in variants:
+            lab = variant_label(v)
+            row = error_row(d, s, lab, vp[(key(s), lab)], free)
+            tied_row = error_row(d, s, lab, vp[(key(s), lab)], tied)
+            row["tip_error_vs_tied_mm"] = tied_row["tip_error_mm"]
+            row["tip_error_vs_tied_pct"] = tied_row["tip_error_pct"]
+            table.append(row)
+        default = vp[(key(s), variant_label(VP_DEFAULT))] if (key(s), variant_label(VP_DEFAULT)) in vp else None
+        kin = error_row(d, s, "tied vs free", tied, free)
+        dec = {"case": s["case"], "gravity_m_s2": s["gravity"], "mu": s["mu"],
+               "reference_tip_deflection_mm": (tip_deflection_m(d, np.asarray(free["disk_positions_m"])[-1]) * 1e3
+                                               if free.get("converged") else None),
+               "kinematic_assumption_mm (tied vs free)": kin["tip_error_mm"],
+               "kinematic_assumption_pct": kin["tip_error_pct"]}
+        if default is not None:
+            e_tied = error_row(d, s, "", default, tied)
+            e_free = error_row(d, s, "", default, free)
+            dec.update({"vp_default_vs_tied_mm (contact solution + discretisation)": e_tied["tip_error_mm"],
+                        "vp_default_vs_tied_pct": e_tied["tip_error_pct"],
+                        "vp_default_vs_free_mm (total)": e_free["tip_error_mm"],
+                        "vp_default_vs_free_pct": e_free["tip_error_pct"]})
+        decomposition.append(dec)
+    res.tables["tip_errors"] = table
+    res.tables["decomposition"] = decomposition
+    res.data = ActuatedData(scenes=sc, reference={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in ref.items()},
+                            vp={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in vp.items()},
+                            variants=variants)
+    failed = [r for r in table if not r["converged"]]
+    worst = max((r for r in table if r["model"] == variant_label(VP_DEFAULT) and r["tip_error_pct"] is not None),
+                key=lambda r: r["tip_error_pct"], default=None)
+    if worst is not None:
+        res.notes.append(f"The VP default ({variant_label(VP_DEFAULT)}) is furthest from the free-hole reference on "
+                         f"{worst['case']} (g = {worst['gravity_m_s2']:g}, mu = {worst['mu']:g}): "
+                         f"{worst['tip_error_mm']:.2f} mm, {worst['tip_error_pct']:.1f} % of the tip deflection.")
+    res.notes.append(f"{len(failed)} of {len(table)} solves did not converge (rows with converged = false; the "
+                     "error columns are empty there, never a number from a non-converged answer).")
+    res.notes.append("tip_error_pct = |tip - tip_ref| / |tip_ref - straight tip| x 100 against the free-hole reference; "
+                     "paper_pct_tip = |tip - tip_ref| / |tip_ref| x 100, the paper's Sec. 6.6 measure.")
+    return res
+
+
+def reference_tip(data: ActuatedData, case: str, gravity: float = 9.81, mu: float = 0.0, holes: str = "free"):
+    """The reference tip (m) of a scene, or None."""
+    r = data.reference.get(f"{case}|{gravity}|{mu}|{holes}")
+    if not r or not r.get("converged"):
+        return None
+    return np.asarray(r["disk_positions_m"])[-1]
+
+
+def finite(x) -> bool:
+    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)

@@ -4,7 +4,9 @@ The core and every actuation rod are straight 3D frame beams along z (axial stre
 torsion, bending in both planes; :mod:`fea_reference.beam_elements`), the disks rigid
 bodies on the core, the rod-disk couplings exact multi-point constraints
 (:mod:`fea_reference.beam_constraints`).  Everything is derived from one
-:class:`~vp_model.design.RobotDesign`.
+:class:`~vp_model.design.RobotDesign`.  (One module of about 450 lines: the options, the
+assembly of one model and the two contract functions share the node/dof numbering defined
+here; the elements and the constraint algebra are the modules named above.)
 
 Model
 -----

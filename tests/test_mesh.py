@@ -238,3 +238,16 @@ def test_export_vtu_roundtrip(tmp_path):
     with pytest.raises(InputError, match="export") as exc:
         export_vtu(tmp_path / "u.txt", sm)
     assert exc.value.field == "export"
+
+
+def test_gmsh_worker_does_not_import_from_the_working_directory(tmp_path, monkeypatch):
+    """A planted gmsh.py (and numpy.py, json.py) in the working directory must not run: the
+    worker is isolated and its path has no working directory."""
+    marker = tmp_path / "planted-code-ran"
+    for name in ("gmsh", "numpy", "json", "runpy"):
+        (tmp_path / f"{name}.py").write_text(f"open({str(marker)!r}, 'a').write({name!r})\\nraise SystemExit(3)\\n")
+    monkeypatch.chdir(tmp_path)
+    out = run_gmsh_job("cross_section", {"circles": [[0.0, 0.0, 1e-3, 8]], "outer_radii": [3e-3],
+                                         "disk_size": 1e-3, "out": str(tmp_path / "cs.npz")})
+    assert not marker.exists(), marker.read_text()
+    assert (tmp_path / "cs.npz").exists() and out is not None

@@ -63,30 +63,48 @@ def test_refinement_order():
     assert d[-1] < 1e-6          # 8 -> 16 changes the tip by less than 1e-3 mm: 8 meets 0.01 mm
 
 
-def test_vp_converges_but_not_to_tied_reference():
-    """VP (exact contact solve, regularisation 0) with 1, 2, 4, 8 subsegments against the tied
-    reference on the rod 1-1 cases with gravity.  Finding (measured): the VP converges as n
-    grows (successive changes shrink), but to a limit about 0.29-0.31 mm from the tied
-    reference at 10, 20 and 30 N -- the same as its gravity-only offset (VP sag 4.696 mm vs
-    4.393 mm reference / 4.394 mm beam), i.e. the VP's gravity lumping, not its actuated
-    kinematics, dominates the limit distance."""
-    from vp_model import Friction
+def test_vp_converges_to_a_limit_near_the_tied_reference():
+    """VP (exact contact solve, regularisation 0, continuum-consistent lumping: geometry masses
+    and inertia, tributary wire) with n = 1, 2, 4, 8, 16, 32 subsegments against the tied
+    reference on the rod 1-1 cases with gravity.
+
+    Finding (measured): gravity only, the VP converges to the reference at order 2 (distance
+    0.0141, 0.0035, 0.00087, 0.00021, 0.000046 mm for n = 1..16: the 0.3 mm offset of the
+    default Table-1 lumping is gone).  Under tension the VP converges in itself at order 2
+    (successive changes 0.20, 0.050, 0.012, 0.0031, 0.00077 mm at 10 N) and its distance to
+    the tied reference falls monotonically up to n = 8 (at 30 N: 2.50, 0.577, 0.114, 0.040
+    mm), but its limit (Richardson of 16 and 32) stays 0.0035 / 0.021 / 0.062 mm from the
+    reference at 10 / 20 / 30 N, growing faster than T^2: the VP's rod length
+    L (1 - beta x_j) (Eq. (42)) is exact only to first order in kappa r_h, while the exact tied
+    rods follow their own offset paths (the segment-1 curvature deviates from the continuum
+    formula by -9.8e-4 relative at 30 N, see test_tied_no_gravity_segment1_arc).  The plateau is
+    the VP's kinematic model, 0.07 % of the 90 mm tip deflection at 30 N."""
+    from vp_model import Friction, Lumping
     from vp_model import solve_static as vp_solve
 
     fr = Friction(mu=0, contact_regularization=0.0)
-    g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied")).tip_position_m
-    g_vp = vp_solve(D, LoadCase(), subsegments=8, friction=fr).tip_position_m
-    g_off = np.linalg.norm(g_vp - g_ref)
-    assert 0.29e-3 < g_off < 0.31e-3
+    lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
+    ns = (1, 2, 4, 8, 16, 32)
+    g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
+    g = [np.linalg.norm(vp_solve(D, LoadCase(), subsegments=n, friction=fr, lumping=lump).tip_position_m - g_ref)
+         for n in (4, 8, 16)]
+    assert g[2] < 1e-7 and 1.8 < math.log2(g[0] / g[1]) < 2.3 and 1.8 < math.log2(g[1] / g[2]) < 2.3
+    limits = []
     for T in (10.0, 20.0, 30.0):
         load = LoadCase(tensions_n={"1-1": T})
-        ref = solve_static(D, load, RodsOptions(holes="tied")).tip_position_m
-        tips = [vp_solve(D, load, subsegments=n, friction=fr).tip_position_m for n in (2, 4, 8)]
-        steps = [np.linalg.norm(tips[1] - tips[0]), np.linalg.norm(tips[2] - tips[1])]
-        assert steps[1] < steps[0]
-        dist = np.linalg.norm(tips[2] - ref)
-        assert 0.25e-3 < dist < 0.32e-3
-        assert abs(dist - g_off) < 0.02e-3
+        ref = solve_static(D, load, RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
+        runs = [vp_solve(D, load, subsegments=n, friction=fr, lumping=lump) for n in ns]
+        assert all(r.converged for r in runs)
+        tips = np.array([r.tip_position_m for r in runs])
+        dist = np.linalg.norm(tips - ref, axis=1)
+        steps = np.linalg.norm(np.diff(tips, axis=0), axis=1)
+        assert np.all(np.diff(dist[:4]) < 0)                       # n = 1, 2, 4, 8 approach the reference
+        orders = np.log2(steps[:-1] / steps[1:])
+        assert np.all(orders[1:] > 1.9) and np.all(orders[1:] < 2.1)   # the VP converges (order 2)
+        limit = np.linalg.norm((4 * tips[-1] - tips[-2]) / 3 - ref)
+        assert limit > 5 * abs(steps[-1]) / 3                       # ... but not to the reference
+        limits.append(limit)
+    assert 3.0e-6 < limits[0] < 4.0e-6 and 1.9e-5 < limits[1] < 2.3e-5 and 5.6e-5 < limits[2] < 6.6e-5
 
 
 @pytest.mark.parametrize("kw, field", [

@@ -12,14 +12,14 @@ from vp_model.results import ConvergenceError, InputError, StaticResult
 
 from .options import RodsOptions
 from .result import assemble, assemble_energy
-from .solve import (RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation,
-                    friction_signs, initial_guess, solve_friction)
+from .solve import RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation, initial_guess, solve_friction
 
 __all__ = ["solve_static"]
 
 
 def _energy(design, load, o: RodsOptions, planar: bool):
     from .energy_planar import PlanarEnergy
+    from .friction import displacements
     from .layout import build_layout
 
     if not planar:
@@ -29,18 +29,46 @@ def _energy(design, load, o: RodsOptions, planar: bool):
     kw = dict(tied=o.holes == "tied", actuator=o.tension_at == "actuator", n_el=o.elements_per_spacing)
     pe = PlanarEnergy(lay, **kw)
     v, ok, iters, res, msg, attempts = pe.solve(o.tol, o.max_iterations, o.continuation_steps)
-    signs = None
     if o.mu > 0 and ok:
+        # friction from the frictionless solution: d_c unknowns start at their values there
+        pf = PlanarEnergy(lay, friction_mu=o.mu, friction_eps=o.friction_regularization_m, **kw)
+        v0 = np.zeros(pf.n)
+        v0[: v.size] = v
         st = pe.state(v)
-        ell = np.stack([np.pad(e, (0, lay.n_disks - e.size)) for e in st["ell"][1:]], axis=1)   # (nd, nr)
-        signs = friction_signs(lay, ell)
-        pe = PlanarEnergy(lay, friction_mu=o.mu, friction_sign=signs.T, **kw)
-        v, ok, it2, res, msg, att2 = pe.solve(o.tol, o.max_iterations, o.continuation_steps, v0=v)
+        ell = np.stack([np.pad(e, (0, lay.n_disks - e.size)) for e in st["ell"][1:]], axis=1)
+        d = displacements(lay, ell).T
+        v0[pf.disp[pf.disp >= 0]] = d[pf.disp >= 0]
+        pe = pf
+        v, ok, it2, res, msg, att2 = pe.solve(o.tol, o.max_iterations, o.continuation_steps, v0=v0,
+                                              ramp="friction")
         iters += it2
         attempts += [{"friction": True, **a} for a in att2]
     disk_p, curv, contact, details = assemble_energy(design, load, pe, v)
-    details["friction_sign"] = None if signs is None else signs
+    if o.mu > 0:
+        st = pe.state(v)
+        details["friction"] = {n: {"displacement_m": st["disp"][r, : int(lay.term[r]) - 1].tolist()}
+                               for r in range(lay.n_rods) for n in lay.names[r]}
     return lay, pe.n, v, ok, iters, res, msg, attempts, disk_p, curv, contact, details
+
+
+def _friction_details(prob, x, o):
+    """Per design rod and hole: displacement d_c (m), friction force phi (N) and its ratio to
+    mu |f_n| (+-1: sliding, |ratio| < 0.99: regularised stick)."""
+    from .friction import displacements, friction_force
+
+    lay = prob.lay
+    _, rec = prob(x[None, :], record=True)
+    fn = np.abs(rec["normal_force"][0])
+    d = displacements(lay, rec["ell"][0])
+    phi = friction_force(prob, rec["ell"][0], fn)
+    out = {}
+    for b, names in enumerate(lay.names):
+        t = int(lay.term[b]) - 1
+        ratio = phi[:t, b] / np.maximum(o.mu * fn[:t, b], 1e-300)
+        for name in names:
+            out[name] = {"displacement_m": d[:t, b].tolist(), "friction_force_n": (phi[:t, b] / lay.count[b]).tolist(),
+                         "ratio_to_coulomb": ratio.tolist(), "sliding": (np.abs(ratio) > 0.99).tolist()}
+    return out
 
 
 def solve_static(design: RobotDesign, load: LoadCase | None = None,
@@ -73,9 +101,8 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
     else:
         lay, prob = build_problem(design, load, o, planar)
         x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
-        signs = None
         if o.mu > 0 and ok:
-            x, ok, it2, res, msg, att2, signs = solve_friction(prob, x, o)
+            x, ok, it2, res, msg, att2 = solve_friction(prob, x, o)
             iters += it2
             attempts += att2
         if o.method == "ivp" and ok:
@@ -83,8 +110,8 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
             iters += it2
             attempts.append({"ivp_chord_iterations": it2, "residual": res, "converged": ok})
         disk_p, curv, contact, details = assemble(design, load, prob, x)
-        details["friction_sign"] = signs
-        dofs = prob.unk.n
+        details["friction"] = _friction_details(prob, x, o) if o.mu > 0 else None
+        dofs = x.size
         disc = {"steps_per_spacing": o.steps_per_spacing,
                 "integrator": ("scipy DOP853, rtol 1e-13 (adaptive)" if o.method == "ivp" else
                                "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)"),

@@ -32,10 +32,10 @@ for tied ones); tied holes and end disks: theta_rod = theta_core (1: couple); en
 the hole point too.  ``tension_at="plate"``: T_act = T + mu_g^2 / (2 EI) with mu_g the
 guide's moment multiplier (a non-variational row term).
 
-Coulomb friction (mu > 0): the virtual work of the friction force mu |f_n| at hole c on the
-rod's sliding there, d_c = sum_{j > c} (L_j - l_j) (Eq. (46)'s displacement, sign fixed by
-the frictionless solution), adds + sgn(d_c) mu |f_n| to the rows of l_j, j > c, with f_n
-the hole multiplier's component normal to the rod (a non-variational row term).
+Coulomb friction (mu > 0, :mod:`.friction`): the virtual work of the friction force
+phi_c = mu |f_n| tanh(d_c / eps) at hole c on the rod's sliding there, d_c = sum_{j > c}
+(L_j - l_j) (Eq. (46)'s displacement, an auxiliary unknown), adds -phi_c to the rows of l_j,
+j > c, with f_n the hole multiplier's component normal to the rod (non-variational rows).
 
 Everything is second order in h (trapezoidal positions and weights, midpoint curvature):
 measured tip order 2.0; Richardson extrapolation of N and 2N is then O(h^4).
@@ -72,7 +72,7 @@ class PlanarEnergy:
     planar = True
 
     def __init__(self, lay: Layout, *, tied: bool, actuator: bool, n_el: int,
-                 friction_mu: float = 0.0, friction_sign: np.ndarray | None = None):
+                 friction_mu: float = 0.0, friction_eps: float = 1e-8):
         self.lay, self.tied, self.actuator, self.N = lay, tied, actuator, int(n_el)
         self.mu = float(friction_mu)
         nd, nr, N = lay.n_disks, lay.n_rods, self.N
@@ -207,30 +207,44 @@ class PlanarEnergy:
             return np.stack([T * self._lam_scale + W + extra, 0.0 * v[..., 1]], axis=-1)
 
         terms.append(_Term("actuator", np.array(act_idx).reshape(-1, 2), actuator_term))
-        # Coulomb friction on the span lengths beyond each hole
+        # Coulomb friction (:mod:`.friction`): per hole an auxiliary unknown d_c with its own
+        # row d_c - sum_{j > c} (L_j - l_j) = 0, and -phi_c = -mu |f_n| tanh(d_c / eps) on the
+        # rows of the span lengths l_j beyond the hole (the friction's virtual work)
+        self.disp = np.full((nr, nd), -1, dtype=int)
         if self.mu > 0 and nr:
-            sign = np.ones((nr, nd)) if friction_sign is None else np.asarray(friction_sign, dtype=float)
-            fr_idx, fr_s, fr_hx = [], [], []
+            d_idx, sum_idx, sum_L, fr_idx = [], [], [], []
             for r in range(nr):
                 b = r + 1
                 for k in range(1, int(lay.term[r])):           # hole at disk k
-                    node = k * N
+                    dc = mult(1)[0]
+                    self.disp[r, k - 1] = dc
+                    d_idx.append([dc])
                     for j in range(k, int(lay.term[r])):          # spans beyond disk k
-                        fr_idx.append([self.ELL[b][j], *self.hole_mult[r, k - 1], self.TH[b][node]])
-                        fr_s.append(sign[r, k - 1])
-            fr_s = np.array(fr_s)
+                        sum_idx.append([dc, self.ELL[b][j]])
+                        sum_L.append(lay.spans_m[j])
+                        fr_idx.append([self.ELL[b][j], *self.hole_mult[r, k - 1], self.TH[b][k * N], dc])
+            sum_L = np.array(sum_L)
 
-            def friction(v, s=fr_s, mu=self.mu):
-                mx, mz, t = v[..., 1], v[..., 2], v[..., 3]
+            def disp_self(v):
+                return v
+
+            def disp_sum(v, L=sum_L):
+                return np.stack([-(L - v[..., 1]), 0.0 * v[..., 1]], axis=-1)
+
+            def friction(v, eps=friction_eps):
+                mu = self.mu * self._fr_scale
+                mx, mz, t, d = v[..., 1], v[..., 2], v[..., 3], v[..., 4]
                 fn = mx * np.cos(t) - mz * np.sin(t)               # multiplier along the rod's d1
                 afn = fn * np.sign(np.real(fn))
                 z = 0.0 * fn
-                return np.stack([-s * mu * afn, z, z, z], axis=-1)
+                return np.stack([-mu * afn * np.tanh(d / eps), z, z, z, z], axis=-1)
 
-            terms.append(_Term("friction", np.array(fr_idx), friction))
+            terms += [_Term("disp", np.array(d_idx), disp_self), _Term("disp_sum", np.array(sum_idx), disp_sum),
+                      _Term("friction", np.array(fr_idx), friction)]
         self.terms = terms
         self.n = c
         self._lam_scale = 1.0
+        self._fr_scale = 1.0
         # row scales of the convergence measure (equivalent lengths, as the shooting's)
         fs, ms, L0 = lay.force_scale(), lay.moment_scale(), float(lay.spans_m[0])
         scale = np.full(self.n, fs)
@@ -247,6 +261,8 @@ class PlanarEnergy:
                 scale[t.idx[:, 5:7]] = 1.0
             elif t.name == "tie":
                 scale[t.idx[:, 2]] = L0
+            elif t.name == "disp":
+                scale[t.idx[:, 0]] = 1.0
         self.row_scale = scale
         self._pattern = None
 
@@ -319,7 +335,10 @@ class PlanarEnergy:
             v, F, res = vt, Ft, rt
         return v, False, max_iterations, res, f"not converged in {max_iterations} iterations"
 
-    def solve(self, tol: float, max_iterations: int, ramps=(1, 4, 16), v0=None):
+    def solve(self, tol: float, max_iterations: int, ramps=(1, 4, 16), v0=None, ramp: str = "load"):
+        """Newton with the tensions (``ramp="load"``) or the friction (``"friction"``) ramped in
+        1, then 4, 16 ... steps; (v, converged, iterations, residual, message, attempts)."""
+        attr = "_lam_scale" if ramp == "load" else "_fr_scale"
         attempts, total = [], 0
         start = self.initial_guess() if v0 is None else v0
         last = None
@@ -328,7 +347,7 @@ class PlanarEnergy:
             ok = True
             steps = []
             for i in range(1, nsteps + 1):
-                self._lam_scale = i / nsteps
+                setattr(self, attr, i / nsteps)
                 v2, ok, it, res, msg = self.newton(v, tol=tol, max_iterations=max_iterations)
                 total += it
                 last = (v2, res, msg)
@@ -339,9 +358,9 @@ class PlanarEnergy:
                 v = v2
             attempts.append({"ramp_steps": nsteps, "converged": ok, "steps": steps})
             if ok:
-                self._lam_scale = 1.0
-                return v, True, total, last[1], f"converged ({nsteps} load step(s))", attempts
-        self._lam_scale = 1.0
+                setattr(self, attr, 1.0)
+                return v, True, total, last[1], f"converged ({nsteps} {ramp} step(s))", attempts
+        setattr(self, attr, 1.0)
         return (last[0], False, total, last[1],
                 f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
                 f"last residual {last[1]:.3e} m ({last[2]})", attempts)
@@ -358,5 +377,6 @@ class PlanarEnergy:
                "hole_mult": np.where(self.hole_mult >= 0, v[np.maximum(self.hole_mult, 0)], 0.0),
                "tie_mult": np.where(self.tie_mult >= 0, v[np.maximum(self.tie_mult, 0)], 0.0),
                "base_mult": np.array([v[m] for m in self.base_mult]),
+               "disp": np.where(self.disp >= 0, v[np.maximum(self.disp, 0)], 0.0),
                "lambda": [v[lam] for lam in self.lam]}
         return out

@@ -48,7 +48,11 @@ class RodsOptions:
         every hole the friction force on the rod, mu |f_n| (f_n the normal contact force),
         opposes the rod's sliding there (Eq. (46)'s displacement d_c, sign taken from the
         frictionless solution), so the axial force drops by mu |f_n| across the hole for a
-        rod drawn toward the base.
+        rod drawn toward the base (see :mod:`fea_reference.rods.friction`).
+    friction_regularization_m
+        Length eps (m, > 0) of the friction law's tanh(d_c / eps): exact Coulomb sliding
+        where a rod slides by |d_c| >> eps, a stiff regularised stick where it barely
+        slides (exact sticking is statically indeterminate for inextensible rods).
     method
         ``"shooting"`` (primary), ``"ivp"`` (the shooting equations by an adaptive
         integrator) or ``"energy"`` (the independent discrete-energy / KKT method, planar
@@ -80,6 +84,7 @@ class RodsOptions:
     holes: str = "free"
     tension_at: str = "actuator"
     mu: float = 0.0
+    friction_regularization_m: float = 1e-8
     method: str = "shooting"
     steps_per_spacing: int = 8
     elements_per_spacing: int = 32
@@ -97,6 +102,9 @@ class RodsOptions:
         if not (isinstance(self.mu, (int, float)) and not isinstance(self.mu, bool)
                 and math.isfinite(self.mu) and self.mu >= 0):
             raise _bad("mu", "a finite number >= 0", self.mu)
+        fr = self.friction_regularization_m
+        if not (isinstance(fr, (int, float)) and math.isfinite(fr) and fr > 0):
+            raise _bad("friction_regularization_m", "a finite number > 0 (m)", fr)
         if self.method not in METHODS:
             raise _bad("method", f"one of {', '.join(METHODS)}", self.method)
         for name in ("steps_per_spacing", "max_iterations"):

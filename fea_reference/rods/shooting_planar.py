@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .friction import friction_force
 from .layout import Layout
 from .unknowns import Unknowns
 
@@ -48,8 +49,9 @@ class PlanarShooting:
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
-        #: (nd, nr) signed friction coefficient s mu at each hole (None: frictionless)
-        self.fric = None
+        #: Coulomb friction coefficient at the holes and its regularisation length (m)
+        #: (:mod:`.friction`); mu = 0: frictionless
+        self.mu, self.fric_eps = 0.0, 1e-7
 
     def _rhs(self, y):
         x, z, th, nx, nz, m = y[:6]
@@ -113,6 +115,12 @@ class PlanarShooting:
         S[:, 0, 1:, 5] = m0
         return S, B
 
+    def refresh_sparsity(self) -> None:
+        """Jacobian pattern and colouring for the current friction / stick set."""
+        from .solve import sparsity_of
+
+        self.sparsity = sparsity_of(self)
+
     def __call__(self, X, record: bool = False):
         lay, unk = self.lay, self.unk
         X = np.atleast_2d(X)
@@ -139,8 +147,8 @@ class PlanarShooting:
         C = np.where(hole, cpl, 0.0) if self.tied else 0.0 * f
         mplus = mr - C
         ft = (mplus * mplus - mr * mr) / (2 * lay.rod_ei) if self.tied else 0.0 * f
-        if self.fric is not None:                                        # Coulomb: s mu |f| along d3
-            ft = ft + self.fric * f * np.sign(np.real(f))
+        if self.mu:                                                      # Coulomb friction along d3
+            ft = ft + friction_force(self, ell, f * np.sign(np.real(f)))
         cr, sr = np.cos(tr), np.sin(tr)
         Fx = np.where(end, nx[..., 1:], f * cr + ft * sr)
         Fz = np.where(end, nz[..., 1:], -f * sr + ft * cr)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .friction import friction_force
 from .layout import Layout
 from .unknowns import Unknowns
 
@@ -80,8 +81,9 @@ class SpatialShooting:
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
-        #: (nd, nr) signed friction coefficient s mu at each hole (None: frictionless)
-        self.fric = None
+        #: Coulomb friction coefficient at the holes and its regularisation length (m)
+        #: (:mod:`.friction`); mu = 0: frictionless
+        self.mu, self.fric_eps = 0.0, 1e-7
 
     def _rhs(self, p, R, n, m):
         d3 = R[..., :, 2]
@@ -111,6 +113,12 @@ class SpatialShooting:
         w6 = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
         inc = [sum(wi * ki[j] for wi, ki in zip(w6, k)) for j in range(7)]
         return (p + inc[0], R @ expm_so3(inc[1]), n + inc[2], m + inc[3], eb + inc[4], vg + inc[5], ip + inc[6])
+
+    def refresh_sparsity(self) -> None:
+        """Jacobian pattern and colouring for the current friction / stick set."""
+        from .solve import sparsity_of
+
+        self.sparsity = sparsity_of(self)
 
     def __call__(self, X, record: bool = False):
         lay, unk = self.lay, self.unk
@@ -157,9 +165,9 @@ class SpatialShooting:
             F = F + ((b2p - b2m) / (2 * lay.rod_ei))[..., None] * d3
         else:
             C = 0.0 * F
-        if self.fric is not None:                                        # Coulomb: s mu |f_n| along d3
+        if self.mu:                                                      # Coulomb friction along d3
             fn = np.sqrt(frc[..., 0] ** 2 + frc[..., 1] ** 2 + 1e-300)
-            F = F + np.where(hm, (self.fric * fn)[..., None] * d3, 0.0)
+            F = F + np.where(hm, friction_force(self, ell, fn)[..., None] * d3, 0.0)
         mplus = mr - C
         F = np.where(rm, np.where(em, n[:, :, 1:], F), 0.0)
         C = np.where(rm, np.where(em, mr, C), 0.0)

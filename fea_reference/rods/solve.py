@@ -16,7 +16,7 @@ from .newton import newton
 from .options import RodsOptions
 from .unknowns import build_unknowns
 
-__all__ = ["build_problem", "chord_ivp", "continuation", "friction_signs", "initial_guess", "solve_friction"]
+__all__ = ["build_problem", "chord_ivp", "continuation", "initial_guess", "solve_friction", "sparsity_of"]
 
 RESIDUAL_UNIT = ("m, equivalent length: max of rod-to-hole position mismatch (m), slope mismatch (rad) "
                  "times the disk spacing, core tip force times L^3/(3 EI_core) and tip moment times "
@@ -43,23 +43,26 @@ def build_problem(design: RobotDesign, load: LoadCase, o: RodsOptions, planar: b
     cls = PlanarShooting if planar else SpatialShooting
     kw = {"tied": o.holes == "tied", "actuator": o.tension_at == "actuator"}
     prob = cls(lay, unk, steps=o.steps_per_spacing, **kw)
-    prob.sparsity = _sparsity(cls, lay, unk, kw)
+    prob.sparsity = sparsity_of(prob)
     return lay, prob
 
 
 _SPARSITY_CACHE: dict = {}
 
 
-def _sparsity(cls, lay: Layout, unk, kw):
+def sparsity_of(prob):
     """Structural Jacobian pattern (one dense complex-step Jacobian of a one-step copy at a
-    generic point) and its column colouring; cached per problem structure."""
+    generic point) and its column colouring; cached per problem structure (incl. the friction
+    and stick sets)."""
     from .newton import color_columns, complex_step_jacobian
 
-    key = (cls.__name__, lay.n_disks, tuple(lay.term), tuple(lay.hole_local_m.ravel()), tuple(lay.count),
-           tuple(sorted(kw.items())))
+    lay, unk = prob.lay, prob.unk
+    key = (type(prob).__name__, lay.n_disks, tuple(lay.term), tuple(lay.hole_local_m.ravel()), tuple(lay.count),
+           prob.tied, prob.actuator, bool(prob.mu))
     if key not in _SPARSITY_CACHE:
-        coarse = cls(dataclasses.replace(lay, tension=lay.tension + 1.0, gravity=lay.gravity + 1.0), unk,
-                     steps=1, **kw)
+        coarse = type(prob)(dataclasses.replace(lay, tension=lay.tension + 1.0, gravity=lay.gravity + 1.0), unk,
+                            steps=1, tied=prob.tied, actuator=prob.actuator)
+        coarse.mu, coarse.fric_eps = (0.3 if prob.mu else 0.0), 1e-3
         rng = np.random.default_rng(0)
         coarse_x = initial_guess(coarse) + 1e-3 * rng.standard_normal(unk.n)
         _, J = complex_step_jacobian(coarse, coarse_x)
@@ -133,29 +136,17 @@ def continuation(prob, x_start: np.ndarray, o: RodsOptions):
              f"last residual {last.residual:.3e} m ({last.message})"), attempts)
 
 
-def friction_signs(lay: Layout, ell: np.ndarray) -> np.ndarray:
-    """(nd, nr) sgn(d_c) at every hole (0 elsewhere): d_c = sum_{j > c} (L_j - l_j) is the rod's
-    displacement at disk c toward the base (Eq. (46)), from span lengths ``ell`` (nd, nr)."""
-    d = np.zeros((lay.n_disks, lay.n_rods))
-    for r in range(lay.n_rods):
-        t = int(lay.term[r])
-        per = lay.spans_m[:t] - ell[:t, r]
-        suffix = np.cumsum(per[::-1])[::-1]                      # suffix[c] = sum_{idx >= c}
-        d[: t - 1, r] = suffix[1:t]
-    return np.sign(d)
-
-
 def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
-    """Coulomb friction mu at the holes from the frictionless solution ``x0``: sliding signs
-    from it (:func:`friction_signs`), then Newton with the friction ramped in (1, 4, 16 ...
-    steps); returns (x, converged, iterations, residual, message, attempts, signs)."""
-    _, rec = prob(x0[None, :], record=True)
-    signs = friction_signs(prob.lay, rec["ell"][0])
+    """Coulomb friction ``o.mu`` at the holes (:mod:`.friction`) from the frictionless solution
+    ``x0``: Newton with mu ramped in 1, then 4, 16 ... steps (``o.continuation_steps``);
+    returns (x, converged, iterations, residual, message, attempts)."""
+    prob.mu, prob.fric_eps = float(o.mu), float(o.friction_regularization_m)
+    prob.refresh_sparsity()
     attempts, total, last = [], 0, None
     for nsteps in o.continuation_steps:
         x, ok, steps = x0.copy(), True, []
         for i in range(1, nsteps + 1):
-            prob.fric = signs * (o.mu * i / nsteps)
+            prob.mu = o.mu * i / nsteps
             rep = newton(prob, x, tol=o.tol, max_iterations=o.max_iterations)
             total += rep.iterations
             last = rep
@@ -167,16 +158,11 @@ def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
             x = rep.x
         attempts.append({"friction_ramp_steps": nsteps, "converged": ok, "steps": steps})
         if ok:
-            _, rec = prob(x[None, :], record=True)
-            if np.any(friction_signs(prob.lay, rec["ell"][0]) != signs):
-                prob.fric = None
-                return (x, False, total, last.residual, "not converged: the sliding direction at a hole "
-                        "reverses under friction (sticking not modelled)", attempts, signs)
-            return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts, signs
-    prob.fric = None
+            prob.mu = float(o.mu)
+            return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts
+    prob.mu = float(o.mu)
     return (last.x, False, total, last.residual,
-            f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})",
-            attempts, signs)
+            f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})", attempts)
 
 
 def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):

@@ -4,6 +4,12 @@ Directory: ``cache_dir`` if given, else ``$VPFEA_CACHE``, else ``~/.cache/vpfea`
 meshes live in its ``meshes/`` subfolder as ``<key>.msh``.  Writes are atomic: a mesh is
 written to a temporary file in the same folder and moved into place with
 ``os.replace``, so a concurrent reader sees either no file or a complete one.
+
+Robustness: every cached mesh has a ``<key>.msh.sha256`` beside it, written after the
+mesh; a mesh whose checksum is missing or differs, or that meshio cannot read (a broken or
+foreign file), is named in a warning and rebuilt.  A cache folder that cannot be created
+or written (read-only, a file in the way) is named in a warning and the mesh is built
+without caching.
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 from vp_model.design import RobotDesign
@@ -18,7 +25,11 @@ from vp_model.design import RobotDesign
 from .io import SolidMesh, read_msh, write_msh
 from .params import MeshParams
 
-__all__ = ["cache_dir", "cache_key", "get_mesh", "MESH_FORMAT_VERSION"]
+__all__ = ["cache_dir", "cache_key", "get_mesh", "MESH_FORMAT_VERSION", "MeshCacheWarning"]
+
+
+class MeshCacheWarning(UserWarning):
+    """The mesh cache could not be used as asked (the mesh is rebuilt or not cached)."""
 
 #: Bump when the mesher changes what it writes for the same inputs.
 MESH_FORMAT_VERSION = 1
@@ -66,9 +77,16 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
         sm.info.update(info, cached=False, path=None, gmsh=summary)
         sm.solids = robot_solids(design, params.rods).parts()
         return sm
-    folder = cache_dir(cache_dir_override)
+    try:
+        folder = cache_dir(cache_dir_override)
+        _probe(folder)
+    except OSError as exc:
+        warnings.warn(f"mesh cache {cache_dir_override or os.environ.get('VPFEA_CACHE') or '~/.cache/vpfea'} "
+                      f"is not usable ({exc.strerror or exc}); meshing without the cache", MeshCacheWarning,
+                      stacklevel=2)
+        return get_mesh(design, params, use_cache=False, timeout_s=timeout_s, verbose=verbose)
     path = folder / f"{key}.msh"
-    hit = path.is_file()
+    hit = _valid(path)
     extra = {}
     if not hit:
         if params.route == "structured":
@@ -84,11 +102,57 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
             finally:
                 if os.path.exists(tmpname):
                     os.unlink(tmpname)
-    sm = read_msh(path)
+        _write_checksum(path)
+    try:
+        sm = read_msh(path)
+    except Exception as exc:      # meshio raises ReadError, ValueError, KeyError ... on a foreign file
+        if not hit:
+            raise
+        warnings.warn(f"cached mesh {path} could not be read ({type(exc).__name__}: {exc}); rebuilding it",
+                      MeshCacheWarning, stacklevel=2)
+        path.unlink(missing_ok=True)
+        return get_mesh(design, params, use_cache=True, cache_dir_override=cache_dir_override,
+                        timeout_s=timeout_s, verbose=verbose)
     sm.info.update(extra)
     sm.info.update(info, cached=hit, path=str(path))
     sm.solids = robot_solids(design, params.rods).parts()
     return sm
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _write_checksum(path: Path) -> None:
+    side = path.with_name(path.name + ".sha256")
+    tmp = side.with_name(side.name + ".tmp")
+    tmp.write_text(_sha256(path))
+    os.replace(tmp, side)
+
+
+def _valid(path: Path) -> bool:
+    """A cached mesh exists and matches its checksum (else it is named and rebuilt)."""
+    if not path.is_file():
+        return False
+    side = path.with_name(path.name + ".sha256")
+    try:
+        ok = side.read_text().strip() == _sha256(path)
+    except OSError:
+        ok = False
+    if not ok:
+        warnings.warn(f"cached mesh {path} has no valid checksum (damaged or from an older version); "
+                      "rebuilding it", MeshCacheWarning, stacklevel=3)
+    return ok
+
+
+def _probe(folder: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".probe-")
+    os.close(fd)
+    os.unlink(tmp)
 
 
 def _build_free(design, params, path, timeout_s, verbose) -> dict:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import meshio
 import numpy as np
@@ -199,7 +200,8 @@ def test_cache_hits_keys_and_atomic_files(tmp_path, monkeypatch):
     assert cache_key(d, p) != cache_key(d, p.replace(circumferential=12))
     assert cache_key(d, p) != cache_key(bare_wire(length_m=0.06), p)
     files = sorted(x.name for x in (tmp_path / "meshes").iterdir())
-    assert files == [f"{cache_key(d, p)}.msh"]  # no temporary left behind
+    key = cache_key(d, p)
+    assert files == [f"{key}.msh", f"{key}.msh.sha256"]  # the mesh and its checksum; no temporary left behind
     monkeypatch.setenv("VPFEA_CACHE", str(tmp_path / "env"))
     c = get_mesh(d, p)
     assert c.info["path"].startswith(str(tmp_path / "env"))
@@ -251,3 +253,24 @@ def test_gmsh_worker_does_not_import_from_the_working_directory(tmp_path, monkey
                                          "disk_size": 1e-3, "out": str(tmp_path / "cs.npz")})
     assert not marker.exists(), marker.read_text()
     assert (tmp_path / "cs.npz").exists() and out is not None
+
+
+def test_damaged_or_unusable_mesh_cache_is_named_and_recomputed(tmp_path):
+    """A cached mesh overwritten with random bytes, or a truncated one, is named in a warning and
+    rebuilt to the same mesh; a cache folder that cannot be created falls back to no cache."""
+    from meshes.cache import MeshCacheWarning
+
+    d = bare_wire(length_m=0.06, stations=2)
+    p = MeshParams(circumferential=6, element_length_m=0.01, order=1)
+    a = get_mesh(d, p, cache_dir_override=tmp_path)
+    path = Path(a.info["path"])
+    for damage in (bytes(range(256)) * 4, path.read_bytes()[: path.stat().st_size // 2]):
+        path.write_bytes(damage)
+        with pytest.warns(MeshCacheWarning, match=str(path.name)):
+            b = get_mesh(d, p, cache_dir_override=tmp_path)
+        assert b.info["cached"] is False and np.array_equal(a.mesh.t, b.mesh.t)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    with pytest.warns(MeshCacheWarning, match="not usable"):
+        c = get_mesh(d, p, cache_dir_override=blocker)
+    assert c.info["cached"] is False and c.info["path"] is None and np.array_equal(a.mesh.t, c.mesh.t)

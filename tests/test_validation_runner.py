@@ -76,3 +76,21 @@ def test_study_resumes_from_cache_counting_model_calls(tmp_path, monkeypatch):
     rows = friction.evaluate(Context(quick=True, cache_dir=tmp_path, fingerprint="test"), "T22", mus)
     assert calls == [0.3, 0.4]
     assert all(len(r["errors_pct"]) == 9 for r in rows)
+
+
+@pytest.mark.parametrize("content", [b"\x89\xff\x00random bytes\xfe", b"[1, 2, 3]", b'{"params": {"x": 1}}',
+                                     b'{"_schema": 999, "params": {"x": 1}, "y": 2}', b'{"_schema": 1, "params": {"x": 2}}'])
+def test_damaged_cache_entries_are_named_and_recomputed(tmp_path, content):
+    """Random bytes, valid JSON of the wrong shape, another schema, another point's record: each
+    is named in a CacheWarning and the point recomputed (and the file repaired)."""
+    from validation.studies.runner import CacheWarning, GridRunner
+
+    r = GridRunner(tmp_path, "fp")
+    path = r.path("s", {"x": 1})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(content)
+    with pytest.warns(CacheWarning, match=path.name):
+        (rec,) = r.run("s", [{"x": 1}], lambda p: {"y": p["x"] * 2})
+    assert rec["y"] == 2 and r.computed == 1
+    (again,) = GridRunner(tmp_path, "fp").run("s", [{"x": 1}], lambda p: {"y": -1})
+    assert again["y"] == 2                                   # the repaired entry is read back

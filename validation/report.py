@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vp_model.results import to_jsonable
+from vp_model.results import to_jsonable, to_strict_json
 
 from .studies import STUDIES, Context, StudyResult, run_study
 from .studies.runner import default_cache_dir
@@ -96,8 +96,8 @@ def write_table(rows: list[dict], base: Path) -> list[str]:
         for r in rows:
             w.writerow([json.dumps(to_jsonable(r.get(c))) if isinstance(r.get(c), (list, dict)) else r.get(c)
                         for c in cols])
-    with open(f"{base}.json", "w") as fh:
-        json.dump(to_jsonable(rows), fh, indent=1)
+    with open(f"{base}.json", "w") as fh:      # standard JSON: non-finite numbers are null
+        json.dump(to_strict_json(rows), fh, indent=1, allow_nan=False)
     return [f"{base}.csv", f"{base}.json"]
 
 
@@ -342,7 +342,7 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
                                     "points_cached": r.points_cached, "skipped": r.skipped} for r in results},
                "wall_time_s": wall, "quick": quick, "availability": avail}
     with open(out / "summary.json", "w") as fh:
-        json.dump(to_jsonable(summary), fh, indent=1)
+        json.dump(to_strict_json(summary), fh, indent=1, allow_nan=False)
     return summary
 
 

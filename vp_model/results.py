@@ -7,12 +7,14 @@ degrees of freedom, wall time, iterations, residual and a convergence flag.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["StaticResult", "ModalResult", "ConvergenceError", "InputError", "to_jsonable",
+__all__ = ["StaticResult", "ModalResult", "ConvergenceError", "InputError", "to_jsonable", "to_strict_json",
            "MODE_LABELS", "LABEL_THRESHOLD", "label_mode", "mode_labels", "normalise_shape",
            "degenerate_clusters", "align_degenerate_modes"]
 
@@ -54,6 +56,21 @@ def to_jsonable(obj: Any) -> Any:
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_jsonable(v) for v in obj]
+    return obj
+
+
+def to_strict_json(obj: Any, path: str = "", nulls: dict | None = None) -> Any:
+    """:func:`to_jsonable`, then every non-finite float replaced by ``None`` (standard JSON has
+    no NaN or Infinity); ``nulls`` collects path -> "NaN" / "Infinity" / "-Infinity" (why)."""
+    obj = to_jsonable(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        if nulls is not None:
+            nulls[path or "."] = "NaN" if obj != obj else ("Infinity" if obj > 0 else "-Infinity")
+        return None
+    if isinstance(obj, dict):
+        return {k: to_strict_json(v, f"{path}/{k}", nulls) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [to_strict_json(v, f"{path}[{i}]", nulls) for i, v in enumerate(obj)]
     return obj
 
 

@@ -6,6 +6,8 @@ import argparse
 import importlib
 import sys
 
+import numpy as np
+
 from vp_model.results import InputError
 
 from .common import CLIError
@@ -55,19 +57,52 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class ComputationFailed(Exception):
+    """A computation that did not succeed; the message gives iterations and residual (exit 1)."""
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run ``vpfea ARGV``.  Every failure ends in one line on stderr: exit 2 for bad input
+    (naming the flag, file or variable), 1 for a computation that failed (with its iterations
+    and residual), 130 for an interrupt; finished cache entries are kept for a rerun."""
+    from meshes._gmsh import MeshingError
+    from vp_model.results import ConvergenceError
+
+    import warnings
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    prog = f"vpfea {args.command}"
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        sys.stderr.write(f"{prog}: warning: {message}\n")
+
+    old_show, warnings.showwarning = warnings.showwarning, one_line
     try:
         return int(args.handler(args) or 0)
     except CLIError as exc:
-        parser.exit(2, f"vpfea {args.command}: error: {exc}\n")
+        parser.exit(2, f"{prog}: error: {exc}\n")
     except InputError as exc:
         flag = flag_for(exc.field, parser, args)
         where = f"{flag}: " if flag else ""
-        parser.exit(2, f"vpfea {args.command}: error: {where}{exc}\n")
+        parser.exit(2, f"{prog}: error: {where}{exc}\n")
     except ValueError as exc:
-        parser.exit(2, f"vpfea {args.command}: error: {exc}\n")
+        parser.exit(2, f"{prog}: error: {exc}\n")
+    except (ConvergenceError, ComputationFailed) as exc:
+        parser.exit(1, f"{prog}: failed: {exc}\n")
+    except MeshingError as exc:
+        parser.exit(1, f"{prog}: meshing failed: {exc}\n")
+    except np.linalg.LinAlgError as exc:
+        parser.exit(1, f"{prog}: failed: linear algebra: {exc}\n")
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        parser.exit(1, f"{prog}: failed: cannot use{where}: {exc.strerror or exc}\n")
+    except MemoryError:
+        parser.exit(1, f"{prog}: failed: out of memory (coarsen the discretisation)\n")
+    except KeyboardInterrupt:
+        parser.exit(130, f"{prog}: interrupted; finished results are cached, rerun to resume\n")
+    finally:
+        warnings.showwarning = old_show
     return 0
 
 

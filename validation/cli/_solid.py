@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import CLIError, int_at_least, positive_float, positive_int
+from .common import CLIError, check_output_dir, check_output_file, int_at_least, positive_float, positive_int
 
 #: Defaults of the solid model's mesh flags (MeshParams' defaults).
 SOLID_ROD_DEFAULT = "smeared"
@@ -84,10 +84,18 @@ def mesh_params_from_args(args: argparse.Namespace):
         raise CLIError(str(exc)) from None
 
 
+def check_mesh_cache_dir(args: argparse.Namespace) -> None:
+    """An explicit --cache-dir must be usable (the default cache falls back to none if it is not)."""
+    if getattr(args, "cache_dir", None) and not getattr(args, "no_cache", False):
+        check_output_dir(args.cache_dir, "--cache-dir")
+
+
 def options_from_args(args: argparse.Namespace):
     """:class:`fea_reference.solid.SolidOptions` from the flags."""
     from fea_reference.solid import SolidOptions
 
+    check_output_file(args.export, "--export", (".vtu", ".xdmf"))
+    check_mesh_cache_dir(args)
     try:
         return SolidOptions(mesh=mesh_params_from_args(args), eigensolver=args.eigensolver,
                             use_cache=not args.no_cache, cache_dir=args.cache_dir, export=args.export)

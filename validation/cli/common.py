@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from vp_model.results import to_jsonable
+from vp_model.results import to_strict_json
 
 
 class CLIError(Exception):
@@ -86,6 +86,8 @@ def load_robot(args: argparse.Namespace):
             return load_design(args.robot)
         except ValueError as exc:
             raise CLIError(f"--robot {args.robot}: {exc}") from None
+        except OSError as exc:
+            raise CLIError(f"--robot {args.robot}: {exc.strerror or exc}") from None
     return prototype()
 
 
@@ -105,9 +107,17 @@ def load_case_from_args(args: argparse.Namespace, design):
         name = case.name
     else:
         tensions, gravity, name = {}, 9.81, ""
+    seen = set()
     for rod, val in args.tension:
+        if rod in seen:
+            raise CLIError(f"--tension: rod {rod} given more than once")
+        seen.add(rod)
+        if tensions.get(rod) != val:
+            name = ""          # the case's tensions were changed: not the named case any more
         tensions[rod] = val
     if args.gravity is not None:
+        if args.gravity != gravity:
+            name = ""
         gravity = args.gravity
     try:
         load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name)
@@ -118,8 +128,15 @@ def load_case_from_args(args: argparse.Namespace, design):
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str) -> None:
+    """With ``--json`` one standard JSON object on stdout (non-finite numbers become null and
+    are listed under ``"nulls"`` with what they were), else the human-readable text."""
     if getattr(args, "json", False):
-        json.dump(to_jsonable(payload), sys.stdout)
+        nulls: dict = {}
+        data = to_strict_json(payload, "", nulls)
+        if nulls:
+            data["nulls"] = {"why": "standard JSON has no NaN/Infinity: these values were not finite",
+                             "values": nulls}
+        json.dump(data, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
         print(human)
@@ -127,3 +144,81 @@ def emit(args: argparse.Namespace, payload: dict[str, Any], human: str) -> None:
 
 def progress_enabled(args: argparse.Namespace) -> bool:
     return not getattr(args, "json", False)
+
+
+# --- output paths: checked before the computation, not after it -----------------------------------
+
+def _probe_dir(d, flag: str, what: str) -> None:
+    import os
+    import tempfile
+
+    try:
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=".vpfea-probe-")
+    except OSError as exc:
+        raise CLIError(f"{flag} {what}: cannot write in {d} ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_output_file(path, flag: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Refuse, before any work, an output file that cannot be written: a directory, a missing
+    or non-directory parent, a read-only place, a wrong suffix."""
+    from pathlib import Path
+
+    if path is None:
+        return
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise CLIError(f"{flag} {path}: expected a file ending in {' or '.join(suffixes)}")
+    if p.is_dir():
+        raise CLIError(f"{flag} {path}: is a directory, expected a file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise CLIError(f"{flag} {path}: directory {parent} does not exist")
+    if not parent.is_dir():
+        raise CLIError(f"{flag} {path}: {parent} is not a directory")
+    _probe_dir(parent, flag, str(path))
+
+
+def check_output_dir(path, flag: str, create: bool = True) -> None:
+    """Refuse, before any work, an output directory that cannot be made or written."""
+    from pathlib import Path
+
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise CLIError(f"{flag} {path}: exists and is not a directory")
+    if not p.exists():
+        if not create:
+            raise CLIError(f"{flag} {path}: directory does not exist")
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CLIError(f"{flag} {path}: cannot create it ({exc.strerror})") from None
+    _probe_dir(p, flag, str(path))
+
+
+def check_cache_dir(explicit) -> None:
+    """The grid-point cache: ``--cache DIR`` if given, else ``$VPFEA_CACHE/validation`` (the
+    variable named in the message) or ``~/.cache/vpfea/validation``: writable, before any work."""
+    import os
+
+    from validation.studies.runner import default_cache_dir
+
+    if explicit:
+        check_output_dir(explicit, "--cache")
+    elif os.environ.get("VPFEA_CACHE"):
+        check_output_dir(default_cache_dir(), "VPFEA_CACHE")
+    else:
+        check_output_dir(default_cache_dir(), "the default cache")
+
+
+def emit_cases(args: argparse.Namespace, dynamic: bool = False) -> None:
+    """``--list-cases``: text, or with ``--json`` one JSON object {name: {tensions_n, gravity_m_s2, source}}."""
+    from validation.cases import DYNAMIC_CASES, STATIC_CASES, list_cases
+
+    table = DYNAMIC_CASES if dynamic else STATIC_CASES
+    payload = {"cases": {c.name: {"tensions_n": dict(c.load.tensions_n), "gravity_m_s2": c.load.gravity_m_s2,
+                                  "source": c.source, "description": c.description} for c in table.values()}}
+    emit(args, payload, list_cases(dynamic=dynamic))

@@ -6,7 +6,8 @@ import argparse
 import csv
 import sys
 
-from .common import CLIError, add_common, emit, load_robot, nonneg_float, positive_float, positive_int, tension_pair
+from .common import (CLIError, add_common, check_output_file, emit, emit_cases, load_robot, nonneg_float,
+                     positive_float, positive_int, tension_pair)
 
 
 def add_parser(sub) -> None:
@@ -93,8 +94,9 @@ def run(args: argparse.Namespace) -> int:
     from . import _vp
 
     if args.list_cases:
-        print(list_cases(dynamic=True))
+        emit_cases(args, dynamic=True)
         return 0
+    check_output_file(args.out, "--out", (".npz", ".csv"))
     design = load_robot(args)
     name = args.case or ("zero-actuation" if not (args.tension or args.tension_csv) else "")
     if name:
@@ -134,8 +136,6 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
     if not (0.0 <= args.rho_inf <= 1.0):
         raise CLIError(f"--rho-inf must be in [0, 1], got {args.rho_inf!r}")
-    if args.out and not str(args.out).lower().endswith((".npz", ".csv")):
-        raise CLIError(f"--out must end in .npz or .csv, got {args.out!r}")
     if not args.json:
         print(f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {args.method} rtol={args.rtol:g}, "
               f"t_end={args.t_end:g} s ...", file=sys.stderr)

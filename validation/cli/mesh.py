@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import CLIError, add_common, emit, load_robot
+from .common import CLIError, add_common, check_output_file, emit, load_robot
 
 
 def add_parser(sub) -> None:
@@ -27,12 +27,12 @@ def run(args: argparse.Namespace) -> int:
     from meshes.cache import get_mesh
     from meshes.io import write_msh
 
-    from ._solid import mesh_params_from_args
+    from ._solid import check_mesh_cache_dir, mesh_params_from_args
 
+    check_output_file(args.out, "--out", (".msh",))
+    check_mesh_cache_dir(args)
     design = load_robot(args)
     params = mesh_params_from_args(args)
-    if args.out and Path(args.out).suffix != ".msh":
-        raise CLIError(f"--out: expected a .msh file, got {args.out!r}")
     sm = get_mesh(design, params, use_cache=not args.no_cache, cache_dir_override=args.cache_dir)
     path = sm.info.get("path")
     if args.out:

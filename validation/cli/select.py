@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import CLIError, add_common, emit, positive_float
+from .common import CLIError, add_common, check_cache_dir, emit, positive_float
 
 
 def add_parser(sub) -> None:
@@ -31,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
 
     from .common import load_robot
 
+    check_cache_dir(args.cache)
     cache = args.cache or default_cache_dir()
     ctx = Context(quick=not args.full, cache_dir=cache, design=load_robot(args))
     conv = ctx.need("convergence")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_common, add_load_args, emit, load_case_from_args, load_robot
+from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot
 from .models import add_model_args, model_adapter
 
 
@@ -18,10 +18,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.cases import list_cases
-
     if args.list_cases:
-        print(list_cases())
+        emit_cases(args)
         return 0
     design = load_robot(args)
     load = load_case_from_args(args, design)

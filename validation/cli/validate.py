@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_common, emit
+from .common import add_common, check_cache_dir, check_output_dir, emit
 
 
 def add_parser(sub) -> None:
@@ -36,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
 
         def progress(it, total=None, desc=None, leave=True):
             return tqdm(it, total=total, desc=desc, leave=leave, file=sys.stderr)
+    check_output_dir(args.out, "--out")
+    check_cache_dir(args.cache)
     design = load_robot(args)
     summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=args.cache, progress=progress,
                            render=not args.no_render, design=design)

@@ -21,12 +21,21 @@ import os
 import tempfile
 import time
 import traceback
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from vp_model.results import to_jsonable
 
-__all__ = ["GridRunner", "code_fingerprint", "point_key", "default_cache_dir"]
+__all__ = ["GridRunner", "code_fingerprint", "point_key", "default_cache_dir", "CacheWarning", "SCHEMA_VERSION"]
+
+#: Version of a cached point's record layout (``{"_schema", "params", ...}``); a record of
+#: another version, of another shape, or unreadable is named in a warning and recomputed.
+SCHEMA_VERSION = 1
+
+
+class CacheWarning(UserWarning):
+    """A cache entry was damaged or of the wrong shape and is recomputed."""
 
 
 def default_cache_dir() -> Path:
@@ -106,6 +115,27 @@ class GridRunner:
         p.parent.mkdir(parents=True, exist_ok=True)
         return p.with_suffix(suffix)
 
+    @staticmethod
+    def _read(path: Path, params: dict) -> dict | None:
+        """A cached record, or None (with a :class:`CacheWarning` naming the file) if it is
+        unreadable, not a record of this point, or of another schema version."""
+        try:
+            with open(path, encoding="utf-8") as fh:
+                rec = json.load(fh)
+        except (OSError, ValueError) as exc:         # ValueError: bad JSON, bad bytes
+            why = f"unreadable ({type(exc).__name__})"
+        else:
+            if not isinstance(rec, dict):
+                why = f"a JSON {type(rec).__name__}, not a record"
+            elif rec.get("_schema") != SCHEMA_VERSION:
+                why = f"schema {rec.get('_schema')!r}, expected {SCHEMA_VERSION}"
+            elif rec.get("params") != to_jsonable(params):
+                why = "a record of another grid point"
+            else:
+                return rec
+        warnings.warn(f"cache entry {path} is {why}; recomputing it", CacheWarning, stacklevel=3)
+        return None
+
     def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None) -> list[dict]:
         """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``."""
         self.computed = self.loaded = 0
@@ -116,14 +146,12 @@ class GridRunner:
         for p in it:
             path = self.path(study, p)
             if path is not None and path.exists():
-                try:
-                    with open(path) as fh:
-                        out.append(json.load(fh))
+                rec = self._read(path, p)
+                if rec is not None:
+                    out.append(rec)
                     self.loaded += 1
                     self.total_loaded += 1
                     continue
-                except (OSError, json.JSONDecodeError):
-                    pass  # a damaged file is recomputed
             t0 = time.perf_counter()
             try:
                 res = dict(fn(dict(p)))
@@ -132,7 +160,7 @@ class GridRunner:
             except Exception as exc:  # recorded, never hidden
                 res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
             res.setdefault("point_wall_time_s", time.perf_counter() - t0)
-            rec = to_jsonable({"params": p, **res})
+            rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
             if path is not None:
                 _atomic_write_json(path, rec)
             self.computed += 1

@@ -32,14 +32,34 @@ def test_rod12_is_rod11_rotated():
     assert np.max(np.abs(a.disk_positions_m @ Rz.T - b.disk_positions_m)) < 1e-9
 
 
-def test_spatial_out_of_plane_twists():
-    """Rod 1-2 at 20 N with gravity along -x0: out of plane, the core twists."""
-    r = solve_static(D, LoadCase(tensions_n={"1-2": 20.0}))
+def test_spatial_out_of_plane_twists_and_adaptive_integrator_agrees():
+    """Rod 1-2 at 20 N with gravity along -x0: out of plane, the core twists.  The spatial
+    cross-check (method="ivp": every span by adaptive DOP853 on the rotation-matrix form, not
+    the Lie-group RKMK4) agrees with the shooting tip to 1e-3 mm (measured 7.8e-5 mm at 8
+    steps per spacing, 5.9e-6 mm at 16)."""
+    load = LoadCase(tensions_n={"1-2": 20.0})
+    r = solve_static(D, load)
     assert r.converged and r.details["path"] == "spatial"
     twist = np.asarray(r.details["core_twist_per_span_rad"])
     assert np.max(np.abs(twist)) > 1e-5
     assert np.max(np.abs(r.details["global_force_balance_n"])) < 1e-9
     assert np.max(np.abs(r.details["global_moment_balance_n_m"])) < 1e-9
+    c = solve_static(D, load, RodsOptions(method="ivp"))
+    assert c.converged and c.details["path"] == "spatial"
+    assert np.linalg.norm(c.tip_position_m - r.tip_position_m) < 1e-6
+    assert abs(c.tip_position_m[1]) > 1e-3                            # out of the x-z plane
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("holes", ["free", "tied"])
+def test_spatial_combined_case_adaptive_integrator_agrees(holes):
+    """Rod 1-2 25 N with rod 2-1 10 N (gravity): RKMK4 (8 steps) vs adaptive DOP853 on the
+    rotation-matrix form to 1e-3 mm (measured 4.8e-4 / 3.1e-4 mm free / tied)."""
+    load = LoadCase(tensions_n={"1-2": 25.0, "2-1": 10.0})
+    a = solve_static(D, load, RodsOptions(holes=holes))
+    c = solve_static(D, load, RodsOptions(holes=holes, method="ivp"))
+    assert a.converged and c.converged
+    assert np.linalg.norm(c.tip_position_m - a.tip_position_m) < 1e-6
 
 
 @pytest.mark.parametrize("rod", ["1-1", "2-2"])

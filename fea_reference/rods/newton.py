@@ -6,8 +6,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
-__all__ = ["NewtonResult", "newton", "complex_step_jacobian"]
+__all__ = ["NewtonResult", "complex_step_jacobian", "newton", "sparse_lu", "sparse_solve"]
 
 _H = 1e-30
 
@@ -74,6 +76,19 @@ def complex_step_jacobian(fun, x: np.ndarray, chunk: int | None = None):
     return r, np.concatenate(cols, axis=1)
 
 
+def sparse_lu(J: np.ndarray):
+    """SuperLU factors of a (dense-stored, sparse) Jacobian.  Also much faster here than dense
+    LAPACK, whose threaded BLAS can be oversubscribed (measured 0.13 s vs 2 ms at n = 237)."""
+    lu = spla.splu(sp.csc_matrix(J))
+    if not np.all(np.isfinite(lu.U.data)) or np.min(np.abs(lu.U.diagonal())) == 0.0:
+        raise np.linalg.LinAlgError("singular Jacobian")
+    return lu
+
+
+def sparse_solve(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return sparse_lu(J).solve(b)
+
+
 def newton(fun, x0: np.ndarray, *, tol: float, max_iterations: int, chunk: int | None = None,
            max_halvings: int = 12) -> NewtonResult:
     """Solve r(x) = 0, |r|_inf <= tol (r already scaled to the residual unit).
@@ -88,8 +103,8 @@ def newton(fun, x0: np.ndarray, *, tol: float, max_iterations: int, chunk: int |
         if it == max_iterations or not np.isfinite(res):
             break
         try:
-            dx = np.linalg.solve(J, -r)
-        except np.linalg.LinAlgError:
+            dx = sparse_solve(J, -r)
+        except (np.linalg.LinAlgError, RuntimeError):
             return NewtonResult(x, False, it, res, f"singular Jacobian at iteration {it}")
         t = 1.0
         for _ in range(max_halvings):

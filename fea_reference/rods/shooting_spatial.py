@@ -120,6 +120,37 @@ class SpatialShooting:
 
         self.sparsity = sparsity_of(self)
 
+    def _integrate_ivp(self, y, L):
+        """The cross-check integrator: every span of every backbone (real batch of one) by scipy's
+        adaptive DOP853 (rtol 1e-13) on the rotation-matrix form R' = R [u]x (9 components, no
+        Lie-group structure), R re-orthonormalised (polar factor) at the span end."""
+        from scipy.integrate import solve_ivp
+
+        p, R, n, m, eb, vg, ip = (np.real(a[0]) for a in y)
+        shp = p.shape[:-1]                                              # (nd, nb)
+        Ls = np.real(L[0])[..., None]
+
+        def pack(p, R, n, m, eb, vg, ip):
+            return np.concatenate([p, R.reshape(shp + (9,)), n, m, eb[..., None], vg[..., None], ip], axis=-1).ravel()
+
+        def f(_, v):
+            v = v.reshape(shp + (23,))
+            p, R, n, m = v[..., 0:3], v[..., 3:12].reshape(shp + (3, 3)), v[..., 12:15], v[..., 15:18]
+            d3, u, dn, dm, de, dv, dip = self._rhs(p, R, n, m)
+            uh = np.zeros(shp + (3, 3))
+            uh[..., 0, 1], uh[..., 0, 2], uh[..., 1, 2] = -u[..., 2], u[..., 1], -u[..., 0]
+            uh[..., 1, 0], uh[..., 2, 0], uh[..., 2, 1] = u[..., 2], -u[..., 1], u[..., 0]
+            out = np.concatenate([d3, (R @ uh).reshape(shp + (9,)), dn, dm, de[..., None], dv[..., None], dip],
+                                 axis=-1)
+            return (out * Ls).ravel()
+
+        sol = solve_ivp(f, (0.0, 1.0), pack(p, R, n, m, eb, vg, ip), method="DOP853", rtol=1e-13, atol=1e-15)
+        v = sol.y[:, -1].reshape(shp + (23,))
+        U, _, Vt = np.linalg.svd(v[..., 3:12].reshape(shp + (3, 3)))
+        Rn = U @ Vt
+        out = (v[..., 0:3], Rn, v[..., 12:15], v[..., 15:18], v[..., 18], v[..., 19], v[..., 20:23])
+        return tuple(a[None] for a in out)
+
     def __call__(self, X, record: bool = False):
         lay, unk = self.lay, self.unk
         X = np.atleast_2d(X)
@@ -143,10 +174,13 @@ class SpatialShooting:
         zero = 0.0 * S[..., 0]
         y = (S[..., 0:3], Rs, S[..., 6:9], S[..., 9:12], zero, zero, 0.0 * S[..., 0:3])
         trace = [y[0]] if record else None
-        for _ in range(self.steps):
-            y = self._step(y, h)
-            if record:
-                trace.append(y[0])
+        if getattr(self, "ivp", False):
+            y = self._integrate_ivp(y, h * self.steps)
+        else:
+            for _ in range(self.steps):
+                y = self._step(y, h)
+                if record:
+                    trace.append(y[0])
         p, R, n, m, eb, vg, ip = y
         pc, Rc = p[:, :, 0], R[:, :, 0]                                  # (B, nd, 3), (B, nd, 3, 3)
         q = pc[:, :, None, :] + np.einsum("bkij,rj->bkri", Rc, lay.hole_local_m)

@@ -166,24 +166,22 @@ def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
 
 
 def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
-    """The cross-check method: the same equations with every span integrated by scipy's
-    adaptive DOP853 (rtol 1e-13) instead of fixed-step RK4, solved by chord iterations
-    from the RK4 solution with the RK4 Jacobian (planar path only)."""
-    from .newton import complex_step_jacobian
+    """The integrator cross-check: the same equations with every span integrated by scipy's
+    adaptive DOP853 (rtol 1e-13) instead of fixed-step RK4 / RKMK4 (planar: theta form;
+    spatial: rotation-matrix form, see :meth:`.SpatialShooting._integrate_ivp`), solved by
+    chord iterations from the fixed-step solution with its Jacobian."""
+    from .newton import complex_step_jacobian, sparse_lu
 
-    if not prob.planar:
-        raise InputError("RodsOptions.method='ivp' (the adaptive-integrator cross-check) is planar only; "
-                         "use method='shooting' for spatial cases", field="method")
     _, J = complex_step_jacobian(prob, x)
-    lu = np.linalg.inv(J)
+    lu = sparse_lu(J)
     p2 = prob.__class__.__new__(prob.__class__)
     p2.__dict__.update(prob.__dict__)
     p2.ivp = True
     res = np.inf
     for it in range(1, max_iterations + 1):
-        r = p2(x[None, :])[0]
+        r = np.real(p2(x[None, :].astype(float))[0])
         res = float(np.max(np.abs(r)))
         if res <= max(o.tol, 1e-12):
-            return x, True, it, res, f"converged (RK4 start, {it} DOP853 chord iteration(s))"
-        x = x - lu @ r
+            return x, True, it, res, f"converged (fixed-step start, {it} DOP853 chord iteration(s))"
+        x = x - lu.solve(r)
     return x, False, max_iterations, res, f"not converged: {max_iterations} DOP853 chord iterations, residual {res:.3e} m"

@@ -138,3 +138,16 @@ def test_selection_of_actuated_scenes_never_picks_the_reference_itself(quick_rep
             assert r["expected_error_pct"] <= r["tol_pct"] and "rods" in r["reference"]
         else:
             assert "only the reference itself" in r["message"]
+
+
+def test_report_tables_are_standard_json(quick_report):
+    """Every JSON table and the summary parse strictly: non-finite values are null."""
+    out, _ = quick_report
+
+    def refuse(token):
+        raise ValueError(f"non-standard JSON token {token}")
+
+    files = sorted((out / "tables").glob("*.json")) + [out / "summary.json"]
+    assert len(files) > 10
+    for f in files:
+        json.loads(f.read_text(), parse_constant=refuse)

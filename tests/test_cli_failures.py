@@ -1,0 +1,110 @@
+"""Every failure of ``vpfea`` ends in one line naming the input, with exit 2 (bad input), 1 (a
+computation that failed) or 130 (interrupted); never a traceback, never after the work."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from validation.cli import main
+
+
+def _fails(capsys, argv, code=2):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == code, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize("make", ["missing-dir", "is-dir", "parent-is-file"])
+def test_output_paths_are_checked_before_the_work(capsys, tmp_path, make):
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    bad = {"missing-dir": tmp_path / "no" / "such" / "out", "is-dir": tmp_path, "parent-is-file": f / "out"}[make]
+    t0 = time.perf_counter()
+    for argv, flag, suffix in ((["dynamic", "--t-end", "5"], "--out", ".npz"),
+                               (["static", "--model", "solid"], "--export", ".vtu"),
+                               (["mesh"], "--out", ".msh")):
+        target = str(bad) if make == "is-dir" else f"{bad}{suffix}"
+        err = _fails(capsys, argv + [flag, target])
+        assert flag in err
+    for argv, flag in ((["validate", "--quick"], "--out"), (["select", "--tol", "1"], "--cache"),
+                       (["static", "--model", "solid"], "--cache-dir")):
+        if flag == "--out" or make != "missing-dir":   # a missing cache/out folder is created
+            target = str(f if make != "parent-is-file" else f / "sub")
+            err = _fails(capsys, argv + [flag, target] + (["--out", str(tmp_path / "r")] if flag == "--cache" and
+                                                          argv[0] == "validate" else []))
+            assert flag in err
+    assert time.perf_counter() - t0 < 30          # refused up front: a 5 s simulation never started
+
+
+def test_unusable_cache_variable_is_named(capsys, tmp_path, monkeypatch):
+    f = tmp_path / "file"
+    f.write_text("x")
+    monkeypatch.setenv("VPFEA_CACHE", str(f))
+    err = _fails(capsys, ["select", "--tol", "1"])
+    assert "VPFEA_CACHE" in err
+
+
+def test_repeated_tension_and_overridden_cases(capsys, cli_json):
+    err = _fails(capsys, ["static", "--tension", "1-1=5", "--tension", "1-1=6"])
+    assert "1-1" in err and "more than once" in err
+    _, named = cli_json("static", "--case", "rod11-10N")
+    _, changed = cli_json("static", "--case", "rod11-10N", "--gravity", "0")
+    _, same = cli_json("static", "--case", "rod11-10N", "--tension", "1-1=10")
+    assert named["load_case"] == "rod11-10N" and same["load_case"] == "rod11-10N"
+    assert changed["load_case"] != "rod11-10N" and "rod11-10N" not in changed["load_case"]
+
+
+def test_list_cases_honours_json(cli_json):
+    _, d = cli_json("static", "--list-cases")
+    assert d["cases"]["rod11-30N"]["tensions_n"] == {"1-1": 30.0}
+    _, d = cli_json("dynamic", "--list-cases")
+    assert set(d["cases"]) == {"zero-actuation", "rod11-10N", "rod22-10N"}
+
+
+def test_solver_failure_is_exit_1_with_iterations_and_residual(capsys):
+    """A VP static solve that cannot converge (exact contact, rod 2-2 at 30 N, no continuation)
+    reports converged = false and exit 1 with the iterations and the residual."""
+    code = main(["static", "--case", "rod22-30N", "--contact-regularization", "0", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 1 and d["converged"] is False
+    assert "iterations" in d["message"] and "residual" in d["message"]
+
+
+def test_strict_json_never_has_nan_tokens(cli_json):
+    """Every command's JSON output parses as standard JSON (no NaN/Infinity tokens)."""
+    for argv in (["static"], ["modes", "--n-modes", "3"], ["static", "--model", "beam"],
+                 ["modes", "--model", "beam", "--n-modes", "2"], ["dynamic", "--t-end", "0.02"]):
+        cli_json(*argv)                       # run_cli_json refuses NaN/Infinity tokens
+
+
+def test_to_strict_json_lists_what_it_replaced():
+    from vp_model.results import to_strict_json
+
+    nulls = {}
+    out = to_strict_json({"a": float("nan"), "b": [1.0, float("inf")], "c": 2}, "", nulls)
+    assert out == {"a": None, "b": [1.0, None], "c": 2}
+    assert nulls == {"/a": "NaN", "/b[1]": "Infinity"}
+    json.dumps(out, allow_nan=False)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_sigint_is_one_line_and_exit_130(tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"))
+    proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--out",
+                             str(tmp_path / "r"), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "interrupted" in err and "rerun to resume" in err

@@ -108,3 +108,32 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "interrupted" in err and "rerun to resume" in err
+
+
+@pytest.mark.parametrize("argv, flag, words", [
+    (["static", "--subsegments", "1000000"], "--subsegments", "GB"),
+    (["modes", "--model", "beam", "--elements-per-spacing", "10000000"], "--elements-per-spacing", "dofs"),
+    (["static", "--model", "solid", "--mesh-size", "1e-6"], "--mesh-size", "tetrahedra"),
+    (["dynamic", "--dt-out", "1e-9"], "--dt-out", "GB"),
+    (["dynamic", "--period-tol", "1e-12"], "--period-tol", "steps"),
+])
+def test_absurd_resources_are_refused_with_the_estimate(capsys, argv, flag, words):
+    t0 = time.perf_counter()
+    err = _fails(capsys, argv)
+    assert flag in err and words in err and "limit" in err
+    assert time.perf_counter() - t0 < 10
+
+
+def test_a_million_disks_are_refused(capsys, tmp_path):
+    from vp_model import prototype, save_design
+
+    path = save_design(prototype().with_segments(n_disks=500_000), tmp_path / "huge.toml")
+    err = _fails(capsys, ["static", "--robot", str(path)])
+    assert "1000000 disks" in err and "limit 1000" in err
+
+
+def test_coarse_output_is_flagged(cli_json):
+    _, d = cli_json("dynamic", "--t-end", "0.5", "--dt-out", "0.02")
+    assert any("samples per period" in w for w in d["warnings"])
+    _, ok = cli_json("dynamic", "--t-end", "0.05")
+    assert ok["warnings"] == []

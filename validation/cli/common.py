@@ -82,12 +82,16 @@ def load_robot(args: argparse.Namespace):
     from vp_model.design import load_design, prototype
 
     if getattr(args, "robot", None):
+        from .limits import check_design
+
         try:
-            return load_design(args.robot)
+            design = load_design(args.robot)
         except ValueError as exc:
             raise CLIError(f"--robot {args.robot}: {exc}") from None
         except OSError as exc:
             raise CLIError(f"--robot {args.robot}: {exc.strerror or exc}") from None
+        check_design(design, f"--robot {args.robot}")
+        return design
     return prototype()
 
 

@@ -6,6 +6,7 @@ import argparse
 import csv
 import sys
 
+from . import limits
 from .common import (CLIError, add_common, check_output_file, emit, emit_cases, load_robot, nonneg_float,
                      positive_float, positive_int, tension_pair)
 
@@ -83,6 +84,34 @@ def _read_tension_csv(path: str):
         raise CLIError(f"--tension-csv {path}: {exc}") from None
 
 
+#: fewer output samples per period of the lowest mode than this and the summary statistics
+#: (mean, peak-to-peak, FFT peak) are flagged as unreliable
+MIN_SAMPLES_PER_PERIOD = 10
+
+
+def _lowest_frequency_hz(design, load, opts) -> float:
+    """The linearised lowest natural frequency (Hz) about the rest state (a few ms), or NaN."""
+    from vp_model import solve_modes
+
+    try:
+        m = solve_modes(design, load, 1, opts)
+    except Exception:          # the estimate only guards the inputs; the run reports its own failures
+        return float("nan")
+    return float(m.frequencies_hz[0]) if len(m.frequencies_hz) else float("nan")
+
+
+def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:
+    """Say so when the output is too coarse for the motion (aliased mean, peak-to-peak, FFT)."""
+    if not (f1_hz > 0):
+        return []
+    per = 1.0 / (f1_hz * dt_out)
+    if per >= MIN_SAMPLES_PER_PERIOD:
+        return []
+    return [f"--dt-out {dt_out:g} s gives {per:.2g} samples per period of the lowest mode ({f1_hz:.3g} Hz; "
+            f"fewer than {MIN_SAMPLES_PER_PERIOD}): the mean, peak-to-peak and FFT peak of the output are "
+            "aliased, not the motion's"]
+
+
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -107,13 +136,21 @@ def run(args: argparse.Namespace) -> int:
         tensions, start = dict(case.load.tensions_n), case.start
     else:
         tensions, start = {}, "equilibrium"
+    seen = set()
     for rod, val in args.tension:
+        if rod in seen:
+            raise CLIError(f"--tension: rod {rod} given more than once")
+        seen.add(rod)
+        if tensions.get(rod) != val:
+            name = ""              # the case's tensions changed: not the named case any more
         tensions[rod] = val
+    if args.gravity is not None and args.gravity != 9.81:
+        name = ""
     if args.start:
         start = args.start
     gravity = 9.81 if args.gravity is None else args.gravity
     try:
-        load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name if not args.tension else "")
+        load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name)
         load.tension_vector(design)
     except ValueError as exc:
         raise CLIError(f"--tension: {exc}") from None
@@ -136,6 +173,11 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
     if not (0.0 <= args.rho_inf <= 1.0):
         raise CLIError(f"--rho-inf must be in [0, 1], got {args.rho_inf!r}")
+    limits.check_vp(design, opts.subsegments)
+    limits.check_dynamic(args.t_end, args.dt_out, design.n_disks, 2 * opts.subsegments * design.n_disks)
+    f1 = _lowest_frequency_hz(design, load, opts)
+    if args.method == "newmark":
+        limits.check_newmark_steps(args.t_end, f1, args.period_tol)
     if not args.json:
         print(f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {args.method} rtol={args.rtol:g}, "
               f"t_end={args.t_end:g} s ...", file=sys.stderr)
@@ -150,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     payload = res.summary(fft_disk=fft_disk)
     payload["case"] = load.label()
+    payload["warnings"] = sampling_warnings(args.dt_out, f1)
     if args.out:
         payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
     tip = res.tip_x_stats()
@@ -166,6 +209,8 @@ def run(args: argparse.Namespace) -> int:
                   f"{payload['fft_record_s']:g} s); parabolic refinement {payload['fft_refined_hz']:.4f} Hz")
     if args.out:
         human += f"\nwrote {args.out}"
+    for w in payload["warnings"]:
+        human += f"\nwarning: {w}"
     if not res.success:
         human += f"\n{res.message}"
     emit(args, payload, human)

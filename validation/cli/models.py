@@ -68,3 +68,15 @@ def model_adapter(args: argparse.Namespace):
     check_flags(args)
     spec = get_model(args.model)
     return spec, spec.cli_adapter().options_from_args(args)
+
+
+def check_resources(spec, options, design) -> None:
+    """Refuse discretisations that would need absurd memory or time (with the estimate)."""
+    from . import limits
+
+    if spec.name == "vp":
+        limits.check_vp(design, options.subsegments)
+    elif spec.name == "beam":
+        limits.check_beam(design, options.elements_per_spacing)
+    elif spec.name == "solid":
+        limits.check_solid(design, options.mesh)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot, positive_int
-from .models import add_model_args, model_adapter
+from .models import add_model_args, check_resources, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -25,6 +25,7 @@ def run(args: argparse.Namespace) -> int:
     design = load_robot(args)
     load = load_case_from_args(args, design)
     spec, options = model_adapter(args)
+    check_resources(spec, options, design)
     result = spec.solve_modes(design, load, args.n_modes, options)
     lines = [f"{result.model} modes: dofs={result.dofs} wall time={result.wall_time_s:.3f} s"]
     for k, f in enumerate(result.frequencies_hz):

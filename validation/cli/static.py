@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot
-from .models import add_model_args, model_adapter
+from .models import add_model_args, check_resources, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -24,6 +24,7 @@ def run(args: argparse.Namespace) -> int:
     design = load_robot(args)
     load = load_case_from_args(args, design)
     spec, options = model_adapter(args)
+    check_resources(spec, options, design)
     result = spec.solve_static(design, load, options)
     tip = result.tip_position_m * 1e3
     human = (f"{result.model} static, case {load.label()}: converged={result.converged} "

@@ -15,11 +15,19 @@ import numpy as np
 
 from .contact import Friction
 from .lumping import Lumping
+from .results import InputError
 
-__all__ = ["VPOptions", "CONTACT_METHODS"]
+__all__ = ["VPOptions", "CONTACT_METHODS", "CONTACT_MODELS", "HOLE_MODELS"]
 
 #: Contact solvers: closed-form least squares, or the paper's lsqnonlin route.
 CONTACT_METHODS = ("direct", "iterative")
+#: Contact models: the paper's rod equilibrium (Eqs. (32)-(34), least squares with Tikhonov
+#: ``Friction.contact_regularization``), or the coupled model (every rod elastic with its own
+#: arc curvatures and sliding span lengths, contact forces = Lagrange multipliers of the hole
+#: compatibility: :mod:`vp_model.coupled`).
+CONTACT_MODELS = ("paper", "coupled")
+#: Hole models of the coupled contact: rod along the disk normal in every hole, or slope free.
+HOLE_MODELS = ("tied", "free")
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,13 @@ class VPOptions:
     Statics (:func:`vp_model.statics.solve_static`)
         ``contact_method``: ``"direct"`` (closed-form least squares) or ``"iterative"`` (the
         paper's lsqnonlin route; the Newton Jacobian always uses the direct solver).
+        ``contact``: ``"paper"`` (default: Eqs. (32)-(34) with the contact least squares) or
+        ``"coupled"`` (:mod:`vp_model.coupled`: rod elasticity inside the rod equilibrium,
+        contact forces as Lagrange multipliers).  ``holes`` (coupled only): ``"tied"`` (rod along
+        the disk normal in every hole, the paper's kinematic assumption) or ``"free"``.
+        ``rod_subsegments`` (coupled only): arcs per disk spacing of every rod, >= 2 (``None``:
+        2 x ``subsegments``; one arc per spacing over-determines a free rod and leaves the tied
+        multipliers non-unique).
         ``tol``: Newton residual tolerance as an equivalent curvature (1/m).
         ``max_iterations``: Newton iterations per attempt.  ``two_step``: first solve without
         contact forces, then with them (Sec. 6.1).  ``continuation``: if Newton fails, ramp the
@@ -54,6 +69,9 @@ class VPOptions:
     two_step: bool = True
     continuation: bool = True
     raise_on_failure: bool = False
+    contact: str = "paper"
+    holes: str = "tied"
+    rod_subsegments: int | None = None
 
     def __post_init__(self) -> None:
         # None means the default, as the keyword interface always allowed
@@ -77,6 +95,20 @@ class VPOptions:
             raise ValueError(f"max_iterations must be an integer >= 0, got {m!r}")
         if self.planar is not None:
             object.__setattr__(self, "planar", bool(self.planar))
+        if self.contact not in CONTACT_MODELS:
+            raise InputError(f"VPOptions.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}",
+                             field="contact")
+        if self.holes not in HOLE_MODELS:
+            raise InputError(f"VPOptions.holes must be one of {', '.join(HOLE_MODELS)}, got {self.holes!r}",
+                             field="holes")
+        if self.contact == "paper" and self.holes != "tied":
+            raise InputError("VPOptions.holes='free' needs contact='coupled': the paper's contact model "
+                             "(Eqs. (32)-(34)) has the rods along the disk normals (tied holes) only",
+                             field="holes")
+        rs = self.rod_subsegments
+        if rs is not None and (not isinstance(rs, (int, np.integer)) or isinstance(rs, bool) or rs < 2):
+            raise InputError(f"VPOptions.rod_subsegments must be None or an integer >= 2 (arcs per disk spacing "
+                             f"of every rod), got {rs!r}", field="rod_subsegments")
 
     @classmethod
     def resolve(cls, options: "VPOptions | None" = None, **overrides) -> "VPOptions":

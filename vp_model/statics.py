@@ -65,6 +65,9 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPO
     :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails.
     """
     opts = VPOptions.resolve(options, **overrides)
+    if opts.contact == "coupled":
+        from .coupled import solve_static_coupled
+        return solve_static_coupled(design, load, opts)
     return _solve(design, load, opts, q0)
 
 

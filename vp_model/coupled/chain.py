@@ -1,0 +1,131 @@
+"""Arc chains with variable arc lengths: the rods of the coupled contact model.
+
+A rod of the coupled model (:mod:`vp_model.coupled`) is a chain of circular arcs, arc i
+with curvatures (beta_i, gamma_i) (1/m) and length h_i (m); unlike the core's arcs
+(:mod:`vp_model.kinematics`, fixed lengths) the rod's arc lengths are unknowns too (the rod
+slides through the holes).  The local kinematics are the core's (:func:`local_kinematics`,
+analytic in beta, gamma and k^2, exact at k = 0, complex-step safe) with the two extra
+partials of the length::
+
+    d p_loc / d h = R_loc e_3        (the arc's end tangent)
+    omega_loc,h   = (-gamma, beta, 0) (R_loc = exp(h [(-gamma, beta, 0)]x): fixed axis)
+
+so for the three parameters (beta, gamma, h) of every arc the partial velocities are, as
+for the core, Omega_{i,a} = R_{i-1} omega_loc,a and P_{i,a} = R_{i-1} dp_loc/da, and the
+generalised forces of point wrenches follow by suffix sums (:func:`chain_forces`).
+
+Batch dimensions (..., R, A): lanes, rods, arcs.  A chain starts at ``p0`` with the base
+orientation (identity): a rod held along z0 by the base guide.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import local_kinematics, series_functions
+
+__all__ = ["ArcChain", "arc_chain", "arc_chain_planar", "chain_forces", "cross"]
+
+
+def cross(a, b):
+    """a x b over the last axis (complex-safe, cheaper than np.cross on small stacks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
+@dataclass(frozen=True, eq=False)
+class ArcChain:
+    """Arc-end positions ``p`` (..., A, 3), orientations ``R`` (..., A, 3, 3) and partials
+    ``Omega``, ``P`` (..., A, 3, 3) (parameter axis: beta, gamma, h)."""
+
+    p: np.ndarray
+    R: np.ndarray
+    Omega: np.ndarray
+    P: np.ndarray
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.R[..., :, 2]
+
+
+def arc_chain(b, g, h, p0) -> ArcChain:
+    """Spatial chain of arcs (beta, gamma, h) (..., A) from ``p0`` (..., 3) along z0."""
+    p_loc, R_loc, dp_loc, w_loc = local_kinematics(np.stack([b, g], -1), h)
+    dp_h = R_loc[..., :, 2]
+    zero = np.zeros_like(b)
+    w_h = np.stack([-g, b, zero], -1)
+    dp = np.concatenate([dp_loc, dp_h[..., None, :]], -2)          # (..., A, 3, 3)
+    wl = np.concatenate([w_loc, w_h[..., None, :]], -2)
+    A = b.shape[-1]
+    batch = b.shape[:-1]
+    dtype = np.result_type(b, g, h, p0, float)
+    R = np.empty(batch + (A, 3, 3), dtype=dtype)
+    p = np.empty(batch + (A, 3), dtype=dtype)
+    Rp = np.empty_like(R)
+    Rcur = np.broadcast_to(np.eye(3, dtype=dtype), batch + (3, 3))
+    pcur = np.broadcast_to(np.asarray(p0, dtype=dtype), batch + (3,))
+    for i in range(A):
+        Rp[..., i, :, :] = Rcur
+        pcur = pcur + np.einsum("...ij,...j->...i", Rcur, p_loc[..., i, :])
+        Rcur = Rcur @ R_loc[..., i, :, :]
+        R[..., i, :, :] = Rcur
+        p[..., i, :] = pcur
+    Omega = np.einsum("...mij,...maj->...mai", Rp, wl)
+    P = np.einsum("...mij,...maj->...mai", Rp, dp)
+    return ArcChain(p=p, R=R, Omega=Omega, P=P)
+
+
+def arc_chain_planar(b, h, p0) -> ArcChain:
+    """:func:`arc_chain` for gamma = 0 (x-z plane), loop-free (cumulative angles and chords).
+
+    Only the in-plane partials (beta, h) are meaningful; the gamma partial is returned as zero
+    (the planar reduction never uses it).
+    """
+    th = b * h
+    C, Sf, A_, _, dS, dA = series_functions(th * th)
+    f1 = h * h * A_                    # (1 - cos)/b^2
+    s = h * Sf                         # sin / b
+    f1z = h**4 * dA
+    sz = h**3 * dS
+    Th = np.cumsum(th, axis=-1)
+    Thp = Th - th
+    cT, sT, cP, sP = np.cos(Th), np.sin(Th), np.cos(Thp), np.sin(Thp)
+    dtype = np.result_type(b, h, p0, float)
+    shape = b.shape
+    # local chord and partials in the parent frame (x, z components)
+    lx, lz = b * f1, s
+    dbx, dbz = f1 + 2 * b * b * f1z, 2 * b * sz       # d p_loc / d beta
+    dhx, dhz = b * s, C                                # d p_loc / d h = tangent (sin, cos)
+    gx = cP * lx + sP * lz
+    gz = -sP * lx + cP * lz
+    p = np.zeros(shape + (3,), dtype=dtype)
+    p[..., 0] = np.cumsum(gx, -1) + np.asarray(p0)[..., None, 0]
+    p[..., 1] = np.asarray(p0)[..., None, 1]
+    p[..., 2] = np.cumsum(gz, -1) + np.asarray(p0)[..., None, 2]
+    R = np.zeros(shape + (3, 3), dtype=dtype)
+    R[..., 0, 0] = cT
+    R[..., 0, 2] = sT
+    R[..., 1, 1] = 1.0
+    R[..., 2, 0] = -sT
+    R[..., 2, 2] = cT
+    P = np.zeros(shape + (3, 3), dtype=dtype)
+    P[..., 0, 0] = cP * dbx + sP * dbz
+    P[..., 0, 2] = -sP * dbx + cP * dbz
+    P[..., 2, 0] = cP * dhx + sP * dhz
+    P[..., 2, 2] = -sP * dhx + cP * dhz
+    Om = np.zeros(shape + (3, 3), dtype=dtype)
+    Om[..., 0, 1] = h                  # rotation about y, in-plane, per unit beta
+    Om[..., 2, 1] = b                  # per unit h
+    return ArcChain(p=p, R=R, Omega=Om, P=P)
+
+
+def chain_forces(ch: ArcChain, F, M) -> np.ndarray:
+    """Generalised forces (..., A, 3) on (beta, gamma, h) of every arc of wrenches (F, M)
+    (..., A, 3) applied at the arc ends (base frame): Q = Omega . M_m + P . F_suffix."""
+    Fsuf = np.flip(np.cumsum(np.flip(F, -2), -2), -2)
+    Msuf = np.flip(np.cumsum(np.flip(M + cross(ch.p, F), -2), -2), -2)
+    Mm = Msuf - cross(ch.p, Fsuf)
+    return np.einsum("...mai,...mi->...ma", ch.Omega, Mm) + np.einsum("...mai,...mi->...ma", ch.P, Fsuf)

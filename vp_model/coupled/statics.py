@@ -1,0 +1,287 @@
+"""Static equilibrium of the coupled contact model (``VPOptions(contact="coupled")``).
+
+Newton on the KKT system of :mod:`vp_model.coupled.system` with its exact Jacobian (dense
+LU, backtracking on the scaled residual).  Start (the two-step start of Sec. 6.1, adapted):
+the paper model's first step (no contact forces, rods lumped into the core) gives the core;
+every rod starts concentric with it (arc curvature k / (1 - k delta), length L (1 - k delta),
+so every compatibility condition holds exactly when the core arcs are circular); the
+multipliers start at the least-squares solution of the stationarity rows.  If Newton fails
+the tensions are ramped from zero with adaptive increments, each step from the previous
+equilibrium.
+
+Friction: the paper's iteration (Eqs. (41), (46)) on the multipliers.  From the frictionless
+equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) acts on the rod along the disk
+normal z_k (and -phi_k z_k on the disk), f_n the in-plane part of the multiplier (the
+contact force), d_k the rod's sliding displacement at the disk (Eq. (46)); the equilibrium
+is re-solved with phi fixed (Newton, warm start) and phi updated, until the relative change of
+the contact magnitudes is below ``Friction.tol`` (default 1e-10 here) or
+``Friction.max_iterations``.  The end tension T_end = T - sum phi (Eq. (41)) follows from the
+rod's own equilibrium (the end-disk multiplier).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from ..design import RobotDesign
+from ..loadcase import LoadCase
+from ..model import cached_model, is_planar
+from ..newton import newton_solve
+from ..options import VPOptions
+from ..results import ConvergenceError, StaticResult
+from .system import CoupledSystem
+
+__all__ = ["solve_static_coupled", "coupled_system", "newton_kkt", "rod_subsegments_of"]
+
+_SYSTEMS: dict = {}
+
+
+def rod_subsegments_of(opts: VPOptions) -> int:
+    return int(opts.rod_subsegments) if opts.rod_subsegments is not None else 2 * int(opts.subsegments)
+
+
+def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> CoupledSystem:
+    """The (cached) KKT system of a design for these options."""
+    key = (design, opts.subsegments, opts.lumping, bool(planar), opts.holes, rod_subsegments_of(opts))
+    sysm = _SYSTEMS.get(key)
+    if sysm is None:
+        fr = cached_model(design, opts.subsegments, opts.lumping).frames
+        sysm = CoupledSystem(fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts))
+        if len(_SYSTEMS) > 64:
+            _SYSTEMS.clear()
+        _SYSTEMS[key] = sysm
+    return sysm
+
+
+def newton_kkt(sysm: CoupledSystem, x0, tensions, gravity, phi=None, *, tol: float, max_iterations: int,
+               max_halvings: int = 30):
+    """Damped Newton on the KKT residual; (x, converged, iterations, residual, message)."""
+    x = np.array(x0, dtype=float)
+    r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi)
+    res = sysm.scaled_norm(r)
+    for it in range(max_iterations + 1):
+        if res <= tol:
+            return x, True, it, res, "converged"
+        if it == max_iterations:
+            break
+        try:
+            dx = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            return x, False, it, res, f"singular KKT matrix at iteration {it}"
+        if not np.all(np.isfinite(dx)):
+            return x, False, it, res, f"singular KKT matrix at iteration {it}"
+        t = 1.0
+        for _ in range(max_halvings):
+            xt = x + t * dx
+            if t == 1.0:
+                rt, Jt = sysm.residual_and_jacobian(xt, tensions, gravity, phi)
+            else:
+                rt, Jt = np.real(sysm.residual(xt[None, :], tensions, gravity, phi)[0]), None
+            rest = sysm.scaled_norm(rt)
+            if rest < (1 - 1e-4 * t) * res or (rest < res and t < 1e-3):
+                break
+            t *= 0.5
+        else:
+            if res <= 100 * tol:
+                return x, True, it, res, f"converged to the round-off floor (residual {res:.3e} 1/m)"
+            return x, False, it, res, f"line search failed (residual {res:.3e} 1/m)"
+        x, r, res = xt, rt, rest
+        J = Jt if Jt is not None else sysm.residual_and_jacobian(x, tensions, gravity, phi)[1]
+    return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
+
+
+def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) -> np.ndarray:
+    """Core q (S, 2); rods concentric with it; multipliers by least squares."""
+    fr = sysm.frames
+    x = np.zeros(sysm.n)
+    x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
+    m, n = sysm.m, fr.subsegments
+    for j in range(sysm.R):
+        e = sysm.end_disk[j]
+        eps = q_core @ fr.holes_m[j]                           # k delta per core arc (S,)
+        kap = q_core / (1.0 - eps)[:, None]                    # rod arc curvature (S, 2)
+        Lr = fr.lengths_m * (1.0 - eps)                        # rod arc length (S,)
+        # rod arc a of span k (m arcs) follows core arc k*n + (a*n)//m
+        a = np.arange(e * m)
+        core_arc = (a // m) * n + ((a % m) * n) // m
+        cols = sysm.curv_idx[j, : e * m, : sysm.nc]
+        x[cols] = kap[core_arc, : sysm.nc]
+        spans = Lr[: e * n].reshape(e, n).sum(-1)
+        x[sysm.len_idx[j, :e]] = spans
+    r, J = sysm.residual_and_jacobian(x, tensions, gravity)
+    npr = sysm.n_primal
+    A = J[:npr, npr:]
+    lam, *_ = np.linalg.lstsq(A, -r[:npr], rcond=None)
+    x[npr:] = lam
+    return x
+
+
+def _first_step(design, load, opts: VPOptions, planar: bool) -> np.ndarray:
+    """The paper model's first step (no contact forces): core coordinates (S, 2)."""
+    model = cached_model(design, opts.subsegments, opts.lumping)
+    S = model.frames.n_frames
+    scale = float(np.min(model.frames.lengths_m * model.frames.core_ej))
+
+    def fun(X):
+        if planar:
+            Q = np.zeros(X.shape[:-1] + (S, 2), dtype=X.dtype)
+            Q[..., 0] = X
+        else:
+            Q = X.reshape(X.shape[:-1] + (S, 2))
+        out = model.generalised_forces(Q, load, opts.friction, planar=planar, contacts=False)
+        return out[..., 0] if planar else out.reshape(out.shape[:-2] + (2 * S,))
+
+    x0 = np.zeros(S if planar else 2 * S)
+    rep = newton_solve(fun, x0, scale=scale, tol=1e-6, max_iterations=30)
+    X = rep.x
+    q = np.zeros((S, 2))
+    if planar:
+        q[:, 0] = X
+    else:
+        q[:] = X.reshape(S, 2)
+    return q if np.all(np.isfinite(q)) else np.zeros((S, 2))
+
+
+def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
+    """d (R, e): rod displacement toward the base at every disk passed (Eq. (46)), from the
+    span lengths ``ell`` (R, e) (0 where the rod has no hole)."""
+    L = sysm.spacings[: sysm.e_max]
+    present = sysm.len_idx >= 0
+    per = np.where(present, L[None, :] - ell, 0.0)
+    suffix = np.flip(np.cumsum(np.flip(per, -1), -1), -1)          # sum over spans m >= k
+    d = np.zeros_like(per)
+    d[:, :-1] = suffix[:, 1:]                                       # spans beyond disk k (k 1-based)
+    holes = np.arange(1, sysm.e_max + 1)[None, :] < sysm.end_disk[:, None]
+    return np.where(holes, d, 0.0)
+
+
+def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None) -> dict:
+    _, rec = sysm.residual(x[None, :], tensions, gravity, phi, record=True)
+    mu = np.real(rec["mu"][0])
+    dx, dy = np.real(rec["dx"][0]), np.real(rec["dy"][0])
+    fn = np.sqrt(np.sum(mu * dx[None], -1) ** 2 + np.sum(mu * dy[None], -1) ** 2)   # (R, e)
+    ell = np.real(rec["ell"][0])
+    return {"rec": rec, "normal_n": fn, "ell": ell, "d": sliding_displacements(sysm, ell),
+            "dz": np.real(rec["dz"][0])}
+
+
+def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOptions) -> StaticResult:
+    t0 = time.perf_counter()
+    load = load or LoadCase()
+    tensions = load.tension_vector(design)
+    g = np.asarray(load.gravity_vector_m_s2, dtype=float)
+    fr = cached_model(design, opts.subsegments, opts.lumping).frames
+    planar = opts.planar if opts.planar is not None else is_planar(fr, tensions, g)
+    sysm = coupled_system(design, opts, planar)
+    tol, maxit = opts.tol, opts.max_iterations
+    steps = []
+    total = 0
+
+    def attempt(x_start, ten, phi, label):
+        nonlocal total
+        x, ok, it, res, msg = newton_kkt(sysm, x_start, ten, g, phi, tol=tol, max_iterations=maxit)
+        total += it
+        steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
+        return x, ok, res, msg
+
+    q1 = _first_step(design, load, opts, planar) if opts.two_step else np.zeros((fr.n_frames, 2))
+    x0 = initial_guess(sysm, q1, tensions, g)
+    x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the two-step start")
+    if not ok and opts.continuation and np.any(tensions):
+        lam, dlam = 0.0, 0.25
+        xc = initial_guess(sysm, np.zeros((fr.n_frames, 2)), 0 * tensions, g)
+        xc, okc, _, _ = attempt(xc, 0 * tensions, None, "continuation at zero tension")
+        if okc:
+            while lam < 1.0 and dlam >= 1.0 / 1024:
+                trial = min(1.0, lam + dlam)
+                xt, okt, rt, mt = attempt(xc, trial * tensions, None, f"continuation to {trial:.4f} of the tensions")
+                if okt:
+                    lam, xc, dlam = trial, xt, dlam * 1.5
+                else:
+                    dlam *= 0.5
+            if lam == 1.0:
+                x, ok, res, msg = xc, True, rt, mt
+    # friction: the paper's iteration on the multipliers
+    fric = opts.friction
+    phi = None
+    fric_info = {"mu": fric.mu, "rule": "paper iteration (Eqs. (41), (46)) on the multipliers", "iterations": 0,
+                 "history_n": [], "converged": True}
+    if ok and fric.mu > 0 and np.any(tensions):
+        ftol = fric.tol if fric.tol is not None else 1e-10
+        st = contact_state(sysm, x, tensions, g)
+        sigma = np.sign(st["d"])
+        fprev = st["normal_n"]
+        fric_info["history_n"].append(fprev.tolist())
+        conv = False
+        for k in range(1, fric.max_iterations + 1):
+            phi = fric.mu * fprev * sigma
+            x, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}")
+            if not ok:
+                break
+            st = contact_state(sysm, x, tensions, g, phi)
+            fnew = st["normal_n"]
+            fric_info["history_n"].append(fnew.tolist())
+            change = float(np.max(np.abs(fnew - fprev)))
+            fric_info["iterations"] = k
+            fprev = fnew
+            if change <= ftol * max(float(np.max(fnew)), 1e-300):
+                conv = True
+                break
+        fric_info["converged"] = conv
+        fric_info["sigma"] = sigma.tolist()
+        if ok and not conv:
+            msg += "; friction iteration did not reach its tolerance"
+    wall = time.perf_counter() - t0
+    if not ok:
+        msg = (f"VP coupled static solve failed: {msg} after {total} Newton iterations, residual {res:.3e} 1/m "
+               f"(tol {tol:g})")
+        if opts.raise_on_failure:
+            raise ConvergenceError(msg, total, res)
+    return _assemble(design, load, opts, sysm, x, tensions, g, phi, ok and fric_info["converged"], total, res,
+                     msg, steps, fric_info, wall, planar)
+
+
+def _assemble(design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, total, res, msg, steps,
+              fric_info, wall, planar) -> StaticResult:
+    fr = sysm.frames
+    _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
+    kin = rec["kin"]
+    q = np.real(rec["q"][0])
+    disk_p = np.real(kin.p[0, fr.disk_frames])
+    F_on_rod = np.real(rec["F_on_rod"][0])                 # (R, e, 3)
+    mu = np.real(rec["mu"][0])
+    nu = np.real(rec["nu"][0])
+    ell = np.real(rec["ell"][0])
+    contact = {}
+    rods = {}
+    d = sliding_displacements(sysm, ell)
+    for j, name in enumerate(sysm.rod_names):
+        e = int(sysm.end_disk[j])
+        contact[name] = F_on_rod[j, :e].copy()
+        A = e * sysm.m
+        curv = np.stack([np.real(rec["beta"][0, j, :A]), np.real(rec["gamma"][0, j, :A])], -1)
+        nominal = float(np.sum(sysm.spacings[:e]))
+        rods[name] = {"end_disk": e, "tension_n": float(tensions[j]),
+                      "curvatures_per_m": curv.tolist(), "span_lengths_m": ell[j, :e].tolist(),
+                      "pull_in_m": nominal - float(np.sum(ell[j, :e])),
+                      "sliding_displacement_m": d[j, : e - 1].tolist(),
+                      "point_multipliers_n": mu[j, :e].tolist(),
+                      "couple_multipliers_n_m": nu[j, :e].tolist(),
+                      "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1]))),
+                      "friction_n": (phi[j, :e].tolist() if phi is not None else [0.0] * e)}
+    details = {
+        "planar": bool(planar), "contact": "coupled", "holes": opts.holes,
+        "rod_subsegments": sysm.m,
+        "residual_unit": "1/m (equivalent curvature: curvature rows / min L E_c J_c, length rows x L0^2, "
+                         "positions / L0^2, slopes / L0)",
+        "unknowns": {"core": sysm.n_core, "rods": sysm.n_primal - sysm.n_core, "multipliers": sysm.n - sysm.n_primal},
+        "rods": rods, "friction": fric_info, "steps": steps,
+        "load_case": load.label(), "tensions_n": dict(load.tensions_n), "gravity_m_s2": load.gravity_m_s2,
+    }
+    details.update(fr.describe())
+    return StaticResult(model="vp", converged=bool(ok), disk_positions_m=disk_p, dofs=int(sysm.n), wall_time_s=wall,
+                        iterations=int(total), residual=float(res), message=msg, curvatures_per_m=q,
+                        contact_forces_n=contact, details=details)

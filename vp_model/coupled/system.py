@@ -1,0 +1,266 @@
+"""The coupled contact model's KKT system: residual, exact Jacobian, unknown layout.
+
+Unknowns (``x``, one vector)
+    * the core's arc curvatures q (S, 2) as in :mod:`vp_model.kinematics` (planar: beta only);
+    * every rod's own arc curvatures: ``m`` arcs per disk spacing (``rod_subsegments``), a
+      chain from the base guide (held along z0 at the hole point) to its end disk;
+    * every rod's span lengths l_k between consecutive disks (the rod slides; arc length of
+      each of the span's m arcs is l_k / m);
+    * the multipliers: per rod and disk passed, the force mu_k (base frame, 3 components,
+      planar 2) of the disk on the rod at the hole point; per tangent constraint a couple
+      nu_a (the end disk always, every hole with ``holes="tied"``).
+
+Equations (the stationarity of Pi - mu . c written as virtual power, and c = 0)
+    * core rows: -L E_c J_c q + Q(gravity of the lumped frames) + Q(-mu at the hole points
+      of the disks, -nu_a (t_r x d_a) couples) = 0;  the rods' stiffness is *not* lumped into
+      the core here (each rod carries its own);
+    * rod curvature rows: -E_r J_r kappa h + Q(mu, nu on the rod) = 0;
+    * rod length rows: sum over the span's arcs of (Q_h - E_r J_r k^2 / 2) / m - T = 0
+      (T the actuator force behind the guide: its potential is T x the rod length in front);
+    * compatibility: p_rod(end of span k) - p_hole,k = 0 (the rod hits the hole point; with
+      the span length free this is "in the disk plane at the hole"), and at the end disk
+      (and at every hole when tied) t_rod . d_x = t_rod . d_y = 0 (rod along the disk normal).
+
+Friction (:mod:`vp_model.coupled.statics`) enters as given axial forces phi_k z_k on the rod
+at the holes (and -phi_k z_k on the disk): the paper's rule, Eq. (46)'s direction.
+
+Jacobian: complex step (every term analytic) with a colouring: one lane per core
+coordinate, and one lane per rod unknown shared by all rods (the rods do not see each
+other).  The rod lanes leave the core rows mixed, and the multiplier columns are not
+perturbed at all; both come from the structure:  d R_x / d mu = (d c / d x)^T exactly
+(the contact forces enter as mu . dc/dx), and d R_core / d x_rod = (d R_rod / d q)^T for the
+conservative part (a Hessian; friction forces on the disks do not depend on the rod).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
+from ..lumping import Frames
+from ..newton import COMPLEX_STEP
+from .chain import arc_chain, arc_chain_planar, chain_forces, cross
+
+__all__ = ["CoupledSystem"]
+
+
+class CoupledSystem:
+    """Unknown layout, residual and Jacobian of the coupled model for one design and options."""
+
+    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int):
+        self.frames = fr = frames
+        self.planar, self.tied, self.m = bool(planar), bool(tied), int(rod_subsegments)
+        m = self.m
+        nc = 1 if planar else 2
+        self.nc = nc
+        S, R = fr.n_frames, fr.n_rods
+        self.S, self.R = S, R
+        design = fr.design
+        self.rod_names = tuple(r.name for r in design.rods)
+        self.rod_ei = np.array([r.wire.bending_stiffness_n_m2 for r in design.rods], dtype=float).reshape(R)
+        self.end_disk = np.array([r.termination_disk for r in design.rods], dtype=int).reshape(R)
+        self.spacings = np.asarray(design.disk_spacings_m, dtype=float)
+        e_max = int(self.end_disk.max(initial=0))
+        self.e_max = e_max
+        A_max = e_max * m
+        self.A_max = A_max
+        self.arc_span = np.arange(A_max) // m
+        self.a_end = np.arange(1, e_max + 1) * m - 1
+        self.r_loc = np.zeros((R, 3))
+        self.r_loc[:, :2] = fr.holes_m
+        self.p0 = self.r_loc.copy()
+        c = 0
+        self.core_idx = np.arange(S * nc).reshape(S, nc)
+        c = S * nc
+        self.n_core = c
+        self.curv_idx = np.full((R, A_max, 2), -1, dtype=int)
+        self.len_idx = np.full((R, e_max), -1, dtype=int)
+        self.rod_cols = []
+        for j in range(R):
+            A = self.end_disk[j] * m
+            cols = np.arange(c, c + A * nc).reshape(A, nc)
+            self.curv_idx[j, :A, :nc] = cols
+            c += A * nc
+            lc = np.arange(c, c + self.end_disk[j])
+            self.len_idx[j, : self.end_disk[j]] = lc
+            c += self.end_disk[j]
+            self.rod_cols.append(np.concatenate([cols.ravel(), lc]))
+        self.n_primal = c
+        comps = (0, 2) if planar else (0, 1, 2)
+        tcomps = (0,) if planar else (0, 1)
+        self.pt_idx = np.full((R, e_max, 3), -1, dtype=int)
+        self.tan_idx = np.full((R, e_max, 2), -1, dtype=int)
+        self.rod_rows_c = []
+        for j in range(R):
+            rows = []
+            for k in range(self.end_disk[j]):
+                for a in comps:
+                    self.pt_idx[j, k, a] = c
+                    rows.append(c)
+                    c += 1
+                if tied or k == self.end_disk[j] - 1:
+                    for a in tcomps:
+                        self.tan_idx[j, k, a] = c
+                        rows.append(c)
+                        c += 1
+            self.rod_rows_c.append(np.array(rows, dtype=int))
+        self.n = c
+        # row scales: equivalent curvature (1/m) as the VP's residual
+        L0 = float(np.min(self.spacings))
+        ej = float(np.min(fr.lengths_m * fr.core_ej))
+        scale = np.full(self.n, ej)
+        scale[self.len_idx[self.len_idx >= 0]] = ej / L0 ** 2
+        scale[self.pt_idx[self.pt_idx >= 0]] = L0 ** 2
+        scale[self.tan_idx[self.tan_idx >= 0]] = L0
+        self.row_scale = scale
+        # Jacobian colouring: lane 0 real, then core columns, then shared rod columns
+        self.n_rod_lanes = max((len(cc) for cc in self.rod_cols), default=0)
+        nl = 1 + self.n_core + self.n_rod_lanes
+        E = np.zeros((nl, self.n), dtype=complex)
+        E[1 + np.arange(self.n_core), np.arange(self.n_core)] = 1j * COMPLEX_STEP
+        rr, cc_, ll = [], [], []
+        for j in range(R):
+            cols = self.rod_cols[j]
+            E[1 + self.n_core + np.arange(cols.size), cols] = 1j * COMPLEX_STEP
+            rows = np.concatenate([cols, self.rod_rows_c[j]])   # rod primal rows == its primal cols
+            for i, col in enumerate(cols):
+                rr.append(rows)
+                cc_.append(np.full(rows.size, col))
+                ll.append(np.full(rows.size, 1 + self.n_core + i))
+        self.E = E
+        self._fill = (np.concatenate(rr), np.concatenate(cc_), np.concatenate(ll)) if rr else None
+        self.rod_primal_rows = np.concatenate(self.rod_cols) if self.rod_cols else np.zeros(0, int)
+        self.core_rows = np.arange(self.n_core)
+        self.mult = np.arange(self.n_primal, self.n)
+        self.core_lengths = fr.lengths_m
+        self.core_stiff = fr.lengths_m * fr.core_ej
+        self.mass = fr.mass_kg
+
+    # ------------------------------------------------------------------ unpacking
+    def unpack(self, X):
+        """Named arrays from X (B, n): q (B,S,2), beta, gamma (B,R,A), l (B,R,e), mu (B,R,e,3), nu (B,R,e,2)."""
+        B = X.shape[0]
+        Xe = np.concatenate([X, np.zeros((B, 1), dtype=X.dtype)], axis=1)
+        q = np.zeros((B, self.S, 2), dtype=X.dtype)
+        q[..., : self.nc] = X[:, self.core_idx]
+        beta = Xe[:, self.curv_idx[..., 0]]
+        gamma = Xe[:, self.curv_idx[..., 1]]
+        ell = Xe[:, self.len_idx]
+        mu = Xe[:, self.pt_idx]
+        nu = Xe[:, self.tan_idx]
+        return q, beta, gamma, ell, mu, nu
+
+    def kinematics(self, q, beta, gamma, ell):
+        fr = self.frames
+        if self.planar:
+            kin = chain_kinematics_planar(q, fr.lengths_m)
+        else:
+            kin = chain_kinematics(q, fr.lengths_m)
+        h = ell[..., self.arc_span] / self.m
+        if self.planar:
+            ch = arc_chain_planar(beta, h, self.p0)
+        else:
+            ch = arc_chain(beta, gamma, h, self.p0)
+        return kin, ch, h
+
+    # ------------------------------------------------------------------ residual
+    def residual(self, X, load_tensions, gravity, phi=None, *, with_friction_part: bool = False,
+                 record: bool = False):
+        """R(X) (B, n); ``load_tensions`` (R,) N, ``gravity`` (3,), ``phi`` (R, e) friction (N)."""
+        fr = self.frames
+        X = np.atleast_2d(X)
+        q, beta, gamma, ell, mu, nu = self.unpack(X)
+        kin, ch, h = self.kinematics(q, beta, gamma, ell)
+        e = self.e_max
+        df = fr.disk_frames[:e]
+        p_d = kin.p[:, df]                                   # (B, e, 3)
+        R_d = kin.R[:, df]                                   # (B, e, 3, 3)
+        r_w = np.einsum("bkij,rj->brki", R_d, self.r_loc)    # (B, R, e, 3)
+        p_h = p_d[:, None] + r_w
+        p_r = ch.p[:, :, self.a_end]
+        t_r = ch.R[:, :, self.a_end][..., :, 2]
+        dx, dy, dz = R_d[..., :, 0], R_d[..., :, 1], R_d[..., :, 2]   # (B, e, 3)
+        c_pt = p_r - p_h
+        c_t0 = np.sum(t_r * dx[:, None], -1)
+        c_t1 = np.sum(t_r * dy[:, None], -1)
+        M0 = cross(t_r, np.broadcast_to(dx[:, None], t_r.shape))
+        M1 = cross(t_r, np.broadcast_to(dy[:, None], t_r.shape))
+        Mt = nu[..., 0:1] * M0 + nu[..., 1:2] * M1          # couple of the disk on the rod
+        F_on_rod = mu
+        if phi is not None:
+            F_fric = phi[None, :, :, None] * dz[:, None]
+            F_on_rod = mu + F_fric
+        B = X.shape[0]
+        dtype = np.result_type(X, float)
+        A = self.A_max
+        Farc = np.zeros((B, self.R, A, 3), dtype=dtype)
+        Marc = np.zeros((B, self.R, A, 3), dtype=dtype)
+        Farc[:, :, self.a_end] = F_on_rod
+        Marc[:, :, self.a_end] = Mt
+        Qr = chain_forces(ch, Farc, Marc)                     # (B, R, A, 3)
+        ei = self.rod_ei[None, :, None]
+        Qb = Qr[..., 0] - ei * beta * h
+        Qg = Qr[..., 1] - ei * gamma * h
+        Qh = Qr[..., 2] - ei * (beta * beta + gamma * gamma) / 2
+        Ql = Qh.reshape(B, self.R, e, self.m).sum(-1) / self.m - np.asarray(load_tensions)[None, :, None]
+        # core
+        Fc = np.zeros((B, self.S, 3), dtype=dtype)
+        Mc = np.zeros((B, self.S, 3), dtype=dtype)
+        Fc += self.mass[None, :, None] * np.asarray(gravity)[None, None, :]
+        valid = (self.pt_idx[..., 0] >= 0)[None, :, :, None]
+        Fd = np.where(valid, F_on_rod, 0.0)
+        Fc[:, df] -= Fd.sum(1)
+        Mc[:, df] -= (cross(r_w, Fd) + np.where(valid, Mt, 0.0)).sum(1)
+        Qc = -self.core_stiff[None, :, None] * q + generalised_forces(kin, Fc, Mc)
+        out = np.zeros((B, self.n + 1), dtype=dtype)
+        out[:, self.core_idx] = Qc[..., : self.nc]
+        out[:, self.curv_idx[..., 0]] = Qb
+        if not self.planar:
+            out[:, self.curv_idx[..., 1]] = Qg
+        out[:, self.len_idx] = Ql
+        out[:, self.pt_idx] = c_pt
+        out[:, self.tan_idx[..., 0]] = c_t0
+        out[:, self.tan_idx[..., 1]] = c_t1
+        res = out[:, : self.n]
+        extra = {}
+        if with_friction_part:
+            fp = np.zeros((B, self.n + 1), dtype=dtype)
+            if phi is not None:
+                Ff = np.zeros_like(Farc)
+                Ff[:, :, self.a_end] = F_fric
+                Qf = chain_forces(ch, Ff, np.zeros_like(Ff))
+                fp[:, self.curv_idx[..., 0]] = Qf[..., 0]
+                if not self.planar:
+                    fp[:, self.curv_idx[..., 1]] = Qf[..., 1]
+                fp[:, self.len_idx] = Qf[..., 2].reshape(B, self.R, e, self.m).sum(-1) / self.m
+            extra["friction_part"] = fp[:, : self.n]
+        if record:
+            extra.update(kin=kin, chain=ch, p_hole=p_h, p_rod=p_r, t_rod=t_r, dz=dz, dx=dx, dy=dy,
+                         F_on_rod=F_on_rod, couple=Mt, q=q, beta=beta, gamma=gamma, ell=ell, mu=mu, nu=nu)
+        return (res, extra) if (with_friction_part or record) else res
+
+    # ------------------------------------------------------------------ Jacobian
+    def residual_and_jacobian(self, x, tensions, gravity, phi=None):
+        """(r (n,), J (n, n)) at x: exact to round-off (see the module docstring)."""
+        lanes, extra = self.residual(x[None, :] + self.E, tensions, gravity, phi, with_friction_part=True)
+        r = np.real(lanes[0])
+        D = np.imag(lanes[1:]) / COMPLEX_STEP            # (lanes-1, n): row = lane, col = residual row
+        n, nk, npr = self.n, self.n_core, self.n_primal
+        J = np.zeros((n, n))
+        J[:, :nk] = D[:nk].T
+        if self._fill is not None:
+            rows, cols, lanes_i = self._fill
+            J[rows, cols] = D[lanes_i - 1, rows]
+            # core rows x rod columns: transpose of the conservative rod rows x core columns
+            Dfric = np.imag(extra["friction_part"][1: 1 + nk]) / COMPLEX_STEP   # (nk, n)
+            rp = self.rod_primal_rows
+            J[np.ix_(self.core_rows, rp)] = (D[:nk, rp] - Dfric[:, rp])
+        # multiplier columns: (dc/dx)^T
+        J[:npr, npr:] = J[npr:, :npr].T
+        return r, J
+
+    def scaled_norm(self, r) -> float:
+        v = float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0
+        return v if np.isfinite(v) else np.inf

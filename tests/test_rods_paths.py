@@ -171,3 +171,29 @@ def test_not_converged_is_reported_and_raises():
     with pytest.raises(ConvergenceError) as e:
         solve_static(D, LoadCase(tensions_n={"2-2": 30.0}), dataclasses.replace(o, raise_on_failure=True))
     assert e.value.iterations >= 1 and e.value.residual > 0
+
+
+@pytest.mark.parametrize("tensions, o", [({"1-1": 30.0}, {}), ({"2-2": 15.0}, {"method": "energy"}),
+                                         ({"1-2": 20.0}, {})])
+def test_rendering_data(tensions, o):
+    """details["backbones_m"]: a base-frame polyline per backbone (core from the clamp to the tip,
+    each rod from the base plate to its end disk, several points per span) passing through
+    every hole point disk centre + R @ hole_local_m, with R = details["disk_rotations"] (columns
+    disk x, y, normal: orthonormal, the normal along the core tangent)."""
+    r = solve_static(D, LoadCase(tensions_n=tensions), RodsOptions(**o))
+    assert r.converged
+    R = np.asarray(r.details["disk_rotations"])
+    assert R.shape == (D.n_disks, 3, 3)
+    assert np.max(np.abs(np.einsum("kji,kjl->kil", R, R) - np.eye(3))) < 1e-12
+    lines = r.details["backbones_m"]
+    core = lines["core"]
+    assert np.allclose(core[0], 0.0) and np.linalg.norm(core[-1] - r.tip_position_m) < 1e-12
+    assert set(lines) == {"core"} | {rod.name for rod in D.rods}
+    for rod in D.rods:
+        line = lines[rod.name]
+        assert line.shape[1] == 3 and len(line) >= 4 * rod.termination_disk + 1
+        assert np.linalg.norm(line[0] - np.array(rod.hole_local_m)) < 1e-12       # starts at the plate
+        holes = r.disk_positions_m[: rod.termination_disk] + R[: rod.termination_disk] @ np.array(rod.hole_local_m)
+        gap = np.min(np.linalg.norm(line[None, :, :] - holes[:, None, :], axis=2), axis=1)
+        assert np.max(gap) < 1e-9
+        assert r.contact_forces_n[rod.name].shape == (rod.termination_disk, 3)

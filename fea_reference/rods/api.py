@@ -12,7 +12,15 @@ from vp_model.results import ConvergenceError, InputError, StaticResult
 
 from .options import RodsOptions
 from .result import assemble, assemble_energy
-from .solve import RESIDUAL_UNIT, _planar_decision, build_problem, chord_ivp, continuation, initial_guess, solve_friction
+from .solve import (
+    RESIDUAL_UNIT,
+    _planar_decision,
+    build_problem,
+    chord_ivp,
+    continuation,
+    initial_guess,
+    solve_friction,
+)
 
 __all__ = ["solve_static"]
 
@@ -26,7 +34,7 @@ def _energy(design, load, o: RodsOptions, planar: bool):
         raise InputError("RodsOptions.method='energy' (the discrete-energy cross-check) is planar only; "
                          "use method='shooting' or 'ivp' for spatial cases", field="method")
     lay = build_layout(design, load, True)
-    kw = dict(tied=o.holes == "tied", actuator=o.tension_at == "actuator", n_el=o.elements_per_spacing)
+    kw = {"tied": o.holes == "tied", "actuator": o.tension_at == "actuator", "n_el": o.elements_per_spacing}
     pe = PlanarEnergy(lay, **kw)
     v, ok, iters, res, msg, attempts = pe.solve(o.tol, o.max_iterations, o.continuation_steps)
     if o.mu > 0 and ok:
@@ -93,13 +101,13 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
         raise InputError(f"options must be a RodsOptions, got {type(o).__name__}", field="options")
     planar = _planar_decision(design, load, o)
     if o.method == "energy":
-        lay, dofs, x, ok, iters, res, msg, attempts, disk_p, curv, contact, details = _energy(design, load, o, planar)
+        _, dofs, x, ok, iters, res, msg, attempts, disk_p, curv, contact, details = _energy(design, load, o, planar)
         disc = {"elements_per_spacing": o.elements_per_spacing,
                 "formulation": "discrete energy + KKT (trapezoidal inextensibility, midpoint bending), "
                                "Newton with element complex-step tangents (sparse LU)"}
         lanes = None
     else:
-        lay, prob = build_problem(design, load, o, planar)
+        _, prob = build_problem(design, load, o, planar)
         x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
         if o.mu > 0 and ok:
             x, ok, it2, res, msg, att2 = solve_friction(prob, x, o)

@@ -362,8 +362,8 @@ class PlanarEnergy:
                 return v, True, total, last[1], f"converged ({nsteps} {ramp} step(s))", attempts
         setattr(self, attr, 1.0)
         return (last[0], False, total, last[1],
-                f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
-                f"last residual {last[1]:.3e} m ({last[2]})", attempts)
+                (f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
+                 f"last residual {last[1]:.3e} m ({last[2]})"), attempts)
 
     def state(self, v: np.ndarray) -> dict:
         """Named quantities of a solution ``v``."""

@@ -78,6 +78,8 @@ def assemble(design, load, prob, x: np.ndarray):
             actuator[name] = float((n0[b + 1, 2] + mb2[b] / (2 * lay.rod_ei[b])) / cnt)
             m_guide[name] = float(np.sqrt(mb2[b]) / cnt)
             backbones[name] = _polyline(tr[:, :, b + 1], term)
+            if prob.planar:                    # a merged mirror rod runs at its own y offset
+                backbones[name][:, 1] = design.rod(name).hole_local_m[1]
             axial[name] = {"before_n": (rec["rod_axial_before"][:term, b] / cnt).tolist(),
                            "after_n": (rec["rod_axial_after"][:term - 1, b] / cnt).tolist(),
                            "normal_contact_n": (np.abs(rec["normal_force"][:term - 1, b]) / cnt).tolist()}
@@ -145,7 +147,7 @@ def assemble_energy(design, load, pe, v: np.ndarray):
             actuator[name] = float((n0z + m0**2 / (2 * lay.rod_ei[r])) / cnt)
             m_guide[name] = float(m0 / cnt)
             spans[name] = ell.tolist()
-            backbones[name] = _to3(st["polylines_xz"][r + 1])
+            backbones[name] = _to3(st["polylines_xz"][r + 1], design.rod(name).hole_local_m[1])
     # global balance: reactions (clamp, guides) + discrete weights (trapezoidal, as the energy)
     F = np.zeros(3)
     M = np.zeros(3)

@@ -86,7 +86,7 @@ class PlanarShooting:
         for k in range(y[0].shape[1]):
             L = h[0, k] * self.steps
 
-            def f(_, v):
+            def f(_, v, L=L):
                 d = self._rhs(tuple(v.reshape(10, nb)))
                 return (np.array(d) * L).ravel()
 

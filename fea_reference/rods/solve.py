@@ -8,10 +8,9 @@ import numpy as np
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
-
 from vp_model.results import InputError
 
-from .layout import Layout, build_layout, is_planar_case
+from .layout import build_layout, is_planar_case
 from .newton import newton
 from .options import RodsOptions
 from .unknowns import build_unknowns

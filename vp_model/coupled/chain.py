@@ -129,3 +129,53 @@ def chain_forces(ch: ArcChain, F, M) -> np.ndarray:
     Msuf = np.flip(np.cumsum(np.flip(M + cross(ch.p, F), -2), -2), -2)
     Mm = Msuf - cross(ch.p, Fsuf)
     return np.einsum("...mai,...mi->...ma", ch.Omega, Mm) + np.einsum("...mai,...mi->...ma", ch.P, Fsuf)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanarChain:
+    """x-z plane chain: arc-end coordinates ``x``, ``z``, angle ``th`` (..., A), and the in-plane
+    partials: ``Pb``/``Ph`` (..., A, 2) (x, z of R_{i-1} dp_loc / d beta, d h), rotation
+    partials about y: d theta_i / d beta_i = h_i, d theta_i / d h_i = beta_i."""
+
+    x: np.ndarray
+    z: np.ndarray
+    th: np.ndarray
+    Pb: np.ndarray
+    Ph: np.ndarray
+    h: np.ndarray
+    b: np.ndarray
+
+
+def planar_chain(b, h, x0, z0=0.0) -> PlanarChain:
+    """The rod chain in the x-z plane (loop-free: cumulative angles and chords)."""
+    th = b * h
+    C, Sf, A_, _, dS, dA = series_functions(th * th)
+    f1 = h * h * A_
+    s = h * Sf
+    f1z = h**4 * dA
+    sz = h**3 * dS
+    Th = np.cumsum(th, axis=-1)
+    Thp = Th - th
+    cP, sP = np.cos(Thp), np.sin(Thp)
+    lx, lz = b * f1, s
+    gx = cP * lx + sP * lz
+    gz = -sP * lx + cP * lz
+    x = np.cumsum(gx, -1) + np.asarray(x0)[..., None]
+    z = np.cumsum(gz, -1) + z0
+    dbx, dbz = f1 + 2 * b * b * f1z, 2 * b * sz
+    dhx, dhz = b * s, C
+    Pb = np.stack([cP * dbx + sP * dbz, -sP * dbx + cP * dbz], -1)
+    Ph = np.stack([cP * dhx + sP * dhz, -sP * dhx + cP * dhz], -1)
+    return PlanarChain(x=x, z=z, th=Th, Pb=Pb, Ph=Ph, h=h, b=b)
+
+
+def planar_chain_forces(ch: PlanarChain, Fx, Fz, My):
+    """(Q_beta, Q_h) (..., A) of forces (Fx, Fz) and moments My about y (..., A) at the arc ends."""
+    def suffix(v):
+        return np.flip(np.cumsum(np.flip(v, -1), -1), -1)
+    Fxs, Fzs = suffix(Fx), suffix(Fz)
+    # sum_{i >= m} My_i + ((p_i - p_m) x F_i)_y,  (a x b)_y = a_z b_x - a_x b_z
+    Ms = suffix(My + ch.z * Fx - ch.x * Fz) - (ch.z * Fxs - ch.x * Fzs)
+    Qb = ch.h * Ms + ch.Pb[..., 0] * Fxs + ch.Pb[..., 1] * Fzs
+    Qh = ch.b * Ms + ch.Ph[..., 0] * Fxs + ch.Ph[..., 1] * Fzs
+    return Qb, Qh

@@ -57,10 +57,11 @@ def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> Couple
 
 
 def newton_kkt(sysm: CoupledSystem, x0, tensions, gravity, phi=None, *, tol: float, max_iterations: int,
-               max_halvings: int = 30):
-    """Damped Newton on the KKT residual; (x, converged, iterations, residual, message)."""
+               max_halvings: int = 30, rJ=None):
+    """Damped Newton on the KKT residual; (x, converged, iterations, residual, message).
+    ``rJ``: residual and Jacobian at ``x0`` if already known."""
     x = np.array(x0, dtype=float)
-    r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi)
+    r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi) if rJ is None else rJ
     res = sysm.scaled_norm(r)
     for it in range(max_iterations + 1):
         if res <= tol:
@@ -68,7 +69,7 @@ def newton_kkt(sysm: CoupledSystem, x0, tensions, gravity, phi=None, *, tol: flo
         if it == max_iterations:
             break
         try:
-            dx = np.linalg.solve(J, -r)
+            dx = sysm.newton_step(J, r)
         except np.linalg.LinAlgError:
             return x, False, it, res, f"singular KKT matrix at iteration {it}"
         if not np.all(np.isfinite(dx)):
@@ -101,7 +102,7 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) ->
     m, n = sysm.m, fr.subsegments
     for j in range(sysm.R):
         e = sysm.end_disk[j]
-        eps = q_core @ fr.holes_m[j]                           # k delta per core arc (S,)
+        eps = q_core @ sysm.r_loc[j, :2]                           # k delta per core arc (S,)
         kap = q_core / (1.0 - eps)[:, None]                    # rod arc curvature (S, 2)
         Lr = fr.lengths_m * (1.0 - eps)                        # rod arc length (S,)
         # rod arc a of span k (m arcs) follows core arc k*n + (a*n)//m
@@ -112,10 +113,10 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) ->
         spans = Lr[: e * n].reshape(e, n).sum(-1)
         x[sysm.len_idx[j, :e]] = spans
     r, J = sysm.residual_and_jacobian(x, tensions, gravity)
-    npr = sysm.n_primal
-    A = J[:npr, npr:]
-    lam, *_ = np.linalg.lstsq(A, -r[:npr], rcond=None)
-    x[npr:] = lam
+    for j in range(sysm.R):      # each rod's multipliers: least squares of its stationarity rows
+        rows, mult = sysm.rod_cols[j], sysm.rod_rows_c[j]
+        lam, *_ = np.linalg.lstsq(J[np.ix_(rows, mult)], -r[rows], rcond=None)
+        x[mult] = lam
     return x
 
 
@@ -176,13 +177,14 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
     fr = cached_model(design, opts.subsegments, opts.lumping).frames
     planar = opts.planar if opts.planar is not None else is_planar(fr, tensions, g)
     sysm = coupled_system(design, opts, planar)
+    tensions = sysm.backbone_tensions(tensions)
     tol, maxit = opts.tol, opts.max_iterations
     steps = []
     total = 0
 
-    def attempt(x_start, ten, phi, label):
+    def attempt(x_start, ten, phi, label, rJ=None):
         nonlocal total
-        x, ok, it, res, msg = newton_kkt(sysm, x_start, ten, g, phi, tol=tol, max_iterations=maxit)
+        x, ok, it, res, msg = newton_kkt(sysm, x_start, ten, g, phi, tol=tol, max_iterations=maxit, rJ=rJ)
         total += it
         steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
         return x, ok, res, msg
@@ -258,20 +260,25 @@ def _assemble(design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, 
     contact = {}
     rods = {}
     d = sliding_displacements(sysm, ell)
-    for j, name in enumerate(sysm.rod_names):
+    for j, names in enumerate(sysm.names):
         e = int(sysm.end_disk[j])
-        contact[name] = F_on_rod[j, :e].copy()
+        c = float(sysm.count[j])
         A = e * sysm.m
         curv = np.stack([np.real(rec["beta"][0, j, :A]), np.real(rec["gamma"][0, j, :A])], -1)
         nominal = float(np.sum(sysm.spacings[:e]))
-        rods[name] = {"end_disk": e, "tension_n": float(tensions[j]),
-                      "curvatures_per_m": curv.tolist(), "span_lengths_m": ell[j, :e].tolist(),
-                      "pull_in_m": nominal - float(np.sum(ell[j, :e])),
-                      "sliding_displacement_m": d[j, : e - 1].tolist(),
-                      "point_multipliers_n": mu[j, :e].tolist(),
-                      "couple_multipliers_n_m": nu[j, :e].tolist(),
-                      "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1]))),
-                      "friction_n": (phi[j, :e].tolist() if phi is not None else [0.0] * e)}
+        for i, name in zip(sysm.groups[j], names):
+            contact[name] = F_on_rod[j, :e] / c      # planar: forces in the x-z plane, alike per rod
+            rods[name] = {"end_disk": e, "tension_n": float(tensions[j] / c),
+                          "curvatures_per_m": curv.tolist(), "span_lengths_m": ell[j, :e].tolist(),
+                          "pull_in_m": nominal - float(np.sum(ell[j, :e])),
+                          "sliding_displacement_m": d[j, : e - 1].tolist(),
+                          "point_multipliers_n": (mu[j, :e] / c).tolist(),
+                          "couple_multipliers_n_m": (nu[j, :e] / c).tolist(),
+                          "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1])) / c),
+                          "friction_n": ((phi[j, :e] / c).tolist() if phi is not None else [0.0] * e),
+                          "merged_with": [n for n in names if n != name]}
+    contact = {r.name: contact[r.name] for r in design.rods}
+    rods = {r.name: rods[r.name] for r in design.rods}
     details = {
         "planar": bool(planar), "contact": "coupled", "holes": opts.holes,
         "rod_subsegments": sysm.m,

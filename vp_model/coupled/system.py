@@ -41,7 +41,7 @@ import numpy as np
 from ..kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
 from ..lumping import Frames
 from ..newton import COMPLEX_STEP
-from .chain import arc_chain, arc_chain_planar, chain_forces, cross
+from .chain import arc_chain, chain_forces, cross, planar_chain, planar_chain_forces
 
 __all__ = ["CoupledSystem"]
 
@@ -55,12 +55,31 @@ class CoupledSystem:
         m = self.m
         nc = 1 if planar else 2
         self.nc = nc
-        S, R = fr.n_frames, fr.n_rods
-        self.S, self.R = S, R
+        S = fr.n_frames
+        self.S = S
         design = fr.design
-        self.rod_names = tuple(r.name for r in design.rods)
-        self.rod_ei = np.array([r.wire.bending_stiffness_n_m2 for r in design.rods], dtype=float).reshape(R)
-        self.end_disk = np.array([r.termination_disk for r in design.rods], dtype=int).reshape(R)
+        rods = design.rods
+        # backbones: every rod; in the planar reduction mirror-image rods (same hole x, end
+        # disk and wire; the planar decision guarantees equal tensions) deform alike and are
+        # merged, stiffness and tension times their count, hole on the x-z plane
+        groups: list[list[int]] = []
+        for j, r in enumerate(rods):
+            for gr in (groups if planar else ()):
+                o = rods[gr[0]]
+                if (abs(o.hole_local_m[0] - r.hole_local_m[0]) <= 1e-12 * max(abs(r.hole_local_m[0]), 1e-30)
+                        and o.termination_disk == r.termination_disk and o.wire == r.wire):
+                    gr.append(j)
+                    break
+            else:
+                groups.append([j])
+        self.groups = groups
+        R = len(groups)
+        self.R = R
+        self.count = np.array([len(gr) for gr in groups], dtype=float)
+        self.rod_names = tuple(rods[gr[0]].name for gr in groups)
+        self.names = tuple(tuple(rods[i].name for i in gr) for gr in groups)
+        self.rod_ei = np.array([rods[gr[0]].wire.bending_stiffness_n_m2 for gr in groups], dtype=float) * self.count
+        self.end_disk = np.array([rods[gr[0]].termination_disk for gr in groups], dtype=int).reshape(R)
         self.spacings = np.asarray(design.disk_spacings_m, dtype=float)
         e_max = int(self.end_disk.max(initial=0))
         self.e_max = e_max
@@ -69,8 +88,15 @@ class CoupledSystem:
         self.arc_span = np.arange(A_max) // m
         self.a_end = np.arange(1, e_max + 1) * m - 1
         self.r_loc = np.zeros((R, 3))
-        self.r_loc[:, :2] = fr.holes_m
+        for b, gr in enumerate(groups):
+            self.r_loc[b, :2] = rods[gr[0]].hole_local_m[:2]
+        if planar:
+            self.r_loc[:, 1] = 0.0
         self.p0 = self.r_loc.copy()
+        nd = design.n_disks
+        self._tmap = np.zeros((R, len(rods)))
+        for b, gr in enumerate(groups):
+            self._tmap[b, gr] = 1.0
         c = 0
         self.core_idx = np.arange(S * nc).reshape(S, nc)
         c = S * nc
@@ -134,9 +160,20 @@ class CoupledSystem:
         self.rod_primal_rows = np.concatenate(self.rod_cols) if self.rod_cols else np.zeros(0, int)
         self.core_rows = np.arange(self.n_core)
         self.mult = np.arange(self.n_primal, self.n)
+        nb = max((len(cc) + len(rc) for cc, rc in zip(self.rod_cols, self.rod_rows_c)), default=0)
+        blk = np.full((R, nb), -1, dtype=int)
+        for j in range(R):
+            idx = np.concatenate([self.rod_cols[j], self.rod_rows_c[j]])
+            blk[j, : idx.size] = idx
+        self.blk_pad = blk < 0
+        self.blk = np.where(self.blk_pad, 0, blk)
         self.core_lengths = fr.lengths_m
         self.core_stiff = fr.lengths_m * fr.core_ej
         self.mass = fr.mass_kg
+
+    def backbone_tensions(self, tensions) -> np.ndarray:
+        """Design tension vector (rods of the design) -> backbone tensions (summed over merged rods)."""
+        return self._tmap @ np.asarray(tensions, dtype=float)
 
     # ------------------------------------------------------------------ unpacking
     def unpack(self, X):
@@ -160,10 +197,39 @@ class CoupledSystem:
             kin = chain_kinematics(q, fr.lengths_m)
         h = ell[..., self.arc_span] / self.m
         if self.planar:
-            ch = arc_chain_planar(beta, h, self.p0)
+            ch = planar_chain(beta, h, self.p0[:, 0])
         else:
             ch = arc_chain(beta, gamma, h, self.p0)
         return kin, ch, h
+
+    def rod_ends(self, ch):
+        """Rod points p_r and tangents t_r (B, R, e, 3) at the stations (span ends)."""
+        if not self.planar:
+            return ch.p[:, :, self.a_end], ch.R[:, :, self.a_end][..., :, 2]
+        x, z, th = ch.x[..., self.a_end], ch.z[..., self.a_end], ch.th[..., self.a_end]
+        y = np.broadcast_to(self.p0[None, :, None, 1], x.shape)
+        zero = np.zeros_like(x)
+        return np.stack([x, y + zero, z], -1), np.stack([np.sin(th), zero, np.cos(th)], -1)
+
+    def rod_forces(self, ch, F, M):
+        """Generalised forces (B, R, A, 3) on (beta, gamma, h) of wrenches (B, R, e, 3) at the stations."""
+        B = F.shape[0]
+        A = self.A_max
+        dtype = np.result_type(F, M, ch.h if self.planar else ch.p)
+        if self.planar:
+            Fx = np.zeros((B, self.R, A), dtype=dtype)
+            Fz = np.zeros_like(Fx)
+            My = np.zeros_like(Fx)
+            Fx[..., self.a_end] = F[..., 0]
+            Fz[..., self.a_end] = F[..., 2]
+            My[..., self.a_end] = M[..., 1]
+            Qb, Qh = planar_chain_forces(ch, Fx, Fz, My)
+            return np.stack([Qb, np.zeros_like(Qb), Qh], -1)
+        Farc = np.zeros((B, self.R, A, 3), dtype=dtype)
+        Marc = np.zeros_like(Farc)
+        Farc[:, :, self.a_end] = F
+        Marc[:, :, self.a_end] = M
+        return chain_forces(ch, Farc, Marc)
 
     # ------------------------------------------------------------------ residual
     def residual(self, X, load_tensions, gravity, phi=None, *, with_friction_part: bool = False,
@@ -179,8 +245,7 @@ class CoupledSystem:
         R_d = kin.R[:, df]                                   # (B, e, 3, 3)
         r_w = np.einsum("bkij,rj->brki", R_d, self.r_loc)    # (B, R, e, 3)
         p_h = p_d[:, None] + r_w
-        p_r = ch.p[:, :, self.a_end]
-        t_r = ch.R[:, :, self.a_end][..., :, 2]
+        p_r, t_r = self.rod_ends(ch)
         dx, dy, dz = R_d[..., :, 0], R_d[..., :, 1], R_d[..., :, 2]   # (B, e, 3)
         c_pt = p_r - p_h
         c_t0 = np.sum(t_r * dx[:, None], -1)
@@ -194,12 +259,7 @@ class CoupledSystem:
             F_on_rod = mu + F_fric
         B = X.shape[0]
         dtype = np.result_type(X, float)
-        A = self.A_max
-        Farc = np.zeros((B, self.R, A, 3), dtype=dtype)
-        Marc = np.zeros((B, self.R, A, 3), dtype=dtype)
-        Farc[:, :, self.a_end] = F_on_rod
-        Marc[:, :, self.a_end] = Mt
-        Qr = chain_forces(ch, Farc, Marc)                     # (B, R, A, 3)
+        Qr = self.rod_forces(ch, F_on_rod, Mt)                 # (B, R, A, 3)
         ei = self.rod_ei[None, :, None]
         Qb = Qr[..., 0] - ei * beta * h
         Qg = Qr[..., 1] - ei * gamma * h
@@ -228,9 +288,8 @@ class CoupledSystem:
         if with_friction_part:
             fp = np.zeros((B, self.n + 1), dtype=dtype)
             if phi is not None:
-                Ff = np.zeros_like(Farc)
-                Ff[:, :, self.a_end] = F_fric
-                Qf = chain_forces(ch, Ff, np.zeros_like(Ff))
+                Ff = np.broadcast_to(F_fric, F_on_rod.shape)
+                Qf = self.rod_forces(ch, Ff, np.zeros_like(Ff))
                 fp[:, self.curv_idx[..., 0]] = Qf[..., 0]
                 if not self.planar:
                     fp[:, self.curv_idx[..., 1]] = Qf[..., 1]
@@ -260,6 +319,30 @@ class CoupledSystem:
         # multiplier columns: (dc/dx)^T
         J[:npr, npr:] = J[npr:, :npr].T
         return r, J
+
+    def newton_step(self, J, r):
+        """dx with J dx = -r by the block-arrow structure (core + independent rod blocks): the rod
+        blocks in one batched solve, then the core's Schur complement (no large dense LU)."""
+        core = self.core_rows
+        blk, pad = self.blk, self.blk_pad
+        Kjj = J[blk[:, :, None], blk[:, None, :]]
+        Kjj[pad[:, :, None] | pad[:, None, :]] = 0.0
+        jj, ii = np.nonzero(pad)
+        Kjj[jj, ii, ii] = 1.0
+        Kjc = J[blk][:, :, core]
+        Kjc[pad] = 0.0
+        Kcj = np.swapaxes(J[core][:, blk], 0, 1)          # (R, nk, nb)
+        Kcj = np.where(pad[:, None, :], 0.0, Kcj)
+        rj = np.where(pad, 0.0, r[blk])
+        Z = np.linalg.solve(Kjj, np.concatenate([Kjc, rj[..., None]], -1))   # (R, nb, nk + 1)
+        Sc = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z[..., :-1])
+        rc = r[core] - np.einsum("rkb,rb->k", Kcj, Z[..., -1])
+        du = np.linalg.solve(Sc, -rc)
+        dy = -Z[..., -1] - Z[..., :-1] @ du                   # (R, nb)
+        dx = np.zeros(self.n)
+        dx[core] = du
+        dx[blk[~pad]] = dy[~pad]
+        return dx
 
     def scaled_norm(self, r) -> float:
         v = float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0

@@ -104,8 +104,11 @@ class BeamOptions:
 
     #: Rod-disk coupling, one of :data:`ROD_COUPLINGS`.
     rods: str = "sliding"
-    #: Frame elements per disk spacing (>= 1).
-    elements_per_spacing: int = 4
+    #: Frame elements per disk spacing (>= 1).  Default 2: the six lowest frequencies and the
+    #: gravity sag of the prototype within 5e-6 of the converged answers (32 per spacing),
+    #: 1 per spacing already within 7e-5 (Hermite elements; measured, README "Defaults"); 2
+    #: keeps 0.1 % for designs with spacings up to ~3x longer at the same cost.
+    elements_per_spacing: int = 2
     #: "consistent" or "lumped" (HRZ) mass.
     mass: str = "consistent"
     #: "euler" (Euler-Bernoulli, assembled by scikit-fem) or "timoshenko" (IIE, native).

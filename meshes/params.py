@@ -40,14 +40,22 @@ ORDERS = (1, 2)
 
 @dataclass(frozen=True)
 class MeshParams:
-    """How to mesh the robot (see the module docstring for the meaning of each field)."""
+    """How to mesh the robot (see the module docstring for the meaning of each field).
+
+    The defaults are the cheapest tried that put the prototype's f1 and gravity tip sag within
+    0.5 % of the solid model's converged answer (Richardson limit of the paired refinement:
+    9.2221 Hz, 4.3875 mm): P2, 18 elements around each wire, 2.4 mm along it, 4 mm in the disks
+    give +0.17 % and -0.37 % with about 200k dofs (measured; README "Defaults").  The former
+    defaults (8 around, 4 mm along, 6 mm in the disks) were 3 % off: refining the length at a
+    fixed count around the wire converges to the wrong limit.
+    """
 
     #: Elements around each wire's circumference (>= 4; structured route: exact count).
-    circumferential: int = 8
+    circumferential: int = 18
     #: Element length along the wires (m) (``--mesh-size``).
-    element_length_m: float = 4e-3
+    element_length_m: float = 2.4e-3
     #: Element size in the disks away from the wires (m) (``--disk-size``).
-    disk_size_m: float = 6e-3
+    disk_size_m: float = 4e-3
     #: Element layers through a disk's thickness (structured route).
     disk_layers: int = 1
     #: Element order, 1 or 2.

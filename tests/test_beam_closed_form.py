@@ -50,7 +50,7 @@ def test_bare_cantilever_first_three_bending_frequencies():
         exact = _ebl_frequency_hz(beta_l, wire, L_WIRE)
         assert f[2 * n] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
         assert f[2 * n + 1] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
-    assert res.dofs == 6 * 8 * 4  # 33 core nodes, clamp removed
+    assert res.dofs == 6 * 8 * BeamOptions().elements_per_spacing  # core nodes x 6, clamp removed
     assert res.wall_time_s > 0
 
 

@@ -35,7 +35,7 @@ def test_static_beam_json_keys_and_values(capsys):
     ref = solve_static(prototype(), options=BeamOptions())
     assert data["tip_position_m"] == pytest.approx(ref.tip_position_m.tolist(), rel=1e-12, abs=1e-15)
     assert data["dofs"] == ref.dofs
-    assert data["rods"] == "sliding" and data["elements_per_spacing"] == 4
+    assert data["rods"] == "sliding" and data["elements_per_spacing"] == BeamOptions().elements_per_spacing == 2
 
 
 def test_modes_beam_json_keys_and_flags(capsys):

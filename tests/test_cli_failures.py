@@ -137,3 +137,15 @@ def test_coarse_output_is_flagged(cli_json):
     assert any("samples per period" in w for w in d["warnings"])
     _, ok = cli_json("dynamic", "--t-end", "0.05")
     assert ok["warnings"] == []
+
+
+def test_defaults_with_a_cost_are_printed_with_the_reason(cli_json):
+    _, d = cli_json("static", "--case", "rod11-30N")
+    assert d["defaults"]["contact_regularization"]["value"] == 1e-3 and "singular" in \
+        d["defaults"]["contact_regularization"]["reason"]
+    _, d = cli_json("static", "--case", "rod11-30N", "--contact-regularization", "1e-6")
+    assert "contact_regularization" not in d["defaults"]
+    _, d = cli_json("dynamic", "--t-end", "0.02")
+    assert d["defaults"]["method"]["value"] == "newmark"
+    _, d = cli_json("static", "--model", "rods", "--tension", "1-1=5")
+    assert d["defaults"]["holes"]["value"] == "free"

@@ -27,6 +27,17 @@ def add_args(group) -> None:
                             "I_xx,lcl (doubtful, ~30x larger)")
 
 
+def defaults_used(args: argparse.Namespace) -> dict:
+    from fea_reference.beam import BeamOptions
+
+    d = BeamOptions()
+    if args.elements_per_spacing != d.elements_per_spacing:
+        return {}
+    return {"elements_per_spacing": {"value": d.elements_per_spacing, "flag": "--elements-per-spacing",
+                                     "reason": "six lowest frequencies and the sag within 5e-6 of the converged "
+                                               "beam (Hermite elements)"}}
+
+
 def options_from_args(args: argparse.Namespace):
     from fea_reference.beam import BeamOptions
 

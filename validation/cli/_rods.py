@@ -32,6 +32,17 @@ def add_args(group) -> None:
                        help=f"rods, energy method: elements per disk spacing (default {d.elements_per_spacing})")
 
 
+def defaults_used(args: argparse.Namespace) -> dict:
+    out = {}
+    if args.holes is None:
+        out["holes"] = {"value": "free", "flag": "--holes",
+                        "reason": "a 1.04 mm rod in a 1.75 mm by 2 mm hole can tilt about 0.35 rad: its slope is free"}
+    if args.tension_at is None:
+        out["tension_at"] = {"value": "actuator", "flag": "--tension-at",
+                             "reason": "T is the actuator force behind the base guide"}
+    return out
+
+
 def options_from_args(args: argparse.Namespace):
     from fea_reference.rods import RodsOptions
 

@@ -90,6 +90,17 @@ def check_mesh_cache_dir(args: argparse.Namespace) -> None:
         check_output_dir(args.cache_dir, "--cache-dir")
 
 
+def defaults_used(args: argparse.Namespace) -> dict:
+    from meshes.params import MeshParams
+
+    if any(getattr(args, f, None) is not None for f in ("mesh_size", "circumferential", "disk_size", "order")):
+        return {}
+    d = MeshParams()
+    return {"mesh": {"value": d.to_dict(), "flag": "--mesh-size/--circumferential/--disk-size/--order",
+                     "reason": "the cheapest mesh tried that puts f1 and the gravity sag within 0.5 % of the "
+                               "converged solid (about 200k dofs, tens of seconds)"}}
+
+
 def options_from_args(args: argparse.Namespace):
     """:class:`fea_reference.solid.SolidOptions` from the flags."""
     from fea_reference.solid import SolidOptions

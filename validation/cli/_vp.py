@@ -30,6 +30,25 @@ def add_args(group) -> None:
                        help="solve only the in-plane unknowns (auto: when the load allows it)")
 
 
+def defaults_used(args: argparse.Namespace) -> dict:
+    """The consequential defaults the user left in place, with their value and the reason."""
+    out = {}
+    if args.contact_regularization == 1e-3:
+        out["contact_regularization"] = {
+            "value": 1e-3, "flag": "--contact-regularization",
+            "reason": "the paper's contact least squares is singular where consecutive arcs have equal curvature; "
+                      "this Tikhonov weight makes it solvable but moves 30 N tips by up to ~10 % of the deflection "
+                      "(see the actuated cross-validation)"}
+    if args.mu is None:
+        from validation.cases import PAPER_MU_ESTIMATE
+
+        out["mu"] = {"value": PAPER_MU_ESTIMATE, "flag": "--mu",
+                     "reason": "Table 1's mu was lost; fitted to Table 2's T_2-2 column"}
+    if args.subsegments == 1:
+        out["subsegments"] = {"value": 1, "flag": "--subsegments", "reason": "the paper's discretisation"}
+    return out
+
+
 def options_from_args(args: argparse.Namespace):
     """:class:`vp_model.VPOptions` from the flags (bad values name their flag)."""
     from vp_model import Friction, Lumping, VPOptions

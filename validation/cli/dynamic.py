@@ -193,6 +193,13 @@ def run(args: argparse.Namespace) -> int:
     payload = res.summary(fft_disk=fft_disk)
     payload["case"] = load.label()
     payload["warnings"] = sampling_warnings(args.dt_out, f1)
+    payload["defaults"] = _vp.defaults_used(args)
+    if args.method == "newmark":
+        payload["defaults"]["method"] = {
+            "value": "newmark", "flag": "--method",
+            "reason": f"fixed-step trapezoidal rule, step from a {args.period_tol:g} period error of the lowest mode; "
+                      "higher modes alias (they keep amplitude but at wrong frequencies); error-controlled "
+                      "solve_ivp methods are 10-50x slower here"}
     if args.out:
         payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
     tip = res.tip_x_stats()
@@ -211,6 +218,8 @@ def run(args: argparse.Namespace) -> int:
         human += f"\nwrote {args.out}"
     for w in payload["warnings"]:
         human += f"\nwarning: {w}"
+    for k, v in payload["defaults"].items():
+        human += f"\ndefault {k} = {v['value']} ({v['flag']}): {v['reason']}"
     if not res.success:
         human += f"\n{res.message}"
     emit(args, payload, human)

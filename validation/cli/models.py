@@ -80,3 +80,10 @@ def check_resources(spec, options, design) -> None:
         limits.check_beam(design, options.elements_per_spacing)
     elif spec.name == "solid":
         limits.check_solid(design, options.mesh)
+
+
+def defaults_used(spec, args: argparse.Namespace) -> dict:
+    """The consequential defaults the user did not set (value, flag, reason), for the JSON and text
+    output; an adapter without ``defaults_used`` has none to declare."""
+    fn = getattr(spec.cli_adapter(), "defaults_used", None)
+    return fn(args) if fn is not None else {}

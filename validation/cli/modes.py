@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot, positive_int
-from .models import add_model_args, check_resources, model_adapter
+from .models import add_model_args, check_resources, defaults_used, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -31,5 +31,8 @@ def run(args: argparse.Namespace) -> int:
     for k, f in enumerate(result.frequencies_hz):
         lab = result.labels[k] if k < len(result.labels) else ""
         lines.append(f"  mode {k + 1}: {f:10.4f} Hz  {lab}")
-    emit(args, result.to_dict(), "\n".join(lines))
+    payload = result.to_dict()
+    payload["defaults"] = defaults = defaults_used(spec, args)
+    lines += [f"default {k} = {v['value']} ({v['flag']}): {v['reason']}" for k, v in defaults.items()]
+    emit(args, payload, "\n".join(lines))
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot
-from .models import add_model_args, check_resources, model_adapter
+from .models import add_model_args, check_resources, defaults_used, model_adapter
 
 
 def add_parser(sub) -> None:
@@ -33,5 +33,9 @@ def run(args: argparse.Namespace) -> int:
              f"dofs={result.dofs} wall time={result.wall_time_s * 1e3:.2f} ms")
     if result.message:
         human += f"\n{result.message}"
-    emit(args, result.to_dict(), human)
+    payload = result.to_dict()
+    payload["defaults"] = defaults = defaults_used(spec, args)
+    for k, v in defaults.items():
+        human += f"\ndefault {k} = {v['value']} ({v['flag']}): {v['reason']}"
+    emit(args, payload, human)
     return 0 if result.converged else 1

@@ -21,15 +21,18 @@ Equations (the stationarity of Pi - mu . c written as virtual power, and c = 0)
       the span length free this is "in the disk plane at the hole"), and at the end disk
       (and at every hole when tied) t_rod . d_x = t_rod . d_y = 0 (rod along the disk normal).
 
-Friction (:mod:`vp_model.coupled.statics`) enters as given axial forces phi_k z_k on the rod
-at the holes (and -phi_k z_k on the disk): the paper's rule, Eq. (46)'s direction.
+Friction (:mod:`vp_model.coupled.statics`) enters through its virtual work on the sliding:
+a friction force phi_c at hole c opposing the rod's displacement d_c = sum_{k > c} (L_k - l_k)
+(Eq. (46)) adds +phi_c to the length rows of every span beyond disk c, so the rod's axial
+force drops by phi_c across the hole (Eq. (41)) and the hole multiplier (the force of the disk
+on the rod) takes the friction as its axial part.
 
 Jacobian: complex step (every term analytic) with a colouring: one lane per core
 coordinate, and one lane per rod unknown shared by all rods (the rods do not see each
 other).  The rod lanes leave the core rows mixed, and the multiplier columns are not
 perturbed at all; both come from the structure:  d R_x / d mu = (d c / d x)^T exactly
 (the contact forces enter as mu . dc/dx), and d R_core / d x_rod = (d R_rod / d q)^T for the
-conservative part (a Hessian; friction forces on the disks do not depend on the rod).
+conservative part (a Hessian; the given friction forces do not depend on x).
 """
 
 from __future__ import annotations
@@ -232,8 +235,7 @@ class CoupledSystem:
         return chain_forces(ch, Farc, Marc)
 
     # ------------------------------------------------------------------ residual
-    def residual(self, X, load_tensions, gravity, phi=None, *, with_friction_part: bool = False,
-                 record: bool = False):
+    def residual(self, X, load_tensions, gravity, phi=None, *, record: bool = False):
         """R(X) (B, n); ``load_tensions`` (R,) N, ``gravity`` (3,), ``phi`` (R, e) friction (N)."""
         fr = self.frames
         X = np.atleast_2d(X)
@@ -254,9 +256,6 @@ class CoupledSystem:
         M1 = cross(t_r, np.broadcast_to(dy[:, None], t_r.shape))
         Mt = nu[..., 0:1] * M0 + nu[..., 1:2] * M1          # couple of the disk on the rod
         F_on_rod = mu
-        if phi is not None:
-            F_fric = phi[None, :, :, None] * dz[:, None]
-            F_on_rod = mu + F_fric
         B = X.shape[0]
         dtype = np.result_type(X, float)
         Qr = self.rod_forces(ch, F_on_rod, Mt)                 # (B, R, A, 3)
@@ -265,6 +264,8 @@ class CoupledSystem:
         Qg = Qr[..., 1] - ei * gamma * h
         Qh = Qr[..., 2] - ei * (beta * beta + gamma * gamma) / 2
         Ql = Qh.reshape(B, self.R, e, self.m).sum(-1) / self.m - np.asarray(load_tensions)[None, :, None]
+        if phi is not None:     # friction: virtual work phi_c on the spans beyond hole c
+            Ql = Ql + (np.cumsum(phi, -1) - phi)[None]
         # core
         Fc = np.zeros((B, self.S, 3), dtype=dtype)
         Mc = np.zeros((B, self.S, 3), dtype=dtype)
@@ -285,25 +286,15 @@ class CoupledSystem:
         out[:, self.tan_idx[..., 1]] = c_t1
         res = out[:, : self.n]
         extra = {}
-        if with_friction_part:
-            fp = np.zeros((B, self.n + 1), dtype=dtype)
-            if phi is not None:
-                Ff = np.broadcast_to(F_fric, F_on_rod.shape)
-                Qf = self.rod_forces(ch, Ff, np.zeros_like(Ff))
-                fp[:, self.curv_idx[..., 0]] = Qf[..., 0]
-                if not self.planar:
-                    fp[:, self.curv_idx[..., 1]] = Qf[..., 1]
-                fp[:, self.len_idx] = Qf[..., 2].reshape(B, self.R, e, self.m).sum(-1) / self.m
-            extra["friction_part"] = fp[:, : self.n]
         if record:
             extra.update(kin=kin, chain=ch, p_hole=p_h, p_rod=p_r, t_rod=t_r, dz=dz, dx=dx, dy=dy,
                          F_on_rod=F_on_rod, couple=Mt, q=q, beta=beta, gamma=gamma, ell=ell, mu=mu, nu=nu)
-        return (res, extra) if (with_friction_part or record) else res
+        return (res, extra) if record else res
 
     # ------------------------------------------------------------------ Jacobian
     def residual_and_jacobian(self, x, tensions, gravity, phi=None):
         """(r (n,), J (n, n)) at x: exact to round-off (see the module docstring)."""
-        lanes, extra = self.residual(x[None, :] + self.E, tensions, gravity, phi, with_friction_part=True)
+        lanes = self.residual(x[None, :] + self.E, tensions, gravity, phi)
         r = np.real(lanes[0])
         D = np.imag(lanes[1:]) / COMPLEX_STEP            # (lanes-1, n): row = lane, col = residual row
         n, nk, npr = self.n, self.n_core, self.n_primal
@@ -312,10 +303,10 @@ class CoupledSystem:
         if self._fill is not None:
             rows, cols, lanes_i = self._fill
             J[rows, cols] = D[lanes_i - 1, rows]
-            # core rows x rod columns: transpose of the conservative rod rows x core columns
-            Dfric = np.imag(extra["friction_part"][1: 1 + nk]) / COMPLEX_STEP   # (nk, n)
+            # core rows x rod columns: the transpose of rod rows x core columns (a Hessian; the
+            # friction terms are constant forces on the rod lengths)
             rp = self.rod_primal_rows
-            J[np.ix_(self.core_rows, rp)] = (D[:nk, rp] - Dfric[:, rp])
+            J[np.ix_(self.core_rows, rp)] = D[:nk, rp]
         # multiplier columns: (dc/dx)^T
         J[:npr, npr:] = J[npr:, :npr].T
         return r, J

@@ -10,9 +10,10 @@ the tensions are ramped from zero with adaptive increments, each step from the p
 equilibrium.
 
 Friction: the paper's iteration (Eqs. (41), (46)) on the multipliers.  From the frictionless
-equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) acts on the rod along the disk
-normal z_k (and -phi_k z_k on the disk), f_n the in-plane part of the multiplier (the
-contact force), d_k the rod's sliding displacement at the disk (Eq. (46)); the equilibrium
+equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's sliding there, f_n the
+part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
+displacement at the disk (Eq. (46)); it enters as virtual work on the span lengths beyond
+the hole (:mod:`.system`), so the hole multiplier carries it as its axial part; the equilibrium
 is re-solved with phi fixed (Newton, warm start) and phi updated, until the relative change of
 the contact magnitudes is below ``Friction.tol`` (default 1e-10 here) or
 ``Friction.max_iterations``.  The end tension T_end = T - sum phi (Eq. (41)) follows from the
@@ -162,8 +163,8 @@ def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
 def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None) -> dict:
     _, rec = sysm.residual(x[None, :], tensions, gravity, phi, record=True)
     mu = np.real(rec["mu"][0])
-    dx, dy = np.real(rec["dx"][0]), np.real(rec["dy"][0])
-    fn = np.sqrt(np.sum(mu * dx[None], -1) ** 2 + np.sum(mu * dy[None], -1) ** 2)   # (R, e)
+    t = np.real(rec["t_rod"][0])
+    fn = np.linalg.norm(mu - np.sum(mu * t, -1, keepdims=True) * t, axis=-1)   # (R, e): normal to the rod
     ell = np.real(rec["ell"][0])
     return {"rec": rec, "normal_n": fn, "ell": ell, "d": sliding_displacements(sysm, ell),
             "dz": np.real(rec["dz"][0])}

@@ -109,6 +109,7 @@ def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = 
     minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill and the time for the
     3D solid model.  ``sigma`` (rad^2/s^2) is explicit.  Returns ``(frequencies_hz,
     vectors, info)`` with the factor's fill (``lu_nnz``) and factorisation time in ``info``.
+    The Lanczos start vector is fixed (seeded), so repeated runs give identical frequencies.
     """
     import time
 
@@ -123,7 +124,9 @@ def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = 
     lu = spla.splu((K - sigma * M).tocsc(), permc_spec=permc_spec)
     t_lu = time.perf_counter() - t0
     op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-    vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol)
+    # a fixed start vector: ARPACK's default is random, which makes two runs differ at 1e-10
+    v0 = np.random.default_rng(12345).standard_normal(n)
+    vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol, v0=v0)
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     if np.any(vals < -1e-8 * abs(vals).max()):

@@ -14,7 +14,8 @@ def _fake_convergence():
     # (family, level, dofs, cost, f1, sag)
     for fam, lev, dofs, cost, f1, sag in [
         ("vp", 1, 16, 0.001, 9.30, 4.50), ("vp", 2, 32, 0.004, 9.22, 4.40), ("vp", 4, 64, 0.02, 9.201, 4.395),
-        ("beam-sliding", 1, 120, 0.05, 9.19900, 4.39384), ("beam-sliding", 2, 384, 0.1, 9.198972, 4.393836)]:
+        ("beam-smeared", 1, 120, 0.05, 9.19900, 4.39384), ("beam-smeared", 2, 384, 0.1, 9.198972, 4.393836),
+        ("beam-sliding", 1, 120, 0.05, 9.1989719, 4.3938359)]:
         pts.append({"family": fam, "level": lev, "dofs": dofs, "f1_hz": f1, "tip_sag_mm": sag, "time_modes_s": cost,
                     "time_static_s": cost, "h_mm": 30 / lev, "f2_hz": math.nan, "f3_hz": math.nan})
     r = StudyResult("convergence", "fake")
@@ -52,9 +53,23 @@ def test_impossible_tolerance_returns_none_and_bad_input_raises():
 
 def test_selection_on_real_quick_convergence(tmp_path):
     ctx = Context(quick=True, cache_dir=tmp_path)
-    conv = ctx.need("convergence")
-    loose = select(conv, "rod22-10N", "tip", 1.0)["choice"]
-    tight = select(conv, "rod22-10N", "tip", 1e-3)["choice"]
-    assert loose["error_pct"] <= 1.0 and (tight is None or tight["error_pct"] <= 1e-3)
+    conv, act = ctx.need("convergence"), ctx.need("actuated")
+    loose = select(conv, "rod22-10N", "tip", 10.0, act)["choice"]
+    tight = select(conv, "rod22-10N", "tip", 1e-3, act)["choice"]
+    assert loose["error_pct"] <= 10.0 and (tight is None or tight["error_pct"] <= 1e-3)
     if tight is not None:
         assert loose["cost_s"] <= tight["cost_s"] and loose["level"] <= tight["level"]
+
+
+def test_never_the_reference_against_itself_and_stable_under_timing_noise():
+    conv = _fake_convergence()
+    for out in ("f1", "tip"):
+        assert all(c["model"] != "beam-sliding" for c in candidates(conv, "zero-actuation", out))
+    # two candidates 10 % apart in cost (timing noise): the one with fewer dofs wins either way
+    for noise in (0.9, 1.1):
+        c2 = _fake_convergence()
+        for p in c2.tables["points"]:
+            if p["family"] == "beam-smeared" and p["level"] == 1:
+                p["time_modes_s"] = 0.02 * noise
+        s = select(c2, "zero-actuation", "f1", 0.05)["choice"]
+        assert (s["model"], s["level"]) == ("vp", 4)

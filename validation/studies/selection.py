@@ -54,31 +54,27 @@ def candidates(conv, case: str, output: str, act=None) -> list[dict]:
     out = []
     if case == "zero-actuation":
         ref_name, ref = reference(conv)
+        ref_family = ref_name.split(" ")[0]
         q, cost = ("f1_hz", "time_modes_s") if output == "f1" else ("tip_sag_mm", "time_static_s")
         for p in conv.tables["points"]:
+            if p["family"] == ref_family:      # never a model measured against its own limit
+                continue
             out.append({"model": p["family"], "level": p["level"], "dofs": p["dofs"], "cost_s": p[cost],
                         "error_pct": abs(p[q] - ref[q]) / abs(ref[q]) * 100, "reference": ref_name})
         return out
     if output != "tip":
         raise ValueError(f"case {case!r}: only output 'tip' is available for tension cases")
     act_rows = actuated_candidates(act, case)
-    if act_rows:
-        return act_rows
-    lim = conv.data.limits["vp"]
-    kx, kz = f"{case}_tip_x_mm", f"{case}_tip_z_mm"
-    if kx not in lim:
-        raise ValueError(f"case {case!r} is not in the convergence data (tracked: "
-                         f"{', '.join(k[:-9] for k in lim if k.endswith('_tip_x_mm'))})")
-    ref = np.array([lim[kx], lim[kz]])
-    for r in conv.data.raw:
-        if r.get("family") != "vp" or "tension" not in r:
-            continue
-        t = r["tension"][case]
-        tip = np.asarray(t["disk_positions_m"])[-1] * 1e3
-        err = float(np.linalg.norm(tip[[0, 2]] - ref) / np.linalg.norm(ref) * 100)
-        out.append({"model": "vp", "level": r["level"], "dofs": t["dofs"], "cost_s": t["wall_time_s"],
-                    "error_pct": err if t["converged"] else math.inf, "reference": "vp (Richardson limit)"})
-    return out
+    if not act_rows:
+        cases = sorted({r["case"] for r in (act.tables.get("tip_errors", []) if act is not None else [])})
+        raise ValueError(f"case {case!r} is not in the actuated cross-validation data (cases: "
+                         f"{', '.join(cases) or 'none'}; the full grid has every paper case)")
+    return act_rows
+
+
+#: costs within this fraction of the cheapest are a tie (timing noise must not flip a choice);
+#: ties go to the fewest dofs, then the name
+COST_MARGIN = 0.25
 
 
 def select(conv, case: str, output: str, tol_pct: float, act=None) -> dict:
@@ -87,16 +83,17 @@ def select(conv, case: str, output: str, tol_pct: float, act=None) -> dict:
         raise ValueError(f"--tol must be > 0 (%), got {tol_pct!r}")
     cands = candidates(conv, case, output, act)
     ok = [c for c in cands if c["error_pct"] <= tol_pct]
-    choice = min(ok, key=lambda c: (c["cost_s"], c["dofs"])) if ok else None
+    choice = None
+    if ok:
+        cheapest = min(c["cost_s"] for c in ok)
+        ties = [c for c in ok if c["cost_s"] <= cheapest * (1 + COST_MARGIN)]
+        choice = min(ties, key=lambda c: (c["dofs"], str(c["model"]), str(c["level"])))
     message = ""
     if choice is None:
         message = f"no model in the data meets {tol_pct:g} %"
         if cands and cands[0]["reference"].startswith("rods"):
             message += (" against the rods reference; only the reference itself (vpfea static --model rods) "
                         "answers this scene to that tolerance")
-    elif choice["reference"].startswith("vp (Richardson"):
-        message = ("reference: the VP's own Richardson limit in subsegments (the actuated cross-validation "
-                   "did not run this case)")
     return {"case": case, "output": output, "tol_pct": tol_pct, "choice": choice, "candidates": cands,
             "message": message}
 

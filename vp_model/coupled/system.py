@@ -44,6 +44,7 @@ import numpy as np
 from ..kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
 from ..lumping import Frames
 from ..newton import COMPLEX_STEP
+from ..results import InputError
 from .chain import arc_chain, chain_forces, cross, planar_chain, planar_chain_forces
 
 __all__ = ["CoupledSystem"]
@@ -76,6 +77,11 @@ class CoupledSystem:
             else:
                 groups.append([j])
         self.groups = groups
+        for r in rods:
+            ei = r.wire.bending_stiffness_n_m2
+            if not (np.isfinite(ei) and ei > 0):
+                raise InputError(f"rod {r.name}: the coupled contact needs every rod elastic, bending stiffness "
+                                 f"E J > 0 (N m^2, finite), got {ei!r}", field="rod")
         R = len(groups)
         self.R = R
         self.count = np.array([len(gr) for gr in groups], dtype=float)

@@ -3,8 +3,16 @@
 The paper took the FFT of the disks' x displacement of the simulated free response; the
 frequency resolution is one bin, 1/T for a record of length T (2.56 s: 0.390625 Hz, and both
 published frequencies sit on that grid).  :func:`fft_peak` reports the peak bin with its
-+-half-bin uncertainty and, separately, a refined peak by parabolic interpolation of the
-log-magnitude over the three bins around it.
++-half-bin uncertainty and, separately, two refined estimates:
+
+* ``refined_hz``: a least-squares fit of one sinusoid (with offset) to the record, its
+  frequency searched within one bin of the peak (variable projection: amplitude, phase and
+  offset by linear least squares at each trial frequency).  For a dominant tone off the FFT
+  grid it is unbiased to the noise level (tested on synthetic records);
+* ``parabolic_hz``: parabolic interpolation of log|X| over the three bins at the peak.  With
+  a rectangular window (the default) it is *biased* for a tone off the grid (up to ~0.15 of
+  a bin; on the 2.56 s zero-actuation release it says 8.887 Hz where zero crossings, the
+  sine fit and the eigenvalue say 8.83-8.84 Hz); it is kept for comparison only.
 
 One implementation, two sample-endpoint rules (``endpoint``):
 
@@ -22,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FFTPeak", "fft_peak", "ENDPOINT_RULES"]
+__all__ = ["FFTPeak", "fft_peak", "sine_fit_hz", "zero_crossing_hz", "ENDPOINT_RULES"]
 
 ENDPOINT_RULES = ("closed", "open")
 
@@ -37,17 +45,21 @@ class FFTPeak:
     bin_hz: float
     #: Half a bin: the peak's uncertainty from the grid alone.
     uncertainty_hz: float
-    #: Parabolic interpolation of log|X| over the three bins at the peak (a separate estimate).
+    #: Least-squares single-sinusoid fit within one bin of the peak (unbiased for a dominant tone).
     refined_hz: float
     record_s: float
     n_samples: int
     #: Peak bin index and amplitude (signal units).
     bin_index: int
     amplitude: float
+    #: Parabolic interpolation of log|X| over the peak's three bins (biased off the grid).
+    parabolic_hz: float = float("nan")
 
     def to_dict(self) -> dict:
         return {"fft_peak_hz": self.frequency_hz, "fft_bin_hz": self.bin_hz,
                 "fft_uncertainty_hz": self.uncertainty_hz, "fft_refined_hz": self.refined_hz,
+                "fft_refined_method": "least-squares sinusoid fit within one bin of the peak",
+                "fft_parabolic_hz": self.parabolic_hz,
                 "fft_record_s": self.record_s, "fft_samples": self.n_samples}
 
 
@@ -60,6 +72,28 @@ def _refine(spec: np.ndarray, k: int, T: float) -> float:
         if den < 0:
             refined = (k + 0.5 * (a - c) / den) / T
     return float(refined)
+
+
+def sine_fit_hz(t: np.ndarray, y: np.ndarray, f0_hz: float, half_width_hz: float) -> float:
+    """Frequency (Hz) of the least-squares sinusoid a + b cos(2 pi f t) + c sin(2 pi f t) fitted
+    to ``y(t)``, searched in [f0 - half_width, f0 + half_width] (bounded scalar minimisation of
+    the variable-projection residual)."""
+    from scipy.optimize import minimize_scalar
+
+    t = np.asarray(t, float) - float(t[0])
+    y = np.asarray(y, float)
+
+    def residual(f: float) -> float:
+        w = 2 * np.pi * f * t
+        A = np.column_stack([np.ones_like(t), np.cos(w), np.sin(w)])
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        r = y - A @ coef
+        return float(r @ r)
+
+    lo, hi = max(f0_hz - half_width_hz, 1e-12), f0_hz + half_width_hz
+    res = minimize_scalar(residual, bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-9 * max(f0_hz, 1.0), "maxiter": 200})
+    return float(res.x)
 
 
 def fft_peak(t: np.ndarray, y: np.ndarray, *, f_min_hz: float = 0.0, window: str | None = None,
@@ -109,5 +143,19 @@ def fft_peak(t: np.ndarray, y: np.ndarray, *, f_min_hz: float = 0.0, window: str
         f = np.arange(spec.size) / T
         ok = (f > 0) & (f >= f_min_hz)
         k = int(np.flatnonzero(ok)[np.argmax(spec[ok])])
-    return FFTPeak(frequency_hz=float(f[k]), bin_hz=1.0 / T, uncertainty_hz=0.5 / T, refined_hz=_refine(spec, k, T),
-                   record_s=T, n_samples=N, bin_index=k, amplitude=float(spec[k]))
+    tt = t[:N] if endpoint == "closed" else t
+    fit = sine_fit_hz(tt, y, float(f[k]), 1.0 / T) if window is None else _refine(spec, k, T)
+    return FFTPeak(frequency_hz=float(f[k]), bin_hz=1.0 / T, uncertainty_hz=0.5 / T, refined_hz=fit,
+                   record_s=T, n_samples=N, bin_index=k, amplitude=float(spec[k]), parabolic_hz=_refine(spec, k, T))
+
+
+def zero_crossing_hz(t: np.ndarray, y: np.ndarray) -> float:
+    """Mean frequency (Hz) from the upward crossings of the mean (linear interpolation between
+    samples): (crossings - 1) / (time from the first to the last)."""
+    t = np.asarray(t, float)
+    y = np.asarray(y, float) - np.mean(y)
+    k = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    if k.size < 2:
+        return float("nan")
+    tc = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+    return float((tc.size - 1) / (tc[-1] - tc[0]))

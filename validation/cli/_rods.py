@@ -30,6 +30,9 @@ def add_args(group) -> None:
                        help=f"rods, shooting: integration steps per disk spacing (default {d.steps_per_spacing})")
     group.add_argument("--rod-elements", type=positive_int, default=None, metavar="N",
                        help=f"rods, energy method: elements per disk spacing (default {d.elements_per_spacing})")
+    group.add_argument("--friction-regularization", type=float, default=None, metavar="M",
+                       help=f"rods: sliding displacement (m) of the tanh-regularised Coulomb law (default "
+                            f"{d.friction_regularization_m:g})")
 
 
 def defaults_used(args: argparse.Namespace) -> dict:
@@ -48,7 +51,8 @@ def options_from_args(args: argparse.Namespace):
 
     kw = {}
     for flag, field in (("holes", "holes"), ("tension_at", "tension_at"), ("mu", "mu"), ("rod_method", "method"),
-                        ("steps_per_spacing", "steps_per_spacing"), ("rod_elements", "elements_per_spacing")):
+                        ("steps_per_spacing", "steps_per_spacing"), ("rod_elements", "elements_per_spacing"),
+                        ("friction_regularization", "friction_regularization_m")):
         v = getattr(args, flag, None)
         if v is not None:
             kw[field] = v

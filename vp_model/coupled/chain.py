@@ -36,6 +36,16 @@ def cross(a, b):
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
+def mm3(A, B):
+    """A @ B for stacks of 3 x 3 matrices, component by component (several times faster than
+    ``matmul`` on small complex stacks)."""
+    out = np.empty(np.broadcast_shapes(A.shape, B.shape), dtype=np.result_type(A, B))
+    for i in range(3):
+        a0, a1, a2 = A[..., i, 0, None], A[..., i, 1, None], A[..., i, 2, None]
+        out[..., i, :] = a0 * B[..., 0, :] + a1 * B[..., 1, :] + a2 * B[..., 2, :]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class ArcChain:
     """Arc-end positions ``p`` (..., A, 3), orientations ``R`` (..., A, 3, 3) and partials
@@ -45,6 +55,10 @@ class ArcChain:
     R: np.ndarray
     Omega: np.ndarray
     P: np.ndarray
+
+    def take(self, idx):
+        """The chain of lanes ``idx`` (first axis)."""
+        return ArcChain(p=self.p[idx], R=self.R[idx], Omega=self.Omega[idx], P=self.P[idx])
 
     @property
     def tangent(self) -> np.ndarray:
@@ -62,19 +76,20 @@ def arc_chain(b, g, h, p0) -> ArcChain:
     A = b.shape[-1]
     batch = b.shape[:-1]
     dtype = np.result_type(b, g, h, p0, float)
-    R = np.empty(batch + (A, 3, 3), dtype=dtype)
-    p = np.empty(batch + (A, 3), dtype=dtype)
+    # orientations: prefix products R_i = R_loc,0 ... R_loc,i by a log-depth (Hillis-Steele) scan
+    R = np.array(R_loc, dtype=dtype)
+    d = 1
+    while d < A:
+        R[..., d:, :, :] = mm3(R[..., :-d, :, :], R[..., d:, :, :])
+        d *= 2
     Rp = np.empty_like(R)
-    Rcur = np.broadcast_to(np.eye(3, dtype=dtype), batch + (3, 3))
-    pcur = np.broadcast_to(np.asarray(p0, dtype=dtype), batch + (3,))
-    for i in range(A):
-        Rp[..., i, :, :] = Rcur
-        pcur = pcur + np.einsum("...ij,...j->...i", Rcur, p_loc[..., i, :])
-        Rcur = Rcur @ R_loc[..., i, :, :]
-        R[..., i, :, :] = Rcur
-        p[..., i, :] = pcur
-    Omega = np.einsum("...mij,...maj->...mai", Rp, wl)
-    P = np.einsum("...mij,...maj->...mai", Rp, dp)
+    Rp[..., 0, :, :] = np.eye(3)
+    Rp[..., 1:, :, :] = R[..., :-1, :, :]
+    chord = Rp[..., 0] * p_loc[..., 0, None] + Rp[..., 1] * p_loc[..., 1, None] + Rp[..., 2] * p_loc[..., 2, None]
+    p = np.cumsum(chord, axis=-2) + np.asarray(p0, dtype=dtype)[..., None, :]
+    RpT = np.swapaxes(Rp, -1, -2)
+    Omega = mm3(wl, RpT)
+    P = mm3(dp, RpT)
     return ArcChain(p=p, R=R, Omega=Omega, P=P)
 
 
@@ -144,6 +159,10 @@ class PlanarChain:
     Ph: np.ndarray
     h: np.ndarray
     b: np.ndarray
+
+    def take(self, idx):
+        """The chain of lanes ``idx`` (first axis)."""
+        return PlanarChain(*(getattr(self, f)[idx] for f in ("x", "z", "th", "Pb", "Ph", "h", "b")))
 
 
 def planar_chain(b, h, x0, z0=0.0) -> PlanarChain:

@@ -37,6 +37,7 @@ conservative part (a Hessian; the given friction forces do not depend on x).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,6 +166,12 @@ class CoupledSystem:
                 cc_.append(np.full(rows.size, col))
                 ll.append(np.full(rows.size, 1 + self.n_core + i))
         self.E = E
+        nk = self.n_core
+        cl = np.arange(1 + nk)
+        cmap = np.concatenate([cl, np.zeros(nl - 1 - nk, dtype=int)])
+        rl = np.concatenate([[0], np.arange(1 + nk, nl)])
+        rmap = np.concatenate([np.zeros(1 + nk, dtype=int), np.arange(1, nl - nk)])
+        self._lane_maps = (cl, cmap, rl, rmap)
         self._fill = (np.concatenate(rr), np.concatenate(cc_), np.concatenate(ll)) if rr else None
         self.rod_primal_rows = np.concatenate(self.rod_cols) if self.rod_cols else np.zeros(0, int)
         self.core_rows = np.arange(self.n_core)
@@ -198,17 +205,26 @@ class CoupledSystem:
         nu = Xe[:, self.tan_idx]
         return q, beta, gamma, ell, mu, nu
 
-    def kinematics(self, q, beta, gamma, ell):
+    def kinematics(self, q, beta, gamma, ell, lanes=None):
+        """Core kinematics and rod chains.  ``lanes`` = (core lanes, core map, rod lanes, rod map):
+        evaluate the core only on the lanes that perturb it and the rods only on theirs (the
+        others equal lane 0), then spread them to every lane."""
         fr = self.frames
+        h = ell[..., self.arc_span] / self.m
+        if lanes is not None:
+            cl, cmap, rl, rmap = lanes
+            q, beta, gamma, hh = q[cl], beta[rl], gamma[rl], h[rl]
+        else:
+            hh = h
         if self.planar:
             kin = chain_kinematics_planar(q, fr.lengths_m)
+            ch = planar_chain(beta, hh, self.p0[:, 0])
         else:
             kin = chain_kinematics(q, fr.lengths_m)
-        h = ell[..., self.arc_span] / self.m
-        if self.planar:
-            ch = planar_chain(beta, h, self.p0[:, 0])
-        else:
-            ch = arc_chain(beta, gamma, h, self.p0)
+            ch = arc_chain(beta, gamma, hh, self.p0)
+        if lanes is not None:
+            kin = dataclasses.replace(kin, **{f.name: getattr(kin, f.name)[cmap] for f in dataclasses.fields(kin)})
+            ch = ch.take(rmap)
         return kin, ch, h
 
     def rod_ends(self, ch):
@@ -241,12 +257,12 @@ class CoupledSystem:
         return chain_forces(ch, Farc, Marc)
 
     # ------------------------------------------------------------------ residual
-    def residual(self, X, load_tensions, gravity, phi=None, *, record: bool = False):
+    def residual(self, X, load_tensions, gravity, phi=None, *, record: bool = False, lanes=None):
         """R(X) (B, n); ``load_tensions`` (R,) N, ``gravity`` (3,), ``phi`` (R, e) friction (N)."""
         fr = self.frames
         X = np.atleast_2d(X)
         q, beta, gamma, ell, mu, nu = self.unpack(X)
-        kin, ch, h = self.kinematics(q, beta, gamma, ell)
+        kin, ch, h = self.kinematics(q, beta, gamma, ell, lanes)
         e = self.e_max
         df = fr.disk_frames[:e]
         p_d = kin.p[:, df]                                   # (B, e, 3)
@@ -300,7 +316,7 @@ class CoupledSystem:
     # ------------------------------------------------------------------ Jacobian
     def residual_and_jacobian(self, x, tensions, gravity, phi=None):
         """(r (n,), J (n, n)) at x: exact to round-off (see the module docstring)."""
-        lanes = self.residual(x[None, :] + self.E, tensions, gravity, phi)
+        lanes = self.residual(x[None, :] + self.E, tensions, gravity, phi, lanes=self._lane_maps)
         r = np.real(lanes[0])
         D = np.imag(lanes[1:]) / COMPLEX_STEP            # (lanes-1, n): row = lane, col = residual row
         n, nk, npr = self.n, self.n_core, self.n_primal

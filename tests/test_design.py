@@ -97,3 +97,57 @@ def test_bad_toml_names_the_key(tmp_path):
     p.write_text(p.read_text().replace("n_disks = 4", "n_disk = 4", 1))
     with pytest.raises(ValueError, match="n_disk"):
         load_design(p)
+
+
+def _disk(**kw):
+    return dataclasses.replace(prototype().segments[0].disk, **kw)
+
+
+@pytest.mark.parametrize("make, field, words", [
+    (lambda: _seg(disk=_disk(diameter_m=1.0e-3)), "diameter_m", "core diameter"),       # negative disk mass
+    (lambda: _seg(disk=_disk(thickness_m=0.03)), "thickness_m", "spacing"),
+    (lambda: Material("x", 1e9, True, 0.3), "density_kg_m3", "True"),                   # a boolean is not 1 kg/m^3
+    (lambda: Material("x", "1e9", 1000.0, 0.3), "youngs_modulus_pa", "1e9"),
+    (lambda: Material("x", 1e9, 1000.0, False), "poisson_ratio", "False"),
+    (lambda: _seg(n_disks=True), "n_disks", "True"),
+    (lambda: _seg(disk=None), "n_rods", "need disks"),
+    # two holes at the same angle, 1 mm apart radially (rod-1 hole radius 12.5 mm, rod-2 at 13.5 mm)
+    (lambda: RobotDesign(segments=(prototype().segments[0],
+                                   dataclasses.replace(prototype().segments[1], hole_radius_m=0.0135,
+                                                       hole_angles_rad=(0.0, 2.0, 4.0)))), "hole_radius_m", "overlap"),
+    # segment-2 rods on a larger circle than segment-1's disks can hold
+    (lambda: RobotDesign(segments=(prototype().segments[0],
+                                   dataclasses.replace(prototype().segments[1], hole_radius_m=0.0145,
+                                                       disk=_disk(diameter_m=0.034)))), "hole_radius_m",
+     "cannot pass disk 1"),
+])
+def test_designs_that_cannot_be_built_are_refused(make, field, words):
+    from vp_model.results import InputError
+
+    with pytest.raises(InputError, match=words) as exc:
+        make()
+    assert exc.value.field == field
+
+
+def test_unusual_but_valid_designs_keep_working():
+    from vp_model import LoadCase, solve_static
+
+    p = prototype()
+    one = RobotDesign(segments=(dataclasses.replace(p.segments[0], n_disks=1),))
+    thirty = p.with_segments(n_disks=15)
+    three = RobotDesign(segments=p.segments + (dataclasses.replace(p.segments[1], n_disks=2),))
+    for d, n in ((one, 1), (thirty, 30), (three, 10)):
+        assert d.n_disks == n
+        r = solve_static(d, LoadCase(tensions_n={"1-1": 5.0}, gravity_m_s2=0.0))
+        assert r.converged and r.tip_position_m[0] > 0
+
+
+def test_boolean_in_toml_is_refused(tmp_path):
+    p = tmp_path / "b.toml"
+    save_design(prototype(), p)
+    text = p.read_text()
+    import re
+
+    p.write_text(re.sub(r"density_kg_m3 = [0-9.e+-]+", "density_kg_m3 = true", text, count=1))
+    with pytest.raises(ValueError, match="density_kg_m3"):
+        load_design(p)

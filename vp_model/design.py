@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from .results import InputError
+
 __all__ = [
     "Material",
     "Wire",
@@ -55,14 +57,19 @@ __all__ = [
 ]
 
 
+def _is_number(value) -> bool:
+    """A real number, not a boolean (True would otherwise read as 1) nor a string."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 def _check_positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
+    if not (_is_number(value) and math.isfinite(value) and value > 0):
+        raise InputError(f"{owner}.{name} must be a finite number > 0, got {value!r}", field=name)
 
 
 def _check_nonneg_int(owner: str, name: str, value: int, minimum: int = 0) -> None:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
-        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
+    if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < minimum:
+        raise InputError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}", field=name)
 
 
 @dataclass(frozen=True)
@@ -83,9 +90,9 @@ class Material:
     def __post_init__(self) -> None:
         _check_positive("Material", "youngs_modulus_pa", self.youngs_modulus_pa)
         _check_positive("Material", "density_kg_m3", self.density_kg_m3)
-        if not (0.0 <= self.poisson_ratio < 0.5):
-            raise ValueError(
-                f"Material.poisson_ratio must lie in [0, 0.5), got {self.poisson_ratio!r}"
+        if not (_is_number(self.poisson_ratio) and 0.0 <= self.poisson_ratio < 0.5):
+            raise InputError(
+                f"Material.poisson_ratio must lie in [0, 0.5), got {self.poisson_ratio!r}", field="poisson_ratio"
             )
 
     @property
@@ -146,8 +153,9 @@ class Disk:
     def __post_init__(self) -> None:
         _check_positive("Disk", "diameter_m", self.diameter_m)
         _check_positive("Disk", "thickness_m", self.thickness_m)
-        if not (math.isfinite(self.hole_diameter_m) and self.hole_diameter_m >= 0):
-            raise ValueError(
+        if not (_is_number(self.hole_diameter_m) and math.isfinite(self.hole_diameter_m)
+                and self.hole_diameter_m >= 0):
+            raise InputError(
                 f"Disk.hole_diameter_m must be >= 0 and finite, got {self.hole_diameter_m!r}"
             )
 
@@ -205,21 +213,32 @@ class Segment:
             value = getattr(self, name)
             if value is not None:
                 _check_positive("Segment", name, value)
+        if self.disk is not None:
+            bore = self.core.diameter_m
+            if self.disk.diameter_m <= bore:
+                raise InputError(f"Disk.diameter_m = {self.disk.diameter_m} m must exceed the core diameter {bore} m "
+                                 "(a disk no wider than its bore has no material)", field="diameter_m")
+            if self.disk.thickness_m >= self.disk_spacing_m:
+                raise InputError(f"Disk.thickness_m = {self.disk.thickness_m} m must be less than the disk spacing "
+                                 f"{self.disk_spacing_m} m (disks would touch or overlap)", field="thickness_m")
         if self.disk is not None and self.n_rods > 0:
             r_out = self.hole_radius_m + self.disk.hole_diameter_m / 2.0
             if r_out >= self.disk.radius_m:
-                raise ValueError(
+                raise InputError(
                     f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes outside the "
                     f"disk: hole_radius_m + hole_diameter_m/2 must be < disk radius "
-                    f"{self.disk.radius_m} m"
+                    f"{self.disk.radius_m} m", field="hole_radius_m"
                 )
             r_in = self.hole_radius_m - max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2.0
             if r_in <= self.core.diameter_m / 2.0:
-                raise ValueError(
+                raise InputError(
                     f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes into the core: "
                     f"it must exceed core radius + hole radius = "
-                    f"{self.core.diameter_m / 2 + max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2} m"
-                )
+                    f"{self.core.diameter_m / 2 + max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2} m",
+                    field="hole_radius_m")
+        if self.disk is None and self.n_rods > 0:
+            raise InputError(f"Segment.n_rods = {self.n_rods}: rods need disks to pass and end at (disk is None); "
+                             "set n_rods = 0 or give the segment disks", field="n_rods")
         if self.disk is not None and self.rod.diameter_m > self.disk.hole_diameter_m > 0:
             raise ValueError(
                 f"Disk.hole_diameter_m = {self.disk.hole_diameter_m} m is smaller than the rod "
@@ -278,18 +297,39 @@ class RobotDesign:
                         f"in 1..{n_total} (the last disk)"
                     )
             first = last + 1
-        # holes of all rods must not collide on any disk they share
+        # holes of all rods must not collide on any disk they share (by angle or by radius:
+        # the full in-plane distance of the hole centres against the holes' size)
         rods = self.rods
+        seg_of_disk = self.disk_segment
+
+        def hole_size(rod) -> float:
+            disks = [self.segments[seg_of_disk[k]].disk for k in range(rod.termination_disk)]
+            return max([rod.wire.diameter_m] + [d.hole_diameter_m for d in disks if d is not None])
+
         for a in range(len(rods)):
             for b in range(a + 1, len(rods)):
                 ra, rb = np.array(rods[a].hole_local_m), np.array(rods[b].hole_local_m)
                 gap = float(np.linalg.norm(ra - rb))
-                need = max(rods[a].wire.diameter_m, rods[b].wire.diameter_m)
+                need = 0.5 * (hole_size(rods[a]) + hole_size(rods[b]))
                 if gap < need:
-                    raise ValueError(
+                    raise InputError(
                         f"holes of rods {rods[a].name} and {rods[b].name} overlap: centre distance "
-                        f"{gap:.3e} m < rod diameter {need:.3e} m (check hole_angles_rad/hole_radius_m)"
-                    )
+                        f"{gap:.3e} m < {need:.3e} m (half the sum of their hole diameters; check "
+                        "hole_angles_rad/hole_radius_m)", field="hole_radius_m")
+        # a rod crosses every disk up to its end: its hole must fit in each of them
+        for rod in rods:
+            r_h = float(np.hypot(*rod.hole_local_m[:2]))
+            for k in range(rod.termination_disk):
+                seg = self.segments[seg_of_disk[k]]
+                disk = seg.disk
+                if disk is None:
+                    continue
+                half = max(disk.hole_diameter_m, rod.wire.diameter_m) / 2.0
+                if not (seg.core.diameter_m / 2.0 < r_h - half and r_h + half < disk.radius_m):
+                    raise InputError(
+                        f"rod {rod.name} (hole radius {r_h} m) cannot pass disk {k + 1} (segment "
+                        f"{seg_of_disk[k] + 1}): its hole must lie between core radius {seg.core.diameter_m / 2} m "
+                        f"+ {half} m and disk radius {disk.radius_m} m - {half} m", field="hole_radius_m")
 
     # --- derived geometry -------------------------------------------------------------
     @property

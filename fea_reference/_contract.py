@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 import numbers
 
-__all__ = ["modes_call"]
+__all__ = ["modes_call", "small_deflection_warnings", "SMALL_DEFLECTION_LIMIT"]
 
 
 def _is_count(x) -> bool:
@@ -46,3 +46,23 @@ def modes_call(legacy_positional: tuple[str, ...]):
         return wrapper
 
     return decorate
+
+
+#: a linear (small-deflection) model is flagged when a disk moves more than this fraction of
+#: the robot's length (rotations ~ 0.05 rad and beyond: the omitted geometric nonlinearity shows)
+SMALL_DEFLECTION_LIMIT = 0.05
+
+
+def small_deflection_warnings(design, disk_displacements_m, model: str) -> list[str]:
+    """Warnings for a linear model whose answer is outside its validity (large deflection)."""
+    import numpy as np
+
+    u = np.asarray(disk_displacements_m, float)
+    worst = float(np.max(np.linalg.norm(u, axis=-1))) if u.size else 0.0
+    ratio = worst / design.length_m
+    if ratio <= SMALL_DEFLECTION_LIMIT:
+        return []
+    return [f"{model} is a linear (small-deflection) model and its largest disk displacement is "
+            f"{worst * 1e3:.3g} mm, {ratio * 100:.3g} % of the robot's length {design.length_m * 1e3:.4g} mm "
+            f"(validity ~ {SMALL_DEFLECTION_LIMIT * 100:g} %): the geometric nonlinearity it omits matters here; "
+            "use a geometrically exact model (vp, rods)"]

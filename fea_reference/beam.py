@@ -71,7 +71,7 @@ from vp_model.results import ModalResult, StaticResult
 from .beam_constraints import ConstraintSet
 from .beam_elements import (BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, FrameSection, assemble_line,
                             circular_section)
-from ._contract import modes_call
+from ._contract import modes_call, small_deflection_warnings
 from .eigen import align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape
 
 __all__ = [
@@ -392,10 +392,12 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
         "disk_rotations_rad": th,
         "tip_deflection_m": ud[-1],
         "residual_unit": "relative, ||K q - f|| / ||f||",
+        "warnings": small_deflection_warnings(design, ud, "the beam model"),
     })
     return StaticResult(model="beam", converged=bool(residual < 1e-8), disk_positions_m=pos,
                         dofs=model.dofs, wall_time_s=wall, iterations=1, residual=residual,
-                        message="linear solve (scipy.sparse.linalg.spsolve)", details=details)
+                        message="; ".join(["linear solve (scipy.sparse.linalg.spsolve)"] + details["warnings"]),
+                        details=details)
 
 
 @modes_call(legacy_positional=("n_modes", "options", "load", "sigma"))

@@ -50,7 +50,7 @@ from vp_model.loadcase import LoadCase
 from vp_model.results import (InputError, ModalResult, StaticResult, align_degenerate_modes, degenerate_clusters,
                               label_mode, normalise_shape)
 
-from ._contract import modes_call
+from ._contract import modes_call, small_deflection_warnings
 from .eigen import lowest_modes_factorised, lowest_modes_lobpcg, rigid_body_modes
 from .solid_elements import ASSEMBLY_CHUNK, elasticity_matrices  # noqa: F401  (re-exported)
 
@@ -391,9 +391,11 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: Sol
                    cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
         details["export"] = str(export)
     wall = time.perf_counter() - t_all
+    details["warnings"] = small_deflection_warnings(design, disp, "the solid model")
     return StaticResult(model="solid", converged=bool(resid < 1e-12), disk_positions_m=centres + disp,
                         dofs=system.dofs, wall_time_s=wall, iterations=iters, residual=resid,
-                        message=f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}",
+                        message="; ".join([f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}"]
+                                          + details["warnings"]),
                         details=details)
 
 

@@ -92,3 +92,17 @@ def test_constraint_set_refuses_double_constraints():
     cs.tie(8, {7: 1.0})  # chained: 7 is itself a slave
     with pytest.raises(ValueError, match="chained"):
         cs.transformation()
+
+
+def test_linear_model_outside_its_validity_says_so():
+    """A 0.6 m bare wire sags about 15 % of its length under its own weight in the linear beam
+    model: the result carries a small-deflection warning; the prototype (1.8 %) does not."""
+    from fea_reference.beam import solve_static
+    from vp_model import LoadCase, prototype
+    from vp_model.design import bare_wire
+
+    long = solve_static(bare_wire(length_m=0.6, stations=6), LoadCase())
+    assert -long.tip_position_m[0] > 0.1 * 0.6
+    assert long.details["warnings"] and "small-deflection" in long.message
+    ok = solve_static(prototype(), LoadCase())
+    assert ok.details["warnings"] == [] and "small-deflection" not in ok.message

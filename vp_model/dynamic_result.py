@@ -144,7 +144,9 @@ class DynamicResult:
         if self.t.size >= 8:
             pk = self.fft_peak(fft_disk)
             out.update(fft_peak_hz=pk.frequency_hz, fft_bin_hz=pk.bin_hz, fft_uncertainty_hz=pk.uncertainty_hz,
-                       fft_refined_hz=pk.refined_hz, fft_record_s=pk.record_s, fft_disk=fft_disk if fft_disk > 0
+                       fft_refined_hz=pk.refined_hz, fft_parabolic_hz=pk.parabolic_hz,
+                       fft_refined_method="least-squares sinusoid fit within one bin of the peak",
+                       fft_record_s=pk.record_s, fft_disk=fft_disk if fft_disk > 0
                        else self.disk_positions_m.shape[1])
         out.update(to_jsonable(self.details))
         return to_jsonable(out)

@@ -302,8 +302,12 @@ class RobotDesign:
         rods = self.rods
         seg_of_disk = self.disk_segment
 
+        def passed_segments(rod) -> range:
+            """Indices of the segments whose disks the rod crosses (disks 1..its end disk)."""
+            return range(int(seg_of_disk[rod.termination_disk - 1]) + 1)
+
         def hole_size(rod) -> float:
-            disks = [self.segments[seg_of_disk[k]].disk for k in range(rod.termination_disk)]
+            disks = [self.segments[i].disk for i in passed_segments(rod)]
             return max([rod.wire.diameter_m] + [d.hole_diameter_m for d in disks if d is not None])
 
         for a in range(len(rods)):
@@ -319,16 +323,17 @@ class RobotDesign:
         # a rod crosses every disk up to its end: its hole must fit in each of them
         for rod in rods:
             r_h = float(np.hypot(*rod.hole_local_m[:2]))
-            for k in range(rod.termination_disk):
-                seg = self.segments[seg_of_disk[k]]
+            for i in passed_segments(rod):
+                seg = self.segments[i]
                 disk = seg.disk
                 if disk is None:
                     continue
                 half = max(disk.hole_diameter_m, rod.wire.diameter_m) / 2.0
                 if not (seg.core.diameter_m / 2.0 < r_h - half and r_h + half < disk.radius_m):
+                    k = int(np.flatnonzero(seg_of_disk == i)[0])
                     raise InputError(
                         f"rod {rod.name} (hole radius {r_h} m) cannot pass disk {k + 1} (segment "
-                        f"{seg_of_disk[k] + 1}): its hole must lie between core radius {seg.core.diameter_m / 2} m "
+                        f"{i + 1}): its hole must lie between core radius {seg.core.diameter_m / 2} m "
                         f"+ {half} m and disk radius {disk.radius_m} m - {half} m", field="hole_radius_m")
 
     # --- derived geometry -------------------------------------------------------------

@@ -356,7 +356,11 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     g = load.gravity_vector_m_s2
     planar = is_planar(fr, tmax, g) if opts.planar is None else opts.planar
     q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
-    sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar)
+    if opts.contact == "coupled":
+        from .coupled.dynamics import coupled_dynamics
+        sys_ = coupled_dynamics(design, opts, model, tfun, g, planar, fast_planar)
+    else:
+        sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar)
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])
     settings = RunSettings(rtol, atol, max_step, first_step, jac, rho_inf, period_tol, newton_tol)
@@ -385,6 +389,7 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
         "lumping": opts.lumping.describe(),
         "rhs_lanes": sys_.stats["rhs_lanes"],
         "energy_quadrature": "trapezoid on the output samples",
+        "contact": opts.contact,
         "dt_out_s": dt_out,
     }
     report = integrator.report(solvers)

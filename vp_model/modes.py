@@ -72,12 +72,16 @@ class Linearisation:
 
 def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments: int = 1,
               lumping: Lumping | None = None, friction: Friction | None = None,
-              planar: bool = False, q_eq=None) -> Linearisation:
+              planar: bool = False, q_eq=None, coupled: VPOptions | None = None) -> Linearisation:
     """Linearise the dynamic model about its rest state for ``load`` (see the module text).
 
     ``planar=False`` (default) keeps both bending planes (2 S unknowns), so in- and
     out-of-plane modes are found; ``q_eq`` (S, 2) overrides the equilibrium solve.
+    ``coupled``: the options of the coupled contact (``contact="coupled"``): rest state from its
+    statics, massless quasi-static rods condensed onto the core (:mod:`vp_model.coupled.dynamics`).
     """
+    if coupled is not None:
+        return _linearise_coupled(design, load, coupled, planar, q_eq)
     load = load or LoadCase()
     lumping = lumping or Lumping()
     friction = friction or Friction()
@@ -109,6 +113,36 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
     asym = float(np.max(np.abs(K - K.T)) / max(np.max(np.abs(K)), 1e-300))
     return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym,
                          static_message=msg)
+
+
+def _linearise_coupled(design, load, opts: VPOptions, planar: bool, q_eq) -> Linearisation:
+    from .coupled.dynamics import coupled_dynamics
+
+    load = load or LoadCase()
+    opts = replace(opts, friction=replace(opts.friction, mu=0.0), planar=planar)
+    model = cached_model(design, opts.subsegments, opts.lumping)
+    fr = model.frames
+    msg = "given"
+    if q_eq is None:
+        st = solve_static(design, load, opts)
+        if not st.converged:
+            raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
+        q_eq = np.array(st.curvatures_per_m, dtype=float)
+        msg = st.message
+    q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
+    sysd = coupled_dynamics(design, opts, model, load.tension_vector(design), load.gravity_vector_m_s2, planar,
+                            check_mass=False)
+    x = sysd.free(q_eq)
+    n = x.size
+    K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
+    C = -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
+    M = sysd.mass_matrix(x)
+    V, _ = partial_velocity_matrices(chain_kinematics(q_eq, fr.lengths_m))
+    Vd = V[fr.disk_frames]
+    if planar:
+        Vd = Vd[..., 0::2]
+    asym = float(np.max(np.abs(K - K.T)) / max(np.max(np.abs(K)), 1e-300))
+    return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym, static_message=msg)
 
 
 def _positive_definite(M: np.ndarray) -> bool:
@@ -149,7 +183,7 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
     planar = opts.modes_planar()
     subsegments = opts.subsegments
     lin = linearise(design, load, subsegments=subsegments, lumping=opts.lumping, friction=opts.friction,
-                    planar=planar)
+                    planar=planar, coupled=opts if opts.contact == "coupled" else None)
     n = lin.M.shape[0]
     k = min(int(n_modes), n)
     mass_pd = _positive_definite(lin.M)
@@ -209,6 +243,7 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
         "damped_modes": damping,
         "load_case": (load or LoadCase()).label(),
         "method": f"linearisation: K = -dV_wgt/dq (complex step), M = M_wgt, {solver}",
+        "contact": opts.contact,
     }
     return ModalResult(model="vp", frequencies_hz=freqs, mode_shapes=shapes, dofs=n, wall_time_s=wall,
                        labels=mode_labels(shapes), details=details)

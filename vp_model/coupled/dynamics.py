@@ -1,0 +1,220 @@
+"""The coupled contact inside the dynamics and the modes: massless, quasi-static rods.
+
+The rods carry no mass (their weight is lumped onto the core frames, as in statics), so at
+every instant their coordinates (curvatures, span lengths) and the contact multipliers
+satisfy their own equilibrium and the compatibility for the core's current q: they are a
+function y(q) of the core, and what they do to the core is the condensed generalised force
+
+    Q_rods(q) = R_core(q, y(q)) + L E_c J_c q         (gravity off; R_core of :mod:`.system`)
+
+-- the tension, the rods' elasticity and the contact forces together.  :class:`CondensedRods`
+solves y(q) by Newton on the rod blocks with the core fixed (warm-started from the previous
+call) and returns Q_rods and its exact derivative, the Schur complement
+dQ/dq = K_cc - K_cy K_yy^-1 K_yc (+ L E_c J_c), so complex-step lanes q + i h e_k (the
+integrators' and the linearisation's Jacobians) get Q_rods(q_r) + i h (dQ/dq) e_k, exact to
+first order, as the complex step needs.
+
+:class:`CoupledDynamics` is :class:`vp_model.dynamic_system.VPDynamics` with the paper's
+actuation (Eqs. (31)-(50)) and the rods' lumped stiffness (Eqs. (26)-(28)) replaced by
+Q_rods, solved at every right-hand-side evaluation (real states: first-order predictor from
+the last solve and chord iterations, no Jacobian; complex-step lanes: Newton and the Schur
+complement).  Friction is not modelled in the coupled dynamics (mu is refused): the rods are
+frictionless and quasi-static.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamic_system import VPDynamics
+from ..loads import elastic_forces
+from ..results import ConvergenceError, InputError
+from .statics import initial_guess
+from .system import CoupledSystem
+
+__all__ = ["CondensedRods", "CoupledDynamics", "coupled_dynamics"]
+
+
+class CondensedRods:
+    """q (core) -> generalised force of the quasi-static rods on the core, and its derivative."""
+
+    def __init__(self, sysm: CoupledSystem, tol: float = 1e-10, max_iterations: int = 30):
+        self.sysm = sysm
+        self.tol, self.max_iterations = tol, max_iterations
+        self.x = None
+        self._cache: dict = {}
+        self.stats = {"solves": 0, "newton_iterations": 0, "chord_solves": 0}
+        self._tkey = None
+        s = sysm
+        self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
+        self._zero_g = np.zeros(3)
+
+    def _blocks(self, J):
+        s = self.sysm
+        blk, pad = s.blk, s.blk_pad
+        Kjj = J[blk[:, :, None], blk[:, None, :]]
+        Kjj[pad[:, :, None] | pad[:, None, :]] = 0.0
+        jj, ii = np.nonzero(pad)
+        Kjj[jj, ii, ii] = 1.0
+        return Kjj
+
+    def _chord(self, x, qf, tb, max_iterations: int = 8):
+        """Chord iterations on the rod blocks with the last factorisation (real residuals only);
+        (x, converged)."""
+        s = self.sysm
+        blk, pad = s.blk, s.blk_pad
+        res_old = np.inf
+        for _ in range(max_iterations):
+            r = np.real(s.residual(x[None, :], tb, self._zero_g)[0])
+            res = self._rows_norm(r)
+            if res <= self.tol:
+                return x, r, True
+            if not res < 0.5 * res_old:
+                return x, r, False
+            res_old = res
+            dy = -(self._Kinv @ np.where(pad, 0.0, r[blk])[..., None])[..., 0]
+            x = x.copy()
+            x[blk[~pad]] += dy[~pad]
+        return x, r, False
+
+    def solve(self, qf: np.ndarray, tensions: np.ndarray, derivative: bool = True):
+        """(Q (n_core,), dQ/dq (n_core, n_core) or None) at real core unknowns ``qf`` (n_core,).
+
+        Start: the previous rods moved by their sensitivity dy/dq (a first-order predictor), then
+        chord iterations with the previous rod-block factorisation; Newton with fresh Jacobians
+        (and backtracking) when those stall, and whenever the derivative is asked for."""
+        s = self.sysm
+        key = (qf.tobytes(), np.asarray(tensions, dtype=float).tobytes())
+        hit = self._cache.get(key)
+        if hit is not None and (hit[1] is not None or not derivative):
+            return hit
+        q = np.zeros((s.S, 2))
+        q[:, : s.nc] = qf.reshape(s.S, s.nc)
+        tb = s.backbone_tensions(tensions)
+        blk, pad = s.blk, s.blk_pad
+        core = s.core_rows
+        stiff = np.repeat(s.core_stiff, s.nc)
+        ok = False
+        if self.x is not None and self._tkey == key[1]:
+            x = self.x.copy()
+            x[core] = qf
+            x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
+            x, r, ok = self._chord(x, qf, tb)
+            self.stats["chord_solves"] += 1
+        if ok and not derivative:
+            Q = r[core] + stiff * qf
+            self._remember(key, (Q, None))
+            return Q, None
+        if not ok:
+            x = initial_guess(s, q, tb, self._zero_g)         # rods concentric with the core
+            if self.x is not None:                              # or the previous rods, if closer
+                xw = self.x.copy()
+                xw[core] = qf
+                if self._norm(xw, tb) < self._norm(x, tb):
+                    x = xw
+        it = 0
+        while True:
+            r, J = s.residual_and_jacobian(x, tb, self._zero_g)
+            res = self._rows_norm(r)
+            if res <= self.tol:
+                break
+            if it >= self.max_iterations or not np.isfinite(res):
+                raise ConvergenceError(f"coupled rods: quasi-static rod solve failed after {it} Newton iterations "
+                                       f"(residual {res:.3e} 1/m)", it, res)
+            rj = np.where(pad, 0.0, r[blk])
+            dy = -np.linalg.solve(self._blocks(J), rj[..., None])[..., 0]
+            step = 1.0
+            for _ in range(30):
+                xt = x.copy()
+                xt[blk[~pad]] += step * dy[~pad]
+                if self._norm(xt, tb) < res:
+                    break
+                step *= 0.5
+            x = xt
+            it += 1
+        self.stats["solves"] += 1
+        self.stats["newton_iterations"] += it
+        Kjj = self._blocks(J)
+        Kjc = J[blk][:, :, core]
+        Kjc[pad] = 0.0
+        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
+        self._Kinv = np.linalg.inv(Kjj)
+        Z = self._Kinv @ Kjc                                   # (R, nb, nk): -dy/dq
+        self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, key[1]
+        dQ = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z) + np.diag(stiff)
+        Q = r[core] + stiff * qf
+        self._remember(key, (Q, dQ))
+        return Q, dQ
+
+    def _remember(self, key, val):
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = val
+
+    def _rows_norm(self, r) -> float:
+        v = float(np.max(np.abs(r[self.rows]) / self.sysm.row_scale[self.rows]))
+        return v if np.isfinite(v) else np.inf
+
+    def _norm(self, x, tb) -> float:
+        return self._rows_norm(np.real(self.sysm.residual(x[None, :], tb, self._zero_g)[0]))
+
+    def __call__(self, xf, tensions):
+        """Q_rods for free core unknowns ``xf`` (..., n_core), real or complex-step lanes (the
+        derivative is formed only for complex lanes)."""
+        xf = np.asarray(xf)
+        flat = xf.reshape(-1, xf.shape[-1])
+        re = np.real(flat)
+        cplx = np.iscomplexobj(flat) and bool(np.any(np.imag(flat)))
+        out = np.empty(flat.shape, dtype=np.result_type(xf, float))
+        rows = [slice(None)] if np.all(re == re[:1]) else [slice(k, k + 1) for k in range(flat.shape[0])]
+        for sl in rows:
+            q0 = np.ascontiguousarray(re[sl][0])
+            Q, dQ = self.solve(q0, tensions, derivative=cplx)
+            out[sl] = Q[None, :] + ((flat[sl] - q0[None, :]) @ dQ.T if cplx else 0.0)
+        return out.reshape(xf.shape)
+
+
+class CoupledDynamics(VPDynamics):
+    """:class:`VPDynamics` with the coupled contact (massless quasi-static rods, :class:`CondensedRods`)."""
+
+    def __init__(self, model, tension, gravity_m_s2, sysm: CoupledSystem, *, planar: bool = False,
+                 fast_planar: bool = True, check_mass: bool = True):
+        R = model.frames.n_rods
+        super().__init__(model, np.zeros(R), gravity_m_s2, None, planar=planar, fast_planar=fast_planar,
+                         check_mass=check_mass)
+        if callable(tension):
+            self.rod_tension = tension
+        else:
+            Tc = np.asarray(tension, dtype=float)
+            self.rod_tension = lambda t: Tc
+        if sysm.planar != self.planar:
+            raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
+        self.rods = CondensedRods(sysm)
+        self.core_stiff = model.frames.lengths_m * model.frames.core_ej
+
+    def _rods(self, x, V, t):
+        q = self.full_q(x)
+        # replace the paper's lumped rod stiffness by the core's own and add the rods' force
+        lumped = self.free(elastic_forces(self.frames, q))
+        own = self.free(-self.core_stiff[:, None] * q)
+        return V - lumped + own + self.rods(x, self.rod_tension(t))
+
+    def _terms_planar(self, beta, beta_dot, t, forces):
+        M, V = super()._terms_planar(beta, beta_dot, t, forces)
+        return (M, self._rods(beta, V, t)) if forces else (M, V)
+
+    def _terms_general(self, x, xd, t, forces):
+        M, V = super()._terms_general(x, xd, t, forces)
+        return (M, self._rods(x, V, t)) if forces else (M, V)
+
+
+def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True,
+                     check_mass: bool = True) -> CoupledDynamics:
+    """The coupled dynamic system for :func:`vp_model.dynamics.simulate` and the modes."""
+    from .statics import coupled_system
+
+    if opts.friction.mu > 0:
+        raise InputError("contact='coupled' dynamics and modes are frictionless (massless quasi-static rods); "
+                         f"Friction.mu must be 0, got {opts.friction.mu!r}", field="friction")
+    return CoupledDynamics(model, tension, gravity, coupled_system(design, opts, planar), planar=planar,
+                           fast_planar=fast_planar, check_mass=check_mass)

@@ -18,7 +18,8 @@ import scipy.sparse.linalg as spla
 from vp_model.results import InputError, align_degenerate_modes, normalise_shape
 from vp_model.results import label_mode as classify_mode
 
-__all__ = ["lowest_modes_shift_invert", "lowest_modes_factorised", "lowest_modes_lobpcg", "rigid_body_modes",
+__all__ = ["lowest_modes_shift_invert", "lowest_modes_factorised", "cholmod_factor", "cholmod_available",
+           "FACTORS", "NotPositiveDefinite", "lowest_modes_lobpcg", "rigid_body_modes",
            "classify_mode", "normalise_shape", "align_degenerate_modes"]
 
 
@@ -101,35 +102,116 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     return freqs, vecs, info
 
 
-def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A",
-                            tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen fill ordering.
+#: Direct factorisations of K - sigma M for shift-invert: "auto" = sparse Cholesky
+#: (CHOLMOD) when it is importable and the matrix is SPD, else SuperLU.
+FACTORS = ("auto", "cholmod", "superlu")
 
-    SuperLU's default column ordering (COLAMD) ignores the symmetry of K - sigma M;
-    minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill and the time for the
-    3D solid model.  ``sigma`` (rad^2/s^2) is explicit.  Returns ``(frequencies_hz,
-    vectors, info)`` with the factor's fill (``lu_nnz``) and factorisation time in ``info``.
-    The Lanczos start vector is fixed (seeded), so repeated runs give identical frequencies.
+
+def cholmod_available() -> bool:
+    """Whether the CHOLMOD sparse Cholesky (from the ``kvxopt`` wheel) can be imported."""
+    try:
+        from kvxopt import cholmod  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class NotPositiveDefinite(ArithmeticError):
+    """The shifted matrix K - sigma M has a non-positive pivot (sigma above the lowest eigenvalue)."""
+
+
+def cholmod_factor(A) -> tuple:
+    """Supernodal sparse Cholesky P A P^T = L L^T of the SPD matrix ``A`` by CHOLMOD.
+
+    CHOLMOD comes with the ``kvxopt`` wheel (SuiteSparse with OpenBLAS, AMD fill
+    ordering); only the lower triangle of ``A`` is passed.  Returns ``(solve, info)``:
+    ``solve(b)`` for a 1-D ``b`` and a dict naming the solver.  Raises ``ImportError``
+    if kvxopt is missing and :class:`NotPositiveDefinite` if ``A`` is not SPD.
+    """
+    from kvxopt import cholmod, matrix, spmatrix
+
+    n = A.shape[0]
+    low = sp.tril(A, format="coo")
+    kv = spmatrix(matrix(np.ascontiguousarray(low.data, dtype=float)),
+                  matrix(np.ascontiguousarray(low.row, dtype=np.int64)),
+                  matrix(np.ascontiguousarray(low.col, dtype=np.int64)), (n, n))
+    del low
+    old = dict(cholmod.options)
+    cholmod.options["supernodal"] = 2
+    try:
+        F = cholmod.symbolic(kv, uplo="L")
+        try:
+            cholmod.numeric(kv, F)
+        except ArithmeticError as exc:
+            raise NotPositiveDefinite(f"CHOLMOD: K - sigma M is not positive definite ({exc})") from None
+    finally:
+        cholmod.options.clear()
+        cholmod.options.update(old)
+    del kv
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        X = matrix(np.array(b, dtype=float).reshape(-1))
+        cholmod.solve(F, X)
+        return np.array(X).reshape(-1)
+
+    return solve, {"factor": "cholmod", "factor_library": "CHOLMOD (SuiteSparse, kvxopt wheel), supernodal LL^T",
+                   "ordering": "AMD"}
+
+
+def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A",
+                            tol: float = 1e-10, factor: str = "superlu") -> tuple[np.ndarray, np.ndarray, dict]:
+    """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen factorisation.
+
+    ``factor`` is one of :data:`FACTORS`.  "superlu" is SciPy's SuperLU LU with the fill
+    ordering ``permc_spec``: its default column ordering (COLAMD) ignores the symmetry
+    of K - sigma M, and minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill
+    and the time for the 3D solid model.  "cholmod" / "auto": with ``sigma`` below the
+    lowest eigenvalue K - sigma M is symmetric positive definite, and a sparse Cholesky
+    (:func:`cholmod_factor`) stores one triangle and needs no pivoting; it falls back
+    to SuperLU when kvxopt is not importable or the matrix is not SPD, and
+    ``info["factor"]`` says which ran (``info["factor_fallback"]`` why).  ``sigma``
+    (rad^2/s^2) is explicit.  Returns ``(frequencies_hz, vectors, info)`` with the
+    factorisation time in ``info`` (and the LU fill ``lu_nnz`` for SuperLU).  The
+    Lanczos start vector is fixed (seeded), so repeated runs give identical frequencies.
     """
     import time
 
     if n_modes < 1:
         raise InputError(f"n_modes must be >= 1, got {n_modes}", field="n_modes")
+    if factor not in FACTORS:
+        raise InputError(f"factor must be one of {', '.join(FACTORS)}, got {factor!r}", field="factor")
     n = K.shape[0]
     if n_modes >= n - 1:
         raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}", field="n_modes")
     K = sp.csc_matrix(K)
     M = sp.csc_matrix(M)
+    A = (K - sigma * M).tocsc()
     t0 = time.perf_counter()
-    lu = spla.splu((K - sigma * M).tocsc(), permc_spec=permc_spec)
-    t_lu = time.perf_counter() - t0
-    op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+    info: dict = {}
+    solve = None
+    if factor in ("auto", "cholmod"):
+        try:
+            solve, info = cholmod_factor(A)
+        except ImportError as exc:
+            info = {"factor_fallback": f"CHOLMOD not importable ({exc}); install kvxopt"}
+        except NotPositiveDefinite as exc:
+            info = {"factor_fallback": str(exc)}
+    if solve is None:
+        lu = spla.splu(A, permc_spec=permc_spec)
+        solve = lu.solve
+        info.update({"factor": "superlu", "factor_library": "SuperLU (scipy.sparse.linalg.splu)",
+                     "permc_spec": permc_spec, "lu_nnz": int(lu.L.nnz + lu.U.nnz)})
+    del A
+    info["factor_time_s"] = time.perf_counter() - t0
+    op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     # a fixed start vector: ARPACK's default is random, which makes two runs differ at 1e-10
     v0 = np.random.default_rng(12345).standard_normal(n)
+    t1 = time.perf_counter()
     vals, vecs = spla.eigsh(K, k=n_modes, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol, v0=v0)
+    info["lanczos_time_s"] = time.perf_counter() - t1
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     if np.any(vals < -1e-8 * abs(vals).max()):
         raise RuntimeError(f"negative eigenvalues {vals[vals < 0]}: the model is not restrained")
     freqs = np.sqrt(np.clip(vals, 0.0, None)) / (2 * math.pi)
-    return freqs, vecs, {"lu_nnz": int(lu.L.nnz + lu.U.nnz), "factor_time_s": t_lu, "permc_spec": permc_spec}
+    return freqs, vecs, info

@@ -58,8 +58,14 @@ __all__ = ["SolidOptions", "SolidSystem", "assemble", "element_materials", "solv
            "smeared_factors", "peak_memory_mb", "elasticity_matrices", "EIGENSOLVERS", "DIRECT_DOF_LIMIT",
            "DEFAULT_SIGMA", "DEGENERATE_GAP"]
 
-#: Eigen-solver choices: "auto" = shift-invert up to DIRECT_DOF_LIMIT dofs, LOBPCG above.
-EIGENSOLVERS = ("auto", "shift-invert", "lobpcg")
+#: Eigen-solver choices: "auto" = shift-invert up to DIRECT_DOF_LIMIT dofs, LOBPCG above;
+#: "shift-invert" factorises K - sigma M by sparse Cholesky (CHOLMOD) when it is
+#: importable and the matrix is SPD, else by SuperLU; "cholesky" asks for CHOLMOD (same
+#: fallback, recorded); "superlu" forces SuperLU.  ``details["factorisation"]["factor"]``
+#: says which factorisation ran.
+EIGENSOLVERS = ("auto", "shift-invert", "cholesky", "superlu", "lobpcg")
+#: eigensolver -> the factorisation passed to :func:`~fea_reference.eigen.lowest_modes_factorised`
+_FACTOR_OF = {"shift-invert": "auto", "cholesky": "cholmod", "superlu": "superlu"}
 #: Largest system (free dofs) factorised directly by default (SuperLU; memory grows fast).
 DIRECT_DOF_LIMIT = 400_000
 #: Explicit shift of the shift-invert Lanczos (rad^2/s^2): -(2 pi * 0.1 Hz)^2, below every
@@ -405,7 +411,9 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     """The ``n_modes`` lowest natural frequencies and mode shapes at the disk centres.
 
     ``options`` as for :func:`solve_static`; ``options.eigensolver``: "shift-invert"
-    (eigsh, explicit ``options.sigma`` rad^2/s^2, default :data:`DEFAULT_SIGMA`),
+    (eigsh, explicit ``options.sigma`` rad^2/s^2, default :data:`DEFAULT_SIGMA`; K - sigma M
+    factorised by sparse Cholesky, or SuperLU when CHOLMOD is missing or the matrix is not
+    SPD; "cholesky" / "superlu" choose the factorisation, see :data:`EIGENSOLVERS`),
     "lobpcg" (pyamg-preconditioned LOBPCG to ``options.lobpcg_tol``) or "auto"
     (shift-invert up to :data:`DIRECT_DOF_LIMIT` dofs).  Degenerate pairs (closer than
     :data:`DEGENERATE_GAP`) are rotated so that the first moves the tip along x only;
@@ -432,11 +440,14 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     if solver == "auto":
         solver = "shift-invert" if system.dofs <= DIRECT_DOF_LIMIT else "lobpcg"
     extra: dict = {}
-    if solver == "shift-invert":
+    if solver in _FACTOR_OF:
         sig = DEFAULT_SIGMA if sigma is None else float(sigma)
-        freqs, vecs, lu_info = lowest_modes_factorised(Kff, Mff, int(n_modes), sigma=sig)
+        freqs, vecs, lu_info = lowest_modes_factorised(Kff, Mff, int(n_modes), sigma=sig,
+                                                       factor=_FACTOR_OF[solver])
         extra["sigma_rad2_s2"] = sig
         extra["factorisation"] = lu_info
+        extra["eigen_factor"] = lu_info["factor"]
+        solver = "shift-invert"
     else:
         freqs, vecs, info = lowest_modes_lobpcg(Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free),
                                                 tol=opts.lobpcg_tol)

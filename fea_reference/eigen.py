@@ -142,8 +142,14 @@ def cholmod_factor(A) -> tuple:
         F = cholmod.symbolic(kv, uplo="L")
         try:
             cholmod.numeric(kv, F)
+            # a supernodal factorisation that met a non-positive pivot stops there and is
+            # only refused at the first solve: probe it now
+            probe = matrix(np.ones(n))
+            cholmod.solve(F, probe)
         except ArithmeticError as exc:
             raise NotPositiveDefinite(f"CHOLMOD: K - sigma M is not positive definite ({exc})") from None
+        if not np.all(np.isfinite(np.array(probe))):
+            raise NotPositiveDefinite("CHOLMOD: K - sigma M is not positive definite (non-finite solve)")
     finally:
         cholmod.options.clear()
         cholmod.options.update(old)

@@ -38,7 +38,7 @@ __all__ = ["CondensedRods", "CoupledDynamics", "coupled_dynamics"]
 class CondensedRods:
     """q (core) -> generalised force of the quasi-static rods on the core, and its derivative."""
 
-    def __init__(self, sysm: CoupledSystem, tol: float = 1e-10, max_iterations: int = 30):
+    def __init__(self, sysm: CoupledSystem, tol: float = 1e-9, max_iterations: int = 30):
         self.sysm = sysm
         self.tol, self.max_iterations = tol, max_iterations
         self.x = None
@@ -58,7 +58,7 @@ class CondensedRods:
         Kjj[jj, ii, ii] = 1.0
         return Kjj
 
-    def _chord(self, x, qf, tb, max_iterations: int = 8):
+    def _chord(self, x, qf, tb, max_iterations: int = 15):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
         (x, converged)."""
         s = self.sysm
@@ -69,7 +69,7 @@ class CondensedRods:
             res = self._rows_norm(r)
             if res <= self.tol:
                 return x, r, True
-            if not res < 0.5 * res_old:
+            if not res < 0.8 * res_old:
                 return x, r, False
             res_old = res
             dy = -(self._Kinv @ np.where(pad, 0.0, r[blk])[..., None])[..., 0]

@@ -299,7 +299,7 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
 # --- the report ------------------------------------------------------------------------------------
 
 def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None = None, cache_dir=None,
-                 progress=None, render: bool = True, design=None) -> dict:
+                 progress=None, render: bool = True, design=None, workers: int = 1) -> dict:
     """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}."""
     t_all = time.perf_counter()
     out = Path(out)
@@ -311,7 +311,7 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
     if unknown:
         raise ValueError(f"--only: unknown study {', '.join(unknown)}; choose from {', '.join(STUDIES)}")
     ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else default_cache_dir(), progress=progress,
-                  design=design)
+                  design=design, workers=workers)
     results: list[StudyResult] = []
     figures: dict[str, list[str]] = {}
     tables: list[str] = []
@@ -319,15 +319,25 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
     it = names
     if progress is not None:
         it = progress(names, desc="studies", total=len(names))
-    for n in it:
-        res = ctx.results.get(n) or run_study(n, ctx)
-        t0 = time.perf_counter()
-        fig_notes[n] = []
-        figures[n] = _figures_for(n, res, ctx, figdir, render, fig_notes[n])
-        res.figure_time_s = time.perf_counter() - t0
-        for tname, rows in res.tables.items():
-            tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
-        results.append(res)
+    try:
+        for n in it:
+            res = ctx.results.get(n) or run_study(n, ctx)
+            t0 = time.perf_counter()
+            fig_notes[n] = []
+            figures[n] = _figures_for(n, res, ctx, figdir, render, fig_notes[n])
+            res.figure_time_s = time.perf_counter() - t0
+            for tname, rows in res.tables.items():
+                tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
+            results.append(res)
+    finally:
+        ctx.close()
+    if workers > 1:
+        serial = ctx.runner.serial_grids
+        for res in results:
+            mine = [f"{d} ({why.split(':')[0]})" for s_, d, why in serial if s_ == res.name]
+            res.notes.append(f"grid points computed in a pool of {workers} worker processes"
+                             + (f"; run serially in the parent: {', '.join(mine)}" if mine else "")
+                             + ". Timed points (the convergence study's medians) always run serially, alone.")
     env = environment()
     from .registry import availability
 

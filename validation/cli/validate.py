@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_common, check_cache_dir, check_output_dir, emit
+from .common import add_common, check_cache_dir, check_output_dir, emit, positive_int
 
 
 def add_parser(sub) -> None:
@@ -22,6 +22,9 @@ def add_parser(sub) -> None:
     p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache, shared with vpfea select (default $VPFEA_CACHE/validation "
                                                           "or ~/.cache/vpfea/validation)")
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
+    p.add_argument("--workers", metavar="N", type=positive_int, default=1,
+                   help="worker processes for the grid points (default 1 = serial; timed points always run "
+                        "serially)")
     p.set_defaults(handler=run)
 
 
@@ -40,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     check_cache_dir(args.cache)
     design = load_robot(args)
     summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=args.cache, progress=progress,
-                           render=not args.no_render, design=design)
+                           render=not args.no_render, design=design, workers=args.workers)
     human = [f"report: {summary['report']}", f"html:   {summary['report_html']}",
              f"{len(summary['figures'])} figures, {len(summary['tables']) // 2} tables, "
              f"{summary['wall_time_s']:.1f} s"]

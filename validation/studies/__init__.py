@@ -38,6 +38,9 @@ class Context:
     progress: Any = None          # tqdm-like callable or None
     design: Any = None            # RobotDesign; None = the prototype
     fingerprint: str | None = None
+    #: worker processes for the grid points (1 = serial, in this process); see
+    #: :class:`~validation.studies.runner.GridRunner` for what runs in the pool
+    workers: int = 1
     #: results of studies run earlier in this session (name -> StudyResult)
     results: dict = field(default_factory=dict)
     _runner: Any = None
@@ -54,11 +57,19 @@ class Context:
             from .runner import GridRunner, code_fingerprint
 
             fp = self.fingerprint or code_fingerprint()
-            self._runner = GridRunner(self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress)
+            self._runner = GridRunner(self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress,
+                                      workers=self.workers)
         return self._runner
 
-    def grid(self, study: str, points: list[dict], fn, desc: str | None = None) -> list[dict]:
-        return self.runner.run(study, points, fn, desc)
+    def grid(self, study: str, points: list[dict], fn, desc: str | None = None, serial: bool = False) -> list[dict]:
+        """``fn`` over ``points`` through the cached runner; ``serial=True`` keeps the grid
+        out of the worker pool (timed points, memory-heavy points)."""
+        return self.runner.run(study, points, fn, desc, serial=serial)
+
+    def close(self) -> None:
+        """Shut the runner's worker pool down."""
+        if self._runner is not None:
+            self._runner.close()
 
     def need(self, name: str) -> "StudyResult":
         """Another study's result (run now, from its cache, if not run yet)."""

@@ -168,7 +168,8 @@ def run(ctx: Context) -> StudyResult:
         res.skipped.append(f"solid refinement: {avail['solid']}")
     reps = repeats(ctx)
     pts = [{"family": f, "level": lev, "repeats": reps} for f in families(ctx) for lev in levels(ctx, f)]
-    rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design, reps), desc="convergence")
+    # timed points (medians of repeats): never in the worker pool, so no parallel load distorts them
+    rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design, reps), desc="convergence", serial=True)
     points, fits = [], []
     by_fam: dict[str, list[dict]] = {}
     for r in rows:

@@ -25,6 +25,8 @@ Side branches (not cumulative) show what the FE model's rod coupling alone does
 
 from __future__ import annotations
 
+import functools
+
 import math
 
 import numpy as np
@@ -132,7 +134,7 @@ def run(ctx: Context) -> StudyResult:
         # COMSOL-like: free P2 tetrahedra at coarse settings (~9k elements; the paper's "Fine"
         # mesh had 6964), as validation.bench.solid's COMSOL_LIKE
         pts.append({"kind": "solid", "mesh": COMSOL_LIKE_MESH})
-    rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design), desc="discrepancy")
+    rows = ctx.grid(NAME, pts, functools.partial(_point, design=ctx.design), desc="discrepancy")
     get = {json_key(r["params"]): r for r in rows}
 
     def f(params) -> float:

@@ -14,6 +14,8 @@ with that mu and the mismatch reported as it is -- both directions.
 
 from __future__ import annotations
 
+import functools
+
 import math
 
 import numpy as np
@@ -64,8 +66,13 @@ def _point(p: dict) -> dict:
 
 def evaluate(ctx: Context, column: str, mus) -> list[dict]:
     pts = [{"column": column, "mu": round(float(m), 5)} for m in mus]
-    fn = lambda p: _point({**p, "_design": ctx.design})  # noqa: E731
+    # a partial of a module-level function pickles, so the points can run in worker processes
+    fn = functools.partial(_point_on, ctx.design)
     return ctx.grid(NAME, pts, fn, desc=f"friction {column}")
+
+
+def _point_on(design, p: dict) -> dict:
+    return _point({**p, "_design": design})
 
 
 def objective(errors_pct, column: str) -> float:

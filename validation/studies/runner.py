@@ -7,6 +7,16 @@ design.  A rerun loads finished points and computes only the missing ones, so an
 interrupted study resumes where it stopped; a code or design change starts afresh
 (old files stay, unused).
 
+With ``workers > 1`` the missing points of a grid run in a process pool (spawn start
+method, so a worker imports the package afresh; one pool per runner, reused across grids
+and closed by :meth:`GridRunner.close`).  The parent writes each point's record as its
+result arrives, so an interrupted parallel run resumes like a serial one, and the results
+come back in the order of ``points`` whatever the order of completion.  The point function
+must then be picklable (a module-level function or a :func:`functools.partial` of one);
+a grid whose function is not (a lambda or closure), or that is marked ``serial=True``
+(timed points, memory-heavy points), runs serially in the parent, and
+:attr:`GridRunner.serial_grids` says which and why.
+
 A point function returns a JSON-serialisable dict.  Failures *inside* a point are the
 point function's business (stability studies record them as data); an exception that
 escapes is recorded as ``{"error": ...}`` and cached as well, unless it is a
@@ -69,6 +79,30 @@ def point_key(study: str, params: dict, fingerprint: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
+def _call_point(fn: Callable[[dict], dict], p: dict) -> dict:
+    """Run one point (in the parent or a worker), recording an escaping exception as data."""
+    t0 = time.perf_counter()
+    try:
+        res = dict(fn(dict(p)))
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # recorded, never hidden
+        res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
+    res.setdefault("point_wall_time_s", time.perf_counter() - t0)
+    return to_jsonable(res)
+
+
+def _picklable(obj) -> str | None:
+    """None if ``obj`` pickles (so a spawned worker can run it), else the reason."""
+    import pickle
+
+    try:
+        pickle.dumps(obj)
+    except Exception as exc:  # noqa: BLE001 -- pickling raises many kinds
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
 def _atomic_write_json(path: Path, data: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
@@ -92,7 +126,14 @@ class GridRunner:
     Counters ``computed`` and ``loaded`` say what the last :meth:`run` did.
     """
 
-    def __init__(self, cache_dir: str | Path | None, fingerprint: str | None = None, progress=None):
+    def __init__(self, cache_dir: str | Path | None, fingerprint: str | None = None, progress=None,
+                 workers: int = 1):
+        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        self.workers = workers
+        self._pool = None
+        #: (study, desc, reason) of every grid that ran serially although workers > 1
+        self.serial_grids: list[tuple[str, str, str]] = []
         self.cache_dir = Path(cache_dir) if cache_dir else None
         self.fingerprint = fingerprint if fingerprint is not None else code_fingerprint()
         self.progress = progress
@@ -136,34 +177,108 @@ class GridRunner:
         warnings.warn(f"cache entry {path} is {why}; recomputing it", CacheWarning, stacklevel=3)
         return None
 
-    def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None) -> list[dict]:
-        """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``."""
+    def _executor(self):
+        if self._pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             mp_context=multiprocessing.get_context("spawn"))
+        return self._pool
+
+    def close(self) -> None:
+        """Shut the worker pool down (a later parallel run starts a new one)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _store(self, study: str, p: dict, res: dict) -> dict:
+        rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
+        path = self.path(study, p)
+        if path is not None:
+            _atomic_write_json(path, rec)
+        self.computed += 1
+        self.total_computed += 1
+        return rec
+
+    def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None,
+            serial: bool = False) -> list[dict]:
+        """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``.
+
+        ``serial=True`` keeps this grid out of the worker pool (points that are timed, or
+        too big in memory to run two at once)."""
         self.computed = self.loaded = 0
-        out: list[dict] = []
-        it = points
-        if self.progress is not None:
-            it = self.progress(points, total=len(points), desc=desc or study, leave=False)
-        for p in it:
+        out: list[dict | None] = [None] * len(points)
+        todo: list[int] = []
+        for i, p in enumerate(points):
             path = self.path(study, p)
             if path is not None and path.exists():
                 rec = self._read(path, p)
                 if rec is not None:
-                    out.append(rec)
+                    out[i] = rec
                     self.loaded += 1
                     self.total_loaded += 1
                     continue
-            t0 = time.perf_counter()
+            todo.append(i)
+        parallel = self.workers > 1 and len(todo) > 1
+        if parallel:
+            why = "marked serial" if serial else _picklable(fn)
+            if why:
+                self.serial_grids.append((study, desc or study, why))
+                parallel = False
+        bar = None
+        if self.progress is not None:
+            bar = self.progress(range(len(points)), total=len(points), desc=desc or study, leave=False)
+        if bar is not None and hasattr(bar, "update"):      # tqdm: count as points finish
+            ticks = None
+
+            def tick(n: int = 1) -> None:
+                if n > 0:
+                    bar.update(n)
+        else:
+            ticks = iter(bar) if bar is not None else None
+
+            def tick(n: int = 1) -> None:
+                if ticks is not None:
+                    for _ in range(n):
+                        next(ticks, None)
+
+        tick(len(points) - len(todo))
+        if not parallel:
+            for i in todo:
+                out[i] = self._store(study, points[i], _call_point(fn, points[i]))
+                tick()
+        else:
+            from concurrent.futures import as_completed
+
+            pool = self._executor()
+            futures = {pool.submit(_call_point, fn, points[i]): i for i in todo}
             try:
-                res = dict(fn(dict(p)))
-            except KeyboardInterrupt:
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    try:
+                        res = fut.result()
+                    except Exception as exc:  # a worker that died (e.g. killed for memory)
+                        res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
+                        out[i] = to_jsonable({"_schema": SCHEMA_VERSION, "params": points[i], **res})
+                        self.computed += 1
+                        self.total_computed += 1     # not cached: a rerun tries it again
+                    else:
+                        out[i] = self._store(study, points[i], res)
+                    tick()
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                self.close()
                 raise
-            except Exception as exc:  # recorded, never hidden
-                res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
-            res.setdefault("point_wall_time_s", time.perf_counter() - t0)
-            rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
-            if path is not None:
-                _atomic_write_json(path, rec)
-            self.computed += 1
-            self.total_computed += 1
-            out.append(rec)
-        return out
+        if ticks is not None:
+            tick(len(points))       # exhaust the bar so it closes
+        elif bar is not None and hasattr(bar, "close"):
+            bar.close()
+        return out  # type: ignore[return-value]

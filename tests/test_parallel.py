@@ -1,0 +1,119 @@
+"""The validation grid in a process pool: same results as the serial run, resumable, ordered."""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+import time
+
+import pytest
+
+from validation.studies.runner import GridRunner
+
+
+def _slow_point(p: dict, *, delay: float = 0.05) -> dict:
+    if p["x"] == 3:
+        raise ValueError("three is bad")
+    time.sleep(delay * (6 - p["x"]))            # later points finish first
+    return {"y": p["x"] ** 2, "pair": [p["x"], -p["x"]]}
+
+
+def _interrupting_point(p: dict, *, marker: str) -> dict:
+    import os
+
+    if p["x"] == 4 and os.path.exists(marker):
+        time.sleep(1.0)
+        raise KeyboardInterrupt
+    return {"y": p["x"] ** 2}
+
+
+def _strip(rec: dict) -> dict:
+    return {k: v for k, v in rec.items() if k not in ("point_wall_time_s", "traceback")}
+
+
+POINTS = [{"x": x} for x in range(6)]
+
+
+def test_parallel_results_equal_the_serial_ones_in_point_order(tmp_path):
+    fn = functools.partial(_slow_point, delay=0.05)
+    serial = GridRunner(tmp_path / "a", "fp").run("demo", POINTS, fn)
+    with GridRunner(tmp_path / "b", "fp", workers=2) as r:
+        ticks = []
+
+        class Bar:
+            def __init__(self, it, total=None, desc=None, leave=True):
+                self.n = 0
+
+            def update(self, n=1):
+                self.n += n
+                ticks.append(self.n)
+
+            def close(self):
+                ticks.append("closed")
+
+        r.progress = Bar
+        par = r.run("demo", POINTS, fn)
+        assert r.computed == 6 and not r.serial_grids
+    assert [_strip(a) for a in serial] == [_strip(b) for b in par]
+    assert [p["params"] for p in par] == POINTS
+    assert par[3]["error"].startswith("ValueError: three is bad")       # recorded as data, as serially
+    assert ticks[-2] == 6 and ticks[-1] == "closed"
+    # the parent wrote every point's record: a rerun loads them all
+    again = GridRunner(tmp_path / "b", "fp", workers=2)
+    assert [_strip(x) for x in again.run("demo", POINTS, fn)] == [_strip(x) for x in par]
+    assert again.loaded == 6 and again.computed == 0
+
+
+def test_unpicklable_or_marked_grids_run_serially(tmp_path):
+    with GridRunner(tmp_path, "fp", workers=2) as r:
+        out = r.run("lam", POINTS[:3], lambda p: {"y": p["x"]})
+        assert [o["y"] for o in out] == [0, 1, 2]
+        r.run("marked", POINTS[:3], functools.partial(_slow_point, delay=0.0), desc="timed", serial=True)
+        assert [(s, d) for s, d, _ in r.serial_grids] == [("lam", "lam"), ("marked", "timed")]
+        assert r._pool is None                  # no pool was ever started
+    with pytest.raises(ValueError, match="workers"):
+        GridRunner(tmp_path, "fp", workers=0)
+
+
+def test_an_interrupted_parallel_run_resumes_from_its_cache(tmp_path):
+    marker = tmp_path / "interrupt"
+    marker.write_text("1")
+    fn = functools.partial(_interrupting_point, marker=str(marker))
+    r = GridRunner(tmp_path / "cache", "fp", workers=2)
+    with pytest.raises(KeyboardInterrupt):
+        r.run("int", POINTS, fn)
+    assert r._pool is None
+    done = list((tmp_path / "cache" / "int").glob("*.json"))
+    assert 1 <= len(done) < 6
+    marker.unlink()
+    with GridRunner(tmp_path / "cache", "fp", workers=2) as r2:
+        out = r2.run("int", POINTS, fn)
+    assert r2.loaded == len(done) and r2.computed == 6 - len(done)
+    assert [o["y"] for o in out] == [x * x for x in range(6)]
+
+
+TIMING = ("time", "_s", "speed", "real_time", "rtf")
+
+
+def _tables(out) -> dict:
+    tabs = {}
+    for f in sorted((out / "tables").glob("*.csv")):
+        with open(f, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        tabs[f.name] = [{k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING)} for row in rows]
+    return tabs
+
+
+def test_parallel_quick_report_has_the_serial_tables(tmp_path):
+    from validation.report import build_report
+
+    only = ["discrepancy"]
+    s = build_report(tmp_path / "s", quick=True, only=only, cache_dir=tmp_path / "cs", render=False)
+    p = build_report(tmp_path / "p", quick=True, only=only, cache_dir=tmp_path / "cp", render=False, workers=2)
+    assert s["studies"]["discrepancy"]["points_computed"] == p["studies"]["discrepancy"]["points_computed"] > 0
+    ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
+    assert ts and ts.keys() == tp.keys()
+    for name in ts:
+        assert ts[name] == tp[name], name
+    assert "worker processes" in (tmp_path / "p" / "report.md").read_text()

@@ -11,6 +11,13 @@ Public API (numpy/scipy only; nothing heavy is imported here)::
     modes = solve_modes(prototype(), None, 6, opts)
     response = simulate(prototype(), LoadCase(tensions_n={"1-1": 10.0}), 2.56, options=opts, method="newmark")
 
+Contact models (``VPOptions.contact``): ``"paper"`` (default; Eqs. (32)-(34), the contact least
+squares with ``Friction.contact_regularization``) or ``"coupled"`` (:mod:`vp_model.coupled`:
+every rod elastic with its own arcs and sliding span lengths, contact forces the Lagrange
+multipliers of the hole compatibility; ``VPOptions.holes`` "tied" or "free")::
+
+    solve_static(prototype(), LoadCase(tensions_n={"1-1": 30.0}), VPOptions(contact="coupled", holes="free"))
+
 The model contract shared with the other models of the suite: ``solve_static(design, load,
 options) -> StaticResult`` and ``solve_modes(design, load, n_modes, options) -> ModalResult``
 with :class:`VPOptions`; the options' fields are also accepted as keywords.

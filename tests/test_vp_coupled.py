@@ -270,3 +270,33 @@ def test_tied_converges_to_the_tied_reference_with_subsegments():
     assert errs[-1] < 3e-5 and errs[2] < 1e-4
     order = -np.polyfit(np.log([1, 2, 4, 8]), np.log(errs), 1)[0]
     assert order > 0.8
+
+
+OUT_OF_PLANE = {"rod12-10N": {"1-2": 10.0}, "rod12-30N": {"1-2": 30.0}, "rod21-10N": {"2-1": 10.0},
+                "rod21-30N": {"2-1": 30.0}, "rod12-25N-rod21-10N": {"1-2": 25.0, "2-1": 10.0}}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("holes,n,floor_mm", [("tied", 1, 0.05), ("free", 2, 0.15)])
+def test_every_paper_case_within_two_percent_of_the_same_hole_reference(holes, n, floor_mm):
+    """2 % of the tip deflection (or ``floor_mm`` where the tip barely moves: rod 1-1 25 N with
+    rod 2-2 15 N ends 2-5 mm from straight).  Free holes need 2 subsegments: at one, the core's
+    constant-curvature arcs (exact for tied holes) cost 0.7-1 mm (up to 3.7 % at rod 1-1 25 N +
+    rod 2-2 10 N)."""
+    for g in (9.81, 0.0):
+        for name, ten in PAPER_CASES.items():
+            ref = reference(tuple(ten.items()), holes, g)
+            err = np.linalg.norm(tip(ten, g, coupled(holes, subsegments=n)) - ref)
+            assert err < max(0.02 * np.linalg.norm(ref - STRAIGHT_TIP), floor_mm * 1e-3), (name, g, err)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("holes", ["tied", "free"])
+def test_out_of_plane_cases_within_two_percent(holes):
+    """Rod 1-2, rod 2-1 and both, with gravity: the coupled model within 2 % (measured tied
+    <= 0.41 mm / 0.29 %, free <= 2.2 mm / 1.5 %: the free reference twists the core by up to
+    0.024 rad, which the VP kinematics omit; the paper's contact is 0.3-16 mm off)."""
+    for name, ten in OUT_OF_PLANE.items():
+        ref = reference(tuple(ten.items()), holes, 9.81)
+        err = np.linalg.norm(tip(ten, 9.81, coupled(holes)) - ref)
+        assert err < 0.02 * np.linalg.norm(ref - STRAIGHT_TIP), (name, err)

@@ -95,23 +95,25 @@ class CondensedRods:
         core = s.core_rows
         stiff = np.repeat(s.core_stiff, s.nc)
         ok = False
-        if self.x is not None and self._tkey == key[1]:
+        if self.x is not None:
             x = self.x.copy()
             x[core] = qf
-            x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
-            x, r, ok = self._chord(x, qf, tb)
-            self.stats["chord_solves"] += 1
+            if self._tkey == key[1]:
+                x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
+                x, r, ok = self._chord(x, qf, tb)
+                self.stats["chord_solves"] += 1
+        if ok:      # the latest rods and core: the next predictor starts here
+            self.x, self._q = x, qf.copy()
         if ok and not derivative:
             Q = r[core] + stiff * qf
             self._remember(key, (Q, None))
             return Q, None
-        if not ok:
+        if self.x is None:
             x = initial_guess(s, q, tb, self._zero_g)         # rods concentric with the core
-            if self.x is not None:                              # or the previous rods, if closer
-                xw = self.x.copy()
-                xw[core] = qf
-                if self._norm(xw, tb) < self._norm(x, tb):
-                    x = xw
+        elif not ok and not (self._norm(x, tb) < 1.0):      # chord far off: the concentric rods
+            x0 = initial_guess(s, q, tb, self._zero_g)
+            if self._norm(x0, tb) < self._norm(x, tb):
+                x = x0
         it = 0
         while True:
             r, J = s.residual_and_jacobian(x, tb, self._zero_g)

@@ -1,17 +1,20 @@
 """Static equilibrium of the coupled contact model (``VPOptions(contact="coupled")``).
 
-Newton on the KKT system of :mod:`vp_model.coupled.system` with its exact Jacobian (dense
-LU, backtracking on the scaled residual).  Start (the two-step start of Sec. 6.1, adapted):
-the paper model's first step (no contact forces, rods lumped into the core) gives the core;
-every rod starts concentric with it (arc curvature k / (1 - k delta), length L (1 - k delta),
-so every compatibility condition holds exactly when the core arcs are circular); the
-multipliers start at the least-squares solution of the stationarity rows.  If Newton fails
+Newton on the KKT system of :mod:`vp_model.coupled.system` with its exact Jacobian (block
+solve, backtracking on the scaled residual).  Start: the core from the continuum tendon
+estimate (each arc a tensioned rod passes bent by sum T r_h / (E_c J_c + sum E_r J_r), exact
+for tied holes without gravity; 3-5 Newton iterations on every paper case), or, if Newton
+fails from it and ``two_step`` is set, the paper model's first step (Sec. 6.1: no contact
+forces, rods lumped into the core); every rod starts concentric with the core (arc
+curvature k / (1 - k delta), length L (1 - k delta), so every compatibility condition holds
+exactly when the core arcs are circular); the multipliers start at the least-squares
+solution of the stationarity rows.  If Newton fails
 the tensions are ramped from zero with adaptive increments, each step from the previous
 equilibrium.
 
 Friction: the paper's iteration (Eqs. (41), (46)) on the multipliers.  From the frictionless
-equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's sliding there, f_n the
-part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
+equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's sliding
+there, f_n the part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
 displacement at the disk (Eq. (46)); it enters as virtual work on the span lengths beyond
 the hole (:mod:`.system`), so the hole multiplier carries it as its axial part; the equilibrium
 is re-solved with phi fixed (Newton, warm start) and phi updated, until the relative change of
@@ -121,6 +124,18 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) ->
     return x
 
 
+def tendon_start(fr, tensions, planar: bool) -> np.ndarray:
+    """The continuum tendon estimate (S, 2): every arc a rod passes bends with
+    k = sum_j T_j r_j / (E_c J_c + sum_j E_r J_r) (vector r_j = hole (x, y)), exact for tied holes
+    without gravity; gravity and friction left to Newton."""
+    ej = fr.core_ej + fr.rod_ej.sum(-1)
+    present = np.arange(fr.n_frames)[:, None] <= fr.rod_end_frames[None, :]
+    q = ((present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m) / ej[:, None]
+    if planar:
+        q[:, 1] = 0.0
+    return q
+
+
 def _first_step(design, load, opts: VPOptions, planar: bool) -> np.ndarray:
     """The paper model's first step (no contact forces): core coordinates (S, 2)."""
     model = cached_model(design, opts.subsegments, opts.lumping)
@@ -190,9 +205,11 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
         steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
         return x, ok, res, msg
 
-    q1 = _first_step(design, load, opts, planar) if opts.two_step else np.zeros((fr.n_frames, 2))
-    x0 = initial_guess(sysm, q1, tensions, g)
-    x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the two-step start")
+    x0 = initial_guess(sysm, tendon_start(fr, load.tension_vector(design), planar), tensions, g)
+    x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
+    if not ok and opts.two_step and np.any(tensions):
+        x0 = initial_guess(sysm, _first_step(design, load, opts, planar), tensions, g)
+        x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the two-step start")
     if not ok and opts.continuation and np.any(tensions):
         lam, dlam = 0.0, 0.25
         xc = initial_guess(sysm, np.zeros((fr.n_frames, 2)), 0 * tensions, g)

@@ -74,7 +74,8 @@ def test_list_cases_honours_json(cli_json):
 def test_solver_failure_is_exit_1_with_iterations_and_residual(capsys):
     """A VP static solve that cannot converge (exact contact, rod 2-2 at 30 N, no continuation)
     reports converged = false and exit 1 with the iterations and the residual."""
-    code = main(["static", "--case", "rod22-30N", "--contact-regularization", "0", "--json"])
+    code = main(["static", "--case", "rod22-30N", "--contact-model", "paper", "--contact-regularization", "0",
+                 "--json"])
     d = json.loads(capsys.readouterr().out)
     assert code == 1 and d["converged"] is False
     assert "iterations" in d["message"] and "residual" in d["message"]
@@ -140,12 +141,24 @@ def test_coarse_output_is_flagged(cli_json):
 
 
 def test_defaults_with_a_cost_are_printed_with_the_reason(cli_json):
-    _, d = cli_json("static", "--case", "rod11-30N")
+    _, d = cli_json("static", "--case", "rod11-30N", "--contact-model", "paper")
     assert d["defaults"]["contact_regularization"]["value"] == 1e-3 and "singular" in \
         d["defaults"]["contact_regularization"]["reason"]
-    _, d = cli_json("static", "--case", "rod11-30N", "--contact-regularization", "1e-6")
+    _, c = cli_json("static", "--case", "rod11-30N")
+    assert c["defaults"]["contact_model"]["value"] == "coupled" and c["defaults"]["holes"]["value"] == "free"
+    _, d = cli_json("static", "--case", "rod11-30N", "--contact-model", "paper", "--contact-regularization", "1e-6")
     assert "contact_regularization" not in d["defaults"]
     _, d = cli_json("dynamic", "--t-end", "0.02")
     assert d["defaults"]["method"]["value"] == "newmark"
     _, d = cli_json("static", "--model", "rods", "--tension", "1-1=5")
     assert d["defaults"]["holes"]["value"] == "free"
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--contact-model", "paper", "--holes", "free"], "--holes free needs --contact-model coupled"),
+    (["--contact-regularization", "1e-3"], "--contact-regularization applies to --contact-model paper"),
+    (["--contact-model", "paper", "--rod-subsegments", "4"], "--rod-subsegments applies"),
+])
+def test_contact_flags_that_do_not_apply_are_refused(capsys, argv, words):
+    err = _fails(capsys, ["static", "--tension", "1-1=5"] + argv)
+    assert words in err

@@ -13,7 +13,7 @@ def run_json(capsys, *argv):
 
 
 def test_static_zero_actuation_json(capsys):
-    code, d = run_json(capsys, "static", "--case", "zero-actuation")
+    code, d = run_json(capsys, "static", "--case", "zero-actuation", "--contact-model", "paper")
     assert code == 0
     for key in ("model", "converged", "iterations", "residual", "curvatures_per_m", "disk_positions_m",
                 "tip_position_m", "wall_time_s", "dofs", "contact_forces", "lumping"):
@@ -23,7 +23,8 @@ def test_static_zero_actuation_json(capsys):
 
 
 def test_static_tension_flags_and_friction(capsys):
-    code, d = run_json(capsys, "static", "--tension", "1-1=10", "--mu", "0.2", "--friction-iterations", "4",
+    code, d = run_json(capsys, "static", "--contact-model", "paper", "--tension", "1-1=10", "--mu", "0.2",
+                       "--friction-iterations", "4",
                        "--subsegments", "2", "--wire", "tributary")
     assert code == 0 and d["dofs"] == 16 and d["friction"]["iterations"] == 4
     c = d["contact_forces"]["1-1"]
@@ -60,3 +61,18 @@ def test_bad_arguments_name_the_flag(argv, flag, capsys):
         main(argv)
     assert exc.value.code == 2
     assert flag in capsys.readouterr().err
+
+
+def test_static_default_is_the_coupled_contact_close_to_the_reference(cli_json, prototype):
+    """vpfea static's default VP contact is the well-posed one: on rod 2-2 30 N (g = 9.81, mu = 0)
+    within 1 mm of the exact free-hole rods reference, where the paper's contact is ~15 mm off."""
+    from fea_reference.rods import solve_static as rods
+    from vp_model import LoadCase
+
+    ref = rods(prototype, LoadCase(tensions_n={"2-2": 30.0})).tip_position_m
+    _, d = cli_json("static", "--case", "rod22-30N", "--mu", "0")
+    _, paper = cli_json("static", "--case", "rod22-30N", "--mu", "0", "--contact-model", "paper")
+    assert d["defaults"]["contact_model"]["value"] == "coupled" and d["converged"]
+    err = np.linalg.norm(np.array(d["tip_position_m"]) - ref)
+    err_paper = np.linalg.norm(np.array(paper["tip_position_m"]) - ref)
+    assert err < 1e-3 and err_paper > 10e-3

@@ -169,7 +169,7 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
     """Tip error against tension per VP variant, shapes of VP and reference overlaid, a render
     of the reference with its contact forces (drawing only: the solves are the study's points)."""
     from . import plots
-    from .studies.actuated import VP_DEFAULT, variant_label
+    from .studies.actuated import COUPLED, VP_DEFAULT, variant_label
 
     data = res.data
     if not data.scenes:
@@ -182,8 +182,9 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
                 fig, _ = plots.actuated_errors(rows, gravity=g, mu=0.0, family=fam)
                 out.append(plots.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
     cases = list(dict.fromkeys(s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0))
-    exact = [v for v in data.variants if v["contact_regularization"] == 0 and v["contact_method"] == "direct"]
-    best = variant_label(max(exact, key=lambda v: v["subsegments"])) if exact else variant_label(VP_DEFAULT)
+    shown = [(variant_label(VP_DEFAULT), "VP, paper contact (reg 1e-3)")]
+    shown += [(variant_label(v), f"VP coupled, {v['holes']} holes") for v in COUPLED if v["subsegments"] == 1
+              and variant_label(v) in {variant_label(w) for w in data.variants}]
     shapes = {}
     for c in cases:
         key = f"{c}|9.81|0.0"
@@ -192,10 +193,10 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
             r = data.reference.get(f"{key}|{holes}") or {}
             if r.get("converged"):
                 sh[f"rods, {holes} holes"] = r["disk_positions_m"]
-        for lab, name in ((variant_label(VP_DEFAULT), "VP default"), (best, "VP exact contact, refined")):
+        for lab, name in shown:
             r = data.vp.get(f"{key}|{lab}") or {}
             if r.get("converged"):
-                sh[f"{name} ({lab[3:]})"] = r["disk_positions_m"]
+                sh[name] = r["disk_positions_m"]
         shapes[c] = sh
     fig, _ = plots.actuated_shapes(shapes, cases, title="Actuated shapes (disk centres, g = 9.81, mu = 0): "
                                                         "VP against the exact rods reference")

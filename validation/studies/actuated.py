@@ -39,24 +39,36 @@ CASES = ("rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-
          "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N")
 QUICK_CASES = ("rod11-30N", "rod22-10N", "rod22-30N", "rod11-25N-rod22-5N")   # Table 2 and Sec. 6.6 cases
 HOLES = ("free", "tied")
-#: the VP's default (the suite's choice before this study): regularization 1e-3, 1 subsegment, direct
-VP_DEFAULT = {"contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
+#: the paper's VP as the suite ran it before the coupled contact: regularization 1e-3, 1 subsegment, direct
+VP_DEFAULT = {"contact": "paper", "contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
 REGULARIZATIONS = (0.0, 1e-9, 1e-6, 1e-3)
 SUBSEGMENTS = (1, 2, 4, 8)
 
 
+#: the well-posed contact (rod elasticity in the rod equilibrium, contact forces as multipliers)
+COUPLED = ({"contact": "coupled", "holes": "tied", "subsegments": 1}, {"contact": "coupled", "holes": "tied", "subsegments": 4},
+           {"contact": "coupled", "holes": "free", "subsegments": 1}, {"contact": "coupled", "holes": "free", "subsegments": 2})
+
+
+def _paper(reg: float, n: int, method: str = "direct") -> dict:
+    return {"contact": "paper", "contact_regularization": reg, "subsegments": n, "contact_method": method}
+
+
 def vp_variants(quick: bool) -> list[dict]:
-    """Regularization x subsegments with the direct contact solve, plus the iterative solve at n = 1."""
+    """The paper's contact: the regularization sweep at n = 1, the subsegment sweep at
+    regularization 0 and 1e-3, the iterative solve at 0 and 1e-3; and the coupled contact
+    (tied at n = 1 and 4, free at n = 1 and 2)."""
     if quick:
-        return [{"contact_regularization": r, "subsegments": n, "contact_method": "direct"}
-                for r in (0.0, 1e-3) for n in (1, 4)]
-    out = [{"contact_regularization": r, "subsegments": n, "contact_method": "direct"}
-           for r in REGULARIZATIONS for n in SUBSEGMENTS]
-    out += [{"contact_regularization": r, "subsegments": 1, "contact_method": "iterative"} for r in REGULARIZATIONS]
-    return out
+        return [_paper(0.0, 1), _paper(1e-3, 1), COUPLED[0], COUPLED[2]]
+    out = [_paper(r, 1) for r in REGULARIZATIONS]
+    out += [_paper(r, n) for r in (0.0, 1e-3) for n in SUBSEGMENTS[1:]]
+    out += [_paper(r, 1, "iterative") for r in (0.0, 1e-3)]
+    return out + [dict(v) for v in COUPLED]
 
 
 def variant_label(v: dict) -> str:
+    if v.get("contact", "paper") == "coupled":
+        return f"VP coupled, {v['holes']} holes, n={v['subsegments']}"
     return (f"VP reg {v['contact_regularization']:g}, n={v['subsegments']}"
             + ("" if v["contact_method"] == "direct" else ", iterative"))
 
@@ -89,10 +101,13 @@ def _vp_point(p: dict, design) -> dict:
 
     from validation.metrics import median_timed
 
-    fr = Friction(mu=p["mu"], contact_regularization=p["contact_regularization"])
     vp = get_model("vp")
-    r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], friction=fr,
-                                                   contact_method=p["contact_method"]), 1)
+    if p.get("contact", "paper") == "coupled":
+        kw = {"contact": "coupled", "holes": p["holes"], "friction": Friction(mu=p["mu"])}
+    else:
+        kw = {"friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
+              "contact_method": p["contact_method"]}
+    r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw), 1)
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": t, "dofs": r.dofs,
             "iterations": r.iterations, "residual": r.residual, "message": r.message,
             "curvatures_per_m": r.curvatures_per_m}
@@ -171,6 +186,13 @@ def run(ctx: Context) -> StudyResult:
                         "vp_default_vs_tied_pct": e_tied["tip_error_pct"],
                         "vp_default_vs_free_mm (total)": e_free["tip_error_mm"],
                         "vp_default_vs_free_pct": e_free["tip_error_pct"]})
+        for v in COUPLED:
+            lab = variant_label(v)
+            if v["subsegments"] == 1 and (key(s), lab) in vp:
+                same = ref[(key(s), v["holes"])]
+                e = error_row(d, s, lab, vp[(key(s), lab)], same)
+                dec[f"coupled_{v['holes']}_vs_same_hole_mm"] = e["tip_error_mm"]
+                dec[f"coupled_{v['holes']}_vs_same_hole_pct"] = e["tip_error_pct"]
         decomposition.append(dec)
     res.tables["tip_errors"] = table
     res.tables["decomposition"] = decomposition

@@ -151,3 +151,21 @@ def test_report_tables_are_standard_json(quick_report):
     assert len(files) > 10
     for f in files:
         json.loads(f.read_text(), parse_constant=refuse)
+
+
+def test_coupled_contact_in_the_actuated_study_and_the_stability_maps(quick_report):
+    """The coupled contact (free holes, n = 1) is within 1 % of the free-hole reference on the quick
+    cases where the paper's default errs several %; its convergence map over tension and mu is
+    reported point by point (failures listed, not hidden)."""
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "actuated_tip_errors.json").read_text())
+    coupled = [r for r in rows if r["model"] == "VP coupled, free holes, n=1" and r["gravity_m_s2"] == 9.81]
+    paper = {r["case"]: r for r in rows if r["model"] == "VP reg 0.001, n=1"}
+    assert coupled and all(r["converged"] for r in coupled)
+    for r in coupled:
+        assert r["tip_error_pct"] < 1.0
+        assert r["tip_error_mm"] < paper[r["case"]]["tip_error_mm"]
+    cmap = json.loads((out / "tables" / "stability_coupled_contact.json").read_text())
+    assert len(cmap) >= 12 and sum(r["converged"] for r in cmap) >= len(cmap) - 2
+    for r in cmap:
+        assert (r["tip_x_mm"] is None) == (not r["converged"])

@@ -23,6 +23,7 @@ a silent number):
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -307,8 +308,43 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
     return out
 
 
+# --- the coupled contact: convergence over tension, mu and the hole model ---------------------------
+
+def _coupled_point(p: dict, design) -> dict:
+    from vp_model.contact import Friction
+    from vp_model.loadcase import LoadCase
+
+    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}, gravity_m_s2=p["gravity"]),
+                                     contact="coupled", holes=p["holes"], friction=Friction(mu=p["mu"]))
+    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
+            "tip_mm": _tip_mm(r), "wall_time_s": r.wall_time_s}
+
+
+def coupled_map(ctx: Context) -> list[dict]:
+    """Does the coupled contact converge everywhere the reference does?  Tension sweeps to 100 N
+    per rod, both hole models, frictionless and at the suite's mu, with and without gravity."""
+    from validation.cases import PAPER_MU_ESTIMATE
+
+    tens = [10.0, 30.0, 100.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0]
+    holes = ("free",) if ctx.quick else ("free", "tied")
+    grav = (9.81,) if ctx.quick else (9.81, 0.0)
+    pts = [{"map": "coupled", "rod": rod, "tension_n": t, "holes": h, "mu": mu, "gravity": g}
+           for rod in ("1-1", "2-2") for h in holes for mu in (0.0, PAPER_MU_ESTIMATE) for g in grav for t in tens]
+    rows = ctx.grid(NAME, pts, functools.partial(_coupled_point, design=ctx.design), desc="coupled contact")
+    out = []
+    for r in rows:
+        p = r["params"]
+        out.append({"rod": p["rod"], "tension_n": p["tension_n"], "holes": p["holes"], "mu": p["mu"],
+                    "gravity_m_s2": p["gravity"], "converged": bool(r.get("converged")),
+                    "newton_iterations": r.get("iterations"), "residual": r.get("residual"),
+                    "tip_x_mm": (r.get("tip_mm") or [None])[0] if r.get("converged") else None,
+                    "wall_time_s": r.get("wall_time_s"), "message": r.get("message", r.get("error", ""))})
+    return out
+
+
 def run(ctx: Context) -> StudyResult:
     res = StudyResult(NAME, TITLE)
+    res.tables["coupled_contact"] = coupled_map(ctx)
     res.tables["straight_starts"] = straight_map(ctx)
     res.tables["tension_sweep"] = tension_map(ctx)
     res.tables["friction_contraction"] = friction_map(ctx)

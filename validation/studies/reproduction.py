@@ -143,11 +143,16 @@ def vp_vs_exact_pct(act, case: str, disk: int | None, mu: float) -> tuple[float 
         ref = act.data.reference.get(f"{case}|9.81|{m}|free") or {}
         vp = act.data.vp.get(f"{case}|9.81|{m}|{lab}") or {}
         if ref.get("converged") and vp.get("converged"):
-            pct = float(paper_percent(np.asarray(vp["disk_positions_m"])[disk - 1],
-                                      np.asarray(ref["disk_positions_m"])[disk - 1])[0])
-            return pct, (f"ours = the paper's VP ({lab}) against the exact rods reference (free holes, mu = {m:g}) "
-                         f"at disk {disk} in the paper's % measure: the model error alone, beside the paper's "
-                         "model-vs-experiment figure")
+            p_ref = np.asarray(ref["disk_positions_m"])[disk - 1]
+            pct = float(paper_percent(np.asarray(vp["disk_positions_m"])[disk - 1], p_ref)[0])
+            why = (f"ours = the paper's VP ({lab}) against the exact rods reference (free holes, mu = {m:g}) "
+                   f"at disk {disk} in the paper's % measure: the model error alone, beside the paper's "
+                   "model-vs-experiment figure")
+            cp = act.data.vp.get(f"{case}|9.81|{m}|VP coupled, free holes, n=1") or {}
+            if cp.get("converged"):
+                c = float(paper_percent(np.asarray(cp["disk_positions_m"])[disk - 1], p_ref)[0])
+                why += f"; the coupled VP (free holes, n = 1): {c:.2f} %"
+            return pct, why
     return None, f"ours: case {case} not in the actuated grid of this run (quick grids hold fewer cases)"
 
 

@@ -162,3 +162,12 @@ def test_defaults_with_a_cost_are_printed_with_the_reason(cli_json):
 def test_contact_flags_that_do_not_apply_are_refused(capsys, argv, words):
     err = _fails(capsys, ["static", "--tension", "1-1=5"] + argv)
     assert words in err
+
+
+def test_unstable_linearisation_says_so(cli_json):
+    """Rod 1-1 at 300 N (beyond the core spans' Euler load): negative omega^2 -> flagged, exit 1,
+    never a '0.0000 Hz' mode with exit 0; a stable case is not flagged."""
+    code, d = cli_json("modes", "--tension", "1-1=300", "--mu", "0", "--n-modes", "3", expect=1)
+    assert d["unstable"] is True and min(d["unstable_omega2_rad2_s2"]) < 0
+    _, ok = cli_json("modes", "--n-modes", "3")
+    assert ok["unstable"] is False and min(ok["frequencies_hz"]) > 1.0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot, positive_int
 from .models import add_model_args, check_resources, defaults_used, model_adapter
 
@@ -32,7 +34,15 @@ def run(args: argparse.Namespace) -> int:
         lab = result.labels[k] if k < len(result.labels) else ""
         lines.append(f"  mode {k + 1}: {f:10.4f} Hz  {lab}")
     payload = result.to_dict()
+    w2 = np.asarray(result.details.get("omega2_rad2_s2", []), float)
+    unstable = bool(w2.size and np.min(w2) < -1e-9 * max(np.max(np.abs(w2)), 1e-300))
+    payload["unstable"] = unstable
+    if unstable:
+        neg = [float(x) for x in w2 if x < 0]
+        lines.append(f"UNSTABLE equilibrium: {len(neg)} negative omega^2 ({', '.join(f'{x:.4g}' for x in neg)} "
+                     "rad^2/s^2): the listed 0 Hz modes are divergent directions, not vibrations")
+        payload["unstable_omega2_rad2_s2"] = neg
     payload["defaults"] = defaults = defaults_used(spec, args)
     lines += [f"default {k} = {v['value']} ({v['flag']}): {v['reason']}" for k, v in defaults.items()]
     emit(args, payload, "\n".join(lines))
-    return 0
+    return 1 if unstable else 0

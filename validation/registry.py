@@ -22,14 +22,19 @@ scikit-fem or gmsh.
 
 from __future__ import annotations
 
+import ast
+import functools
 import importlib
+import importlib.util
+import os
 from dataclasses import dataclass, fields, is_dataclass
+from types import SimpleNamespace
 from typing import Any
 
 from vp_model.results import InputError
 
 __all__ = ["ModelSpec", "MODELS", "CAPABILITIES", "register_model", "get_model", "model_names", "availability",
-           "is_available"]
+           "is_available", "source_defaults"]
 
 #: What a model can do: static equilibria, natural modes, time integration, rod tensions
 #: as loads, gravity as a load, export of a field file (VTU).
@@ -142,6 +147,47 @@ class ModelSpec:
 
 #: name -> :class:`ModelSpec`, in the order of ``--model`` choices.
 MODELS: dict[str, ModelSpec] = {}
+
+
+@functools.lru_cache(maxsize=None)
+def source_defaults(module: str, cls: str) -> SimpleNamespace:
+    """Defaults of an options dataclass and its module's constants, read without importing it.
+
+    The CLI builds every model's flag group (and its ``--help`` text) on each call; importing
+    the model modules for their defaults would load scipy.sparse and scikit-fem for a
+    ``vpfea static --model vp``.  The module's source is parsed instead: its module-level
+    literal constants (``NAME = ("a", "b")``) and the literal field defaults of class ``cls``
+    become attributes.  Anything not a literal, or a module that cannot be located, falls back
+    to importing the module (the same values, only slower).
+    """
+    try:
+        top, *rest = module.split(".")
+        spec = importlib.util.find_spec(top)
+        base = os.path.join(spec.submodule_search_locations[0], *rest)
+        path = base + ".py" if os.path.exists(base + ".py") else os.path.join(base, "__init__.py")
+        with open(path, encoding="utf-8") as fh:
+            tree = ast.parse(fh.read(), path)
+        out: dict[str, Any] = {}
+        found = False
+        for node in tree.body:
+            if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+                try:
+                    out[node.targets[0].id] = ast.literal_eval(node.value)
+                except ValueError:
+                    pass
+            elif isinstance(node, ast.ClassDef) and node.name == cls:
+                found = True
+                for item in node.body:
+                    if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name) and item.value is not None:
+                        out[item.target.id] = ast.literal_eval(item.value)     # ValueError -> fallback
+        if not found:
+            raise LookupError(cls)
+        return SimpleNamespace(**out)
+    except Exception:
+        mod = importlib.import_module(module)
+        consts = {k: v for k, v in vars(mod).items() if k.isupper()}
+        d = getattr(mod, cls)()
+        return SimpleNamespace(**consts, **{f.name: getattr(d, f.name) for f in fields(d)})
 
 
 def register_model(spec: ModelSpec) -> ModelSpec:

@@ -23,21 +23,42 @@ options) -> StaticResult`` and ``solve_modes(design, load, n_modes, options) -> 
 with :class:`VPOptions`; the options' fields are also accepted as keywords.
 """
 
-from .contact import Friction
-from .design import (Disk, Material, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies, load_design,
-                     prototype, save_design)
-from .dynamic_result import DynamicResult
-from .dynamic_system import SingularMassError, VPDynamics
-from .dynamics import INTEGRATORS, simulate
-from .integrators import NewtonConvergenceError
-from .loadcase import LoadCase, TensionInput
-from .lumping import Lumping, build_frames
-from .model import VPModel, cached_model
-from .modes import linearise, solve_modes, vp_modes
-from .options import VPOptions
-from .results import ConvergenceError, InputError, ModalResult, StaticResult
-from .spectrum import FFTPeak, fft_peak
-from .statics import solve_static
+# A lazy PEP 562 face: each name is imported from its module on first access, so
+# ``import vp_model`` (and the statics path) does not pay for the dynamics, the integrators
+# or scipy.integrate.
+import importlib as _importlib
+
+_WHERE = {
+    "Friction": "contact",
+    **dict.fromkeys(("Disk", "Material", "RobotDesign", "Segment", "Wire", "bare_wire", "disk_rigid_bodies",
+                     "load_design", "prototype", "save_design"), "design"),
+    "DynamicResult": "dynamic_result",
+    "SingularMassError": "dynamic_system", "VPDynamics": "dynamic_system",
+    "INTEGRATORS": "dynamics", "simulate": "dynamics",
+    "NewtonConvergenceError": "integrators",
+    "LoadCase": "loadcase", "TensionInput": "loadcase",
+    "Lumping": "lumping", "build_frames": "lumping",
+    "VPModel": "model", "cached_model": "model",
+    "linearise": "modes", "solve_modes": "modes", "vp_modes": "modes",
+    "VPOptions": "options",
+    "ConvergenceError": "results", "InputError": "results", "ModalResult": "results", "StaticResult": "results",
+    "FFTPeak": "spectrum", "fft_peak": "spectrum",
+    "solve_static": "statics",
+}
+
+
+def __getattr__(name):
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'vp_model' has no attribute {name!r}")
+    value = getattr(_importlib.import_module(f".{mod}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))
+
 
 __all__ = [
     # the contract

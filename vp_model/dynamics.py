@@ -33,17 +33,30 @@ from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .design import RobotDesign
 from .dynamic_result import DynamicResult
-from .dynamic_system import SingularMassError, VPDynamics
-from .integrators import NewtonConvergenceError, integrate_fixed
 from .loadcase import LoadCase, TensionInput
 from .loads import elastic_energy, gravity_energy
 from .model import cached_model, is_planar
 from .options import VPOptions
 from .statics import solve_static
+
+# VPDynamics, SingularMassError (vp_model.dynamic_system), NewtonConvergenceError and the
+# integrators (vp_model.integrators, scipy.integrate) are imported on first use: importing this
+# module for METHODS / START_RULES (the CLI's --help) does not load scipy.
+_LAZY = {"VPDynamics": "dynamic_system", "SingularMassError": "dynamic_system",
+         "NewtonConvergenceError": "integrators", "integrate_fixed": "integrators"}
+
+
+def __getattr__(name):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{mod}", __package__), name)
+
 
 __all__ = [
     "TensionInput",
@@ -138,6 +151,8 @@ def _solve_ivp_run(method: str, implicit: bool):
             kw["first_step"] = s.first_step
         if implicit and s.jac:
             kw["jac"] = system.jac
+        from scipy.integrate import solve_ivp
+
         sol = solve_ivp(system.rhs, span, X, method=method, **kw)
         Y = np.empty((t_eval.size, X.size))
         if sol.sol is not None and t_eval.size:
@@ -155,6 +170,8 @@ def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         kw["first_step"] = s.first_step
     if s.jac:
         kw["jac"] = system.jac
+    from .integrators import integrate_fixed
+
     Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
     return Span(Y, ys[-1], sv.nfev, sv.njev, sv.nlu, ts.size - 1, True,
                 "fixed-step generalised-alpha: reached the end of the span", float(span[1]), [sv])
@@ -360,6 +377,8 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
         from .coupled.dynamics import coupled_dynamics
         sys_ = coupled_dynamics(design, opts, model, tfun, g, planar, fast_planar)
     else:
+        from .dynamic_system import VPDynamics
+
         sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar)
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])

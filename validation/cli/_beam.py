@@ -13,9 +13,9 @@ from .common import CLIError, positive_int
 
 def add_args(group) -> None:
     """Beam flags (``--rods`` is common to the FE models and defined by the caller)."""
-    from fea_reference.beam import BeamOptions
+    from validation.registry import source_defaults
 
-    d = BeamOptions()
+    d = source_defaults("fea_reference.beam", "BeamOptions")       # no scipy/scikit-fem import for --help
     group.add_argument("--elements-per-spacing", type=positive_int, default=d.elements_per_spacing,
                        metavar="N", help=f"beam elements per disk spacing (default {d.elements_per_spacing})")
     group.add_argument("--mass", choices=["consistent", "lumped"], default=d.mass,

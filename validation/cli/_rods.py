@@ -13,9 +13,10 @@ from .common import CLIError, positive_int
 
 
 def add_args(group) -> None:
-    from fea_reference.rods.options import HOLE_MODELS, METHODS, TENSION_READINGS, RodsOptions
+    from validation.registry import source_defaults
 
-    d = RodsOptions()
+    d = source_defaults("fea_reference.rods.options", "RodsOptions")   # without importing the solver
+    HOLE_MODELS, METHODS, TENSION_READINGS = d.HOLE_MODELS, d.METHODS, d.TENSION_READINGS
     group.add_argument("--holes", choices=HOLE_MODELS, default=None,
                        help=f"rods: how a rod passes a disk hole: free slope (default {d.holes}) or tied along "
                             "the disk normal (the VP's assumption)")

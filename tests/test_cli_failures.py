@@ -171,3 +171,24 @@ def test_unstable_linearisation_says_so(cli_json):
     assert d["unstable"] is True and min(d["unstable_omega2_rad2_s2"]) < 0
     _, ok = cli_json("modes", "--n-modes", "3")
     assert ok["unstable"] is False and min(ok["frequencies_hz"]) > 1.0
+
+
+def test_suspect_branches_are_flagged(cli_json):
+    """The paper contact's answer for rod 2-1 at 10 N with gravity converges with sign-alternating
+    contact forces (and a gravity response that points the wrong way): flagged; the coupled
+    contact's answer for the same case is not."""
+    _, paper = cli_json("static", "--tension", "2-1=10", "--contact-model", "paper", "--mu", "0")
+    _, coupled = cli_json("static", "--tension", "2-1=10", "--mu", "0")
+    assert paper["converged"] and paper["suspect_branch"] and "change sign" in paper["suspect_branch"][0]
+    assert coupled["converged"] and coupled["suspect_branch"] == []
+
+
+def test_sweep_jumps():
+    from validation.diagnostics import sweep_jumps
+
+    T = [5, 10, 15, 20, 25]
+    smooth = [[0, 0, 0.24], [0.01, 0, 0.239], [0.02, 0, 0.238], [0.03, 0, 0.236], [0.04, 0, 0.233]]
+    jump = [p[:] for p in smooth]
+    jump[3][0] = -0.06
+    jump[4][0] = -0.05
+    assert sweep_jumps(T, smooth) == [] and sweep_jumps(T, jump) == [3]

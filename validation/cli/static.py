@@ -34,6 +34,12 @@ def run(args: argparse.Namespace) -> int:
     if result.message:
         human += f"\n{result.message}"
     payload = result.to_dict()
+    if spec.name == "vp":
+        from validation.diagnostics import suspect_branch
+
+        payload["suspect_branch"] = suspect = suspect_branch(result, design, load, options.contact)
+        for w in suspect:
+            human += f"\nSUSPECT: {w}"
     payload["defaults"] = defaults = defaults_used(spec, args)
     for k, v in defaults.items():
         human += f"\ndefault {k} = {v['value']} ({v['flag']}): {v['reason']}"

@@ -132,6 +132,17 @@ def tension_map(ctx: Context) -> list[dict]:
                     "tip_x_mm": r.get("tip_mm", [math.nan])[0], "max_k_rh": r.get("max_k_rh"),
                     "max_contact_n": r.get("max_contact_n"), "span_euler_load_n": p_span,
                     "verdict": verdict, "message": r.get("message", r.get("error", ""))})
+    # a converged point whose tip jumps relative to its neighbours: a branch switch, not a trend
+    from validation.diagnostics import sweep_jumps
+
+    for rod in ("1-1", "2-2"):
+        pts_ok = [(i, r) for i, r in enumerate(out) if r["rod"] == rod and r["converged"]]
+        ok_rows = [rows[i] for i, _ in pts_ok]
+        if len(pts_ok) >= 5:       # a jump needs neighbours on both sides at a fine enough spacing
+            jumps = sweep_jumps([r["tension_n"] for _, r in pts_ok],
+                                [np.asarray(o["tip_mm"]) * 1e-3 for o in ok_rows])
+            for j in jumps:
+                out[pts_ok[j][0]]["verdict"] += "; tip jumps from the previous tension (suspect branch)"
     return out
 
 

@@ -32,7 +32,6 @@ One real state goes through :meth:`VPDynamics.rhs` with a LAPACK Cholesky solve 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dposv as _dposv
 
 from .contact import Friction, actuation_loads
 from .dynamics_kinematics import chain_bias_accelerations
@@ -76,7 +75,8 @@ class VPDynamics:
     """
 
     def __init__(self, model: VPModel, tension, gravity_m_s2, friction: Friction | None = None, *,
-                 planar: bool = False, fast_planar: bool = True, check_mass: bool = True):
+                 planar: bool = False, fast_planar: bool = True, check_mass: bool = True,
+                 kernels: bool | None = None):
         self.model = model
         self.frames = fr = model.frames
         self.friction = friction or Friction()
@@ -95,6 +95,18 @@ class VPDynamics:
         self.fast = self.planar and fast_planar
         if self.fast:
             self.pd = PlanarDynamics(fr, self.gravity, self.friction)
+        #: the compiled planar kernel (vp_model.kernels) or None; ``kernels=False`` forces numpy
+        self.kernel = None
+        self.kernel_note = None
+        if self.fast and kernels is not False:
+            from . import kernels as _k
+
+            if _k.available():
+                self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
+            else:
+                self.kernel_note = _k.unavailable_reason()
+        elif not self.fast:
+            self.kernel_note = "spatial chain: numpy path (no compiled spatial kernel yet)"
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)
@@ -202,7 +214,15 @@ class VPDynamics:
     def rhs(self, t: float, X: np.ndarray) -> np.ndarray:
         """X-dot for one real state (2 n,): the path every integrator step takes."""
         self.stats["rhs_calls"] += 1
+        k = self.kernel
+        if k is not None and X.dtype == np.float64:
+            T = np.asarray(self.tension(t), dtype=float)
+            if k.supports(T):
+                self.stats["rhs_lanes"] += 1
+                return k.rhs(X, T)
         if self.fast and X.dtype == np.float64:
+            from scipy.linalg.lapack import dposv as _dposv
+
             n = self.n
             xd = X[n:]
             M, Q = self._terms_planar(X[:n], xd, t, True)
@@ -219,6 +239,11 @@ class VPDynamics:
     def jac(self, t: float, X: np.ndarray) -> np.ndarray:
         """d X-dot / d X (2 n, 2 n), exact by the complex step in 2 n batched lanes."""
         self.stats["jac_calls"] += 1
+        k = self.kernel
+        if k is not None:
+            T = np.asarray(self.tension(t), dtype=float)
+            if k.supports(T):
+                return k.jac(X, T)
         return complex_step_jacobian(self.rhs_batch(t, complex_step_lanes(X)))
 
     # --- energy -------------------------------------------------------------------------------

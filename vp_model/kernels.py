@@ -1,0 +1,511 @@
+"""Compiled (numba) kernels of the VP dynamics: the planar right-hand side and its Jacobian.
+
+The planar right-hand side of Eq. (58) for the paper's dynamic cases (8 unknowns) costs
+~45 numpy calls of ~1 us each on 8-element arrays in :mod:`vp_model.dynamics_planar`: call
+overhead, not arithmetic.  :func:`planar_rhs` is the same computation as one compiled
+function with scalar loops (one implementation, generic over float64 / complex128):
+
+* the planar chain (chord form) of :class:`vp_model.dynamics_planar.PlanarDynamics`:
+  the series functions sigma, sigma', sigma'' (Taylor for |w| < 1, closed forms beyond),
+  the stacked linear partials G, M_wgt = G^T diag(m) G + T^T diag(I_yy) T, the bias
+  accelerations, gravity and the elastic forces of Eqs. (23)-(29);
+* every tensioned rod's contact least squares (:func:`vp_model.contact.ls_operator`, the
+  same augmented system, factorised once) and the fixed-iteration friction rule of Sec. 6.2
+  (:func:`vp_model.contact.friction_fixed_point` with sat(d-dot / d_sat));
+* the solve M_wgt a = V_wgt by Gaussian elimination (pivots chosen on real parts, so the
+  complex step follows the real run's branch).
+
+:func:`planar_jac` is the complex-step Jacobian inside the kernel: the 2 n lanes
+X + i h e_k evaluated in a compiled loop, exact to round-off.
+
+The numpy path (:mod:`vp_model.dynamics_planar`) is kept as the reference these kernels are
+tested against (``tests/test_kernels.py``).  Compiled code is cached on disk (``cache=True``,
+``NUMBA_CACHE_DIR`` to move it): the first process compiles (measured by
+:func:`compile_seconds`), later ones load.  Without numba (or with ``VPFEA_KERNELS=0``)
+:func:`available` is False and the dynamics use the numpy path.
+
+Not compiled here (numpy path): the general spatial chain, tolerance-mode friction
+(``Friction.tol``) and rods with holes off the x-z plane.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+from .newton import COMPLEX_STEP
+from .series import TERMS, taylor_matrix
+
+__all__ = ["available", "unavailable_reason", "PlanarKernel", "compile_seconds"]
+
+_REASON: str | None = None
+_NB = None
+_FUNCS: dict = {}
+_COMPILE_S: dict = {}
+
+#: (TERMS, 3) power-series coefficients in w of S = c_1, S', S'' (as dynamics_planar)
+_MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
+
+
+def _numba():
+    global _NB, _REASON
+    if _NB is not None or _REASON is not None:
+        return _NB
+    if os.environ.get("VPFEA_KERNELS", "1").strip().lower() in ("0", "no", "off", "false", "numpy"):
+        _REASON = "compiled kernels disabled (VPFEA_KERNELS=0): numpy path"
+        return None
+    try:
+        import numba
+    except Exception as exc:          # pragma: no cover - depends on the environment
+        _REASON = f"numba unavailable ({type(exc).__name__}: {exc}): numpy path"
+        return None
+    _NB = numba
+    return numba
+
+
+def available() -> bool:
+    """Can the compiled kernels be used (numba importable and not disabled)?"""
+    return _numba() is not None
+
+
+def unavailable_reason() -> str | None:
+    """The one-line note why the numpy path is used, or None."""
+    _numba()
+    return _REASON
+
+
+def compile_seconds() -> dict:
+    """Wall seconds of the first call of each kernel in this process (compile or cache load)."""
+    return dict(_COMPILE_S)
+
+
+# ---------------------------------------------------------------------------------------------
+# the kernels (plain Python, compiled by numba.njit on first use)
+# ---------------------------------------------------------------------------------------------
+def _solve_inplace(K, B):
+    """Solve K X = B in place (X in B) by Gaussian elimination, pivots on |Re|."""
+    n = K.shape[0]
+    m = B.shape[1]
+    for k in range(n):
+        p = k
+        best = abs(K[k, k].real)
+        for i in range(k + 1, n):
+            v = abs(K[i, k].real)
+            if v > best:
+                best = v
+                p = i
+        if p != k:
+            for j in range(n):
+                tmp = K[k, j]
+                K[k, j] = K[p, j]
+                K[p, j] = tmp
+            for j in range(m):
+                tmp = B[k, j]
+                B[k, j] = B[p, j]
+                B[p, j] = tmp
+        piv = K[k, k]
+        for i in range(k + 1, n):
+            f = K[i, k] / piv
+            if f != 0:
+                for j in range(k + 1, n):
+                    K[i, j] -= f * K[k, j]
+                for j in range(m):
+                    B[i, j] -= f * B[k, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(m):
+            s = B[k, j]
+            for i in range(k + 1, n):
+                s -= K[k, i] * B[i, j]
+            B[k, j] = s / K[k, k]
+
+
+def _planar_terms(beta, bd, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                  mu, n_iter, d_sat, reg, mat, want_q):
+    """(M_wgt (S, S), V_wgt (S,)) of the planar chain; see the module text."""
+    S = beta.shape[0]
+    R = T.shape[0]
+    zero = beta[0] * 0.0
+    theta = np.empty_like(beta)
+    Theta = np.empty_like(beta)
+    mu_ = np.empty_like(beta)
+    sig = np.empty_like(beta)
+    s1 = np.empty_like(beta)
+    s2 = np.empty_like(beta)
+    acc = zero
+    for i in range(S):
+        theta[i] = beta[i] * L[i]
+        acc = acc + theta[i]
+        Theta[i] = acc
+        h = 0.5 * theta[i]
+        mu_[i] = acc - h
+        w = h * h
+        if abs(w) < 1.0:
+            # Taylor series, one power table (as vp_model.series.taylor)
+            a0 = zero
+            a1 = zero
+            a2 = zero
+            pw = zero + 1.0
+            for k in range(mat.shape[0]):
+                a0 = a0 + pw * mat[k, 0]
+                a1 = a1 + pw * mat[k, 1]
+                a2 = a2 + pw * mat[k, 2]
+                pw = pw * w
+            sig[i] = a0
+            s1[i] = a1
+            s2[i] = a2
+        else:
+            th = np.sqrt(w)
+            C = np.cos(th)
+            Sv = np.sin(th) / th
+            S1 = (C - Sv) / (2 * w)
+            sig[i] = Sv
+            s1[i] = S1
+            s2[i] = (-Sv / 2 - 3 * S1) / (2 * w)
+    sn = np.sin(mu_)
+    cn = np.cos(mu_)
+    # stacked linear partials G (2S, S): G[r, k] = sum_{m <= i(r)} E[m, k]
+    G = np.zeros((2 * S, S), dtype=beta.dtype)
+    ux = np.empty_like(beta)
+    uz = np.empty_like(beta)
+    for m in range(S):
+        Ls = L[m] * sig[m]
+        ux[m] = cn[m] * Ls
+        uz[m] = -sn[m] * Ls
+    for m in range(S):
+        dgm = 0.5 * L[m] * L[m] * 2.0 * (0.5 * theta[m]) * s1[m]
+        for k in range(S):
+            if k < m:
+                D = L[k]
+            elif k == m:
+                D = 0.5 * L[m]
+            else:
+                D = 0.0
+            ex = ux[m] * D
+            ez = uz[m] * D
+            if k == m:
+                ex = ex + sn[m] * dgm
+                ez = ez + cn[m] * dgm
+            if m > 0:
+                G[m, k] = G[m - 1, k] + ex
+                G[S + m, k] = G[S + m - 1, k] + ez
+            else:
+                G[m, k] = ex
+                G[S + m, k] = ez
+    M = np.zeros((S, S), dtype=beta.dtype)
+    for a in range(S):
+        for b in range(a, S):
+            s = zero
+            for r in range(S):
+                s = s + mass[r] * (G[r, a] * G[r, b] + G[S + r, a] * G[S + r, b])
+            # M_rot = T^T diag(Iyy) T, T[i, k] = L_k (k <= i)
+            rot = 0.0
+            for i in range(b, S):
+                rot += Iyy[i]
+            s = s + rot * L[a] * L[b]
+            M[a, b] = s
+            M[b, a] = s
+    Q = np.empty_like(beta)
+    if not want_q:
+        return M, Q
+    # bias accelerations [ax; az] (prefix sums) and frame forces F = g2 - m2 acc
+    F = np.empty(2 * S, dtype=beta.dtype)
+    cx = zero
+    cz = zero
+    mud_acc = zero
+    for m in range(S):
+        w = 0.25 * theta[m] * theta[m]
+        sig_h = theta[m] * s1[m]
+        sig_hh = 2.0 * s1[m] + 4.0 * w * s2[m]
+        hd = 0.5 * L[m] * bd[m]
+        mud = mud_acc + 0.5 * L[m] * bd[m]
+        mud_acc = mud_acc + L[m] * bd[m]
+        ce = L[m] * (sig_hh * hd * hd - sig[m] * mud * mud)
+        cp = 2.0 * L[m] * sig_h * hd * mud
+        cx = cx + sn[m] * ce + cn[m] * cp
+        cz = cz + cn[m] * ce - sn[m] * cp
+        F[m] = g2[m] - mass[m] * cx
+        F[S + m] = g2[S + m] - mass[m] * cz
+    # elastic (planar: gamma = 0)
+    bad = False
+    for i in range(S):
+        for j in range(R):
+            if (beta[i] * hx_all[j]).real >= 1.0:
+                bad = True
+    for i in range(S):
+        ej = zero + core_ej[i]
+        for j in range(R):
+            ej = ej + rod_ej[i, j] / (1.0 - beta[i] * hx_all[j])
+        if bad:
+            ej = zero + np.nan
+        Q[i] = -(L[i] * ej) * beta[i]
+    My = np.zeros(S, dtype=beta.dtype)
+    any_t = False
+    for j in range(R):
+        if T[j] != 0.0:
+            any_t = True
+    if any_t:
+        posx = np.empty_like(beta)
+        posz = np.empty_like(beta)
+        px = zero
+        pz = zero
+        for m in range(S):
+            Ls = L[m] * sig[m]
+            px = px + sn[m] * Ls
+            pz = pz + cn[m] * Ls
+            posx[m] = px
+            posz[m] = pz
+        for j in range(R):
+            Tj = T[j]
+            if Tj == 0.0:
+                continue
+            hx = hx_all[j]
+            nc = rod_nc[j]
+            end = rod_end[j]
+            ni = nc + 1
+            s_ = np.empty(ni, dtype=beta.dtype)
+            c_ = np.empty(ni, dtype=beta.dtype)
+            lever = np.empty(ni, dtype=beta.dtype)
+            prx = np.empty(ni, dtype=beta.dtype)
+            prz = np.empty(ni, dtype=beta.dtype)
+            for a in range(ni):
+                fidx = rod_contact[j, a] if a < nc else end
+                th = Theta[fidx]
+                s_[a] = np.sin(th)
+                c_[a] = np.cos(th)
+                prx[a] = posx[fidx] + hx * c_[a] - hx
+                prz[a] = posz[fidx] - hx * s_[a]
+                lever[a] = prz[a] * s_[a] - prx[a] * c_[a]
+            Tend = zero + Tj
+            if nc > 0:
+                # A = [cos; -sin; la] (3, nc); augmented system of ls_operator
+                la = np.empty(nc, dtype=beta.dtype)
+                fro2 = 0.0
+                for a in range(nc):
+                    la[a] = prz[a] * c_[a] + prx[a] * s_[a]
+                    fro2 += c_[a].real ** 2 + s_[a].real ** 2 + la[a].real ** 2
+                fro = math.sqrt(fro2)
+                aa = fro / math.sqrt(3.0 * nc)
+                dd = -(reg * fro) ** 2 / aa
+                n = 3 + nc
+                K = np.zeros((n, n), dtype=beta.dtype)
+                B = np.zeros((n, 3), dtype=beta.dtype)
+                for r in range(3):
+                    K[r, r] = aa
+                    B[r, r] = 1.0
+                for a in range(nc):
+                    K[0, 3 + a] = c_[a]
+                    K[3 + a, 0] = c_[a]
+                    K[1, 3 + a] = -s_[a]
+                    K[3 + a, 1] = -s_[a]
+                    K[2, 3 + a] = la[a]
+                    K[3 + a, 2] = la[a]
+                    K[3 + a, 3 + a] = dd
+                _solve_inplace(K, B)
+                # X = B[3:, :] (nc, 3); f_T = X (T c_n - b_T0), c_n = [s, c, lever] at the end
+                v0 = Tj * s_[nc]
+                v1 = Tj * c_[nc] - Tj
+                v2 = Tj * lever[nc]
+                fT = np.empty(nc, dtype=beta.dtype)
+                for a in range(nc):
+                    fT[a] = B[3 + a, 0] * v0 + B[3 + a, 1] * v1 + B[3 + a, 2] * v2
+                f = fT.copy()
+                ffr = np.zeros(nc, dtype=beta.dtype)
+                has_fr = False
+                if mu > 0:
+                    # H = X c_c^T - (X c_n) 1^T, c_c = [sin, cos, lever] at the contacts
+                    H = np.empty((nc, nc), dtype=beta.dtype)
+                    for a in range(nc):
+                        gn = B[3 + a, 0] * s_[nc] + B[3 + a, 1] * c_[nc] + B[3 + a, 2] * lever[nc]
+                        for b in range(nc):
+                            H[a, b] = B[3 + a, 0] * s_[b] + B[3 + a, 1] * c_[b] + B[3 + a, 2] * lever[b] - gn
+                    musig = np.empty(nc, dtype=beta.dtype)
+                    for a in range(nc):
+                        cf = rod_contact[j, a]
+                        ddot = zero
+                        for m in range(cf + 1, end + 1):
+                            ddot = ddot + L[m] * hx * bd[m]
+                        if abs(ddot.real) <= d_sat:
+                            sv = ddot / d_sat
+                        elif ddot.real > 0:
+                            sv = zero + 1.0
+                        else:
+                            sv = zero - 1.0
+                        musig[a] = mu * sv
+                    for it in range(1, n_iter + 1):
+                        if has_fr:
+                            for a in range(nc):
+                                s = fT[a]
+                                for b in range(nc):
+                                    s = s + H[a, b] * ffr[b]
+                                f[a] = s
+                        if it == n_iter:
+                            break
+                        for a in range(nc):
+                            fa = f[a]
+                            if fa.real < 0:
+                                fa = -fa
+                            elif fa.real == 0:
+                                fa = fa * 0.0
+                            ffr[a] = musig[a] * fa
+                        has_fr = True
+                for a in range(nc):
+                    cf = rod_contact[j, a]
+                    if has_fr:
+                        F[cf] += f[a] * c_[a] - ffr[a] * s_[a]
+                        F[S + cf] -= f[a] * s_[a] + ffr[a] * c_[a]
+                        My[cf] += hx * ffr[a]
+                        Tend = Tend - ffr[a]
+                    else:
+                        F[cf] += f[a] * c_[a]
+                        F[S + cf] -= f[a] * s_[a]
+            F[end] -= Tend * s_[nc]
+            F[S + end] -= Tend * c_[nc]
+            My[end] += hx * Tend
+        # Q += My @ T, T[i, k] = L_k (k <= i)
+        acc = zero
+        for k in range(S - 1, -1, -1):
+            acc = acc + My[k]
+            Q[k] = Q[k] + acc * L[k]
+    for k in range(S):
+        s = zero
+        for r in range(2 * S):
+            s = s + F[r] * G[r, k]
+        Q[k] = Q[k] + s
+    return M, Q
+
+
+def _planar_rhs(X, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                mu, n_iter, d_sat, reg, mat):
+    S = L.shape[0]
+    beta = X[:S].copy()
+    bd = X[S:].copy()
+    M, Q = _planar_terms(beta, bd, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                         mu, n_iter, d_sat, reg, mat, True)
+    B = np.empty((S, 1), dtype=X.dtype)
+    for i in range(S):
+        B[i, 0] = Q[i]
+    _solve_inplace(M, B)
+    out = np.empty(2 * S, dtype=X.dtype)
+    for i in range(S):
+        out[i] = bd[i]
+        out[S + i] = B[i, 0]
+    return out
+
+
+def _planar_jac(X, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                mu, n_iter, d_sat, reg, mat, h):
+    n = X.shape[0]
+    J = np.empty((n, n))
+    Xc = np.empty(n, dtype=np.complex128)
+    for k in range(n):
+        for i in range(n):
+            Xc[i] = X[i]
+        Xc[k] = X[k] + 1j * h
+        f = _rhs_c(Xc, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                   mu, n_iter, d_sat, reg, mat)
+        for i in range(n):
+            J[i, k] = f[i].imag / h
+    return J
+
+
+_rhs_c = None
+
+
+def _compiled():
+    """The njit-compiled kernels (compiled or loaded from the disk cache on first use)."""
+    global _rhs_c
+    if _FUNCS:
+        return _FUNCS
+    nb = _numba()
+    if nb is None:
+        raise RuntimeError(_REASON)
+    jit = nb.njit(cache=True, fastmath=False, nogil=True)
+    g = globals()
+    g["_solve_inplace"] = solve = jit(_solve_inplace)
+    g["_planar_terms"] = terms = jit(_planar_terms)
+    _FUNCS["solve"] = solve
+    _FUNCS["terms"] = terms
+    _FUNCS["rhs"] = g["_rhs_c"] = _rhs_c = jit(_planar_rhs)
+    _FUNCS["jac"] = jit(_planar_jac)
+    return _FUNCS
+
+
+class PlanarKernel:
+    """The compiled planar right-hand side of one :class:`vp_model.dynamic_system.VPDynamics`.
+
+    ``frames``, ``gravity`` (3,) and ``friction`` as :class:`~vp_model.dynamics_planar.PlanarDynamics`;
+    :meth:`supports` says whether a tension vector is inside the kernel's closed form.
+    """
+
+    def __init__(self, frames, gravity, friction):
+        L = np.ascontiguousarray(frames.lengths_m, dtype=float)
+        S = L.size
+        m = np.ascontiguousarray(frames.mass_kg, dtype=float)
+        g = np.asarray(gravity, dtype=float)
+        holes = np.asarray(frames.holes_m, dtype=float)
+        R = holes.shape[0]
+        ends = np.asarray(frames.rod_end_frames, dtype=np.int64)
+        contacts = [np.asarray(frames.contact_frames(j), dtype=np.int64) for j in range(R)]
+        nc = np.array([c.size for c in contacts], dtype=np.int64)
+        cmat = np.zeros((R, max(1, int(nc.max(initial=0)))), dtype=np.int64)
+        for j, c in enumerate(contacts):
+            cmat[j, :c.size] = c
+        scale = max(np.abs(holes).max(initial=0), 1e-30)
+        self.in_plane = np.abs(holes[:, 1]) <= 1e-12 * scale
+        self.closed = friction.tol is None
+        self._supported: dict = {}
+        self.args = (L, m, np.ascontiguousarray(np.asarray(frames.inertia_kg_m2, dtype=float)[:, 1]),
+                     np.concatenate([m * g[0], m * g[2]]), np.ascontiguousarray(holes[:, 0]),
+                     np.ascontiguousarray(frames.core_ej, dtype=float),
+                     np.ascontiguousarray(frames.rod_ej, dtype=float), ends, nc, cmat,
+                     float(friction.mu), int(friction.iterations), float(friction.d_sat_m_s),
+                     float(max(friction.contact_regularization, 1e-12)), _MAT)
+        self.S = S
+        f = _compiled()
+        self._rhs = f["rhs"]
+        self._jac = f["jac"]
+        self._terms = f["terms"]
+        self._warm()
+
+    def _warm(self) -> None:
+        """First calls (compile, or load from the on-disk cache), timed once per process."""
+        if "planar_rhs" in _COMPILE_S:
+            return
+        X = np.zeros(2 * self.S)
+        T = np.zeros(self.args[4].size)
+        t0 = time.perf_counter()
+        self._rhs(X, T, *self.args)
+        t1 = time.perf_counter()
+        self._jac(X, T, *self.args, COMPLEX_STEP)
+        t2 = time.perf_counter()
+        _COMPILE_S["planar_rhs"] = t1 - t0
+        _COMPILE_S["planar_jac"] = t2 - t1
+
+    def supports(self, tensions) -> bool:
+        """Every tensioned rod inside the closed form (fixed-iteration friction, hole in the x-z plane)?"""
+        T = np.asarray(tensions, dtype=float)
+        key = T.tobytes()
+        ok = self._supported.get(key)
+        if ok is None:
+            nz = T != 0
+            ok = bool(not nz.any() or (self.closed and np.all(self.in_plane[nz])))
+            if len(self._supported) < 4096:
+                self._supported[key] = ok
+        return ok
+
+    def rhs(self, X, tensions) -> np.ndarray:
+        """X-dot (2 S,) for one real state."""
+        return self._rhs(X, tensions, *self.args)
+
+    def jac(self, X, tensions) -> np.ndarray:
+        """d X-dot / d X (2 S, 2 S) by the complex step inside the kernel."""
+        return self._jac(np.ascontiguousarray(X, dtype=float), tensions, *self.args, COMPLEX_STEP)
+
+    def terms(self, beta, beta_dot, tensions):
+        """(M_wgt, V_wgt) for one state (real or complex), for the tests."""
+        dt = np.result_type(beta, beta_dot, float)
+        return self._terms(np.ascontiguousarray(beta, dtype=dt), np.ascontiguousarray(beta_dot, dtype=dt),
+                           np.asarray(tensions, dtype=float), *self.args, True)

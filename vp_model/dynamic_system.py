@@ -101,7 +101,9 @@ class VPDynamics:
         if self.fast and kernels is not False:
             from . import kernels as _k
 
-            if _k.available():
+            if not (kernels or _k.ENABLED):
+                self.kernel_note = "compiled kernels switched off (vp_model.kernels.ENABLED): numpy path"
+            elif _k.available():
                 self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
             else:
                 self.kernel_note = _k.unavailable_reason()

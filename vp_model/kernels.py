@@ -41,6 +41,9 @@ from .series import TERMS, taylor_matrix
 
 __all__ = ["available", "unavailable_reason", "PlanarKernel", "compile_seconds"]
 
+#: Use the compiled kernels where they apply (switch off to run the numpy reference path).
+ENABLED = True
+
 _REASON: str | None = None
 _NB = None
 _FUNCS: dict = {}

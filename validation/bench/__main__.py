@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-NAMES = ("statics", "dynamics", "beam", "solid", "rods", "coupled", "cli")
+NAMES = ("statics", "dynamics", "beam", "solid", "rods", "coupled", "cli", "all")
 
 
 def main(argv: list[str] | None = None) -> int:

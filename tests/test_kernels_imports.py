@@ -1,0 +1,41 @@
+"""Lean imports (issue 13): the statics path loads neither the dynamics nor scipy.integrate."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import vp_model
+
+
+def _modules(code: str) -> set:
+    out = subprocess.run([sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
+                         capture_output=True, text=True, check=True).stdout
+    return set(out.split())
+
+
+def test_vp_model_is_a_lazy_face_with_the_same_names():
+    assert set(vp_model.__all__) <= set(dir(vp_model))
+    for name in vp_model.__all__:
+        assert getattr(vp_model, name) is not None
+
+
+def test_statics_does_not_import_dynamics_or_scipy_integrate():
+    mods = _modules("import vp_model.statics, vp_model")
+    assert "scipy.integrate" not in mods and "vp_model.dynamic_system" not in mods and "numba" not in mods
+
+
+def test_cli_flag_defaults_from_source_equal_the_dataclasses():
+    from dataclasses import fields
+
+    from fea_reference.beam import BeamOptions
+    from fea_reference.rods.options import HOLE_MODELS, METHODS, RodsOptions
+
+    from validation.registry import source_defaults
+
+    for mod, cls in (("fea_reference.beam", BeamOptions), ("fea_reference.rods.options", RodsOptions)):
+        d = source_defaults(mod, cls.__name__)
+        for f in fields(cls):                          # the declared defaults (before __post_init__)
+            assert getattr(d, f.name) == f.default, f.name
+    d = source_defaults("fea_reference.rods.options", "RodsOptions")
+    assert d.HOLE_MODELS == HOLE_MODELS and d.METHODS == METHODS

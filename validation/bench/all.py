@@ -1,0 +1,129 @@
+"""Every issue-13 figure in one table: ``python -m validation.bench all [--repeats N]``.
+
+Today's path (the numpy reference, ``vp_model.kernels.ENABLED = False``) beside the new one
+(compiled kernels), medians of ``--repeats`` runs measured alternately in one run, and the
+ratio (new speed / old speed).  Rows: the right-hand side per call (planar, spatial), the
+2.56 s runs (Newmark, RK45 and Radau at rtol 1e-3) as real-time factors, the VP statics and
+the whole-process ``vpfea static --case zero-actuation`` (warm bytecode cache).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def _median(fn, repeats):
+    out, walls = None, []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls), out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m validation.bench all", description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--t-end", type=float, default=2.56)
+    a = ap.parse_args(argv)
+    from vp_model import Friction, Lumping, VPOptions, cached_model, kernels, prototype, simulate, solve_static
+    from vp_model.dynamic_system import VPDynamics
+
+    from validation.cases import PAPER_MU_ESTIMATE, get_case
+
+    design = prototype()
+    rows = []          # (figure, unit, old, new, higher_is_better, target)
+
+    def both(fn):
+        """(old, new) medians, alternating the two paths."""
+        old, new = [], []
+        for _ in range(a.repeats):
+            for flag, acc in ((False, old), (True, new)):
+                kernels.ENABLED = flag
+                acc.append(fn())
+        kernels.ENABLED = True
+        return statistics.median(old), statistics.median(new)
+
+    t_c0 = time.perf_counter()
+    model = cached_model(design, 1, Lumping())
+    VPDynamics(model, np.zeros(model.frames.n_rods), np.zeros(3), planar=True)
+    compile_s = sum(kernels.compile_seconds().values())
+    rng = np.random.default_rng(0)
+    for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
+        load = get_case(name, dynamic=True).load
+        X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
+
+        def rhs_us(n=3000):
+            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True)
+            s.rhs(0.0, X)
+            t0 = time.perf_counter()
+            for _ in range(n):
+                s.rhs(0.0, X)
+            return (time.perf_counter() - t0) / n * 1e6
+        o, n_ = both(rhs_us)
+        rows.append((f"RHS planar, {name}", "us/call", o, n_, False, "<= 5"))
+
+        def jac_us(n=300):
+            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True)
+            s.jac(0.0, X)
+            t0 = time.perf_counter()
+            for _ in range(n):
+                s.jac(0.0, X)
+            return (time.perf_counter() - t0) / n * 1e6
+        o, n_ = both(jac_us)
+        rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
+    sp = VPDynamics(model, np.zeros(model.frames.n_rods), np.array([0, 0, -9.81]), planar=False)
+    Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
+    sp.rhs(0.0, Xs)
+    w, _ = _median(lambda: [sp.rhs(0.0, Xs) for _ in range(300)], a.repeats)
+    rows.append(("RHS spatial (numpy both: no spatial kernel)", "us/call", w / 300 * 1e6, w / 300 * 1e6, False, "<= 20"))
+
+    for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
+        c = get_case(name, dynamic=True)
+        fr = Friction(mu=mu)
+        for method, target in (("newmark", ">= 100" if mu == 0 else ">= 30"), ("RK45", ">= 2"), ("Radau", ">= 1")):
+            def run():
+                r = simulate(design, c.load, a.t_end, method=method, rtol=1e-3, start=c.start, friction=fr,
+                             energy=False)
+                return a.t_end / r.wall_time_s
+            reps = a.repeats
+            o, n_ = both(run) if reps else (0, 0)
+            rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
+
+    for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
+        load = get_case(name).load
+        opts = VPOptions(friction=Friction(mu=mu))
+        solve_static(design, load, opts)
+        w, r = _median(lambda: solve_static(design, load, opts), 30)
+        rows.append((f"VP statics {name} (numpy both: no statics kernel)", "ms", w * 1e3, w * 1e3, False, target))
+
+    def cli():
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json"],
+                       check=True, capture_output=True)
+        return time.perf_counter() - t0
+    cli()
+    w = statistics.median(cli() for _ in range(max(3, a.repeats)))
+    rows.append(("vpfea static --case zero-actuation, whole process, warm (old: issue figure)", "s", 1.2, w,
+                 False, "< 0.4"))
+
+    print(f"issue 13 figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
+          f"kernels; ratio = new speed / old speed); kernel first call this process {compile_s:.2f} s "
+          f"(compile or on-disk cache load)")
+    print("| figure | unit | old | new | ratio | target |")
+    print("|---|---|---|---|---|---|")
+    for fig, unit, o, n_, hib, tgt in rows:
+        ratio = (n_ / o) if hib else (o / n_)
+        print(f"| {fig} | {unit} | {o:.4g} | {n_:.4g} | {ratio:.2f}x | {tgt} |")
+    print(f"(total {time.perf_counter() - t_c0:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

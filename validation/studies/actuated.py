@@ -21,6 +21,7 @@ reproduction table's Sec. 6.6 rows.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -151,9 +152,9 @@ def run(ctx: Context) -> StudyResult:
     sc = scenes(ctx)
     variants = vp_variants(ctx.quick)
     ref_pts = [{"kind": "rods", **s, "holes": h} for s in sc for h in HOLES]
-    ref_rows = ctx.grid(NAME, ref_pts, lambda p: _ref_point(p, d), desc="rods reference")
+    ref_rows = ctx.grid(NAME, ref_pts, functools.partial(_ref_point, design=d), desc="rods reference")
     vp_pts = [{"kind": "vp", **s, **v} for s in sc for v in variants]
-    vp_rows = ctx.grid(NAME, vp_pts, lambda p: _vp_point(p, d), desc="VP variants")
+    vp_rows = ctx.grid(NAME, vp_pts, functools.partial(_vp_point, design=d), desc="VP variants")
 
     def key(s):
         return (s["case"], s["gravity"], s["mu"])

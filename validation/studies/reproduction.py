@@ -12,6 +12,7 @@ difference, and a verdict with its reason.  Verdicts:
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -101,7 +102,7 @@ def shapes(ctx: Context, mu: float) -> tuple[dict, ShapeRecord]:
     """The VP static shapes of the paper's cases at ``mu`` and of zero actuation (cached points)."""
     cases = SHAPE_CASES_QUICK if ctx.quick else SHAPE_CASES
     pts = [{"kind": "shape", "case": c, "mu": mu} for c in ("zero-actuation",) + tuple(cases)]
-    rows = ctx.grid(NAME, pts, lambda p: _shape_point(p, ctx.design), desc="reproduction shapes")
+    rows = ctx.grid(NAME, pts, functools.partial(_shape_point, design=ctx.design), desc="reproduction shapes")
     recs = {p["case"]: ShapeRecord(p["case"], p["mu"], bool(r.get("converged")), r.get("disk_positions_m"),
                                    r.get("curvatures_per_m")) for p, r in zip(pts, rows) if "error" not in r}
     return {c: recs[c] for c in cases if c in recs}, recs.get("zero-actuation")
@@ -176,13 +177,13 @@ def run(ctx: Context) -> StudyResult:
         ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"],
         ctx.grid(NAME, [{"kind": "static", "case": c, "mu": mu_suite, "lumping": built} for c in
                         ["zero-actuation", "rod22-10N", "rod11-10N", "rod11-30N", "rod11-25N-rod22-5N"]],
-                 lambda p: _static_point(p, d), desc="reproduction statics"))}
+                 functools.partial(_static_point, design=d), desc="reproduction statics"))}
     use_dyn = (not ctx.quick) and av["vp"].startswith("available")
     dyn = {}
     if use_dyn:
         pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built}
                for c in ("zero-actuation", "rod11-10N", "rod22-10N")]
-        dyn = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, lambda p: _dyn_point(p, d), desc="dynamics"))}
+        dyn = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, functools.partial(_dyn_point, design=d), desc="dynamics"))}
     dyn_reason = "skipped in --quick" if ctx.quick else av["vp"]
     geo = build_frames(d, 1, Lumping("table1", "geometry", "paper"))
     seg = d.segments

@@ -71,7 +71,7 @@ def straight_map(ctx: Context) -> list[dict]:
         ["zero-actuation", "rod11-10N", "rod22-10N", "rod11-30N", "rod11-25N-rod22-10N"]
     pts = [{"map": "straight", "case": c, "beta0": b, "planar": pl}
            for c in cases for b in (0.0, 1e-12, 1e-6, -1e-3) for pl in ("auto", "spatial")]
-    rows = ctx.grid(NAME, pts, lambda p: _straight_point(p, ctx.design), desc="k->0 starts")
+    rows = ctx.grid(NAME, pts, functools.partial(_straight_point, design=ctx.design), desc="k->0 starts")
     out = []
     ref = {}
     for r in rows:
@@ -113,7 +113,7 @@ def tension_map(ctx: Context) -> list[dict]:
     tens = [10.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0,
                                                           200.0, 300.0, 500.0]
     pts = [{"map": "tension", "rod": rod, "tension_n": t} for rod in ("1-1", "2-2") for t in tens]
-    rows = ctx.grid(NAME, pts, lambda p: _tension_point(p, ctx.design), desc="tension sweep")
+    rows = ctx.grid(NAME, pts, functools.partial(_tension_point, design=ctx.design), desc="tension sweep")
     seg = ctx.design.segments[0]
     p_span = math.pi**2 * seg.core.bending_stiffness_n_m2 / seg.disk_spacing_m**2
     out = []
@@ -222,7 +222,7 @@ def regularization_map(ctx: Context) -> list[dict]:
     tens = [30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
     pts = [{"map": "regularization", "tension_n": t, "gravity": g, "reg": reg}
            for g in (9.81, 0.0) for t in tens for reg in regs]
-    rows = ctx.grid(NAME, pts, lambda p: _reg_point(p, ctx.design), desc="contact regularization")
+    rows = ctx.grid(NAME, pts, functools.partial(_reg_point, design=ctx.design), desc="contact regularization")
     ref, ref_reg = {}, {}
     for r in sorted(rows, key=lambda r: r["params"]["reg"]):
         p = r["params"]
@@ -268,7 +268,7 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
         res.skipped.append(f"solid P1 vs P2 / coarse meshes: {av}")
         return []
     pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
-    rows = ctx.grid(NAME, pts, lambda p: _solid_point(p, ctx.design), desc="solid P1/P2")
+    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2")
     conv = ctx.need("convergence").data.limits.get("solid", {})
     ref = conv.get("f1_hz", math.nan)
     out = []
@@ -308,7 +308,7 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
         return []
     pts = [{"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.1}
            for m in ("RK45", "Radau") for d in (0.05, 0.005) for mu in (0.22,)]
-    rows = ctx.grid(NAME, pts, lambda p: _dyn_point(p, ctx.design), desc="integrators")
+    rows = ctx.grid(NAME, pts, functools.partial(_dyn_point, design=ctx.design), desc="integrators")
     out = []
     for r in rows:
         p = r["params"]

@@ -192,3 +192,12 @@ def test_sweep_jumps():
     jump[3][0] = -0.06
     jump[4][0] = -0.05
     assert sweep_jumps(T, smooth) == [] and sweep_jumps(T, jump) == [3]
+
+
+def test_negative_stiffness_at_a_converged_solution_is_flagged(cli_json):
+    """Rod 1-1 at 300 N converges (paper contact) to an equilibrium with negative tangent stiffness
+    (two directions, the same instability vpfea modes reports); at 30 N the stiffness is positive."""
+    _, bad = cli_json("static", "--tension", "1-1=300", "--contact-model", "paper", "--mu", "0")
+    _, ok = cli_json("static", "--tension", "1-1=30", "--contact-model", "paper", "--mu", "0")
+    assert bad["converged"] and any("negative tangent stiffness" in w for w in bad["suspect_branch"])
+    assert ok["converged"] and not any("negative tangent stiffness" in w for w in ok["suspect_branch"])

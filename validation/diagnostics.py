@@ -73,3 +73,34 @@ def suspect_branch(result, design, load=None, contact: str = "paper") -> list[st
                        "contact's near-singular least squares; the answer may be on a wrong branch (compare "
                        "--contact-model coupled)")
     return out
+
+
+def stiffness_eigenvalues(result, design, load, options) -> np.ndarray:
+    """Eigenvalues of the paper VP's tangent stiffness K = -dQ/dq at a static answer (complex-step,
+    both bending planes: a planar answer can be unstable out of plane), N m^2 units of Q per 1/m.
+    A real part below zero is a direction in which the equilibrium is not a minimum."""
+    from vp_model import cached_model
+
+    q = np.asarray(result.curvatures_per_m, float)
+    S = q.shape[0]
+    n = 2 * S
+    h = 1e-30
+    model = cached_model(design, options.subsegments, options.lumping)
+    X = q.reshape(-1)[None, :] + 1j * h * np.eye(n)
+    Q = model.generalised_forces(X.reshape(n, S, 2), load, options.friction, planar=False).reshape(n, n)
+    K = -(np.imag(Q).T / h)
+    return np.linalg.eigvals(K)
+
+
+def negative_stiffness(result, design, load, options) -> list[str]:
+    """A flag when the paper VP's answer has negative tangent stiffness (not for the coupled
+    contact, whose equilibrium is a constrained one: its stability is the KKT reduced Hessian)."""
+    if options.contact != "paper" or not result.converged or result.curvatures_per_m is None:
+        return []
+    lam = stiffness_eigenvalues(result, design, load, options)
+    scale = float(np.max(np.abs(lam))) or 1.0
+    neg = np.real(lam)[np.real(lam) < -1e-9 * scale]
+    if neg.size == 0:
+        return []
+    return [f"negative tangent stiffness at the solution ({neg.size} direction(s), down to {neg.min():.3g} "
+            "N m^2 per 1/m): an unstable equilibrium (the robot would buckle away from it)"]

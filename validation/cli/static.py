@@ -35,9 +35,11 @@ def run(args: argparse.Namespace) -> int:
         human += f"\n{result.message}"
     payload = result.to_dict()
     if spec.name == "vp":
-        from validation.diagnostics import suspect_branch
+        from validation.diagnostics import negative_stiffness, suspect_branch
 
-        payload["suspect_branch"] = suspect = suspect_branch(result, design, load, options.contact)
+        suspect = suspect_branch(result, design, load, options.contact)
+        suspect += negative_stiffness(result, design, load, options)
+        payload["suspect_branch"] = suspect
         for w in suspect:
             human += f"\nSUSPECT: {w}"
     payload["defaults"] = defaults = defaults_used(spec, args)

@@ -98,7 +98,11 @@ class VPDynamics:
         #: the compiled planar kernel (vp_model.kernels) or None; ``kernels=False`` forces numpy
         self.kernel = None
         self.kernel_note = None
-        if self.fast and kernels is not False:
+        # subclasses that change the terms (vp_model.coupled) keep the numpy path
+        custom = type(self)._terms_planar is not VPDynamics._terms_planar
+        if custom:
+            self.kernel_note = f"{type(self).__name__}: numpy path (its terms are not in the compiled kernel)"
+        elif self.fast and kernels is not False:
             from . import kernels as _k
 
             if not (kernels or _k.ENABLED):
@@ -107,7 +111,7 @@ class VPDynamics:
                 self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
             else:
                 self.kernel_note = _k.unavailable_reason()
-        elif not self.fast:
+        elif not self.fast and not custom:
             self.kernel_note = "spatial chain: numpy path (no compiled spatial kernel yet)"
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:

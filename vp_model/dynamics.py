@@ -24,6 +24,10 @@ samples (so their accuracy follows the output rate, ``dt_out``).
 ``NewtonConvergenceError`` are importable from here as before; they live in
 :mod:`vp_model.loadcase`, :mod:`vp_model.dynamic_system`, :mod:`vp_model.dynamic_result` and
 :mod:`vp_model.integrators`.
+
+About 420 lines in one module: :func:`simulate` and the integrator registry it reads belong
+together (the registry is what ``METHODS`` lists), and the lazy imports that keep scipy out
+of ``import vp_model.dynamics`` add a few lines.
 """
 
 from __future__ import annotations

@@ -24,6 +24,10 @@ tested against (``tests/test_kernels.py``).  Compiled code is cached on disk (``
 :func:`compile_seconds`), later ones load.  Without numba (or with ``VPFEA_KERNELS=0``)
 :func:`available` is False and the dynamics use the numpy path.
 
+About 500 lines in one module: the kernel is one compiled function of the whole planar
+right-hand side (numba inlines nothing across modules it does not see as one unit, and the
+terms share every intermediate), and splitting it would split what the tests compare.
+
 Not compiled here (numpy path): the general spatial chain, tolerance-mode friction
 (``Friction.tol``) and rods with holes off the x-z plane.
 """

@@ -104,9 +104,19 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--out",
                              str(tmp_path / "r"), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
-    time.sleep(4.0)
+    # interrupt once the run is inside its grids (the progress bars are on stderr), not at start-up
+    import selectors
+
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stderr, selectors.EVENT_READ)
+    seen, t0 = "", time.perf_counter()
+    while "friction" not in seen and time.perf_counter() - t0 < 60:
+        if sel.select(timeout=1.0):
+            seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
+    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
+    err = seen + err
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "interrupted" in err and "rerun to resume" in err
 

@@ -70,8 +70,12 @@ def main(argv: list[str] | None = None) -> int:
 
     import warnings
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        sys.stderr.write("vpfea: interrupted\n")
+        return 130
     prog = f"vpfea {args.command}"
 
     def one_line(message, category, filename, lineno, file=None, line=None):

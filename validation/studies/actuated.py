@@ -200,6 +200,7 @@ def run(ctx: Context) -> StudyResult:
     res.data = ActuatedData(scenes=sc, reference={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in ref.items()},
                             vp={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in vp.items()},
                             variants=variants)
+    res.notes.append(default_contact_note(table))
     failed = [r for r in table if not r["converged"]]
     worst = max((r for r in table if r["model"] == variant_label(VP_DEFAULT) and r["tip_error_pct"] is not None),
                 key=lambda r: r["tip_error_pct"], default=None)
@@ -212,6 +213,26 @@ def run(ctx: Context) -> StudyResult:
     res.notes.append("tip_error_pct = |tip - tip_ref| / |tip_ref - straight tip| x 100 against the free-hole reference; "
                      "paper_pct_tip = |tip - tip_ref| / |tip_ref| x 100, the paper's Sec. 6.6 measure.")
     return res
+
+
+def default_contact_note(table: list[dict]) -> str:
+    """Which VP contact ``vpfea static`` uses by default and why, in this run's numbers."""
+    import statistics
+
+    def stats(model):
+        rs = [r for r in table if r["model"] == model]
+        e = [r["tip_error_pct"] for r in rs if r["tip_error_pct"] is not None]
+        ok = sum(r["converged"] for r in rs)
+        if not e:
+            return f"{model}: no converged scene"
+        return (f"{model}: median {statistics.median(e):.2f} %, worst {max(e):.1f} % of the tip deflection, "
+                f"{ok} of {len(rs)} converged")
+
+    coupled = variant_label({"contact": "coupled", "holes": "free", "subsegments": 1})
+    return ("Default of vpfea static: the coupled contact with free holes (the paper's formulation stays "
+            "available as --contact-model paper, and is the default of modes, dynamic and the Python API). "
+            f"In this run, {stats(coupled)}; {stats(variant_label(VP_DEFAULT))}; "
+            f"{stats(variant_label(_paper(0.0, 1)))}.")
 
 
 def reference_tip(data: ActuatedData, case: str, gravity: float = 9.81, mu: float = 0.0, holes: str = "free"):

@@ -43,6 +43,8 @@ HOLES = ("free", "tied")
 #: the paper's VP as the suite ran it before the coupled contact: regularization 1e-3, 1 subsegment, direct
 VP_DEFAULT = {"contact": "paper", "contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
 REGULARIZATIONS = (0.0, 1e-9, 1e-6, 1e-3)
+#: scenes whose reference tip moves less than this (mm) are left out of "worst %" summaries
+MIN_DEFLECTION_MM = 10.0
 SUBSEGMENTS = (1, 2, 4, 8)
 
 
@@ -221,11 +223,16 @@ def default_contact_note(table: list[dict]) -> str:
 
     def stats(model):
         rs = [r for r in table if r["model"] == model]
-        e = [r["tip_error_pct"] for r in rs if r["tip_error_pct"] is not None]
+        done = [r for r in rs if r["tip_error_pct"] is not None and r["tip_error_pct"] > 0]
         ok = sum(r["converged"] for r in rs)
-        if not e:
+        if not done:
             return f"{model}: no converged scene"
-        return (f"{model}: median {statistics.median(e):.2f} %, worst {max(e):.1f} % of the tip deflection, "
+        e = [r["tip_error_pct"] for r in done]
+        # % of the deflection inflates where the tip hardly moves: the worst % over scenes that
+        # deflect at least MIN_DEFLECTION_MM, the worst mm over all
+        big = [r["tip_error_pct"] for r in done if r["tip_error_mm"] / r["tip_error_pct"] * 100 >= MIN_DEFLECTION_MM]
+        return (f"{model}: median {statistics.median(e):.2f} %, worst {max(big, default=float('nan')):.1f} % "
+                f"(scenes deflecting >= {MIN_DEFLECTION_MM:g} mm) and {max(r['tip_error_mm'] for r in done):.2f} mm, "
                 f"{ok} of {len(rs)} converged")
 
     coupled = variant_label({"contact": "coupled", "holes": "free", "subsegments": 1})

@@ -1,4 +1,4 @@
-"""Lean imports (issue 13): the statics path loads neither the dynamics nor scipy.integrate."""
+"""Lean imports: the statics path loads neither the dynamics nor scipy.integrate."""
 
 from __future__ import annotations
 

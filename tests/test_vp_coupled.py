@@ -1,4 +1,4 @@
-"""The coupled VP contact model (issue 11): rod elasticity inside the rod equilibrium.
+"""The coupled VP contact model: rod elasticity inside the rod equilibrium.
 
 Measured against the exact multi-backbone rods reference (:mod:`fea_reference.rods`) with
 the same hole model, computed once per module; every test asserts a number that could fail.

@@ -454,7 +454,7 @@ def prototype() -> RobotDesign:
                     published_radial_inertia_kg_m2=3.894e-6, **common),
         ),
         name="Rone & Ben-Tzvi 2014 prototype",
-        provenance="Table 1 (reconstructed, READING-NOTES.md) and Sec. 6.6",
+        provenance="Table 1 (reconstructed, docs/READING-NOTES.md) and Sec. 6.6",
     )
 
 

@@ -113,7 +113,7 @@ def main(argv=None) -> int:
     rows.append(("vpfea static --case zero-actuation, whole process, warm (old: issue figure)", "s", 1.2, w,
                  False, "< 0.4"))
 
-    print(f"issue 13 figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
+    print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
           f"kernels; ratio = new speed / old speed); kernel first call this process {compile_s:.2f} s "
           f"(compile or on-disk cache load)")
     print("| figure | unit | old | new | ratio | target |")

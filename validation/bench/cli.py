@@ -7,7 +7,7 @@ and the median wall time is shown: "warm" with the bytecode cache in place, "col
 ``PYTHONPYCACHEPREFIX`` pointing at a fresh empty folder (every module compiled again, as
 after an install or an edit).  The import profile (``-X importtime``) of the first command
 lists what the start-up pays for, by top-level package (cumulative microseconds of the
-first import of each).  The target of issue 13: ``vpfea static --case zero-actuation``
+first import of each).  The target: ``vpfea static --case zero-actuation``
 under 0.4 s as a whole process.
 """
 

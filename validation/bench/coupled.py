@@ -1,4 +1,4 @@
-"""Benchmark of the coupled VP contact (issue 11) against the paper's contact and the literal path.
+"""Benchmark of the coupled VP contact against the paper's contact and the literal path.
 
 ``python -m validation.bench coupled [--repeat N] [--literal-repeat M] [--dynamics]`` prints,
 per case (planar and spatial, frictionless, gravity 9.81), the median static solve time of

@@ -15,7 +15,7 @@ from .common import CLIError
 #: library field names whose command-line flag is not ``--`` + the name with dashes
 FIELD_FLAGS = {"element_length_m": "--mesh-size", "disk_size_m": "--disk-size", "contact_method": "--contact",
                "n_modes": "--n-modes", "tensions_n": "--tension", "gravity_m_s2": "--gravity", "load": "--tension",
-               "route": "--structured", "mass": "--lumped-mass"}
+               "route": "--structured", "mass": "--lumped-mass", "friction": "--mu"}
 
 
 def flag_for(field: str | None, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str | None:

@@ -217,6 +217,6 @@ def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_p
 
     if opts.friction.mu > 0:
         raise InputError("contact='coupled' dynamics and modes are frictionless (massless quasi-static rods); "
-                         f"Friction.mu must be 0, got {opts.friction.mu!r}", field="mu")
+                         f"Friction.mu must be 0, got {opts.friction.mu!r}", field="friction")
     return CoupledDynamics(model, tension, gravity, coupled_system(design, opts, planar), planar=planar,
                            fast_planar=fast_planar, check_mass=check_mass)

@@ -105,32 +105,40 @@ def scaled_problem(prob, lam: float):
     return p2
 
 
-def continuation(prob, x_start: np.ndarray, o: RodsOptions):
-    """Newton on the full load, then ramps of ``o.continuation_steps`` steps; returns
-    (x, converged, total iterations, residual, message, attempts)."""
-    attempts = []
-    total = 0
-    last = None
+def _ramp(solve_at, x_start: np.ndarray, o: RodsOptions, key: str, attempt_key: str):
+    """Ramps of ``o.continuation_steps`` steps of a factor 0 -> 1: ``solve_at(factor, x)`` is one
+    Newton solve.  Returns (x, converged, total iterations, last report, attempts, steps used);
+    each attempt records its step count under ``attempt_key`` and its steps' factor under ``key``."""
+    attempts, total, last = [], 0, None
     for nsteps in o.continuation_steps:
-        x = x_start.copy()
-        ok = True
-        steps = []
+        x, ok, steps = x_start.copy(), True, []
         for i in range(1, nsteps + 1):
-            lam = i / nsteps
-            rep = newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol,
-                         max_iterations=o.max_iterations)
+            rep = solve_at(i / nsteps, x)
             total += rep.iterations
-            steps.append({"load_factor": lam, "iterations": rep.iterations, "residual": rep.residual,
-                          "converged": rep.converged, "message": rep.message})
             last = rep
+            steps.append({key: i / nsteps, "iterations": rep.iterations, "residual": rep.residual,
+                          "converged": rep.converged, "message": rep.message})
             if not rep.converged:
                 ok = False
                 break
             x = rep.x
-        attempts.append({"ramp_steps": nsteps, "converged": ok, "steps": steps})
+        attempts.append({attempt_key: nsteps, "converged": ok, "steps": steps})
         if ok:
-            return x, True, total, last.residual, f"converged ({nsteps} load step(s))", attempts
-    return (last.x, False, total, last.residual,
+            return x, True, total, last, attempts, nsteps
+    return last.x, False, total, last, attempts, None
+
+
+def continuation(prob, x_start: np.ndarray, o: RodsOptions):
+    """Newton on the full load, then ramps of ``o.continuation_steps`` steps; returns
+    (x, converged, total iterations, residual, message, attempts)."""
+    def solve_at(lam, x):
+        return newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol,
+                      max_iterations=o.max_iterations)
+
+    x, ok, total, last, attempts, nsteps = _ramp(solve_at, x_start, o, "load_factor", "ramp_steps")
+    if ok:
+        return x, True, total, last.residual, f"converged ({nsteps} load step(s))", attempts
+    return (x, False, total, last.residual,
             (f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
              f"last residual {last.residual:.3e} m ({last.message})"), attempts)
 
@@ -141,26 +149,16 @@ def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
     returns (x, converged, iterations, residual, message, attempts)."""
     prob.mu, prob.fric_eps = float(o.mu), float(o.friction_regularization_m)
     prob.refresh_sparsity()
-    attempts, total, last = [], 0, None
-    for nsteps in o.continuation_steps:
-        x, ok, steps = x0.copy(), True, []
-        for i in range(1, nsteps + 1):
-            prob.mu = o.mu * i / nsteps
-            rep = newton(prob, x, tol=o.tol, max_iterations=o.max_iterations)
-            total += rep.iterations
-            last = rep
-            steps.append({"friction_factor": i / nsteps, "iterations": rep.iterations, "residual": rep.residual,
-                          "converged": rep.converged, "message": rep.message})
-            if not rep.converged:
-                ok = False
-                break
-            x = rep.x
-        attempts.append({"friction_ramp_steps": nsteps, "converged": ok, "steps": steps})
-        if ok:
-            prob.mu = float(o.mu)
-            return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts
+
+    def solve_at(factor, x):
+        prob.mu = o.mu * factor
+        return newton(prob, x, tol=o.tol, max_iterations=o.max_iterations)
+
+    x, ok, total, last, attempts, nsteps = _ramp(solve_at, x0, o, "friction_factor", "friction_ramp_steps")
     prob.mu = float(o.mu)
-    return (last.x, False, total, last.residual,
+    if ok:
+        return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts
+    return (x, False, total, last.residual,
             f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})", attempts)
 
 

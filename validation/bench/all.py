@@ -1,4 +1,4 @@
-"""Every issue-13 figure in one table: ``python -m validation.bench all [--repeats N]``.
+"""Every performance figure in one table: ``python -m validation.bench all [--repeats N]``.
 
 Today's path (the numpy reference, ``vp_model.kernels.ENABLED = False``) beside the new one
 (compiled kernels), medians of ``--repeats`` runs measured alternately in one run, and the
@@ -59,24 +59,18 @@ def main(argv=None) -> int:
         load = get_case(name, dynamic=True).load
         X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
 
-        def rhs_us(n=3000):
+        def per_call_us(method: str, n: int):
             s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True)
-            s.rhs(0.0, X)
+            f = getattr(s, method)
+            f(0.0, X)
             t0 = time.perf_counter()
             for _ in range(n):
-                s.rhs(0.0, X)
+                f(0.0, X)
             return (time.perf_counter() - t0) / n * 1e6
-        o, n_ = both(rhs_us)
-        rows.append((f"RHS planar, {name}", "us/call", o, n_, False, "<= 5"))
 
-        def jac_us(n=300):
-            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True)
-            s.jac(0.0, X)
-            t0 = time.perf_counter()
-            for _ in range(n):
-                s.jac(0.0, X)
-            return (time.perf_counter() - t0) / n * 1e6
-        o, n_ = both(jac_us)
+        o, n_ = both(lambda: per_call_us("rhs", 3000))
+        rows.append((f"RHS planar, {name}", "us/call", o, n_, False, "<= 5"))
+        o, n_ = both(lambda: per_call_us("jac", 300))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
     sp = VPDynamics(model, np.zeros(model.frames.n_rods), np.array([0, 0, -9.81]), planar=False)
     Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])

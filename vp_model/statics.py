@@ -88,6 +88,22 @@ def _contact_forces_on_rods(model: VPModel, info) -> dict:
     return out
 
 
+def _static_kernel(frames, friction, tensions, planar: bool, method: str):
+    """The compiled static kernel for this solve, or None for the numpy path.
+
+    Planar, direct contact solve, fixed-iteration friction, tensioned rods in the x-z plane,
+    and :func:`vp_model.kernels_static.use_kernels` (switch and auto rule) -- numba is imported
+    only then.
+    """
+    if not planar or method != "direct" or friction.tol is not None:
+        return None
+    from . import kernels_static
+    if not kernels_static.use_kernels():
+        return None
+    k = kernels_static.static_kernel(frames, friction)
+    return k if k.supports(tensions) else None
+
+
 def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> StaticResult:
     t0 = time.perf_counter()
     load = load or LoadCase()
@@ -131,11 +147,17 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     total_it = 0
     steps = []
     actuated = bool(np.any(tensions))
+    kern = _static_kernel(fr, friction, tensions, planar, contact_method)
+    g2 = kern.g2(g) if kern is not None else None
 
     def attempt(x_start, ld, contacts, method, label):
         nonlocal total_it
-        rep_ = newton_solve(make(ld, contacts, method), x_start, scale=scale, tol=tol,
-                            max_iterations=opts.max_iterations)
+        if kern is not None:     # the compiled residual, Jacobian and Newton loop (vp_model.kernels_static)
+            rep_ = kern.newton(x_start, tensions if ld is load else ld.tension_vector(design), g2, contacts,
+                               scale=scale, tol=tol, max_iterations=opts.max_iterations)
+        else:
+            rep_ = newton_solve(make(ld, contacts, method), x_start, scale=scale, tol=tol,
+                                max_iterations=opts.max_iterations)
         steps.append({"step": label, "iterations": rep_.iterations, "residual": rep_.residual,
                       "converged": rep_.converged})
         total_it += rep_.iterations
@@ -162,9 +184,16 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
         if lam == 1.0:
             rep = rc
     q = to_q(rep.x)
-    kin = model.kinematics(q, planar)
-    _, info = model.generalised_forces(q, load, friction, planar=planar, method=contact_method,
-                                       record=True, kin=kin)
+    if kern is not None:
+        _, pos, info = kern.record(rep.x, tensions, g2)
+        disk_p = np.zeros((fr.disk_frames.size, 3))
+        disk_p[:, 0] = pos[fr.disk_frames, 0]
+        disk_p[:, 2] = pos[fr.disk_frames, 1]
+    else:
+        kin = model.kinematics(q, planar)
+        _, info = model.generalised_forces(q, load, friction, planar=planar, method=contact_method,
+                                           record=True, kin=kin)
+        disk_p = kin.p[fr.disk_frames]
     wall = time.perf_counter() - t0
     message = rep.message
     if info is not None and not info.converged:
@@ -187,7 +216,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     }
     details.update(fr.describe())
     return StaticResult(model="vp", converged=bool(rep.converged and (info is None or info.converged)),
-                        disk_positions_m=kin.p[fr.disk_frames], dofs=rep.x.size, wall_time_s=wall,
+                        disk_positions_m=disk_p, dofs=rep.x.size, wall_time_s=wall,
                         iterations=total_it, residual=rep.residual, message=message,
                         curvatures_per_m=np.array(q, dtype=float),
                         contact_forces_n=_contact_forces_on_rods(model, info), details=details)

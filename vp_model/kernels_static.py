@@ -1,0 +1,661 @@
+"""Compiled (numba) static kernel of the VP model: the planar residual, its Jacobian and Newton.
+
+:func:`vp_model.statics.solve_static` on the paper's contact spends ~1 ms (zero actuation)
+to ~7 ms (rod 2-2 at 30 N with friction) in numpy calls of ~1 us each on 8-element arrays,
+per Newton iteration a batched complex-step evaluation of the whole model.  Here the same
+computation is one compiled function per Newton attempt:
+
+* :func:`_residual` -- the planar static residual Q(beta) = Q_el + Q_gr + Q_act of
+  :meth:`vp_model.model.VPModel.generalised_forces` (``planar=True``) for one state, generic
+  over float64 / complex128: the planar chain in chord form (as :mod:`vp_model.kernels`),
+  the elastic law of Eqs. (23)-(29) (NaN where a rod's 1 - k delta <= 0, as
+  :func:`vp_model.loads.elastic_forces`), gravity, and every tensioned rod's end force and,
+  with ``contacts``, the paper contact: the augmented least squares of
+  :func:`vp_model.contact.ls_operator` (regularisation floored at 1e-12), the affine map of
+  :func:`vp_model.contact.affine_contact_map` and the fixed-iteration friction rule of
+  :func:`vp_model.contact.friction_fixed_point` with the static sign rule sat(d / scale)
+  (sgn(d) for scale 0) on the sliding displacements of Eq. (46);
+* :func:`_jacobian` -- the complex-step Jacobian (lanes beta + i h e_k, exact to round-off),
+  the same derivative the numpy path takes;
+* :func:`_newton` -- :func:`vp_model.newton.newton_solve` transcribed (same convergence test,
+  step cap, backtracking and round-off floor; Gaussian elimination with partial pivoting in
+  place of LAPACK), so a Newton attempt costs one Python call.
+
+The numpy path stays the reference (``tests/test_kernels_static.py``).  Outside the kernel's
+closed form the statics use the numpy path: the spatial chain, tolerance-mode friction
+(``Friction.tol``), the iterative contact method, and tensioned rods with holes off the x-z
+plane (none reach a planar solve).
+
+When it is used (:func:`use_kernels`): ``VPFEA_KERNELS=0`` (or ``vp_model.kernels.ENABLED =
+False``) never; ``VPFEA_KERNELS=1`` always; unset (``auto``) once numba is already imported in
+the process (a dynamics run, the benchmarks) or from the :data:`AUTO_AFTER`-th paper-contact
+static solve of the process on -- importing numba and loading the cached kernel costs
+~0.7 s, so a one-off ``vpfea static`` keeps the numpy path and does not get slower.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from . import kernels as _kernels
+from .newton import COMPLEX_STEP, NewtonReport
+from .series import TERMS, taylor_matrix
+
+__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "AUTO_AFTER", "compile_seconds"]
+
+#: "auto" (default, from VPFEA_KERNELS unset/"auto"), "on" or "off"; see the module text.
+MODE = None
+#: In auto mode, the paper-contact static solve of the process from which on the kernel is used.
+AUTO_AFTER = 20
+
+_FUNCS: dict = {}
+_COMPILE_S: dict = {}
+_CACHE: dict = {}
+_count = 0
+_MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
+
+
+def _mode() -> str:
+    if MODE is not None:
+        return MODE
+    v = os.environ.get("VPFEA_KERNELS", "auto").strip().lower()
+    if v in ("0", "no", "off", "false", "numpy"):
+        return "off"
+    if v in ("", "auto"):
+        return "auto"
+    return "on"
+
+
+def use_kernels(count: bool = True) -> bool:
+    """Should this static solve use the compiled kernel (see the module text)?"""
+    global _count
+    if not _kernels.ENABLED:
+        return False
+    mode = _mode()
+    if mode == "off":
+        return False
+    if mode == "auto":
+        if "numba" not in sys.modules and _count < AUTO_AFTER:
+            if count:
+                _count += 1
+            return False
+    return _kernels.available()
+
+
+def compile_seconds() -> dict:
+    """Wall seconds of the first call of each static kernel in this process (compile or cache load)."""
+    return dict(_COMPILE_S)
+
+
+# ---------------------------------------------------------------------------------------------
+# the kernels (plain Python, compiled by numba.njit on first use)
+# ---------------------------------------------------------------------------------------------
+def _gauss(K, B):
+    """Solve K X = B in place (X in B), partial pivoting on |Re|; False if a pivot is zero."""
+    n = K.shape[0]
+    m = B.shape[1]
+    for k in range(n):
+        p = k
+        best = abs(K[k, k].real)
+        for i in range(k + 1, n):
+            v = abs(K[i, k].real)
+            if v > best:
+                best = v
+                p = i
+        if p != k:
+            for j in range(n):
+                tmp = K[k, j]
+                K[k, j] = K[p, j]
+                K[p, j] = tmp
+            for j in range(m):
+                tmp = B[k, j]
+                B[k, j] = B[p, j]
+                B[p, j] = tmp
+        piv = K[k, k]
+        if piv == 0:
+            return False
+        for i in range(k + 1, n):
+            f = K[i, k] / piv
+            if f != 0:
+                for j in range(k + 1, n):
+                    K[i, j] -= f * K[k, j]
+                for j in range(m):
+                    B[i, j] -= f * B[k, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(m):
+            s = B[k, j]
+            for i in range(k + 1, n):
+                s -= K[k, i] * B[i, j]
+            B[k, j] = s / K[k, k]
+    return True
+
+
+def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
+              reg, contacts, mat, record, o_f, o_ffr, o_hist, o_tend, o_eq, o_pos):
+    """Q (S,) of the planar statics at beta (real or complex); with ``record`` (real beta) the
+    contact solution and the frame positions go to the o_* arrays."""
+    S = beta.shape[0]
+    R = T.shape[0]
+    zero = beta[0] * 0.0
+    theta = np.empty_like(beta)
+    Theta = np.empty_like(beta)
+    mu_ = np.empty_like(beta)
+    sig = np.empty_like(beta)
+    s1 = np.empty_like(beta)
+    acc = zero
+    for i in range(S):
+        theta[i] = beta[i] * L[i]
+        acc = acc + theta[i]
+        Theta[i] = acc
+        h = 0.5 * theta[i]
+        mu_[i] = acc - h
+        w = h * h
+        if abs(w) < 1.0:
+            a0 = zero
+            a1 = zero
+            pw = zero + 1.0
+            for k in range(mat.shape[0]):
+                a0 = a0 + pw * mat[k, 0]
+                a1 = a1 + pw * mat[k, 1]
+                pw = pw * w
+            sig[i] = a0
+            s1[i] = a1
+        else:
+            th = np.sqrt(w)
+            C = np.cos(th)
+            Sv = np.sin(th) / th
+            sig[i] = Sv
+            s1[i] = (C - Sv) / (2 * w)
+    sn = np.sin(mu_)
+    cn = np.cos(mu_)
+    # stacked linear partials G (2S, S) of the frame positions (chord form)
+    G = np.zeros((2 * S, S), dtype=beta.dtype)
+    posx = np.empty_like(beta)
+    posz = np.empty_like(beta)
+    px = zero
+    pz = zero
+    for m in range(S):
+        Ls = L[m] * sig[m]
+        ux = cn[m] * Ls
+        uz = -sn[m] * Ls
+        px = px + sn[m] * Ls
+        pz = pz + cn[m] * Ls
+        posx[m] = px
+        posz[m] = pz
+        dgm = 0.5 * L[m] * L[m] * 2.0 * (0.5 * theta[m]) * s1[m]
+        for k in range(m + 1):
+            D = L[k] if k < m else 0.5 * L[m]
+            ex = ux * D
+            ez = uz * D
+            if k == m:
+                ex = ex + sn[m] * dgm
+                ez = ez + cn[m] * dgm
+            if m > 0:
+                G[m, k] = G[m - 1, k] + ex
+                G[S + m, k] = G[S + m - 1, k] + ez
+            else:
+                G[m, k] = ex
+                G[S + m, k] = ez
+    if record:
+        for m in range(S):
+            o_pos[m, 0] = posx[m].real
+            o_pos[m, 1] = posz[m].real
+    F = np.empty(2 * S, dtype=beta.dtype)
+    for r in range(2 * S):
+        F[r] = zero + g2[r]
+    Q = np.empty_like(beta)
+    # elastic (planar: gamma = 0), NaN per subsegment as vp_model.loads.elastic_forces
+    for i in range(S):
+        ej = zero + core_ej[i]
+        bad = False
+        for j in range(R):
+            den = 1.0 - beta[i] * hx_all[j]
+            if den.real <= 0:
+                bad = True
+            ej = ej + rod_ej[i, j] / den
+        if bad:
+            ej = zero + np.nan
+        Q[i] = -(L[i] * ej) * beta[i]
+    My = np.zeros(S, dtype=beta.dtype)
+    for j in range(R):
+        Tj = T[j]
+        if Tj == 0.0:
+            continue
+        hx = hx_all[j]
+        nc = rod_nc[j] if contacts else 0
+        end = rod_end[j]
+        ni = nc + 1
+        s_ = np.empty(ni, dtype=beta.dtype)
+        c_ = np.empty(ni, dtype=beta.dtype)
+        lever = np.empty(ni, dtype=beta.dtype)
+        prx = np.empty(ni, dtype=beta.dtype)
+        prz = np.empty(ni, dtype=beta.dtype)
+        for a in range(ni):
+            fidx = rod_contact[j, a] if a < nc else end
+            th = Theta[fidx]
+            s_[a] = np.sin(th)
+            c_[a] = np.cos(th)
+            prx[a] = posx[fidx] + hx * c_[a] - hx
+            prz[a] = posz[fidx] - hx * s_[a]
+            lever[a] = prz[a] * s_[a] - prx[a] * c_[a]
+        Tend = zero + Tj
+        if nc > 0:
+            la = np.empty(nc, dtype=beta.dtype)
+            fro2 = 0.0
+            for a in range(nc):
+                la[a] = prz[a] * c_[a] + prx[a] * s_[a]
+                fro2 += c_[a].real ** 2 + s_[a].real ** 2 + la[a].real ** 2
+            fro = math.sqrt(fro2)
+            aa = fro / math.sqrt(3.0 * nc)
+            dd = -(reg * fro) ** 2 / aa
+            n = 3 + nc
+            K = np.zeros((n, n), dtype=beta.dtype)
+            B = np.zeros((n, 3), dtype=beta.dtype)
+            for r in range(3):
+                K[r, r] = aa
+                B[r, r] = 1.0
+            for a in range(nc):
+                K[0, 3 + a] = c_[a]
+                K[3 + a, 0] = c_[a]
+                K[1, 3 + a] = -s_[a]
+                K[3 + a, 1] = -s_[a]
+                K[2, 3 + a] = la[a]
+                K[3 + a, 2] = la[a]
+                K[3 + a, 3 + a] = dd
+            if not _gauss(K, B):
+                for i in range(S):
+                    Q[i] = zero + np.nan
+                return Q
+            v0 = Tj * s_[nc]
+            v1 = Tj * c_[nc] - Tj
+            v2 = Tj * lever[nc]
+            fT = np.empty(nc, dtype=beta.dtype)
+            for a in range(nc):
+                fT[a] = B[3 + a, 0] * v0 + B[3 + a, 1] * v1 + B[3 + a, 2] * v2
+            f = fT.copy()
+            ffr = np.zeros(nc, dtype=beta.dtype)
+            has_fr = False
+            n_done = 1
+            if record:
+                for a in range(nc):
+                    o_hist[j, 0, a] = f[a].real
+            if mu > 0:
+                H = np.empty((nc, nc), dtype=beta.dtype)
+                for a in range(nc):
+                    gn = B[3 + a, 0] * s_[nc] + B[3 + a, 1] * c_[nc] + B[3 + a, 2] * lever[nc]
+                    for b in range(nc):
+                        H[a, b] = B[3 + a, 0] * s_[b] + B[3 + a, 1] * c_[b] + B[3 + a, 2] * lever[b] - gn
+                # sliding displacements d_c = sum_{m=c+1}^{end} L_m hx beta_m (Eq. (46))
+                musig = np.empty(nc, dtype=beta.dtype)
+                for a in range(nc):
+                    cf = rod_contact[j, a]
+                    dsl = zero
+                    for m in range(cf + 1, end + 1):
+                        dsl = dsl + L[m] * hx * beta[m]
+                    if sscale == 0.0:
+                        if dsl.real > 0:
+                            sv = zero + 1.0
+                        elif dsl.real < 0:
+                            sv = zero - 1.0
+                        else:
+                            sv = zero
+                    elif abs(dsl.real) <= sscale:
+                        sv = dsl / sscale
+                    elif dsl.real > 0:
+                        sv = zero + 1.0
+                    else:
+                        sv = zero - 1.0
+                    musig[a] = mu * sv
+                for it in range(1, n_iter + 1):
+                    if has_fr:
+                        for a in range(nc):
+                            s = fT[a]
+                            for b in range(nc):
+                                s = s + H[a, b] * ffr[b]
+                            f[a] = s
+                        if record:
+                            for a in range(nc):
+                                o_hist[j, it - 1, a] = f[a].real
+                        n_done = it
+                    if it == n_iter:
+                        break
+                    for a in range(nc):
+                        fa = f[a]
+                        if fa.real < 0:
+                            fa = -fa
+                        elif fa.real == 0:
+                            fa = fa * 0.0
+                        ffr[a] = musig[a] * fa
+                    has_fr = True
+            if not has_fr:
+                for a in range(nc):
+                    ffr[a] = zero
+            for a in range(nc):
+                cf = rod_contact[j, a]
+                F[cf] += f[a] * c_[a] - ffr[a] * s_[a]
+                F[S + cf] -= f[a] * s_[a] + ffr[a] * c_[a]
+                My[cf] += hx * ffr[a]
+                Tend = Tend - ffr[a]
+            if record:
+                # rod equilibrium residual |A f + b|, b = b_T0 - T_end c_n - sum_c ffr_c c_c
+                e0 = zero - Tend * s_[nc]
+                e1 = zero + Tj - Tend * c_[nc]
+                e2 = zero - Tend * lever[nc]
+                for a in range(nc):
+                    e0 = e0 + c_[a] * f[a] - ffr[a] * s_[a]
+                    e1 = e1 - s_[a] * f[a] - ffr[a] * c_[a]
+                    e2 = e2 + la[a] * f[a] - ffr[a] * lever[a]
+                o_eq[j] = math.sqrt(e0.real ** 2 + e1.real ** 2 + e2.real ** 2)
+                o_hist[j, n_iter, 0] = n_done
+                for a in range(nc):
+                    o_f[j, a] = f[a].real
+                    o_ffr[j, a] = ffr[a].real
+        F[end] -= Tend * s_[nc]
+        F[S + end] -= Tend * c_[nc]
+        My[end] += hx * Tend
+        if record:
+            o_tend[j] = Tend.real
+    # Q += My @ T (T[i, k] = L_k, k <= i) + G^T F
+    acc = zero
+    for k in range(S - 1, -1, -1):
+        acc = acc + My[k]
+        s = Q[k] + acc * L[k]
+        for r in range(k, S):
+            s = s + F[r] * G[r, k] + F[S + r] * G[S + r, k]
+        Q[k] = s
+    return Q
+
+
+def _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
+           contacts, mat, d1, d2, d3, d4, d5, d6, J, r):
+    """Complex-step lanes at x: J[:, k] = Im Q(x + i h e_k) / h, r = Re Q(x + i h e_0)."""
+    n = x.shape[0]
+    Xc = np.empty(n, dtype=np.complex128)
+    for k in range(n):
+        for i in range(n):
+            Xc[i] = x[i]
+        Xc[k] = x[k] + 1j * h
+        f = _residual(Xc, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
+                      reg, contacts, mat, False, d1, d2, d3, d4, d5, d6)
+        for i in range(n):
+            J[i, k] = f[i].imag / h
+        if k == 0:
+            for i in range(n):
+                r[i] = f[i].real
+
+
+def _jacobian(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
+              contacts, mat, d1, d2, d3, d4, d5, d6):
+    n = x.shape[0]
+    J = np.empty((n, n))
+    r = np.empty(n)
+    _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
+           contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
+    return J, r
+
+
+def _norm(r, scale):
+    """max |r| / scale, inf when not finite (as newton_solve's norm)."""
+    v = 0.0
+    for i in range(r.shape[0]):
+        a = abs(r[i])
+        if a != a:
+            return math.inf
+        if a > v:
+            v = a
+    v = v / scale
+    return v if math.isfinite(v) else math.inf
+
+
+def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end,
+            rod_nc, rod_contact, mu, n_iter, sscale, reg, contacts, mat, d1, d2, d3, d4, d5, d6):
+    """:func:`vp_model.newton.newton_solve` transcribed; returns (x, status, iterations, residual).
+
+    status: 0 converged, 1 converged to the round-off floor, 2 singular Jacobian, 3 line search
+    failed, 4 no convergence in ``max_iterations``.
+    """
+    n = x0.shape[0]
+    x = x0.copy()
+    J = np.empty((n, n))
+    r = np.empty(n)
+    Jt = np.empty((n, n))
+    rt = np.empty(n)
+    Kc = np.empty((n, n))
+    dx = np.empty((n, 1))
+    x_try = np.empty(n)
+    _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
+           contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
+    res = math.inf
+    for it in range(max_iterations + 1):
+        res = _norm(r, scale)
+        if res <= tol:
+            return x, 0, it, res
+        if it == max_iterations:
+            break
+        for i in range(n):
+            dx[i, 0] = -r[i]
+            for k in range(n):
+                Kc[i, k] = J[i, k]
+        if not _gauss(Kc, dx):
+            return x, 2, it, res
+        big = 0.0
+        for i in range(n):
+            a = abs(dx[i, 0])
+            if a != a:
+                big = a
+                break
+            if a > big:
+                big = a
+        if big > max_step:
+            fac = max_step / big
+            for i in range(n):
+                dx[i, 0] *= fac
+        for i in range(n):
+            x_try[i] = x[i] + dx[i, 0]
+        _lanes(x_try, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
+               contacts, mat, d1, d2, d3, d4, d5, d6, Jt, rt)
+        have = True
+        t = 1.0
+        nt = _norm(rt, scale)
+        while not nt <= (1 - 1e-4 * t) * res and t >= 1e-6:
+            t *= 0.5
+            for i in range(n):
+                x_try[i] = x[i] + t * dx[i, 0]
+            rr = _residual(x_try, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter,
+                           sscale, reg, contacts, mat, False, d1, d2, d3, d4, d5, d6)
+            for i in range(n):
+                rt[i] = rr[i]
+            nt = _norm(rt, scale)
+            have = False
+        if t < 1e-6 and not nt < res:
+            if res <= floor * tol:
+                return x, 1, it, res
+            return x, 3, it + 1, res
+        for i in range(n):
+            x[i] = x_try[i]
+        if have:
+            for i in range(n):
+                r[i] = rt[i]
+                for k in range(n):
+                    J[i, k] = Jt[i, k]
+        else:
+            _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
+                   reg, contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
+    return x, 4, max_iterations, res
+
+
+def _compiled():
+    """The njit-compiled kernels (compiled or loaded from the disk cache on first use)."""
+    if _FUNCS:
+        return _FUNCS
+    nb = _kernels._numba()
+    if nb is None:
+        raise RuntimeError(_kernels.unavailable_reason())
+    jit = nb.njit(cache=True, fastmath=False, nogil=True)
+    g = globals()
+    for name in ("_gauss", "_residual", "_lanes", "_norm"):
+        g[name] = jit(g[name])
+    _FUNCS["residual"] = g["_residual"]
+    _FUNCS["jacobian"] = jit(_jacobian)
+    _FUNCS["newton"] = jit(_newton)
+    return _FUNCS
+
+
+def _message(status: int, it: int, res: float, tol: float, floor: float, max_iterations: int) -> str:
+    if status == 0:
+        return "converged"
+    if status == 1:
+        return f"converged to the round-off floor (residual {res:.3e} 1/m <= {floor:g} tol)"
+    if status == 2:
+        return "singular Jacobian"
+    if status == 3:
+        return f"line search failed (residual {res:.3e} 1/m)"
+    return f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
+
+
+class StaticKernel:
+    """The compiled planar static residual of one model's frames and one friction law.
+
+    :meth:`supports` says whether a tension vector is inside the closed form (fixed-iteration
+    friction, every tensioned rod's hole in the x-z plane).
+    """
+
+    def __init__(self, frames, friction):
+        L = np.ascontiguousarray(frames.lengths_m, dtype=float)
+        S = L.size
+        holes = np.asarray(frames.holes_m, dtype=float)
+        R = holes.shape[0]
+        ends = np.asarray(frames.rod_end_frames, dtype=np.int64)
+        contacts = [np.asarray(frames.contact_frames(j), dtype=np.int64) for j in range(R)]
+        nc = np.array([c.size for c in contacts], dtype=np.int64)
+        ncmax = max(1, int(nc.max(initial=0)))
+        cmat = np.zeros((R, ncmax), dtype=np.int64)
+        for j, c in enumerate(contacts):
+            cmat[j, :c.size] = c
+        scale = max(np.abs(holes).max(initial=0), 1e-30)
+        self.frames = frames
+        self.friction = friction
+        self.in_plane = np.abs(holes[:, 1]) <= 1e-12 * scale
+        self.closed = friction.tol is None
+        self.S, self.R, self.ncmax = S, R, ncmax
+        self.contacts = contacts
+        self.disks = [np.searchsorted(frames.disk_frames, c) + 1 for c in contacts]
+        self.end_disks = [int(np.searchsorted(frames.disk_frames, e) + 1) for e in ends]
+        self.names = [r.name for r in frames.design.rods]
+        self._n_iter = int(friction.iterations)
+        self.args = (L, np.ascontiguousarray(holes[:, 0]), np.ascontiguousarray(frames.core_ej, dtype=float),
+                     np.ascontiguousarray(frames.rod_ej, dtype=float), ends, nc, cmat,
+                     float(friction.mu), self._n_iter, float(friction.static_sign_scale_m),
+                     float(max(friction.contact_regularization, 1e-12)))
+        self._mass = np.asarray(frames.mass_kg, dtype=float)
+        self._dummy = (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros(1), np.zeros(1),
+                       np.zeros((1, 2)))
+        f = _compiled()
+        self._residual = f["residual"]
+        self._jacobian = f["jacobian"]
+        self._newton = f["newton"]
+        self._warm()
+
+    def g2(self, gravity) -> np.ndarray:
+        """Frame gravity forces [m g_x; m g_z] (2 S,)."""
+        g = np.asarray(gravity, dtype=float)
+        return np.concatenate([self._mass * g[0], self._mass * g[2]])
+
+    def _warm(self) -> None:
+        """First calls (compile, or load from the on-disk cache), timed once per process."""
+        if "static_newton" in _COMPILE_S:
+            return
+        x = np.zeros(self.S)
+        T = np.zeros(self.R)
+        g2 = np.zeros(2 * self.S)
+        t0 = time.perf_counter()
+        self.residual(x, T, g2)
+        self.residual(x + 0j, T, g2)
+        self.record(x, T, g2)
+        t1 = time.perf_counter()
+        self.jacobian(x, T, g2)
+        t2 = time.perf_counter()
+        self.newton(x, T, g2, True, scale=1.0, tol=1e-9, max_iterations=2)
+        t3 = time.perf_counter()
+        _COMPILE_S["static_residual"] = t1 - t0
+        _COMPILE_S["static_jacobian"] = t2 - t1
+        _COMPILE_S["static_newton"] = t3 - t2
+
+    def supports(self, tensions) -> bool:
+        T = np.asarray(tensions, dtype=float)
+        nz = T != 0
+        return bool(not nz.any() or (self.closed and np.all(self.in_plane[nz])))
+
+    def residual(self, beta, tensions, g2, contacts: bool = True) -> np.ndarray:
+        """Q (S,) at one state beta (real or complex)."""
+        dt = np.complex128 if np.iscomplexobj(beta) else np.float64
+        return self._residual(np.ascontiguousarray(beta, dtype=dt), np.asarray(tensions, dtype=float), g2,
+                              *self.args, bool(contacts), _MAT, False, *self._dummy)
+
+    def jacobian(self, beta, tensions, g2, contacts: bool = True):
+        """(J, r): the complex-step Jacobian dQ/dbeta (S, S) and the residual, inside the kernel."""
+        return self._jacobian(np.ascontiguousarray(beta, dtype=float), COMPLEX_STEP,
+                              np.asarray(tensions, dtype=float), g2, *self.args, bool(contacts), _MAT, *self._dummy)
+
+    def newton(self, x0, tensions, g2, contacts: bool, *, scale: float, tol: float, max_iterations: int,
+               max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
+        """One Newton attempt in the kernel (as :func:`vp_model.newton.newton_solve`)."""
+        x, status, it, res = self._newton(np.array(x0, dtype=float), float(scale), float(tol), int(max_iterations),
+                                          float(max_step), float(floor), COMPLEX_STEP,
+                                          np.asarray(tensions, dtype=float), g2, *self.args, bool(contacts), _MAT,
+                                          *self._dummy)
+        return NewtonReport(x, status <= 1, int(it), float(res),
+                            _message(status, it, res, tol, floor, max_iterations))
+
+    def record(self, beta, tensions, g2):
+        """(Q, positions (S, 2) [x, z], ContactSolution) at a real state, with contacts."""
+        from .contact import ContactSolution, RodContact
+
+        T = np.asarray(tensions, dtype=float)
+        R, nm, ni = self.R, self.ncmax, self._n_iter
+        o_f, o_ffr = np.zeros((R, nm)), np.zeros((R, nm))
+        o_hist = np.zeros((R, ni + 1, nm))
+        o_tend, o_eq, o_pos = np.zeros(R), np.zeros(R), np.zeros((self.S, 2))
+        Q = self._residual(np.ascontiguousarray(beta, dtype=float), T, g2, *self.args, True, _MAT, True,
+                           o_f, o_ffr, o_hist, o_tend, o_eq, o_pos)
+        rods = []
+        Theta = np.cumsum(np.asarray(beta, dtype=float) * self.args[0])
+        for j in np.flatnonzero(T):
+            c = self.contacts[j]
+            nc = c.size
+            e = int(self.frames.rod_end_frames[j])
+            Tend = float(o_tend[j])
+            zn = np.array([np.sin(Theta[e]), 0.0, np.cos(Theta[e])])
+            if nc == 0:
+                rods.append(RodContact(self.names[j], np.array([], int), np.array([]), np.array([]),
+                                       float(T[j]), float(T[j]), 0.0, np.zeros((0, 0)), 0, True,
+                                       forces_on_rod_n=(T[j] * zn)[None, :], end_disk=self.end_disks[j]))
+                continue
+            f, ffr = o_f[j, :nc].copy(), o_ffr[j, :nc].copy()
+            it = int(o_hist[j, ni, 0])
+            th = Theta[c]
+            fhat = np.stack([np.cos(th), np.zeros(nc), -np.sin(th)], -1)
+            zc = np.stack([np.sin(th), np.zeros(nc), np.cos(th)], -1)
+            Fc = f[:, None] * fhat - ffr[:, None] * zc
+            on_rod = np.concatenate([-Fc, (Tend * zn)[None, :]], axis=0)
+            rods.append(RodContact(name=self.names[j], disks=self.disks[j], magnitudes_n=f, friction_n=ffr,
+                                   T_base_n=float(T[j]), T_end_n=Tend, equilibrium_residual=float(o_eq[j]),
+                                   history_n=o_hist[j, :it, :nc].copy(), iterations=it, converged=True,
+                                   forces_on_rod_n=on_rod, end_disk=self.end_disks[j]))
+        return Q, o_pos, ContactSolution(tuple(rods))
+
+
+def static_kernel(frames, friction) -> StaticKernel:
+    """The (cached) :class:`StaticKernel` of frames and a friction law."""
+    key = (id(frames), friction)
+    k = _CACHE.get(key)
+    if k is None or k.frames is not frames:
+        if len(_CACHE) > 64:
+            _CACHE.clear()
+        k = _CACHE[key] = StaticKernel(frames, friction)
+    return k

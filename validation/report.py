@@ -300,8 +300,12 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
 # --- the report ------------------------------------------------------------------------------------
 
 def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None = None, cache_dir=None,
-                 progress=None, render: bool = True, design=None, workers: int = 1) -> dict:
-    """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}."""
+                 progress=None, render: bool = True, design=None, workers: int = 1, runner=None) -> dict:
+    """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}.
+
+    ``runner`` (a :class:`~validation.studies.runner.GridRunner`, e.g. from
+    :func:`validation.cli.execution.make_runner`) replaces the one made from ``cache_dir`` and
+    ``workers``; its cache fingerprint must include the design's."""
     t_all = time.perf_counter()
     out = Path(out)
     figdir, tabdir = out / "figures", out / "tables"
@@ -313,6 +317,8 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
         raise ValueError(f"--only: unknown study {', '.join(unknown)}; choose from {', '.join(STUDIES)}")
     ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else default_cache_dir(), progress=progress,
                   design=design, workers=workers)
+    if runner is not None:
+        ctx._runner = runner
     results: list[StudyResult] = []
     figures: dict[str, list[str]] = {}
     tables: list[str] = []
@@ -332,11 +338,11 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
             results.append(res)
     finally:
         ctx.close()
-    if workers > 1:
+    if ctx.runner.parallel:
         serial = ctx.runner.serial_grids
         for res in results:
             mine = [f"{d} ({why.split(':')[0]})" for s_, d, why in serial if s_ == res.name]
-            res.notes.append(f"grid points computed in a pool of {workers} worker processes"
+            res.notes.append(f"grid points computed {ctx.runner.describe()}"
                              + (f"; run serially in the parent: {', '.join(mine)}" if mine else "")
                              + ". Timed points (the convergence study's medians) always run serially, alone.")
     env = environment()

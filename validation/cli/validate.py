@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_common, check_cache_dir, check_output_dir, emit, positive_int
+from .common import add_common, check_cache_dir, check_output_dir, emit
+from .execution import add_execution_args, make_runner
 
 
 def add_parser(sub) -> None:
@@ -22,9 +23,7 @@ def add_parser(sub) -> None:
     p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache, shared with vpfea select (default $VPFEA_CACHE/validation "
                                                           "or ~/.cache/vpfea/validation)")
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
-    p.add_argument("--workers", metavar="N", type=positive_int, default=1,
-                   help="worker processes for the grid points (default 1 = serial; timed points always run "
-                        "serially)")
+    add_execution_args(p)
     p.set_defaults(handler=run)
 
 
@@ -42,8 +41,12 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "--out")
     check_cache_dir(args.cache)
     design = load_robot(args)
-    summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=args.cache, progress=progress,
-                           render=not args.no_render, design=design, workers=args.workers)
+    from validation.studies.runner import code_fingerprint, default_cache_dir
+
+    cache = args.cache if args.cache is not None else default_cache_dir()
+    with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}", progress) as runner:
+        summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=cache, progress=progress,
+                               render=not args.no_render, design=design, runner=runner)
     human = [f"report: {summary['report']}", f"html:   {summary['report_html']}",
              f"{len(summary['figures'])} figures, {len(summary['tables']) // 2} tables, "
              f"{summary['wall_time_s']:.1f} s"]

@@ -61,13 +61,15 @@ class Context:
                                       workers=self.workers)
         return self._runner
 
-    def grid(self, study: str, points: list[dict], fn, desc: str | None = None, serial: bool = False) -> list[dict]:
+    def grid(self, study: str, points: list[dict], fn, desc: str | None = None, serial: bool = False,
+             memory_gb: float | None = None) -> list[dict]:
         """``fn`` over ``points`` through the cached runner; ``serial=True`` keeps the grid
-        out of the worker pool (timed points, memory-heavy points)."""
-        return self.runner.run(study, points, fn, desc, serial=serial)
+        in this process (timed points); ``memory_gb`` declares one point's memory (solid
+        meshes) so the executor does not run more at once than fit."""
+        return self.runner.run(study, points, fn, desc, serial=serial, memory_gb=memory_gb)
 
     def close(self) -> None:
-        """Shut the runner's worker pool down."""
+        """Shut the runner's worker pool or cluster down."""
         if self._runner is not None:
             self._runner.close()
 

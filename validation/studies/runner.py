@@ -7,20 +7,25 @@ design.  A rerun loads finished points and computes only the missing ones, so an
 interrupted study resumes where it stopped; a code or design change starts afresh
 (old files stay, unused).
 
-With ``workers > 1`` the missing points of a grid run in a process pool (spawn start
-method, so a worker imports the package afresh; one pool per runner, reused across grids
-and closed by :meth:`GridRunner.close`).  The parent writes each point's record as its
-result arrives, so an interrupted parallel run resumes like a serial one, and the results
-come back in the order of ``points`` whatever the order of completion.  The point function
-must then be picklable (a module-level function or a :func:`functools.partial` of one);
-a grid whose function is not (a lambda or closure), or that is marked ``serial=True``
-(timed points, memory-heavy points), runs serially in the parent, and
-:attr:`GridRunner.serial_grids` says which and why.
+Where the missing points run is an executor (:mod:`validation.studies.executors`):
+serially in this process (the default), a local process pool (``workers > 1``, spawn start
+method, one pool per runner reused across grids), or Dask (``executor=DaskExecutor(...)``:
+a LocalCluster or an existing scheduler).  Whichever it is, the client process writes each
+point's record as its result arrives, so an interrupted parallel run resumes like a serial
+one, and the results come back in the order of ``points`` whatever the order of completion.
+The point function must then be picklable (a module-level function or a
+:func:`functools.partial` of one); a grid whose function is not (a lambda or closure), that
+is marked ``serial=True`` (timed points: they run alone in the client so their timings are
+not distorted), or whose ``memory_gb`` the executor cannot place, runs serially in the
+parent, and :attr:`GridRunner.serial_grids` says which and why.
 
 A point function returns a JSON-serialisable dict.  Failures *inside* a point are the
 point function's business (stability studies record them as data); an exception that
 escapes is recorded as ``{"error": ...}`` and cached as well, unless it is a
-:class:`KeyboardInterrupt`, which stops the run with finished points kept.
+:class:`KeyboardInterrupt`, which stops the run with finished points kept (pending pool or
+Dask tasks are cancelled).  A point that never comes back (its worker process died, a Dask
+task ended in ``KilledWorker`` after its retries) is recorded as ``{"error": ...}`` in the
+results but not cached, so a rerun tries it again: no point is ever lost.
 """
 
 from __future__ import annotations
@@ -29,13 +34,14 @@ import hashlib
 import json
 import os
 import tempfile
-import time
 import traceback
 import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from vp_model.results import to_jsonable
+
+from .executors import Executor, ProcessExecutor, SerialExecutor, call_point
 
 __all__ = ["GridRunner", "code_fingerprint", "point_key", "default_cache_dir", "CacheWarning", "SCHEMA_VERSION"]
 
@@ -79,17 +85,7 @@ def point_key(study: str, params: dict, fingerprint: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
-def _call_point(fn: Callable[[dict], dict], p: dict) -> dict:
-    """Run one point (in the parent or a worker), recording an escaping exception as data."""
-    t0 = time.perf_counter()
-    try:
-        res = dict(fn(dict(p)))
-    except KeyboardInterrupt:
-        raise
-    except Exception as exc:  # recorded, never hidden
-        res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
-    res.setdefault("point_wall_time_s", time.perf_counter() - t0)
-    return to_jsonable(res)
+_call_point = call_point      # the old private name
 
 
 def _picklable(obj) -> str | None:
@@ -122,17 +118,22 @@ class GridRunner:
     """Run ``fn(point)`` over a list of parameter dicts with a per-point JSON cache.
 
     ``cache_dir`` None disables caching.  ``progress`` is a callable
-    ``progress(iterable, total=, desc=)`` (e.g. tqdm) or None.
+    ``progress(iterable, total=, desc=)`` (e.g. tqdm) or None.  ``executor`` says where
+    missing points run (:mod:`validation.studies.executors`); without it ``workers > 1`` is
+    a local process pool and ``workers == 1`` serial.  The runner owns the executor and
+    closes it in :meth:`close` (or at the end of a ``with`` block).
     Counters ``computed`` and ``loaded`` say what the last :meth:`run` did.
     """
 
     def __init__(self, cache_dir: str | Path | None, fingerprint: str | None = None, progress=None,
-                 workers: int = 1):
+                 workers: int = 1, executor: Executor | None = None):
         if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-        self.workers = workers
-        self._pool = None
-        #: (study, desc, reason) of every grid that ran serially although workers > 1
+        if executor is None:
+            executor = ProcessExecutor(workers) if workers > 1 else SerialExecutor()
+        self.executor = executor
+        self.workers = getattr(executor, "workers", None) or getattr(executor, "n_workers", None) or workers
+        #: (study, desc, reason) of every grid that ran serially although the executor is parallel
         self.serial_grids: list[tuple[str, str, str]] = []
         self.cache_dir = Path(cache_dir) if cache_dir else None
         self.fingerprint = fingerprint if fingerprint is not None else code_fingerprint()
@@ -142,6 +143,21 @@ class GridRunner:
         #: totals over every run of this runner
         self.total_computed = 0
         self.total_loaded = 0
+        #: points that never came back (dead worker) over every run: recorded, not cached
+        self.total_lost = 0
+
+    @property
+    def _pool(self):
+        """The process pool, if the executor is one and it is running (None otherwise)."""
+        return getattr(self.executor, "_pool", None)
+
+    @property
+    def parallel(self) -> bool:
+        return bool(self.executor.parallel)
+
+    def describe(self) -> str:
+        """Where the points run, as a phrase ("in a pool of 2 worker processes", ...)."""
+        return self.executor.describe()
 
     def path(self, study: str, params: dict) -> Path | None:
         if self.cache_dir is None:
@@ -177,20 +193,9 @@ class GridRunner:
         warnings.warn(f"cache entry {path} is {why}; recomputing it", CacheWarning, stacklevel=3)
         return None
 
-    def _executor(self):
-        if self._pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
-        return self._pool
-
     def close(self) -> None:
-        """Shut the worker pool down (a later parallel run starts a new one)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        """Shut the executor's pool or cluster down (a later parallel run starts a new one)."""
+        self.executor.close()
 
     def __enter__(self):
         return self
@@ -207,12 +212,39 @@ class GridRunner:
         self.total_computed += 1
         return rec
 
+    def _lost(self, p: dict, exc: BaseException) -> dict:
+        """A point that never came back: recorded as a failure, not cached (a rerun retries it)."""
+        tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__, limit=3))
+        self.computed += 1
+        self.total_computed += 1
+        self.total_lost += 1
+        return to_jsonable({"_schema": SCHEMA_VERSION, "params": p, "error": f"{type(exc).__name__}: {exc}",
+                            "traceback": tb, "lost": True})
+
+    def _plan(self, study: str, desc: str | None, fn, serial: bool, memory_gb: float | None,
+              n_todo: int) -> tuple[bool, dict | None]:
+        """(send the missing points to the executor?, the Dask resources their tasks need)."""
+        ex = self.executor
+        if not ex.parallel or n_todo < ex.min_points:
+            return False, None
+        why = "marked serial" if serial else _picklable(fn)
+        resources = None
+        if not why:
+            why, resources = ex.placement(memory_gb)
+        if why:
+            self.serial_grids.append((study, desc or study, why))
+            return False, None
+        return True, resources
+
     def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None,
-            serial: bool = False) -> list[dict]:
+            serial: bool = False, memory_gb: float | None = None) -> list[dict]:
         """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``.
 
-        ``serial=True`` keeps this grid out of the worker pool (points that are timed, or
-        too big in memory to run two at once)."""
+        ``serial=True`` keeps this grid in the client process, one point at a time (timed
+        points, whose timings a busy machine would distort).  ``memory_gb`` declares what one
+        point needs in memory (solid meshes): the executor places at most as many at once as
+        its workers declare room for, or runs the grid in the client (see
+        :mod:`validation.studies.executors`)."""
         self.computed = self.loaded = 0
         out: list[dict | None] = [None] * len(points)
         todo: list[int] = []
@@ -226,12 +258,7 @@ class GridRunner:
                     self.total_loaded += 1
                     continue
             todo.append(i)
-        parallel = self.workers > 1 and len(todo) > 1
-        if parallel:
-            why = "marked serial" if serial else _picklable(fn)
-            if why:
-                self.serial_grids.append((study, desc or study, why))
-                parallel = False
+        parallel, resources = self._plan(study, desc, fn, serial, memory_gb, len(todo))
         bar = None
         if self.progress is not None:
             bar = self.progress(range(len(points)), total=len(points), desc=desc or study, leave=False)
@@ -252,30 +279,20 @@ class GridRunner:
         tick(len(points) - len(todo))
         if not parallel:
             for i in todo:
-                out[i] = self._store(study, points[i], _call_point(fn, points[i]))
+                out[i] = self._store(study, points[i], call_point(fn, points[i]))
                 tick()
         else:
-            from concurrent.futures import as_completed
-
-            pool = self._executor()
-            futures = {pool.submit(_call_point, fn, points[i]): i for i in todo}
+            jobs = [(i, f"vpfea-{study}-{point_key(study, points[i], self.fingerprint)}", fn, points[i])
+                    for i in todo]
             try:
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    try:
-                        res = fut.result()
-                    except Exception as exc:  # a worker that died (e.g. killed for memory)
-                        res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
-                        out[i] = to_jsonable({"_schema": SCHEMA_VERSION, "params": points[i], **res})
-                        self.computed += 1
-                        self.total_computed += 1     # not cached: a rerun tries it again
+                for i, res in self.executor.run(jobs, resources):     # as points finish
+                    if isinstance(res, BaseException):
+                        out[i] = self._lost(points[i], res)
                     else:
                         out[i] = self._store(study, points[i], res)
                     tick()
             except BaseException:
-                for f in futures:
-                    f.cancel()
-                self.close()
+                self.executor.abort()
                 raise
         if ticks is not None:
             tick(len(points))       # exhaust the bar so it closes

@@ -268,7 +268,9 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
         res.skipped.append(f"solid P1 vs P2 / coarse meshes: {av}")
         return []
     pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
-    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2")
+    # memory: the P2 point (70 800 DOFs) peaks at 0.8 GB RSS in its process (P1: 0.25 GB)
+    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2",
+                    memory_gb=1.0)
     conv = ctx.need("convergence").data.limits.get("solid", {})
     ref = conv.get("f1_hz", math.nan)
     out = []

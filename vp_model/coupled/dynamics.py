@@ -193,6 +193,16 @@ class CoupledDynamics(VPDynamics):
             raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
         self.rods = CondensedRods(sysm)
         self.core_stiff = model.frames.lengths_m * model.frames.core_ej
+        #: the core's own planar terms (no tension) by the compiled kernel, or None (numpy)
+        self.core_kernel = None
+        if self.fast:
+            from .. import kernels as _k
+
+            if _k.ENABLED and _k.available():
+                self.core_kernel = _k.PlanarKernel(self.frames, self.gravity, self.friction)
+                self.kernel_note = (f"{type(self).__name__}: compiled core terms and coupled residual "
+                                    "(vp_model.kernels, vp_model.coupled.kernel)")
+        self._T0 = np.zeros(R)
 
     def _rods(self, x, V, t):
         q = self.full_q(x)
@@ -202,7 +212,16 @@ class CoupledDynamics(VPDynamics):
         return V - lumped + own + self.rods(x, self.rod_tension(t))
 
     def _terms_planar(self, beta, beta_dot, t, forces):
-        M, V = super()._terms_planar(beta, beta_dot, t, forces)
+        k = getattr(self, "core_kernel", None)     # (None during the base class's mass check)
+        if k is None or not forces:
+            M, V = super()._terms_planar(beta, beta_dot, t, forces)
+        elif np.ndim(beta) == 1:
+            M, V = k.terms(beta, beta_dot, self._T0)
+        else:                   # complex-step lanes: one kernel call per lane
+            bb, bd = np.broadcast_arrays(beta, beta_dot)
+            lanes = [k.terms(b, d, self._T0) for b, d in zip(bb.reshape(-1, bb.shape[-1]), bd.reshape(-1, bd.shape[-1]))]
+            M = np.array([m for m, _ in lanes]).reshape(bb.shape + bb.shape[-1:])
+            V = np.array([v for _, v in lanes]).reshape(bb.shape)
         return (M, self._rods(beta, V, t)) if forces else (M, V)
 
     def _terms_general(self, x, xd, t, forces):

@@ -187,6 +187,18 @@ class CoupledSystem:
         self.core_stiff = fr.lengths_m * fr.core_ej
         self.mass = fr.mass_kg
 
+    def kernel(self):
+        """The compiled planar residual (:mod:`vp_model.coupled.kernel`) or None (numpy path)."""
+        from .. import kernels as _k
+
+        if not _k.ENABLED:
+            return None
+        if not hasattr(self, "_kernel"):
+            from .kernel import kernel_for
+
+            self._kernel = kernel_for(self)
+        return self._kernel
+
     def backbone_tensions(self, tensions) -> np.ndarray:
         """Design tension vector (rods of the design) -> backbone tensions (summed over merged rods)."""
         return self._tmap @ np.asarray(tensions, dtype=float)
@@ -259,8 +271,12 @@ class CoupledSystem:
     # ------------------------------------------------------------------ residual
     def residual(self, X, load_tensions, gravity, phi=None, *, record: bool = False, lanes=None):
         """R(X) (B, n); ``load_tensions`` (R,) N, ``gravity`` (3,), ``phi`` (R, e) friction (N)."""
-        fr = self.frames
         X = np.atleast_2d(X)
+        if self.planar and not record:
+            k = self.kernel()
+            if k is not None:       # the compiled planar residual (every lane in full; same values)
+                return k.residual(X, load_tensions, gravity, phi)
+        fr = self.frames
         q, beta, gamma, ell, mu, nu = self.unpack(X)
         kin, ch, h = self.kinematics(q, beta, gamma, ell, lanes)
         e = self.e_max

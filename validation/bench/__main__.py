@@ -1,11 +1,11 @@
-"""Run a benchmark: ``python -m validation.bench statics|dynamics|beam|solid [options]``."""
+"""Run a benchmark: ``python -m validation.bench statics|dynamics|beam|solid|...|dask [options]``."""
 
 from __future__ import annotations
 
 import importlib
 import sys
 
-NAMES = ("statics", "dynamics", "beam", "solid", "rods", "coupled", "cli", "all")
+NAMES = ("statics", "dynamics", "beam", "solid", "rods", "coupled", "cli", "all", "dask")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,7 +27,10 @@ Executors
     is rescheduled by the scheduler up to ``distributed.scheduler.allowed-failures`` times
     (default 3; the executor sets it for the LocalCluster it starts, an external scheduler
     keeps its own configuration), then comes back as ``KilledWorker``, which the runner
-    records as a failure of that point and does not cache (a rerun tries again).
+    records as a failure of that point and does not cache (a rerun tries again).  The
+    scheduler counts a death against every task the worker was holding, so a point queued
+    behind one that kills its worker may end as ``KilledWorker`` too: it is recorded the same
+    way, never dropped.
 
 Memory-heavy grids (``GridRunner.run(..., memory_gb=G)``)
 --------------------------------------------------------
@@ -233,6 +236,7 @@ class DaskExecutor(Executor):
         self.client = None
         self.cluster = None
         self._futures: list = []
+        self._failed: dict[str, int] = {}         # cache key -> times its task failed
         self._warned_empty = False
         # an external cluster may be shared: one point per machine, not one per process
         self.min_points = 2 if address is None else 1
@@ -319,9 +323,11 @@ class DaskExecutor(Executor):
             first.setdefault(key, (fn, p))
         futures = {}
         for key, (fn, p) in first.items():
-            fut = client.submit(call_point, fn, p, key=key, pure=False, retries=self.retries,
+            # a key that failed before may still be known (erred) to the scheduler: a fresh one
+            task_key = key if key not in self._failed else f"{key}-retry{self._failed[key]}"
+            fut = client.submit(call_point, fn, p, key=task_key, pure=False, retries=self.retries,
                                 resources=resources)
-            futures[fut] = by_key[key]
+            futures[fut] = (key, by_key[key])
         self._futures = list(futures)
         for fut in as_completed(futures, loop=client.loop):
             if fut.status == "finished":
@@ -335,7 +341,10 @@ class DaskExecutor(Executor):
                     out = RuntimeError(f"task {fut.key} failed")
             else:
                 out = RuntimeError(f"task {fut.key} {fut.status}")
-            for jid in futures[fut]:
+            key, jids = futures[fut]
+            if isinstance(out, BaseException):
+                self._failed[key] = self._failed.get(key, 0) + 1
+            for jid in jids:
                 yield jid, out
             fut.release()
         self._futures = []

@@ -1,0 +1,238 @@
+"""Grid points as Dask tasks: a LocalCluster and a real scheduler with two workers give the
+serial results, in point order, each point cached once; dead workers are survived, failures
+recorded, interrupted runs resumed; a scheduler that does not answer is a clear error."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import functools
+import json
+import os
+import time
+
+import pytest
+
+pytest.importorskip("distributed")
+
+from validation.bench.dask import DaskProcesses, counting_point, dying_point, free_port, sleep_point  # noqa: E402
+from validation.cli.execution import add_execution_args, make_runner  # noqa: E402
+from validation.studies.executors import DaskExecutor  # noqa: E402
+from validation.studies.runner import GridRunner  # noqa: E402
+
+TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
+
+
+def _strip(rec: dict) -> dict:
+    return {k: v for k, v in rec.items() if k not in TIMING_KEYS}
+
+
+def _args(*argv) -> argparse.Namespace:
+    p = argparse.ArgumentParser()
+    add_execution_args(p)
+    return p.parse_args(list(argv))
+
+
+def _records(cache_dir, study) -> list[dict]:
+    return [json.loads(f.read_text()) for f in sorted((cache_dir / study).glob("*.json"))]
+
+
+class _Bar:
+    """A tqdm-like progress bar that calls ``hook(n_done)`` as points finish."""
+
+    def __init__(self, hook):
+        self.hook, self.n, self.closed = hook, 0, False
+
+    def __call__(self, it, total=None, desc=None, leave=True):
+        self.n, self.total = 0, total
+        return self
+
+    def update(self, n=1):
+        self.n += n
+        self.hook(self.n)
+
+    def close(self):
+        self.closed = True
+
+
+@pytest.fixture(scope="module")
+def local_cluster():
+    """One LocalCluster of 2 workers for the module (dead workers are given up on after one
+    retry, to keep the dying-point test short)."""
+    ex = DaskExecutor(n_workers=2, allowed_failures=1)
+    ex.connect()
+    try:
+        yield ex
+    finally:
+        ex.close()
+
+
+def test_local_cluster_gives_the_serial_results_bit_for_bit(tmp_path, local_cluster):
+    from validation.bench.dask import _realistic_grid
+
+    pts, fn = _realistic_grid(1)
+    pts = pts[:6]
+    serial = GridRunner(tmp_path / "s", "fp").run("vp", pts, fn)
+    r = GridRunner(tmp_path / "d", "fp", executor=local_cluster)
+    par = r.run("vp", pts, fn)
+    assert r.computed == 6 and not r.serial_grids
+    assert [p["params"] for p in par] == pts
+    assert [_strip(a) for a in serial] == [_strip(b) for b in par]
+    # the client wrote the same records, byte for byte apart from the timings
+    assert [_strip(a) for a in _records(tmp_path / "s", "vp")] == [_strip(b) for b in _records(tmp_path / "d", "vp")]
+
+
+def test_timed_and_memory_heavy_grids_are_placed_as_declared(tmp_path, local_cluster):
+    from validation.bench.dask import trivial_point
+
+    r = GridRunner(tmp_path, "fp", executor=local_cluster)
+    pts = [{"x": i} for i in range(4)]
+    r.run("timed", pts, trivial_point, desc="timed", serial=True)
+    assert r.serial_grids == [("timed", "timed", "marked serial")]           # timings taken in the client
+    # the LocalCluster's workers declare MEMORY_GB (their memory limit): 1 GB points are tasks
+    assert [o["y"] for o in r.run("heavy", pts, trivial_point, memory_gb=1.0)] == [0, 1, 4, 9]
+    assert len(r.serial_grids) == 1
+    # more than any worker declares: in the client, never a task that waits forever
+    assert [o["y"] for o in r.run("huge", pts, trivial_point, memory_gb=1e6)] == [0, 1, 4, 9]
+    assert r.serial_grids[-1][0] == "huge" and "MEMORY_GB" in r.serial_grids[-1][2]
+
+
+def test_failing_points_are_recorded_and_dead_workers_never_lose_a_point(tmp_path, local_cluster):
+    r = GridRunner(tmp_path, "fp", executor=local_cluster)
+    pts = [{"x": i, "fail": i == 2} for i in range(5)]
+    out = r.run("fails", pts, functools.partial(sleep_point, delay=0.01))
+    assert out[2]["error"] == "RuntimeError: point 2 fails on purpose"      # recorded as data, cached
+    assert [o.get("y") for o in out] == [0, 1, None, 9, 16]
+    assert len(_records(tmp_path, "fails")) == 5
+    # a point whose worker dies every time: KilledWorker, recorded, not cached (a rerun retries it).
+    # A point queued on the dying worker may be blamed too: then it is recorded the same way.
+    pts = [{"x": i, "die": i == 1} for i in range(4)]
+    out = r.run("dies", pts, dying_point)
+    assert [o["params"] for o in out] == pts                                    # none missing
+    assert out[1]["lost"] and "KilledWorker" in out[1]["error"]
+    ok = [o["params"]["x"] for o in out if "error" not in o]
+    assert all(o["y"] == o["params"]["x"] ** 2 for o in out if "error" not in o)
+    assert all(o["lost"] for o in out if "error" in o)
+    assert r.total_lost == 4 - len(ok)
+    assert sorted(rec["params"]["x"] for rec in _records(tmp_path, "dies")) == sorted(ok)
+    out = r.run("dies", [dict(p, die=False) for p in pts], dying_point)     # the rerun fills the gaps
+    assert (r.loaded, r.computed) == (len(ok), 4 - len(ok))
+    assert [o.get("y") for o in out] == [0, 1, 4, 9], [o.get("error") for o in out]
+
+
+def test_an_interrupted_dask_run_resumes_without_recomputing(tmp_path, local_cluster):
+    log = tmp_path / "log"
+    log.mkdir()
+    pts = [{"x": i} for i in range(10)]
+    fn = functools.partial(counting_point, log_dir=str(log), delay=0.2)
+
+    def interrupt(n):
+        if n >= 3:
+            raise KeyboardInterrupt
+
+    r = GridRunner(tmp_path / "c", "fp", progress=_Bar(interrupt), executor=local_cluster)
+    with pytest.raises(KeyboardInterrupt):
+        r.run("int", pts, fn)
+    done = {rec["params"]["x"] for rec in _records(tmp_path / "c", "int")}
+    assert 3 <= len(done) < 10
+    time.sleep(0.5)                                    # let cancelled tasks that were running end
+    before = {x: len(list(log.glob(f"x{x}-*"))) for x in done}
+    # resumed on the cluster: only the missing points run
+    r2 = GridRunner(tmp_path / "c", "fp", executor=local_cluster)
+    out = r2.run("int", pts, fn)
+    assert (r2.loaded, r2.computed) == (len(done), 10 - len(done))
+    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == before      # finished points not rerun
+    assert [o["y"] for o in out] == [x * x for x in range(10)]
+    # and the same cache serves a serial run (another machine, another executor)
+    r3 = GridRunner(tmp_path / "c", "fp")
+    r3.run("int", pts, fn)
+    assert (r3.loaded, r3.computed) == (10, 0)
+
+
+def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    pts = [{"x": i} for i in range(12)]
+    fn = functools.partial(counting_point, log_dir=str(log), delay=0.3)
+    with DaskProcesses(n_workers=2) as procs:
+        killed = []
+
+        def kill_midway(n):
+            if n == 3 and not killed:
+                procs.kill_worker(0)
+                killed.append(n)
+
+        with make_runner(_args("--scheduler", procs.address), tmp_path / "cache", "fp",
+                         progress=_Bar(kill_midway)) as r:
+            assert r.describe() == f"as Dask tasks on the scheduler at {procs.address}"
+            out = r.run("sweep", pts, fn)
+            assert killed and procs.workers[0].poll() is not None
+            assert procs.workers[1].poll() is None
+            # the external workers declare no MEMORY_GB: a memory-heavy grid runs in the client
+            heavy = r.run("heavy", pts[:3], fn, memory_gb=1.0)
+            assert [o["y"] for o in heavy] == [0, 1, 4] and r.serial_grids[-1][0] == "heavy"
+    assert [o["params"] for o in out] == pts
+    assert all("error" not in o for o in out), [o.get("error") for o in out]
+    assert [o["y"] for o in out] == [x * x for x in range(12)]
+    recs = _records(tmp_path / "cache", "sweep")
+    assert sorted(rec["params"]["x"] for rec in recs) == list(range(12))        # each point once
+    assert not list((tmp_path / "cache" / "sweep").glob(".tmp-*"))
+    # a point the dead worker was running was computed again elsewhere (or a result it held)
+    computed = len(list(log.iterdir())) - 3
+    assert 12 <= computed <= 14
+
+
+def test_bad_execution_flags_are_clear_errors(capsys, tmp_path):
+    from validation.cli import main
+
+    port = free_port()                                   # nothing listens there
+    for argv, words in (
+            (["--scheduler", f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "1"], ["--scheduler", "no Dask scheduler answered"]),
+            (["--scheduler", "nonsense"], ["--scheduler", "not a scheduler address"]),
+            (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], ["--workers", "--scheduler"]),
+            (["--executor", "serial", "--workers", "2"], ["--executor serial"]),
+            (["--workers", "0"], ["--workers", ">= 1"])):
+        t0 = time.perf_counter()
+        with pytest.raises(SystemExit) as exc:
+            main(["validate", "--quick", "--out", str(tmp_path / "o"), *argv])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2, err
+        assert "Traceback" not in err and all(w in err for w in words), err
+        assert time.perf_counter() - t0 < 10
+    assert not (tmp_path / "o" / "report.md").exists()
+
+
+TIMING = ("time", "_s", "speed", "real_time", "rtf")
+
+
+def _tables(out) -> dict:
+    tabs = {}
+    for f in sorted((out / "tables").glob("*.csv")):
+        with open(f, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        tabs[f.name] = [{k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING)} for row in rows]
+    return tabs
+
+
+def _validate_same_tables(cli_json, tmp_path, only: list[str]):
+    sel = [a for s in only for a in ("--only", s)]
+    _, s = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "s"),
+                    "--cache", str(tmp_path / "cs"), *sel)
+    _, p = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "p"),
+                    "--cache", str(tmp_path / "cp"), "--workers", "2", *sel)
+    for name in s["studies"]:
+        assert s["studies"][name]["points_computed"] == p["studies"][name]["points_computed"]
+    ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
+    assert ts and ts.keys() == tp.keys()
+    for name in ts:
+        assert ts[name] == tp[name], name
+    assert "as Dask tasks on a LocalCluster of 2 worker processes" in (tmp_path / "p" / "report.md").read_text()
+
+
+def test_validate_workers_2_on_a_local_cluster_has_the_serial_tables(cli_json, tmp_path):
+    _validate_same_tables(cli_json, tmp_path, ["discrepancy"])
+
+
+@pytest.mark.slow
+def test_full_quick_validate_workers_2_has_the_serial_tables(cli_json, tmp_path):
+    _validate_same_tables(cli_json, tmp_path, [])

@@ -1,7 +1,10 @@
 """Benchmark of the grid executors: ``python -m validation.bench dask [options]``.
 
-Runs a trivial grid (a point that squares a number) and a realistic one (the VP static solves
-of the actuated study's quick grid: every scene x VP variant) through the
+Runs a trivial grid (a point that squares a number), two realistic ones from the actuated
+study's quick grid (its VP static solves, every scene x VP variant, three copies; and its
+rods-reference solves, every scene x free/tied holes) and a grid of 0.1 s sleeps (ideal
+scaling: what the machinery allows when points take time and the cores are not the limit)
+through the
 :class:`~validation.studies.runner.GridRunner` with each executor: serial, a process pool of
 2, a Dask LocalCluster of 2 workers, and an external ``dask scheduler`` with two
 ``dask worker --nthreads 1`` processes on 127.0.0.1.  Each run writes a fresh cache (the
@@ -177,12 +180,23 @@ class DaskProcesses:
 # --- the benchmark --------------------------------------------------------------------------------
 
 def _realistic_grid(copies: int):
+    """The actuated study's quick VP points (every scene x VP variant), ``copies`` times."""
     from validation.studies import Context
     from validation.studies.actuated import _vp_point, scenes, vp_variants
 
     ctx = Context(quick=True)
     pts = [{"kind": "vp", **s, **v, "copy": k} for k in range(copies) for s in scenes(ctx) for v in vp_variants(True)]
     return pts, functools.partial(_vp_point, design=ctx.design)
+
+
+def _rods_grid():
+    """The actuated study's quick rods-reference points (every scene x free/tied holes)."""
+    from validation.studies import Context
+    from validation.studies.actuated import HOLES, _ref_point, scenes
+
+    ctx = Context(quick=True)
+    pts = [{"kind": "rods", **s, "holes": h} for s in scenes(ctx) for h in HOLES]
+    return pts, functools.partial(_ref_point, design=ctx.design)
 
 
 def _timed_run(runner, study, points, fn, cache: Path) -> tuple[float, list[dict]]:
@@ -221,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--points", type=int, default=400, help="points of the trivial grid (default 400)")
     ap.add_argument("--copies", type=int, default=3,
                     help="copies of the realistic grid (distinct points, same solves; default 3)")
+    ap.add_argument("--sleep-points", type=int, default=40, help="points of the 0.1 s sleep grid (default 40)")
     ap.add_argument("--repeat", type=int, default=30, help="round trips for the per-task overhead (default 30)")
     ap.add_argument("--workers", type=int, default=2, help="workers of each parallel executor (default 2)")
     ap.add_argument("--skip", action="append", default=[], choices=["serial", "processes", "local", "scheduler"],
@@ -230,10 +245,14 @@ def main(argv: list[str] | None = None) -> int:
 
     trivial = [{"x": i} for i in range(args.points)]
     real_pts, real_fn = _realistic_grid(args.copies)
+    rods_pts, rods_fn = _rods_grid()
+    sleep_pts = [{"x": i} for i in range(args.sleep_points)]
+    sleep_fn = functools.partial(sleep_point, delay=0.1)
     tmp = Path(tempfile.mkdtemp(prefix="vpfea-bench-dask-"))
     print(f"grid executors on {platform.processor() or platform.machine()} ({os.cpu_count()} cores), "
           f"Python {platform.python_version()}; trivial grid {len(trivial)} points, realistic grid "
-          f"{len(real_pts)} VP static solves (actuated, quick)")
+          f"{len(real_pts)} VP static solves (actuated, quick, x{args.copies}), rods grid {len(rods_pts)} rods-reference "
+          f"solves (actuated, quick), sleep grid {len(sleep_pts)} points of 0.1 s")
     rows = []
     ext = None
 
@@ -263,24 +282,30 @@ def main(argv: list[str] | None = None) -> int:
                 wt, _ = _timed_run(r, "trivial", trivial, trivial_point, tmp / kind / "t")
                 wr, out = _timed_run(r, "real", real_pts, real_fn, tmp / kind / "r")
                 compute = sum(o["point_wall_time_s"] for o in out)
+                wrods, out_rods = _timed_run(r, "rods", rods_pts, rods_fn, tmp / kind / "rods")
+                rods_compute = sum(o["point_wall_time_s"] for o in out_rods)
+                ws, _ = _timed_run(r, "sleep", sleep_pts, sleep_fn, tmp / kind / "s")
                 rt = _round_trip(ex, args.repeat)
             if ext is not None:
                 ext.close()
                 ext = None
             nw = 1 if kind == "serial" else W
             rows.append((label, startup, len(trivial) / wt, len(real_pts) / wr, compute / len(real_pts),
+                         len(rods_pts) / wrods, rods_compute / len(rods_pts), len(sleep_pts) / ws,
                          rt, wt * nw / len(trivial)))
     finally:
         if ext is not None:
             ext.close()
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"{'executor':24s} {'start s':>8s} {'trivial pt/s':>13s} {'real pt/s':>10s} {'real ms/pt':>11s} "
-          f"{'round trip ms':>14s} {'overhead ms/task':>17s}")
-    for label, st, tps, rps, cpp, rt, ov in rows:
-        print(f"{label:24s} {st:8.2f} {tps:13.1f} {rps:10.2f} {cpp * 1e3:11.1f} {rt * 1e3:14.2f} {ov * 1e3:17.2f}")
-    print("start s: executor start-up plus a first grid (workers import the models); real ms/pt: mean "
-          "compute time per realistic point inside the worker; round trip: median of one no-op point sent alone, "
-          "minus its compute; overhead/task: trivial-grid wall x workers / points")
+    print(f"{'executor':22s} {'start s':>7s} {'trivial pt/s':>12s} {'VP pt/s':>8s} {'VP ms/pt':>8s} "
+          f"{'rods pt/s':>9s} {'rods ms/pt':>10s} {'sleep pt/s':>10s} {'round trip ms':>13s} {'overhead ms/task':>16s}")
+    for label, st, tps, rps, cpp, ods, ocp, sps, rt, ov in rows:
+        print(f"{label:22s} {st:7.2f} {tps:12.1f} {rps:8.2f} {cpp * 1e3:8.1f} {ods:9.2f} {ocp * 1e3:10.1f} "
+              f"{sps:10.2f} {rt * 1e3:13.2f} {ov * 1e3:16.2f}")
+    print("start s: executor start-up plus two first grids (workers import the models); pt/s: points per second "
+          "of the whole grid, written into a fresh cache by the client; ms/pt: mean compute time per point inside "
+          "its process; round trip: median of one no-op point sent alone, minus its compute; overhead/task: "
+          "trivial-grid wall x workers / points")
     return 0
 
 

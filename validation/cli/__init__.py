@@ -35,6 +35,7 @@ COMMANDS = {
     "mesh": "validation.cli.mesh",
     "validate": "validation.cli.validate",
     "select": "validation.cli.select",
+    "sweep": "validation.cli.sweep",
 }
 
 

@@ -21,6 +21,10 @@ def add_parser(sub) -> None:
                    help="grid-point cache shared with vpfea validate (default $VPFEA_CACHE/validation or "
                         "~/.cache/vpfea/validation)")
     p.add_argument("--full", action="store_true", help="use the full convergence grids (default: quick grids)")
+    p.add_argument("--map", metavar="FILE", default=None,
+                   help="a design-sweep map (vpfea sweep's design_sweep_map.json) to answer from: the rules and the "
+                        "nearest sweep designs, saying when the design lies outside the sweep (extrapolation). Default: "
+                        "the map in the cache, used for a --robot that is not the prototype")
     p.set_defaults(handler=run)
 
 
@@ -33,7 +37,11 @@ def run(args: argparse.Namespace) -> int:
 
     check_cache_dir(args.cache)
     cache = args.cache or default_cache_dir()
-    ctx = Context(quick=not args.full, cache_dir=cache, design=load_robot(args))
+    design = load_robot(args)
+    map_path = _map_to_use(args, cache, design)
+    if map_path is not None:
+        return run_from_map(args, design, map_path)
+    ctx = Context(quick=not args.full, cache_dir=cache, design=design)
     conv = ctx.need("convergence")
     act = ctx.need("actuated") if args.case != "zero-actuation" else None
     try:
@@ -51,3 +59,78 @@ def run(args: argparse.Namespace) -> int:
             human += f"\n  {s['message']}"
     emit(args, {k: v for k, v in s.items()}, human)
     return 0 if c is not None else 1
+
+
+def _map_to_use(args: argparse.Namespace, cache, design):
+    """The sweep map to answer from: --map, or the cache's map for a design that is not the
+    prototype (the prototype keeps the measured answer of the convergence data)."""
+    from pathlib import Path
+
+    from vp_model.design import prototype
+
+    from .sweep import default_map_path
+
+    if args.map:
+        if not Path(args.map).is_file():
+            raise CLIError(f"--map {args.map}: no such file (vpfea sweep writes design_sweep_map.json)")
+        return Path(args.map)
+    if design.fingerprint() == prototype().fingerprint():
+        return None
+    p = default_map_path(cache)
+    return p if p.is_file() else None
+
+
+def run_from_map(args: argparse.Namespace, design, path) -> int:
+    from validation.cases import get_case
+    from validation.studies.sweep_map import load_map, predict
+
+    try:
+        m = load_map(path)
+    except (OSError, ValueError) as exc:
+        raise CLIError(f"--map {path}: {exc}") from None
+    try:
+        load = get_case(args.case).load
+    except KeyError as exc:
+        raise CLIError(f"--case: {exc.args[0]}") from None
+    try:
+        load.tension_vector(design)
+    except ValueError as exc:
+        raise CLIError(f"--case {args.case}: {exc}") from None
+    if load.tensions_n and args.output != "tip":
+        raise CLIError(f"--case/--output: case {args.case!r}: only output 'tip' is available for tension cases")
+    try:
+        s = predict(m, design, load, args.output, args.tol)
+    except ValueError as exc:
+        raise CLIError(f"--tol: {exc}") from None
+    s.update({"case": args.case, "output": args.output, "map": str(path), "map_designs": len(m["designs"])})
+    rec = s["recommendation"]
+    s["choice"] = None if rec.get("model") is None else {"model": rec["model"], "level": rec.get("level"),
+                                                         "source": "sweep map (nearest designs)"}
+    lines = [f"sweep map {path} ({len(m['designs'])} designs, built at {m['tol_pct']:g} %): case {args.case}, "
+             f"output {args.output}, tolerance {s['tol_pct']:g} %"]
+    if s["extrapolation"]:
+        lines.append("  EXTRAPOLATION: this design lies outside the sweep -- " + "; ".join(s["extrapolation"]))
+    else:
+        lines.append("  inside the sweep's parameter ranges")
+    near = s["nearest_distance"]
+    lines.append(f"  {'FEW SAMPLES: ' if s['sparse'] else ''}nearest sweep design at distance {near:.3g} in the unit "
+                 f"cube of the parameters (typical spacing {s['typical_distance']:.3g}), {s['designs_nearby']} within "
+                 f"twice that" if near is not None else "  the map holds no designs")
+    for r in s["rules"]:
+        prec = "-" if r["held_precision"] is None else f"{100 * r['held_precision']:.0f} %"
+        where = "inside" if r["inside"] else "outside"
+        lines.append(f"  rule ({where}): {r['claim']}: {r['region']} (held-out precision {prec} on "
+                     f"{r['held_support']} designs)")
+    for n in s["neighbours"]:
+        info = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in n.items()
+                         if k not in ("id", "distance"))
+        lines.append(f"  near {n['id']} (distance {n['distance']:.3g}): {info}")
+    if rec.get("model"):
+        lines.append(f"  recommendation: {rec['model']}{(' ' + rec['level']) if rec.get('level') else ''} ({rec['why']})")
+    else:
+        lines.append(f"  recommendation: none ({rec['why']})")
+    if s["extrapolation"] or s["sparse"]:
+        lines.append("  the map's answer is an extrapolation: measure it (vpfea static --model rods, or vpfea select "
+                     "without --map for the prototype's measured data)")
+    emit(args, s, "\n".join(lines))
+    return 0

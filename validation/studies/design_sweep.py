@@ -79,7 +79,7 @@ NAME = "design_sweep"
 TITLE = "Design sweep: where the VP model holds 1 %"
 
 #: bump when a point function computes something else (keys the cache with the params)
-POINT_VERSION = 1
+POINT_VERSION = 2
 #: the Sobol sequence's scrambling seed (deterministic sampling)
 SEED = 20140414
 
@@ -105,13 +105,18 @@ MAX_DISKS = 36
 MAX_BEND_RAD = 1.5 * math.pi
 #: the subsegment ladders (tip sag, f1, actuated coupled) of the full and the quick run.  The
 #: coupled ladder is climbed per case only while the coarser level misses TOL_PCT against the
-#: reference (the map needs the smallest level that meets it; a level above it is not computed).
+#: reference (the map needs the smallest level that meets it; a level above it is not computed)
+#: and the last step cut the error by at least REFINE_GAIN (an error refinement does not reduce
+#: is the model's -- lumping, the contact model -- not its discretisation: a finer level would
+#: not meet the tolerance either, and costs ~ n^3; the row says ``stalled``).
 #: f1 stays at n = 1: the VP's f1 error is its lumping, which refinement barely moves (the
 #: convergence study), and its modes cost ~ n^3 (2.3 s at n = 4 for the prototype).
 LADDER = {"sag": (1, 2, 4), "f1": (1,), "coupled": (1, 2, 4)}
 QUICK_LADDER = {"sag": (1, 2), "f1": (1,), "coupled": (1, 2)}
 ACTUATED_CASES = ("proximal", "distal", "mixed")
 TOL_PCT = 1.0
+#: a refinement step must cut the error to this fraction of the previous level's to go on
+REFINE_GAIN = 0.8
 #: the paper's VP as the actuated study ran it (regularization 1e-3, direct contact solve)
 PAPER_REGULARIZATION = 1e-3
 
@@ -476,6 +481,7 @@ def design_point(p: dict) -> dict:
         out[f"{c}|rods"] = _static_rec(*_timed(lambda: rods.solve_static(design, ld, holes="free")))
         fr = Friction(mu=0.0, contact_regularization=PAPER_REGULARIZATION)
         out[f"{c}|paper_n1"] = _static_rec(*_timed(lambda: vp.solve_static(design, ld, subsegments=1, friction=fr)))
+        prev = None
         for n in ladder["coupled"]:
             rec = _static_rec(*_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled",
                                                                holes="free")))
@@ -483,6 +489,12 @@ def design_point(p: dict) -> dict:
             e = tip_error_pct(design.length_m, rec, out[f"{c}|rods"])
             if e is not None and e <= p.get("tol_pct", TOL_PCT):
                 break             # the smallest level meeting the tolerance: finer ones are not needed
+            if e is not None and prev is not None and e > REFINE_GAIN * prev:
+                out[f"{c}|coupled_stalled"] = n      # refinement no longer reduces the error
+                break
+            if e is None and not _ok(out[f"{c}|rods"]):
+                break             # no reference: nothing to climb toward
+            prev = e
     return out
 
 
@@ -568,6 +580,7 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
             need.append(min(ok_n) if ok_n else None)
             row[f"{c}_min_n_coupled"] = need[-1]
         row["min_n_coupled"] = None if any(x is None for x in need) else max(need)
+        row["coupled_stalled"] = ",".join(c for c in ACTUATED_CASES if f"{c}|coupled_stalled" in rec)
         # the finest level computed in every case: its worst error (the best the ladder did)
         row["act_coupled_best_pct"] = max((min((row[f"{c}|coupled_n{n}_pct"] for n in ladder["coupled"]
                                                 if row.get(f"{c}|coupled_n{n}_pct") is not None), default=math.inf)
@@ -606,6 +619,11 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
 
 # --- the sweep ------------------------------------------------------------------------------------
 
+class _Missing:
+    def exists(self) -> bool:
+        return False
+
+
 @dataclass
 class SweepResult:
     plan: SweepPlan
@@ -630,7 +648,7 @@ DEFAULT_SOLID = 2
 
 
 def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: list[dict] | None = None,
-              solid: int | None = None, seed: int = SEED, point_fn=None) -> SweepResult:
+              solid: int | None = None, seed: int = SEED, point_fn=None, cached_only: bool = False) -> SweepResult:
     """Plan (validate every design first), then run the grid through ``runner`` (a
     :class:`~validation.studies.runner.GridRunner`; resumable from its cache).
 
@@ -640,6 +658,10 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     plan = plan_sweep(n if n is not None else default_design_count(quick), explicit, seed)
     ladder = QUICK_LADDER if quick else LADDER
     points = [{"v": POINT_VERSION, **d, "ladder": {k: list(v) for k, v in ladder.items()}} for d in plan.designs]
+    if cached_only:          # chart what an interrupted run finished, computing nothing
+        points = [q for q in points if (runner.path(NAME, q) or _Missing()).exists()]
+        plan.designs = [d for d in plan.designs if any(q["id"] == d["id"] for q in points)]
+        solid = 0
     recs = runner.run(NAME, points, point_fn or design_point, desc="design sweep")
     computed, loaded = runner.computed, runner.loaded
     k = (0 if quick else DEFAULT_SOLID) if solid is None else solid

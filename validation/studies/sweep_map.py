@@ -248,3 +248,65 @@ def _recommend(neigh, actuated, output, ladder, tol) -> dict:
                 "why": f"the VP's f1 (n = 1) missed {tol:g} % on {sum(e is None or e > tol for e in errs)} of the "
                        f"{len(errs)} nearest designs (its lumping, not its discretisation)"}
     return {"model": "vp", "level": "n = 1", "subsegments": 1, "why": "every nearest design met the tolerance"}
+
+
+# --- the headline numbers -------------------------------------------------------------------------
+
+def _stats(vals) -> dict:
+    v = np.array([x for x in vals if x is not None and np.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return {"n": 0}
+    return {"n": int(v.size), "median": float(np.median(v)), "p90": float(np.percentile(v, 90)),
+            "max": float(v.max()), "min": float(v.min()), "mean": float(v.mean())}
+
+
+def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
+    """Counts, error statistics and costs of a sweep's design rows (numbers for the report)."""
+    ok = [r for r in rows if "point_error" not in r]
+    ref = [r for r in ok if r.get("rods_converged")]
+    n_ref = len(ref)
+
+    def frac(cond, among):
+        k = sum(1 for r in among if cond(r))
+        return {"count": k, "of": len(among), "fraction": (k / len(among)) if among else None}
+
+    by_n = {}
+    for N in (1, 2, 3):
+        rs = [r for r in ok if r["N"] == N]
+        by_n[str(N)] = {"designs": len(rs), "point_time_s": _stats([r.get("time_point_s") for r in rs]),
+                        "coupled_n1_ok": frac(lambda r: r.get("min_n_coupled") == 1,
+                                              [r for r in rs if r.get("rods_converged")])}
+    out = {
+        "designs": len(rows), "point_errors": len(rows) - len(ok), "with_reference": n_ref,
+        "reference_failed": frac(lambda r: not r.get("rods_converged"), ok),
+        "coupled": {f"n<={n}": frac(lambda r, n=n: r.get("min_n_coupled") is not None and r["min_n_coupled"] <= n, ref)
+                    for n in (1, 2, 4)},
+        "coupled_misses_at_every_level": frac(lambda r: r.get("min_n_coupled") is None, ref),
+        "coupled_failed_to_converge": frac(lambda r: bool(r.get("coupled_failed")), ok),
+        "paper_n1_ok": frac(lambda r: r.get("act_paper_n1_pct") is not None and r["act_paper_n1_pct"] <= tol, ref),
+        "paper_failed_to_converge": frac(lambda r: bool(r.get("paper_failed")), ok),
+        "errors_pct": {"coupled_n1": _stats([r.get("act_coupled_n1_pct") for r in ref]),
+                       "coupled_best": _stats([r.get("act_coupled_best_pct") for r in ref]),
+                       "paper_n1": _stats([r.get("act_paper_n1_pct") for r in ref]),
+                       "sag_n1_vs_rods": _stats([r.get("sag_n1_pct") for r in ok]),
+                       "sag_n4_vs_rods": _stats([r.get("sag_n4_pct") for r in ok]),
+                       "sag_n1_vs_beam": _stats([r.get("sag_beam_n1_pct") for r in ok]),
+                       "beam_vs_rods_sag": _stats([r.get("beam_vs_rods_sag_pct") for r in ok]),
+                       "f1_n1_vs_beam": _stats([r.get("f1_n1_pct") for r in ok])},
+        "sag_n1_ok": frac(lambda r: r.get("sag_n1_pct") is not None and r["sag_n1_pct"] <= tol, ok),
+        "f1_n1_ok": frac(lambda r: r.get("f1_n1_pct") is not None and r["f1_n1_pct"] <= tol, ok),
+        "speed_ratio": {k: _stats([r.get(k) for r in ok]) for k in
+                        ("speed_ratio_actuated", "speed_ratio_paper", "speed_ratio_sag", "speed_ratio_sag_rods",
+                         "speed_ratio_f1")},
+        "time_s": {k: _stats([r.get(k) for r in ok]) for k in
+                   ("time_point_s", "time_rods_s", "time_coupled_n1_s", "time_paper_n1_s", "time_beam_static_s",
+                    "time_beam_modes_s", "time_vp_static_n1_s", "time_vp_modes_n1_s", "time_rods_zero_s")},
+        "by_segments": by_n,
+    }
+    solid = [r for r in ok if r.get("solid_f1_hz") is not None or r.get("solid_sag_mm") is not None]
+    if solid:
+        out["solid"] = {"designs": len(solid),
+                        **{k: _stats([r.get(k) for r in solid]) for k in
+                           ("beam_vs_solid_sag_pct", "beam_vs_solid_f1_pct", "vp_vs_solid_sag_pct",
+                            "vp_vs_solid_f1_pct", "time_solid_s")}}
+    return out

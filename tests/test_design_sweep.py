@@ -1,0 +1,191 @@
+"""The design sweep (issue 14, part 2): sampling, refusal before submission, resume, rules, select."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from validation.studies import design_sweep as ds
+from validation.studies import sweep_map as sm
+from validation.studies.runner import GridRunner
+from validation.studies.trust_rules import evaluate, fit_rule
+from vp_model.results import InputError
+
+
+def _cheap(**kw) -> dict:
+    p = {"n_segments": 1, "disks_per_segment": 2, "spacing_m": 0.03, "hole_radius_m": 0.0125,
+         "core_diameter_m": 1.04e-3, "rod_diameter_m": 1.04e-3, "tension_fraction": 0.3}
+    p.update(kw)
+    return p
+
+
+def test_sampling_deterministic_nested_and_within_ranges():
+    a, b = ds.sample_designs(24), ds.sample_designs(24)
+    assert a.designs == b.designs
+    small = ds.sample_designs(8)
+    assert small.designs == a.designs[:8]            # nested: a bigger run extends a smaller one
+    for d in a.designs:
+        for k, (lo, hi, kind) in ds.SPACE.items():
+            assert lo <= d[k] <= hi, (k, d[k])
+            if kind == "int":
+                assert isinstance(d[k], int)
+        ds.design_from_params({k: d[k] for k in ds.PARAMS})        # every kept design is valid
+    # dropped samples are counted with the parameter at fault and the reason
+    assert a.drawn == len(a.designs) + len(a.dropped)
+    assert all(f in ds.PARAMS and why for _, _, why, f in a.dropped)
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"hole_radius_m": 0.030}, "hole_radius_m"),           # outside the range
+    ({"disks_per_segment": 1}, "disks_per_segment"),
+    ({"disks_per_segment": 2.5}, "disks_per_segment"),     # not an integer
+    ({"n_segments": 3, "disks_per_segment": 12, "spacing_m": 0.06, "core_diameter_m": 0.6e-3,
+      "rod_diameter_m": 0.6e-3}, "spacing_m"),             # cannot hold itself up under gravity
+    ({"disks_per_segment": 12, "spacing_m": 0.015, "hole_radius_m": 0.02, "tension_fraction": 1.0,
+      "rod_diameter_m": 0.6e-3, "core_diameter_m": 1.5e-3}, "tension_fraction"),   # would curl past 270 deg
+])
+def test_impossible_design_refused_naming_the_parameter(change, field):
+    with pytest.raises(InputError) as exc:
+        ds.design_from_params(_cheap(**change))
+    assert exc.value.field == field and field in str(exc.value) or exc.value.field == field
+
+
+def test_impossible_design_refused_before_any_point(tmp_path):
+    calls = []
+
+    def spy(p):               # a serial runner may take a closure
+        calls.append(p)
+        return {}
+
+    runner = GridRunner(tmp_path, fingerprint="test")
+    with pytest.raises(InputError) as exc:
+        ds.run_sweep(runner, explicit=[_cheap(), _cheap(spacing_m=0.1)], quick=True, point_fn=spy)
+    assert "spacing_m" in str(exc.value)
+    assert calls == [] and runner.computed == 0 and not any(tmp_path.rglob("*.json"))
+
+
+class Interrupting:
+    """design_point that raises KeyboardInterrupt after ``k`` points (an interrupted run)."""
+
+    def __init__(self, k: int):
+        self.k, self.calls = k, 0
+
+    def __call__(self, p):
+        if self.calls >= self.k:
+            raise KeyboardInterrupt
+        self.calls += 1
+        return ds.design_point(p)
+
+
+def test_tiny_sweep_runs_and_resumes(tmp_path):
+    designs = [_cheap(), _cheap(n_segments=2), _cheap(disks_per_segment=3, tension_fraction=0.1)]
+    runner = GridRunner(tmp_path, fingerprint="test")
+    with pytest.raises(KeyboardInterrupt):
+        ds.run_sweep(runner, explicit=designs, quick=True, point_fn=Interrupting(2))
+    assert len(list((tmp_path / ds.NAME).glob("*.json"))) == 2
+    fn = Interrupting(10)
+    res = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=fn)
+    assert fn.calls == 1 and res.computed == 1 and res.loaded == 2      # only the missing point ran
+    assert len(res.rows) == 3
+    for r in res.rows:
+        assert r["rods_converged"] and r["act_coupled_n1_pct"] is not None and r["sag_n1_pct"] is not None
+        assert r["time_rods_s"] > 0 and r["speed_ratio_actuated"] > 0
+    res2 = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=Interrupting(0))
+    assert res2.computed == 0 and res2.loaded == 3
+    assert [r["act_coupled_n1_pct"] for r in res2.rows] == [r["act_coupled_n1_pct"] for r in res.rows]
+
+
+def test_rule_recovers_a_known_threshold_and_holds_out():
+    rng = np.random.default_rng(3)
+    n = 400
+    x, z = rng.uniform(0, 1, n), rng.uniform(0, 10, n)
+    y = x <= 0.3
+    tr, he = np.arange(n) < 280, np.arange(n) >= 280
+    X = {"x": x[tr], "z": z[tr]}
+    exact = fit_rule("t", "claim", X, y[tr], ["x", "z"], min_precision=1.0)
+    assert [c[:2] for c in exact.conditions] == [("x", "<=")] and 0.25 <= exact.conditions[0][2] <= 0.30
+    # at 95 % precision the region may reach a little past the threshold (0.3 / 0.95 = 0.32)
+    rule = fit_rule("t", "claim", X, y[tr], ["x", "z"], min_precision=0.95)
+    assert len(rule.conditions) == 1
+    g, op, t = rule.conditions[0]
+    assert g == "x" and op == "<=" and 0.27 <= t <= 0.33 and rule.train_precision >= 0.95
+    evaluate(rule, {"x": x[he], "z": z[he]}, y[he])
+    inside = x[he] <= t
+    assert rule.held_support == int(inside.sum())
+    assert rule.held_precision == pytest.approx(float(y[he][inside].mean()))
+    assert rule.held_precision >= 0.95
+    # a target no box predicts gives no region, and says so
+    none = fit_rule("t", "claim", X, rng.uniform(size=tr.sum()) < 0.5, ["x", "z"], min_precision=0.99)
+    assert none.conditions == [] and none.note
+
+
+def _synthetic_map(tmp_path):
+    plan = ds.sample_designs(30)
+    rows = []
+    for d in plan.designs:
+        g = ds.groups(d)
+        ok = g["theta_sp"] < 0.1
+        rows.append({**d, **g, "rods_converged": True, "min_n_coupled": 1 if ok else 2,
+                     "act_coupled_n1_pct": 0.5 if ok else 3.0, "act_paper_n1_pct": 2.0, "paper_failed": False,
+                     "coupled_failed": False, "sag_n1_pct": 6.0, "sag_n2_pct": 6.5, "sag_n4_pct": 7.0,
+                     "f1_n1_pct": 4.0, **{f"{c}|coupled_n1_pct": 0.5 if ok else 3.0 for c in ds.ACTUATED_CASES},
+                     **{f"{c}|coupled_n2_pct": 0.4 for c in ds.ACTUATED_CASES}})
+    train, held = ds.split([r["id"] for r in rows])
+    rules = sm.fit_rules(rows, train, held)
+    m = sm.make_map(rows, rules, train, held, ds.LADDER)
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps(m))
+    return path
+
+
+def test_select_with_map_says_when_it_extrapolates(tmp_path, capsys):
+    from validation.cli import main
+    from vp_model.design import save_design
+
+    path = _synthetic_map(tmp_path)
+    far = ds.build_design(_cheap(n_segments=2, disks_per_segment=4, spacing_m=0.03)).with_segments(
+        disk_spacing_m=0.08)           # 80 mm spacing: outside the sweep's 15-60 mm
+    save_design(far, tmp_path / "far.toml")
+    rc = main(["select", "--robot", str(tmp_path / "far.toml"), "--case", "rod11-10N", "--tol", "1",
+               "--map", str(path), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["mode"] == "sweep map"
+    assert any("spacing_m" in e for e in d["extrapolation"])
+    rc = main(["select", "--robot", str(tmp_path / "far.toml"), "--case", "rod11-10N", "--tol", "1",
+               "--map", str(path)])
+    assert "EXTRAPOLATION" in capsys.readouterr().out
+    # a design inside the ranges: no extrapolation, an answer from the nearest designs
+    near = ds.build_design(_cheap(n_segments=2, disks_per_segment=4))
+    save_design(near, tmp_path / "near.toml")
+    rc = main(["select", "--robot", str(tmp_path / "near.toml"), "--case", "rod11-10N", "--tol", "1",
+               "--map", str(path), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["extrapolation"] == [] and d["recommendation"]["model"] == "vp"
+    assert d["neighbours"] and all("min_n_coupled" in n for n in d["neighbours"])
+
+
+def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
+    """vpfea sweep end to end on two cheap designs (the sampler replaced), outputs written."""
+    from validation.cli import main
+
+    monkeypatch.setattr(ds, "plan_sweep", lambda n=None, explicit=None, seed=ds.SEED: ds.SweepPlan(
+        designs=[{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}], drawn=2))
+    rc = main(["sweep", "--out", str(tmp_path / "out"), "--quick", "--cache", str(tmp_path / "cache"), "--json",
+               "--no-figures"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["designs"] == 2
+    for f in ("sweep_designs.csv", "sweep_rules.md", "sweep_rules.json", "design_sweep_map.json",
+              "sweep_summary.json"):
+        assert (tmp_path / "out" / f).is_file()
+    assert (tmp_path / "cache" / "design_sweep_map.json").is_file()
+
+
+@pytest.mark.slow
+def test_default_sweep(tmp_path, capsys):
+    from validation.cli import main
+
+    rc = main(["sweep", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["designs"] == ds.DEFAULT_DESIGNS and len(d["figures"]) == 4

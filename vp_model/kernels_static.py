@@ -135,31 +135,63 @@ def _gauss(K, B):
     return True
 
 
-def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
-              reg, contacts, mat, record, o_f, o_ffr, o_hist, o_tend, o_eq, o_pos):
-    """Q (S,) of the planar statics at beta (real or complex); with ``record`` (real beta) the
-    contact solution and the frame positions go to the o_* arrays."""
-    S = beta.shape[0]
-    R = T.shape[0]
+def _residual(beta, T, g2, P, I, contacts, record, rec):
+    """Q (S,) of the planar statics at beta (real or complex); see :class:`StaticKernel` for the
+    packed parameters P (float) and I (int).  With ``record`` (real beta) the contact solution and
+    the frame positions go to ``rec``."""
+    S = I[0]
+    R = I[1]
+    nm = I[2]
+    n_iter = I[3]
+    nt = I[4]
+    L = P[0:S]
+    hx_all = P[S:S + R]
+    core_ej = P[S + R:2 * S + R]
+    o = 2 * S + R
+    rod_ej = P[o:o + S * R].reshape((S, R))
+    o += S * R
+    mat = P[o:o + 3 * nt].reshape((nt, 3))
+    o += 3 * nt
+    mu = P[o]
+    sscale = P[o + 1]
+    reg = P[o + 2]
+    rod_end = I[5:5 + R]
+    rod_nc = I[5 + R:5 + 2 * R]
+    rod_contact = I[5 + 2 * R:5 + 2 * R + R * nm].reshape((R, nm))
+    # record layout: f (R nm) | ffr (R nm) | hist (R (n_iter + 1) nm) | T_end (R) | eq (R) | pos (S 2)
+    o_hist = 2 * R * nm
+    o_tend = o_hist + R * (n_iter + 1) * nm
+    o_eq = o_tend + R
+    o_pos = o_eq + R
+
     zero = beta[0] * 0.0
-    theta = np.empty_like(beta)
-    Theta = np.empty_like(beta)
-    mu_ = np.empty_like(beta)
-    sig = np.empty_like(beta)
-    s1 = np.empty_like(beta)
+    W = np.empty((12, S), dtype=beta.dtype)
+    theta = W[0]
+    Theta = W[1]
+    sig = W[2]
+    s1 = W[3]
+    sn = W[4]
+    cn = W[5]
+    posx = W[6]
+    posz = W[7]
+    Q = W[8]
+    My = W[9]
     acc = zero
     for i in range(S):
-        theta[i] = beta[i] * L[i]
-        acc = acc + theta[i]
+        th_i = beta[i] * L[i]
+        theta[i] = th_i
+        acc = acc + th_i
         Theta[i] = acc
-        h = 0.5 * theta[i]
-        mu_[i] = acc - h
+        h = 0.5 * th_i
+        mu_i = acc - h
+        sn[i] = np.sin(mu_i)
+        cn[i] = np.cos(mu_i)
         w = h * h
         if abs(w) < 1.0:
             a0 = zero
             a1 = zero
             pw = zero + 1.0
-            for k in range(mat.shape[0]):
+            for k in range(nt):
                 a0 = a0 + pw * mat[k, 0]
                 a1 = a1 + pw * mat[k, 1]
                 pw = pw * w
@@ -171,12 +203,8 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
             Sv = np.sin(th) / th
             sig[i] = Sv
             s1[i] = (C - Sv) / (2 * w)
-    sn = np.sin(mu_)
-    cn = np.cos(mu_)
-    # stacked linear partials G (2S, S) of the frame positions (chord form)
-    G = np.zeros((2 * S, S), dtype=beta.dtype)
-    posx = np.empty_like(beta)
-    posz = np.empty_like(beta)
+    # stacked linear partials G (2S, S) of the frame positions (chord form), lower triangle
+    G = np.empty((2 * S, S), dtype=beta.dtype)
     px = zero
     pz = zero
     for m in range(S):
@@ -188,27 +216,19 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
         posx[m] = px
         posz[m] = pz
         dgm = 0.5 * L[m] * L[m] * 2.0 * (0.5 * theta[m]) * s1[m]
-        for k in range(m + 1):
-            D = L[k] if k < m else 0.5 * L[m]
-            ex = ux * D
-            ez = uz * D
-            if k == m:
-                ex = ex + sn[m] * dgm
-                ez = ez + cn[m] * dgm
-            if m > 0:
-                G[m, k] = G[m - 1, k] + ex
-                G[S + m, k] = G[S + m - 1, k] + ez
-            else:
-                G[m, k] = ex
-                G[S + m, k] = ez
+        for k in range(m):          # k < m: G[m, k] = G[m - 1, k] + u_m L_k
+            G[m, k] = G[m - 1, k] + ux * L[k]
+            G[S + m, k] = G[S + m - 1, k] + uz * L[k]
+        D = 0.5 * L[m]
+        G[m, m] = ux * D + sn[m] * dgm
+        G[S + m, m] = uz * D + cn[m] * dgm
     if record:
         for m in range(S):
-            o_pos[m, 0] = posx[m].real
-            o_pos[m, 1] = posz[m].real
+            rec[o_pos + 2 * m] = posx[m].real
+            rec[o_pos + 2 * m + 1] = posz[m].real
     F = np.empty(2 * S, dtype=beta.dtype)
     for r in range(2 * S):
         F[r] = zero + g2[r]
-    Q = np.empty_like(beta)
     # elastic (planar: gamma = 0), NaN per subsegment as vp_model.loads.elastic_forces
     for i in range(S):
         ej = zero + core_ej[i]
@@ -221,7 +241,7 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
         if bad:
             ej = zero + np.nan
         Q[i] = -(L[i] * ej) * beta[i]
-    My = np.zeros(S, dtype=beta.dtype)
+        My[i] = zero
     for j in range(R):
         Tj = T[j]
         if Tj == 0.0:
@@ -230,25 +250,30 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
         nc = rod_nc[j] if contacts else 0
         end = rod_end[j]
         ni = nc + 1
-        s_ = np.empty(ni, dtype=beta.dtype)
-        c_ = np.empty(ni, dtype=beta.dtype)
-        lever = np.empty(ni, dtype=beta.dtype)
-        prx = np.empty(ni, dtype=beta.dtype)
-        prz = np.empty(ni, dtype=beta.dtype)
+        V = np.empty((10, ni), dtype=beta.dtype)
+        s_ = V[0]
+        c_ = V[1]
+        lever = V[2]
+        la = V[3]
+        fT = V[4]
+        f = V[5]
+        ffr = V[6]
+        musig = V[7]
         for a in range(ni):
             fidx = rod_contact[j, a] if a < nc else end
             th = Theta[fidx]
-            s_[a] = np.sin(th)
-            c_[a] = np.cos(th)
-            prx[a] = posx[fidx] + hx * c_[a] - hx
-            prz[a] = posz[fidx] - hx * s_[a]
-            lever[a] = prz[a] * s_[a] - prx[a] * c_[a]
+            sa = np.sin(th)
+            ca = np.cos(th)
+            s_[a] = sa
+            c_[a] = ca
+            prx = posx[fidx] + hx * ca - hx
+            prz = posz[fidx] - hx * sa
+            lever[a] = prz * sa - prx * ca
+            la[a] = prz * ca + prx * sa
         Tend = zero + Tj
         if nc > 0:
-            la = np.empty(nc, dtype=beta.dtype)
             fro2 = 0.0
             for a in range(nc):
-                la[a] = prz[a] * c_[a] + prx[a] * s_[a]
                 fro2 += c_[a].real ** 2 + s_[a].real ** 2 + la[a].real ** 2
             fro = math.sqrt(fro2)
             aa = fro / math.sqrt(3.0 * nc)
@@ -270,28 +295,26 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
             if not _gauss(K, B):
                 for i in range(S):
                     Q[i] = zero + np.nan
-                return Q
+                return Q.copy()
             v0 = Tj * s_[nc]
             v1 = Tj * c_[nc] - Tj
             v2 = Tj * lever[nc]
-            fT = np.empty(nc, dtype=beta.dtype)
             for a in range(nc):
                 fT[a] = B[3 + a, 0] * v0 + B[3 + a, 1] * v1 + B[3 + a, 2] * v2
-            f = fT.copy()
-            ffr = np.zeros(nc, dtype=beta.dtype)
+                f[a] = fT[a]
+                ffr[a] = zero
             has_fr = False
             n_done = 1
             if record:
                 for a in range(nc):
-                    o_hist[j, 0, a] = f[a].real
+                    rec[o_hist + j * (n_iter + 1) * nm + a] = f[a].real
             if mu > 0:
                 H = np.empty((nc, nc), dtype=beta.dtype)
                 for a in range(nc):
                     gn = B[3 + a, 0] * s_[nc] + B[3 + a, 1] * c_[nc] + B[3 + a, 2] * lever[nc]
                     for b in range(nc):
                         H[a, b] = B[3 + a, 0] * s_[b] + B[3 + a, 1] * c_[b] + B[3 + a, 2] * lever[b] - gn
-                # sliding displacements d_c = sum_{m=c+1}^{end} L_m hx beta_m (Eq. (46))
-                musig = np.empty(nc, dtype=beta.dtype)
+                # sliding displacements d_c = sum_{m=c+1}^{end} L_m hx beta_m (Eq. (46)), sign rule
                 for a in range(nc):
                     cf = rod_contact[j, a]
                     dsl = zero
@@ -320,7 +343,7 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
                             f[a] = s
                         if record:
                             for a in range(nc):
-                                o_hist[j, it - 1, a] = f[a].real
+                                rec[o_hist + (j * (n_iter + 1) + it - 1) * nm + a] = f[a].real
                         n_done = it
                     if it == n_iter:
                         break
@@ -332,9 +355,6 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
                             fa = fa * 0.0
                         ffr[a] = musig[a] * fa
                     has_fr = True
-            if not has_fr:
-                for a in range(nc):
-                    ffr[a] = zero
             for a in range(nc):
                 cf = rod_contact[j, a]
                 F[cf] += f[a] * c_[a] - ffr[a] * s_[a]
@@ -350,29 +370,29 @@ def _residual(beta, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_cont
                     e0 = e0 + c_[a] * f[a] - ffr[a] * s_[a]
                     e1 = e1 - s_[a] * f[a] - ffr[a] * c_[a]
                     e2 = e2 + la[a] * f[a] - ffr[a] * lever[a]
-                o_eq[j] = math.sqrt(e0.real ** 2 + e1.real ** 2 + e2.real ** 2)
-                o_hist[j, n_iter, 0] = n_done
+                rec[o_eq + j] = math.sqrt(e0.real ** 2 + e1.real ** 2 + e2.real ** 2)
+                rec[o_hist + (j * (n_iter + 1) + n_iter) * nm] = n_done
                 for a in range(nc):
-                    o_f[j, a] = f[a].real
-                    o_ffr[j, a] = ffr[a].real
+                    rec[j * nm + a] = f[a].real
+                    rec[R * nm + j * nm + a] = ffr[a].real
         F[end] -= Tend * s_[nc]
         F[S + end] -= Tend * c_[nc]
         My[end] += hx * Tend
         if record:
-            o_tend[j] = Tend.real
+            rec[o_tend + j] = Tend.real
     # Q += My @ T (T[i, k] = L_k, k <= i) + G^T F
+    out = np.empty(S, dtype=beta.dtype)
     acc = zero
     for k in range(S - 1, -1, -1):
         acc = acc + My[k]
         s = Q[k] + acc * L[k]
         for r in range(k, S):
             s = s + F[r] * G[r, k] + F[S + r] * G[S + r, k]
-        Q[k] = s
-    return Q
+        out[k] = s
+    return out
 
 
-def _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
-           contacts, mat, d1, d2, d3, d4, d5, d6, J, r):
+def _lanes(x, h, T, g2, P, I, contacts, rec, J, r):
     """Complex-step lanes at x: J[:, k] = Im Q(x + i h e_k) / h, r = Re Q(x + i h e_0)."""
     n = x.shape[0]
     Xc = np.empty(n, dtype=np.complex128)
@@ -380,8 +400,7 @@ def _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact
         for i in range(n):
             Xc[i] = x[i]
         Xc[k] = x[k] + 1j * h
-        f = _residual(Xc, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
-                      reg, contacts, mat, False, d1, d2, d3, d4, d5, d6)
+        f = _residual(Xc, T, g2, P, I, contacts, False, rec)
         for i in range(n):
             J[i, k] = f[i].imag / h
         if k == 0:
@@ -389,13 +408,11 @@ def _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact
                 r[i] = f[i].real
 
 
-def _jacobian(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
-              contacts, mat, d1, d2, d3, d4, d5, d6):
+def _jacobian(x, h, T, g2, P, I, contacts, rec):
     n = x.shape[0]
     J = np.empty((n, n))
     r = np.empty(n)
-    _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
-           contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
+    _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
     return J, r
 
 
@@ -412,13 +429,18 @@ def _norm(r, scale):
     return v if math.isfinite(v) else math.inf
 
 
-def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end,
-            rod_nc, rod_contact, mu, n_iter, sscale, reg, contacts, mat, d1, d2, d3, d4, d5, d6):
+def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec):
     """:func:`vp_model.newton.newton_solve` transcribed; returns (x, status, iterations, residual).
 
-    status: 0 converged, 1 converged to the round-off floor, 2 singular Jacobian, 3 line search
-    failed, 4 no convergence in ``max_iterations``.
+    ctrl = [scale, tol, max_step, floor, h].  status: 0 converged, 1 converged to the round-off
+    floor, 2 singular Jacobian, 3 line search failed, 4 no convergence in ``max_iterations``.
+    The final x is recorded into ``rec`` (:func:`_residual` with ``record``).
     """
+    scale = ctrl[0]
+    tol = ctrl[1]
+    max_step = ctrl[2]
+    floor = ctrl[3]
+    h = ctrl[4]
     n = x0.shape[0]
     x = x0.copy()
     J = np.empty((n, n))
@@ -428,13 +450,16 @@ def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all
     Kc = np.empty((n, n))
     dx = np.empty((n, 1))
     x_try = np.empty(n)
-    _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
-           contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
+    _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
     res = math.inf
+    status = 4
+    iters = max_iterations
     for it in range(max_iterations + 1):
         res = _norm(r, scale)
         if res <= tol:
-            return x, 0, it, res
+            status = 0
+            iters = it
+            break
         if it == max_iterations:
             break
         for i in range(n):
@@ -442,7 +467,9 @@ def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all
             for k in range(n):
                 Kc[i, k] = J[i, k]
         if not _gauss(Kc, dx):
-            return x, 2, it, res
+            status = 2
+            iters = it
+            break
         big = 0.0
         for i in range(n):
             a = abs(dx[i, 0])
@@ -457,8 +484,7 @@ def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all
                 dx[i, 0] *= fac
         for i in range(n):
             x_try[i] = x[i] + dx[i, 0]
-        _lanes(x_try, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale, reg,
-               contacts, mat, d1, d2, d3, d4, d5, d6, Jt, rt)
+        _lanes(x_try, h, T, g2, P, I, contacts, rec, Jt, rt)
         have = True
         t = 1.0
         nt = _norm(rt, scale)
@@ -466,16 +492,19 @@ def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all
             t *= 0.5
             for i in range(n):
                 x_try[i] = x[i] + t * dx[i, 0]
-            rr = _residual(x_try, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter,
-                           sscale, reg, contacts, mat, False, d1, d2, d3, d4, d5, d6)
+            rr = _residual(x_try, T, g2, P, I, contacts, False, rec)
             for i in range(n):
                 rt[i] = rr[i]
             nt = _norm(rt, scale)
             have = False
         if t < 1e-6 and not nt < res:
             if res <= floor * tol:
-                return x, 1, it, res
-            return x, 3, it + 1, res
+                status = 1
+                iters = it
+            else:
+                status = 3
+                iters = it + 1
+            break
         for i in range(n):
             x[i] = x_try[i]
         if have:
@@ -484,9 +513,9 @@ def _newton(x0, scale, tol, max_iterations, max_step, floor, h, T, g2, L, hx_all
                 for k in range(n):
                     J[i, k] = Jt[i, k]
         else:
-            _lanes(x, h, T, g2, L, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, sscale,
-                   reg, contacts, mat, d1, d2, d3, d4, d5, d6, J, r)
-    return x, 4, max_iterations, res
+            _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
+    _residual(x, T, g2, P, I, contacts, True, rec)
+    return x, status, iters, res
 
 
 def _compiled():
@@ -521,6 +550,10 @@ def _message(status: int, it: int, res: float, tol: float, floor: float, max_ite
 class StaticKernel:
     """The compiled planar static residual of one model's frames and one friction law.
 
+    Parameters are packed once (few kernel arguments: a call costs ~1 us):
+    P = [L (S), hole x (R), E_c J_c (S), E_r J_r (S R), series coefficients (TERMS 3), mu,
+    static sign scale, regularisation]; I = [S, R, max contacts, friction iterations, TERMS,
+    end frames (R), contact counts (R), contact frames (R, max contacts)].
     :meth:`supports` says whether a tension vector is inside the closed form (fixed-iteration
     friction, every tensioned rod's hole in the x-z plane).
     """
@@ -547,14 +580,16 @@ class StaticKernel:
         self.disks = [np.searchsorted(frames.disk_frames, c) + 1 for c in contacts]
         self.end_disks = [int(np.searchsorted(frames.disk_frames, e) + 1) for e in ends]
         self.names = [r.name for r in frames.design.rods]
-        self._n_iter = int(friction.iterations)
-        self.args = (L, np.ascontiguousarray(holes[:, 0]), np.ascontiguousarray(frames.core_ej, dtype=float),
-                     np.ascontiguousarray(frames.rod_ej, dtype=float), ends, nc, cmat,
-                     float(friction.mu), self._n_iter, float(friction.static_sign_scale_m),
-                     float(max(friction.contact_regularization, 1e-12)))
+        self._n_iter = ni = int(friction.iterations)
+        self.P = np.concatenate([L, holes[:, 0], np.asarray(frames.core_ej, dtype=float),
+                                 np.asarray(frames.rod_ej, dtype=float).ravel(), _MAT.ravel(),
+                                 [float(friction.mu), float(friction.static_sign_scale_m),
+                                  float(max(friction.contact_regularization, 1e-12))]])
+        self.I = np.concatenate([np.array([S, R, ncmax, ni, _MAT.shape[0]], dtype=np.int64), ends, nc,
+                                 cmat.ravel()]).astype(np.int64)
+        self._nrec = 2 * R * ncmax + R * (ni + 1) * ncmax + 2 * R + 2 * S
         self._mass = np.asarray(frames.mass_kg, dtype=float)
-        self._dummy = (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros(1), np.zeros(1),
-                       np.zeros((1, 2)))
+        self._last = None
         f = _compiled()
         self._residual = f["residual"]
         self._jacobian = f["jacobian"]
@@ -576,7 +611,6 @@ class StaticKernel:
         t0 = time.perf_counter()
         self.residual(x, T, g2)
         self.residual(x + 0j, T, g2)
-        self.record(x, T, g2)
         t1 = time.perf_counter()
         self.jacobian(x, T, g2)
         t2 = time.perf_counter()
@@ -595,59 +629,86 @@ class StaticKernel:
         """Q (S,) at one state beta (real or complex)."""
         dt = np.complex128 if np.iscomplexobj(beta) else np.float64
         return self._residual(np.ascontiguousarray(beta, dtype=dt), np.asarray(tensions, dtype=float), g2,
-                              *self.args, bool(contacts), _MAT, False, *self._dummy)
+                              self.P, self.I, bool(contacts), False, np.empty(self._nrec))
 
     def jacobian(self, beta, tensions, g2, contacts: bool = True):
         """(J, r): the complex-step Jacobian dQ/dbeta (S, S) and the residual, inside the kernel."""
         return self._jacobian(np.ascontiguousarray(beta, dtype=float), COMPLEX_STEP,
-                              np.asarray(tensions, dtype=float), g2, *self.args, bool(contacts), _MAT, *self._dummy)
+                              np.asarray(tensions, dtype=float), g2, self.P, self.I, bool(contacts),
+                              np.empty(self._nrec))
 
     def newton(self, x0, tensions, g2, contacts: bool, *, scale: float, tol: float, max_iterations: int,
                max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
         """One Newton attempt in the kernel (as :func:`vp_model.newton.newton_solve`)."""
-        x, status, it, res = self._newton(np.array(x0, dtype=float), float(scale), float(tol), int(max_iterations),
-                                          float(max_step), float(floor), COMPLEX_STEP,
-                                          np.asarray(tensions, dtype=float), g2, *self.args, bool(contacts), _MAT,
-                                          *self._dummy)
-        return NewtonReport(x, status <= 1, int(it), float(res),
-                            _message(status, it, res, tol, floor, max_iterations))
+        T = np.asarray(tensions, dtype=float)
+        rec = np.zeros(self._nrec)
+        ctrl = np.array([scale, tol, max_step, floor, COMPLEX_STEP])
+        x, status, it, res = self._newton(np.array(x0, dtype=float), T, g2, self.P, self.I, bool(contacts), ctrl,
+                                          int(max_iterations), rec)
+        rep = NewtonReport(x, status <= 1, int(it), float(res), _message(status, it, res, tol, floor, max_iterations))
+        self._last = (rep, T, bool(contacts), rec)
+        return rep
 
-    def record(self, beta, tensions, g2):
-        """(Q, positions (S, 2) [x, z], ContactSolution) at a real state, with contacts."""
+    def record(self, beta, tensions, g2, report: NewtonReport | None = None):
+        """(positions (S, 2) [x, z], ContactSolution) at a real state, with contacts.
+
+        ``report`` the last :meth:`newton` result at that state: its recorded solution is reused.
+        """
         from .contact import ContactSolution, RodContact
 
         T = np.asarray(tensions, dtype=float)
-        R, nm, ni = self.R, self.ncmax, self._n_iter
-        o_f, o_ffr = np.zeros((R, nm)), np.zeros((R, nm))
-        o_hist = np.zeros((R, ni + 1, nm))
-        o_tend, o_eq, o_pos = np.zeros(R), np.zeros(R), np.zeros((self.S, 2))
-        Q = self._residual(np.ascontiguousarray(beta, dtype=float), T, g2, *self.args, True, _MAT, True,
-                           o_f, o_ffr, o_hist, o_tend, o_eq, o_pos)
+        R, nm, ni, S = self.R, self.ncmax, self._n_iter, self.S
+        last = self._last
+        if (report is not None and last is not None and last[0] is report and last[2]
+                and np.array_equal(last[1], T)):
+            rec = last[3]
+        else:
+            rec = np.zeros(self._nrec)
+            self._residual(np.ascontiguousarray(beta, dtype=float), T, g2, self.P, self.I, True, True, rec)
+        o_hist = 2 * R * nm
+        o_tend = o_hist + R * (ni + 1) * nm
+        o_pos = o_tend + 2 * R
+        pos = rec[o_pos:o_pos + 2 * S].reshape(S, 2)
+        hist = rec[o_hist:o_tend].reshape(R, ni + 1, nm)
         rods = []
-        Theta = np.cumsum(np.asarray(beta, dtype=float) * self.args[0])
-        for j in np.flatnonzero(T):
+        nz = np.flatnonzero(T)
+        if nz.size:
+            Theta = np.cumsum(np.asarray(beta, dtype=float) * self.P[:S])
+        for j in nz:
             c = self.contacts[j]
             nc = c.size
             e = int(self.frames.rod_end_frames[j])
-            Tend = float(o_tend[j])
+            Tend = float(rec[o_tend + j])
             zn = np.array([np.sin(Theta[e]), 0.0, np.cos(Theta[e])])
             if nc == 0:
                 rods.append(RodContact(self.names[j], np.array([], int), np.array([]), np.array([]),
                                        float(T[j]), float(T[j]), 0.0, np.zeros((0, 0)), 0, True,
                                        forces_on_rod_n=(T[j] * zn)[None, :], end_disk=self.end_disks[j]))
                 continue
-            f, ffr = o_f[j, :nc].copy(), o_ffr[j, :nc].copy()
-            it = int(o_hist[j, ni, 0])
+            f = rec[j * nm:j * nm + nc].copy()
+            ffr = rec[R * nm + j * nm:R * nm + j * nm + nc].copy()
+            it = int(hist[j, ni, 0])
             th = Theta[c]
             fhat = np.stack([np.cos(th), np.zeros(nc), -np.sin(th)], -1)
             zc = np.stack([np.sin(th), np.zeros(nc), np.cos(th)], -1)
             Fc = f[:, None] * fhat - ffr[:, None] * zc
             on_rod = np.concatenate([-Fc, (Tend * zn)[None, :]], axis=0)
             rods.append(RodContact(name=self.names[j], disks=self.disks[j], magnitudes_n=f, friction_n=ffr,
-                                   T_base_n=float(T[j]), T_end_n=Tend, equilibrium_residual=float(o_eq[j]),
-                                   history_n=o_hist[j, :it, :nc].copy(), iterations=it, converged=True,
+                                   T_base_n=float(T[j]), T_end_n=Tend,
+                                   equilibrium_residual=float(rec[o_tend + R + j]),
+                                   history_n=hist[j, :it, :nc].copy(), iterations=it, converged=True,
                                    forces_on_rod_n=on_rod, end_disk=self.end_disks[j]))
-        return Q, o_pos, ContactSolution(tuple(rods))
+        return pos, ContactSolution(tuple(rods))
+
+    def contact_forces_on_rods(self, info) -> dict:
+        """rod name -> (end disk, 3) forces of the disks on the rod (as vp_model.statics)."""
+        out = {name: np.zeros((e, 3)) for name, e in zip(self.names, self.end_disks)}
+        for rc in info.rods:
+            arr = out[rc.name]
+            if rc.disks.size:
+                arr[rc.disks - 1] = rc.forces_on_rod_n[:-1]
+            arr[rc.end_disk - 1] = rc.forces_on_rod_n[-1]
+        return out
 
 
 def static_kernel(frames, friction) -> StaticKernel:

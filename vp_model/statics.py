@@ -185,7 +185,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
             rep = rc
     q = to_q(rep.x)
     if kern is not None:
-        _, pos, info = kern.record(rep.x, tensions, g2)
+        pos, info = kern.record(rep.x, tensions, g2, rep)
         disk_p = np.zeros((fr.disk_frames.size, 3))
         disk_p[:, 0] = pos[fr.disk_frames, 0]
         disk_p[:, 2] = pos[fr.disk_frames, 1]
@@ -219,4 +219,5 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
                         disk_positions_m=disk_p, dofs=rep.x.size, wall_time_s=wall,
                         iterations=total_it, residual=rep.residual, message=message,
                         curvatures_per_m=np.array(q, dtype=float),
-                        contact_forces_n=_contact_forces_on_rods(model, info), details=details)
+                        contact_forces_n=(kern.contact_forces_on_rods(info) if kern is not None
+                                          else _contact_forces_on_rods(model, info)), details=details)

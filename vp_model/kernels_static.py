@@ -46,7 +46,7 @@ from . import kernels as _kernels
 from .newton import COMPLEX_STEP, NewtonReport
 from .series import TERMS, taylor_matrix
 
-__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "AUTO_AFTER", "compile_seconds"]
+__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "AUTO_AFTER", "SOLVES", "compile_seconds"]
 
 #: "auto" (default, from VPFEA_KERNELS unset/"auto"), "on" or "off"; see the module text.
 MODE = None
@@ -57,6 +57,8 @@ _FUNCS: dict = {}
 _COMPILE_S: dict = {}
 _CACHE: dict = {}
 _count = 0
+#: Newton attempts that ran on the kernel in this process (read by the tests).
+SOLVES = 0
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
 
 
@@ -640,6 +642,8 @@ class StaticKernel:
     def newton(self, x0, tensions, g2, contacts: bool, *, scale: float, tol: float, max_iterations: int,
                max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
         """One Newton attempt in the kernel (as :func:`vp_model.newton.newton_solve`)."""
+        global SOLVES
+        SOLVES += 1
         T = np.asarray(tensions, dtype=float)
         rec = np.zeros(self._nrec)
         ctrl = np.array([scale, tol, max_step, floor, COMPLEX_STEP])

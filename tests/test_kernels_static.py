@@ -1,0 +1,217 @@
+"""Compiled static kernel (vp_model.kernels_static) against the numpy reference path."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from vp_model import Friction, Lumping, LoadCase, VPOptions, cached_model, kernels, prototype, solve_static
+from vp_model import kernels_static as ks
+
+from validation.cases import get_case
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+
+G = np.array([0.0, 0.0, -9.81])
+DESIGN = prototype()
+
+
+@pytest.fixture
+def kernel_mode():
+    old = ks.MODE
+    yield
+    ks.MODE = old
+
+
+def _model(sub):
+    return cached_model(DESIGN, sub, Lumping())
+
+
+def _load(T, g=G, fr=None):
+    names = DESIGN.rod_names
+    gn = float(np.linalg.norm(g))
+    return LoadCase(tensions_n={n: float(t) for n, t in zip(names, T) if t},
+                    gravity_m_s2=gn, gravity_direction=tuple(g / gn) if gn else (0.0, 0.0, -1.0))
+
+
+def _numpy_residual(model, beta, load, fric, contacts):
+    q = np.zeros(beta.shape + (2,), dtype=beta.dtype)
+    q[..., 0] = beta
+    return model.generalised_forces(q, load, fric, planar=True, contacts=contacts)[..., 0]
+
+
+@pytest.mark.parametrize("sub", [1, 2])
+@pytest.mark.parametrize("mu,iterations", [(0.0, 6), (0.22, 1), (0.22, 6)])
+@pytest.mark.parametrize("sign_scale", [0.0, 2e-4])
+def test_residual_equals_reference(sub, mu, iterations, sign_scale):
+    model = _model(sub)
+    fr = model.frames
+    fric = Friction(mu=mu, iterations=iterations, static_sign_scale_m=sign_scale)
+    k = ks.static_kernel(fr, fric)
+    rng = np.random.default_rng(sub * 11 + iterations + int(sign_scale > 0))
+    S, R = fr.n_frames, fr.n_rods
+    rods = np.flatnonzero(k.in_plane)
+    for trial in range(8):
+        beta = rng.normal(size=S) * rng.choice([0.05, 0.3, 1.0])   # sign rule inside and beyond its scale
+        if trial == 0:
+            beta[S // 2:] = 0.0                                      # zero sliding: sgn 0
+        T = np.zeros(R)
+        T[rng.choice(rods, size=rng.integers(0, 3), replace=False)] = rng.uniform(1, 30)
+        g = G if trial % 2 else np.array([3.0, 0.0, -9.0])
+        load = _load(T, g)
+        g2 = k.g2(load.gravity_vector_m_s2)
+        for contacts in (False, True):
+            ref = _numpy_residual(model, beta, load, fric, contacts)
+            got = k.residual(beta, T, g2, contacts)
+            assert np.max(np.abs(got - ref)) <= 1e-12 * np.max(np.abs(ref)), (trial, contacts)
+            # complex lanes (the complex step): real and imaginary parts
+            bc = beta + 1e-7j * rng.normal(size=S)
+            ref_c = _numpy_residual(model, bc, load, fric, contacts)
+            got_c = k.residual(bc, T, g2, contacts)
+            assert np.max(np.abs(got_c.real - ref_c.real)) <= 1e-12 * np.max(np.abs(ref_c.real))
+            assert np.max(np.abs(got_c.imag - ref_c.imag)) <= 1e-10 * np.max(np.abs(ref_c.imag))
+
+
+def test_residual_branches_closed_form_and_nan():
+    model = _model(1)
+    fr = model.frames
+    fric = Friction(mu=0.22)
+    k = ks.static_kernel(fr, fric)
+    S, R = fr.n_frames, fr.n_rods
+    T = np.zeros(R)
+    T[np.flatnonzero(k.in_plane)[0]] = 10.0
+    load = _load(T)
+    g2 = k.g2(load.gravity_vector_m_s2)
+    beta = np.full(S, 0.5)
+    beta[1] = 2.2 / fr.lengths_m[1]          # |w| = (theta/2)^2 >= 1: closed-form series functions
+    assert np.max(np.abs(beta * fr.holes_m[:, :1].T.max())) < 1
+    ref = _numpy_residual(model, beta, load, fric, True)
+    got = k.residual(beta, T, g2)
+    assert np.max(np.abs(got - ref)) <= 1e-12 * np.max(np.abs(ref))
+    beta[3] = 1.5 / np.abs(fr.holes_m[:, 0]).max()   # a rod's 1 - k delta <= 0: NaN as the numpy path
+    ref = _numpy_residual(model, beta, load, fric, True)
+    got = k.residual(beta, T, g2)
+    assert np.array_equal(np.isnan(ref), np.isnan(got)) and np.isnan(got).any()
+
+
+@pytest.mark.parametrize("sub", [1, 2])
+@pytest.mark.parametrize("mu", [0.0, 0.22])
+def test_jacobian_equals_complex_step_reference_and_finite_differences(sub, mu):
+    model = _model(sub)
+    fr = model.frames
+    fric = Friction(mu=mu)
+    k = ks.static_kernel(fr, fric)
+    S, R = fr.n_frames, fr.n_rods
+    rng = np.random.default_rng(40 + sub)
+    T = np.zeros(R)
+    T[np.flatnonzero(k.in_plane)[:2]] = (20.0, 8.0)
+    load = _load(T)
+    g2 = k.g2(load.gravity_vector_m_s2)
+    for _ in range(3):
+        beta = rng.normal(size=S) * 0.8
+        J, r = k.jacobian(beta, T, g2)
+        np.testing.assert_allclose(r, k.residual(beta, T, g2), rtol=0, atol=1e-13 * np.abs(r).max())
+        lanes = beta[None, :] + 1e-30j * np.eye(S)
+        Jref = np.imag(_numpy_residual(model, lanes, load, fric, True)).T / 1e-30
+        assert np.max(np.abs(J - Jref)) <= 1e-10 * np.max(np.abs(Jref))
+        h = 1e-6
+        Jfd = np.stack([(k.residual(beta + h * e, T, g2) - k.residual(beta - h * e, T, g2)) / (2 * h)
+                        for e in np.eye(S)], 1)
+        assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))   # central differences: O(h^2)
+
+
+CASES = [("zero-actuation", 0.0, 1), ("rod11-10N", 0.0, 1), ("rod11-10N", 0.22, 1), ("rod11-30N", 0.22, 1),
+         ("rod22-10N", 0.22, 1), ("rod22-30N", 0.22, 1), ("rod22-10N", 0.0, 1),
+         ("rod11-25N-rod22-10N", 0.22, 1), ("rod11-30N", 0.22, 2), ("rod22-10N", 0.22, 3)]
+
+
+@pytest.mark.parametrize("name,mu,sub", CASES)
+def test_solve_static_equals_numpy_path(name, mu, sub, kernel_mode):
+    load = get_case(name).load
+    opts = VPOptions(friction=Friction(mu=mu), subsegments=sub)
+    ks.MODE = "off"
+    ref = solve_static(DESIGN, load, opts)
+    ks.MODE = "on"
+    n0 = ks.SOLVES
+    got = solve_static(DESIGN, load, opts)
+    assert ks.SOLVES > n0                                   # the kernel ran
+    assert ref.converged and got.converged
+    assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) <= 1e-10
+    assert np.max(np.abs(got.curvatures_per_m - ref.curvatures_per_m)) <= 1e-8
+    assert got.iterations == ref.iterations and got.message == ref.message
+    assert [s["iterations"] for s in got.details["steps"]] == [s["iterations"] for s in ref.details["steps"]]
+    cr, cg = ref.details["contact_forces"], got.details["contact_forces"]
+    assert cr.keys() == cg.keys()
+    for rod in cr:
+        for key, v in cr[rod].items():
+            a, b = np.asarray(v, dtype=float), np.asarray(cg[rod][key], dtype=float)
+            assert a.shape == b.shape, (rod, key)
+            assert np.allclose(a, b, rtol=1e-7, atol=1e-7 * max(1.0, np.abs(a).max(initial=0))), (rod, key)
+    for rod in ref.contact_forces_n:
+        np.testing.assert_allclose(got.contact_forces_n[rod], ref.contact_forces_n[rod], rtol=0, atol=1e-6)
+
+
+def test_outside_the_closed_form_uses_numpy(kernel_mode):
+    ks.MODE = "on"
+    load = get_case("rod11-10N").load
+    for opts in (VPOptions(friction=Friction(mu=0.22, tol=1e-10)), VPOptions(contact_method="iterative"),
+                 VPOptions(planar=False)):
+        n0 = ks.SOLVES
+        solve_static(DESIGN, load, opts)
+        assert ks.SOLVES == n0
+
+
+def test_switches(kernel_mode):
+    ks.MODE = None
+    old = kernels.ENABLED
+    try:
+        kernels.ENABLED = False
+        assert not ks.use_kernels(count=False)
+    finally:
+        kernels.ENABLED = old
+    ks.MODE = "off"
+    assert not ks.use_kernels(count=False)
+    ks.MODE = "on"
+    assert ks.use_kernels(count=False)
+
+
+def _run(code, env):
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
+                          check=True).stdout.split()
+
+
+def test_auto_mode_one_off_solve_does_not_import_numba():
+    code = """
+        import sys
+        from vp_model import prototype, solve_static
+        from vp_model import kernels_static as ks
+        from validation.cases import get_case
+        solve_static(prototype(), get_case("rod22-10N").load)
+        print("numba" in sys.modules, ks.SOLVES)
+    """
+    env = {k: v for k, v in os.environ.items() if k != "VPFEA_KERNELS"}
+    assert _run(code, env) == ["False", "0"]
+    assert _run(code, dict(env, VPFEA_KERNELS="0")) == ["False", "0"]
+
+
+def test_cold_cache_compile_leaves_usable_cache(tmp_path):
+    code = """
+        import numpy as np
+        from vp_model import Friction, Lumping, cached_model, prototype
+        from vp_model import kernels_static as ks
+        fr = cached_model(prototype(), 1, Lumping()).frames
+        ks.StaticKernel(fr, Friction(mu=0.2))
+        print(sum(ks.compile_seconds().values()))
+    """
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
+    first = float(_run(code, env)[-1])
+    files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
+    assert any(f.endswith(".nbi") for f in files) and any(f.endswith(".nbc") for f in files)
+    assert any("kernels_static" in f for f in files)
+    second = float(_run(code, env)[-1])
+    assert second < first

@@ -333,7 +333,7 @@ class GeneralizedAlpha(OdeSolver):
         ah_base = (af * a - am * ah) / (1 - am)
         q_base = q + h * v + h * h * ((0.5 - b) * ah + b * ah_base)
         v_base = v + h * ((1 - g) * ah + g * ah_base)
-        a_pred = a if self._a_prev is None else a + (h / self._h_prev) * (a - self._a_prev)
+        a_pred = self._predict(a, h)
         for attempt in range(2):
             if self._lu is None or abs(h - self._lu_h) > 1e-3 * h:
                 self._factor(h)     # (round-off changes of h keep the factorisation: modified Newton)
@@ -348,6 +348,19 @@ class GeneralizedAlpha(OdeSolver):
         ahn = ah_base + c * a_new
         y_new = np.concatenate([q_base + (c * b * h * h) * a_new, v_base + (c * g * h) * a_new])
         return True, it, rate, res, (a_new, ahn, y_new)
+
+    def _predict(self, a, h):
+        """Start of the Newton iteration on a_{n+1}: a_{n-1}, the acceleration two step ends back.
+
+        The trapezoidal rule maps a mode with omega h >> 1 to Omega h -> pi (see the module
+        docstring): its acceleration changes sign every step, so a_{n+1} ~ a_{n-1} for the
+        unresolved high modes that a step load (the paper's tension steps) excites, while linear
+        extrapolation 2 a_n - a_{n-1} triples their error.  Measured on the 0.5 s rod 1-1 10 N run
+        (trapezoidal, mu = 0): 1965 Newton iterations and 19 step halvings with this predictor
+        against 3882 and 186 with linear extrapolation (paper contact), 1184 / 0 against 1984 / 73
+        (coupled contact); with friction (mu 0.22) 2661 / 26 against 2349 / 29.  Fewer halvings
+        also keep the answer on the planned step grid."""
+        return a if self._a_prev is None else self._a_prev
 
     def _newton(self, t_new, a_new, q_base, v_base, kq, kv):
         """Modified Newton on a_{n+1} in place; (converged, iterations, rate, max|residual|)."""

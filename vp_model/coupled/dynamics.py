@@ -29,7 +29,7 @@ import numpy as np
 from ..dynamic_system import VPDynamics
 from ..loads import elastic_forces
 from ..results import ConvergenceError, InputError
-from .statics import initial_guess
+from .statics import concentric_rods, initial_guess
 from .system import CoupledSystem
 
 __all__ = ["CondensedRods", "CoupledDynamics", "coupled_dynamics"]
@@ -43,8 +43,16 @@ class CondensedRods:
         self.tol, self.max_iterations = tol, max_iterations
         self.x = None
         self._cache: dict = {}
-        self.stats = {"solves": 0, "newton_iterations": 0, "chord_solves": 0}
+        self.stats = {"solves": 0, "newton_iterations": 0, "chord_solves": 0, "refreshed_chords": 0}
+        #: predict the rods' curvatures and span lengths by the change of the concentric map
+        #: (:func:`~vp_model.coupled.statics.concentric_rods`), the multipliers by dy/dq
+        self.concentric_predictor = True
+        #: chord iterations (fixed rod blocks) go on while each one multiplies the residual by
+        #: less than this: slow contraction is still cheaper than a fresh Jacobian
+        self.chord_rate = 0.99
         self._tkey = None
+        self._rod_row = None
+        self._conc = (None, None)       # (q bytes, concentric rod primal values) of the last predictor
         s = sysm
         self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
         self._zero_g = np.zeros(3)
@@ -58,18 +66,26 @@ class CondensedRods:
         Kjj[jj, ii, ii] = 1.0
         return Kjj
 
-    def _chord(self, x, qf, tb, max_iterations: int = 15):
+    def _chord(self, x, qf, tb, max_iterations: int = 50):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
         (x, converged)."""
         s = self.sysm
         blk, pad = s.blk, s.blk_pad
+        k = s.kernel() if s.planar else None
+        if k is not None:       # the same iteration, compiled (vp_model.coupled.kernel._chord)
+            if self._rod_row is None:
+                self._rod_row = np.zeros(s.n, dtype=bool)
+                self._rod_row[self.rows] = True
+            x, r, ok, _ = k.chord(x, tb, np.ascontiguousarray(self._Kinv), blk, pad, self._rod_row, s.row_scale,
+                                  self.tol, self.chord_rate, max_iterations)
+            return x, r, ok
         res_old = np.inf
         for _ in range(max_iterations):
             r = np.real(s.residual(x[None, :], tb, self._zero_g)[0])
             res = self._rows_norm(r)
             if res <= self.tol:
                 return x, r, True
-            if not res < 0.8 * res_old:
+            if not res < self.chord_rate * res_old:
                 return x, r, False
             res_old = res
             dy = -(self._Kinv @ np.where(pad, 0.0, r[blk])[..., None])[..., 0]
@@ -100,8 +116,25 @@ class CondensedRods:
             x[core] = qf
             if self._tkey == key[1]:
                 x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
+                if self.concentric_predictor:   # the rods' geometry moved with the core, exactly
+                    pr = s.rod_primal_rows
+                    new = concentric_rods(s, q)[pr]
+                    old = self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
+                    x[pr] = self.x[pr] + (new - old)
+                    self._conc = (qf.tobytes(), new)
                 x, r, ok = self._chord(x, qf, tb)
                 self.stats["chord_solves"] += 1
+        if not ok and not derivative and self.x is not None:
+            # the chord stalled: fresh rod blocks, and chord again (a Newton step and its chord
+            # continuation per Jacobian; no Jacobian at the end, none is asked for); if that
+            # fails too, the concentric start and damped Newton below
+            for _ in range(3):
+                _, J = s.residual_and_jacobian(x, tb, self._zero_g)
+                self._set_blocks(J, qf, key[1], x)
+                x, r, ok = self._chord(x, qf, tb)
+                self.stats["refreshed_chords"] += 1
+                if ok:
+                    break
         if ok:      # the latest rods and core: the next predictor starts here
             self.x, self._q = x, qf.copy()
         if ok and not derivative:
@@ -136,17 +169,29 @@ class CondensedRods:
             it += 1
         self.stats["solves"] += 1
         self.stats["newton_iterations"] += it
-        Kjj = self._blocks(J)
-        Kjc = J[blk][:, :, core]
-        Kjc[pad] = 0.0
-        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
-        self._Kinv = np.linalg.inv(Kjj)
-        Z = self._Kinv @ Kjc                                   # (R, nb, nk): -dy/dq
-        self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, key[1]
+        Kcj, Z = self._set_blocks(J, qf, key[1], x)
         dQ = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z) + np.diag(stiff)
         Q = r[core] + stiff * qf
         self._remember(key, (Q, dQ))
         return Q, dQ
+
+    def _set_blocks(self, J, qf, tkey, x):
+        """Keep K_yy^-1 and the predictor dy/dq of the Jacobian J at rods x, core qf; (K_cy, Z)."""
+        s = self.sysm
+        blk, pad, core = s.blk, s.blk_pad, s.core_rows
+        Kjc = J[blk][:, :, core]
+        Kjc[pad] = 0.0
+        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
+        self._Kinv = np.linalg.inv(self._blocks(J))
+        Z = self._Kinv @ Kjc                                   # (R, nb, nk): -dy/dq
+        self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, tkey
+        return Kcj, Z
+
+    def _q_full(self):
+        s = self.sysm
+        q = np.zeros((s.S, 2))
+        q[:, : s.nc] = self._q.reshape(s.S, s.nc)
+        return q
 
     def _remember(self, key, val):
         if len(self._cache) > 8:

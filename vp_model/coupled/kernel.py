@@ -208,11 +208,49 @@ def _residual(X, out, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, 
     return out
 
 
+def _chord(X1, r1, Kinv, blk, pad, rod_row, scale, tol, rate, max_it, T, g, phi, has_phi, Lc, mass, kstiff, df,
+           rx, ei, end, m, curv, lenx, ptx, ptz, tan0, M, limit):
+    """Chord iterations on the rod blocks with fixed K_yy^-1 (the condensed rods' inner loop):
+    x <- x - K_yy^-1 r_y until the scaled rod residual is below ``tol`` (1) or drops by less
+    than ``rate`` (0); the iteration count.  ``X1`` (1, n) is updated in place, ``r1`` (1, n)
+    holds the residual of its last state."""
+    x = X1[0]
+    R, nb = blk.shape
+    res_old = np.inf
+    ry = np.empty(nb)
+    for it in range(max_it):
+        _residual(X1, r1, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0,
+                  M, limit)
+        r = r1[0]
+        res = 0.0
+        for i in range(r.size):
+            if rod_row[i]:
+                v = abs(r[i]) / scale[i]
+                if not v <= res:        # (NaN propagates)
+                    res = v
+        if res <= tol:
+            return 1, it
+        if not res < rate * res_old:
+            return 0, it
+        res_old = res
+        for j in range(R):
+            for i in range(nb):
+                ry[i] = 0.0 if pad[j, i] else r[blk[j, i]]
+            for i in range(nb):
+                if not pad[j, i]:
+                    acc = 0.0
+                    for k in range(nb):
+                        acc += Kinv[j, i, k] * ry[k]
+                    x[blk[j, i]] -= acc
+    return 0, max_it
+
+
 _FUNC = None
+_CHORD = None
 
 
 def _compiled():
-    global _FUNC
+    global _FUNC, _CHORD
     if _FUNC is None:
         nb = _kernels._numba()
         if nb is None:
@@ -220,7 +258,8 @@ def _compiled():
         jit = nb.njit(cache=True, fastmath=False, nogil=True)
         g = globals()
         g["_series"] = jit(_series)
-        _FUNC = jit(_residual)
+        g["_residual"] = _FUNC = jit(_residual)
+        _CHORD = jit(_chord)
     return _FUNC
 
 
@@ -256,6 +295,14 @@ class PlanarCoupledKernel:
             self.residual(X.astype(complex), np.zeros(R), np.zeros(3), None)
             _kernels._COMPILE_S["coupled_planar_residual"] = t1 - t0
             _kernels._COMPILE_S["coupled_planar_residual_complex"] = time.perf_counter() - t1
+
+    def chord(self, x, tensions, Kinv, blk, pad, rod_row, scale, tol, rate, max_it):
+        """Compiled chord iterations from x (n,) (see :func:`_chord`): (x, r, converged, iterations)."""
+        X1 = np.array(x, dtype=float).reshape(1, -1)
+        r1 = np.zeros_like(X1)
+        ok, it = _CHORD(X1, r1, Kinv, blk, pad, rod_row, scale, float(tol), float(rate), int(max_it),
+                        np.ascontiguousarray(tensions, dtype=float), np.zeros(3), self._nophi, False, *self.args)
+        return X1[0], r1[0], bool(ok), int(it)
 
     def residual(self, X, tensions, gravity, phi=None) -> np.ndarray:
         """R(X) (B, n) for X (B, n) real or complex, as :meth:`CoupledSystem.residual`."""

@@ -98,24 +98,43 @@ def newton_kkt(sysm: CoupledSystem, x0, tensions, gravity, phi=None, *, tol: flo
     return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
 
 
+def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+    """x (n,) with the core q (S, 2) and every rod concentric with it (its arcs parallel to the
+    core's: curvature k/(1 - k delta), span lengths L (1 - k delta)); the multipliers of ``x``
+    are kept (zero without it).  Exact compatibility for tied holes; the coupled dynamics'
+    predictor moves the rods by the change of this map."""
+    maps = getattr(sysm, "_concentric_maps", None)
+    if maps is None:            # flat index maps, once per system
+        n = sysm.frames.subsegments
+        cc, ca, cr, cm, lc, lr, la = [], [], [], [], [], [], []
+        for j in range(sysm.R):
+            e = sysm.end_disk[j]
+            # rod arc a of span k (m arcs) follows core arc k*n + (a*n)//m
+            a = np.arange(e * sysm.m)
+            core_arc = (a // sysm.m) * n + ((a % sysm.m) * n) // sysm.m
+            for c in range(sysm.nc):
+                cc.append(sysm.curv_idx[j, : e * sysm.m, c])
+                ca.append(core_arc)
+                cr.append(np.full(a.size, j))
+                cm.append(np.full(a.size, c))
+            lc.append(sysm.len_idx[j, :e])
+            lr.append(np.full(e, j))
+            la.append(np.arange(e * n).reshape(e, n))
+        maps = tuple(np.concatenate(v) for v in (cc, ca, cr, cm, lc, lr, la))
+        sysm._concentric_maps = maps
+    cc, ca, cr, cm, lc, lr, la = maps
+    x = np.zeros(sysm.n) if x is None else x.copy()
+    x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
+    one = 1.0 - q_core @ sysm.r_loc[:, :2].T                 # 1 - k delta per core arc and rod (S, R)
+    x[cc] = q_core[ca, cm] / one[ca, cr]                     # rod arc curvature k / (1 - k delta)
+    Lr = sysm.frames.lengths_m[:, None] * one                # rod arc length L (1 - k delta) (S, R)
+    x[lc] = Lr[la, lr[:, None]].sum(-1)
+    return x
+
+
 def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) -> np.ndarray:
     """Core q (S, 2); rods concentric with it; multipliers by least squares."""
-    fr = sysm.frames
-    x = np.zeros(sysm.n)
-    x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
-    m, n = sysm.m, fr.subsegments
-    for j in range(sysm.R):
-        e = sysm.end_disk[j]
-        eps = q_core @ sysm.r_loc[j, :2]                           # k delta per core arc (S,)
-        kap = q_core / (1.0 - eps)[:, None]                    # rod arc curvature (S, 2)
-        Lr = fr.lengths_m * (1.0 - eps)                        # rod arc length (S,)
-        # rod arc a of span k (m arcs) follows core arc k*n + (a*n)//m
-        a = np.arange(e * m)
-        core_arc = (a // m) * n + ((a % m) * n) // m
-        cols = sysm.curv_idx[j, : e * m, : sysm.nc]
-        x[cols] = kap[core_arc, : sysm.nc]
-        spans = Lr[: e * n].reshape(e, n).sum(-1)
-        x[sysm.len_idx[j, :e]] = spans
+    x = concentric_rods(sysm, q_core)
     r, J = sysm.residual_and_jacobian(x, tensions, gravity)
     for j in range(sysm.R):      # each rod's multipliers: least squares of its stationarity rows
         rows, mult = sysm.rod_cols[j], sysm.rod_rows_c[j]

@@ -51,6 +51,8 @@ A grid that declares the memory ``G`` (GB) one point needs is placed as follows:
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import time
 import traceback
@@ -91,6 +93,27 @@ def call_point(fn: Callable[[dict], dict], p: dict) -> dict:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold SIGINT (Ctrl-C) back while a cluster or client starts: an interrupt in the middle
+    of that leaves a half-built cluster whose exit handler prints a traceback.  A Ctrl-C
+    pressed meanwhile is delivered when the block ends (KeyboardInterrupt then, with a whole
+    cluster the runner can close).  The processes and threads started meanwhile inherit the
+    blocked mask, so a terminal's Ctrl-C (sent to the whole process group) does not kill the
+    LocalCluster's workers: the client shuts them down."""
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def dask_available() -> bool:
@@ -256,7 +279,8 @@ class DaskExecutor(Executor):
         if self.address:
             self._probe()
             try:
-                self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
+                with _sigint_deferred():
+                    self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
             except Exception as exc:  # noqa: BLE001 -- answered the probe, then failed the handshake
                 raise ExecutorError(f"cannot connect a Dask client to {self.address} ({type(exc).__name__}: "
                                     f"{_first_line(exc)})", "--scheduler") from None
@@ -266,10 +290,16 @@ class DaskExecutor(Executor):
             kwargs: dict = {}
             if per_worker:
                 kwargs["resources"] = {"MEMORY_GB": round(per_worker, 3)}
-            with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures}):
-                self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, **kwargs)
-            self.client = Client(self.cluster, set_as_default=False)
+            with _sigint_deferred():
+                with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures}):
+                    # silence_logs: the workers' and scheduler's warnings (a cancelled task at Ctrl-C,
+                    # a port taken) would interleave with the progress bars; errors still show
+                    self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
+                                                silence_logs=logging.ERROR,
+                                                # no dashboard; its HTTP routes on a free port (8787 may be taken)
+                                                dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                                                **kwargs)
+                self.client = Client(self.cluster, set_as_default=False)
         return self.client
 
     def _probe(self) -> None:
@@ -329,16 +359,15 @@ class DaskExecutor(Executor):
                                 resources=resources)
             futures[fut] = (key, by_key[key])
         self._futures = list(futures)
-        for fut in as_completed(futures, loop=client.loop):
-            if fut.status == "finished":
-                try:
-                    out = fut.result()
-                except Exception as exc:  # noqa: BLE001 -- the result could not be fetched
-                    out = exc
-            elif fut.status == "error":
-                out = fut.exception()     # KilledWorker after repeated worker deaths, or a worker-side error
-                if not isinstance(out, BaseException):
-                    out = RuntimeError(f"task {fut.key} failed")
+        # results are fetched by the client's event loop as tasks finish; this thread only
+        # waits on a queue, so a Ctrl-C never lands inside a blocking Dask call
+        for fut, res in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
+            if fut.status == "finished" and isinstance(res, dict):
+                out = res
+            elif isinstance(res, BaseException):   # cancelled
+                out = res
+            elif isinstance(res, tuple) and len(res) == 3 and isinstance(res[1], BaseException):
+                out = res[1]        # (type, exc, tb): KilledWorker after repeated worker deaths, a worker-side error
             else:
                 out = RuntimeError(f"task {fut.key} {fut.status}")
             key, jids = futures[fut]

@@ -43,14 +43,14 @@ def _v(rows, key):
 
 def trust_map(rows: list[dict], tol: float = 1.0):
     """Where the coupled VP holds ``tol`` at n = 1, where it needs refinement, where it fails:
-    over (L0/r_h, bending per spacing) and (disks, total bending of segment 1)."""
+    over (L0/r_h, bending per spacing) and (gravity sag estimate, bending of segment 1)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.2), constrained_layout=True)
     cats = [category(r) for r in rows]
     panels = (("L0/r_h", "theta_sp", "disk spacing / hole radius  L$_0$/r$_h$",
                "bending per spacing  T r$_h$ L$_0$ / EJ$_{sum}$ (rad)"),
-              ("n_disks_total", "theta", "disks (segments x disks per segment)",
-               "bending of segment 1 (rod 1-1 estimate, rad)"))
+              ("sag/L", "theta", "gravity: linear sag estimate / length  q L$^3$ / 8 EJ",
+               "actuation: bending of segment 1 (rod 1-1 estimate, rad)"))
     for ax, (xk, yk, xl, yl) in zip(axes, panels):
         x = np.array([r["N"] * r["n_d"] for r in rows], float) if xk == "n_disks_total" else _v(rows, xk)
         y = _v(rows, yk)
@@ -62,6 +62,8 @@ def trust_map(rows: list[dict], tol: float = 1.0):
                 ax.scatter(x[m], y[m], c=col, marker=mk, s=38 if mk != "x" else 46, edgecolors="k" if mk != "x"
                            else None, linewidths=0.4, label=f"{lab} ({int(m.sum())})", zorder=3)
         ax.set_yscale("log")
+        if xk == "sag/L":
+            ax.set_xscale("log")
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(True, which="major", alpha=0.3)

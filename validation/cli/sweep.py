@@ -156,6 +156,7 @@ def run(args: argparse.Namespace) -> int:
                  + f"\nFitted on {len(train)} designs, checked on {len(held)} held-out designs (a fixed "
                    "split). Precision: the fraction of the designs inside the region that meet the claim.\n")
     _atomic_text(out / "sweep_summary.json", _json(summary))
+    _atomic_text(out / "sweep_summary.md", sm.summary_markdown(summary, rules))
     _atomic_text(out / MAP_NAME, _json(the_map))
     _atomic_text(default_map_path(cache), _json(the_map))
     figures = []

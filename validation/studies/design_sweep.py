@@ -286,14 +286,17 @@ def out_of_range(params: dict) -> list[str]:
     return out
 
 
-def groups(p: dict) -> dict:
+def groups(p: dict, design=None) -> dict:
     """Dimensionless groups of a design (the map's axes and the rules' features).
 
     ``L0/r_h`` spacing / hole radius; ``tau`` T / T_E; ``n_d`` disks per segment; ``N``
     segments; ``d_r/d_c``; ``theta_sp`` the bending angle per spacing of the proximal case,
     T r_h L0 / (E J_sum) (rad; E J_sum of the core and every rod of segment 1) -- the
     curvature per arc that the VP's constant-curvature arcs must represent; ``theta`` the
-    same over segment 1 (theta_sp n_d); ``sag/L`` the gravity-sag estimate."""
+    same over segment 1 (theta_sp n_d); ``sag/L`` the linear gravity-sag estimate / length
+    (:func:`sag_ratio_estimate`, of ``design`` if given, else of the sweep design of ``p``);
+    ``sag/theta`` gravity against actuation: sag/L over theta (large where the tip moves
+    mostly by gravity, so that the VP's gravity error dominates the actuated tip's)."""
     d_c, d_r = p["core_diameter_m"], p["rod_diameter_m"]
     N, nd, L0, r_h, tau = p["n_segments"], p["disks_per_segment"], p["spacing_m"], p["hole_radius_m"], \
         p["tension_fraction"]
@@ -302,11 +305,17 @@ def groups(p: dict) -> dict:
     L = N * nd * L0
     te = math.pi ** 2 * E * jc / (4 * L0 ** 2)
     th_sp = tau * te * r_h * L0 / (E * (jc + 3 * N * jr))
+    try:
+        sag = sag_ratio_estimate(design if design is not None else build_design(p))
+    except ValueError:
+        sag = float("nan")
+    th = th_sp * nd
     return {"L0/r_h": L0 / r_h, "tau": tau, "n_d": nd, "N": N, "d_r/d_c": d_r / d_c, "L/r_h": L / r_h,
-            "theta_sp": th_sp, "theta": th_sp * nd, "L_mm": L * 1e3}
+            "theta_sp": th_sp, "theta": th, "L_mm": L * 1e3, "sag/L": sag,
+            "sag/theta": sag / th if th > 0 else float("inf")}
 
 
-GROUPS = ("L0/r_h", "tau", "n_d", "N", "d_r/d_c", "L/r_h", "theta_sp", "theta", "L_mm")
+GROUPS = ("L0/r_h", "tau", "n_d", "N", "d_r/d_c", "L/r_h", "theta_sp", "theta", "L_mm", "sag/L", "sag/theta")
 
 
 # --- sampling -------------------------------------------------------------------------------------
@@ -652,8 +661,10 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     """Plan (validate every design first), then run the grid through ``runner`` (a
     :class:`~validation.studies.runner.GridRunner`; resumable from its cache).
 
-    ``point_fn`` replaces :func:`design_point` (tests).  ``solid``: how many designs (the first
-    of the plan) also run the solid model, serially (default :data:`DEFAULT_SOLID`, 0 when quick)."""
+    ``point_fn`` replaces :func:`design_point` (tests).  ``solid``: how many designs (the
+    smallest of the plan) also run the solid model, serially (default :data:`DEFAULT_SOLID`, 0
+    when quick or cached-only).  ``cached_only``: use only the designs whose points are in the
+    cache (an interrupted run's), computing none of the main grid."""
     t0 = time.perf_counter()
     plan = plan_sweep(n if n is not None else default_design_count(quick), explicit, seed)
     ladder = QUICK_LADDER if quick else LADDER
@@ -661,10 +672,9 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     if cached_only:          # chart what an interrupted run finished, computing nothing
         points = [q for q in points if (runner.path(NAME, q) or _Missing()).exists()]
         plan.designs = [d for d in plan.designs if any(q["id"] == d["id"] for q in points)]
-        solid = 0
     recs = runner.run(NAME, points, point_fn or design_point, desc="design sweep")
     computed, loaded = runner.computed, runner.loaded
-    k = (0 if quick else DEFAULT_SOLID) if solid is None else solid
+    k = (0 if quick or cached_only else DEFAULT_SOLID) if solid is None else solid
     solid_recs: dict = {}
     solid_ids = []
     if k > 0 and point_fn is None:

@@ -22,8 +22,8 @@ from .trust_rules import Rule, describe, evaluate, fit_rule, nearest, rule_mask
 
 MAP_VERSION = 1
 #: the groups the rules may use: actuated outputs, and gravity-only outputs (no tension)
-ACT_FEATURES = ("L0/r_h", "tau", "n_d", "N", "d_r/d_c", "L/r_h", "theta_sp", "theta")
-GRAV_FEATURES = ("L0/r_h", "n_d", "N", "d_r/d_c", "L/r_h", "L_mm")
+ACT_FEATURES = ("L0/r_h", "tau", "n_d", "N", "d_r/d_c", "L/r_h", "theta_sp", "theta", "sag/L", "sag/theta")
+GRAV_FEATURES = ("L0/r_h", "n_d", "N", "d_r/d_c", "L/r_h", "L_mm", "sag/L")
 #: nearest sweep designs consulted by :func:`predict`
 K_NEAREST = 5
 
@@ -179,7 +179,7 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
     extrap = ds.out_of_range(p) + family
     if actuated and len(tensions) > 2:
         extrap.append(f"{len(tensions)} tensioned rods (the sweep's cases pull one or two)")
-    g = ds.groups({**p, "tension_fraction": p["tension_fraction"] if actuated else 0.0})
+    g = ds.groups({**p, "tension_fraction": p["tension_fraction"] if actuated else 0.0}, design)
     rows = m["designs"]
     use_tau = actuated
     U = np.array([unit_coords(r, use_tau) for r in rows])
@@ -310,3 +310,67 @@ def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
                            ("beam_vs_solid_sag_pct", "beam_vs_solid_f1_pct", "vp_vs_solid_sag_pct",
                             "vp_vs_solid_f1_pct", "time_solid_s")}}
     return out
+
+
+def summary_markdown(summary: dict, rules: list[Rule], tol: float = ds.TOL_PCT) -> str:
+    """The sweep's headline numbers in words: size, time, what the VP can be trusted with."""
+    def f(d):
+        return "-" if not d or d.get("fraction") is None else f"{d['count']} of {d['of']} ({100 * d['fraction']:.0f} %)"
+
+    def st(d, unit="%"):
+        if not d or not d.get("n"):
+            return "-"
+        return f"median {d['median']:.3g} {unit}, 90th percentile {d['p90']:.3g} {unit}, max {d['max']:.3g} {unit}"
+
+    e, t, sp = summary["errors_pct"], summary["time_s"], summary["speed_ratio"]
+    lines = ["# Design sweep: where the VP model holds 1 %", "",
+             f"{summary['designs']} designs ({summary.get('designs_sampled', '?')} sampled from the Sobol sequence, "
+             f"{summary.get('designs_dropped', '?')} dropped before submission: {summary.get('dropped_by_parameter', {})}); "
+             f"computed {summary.get('computed', '?')}, from the cache {summary.get('loaded', '?')}; "
+             f"{summary.get('wall_time_s', 0):.0f} s wall with {summary.get('workers', 1)} worker(s).", "",
+             "## Cost", "",
+             f"- one design (every model and case): {st(t['time_point_s'], 's')}",
+             f"- rods reference, three actuated cases: {st(t['time_rods_s'], 's')}",
+             f"- VP coupled n = 1, three cases: {st(t['time_coupled_n1_s'], 's')}; VP paper n = 1: "
+             f"{st(t['time_paper_n1_s'], 's')}",
+             f"- beam FE static {st(t['time_beam_static_s'], 's')}; modes {st(t['time_beam_modes_s'], 's')}",
+             ]
+    for N, b in summary["by_segments"].items():
+        lines.append(f"- {N} segment(s): {b['designs']} designs, one design {st(b['point_time_s'], 's')}; coupled "
+                     f"n = 1 within {tol:g} %: {f(b['coupled_n1_ok'])}")
+    pr = summary.get("projection")
+    if pr:
+        lines.append(f"- projection: {pr['mean_point_s']:.1f} s per design per worker on average: "
+                     f"{pr['designs_in_10_min_per_worker']:.0f} designs in 10 minutes per worker, "
+                     f"{pr['hours_for_1000_designs_per_worker']:.1f} worker-hours for 1000 designs")
+    lines += ["", "## Speed ratio (reference wall time / VP wall time)", "",
+              f"- rods / VP coupled n = 1 (actuated): {st(sp['speed_ratio_actuated'], 'x')}",
+              f"- rods / VP paper n = 1 (actuated): {st(sp['speed_ratio_paper'], 'x')}",
+              f"- beam FE / VP (gravity static): {st(sp['speed_ratio_sag'], 'x')}; rods / VP: "
+              f"{st(sp['speed_ratio_sag_rods'], 'x')}",
+              f"- beam FE modes / VP modes: {st(sp['speed_ratio_f1'], 'x')}", "",
+              "## What the VP can be trusted with", "",
+              f"Actuated tip (worst of the proximal, distal and mixed cases, % of the reference tip deflection, "
+              f"against the exact rods reference with free holes; {summary['with_reference']} designs with a "
+              f"converged reference, {f(summary['reference_failed'])} without):", "",
+              f"- VP coupled contact within {tol:g} % at n = 1: {f(summary['coupled']['n<=1'])}; at n <= 2: "
+              f"{f(summary['coupled']['n<=2'])}; at n <= 4: {f(summary['coupled']['n<=4'])}; at no level tried: "
+              f"{f(summary['coupled_misses_at_every_level'])}",
+              f"- VP coupled n = 1 error: {st(e['coupled_n1'])}; the best level tried: {st(e['coupled_best'])}",
+              f"- VP paper contact within {tol:g} % at n = 1: {f(summary['paper_n1_ok'])}; error "
+              f"{st(e['paper_n1'])}",
+              f"- did not converge on at least one case: paper contact {f(summary['paper_failed_to_converge'])}, "
+              f"coupled contact {f(summary['coupled_failed_to_converge'])}", "",
+              "Gravity only (zero actuation):", "",
+              f"- tip sag, VP n = 1 vs the rods model under gravity: {st(e['sag_n1_vs_rods'])} (n = 4: "
+              f"{st(e['sag_n4_vs_rods'])}); within {tol:g} %: {f(summary['sag_n1_ok'])}",
+              f"- tip sag, VP n = 1 vs the beam FE: {st(e['sag_n1_vs_beam'])}; the beam FE vs the rods model: "
+              f"{st(e['beam_vs_rods_sag'])}",
+              f"- f1, VP n = 1 vs the beam FE: {st(e['f1_n1_vs_beam'])}; within {tol:g} %: {f(summary['f1_n1_ok'])}"]
+    if "solid" in summary:
+        s = summary["solid"]
+        lines += ["", f"Solid model subset ({s['designs']} designs): beam vs solid sag {st(s['beam_vs_solid_sag_pct'])}, "
+                      f"f1 {st(s['beam_vs_solid_f1_pct'])}; VP vs solid sag {st(s['vp_vs_solid_sag_pct'])}, f1 "
+                      f"{st(s['vp_vs_solid_f1_pct'])}; solid time {st(s['time_solid_s'], 's')}"]
+    lines += ["", "## Rules (fitted on the training designs, checked on the held-out designs)", "", rules_markdown(rules)]
+    return "\n".join(lines) + "\n"

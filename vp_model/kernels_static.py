@@ -6,8 +6,8 @@ per Newton iteration a batched complex-step evaluation of the whole model.  Here
 computation is one compiled function per Newton attempt:
 
 * :func:`_residual` -- the planar static residual Q(beta) = Q_el + Q_gr + Q_act of
-  :meth:`vp_model.model.VPModel.generalised_forces` (``planar=True``) for one state, generic
-  over float64 / complex128: the planar chain in chord form (as :mod:`vp_model.kernels`),
+  :meth:`vp_model.model.VPModel.generalised_forces` (``planar=True``) for one state, compiled
+  once for complex128 (real states have zero imaginary parts: one compilation, not two): the planar chain in chord form (as :mod:`vp_model.kernels`),
   the elastic law of Eqs. (23)-(29) (NaN where a rod's 1 - k delta <= 0, as
   :func:`vp_model.loads.elastic_forces`), gravity, and every tensioned rod's end force and,
   with ``contacts``, the paper contact: the augmented least squares of
@@ -15,7 +15,7 @@ computation is one compiled function per Newton attempt:
   :func:`vp_model.contact.affine_contact_map` and the fixed-iteration friction rule of
   :func:`vp_model.contact.friction_fixed_point` with the static sign rule sat(d / scale)
   (sgn(d) for scale 0) on the sliding displacements of Eq. (46);
-* :func:`_jacobian` -- the complex-step Jacobian (lanes beta + i h e_k, exact to round-off),
+* :func:`_lanes` -- the complex-step Jacobian (lanes beta + i h e_k, exact to round-off),
   the same derivative the numpy path takes;
 * :func:`_newton` -- :func:`vp_model.newton.newton_solve` transcribed (same convergence test,
   step cap, backtracking and round-off floor; Gaussian elimination with partial pivoting in
@@ -410,14 +410,6 @@ def _lanes(x, h, T, g2, P, I, contacts, rec, J, r):
                 r[i] = f[i].real
 
 
-def _jacobian(x, h, T, g2, P, I, contacts, rec):
-    n = x.shape[0]
-    J = np.empty((n, n))
-    r = np.empty(n)
-    _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
-    return J, r
-
-
 def _norm(r, scale):
     """max |r| / scale, inf when not finite (as newton_solve's norm)."""
     v = 0.0
@@ -431,12 +423,15 @@ def _norm(r, scale):
     return v if math.isfinite(v) else math.inf
 
 
-def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec):
+def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
     """:func:`vp_model.newton.newton_solve` transcribed; returns (x, status, iterations, residual).
 
     ctrl = [scale, tol, max_step, floor, h].  status: 0 converged, 1 converged to the round-off
     floor, 2 singular Jacobian, 3 line search failed, 4 no convergence in ``max_iterations``.
-    The final x is recorded into ``rec`` (:func:`_residual` with ``record``).
+    The final x is recorded into ``rec`` (:func:`_residual` with ``record``); ``Jout`` (n + 1, n)
+    receives the last Jacobian and residual (with ``max_iterations`` 0: those at x0).  One entry
+    point for the Newton loop and the Jacobian: numba optimises the linked residual once per
+    entry point, so every extra entry adds its compile time.
     """
     scale = ctrl[0]
     tol = ctrl[1]
@@ -452,6 +447,7 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec):
     Kc = np.empty((n, n))
     dx = np.empty((n, 1))
     x_try = np.empty(n)
+    Xc = np.empty(n, dtype=np.complex128)
     _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
     res = math.inf
     status = 4
@@ -494,9 +490,10 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec):
             t *= 0.5
             for i in range(n):
                 x_try[i] = x[i] + t * dx[i, 0]
-            rr = _residual(x_try, T, g2, P, I, contacts, False, rec)
+                Xc[i] = x_try[i]
+            rr = _residual(Xc, T, g2, P, I, contacts, False, rec)
             for i in range(n):
-                rt[i] = rr[i]
+                rt[i] = rr[i].real
             nt = _norm(rt, scale)
             have = False
         if t < 1e-6 and not nt < res:
@@ -516,7 +513,12 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec):
                     J[i, k] = Jt[i, k]
         else:
             _lanes(x, h, T, g2, P, I, contacts, rec, J, r)
-    _residual(x, T, g2, P, I, contacts, True, rec)
+    for i in range(n):
+        Xc[i] = x[i]
+        Jout[n, i] = r[i]
+        for k in range(n):
+            Jout[i, k] = J[i, k]
+    _residual(Xc, T, g2, P, I, contacts, True, rec)
     return x, status, iters, res
 
 
@@ -532,7 +534,6 @@ def _compiled():
     for name in ("_gauss", "_residual", "_lanes", "_norm"):
         g[name] = jit(g[name])
     _FUNCS["residual"] = g["_residual"]
-    _FUNCS["jacobian"] = jit(_jacobian)
     _FUNCS["newton"] = jit(_newton)
     return _FUNCS
 
@@ -594,7 +595,6 @@ class StaticKernel:
         self._last = None
         f = _compiled()
         self._residual = f["residual"]
-        self._jacobian = f["jacobian"]
         self._newton = f["newton"]
         self._warm()
 
@@ -612,15 +612,11 @@ class StaticKernel:
         g2 = np.zeros(2 * self.S)
         t0 = time.perf_counter()
         self.residual(x, T, g2)
-        self.residual(x + 0j, T, g2)
         t1 = time.perf_counter()
-        self.jacobian(x, T, g2)
-        t2 = time.perf_counter()
         self.newton(x, T, g2, True, scale=1.0, tol=1e-9, max_iterations=2)
-        t3 = time.perf_counter()
+        t2 = time.perf_counter()
         _COMPILE_S["static_residual"] = t1 - t0
-        _COMPILE_S["static_jacobian"] = t2 - t1
-        _COMPILE_S["static_newton"] = t3 - t2
+        _COMPILE_S["static_newton"] = t2 - t1
 
     def supports(self, tensions) -> bool:
         T = np.asarray(tensions, dtype=float)
@@ -628,16 +624,18 @@ class StaticKernel:
         return bool(not nz.any() or (self.closed and np.all(self.in_plane[nz])))
 
     def residual(self, beta, tensions, g2, contacts: bool = True) -> np.ndarray:
-        """Q (S,) at one state beta (real or complex)."""
-        dt = np.complex128 if np.iscomplexobj(beta) else np.float64
-        return self._residual(np.ascontiguousarray(beta, dtype=dt), np.asarray(tensions, dtype=float), g2,
-                              self.P, self.I, bool(contacts), False, np.empty(self._nrec))
+        """Q (S,) at one state beta (real or complex; one complex128 compilation serves both)."""
+        out = self._residual(np.ascontiguousarray(beta, dtype=np.complex128), np.asarray(tensions, dtype=float), g2,
+                             self.P, self.I, bool(contacts), False, np.empty(self._nrec))
+        return out if np.iscomplexobj(beta) else out.real.copy()
 
     def jacobian(self, beta, tensions, g2, contacts: bool = True):
         """(J, r): the complex-step Jacobian dQ/dbeta (S, S) and the residual, inside the kernel."""
-        return self._jacobian(np.ascontiguousarray(beta, dtype=float), COMPLEX_STEP,
-                              np.asarray(tensions, dtype=float), g2, self.P, self.I, bool(contacts),
-                              np.empty(self._nrec))
+        Jout = np.empty((self.S + 1, self.S))
+        ctrl = np.array([1.0, -1.0, 5.0, 100.0, COMPLEX_STEP])
+        self._newton(np.array(beta, dtype=float), np.asarray(tensions, dtype=float), g2, self.P, self.I,
+                     bool(contacts), ctrl, 0, np.empty(self._nrec), Jout)
+        return Jout[:-1], Jout[-1]
 
     def newton(self, x0, tensions, g2, contacts: bool, *, scale: float, tol: float, max_iterations: int,
                max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
@@ -648,7 +646,7 @@ class StaticKernel:
         rec = np.zeros(self._nrec)
         ctrl = np.array([scale, tol, max_step, floor, COMPLEX_STEP])
         x, status, it, res = self._newton(np.array(x0, dtype=float), T, g2, self.P, self.I, bool(contacts), ctrl,
-                                          int(max_iterations), rec)
+                                          int(max_iterations), rec, np.empty((self.S + 1, self.S)))
         rep = NewtonReport(x, status <= 1, int(it), float(res), _message(status, it, res, tol, floor, max_iterations))
         self._last = (rep, T, bool(contacts), rec)
         return rep
@@ -668,7 +666,7 @@ class StaticKernel:
             rec = last[3]
         else:
             rec = np.zeros(self._nrec)
-            self._residual(np.ascontiguousarray(beta, dtype=float), T, g2, self.P, self.I, True, True, rec)
+            self._residual(np.ascontiguousarray(beta, dtype=np.complex128), T, g2, self.P, self.I, True, True, rec)
         o_hist = 2 * R * nm
         o_tend = o_hist + R * (ni + 1) * nm
         o_pos = o_tend + 2 * R

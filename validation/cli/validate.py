@@ -47,11 +47,18 @@ def run(args: argparse.Namespace) -> int:
     with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}", progress) as runner:
         summary = build_report(args.out, quick=args.quick, only=args.only, cache_dir=cache, progress=progress,
                                render=not args.no_render, design=design, runner=runner)
+        summary["execution"] = {"where": runner.describe(), "points_lost": runner.total_lost,
+                                "serial_grids": [{"study": st, "grid": d, "why": why}
+                                                 for st, d, why in runner.serial_grids]}
     human = [f"report: {summary['report']}", f"html:   {summary['report_html']}",
              f"{len(summary['figures'])} figures, {len(summary['tables']) // 2} tables, "
              f"{summary['wall_time_s']:.1f} s"]
     for name, s in summary["studies"].items():
         human.append(f"  {name:13s} {s['wall_time_s']:7.2f} s  computed {s['points_computed']:4d}  "
                      f"cached {s['points_cached']:4d}" + (f"  ({len(s['skipped'])} parts skipped)" if s["skipped"] else ""))
+    human.append(f"grid points ran {summary['execution']['where']}")
+    if runner.total_lost:
+        human.append(f"{runner.total_lost} points never came back (their worker died) and are recorded as "
+                     f"failures, not cached: rerun to retry them")
     emit(args, summary, "\n".join(human))
     return 0

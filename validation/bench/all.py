@@ -90,12 +90,21 @@ def main(argv=None) -> int:
             o, n_ = both(run) if reps else (0, 0)
             rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
 
-    for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
-        load = get_case(name).load
-        opts = VPOptions(friction=Friction(mu=mu))
-        solve_static(design, load, opts)
-        w, r = _median(lambda: solve_static(design, load, opts), 30)
-        rows.append((f"VP statics {name} (numpy both: no statics kernel)", "ms", w * 1e3, w * 1e3, False, target))
+    from vp_model import kernels_static
+    mode = kernels_static.MODE
+    kernels_static.MODE = "on"            # kernels.ENABLED (toggled by both()) picks the path
+    try:
+        for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
+            load = get_case(name).load
+            opts = VPOptions(friction=Friction(mu=mu))
+            for flag in (False, True):
+                kernels.ENABLED = flag
+                solve_static(design, load, opts)
+            o, n_ = both(lambda: _median(lambda: solve_static(design, load, opts), 30)[0] * 1e3)
+            rows.append((f"VP statics {name}", "ms", o, n_, False, target))
+    finally:
+        kernels_static.MODE = mode
+        kernels.ENABLED = True
 
     def cli():
         t0 = time.perf_counter()
@@ -107,8 +116,9 @@ def main(argv=None) -> int:
     rows.append(("vpfea static --case zero-actuation, whole process, warm (old: issue figure)", "s", 1.2, w,
                  False, "< 0.4"))
 
+    compile_s += sum(kernels_static.compile_seconds().values())
     print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
-          f"kernels; ratio = new speed / old speed); kernel first call this process {compile_s:.2f} s "
+          f"kernels; ratio = new speed / old speed); kernels' first calls this process {compile_s:.2f} s "
           f"(compile or on-disk cache load)")
     print("| figure | unit | old | new | ratio | target |")
     print("|---|---|---|---|---|---|")

@@ -460,7 +460,7 @@ def _modes_rec(r, t, err) -> dict:
         return {"converged": False, "error": err, "wall_time_s": t}
     f = np.asarray(r.frequencies_hz, dtype=float)
     ok = f.size > 0 and bool(np.all(np.isfinite(f))) and f[0] > 0
-    rec = {"converged": ok, "wall_time_s": t, "f1_hz": float(f[0]) if f.size else None, "dofs": int(r.dofs)}
+    rec = {"converged": bool(ok), "wall_time_s": t, "f1_hz": float(f[0]) if f.size else None, "dofs": int(r.dofs)}
     if not ok:
         rec["error"] = f"no positive f1 ({f[:2].tolist()})"
     return rec

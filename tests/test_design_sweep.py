@@ -95,6 +95,10 @@ def test_tiny_sweep_runs_and_resumes(tmp_path):
     res2 = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=Interrupting(0))
     assert res2.computed == 0 and res2.loaded == 3
     assert [r["act_coupled_n1_pct"] for r in res2.rows] == [r["act_coupled_n1_pct"] for r in res.rows]
+    # --cached-only: the finished designs of a bigger plan, nothing computed
+    more = designs + [_cheap(disks_per_segment=4)]
+    res3 = ds.run_sweep(runner, explicit=more, quick=True, point_fn=Interrupting(0), cached_only=True)
+    assert res3.computed == 0 and [r["id"] for r in res3.rows] == [r["id"] for r in res.rows]
 
 
 def test_rule_recovers_a_known_threshold_and_holds_out():

@@ -15,7 +15,7 @@ __all__ = ["trust_map", "error_scatter", "gravity_errors", "speed_ratios", "writ
 
 #: category of a design for the actuated tip (coupled contact): colour, marker, label
 _CATS = [("n=1", "#1a9850", "o", "1 % at n = 1"), ("n=2", "#fee08b", "o", "needs n = 2"),
-         ("n=4", "#fc8d59", "o", "needs n = 4"), ("none", "#d73027", "s", "misses 1 % at n = 4"),
+         ("n=4", "#fc8d59", "o", "needs n = 4"), ("none", "#d73027", "s", "misses 1 % at every n tried"),
          ("failed", "k", "x", "VP did not converge"), ("noref", "#999999", "^", "no converged reference")]
 
 
@@ -69,7 +69,8 @@ def trust_map(rows: list[dict], tol: float = 1.0):
         ax.grid(True, which="major", alpha=0.3)
     axes[0].legend(loc="lower right", fontsize=8, framealpha=0.9)
     fig.suptitle(f"Actuated tip: VP coupled contact (free holes) against the rods reference, worst of three "
-                 f"cases, {tol:g} % of the tip deflection ({len(rows)} designs)", fontsize=11)
+                 f"cases, {tol:g} % of the tip deflection ({len(rows)} designs; n = 1, 2, 4 climbed while the "
+                 "error falls)", fontsize=10.5)
     return fig
 
 
@@ -106,7 +107,8 @@ def error_scatter(rows: list[dict], tol: float = 1.0):
 
 
 def gravity_errors(rows: list[dict], tol: float = 1.0):
-    """Gravity-only outputs: VP tip sag (n = 1, 2, 4) and f1 (n = 1) against the beam FE."""
+    """Gravity-only outputs: VP tip sag (n = 1, 2, 4) against the exact rods model under gravity
+    (the beam FE where the rods did not converge) and f1 (n = 1) against the beam FE."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.8), constrained_layout=True)
     x = _v(rows, "L0/r_h")
@@ -127,8 +129,8 @@ def gravity_errors(rows: list[dict], tol: float = 1.0):
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(fontsize=8)
     axes[0].set_xlabel("disk spacing / hole radius  L$_0$/r$_h$")
-    axes[0].set_ylabel("tip sag error vs beam FE (% of the sag)")
-    axes[0].set_title("Gravity tip sag: VP (paper lumping) at n subsegments")
+    axes[0].set_ylabel("tip sag error vs the rods model under gravity (% of the sag)")
+    axes[0].set_title("Gravity tip sag: VP (the suite's lumping) at n subsegments")
     axes[1].set_xlabel("disks per segment")
     axes[1].set_ylabel("|f1 - f1 beam| / f1 beam (%)")
     axes[1].set_title("First natural frequency: VP at n = 1")
@@ -138,7 +140,7 @@ def gravity_errors(rows: list[dict], tol: float = 1.0):
 def speed_ratios(rows: list[dict]):
     """Reference time / VP time per design, against the number of disks."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(8.0, 5.6), constrained_layout=True)
     nd = np.array([r["N"] * r["n_d"] for r in rows], float)
     jit = np.random.default_rng(1).uniform(-0.25, 0.25, nd.size)
     for key, col, lab in (("speed_ratio_actuated", "C0", "rods / VP coupled n=1 (actuated, 3 cases)"),
@@ -156,7 +158,7 @@ def speed_ratios(rows: list[dict]):
     ax.set_ylabel("speed ratio (reference wall time / VP wall time)")
     ax.set_title("Speed: how much faster the VP is than the reference")
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
     return fig
 
 

@@ -58,13 +58,20 @@ class _Bar:
 @pytest.fixture(scope="module")
 def local_cluster():
     """One LocalCluster of 2 workers for the module (dead workers are given up on after one
-    retry, to keep the dying-point test short)."""
+    retry, to keep the dying-point test short), with the VP statics on their numpy path in
+    the workers and in this process while it lives."""
+    old = os.environ.get("VPFEA_KERNELS")
+    os.environ["VPFEA_KERNELS"] = "0"     # one VP code path here and in the workers (see _validate_same_tables)
     ex = DaskExecutor(n_workers=2, allowed_failures=1)
-    ex.connect()
     try:
+        ex.connect()
         yield ex
     finally:
         ex.close()
+        if old is None:
+            os.environ.pop("VPFEA_KERNELS", None)
+        else:
+            os.environ["VPFEA_KERNELS"] = old
 
 
 def test_local_cluster_gives_the_serial_results_bit_for_bit(tmp_path, local_cluster):
@@ -214,7 +221,12 @@ def _tables(out) -> dict:
     return tabs
 
 
-def _validate_same_tables(cli_json, tmp_path, only: list[str]):
+def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str]):
+    # The VP statics pick the compiled or the numpy path by process history when VPFEA_KERNELS
+    # is unset (auto: from the 20th solve of a process, or once numba is loaded), and the two
+    # agree to ~1e-11, not bit for bit: pinned here (for this process and the cluster's
+    # workers, which inherit the environment) so "same tables" can mean equal strings.
+    monkeypatch.setenv("VPFEA_KERNELS", "0")
     sel = [a for s in only for a in ("--only", s)]
     _, s = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "s"),
                     "--cache", str(tmp_path / "cs"), *sel)
@@ -229,13 +241,13 @@ def _validate_same_tables(cli_json, tmp_path, only: list[str]):
     assert "as Dask tasks on a LocalCluster of 2 worker processes" in (tmp_path / "p" / "report.md").read_text()
 
 
-def test_validate_workers_2_on_a_local_cluster_has_the_serial_tables(cli_json, tmp_path):
-    _validate_same_tables(cli_json, tmp_path, ["discrepancy"])
+def test_validate_workers_2_on_a_local_cluster_has_the_serial_tables(cli_json, tmp_path, monkeypatch):
+    _validate_same_tables(cli_json, tmp_path, monkeypatch, ["friction"])
 
 
 @pytest.mark.slow
-def test_full_quick_validate_workers_2_has_the_serial_tables(cli_json, tmp_path):
-    _validate_same_tables(cli_json, tmp_path, [])
+def test_full_quick_validate_workers_2_has_the_serial_tables(cli_json, tmp_path, monkeypatch):
+    _validate_same_tables(cli_json, tmp_path, monkeypatch, [])
 
 
 @pytest.mark.skipif(not hasattr(__import__("signal"), "SIGINT") or os.name != "posix", reason="POSIX signals")

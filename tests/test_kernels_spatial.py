@@ -1,0 +1,125 @@
+"""Compiled spatial VP right-hand side (vp_model.kernels_spatial) against the numpy reference path."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from vp_model import Friction, Lumping, cached_model, kernels, prototype
+from vp_model import kernels_spatial as ksp
+from vp_model.dynamic_system import VPDynamics
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+
+G = np.array([0.0, 0.0, -9.81])
+
+
+def _model(sub):
+    return cached_model(prototype(), sub, Lumping())
+
+
+def _state(rng, n, qscale, qdscale, straight=()):
+    q = np.clip(rng.normal(size=n) * qscale, -55.0, 55.0)     # every rod's 1 - k delta > 0
+    for m in straight:                       # a straight subsegment: contact direction from k < KMIN
+        q[2 * m:2 * m + 2] = 0.0
+    return np.concatenate([q, rng.normal(size=n) * qdscale])
+
+
+@pytest.mark.parametrize("sub", [1, 2])
+@pytest.mark.parametrize("mu,iterations", [(0.0, 6), (0.22, 1), (0.22, 6)])
+def test_rhs_equals_reference(sub, mu, iterations):
+    model = _model(sub)
+    fr = model.frames
+    fric = Friction(mu=mu, iterations=iterations)
+    k = ksp.SpatialKernel(fr, G, fric)
+    rng = np.random.default_rng(sub * 5 + iterations)
+    S, R = fr.n_frames, fr.n_rods
+    n = 2 * S
+    for trial in range(8):
+        T = np.zeros(R)
+        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)   # any rod, off-plane holes too
+        # |w| < 0.1 (series), 0.1 <= |w| < 1 and |w| >= 1 (closed forms) for k L ~ 0.03 q
+        X = _state(rng, n, (1.0, 1.0, 0.3, 1.0, 12.0, 35.0, 35.0, 12.0)[trial],
+                   (0.3, 30.0)[trial % 2],                                       # sat inside and beyond d_sat
+                   straight=(1, S - 1) if trial == 2 else ())
+        if trial == 5:
+            assert np.max(np.hypot(X[0:n:2], X[1:n:2]) * fr.lengths_m) >= 1.0
+        ref = VPDynamics(model, T, G, fric, planar=False, kernels=False, check_mass=False)
+        a = ref.rhs(0.0, X)
+        b = k.rhs(X, T)
+        M, V = ref.terms(X[:n], X[n:])
+        # the kernel's accelerations solve the reference's M_wgt a = V_wgt to 1e-12 (backward
+        # error, independent of cond(M)); forward: LAPACK and the kernel's elimination differ by
+        # round-off times cond(M_wgt) (~1e4 with one subsegment, ~7e4 with two)
+        assert np.max(np.abs(M @ b[n:] - V)) <= 1e-12 * np.max(np.abs(M) @ np.abs(b[n:]) + np.abs(V)), trial
+        np.testing.assert_array_equal(b[:n], a[:n])
+        cond = np.linalg.cond(M)
+        assert np.max(np.abs(b - a)) <= 1e-12 * max(1.0, cond / 1e4) * np.max(np.abs(a)), trial
+        # a complex-step lane
+        Xc = X + 1e-20j * rng.normal(size=X.size)
+        ac = ref.rhs_batch(0.0, Xc[None])[0]
+        bc = k.rhs(Xc, T)
+        assert np.max(np.abs(bc.real - ac.real)) <= 1e-12 * max(1.0, cond / 1e4) * np.max(np.abs(ac.real))
+        assert np.max(np.abs(bc.imag - ac.imag)) <= 1e-10 * np.max(np.abs(ac.imag))
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.22])
+def test_jacobian_equals_reference_and_finite_differences(mu):
+    model = _model(1)
+    fr = model.frames
+    fric = Friction(mu=mu)
+    k = ksp.SpatialKernel(fr, G, fric)
+    rng = np.random.default_rng(9)
+    T = np.zeros(fr.n_rods)
+    T[[0, 4]] = (10.0, 20.0)
+    T[1] = 5.0                                    # a hole off the x-z plane
+    ref = VPDynamics(model, T, G, fric, planar=False, kernels=False, check_mass=False)
+    X = _state(rng, 2 * fr.n_frames, 1.0, 0.5)
+    J = k.jac(X, T)
+    Jr = ref.jac(0.0, X)
+    assert np.max(np.abs(J - Jr)) <= 1e-10 * np.max(np.abs(Jr))
+    h = 1e-6
+    Jfd = np.stack([(k.rhs(X + h * e, T) - k.rhs(X - h * e, T)) / (2 * h) for e in np.eye(X.size)], 1)
+    assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))
+
+
+def test_for_dynamics_factory():
+    fr = _model(1).frames
+    k, note = ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False)
+    assert isinstance(k, ksp.SpatialKernel) and note is None
+    assert k.supports(np.ones(fr.n_rods))
+    assert not ksp.SpatialKernel(fr, G, Friction(mu=0.2, tol=1e-8)).supports(np.ones(fr.n_rods))
+    assert ksp.for_dynamics(fr, G, Friction(), planar=True, fast=False, custom=False)[0] is None
+    assert ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False, kernels=False) == (None, None)
+    old = kernels.ENABLED
+    try:
+        kernels.ENABLED = False
+        k, note = ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False)
+        assert k is None and "switched off" in note
+    finally:
+        kernels.ENABLED = old
+
+
+def test_cold_cache_compile_leaves_usable_cache(tmp_path):
+    code = textwrap.dedent("""
+        import numpy as np
+        from vp_model import Friction, Lumping, cached_model, prototype
+        from vp_model import kernels_spatial as ksp
+        fr = cached_model(prototype(), 1, Lumping()).frames
+        ksp.SpatialKernel(fr, np.array([0, 0, -9.81]), Friction(mu=0.2))
+        print(sum(ksp.compile_seconds().values()))
+    """)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
+    run = lambda: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                       check=True).stdout.split()[-1])
+    first = run()
+    files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
+    assert any("kernels_spatial" in f and f.endswith(".nbi") for f in files)
+    assert any(f.endswith(".nbc") for f in files)
+    second = run()
+    assert second < first

@@ -47,8 +47,8 @@ def test_rhs_equals_reference(sub, mu, iterations):
         X = _state(rng, n, (1.0, 1.0, 0.3, 1.0, 12.0, 35.0, 35.0, 12.0)[trial],
                    (0.3, 30.0)[trial % 2],                                       # sat inside and beyond d_sat
                    straight=(1, S - 1) if trial == 2 else ())
-        if trial == 5:
-            assert np.max(np.hypot(X[0:n:2], X[1:n:2]) * fr.lengths_m) >= 1.0
+        if trial == 5:     # |w| >= 1 on subsegment 0, bent about x (holes' |y| <= 0.011 m: 1 - k delta > 0)
+            X[0:2] = (0.0, 1.05 / fr.lengths_m[0])
         ref = VPDynamics(model, T, G, fric, planar=False, kernels=False, check_mass=False)
         a = ref.rhs(0.0, X)
         b = k.rhs(X, T)

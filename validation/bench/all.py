@@ -72,11 +72,23 @@ def main(argv=None) -> int:
         rows.append((f"RHS planar, {name}", "us/call", o, n_, False, "<= 5"))
         o, n_ = both(lambda: per_call_us("jac", 300))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
-    sp = VPDynamics(model, np.zeros(model.frames.n_rods), np.array([0, 0, -9.81]), planar=False)
-    Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
-    sp.rhs(0.0, Xs)
-    w, _ = _median(lambda: [sp.rhs(0.0, Xs) for _ in range(300)], a.repeats)
-    rows.append(("RHS spatial (numpy both: no spatial kernel)", "us/call", w / 300 * 1e6, w / 300 * 1e6, False, "<= 20"))
+    from vp_model import kernels_spatial
+    for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
+        T = get_case(name, dynamic=True).load.tension_vector(design)
+        g = np.array([0, 0, -9.81])
+        sp = VPDynamics(model, T, g, Friction(mu=mu), planar=False, kernels=False)
+        Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
+        sp.rhs(0.0, Xs)
+        if sp.kernel is None and kernels.available():
+            # the spatial kernel called directly (VPDynamics does not dispatch to it yet)
+            ker = kernels_spatial.SpatialKernel(model.frames, g, Friction(mu=mu))
+            new_fn, label = (lambda: ker.rhs(Xs, T)), f"RHS spatial, {name} (kernel called directly)"
+        else:
+            new_fn, label = (lambda: sp.rhs(0.0, Xs)), f"RHS spatial, {name} (numpy both: no spatial kernel)"
+        new_fn()
+        w_old = _median(lambda: [sp.rhs(0.0, Xs) for _ in range(300)], a.repeats)[0] / 300 * 1e6
+        w_new = _median(lambda: [new_fn() for _ in range(3000)], a.repeats)[0] / 3000 * 1e6
+        rows.append((label, "us/call", w_old, w_new, False, "<= 20"))
 
     for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
         c = get_case(name, dynamic=True)
@@ -116,7 +128,7 @@ def main(argv=None) -> int:
     rows.append(("vpfea static --case zero-actuation, whole process, warm (old: issue figure)", "s", 1.2, w,
                  False, "< 0.4"))
 
-    compile_s += sum(kernels_static.compile_seconds().values())
+    compile_s += sum(kernels_static.compile_seconds().values()) + sum(kernels_spatial.compile_seconds().values())
     print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
           f"kernels; ratio = new speed / old speed); kernels' first calls this process {compile_s:.2f} s "
           f"(compile or on-disk cache load)")

@@ -99,6 +99,10 @@ def test_tiny_sweep_runs_and_resumes(tmp_path):
     more = designs + [_cheap(disks_per_segment=4)]
     res3 = ds.run_sweep(runner, explicit=more, quick=True, point_fn=Interrupting(0), cached_only=True)
     assert res3.computed == 0 and [r["id"] for r in res3.rows] == [r["id"] for r in res.rows]
+    # the tributary-lumping grid: its own points, errors against the main grid's references
+    res4 = ds.run_sweep(runner, explicit=designs[:1], quick=True, point_fn=Interrupting(0), tributary=True)
+    assert res4.computed == 1 and res4.rows[0]["act_trib_coupled_n1_pct"] is not None
+    assert res4.rows[0]["trib_sag_n1_pct"] is not None
 
 
 def test_rule_recovers_a_known_threshold_and_holds_out():

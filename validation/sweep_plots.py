@@ -75,13 +75,16 @@ def trust_map(rows: list[dict], tol: float = 1.0):
 
 
 def error_scatter(rows: list[dict], tol: float = 1.0):
-    """VP actuated tip errors (%) against the bending per spacing: coupled n = 1 and paper n = 1."""
+    """VP actuated tip errors (%) against gravity / actuation (sag/theta): coupled n = 1, paper
+    n = 1 and coupled n = 1 with tributary wire lumping."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.0), constrained_layout=True, sharey=True)
-    x = _v(rows, "theta_sp")
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.0), constrained_layout=True, sharey=True)
+    x = _v(rows, "sag/theta")
     N = np.array([r["N"] for r in rows])
     for ax, key, fail, title in ((axes[0], "act_coupled_n1_pct", "coupled_failed", "VP coupled contact, n = 1"),
-                                 (axes[1], "act_paper_n1_pct", "paper_failed", "VP paper contact (reg 1e-3), n = 1")):
+                                 (axes[1], "act_paper_n1_pct", "paper_failed", "VP paper contact (reg 1e-3), n = 1"),
+                                 (axes[2], "act_trib_coupled_n1_pct", "trib_coupled_failed",
+                                  "VP coupled contact, tributary wire lumping, n = 1")):
         e = _v(rows, key)
         failed = np.array([bool(r.get(fail)) for r in rows])
         ref = np.array([bool(r.get("rods_converged")) for r in rows])
@@ -98,8 +101,8 @@ def error_scatter(rows: list[dict], tol: float = 1.0):
         ax.text(ax.get_xlim()[0] if False else np.nanmin(x) * 1.05, tol * 1.15, f"{tol:g} %", fontsize=8)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("bending per spacing  T r$_h$ L$_0$ / EJ$_{sum}$ (rad)")
-        ax.set_title(title)
+        ax.set_xlabel("gravity / actuation:  (sag estimate / L) / (bending of segment 1, rad)")
+        ax.set_title(title, fontsize=10.5)
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
     axes[0].set_ylabel("worst tip error of three cases (% of the reference tip deflection)")
@@ -112,11 +115,14 @@ def gravity_errors(rows: list[dict], tol: float = 1.0):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.8), constrained_layout=True)
     x = _v(rows, "L0/r_h")
-    for n, col in ((1, "C0"), (2, "C1"), (4, "C2")):
-        e = _v(rows, f"sag_n{n}_pct")
+    for key, col, lab in (("sag_n1_pct", "C0", "n = 1"), ("sag_n2_pct", "C1", "n = 2"), ("sag_n4_pct", "C2", "n = 4"),
+                          ("trib_sag_n1_pct", "C3", "n = 1, tributary wire lumping"),
+                          ("trib_sag_n4_pct", "C4", "n = 4, tributary wire lumping")):
+        e = _v(rows, key)
         m = np.isfinite(e)
         if m.any():
-            axes[0].scatter(x[m], np.maximum(e[m], 1e-4), s=18, c=col, alpha=0.8, label=f"n = {n}", edgecolors="none")
+            axes[0].scatter(x[m], np.maximum(e[m], 1e-4), s=18, c=col, alpha=0.8, label=lab, edgecolors="none",
+                            marker="o" if "trib" not in key else "^")
     e = _v(rows, "f1_n1_pct")
     N = np.array([r["N"] for r in rows])
     for n, col in ((1, "C0"), (2, "C1"), (3, "C2")):
@@ -130,7 +136,7 @@ def gravity_errors(rows: list[dict], tol: float = 1.0):
         ax.legend(fontsize=8)
     axes[0].set_xlabel("disk spacing / hole radius  L$_0$/r$_h$")
     axes[0].set_ylabel("tip sag error vs the rods model under gravity (% of the sag)")
-    axes[0].set_title("Gravity tip sag: VP (the suite's lumping) at n subsegments")
+    axes[0].set_title("Gravity tip sag: VP at n subsegments (paper lumping; tributary)")
     axes[1].set_xlabel("disks per segment")
     axes[1].set_ylabel("|f1 - f1 beam| / f1 beam (%)")
     axes[1].set_title("First natural frequency: VP at n = 1")
@@ -146,7 +152,8 @@ def speed_ratios(rows: list[dict]):
     for key, col, lab in (("speed_ratio_actuated", "C0", "rods / VP coupled n=1 (actuated, 3 cases)"),
                           ("speed_ratio_paper", "C1", "rods / VP paper n=1 (actuated)"),
                           ("speed_ratio_sag", "C2", "beam FE static / VP static n=1 (gravity)"),
-                          ("speed_ratio_f1", "C3", "beam FE modes / VP modes n=1")):
+                          ("speed_ratio_f1", "C3", "beam FE modes / VP modes n=1"),
+                          ("speed_ratio_trib", "C4", "rods / VP coupled n=1, tributary lumping")):
         s = _v(rows, key)
         m = np.isfinite(s) & (s > 0)
         if m.any():

@@ -17,7 +17,9 @@ actuated tip    VP paper contact n = 1 (reg 1e-3, the    exact multi-backbone ro
                 contact, free holes, n = 1, 2, 4
 ==============  =======================================  ==========================================
 
-and the solid model (``solid``) on a small subset (``--solid K`` designs; gravity sag and f1,
+a second VP grid with the wire's mass lumped by tributary length (:func:`tributary_point`:
+``Lumping(wire="tributary")``, gravity statics, f1 and the coupled contact at n = 1), and the
+solid model (``solid``) on a small subset (``--solid K`` designs; gravity sag and f1,
 heavy, serial), which checks the beam reference itself.
 
 Design parameters and ranges (:data:`SPACE`, SI units)
@@ -507,6 +509,35 @@ def design_point(p: dict) -> dict:
     return out
 
 
+#: the VP with the wire's mass lumped by tributary length (``Lumping(wire="tributary")``)
+#: instead of the paper's one spacing per disk: a second grid over the same designs
+TRIBUTARY_VERSION = 1
+
+
+def tributary_point(p: dict) -> dict:
+    """The VP with tributary wire lumping on one design: gravity statics n = 1, 4, modes
+    n = 1 and the coupled contact at n = 1 on the three actuated cases (tips only; the errors
+    are taken against the main grid's references when the rows are built)."""
+    from vp_model.lumping import Lumping
+
+    from validation.registry import get_model
+
+    design = build_design({k: p[k] for k in PARAMS})
+    cases = load_cases(design, p["tension_fraction"])
+    vp = get_model("vp")
+    lp = Lumping(wire="tributary")
+    out = {}
+    g = cases["zero"]
+    for n in (1, 4):
+        out[f"vp_static_n{n}"] = _static_rec(*_timed(lambda: vp.solve_static(design, g, subsegments=n, lumping=lp)))
+    out["vp_modes_n1"] = _modes_rec(*_timed(lambda: vp.solve_modes(design, g, 2, lumping=lp)))
+    for c in ACTUATED_CASES:
+        ld = cases[c]
+        out[f"{c}|coupled_n1"] = _static_rec(*_timed(lambda: vp.solve_static(
+            design, ld, subsegments=1, contact="coupled", holes="free", lumping=lp)))
+    return out
+
+
 def solid_point(p: dict) -> dict:
     """The solid model's gravity sag and f1 of one design (heavy: run serially)."""
     from validation.registry import get_model
@@ -535,7 +566,7 @@ def tip_error_pct(design_len_m: float, rec: dict, ref: dict) -> float | None:
     return float(np.linalg.norm(tip - rtip)) / scale * 100.0
 
 
-def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_PCT) -> dict:
+def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_PCT, trib: dict | None = None) -> dict:
     """One design's row of the map: groups, errors (%) of every variant, min subsegments, times."""
     L = p["n_segments"] * p["disks_per_segment"] * p["spacing_m"]
     row = {"id": p["id"], **{k: p[k] for k in PARAMS}, **groups(p)}
@@ -612,6 +643,19 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
     row["speed_ratio_sag"] = row["time_beam_static_s"] / vs if vs and row["time_beam_static_s"] else None
     row["speed_ratio_sag_rods"] = row["time_rods_zero_s"] / vs if vs and row["time_rods_zero_s"] else None
     row["speed_ratio_f1"] = row["time_beam_modes_s"] / vm if vm and row["time_beam_modes_s"] else None
+    if trib and "error" not in trib:
+        for n in (1, 4):
+            row[f"trib_sag_n{n}_pct"] = tip_error_pct(L, trib.get(f"vp_static_n{n}"), sref)
+        tm = trib.get("vp_modes_n1")
+        row["trib_f1_n1_pct"] = (abs(tm["f1_hz"] - bm["f1_hz"]) / bm["f1_hz"] * 100.0) if _ok(tm) and _ok(bm) else None
+        errs = [tip_error_pct(L, trib.get(f"{c}|coupled_n1"), rec.get(f"{c}|rods")) for c in ACTUATED_CASES]
+        for c, e in zip(ACTUATED_CASES, errs):
+            row[f"{c}|trib_coupled_n1_pct"] = e
+        row["trib_coupled_failed"] = any(not _ok(trib.get(f"{c}|coupled_n1")) for c in ACTUATED_CASES)
+        row["act_trib_coupled_n1_pct"] = max(errs) if ref_ok and all(e is not None for e in errs) else None
+        t_tr = sum((trib.get(f"{c}|coupled_n1") or {}).get("wall_time_s") or 0 for c in ACTUATED_CASES)
+        row["time_trib_coupled_n1_s"] = t_tr
+        row["speed_ratio_trib"] = t_rods / t_tr if t_tr > 0 else None
     if solid:
         ss, sm = solid.get("solid_static"), solid.get("solid_modes")
         row["solid_sag_mm"] = (float(np.linalg.norm(np.asarray(ss["tip_m"]) - [0, 0, L])) * 1e3) if _ok(ss) else None
@@ -657,11 +701,14 @@ DEFAULT_SOLID = 2
 
 
 def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: list[dict] | None = None,
-              solid: int | None = None, seed: int = SEED, point_fn=None, cached_only: bool = False) -> SweepResult:
+              solid: int | None = None, seed: int = SEED, point_fn=None, cached_only: bool = False,
+              tributary: bool | None = None) -> SweepResult:
     """Plan (validate every design first), then run the grid through ``runner`` (a
     :class:`~validation.studies.runner.GridRunner`; resumable from its cache).
 
-    ``point_fn`` replaces :func:`design_point` (tests).  ``solid``: how many designs (the
+    ``tributary`` (default: not when quick): also run :func:`tributary_point` on every design
+    (the VP with tributary wire lumping, a grid of its own).  ``point_fn`` replaces
+    :func:`design_point` (tests).  ``solid``: how many designs (the
     smallest of the plan) also run the solid model, serially (default :data:`DEFAULT_SOLID`, 0
     when quick or cached-only).  ``cached_only``: use only the designs whose points are in the
     cache (an interrupted run's), computing none of the main grid."""
@@ -688,7 +735,14 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
         for q, r in zip(order, srecs):
             solid_recs[q["id"]] = r
             solid_ids.append(q["id"])
-    rows = [design_row(q, r, solid_recs.get(q["id"])) for q, r in zip(points, recs)]
+    trib_recs: dict = {}
+    if (not quick and point_fn is None if tributary is None else tributary) and points:
+        tq = [{"v": TRIBUTARY_VERSION, "tributary": True, **{kk: q[kk] for kk in ("id", *PARAMS)}} for q in points]
+        trs = runner.run(NAME + "_tributary", tq, tributary_point, desc="VP tributary lumping")
+        computed += runner.computed
+        loaded += runner.loaded
+        trib_recs = {q["id"]: r for q, r in zip(points, trs)}
+    rows = [design_row(q, r, solid_recs.get(q["id"]), trib=trib_recs.get(q["id"])) for q, r in zip(points, recs)]
     return SweepResult(plan=plan, rows=rows, records=recs, computed=computed, loaded=loaded,
                        wall_time_s=time.perf_counter() - t0, ladder=ladder, solid_ids=solid_ids,
                        serial_grids=list(getattr(runner, "serial_grids", [])))

@@ -51,10 +51,18 @@ def targets(tol: float) -> list[dict]:
         {"key": "paper_converges", "claim": "VP (the paper's contact) converges on all three actuated cases",
          "features": ACT_FEATURES, "value": lambda r: None if r.get("paper_failed") is None else not r["paper_failed"],
          "negative": True},
-        {"key": "sag_n1", "claim": f"VP at n = 1 within {tol:g} % of the beam FE's gravity tip sag",
+        {"key": "sag_n1", "claim": f"VP at n = 1 within {tol:g} % of the gravity tip sag (exact rods model under "
+                                   "gravity)",
          "features": GRAV_FEATURES, "value": lambda r: _le(r.get("sag_n1_pct"), tol), "negative": True},
         {"key": "f1_n1", "claim": f"VP at n = 1 within {tol:g} % of the beam FE's f1", "features": GRAV_FEATURES,
          "value": lambda r: _le(r.get("f1_n1_pct"), tol), "negative": False},
+        {"key": "trib_coupled_n1", "claim": f"VP (coupled contact, tributary wire lumping) at n = 1 within {tol:g} % "
+                                            "on all three actuated cases", "features": ACT_FEATURES,
+         "value": act(lambda r: None if "act_trib_coupled_n1_pct" not in r else
+                      bool(r["act_trib_coupled_n1_pct"] is not None and r["act_trib_coupled_n1_pct"] <= tol)),
+         "negative": True},
+        {"key": "trib_sag_n1", "claim": f"VP (tributary wire lumping) at n = 1 within {tol:g} % of the gravity tip sag",
+         "features": GRAV_FEATURES, "value": lambda r: _le(r.get("trib_sag_n1_pct"), tol), "negative": True},
     ]
 
 
@@ -90,6 +98,8 @@ def rules_markdown(rules: list[Rule]) -> str:
 
     for r in rules:
         region = describe(r.conditions) if r.conditions else f"none ({r.note})"
+        if r.conditions and r.train_support == r.train_designs:
+            region = f"everywhere in the sweep ({region})"
         base = pct(r.held_positives / r.held_designs) if r.held_designs else "-"
         lines.append(f"| {r.claim} | {region} | {r.train_support} of {r.train_designs}, {pct(r.train_precision)} | "
                      f"{r.held_support} of {r.held_designs}, {pct(r.held_precision)} | {pct(r.held_recall)} | "
@@ -116,6 +126,7 @@ def unit_coords(p: dict, use_tau: bool = True) -> np.ndarray:
 
 #: the row columns kept in the map file
 MAP_COLUMNS = ("id", *ds.PARAMS, *ds.GROUPS, "sag_n1_pct", "sag_n2_pct", "sag_n4_pct", "f1_n1_pct", "min_n_sag",
+               "trib_sag_n1_pct", "trib_sag_n4_pct", "trib_f1_n1_pct", "act_trib_coupled_n1_pct",
                "rods_converged", "min_n_coupled", "act_paper_n1_pct", "act_coupled_n1_pct", "act_coupled_best_pct",
                "paper_failed", "coupled_failed", "speed_ratio_actuated", "speed_ratio_sag", "speed_ratio_f1",
                *[f"{c}|coupled_n{n}_pct" for c in ds.ACTUATED_CASES for n in (1, 2, 4)],
@@ -187,8 +198,8 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
     typ = m["typical_nn_distance"]["with_tau" if use_tau else "without_tau"] or 0.0
     idx, dist, near = nearest(uq, U, k=m.get("k_nearest", K_NEAREST), radius=2 * typ)
     sparse = bool(len(dist) == 0 or dist[0] > 2 * typ or near < 3)
-    keys = ("coupled_n1", "coupled_n2", "paper_n1", "paper_converges") if actuated else \
-        (("sag_n1",) if output == "tip" else ("f1_n1",))
+    keys = ("coupled_n1", "coupled_n2", "paper_n1", "paper_converges", "trib_coupled_n1") if actuated else \
+        (("sag_n1", "trib_sag_n1") if output == "tip" else ("f1_n1",))
     rules = []
     for r in m["rules"]:
         base = r["target"].split(":")[0]
@@ -292,12 +303,21 @@ def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
                        "sag_n4_vs_rods": _stats([r.get("sag_n4_pct") for r in ok]),
                        "sag_n1_vs_beam": _stats([r.get("sag_beam_n1_pct") for r in ok]),
                        "beam_vs_rods_sag": _stats([r.get("beam_vs_rods_sag_pct") for r in ok]),
-                       "f1_n1_vs_beam": _stats([r.get("f1_n1_pct") for r in ok])},
+                       "f1_n1_vs_beam": _stats([r.get("f1_n1_pct") for r in ok]),
+                       "trib_coupled_n1": _stats([r.get("act_trib_coupled_n1_pct") for r in ref]),
+                       "trib_sag_n1_vs_rods": _stats([r.get("trib_sag_n1_pct") for r in ok]),
+                       "trib_sag_n4_vs_rods": _stats([r.get("trib_sag_n4_pct") for r in ok]),
+                       "trib_f1_n1_vs_beam": _stats([r.get("trib_f1_n1_pct") for r in ok])},
+        "trib_coupled_n1_ok": frac(lambda r: r.get("act_trib_coupled_n1_pct") is not None
+                                   and r["act_trib_coupled_n1_pct"] <= tol,
+                                   [r for r in ref if "act_trib_coupled_n1_pct" in r]),
+        "trib_sag_n1_ok": frac(lambda r: r.get("trib_sag_n1_pct") is not None and r["trib_sag_n1_pct"] <= tol,
+                               [r for r in ok if "trib_sag_n1_pct" in r]),
         "sag_n1_ok": frac(lambda r: r.get("sag_n1_pct") is not None and r["sag_n1_pct"] <= tol, ok),
         "f1_n1_ok": frac(lambda r: r.get("f1_n1_pct") is not None and r["f1_n1_pct"] <= tol, ok),
         "speed_ratio": {k: _stats([r.get(k) for r in ok]) for k in
                         ("speed_ratio_actuated", "speed_ratio_paper", "speed_ratio_sag", "speed_ratio_sag_rods",
-                         "speed_ratio_f1")},
+                         "speed_ratio_f1", "speed_ratio_trib")},
         "time_s": {k: _stats([r.get(k) for r in ok]) for k in
                    ("time_point_s", "time_rods_s", "time_coupled_n1_s", "time_paper_n1_s", "time_beam_static_s",
                     "time_beam_modes_s", "time_vp_static_n1_s", "time_vp_modes_n1_s", "time_rods_zero_s")},
@@ -366,7 +386,14 @@ def summary_markdown(summary: dict, rules: list[Rule], tol: float = ds.TOL_PCT) 
               f"{st(e['sag_n4_vs_rods'])}); within {tol:g} %: {f(summary['sag_n1_ok'])}",
               f"- tip sag, VP n = 1 vs the beam FE: {st(e['sag_n1_vs_beam'])}; the beam FE vs the rods model: "
               f"{st(e['beam_vs_rods_sag'])}",
-              f"- f1, VP n = 1 vs the beam FE: {st(e['f1_n1_vs_beam'])}; within {tol:g} %: {f(summary['f1_n1_ok'])}"]
+              f"- f1, VP n = 1 vs the beam FE: {st(e['f1_n1_vs_beam'])}; within {tol:g} %: {f(summary['f1_n1_ok'])}",
+              "", "The VP with tributary wire lumping (Lumping(wire='tributary'): each arc's wire split between "
+                  "its two frames, instead of the paper's one spacing per disk):", "",
+              f"- tip sag n = 1 vs rods: {st(e['trib_sag_n1_vs_rods'])} (n = 4: {st(e['trib_sag_n4_vs_rods'])}); "
+              f"within {tol:g} %: {f(summary['trib_sag_n1_ok'])}",
+              f"- f1 n = 1 vs beam FE: {st(e['trib_f1_n1_vs_beam'])}",
+              f"- actuated tip, coupled contact n = 1: {st(e['trib_coupled_n1'])}; within {tol:g} %: "
+              f"{f(summary['trib_coupled_n1_ok'])}"]
     if "solid" in summary:
         s = summary["solid"]
         lines += ["", f"Solid model subset ({s['designs']} designs): beam vs solid sag {st(s['beam_vs_solid_sag_pct'])}, "

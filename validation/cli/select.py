@@ -116,7 +116,12 @@ def run_from_map(args: argparse.Namespace, design, path) -> int:
     lines.append(f"  {'FEW SAMPLES: ' if s['sparse'] else ''}nearest sweep design at distance {near:.3g} in the unit "
                  f"cube of the parameters (typical spacing {s['typical_distance']:.3g}), {s['designs_nearby']} within "
                  f"twice that" if near is not None else "  the map holds no designs")
+    g = s["groups"]
+    lines.append(f"  groups: L0/r_h {g['L0/r_h']:.3g}, tau = T/T_E {g['tau']:.3g}, bending of segment 1 "
+                 f"{g['theta']:.3g} rad, sag/L {g['sag/L']:.3g}, sag/theta {g['sag/theta']:.3g}")
     for r in s["rules"]:
+        if r["region"] == "(no region)":
+            continue
         prec = "-" if r["held_precision"] is None else f"{100 * r['held_precision']:.0f} %"
         where = "inside" if r["inside"] else "outside"
         lines.append(f"  rule ({where}): {r['claim']}: {r['region']} (held-out precision {prec} on "

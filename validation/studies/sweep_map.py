@@ -219,10 +219,12 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
                 if row.get("rods_converged") else "no reference"
             item["act_coupled_n1_pct"] = row.get("act_coupled_n1_pct")
             item["act_paper_n1_pct"] = row.get("act_paper_n1_pct")
+            item["act_trib_coupled_n1_pct"] = row.get("act_trib_coupled_n1_pct")
         elif output == "tip":
             item["min_n_sag"] = next((n for n in ladder["sag"] if row.get(f"sag_n{n}_pct") is not None
                                       and row[f"sag_n{n}_pct"] <= tol), None)
             item["sag_n1_pct"] = row.get("sag_n1_pct")
+            item["trib_sag_n1_pct"] = row.get("trib_sag_n1_pct")
         else:
             item["f1_n1_pct"] = row.get("f1_n1_pct")
         neigh.append(item)
@@ -237,6 +239,16 @@ def _recommend(neigh, actuated, output, ladder, tol) -> dict:
     """The conservative reading of the nearest designs: the largest level any of them needed."""
     if not neigh:
         return {"model": None, "level": None, "why": "the map holds no designs"}
+    def trib_ok(key):
+        v = [n.get(key) for n in neigh]
+        return bool(v) and all(x is not None and x <= tol for x in v)
+
+    if actuated and trib_ok("act_trib_coupled_n1_pct"):
+        return {"model": "vp", "level": "coupled contact, free holes, tributary wire lumping, n = 1", "subsegments": 1,
+                "lumping": "tributary", "why": f"all {len(neigh)} nearest designs met {tol:g} % with it"}
+    if not actuated and output == "tip" and trib_ok("trib_sag_n1_pct"):
+        return {"model": "vp", "level": "tributary wire lumping, n = 1", "subsegments": 1, "lumping": "tributary",
+                "why": f"all {len(neigh)} nearest designs met {tol:g} % with it"}
     if actuated:
         vals = [n["min_n_coupled"] for n in neigh if n["min_n_coupled"] != "no reference"]
         if not vals:

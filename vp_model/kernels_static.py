@@ -56,6 +56,7 @@ AUTO_AFTER = 20
 _FUNCS: dict = {}
 _COMPILE_S: dict = {}
 _CACHE: dict = {}
+_BY_ID: dict = {}
 _count = 0
 #: Newton attempts that ran on the kernel in this process (read by the tests).
 SOLVES = 0
@@ -620,8 +621,9 @@ class StaticKernel:
 
     def supports(self, tensions) -> bool:
         T = np.asarray(tensions, dtype=float)
-        nz = T != 0
-        return bool(not nz.any() or (self.closed and np.all(self.in_plane[nz])))
+        if not T.any():
+            return True
+        return bool(self.closed and np.all(self.in_plane[T != 0]))
 
     def residual(self, beta, tensions, g2, contacts: bool = True) -> np.ndarray:
         """Q (S,) at one state beta (real or complex; one complex128 compilation serves both)."""
@@ -662,7 +664,7 @@ class StaticKernel:
         R, nm, ni, S = self.R, self.ncmax, self._n_iter, self.S
         last = self._last
         if (report is not None and last is not None and last[0] is report and last[2]
-                and np.array_equal(last[1], T)):
+                and (last[1] is T or np.array_equal(last[1], T))):
             rec = last[3]
         else:
             rec = np.zeros(self._nrec)
@@ -715,10 +717,16 @@ class StaticKernel:
 
 def static_kernel(frames, friction) -> StaticKernel:
     """The (cached) :class:`StaticKernel` of frames and a friction law."""
+    hit = _BY_ID.get((id(frames), id(friction)))
+    if hit is not None and hit[0] is frames and hit[1] is friction:
+        return hit[2]
     key = (id(frames), friction)
     k = _CACHE.get(key)
     if k is None or k.frames is not frames:
         if len(_CACHE) > 64:
             _CACHE.clear()
         k = _CACHE[key] = StaticKernel(frames, friction)
+    if len(_BY_ID) > 256:
+        _BY_ID.clear()
+    _BY_ID[(id(frames), id(friction))] = (frames, friction, k)
     return k

@@ -88,6 +88,36 @@ def _contact_forces_on_rods(model: VPModel, info) -> dict:
     return out
 
 
+_MODELS: dict = {}
+_PLANAR: dict = {}
+
+
+def _model(design, subsegments, lumping) -> VPModel:
+    """:func:`cached_model` memoised on object identity (hashing a design costs ~5 us per solve)."""
+    key = (id(design), subsegments, id(lumping))
+    hit = _MODELS.get(key)
+    if hit is not None and hit[0] is design and hit[1] is lumping:
+        return hit[2]
+    model = cached_model(design, subsegments, lumping)
+    if len(_MODELS) > 64:
+        _MODELS.clear()
+    _MODELS[key] = (design, lumping, model)
+    return model
+
+
+def _is_planar(frames, tensions, g) -> bool:
+    """:func:`is_planar` memoised on (frames, tensions, gravity)."""
+    key = (id(frames), tensions.tobytes(), g.tobytes())
+    hit = _PLANAR.get(key)
+    if hit is not None and hit[0] is frames:
+        return hit[1]
+    out = is_planar(frames, tensions, g)
+    if len(_PLANAR) > 256:
+        _PLANAR.clear()
+    _PLANAR[key] = (frames, out)
+    return out
+
+
 def _static_kernel(frames, friction, tensions, planar: bool, method: str):
     """The compiled static kernel for this solve, or None for the numpy path.
 
@@ -109,13 +139,13 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     load = load or LoadCase()
     friction = opts.friction
     contact_method, planar, tol = opts.contact_method, opts.planar, opts.tol
-    model = cached_model(design, opts.subsegments, opts.lumping)
+    model = _model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     S = fr.n_frames
     tensions = load.tension_vector(design)
     g = load.gravity_vector_m_s2
     if planar is None:
-        planar = is_planar(fr, tensions, g)
+        planar = _is_planar(fr, tensions, g)
     q_init = np.zeros((S, 2)) if q0 is None else np.array(q0, dtype=float).reshape(S, 2)
     scale = float(np.min(fr.lengths_m * fr.core_ej))
 

@@ -210,6 +210,11 @@ def test_bad_execution_flags_are_clear_errors(capsys, tmp_path):
 
 
 TIMING = ("time", "_s", "speed", "real_time", "rtf")
+#: columns decided by measured times (timed in this process in both runs, but a loaded machine
+#: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
+#: selection's choice among models of similar cost, and the speed study's Pareto flags
+TIMING_DERIVED = {"selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
+                  "speed_pareto_f1_hz.csv": ("pareto",), "speed_pareto_tip_sag_mm.csv": ("pareto",)}
 
 
 def _tables(out) -> dict:
@@ -217,7 +222,9 @@ def _tables(out) -> dict:
     for f in sorted((out / "tables").glob("*.csv")):
         with open(f, newline="") as fh:
             rows = list(csv.DictReader(fh))
-        tabs[f.name] = [{k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING)} for row in rows]
+        drop = TIMING_DERIVED.get(f.name, ())
+        tabs[f.name] = [{k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING) and k not in drop}
+                        for row in rows]
     return tabs
 
 
@@ -236,8 +243,12 @@ def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str]):
         assert s["studies"][name]["points_computed"] == p["studies"][name]["points_computed"]
     ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
     assert ts and ts.keys() == tp.keys()
+    differ = {}
     for name in ts:
-        assert ts[name] == tp[name], name
+        if ts[name] != tp[name]:
+            rows = [(a, b) for a, b in zip(ts[name], tp[name]) if a != b]
+            differ[name] = {k: (a[k], b[k]) for a, b in rows[:1] for k in a if a[k] != b.get(k)}
+    assert not differ, differ
     assert "as Dask tasks on a LocalCluster of 2 worker processes" in (tmp_path / "p" / "report.md").read_text()
 
 

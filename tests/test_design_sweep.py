@@ -102,7 +102,7 @@ def test_tiny_sweep_runs_and_resumes(tmp_path):
     # the tributary-lumping grid: its own points, errors against the main grid's references
     res4 = ds.run_sweep(runner, explicit=designs[:1], quick=True, point_fn=Interrupting(0), tributary=True)
     assert res4.computed == 1 and res4.rows[0]["act_trib_coupled_n1_pct"] is not None
-    assert res4.rows[0]["trib_sag_n1_pct"] is not None
+    assert res4.rows[0]["trib_sag_n1_pct"] is not None and res4.rows[0]["min_n_trib"] in (1, 2, None)
 
 
 def test_rule_recovers_a_known_threshold_and_holds_out():

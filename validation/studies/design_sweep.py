@@ -511,13 +511,15 @@ def design_point(p: dict) -> dict:
 
 #: the VP with the wire's mass lumped by tributary length (``Lumping(wire="tributary")``)
 #: instead of the paper's one spacing per disk: a second grid over the same designs
-TRIBUTARY_VERSION = 1
+TRIBUTARY_VERSION = 2
 
 
 def tributary_point(p: dict) -> dict:
     """The VP with tributary wire lumping on one design: gravity statics n = 1, 4, modes
-    n = 1 and the coupled contact at n = 1 on the three actuated cases (tips only; the errors
-    are taken against the main grid's references when the rows are built)."""
+    n = 1 and the coupled contact on the three actuated cases, climbing the coupled ladder as
+    :func:`design_point` does against the reference tips the point carries (``ref_tips``: case
+    -> the rods tip from the main grid, or None); the row's errors are taken against the main
+    grid's references."""
     from vp_model.lumping import Lumping
 
     from validation.registry import get_model
@@ -531,10 +533,19 @@ def tributary_point(p: dict) -> dict:
     for n in (1, 4):
         out[f"vp_static_n{n}"] = _static_rec(*_timed(lambda: vp.solve_static(design, g, subsegments=n, lumping=lp)))
     out["vp_modes_n1"] = _modes_rec(*_timed(lambda: vp.solve_modes(design, g, 2, lumping=lp)))
+    refs = p.get("ref_tips") or {}
     for c in ACTUATED_CASES:
         ld = cases[c]
-        out[f"{c}|coupled_n1"] = _static_rec(*_timed(lambda: vp.solve_static(
-            design, ld, subsegments=1, contact="coupled", holes="free", lumping=lp)))
+        ref = {"converged": True, "tip_m": refs[c]} if refs.get(c) is not None else None
+        prev = None
+        for n in p.get("ladder", (1,)):
+            rec = _static_rec(*_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled",
+                                                               holes="free", lumping=lp)))
+            out[f"{c}|coupled_n{n}"] = rec
+            e = tip_error_pct(design.length_m, rec, ref) if ref else None
+            if e is None or e <= p.get("tol_pct", TOL_PCT) or (prev is not None and e > REFINE_GAIN * prev):
+                break
+            prev = e
     return out
 
 
@@ -651,6 +662,12 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
         errs = [tip_error_pct(L, trib.get(f"{c}|coupled_n1"), rec.get(f"{c}|rods")) for c in ACTUATED_CASES]
         for c, e in zip(ACTUATED_CASES, errs):
             row[f"{c}|trib_coupled_n1_pct"] = e
+        need = []
+        for c in ACTUATED_CASES:
+            ok_n = [n for n in ladder["coupled"] if (e := tip_error_pct(L, trib.get(f"{c}|coupled_n{n}"),
+                                                                     rec.get(f"{c}|rods"))) is not None and e <= tol]
+            need.append(min(ok_n) if ok_n else None)
+        row["min_n_trib"] = None if (not ref_ok or any(x is None for x in need)) else max(need)
         row["trib_coupled_failed"] = any(not _ok(trib.get(f"{c}|coupled_n1")) for c in ACTUATED_CASES)
         row["act_trib_coupled_n1_pct"] = max(errs) if ref_ok and all(e is not None for e in errs) else None
         t_tr = sum((trib.get(f"{c}|coupled_n1") or {}).get("wall_time_s") or 0 for c in ACTUATED_CASES)
@@ -737,7 +754,11 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
             solid_ids.append(q["id"])
     trib_recs: dict = {}
     if (not quick and point_fn is None if tributary is None else tributary) and points:
-        tq = [{"v": TRIBUTARY_VERSION, "tributary": True, **{kk: q[kk] for kk in ("id", *PARAMS)}} for q in points]
+        def ref_tips(r):
+            return {c: (r[f"{c}|rods"]["tip_m"] if _ok(r.get(f"{c}|rods")) else None) for c in ACTUATED_CASES}
+
+        tq = [{"v": TRIBUTARY_VERSION, "tributary": True, **{kk: q[kk] for kk in ("id", *PARAMS)},
+               "ladder": list(ladder["coupled"]), "ref_tips": ref_tips(r)} for q, r in zip(points, recs)]
         trs = runner.run(NAME + "_tributary", tq, tributary_point, desc="VP tributary lumping")
         computed += runner.computed
         loaded += runner.loaded

@@ -61,6 +61,10 @@ def targets(tol: float) -> list[dict]:
          "value": act(lambda r: None if "act_trib_coupled_n1_pct" not in r else
                       bool(r["act_trib_coupled_n1_pct"] is not None and r["act_trib_coupled_n1_pct"] <= tol)),
          "negative": True},
+        {"key": "trib_coupled_n2", "claim": f"VP (coupled contact, tributary wire lumping) at n <= 2 within {tol:g} % "
+                                            "on all three actuated cases", "features": ACT_FEATURES,
+         "value": act(lambda r: None if "act_trib_coupled_n1_pct" not in r else r.get("min_n_trib") in (1, 2)),
+         "negative": True},
         {"key": "trib_sag_n1", "claim": f"VP (tributary wire lumping) at n = 1 within {tol:g} % of the gravity tip sag",
          "features": GRAV_FEATURES, "value": lambda r: _le(r.get("trib_sag_n1_pct"), tol), "negative": True},
     ]
@@ -126,7 +130,7 @@ def unit_coords(p: dict, use_tau: bool = True) -> np.ndarray:
 
 #: the row columns kept in the map file
 MAP_COLUMNS = ("id", *ds.PARAMS, *ds.GROUPS, "sag_n1_pct", "sag_n2_pct", "sag_n4_pct", "f1_n1_pct", "min_n_sag",
-               "trib_sag_n1_pct", "trib_sag_n4_pct", "trib_f1_n1_pct", "act_trib_coupled_n1_pct",
+               "trib_sag_n1_pct", "trib_sag_n4_pct", "trib_f1_n1_pct", "act_trib_coupled_n1_pct", "min_n_trib",
                "rods_converged", "min_n_coupled", "act_paper_n1_pct", "act_coupled_n1_pct", "act_coupled_best_pct",
                "paper_failed", "coupled_failed", "speed_ratio_actuated", "speed_ratio_sag", "speed_ratio_f1",
                *[f"{c}|coupled_n{n}_pct" for c in ds.ACTUATED_CASES for n in (1, 2, 4)],
@@ -220,6 +224,7 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
             item["act_coupled_n1_pct"] = row.get("act_coupled_n1_pct")
             item["act_paper_n1_pct"] = row.get("act_paper_n1_pct")
             item["act_trib_coupled_n1_pct"] = row.get("act_trib_coupled_n1_pct")
+            item["min_n_trib"] = row.get("min_n_trib")
         elif output == "tip":
             item["min_n_sag"] = next((n for n in ladder["sag"] if row.get(f"sag_n{n}_pct") is not None
                                       and row[f"sag_n{n}_pct"] <= tol), None)
@@ -243,6 +248,11 @@ def _recommend(neigh, actuated, output, ladder, tol) -> dict:
         v = [n.get(key) for n in neigh]
         return bool(v) and all(x is not None and x <= tol for x in v)
 
+    tv = [n.get("min_n_trib") for n in neigh]
+    if actuated and tv and all(v is not None for v in tv) and max(tv) > 1:
+        return {"model": "vp", "level": f"coupled contact, free holes, tributary wire lumping, n = {max(tv)}",
+                "subsegments": max(tv), "lumping": "tributary",
+                "why": f"the largest n the {len(neigh)} nearest designs needed with it"}
     if actuated and trib_ok("act_trib_coupled_n1_pct"):
         return {"model": "vp", "level": "coupled contact, free holes, tributary wire lumping, n = 1", "subsegments": 1,
                 "lumping": "tributary", "why": f"all {len(neigh)} nearest designs met {tol:g} % with it"}
@@ -323,6 +333,8 @@ def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
         "trib_coupled_n1_ok": frac(lambda r: r.get("act_trib_coupled_n1_pct") is not None
                                    and r["act_trib_coupled_n1_pct"] <= tol,
                                    [r for r in ref if "act_trib_coupled_n1_pct" in r]),
+        "trib_coupled": {f"n<={n}": frac(lambda r, n=n: r.get("min_n_trib") is not None and r["min_n_trib"] <= n,
+                                         [r for r in ref if "act_trib_coupled_n1_pct" in r]) for n in (1, 2, 4)},
         "trib_sag_n1_ok": frac(lambda r: r.get("trib_sag_n1_pct") is not None and r["trib_sag_n1_pct"] <= tol,
                                [r for r in ok if "trib_sag_n1_pct" in r]),
         "sag_n1_ok": frac(lambda r: r.get("sag_n1_pct") is not None and r["sag_n1_pct"] <= tol, ok),
@@ -404,8 +416,9 @@ def summary_markdown(summary: dict, rules: list[Rule], tol: float = ds.TOL_PCT) 
               f"- tip sag n = 1 vs rods: {st(e['trib_sag_n1_vs_rods'])} (n = 4: {st(e['trib_sag_n4_vs_rods'])}); "
               f"within {tol:g} %: {f(summary['trib_sag_n1_ok'])}",
               f"- f1 n = 1 vs beam FE: {st(e['trib_f1_n1_vs_beam'])}",
-              f"- actuated tip, coupled contact n = 1: {st(e['trib_coupled_n1'])}; within {tol:g} %: "
-              f"{f(summary['trib_coupled_n1_ok'])}"]
+              f"- actuated tip, coupled contact n = 1: {st(e['trib_coupled_n1'])}; within {tol:g} % at n = 1: "
+              f"{f(summary['trib_coupled']['n<=1'])}, n <= 2: {f(summary['trib_coupled']['n<=2'])}, n <= 4: "
+              f"{f(summary['trib_coupled']['n<=4'])}"]
     if "solid" in summary:
         s = summary["solid"]
         lines += ["", f"Solid model subset ({s['designs']} designs): beam vs solid sag {st(s['beam_vs_solid_sag_pct'])}, "

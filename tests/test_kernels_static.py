@@ -125,6 +125,77 @@ def test_jacobian_equals_complex_step_reference_and_finite_differences(sub, mu):
         assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))   # central differences: O(h^2)
 
 
+def _numpy_residual_spatial(model, x, load, fric, contacts):
+    S = model.frames.n_frames
+    q = x.reshape(x.shape[:-1] + (S, 2))
+    Q = model.generalised_forces(q, load, fric, planar=False, contacts=contacts)
+    return Q.reshape(x.shape)
+
+
+@pytest.mark.parametrize("sub", [1, 2])
+@pytest.mark.parametrize("mu,iterations", [(0.0, 6), (0.22, 1), (0.22, 6)])
+@pytest.mark.parametrize("sign_scale", [0.0, 2e-4])
+def test_spatial_residual_equals_reference(sub, mu, iterations, sign_scale):
+    model = _model(sub)
+    fr = model.frames
+    fric = Friction(mu=mu, iterations=iterations, static_sign_scale_m=sign_scale)
+    k = ks.static_kernel(fr, fric, spatial=True)
+    rng = np.random.default_rng(sub * 13 + iterations + int(sign_scale > 0))
+    S, R = fr.n_frames, fr.n_rods
+    for trial in range(8):
+        # |w| < 0.1 (series) and above (closed forms); a straight subsegment (contact direction rule)
+        x = np.clip(rng.normal(size=2 * S) * (0.05, 1.0, 12.0, 30.0)[trial % 4], -55, 55)
+        if trial == 1:
+            x[2:4] = 0.0
+            x[2 * S - 4:] = 0.0
+        T = np.zeros(R)
+        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)     # any rod, off-plane holes
+        g = G if trial % 2 else np.array([3.0, -4.0, -8.0])
+        load = _load(T, g)
+        g3 = k.g2(load.gravity_vector_m_s2)
+        for contacts in (False, True):
+            ref = _numpy_residual_spatial(model, x, load, fric, contacts)
+            got = k.residual(x, T, g3, contacts)
+            assert np.max(np.abs(got - ref)) <= 1e-12 * np.max(np.abs(ref)), (trial, contacts)
+        J, r = k.jacobian(x, T, g3)
+        lanes = x[None, :] + 1e-30j * np.eye(2 * S)
+        Jref = np.imag(_numpy_residual_spatial(model, lanes, load, fric, True)).T / 1e-30
+        assert np.max(np.abs(J - Jref)) <= 1e-10 * np.max(np.abs(Jref)), trial
+
+
+def test_spatial_jacobian_equals_finite_differences():
+    model = _model(1)
+    fr = model.frames
+    k = ks.static_kernel(fr, Friction(mu=0.22), spatial=True)
+    T = np.zeros(fr.n_rods)
+    T[[1, 3]] = (12.0, 6.0)
+    g3 = k.g2(G)
+    x = np.random.default_rng(2).normal(size=2 * fr.n_frames) * 0.8
+    J, _ = k.jacobian(x, T, g3)
+    h = 1e-6
+    Jfd = np.stack([(k.residual(x + h * e, T, g3) - k.residual(x - h * e, T, g3)) / (2 * h)
+                    for e in np.eye(x.size)], 1)
+    assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))
+
+
+SPATIAL_CASES = [({"1-2": 10.0}, 0.22, (0.0, 0.0, -1.0), 1), ({"1-2": 20.0, "2-1": 5.0}, 0.0, (-1.0, 0.0, 0.0), 1),
+                 ({"1-3": 15.0}, 0.22, (0.3, -0.5, -1.0), 1), ({"2-3": 10.0}, 0.22, (-1.0, 0.0, 0.0), 2),
+                 ({"1-1": 10.0}, 0.22, (-1.0, 0.0, 0.0), 1)]
+
+
+@pytest.mark.parametrize("tensions,mu,gdir,sub", SPATIAL_CASES)
+def test_spatial_solve_static_equals_numpy_path(tensions, mu, gdir, sub, kernel_mode):
+    load = LoadCase(tensions_n=tensions, gravity_direction=gdir)
+    opts = VPOptions(friction=Friction(mu=mu), subsegments=sub, planar=False)
+    ks.MODE = "off"
+    ref = solve_static(DESIGN, load, opts)
+    ks.MODE = "on"
+    n0 = ks.SOLVES
+    got = solve_static(DESIGN, load, opts)
+    assert ks.SOLVES > n0
+    _assert_same(ref, got)
+
+
 CASES = [("zero-actuation", 0.0, 1), ("rod11-10N", 0.0, 1), ("rod11-10N", 0.22, 1), ("rod11-30N", 0.22, 1),
          ("rod22-10N", 0.22, 1), ("rod22-30N", 0.22, 1), ("rod22-10N", 0.0, 1),
          ("rod11-25N-rod22-10N", 0.22, 1), ("rod11-30N", 0.22, 2), ("rod22-10N", 0.22, 3)]
@@ -140,6 +211,10 @@ def test_solve_static_equals_numpy_path(name, mu, sub, kernel_mode):
     n0 = ks.SOLVES
     got = solve_static(DESIGN, load, opts)
     assert ks.SOLVES > n0                                   # the kernel ran
+    _assert_same(ref, got)
+
+
+def _assert_same(ref, got):
     assert ref.converged and got.converged
     assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) <= 1e-10
     assert np.max(np.abs(got.curvatures_per_m - ref.curvatures_per_m)) <= 1e-8
@@ -160,7 +235,7 @@ def test_outside_the_closed_form_uses_numpy(kernel_mode):
     ks.MODE = "on"
     load = get_case("rod11-10N").load
     for opts in (VPOptions(friction=Friction(mu=0.22, tol=1e-10)), VPOptions(contact_method="iterative"),
-                 VPOptions(planar=False)):
+                 VPOptions(friction=Friction(mu=0.22, tol=1e-10), planar=False)):
         n0 = ks.SOLVES
         solve_static(DESIGN, load, opts)
         assert ks.SOLVES == n0
@@ -206,6 +281,7 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
         from vp_model import kernels_static as ks
         fr = cached_model(prototype(), 1, Lumping()).frames
         ks.StaticKernel(fr, Friction(mu=0.2))
+        ks.StaticKernel(fr, Friction(mu=0.2), spatial=True)
         print(sum(ks.compile_seconds().values()))
     """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))

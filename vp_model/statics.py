@@ -121,16 +121,16 @@ def _is_planar(frames, tensions, g) -> bool:
 def _static_kernel(frames, friction, tensions, planar: bool, method: str):
     """The compiled static kernel for this solve, or None for the numpy path.
 
-    Planar, direct contact solve, fixed-iteration friction, tensioned rods in the x-z plane,
+    Direct contact solve, fixed-iteration friction (planar: tensioned rods in the x-z plane)
     and :func:`vp_model.kernels_static.use_kernels` (switch and auto rule) -- numba is imported
     only then.
     """
-    if not planar or method != "direct" or friction.tol is not None:
+    if method != "direct" or friction.tol is not None:
         return None
     from . import kernels_static
     if not kernels_static.use_kernels():
         return None
-    k = kernels_static.static_kernel(frames, friction)
+    k = kernels_static.static_kernel(frames, friction, spatial=not planar)
     return k if k.supports(tensions) else None
 
 
@@ -216,9 +216,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     q = to_q(rep.x)
     if kern is not None:
         pos, info = kern.record(rep.x, tensions, g2, rep)
-        disk_p = np.zeros((fr.disk_frames.size, 3))
-        disk_p[:, 0] = pos[fr.disk_frames, 0]
-        disk_p[:, 2] = pos[fr.disk_frames, 1]
+        disk_p = pos[fr.disk_frames]
     else:
         kin = model.kinematics(q, planar)
         _, info = model.generalised_forces(q, load, friction, planar=planar, method=contact_method,

@@ -122,6 +122,46 @@ def test_step_halving_recovers_and_is_counted():
     assert r.steps > info["segments"][0]["steps"]
 
 
+def test_inner_solve_failure_halves_the_step_and_the_answer_stays_exact():
+    """A right-hand side whose inner solve (the coupled rods) raises ConvergenceError on the
+    first two calls past t = 0.05 s: the attempt fails, the step is halved, the answer is the
+    trapezoidal rule's on the refined steps (amplitude and energy kept)."""
+    from vp_model.results import ConvergenceError
+
+    w = 2 * np.pi * 3.0
+    calls = {"n": 0}
+
+    def f(t, y):
+        if 0.05 < t < 0.07 and calls["n"] < 2:
+            calls["n"] += 1
+            raise ConvergenceError("inner solve failed (test)", 30, 1e-3)
+        return np.array([y[1], -w**2 * y[0]])
+
+    def jac(t, y):
+        return np.array([[0.0, 1.0], [-w**2, 0.0]])
+
+    monitor: list = []
+    sol = solve_ivp(f, (0, 0.2), [1.0, 0.0], method=GeneralizedAlpha, jac=jac, first_step=0.01, monitor=monitor)
+    sv = monitor[0]
+    assert sol.success and calls["n"] == 2
+    assert sv.inner_failures == 2 and sv.halvings >= 1 and "test" in sv.last_inner_failure
+    E = 0.5 * sol.y[1] ** 2 + 0.5 * w**2 * sol.y[0] ** 2
+    assert np.max(np.abs(E / E[0] - 1)) < 1e-10
+
+
+def test_inner_solve_failure_that_persists_is_reported():
+    from vp_model.results import ConvergenceError
+
+    def f(t, y):
+        if t > 0.05:
+            raise ConvergenceError("coupled rods: quasi-static rod solve failed (test)", 30, 1e-3)
+        return np.array([y[1], -y[0]])
+
+    with pytest.raises(NewtonConvergenceError, match=r"inner solve failed [0-9]+ times, last: coupled rods: quasi-static rod solve"):
+        solve_ivp(f, (0, 0.1), [1.0, 0.0], method=GeneralizedAlpha, jac=lambda t, y: np.array([[0, 1.0], [-1.0, 0]]),
+                  first_step=0.01, max_halvings=2)
+
+
 # --- the VP model ----------------------------------------------------------------------------------
 def test_solve_ivp_route_equals_the_fixed_step_driver():
     model = cached_model(DESIGN, 1, Lumping())

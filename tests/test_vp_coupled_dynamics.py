@@ -75,3 +75,13 @@ def test_coupled_dynamics_refuses_friction():
         simulate(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 0.01,
                  options=VPOptions(contact="coupled", friction=Friction(mu=0.2)), method="newmark")
     assert e.value.field == "friction"
+
+
+def test_large_swing_with_failing_rod_solves_halves_steps_and_completes():
+    """rod 2-2 30 N from straight: some quasi-static rod solves of far Newton iterates fail; the
+    integrator halves those steps (counted) instead of stopping, and the motion is toward the
+    pulled rod (-x)."""
+    r = simulate(DESIGN, LoadCase(tensions_n={"2-2": 30.0}), 0.06, options=OPTS, method="newmark", energy=False)
+    info = r.details["integrator"]
+    assert r.success and info["step_halvings"] >= 1
+    assert r.disk_positions_m[-1, -1, 0] < -0.01

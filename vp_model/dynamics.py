@@ -176,6 +176,7 @@ def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         kw["jac"] = system.jac
     from .integrators import integrate_fixed
 
+    kw.update(getattr(system, "newmark_options", {}))      # a system's own Newton settings
     Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
     return Span(Y, ys[-1], sv.nfev, sv.njev, sv.nlu, ts.size - 1, True,
                 "fixed-step generalised-alpha: reached the end of the span", float(span[1]), [sv])
@@ -190,6 +191,7 @@ def _newmark_report(solvers: list) -> dict | None:
     info["newton_iterations"] = int(sum(sv.newton_iterations for sv in solvers))
     info["jacobian_refreshes"] = int(sum(sv.jac_refreshes for sv in solvers))
     info["step_halvings"] = int(sum(sv.halvings for sv in solvers))
+    info["inner_solve_failures"] = int(sum(getattr(sv, "inner_failures", 0) for sv in solvers))
     return info
 
 

@@ -153,7 +153,9 @@ class GeneralizedAlpha(OdeSolver):
     largest |a| met), ``max_newton`` (iterations per attempt), ``max_halvings`` (how often a
     step whose Newton iteration fails with a fresh Jacobian is halved before
     :class:`NewtonConvergenceError` is raised; the grid step is resumed, one level per completed
-    grid step, afterwards), ``monitor`` (a list the solver
+    grid step, afterwards), ``refresh_iterations`` (the Jacobian is refreshed after a step that
+    needed more Newton iterations than this; a system whose Jacobian costs several right-hand
+    sides, such as the coupled contact's, sets it higher), ``monitor`` (a list the solver
     appends itself to, for its :attr:`info` and counters after solve_ivp returns).  ``rtol``/``atol`` do not set
     the step (it is fixed); they are accepted for solve_ivp compatibility.
     """
@@ -161,6 +163,7 @@ class GeneralizedAlpha(OdeSolver):
     def __init__(self, fun, t0, y0, t_bound, max_step=np.inf, rtol=1e-3, atol=1e-6, jac=None,
                  vectorized=False, first_step=None, rho_inf: float = 1.0, period_tol: float = 1e-3,
                  newton_tol: float = 1e-8, max_newton: int = 8, max_halvings: int = 10, monitor: list | None = None,
+                 refresh_iterations: int = 4,
                  **extraneous):
         if extraneous:
             import warnings
@@ -178,6 +181,8 @@ class GeneralizedAlpha(OdeSolver):
             raise ValueError(f"newton_tol must be > 0, got {newton_tol!r}")
         if not (isinstance(max_newton, (int, np.integer)) and max_newton >= 2):
             raise ValueError(f"max_newton must be an integer >= 2, got {max_newton!r}")
+        if not (isinstance(refresh_iterations, (int, np.integer)) and refresh_iterations >= 1):
+            raise ValueError(f"refresh_iterations must be an integer >= 1, got {refresh_iterations!r}")
         self.nq = nq = self.n // 2
         self.rho_inf = float(rho_inf)
         self.am, self.af, self.gamma, self.beta = alpha_parameters(self.rho_inf)
@@ -242,8 +247,11 @@ class GeneralizedAlpha(OdeSolver):
         self._level = 0
         self.halvings = 0
         #: refresh the Jacobian after a step that needed more Newton iterations than this
-        self.refresh_iterations = 4
+        self.refresh_iterations = int(refresh_iterations)
         self.max_halvings = int(max_halvings)
+        #: attempts whose right-hand side raised ConvergenceError (an inner solve), and the last message
+        self.inner_failures = 0
+        self.last_inner_failure = None
 
     # --- Jacobian ------------------------------------------------------------------------------
     def _jacobian(self, t, y, f=None):
@@ -299,7 +307,9 @@ class GeneralizedAlpha(OdeSolver):
                     f"with a fresh Jacobian and the step halved {self._level} times to h = {h:.4g} s "
                     f"(contraction rate {rate:.3g}, residual max|r| = {res:.3e} in units of q-ddot, tolerance "
                     f"{self.newton_tol:g} x {self.a_scale:.3e}); reduce the step (first_step / max_step) or add "
-                    f"dissipation (rho_inf < 1)", t_new, it, res)
+                    f"dissipation (rho_inf < 1)"
+                    + (f"; the right-hand side's inner solve failed {self.inner_failures} times, last: "
+                       f"{self.last_inner_failure}" if self.inner_failures else ""), t_new, it, res)
             self._level += 1
             self.halvings += 1
         a_new, ahn, y_new = out
@@ -338,7 +348,14 @@ class GeneralizedAlpha(OdeSolver):
             if self._lu is None or abs(h - self._lu_h) > 1e-3 * h:
                 self._factor(h)     # (round-off changes of h keep the factorisation: modified Newton)
             a_new = a_pred.copy()
-            ok, it, rate, res = self._newton(t_new, a_new, q_base, v_base, c * b * h * h, c * g * h)
+            try:
+                ok, it, rate, res = self._newton(t_new, a_new, q_base, v_base, c * b * h * h, c * g * h)
+            except NewtonConvergenceError:
+                raise
+            except ConvergenceError as exc:     # an inner solve of the right-hand side failed (the
+                self.inner_failures += 1        # coupled contact's rods): a failed attempt, so the
+                self.last_inner_failure = str(exc)      # step is halved like any other
+                ok, it, rate, res = False, 0, np.inf, np.inf
             self.newton_iterations += it
             if ok or self._J_fresh:
                 break

@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamic_system import VPDynamics
-from ..loads import elastic_forces
 from ..results import ConvergenceError, InputError
 from .statics import concentric_rods, initial_guess
 from .system import CoupledSystem
@@ -56,6 +55,8 @@ class CondensedRods:
         s = sysm
         self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
         self._zero_g = np.zeros(3)
+        self._stiff = np.repeat(s.core_stiff, s.nc)
+        self._tb = (None, None)     # (tension bytes, backbone tensions)
 
     def _blocks(self, J):
         s = self.sysm
@@ -106,10 +107,12 @@ class CondensedRods:
             return hit
         q = np.zeros((s.S, 2))
         q[:, : s.nc] = qf.reshape(s.S, s.nc)
-        tb = s.backbone_tensions(tensions)
+        if self._tb[0] != key[1]:
+            self._tb = (key[1], s.backbone_tensions(tensions))
+        tb = self._tb[1]
         blk, pad = s.blk, s.blk_pad
         core = s.core_rows
-        stiff = np.repeat(s.core_stiff, s.nc)
+        stiff = self._stiff
         ok = False
         if self.x is not None:
             x = self.x.copy()
@@ -249,12 +252,30 @@ class CoupledDynamics(VPDynamics):
                                     "(vp_model.kernels, vp_model.coupled.kernel)")
         self._T0 = np.zeros(R)
 
+    #: Newmark settings (:class:`vp_model.integrators.GeneralizedAlpha`): a Jacobian (the rods'
+    #: exact Schur complement) costs about three right-hand sides here, so it is refreshed only
+    #: after a step that needed more than 6 Newton iterations (4 for the paper's contact).
+    #: Measured on the 2.56 s rod 1-1 10 N run: CPU 2.40 s -> 1.55 s (tied), 3.51 s -> 2.67 s
+    #: (free), tips unchanged to 1e-4 mm.
+    newmark_options = {"refresh_iterations": 6}
+
     def _rods(self, x, V, t):
-        q = self.full_q(x)
         # replace the paper's lumped rod stiffness by the core's own and add the rods' force
-        lumped = self.free(elastic_forces(self.frames, q))
-        own = self.free(-self.core_stiff[:, None] * q)
-        return V - lumped + own + self.rods(x, self.rod_tension(t))
+        return V + self.lumped_rods_removed(x) + self.rods(x, self.rod_tension(t))
+
+    def lumped_rods_removed(self, x):
+        """own core stiffness - paper's lumped stiffness (Eqs. (23)-(29)) as generalised forces
+        (..., n) (N m^2): L_m sum_j E_r J_r / (1 - k delta_j) q_m, what :func:`elastic_forces`
+        adds beyond the core's own -L E_c J_c q."""
+        fr = self.frames
+        if self.planar:
+            eps = np.asarray(x)[..., :, None] * fr.holes_m[:, 0]            # k delta (..., S, R)
+        else:
+            eps = self.full_q(x) @ fr.holes_m.T
+        denom = 1.0 - eps
+        with np.errstate(divide="ignore", invalid="ignore"):
+            per = (fr.lengths_m * np.sum(fr.rod_ej / np.where(np.real(denom) <= 0, np.nan, denom), -1))
+        return (per * x) if self.planar else (per[..., :, None] * self.full_q(x)).reshape(np.shape(x))
 
     def _terms_planar(self, beta, beta_dot, t, forces):
         k = getattr(self, "core_kernel", None)     # (None during the base class's mass check)

@@ -246,13 +246,13 @@ def test_switches(kernel_mode):
     old = kernels.ENABLED
     try:
         kernels.ENABLED = False
-        assert not ks.use_kernels(count=False)
+        assert not ks.use_kernels()
     finally:
         kernels.ENABLED = old
     ks.MODE = "off"
-    assert not ks.use_kernels(count=False)
+    assert not ks.use_kernels()
     ks.MODE = "on"
-    assert ks.use_kernels(count=False)
+    assert ks.use_kernels()
 
 
 def _run(code, env):

@@ -29,6 +29,11 @@ planar runs) and subclasses with their own terms (:mod:`vp_model.coupled`).
 Wiring: :func:`for_dynamics` returns (kernel or None, note) for a ``VPDynamics``; its
 ``rhs``/``jac`` already dispatch to ``self.kernel`` when ``kernel.supports(T)``.  Tested
 against the numpy path in ``tests/test_kernels_spatial.py``.
+
+About 770 lines in one module: the right-hand side is one compiled function (its kinematics,
+mass matrix, bias accelerations and contact terms share every intermediate), and numba's
+on-disk cache is checked against the caller's source file only, so the Jacobian kernel and
+the right-hand side it calls must sit in one module.
 """
 
 from __future__ import annotations

@@ -32,10 +32,17 @@ closed form the statics use the numpy path: tolerance-mode friction (``Friction.
 the iterative contact method.
 
 When it is used (:func:`use_kernels`): ``VPFEA_KERNELS=0`` (or ``vp_model.kernels.ENABLED =
-False``) never; ``VPFEA_KERNELS=1`` always; unset (``auto``) once numba is already imported in
-the process (a dynamics run, the benchmarks) or from the :data:`AUTO_AFTER`-th paper-contact
-static solve of the process on -- importing numba and loading the cached kernel costs
-~0.7 s, so a one-off ``vpfea static`` keeps the numpy path and does not get slower.
+False``) never; ``VPFEA_KERNELS=1`` (or :data:`MODE` ``"on"``) always; unset (``auto``) if numba
+is already imported when the process makes its first paper-contact static solve (a dynamics
+run, the benchmarks), decided once so that a process never switches paths mid-run (the two
+agree to ~1e-15 m, not bit for bit).  Importing numba and loading the cached kernel costs
+~0.7 s, so a one-off ``vpfea static`` keeps the numpy path and does not get slower; a long
+study that wants the kernel from its first solve sets ``VPFEA_KERNELS=1``.
+
+About 1150 lines in one module: numba's on-disk cache is checked against the caller's source
+file only, so the residuals and the Newton loop that calls them must sit in one module (a
+residual in another file could change without the Newton kernel's cache noticing), and each
+residual is one compiled function whose terms share every intermediate.
 """
 
 from __future__ import annotations
@@ -51,18 +58,16 @@ from . import kernels as _kernels
 from .newton import COMPLEX_STEP, NewtonReport
 from .series import TERMS, TERMS_SMALL, taylor_matrix
 
-__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "AUTO_AFTER", "SOLVES", "compile_seconds"]
+__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "SOLVES", "compile_seconds"]
 
 #: "auto" (default, from VPFEA_KERNELS unset/"auto"), "on" or "off"; see the module text.
 MODE = None
-#: In auto mode, the paper-contact static solve of the process from which on the kernel is used.
-AUTO_AFTER = 20
 
 _FUNCS: dict = {}
 _COMPILE_S: dict = {}
 _CACHE: dict = {}
 _BY_ID: dict = {}
-_count = 0
+_AUTO = None
 #: Newton attempts that ran on the kernel in this process (read by the tests).
 SOLVES = 0
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
@@ -82,18 +87,18 @@ def _mode() -> str:
     return "on"
 
 
-def use_kernels(count: bool = True) -> bool:
+def use_kernels() -> bool:
     """Should this static solve use the compiled kernel (see the module text)?"""
-    global _count
+    global _AUTO
     if not _kernels.ENABLED:
         return False
     mode = _mode()
     if mode == "off":
         return False
     if mode == "auto":
-        if "numba" not in sys.modules and _count < AUTO_AFTER:
-            if count:
-                _count += 1
+        if _AUTO is None:      # decided once per process: no mid-run switch between the two paths
+            _AUTO = "numba" in sys.modules
+        if not _AUTO:
             return False
     return _kernels.available()
 

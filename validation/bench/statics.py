@@ -2,7 +2,8 @@
 
 ``python -m validation.bench statics [--repeat N] [--literal-repeat M] [--processes P]`` prints
 
-* for the zero-actuation case and rods 1-1 / 2-2 at 30 N with friction: the median solve time
+* for the zero-actuation case, rods 1-1 / 2-2 at 30 N with friction (planar) and rod 1-2 at
+  10 N with friction (both bending planes): the median solve time
   of the numpy path (``vp_model.kernels_static.MODE = "off"``) and of the compiled static kernel
   (``"on"``), measured alternately in one run, their ratio and the issue-13 target, Newton
   iterations, the largest disk-position difference kernel - numpy, and the paper-literal
@@ -97,8 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mu", type=float, default=PAPER_MU_ESTIMATE, help="friction coefficient")
     args = ap.parse_args(argv)
 
+    from vp_model import LoadCase
+
     design = prototype()
-    cases = [("zero-actuation", 0.0), ("rod11-30N", args.mu), ("rod22-30N", args.mu)]
+    cases = [("zero-actuation", 0.0), ("rod11-30N", args.mu), ("rod22-30N", args.mu),
+             ("rod12-10N (spatial)", args.mu)]
+    extra = {"rod12-10N (spatial)": LoadCase(tensions_n={"1-2": 10.0}, name="rod 1-2 pulled with 10 N")}
     have_kernel = kernels.available()
     print(f"VP statics benchmark on {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, numpy {np.__version__}; medians of {args.repeat} "
@@ -112,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     old_mode = ks.MODE
     try:
         for name, mu in cases:
-            load = get_case(name).load
+            load = extra[name] if name in extra else get_case(name).load
             fr = Friction(mu=mu)
             opts = VPOptions(friction=fr)
 

@@ -4,8 +4,10 @@
 per case (planar and spatial, frictionless, gravity 9.81), the median static solve time of
 the coupled contact (tied and free holes), of today's paper contact (``contact_method="direct"``)
 and of the paper-literal transcription (:mod:`vp_model.literal`), measured side by side in
-one run, with Newton iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N run
-with the coupled contact and its real-time factor (wall / simulated time).
+one run, with Newton iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark
+run with the coupled contact (tied, free; compiled kernels), the paper contact beside it and
+0.5 s of the coupled numpy path: wall and CPU seconds and the real-time factor (wall /
+simulated time; on a shared machine the CPU time is the steadier figure).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--literal-repeat", type=int, default=1, help="timed repetitions of the literal path")
     ap.add_argument("--no-literal", action="store_true", help="skip the (slow) literal path")
     ap.add_argument("--dynamics", action="store_true", help="also time the 2.56 s rod 1-1 10 N simulation")
+    ap.add_argument("--dyn-repeat", type=int, default=3, help="timed repetitions of each dynamics run")
     args = ap.parse_args(argv)
 
     design = prototype()
@@ -61,13 +64,45 @@ def main(argv: list[str] | None = None) -> int:
               f"{row[1][1].iterations:3d} {row[1][1].dofs:4d} {tp * 1e3:9.1f} {rp.iterations:3d} {lit:>11s}{flag}",
               flush=True)
     if args.dynamics:
-        import time
-
-        from vp_model import simulate
-        o = VPOptions(contact="coupled", holes="tied")
-        t0 = time.perf_counter()
-        res = simulate(design, LoadCase(tensions_n={"1-1": 10.0}), 2.56, options=o, method="newmark")
-        wall = time.perf_counter() - t0
-        print(f"dynamics rod 1-1 10 N, 2.56 s, coupled tied: wall {wall:.2f} s, real-time factor "
-              f"{wall / 2.56:.2f} (<= 1: real time), tip {np.round(res.disk_positions_m[-1, -1] * 1e3, 2)} mm")
+        _dynamics(design, args.dyn_repeat)
     return 0
+
+
+def _dynamics(design, repeat: int) -> None:
+    """The 2.56 s rod 1-1 10 N Newmark run: coupled contact (tied, free) with the compiled
+    kernels, beside the paper contact and the coupled numpy path (0.5 s of it: the numpy path
+    is slow); wall and CPU seconds (medians), real-time factor = wall / simulated time."""
+    import time
+
+    from vp_model import LoadCase, VPOptions, kernels, simulate
+
+    load = LoadCase(tensions_n={"1-1": 10.0})
+
+    def run(opts, t_end, reps):
+        simulate(design, load, 0.01, options=opts, method="newmark", energy=False)       # warm
+        walls, cpus = [], []
+        for _ in range(reps):
+            c0, t0 = time.process_time(), time.perf_counter()
+            res = simulate(design, load, t_end, options=opts, method="newmark")
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+        return float(np.median(walls)), float(np.median(cpus)), res
+
+    print(f"\ndynamics: rod 1-1 10 N, trapezoidal Newmark, medians of {repeat}")
+    print(f"{'path':34s} {'sim s':>6s} {'wall s':>7s} {'cpu s':>6s} {'wall/sim':>9s} {'steps':>6s} {'halv':>5s} tip x mm")
+    rows = [("coupled tied, compiled", VPOptions(contact="coupled", holes="tied"), 2.56, repeat),
+            ("coupled free, compiled", VPOptions(contact="coupled", holes="free"), 2.56, repeat),
+            ("paper contact (direct)", VPOptions(contact_method="direct"), 2.56, repeat)]
+    for name, o, t_end, reps in rows:
+        w, c, res = run(o, t_end, reps)
+        i = res.details["integrator"]
+        print(f"{name:34s} {t_end:6.2f} {w:7.2f} {c:6.2f} {w / t_end:9.2f} {res.steps:6d} {i['step_halvings']:5d} "
+              f"{res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}", flush=True)
+    keep = kernels.ENABLED
+    kernels.ENABLED = False
+    try:
+        w, c, res = run(VPOptions(contact="coupled", holes="tied"), 0.5, 1)
+    finally:
+        kernels.ENABLED = keep
+    print(f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "
+          f"{res.details['integrator']['step_halvings']:5d} {res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}")

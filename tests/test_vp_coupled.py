@@ -119,6 +119,23 @@ def test_table2_friction_iteration_converges(holes):
         assert rod["end_tension_n"] < 0.95 * 30.0          # friction takes tension off the rod
 
 
+def test_friction_at_100N_ramps_the_friction_forces_and_converges():
+    """rod 2-2 100 N, mu 0.22, gravity: the first friction update is too large a load change for
+    Newton from the frictionless answer (free holes); the solve ramps the friction forces and
+    reaches the paper iteration's fixed point.  Free and tied holes then agree to 1.5 mm of a
+    ~250 mm tip deflection (the tied rods reference is 2.4 mm from the tied answer; the free
+    rods reference does not converge on this case)."""
+    load = LoadCase(tensions_n={"2-2": 100.0}, gravity_m_s2=9.81)
+    out = {}
+    for holes in ("free", "tied"):
+        r = solve_static(DESIGN, load, coupled(holes, friction=Friction(mu=0.22)))
+        assert r.converged and r.details["friction"]["converged"], r.message
+        assert r.details["rods"]["2-2"]["end_tension_n"] < 0.9 * 100.0
+        out[holes] = r.disk_positions_m[-1]
+    assert np.linalg.norm(out["free"] - out["tied"]) < 1.5e-3
+    assert out["free"][0] < -0.13
+
+
 def test_friction_mu_to_zero_limit():
     ten = {"1-1": 30.0}
     t0 = tip(ten, 9.81, coupled("free"))

@@ -17,7 +17,9 @@ equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's 
 there, f_n the part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
 displacement at the disk (Eq. (46)); it enters as virtual work on the span lengths beyond
 the hole (:mod:`.system`), so the hole multiplier carries it as its axial part; the equilibrium
-is re-solved with phi fixed (Newton, warm start) and phi updated, until the relative change of
+is re-solved with phi fixed (Newton, warm start; if Newton fails on a large change of phi, phi
+is ramped from the last converged friction forces with adaptive increments) and phi updated,
+until the relative change of
 the contact magnitudes is below ``Friction.tol`` (default 1e-10 here) or
 ``Friction.max_iterations``.  The end tension T_end = T - sum phi (Eq. (41)) follows from the
 rod's own equilibrium (the end-disk multiplier).
@@ -255,11 +257,25 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
         fprev = st["normal_n"]
         fric_info["history_n"].append(fprev.tolist())
         conv = False
+        phi_ok = np.zeros_like(fprev)     # the friction forces of the last converged equilibrium
         for k in range(1, fric.max_iterations + 1):
             phi = fric.mu * fprev * sigma
-            x, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}")
+            xk, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}")
+            if not ok:      # too large a change of the friction forces for Newton: ramp them
+                s_, ds, xs = 0.0, 0.25, x
+                while s_ < 1.0 and ds >= 1.0 / 1024:
+                    trial = min(1.0, s_ + ds)
+                    xt, okt, res, msg = attempt(xs, tensions, phi_ok + trial * (phi - phi_ok),
+                                                f"friction iteration {k}: ramp to {trial:.4f}")
+                    if okt:
+                        s_, xs, ds = trial, xt, ds * 1.5
+                    else:
+                        ds *= 0.5
+                ok = s_ == 1.0
+                xk = xs
             if not ok:
                 break
+            x, phi_ok = xk, phi
             st = contact_state(sysm, x, tensions, g, phi)
             fnew = st["normal_n"]
             fric_info["history_n"].append(fnew.tolist())

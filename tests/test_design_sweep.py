@@ -178,7 +178,7 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
     """vpfea sweep end to end on two cheap designs (the sampler replaced), outputs written."""
     from validation.cli import main
 
-    monkeypatch.setattr(ds, "plan_sweep", lambda n=None, explicit=None, seed=ds.SEED: ds.SweepPlan(
+    monkeypatch.setattr(ds, "plan_sweep", lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
         designs=[{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}], drawn=2))
     rc = main(["sweep", "--out", str(tmp_path / "out"), "--quick", "--cache", str(tmp_path / "cache"), "--json",
                "--no-figures"])

@@ -361,7 +361,12 @@ def _sobol(size: int, seed: int) -> np.ndarray:
     return qmc.Sobol(d=len(SPACE), scramble=True, seed=seed).random_base2(m)[:size]
 
 
-def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None) -> SweepPlan:
+#: the quick run keeps designs of at most this many disks (the rods reference's cost grows
+#: fast with the disks of a three-segment robot: minutes for 30 disks)
+QUICK_MAX_DISKS = 12
+
+
+def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None, max_disks: int | None = None) -> SweepPlan:
     """``n`` valid designs from a scrambled Sobol sequence (:class:`scipy.stats.qmc.Sobol`,
     fixed seed: deterministic, and nested: the designs of a smaller ``n`` are the first of a
     larger one's, so a bigger run reuses the cached points of a smaller one).
@@ -379,6 +384,9 @@ def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None) -> Sw
         p = unit_to_params(row)
         try:
             design_from_params(p)
+            if max_disks is not None and p["n_segments"] * p["disks_per_segment"] > max_disks:
+                raise InputError(f"{p['n_segments'] * p['disks_per_segment']} disks: the quick run keeps designs of "
+                                 f"at most {max_disks}", field="disks_per_segment")
         except InputError as exc:
             plan.dropped.append((f"d{i:04d}", p, str(exc), exc.field))
             continue
@@ -388,11 +396,12 @@ def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None) -> Sw
     return plan
 
 
-def plan_sweep(n: int | None = None, explicit: list[dict] | None = None, seed: int = SEED) -> SweepPlan:
+def plan_sweep(n: int | None = None, explicit: list[dict] | None = None, seed: int = SEED,
+               max_disks: int | None = None) -> SweepPlan:
     """Sampled designs, or the ``explicit`` list (each refused with an :class:`InputError` naming
     the design and the parameter if impossible: nothing is submitted)."""
     if explicit is None:
-        return sample_designs(n or 1, seed)
+        return sample_designs(n or 1, seed, max_disks=max_disks)
     plan = SweepPlan(drawn=len(explicit))
     for i, p in enumerate(explicit):
         q = {k: v for k, v in p.items() if k != "id"}
@@ -730,7 +739,8 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     when quick or cached-only).  ``cached_only``: use only the designs whose points are in the
     cache (an interrupted run's), computing none of the main grid."""
     t0 = time.perf_counter()
-    plan = plan_sweep(n if n is not None else default_design_count(quick), explicit, seed)
+    plan = plan_sweep(n if n is not None else default_design_count(quick), explicit, seed,
+                      max_disks=QUICK_MAX_DISKS if quick else None)
     ladder = QUICK_LADDER if quick else LADDER
     points = [{"v": POINT_VERSION, **d, "ladder": {k: list(v) for k, v in ladder.items()}} for d in plan.designs]
     if cached_only:          # chart what an interrupted run finished, computing nothing

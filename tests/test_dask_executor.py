@@ -34,7 +34,7 @@ def _args(*argv) -> argparse.Namespace:
 
 
 def _records(cache_dir, study) -> list[dict]:
-    return [json.loads(f.read_text()) for f in sorted((cache_dir / study).glob("*.json"))]
+    return [json.loads(f.read_text()) for f in sorted((cache_dir / study).glob("*.json")) if not f.name.startswith(".")]
 
 
 class _Bar:
@@ -263,30 +263,33 @@ def test_full_quick_validate_workers_2_has_the_serial_tables(cli_json, tmp_path,
 
 @pytest.mark.skipif(not hasattr(__import__("signal"), "SIGINT") or os.name != "posix", reason="POSIX signals")
 def test_ctrl_c_on_a_local_cluster_keeps_finished_points_and_exits_130(tmp_path):
-    import selectors
     import signal
     import subprocess
     import sys
 
     env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"))
-    proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--only", "friction",
-                             "--no-render", "--workers", "2", "--out", str(tmp_path / "r")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        sel = selectors.DefaultSelector()
-        sel.register(proc.stderr, selectors.EVENT_READ)
-        seen, t0 = "", time.perf_counter()
-        while "friction T11:  12%" not in seen and "friction T11:  25%" not in seen and time.perf_counter() - t0 < 90:
-            if sel.select(timeout=1.0):
-                seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
-        proc.send_signal(signal.SIGINT)           # mid-grid: points have finished on the cluster
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    err = seen + err
+    grid = tmp_path / "cache" / "validation" / "friction"
+    errfile = tmp_path / "stderr.txt"
+
+    def records():           # finished records (pathlib's "*" also matches the .tmp- files being written)
+        return [f for f in grid.glob("*.json") if not f.name.startswith(".")]
+
+    with open(errfile, "w") as err_fh:
+        proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--only", "friction",
+                                 "--no-render", "--workers", "2", "--out", str(tmp_path / "r")],
+                                stdout=subprocess.DEVNULL, stderr=err_fh, text=True, env=env)
+        try:
+            t0 = time.perf_counter()
+            while not records() and proc.poll() is None and time.perf_counter() - t0 < 120:
+                time.sleep(0.05)
+            proc.send_signal(signal.SIGINT)           # mid-grid: points have finished on the cluster
+            proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    err = errfile.read_text()
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "rerun to resume" in err, err[-2000:]
-    assert list((tmp_path / "cache" / "validation" / "friction").glob("*.json"))
-    assert not list((tmp_path / "cache" / "validation" / "friction").glob(".tmp-*"))
+    assert 1 <= len(records()) < 38
+    assert not list(grid.glob(".tmp-*"))

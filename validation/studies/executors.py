@@ -96,24 +96,32 @@ def _first_line(exc: BaseException) -> str:
 
 
 @contextlib.contextmanager
-def _sigint_deferred():
-    """Hold SIGINT (Ctrl-C) back while a cluster or client starts: an interrupt in the middle
-    of that leaves a half-built cluster whose exit handler prints a traceback.  A Ctrl-C
-    pressed meanwhile is delivered when the block ends (KeyboardInterrupt then, with a whole
-    cluster the runner can close).  The processes and threads started meanwhile inherit the
-    blocked mask, so a terminal's Ctrl-C (sent to the whole process group) does not kill the
-    LocalCluster's workers: the client shuts them down."""
+def _sigint_deferred(mask: bool = False):
+    """Hold Ctrl-C back during a blocking Dask call (a result fetch, a cluster start): an
+    interrupt inside one leaves half-done state that distributed reports with a traceback.
+    A Ctrl-C meanwhile is raised as :class:`KeyboardInterrupt` when the block ends.  With
+    ``mask`` SIGINT is also blocked at the thread level, so the processes and threads started
+    meanwhile (a LocalCluster's workers) inherit the blocked signal and a terminal's Ctrl-C,
+    which reaches the whole process group, does not kill them: the client shuts them down."""
     import signal
     import threading
 
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    caught: list = []
+    old_handler = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    old_mask = None
+    if mask and hasattr(signal, "pthread_sigmask"):
+        old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if old_mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)     # a pending SIGINT lands in `caught`
+        signal.signal(signal.SIGINT, old_handler)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def dask_available() -> bool:
@@ -279,7 +287,7 @@ class DaskExecutor(Executor):
         if self.address:
             self._probe()
             try:
-                with _sigint_deferred():
+                with _sigint_deferred(mask=True):
                     self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
             except Exception as exc:  # noqa: BLE001 -- answered the probe, then failed the handshake
                 raise ExecutorError(f"cannot connect a Dask client to {self.address} ({type(exc).__name__}: "
@@ -290,7 +298,7 @@ class DaskExecutor(Executor):
             kwargs: dict = {}
             if per_worker:
                 kwargs["resources"] = {"MEMORY_GB": round(per_worker, 3)}
-            with _sigint_deferred():
+            with _sigint_deferred(mask=True):
                 with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures}):
                     # silence_logs: the workers' and scheduler's warnings (a cancelled task at Ctrl-C,
                     # a port taken) would interleave with the progress bars; errors still show
@@ -359,17 +367,19 @@ class DaskExecutor(Executor):
                                 resources=resources)
             futures[fut] = (key, by_key[key])
         self._futures = list(futures)
-        # results are fetched by the client's event loop as tasks finish; this thread only
-        # waits on a queue, so a Ctrl-C never lands inside a blocking Dask call
-        for fut, res in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
-            if fut.status == "finished" and isinstance(res, dict):
-                out = res
-            elif isinstance(res, BaseException):   # cancelled
-                out = res
-            elif isinstance(res, tuple) and len(res) == 3 and isinstance(res[1], BaseException):
-                out = res[1]        # (type, exc, tb): KilledWorker after repeated worker deaths, a worker-side error
-            else:
-                out = RuntimeError(f"task {fut.key} {fut.status}")
+        for fut in as_completed(futures, loop=client.loop):
+            with _sigint_deferred():          # Ctrl-C waits for this fetch, then stops the loop
+                if fut.status == "finished":
+                    try:
+                        out = fut.result()
+                    except Exception as exc:  # noqa: BLE001 -- the result could not be fetched
+                        out = exc
+                elif fut.status == "error":
+                    out = fut.exception()     # KilledWorker after repeated worker deaths, a worker-side error
+                    if not isinstance(out, BaseException):
+                        out = RuntimeError(f"task {fut.key} failed")
+                else:
+                    out = RuntimeError(f"task {fut.key} {fut.status}")
             key, jids = futures[fut]
             if isinstance(out, BaseException):
                 self._failed[key] = self._failed.get(key, 0) + 1

@@ -367,7 +367,13 @@ class DaskExecutor(Executor):
                                 resources=resources)
             futures[fut] = (key, by_key[key])
         self._futures = list(futures)
-        for fut in as_completed(futures, loop=client.loop):
+        pending = as_completed(futures, loop=client.loop)
+        for fut in pending:
+            if fut.status not in ("finished", "error", "cancelled"):
+                # "lost": it finished on a worker that died before the result was fetched; the
+                # scheduler computes it again (the client still wants it), so wait for it again
+                pending.add(fut)
+                continue
             with _sigint_deferred():          # Ctrl-C waits for this fetch, then stops the loop
                 if fut.status == "finished":
                     try:

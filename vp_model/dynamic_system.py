@@ -111,8 +111,11 @@ class VPDynamics:
                 self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
             else:
                 self.kernel_note = _k.unavailable_reason()
-        elif not self.fast and not custom:
-            self.kernel_note = "spatial chain: numpy path (no compiled spatial kernel yet)"
+        elif not self.fast and not custom:     # the general (spatial) chain's compiled kernel
+            from . import kernels_spatial
+
+            self.kernel, self.kernel_note = kernels_spatial.for_dynamics(
+                fr, self.gravity, self.friction, planar=self.planar, fast=self.fast, custom=custom, kernels=kernels)
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)

@@ -416,7 +416,8 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
         "energy_quadrature": "trapezoid on the output samples",
         "contact": opts.contact,
         "dt_out_s": dt_out,
-        "rhs_path": ("compiled planar kernel (numba)" if getattr(sys_, "kernel", None) is not None
+        "rhs_path": ((f"compiled {'planar' if sys_.planar else 'spatial'} kernel (numba)")
+                     if getattr(sys_, "kernel", None) is not None
                      else getattr(sys_, "kernel_note", None) or "numpy"),
     }
     report = integrator.report(solvers)

@@ -269,7 +269,8 @@ class DaskExecutor(Executor):
         self._futures: list = []
         self._failed: dict[str, int] = {}         # cache key -> times its task failed
         self._warned_empty = False
-        # an external cluster may be shared: one point per machine, not one per process
+        # a one-point grid still goes to an external cluster (this machine may be a small login
+        # node); a LocalCluster is not started for one point
         self.min_points = 2 if address is None else 1
 
     def describe(self) -> str:

@@ -177,7 +177,15 @@ def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
     from .integrators import integrate_fixed
 
     kw.update(getattr(system, "newmark_options", {}))      # a system's own Newton settings
-    Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
+    from . import kernels_newmark
+
+    if kernels_newmark.supported(system, span, s):      # the same loop, compiled with the planar kernel
+        from .integrators import GeneralizedAlpha
+
+        solver = GeneralizedAlpha(system.rhs, span[0], X, span[1], **kw)
+        Y, sv, ts, ys = kernels_newmark.integrate_planar(solver, system, t_eval)
+    else:
+        Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
     return Span(Y, ys[-1], sv.nfev, sv.njev, sv.nlu, ts.size - 1, True,
                 "fixed-step generalised-alpha: reached the end of the span", float(span[1]), [sv])
 
@@ -396,10 +404,12 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     tp = time.perf_counter()
     x, xd = Y[:, :n], Y[:, n:]
     q, qd = sys_.full_q(x), sys_.full_q(xd)
-    kin = model.kinematics(q)
-    disks = kin.p[:, fr.disk_frames, :]
+    from .kinematics import frame_positions_planar
+
+    p_frames = frame_positions_planar(q, fr.lengths_m) if planar else model.kinematics(q).p
+    disks = p_frames[:, fr.disk_frames, :]
     if energy:
-        kinetic, elastic, grav, Wf, Wt = _energies(sys_, model, t_out, x, xd, q, kin.p, g, tfun, tmax, friction)
+        kinetic, elastic, grav, Wf, Wt = _energies(sys_, model, t_out, x, xd, q, p_frames, g, tfun, tmax, friction)
     else:
         kinetic = elastic = grav = Wf = Wt = np.full(t_out.size, np.nan)
     post = time.perf_counter() - tp

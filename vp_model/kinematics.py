@@ -54,6 +54,7 @@ __all__ = [
     "ChainKinematics",
     "chain_kinematics",
     "chain_kinematics_planar",
+    "frame_positions_planar",
     "generalised_forces",
     "frame_velocities",
     "partial_velocity_matrices",
@@ -259,6 +260,23 @@ def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinemati
     return ChainKinematics(q=q, p_loc=p_loc, R_loc=roty(C, sn), dp_loc=dp_loc, w_loc=w_loc,
                            p=p, R=roty(cT, sT), p_parent=p - chord, R_parent=roty(cP, sP),
                            Omega=rot(w_loc), P=rot(dp_loc))
+
+
+def frame_positions_planar(q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Frame origins p (..., S, 3) (m) of :func:`chain_kinematics_planar` only (gamma = 0):
+    cumulative sums of the arcs' chords (b L^2 A, 0, L S) rotated by the angles before them,
+    without the orientations and partial velocities (the output samples of a simulation)."""
+    lengths = np.asarray(lengths, dtype=float)
+    b = np.asarray(q)[..., 0]
+    th = b * lengths
+    _, Sf, A, _, _, _ = series_functions(th * th)
+    lx, lz = b * lengths * lengths * A, lengths * Sf
+    Thp = np.cumsum(th, axis=-1) - th
+    cP, sP = np.cos(Thp), np.sin(Thp)
+    p = np.zeros(b.shape + (3,), dtype=np.result_type(b, float))
+    p[..., 0] = np.cumsum(cP * lx + sP * lz, -1)
+    p[..., 2] = np.cumsum(-sP * lx + cP * lz, -1)
+    return p
 
 
 def _cross(a, b):

@@ -803,12 +803,13 @@ def _eval(x, T, g2, P, I, contacts, record, rec):
 def _lanes(x, h, T, g2, P, I, contacts, rec, J, r):
     """Complex-step lanes at x: J[:, k] = Im Q(x + i h e_k) / h, r = Re Q(x + i h e_0)."""
     n = x.shape[0]
+    off = I.shape[0] < 0      # False, typed boolean: a literal False would compile one more specialisation
     Xc = np.empty(n, dtype=np.complex128)
     for k in range(n):
         for i in range(n):
             Xc[i] = x[i]
         Xc[k] = x[k] + 1j * h
-        f = _eval(Xc, T, g2, P, I, contacts, False, rec)
+        f = _eval(Xc, T, g2, P, I, contacts, off, rec)
         for i in range(n):
             J[i, k] = f[i].imag / h
         if k == 0:
@@ -839,6 +840,7 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
     point for the Newton loop and the Jacobian: numba optimises the linked residual once per
     entry point, so every extra entry adds its compile time.
     """
+    off = I.shape[0] < 0      # False and not off True, typed boolean (no literal specialisations)
     scale = ctrl[0]
     tol = ctrl[1]
     max_step = ctrl[2]
@@ -897,7 +899,7 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
             for i in range(n):
                 x_try[i] = x[i] + t * dx[i, 0]
                 Xc[i] = x_try[i]
-            rr = _eval(Xc, T, g2, P, I, contacts, False, rec)
+            rr = _eval(Xc, T, g2, P, I, contacts, off, rec)
             for i in range(n):
                 rt[i] = rr[i].real
             nt = _norm(rt, scale)
@@ -924,7 +926,7 @@ def _newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
         Jout[n, i] = r[i]
         for k in range(n):
             Jout[i, k] = J[i, k]
-    _eval(Xc, T, g2, P, I, contacts, True, rec)
+    _eval(Xc, T, g2, P, I, contacts, not off, rec)
     return x, status, iters, res
 
 

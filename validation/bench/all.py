@@ -79,8 +79,10 @@ def main(argv=None) -> int:
         sp = VPDynamics(model, T, g, Friction(mu=mu), planar=False, kernels=False)
         Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
         sp.rhs(0.0, Xs)
-        if sp.kernel is None and kernels.available():
-            # the spatial kernel called directly (VPDynamics does not dispatch to it yet)
+        sk = VPDynamics(model, T, g, Friction(mu=mu), planar=False)
+        if sk.kernel is not None:          # VPDynamics dispatches to the compiled spatial kernel
+            new_fn, label = (lambda: sk.rhs(0.0, Xs)), f"RHS spatial, {name}"
+        elif kernels.available():           # the kernel called directly
             ker = kernels_spatial.SpatialKernel(model.frames, g, Friction(mu=mu))
             new_fn, label = (lambda: ker.rhs(Xs, T)), f"RHS spatial, {name} (kernel called directly)"
         else:

@@ -114,7 +114,10 @@ def test_table2_friction_iteration_converges(holes):
         # geometric convergence of the contact magnitudes (the paper's Table 2: errors shrink each pass)
         H = np.array([np.sum(h) for h in fi["history_n"]])
         e = np.abs(H[:-1] - H[-1])
-        assert np.all(e[1:4] < 0.5 * e[:3])
+        # a sliding direction re-taken after the first pass (free holes, near-stick holes of
+        # the unloaded rods) restarts the contraction once; from there errors shrink each pass
+        k0 = 1 if fi["sign_flips"] else 0
+        assert np.all(e[k0 + 1:k0 + 4] < 0.5 * e[k0:k0 + 3])
         rod = r.details["rods"][next(iter(ten))]
         assert rod["end_tension_n"] < 0.95 * 30.0          # friction takes tension off the rod
 
@@ -317,3 +320,21 @@ def test_out_of_plane_cases_within_two_percent(holes):
         ref = reference(tuple(ten.items()), holes, 9.81)
         err = np.linalg.norm(tip(ten, 9.81, coupled(holes)) - ref)
         assert err < 0.02 * np.linalg.norm(ref - STRAIGHT_TIP), (name, err)
+
+
+def test_friction_direction_of_unloaded_rods_follows_the_loaded_equilibrium():
+    """rod 1-1 10 N, mu 0.22, free holes: the unloaded distal rods barely slide without
+    friction (alternating signs of d in segment 2); with the direction re-taken from the first
+    friction-loaded equilibrium every segment-2 hole of rod 2-1 slides toward the tip, as in the
+    exact rods reference, and the tip comes within 0.8 mm of it (1.24 mm with the frictionless
+    signs; frictionless the two agree to 0.01 mm)."""
+    from fea_reference.rods import RodsOptions
+    from fea_reference.rods.api import solve_static as rods_static
+
+    load = LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=9.81)
+    r = solve_static(DESIGN, load, coupled("free", friction=Friction(mu=0.22)))
+    ref = rods_static(DESIGN, load, RodsOptions(holes="free", mu=0.22))
+    d_ref = np.array(ref.details["friction"]["2-1"]["displacement_m"])
+    d = np.array(r.details["rods"]["2-1"]["sliding_displacement_m"])
+    assert np.all(np.sign(d[3:]) == np.sign(d_ref[3:])) and np.all(d_ref[3:] < 0)
+    assert np.linalg.norm(r.disk_positions_m[-1] - ref.disk_positions_m[-1]) < 0.8e-3

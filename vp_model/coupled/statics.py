@@ -14,7 +14,7 @@ equilibrium.
 
 Friction: the paper's iteration (Eqs. (41), (46)) on the multipliers.  From the frictionless
 equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's sliding
-there, f_n the part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
+there (the signs taken again once from the first friction-loaded equilibrium), f_n the part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
 displacement at the disk (Eq. (46)); it enters as virtual work on the span lengths beyond
 the hole (:mod:`.system`), so the hole multiplier carries it as its axial part; the equilibrium
 is re-solved with phi fixed (Newton, warm start; if Newton fails on a large change of phi, phi
@@ -257,6 +257,8 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
         fprev = st["normal_n"]
         fric_info["history_n"].append(fprev.tolist())
         conv = False
+        sign_updates = 1       # friction iterations after which the direction is re-taken
+        fric_info["sign_flips"] = 0
         phi_ok = np.zeros_like(fprev)     # the friction forces of the last converged equilibrium
         for k in range(1, fric.max_iterations + 1):
             phi = fric.mu * fprev * sigma
@@ -282,7 +284,20 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
             change = float(np.max(np.abs(fnew - fprev)))
             fric_info["iterations"] = k
             fprev = fnew
-            if change <= ftol * max(float(np.max(fnew)), 1e-300):
+            # the sliding direction of the friction-loaded equilibrium: a hole where the
+            # frictionless rod barely slid (an unloaded rod in free holes: |d| ~ 1e-5 m, signs
+            # alternating along it) may slide the other way once friction acts.  The direction is
+            # taken once more from the first friction-loaded equilibrium, then kept: updating it
+            # again makes such near-stick holes chatter (measured: the signs flip back and forth).
+            # rod 1-1 10 N / 30 N, mu 0.22, free holes: 1.24 / 2.97 mm -> 0.62 / 1.27 mm from the
+            # free rods reference (whose tanh law resolves stick); tied holes unchanged.
+            flips = 0
+            if k <= sign_updates:
+                new_sigma = np.where(st["d"] != 0, np.sign(st["d"]), sigma)
+                flips = int(np.sum(new_sigma != sigma))
+                sigma = new_sigma
+                fric_info["sign_flips"] += flips
+            if flips == 0 and change <= ftol * max(float(np.max(fnew)), 1e-300):
                 conv = True
                 break
         fric_info["converged"] = conv

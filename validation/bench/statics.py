@@ -136,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
             t_lit, r_lit = _median_time(lambda: solve_static_literal(design, load, friction=fr), args.literal_repeat)
             dk = float(np.max(np.abs(r_k.disk_positions_m - r_np.disk_positions_m)))
             dl = float(np.max(np.abs(r_k.disk_positions_m - r_lit.disk_positions_m)))
-            flag = "" if (r_np.converged and r_k.converged and r_lit.converged) else " (not converged!)"
+            flag = "".join(f" ({k} not converged!)" for k, r in (("numpy", r_np), ("kernel", r_k), ("literal", r_lit))
+                           if not r.converged)
             tgt = TARGETS_MS.get(name)
             print(f"| {name} | {mu:.2f} | {t_np * 1e3:.3f} | {t_k * 1e3:.3f} | {t_np / t_k:.1f}x | "
                   f"{'<= %g' % tgt if tgt else ''} | {r_k.iterations} | {dk:.1e} | {t_lit * 1e3:.1f} | "

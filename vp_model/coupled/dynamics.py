@@ -239,6 +239,7 @@ class CoupledDynamics(VPDynamics):
             self.rod_tension = lambda t: Tc
         if sysm.planar != self.planar:
             raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
+        sysm.want_kernel()
         self.rods = CondensedRods(sysm)
         self.core_stiff = model.frames.lengths_m * model.frames.core_ej
         #: the core's own planar terms (no tension) by the compiled kernel, or None (numpy)

@@ -188,16 +188,30 @@ class CoupledSystem:
         self.mass = fr.mass_kg
 
     def kernel(self):
-        """The compiled planar residual (:mod:`vp_model.coupled.kernel`) or None (numpy path)."""
+        """The compiled planar residual (:mod:`vp_model.coupled.kernel`) or None (numpy path).
+
+        Built for the dynamics (:meth:`want_kernel`) and, for statics, when
+        :func:`vp_model.kernels_static.use_kernels` says so: ``VPFEA_KERNELS=1``, or numba
+        already imported (auto), so that a one-off ``vpfea static`` does not pay ~1-2 s of numba
+        import and cache loading for a 40 ms solve."""
         from .. import kernels as _k
 
         if not _k.ENABLED:
             return None
-        if not hasattr(self, "_kernel"):
+        k = getattr(self, "_kernel", False)
+        if k is False:
+            from ..kernels_static import use_kernels
+
+            if not (getattr(self, "_want_kernel", False) or use_kernels()):
+                return None
             from .kernel import kernel_for
 
-            self._kernel = kernel_for(self)
-        return self._kernel
+            self._kernel = k = kernel_for(self)
+        return k
+
+    def want_kernel(self) -> None:
+        """Use the compiled residual from now on (the dynamics: thousands of residuals per run)."""
+        self._want_kernel = True
 
     def backbone_tensions(self, tensions) -> np.ndarray:
         """Design tension vector (rods of the design) -> backbone tensions (summed over merged rods)."""

@@ -2,7 +2,8 @@
 
 ``python -m validation.bench coupled [--repeat N] [--literal-repeat M] [--dynamics]`` prints,
 per case (planar and spatial, frictionless, gravity 9.81), the median static solve time of
-the coupled contact (tied and free holes), of today's paper contact (``contact_method="direct"``)
+the coupled contact (tied and free holes; compiled residual, and the free-hole solve on the
+numpy path beside it), of today's paper contact (``contact_method="direct"``)
 and of the paper-literal transcription (:mod:`vp_model.literal`), measured side by side in
 one run, with Newton iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark
 run with the coupled contact (tied, free; compiled kernels), the paper contact beside it and
@@ -37,12 +38,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dyn-repeat", type=int, default=3, help="timed repetitions of each dynamics run")
     args = ap.parse_args(argv)
 
+    from vp_model import kernels, kernels_static
+
+    kernels_static.MODE = "on"          # the compiled paths (a long run), numpy beside them
     design = prototype()
     lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
     print(f"coupled VP contact benchmark on {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, numpy {np.__version__}; gravity 9.81, mu 0, 1 subsegment")
     print(f"{'case':22s} {'path':8s} {'tied ms':>8s} {'it':>3s} {'free ms':>8s} {'it':>3s} {'n':>4s} "
-          f"{'paper ms':>9s} {'it':>3s} {'literal ms':>11s}")
+          f"{'free numpy':>10s} {'ratio':>6s} {'paper ms':>9s} {'it':>3s} {'literal ms':>11s}")
     for name, ten, kind in CASES:
         load = LoadCase(tensions_n=ten, gravity_m_s2=9.81)
         row = []
@@ -51,6 +55,12 @@ def main(argv: list[str] | None = None) -> int:
             solve_static(design, load, o)     # warm the caches
             r, t, _ = median_timed(lambda: solve_static(design, load, o), args.repeat)
             row.append((t, r))
+        kernels.ENABLED = False         # the coupled free-hole solve on the numpy path
+        try:
+            o = VPOptions(contact="coupled", holes="free", lumping=lump)
+            _, tn, _ = median_timed(lambda: solve_static(design, load, o), max(1, args.repeat // 4))
+        finally:
+            kernels.ENABLED = True
         op = VPOptions(lumping=lump, contact_method="direct")
         solve_static(design, load, op)
         rp, tp, _ = median_timed(lambda: solve_static(design, load, op), args.repeat)
@@ -61,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             lit = f"{tl * 1e3:11.0f}"
         flag = "" if all(r.converged for _, r in row) else "  (coupled not converged!)"
         print(f"{name:22s} {kind:8s} {row[0][0] * 1e3:8.1f} {row[0][1].iterations:3d} {row[1][0] * 1e3:8.1f} "
-              f"{row[1][1].iterations:3d} {row[1][1].dofs:4d} {tp * 1e3:9.1f} {rp.iterations:3d} {lit:>11s}{flag}",
+              f"{row[1][1].iterations:3d} {row[1][1].dofs:4d} {tn * 1e3:10.1f} {tn / row[1][0]:6.1f} {tp * 1e3:9.1f} {rp.iterations:3d} {lit:>11s}{flag}",
               flush=True)
     if args.dynamics:
         _dynamics(design, args.dyn_repeat)

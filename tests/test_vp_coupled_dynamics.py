@@ -70,11 +70,53 @@ def test_simulation_from_straight_moves_toward_the_pulled_rod():
     assert r.disk_positions_m[-1, -1, 0] > 5e-3            # the tip swings toward +x (rod 1-1)
 
 
-def test_coupled_dynamics_refuses_friction():
-    with pytest.raises(InputError) as e:
-        simulate(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 0.01,
-                 options=VPOptions(contact="coupled", friction=Friction(mu=0.2)), method="newmark")
-    assert e.value.field == "friction"
+def test_friction_dissipates_and_the_swing_decays():
+    """rod 1-1 10 N, mu 0.22 (Eq. (45) on the coupled multipliers): the friction work grows
+    monotonically and the tip's swing decays, at a rate like the paper contact's (swing over the
+    last 0.3 s of 1 s: 0.84 of the first 0.3 s; the paper contact's 0.77; friction work 6.8 mJ
+    against the paper contact's 6.4 mJ); mu -> 0 is the frictionless run."""
+    load = LoadCase(tensions_n={"1-1": 10.0})
+    r = simulate(DESIGN, load, 1.0, options=VPOptions(contact="coupled", friction=Friction(mu=0.22)),
+                 method="newmark")
+    Wf = r.friction_work_j
+    assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
+    x = r.disk_positions_m[:, -1, 0]
+    assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])
+    a = simulate(DESIGN, load, 0.1, options=VPOptions(contact="coupled", friction=Friction(mu=1e-9)),
+                 method="newmark", energy=False)
+    b = simulate(DESIGN, load, 0.1, options=OPTS, method="newmark", energy=False)
+    assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7
+
+
+def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
+    """d X-dot / d q-dot with friction inside its saturation band: the condensed d Q/d phi
+    (-K_cy K_yy^-1 dR_y/dphi) times d phi/d q-dot, against central differences in q-dot."""
+    model = cached_model(DESIGN, 1, OPTS.lumping)
+    load = LoadCase(tensions_n={"2-2": 10.0})
+    cd = CoupledDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2,
+                         coupled_system(DESIGN, OPTS, True), planar=True, friction=Friction(mu=0.22))
+    X = np.concatenate([np.linspace(-1, -2, 8), 0.05 * np.ones(8)])
+    cd.rhs(0.0, X)
+    J = cd.jac(0.0, X)
+    h = 1e-6
+    for k in range(8, 16):
+        e = np.zeros(X.size)
+        e[k] = h
+        fd = (cd.rhs(0.0, X + e) - cd.rhs(0.0, X - e)) / (2 * h)
+        assert np.allclose(J[:, k], fd, rtol=1e-4, atol=1e-6 * np.abs(J[8:, 8:]).max() + 1e-9)
+    assert np.abs(J[8:, 8:]).max() > 0          # friction damps: the rate columns are not zero
+
+
+def test_modes_with_friction_keep_the_frequencies_and_report_damping():
+    """Rest state frictionless (Eq. (45): no friction at zero sliding rate), friction's damping
+    inside the saturation band in C: the frequencies are the frictionless ones and the modes get
+    damping ratios of the order of the paper contact's (0.5-0.7 %)."""
+    load = LoadCase(tensions_n={"1-1": 10.0})
+    a = solve_modes(DESIGN, load, 4, OPTS)
+    b = solve_modes(DESIGN, load, 4, VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)))
+    assert np.allclose(a.frequencies_hz, b.frequencies_hz, rtol=1e-10)
+    z = [m["damping_ratio"] for m in b.details["damped_modes"]]
+    assert 1e-3 < max(z) < 0.05 and not a.details["damped_modes"]
 
 
 def test_large_swing_with_failing_rod_solves_halves_steps_and_completes():

@@ -300,12 +300,16 @@ def _energies(system: VPDynamics, model, t_out, x, xd, q, p, g, tfun, tmax, fric
             Tv = Tk[idx[0]]
             if not np.any(Tv):
                 continue
-            keep_t = system.tension
+            keep_t, keep_r = system.tension, getattr(system, "rod_tension", None)
             system.tension = lambda t, Tv=Tv: Tv
+            if keep_r is not None:          # the coupled contact's rods carry the tensions
+                system.rod_tension = system.tension
             try:
                 Pf[idx] = system.friction_power(0.0, x[idx], xd[idx])
             finally:
                 system.tension = keep_t
+                if keep_r is not None:
+                    system.rod_tension = keep_r
     return kinetic, elastic, grav, _cumtrapz(t_out, Pf), _cumtrapz(t_out, Pt)
 
 

@@ -119,12 +119,13 @@ def _linearise_coupled(design, load, opts: VPOptions, planar: bool, q_eq) -> Lin
     from .coupled.dynamics import coupled_dynamics
 
     load = load or LoadCase()
-    opts = replace(opts, friction=replace(opts.friction, mu=0.0), planar=planar)
+    opts = replace(opts, planar=planar)
+    rest = replace(opts, friction=replace(opts.friction, mu=0.0))   # rest state: friction off (Eq. (45))
     model = cached_model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     msg = "given"
     if q_eq is None:
-        st = solve_static(design, load, opts)
+        st = solve_static(design, load, rest)
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
         q_eq = np.array(st.curvatures_per_m, dtype=float)

@@ -18,8 +18,20 @@ first order, as the complex step needs.
 actuation (Eqs. (31)-(50)) and the rods' lumped stiffness (Eqs. (26)-(28)) replaced by
 Q_rods, solved at every right-hand-side evaluation (real states: first-order predictor from
 the last solve and chord iterations, no Jacobian; complex-step lanes: Newton and the Schur
-complement).  Friction is not modelled in the coupled dynamics (mu is refused): the rods are
-frictionless and quasi-static.
+complement).
+
+Friction (``Friction.mu > 0``): Eq. (45)'s regularised Coulomb law on the coupled
+multipliers, phi_c = mu |f_n,c| sat(d-dot_c / d_sat) at every hole, entering the rods' length
+rows as in the statics.  d-dot_c is the rate of Eq. (46)'s sliding displacement from the core
+rates (the concentric rods: sum over the spans beyond the hole of L_m (q-dot_m . r)); |f_n|, the
+multiplier's part normal to the rod, is taken from the last rods solution (lagged by one
+evaluation: at a converged Newmark step the two agree).  The Jacobian carries d Q/d q-dot =
+(d Q/d phi)(d phi/d q-dot), d Q/d phi = -K_cy K_yy^-1 dR_y/dphi; the dependence of |f_n| on q is
+left out of it (the modified Newton converges without it).  The linearised modes take the
+rest state without friction and friction's damping inside the saturation band, as the
+paper contact's (:mod:`vp_model.modes`).  Energies: the friction work is the exact sum of
+phi d-dot from the rods solved at each sample; the elastic energy reported by simulate is
+still the paper's lumped one, not the coupled rods' own bending energy.
 """
 
 from __future__ import annotations
@@ -28,7 +40,7 @@ import numpy as np
 
 from ..dynamic_system import VPDynamics
 from ..results import ConvergenceError, InputError
-from .statics import concentric_rods, initial_guess
+from .statics import concentric_rods, contact_state, initial_guess
 from .system import CoupledSystem
 
 __all__ = ["CondensedRods", "CoupledDynamics", "coupled_dynamics"]
@@ -37,8 +49,12 @@ __all__ = ["CondensedRods", "CoupledDynamics", "coupled_dynamics"]
 class CondensedRods:
     """q (core) -> generalised force of the quasi-static rods on the core, and its derivative."""
 
-    def __init__(self, sysm: CoupledSystem, tol: float = 1e-9, max_iterations: int = 30):
+    def __init__(self, sysm: CoupledSystem, tol: float = 1e-9, max_iterations: int = 30, friction=None):
         self.sysm = sysm
+        #: vp_model.contact.Friction of the holes (mu, d_sat) or None: frictionless
+        self.friction = friction if friction is not None and friction.mu > 0 else None
+        if self.friction is not None:
+            self._friction_maps()
         self.tol, self.max_iterations = tol, max_iterations
         self.x = None
         self._cache: dict = {}
@@ -67,7 +83,7 @@ class CondensedRods:
         Kjj[jj, ii, ii] = 1.0
         return Kjj
 
-    def _chord(self, x, qf, tb, max_iterations: int = 50):
+    def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
         (x, converged)."""
         s = self.sysm
@@ -78,11 +94,11 @@ class CondensedRods:
                 self._rod_row = np.zeros(s.n, dtype=bool)
                 self._rod_row[self.rows] = True
             x, r, ok, _ = k.chord(x, tb, np.ascontiguousarray(self._Kinv), blk, pad, self._rod_row, s.row_scale,
-                                  self.tol, self.chord_rate, max_iterations)
+                                  self.tol, self.chord_rate, max_iterations, phi)
             return x, r, ok
         res_old = np.inf
         for _ in range(max_iterations):
-            r = np.real(s.residual(x[None, :], tb, self._zero_g)[0])
+            r = np.real(s.residual(x[None, :], tb, self._zero_g, phi)[0])
             res = self._rows_norm(r)
             if res <= self.tol:
                 return x, r, True
@@ -94,17 +110,20 @@ class CondensedRods:
             x[blk[~pad]] += dy[~pad]
         return x, r, False
 
-    def solve(self, qf: np.ndarray, tensions: np.ndarray, derivative: bool = True):
-        """(Q (n_core,), dQ/dq (n_core, n_core) or None) at real core unknowns ``qf`` (n_core,).
+    def solve(self, qf: np.ndarray, tensions: np.ndarray, derivative: bool = True, phi=None):
+        """(Q (n_core,), dQ/dq (n_core, n_core) or None) at real core unknowns ``qf`` (n_core,),
+        with the friction forces ``phi`` (R, e) N at the holes (None: frictionless).
 
         Start: the previous rods moved by their sensitivity dy/dq (a first-order predictor), then
         chord iterations with the previous rod-block factorisation; Newton with fresh Jacobians
         (and backtracking) when those stall, and whenever the derivative is asked for."""
         s = self.sysm
-        key = (qf.tobytes(), np.asarray(tensions, dtype=float).tobytes())
+        key = (qf.tobytes(), np.asarray(tensions, dtype=float).tobytes(), None if phi is None else phi.tobytes())
         hit = self._cache.get(key)
         if hit is not None and (hit[1] is not None or not derivative):
-            return hit
+            if len(hit) == 3:
+                self._dQdphi = hit[2]
+            return hit[0], hit[1]
         q = np.zeros((s.S, 2))
         q[:, : s.nc] = qf.reshape(s.S, s.nc)
         if self._tb[0] != key[1]:
@@ -125,16 +144,16 @@ class CondensedRods:
                     old = self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
                     x[pr] = self.x[pr] + (new - old)
                     self._conc = (qf.tobytes(), new)
-                x, r, ok = self._chord(x, qf, tb)
+                x, r, ok = self._chord(x, qf, tb, phi=phi)
                 self.stats["chord_solves"] += 1
         if not ok and not derivative and self.x is not None:
             # the chord stalled: fresh rod blocks, and chord again (a Newton step and its chord
             # continuation per Jacobian; no Jacobian at the end, none is asked for); if that
             # fails too, the concentric start and damped Newton below
             for _ in range(3):
-                _, J = s.residual_and_jacobian(x, tb, self._zero_g)
+                _, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
                 self._set_blocks(J, qf, key[1], x)
-                x, r, ok = self._chord(x, qf, tb)
+                x, r, ok = self._chord(x, qf, tb, phi=phi)
                 self.stats["refreshed_chords"] += 1
                 if ok:
                     break
@@ -146,13 +165,13 @@ class CondensedRods:
             return Q, None
         if self.x is None:
             x = initial_guess(s, q, tb, self._zero_g)         # rods concentric with the core
-        elif not ok and not (self._norm(x, tb) < 1.0):      # chord far off: the concentric rods
+        elif not ok and not (self._norm(x, tb, phi) < 1.0):      # chord far off: the concentric rods
             x0 = initial_guess(s, q, tb, self._zero_g)
-            if self._norm(x0, tb) < self._norm(x, tb):
+            if self._norm(x0, tb, phi) < self._norm(x, tb, phi):
                 x = x0
         it = 0
         while True:
-            r, J = s.residual_and_jacobian(x, tb, self._zero_g)
+            r, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
             res = self._rows_norm(r)
             if res <= self.tol:
                 break
@@ -165,7 +184,7 @@ class CondensedRods:
             for _ in range(30):
                 xt = x.copy()
                 xt[blk[~pad]] += step * dy[~pad]
-                if self._norm(xt, tb) < res:
+                if self._norm(xt, tb, phi) < res:
                     break
                 step *= 0.5
             x = xt
@@ -175,6 +194,10 @@ class CondensedRods:
         Kcj, Z = self._set_blocks(J, qf, key[1], x)
         dQ = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z) + np.diag(stiff)
         Q = r[core] + stiff * qf
+        if self.friction is not None:       # dQ/dphi = -K_cy K_yy^-1 dR_y/dphi
+            self._dQdphi = -np.einsum("rkb,rbe->kre", Kcj, self._Kinv @ self._Bphi)
+            self._remember(key, (Q, dQ, self._dQdphi))
+            return Q, dQ
         self._remember(key, (Q, dQ))
         return Q, dQ
 
@@ -205,30 +228,91 @@ class CondensedRods:
         v = float(np.max(np.abs(r[self.rows]) / self.sysm.row_scale[self.rows]))
         return v if np.isfinite(v) else np.inf
 
-    def _norm(self, x, tb) -> float:
-        return self._rows_norm(np.real(self.sysm.residual(x[None, :], tb, self._zero_g)[0]))
+    def _norm(self, x, tb, phi=None) -> float:
+        return self._rows_norm(np.real(self.sysm.residual(x[None, :], tb, self._zero_g, phi)[0]))
 
-    def __call__(self, xf, tensions):
-        """Q_rods for free core unknowns ``xf`` (..., n_core), real or complex-step lanes (the
-        derivative is formed only for complex lanes)."""
+    def __call__(self, xf, tensions, xdf=None):
+        """Q_rods for free core unknowns ``xf`` (..., n_core) and rates ``xdf`` (friction only),
+        real or complex-step lanes (the derivatives are formed only for complex lanes)."""
         xf = np.asarray(xf)
         flat = xf.reshape(-1, xf.shape[-1])
         re = np.real(flat)
-        cplx = np.iscomplexobj(flat) and bool(np.any(np.imag(flat)))
-        out = np.empty(flat.shape, dtype=np.result_type(xf, float))
-        rows = [slice(None)] if np.all(re == re[:1]) else [slice(k, k + 1) for k in range(flat.shape[0])]
+        fric = self.friction is not None and xdf is not None
+        if fric:
+            vflat = np.broadcast_to(np.asarray(xdf), xf.shape).reshape(flat.shape)
+            vre = np.real(vflat)
+        cplx = (np.iscomplexobj(flat) and bool(np.any(np.imag(flat)))) or (
+            fric and np.iscomplexobj(vflat) and bool(np.any(np.imag(vflat))))
+        out = np.empty(flat.shape, dtype=np.result_type(xf, xdf if fric else xf, float))
+        same = np.all(re == re[:1]) and (not fric or np.all(vre == vre[:1]))
+        rows = [slice(None)] if same else [slice(k, k + 1) for k in range(flat.shape[0])]
         for sl in rows:
             q0 = np.ascontiguousarray(re[sl][0])
-            Q, dQ = self.solve(q0, tensions, derivative=cplx)
+            phi = dphi = None
+            if fric:
+                v0 = np.ascontiguousarray(vre[sl][0])
+                phi, dphi = self.friction_forces(v0)
+            Q, dQ = self.solve(q0, tensions, derivative=cplx, phi=phi)
             out[sl] = Q[None, :] + ((flat[sl] - q0[None, :]) @ dQ.T if cplx else 0.0)
+            if fric and cplx:       # d Q / d q-dot through the friction forces
+                dQv = np.einsum("krc,rcj->kj", self._dQdphi, dphi)
+                out[sl] += (vflat[sl] - v0[None, :]) @ dQv.T
         return out.reshape(xf.shape)
+
+    # ------------------------------------------------------------------ friction
+    def _friction_maps(self) -> None:
+        """Dmat (R, e, n_core): sliding rates toward the base at the holes from the core rates
+        (the concentric rods: d-dot_c = sum over the spans beyond hole c of L_m (q-dot_m . r),
+        the rate of Eq. (46)); Bphi (R, nb, e): d R_y / d phi on the rod blocks."""
+        s = self.sysm
+        fr = s.frames
+        n, R, e = fr.subsegments, s.R, s.e_max
+        D = np.zeros((R, e, s.S, s.nc))
+        for b in range(R):
+            eb = int(s.end_disk[b])
+            for k in range(eb - 1):                   # holes: disks before the end disk
+                for sp in range(k + 1, eb):
+                    for m in range(sp * n, (sp + 1) * n):
+                        D[b, k, m, :] = fr.lengths_m[m] * s.r_loc[b, : s.nc]
+        self._Dmat = D.reshape(R, e, s.S * s.nc)
+        B = np.zeros((R, s.blk.shape[1], e))
+        for b in range(R):
+            for k in range(int(s.end_disk[b])):
+                i = np.flatnonzero((s.blk[b] == s.len_idx[b, k]) & ~s.blk_pad[b])
+                B[b, i, :k] = 1.0                      # length row of span k: + sum_{c < k} phi_c
+        self._Bphi = B
+        self._dQdphi = np.zeros((s.n_core, R, e))
+
+    def normal_forces(self, x) -> np.ndarray:
+        """|f_n| (R, e) N: the hole multipliers' parts normal to the rod (as the statics)."""
+        s = self.sysm
+        if not s.planar:
+            return contact_state(s, x, np.zeros(s.R), self._zero_g)["normal_n"]
+        xe = np.append(x, 0.0)
+        beta = xe[s.curv_idx[..., 0]]
+        h = xe[s.len_idx][:, s.arc_span] / s.m
+        th = np.cumsum(beta * h, -1)[:, s.a_end]
+        mx, mz = xe[s.pt_idx[..., 0]], xe[s.pt_idx[..., 2]]
+        return np.where(s.pt_idx[..., 0] >= 0, np.abs(mx * np.cos(th) - mz * np.sin(th)), 0.0)
+
+    def friction_forces(self, v0):
+        """(phi (R, e) N, d phi / d q-dot (R, e, n_core)): mu |f_n| sat(d-dot / d_sat) of Eq. (45)
+        at the core rates ``v0``, |f_n| from the last rods solution (lagged by one evaluation;
+        at a converged step they agree)."""
+        f = self.friction
+        fn = self.normal_forces(self.x) if self.x is not None else np.zeros(self._Dmat.shape[:2])
+        u = (self._Dmat @ v0) / f.d_sat_m_s
+        inside = np.abs(u) < 1.0
+        phi = f.mu * fn * np.clip(u, -1.0, 1.0)
+        dphi = (f.mu * fn * inside / f.d_sat_m_s)[..., None] * self._Dmat
+        return phi, dphi
 
 
 class CoupledDynamics(VPDynamics):
     """:class:`VPDynamics` with the coupled contact (massless quasi-static rods, :class:`CondensedRods`)."""
 
     def __init__(self, model, tension, gravity_m_s2, sysm: CoupledSystem, *, planar: bool = False,
-                 fast_planar: bool = True, check_mass: bool = True):
+                 fast_planar: bool = True, check_mass: bool = True, friction=None):
         R = model.frames.n_rods
         super().__init__(model, np.zeros(R), gravity_m_s2, None, planar=planar, fast_planar=fast_planar,
                          check_mass=check_mass)
@@ -240,7 +324,9 @@ class CoupledDynamics(VPDynamics):
         if sysm.planar != self.planar:
             raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
         sysm.want_kernel()
-        self.rods = CondensedRods(sysm)
+        #: the holes' Coulomb friction (Eq. (45) on the coupled multipliers), or None
+        self.hole_friction = friction if friction is not None and friction.mu > 0 else None
+        self.rods = CondensedRods(sysm, friction=self.hole_friction)
         self.core_stiff = model.frames.lengths_m * model.frames.core_ej
         #: the core's own planar terms (no tension) by the compiled kernel, or None (numpy)
         self.core_kernel = None
@@ -260,9 +346,25 @@ class CoupledDynamics(VPDynamics):
     #: (free), tips unchanged to 1e-4 mm.
     newmark_options = {"refresh_iterations": 6}
 
-    def _rods(self, x, V, t):
+    def friction_power(self, t: float, x, xd) -> np.ndarray:
+        """sum_{j,c} phi_{j,c} d-dot_{j,c} >= 0 (W): power dissipated at the holes, from the rods
+        solved at each sample (x, xd (..., n)) and Eq. (45)'s friction of their multipliers."""
+        x = np.asarray(x, dtype=float)
+        xd = np.asarray(xd, dtype=float)
+        out = np.zeros(x.shape[:-1])
+        if self.hole_friction is None:
+            return out
+        rods, T = self.rods, self.rod_tension(t)
+        flat, vflat, o = x.reshape(-1, x.shape[-1]), xd.reshape(-1, xd.shape[-1]), out.reshape(-1)
+        for k in range(flat.shape[0]):
+            rods(flat[k], T, vflat[k])                       # the rods at this sample
+            phi, _ = rods.friction_forces(vflat[k])
+            o[k] = float(np.sum(phi * (rods._Dmat @ vflat[k])))
+        return out
+
+    def _rods(self, x, V, t, xd=None):
         # replace the paper's lumped rod stiffness by the core's own and add the rods' force
-        return V + self.lumped_rods_removed(x) + self.rods(x, self.rod_tension(t))
+        return V + self.lumped_rods_removed(x) + self.rods(x, self.rod_tension(t), xd)
 
     def lumped_rods_removed(self, x):
         """own core stiffness - paper's lumped stiffness (Eqs. (23)-(29)) as generalised forces
@@ -289,11 +391,11 @@ class CoupledDynamics(VPDynamics):
             lanes = [k.terms(b, d, self._T0) for b, d in zip(bb.reshape(-1, bb.shape[-1]), bd.reshape(-1, bd.shape[-1]))]
             M = np.array([m for m, _ in lanes]).reshape(bb.shape + bb.shape[-1:])
             V = np.array([v for _, v in lanes]).reshape(bb.shape)
-        return (M, self._rods(beta, V, t)) if forces else (M, V)
+        return (M, self._rods(beta, V, t, beta_dot)) if forces else (M, V)
 
     def _terms_general(self, x, xd, t, forces):
         M, V = super()._terms_general(x, xd, t, forces)
-        return (M, self._rods(x, V, t)) if forces else (M, V)
+        return (M, self._rods(x, V, t, xd)) if forces else (M, V)
 
 
 def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True,
@@ -301,8 +403,5 @@ def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_p
     """The coupled dynamic system for :func:`vp_model.dynamics.simulate` and the modes."""
     from .statics import coupled_system
 
-    if opts.friction.mu > 0:
-        raise InputError("contact='coupled' dynamics and modes are frictionless (massless quasi-static rods); "
-                         f"Friction.mu must be 0, got {opts.friction.mu!r}", field="friction")
     return CoupledDynamics(model, tension, gravity, coupled_system(design, opts, planar), planar=planar,
-                           fast_planar=fast_planar, check_mass=check_mass)
+                           fast_planar=fast_planar, check_mass=check_mass, friction=opts.friction)

@@ -296,12 +296,14 @@ class PlanarCoupledKernel:
             _kernels._COMPILE_S["coupled_planar_residual"] = t1 - t0
             _kernels._COMPILE_S["coupled_planar_residual_complex"] = time.perf_counter() - t1
 
-    def chord(self, x, tensions, Kinv, blk, pad, rod_row, scale, tol, rate, max_it):
-        """Compiled chord iterations from x (n,) (see :func:`_chord`): (x, r, converged, iterations)."""
+    def chord(self, x, tensions, Kinv, blk, pad, rod_row, scale, tol, rate, max_it, phi=None):
+        """Compiled chord iterations from x (n,) (see :func:`_chord`): (x, r, converged, iterations);
+        ``phi`` (R, e) friction forces (N) or None."""
         X1 = np.array(x, dtype=float).reshape(1, -1)
         r1 = np.zeros_like(X1)
+        ph, has = (self._nophi, False) if phi is None else (np.ascontiguousarray(phi, dtype=float), True)
         ok, it = _CHORD(X1, r1, Kinv, blk, pad, rod_row, scale, float(tol), float(rate), int(max_it),
-                        np.ascontiguousarray(tensions, dtype=float), np.zeros(3), self._nophi, False, *self.args)
+                        np.ascontiguousarray(tensions, dtype=float), np.zeros(3), ph, has, *self.args)
         return X1[0], r1[0], bool(ok), int(it)
 
     def residual(self, X, tensions, gravity, phi=None) -> np.ndarray:

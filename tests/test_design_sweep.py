@@ -124,6 +124,12 @@ def test_rule_recovers_a_known_threshold_and_holds_out():
     assert rule.held_support == int(inside.sum())
     assert rule.held_precision == pytest.approx(float(y[he][inside].mean()))
     assert rule.held_precision >= 0.95
+    # the sweep's criterion: the 95 % Wilson lower bound of the precision (8 of 8 is only 0.68)
+    from validation.studies.trust_rules import wilson_lower
+
+    assert float(wilson_lower(8, 8)) == pytest.approx(0.676, abs=0.01)
+    w = fit_rule("t", "claim", X, y[tr], ["x", "z"], min_precision=0.8, wilson=True)
+    assert [c[:2] for c in w.conditions] == [("x", "<=")] and 0.25 <= w.conditions[0][2] <= 0.33
     # a target no box predicts gives no region, and says so
     none = fit_rule("t", "claim", X, rng.uniform(size=tr.sum()) < 0.5, ["x", "z"], min_precision=0.99)
     assert none.conditions == [] and none.note

@@ -28,12 +28,12 @@ def _plt():
     return plt
 
 
-def category(r: dict) -> str:
+def category(r: dict, key: str = "min_n_coupled", failed: str = "coupled_failed") -> str:
     if not r.get("rods_converged"):
         return "noref"
-    if r.get("coupled_failed") and r.get("min_n_coupled") is None:
+    if r.get(failed) and r.get(key) is None:
         return "failed"
-    n = r.get("min_n_coupled")
+    n = r.get(key)
     return {1: "n=1", 2: "n=2", 4: "n=4"}.get(n, "none")
 
 
@@ -41,12 +41,17 @@ def _v(rows, key):
     return np.array([np.nan if r.get(key) is None else float(r[key]) for r in rows])
 
 
-def trust_map(rows: list[dict], tol: float = 1.0):
+def trust_map(rows: list[dict], tol: float = 1.0, tributary: bool = False):
     """Where the coupled VP holds ``tol`` at n = 1, where it needs refinement, where it fails:
-    over (L0/r_h, bending per spacing) and (gravity sag estimate, bending of segment 1)."""
+    over (L0/r_h, bending per spacing) and (gravity sag estimate, bending of segment 1).
+    ``tributary``: the VP with tributary wire lumping instead of the paper's."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 5.2), constrained_layout=True)
-    cats = [category(r) for r in rows]
+    if tributary:
+        rows = [r for r in rows if "act_trib_coupled_n1_pct" in r]
+        cats = [category(r, "min_n_trib", "trib_coupled_failed") for r in rows]
+    else:
+        cats = [category(r) for r in rows]
     panels = (("L0/r_h", "theta_sp", "disk spacing / hole radius  L$_0$/r$_h$",
                "bending per spacing  T r$_h$ L$_0$ / EJ$_{sum}$ (rad)"),
               ("sag/L", "theta", "gravity: linear sag estimate / length  q L$^3$ / 8 EJ",
@@ -68,9 +73,10 @@ def trust_map(rows: list[dict], tol: float = 1.0):
         ax.set_ylabel(yl)
         ax.grid(True, which="major", alpha=0.3)
     axes[0].legend(loc="lower right", fontsize=8, framealpha=0.9)
-    fig.suptitle(f"Actuated tip: VP coupled contact (free holes) against the rods reference, worst of three "
-                 f"cases, {tol:g} % of the tip deflection ({len(rows)} designs; n = 1, 2, 4 climbed while the "
-                 "error falls)", fontsize=10.5)
+    which = "VP coupled contact, tributary wire lumping" if tributary else \
+        "VP coupled contact (free holes), the paper's lumping"
+    fig.suptitle(f"Actuated tip: {which}, against the rods reference; worst of three cases, {tol:g} % of the tip "
+                 f"deflection\n({len(rows)} designs; n = 1, 2, 4 climbed while the error falls)", fontsize=10.5)
     return fig
 
 
@@ -178,6 +184,7 @@ def write_all(rows: list[dict], figdir: str | Path, tol: float = 1.0) -> list[st
     figdir.mkdir(parents=True, exist_ok=True)
     out = []
     for name, fn in (("sweep_trust_map.png", lambda: trust_map(rows, tol)),
+                     ("sweep_trust_map_tributary.png", lambda: trust_map(rows, tol, tributary=True)),
                      ("sweep_actuated_errors.png", lambda: error_scatter(rows, tol)),
                      ("sweep_gravity_errors.png", lambda: gravity_errors(rows, tol)),
                      ("sweep_speed.png", lambda: speed_ratios(rows))):

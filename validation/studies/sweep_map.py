@@ -74,9 +74,15 @@ def _X(rows, features) -> dict:
     return {g: np.array([float(r[g]) for r in rows]) for g in features}
 
 
-def fit_rules(rows: list[dict], train: set, held: set, tol: float = ds.TOL_PCT, min_precision: float = 0.95) -> list[Rule]:
+#: a rule's region must hold this 95 % Wilson lower bound of training precision
+RULE_MIN_PRECISION = 0.8
+
+
+def fit_rules(rows: list[dict], train: set, held: set, tol: float = ds.TOL_PCT,
+              min_precision: float = RULE_MIN_PRECISION) -> list[Rule]:
     """Every target's rule (and the region where it fails, for the targets marked negative),
-    fitted on ``train`` and measured on ``held`` (sets of design ids)."""
+    fitted on ``train`` and measured on ``held`` (sets of design ids): the largest box of <= 2
+    thresholds whose training precision's 95 % Wilson lower bound is >= ``min_precision``."""
     out = []
     for t in targets(tol):
         vals = [(r, t["value"](r)) for r in rows]
@@ -87,7 +93,7 @@ def fit_rules(rows: list[dict], train: set, held: set, tol: float = ds.TOL_PCT, 
             key = t["key"] if positive else t["key"] + ":fails"
             ytr = [v == positive for _, v in tr]
             rule = fit_rule(key, claim, _X([r for r, _ in tr], t["features"]), ytr, t["features"],
-                            min_precision=min_precision)
+                            min_precision=min_precision, wilson=True)
             evaluate(rule, _X([r for r, _ in he], t["features"]), [v == positive for _, v in he])
             out.append(rule)
     return out

@@ -6,7 +6,11 @@ A rule is a box of at most two threshold conditions on dimensionless groups, e.g
 groups (thresholds at the training values' quantiles, rounded to two significant digits so
 that the table reads) and keeps the region with the most training designs whose training
 precision -- the fraction of the designs inside that really meet the target -- is at least
-``min_precision``, with at least ``min_support`` designs inside.  :func:`evaluate` measures the
+``min_precision``, with at least ``min_support`` designs inside.  With ``wilson=True`` (what
+the sweep uses) the precision tested is the lower end of its 95 % Wilson interval, so that a
+small region (8 of 8 designs: lower bound 0.68) does not pass for a sure one: the first fit of
+the sweep, on raw training precision >= 0.95, chose such boxes and held 17 % on held-out
+designs.  :func:`evaluate` measures the
 same rule on designs it was not fitted on: the held-out precision is the number to trust.
 
 :func:`nearest` is the map's local answer for a design it has not seen: the k nearest sweep
@@ -20,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["Rule", "fit_rule", "evaluate", "rule_mask", "round_sig", "describe", "nearest"]
+__all__ = ["Rule", "fit_rule", "evaluate", "rule_mask", "round_sig", "describe", "nearest", "wilson_lower"]
 
 
 def round_sig(x: float, sig: int = 2) -> float:
@@ -83,10 +87,22 @@ def _candidates(X: dict, features, n_q: int) -> list[tuple[str, str, float]]:
     return list(dict.fromkeys(out))
 
 
+def wilson_lower(k, n, z: float = 1.96):
+    """Lower end of the Wilson score interval of k successes in n (array-friendly)."""
+    k = np.asarray(k, dtype=float)
+    n = np.asarray(n, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.where(n > 0, k / n, 0.0)
+        den = 1 + z * z / n
+        c = p + z * z / (2 * n)
+        r = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+        return np.where(n > 0, (c - r) / den, 0.0)
+
+
 def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float = 0.95,
-             min_support: int | None = None, n_q: int = 24, max_conditions: int = 2) -> Rule:
+             min_support: int | None = None, n_q: int = 24, max_conditions: int = 2, wilson: bool = False) -> Rule:
     """The largest region (by training support) of <= ``max_conditions`` thresholds whose
-    training precision is >= ``min_precision``."""
+    training precision (``wilson``: its 95 % Wilson lower bound) is >= ``min_precision``."""
     y = np.asarray(y, dtype=bool)
     n, pos = y.size, int(y.sum())
     if min_support is None:
@@ -100,9 +116,12 @@ def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float
     yf = y.astype(np.float64)
     best = None
 
+    def score(tp, sup):
+        return float(wilson_lower(tp, sup)) if wilson else tp / sup
+
     def consider(conds, sup, tp):
         nonlocal best
-        if sup < min_support or tp / sup < min_precision:
+        if sup < min_support or score(tp, sup) < min_precision:
             return
         key = (sup, tp / sup, -len(conds))
         if best is None or key > best[0]:
@@ -116,14 +135,14 @@ def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float
         TP = (C * yf) @ C.T                   # pair true positives
         feat = np.array([c[0] for c in cands])
         with np.errstate(divide="ignore", invalid="ignore"):
-            prec = np.where(S > 0, TP / S, 0.0)
+            prec = wilson_lower(TP, S) if wilson else np.where(S > 0, TP / S, 0.0)
         ok = (S >= min_support) & (prec >= min_precision) & (feat[:, None] != feat[None, :])
         ii, jj = np.nonzero(np.triu(ok, 1))
         for i, j in zip(ii, jj):
             consider([cands[i], cands[j]], int(S[i, j]), int(TP[i, j]))
     if best is None:
         base.note = (f"no region of <= {max_conditions} thresholds holds >= {min_support} training designs at "
-                     f"precision >= {min_precision:g}")
+                     f"{'a Wilson lower bound of ' if wilson else ''}precision >= {min_precision:g}")
         return base
     _, conds, sup, tp = best
     conds = sorted(conds)

@@ -24,8 +24,8 @@ Friction (``Friction.mu > 0``): Eq. (45)'s regularised Coulomb law on the couple
 multipliers, phi_c = mu |f_n,c| sat(d-dot_c / d_sat) at every hole, entering the rods' length
 rows as in the statics.  d-dot_c is the rate of Eq. (46)'s sliding displacement from the core
 rates (the concentric rods: sum over the spans beyond the hole of L_m (q-dot_m . r)); |f_n|, the
-multiplier's part normal to the rod, is taken from the last rods solution (lagged by one
-evaluation: at a converged Newmark step the two agree).  The Jacobian carries d Q/d q-dot =
+multiplier's part normal to the rod, is made consistent with the rods' own solution by a
+fixed point (phi from |f_n|, the rods re-solved, until |f_n| changes by < 1e-9 relative).  The Jacobian carries d Q/d q-dot =
 (d Q/d phi)(d phi/d q-dot), d Q/d phi = -K_cy K_yy^-1 dR_y/dphi; the dependence of |f_n| on q is
 left out of it (the modified Newton converges without it).  The linearised modes take the
 rest state without friction and friction's damping inside the saturation band, as the
@@ -251,8 +251,9 @@ class CondensedRods:
             phi = dphi = None
             if fric:
                 v0 = np.ascontiguousarray(vre[sl][0])
-                phi, dphi = self.friction_forces(v0)
-            Q, dQ = self.solve(q0, tensions, derivative=cplx, phi=phi)
+                Q, dQ, phi, dphi = self._solve_with_friction(q0, v0, tensions, cplx)
+            else:
+                Q, dQ = self.solve(q0, tensions, derivative=cplx)
             out[sl] = Q[None, :] + ((flat[sl] - q0[None, :]) @ dQ.T if cplx else 0.0)
             if fric and cplx:       # d Q / d q-dot through the friction forces
                 dQv = np.einsum("krc,rcj->kj", self._dQdphi, dphi)
@@ -282,25 +283,50 @@ class CondensedRods:
                 B[b, i, :k] = 1.0                      # length row of span k: + sum_{c < k} phi_c
         self._Bphi = B
         self._dQdphi = np.zeros((s.n_core, R, e))
+        self._xe = np.zeros(s.n + 1)       # x and the padding zero, for the index maps
 
     def normal_forces(self, x) -> np.ndarray:
         """|f_n| (R, e) N: the hole multipliers' parts normal to the rod (as the statics)."""
         s = self.sysm
         if not s.planar:
             return contact_state(s, x, np.zeros(s.R), self._zero_g)["normal_n"]
-        xe = np.append(x, 0.0)
+        xe = self._xe
+        xe[:-1] = x
         beta = xe[s.curv_idx[..., 0]]
         h = xe[s.len_idx][:, s.arc_span] / s.m
         th = np.cumsum(beta * h, -1)[:, s.a_end]
         mx, mz = xe[s.pt_idx[..., 0]], xe[s.pt_idx[..., 2]]
         return np.where(s.pt_idx[..., 0] >= 0, np.abs(mx * np.cos(th) - mz * np.sin(th)), 0.0)
 
-    def friction_forces(self, v0):
+    def _solve_with_friction(self, q0, v0, tensions, derivative, max_passes: int = 12):
+        """The rods at (q0, v0) with friction consistent with their own normal forces: phi from
+        |f_n| of the last solution, re-solved until |f_n| changes by less than 1e-9 of its
+        largest value (a fixed point: Newmark's Newton needs Q as a function of the state, not of
+        the evaluation history).  (Q, dQ, phi, d phi / d q-dot)."""
+        fn_prev = self.normal_forces(self.x) if self.x is not None else None     # what phi is built from
+        for _ in range(max_passes):
+            phi, dphi = self.friction_forces(v0, fn_prev)
+            Q, dQ = self.solve(q0, tensions, derivative=False, phi=phi)
+            fn = self.normal_forces(self.x)
+            if fn_prev is not None and np.max(np.abs(fn - fn_prev)) <= 1e-9 * max(float(np.max(fn)), 1e-12):
+                break
+            fn_prev = fn
+        else:
+            raise ConvergenceError(f"coupled rods: friction forces not consistent with the normal forces after "
+                                   f"{max_passes} passes (change {np.max(np.abs(fn - fn_prev)):.3e} N)",
+                                   max_passes, float(np.max(np.abs(fn - fn_prev))))
+        if derivative:
+            phi, dphi = self.friction_forces(v0, fn)
+            Q, dQ = self.solve(q0, tensions, derivative=True, phi=phi)
+        return Q, dQ, phi, dphi
+
+    def friction_forces(self, v0, fn=None):
         """(phi (R, e) N, d phi / d q-dot (R, e, n_core)): mu |f_n| sat(d-dot / d_sat) of Eq. (45)
         at the core rates ``v0``, |f_n| from the last rods solution (lagged by one evaluation;
         at a converged step they agree)."""
         f = self.friction
-        fn = self.normal_forces(self.x) if self.x is not None else np.zeros(self._Dmat.shape[:2])
+        if fn is None:
+            fn = self.normal_forces(self.x) if self.x is not None else np.zeros(self._Dmat.shape[:2])
         u = (self._Dmat @ v0) / f.d_sat_m_s
         inside = np.abs(u) < 1.0
         phi = f.mu * fn * np.clip(u, -1.0, 1.0)

@@ -10,7 +10,10 @@ from .common import CLIError, add_common, check_cache_dir, emit, positive_float
 def add_parser(sub) -> None:
     p = sub.add_parser("select", help="pick the cheapest model meeting a tolerance",
                        description="From the convergence data (cached; computed on first use), pick the cheapest "
-                                   "model and discretisation whose measured error meets --tol.")
+                                   "model and discretisation whose measured error meets --tol. For a --robot that is "
+                                   "not the prototype (or with --map), answer from the design sweep's map (vpfea "
+                                   "sweep): its rules and nearest designs, saying when the design lies outside the "
+                                   "sweep.")
     add_common(p)
     p.add_argument("--case", default="zero-actuation",
                    help="load case: zero-actuation or an actuated case of the paper (rod11-30N, rod22-30N, ...; "

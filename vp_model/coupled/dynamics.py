@@ -427,7 +427,11 @@ class CoupledDynamics(VPDynamics):
 def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True,
                      check_mass: bool = True) -> CoupledDynamics:
     """The coupled dynamic system for :func:`vp_model.dynamics.simulate` and the modes."""
-    from .statics import coupled_system
+    from .statics import rod_subsegments_of
 
-    return CoupledDynamics(model, tension, gravity, coupled_system(design, opts, planar), planar=planar,
+    # a system of its own (not the statics' cached one): the dynamics switches its compiled
+    # residual on (want_kernel), the statics keep their process-wide rule
+    sysm = CoupledSystem(model.frames, planar=planar, tied=opts.holes == "tied",
+                         rod_subsegments=rod_subsegments_of(opts))
+    return CoupledDynamics(model, tension, gravity, sysm, planar=planar,
                            fast_planar=fast_planar, check_mass=check_mass, friction=opts.friction)

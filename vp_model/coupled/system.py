@@ -196,12 +196,12 @@ class CoupledSystem:
         import and cache loading for a 40 ms solve."""
         from .. import kernels as _k
 
-        if not _k.ENABLED:
+        from ..kernels_static import _mode, use_kernels
+
+        if not _k.ENABLED or _mode() == "off":
             return None
         k = getattr(self, "_kernel", False)
         if k is False:
-            from ..kernels_static import use_kernels
-
             if not (getattr(self, "_want_kernel", False) or use_kernels()):
                 return None
             from .kernel import kernel_for

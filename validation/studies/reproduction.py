@@ -47,8 +47,9 @@ def _dyn_point(p: dict, design) -> dict:
 
     case = STATIC_CASES[p["case"]]
     start = "straight" if p["case"] == "zero-actuation" else "equilibrium"
+    extra = {k: p[k] for k in ("contact", "holes") if k in p}          # the coupled contact's points
     rec = get_model("vp").simulate(design, case.load, T_DYNAMIC_S, start=start, friction=Friction(mu=p["mu"]),
-                             lumping=Lumping(*p["lumping"]))
+                             lumping=Lumping(*p["lumping"]), **extra)
     n = rec.t.size
     half = rec.disk_positions_m[n // 2:]
     tipx = rec.disk_positions_m[:, -1, 0]
@@ -69,8 +70,9 @@ def _static_point(p: dict, design) -> dict:
 
     from validation.registry import get_model
 
+    extra = {k: p[k] for k in ("contact", "holes") if k in p}
     r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]),
-                         lumping=Lumping(*p["lumping"]))
+                         lumping=Lumping(*p["lumping"]), **extra)
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
 
 
@@ -184,6 +186,17 @@ def run(ctx: Context) -> StudyResult:
         pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built}
                for c in ("zero-actuation", "rod11-10N", "rod22-10N")]
         dyn = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, functools.partial(_dyn_point, design=d), desc="dynamics"))}
+    # Sec. 6.4 / Table 3 with the coupled contact (tied holes, the paper's own hole assumption)
+    coupled = {"contact": "coupled", "holes": "tied"}
+    dyn_c, statics_c = {}, {}
+    if use_dyn:
+        cases_c = ("rod11-10N", "rod22-10N")
+        pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built, **coupled} for c in cases_c]
+        dyn_c = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, functools.partial(_dyn_point, design=d),
+                                                              desc="dynamics, coupled contact"))}
+        pts = [{"kind": "static", "case": c, "mu": mu_suite, "lumping": built, **coupled} for c in cases_c]
+        statics_c = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, functools.partial(_static_point, design=d),
+                                                                  desc="statics, coupled contact"))}
     dyn_reason = "skipped in --quick" if ctx.quick else av["vp"]
     geo = build_frames(d, 1, Lumping("table1", "geometry", "paper"))
     seg = d.segments
@@ -273,10 +286,16 @@ def run(ctx: Context) -> StudyResult:
             if case in dyn and "steady_m" in dyn[case]:
                 err = paper_percent(np.asarray(dyn[case]["steady_m"]), st)
                 ours = float(err[p.index - 1]) if p.key.startswith("table3") else float(np.max(err))
+                why = ("mean of the last half of a 2.56 s VP dynamic run vs the static equilibrium "
+                       "(the dynamic model's friction vanishes at rest, so it settles where friction "
+                       "does not hold it)")
+                dc, sc = dyn_c.get(case) or {}, statics_c.get(case) or {}
+                if "steady_m" in dc and sc.get("disk_positions_m") is not None:
+                    errc = paper_percent(np.asarray(dc["steady_m"]), np.asarray(sc["disk_positions_m"]))
+                    oc = float(errc[p.index - 1]) if p.key.startswith("table3") else float(np.max(errc))
+                    why += f"; the coupled contact (tied holes, same friction and run): {oc:.4f} %"
                 rows.append(_row(p, ours, "reproduced" if abs(ours - p.value) <= max(0.5 * p.value, 0.05) else "differs",
-                                 "mean of the last half of a 2.56 s VP dynamic run vs the static equilibrium "
-                                 "(the dynamic model's friction vanishes at rest, so it settles where friction "
-                                 "does not hold it)"))
+                                 why))
             else:
                 rows.append(_row(p, None, "not available", f"needs VP dynamics: {dyn_reason}"))
         elif k == "sec65-vp-vs-fea":

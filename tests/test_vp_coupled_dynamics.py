@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from vp_model import Friction, InputError, LoadCase, VPOptions, prototype, simulate, solve_modes, solve_static
+from vp_model import Friction, LoadCase, VPOptions, prototype, simulate, solve_modes, solve_static
 from vp_model.coupled import coupled_system
 from vp_model.coupled.dynamics import CoupledDynamics
 from vp_model.model import cached_model

@@ -84,7 +84,6 @@ def _loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, af, gam
     ah = ah0.copy()
     a_prev = a_prev0.copy()
     have_prev = h_prev0 > 0.0
-    h_prev = h_prev0
     J = J0.copy()
     J_fresh = True
     lu_ok = False
@@ -218,7 +217,6 @@ def _loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, af, gam
         for i in range(nq):
             a_prev[i] = a[i]
         have_prev = True
-        h_prev = h
         for i in range(nq):
             a[i] = a_new[i]
             ah[i] = ahn[i]

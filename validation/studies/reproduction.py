@@ -191,7 +191,8 @@ def run(ctx: Context) -> StudyResult:
     dyn_c, statics_c = {}, {}
     if use_dyn:
         cases_c = ("rod11-10N", "rod22-10N")
-        pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built, **coupled} for c in cases_c]
+        pts = [{"kind": "dynamic", "case": c, "mu": mu_suite, "lumping": built, **coupled}
+               for c in ("zero-actuation",) + cases_c]
         dyn_c = {p["case"]: r for p, r in zip(pts, ctx.grid(NAME, pts, functools.partial(_dyn_point, design=d),
                                                               desc="dynamics, coupled contact"))}
         pts = [{"kind": "static", "case": c, "mu": mu_suite, "lumping": built, **coupled} for c in cases_c]
@@ -272,6 +273,10 @@ def run(ctx: Context) -> StudyResult:
                 src = ("linear estimate from the static sag (released from straight, undamped: peak to peak = "
                        f"2 x sag, centre = static tip); VP dynamics: {dyn_reason}")
             rel = abs(ours - p.value) / abs(p.value) * 100
+            zc = dyn_c.get("zero-actuation") or {}
+            if "tip_x_p2p_m" in zc:     # the coupled contact (tied holes): the rods elastic, no tension
+                oc = zc["tip_x_p2p_m"] if k == "fig8-tip-p2p" else zc["tip_x_mean_m"]
+                src += f"; the coupled contact (tied holes): {oc * 1e3:.3f} mm"
             rows.append(_row(p, ours, "reproduced" if rel <= 5 else "differs", f"{src}; {rel:.1f} % off",
                              scale=1e3, unit="mm"))
         elif p.kind == "dynamic-vs-static":

@@ -53,7 +53,6 @@ def _residual(X, out, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, 
     nl, n = X.shape
     S = Lc.size
     R = rx.size
-    E = df.size
     zero = X[0, 0] * 0.0
     # per-lane work arrays
     px = np.empty(S, X.dtype)

@@ -60,8 +60,8 @@ def defaults_used(args: argparse.Namespace) -> dict:
             "reason": ("the well-posed contact: within 1 % of the exact rods reference on the paper's cases "
                        "where the paper's contact errs up to ~10 %, and it converges everywhere"
                        if contact == "coupled" else
-                       "the paper's contact (reproduces its numbers; the coupled contact's dynamics and modes are "
-                       "frictionless)")}
+                       "the paper's contact (reproduces its numbers; --contact-model coupled is the well-posed "
+                       "one, about real time in the dynamics)")}
     if contact == "coupled" and args.holes is None:
         out["holes"] = {"value": "free", "flag": "--holes",
                         "reason": "a 1.04 mm rod in a 1.75 mm by 2 mm hole can tilt: its slope is free"}

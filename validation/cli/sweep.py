@@ -107,6 +107,18 @@ def _runner(args, cache, progress):
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+
+    if "VPFEA_KERNELS" in os.environ:
+        return _run(args)
+    os.environ["VPFEA_KERNELS"] = "1"       # compiled VP kernels, as vpfea validate
+    try:
+        return _run(args)
+    finally:
+        os.environ.pop("VPFEA_KERNELS", None)
+
+
+def _run(args: argparse.Namespace) -> int:
     import time
 
     from validation.studies import design_sweep as ds

@@ -28,6 +28,9 @@ def add_parser(sub) -> None:
                    help="a design-sweep map (vpfea sweep's design_sweep_map.json) to answer from: the rules and the "
                         "nearest sweep designs, saying when the design lies outside the sweep (extrapolation). Default: "
                         "the map in the cache, used for a --robot that is not the prototype")
+    from .execution import add_execution_args
+
+    add_execution_args(p)       # where the studies' missing grid points run (as vpfea validate)
     p.set_defaults(handler=run)
 
 
@@ -44,9 +47,15 @@ def run(args: argparse.Namespace) -> int:
     map_path = _map_to_use(args, cache, design)
     if map_path is not None:
         return run_from_map(args, design, map_path)
+    from validation.studies.runner import code_fingerprint
+
+    from .execution import make_runner
+
     ctx = Context(quick=not args.full, cache_dir=cache, design=design)
-    conv = ctx.need("convergence")
-    act = ctx.need("actuated") if args.case != "zero-actuation" else None
+    with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}") as runner:
+        ctx._runner = runner            # the studies' missing grid points run where the flags say
+        conv = ctx.need("convergence")
+        act = ctx.need("actuated") if args.case != "zero-actuation" else None
     try:
         s = select(conv, args.case, args.output, args.tol, act)
     except ValueError as exc:

@@ -121,3 +121,20 @@ def make_runner(args: argparse.Namespace, cache_dir, fingerprint: str | None = N
     except BaseException:
         ex.close()
         raise
+
+
+def run_with_kernels(run, args: argparse.Namespace) -> int:
+    """``run(args)`` with ``VPFEA_KERNELS=1`` unless the variable is set (restored afterwards):
+    a study is thousands of VP solves, so the compiled kernels from the first one, here and in
+    the workers (they inherit it).  Measured (``vpfea validate --quick``, cold grid cache, quiet
+    2-core machine): 12.9 s against 27.5 s on the numpy path; the very first run on a fresh
+    clone also compiles the kernels (63.6 s)."""
+    import os
+
+    if "VPFEA_KERNELS" in os.environ:
+        return run(args)
+    os.environ["VPFEA_KERNELS"] = "1"
+    try:
+        return run(args)
+    finally:            # (an in-process caller, e.g. a test, keeps its own setting afterwards)
+        os.environ.pop("VPFEA_KERNELS", None)

@@ -107,15 +107,9 @@ def _runner(args, cache, progress):
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
+    from .execution import run_with_kernels
 
-    if "VPFEA_KERNELS" in os.environ:
-        return _run(args)
-    os.environ["VPFEA_KERNELS"] = "1"       # compiled VP kernels, as vpfea validate
-    try:
-        return _run(args)
-    finally:
-        os.environ.pop("VPFEA_KERNELS", None)
+    return run_with_kernels(_run, args)      # compiled VP kernels, as vpfea validate
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -28,19 +28,9 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
+    from .execution import run_with_kernels
 
-    # a study is thousands of solves: the compiled VP kernels from the first one, here and in
-    # the workers (inherited), unless VPFEA_KERNELS says otherwise.  Measured (--quick, cold
-    # grid cache, quiet 2-core machine): 12.9 s against 27.5 s on the numpy path; the very first
-    # run on a fresh clone also compiles the kernels (63.6 s).
-    if "VPFEA_KERNELS" in os.environ:
-        return _run(args)
-    os.environ["VPFEA_KERNELS"] = "1"
-    try:
-        return _run(args)
-    finally:            # (an in-process caller, e.g. a test, keeps its own setting afterwards)
-        os.environ.pop("VPFEA_KERNELS", None)
+    return run_with_kernels(_run, args)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamic_system import VPDynamics
+from ..loads import elastic_forces
 from ..results import ConvergenceError, InputError
 from .statics import concentric_rods, contact_state, initial_guess
 from .system import CoupledSystem
@@ -394,17 +395,9 @@ class CoupledDynamics(VPDynamics):
 
     def lumped_rods_removed(self, x):
         """own core stiffness - paper's lumped stiffness (Eqs. (23)-(29)) as generalised forces
-        (..., n) (N m^2): L_m sum_j E_r J_r / (1 - k delta_j) q_m, what :func:`elastic_forces`
-        adds beyond the core's own -L E_c J_c q."""
-        fr = self.frames
-        if self.planar:
-            eps = np.asarray(x)[..., :, None] * fr.holes_m[:, 0]            # k delta (..., S, R)
-        else:
-            eps = self.full_q(x) @ fr.holes_m.T
-        denom = 1.0 - eps
-        with np.errstate(divide="ignore", invalid="ignore"):
-            per = (fr.lengths_m * np.sum(fr.rod_ej / np.where(np.real(denom) <= 0, np.nan, denom), -1))
-        return (per * x) if self.planar else (per[..., :, None] * self.full_q(x)).reshape(np.shape(x))
+        (..., n) (N m^2): what :func:`elastic_forces` adds beyond the core's own -L E_c J_c q."""
+        q = self.full_q(x)
+        return self.free(-self.core_stiff[:, None] * q) - self.free(elastic_forces(self.frames, q))
 
     def _terms_planar(self, beta, beta_dot, t, forces):
         k = getattr(self, "core_kernel", None)     # (None during the base class's mass check)

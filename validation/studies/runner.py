@@ -207,7 +207,10 @@ class GridRunner:
         rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
         path = self.path(study, p)
         if path is not None:
-            _atomic_write_json(path, rec)
+            from .executors import _sigint_deferred
+
+            with _sigint_deferred():    # a Ctrl-C mid-write lands after it: no stray temporary file
+                _atomic_write_json(path, rec)
         self.computed += 1
         self.total_computed += 1
         return rec

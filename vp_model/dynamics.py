@@ -150,6 +150,11 @@ def register_integrator(integrator: Integrator) -> Integrator:
 def _solve_ivp_run(method: str, implicit: bool):
     def run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         a, b = span
+        if method in ("RK45", "Radau"):         # the same algorithm compiled with the planar kernel
+            from . import kernels_ivp
+
+            if kernels_ivp.supported(system, span, s, method):
+                return kernels_ivp.run(method, system, span, X, t_eval, s)
         kw = dict(rtol=s.rtol, atol=s.atol, dense_output=True, max_step=s.max_step)
         if s.first_step is not None:
             kw["first_step"] = s.first_step

@@ -642,6 +642,394 @@ def _newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am,
     return count
 
 
+# ---------------------------------------------------------------------------------------------
+# the error-controlled solve_ivp methods RK45 and Radau, compiled around the planar RHS
+# (vp_model.kernels_ivp drives them; scipy's solver object gives the start: f0, h0, J0, tolerances)
+# ---------------------------------------------------------------------------------------------
+def _rms(x, scale):
+    s = 0.0
+    for i in range(x.shape[0]):
+        v = x[i] / scale[i]
+        s += v * v
+    return math.sqrt(s / x.shape[0])
+
+
+def _rk45_loop(y0, f0, t0, t_bound, h_abs0, max_step, rtol, atol, A, B, C, E, P, t_eval, Yout, T, L, mass, Iyy,
+               g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter, d_sat, reg, mat, counters, state,
+               t_steps):
+    """scipy.integrate.RK45's ``_step_impl`` (Dormand-Prince 5(4), the same error norm, safety 0.9,
+    factors 0.2..10, ``min_step`` rule) with its dense output (``P``) at ``t_eval``.  Returns 0 on
+    reaching ``t_bound``, -1 if the step fell below ``min_step`` (``state`` = t, y then).
+    ``counters`` = [nfev, accepted steps, rejected steps, outputs written]; the first
+    ``t_steps.size`` accepted step ends are written to ``t_steps`` (a diagnostic)."""
+    n = y0.shape[0]
+    ns = B.shape[0]
+    K = np.empty((ns + 1, n))
+    y = y0.copy()
+    f = f0.copy()
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    scale = np.empty(n)
+    err = np.empty(n)
+    t = t0
+    h_abs = h_abs0
+    ie = int(counters[3])
+    ne = t_eval.shape[0]
+    exponent = -1.0 / 5.0
+    status = 0
+    while t < t_bound:
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            h_abs = max_step
+        elif h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        h = 0.0
+        t_new = t
+        while not accepted:
+            if h_abs < min_step:
+                status = -1
+                break
+            t_new = t + h_abs
+            if t_new > t_bound:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(n):
+                K[0, i] = f[i]
+            for s in range(1, ns):
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * A[s, j]
+                    ytmp[i] = y[i] + acc * h
+                K[s] = _rhs_c(ytmp, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                              mu, n_iter, d_sat, reg, mat)
+            for i in range(n):
+                acc = 0.0
+                for j in range(ns):
+                    acc += K[j, i] * B[j]
+                y_new[i] = y[i] + h * acc
+            K[ns] = _rhs_c(y_new, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                           mu, n_iter, d_sat, reg, mat)
+            counters[0] += ns
+            for i in range(n):
+                acc = 0.0
+                for j in range(ns + 1):
+                    acc += K[j, i] * E[j]
+                err[i] = acc * h
+                scale[i] = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+            en = _rms(err, scale)
+            if en < 1.0:
+                if en == 0.0:
+                    factor = 10.0
+                else:
+                    factor = min(10.0, 0.9 * en ** exponent)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                if np.isfinite(en):
+                    h_abs *= max(0.2, 0.9 * en ** exponent)
+                else:
+                    h_abs *= 0.2
+                rejected = True
+                counters[2] += 1
+        if status != 0:
+            break
+        # dense output of the accepted step (RkDenseOutput: y_old + h Q [x, x^2, x^3, x^4], Q = K^T P)
+        while ie < ne and t_eval[ie] <= t_new:
+            x = (t_eval[ie] - t) / h
+            for i in range(n):
+                acc = 0.0
+                for m in range(P.shape[1]):
+                    qm = 0.0
+                    for j in range(ns + 1):
+                        qm += K[j, i] * P[j, m]
+                    acc += qm * x ** (m + 1)
+                Yout[ie, i] = y[i] + h * acc
+            ie += 1
+        for i in range(n):
+            y[i] = y_new[i]
+            f[i] = K[ns, i]
+        t = t_new
+        if counters[1] < t_steps.shape[0]:
+            t_steps[int(counters[1])] = t
+        counters[1] += 1
+    counters[3] = ie
+    state[0] = t
+    state[1] = h_abs
+    for i in range(n):
+        state[2 + i] = y[i]
+    return status
+
+
+def _radau_factor(h_abs, h_abs_old, error_norm, error_norm_old):
+    """scipy's ``predict_factor`` (Hairer-Wanner IV.8); ``h_abs_old`` < 0 means None."""
+    if error_norm_old < 0.0 or h_abs_old < 0.0 or error_norm == 0.0:
+        multiplier = 1.0
+    else:
+        multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** 0.25
+    if error_norm == 0.0:
+        return np.inf
+    return min(1.0, multiplier) * error_norm ** -0.25
+
+
+def _radau_loop(y0, f0, J0, t0, t_bound, h_abs0, max_step, rtol, atol, newton_tol, Cc, E, TT, TI, PP, mu_re, mu_c,
+                t_eval, Yout, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact, mu, n_iter,
+                d_sat, reg, mat, hc, counters, state, t_steps):
+    """scipy.integrate.Radau's ``_step_impl`` (Radau IIA order 5: the simplified Newton on the
+    transformed collocation system with one real and one complex LU, its error estimate and
+    step rule, Jacobian reuse) with its dense output at ``t_eval``; the Jacobian is the kernel's
+    complex step.  Returns 0 on reaching ``t_bound``, -1 if the step fell below ``min_step``.
+    ``counters`` = [nfev, njev, nlu, accepted steps, rejected steps, outputs written]; the first
+    ``t_steps.size`` accepted step ends go to ``t_steps``."""
+    n = y0.shape[0]
+    y = y0.copy()
+    f = f0.copy()
+    J = J0.copy()
+    t = t0
+    h_abs = h_abs0
+    h_abs_old_s = -1.0
+    err_old_s = -1.0
+    LUr = np.empty((n, n))
+    LUc = np.empty((n, n), dtype=np.complex128)
+    pr = np.empty(n, dtype=np.int64)
+    pc = np.empty(n, dtype=np.int64)
+    have_lu = False
+    current_jac = True
+    have_sol = False
+    Qs = np.empty((n, 3))
+    ys_old = np.empty(n)
+    ts_old = 0.0
+    hs = 1.0
+    Z = np.zeros((3, n))
+    Z0 = np.empty((3, n))
+    W = np.empty((3, n))
+    F = np.empty((3, n))
+    dW = np.empty((3, n))
+    fr = np.empty(n)
+    fc = np.empty(n, dtype=np.complex128)
+    dwr = np.empty(n)
+    dwc = np.empty(n, dtype=np.complex128)
+    ytmp = np.empty(n)
+    y_new = np.empty(n)
+    scale = np.empty(n)
+    ze = np.empty(n)
+    rhs_e = np.empty(n)
+    error = np.empty(n)
+    ie = int(counters[5])
+    ne = t_eval.shape[0]
+    status = 0
+    maxit = 6
+    while t < t_bound:
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        h_abs_stored = h_abs                # scipy's self.h_abs (before clipping): next h_abs_old
+        if h_abs > max_step:
+            h_abs = max_step
+            h_abs_old = -1.0
+            err_old = -1.0
+        elif h_abs < min_step:
+            h_abs = min_step
+            h_abs_old = -1.0
+            err_old = -1.0
+        else:
+            h_abs_old = h_abs_old_s
+            err_old = err_old_s
+        rejected = False
+        accepted = False
+        n_it = 0
+        rate = -1.0
+        error_norm = 0.0
+        safety = 0.9
+        h = 0.0
+        t_new = t
+        while not accepted:
+            if h_abs < min_step:
+                status = -1
+                break
+            t_new = t + h_abs
+            if t_new > t_bound:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            if not have_sol:
+                for k in range(3):
+                    for i in range(n):
+                        Z0[k, i] = 0.0
+            else:
+                for k in range(3):
+                    x = (t + h * Cc[k] - ts_old) / hs
+                    for i in range(n):
+                        Z0[k, i] = ys_old[i] + Qs[i, 0] * x + Qs[i, 1] * x * x + Qs[i, 2] * x * x * x - y[i]
+            for i in range(n):
+                scale[i] = atol[i] + abs(y[i]) * rtol
+            converged = False
+            while not converged:
+                if not have_lu:
+                    for i in range(n):
+                        for j in range(n):
+                            LUr[i, j] = -J[i, j]
+                            LUc[i, j] = -J[i, j]
+                        LUr[i, i] += mu_re / h
+                        LUc[i, i] += mu_c / h
+                    _lu_factor(LUr, pr)
+                    _lu_factor(LUc, pc)
+                    counters[2] += 2
+                    have_lu = True
+                # ---- solve_collocation_system
+                m_re = mu_re / h
+                m_c = mu_c / h
+                for k in range(3):
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(3):
+                            acc += TI[k, j] * Z0[j, i]
+                        W[k, i] = acc
+                        Z[k, i] = Z0[k, i]
+                dn_old = -1.0
+                rate = -1.0
+                converged = False
+                n_it = 0
+                for it in range(maxit):
+                    n_it = it + 1
+                    finite = True
+                    for k in range(3):
+                        for i in range(n):
+                            ytmp[i] = y[i] + Z[k, i]
+                        fk = _rhs_c(ytmp, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                                    mu, n_iter, d_sat, reg, mat)
+                        for i in range(n):
+                            F[k, i] = fk[i]
+                            if not np.isfinite(fk[i]):
+                                finite = False
+                    counters[0] += 3
+                    if not finite:
+                        break
+                    for i in range(n):
+                        fr[i] = F[0, i] * TI[0, 0] + F[1, i] * TI[0, 1] + F[2, i] * TI[0, 2] - m_re * W[0, i]
+                        fc[i] = (F[0, i] * (TI[1, 0] + 1j * TI[2, 0]) + F[1, i] * (TI[1, 1] + 1j * TI[2, 1])
+                                 + F[2, i] * (TI[1, 2] + 1j * TI[2, 2])) - m_c * (W[1, i] + 1j * W[2, i])
+                    _lu_solve(LUr, pr, fr, dwr)
+                    _lu_solve(LUc, pc, fc, dwc)
+                    s2 = 0.0
+                    for i in range(n):
+                        dW[0, i] = dwr[i]
+                        dW[1, i] = dwc[i].real
+                        dW[2, i] = dwc[i].imag
+                        for k in range(3):
+                            v = dW[k, i] / scale[i]
+                            s2 += v * v
+                    dn = math.sqrt(s2 / (3 * n))
+                    if dn_old >= 0.0:
+                        rate = dn / dn_old
+                    if rate >= 0.0 and (rate >= 1.0 or rate ** (maxit - it) / (1.0 - rate) * dn > newton_tol):
+                        break
+                    for k in range(3):
+                        for i in range(n):
+                            W[k, i] += dW[k, i]
+                    for k in range(3):
+                        for i in range(n):
+                            Z[k, i] = TT[k, 0] * W[0, i] + TT[k, 1] * W[1, i] + TT[k, 2] * W[2, i]
+                    if dn == 0.0 or (rate >= 0.0 and rate / (1.0 - rate) * dn < newton_tol):
+                        converged = True
+                        break
+                    dn_old = dn
+                if not converged:
+                    if current_jac:
+                        break
+                    J = _jac_c(y, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                               mu, n_iter, d_sat, reg, mat, hc)
+                    counters[1] += 1
+                    current_jac = True
+                    have_lu = False
+            if not converged:
+                h_abs *= 0.5
+                have_lu = False
+                counters[4] += 1
+                continue
+            for i in range(n):
+                y_new[i] = y[i] + Z[2, i]
+                ze[i] = (Z[0, i] * E[0] + Z[1, i] * E[1] + Z[2, i] * E[2]) / h
+                rhs_e[i] = f[i] + ze[i]
+            _lu_solve(LUr, pr, rhs_e, error)
+            for i in range(n):
+                scale[i] = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+            error_norm = _rms(error, scale)
+            safety = 0.9 * (2 * maxit + 1) / (2 * maxit + n_it)
+            if rejected and error_norm > 1.0:
+                for i in range(n):
+                    ytmp[i] = y[i] + error[i]
+                fe = _rhs_c(ytmp, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                            mu, n_iter, d_sat, reg, mat)
+                counters[0] += 1
+                for i in range(n):
+                    rhs_e[i] = fe[i] + ze[i]
+                _lu_solve(LUr, pr, rhs_e, error)
+                error_norm = _rms(error, scale)
+            if error_norm > 1.0 or not np.isfinite(error_norm):
+                factor = _radau_factor(h_abs, h_abs_old, error_norm, err_old)
+                if np.isfinite(factor):
+                    h_abs *= max(0.2, safety * factor)
+                else:
+                    h_abs *= 0.2
+                have_lu = False
+                rejected = True
+                counters[4] += 1
+            else:
+                accepted = True
+        if status != 0:
+            break
+        recompute_jac = n_it > 2 and rate > 1e-3
+        factor = _radau_factor(h_abs, h_abs_old, error_norm, err_old)
+        factor = min(10.0, safety * factor)
+        if not recompute_jac and factor < 1.2:
+            factor = 1.0
+        else:
+            have_lu = False
+        f_new = _rhs_c(y_new, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                       mu, n_iter, d_sat, reg, mat)
+        counters[0] += 1
+        if recompute_jac:
+            J = _jac_c(y_new, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc, rod_contact,
+                       mu, n_iter, d_sat, reg, mat, hc)
+            counters[1] += 1
+            current_jac = True
+        else:
+            current_jac = False
+        h_abs_old_s = h_abs_stored
+        err_old_s = error_norm
+        # dense output (RadauDenseOutput: y_old + Q [x, x^2, x^3], Q = Z^T P)
+        for i in range(n):
+            for m in range(3):
+                Qs[i, m] = Z[0, i] * PP[0, m] + Z[1, i] * PP[1, m] + Z[2, i] * PP[2, m]
+            ys_old[i] = y[i]
+        ts_old = t
+        hs = t_new - t
+        have_sol = True
+        while ie < ne and t_eval[ie] <= t_new:
+            x = (t_eval[ie] - t) / hs
+            for i in range(n):
+                Yout[ie, i] = ys_old[i] + Qs[i, 0] * x + Qs[i, 1] * x * x + Qs[i, 2] * x * x * x
+            ie += 1
+        h_abs = h_abs * factor
+        for i in range(n):
+            y[i] = y_new[i]
+            f[i] = f_new[i]
+        t = t_new
+        if counters[3] < t_steps.shape[0]:
+            t_steps[int(counters[3])] = t
+        counters[3] += 1
+    counters[5] = ie
+    state[0] = t
+    state[1] = h_abs
+    for i in range(n):
+        state[2 + i] = y[i]
+    return status
+
+
 _rhs_c = None
 _jac_c = None
 
@@ -665,6 +1053,10 @@ def _compiled():
     g["_lu_factor"] = jit(_lu_factor)
     g["_lu_solve"] = jit(_lu_solve)
     _FUNCS["newmark"] = jit(_newmark_loop)
+    g["_rms"] = jit(_rms)
+    g["_radau_factor"] = jit(_radau_factor)
+    _FUNCS["rk45"] = jit(_rk45_loop)
+    _FUNCS["radau"] = jit(_radau_loop)
     return _FUNCS
 
 

@@ -103,6 +103,20 @@ def main(argv=None) -> int:
             reps = a.repeats
             o, n_ = both(run) if reps else (0, 0)
             rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
+            if method in ("RK45", "Radau") and reps and kernels.available():
+                # the step loop's own share: solve_ivp around the compiled RHS (old) vs the loop compiled too
+                from vp_model import kernels_ivp
+                keep = kernels_ivp.supported
+                ivp_old, ivp_new = [], []
+                for _ in range(reps):
+                    kernels_ivp.supported = lambda *x: False
+                    try:
+                        ivp_old.append(run())
+                    finally:
+                        kernels_ivp.supported = keep
+                    ivp_new.append(run())
+                rows.append((f"{method} rtol 1e-3, {name}: solve_ivp + compiled RHS -> compiled loop", "x real time",
+                             statistics.median(ivp_old), statistics.median(ivp_new), True, target))
 
     from vp_model import kernels_static
     mode = kernels_static.MODE

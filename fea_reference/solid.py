@@ -34,6 +34,7 @@ Contract (as every model of the suite): ``solve_static(design, load, options)`` 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import resource
 import time
@@ -301,6 +302,42 @@ def assemble(sm, design: RobotDesign, rods: str = "smeared") -> SolidSystem:
     return SolidSystem(K, M, nodes, fixed, free, np.array(cd), np.array(rd), np.array(rx), mats, info)
 
 
+#: the assembly memo of :func:`reuse_assembly` (None: off)
+_REUSE: dict | None = None
+
+
+@contextlib.contextmanager
+def reuse_assembly():
+    """Within the block, :func:`solve_static` and :func:`solve_modes` on the same mesh and design
+    share one :func:`assemble` (K, M): a gravity solve and the modes of one mesh then assemble
+    once (8 s of a 293k-dof P2 mesh).  The memo holds the last system only and is dropped at the
+    end of the block.  Results say ``details["assembly_reused"]``; ``assembly_time_s`` stays
+    the time of the one assembly."""
+    global _REUSE
+    outer = _REUSE
+    _REUSE = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        if outer is None:
+            _REUSE = None
+
+
+def _assemble_once(sm, design: RobotDesign, rods: str) -> tuple[SolidSystem, bool]:
+    """(system, reused?): :func:`assemble`, or the memo's system inside :func:`reuse_assembly`."""
+    if _REUSE is None:
+        return assemble(sm, design, rods), False
+    path = sm.info.get("path")
+    key = (path if path else id(sm), sm.n_nodes, sm.n_elements, sm.order, repr(design), rods)
+    hit = _REUSE.get(key)
+    if hit is not None:
+        return hit, True
+    system = assemble(sm, design, rods)
+    _REUSE.clear()
+    _REUSE[key] = system
+    return system, False
+
+
 def _total_mass(system: SolidSystem) -> float:
     ones = np.tile([1.0, 0.0, 0.0], system.nodes.shape[1])
     return float(ones @ (system.M @ ones))
@@ -317,7 +354,17 @@ def _get_mesh(design, params, sm, use_cache, cache_dir, verbose):
 
 
 def _linear_solve(A: sp.csr_matrix, b: np.ndarray, near_null: np.ndarray | None) -> tuple[np.ndarray, str, int]:
-    """Direct (SuperLU) up to DIRECT_DOF_LIMIT unknowns, else AMG-preconditioned CG."""
+    """K u = f for the clamped (symmetric positive definite) stiffness: sparse Cholesky
+    (CHOLMOD, :func:`fea_reference.eigen.cholmod_factor`) when kvxopt imports, else SuperLU up
+    to DIRECT_DOF_LIMIT unknowns, else AMG-preconditioned CG.  At 293k dofs (1.5 mm P2 mesh)
+    CHOLMOD takes about 7 s against SuperLU's 32 s."""
+    from .eigen import NotPositiveDefinite, cholmod_factor
+
+    try:
+        solve, _ = cholmod_factor(A)
+        return solve(b), "cholmod", 1
+    except (ImportError, NotPositiveDefinite):
+        pass
     if A.shape[0] <= DIRECT_DOF_LIMIT:
         return spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b), "superlu", 1
     import pyamg
@@ -328,7 +375,7 @@ def _linear_solve(A: sp.csr_matrix, b: np.ndarray, near_null: np.ndarray | None)
     return x, "pyamg-sa-cg", len(res)
 
 
-def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver) -> dict:
+def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver, reused=False) -> dict:
     return {
         "elements": sm.n_elements,
         "nodes": sm.n_nodes,
@@ -340,6 +387,7 @@ def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver) -
         "mesh_path": sm.info.get("path"),
         "mesh_time_s": mesh_time,
         "assembly_time_s": system.info["assembly_time_s"],
+        "assembly_reused": reused,
         "solve_time_s": t_solve,
         "solver": solver,
         "peak_memory_mb": peak_memory_mb(),
@@ -368,7 +416,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: Sol
     _check_load(load)
     export = opts.export
     sm, mesh_time = _get_mesh(design, params, sm, opts.use_cache, opts.cache_dir, opts.verbose)
-    system = assemble(sm, design, params.rods)
+    system, reused = _assemble_once(sm, design, params.rods)
     t0 = time.perf_counter()
     f = system.gravity_load(load.gravity_vector_m_s2)
     Kff = system.K[system.free][:, system.free]
@@ -383,7 +431,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: Sol
     t_solve = time.perf_counter() - t0
     centres = np.column_stack([np.zeros(design.n_disks), np.zeros(design.n_disks), design.disk_arc_lengths_m])
     disp = u[system.centre_dofs]
-    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
+    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver, reused)
     details.update({
         "residual_unit": "normwise backward error ||K u - f||_1 / (||K||_1 ||u||_1 + ||f||_1)",
         "disk_displacements_m": disp,
@@ -432,7 +480,7 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     _check_load(load)
     t_all = time.perf_counter()
     sm, mesh_time = _get_mesh(design, params, sm, opts.use_cache, opts.cache_dir, opts.verbose)
-    system = assemble(sm, design, params.rods)
+    system, reused = _assemble_once(sm, design, params.rods)
     t0 = time.perf_counter()
     Kff = system.K[system.free][:, system.free]
     Mff = system.M[system.free][:, system.free]
@@ -468,7 +516,7 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
         rot = np.column_stack([np.zeros_like(rot_z), np.zeros_like(rot_z), rot_z])
         labels.append(label_mode(disp, rot, radius_m=r_rim))
         shapes.append(normalise_shape(disp))
-    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver)
+    details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver, reused)
     details.update(extra)
     details["eigensolver"] = solver
     details["aligned_degenerate_pairs"] = n_rotated

@@ -255,3 +255,38 @@ def test_free_comsol_like_mesh_is_close_to_structured():
     struct = solve_modes(d, None, 2, _uncached(MeshParams(circumferential=12, element_length_m=1.5e-3,
                                           disk_size_m=4e-3)))
     assert free.frequencies_hz[0] == pytest.approx(struct.frequencies_hz[0], rel=2e-2)
+
+
+def test_static_cholesky_equals_superlu_and_reused_assembly_changes_nothing(toml_wire, monkeypatch):
+    """The gravity solve by CHOLMOD equals the SuperLU one to 1e-5 (K of a slender wire has a
+    condition number ~1e12, so two backward-stable solves differ by ~1e-6 relative, and
+    iterative refinement does not bring them closer: measured 8e-7 here) and satisfies the
+    backward-error check; a
+    static solve and the modes inside reuse_assembly() assemble once and give the same numbers."""
+    import fea_reference.solid as S
+    from fea_reference.eigen import cholmod_available
+
+    p = MeshParams(order=2, circumferential=6, element_length_m=2e-3)
+    opts = _uncached(p)
+    sm = build_structured(toml_wire, p)
+    st = solve_static(toml_wire, LoadCase(), opts, sm=sm)
+    assert st.converged and st.details["solver"] == ("cholmod" if cholmod_available() else "superlu")
+    with monkeypatch.context() as m:
+        m.setattr("fea_reference.eigen.cholmod_factor", lambda A: (_ for _ in ()).throw(ImportError("off")))
+        lu = solve_static(toml_wire, LoadCase(), opts, sm=sm)
+    assert lu.details["solver"] == "superlu"
+    sag = st.details["tip_sag_m"]
+    assert abs(sag - lu.details["tip_sag_m"]) <= 1e-5 * abs(sag)
+    calls = []
+    real = S.assemble
+    monkeypatch.setattr(S, "assemble", lambda *a, **k: calls.append(1) or real(*a, **k))
+    with S.reuse_assembly():
+        st2 = solve_static(toml_wire, LoadCase(), opts, sm=sm)
+        md2 = solve_modes(toml_wire, None, 2, opts, sm=sm)
+    md = solve_modes(toml_wire, None, 2, opts, sm=sm)
+    assert len(calls) == 2                        # one inside the block, one after it
+    assert (st2.details["assembly_reused"], md2.details["assembly_reused"], md.details["assembly_reused"]) == \
+        (False, True, False)
+    assert st2.details["tip_sag_m"] == sag
+    assert np.array_equal(md2.frequencies_hz, md.frequencies_hz)
+    assert S._REUSE is None

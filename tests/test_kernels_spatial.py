@@ -123,3 +123,53 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     assert any(f.endswith(".nbc") for f in files)
     second = run()
     assert second < first
+
+
+@pytest.mark.parametrize("sub,lumping,mu", [(1, Lumping(), 0.22), (2, Lumping(mass="table1", inertia="geometry",
+                                                                                 wire="paper"), 0.0)])
+def test_forcing_jacobian_equals_the_numpy_lanes_and_finite_differences(sub, lumping, mu):
+    """M_wgt and dV_wgt/dX of the kernel (the linearisation's K and C) equal the numpy path's
+    complex-step lanes to 1e-12 on a random state, and central differences of V_wgt to 1e-6
+    (also with the paper's massless intermediate frames, where M_wgt is singular)."""
+    from vp_model.newton import complex_step_jacobian, complex_step_lanes
+
+    model = cached_model(prototype(), sub, lumping)
+    T = np.zeros(model.frames.n_rods)
+    T[0] = 10.0
+    s = VPDynamics(model, T, G, Friction(mu=mu), planar=False, kernels=False, check_mass=False)
+    k = ksp.SpatialKernel(model.frames, G, Friction(mu=mu))
+    rng = np.random.default_rng(7)
+    X = _state(rng, s.n, 3.0, 2.0)
+    n = s.n
+    M, D = k.forcing_jacobian(X, T)
+    x, xd = X[:n], X[n:]
+    Kq = complex_step_jacobian(s.forcing(complex_step_lanes(x), np.broadcast_to(xd, (n, n))))
+    Kd = complex_step_jacobian(s.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(xd)))
+    scale = np.max(np.abs(Kq))
+    assert np.max(np.abs(M - s.mass_matrix(x))) <= 1e-12 * np.max(np.abs(M))
+    assert np.max(np.abs(D[:, :n] - Kq)) <= 1e-12 * scale
+    assert np.max(np.abs(D[:, n:] - Kd)) <= 1e-12 * max(np.max(np.abs(Kd)), 1e-300)
+    h = 1e-6
+    for j in rng.choice(2 * n, 4, replace=False):
+        e = np.zeros(2 * n)
+        e[j] = h
+        fd = (s.forcing((X + e)[:n], (X + e)[n:]) - s.forcing((X - e)[:n], (X - e)[n:])) / (2 * h)
+        assert np.max(np.abs(D[:, j] - fd)) <= 1e-6 * scale
+    _, D0 = k.forcing_jacobian(X, T, rates=False)
+    assert np.array_equal(D0[:, :n], D[:, :n]) and not np.any(D0[:, n:])
+
+
+def test_linearise_takes_the_kernel_and_equals_the_numpy_path(monkeypatch):
+    """vp_model.modes.linearise: K, C, M from the kernel equal the numpy path's (1e-12), with
+    friction (C from the sat rule) and without (C exactly zero on both paths)."""
+    from vp_model import LoadCase
+    from vp_model.modes import linearise
+
+    for load, mu in ((LoadCase(), 0.0), (LoadCase(tensions_n={"1-1": 10.0}), 0.22)):
+        a = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu))
+        with monkeypatch.context() as m:
+            m.setattr(ksp.SpatialKernel, "supports", lambda self, T: False)
+            b = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu))
+        for u, v in ((a.K, b.K), (a.M, b.M), (a.C, b.C)):
+            assert np.max(np.abs(u - v)) <= 1e-12 * max(np.max(np.abs(v)), 1e-300)
+        assert (np.any(a.C) and np.any(b.C)) == (mu > 0)

@@ -100,8 +100,8 @@ def _gauss(K, B):
             B[k, j] = s / K[k, k]
 
 
-def _rhs(X, T, P, I):
-    """X-dot (4 S,) at the state X = [q.ravel(), q-dot.ravel()] (real or complex)."""
+def _terms(X, T, P, I):
+    """(M_wgt (2 S, 2 S), V_wgt (2 S, 1)) at the state X = [q.ravel(), q-dot.ravel()] (real or complex)."""
     S = I[0]
     R = I[1]
     nm = I[2]
@@ -644,12 +644,39 @@ def _rhs(X, T, P, I):
                                + Pp[m, a, 0] * fs0 + Pp[m, a, 1] * fs1 + Pp[m, a, 2] * fs2)
         Q[2 * m, 0] += -le * b
         Q[2 * m + 1, 0] += -le * g
+    return M, Q
+
+
+def _rhs(X, T, P, I):
+    """X-dot (4 S,) at the state X = [q.ravel(), q-dot.ravel()] (real or complex): M a = V solved."""
+    M, Q = _terms(X, T, P, I)
     _gauss(M, Q)
-    out = np.empty(2 * n, dtype=dt)
+    n = M.shape[0]
+    out = np.empty(2 * n, dtype=X.dtype)
     for i in range(n):
         out[i] = X[n + i]
         out[n + i] = Q[i, 0]
     return out
+
+
+def _forcing_jac(X, T, P, I, h, lanes):
+    """(M_wgt (n, n) at the real state X, dV_wgt/dX (n, 2 n)) by the complex step over the
+    first ``lanes`` of the 2 n lanes X + i h e_k (columns beyond are zero): the linearisation's
+    K = -dV/dq and C = -dV/dq-dot (vp_model.modes), with no solve by M (which a lumping with
+    massless frames leaves singular)."""
+    nn = X.shape[0]
+    n = nn // 2
+    M0, _ = _terms(X, T, P, I)
+    D = np.zeros((n, nn))
+    Xc = np.empty(nn, dtype=np.complex128)
+    for k in range(min(lanes, nn)):
+        for i in range(nn):
+            Xc[i] = X[i]
+        Xc[k] = X[k] + 1j * h
+        _, Q = _terms(Xc, T, P, I)
+        for i in range(n):
+            D[i, k] = Q[i, 0].imag / h
+    return M0, D
 
 
 def _jac(X, T, P, I, h):
@@ -676,9 +703,11 @@ def _compiled():
     jit = nb.njit(cache=True, fastmath=False, nogil=True)
     g = globals()
     g["_gauss"] = jit(_gauss)
+    g["_terms"] = jit(_terms)
     g["_rhs"] = jit(_rhs)
     _FUNCS["rhs"] = g["_rhs"]
     _FUNCS["jac"] = jit(_jac)
+    _FUNCS["forcing_jac"] = jit(_forcing_jac)
     return _FUNCS
 
 
@@ -749,6 +778,14 @@ class SpatialKernel:
         """d X-dot / d X (4 S, 4 S) by the complex step inside the kernel."""
         return self._jac(np.ascontiguousarray(X, dtype=float), np.asarray(tensions, dtype=float), self.P, self.I,
                          COMPLEX_STEP)
+
+    def forcing_jacobian(self, X, tensions, rates: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(M_wgt (2 S, 2 S), dV_wgt / dX (2 S, 4 S)) at the real state X, by the complex step
+        inside the kernel (:func:`vp_model.modes.linearise`: K = -dV/dq, C = -dV/dq-dot);
+        ``rates=False`` leaves the q-dot columns zero (not computed)."""
+        X = np.ascontiguousarray(X, dtype=float)
+        lanes = X.size if rates else X.size // 2
+        return _compiled()["forcing_jac"](X, np.asarray(tensions, dtype=float), self.P, self.I, COMPLEX_STEP, lanes)
 
 
 def for_dynamics(frames, gravity, friction, *, planar: bool, fast: bool, custom: bool, kernels=None):

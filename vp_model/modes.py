@@ -101,10 +101,22 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
                       check_mass=False)
     x = sysd.free(q_eq)
     n = x.size
-    lanes = complex_step_lanes(x)
-    K = -complex_step_jacobian(sysd.forcing(lanes, np.zeros((n, n))))
-    C = -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
-    M = sysd.mass_matrix(x)
+    T = load.tension_vector(design)
+    from .kernels_spatial import SpatialKernel
+
+    # q-dot enters V_wgt quadratically (bias accelerations, gyroscopic moments) except through
+    # friction, so at q-dot = 0 the damping C is exactly zero without friction or tension
+    rates = bool(friction.mu > 0 and np.any(T))
+    if isinstance(sysd.kernel, SpatialKernel) and sysd.kernel.supports(T):
+        # the compiled spatial terms: one complex lane per unknown, no solve by M (equal to the
+        # numpy path below to 1e-13; at 16 subsegments about 3 s instead of 11-18 s)
+        M, dV = sysd.kernel.forcing_jacobian(np.concatenate([x, np.zeros(n)]), T, rates)
+        K, C = -dV[:, :n], -dV[:, n:]
+    else:
+        K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
+        C = (-complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
+             if rates else np.zeros((n, n)))
+        M = sysd.mass_matrix(x)
     kin = chain_kinematics(q_eq, fr.lengths_m)
     V, _ = partial_velocity_matrices(kin)
     Vd = V[fr.disk_frames]

@@ -63,3 +63,18 @@ def test_pareto_front():
     cost = [1, 2, 3, 4, 2]
     err = [10, 5, 6, 1, 5.5]
     assert pareto_front(cost, err).tolist() == [True, True, False, True, False]
+
+
+def test_median_timed_budget_stops_the_repeats():
+    """Repeats stop after the call that brings the total over budget_s (at least one call)."""
+    import time
+
+    from validation.metrics import median_timed
+
+    calls = []
+    out, med, times = median_timed(lambda: calls.append(time.sleep(0.03)) or len(calls), 10, budget_s=0.07)
+    assert len(calls) == len(times) == out == 3 and med >= 0.03
+    _, _, times = median_timed(lambda: time.sleep(0.03), 2, budget_s=0.0)
+    assert len(times) == 1
+    _, _, times = median_timed(lambda: None, 4)
+    assert len(times) == 4

@@ -222,8 +222,12 @@ def pareto_front(cost, error) -> np.ndarray:
     return mask
 
 
-def median_timed(fn, repeats: int):
+def median_timed(fn, repeats: int, budget_s: float | None = None):
     """Call ``fn`` ``repeats`` times; return (last result, median wall time in s, all times in s).
+
+    ``budget_s``: stop repeating once the calls so far took this long (at least one call): a
+    solve of seconds needs no five-fold median (its relative noise is small), a millisecond
+    one does.  The third value says how many calls were timed.
 
     Speed is measured, not asserted: benchmarks and the speed study time with this, side by
     side in one run.
@@ -236,4 +240,6 @@ def median_timed(fn, repeats: int):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        if budget_s is not None and sum(times) >= budget_s:
+            break
     return out, statistics.median(times), times

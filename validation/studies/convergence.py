@@ -54,6 +54,11 @@ def levels(ctx: Context, family: str) -> list:
     raise KeyError(family)
 
 
+#: timed solves repeat (for a median) until they took this long together (s): seconds-long
+#: solves (VP at 16 subsegments, fine beam meshes) are timed once or twice, not five times
+TIMING_BUDGET_S = 2.0
+
+
 def repeats(ctx: Context) -> int:
     return 2 if ctx.quick else 5
 
@@ -91,8 +96,10 @@ def _point(p: dict, design, reps: int) -> dict:
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, subsegments=lev, lumping=lump), reps)
-        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, subsegments=lev, lumping=lump), reps)
+        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, subsegments=lev, lumping=lump), reps,
+                                 TIMING_BUDGET_S)
+        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, subsegments=lev, lumping=lump), reps,
+                                 TIMING_BUDGET_S)
         out["h_m"] = spacing_m(design) / lev
         out["tension"] = {}
         if fam == "vp":
@@ -103,20 +110,27 @@ def _point(p: dict, design, reps: int) -> dict:
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
                 r, tt, _ = median_timed(lambda: vp.solve_static(design, case.load, subsegments=lev, lumping=lump,
-                                                           friction=Friction(mu=PAPER_MU_ESTIMATE)), reps)
+                                                           friction=Friction(mu=PAPER_MU_ESTIMATE)), reps,
+                                        TIMING_BUDGET_S)
                 out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,
                                         "wall_time_s": tt, "dofs": r.dofs}
     elif fam.startswith("beam"):
         rods = fam.split("-", 1)[1]
-        st, ts, _ = median_timed(lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps)
+        st, ts, _ = median_timed(lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps,
+                                 TIMING_BUDGET_S)
         md, tm, _ = median_timed(lambda: beam.solve_modes(design, zero, 10, rods=rods, elements_per_spacing=lev),
-                                 reps)
+                                 reps, TIMING_BUDGET_S)
         out["h_m"] = spacing_m(design) / lev
     elif fam == "solid":
         mesh = MeshParams(order=2, element_length_m=lev, circumferential=int(round(SOLID_N_TIMES_H_M / lev)),
                           disk_size_m=4e-3)
-        st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
-        md, tm, _ = median_timed(lambda: solid.solve_modes(design, zero, 6, mesh=mesh), 1)
+        from fea_reference.solid import reuse_assembly
+
+        with reuse_assembly():      # one K, M for both solves; the modes' time still counts the assembly
+            st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
+            md, tm, _ = median_timed(lambda: solid.solve_modes(design, zero, 6, mesh=mesh), 1)
+        if md.details.get("assembly_reused"):
+            tm += md.details["assembly_time_s"]
         out["h_m"] = lev
         out["elements"] = md.details.get("elements")
     else:

@@ -134,15 +134,23 @@ def main(argv=None) -> int:
         kernels_static.MODE = mode
         kernels.ENABLED = True
 
-    def cli():
+    import os
+
+    def cli(env):
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json"],
-                       check=True, capture_output=True)
+                       check=True, capture_output=True, env=env)
         return time.perf_counter() - t0
-    cli()
-    w = statistics.median(cli() for _ in range(max(3, a.repeats)))
-    rows.append(("vpfea static --case zero-actuation, whole process, warm (old: issue figure)", "s", 1.2, w,
+    # warm: the bytecode (.pyc) written by the first run is read by the next ones; with
+    # PYTHONDONTWRITEBYTECODE set (as on some CI machines) every run compiles the sources again
+    warm = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    nopyc = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    cli(warm)
+    w = statistics.median(cli(warm) for _ in range(max(3, a.repeats)))
+    rows.append(("vpfea static --case zero-actuation, whole process, warm .pyc (old: issue figure)", "s", 1.2, w,
                  False, "< 0.4"))
+    w = statistics.median(cli(nopyc) for _ in range(max(3, a.repeats)))
+    rows.append(("the same, PYTHONDONTWRITEBYTECODE=1 (sources compiled every run)", "s", 1.2, w, False, "< 0.4"))
 
     compile_s += sum(kernels_static.compile_seconds().values()) + sum(kernels_spatial.compile_seconds().values())
     print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "

@@ -39,13 +39,22 @@ COMMANDS = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``vpfea`` parser.  Given ``argv`` that starts with a command, only that command's
+    module is imported (the others get empty stubs, so the choices stay complete): a one-off
+    ``vpfea static`` does not pay for importing the dynamics, meshing and study modules that
+    the other commands' options name.  Without a command (``vpfea --help``, a typo) every
+    command is built."""
     parser = argparse.ArgumentParser(
         prog="vpfea",
         description="Virtual-power model and FEA reference of rod-driven continuum robots.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    only = argv[0] if argv and argv[0] in COMMANDS else None
     for name, modname in COMMANDS.items():
+        if only is not None and name != only:
+            sub.add_parser(name)
+            continue
         try:
             mod = importlib.import_module(modname)
         except ModuleNotFoundError as exc:
@@ -72,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     try:
-        parser = build_parser()
+        argv = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
     except KeyboardInterrupt:
         sys.stderr.write("vpfea: interrupted\n")

@@ -117,3 +117,29 @@ def test_parallel_quick_report_has_the_serial_tables(tmp_path):
     for name in ts:
         assert ts[name] == tp[name], name
     assert "worker processes" in (tmp_path / "p" / "report.md").read_text()
+
+
+def test_validate_defaults_to_a_process_pool_on_every_core_for_the_full_run(monkeypatch):
+    """--workers left unset: the full validate run takes a process pool of every available core
+    (at most MAX_DEFAULT_WORKERS), --quick and --scheduler runs stay as they were; an explicit
+    --workers is kept."""
+    import argparse
+
+    from validation.cli import execution as ex
+
+    monkeypatch.setattr(ex, "available_cores", lambda: 2)
+
+    def resolved(parallel, **kw):
+        a = argparse.Namespace(**{"workers": None, "executor": "auto", "scheduler": None, **kw})
+        ex.default_workers(a, parallel)
+        return a.workers, a.executor
+
+    assert resolved(True) == (2, "processes")
+    assert resolved(False) == (1, "auto")
+    assert resolved(True, scheduler="tcp://127.0.0.1:1") == (1, "auto")
+    assert resolved(True, executor="serial") == (1, "serial")
+    assert resolved(True, workers=3) == (3, "auto")
+    monkeypatch.setattr(ex, "available_cores", lambda: 64)
+    assert resolved(True) == (ex.MAX_DEFAULT_WORKERS, "processes")
+    monkeypatch.setattr(ex, "available_cores", lambda: 1)
+    assert resolved(True) == (1, "auto")

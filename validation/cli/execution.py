@@ -44,14 +44,17 @@ __all__ = ["add_execution_args", "make_runner", "make_executor", "EXECUTORS"]
 EXECUTORS = ("auto", "serial", "processes", "dask")
 
 
-def add_execution_args(parser: argparse.ArgumentParser) -> None:
+def add_execution_args(parser: argparse.ArgumentParser, workers_default: str | None = None) -> None:
     """Add ``--workers N``, ``--scheduler ADDRESS``, ``--scheduler-timeout S`` and
-    ``--executor {auto,serial,processes,dask}`` to ``parser``."""
+    ``--executor {auto,serial,processes,dask}`` to ``parser``.  ``workers_default``: the help
+    text of a command whose ``--workers`` default is decided later (the flag then defaults to
+    None, see :func:`default_workers`); else the default is 1."""
     g = parser.add_argument_group("execution (where grid points run; results are cached either way)")
-    g.add_argument("--workers", metavar="N", type=positive_int, default=1,
+    g.add_argument("--workers", metavar="N", type=positive_int, default=None if workers_default else 1,
                    help="run the grid points on N worker processes on this machine: a Dask LocalCluster "
-                        "(a process pool if dask.distributed is not installed); default 1 = serially in this "
-                        "process. Timed points always run serially")
+                        "(a process pool if dask.distributed is not installed); "
+                        + (workers_default or "default 1 = serially in this process")
+                        + ". Timed points always run serially")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the grid points as tasks on an existing Dask scheduler (e.g. tcp://host:8786, "
                         "started with `dask scheduler` and `dask worker ADDRESS`, or by dask-jobqueue); "
@@ -62,6 +65,34 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
                    help="auto (default): dask with --scheduler, a LocalCluster with --workers N>1, else serial; "
                         "serial: all in this process; processes: a local process pool of --workers; "
                         "dask: --scheduler or a LocalCluster of --workers")
+
+
+def available_cores() -> int:
+    """CPUs this process may run on (the affinity mask where the OS has one)."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:          # pragma: no cover - macOS, Windows
+        return os.cpu_count() or 1
+
+
+#: the most worker processes a default run starts (each holds its own copy of the models)
+MAX_DEFAULT_WORKERS = 8
+
+
+def default_workers(args: argparse.Namespace, parallel: bool) -> None:
+    """Resolve ``--workers`` left at None: with ``parallel`` (and no ``--scheduler``) a process
+    pool on every available core (at most :data:`MAX_DEFAULT_WORKERS`; ``--executor auto``
+    becomes ``processes``: no Dask cluster to start), else 1."""
+    if getattr(args, "workers", 1) is not None:
+        return
+    n = min(available_cores(), MAX_DEFAULT_WORKERS)
+    kind = getattr(args, "executor", "auto") or "auto"
+    if parallel and n > 1 and not getattr(args, "scheduler", None) and kind in ("auto", "processes"):
+        args.workers, args.executor = n, "processes"
+    else:
+        args.workers = 1
 
 
 def make_executor(args: argparse.Namespace):

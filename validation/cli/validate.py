@@ -23,7 +23,8 @@ def add_parser(sub) -> None:
     p.add_argument("--cache", metavar="DIR", default=None, help="grid-point cache, shared with vpfea select (default $VPFEA_CACHE/validation "
                                                           "or ~/.cache/vpfea/validation)")
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
-    add_execution_args(p)
+    add_execution_args(p, workers_default="default: a process pool on every core for the full run "
+                                          "(measured: 174 s against 212 s serially on 2 cores), 1 with --quick")
     p.set_defaults(handler=run)
 
 
@@ -47,6 +48,9 @@ def _run(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "--out")
     check_cache_dir(args.cache)
     design = load_robot(args)
+    from .execution import default_workers
+
+    default_workers(args, parallel=not args.quick)
     from validation.studies.runner import code_fingerprint, default_cache_dir
 
     cache = args.cache if args.cache is not None else default_cache_dir()

@@ -70,4 +70,8 @@ def test_sweep_through_a_jobqueue_cluster_equals_the_serial_sweep(tmp_path, monk
     assert rc == 0
     jqr, ser = _records(tmp_path / "jq"), _records(tmp_path / "serial")
     assert sorted(jqr) == ["a", "b", "c"] and len(list((tmp_path / "jq" / ds.NAME).glob("*.json"))) == 3
-    assert jqr == ser
+    def diff(a, b, path=""):
+        if isinstance(a, dict) and isinstance(b, dict):
+            return [d for k in sorted(set(a) | set(b)) for d in diff(a.get(k), b.get(k), f"{path}/{k}")]
+        return [] if a == b else [(path, a, b)]
+    assert not diff(jqr, ser), diff(jqr, ser)[:5]

@@ -59,13 +59,21 @@ _COMPILE_S: dict = {}
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
 
 
+_OFF_REASON = "compiled kernels disabled (VPFEA_KERNELS=0): numpy path"
+
+
 def _numba():
+    """numba, or None (disabled, or not importable: :func:`unavailable_reason` says why).
+    ``VPFEA_KERNELS`` is read at every call, so a process that pins it after numba was
+    loaded (a test comparing against workers that start with it) gets the path it asks for."""
     global _NB, _REASON
+    if os.environ.get("VPFEA_KERNELS", "1").strip().lower() in ("0", "no", "off", "false", "numpy"):
+        _REASON = _OFF_REASON
+        return None
+    if _REASON == _OFF_REASON:
+        _REASON = None
     if _NB is not None or _REASON is not None:
         return _NB
-    if os.environ.get("VPFEA_KERNELS", "1").strip().lower() in ("0", "no", "off", "false", "numpy"):
-        _REASON = "compiled kernels disabled (VPFEA_KERNELS=0): numpy path"
-        return None
     try:
         import numba
     except Exception as exc:          # pragma: no cover - depends on the environment

@@ -154,7 +154,8 @@ def _solve_ivp_run(method: str, implicit: bool):
             from . import kernels_ivp
 
             if kernels_ivp.supported(system, span, s, method):
-                return kernels_ivp.run(method, system, span, X, t_eval, s)
+                r = kernels_ivp.run(method, system, span, X, t_eval, s)
+                return Span(r.Y, r.X_end, r.nfev, r.njev, r.nlu, r.steps, r.success, r.message, r.t_reached)
         kw = dict(rtol=s.rtol, atol=s.atol, dense_output=True, max_step=s.max_step)
         if s.first_step is not None:
             kw["first_step"] = s.first_step

@@ -24,15 +24,36 @@ chain, Radau without the exact Jacobian (``jac=False``: scipy's finite differenc
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import kernels as _kernels
 from .newton import COMPLEX_STEP
 
-__all__ = ["METHODS", "supported", "run"]
+__all__ = ["METHODS", "IVPRun", "supported", "run"]
 
 #: The solve_ivp methods that have a compiled loop here.
 METHODS = ("RK45", "Radau")
+
+
+@dataclass
+class IVPRun:
+    """What :func:`run` returns for one span (the fields of :class:`vp_model.dynamics.Span`)."""
+
+    #: states at the requested output times (len, 2 n)
+    Y: np.ndarray
+    #: state at the last accepted step
+    X_end: np.ndarray
+    nfev: int
+    njev: int
+    nlu: int
+    #: accepted steps
+    steps: int
+    success: bool
+    message: str
+    #: last time reached (s)
+    t_reached: float
 
 
 def constant_kernel_span(system, span) -> np.ndarray | None:
@@ -60,13 +81,10 @@ def supported(system, span, settings, method: str) -> bool:
 
 
 def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | None = None):
-    """Integrate ``span`` with the compiled ``method`` loop; returns a :class:`vp_model.dynamics.Span`
-    with the states at ``t_eval`` (the dense output, as solve_ivp's ``sol``).  ``t_steps``: an array
+    """Integrate ``span`` with the compiled ``method`` loop; returns an :class:`IVPRun` with the states at ``t_eval`` (the dense output, as solve_ivp's ``sol``).  ``t_steps``: an array
     that receives the first accepted step ends (a diagnostic for the tests)."""
     from scipy.integrate import RK45, Radau
     from scipy.integrate._ivp import radau as _radau
-
-    from .dynamics import Span
 
     a, b = span
     k = system.kernel
@@ -113,4 +131,5 @@ def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | No
     success = status == 0
     message = ("The solver successfully reached the end of the integration interval." if success else
                f"Required step size is less than spacing between numbers (compiled {method}: t = {t_reached:.6g} s).")
-    return Span(Y, state[2:].copy(), nfev, njev, nlu, steps, success, message, t_reached if not success else float(b))
+    return IVPRun(Y, state[2:].copy(), nfev, njev, nlu, steps, success, message,
+                  t_reached if not success else float(b))

@@ -6,7 +6,9 @@ integrated by one of the solvers of :data:`INTEGRATORS`, a name -> solver regist
 :func:`scipy.integrate.solve_ivp` keeps its ``METHODS``: the solve_ivp methods (RK45 is the
 analogue of the paper's ode45), and ``"newmark"``, the fixed-step implicit trapezoidal Newmark
 / generalised-alpha solver of :mod:`vp_model.integrators`.  Adding an integrator is one
-:func:`register_integrator` call.
+:func:`register_integrator` call.  Where the compiled planar kernel applies (constant tensions
+on a span), RK45 and Radau run scipy's own step algorithm compiled around it
+(:mod:`vp_model.kernels_ivp`) and "newmark" its loop compiled (:mod:`vp_model.kernels_newmark`).
 
 Releasing the robot from straight excites all its planar modes (8.8 ... 900 Hz for the
 prototype) and the model has no damping, so an error-controlled method must resolve the

@@ -197,9 +197,13 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.slow
-def test_default_sweep(tmp_path, capsys):
+def test_twenty_design_sweep(tmp_path, capsys):
+    """The first 20 designs of the default sweep end to end (the default 300 take about an hour on
+    2 cores: docs/design-sweep), on the default process pool."""
     from validation.cli import main
 
-    rc = main(["sweep", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--json"])
+    rc = main(["sweep", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--json",
+               "--designs", "20"])
     d = json.loads(capsys.readouterr().out)
-    assert rc == 0 and d["designs"] == ds.DEFAULT_DESIGNS and len(d["figures"]) == 4
+    assert rc == 0 and d["designs"] == 20 and len(d["figures"]) == 5
+    assert ds.DEFAULT_DESIGNS >= 200

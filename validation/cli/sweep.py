@@ -29,7 +29,8 @@ def _add_execution(p) -> bool:
     except ImportError:
         add_execution_args = None
     if add_execution_args is not None:
-        add_execution_args(p)
+        add_execution_args(p, workers_default="default: a process pool on every core (1 with --quick or "
+                                              "--cached-only)")
         return True
     p.add_argument("--workers", metavar="N", type=positive_int, default=1,
                    help="worker processes for the designs (default 1 = serial)")
@@ -133,6 +134,10 @@ def _run(args: argparse.Namespace) -> int:
 
         def progress(it, total=None, desc=None, leave=True):
             return tqdm(it, total=total, desc=desc, leave=leave, file=sys.stderr)
+    if getattr(args, "_shared_execution", False):
+        from .execution import default_workers
+
+        default_workers(args, parallel=not (args.quick or args.cached_only))
     t0 = time.perf_counter()
     with _runner(args, cache, progress) as runner:
         res = ds.run_sweep(runner, args.designs, quick=args.quick, solid=args.solid, cached_only=args.cached_only)

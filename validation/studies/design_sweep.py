@@ -720,16 +720,13 @@ def default_design_count(quick: bool) -> int:
     return 6 if quick else DEFAULT_DESIGNS
 
 
-#: designs of the default run: what fits in about 10 minutes on 2 free cores, not the issue's
-#: "few hundred".  Measured (Dec 2026, 62 designs, 2 workers on a 2-core machine shared with
-#: other jobs, so each worker had about 0.3 core): about 50 CPU-s per design on average, but
-#: very uneven -- median 6 s (1 segment), 2 s (2 segments), 160 s (3 segments; wall, under that
-#: load), the 33-disk three-segment d0001 1530 s -- because the rods reference of a three-
-#: segment robot is spatial (its rod layout has no mirror plane) and costs 5-100 s per case.
-#: The first 20 designs took 3350 worker-seconds under that load (about 1000 CPU-s).  A few
-#: hundred designs are ``--designs 300 --scheduler ADDRESS`` (or --workers on a bigger machine):
-#: about 4 CPU-hours.
-DEFAULT_DESIGNS = 20
+#: designs of the default run: the issue's "few hundred".  Measured (Dec 2026, this default: 300
+#: valid designs of 525 sampled, 2 workers on the 2-core machine shared with other work at
+#: nice 0): 3831 s wall (64 min); 23 s per design per worker on average, very uneven --
+#: median 1.4 s, 3 segments median 43 s, the slowest 1706 s -- because the rods reference of a
+#: three-segment robot is spatial (its rod layout has no mirror plane).  Thousands of designs are
+#: ``--designs N --scheduler ADDRESS`` (6.4 worker-hours per 1000 designs).
+DEFAULT_DESIGNS = 300
 DEFAULT_SOLID = 2
 
 

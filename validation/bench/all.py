@@ -69,7 +69,17 @@ def main(argv=None) -> int:
             return (time.perf_counter() - t0) / n * 1e6
 
         o, n_ = both(lambda: per_call_us("rhs", 3000))
-        rows.append((f"RHS planar, {name}", "us/call", o, n_, False, "<= 5"))
+        rows.append((f"RHS planar, {name} (VPDynamics.rhs: Python dispatch included)", "us/call", o, n_, False, "<= 5"))
+        if kernels.available():        # what the compiled loops (Newmark, RK45, Radau) pay per call
+            c = get_case(name, dynamic=True)
+            per = []
+            for _ in range(a.repeats):
+                r = simulate(design, c.load, a.t_end, method="RK45", rtol=1e-3, start=c.start, friction=Friction(mu=mu),
+                             energy=False)
+                per.append(r.wall_time_s / r.nfev * 1e6)
+            rows.append((f"RHS planar, {name}: inside the compiled RK45 loop (run wall / nfev, stage arithmetic "
+                         "included; old: VPDynamics.rhs on the numpy path)", "us/call", o, statistics.median(per),
+                         False, "<= 5"))
         o, n_ = both(lambda: per_call_us("jac", 300))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
     from vp_model import kernels_spatial

@@ -35,15 +35,9 @@ def _compiled():
 def supported(system, span, settings) -> bool:
     """Can the span run in the compiled loop?  The planar kernel supports the (constant) tensions,
     the exact Jacobian is used and the scheme is the plain one (no solver subclass)."""
-    k = getattr(system, "kernel", None)
-    if k is None or not isinstance(k, _kernels.PlanarKernel) or not settings.jac:
-        return False
-    a, b = span
-    T = np.asarray(system.tension(a), dtype=float)
-    for t in (0.5 * (a + b), b):
-        if not np.array_equal(np.asarray(system.tension(t), dtype=float), T):
-            return False
-    return bool(k.supports(T))
+    from .kernels_ivp import constant_kernel_span
+
+    return bool(settings.jac) and constant_kernel_span(system, span) is not None
 
 
 def integrate_planar(solver, system, t_eval):

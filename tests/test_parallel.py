@@ -143,3 +143,28 @@ def test_validate_defaults_to_a_process_pool_on_every_core_for_the_full_run(monk
     assert resolved(True) == (ex.MAX_DEFAULT_WORKERS, "processes")
     monkeypatch.setattr(ex, "available_cores", lambda: 1)
     assert resolved(True) == (1, "auto")
+
+
+def test_a_ctrl_c_wrapped_by_compiled_code_is_an_interrupt_not_a_failed_point():
+    """numba reports a KeyboardInterrupt raised in one of its callbacks as a SystemError whose
+    context is the interrupt; call_point re-raises it instead of recording a failed point (that
+    swallowed a Ctrl-C of vpfea validate about one time in six); other errors stay data."""
+    from validation.studies.executors import call_point
+
+    def wrapped(p):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("CPUDispatcher(<function _newton>) returned a result with an exception set")
+
+    with pytest.raises(KeyboardInterrupt):
+        call_point(wrapped, {"x": 1})
+
+    def failing(p):
+        try:
+            raise ValueError("inner")
+        except ValueError:
+            raise SystemError("outer")
+
+    rec = call_point(failing, {"x": 1})
+    assert rec["error"] == "SystemError: outer" and rec["point_wall_time_s"] >= 0

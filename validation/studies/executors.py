@@ -85,9 +85,26 @@ def call_point(fn: Callable[[dict], dict], p: dict) -> dict:
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # recorded, never hidden
+        if _interrupted(exc):
+            raise KeyboardInterrupt from exc
         res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
     res.setdefault("point_wall_time_s", time.perf_counter() - t0)
     return to_jsonable(res)
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Is a Ctrl-C behind ``exc``?  A KeyboardInterrupt raised inside a callback of compiled code
+    comes back wrapped: numba's dispatcher reports "SystemError: ... returned a result with an
+    exception set" with the interrupt as its context (a Ctrl-C while a cached kernel unpickles
+    its constants).  Recording that as a failed point would swallow the Ctrl-C."""
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
 
 
 def _first_line(exc: BaseException) -> str:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vp_model import LoadCase, VPOptions, kernels, prototype, simulate, solve_static
+from vp_model import LoadCase, VPOptions, prototype, simulate, solve_static
+from vp_model.kernels import planar as kernels
 from vp_model.coupled import coupled_system
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")

@@ -10,11 +10,11 @@ import scipy.linalg
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
-from vp_model.dynamics import SingularMassError, TensionInput, VPDynamics, simulate
+from vp_model.dynamics.simulation import SingularMassError, TensionInput, VPDynamics, simulate
 from vp_model.kinematics import frame_velocities
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.modes import linearise
+from vp_model.dynamics.modes import linearise
 from vp_model import cached_model, solve_static
 
 DESIGN = prototype()

@@ -1,4 +1,4 @@
-"""Fixed-step Newmark / generalised-alpha integrator (vp_model.integrators) and the fast planar RHS."""
+"""Fixed-step Newmark / generalised-alpha integrator (vp_model.dynamics.integrators) and the fast planar RHS."""
 
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ from scipy.integrate import solve_ivp
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
-from vp_model.dynamics import VPDynamics, simulate
-from vp_model.integrators import (GeneralizedAlpha, NewtonConvergenceError, alpha_parameters, integrate_fixed,
+from vp_model.dynamics.simulation import VPDynamics, simulate
+from vp_model.dynamics.integrators import (GeneralizedAlpha, NewtonConvergenceError, alpha_parameters, integrate_fixed,
                                   period_error, step_for_period_error, trapezoidal_frequency)
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.modes import linearise
+from vp_model.dynamics.modes import linearise
 from vp_model import cached_model, solve_static
 
 DESIGN = prototype()

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vp_model import Friction, LoadCase, VPOptions, kernels, prototype, simulate
+from vp_model import Friction, LoadCase, VPOptions, prototype, simulate
+from vp_model.kernels import planar as kernels
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
 

@@ -1,4 +1,4 @@
-"""Compiled VP kernels (vp_model.kernels) against the numpy reference path."""
+"""Compiled VP kernels (vp_model.kernels.planar) against the numpy reference path."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from vp_model import Friction, Lumping, cached_model, prototype
-from vp_model.dynamic_system import VPDynamics
-from vp_model.dynamics_planar import PlanarDynamics
-from vp_model import kernels
+from vp_model.dynamics.system import VPDynamics
+from vp_model.dynamics.planar import PlanarDynamics
+from vp_model.kernels import planar as kernels
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
 
@@ -109,7 +109,7 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     code = textwrap.dedent("""
         import time, numpy as np
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model.kernels import PlanarKernel, compile_seconds
+        from vp_model.kernels.planar import PlanarKernel, compile_seconds
         fr = cached_model(prototype(), 1, Lumping()).frames
         PlanarKernel(fr, np.array([0, 0, -9.81]), Friction(mu=0.2))
         print(sum(compile_seconds().values()))

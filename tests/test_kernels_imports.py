@@ -21,8 +21,8 @@ def test_vp_model_is_a_lazy_face_with_the_same_names():
 
 
 def test_statics_does_not_import_dynamics_or_scipy_integrate():
-    mods = _modules("import vp_model.statics, vp_model")
-    assert "scipy.integrate" not in mods and "vp_model.dynamic_system" not in mods and "numba" not in mods
+    mods = _modules("import vp_model.statics.solve, vp_model")
+    assert "scipy.integrate" not in mods and "vp_model.dynamics.system" not in mods and "numba" not in mods
 
 
 def test_cli_flag_defaults_from_source_equal_the_dataclasses():

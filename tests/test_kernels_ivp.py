@@ -1,4 +1,4 @@
-"""The compiled RK45 and Radau loops (vp_model.kernels_ivp) are scipy's algorithms, compiled."""
+"""The compiled RK45 and Radau loops (vp_model.kernels.ivp) are scipy's algorithms, compiled."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy.integrate import RK45, Radau
 
-import vp_model.kernels_ivp as KI
-from vp_model import Friction, LoadCase, TensionInput, VPOptions, cached_model, kernels, prototype, simulate
-from vp_model.dynamic_system import VPDynamics
-from vp_model.dynamics import RunSettings
+import vp_model.kernels.ivp as KI
+from vp_model import Friction, LoadCase, TensionInput, VPOptions, cached_model, prototype, simulate
+from vp_model.kernels import planar as kernels
+from vp_model.dynamics.system import VPDynamics
+from vp_model.dynamics.simulation import RunSettings
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
 

@@ -1,12 +1,13 @@
-"""The compiled Newmark loop (vp_model.kernels_newmark) is the Python loop, compiled."""
+"""The compiled Newmark loop (vp_model.kernels.newmark) is the Python loop, compiled."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-import vp_model.kernels_newmark as KN
-from vp_model import Friction, LoadCase, VPOptions, kernels, prototype, simulate
+import vp_model.kernels.newmark as KN
+from vp_model import Friction, LoadCase, VPOptions, prototype, simulate
+from vp_model.kernels import planar as kernels
 from vp_model.kinematics import chain_kinematics_planar, frame_positions_planar
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")

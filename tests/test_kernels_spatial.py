@@ -1,4 +1,4 @@
-"""Compiled spatial VP right-hand side (vp_model.kernels_spatial) against the numpy reference path."""
+"""Compiled spatial VP right-hand side (vp_model.kernels.spatial) against the numpy reference path."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from vp_model import Friction, Lumping, cached_model, kernels, prototype
-from vp_model import kernels_spatial as ksp
-from vp_model.dynamic_system import VPDynamics
+from vp_model import Friction, Lumping, cached_model, prototype
+from vp_model.kernels import planar as kernels
+from vp_model.kernels import spatial as ksp
+from vp_model.dynamics.system import VPDynamics
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
 
@@ -109,7 +110,7 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     code = textwrap.dedent("""
         import numpy as np
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model import kernels_spatial as ksp
+        from vp_model.kernels import spatial as ksp
         fr = cached_model(prototype(), 1, Lumping()).frames
         ksp.SpatialKernel(fr, np.array([0, 0, -9.81]), Friction(mu=0.2))
         print(sum(ksp.compile_seconds().values()))
@@ -160,10 +161,10 @@ def test_forcing_jacobian_equals_the_numpy_lanes_and_finite_differences(sub, lum
 
 
 def test_linearise_takes_the_kernel_and_equals_the_numpy_path(monkeypatch):
-    """vp_model.modes.linearise: K, C, M from the kernel equal the numpy path's (1e-12), with
+    """vp_model.dynamics.modes.linearise: K, C, M from the kernel equal the numpy path's (1e-12), with
     friction (C from the sat rule) and without (C exactly zero on both paths)."""
     from vp_model import LoadCase
-    from vp_model.modes import linearise
+    from vp_model.dynamics.modes import linearise
 
     for load, mu in ((LoadCase(), 0.0), (LoadCase(tensions_n={"1-1": 10.0}), 0.22)):
         a = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu))

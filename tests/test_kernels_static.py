@@ -1,4 +1,4 @@
-"""Compiled static kernel (vp_model.kernels_static) against the numpy reference path."""
+"""Compiled static kernel (vp_model.kernels.static) against the numpy reference path."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from vp_model import Friction, Lumping, LoadCase, VPOptions, cached_model, kernels, prototype, solve_static
-from vp_model import kernels_static as ks
+from vp_model import Friction, Lumping, LoadCase, VPOptions, cached_model, prototype, solve_static
+from vp_model.kernels import planar as kernels
+from vp_model.kernels import static as ks
 
 from validation.cases import get_case
 
@@ -264,7 +265,7 @@ def test_auto_mode_one_off_solve_does_not_import_numba():
     code = """
         import sys
         from vp_model import prototype, solve_static
-        from vp_model import kernels_static as ks
+        from vp_model.kernels import static as ks
         from validation.cases import get_case
         solve_static(prototype(), get_case("rod22-10N").load)
         print("numba" in sys.modules, ks.SOLVES)
@@ -278,7 +279,7 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     code = """
         import numpy as np
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model import kernels_static as ks
+        from vp_model.kernels import static as ks
         fr = cached_model(prototype(), 1, Lumping()).frames
         ks.StaticKernel(fr, Friction(mu=0.2))
         ks.StaticKernel(fr, Friction(mu=0.2), spatial=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vp_model.spectrum import fft_peak, sine_fit_hz, zero_crossing_hz
+from vp_model.dynamics.spectrum import fft_peak, sine_fit_hz, zero_crossing_hz
 
 T_S, DT_S = 2.56, 1e-3
 

@@ -13,7 +13,7 @@ import vp_model
 from vp_model import (Friction, LoadCase, Lumping, VPDynamics, VPOptions, cached_model, fft_peak, prototype,
                       simulate, solve_modes, solve_static, vp_modes)
 from vp_model.contact import affine_contact_map, friction_fixed_point, ls_operator
-from vp_model.dynamics import INTEGRATORS, METHODS
+from vp_model.dynamics.simulation import INTEGRATORS, METHODS
 
 from validation.cases import PAPER_MU_ESTIMATE
 

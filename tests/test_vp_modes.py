@@ -8,10 +8,10 @@ import pytest
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
-from vp_model.dynamics import SingularMassError
+from vp_model.dynamics.simulation import SingularMassError
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.modes import fft_peak, linearise, vp_modes
+from vp_model.dynamics.modes import fft_peak, linearise, vp_modes
 
 DESIGN = prototype()
 
@@ -52,7 +52,7 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
     assert abs(f[2] - f[1]) < abs(f[1] - f[0])
     # the time integration cannot use a singular M_wgt (massless frames) and says so;
     # the modes handle it (test_massless_frames_are_handled_and_converge_at_second_order)
-    from vp_model.dynamics import VPDynamics
+    from vp_model.dynamics.simulation import VPDynamics
     from vp_model.model import VPModel
 
     model = VPModel.from_design(DESIGN, 4, Lumping(wire="paper"))
@@ -86,7 +86,7 @@ def test_massless_frames_are_handled_and_converge_at_second_order():
     come from M x = K x / omega^2 with the infinite-frequency directions dropped."""
     from vp_model.design import prototype
     from vp_model.lumping import Lumping
-    from vp_model.modes import vp_modes
+    from vp_model.dynamics.modes import vp_modes
 
     f1 = []
     for n in (1, 2, 4, 8):

@@ -5,11 +5,11 @@ import pytest
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
-from vp_model.literal import solve_static_literal
+from vp_model.statics.literal import solve_static_literal
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
 from vp_model.results import ConvergenceError
-from vp_model.statics import solve_static
+from vp_model.statics.solve import solve_static
 
 from validation.cases import PAPER_MU_ESTIMATE, STATIC_CASES
 

@@ -131,7 +131,7 @@ def fft_peak(t_s, x, *, detrend: bool = True, f_min_hz: float = 0.0) -> tuple[fl
 
     The record length is N * dt (the FFT's period, ``endpoint="open"``), so the bin width is
     1 / (N dt); ``detrend`` removes the mean first.  One implementation:
-    :func:`vp_model.spectrum.fft_peak`.
+    :func:`vp_model.dynamics.spectrum.fft_peak`.
     """
     from vp_model import fft_peak as _fft_peak
 

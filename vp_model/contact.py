@@ -23,7 +23,7 @@ One kernel: for fixed sliding directions the rod's least squares is linear in th
 magnitudes, f = f_T + H f_fr (:func:`affine_contact_map`), so every pass of the iteration is
 the affine fixed point f <- f_T + H (mu sigma |f|) (:func:`friction_fixed_point`).  The
 statics (:func:`actuation_loads`) and the fast planar dynamics
-(:mod:`vp_model.dynamics_planar`) both run it; only the assembly of A, c_n, c_c differs
+(:mod:`vp_model.dynamics.planar`) both run it; only the assembly of A, c_n, c_c differs
 (spatial here, closed-form planar there).  The paper's iterative route runs the same
 fixed point with a least-squares solve per pass.
 

@@ -15,7 +15,7 @@ z = k^2 they are analytic everywhere::
 with w = theta^2 = z L^2, S = sin(theta)/theta, A = (1 - cos theta)/theta^2 and
 B = (theta - sin theta)/theta^3, evaluated by their Taylor series for |w| < 0.1 and in closed
 form otherwise.  All functions accept complex arguments analytically, so complex-step
-derivatives (:mod:`vp_model.statics`, :mod:`vp_model.dynamics`) are exact.
+derivatives (:mod:`vp_model.statics.solve`, :mod:`vp_model.dynamics.simulation`) are exact.
 
 Angular velocity (a deliberate correction of Eq. (12))
 ------------------------------------------------------

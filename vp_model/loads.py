@@ -12,7 +12,7 @@ with the partial angular velocities, the disk moments telescope to
 
     Q_m = -L_m (E_c J_c + sum_j E_r J_r / (1 - beta_m x_j - gamma_m y_j)) [beta_m, gamma_m]
 
-which is analytic at k = 0 (no -0.001 offset needed).  :mod:`vp_model.literal` evaluates
+which is analytic at k = 0 (no -0.001 offset needed).  :mod:`vp_model.statics.literal` evaluates
 Eqs. (28)-(29) disk by disk and the tests check the two agree.
 
 Eq. (27) makes the rod moment E_r J_r k_{m,j}; it is a potential force only for a fixed

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import backend as _backend
 from .contact import Friction
 from .lumping import Lumping
 from .results import InputError
@@ -42,7 +43,7 @@ class VPOptions:
         in-plane unknowns beta; ``None`` decides from the load (statics and dynamics, see
         :func:`vp_model.model.is_planar`); the modes read ``None`` as ``False`` (both bending
         planes, so out-of-plane modes are found).
-    Statics (:func:`vp_model.statics.solve_static`)
+    Statics (:func:`vp_model.statics.solve.solve_static`)
         ``contact_method``: ``"direct"`` (closed-form least squares) or ``"iterative"`` (the
         paper's lsqnonlin route; the Newton Jacobian always uses the direct solver).
         ``contact``: ``"paper"`` (default: Eqs. (32)-(34) with the contact least squares) or
@@ -57,6 +58,10 @@ class VPOptions:
         contact forces, then with them (Sec. 6.1).  ``continuation``: if Newton fails, ramp the
         tensions from zero with adaptive increments.  ``raise_on_failure``: raise
         :class:`vp_model.results.ConvergenceError` instead of returning ``converged=False``.
+    Execution
+        ``backend``: ``"auto"`` (default), ``"numba"`` (the compiled kernels) or ``"numpy"``
+        (the reference path); the one rule is :func:`vp_model.backend.decide`, and every
+        result records what ran (``result.backend``).
     """
 
     subsegments: int = 1
@@ -72,6 +77,7 @@ class VPOptions:
     contact: str = "paper"
     holes: str = "tied"
     rod_subsegments: int | None = None
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         # None means the default, as the keyword interface always allowed
@@ -105,6 +111,7 @@ class VPOptions:
             raise InputError("VPOptions.holes='free' needs contact='coupled': the paper's contact model "
                              "(Eqs. (32)-(34)) has the rods along the disk normals (tied holes) only",
                              field="holes")
+        _backend.check(self.backend)
         rs = self.rod_subsegments
         if rs is not None and (not isinstance(rs, (int, np.integer)) or isinstance(rs, bool) or rs < 2):
             raise InputError(f"VPOptions.rod_subsegments must be None or an integer >= 2 (arcs per disk spacing "

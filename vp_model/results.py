@@ -104,6 +104,8 @@ class StaticResult:
     contact_forces_n: dict | None = None
     #: Model-specific extras (discretisation, lumping, convergence attempts ...).
     details: dict = field(default_factory=dict)
+    #: Where the solve ran (VP: :func:`vp_model.backend.record`; empty for models without a choice).
+    backend: dict = field(default_factory=dict)
 
     @property
     def tip_position_m(self) -> np.ndarray:
@@ -127,6 +129,8 @@ class StaticResult:
         if self.contact_forces_n is not None:
             out["contact_forces_n"] = {k: np.asarray(v).tolist() for k, v in self.contact_forces_n.items()}
         out.update(to_jsonable(self.details))
+        if self.backend:
+            out["backend"] = to_jsonable(self.backend)
         return out
 
 
@@ -146,6 +150,8 @@ class ModalResult:
     #: (:func:`label_mode`, the one rule of every model).
     labels: tuple[str, ...] = ()
     details: dict = field(default_factory=dict)
+    #: Where the solve ran (VP: :func:`vp_model.backend.record`; empty for models without a choice).
+    backend: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         out = {
@@ -157,6 +163,8 @@ class ModalResult:
             "wall_time_s": float(self.wall_time_s),
         }
         out.update(to_jsonable(self.details))
+        if self.backend:
+            out["backend"] = to_jsonable(self.backend)
         return out
 
 

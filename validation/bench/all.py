@@ -1,6 +1,6 @@
 """Every performance figure in one table: ``python -m validation.bench all [--repeats N]``.
 
-Today's path (the numpy reference, ``vp_model.kernels.ENABLED = False``) beside the new one
+Today's path (the numpy reference, ``vp_model.kernels.planar.ENABLED = False``) beside the new one
 (compiled kernels), medians of ``--repeats`` runs measured alternately in one run, and the
 ratio (new speed / old speed).  Rows: the right-hand side per call (planar, spatial), the
 2.56 s runs (Newmark, RK45 and Radau at rtol 1e-3) as real-time factors, the VP statics and
@@ -32,8 +32,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--t-end", type=float, default=2.56)
     a = ap.parse_args(argv)
-    from vp_model import Friction, Lumping, VPOptions, cached_model, kernels, prototype, simulate, solve_static
-    from vp_model.dynamic_system import VPDynamics
+    from vp_model import Friction, Lumping, VPOptions, cached_model, prototype, simulate, solve_static
+    from vp_model.kernels import planar as kernels
+    from vp_model.dynamics.system import VPDynamics
 
     from validation.cases import PAPER_MU_ESTIMATE, get_case
 
@@ -82,7 +83,7 @@ def main(argv=None) -> int:
                          False, "<= 5"))
         o, n_ = both(lambda: per_call_us("jac", 300))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
-    from vp_model import kernels_spatial
+    from vp_model.kernels import spatial as kernels_spatial
     for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
         T = get_case(name, dynamic=True).load.tension_vector(design)
         g = np.array([0, 0, -9.81])
@@ -115,7 +116,7 @@ def main(argv=None) -> int:
             rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
             if method in ("RK45", "Radau") and reps and kernels.available():
                 # the step loop's own share: solve_ivp around the compiled RHS (old) vs the loop compiled too
-                from vp_model import kernels_ivp
+                from vp_model.kernels import ivp as kernels_ivp
                 keep = kernels_ivp.supported
                 ivp_old, ivp_new = [], []
                 for _ in range(reps):
@@ -128,7 +129,7 @@ def main(argv=None) -> int:
                 rows.append((f"{method} rtol 1e-3, {name}: solve_ivp + compiled RHS -> compiled loop", "x real time",
                              statistics.median(ivp_old), statistics.median(ivp_new), True, target))
 
-    from vp_model import kernels_static
+    from vp_model.kernels import static as kernels_static
     mode = kernels_static.MODE
     kernels_static.MODE = "on"            # kernels.ENABLED (toggled by both()) picks the path
     try:

@@ -4,7 +4,7 @@
 per case (planar and spatial, frictionless, gravity 9.81), the median static solve time of
 the coupled contact (tied and free holes; compiled residual, and the free-hole solve on the
 numpy path beside it), of today's paper contact (``contact_method="direct"``)
-and of the paper-literal transcription (:mod:`vp_model.literal`), measured side by side in
+and of the paper-literal transcription (:mod:`vp_model.statics.literal`), measured side by side in
 one run, with Newton iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark
 run with the coupled contact (tied, free; compiled kernels), the paper contact beside it and
 0.5 s of the coupled numpy path: wall and CPU seconds and the real-time factor (wall /
@@ -28,7 +28,7 @@ CASES = (("rod11-30N", {"1-1": 30.0}, "planar"), ("rod22-30N", {"2-2": 30.0}, "p
 
 def main(argv: list[str] | None = None) -> int:
     from vp_model import LoadCase, Lumping, VPOptions, prototype, solve_static
-    from vp_model.literal import solve_static_literal
+    from vp_model.statics.literal import solve_static_literal
 
     ap = argparse.ArgumentParser(prog="python -m validation.bench coupled")
     ap.add_argument("--repeat", type=int, default=20, help="timed repetitions of the coupled and paper paths")
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dyn-repeat", type=int, default=3, help="timed repetitions of each dynamics run")
     args = ap.parse_args(argv)
 
-    from vp_model import kernels, kernels_static
+    from vp_model.kernels import planar as kernels, static as kernels_static
 
     kernels_static.MODE = "on"          # the compiled paths (a long run), numpy beside them
     design = prototype()
@@ -84,7 +84,8 @@ def _dynamics(design, repeat: int) -> None:
     is slow); wall and CPU seconds (medians), real-time factor = wall / simulated time."""
     import time
 
-    from vp_model import LoadCase, VPOptions, kernels, simulate
+    from vp_model import LoadCase, VPOptions, simulate
+    from vp_model.kernels import planar as kernels
 
     load = LoadCase(tensions_n={"1-1": 10.0})
 

@@ -48,7 +48,7 @@ def _case(name: str):
 
 #: Tight references of the speed part: (method, rtol, atol).
 REFERENCE = {"zero-actuation": ("DOP853", 1e-8, 1e-11), "rod11-10N": ("Radau", 1e-8, 1e-11)}
-#: The speed part's method list: solve_ivp's and the fixed-step Newmark of vp_model.integrators.
+#: The speed part's method list: solve_ivp's and the fixed-step Newmark of vp_model.dynamics.integrators.
 SPEED_METHODS = ["RK45", "Radau", "LSODA", "newmark"]
 #: Runs longer than this (s) are not repeated by ``--repeats``.
 CHEAP_S = 5.0

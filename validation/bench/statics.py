@@ -4,7 +4,7 @@
 
 * for the zero-actuation case, rods 1-1 / 2-2 at 30 N with friction (planar) and rod 1-2 at
   10 N with friction (both bending planes): the median solve time
-  of the numpy path (``vp_model.kernels_static.MODE = "off"``) and of the compiled static kernel
+  of the numpy path (``vp_model.kernels.static.MODE = "off"``) and of the compiled static kernel
   (``"on"``), measured alternately in one run, their ratio and the issue-13 target, Newton
   iterations, the largest disk-position difference kernel - numpy, and the paper-literal
   transcription's time, function evaluations and distance;
@@ -61,7 +61,7 @@ import time
 t0 = time.perf_counter()
 import numpy as np
 from vp_model import Friction, Lumping, cached_model, prototype
-from vp_model import kernels_static as ks
+from vp_model.kernels import static as ks
 fr = cached_model(prototype(), 1, Lumping()).frames
 t1 = time.perf_counter()
 ks.StaticKernel(fr, Friction(mu=0.22))
@@ -84,9 +84,10 @@ def _process(args, env) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from vp_model import Friction, VPOptions, kernels, prototype, solve_static
-    from vp_model import kernels_static as ks
-    from vp_model.literal import solve_static_literal
+    from vp_model import Friction, VPOptions, prototype, solve_static
+    from vp_model.kernels import planar as kernels
+    from vp_model.kernels import static as ks
+    from vp_model.statics.literal import solve_static_literal
 
     from validation.cases import PAPER_MU_ESTIMATE, get_case
 

@@ -12,7 +12,7 @@ from .common import (CLIError, add_common, check_output_file, emit, emit_cases, 
 
 
 def add_parser(sub) -> None:
-    from vp_model.dynamics import METHODS, START_RULES
+    from vp_model.dynamics.simulation import METHODS, START_RULES
 
     from . import _vp
 
@@ -62,7 +62,7 @@ def add_parser(sub) -> None:
 
 
 def _read_tension_csv(path: str):
-    from vp_model.dynamics import TensionInput
+    from vp_model.dynamics.simulation import TensionInput
 
     try:
         with open(path, newline="") as fh:
@@ -115,7 +115,7 @@ def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from vp_model.dynamics import NewtonConvergenceError, SingularMassError, TensionInput, simulate
+    from vp_model.dynamics.simulation import NewtonConvergenceError, SingularMassError, TensionInput, simulate
     from vp_model.loadcase import LoadCase
 
     from validation.cases import get_case, list_cases

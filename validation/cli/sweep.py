@@ -16,7 +16,7 @@ MAP_NAME = "design_sweep_map.json"
 
 
 def default_map_path(cache=None) -> Path:
-    from validation.studies.runner import default_cache_dir
+    from validation.execution.cache import default_cache_dir
 
     return Path(cache or default_cache_dir()) / MAP_NAME
 
@@ -38,7 +38,7 @@ def _add_execution(p) -> bool:
 
 
 def add_parser(sub) -> None:
-    from validation.studies import design_sweep as ds
+    from validation import sweep as ds
 
     p = sub.add_parser("sweep", help="design sweep: where the VP model holds 1 %% (trust map, rules)",
                        description="Sample designs around the prototype (Sobol, fixed seed), run the VP variants and "
@@ -102,23 +102,21 @@ def _runner(args, cache, progress):
         from .execution import make_runner
 
         return make_runner(args, cache, progress=progress)
-    from validation.studies.runner import GridRunner
+    from validation.execution.runner import GridRunner
 
     return GridRunner(cache, progress=progress, workers=args.workers)
 
 
 def run(args: argparse.Namespace) -> int:
-    from .execution import run_with_kernels
-
-    return run_with_kernels(_run, args)      # compiled VP kernels, as vpfea validate
+    return _run(args)      # the VP's backend is VPOptions.backend's rule (vp_model.backend): no env switch
 
 
 def _run(args: argparse.Namespace) -> int:
     import time
 
-    from validation.studies import design_sweep as ds
-    from validation.studies import sweep_map as sm
-    from validation.studies.runner import default_cache_dir
+    from validation import sweep as ds
+    from validation.execution.cache import default_cache_dir
+    from validation.sweep import sweep_map as sm
 
     from .common import progress_enabled
 
@@ -172,7 +170,7 @@ def _run(args: argparse.Namespace) -> int:
     _atomic_text(default_map_path(cache), _json(the_map))
     figures = []
     if not args.no_figures and rows:
-        from validation.sweep_plots import write_all
+        from validation.sweep.sweep_plots import write_all
 
         figures = write_all([r for r in rows if "point_error" not in r], out / "figures")
     payload = {"out": str(out), "map": str(out / MAP_NAME), "map_in_cache": str(default_map_path(cache)),

@@ -29,9 +29,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .execution import run_with_kernels
-
-    return run_with_kernels(_run, args)
+    return _run(args)      # the VP's backend is VPOptions.backend's rule (vp_model.backend): no env switch
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -51,7 +49,7 @@ def _run(args: argparse.Namespace) -> int:
     from .execution import default_workers
 
     default_workers(args, parallel=not args.quick)
-    from validation.studies.runner import code_fingerprint, default_cache_dir
+    from validation.execution.cache import code_fingerprint, default_cache_dir
 
     cache = args.cache if args.cache is not None else default_cache_dir()
     with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}", progress) as runner:

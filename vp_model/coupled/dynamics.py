@@ -14,7 +14,7 @@ dQ/dq = K_cc - K_cy K_yy^-1 K_yc (+ L E_c J_c), so complex-step lanes q + i h e_
 integrators' and the linearisation's Jacobians) get Q_rods(q_r) + i h (dQ/dq) e_k, exact to
 first order, as the complex step needs.
 
-:class:`CoupledDynamics` is :class:`vp_model.dynamic_system.VPDynamics` with the paper's
+:class:`CoupledDynamics` is :class:`vp_model.dynamics.system.VPDynamics` with the paper's
 actuation (Eqs. (31)-(50)) and the rods' lumped stiffness (Eqs. (26)-(28)) replaced by
 Q_rods, solved at every right-hand-side evaluation (real states: first-order predictor from
 the last solve and chord iterations, no Jacobian; complex-step lanes: Newton and the Schur
@@ -29,7 +29,7 @@ fixed point (phi from |f_n|, the rods re-solved, until |f_n| changes by < 1e-9 r
 (d Q/d phi)(d phi/d q-dot), d Q/d phi = -K_cy K_yy^-1 dR_y/dphi; the dependence of |f_n| on q is
 left out of it (the modified Newton converges without it).  The linearised modes take the
 rest state without friction and friction's damping inside the saturation band, as the
-paper contact's (:mod:`vp_model.modes`).  Energies: the friction work is the exact sum of
+paper contact's (:mod:`vp_model.dynamics.modes`).  Energies: the friction work is the exact sum of
 phi d-dot from the rods solved at each sample; the elastic energy reported by simulate is
 still the paper's lumped one, not the coupled rods' own bending energy.
 """
@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamic_system import VPDynamics
+from ..dynamics.system import VPDynamics
 from ..loads import elastic_forces
 from ..results import ConvergenceError, InputError
 from .statics import concentric_rods, contact_state, initial_guess
@@ -90,7 +90,7 @@ class CondensedRods:
         s = self.sysm
         blk, pad = s.blk, s.blk_pad
         k = s.kernel() if s.planar else None
-        if k is not None:       # the same iteration, compiled (vp_model.coupled.kernel._chord)
+        if k is not None:       # the same iteration, compiled (vp_model.kernels.coupled._chord)
             if self._rod_row is None:
                 self._rod_row = np.zeros(s.n, dtype=bool)
                 self._rod_row[self.rows] = True
@@ -339,10 +339,10 @@ class CoupledDynamics(VPDynamics):
     """:class:`VPDynamics` with the coupled contact (massless quasi-static rods, :class:`CondensedRods`)."""
 
     def __init__(self, model, tension, gravity_m_s2, sysm: CoupledSystem, *, planar: bool = False,
-                 fast_planar: bool = True, check_mass: bool = True, friction=None):
+                 fast_planar: bool = True, check_mass: bool = True, friction=None, backend: str = "auto"):
         R = model.frames.n_rods
         super().__init__(model, np.zeros(R), gravity_m_s2, None, planar=planar, fast_planar=fast_planar,
-                         check_mass=check_mass)
+                         check_mass=check_mass, backend=backend)
         if callable(tension):
             self.rod_tension = tension
         else:
@@ -350,7 +350,6 @@ class CoupledDynamics(VPDynamics):
             self.rod_tension = lambda t: Tc
         if sysm.planar != self.planar:
             raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
-        sysm.want_kernel()
         #: the holes' Coulomb friction (Eq. (45) on the coupled multipliers), or None
         self.hole_friction = friction if friction is not None and friction.mu > 0 else None
         self.rods = CondensedRods(sysm, friction=self.hole_friction)
@@ -358,15 +357,15 @@ class CoupledDynamics(VPDynamics):
         #: the core's own planar terms (no tension) by the compiled kernel, or None (numpy)
         self.core_kernel = None
         if self.fast:
-            from .. import kernels as _k
+            if self.backend == "numba":
+                from ..kernels import planar as _k
 
-            if _k.ENABLED and _k.available():
                 self.core_kernel = _k.PlanarKernel(self.frames, self.gravity, self.friction)
                 self.kernel_note = (f"{type(self).__name__}: compiled core terms and coupled residual "
-                                    "(vp_model.kernels, vp_model.coupled.kernel)")
+                                    "(vp_model.kernels.planar, vp_model.kernels.coupled)")
         self._T0 = np.zeros(R)
 
-    #: Newmark settings (:class:`vp_model.integrators.GeneralizedAlpha`): a Jacobian (the rods'
+    #: Newmark settings (:class:`vp_model.dynamics.integrators.GeneralizedAlpha`): a Jacobian (the rods'
     #: exact Schur complement) costs about three right-hand sides here, so it is refreshed only
     #: after a step that needed more than 6 Newton iterations (4 for the paper's contact).
     #: Measured on the 2.56 s rod 1-1 10 N run: CPU 2.40 s -> 1.55 s (tied), 3.51 s -> 2.67 s
@@ -419,12 +418,11 @@ class CoupledDynamics(VPDynamics):
 
 def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True,
                      check_mass: bool = True) -> CoupledDynamics:
-    """The coupled dynamic system for :func:`vp_model.dynamics.simulate` and the modes."""
+    """The coupled dynamic system for :func:`vp_model.dynamics.simulation.simulate` and the modes."""
     from .statics import rod_subsegments_of
 
-    # a system of its own (not the statics' cached one): the dynamics switches its compiled
-    # residual on (want_kernel), the statics keep their process-wide rule
+    # a system of its own (not the statics' cached one): the dynamics keeps its own state
     sysm = CoupledSystem(model.frames, planar=planar, tied=opts.holes == "tied",
-                         rod_subsegments=rod_subsegments_of(opts))
-    return CoupledDynamics(model, tension, gravity, sysm, planar=planar,
-                           fast_planar=fast_planar, check_mass=check_mass, friction=opts.friction)
+                         rod_subsegments=rod_subsegments_of(opts), backend=opts.backend)
+    return CoupledDynamics(model, tension, gravity, sysm, planar=planar, fast_planar=fast_planar,
+                           check_mass=check_mass, friction=opts.friction, backend=opts.backend)

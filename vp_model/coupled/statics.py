@@ -32,6 +32,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .. import backend
 from ..design import RobotDesign
 from ..loadcase import LoadCase
 from ..model import cached_model, is_planar
@@ -51,11 +52,13 @@ def rod_subsegments_of(opts: VPOptions) -> int:
 
 def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> CoupledSystem:
     """The (cached) KKT system of a design for these options."""
-    key = (design, opts.subsegments, opts.lumping, bool(planar), opts.holes, rod_subsegments_of(opts))
+    key = (design, opts.subsegments, opts.lumping, bool(planar), opts.holes, rod_subsegments_of(opts),
+           backend.resolve(opts.backend))
     sysm = _SYSTEMS.get(key)
     if sysm is None:
         fr = cached_model(design, opts.subsegments, opts.lumping).frames
-        sysm = CoupledSystem(fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts))
+        sysm = CoupledSystem(fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts),
+                             backend=opts.backend)
         if len(_SYSTEMS) > 64:
             _SYSTEMS.clear()
         _SYSTEMS[key] = sysm
@@ -359,4 +362,7 @@ def _assemble(design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, 
     details.update(fr.describe())
     return StaticResult(model="vp", converged=bool(ok), disk_positions_m=disk_p, dofs=int(sysm.n), wall_time_s=wall,
                         iterations=int(total), residual=float(res), message=msg, curvatures_per_m=q,
-                        contact_forces_n=contact, details=details)
+                        contact_forces_n=contact, details=details,
+                        backend=backend.record(opts.backend, "numba" if sysm.kernel() is not None else "numpy",
+                                               "" if sysm.kernel() is not None or sysm.backend == "numpy"
+                                               else "the compiled coupled residual covers planar systems only"))

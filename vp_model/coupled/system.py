@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import backend as _backend
 from ..kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
 from ..lumping import Frames
 from ..newton import COMPLEX_STEP
@@ -54,8 +55,11 @@ __all__ = ["CoupledSystem"]
 class CoupledSystem:
     """Unknown layout, residual and Jacobian of the coupled model for one design and options."""
 
-    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int):
+    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int,
+                 backend: str = "auto"):
         self.frames = fr = frames
+        #: ``"numba"`` or ``"numpy"`` (:func:`vp_model.backend.resolve` of the option)
+        self.backend = _backend.resolve(backend)
         self.planar, self.tied, self.m = bool(planar), bool(tied), int(rod_subsegments)
         m = self.m
         nc = 1 if planar else 2
@@ -188,30 +192,17 @@ class CoupledSystem:
         self.mass = fr.mass_kg
 
     def kernel(self):
-        """The compiled planar residual (:mod:`vp_model.coupled.kernel`) or None (numpy path).
+        """The compiled planar residual (:mod:`vp_model.kernels.coupled`) or None (numpy path).
 
-        Built for the dynamics (:meth:`want_kernel`) and, for statics, when
-        :func:`vp_model.kernels_static.use_kernels` says so: ``VPFEA_KERNELS=1``, or numba
-        already imported (auto), so that a one-off ``vpfea static`` does not pay ~1-2 s of numba
-        import and cache loading for a 40 ms solve."""
-        from .. import kernels as _k
-
-        from ..kernels_static import _mode, use_kernels
-
-        if not _k.ENABLED or _mode() == "off":
+        Built on the ``numba`` backend (:mod:`vp_model.backend`) for planar systems."""
+        if self.backend == "numpy":
             return None
         k = getattr(self, "_kernel", False)
         if k is False:
-            if not (getattr(self, "_want_kernel", False) or use_kernels()):
-                return None
-            from .kernel import kernel_for
+            from ..kernels.coupled import kernel_for
 
             self._kernel = k = kernel_for(self)
         return k
-
-    def want_kernel(self) -> None:
-        """Use the compiled residual from now on (the dynamics: thousands of residuals per run)."""
-        self._want_kernel = True
 
     def backbone_tensions(self, tensions) -> np.ndarray:
         """Design tension vector (rods of the design) -> backbone tensions (summed over merged rods)."""

@@ -6,7 +6,7 @@ About a rest state q_e of the dynamic model (V_wgt(q_e, 0) = 0)::
 
     M q-ddot + C q-dot + K q = 0,   K = -dV_wgt/dq,  C = -dV_wgt/dq-dot,  M = M_wgt(q_e)
 
-with K and C exact by the complex step (every term is analytic, see :mod:`vp_model.dynamics`).
+with K and C exact by the complex step (every term is analytic, see :mod:`vp_model.dynamics.simulation`).
 The velocity terms of V_wgt are quadratic in q-dot, so they add nothing to K or C; C comes
 only from friction inside its saturation band (Eq. (45): sat(d-dot/d_sat) = d-dot/d_sat,
 a viscous damper).  Undamped natural frequencies solve K phi = omega^2 M phi
@@ -24,7 +24,7 @@ partial linear velocities of the disk frames), normalised to unit maximum displa
 FFT route (Sec. 6.5)
 --------------------
 :func:`fft_peak` and :class:`FFTPeak` (the FFT of a simulated free response) live in
-:mod:`vp_model.spectrum` and are importable from here.
+:mod:`vp_model.dynamics.spectrum` and are importable from here.
 """
 
 from __future__ import annotations
@@ -35,18 +35,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 
-from .contact import Friction
-from .design import RobotDesign
-from .dynamic_system import VPDynamics
-from .kinematics import chain_kinematics, partial_velocity_matrices
-from .loadcase import LoadCase
-from .lumping import Lumping
-from .model import cached_model
-from .newton import complex_step_jacobian, complex_step_lanes
-from .options import VPOptions
-from .results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
+from .. import backend as _backend
+from ..contact import Friction
+from ..design import RobotDesign
+from .system import VPDynamics
+from ..kinematics import chain_kinematics, partial_velocity_matrices
+from ..loadcase import LoadCase
+from ..lumping import Lumping
+from ..model import cached_model
+from ..newton import complex_step_jacobian, complex_step_lanes
+from ..options import VPOptions
+from ..results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
 from .spectrum import FFTPeak, fft_peak
-from .statics import solve_static
+from ..statics.solve import solve_static
 
 __all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
 #: Share of a mode's squared disk displacement in one direction to call it bending in it.
@@ -72,13 +73,15 @@ class Linearisation:
 
 def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments: int = 1,
               lumping: Lumping | None = None, friction: Friction | None = None,
-              planar: bool = False, q_eq=None, coupled: VPOptions | None = None) -> Linearisation:
+              planar: bool = False, q_eq=None, coupled: VPOptions | None = None,
+              backend: str = "auto") -> Linearisation:
     """Linearise the dynamic model about its rest state for ``load`` (see the module text).
 
     ``planar=False`` (default) keeps both bending planes (2 S unknowns), so in- and
     out-of-plane modes are found; ``q_eq`` (S, 2) overrides the equilibrium solve.
     ``coupled``: the options of the coupled contact (``contact="coupled"``): rest state from its
     statics, massless quasi-static rods condensed onto the core (:mod:`vp_model.coupled.dynamics`).
+    ``backend``: :mod:`vp_model.backend` (``coupled`` carries its own).
     """
     if coupled is not None:
         return _linearise_coupled(design, load, coupled, planar, q_eq)
@@ -90,7 +93,7 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
     msg = "given"
     if q_eq is None:
         st = solve_static(design, load, subsegments=subsegments, lumping=lumping,
-                          friction=replace(friction, mu=0.0), planar=None if not planar else True)
+                          friction=replace(friction, mu=0.0), planar=None if not planar else True, backend=backend)
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
         q_eq = np.array(st.curvatures_per_m, dtype=float)
@@ -98,16 +101,14 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
     sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, friction, planar=planar,
-                      check_mass=False)
+                      check_mass=False, backend=backend)
     x = sysd.free(q_eq)
     n = x.size
     T = load.tension_vector(design)
-    from .kernels_spatial import SpatialKernel
-
     # q-dot enters V_wgt quadratically (bias accelerations, gyroscopic moments) except through
     # friction, so at q-dot = 0 the damping C is exactly zero without friction or tension
     rates = bool(friction.mu > 0 and np.any(T))
-    if isinstance(sysd.kernel, SpatialKernel) and sysd.kernel.supports(T):
+    if sysd.kernel is not None and hasattr(sysd.kernel, "forcing_jacobian") and sysd.kernel.supports(T):
         # the compiled spatial terms: one complex lane per unknown, no solve by M (equal to the
         # numpy path below to 1e-13; at 16 subsegments about 3 s instead of 11-18 s)
         M, dV = sysd.kernel.forcing_jacobian(np.concatenate([x, np.zeros(n)]), T, rates)
@@ -128,7 +129,7 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
 
 
 def _linearise_coupled(design, load, opts: VPOptions, planar: bool, q_eq) -> Linearisation:
-    from .coupled.dynamics import coupled_dynamics
+    from ..coupled.dynamics import coupled_dynamics
 
     load = load or LoadCase()
     opts = replace(opts, planar=planar)
@@ -196,7 +197,7 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
     planar = opts.modes_planar()
     subsegments = opts.subsegments
     lin = linearise(design, load, subsegments=subsegments, lumping=opts.lumping, friction=opts.friction,
-                    planar=planar, coupled=opts if opts.contact == "coupled" else None)
+                    planar=planar, coupled=opts if opts.contact == "coupled" else None, backend=opts.backend)
     n = lin.M.shape[0]
     k = min(int(n_modes), n)
     mass_pd = _positive_definite(lin.M)
@@ -259,4 +260,5 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
         "contact": opts.contact,
     }
     return ModalResult(model="vp", frequencies_hz=freqs, mode_shapes=shapes, dofs=n, wall_time_s=wall,
-                       labels=mode_labels(shapes), details=details)
+                       labels=mode_labels(shapes), details=details,
+                       backend=_backend.record(opts.backend, _backend.resolve(opts.backend)))

@@ -9,7 +9,7 @@ M_wgt(q) q-ddot = V_wgt(q, q-dot), with (Eqs. (56)-(57))::
 
 V_i, W_i (3 x n) are the partial linear and angular velocities (Eq. (2)) and a_i, alpha_i
 the bias accelerations sum_k v-dot_{i,k} q-dot_k, sum_k omega-dot_{i,k} q-dot_k (Eq. (54)),
-computed in closed form by :mod:`vp_model.dynamics_kinematics`.  Because the kinematics
+computed in closed form by :mod:`vp_model.dynamics.kinematics`.  Because the kinematics
 use the exact angular velocity of the local frames (:mod:`vp_model.kinematics`), these are
 exactly Lagrange's equations for T = 1/2 q-dot^T M_wgt q-dot: without friction and
 actuation, planar motion conserves T + U exactly (the tests check it).
@@ -25,7 +25,7 @@ saturation decides its branch on real parts), so d f / dX is evaluated exactly b
 step (:mod:`vp_model.newton`), all 2 n lanes X + i h e_k in one batched call.
 
 Planar cases (Sec. 6.1) integrate only beta and beta-dot; their right-hand side is the fast
-planar path of :mod:`vp_model.dynamics_planar` (equal to the general chain to round-off).
+planar path of :mod:`vp_model.dynamics.planar` (equal to the general chain to round-off).
 One real state goes through :meth:`VPDynamics.rhs` with a LAPACK Cholesky solve of M_wgt.
 """
 
@@ -33,13 +33,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .contact import Friction, actuation_loads
-from .dynamics_kinematics import chain_bias_accelerations
-from .dynamics_planar import PlanarDynamics
-from .kinematics import chain_kinematics, generalised_forces, partial_velocity_matrices
-from .loads import elastic_forces, sliding_displacements
-from .model import VPModel
-from .newton import complex_step_jacobian, complex_step_lanes
+from .. import backend as _backend
+from ..contact import Friction, actuation_loads
+from .kinematics import chain_bias_accelerations
+from .planar import PlanarDynamics
+from ..kinematics import chain_kinematics, generalised_forces, partial_velocity_matrices
+from ..loads import elastic_forces, sliding_displacements
+from ..model import VPModel
+from ..newton import complex_step_jacobian, complex_step_lanes
 
 __all__ = ["VPDynamics", "SingularMassError"]
 
@@ -67,7 +68,7 @@ class VPDynamics:
     planar
         Integrate only beta, beta-dot (gamma = 0 is an invariant for the load).
     fast_planar
-        Use the fast planar path (:mod:`vp_model.dynamics_planar`) for planar runs (default);
+        Use the fast planar path (:mod:`vp_model.dynamics.planar`) for planar runs (default);
         False evaluates the general chain and keeps only the beta columns (for cross-checks).
 
     Coordinates: the free unknowns x (n,) are beta (planar, n = S) or q.ravel() (n = 2 S);
@@ -76,8 +77,11 @@ class VPDynamics:
 
     def __init__(self, model: VPModel, tension, gravity_m_s2, friction: Friction | None = None, *,
                  planar: bool = False, fast_planar: bool = True, check_mass: bool = True,
-                 kernels: bool | None = None):
+                 backend: str = "auto"):
         self.model = model
+        #: the backend option and what :func:`vp_model.backend.resolve` made of it
+        self.backend_requested = backend
+        self.backend = _backend.resolve(backend)
         self.frames = fr = model.frames
         self.friction = friction or Friction()
         self.planar = bool(planar)
@@ -95,27 +99,24 @@ class VPDynamics:
         self.fast = self.planar and fast_planar
         if self.fast:
             self.pd = PlanarDynamics(fr, self.gravity, self.friction)
-        #: the compiled planar kernel (vp_model.kernels) or None; ``kernels=False`` forces numpy
+        #: the compiled kernel (vp_model.kernels.planar or .spatial) or None (numpy path)
         self.kernel = None
         self.kernel_note = None
         # subclasses that change the terms (vp_model.coupled) keep the numpy path
         custom = type(self)._terms_planar is not VPDynamics._terms_planar
         if custom:
             self.kernel_note = f"{type(self).__name__}: numpy path (its terms are not in the compiled kernel)"
-        elif self.fast and kernels is not False:
-            from . import kernels as _k
+        elif self.backend == "numpy":
+            self.kernel_note = "backend numpy: numpy path"
+        elif self.fast:
+            from ..kernels import planar as _k
 
-            if not (kernels or _k.ENABLED):
-                self.kernel_note = "compiled kernels switched off (vp_model.kernels.ENABLED): numpy path"
-            elif _k.available():
-                self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
-            else:
-                self.kernel_note = _k.unavailable_reason()
-        elif not self.fast and not custom:     # the general (spatial) chain's compiled kernel
-            from . import kernels_spatial
+            self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
+        else:     # the general (spatial) chain's compiled kernel
+            from ..kernels import spatial as kernels_spatial
 
             self.kernel, self.kernel_note = kernels_spatial.for_dynamics(
-                fr, self.gravity, self.friction, planar=self.planar, fast=self.fast, custom=custom, kernels=kernels)
+                fr, self.gravity, self.friction, planar=self.planar, fast=self.fast, custom=custom)
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)
@@ -145,7 +146,7 @@ class VPDynamics:
         return self._terms_general(x, xd, t, forces)
 
     def _terms_planar(self, beta, beta_dot, t, forces):
-        """The fast planar path (:mod:`vp_model.dynamics_planar`)."""
+        """The fast planar path (:mod:`vp_model.dynamics.planar`)."""
         if not forces:
             return self.pd.terms(beta)
         return self.pd.terms(beta, beta_dot, self.tension(t))

@@ -1,14 +1,14 @@
 """Time response of the VP model, Eqs. (53)-(58): :func:`simulate` and its integrators.
 
 The equations of motion M_wgt(q) q-ddot = V_wgt(q, q-dot) are :class:`VPDynamics`
-(:mod:`vp_model.dynamic_system`); their first-order form Eq. (58), X = [q; q-dot], is
+(:mod:`vp_model.dynamics.system`); their first-order form Eq. (58), X = [q; q-dot], is
 integrated by one of the solvers of :data:`INTEGRATORS`, a name -> solver registry in the way
 :func:`scipy.integrate.solve_ivp` keeps its ``METHODS``: the solve_ivp methods (RK45 is the
 analogue of the paper's ode45), and ``"newmark"``, the fixed-step implicit trapezoidal Newmark
-/ generalised-alpha solver of :mod:`vp_model.integrators`.  Adding an integrator is one
+/ generalised-alpha solver of :mod:`vp_model.dynamics.integrators`.  Adding an integrator is one
 :func:`register_integrator` call.  Where the compiled planar kernel applies (constant tensions
 on a span), RK45 and Radau run scipy's own step algorithm compiled around it
-(:mod:`vp_model.kernels_ivp`) and "newmark" its loop compiled (:mod:`vp_model.kernels_newmark`).
+(:mod:`vp_model.kernels.ivp`) and "newmark" its loop compiled (:mod:`vp_model.kernels.newmark`).
 
 Releasing the robot from straight excites all its planar modes (8.8 ... 900 Hz for the
 prototype) and the model has no damping, so an error-controlled method must resolve the
@@ -24,12 +24,12 @@ samples (so their accuracy follows the output rate, ``dt_out``).
 
 ``TensionInput``, ``VPDynamics``, ``DynamicResult``, ``SingularMassError`` and
 ``NewtonConvergenceError`` are importable from here as before; they live in
-:mod:`vp_model.loadcase`, :mod:`vp_model.dynamic_system`, :mod:`vp_model.dynamic_result` and
-:mod:`vp_model.integrators`.
+:mod:`vp_model.loadcase`, :mod:`vp_model.dynamics.system`, :mod:`vp_model.dynamics.result` and
+:mod:`vp_model.dynamics.integrators`.
 
 About 420 lines in one module: :func:`simulate` and the integrator registry it reads belong
 together (the registry is what ``METHODS`` lists), and the lazy imports that keep scipy out
-of ``import vp_model.dynamics`` add a few lines.
+of ``import vp_model.dynamics.simulation`` add a few lines.
 """
 
 from __future__ import annotations
@@ -40,18 +40,19 @@ from typing import Callable
 
 import numpy as np
 
-from .design import RobotDesign
-from .dynamic_result import DynamicResult
-from .loadcase import LoadCase, TensionInput
-from .loads import elastic_energy, gravity_energy
-from .model import cached_model, is_planar
-from .options import VPOptions
-from .statics import solve_static
+from .. import backend as _backend
+from ..design import RobotDesign
+from .result import DynamicResult
+from ..loadcase import LoadCase, TensionInput
+from ..loads import elastic_energy, gravity_energy
+from ..model import cached_model, is_planar
+from ..options import VPOptions
+from ..statics.solve import solve_static
 
-# VPDynamics, SingularMassError (vp_model.dynamic_system), NewtonConvergenceError and the
-# integrators (vp_model.integrators, scipy.integrate) are imported on first use: importing this
+# VPDynamics, SingularMassError (vp_model.dynamics.system), NewtonConvergenceError and the
+# integrators (vp_model.dynamics.integrators, scipy.integrate) are imported on first use: importing this
 # module for METHODS / START_RULES (the CLI's --help) does not load scipy.
-_LAZY = {"VPDynamics": "dynamic_system", "SingularMassError": "dynamic_system",
+_LAZY = {"VPDynamics": "system", "SingularMassError": "system",
          "NewtonConvergenceError": "integrators", "integrate_fixed": "integrators"}
 
 
@@ -152,8 +153,8 @@ def register_integrator(integrator: Integrator) -> Integrator:
 def _solve_ivp_run(method: str, implicit: bool):
     def run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         a, b = span
-        if method in ("RK45", "Radau"):         # the same algorithm compiled with the planar kernel
-            from . import kernels_ivp
+        if method in ("RK45", "Radau") and getattr(system, "kernel", None) is not None:
+            from ..kernels import ivp as kernels_ivp   # the same algorithm compiled with the planar kernel
 
             if kernels_ivp.supported(system, span, s, method):
                 r = kernels_ivp.run(method, system, span, X, t_eval, s)
@@ -185,9 +186,11 @@ def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
     from .integrators import integrate_fixed
 
     kw.update(getattr(system, "newmark_options", {}))      # a system's own Newton settings
-    from . import kernels_newmark
+    kernels_newmark = None
+    if getattr(system, "kernel", None) is not None:
+        from ..kernels import newmark as kernels_newmark
 
-    if kernels_newmark.supported(system, span, s):      # the same loop, compiled with the planar kernel
+    if kernels_newmark is not None and kernels_newmark.supported(system, span, s):   # the same loop, compiled
         from .integrators import GeneralizedAlpha
 
         solver = GeneralizedAlpha(system.rhs, span[0], X, span[1], **kw)
@@ -347,7 +350,7 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     method
         A name of :data:`INTEGRATORS`: a solve_ivp method (RK45 is the paper's ode45
         analogue) or "newmark", the fixed-step implicit trapezoidal Newmark (``rho_inf = 1``)
-        or generalised-alpha (``rho_inf < 1``) solver of :mod:`vp_model.integrators`, step
+        or generalised-alpha (``rho_inf < 1``) solver of :mod:`vp_model.dynamics.integrators`, step
         from ``period_tol``.
     rtol, atol
         Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45);
@@ -400,12 +403,12 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     planar = is_planar(fr, tmax, g) if opts.planar is None else opts.planar
     q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
     if opts.contact == "coupled":
-        from .coupled.dynamics import coupled_dynamics
+        from ..coupled.dynamics import coupled_dynamics
         sys_ = coupled_dynamics(design, opts, model, tfun, g, planar, fast_planar)
     else:
-        from .dynamic_system import VPDynamics
+        from .system import VPDynamics
 
-        sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar)
+        sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar, backend=opts.backend)
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])
     settings = RunSettings(rtol, atol, max_step, first_step, jac, rho_inf, period_tol, newton_tol)
@@ -416,7 +419,7 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     tp = time.perf_counter()
     x, xd = Y[:, :n], Y[:, n:]
     q, qd = sys_.full_q(x), sys_.full_q(xd)
-    from .kinematics import frame_positions_planar
+    from ..kinematics import frame_positions_planar
 
     p_frames = frame_positions_planar(q, fr.lengths_m) if planar else model.kinematics(q).p
     disks = p_frames[:, fr.disk_frames, :]
@@ -450,4 +453,7 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
                          friction_work_j=Wf, tension_work_j=Wt, steps=counts["steps"], nfev=counts["nfev"],
                          njev=counts["njev"], nlu=counts["nlu"], states=2 * n, wall_time_s=wall,
                          post_time_s=post, rtol=rtol, atol=float(np.max(atol)), planar=bool(planar),
-                         details=details)
+                         details=details, backend=_backend.record(
+                             opts.backend, "numba" if (getattr(sys_, "kernel", None) is not None
+                                                       or getattr(sys_, "core_kernel", None) is not None) else "numpy",
+                             "" if sys_.backend == "numpy" else (getattr(sys_, "kernel_note", None) or "")))

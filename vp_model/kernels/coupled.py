@@ -8,8 +8,8 @@ generalised forces (:func:`~vp_model.coupled.chain.planar_chain_forces`) and the
 (:func:`vp_model.kinematics.generalised_forces`, Eq. (4)), in one pass.  Real lanes and
 complex-step lanes (the Jacobian's) share the code (numba specialises per dtype).  The numpy
 residual is the reference; the tests hold the kernel to it at 1e-12 on random states, with
-friction, subsegments and both hole models.  ``VPFEA_KERNELS=0`` (or
-``vp_model.kernels.ENABLED = False``) keeps the numpy path.
+friction, subsegments and both hole models.  A ``numpy`` backend
+(:mod:`vp_model.backend`) keeps the numpy path.
 
 The series functions use the numpy path's rule: the Taylor series of
 :data:`vp_model.kinematics._SERIES` for |theta^2| < 0.1, the closed forms above.
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from .. import kernels as _kernels
+from . import planar as _kernels
 from ..kinematics import _SERIES, _SERIES_LIMIT
 
 __all__ = ["PlanarCoupledKernel", "kernel_for"]
@@ -251,10 +251,8 @@ _CHORD = None
 def _compiled():
     global _FUNC, _CHORD
     if _FUNC is None:
-        nb = _kernels._numba()
-        if nb is None:
-            raise RuntimeError(_kernels.unavailable_reason())
-        jit = nb.njit(cache=True, fastmath=False, nogil=True)
+        from .jit import njit as jit
+
         g = globals()
         g["_series"] = jit(_series)
         g["_residual"] = _FUNC = jit(_residual)
@@ -321,7 +319,9 @@ class PlanarCoupledKernel:
 
 
 def kernel_for(sysm):
-    """The compiled planar kernel for ``sysm``, or None (spatial, kernels off, numba missing)."""
-    if not sysm.planar or not _kernels.ENABLED or not _kernels.available():
+    """The compiled planar kernel for ``sysm``, or None (spatial systems have none).
+
+    The caller has decided the backend (:mod:`vp_model.backend`)."""
+    if not sysm.planar:
         return None
     return PlanarCoupledKernel(sysm)

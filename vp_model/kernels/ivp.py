@@ -3,14 +3,14 @@ interpreter.
 
 :func:`scipy.integrate.solve_ivp` spends, per step of the prototype's planar model, about
 15-20 us of Python around each 3-5 us call of the compiled right-hand side
-(:mod:`vp_model.kernels`): a released robot excites its 900 Hz mode, which an explicit method
+(:mod:`vp_model.kernels.planar`): a released robot excites its 900 Hz mode, which an explicit method
 must resolve (about 14,000 RK45 steps for 2.56 s), so the bookkeeping, not the physics, set the
 cost.  :func:`run` takes the same algorithms -- scipy's own ``_step_impl`` of
 :class:`scipy.integrate.RK45` (Dormand-Prince 5(4), error norm, safety factor, step limits,
 ``min_step``) and of :class:`scipy.integrate.Radau` (Radau IIA, order 5: simplified Newton on the
 transformed collocation system with a real and a complex LU, the error estimate, the
 Hairer-Wanner step predictor, Jacobian reuse) with their dense outputs -- into one compiled loop
-each (:func:`vp_model.kernels._rk45_loop`, :func:`vp_model.kernels._radau_loop`) for a span with
+each (:func:`vp_model.kernels.planar._rk45_loop`, :func:`vp_model.kernels.planar._radau_loop`) for a span with
 constant tensions.  The scipy solver object is constructed as usual and gives the start:
 validated tolerances, f(t0), the initial step of ``select_initial_step``, the first Jacobian and
 Radau's Newton tolerance; the Butcher and transformation coefficients are read from scipy, so
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels as _kernels
-from .newton import COMPLEX_STEP
+from . import planar as _kernels
+from ..newton import COMPLEX_STEP
 
 __all__ = ["METHODS", "IVPRun", "supported", "run"]
 
@@ -39,7 +39,7 @@ METHODS = ("RK45", "Radau")
 
 @dataclass
 class IVPRun:
-    """What :func:`run` returns for one span (the fields of :class:`vp_model.dynamics.Span`)."""
+    """What :func:`run` returns for one span (the fields of :class:`vp_model.dynamics.simulation.Span`)."""
 
     #: states at the requested output times (len, 2 n)
     Y: np.ndarray

@@ -1,13 +1,13 @@
 """Compiled (numba) static kernels of the VP model: the residual, its Jacobian and Newton.
 
-:func:`vp_model.statics.solve_static` on the paper's contact spends ~1 ms (zero actuation)
+:func:`vp_model.statics.solve.solve_static` on the paper's contact spends ~1 ms (zero actuation)
 to ~7 ms (rod 2-2 at 30 N with friction) in numpy calls of ~1 us each on 8-element arrays,
 per Newton iteration a batched complex-step evaluation of the whole model.  Here the same
 computation is one compiled function per Newton attempt:
 
 * :func:`_residual` -- the planar static residual Q(beta) = Q_el + Q_gr + Q_act of
   :meth:`vp_model.model.VPModel.generalised_forces` (``planar=True``) for one state: the
-  planar chain in chord form (as :mod:`vp_model.kernels`), the elastic law of Eqs. (23)-(29)
+  planar chain in chord form (as :mod:`vp_model.kernels.planar`), the elastic law of Eqs. (23)-(29)
   (NaN where a rod's 1 - k delta <= 0, as :func:`vp_model.loads.elastic_forces`), gravity,
   and every tensioned rod's end force and, with ``contacts``, the paper contact: the
   augmented least squares of :func:`vp_model.contact.ls_operator` (regularisation floored at
@@ -31,13 +31,7 @@ The numpy path stays the reference (``tests/test_kernels_static.py``).  Outside 
 closed form the statics use the numpy path: tolerance-mode friction (``Friction.tol``) and
 the iterative contact method.
 
-When it is used (:func:`use_kernels`): ``VPFEA_KERNELS=0`` (or ``vp_model.kernels.ENABLED =
-False``) never; ``VPFEA_KERNELS=1`` (or :data:`MODE` ``"on"``) always; unset (``auto``) if numba
-is already imported when the process makes its first paper-contact static solve (a dynamics
-run, the benchmarks), decided once so that a process never switches paths mid-run (the two
-agree to ~1e-15 m, not bit for bit).  Importing numba and loading the cached kernel costs
-~0.7 s, so a one-off ``vpfea static`` keeps the numpy path and does not get slower; a long
-study that wants the kernel from its first solve sets ``VPFEA_KERNELS=1``.
+Whether it is used is :mod:`vp_model.backend`'s decision (``VPOptions.backend``).
 
 About 1150 lines in one module: numba's on-disk cache is checked against the caller's source
 file only, so the residuals and the Newton loop that calls them must sit in one module (a
@@ -48,59 +42,26 @@ residual is one compiled function whose terms share every intermediate.
 from __future__ import annotations
 
 import math
-import os
-import sys
 import time
 
 import numpy as np
 
-from . import kernels as _kernels
-from .newton import COMPLEX_STEP, NewtonReport
-from .series import TERMS, TERMS_SMALL, taylor_matrix
+from . import planar as _kernels
+from ..newton import COMPLEX_STEP, NewtonReport
+from ..series import TERMS, TERMS_SMALL, taylor_matrix
 
-__all__ = ["use_kernels", "StaticKernel", "static_kernel", "MODE", "SOLVES", "compile_seconds"]
-
-#: "auto" (default, from VPFEA_KERNELS unset/"auto"), "on" or "off"; see the module text.
-MODE = None
+__all__ = ["StaticKernel", "static_kernel", "SOLVES", "compile_seconds"]
 
 _FUNCS: dict = {}
 _COMPILE_S: dict = {}
 _CACHE: dict = {}
 _BY_ID: dict = {}
-_AUTO = None
 #: Newton attempts that ran on the kernel in this process (read by the tests).
 SOLVES = 0
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
 #: C, S, A, B, dS, dA of the spatial chain (vp_model.kinematics: Taylor for |w| < 0.1)
 _MAT_K = taylor_matrix([(0, 0), (1, 0), (2, 0), (3, 0), (1, 1), (2, 1)], TERMS_SMALL)
 _KMIN = 1e-9  # 1/m, as vp_model.contact
-
-
-def _mode() -> str:
-    if MODE is not None:
-        return MODE
-    v = os.environ.get("VPFEA_KERNELS", "auto").strip().lower()
-    if v in ("0", "no", "off", "false", "numpy"):
-        return "off"
-    if v in ("", "auto"):
-        return "auto"
-    return "on"
-
-
-def use_kernels() -> bool:
-    """Should this static solve use the compiled kernel (see the module text)?"""
-    global _AUTO
-    if not _kernels.ENABLED:
-        return False
-    mode = _mode()
-    if mode == "off":
-        return False
-    if mode == "auto":
-        if _AUTO is None:      # decided once per process: no mid-run switch between the two paths
-            _AUTO = "numba" in sys.modules
-        if not _AUTO:
-            return False
-    return _kernels.available()
 
 
 def compile_seconds() -> dict:
@@ -934,10 +895,8 @@ def _compiled():
     """The njit-compiled kernels (compiled or loaded from the disk cache on first use)."""
     if _FUNCS:
         return _FUNCS
-    nb = _kernels._numba()
-    if nb is None:
-        raise RuntimeError(_kernels.unavailable_reason())
-    jit = nb.njit(cache=True, fastmath=False, nogil=True)
+    from .jit import njit as jit
+
     g = globals()
     for name in ("_gauss", "_residual", "_residual_spatial", "_eval", "_lanes", "_norm"):
         g[name] = jit(g[name])
@@ -1084,7 +1043,7 @@ class StaticKernel:
 
         ``report`` the last :meth:`newton` result at that state: its recorded solution is reused.
         """
-        from .contact import ContactSolution, RodContact
+        from ..contact import ContactSolution, RodContact
 
         T = np.asarray(tensions, dtype=float)
         R, nm, ni, S = self.R, self.ncmax, self._n_iter, self.S
@@ -1143,7 +1102,7 @@ class StaticKernel:
         return pos, ContactSolution(tuple(rods))
 
     def contact_forces_on_rods(self, info) -> dict:
-        """rod name -> (end disk, 3) forces of the disks on the rod (as vp_model.statics)."""
+        """rod name -> (end disk, 3) forces of the disks on the rod (as vp_model.statics.solve)."""
         out = {name: np.zeros((e, 3)) for name, e in zip(self.names, self.end_disks)}
         for rc in info.rods:
             arr = out[rc.name]

@@ -20,12 +20,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from .design import RobotDesign
-from .loadcase import LoadCase
-from .model import VPModel, cached_model, is_planar
-from .newton import NewtonReport, newton_solve
-from .options import VPOptions
-from .results import ConvergenceError, StaticResult
+from .. import backend as _backend
+from ..design import RobotDesign
+from ..loadcase import LoadCase
+from ..model import VPModel, cached_model, is_planar
+from ..newton import NewtonReport, newton_solve
+from ..options import VPOptions
+from ..results import ConvergenceError, StaticResult
 
 # cached_model, NewtonReport and newton_solve live in vp_model.model / vp_model.newton; the
 # names stay importable from here for existing callers
@@ -66,7 +67,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPO
     """
     opts = VPOptions.resolve(options, **overrides)
     if opts.contact == "coupled":
-        from .coupled import solve_static_coupled
+        from ..coupled import solve_static_coupled
         return solve_static_coupled(design, load, opts)
     return _solve(design, load, opts, q0)
 
@@ -118,20 +119,23 @@ def _is_planar(frames, tensions, g) -> bool:
     return out
 
 
-def _static_kernel(frames, friction, tensions, planar: bool, method: str):
-    """The compiled static kernel for this solve, or None for the numpy path.
+def _static_kernel(frames, friction, tensions, planar: bool, method: str, backend: str):
+    """(the compiled static kernel for this solve or None for the numpy path, why numpy).
 
-    Direct contact solve, fixed-iteration friction (planar: tensioned rods in the x-z plane)
-    and :func:`vp_model.kernels_static.use_kernels` (switch and auto rule) -- numba is imported
-    only then.
+    The kernel covers the direct contact solve with fixed-iteration friction (planar:
+    tensioned rods in the x-z plane) on the ``numba`` backend (:mod:`vp_model.backend`);
+    numba is imported only then.
     """
-    if method != "direct" or friction.tol is not None:
-        return None
-    from . import kernels_static
-    if not kernels_static.use_kernels():
-        return None
+    if backend == "numpy":
+        return None, ""
+    if method != "direct":
+        return None, "the compiled kernel covers contact_method='direct' only"
+    if friction.tol is not None:
+        return None, "the compiled kernel covers fixed-iteration friction only (Friction.tol is set)"
+    from ..kernels import static as kernels_static
+
     k = kernels_static.static_kernel(frames, friction, spatial=not planar)
-    return k if k.supports(tensions) else None
+    return (k, "") if k.supports(tensions) else (None, "the compiled kernel does not cover this load")
 
 
 def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> StaticResult:
@@ -177,12 +181,13 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     total_it = 0
     steps = []
     actuated = bool(np.any(tensions))
-    kern = _static_kernel(fr, friction, tensions, planar, contact_method)
+    ran = _backend.resolve(opts.backend)
+    kern, why_numpy = _static_kernel(fr, friction, tensions, planar, contact_method, ran)
     g2 = kern.g2(g) if kern is not None else None
 
     def attempt(x_start, ld, contacts, method, label):
         nonlocal total_it
-        if kern is not None:     # the compiled residual, Jacobian and Newton loop (vp_model.kernels_static)
+        if kern is not None:     # the compiled residual, Jacobian and Newton loop (vp_model.kernels.static)
             rep_ = kern.newton(x_start, tensions if ld is load else ld.tension_vector(design), g2, contacts,
                                scale=scale, tol=tol, max_iterations=opts.max_iterations)
         else:
@@ -248,4 +253,5 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
                         iterations=total_it, residual=rep.residual, message=message,
                         curvatures_per_m=np.array(q, dtype=float),
                         contact_forces_n=(kern.contact_forces_on_rods(info) if kern is not None
-                                          else _contact_forces_on_rods(model, info)), details=details)
+                                          else _contact_forces_on_rods(model, info)), details=details,
+                        backend=_backend.record(opts.backend, "numba" if kern is not None else "numpy", why_numpy))

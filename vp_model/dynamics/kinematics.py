@@ -39,7 +39,7 @@ Planar chain
 For gamma = 0 (Sec. 6.1's planar cases) every frame rotates about y0 by Theta_i = sum_{m<=i}
 beta_m L_m, and the chord of arc m is L_m sinc(h_m) [sin mu_m, 0, cos mu_m] with the half
 angle h_m = beta_m L_m / 2 and the chord angle mu_m = Theta_{m-1} + h_m.  The planar chain
-of the dynamics is evaluated from these S-vectors only by :mod:`vp_model.dynamics_planar`
+of the dynamics is evaluated from these S-vectors only by :mod:`vp_model.dynamics.planar`
 (tested against :func:`vp_model.kinematics.chain_kinematics`); :class:`FramePose` carries its
 frame poses to the contact routine.
 """
@@ -50,8 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import ChainKinematics
-from .series import TERMS, taylor, taylor_matrix
+from ..kinematics import ChainKinematics
+from ..series import TERMS, taylor, taylor_matrix
 
 __all__ = ["series_derivatives", "local_bias", "chain_bias_accelerations", "FramePose"]
 
@@ -143,7 +143,7 @@ class FramePose:
     """Positions ``p`` (..., S, 3) and orientations ``R`` (..., S, 3, 3) of the frames.
 
     What :func:`vp_model.contact.actuation_loads` reads from a :class:`ChainKinematics`
-    (``kin.p`` and ``kin.R``); the planar chain of :mod:`vp_model.dynamics_planar` supplies it
+    (``kin.p`` and ``kin.R``); the planar chain of :mod:`vp_model.dynamics.planar` supplies it
     without the general recursion.
     """
 

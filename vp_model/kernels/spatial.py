@@ -1,6 +1,6 @@
 """Compiled (numba) spatial right-hand side of the VP dynamics, Eq. (58), and its Jacobian.
 
-The general (two bending planes) right-hand side of :class:`vp_model.dynamic_system.VPDynamics`
+The general (two bending planes) right-hand side of :class:`vp_model.dynamics.system.VPDynamics`
 (``_terms_general`` + ``rhs_batch``) costs ~0.7-1 ms per call in numpy on the prototype's
 8 frames (16 unknowns): call overhead again.  :func:`_rhs` is the same computation as one
 compiled function with scalar loops, generic over float64 / complex128:
@@ -10,7 +10,7 @@ compiled function with scalar loops, generic over float64 / complex128:
   closed forms above), the partial velocities of
   :func:`vp_model.kinematics.partial_velocity_matrices` and the mass matrix
   M_wgt = sum_i m_i V_i^T V_i + (R_i^T W_i)^T diag(I_i) (R_i^T W_i) (upper triangle, mirrored);
-* the bias accelerations of :func:`vp_model.dynamics_kinematics.chain_bias_accelerations`
+* the bias accelerations of :func:`vp_model.dynamics.kinematics.chain_bias_accelerations`
   (``series_derivatives``: Taylor for |w| < 1), the gyroscopic moments of Eq. (55) and gravity;
 * the elastic forces of Eqs. (23)-(29) (NaN where a rod's 1 - k delta <= 0);
 * every tensioned rod's paper contact (:func:`vp_model.contact.actuation_loads` with q-dot:
@@ -23,7 +23,7 @@ compiled function with scalar loops, generic over float64 / complex128:
 :func:`_jac` is the complex-step Jacobian (2 n lanes X + i h e_k in a compiled loop).
 
 Not compiled (numpy path): tolerance-mode friction (``Friction.tol``), the planar general
-chain (``planar=True, fast_planar=False``; the planar kernel of :mod:`vp_model.kernels` serves
+chain (``planar=True, fast_planar=False``; the planar kernel of :mod:`vp_model.kernels.planar` serves
 planar runs) and subclasses with their own terms (:mod:`vp_model.coupled`).
 
 Wiring: :func:`for_dynamics` returns (kernel or None, note) for a ``VPDynamics``; its
@@ -43,9 +43,9 @@ import time
 
 import numpy as np
 
-from . import kernels as _kernels
-from .newton import COMPLEX_STEP
-from .series import TERMS, TERMS_SMALL, taylor_matrix
+from . import planar as _kernels
+from ..newton import COMPLEX_STEP
+from ..series import TERMS, TERMS_SMALL, taylor_matrix
 
 __all__ = ["SpatialKernel", "for_dynamics", "compile_seconds"]
 
@@ -662,7 +662,7 @@ def _rhs(X, T, P, I):
 def _forcing_jac(X, T, P, I, h, lanes):
     """(M_wgt (n, n) at the real state X, dV_wgt/dX (n, 2 n)) by the complex step over the
     first ``lanes`` of the 2 n lanes X + i h e_k (columns beyond are zero): the linearisation's
-    K = -dV/dq and C = -dV/dq-dot (vp_model.modes), with no solve by M (which a lumping with
+    K = -dV/dq and C = -dV/dq-dot (vp_model.dynamics.modes), with no solve by M (which a lumping with
     massless frames leaves singular)."""
     nn = X.shape[0]
     n = nn // 2
@@ -697,10 +697,8 @@ def _compiled():
     """The njit-compiled kernels (compiled or loaded from the disk cache on first use)."""
     if _FUNCS:
         return _FUNCS
-    nb = _kernels._numba()
-    if nb is None:
-        raise RuntimeError(_kernels.unavailable_reason())
-    jit = nb.njit(cache=True, fastmath=False, nogil=True)
+    from .jit import njit as jit
+
     g = globals()
     g["_gauss"] = jit(_gauss)
     g["_terms"] = jit(_terms)
@@ -712,7 +710,7 @@ def _compiled():
 
 
 class SpatialKernel:
-    """The compiled spatial right-hand side of one :class:`vp_model.dynamic_system.VPDynamics`.
+    """The compiled spatial right-hand side of one :class:`vp_model.dynamics.system.VPDynamics`.
 
     ``frames``, ``gravity`` (3,) and ``friction`` as ``VPDynamics``; the state is X = [q.ravel(),
     q-dot.ravel()] (4 S,) as ``VPDynamics(planar=False)``.  Parameters packed once:
@@ -781,21 +779,21 @@ class SpatialKernel:
 
     def forcing_jacobian(self, X, tensions, rates: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(M_wgt (2 S, 2 S), dV_wgt / dX (2 S, 4 S)) at the real state X, by the complex step
-        inside the kernel (:func:`vp_model.modes.linearise`: K = -dV/dq, C = -dV/dq-dot);
+        inside the kernel (:func:`vp_model.dynamics.modes.linearise`: K = -dV/dq, C = -dV/dq-dot);
         ``rates=False`` leaves the q-dot columns zero (not computed)."""
         X = np.ascontiguousarray(X, dtype=float)
         lanes = X.size if rates else X.size // 2
         return _compiled()["forcing_jac"](X, np.asarray(tensions, dtype=float), self.P, self.I, COMPLEX_STEP, lanes)
 
 
-def for_dynamics(frames, gravity, friction, *, planar: bool, fast: bool, custom: bool, kernels=None):
+def for_dynamics(frames, gravity, friction, *, planar: bool, fast: bool, custom: bool, backend: str = "numba"):
     """(kernel or None, note or None) for a ``VPDynamics`` on the general (spatial) chain.
 
     The one-line hook in ``VPDynamics.__init__`` (the branch ``elif not self.fast and not
     custom``)::
 
         self.kernel, self.kernel_note = kernels_spatial.for_dynamics(fr, self.gravity, self.friction,
-            planar=self.planar, fast=self.fast, custom=custom, kernels=kernels)
+            planar=self.planar, fast=self.fast, custom=custom, backend=backend)
     """
     if custom:
         return None, None
@@ -803,10 +801,6 @@ def for_dynamics(frames, gravity, friction, *, planar: bool, fast: bool, custom:
         return None, None
     if planar:
         return None, "planar general chain (fast_planar=False): numpy path"
-    if kernels is False:
+    if backend == "numpy":
         return None, None
-    if not (kernels or _kernels.ENABLED):
-        return None, "compiled kernels switched off (vp_model.kernels.ENABLED): numpy path"
-    if not _kernels.available():
-        return None, _kernels.unavailable_reason()
     return SpatialKernel(frames, gravity, friction), None

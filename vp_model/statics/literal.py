@@ -1,7 +1,7 @@
 """A literal transcription of the paper's static algorithm (Secs. 3-6.1), as a baseline.
 
 Written the way the paper describes its MATLAB implementation, loop by loop, for two uses:
-an independent check of the optimised path (:mod:`vp_model.statics`), and the "before"
+an independent check of the optimised path (:mod:`vp_model.statics.solve`), and the "before"
 column of the speed benchmark (``python -m validation.bench statics``).
 
 * Kinematics per subsegment with k, phi = atan2(gamma, beta), theta (Eqs. (8)-(11)), the
@@ -28,12 +28,12 @@ import time
 import numpy as np
 from scipy.optimize import fsolve, least_squares
 
-from .contact import Friction
-from .design import RobotDesign
-from .loadcase import LoadCase
-from .lumping import Lumping, build_frames
-from .model import is_planar
-from .results import StaticResult
+from ..contact import Friction
+from ..design import RobotDesign
+from ..loadcase import LoadCase
+from ..lumping import Lumping, build_frames
+from ..model import is_planar
+from ..results import StaticResult
 
 __all__ = ["solve_static_literal"]
 

@@ -70,7 +70,7 @@ import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
 from scipy.linalg.lapack import dgetrf as _dgetrf, dgetrs as _dgetrs
 
-from .results import ConvergenceError
+from ..results import ConvergenceError
 
 __all__ = ["GeneralizedAlpha", "NewtonConvergenceError", "alpha_parameters", "trapezoidal_frequency",
            "step_for_period_error", "period_error"]

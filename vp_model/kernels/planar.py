@@ -1,11 +1,11 @@
 """Compiled (numba) kernels of the VP dynamics: the planar right-hand side and its Jacobian.
 
 The planar right-hand side of Eq. (58) for the paper's dynamic cases (8 unknowns) costs
-~45 numpy calls of ~1 us each on 8-element arrays in :mod:`vp_model.dynamics_planar`: call
+~45 numpy calls of ~1 us each on 8-element arrays in :mod:`vp_model.dynamics.planar`: call
 overhead, not arithmetic.  :func:`planar_rhs` is the same computation as one compiled
 function with scalar loops (one implementation, generic over float64 / complex128):
 
-* the planar chain (chord form) of :class:`vp_model.dynamics_planar.PlanarDynamics`:
+* the planar chain (chord form) of :class:`vp_model.dynamics.planar.PlanarDynamics`:
   the series functions sigma, sigma', sigma'' (Taylor for |w| < 1, closed forms beyond),
   the stacked linear partials G, M_wgt = G^T diag(m) G + T^T diag(I_yy) T, the bias
   accelerations, gravity and the elastic forces of Eqs. (23)-(29);
@@ -18,16 +18,16 @@ function with scalar loops (one implementation, generic over float64 / complex12
 :func:`planar_jac` is the complex-step Jacobian inside the kernel: the 2 n lanes
 X + i h e_k evaluated in a compiled loop, exact to round-off.
 
-The numpy path (:mod:`vp_model.dynamics_planar`) is kept as the reference these kernels are
-tested against (``tests/test_kernels.py``).  Compiled code is cached on disk (``cache=True``,
+The numpy path (:mod:`vp_model.dynamics.planar`) is kept as the reference these kernels are
+tested against (``tests/test_kernels.py``).  Compiled code is cached on disk (:mod:`vp_model.kernels.jit`,
 ``NUMBA_CACHE_DIR`` to move it): the first process compiles (measured by
-:func:`compile_seconds`), later ones load.  Without numba (or with ``VPFEA_KERNELS=0``)
-:func:`available` is False and the dynamics use the numpy path.
+:func:`compile_seconds`), later ones load.  Whether it is used at all is
+:mod:`vp_model.backend`'s decision.
 
 About 750 lines in one module: the kernel is one compiled function of the whole planar
 right-hand side (numba inlines nothing across modules it does not see as one unit, and the
 terms share every intermediate), and splitting it would split what the tests compare.  The
-fixed-step Newmark loop that calls it (:mod:`vp_model.kernels_newmark`) sits here too:
+fixed-step Newmark loop that calls it (:mod:`vp_model.kernels.newmark`) sits here too:
 numba's on-disk cache is checked against the caller's own source file only.
 
 Not compiled here (numpy path): the general spatial chain, tolerance-mode friction
@@ -37,61 +37,20 @@ Not compiled here (numpy path): the general spatial chain, tolerance-mode fricti
 from __future__ import annotations
 
 import math
-import os
 import time
 
 import numpy as np
 
-from .newton import COMPLEX_STEP
-from .series import TERMS, taylor_matrix
+from ..newton import COMPLEX_STEP
+from ..series import TERMS, taylor_matrix
 
-__all__ = ["available", "unavailable_reason", "PlanarKernel", "compile_seconds"]
+__all__ = ["PlanarKernel", "compile_seconds"]
 
-#: Use the compiled kernels where they apply (switch off to run the numpy reference path).
-ENABLED = True
-
-_REASON: str | None = None
-_NB = None
 _FUNCS: dict = {}
 _COMPILE_S: dict = {}
 
 #: (TERMS, 3) power-series coefficients in w of S = c_1, S', S'' (as dynamics_planar)
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
-
-
-_OFF_REASON = "compiled kernels disabled (VPFEA_KERNELS=0): numpy path"
-
-
-def _numba():
-    """numba, or None (disabled, or not importable: :func:`unavailable_reason` says why).
-    ``VPFEA_KERNELS`` is read at every call, so a process that pins it after numba was
-    loaded (a test comparing against workers that start with it) gets the path it asks for."""
-    global _NB, _REASON
-    if os.environ.get("VPFEA_KERNELS", "1").strip().lower() in ("0", "no", "off", "false", "numpy"):
-        _REASON = _OFF_REASON
-        return None
-    if _REASON == _OFF_REASON:
-        _REASON = None
-    if _NB is not None or _REASON is not None:
-        return _NB
-    try:
-        import numba
-    except Exception as exc:          # pragma: no cover - depends on the environment
-        _REASON = f"numba unavailable ({type(exc).__name__}: {exc}): numpy path"
-        return None
-    _NB = numba
-    return numba
-
-
-def available() -> bool:
-    """Can the compiled kernels be used (numba importable and not disabled)?"""
-    return _numba() is not None
-
-
-def unavailable_reason() -> str | None:
-    """The one-line note why the numpy path is used, or None."""
-    _numba()
-    return _REASON
 
 
 def compile_seconds() -> dict:
@@ -429,7 +388,7 @@ def _planar_jac(X, T, L, mass, Iyy, g2, hx_all, core_ej, rod_ej, rod_end, rod_nc
 
 
 # ---------------------------------------------------------------------------------------------
-# the fixed-step Newmark loop around the planar RHS (vp_model.kernels_newmark drives it; it sits
+# the fixed-step Newmark loop around the planar RHS (vp_model.kernels.newmark drives it; it sits
 # here because numba's cache does not see changes of callees in other files)
 # ---------------------------------------------------------------------------------------------
 def _lu_factor(G, piv):
@@ -652,7 +611,7 @@ def _newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am,
 
 # ---------------------------------------------------------------------------------------------
 # the error-controlled solve_ivp methods RK45 and Radau, compiled around the planar RHS
-# (vp_model.kernels_ivp drives them; scipy's solver object gives the start: f0, h0, J0, tolerances)
+# (vp_model.kernels.ivp drives them; scipy's solver object gives the start: f0, h0, J0, tolerances)
 # ---------------------------------------------------------------------------------------------
 def _rms(x, scale):
     s = 0.0
@@ -1047,10 +1006,8 @@ def _compiled():
     global _rhs_c, _jac_c
     if _FUNCS:
         return _FUNCS
-    nb = _numba()
-    if nb is None:
-        raise RuntimeError(_REASON)
-    jit = nb.njit(cache=True, fastmath=False, nogil=True)
+    from .jit import njit as jit
+
     g = globals()
     g["_solve_inplace"] = solve = jit(_solve_inplace)
     g["_planar_terms"] = terms = jit(_planar_terms)
@@ -1069,9 +1026,9 @@ def _compiled():
 
 
 class PlanarKernel:
-    """The compiled planar right-hand side of one :class:`vp_model.dynamic_system.VPDynamics`.
+    """The compiled planar right-hand side of one :class:`vp_model.dynamics.system.VPDynamics`.
 
-    ``frames``, ``gravity`` (3,) and ``friction`` as :class:`~vp_model.dynamics_planar.PlanarDynamics`;
+    ``frames``, ``gravity`` (3,) and ``friction`` as :class:`~vp_model.dynamics.planar.PlanarDynamics`;
     :meth:`supports` says whether a tension vector is inside the kernel's closed form.
     """
 

@@ -1,6 +1,6 @@
 """The VP model's time response: :class:`DynamicResult` (SI units) and its outputs.
 
-Returned by :func:`vp_model.dynamics.simulate`: states, disk positions, energies and works
+Returned by :func:`vp_model.dynamics.simulation.simulate`: states, disk positions, energies and works
 at the output samples, integrator statistics, the JSON summary of ``vpfea dynamic`` and
 NPZ / CSV files.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .results import to_jsonable
+from ..results import to_jsonable
 from .spectrum import FFTPeak, fft_peak
 
 __all__ = ["DynamicResult"]
@@ -53,6 +53,8 @@ class DynamicResult:
     atol: float
     planar: bool
     details: dict = field(default_factory=dict)
+    #: Where the run ran (:func:`vp_model.backend.record`).
+    backend: dict = field(default_factory=dict)
 
     @property
     def tip_path_m(self) -> np.ndarray:
@@ -103,7 +105,7 @@ class DynamicResult:
     def fft_peak(self, disk: int = -1, component: int = 0, **kw) -> FFTPeak:
         """The paper's frequency route (Sec. 6.5): FFT peak of a disk's displacement.
 
-        ``disk`` is 1-based (or -1 for the tip); see :func:`vp_model.spectrum.fft_peak`.
+        ``disk`` is 1-based (or -1 for the tip); see :func:`vp_model.dynamics.spectrum.fft_peak`.
         """
         d = disk - 1 if disk > 0 else disk
         return fft_peak(self.t, self.disk_positions_m[:, d, component], **kw)
@@ -149,6 +151,8 @@ class DynamicResult:
                        fft_record_s=pk.record_s, fft_disk=fft_disk if fft_disk > 0
                        else self.disk_positions_m.shape[1])
         out.update(to_jsonable(self.details))
+        if self.backend:
+            out["backend"] = to_jsonable(self.backend)
         return to_jsonable(out)
 
     # --- files -------------------------------------------------------------------------------

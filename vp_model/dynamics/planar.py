@@ -2,8 +2,8 @@
 
 The planar cases of Sec. 6.1 (the paper's dynamic cases) have 8 unknowns; at that size every
 numpy call costs ~1 us of overhead whatever its work, so the right-hand side of
-:class:`vp_model.dynamic_system.VPDynamics` is dominated by call counts, not arithmetic.  This
-module is the planar chain of the dynamics (the chord form of :mod:`vp_model.dynamics_kinematics`)
+:class:`vp_model.dynamics.system.VPDynamics` is dominated by call counts, not arithmetic.  This
+module is the planar chain of the dynamics (the chord form of :mod:`vp_model.dynamics.kinematics`)
 and evaluates what the general path computes with :func:`vp_model.kinematics.chain_kinematics`
 + :func:`vp_model.contact.actuation_loads` + :func:`vp_model.loads.elastic_forces`, with
 
@@ -35,10 +35,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
-from .contact import Friction, actuation_loads, affine_contact_map, friction_fixed_point, ls_operator, sat
-from .dynamics_kinematics import FramePose, series_derivatives
-from .lumping import Frames
-from .series import TERMS, taylor, taylor_matrix
+from ..contact import Friction, actuation_loads, affine_contact_map, friction_fixed_point, ls_operator, sat
+from .kinematics import FramePose, series_derivatives
+from ..lumping import Frames
+from ..series import TERMS, taylor, taylor_matrix
 
 __all__ = ["PlanarDynamics"]
 

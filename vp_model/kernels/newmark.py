@@ -1,11 +1,11 @@
 """The fixed-step generalised-alpha (Newmark) loop compiled with the planar right-hand side.
 
-:func:`vp_model.integrators.integrate_fixed` steps :class:`~vp_model.integrators.GeneralizedAlpha`
+:func:`vp_model.dynamics.integrators.integrate_fixed` steps :class:`~vp_model.dynamics.integrators.GeneralizedAlpha`
 in Python: per Newton iteration a call into the compiled right-hand side (a few microseconds)
 and about as much again in interpreter overhead, per step the bookkeeping of ``_step_impl``.
 :func:`integrate_planar` runs the same algorithm -- the same step grid, predictor, modified
 Newton with its convergence rule, Jacobian refresh rule, step halving and resumption -- in one
-compiled loop (:func:`vp_model.kernels._newmark_loop`) around the planar right-hand side and
+compiled loop (:func:`vp_model.kernels.planar._newmark_loop`) around the planar right-hand side and
 complex-step Jacobian, for a span whose tensions are constant.  The solver object is constructed as usual
 (initial acceleration, Jacobian, step rule and :attr:`~GeneralizedAlpha.info`), the loop starts
 from its state and writes its counters back, so reports are unchanged.  The iteration matrix
@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels as _kernels
-from .newton import COMPLEX_STEP
+from . import planar as _kernels
+from ..newton import COMPLEX_STEP
 
 __all__ = ["integrate_planar", "supported"]
 
 
 def _compiled():
-    """The compiled loop (it lives in :mod:`vp_model.kernels`, beside the right-hand side it calls:
+    """The compiled loop (it lives in :mod:`vp_model.kernels.planar`, beside the right-hand side it calls:
     numba's on-disk cache is checked against the caller's source file only, so a loop in another
     file would keep running a changed right-hand side's old code from its cache)."""
     return _kernels._compiled()["newmark"]
@@ -35,7 +35,7 @@ def _compiled():
 def supported(system, span, settings) -> bool:
     """Can the span run in the compiled loop?  The planar kernel supports the (constant) tensions,
     the exact Jacobian is used and the scheme is the plain one (no solver subclass)."""
-    from .kernels_ivp import constant_kernel_span
+    from .ivp import constant_kernel_span
 
     return bool(settings.jac) and constant_kernel_span(system, span) is not None
 
@@ -43,8 +43,8 @@ def supported(system, span, settings) -> bool:
 def integrate_planar(solver, system, t_eval):
     """Run ``solver`` (a freshly constructed :class:`GeneralizedAlpha` on ``system.rhs``) to its
     end in the compiled loop; returns (Y at ``t_eval``, solver, step times, states) as
-    :func:`vp_model.integrators.integrate_fixed`."""
-    from .integrators import NewtonConvergenceError, hermite_quintic
+    :func:`vp_model.dynamics.integrators.integrate_fixed`."""
+    from ..dynamics.integrators import NewtonConvergenceError, hermite_quintic
 
     loop = _compiled()
     k = system.kernel

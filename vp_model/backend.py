@@ -1,0 +1,147 @@
+"""Where the VP model's code runs: the one backend decision of the suite.
+
+Every model and driver of :mod:`vp_model` (statics, coupled contact, modes, dynamics and
+their integrators) asks :func:`resolve` which backend to use, and nothing else decides:
+
+``"numba"``
+    the compiled kernels of :mod:`vp_model.kernels` (numba is imported, the kernels are
+    compiled on first use or loaded from their on-disk cache);
+``"numpy"``
+    the numpy reference path the kernels are tested against (numpy and scipy only);
+``"auto"`` (the default of :class:`vp_model.VPOptions` and of every command)
+    a deterministic rule that does not depend on what was imported before:
+
+    1. the environment variable :data:`ENV_VAR` (``VPFEA_BACKEND``) if it is set to
+       ``numba`` or ``numpy``; it is read once per process, here, at the first decision
+       (the 0.1 spelling ``VPFEA_KERNELS=0|1`` is still read, with a deprecation warning);
+    2. otherwise ``numba`` if numba can be imported, else ``numpy`` (with the reason).
+
+An explicit ``"numba"`` or ``"numpy"`` option is never overridden (the environment variable
+only steers ``"auto"``); asking for ``"numba"`` where numba cannot be imported is an
+:class:`~vp_model.results.InputError` naming ``backend``.
+
+Where the compiled kernels do not cover a case (for example tolerance-mode friction,
+``Friction.tol``, or the paper's iterative contact route) a ``numba`` run takes the numpy
+path for that part and says so: every result records what ran in ``result.backend``
+(:meth:`Backend.as_dict`: requested, ran, why, and per kernel whether numba compiled it in
+this process or loaded it from the cache).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+
+from .results import InputError
+
+__all__ = ["BACKENDS", "ENV_VAR", "Backend", "resolve", "decide", "numba_importable", "record"]
+
+#: The values of ``VPOptions.backend``.
+BACKENDS = ("auto", "numba", "numpy")
+#: The one environment variable of the backend rule (an override of ``"auto"`` only).
+ENV_VAR = "VPFEA_BACKEND"
+_LEGACY_VAR = "VPFEA_KERNELS"      # deprecated spelling (0 / 1), read only when ENV_VAR is unset
+
+_ENV: list = []            # [value or None], read once
+_NUMBA: list = []          # [(importable, reason)], probed once
+
+
+def _env_choice() -> str | None:
+    """``VPFEA_BACKEND`` as read at the first decision of this process (None if unset/auto)."""
+    if not _ENV:
+        raw = os.environ.get(ENV_VAR, "").strip().lower()
+        legacy = os.environ.get(_LEGACY_VAR)
+        if not raw and legacy is not None:        # the 0.1 switch: 0 -> numpy, 1 -> numba
+            warnings.warn(f"{_LEGACY_VAR} is deprecated: use {ENV_VAR}=numba|numpy|auto", DeprecationWarning,
+                          stacklevel=3)
+            raw = {"0": "numpy", "1": "numba"}.get(legacy.strip(), legacy.strip().lower())
+        if raw in ("", "auto"):
+            _ENV.append(None)
+        elif raw in ("numba", "numpy"):
+            _ENV.append(raw)
+        else:
+            raise InputError(f"{ENV_VAR}={raw!r}: must be one of auto, numba, numpy", field=ENV_VAR)
+    return _ENV[0]
+
+
+def numba_importable() -> tuple[bool, str]:
+    """(can numba be imported here, why not); probed once per process by importing it."""
+    if not _NUMBA:
+        try:
+            import numba  # noqa: F401
+        except Exception as exc:          # pragma: no cover - depends on the environment
+            _NUMBA.append((False, f"numba cannot be imported ({type(exc).__name__}: {exc})"))
+        else:
+            _NUMBA.append((True, ""))
+    return _NUMBA[0]
+
+
+def check(requested) -> str:
+    """``requested`` validated (one of :data:`BACKENDS`), or :class:`InputError` naming ``backend``."""
+    if not isinstance(requested, str) or requested not in BACKENDS:
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {requested!r}", field="backend")
+    return requested
+
+
+def decide(requested: str = "auto") -> tuple[str, str]:
+    """(``"numba"`` or ``"numpy"``, the reason) for a requested backend (the rule of the module text)."""
+    check(requested)
+    if requested == "numpy":
+        return "numpy", "requested"
+    if requested == "numba":
+        ok, why = numba_importable()
+        if not ok:
+            raise InputError(f"backend='numba' was requested but {why}; install the extra "
+                             "'vpfea[kernels]' or use backend='numpy'", field="backend")
+        return "numba", "requested"
+    env = _env_choice()
+    if env == "numpy":
+        return "numpy", f"{ENV_VAR}=numpy"
+    ok, why = numba_importable()
+    if env == "numba":
+        if not ok:
+            raise InputError(f"{ENV_VAR}=numba but {why}", field=ENV_VAR)
+        return "numba", f"{ENV_VAR}=numba"
+    if ok:
+        return "numba", "auto: numba is importable"
+    return "numpy", f"auto: {why}"
+
+
+def resolve(requested: str = "auto") -> str:
+    """``"numba"`` or ``"numpy"``: the backend a solve with option ``requested`` runs on."""
+    return decide(requested)[0]
+
+
+@dataclass(frozen=True)
+class Backend:
+    """What ran: recorded in every VP result (``result.backend``).
+
+    ``requested``: the option (auto, numba, numpy); ``ran``: numba or numpy; ``reason``: why
+    (the rule that decided, or why a numba run fell back to numpy for this solve);
+    ``kernels``: kernel name -> ``"compiled"`` (numba compiled it in this process),
+    ``"loaded"`` (from the on-disk cache) or ``"in memory"`` (already loaded earlier in
+    this process).
+    """
+
+    requested: str
+    ran: str
+    reason: str = ""
+    kernels: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"requested": self.requested, "ran": self.ran, "reason": self.reason, "kernels": dict(self.kernels)}
+
+
+def record(requested: str, ran: str, reason: str = "", kernels=None) -> dict:
+    """The ``backend`` dict of a result: ``ran`` with ``reason`` and the compile/load status of
+    ``kernels`` (names of :func:`vp_model.kernels.jit.status` entries; ``None``: every kernel
+    the process has run so far; only asked for on numba)."""
+    status = {}
+    if ran == "numba":
+        from .kernels import jit
+
+        status = jit.status(kernels)
+    if not reason:
+        reason = decide(requested)[1] if ran == resolve(requested) else "kernel does not cover this case"
+    return Backend(requested, ran, reason, status).as_dict()

@@ -20,9 +20,11 @@ The prototype (:func:`prototype`) is Table 1 of the paper with the Sec. 6.6 geom
 print's illegible values are assumed (gravity, :mod:`vp_model.loadcase`) or derived from the
 geometry (axial inertia, :mod:`vp_model.lumping`).
 
-Length: about 570 lines in one module on purpose: the dataclasses, their validation and
-their TOML round trip (:func:`save_design` / :func:`load_design`) are one schema, kept
-together so that a field is added in one place.
+This module holds the schema: the dataclasses, the validation of their fields, the prototype.
+Beside it, and importable from here: :mod:`vp_model.design_io` (the TOML round trip,
+:func:`save_design` / :func:`load_design`, generic over the dataclasses' fields, so a field
+is still added in one place) and :mod:`vp_model.design_derived` (what a design implies: its
+rods, :class:`RodInfo`, the check of their holes, :func:`disk_rigid_bodies`).
 """
 
 from __future__ import annotations
@@ -31,11 +33,12 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .design_derived import RodInfo, check_rod_holes, disk_rigid_bodies, rod_infos
+from .design_io import _toml_table, design_from_dict, design_to_dict, load_design, save_design  # noqa: F401
 from .results import InputError
 
 __all__ = [
@@ -252,25 +255,6 @@ class Segment:
 
 
 @dataclass(frozen=True)
-class RodInfo:
-    """A derived description of one actuation rod (not stored in TOML)."""
-
-    #: Paper name "s-j" (segment s, counter-clockwise position j), Eq. (51).
-    name: str
-    #: Segment index s (1-based) whose rods it belongs to.
-    segment: int
-    #: Position j (1-based) within its segment.
-    position: int
-    #: Hole angle alpha (rad), Eq. (52).
-    angle_rad: float
-    #: Hole position in the disk frame r_{j,hl,lcl} = r_h [cos a, sin a, 0] (m), Eq. (52).
-    hole_local_m: tuple[float, float, float]
-    #: Global 1-based index of the disk where the rod terminates.
-    termination_disk: int
-    wire: Wire
-
-
-@dataclass(frozen=True)
 class RobotDesign:
     """A multisegment rod-driven continuum robot (Fig. 1), in SI units."""
 
@@ -297,44 +281,7 @@ class RobotDesign:
                         f"in 1..{n_total} (the last disk)"
                     )
             first = last + 1
-        # holes of all rods must not collide on any disk they share (by angle or by radius:
-        # the full in-plane distance of the hole centres against the holes' size)
-        rods = self.rods
-        seg_of_disk = self.disk_segment
-
-        def passed_segments(rod) -> range:
-            """Indices of the segments whose disks the rod crosses (disks 1..its end disk)."""
-            return range(int(seg_of_disk[rod.termination_disk - 1]) + 1)
-
-        def hole_size(rod) -> float:
-            disks = [self.segments[i].disk for i in passed_segments(rod)]
-            return max([rod.wire.diameter_m] + [d.hole_diameter_m for d in disks if d is not None])
-
-        for a in range(len(rods)):
-            for b in range(a + 1, len(rods)):
-                ra, rb = np.array(rods[a].hole_local_m), np.array(rods[b].hole_local_m)
-                gap = float(np.linalg.norm(ra - rb))
-                need = 0.5 * (hole_size(rods[a]) + hole_size(rods[b]))
-                if gap < need:
-                    raise InputError(
-                        f"holes of rods {rods[a].name} and {rods[b].name} overlap: centre distance "
-                        f"{gap:.3e} m < {need:.3e} m (half the sum of their hole diameters; check "
-                        "hole_angles_rad/hole_radius_m)", field="hole_radius_m")
-        # a rod crosses every disk up to its end: its hole must fit in each of them
-        for rod in rods:
-            r_h = float(np.hypot(*rod.hole_local_m[:2]))
-            for i in passed_segments(rod):
-                seg = self.segments[i]
-                disk = seg.disk
-                if disk is None:
-                    continue
-                half = max(disk.hole_diameter_m, rod.wire.diameter_m) / 2.0
-                if not (seg.core.diameter_m / 2.0 < r_h - half and r_h + half < disk.radius_m):
-                    k = int(np.flatnonzero(seg_of_disk == i)[0])
-                    raise InputError(
-                        f"rod {rod.name} (hole radius {r_h} m) cannot pass disk {k + 1} (segment "
-                        f"{i + 1}): its hole must lie between core radius {seg.core.diameter_m / 2} m "
-                        f"+ {half} m and disk radius {disk.radius_m} m - {half} m", field="hole_radius_m")
+        check_rod_holes(self)
 
     # --- derived geometry -------------------------------------------------------------
     @property
@@ -375,20 +322,8 @@ class RobotDesign:
 
     @functools.cached_property
     def rods(self) -> tuple[RodInfo, ...]:
-        """All rods ordered as the tension vector T of Eq. (51)."""
-        out = []
-        N = self.n_segments
-        for s, seg in enumerate(self.segments, start=1):
-            term = seg.rod_termination_disk or self.segment_last_disk(s)
-            for j in range(1, seg.n_rods + 1):
-                if seg.hole_angles_rad is not None:
-                    alpha = seg.hole_angles_rad[j - 1]
-                else:  # Eq. (52), generalised to n_rods per segment
-                    alpha = 2 * math.pi * (s - 1) / (seg.n_rods * N) + 2 * math.pi * (j - 1) / seg.n_rods
-                r = seg.hole_radius_m
-                hole = (r * math.cos(alpha), r * math.sin(alpha), 0.0)
-                out.append(RodInfo(f"{s}-{j}", s, j, alpha, hole, term, seg.rod))
-        return tuple(out)
+        """All rods ordered as the tension vector T of Eq. (51) (:func:`~vp_model.design_derived.rod_infos`)."""
+        return rod_infos(self)
 
     @functools.cached_property
     def rod_names(self) -> tuple[str, ...]:
@@ -469,149 +404,3 @@ def bare_wire(length_m: float = 0.24, diameter_m: float = 1.04e-3, stations: int
                           disk=None, n_rods=0),),
         name="bare wire",
     )
-
-
-# --- TOML --------------------------------------------------------------------------------
-
-def design_to_dict(design: RobotDesign) -> dict:
-    """A plain nested dict (TOML-ready) of the design."""
-
-    def conv(obj: Any) -> Any:
-        if dataclasses.is_dataclass(obj):
-            return {f.name: conv(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                    if getattr(obj, f.name) is not None}
-        if isinstance(obj, tuple):
-            return [conv(x) for x in obj]
-        return obj
-
-    return conv(design)
-
-
-def design_from_dict(data: dict) -> RobotDesign:
-    """Build a design from a nested dict (as read from TOML); unknown keys are errors."""
-
-    def build(cls: type, d: Any, where: str) -> Any:
-        if not isinstance(d, dict):
-            raise ValueError(f"{where} must be a table, got {type(d).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(names)}")
-        kw = dict(d)
-        if cls is Wire:
-            kw["material"] = build(Material, d.get("material"), f"{where}.material")
-        if cls is Disk:
-            kw["material"] = build(Material, d.get("material"), f"{where}.material")
-        if cls is Segment:
-            for key in ("core", "rod"):
-                kw[key] = build(Wire, d.get(key), f"{where}.{key}")
-            kw["disk"] = build(Disk, d["disk"], f"{where}.disk") if "disk" in d else None
-            if "hole_angles_rad" in d:
-                kw["hole_angles_rad"] = tuple(d["hole_angles_rad"])
-        if cls is RobotDesign:
-            segs = d.get("segments", [])
-            kw["segments"] = tuple(build(Segment, sd, f"segments[{i}]") for i, sd in enumerate(segs))
-        try:
-            return cls(**kw)
-        except TypeError as exc:
-            raise ValueError(f"{where}: {exc}") from None
-
-    return build(RobotDesign, data, "design")
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, float):
-        return repr(float(v))
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _toml_table(d: dict, prefix: str, lines: list[str]) -> None:
-    scalars = {k: v for k, v in d.items() if not isinstance(v, dict)
-               and not (isinstance(v, list) and v and isinstance(v[0], dict))}
-    for k, v in scalars.items():
-        lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in d.items():
-        if isinstance(v, dict):
-            lines.append("")
-            lines.append(f"[{prefix}{k}]")
-            _toml_table(v, f"{prefix}{k}.", lines)
-        elif isinstance(v, list) and v and isinstance(v[0], dict):
-            for item in v:
-                lines.append("")
-                lines.append(f"[[{prefix}{k}]]")
-                _toml_table(item, f"{prefix}{k}.", lines)
-
-
-def save_design(design: RobotDesign, path: str | Path) -> Path:
-    """Write the design as TOML (atomically); :func:`load_design` reads it back equal."""
-    lines = ["# RobotDesign (SI units) written by vp_model.design.save_design"]
-    _toml_table(design_to_dict(design), "", lines)
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
-    return path
-
-
-def load_design(path: str | Path) -> RobotDesign:
-    """Read a design from a TOML file."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib  # type: ignore[no-redef]
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"--robot: no such file {str(path)!r}")
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
-    return design_from_dict(data)
-
-
-# --- rigid-body properties of the disks (geometry only) ----------------------------------
-
-def disk_rigid_bodies(design: RobotDesign) -> tuple[np.ndarray, np.ndarray]:
-    """Mass (kg) and principal inertia about each disk's own centre (kg m^2) of the bare disks.
-
-    Each disk is a solid cylinder with the core bore (core diameter) and the routing
-    holes of the rods that pass or end there removed (the wires themselves are not
-    included: models add them as wires).  Returns ``mass`` shape (n_disks,) and
-    ``inertia`` shape (n_disks, 3) holding (I_xx, I_yy, I_zz) in the disk frame
-    (x, y radial, z along the core).  Disks of a bare wire (``disk=None``) are zero.
-    """
-    n = design.n_disks
-    mass = np.zeros(n)
-    inertia = np.zeros((n, 3))
-    rods = design.rods
-    seg_of = design.disk_segment
-    for i in range(n):
-        seg = design.segments[seg_of[i]]
-        disk = seg.disk
-        if disk is None:
-            continue
-        rho, h = disk.material.density_kg_m3, disk.thickness_m
-
-        def cyl(radius: float, x: float, y: float) -> tuple[float, np.ndarray]:
-            m = rho * math.pi * radius**2 * h
-            ixx = m * (3 * radius**2 + h**2) / 12 + m * y**2
-            iyy = m * (3 * radius**2 + h**2) / 12 + m * x**2
-            izz = m * radius**2 / 2 + m * (x**2 + y**2)
-            return m, np.array([ixx, iyy, izz])
-
-        m, I = cyl(disk.radius_m, 0.0, 0.0)
-        mc, Ic = cyl(seg.core.diameter_m / 2, 0.0, 0.0)
-        m, I = m - mc, I - Ic
-        if disk.hole_diameter_m > 0:
-            for r in rods:
-                if r.termination_disk >= i + 1:
-                    mh, Ih = cyl(disk.hole_diameter_m / 2, r.hole_local_m[0], r.hole_local_m[1])
-                    m, I = m - mh, I - Ih
-        mass[i], inertia[i] = m, I
-    return mass, inertia

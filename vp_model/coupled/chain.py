@@ -24,16 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..contact import cross
 from ..kinematics import local_kinematics, series_functions
 
-__all__ = ["ArcChain", "arc_chain", "arc_chain_planar", "chain_forces", "cross"]
-
-
-def cross(a, b):
-    """a x b over the last axis (complex-safe, cheaper than np.cross on small stacks)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+__all__ = ["ArcChain", "PlanarChain", "arc_chain", "chain_forces", "cross", "planar_chain", "planar_chain_forces"]
 
 
 def mm3(A, B):
@@ -74,7 +68,6 @@ def arc_chain(b, g, h, p0) -> ArcChain:
     dp = np.concatenate([dp_loc, dp_h[..., None, :]], -2)          # (..., A, 3, 3)
     wl = np.concatenate([w_loc, w_h[..., None, :]], -2)
     A = b.shape[-1]
-    batch = b.shape[:-1]
     dtype = np.result_type(b, g, h, p0, float)
     # orientations: prefix products R_i = R_loc,0 ... R_loc,i by a log-depth (Hillis-Steele) scan
     R = np.array(R_loc, dtype=dtype)
@@ -91,50 +84,6 @@ def arc_chain(b, g, h, p0) -> ArcChain:
     Omega = mm3(wl, RpT)
     P = mm3(dp, RpT)
     return ArcChain(p=p, R=R, Omega=Omega, P=P)
-
-
-def arc_chain_planar(b, h, p0) -> ArcChain:
-    """:func:`arc_chain` for gamma = 0 (x-z plane), loop-free (cumulative angles and chords).
-
-    Only the in-plane partials (beta, h) are meaningful; the gamma partial is returned as zero
-    (the planar reduction never uses it).
-    """
-    th = b * h
-    C, Sf, A_, _, dS, dA = series_functions(th * th)
-    f1 = h * h * A_                    # (1 - cos)/b^2
-    s = h * Sf                         # sin / b
-    f1z = h**4 * dA
-    sz = h**3 * dS
-    Th = np.cumsum(th, axis=-1)
-    Thp = Th - th
-    cT, sT, cP, sP = np.cos(Th), np.sin(Th), np.cos(Thp), np.sin(Thp)
-    dtype = np.result_type(b, h, p0, float)
-    shape = b.shape
-    # local chord and partials in the parent frame (x, z components)
-    lx, lz = b * f1, s
-    dbx, dbz = f1 + 2 * b * b * f1z, 2 * b * sz       # d p_loc / d beta
-    dhx, dhz = b * s, C                                # d p_loc / d h = tangent (sin, cos)
-    gx = cP * lx + sP * lz
-    gz = -sP * lx + cP * lz
-    p = np.zeros(shape + (3,), dtype=dtype)
-    p[..., 0] = np.cumsum(gx, -1) + np.asarray(p0)[..., None, 0]
-    p[..., 1] = np.asarray(p0)[..., None, 1]
-    p[..., 2] = np.cumsum(gz, -1) + np.asarray(p0)[..., None, 2]
-    R = np.zeros(shape + (3, 3), dtype=dtype)
-    R[..., 0, 0] = cT
-    R[..., 0, 2] = sT
-    R[..., 1, 1] = 1.0
-    R[..., 2, 0] = -sT
-    R[..., 2, 2] = cT
-    P = np.zeros(shape + (3, 3), dtype=dtype)
-    P[..., 0, 0] = cP * dbx + sP * dbz
-    P[..., 0, 2] = -sP * dbx + cP * dbz
-    P[..., 2, 0] = cP * dhx + sP * dhz
-    P[..., 2, 2] = -sP * dhx + cP * dhz
-    Om = np.zeros(shape + (3, 3), dtype=dtype)
-    Om[..., 0, 1] = h                  # rotation about y, in-plane, per unit beta
-    Om[..., 2, 1] = b                  # per unit h
-    return ArcChain(p=p, R=R, Omega=Om, P=P)
 
 
 def chain_forces(ch: ArcChain, F, M) -> np.ndarray:

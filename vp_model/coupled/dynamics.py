@@ -75,22 +75,13 @@ class CondensedRods:
         self._stiff = np.repeat(s.core_stiff, s.nc)
         self._tb = (None, None)     # (tension bytes, backbone tensions)
 
-    def _blocks(self, J):
-        s = self.sysm
-        blk, pad = s.blk, s.blk_pad
-        Kjj = J[blk[:, :, None], blk[:, None, :]]
-        Kjj[pad[:, :, None] | pad[:, None, :]] = 0.0
-        jj, ii = np.nonzero(pad)
-        Kjj[jj, ii, ii] = 1.0
-        return Kjj
-
     def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
         (x, converged)."""
         s = self.sysm
         blk, pad = s.blk, s.blk_pad
         k = s.kernel() if s.planar else None
-        if k is not None:       # the same iteration, compiled (vp_model.kernels.coupled._chord)
+        if k is not None:       # the same iteration, compiled (vp_model.kernels.coupled.chord_iterations)
             if self._rod_row is None:
                 self._rod_row = np.zeros(s.n, dtype=bool)
                 self._rod_row[self.rows] = True
@@ -180,7 +171,7 @@ class CondensedRods:
                 raise ConvergenceError(f"coupled rods: quasi-static rod solve failed after {it} Newton iterations "
                                        f"(residual {res:.3e} 1/m)", it, res)
             rj = np.where(pad, 0.0, r[blk])
-            dy = -np.linalg.solve(self._blocks(J), rj[..., None])[..., 0]
+            dy = -np.linalg.solve(s.rod_blocks(J), rj[..., None])[..., 0]
             step = 1.0
             for _ in range(30):
                 xt = x.copy()
@@ -205,11 +196,8 @@ class CondensedRods:
     def _set_blocks(self, J, qf, tkey, x):
         """Keep K_yy^-1 and the predictor dy/dq of the Jacobian J at rods x, core qf; (K_cy, Z)."""
         s = self.sysm
-        blk, pad, core = s.blk, s.blk_pad, s.core_rows
-        Kjc = J[blk][:, :, core]
-        Kjc[pad] = 0.0
-        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
-        self._Kinv = np.linalg.inv(self._blocks(J))
+        Kjc, Kcj = s.core_couplings(J)
+        self._Kinv = np.linalg.inv(s.rod_blocks(J))
         Z = self._Kinv @ Kjc                                   # (R, nb, nk): -dy/dq
         self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, tkey
         return Kcj, Z

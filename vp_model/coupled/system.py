@@ -38,7 +38,6 @@ conservative part (a Hessian; the given friction forces do not depend on x).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -107,7 +106,6 @@ class CoupledSystem:
         if planar:
             self.r_loc[:, 1] = 0.0
         self.p0 = self.r_loc.copy()
-        nd = design.n_disks
         self._tmap = np.zeros((R, len(rods)))
         for b, gr in enumerate(groups):
             self._tmap[b, gr] = 1.0
@@ -354,19 +352,32 @@ class CoupledSystem:
         J[:npr, npr:] = J[npr:, :npr].T
         return r, J
 
-    def newton_step(self, J, r):
-        """dx with J dx = -r by the block-arrow structure (core + independent rod blocks): the rod
-        blocks in one batched solve, then the core's Schur complement (no large dense LU)."""
-        core = self.core_rows
+    def rod_blocks(self, J):
+        """K_yy (R, nb, nb): each rod's diagonal block of J (its primal unknowns and multipliers,
+        :attr:`blk`), identity on the padding."""
         blk, pad = self.blk, self.blk_pad
         Kjj = J[blk[:, :, None], blk[:, None, :]]
         Kjj[pad[:, :, None] | pad[:, None, :]] = 0.0
         jj, ii = np.nonzero(pad)
         Kjj[jj, ii, ii] = 1.0
+        return Kjj
+
+    def core_couplings(self, J):
+        """(K_yc (R, nb, n_core), K_cy (R, n_core, nb)): the rod blocks' columns and rows of the
+        core in J, zero on the padding."""
+        blk, pad, core = self.blk, self.blk_pad, self.core_rows
         Kjc = J[blk][:, :, core]
         Kjc[pad] = 0.0
-        Kcj = np.swapaxes(J[core][:, blk], 0, 1)          # (R, nk, nb)
-        Kcj = np.where(pad[:, None, :], 0.0, Kcj)
+        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
+        return Kjc, Kcj
+
+    def newton_step(self, J, r):
+        """dx with J dx = -r by the block-arrow structure (core + independent rod blocks): the rod
+        blocks in one batched solve, then the core's Schur complement (no large dense LU)."""
+        core = self.core_rows
+        blk, pad = self.blk, self.blk_pad
+        Kjj = self.rod_blocks(J)
+        Kjc, Kcj = self.core_couplings(J)
         rj = np.where(pad, 0.0, r[blk])
         Z = np.linalg.solve(Kjj, np.concatenate([Kjc, rj[..., None]], -1))   # (R, nb, nk + 1)
         Sc = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z[..., :-1])

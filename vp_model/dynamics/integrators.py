@@ -56,8 +56,10 @@ points see the interpolant of the aliased high modes, not the scheme: the scheme
 error at the step points is O(h^2) and small, the interpolated samples' larger (the tests
 fit the order).
 
-Length: about 430 lines in one module on purpose: the solver, its step rule, its dense output
-and the fixed-step driver share the scheme's constants and state.
+This module holds the solver (:class:`GeneralizedAlpha`, its Jacobian, Newton iteration and
+step halving) and its fixed-step driver (:func:`integrate_fixed`); the scheme's constants,
+step rule and dense output, which both use, are in :mod:`vp_model.dynamics.newmark_scheme`
+(importable from here).
 
 Accuracy and speed against tight references (DOP853 / Radau at rtol 1e-8) and the solve_ivp
 methods, for the prototype's zero-actuation and rod 1-1 cases: ``python -m validation.bench
@@ -67,81 +69,15 @@ dynamics`` prints them (mean, peak-to-peak, FFT peak and pointwise errors of tip
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import DenseOutput, OdeSolver
+from scipy.integrate import OdeSolver
 from scipy.linalg.lapack import dgetrf as _dgetrf, dgetrs as _dgetrs
 
 from ..results import ConvergenceError
+from .newmark_scheme import (HermiteQuintic, NewtonConvergenceError, alpha_parameters, hermite_quintic, period_error,
+                             step_for_period_error, trapezoidal_frequency)
 
 __all__ = ["GeneralizedAlpha", "NewtonConvergenceError", "alpha_parameters", "trapezoidal_frequency",
-           "step_for_period_error", "period_error"]
-
-
-class NewtonConvergenceError(ConvergenceError):
-    """The implicit step's Newton iteration did not converge (time, iterations, residual)."""
-
-    def __init__(self, message: str, t: float, iterations: int, residual: float):
-        super().__init__(message, iterations, residual)
-        self.t = t
-
-
-def alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
-    """(alpha_m, alpha_f, gamma, beta) of the generalised-alpha method for ``rho_inf`` in [0, 1]."""
-    if not (0.0 <= rho_inf <= 1.0):
-        raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf!r}")
-    am = (2 * rho_inf - 1) / (rho_inf + 1)
-    af = rho_inf / (rho_inf + 1)
-    g = 0.5 + af - am
-    b = 0.25 * (g + 0.5) ** 2
-    return am, af, g, b
-
-
-def trapezoidal_frequency(omega, h: float):
-    """Discrete angular frequency Omega = (2/h) arctan(omega h / 2) of the trapezoidal rule."""
-    return 2.0 / h * np.arctan(0.5 * np.asarray(omega) * h)
-
-
-def period_error(omega, h: float):
-    """Relative period elongation T_h/T - 1 = omega / Omega - 1 of the trapezoidal rule."""
-    omega = np.asarray(omega, dtype=float)
-    return omega / trapezoidal_frequency(omega, h) - 1.0
-
-
-def step_for_period_error(omega1: float, period_tol: float) -> float:
-    """h with the trapezoidal rule's period error of mode omega1 equal to ``period_tol`` (exact)."""
-    # omega/Omega = 1 + e  <=>  arctan(omega h/2) = omega h / (2 (1 + e))
-    from scipy.optimize import brentq
-
-    x0 = np.sqrt(12 * period_tol)            # leading-order answer omega h
-    fun = lambda x: x / (2 * np.arctan(x / 2)) - 1 - period_tol  # noqa: E731
-    x = brentq(fun, 0.5 * x0, 2 * x0) if fun(2 * x0) > 0 else x0
-    return x / omega1
-
-
-class _HermiteQuintic(DenseOutput):
-    """q(t) quintic Hermite through (q, v, a) at both ends; v(t) its derivative."""
-
-    def __init__(self, t_old, t, y_old, a_old, y_new, a_new):
-        super().__init__(t_old, t)
-        n = y_old.size // 2
-        self.n = n
-        self.h = h = t - t_old
-        q0, v0, q1, v1 = y_old[:n], y_old[n:], y_new[:n], y_new[n:]
-        # q(s) = sum_k c_k s^k, s in [0, 1]; derivatives in s carry h, h^2
-        d0, dd0, d1, dd1 = h * v0, h * h * a_old, h * v1, h * h * a_new
-        dq = q1 - q0
-        self.c = np.array([q0, d0, 0.5 * dd0,
-                           10 * dq - 6 * d0 - 4 * d1 - 1.5 * dd0 + 0.5 * dd1,
-                           -15 * dq + 8 * d0 + 7 * d1 + 1.5 * dd0 - dd1,
-                           6 * dq - 3 * d0 - 3 * d1 - 0.5 * dd0 + 0.5 * dd1])   # (6, n)
-
-    def _call_impl(self, t):
-        s = (np.atleast_1d(t) - self.t_old) / self.h
-        P = s[None, :] ** np.arange(6)[:, None]                   # (6, m)
-        dP = np.arange(6)[:, None] * np.vstack([np.zeros_like(s), s[None, :] ** np.arange(5)[:, None]])
-        q = self.c.T @ P
-        v = (self.c.T @ dP) / self.h
-        y = np.vstack([q, v])
-        return y[:, 0] if np.ndim(t) == 0 else y
+           "step_for_period_error", "period_error", "hermite_quintic", "integrate_fixed"]
 
 
 class GeneralizedAlpha(OdeSolver):
@@ -411,31 +347,7 @@ class GeneralizedAlpha(OdeSolver):
 
     def _dense_output_impl(self):
         t, y, a, t_new, y_new, a_new = self._dense
-        return _HermiteQuintic(t, t_new, y, a, y_new, a_new)
-
-
-def hermite_quintic(t_steps, Y, A, t_eval):
-    """Evaluate the step-wise quintic Hermite interpolant (q through q, v, a; v its derivative).
-
-    ``t_steps`` (N+1,), ``Y`` (N+1, 2 n) = [q, v], ``A`` (N+1, n) accelerations; returns
-    (len(t_eval), 2 n).  The same interpolant as :class:`GeneralizedAlpha`'s dense output,
-    vectorised over all output times.
-    """
-    t_steps = np.asarray(t_steps, dtype=float)
-    t_eval = np.asarray(t_eval, dtype=float)
-    n = A.shape[1]
-    k = np.clip(np.searchsorted(t_steps, t_eval, side="right") - 1, 0, t_steps.size - 2)
-    h = (t_steps[k + 1] - t_steps[k])[:, None]
-    s = (t_eval[:, None] - t_steps[k][:, None]) / h
-    q0, v0, q1, v1 = Y[k, :n], Y[k, n:], Y[k + 1, :n], Y[k + 1, n:]
-    d0, dd0, d1, dd1 = h * v0, h * h * A[k], h * v1, h * h * A[k + 1]
-    dq = q1 - q0
-    c3 = 10 * dq - 6 * d0 - 4 * d1 - 1.5 * dd0 + 0.5 * dd1
-    c4 = -15 * dq + 8 * d0 + 7 * d1 + 1.5 * dd0 - dd1
-    c5 = 6 * dq - 3 * d0 - 3 * d1 - 0.5 * dd0 + 0.5 * dd1
-    q = q0 + s * (d0 + s * (0.5 * dd0 + s * (c3 + s * (c4 + s * c5))))
-    v = (d0 + s * (dd0 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
-    return np.hstack([q, v])
+        return HermiteQuintic(t, t_new, y, a, y_new, a_new)
 
 
 def integrate_fixed(fun, t_span, y0, t_eval, **options):

@@ -50,8 +50,24 @@ def worker_sys_path() -> list[str]:
     return keep + [root]
 
 
+def _require_gmsh() -> None:
+    """Raise :class:`ModuleNotFoundError` (``name="gmsh"``) if the child could not import gmsh;
+    looked up on the parent's path without importing it."""
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec("gmsh") is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise ModuleNotFoundError("No module named 'gmsh' (meshing needs it: pip install 'vpfea[mesh]')",
+                                  name="gmsh")
+
+
 def run_gmsh_job(job: str, payload: dict, timeout_s: float | None = None, verbose: bool = False) -> dict:
-    """Run ``meshes._gmsh_jobs.<job>(payload)`` in a child process; return its JSON result."""
+    """Run ``meshes._gmsh_jobs.<job>(payload)`` in a child process; return its JSON result.
+    Without gmsh (the ``mesh`` extra) a :class:`ModuleNotFoundError` naming it, before any child starts."""
+    _require_gmsh()
     if timeout_s is None:
         timeout_s = float(os.environ.get("VPFEA_GMSH_TIMEOUT", DEFAULT_TIMEOUT_S))
     request = json.dumps({"job": job, "payload": payload, "verbose": bool(verbose)})

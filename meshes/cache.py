@@ -105,6 +105,8 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
         _write_checksum(path)
     try:
         sm = read_msh(path)
+    except ModuleNotFoundError:   # meshio or scikit-fem not installed: the file is not to blame, keep it
+        raise
     except Exception as exc:      # meshio raises ReadError, ValueError, KeyError ... on a foreign file
         if not hit:
             raise

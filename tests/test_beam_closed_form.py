@@ -51,7 +51,7 @@ def test_bare_cantilever_first_three_bending_frequencies():
         assert f[2 * n] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
         assert f[2 * n + 1] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
     assert res.dofs == 6 * 8 * BeamOptions().elements_per_spacing  # core nodes x 6, clamp removed
-    assert res.wall_time_s > 0
+    assert res.wall_time_s >= 0                  # measured, never asserted on (a fast machine may read 0)
 
 
 @pytest.mark.parametrize("beam", ["euler", "timoshenko"])

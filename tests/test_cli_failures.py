@@ -24,12 +24,39 @@ def _fails(capsys, argv, code=2):
     return err
 
 
+def _no_work(monkeypatch, keep: tuple = ()) -> list:
+    """Make every entry point of the work (a solve, a simulation, a mesh, a study grid) fail the
+    test if it is called, but those named in ``keep``; returns the list of the calls (empty:
+    every refusal came first)."""
+    import functools
+    import importlib
+
+    calls: list = []
+
+    def never(name, real):
+        @functools.wraps(real)              # the signature stays (the parsers read simulate's defaults)
+        def fail(*args, **kw):
+            calls.append(name)
+            raise AssertionError(f"{name} ran before the bad input was refused")
+        return fail
+
+    from validation.registry import ModelSpec
+
+    for meth in sorted({"solve_static", "solve_modes", "simulate"} - set(keep)):
+        monkeypatch.setattr(ModelSpec, meth, never(f"ModelSpec.{meth}", getattr(ModelSpec, meth)))
+    for target in ("vp_model.dynamics.simulation.simulate", "meshes.cache.get_mesh",
+                   "validation.cli.execution.make_runner", "validation.cli.validate.make_runner"):
+        module, name = target.rsplit(".", 1)
+        monkeypatch.setattr(target, never(target, getattr(importlib.import_module(module), name)))
+    return calls
+
+
 @pytest.mark.parametrize("make", ["missing-dir", "is-dir", "parent-is-file"])
-def test_output_paths_are_checked_before_the_work(capsys, tmp_path, make):
+def test_output_paths_are_checked_before_the_work(capsys, tmp_path, make, monkeypatch):
     f = tmp_path / "a-file"
     f.write_text("x")
     bad = {"missing-dir": tmp_path / "no" / "such" / "out", "is-dir": tmp_path, "parent-is-file": f / "out"}[make]
-    t0 = time.perf_counter()
+    calls = _no_work(monkeypatch)
     for argv, flag, suffix in ((["dynamic", "--t-end", "5"], "--out", ".npz"),
                                (["static", "--model", "solid"], "--export", ".vtu"),
                                (["mesh"], "--out", ".msh")):
@@ -43,7 +70,7 @@ def test_output_paths_are_checked_before_the_work(capsys, tmp_path, make):
             err = _fails(capsys, argv + [flag, target] + (["--out", str(tmp_path / "r")] if flag == "--cache" and
                                                           argv[0] == "validate" else []))
             assert flag in err
-    assert time.perf_counter() - t0 < 30          # refused up front: a 5 s simulation never started
+    assert calls == []                            # refused up front: the 5 s simulation never started
 
 
 def test_unusable_cache_variable_is_named(capsys, tmp_path, monkeypatch):
@@ -104,16 +131,23 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--out",
                              str(tmp_path / "r"), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
-    # interrupt once the run is inside its grids (the progress bars are on stderr), not at start-up
+    # interrupt once the run is inside its grids: a grid point's record is in the cache (written
+    # atomically; ".tmp-" files are records being written), not at start-up.  stderr (the progress
+    # bars) is drained meanwhile so the child never blocks on a full pipe.
     import selectors
+
+    grids = tmp_path / "cache" / "validation"
+
+    def finished_points():
+        return [f for f in grids.glob("*/*.json") if not f.name.startswith(".")] if grids.is_dir() else []
 
     sel = selectors.DefaultSelector()
     sel.register(proc.stderr, selectors.EVENT_READ)
-    seen, t0 = "", time.perf_counter()
-    while "friction" not in seen and time.perf_counter() - t0 < 60:
-        if sel.select(timeout=1.0):
+    seen, deadline = "", time.monotonic() + 600      # generous: a fresh clone compiles the kernels first
+    while not finished_points() and proc.poll() is None and time.monotonic() < deadline:
+        if sel.select(timeout=0.05):
             seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
-    time.sleep(0.5)
+    assert finished_points() and proc.poll() is None, f"no grid point finished while running:\n{seen[-2000:]}"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     err = seen + err
@@ -128,11 +162,12 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     (["dynamic", "--dt-out", "1e-9"], "--dt-out", "GB"),
     (["dynamic", "--period-tol", "1e-12"], "--period-tol", "steps"),
 ])
-def test_absurd_resources_are_refused_with_the_estimate(capsys, argv, flag, words):
-    t0 = time.perf_counter()
+def test_absurd_resources_are_refused_with_the_estimate(capsys, monkeypatch, argv, flag, words):
+    # the dynamics' step count is estimated from the lowest mode (a linearised solve, milliseconds)
+    calls = _no_work(monkeypatch, keep=("solve_modes",) if argv[0] == "dynamic" else ())
     err = _fails(capsys, argv)
     assert flag in err and words in err and "limit" in err
-    assert time.perf_counter() - t0 < 10
+    assert calls == []                            # from the estimate, before any allocation or solve
 
 
 def test_a_million_disks_are_refused(capsys, tmp_path):
@@ -177,9 +212,10 @@ def test_contact_flags_that_do_not_apply_are_refused(capsys, argv, words):
 def test_unstable_linearisation_says_so(cli_json):
     """Rod 1-1 at 300 N (beyond the core spans' Euler load): negative omega^2 -> flagged, exit 1,
     never a '0.0000 Hz' mode with exit 0; a stable case is not flagged."""
-    code, d = cli_json("modes", "--tension", "1-1=300", "--mu", "0", "--n-modes", "3", expect=1)
+    code, d = cli_json("modes", "--tension", "1-1=300", "--mu", "0", "--n-modes", "3", "--contact-model", "paper",
+                       expect=1)
     assert d["unstable"] is True and min(d["unstable_omega2_rad2_s2"]) < 0
-    _, ok = cli_json("modes", "--n-modes", "3")
+    _, ok = cli_json("modes", "--n-modes", "3", "--contact-model", "paper")
     assert ok["unstable"] is False and min(ok["frequencies_hz"]) > 1.0
 
 

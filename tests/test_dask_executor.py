@@ -17,8 +17,8 @@ pytest.importorskip("distributed")
 
 from validation.bench.dask import DaskProcesses, counting_point, dying_point, free_port, sleep_point  # noqa: E402
 from validation.cli.execution import add_execution_args, make_runner  # noqa: E402
-from validation.studies.executors import DaskExecutor  # noqa: E402
-from validation.studies.runner import GridRunner  # noqa: E402
+from validation.execution.dask_executor import DaskExecutor  # noqa: E402
+from validation.execution.runner import GridRunner  # noqa: E402
 
 TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
 
@@ -58,20 +58,14 @@ class _Bar:
 @pytest.fixture(scope="module")
 def local_cluster():
     """One LocalCluster of 2 workers for the module (dead workers are given up on after one
-    retry, to keep the dying-point test short), with the VP statics on their numpy path in
-    the workers and in this process while it lives."""
-    old = os.environ.get("VPFEA_KERNELS")
-    os.environ["VPFEA_KERNELS"] = "0"     # one VP code path here and in the workers (see _validate_same_tables)
+    retry, to keep the dying-point test short).  The VP's backend rule does not depend on a
+    process's history (vp_model.backend), so the workers and this process run the same path."""
     ex = DaskExecutor(n_workers=2, allowed_failures=1)
     try:
         ex.connect()
         yield ex
     finally:
         ex.close()
-        if old is None:
-            os.environ.pop("VPFEA_KERNELS", None)
-        else:
-            os.environ["VPFEA_KERNELS"] = old
 
 
 def test_local_cluster_gives_the_serial_results_bit_for_bit(tmp_path, local_cluster):
@@ -142,13 +136,29 @@ def test_an_interrupted_dask_run_resumes_without_recomputing(tmp_path, local_clu
         r.run("int", pts, fn)
     done = {rec["params"]["x"] for rec in _records(tmp_path / "c", "int")}
     assert 3 <= len(done) < 10
-    time.sleep(0.5)                                    # let cancelled tasks that were running end
-    before = {x: len(list(log.glob(f"x{x}-*"))) for x in done}
+    # a finished point left its log file before its result came back, and nothing runs a point
+    # twice here (no worker dies): each finished point has exactly one, now and after the resume
+    # (cancelled tasks still running on a worker are unfinished points: they may log later)
+    once = {x: 1 for x in done}
+    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == once
+    # the same keys submitted again before the scheduler has processed the interrupted run's
+    # cancellation come back "cancelled": wait until neither the client nor the scheduler holds
+    # a task of this grid any more (a state, not a fixed sleep)
+    client = local_cluster.connect()
+
+    def held():
+        on_scheduler = client.run_on_scheduler(lambda dask_scheduler: [str(k) for k in dask_scheduler.tasks])
+        return [k for k in list(client.futures) + on_scheduler if "int" in str(k)]
+
+    deadline = time.monotonic() + 60
+    while held() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert not held(), held()
     # resumed on the cluster: only the missing points run
     r2 = GridRunner(tmp_path / "c", "fp", executor=local_cluster)
     out = r2.run("int", pts, fn)
     assert (r2.loaded, r2.computed) == (len(done), 10 - len(done))
-    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == before      # finished points not rerun
+    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == once        # finished points not rerun
     assert [o["y"] for o in out] == [x * x for x in range(10)]
     # and the same cache serves a serial run (another machine, another executor)
     r3 = GridRunner(tmp_path / "c", "fp")
@@ -189,24 +199,25 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
     assert 12 <= computed <= 14
 
 
-def test_bad_execution_flags_are_clear_errors(capsys, tmp_path):
+def test_bad_execution_flags_are_clear_errors(capsys, tmp_path, monkeypatch):
     from validation.cli import main
 
+    ran = []
+    monkeypatch.setattr(GridRunner, "run", lambda self, *a, **k: ran.append(a) or pytest.fail("a grid ran"))
     port = free_port()                                   # nothing listens there
     for argv, words in (
-            (["--scheduler", f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "1"], ["--scheduler", "no Dask scheduler answered"]),
+            (["--scheduler", f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "1"],
+             ["--scheduler", "no Dask scheduler answered", "within 1 s"]),
             (["--scheduler", "nonsense"], ["--scheduler", "not a scheduler address"]),
             (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], ["--workers", "--scheduler"]),
             (["--executor", "serial", "--workers", "2"], ["--executor serial"]),
             (["--workers", "0"], ["--workers", ">= 1"])):
-        t0 = time.perf_counter()
         with pytest.raises(SystemExit) as exc:
             main(["validate", "--quick", "--out", str(tmp_path / "o"), *argv])
         err = capsys.readouterr().err
         assert exc.value.code == 2, err
         assert "Traceback" not in err and all(w in err for w in words), err
-        assert time.perf_counter() - t0 < 10
-    assert not (tmp_path / "o" / "report.md").exists()
+    assert ran == [] and not (tmp_path / "o" / "report.md").exists()      # refused before any point
 
 
 TIMING = ("time", "_s", "speed", "real_time", "rtf")
@@ -229,11 +240,8 @@ def _tables(out) -> dict:
 
 
 def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str]):
-    # The VP statics pick the compiled or the numpy path by process history when VPFEA_KERNELS
-    # is unset (auto: from the 20th solve of a process, or once numba is loaded), and the two
-    # agree to ~1e-11, not bit for bit: pinned here (for this process and the cluster's
-    # workers, which inherit the environment) so "same tables" can mean equal strings.
-    monkeypatch.setenv("VPFEA_KERNELS", "0")
+    # One backend rule (vp_model.backend: auto = numba wherever it is importable) in this
+    # process and in the cluster's workers, so "same tables" can mean equal strings.
     sel = [a for s in only for a in ("--only", s)]
     _, s = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "s"),
                     "--cache", str(tmp_path / "cs"), *sel)
@@ -279,9 +287,14 @@ def test_ctrl_c_on_a_local_cluster_keeps_finished_points_and_exits_130(tmp_path)
                                  "--no-render", "--workers", "2", "--out", str(tmp_path / "r")],
                                 stdout=subprocess.DEVNULL, stderr=err_fh, text=True, env=env)
         try:
-            t0 = time.perf_counter()
-            while not records() and proc.poll() is None and time.perf_counter() - t0 < 120:
-                time.sleep(0.05)
+            deadline = time.monotonic() + 600         # generous: workers may compile the kernels first
+            while not records() and time.monotonic() < deadline:
+                try:
+                    proc.wait(timeout=0.05)           # poll; returns at once if the run ended
+                    break
+                except subprocess.TimeoutExpired:
+                    pass
+            assert records() and proc.poll() is None, f"no point finished while running: {errfile.read_text()[-2000:]}"
             proc.send_signal(signal.SIGINT)           # mid-grid: points have finished on the cluster
             proc.wait(timeout=60)
         finally:

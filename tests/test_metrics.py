@@ -65,16 +65,25 @@ def test_pareto_front():
     assert pareto_front(cost, err).tolist() == [True, True, False, True, False]
 
 
-def test_median_timed_budget_stops_the_repeats():
-    """Repeats stop after the call that brings the total over budget_s (at least one call)."""
+def test_median_timed_budget_stops_the_repeats(monkeypatch):
+    """Repeats stop after the call that brings the total over budget_s (at least one call).
+    The clock is a fake that each call advances by 30 ms (a loaded machine cannot move it)."""
     import time
 
     from validation.metrics import median_timed
 
+    clock = [1000.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: clock[0])
+
+    def call():
+        clock[0] += 0.03
+        calls.append(1)
+        return len(calls)
+
     calls = []
-    out, med, times = median_timed(lambda: calls.append(time.sleep(0.03)) or len(calls), 10, budget_s=0.07)
-    assert len(calls) == len(times) == out == 3 and med >= 0.03
-    _, _, times = median_timed(lambda: time.sleep(0.03), 2, budget_s=0.0)
+    out, med, times = median_timed(call, 10, budget_s=0.07)
+    assert len(calls) == len(times) == out == 3 and med == pytest.approx(0.03)
+    _, _, times = median_timed(call, 2, budget_s=0.0)
     assert len(times) == 1
     _, _, times = median_timed(lambda: None, 4)
     assert len(times) == 4

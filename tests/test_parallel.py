@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from validation.studies.runner import GridRunner
+from validation.execution.runner import GridRunner
 
 
 def _slow_point(p: dict, *, delay: float = 0.05) -> dict:
@@ -19,11 +19,16 @@ def _slow_point(p: dict, *, delay: float = 0.05) -> dict:
     return {"y": p["x"] ** 2, "pair": [p["x"], -p["x"]]}
 
 
-def _interrupting_point(p: dict, *, marker: str) -> dict:
+def _interrupting_point(p: dict, *, marker: str, records: str = "") -> dict:
+    """Point 4 interrupts (while ``marker`` exists) once the parent has written another point's
+    record in ``records`` (polled, at most 60 s), so some points are finished, whatever the speed."""
     import os
 
     if p["x"] == 4 and os.path.exists(marker):
-        time.sleep(1.0)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any(
+                f.endswith(".json") and not f.startswith(".") for f in os.listdir(records or ".")):
+            time.sleep(0.01)
         raise KeyboardInterrupt
     return {"y": p["x"] ** 2}
 
@@ -79,7 +84,8 @@ def test_unpicklable_or_marked_grids_run_serially(tmp_path):
 def test_an_interrupted_parallel_run_resumes_from_its_cache(tmp_path):
     marker = tmp_path / "interrupt"
     marker.write_text("1")
-    fn = functools.partial(_interrupting_point, marker=str(marker))
+    (tmp_path / "cache" / "int").mkdir(parents=True)
+    fn = functools.partial(_interrupting_point, marker=str(marker), records=str(tmp_path / "cache" / "int"))
     r = GridRunner(tmp_path / "cache", "fp", workers=2)
     with pytest.raises(KeyboardInterrupt):
         r.run("int", POINTS, fn)
@@ -149,7 +155,7 @@ def test_a_ctrl_c_wrapped_by_compiled_code_is_an_interrupt_not_a_failed_point():
     """numba reports a KeyboardInterrupt raised in one of its callbacks as a SystemError whose
     context is the interrupt; call_point re-raises it instead of recording a failed point (that
     swallowed a Ctrl-C of vpfea validate about one time in six); other errors stay data."""
-    from validation.studies.executors import call_point
+    from validation.execution.executors import call_point
 
     def wrapped(p):
         try:

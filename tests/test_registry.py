@@ -75,7 +75,8 @@ def test_every_registered_model_honours_the_contract(prototype):
     from meshes.params import MeshParams
 
     opts = {"solid": get_model("solid").make_options(mesh=MeshParams(element_length_m=0.02, circumferential=6,
-                                                                        disk_size_m=8e-3, order=1))}
+                                                                        disk_size_m=8e-3, order=1)),
+            "vp": get_model("vp").make_options(contact="paper")}      # the paper's VP: 4.67 mm
     sags = {}
     for name in model_names("static"):
         if name in ("rigid", "rods"):
@@ -83,7 +84,7 @@ def test_every_registered_model_honours_the_contract(prototype):
         spec = get_model(name)
         r = spec.solve_static(prototype, LoadCase(), opts.get(name))
         assert isinstance(r, StaticResult) and r.converged and r.model == name
-        assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0 and r.wall_time_s > 0
+        assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0 and r.wall_time_s >= 0
         assert np.all(np.diff(-r.disk_positions_m[:, 0]) > 0)     # sag grows toward the tip
         sags[name] = -r.tip_position_m[0]
     assert set(sags) >= {"vp", "beam", "solid"}

@@ -58,7 +58,14 @@ def test_selection_on_real_quick_convergence(tmp_path):
     tight = select(conv, "rod22-10N", "tip", 1e-3, act)["choice"]
     assert loose["error_pct"] <= 10.0 and (tight is None or tight["error_pct"] <= 1e-3)
     if tight is not None:
-        assert loose["cost_s"] <= tight["cost_s"] and loose["level"] <= tight["level"]
+        # true whatever the measured costs: the tight choice is one of the loose candidates, and the
+        # loose choice costs at most the tie margin above the cheapest of them (the ties go to the
+        # fewest dofs), so never more than (1 + COST_MARGIN) x the tight choice
+        from validation.studies.selection import COST_MARGIN
+
+        ok = [(c["model"], c["level"]) for c in candidates(conv, "rod22-10N", "tip", act) if c["error_pct"] <= 10.0]
+        assert (tight["model"], tight["level"]) in ok
+        assert loose["cost_s"] <= tight["cost_s"] * (1 + COST_MARGIN)
 
 
 def test_never_the_reference_against_itself_and_stable_under_timing_noise():

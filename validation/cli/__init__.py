@@ -13,7 +13,8 @@ from vp_model.results import InputError
 from .common import CLIError
 
 #: library field names whose command-line flag is not ``--`` + the name with dashes
-FIELD_FLAGS = {"element_length_m": "--mesh-size", "disk_size_m": "--disk-size", "contact_method": "--contact",
+FIELD_FLAGS = {"element_length_m": "--mesh-size", "disk_size_m": "--disk-size", "contact_method": "--contact-solver",
+               "contact": "--contact-model",
                "n_modes": "--n-modes", "tensions_n": "--tension", "gravity_m_s2": "--gravity", "load": "--tension",
                "route": "--structured", "mass": "--lumped-mass", "friction": "--mu"}
 
@@ -75,10 +76,12 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``vpfea ARGV``.  Every failure ends in one line on stderr: exit 2 for bad input
     (naming the flag, file or variable), 1 for a computation that failed (with its iterations
     and residual), 130 for an interrupt; finished cache entries are kept for a rerun."""
+    import warnings
+
     from meshes._gmsh import MeshingError
     from vp_model.results import ConvergenceError
 
-    import warnings
+    from . import extras
 
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
@@ -87,6 +90,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("vpfea: interrupted\n")
         return 130
+    except ModuleNotFoundError as exc:       # an optional package that a command's flags import
+        command = argv[0] if argv and argv[0] in COMMANDS else None
+        missing = extras.from_import_error(exc, command)
+        if missing is None:
+            raise
+        sys.stderr.write(f"vpfea{' ' + command if command else ''}: error: {missing}\n")
+        return 2
     prog = f"vpfea {args.command}"
 
     def one_line(message, category, filename, lineno, file=None, line=None):
@@ -94,9 +104,15 @@ def main(argv: list[str] | None = None) -> int:
 
     old_show, warnings.showwarning = warnings.showwarning, one_line
     try:
+        extras.check(args)                   # a missing extra is refused before any work
         return int(args.handler(args) or 0)
     except CLIError as exc:
         parser.exit(2, f"{prog}: error: {exc}\n")
+    except ModuleNotFoundError as exc:
+        missing = extras.from_import_error(exc, args.command)
+        if missing is None:
+            raise
+        parser.exit(2, f"{prog}: error: {missing}\n")
     except InputError as exc:
         flag = flag_for(exc.field, parser, args)
         where = f"{flag}: " if flag else ""

@@ -4,9 +4,11 @@ The core and every actuation rod are straight 3D frame beams along z (axial stre
 torsion, bending in both planes; :mod:`fea_reference.beam_elements`), the disks rigid
 bodies on the core, the rod-disk couplings exact multi-point constraints
 (:mod:`fea_reference.beam_constraints`).  Everything is derived from one
-:class:`~vp_model.design.RobotDesign`.  (One module of about 450 lines: the options, the
-assembly of one model and the two contract functions share the node/dof numbering defined
-here; the elements and the constraint algebra are the modules named above.)
+:class:`~vp_model.design.RobotDesign`.  This module holds the options, the assembly of one
+model (:func:`build_beam_model`: nodes, elements, disks, couplings) and the two contract
+functions; the assembled :class:`~fea_reference.beam_model.BeamModel`, the wire sections and
+the disk bodies are :mod:`fea_reference.beam_model` (importable from here too), the elements
+and the constraint algebra the modules named above.
 
 Model
 -----
@@ -55,23 +57,22 @@ tensions are not supported (the FE models take gravity only; tension loads are V
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from vp_model.design import RobotDesign, Wire, disk_rigid_bodies
+from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
 from vp_model.results import ModalResult, StaticResult
 
-from .beam_constraints import ConstraintSet
-from .beam_elements import (BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, FrameSection, assemble_line,
-                            circular_section)
 from ._contract import modes_call, small_deflection_warnings
+from .beam_constraints import ConstraintSet
+from .beam_elements import BEAM_TYPES, DOFS_PER_NODE, MASS_MODELS, assemble_line
+from .beam_model import RX, RY, RZ, UX, UY, UZ, BeamModel, disk_bodies, smeared_section, wire_section
 from .eigen import align_degenerate_modes, classify_mode, lowest_modes_shift_invert, normalise_shape
 
 __all__ = [
@@ -90,8 +91,6 @@ ROD_COUPLINGS = ("sliding", "bonded", "free", "smeared")
 #: Where the disks' radial inertia comes from.
 DISK_INERTIA_SOURCES = ("geometry", "table1")
 
-# components of a frame node
-UX, UY, UZ, RX, RY, RZ = range(6)
 _LATERAL_AND_SLOPE = (UX, UY, RX, RY)
 _ALL = (UX, UY, UZ, RX, RY, RZ)
 _BASE_FIXED = {"sliding": _LATERAL_AND_SLOPE, "bonded": _ALL, "free": (UX, UY)}
@@ -147,139 +146,6 @@ class BeamOptions:
         object.__setattr__(self, "backend", backend)
 
 
-def wire_section(wire: Wire, shear_coefficient: float | None = None) -> FrameSection:
-    """The :class:`FrameSection` of a design wire (steel section and density from the design)."""
-    mat = wire.material
-    return circular_section(mat.youngs_modulus_pa, mat.shear_modulus_pa, mat.density_kg_m3,
-                            wire.diameter_m, shear_coefficient=shear_coefficient,
-                            poisson_ratio=mat.poisson_ratio)
-
-
-@dataclass
-class BeamModel:
-    """The assembled, constrained beam model (full operators plus the reduction T)."""
-
-    design: RobotDesign
-    options: BeamOptions
-    #: Full stiffness and mass (6 dofs per node, node-major), csr.
-    K: sp.csr_matrix
-    M: sp.csr_matrix
-    #: Master-slave transformation u_full = T q, shape (n_full, n_reduced).
-    T: sp.csr_matrix
-    #: Node coordinates (n_nodes, 3) (m).
-    nodes_m: np.ndarray
-    #: Core node index of each disk centre, shape (n_disks,).
-    disk_nodes: np.ndarray
-    #: Core node indices in order from the clamp.
-    core_nodes: np.ndarray
-    #: Rod name -> node indices from base to terminating disk.
-    rod_nodes: dict[str, np.ndarray] = field(default_factory=dict)
-    n_fixed: int = 0
-    n_slaves: int = 0
-    n_elements: int = 0
-    assembly_time_s: float = 0.0
-
-    @property
-    def n_full(self) -> int:
-        return self.K.shape[0]
-
-    @property
-    def dofs(self) -> int:
-        """Unknowns of the reduced (solved) system."""
-        return self.T.shape[1]
-
-    def reduced(self) -> tuple[sp.csc_matrix, sp.csc_matrix]:
-        Tt = self.T.T.tocsr()
-        return (Tt @ self.K @ self.T).tocsc(), (Tt @ self.M @ self.T).tocsc()
-
-    def rigid_translation(self, direction) -> np.ndarray:
-        """Full vector of a unit rigid translation of every node along ``direction``."""
-        r = np.zeros(self.n_full)
-        d = np.asarray(direction, dtype=float)
-        for c in range(3):
-            r[c::DOFS_PER_NODE] = d[c]
-        return r
-
-    @property
-    def total_mass_kg(self) -> float:
-        r = self.rigid_translation((1.0, 0.0, 0.0))
-        return float(r @ (self.M @ r))
-
-    def node_dofs(self, nodes: np.ndarray, components) -> np.ndarray:
-        nodes = np.asarray(nodes)
-        return DOFS_PER_NODE * nodes[:, None] + np.asarray(components)[None, :]
-
-    def details(self) -> dict:
-        o = self.options
-        elem = ("3D frame, 12 dofs (axial, torsion, bending x-z and y-z); "
-                + ("Euler-Bernoulli, cubic Hermite bending + P1 axial/torsion" if o.beam == "euler"
-                   else "Timoshenko, interdependent interpolation element (exact shear stiffness)"))
-        return {
-            "beam": o.beam,
-            "element": elem,
-            "assembly": ("scikit-fem MeshLine1 + ElementLineHermite/ElementLineP1" if o.backend == "skfem"
-                         else "native element matrices, scipy.sparse"),
-            "mass_model": o.mass,
-            "rods": o.rods,
-            "rods_coupling": _COUPLING_TEXT[o.rods],
-            "constraints": "exact master-slave elimination (K_red = T^T K T)",
-            "elements_per_spacing": int(o.elements_per_spacing),
-            "n_elements": int(self.n_elements),
-            "n_nodes": int(self.nodes_m.shape[0]),
-            "full_dofs": int(self.n_full),
-            "fixed_dofs": int(self.n_fixed),
-            "slave_dofs": int(self.n_slaves),
-            "disk_inertia": o.disk_inertia,
-            "disk_inertia_source": _INERTIA_TEXT[o.disk_inertia],
-            "section_rotary_inertia": bool(o.section_rotary_inertia),
-            "total_mass_kg": self.total_mass_kg,
-            "assembly_time_s": float(self.assembly_time_s),
-        }
-
-
-_COUPLING_TEXT = {
-    "sliding": "rods guided laterally and in slope at the base and every disk passed, free axially "
-               "and in torsion there; all 6 dofs tied at the terminating disk",
-    "bonded": "rods tied in all 6 dofs at the base and at every disk",
-    "free": "rods guided laterally only at the base, all 6 dofs tied at the terminating disk, "
-            "untouched by the disks between",
-    "smeared": "no rod beams; per spacing the core gains the rods' own E_r J_r (no parallel-axis term, "
-               "VP Eq. (27)), own G_r J_p,r, their mass and rotary inertia (twist: + rho A r_h^2); "
-               "axial: core only",
-}
-_INERTIA_TEXT = {
-    "geometry": "disk_rigid_bodies(design): bare ABS disks, bore and holes removed",
-    "table1": "radial I_xx = I_yy from Table 1 (Segment.published_radial_inertia_kg_m2, doubtful); "
-              "mass and I_zz from geometry",
-}
-
-
-def _disk_bodies(design: RobotDesign, source: str) -> tuple[np.ndarray, np.ndarray]:
-    mass, inertia = disk_rigid_bodies(design)
-    if source == "table1":
-        inertia = inertia.copy()
-        for i, s in enumerate(design.disk_segment):
-            seg = design.segments[s]
-            if seg.disk is None:
-                continue
-            if seg.published_radial_inertia_kg_m2 is None:
-                raise ValueError(f"disk_inertia='table1' needs segments[{s}].published_radial_inertia_kg_m2 "
-                                 "(Table 1's I_xx,lcl); this design does not give it")
-            inertia[i, 0] = inertia[i, 1] = seg.published_radial_inertia_kg_m2
-    return mass, inertia
-
-
-def _smeared_section(core: FrameSection, passing, shear_coefficient) -> FrameSection:
-    """Core section plus the rods ``passing`` a spacing, smeared (see the module docstring)."""
-    out = core
-    extra_twist_inertia = 0.0
-    for r in passing:
-        out = out + wire_section(r.wire, shear_coefficient)
-        extra_twist_inertia += r.wire.line_density_kg_m * (r.hole_local_m[0] ** 2 + r.hole_local_m[1] ** 2)
-    return dataclasses.replace(out, axial_stiffness_n=core.axial_stiffness_n,
-                               polar_inertia_kg_m=out.polar_inertia_kg_m + extra_twist_inertia)
-
-
 def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) -> BeamModel:
     """Assemble K, M and the constraint transformation T of ``design``."""
     t0 = time.perf_counter()
@@ -302,7 +168,7 @@ def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) ->
         seg = design.segments[seg_of[k]]
         sec = wire_section(seg.core, kap)
         if o.rods == "smeared":
-            sec = _smeared_section(sec, [r for r in design.rods if r.termination_disk >= k + 1], kap)
+            sec = smeared_section(sec, [r for r in design.rods if r.termination_disk >= k + 1], kap)
         core_sec += [sec] * ne
 
     lines = [(np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), core_sec)]
@@ -323,7 +189,7 @@ def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) ->
     n_full = K.shape[0]
 
     # rigid disks on the core nodes
-    dmass, dinertia = _disk_bodies(design, o.disk_inertia)
+    dmass, dinertia = disk_bodies(design, o.disk_inertia)
     for i in range(n_disks):
         if dmass[i] == 0.0:
             continue

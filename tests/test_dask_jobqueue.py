@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("distributed")
 jq = pytest.importorskip("dask_jobqueue")
 
-from validation.studies import design_sweep as ds  # noqa: E402
+from validation import sweep as ds  # noqa: E402
 
 TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
 
@@ -46,9 +46,9 @@ def test_sweep_through_a_jobqueue_cluster_equals_the_serial_sweep(tmp_path, monk
 
     from validation.cli import main
 
-    monkeypatch.setenv("VPFEA_KERNELS", "0")         # one VP code path here and in the job workers
     designs = [{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}, {"id": "c", **_cheap(spacing_m=0.02)}]
-    monkeypatch.setattr(ds, "plan_sweep", lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
+    monkeypatch.setattr("validation.sweep.run.plan_sweep",
+                        lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
         designs=[dict(d) for d in designs], drawn=len(designs)))
     cluster = LocalCluster(cores=1, processes=1, memory="2GB", scheduler_options={"host": "127.0.0.1"})
     try:

@@ -263,7 +263,7 @@ def test_static_cholesky_equals_superlu_and_reused_assembly_changes_nothing(toml
     iterative refinement does not bring them closer: measured 8e-7 here) and satisfies the
     backward-error check; a
     static solve and the modes inside reuse_assembly() assemble once and give the same numbers."""
-    import fea_reference.solid as S
+    import fea_reference.solid_assembly as S
     from fea_reference.eigen import cholmod_available
 
     p = MeshParams(order=2, circumferential=6, element_length_m=2e-3)

@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from validation.studies.runner import GridRunner, code_fingerprint, point_key
+from validation.execution.cache import code_fingerprint, point_key
+from validation.execution.runner import GridRunner
 
 
 def test_interrupted_study_resumes_without_recomputing(tmp_path):
@@ -83,7 +84,8 @@ def test_study_resumes_from_cache_counting_model_calls(tmp_path, monkeypatch):
 def test_damaged_cache_entries_are_named_and_recomputed(tmp_path, content):
     """Random bytes, valid JSON of the wrong shape, another schema, another point's record: each
     is named in a CacheWarning and the point recomputed (and the file repaired)."""
-    from validation.studies.runner import CacheWarning, GridRunner
+    from validation.execution.cache import CacheWarning
+    from validation.execution.runner import GridRunner
 
     r = GridRunner(tmp_path, "fp")
     path = r.path("s", {"x": 1})

@@ -25,8 +25,8 @@ import numpy as np
 
 from vp_model.results import to_jsonable, to_strict_json
 
+from .execution.cache import default_cache_dir
 from .studies import STUDIES, Context, StudyResult, run_study
-from .studies.runner import default_cache_dir
 
 __all__ = ["build_report", "environment", "write_table"]
 
@@ -303,7 +303,7 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
                  progress=None, render: bool = True, design=None, workers: int = 1, runner=None) -> dict:
     """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}.
 
-    ``runner`` (a :class:`~validation.studies.runner.GridRunner`, e.g. from
+    ``runner`` (a :class:`~validation.execution.runner.GridRunner`, e.g. from
     :func:`validation.cli.execution.make_runner`) replaces the one made from ``cache_dir`` and
     ``workers``; its cache fingerprint must include the design's."""
     t_all = time.perf_counter()

@@ -5,7 +5,7 @@ study's quick grid (its VP static solves, every scene x VP variant, three copies
 rods-reference solves, every scene x free/tied holes) and a grid of 0.1 s sleeps (ideal
 scaling: what the machinery allows when points take time and the cores are not the limit)
 through the
-:class:`~validation.studies.runner.GridRunner` with each executor: serial, a process pool of
+:class:`~validation.execution.runner.GridRunner` with each executor: serial, a process pool of
 2, a Dask LocalCluster of 2 workers, and an external ``dask scheduler`` with two
 ``dask worker --nthreads 1`` processes on 127.0.0.1.  Each run writes a fresh cache (the
 client writes every record, as in a real run).  Prints one table: start-up time of the
@@ -213,7 +213,7 @@ def _timed_run(runner, study, points, fn, cache: Path) -> tuple[float, list[dict
 
 def _round_trip(executor, repeat: int) -> float:
     """Median wall time of one no-op point sent alone (minus its own compute time)."""
-    from validation.studies.executors import call_point
+    from validation.execution.executors import call_point
 
     times = []
     for k in range(repeat):
@@ -228,8 +228,9 @@ def _round_trip(executor, repeat: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from validation.studies.executors import DaskExecutor, ProcessExecutor, SerialExecutor
-    from validation.studies.runner import GridRunner
+    from validation.execution.dask_executor import DaskExecutor
+    from validation.execution.executors import ProcessExecutor, SerialExecutor
+    from validation.execution.runner import GridRunner
 
     ap = argparse.ArgumentParser(prog="python -m validation.bench dask")
     ap.add_argument("--points", type=int, default=400, help="points of the trivial grid (default 400)")

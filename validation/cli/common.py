@@ -95,22 +95,34 @@ def load_robot(args: argparse.Namespace):
     return prototype()
 
 
-def load_case_from_args(args: argparse.Namespace, design):
-    """The LoadCase named by --case / --tension / --gravity (validated against the design)."""
-    from vp_model.loadcase import LoadCase
-
+def named_case(args: argparse.Namespace, dynamic: bool = False):
+    """The :class:`validation.cases.Case` named by ``--case`` (``vpfea dynamic`` without ``--case``,
+    ``--tension`` or ``--tension-csv``: zero-actuation), or None."""
     from validation.cases import get_case
 
-    if args.case:
-        try:
-            case = get_case(args.case)
-        except KeyError as exc:
-            raise CLIError(f"--case: {exc.args[0]}") from None
-        tensions = dict(case.load.tensions_n)
-        gravity = case.load.gravity_m_s2
-        name = case.name
+    name = args.case
+    if dynamic and not name and not (args.tension or getattr(args, "tension_csv", None)):
+        name = "zero-actuation"
+    if not name:
+        return None
+    try:
+        return get_case(name, dynamic=dynamic)
+    except KeyError as exc:
+        raise CLIError(f"--case: {exc.args[0]}") from None
+
+
+def load_case_from_args(args: argparse.Namespace, design, dynamic: bool = False):
+    """The load named by --case / --tension / --gravity, bound to the design: the one check of the
+    rod names on the way from the command line to the models (a
+    :class:`vp_model.loadcase.BoundLoad`, which every model takes without looking names up again)."""
+    from vp_model.loadcase import LoadCase
+
+    case = named_case(args, dynamic)
+    default = LoadCase()
+    if case is not None:
+        tensions, gravity, name = dict(case.load.tensions_n), case.load.gravity_m_s2, case.name
     else:
-        tensions, gravity, name = {}, 9.81, ""
+        tensions, gravity, name = {}, default.gravity_m_s2, ""
     seen = set()
     for rod, val in args.tension:
         if rod in seen:
@@ -124,11 +136,9 @@ def load_case_from_args(args: argparse.Namespace, design):
             name = ""
         gravity = args.gravity
     try:
-        load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name)
-        load.tension_vector(design)
+        return LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name).bind(design)
     except ValueError as exc:
         raise CLIError(f"--tension: {exc}") from None
-    return load
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str) -> None:
@@ -208,7 +218,7 @@ def check_cache_dir(explicit) -> None:
     variable named in the message) or ``~/.cache/vpfea/validation``: writable, before any work."""
     import os
 
-    from validation.studies.runner import default_cache_dir
+    from validation.execution.cache import default_cache_dir
 
     if explicit:
         check_output_dir(explicit, "--cache")

@@ -9,7 +9,7 @@ Stable API for the commands::
     with make_runner(args, cache_dir, fingerprint=fp, progress=bar) as runner:
         rows = runner.run("study", points, fn, desc="...", serial=False, memory_gb=None)
 
-:func:`make_runner` returns a :class:`~validation.studies.runner.GridRunner` (a context
+:func:`make_runner` returns a :class:`~validation.execution.runner.GridRunner` (a context
 manager: leaving the block closes its pool or cluster).  Flag semantics:
 
 ``--executor auto`` (default)
@@ -98,8 +98,8 @@ def default_workers(args: argparse.Namespace, parallel: bool) -> None:
 def make_executor(args: argparse.Namespace):
     """The executor the flags ask for (see the module docstring); :class:`CLIError` naming
     the flag for a bad combination or a scheduler that does not answer."""
-    from validation.studies.executors import (DaskExecutor, ExecutorError, ProcessExecutor, SerialExecutor,
-                                              dask_available)
+    from validation.execution.dask_executor import DaskExecutor, dask_available
+    from validation.execution.executors import ExecutorError, ProcessExecutor, SerialExecutor
 
     workers = getattr(args, "workers", 1)
     if workers is None:
@@ -140,11 +140,11 @@ def make_executor(args: argparse.Namespace):
 
 
 def make_runner(args: argparse.Namespace, cache_dir, fingerprint: str | None = None, progress=None):
-    """A :class:`~validation.studies.runner.GridRunner` over ``cache_dir`` whose executor the
+    """A :class:`~validation.execution.runner.GridRunner` over ``cache_dir`` whose executor the
     flags of :func:`add_execution_args` choose; use it as a context manager (it closes its
     pool or cluster).  ``fingerprint`` None is the code fingerprint; a command whose points
     depend on a design must append the design's fingerprint itself."""
-    from validation.studies.runner import GridRunner
+    from validation.execution.runner import GridRunner
 
     ex = make_executor(args)
     try:
@@ -152,20 +152,3 @@ def make_runner(args: argparse.Namespace, cache_dir, fingerprint: str | None = N
     except BaseException:
         ex.close()
         raise
-
-
-def run_with_kernels(run, args: argparse.Namespace) -> int:
-    """``run(args)`` with ``VPFEA_KERNELS=1`` unless the variable is set (restored afterwards):
-    a study is thousands of VP solves, so the compiled kernels from the first one, here and in
-    the workers (they inherit it).  Measured (``vpfea validate --quick``, cold grid cache, quiet
-    2-core machine): 12.9 s against 27.5 s on the numpy path; the very first run on a fresh
-    clone also compiles the kernels (63.6 s)."""
-    import os
-
-    if "VPFEA_KERNELS" in os.environ:
-        return run(args)
-    os.environ["VPFEA_KERNELS"] = "1"
-    try:
-        return run(args)
-    finally:            # (an in-process caller, e.g. a test, keeps its own setting afterwards)
-        os.environ.pop("VPFEA_KERNELS", None)

@@ -35,8 +35,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from validation.execution.cache import default_cache_dir
     from validation.studies import Context
-    from validation.studies.runner import default_cache_dir
     from validation.studies.selection import select
 
     from .common import load_robot
@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     map_path = _map_to_use(args, cache, design)
     if map_path is not None:
         return run_from_map(args, design, map_path)
-    from validation.studies.runner import code_fingerprint
+    from validation.execution.cache import code_fingerprint
 
     from .execution import make_runner
 
@@ -94,7 +94,7 @@ def _map_to_use(args: argparse.Namespace, cache, design):
 
 def run_from_map(args: argparse.Namespace, design, path) -> int:
     from validation.cases import get_case
-    from validation.studies.sweep_map import load_map, predict
+    from validation.sweep.sweep_map import load_map, predict
 
     try:
         m = load_map(path)

@@ -2,7 +2,7 @@
 
 Every study module exposes ``NAME``, ``TITLE`` and ``run(ctx) -> StudyResult``; the order
 of :data:`STUDIES` is the order of the report (later studies reuse earlier ones' cached
-points through the same :class:`~validation.studies.runner.GridRunner`, never by
+points through the same :class:`~validation.execution.runner.GridRunner`, never by
 recomputing them).  Computation only: plots and renders are made by the report from the
 tables.
 """
@@ -39,7 +39,7 @@ class Context:
     design: Any = None            # RobotDesign; None = the prototype
     fingerprint: str | None = None
     #: worker processes for the grid points (1 = serial, in this process); see
-    #: :class:`~validation.studies.runner.GridRunner` for what runs in the pool
+    #: :class:`~validation.execution.runner.GridRunner` for what runs in the pool
     workers: int = 1
     #: results of studies run earlier in this session (name -> StudyResult)
     results: dict = field(default_factory=dict)
@@ -54,7 +54,8 @@ class Context:
     @property
     def runner(self):
         if self._runner is None:
-            from .runner import GridRunner, code_fingerprint
+            from validation.execution.cache import code_fingerprint
+            from validation.execution.runner import GridRunner
 
             fp = self.fingerprint or code_fingerprint()
             self._runner = GridRunner(self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress,

@@ -108,7 +108,7 @@ def _vp_point(p: dict, design) -> dict:
     if p.get("contact", "paper") == "coupled":
         kw = {"contact": "coupled", "holes": p["holes"], "friction": Friction(mu=p["mu"])}
     else:
-        kw = {"friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
+        kw = {"contact": "paper", "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
               "contact_method": p["contact_method"]}
     r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw), 1)
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": t, "dofs": r.dofs,

@@ -96,10 +96,10 @@ def _point(p: dict, design, reps: int) -> dict:
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, subsegments=lev, lumping=lump), reps,
-                                 TIMING_BUDGET_S)
-        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, subsegments=lev, lumping=lump), reps,
-                                 TIMING_BUDGET_S)
+        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, contact="paper", subsegments=lev,
+                                                         lumping=lump), reps, TIMING_BUDGET_S)
+        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, contact="paper", subsegments=lev,
+                                                        lumping=lump), reps, TIMING_BUDGET_S)
         out["h_m"] = spacing_m(design) / lev
         out["tension"] = {}
         if fam == "vp":
@@ -110,6 +110,7 @@ def _point(p: dict, design, reps: int) -> dict:
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
                 r, tt, _ = median_timed(lambda: vp.solve_static(design, case.load, subsegments=lev, lumping=lump,
+                                                           contact="paper",
                                                            friction=Friction(mu=PAPER_MU_ESTIMATE)), reps,
                                         TIMING_BUDGET_S)
                 out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,

@@ -53,7 +53,8 @@ def _vp_f1(design, mass: str, inertia: str, wire: str, n: int = 1) -> dict:
 
     from .convergence import bending_x
 
-    m = get_model("vp").solve_modes(design, None, 8, subsegments=n, lumping=Lumping(mass, inertia, wire))
+    m = get_model("vp").solve_modes(design, None, 8, contact="paper", subsegments=n,
+                                    lumping=Lumping(mass, inertia, wire))
     return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs}
 
 
@@ -64,7 +65,7 @@ def _vp_fft(design) -> dict:
     from validation.registry import get_model
 
     rec = get_model("vp").simulate(design, LoadCase(), PAPER_FFT_RECORD_S + 0.01, start="straight",
-                                   lumping=Lumping("table1", "table1", "paper"), method="RK45")
+                                   lumping=Lumping("table1", "table1", "paper"), method="RK45", contact="paper")
     t = rec.t
     keep = t < PAPER_FFT_RECORD_S - 1e-9
     f, df = fft_peak(t[keep], rec.disk_positions_m[keep, -1, 0])

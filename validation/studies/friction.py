@@ -42,7 +42,8 @@ def _point(p: dict) -> dict:
     from validation.registry import get_model
 
     case = FRICTION_CASES[f"{p['column']}-30N"]
-    res = get_model("vp").solve_static(p["_design"], case.load, friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS))
+    res = get_model("vp").solve_static(p["_design"], case.load, contact="paper",
+                                       friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS))
     c = res.details["contact_forces"].get(ROD[p["column"]], {})
     h = np.asarray(c.get("history_n", []), float)
     out = {"converged": res.converged, "newton_iterations": res.iterations, "message": res.message,

@@ -47,9 +47,9 @@ def _dyn_point(p: dict, design) -> dict:
 
     case = STATIC_CASES[p["case"]]
     start = "straight" if p["case"] == "zero-actuation" else "equilibrium"
-    extra = {k: p[k] for k in ("contact", "holes") if k in p}          # the coupled contact's points
+    extra = {"contact": "paper", **{k: p[k] for k in ("contact", "holes") if k in p}}  # coupled: its points
     rec = get_model("vp").simulate(design, case.load, T_DYNAMIC_S, start=start, friction=Friction(mu=p["mu"]),
-                             lumping=Lumping(*p["lumping"]), **extra)
+                             lumping=Lumping(*p["lumping"]), method="Radau", **extra)
     n = rec.t.size
     half = rec.disk_positions_m[n // 2:]
     tipx = rec.disk_positions_m[:, -1, 0]
@@ -70,7 +70,7 @@ def _static_point(p: dict, design) -> dict:
 
     from validation.registry import get_model
 
-    extra = {k: p[k] for k in ("contact", "holes") if k in p}
+    extra = {"contact": "paper", **{k: p[k] for k in ("contact", "holes") if k in p}}
     r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]),
                          lumping=Lumping(*p["lumping"]), **extra)
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
@@ -87,7 +87,7 @@ def _shape_point(p: dict, design) -> dict:
 
     from validation.registry import get_model
 
-    r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]))
+    r = get_model("vp").solve_static(design, STATIC_CASES[p["case"]].load, contact="paper", friction=Friction(mu=p["mu"]))
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "curvatures_per_m": r.curvatures_per_m}
 
 

@@ -58,7 +58,7 @@ def _straight_point(p: dict, design) -> dict:
     planar = None if p["planar"] == "auto" else False
     try:
         # a VP-specific start (q0) beside the options: the VP's own entry point, not the registry
-        r = vp_solve_static(design, case.load, q0=q0, planar=planar, continuation=False,
+        r = vp_solve_static(design, case.load, q0=q0, planar=planar, continuation=False, contact="paper",
                          friction=Friction(mu=PAPER_MU_ESTIMATE))
     except Exception as exc:  # a crash at k = 0 is the finding this map looks for
         return {"converged": False, "message": f"{type(exc).__name__}: {exc}", "iterations": -1}
@@ -96,7 +96,8 @@ def _tension_point(p: dict, design) -> dict:
 
     from validation.cases import PAPER_MU_ESTIMATE
 
-    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), friction=Friction(mu=PAPER_MU_ESTIMATE))
+    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), contact="paper",
+                                     friction=Friction(mu=PAPER_MU_ESTIMATE))
     beta = np.asarray(r.curvatures_per_m)[:, 0]
     rh = max(s.hole_radius_m for s in design.segments)
     c = r.details["contact_forces"].get(p["rod"], {})
@@ -207,7 +208,8 @@ def _reg_point(p: dict, design) -> dict:
     from validation.cases import PAPER_MU_ESTIMATE
 
     load = LoadCase({"1-1": p["tension_n"]}, gravity_m_s2=p["gravity"])
-    r = get_model("vp").solve_static(design, load, friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
+    r = get_model("vp").solve_static(design, load, contact="paper",
+                                     friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
     q = np.asarray(r.curvatures_per_m)
     c = r.details["contact_forces"].get("1-1", {})
     f = np.asarray(c.get("contact_forces_n", []), float)
@@ -292,7 +294,7 @@ def _dyn_point(p: dict, design) -> dict:
 
     case = STATIC_CASES["rod11-10N"]
     rec = get_model("vp").simulate(design, case.load, p["t_end"], start="equilibrium", method=p["method"],
-                                   friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
+                                   contact="paper", friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
     return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s, "steps": rec.steps,
             "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3)}
 

@@ -1,16 +1,15 @@
-"""A small cached, resumable grid runner.
+"""A small cached, resumable grid runner: :class:`GridRunner`.
 
-Each grid point's result is one JSON file, written atomically (temporary file in the
-same directory, then :func:`os.replace`), in ``cache_dir/<study>/`` under a name keyed by
-a hash of the study name, the point's parameters and a fingerprint of the code and the
-design.  A rerun loads finished points and computes only the missing ones, so an
-interrupted study resumes where it stopped; a code or design change starts afresh
-(old files stay, unused).
+The runner looks every point up in the point cache (:mod:`validation.execution.cache`: one
+JSON record per point, keyed by the study, the point's parameters and a fingerprint of the
+code and the design) and computes only the missing ones, so an interrupted study resumes
+where it stopped.
 
-Where the missing points run is an executor (:mod:`validation.studies.executors`):
+Where the missing points run is an executor (:mod:`validation.execution.executors`):
 serially in this process (the default), a local process pool (``workers > 1``, spawn start
-method, one pool per runner reused across grids), or Dask (``executor=DaskExecutor(...)``:
-a LocalCluster or an existing scheduler).  Whichever it is, the client process writes each
+method, one pool per runner reused across grids), or Dask (``executor=DaskExecutor(...)``,
+:mod:`validation.execution.dask_executor`: a LocalCluster or an existing scheduler).
+Whichever it is, the client process writes each
 point's record as its result arrives, so an interrupted parallel run resumes like a serial
 one, and the results come back in the order of ``points`` whatever the order of completion.
 The point function must then be picklable (a module-level function or a
@@ -30,62 +29,17 @@ results but not cached, so a rerun tries it again: no point is ever lost.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import tempfile
 import traceback
-import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Iterable
 
 from vp_model.results import to_jsonable
 
+from .cache import SCHEMA_VERSION, atomic_write_json, code_fingerprint, point_key, read_record
 from .executors import Executor, ProcessExecutor, SerialExecutor, call_point
+from .interrupts import sigint_deferred
 
-__all__ = ["GridRunner", "code_fingerprint", "point_key", "default_cache_dir", "CacheWarning", "SCHEMA_VERSION"]
-
-#: Version of a cached point's record layout (``{"_schema", "params", ...}``); a record of
-#: another version, of another shape, or unreadable is named in a warning and recomputed.
-SCHEMA_VERSION = 1
-
-
-class CacheWarning(UserWarning):
-    """A cache entry was damaged or of the wrong shape and is recomputed."""
-
-
-def default_cache_dir() -> Path:
-    """The grid-point cache shared by ``vpfea validate`` and ``vpfea select``:
-    ``$VPFEA_CACHE/validation`` if the variable is set, else ``~/.cache/vpfea/validation``."""
-    base = os.environ.get("VPFEA_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "vpfea")
-    return Path(base) / "validation"
-
-#: Packages (and files) whose source text keys the cache: the models, the model adapter and
-#: the cases.  The studies' aggregation code is not part of the key (editing a table does not
-#: recompute the grid); a study that changes what a point computes changes its point
-#: parameters (which key its cache entries).
-FINGERPRINT_PACKAGES = ("vp_model", "fea_reference", "meshes", "validation/registry.py", "validation/cases.py")
-
-
-def code_fingerprint(root: str | Path | None = None, packages: Iterable[str] = FINGERPRINT_PACKAGES) -> str:
-    """sha256 (16 hex) over the ``*.py`` files of the model packages and the studies."""
-    root = Path(root) if root else Path(__file__).resolve().parents[2]
-    h = hashlib.sha256()
-    for pkg in packages:
-        base = root / pkg
-        files = [base] if base.is_file() else sorted(base.rglob("*.py"))
-        for f in files:
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def point_key(study: str, params: dict, fingerprint: str) -> str:
-    blob = json.dumps({"study": study, "params": to_jsonable(params), "fp": fingerprint}, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:24]
-
-
-_call_point = call_point      # the old private name
+__all__ = ["GridRunner"]
 
 
 def _picklable(obj) -> str | None:
@@ -99,27 +53,12 @@ def _picklable(obj) -> str | None:
     return None
 
 
-def _atomic_write_json(path: Path, data: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(to_jsonable(data), fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 class GridRunner:
     """Run ``fn(point)`` over a list of parameter dicts with a per-point JSON cache.
 
     ``cache_dir`` None disables caching.  ``progress`` is a callable
     ``progress(iterable, total=, desc=)`` (e.g. tqdm) or None.  ``executor`` says where
-    missing points run (:mod:`validation.studies.executors`); without it ``workers > 1`` is
+    missing points run (:mod:`validation.execution.executors`); without it ``workers > 1`` is
     a local process pool and ``workers == 1`` serial.  The runner owns the executor and
     closes it in :meth:`close` (or at the end of a ``with`` block).
     Counters ``computed`` and ``loaded`` say what the last :meth:`run` did.
@@ -172,27 +111,6 @@ class GridRunner:
         p.parent.mkdir(parents=True, exist_ok=True)
         return p.with_suffix(suffix)
 
-    @staticmethod
-    def _read(path: Path, params: dict) -> dict | None:
-        """A cached record, or None (with a :class:`CacheWarning` naming the file) if it is
-        unreadable, not a record of this point, or of another schema version."""
-        try:
-            with open(path, encoding="utf-8") as fh:
-                rec = json.load(fh)
-        except (OSError, ValueError) as exc:         # ValueError: bad JSON, bad bytes
-            why = f"unreadable ({type(exc).__name__})"
-        else:
-            if not isinstance(rec, dict):
-                why = f"a JSON {type(rec).__name__}, not a record"
-            elif rec.get("_schema") != SCHEMA_VERSION:
-                why = f"schema {rec.get('_schema')!r}, expected {SCHEMA_VERSION}"
-            elif rec.get("params") != to_jsonable(params):
-                why = "a record of another grid point"
-            else:
-                return rec
-        warnings.warn(f"cache entry {path} is {why}; recomputing it", CacheWarning, stacklevel=3)
-        return None
-
     def close(self) -> None:
         """Shut the executor's pool or cluster down (a later parallel run starts a new one)."""
         self.executor.close()
@@ -207,10 +125,8 @@ class GridRunner:
         rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
         path = self.path(study, p)
         if path is not None:
-            from .executors import _sigint_deferred
-
-            with _sigint_deferred():    # a Ctrl-C mid-write lands after it: no stray temporary file
-                _atomic_write_json(path, rec)
+            with sigint_deferred():    # a Ctrl-C mid-write lands after it: no stray temporary file
+                atomic_write_json(path, rec)
         self.computed += 1
         self.total_computed += 1
         return rec
@@ -247,14 +163,14 @@ class GridRunner:
         points, whose timings a busy machine would distort).  ``memory_gb`` declares what one
         point needs in memory (solid meshes): the executor places at most as many at once as
         its workers declare room for, or runs the grid in the client (see
-        :mod:`validation.studies.executors`)."""
+        :mod:`validation.execution.executors`)."""
         self.computed = self.loaded = 0
         out: list[dict | None] = [None] * len(points)
         todo: list[int] = []
         for i, p in enumerate(points):
             path = self.path(study, p)
             if path is not None and path.exists():
-                rec = self._read(path, p)
+                rec = read_record(path, p)
                 if rec is not None:
                     out[i] = rec
                     self.loaded += 1

@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design_sweep as ds
+from .protocol import ACTUATED_CASES, TOL_PCT
+from .space import (DISK_MARGIN_M, DISK_THICKNESS_M, GROUPS, HOLE_CLEARANCE_M, PARAMS, SPACE, groups, out_of_range,
+                    params_of_design)
 from .trust_rules import Rule, describe, evaluate, fit_rule, nearest, rule_mask
 
 MAP_VERSION = 1
@@ -78,7 +80,7 @@ def _X(rows, features) -> dict:
 RULE_MIN_PRECISION = 0.8
 
 
-def fit_rules(rows: list[dict], train: set, held: set, tol: float = ds.TOL_PCT,
+def fit_rules(rows: list[dict], train: set, held: set, tol: float = TOL_PCT,
               min_precision: float = RULE_MIN_PRECISION) -> list[Rule]:
     """Every target's rule (and the region where it fails, for the targets marked negative),
     fitted on ``train`` and measured on ``held`` (sets of design ids): the largest box of <= 2
@@ -122,7 +124,7 @@ def rules_markdown(rules: list[Rule]) -> str:
 def unit_coords(p: dict, use_tau: bool = True) -> np.ndarray:
     """A design's parameters in the unit cube of :data:`SPACE` (log for tau); may lie outside."""
     out = []
-    for k, (lo, hi, kind) in ds.SPACE.items():
+    for k, (lo, hi, kind) in SPACE.items():
         if k == "tension_fraction" and not use_tau:
             continue
         v = float(p[k])
@@ -135,15 +137,15 @@ def unit_coords(p: dict, use_tau: bool = True) -> np.ndarray:
 
 
 #: the row columns kept in the map file
-MAP_COLUMNS = ("id", *ds.PARAMS, *ds.GROUPS, "sag_n1_pct", "sag_n2_pct", "sag_n4_pct", "f1_n1_pct", "min_n_sag",
+MAP_COLUMNS = ("id", *PARAMS, *GROUPS, "sag_n1_pct", "sag_n2_pct", "sag_n4_pct", "f1_n1_pct", "min_n_sag",
                "trib_sag_n1_pct", "trib_sag_n4_pct", "trib_f1_n1_pct", "act_trib_coupled_n1_pct", "min_n_trib",
                "rods_converged", "min_n_coupled", "act_paper_n1_pct", "act_coupled_n1_pct", "act_coupled_best_pct",
                "paper_failed", "coupled_failed", "speed_ratio_actuated", "speed_ratio_sag", "speed_ratio_f1",
-               *[f"{c}|coupled_n{n}_pct" for c in ds.ACTUATED_CASES for n in (1, 2, 4)],
-               *[f"{c}|paper_n1_pct" for c in ds.ACTUATED_CASES])
+               *[f"{c}|coupled_n{n}_pct" for c in ACTUATED_CASES for n in (1, 2, 4)],
+               *[f"{c}|paper_n1_pct" for c in ACTUATED_CASES])
 
 
-def make_map(rows: list[dict], rules: list[Rule], train: set, held: set, ladder: dict, tol: float = ds.TOL_PCT,
+def make_map(rows: list[dict], rules: list[Rule], train: set, held: set, ladder: dict, tol: float = TOL_PCT,
              meta: dict | None = None) -> dict:
     kept = [{c: r.get(c) for c in MAP_COLUMNS} for r in rows if "point_error" not in r]
     typical = {}
@@ -155,12 +157,12 @@ def make_map(rows: list[dict], rules: list[Rule], train: set, held: set, ladder:
             d[i] = np.inf
             nn.append(d.min())
         typical["with_tau" if use_tau else "without_tau"] = float(np.median(nn)) if len(nn) > 1 else None
-    return {"version": MAP_VERSION, "tol_pct": tol, "space": {k: list(v) for k, v in ds.SPACE.items()},
+    return {"version": MAP_VERSION, "tol_pct": tol, "space": {k: list(v) for k, v in SPACE.items()},
             "ladder": {k: list(v) for k, v in ladder.items()}, "designs": kept,
             "train_ids": sorted(train), "held_ids": sorted(held), "rules": [r.to_dict() for r in rules],
             "typical_nn_distance": typical, "k_nearest": K_NEAREST,
-            "family": {"disk_margin_m": ds.DISK_MARGIN_M, "hole_clearance_m": ds.HOLE_CLEARANCE_M,
-                       "disk_thickness_m": ds.DISK_THICKNESS_M, "rods_per_segment": 3, "wires": "steel A228",
+            "family": {"disk_margin_m": DISK_MARGIN_M, "hole_clearance_m": HOLE_CLEARANCE_M,
+                       "disk_thickness_m": DISK_THICKNESS_M, "rods_per_segment": 3, "wires": "steel A228",
                        "tension": "T_E = pi^2 E_c J_c / (4 L0^2); tau = largest rod tension / T_E"},
             **(meta or {})}
 
@@ -196,11 +198,11 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
                          "(finer levels were not computed where a coarser one met the map's tolerance)")
     tensions = {k: v for k, v in load.tensions_n.items() if v}
     actuated = bool(tensions)
-    p, family = ds.params_of_design(design, max(tensions.values()) if actuated else None)
-    extrap = ds.out_of_range(p) + family
+    p, family = params_of_design(design, max(tensions.values()) if actuated else None)
+    extrap = out_of_range(p) + family
     if actuated and len(tensions) > 2:
         extrap.append(f"{len(tensions)} tensioned rods (the sweep's cases pull one or two)")
-    g = ds.groups({**p, "tension_fraction": p["tension_fraction"] if actuated else 0.0}, design)
+    g = groups({**p, "tension_fraction": p["tension_fraction"] if actuated else 0.0}, design)
     rows = m["designs"]
     use_tau = actuated
     U = np.array([unit_coords(r, use_tau) for r in rows])
@@ -225,7 +227,7 @@ def predict(m: dict, design, load, output: str = "tip", tol: float | None = None
         row = rows[int(i)]
         item = {"id": row["id"], "distance": float(d)}
         if actuated:
-            item["min_n_coupled"] = _min_level(row, list(ds.ACTUATED_CASES), ladder["coupled"], tol) \
+            item["min_n_coupled"] = _min_level(row, list(ACTUATED_CASES), ladder["coupled"], tol) \
                 if row.get("rods_converged") else "no reference"
             item["act_coupled_n1_pct"] = row.get("act_coupled_n1_pct")
             item["act_paper_n1_pct"] = row.get("act_paper_n1_pct")
@@ -299,7 +301,7 @@ def _stats(vals) -> dict:
             "max": float(v.max()), "min": float(v.min()), "mean": float(v.mean())}
 
 
-def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
+def summarize(rows: list[dict], tol: float = TOL_PCT) -> dict:
     """Counts, error statistics and costs of a sweep's design rows (numbers for the report)."""
     ok = [r for r in rows if "point_error" not in r]
     ref = [r for r in ok if r.get("rods_converged")]
@@ -362,7 +364,7 @@ def summarize(rows: list[dict], tol: float = ds.TOL_PCT) -> dict:
     return out
 
 
-def summary_markdown(summary: dict, rules: list[Rule], tol: float = ds.TOL_PCT) -> str:
+def summary_markdown(summary: dict, rules: list[Rule], tol: float = TOL_PCT) -> str:
     """The sweep's headline numbers in words: size, time, what the VP can be trusted with."""
     def f(d):
         return "-" if not d or d.get("fraction") is None else f"{d['count']} of {d['of']} ({100 * d['fraction']:.0f} %)"

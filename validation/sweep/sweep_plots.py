@@ -1,6 +1,6 @@
 """Charts of the design sweep's trust map (matplotlib, Agg; never ``plt.show``).
 
-Each function takes the sweep's design rows (:func:`validation.studies.design_sweep.design_row`)
+Each function takes the sweep's design rows (:func:`validation.sweep.tables.design_row`)
 and returns a figure; :func:`write_all` saves them.  Computation stays in the studies.
 """
 

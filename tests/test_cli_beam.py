@@ -9,7 +9,8 @@ import pytest
 from fea_reference.beam import BeamOptions, solve_modes, solve_static
 from conftest import run_cli_json
 from validation.cli import main
-from vp_model.design import STEEL_A228, bare_wire, prototype, save_design
+from vp_model.design import STEEL_A228, bare_wire, prototype
+from vp_model.design_io import save_design
 
 #: Closed-form accuracy demanded from the command line as from the API.
 REL_TOL_CLOSED_FORM = 1e-3

@@ -1,6 +1,7 @@
 """``vpfea static|modes|mesh --model solid`` in-process."""
 
-from vp_model.design import bare_wire, save_design
+from vp_model.design import bare_wire
+from vp_model.design_io import save_design
 
 
 def test_cli_solid_json_and_export(tmp_path, capsys):

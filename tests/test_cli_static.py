@@ -32,7 +32,8 @@ def test_static_tension_flags_and_friction(capsys):
 
 
 def test_gravity_off_and_robot_file(capsys, tmp_path):
-    from vp_model.design import prototype, save_design
+    from vp_model.design import prototype
+    from vp_model.design_io import save_design
 
     path = save_design(prototype(), tmp_path / "r.toml")
     code, d = run_json(capsys, "static", "--robot", str(path), "--gravity", "0")

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from vp_model.design import (Disk, Material, RobotDesign, Wire, bare_wire, disk_rigid_bodies,
-                             load_design, prototype, save_design)
+from vp_model.design import Disk, Material, RobotDesign, Wire, bare_wire, disk_rigid_bodies, prototype
+from vp_model.design_io import load_design, save_design
 from vp_model.lumping import Lumping, build_frames
 
 
@@ -138,7 +138,7 @@ def test_unusual_but_valid_designs_keep_working():
     three = RobotDesign(segments=p.segments + (dataclasses.replace(p.segments[1], n_disks=2),))
     for d, n in ((one, 1), (thirty, 30), (three, 10)):
         assert d.n_disks == n
-        r = solve_static(d, LoadCase(tensions_n={"1-1": 5.0}, gravity_m_s2=0.0))
+        r = solve_static(d, LoadCase(tensions_n={"1-1": 5.0}, gravity_m_s2=0.0), contact="paper")
         assert r.converged and r.tip_position_m[0] > 0
 
 

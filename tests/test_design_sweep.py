@@ -156,7 +156,7 @@ def _synthetic_map(tmp_path):
 
 def test_select_with_map_says_when_it_extrapolates(tmp_path, capsys):
     from validation.cli import main
-    from vp_model.design import save_design
+    from vp_model.design_io import save_design
 
     path = _synthetic_map(tmp_path)
     far = ds.build_design(_cheap(n_segments=2, disks_per_segment=4, spacing_m=0.03)).with_segments(

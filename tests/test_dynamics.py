@@ -112,7 +112,7 @@ def test_energy_conserved_without_friction_and_tightens_with_rtol():
     lump = Lumping(inertia="table1")
     errs = []
     for rtol in (1e-3, 1e-5):
-        r = simulate(DESIGN, LoadCase(), 1.0, method="RK45", rtol=rtol, atol=rtol * 1e-3, lumping=lump,
+        r = simulate(DESIGN, LoadCase(), 1.0, contact="paper", method="RK45", rtol=rtol, atol=rtol * 1e-3, lumping=lump,
                      dt_out=2e-3, start="straight")
         assert r.success and r.planar
         E = r.energy_j
@@ -130,7 +130,7 @@ def test_fft_peak_of_small_free_response_within_one_bin_of_linearised_f1():
     f1 = np.sqrt(w2[0]) / (2 * np.pi)
     q0 = lin.q_eq.copy()
     q0[:, 0] += 0.01 * phi[:, 0] / np.max(np.abs(phi[:, 0]))  # 1 % of the sag curvature
-    r = simulate(DESIGN, LoadCase(), 2.56, method="Radau", rtol=1e-5, q0=q0, dt_out=1e-3)
+    r = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="Radau", rtol=1e-5, q0=q0, dt_out=1e-3)
     pk = r.fft_peak()
     print(f"\nf1 linearised {f1:.4f} Hz; FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz "
           f"(bin {pk.bin_hz:.6f} Hz, T {pk.record_s} s), refined {pk.refined_hz:.4f} Hz")
@@ -147,10 +147,10 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     damp strongly inside the saturation band so 1 s suffices.
     """
     fr = Friction(mu=0.3, d_sat_m_s=0.005)
-    st_mu = solve_static(DESIGN, ROD22, friction=fr)
-    st_0 = solve_static(DESIGN, ROD22, friction=Friction(mu=0.0))
+    st_mu = solve_static(DESIGN, ROD22, contact="paper", friction=fr)
+    st_0 = solve_static(DESIGN, ROD22, contact="paper", friction=Friction(mu=0.0))
     q0 = st_mu.curvatures_per_m
-    r = simulate(DESIGN, ROD22, 1.0, method="Radau", rtol=1e-4, q0=q0, friction=fr, dt_out=1e-3)
+    r = simulate(DESIGN, ROD22, 1.0, contact="paper", method="Radau", rtol=1e-4, q0=q0, friction=fr, dt_out=1e-3)
     assert r.success
     dist = np.linalg.norm(st_0.disk_positions_m, axis=1)   # ~ disk distance from the base
     z = DESIGN.disk_spacings_m.cumsum()
@@ -170,9 +170,9 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
 
 def test_zero_actuation_from_straight_oscillates_about_the_sag_with_twice_its_amplitude():
     """Fig. 8: undamped release from straight; peak-to-peak about twice the static sag."""
-    st = solve_static(DESIGN, LoadCase())
+    st = solve_static(DESIGN, LoadCase(), contact="paper")
     sag = st.tip_position_m[0]
-    r = simulate(DESIGN, LoadCase(), 0.25, method="RK45", rtol=1e-3, start="straight", dt_out=2.5e-4)
+    r = simulate(DESIGN, LoadCase(), 0.25, contact="paper", method="RK45", rtol=1e-3, start="straight", dt_out=2.5e-4)
     tip = r.tip_x_stats()
     ratio = tip["peak_to_peak_m"] / abs(sag)
     print(f"\nstatic tip sag {sag * 1e3:.4f} mm; tip x over 0.25 s: min {tip['min_m'] * 1e3:.4f} max "
@@ -191,9 +191,9 @@ def test_stiff_setting_implicit_needs_far_fewer_steps_than_rk45():
     q0 = lin.q_eq.copy()
     q0[:, 0] += 0.01 * phi[:, 0] / np.max(np.abs(phi[:, 0]))
     kw = dict(t_end_s=0.05, rtol=1e-3, q0=q0, subsegments=4, lumping=lump, energy=False)
-    imp = simulate(DESIGN, LoadCase(), method="Radau", **kw)
-    bdf = simulate(DESIGN, LoadCase(), method="BDF", **kw)
-    exp = simulate(DESIGN, LoadCase(), method="RK45", **kw)
+    imp = simulate(DESIGN, LoadCase(), contact="paper", method="Radau", **kw)
+    bdf = simulate(DESIGN, LoadCase(), contact="paper", method="BDF", **kw)
+    exp = simulate(DESIGN, LoadCase(), contact="paper", method="RK45", **kw)
     print(f"\nf_max {np.sqrt(w2[-1]) / (2 * np.pi):.0f} Hz; Radau: steps {imp.steps} nfev {imp.nfev} njev {imp.njev} "
           f"nlu {imp.nlu}; BDF: steps {bdf.steps} nfev {bdf.nfev}; RK45: steps {exp.steps} nfev {exp.nfev}")
     assert imp.success and bdf.success and exp.success
@@ -205,8 +205,10 @@ def test_stiff_setting_implicit_needs_far_fewer_steps_than_rk45():
 
 def test_singular_mass_matrix_is_detected_and_tributary_wire_fixes_it():
     with pytest.raises(SingularMassError, match="tributary"):
-        simulate(DESIGN, LoadCase(), 0.01, subsegments=4, lumping=Lumping(wire="paper"))
-    r = simulate(DESIGN, LoadCase(), 0.01, subsegments=2, lumping=Lumping(wire="tributary"), method="Radau")
+        simulate(DESIGN, LoadCase(), 0.01, method="Radau", contact="paper", subsegments=4,
+                 lumping=Lumping(wire="paper"))
+    r = simulate(DESIGN, LoadCase(), 0.01, contact="paper", subsegments=2, lumping=Lumping(wire="tributary"),
+                 method="Radau")
     assert r.success and r.q.shape[1] == 16 and r.states == 32
 
 
@@ -228,7 +230,8 @@ def test_tension_inputs_step_ramp_samples():
 
 
 def test_ramp_run_and_files(tmp_path):
-    r = simulate(DESIGN, LoadCase(), 0.02, tension=TensionInput.ramp({"1-1": 5.0}, 0.01), start="equilibrium",
+    r = simulate(DESIGN, LoadCase(), 0.02, contact="paper", tension=TensionInput.ramp({"1-1": 5.0}, 0.01),
+                 start="equilibrium",
                  friction=Friction(mu=0.3), method="Radau", dt_out=1e-3)
     assert r.success and r.t.size == 21 and r.t[-1] == pytest.approx(0.02)
     assert r.tension_work_j[-1] > 0 and r.friction_work_j[-1] >= 0
@@ -248,8 +251,8 @@ def test_ramp_run_and_files(tmp_path):
 
 def test_bad_arguments_name_the_parameter():
     with pytest.raises(ValueError, match="method"):
-        simulate(DESIGN, LoadCase(), 0.01, method="Euler")
+        simulate(DESIGN, LoadCase(), 0.01, contact="paper", method="Euler")
     with pytest.raises(ValueError, match="t_end_s"):
-        simulate(DESIGN, LoadCase(), -1.0)
+        simulate(DESIGN, LoadCase(), -1.0, method="Radau", contact="paper")
     with pytest.raises(ValueError, match="start"):
-        simulate(DESIGN, LoadCase(), 0.01, start="bent")
+        simulate(DESIGN, LoadCase(), 0.01, method="Radau", contact="paper", start="bent")

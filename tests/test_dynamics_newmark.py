@@ -115,7 +115,8 @@ def test_newton_failure_on_the_vp_model_names_iterations_and_residual():
 
 def test_step_halving_recovers_and_is_counted():
     """Newton fails on the full step at the tension step with friction; halving recovers."""
-    r = simulate(DESIGN, ROD11, 0.05, method="newmark", start="equilibrium", friction=Friction(mu=0.22),
+    r = simulate(DESIGN, ROD11, 0.05, contact="paper", method="newmark", start="equilibrium",
+                 friction=Friction(mu=0.22),
                  energy=False)
     info = r.details["integrator"]
     assert r.success and info["step_halvings"] >= 1
@@ -176,7 +177,7 @@ def test_solve_ivp_route_equals_the_fixed_step_driver():
 
 def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
     """2.56 s from straight: the step follows mode 1 (period error 1e-3); count, don't time."""
-    r = simulate(DESIGN, LoadCase(), 2.56, method="newmark", start="straight", energy=False)
+    r = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="newmark", start="straight", energy=False)
     info = r.details["integrator"]
     f1 = info["modes_hz"][0]
     h = step_for_period_error(2 * np.pi * f1, 1e-3)
@@ -189,7 +190,7 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
           f"nlu {r.nlu}; modes {np.round(info['modes_hz'], 2)} Hz aliased to {np.round(info['modes_aliased_hz'], 2)}")
     assert r.nfev < 2.6 * r.steps and r.njev <= 3 and r.nlu <= 3
     tip = r.tip_x_stats()
-    st = solve_static(DESIGN, LoadCase())
+    st = solve_static(DESIGN, LoadCase(), contact="paper")
     assert tip["peak_to_peak_m"] / abs(st.tip_position_m[0]) == pytest.approx(2.0, rel=0.05)
 
 
@@ -197,7 +198,8 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
 def test_energy_error_without_friction_shrinks_like_h_squared():
     errs, hs = [], [2e-3, 1e-3, 5e-4]
     for h in hs:
-        r = simulate(DESIGN, LoadCase(), 1.0, method="newmark", start="straight", first_step=h, dt_out=2e-3)
+        r = simulate(DESIGN, LoadCase(), 1.0, contact="paper", method="newmark", start="straight", first_step=h,
+                     dt_out=2e-3)
         assert r.success and r.steps == round(1.0 / h)
         E = r.energy_j
         errs.append(np.max(np.abs(E - E[0])) / np.max(r.kinetic_j))
@@ -215,7 +217,7 @@ def test_small_free_response_period_matches_linearised_f1_within_the_stated_erro
     f1 = np.sqrt(w2[0]) / (2 * np.pi)
     q0 = lin.q_eq.copy()
     q0[:, 0] += 0.01 * phi[:, 0] / np.max(np.abs(phi[:, 0]))
-    r = simulate(DESIGN, LoadCase(), 2.56, method="newmark", q0=q0, dt_out=1e-3, energy=False)
+    r = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="newmark", q0=q0, dt_out=1e-3, energy=False)
     info = r.details["integrator"]
     x = r.tip_path_m[:, 0] - r.tip_path_m[:, 0].mean()
     # upward zero crossings, linearly interpolated
@@ -234,12 +236,12 @@ def test_small_free_response_period_matches_linearised_f1_within_the_stated_erro
 # --- (c) friction: settles where Radau settles --------------------------------------------------------
 def test_friction_settles_at_the_same_state_as_radau():
     fr = Friction(mu=0.3, d_sat_m_s=0.005)
-    st_mu = solve_static(DESIGN, ROD22, friction=fr)
-    st_0 = solve_static(DESIGN, ROD22, friction=Friction(mu=0.0))
+    st_mu = solve_static(DESIGN, ROD22, contact="paper", friction=fr)
+    st_0 = solve_static(DESIGN, ROD22, contact="paper", friction=Friction(mu=0.0))
     q0 = st_mu.curvatures_per_m
     kw = dict(q0=q0, friction=fr, dt_out=1e-3)
-    nm = simulate(DESIGN, ROD22, 1.0, method="newmark", **kw)
-    rd = simulate(DESIGN, ROD22, 1.0, method="Radau", rtol=1e-4, energy=False, **kw)
+    nm = simulate(DESIGN, ROD22, 1.0, contact="paper", method="newmark", **kw)
+    rd = simulate(DESIGN, ROD22, 1.0, contact="paper", method="Radau", rtol=1e-4, energy=False, **kw)
     assert nm.success and rd.success
     z = DESIGN.disk_spacings_m.cumsum()
     d_rd = np.linalg.norm(nm.disk_positions_m[-1] - rd.disk_positions_m[-1], axis=1)
@@ -277,8 +279,8 @@ def test_fast_planar_rhs_equals_the_general_chain(load, fr):
 @pytest.mark.slow
 def test_fig8_numbers_within_half_a_percent_of_a_tight_reference():
     """Mean and peak-to-peak of tip x over 2.56 s from straight vs DOP853 at rtol 1e-8."""
-    nm = simulate(DESIGN, LoadCase(), 2.56, method="newmark", start="straight", energy=False)
-    ref = simulate(DESIGN, LoadCase(), 2.56, method="DOP853", rtol=1e-8, atol=1e-11, start="straight",
+    nm = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="newmark", start="straight", energy=False)
+    ref = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="DOP853", rtol=1e-8, atol=1e-11, start="straight",
                    energy=False)
     a, b = nm.tip_x_stats(), ref.tip_x_stats()
     print(f"\nmean {a['mean_m'] * 1e3:.4f} vs {b['mean_m'] * 1e3:.4f} mm; p2p {a['peak_to_peak_m'] * 1e3:.4f} vs "

@@ -106,14 +106,15 @@ def test_vp_converges_to_a_limit_near_the_tied_reference():
     lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
     ns = (1, 2, 4, 8, 16, 32)
     g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
-    g = [np.linalg.norm(vp_solve(D, LoadCase(), subsegments=n, friction=fr, lumping=lump).tip_position_m - g_ref)
+    g = [np.linalg.norm(vp_solve(D, LoadCase(), contact="paper", subsegments=n, friction=fr,
+                                 lumping=lump).tip_position_m - g_ref)
          for n in (4, 8, 16)]
     assert g[2] < 1e-7 and 1.8 < math.log2(g[0] / g[1]) < 2.3 and 1.8 < math.log2(g[1] / g[2]) < 2.3
     limits = []
     for T in (10.0, 20.0, 30.0):
         load = LoadCase(tensions_n={"1-1": T})
         ref = solve_static(D, load, RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
-        runs = [vp_solve(D, load, subsegments=n, friction=fr, lumping=lump) for n in ns]
+        runs = [vp_solve(D, load, contact="paper", subsegments=n, friction=fr, lumping=lump) for n in ns]
         assert all(r.converged for r in runs)
         tips = np.array([r.tip_position_m for r in runs])
         dist = np.linalg.norm(tips - ref, axis=1)

@@ -19,7 +19,8 @@ from fea_reference.solid import SolidOptions, elasticity_matrices, solve_modes, 
 from meshes.params import MeshParams
 from meshes.structured import build_structured
 from vp_model.design import (STEEL_A228, Disk, Material, RobotDesign, Segment, Wire, bare_wire,
-                             disk_rigid_bodies, load_design, prototype, save_design)
+                             disk_rigid_bodies, prototype)
+from vp_model.design_io import load_design, save_design
 from vp_model.loadcase import LoadCase
 from vp_model.results import InputError
 

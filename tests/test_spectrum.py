@@ -50,10 +50,10 @@ def test_zero_actuation_release_estimators_agree_with_the_eigenvalue():
     from vp_model import LoadCase, prototype, simulate, solve_modes
 
     d = prototype()
-    res = simulate(d, LoadCase(), 2.56, method="newmark", start="straight")
+    res = simulate(d, LoadCase(), 2.56, contact="paper", method="newmark", start="straight")
     x = res.disk_positions_m[:, -1, 0]
     pk = fft_peak(res.t, x)
-    f1 = solve_modes(d, LoadCase(), 1).frequencies_hz[0]
+    f1 = solve_modes(d, LoadCase(), 1, contact="paper").frequencies_hz[0]
     assert pk.refined_hz == pytest.approx(f1, rel=2e-3)
     assert zero_crossing_hz(res.t, x) == pytest.approx(f1, rel=5e-3)
     assert abs(pk.parabolic_hz - f1) > abs(pk.refined_hz - f1)

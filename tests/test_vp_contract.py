@@ -23,21 +23,22 @@ ROD11 = LoadCase(tensions_n={"1-1": 10.0})
 
 def test_options_and_keyword_styles_give_the_same_answer():
     fr = Friction(mu=PAPER_MU_ESTIMATE)
-    a = solve_static(DESIGN, ROD11, friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
-    opts = VPOptions(friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
+    a = solve_static(DESIGN, ROD11, contact="paper", friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
+    opts = VPOptions(contact="paper", friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
     b = solve_static(DESIGN, ROD11, opts)
-    c = solve_static(DESIGN, ROD11, VPOptions(subsegments=2, lumping=Lumping(wire="tributary")), friction=fr)
+    c = solve_static(DESIGN, ROD11, VPOptions(contact="paper", subsegments=2, lumping=Lumping(wire="tributary")),
+                     friction=fr)
     assert np.array_equal(a.disk_positions_m, b.disk_positions_m)
     assert np.array_equal(a.disk_positions_m, c.disk_positions_m)
-    m1 = vp_modes(DESIGN, LoadCase(), 4, planar=True)
-    m2 = solve_modes(DESIGN, LoadCase(), 4, VPOptions(planar=True))
+    m1 = vp_modes(DESIGN, LoadCase(), 4, contact="paper", planar=True)
+    m2 = solve_modes(DESIGN, LoadCase(), 4, VPOptions(contact="paper", planar=True))
     assert np.array_equal(m1.frequencies_hz, m2.frequencies_hz)
     # modes: planar None reads as both bending planes
-    assert solve_modes(DESIGN, None, 2).dofs == 16
+    assert solve_modes(DESIGN, None, 2, contact="paper").dofs == 16
     with pytest.raises(TypeError, match="VPOptions fields"):
-        solve_static(DESIGN, ROD11, frcition=fr)
+        solve_static(DESIGN, ROD11, contact="paper", frcition=fr)
     with pytest.raises(ValueError, match="contact_method"):
-        VPOptions(contact_method="lsq")
+        VPOptions(contact="paper", contact_method="lsq")
     with pytest.raises(dataclasses.FrozenInstanceError):
         opts.tol = 1.0
 
@@ -45,15 +46,15 @@ def test_options_and_keyword_styles_give_the_same_answer():
 def test_simulate_takes_options_and_keywords_alike():
     kw = dict(t_end_s=0.01, method="newmark", start="equilibrium", energy=False)
     fr = Friction(mu=PAPER_MU_ESTIMATE)
-    a = simulate(DESIGN, ROD11, friction=fr, **kw)
-    b = simulate(DESIGN, ROD11, options=VPOptions(friction=fr), **kw)
+    a = simulate(DESIGN, ROD11, contact="paper", friction=fr, **kw)
+    b = simulate(DESIGN, ROD11, options=VPOptions(contact="paper", friction=fr), **kw)
     assert np.array_equal(a.q, b.q)
     assert METHODS == tuple(INTEGRATORS) and "newmark" in METHODS and INTEGRATORS["newmark"].implicit
 
 
 def test_static_result_fields_curvatures_and_contact_forces():
     fr = Friction(mu=PAPER_MU_ESTIMATE)
-    r = solve_static(DESIGN, ROD11, friction=fr)
+    r = solve_static(DESIGN, ROD11, contact="paper", friction=fr)
     assert r.curvatures_per_m.shape == (8, 2)
     cf = r.contact_forces_n
     assert set(cf) == set(DESIGN.rod_names)
@@ -132,26 +133,56 @@ def test_fft_peak_endpoint_rules():
         fft_peak(t, y, endpoint="half")
 
 
-def _imports(path: pathlib.Path, package: str) -> set[str]:
-    """vp_model modules imported anywhere in a module (function-local imports included)."""
+def _type_checking_nodes(tree) -> set[int]:
+    """ids of the nodes under ``if TYPE_CHECKING:`` (annotations only, not imported at run time)."""
     out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return out
+
+
+def _imports(path: pathlib.Path, module: str, is_pkg: bool, package: str = "vp_model") -> set[str]:
+    """vp_model modules (dotted, e.g. ``dynamics.system``) imported anywhere in a module
+    (function-local imports included, ``if TYPE_CHECKING:`` blocks excluded)."""
+    tree = ast.parse(path.read_text())
+    skip = _type_checking_nodes(tree)
+    here = module.split(".") if is_pkg else module.split(".")[:-1]
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        names = []
         if isinstance(node, ast.ImportFrom):
             if node.level:
-                base = node.module or ""
-                mods = [base] if base else [a.name for a in node.names]
-                out |= {m.split(".")[0] for m in mods}
-            elif node.module and node.module.startswith(package + "."):
-                out.add(node.module.split(".")[1])
+                base = here[:len(here) - (node.level - 1)] if node.level > 1 else here
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            names = [mod] + [f"{mod}.{a.name}" for a in node.names]
         elif isinstance(node, ast.Import):
-            out |= {a.name.split(".")[1] for a in node.names if a.name.startswith(package + ".")}
+            names = [a.name for a in node.names]
+        for n in names:
+            if n.startswith(package + "."):
+                out.add(n[len(package) + 1:])
     return out
 
 
 def import_graph() -> dict[str, set[str]]:
+    """Every module of vp_model (subpackages included) -> the vp_model modules it imports."""
     root = pathlib.Path(vp_model.__file__).parent
-    mods = {p.stem: p for p in root.glob("*.py") if p.stem != "__init__"}
-    return {m: _imports(p, "vp_model") & set(mods) for m, p in mods.items()}
+    mods = {}
+    for p in root.rglob("*.py"):
+        rel = p.relative_to(root).with_suffix("")
+        parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+        if parts:
+            mods[".".join(parts)] = p
+    graph = {}
+    for m, p in mods.items():
+        deps = _imports(p, "vp_model." + m, p.name == "__init__.py")
+        # "from .kernels import jit" names the package and the module: keep the modules that exist
+        graph[m] = {d for d in deps if d in mods and d != m and not m.startswith(d + ".")}
+    return graph
 
 
 def test_no_import_circle_in_vp_model():

@@ -56,7 +56,7 @@ def test_rod11_30N_within_one_percent_of_the_same_hole_reference(holes):
     defl = np.linalg.norm(ref - STRAIGHT_TIP)
     err = np.linalg.norm(tip({"1-1": 30.0}, 9.81, coupled(holes)) - ref)
     assert err < 0.01 * defl                      # measured 0.16 % tied, 0.78 % free
-    paper = np.linalg.norm(tip({"1-1": 30.0}, 9.81, VPOptions(lumping=LUMP)) - ref)
+    paper = np.linalg.norm(tip({"1-1": 30.0}, 9.81, VPOptions(contact="paper", lumping=LUMP)) - ref)
     assert paper > 5 * err                        # the paper's contact solution is the error
 
 
@@ -87,7 +87,7 @@ def test_gravity_response_of_rod21_points_the_right_way():
     assert cos > 0.999
     assert abs(np.linalg.norm(d_cpl) / np.linalg.norm(d_ref) - 1) < 0.02
     assert np.linalg.norm(d_cpl - d_ref) < 1e-4                  # measured 0.06 mm
-    paper = VPOptions(lumping=LUMP)
+    paper = VPOptions(contact="paper", lumping=LUMP)
     d_pap = tip(ten, 9.81, paper) - tip(ten, 0.0, paper)
     assert d_pap[0] > 0 > d_ref[0]                                # the paper's answer: the wrong way
     assert np.linalg.norm(d_pap - d_ref) > 5e-3
@@ -241,17 +241,22 @@ def test_end_tension_and_friction_drop():
     assert rod0["pull_in_m"] > 0 and rod1["pull_in_m"] < rod0["pull_in_m"]
 
 
-def test_paper_contact_unchanged_and_explicit_name():
+def test_default_contact_is_coupled_free_and_the_paper_contact_has_its_name():
     load = LoadCase(tensions_n={"1-1": 30.0})
     a = solve_static(DESIGN, load)
-    b = solve_static(DESIGN, load, VPOptions(contact="paper"))
-    assert np.array_equal(a.disk_positions_m, b.disk_positions_m)
+    b = solve_static(DESIGN, load, VPOptions(contact="coupled", holes="free"))
+    assert np.array_equal(a.disk_positions_m, b.disk_positions_m) and a.details["holes"] == "free"
+    p = solve_static(DESIGN, load, VPOptions(contact="paper"))
+    assert p.converged and "holes" not in p.details and VPOptions(contact="paper").holes == "tied"
+    # a changed contact takes its own hole model unless one is given
+    assert VPOptions.resolve(VPOptions(), contact="paper").holes == "tied"
+    assert VPOptions.resolve(VPOptions(contact="paper"), contact="coupled").holes == "free"
 
 
 # --- bad input ---------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kw,field", [({"contact": "exact"}, "contact"), ({"holes": "loose"}, "holes"),
-                                      ({"holes": "free"}, "holes"),
+                                      ({"contact": "paper", "holes": "free"}, "holes"),
                                       ({"contact": "coupled", "rod_subsegments": 1}, "rod_subsegments")])
 def test_bad_options_raise_input_error(kw, field):
     with pytest.raises(InputError) as e:

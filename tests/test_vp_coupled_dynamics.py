@@ -42,12 +42,12 @@ def test_condensed_rod_jacobian_matches_finite_differences():
 
 
 def test_modes_zero_actuation_and_symmetric_stiffness_under_tension():
-    a = solve_modes(DESIGN, None, 4, VPOptions())
+    a = solve_modes(DESIGN, None, 4, VPOptions(contact="paper"))
     b = solve_modes(DESIGN, None, 4, OPTS)
     # at zero tension the elastic rods stiffen the robot as the paper's lumped rods do
     assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=2e-3)
     m = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, OPTS)
-    p = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, VPOptions())
+    p = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, VPOptions(contact="paper"))
     # frictionless coupled contact is conservative: K symmetric (the paper's contact is not)
     assert m.details["stiffness_asymmetry"] < 1e-10 < 1e-3 < p.details["stiffness_asymmetry"]
     assert m.details["contact"] == "coupled"
@@ -75,13 +75,13 @@ def test_friction_dissipates_and_the_swing_decays():
     last 0.3 s of 1 s: 0.84 of the first 0.3 s; the paper contact's 0.77; friction work 6.8 mJ
     against the paper contact's 6.4 mJ); mu -> 0 is the frictionless run."""
     load = LoadCase(tensions_n={"1-1": 10.0})
-    r = simulate(DESIGN, load, 1.0, options=VPOptions(contact="coupled", friction=Friction(mu=0.22)),
+    r = simulate(DESIGN, load, 1.0, options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
                  method="newmark")
     Wf = r.friction_work_j
     assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
     x = r.disk_positions_m[:, -1, 0]
     assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])
-    a = simulate(DESIGN, load, 0.1, options=VPOptions(contact="coupled", friction=Friction(mu=1e-9)),
+    a = simulate(DESIGN, load, 0.1, options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=1e-9)),
                  method="newmark", energy=False)
     b = simulate(DESIGN, load, 0.1, options=OPTS, method="newmark", energy=False)
     assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7

@@ -17,7 +17,7 @@ DESIGN = prototype()
 
 
 def test_modes_solve_the_generalised_eigenproblem_in_pairs():
-    r = vp_modes(DESIGN, LoadCase(), n_modes=6)
+    r = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=6)
     lin = linearise(DESIGN, LoadCase())
     assert r.model == "vp" and r.dofs == 16 and r.frequencies_hz.shape == (6,)
     assert lin.asymmetry < 1e-9
@@ -35,19 +35,21 @@ def test_modes_solve_the_generalised_eigenproblem_in_pairs():
 
 
 def test_planar_modes_are_the_in_plane_subset():
-    sp = vp_modes(DESIGN, LoadCase(), n_modes=6)
-    pl = vp_modes(DESIGN, LoadCase(), n_modes=3, planar=True)
+    sp = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=6)
+    pl = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=3, planar=True)
     inplane = sp.frequencies_hz[[i for i, lab in enumerate(sp.labels) if lab == "bending-x"]]
     assert np.allclose(pl.frequencies_hz, inplane[:3], rtol=1e-9)
     assert pl.labels == ("bending-x",) * 3
 
 
 def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
-    geo = vp_modes(DESIGN, LoadCase(), n_modes=2, planar=True).frequencies_hz[0]
-    t1 = vp_modes(DESIGN, LoadCase(), n_modes=2, planar=True, lumping=Lumping(inertia="table1")).frequencies_hz[0]
+    geo = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True).frequencies_hz[0]
+    t1 = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True,
+                  lumping=Lumping(inertia="table1")).frequencies_hz[0]
     assert t1 < geo
     lump = Lumping(wire="tributary")
-    f = [vp_modes(DESIGN, LoadCase(), n_modes=1, planar=True, subsegments=n, lumping=lump).frequencies_hz[0]
+    f = [vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=1, planar=True, subsegments=n,
+                  lumping=lump).frequencies_hz[0]
          for n in (1, 2, 4)]
     assert abs(f[2] - f[1]) < abs(f[1] - f[0])
     # the time integration cannot use a singular M_wgt (massless frames) and says so;
@@ -61,7 +63,8 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
 
 
 def test_tensioned_modes_use_the_general_eigensolver_and_friction_damps():
-    r = vp_modes(DESIGN, LoadCase(tensions_n={"2-2": 10.0}), n_modes=2, planar=True, friction=Friction(mu=0.3))
+    r = vp_modes(DESIGN, LoadCase(tensions_n={"2-2": 10.0}), contact="paper", n_modes=2, planar=True,
+                 friction=Friction(mu=0.3))
     assert r.details["stiffness_asymmetry"] > 1e-9 and "eig " in r.details["method"]
     damped = r.details["damped_modes"]
     assert damped and 0 < damped[0]["damping_ratio"] < 1
@@ -90,7 +93,7 @@ def test_massless_frames_are_handled_and_converge_at_second_order():
 
     f1 = []
     for n in (1, 2, 4, 8):
-        r = vp_modes(prototype(), n_modes=2, subsegments=n, lumping=Lumping(wire="paper"), planar=True)
+        r = vp_modes(prototype(), contact="paper", n_modes=2, subsegments=n, lumping=Lumping(wire="paper"), planar=True)
         assert np.all(np.isfinite(r.frequencies_hz))
         if n >= 4:
             assert "infinite-frequency modes dropped" in r.details["method"]

@@ -21,7 +21,7 @@ R_H = DESIGN.segments[0].hole_radius_m
 @pytest.mark.parametrize("tension", [0.02, 0.1])
 def test_single_rod_gives_constant_curvature_tendon_result(tension):
     """No gravity, no friction: k = T r_h / (E_c J_c + sum E_r J_r), towards the pulled rod."""
-    r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": tension}, gravity_m_s2=0.0))
+    r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": tension}, gravity_m_s2=0.0), contact="paper")
     assert r.converged
     k_ref = tension * R_H / (7 * EJ)  # core + six rods in segment 1
     beta = r.curvatures_per_m[:, 0]
@@ -34,7 +34,7 @@ def test_single_rod_gives_constant_curvature_tendon_result(tension):
 def test_tendon_deviation_from_constant_curvature_is_linear_in_tension():
     devs = []
     for t in (0.05, 0.1, 0.2):
-        r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": t}, gravity_m_s2=0.0))
+        r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": t}, gravity_m_s2=0.0), contact="paper")
         devs.append(np.abs(r.curvatures_per_m[:, 0][:4] / (t * R_H / (7 * EJ)) - 1).max())
     ratios = np.log2(np.array(devs[1:]) / np.array(devs[:-1]))
     assert np.allclose(ratios, 1.0, atol=0.05)
@@ -42,8 +42,8 @@ def test_tendon_deviation_from_constant_curvature_is_linear_in_tension():
 
 def test_pulling_rod_12_rotates_rod_11_shape_by_120_degrees():
     load = dict(gravity_m_s2=0.0)
-    r1 = solve_static(DESIGN, LoadCase(tensions_n={"1-1": 5.0}, **load), friction=Friction(mu=0.2))
-    r2 = solve_static(DESIGN, LoadCase(tensions_n={"1-2": 5.0}, **load), friction=Friction(mu=0.2))
+    r1 = solve_static(DESIGN, LoadCase(tensions_n={"1-1": 5.0}, **load), contact="paper", friction=Friction(mu=0.2))
+    r2 = solve_static(DESIGN, LoadCase(tensions_n={"1-2": 5.0}, **load), contact="paper", friction=Friction(mu=0.2))
     assert r1.converged and r2.converged and r1.details["planar"] and not r2.details["planar"]
     c, s = np.cos(2 * np.pi / 3), np.sin(2 * np.pi / 3)
     Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
@@ -54,8 +54,8 @@ def test_pulling_rod_12_rotates_rod_11_shape_by_120_degrees():
 def test_planar_cases_have_zero_gamma_and_match_spatial_solve(name):
     load = STATIC_CASES[name].load
     fr = Friction(mu=PAPER_MU_ESTIMATE)
-    rp = solve_static(DESIGN, load, friction=fr)
-    rs = solve_static(DESIGN, load, friction=fr, planar=False)
+    rp = solve_static(DESIGN, load, contact="paper", friction=fr)
+    rs = solve_static(DESIGN, load, contact="paper", friction=fr, planar=False)
     assert rp.details["planar"] and rp.dofs == 8 and rs.dofs == 16
     assert np.all(rp.curvatures_per_m[:, 1] == 0.0)
     assert np.abs(rs.curvatures_per_m[:, 1]).max() < 1e-10
@@ -66,8 +66,8 @@ def test_planar_cases_have_zero_gamma_and_match_spatial_solve(name):
 def test_direct_and_iterative_contact_agree(name):
     load = STATIC_CASES[name].load
     fr = Friction(mu=PAPER_MU_ESTIMATE)
-    a = solve_static(DESIGN, load, friction=fr)
-    b = solve_static(DESIGN, load, friction=fr, contact_method="iterative")
+    a = solve_static(DESIGN, load, contact="paper", friction=fr)
+    b = solve_static(DESIGN, load, contact="paper", friction=fr, contact_method="iterative")
     assert a.converged and b.converged
     fa = np.concatenate([v["contact_forces_n"] for v in a.details["contact_forces"].values()])
     fb = np.concatenate([v["contact_forces_n"] for v in b.details["contact_forces"].values()])
@@ -76,7 +76,7 @@ def test_direct_and_iterative_contact_agree(name):
 
 def test_friction_lowers_tension_towards_tip_and_iteration_error_falls():
     load = STATIC_CASES["rod11-30N"].load
-    r = solve_static(DESIGN, load, friction=Friction(mu=PAPER_MU_ESTIMATE, iterations=10))
+    r = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, iterations=10))
     c = r.details["contact_forces"]["1-1"]
     assert c["T_end_n"] < c["T_base_n"]
     assert np.all(np.array(c["friction_forces_n"]) > 0)  # rod drawn towards the base everywhere
@@ -89,8 +89,8 @@ def test_friction_lowers_tension_towards_tip_and_iteration_error_falls():
 
 def test_zero_friction_reproduces_frictionless_solution_exactly():
     load = STATIC_CASES["rod22-10N"].load
-    a = solve_static(DESIGN, load, friction=Friction(mu=0.0, iterations=6))
-    b = solve_static(DESIGN, load, friction=Friction(mu=0.0, iterations=1))
+    a = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.0, iterations=6))
+    b = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.0, iterations=1))
     assert np.array_equal(a.disk_positions_m, b.disk_positions_m)
     c = a.details["contact_forces"]["2-2"]
     assert c["T_end_n"] == c["T_base_n"] and np.all(np.array(c["friction_forces_n"]) == 0)
@@ -98,8 +98,8 @@ def test_zero_friction_reproduces_frictionless_solution_exactly():
 
 def test_friction_tolerance_mode_converges_to_fixed_point():
     load = STATIC_CASES["rod22-30N"].load
-    r6 = solve_static(DESIGN, load, friction=Friction(mu=PAPER_MU_ESTIMATE, iterations=6))
-    rt = solve_static(DESIGN, load, friction=Friction(mu=PAPER_MU_ESTIMATE, tol=1e-12))
+    r6 = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, iterations=6))
+    rt = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, tol=1e-12))
     assert rt.converged and rt.details["contact_forces"]["2-2"]["iterations"] > 6
     # six iterations are within the paper's 1 % of the converged contact forces (Sec. 6.2)
     f6 = np.array(r6.details["contact_forces"]["2-2"]["contact_forces_n"])
@@ -110,7 +110,8 @@ def test_friction_tolerance_mode_converges_to_fixed_point():
 def test_subsegment_refinement_converges_at_second_order():
     xs = []
     for n in (1, 2, 4, 8):
-        r = solve_static(DESIGN, LoadCase(), subsegments=n, lumping=Lumping(wire="tributary", mass="geometry"))
+        r = solve_static(DESIGN, LoadCase(), contact="paper", subsegments=n,
+                         lumping=Lumping(wire="tributary", mass="geometry"))
         assert r.converged and r.dofs == 8 * n
         xs.append(r.tip_position_m[0])
     d = np.abs(np.diff(xs))
@@ -120,7 +121,7 @@ def test_subsegment_refinement_converges_at_second_order():
 
 def test_zero_actuation_sag_near_paper():
     """Fig. 8 caption: tip oscillates about x = -4.74 mm (Table 1 masses, paper lumping)."""
-    r = solve_static(DESIGN, LoadCase())
+    r = solve_static(DESIGN, LoadCase(), contact="paper")
     assert r.converged and r.iterations <= 3
     tip_mm = r.tip_position_m[0] * 1e3
     assert tip_mm < 0 and abs(tip_mm + 4.74) / 4.74 < 0.03, tip_mm
@@ -130,7 +131,7 @@ def test_literal_transcription_agrees_with_optimised_path():
     for name in ("zero-actuation", "rod11-10N"):
         load = STATIC_CASES[name].load
         fr = Friction(mu=PAPER_MU_ESTIMATE)
-        a = solve_static(DESIGN, load, friction=fr)
+        a = solve_static(DESIGN, load, contact="paper", friction=fr)
         b = solve_static_literal(DESIGN, load, friction=fr)
         assert b.residual < 1e-4
         assert np.abs(a.disk_positions_m - b.disk_positions_m).max() < 1e-7
@@ -138,21 +139,21 @@ def test_literal_transcription_agrees_with_optimised_path():
 
 def test_failure_is_reported_not_hidden():
     load = STATIC_CASES["rod22-30N"].load
-    r = solve_static(DESIGN, load, friction=Friction(mu=0.3), max_iterations=1, continuation=False)
+    r = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.3), max_iterations=1, continuation=False)
     assert not r.converged and "failed" in r.message and "residual" in r.message
     with pytest.raises(ConvergenceError) as exc:
-        solve_static(DESIGN, load, friction=Friction(mu=0.3), max_iterations=1, continuation=False,
+        solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.3), max_iterations=1, continuation=False,
                      raise_on_failure=True)
     assert exc.value.iterations >= 1 and exc.value.residual > 0
 
 
 def test_bad_solver_inputs():
     with pytest.raises(ValueError, match="subsegments"):
-        solve_static(DESIGN, LoadCase(), subsegments=0)
+        solve_static(DESIGN, LoadCase(), contact="paper", subsegments=0)
     with pytest.raises(ValueError, match="contact_method"):
-        solve_static(DESIGN, LoadCase(), contact_method="lsq")
+        solve_static(DESIGN, LoadCase(), contact="paper", contact_method="lsq")
     with pytest.raises(ValueError, match="unknown rod"):
-        solve_static(DESIGN, LoadCase(tensions_n={"3-1": 1.0}))
+        solve_static(DESIGN, LoadCase(tensions_n={"3-1": 1.0}), contact="paper")
     with pytest.raises(ValueError, match="mu"):
         Friction(mu=-0.1)
     with pytest.raises(ValueError, match="gravity_m_s2"):
@@ -171,7 +172,8 @@ def test_general_design_three_segments_four_rods():
     d3 = RobotDesign(segments=(seg, seg, dataclasses.replace(seg, disk_spacing_m=0.025)))
     assert len(d3.rods) == 12 and d3.rods[4].name == "2-1"
     rod = d3.rod("3-1")
-    r = solve_static(d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), friction=Friction(mu=0.1))
+    r = solve_static(d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), contact="paper",
+                     friction=Friction(mu=0.1))
     assert r.converged and not r.details["planar"]
     assert r.details["contact_forces"]["3-1"]["disks"] == list(range(1, 9))
     k = np.hypot(r.curvatures_per_m[:, 0], r.curvatures_per_m[:, 1])

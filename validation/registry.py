@@ -13,8 +13,15 @@ module that implements the contract
 with one frozen options dataclass (``VPOptions``, ``BeamOptions``, ...), plus a command
 line adapter (``add_args(group)`` and ``options_from_args(args) -> options``) in
 ``validation/cli/``.  Adding a model is adding its module and one :func:`register_model`
-line below; the CLI (``vpfea static|modes --model``), the studies and ``vpfea select`` all
+line below; the CLI (``vpfea static|modes|dynamic --model``: each command offers the models with
+its capability, ``dynamic`` those that can ``"dynamics"``), the studies and ``vpfea select`` all
 read :data:`MODELS`.
+
+Loads: a model's own ``solve_static`` / ``solve_modes`` / ``simulate`` binds the load to the
+design (:meth:`vp_model.loadcase.LoadCase.bind`: the one check of the rod names), and a load the
+CLI already bound (:class:`vp_model.loadcase.BoundLoad`) passes through unchanged; the registry
+only refuses loads a model cannot take (:meth:`ModelSpec.check_load`: tensions on a gravity-only
+model).
 
 Modules are imported lazily, on first use, so ``vpfea static --model vp`` never imports
 scikit-fem or gmsh.
@@ -93,6 +100,8 @@ class ModelSpec:
                                  field=bad[0])
         if options is None:
             return cls(**overrides)
+        if cls.__name__ == "VPOptions":       # its own rule (the hole model follows a changed contact)
+            return cls.resolve(options, **overrides)
         from dataclasses import replace
 
         return replace(options, **overrides)
@@ -132,6 +141,7 @@ class ModelSpec:
         """A time response; keywords that are fields of the options class go into the
         options, the rest (method, start, rtol, ...) to the model's ``simulate``."""
         self.require("dynamics", "integrate in time")
+        self.check_load(load)
         names = {f.name for f in fields(self.options_class())}
         opts = self.make_options(options, **{k: v for k, v in kw.items() if k in names})
         run = {k: v for k, v in kw.items() if k not in names}

@@ -11,12 +11,18 @@ Public API (numpy/scipy only; nothing heavy is imported here)::
     modes = solve_modes(prototype(), None, 6, opts)
     response = simulate(prototype(), LoadCase(tensions_n={"1-1": 10.0}), 2.56, options=opts, method="newmark")
 
-Contact models (``VPOptions.contact``): ``"paper"`` (default; Eqs. (32)-(34), the contact least
-squares with ``Friction.contact_regularization``) or ``"coupled"`` (:mod:`vp_model.coupled`:
-every rod elastic with its own arcs and sliding span lengths, contact forces the Lagrange
-multipliers of the hole compatibility; ``VPOptions.holes`` "tied" or "free")::
+Contact models (``VPOptions.contact``): ``"coupled"`` (default: :mod:`vp_model.coupled`, every
+rod elastic with its own arcs and sliding span lengths, contact forces the Lagrange multipliers
+of the hole compatibility; ``VPOptions.holes`` "free" (default) or "tied") or ``"paper"``
+(Eqs. (32)-(34), the contact least squares with ``Friction.contact_regularization``: what
+reproduces the paper's numbers)::
 
-    solve_static(prototype(), LoadCase(tensions_n={"1-1": 30.0}), VPOptions(contact="coupled", holes="free"))
+    solve_static(prototype(), LoadCase(tensions_n={"1-1": 30.0}), VPOptions(contact="paper"))
+
+One set of defaults (:mod:`vp_model.options`): ``VPOptions()`` is what every ``vpfea`` command
+and an empty options file (:meth:`VPOptions.from_toml`) use; ``simulate`` integrates with
+"newmark" by default, as ``vpfea dynamic``.  Loads are checked against the design once
+(:meth:`LoadCase.bind`, done by every entry point).
 
 The model contract shared with the other models of the suite: ``solve_static(design, load,
 options) -> StaticResult`` and ``solve_modes(design, load, n_modes, options) -> ModalResult``
@@ -31,12 +37,13 @@ import importlib as _importlib
 _WHERE = {
     "Friction": "contact",
     **dict.fromkeys(("Disk", "Material", "RobotDesign", "Segment", "Wire", "bare_wire", "disk_rigid_bodies",
-                     "load_design", "prototype", "save_design"), "design"),
+                     "prototype"), "design"),
+    "load_design": "design_io", "save_design": "design_io",
     "DynamicResult": "dynamics.result",
     "SingularMassError": "dynamics.system", "VPDynamics": "dynamics.system",
     "INTEGRATORS": "dynamics.simulation", "simulate": "dynamics.simulation",
     "NewtonConvergenceError": "dynamics.integrators",
-    "LoadCase": "loadcase", "TensionInput": "loadcase",
+    "LoadCase": "loadcase", "TensionInput": "loadcase", "BoundLoad": "loadcase", "BoundTension": "loadcase",
     "Lumping": "lumping", "build_frames": "lumping",
     "VPModel": "model", "cached_model": "model",
     "linearise": "dynamics.modes", "solve_modes": "dynamics.modes", "vp_modes": "dynamics.modes",
@@ -66,7 +73,7 @@ __all__ = [
     "ConvergenceError", "NewtonConvergenceError", "SingularMassError", "InputError",
     # inputs
     "Disk", "Material", "RobotDesign", "Segment", "Wire", "bare_wire", "disk_rigid_bodies", "load_design",
-    "prototype", "save_design", "LoadCase", "TensionInput", "Friction", "Lumping",
+    "prototype", "save_design", "LoadCase", "BoundLoad", "TensionInput", "BoundTension", "Friction", "Lumping",
     # the model and its analyses
     "VPModel", "cached_model", "build_frames", "VPDynamics", "INTEGRATORS", "linearise", "vp_modes",
     "FFTPeak", "fft_peak",

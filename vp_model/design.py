@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 
 from .design_derived import RodInfo, check_rod_holes, disk_rigid_bodies, rod_infos
-from .design_io import _toml_table, design_from_dict, design_to_dict, load_design, save_design  # noqa: F401
 from .results import InputError
 
 __all__ = [

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .design import RobotDesign
+from .design import Disk, Material, RobotDesign, Segment, Wire
+
 
 __all__ = ["design_from_dict", "design_to_dict", "load_design", "save_design"]
 
@@ -38,8 +38,6 @@ def design_to_dict(design: RobotDesign) -> dict:
 
 def design_from_dict(data: dict) -> RobotDesign:
     """Build a design from a nested dict (as read from TOML); unknown keys are errors."""
-    # (vp_model.design imports this module: its classes are taken at call time)
-    from .design import Disk, Material, RobotDesign, Segment, Wire
 
     def build(cls: type, d: Any, where: str) -> Any:
         if not isinstance(d, dict):
@@ -101,7 +99,7 @@ def _toml_table(d: dict, prefix: str, lines: list[str]) -> None:
 
 def save_design(design: RobotDesign, path: str | Path) -> Path:
     """Write the design as TOML (atomically); :func:`load_design` reads it back equal."""
-    lines = ["# RobotDesign (SI units) written by vp_model.design.save_design"]
+    lines = ["# RobotDesign (SI units) written by vp_model.design_io.save_design"]
     _toml_table(design_to_dict(design), "", lines)
     path = Path(path)
     tmp = path.with_suffix(path.suffix + ".tmp")

@@ -1,16 +1,26 @@
-"""Load cases: rod tensions and gravity (the inputs of Eqs. (30)-(31), (51)), and time-varying tensions."""
+"""Load cases: rod tensions and gravity (the inputs of Eqs. (30)-(31), (51)), and time-varying tensions.
+
+The one load path: a :class:`LoadCase` (rod names -> N, gravity) is checked against a design
+once, by :meth:`LoadCase.bind`, into a :class:`BoundLoad` (the design, the tension vector in
+Eq. (51) order, the gravity vector); every model's public entry point binds its load
+(:func:`bind`, a no-op on a load already bound to the design) and passes the bound form down,
+so no internal function or residual looks a rod name up again.  Time-varying tensions
+(:class:`TensionInput`) bind the same way into a :class:`BoundTension` (T(t) in Eq. (51) order).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from .design import RobotDesign
+from .results import InputError
 
-__all__ = ["LoadCase", "TensionInput", "STANDARD_GRAVITY_M_S2"]
+__all__ = ["LoadCase", "BoundLoad", "bind", "TensionInput", "BoundTension", "bind_tension",
+           "STANDARD_GRAVITY_M_S2"]
 
 #: Gravitational acceleration g (m/s^2).  Table 1's value was lost; standard gravity assumed.
 STANDARD_GRAVITY_M_S2 = 9.81
@@ -51,21 +61,115 @@ class LoadCase:
         """g * direction (m/s^2) in the base frame."""
         return self.gravity_m_s2 * np.asarray(self.gravity_direction)
 
+    def bind(self, design: RobotDesign) -> "BoundLoad":
+        """This load checked against ``design``, once: every named rod must exist (else
+        :class:`~vp_model.results.InputError`, field ``tensions_n``); the tensions ordered as
+        Eq. (51) (N) and the gravity vector (m/s^2) in the form every model takes."""
+        return BoundLoad(design, self, _tension_array(design, self.tensions_n), self.gravity_vector_m_s2)
+
     def tension_vector(self, design: RobotDesign) -> np.ndarray:
-        """Tensions ordered as Eq. (51) (N); unknown rod names raise ValueError."""
-        names = design.rod_names
-        for k in self.tensions_n:
-            if k not in names:
-                raise ValueError(
-                    f"tension on unknown rod {k!r}; this design has rods {', '.join(names) or 'none'}"
-                )
-        return np.array([self.tensions_n.get(n, 0.0) for n in names])
+        """Tensions ordered as Eq. (51) (N), a new array; unknown rod names raise ValueError
+        (``bind(design).tensions``)."""
+        return self.bind(design).tensions
 
     def label(self) -> str:
         if self.name:
             return self.name
         parts = [f"T{k}={v:g}N" for k, v in self.tensions_n.items() if v]
         return ", ".join(parts) or "zero actuation"
+
+
+def _check_rods(design: RobotDesign, names) -> tuple:
+    """The design's rod names; an unknown name in ``names`` raises InputError (the one check)."""
+    have = design.rod_names
+    for k in names:
+        if k not in have:
+            raise InputError(f"tension on unknown rod {k!r}; this design has rods {', '.join(have) or 'none'}",
+                             field="tensions_n")
+    return have
+
+
+def _tension_array(design: RobotDesign, mapping: Mapping[str, float]) -> np.ndarray:
+    """rod name -> N as a vector in Eq. (51) order (names checked)."""
+    names = _check_rods(design, mapping)
+    return np.array([float(mapping.get(n, 0.0)) for n in names], dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class BoundLoad:
+    """A :class:`LoadCase` checked against one design (:meth:`LoadCase.bind`): what every model takes.
+
+    ``tensions`` (R,) N in Eq. (51) order (the design's rods; not to be modified), ``gravity``
+    (3,) m/s^2 in the base frame; ``case`` is the load case it came from (names, label).  It reads like a
+    :class:`LoadCase` (``tensions_n``, ``gravity_m_s2``, ``gravity_vector_m_s2``, ``label()``,
+    ``tension_vector(design)``), so a model written for load cases takes it unchanged; derived
+    loads (:meth:`scaled`, :meth:`without_tensions`) are built from the vector, without
+    looking rod names up again.
+    """
+
+    design: RobotDesign
+    case: LoadCase
+    tensions: np.ndarray
+    gravity: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tensions", np.asarray(self.tensions, dtype=float))
+        object.__setattr__(self, "gravity", np.asarray(self.gravity, dtype=float))
+
+    # --- read like a LoadCase ------------------------------------------------------------------
+    @property
+    def tensions_n(self) -> dict:
+        return self.case.tensions_n
+
+    @property
+    def gravity_m_s2(self) -> float:
+        return self.case.gravity_m_s2
+
+    @property
+    def gravity_direction(self) -> tuple:
+        return self.case.gravity_direction
+
+    @property
+    def name(self) -> str:
+        return self.case.name
+
+    @property
+    def gravity_vector_m_s2(self) -> np.ndarray:
+        return self.gravity
+
+    def label(self) -> str:
+        return self.case.label()
+
+    def bind(self, design: RobotDesign) -> "BoundLoad":
+        """Itself for its own design (no check); bound again (checked) for another."""
+        if design is self.design or design == self.design:
+            return self
+        return self.case.bind(design)
+
+    def tension_vector(self, design: RobotDesign) -> np.ndarray:
+        return self.bind(design).tensions
+
+    # --- derived loads (no name look-up) -------------------------------------------------------
+    def scaled(self, factor: float) -> "BoundLoad":
+        """Every tension times ``factor`` (load continuation), gravity unchanged."""
+        t = self.tensions * float(factor)
+        case = replace(self.case, tensions_n={r: v * factor for r, v in self.case.tensions_n.items()})
+        return BoundLoad(self.design, case, t, self.gravity)
+
+    def without_tensions(self) -> "BoundLoad":
+        """The same gravity with every rod slack (the zero-actuation state)."""
+        t = np.zeros_like(self.tensions)
+        return BoundLoad(self.design, replace(self.case, tensions_n={}), t, self.gravity)
+
+
+def bind(load: "LoadCase | BoundLoad | None", design: RobotDesign) -> BoundLoad:
+    """The load of a model's public entry point, bound to ``design`` (None: gravity only, rods
+    slack); a load already bound to it is returned as is."""
+    if load is None:
+        load = LoadCase()
+    if not isinstance(load, (LoadCase, BoundLoad)):
+        raise InputError(f"load must be a LoadCase, got {type(load).__name__}", field="load")
+    return load.bind(design)
 
 
 @dataclass(frozen=True)
@@ -121,12 +225,9 @@ class TensionInput:
     def rods(self) -> set[str]:
         return set(self.tensions_n) | set(self.initial_n) | set(self.samples_n)
 
-    def compile(self, design: RobotDesign) -> tuple[Callable[[float], np.ndarray], list[float], np.ndarray]:
-        """(T(t) -> (R,) in Eq. (51) order, breakpoints in time (s), max |T| per rod)."""
-        names = design.rod_names
-        for k in self.rods():
-            if k not in names:
-                raise ValueError(f"tension on unknown rod {k!r}; this design has rods {', '.join(names)}")
+    def bind(self, design: RobotDesign) -> "BoundTension":
+        """T(t) in Eq. (51) order for ``design`` (rod names checked once, as :meth:`LoadCase.bind`)."""
+        names = _check_rods(design, self.rods())
 
         def vec(mapping):
             return np.array([float(mapping.get(n, 0.0)) for n in names])
@@ -137,19 +238,24 @@ class TensionInput:
 
             def fun(tt: float) -> np.ndarray:
                 return np.array([np.interp(tt, t, v) for v in vals])
-            return fun, [], np.max(np.abs(vals), axis=1)
+            return BoundTension(design, self, fun, (), np.max(np.abs(vals), axis=1))
         T0, T1 = vec(self.initial_n), vec(self.tensions_n)
         t0 = float(self.t_start_s)
         if self.kind == "step":
-            def fun(tt: float) -> np.ndarray:
-                return T1 if tt >= t0 else T0
-            return fun, ([t0] if t0 > 0 else []), np.maximum(np.abs(T0), np.abs(T1))
+            return BoundTension(design, self, _step_fun(T0, T1, t0), (t0,) if t0 > 0 else (),
+                                np.maximum(np.abs(T0), np.abs(T1)))
         t1 = t0 + float(self.duration_s)
 
         def fun(tt: float) -> np.ndarray:
             lam = min(max((tt - t0) / (t1 - t0), 0.0), 1.0)
             return T0 + lam * (T1 - T0)
-        return fun, [b for b in (t0, t1) if b > 0], np.maximum(np.abs(T0), np.abs(T1))
+        return BoundTension(design, self, fun, tuple(b for b in (t0, t1) if b > 0),
+                            np.maximum(np.abs(T0), np.abs(T1)))
+
+    def compile(self, design: RobotDesign) -> tuple[Callable[[float], np.ndarray], list[float], np.ndarray]:
+        """(T(t) -> (R,) in Eq. (51) order, breakpoints in time (s), max |T| per rod): :meth:`bind` as a tuple."""
+        b = self.bind(design)
+        return b.fun, list(b.breaks), b.max_abs
 
     def describe(self) -> dict:
         out = {"kind": self.kind}
@@ -161,3 +267,60 @@ class TensionInput:
                 out["duration_s"] = self.duration_s
         return out
 
+
+def _step_fun(T0: np.ndarray, T1: np.ndarray, t0: float) -> Callable[[float], np.ndarray]:
+    def fun(tt: float) -> np.ndarray:
+        return T1 if tt >= t0 else T0
+    return fun
+
+
+@dataclass(frozen=True, eq=False)
+class BoundTension:
+    """A :class:`TensionInput` bound to a design (:meth:`TensionInput.bind`): ``fun(t)`` -> (R,) N in
+    Eq. (51) order, the time breakpoints (s) where it may jump, ``max_abs`` the largest |T| per rod."""
+
+    design: RobotDesign
+    source: TensionInput
+    fun: Callable[[float], np.ndarray]
+    breaks: tuple
+    max_abs: np.ndarray
+
+    @classmethod
+    def step_of(cls, load: BoundLoad) -> "BoundTension":
+        """The bound load's tensions as a step at t = 0 (the paper's case studies), from its vector."""
+        T = np.array(load.tensions, dtype=float)
+        return cls(load.design, TensionInput.step(load.tensions_n), _step_fun(np.zeros_like(T), T, 0.0), (),
+                   np.abs(T))
+
+    @classmethod
+    def ramp_of(cls, load: BoundLoad, duration_s: float) -> "BoundTension":
+        """The bound load's tensions ramped from zero over ``duration_s`` (s) from t = 0."""
+        src = TensionInput.ramp(load.tensions_n, duration_s)
+        T1 = np.array(load.tensions, dtype=float)
+        T0 = np.zeros_like(T1)
+        t1 = float(duration_s)
+
+        def fun(tt: float) -> np.ndarray:
+            lam = min(max(tt / t1, 0.0), 1.0)
+            return T0 + lam * (T1 - T0)
+        return cls(load.design, src, fun, (t1,), np.abs(T1))
+
+    @property
+    def kind(self) -> str:
+        return self.source.kind
+
+    def bind(self, design: RobotDesign) -> "BoundTension":
+        if design is self.design or design == self.design:
+            return self
+        return self.source.bind(design)
+
+    def describe(self) -> dict:
+        return self.source.describe()
+
+
+def bind_tension(tension: "TensionInput | BoundTension | None", load: BoundLoad) -> BoundTension:
+    """The tension input of :func:`vp_model.simulate` bound to the load's design (None: the load's
+    tensions as a step at t = 0)."""
+    if tension is None:
+        return BoundTension.step_of(load)
+    return tension.bind(load.design)

@@ -10,7 +10,7 @@ import numpy as np
 from .contact import Friction, actuation_loads
 from .design import RobotDesign
 from .kinematics import chain_kinematics, chain_kinematics_planar, generalised_forces
-from .loadcase import LoadCase
+from .loadcase import BoundLoad, LoadCase
 from .loads import elastic_energy, elastic_forces, gravity_energy, gravity_forces
 from .lumping import Frames, Lumping, build_frames
 
@@ -78,27 +78,31 @@ class VPModel:
         kin = self.kinematics(q)
         return kin.p[..., self.frames.disk_frames, :]
 
-    def generalised_forces(self, q, load: LoadCase, friction: Friction, *, planar: bool,
+    def generalised_forces(self, q, load: BoundLoad | LoadCase, friction: Friction, *, planar: bool,
                            qdot=None, contacts: bool = True, method: str = "direct",
                            record: bool = False, kin=None, tensions: np.ndarray | None = None):
         """Sum of elastic, gravitational and actuation generalised forces (N m^2), (..., S, 2).
 
         Elastic via Eqs. (23)-(29) (telescoped, :mod:`vp_model.loads`); gravity Eq. (30) and
-        actuation Eqs. (31)-(50) as frame wrenches through Eq. (4).  ``tensions`` (R,) in N,
-        ordered as Eq. (51), overrides the load case's (for time-varying inputs).
+        actuation Eqs. (31)-(50) as frame wrenches through Eq. (4).  ``load``: a
+        :class:`~vp_model.loadcase.BoundLoad` of this design (what the solvers pass: no rod name is
+        looked up here), or a :class:`LoadCase`, bound on the call.  ``tensions`` (R,) in N,
+        ordered as Eq. (51), overrides the load's (for time-varying inputs).
         """
         q = np.asarray(q)
         if kin is None:
             kin = self.kinematics(q, planar)
+        if not isinstance(load, BoundLoad):
+            load = load.bind(self.design)
         if tensions is None:
-            tensions = load.tension_vector(self.design)
+            tensions = load.tensions
         Fg = gravity_forces(self.frames, load.gravity_vector_m_s2)
         Fa, Ma, info = actuation_loads(self.frames, kin, q, tensions, friction, planar=planar, qdot=qdot,
                                        method=method, contacts=contacts, record=record)
         Q = elastic_forces(self.frames, q) + generalised_forces(kin, Fa + Fg, Ma)
         return (Q, info) if record else Q
 
-    def potential_energy(self, q, load: LoadCase) -> np.ndarray:
+    def potential_energy(self, q, load: BoundLoad | LoadCase) -> np.ndarray:
         """Elastic (fixed-plane) plus gravitational energy (J)."""
         kin = self.kinematics(q)
         return elastic_energy(self.frames, q) + gravity_energy(self.frames, kin.p, load.gravity_vector_m_s2)

@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from vp_model.design import RobotDesign
-from vp_model.loadcase import LoadCase
+from vp_model.loadcase import BoundLoad, LoadCase, bind
 from vp_model.results import ConvergenceError, InputError, StaticResult
 
 from .options import RodsOptions
@@ -25,7 +25,7 @@ from .solve import (
 __all__ = ["solve_static"]
 
 
-def _energy(design, load, o: RodsOptions, planar: bool):
+def _energy(design, load: BoundLoad, o: RodsOptions, planar: bool):
     from .energy_planar import PlanarEnergy
     from .friction import displacements
     from .layout import build_layout
@@ -79,7 +79,7 @@ def _friction_details(prob, x, o):
     return out
 
 
-def solve_static(design: RobotDesign, load: LoadCase | None = None,
+def solve_static(design: RobotDesign, load: LoadCase | BoundLoad | None = None,
                  options: RodsOptions | None = None) -> StaticResult:
     """Static equilibrium of the multi-backbone Kirchhoff-rod reference.
 
@@ -95,7 +95,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
     t0 = time.perf_counter()
     if not isinstance(design, RobotDesign):
         raise InputError(f"design must be a RobotDesign, got {type(design).__name__}", field="design")
-    load = LoadCase() if load is None else load
+    load = bind(load, design)          # the one check of the load against the design
     o = RodsOptions() if options is None else options
     if not isinstance(o, RodsOptions):
         raise InputError(f"options must be a RodsOptions, got {type(o).__name__}", field="options")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vp_model.design import RobotDesign, Wire, disk_rigid_bodies
-from vp_model.loadcase import LoadCase
+from vp_model.loadcase import BoundLoad
 
 __all__ = ["Layout", "build_layout", "is_planar_case"]
 
@@ -109,8 +109,9 @@ def is_planar_case(design: RobotDesign, tensions: np.ndarray, gravity: np.ndarra
     return True
 
 
-def build_layout(design: RobotDesign, load: LoadCase, planar: bool) -> Layout:
-    """The arrays of the problem; ``planar`` merges mirror-image rods."""
+def build_layout(design: RobotDesign, load: BoundLoad, planar: bool) -> Layout:
+    """The arrays of the problem; ``planar`` merges mirror-image rods.  ``load`` is bound to
+    ``design`` (:meth:`vp_model.loadcase.LoadCase.bind`, at :func:`fea_reference.rods.solve_static`)."""
     if not design.has_disks:
         raise ValueError("design has no disks (bare wire): the rods reference needs disks with holes")
     seg0 = design.segments[0]
@@ -119,7 +120,7 @@ def build_layout(design: RobotDesign, load: LoadCase, planar: bool) -> Layout:
         raise ValueError("design.segments[*].core: the rods reference needs one core wire along the robot")
     core_ei, core_gj, core_rho_a = _wire_checks("design.segments[0].core", seg0.core)
     rods = design.rods
-    tensions = load.tension_vector(design)
+    tensions = load.tensions
     groups: list[list[int]] = []
     for j, r in enumerate(rods):
         _wire_checks(f"design.segments[{r.segment - 1}].rod", r.wire)
@@ -144,7 +145,7 @@ def build_layout(design: RobotDesign, load: LoadCase, planar: bool) -> Layout:
         n_disks=design.n_disks,
         spans_m=np.asarray(design.disk_spacings_m, dtype=float),
         disk_mass_kg=np.asarray(mass, dtype=float),
-        gravity=np.asarray(load.gravity_vector_m_s2, dtype=float),
+        gravity=np.asarray(load.gravity, dtype=float),
         core_ei=core_ei, core_gj=core_gj, core_rho_a=core_rho_a,
         hole_local_m=hole,
         term=np.array([rods[g[0]].termination_disk for g in groups], dtype=int),

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from vp_model.design import RobotDesign
-from vp_model.loadcase import LoadCase
+from vp_model.loadcase import BoundLoad
 from vp_model.results import InputError
 
 from .layout import build_layout, is_planar_case
@@ -22,8 +22,8 @@ RESIDUAL_UNIT = ("m, equivalent length: max of rod-to-hole position mismatch (m)
                  "L^2/(2 EI_core)")
 
 
-def _planar_decision(design: RobotDesign, load: LoadCase, o: RodsOptions) -> bool:
-    auto = is_planar_case(design, load.tension_vector(design), load.gravity_vector_m_s2)
+def _planar_decision(design: RobotDesign, load: BoundLoad, o: RodsOptions) -> bool:
+    auto = is_planar_case(design, load.tensions, load.gravity)
     if o.planar is None:
         return auto
     if o.planar and not auto:
@@ -32,7 +32,7 @@ def _planar_decision(design: RobotDesign, load: LoadCase, o: RodsOptions) -> boo
     return bool(o.planar)
 
 
-def build_problem(design: RobotDesign, load: LoadCase, o: RodsOptions, planar: bool):
+def build_problem(design: RobotDesign, load: BoundLoad, o: RodsOptions, planar: bool):
     """(layout, residual function object) for the shooting method."""
     from .shooting_planar import PlanarShooting
     from .shooting_spatial import SpatialShooting

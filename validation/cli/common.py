@@ -79,7 +79,8 @@ def add_load_args(parser: argparse.ArgumentParser) -> None:
 
 
 def load_robot(args: argparse.Namespace):
-    from vp_model.design import load_design, prototype
+    from vp_model.design import prototype
+    from vp_model.design_io import load_design
 
     if getattr(args, "robot", None):
         from .limits import check_design

@@ -10,12 +10,41 @@ from . import limits
 from .common import (CLIError, add_common, check_output_file, emit, emit_cases, load_robot, nonneg_float,
                      positive_float, positive_int, tension_pair)
 
+#: why each integrator default is what it is (the README's defaults table says the same)
+INTEGRATOR_REASONS = {
+    "method": "fixed-step trapezoidal rule (generalised-alpha), step from the period error of the lowest mode; "
+              "higher modes alias (they keep amplitude but at wrong frequencies); error-controlled solve_ivp "
+              "methods are 10-50x slower here",
+    "rho_inf": "no numerical dissipation: the model has no damping and the integrator adds none",
+    "period_tol": "a 1e-3 period error of mode 1 sets the step (about 2 ms for the prototype): Fig. 8's mean and "
+                  "peak-to-peak tip x within 0.1 % of a tight reference",
+}
+
+
+def integrator_defaults(args, run_kw: dict) -> dict:
+    """The integrator defaults left in place (value, flag, reason) for the ``"defaults"`` block."""
+    out = {}
+    keys = ("method", "rho_inf", "period_tol") if run_kw["method"] == "newmark" else ("method",)
+    for k in keys:
+        if getattr(args, k) is None:
+            out[k] = {"value": run_kw[k], "flag": "--" + k.replace("_", "-"), "reason": INTEGRATOR_REASONS[k]}
+    return out
+
+
+def _run_defaults() -> dict:
+    """The integrator defaults: those of :func:`vp_model.dynamics.simulation.simulate`'s signature
+    (:data:`vp_model.dynamics.simulation.RUN_DEFAULTS`)."""
+    from vp_model.dynamics.simulation import RUN_DEFAULTS
+
+    return dict(RUN_DEFAULTS)
+
 
 def add_parser(sub) -> None:
     from vp_model.dynamics.simulation import METHODS, START_RULES
 
-    from . import _vp
+    from .models import add_model_args
 
+    d = _run_defaults()
     p = sub.add_parser("dynamic", help="VP time response (steps, ramps or sampled tensions)",
                        description="Time response of the virtual-power model, Eqs. (53)-(58), integrated "
                                    "with the fixed-step Newmark / generalised-alpha solver (default) or "
@@ -33,23 +62,27 @@ def add_parser(sub) -> None:
                    help="ramp the tensions from 0 over this time instead of a step (default 0: step)")
     p.add_argument("--gravity", metavar="M_PER_S2", type=nonneg_float, default=None,
                    help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)")
-    p.add_argument("--t-end", type=positive_float, default=2.56, metavar="S",
-                   help="end time (s, default 2.56: the paper's FFT record)")
-    p.add_argument("--method", choices=list(METHODS), default="newmark",
-                   help="'newmark' (default: fixed-step implicit trapezoidal / generalised-alpha, step from mode "
-                        "1's period error; Fig. 8's mean and peak-to-peak tip x within 0.1 %% of a tight reference) "
-                        "or a solve_ivp method (RK45 is the paper's ode45 analogue; Radau for stiff settings)")
-    p.add_argument("--rho-inf", type=float, default=1.0, metavar="R",
-                   help="newmark: spectral radius at infinite step, 1 = no numerical dissipation (default 1)")
-    p.add_argument("--period-tol", type=positive_float, default=1e-3, metavar="E",
-                   help="newmark: period error of the lowest mode that sets the step (default 1e-3)")
-    p.add_argument("--rtol", type=positive_float, default=1e-3, help="relative tolerance (default 1e-3, as ode45; solve_ivp methods only)")
-    p.add_argument("--atol", type=positive_float, default=1e-6,
-                   help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default 1e-6, as ode45)")
+    p.add_argument("--t-end", type=positive_float, default=d["t_end_s"], metavar="S",
+                   help=f"end time (s, default {d['t_end_s']:g}: the paper's FFT record)")
+    p.add_argument("--method", choices=list(METHODS), default=None,
+                   help=f"integrator (default {d['method']}): 'newmark', the fixed-step implicit trapezoidal / "
+                        "generalised-alpha, step from mode 1's period error (Fig. 8's mean and peak-to-peak tip x "
+                        "within 0.1 %% of a tight reference), or a solve_ivp method (RK45 is the paper's ode45 "
+                        "analogue; Radau for stiff settings)")
+    p.add_argument("--rho-inf", type=float, default=None, metavar="R",
+                   help=f"newmark: spectral radius at infinite step, 1 = no numerical dissipation "
+                        f"(default {d['rho_inf']:g})")
+    p.add_argument("--period-tol", type=positive_float, default=None, metavar="E",
+                   help=f"newmark: period error of the lowest mode that sets the step (default {d['period_tol']:g})")
+    p.add_argument("--rtol", type=positive_float, default=None,
+                   help=f"relative tolerance (default {d['rtol']:g}, as ode45; solve_ivp methods only)")
+    p.add_argument("--atol", type=positive_float, default=None,
+                   help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default rtol x 1e-3 = 1e-6, "
+                        "as ode45)")
     p.add_argument("--start", choices=list(START_RULES), default=None,
                    help="initial state: straight, or the zero-actuation equilibrium (default: the case's)")
-    p.add_argument("--dt-out", type=positive_float, default=1e-3, metavar="S",
-                   help="output sample spacing (s, default 1e-3)")
+    p.add_argument("--dt-out", type=positive_float, default=d["dt_out"], metavar="S",
+                   help=f"output sample spacing (s, default {d['dt_out']:g})")
     p.add_argument("--d-sat", type=positive_float, default=None, metavar="M_PER_S",
                    help="saturation velocity of the friction law, Eq. (45) (m/s, default 0.05)")
     p.add_argument("--fft-disk", type=positive_int, default=None, metavar="N",
@@ -57,7 +90,7 @@ def add_parser(sub) -> None:
     p.add_argument("--no-jac", action="store_true",
                    help="let solve_ivp estimate the Jacobian by finite differences (implicit methods)")
     p.add_argument("--out", metavar="FILE", default=None, help="write the response to FILE.npz or FILE.csv")
-    _vp.add_args(p.add_argument_group("vp model options"))
+    add_model_args(p, "dynamics")
     p.set_defaults(handler=run)
 
 
@@ -89,12 +122,10 @@ def _read_tension_csv(path: str):
 MIN_SAMPLES_PER_PERIOD = 10
 
 
-def _lowest_frequency_hz(design, load, opts) -> float:
+def _lowest_frequency_hz(spec, design, load, opts) -> float:
     """The linearised lowest natural frequency (Hz) about the rest state (a few ms), or NaN."""
-    from vp_model import solve_modes
-
     try:
-        m = solve_modes(design, load, 1, opts)
+        m = spec.solve_modes(design, load, 1, opts)
     except Exception:          # the estimate only guards the inputs; the run reports its own failures
         return float("nan")
     return float(m.frequencies_hz[0]) if len(m.frequencies_hz) else float("nan")
@@ -112,79 +143,65 @@ def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:
             "aliased, not the motion's"]
 
 
+def _tension_input(args, design, load):
+    """The tension input bound to the design (:class:`vp_model.loadcase.BoundTension`)."""
+    from vp_model.loadcase import BoundTension
+
+    if args.tension_csv:
+        if load.tensions_n:
+            raise CLIError("--tension-csv replaces the case's and --tension's step; give one of them")
+        try:
+            return _read_tension_csv(args.tension_csv).bind(design)
+        except ValueError as exc:
+            raise CLIError(f"--tension-csv {args.tension_csv}: {exc}") from None
+    if args.ramp > 0:
+        return BoundTension.ramp_of(load, args.ramp)
+    return BoundTension.step_of(load)
+
+
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from vp_model.dynamics.simulation import NewtonConvergenceError, SingularMassError, TensionInput, simulate
-    from vp_model.loadcase import LoadCase
+    from vp_model.dynamics.simulation import NewtonConvergenceError, SingularMassError
 
-    from validation.cases import get_case, list_cases
-
-    from . import _vp
+    from .common import load_case_from_args, named_case
+    from .models import check_resources, model_adapter
 
     if args.list_cases:
         emit_cases(args, dynamic=True)
         return 0
     check_output_file(args.out, "--out", (".npz", ".csv"))
     design = load_robot(args)
-    name = args.case or ("zero-actuation" if not (args.tension or args.tension_csv) else "")
-    if name:
-        try:
-            case = get_case(name, dynamic=True)
-        except KeyError as exc:
-            raise CLIError(f"--case: {exc.args[0]}") from None
-        tensions, start = dict(case.load.tensions_n), case.start
-    else:
-        tensions, start = {}, "equilibrium"
-    seen = set()
-    for rod, val in args.tension:
-        if rod in seen:
-            raise CLIError(f"--tension: rod {rod} given more than once")
-        seen.add(rod)
-        if tensions.get(rod) != val:
-            name = ""              # the case's tensions changed: not the named case any more
-        tensions[rod] = val
-    if args.gravity is not None and args.gravity != 9.81:
-        name = ""
-    if args.start:
-        start = args.start
-    gravity = 9.81 if args.gravity is None else args.gravity
-    try:
-        load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name)
-        load.tension_vector(design)
-    except ValueError as exc:
-        raise CLIError(f"--tension: {exc}") from None
-    if args.tension_csv:
-        if tensions:
-            raise CLIError("--tension-csv replaces the case's and --tension's step; give one of them")
-        tension = _read_tension_csv(args.tension_csv)
-    elif args.ramp > 0:
-        tension = TensionInput.ramp(tensions, args.ramp)
-    else:
-        tension = TensionInput.step(tensions)
-    if args.contact != "direct":
-        raise CLIError("--contact iterative is a statics option; dynamics uses the closed-form contact solve "
+    load = load_case_from_args(args, design, dynamic=True)       # the one check of the rod names
+    case = named_case(args, dynamic=True)
+    start = args.start or (case.start if case is not None else "equilibrium")
+    tension = _tension_input(args, design, load)
+    spec, opts = model_adapter(args)
+    if opts.contact_method != "direct":
+        raise CLIError("--contact-solver iterative is a statics option; dynamics uses the closed-form contact solve "
                        "(it must be complex-step differentiable for the Jacobian)")
-    opts = _vp.options_from_args(args)
     if args.d_sat is not None:
         opts = replace(opts, friction=replace(opts.friction, d_sat_m_s=args.d_sat))
+    d = _run_defaults()
+    run_kw = {k: (d[k] if getattr(args, k) is None else getattr(args, k))
+              for k in ("method", "rho_inf", "period_tol", "rtol", "atol")}
+    method = run_kw["method"]
     fft_disk = args.fft_disk or design.n_disks
     if fft_disk > design.n_disks:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
-    if not (0.0 <= args.rho_inf <= 1.0):
-        raise CLIError(f"--rho-inf must be in [0, 1], got {args.rho_inf!r}")
-    limits.check_vp(design, opts.subsegments)
+    if not (0.0 <= run_kw["rho_inf"] <= 1.0):
+        raise CLIError(f"--rho-inf must be in [0, 1], got {run_kw['rho_inf']!r}")
+    check_resources(spec, opts, design)
     limits.check_dynamic(args.t_end, args.dt_out, design.n_disks, 2 * opts.subsegments * design.n_disks)
-    f1 = _lowest_frequency_hz(design, load, opts)
-    if args.method == "newmark":
-        limits.check_newmark_steps(args.t_end, f1, args.period_tol)
+    f1 = _lowest_frequency_hz(spec, design, load, opts)
+    if method == "newmark":
+        limits.check_newmark_steps(args.t_end, f1, run_kw["period_tol"])
     if not args.json:
-        print(f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {args.method} rtol={args.rtol:g}, "
+        print(f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {method} rtol={run_kw['rtol']:g}, "
               f"t_end={args.t_end:g} s ...", file=sys.stderr)
     try:
-        res = simulate(design, load, args.t_end, tension=tension, method=args.method, rtol=args.rtol,
-                       atol=args.atol, options=opts, start=start, dt_out=args.dt_out,
-                       jac=not args.no_jac, rho_inf=args.rho_inf, period_tol=args.period_tol)
+        res = spec.simulate(design, load, args.t_end, options=opts, tension=tension, start=start,
+                            dt_out=args.dt_out, jac=not args.no_jac, **run_kw)
     except SingularMassError as exc:
         raise CLIError(f"--wire: {exc}") from None
     except NewtonConvergenceError as exc:
@@ -193,13 +210,8 @@ def run(args: argparse.Namespace) -> int:
     payload = res.summary(fft_disk=fft_disk)
     payload["case"] = load.label()
     payload["warnings"] = sampling_warnings(args.dt_out, f1)
-    payload["defaults"] = _vp.defaults_used(args)
-    if args.method == "newmark":
-        payload["defaults"]["method"] = {
-            "value": "newmark", "flag": "--method",
-            "reason": f"fixed-step trapezoidal rule, step from a {args.period_tol:g} period error of the lowest mode; "
-                      "higher modes alias (they keep amplitude but at wrong frequencies); error-controlled "
-                      "solve_ivp methods are 10-50x slower here"}
+    payload["defaults"] = spec.cli_adapter().defaults_used(args, opts)
+    payload["defaults"].update(integrator_defaults(args, run_kw))
     if args.out:
         payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
     tip = res.tip_x_stats()

@@ -41,9 +41,11 @@ def add_model_args(parser: argparse.ArgumentParser, capability: str) -> None:
     names = [n for n, m in MODELS.items() if m.can(capability)]
     parser.add_argument("--model", choices=names, default="vp", help=f"which model (default vp): " +
                         "; ".join(f"{n}: {MODELS[n].summary}" for n in names))
-    parser.add_argument("--rods", choices=["sliding", "bonded", "free", "smeared"], default=None,
-                        help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)")
-    owners: dict[str, set] = {"rods": {"beam", "solid"}}
+    owners: dict[str, set] = {}
+    if {"beam", "solid"} & set(names):
+        parser.add_argument("--rods", choices=["sliding", "bonded", "free", "smeared"], default=None,
+                            help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)")
+        owners["rods"] = {"beam", "solid"}
     for name in names:
         mod = MODELS[name].cli_adapter()
         mod.add_args(_SharedGroup(parser, parser.add_argument_group(f"{name} model options"), name, owners))

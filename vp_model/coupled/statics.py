@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import backend
 from ..design import RobotDesign
-from ..loadcase import LoadCase
+from ..loadcase import BoundLoad, LoadCase, bind
 from ..model import cached_model, is_planar
 from ..newton import newton_solve
 from ..options import VPOptions
@@ -160,7 +160,7 @@ def tendon_start(fr, tensions, planar: bool) -> np.ndarray:
     return q
 
 
-def _first_step(design, load, opts: VPOptions, planar: bool) -> np.ndarray:
+def _first_step(design, load: BoundLoad, opts: VPOptions, planar: bool) -> np.ndarray:
     """The paper model's first step (no contact forces): core coordinates (S, 2)."""
     model = cached_model(design, opts.subsegments, opts.lumping)
     S = model.frames.n_frames
@@ -209,11 +209,11 @@ def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None) -> dict:
             "dz": np.real(rec["dz"][0])}
 
 
-def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOptions) -> StaticResult:
+def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None, opts: VPOptions) -> StaticResult:
     t0 = time.perf_counter()
-    load = load or LoadCase()
-    tensions = load.tension_vector(design)
-    g = np.asarray(load.gravity_vector_m_s2, dtype=float)
+    load = bind(load, design)        # a no-op on the bound load of solve_static
+    tensions = load.tensions
+    g = np.asarray(load.gravity, dtype=float)
     fr = cached_model(design, opts.subsegments, opts.lumping).frames
     planar = opts.planar if opts.planar is not None else is_planar(fr, tensions, g)
     sysm = coupled_system(design, opts, planar)
@@ -229,7 +229,7 @@ def solve_static_coupled(design: RobotDesign, load: LoadCase | None, opts: VPOpt
         steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
         return x, ok, res, msg
 
-    x0 = initial_guess(sysm, tendon_start(fr, load.tension_vector(design), planar), tensions, g)
+    x0 = initial_guess(sysm, tendon_start(fr, load.tensions, planar), tensions, g)
     x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
     if not ok and opts.two_step and np.any(tensions):
         x0 = initial_guess(sysm, _first_step(design, load, opts, planar), tensions, g)

@@ -40,7 +40,7 @@ from ..contact import Friction
 from ..design import RobotDesign
 from .system import VPDynamics
 from ..kinematics import chain_kinematics, partial_velocity_matrices
-from ..loadcase import LoadCase
+from ..loadcase import BoundLoad, LoadCase, bind
 from ..lumping import Lumping
 from ..model import cached_model
 from ..newton import complex_step_jacobian, complex_step_lanes
@@ -71,7 +71,7 @@ class Linearisation:
     static_message: str = ""
 
 
-def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments: int = 1,
+def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, subsegments: int = 1,
               lumping: Lumping | None = None, friction: Friction | None = None,
               planar: bool = False, q_eq=None, coupled: VPOptions | None = None,
               backend: str = "auto") -> Linearisation:
@@ -83,16 +83,16 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
     statics, massless quasi-static rods condensed onto the core (:mod:`vp_model.coupled.dynamics`).
     ``backend``: :mod:`vp_model.backend` (``coupled`` carries its own).
     """
+    load = bind(load, design)          # a no-op on the bound load of solve_modes
     if coupled is not None:
         return _linearise_coupled(design, load, coupled, planar, q_eq)
-    load = load or LoadCase()
     lumping = lumping or Lumping()
     friction = friction or Friction()
     model = cached_model(design, subsegments, lumping)
     fr = model.frames
     msg = "given"
     if q_eq is None:
-        st = solve_static(design, load, subsegments=subsegments, lumping=lumping,
+        st = solve_static(design, load, contact="paper", subsegments=subsegments, lumping=lumping,
                           friction=replace(friction, mu=0.0), planar=None if not planar else True, backend=backend)
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
@@ -100,11 +100,11 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
-    sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, friction, planar=planar,
+    sysd = VPDynamics(model, load.tensions, load.gravity, friction, planar=planar,
                       check_mass=False, backend=backend)
     x = sysd.free(q_eq)
     n = x.size
-    T = load.tension_vector(design)
+    T = load.tensions
     # q-dot enters V_wgt quadratically (bias accelerations, gyroscopic moments) except through
     # friction, so at q-dot = 0 the damping C is exactly zero without friction or tension
     rates = bool(friction.mu > 0 and np.any(T))
@@ -128,10 +128,9 @@ def linearise(design: RobotDesign, load: LoadCase | None = None, *, subsegments:
                          static_message=msg)
 
 
-def _linearise_coupled(design, load, opts: VPOptions, planar: bool, q_eq) -> Linearisation:
+def _linearise_coupled(design, load: BoundLoad, opts: VPOptions, planar: bool, q_eq) -> Linearisation:
     from ..coupled.dynamics import coupled_dynamics
 
-    load = load or LoadCase()
     opts = replace(opts, planar=planar)
     rest = replace(opts, friction=replace(opts.friction, mu=0.0))   # rest state: friction off (Eq. (45))
     model = cached_model(design, opts.subsegments, opts.lumping)
@@ -144,7 +143,7 @@ def _linearise_coupled(design, load, opts: VPOptions, planar: bool, q_eq) -> Lin
         q_eq = np.array(st.curvatures_per_m, dtype=float)
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
-    sysd = coupled_dynamics(design, opts, model, load.tension_vector(design), load.gravity_vector_m_s2, planar,
+    sysd = coupled_dynamics(design, opts, model, load.tensions, load.gravity, planar,
                             check_mass=False)
     x = sysd.free(q_eq)
     n = x.size
@@ -179,18 +178,20 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     infinite-frequency directions; tensioned loads (K asymmetric) by the general eigensolver.
     """
     opts = VPOptions.resolve(options, **overrides)
-    return _modes(design, load, n_modes, opts)
+    return _modes(design, bind(load, design), n_modes, opts)
 
 
 def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, *, subsegments: int = 1,
              lumping: Lumping | None = None, friction: Friction | None = None,
-             planar: bool = False) -> ModalResult:
-    """:func:`solve_modes` with the model options as keywords (the original call style)."""
-    return _modes(design, load, n_modes, VPOptions(subsegments=subsegments, lumping=lumping, friction=friction,
-                                                     planar=bool(planar)))
+             planar: bool = False, **fields) -> ModalResult:
+    """:func:`solve_modes` with the model options as keywords (the original call style); ``fields``:
+    any other :class:`VPOptions` field (``contact="paper"``), defaults as ``VPOptions()``."""
+    opts = VPOptions.resolve(None, subsegments=subsegments, lumping=lumping, friction=friction, planar=bool(planar),
+                             **fields)
+    return _modes(design, bind(load, design), n_modes, opts)
 
 
-def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOptions) -> ModalResult:
+def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) -> ModalResult:
     t0 = time.perf_counter()
     if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
         raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
@@ -255,7 +256,7 @@ def _modes(design: RobotDesign, load: LoadCase | None, n_modes: int, opts: VPOpt
         "stiffness_asymmetry": lin.asymmetry,
         "omega2_rad2_s2": w2,
         "damped_modes": damping,
-        "load_case": (load or LoadCase()).label(),
+        "load_case": load.label(),
         "method": f"linearisation: K = -dV_wgt/dq (complex step), M = M_wgt, {solver}",
         "contact": opts.contact,
     }

@@ -17,34 +17,34 @@ highest one (~5 kHz steps); Newmark's step is set by the lowest mode's period er
 which the result reports (``details["integrator"]``).
 
 Tension inputs (:class:`vp_model.loadcase.TensionInput`) may jump (a step): the integration is
-cut at their breakpoints.  Energy bookkeeping: kinetic + elastic + gravitational energy at the
-output samples; the dissipated friction work int sum_c f_fr,c d-dot_c dt and the work of the
-rod tensions int sum_j T_j d-dot_base,j dt are integrated by the trapezoid rule on the output
-samples (so their accuracy follows the output rate, ``dt_out``).
+cut at their breakpoints.  The load is bound to the design once, at :func:`simulate`
+(:func:`vp_model.loadcase.bind`, :func:`~vp_model.loadcase.bind_tension`); the systems take the
+bound vectors.  Energy bookkeeping (kinetic, elastic, gravitational energy; friction and tension
+works): :mod:`vp_model.dynamics.energy`.
 
 ``TensionInput``, ``VPDynamics``, ``DynamicResult``, ``SingularMassError`` and
 ``NewtonConvergenceError`` are importable from here as before; they live in
 :mod:`vp_model.loadcase`, :mod:`vp_model.dynamics.system`, :mod:`vp_model.dynamics.result` and
 :mod:`vp_model.dynamics.integrators`.
 
-About 420 lines in one module: :func:`simulate` and the integrator registry it reads belong
-together (the registry is what ``METHODS`` lists), and the lazy imports that keep scipy out
-of ``import vp_model.dynamics.simulation`` add a few lines.
+:func:`simulate` and the integrator registry it reads belong together (the registry is what
+``METHODS`` lists); the lazy imports keep scipy out of ``import vp_model.dynamics.simulation``.
 """
 
 from __future__ import annotations
 
+import inspect
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from .. import backend as _backend
 from ..design import RobotDesign
+from .energy import energies
 from .result import DynamicResult
-from ..loadcase import LoadCase, TensionInput
-from ..loads import elastic_energy, gravity_energy
+from ..loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bind_tension
 from ..model import cached_model, is_planar
 from ..options import VPOptions
 from ..statics.solve import solve_static
@@ -78,6 +78,7 @@ __all__ = [
     "METHODS",
     "IMPLICIT",
     "START_RULES",
+    "RUN_DEFAULTS",
 ]
 
 #: Initial states: released from straight, or from the zero-actuation equilibrium (Sec. 6.1).
@@ -230,13 +231,6 @@ IMPLICIT = tuple(n for n, i in INTEGRATORS.items() if i.implicit)
 # --------------------------------------------------------------------------------------------
 # simulate
 # --------------------------------------------------------------------------------------------
-def _cumtrapz(t, y):
-    out = np.zeros_like(t)
-    if t.size > 1:
-        out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))
-    return out
-
-
 def _output_times(t_end_s: float, dt_out: float) -> np.ndarray:
     """k dt_out up to t_end_s, and t_end_s itself."""
     t_out = np.arange(0.0, t_end_s + 0.5 * dt_out, dt_out)
@@ -246,13 +240,13 @@ def _output_times(t_end_s: float, dt_out: float) -> np.ndarray:
     return t_out
 
 
-def _initial_state(design, load, opts: VPOptions, planar: bool, S: int, start, q0, qdot0):
+def _initial_state(design, load: BoundLoad, opts: VPOptions, planar: bool, S: int, start, q0, qdot0):
     """(q (S, 2), q-dot (S, 2), start rule) for :func:`simulate`."""
     if q0 is not None:
         q_init = np.array(q0, dtype=float).reshape(S, 2)
         start_rule = "given"
     elif start == "equilibrium":
-        st = solve_static(design, replace(load, tensions_n={}), opts, planar=planar)
+        st = solve_static(design, load.without_tensions(), opts, planar=planar)
         if not st.converged:
             raise RuntimeError(f"zero-actuation equilibrium for the initial state failed: {st.message}")
         q_init = np.array(st.curvatures_per_m, dtype=float)
@@ -291,47 +285,15 @@ def _integrate(integrator: Integrator, system: VPDynamics, X0, t_out, breaks, t_
     return t_out, Y, counts, success, message, solvers
 
 
-def _energies(system: VPDynamics, model, t_out, x, xd, q, p, g, tfun, tmax, friction):
-    """Kinetic, elastic, gravitational energy (J) and the friction and tension works (J)."""
-    fr = model.frames
-    N = t_out.size
-    kinetic = system.kinetic_energy(x, xd)
-    elastic = elastic_energy(fr, q)
-    grav = gravity_energy(fr, p, g)
-    Pf = np.zeros(N)
-    Tk = np.array([tfun(tk) for tk in t_out])
-    Pt = np.sum(system.base_sliding_rates(xd) * Tk, -1)
-    # friction power: batched over samples sharing the same tensions (one call for steps)
-    if friction.mu > 0 and np.any(tmax):
-        groups: dict = {}
-        for k in range(N):
-            groups.setdefault(Tk[k].tobytes(), []).append(k)
-        for idx in groups.values():
-            idx = np.array(idx)
-            Tv = Tk[idx[0]]
-            if not np.any(Tv):
-                continue
-            keep_t, keep_r = system.tension, getattr(system, "rod_tension", None)
-            system.tension = lambda t, Tv=Tv: Tv
-            if keep_r is not None:          # the coupled contact's rods carry the tensions
-                system.rod_tension = system.tension
-            try:
-                Pf[idx] = system.friction_power(0.0, x[idx], xd[idx])
-            finally:
-                system.tension = keep_t
-                if keep_r is not None:
-                    system.rod_tension = keep_r
-    return kinetic, elastic, grav, _cumtrapz(t_out, Pf), _cumtrapz(t_out, Pt)
-
-
-def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float = 2.56, *,
-             options: VPOptions | None = None, tension: TensionInput | None = None, method: str = "Radau",
+def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_end_s: float = 2.56, *,
+             options: VPOptions | None = None, tension: TensionInput | BoundTension | None = None,
+             method: str = "newmark",
              rtol: float = 1e-3, atol: float | None = None, subsegments: int | None = None,
              lumping=None, friction=None, planar: bool | None = None,
              start: str | None = "straight", q0=None, qdot0=None, dt_out: float = 1e-3,
              jac: bool = True, max_step: float = np.inf, first_step: float | None = None,
              fast_planar: bool = True, energy: bool = True, rho_inf: float = 1.0,
-             period_tol: float = 1e-3, newton_tol: float = 1e-8) -> DynamicResult:
+             period_tol: float = 1e-3, newton_tol: float = 1e-8, **overrides) -> DynamicResult:
     """Time response of the VP model (Secs. 6.1, 6.3).
 
     Parameters
@@ -342,16 +304,19 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     t_end_s
         End time (s).
     options
-        :class:`vp_model.options.VPOptions` (subsegments, lumping, friction, planar; the
-        static fields apply to the ``"equilibrium"`` start).  ``subsegments``, ``lumping``,
-        ``friction`` and ``planar`` given as keywords override it (``None``: not given).
+        :class:`vp_model.options.VPOptions` (subsegments, lumping, friction, planar, contact;
+        the static fields apply to the ``"equilibrium"`` start).  ``subsegments``, ``lumping``,
+        ``friction`` and ``planar`` given as keywords override it (``None``: not given), and so
+        does any other field given as a keyword (``**overrides``: ``contact="paper"``).
     tension
-        A :class:`TensionInput` (step, ramp or sampled series); overrides the load's tensions.
+        A :class:`TensionInput` (step, ramp or sampled series; or one already bound,
+        :class:`~vp_model.loadcase.BoundTension`); overrides the load's tensions.
     method
-        A name of :data:`INTEGRATORS`: a solve_ivp method (RK45 is the paper's ode45
-        analogue) or "newmark", the fixed-step implicit trapezoidal Newmark (``rho_inf = 1``)
-        or generalised-alpha (``rho_inf < 1``) solver of :mod:`vp_model.dynamics.integrators`, step
-        from ``period_tol``.
+        A name of :data:`INTEGRATORS`: "newmark" (default, as ``vpfea dynamic``), the
+        fixed-step implicit trapezoidal Newmark (``rho_inf = 1``) or generalised-alpha
+        (``rho_inf < 1``) solver of :mod:`vp_model.dynamics.integrators`, step from
+        ``period_tol`` (1e-3 of mode 1's period); or a solve_ivp method (RK45 is the paper's
+        ode45 analogue; Radau for stiff settings).
     rtol, atol
         Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45);
         ``atol`` applies to curvatures (1/m) and curvature rates (1/(m s)).  Not used by
@@ -390,16 +355,16 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     if start is not None and start not in START_RULES:
         raise ValueError(f"start must be one of {START_RULES}, got {start!r}")
     given = dict(subsegments=subsegments, lumping=lumping, friction=friction, planar=planar)
-    opts = VPOptions.resolve(options, **{k: v for k, v in given.items() if v is not None})
+    opts = VPOptions.resolve(options, **{k: v for k, v in given.items() if v is not None}, **overrides)
     integrator = INTEGRATORS[method]
-    load = load or LoadCase()
+    load = bind(load, design)                      # the one check of the load against the design
     friction = opts.friction
-    tension = tension or TensionInput.step(load.tensions_n)
+    tension = bind_tension(tension, load)
     model = cached_model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     S = fr.n_frames
-    tfun, breaks, tmax = tension.compile(design)
-    g = load.gravity_vector_m_s2
+    tfun, breaks, tmax = tension.fun, tension.breaks, tension.max_abs
+    g = load.gravity
     planar = is_planar(fr, tmax, g) if opts.planar is None else opts.planar
     q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
     if opts.contact == "coupled":
@@ -424,7 +389,7 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
     p_frames = frame_positions_planar(q, fr.lengths_m) if planar else model.kinematics(q).p
     disks = p_frames[:, fr.disk_frames, :]
     if energy:
-        kinetic, elastic, grav, Wf, Wt = _energies(sys_, model, t_out, x, xd, q, p_frames, g, tfun, tmax, friction)
+        kinetic, elastic, grav, Wf, Wt = energies(sys_, model, t_out, x, xd, q, p_frames, g, tfun, tmax, friction)
     else:
         kinetic = elastic = grav = Wf = Wt = np.full(t_out.size, np.nan)
     post = time.perf_counter() - tp
@@ -457,3 +422,9 @@ def simulate(design: RobotDesign, load: LoadCase | None = None, t_end_s: float =
                              opts.backend, "numba" if (getattr(sys_, "kernel", None) is not None
                                                        or getattr(sys_, "core_kernel", None) is not None) else "numpy",
                              "" if sys_.backend == "numpy" else (getattr(sys_, "kernel_note", None) or "")))
+
+
+#: :func:`simulate`'s keyword defaults, read from its signature (their one definition) when this
+#: module is imported: what ``vpfea dynamic`` uses for the flags it is not given.
+RUN_DEFAULTS = {k: p.default for k, p in inspect.signature(simulate).parameters.items()
+                if p.default is not inspect.Parameter.empty}

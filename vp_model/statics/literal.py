@@ -30,7 +30,7 @@ from scipy.optimize import fsolve, least_squares
 
 from ..contact import Friction
 from ..design import RobotDesign
-from ..loadcase import LoadCase
+from ..loadcase import BoundLoad, LoadCase, bind
 from ..lumping import Lumping, build_frames
 from ..model import is_planar
 from ..results import StaticResult
@@ -58,13 +58,13 @@ def _vee(Wm: np.ndarray) -> np.ndarray:
 
 
 class _Literal:
-    def __init__(self, design: RobotDesign, load: LoadCase, friction: Friction, lumping: Lumping):
+    def __init__(self, design: RobotDesign, load: BoundLoad, friction: Friction, lumping: Lumping):
         self.fr = build_frames(design, 1, lumping)
         self.design = design
         self.load = load
         self.friction = friction
-        self.T = load.tension_vector(design)
-        self.g = load.gravity_vector_m_s2
+        self.T = load.tensions
+        self.g = load.gravity
         self.n = self.fr.n_frames
 
     def kinematics(self, q: np.ndarray):
@@ -212,7 +212,7 @@ def solve_static_literal(design: RobotDesign, load: LoadCase | None = None, *,
     floor of its finite-difference Jacobian (about 1e-6 1/m here); its message is kept.
     """
     t0 = time.perf_counter()
-    load = load or LoadCase()
+    load = bind(load, design)
     friction = friction or Friction()
     lit = _Literal(design, load, friction, lumping or Lumping())
     if planar is None:

@@ -16,13 +16,12 @@ Residuals are reported as an equivalent curvature, |Q|_inf / min_m(L_m E_c J_c) 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 
 from .. import backend as _backend
 from ..design import RobotDesign
-from ..loadcase import LoadCase
+from ..loadcase import BoundLoad, LoadCase, bind
 from ..model import VPModel, cached_model, is_planar
 from ..newton import NewtonReport, newton_solve
 from ..options import VPOptions
@@ -66,6 +65,7 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPO
     :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails.
     """
     opts = VPOptions.resolve(options, **overrides)
+    load = bind(load, design)          # the one check of the load against the design
     if opts.contact == "coupled":
         from ..coupled import solve_static_coupled
         return solve_static_coupled(design, load, opts)
@@ -138,16 +138,15 @@ def _static_kernel(frames, friction, tensions, planar: bool, method: str, backen
     return (k, "") if k.supports(tensions) else (None, "the compiled kernel does not cover this load")
 
 
-def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> StaticResult:
+def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticResult:
     t0 = time.perf_counter()
-    load = load or LoadCase()
     friction = opts.friction
     contact_method, planar, tol = opts.contact_method, opts.planar, opts.tol
     model = _model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     S = fr.n_frames
-    tensions = load.tension_vector(design)
-    g = load.gravity_vector_m_s2
+    tensions = load.tensions
+    g = load.gravity
     if planar is None:
         planar = _is_planar(fr, tensions, g)
     q_init = np.zeros((S, 2)) if q0 is None else np.array(q0, dtype=float).reshape(S, 2)
@@ -163,7 +162,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     def from_q(Q):
         return Q[..., 0] if planar else Q.reshape(Q.shape[:-2] + (2 * S,))
 
-    def make(load: LoadCase, contacts: bool, method: str):
+    def make(load: BoundLoad, contacts: bool, method: str):
         def fun(X):
             return from_q(model.generalised_forces(to_q(X), load, friction, planar=planar,
                                                     contacts=contacts, method="direct"))
@@ -188,7 +187,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
     def attempt(x_start, ld, contacts, method, label):
         nonlocal total_it
         if kern is not None:     # the compiled residual, Jacobian and Newton loop (vp_model.kernels.static)
-            rep_ = kern.newton(x_start, tensions if ld is load else ld.tension_vector(design), g2, contacts,
+            rep_ = kern.newton(x_start, ld.tensions, g2, contacts,
                                scale=scale, tol=tol, max_iterations=opts.max_iterations)
         else:
             rep_ = newton_solve(make(ld, contacts, method), x_start, scale=scale, tol=tol,
@@ -210,7 +209,7 @@ def _solve(design: RobotDesign, load: LoadCase | None, opts: VPOptions, q0) -> S
         rc = rep
         while lam < 1.0 and dlam >= 1.0 / 1024:
             trial = min(1.0, lam + dlam)
-            ld = replace(load, tensions_n={r: v * trial for r, v in load.tensions_n.items()})
+            ld = load.scaled(trial)
             rc = attempt(xc, ld, True, contact_method, f"continuation to {trial:.4f} of the tensions")
             if rc.converged:
                 lam, xc, dlam = trial, rc.x, dlam * 1.5

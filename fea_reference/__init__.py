@@ -18,7 +18,8 @@ import importlib
 
 #: public name -> module that defines it
 _FACE = {
-    "BeamOptions": "fea_reference.beam", "build_beam_model": "fea_reference.beam",
+    "BeamOptions": "fea_reference.beam",
+    "build_beam_model": "fea_reference.beam",
     "SolidOptions": "fea_reference.solid",
     "RodsOptions": "fea_reference.rods",
 }

@@ -33,9 +33,11 @@ def modes_call(legacy_positional: tuple[str, ...]):
         def wrapper(design, *args, **kwargs):
             if args and _is_count(args[0]):
                 if len(args) > len(legacy_positional):
-                    raise TypeError(f"{fn.__name__}() takes at most {len(legacy_positional) + 1} positional "
-                                    f"arguments in the (deprecated) form {fn.__name__}(design, "
-                                    f"{', '.join(legacy_positional)})")
+                    raise TypeError(
+                        f"{fn.__name__}() takes at most {len(legacy_positional) + 1} positional "
+                        f"arguments in the (deprecated) form {fn.__name__}(design, "
+                        f"{', '.join(legacy_positional)})"
+                    )
                 for name, value in zip(legacy_positional, args):
                     if name in kwargs:
                         raise TypeError(f"{fn.__name__}() got multiple values for argument {name!r}")
@@ -62,7 +64,9 @@ def small_deflection_warnings(design, disk_displacements_m, model: str) -> list[
     ratio = worst / design.length_m
     if ratio <= SMALL_DEFLECTION_LIMIT:
         return []
-    return [f"{model} is a linear (small-deflection) model and its largest disk displacement is "
-            f"{worst * 1e3:.3g} mm, {ratio * 100:.3g} % of the robot's length {design.length_m * 1e3:.4g} mm "
-            f"(validity ~ {SMALL_DEFLECTION_LIMIT * 100:g} %): the geometric nonlinearity it omits matters here; "
-            "use a geometrically exact model (vp, rods)"]
+    return [
+        f"{model} is a linear (small-deflection) model and its largest disk displacement is "
+        f"{worst * 1e3:.3g} mm, {ratio * 100:.3g} % of the robot's length {design.length_m * 1e3:.4g} mm "
+        f"(validity ~ {SMALL_DEFLECTION_LIMIT * 100:g} %): the geometric nonlinearity it omits matters here; "
+        "use a geometrically exact model (vp, rods)"
+    ]

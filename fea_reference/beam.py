@@ -123,8 +123,9 @@ class BeamOptions:
 
     def __post_init__(self) -> None:
         if self.rods not in ROD_COUPLINGS:
-            raise ValueError(f"BeamOptions.rods (rod coupling) must be one of {', '.join(ROD_COUPLINGS)}; "
-                             f"got {self.rods!r}")
+            raise ValueError(
+                f"BeamOptions.rods (rod coupling) must be one of {', '.join(ROD_COUPLINGS)}; got {self.rods!r}"
+            )
         n = self.elements_per_spacing
         if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
             raise ValueError(f"BeamOptions.elements_per_spacing must be an integer >= 1, got {n!r}")
@@ -133,10 +134,12 @@ class BeamOptions:
         if self.beam not in BEAM_TYPES:
             raise ValueError(f"BeamOptions.beam must be one of {', '.join(BEAM_TYPES)}; got {self.beam!r}")
         if self.disk_inertia not in DISK_INERTIA_SOURCES:
-            raise ValueError(f"BeamOptions.disk_inertia must be one of {', '.join(DISK_INERTIA_SOURCES)}; "
-                             f"got {self.disk_inertia!r}")
+            raise ValueError(
+                f"BeamOptions.disk_inertia must be one of {', '.join(DISK_INERTIA_SOURCES)}; got {self.disk_inertia!r}"
+            )
         if self.shear_coefficient is not None and not (
-                math.isfinite(self.shear_coefficient) and self.shear_coefficient > 0):
+            math.isfinite(self.shear_coefficient) and self.shear_coefficient > 0
+        ):
             raise ValueError(f"BeamOptions.shear_coefficient must be > 0, got {self.shear_coefficient!r}")
         backend = self.backend or ("skfem" if self.beam == "euler" else "native")
         if backend not in ("skfem", "native"):
@@ -155,9 +158,9 @@ def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) ->
     seg_of = design.disk_segment
     n_disks = design.n_disks
     # core nodes: ne elements per spacing
-    z = np.concatenate([[0.0]] + [
-        np.cumsum(np.r_[0.0, spacings])[k] + spacings[k] * np.arange(1, ne + 1) / ne for k in range(n_disks)
-    ])
+    z = np.concatenate(
+        [[0.0]] + [np.cumsum(np.r_[0.0, spacings])[k] + spacings[k] * np.arange(1, ne + 1) / ne for k in range(n_disks)]
+    )
     disk_nodes = ne * np.arange(1, n_disks + 1)
     kap = o.shear_coefficient
     rods = design.rods if o.rods != "smeared" else ()
@@ -180,9 +183,13 @@ def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) ->
     blocks_k, blocks_m, offsets, nodes = [], [], [], []
     off = 0
     for xyz, secs in lines:
-        K, M = assemble_line(xyz[:, 2], secs, beam=o.beam, mass=o.mass, backend=o.backend,
-                             rotary_inertia=o.section_rotary_inertia)
-        blocks_k.append(K); blocks_m.append(M); offsets.append(off); nodes.append(xyz)
+        K, M = assemble_line(
+            xyz[:, 2], secs, beam=o.beam, mass=o.mass, backend=o.backend, rotary_inertia=o.section_rotary_inertia
+        )
+        blocks_k.append(K)
+        blocks_m.append(M)
+        offsets.append(off)
+        nodes.append(xyz)
         off += xyz.shape[0]
     K = sp.block_diag(blocks_k, format="lil")
     M = sp.block_diag(blocks_m, format="lil")
@@ -213,10 +220,21 @@ def build_beam_model(design: RobotDesign, options: BeamOptions | None = None) ->
             if comps:
                 cs.tie_rigid(idx[ne * i], disk_nodes[i - 1], offset, comps)
     T, _ = cs.transformation()
-    return BeamModel(design=design, options=o, K=K, M=M, T=T, nodes_m=np.vstack(nodes),
-                     disk_nodes=disk_nodes, core_nodes=np.arange(z.size), rod_nodes=rod_nodes,
-                     n_fixed=cs.n_fixed, n_slaves=cs.n_slaves, n_elements=sum(len(s) for _, s in lines),
-                     assembly_time_s=time.perf_counter() - t0)
+    return BeamModel(
+        design=design,
+        options=o,
+        K=K,
+        M=M,
+        T=T,
+        nodes_m=np.vstack(nodes),
+        disk_nodes=disk_nodes,
+        core_nodes=np.arange(z.size),
+        rod_nodes=rod_nodes,
+        n_fixed=cs.n_fixed,
+        n_slaves=cs.n_slaves,
+        n_elements=sum(len(s) for _, s in lines),
+        assembly_time_s=time.perf_counter() - t0,
+    )
 
 
 def _check_load(load: LoadCase | None) -> LoadCase:
@@ -224,13 +242,11 @@ def _check_load(load: LoadCase | None) -> LoadCase:
     active = {k: v for k, v in load.tensions_n.items() if v != 0.0}
     if active:
         named = ", ".join(f"{k}={v:g} N" for k, v in active.items())
-        raise ValueError(f"the FE beam model takes gravity only (tension loads are VP-only); "
-                         f"got rod tensions {named}")
+        raise ValueError(f"the FE beam model takes gravity only (tension loads are VP-only); got rod tensions {named}")
     return load
 
 
-def solve_static(design: RobotDesign, load: LoadCase | None = None,
-                 options: BeamOptions | None = None) -> StaticResult:
+def solve_static(design: RobotDesign, load: LoadCase | None = None, options: BeamOptions | None = None) -> StaticResult:
     """Linear static deflection under gravity, clamped base; disk centre positions."""
     t0 = time.perf_counter()
     load = _check_load(load)
@@ -252,23 +268,38 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None,
     pos = np.column_stack([np.zeros_like(s), np.zeros_like(s), s]) + ud
     wall = time.perf_counter() - t0
     details = model.details()
-    details.update({
-        "gravity_vector_m_s2": g.tolist(),
-        "disk_displacements_m": ud,
-        "disk_rotations_rad": th,
-        "tip_deflection_m": ud[-1],
-        "residual_unit": "relative, ||K q - f|| / ||f||",
-        "warnings": small_deflection_warnings(design, ud, "the beam model"),
-    })
-    return StaticResult(model="beam", converged=bool(residual < 1e-8), disk_positions_m=pos,
-                        dofs=model.dofs, wall_time_s=wall, iterations=1, residual=residual,
-                        message="; ".join(["linear solve (scipy.sparse.linalg.spsolve)"] + details["warnings"]),
-                        details=details)
+    details.update(
+        {
+            "gravity_vector_m_s2": g.tolist(),
+            "disk_displacements_m": ud,
+            "disk_rotations_rad": th,
+            "tip_deflection_m": ud[-1],
+            "residual_unit": "relative, ||K q - f|| / ||f||",
+            "warnings": small_deflection_warnings(design, ud, "the beam model"),
+        }
+    )
+    return StaticResult(
+        model="beam",
+        converged=bool(residual < 1e-8),
+        disk_positions_m=pos,
+        dofs=model.dofs,
+        wall_time_s=wall,
+        iterations=1,
+        residual=residual,
+        message="; ".join(["linear solve (scipy.sparse.linalg.spsolve)"] + details["warnings"]),
+        details=details,
+    )
 
 
 @modes_call(legacy_positional=("n_modes", "options", "load", "sigma"))
-def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
-                options: BeamOptions | None = None, *, sigma: float | None = None) -> ModalResult:
+def solve_modes(
+    design: RobotDesign,
+    load: LoadCase | None = None,
+    n_modes: int = 6,
+    options: BeamOptions | None = None,
+    *,
+    sigma: float | None = None,
+) -> ModalResult:
     """The ``n_modes`` lowest natural frequencies and mode shapes sampled at the disks.
 
     The contract's order ``(design, load, n_modes, options)``; the deprecated order
@@ -297,8 +328,7 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     q = align_degenerate_modes(freqs, q, sel_x)
     freqs, q = freqs[:n_modes], q[:, :n_modes]
     u = model.T @ q
-    radius = max((seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2)
-                 for seg in design.segments)
+    radius = max((seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2) for seg in design.segments)
     shapes, labels, rots = [], [], []
     for k in range(freqs.size):
         disp = u[model.node_dofs(model.disk_nodes, [UX, UY, UZ]), k]
@@ -309,11 +339,20 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
         rots.append(rot / scale if scale > 0 else rot)
     wall = time.perf_counter() - t0
     details = model.details()
-    details.update({
-        "eigensolver": "scipy.sparse.linalg.eigsh shift-invert (SuperLU), explicit sigma",
-        "shift_sigma_rad2_s2": "default of lowest_modes_shift_invert" if sigma is None else float(sigma),
-        "mode_rotations_rad": np.array(rots),
-        "classification_radius_m": radius,
-    })
-    return ModalResult(model="beam", frequencies_hz=freqs, mode_shapes=np.array(shapes),
-                       dofs=model.dofs, wall_time_s=wall, labels=tuple(labels), details=details)
+    details.update(
+        {
+            "eigensolver": "scipy.sparse.linalg.eigsh shift-invert (SuperLU), explicit sigma",
+            "shift_sigma_rad2_s2": "default of lowest_modes_shift_invert" if sigma is None else float(sigma),
+            "mode_rotations_rad": np.array(rots),
+            "classification_radius_m": radius,
+        }
+    )
+    return ModalResult(
+        model="beam",
+        frequencies_hz=freqs,
+        mode_shapes=np.array(shapes),
+        dofs=model.dofs,
+        wall_time_s=wall,
+        labels=tuple(labels),
+        details=details,
+    )

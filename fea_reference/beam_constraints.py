@@ -79,8 +79,12 @@ class ConstraintSet:
         for s, comb in self._slaves.items():
             for m, c in comb.items():
                 if col[m] < 0:
-                    raise ValueError(f"slave dof {s} refers to dof {m}, which is not a master "
-                                     "(chained constraints are not supported)")
-                rows.append(s); cols.append(col[m]); vals.append(c)
+                    raise ValueError(
+                        f"slave dof {s} refers to dof {m}, which is not a master "
+                        "(chained constraints are not supported)"
+                    )
+                rows.append(s)
+                cols.append(col[m])
+                vals.append(c)
         T = sp.coo_matrix((vals, (rows, cols)), shape=(self.n_full, masters.size)).tocsr()
         return T, masters

@@ -102,10 +102,10 @@ class FrameSection:
             elif v <= 0:
                 raise ValueError(f"FrameSection.{f.name} must be > 0, got {v!r}")
 
-    def __add__(self, other: "FrameSection") -> "FrameSection":
+    def __add__(self, other: FrameSection) -> FrameSection:
         return FrameSection(**{f.name: getattr(self, f.name) + getattr(other, f.name) for f in fields(self)})
 
-    def scaled(self, **factors: float) -> "FrameSection":
+    def scaled(self, **factors: float) -> FrameSection:
         """A copy with the named resultants multiplied by the given factors."""
         kw = {f.name: getattr(self, f.name) * factors.pop(f.name, 1.0) for f in fields(self)}
         if factors:
@@ -113,16 +113,25 @@ class FrameSection:
         return FrameSection(**kw)
 
 
-def circular_section(youngs_modulus_pa: float, shear_modulus_pa: float, density_kg_m3: float,
-                     diameter_m: float, shear_coefficient: float | None = None,
-                     poisson_ratio: float | None = None) -> FrameSection:
+def circular_section(
+    youngs_modulus_pa: float,
+    shear_modulus_pa: float,
+    density_kg_m3: float,
+    diameter_m: float,
+    shear_coefficient: float | None = None,
+    poisson_ratio: float | None = None,
+) -> FrameSection:
     """The :class:`FrameSection` of a solid round wire.
 
     ``shear_coefficient`` defaults to Cowper's value for a circle with
     ``poisson_ratio`` (or with nu = E / 2G - 1 when that is not given).
     """
-    for name, v in (("youngs_modulus_pa", youngs_modulus_pa), ("shear_modulus_pa", shear_modulus_pa),
-                    ("density_kg_m3", density_kg_m3), ("diameter_m", diameter_m)):
+    for name, v in (
+        ("youngs_modulus_pa", youngs_modulus_pa),
+        ("shear_modulus_pa", shear_modulus_pa),
+        ("density_kg_m3", density_kg_m3),
+        ("diameter_m", diameter_m),
+    ):
         if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v > 0):
             raise ValueError(f"circular_section: {name} must be a finite number > 0, got {v!r}")
     if poisson_ratio is None:
@@ -147,6 +156,7 @@ def circular_section(youngs_modulus_pa: float, shear_modulus_pa: float, density_
 
 # --- element matrices ---------------------------------------------------------------------
 
+
 def _iie_shape_functions(xi: float, L: float, phi: float) -> tuple[np.ndarray, ...]:
     """IIE shape functions of deflection w and section rotation psi, and their z-derivatives.
 
@@ -154,35 +164,52 @@ def _iie_shape_functions(xi: float, L: float, phi: float) -> tuple[np.ndarray, .
     ``psi = w'``.  Friedman & Kosmatka (1993), Eqs. (16)-(17).
     """
     c = 1.0 / (1.0 + phi)
-    Nw = c * np.array([
-        2 * xi**3 - 3 * xi**2 - phi * xi + 1 + phi,
-        L * (xi**3 - (2 + phi / 2) * xi**2 + (1 + phi / 2) * xi),
-        -(2 * xi**3 - 3 * xi**2 - phi * xi),
-        L * (xi**3 - (1 - phi / 2) * xi**2 - (phi / 2) * xi),
-    ])
-    dNw = c / L * np.array([
-        6 * xi**2 - 6 * xi - phi,
-        L * (3 * xi**2 - (4 + phi) * xi + 1 + phi / 2),
-        -(6 * xi**2 - 6 * xi - phi),
-        L * (3 * xi**2 - (2 - phi) * xi - phi / 2),
-    ])
-    Np = c * np.array([
-        6.0 / L * (xi**2 - xi),
-        3 * xi**2 - (4 + phi) * xi + 1 + phi,
-        -6.0 / L * (xi**2 - xi),
-        3 * xi**2 - (2 - phi) * xi,
-    ])
-    dNp = c / L * np.array([
-        6.0 / L * (2 * xi - 1),
-        6 * xi - (4 + phi),
-        -6.0 / L * (2 * xi - 1),
-        6 * xi - (2 - phi),
-    ])
+    Nw = c * np.array(
+        [
+            2 * xi**3 - 3 * xi**2 - phi * xi + 1 + phi,
+            L * (xi**3 - (2 + phi / 2) * xi**2 + (1 + phi / 2) * xi),
+            -(2 * xi**3 - 3 * xi**2 - phi * xi),
+            L * (xi**3 - (1 - phi / 2) * xi**2 - (phi / 2) * xi),
+        ]
+    )
+    dNw = (
+        c
+        / L
+        * np.array(
+            [
+                6 * xi**2 - 6 * xi - phi,
+                L * (3 * xi**2 - (4 + phi) * xi + 1 + phi / 2),
+                -(6 * xi**2 - 6 * xi - phi),
+                L * (3 * xi**2 - (2 - phi) * xi - phi / 2),
+            ]
+        )
+    )
+    Np = c * np.array(
+        [
+            6.0 / L * (xi**2 - xi),
+            3 * xi**2 - (4 + phi) * xi + 1 + phi,
+            -6.0 / L * (xi**2 - xi),
+            3 * xi**2 - (2 - phi) * xi,
+        ]
+    )
+    dNp = (
+        c
+        / L
+        * np.array(
+            [
+                6.0 / L * (2 * xi - 1),
+                6 * xi - (4 + phi),
+                -6.0 / L * (2 * xi - 1),
+                6 * xi - (2 - phi),
+            ]
+        )
+    )
     return Nw, dNw, Np, dNp
 
 
-def bending_plane_matrices(length_m: float, section: FrameSection, beam: str = "euler",
-                           rotary_inertia: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def bending_plane_matrices(
+    length_m: float, section: FrameSection, beam: str = "euler", rotary_inertia: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """4 x 4 stiffness and consistent mass of one bending plane, dofs (w1, psi1, w2, psi2).
 
     ``beam="euler"`` is the Hermite cubic (``Phi = 0``), ``"timoshenko"`` the IIE with
@@ -210,14 +237,15 @@ def bending_plane_matrices(length_m: float, section: FrameSection, beam: str = "
 
 
 # local index of (w1, psi1, w2, psi2) in the 12 frame dofs, and the sign of psi
-_PLANE_XZ = (np.array([0, 4, 6, 10]), np.array([1.0, 1.0, 1.0, 1.0]))     # u_x, th_y
-_PLANE_YZ = (np.array([1, 3, 7, 9]), np.array([1.0, -1.0, 1.0, -1.0]))    # u_y, -th_x
+_PLANE_XZ = (np.array([0, 4, 6, 10]), np.array([1.0, 1.0, 1.0, 1.0]))  # u_x, th_y
+_PLANE_YZ = (np.array([1, 3, 7, 9]), np.array([1.0, -1.0, 1.0, -1.0]))  # u_y, -th_x
 _AXIAL = np.array([2, 8])
 _TWIST = np.array([5, 11])
 
 
-def frame_element_matrices(length_m: float, section: FrameSection, beam: str = "euler",
-                           rotary_inertia: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def frame_element_matrices(
+    length_m: float, section: FrameSection, beam: str = "euler", rotary_inertia: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """12 x 12 stiffness and consistent mass of a straight frame element along z."""
     Kb, Mb = bending_plane_matrices(length_m, section, beam, rotary_inertia)
     K = np.zeros((12, 12))
@@ -246,6 +274,7 @@ def frame_element_lumped_mass(length_m: float, section: FrameSection, rotary_ine
 
 # --- assembly of one straight line of elements ----------------------------------------------
 
+
 def _check_line(z: np.ndarray, sections) -> np.ndarray:
     z = np.asarray(z, dtype=float)
     if z.ndim != 1 or z.size < 2:
@@ -258,8 +287,14 @@ def _check_line(z: np.ndarray, sections) -> np.ndarray:
     return h
 
 
-def assemble_line(z: np.ndarray, sections, beam: str = "euler", mass: str = "consistent",
-                  backend: str = "skfem", rotary_inertia: bool = True) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+def assemble_line(
+    z: np.ndarray,
+    sections,
+    beam: str = "euler",
+    mass: str = "consistent",
+    backend: str = "skfem",
+    rotary_inertia: bool = True,
+) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """Stiffness and mass (6 dofs per node, node-major) of a straight beam along z.
 
     ``z`` holds the node coordinates (m), ``sections`` one :class:`FrameSection` per
@@ -274,8 +309,9 @@ def assemble_line(z: np.ndarray, sections, beam: str = "euler", mass: str = "con
         raise ValueError(f"mass must be one of {MASS_MODELS}, got {mass!r}")
     if backend == "skfem":
         if beam != "euler":
-            raise ValueError("backend='skfem' assembles the Euler-Bernoulli beam only; "
-                             "use backend='native' for beam='timoshenko'")
+            raise ValueError(
+                "backend='skfem' assembles the Euler-Bernoulli beam only; use backend='native' for beam='timoshenko'"
+            )
         K, Mc = _assemble_line_skfem(np.asarray(z, float), sections, rotary_inertia)
     elif backend == "native":
         K, Mc = _assemble_line_native(h, sections, beam, rotary_inertia)
@@ -286,7 +322,7 @@ def assemble_line(z: np.ndarray, sections, beam: str = "euler", mass: str = "con
     n = DOFS_PER_NODE * (h.size + 1)
     diag = np.zeros(n)
     for e, (L, sec) in enumerate(zip(h, sections)):
-        diag[6 * e:6 * e + 12] += frame_element_lumped_mass(L, sec, rotary_inertia)
+        diag[6 * e : 6 * e + 12] += frame_element_lumped_mass(L, sec, rotary_inertia)
     return K, sp.diags(diag).tocsr()
 
 
@@ -298,8 +334,10 @@ def _assemble_line_native(h, sections, beam, rotary_inertia):
         Ke, Me = frame_element_matrices(h[e], sections[e], beam, rotary_inertia)
         g = 6 * e + loc
         rr, cc = np.meshgrid(g, g, indexing="ij")
-        rows.append(rr.ravel()); cols.append(cc.ravel())
-        kv.append(Ke.ravel()); mv.append(Me.ravel())
+        rows.append(rr.ravel())
+        cols.append(cc.ravel())
+        kv.append(Ke.ravel())
+        mv.append(Me.ravel())
     n = 6 * (n_el + 1)
     r, c = np.concatenate(rows), np.concatenate(cols)
     K = sp.coo_matrix((np.concatenate(kv), (r, c)), shape=(n, n)).tocsr()
@@ -354,10 +392,18 @@ def _assemble_line_skfem(z, sections, rotary_inertia):
         return sp.coo_matrix((signs, (targets, sources)), shape=(n, n_src)).tocsr()
 
     ones = np.ones(nn)
-    P_xz = prolong(np.concatenate([6 * nodes + 0, 6 * nodes + 4]), np.concatenate([herm_w, herm_s]),
-                   np.concatenate([ones, ones]), herm.N)
-    P_yz = prolong(np.concatenate([6 * nodes + 1, 6 * nodes + 3]), np.concatenate([herm_w, herm_s]),
-                   np.concatenate([ones, -ones]), herm.N)
+    P_xz = prolong(
+        np.concatenate([6 * nodes + 0, 6 * nodes + 4]),
+        np.concatenate([herm_w, herm_s]),
+        np.concatenate([ones, ones]),
+        herm.N,
+    )
+    P_yz = prolong(
+        np.concatenate([6 * nodes + 1, 6 * nodes + 3]),
+        np.concatenate([herm_w, herm_s]),
+        np.concatenate([ones, -ones]),
+        herm.N,
+    )
     P_ax = prolong(6 * nodes + 2, lin.nodal_dofs[0], ones, lin.N)
     P_tw = prolong(6 * nodes + 5, lin.nodal_dofs[0], ones, lin.N)
     K = P_xz @ Kb @ P_xz.T + P_yz @ Kb @ P_yz.T + P_ax @ Ka @ P_ax.T + P_tw @ Kt @ P_tw.T

@@ -33,9 +33,14 @@ UX, UY, UZ, RX, RY, RZ = range(6)
 def wire_section(wire: Wire, shear_coefficient: float | None = None) -> FrameSection:
     """The :class:`FrameSection` of a design wire (steel section and density from the design)."""
     mat = wire.material
-    return circular_section(mat.youngs_modulus_pa, mat.shear_modulus_pa, mat.density_kg_m3,
-                            wire.diameter_m, shear_coefficient=shear_coefficient,
-                            poisson_ratio=mat.poisson_ratio)
+    return circular_section(
+        mat.youngs_modulus_pa,
+        mat.shear_modulus_pa,
+        mat.density_kg_m3,
+        wire.diameter_m,
+        shear_coefficient=shear_coefficient,
+        poisson_ratio=mat.poisson_ratio,
+    )
 
 
 @dataclass
@@ -94,14 +99,19 @@ class BeamModel:
 
     def details(self) -> dict:
         o = self.options
-        elem = ("3D frame, 12 dofs (axial, torsion, bending x-z and y-z); "
-                + ("Euler-Bernoulli, cubic Hermite bending + P1 axial/torsion" if o.beam == "euler"
-                   else "Timoshenko, interdependent interpolation element (exact shear stiffness)"))
+        elem = "3D frame, 12 dofs (axial, torsion, bending x-z and y-z); " + (
+            "Euler-Bernoulli, cubic Hermite bending + P1 axial/torsion"
+            if o.beam == "euler"
+            else "Timoshenko, interdependent interpolation element (exact shear stiffness)"
+        )
         return {
             "beam": o.beam,
             "element": elem,
-            "assembly": ("scikit-fem MeshLine1 + ElementLineHermite/ElementLineP1" if o.backend == "skfem"
-                         else "native element matrices, scipy.sparse"),
+            "assembly": (
+                "scikit-fem MeshLine1 + ElementLineHermite/ElementLineP1"
+                if o.backend == "skfem"
+                else "native element matrices, scipy.sparse"
+            ),
             "mass_model": o.mass,
             "rods": o.rods,
             "rods_coupling": _COUPLING_TEXT[o.rods],
@@ -122,18 +132,18 @@ class BeamModel:
 
 _COUPLING_TEXT = {
     "sliding": "rods guided laterally and in slope at the base and every disk passed, free axially "
-               "and in torsion there; all 6 dofs tied at the terminating disk",
+    "and in torsion there; all 6 dofs tied at the terminating disk",
     "bonded": "rods tied in all 6 dofs at the base and at every disk",
     "free": "rods guided laterally only at the base, all 6 dofs tied at the terminating disk, "
-            "untouched by the disks between",
+    "untouched by the disks between",
     "smeared": "no rod beams; per spacing the core gains the rods' own E_r J_r (no parallel-axis term, "
-               "VP Eq. (27)), own G_r J_p,r, their mass and rotary inertia (twist: + rho A r_h^2); "
-               "axial: core only",
+    "VP Eq. (27)), own G_r J_p,r, their mass and rotary inertia (twist: + rho A r_h^2); "
+    "axial: core only",
 }
 _INERTIA_TEXT = {
     "geometry": "disk_rigid_bodies(design): bare ABS disks, bore and holes removed",
     "table1": "radial I_xx = I_yy from Table 1 (Segment.published_radial_inertia_kg_m2, doubtful); "
-              "mass and I_zz from geometry",
+    "mass and I_zz from geometry",
 }
 
 
@@ -146,8 +156,10 @@ def disk_bodies(design: RobotDesign, source: str) -> tuple[np.ndarray, np.ndarra
             if seg.disk is None:
                 continue
             if seg.published_radial_inertia_kg_m2 is None:
-                raise ValueError(f"disk_inertia='table1' needs segments[{s}].published_radial_inertia_kg_m2 "
-                                 "(Table 1's I_xx,lcl); this design does not give it")
+                raise ValueError(
+                    f"disk_inertia='table1' needs segments[{s}].published_radial_inertia_kg_m2 "
+                    "(Table 1's I_xx,lcl); this design does not give it"
+                )
             inertia[i, 0] = inertia[i, 1] = seg.published_radial_inertia_kg_m2
     return mass, inertia
 
@@ -159,5 +171,6 @@ def smeared_section(core: FrameSection, passing, shear_coefficient) -> FrameSect
     for r in passing:
         out = out + wire_section(r.wire, shear_coefficient)
         extra_twist_inertia += r.wire.line_density_kg_m * (r.hole_local_m[0] ** 2 + r.hole_local_m[1] ** 2)
-    return dataclasses.replace(out, axial_stiffness_n=core.axial_stiffness_n,
-                               polar_inertia_kg_m=out.polar_inertia_kg_m + extra_twist_inertia)
+    return dataclasses.replace(
+        out, axial_stiffness_n=core.axial_stiffness_n, polar_inertia_kg_m=out.polar_inertia_kg_m + extra_twist_inertia
+    )

@@ -18,13 +18,24 @@ import scipy.sparse.linalg as spla
 from vp_model.results import InputError, align_degenerate_modes, normalise_shape
 from vp_model.results import label_mode as classify_mode
 
-__all__ = ["lowest_modes_shift_invert", "lowest_modes_factorised", "cholmod_factor", "cholmod_available",
-           "FACTORS", "NotPositiveDefinite", "lowest_modes_lobpcg", "rigid_body_modes",
-           "classify_mode", "normalise_shape", "align_degenerate_modes"]
+__all__ = [
+    "lowest_modes_shift_invert",
+    "lowest_modes_factorised",
+    "cholmod_factor",
+    "cholmod_available",
+    "FACTORS",
+    "NotPositiveDefinite",
+    "lowest_modes_lobpcg",
+    "rigid_body_modes",
+    "classify_mode",
+    "normalise_shape",
+    "align_degenerate_modes",
+]
 
 
-def lowest_modes_shift_invert(K, M, n_modes: int, sigma: float | None = None,
-                              tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+def lowest_modes_shift_invert(
+    K, M, n_modes: int, sigma: float | None = None, tol: float = 1e-10
+) -> tuple[np.ndarray, np.ndarray]:
     """The ``n_modes`` lowest eigenpairs of K x = lambda M x by shift-invert Lanczos.
 
     ``sigma`` (rad^2/s^2) is the explicit shift; ``None`` chooses a small negative
@@ -55,15 +66,22 @@ def rigid_body_modes(points: np.ndarray) -> np.ndarray:
     for k in range(3):
         B[k::3, k] = 1.0
     x, y, z = c
-    B[0::3, 3], B[1::3, 3] = -y, x      # about z
-    B[1::3, 4], B[2::3, 4] = -z, y      # about x
-    B[0::3, 5], B[2::3, 5] = z, -x      # about y
+    B[0::3, 3], B[1::3, 3] = -y, x  # about z
+    B[1::3, 4], B[2::3, 4] = -z, y  # about x
+    B[0::3, 5], B[2::3, 5] = z, -x  # about y
     return B
 
 
-def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
-                        tol: float = 1e-8, maxiter: int = 400, extra: int = 4,
-                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, dict]:
+def lowest_modes_lobpcg(
+    K,
+    M,
+    n_modes: int,
+    near_null: np.ndarray | None = None,
+    tol: float = 1e-8,
+    maxiter: int = 400,
+    extra: int = 4,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """The ``n_modes`` lowest eigenpairs of K x = lambda M x by LOBPCG with an AMG preconditioner.
 
     For problems too large to factorise: pyamg's smoothed-aggregation hierarchy of K
@@ -82,19 +100,18 @@ def lowest_modes_lobpcg(K, M, n_modes: int, near_null: np.ndarray | None = None,
     n = K.shape[0]
     k = n_modes + max(extra, 0)
     if 5 * k >= n:
-        raise InputError(f"LOBPCG needs dofs >> modes: dofs = {n}, block = {k}; use shift-invert",
-                         field="eigensolver")
+        raise InputError(f"LOBPCG needs dofs >> modes: dofs = {n}, block = {k}; use shift-invert", field="eigensolver")
     ml = pyamg.smoothed_aggregation_solver(K, B=near_null, max_coarse=2000)
     prec = ml.aspreconditioner(cycle="V")
     rng = np.random.default_rng(seed)
     X = rng.standard_normal((n, k))
-    vals, vecs, hist = spla.lobpcg(K, X, B=M, M=prec, tol=tol, maxiter=maxiter, largest=False,
-                                   retResidualNormsHistory=True)
+    vals, vecs, hist = spla.lobpcg(
+        K, X, B=M, M=prec, tol=tol, maxiter=maxiter, largest=False, retResidualNormsHistory=True
+    )
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     vals, vecs = vals[:n_modes], vecs[:, :n_modes]
-    res = np.linalg.norm(K @ vecs - (M @ vecs) * vals, axis=0) / np.maximum(
-        np.linalg.norm(K @ vecs, axis=0), 1e-300)
+    res = np.linalg.norm(K @ vecs - (M @ vecs) * vals, axis=0) / np.maximum(np.linalg.norm(K @ vecs, axis=0), 1e-300)
     info = {"iterations": len(hist), "relative_residuals": res.tolist(), "amg_levels": len(ml.levels)}
     if np.any(res > 100 * tol):
         raise RuntimeError(f"LOBPCG did not converge in {maxiter} iterations: relative residuals {res}")
@@ -132,9 +149,12 @@ def cholmod_factor(A) -> tuple:
 
     n = A.shape[0]
     low = sp.tril(A, format="coo")
-    kv = spmatrix(matrix(np.ascontiguousarray(low.data, dtype=float)),
-                  matrix(np.ascontiguousarray(low.row, dtype=np.int64)),
-                  matrix(np.ascontiguousarray(low.col, dtype=np.int64)), (n, n))
+    kv = spmatrix(
+        matrix(np.ascontiguousarray(low.data, dtype=float)),
+        matrix(np.ascontiguousarray(low.row, dtype=np.int64)),
+        matrix(np.ascontiguousarray(low.col, dtype=np.int64)),
+        (n, n),
+    )
     del low
     old = dict(cholmod.options)
     cholmod.options["supernodal"] = 2
@@ -160,12 +180,16 @@ def cholmod_factor(A) -> tuple:
         cholmod.solve(F, X)
         return np.array(X).reshape(-1)
 
-    return solve, {"factor": "cholmod", "factor_library": "CHOLMOD (SuiteSparse, kvxopt wheel), supernodal LL^T",
-                   "ordering": "AMD"}
+    return solve, {
+        "factor": "cholmod",
+        "factor_library": "CHOLMOD (SuiteSparse, kvxopt wheel), supernodal LL^T",
+        "ordering": "AMD",
+    }
 
 
-def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A",
-                            tol: float = 1e-10, factor: str = "superlu") -> tuple[np.ndarray, np.ndarray, dict]:
+def lowest_modes_factorised(
+    K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A", tol: float = 1e-10, factor: str = "superlu"
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen factorisation.
 
     ``factor`` is one of :data:`FACTORS`.  "superlu" is SciPy's SuperLU LU with the fill
@@ -205,8 +229,14 @@ def lowest_modes_factorised(K, M, n_modes: int, sigma: float, permc_spec: str = 
     if solve is None:
         lu = spla.splu(A, permc_spec=permc_spec)
         solve = lu.solve
-        info.update({"factor": "superlu", "factor_library": "SuperLU (scipy.sparse.linalg.splu)",
-                     "permc_spec": permc_spec, "lu_nnz": int(lu.L.nnz + lu.U.nnz)})
+        info.update(
+            {
+                "factor": "superlu",
+                "factor_library": "SuperLU (scipy.sparse.linalg.splu)",
+                "permc_spec": permc_spec,
+                "lu_nnz": int(lu.L.nnz + lu.U.nnz),
+            }
+        )
     del A
     info["factor_time_s"] = time.perf_counter() - t0
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)

@@ -47,18 +47,42 @@ import scipy.sparse.linalg as spla
 from meshes.params import MeshParams
 from vp_model.design import RobotDesign
 from vp_model.loadcase import LoadCase
-from vp_model.results import (InputError, ModalResult, StaticResult, align_degenerate_modes, degenerate_clusters,
-                              label_mode, normalise_shape)
+from vp_model.results import (
+    InputError,
+    ModalResult,
+    StaticResult,
+    align_degenerate_modes,
+    degenerate_clusters,
+    label_mode,
+    normalise_shape,
+)
 
 from ._contract import modes_call, small_deflection_warnings
 from .eigen import lowest_modes_factorised, lowest_modes_lobpcg
-from .solid_assembly import (SolidSystem, assemble, assemble_once, element_materials,  # noqa: F401  (re-exported)
-                             reuse_assembly, smeared_factors)
+from .solid_assembly import (
+    SolidSystem,
+    assemble,
+    assemble_once,
+    element_materials,  # noqa: F401  (re-exported)
+    smeared_factors,
+)
 from .solid_elements import ASSEMBLY_CHUNK, elasticity_matrices  # noqa: F401  (re-exported)
 
-__all__ = ["SolidOptions", "SolidSystem", "assemble", "element_materials", "solve_static", "solve_modes",
-           "smeared_factors", "peak_memory_mb", "elasticity_matrices", "EIGENSOLVERS", "DIRECT_DOF_LIMIT",
-           "DEFAULT_SIGMA", "DEGENERATE_GAP"]
+__all__ = [
+    "SolidOptions",
+    "SolidSystem",
+    "assemble",
+    "element_materials",
+    "solve_static",
+    "solve_modes",
+    "smeared_factors",
+    "peak_memory_mb",
+    "elasticity_matrices",
+    "EIGENSOLVERS",
+    "DIRECT_DOF_LIMIT",
+    "DEFAULT_SIGMA",
+    "DEGENERATE_GAP",
+]
 
 #: Eigen-solver choices: "auto" = shift-invert up to DIRECT_DOF_LIMIT dofs, LOBPCG above;
 #: "shift-invert" factorises K - sigma M by sparse Cholesky (CHOLMOD) when it is
@@ -72,7 +96,7 @@ _FACTOR_OF = {"shift-invert": "auto", "cholesky": "cholmod", "superlu": "superlu
 DIRECT_DOF_LIMIT = 400_000
 #: Explicit shift of the shift-invert Lanczos (rad^2/s^2): -(2 pi * 0.1 Hz)^2, below every
 #: mode of a clamped robot, so K - sigma M stays positive definite.
-DEFAULT_SIGMA = -(2 * math.pi * 0.1) ** 2
+DEFAULT_SIGMA = -((2 * math.pi * 0.1) ** 2)
 #: Relative frequency gap below which two modes count as a degenerate pair (the two
 #: bending planes of a nearly axisymmetric robot).
 DEGENERATE_GAP = 1e-3
@@ -101,14 +125,16 @@ class SolidOptions:
 
     def __post_init__(self) -> None:
         if not isinstance(self.mesh, MeshParams):
-            raise InputError(f"SolidOptions.mesh must be a MeshParams, got {type(self.mesh).__name__}",
-                             field="mesh")
+            raise InputError(f"SolidOptions.mesh must be a MeshParams, got {type(self.mesh).__name__}", field="mesh")
         if self.eigensolver not in EIGENSOLVERS:
-            raise InputError(f"SolidOptions.eigensolver must be one of {', '.join(EIGENSOLVERS)}, "
-                             f"got {self.eigensolver!r}", field="eigensolver")
+            raise InputError(
+                f"SolidOptions.eigensolver must be one of {', '.join(EIGENSOLVERS)}, got {self.eigensolver!r}",
+                field="eigensolver",
+            )
         if self.sigma is not None and not (isinstance(self.sigma, (int, float)) and math.isfinite(self.sigma)):
-            raise InputError(f"SolidOptions.sigma must be a finite number (rad^2/s^2) or None, got {self.sigma!r}",
-                             field="sigma")
+            raise InputError(
+                f"SolidOptions.sigma must be a finite number (rad^2/s^2) or None, got {self.sigma!r}", field="sigma"
+            )
         if not (isinstance(self.lobpcg_tol, (int, float)) and self.lobpcg_tol > 0):
             raise InputError(f"SolidOptions.lobpcg_tol must be > 0, got {self.lobpcg_tol!r}", field="lobpcg_tol")
 
@@ -133,8 +159,9 @@ def _options(options, legacy: dict) -> SolidOptions:
     elif isinstance(options, MeshParams):
         options = SolidOptions(mesh=options)
     elif not isinstance(options, SolidOptions):
-        raise InputError(f"options must be a SolidOptions (or a MeshParams), got {type(options).__name__}",
-                         field="options")
+        raise InputError(
+            f"options must be a SolidOptions (or a MeshParams), got {type(options).__name__}", field="options"
+        )
     return replace(options, **legacy) if legacy else options
 
 
@@ -150,7 +177,9 @@ def _check_load(load: LoadCase | None) -> None:
     if nonzero:
         raise InputError(
             f"the solid model takes gravity only; nonzero rod tensions {nonzero} are not supported "
-            "(the VP model takes rod tensions)", field="load")
+            "(the VP model takes rod tensions)",
+            field="load",
+        )
 
 
 def _total_mass(system: SolidSystem) -> float:
@@ -213,8 +242,9 @@ def _common_details(sm, params_dict, rods, system, mesh_time, t_solve, solver, r
     }
 
 
-def solve_static(design: RobotDesign, load: LoadCase | None = None, options: SolidOptions | None = None, *,
-                 sm=None, **legacy) -> StaticResult:
+def solve_static(
+    design: RobotDesign, load: LoadCase | None = None, options: SolidOptions | None = None, *, sm=None, **legacy
+) -> StaticResult:
     """Static gravity deflection; disk-centre positions in the base frame.
 
     ``options`` is a :class:`SolidOptions` (default: its defaults; a bare
@@ -242,35 +272,56 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: Sol
     # condition number ~1e12, so the plain relative residual floors at ~1e-5 in round-off
     ff = f[system.free]
     k_norm = float(spla.norm(Kff, 1))
-    resid = float(np.linalg.norm(Kff @ uf - ff, 1) / max(k_norm * np.linalg.norm(uf, 1) + np.linalg.norm(ff, 1), 1e-300))
+    resid = float(
+        np.linalg.norm(Kff @ uf - ff, 1) / max(k_norm * np.linalg.norm(uf, 1) + np.linalg.norm(ff, 1), 1e-300)
+    )
     t_solve = time.perf_counter() - t0
     centres = np.column_stack([np.zeros(design.n_disks), np.zeros(design.n_disks), design.disk_arc_lengths_m])
     disp = u[system.centre_dofs]
     details = _common_details(sm, params.to_dict(), params.rods, system, mesh_time, t_solve, solver, reused)
-    details.update({
-        "residual_unit": "normwise backward error ||K u - f||_1 / (||K||_1 ||u||_1 + ||f||_1)",
-        "disk_displacements_m": disp,
-        "tip_sag_m": float(disp[-1] @ np.asarray(load.gravity_direction)) if load.gravity_m_s2 else 0.0,
-        "gravity_m_s2": load.gravity_vector_m_s2,
-    })
+    details.update(
+        {
+            "residual_unit": "normwise backward error ||K u - f||_1 / (||K||_1 ||u||_1 + ||f||_1)",
+            "disk_displacements_m": disp,
+            "tip_sag_m": float(disp[-1] @ np.asarray(load.gravity_direction)) if load.gravity_m_s2 else 0.0,
+            "gravity_m_s2": load.gravity_vector_m_s2,
+        }
+    )
     if export:
         from meshes.io import export_vtu
 
-        export_vtu(export, sm, point_data={"displacement_m": system.field_on_nodes(u)},
-                   cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
+        export_vtu(
+            export,
+            sm,
+            point_data={"displacement_m": system.field_on_nodes(u)},
+            cell_data={k: system.materials[k] for k in ("E", "nu", "rho")},
+        )
         details["export"] = str(export)
     wall = time.perf_counter() - t_all
     details["warnings"] = small_deflection_warnings(design, disp, "the solid model")
-    return StaticResult(model="solid", converged=bool(resid < 1e-12), disk_positions_m=centres + disp,
-                        dofs=system.dofs, wall_time_s=wall, iterations=iters, residual=resid,
-                        message="; ".join([f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}"]
-                                          + details["warnings"]),
-                        details=details)
+    return StaticResult(
+        model="solid",
+        converged=bool(resid < 1e-12),
+        disk_positions_m=centres + disp,
+        dofs=system.dofs,
+        wall_time_s=wall,
+        iterations=iters,
+        residual=resid,
+        message="; ".join([f"3D linear elasticity, P{sm.order} tetrahedra, rods {params.rods}"] + details["warnings"]),
+        details=details,
+    )
 
 
 @modes_call(legacy_positional=("n_modes", "options"))
-def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
-                options: SolidOptions | None = None, *, sm=None, **legacy) -> ModalResult:
+def solve_modes(
+    design: RobotDesign,
+    load: LoadCase | None = None,
+    n_modes: int = 6,
+    options: SolidOptions | None = None,
+    *,
+    sm=None,
+    **legacy,
+) -> ModalResult:
     """The ``n_modes`` lowest natural frequencies and mode shapes at the disk centres.
 
     ``options`` as for :func:`solve_static`; ``options.eigensolver``: "shift-invert"
@@ -305,15 +356,15 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     extra: dict = {}
     if solver in _FACTOR_OF:
         sig = DEFAULT_SIGMA if sigma is None else float(sigma)
-        freqs, vecs, lu_info = lowest_modes_factorised(Kff, Mff, int(n_modes), sigma=sig,
-                                                       factor=_FACTOR_OF[solver])
+        freqs, vecs, lu_info = lowest_modes_factorised(Kff, Mff, int(n_modes), sigma=sig, factor=_FACTOR_OF[solver])
         extra["sigma_rad2_s2"] = sig
         extra["factorisation"] = lu_info
         extra["eigen_factor"] = lu_info["factor"]
         solver = "shift-invert"
     else:
-        freqs, vecs, info = lowest_modes_lobpcg(Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free),
-                                                tol=opts.lobpcg_tol)
+        freqs, vecs, info = lowest_modes_lobpcg(
+            Kff, Mff, int(n_modes), near_null=system.near_null_space(system.free), tol=opts.lobpcg_tol
+        )
         extra["lobpcg"] = info
     t_solve = time.perf_counter() - t0
     full = np.zeros((system.K.shape[0], vecs.shape[1]))
@@ -341,6 +392,12 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
         pdata = {f"mode_{k + 1}_{freqs[k]:.4g}Hz": system.field_on_nodes(full[:, k]) for k in range(len(freqs))}
         export_vtu(export, sm, point_data=pdata, cell_data={k: system.materials[k] for k in ("E", "nu", "rho")})
         details["export"] = str(export)
-    return ModalResult(model="solid", frequencies_hz=np.asarray(freqs), mode_shapes=np.array(shapes),
-                       dofs=system.dofs, wall_time_s=time.perf_counter() - t_all, labels=tuple(labels),
-                       details=details)
+    return ModalResult(
+        model="solid",
+        frequencies_hz=np.asarray(freqs),
+        mode_shapes=np.array(shapes),
+        dofs=system.dofs,
+        wall_time_s=time.perf_counter() - t_all,
+        labels=tuple(labels),
+        details=details,
+    )

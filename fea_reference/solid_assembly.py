@@ -71,8 +71,7 @@ def element_materials(sm, design: RobotDesign, rods: str) -> dict[str, np.ndarra
     for name in np.unique(names):
         part = parts.get(name)
         if part is None:
-            raise InputError(f"mesh subdomain {name!r} is none of the design's solids "
-                             f"({', '.join(parts)})", field="sm")
+            raise InputError(f"mesh subdomain {name!r} is none of the design's solids ({', '.join(parts)})", field="sm")
         sel = names == name
         piece = part.piece_at(zc)
         for k, mat in enumerate(part.materials):
@@ -155,7 +154,7 @@ def assemble(sm, design: RobotDesign, rods: str = "smeared") -> SolidSystem:
     lam = E * nu / ((1 + nu) * (1 - 2 * nu))
     mu = E / (2 * (1 + nu))
     K, M = elasticity_matrices(sm.mesh, sm.order, lam, mu, rho)
-    nodes = sm.mesh.doflocs if sm.order == 2 else sm.mesh.p[:, :sm.mesh.nvertices]
+    nodes = sm.mesh.doflocs if sm.order == 2 else sm.mesh.p[:, : sm.mesh.nvertices]
     scalar = Dofs(sm.mesh, ElementTetP2() if sm.order == 2 else ElementTetP1())
     clamp_nodes = np.unique(scalar.get_facet_dofs(sm.boundaries["clamp"]).flatten())
     fixed = (3 * clamp_nodes[:, None] + np.arange(3)).ravel()

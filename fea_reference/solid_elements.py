@@ -16,8 +16,9 @@ __all__ = ["elasticity_matrices", "ASSEMBLY_CHUNK"]
 ASSEMBLY_CHUNK = 20_000
 
 
-def elasticity_matrices(mesh, order: int, lam: np.ndarray, mu: np.ndarray, rho: np.ndarray,
-                        chunk: int = ASSEMBLY_CHUNK) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+def elasticity_matrices(
+    mesh, order: int, lam: np.ndarray, mu: np.ndarray, rho: np.ndarray, chunk: int = ASSEMBLY_CHUNK
+) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """K and M of isotropic elasticity with element-wise lambda, mu, rho (node-interleaved DOFs).
 
     Element matrices are formed with numpy from scikit-fem's scalar P1/P2 basis gradients

@@ -11,24 +11,28 @@ Public API (gmsh itself is only ever imported in a child process, see :mod:`mesh
   volume (kind, z-bounds, materials).
 """
 
-__all__ = ["MeshParams", "get_mesh", "read_msh", "write_msh", "export_vtu", "robot_solids", "MeshSolid",
-           "MeshingError"]
+__all__ = ["MeshParams", "get_mesh", "read_msh", "write_msh", "export_vtu", "robot_solids", "MeshSolid", "MeshingError"]
 
 
 def __getattr__(name):  # lazy: importing meshes costs nothing until used
     if name == "MeshParams":
         from .params import MeshParams
+
         return MeshParams
     if name == "get_mesh":
         from .cache import get_mesh
+
         return get_mesh
     if name in ("read_msh", "write_msh", "export_vtu"):
         from . import io
+
         return getattr(io, name)
     if name in ("robot_solids", "MeshSolid"):
         from . import geometry
+
         return getattr(geometry, name)
     if name == "MeshingError":
         from ._gmsh import MeshingError
+
         return MeshingError
     raise AttributeError(name)

@@ -37,8 +37,10 @@ class MeshingError(RuntimeError):
 #: environment variable carrying the child's sys.path (JSON list)
 _PATH_VARIABLE = "VPFEA_GMSH_WORKER_SYS_PATH"
 #: the isolated child's first statements: its search path, then the worker module
-_BOOT = ("import json, os, sys; sys.path[:] = json.loads(os.environ['" + _PATH_VARIABLE + "']); "
-         "import runpy; runpy.run_module('meshes._gmsh_worker', run_name='__main__', alter_sys=True)")
+_BOOT = (
+    "import json, os, sys; sys.path[:] = json.loads(os.environ['" + _PATH_VARIABLE + "']); "
+    "import runpy; runpy.run_module('meshes._gmsh_worker', run_name='__main__', alter_sys=True)"
+)
 
 
 def worker_sys_path() -> list[str]:
@@ -60,8 +62,7 @@ def _require_gmsh() -> None:
     except (ImportError, ValueError):
         found = False
     if not found:
-        raise ModuleNotFoundError("No module named 'gmsh' (meshing needs it: pip install 'vpfea[mesh]')",
-                                  name="gmsh")
+        raise ModuleNotFoundError("No module named 'gmsh' (meshing needs it: pip install 'vpfea[mesh]')", name="gmsh")
 
 
 def run_gmsh_job(job: str, payload: dict, timeout_s: float | None = None, verbose: bool = False) -> dict:
@@ -75,11 +76,19 @@ def run_gmsh_job(job: str, payload: dict, timeout_s: float | None = None, verbos
     env[_PATH_VARIABLE] = json.dumps(worker_sys_path())
     env.setdefault("OMP_NUM_THREADS", "1")
     try:
-        proc = subprocess.run([sys.executable, "-I", "-c", _BOOT], input=request,
-                              capture_output=True, text=True, timeout=timeout_s, env=env)
+        proc = subprocess.run(
+            [sys.executable, "-I", "-c", _BOOT],
+            input=request,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            env=env,
+        )
     except subprocess.TimeoutExpired:
-        raise MeshingError(f"gmsh job {job!r} exceeded its time limit of {timeout_s:g} s "
-                           "(coarsen the mesh or raise VPFEA_GMSH_TIMEOUT)") from None
+        raise MeshingError(
+            f"gmsh job {job!r} exceeded its time limit of {timeout_s:g} s "
+            "(coarsen the mesh or raise VPFEA_GMSH_TIMEOUT)"
+        ) from None
     if verbose and proc.stderr:
         sys.stderr.write(proc.stderr)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]

@@ -16,12 +16,17 @@ TOL = 1e-9
 def _curve_of_circle(gmsh, x: float, y: float, r: float, z: float = 0.0) -> int:
     """The tag of the closed curve that is the circle (x, y, r) in the plane z."""
     eps = 1e-7 + 1e-6 * r
-    found = gmsh.model.getEntitiesInBoundingBox(x - r - eps, y - r - eps, z - eps,
-                                                x + r + eps, y + r + eps, z + eps, dim=1)
+    found = gmsh.model.getEntitiesInBoundingBox(
+        x - r - eps, y - r - eps, z - eps, x + r + eps, y + r + eps, z + eps, dim=1
+    )
     for _, tag in found:
         xmin, ymin, _, xmax, ymax, _ = gmsh.model.getBoundingBox(1, tag)
-        if abs(xmin - (x - r)) < eps and abs(xmax - (x + r)) < eps and \
-           abs(ymin - (y - r)) < eps and abs(ymax - (y + r)) < eps:
+        if (
+            abs(xmin - (x - r)) < eps
+            and abs(xmax - (x + r)) < eps
+            and abs(ymin - (y - r)) < eps
+            and abs(ymax - (y + r)) < eps
+        ):
             return tag
     raise RuntimeError(f"circle ({x}, {y}, r={r}) not found after fragment")
 
@@ -97,8 +102,7 @@ def cross_section(gmsh, payload: dict) -> dict:
         et, _, en = gmsh.model.mesh.getElements(1, c)
         out[f"edges_{k}"] = index[en[0].astype(np.int64)].reshape(-1, 2)
         if len(out[f"edges_{k}"]) != int(circles[k][3]):
-            raise RuntimeError(f"circle {k} has {len(out[f'edges_{k}'])} segments, "
-                               f"asked for {circles[k][3]}")
+            raise RuntimeError(f"circle {k} has {len(out[f'edges_{k}'])} segments, asked for {circles[k][3]}")
     for k, c in enumerate(outer_tags):
         et, _, en = gmsh.model.mesh.getElements(1, c)
         out[f"outer_edges_{k}"] = index[en[0].astype(np.int64)].reshape(-1, 2)
@@ -153,8 +157,7 @@ def free(gmsh, payload: dict) -> dict:
         host = None
         for _, s in gmsh.model.getEntities(2):
             cp = gmsh.model.getClosestPoint(2, s, [x, y, z])[0]
-            if np.linalg.norm(np.asarray(cp) - [x, y, z]) < 1e-9 and \
-               gmsh.model.getType(2, s) == "Plane":
+            if np.linalg.norm(np.asarray(cp) - [x, y, z]) < 1e-9 and gmsh.model.getType(2, s) == "Plane":
                 host = (2, s)
                 break
         if host is None:

@@ -31,14 +31,14 @@ __all__ = ["cache_dir", "cache_key", "get_mesh", "MESH_FORMAT_VERSION", "MeshCac
 class MeshCacheWarning(UserWarning):
     """The mesh cache could not be used as asked (the mesh is rebuilt or not cached)."""
 
+
 #: Bump when the mesher changes what it writes for the same inputs.
 MESH_FORMAT_VERSION = 1
 
 
 def cache_dir(override: str | Path | None = None) -> Path:
     """The mesh cache folder (created if missing)."""
-    base = Path(override) if override else Path(os.environ.get("VPFEA_CACHE") or
-                                               Path.home() / ".cache" / "vpfea")
+    base = Path(override) if override else Path(os.environ.get("VPFEA_CACHE") or Path.home() / ".cache" / "vpfea")
     d = base / "meshes"
     d.mkdir(parents=True, exist_ok=True)
     return d
@@ -50,9 +50,15 @@ def cache_key(design: RobotDesign, params: MeshParams) -> str:
     return hashlib.sha256(blob).hexdigest()[:20]
 
 
-def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
-             cache_dir_override: str | Path | None = None, timeout_s: float | None = None,
-             verbose: bool = False) -> SolidMesh:
+def get_mesh(
+    design: RobotDesign,
+    params: MeshParams,
+    *,
+    use_cache: bool = True,
+    cache_dir_override: str | Path | None = None,
+    timeout_s: float | None = None,
+    verbose: bool = False,
+) -> SolidMesh:
     """The mesh of ``design`` for ``params``: from the cache, or built, cached and loaded.
 
     The returned mesh's ``info`` holds ``path``, ``key``, ``cached`` (was it a hit?) and
@@ -81,9 +87,12 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
         folder = cache_dir(cache_dir_override)
         _probe(folder)
     except OSError as exc:
-        warnings.warn(f"mesh cache {cache_dir_override or os.environ.get('VPFEA_CACHE') or '~/.cache/vpfea'} "
-                      f"is not usable ({exc.strerror or exc}); meshing without the cache", MeshCacheWarning,
-                      stacklevel=2)
+        warnings.warn(
+            f"mesh cache {cache_dir_override or os.environ.get('VPFEA_CACHE') or '~/.cache/vpfea'} "
+            f"is not usable ({exc.strerror or exc}); meshing without the cache",
+            MeshCacheWarning,
+            stacklevel=2,
+        )
         return get_mesh(design, params, use_cache=False, timeout_s=timeout_s, verbose=verbose)
     path = folder / f"{key}.msh"
     hit = _valid(path)
@@ -105,16 +114,20 @@ def get_mesh(design: RobotDesign, params: MeshParams, *, use_cache: bool = True,
         _write_checksum(path)
     try:
         sm = read_msh(path)
-    except ModuleNotFoundError:   # meshio or scikit-fem not installed: the file is not to blame, keep it
+    except ModuleNotFoundError:  # meshio or scikit-fem not installed: the file is not to blame, keep it
         raise
-    except Exception as exc:      # meshio raises ReadError, ValueError, KeyError ... on a foreign file
+    except Exception as exc:  # meshio raises ReadError, ValueError, KeyError ... on a foreign file
         if not hit:
             raise
-        warnings.warn(f"cached mesh {path} could not be read ({type(exc).__name__}: {exc}); rebuilding it",
-                      MeshCacheWarning, stacklevel=2)
+        warnings.warn(
+            f"cached mesh {path} could not be read ({type(exc).__name__}: {exc}); rebuilding it",
+            MeshCacheWarning,
+            stacklevel=2,
+        )
         path.unlink(missing_ok=True)
-        return get_mesh(design, params, use_cache=True, cache_dir_override=cache_dir_override,
-                        timeout_s=timeout_s, verbose=verbose)
+        return get_mesh(
+            design, params, use_cache=True, cache_dir_override=cache_dir_override, timeout_s=timeout_s, verbose=verbose
+        )
     sm.info.update(extra)
     sm.info.update(info, cached=hit, path=str(path))
     sm.solids = robot_solids(design, params.rods).parts()
@@ -146,8 +159,11 @@ def _valid(path: Path) -> bool:
     except OSError:
         ok = False
     if not ok:
-        warnings.warn(f"cached mesh {path} has no valid checksum (damaged or from an older version); "
-                      "rebuilding it", MeshCacheWarning, stacklevel=3)
+        warnings.warn(
+            f"cached mesh {path} has no valid checksum (damaged or from an older version); rebuilding it",
+            MeshCacheWarning,
+            stacklevel=3,
+        )
     return ok
 
 

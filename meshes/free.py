@@ -26,8 +26,9 @@ from .params import MeshParams
 __all__ = ["build_free_msh"]
 
 
-def build_free_msh(design: RobotDesign, params: MeshParams, out: str | Path,
-                   timeout_s: float | None = None, verbose: bool = False) -> dict:
+def build_free_msh(
+    design: RobotDesign, params: MeshParams, out: str | Path, timeout_s: float | None = None, verbose: bool = False
+) -> dict:
     """Write the free tetrahedral mesh of ``design`` to ``out`` (.msh); return gmsh's summary."""
     from ._gmsh import run_gmsh_job
 

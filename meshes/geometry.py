@@ -29,8 +29,18 @@ import numpy as np
 from vp_model.design import Material, RobotDesign
 from vp_model.results import InputError
 
-__all__ = ["Circle", "DiskSolid", "RodSolid", "RobotSolids", "MeshSolid", "SOLID_KINDS", "robot_solids",
-           "segment_bounds", "segment_index", "CORE_NAME"]
+__all__ = [
+    "Circle",
+    "DiskSolid",
+    "RodSolid",
+    "RobotSolids",
+    "MeshSolid",
+    "SOLID_KINDS",
+    "robot_solids",
+    "segment_bounds",
+    "segment_index",
+    "CORE_NAME",
+]
 
 #: Kinds of named volume.
 SOLID_KINDS = ("core", "disk", "rod")
@@ -116,8 +126,16 @@ class DiskSolid:
         return f"disk_{self.index}"
 
     def part(self) -> MeshSolid:
-        return MeshSolid(self.name, "disk", self.z0, self.z1, (self.material,), (self.z0, self.z1),
-                         segment=self.segment, disk=self.index)
+        return MeshSolid(
+            self.name,
+            "disk",
+            self.z0,
+            self.z1,
+            (self.material,),
+            (self.z0, self.z1),
+            segment=self.segment,
+            disk=self.index,
+        )
 
     @property
     def z_centre(self) -> float:
@@ -140,8 +158,9 @@ class RodSolid:
         return "rod_" + self.rod.replace("-", "_")
 
     def part(self) -> MeshSolid:
-        return MeshSolid(self.name, "rod", self.z0, self.z1, (self.material,), (self.z0, self.z1),
-                         segment=self.segment, rod=self.rod)
+        return MeshSolid(
+            self.name, "rod", self.z0, self.z1, (self.material,), (self.z0, self.z1), segment=self.segment, rod=self.rod
+        )
 
 
 @dataclass(frozen=True)
@@ -189,14 +208,12 @@ class RobotSolids:
 def robot_solids(design: RobotDesign, rods: str = "smeared") -> RobotSolids:
     """The solids of ``design`` for the rod representation ``rods``."""
     if rods not in ("smeared", "bonded"):
-        raise InputError(f"rods={rods!r} is not supported by the solid model; choose smeared or bonded",
-                         field="rods")
+        raise InputError(f"rods={rods!r} is not supported by the solid model; choose smeared or bonded", field="rods")
     s = design.disk_arc_lengths_m
     seg_of = design.disk_segment
     core_wires = {seg.core.diameter_m for seg in design.segments}
     if len(core_wires) != 1:
-        raise InputError("the solid mesher needs one core diameter for the whole robot, got "
-                         f"{sorted(core_wires)} m")
+        raise InputError(f"the solid mesher needs one core diameter for the whole robot, got {sorted(core_wires)} m")
     core = Circle(0.0, 0.0, design.segments[0].core.diameter_m / 2.0)
     disks = []
     for i in range(design.n_disks):
@@ -208,19 +225,43 @@ def robot_solids(design: RobotDesign, rods: str = "smeared") -> RobotSolids:
         if rods == "smeared" and d.hole_diameter_m > 0:
             for r in design.rods:
                 if r.termination_disk >= i + 1:
-                    holes.append(Circle(round(r.hole_local_m[0], 12), round(r.hole_local_m[1], 12),
-                                        d.hole_diameter_m / 2.0))
-        disks.append(DiskSolid(i + 1, float(s[i] - d.thickness_m / 2), float(s[i] + d.thickness_m / 2),
-                               d.radius_m, d.material, tuple(holes), segment=int(seg_of[i])))
+                    holes.append(
+                        Circle(round(r.hole_local_m[0], 12), round(r.hole_local_m[1], 12), d.hole_diameter_m / 2.0)
+                    )
+        disks.append(
+            DiskSolid(
+                i + 1,
+                float(s[i] - d.thickness_m / 2),
+                float(s[i] + d.thickness_m / 2),
+                d.radius_m,
+                d.material,
+                tuple(holes),
+                segment=int(seg_of[i]),
+            )
+        )
     rod_solids = []
     if rods == "bonded":
         for r in design.rods:
             k = r.termination_disk - 1
             seg = design.segments[seg_of[k]]
             half = seg.disk.thickness_m / 2 if seg.disk is not None else 0.0
-            rod_solids.append(RodSolid(
-                r.name, Circle(round(r.hole_local_m[0], 12), round(r.hole_local_m[1], 12), r.wire.diameter_m / 2),
-                0.0, float(s[k] + half), r.wire.material, segment=int(seg_of[k])))
+            rod_solids.append(
+                RodSolid(
+                    r.name,
+                    Circle(round(r.hole_local_m[0], 12), round(r.hole_local_m[1], 12), r.wire.diameter_m / 2),
+                    0.0,
+                    float(s[k] + half),
+                    r.wire.material,
+                    segment=int(seg_of[k]),
+                )
+            )
     centres = np.column_stack([np.zeros(len(s)), np.zeros(len(s)), s])
-    return RobotSolids(core, design.length_m, tuple(disks), tuple(rod_solids), centres, segment_bounds(design),
-                       tuple(seg.core.material for seg in design.segments))
+    return RobotSolids(
+        core,
+        design.length_m,
+        tuple(disks),
+        tuple(rod_solids),
+        centres,
+        segment_bounds(design),
+        tuple(seg.core.material for seg in design.segments),
+    )

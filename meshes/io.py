@@ -93,8 +93,7 @@ def read_msh(path: str | Path) -> SolidMesh:
     phys = m.cell_data.get("gmsh:physical")
     vol_types = {b.type for b in m.cells if b.type in _VOLUME_TYPES}
     if len(vol_types) != 1:
-        raise ValueError(f"{path}: need tetrahedra of one order, found cell types "
-                         f"{sorted({b.type for b in m.cells})}")
+        raise ValueError(f"{path}: need tetrahedra of one order, found cell types {sorted({b.type for b in m.cells})}")
     vtype = vol_types.pop()
     order = _VOLUME_TYPES[vtype]
     vols, vtags, facs, ftags = [], [], [], []
@@ -136,8 +135,10 @@ def read_msh(path: str | Path) -> SolidMesh:
             raise ValueError(f"{path}: tagged surface triangles use nodes outside the volume mesh")
         fidx = _facet_index(mesh, fv)
         if np.any(fidx < 0):
-            raise ValueError(f"{path}: {int(np.sum(fidx < 0))} tagged surface triangles are not "
-                             "facets of the volume mesh (non-conformal groups?)")
+            raise ValueError(
+                f"{path}: {int(np.sum(fidx < 0))} tagged surface triangles are not "
+                "facets of the volume mesh (non-conformal groups?)"
+            )
         for tag in np.unique(ftag):
             name = names.get(int(tag), (f"surface_{int(tag)}", 2))[0]
             boundaries[name] = np.unique(fidx[ftag == tag]).astype(np.int64)
@@ -159,9 +160,11 @@ def _jacobian_range(mesh) -> tuple[np.ndarray, np.ndarray]:
     mp = mesh._mapping()
     J = mp.J
     dF = [[J(i, j, X) for j in range(3)] for i in range(3)]
-    det = (dF[0][0] * (dF[1][1] * dF[2][2] - dF[1][2] * dF[2][1])
-           - dF[0][1] * (dF[1][0] * dF[2][2] - dF[1][2] * dF[2][0])
-           + dF[0][2] * (dF[1][0] * dF[2][1] - dF[1][1] * dF[2][0]))
+    det = (
+        dF[0][0] * (dF[1][1] * dF[2][2] - dF[1][2] * dF[2][1])
+        - dF[0][1] * (dF[1][0] * dF[2][2] - dF[1][2] * dF[2][0])
+        + dF[0][2] * (dF[1][0] * dF[2][1] - dF[1][1] * dF[2][0])
+    )
     return det.min(axis=1), det.max(axis=1)
 
 
@@ -200,7 +203,7 @@ def _check_edge_nodes(mesh, path) -> None:
     e = mesh.edges
     mid = 0.5 * (mesh.p[:, e[0]] + mesh.p[:, e[1]])
     length = np.linalg.norm(mesh.p[:, e[0]] - mesh.p[:, e[1]], axis=0)
-    off = np.linalg.norm(mesh.doflocs[:, nv:nv + e.shape[1]] - mid, axis=0)
+    off = np.linalg.norm(mesh.doflocs[:, nv : nv + e.shape[1]] - mid, axis=0)
     # a node-order mix-up puts most edge nodes at another edge's midpoint (>= L/2 away);
     # (gmsh's high-order optimisation may curve a few edges of coarse meshes strongly)
     if np.median(off / length) > 0.1:
@@ -236,8 +239,9 @@ def write_msh(sm: SolidMesh, path: str | Path) -> Path:
             tri = mesh.facets[:, fidx].T
         cells.append(("triangle6" if quad else "triangle", tri.astype(np.int64)))
         phys.append(np.full(len(fidx), k, dtype=np.int64))
-    out = meshio.Mesh(mesh.doflocs.T, cells, cell_data={"gmsh:physical": phys, "gmsh:geometrical": phys},
-                      field_data=field_data)
+    out = meshio.Mesh(
+        mesh.doflocs.T, cells, cell_data={"gmsh:physical": phys, "gmsh:geometrical": phys}, field_data=field_data
+    )
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
@@ -263,12 +267,10 @@ def _triangle6(mesh, fidx: np.ndarray) -> np.ndarray:
         pos = order[np.searchsorted(ek[order], lo.astype(np.int64) * n + hi)]
         return nv + pos
 
-    return np.column_stack([f[0], f[1], f[2], edge_node(f[0], f[1]), edge_node(f[1], f[2]),
-                            edge_node(f[2], f[0])])
+    return np.column_stack([f[0], f[1], f[2], edge_node(f[0], f[1]), edge_node(f[1], f[2]), edge_node(f[2], f[0])])
 
 
-def export_vtu(path: str | Path, sm: SolidMesh, point_data: dict | None = None,
-               cell_data: dict | None = None) -> Path:
+def export_vtu(path: str | Path, sm: SolidMesh, point_data: dict | None = None, cell_data: dict | None = None) -> Path:
     """Write the mesh and fields for ParaView (VTU or XDMF by the suffix).
 
     ``point_data`` arrays are per mesh node (``sm.n_nodes`` rows, e.g. displacements
@@ -287,8 +289,12 @@ def export_vtu(path: str | Path, sm: SolidMesh, point_data: dict | None = None,
     cd = {"subdomain": [sub]}
     for k, v in (cell_data or {}).items():
         cd[k] = [np.asarray(v)]
-    out = meshio.Mesh(mesh.doflocs.T, [("tetra10" if quad else "tetra", t.T.astype(np.int64))],
-                      point_data={k: np.asarray(v) for k, v in (point_data or {}).items()}, cell_data=cd)
+    out = meshio.Mesh(
+        mesh.doflocs.T,
+        [("tetra10" if quad else "tetra", t.T.astype(np.int64))],
+        point_data={k: np.asarray(v) for k, v in (point_data or {}).items()},
+        cell_data=cd,
+    )
     if path.suffix not in (".vtu", ".xdmf"):
         raise InputError(f"export: expected a .vtu or .xdmf file, got {str(path)!r}", field="export")
     if path.suffix == ".xdmf":  # its heavy data sits in a sibling .h5 named after the file

@@ -70,23 +70,28 @@ class MeshParams:
             raise InputError(f"MeshParams.order must be 1 or 2, got {self.order!r}", field="order")
         c = self.circumferential
         if not isinstance(c, int) or isinstance(c, bool) or c < 4:
-            raise InputError(f"MeshParams.circumferential must be an integer >= 4 (elements around a wire), "
-                             f"got {c!r}", field="circumferential")
+            raise InputError(
+                f"MeshParams.circumferential must be an integer >= 4 (elements around a wire), got {c!r}",
+                field="circumferential",
+            )
         for name in ("element_length_m", "disk_size_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"MeshParams.{name} must be a finite length > 0 (m), got {v!r}", field=name)
         if not isinstance(self.disk_layers, int) or self.disk_layers < 1:
-            raise InputError(f"MeshParams.disk_layers must be an integer >= 1, got {self.disk_layers!r}",
-                             field="disk_layers")
+            raise InputError(
+                f"MeshParams.disk_layers must be an integer >= 1, got {self.disk_layers!r}", field="disk_layers"
+            )
         if self.route not in ROUTES:
-            raise InputError(f"MeshParams.route must be one of {', '.join(ROUTES)}, got {self.route!r}",
-                             field="route")
+            raise InputError(f"MeshParams.route must be one of {', '.join(ROUTES)}, got {self.route!r}", field="route")
         if self.rods not in ROD_OPTIONS:
-            raise InputError(f"MeshParams.rods={self.rods!r} is not supported by the solid model; "
-                             f"choose one of {', '.join(ROD_OPTIONS)}", field="rods")
+            raise InputError(
+                f"MeshParams.rods={self.rods!r} is not supported by the solid model; "
+                f"choose one of {', '.join(ROD_OPTIONS)}",
+                field="rods",
+            )
 
-    def replace(self, **changes) -> "MeshParams":
+    def replace(self, **changes) -> MeshParams:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

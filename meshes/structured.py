@@ -36,8 +36,9 @@ __all__ = ["cross_section", "z_planes", "build_structured"]
 _REL = 1e-9
 
 
-def cross_section(solids: RobotSolids, params: MeshParams, timeout_s: float | None = None,
-                  verbose: bool = False) -> dict:
+def cross_section(
+    solids: RobotSolids, params: MeshParams, timeout_s: float | None = None, verbose: bool = False
+) -> dict:
     """gmsh triangulation of the cross-section: points (n, 2), triangles (m, 3), circle edges."""
     from ._gmsh import run_gmsh_job
 
@@ -46,9 +47,12 @@ def cross_section(solids: RobotSolids, params: MeshParams, timeout_s: float | No
     outer = sorted({d.radius for d in solids.disks})
     with tempfile.TemporaryDirectory(prefix="vpfea-xs-") as tmp:
         out = str(Path(tmp) / "xs.npz")
-        run_gmsh_job("cross_section", {"circles": circles, "outer_radii": outer,
-                                       "disk_size": params.disk_size_m, "out": out},
-                     timeout_s=timeout_s, verbose=verbose)
+        run_gmsh_job(
+            "cross_section",
+            {"circles": circles, "outer_radii": outer, "disk_size": params.disk_size_m, "out": out},
+            timeout_s=timeout_s,
+            verbose=verbose,
+        )
         with np.load(out) as data:
             xs = {k: data[k] for k in data.files}
     xs["circles"] = solids.circles()
@@ -97,8 +101,9 @@ def _classify_triangles(xs: dict, solids: RobotSolids) -> tuple[np.ndarray, np.n
     return circ, ring
 
 
-def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float | None = None,
-                     verbose: bool = False) -> SolidMesh:
+def build_structured(
+    design: RobotDesign, params: MeshParams, timeout_s: float | None = None, verbose: bool = False
+) -> SolidMesh:
     """The structured tetrahedral mesh of ``design`` (see the module docstring)."""
     from skfem import MeshTet1
 
@@ -127,8 +132,7 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
                 lab[circ == k] = name_id[r.name]
         for d in solids.disks:
             if d.z0 <= zm < d.z1:
-                covered = (ring >= 0) & (radii_sorted[np.clip(ring, 0, len(radii_sorted) - 1)]
-                                         <= d.radius + 1e-12)
+                covered = (ring >= 0) & (radii_sorted[np.clip(ring, 0, len(radii_sorted) - 1)] <= d.radius + 1e-12)
                 lab[covered] = name_id[d.name]
                 # circles that are neither the core, nor a rod present here, nor one of this
                 # disk's own holes are disk material (e.g. the holes of rods ended earlier)
@@ -144,8 +148,7 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
             continue
         a, b, c = (tri[act, i] + layer * nv2 for i in range(3))
         A, B, C = a + nv2, b + nv2, c + nv2
-        tets.extend([np.column_stack([a, b, c, C]), np.column_stack([a, b, B, C]),
-                     np.column_stack([a, A, B, C])])
+        tets.extend([np.column_stack([a, b, c, C]), np.column_stack([a, b, B, C]), np.column_stack([a, A, B, C])])
         labels.extend([lab[act]] * 3)
     if not tets:
         raise InputError("the design has no solid to mesh")
@@ -159,8 +162,9 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
     t = remap[t]
     # orient every tetrahedron positively (swap two vertices where the volume is negative)
     x = p[:, t]
-    vol = np.einsum("ij,ij->j", np.cross((x[:, :, 1] - x[:, :, 0]).T, (x[:, :, 2] - x[:, :, 0]).T).T,
-                    x[:, :, 3] - x[:, :, 0])
+    vol = np.einsum(
+        "ij,ij->j", np.cross((x[:, :, 1] - x[:, :, 0]).T, (x[:, :, 2] - x[:, :, 0]).T).T, x[:, :, 3] - x[:, :, 0]
+    )
     neg = vol < 0
     t[neg, 1], t[neg, 2] = t[neg, 2].copy(), t[neg, 1].copy()
     if np.any(np.abs(vol) <= 1e-30):
@@ -171,16 +175,26 @@ def build_structured(design: RobotDesign, params: MeshParams, timeout_s: float |
     subdomains = {n: np.nonzero(lab == i)[0] for n, i in name_id.items() if np.any(lab == i)}
     missing = [n for n in names if n not in subdomains]
     if missing:
-        raise InputError(f"solids without elements: {missing} (refine the mesh: element_length_m, disk_size_m)",
-                         field="element_length_m")
-    clamp = mesh.facets_satisfying(lambda xx: np.abs(xx[2]) < 1e-12 * max(solids.z_max, 1.0),
-                                   boundaries_only=True)
+        raise InputError(
+            f"solids without elements: {missing} (refine the mesh: element_length_m, disk_size_m)",
+            field="element_length_m",
+        )
+    clamp = mesh.facets_satisfying(lambda xx: np.abs(xx[2]) < 1e-12 * max(solids.z_max, 1.0), boundaries_only=True)
     boundaries = {"clamp": np.asarray(clamp, dtype=np.int64)}
     mesh = mesh.with_subdomains(subdomains).with_boundaries(boundaries)
-    return SolidMesh(mesh, subdomains, boundaries, params.order,
-                     {"route": "structured", "z_planes": int(len(zs)),
-                      "cross_section_triangles": int(len(tri)), "cross_section_points": int(nv2)},
-                     solids=solids.parts())
+    return SolidMesh(
+        mesh,
+        subdomains,
+        boundaries,
+        params.order,
+        {
+            "route": "structured",
+            "z_planes": int(len(zs)),
+            "cross_section_triangles": int(len(tri)),
+            "cross_section_points": int(nv2),
+        },
+        solids=solids.parts(),
+    )
 
 
 def _curved_p2(mesh1, vertex_2d: np.ndarray, xs: dict):
@@ -196,7 +210,7 @@ def _curved_p2(mesh1, vertex_2d: np.ndarray, xs: dict):
     n2 = int(vertex_2d.max()) + 1
     key3 = e2[0].astype(np.int64) * n2 + e2[1]
     doflocs = m2.doflocs.copy()
-    assert np.allclose(doflocs[:, nv:nv + e.shape[1]], 0.5 * (mesh1.p[:, e[0]] + mesh1.p[:, e[1]]))
+    assert np.allclose(doflocs[:, nv : nv + e.shape[1]], 0.5 * (mesh1.p[:, e[0]] + mesh1.p[:, e[1]]))
     groups = [(c.x, c.y, c.radius, xs[f"edges_{k}"]) for k, c in enumerate(xs["circles"])]
     for k, R in enumerate(xs.get("outer_radii", [])):
         groups.append((0.0, 0.0, float(R), xs[f"outer_edges_{k}"]))

@@ -54,6 +54,8 @@ def run_cli_json(capsys, *argv, expect: int | None = 0):
 @pytest.fixture
 def cli_json(capsys):
     """``cli_json(*argv, expect=0) -> (code, data)``: see :func:`run_cli_json`."""
+
     def run(*argv, expect: int | None = 0):
         return run_cli_json(capsys, *argv, expect=expect)
+
     return run

@@ -13,8 +13,7 @@ import pytest
 from scipy.optimize import brentq
 
 from fea_reference.beam import BeamOptions, build_beam_model, solve_modes, solve_static, wire_section
-from fea_reference.beam_elements import (assemble_line, bending_plane_matrices, circular_section,
-                                         frame_element_matrices)
+from fea_reference.beam_elements import assemble_line, bending_plane_matrices, circular_section, frame_element_matrices
 from vp_model.design import ABS, STEEL_A228, Disk, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies
 from vp_model.loadcase import LoadCase
 
@@ -51,7 +50,7 @@ def test_bare_cantilever_first_three_bending_frequencies():
         assert f[2 * n] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
         assert f[2 * n + 1] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
     assert res.dofs == 6 * 8 * BeamOptions().elements_per_spacing  # core nodes x 6, clamp removed
-    assert res.wall_time_s >= 0                  # measured, never asserted on (a fast machine may read 0)
+    assert res.wall_time_s >= 0  # measured, never asserted on (a fast machine may read 0)
 
 
 @pytest.mark.parametrize("beam", ["euler", "timoshenko"])
@@ -94,10 +93,13 @@ def _tip_disk_design(n_bare: int = 7) -> RobotDesign:
     w = Wire(diameter_m=1.04e-3, material=STEEL_A228)
     h = L_TIP / (n_bare + 1)
     disk = Disk(diameter_m=0.06, thickness_m=0.004, material=ABS)
-    return RobotDesign(segments=(
-        Segment(n_disks=n_bare, disk_spacing_m=h, core=w, rod=w, disk=None, n_rods=0),
-        Segment(n_disks=1, disk_spacing_m=h, core=w, rod=w, disk=disk, n_rods=0),
-    ), name="tip mass")
+    return RobotDesign(
+        segments=(
+            Segment(n_disks=n_bare, disk_spacing_m=h, core=w, rod=w, disk=None, n_rods=0),
+            Segment(n_disks=1, disk_spacing_m=h, core=w, rod=w, disk=disk, n_rods=0),
+        ),
+        name="tip mass",
+    )
 
 
 def test_cantilever_with_tip_mass_and_rotary_inertia():
@@ -111,8 +113,7 @@ def test_cantilever_with_tip_mass_and_rotary_inertia():
 
     def freq_eq(l):
         c, s, ch, sh = math.cos(l), math.sin(l), math.cosh(l), math.sinh(l)
-        return (1 + c * ch + m * l * (c * sh - s * ch) - j * l**3 * (c * sh + s * ch)
-                + m * j * l**4 * (1 - c * ch))
+        return 1 + c * ch + m * l * (c * sh - s * ch) - j * l**3 * (c * sh + s * ch) + m * j * l**4 * (1 - c * ch)
 
     grid = np.linspace(1e-3, 3.0, 3001)
     vals = [freq_eq(x) for x in grid]
@@ -122,8 +123,7 @@ def test_cantilever_with_tip_mass_and_rotary_inertia():
     res = solve_modes(design, n_modes=2, options=BeamOptions(section_rotary_inertia=False))
     assert res.frequencies_hz[0] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
     # without the rotary inertia the answer is measurably different: the test sees J
-    j0 = lambda l: (1 + math.cos(l) * math.cosh(l)
-                    + m * l * (math.cos(l) * math.sinh(l) - math.sin(l) * math.cosh(l)))
+    j0 = lambda l: 1 + math.cos(l) * math.cosh(l) + m * l * (math.cos(l) * math.sinh(l) - math.sin(l) * math.cosh(l))
     f_no_j = _ebl_frequency_hz(brentq(j0, 0.3, 1.8), wire, L_TIP)
     assert abs(f_no_j - exact) > 10 * REL_TOL_CLOSED_FORM * exact
 
@@ -136,8 +136,9 @@ def test_hermite_frequency_error_converges_with_order_four():
     ns = np.array([4, 8, 16])
     errs = []
     for n in ns:
-        res = solve_modes(design, n_modes=6, options=BeamOptions(elements_per_spacing=int(n),
-                                                                 section_rotary_inertia=False))
+        res = solve_modes(
+            design, n_modes=6, options=BeamOptions(elements_per_spacing=int(n), section_rotary_inertia=False)
+        )
         errs.append(np.abs(res.frequencies_hz[::2] - exact) / exact)
     errs = np.array(errs)  # (refinements, modes)
     for mode in range(3):
@@ -150,10 +151,16 @@ def test_lumped_mass_converges_with_order_two_to_closed_form():
     wire = design.segments[0].core
     exact = _ebl_frequency_hz(_cantilever_roots(1)[0], wire, L_WIRE)
     ns = np.array([8, 16, 32])
-    errs = [abs(solve_modes(design, None, 2, BeamOptions(elements_per_spacing=int(n), mass="lumped",
-                                                         section_rotary_inertia=False)).frequencies_hz[0] - exact)
-            / exact
-            for n in ns]
+    errs = [
+        abs(
+            solve_modes(
+                design, None, 2, BeamOptions(elements_per_spacing=int(n), mass="lumped", section_rotary_inertia=False)
+            ).frequencies_hz[0]
+            - exact
+        )
+        / exact
+        for n in ns
+    ]
     slope = np.polyfit(np.log(1.0 / ns), np.log(errs), 1)[0]
     assert 1.7 < slope < 2.3
     assert errs[-1] < REL_TOL_CLOSED_FORM
@@ -185,11 +192,18 @@ def test_timoshenko_element_stiffness_is_the_closed_form():
     EI = sec.bending_stiffness_n_m2
     phi = 12 * EI / (sec.shear_stiffness_n * L**2)
     K, _ = bending_plane_matrices(L, sec, "timoshenko")
-    ref = EI / ((1 + phi) * L**3) * np.array([
-        [12, 6 * L, -12, 6 * L],
-        [6 * L, (4 + phi) * L**2, -6 * L, (2 - phi) * L**2],
-        [-12, -6 * L, 12, -6 * L],
-        [6 * L, (2 - phi) * L**2, -6 * L, (4 + phi) * L**2]])
+    ref = (
+        EI
+        / ((1 + phi) * L**3)
+        * np.array(
+            [
+                [12, 6 * L, -12, 6 * L],
+                [6 * L, (4 + phi) * L**2, -6 * L, (2 - phi) * L**2],
+                [-12, -6 * L, 12, -6 * L],
+                [6 * L, (2 - phi) * L**2, -6 * L, (4 + phi) * L**2],
+            ]
+        )
+    )
     assert phi > 0.05
     assert np.abs(K - ref).max() <= 1e-12 * np.abs(ref).max()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fea_reference.beam import (ROD_COUPLINGS, BeamOptions, build_beam_model, solve_modes, solve_static)
+from fea_reference.beam import ROD_COUPLINGS, BeamOptions, build_beam_model, solve_modes, solve_static
 from fea_reference.beam_constraints import rigid_offset_rows
 from vp_model.design import disk_rigid_bodies, prototype
 from vp_model.loadcase import LoadCase
@@ -64,8 +64,8 @@ def _rod_ties(model, rod, disk_index, offset, q):
     u = model.T @ q
     rn = model.rod_nodes[rod.name][ne * disk_index]
     dn = model.disk_nodes[disk_index - 1]
-    rigid = rigid_offset_rows(offset) @ u[6 * dn:6 * dn + 6]
-    return u[6 * rn:6 * rn + 6] - rigid
+    rigid = rigid_offset_rows(offset) @ u[6 * dn : 6 * dn + 6]
+    return u[6 * rn : 6 * rn + 6] - rigid
 
 
 @pytest.mark.parametrize("coupling", ["sliding", "bonded", "free"])
@@ -80,7 +80,7 @@ def test_rod_couplings_are_exact_rigid_offset_constraints(coupling):
     for rod in PROTO.rods:
         offset = np.array(rod.hole_local_m)
         b = model.rod_nodes[rod.name][0]
-        base = u[6 * b:6 * b + 6]
+        base = u[6 * b : 6 * b + 6]
         assert np.all(base[base_fixed] == 0.0)
         free_at_base = [c for c in range(6) if c not in base_fixed]
         assert np.all(np.abs(base[free_at_base]) > 0)
@@ -143,7 +143,7 @@ def test_table1_disk_inertia_replaces_the_radial_inertia():
     published = np.array([PROTO.segments[s].published_radial_inertia_kg_m2 for s in PROTO.disk_segment])
     dM = (tab.M - geo.M).diagonal()
     for i, node in enumerate(geo.disk_nodes):
-        np.testing.assert_allclose(dM[6 * node + 3:6 * node + 5], published[i] - inertia[i, :2], rtol=1e-12)
+        np.testing.assert_allclose(dM[6 * node + 3 : 6 * node + 5], published[i] - inertia[i, :2], rtol=1e-12)
         assert dM[6 * node + 5] == 0.0  # I_zz stays geometric
     assert np.count_nonzero(dM) == 2 * PROTO.n_disks
     f_geo = solve_modes(PROTO, None, 2, BeamOptions(disk_inertia="geometry")).frequencies_hz[0]

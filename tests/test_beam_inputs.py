@@ -24,8 +24,9 @@ def test_elements_per_spacing_must_be_a_positive_integer(n):
         BeamOptions(elements_per_spacing=n)
 
 
-@pytest.mark.parametrize("field, value", [("mass", "diagonal"), ("beam", "reissner"),
-                                          ("disk_inertia", "cad"), ("shear_coefficient", 0.0)])
+@pytest.mark.parametrize(
+    "field, value", [("mass", "diagonal"), ("beam", "reissner"), ("disk_inertia", "cad"), ("shear_coefficient", 0.0)]
+)
 def test_other_options_are_checked(field, value):
     with pytest.raises(ValueError, match=rf"BeamOptions\.{field}"):
         BeamOptions(**{field: value})
@@ -45,8 +46,16 @@ def test_non_positive_section_properties(name, value):
         circular_section(**kw)
 
 
-@pytest.mark.parametrize("name", ["axial_stiffness_n", "bending_stiffness_n_m2", "torsional_stiffness_n_m2",
-                                  "shear_stiffness_n", "line_density_kg_m"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "axial_stiffness_n",
+        "bending_stiffness_n_m2",
+        "torsional_stiffness_n_m2",
+        "shear_stiffness_n",
+        "line_density_kg_m",
+    ],
+)
 def test_frame_section_resultants_must_be_positive(name):
     good = circular_section(2.1e11, 8e10, 7850.0, 1e-3)
     with pytest.raises(ValueError, match=rf"FrameSection\.{name} must be > 0"):

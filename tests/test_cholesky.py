@@ -46,7 +46,7 @@ def test_cholesky_gives_the_superlu_frequencies(cube):
 
 def test_fallback_to_superlu_when_cholmod_is_missing(cube, monkeypatch):
     K, M = cube
-    monkeypatch.setitem(sys.modules, "kvxopt", None)       # import kvxopt -> ImportError
+    monkeypatch.setitem(sys.modules, "kvxopt", None)  # import kvxopt -> ImportError
     assert not cholmod_available()
     f, _, info = lowest_modes_factorised(K, M, 4, sigma=-1e-3, factor="auto")
     assert info["factor"] == "superlu" and "kvxopt" in info["factor_fallback"]
@@ -59,7 +59,7 @@ def test_fallback_to_superlu_when_the_shifted_matrix_is_not_spd(cube):
     K, M = cube
     f0, _, _ = lowest_modes_factorised(K, M, 3, sigma=-1e-3, factor="superlu")
     lam = (2 * np.pi * f0) ** 2
-    sigma = 0.5 * (lam[0] + lam[1])           # between the two lowest: K - sigma M is indefinite
+    sigma = 0.5 * (lam[0] + lam[1])  # between the two lowest: K - sigma M is indefinite
     f, _, info = lowest_modes_factorised(K, M, 3, sigma=sigma, factor="cholmod")
     assert info["factor"] == "superlu" and "not positive definite" in info["factor_fallback"]
     ref, _, _ = lowest_modes_factorised(K, M, 3, sigma=sigma, factor="superlu")

@@ -7,10 +7,11 @@ import math
 import pytest
 
 from fea_reference.beam import BeamOptions, solve_modes, solve_static
-from conftest import run_cli_json
-from validation.cli import main
 from vp_model.design import STEEL_A228, bare_wire, prototype
 from vp_model.design_io import save_design
+
+from conftest import run_cli_json
+from validation.cli import main
 
 #: Closed-form accuracy demanded from the command line as from the API.
 REL_TOL_CLOSED_FORM = 1e-3
@@ -40,25 +41,50 @@ def test_static_beam_json_keys_and_values(capsys):
 
 
 def test_modes_beam_json_keys_and_flags(capsys):
-    argv = ["modes", "--model", "beam", "--json", "--n-modes", "4", "--rods", "smeared", "--mass", "lumped",
-            "--elements-per-spacing", "3", "--beam", "timoshenko", "--disk-inertia", "table1"]
+    argv = [
+        "modes",
+        "--model",
+        "beam",
+        "--json",
+        "--n-modes",
+        "4",
+        "--rods",
+        "smeared",
+        "--mass",
+        "lumped",
+        "--elements-per-spacing",
+        "3",
+        "--beam",
+        "timoshenko",
+        "--disk-inertia",
+        "table1",
+    ]
     data = _run_json(capsys, argv)
     for key in ("model", "frequencies_hz", "dofs", "wall_time_s", "mode_labels"):
         assert key in data
     assert len(data["frequencies_hz"]) == 4
-    ref = solve_modes(prototype(), None, 4, BeamOptions(rods="smeared", mass="lumped", elements_per_spacing=3,
-                                                  beam="timoshenko", disk_inertia="table1"))
+    ref = solve_modes(
+        prototype(),
+        None,
+        4,
+        BeamOptions(rods="smeared", mass="lumped", elements_per_spacing=3, beam="timoshenko", disk_inertia="table1"),
+    )
     assert data["frequencies_hz"] == pytest.approx(ref.frequencies_hz.tolist(), rel=1e-9)
     assert data["dofs"] == 6 * (8 * 3 + 1) - 6
     assert (data["rods"], data["mass_model"], data["beam"], data["disk_inertia"]) == (
-        "smeared", "lumped", "timoshenko", "table1")
+        "smeared",
+        "lumped",
+        "timoshenko",
+        "table1",
+    )
 
 
 def test_rods_flag_changes_the_answer(capsys):
     f = {}
     for c in ("free", "sliding", "bonded"):
-        f[c] = _run_json(capsys, ["modes", "--model", "beam", "--json", "--n-modes", "2", "--rods", c,
-                                  "--elements-per-spacing", "2"])["frequencies_hz"][0]
+        f[c] = _run_json(
+            capsys, ["modes", "--model", "beam", "--json", "--n-modes", "2", "--rods", c, "--elements-per-spacing", "2"]
+        )["frequencies_hz"][0]
     assert f["free"] < f["sliding"] < f["bonded"]
 
 
@@ -87,12 +113,15 @@ def test_human_output(capsys):
     assert "beam modes: dofs=" in out and "bending-x" in out
 
 
-@pytest.mark.parametrize("argv, flag", [
-    (["static", "--model", "beam", "--rods", "glued"], "--rods"),
-    (["static", "--model", "beam", "--elements-per-spacing", "0"], "--elements-per-spacing"),
-    (["modes", "--model", "beam", "--mass", "diagonal"], "--mass"),
-    (["modes", "--model", "beam", "--beam", "reissner"], "--beam"),
-])
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["static", "--model", "beam", "--rods", "glued"], "--rods"),
+        (["static", "--model", "beam", "--elements-per-spacing", "0"], "--elements-per-spacing"),
+        (["modes", "--model", "beam", "--mass", "diagonal"], "--mass"),
+        (["modes", "--model", "beam", "--beam", "reissner"], "--beam"),
+    ],
+)
 def test_bad_flags_exit_2_naming_the_flag(capsys, argv, flag):
     with pytest.raises(SystemExit) as exc:
         main(argv)

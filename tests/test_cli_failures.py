@@ -34,18 +34,23 @@ def _no_work(monkeypatch, keep: tuple = ()) -> list:
     calls: list = []
 
     def never(name, real):
-        @functools.wraps(real)              # the signature stays (the parsers read simulate's defaults)
+        @functools.wraps(real)  # the signature stays (the parsers read simulate's defaults)
         def fail(*args, **kw):
             calls.append(name)
             raise AssertionError(f"{name} ran before the bad input was refused")
+
         return fail
 
     from validation.registry import ModelSpec
 
     for meth in sorted({"solve_static", "solve_modes", "simulate"} - set(keep)):
         monkeypatch.setattr(ModelSpec, meth, never(f"ModelSpec.{meth}", getattr(ModelSpec, meth)))
-    for target in ("vp_model.dynamics.simulation.simulate", "meshes.cache.get_mesh",
-                   "validation.cli.execution.make_runner", "validation.cli.validate.make_runner"):
+    for target in (
+        "vp_model.dynamics.simulation.simulate",
+        "meshes.cache.get_mesh",
+        "validation.cli.execution.make_runner",
+        "validation.cli.validate.make_runner",
+    ):
         module, name = target.rsplit(".", 1)
         monkeypatch.setattr(target, never(target, getattr(importlib.import_module(module), name)))
     return calls
@@ -57,20 +62,29 @@ def test_output_paths_are_checked_before_the_work(capsys, tmp_path, make, monkey
     f.write_text("x")
     bad = {"missing-dir": tmp_path / "no" / "such" / "out", "is-dir": tmp_path, "parent-is-file": f / "out"}[make]
     calls = _no_work(monkeypatch)
-    for argv, flag, suffix in ((["dynamic", "--t-end", "5"], "--out", ".npz"),
-                               (["static", "--model", "solid"], "--export", ".vtu"),
-                               (["mesh"], "--out", ".msh")):
+    for argv, flag, suffix in (
+        (["dynamic", "--t-end", "5"], "--out", ".npz"),
+        (["static", "--model", "solid"], "--export", ".vtu"),
+        (["mesh"], "--out", ".msh"),
+    ):
         target = str(bad) if make == "is-dir" else f"{bad}{suffix}"
         err = _fails(capsys, argv + [flag, target])
         assert flag in err
-    for argv, flag in ((["validate", "--quick"], "--out"), (["select", "--tol", "1"], "--cache"),
-                       (["static", "--model", "solid"], "--cache-dir")):
-        if flag == "--out" or make != "missing-dir":   # a missing cache/out folder is created
+    for argv, flag in (
+        (["validate", "--quick"], "--out"),
+        (["select", "--tol", "1"], "--cache"),
+        (["static", "--model", "solid"], "--cache-dir"),
+    ):
+        if flag == "--out" or make != "missing-dir":  # a missing cache/out folder is created
             target = str(f if make != "parent-is-file" else f / "sub")
-            err = _fails(capsys, argv + [flag, target] + (["--out", str(tmp_path / "r")] if flag == "--cache" and
-                                                          argv[0] == "validate" else []))
+            err = _fails(
+                capsys,
+                argv
+                + [flag, target]
+                + (["--out", str(tmp_path / "r")] if flag == "--cache" and argv[0] == "validate" else []),
+            )
             assert flag in err
-    assert calls == []                            # refused up front: the 5 s simulation never started
+    assert calls == []  # refused up front: the 5 s simulation never started
 
 
 def test_unusable_cache_variable_is_named(capsys, tmp_path, monkeypatch):
@@ -101,8 +115,9 @@ def test_list_cases_honours_json(cli_json):
 def test_solver_failure_is_exit_1_with_iterations_and_residual(capsys):
     """A VP static solve that cannot converge (exact contact, rod 2-2 at 30 N, no continuation)
     reports converged = false and exit 1 with the iterations and the residual."""
-    code = main(["static", "--case", "rod22-30N", "--contact-model", "paper", "--contact-regularization", "0",
-                 "--json"])
+    code = main(
+        ["static", "--case", "rod22-30N", "--contact-model", "paper", "--contact-regularization", "0", "--json"]
+    )
     d = json.loads(capsys.readouterr().out)
     assert code == 1 and d["converged"] is False
     assert "iterations" in d["message"] and "residual" in d["message"]
@@ -110,9 +125,14 @@ def test_solver_failure_is_exit_1_with_iterations_and_residual(capsys):
 
 def test_strict_json_never_has_nan_tokens(cli_json):
     """Every command's JSON output parses as standard JSON (no NaN/Infinity tokens)."""
-    for argv in (["static"], ["modes", "--n-modes", "3"], ["static", "--model", "beam"],
-                 ["modes", "--model", "beam", "--n-modes", "2"], ["dynamic", "--t-end", "0.02"]):
-        cli_json(*argv)                       # run_cli_json refuses NaN/Infinity tokens
+    for argv in (
+        ["static"],
+        ["modes", "--n-modes", "3"],
+        ["static", "--model", "beam"],
+        ["modes", "--model", "beam", "--n-modes", "2"],
+        ["dynamic", "--t-end", "0.02"],
+    ):
+        cli_json(*argv)  # run_cli_json refuses NaN/Infinity tokens
 
 
 def test_to_strict_json_lists_what_it_replaced():
@@ -128,9 +148,13 @@ def test_to_strict_json_lists_what_it_replaced():
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_sigint_is_one_line_and_exit_130(tmp_path):
     env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"))
-    proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--out",
-                             str(tmp_path / "r"), "--no-render"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "validation.cli", "validate", "--quick", "--out", str(tmp_path / "r"), "--no-render"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     # interrupt once the run is inside its grids: a grid point's record is in the cache (written
     # atomically; ".tmp-" files are records being written), not at start-up.  stderr (the progress
     # bars) is drained meanwhile so the child never blocks on a full pipe.
@@ -143,7 +167,7 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
 
     sel = selectors.DefaultSelector()
     sel.register(proc.stderr, selectors.EVENT_READ)
-    seen, deadline = "", time.monotonic() + 600      # generous: a fresh clone compiles the kernels first
+    seen, deadline = "", time.monotonic() + 600  # generous: a fresh clone compiles the kernels first
     while not finished_points() and proc.poll() is None and time.monotonic() < deadline:
         if sel.select(timeout=0.05):
             seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
@@ -155,19 +179,22 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     assert "Traceback" not in err and "interrupted" in err and "rerun to resume" in err
 
 
-@pytest.mark.parametrize("argv, flag, words", [
-    (["static", "--subsegments", "1000000"], "--subsegments", "GB"),
-    (["modes", "--model", "beam", "--elements-per-spacing", "10000000"], "--elements-per-spacing", "dofs"),
-    (["static", "--model", "solid", "--mesh-size", "1e-6"], "--mesh-size", "tetrahedra"),
-    (["dynamic", "--dt-out", "1e-9"], "--dt-out", "GB"),
-    (["dynamic", "--period-tol", "1e-12"], "--period-tol", "steps"),
-])
+@pytest.mark.parametrize(
+    "argv, flag, words",
+    [
+        (["static", "--subsegments", "1000000"], "--subsegments", "GB"),
+        (["modes", "--model", "beam", "--elements-per-spacing", "10000000"], "--elements-per-spacing", "dofs"),
+        (["static", "--model", "solid", "--mesh-size", "1e-6"], "--mesh-size", "tetrahedra"),
+        (["dynamic", "--dt-out", "1e-9"], "--dt-out", "GB"),
+        (["dynamic", "--period-tol", "1e-12"], "--period-tol", "steps"),
+    ],
+)
 def test_absurd_resources_are_refused_with_the_estimate(capsys, monkeypatch, argv, flag, words):
     # the dynamics' step count is estimated from the lowest mode (a linearised solve, milliseconds)
     calls = _no_work(monkeypatch, keep=("solve_modes",) if argv[0] == "dynamic" else ())
     err = _fails(capsys, argv)
     assert flag in err and words in err and "limit" in err
-    assert calls == []                            # from the estimate, before any allocation or solve
+    assert calls == []  # from the estimate, before any allocation or solve
 
 
 def test_a_million_disks_are_refused(capsys, tmp_path):
@@ -187,8 +214,10 @@ def test_coarse_output_is_flagged(cli_json):
 
 def test_defaults_with_a_cost_are_printed_with_the_reason(cli_json):
     _, d = cli_json("static", "--case", "rod11-30N", "--contact-model", "paper")
-    assert d["defaults"]["contact_regularization"]["value"] == 1e-3 and "singular" in \
-        d["defaults"]["contact_regularization"]["reason"]
+    assert (
+        d["defaults"]["contact_regularization"]["value"] == 1e-3
+        and "singular" in d["defaults"]["contact_regularization"]["reason"]
+    )
     _, c = cli_json("static", "--case", "rod11-30N")
     assert c["defaults"]["contact_model"]["value"] == "coupled" and c["defaults"]["holes"]["value"] == "free"
     _, d = cli_json("static", "--case", "rod11-30N", "--contact-model", "paper", "--contact-regularization", "1e-6")
@@ -199,11 +228,14 @@ def test_defaults_with_a_cost_are_printed_with_the_reason(cli_json):
     assert d["defaults"]["holes"]["value"] == "free"
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--contact-model", "paper", "--holes", "free"], "--holes free needs --contact-model coupled"),
-    (["--contact-regularization", "1e-3"], "--contact-regularization applies to --contact-model paper"),
-    (["--contact-model", "paper", "--rod-subsegments", "4"], "--rod-subsegments applies"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--contact-model", "paper", "--holes", "free"], "--holes free needs --contact-model coupled"),
+        (["--contact-regularization", "1e-3"], "--contact-regularization applies to --contact-model paper"),
+        (["--contact-model", "paper", "--rod-subsegments", "4"], "--rod-subsegments applies"),
+    ],
+)
 def test_contact_flags_that_do_not_apply_are_refused(capsys, argv, words):
     err = _fails(capsys, ["static", "--tension", "1-1=5"] + argv)
     assert words in err
@@ -212,8 +244,9 @@ def test_contact_flags_that_do_not_apply_are_refused(capsys, argv, words):
 def test_unstable_linearisation_says_so(cli_json):
     """Rod 1-1 at 300 N (beyond the core spans' Euler load): negative omega^2 -> flagged, exit 1,
     never a '0.0000 Hz' mode with exit 0; a stable case is not flagged."""
-    code, d = cli_json("modes", "--tension", "1-1=300", "--mu", "0", "--n-modes", "3", "--contact-model", "paper",
-                       expect=1)
+    code, d = cli_json(
+        "modes", "--tension", "1-1=300", "--mu", "0", "--n-modes", "3", "--contact-model", "paper", expect=1
+    )
     assert d["unstable"] is True and min(d["unstable_omega2_rad2_s2"]) < 0
     _, ok = cli_json("modes", "--n-modes", "3", "--contact-model", "paper")
     assert ok["unstable"] is False and min(ok["frequencies_hz"]) > 1.0

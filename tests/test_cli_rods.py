@@ -9,8 +9,20 @@ from vp_model import LoadCase
 
 def test_static_rods_json_has_the_reference_outputs(cli_json, prototype):
     code, d = cli_json("static", "--model", "rods", "--case", "rod11-10N", "--gravity", "0")
-    for key in ("model", "converged", "disk_positions_m", "tip_position_m", "wall_time_s", "dofs", "curvatures_per_m",
-                "contact_forces_n", "rod_pull_in_m", "base_reactions", "holes", "tension_at"):
+    for key in (
+        "model",
+        "converged",
+        "disk_positions_m",
+        "tip_position_m",
+        "wall_time_s",
+        "dofs",
+        "curvatures_per_m",
+        "contact_forces_n",
+        "rod_pull_in_m",
+        "base_reactions",
+        "holes",
+        "tension_at",
+    ):
         assert key in d, key
     assert d["model"] == "rods" and d["converged"] and d["holes"] == "free" and d["tension_at"] == "actuator"
     ref = solve_static(prototype, LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=0.0), RodsOptions())

@@ -24,8 +24,8 @@ def test_select_takes_the_execution_flags(tmp_path, capsys):
     rc = main(args + ["--workers", "2", "--executor", "processes"])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["choice"]["error_pct"] <= 5.0
-    assert any(tmp_path.rglob("*.json"))                       # the grid points landed in the cache
-    rc2 = main(args + ["--executor", "serial"])                  # served from that cache
+    assert any(tmp_path.rglob("*.json"))  # the grid points landed in the cache
+    rc2 = main(args + ["--executor", "serial"])  # served from that cache
     assert rc2 == 0 and json.loads(capsys.readouterr().out)["choice"] == d["choice"]
     with pytest.raises(SystemExit) as e:
         main(args + ["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"])

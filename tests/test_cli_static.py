@@ -1,6 +1,5 @@
 """``vpfea static`` (VP model) through the in-process CLI."""
 
-
 import numpy as np
 import pytest
 
@@ -15,17 +14,41 @@ def run_json(capsys, *argv):
 def test_static_zero_actuation_json(capsys):
     code, d = run_json(capsys, "static", "--case", "zero-actuation", "--contact-model", "paper")
     assert code == 0
-    for key in ("model", "converged", "iterations", "residual", "curvatures_per_m", "disk_positions_m",
-                "tip_position_m", "wall_time_s", "dofs", "contact_forces", "lumping"):
+    for key in (
+        "model",
+        "converged",
+        "iterations",
+        "residual",
+        "curvatures_per_m",
+        "disk_positions_m",
+        "tip_position_m",
+        "wall_time_s",
+        "dofs",
+        "contact_forces",
+        "lumping",
+    ):
         assert key in d
     assert d["model"] == "vp" and d["converged"] and d["dofs"] == 8
     assert len(d["disk_positions_m"]) == 8 and d["tip_position_m"][0] < 0
 
 
 def test_static_tension_flags_and_friction(capsys):
-    code, d = run_json(capsys, "static", "--contact-model", "paper", "--tension", "1-1=10", "--mu", "0.2",
-                       "--friction-iterations", "4",
-                       "--subsegments", "2", "--wire", "tributary")
+    code, d = run_json(
+        capsys,
+        "static",
+        "--contact-model",
+        "paper",
+        "--tension",
+        "1-1=10",
+        "--mu",
+        "0.2",
+        "--friction-iterations",
+        "4",
+        "--subsegments",
+        "2",
+        "--wire",
+        "tributary",
+    )
     assert code == 0 and d["dofs"] == 16 and d["friction"]["iterations"] == 4
     c = d["contact_forces"]["1-1"]
     assert c["disks"] == [1, 2, 3] and c["T_end_n"] < 10.0
@@ -47,16 +70,19 @@ def test_list_cases(capsys):
         assert name in out
 
 
-@pytest.mark.parametrize("argv, flag", [
-    (["static", "--subsegments", "0"], "--subsegments"),
-    (["static", "--tension", "9-9=3"], "--tension"),
-    (["static", "--tension", "1-1"], "--tension"),
-    (["static", "--case", "nope"], "--case"),
-    (["static", "--gravity", "-1"], "--gravity"),
-    (["static", "--mu", "-0.5"], "--mu"),
-    (["static", "--robot", "/nonexistent.toml"], "--robot"),
-    (["static", "--model", "vp", "--rods", "bonded"], "--rods"),
-])
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["static", "--subsegments", "0"], "--subsegments"),
+        (["static", "--tension", "9-9=3"], "--tension"),
+        (["static", "--tension", "1-1"], "--tension"),
+        (["static", "--case", "nope"], "--case"),
+        (["static", "--gravity", "-1"], "--gravity"),
+        (["static", "--mu", "-0.5"], "--mu"),
+        (["static", "--robot", "/nonexistent.toml"], "--robot"),
+        (["static", "--model", "vp", "--rods", "bonded"], "--rods"),
+    ],
+)
 def test_bad_arguments_name_the_flag(argv, flag, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)

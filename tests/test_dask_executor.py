@@ -89,7 +89,7 @@ def test_timed_and_memory_heavy_grids_are_placed_as_declared(tmp_path, local_clu
     r = GridRunner(tmp_path, "fp", executor=local_cluster)
     pts = [{"x": i} for i in range(4)]
     r.run("timed", pts, trivial_point, desc="timed", serial=True)
-    assert r.serial_grids == [("timed", "timed", "marked serial")]           # timings taken in the client
+    assert r.serial_grids == [("timed", "timed", "marked serial")]  # timings taken in the client
     # the LocalCluster's workers declare MEMORY_GB (their memory limit): 1 GB points are tasks
     assert [o["y"] for o in r.run("heavy", pts, trivial_point, memory_gb=1.0)] == [0, 1, 4, 9]
     assert len(r.serial_grids) == 1
@@ -102,21 +102,21 @@ def test_failing_points_are_recorded_and_dead_workers_never_lose_a_point(tmp_pat
     r = GridRunner(tmp_path, "fp", executor=local_cluster)
     pts = [{"x": i, "fail": i == 2} for i in range(5)]
     out = r.run("fails", pts, functools.partial(sleep_point, delay=0.01))
-    assert out[2]["error"] == "RuntimeError: point 2 fails on purpose"      # recorded as data, cached
+    assert out[2]["error"] == "RuntimeError: point 2 fails on purpose"  # recorded as data, cached
     assert [o.get("y") for o in out] == [0, 1, None, 9, 16]
     assert len(_records(tmp_path, "fails")) == 5
     # a point whose worker dies every time: KilledWorker, recorded, not cached (a rerun retries it).
     # A point queued on the dying worker may be blamed too: then it is recorded the same way.
     pts = [{"x": i, "die": i == 1} for i in range(4)]
     out = r.run("dies", pts, dying_point)
-    assert [o["params"] for o in out] == pts                                    # none missing
+    assert [o["params"] for o in out] == pts  # none missing
     assert out[1]["lost"] and "KilledWorker" in out[1]["error"]
     ok = [o["params"]["x"] for o in out if "error" not in o]
     assert all(o["y"] == o["params"]["x"] ** 2 for o in out if "error" not in o)
     assert all(o["lost"] for o in out if "error" in o)
     assert r.total_lost == 4 - len(ok)
     assert sorted(rec["params"]["x"] for rec in _records(tmp_path, "dies")) == sorted(ok)
-    out = r.run("dies", [dict(p, die=False) for p in pts], dying_point)     # the rerun fills the gaps
+    out = r.run("dies", [dict(p, die=False) for p in pts], dying_point)  # the rerun fills the gaps
     assert (r.loaded, r.computed) == (len(ok), 4 - len(ok))
     assert [o.get("y") for o in out] == [0, 1, 4, 9], [o.get("error") for o in out]
 
@@ -158,7 +158,7 @@ def test_an_interrupted_dask_run_resumes_without_recomputing(tmp_path, local_clu
     r2 = GridRunner(tmp_path / "c", "fp", executor=local_cluster)
     out = r2.run("int", pts, fn)
     assert (r2.loaded, r2.computed) == (len(done), 10 - len(done))
-    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == once        # finished points not rerun
+    assert {x: len(list(log.glob(f"x{x}-*"))) for x in done} == once  # finished points not rerun
     assert [o["y"] for o in out] == [x * x for x in range(10)]
     # and the same cache serves a serial run (another machine, another executor)
     r3 = GridRunner(tmp_path / "c", "fp")
@@ -179,8 +179,9 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
                 procs.kill_worker(0)
                 killed.append(n)
 
-        with make_runner(_args("--scheduler", procs.address), tmp_path / "cache", "fp",
-                         progress=_Bar(kill_midway)) as r:
+        with make_runner(
+            _args("--scheduler", procs.address), tmp_path / "cache", "fp", progress=_Bar(kill_midway)
+        ) as r:
             assert r.describe() == f"as Dask tasks on the scheduler at {procs.address}"
             out = r.run("sweep", pts, fn)
             assert killed and procs.workers[0].poll() is not None
@@ -192,7 +193,7 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
     assert all("error" not in o for o in out), [o.get("error") for o in out]
     assert [o["y"] for o in out] == [x * x for x in range(12)]
     recs = _records(tmp_path / "cache", "sweep")
-    assert sorted(rec["params"]["x"] for rec in recs) == list(range(12))        # each point once
+    assert sorted(rec["params"]["x"] for rec in recs) == list(range(12))  # each point once
     assert not list((tmp_path / "cache" / "sweep").glob(".tmp-*"))
     # a point the dead worker was running was computed again elsewhere (or a result it held)
     computed = len(list(log.iterdir())) - 3
@@ -204,28 +205,34 @@ def test_bad_execution_flags_are_clear_errors(capsys, tmp_path, monkeypatch):
 
     ran = []
     monkeypatch.setattr(GridRunner, "run", lambda self, *a, **k: ran.append(a) or pytest.fail("a grid ran"))
-    port = free_port()                                   # nothing listens there
+    port = free_port()  # nothing listens there
     for argv, words in (
-            (["--scheduler", f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "1"],
-             ["--scheduler", "no Dask scheduler answered", "within 1 s"]),
-            (["--scheduler", "nonsense"], ["--scheduler", "not a scheduler address"]),
-            (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], ["--workers", "--scheduler"]),
-            (["--executor", "serial", "--workers", "2"], ["--executor serial"]),
-            (["--workers", "0"], ["--workers", ">= 1"])):
+        (
+            ["--scheduler", f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "1"],
+            ["--scheduler", "no Dask scheduler answered", "within 1 s"],
+        ),
+        (["--scheduler", "nonsense"], ["--scheduler", "not a scheduler address"]),
+        (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], ["--workers", "--scheduler"]),
+        (["--executor", "serial", "--workers", "2"], ["--executor serial"]),
+        (["--workers", "0"], ["--workers", ">= 1"]),
+    ):
         with pytest.raises(SystemExit) as exc:
             main(["validate", "--quick", "--out", str(tmp_path / "o"), *argv])
         err = capsys.readouterr().err
         assert exc.value.code == 2, err
         assert "Traceback" not in err and all(w in err for w in words), err
-    assert ran == [] and not (tmp_path / "o" / "report.md").exists()      # refused before any point
+    assert ran == [] and not (tmp_path / "o" / "report.md").exists()  # refused before any point
 
 
 TIMING = ("time", "_s", "speed", "real_time", "rtf")
 #: columns decided by measured times (timed in this process in both runs, but a loaded machine
 #: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
 #: selection's choice among models of similar cost, and the speed study's Pareto flags
-TIMING_DERIVED = {"selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
-                  "speed_pareto_f1_hz.csv": ("pareto",), "speed_pareto_tip_sag_mm.csv": ("pareto",)}
+TIMING_DERIVED = {
+    "selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
+    "speed_pareto_f1_hz.csv": ("pareto",),
+    "speed_pareto_tip_sag_mm.csv": ("pareto",),
+}
 
 
 def _tables(out) -> dict:
@@ -234,8 +241,9 @@ def _tables(out) -> dict:
         with open(f, newline="") as fh:
             rows = list(csv.DictReader(fh))
         drop = TIMING_DERIVED.get(f.name, ())
-        tabs[f.name] = [{k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING) and k not in drop}
-                        for row in rows]
+        tabs[f.name] = [
+            {k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING) and k not in drop} for row in rows
+        ]
     return tabs
 
 
@@ -243,10 +251,21 @@ def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str]):
     # One backend rule (vp_model.backend: auto = numba wherever it is importable) in this
     # process and in the cluster's workers, so "same tables" can mean equal strings.
     sel = [a for s in only for a in ("--only", s)]
-    _, s = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "s"),
-                    "--cache", str(tmp_path / "cs"), *sel)
-    _, p = cli_json("validate", "--quick", "--no-render", "--out", str(tmp_path / "p"),
-                    "--cache", str(tmp_path / "cp"), "--workers", "2", *sel)
+    _, s = cli_json(
+        "validate", "--quick", "--no-render", "--out", str(tmp_path / "s"), "--cache", str(tmp_path / "cs"), *sel
+    )
+    _, p = cli_json(
+        "validate",
+        "--quick",
+        "--no-render",
+        "--out",
+        str(tmp_path / "p"),
+        "--cache",
+        str(tmp_path / "cp"),
+        "--workers",
+        "2",
+        *sel,
+    )
     for name in s["studies"]:
         assert s["studies"][name]["points_computed"] == p["studies"][name]["points_computed"]
     ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
@@ -279,23 +298,40 @@ def test_ctrl_c_on_a_local_cluster_keeps_finished_points_and_exits_130(tmp_path)
     grid = tmp_path / "cache" / "validation" / "friction"
     errfile = tmp_path / "stderr.txt"
 
-    def records():           # finished records (pathlib's "*" also matches the .tmp- files being written)
+    def records():  # finished records (pathlib's "*" also matches the .tmp- files being written)
         return [f for f in grid.glob("*.json") if not f.name.startswith(".")]
 
     with open(errfile, "w") as err_fh:
-        proc = subprocess.Popen([sys.executable, "-m", "validation.cli", "validate", "--quick", "--only", "friction",
-                                 "--no-render", "--workers", "2", "--out", str(tmp_path / "r")],
-                                stdout=subprocess.DEVNULL, stderr=err_fh, text=True, env=env)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "validation.cli",
+                "validate",
+                "--quick",
+                "--only",
+                "friction",
+                "--no-render",
+                "--workers",
+                "2",
+                "--out",
+                str(tmp_path / "r"),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=err_fh,
+            text=True,
+            env=env,
+        )
         try:
-            deadline = time.monotonic() + 600         # generous: workers may compile the kernels first
+            deadline = time.monotonic() + 600  # generous: workers may compile the kernels first
             while not records() and time.monotonic() < deadline:
                 try:
-                    proc.wait(timeout=0.05)           # poll; returns at once if the run ended
+                    proc.wait(timeout=0.05)  # poll; returns at once if the run ended
                     break
                 except subprocess.TimeoutExpired:
                     pass
             assert records() and proc.poll() is None, f"no point finished while running: {errfile.read_text()[-2000:]}"
-            proc.send_signal(signal.SIGINT)           # mid-grid: points have finished on the cluster
+            proc.send_signal(signal.SIGINT)  # mid-grid: points have finished on the cluster
             proc.wait(timeout=60)
         finally:
             if proc.poll() is None:

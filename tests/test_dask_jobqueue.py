@@ -18,8 +18,15 @@ TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
 
 
 def _cheap(**kw) -> dict:
-    p = {"n_segments": 1, "disks_per_segment": 2, "spacing_m": 0.03, "hole_radius_m": 0.0125,
-         "core_diameter_m": 1.04e-3, "rod_diameter_m": 1.04e-3, "tension_fraction": 0.3}
+    p = {
+        "n_segments": 1,
+        "disks_per_segment": 2,
+        "spacing_m": 0.03,
+        "hole_radius_m": 0.0125,
+        "core_diameter_m": 1.04e-3,
+        "rod_diameter_m": 1.04e-3,
+        "tension_fraction": 0.3,
+    }
     p.update(kw)
     return p
 
@@ -47,31 +54,58 @@ def test_sweep_through_a_jobqueue_cluster_equals_the_serial_sweep(tmp_path, monk
     from validation.cli import main
 
     designs = [{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}, {"id": "c", **_cheap(spacing_m=0.02)}]
-    monkeypatch.setattr("validation.sweep.run.plan_sweep",
-                        lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
-        designs=[dict(d) for d in designs], drawn=len(designs)))
+    monkeypatch.setattr(
+        "validation.sweep.run.plan_sweep",
+        lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
+            designs=[dict(d) for d in designs], drawn=len(designs)
+        ),
+    )
     cluster = LocalCluster(cores=1, processes=1, memory="2GB", scheduler_options={"host": "127.0.0.1"})
     try:
         cluster.scale(jobs=2)
         with Client(cluster) as client:
             client.wait_for_workers(2, timeout=120)
             assert "dask_worker" in cluster.job_script() or "dask-worker" in cluster.job_script()
-            rc = main(["sweep", "--out", str(tmp_path / "out"), "--quick", "--cache", str(tmp_path / "jq"),
-                       "--no-figures", "--json", "--scheduler", cluster.scheduler_address])
+            rc = main(
+                [
+                    "sweep",
+                    "--out",
+                    str(tmp_path / "out"),
+                    "--quick",
+                    "--cache",
+                    str(tmp_path / "jq"),
+                    "--no-figures",
+                    "--json",
+                    "--scheduler",
+                    cluster.scheduler_address,
+                ]
+            )
             d = json.loads(capsys.readouterr().out)
             assert rc == 0 and d["designs"] == 3
             ran_on = {w["name"] for w in client.scheduler_info()["workers"].values()}
             assert len(ran_on) == 2
     finally:
         cluster.close()
-    rc = main(["sweep", "--out", str(tmp_path / "out-serial"), "--quick", "--cache", str(tmp_path / "serial"),
-               "--no-figures", "--json"])
+    rc = main(
+        [
+            "sweep",
+            "--out",
+            str(tmp_path / "out-serial"),
+            "--quick",
+            "--cache",
+            str(tmp_path / "serial"),
+            "--no-figures",
+            "--json",
+        ]
+    )
     capsys.readouterr()
     assert rc == 0
     jqr, ser = _records(tmp_path / "jq"), _records(tmp_path / "serial")
     assert sorted(jqr) == ["a", "b", "c"] and len(list((tmp_path / "jq" / ds.NAME).glob("*.json"))) == 3
+
     def diff(a, b, path=""):
         if isinstance(a, dict) and isinstance(b, dict):
             return [d for k in sorted(set(a) | set(b)) for d in diff(a.get(k), b.get(k), f"{path}/{k}")]
         return [] if a == b else [(path, a, b)]
+
     assert not diff(jqr, ser), diff(jqr, ser)[:5]

@@ -18,15 +18,22 @@ import pytest
 from vp_model import Friction, LoadCase, Lumping, VPOptions, prototype, simulate, solve_static
 from vp_model.loadcase import BoundLoad
 
-from validation.cli import build_parser, main
-from validation.cli import _vp
+from validation.cli import _vp, build_parser, main
 from validation.registry import get_model, model_names
 
 #: the decided default set (README "Defaults")
-DECIDED = {"contact": "coupled", "holes": "free", "subsegments": 1, "backend": "auto", "tol": 1e-9,
-           "max_iterations": 50, "contact_method": "direct", "planar": None, "rod_subsegments": None}
-DECIDED_RUN = {"method": "newmark", "rho_inf": 1.0, "period_tol": 1e-3, "rtol": 1e-3, "t_end_s": 2.56,
-               "dt_out": 1e-3}
+DECIDED = {
+    "contact": "coupled",
+    "holes": "free",
+    "subsegments": 1,
+    "backend": "auto",
+    "tol": 1e-9,
+    "max_iterations": 50,
+    "contact_method": "direct",
+    "planar": None,
+    "rod_subsegments": None,
+}
+DECIDED_RUN = {"method": "newmark", "rho_inf": 1.0, "period_tol": 1e-3, "rtol": 1e-3, "t_end_s": 2.56, "dt_out": 1e-3}
 
 
 def fields_of(opts) -> dict:
@@ -80,10 +87,13 @@ def test_friction_defaults_agree_with_the_rods_reference_and_the_paper_estimate_
 
     from validation.cases import PAPER_MU_ESTIMATE
 
-    rods_cli = get_model("rods").cli_adapter().options_from_args(
-        build_parser(["static"]).parse_args(["static", "--model", "rods"]))
+    rods_cli = (
+        get_model("rods")
+        .cli_adapter()
+        .options_from_args(build_parser(["static"]).parse_args(["static", "--model", "rods"]))
+    )
     assert VPOptions().friction.mu == RodsOptions().mu == rods_cli.mu == parsed_options("static").friction.mu == 0.0
-    assert PAPER_MU_ESTIMATE == 0.22                   # available by name, used only when asked for
+    assert PAPER_MU_ESTIMATE == 0.22  # available by name, used only when asked for
 
 
 def test_integrator_defaults_are_simulate_s_signature():
@@ -92,10 +102,10 @@ def test_integrator_defaults_are_simulate_s_signature():
     sig = {k: v.default for k, v in inspect.signature(simulate).parameters.items()}
     for k, v in DECIDED_RUN.items():
         assert sig[k] == v, k
-    assert sig["atol"] is None                         # rtol x 1e-3, as ode45
+    assert sig["atol"] is None  # rtol x 1e-3, as ode45
     args = build_parser(["dynamic"]).parse_args(["dynamic"])
     assert args.t_end == sig["t_end_s"] and args.dt_out == sig["dt_out"]
-    for k in ("method", "rho_inf", "period_tol", "rtol", "atol"):      # None: simulate's own default
+    for k in ("method", "rho_inf", "period_tol", "rtol", "atol"):  # None: simulate's own default
         assert getattr(args, k) is None and dynamic._run_defaults()[k] == sig[k]
 
 
@@ -113,8 +123,13 @@ def test_cli_defaults_block_gives_value_and_reason(cli_json):
     _, d = cli_json("dynamic", "--t-end", "0.02")
     for payload in (s, d):
         block = payload["defaults"]
-        for key, value in (("contact_model", "coupled"), ("holes", "free"), ("mu", 0.0), ("subsegments", 1),
-                           ("backend", "auto")):
+        for key, value in (
+            ("contact_model", "coupled"),
+            ("holes", "free"),
+            ("mu", 0.0),
+            ("subsegments", 1),
+            ("backend", "auto"),
+        ):
             assert block[key]["value"] == value and block[key]["reason"] and block[key]["flag"].startswith("--")
     assert d["defaults"]["method"]["value"] == "newmark" and d["method"] == "newmark"
     assert d["defaults"]["rho_inf"]["value"] == 1.0 and d["defaults"]["period_tol"]["value"] == 1e-3
@@ -165,9 +180,12 @@ def test_a_rod_name_is_checked_once_from_the_command_line_to_the_residuals(monke
     calls = []
     real = loadcase._check_rods
     monkeypatch.setattr(loadcase, "_check_rods", lambda d, names: calls.append(tuple(names)) or real(d, names))
-    for argv in (["static", "--tension", "1-1=10"], ["static", "--tension", "1-1=10", "--contact-model", "paper"],
-                 ["modes", "--tension", "1-1=10", "--n-modes", "2"],
-                 ["dynamic", "--case", "rod11-10N", "--t-end", "0.01", "--contact-model", "paper"]):
+    for argv in (
+        ["static", "--tension", "1-1=10"],
+        ["static", "--tension", "1-1=10", "--contact-model", "paper"],
+        ["modes", "--tension", "1-1=10", "--n-modes", "2"],
+        ["dynamic", "--case", "rod11-10N", "--t-end", "0.01", "--contact-model", "paper"],
+    ):
         calls.clear()
         assert main(argv + ["--json"]) == 0
         json.loads(capsys.readouterr().out)

@@ -72,20 +72,23 @@ def _seg(**kw):
     return dataclasses.replace(base, **kw)
 
 
-@pytest.mark.parametrize("make, field", [
-    (lambda: _seg(disk_spacing_m=-0.03), "disk_spacing_m"),
-    (lambda: _seg(n_disks=0), "n_disks"),
-    (lambda: _seg(hole_radius_m=0.016), "hole_radius_m"),
-    (lambda: _seg(hole_radius_m=0.0005), "hole_radius_m"),
-    (lambda: _seg(hole_angles_rad=(0.0, 1.0)), "hole_angles_rad"),
-    (lambda: RobotDesign(segments=()), "segments"),
-    (lambda: RobotDesign(segments=(_seg(rod_termination_disk=9),)), "rod_termination_disk"),
-    (lambda: Material("x", -1.0, 1000.0, 0.3), "youngs_modulus_pa"),
-    (lambda: Material("x", 1e9, 1000.0, 0.6), "poisson_ratio"),
-    (lambda: Wire(0.0, prototype().segments[0].core.material), "diameter_m"),
-    (lambda: Disk(0.03, -0.002, prototype().segments[0].disk.material), "thickness_m"),
-    (lambda: RobotDesign(segments=(_seg(hole_angles_rad=(0.0, 0.01, 2.0)),)), "overlap"),
-])
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: _seg(disk_spacing_m=-0.03), "disk_spacing_m"),
+        (lambda: _seg(n_disks=0), "n_disks"),
+        (lambda: _seg(hole_radius_m=0.016), "hole_radius_m"),
+        (lambda: _seg(hole_radius_m=0.0005), "hole_radius_m"),
+        (lambda: _seg(hole_angles_rad=(0.0, 1.0)), "hole_angles_rad"),
+        (lambda: RobotDesign(segments=()), "segments"),
+        (lambda: RobotDesign(segments=(_seg(rod_termination_disk=9),)), "rod_termination_disk"),
+        (lambda: Material("x", -1.0, 1000.0, 0.3), "youngs_modulus_pa"),
+        (lambda: Material("x", 1e9, 1000.0, 0.6), "poisson_ratio"),
+        (lambda: Wire(0.0, prototype().segments[0].core.material), "diameter_m"),
+        (lambda: Disk(0.03, -0.002, prototype().segments[0].disk.material), "thickness_m"),
+        (lambda: RobotDesign(segments=(_seg(hole_angles_rad=(0.0, 0.01, 2.0)),)), "overlap"),
+    ],
+)
 def test_bad_designs_name_the_field(make, field):
     with pytest.raises(ValueError, match=field):
         make()
@@ -103,24 +106,40 @@ def _disk(**kw):
     return dataclasses.replace(prototype().segments[0].disk, **kw)
 
 
-@pytest.mark.parametrize("make, field, words", [
-    (lambda: _seg(disk=_disk(diameter_m=1.0e-3)), "diameter_m", "core diameter"),       # negative disk mass
-    (lambda: _seg(disk=_disk(thickness_m=0.03)), "thickness_m", "spacing"),
-    (lambda: Material("x", 1e9, True, 0.3), "density_kg_m3", "True"),                   # a boolean is not 1 kg/m^3
-    (lambda: Material("x", "1e9", 1000.0, 0.3), "youngs_modulus_pa", "1e9"),
-    (lambda: Material("x", 1e9, 1000.0, False), "poisson_ratio", "False"),
-    (lambda: _seg(n_disks=True), "n_disks", "True"),
-    (lambda: _seg(disk=None), "n_rods", "need disks"),
-    # two holes at the same angle, 1 mm apart radially (rod-1 hole radius 12.5 mm, rod-2 at 13.5 mm)
-    (lambda: RobotDesign(segments=(prototype().segments[0],
-                                   dataclasses.replace(prototype().segments[1], hole_radius_m=0.0135,
-                                                       hole_angles_rad=(0.0, 2.0, 4.0)))), "hole_radius_m", "overlap"),
-    # segment-2 rods on a larger circle than segment-1's disks can hold
-    (lambda: RobotDesign(segments=(prototype().segments[0],
-                                   dataclasses.replace(prototype().segments[1], hole_radius_m=0.0145,
-                                                       disk=_disk(diameter_m=0.034)))), "hole_radius_m",
-     "cannot pass disk 1"),
-])
+@pytest.mark.parametrize(
+    "make, field, words",
+    [
+        (lambda: _seg(disk=_disk(diameter_m=1.0e-3)), "diameter_m", "core diameter"),  # negative disk mass
+        (lambda: _seg(disk=_disk(thickness_m=0.03)), "thickness_m", "spacing"),
+        (lambda: Material("x", 1e9, True, 0.3), "density_kg_m3", "True"),  # a boolean is not 1 kg/m^3
+        (lambda: Material("x", "1e9", 1000.0, 0.3), "youngs_modulus_pa", "1e9"),
+        (lambda: Material("x", 1e9, 1000.0, False), "poisson_ratio", "False"),
+        (lambda: _seg(n_disks=True), "n_disks", "True"),
+        (lambda: _seg(disk=None), "n_rods", "need disks"),
+        # two holes at the same angle, 1 mm apart radially (rod-1 hole radius 12.5 mm, rod-2 at 13.5 mm)
+        (
+            lambda: RobotDesign(
+                segments=(
+                    prototype().segments[0],
+                    dataclasses.replace(prototype().segments[1], hole_radius_m=0.0135, hole_angles_rad=(0.0, 2.0, 4.0)),
+                )
+            ),
+            "hole_radius_m",
+            "overlap",
+        ),
+        # segment-2 rods on a larger circle than segment-1's disks can hold
+        (
+            lambda: RobotDesign(
+                segments=(
+                    prototype().segments[0],
+                    dataclasses.replace(prototype().segments[1], hole_radius_m=0.0145, disk=_disk(diameter_m=0.034)),
+                )
+            ),
+            "hole_radius_m",
+            "cannot pass disk 1",
+        ),
+    ],
+)
 def test_designs_that_cannot_be_built_are_refused(make, field, words):
     from vp_model.results import InputError
 

@@ -7,16 +7,24 @@ import json
 import numpy as np
 import pytest
 
+from vp_model.results import InputError
+
 from validation import sweep as ds
 from validation.execution.runner import GridRunner
 from validation.sweep import sweep_map as sm
 from validation.sweep.trust_rules import evaluate, fit_rule
-from vp_model.results import InputError
 
 
 def _cheap(**kw) -> dict:
-    p = {"n_segments": 1, "disks_per_segment": 2, "spacing_m": 0.03, "hole_radius_m": 0.0125,
-         "core_diameter_m": 1.04e-3, "rod_diameter_m": 1.04e-3, "tension_fraction": 0.3}
+    p = {
+        "n_segments": 1,
+        "disks_per_segment": 2,
+        "spacing_m": 0.03,
+        "hole_radius_m": 0.0125,
+        "core_diameter_m": 1.04e-3,
+        "rod_diameter_m": 1.04e-3,
+        "tension_fraction": 0.3,
+    }
     p.update(kw)
     return p
 
@@ -25,27 +33,47 @@ def test_sampling_deterministic_nested_and_within_ranges():
     a, b = ds.sample_designs(24), ds.sample_designs(24)
     assert a.designs == b.designs
     small = ds.sample_designs(8)
-    assert small.designs == a.designs[:8]            # nested: a bigger run extends a smaller one
+    assert small.designs == a.designs[:8]  # nested: a bigger run extends a smaller one
     for d in a.designs:
         for k, (lo, hi, kind) in ds.SPACE.items():
             assert lo <= d[k] <= hi, (k, d[k])
             if kind == "int":
                 assert isinstance(d[k], int)
-        ds.design_from_params({k: d[k] for k in ds.PARAMS})        # every kept design is valid
+        ds.design_from_params({k: d[k] for k in ds.PARAMS})  # every kept design is valid
     # dropped samples are counted with the parameter at fault and the reason
     assert a.drawn == len(a.designs) + len(a.dropped)
     assert all(f in ds.PARAMS and why for _, _, why, f in a.dropped)
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"hole_radius_m": 0.030}, "hole_radius_m"),           # outside the range
-    ({"disks_per_segment": 1}, "disks_per_segment"),
-    ({"disks_per_segment": 2.5}, "disks_per_segment"),     # not an integer
-    ({"n_segments": 3, "disks_per_segment": 12, "spacing_m": 0.06, "core_diameter_m": 0.6e-3,
-      "rod_diameter_m": 0.6e-3}, "spacing_m"),             # cannot hold itself up under gravity
-    ({"disks_per_segment": 12, "spacing_m": 0.015, "hole_radius_m": 0.02, "tension_fraction": 1.0,
-      "rod_diameter_m": 0.6e-3, "core_diameter_m": 1.5e-3}, "tension_fraction"),   # would curl past 270 deg
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"hole_radius_m": 0.030}, "hole_radius_m"),  # outside the range
+        ({"disks_per_segment": 1}, "disks_per_segment"),
+        ({"disks_per_segment": 2.5}, "disks_per_segment"),  # not an integer
+        (
+            {
+                "n_segments": 3,
+                "disks_per_segment": 12,
+                "spacing_m": 0.06,
+                "core_diameter_m": 0.6e-3,
+                "rod_diameter_m": 0.6e-3,
+            },
+            "spacing_m",
+        ),  # cannot hold itself up under gravity
+        (
+            {
+                "disks_per_segment": 12,
+                "spacing_m": 0.015,
+                "hole_radius_m": 0.02,
+                "tension_fraction": 1.0,
+                "rod_diameter_m": 0.6e-3,
+                "core_diameter_m": 1.5e-3,
+            },
+            "tension_fraction",
+        ),  # would curl past 270 deg
+    ],
+)
 def test_impossible_design_refused_naming_the_parameter(change, field):
     with pytest.raises(InputError) as exc:
         ds.design_from_params(_cheap(**change))
@@ -55,7 +83,7 @@ def test_impossible_design_refused_naming_the_parameter(change, field):
 def test_impossible_design_refused_before_any_point(tmp_path):
     calls = []
 
-    def spy(p):               # a serial runner may take a closure
+    def spy(p):  # a serial runner may take a closure
         calls.append(p)
         return {}
 
@@ -87,11 +115,11 @@ def test_tiny_sweep_runs_and_resumes(tmp_path):
     assert len(list((tmp_path / ds.NAME).glob("*.json"))) == 2
     fn = Interrupting(10)
     res = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=fn)
-    assert fn.calls == 1 and res.computed == 1 and res.loaded == 2      # only the missing point ran
+    assert fn.calls == 1 and res.computed == 1 and res.loaded == 2  # only the missing point ran
     assert len(res.rows) == 3
     for r in res.rows:
         assert r["rods_converged"] and r["act_coupled_n1_pct"] is not None and r["sag_n1_pct"] is not None
-        assert r["time_rods_s"] >= 0 and r["speed_ratio_actuated"] >= 0      # measured, not asserted on
+        assert r["time_rods_s"] >= 0 and r["speed_ratio_actuated"] >= 0  # measured, not asserted on
     res2 = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=Interrupting(0))
     assert res2.computed == 0 and res2.loaded == 3
     assert [r["act_coupled_n1_pct"] for r in res2.rows] == [r["act_coupled_n1_pct"] for r in res.rows]
@@ -141,11 +169,24 @@ def _synthetic_map(tmp_path):
     for d in plan.designs:
         g = ds.groups(d)
         ok = g["theta_sp"] < 0.1
-        rows.append({**d, **g, "rods_converged": True, "min_n_coupled": 1 if ok else 2,
-                     "act_coupled_n1_pct": 0.5 if ok else 3.0, "act_paper_n1_pct": 2.0, "paper_failed": False,
-                     "coupled_failed": False, "sag_n1_pct": 6.0, "sag_n2_pct": 6.5, "sag_n4_pct": 7.0,
-                     "f1_n1_pct": 4.0, **{f"{c}|coupled_n1_pct": 0.5 if ok else 3.0 for c in ds.ACTUATED_CASES},
-                     **{f"{c}|coupled_n2_pct": 0.4 for c in ds.ACTUATED_CASES}})
+        rows.append(
+            {
+                **d,
+                **g,
+                "rods_converged": True,
+                "min_n_coupled": 1 if ok else 2,
+                "act_coupled_n1_pct": 0.5 if ok else 3.0,
+                "act_paper_n1_pct": 2.0,
+                "paper_failed": False,
+                "coupled_failed": False,
+                "sag_n1_pct": 6.0,
+                "sag_n2_pct": 6.5,
+                "sag_n4_pct": 7.0,
+                "f1_n1_pct": 4.0,
+                **{f"{c}|coupled_n1_pct": 0.5 if ok else 3.0 for c in ds.ACTUATED_CASES},
+                **{f"{c}|coupled_n2_pct": 0.4 for c in ds.ACTUATED_CASES},
+            }
+        )
     train, held = ds.split([r["id"] for r in rows])
     rules = sm.fit_rules(rows, train, held)
     m = sm.make_map(rows, rules, train, held, ds.LADDER)
@@ -155,26 +196,53 @@ def _synthetic_map(tmp_path):
 
 
 def test_select_with_map_says_when_it_extrapolates(tmp_path, capsys):
-    from validation.cli import main
     from vp_model.design_io import save_design
+
+    from validation.cli import main
 
     path = _synthetic_map(tmp_path)
     far = ds.build_design(_cheap(n_segments=2, disks_per_segment=4, spacing_m=0.03)).with_segments(
-        disk_spacing_m=0.08)           # 80 mm spacing: outside the sweep's 15-60 mm
+        disk_spacing_m=0.08
+    )  # 80 mm spacing: outside the sweep's 15-60 mm
     save_design(far, tmp_path / "far.toml")
-    rc = main(["select", "--robot", str(tmp_path / "far.toml"), "--case", "rod11-10N", "--tol", "1",
-               "--map", str(path), "--json"])
+    rc = main(
+        [
+            "select",
+            "--robot",
+            str(tmp_path / "far.toml"),
+            "--case",
+            "rod11-10N",
+            "--tol",
+            "1",
+            "--map",
+            str(path),
+            "--json",
+        ]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["mode"] == "sweep map"
     assert any("spacing_m" in e for e in d["extrapolation"])
-    rc = main(["select", "--robot", str(tmp_path / "far.toml"), "--case", "rod11-10N", "--tol", "1",
-               "--map", str(path)])
+    rc = main(
+        ["select", "--robot", str(tmp_path / "far.toml"), "--case", "rod11-10N", "--tol", "1", "--map", str(path)]
+    )
     assert "EXTRAPOLATION" in capsys.readouterr().out
     # a design inside the ranges: no extrapolation, an answer from the nearest designs
     near = ds.build_design(_cheap(n_segments=2, disks_per_segment=4))
     save_design(near, tmp_path / "near.toml")
-    rc = main(["select", "--robot", str(tmp_path / "near.toml"), "--case", "rod11-10N", "--tol", "1",
-               "--map", str(path), "--json"])
+    rc = main(
+        [
+            "select",
+            "--robot",
+            str(tmp_path / "near.toml"),
+            "--case",
+            "rod11-10N",
+            "--tol",
+            "1",
+            "--map",
+            str(path),
+            "--json",
+        ]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["extrapolation"] == [] and d["recommendation"]["model"] == "vp"
     assert d["neighbours"] and all("min_n_coupled" in n for n in d["neighbours"])
@@ -184,15 +252,27 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
     """vpfea sweep end to end on two cheap designs (the sampler replaced), outputs written."""
     from validation.cli import main
 
-    monkeypatch.setattr("validation.sweep.run.plan_sweep",
-                        lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
-        designs=[{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}], drawn=2))
-    rc = main(["sweep", "--out", str(tmp_path / "out"), "--quick", "--cache", str(tmp_path / "cache"), "--json",
-               "--no-figures"])
+    monkeypatch.setattr(
+        "validation.sweep.run.plan_sweep",
+        lambda n=None, explicit=None, seed=ds.SEED, max_disks=None: ds.SweepPlan(
+            designs=[{"id": "a", **_cheap()}, {"id": "b", **_cheap(n_segments=2)}], drawn=2
+        ),
+    )
+    rc = main(
+        [
+            "sweep",
+            "--out",
+            str(tmp_path / "out"),
+            "--quick",
+            "--cache",
+            str(tmp_path / "cache"),
+            "--json",
+            "--no-figures",
+        ]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["designs"] == 2
-    for f in ("sweep_designs.csv", "sweep_rules.md", "sweep_rules.json", "design_sweep_map.json",
-              "sweep_summary.json"):
+    for f in ("sweep_designs.csv", "sweep_rules.md", "sweep_rules.json", "design_sweep_map.json", "sweep_summary.json"):
         assert (tmp_path / "out" / f).is_file()
     assert (tmp_path / "cache" / "design_sweep_map.json").is_file()
 
@@ -203,8 +283,9 @@ def test_twenty_design_sweep(tmp_path, capsys):
     2 cores: docs/design-sweep), on the default process pool."""
     from validation.cli import main
 
-    rc = main(["sweep", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--json",
-               "--designs", "20"])
+    rc = main(
+        ["sweep", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--json", "--designs", "20"]
+    )
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["designs"] == 20 and len(d["figures"]) == 5
     assert ds.DEFAULT_DESIGNS >= 200

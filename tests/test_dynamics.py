@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from vp_model import cached_model, solve_static
 from vp_model.contact import Friction
 from vp_model.design import prototype
+from vp_model.dynamics.modes import linearise
 from vp_model.dynamics.simulation import SingularMassError, TensionInput, VPDynamics, simulate
 from vp_model.kinematics import frame_velocities
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.dynamics.modes import linearise
-from vp_model import cached_model, solve_static
 
 DESIGN = prototype()
 GRAVITY = LoadCase().gravity_vector_m_s2
@@ -25,8 +25,9 @@ ROD22 = LoadCase(tensions_n={"2-2": 10.0})
 
 def _system(planar=False, load=LoadCase(), friction=Friction(), fast=True, subsegments=1, lumping=None):
     model = cached_model(DESIGN, subsegments, lumping or Lumping())
-    return VPDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2, friction,
-                      planar=planar, fast_planar=fast)
+    return VPDynamics(
+        model, load.tension_vector(DESIGN), load.gravity_vector_m_s2, friction, planar=planar, fast_planar=fast
+    )
 
 
 def _kinetic_direct(sysd, x, xd):
@@ -58,8 +59,12 @@ def test_mass_matrix_spd_and_hessian_of_kinetic_energy(planar):
     for a in range(n):
         for b in range(n):
             ea, eb = np.eye(n)[a] * h, np.eye(n)[b] * h
-            H[a, b] = (_kinetic_direct(sysd, x, z + ea + eb) - _kinetic_direct(sysd, x, z + ea - eb)
-                       - _kinetic_direct(sysd, x, z - ea + eb) + _kinetic_direct(sysd, x, z - ea - eb)) / (4 * h * h)
+            H[a, b] = (
+                _kinetic_direct(sysd, x, z + ea + eb)
+                - _kinetic_direct(sysd, x, z + ea - eb)
+                - _kinetic_direct(sysd, x, z - ea + eb)
+                + _kinetic_direct(sysd, x, z - ea - eb)
+            ) / (4 * h * h)
     assert np.max(np.abs(H - M)) < 1e-9 * np.abs(M).max()
 
 
@@ -112,8 +117,18 @@ def test_energy_conserved_without_friction_and_tightens_with_rtol():
     lump = Lumping(inertia="table1")
     errs = []
     for rtol in (1e-3, 1e-5):
-        r = simulate(DESIGN, LoadCase(), 1.0, contact="paper", method="RK45", rtol=rtol, atol=rtol * 1e-3, lumping=lump,
-                     dt_out=2e-3, start="straight")
+        r = simulate(
+            DESIGN,
+            LoadCase(),
+            1.0,
+            contact="paper",
+            method="RK45",
+            rtol=rtol,
+            atol=rtol * 1e-3,
+            lumping=lump,
+            dt_out=2e-3,
+            start="straight",
+        )
         assert r.success and r.planar
         E = r.energy_j
         scale = np.max(r.kinetic_j)
@@ -132,8 +147,10 @@ def test_fft_peak_of_small_free_response_within_one_bin_of_linearised_f1():
     q0[:, 0] += 0.01 * phi[:, 0] / np.max(np.abs(phi[:, 0]))  # 1 % of the sag curvature
     r = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="Radau", rtol=1e-5, q0=q0, dt_out=1e-3)
     pk = r.fft_peak()
-    print(f"\nf1 linearised {f1:.4f} Hz; FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz "
-          f"(bin {pk.bin_hz:.6f} Hz, T {pk.record_s} s), refined {pk.refined_hz:.4f} Hz")
+    print(
+        f"\nf1 linearised {f1:.4f} Hz; FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz "
+        f"(bin {pk.bin_hz:.6f} Hz, T {pk.record_s} s), refined {pk.refined_hz:.4f} Hz"
+    )
     assert pk.bin_hz == pytest.approx(1 / 2.56)
     assert abs(pk.frequency_hz - f1) <= pk.bin_hz
     assert abs(pk.refined_hz - f1) <= pk.bin_hz
@@ -152,17 +169,19 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     q0 = st_mu.curvatures_per_m
     r = simulate(DESIGN, ROD22, 1.0, contact="paper", method="Radau", rtol=1e-4, q0=q0, friction=fr, dt_out=1e-3)
     assert r.success
-    dist = np.linalg.norm(st_0.disk_positions_m, axis=1)   # ~ disk distance from the base
+    dist = np.linalg.norm(st_0.disk_positions_m, axis=1)  # ~ disk distance from the base
     z = DESIGN.disk_spacings_m.cumsum()
     final = r.disk_positions_m[-1]
     err0 = np.linalg.norm(final - st_0.disk_positions_m, axis=1)
     err_mu = np.linalg.norm(final - st_mu.disk_positions_m, axis=1)
     print("\ndisk | settled vs static mu=0: % of z, mm | vs static mu=0.3 (sign rule): % of z, mm")
     for d in range(8):
-        print(f"{d + 1} | {100 * err0[d] / z[d]:.5f} {1e3 * err0[d]:.5f} | {100 * err_mu[d] / z[d]:.4f} {1e3 * err_mu[d]:.4f}")
-    assert np.all(100 * err0 / z < 1e-3)           # settled on the rest state
+        print(
+            f"{d + 1} | {100 * err0[d] / z[d]:.5f} {1e3 * err0[d]:.5f} | {100 * err_mu[d] / z[d]:.4f} {1e3 * err_mu[d]:.4f}"
+        )
+    assert np.all(100 * err0 / z < 1e-3)  # settled on the rest state
     tip_err = np.linalg.norm(r.disk_positions_m[:, -1] - st_0.disk_positions_m[-1], axis=1)
-    assert tip_err[-1] < 1e-3 * tip_err[0]          # and it got there by decaying motion
+    assert tip_err[-1] < 1e-3 * tip_err[0]  # and it got there by decaying motion
     assert r.friction_work_j[-1] > 0
     assert np.all(np.diff(r.friction_work_j) >= -1e-15)
     assert dist[-1] > 0
@@ -175,9 +194,11 @@ def test_zero_actuation_from_straight_oscillates_about_the_sag_with_twice_its_am
     r = simulate(DESIGN, LoadCase(), 0.25, contact="paper", method="RK45", rtol=1e-3, start="straight", dt_out=2.5e-4)
     tip = r.tip_x_stats()
     ratio = tip["peak_to_peak_m"] / abs(sag)
-    print(f"\nstatic tip sag {sag * 1e3:.4f} mm; tip x over 0.25 s: min {tip['min_m'] * 1e3:.4f} max "
-          f"{tip['max_m'] * 1e3:.4f} p2p {tip['peak_to_peak_m'] * 1e3:.4f} mm; p2p/|sag| = {ratio:.4f} "
-          f"(Fig. 8: 9.48 mm about -4.74 mm)")
+    print(
+        f"\nstatic tip sag {sag * 1e3:.4f} mm; tip x over 0.25 s: min {tip['min_m'] * 1e3:.4f} max "
+        f"{tip['max_m'] * 1e3:.4f} p2p {tip['peak_to_peak_m'] * 1e3:.4f} mm; p2p/|sag| = {ratio:.4f} "
+        f"(Fig. 8: 9.48 mm about -4.74 mm)"
+    )
     assert ratio == pytest.approx(2.0, rel=0.05)
     # about the sag: the midpoint of the swing is the static sag (higher modes ride on top)
     assert 0.5 * (tip["max_m"] + tip["min_m"]) == pytest.approx(sag, rel=0.05)
@@ -194,8 +215,10 @@ def test_stiff_setting_implicit_needs_far_fewer_steps_than_rk45():
     imp = simulate(DESIGN, LoadCase(), contact="paper", method="Radau", **kw)
     bdf = simulate(DESIGN, LoadCase(), contact="paper", method="BDF", **kw)
     exp = simulate(DESIGN, LoadCase(), contact="paper", method="RK45", **kw)
-    print(f"\nf_max {np.sqrt(w2[-1]) / (2 * np.pi):.0f} Hz; Radau: steps {imp.steps} nfev {imp.nfev} njev {imp.njev} "
-          f"nlu {imp.nlu}; BDF: steps {bdf.steps} nfev {bdf.nfev}; RK45: steps {exp.steps} nfev {exp.nfev}")
+    print(
+        f"\nf_max {np.sqrt(w2[-1]) / (2 * np.pi):.0f} Hz; Radau: steps {imp.steps} nfev {imp.nfev} njev {imp.njev} "
+        f"nlu {imp.nlu}; BDF: steps {bdf.steps} nfev {bdf.nfev}; RK45: steps {exp.steps} nfev {exp.nfev}"
+    )
     assert imp.success and bdf.success and exp.success
     assert exp.steps > 20 * imp.steps and exp.steps > 20 * bdf.steps
     assert exp.nfev > 20 * imp.nfev
@@ -205,10 +228,12 @@ def test_stiff_setting_implicit_needs_far_fewer_steps_than_rk45():
 
 def test_singular_mass_matrix_is_detected_and_tributary_wire_fixes_it():
     with pytest.raises(SingularMassError, match="tributary"):
-        simulate(DESIGN, LoadCase(), 0.01, method="Radau", contact="paper", subsegments=4,
-                 lumping=Lumping(wire="paper"))
-    r = simulate(DESIGN, LoadCase(), 0.01, contact="paper", subsegments=2, lumping=Lumping(wire="tributary"),
-                 method="Radau")
+        simulate(
+            DESIGN, LoadCase(), 0.01, method="Radau", contact="paper", subsegments=4, lumping=Lumping(wire="paper")
+        )
+    r = simulate(
+        DESIGN, LoadCase(), 0.01, contact="paper", subsegments=2, lumping=Lumping(wire="tributary"), method="Radau"
+    )
     assert r.success and r.q.shape[1] == 16 and r.states == 32
 
 
@@ -230,9 +255,17 @@ def test_tension_inputs_step_ramp_samples():
 
 
 def test_ramp_run_and_files(tmp_path):
-    r = simulate(DESIGN, LoadCase(), 0.02, contact="paper", tension=TensionInput.ramp({"1-1": 5.0}, 0.01),
-                 start="equilibrium",
-                 friction=Friction(mu=0.3), method="Radau", dt_out=1e-3)
+    r = simulate(
+        DESIGN,
+        LoadCase(),
+        0.02,
+        contact="paper",
+        tension=TensionInput.ramp({"1-1": 5.0}, 0.01),
+        start="equilibrium",
+        friction=Friction(mu=0.3),
+        method="Radau",
+        dt_out=1e-3,
+    )
     assert r.success and r.t.size == 21 and r.t[-1] == pytest.approx(0.02)
     assert r.tension_work_j[-1] > 0 and r.friction_work_j[-1] >= 0
     assert r.details["tension_input"]["kind"] == "ramp"

@@ -2,21 +2,27 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
+from vp_model import cached_model, solve_static
 from vp_model.contact import Friction
 from vp_model.design import prototype
+from vp_model.dynamics.integrators import (
+    GeneralizedAlpha,
+    NewtonConvergenceError,
+    alpha_parameters,
+    integrate_fixed,
+    period_error,
+    step_for_period_error,
+    trapezoidal_frequency,
+)
+from vp_model.dynamics.modes import linearise
 from vp_model.dynamics.simulation import VPDynamics, simulate
-from vp_model.dynamics.integrators import (GeneralizedAlpha, NewtonConvergenceError, alpha_parameters, integrate_fixed,
-                                  period_error, step_for_period_error, trapezoidal_frequency)
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.dynamics.modes import linearise
-from vp_model import cached_model, solve_static
 
 DESIGN = prototype()
 ROD11 = LoadCase(tensions_n={"1-1": 10.0})
@@ -25,10 +31,11 @@ ROD22 = LoadCase(tensions_n={"2-2": 10.0})
 
 def _oscillator(omega):
     def f(t, y):
-        return np.array([y[1], -omega**2 * y[0]])
+        return np.array([y[1], -(omega**2) * y[0]])
 
     def jac(t, y):
-        return np.array([[0.0, 1.0], [-omega**2, 0.0]])
+        return np.array([[0.0, 1.0], [-(omega**2), 0.0]])
+
     return f, jac
 
 
@@ -47,8 +54,9 @@ def test_trapezoidal_linear_oscillator_frequency_and_energy_are_the_closed_forms
     assert np.max(np.abs(q - np.cos(Om * sol.t))) < 1e-10
     E = 0.5 * v**2 + 0.5 * w**2 * q**2
     assert np.max(np.abs(E / E[0] - 1)) < 1e-11
-    assert period_error(w, h) == pytest.approx(w / Om - 1) and period_error(w, h) == pytest.approx((w * h) ** 2 / 12,
-                                                                                                 rel=0.01)
+    assert period_error(w, h) == pytest.approx(w / Om - 1) and period_error(w, h) == pytest.approx(
+        (w * h) ** 2 / 12, rel=0.01
+    )
     assert sol.nfev < 2.5 * N and sol.njev == 1 and sol.nlu == 1
 
 
@@ -60,17 +68,18 @@ def test_step_from_period_error_and_high_frequency_dissipation():
     ws = np.array([w1, 2 * np.pi * 900.0])
 
     def f(t, y):
-        return np.concatenate([y[2:], -ws**2 * y[:2]])
+        return np.concatenate([y[2:], -(ws**2) * y[:2]])
 
     def jac(t, y):
         J = np.zeros((4, 4))
         J[:2, 2:] = np.eye(2)
         J[2:, :2] = -np.diag(ws**2)
         return J
+
     sv = GeneralizedAlpha(f, 0.0, np.array([1.0, 1.0, 0, 0]), 1.0, jac=jac)
     assert sv.info["step_s"] == pytest.approx(1.0 / np.ceil(1.0 / h))
     assert sv.info["modes_hz"] == pytest.approx(ws / (2 * np.pi))
-    assert sv.info["modes_aliased_hz"][1] < 0.25 * 900          # the 900 Hz mode is aliased, not resolved
+    assert sv.info["modes_aliased_hz"][1] < 0.25 * 900  # the 900 Hz mode is aliased, not resolved
     # rho_inf < 1 damps the unresolved mode, keeps the resolved one
     for rho in (1.0, 0.5):
         sol = solve_ivp(f, (0, 0.5), [1.0, 1.0, 0, 0], method=GeneralizedAlpha, jac=jac, rho_inf=rho)
@@ -95,6 +104,7 @@ def test_solver_rejects_a_first_order_system_and_bad_options():
 # --- (d) Newton failure is an error, never a silent answer -----------------------------------------
 def test_newton_failure_raises_with_time_iterations_and_residual():
     """A force that blows up past t = 0.05 s: Newton cannot converge; halving does not help."""
+
     def f(t, y):
         a = -y[0] if t < 0.05 else np.nan
         return np.array([y[1], a])
@@ -108,16 +118,32 @@ def test_newton_failure_on_the_vp_model_names_iterations_and_residual():
     model = cached_model(DESIGN, 1, Lumping())
     sysd = VPDynamics(model, np.zeros(len(DESIGN.rod_names)), LoadCase().gravity_vector_m_s2, planar=True)
     with pytest.raises(NewtonConvergenceError, match="after 2 iterations") as exc:
-        solve_ivp(sysd.rhs, (0, 0.01), np.zeros(16), method=GeneralizedAlpha, jac=sysd.jac, max_newton=2,
-                  newton_tol=1e-300, max_halvings=0, first_step=0.002)
+        solve_ivp(
+            sysd.rhs,
+            (0, 0.01),
+            np.zeros(16),
+            method=GeneralizedAlpha,
+            jac=sysd.jac,
+            max_newton=2,
+            newton_tol=1e-300,
+            max_halvings=0,
+            first_step=0.002,
+        )
     assert exc.value.residual > 0 and exc.value.iterations == 2
 
 
 def test_step_halving_recovers_and_is_counted():
     """Newton fails on the full step at the tension step with friction; halving recovers."""
-    r = simulate(DESIGN, ROD11, 0.05, contact="paper", method="newmark", start="equilibrium",
-                 friction=Friction(mu=0.22),
-                 energy=False)
+    r = simulate(
+        DESIGN,
+        ROD11,
+        0.05,
+        contact="paper",
+        method="newmark",
+        start="equilibrium",
+        friction=Friction(mu=0.22),
+        energy=False,
+    )
     info = r.details["integrator"]
     assert r.success and info["step_halvings"] >= 1
     assert r.steps > info["segments"][0]["steps"]
@@ -136,10 +162,10 @@ def test_inner_solve_failure_halves_the_step_and_the_answer_stays_exact():
         if 0.05 < t < 0.07 and calls["n"] < 2:
             calls["n"] += 1
             raise ConvergenceError("inner solve failed (test)", 30, 1e-3)
-        return np.array([y[1], -w**2 * y[0]])
+        return np.array([y[1], -(w**2) * y[0]])
 
     def jac(t, y):
-        return np.array([[0.0, 1.0], [-w**2, 0.0]])
+        return np.array([[0.0, 1.0], [-(w**2), 0.0]])
 
     monitor: list = []
     sol = solve_ivp(f, (0, 0.2), [1.0, 0.0], method=GeneralizedAlpha, jac=jac, first_step=0.01, monitor=monitor)
@@ -158,9 +184,18 @@ def test_inner_solve_failure_that_persists_is_reported():
             raise ConvergenceError("coupled rods: quasi-static rod solve failed (test)", 30, 1e-3)
         return np.array([y[1], -y[0]])
 
-    with pytest.raises(NewtonConvergenceError, match=r"inner solve failed [0-9]+ times, last: coupled rods: quasi-static rod solve"):
-        solve_ivp(f, (0, 0.1), [1.0, 0.0], method=GeneralizedAlpha, jac=lambda t, y: np.array([[0, 1.0], [-1.0, 0]]),
-                  first_step=0.01, max_halvings=2)
+    with pytest.raises(
+        NewtonConvergenceError, match=r"inner solve failed [0-9]+ times, last: coupled rods: quasi-static rod solve"
+    ):
+        solve_ivp(
+            f,
+            (0, 0.1),
+            [1.0, 0.0],
+            method=GeneralizedAlpha,
+            jac=lambda t, y: np.array([[0, 1.0], [-1.0, 0]]),
+            first_step=0.01,
+            max_halvings=2,
+        )
 
 
 # --- the VP model ----------------------------------------------------------------------------------
@@ -185,9 +220,14 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
     assert info["period_error"][0] == pytest.approx(1e-3, rel=0.02)
     assert 8.0 < f1 < 9.5 and len(info["modes_hz"]) == 8 and info["modes_hz"][-1] > 800
     # the unresolved modes alias below the step's Nyquist frequency 1/(2 h)
-    assert np.all(info["modes_aliased_hz"] < 0.5 / info["step_s"]) and info["modes_aliased_hz"][-1] < 0.3 * info["modes_hz"][-1]
-    print(f"\nnewmark: h = {info['step_s'] * 1e3:.4f} ms, steps {r.steps}, nfev {r.nfev}, njev {r.njev}, "
-          f"nlu {r.nlu}; modes {np.round(info['modes_hz'], 2)} Hz aliased to {np.round(info['modes_aliased_hz'], 2)}")
+    assert (
+        np.all(info["modes_aliased_hz"] < 0.5 / info["step_s"])
+        and info["modes_aliased_hz"][-1] < 0.3 * info["modes_hz"][-1]
+    )
+    print(
+        f"\nnewmark: h = {info['step_s'] * 1e3:.4f} ms, steps {r.steps}, nfev {r.nfev}, njev {r.njev}, "
+        f"nlu {r.nlu}; modes {np.round(info['modes_hz'], 2)} Hz aliased to {np.round(info['modes_aliased_hz'], 2)}"
+    )
     assert r.nfev < 2.6 * r.steps and r.njev <= 3 and r.nlu <= 3
     tip = r.tip_x_stats()
     st = solve_static(DESIGN, LoadCase(), contact="paper")
@@ -198,8 +238,9 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
 def test_energy_error_without_friction_shrinks_like_h_squared():
     errs, hs = [], [2e-3, 1e-3, 5e-4]
     for h in hs:
-        r = simulate(DESIGN, LoadCase(), 1.0, contact="paper", method="newmark", start="straight", first_step=h,
-                     dt_out=2e-3)
+        r = simulate(
+            DESIGN, LoadCase(), 1.0, contact="paper", method="newmark", start="straight", first_step=h, dt_out=2e-3
+        )
         assert r.success and r.steps == round(1.0 / h)
         E = r.energy_j
         errs.append(np.max(np.abs(E - E[0])) / np.max(r.kinetic_j))
@@ -226,8 +267,10 @@ def test_small_free_response_period_matches_linearised_f1_within_the_stated_erro
     T = (tc[-1] - tc[0]) / (tc.size - 1)
     elong = T * f1 - 1
     pk = r.fft_peak()
-    print(f"\nf1 {f1:.5f} Hz; measured period elongation {elong:.3e} (stated {info['period_error'][0]:.3e}); "
-          f"FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz, refined {pk.refined_hz:.4f}")
+    print(
+        f"\nf1 {f1:.5f} Hz; measured period elongation {elong:.3e} (stated {info['period_error'][0]:.3e}); "
+        f"FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz, refined {pk.refined_hz:.4f}"
+    )
     assert f1 == pytest.approx(info["modes_hz"][0], rel=1e-3)
     assert elong == pytest.approx(info["period_error"][0], abs=2e-4)
     assert abs(pk.frequency_hz - f1) <= pk.bin_hz
@@ -246,8 +289,10 @@ def test_friction_settles_at_the_same_state_as_radau():
     z = DESIGN.disk_spacings_m.cumsum()
     d_rd = np.linalg.norm(nm.disk_positions_m[-1] - rd.disk_positions_m[-1], axis=1)
     d_st = np.linalg.norm(nm.disk_positions_m[-1] - st_0.disk_positions_m, axis=1)
-    print(f"\nnewmark vs Radau settled, % of z: {np.round(100 * d_rd / z, 6)}; steps {nm.steps} vs {rd.steps}, "
-          f"nfev {nm.nfev} vs {rd.nfev}")
+    print(
+        f"\nnewmark vs Radau settled, % of z: {np.round(100 * d_rd / z, 6)}; steps {nm.steps} vs {rd.steps}, "
+        f"nfev {nm.nfev} vs {rd.nfev}"
+    )
     assert np.all(100 * d_rd / z < 1e-3) and np.all(100 * d_st / z < 1e-3)
     assert nm.friction_work_j[-1] > 0
     # strongly damped (d_sat 5 mm/s): Radau's error control lengthens its steps as the motion dies
@@ -256,23 +301,25 @@ def test_friction_settles_at_the_same_state_as_radau():
 
 
 # --- the fast planar right-hand side ---------------------------------------------------------------
-@pytest.mark.parametrize("load,fr", [
-    (LoadCase(tensions_n={"1-1": 8.0, "2-2": 4.0}), Friction(mu=0.22)),
-    (ROD22, Friction(mu=0.3, iterations=1)),
-    (ROD11, Friction(mu=0.0)),
-    (ROD11, Friction(mu=0.2, tol=1e-10)),            # tolerance mode: the general contact routine
-])
+@pytest.mark.parametrize(
+    "load,fr",
+    [
+        (LoadCase(tensions_n={"1-1": 8.0, "2-2": 4.0}), Friction(mu=0.22)),
+        (ROD22, Friction(mu=0.3, iterations=1)),
+        (ROD11, Friction(mu=0.0)),
+        (ROD11, Friction(mu=0.2, tol=1e-10)),  # tolerance mode: the general contact routine
+    ],
+)
 def test_fast_planar_rhs_equals_the_general_chain(load, fr):
     model = cached_model(DESIGN, 1, Lumping())
     fast = VPDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2, fr, planar=True)
-    gen = VPDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2, fr, planar=True,
-                     fast_planar=False)
+    gen = VPDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2, fr, planar=True, fast_planar=False)
     rng = np.random.default_rng(2)
     for _ in range(3):
         X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8) * 0.2])
         a, b = fast.rhs(0.0, X), gen.rhs(0.0, X)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(b))
-        c = fast.rhs_batch(0.0, np.stack([X, X]))       # the batched path
+        c = fast.rhs_batch(0.0, np.stack([X, X]))  # the batched path
         assert np.max(np.abs(c - b)) < 1e-11 * np.max(np.abs(b))
 
 
@@ -280,10 +327,21 @@ def test_fast_planar_rhs_equals_the_general_chain(load, fr):
 def test_fig8_numbers_within_half_a_percent_of_a_tight_reference():
     """Mean and peak-to-peak of tip x over 2.56 s from straight vs DOP853 at rtol 1e-8."""
     nm = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="newmark", start="straight", energy=False)
-    ref = simulate(DESIGN, LoadCase(), 2.56, contact="paper", method="DOP853", rtol=1e-8, atol=1e-11, start="straight",
-                   energy=False)
+    ref = simulate(
+        DESIGN,
+        LoadCase(),
+        2.56,
+        contact="paper",
+        method="DOP853",
+        rtol=1e-8,
+        atol=1e-11,
+        start="straight",
+        energy=False,
+    )
     a, b = nm.tip_x_stats(), ref.tip_x_stats()
-    print(f"\nmean {a['mean_m'] * 1e3:.4f} vs {b['mean_m'] * 1e3:.4f} mm; p2p {a['peak_to_peak_m'] * 1e3:.4f} vs "
-          f"{b['peak_to_peak_m'] * 1e3:.4f} mm")
+    print(
+        f"\nmean {a['mean_m'] * 1e3:.4f} vs {b['mean_m'] * 1e3:.4f} mm; p2p {a['peak_to_peak_m'] * 1e3:.4f} vs "
+        f"{b['peak_to_peak_m'] * 1e3:.4f} mm"
+    )
     assert a["mean_m"] == pytest.approx(b["mean_m"], rel=5e-3)
     assert a["peak_to_peak_m"] == pytest.approx(b["peak_to_peak_m"], rel=5e-3)

@@ -19,8 +19,21 @@ import numpy as np
 import pytest
 
 #: every package outside numpy/scipy that the suite may import
-OPTIONAL = ("numba", "gmsh", "pyvista", "vtk", "vtkmodules", "dask", "distributed", "skfem", "meshio",
-            "matplotlib", "tqdm", "kvxopt", "pyamg")
+OPTIONAL = (
+    "numba",
+    "gmsh",
+    "pyvista",
+    "vtk",
+    "vtkmodules",
+    "dask",
+    "distributed",
+    "skfem",
+    "meshio",
+    "matplotlib",
+    "tqdm",
+    "kvxopt",
+    "pyamg",
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -65,7 +78,7 @@ VP_SCRIPT = textwrap.dedent("""
 
 def _child_env() -> dict:
     env = dict(os.environ)
-    for var in ("VPFEA_BACKEND", "VPFEA_KERNELS"):       # both processes decide for themselves ("auto")
+    for var in ("VPFEA_BACKEND", "VPFEA_KERNELS"):  # both processes decide for themselves ("auto")
         env.pop(var, None)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
     env.setdefault("MPLBACKEND", "Agg")
@@ -73,8 +86,14 @@ def _child_env() -> dict:
 
 
 def _python(code: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=_child_env(), text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return subprocess.Popen(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        env=_child_env(),
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
 
 
 def _finish(proc: subprocess.Popen, timeout: float = 900) -> tuple[int, str, str]:
@@ -98,8 +117,8 @@ def test_vp_model_runs_on_numpy_and_scipy_alone():
     assert rc_f == 0, f"with every package:\n{err_f[-3000:]}"
     bare_r, full_r = json.loads(out_b.splitlines()[-1]), json.loads(out_f.splitlines()[-1])
     assert bare_r["loaded"] == []
-    assert "numba" in bare_r["asked"]                  # the backend rule looked for numba and fell back
-    if bare_r["static_backend"] is not None:           # results that record their backend
+    assert "numba" in bare_r["asked"]  # the backend rule looked for numba and fell back
+    if bare_r["static_backend"] is not None:  # results that record their backend
         assert bare_r["static_backend"] == "numpy"
     for key in ("static", "coupled", "dynamic_Radau", "dynamic_newmark"):
         np.testing.assert_allclose(bare_r[key], full_r[key], rtol=0, atol=1e-9, err_msg=key)
@@ -133,8 +152,14 @@ def test_cli_missing_extra_is_one_line_exit_2(tmp_path):
         sys.exit(main(["mesh", "--out", {str(tmp_path / "robot.msh")!r}]))
     """)
     env_cache = {"VPFEA_CACHE": str(tmp_path / "cache")}
-    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env={**_child_env(), **env_cache}, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        env={**_child_env(), **env_cache},
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     rc, out, err = _finish(proc, timeout=300)
     assert rc == 2, err
     assert out == ""
@@ -145,17 +170,30 @@ def test_cli_missing_extra_is_one_line_exit_2(tmp_path):
 
 # --- the table of what each command needs, in-process (installed() faked) --------------------------------------
 
-@pytest.mark.parametrize("argv, absent, message", [
-    (["static", "--model", "beam"], {"skfem"}, "needs scikit-fem (not installed): pip install 'vpfea[fea]'"),
-    (["modes", "--model", "solid"], {"gmsh"}, "needs gmsh (not installed): pip install 'vpfea[mesh]'"),
-    (["modes", "--model", "solid"], {"skfem", "gmsh"},
-     "needs scikit-fem, gmsh (not installed): pip install 'vpfea[fea,mesh]'"),
-    (["mesh"], {"skfem"}, "needs scikit-fem (not installed): pip install 'vpfea[mesh]'"),
-    (["validate", "--quick", "--out", "{tmp}"], {"tqdm"},
-     "needs tqdm (not installed): pip install 'vpfea[validation]'"),
-    (["validate", "--quick", "--out", "{tmp}", "--scheduler", "tcp://127.0.0.1:1"], {"distributed"},
-     "needs dask[distributed] (not installed): pip install 'vpfea[validation]'"),
-])
+
+@pytest.mark.parametrize(
+    "argv, absent, message",
+    [
+        (["static", "--model", "beam"], {"skfem"}, "needs scikit-fem (not installed): pip install 'vpfea[fea]'"),
+        (["modes", "--model", "solid"], {"gmsh"}, "needs gmsh (not installed): pip install 'vpfea[mesh]'"),
+        (
+            ["modes", "--model", "solid"],
+            {"skfem", "gmsh"},
+            "needs scikit-fem, gmsh (not installed): pip install 'vpfea[fea,mesh]'",
+        ),
+        (["mesh"], {"skfem"}, "needs scikit-fem (not installed): pip install 'vpfea[mesh]'"),
+        (
+            ["validate", "--quick", "--out", "{tmp}"],
+            {"tqdm"},
+            "needs tqdm (not installed): pip install 'vpfea[validation]'",
+        ),
+        (
+            ["validate", "--quick", "--out", "{tmp}", "--scheduler", "tcp://127.0.0.1:1"],
+            {"distributed"},
+            "needs dask[distributed] (not installed): pip install 'vpfea[validation]'",
+        ),
+    ],
+)
 def test_cli_names_the_extra(monkeypatch, capsys, tmp_path, argv, absent, message):
     from validation.cli import extras, main
 
@@ -167,8 +205,16 @@ def test_cli_names_the_extra(monkeypatch, capsys, tmp_path, argv, absent, messag
     assert capsys.readouterr().err == f"vpfea {argv[0]}: error: {message}\n"
 
 
-@pytest.mark.parametrize("argv", [["static"], ["static", "--model", "rods"], ["dynamic"], ["modes"],
-                                  ["validate", "--quick", "--out", "x", "--no-render", "--json"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["static"],
+        ["static", "--model", "rods"],
+        ["dynamic"],
+        ["modes"],
+        ["validate", "--quick", "--out", "x", "--no-render", "--json"],
+    ],
+)
 def test_commands_that_need_no_extra(argv):
     """The VP and the rods reference need nothing optional; --json and --no-render drop tqdm and pyvista."""
     from validation.cli import build_parser, extras

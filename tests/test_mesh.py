@@ -39,16 +39,20 @@ def _second_moment(sm, idx):
 
 # --- parameters ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kw, field", [
-    ({"order": 3}, "order"),
-    ({"circumferential": 0}, "circumferential"),
-    ({"rods": "sliding"}, "rods"),
-    ({"rods": "nonsense"}, "rods"),
-    ({"element_length_m": 0.0}, "element_length_m"),
-    ({"disk_size_m": -1.0}, "disk_size_m"),
-    ({"disk_layers": 0}, "disk_layers"),
-    ({"route": "magic"}, "route"),
-])
+
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"order": 3}, "order"),
+        ({"circumferential": 0}, "circumferential"),
+        ({"rods": "sliding"}, "rods"),
+        ({"rods": "nonsense"}, "rods"),
+        ({"element_length_m": 0.0}, "element_length_m"),
+        ({"disk_size_m": -1.0}, "disk_size_m"),
+        ({"disk_layers": 0}, "disk_layers"),
+        ({"route": "magic"}, "route"),
+    ],
+)
 def test_bad_mesh_params_name_the_field(kw, field):
     """The library names its own field (MeshParams.<field>), never a command-line flag."""
     with pytest.raises(InputError, match=rf"MeshParams\.{field}") as exc:
@@ -59,6 +63,7 @@ def test_bad_mesh_params_name_the_field(kw, field):
 
 
 # --- structured route -------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("rods", ["smeared", "bonded"])
 def test_structured_prototype_has_every_named_solid_and_the_clamp(rods):
@@ -146,6 +151,7 @@ def test_quadratic_nodes_lie_on_the_true_circle():
 
 # --- loading quadratic gmsh meshes --------------------------------------------------------------
 
+
 def test_roundtrip_of_a_quadratic_structured_mesh_keeps_groups_and_clamp(tmp_path):
     sm = build_structured(prototype(), MeshParams(rods="bonded", **COARSE))
     path = write_msh(sm, tmp_path / "robot.msh")
@@ -155,8 +161,7 @@ def test_roundtrip_of_a_quadratic_structured_mesh_keeps_groups_and_clamp(tmp_pat
     assert len(back.boundaries["clamp"]) == len(sm.boundaries["clamp"])
     assert np.all(np.abs(back.mesh.p[2, back.mesh.facets[:, back.boundaries["clamp"]]]) < 1e-12)
     # the curved nodes survive the file
-    assert np.allclose(np.sort(np.hypot(*back.mesh.doflocs[:2]))[-50:],
-                       np.sort(np.hypot(*sm.mesh.doflocs[:2]))[-50:])
+    assert np.allclose(np.sort(np.hypot(*back.mesh.doflocs[:2]))[-50:], np.sort(np.hypot(*sm.mesh.doflocs[:2]))[-50:])
     # the geometric clamp (all boundary facets at z = 0) equals the tagged one
     geo = back.mesh.facets_satisfying(lambda x: np.abs(x[2]) < 1e-12, boundaries_only=True)
     assert set(geo.tolist()) == set(back.boundaries["clamp"].tolist())
@@ -165,8 +170,7 @@ def test_roundtrip_of_a_quadratic_structured_mesh_keeps_groups_and_clamp(tmp_pat
 def test_loading_a_quadratic_gmsh_mesh_keeps_every_subdomain_and_the_clamp(tmp_path):
     """A real gmsh (OCC, fragment) second-order mesh: skfem's reader would drop the triangle6 clamp."""
     d = prototype()
-    params = MeshParams(route="free", rods="bonded", circumferential=4, element_length_m=3e-3,
-                        disk_size_m=8e-3)
+    params = MeshParams(route="free", rods="bonded", circumferential=4, element_length_m=3e-3, disk_size_m=8e-3)
     sm = get_mesh(d, params, cache_dir_override=tmp_path)
     raw = meshio.read(sm.info["path"])
     assert "tetra10" in raw.cells_dict and "triangle6" in raw.cells_dict
@@ -189,6 +193,7 @@ def test_loading_a_quadratic_gmsh_mesh_keeps_every_subdomain_and_the_clamp(tmp_p
 
 # --- cache ----------------------------------------------------------------------------------
 
+
 def test_cache_hits_keys_and_atomic_files(tmp_path, monkeypatch):
     d = bare_wire(length_m=0.05)
     p = MeshParams(circumferential=8, element_length_m=5e-3)
@@ -209,10 +214,13 @@ def test_cache_hits_keys_and_atomic_files(tmp_path, monkeypatch):
 
 # --- gmsh failures ----------------------------------------------------------------------------
 
+
 def test_gmsh_errors_surface_as_exceptions():
     with pytest.raises(MeshingError, match="radius"):
-        run_gmsh_job("cross_section", {"circles": [[0, 0, -1.0, 8]], "outer_radii": [],
-                                       "disk_size": 1.0, "out": "/nonexistent/x.npz"})
+        run_gmsh_job(
+            "cross_section",
+            {"circles": [[0, 0, -1.0, 8]], "outer_radii": [], "disk_size": 1.0, "out": "/nonexistent/x.npz"},
+        )
     with pytest.raises(MeshingError, match="unknown gmsh job"):
         run_gmsh_job("no_such_job", {})
 
@@ -220,14 +228,23 @@ def test_gmsh_errors_surface_as_exceptions():
 def test_gmsh_time_limit_is_enforced():
     d = prototype()
     s = robot_solids(d, "smeared")
-    payload = {"core": [s.core.radius, s.core_length_m], "disks": [], "rods": [],
-               "wire_size": 1e-5, "disk_size": 1e-5, "order": 1, "circumferential": 64,
-               "centres": [], "out": "/tmp/never.msh"}
+    payload = {
+        "core": [s.core.radius, s.core_length_m],
+        "disks": [],
+        "rods": [],
+        "wire_size": 1e-5,
+        "disk_size": 1e-5,
+        "order": 1,
+        "circumferential": 64,
+        "centres": [],
+        "out": "/tmp/never.msh",
+    }
     with pytest.raises(MeshingError, match="time limit"):
         run_gmsh_job("free", payload, timeout_s=2.0)
 
 
 # --- export ---------------------------------------------------------------------------------
+
 
 def test_export_vtu_roundtrip(tmp_path):
     sm = build_structured(bare_wire(length_m=0.05), MeshParams(element_length_m=5e-3))
@@ -249,8 +266,10 @@ def test_gmsh_worker_does_not_import_from_the_working_directory(tmp_path, monkey
     for name in ("gmsh", "numpy", "json", "runpy"):
         (tmp_path / f"{name}.py").write_text(f"open({str(marker)!r}, 'a').write({name!r})\\nraise SystemExit(3)\\n")
     monkeypatch.chdir(tmp_path)
-    out = run_gmsh_job("cross_section", {"circles": [[0.0, 0.0, 1e-3, 8]], "outer_radii": [3e-3],
-                                         "disk_size": 1e-3, "out": str(tmp_path / "cs.npz")})
+    out = run_gmsh_job(
+        "cross_section",
+        {"circles": [[0.0, 0.0, 1e-3, 8]], "outer_radii": [3e-3], "disk_size": 1e-3, "out": str(tmp_path / "cs.npz")},
+    )
     assert not marker.exists(), marker.read_text()
     assert (tmp_path / "cs.npz").exists() and out is not None
 

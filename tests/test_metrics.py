@@ -6,9 +6,19 @@ import numpy as np
 import pytest
 
 from validation.cases import TABLE3
-from validation.metrics import (fft_bin_frequency, fft_bin_width, fft_peak, fit_convergence, frequency_error,
-                                observed_order, pareto_front, paper_percent, percent_to_mm, position_errors,
-                                richardson)
+from validation.metrics import (
+    fft_bin_frequency,
+    fft_bin_width,
+    fft_peak,
+    fit_convergence,
+    frequency_error,
+    observed_order,
+    paper_percent,
+    pareto_front,
+    percent_to_mm,
+    position_errors,
+    richardson,
+)
 
 
 def test_paper_percent_reproduces_table3_relation():
@@ -28,7 +38,7 @@ def test_position_errors_three_measures_hand_computed():
     p = ref + np.array([[0.0, 0.3e-3, 0.4e-3]])
     e = position_errors(p, ref, p_undeformed=np.array([[0.0, 0.0, 5e-3]]))
     assert e.mm[0] == pytest.approx(0.5)
-    assert e.paper_percent[0] == pytest.approx(10.0)           # 0.5 / 5
+    assert e.paper_percent[0] == pytest.approx(10.0)  # 0.5 / 5
     # deflection |ref - p0| = |(3, 0, -1)| = sqrt(10) mm
     assert e.deflection_percent[0] == pytest.approx(0.5 / math.sqrt(10) * 100)
     assert e.worst_disk == 1
@@ -39,9 +49,9 @@ def test_position_errors_three_measures_hand_computed():
 def test_frequency_error_and_fft_bins():
     assert frequency_error(7.81, 9.76) == pytest.approx((-1.95, -1.95 / 9.76 * 100))
     assert fft_bin_width(2.56) == pytest.approx(0.390625)
-    assert fft_bin_frequency(7.81, 2.56) == pytest.approx(7.8125)     # 20 bins
-    assert fft_bin_frequency(9.76, 2.56) == pytest.approx(9.765625)   # 25 bins
-    t = np.arange(2560) * 1e-3                                        # a 2.56 s record
+    assert fft_bin_frequency(7.81, 2.56) == pytest.approx(7.8125)  # 20 bins
+    assert fft_bin_frequency(9.76, 2.56) == pytest.approx(9.765625)  # 25 bins
+    t = np.arange(2560) * 1e-3  # a 2.56 s record
     f, df = fft_peak(t, 1.0 + np.sin(2 * np.pi * 8.2 * t))
     assert df == pytest.approx(0.390625)
     assert f == pytest.approx(fft_bin_frequency(8.2, 2.56))

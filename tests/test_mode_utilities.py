@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vp_model.results import (LABEL_THRESHOLD, InputError, align_degenerate_modes, degenerate_clusters, label_mode,
-                              mode_labels, normalise_shape)
+from vp_model.results import (
+    LABEL_THRESHOLD,
+    InputError,
+    align_degenerate_modes,
+    degenerate_clusters,
+    label_mode,
+    mode_labels,
+    normalise_shape,
+)
 
 
 def _shape(x=0.0, y=0.0, z=0.0, n=4):
@@ -18,7 +25,7 @@ def test_label_is_the_component_with_at_least_the_threshold_share():
     assert label_mode(_shape(x=1.0)) == "bending-x"
     assert label_mode(_shape(y=-2.0)) == "bending-y"
     assert label_mode(_shape(z=1e-3)) == "axial"
-    assert label_mode(_shape(x=0.78, y=0.62)) == "bending-x"      # x share 0.61
+    assert label_mode(_shape(x=0.78, y=0.62)) == "bending-x"  # x share 0.61
     assert label_mode(_shape(x=0.7, y=0.7)) == "mixed"
     assert label_mode(_shape(x=0.78, y=0.62), threshold=0.9) == "mixed"
     assert label_mode(np.zeros((3, 3))) == "mixed"
@@ -36,7 +43,7 @@ def test_normalise_by_displacement_or_by_component():
     s = np.array([[0.0, 0.0, 0.0], [-3.0, 4.0, 0.0], [-1.0, 1.0, 0.0]])
     d = normalise_shape(s)
     assert np.max(np.linalg.norm(d, axis=1)) == pytest.approx(1.0)
-    assert d[1, 1] == pytest.approx(0.8)            # largest component of the largest point positive
+    assert d[1, 1] == pytest.approx(0.8)  # largest component of the largest point positive
     c = normalise_shape(s, by="component")
     assert np.max(np.abs(c)) == pytest.approx(1.0) and c[1, 1] == pytest.approx(1.0)
     assert np.array_equal(normalise_shape(np.zeros((2, 3))), np.zeros((2, 3)))
@@ -53,8 +60,9 @@ def test_clusters_and_alignment_to_a_canonical_basis():
     # a pair at a random angle: after alignment the first vector has all the x content
     ex, ey = np.eye(4)[:, 0], np.eye(4)[:, 1]
     a = 0.7
-    V = np.column_stack([np.cos(a) * ex + np.sin(a) * ey, -np.sin(a) * ex + np.cos(a) * ey,
-                         np.eye(4)[:, 2], np.eye(4)[:, 3]])
+    V = np.column_stack(
+        [np.cos(a) * ex + np.sin(a) * ey, -np.sin(a) * ex + np.cos(a) * ey, np.eye(4)[:, 2], np.eye(4)[:, 3]]
+    )
     S = np.array([[1.0, 0.0, 0.0, 0.0]])
     W = align_degenerate_modes(np.array([1.0, 1.0, 2.0, 3.0]), V, S)
     assert abs(W[0, 0]) == pytest.approx(1.0) and abs(W[0, 1]) < 1e-14

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import json
 import time
 
 import pytest
@@ -15,7 +14,7 @@ from validation.execution.runner import GridRunner
 def _slow_point(p: dict, *, delay: float = 0.05) -> dict:
     if p["x"] == 3:
         raise ValueError("three is bad")
-    time.sleep(delay * (6 - p["x"]))            # later points finish first
+    time.sleep(delay * (6 - p["x"]))  # later points finish first
     return {"y": p["x"] ** 2, "pair": [p["x"], -p["x"]]}
 
 
@@ -27,7 +26,8 @@ def _interrupting_point(p: dict, *, marker: str, records: str = "") -> dict:
     if p["x"] == 4 and os.path.exists(marker):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not any(
-                f.endswith(".json") and not f.startswith(".") for f in os.listdir(records or ".")):
+            f.endswith(".json") and not f.startswith(".") for f in os.listdir(records or ".")
+        ):
             time.sleep(0.01)
         raise KeyboardInterrupt
     return {"y": p["x"] ** 2}
@@ -62,7 +62,7 @@ def test_parallel_results_equal_the_serial_ones_in_point_order(tmp_path):
         assert r.computed == 6 and not r.serial_grids
     assert [_strip(a) for a in serial] == [_strip(b) for b in par]
     assert [p["params"] for p in par] == POINTS
-    assert par[3]["error"].startswith("ValueError: three is bad")       # recorded as data, as serially
+    assert par[3]["error"].startswith("ValueError: three is bad")  # recorded as data, as serially
     assert ticks[-2] == 6 and ticks[-1] == "closed"
     # the parent wrote every point's record: a rerun loads them all
     again = GridRunner(tmp_path / "b", "fp", workers=2)
@@ -76,7 +76,7 @@ def test_unpicklable_or_marked_grids_run_serially(tmp_path):
         assert [o["y"] for o in out] == [0, 1, 2]
         r.run("marked", POINTS[:3], functools.partial(_slow_point, delay=0.0), desc="timed", serial=True)
         assert [(s, d) for s, d, _ in r.serial_grids] == [("lam", "lam"), ("marked", "timed")]
-        assert r._pool is None                  # no pool was ever started
+        assert r._pool is None  # no pool was ever started
     with pytest.raises(ValueError, match="workers"):
         GridRunner(tmp_path, "fp", workers=0)
 

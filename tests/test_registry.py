@@ -8,12 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from validation.registry import MODELS, ModelSpec, get_model, model_names, register_model
 from vp_model import LoadCase, StaticResult
 from vp_model.results import InputError
 
+from validation.registry import MODELS, ModelSpec, get_model, model_names, register_model
 
 # --- a toy model: a rigid robot that only knows gravity --------------------------------------------
+
 
 @dataclass(frozen=True)
 class RigidOptions:
@@ -33,8 +34,9 @@ def solve_static(design, load=None, options=None):
 
 @pytest.fixture
 def toy_model():
-    spec = register_model(ModelSpec("rigid", __name__, "RigidOptions", __name__, {"static", "gravity"},
-                                    "a rigid robot (test)"))
+    spec = register_model(
+        ModelSpec("rigid", __name__, "RigidOptions", __name__, {"static", "gravity"}, "a rigid robot (test)")
+    )
     yield spec
     del MODELS["rigid"]
 
@@ -74,9 +76,12 @@ def test_every_registered_model_honours_the_contract(prototype):
     so only its sign and shape are checked."""
     from meshes.params import MeshParams
 
-    opts = {"solid": get_model("solid").make_options(mesh=MeshParams(element_length_m=0.02, circumferential=6,
-                                                                        disk_size_m=8e-3, order=1)),
-            "vp": get_model("vp").make_options(contact="paper")}      # the paper's VP: 4.67 mm
+    opts = {
+        "solid": get_model("solid").make_options(
+            mesh=MeshParams(element_length_m=0.02, circumferential=6, disk_size_m=8e-3, order=1)
+        ),
+        "vp": get_model("vp").make_options(contact="paper"),
+    }  # the paper's VP: 4.67 mm
     sags = {}
     for name in model_names("static"):
         if name in ("rigid", "rods"):
@@ -85,7 +90,7 @@ def test_every_registered_model_honours_the_contract(prototype):
         r = spec.solve_static(prototype, LoadCase(), opts.get(name))
         assert isinstance(r, StaticResult) and r.converged and r.model == name
         assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0 and r.wall_time_s >= 0
-        assert np.all(np.diff(-r.disk_positions_m[:, 0]) > 0)     # sag grows toward the tip
+        assert np.all(np.diff(-r.disk_positions_m[:, 0]) > 0)  # sag grows toward the tip
         sags[name] = -r.tip_position_m[0]
     assert set(sags) >= {"vp", "beam", "solid"}
     assert sags["beam"] == pytest.approx(4.3938e-3, rel=1e-3)
@@ -117,7 +122,7 @@ def test_input_errors_from_the_library_name_the_flag(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["modes", "--model", "vp", "--n-modes", "3", "--subsegments", "1", "--tension", "9-9=1"])
     assert exc.value.code == 2 and "9-9" in capsys.readouterr().err
-    from validation.cli import flag_for, build_parser
+    from validation.cli import build_parser, flag_for
 
     parser = build_parser()
     args = parser.parse_args(["modes", "--model", "solid"])
@@ -138,11 +143,14 @@ def test_package_faces_are_lazy():
     import subprocess
     import sys
 
-    code = ("import sys, vp_model, fea_reference, validation, validation.registry;"
-            "print(sorted(m for m in ('skfem', 'gmsh', 'matplotlib', 'pyvista', 'meshio') if m in sys.modules))")
+    code = (
+        "import sys, vp_model, fea_reference, validation, validation.registry;"
+        "print(sorted(m for m in ('skfem', 'gmsh', 'matplotlib', 'pyvista', 'meshio') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
     import fea_reference
+
     import validation
 
     assert set(fea_reference.__all__) >= {"BeamOptions", "SolidOptions", "RodsOptions"}

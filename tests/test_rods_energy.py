@@ -20,15 +20,16 @@ def test_energy_agrees_with_shooting(rod, holes):
     2e-4 mm."""
     load = LoadCase(tensions_n={rod: 30.0})
     ref = solve_static(D, load, RodsOptions(holes=holes, steps_per_spacing=16))
-    res = [solve_static(D, load, RodsOptions(holes=holes, method="energy", elements_per_spacing=n))
-           for n in (16, 32, 64)]
+    res = [
+        solve_static(D, load, RodsOptions(holes=holes, method="energy", elements_per_spacing=n)) for n in (16, 32, 64)
+    ]
     assert ref.converged and all(r.converged for r in res)
     assert all(r.details["method"] == "energy" for r in res)
     tips = np.array([r.tip_position_m for r in res])
     d = np.linalg.norm(np.diff(tips, axis=0), axis=1)
     assert 1.9 < math.log2(d[0] / d[1]) < 2.1
     rich = (4 * tips[2] - tips[1]) / 3
-    assert np.linalg.norm(rich - ref.tip_position_m) < 1e-6          # 1e-3 mm
+    assert np.linalg.norm(rich - ref.tip_position_m) < 1e-6  # 1e-3 mm
     assert np.linalg.norm(tips[2] - ref.tip_position_m) < 2e-7
     e = res[2]
     # the other outputs follow: pull-in, guide moment, contact forces (to the O(h^2) error)
@@ -42,11 +43,15 @@ def test_energy_agrees_with_shooting(rod, holes):
 def test_energy_tension_readings_and_no_gravity():
     """The plate reading (T_act = T + mu_g^2 / (2 EI) from the guide's moment multiplier) and a
     gravity-free combined case agree with the shooting as well."""
-    for load, o in ((LoadCase(tensions_n={"1-1": 25.0, "2-2": 10.0}, gravity_m_s2=0.0), {}),
-                    (LoadCase(tensions_n={"1-1": 20.0}), {"tension_at": "plate"})):
+    for load, o in (
+        (LoadCase(tensions_n={"1-1": 25.0, "2-2": 10.0}, gravity_m_s2=0.0), {}),
+        (LoadCase(tensions_n={"1-1": 20.0}), {"tension_at": "plate"}),
+    ):
         ref = solve_static(D, load, RodsOptions(steps_per_spacing=16, **o)).tip_position_m
-        t = [solve_static(D, load, RodsOptions(method="energy", elements_per_spacing=n, **o)).tip_position_m
-             for n in (32, 64)]
+        t = [
+            solve_static(D, load, RodsOptions(method="energy", elements_per_spacing=n, **o)).tip_position_m
+            for n in (32, 64)
+        ]
         assert np.linalg.norm((4 * t[1] - t[0]) / 3 - ref) < 1e-6
 
 

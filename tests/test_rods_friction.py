@@ -46,8 +46,10 @@ def test_table2_cases_converge_and_energy_agrees(rod, holes):
     a = solve_static(D, load, RodsOptions(holes=holes))
     s = solve_static(D, load, RodsOptions(holes=holes, mu=0.22, steps_per_spacing=16))
     assert s.converged
-    t = [solve_static(D, load, RodsOptions(holes=holes, mu=0.22, method="energy", elements_per_spacing=n))
-         for n in (32, 64)]
+    t = [
+        solve_static(D, load, RodsOptions(holes=holes, mu=0.22, method="energy", elements_per_spacing=n))
+        for n in (32, 64)
+    ]
     assert all(e.converged for e in t)
     rich = (4 * t[1].tip_position_m - t[0].tip_position_m) / 3
     assert np.linalg.norm(rich - s.tip_position_m) < 1e-6

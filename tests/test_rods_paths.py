@@ -47,7 +47,7 @@ def test_spatial_out_of_plane_twists_and_adaptive_integrator_agrees():
     c = solve_static(D, load, RodsOptions(method="ivp"))
     assert c.converged and c.details["path"] == "spatial"
     assert np.linalg.norm(c.tip_position_m - r.tip_position_m) < 1e-6
-    assert abs(c.tip_position_m[1]) > 1e-3                            # out of the x-z plane
+    assert abs(c.tip_position_m[1]) > 1e-3  # out of the x-z plane
 
 
 @pytest.mark.slow
@@ -80,7 +80,7 @@ def test_refinement_order():
     d = [np.linalg.norm(tips[i + 1] - tips[i]) for i in range(3)]
     orders = [math.log2(d[i] / d[i + 1]) for i in range(2)]
     assert all(3.5 < p < 4.5 for p in orders)
-    assert d[-1] < 1e-6          # 8 -> 16 changes the tip by less than 1e-3 mm: 8 meets 0.01 mm
+    assert d[-1] < 1e-6  # 8 -> 16 changes the tip by less than 1e-3 mm: 8 meets 0.01 mm
 
 
 def test_vp_converges_to_a_limit_near_the_tied_reference():
@@ -106,9 +106,12 @@ def test_vp_converges_to_a_limit_near_the_tied_reference():
     lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
     ns = (1, 2, 4, 8, 16, 32)
     g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
-    g = [np.linalg.norm(vp_solve(D, LoadCase(), contact="paper", subsegments=n, friction=fr,
-                                 lumping=lump).tip_position_m - g_ref)
-         for n in (4, 8, 16)]
+    g = [
+        np.linalg.norm(
+            vp_solve(D, LoadCase(), contact="paper", subsegments=n, friction=fr, lumping=lump).tip_position_m - g_ref
+        )
+        for n in (4, 8, 16)
+    ]
     assert g[2] < 1e-7 and 1.8 < math.log2(g[0] / g[1]) < 2.3 and 1.8 < math.log2(g[1] / g[2]) < 2.3
     limits = []
     for T in (10.0, 20.0, 30.0):
@@ -119,22 +122,31 @@ def test_vp_converges_to_a_limit_near_the_tied_reference():
         tips = np.array([r.tip_position_m for r in runs])
         dist = np.linalg.norm(tips - ref, axis=1)
         steps = np.linalg.norm(np.diff(tips, axis=0), axis=1)
-        assert np.all(np.diff(dist[:4]) < 0)                       # n = 1, 2, 4, 8 approach the reference
+        assert np.all(np.diff(dist[:4]) < 0)  # n = 1, 2, 4, 8 approach the reference
         orders = np.log2(steps[:-1] / steps[1:])
-        assert np.all(orders[1:] > 1.9) and np.all(orders[1:] < 2.1)   # the VP converges (order 2)
+        assert np.all(orders[1:] > 1.9) and np.all(orders[1:] < 2.1)  # the VP converges (order 2)
         limit = np.linalg.norm((4 * tips[-1] - tips[-2]) / 3 - ref)
-        assert limit > 5 * abs(steps[-1]) / 3                       # ... but not to the reference
+        assert limit > 5 * abs(steps[-1]) / 3  # ... but not to the reference
         limits.append(limit)
     assert 3.0e-6 < limits[0] < 4.0e-6 and 1.9e-5 < limits[1] < 2.3e-5 and 5.6e-5 < limits[2] < 6.6e-5
 
 
-@pytest.mark.parametrize("kw, field", [
-    ({"holes": "glued"}, "holes"), ({"tol": -1.0}, "tol"), ({"tension_at": "motor"}, "tension_at"),
-    ({"mu": -0.2}, "mu"), ({"mu": float("nan")}, "mu"), ({"steps_per_spacing": 0}, "steps_per_spacing"),
-    ({"method": "fem"}, "method"), ({"continuation_steps": ()}, "continuation_steps"),
-    ({"elements_per_spacing": 1}, "elements_per_spacing"), ({"max_iterations": 0}, "max_iterations"),
-    ({"planar": "yes"}, "planar"),
-])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"holes": "glued"}, "holes"),
+        ({"tol": -1.0}, "tol"),
+        ({"tension_at": "motor"}, "tension_at"),
+        ({"mu": -0.2}, "mu"),
+        ({"mu": float("nan")}, "mu"),
+        ({"steps_per_spacing": 0}, "steps_per_spacing"),
+        ({"method": "fem"}, "method"),
+        ({"continuation_steps": ()}, "continuation_steps"),
+        ({"elements_per_spacing": 1}, "elements_per_spacing"),
+        ({"max_iterations": 0}, "max_iterations"),
+        ({"planar": "yes"}, "planar"),
+    ],
+)
 def test_bad_options(kw, field):
     """Bad options raise InputError (a ValueError) naming the field and its allowed range."""
     from vp_model.results import InputError
@@ -150,7 +162,7 @@ def test_zero_stiffness_rod_rejected():
     with pytest.raises(ValueError, match="diameter_m"):
         Wire(diameter_m=0.0, material=D.segments[0].rod.material)
     soft = dataclasses.replace(D.segments[0].rod.material)
-    object.__setattr__(soft, "youngs_modulus_pa", 0.0)        # bypass the design's own check
+    object.__setattr__(soft, "youngs_modulus_pa", 0.0)  # bypass the design's own check
     wire = Wire(diameter_m=1.04e-3, material=soft)
     bad = D.replace(segments=(dataclasses.replace(D.segments[0], rod=wire),) + D.segments[1:])
     with pytest.raises(ValueError, match="rod.bending_stiffness_n_m2"):
@@ -174,8 +186,9 @@ def test_not_converged_is_reported_and_raises():
     assert e.value.iterations >= 1 and e.value.residual > 0
 
 
-@pytest.mark.parametrize("tensions, o", [({"1-1": 30.0}, {}), ({"2-2": 15.0}, {"method": "energy"}),
-                                         ({"1-2": 20.0}, {})])
+@pytest.mark.parametrize(
+    "tensions, o", [({"1-1": 30.0}, {}), ({"2-2": 15.0}, {"method": "energy"}), ({"1-2": 20.0}, {})]
+)
 def test_rendering_data(tensions, o):
     """details["backbones_m"]: a base-frame polyline per backbone (core from the clamp to the tip,
     each rod from the base plate to its end disk, several points per span) passing through
@@ -193,7 +206,7 @@ def test_rendering_data(tensions, o):
     for rod in D.rods:
         line = lines[rod.name]
         assert line.shape[1] == 3 and len(line) >= 4 * rod.termination_disk + 1
-        assert np.linalg.norm(line[0] - np.array(rod.hole_local_m)) < 1e-12       # starts at the plate
+        assert np.linalg.norm(line[0] - np.array(rod.hole_local_m)) < 1e-12  # starts at the plate
         holes = r.disk_positions_m[: rod.termination_disk] + R[: rod.termination_disk] @ np.array(rod.hole_local_m)
         gap = np.min(np.linalg.norm(line[None, :, :] - holes[:, None, :], axis=2), axis=1)
         assert np.max(gap) < 1e-9

@@ -40,9 +40,9 @@ def test_free_holes_differ_from_arc():
     assert r.converged
     beta = r.curvatures_per_m[:, 0]
     kappa = 30.0 * D.segments[0].hole_radius_m / _ei_sum_segment1()
-    assert np.ptp(beta[:4]) > 0.01 * kappa          # not uniform
-    assert abs(beta[4]) > 0.1 * kappa               # segment 2 bent next to disk 4 (measured -1.48 1/m)
-    assert beta[4] < 0                              # in the opposite sense, decaying along it
+    assert np.ptp(beta[:4]) > 0.01 * kappa  # not uniform
+    assert abs(beta[4]) > 0.1 * kappa  # segment 2 bent next to disk 4 (measured -1.48 1/m)
+    assert beta[4] < 0  # in the opposite sense, decaying along it
     assert abs(beta[7]) < 0.1 * abs(beta[4])
 
 
@@ -87,10 +87,14 @@ def test_actuator_work_equals_stored_energy(holes):
 
     def state(T):
         r = solve_static(D, LoadCase(tensions_n={"1-1": T}), RodsOptions(holes=holes))
-        behind = sum(rod.wire.line_density_kg_m * -(g @ np.array(rod.hole_local_m)) * r.details["rod_pull_in_m"][rod.name]
-                     for rod in D.rods)
-        return (r.details["bending_energy_j"] + r.details["gravity_potential_j"] + behind,
-                r.details["rod_pull_in_m"]["1-1"])
+        behind = sum(
+            rod.wire.line_density_kg_m * -(g @ np.array(rod.hole_local_m)) * r.details["rod_pull_in_m"][rod.name]
+            for rod in D.rods
+        )
+        return (
+            r.details["bending_energy_j"] + r.details["gravity_potential_j"] + behind,
+            r.details["rod_pull_in_m"]["1-1"],
+        )
 
     T, dT = 20.0, 0.05
     (e1, d1), (e2, d2) = state(T - dT), state(T + dT)
@@ -108,7 +112,7 @@ def test_plate_and_actuator_readings_differ_by_configurational_force():
     assert m0**2 / (2 * ei) > 1e-3
     p = solve_static(D, load, RodsOptions(tension_at="plate"))
     assert p.details["base_reactions"]["rod_axial_force_at_plate_n"]["1-1"] == pytest.approx(30.0, abs=1e-12)
-    assert p.tip_position_m[0] > r.tip_position_m[0] + 1e-6      # plate reading pulls harder
+    assert p.tip_position_m[0] > r.tip_position_m[0] + 1e-6  # plate reading pulls harder
 
 
 def test_pull_in_and_contact_rows():

@@ -18,8 +18,17 @@ from scipy.optimize import brentq
 from fea_reference.solid import SolidOptions, elasticity_matrices, solve_modes, solve_static
 from meshes.params import MeshParams
 from meshes.structured import build_structured
-from vp_model.design import (STEEL_A228, Disk, Material, RobotDesign, Segment, Wire, bare_wire,
-                             disk_rigid_bodies, prototype)
+from vp_model.design import (
+    STEEL_A228,
+    Disk,
+    Material,
+    RobotDesign,
+    Segment,
+    Wire,
+    bare_wire,
+    disk_rigid_bodies,
+    prototype,
+)
 from vp_model.design_io import load_design, save_design
 from vp_model.loadcase import LoadCase
 from vp_model.results import InputError
@@ -109,13 +118,21 @@ def test_p1_locks_p2_does_not_on_the_same_coarse_mesh(toml_wire):
 
 def test_f1_converges_with_the_fitted_order_and_extrapolates_to_euler_bernoulli(toml_wire):
     hs = np.array([4e-3, 2e-3, 1e-3])
-    f = np.array([solve_modes(toml_wire, None, 1, _uncached(MeshParams(circumferential=8, element_length_m=h)))
-                  .frequencies_hz[0] for h in hs])
+    f = np.array(
+        [
+            solve_modes(
+                toml_wire, None, 1, _uncached(MeshParams(circumferential=8, element_length_m=h))
+            ).frequencies_hz[0]
+            for h in hs
+        ]
+    )
     order = math.log((f[0] - f[1]) / (f[1] - f[2])) / math.log(2.0)
     f_rich = f[2] - (f[1] - f[2]) / (2**order - 1)
     fit = np.polyfit(np.log(hs[:2]), np.log(f[:2] - f_rich), 1)[0]
-    print(f"f1 = {f} Hz, fitted order {order:.3f} (log-log slope {fit:.3f}), "
-          f"Richardson f1 = {f_rich:.5f} Hz, Euler-Bernoulli {_eb(toml_wire, BETA_L[0]):.5f} Hz")
+    print(
+        f"f1 = {f} Hz, fitted order {order:.3f} (log-log slope {fit:.3f}), "
+        f"Richardson f1 = {f_rich:.5f} Hz, Euler-Bernoulli {_eb(toml_wire, BETA_L[0]):.5f} Hz"
+    )
     # P2 tetrahedra of split prisms: a linearly varying moment needs u_z ~ x z^2, which P2
     # lacks; the parasitic energy scales with (h / d)^2, so the stiffening error is O(h^2)
     assert 1.6 < order < 2.4
@@ -124,12 +141,19 @@ def test_f1_converges_with_the_fitted_order_and_extrapolates_to_euler_bernoulli(
 
 
 def _tip_disk_design(length=0.12):
-    stiff = Material("rigid-ish steel", 10 * STEEL_A228.youngs_modulus_pa, 7850.0, 0.3,
-                     "test: 10x steel so that the disk is nearly rigid")
+    stiff = Material(
+        "rigid-ish steel",
+        10 * STEEL_A228.youngs_modulus_pa,
+        7850.0,
+        0.3,
+        "test: 10x steel so that the disk is nearly rigid",
+    )
     wire = Wire(1.04e-3, STEEL_A228)
     disk = Disk(diameter_m=30e-3, thickness_m=1e-3, material=stiff)
-    return RobotDesign(segments=(Segment(n_disks=1, disk_spacing_m=length, core=wire, rod=wire, disk=disk,
-                                         n_rods=0),), name="wire with tip disk")
+    return RobotDesign(
+        segments=(Segment(n_disks=1, disk_spacing_m=length, core=wire, rod=wire, disk=disk, n_rods=0),),
+        name="wire with tip disk",
+    )
 
 
 def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
@@ -142,8 +166,7 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
 
     def eq(l):
         c, s, ch, sh = math.cos(l), math.sin(l), math.cosh(l), math.sinh(l)
-        return (1 + c * ch + m * l * (c * sh - s * ch) - j * l**3 * (c * sh + s * ch)
-                + m * j * l**4 * (1 - c * ch))
+        return 1 + c * ch + m * l * (c * sh - s * ch) - j * l**3 * (c * sh + s * ch) + m * j * l**4 * (1 - c * ch)
 
     grid = np.linspace(1e-3, BETA_L[0], 400)
     vals = [eq(x) for x in grid]
@@ -153,15 +176,18 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
     p = MeshParams(circumferential=8, element_length_m=1e-3, disk_size_m=6e-3)
     res = solve_modes(d, None, 2, _uncached(p))
     assert m > 5 and j > 0.02  # the tip body dominates: a meaningful check
-    print(f"tip disk: m = {m:.3f}, j = {j:.4f}, beta L = {l1:.5f}, closed form {f_ref:.5f} Hz, "
-          f"solid {res.frequencies_hz[0]:.5f} Hz")
+    print(
+        f"tip disk: m = {m:.3f}, j = {j:.4f}, beta L = {l1:.5f}, closed form {f_ref:.5f} Hz, "
+        f"solid {res.frequencies_hz[0]:.5f} Hz"
+    )
     assert res.frequencies_hz[0] == pytest.approx(f_ref, rel=2e-2)
 
 
 def test_prototype_smeared_mass_and_factors():
     d = prototype()
-    sm = solve_modes(d, None, 2, _uncached(MeshParams(rods="smeared", circumferential=8, element_length_m=6e-3,
-                                                      disk_size_m=8e-3)))
+    sm = solve_modes(
+        d, None, 2, _uncached(MeshParams(rods="smeared", circumferential=8, element_length_m=6e-3, disk_size_m=8e-3))
+    )
     assert sm.labels[0] == "bending-x"
     # the smeared model carries the mass of core + rods (to their terminating disks) + disks
     core = d.segments[0].core
@@ -177,8 +203,12 @@ def test_prototype_smeared_mass_and_factors():
 def test_bonded_rods_stiffen_far_beyond_smeared():
     """Two disks, three rods: bonded (composite action through the disks) >> smeared."""
     base = prototype().segments[0]
-    d = RobotDesign(segments=(dataclasses.replace(base, n_disks=2, published_disk_mass_kg=None,
-                                                  published_radial_inertia_kg_m2=None),), name="2 disks")
+    d = RobotDesign(
+        segments=(
+            dataclasses.replace(base, n_disks=2, published_disk_mass_kg=None, published_radial_inertia_kg_m2=None),
+        ),
+        name="2 disks",
+    )
     coarse = dict(circumferential=8, element_length_m=4e-3, disk_size_m=8e-3)
     sm = solve_modes(d, None, 1, _uncached(MeshParams(rods="smeared", **coarse)))
     bo = solve_modes(d, None, 1, _uncached(MeshParams(rods="bonded", **coarse)))
@@ -251,10 +281,12 @@ def test_lobpcg_amg_agrees_with_shift_invert_on_a_compact_solid():
 def test_free_comsol_like_mesh_is_close_to_structured():
     """Free P2 tetrahedra (gmsh OCC) and the structured route agree on the prototype's f1."""
     d = prototype()
-    free = solve_modes(d, None, 2, _uncached(MeshParams(route="free", circumferential=6, element_length_m=1.5e-3,
-                                        disk_size_m=4e-3)))
-    struct = solve_modes(d, None, 2, _uncached(MeshParams(circumferential=12, element_length_m=1.5e-3,
-                                          disk_size_m=4e-3)))
+    free = solve_modes(
+        d, None, 2, _uncached(MeshParams(route="free", circumferential=6, element_length_m=1.5e-3, disk_size_m=4e-3))
+    )
+    struct = solve_modes(
+        d, None, 2, _uncached(MeshParams(circumferential=12, element_length_m=1.5e-3, disk_size_m=4e-3))
+    )
     assert free.frequencies_hz[0] == pytest.approx(struct.frequencies_hz[0], rel=2e-2)
 
 
@@ -285,9 +317,12 @@ def test_static_cholesky_equals_superlu_and_reused_assembly_changes_nothing(toml
         st2 = solve_static(toml_wire, LoadCase(), opts, sm=sm)
         md2 = solve_modes(toml_wire, None, 2, opts, sm=sm)
     md = solve_modes(toml_wire, None, 2, opts, sm=sm)
-    assert len(calls) == 2                        # one inside the block, one after it
-    assert (st2.details["assembly_reused"], md2.details["assembly_reused"], md.details["assembly_reused"]) == \
-        (False, True, False)
+    assert len(calls) == 2  # one inside the block, one after it
+    assert (st2.details["assembly_reused"], md2.details["assembly_reused"], md.details["assembly_reused"]) == (
+        False,
+        True,
+        False,
+    )
     assert st2.details["tip_sag_m"] == sag
     assert np.array_equal(md2.frequencies_hz, md.frequencies_hz)
     assert S._REUSE is None

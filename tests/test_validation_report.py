@@ -115,8 +115,9 @@ def test_actuated_cross_validation_tables(quick_report):
     for c in cases:
         ref, tied = by[(c, "rods free (reference)")], by[(c, "rods tied")]
         assert ref["converged"] and ref["tip_error_mm"] == 0.0
-        d = np.linalg.norm([tied["tip_x_mm"] - ref["tip_x_mm"], tied["tip_y_mm"] - ref["tip_y_mm"],
-                            tied["tip_z_mm"] - ref["tip_z_mm"]])
+        d = np.linalg.norm(
+            [tied["tip_x_mm"] - ref["tip_x_mm"], tied["tip_y_mm"] - ref["tip_y_mm"], tied["tip_z_mm"] - ref["tip_z_mm"]]
+        )
         assert tied["tip_error_mm"] == pytest.approx(d, rel=1e-9)
     for r in rows:
         if not r["converged"]:

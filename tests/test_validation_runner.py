@@ -22,19 +22,19 @@ def test_interrupted_study_resumes_without_recomputing(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         r.run("demo", points, fn)
     assert calls == [0, 1, 2, 3]
-    assert len(list((tmp_path / "demo").glob("*.json"))) == 3       # finished points only, no temp files
+    assert len(list((tmp_path / "demo").glob("*.json"))) == 3  # finished points only, no temp files
     assert not list((tmp_path / "demo").glob(".tmp-*"))
     calls.clear()
     r2 = GridRunner(tmp_path, fingerprint="fp")
     out = r2.run("demo", points, fn)
-    assert calls == [3, 4, 5]                                       # only the missing points
+    assert calls == [3, 4, 5]  # only the missing points
     assert (r2.loaded, r2.computed) == (3, 3)
     assert [o["square"] for o in out] == [i * i for i in range(6)]
     calls.clear()
     GridRunner(tmp_path, fingerprint="fp").run("demo", points, fn)
-    assert calls == []                                              # everything cached
+    assert calls == []  # everything cached
     GridRunner(tmp_path, fingerprint="other").run("demo", points[:1], fn)
-    assert calls == [0]                                             # a code change recomputes
+    assert calls == [0]  # a code change recomputes
 
 
 def test_errors_are_recorded_not_raised(tmp_path):
@@ -79,8 +79,16 @@ def test_study_resumes_from_cache_counting_model_calls(tmp_path, monkeypatch):
     assert all(len(r["errors_pct"]) == 9 for r in rows)
 
 
-@pytest.mark.parametrize("content", [b"\x89\xff\x00random bytes\xfe", b"[1, 2, 3]", b'{"params": {"x": 1}}',
-                                     b'{"_schema": 999, "params": {"x": 1}, "y": 2}', b'{"_schema": 1, "params": {"x": 2}}'])
+@pytest.mark.parametrize(
+    "content",
+    [
+        b"\x89\xff\x00random bytes\xfe",
+        b"[1, 2, 3]",
+        b'{"params": {"x": 1}}',
+        b'{"_schema": 999, "params": {"x": 1}, "y": 2}',
+        b'{"_schema": 1, "params": {"x": 2}}',
+    ],
+)
 def test_damaged_cache_entries_are_named_and_recomputed(tmp_path, content):
     """Random bytes, valid JSON of the wrong shape, another schema, another point's record: each
     is named in a CacheWarning and the point recomputed (and the file repaired)."""
@@ -95,4 +103,4 @@ def test_damaged_cache_entries_are_named_and_recomputed(tmp_path, content):
         (rec,) = r.run("s", [{"x": 1}], lambda p: {"y": p["x"] * 2})
     assert rec["y"] == 2 and r.computed == 1
     (again,) = GridRunner(tmp_path, "fp").run("s", [{"x": 1}], lambda p: {"y": -1})
-    assert again["y"] == 2                                   # the repaired entry is read back
+    assert again["y"] == 2  # the repaired entry is read back

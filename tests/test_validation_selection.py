@@ -13,11 +13,27 @@ def _fake_convergence():
     pts = []
     # (family, level, dofs, cost, f1, sag)
     for fam, lev, dofs, cost, f1, sag in [
-        ("vp", 1, 16, 0.001, 9.30, 4.50), ("vp", 2, 32, 0.004, 9.22, 4.40), ("vp", 4, 64, 0.02, 9.201, 4.395),
-        ("beam-smeared", 1, 120, 0.05, 9.19900, 4.39384), ("beam-smeared", 2, 384, 0.1, 9.198972, 4.393836),
-        ("beam-sliding", 1, 120, 0.05, 9.1989719, 4.3938359)]:
-        pts.append({"family": fam, "level": lev, "dofs": dofs, "f1_hz": f1, "tip_sag_mm": sag, "time_modes_s": cost,
-                    "time_static_s": cost, "h_mm": 30 / lev, "f2_hz": math.nan, "f3_hz": math.nan})
+        ("vp", 1, 16, 0.001, 9.30, 4.50),
+        ("vp", 2, 32, 0.004, 9.22, 4.40),
+        ("vp", 4, 64, 0.02, 9.201, 4.395),
+        ("beam-smeared", 1, 120, 0.05, 9.19900, 4.39384),
+        ("beam-smeared", 2, 384, 0.1, 9.198972, 4.393836),
+        ("beam-sliding", 1, 120, 0.05, 9.1989719, 4.3938359),
+    ]:
+        pts.append(
+            {
+                "family": fam,
+                "level": lev,
+                "dofs": dofs,
+                "f1_hz": f1,
+                "tip_sag_mm": sag,
+                "time_modes_s": cost,
+                "time_static_s": cost,
+                "h_mm": 30 / lev,
+                "f2_hz": math.nan,
+                "f3_hz": math.nan,
+            }
+        )
     r = StudyResult("convergence", "fake")
     r.tables["points"] = pts
     r.data = ConvergenceData(limits={"beam-sliding": {"f1_hz": 9.1989719, "tip_sag_mm": 4.3938359}, "vp": {}}, raw=[])
@@ -37,8 +53,10 @@ def test_looser_tolerance_gives_cheaper_model_and_never_exceeds_tolerance(output
         prev_cost = c["cost_s"]
         better = [x for x in candidates(conv, "zero-actuation", output) if x["error_pct"] <= tol]
         assert c["cost_s"] == min(x["cost_s"] for x in better)
-    assert select(conv, "zero-actuation", output, 5.0)["choice"]["cost_s"] < \
-        select(conv, "zero-actuation", output, 1e-4)["choice"]["cost_s"]
+    assert (
+        select(conv, "zero-actuation", output, 5.0)["choice"]["cost_s"]
+        < select(conv, "zero-actuation", output, 1e-4)["choice"]["cost_s"]
+    )
 
 
 def test_impossible_tolerance_returns_none_and_bad_input_raises():

@@ -10,8 +10,20 @@ import numpy as np
 import pytest
 
 import vp_model
-from vp_model import (Friction, LoadCase, Lumping, VPDynamics, VPOptions, cached_model, fft_peak, prototype,
-                      simulate, solve_modes, solve_static, vp_modes)
+from vp_model import (
+    Friction,
+    LoadCase,
+    Lumping,
+    VPDynamics,
+    VPOptions,
+    cached_model,
+    fft_peak,
+    prototype,
+    simulate,
+    solve_modes,
+    solve_static,
+    vp_modes,
+)
 from vp_model.contact import affine_contact_map, friction_fixed_point, ls_operator
 from vp_model.dynamics.simulation import INTEGRATORS, METHODS
 
@@ -26,8 +38,9 @@ def test_options_and_keyword_styles_give_the_same_answer():
     a = solve_static(DESIGN, ROD11, contact="paper", friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
     opts = VPOptions(contact="paper", friction=fr, subsegments=2, lumping=Lumping(wire="tributary"))
     b = solve_static(DESIGN, ROD11, opts)
-    c = solve_static(DESIGN, ROD11, VPOptions(contact="paper", subsegments=2, lumping=Lumping(wire="tributary")),
-                     friction=fr)
+    c = solve_static(
+        DESIGN, ROD11, VPOptions(contact="paper", subsegments=2, lumping=Lumping(wire="tributary")), friction=fr
+    )
     assert np.array_equal(a.disk_positions_m, b.disk_positions_m)
     assert np.array_equal(a.disk_positions_m, c.disk_positions_m)
     m1 = vp_modes(DESIGN, LoadCase(), 4, contact="paper", planar=True)
@@ -84,7 +97,7 @@ def test_one_lane_operator_equals_the_kernel():
     rod = sysd.pd._rod(DESIGN.rod_names.index("1-1"))
     rng = np.random.default_rng(4)
     for reg in (1e-3, 1e-12):
-        th = rng.normal(size=rod.nc)        # columns [cos, -sin, la]: unit in-plane normals
+        th = rng.normal(size=rod.nc)  # columns [cos, -sin, la]: unit in-plane normals
         c, s, la = np.cos(th), np.sin(th), 0.02 * rng.normal(size=rod.nc)
         X1 = sysd.pd._operator_1(rod, c, s, la, reg)
         X = ls_operator(np.stack([c, -s, la]), reg)
@@ -155,7 +168,7 @@ def _imports(path: pathlib.Path, module: str, is_pkg: bool, package: str = "vp_m
         names = []
         if isinstance(node, ast.ImportFrom):
             if node.level:
-                base = here[:len(here) - (node.level - 1)] if node.level > 1 else here
+                base = here[: len(here) - (node.level - 1)] if node.level > 1 else here
                 mod = ".".join(base + ([node.module] if node.module else []))
             else:
                 mod = node.module or ""
@@ -164,7 +177,7 @@ def _imports(path: pathlib.Path, module: str, is_pkg: bool, package: str = "vp_m
             names = [a.name for a in node.names]
         for n in names:
             if n.startswith(package + "."):
-                out.add(n[len(package) + 1:])
+                out.add(n[len(package) + 1 :])
     return out
 
 
@@ -203,10 +216,13 @@ def test_no_import_circle_in_vp_model():
             visit(m, [])
 
 
-def test_modules_over_400_lines_say_why():
-    root = pathlib.Path(vp_model.__file__).parent
-    for p in root.glob("*.py"):
-        text = p.read_text()
-        if text.count("\n") > 410:
-            doc = ast.get_docstring(ast.parse(text)) or ""
-            assert "lines" in doc and "one module" in doc, f"{p.name}: {text.count(chr(10))} lines, no reason given"
+def test_no_module_over_450_lines():
+    """The renovation's rule: small modules named for what they do (docs/ARCHITECTURE.md)."""
+    root = pathlib.Path(vp_model.__file__).parent.parent
+    long = {}
+    for pkg in ("vp_model", "fea_reference", "meshes", "validation"):
+        for p in (root / pkg).rglob("*.py"):
+            n = p.read_text().count("\n")
+            if n > 450:
+                long[str(p.relative_to(root))] = n
+    assert not long, f"modules over 450 lines: {long}"

@@ -12,25 +12,32 @@ import functools
 import numpy as np
 import pytest
 
-from vp_model import (ConvergenceError, Friction, InputError, LoadCase, Lumping, VPOptions, prototype,
-                      solve_static)
+from vp_model import ConvergenceError, Friction, InputError, LoadCase, Lumping, VPOptions, prototype, solve_static
 from vp_model.coupled import coupled_system
 from vp_model.coupled.statics import initial_guess
 
 DESIGN = prototype()
-LUMP = Lumping(mass="geometry", inertia="geometry", wire="tributary")   # the reference's gravity
+LUMP = Lumping(mass="geometry", inertia="geometry", wire="tributary")  # the reference's gravity
 STRAIGHT_TIP = np.array([0.0, 0.0, 0.24])
-PAPER_CASES = {"rod11-10N": {"1-1": 10.0}, "rod11-20N": {"1-1": 20.0}, "rod11-30N": {"1-1": 30.0},
-               "rod22-5N": {"2-2": 5.0}, "rod22-10N": {"2-2": 10.0}, "rod22-15N": {"2-2": 15.0},
-               "rod22-30N": {"2-2": 30.0}, "rod11-25N-rod22-5N": {"1-1": 25.0, "2-2": 5.0},
-               "rod11-25N-rod22-10N": {"1-1": 25.0, "2-2": 10.0}, "rod11-25N-rod22-15N": {"1-1": 25.0, "2-2": 15.0}}
+PAPER_CASES = {
+    "rod11-10N": {"1-1": 10.0},
+    "rod11-20N": {"1-1": 20.0},
+    "rod11-30N": {"1-1": 30.0},
+    "rod22-5N": {"2-2": 5.0},
+    "rod22-10N": {"2-2": 10.0},
+    "rod22-15N": {"2-2": 15.0},
+    "rod22-30N": {"2-2": 30.0},
+    "rod11-25N-rod22-5N": {"1-1": 25.0, "2-2": 5.0},
+    "rod11-25N-rod22-10N": {"1-1": 25.0, "2-2": 10.0},
+    "rod11-25N-rod22-15N": {"1-1": 25.0, "2-2": 15.0},
+}
 
 
 def coupled(holes="tied", **kw):
     return VPOptions(contact="coupled", holes=holes, lumping=LUMP, **kw)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference(tensions: tuple, holes: str, g: float, mu: float = 0.0) -> np.ndarray:
     """Tip of the rods reference (m), cached for the module."""
     from fea_reference.rods import RodsOptions
@@ -49,27 +56,28 @@ def tip(tensions: dict, g: float, opts: VPOptions) -> np.ndarray:
 
 # --- against the reference ------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("holes", ["tied", "free"])
 def test_rod11_30N_within_one_percent_of_the_same_hole_reference(holes):
     """Table 2's rod 1-1 30 N case with gravity, one subsegment: the paper's contact errs ~8-10 %."""
     ref = reference((("1-1", 30.0),), holes, 9.81)
     defl = np.linalg.norm(ref - STRAIGHT_TIP)
     err = np.linalg.norm(tip({"1-1": 30.0}, 9.81, coupled(holes)) - ref)
-    assert err < 0.01 * defl                      # measured 0.16 % tied, 0.78 % free
+    assert err < 0.01 * defl  # measured 0.16 % tied, 0.78 % free
     paper = np.linalg.norm(tip({"1-1": 30.0}, 9.81, VPOptions(contact="paper", lumping=LUMP)) - ref)
-    assert paper > 5 * err                        # the paper's contact solution is the error
+    assert paper > 5 * err  # the paper's contact solution is the error
 
 
 def test_tied_refined_meets_the_tied_reference_to_0p1_mm():
     ref = reference((("1-1", 30.0),), "tied", 9.81)
     err = np.linalg.norm(tip({"1-1": 30.0}, 9.81, coupled("tied", subsegments=4)) - ref)
-    assert err < 1e-4                             # measured 0.031 mm
+    assert err < 1e-4  # measured 0.031 mm
 
 
 def test_rod22_30N_free_holes_within_one_percent():
     ref = reference((("2-2", 30.0),), "free", 0.0)
     err = np.linalg.norm(tip({"2-2": 30.0}, 0.0, coupled("free")) - ref)
-    assert err < 0.01 * np.linalg.norm(ref - STRAIGHT_TIP)     # measured 0.65 %
+    assert err < 0.01 * np.linalg.norm(ref - STRAIGHT_TIP)  # measured 0.65 %
 
 
 def test_gravity_response_of_rod21_points_the_right_way():
@@ -86,14 +94,15 @@ def test_gravity_response_of_rod21_points_the_right_way():
     cos = d_cpl @ d_ref / np.linalg.norm(d_cpl) / np.linalg.norm(d_ref)
     assert cos > 0.999
     assert abs(np.linalg.norm(d_cpl) / np.linalg.norm(d_ref) - 1) < 0.02
-    assert np.linalg.norm(d_cpl - d_ref) < 1e-4                  # measured 0.06 mm
+    assert np.linalg.norm(d_cpl - d_ref) < 1e-4  # measured 0.06 mm
     paper = VPOptions(contact="paper", lumping=LUMP)
     d_pap = tip(ten, 9.81, paper) - tip(ten, 0.0, paper)
-    assert d_pap[0] > 0 > d_ref[0]                                # the paper's answer: the wrong way
+    assert d_pap[0] > 0 > d_ref[0]  # the paper's answer: the wrong way
     assert np.linalg.norm(d_pap - d_ref) > 5e-3
 
 
 # --- convergence everywhere ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("holes", ["tied", "free"])
 @pytest.mark.parametrize("g", [9.81, 0.0])
@@ -117,9 +126,9 @@ def test_table2_friction_iteration_converges(holes):
         # a sliding direction re-taken after the first pass (free holes, near-stick holes of
         # the unloaded rods) restarts the contraction once; from there errors shrink each pass
         k0 = 1 if fi["sign_flips"] else 0
-        assert np.all(e[k0 + 1:k0 + 4] < 0.5 * e[k0:k0 + 3])
+        assert np.all(e[k0 + 1 : k0 + 4] < 0.5 * e[k0 : k0 + 3])
         rod = r.details["rods"][next(iter(ten))]
-        assert rod["end_tension_n"] < 0.95 * 30.0          # friction takes tension off the rod
+        assert rod["end_tension_n"] < 0.95 * 30.0  # friction takes tension off the rod
 
 
 def test_friction_at_100N_ramps_the_friction_forces_and_converges():
@@ -156,6 +165,7 @@ def test_raise_on_failure_and_report():
 
 # --- consistency ------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("planar", [True, False])
 def test_jacobian_matches_finite_differences(planar):
     opts = coupled("free")
@@ -172,7 +182,9 @@ def test_jacobian_matches_finite_differences(planar):
     for k in cols:
         e = np.zeros(sysm.n)
         e[k] = h
-        fd = (np.real(sysm.residual((x + e)[None], ten, g)[0]) - np.real(sysm.residual((x - e)[None], ten, g)[0])) / (2 * h)
+        fd = (np.real(sysm.residual((x + e)[None], ten, g)[0]) - np.real(sysm.residual((x - e)[None], ten, g)[0])) / (
+            2 * h
+        )
         assert np.allclose(J[:, k], fd, rtol=1e-5, atol=1e-7 * np.abs(J).max())
 
 
@@ -186,7 +198,7 @@ def test_residual_is_the_potential_gradient_plus_contact_forces():
     g = load.gravity_vector_m_s2
     x = 0.5 * np.random.default_rng(2).standard_normal(sysm.n)
     x[sysm.len_idx[sysm.len_idx >= 0]] = 0.03 + 1e-3 * x[sysm.len_idx[sysm.len_idx >= 0]]
-    x[sysm.n_primal:] = 0.0
+    x[sysm.n_primal :] = 0.0
 
     def potential(xx):
         q, b, gm, ell, _, _ = sysm.unpack(xx[None])
@@ -234,10 +246,10 @@ def test_end_tension_and_friction_drop():
     rod0, rod1 = r0.details["rods"]["1-1"], r1.details["rods"]["1-1"]
     assert abs(rod0["end_tension_n"] / 30.0 - 1) < 0.02
     drop = rod0["end_tension_n"] - rod1["end_tension_n"]
-    assert abs(drop / np.sum(rod1["friction_n"]) - 1) < 0.1          # measured 5 %
+    assert abs(drop / np.sum(rod1["friction_n"]) - 1) < 0.1  # measured 5 %
     F = r0.contact_forces_n["1-1"]
     assert F.shape == (4, 3)
-    assert np.all(F[:3, 0] < 0)             # the holes push the rod (at +x) toward the axis
+    assert np.all(F[:3, 0] < 0)  # the holes push the rod (at +x) toward the axis
     assert rod0["pull_in_m"] > 0 and rod1["pull_in_m"] < rod0["pull_in_m"]
 
 
@@ -255,9 +267,16 @@ def test_default_contact_is_coupled_free_and_the_paper_contact_has_its_name():
 
 # --- bad input ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kw,field", [({"contact": "exact"}, "contact"), ({"holes": "loose"}, "holes"),
-                                      ({"contact": "paper", "holes": "free"}, "holes"),
-                                      ({"contact": "coupled", "rod_subsegments": 1}, "rod_subsegments")])
+
+@pytest.mark.parametrize(
+    "kw,field",
+    [
+        ({"contact": "exact"}, "contact"),
+        ({"holes": "loose"}, "holes"),
+        ({"contact": "paper", "holes": "free"}, "holes"),
+        ({"contact": "coupled", "rod_subsegments": 1}, "rod_subsegments"),
+    ],
+)
 def test_bad_options_raise_input_error(kw, field):
     with pytest.raises(InputError) as e:
         VPOptions(**kw)
@@ -268,7 +287,7 @@ def test_bad_options_raise_input_error(kw, field):
 def test_zero_stiffness_rod_is_refused():
     seg = DESIGN.segments[0]
     mat = dataclasses.replace(seg.rod.material)
-    object.__setattr__(mat, "youngs_modulus_pa", 0.0)      # Material itself refuses E = 0
+    object.__setattr__(mat, "youngs_modulus_pa", 0.0)  # Material itself refuses E = 0
     seg2 = dataclasses.replace(seg, rod=dataclasses.replace(seg.rod, material=mat))
     design = dataclasses.replace(DESIGN, segments=(seg2,) + tuple(DESIGN.segments[1:]))
     with pytest.raises(InputError) as e:
@@ -277,6 +296,7 @@ def test_zero_stiffness_rod_is_refused():
 
 
 # --- heavy: sweeps and orders (pytest -m slow) ----------------------------------------------
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("holes", ["tied", "free"])
@@ -297,8 +317,13 @@ def test_tied_converges_to_the_tied_reference_with_subsegments():
     assert order > 0.8
 
 
-OUT_OF_PLANE = {"rod12-10N": {"1-2": 10.0}, "rod12-30N": {"1-2": 30.0}, "rod21-10N": {"2-1": 10.0},
-                "rod21-30N": {"2-1": 30.0}, "rod12-25N-rod21-10N": {"1-2": 25.0, "2-1": 10.0}}
+OUT_OF_PLANE = {
+    "rod12-10N": {"1-2": 10.0},
+    "rod12-30N": {"1-2": 30.0},
+    "rod21-10N": {"2-1": 10.0},
+    "rod21-30N": {"2-1": 30.0},
+    "rod12-25N-rod21-10N": {"1-2": 25.0, "2-1": 10.0},
+}
 
 
 @pytest.mark.slow

@@ -66,7 +66,7 @@ def test_simulation_started_at_the_static_equilibrium_stays_there():
 def test_simulation_from_straight_moves_toward_the_pulled_rod():
     r = simulate(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 0.05, options=OPTS, method="newmark", energy=False)
     assert r.success
-    assert r.disk_positions_m[-1, -1, 0] > 5e-3            # the tip swings toward +x (rod 1-1)
+    assert r.disk_positions_m[-1, -1, 0] > 5e-3  # the tip swings toward +x (rod 1-1)
 
 
 def test_friction_dissipates_and_the_swing_decays():
@@ -75,14 +75,25 @@ def test_friction_dissipates_and_the_swing_decays():
     last 0.3 s of 1 s: 0.84 of the first 0.3 s; the paper contact's 0.77; friction work 6.8 mJ
     against the paper contact's 6.4 mJ); mu -> 0 is the frictionless run."""
     load = LoadCase(tensions_n={"1-1": 10.0})
-    r = simulate(DESIGN, load, 1.0, options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
-                 method="newmark")
+    r = simulate(
+        DESIGN,
+        load,
+        1.0,
+        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
+        method="newmark",
+    )
     Wf = r.friction_work_j
     assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
     x = r.disk_positions_m[:, -1, 0]
     assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])
-    a = simulate(DESIGN, load, 0.1, options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=1e-9)),
-                 method="newmark", energy=False)
+    a = simulate(
+        DESIGN,
+        load,
+        0.1,
+        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=1e-9)),
+        method="newmark",
+        energy=False,
+    )
     b = simulate(DESIGN, load, 0.1, options=OPTS, method="newmark", energy=False)
     assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7
 
@@ -92,8 +103,14 @@ def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
     (-K_cy K_yy^-1 dR_y/dphi) times d phi/d q-dot, against central differences in q-dot."""
     model = cached_model(DESIGN, 1, OPTS.lumping)
     load = LoadCase(tensions_n={"2-2": 10.0})
-    cd = CoupledDynamics(model, load.tension_vector(DESIGN), load.gravity_vector_m_s2,
-                         coupled_system(DESIGN, OPTS, True), planar=True, friction=Friction(mu=0.22))
+    cd = CoupledDynamics(
+        model,
+        load.tension_vector(DESIGN),
+        load.gravity_vector_m_s2,
+        coupled_system(DESIGN, OPTS, True),
+        planar=True,
+        friction=Friction(mu=0.22),
+    )
     X = np.concatenate([np.linspace(-1, -2, 8), 0.05 * np.ones(8)])
     cd.rhs(0.0, X)
     J = cd.jac(0.0, X)
@@ -103,7 +120,7 @@ def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
         e[k] = h
         fd = (cd.rhs(0.0, X + e) - cd.rhs(0.0, X - e)) / (2 * h)
         assert np.allclose(J[:, k], fd, rtol=1e-4, atol=1e-6 * np.abs(J[8:, 8:]).max() + 1e-9)
-    assert np.abs(J[8:, 8:]).max() > 0          # friction damps: the rate columns are not zero
+    assert np.abs(J[8:, 8:]).max() > 0  # friction damps: the rate columns are not zero
 
 
 def test_modes_with_friction_keep_the_frequencies_and_report_damping():

@@ -3,9 +3,16 @@
 import numpy as np
 import pytest
 
-from vp_model.kinematics import (chain_kinematics, chain_kinematics_planar, frame_accelerations,
-                                 frame_velocities, generalised_forces, local_kinematics,
-                                 partial_velocity_matrices, series_functions)
+from vp_model.kinematics import (
+    chain_kinematics,
+    chain_kinematics_planar,
+    frame_accelerations,
+    frame_velocities,
+    generalised_forces,
+    local_kinematics,
+    partial_velocity_matrices,
+    series_functions,
+)
 
 L0 = 0.03
 

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
+from vp_model.dynamics.modes import fft_peak, linearise, vp_modes
 from vp_model.dynamics.simulation import SingularMassError
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
-from vp_model.dynamics.modes import fft_peak, linearise, vp_modes
 
 DESIGN = prototype()
 
@@ -44,13 +43,17 @@ def test_planar_modes_are_the_in_plane_subset():
 
 def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
     geo = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True).frequencies_hz[0]
-    t1 = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True,
-                  lumping=Lumping(inertia="table1")).frequencies_hz[0]
+    t1 = vp_modes(
+        DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True, lumping=Lumping(inertia="table1")
+    ).frequencies_hz[0]
     assert t1 < geo
     lump = Lumping(wire="tributary")
-    f = [vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=1, planar=True, subsegments=n,
-                  lumping=lump).frequencies_hz[0]
-         for n in (1, 2, 4)]
+    f = [
+        vp_modes(
+            DESIGN, LoadCase(), contact="paper", n_modes=1, planar=True, subsegments=n, lumping=lump
+        ).frequencies_hz[0]
+        for n in (1, 2, 4)
+    ]
     assert abs(f[2] - f[1]) < abs(f[1] - f[0])
     # the time integration cannot use a singular M_wgt (massless frames) and says so;
     # the modes handle it (test_massless_frames_are_handled_and_converge_at_second_order)
@@ -63,8 +66,9 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
 
 
 def test_tensioned_modes_use_the_general_eigensolver_and_friction_damps():
-    r = vp_modes(DESIGN, LoadCase(tensions_n={"2-2": 10.0}), contact="paper", n_modes=2, planar=True,
-                 friction=Friction(mu=0.3))
+    r = vp_modes(
+        DESIGN, LoadCase(tensions_n={"2-2": 10.0}), contact="paper", n_modes=2, planar=True, friction=Friction(mu=0.3)
+    )
     assert r.details["stiffness_asymmetry"] > 1e-9 and "eig " in r.details["method"]
     damped = r.details["damped_modes"]
     assert damped and 0 < damped[0]["damping_ratio"] < 1
@@ -88,8 +92,8 @@ def test_massless_frames_are_handled_and_converge_at_second_order():
     """wire='paper' with subsegments > 1 leaves frames massless (M_wgt singular): the modes
     come from M x = K x / omega^2 with the infinite-frequency directions dropped."""
     from vp_model.design import prototype
-    from vp_model.lumping import Lumping
     from vp_model.dynamics.modes import vp_modes
+    from vp_model.lumping import Lumping
 
     f1 = []
     for n in (1, 2, 4, 8):

@@ -5,10 +5,10 @@ import pytest
 
 from vp_model.contact import Friction
 from vp_model.design import prototype
-from vp_model.statics.literal import solve_static_literal
 from vp_model.loadcase import LoadCase
 from vp_model.lumping import Lumping
 from vp_model.results import ConvergenceError
+from vp_model.statics.literal import solve_static_literal
 from vp_model.statics.solve import solve_static
 
 from validation.cases import PAPER_MU_ESTIMATE, STATIC_CASES
@@ -110,8 +110,9 @@ def test_friction_tolerance_mode_converges_to_fixed_point():
 def test_subsegment_refinement_converges_at_second_order():
     xs = []
     for n in (1, 2, 4, 8):
-        r = solve_static(DESIGN, LoadCase(), contact="paper", subsegments=n,
-                         lumping=Lumping(wire="tributary", mass="geometry"))
+        r = solve_static(
+            DESIGN, LoadCase(), contact="paper", subsegments=n, lumping=Lumping(wire="tributary", mass="geometry")
+        )
         assert r.converged and r.dofs == 8 * n
         xs.append(r.tip_position_m[0])
     d = np.abs(np.diff(xs))
@@ -142,8 +143,15 @@ def test_failure_is_reported_not_hidden():
     r = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.3), max_iterations=1, continuation=False)
     assert not r.converged and "failed" in r.message and "residual" in r.message
     with pytest.raises(ConvergenceError) as exc:
-        solve_static(DESIGN, load, contact="paper", friction=Friction(mu=0.3), max_iterations=1, continuation=False,
-                     raise_on_failure=True)
+        solve_static(
+            DESIGN,
+            load,
+            contact="paper",
+            friction=Friction(mu=0.3),
+            max_iterations=1,
+            continuation=False,
+            raise_on_failure=True,
+        )
     assert exc.value.iterations >= 1 and exc.value.residual > 0
 
 
@@ -167,13 +175,15 @@ def test_general_design_three_segments_four_rods():
     from vp_model.design import RobotDesign
 
     base = DESIGN.segments[0]
-    seg = dataclasses.replace(base, n_disks=3, n_rods=4, published_disk_mass_kg=None,
-                              published_radial_inertia_kg_m2=None)
+    seg = dataclasses.replace(
+        base, n_disks=3, n_rods=4, published_disk_mass_kg=None, published_radial_inertia_kg_m2=None
+    )
     d3 = RobotDesign(segments=(seg, seg, dataclasses.replace(seg, disk_spacing_m=0.025)))
     assert len(d3.rods) == 12 and d3.rods[4].name == "2-1"
     rod = d3.rod("3-1")
-    r = solve_static(d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), contact="paper",
-                     friction=Friction(mu=0.1))
+    r = solve_static(
+        d3, LoadCase(tensions_n={"3-1": 2.0}, gravity_m_s2=0.0), contact="paper", friction=Friction(mu=0.1)
+    )
     assert r.converged and not r.details["planar"]
     assert r.details["contact_forces"]["3-1"]["disks"] == list(range(1, 9))
     k = np.hypot(r.curvatures_per_m[:, 0], r.curvatures_per_m[:, 1])

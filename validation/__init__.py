@@ -10,13 +10,22 @@ from __future__ import annotations
 import importlib
 
 _FACE = {
-    "MODELS": "validation.registry", "ModelSpec": "validation.registry", "get_model": "validation.registry",
-    "register_model": "validation.registry", "model_names": "validation.registry",
-    "STATIC_CASES": "validation.cases", "DYNAMIC_CASES": "validation.cases", "PUBLISHED": "validation.cases",
-    "get_case": "validation.cases", "PAPER_MU_ESTIMATE": "validation.cases",
-    "STUDIES": "validation.studies", "Context": "validation.studies", "run_study": "validation.studies",
+    "MODELS": "validation.registry",
+    "ModelSpec": "validation.registry",
+    "get_model": "validation.registry",
+    "register_model": "validation.registry",
+    "model_names": "validation.registry",
+    "STATIC_CASES": "validation.cases",
+    "DYNAMIC_CASES": "validation.cases",
+    "PUBLISHED": "validation.cases",
+    "get_case": "validation.cases",
+    "PAPER_MU_ESTIMATE": "validation.cases",
+    "STUDIES": "validation.studies",
+    "Context": "validation.studies",
+    "run_study": "validation.studies",
     "build_report": "validation.report",
-    "position_errors": "validation.metrics", "fit_convergence": "validation.metrics",
+    "position_errors": "validation.metrics",
+    "fit_convergence": "validation.metrics",
 }
 
 __all__ = sorted(_FACE)

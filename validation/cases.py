@@ -6,8 +6,21 @@ from dataclasses import dataclass
 
 from vp_model.loadcase import LoadCase
 
-__all__ = ["PAPER_MU_ESTIMATE", "Case", "STATIC_CASES", "DYNAMIC_CASES", "FRICTION_CASES", "get_case", "list_cases",
-           "PublishedNumber", "PUBLISHED", "TABLE2", "TABLE3", "PAPER_FFT_RECORD_S", "published"]
+__all__ = [
+    "PAPER_MU_ESTIMATE",
+    "Case",
+    "STATIC_CASES",
+    "DYNAMIC_CASES",
+    "FRICTION_CASES",
+    "get_case",
+    "list_cases",
+    "PublishedNumber",
+    "PUBLISHED",
+    "TABLE2",
+    "TABLE3",
+    "PAPER_FFT_RECORD_S",
+    "published",
+]
 
 
 #: Friction coefficient used for the paper's cases.  Table 1's value was lost.  The Table 2
@@ -35,28 +48,34 @@ def _case(name: str, tensions: dict[str, float], source: str, description: str, 
     return Case(name, LoadCase(tensions_n=tensions, name=name), source, description, start)
 
 
-STATIC_CASES: dict[str, Case] = {c.name: c for c in [
-    _case("zero-actuation", {}, "Sec. 6.5, Fig. 13", "gravity only, rods slack", start="straight"),
-    _case("rod11-10N", {"1-1": 10.0}, "Secs. 6.4, 6.6; Figs. 11, 16", "rod 1-1 pulled with 10 N"),
-    _case("rod11-20N", {"1-1": 20.0}, "Sec. 6.6, Fig. 16", "rod 1-1 pulled with 20 N"),
-    _case("rod11-30N", {"1-1": 30.0}, "Secs. 6.2, 6.6; Table 2, Figs. 7a, 16, 17", "rod 1-1 pulled with 30 N"),
-    _case("rod22-5N", {"2-2": 5.0}, "Sec. 6.6, Fig. 18", "rod 2-2 pulled with 5 N"),
-    _case("rod22-10N", {"2-2": 10.0}, "Secs. 6.4, 6.6; Table 3, Figs. 12, 18", "rod 2-2 pulled with 10 N"),
-    _case("rod22-15N", {"2-2": 15.0}, "Sec. 6.6, Fig. 18", "rod 2-2 pulled with 15 N"),
-    _case("rod22-30N", {"2-2": 30.0}, "Sec. 6.2; Table 2, Fig. 7b", "rod 2-2 pulled with 30 N"),
-    _case("rod11-25N-rod22-5N", {"1-1": 25.0, "2-2": 5.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 5 N"),
-    _case("rod11-25N-rod22-10N", {"1-1": 25.0, "2-2": 10.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 10 N"),
-    _case("rod11-25N-rod22-15N", {"1-1": 25.0, "2-2": 15.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 15 N"),
-]}
+STATIC_CASES: dict[str, Case] = {
+    c.name: c
+    for c in [
+        _case("zero-actuation", {}, "Sec. 6.5, Fig. 13", "gravity only, rods slack", start="straight"),
+        _case("rod11-10N", {"1-1": 10.0}, "Secs. 6.4, 6.6; Figs. 11, 16", "rod 1-1 pulled with 10 N"),
+        _case("rod11-20N", {"1-1": 20.0}, "Sec. 6.6, Fig. 16", "rod 1-1 pulled with 20 N"),
+        _case("rod11-30N", {"1-1": 30.0}, "Secs. 6.2, 6.6; Table 2, Figs. 7a, 16, 17", "rod 1-1 pulled with 30 N"),
+        _case("rod22-5N", {"2-2": 5.0}, "Sec. 6.6, Fig. 18", "rod 2-2 pulled with 5 N"),
+        _case("rod22-10N", {"2-2": 10.0}, "Secs. 6.4, 6.6; Table 3, Figs. 12, 18", "rod 2-2 pulled with 10 N"),
+        _case("rod22-15N", {"2-2": 15.0}, "Sec. 6.6, Fig. 18", "rod 2-2 pulled with 15 N"),
+        _case("rod22-30N", {"2-2": 30.0}, "Sec. 6.2; Table 2, Fig. 7b", "rod 2-2 pulled with 30 N"),
+        _case("rod11-25N-rod22-5N", {"1-1": 25.0, "2-2": 5.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 5 N"),
+        _case("rod11-25N-rod22-10N", {"1-1": 25.0, "2-2": 10.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 10 N"),
+        _case("rod11-25N-rod22-15N", {"1-1": 25.0, "2-2": 15.0}, "Sec. 6.6, Fig. 19", "rod 1-1 25 N with rod 2-2 15 N"),
+    ]
+}
 
 #: Dynamic cases of Sec. 6.3: steps applied at t = 0.
 DYNAMIC_CASES: dict[str, Case] = {
-    "zero-actuation": _case("zero-actuation", {}, "Sec. 6.3, Fig. 8", "released from straight, rods slack",
-                            start="straight"),
-    "rod11-10N": _case("rod11-10N", {"1-1": 10.0}, "Sec. 6.3, Fig. 9",
-                       "10 N step on rod 1-1 from the zero-actuation equilibrium"),
-    "rod22-10N": _case("rod22-10N", {"2-2": 10.0}, "Sec. 6.3, Fig. 10",
-                       "10 N step on rod 2-2 from the zero-actuation equilibrium"),
+    "zero-actuation": _case(
+        "zero-actuation", {}, "Sec. 6.3, Fig. 8", "released from straight, rods slack", start="straight"
+    ),
+    "rod11-10N": _case(
+        "rod11-10N", {"1-1": 10.0}, "Sec. 6.3, Fig. 9", "10 N step on rod 1-1 from the zero-actuation equilibrium"
+    ),
+    "rod22-10N": _case(
+        "rod22-10N", {"2-2": 10.0}, "Sec. 6.3, Fig. 10", "10 N step on rod 2-2 from the zero-actuation equilibrium"
+    ),
 }
 
 
@@ -85,6 +104,7 @@ PAPER_FFT_RECORD_S = 2.56
 
 # --- every published number (docs/READING-NOTES.md), declared with its source ----------------
 
+
 @dataclass(frozen=True)
 class PublishedNumber:
     """One number printed in the paper, with where it comes from and how we answer it.
@@ -111,9 +131,19 @@ class PublishedNumber:
 
 def _t2(col: str, values: list[float]) -> list[PublishedNumber]:
     rod = {"T11": "1-1", "T22": "2-2"}[col]
-    return [PublishedNumber(f"table2-{col}-it{k}", f"contact force error after iteration {k}, T_{rod} = 30 N",
-                            v, "%", f"Table 2 (Sec. 6.2), iteration {k}", "friction", f"{col}-30N", k)
-            for k, v in enumerate(values, start=1)]
+    return [
+        PublishedNumber(
+            f"table2-{col}-it{k}",
+            f"contact force error after iteration {k}, T_{rod} = 30 N",
+            v,
+            "%",
+            f"Table 2 (Sec. 6.2), iteration {k}",
+            "friction",
+            f"{col}-30N",
+            k,
+        )
+        for k, v in enumerate(values, start=1)
+    ]
 
 
 #: Table 2: maximum contact-force magnitude error (%) per iteration relative to iteration 10.
@@ -125,66 +155,178 @@ TABLE2 = {
 #: Table 3: dynamic steady state vs static equilibrium, rod 2-2 at 10 N, paper % per disk 1..8.
 TABLE3 = [0.0735, 0.0684, 0.0502, 0.2448, 0.5221, 0.9805, 1.5957, 2.2165]
 
-PUBLISHED: tuple[PublishedNumber, ...] = tuple([
-    # Table 1 and Sec. 6.6: inputs the design must hold
-    PublishedNumber("table1-mass-P", "lumped disk mass, proximal", 2.869e-3, "kg", "Table 1", "input"),
-    PublishedNumber("table1-mass-D", "lumped disk mass, distal", 2.269e-3, "kg", "Table 1", "input"),
-    PublishedNumber("table1-J", "core and rod second moment of area", 5.743e-14, "m^4", "Table 1", "input"),
-    PublishedNumber("table1-E", "core and rod Young's modulus", 2.100e11, "Pa", "Table 1", "input"),
-    PublishedNumber("table1-rh", "routing hole radius", 12.5e-3, "m", "Table 1", "input"),
-    PublishedNumber("table1-dsat", "saturation velocity d_sat", 0.05, "m/s", "Table 1, Sec. 4.5", "input"),
-    PublishedNumber("table1-Ixx-P", "radial moment of inertia, proximal (printed)", 7.690e-6, "kg m^2",
-                    "Table 1", "input", note="doubtful: about 30x the geometric value"),
-    PublishedNumber("table1-Ixx-D", "radial moment of inertia, distal (printed)", 3.894e-6, "kg m^2",
-                    "Table 1", "input", note="doubtful: about 30x the geometric value"),
-    PublishedNumber("sec66-L0", "disk spacing L_0", 30e-3, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec66-d", "core and rod diameter", 1.04e-3, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec66-length", "core length", 0.240, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec66-disk-d", "disk diameter", 30e-3, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec66-disk-t", "disk thickness", 2e-3, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec66-hole-d", "routing hole diameter", 1.75e-3, "m", "Sec. 6.6", "input"),
-    PublishedNumber("sec61-beta0", "initial curvature of zero-actuation runs (avoids k = 0)", -0.001, "1/m",
-                    "Sec. 6.1", "stability", "zero-actuation"),
-    # Sec. 6.2 and Table 2
-    *_t2("T11", TABLE2["T11"]),
-    *_t2("T22", TABLE2["T22"]),
-    PublishedNumber("sec62-iterations", "friction iterations used (< 1 % error)", 6, "-", "Sec. 6.2", "friction"),
-    PublishedNumber("sec62-max-tension", "largest rod tension simulated and tested", 30.0, "N", "Sec. 6.2",
-                    "input"),
-    # Fig. 8
-    PublishedNumber("fig8-tip-p2p", "zero-actuation tip oscillation, peak to peak", 9.48e-3, "m",
-                    "Fig. 8 caption", "oscillation", "zero-actuation"),
-    PublishedNumber("fig8-tip-mean", "zero-actuation tip oscillation centre x", -4.74e-3, "m",
-                    "Fig. 8 caption", "oscillation", "zero-actuation"),
-    # Sec. 6.4, Table 3
-    PublishedNumber("sec64-rod11-10N", "static vs dynamic steady state, max disk error (disk 8)", 0.2939, "%",
-                    "Sec. 6.4, Fig. 11", "dynamic-vs-static", "rod11-10N", 8),
-    *[PublishedNumber(f"table3-disk{k}", f"static vs dynamic steady state, disk {k}", v, "%",
-                      f"Table 3, disk {k}", "dynamic-vs-static", "rod22-10N", k)
-      for k, v in enumerate(TABLE3, start=1)],
-    PublishedNumber("table3-mm", "static vs dynamic steady state, disk 8 in mm", 5.3e-3, "m",
-                    "Sec. 6.4 text beside Table 3", "dynamic-vs-static", "rod22-10N", 8,
-                    note="2.2165 % of the disk's ~239 mm distance from the base"),
-    # Sec. 6.5
-    PublishedNumber("sec65-vp-vs-fea", "VP static vs static FEA, zero actuation, max disk error", 0.2958, "%",
-                    "Sec. 6.5, Fig. 13", "fea", "zero-actuation"),
-    PublishedNumber("sec65-f1-vp", "fundamental frequency, VP dynamics (FFT)", 7.81, "Hz", "Sec. 6.5, Fig. 14",
-                    "frequency", "zero-actuation", note="20 bins of 1/2.56 s"),
-    PublishedNumber("sec65-f1-fea", "fundamental frequency, COMSOL dynamic FEA (FFT)", 9.76, "Hz",
-                    "Sec. 6.5, Fig. 14", "frequency", "zero-actuation", note="25 bins of 1/2.56 s"),
-    PublishedNumber("sec65-fea-elements", "COMSOL mesh size ('Fine')", 6964, "elements", "Sec. 6.5", "size"),
-    PublishedNumber("sec44-coords", "VP static model coordinates", 16, "-", "Secs. 4.4, 3.1", "size"),
-    PublishedNumber("sec65-states", "VP dynamic model states", 32, "-", "Sec. 6.5", "size"),
-    # Sec. 6.6 experiments
-    PublishedNumber("sec66-exp-rod11", "experiment vs static VP, max disk error (disk 8, rod 1-1 30 N)", 4.89,
-                    "%", "Sec. 6.6, Figs. 16-17", "experiment", "rod11-30N", 8),
-    PublishedNumber("sec66-exp-rod22", "experiment vs static VP, max disk error (disk 8, rod 2-2 10 N)", 5.53,
-                    "%", "Sec. 6.6, Fig. 18", "experiment", "rod22-10N", 8),
-    PublishedNumber("sec66-exp-mixed", "experiment vs static VP, max disk error (disk 7, 25 N + 5 N)", 8.02,
-                    "%", "Sec. 6.6, Fig. 19", "experiment", "rod11-25N-rod22-5N", 7),
-    PublishedNumber("sec66-curvature-error", "image-processing curvature error", 1.637, "%", "Sec. 6.6",
-                    "experiment"),
-])
+PUBLISHED: tuple[PublishedNumber, ...] = tuple(
+    [
+        # Table 1 and Sec. 6.6: inputs the design must hold
+        PublishedNumber("table1-mass-P", "lumped disk mass, proximal", 2.869e-3, "kg", "Table 1", "input"),
+        PublishedNumber("table1-mass-D", "lumped disk mass, distal", 2.269e-3, "kg", "Table 1", "input"),
+        PublishedNumber("table1-J", "core and rod second moment of area", 5.743e-14, "m^4", "Table 1", "input"),
+        PublishedNumber("table1-E", "core and rod Young's modulus", 2.100e11, "Pa", "Table 1", "input"),
+        PublishedNumber("table1-rh", "routing hole radius", 12.5e-3, "m", "Table 1", "input"),
+        PublishedNumber("table1-dsat", "saturation velocity d_sat", 0.05, "m/s", "Table 1, Sec. 4.5", "input"),
+        PublishedNumber(
+            "table1-Ixx-P",
+            "radial moment of inertia, proximal (printed)",
+            7.690e-6,
+            "kg m^2",
+            "Table 1",
+            "input",
+            note="doubtful: about 30x the geometric value",
+        ),
+        PublishedNumber(
+            "table1-Ixx-D",
+            "radial moment of inertia, distal (printed)",
+            3.894e-6,
+            "kg m^2",
+            "Table 1",
+            "input",
+            note="doubtful: about 30x the geometric value",
+        ),
+        PublishedNumber("sec66-L0", "disk spacing L_0", 30e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-d", "core and rod diameter", 1.04e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-length", "core length", 0.240, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-disk-d", "disk diameter", 30e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-disk-t", "disk thickness", 2e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-hole-d", "routing hole diameter", 1.75e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber(
+            "sec61-beta0",
+            "initial curvature of zero-actuation runs (avoids k = 0)",
+            -0.001,
+            "1/m",
+            "Sec. 6.1",
+            "stability",
+            "zero-actuation",
+        ),
+        # Sec. 6.2 and Table 2
+        *_t2("T11", TABLE2["T11"]),
+        *_t2("T22", TABLE2["T22"]),
+        PublishedNumber("sec62-iterations", "friction iterations used (< 1 % error)", 6, "-", "Sec. 6.2", "friction"),
+        PublishedNumber(
+            "sec62-max-tension", "largest rod tension simulated and tested", 30.0, "N", "Sec. 6.2", "input"
+        ),
+        # Fig. 8
+        PublishedNumber(
+            "fig8-tip-p2p",
+            "zero-actuation tip oscillation, peak to peak",
+            9.48e-3,
+            "m",
+            "Fig. 8 caption",
+            "oscillation",
+            "zero-actuation",
+        ),
+        PublishedNumber(
+            "fig8-tip-mean",
+            "zero-actuation tip oscillation centre x",
+            -4.74e-3,
+            "m",
+            "Fig. 8 caption",
+            "oscillation",
+            "zero-actuation",
+        ),
+        # Sec. 6.4, Table 3
+        PublishedNumber(
+            "sec64-rod11-10N",
+            "static vs dynamic steady state, max disk error (disk 8)",
+            0.2939,
+            "%",
+            "Sec. 6.4, Fig. 11",
+            "dynamic-vs-static",
+            "rod11-10N",
+            8,
+        ),
+        *[
+            PublishedNumber(
+                f"table3-disk{k}",
+                f"static vs dynamic steady state, disk {k}",
+                v,
+                "%",
+                f"Table 3, disk {k}",
+                "dynamic-vs-static",
+                "rod22-10N",
+                k,
+            )
+            for k, v in enumerate(TABLE3, start=1)
+        ],
+        PublishedNumber(
+            "table3-mm",
+            "static vs dynamic steady state, disk 8 in mm",
+            5.3e-3,
+            "m",
+            "Sec. 6.4 text beside Table 3",
+            "dynamic-vs-static",
+            "rod22-10N",
+            8,
+            note="2.2165 % of the disk's ~239 mm distance from the base",
+        ),
+        # Sec. 6.5
+        PublishedNumber(
+            "sec65-vp-vs-fea",
+            "VP static vs static FEA, zero actuation, max disk error",
+            0.2958,
+            "%",
+            "Sec. 6.5, Fig. 13",
+            "fea",
+            "zero-actuation",
+        ),
+        PublishedNumber(
+            "sec65-f1-vp",
+            "fundamental frequency, VP dynamics (FFT)",
+            7.81,
+            "Hz",
+            "Sec. 6.5, Fig. 14",
+            "frequency",
+            "zero-actuation",
+            note="20 bins of 1/2.56 s",
+        ),
+        PublishedNumber(
+            "sec65-f1-fea",
+            "fundamental frequency, COMSOL dynamic FEA (FFT)",
+            9.76,
+            "Hz",
+            "Sec. 6.5, Fig. 14",
+            "frequency",
+            "zero-actuation",
+            note="25 bins of 1/2.56 s",
+        ),
+        PublishedNumber("sec65-fea-elements", "COMSOL mesh size ('Fine')", 6964, "elements", "Sec. 6.5", "size"),
+        PublishedNumber("sec44-coords", "VP static model coordinates", 16, "-", "Secs. 4.4, 3.1", "size"),
+        PublishedNumber("sec65-states", "VP dynamic model states", 32, "-", "Sec. 6.5", "size"),
+        # Sec. 6.6 experiments
+        PublishedNumber(
+            "sec66-exp-rod11",
+            "experiment vs static VP, max disk error (disk 8, rod 1-1 30 N)",
+            4.89,
+            "%",
+            "Sec. 6.6, Figs. 16-17",
+            "experiment",
+            "rod11-30N",
+            8,
+        ),
+        PublishedNumber(
+            "sec66-exp-rod22",
+            "experiment vs static VP, max disk error (disk 8, rod 2-2 10 N)",
+            5.53,
+            "%",
+            "Sec. 6.6, Fig. 18",
+            "experiment",
+            "rod22-10N",
+            8,
+        ),
+        PublishedNumber(
+            "sec66-exp-mixed",
+            "experiment vs static VP, max disk error (disk 7, 25 N + 5 N)",
+            8.02,
+            "%",
+            "Sec. 6.6, Fig. 19",
+            "experiment",
+            "rod11-25N-rod22-5N",
+            7,
+        ),
+        PublishedNumber(
+            "sec66-curvature-error", "image-processing curvature error", 1.637, "%", "Sec. 6.6", "experiment"
+        ),
+    ]
+)
 
 
 def published(key: str) -> PublishedNumber:

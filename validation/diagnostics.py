@@ -58,7 +58,7 @@ def suspect_branch(result, design, load=None, contact: str = "paper") -> list[st
     forces = getattr(result, "contact_forces_n", None) or {}
     tensions = dict(load.tensions_n) if load is not None else {}
     for rod, F in forces.items():
-        F = np.asarray(F, float)[:-1]          # hole forces (the last row is the end-disk reaction)
+        F = np.asarray(F, float)[:-1]  # hole forces (the last row is the end-disk reaction)
         T = abs(tensions.get(rod, 0.0))
         if F.shape[0] < 3 or T == 0:
             continue
@@ -68,10 +68,12 @@ def suspect_branch(result, design, load=None, contact: str = "paper") -> list[st
         big = main[np.abs(main) > ALTERNATION_FRACTION * T]
         changes = int(np.sum(np.sign(big[:-1]) * np.sign(big[1:]) < 0))
         if changes >= MIN_SIGN_CHANGES:
-            out.append(f"contact forces on rod {rod} change sign {changes} times along the rod "
-                       f"({', '.join(f'{x:+.2f}' for x in main)} N for T = {T:g} N): the signature of the paper "
-                       "contact's near-singular least squares; the answer may be on a wrong branch (compare "
-                       "--contact-model coupled)")
+            out.append(
+                f"contact forces on rod {rod} change sign {changes} times along the rod "
+                f"({', '.join(f'{x:+.2f}' for x in main)} N for T = {T:g} N): the signature of the paper "
+                "contact's near-singular least squares; the answer may be on a wrong branch (compare "
+                "--contact-model coupled)"
+            )
     return out
 
 
@@ -102,5 +104,7 @@ def negative_stiffness(result, design, load, options) -> list[str]:
     neg = np.real(lam)[np.real(lam) < -1e-9 * scale]
     if neg.size == 0:
         return []
-    return [f"negative tangent stiffness at the solution ({neg.size} direction(s), down to {neg.min():.3g} "
-            "N m^2 per 1/m): an unstable equilibrium (the robot would buckle away from it)"]
+    return [
+        f"negative tangent stiffness at the solution ({neg.size} direction(s), down to {neg.min():.3g} "
+        "N m^2 per 1/m): an unstable equilibrium (the robot would buckle away from it)"
+    ]

@@ -67,10 +67,15 @@ class PositionErrors:
         return int(np.argmax(self.paper_percent)) + 1
 
     def to_dict(self) -> dict:
-        return {"mm": self.mm.tolist(), "paper_percent": self.paper_percent.tolist(),
-                "deflection_percent": self.deflection_percent.tolist(), "max_mm": self.max_mm,
-                "max_paper_percent": self.max_paper_percent,
-                "max_deflection_percent": self.max_deflection_percent, "worst_disk": self.worst_disk}
+        return {
+            "mm": self.mm.tolist(),
+            "paper_percent": self.paper_percent.tolist(),
+            "deflection_percent": self.deflection_percent.tolist(),
+            "max_mm": self.max_mm,
+            "max_paper_percent": self.max_paper_percent,
+            "max_deflection_percent": self.max_deflection_percent,
+            "worst_disk": self.worst_disk,
+        }
 
 
 def paper_percent(p, p_ref) -> np.ndarray:
@@ -169,8 +174,14 @@ class ConvergenceFit:
     slope: float = math.nan
 
     def to_dict(self) -> dict:
-        return {"order": self.order, "limit": self.limit, "finest": self.finest,
-                "finest_error": self.finest_error, "status": self.status, "slope": self.slope}
+        return {
+            "order": self.order,
+            "limit": self.limit,
+            "finest": self.finest,
+            "finest_error": self.finest_error,
+            "status": self.status,
+            "slope": self.slope,
+        }
 
 
 def fit_convergence(h, values, *, noise_rel: float = 1e-9) -> ConvergenceFit:
@@ -187,8 +198,9 @@ def fit_convergence(h, values, *, noise_rel: float = 1e-9) -> ConvergenceFit:
     ok = np.isfinite(v)
     h, v = h[ok], v[ok]
     if v.size < 2:
-        return ConvergenceFit(math.nan, v[-1] if v.size else math.nan, v[-1] if v.size else math.nan,
-                              math.nan, "too few")
+        return ConvergenceFit(
+            math.nan, v[-1] if v.size else math.nan, v[-1] if v.size else math.nan, math.nan, "too few"
+        )
     scale = max(abs(v[-1]), 1e-300)
     if abs(v[-1] - v[-2]) <= noise_rel * scale:
         return ConvergenceFit(math.nan, float(v[-1]), float(v[-1]), abs(v[-1] - v[-2]) / scale, "round-off")

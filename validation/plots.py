@@ -11,12 +11,29 @@ import textwrap
 
 import numpy as np
 
-__all__ = ["friction_table2", "convergence", "pareto", "tension_sweep", "friction_contraction",
-           "regularization", "straight_starts", "waterfall", "static_shapes", "curvatures", "save",
-           "actuated_errors", "actuated_shapes"]
+__all__ = [
+    "friction_table2",
+    "convergence",
+    "pareto",
+    "tension_sweep",
+    "friction_contraction",
+    "regularization",
+    "straight_starts",
+    "waterfall",
+    "static_shapes",
+    "curvatures",
+    "save",
+    "actuated_errors",
+    "actuated_shapes",
+]
 
-_FAMILY_STYLE = {"vp": ("C0", "o"), "vp-paper": ("C1", "s"), "beam-sliding": ("C2", "^"),
-                 "beam-smeared": ("C3", "v"), "solid": ("C4", "D")}
+_FAMILY_STYLE = {
+    "vp": ("C0", "o"),
+    "vp-paper": ("C1", "s"),
+    "beam-sliding": ("C2", "^"),
+    "beam-smeared": ("C3", "v"),
+    "solid": ("C4", "D"),
+}
 
 
 def _axes(ax, figsize=(6.4, 4.2)):
@@ -48,12 +65,30 @@ def friction_table2(res, ax=None):
     for col, c in (("T11", "C0"), ("T22", "C3")):
         rod = "1-1" if col == "T11" else "2-2"
         other = "T22" if col == "T11" else "T11"
-        ax.semilogy(it, [r[f"paper_{col}_pct"] for r in rows], "o", color=c, ms=7, mfc="none",
-                    label=f"paper, T$_{{{rod}}}$ = 30 N")
-        ax.semilogy(it, [max(r[f"fitted_{col}_pct"], 1e-14) for r in rows], "-", color=c,
-                    label=f"ours, mu = {mu[col]:.3g} (fitted to this column)")
-        ax.semilogy(it, [max(r[f"predicted_{col}_pct"], 1e-14) for r in rows], "--", color=c, alpha=0.7,
-                    label=f"ours, mu = {mu[other]:.3g} (fitted to the other: prediction)")
+        ax.semilogy(
+            it,
+            [r[f"paper_{col}_pct"] for r in rows],
+            "o",
+            color=c,
+            ms=7,
+            mfc="none",
+            label=f"paper, T$_{{{rod}}}$ = 30 N",
+        )
+        ax.semilogy(
+            it,
+            [max(r[f"fitted_{col}_pct"], 1e-14) for r in rows],
+            "-",
+            color=c,
+            label=f"ours, mu = {mu[col]:.3g} (fitted to this column)",
+        )
+        ax.semilogy(
+            it,
+            [max(r[f"predicted_{col}_pct"], 1e-14) for r in rows],
+            "--",
+            color=c,
+            alpha=0.7,
+            label=f"ours, mu = {mu[other]:.3g} (fitted to the other: prediction)",
+        )
     ax.axhline(1.0, color="k", lw=0.6, ls=":")
     ax.set_xlabel("contact/friction iteration")
     ax.set_ylabel("max contact-force error vs iteration 10 (%)")
@@ -98,11 +133,22 @@ def pareto(rows, quantity: str, reference: str = "", ax=None):
         c, m = _FAMILY_STYLE.get(fam, ("k", "x"))
         ax.loglog([r["wall_time_s"] for r in rs], [r["error_pct_plotted"] for r in rs], m, color=c, label=fam, ms=6)
         for r in rs:
-            ax.annotate(str(r["level"]), (r["wall_time_s"], r["error_pct_plotted"]), fontsize=6,
-                        xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                str(r["level"]),
+                (r["wall_time_s"], r["error_pct_plotted"]),
+                fontsize=6,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
     front = sorted([r for r in rows if r["pareto"]], key=lambda r: r["wall_time_s"])
-    ax.loglog([r["wall_time_s"] for r in front], [r["error_pct_plotted"] for r in front], "k-", lw=1.2,
-              label="Pareto front", zorder=0)
+    ax.loglog(
+        [r["wall_time_s"] for r in front],
+        [r["error_pct_plotted"] for r in front],
+        "k-",
+        lw=1.2,
+        label="Pareto front",
+        zorder=0,
+    )
     ax.set_xlabel("median wall time of one solve (s)")
     ax.set_ylabel(f"{quantity} error (%)")
     ax.set_title(f"Speed vs accuracy: {quantity} (reference: {reference})", fontsize=9)
@@ -119,8 +165,15 @@ def tension_sweep(rows, ax=None):
         bad = [r for r in rs if not r["converged"]]
         ax.plot([r["tension_n"] for r in ok], [r["tip_x_mm"] for r in ok], "o-", color=c, label=f"rod {rod} converged")
         if bad:
-            ax.plot([r["tension_n"] for r in bad], [0.0 * r["tension_n"] for r in bad], "x", color=c, ms=10, mew=2,
-                    label=f"rod {rod} static solve FAILED")
+            ax.plot(
+                [r["tension_n"] for r in bad],
+                [0.0 * r["tension_n"] for r in bad],
+                "x",
+                color=c,
+                ms=10,
+                mew=2,
+                label=f"rod {rod} static solve FAILED",
+            )
     if rows:
         ax.axvline(rows[0]["span_euler_load_n"], color="k", ls=":", lw=0.8, label="core span Euler load")
     ax.set_xscale("log")
@@ -135,12 +188,14 @@ def friction_contraction(rows, ax=None):
     fig, ax = _axes(ax)
     for col, c in (("T11", "C0"), ("T22", "C3")):
         rs = [r for r in rows if r["column"] == col and r["mu"] > 0]
-        ax.semilogy([r["mu"] for r in rs], [r["contraction_ratio"] or np.nan for r in rs], "o-", color=c,
-                    label=f"{col} = 30 N")
+        ax.semilogy(
+            [r["mu"] for r in rs], [r["contraction_ratio"] or np.nan for r in rs], "o-", color=c, label=f"{col} = 30 N"
+        )
         bad = [r for r in rs if not r["verdict"].startswith("contracting")]
         if bad:
-            ax.semilogy([r["mu"] for r in bad], [r["contraction_ratio"] or 1.0 for r in bad], "x", color=c, ms=10,
-                        mew=2)
+            ax.semilogy(
+                [r["mu"] for r in bad], [r["contraction_ratio"] or 1.0 for r in bad], "x", color=c, ms=10, mew=2
+            )
     ax.axhline(1.0, color="k", ls=":", lw=0.8, label="ratio 1: no contraction")
     ax.set_xlabel("friction coefficient mu")
     ax.set_ylabel("median error ratio per iteration")
@@ -153,8 +208,9 @@ def regularization(rows, ax=None):
     fig, ax = _axes(ax)
     keys = sorted({(r["tension_n"], r["gravity_m_s2"]) for r in rows})
     for i, (t, g) in enumerate(keys):
-        rs = sorted([r for r in rows if r["tension_n"] == t and r["gravity_m_s2"] == g],
-                    key=lambda r: r["regularization"])
+        rs = sorted(
+            [r for r in rows if r["tension_n"] == t and r["gravity_m_s2"] == g], key=lambda r: r["regularization"]
+        )
         x = [max(r["regularization"], 1e-12) for r in rs]
         y = [r["tip_change_mm_vs_smallest_converged"] if r["converged"] else np.nan for r in rs]
         y = [max(v, 1e-12) if v == v else np.nan for v in y]
@@ -208,8 +264,10 @@ def waterfall(rows, ax=None):
         prev = prev + d
         labels.append(textwrap.fill(r["assumption"], 19))
     ax.set_xticks(range(len(labels)), labels, rotation=0, fontsize=6)
-    ax.set_ylim(min(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) - 0.5,
-                max(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) + 0.3)
+    ax.set_ylim(
+        min(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) - 0.5,
+        max(r["f1_hz"] for r in rows if r["f1_hz"] == r["f1_hz"]) + 0.3,
+    )
     ax.axhline(rows[0]["f1_hz"], color="C0", ls=":", lw=0.8)
     ax.axhline(rows[-1]["f1_hz"], color="C3", ls=":", lw=0.8)
     ax.set_ylabel("first bending frequency f1 (Hz)")
@@ -255,8 +313,15 @@ def actuated_errors(rows, gravity: float = 9.81, mu: float = 0.0, ax=None, famil
     """VP tip error (% of the reference tip deflection, log scale) against tension, one line per
     VP variant, for the single-rod cases of ``family`` ("rod11" or "rod22"); failures are x at the top."""
     fig, ax = _axes(ax, figsize=(7.2, 4.6))
-    sel = [r for r in rows if r["gravity_m_s2"] == gravity and r["mu"] == mu and r["case"].startswith(family)
-           and "-rod" not in r["case"][5:] and r["model"].startswith(("VP", "rods tied"))]
+    sel = [
+        r
+        for r in rows
+        if r["gravity_m_s2"] == gravity
+        and r["mu"] == mu
+        and r["case"].startswith(family)
+        and "-rod" not in r["case"][5:]
+        and r["model"].startswith(("VP", "rods tied"))
+    ]
     models = list(dict.fromkeys(r["model"] for r in sel))
     top = max([r["tip_error_pct"] for r in sel if r["tip_error_pct"] is not None] + [1.0]) * 2
     for i, m in enumerate(models):
@@ -273,8 +338,10 @@ def actuated_errors(rows, gravity: float = 9.81, mu: float = 0.0, ax=None, famil
     ax.axhline(1.0, color="C7", lw=0.7, ls=":")
     ax.set_xlabel("rod tension (N)")
     ax.set_ylabel("tip error (% of the reference tip deflection)")
-    ax.set_title(f"{family}: VP variants against the free-hole rods reference (g = {gravity:g}, mu = {mu:g}; "
-                 "x = not converged)", fontsize=8)
+    ax.set_title(
+        f"{family}: VP variants against the free-hole rods reference (g = {gravity:g}, mu = {mu:g}; x = not converged)",
+        fontsize=8,
+    )
     ax.legend(fontsize=5.5, ncol=2)
     return fig, ax
 
@@ -294,8 +361,17 @@ def actuated_shapes(shapes: dict, cases: list, axes=None, title: str = ""):
             if pos is None:
                 continue
             p = np.vstack([[0, 0, 0], np.asarray(pos)]) * 1e3
-            ax.plot(p[:, 2], p[:, 0], ["-", "--", ":", "-."][i % 4], marker="o" if len(p) < 40 else None, ms=3,
-                    label=lab, color=f"C{i % 10}", mfc="none", lw=1)
+            ax.plot(
+                p[:, 2],
+                p[:, 0],
+                ["-", "--", ":", "-."][i % 4],
+                marker="o" if len(p) < 40 else None,
+                ms=3,
+                label=lab,
+                color=f"C{i % 10}",
+                mfc="none",
+                lw=1,
+            )
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(case, fontsize=8)
         ax.set_xlabel("z (mm)", fontsize=7)

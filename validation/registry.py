@@ -40,8 +40,17 @@ from typing import Any
 
 from vp_model.results import InputError
 
-__all__ = ["ModelSpec", "MODELS", "CAPABILITIES", "register_model", "get_model", "model_names", "availability",
-           "is_available", "source_defaults"]
+__all__ = [
+    "ModelSpec",
+    "MODELS",
+    "CAPABILITIES",
+    "register_model",
+    "get_model",
+    "model_names",
+    "availability",
+    "is_available",
+    "source_defaults",
+]
 
 #: What a model can do: static equilibria, natural modes, time integration, rod tensions
 #: as loads, gravity as a load, export of a field file (VTU).
@@ -68,8 +77,9 @@ class ModelSpec:
     def __post_init__(self) -> None:
         unknown = set(self.capabilities) - CAPABILITIES
         if unknown:
-            raise ValueError(f"ModelSpec {self.name!r}: unknown capabilities {sorted(unknown)}; "
-                             f"allowed: {sorted(CAPABILITIES)}")
+            raise ValueError(
+                f"ModelSpec {self.name!r}: unknown capabilities {sorted(unknown)}; allowed: {sorted(CAPABILITIES)}"
+            )
         object.__setattr__(self, "capabilities", frozenset(self.capabilities))
 
     # --- lazy access -------------------------------------------------------------------------
@@ -90,17 +100,17 @@ class ModelSpec:
         if options is None and not overrides:
             return cls()
         if options is not None and not isinstance(options, cls):
-            raise InputError(f"model {self.name!r} takes {cls.__name__}, got {type(options).__name__}",
-                             field="options")
+            raise InputError(f"model {self.name!r} takes {cls.__name__}, got {type(options).__name__}", field="options")
         if is_dataclass(cls):
             allowed = {f.name for f in fields(cls)}
             bad = sorted(set(overrides) - allowed)
             if bad:
-                raise InputError(f"{cls.__name__} has no field {', '.join(bad)}; fields: {', '.join(sorted(allowed))}",
-                                 field=bad[0])
+                raise InputError(
+                    f"{cls.__name__} has no field {', '.join(bad)}; fields: {', '.join(sorted(allowed))}", field=bad[0]
+                )
         if options is None:
             return cls(**overrides)
-        if cls.__name__ == "VPOptions":       # its own rule (the hole model follows a changed contact)
+        if cls.__name__ == "VPOptions":  # its own rule (the hole model follows a changed contact)
             return cls.resolve(options, **overrides)
         from dataclasses import replace
 
@@ -115,16 +125,21 @@ class ModelSpec:
             raise ValueError(f"unknown capability {capability!r}")
         if capability not in self.capabilities:
             able = [m.name for m in MODELS.values() if capability in m.capabilities]
-            raise InputError(f"model {self.name!r} cannot {what or capability} (models that can: "
-                             f"{', '.join(able) or 'none'})", field="model")
+            raise InputError(
+                f"model {self.name!r} cannot {what or capability} (models that can: {', '.join(able) or 'none'})",
+                field="model",
+            )
 
     def check_load(self, load) -> None:
         """Refuse a load the model cannot take (tensions on a gravity-only model)."""
         nonzero = {} if load is None else {k: v for k, v in load.tensions_n.items() if v}
         if nonzero and "tensions" not in self.capabilities:
             able = [m.name for m in MODELS.values() if "tensions" in m.capabilities]
-            raise InputError(f"model {self.name!r} takes gravity only; rod tensions {nonzero} (N) need a model "
-                             f"that takes them ({', '.join(able)})", field="tensions_n")
+            raise InputError(
+                f"model {self.name!r} takes gravity only; rod tensions {nonzero} (N) need a model "
+                f"that takes them ({', '.join(able)})",
+                field="tensions_n",
+            )
 
     # --- the contract ------------------------------------------------------------------------
     def solve_static(self, design, load=None, options=None, **overrides):
@@ -151,15 +166,20 @@ class ModelSpec:
         return importlib.import_module(self.cli)
 
     def describe(self) -> dict:
-        return {"name": self.name, "module": self.module, "options": self.options,
-                "capabilities": sorted(self.capabilities), "summary": self.summary}
+        return {
+            "name": self.name,
+            "module": self.module,
+            "options": self.options,
+            "capabilities": sorted(self.capabilities),
+            "summary": self.summary,
+        }
 
 
 #: name -> :class:`ModelSpec`, in the order of ``--model`` choices.
 MODELS: dict[str, ModelSpec] = {}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def source_defaults(module: str, cls: str) -> SimpleNamespace:
     """Defaults of an options dataclass and its module's constants, read without importing it.
 
@@ -189,7 +209,7 @@ def source_defaults(module: str, cls: str) -> SimpleNamespace:
                 found = True
                 for item in node.body:
                     if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name) and item.value is not None:
-                        out[item.target.id] = ast.literal_eval(item.value)     # ValueError -> fallback
+                        out[item.target.id] = ast.literal_eval(item.value)  # ValueError -> fallback
         if not found:
             raise LookupError(cls)
         return SimpleNamespace(**out)
@@ -220,18 +240,46 @@ def model_names(capability: str | None = None) -> list[str]:
     return [n for n, m in MODELS.items() if capability is None or capability in m.capabilities]
 
 
-register_model(ModelSpec("vp", "vp_model", "VPOptions", "validation.cli._vp",
-                         {"static", "modes", "dynamics", "tensions", "gravity"},
-                         "virtual-power (Kane) model of the paper: constant-curvature arcs, rod contact"))
-register_model(ModelSpec("beam", "fea_reference.beam", "BeamOptions", "validation.cli._beam",
-                         {"static", "modes", "gravity"},
-                         "linear 3D frame FE (scikit-fem): core and rods as beams tied to rigid disks"))
-register_model(ModelSpec("solid", "fea_reference.solid", "SolidOptions", "validation.cli._solid",
-                         {"static", "modes", "gravity", "export"},
-                         "linear 3D elasticity FE (scikit-fem, gmsh tetrahedra)"))
-register_model(ModelSpec("rods", "fea_reference.rods", "RodsOptions", "validation.cli._rods",
-                         {"static", "tensions", "gravity"},
-                         "exact multi-backbone Kirchhoff rods (every backbone its own rod), rod-actuated statics"))
+register_model(
+    ModelSpec(
+        "vp",
+        "vp_model",
+        "VPOptions",
+        "validation.cli._vp",
+        {"static", "modes", "dynamics", "tensions", "gravity"},
+        "virtual-power (Kane) model of the paper: constant-curvature arcs, rod contact",
+    )
+)
+register_model(
+    ModelSpec(
+        "beam",
+        "fea_reference.beam",
+        "BeamOptions",
+        "validation.cli._beam",
+        {"static", "modes", "gravity"},
+        "linear 3D frame FE (scikit-fem): core and rods as beams tied to rigid disks",
+    )
+)
+register_model(
+    ModelSpec(
+        "solid",
+        "fea_reference.solid",
+        "SolidOptions",
+        "validation.cli._solid",
+        {"static", "modes", "gravity", "export"},
+        "linear 3D elasticity FE (scikit-fem, gmsh tetrahedra)",
+    )
+)
+register_model(
+    ModelSpec(
+        "rods",
+        "fea_reference.rods",
+        "RodsOptions",
+        "validation.cli._rods",
+        {"static", "tensions", "gravity"},
+        "exact multi-backbone Kirchhoff rods (every backbone its own rod), rod-actuated statics",
+    )
+)
 
 
 def availability() -> dict[str, str]:

@@ -42,8 +42,9 @@ def robot_geometry(design, beta, gamma, samples_per_arc: int = 6) -> dict:
 def _add_robot(pl, design, geom, color="lightsteelblue", opacity=1.0):
     import pyvista as pv
 
-    core = pv.Spline(geom["core"], max(200, len(geom["core"]) * 4)).tube(radius=design.segments[0].core.diameter_m / 2
-                                                                         * 1.5)
+    core = pv.Spline(geom["core"], max(200, len(geom["core"]) * 4)).tube(
+        radius=design.segments[0].core.diameter_m / 2 * 1.5
+    )
     pl.add_mesh(core, color="dimgray", opacity=opacity)
     seg_of = design.disk_segment
     for k, (c, R) in enumerate(zip(geom["disk_centres"], geom["disk_R"])):
@@ -56,8 +57,11 @@ def _add_robot(pl, design, geom, color="lightsteelblue", opacity=1.0):
         if len(pts) < 2:
             continue
         tube = pv.lines_from_points(pts).tube(radius=design.segments[0].rod.diameter_m / 2 * 1.5)
-        pl.add_mesh(tube, color=["firebrick", "darkorange", "goldenrod", "seagreen", "royalblue", "purple"][i % 6],
-                    opacity=opacity)
+        pl.add_mesh(
+            tube,
+            color=["firebrick", "darkorange", "goldenrod", "seagreen", "royalblue", "purple"][i % 6],
+            opacity=opacity,
+        )
 
 
 def _camera(pl, zoom: float = 1.3):
@@ -120,8 +124,12 @@ def render_modes(design, modes: dict, path, scale_m: float = 0.04, window=(1800,
         pts = base + scale_m * sh
         pl.add_mesh(pv.lines_from_points(base).tube(radius=0.6e-3), color="lightgray")
         line = pv.Spline(pts, 120)
-        mag = np.linalg.norm(np.interp(np.linspace(0, 1, line.n_points), np.linspace(0, 1, len(sh)),
-                                       np.linalg.norm(sh, axis=1))[:, None], axis=1)
+        mag = np.linalg.norm(
+            np.interp(np.linspace(0, 1, line.n_points), np.linspace(0, 1, len(sh)), np.linalg.norm(sh, axis=1))[
+                :, None
+            ],
+            axis=1,
+        )
         line["|u|"] = mag
         pl.add_mesh(line.tube(radius=1.2e-3), scalars="|u|", cmap="viridis", show_scalar_bar=False)
         for p in pts[1:]:
@@ -154,8 +162,17 @@ def render_solid(vtu_path, path, field: str = "displacement_m", scale: float = 1
     return str(path)
 
 
-def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_forces_n: dict | None, path,
-                     title: str = "", force_scale_m_per_n: float | None = None, window=(1000, 760)) -> str:
+def render_reference(
+    design,
+    disk_positions_m,
+    disk_R,
+    backbones: dict,
+    contact_forces_n: dict | None,
+    path,
+    title: str = "",
+    force_scale_m_per_n: float | None = None,
+    window=(1000, 760),
+) -> str:
     """A reference (rods model) shape: every backbone as a tube through its own polyline
     ``backbones`` {name: (n, 3) m}, disks at ``disk_positions_m`` with rotations ``disk_R``
     (n_disks, 3, 3), and the contact forces on the rods (N, ``contact_forces_n`` {rod: (n, 3)},
@@ -179,8 +196,13 @@ def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_
     for k in range(P.shape[0]):
         disk = design.segments[seg_of[k]].disk
         if disk is not None:
-            pl.add_mesh(pv.Cylinder(center=P[k], direction=R[k][:, 2], radius=disk.radius_m, height=disk.thickness_m,
-                                    resolution=48), color="lightsteelblue", opacity=0.25)
+            pl.add_mesh(
+                pv.Cylinder(
+                    center=P[k], direction=R[k][:, 2], radius=disk.radius_m, height=disk.thickness_m, resolution=48
+                ),
+                color="lightsteelblue",
+                opacity=0.25,
+            )
     if contact_forces_n:
         # hole contact forces (every row but the last: the last is the end-disk clamp reaction,
         # about T along the rod, which would dwarf them)
@@ -192,17 +214,28 @@ def render_reference(design, disk_positions_m, disk_R, backbones: dict, contact_
             h = np.array(design.rod(rod).hole_local_m)
             for k, f in enumerate(F):
                 if np.linalg.norm(f) > 1e-9 * max(fmax, 1e-300):
-                    arrows.append(pv.Arrow(start=P[k] + R[k] @ h, direction=f, scale=float(np.linalg.norm(f) * scale),
-                                           tip_radius=0.15, shaft_radius=0.05))
+                    arrows.append(
+                        pv.Arrow(
+                            start=P[k] + R[k] @ h,
+                            direction=f,
+                            scale=float(np.linalg.norm(f) * scale),
+                            tip_radius=0.15,
+                            shaft_radius=0.05,
+                        )
+                    )
         if arrows:
             pl.add_mesh(pv.merge(arrows), color="crimson")
-        pl.add_text(f"{title}\nhole contact forces on the rods (arrows): largest {fmax:.2f} N = 40 mm "
-                    "(end-disk reactions not drawn)", font_size=9, color="black")
+        pl.add_text(
+            f"{title}\nhole contact forces on the rods (arrows): largest {fmax:.2f} N = 40 mm "
+            "(end-disk reactions not drawn)",
+            font_size=9,
+            color="black",
+        )
     else:
         pl.add_text(title, font_size=9, color="black")
     pl.add_mesh(pv.Plane(center=(0, 0, 0), direction=(0, 0, 1), i_size=0.06, j_size=0.06), color="tan", opacity=0.6)
     pl.add_axes(color="black")
-    pl.view_vector((0.25, 1.0, 0.15), viewup=(1.0, 0.0, 0.0))   # across the bending plane x0-z0
+    pl.view_vector((0.25, 1.0, 0.15), viewup=(1.0, 0.0, 0.0))  # across the bending plane x0-z0
     pl.reset_camera()
     pl.camera.zoom(1.25)
     pl.screenshot(str(path))

@@ -48,16 +48,32 @@ def environment() -> dict:
         except Exception as exc:  # an optional package missing is a fact to report
             vers[mod] = f"not importable ({type(exc).__name__})"
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parents[1], timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=Path(__file__).resolve().parents[1], timeout=10).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).resolve().parents[1],
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).resolve().parents[1],
+            timeout=10,
+        ).stdout.strip()
     except Exception:
         rev, dirty = "unknown", ""
-    return {"python": platform.python_version(), "packages": vers, "platform": platform.platform(),
-            "machine": platform.machine(), "processor": platform.processor() or "unknown",
-            "cpu_count": os.cpu_count(), "git_revision": rev + (" (working tree modified)" if dirty else ""),
-            "date": datetime.datetime.now().isoformat(timespec="seconds")}
+    return {
+        "python": platform.python_version(),
+        "packages": vers,
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or "unknown",
+        "cpu_count": os.cpu_count(),
+        "git_revision": rev + (" (working tree modified)" if dirty else ""),
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
 
 
 def _fmt(v) -> str:
@@ -94,9 +110,10 @@ def write_table(rows: list[dict], base: Path) -> list[str]:
         w = csv.writer(fh)
         w.writerow(cols)
         for r in rows:
-            w.writerow([json.dumps(to_jsonable(r.get(c))) if isinstance(r.get(c), (list, dict)) else r.get(c)
-                        for c in cols])
-    with open(f"{base}.json", "w") as fh:      # standard JSON: non-finite numbers are null
+            w.writerow(
+                [json.dumps(to_jsonable(r.get(c))) if isinstance(r.get(c), (list, dict)) else r.get(c) for c in cols]
+            )
+    with open(f"{base}.json", "w") as fh:  # standard JSON: non-finite numbers are null
         json.dump(to_strict_json(rows), fh, indent=1, allow_nan=False)
     return [f"{base}.csv", f"{base}.json"]
 
@@ -132,6 +149,7 @@ def _html_table(rows: list[dict]) -> str:
 
 # --- figures -------------------------------------------------------------------------------------
 
+
 def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
     from . import plots
 
@@ -149,8 +167,10 @@ def _figures_for(name: str, res: StudyResult, ctx: Context, figdir: Path, render
         for q in ("f1_hz", "tip_sag_mm"):
             save(plots.pareto(res.tables[f"pareto_{q}"], q, res.data.reference), f"pareto_{q}.png")
         if "pareto_actuated_tip" in res.tables:
-            save(plots.pareto(res.tables["pareto_actuated_tip"], "actuated tip, worst case",
-                              "rods, free holes"), "pareto_actuated_tip.png")
+            save(
+                plots.pareto(res.tables["pareto_actuated_tip"], "actuated tip, worst case", "rods, free holes"),
+                "pareto_actuated_tip.png",
+            )
     elif name == "actuated":
         out.extend(_actuated_figures(res, ctx, figdir, render, notes))
     elif name == "stability":
@@ -183,8 +203,11 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
                 out.append(plots.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
     cases = list(dict.fromkeys(s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0))
     shown = [(variant_label(VP_DEFAULT), "VP, paper contact (reg 1e-3)")]
-    shown += [(variant_label(v), f"VP coupled, {v['holes']} holes") for v in COUPLED if v["subsegments"] == 1
-              and variant_label(v) in {variant_label(w) for w in data.variants}]
+    shown += [
+        (variant_label(v), f"VP coupled, {v['holes']} holes")
+        for v in COUPLED
+        if v["subsegments"] == 1 and variant_label(v) in {variant_label(w) for w in data.variants}
+    ]
     shapes = {}
     for c in cases:
         key = f"{c}|9.81|0.0"
@@ -198,8 +221,9 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
             if r.get("converged"):
                 sh[name] = r["disk_positions_m"]
         shapes[c] = sh
-    fig, _ = plots.actuated_shapes(shapes, cases, title="Actuated shapes (disk centres, g = 9.81, mu = 0): "
-                                                        "VP against the exact rods reference")
+    fig, _ = plots.actuated_shapes(
+        shapes, cases, title="Actuated shapes (disk centres, g = 9.81, mu = 0): VP against the exact rods reference"
+    )
     out.append(plots.save(fig, figdir / "actuated_shapes.png"))
     if render:
         try:
@@ -208,10 +232,17 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
             for c in ("rod11-30N", "rod22-30N"):
                 r = data.reference.get(f"{c}|9.81|0.0|free") or {}
                 if r.get("converged") and r.get("backbones_m"):
-                    out.append(rnd.render_reference(ctx.design, r["disk_positions_m"], r["disk_rotations"],
-                                                    r["backbones_m"], r["contact_forces_n"],
-                                                    figdir / f"render_rods_{c}.png",
-                                                    f"rods reference, free holes, {c}, g = 9.81"))
+                    out.append(
+                        rnd.render_reference(
+                            ctx.design,
+                            r["disk_positions_m"],
+                            r["disk_rotations"],
+                            r["backbones_m"],
+                            r["contact_forces_n"],
+                            figdir / f"render_rods_{c}.png",
+                            f"rods reference, free holes, {c}, g = 9.81",
+                        )
+                    )
         except Exception as exc:  # a render failure is reported, the report still gets written
             notes.append(f"rods render failed: {type(exc).__name__}: {exc}")
     return out
@@ -237,27 +268,36 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
     dyn = data.dynamics
     if "zero-actuation" in dyn and "steady_m" in dyn["zero-actuation"]:
         shapes["VP dynamic, steady state"] = dyn["zero-actuation"]["steady_m"]
-    fig, ax = plots.static_shapes({k: v for k, v in shapes.items() if v is not None},
-                                  title="Zero actuation: VP vs FE (Fig. 13 style; x exaggerated by equal axes)")
+    fig, ax = plots.static_shapes(
+        {k: v for k, v in shapes.items() if v is not None},
+        title="Zero actuation: VP vs FE (Fig. 13 style; x exaggerated by equal axes)",
+    )
     out.append(plots.save(fig, figdir / "shapes_zero_actuation.png"))
     # Figs. 11-12, 16-19 style: the VP static shapes of the tension cases
     sols = data.shapes
     mu = next(iter(sols.values())).mu if sols else float("nan")
-    fig, ax = plots.static_shapes({c: np.asarray(r.disk_positions_m) for c, r in sols.items()},
-                                  title=f"VP static shapes of the paper's cases (mu = {mu:.3g}; Figs. 11-12, 16-19)")
+    fig, ax = plots.static_shapes(
+        {c: np.asarray(r.disk_positions_m) for c, r in sols.items()},
+        title=f"VP static shapes of the paper's cases (mu = {mu:.3g}; Figs. 11-12, 16-19)",
+    )
     out.append(plots.save(fig, figdir / "shapes_cases.png"))
     for c in ("rod11-10N", "rod22-10N"):
         if c in dyn and "steady_m" in dyn[c] and c in st:
-            fig, ax = plots.static_shapes({"VP static": st[c], "VP dynamic steady state": dyn[c]["steady_m"]},
-                                          title=f"{c}: static vs dynamic steady state (Figs. 11-12)")
+            fig, ax = plots.static_shapes(
+                {"VP static": st[c], "VP dynamic steady state": dyn[c]["steady_m"]},
+                title=f"{c}: static vs dynamic steady state (Figs. 11-12)",
+            )
             out.append(plots.save(fig, figdir / f"shapes_static_vs_dynamic_{c}.png"))
     for c, r in dyn.items():
         if "history_beta" in r:
             fig, ax = plots.curvatures(r["history_t_s"], r["history_beta"], title=f"{c}: beta curvatures (Figs. 8-10)")
             out.append(plots.save(fig, figdir / f"curvatures_{c}.png"))
     if not any("history_beta" in r for r in dyn.values()):
-        notes.append("beta/gamma curvature histories (Figs. 8-10): " + (data.dynamics_reason or "no history recorded")
-                     + "; the static curvature profiles are in reproduction_statics.csv.")
+        notes.append(
+            "beta/gamma curvature histories (Figs. 8-10): "
+            + (data.dynamics_reason or "no history recorded")
+            + "; the static curvature profiles are in reproduction_statics.csv."
+        )
     if render:
         try:
             from . import render as rnd
@@ -270,11 +310,18 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
             sh.update({c: bg(r) for c, r in sols.items()})
             out.append(rnd.render_cases(d, sh, figdir / "render_static_cases.png"))
             if "rod11-30N" in sols:
-                out.append(rnd.render_robot(d, *bg(sols["rod11-30N"]), figdir / "render_rod11-30N.png",
-                                            "VP static, rod 1-1 at 30 N"))
+                out.append(
+                    rnd.render_robot(
+                        d, *bg(sols["rod11-30N"]), figdir / "render_rod11-30N.png", "VP static, rod 1-1 at 30 N"
+                    )
+                )
             modes = {}
-            for fam, lab in (("vp-paper", "VP, paper lumping"), ("vp", "VP, tributary wire"), ("beam-sliding", "beam, sliding"),
-                             ("solid", "solid")):
+            for fam, lab in (
+                ("vp-paper", "VP, paper lumping"),
+                ("vp", "VP, tributary wire"),
+                ("beam-sliding", "beam, sliding"),
+                ("solid", "solid"),
+            ):
                 rs = sorted([r for r in conv.data.raw if r.get("family") == fam], key=lambda r: -r["h_m"])
                 if not rs:
                     continue
@@ -299,8 +346,19 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
 
 # --- the report ------------------------------------------------------------------------------------
 
-def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None = None, cache_dir=None,
-                 progress=None, render: bool = True, design=None, workers: int = 1, runner=None) -> dict:
+
+def build_report(
+    out: str | Path,
+    *,
+    quick: bool = False,
+    only: list[str] | None = None,
+    cache_dir=None,
+    progress=None,
+    render: bool = True,
+    design=None,
+    workers: int = 1,
+    runner=None,
+) -> dict:
     """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}.
 
     ``runner`` (a :class:`~validation.execution.runner.GridRunner`, e.g. from
@@ -315,8 +373,13 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
     unknown = [n for n in (only or []) if n not in STUDIES]
     if unknown:
         raise ValueError(f"--only: unknown study {', '.join(unknown)}; choose from {', '.join(STUDIES)}")
-    ctx = Context(quick=quick, cache_dir=cache_dir if cache_dir is not None else default_cache_dir(), progress=progress,
-                  design=design, workers=workers)
+    ctx = Context(
+        quick=quick,
+        cache_dir=cache_dir if cache_dir is not None else default_cache_dir(),
+        progress=progress,
+        design=design,
+        workers=workers,
+    )
     if runner is not None:
         ctx._runner = runner
     results: list[StudyResult] = []
@@ -342,9 +405,11 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
         serial = ctx.runner.serial_grids
         for res in results:
             mine = [f"{d} ({why.split(':')[0]})" for s_, d, why in serial if s_ == res.name]
-            res.notes.append(f"grid points computed {ctx.runner.describe()}"
-                             + (f"; run serially in the parent: {', '.join(mine)}" if mine else "")
-                             + ". Timed points (the convergence study's medians) always run serially, alone.")
+            res.notes.append(
+                f"grid points computed {ctx.runner.describe()}"
+                + (f"; run serially in the parent: {', '.join(mine)}" if mine else "")
+                + ". Timed points (the convergence study's medians) always run serially, alone."
+            )
     env = environment()
     from .registry import availability
 
@@ -353,35 +418,58 @@ def build_report(out: str | Path, *, quick: bool = False, only: list[str] | None
     md = _markdown(results, figures, fig_notes, env, avail, quick, wall, out)
     (out / "report.md").write_text(md)
     (out / "report.html").write_text(_html(results, figures, fig_notes, env, avail, quick, wall))
-    summary = {"report": str(out / "report.md"), "report_html": str(out / "report.html"),
-               "figures": [f for n in names for f in figures[n]], "tables": tables,
-               "studies": {r.name: {"wall_time_s": r.wall_time_s, "points_computed": r.points_computed,
-                                    "points_cached": r.points_cached, "skipped": r.skipped} for r in results},
-               "wall_time_s": wall, "quick": quick, "availability": avail}
+    summary = {
+        "report": str(out / "report.md"),
+        "report_html": str(out / "report.html"),
+        "figures": [f for n in names for f in figures[n]],
+        "tables": tables,
+        "studies": {
+            r.name: {
+                "wall_time_s": r.wall_time_s,
+                "points_computed": r.points_computed,
+                "points_cached": r.points_cached,
+                "skipped": r.skipped,
+            }
+            for r in results
+        },
+        "wall_time_s": wall,
+        "quick": quick,
+        "availability": avail,
+    }
     with open(out / "summary.json", "w") as fh:
         json.dump(to_strict_json(summary), fh, indent=1, allow_nan=False)
     return summary
 
 
 def _header(env, avail, quick, wall) -> list[tuple[str, str]]:
-    return [("mode", "quick (reduced grids)" if quick else "full"), ("total wall time", f"{wall:.1f} s"),
-            ("git revision", env["git_revision"]), ("date", env["date"]),
-            ("machine", f"{env['platform']}, {env['machine']}, {env['cpu_count']} cores"),
-            ("python", env["python"]),
-            ("packages", ", ".join(f"{k} {v}" for k, v in env["packages"].items()))] + \
-        [(f"model: {k}", v) for k, v in avail.items()]
+    return [
+        ("mode", "quick (reduced grids)" if quick else "full"),
+        ("total wall time", f"{wall:.1f} s"),
+        ("git revision", env["git_revision"]),
+        ("date", env["date"]),
+        ("machine", f"{env['platform']}, {env['machine']}, {env['cpu_count']} cores"),
+        ("python", env["python"]),
+        ("packages", ", ".join(f"{k} {v}" for k, v in env["packages"].items())),
+    ] + [(f"model: {k}", v) for k, v in avail.items()]
 
 
 def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -> str:
     lines = ["# Validation report: VP model vs FE reference vs the paper", ""]
     lines += [f"- **{k}**: {v}" for k, v in _header(env, avail, quick, wall)]
     lines += ["", "| study | wall time (s) | points computed | points from cache |", "|---|---|---|---|"]
-    lines += [f"| {r.name} | {r.wall_time_s:.2f} (+{r.figure_time_s:.1f} figures) | "
-              f"{r.points_computed} | {r.points_cached} |" for r in results]
+    lines += [
+        f"| {r.name} | {r.wall_time_s:.2f} (+{r.figure_time_s:.1f} figures) | {r.points_computed} | {r.points_cached} |"
+        for r in results
+    ]
     for r in results:
-        lines += ["", f"## {r.title}", "",
-                  f"_study `{r.name}`: {r.wall_time_s:.2f} s, {r.points_computed} points computed, "
-                  f"{r.points_cached} from cache_", ""]
+        lines += [
+            "",
+            f"## {r.title}",
+            "",
+            f"_study `{r.name}`: {r.wall_time_s:.2f} s, {r.points_computed} points computed, "
+            f"{r.points_cached} from cache_",
+            "",
+        ]
         lines += [f"- {n}" for n in r.notes + fig_notes.get(r.name, [])]
         lines += [f"- **not computed**: {s}" for s in r.skipped]
         for f in figures.get(r.name, []):
@@ -392,16 +480,31 @@ def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -
 
 
 def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
-    css = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;font-size:14px}"
-           "table{border-collapse:collapse;font-size:11px;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 5px}"
-           "th{background:#eee}tr.bad td{background:#fde}img{max-width:100%;border:1px solid #ddd;margin:4px 0}"
-           "h2{border-bottom:2px solid #446;margin-top:2em}")
-    h = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Validation report</title><style>{css}</style>"
-         "</head><body><h1>Validation report: VP model vs FE reference vs the paper</h1><ul>"]
+    css = (
+        "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;font-size:14px}"
+        "table{border-collapse:collapse;font-size:11px;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 5px}"
+        "th{background:#eee}tr.bad td{background:#fde}img{max-width:100%;border:1px solid #ddd;margin:4px 0}"
+        "h2{border-bottom:2px solid #446;margin-top:2em}"
+    )
+    h = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Validation report</title><style>{css}</style>"
+        "</head><body><h1>Validation report: VP model vs FE reference vs the paper</h1><ul>"
+    ]
     h += [f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in _header(env, avail, quick, wall)]
     h.append("</ul>")
-    h.append(_html_table([{"study": r.name, "wall_time_s": r.wall_time_s, "points_computed": r.points_computed,
-                           "points_cached": r.points_cached} for r in results]))
+    h.append(
+        _html_table(
+            [
+                {
+                    "study": r.name,
+                    "wall_time_s": r.wall_time_s,
+                    "points_computed": r.points_computed,
+                    "points_cached": r.points_cached,
+                }
+                for r in results
+            ]
+        )
+    )
     for r in results:
         h.append(f"<h2>{html.escape(r.title)}</h2><ul>")
         h += [f"<li>{html.escape(n)}</li>" for n in r.notes + fig_notes.get(r.name, [])]

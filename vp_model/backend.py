@@ -41,10 +41,10 @@ __all__ = ["BACKENDS", "ENV_VAR", "Backend", "resolve", "decide", "numba_importa
 BACKENDS = ("auto", "numba", "numpy")
 #: The one environment variable of the backend rule (an override of ``"auto"`` only).
 ENV_VAR = "VPFEA_BACKEND"
-_LEGACY_VAR = "VPFEA_KERNELS"      # deprecated spelling (0 / 1), read only when ENV_VAR is unset
+_LEGACY_VAR = "VPFEA_KERNELS"  # deprecated spelling (0 / 1), read only when ENV_VAR is unset
 
-_ENV: list = []            # [value or None], read once
-_NUMBA: list = []          # [(importable, reason)], probed once
+_ENV: list = []  # [value or None], read once
+_NUMBA: list = []  # [(importable, reason)], probed once
 
 
 def _env_choice() -> str | None:
@@ -52,9 +52,10 @@ def _env_choice() -> str | None:
     if not _ENV:
         raw = os.environ.get(ENV_VAR, "").strip().lower()
         legacy = os.environ.get(_LEGACY_VAR)
-        if not raw and legacy is not None:        # the 0.1 switch: 0 -> numpy, 1 -> numba
-            warnings.warn(f"{_LEGACY_VAR} is deprecated: use {ENV_VAR}=numba|numpy|auto", DeprecationWarning,
-                          stacklevel=3)
+        if not raw and legacy is not None:  # the 0.1 switch: 0 -> numpy, 1 -> numba
+            warnings.warn(
+                f"{_LEGACY_VAR} is deprecated: use {ENV_VAR}=numba|numpy|auto", DeprecationWarning, stacklevel=3
+            )
             raw = {"0": "numpy", "1": "numba"}.get(legacy.strip(), legacy.strip().lower())
         if raw in ("", "auto"):
             _ENV.append(None)
@@ -70,7 +71,7 @@ def numba_importable() -> tuple[bool, str]:
     if not _NUMBA:
         try:
             import numba  # noqa: F401
-        except Exception as exc:          # pragma: no cover - depends on the environment
+        except Exception as exc:  # pragma: no cover - depends on the environment
             _NUMBA.append((False, f"numba cannot be imported ({type(exc).__name__}: {exc})"))
         else:
             _NUMBA.append((True, ""))
@@ -92,8 +93,10 @@ def decide(requested: str = "auto") -> tuple[str, str]:
     if requested == "numba":
         ok, why = numba_importable()
         if not ok:
-            raise InputError(f"backend='numba' was requested but {why}; install the extra "
-                             "'vpfea[kernels]' or use backend='numpy'", field="backend")
+            raise InputError(
+                f"backend='numba' was requested but {why}; install the extra 'vpfea[kernels]' or use backend='numpy'",
+                field="backend",
+            )
         return "numba", "requested"
     env = _env_choice()
     if env == "numpy":

@@ -47,8 +47,16 @@ from .kinematics import ChainKinematics
 from .loads import sliding_displacements
 from .lumping import Frames
 
-__all__ = ["Friction", "RodContact", "ContactSolution", "actuation_loads", "sat", "ls_operator",
-           "affine_contact_map", "friction_fixed_point"]
+__all__ = [
+    "Friction",
+    "RodContact",
+    "ContactSolution",
+    "actuation_loads",
+    "sat",
+    "ls_operator",
+    "affine_contact_map",
+    "friction_fixed_point",
+]
 
 _PLANAR_ROWS = np.array([0, 2, 4])  # f_x, f_z, m_y (Sec. 6.1)
 _KMIN = 1e-9  # 1/m: below it the bending plane of a subsegment is undefined
@@ -86,8 +94,7 @@ class Friction:
         if not (self.d_sat_m_s > 0):
             raise ValueError(f"Friction.d_sat_m_s must be > 0 (m/s), got {self.d_sat_m_s!r}")
         if not (math.isfinite(self.contact_regularization) and self.contact_regularization >= 0):
-            raise ValueError("Friction.contact_regularization must be >= 0, got "
-                             f"{self.contact_regularization!r}")
+            raise ValueError(f"Friction.contact_regularization must be >= 0, got {self.contact_regularization!r}")
         if not (self.static_sign_scale_m >= 0):
             raise ValueError(f"Friction.static_sign_scale_m must be >= 0 (m), got {self.static_sign_scale_m!r}")
 
@@ -95,7 +102,7 @@ class Friction:
 def sat(x, scale: float):
     """sat(x/scale) of Eq. (45); sgn(x) for scale 0.  Complex-safe (decides on the real part)."""
     if scale != 0 and not np.iscomplexobj(x):
-        return np.minimum(np.maximum(x / scale, -1.0), 1.0)   # the same numbers, fewer calls
+        return np.minimum(np.maximum(x / scale, -1.0), 1.0)  # the same numbers, fewer calls
     xr = np.real(x)
     if scale == 0:
         return np.sign(xr)
@@ -149,11 +156,19 @@ class ContactSolution:
         return all(r.converged for r in self.rods)
 
     def to_dict(self) -> dict:
-        return {r.name: {"disks": r.disks.tolist(), "contact_forces_n": r.magnitudes_n.tolist(),
-                         "friction_forces_n": r.friction_n.tolist(), "T_base_n": r.T_base_n,
-                         "T_end_n": r.T_end_n, "iterations": r.iterations,
-                         "equilibrium_residual": r.equilibrium_residual,
-                         "history_n": r.history_n.tolist()} for r in self.rods}
+        return {
+            r.name: {
+                "disks": r.disks.tolist(),
+                "contact_forces_n": r.magnitudes_n.tolist(),
+                "friction_forces_n": r.friction_n.tolist(),
+                "T_base_n": r.T_base_n,
+                "T_end_n": r.T_end_n,
+                "iterations": r.iterations,
+                "equilibrium_residual": r.equilibrium_residual,
+                "history_n": r.history_n.tolist(),
+            }
+            for r in self.rods
+        }
 
 
 def _contact_directions(kin: ChainKinematics, q, contact: np.ndarray, planar: bool):
@@ -231,7 +246,7 @@ def affine_contact_map(X, c_n, c_c, b_T0, T, *, friction: bool = True):
     (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).  ``friction=False``
     skips H (returned as ``None``: no friction to iterate on).
     """
-    if X.ndim == 2:     # one lane: plain products
+    if X.ndim == 2:  # one lane: plain products
         fT = X @ (T * c_n - b_T0)
         if not friction:
             return fT, None
@@ -302,15 +317,32 @@ def _iterative_solve(A, b, reg: float = 1e-3):
         nc = Ai.shape[1]
         w = reg * np.sqrt(np.sum(Ai * Ai))
         Jac = np.vstack([Ai, w * np.eye(nc)])
-        sol = least_squares(lambda x: np.concatenate([Ai @ x + bi, w * x]), np.zeros(nc),
-                            jac=lambda x: Jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        sol = least_squares(
+            lambda x: np.concatenate([Ai @ x + bi, w * x]),
+            np.zeros(nc),
+            jac=lambda x: Jac,
+            method="trf",
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+        )
         out[idx] = sol.x
     return out
 
 
-def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarray,
-                    friction: Friction, *, planar: bool, qdot=None, method: str = "direct",
-                    contacts: bool = True, record: bool = False):
+def actuation_loads(
+    frames: Frames,
+    kin: ChainKinematics,
+    q,
+    tensions: np.ndarray,
+    friction: Friction,
+    *,
+    planar: bool,
+    qdot=None,
+    method: str = "direct",
+    contacts: bool = True,
+    record: bool = False,
+):
     """Actuation wrenches on the frames (Eqs. (31), (38)-(41), (49)-(50)).
 
     ``q`` (..., S, 2); ``tensions`` (R,) base tensions (N); ``qdot`` given -> dynamic friction
@@ -343,22 +375,34 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             M[..., n, :] += cross(r_n, Fend)
             if record:
                 lane = (0,) * len(batch)
-                rods_out.append(RodContact(frames.design.rods[j].name, np.array([], int), np.array([]),
-                                           np.array([]), T, T, 0.0, np.zeros((0, 0)), 0, True,
-                                           forces_on_rod_n=-np.real(Fend[lane])[None, :],
-                                           end_disk=int(np.searchsorted(frames.disk_frames, n) + 1)))
+                rods_out.append(
+                    RodContact(
+                        frames.design.rods[j].name,
+                        np.array([], int),
+                        np.array([]),
+                        np.array([]),
+                        T,
+                        T,
+                        0.0,
+                        np.zeros((0, 0)),
+                        0,
+                        True,
+                        forces_on_rod_n=-np.real(Fend[lane])[None, :],
+                        end_disk=int(np.searchsorted(frames.disk_frames, n) + 1),
+                    )
+                )
             continue
-        fhat = _contact_directions(kin, q, contact, planar)               # (..., nc, 3)
+        fhat = _contact_directions(kin, q, contact, planar)  # (..., nc, 3)
         Rc = kin.R[..., contact, :, :]
         zc = Rc[..., :, 2]
         r_c = np.einsum("...cij,j->...ci", Rc, r_loc)
-        p_rod = kin.p[..., contact, :] + r_c - r_loc                       # Eq. (37)
-        A = np.concatenate([fhat, cross(p_rod, fhat)], axis=-1)           # (..., nc, 6), Eq. (59)
-        A = np.swapaxes(A, -1, -2)[..., rows, :]                           # (..., neq, nc)
+        p_rod = kin.p[..., contact, :] + r_c - r_loc  # Eq. (37)
+        A = np.concatenate([fhat, cross(p_rod, fhat)], axis=-1)  # (..., nc, 6), Eq. (59)
+        A = np.swapaxes(A, -1, -2)[..., rows, :]  # (..., neq, nc)
         # the rhs b of Eqs. (47)-(48) is affine in (T_end, friction magnitudes):
         #   b = b_T0 - T_end c_n - sum_c ffr_c c_c   with c = [z; p_rod x z]
-        c_n = np.concatenate([zn, cross(p_rod_n, zn)], axis=-1)[..., rows]        # (..., neq)
-        c_c = np.concatenate([zc, cross(p_rod, zc)], axis=-1)[..., rows]          # (..., nc, neq)
+        c_n = np.concatenate([zn, cross(p_rod_n, zn)], axis=-1)[..., rows]  # (..., neq)
+        c_c = np.concatenate([zc, cross(p_rod, zc)], axis=-1)[..., rows]  # (..., nc, neq)
         b_T0 = np.concatenate([T * z0, np.zeros(3)])[rows]
         if qdot is None:
             d = sliding_displacements(frames, q, j, contact)
@@ -368,17 +412,20 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             sigma = sat(dd, friction.d_sat_m_s)
         musig = friction.mu * sigma
         reg = max(friction.contact_regularization, _REG_FLOOR)
-        if method == "iterative":   # the paper's route: a least-squares solve per pass
+        if method == "iterative":  # the paper's route: a least-squares solve per pass
+
             def step(ffr, A=A, b_T0=b_T0, c_n=c_n, c_c=c_c, T=T, reg=reg):
                 T_end = T - np.sum(ffr, axis=-1)
                 b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
                 return _iterative_solve(A, b, reg)
+
             f0 = _iterative_solve(A, b_T0 - T * c_n, reg)
         else:
             fT, H = affine_contact_map(ls_operator(A, reg), c_n, c_c, b_T0, T, friction=friction.mu > 0)
 
             def step(ffr, fT=fT, H=H):
                 return fT + (H @ ffr[..., None])[..., 0]
+
             f0 = fT
         history = [] if record else None
         fmag, ffr, it, converged = friction_fixed_point(f0, step, musig, friction, history)
@@ -387,9 +434,9 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
         T_end = T - np.sum(ffr, axis=-1)
         fr_vec = -ffr[..., None] * zc
         Fc = fmag[..., None] * fhat + fr_vec
-        F[..., contact, :] += Fc                                             # Eq. (49)
-        M[..., contact, :] += cross(r_c, fr_vec)                            # Eq. (50)
-        Fend = -T_end[..., None] * zn                                       # Eq. (31)
+        F[..., contact, :] += Fc  # Eq. (49)
+        M[..., contact, :] += cross(r_c, fr_vec)  # Eq. (50)
+        Fend = -T_end[..., None] * zn  # Eq. (31)
         F[..., n, :] += Fend
         M[..., n, :] += cross(r_n, Fend)
         if record:
@@ -397,14 +444,20 @@ def actuation_loads(frames: Frames, kin: ChainKinematics, q, tensions: np.ndarra
             b = b_T0 - T_end[..., None] * c_n - np.einsum("...c,...ce->...e", ffr, c_c)
             resid = np.real((A @ fmag[..., None])[..., 0] + b)
             on_rod = np.concatenate([-np.real(Fc[lane]), -np.real(Fend[lane])[None, :]], axis=0)
-            rods_out.append(RodContact(
-                name=frames.design.rods[j].name,
-                disks=np.searchsorted(frames.disk_frames, contact) + 1,
-                magnitudes_n=np.real(fmag[lane]).copy(),
-                friction_n=np.real(ffr[lane]).copy(),
-                T_base_n=T, T_end_n=float(np.real(np.asarray(T_end)[lane])),
-                equilibrium_residual=float(np.linalg.norm(resid[lane])),
-                history_n=np.array([np.real(h[lane]) for h in history]), iterations=it,
-                converged=bool(converged), forces_on_rod_n=on_rod,
-                end_disk=int(np.searchsorted(frames.disk_frames, n) + 1)))
+            rods_out.append(
+                RodContact(
+                    name=frames.design.rods[j].name,
+                    disks=np.searchsorted(frames.disk_frames, contact) + 1,
+                    magnitudes_n=np.real(fmag[lane]).copy(),
+                    friction_n=np.real(ffr[lane]).copy(),
+                    T_base_n=T,
+                    T_end_n=float(np.real(np.asarray(T_end)[lane])),
+                    equilibrium_residual=float(np.linalg.norm(resid[lane])),
+                    history_n=np.array([np.real(h[lane]) for h in history]),
+                    iterations=it,
+                    converged=bool(converged),
+                    forces_on_rod_n=on_rod,
+                    end_disk=int(np.searchsorted(frames.disk_frames, n) + 1),
+                )
+            )
     return F, M, (ContactSolution(tuple(rods_out)) if record else None)

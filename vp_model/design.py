@@ -51,9 +51,6 @@ __all__ = [
     "ABS",
     "prototype",
     "bare_wire",
-    "load_design",
-    "save_design",
-    "design_from_dict",
     "design_to_dict",
     "disk_rigid_bodies",
 ]
@@ -155,11 +152,8 @@ class Disk:
     def __post_init__(self) -> None:
         _check_positive("Disk", "diameter_m", self.diameter_m)
         _check_positive("Disk", "thickness_m", self.thickness_m)
-        if not (_is_number(self.hole_diameter_m) and math.isfinite(self.hole_diameter_m)
-                and self.hole_diameter_m >= 0):
-            raise InputError(
-                f"Disk.hole_diameter_m must be >= 0 and finite, got {self.hole_diameter_m!r}"
-            )
+        if not (_is_number(self.hole_diameter_m) and math.isfinite(self.hole_diameter_m) and self.hole_diameter_m >= 0):
+            raise InputError(f"Disk.hole_diameter_m must be >= 0 and finite, got {self.hole_diameter_m!r}")
 
     @property
     def radius_m(self) -> float:
@@ -208,8 +202,7 @@ class Segment:
             object.__setattr__(self, "hole_angles_rad", tuple(float(a) for a in self.hole_angles_rad))
             if len(self.hole_angles_rad) != self.n_rods:
                 raise ValueError(
-                    f"Segment.hole_angles_rad must have n_rods = {self.n_rods} entries, "
-                    f"got {len(self.hole_angles_rad)}"
+                    f"Segment.hole_angles_rad must have n_rods = {self.n_rods} entries, got {len(self.hole_angles_rad)}"
                 )
         for name in ("published_disk_mass_kg", "published_radial_inertia_kg_m2"):
             value = getattr(self, name)
@@ -218,18 +211,25 @@ class Segment:
         if self.disk is not None:
             bore = self.core.diameter_m
             if self.disk.diameter_m <= bore:
-                raise InputError(f"Disk.diameter_m = {self.disk.diameter_m} m must exceed the core diameter {bore} m "
-                                 "(a disk no wider than its bore has no material)", field="diameter_m")
+                raise InputError(
+                    f"Disk.diameter_m = {self.disk.diameter_m} m must exceed the core diameter {bore} m "
+                    "(a disk no wider than its bore has no material)",
+                    field="diameter_m",
+                )
             if self.disk.thickness_m >= self.disk_spacing_m:
-                raise InputError(f"Disk.thickness_m = {self.disk.thickness_m} m must be less than the disk spacing "
-                                 f"{self.disk_spacing_m} m (disks would touch or overlap)", field="thickness_m")
+                raise InputError(
+                    f"Disk.thickness_m = {self.disk.thickness_m} m must be less than the disk spacing "
+                    f"{self.disk_spacing_m} m (disks would touch or overlap)",
+                    field="thickness_m",
+                )
         if self.disk is not None and self.n_rods > 0:
             r_out = self.hole_radius_m + self.disk.hole_diameter_m / 2.0
             if r_out >= self.disk.radius_m:
                 raise InputError(
                     f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes outside the "
                     f"disk: hole_radius_m + hole_diameter_m/2 must be < disk radius "
-                    f"{self.disk.radius_m} m", field="hole_radius_m"
+                    f"{self.disk.radius_m} m",
+                    field="hole_radius_m",
                 )
             r_in = self.hole_radius_m - max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2.0
             if r_in <= self.core.diameter_m / 2.0:
@@ -237,10 +237,14 @@ class Segment:
                     f"Segment.hole_radius_m = {self.hole_radius_m} m puts the holes into the core: "
                     f"it must exceed core radius + hole radius = "
                     f"{self.core.diameter_m / 2 + max(self.disk.hole_diameter_m, self.rod.diameter_m) / 2} m",
-                    field="hole_radius_m")
+                    field="hole_radius_m",
+                )
         if self.disk is None and self.n_rods > 0:
-            raise InputError(f"Segment.n_rods = {self.n_rods}: rods need disks to pass and end at (disk is None); "
-                             "set n_rods = 0 or give the segment disks", field="n_rods")
+            raise InputError(
+                f"Segment.n_rods = {self.n_rods}: rods need disks to pass and end at (disk is None); "
+                "set n_rods = 0 or give the segment disks",
+                field="n_rods",
+            )
         if self.disk is not None and self.rod.diameter_m > self.disk.hole_diameter_m > 0:
             raise ValueError(
                 f"Disk.hole_diameter_m = {self.disk.hole_diameter_m} m is smaller than the rod "
@@ -334,14 +338,12 @@ class RobotDesign:
                 return r
         raise ValueError(f"unknown rod {name!r}; this design has rods {', '.join(self.rod_names) or 'none'}")
 
-    def replace(self, **changes: Any) -> "RobotDesign":
+    def replace(self, **changes: Any) -> RobotDesign:
         return dataclasses.replace(self, **changes)
 
-    def with_segments(self, **changes: Any) -> "RobotDesign":
+    def with_segments(self, **changes: Any) -> RobotDesign:
         """A copy with ``changes`` applied to every segment (e.g. ``disk=None``)."""
-        return dataclasses.replace(
-            self, segments=tuple(dataclasses.replace(seg, **changes) for seg in self.segments)
-        )
+        return dataclasses.replace(self, segments=tuple(dataclasses.replace(seg, **changes) for seg in self.segments))
 
     def fingerprint(self) -> str:
         """A stable hash of the design (for caches)."""
@@ -350,6 +352,21 @@ class RobotDesign:
 
         blob = json.dumps(design_to_dict(self), sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def design_to_dict(design: RobotDesign) -> dict:
+    """A plain nested dict (TOML-ready) of the design."""
+
+    def conv(obj: Any) -> Any:
+        if dataclasses.is_dataclass(obj):
+            return {
+                f.name: conv(getattr(obj, f.name)) for f in dataclasses.fields(obj) if getattr(obj, f.name) is not None
+            }
+        if isinstance(obj, tuple):
+            return [conv(x) for x in obj]
+        return obj
+
+    return conv(design)
 
 
 # --- the paper's prototype --------------------------------------------------------------
@@ -382,24 +399,22 @@ def prototype() -> RobotDesign:
     common = dict(disk_spacing_m=30e-3, core=wire, rod=wire, disk=disk, n_rods=3, hole_radius_m=12.5e-3)
     return RobotDesign(
         segments=(
-            Segment(n_disks=4, published_disk_mass_kg=2.869e-3,
-                    published_radial_inertia_kg_m2=7.690e-6, **common),
-            Segment(n_disks=4, published_disk_mass_kg=2.269e-3,
-                    published_radial_inertia_kg_m2=3.894e-6, **common),
+            Segment(n_disks=4, published_disk_mass_kg=2.869e-3, published_radial_inertia_kg_m2=7.690e-6, **common),
+            Segment(n_disks=4, published_disk_mass_kg=2.269e-3, published_radial_inertia_kg_m2=3.894e-6, **common),
         ),
         name="Rone & Ben-Tzvi 2014 prototype",
         provenance="Table 1 (reconstructed, docs/READING-NOTES.md) and Sec. 6.6",
     )
 
 
-def bare_wire(length_m: float = 0.24, diameter_m: float = 1.04e-3, stations: int = 8,
-              material: Material = STEEL_A228) -> RobotDesign:
+def bare_wire(
+    length_m: float = 0.24, diameter_m: float = 1.04e-3, stations: int = 8, material: Material = STEEL_A228
+) -> RobotDesign:
     """A clamped wire without disks or rods (for closed-form checks)."""
     _check_positive("bare_wire", "length_m", length_m)
     _check_nonneg_int("bare_wire", "stations", stations, minimum=1)
     w = Wire(diameter_m=diameter_m, material=material)
     return RobotDesign(
-        segments=(Segment(n_disks=stations, disk_spacing_m=length_m / stations, core=w, rod=w,
-                          disk=None, n_rods=0),),
+        segments=(Segment(n_disks=stations, disk_spacing_m=length_m / stations, core=w, rod=w, disk=None, n_rods=0),),
         name="bare wire",
     )

@@ -89,7 +89,9 @@ def check_rod_holes(design: RobotDesign) -> None:
                 raise InputError(
                     f"holes of rods {rods[a].name} and {rods[b].name} overlap: centre distance "
                     f"{gap:.3e} m < {need:.3e} m (half the sum of their hole diameters; check "
-                    "hole_angles_rad/hole_radius_m)", field="hole_radius_m")
+                    "hole_angles_rad/hole_radius_m)",
+                    field="hole_radius_m",
+                )
     for rod in rods:
         r_h = float(np.hypot(*rod.hole_local_m[:2]))
         for i in passed_segments(rod):
@@ -103,7 +105,9 @@ def check_rod_holes(design: RobotDesign) -> None:
                 raise InputError(
                     f"rod {rod.name} (hole radius {r_h} m) cannot pass disk {k + 1} (segment "
                     f"{i + 1}): its hole must lie between core radius {seg.core.diameter_m / 2} m "
-                    f"+ {half} m and disk radius {disk.radius_m} m - {half} m", field="hole_radius_m")
+                    f"+ {half} m and disk radius {disk.radius_m} m - {half} m",
+                    field="hole_radius_m",
+                )
 
 
 def disk_rigid_bodies(design: RobotDesign) -> tuple[np.ndarray, np.ndarray]:

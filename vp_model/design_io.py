@@ -16,24 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from .design import Disk, Material, RobotDesign, Segment, Wire
-
+from .design import Disk, Material, RobotDesign, Segment, Wire, design_to_dict
 
 __all__ = ["design_from_dict", "design_to_dict", "load_design", "save_design"]
-
-
-def design_to_dict(design: RobotDesign) -> dict:
-    """A plain nested dict (TOML-ready) of the design."""
-
-    def conv(obj: Any) -> Any:
-        if dataclasses.is_dataclass(obj):
-            return {f.name: conv(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                    if getattr(obj, f.name) is not None}
-        if isinstance(obj, tuple):
-            return [conv(x) for x in obj]
-        return obj
-
-    return conv(design)
 
 
 def design_from_dict(data: dict) -> RobotDesign:
@@ -81,8 +66,11 @@ def _toml_value(v: Any) -> str:
 
 
 def _toml_table(d: dict, prefix: str, lines: list[str]) -> None:
-    scalars = {k: v for k, v in d.items() if not isinstance(v, dict)
-               and not (isinstance(v, list) and v and isinstance(v[0], dict))}
+    scalars = {
+        k: v
+        for k, v in d.items()
+        if not isinstance(v, dict) and not (isinstance(v, list) and v and isinstance(v[0], dict))
+    }
     for k, v in scalars.items():
         lines.append(f"{k} = {_toml_value(v)}")
     for k, v in d.items():

@@ -96,11 +96,14 @@ def series_functions(w):
 def skew(v: np.ndarray) -> np.ndarray:
     """[v]x for v of shape (..., 3)."""
     z = np.zeros_like(v[..., 0])
-    return np.stack([
-        np.stack([z, -v[..., 2], v[..., 1]], -1),
-        np.stack([v[..., 2], z, -v[..., 0]], -1),
-        np.stack([-v[..., 1], v[..., 0], z], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([z, -v[..., 2], v[..., 1]], -1),
+            np.stack([v[..., 2], z, -v[..., 0]], -1),
+            np.stack([-v[..., 1], v[..., 0], z], -1),
+        ],
+        -2,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,17 +143,20 @@ def local_kinematics(q: np.ndarray, lengths: np.ndarray):
     L = lengths
     w = (b * b + g * g) * L * L
     C, S, A, B, dS, dA = series_functions(w)
-    f1 = L * L * A           # (1 - cos)/k^2
-    s = L * S                # sin / k
-    f1z = L**4 * dA          # d f1 / d(k^2)
-    sz = L**3 * dS           # d s / d(k^2)
+    f1 = L * L * A  # (1 - cos)/k^2
+    s = L * S  # sin / k
+    f1z = L**4 * dA  # d f1 / d(k^2)
+    sz = L**3 * dS  # d s / d(k^2)
     one = np.ones_like(b)
     p_loc = np.stack([b * f1, g * f1, s], -1)
-    R_loc = np.stack([
-        np.stack([1 - b * b * f1, -b * g * f1, b * s], -1),
-        np.stack([-b * g * f1, 1 - g * g * f1, g * s], -1),
-        np.stack([-b * s, -g * s, C], -1),
-    ], -2)
+    R_loc = np.stack(
+        [
+            np.stack([1 - b * b * f1, -b * g * f1, b * s], -1),
+            np.stack([-b * g * f1, 1 - g * g * f1, g * s], -1),
+            np.stack([-b * s, -g * s, C], -1),
+        ],
+        -2,
+    )
     dp_b = np.stack([f1 + 2 * b * b * f1z, 2 * b * g * f1z, 2 * b * sz], -1)
     dp_g = np.stack([2 * b * g * f1z, f1 + 2 * g * g * f1z, 2 * g * sz], -1)
     dp_loc = np.stack([dp_b, dp_g], -2)
@@ -184,14 +190,15 @@ def chain_kinematics(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
     for m in range(S):
         Rp[..., m, :, :] = Rcur
         pp[..., m, :] = pcur
-        pcur = pcur + np.einsum("...ij,...j->...i", Rcur, p_loc[..., m, :])   # Eq. (15)
-        Rcur = Rcur @ R_loc[..., m, :, :]                                      # Eq. (13)
+        pcur = pcur + np.einsum("...ij,...j->...i", Rcur, p_loc[..., m, :])  # Eq. (15)
+        Rcur = Rcur @ R_loc[..., m, :, :]  # Eq. (13)
         R[..., m, :, :] = Rcur
         p[..., m, :] = pcur
     Omega = np.einsum("...mij,...maj->...mai", Rp, w_loc)
     P = np.einsum("...mij,...maj->...mai", Rp, dp_loc)
-    return ChainKinematics(q=q, p_loc=p_loc, R_loc=R_loc, dp_loc=dp_loc, w_loc=w_loc,
-                           p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P)
+    return ChainKinematics(
+        q=q, p_loc=p_loc, R_loc=R_loc, dp_loc=dp_loc, w_loc=w_loc, p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P
+    )
 
 
 def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
@@ -215,7 +222,7 @@ def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinemati
     sL = L * Sf
     f1z = L**4 * dA
     sz = L**3 * dS
-    sn = b * sL                      # sin(theta)
+    sn = b * sL  # sin(theta)
     Th = np.cumsum(th, axis=-1)
     Thp = Th - th
     cT, sT = np.cos(Th), np.sin(Th)
@@ -257,9 +264,19 @@ def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinemati
 
     chord = rot(p_loc)
     p = np.cumsum(chord, axis=-2)
-    return ChainKinematics(q=q, p_loc=p_loc, R_loc=roty(C, sn), dp_loc=dp_loc, w_loc=w_loc,
-                           p=p, R=roty(cT, sT), p_parent=p - chord, R_parent=roty(cP, sP),
-                           Omega=rot(w_loc), P=rot(dp_loc))
+    return ChainKinematics(
+        q=q,
+        p_loc=p_loc,
+        R_loc=roty(C, sn),
+        dp_loc=dp_loc,
+        w_loc=w_loc,
+        p=p,
+        R=roty(cT, sT),
+        p_parent=p - chord,
+        R_parent=roty(cP, sP),
+        Omega=rot(w_loc),
+        P=rot(dp_loc),
+    )
 
 
 def frame_positions_planar(q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -304,9 +321,9 @@ def partial_velocity_matrices(kin: ChainKinematics) -> tuple[np.ndarray, np.ndar
     """
     S = kin.p.shape[-2]
     batch = kin.p.shape[:-2]
-    mask = (np.arange(S)[:, None] >= np.arange(S)[None, :])  # i >= m
-    rel = kin.p[..., :, None, :] - kin.p[..., None, :, :]   # (..., i, m, 3) p_i - p_m
-    Om = kin.Omega                                           # (..., m, a, 3)
+    mask = np.arange(S)[:, None] >= np.arange(S)[None, :]  # i >= m
+    rel = kin.p[..., :, None, :] - kin.p[..., None, :, :]  # (..., i, m, 3) p_i - p_m
+    Om = kin.Omega  # (..., m, a, 3)
     v = kin.P[..., None, :, :, :] + np.cross(Om[..., None, :, :, :], rel[..., :, :, None, :])
     v = v * mask[:, :, None, None]
     w = np.broadcast_to(Om[..., None, :, :, :], batch + (S, S, 2, 3)) * mask[:, :, None, None]
@@ -375,9 +392,14 @@ def frame_accelerations(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, leng
         Rp = kin.R[i - 1]
         rp = Rp @ kin.p_loc[i]
         rv = Rp @ pdot[i]
-        om[i] = om[i - 1] + Rp @ wl[i]                                                   # Eq. (16)
-        v[i] = v[i - 1] + np.cross(om[i - 1], rp) + rv                                   # Eq. (17)
-        al[i] = al[i - 1] + np.cross(om[i - 1], Rp @ wl[i]) + Rp @ wdl[i]               # Eq. (18)
-        a[i] = (a[i - 1] + np.cross(al[i - 1], rp) + 2 * np.cross(om[i - 1], rv)        # Eq. (19)
-                + np.cross(om[i - 1], np.cross(om[i - 1], rp)) + Rp @ pddot[i])
+        om[i] = om[i - 1] + Rp @ wl[i]  # Eq. (16)
+        v[i] = v[i - 1] + np.cross(om[i - 1], rp) + rv  # Eq. (17)
+        al[i] = al[i - 1] + np.cross(om[i - 1], Rp @ wl[i]) + Rp @ wdl[i]  # Eq. (18)
+        a[i] = (
+            a[i - 1]
+            + np.cross(al[i - 1], rp)
+            + 2 * np.cross(om[i - 1], rv)  # Eq. (19)
+            + np.cross(om[i - 1], np.cross(om[i - 1], rp))
+            + Rp @ pddot[i]
+        )
     return v, om, a, al

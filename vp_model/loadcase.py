@@ -11,16 +11,15 @@ so no internal function or residual looks a rod name up again.  Time-varying ten
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from .design import RobotDesign
 from .results import InputError
 
-__all__ = ["LoadCase", "BoundLoad", "bind", "TensionInput", "BoundTension", "bind_tension",
-           "STANDARD_GRAVITY_M_S2"]
+__all__ = ["LoadCase", "BoundLoad", "bind", "TensionInput", "BoundTension", "bind_tension", "STANDARD_GRAVITY_M_S2"]
 
 #: Gravitational acceleration g (m/s^2).  Table 1's value was lost; standard gravity assumed.
 STANDARD_GRAVITY_M_S2 = 9.81
@@ -51,9 +50,7 @@ class LoadCase:
             raise ValueError(f"LoadCase.gravity_m_s2 must be >= 0 (m/s^2), got {self.gravity_m_s2!r}")
         g = np.asarray(self.gravity_direction, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0:
-            raise ValueError(
-                f"LoadCase.gravity_direction must be a nonzero 3-vector, got {self.gravity_direction!r}"
-            )
+            raise ValueError(f"LoadCase.gravity_direction must be a nonzero 3-vector, got {self.gravity_direction!r}")
         object.__setattr__(self, "gravity_direction", tuple(float(x) for x in g / np.linalg.norm(g)))
 
     @property
@@ -61,7 +58,7 @@ class LoadCase:
         """g * direction (m/s^2) in the base frame."""
         return self.gravity_m_s2 * np.asarray(self.gravity_direction)
 
-    def bind(self, design: RobotDesign) -> "BoundLoad":
+    def bind(self, design: RobotDesign) -> BoundLoad:
         """This load checked against ``design``, once: every named rod must exist (else
         :class:`~vp_model.results.InputError`, field ``tensions_n``); the tensions ordered as
         Eq. (51) (N) and the gravity vector (m/s^2) in the form every model takes."""
@@ -84,8 +81,9 @@ def _check_rods(design: RobotDesign, names) -> tuple:
     have = design.rod_names
     for k in names:
         if k not in have:
-            raise InputError(f"tension on unknown rod {k!r}; this design has rods {', '.join(have) or 'none'}",
-                             field="tensions_n")
+            raise InputError(
+                f"tension on unknown rod {k!r}; this design has rods {', '.join(have) or 'none'}", field="tensions_n"
+            )
     return have
 
 
@@ -140,7 +138,7 @@ class BoundLoad:
     def label(self) -> str:
         return self.case.label()
 
-    def bind(self, design: RobotDesign) -> "BoundLoad":
+    def bind(self, design: RobotDesign) -> BoundLoad:
         """Itself for its own design (no check); bound again (checked) for another."""
         if design is self.design or design == self.design:
             return self
@@ -150,19 +148,19 @@ class BoundLoad:
         return self.bind(design).tensions
 
     # --- derived loads (no name look-up) -------------------------------------------------------
-    def scaled(self, factor: float) -> "BoundLoad":
+    def scaled(self, factor: float) -> BoundLoad:
         """Every tension times ``factor`` (load continuation), gravity unchanged."""
         t = self.tensions * float(factor)
         case = replace(self.case, tensions_n={r: v * factor for r, v in self.case.tensions_n.items()})
         return BoundLoad(self.design, case, t, self.gravity)
 
-    def without_tensions(self) -> "BoundLoad":
+    def without_tensions(self) -> BoundLoad:
         """The same gravity with every rod slack (the zero-actuation state)."""
         t = np.zeros_like(self.tensions)
         return BoundLoad(self.design, replace(self.case, tensions_n={}), t, self.gravity)
 
 
-def bind(load: "LoadCase | BoundLoad | None", design: RobotDesign) -> BoundLoad:
+def bind(load: LoadCase | BoundLoad | None, design: RobotDesign) -> BoundLoad:
     """The load of a model's public entry point, bound to ``design`` (None: gravity only, rods
     slack); a load already bound to it is returned as is."""
     if load is None:
@@ -204,28 +202,39 @@ class TensionInput:
                 raise ValueError("TensionInput.times_s must be at least two increasing times (s)")
             for rod, vals in self.samples_n.items():
                 if np.asarray(vals).shape != t.shape:
-                    raise ValueError(f"TensionInput.samples_n[{rod!r}] must have one value per time "
-                                     f"({t.size}), got shape {np.asarray(vals).shape}")
+                    raise ValueError(
+                        f"TensionInput.samples_n[{rod!r}] must have one value per time "
+                        f"({t.size}), got shape {np.asarray(vals).shape}"
+                    )
 
     @classmethod
-    def step(cls, tensions_n: Mapping[str, float], t_start_s: float = 0.0,
-             initial_n: Mapping[str, float] | None = None) -> "TensionInput":
+    def step(
+        cls, tensions_n: Mapping[str, float], t_start_s: float = 0.0, initial_n: Mapping[str, float] | None = None
+    ) -> TensionInput:
         return cls("step", dict(tensions_n), dict(initial_n or {}), t_start_s)
 
     @classmethod
-    def ramp(cls, tensions_n: Mapping[str, float], duration_s: float, t_start_s: float = 0.0,
-             initial_n: Mapping[str, float] | None = None) -> "TensionInput":
+    def ramp(
+        cls,
+        tensions_n: Mapping[str, float],
+        duration_s: float,
+        t_start_s: float = 0.0,
+        initial_n: Mapping[str, float] | None = None,
+    ) -> TensionInput:
         return cls("ramp", dict(tensions_n), dict(initial_n or {}), t_start_s, duration_s)
 
     @classmethod
-    def sampled(cls, times_s: Sequence[float], samples_n: Mapping[str, Sequence[float]]) -> "TensionInput":
-        return cls("samples", times_s=tuple(float(t) for t in times_s),
-                   samples_n={k: tuple(float(v) for v in vals) for k, vals in samples_n.items()})
+    def sampled(cls, times_s: Sequence[float], samples_n: Mapping[str, Sequence[float]]) -> TensionInput:
+        return cls(
+            "samples",
+            times_s=tuple(float(t) for t in times_s),
+            samples_n={k: tuple(float(v) for v in vals) for k, vals in samples_n.items()},
+        )
 
     def rods(self) -> set[str]:
         return set(self.tensions_n) | set(self.initial_n) | set(self.samples_n)
 
-    def bind(self, design: RobotDesign) -> "BoundTension":
+    def bind(self, design: RobotDesign) -> BoundTension:
         """T(t) in Eq. (51) order for ``design`` (rod names checked once, as :meth:`LoadCase.bind`)."""
         names = _check_rods(design, self.rods())
 
@@ -238,19 +247,21 @@ class TensionInput:
 
             def fun(tt: float) -> np.ndarray:
                 return np.array([np.interp(tt, t, v) for v in vals])
+
             return BoundTension(design, self, fun, (), np.max(np.abs(vals), axis=1))
         T0, T1 = vec(self.initial_n), vec(self.tensions_n)
         t0 = float(self.t_start_s)
         if self.kind == "step":
-            return BoundTension(design, self, _step_fun(T0, T1, t0), (t0,) if t0 > 0 else (),
-                                np.maximum(np.abs(T0), np.abs(T1)))
+            return BoundTension(
+                design, self, _step_fun(T0, T1, t0), (t0,) if t0 > 0 else (), np.maximum(np.abs(T0), np.abs(T1))
+            )
         t1 = t0 + float(self.duration_s)
 
         def fun(tt: float) -> np.ndarray:
             lam = min(max((tt - t0) / (t1 - t0), 0.0), 1.0)
             return T0 + lam * (T1 - T0)
-        return BoundTension(design, self, fun, tuple(b for b in (t0, t1) if b > 0),
-                            np.maximum(np.abs(T0), np.abs(T1)))
+
+        return BoundTension(design, self, fun, tuple(b for b in (t0, t1) if b > 0), np.maximum(np.abs(T0), np.abs(T1)))
 
     def compile(self, design: RobotDesign) -> tuple[Callable[[float], np.ndarray], list[float], np.ndarray]:
         """(T(t) -> (R,) in Eq. (51) order, breakpoints in time (s), max |T| per rod): :meth:`bind` as a tuple."""
@@ -271,6 +282,7 @@ class TensionInput:
 def _step_fun(T0: np.ndarray, T1: np.ndarray, t0: float) -> Callable[[float], np.ndarray]:
     def fun(tt: float) -> np.ndarray:
         return T1 if tt >= t0 else T0
+
     return fun
 
 
@@ -286,14 +298,13 @@ class BoundTension:
     max_abs: np.ndarray
 
     @classmethod
-    def step_of(cls, load: BoundLoad) -> "BoundTension":
+    def step_of(cls, load: BoundLoad) -> BoundTension:
         """The bound load's tensions as a step at t = 0 (the paper's case studies), from its vector."""
         T = np.array(load.tensions, dtype=float)
-        return cls(load.design, TensionInput.step(load.tensions_n), _step_fun(np.zeros_like(T), T, 0.0), (),
-                   np.abs(T))
+        return cls(load.design, TensionInput.step(load.tensions_n), _step_fun(np.zeros_like(T), T, 0.0), (), np.abs(T))
 
     @classmethod
-    def ramp_of(cls, load: BoundLoad, duration_s: float) -> "BoundTension":
+    def ramp_of(cls, load: BoundLoad, duration_s: float) -> BoundTension:
         """The bound load's tensions ramped from zero over ``duration_s`` (s) from t = 0."""
         src = TensionInput.ramp(load.tensions_n, duration_s)
         T1 = np.array(load.tensions, dtype=float)
@@ -303,13 +314,14 @@ class BoundTension:
         def fun(tt: float) -> np.ndarray:
             lam = min(max(tt / t1, 0.0), 1.0)
             return T0 + lam * (T1 - T0)
+
         return cls(load.design, src, fun, (t1,), np.abs(T1))
 
     @property
     def kind(self) -> str:
         return self.source.kind
 
-    def bind(self, design: RobotDesign) -> "BoundTension":
+    def bind(self, design: RobotDesign) -> BoundTension:
         if design is self.design or design == self.design:
             return self
         return self.source.bind(design)
@@ -318,7 +330,7 @@ class BoundTension:
         return self.source.describe()
 
 
-def bind_tension(tension: "TensionInput | BoundTension | None", load: BoundLoad) -> BoundTension:
+def bind_tension(tension: TensionInput | BoundTension | None, load: BoundLoad) -> BoundTension:
     """The tension input of :func:`vp_model.simulate` bound to the load's design (None: the load's
     tensions as a step at t = 0)."""
     if tension is None:

@@ -193,6 +193,17 @@ def build_frames(design: RobotDesign, subsegments: int = 1, lumping: Lumping | N
             else:
                 inertia[f, 0] = inertia[f, 1] = seg.published_radial_inertia_kg_m2
                 sources[key]["inertia"] = "table1 (radial), geometry (axial)"
-    return Frames(design=design, subsegments=n, lumping=lumping, lengths_m=lengths,
-                  disk_frames=disk_frames, core_ej=core_ej, rod_ej=rod_ej, holes_m=holes,
-                  rod_end_frames=rod_end, mass_kg=mass, inertia_kg_m2=inertia, sources=sources)
+    return Frames(
+        design=design,
+        subsegments=n,
+        lumping=lumping,
+        lengths_m=lengths,
+        disk_frames=disk_frames,
+        core_ej=core_ej,
+        rod_ej=rod_ej,
+        holes_m=holes,
+        rod_end_frames=rod_end,
+        mass_kg=mass,
+        inertia_kg_m2=inertia,
+        sources=sources,
+    )

@@ -56,7 +56,7 @@ class VPModel:
     frames: Frames
 
     @classmethod
-    def from_design(cls, design: RobotDesign, subsegments: int = 1, lumping: Lumping | None = None) -> "VPModel":
+    def from_design(cls, design: RobotDesign, subsegments: int = 1, lumping: Lumping | None = None) -> VPModel:
         return cls(build_frames(design, subsegments, lumping))
 
     @property
@@ -78,9 +78,20 @@ class VPModel:
         kin = self.kinematics(q)
         return kin.p[..., self.frames.disk_frames, :]
 
-    def generalised_forces(self, q, load: BoundLoad | LoadCase, friction: Friction, *, planar: bool,
-                           qdot=None, contacts: bool = True, method: str = "direct",
-                           record: bool = False, kin=None, tensions: np.ndarray | None = None):
+    def generalised_forces(
+        self,
+        q,
+        load: BoundLoad | LoadCase,
+        friction: Friction,
+        *,
+        planar: bool,
+        qdot=None,
+        contacts: bool = True,
+        method: str = "direct",
+        record: bool = False,
+        kin=None,
+        tensions: np.ndarray | None = None,
+    ):
         """Sum of elastic, gravitational and actuation generalised forces (N m^2), (..., S, 2).
 
         Elastic via Eqs. (23)-(29) (telescoped, :mod:`vp_model.loads`); gravity Eq. (30) and
@@ -97,8 +108,18 @@ class VPModel:
         if tensions is None:
             tensions = load.tensions
         Fg = gravity_forces(self.frames, load.gravity_vector_m_s2)
-        Fa, Ma, info = actuation_loads(self.frames, kin, q, tensions, friction, planar=planar, qdot=qdot,
-                                       method=method, contacts=contacts, record=record)
+        Fa, Ma, info = actuation_loads(
+            self.frames,
+            kin,
+            q,
+            tensions,
+            friction,
+            planar=planar,
+            qdot=qdot,
+            method=method,
+            contacts=contacts,
+            record=record,
+        )
         Q = elastic_forces(self.frames, q) + generalised_forces(kin, Fa + Fg, Ma)
         return (Q, info) if record else Q
 

@@ -41,8 +41,17 @@ class NewtonReport:
     message: str
 
 
-def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_iterations: int,
-                 xtol: float = 1e-12, max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
+def newton_solve(
+    fun_lanes,
+    x0: np.ndarray,
+    *,
+    scale: float,
+    tol: float,
+    max_iterations: int,
+    xtol: float = 1e-12,
+    max_step: float = 5.0,
+    floor: float = 100.0,
+) -> NewtonReport:
     """Damped Newton for r(x) = 0 with complex-step Jacobian.
 
     ``fun_lanes(X)`` evaluates the residual on a batch X (B, n) (complex allowed) and returns
@@ -87,10 +96,12 @@ def newton_solve(fun_lanes, x0: np.ndarray, *, scale: float, tol: float, max_ite
             lanes_try = None
         if t < 1e-6 and not norm(r_try) < res:
             if res <= floor * tol:
-                return NewtonReport(x, True, it, res, "converged to the round-off floor "
-                                    f"(residual {res:.3e} 1/m <= {floor:g} tol)")
+                return NewtonReport(
+                    x, True, it, res, f"converged to the round-off floor (residual {res:.3e} 1/m <= {floor:g} tol)"
+                )
             return NewtonReport(x, False, it + 1, res, f"line search failed (residual {res:.3e} 1/m)")
         x = x_try
         lanes = lanes_try if lanes_try is not None else fun_lanes(x[None, :] + E)
-    return NewtonReport(x, False, max_iterations, res,
-                        f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)")
+    return NewtonReport(
+        x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
+    )

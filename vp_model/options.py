@@ -119,25 +119,32 @@ class VPOptions:
         if self.planar is not None:
             object.__setattr__(self, "planar", bool(self.planar))
         if self.contact not in CONTACT_MODELS:
-            raise InputError(f"VPOptions.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}",
-                             field="contact")
-        if self.holes is None:          # the contact's own hole model
+            raise InputError(
+                f"VPOptions.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}", field="contact"
+            )
+        if self.holes is None:  # the contact's own hole model
             object.__setattr__(self, "holes", "free" if self.contact == "coupled" else "tied")
         if self.holes not in HOLE_MODELS:
-            raise InputError(f"VPOptions.holes must be one of {', '.join(HOLE_MODELS)}, got {self.holes!r}",
-                             field="holes")
+            raise InputError(
+                f"VPOptions.holes must be one of {', '.join(HOLE_MODELS)}, got {self.holes!r}", field="holes"
+            )
         if self.contact == "paper" and self.holes != "tied":
-            raise InputError("VPOptions.holes='free' needs contact='coupled': the paper's contact model "
-                             "(Eqs. (32)-(34)) has the rods along the disk normals (tied holes) only",
-                             field="holes")
+            raise InputError(
+                "VPOptions.holes='free' needs contact='coupled': the paper's contact model "
+                "(Eqs. (32)-(34)) has the rods along the disk normals (tied holes) only",
+                field="holes",
+            )
         _backend.check(self.backend)
         rs = self.rod_subsegments
         if rs is not None and (not isinstance(rs, (int, np.integer)) or isinstance(rs, bool) or rs < 2):
-            raise InputError(f"VPOptions.rod_subsegments must be None or an integer >= 2 (arcs per disk spacing "
-                             f"of every rod), got {rs!r}", field="rod_subsegments")
+            raise InputError(
+                f"VPOptions.rod_subsegments must be None or an integer >= 2 (arcs per disk spacing "
+                f"of every rod), got {rs!r}",
+                field="rod_subsegments",
+            )
 
     @classmethod
-    def resolve(cls, options: "VPOptions | None" = None, **overrides) -> "VPOptions":
+    def resolve(cls, options: VPOptions | None = None, **overrides) -> VPOptions:
         """``options`` (default: the defaults) with ``overrides`` (field names) applied.  A changed
         ``contact`` without ``holes`` takes the new contact's own hole model when ``options`` had
         its contact's default (``resolve(VPOptions(), contact="paper")`` is tied, not an error)."""
@@ -146,18 +153,24 @@ class VPOptions:
         names = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(overrides) - names)
         if bad:
-            raise TypeError(f"unexpected keyword argument(s) {', '.join(map(repr, bad))}; "
-                            f"VPOptions fields: {', '.join(sorted(names))}")
+            raise TypeError(
+                f"unexpected keyword argument(s) {', '.join(map(repr, bad))}; "
+                f"VPOptions fields: {', '.join(sorted(names))}"
+            )
         if options is None:
             return cls(**overrides)
-        if "contact" in overrides and "holes" not in overrides and overrides["contact"] != options.contact \
-                and options.holes == cls(contact=options.contact).holes:
-            overrides = {**overrides, "holes": None}     # the hole model follows the new contact's default
+        if (
+            "contact" in overrides
+            and "holes" not in overrides
+            and overrides["contact"] != options.contact
+            and options.holes == cls(contact=options.contact).holes
+        ):
+            overrides = {**overrides, "holes": None}  # the hole model follows the new contact's default
         return dataclasses.replace(options, **overrides) if overrides else options
 
     # --- options files ---------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: dict, where: str = "options") -> "VPOptions":
+    def from_dict(cls, data: dict, where: str = "options") -> VPOptions:
         """Options from a mapping of field names (``friction`` and ``lumping`` as mappings of their
         own fields); omitted fields take the defaults; an unknown name raises InputError."""
         if not isinstance(data, dict):
@@ -174,7 +187,7 @@ class VPOptions:
             raise InputError(f"{where}: {exc}") from None
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "VPOptions":
+    def from_toml(cls, path: str | Path) -> VPOptions:
         """Options from a TOML file: its ``[vp]`` table, or (a file without one) its top level, with
         the field names of :class:`VPOptions` and ``[vp.friction]`` / ``[vp.lumping]`` sub-tables
         (fields of :class:`~vp_model.contact.Friction`, :class:`~vp_model.lumping.Lumping`).
@@ -218,8 +231,10 @@ def _checked_fields(cls, data, where: str) -> dict:
     names = {f.name for f in dataclasses.fields(cls)}
     bad = sorted(set(data) - names)
     if bad:
-        raise InputError(f"{where}: {cls.__name__} has no field {', '.join(map(repr, bad))}; fields: "
-                         f"{', '.join(sorted(names))}", field=bad[0])
+        raise InputError(
+            f"{where}: {cls.__name__} has no field {', '.join(map(repr, bad))}; fields: {', '.join(sorted(names))}",
+            field=bad[0],
+        )
     return dict(data)
 
 
@@ -236,7 +251,9 @@ def read_toml(path: str | Path) -> dict:
     if TOML_TABLE in data:
         extra = sorted(set(data) - {TOML_TABLE})
         if extra:
-            raise InputError(f"{path}: an options file holds the [{TOML_TABLE}] table only, got also "
-                             f"{', '.join(map(repr, extra))}", field=extra[0])
+            raise InputError(
+                f"{path}: an options file holds the [{TOML_TABLE}] table only, got also {', '.join(map(repr, extra))}",
+                field=extra[0],
+            )
         data = data[TOML_TABLE]
     return data

@@ -8,15 +8,26 @@ degrees of freedom, wall time, iterations, residual and a convergence flag.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["StaticResult", "ModalResult", "ConvergenceError", "InputError", "to_jsonable", "to_strict_json",
-           "MODE_LABELS", "LABEL_THRESHOLD", "label_mode", "mode_labels", "normalise_shape",
-           "degenerate_clusters", "align_degenerate_modes"]
+__all__ = [
+    "StaticResult",
+    "ModalResult",
+    "ConvergenceError",
+    "InputError",
+    "to_jsonable",
+    "to_strict_json",
+    "MODE_LABELS",
+    "LABEL_THRESHOLD",
+    "label_mode",
+    "mode_labels",
+    "normalise_shape",
+    "degenerate_clusters",
+    "align_degenerate_modes",
+]
 
 
 class ConvergenceError(RuntimeError):
@@ -179,8 +190,9 @@ MODE_LABELS = ("bending-x", "bending-y", "axial", "torsion", "mixed")
 LABEL_THRESHOLD = 0.6
 
 
-def label_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float = 0.0,
-               threshold: float = LABEL_THRESHOLD) -> str:
+def label_mode(
+    disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float = 0.0, threshold: float = LABEL_THRESHOLD
+) -> str:
     """Label one mode from its disk-centre displacements ``disp`` (n, 3) and rotations ``rot`` (n, 3).
 
     The squared amplitude is split into four parts: x translation ("bending-x"), y
@@ -206,8 +218,9 @@ def label_mode(disp: np.ndarray, rot: np.ndarray | None = None, radius_m: float 
     return best if parts[best] / total >= threshold else "mixed"
 
 
-def mode_labels(shapes: np.ndarray, rotations: np.ndarray | None = None, radius_m: float = 0.0,
-                threshold: float = LABEL_THRESHOLD) -> tuple[str, ...]:
+def mode_labels(
+    shapes: np.ndarray, rotations: np.ndarray | None = None, radius_m: float = 0.0, threshold: float = LABEL_THRESHOLD
+) -> tuple[str, ...]:
     """:func:`label_mode` of every mode: ``shapes`` (n_modes, n, 3), ``rotations`` likewise or ``None``."""
     rots = [None] * len(shapes) if rotations is None else rotations
     return tuple(label_mode(d, r, radius_m=radius_m, threshold=threshold) for d, r in zip(shapes, rots))
@@ -239,8 +252,9 @@ def normalise_shape(shape: np.ndarray, by: str = "displacement") -> np.ndarray:
     raise InputError(f"normalise_shape: by must be 'displacement' or 'component', got {by!r}", field="by")
 
 
-def degenerate_clusters(frequencies_hz: np.ndarray, rtol: float = 1e-6,
-                        max_size: int | None = None) -> list[tuple[int, int]]:
+def degenerate_clusters(
+    frequencies_hz: np.ndarray, rtol: float = 1e-6, max_size: int | None = None
+) -> list[tuple[int, int]]:
     """Index ranges ``[k, j)`` of (numerically) repeated frequencies, each of two or more modes.
 
     A cluster starts at mode k and takes the following modes within ``rtol * |f_k|`` of
@@ -260,8 +274,9 @@ def degenerate_clusters(frequencies_hz: np.ndarray, rtol: float = 1e-6,
     return out
 
 
-def align_degenerate_modes(frequencies_hz: np.ndarray, vectors: np.ndarray, selector,
-                           rtol: float = 1e-6, max_size: int | None = None) -> np.ndarray:
+def align_degenerate_modes(
+    frequencies_hz: np.ndarray, vectors: np.ndarray, selector, rtol: float = 1e-6, max_size: int | None = None
+) -> np.ndarray:
     """Rotate each cluster of repeated eigenvalues (:func:`degenerate_clusters`) to a canonical basis.
 
     Within a cluster any orthonormal basis is an eigenbasis, and an eigensolver returns an

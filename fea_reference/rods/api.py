@@ -31,8 +31,11 @@ def _energy(design, load: BoundLoad, o: RodsOptions, planar: bool):
     from .layout import build_layout
 
     if not planar:
-        raise InputError("RodsOptions.method='energy' (the discrete-energy cross-check) is planar only; "
-                         "use method='shooting' or 'ivp' for spatial cases", field="method")
+        raise InputError(
+            "RodsOptions.method='energy' (the discrete-energy cross-check) is planar only; "
+            "use method='shooting' or 'ivp' for spatial cases",
+            field="method",
+        )
     lay = build_layout(design, load, True)
     kw = {"tied": o.holes == "tied", "actuator": o.tension_at == "actuator", "n_el": o.elements_per_spacing}
     pe = PlanarEnergy(lay, **kw)
@@ -47,15 +50,17 @@ def _energy(design, load: BoundLoad, o: RodsOptions, planar: bool):
         d = displacements(lay, ell).T
         v0[pf.disp[pf.disp >= 0]] = d[pf.disp >= 0]
         pe = pf
-        v, ok, it2, res, msg, att2 = pe.solve(o.tol, o.max_iterations, o.continuation_steps, v0=v0,
-                                              ramp="friction")
+        v, ok, it2, res, msg, att2 = pe.solve(o.tol, o.max_iterations, o.continuation_steps, v0=v0, ramp="friction")
         iters += it2
         attempts += [{"friction": True, **a} for a in att2]
     disk_p, curv, contact, details = assemble_energy(design, load, pe, v)
     if o.mu > 0:
         st = pe.state(v)
-        details["friction"] = {n: {"displacement_m": st["disp"][r, : int(lay.term[r]) - 1].tolist()}
-                               for r in range(lay.n_rods) for n in lay.names[r]}
+        details["friction"] = {
+            n: {"displacement_m": st["disp"][r, : int(lay.term[r]) - 1].tolist()}
+            for r in range(lay.n_rods)
+            for n in lay.names[r]
+        }
     return lay, pe.n, v, ok, iters, res, msg, attempts, disk_p, curv, contact, details
 
 
@@ -74,13 +79,18 @@ def _friction_details(prob, x, o):
         t = int(lay.term[b]) - 1
         ratio = phi[:t, b] / np.maximum(o.mu * fn[:t, b], 1e-300)
         for name in names:
-            out[name] = {"displacement_m": d[:t, b].tolist(), "friction_force_n": (phi[:t, b] / lay.count[b]).tolist(),
-                         "ratio_to_coulomb": ratio.tolist(), "sliding": (np.abs(ratio) > 0.99).tolist()}
+            out[name] = {
+                "displacement_m": d[:t, b].tolist(),
+                "friction_force_n": (phi[:t, b] / lay.count[b]).tolist(),
+                "ratio_to_coulomb": ratio.tolist(),
+                "sliding": (np.abs(ratio) > 0.99).tolist(),
+            }
     return out
 
 
-def solve_static(design: RobotDesign, load: LoadCase | BoundLoad | None = None,
-                 options: RodsOptions | None = None) -> StaticResult:
+def solve_static(
+    design: RobotDesign, load: LoadCase | BoundLoad | None = None, options: RodsOptions | None = None
+) -> StaticResult:
     """Static equilibrium of the multi-backbone Kirchhoff-rod reference.
 
     Every backbone (core and each rod) is an inextensible, unshearable Kirchhoff rod;
@@ -95,16 +105,18 @@ def solve_static(design: RobotDesign, load: LoadCase | BoundLoad | None = None,
     t0 = time.perf_counter()
     if not isinstance(design, RobotDesign):
         raise InputError(f"design must be a RobotDesign, got {type(design).__name__}", field="design")
-    load = bind(load, design)          # the one check of the load against the design
+    load = bind(load, design)  # the one check of the load against the design
     o = RodsOptions() if options is None else options
     if not isinstance(o, RodsOptions):
         raise InputError(f"options must be a RodsOptions, got {type(o).__name__}", field="options")
     planar = _planar_decision(design, load, o)
     if o.method == "energy":
         _, dofs, x, ok, iters, res, msg, attempts, disk_p, curv, contact, details = _energy(design, load, o, planar)
-        disc = {"elements_per_spacing": o.elements_per_spacing,
-                "formulation": "discrete energy + KKT (trapezoidal inextensibility, midpoint bending), "
-                               "Newton with element complex-step tangents (sparse LU)"}
+        disc = {
+            "elements_per_spacing": o.elements_per_spacing,
+            "formulation": "discrete energy + KKT (trapezoidal inextensibility, midpoint bending), "
+            "Newton with element complex-step tangents (sparse LU)",
+        }
         lanes = None
     else:
         _, prob = build_problem(design, load, o, planar)
@@ -120,20 +132,44 @@ def solve_static(design: RobotDesign, load: LoadCase | BoundLoad | None = None,
         disk_p, curv, contact, details = assemble(design, load, prob, x)
         details["friction"] = _friction_details(prob, x, o) if o.mu > 0 else None
         dofs = x.size
-        disc = {"steps_per_spacing": o.steps_per_spacing,
-                "integrator": ("scipy DOP853, rtol 1e-13 (adaptive)" if o.method == "ivp" else
-                               "RK4 (planar)" if planar else "RKMK4 (spatial, Lie-group RK4)"),
-                "formulation": "multiple shooting, one start state per span and backbone"}
+        disc = {
+            "steps_per_spacing": o.steps_per_spacing,
+            "integrator": (
+                "scipy DOP853, rtol 1e-13 (adaptive)"
+                if o.method == "ivp"
+                else "RK4 (planar)"
+                if planar
+                else "RKMK4 (spatial, Lie-group RK4)"
+            ),
+            "formulation": "multiple shooting, one start state per span and backbone",
+        }
         lanes = int(prob.sparsity[1].max() + 1)
     wall = time.perf_counter() - t0
     if not ok and o.raise_on_failure:
         raise ConvergenceError(f"rods reference: {msg}", iterations=iters, residual=res)
-    details.update({
-        "holes": o.holes, "tension_at": o.tension_at, "mu": o.mu, "method": o.method,
-        "path": "planar" if planar else "spatial", "discretisation": disc,
-        "attempts": attempts, "residual_unit": RESIDUAL_UNIT, "jacobian_lanes": lanes,
-    })
-    return StaticResult(model="rods", converged=bool(ok), disk_positions_m=disk_p, dofs=int(dofs),
-                        wall_time_s=wall, iterations=int(iters), residual=float(res),
-                        message=msg if ok else f"rods reference {msg}", curvatures_per_m=curv,
-                        contact_forces_n=contact, details=details)
+    details.update(
+        {
+            "holes": o.holes,
+            "tension_at": o.tension_at,
+            "mu": o.mu,
+            "method": o.method,
+            "path": "planar" if planar else "spatial",
+            "discretisation": disc,
+            "attempts": attempts,
+            "residual_unit": RESIDUAL_UNIT,
+            "jacobian_lanes": lanes,
+        }
+    )
+    return StaticResult(
+        model="rods",
+        converged=bool(ok),
+        disk_positions_m=disk_p,
+        dofs=int(dofs),
+        wall_time_s=wall,
+        iterations=int(iters),
+        residual=float(res),
+        message=msg if ok else f"rods reference {msg}",
+        curvatures_per_m=curv,
+        contact_forces_n=contact,
+        details=details,
+    )

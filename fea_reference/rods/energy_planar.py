@@ -71,12 +71,20 @@ class PlanarEnergy:
 
     planar = True
 
-    def __init__(self, lay: Layout, *, tied: bool, actuator: bool, n_el: int,
-                 friction_mu: float = 0.0, friction_eps: float = 1e-8):
+    def __init__(
+        self,
+        lay: Layout,
+        *,
+        tied: bool,
+        actuator: bool,
+        n_el: int,
+        friction_mu: float = 0.0,
+        friction_eps: float = 1e-8,
+    ):
         self.lay, self.tied, self.actuator, self.N = lay, tied, actuator, int(n_el)
         self.mu = float(friction_mu)
         nd, nr, N = lay.n_disks, lay.n_rods, self.N
-        self.nspan = np.concatenate([[nd], lay.term]).astype(int)          # spans per backbone
+        self.nspan = np.concatenate([[nd], lay.term]).astype(int)  # spans per backbone
         nb = nr + 1
         c = 0
         self.X, self.Z, self.TH, self.ELL = [], [], [], []
@@ -112,8 +120,22 @@ class PlanarEnergy:
             self.lam.append(lam)
             a, e = np.arange(ne), np.arange(1, ne + 1)
             span = np.arange(ne) // N
-            rows.append(np.stack([self.X[b][a], self.Z[b][a], self.TH[b][a], self.X[b][e], self.Z[b][e],
-                                  self.TH[b][e], self.ELL[b][span], lam[:, 0], lam[:, 1]], axis=1))
+            rows.append(
+                np.stack(
+                    [
+                        self.X[b][a],
+                        self.Z[b][a],
+                        self.TH[b][a],
+                        self.X[b][e],
+                        self.Z[b][e],
+                        self.TH[b][e],
+                        self.ELL[b][span],
+                        lam[:, 0],
+                        lam[:, 1],
+                    ],
+                    axis=1,
+                )
+            )
             EIe.append(np.full(ne, ei[b]))
             RAe.append(np.full(ne, rho_a[b]))
         EIe, RAe = np.concatenate(EIe), np.concatenate(RAe)
@@ -125,12 +147,26 @@ class PlanarEnergy:
             sa, ca, sb, cb = np.sin(ta), np.cos(ta), np.sin(tb), np.cos(tb)
             w = 0.5 * RA * h
             mom = EI * dt / h
-            return np.stack([
-                -w * gx - lx, -w * gz - lz, -mom - 0.5 * h * (lx * ca - lz * sa),
-                -w * gx + lx, -w * gz + lz, mom - 0.5 * h * (lx * cb - lz * sb),
-                (-0.5 * EI * dt * dt / (h * h) - 0.5 * RA * (gx * (xa + xb) + gz * (za + zb))
-                 - 0.5 * lx * (sa + sb) - 0.5 * lz * (ca + cb)) / N,
-                xb - xa - 0.5 * h * (sa + sb), zb - za - 0.5 * h * (ca + cb)], axis=-1)
+            return np.stack(
+                [
+                    -w * gx - lx,
+                    -w * gz - lz,
+                    -mom - 0.5 * h * (lx * ca - lz * sa),
+                    -w * gx + lx,
+                    -w * gz + lz,
+                    mom - 0.5 * h * (lx * cb - lz * sb),
+                    (
+                        -0.5 * EI * dt * dt / (h * h)
+                        - 0.5 * RA * (gx * (xa + xb) + gz * (za + zb))
+                        - 0.5 * lx * (sa + sb)
+                        - 0.5 * lz * (ca + cb)
+                    )
+                    / N,
+                    xb - xa - 0.5 * h * (sa + sb),
+                    zb - za - 0.5 * h * (ca + cb),
+                ],
+                axis=-1,
+            )
 
         terms.append(_Term("element", np.concatenate(rows), element))
         # fixed values: base clamp / guides, core span lengths
@@ -162,8 +198,17 @@ class PlanarEnergy:
                 nr_node, nc_node = k * N, k * N
                 m = mult(2)
                 self.hole_mult[r, k - 1] = m
-                hole_idx.append([self.X[b][nr_node], self.Z[b][nr_node], self.X[0][nc_node], self.Z[0][nc_node],
-                                 self.TH[0][nc_node], m[0], m[1]])
+                hole_idx.append(
+                    [
+                        self.X[b][nr_node],
+                        self.Z[b][nr_node],
+                        self.X[0][nc_node],
+                        self.Z[0][nc_node],
+                        self.TH[0][nc_node],
+                        m[0],
+                        m[1],
+                    ]
+                )
                 hole_hx.append(hx[b])
                 if tied or k == lay.term[r]:
                     t = mult(1)[0]
@@ -174,11 +219,11 @@ class PlanarEnergy:
         def hole(v, hx=hole_hx):
             xr, zr, xc, zc, tc, mx, mz = (v[..., i] for i in range(7))
             s, co = np.sin(tc), np.cos(tc)
-            return np.stack([mx, mz, -mx, -mz, hx * (mx * s + mz * co), xr - xc - hx * co, zr - zc + hx * s],
-                            axis=-1)
+            return np.stack([mx, mz, -mx, -mz, hx * (mx * s + mz * co), xr - xc - hx * co, zr - zc + hx * s], axis=-1)
 
         terms.append(_Term("hole", np.array(hole_idx), hole))
         if tie_idx:
+
             def tie(v):
                 return np.stack([v[..., 2], -v[..., 2], v[..., 0] - v[..., 1]], axis=-1)
 
@@ -190,8 +235,9 @@ class PlanarEnergy:
         def disk_weight(v, wd=wd):
             return np.stack([-wd * gx + 0 * v[..., 0], -wd * gz + 0 * v[..., 1]], axis=-1)
 
-        terms.append(_Term("disk_weight", np.stack([self.X[0][disk_nodes], self.Z[0][disk_nodes]], axis=1),
-                           disk_weight))
+        terms.append(
+            _Term("disk_weight", np.stack([self.X[0][disk_nodes], self.Z[0][disk_nodes]], axis=1), disk_weight)
+        )
         # actuators (and the weight pulled in behind the plate) on the rod span lengths
         act_idx, act_T, act_W, act_EI = [], [], [], []
         for r in range(nr):
@@ -215,11 +261,11 @@ class PlanarEnergy:
             d_idx, sum_idx, sum_L, fr_idx = [], [], [], []
             for r in range(nr):
                 b = r + 1
-                for k in range(1, int(lay.term[r])):           # hole at disk k
+                for k in range(1, int(lay.term[r])):  # hole at disk k
                     dc = mult(1)[0]
                     self.disp[r, k - 1] = dc
                     d_idx.append([dc])
-                    for j in range(k, int(lay.term[r])):          # spans beyond disk k
+                    for j in range(k, int(lay.term[r])):  # spans beyond disk k
                         sum_idx.append([dc, self.ELL[b][j]])
                         sum_L.append(lay.spans_m[j])
                         fr_idx.append([self.ELL[b][j], *self.hole_mult[r, k - 1], self.TH[b][k * N], dc])
@@ -234,13 +280,16 @@ class PlanarEnergy:
             def friction(v, eps=friction_eps):
                 mu = self.mu * self._fr_scale
                 mx, mz, t, d = v[..., 1], v[..., 2], v[..., 3], v[..., 4]
-                fn = mx * np.cos(t) - mz * np.sin(t)               # multiplier along the rod's d1
+                fn = mx * np.cos(t) - mz * np.sin(t)  # multiplier along the rod's d1
                 afn = fn * np.sign(np.real(fn))
                 z = 0.0 * fn
                 return np.stack([-mu * afn * np.tanh(d / eps), z, z, z, z], axis=-1)
 
-            terms += [_Term("disp", np.array(d_idx), disp_self), _Term("disp_sum", np.array(sum_idx), disp_sum),
-                      _Term("friction", np.array(fr_idx), friction)]
+            terms += [
+                _Term("disp", np.array(d_idx), disp_self),
+                _Term("disp_sum", np.array(sum_idx), disp_sum),
+                _Term("friction", np.array(fr_idx), friction),
+            ]
         self.terms = terms
         self.n = c
         self._lam_scale = 1.0
@@ -280,12 +329,11 @@ class PlanarEnergy:
             nl = t.idx.shape[1]
             lanes = np.repeat(V[None], nl, axis=0)
             lanes[np.arange(nl), :, np.arange(nl)] += 1j * _H
-            D = np.imag(t.fun(lanes)) / _H                      # (col, nt, row)
+            D = np.imag(t.fun(lanes)) / _H  # (col, nt, row)
             data.append(D.ravel())
             rows.append(np.broadcast_to(t.idx[None, :, :], D.shape).ravel())
             cols.append(np.broadcast_to(t.idx.T[:, :, None], D.shape).ravel())
-        J = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(self.n, self.n))
+        J = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(self.n, self.n))
         return J.tocsc()
 
     # ------------------------------------------------------------------ start and read-out
@@ -351,8 +399,9 @@ class PlanarEnergy:
                 v2, ok, it, res, msg = self.newton(v, tol=tol, max_iterations=max_iterations)
                 total += it
                 last = (v2, res, msg)
-                steps.append({"load_factor": i / nsteps, "iterations": it, "residual": res, "converged": ok,
-                              "message": msg})
+                steps.append(
+                    {"load_factor": i / nsteps, "iterations": it, "residual": res, "converged": ok, "message": msg}
+                )
                 if not ok:
                     break
                 v = v2
@@ -361,22 +410,32 @@ class PlanarEnergy:
                 setattr(self, attr, 1.0)
                 return v, True, total, last[1], f"converged ({nsteps} {ramp} step(s))", attempts
         setattr(self, attr, 1.0)
-        return (last[0], False, total, last[1],
-                (f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
-                 f"last residual {last[1]:.3e} m ({last[2]})"), attempts)
+        return (
+            last[0],
+            False,
+            total,
+            last[1],
+            (
+                f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
+                f"last residual {last[1]:.3e} m ({last[2]})"
+            ),
+            attempts,
+        )
 
     def state(self, v: np.ndarray) -> dict:
         """Named quantities of a solution ``v``."""
         lay, N, nd = self.lay, self.N, self.lay.n_disks
         nodes = np.arange(1, nd + 1) * N
-        out = {"disk_xz": np.stack([v[self.X[0][nodes]], v[self.Z[0][nodes]]], axis=-1),
-               "disk_theta": v[self.TH[0][nodes]],
-               "polylines_xz": [np.stack([v[self.X[b]], v[self.Z[b]]], axis=-1) for b in range(lay.n_rods + 1)],
-               "theta": [v[self.TH[b]] for b in range(lay.n_rods + 1)],
-               "ell": [v[self.ELL[b]] for b in range(lay.n_rods + 1)],
-               "hole_mult": np.where(self.hole_mult >= 0, v[np.maximum(self.hole_mult, 0)], 0.0),
-               "tie_mult": np.where(self.tie_mult >= 0, v[np.maximum(self.tie_mult, 0)], 0.0),
-               "base_mult": np.array([v[m] for m in self.base_mult]),
-               "disp": np.where(self.disp >= 0, v[np.maximum(self.disp, 0)], 0.0),
-               "lambda": [v[lam] for lam in self.lam]}
+        out = {
+            "disk_xz": np.stack([v[self.X[0][nodes]], v[self.Z[0][nodes]]], axis=-1),
+            "disk_theta": v[self.TH[0][nodes]],
+            "polylines_xz": [np.stack([v[self.X[b]], v[self.Z[b]]], axis=-1) for b in range(lay.n_rods + 1)],
+            "theta": [v[self.TH[b]] for b in range(lay.n_rods + 1)],
+            "ell": [v[self.ELL[b]] for b in range(lay.n_rods + 1)],
+            "hole_mult": np.where(self.hole_mult >= 0, v[np.maximum(self.hole_mult, 0)], 0.0),
+            "tie_mult": np.where(self.tie_mult >= 0, v[np.maximum(self.tie_mult, 0)], 0.0),
+            "base_mult": np.array([v[m] for m in self.base_mult]),
+            "disp": np.where(self.disp >= 0, v[np.maximum(self.disp, 0)], 0.0),
+            "lambda": [v[lam] for lam in self.lam],
+        }
         return out

@@ -28,7 +28,7 @@ def displacements(lay, ell):
     nd = lay.n_disks
     k = np.arange(nd)[:, None]
     per = np.where(k < lay.term[None, :], lay.spans_m[:, None] - ell, 0.0)
-    suffix = np.flip(np.cumsum(np.flip(per, axis=-2), axis=-2), axis=-2)      # sum over m >= k
+    suffix = np.flip(np.cumsum(np.flip(per, axis=-2), axis=-2), axis=-2)  # sum over m >= k
     d = np.concatenate([suffix[..., 1:, :], 0.0 * suffix[..., :1, :]], axis=-2)
     return np.where(lay.hole_mask().T, d, 0.0)
 

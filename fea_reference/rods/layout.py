@@ -27,8 +27,9 @@ def _wire_checks(where: str, wire: Wire) -> tuple[float, float, float]:
     rho_a = wire.line_density_kg_m
     for name, v in (("bending_stiffness_n_m2", ei), ("torsional stiffness G J_p (N m^2)", gj)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{where}.{name} must be a finite number > 0 (a rod reference needs "
-                             f"stiff wires), got {v!r}")
+            raise ValueError(
+                f"{where}.{name} must be a finite number > 0 (a rod reference needs stiff wires), got {v!r}"
+            )
     if not (math.isfinite(rho_a) and rho_a >= 0):
         raise ValueError(f"{where}.line_density_kg_m must be finite and >= 0, got {rho_a!r}")
     return ei, gj, rho_a
@@ -99,11 +100,15 @@ def is_planar_case(design: RobotDesign, tensions: np.ndarray, gravity: np.ndarra
     for j, r in enumerate(rods):
         if tensions[j] != 0 and abs(r.hole_local_m[1]) > tol * r_scale:
             return False
-        mirror = [i for i, o in enumerate(rods)
-                  if abs(o.hole_local_m[0] - r.hole_local_m[0]) <= tol * r_scale
-                  and abs(o.hole_local_m[1] + r.hole_local_m[1]) <= tol * r_scale
-                  and o.termination_disk == r.termination_disk and o.wire == r.wire
-                  and tensions[i] == tensions[j]]
+        mirror = [
+            i
+            for i, o in enumerate(rods)
+            if abs(o.hole_local_m[0] - r.hole_local_m[0]) <= tol * r_scale
+            and abs(o.hole_local_m[1] + r.hole_local_m[1]) <= tol * r_scale
+            and o.termination_disk == r.termination_disk
+            and o.wire == r.wire
+            and tensions[i] == tensions[j]
+        ]
         if not mirror:
             return False
     return True
@@ -127,8 +132,12 @@ def build_layout(design: RobotDesign, load: BoundLoad, planar: bool) -> Layout:
         if planar:
             for g in groups:
                 o = rods[g[0]]
-                if (abs(o.hole_local_m[0] - r.hole_local_m[0]) <= 1e-15 and o.termination_disk == r.termination_disk
-                        and o.wire == r.wire and tensions[g[0]] == tensions[j]):
+                if (
+                    abs(o.hole_local_m[0] - r.hole_local_m[0]) <= 1e-15
+                    and o.termination_disk == r.termination_disk
+                    and o.wire == r.wire
+                    and tensions[g[0]] == tensions[j]
+                ):
                     g.append(j)
                     break
             else:
@@ -146,7 +155,9 @@ def build_layout(design: RobotDesign, load: BoundLoad, planar: bool) -> Layout:
         spans_m=np.asarray(design.disk_spacings_m, dtype=float),
         disk_mass_kg=np.asarray(mass, dtype=float),
         gravity=np.asarray(load.gravity, dtype=float),
-        core_ei=core_ei, core_gj=core_gj, core_rho_a=core_rho_a,
+        core_ei=core_ei,
+        core_gj=core_gj,
+        core_rho_a=core_rho_a,
         hole_local_m=hole,
         term=np.array([rods[g[0]].termination_disk for g in groups], dtype=int),
         rod_ei=np.array([w[0] for w in wires]) * count,

@@ -49,7 +49,7 @@ def colored_jacobian(fun, x: np.ndarray, pattern: np.ndarray, colors: np.ndarray
     X = np.repeat(x[None, :].astype(complex), nc, axis=0)
     X[colors, np.arange(x.size)] += 1j * _H
     out = fun(X)
-    D = np.imag(out) / _H                         # (nc, rows)
+    D = np.imag(out) / _H  # (nc, rows)
     J = np.where(pattern, D[colors].T, 0.0)
     return np.real(out[0]), J
 
@@ -89,8 +89,9 @@ def sparse_solve(J: np.ndarray, b: np.ndarray) -> np.ndarray:
     return sparse_lu(J).solve(b)
 
 
-def newton(fun, x0: np.ndarray, *, tol: float, max_iterations: int, chunk: int | None = None,
-           max_halvings: int = 12) -> NewtonResult:
+def newton(
+    fun, x0: np.ndarray, *, tol: float, max_iterations: int, chunk: int | None = None, max_halvings: int = 12
+) -> NewtonResult:
     """Solve r(x) = 0, |r|_inf <= tol (r already scaled to the residual unit).
 
     Each step solves J dx = -r and backtracks (halving) until |r|_inf decreases."""

@@ -99,8 +99,12 @@ class RodsOptions:
             raise _bad("holes", f"one of {', '.join(HOLE_MODELS)}", self.holes)
         if self.tension_at not in TENSION_READINGS:
             raise _bad("tension_at", f"one of {', '.join(TENSION_READINGS)}", self.tension_at)
-        if not (isinstance(self.mu, (int, float)) and not isinstance(self.mu, bool)
-                and math.isfinite(self.mu) and self.mu >= 0):
+        if not (
+            isinstance(self.mu, (int, float))
+            and not isinstance(self.mu, bool)
+            and math.isfinite(self.mu)
+            and self.mu >= 0
+        ):
             raise _bad("mu", "a finite number >= 0", self.mu)
         fr = self.friction_regularization_m
         if not (isinstance(fr, (int, float)) and math.isfinite(fr) and fr > 0):

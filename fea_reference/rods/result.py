@@ -33,18 +33,18 @@ def assemble(design, load, prob, x: np.ndarray):
     _, rec = prob(np.asarray(x, dtype=float)[None, :], record=True)
     rec = {k: (v[0] if isinstance(v, np.ndarray) else v) for k, v in rec.items()}
     nr = lay.n_rods
-    S = rec["start"]                                                   # (nd, nb, ns)
+    S = rec["start"]  # (nd, nb, ns)
     g = lay.gravity
     if prob.planar:
         disk_p = _to3(rec["disk_xz"])
         disk_R = _planar_frames(rec["disk_theta"])
-        F_rod = _to3(rec["force_on_rod_xz"])                           # (nd, nr, 3), per backbone
+        F_rod = _to3(rec["force_on_rod_xz"])  # (nd, nr, 3), per backbone
         C_rod = np.zeros(F_rod.shape)
         C_rod[..., 1] = rec["couple_on_rod_y"]
-        n0 = _to3(S[0, :, 3:5])                                        # (nb, 3)
+        n0 = _to3(S[0, :, 3:5])  # (nb, 3)
         m0 = np.zeros((nr + 1, 3))
         m0[:, 1] = S[0, :, 5]
-        ip = _to3(rec["int_p_ds_xz"])                                  # (nb, 3)
+        ip = _to3(rec["int_p_ds_xz"])  # (nb, 3)
         mb2 = S[0, 1:, 5] ** 2
     else:
         disk_p, disk_R = rec["disk_p"], rec["disk_R"]
@@ -54,12 +54,12 @@ def assemble(design, load, prob, x: np.ndarray):
         mb2 = np.sum(m0[1:, :2] ** 2, axis=1)
     # curvature per span (rotation vector of the span, in its start disk frame) and twist
     curv, twist = curvatures_from_frames(disk_R, lay.spans_m)
-    tr = rec["trace"]                                                   # (nd, steps+1, nb, 2|3)
+    tr = rec["trace"]  # (nd, steps+1, nb, 2|3)
     if prob.planar:
         tr = _to3(tr)
     backbones = {"core": _polyline(tr[:, :, 0], lay.n_disks)}
     axial = {}
-    ell = rec["ell"]                                                   # (nd, nr)
+    ell = rec["ell"]  # (nd, nr)
     arc_end = np.cumsum(lay.spans_m)
     contact, pull_in, guide_force, actuator, plate_axial, m_guide = {}, {}, {}, {}, {}, {}
     for b in range(nr):
@@ -78,24 +78,31 @@ def assemble(design, load, prob, x: np.ndarray):
             actuator[name] = float((n0[b + 1, 2] + mb2[b] / (2 * lay.rod_ei[b])) / cnt)
             m_guide[name] = float(np.sqrt(mb2[b]) / cnt)
             backbones[name] = _polyline(tr[:, :, b + 1], term)
-            if prob.planar:                    # a merged mirror rod runs at its own y offset
+            if prob.planar:  # a merged mirror rod runs at its own y offset
                 backbones[name][:, 1] = design.rod(name).hole_local_m[1]
-            axial[name] = {"before_n": (rec["rod_axial_before"][:term, b] / cnt).tolist(),
-                           "after_n": (rec["rod_axial_after"][:term - 1, b] / cnt).tolist(),
-                           "normal_contact_n": (np.abs(rec["normal_force"][:term - 1, b]) / cnt).tolist()}
+            axial[name] = {
+                "before_n": (rec["rod_axial_before"][:term, b] / cnt).tolist(),
+                "after_n": (rec["rod_axial_after"][: term - 1, b] / cnt).tolist(),
+                "normal_contact_n": (np.abs(rec["normal_force"][: term - 1, b]) / cnt).tolist(),
+            }
     # global balance of the whole robot (external: clamp, guides, weights)
     w_lin = np.concatenate([[lay.core_rho_a], lay.rod_rho_a])
     lengths = np.concatenate([[lay.length_m], ell.sum(axis=0)])
     p_base = np.vstack([np.zeros(3), lay.hole_local_m])
     F_ext = -n0.sum(axis=0) + (w_lin * lengths).sum() * g + lay.disk_mass_kg.sum() * g
-    M_ext = (-m0 + np.cross(p_base, -n0)).sum(axis=0) + np.cross((w_lin[:, None] * ip).sum(axis=0), g) \
+    M_ext = (
+        (-m0 + np.cross(p_base, -n0)).sum(axis=0)
+        + np.cross((w_lin[:, None] * ip).sum(axis=0), g)
         + np.cross((lay.disk_mass_kg[:, None] * disk_p).sum(axis=0), g)
+    )
     details = {
         "rod_pull_in_m": pull_in,
         "base_reactions": {
-            "core_force_n": (-n0[0]).tolist(), "core_moment_n_m": (-m0[0]).tolist(),
+            "core_force_n": (-n0[0]).tolist(),
+            "core_moment_n_m": (-m0[0]).tolist(),
             "rod_guide_force_n": guide_force,
-            "rod_actuator_force_n": actuator, "rod_axial_force_at_plate_n": plate_axial,
+            "rod_actuator_force_n": actuator,
+            "rod_axial_force_at_plate_n": plate_axial,
             "rod_guide_moment_n_m": m_guide,
         },
         "global_force_balance_n": F_ext.tolist(),
@@ -129,7 +136,7 @@ def assemble_energy(design, load, pe, v: np.ndarray):
     disk_R = _planar_frames(st["disk_theta"])
     curv, twist = curvatures_from_frames(disk_R, lay.spans_m)
     arc_end = np.cumsum(lay.spans_m)
-    bm = st["base_mult"]                                               # (nb, 3): x, z, theta
+    bm = st["base_mult"]  # (nb, 3): x, z, theta
     contact, pull_in, guide_force, actuator, plate_axial, m_guide, spans = {}, {}, {}, {}, {}, {}, {}
     backbones = {"core": _to3(st["polylines_xz"][0])}
     for r in range(nr):
@@ -172,9 +179,12 @@ def assemble_energy(design, load, pe, v: np.ndarray):
     details = {
         "rod_pull_in_m": pull_in,
         "base_reactions": {
-            "core_force_n": [float(-bm[0, 0]), 0.0, float(-bm[0, 1])], "core_moment_n_m": [0.0, float(-bm[0, 2]), 0.0],
-            "rod_guide_force_n": guide_force, "rod_actuator_force_n": actuator,
-            "rod_axial_force_at_plate_n": plate_axial, "rod_guide_moment_n_m": m_guide,
+            "core_force_n": [float(-bm[0, 0]), 0.0, float(-bm[0, 1])],
+            "core_moment_n_m": [0.0, float(-bm[0, 2]), 0.0],
+            "rod_guide_force_n": guide_force,
+            "rod_actuator_force_n": actuator,
+            "rod_axial_force_at_plate_n": plate_axial,
+            "rod_guide_moment_n_m": m_guide,
         },
         "global_force_balance_n": F.tolist(),
         "global_moment_balance_n_m": M.tolist(),

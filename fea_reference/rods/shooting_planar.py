@@ -45,7 +45,7 @@ class PlanarShooting:
         rho_a = np.concatenate([[lay.core_rho_a], lay.rod_rho_a])
         self.wx, self.wz = rho_a * lay.gravity[0], rho_a * lay.gravity[2]
         self.hx = lay.hole_local_m[:, 0]
-        self.holes, self.ends = lay.hole_mask().T, lay.end_mask().T      # (nd, nr)
+        self.holes, self.ends = lay.hole_mask().T, lay.end_mask().T  # (nd, nr)
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
@@ -56,8 +56,18 @@ class PlanarShooting:
     def _rhs(self, y):
         x, z, th, nx, nz, m = y[:6]
         s, c = np.sin(th), np.cos(th)
-        return (s, c, m / self.ei, -self.wx + 0 * x, -self.wz + 0 * z, nz * s - nx * c,
-                m * m / (2 * self.ei), -(self.wx * x + self.wz * z), x, z)
+        return (
+            s,
+            c,
+            m / self.ei,
+            -self.wx + 0 * x,
+            -self.wz + 0 * z,
+            nz * s - nx * c,
+            m * m / (2 * self.ei),
+            -(self.wx * x + self.wz * z),
+            x,
+            z,
+        )
 
     def _rk4(self, y, h):
         k1 = self._rhs(y)
@@ -101,8 +111,9 @@ class PlanarShooting:
         """(x, z, th, nx, nz, m) start states (B, nd, nb) from padded unknowns."""
         lay, unk = self.lay, self.unk
         B = xp.shape[0]
-        S = np.concatenate([xp[:, unk.core_state][:, :, None, :],
-                            np.transpose(xp[:, unk.rod_state], (0, 2, 1, 3))], axis=2)   # (B, nd, nb, 6)
+        S = np.concatenate(
+            [xp[:, unk.core_state][:, :, None, :], np.transpose(xp[:, unk.rod_state], (0, 2, 1, 3))], axis=2
+        )  # (B, nd, nb, 6)
         S = S.copy()
         S[:, 0, 0, :] = 0.0
         S[:, 0, 0, 3:6] = xp[:, unk.core0]
@@ -127,7 +138,7 @@ class PlanarShooting:
         xp = np.concatenate([X, np.zeros((X.shape[0], 1), dtype=X.dtype)], axis=1)
         S, B = self.start_states(xp)
         nd = lay.n_disks
-        ell = np.transpose(xp[:, unk.ell], (0, 2, 1))                    # (B, nd, nr)
+        ell = np.transpose(xp[:, unk.ell], (0, 2, 1))  # (B, nd, nr)
         frc = np.transpose(xp[:, unk.force][..., 0], (0, 2, 1))
         cpl = np.transpose(xp[:, unk.couple][..., 0], (0, 2, 1))
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
@@ -136,18 +147,20 @@ class PlanarShooting:
         trace = [] if record else None
         y = self._integrate(y, h, trace)
         x, z, th, nx, nz, m, eb, vg, ix, iz = y
-        xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]                 # (B, nd, 1)
+        xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]  # (B, nd, 1)
         cc, sc = np.cos(tc), np.sin(tc)
-        qx, qz = xc + self.hx * cc, zc - self.hx * sc                   # (B, nd, nr)
+        qx, qz = xc + self.hx * cc, zc - self.hx * sc  # (B, nd, nr)
         xr, zr, tr, mr = x[..., 1:], z[..., 1:], th[..., 1:], m[..., 1:]
-        res = [np.stack([xr - qx, zr - qz], axis=-1)[:, self.reach].reshape(B, -1),
-               ((tr - tc) * lay.spans_m[None, :, None])[:, self.held]]
+        res = [
+            np.stack([xr - qx, zr - qz], axis=-1)[:, self.reach].reshape(B, -1),
+            ((tr - tc) * lay.spans_m[None, :, None])[:, self.held],
+        ]
         hole, end = self.holes, self.ends
         f = np.where(hole, frc, 0.0)
         C = np.where(hole, cpl, 0.0) if self.tied else 0.0 * f
         mplus = mr - C
         ft = (mplus * mplus - mr * mr) / (2 * lay.rod_ei) if self.tied else 0.0 * f
-        if self.mu:                                                      # Coulomb friction along d3
+        if self.mu:  # Coulomb friction along d3
             ft = ft + friction_force(self, ell, f * np.sign(np.real(f)))
         cr, sr = np.cos(tr), np.sin(tr)
         Fx = np.where(end, nx[..., 1:], f * cr + ft * sr)
@@ -156,7 +169,7 @@ class PlanarShooting:
         Fx, Fz, C = (np.where(self.reach, a, 0.0) for a in (Fx, Fz, C))
         # rod continuity into the next span (after the hole's jump)
         fs, ms, L0 = lay.force_scale(), lay.moment_scale(), lay.spans_m
-        su = self.span_unknown[1:]                                       # (nd-1, nr)
+        su = self.span_unknown[1:]  # (nd-1, nr)
         Sr = S[:, 1:, 1:, :]
         jump_r = np.stack([xr, zr, tr, nx[..., 1:] - Fx, nz[..., 1:] - Fz, mr - C], axis=-1)[:, :-1]
         wts = np.array([1.0, 1.0, L0[0], fs, fs, ms])
@@ -167,7 +180,9 @@ class PlanarShooting:
         Gz = -Fz.sum(axis=-1) + wd * g[2]
         ax, az = qx - xc, qz - zc
         M = (az * (-Fx) - ax * (-Fz) - C).sum(axis=-1)
-        core_end = np.stack([x[..., 0], z[..., 0], th[..., 0], nx[..., 0] - Gx, nz[..., 0] - Gz, m[..., 0] - M], axis=-1)
+        core_end = np.stack(
+            [x[..., 0], z[..., 0], th[..., 0], nx[..., 0] - Gx, nz[..., 0] - Gz, m[..., 0] - M], axis=-1
+        )
         res.append(((S[:, 1:, 0, :] - core_end[:, :-1]) * wts).reshape(B, -1))
         res.append(core_end[:, -1, 3:6] * np.array([fs, fs, ms]))
         r = np.concatenate(res, axis=1)
@@ -175,13 +190,23 @@ class PlanarShooting:
             return r
         vg_total = vg.sum(axis=(1, 2)) - (wd * (g[0] * xc[..., 0] + g[2] * zc[..., 0])).sum(axis=1)
         return r, {
-            "disk_xz": np.stack([xc[..., 0], zc[..., 0]], axis=-1), "disk_theta": tc[..., 0],
-            "force_on_rod_xz": np.stack([Fx, Fz], axis=-1), "couple_on_rod_y": C,
-            "rod_end_xz": np.stack([xr, zr], axis=-1), "rod_theta": tr, "rod_moment_before": mr,
-            "rod_moment_after": mplus, "start": S, "ell": ell,
+            "disk_xz": np.stack([xc[..., 0], zc[..., 0]], axis=-1),
+            "disk_theta": tc[..., 0],
+            "force_on_rod_xz": np.stack([Fx, Fz], axis=-1),
+            "couple_on_rod_y": C,
+            "rod_end_xz": np.stack([xr, zr], axis=-1),
+            "rod_theta": tr,
+            "rod_moment_before": mr,
+            "rod_moment_after": mplus,
+            "start": S,
+            "ell": ell,
             "rod_axial_before": nx[..., 1:] * sr + nz[..., 1:] * cr,
-            "rod_axial_after": (nx[..., 1:] - Fx) * sr + (nz[..., 1:] - Fz) * cr, "normal_force": f,
-            "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds_xz": np.stack([ix.sum(axis=1), iz.sum(axis=1)], axis=-1), "gravity_potential_j": vg_total,
-            "disk_force_on_core_xz": np.stack([Gx, Gz], axis=-1), "disk_moment_on_core_y": M,
-            "trace": np.stack(trace, axis=2) if trace else None,          # (B, nd, steps+1, nb, 2)
+            "rod_axial_after": (nx[..., 1:] - Fx) * sr + (nz[..., 1:] - Fz) * cr,
+            "normal_force": f,
+            "bending_energy_j": eb.sum(axis=(1, 2)),
+            "int_p_ds_xz": np.stack([ix.sum(axis=1), iz.sum(axis=1)], axis=-1),
+            "gravity_potential_j": vg_total,
+            "disk_force_on_core_xz": np.stack([Gx, Gz], axis=-1),
+            "disk_moment_on_core_y": M,
+            "trace": np.stack(trace, axis=2) if trace else None,  # (B, nd, steps+1, nb, 2)
         }

@@ -29,8 +29,8 @@ from .unknowns import Unknowns
 
 __all__ = ["SpatialShooting", "expm_so3"]
 
-_A = [(-1) ** k / float(np.prod(np.arange(1, 2 * k + 2))) for k in range(15)]   # sin t / t
-_B = [(-1) ** k / float(np.prod(np.arange(1, 2 * k + 3))) for k in range(15)]   # (1 - cos t) / t^2
+_A = [(-1) ** k / float(np.prod(np.arange(1, 2 * k + 2))) for k in range(15)]  # sin t / t
+_B = [(-1) ** k / float(np.prod(np.arange(1, 2 * k + 3))) for k in range(15)]  # (1 - cos t) / t^2
 
 
 def _series(c, t2):
@@ -41,9 +41,14 @@ def _series(c, t2):
 
 
 def _cross(a, b):
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
 
 
 def _dot(a, b):
@@ -74,10 +79,10 @@ class SpatialShooting:
         self.nr = lay.n_rods
         ei = np.concatenate([[lay.core_ei], lay.rod_ei])
         gj = np.concatenate([[lay.core_gj], lay.rod_gj])
-        self.kinv = np.stack([1 / ei, 1 / ei, 1 / gj], axis=1)           # (nb, 3)
+        self.kinv = np.stack([1 / ei, 1 / ei, 1 / gj], axis=1)  # (nb, 3)
         rho_a = np.concatenate([[lay.core_rho_a], lay.rod_rho_a])
-        self.w = rho_a[:, None] * lay.gravity[None, :]                      # (nb, 3)
-        self.holes, self.ends = lay.hole_mask().T, lay.end_mask().T       # (nd, nr)
+        self.w = rho_a[:, None] * lay.gravity[None, :]  # (nb, 3)
+        self.holes, self.ends = lay.hole_mask().T, lay.end_mask().T  # (nd, nr)
         self.reach = self.holes | self.ends
         self.held = unk.slope_held.T
         self.span_unknown = unk.rod_span_unknown.T
@@ -87,7 +92,7 @@ class SpatialShooting:
 
     def _rhs(self, p, R, n, m):
         d3 = R[..., :, 2]
-        mb = np.einsum("...ji,...j->...i", R, m)          # R^T m
+        mb = np.einsum("...ji,...j->...i", R, m)  # R^T m
         u = self.kinv * mb
         return d3, u, -self.w + 0 * n, -_cross(d3, n), 0.5 * _dot(u, mb), -_dot(self.w, p), p
 
@@ -127,7 +132,7 @@ class SpatialShooting:
         from scipy.integrate import solve_ivp
 
         p, R, n, m, eb, vg, ip = (np.real(a[0]) for a in y)
-        shp = p.shape[:-1]                                              # (nd, nb)
+        shp = p.shape[:-1]  # (nd, nb)
         Ls = np.real(L[0])[..., None]
 
         def pack(p, R, n, m, eb, vg, ip):
@@ -140,8 +145,7 @@ class SpatialShooting:
             uh = np.zeros(shp + (3, 3))
             uh[..., 0, 1], uh[..., 0, 2], uh[..., 1, 2] = -u[..., 2], u[..., 1], -u[..., 0]
             uh[..., 1, 0], uh[..., 2, 0], uh[..., 2, 1] = u[..., 2], -u[..., 1], u[..., 0]
-            out = np.concatenate([d3, (R @ uh).reshape(shp + (9,)), dn, dm, de[..., None], dv[..., None], dip],
-                                 axis=-1)
+            out = np.concatenate([d3, (R @ uh).reshape(shp + (9,)), dn, dm, de[..., None], dv[..., None], dip], axis=-1)
             return (out * Ls).ravel()
 
         sol = solve_ivp(f, (0.0, 1.0), pack(p, R, n, m, eb, vg, ip), method="DOP853", rtol=1e-13, atol=1e-15)
@@ -156,8 +160,9 @@ class SpatialShooting:
         X = np.atleast_2d(X)
         B, nd = X.shape[0], lay.n_disks
         xp = np.concatenate([X, np.zeros((B, 1), dtype=X.dtype)], axis=1)
-        S = np.concatenate([xp[:, unk.core_state][:, :, None, :],
-                            np.transpose(xp[:, unk.rod_state], (0, 2, 1, 3))], axis=2).copy()  # (B, nd, nb, 12)
+        S = np.concatenate(
+            [xp[:, unk.core_state][:, :, None, :], np.transpose(xp[:, unk.rod_state], (0, 2, 1, 3))], axis=2
+        ).copy()  # (B, nd, nb, 12)
         S[:, 0] = 0.0
         S[:, 0, 0, 6:12] = xp[:, unk.core0]
         base = xp[:, unk.base]
@@ -166,8 +171,8 @@ class SpatialShooting:
         S[:, 0, 1:, 6:8] = base[:, :, 0:2]
         S[:, 0, 1:, 8] = lay.tension - (_dot(m0, m0) / (2 * lay.rod_ei) if self.actuator else 0.0)
         S[:, 0, 1:, 9:11] = m0
-        ell = np.transpose(xp[:, unk.ell], (0, 2, 1))                    # (B, nd, nr)
-        frc = np.transpose(xp[:, unk.force], (0, 2, 1, 3))               # (B, nd, nr, 2)
+        ell = np.transpose(xp[:, unk.ell], (0, 2, 1))  # (B, nd, nr)
+        frc = np.transpose(xp[:, unk.force], (0, 2, 1, 3))  # (B, nd, nr, 2)
         cpl = np.transpose(xp[:, unk.couple], (0, 2, 1, 3))
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
         Rs = expm_so3(S[..., 3:6])
@@ -182,7 +187,7 @@ class SpatialShooting:
                 if record:
                     trace.append(y[0])
         p, R, n, m, eb, vg, ip = y
-        pc, Rc = p[:, :, 0], R[:, :, 0]                                  # (B, nd, 3), (B, nd, 3, 3)
+        pc, Rc = p[:, :, 0], R[:, :, 0]  # (B, nd, 3), (B, nd, 3, 3)
         q = pc[:, :, None, :] + np.einsum("bkij,rj->bkri", Rc, lay.hole_local_m)
         pr, Rr, mr = p[:, :, 1:], R[:, :, 1:], m[:, :, 1:]
         d1, d2, d3 = Rr[..., :, 0], Rr[..., :, 1], Rr[..., :, 2]
@@ -199,7 +204,7 @@ class SpatialShooting:
             F = F + ((b2p - b2m) / (2 * lay.rod_ei))[..., None] * d3
         else:
             C = 0.0 * F
-        if self.mu:                                                      # Coulomb friction along d3
+        if self.mu:  # Coulomb friction along d3
             fn = np.sqrt(frc[..., 0] ** 2 + frc[..., 1] ** 2 + 1e-300)
             F = F + np.where(hm, friction_force(self, ell, fn)[..., None] * d3, 0.0)
         mplus = mr - C
@@ -211,16 +216,36 @@ class SpatialShooting:
         Sr = S[:, 1:, 1:]
         Rsr = Rs[:, 1:, 1:]
         rot_r = _vee_mismatch(Rr[:, :-1], Rsr)
-        jump_r = np.concatenate([Sr[..., 0:3] - pr[:, :-1], rot_r, Sr[..., 6:9] - (n[:, :-1, 1:] - F[:, :-1]),
-                                 Sr[..., 9:12] - (mr[:, :-1] - C[:, :-1])], axis=-1) * wts
+        jump_r = (
+            np.concatenate(
+                [
+                    Sr[..., 0:3] - pr[:, :-1],
+                    rot_r,
+                    Sr[..., 6:9] - (n[:, :-1, 1:] - F[:, :-1]),
+                    Sr[..., 9:12] - (mr[:, :-1] - C[:, :-1]),
+                ],
+                axis=-1,
+            )
+            * wts
+        )
         res.append(jump_r[:, self.span_unknown[1:]].reshape(B, -1))
         g, wd = lay.gravity, lay.disk_mass_kg
         G = -F.sum(axis=2) + wd[:, None] * g
         M = (_cross(q - pc[:, :, None, :], -F) - C).sum(axis=2)
         nce, mce = n[:, :, 0] - G, m[:, :, 0] - M
         Sc = S[:, 1:, 0]
-        jump_c = np.concatenate([Sc[..., 0:3] - pc[:, :-1], _vee_mismatch(Rc[:, :-1], Rs[:, 1:, 0]),
-                                 Sc[..., 6:9] - nce[:, :-1], Sc[..., 9:12] - mce[:, :-1]], axis=-1) * wts
+        jump_c = (
+            np.concatenate(
+                [
+                    Sc[..., 0:3] - pc[:, :-1],
+                    _vee_mismatch(Rc[:, :-1], Rs[:, 1:, 0]),
+                    Sc[..., 6:9] - nce[:, :-1],
+                    Sc[..., 9:12] - mce[:, :-1],
+                ],
+                axis=-1,
+            )
+            * wts
+        )
         res.append(jump_c.reshape(B, -1))
         res.append(np.concatenate([nce[:, -1] * fs, mce[:, -1] * ms], axis=1))
         r = np.concatenate(res, axis=1)
@@ -228,17 +253,31 @@ class SpatialShooting:
             return r
         vg_total = vg.sum(axis=(1, 2)) - (wd * (pc @ g)).sum(axis=1)
         return r, {
-            "disk_p": pc, "disk_R": Rc, "force_on_rod": F, "couple_on_rod": C, "rod_end_p": pr,
-            "rod_R": Rr, "rod_moment_before": mr, "rod_moment_after": mplus, "start": S, "ell": ell,
-            "rod_axial_before": _dot(n[:, :, 1:], d3), "rod_axial_after": _dot(n[:, :, 1:] - F, d3),
+            "disk_p": pc,
+            "disk_R": Rc,
+            "force_on_rod": F,
+            "couple_on_rod": C,
+            "rod_end_p": pr,
+            "rod_R": Rr,
+            "rod_moment_before": mr,
+            "rod_moment_after": mplus,
+            "start": S,
+            "ell": ell,
+            "rod_axial_before": _dot(n[:, :, 1:], d3),
+            "rod_axial_after": _dot(n[:, :, 1:] - F, d3),
             "normal_force": np.sqrt(frc[..., 0] ** 2 + frc[..., 1] ** 2),
-            "bending_energy_j": eb.sum(axis=(1, 2)), "int_p_ds": ip.sum(axis=1), "gravity_potential_j": vg_total,
-            "disk_force_on_core": G, "disk_moment_on_core": M,
-            "trace": np.stack(trace, axis=2),                            # (B, nd, steps+1, nb, 3)
+            "bending_energy_j": eb.sum(axis=(1, 2)),
+            "int_p_ds": ip.sum(axis=1),
+            "gravity_potential_j": vg_total,
+            "disk_force_on_core": G,
+            "disk_moment_on_core": M,
+            "trace": np.stack(trace, axis=2),  # (B, nd, steps+1, nb, 3)
         }
 
 
 def _vee_mismatch(Ra, Rb):
     """vee((Ra^T Rb - Rb^T Ra) / 2): zero iff Ra = Rb (near identity mismatch = rotation vector)."""
     D = np.einsum("...ji,...jk->...ik", Ra, Rb)
-    return 0.5 * np.stack([D[..., 2, 1] - D[..., 1, 2], D[..., 0, 2] - D[..., 2, 0], D[..., 1, 0] - D[..., 0, 1]], axis=-1)
+    return 0.5 * np.stack(
+        [D[..., 2, 1] - D[..., 1, 2], D[..., 0, 2] - D[..., 2, 0], D[..., 1, 0] - D[..., 0, 1]], axis=-1
+    )

@@ -17,9 +17,11 @@ from .unknowns import build_unknowns
 
 __all__ = ["build_problem", "chord_ivp", "continuation", "initial_guess", "solve_friction", "sparsity_of"]
 
-RESIDUAL_UNIT = ("m, equivalent length: max of rod-to-hole position mismatch (m), slope mismatch (rad) "
-                 "times the disk spacing, core tip force times L^3/(3 EI_core) and tip moment times "
-                 "L^2/(2 EI_core)")
+RESIDUAL_UNIT = (
+    "m, equivalent length: max of rod-to-hole position mismatch (m), slope mismatch (rad) "
+    "times the disk spacing, core tip force times L^3/(3 EI_core) and tip moment times "
+    "L^2/(2 EI_core)"
+)
 
 
 def _planar_decision(design: RobotDesign, load: BoundLoad, o: RodsOptions) -> bool:
@@ -27,8 +29,11 @@ def _planar_decision(design: RobotDesign, load: BoundLoad, o: RodsOptions) -> bo
     if o.planar is None:
         return auto
     if o.planar and not auto:
-        raise InputError("RodsOptions.planar=True but the case is not planar (a tensioned rod or gravity "
-                         "leaves the x-z plane, or the rod layout is not mirror-symmetric about it)", field="planar")
+        raise InputError(
+            "RodsOptions.planar=True but the case is not planar (a tensioned rod or gravity "
+            "leaves the x-z plane, or the rod layout is not mirror-symmetric about it)",
+            field="planar",
+        )
     return bool(o.planar)
 
 
@@ -56,11 +61,24 @@ def sparsity_of(prob):
     from .newton import color_columns, complex_step_jacobian
 
     lay, unk = prob.lay, prob.unk
-    key = (type(prob).__name__, lay.n_disks, tuple(lay.term), tuple(lay.hole_local_m.ravel()), tuple(lay.count),
-           prob.tied, prob.actuator, bool(prob.mu))
+    key = (
+        type(prob).__name__,
+        lay.n_disks,
+        tuple(lay.term),
+        tuple(lay.hole_local_m.ravel()),
+        tuple(lay.count),
+        prob.tied,
+        prob.actuator,
+        bool(prob.mu),
+    )
     if key not in _SPARSITY_CACHE:
-        coarse = type(prob)(dataclasses.replace(lay, tension=lay.tension + 1.0, gravity=lay.gravity + 1.0), unk,
-                            steps=1, tied=prob.tied, actuator=prob.actuator)
+        coarse = type(prob)(
+            dataclasses.replace(lay, tension=lay.tension + 1.0, gravity=lay.gravity + 1.0),
+            unk,
+            steps=1,
+            tied=prob.tied,
+            actuator=prob.actuator,
+        )
         coarse.mu, coarse.fric_eps = (0.3 if prob.mu else 0.0), 1e-3
         rng = np.random.default_rng(0)
         coarse_x = initial_guess(coarse) + 1e-3 * rng.standard_normal(unk.n)
@@ -73,7 +91,7 @@ def sparsity_of(prob):
 def initial_guess(prob) -> np.ndarray:
     lay, unk = prob.lay, prob.unk
     x = np.zeros(unk.n + 1)
-    s0 = np.concatenate([[0.0], np.cumsum(lay.spans_m)[:-1]])     # arc length at each span start
+    s0 = np.concatenate([[0.0], np.cumsum(lay.spans_m)[:-1]])  # arc length at each span start
     T = float(np.sum(lay.tension))
     if prob.planar:
         x[unk.core0] = [0.0, -T, 0.0]
@@ -116,8 +134,15 @@ def _ramp(solve_at, x_start: np.ndarray, o: RodsOptions, key: str, attempt_key: 
             rep = solve_at(i / nsteps, x)
             total += rep.iterations
             last = rep
-            steps.append({key: i / nsteps, "iterations": rep.iterations, "residual": rep.residual,
-                          "converged": rep.converged, "message": rep.message})
+            steps.append(
+                {
+                    key: i / nsteps,
+                    "iterations": rep.iterations,
+                    "residual": rep.residual,
+                    "converged": rep.converged,
+                    "message": rep.message,
+                }
+            )
             if not rep.converged:
                 ok = False
                 break
@@ -131,16 +156,24 @@ def _ramp(solve_at, x_start: np.ndarray, o: RodsOptions, key: str, attempt_key: 
 def continuation(prob, x_start: np.ndarray, o: RodsOptions):
     """Newton on the full load, then ramps of ``o.continuation_steps`` steps; returns
     (x, converged, total iterations, residual, message, attempts)."""
+
     def solve_at(lam, x):
-        return newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol,
-                      max_iterations=o.max_iterations)
+        return newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol, max_iterations=o.max_iterations)
 
     x, ok, total, last, attempts, nsteps = _ramp(solve_at, x_start, o, "load_factor", "ramp_steps")
     if ok:
         return x, True, total, last.residual, f"converged ({nsteps} load step(s))", attempts
-    return (x, False, total, last.residual,
-            (f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
-             f"last residual {last.residual:.3e} m ({last.message})"), attempts)
+    return (
+        x,
+        False,
+        total,
+        last.residual,
+        (
+            f"not converged: {total} Newton iterations in {len(attempts)} continuation attempt(s), "
+            f"last residual {last.residual:.3e} m ({last.message})"
+        ),
+        attempts,
+    )
 
 
 def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
@@ -158,8 +191,14 @@ def solve_friction(prob, x0: np.ndarray, o: RodsOptions):
     prob.mu = float(o.mu)
     if ok:
         return x, True, total, last.residual, f"converged (friction in {nsteps} step(s))", attempts
-    return (x, False, total, last.residual,
-            f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})", attempts)
+    return (
+        x,
+        False,
+        total,
+        last.residual,
+        f"not converged with friction mu={o.mu}: last residual {last.residual:.3e} m ({last.message})",
+        attempts,
+    )
 
 
 def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
@@ -181,4 +220,10 @@ def chord_ivp(prob, x: np.ndarray, o: RodsOptions, max_iterations: int = 20):
         if res <= max(o.tol, 1e-12):
             return x, True, it, res, f"converged (fixed-step start, {it} DOP853 chord iteration(s))"
         x = x - lu.solve(r)
-    return x, False, max_iterations, res, f"not converged: {max_iterations} DOP853 chord iterations, residual {res:.3e} m"
+    return (
+        x,
+        False,
+        max_iterations,
+        res,
+        f"not converged: {max_iterations} DOP853 chord iterations, residual {res:.3e} m",
+    )

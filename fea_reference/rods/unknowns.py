@@ -96,10 +96,25 @@ def build_unknowns(lay: Layout, planar: bool, tied: bool) -> Unknowns:
     for a in (core_state, rod_state, ell, force, couple):
         a[a < 0] = n
     slope_held = ends | (holes & tied)
-    n_res = (int(np.sum(holes | ends)) * npos + int(np.sum(slope_held)) * nslope
-             + (nd - 1) * ns + int(span_unknown.sum()) * ns + ncore0)
+    n_res = (
+        int(np.sum(holes | ends)) * npos
+        + int(np.sum(slope_held)) * nslope
+        + (nd - 1) * ns
+        + int(span_unknown.sum()) * ns
+        + ncore0
+    )
     if n_res != n:
         raise AssertionError(f"rods shooting: {n} unknowns but {n_res} residuals")
-    return Unknowns(n=n, planar=planar, core0=np.arange(ncore0), core_state=core_state, base=base,
-                    rod_state=rod_state, ell=ell, force=force, couple=couple, slope_held=slope_held,
-                    rod_span_unknown=span_unknown)
+    return Unknowns(
+        n=n,
+        planar=planar,
+        core0=np.arange(ncore0),
+        core_state=core_state,
+        base=base,
+        rod_state=rod_state,
+        ell=ell,
+        force=force,
+        couple=couple,
+        slope_held=slope_held,
+        rod_span_unknown=span_unknown,
+    )

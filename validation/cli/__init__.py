@@ -13,10 +13,19 @@ from vp_model.results import InputError
 from .common import CLIError
 
 #: library field names whose command-line flag is not ``--`` + the name with dashes
-FIELD_FLAGS = {"element_length_m": "--mesh-size", "disk_size_m": "--disk-size", "contact_method": "--contact-solver",
-               "contact": "--contact-model",
-               "n_modes": "--n-modes", "tensions_n": "--tension", "gravity_m_s2": "--gravity", "load": "--tension",
-               "route": "--structured", "mass": "--lumped-mass", "friction": "--mu"}
+FIELD_FLAGS = {
+    "element_length_m": "--mesh-size",
+    "disk_size_m": "--disk-size",
+    "contact_method": "--contact-solver",
+    "contact": "--contact-model",
+    "n_modes": "--n-modes",
+    "tensions_n": "--tension",
+    "gravity_m_s2": "--gravity",
+    "load": "--tension",
+    "route": "--structured",
+    "mass": "--lumped-mass",
+    "friction": "--mu",
+}
 
 
 def flag_for(field: str | None, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str | None:
@@ -27,6 +36,7 @@ def flag_for(field: str | None, parser: argparse.ArgumentParser, args: argparse.
     sub = getattr(args, "_parser", None)
     known = sub._option_string_actions if sub is not None else {}
     return flag if flag in known else None
+
 
 #: subcommand -> module (lazy: heavy dependencies load only when a command runs)
 COMMANDS = {
@@ -90,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("vpfea: interrupted\n")
         return 130
-    except ModuleNotFoundError as exc:       # an optional package that a command's flags import
+    except ModuleNotFoundError as exc:  # an optional package that a command's flags import
         command = argv[0] if argv and argv[0] in COMMANDS else None
         missing = extras.from_import_error(exc, command)
         if missing is None:
@@ -104,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
 
     old_show, warnings.showwarning = warnings.showwarning, one_line
     try:
-        extras.check(args)                   # a missing extra is refused before any work
+        extras.check(args)  # a missing extra is refused before any work
         return int(args.handler(args) or 0)
     except CLIError as exc:
         parser.exit(2, f"{prog}: error: {exc}\n")

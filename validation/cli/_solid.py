@@ -33,35 +33,78 @@ def add_mesh_args(group, with_rods: bool = False) -> None:
     from meshes.params import MeshParams
 
     d = MeshParams()
-    group.add_argument("--mesh-size", type=positive_float, default=None, metavar="M",
-                       help=f"solid: element length along the wires in m (default {d.element_length_m})")
-    group.add_argument("--circumferential", type=_circumferential, default=None, metavar="N",
-                       help=f"solid: elements around each wire's circumference (default {d.circumferential})")
-    group.add_argument("--disk-size", type=positive_float, default=None, metavar="M",
-                       help=f"solid: element size in the disks in m (default {d.disk_size_m})")
-    group.add_argument("--disk-layers", type=positive_int, default=None, metavar="N",
-                       help=f"solid: element layers through a disk, structured route (default {d.disk_layers})")
-    group.add_argument("--order", type=_order, default=None, metavar="1|2",
-                       help=f"solid: element order (default {d.order})")
+    group.add_argument(
+        "--mesh-size",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help=f"solid: element length along the wires in m (default {d.element_length_m})",
+    )
+    group.add_argument(
+        "--circumferential",
+        type=_circumferential,
+        default=None,
+        metavar="N",
+        help=f"solid: elements around each wire's circumference (default {d.circumferential})",
+    )
+    group.add_argument(
+        "--disk-size",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help=f"solid: element size in the disks in m (default {d.disk_size_m})",
+    )
+    group.add_argument(
+        "--disk-layers",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"solid: element layers through a disk, structured route (default {d.disk_layers})",
+    )
+    group.add_argument(
+        "--order", type=_order, default=None, metavar="1|2", help=f"solid: element order (default {d.order})"
+    )
     route = group.add_mutually_exclusive_group()
-    route.add_argument("--structured", dest="route", action="store_const", const="structured",
-                       help="solid: extruded cross-section mesh (default)")
-    route.add_argument("--free", dest="route", action="store_const", const="free",
-                       help="solid: free tetrahedra of gmsh OCC solids")
+    route.add_argument(
+        "--structured",
+        dest="route",
+        action="store_const",
+        const="structured",
+        help="solid: extruded cross-section mesh (default)",
+    )
+    route.add_argument(
+        "--free", dest="route", action="store_const", const="free", help="solid: free tetrahedra of gmsh OCC solids"
+    )
     group.add_argument("--no-cache", action="store_true", help="solid: do not read or write the mesh cache")
-    group.add_argument("--cache-dir", metavar="DIR", default=None,
-                       help="solid: mesh cache folder (default $VPFEA_CACHE or ~/.cache/vpfea)")
+    group.add_argument(
+        "--cache-dir",
+        metavar="DIR",
+        default=None,
+        help="solid: mesh cache folder (default $VPFEA_CACHE or ~/.cache/vpfea)",
+    )
     if with_rods:
-        group.add_argument("--rods", choices=["smeared", "bonded"], default=None,
-                           help="rod solids: smeared (none, core scaled) or bonded (default smeared)")
+        group.add_argument(
+            "--rods",
+            choices=["smeared", "bonded"],
+            default=None,
+            help="rod solids: smeared (none, core scaled) or bonded (default smeared)",
+        )
 
 
 def add_args(group) -> None:
     add_mesh_args(group)
-    group.add_argument("--export", metavar="FILE.vtu", default=None,
-                       help="solid: write displacements / mode shapes and materials (VTU or XDMF)")
-    group.add_argument("--eigensolver", choices=["auto", "shift-invert", "lobpcg"], default="auto",
-                       help="solid: eigen solver (auto: shift-invert up to 400k dofs, LOBPCG+AMG above)")
+    group.add_argument(
+        "--export",
+        metavar="FILE.vtu",
+        default=None,
+        help="solid: write displacements / mode shapes and materials (VTU or XDMF)",
+    )
+    group.add_argument(
+        "--eigensolver",
+        choices=["auto", "shift-invert", "lobpcg"],
+        default="auto",
+        help="solid: eigen solver (auto: shift-invert up to 400k dofs, LOBPCG+AMG above)",
+    )
 
 
 def mesh_params_from_args(args: argparse.Namespace):
@@ -72,9 +115,14 @@ def mesh_params_from_args(args: argparse.Namespace):
     if rods not in ("smeared", "bonded"):
         raise CLIError(f"--rods {rods}: not supported by the solid model; choose smeared or bonded")
     kw = {"rods": rods}
-    for flag, key in (("mesh_size", "element_length_m"), ("circumferential", "circumferential"),
-                      ("disk_size", "disk_size_m"), ("disk_layers", "disk_layers"), ("order", "order"),
-                      ("route", "route")):
+    for flag, key in (
+        ("mesh_size", "element_length_m"),
+        ("circumferential", "circumferential"),
+        ("disk_size", "disk_size_m"),
+        ("disk_layers", "disk_layers"),
+        ("order", "order"),
+        ("route", "route"),
+    ):
         v = getattr(args, flag, None)
         if v is not None:
             kw[key] = v
@@ -96,9 +144,14 @@ def defaults_used(args: argparse.Namespace) -> dict:
     if any(getattr(args, f, None) is not None for f in ("mesh_size", "circumferential", "disk_size", "order")):
         return {}
     d = MeshParams()
-    return {"mesh": {"value": d.to_dict(), "flag": "--mesh-size/--circumferential/--disk-size/--order",
-                     "reason": "the cheapest mesh tried that puts f1 and the gravity sag within 0.5 % of the "
-                               "converged solid (about 200k dofs, tens of seconds)"}}
+    return {
+        "mesh": {
+            "value": d.to_dict(),
+            "flag": "--mesh-size/--circumferential/--disk-size/--order",
+            "reason": "the cheapest mesh tried that puts f1 and the gravity sag within 0.5 % of the "
+            "converged solid (about 200k dofs, tens of seconds)",
+        }
+    }
 
 
 def options_from_args(args: argparse.Namespace):
@@ -108,7 +161,12 @@ def options_from_args(args: argparse.Namespace):
     check_output_file(args.export, "--export", (".vtu", ".xdmf"))
     check_mesh_cache_dir(args)
     try:
-        return SolidOptions(mesh=mesh_params_from_args(args), eigensolver=args.eigensolver,
-                            use_cache=not args.no_cache, cache_dir=args.cache_dir, export=args.export)
+        return SolidOptions(
+            mesh=mesh_params_from_args(args),
+            eigensolver=args.eigensolver,
+            use_cache=not args.no_cache,
+            cache_dir=args.cache_dir,
+            export=args.export,
+        )
     except ValueError as exc:
         raise CLIError(str(exc)) from None

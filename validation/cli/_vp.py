@@ -45,73 +45,146 @@ def add_args(group) -> None:
 
     d = _defaults()
     fr, lp = d.friction, d.lumping
-    group.add_argument("--options", metavar="FILE.toml", default=None,
-                       help="VP options from a TOML file ([vp] table of VPOptions fields, [vp.friction] and "
-                            "[vp.lumping] sub-tables; see VPOptions.from_toml); flags given override it, fields "
-                            "omitted take the defaults")
-    group.add_argument("--subsegments", type=positive_int, default=None,
-                       help=f"VP circular arcs per disk spacing (default {d.subsegments}, the paper)")
-    group.add_argument("--mu", type=nonneg_float, default=None,
-                       help=f"friction coefficient (default {fr.mu:g}: frictionless; the paper's estimate from "
-                            "Table 2 is 0.22, validation.cases.PAPER_MU_ESTIMATE)")
-    group.add_argument("--friction-iterations", type=positive_int, default=None,
-                       help=f"fixed contact/friction iterations (default {fr.iterations}, Sec. 6.2)")
-    group.add_argument("--friction-tol", type=positive_float, default=None,
-                       help="iterate contact/friction to this relative change instead of a fixed count")
-    group.add_argument("--contact-solver", dest="contact_method", choices=list(CONTACT_METHODS), default=None,
-                       help=f"paper contact: how its least squares is solved, closed form or the paper's lsqnonlin "
-                            f"route (default {d.contact_method})")
-    group.add_argument("--contact", dest="contact_method", choices=list(CONTACT_METHODS), default=None,
-                       action=DeprecatedAlias, use="--contact-solver", help="deprecated: use --contact-solver")
-    group.add_argument("--contact-regularization", type=nonneg_float, default=None,
-                       help=f"paper contact: relative Tikhonov weight of the contact least squares (default "
-                            f"{fr.contact_regularization:g})")
-    group.add_argument("--contact-model", choices=list(CONTACT_MODELS), default=None,
-                       help=f"VP contact model (default {d.contact}): 'coupled' (rod elasticity in the rod "
-                            "equilibrium, contact forces as Lagrange multipliers: closest to the exact rods "
-                            "reference and converging on every case) or 'paper' (Eqs. (32)-(34) with the "
-                            "regularised least squares: what reproduces the paper's numbers)")
-    group.add_argument("--holes", choices=list(HOLE_MODELS)[::-1], default=None,
-                       help=f"coupled contact: rod slope free in the holes (default {d.holes}) or tied along the disk "
-                            "normal (the paper's assumption; the paper contact is always tied)")
-    group.add_argument("--rod-subsegments", type=positive_int, default=None, metavar="N",
-                       help="coupled contact: arcs per disk spacing of every rod (>= 2; default 2 x --subsegments)")
-    group.add_argument("--lumped-mass", choices=["table1", "geometry"], default=None,
-                       help=f"VP disk masses: Table 1's or from geometry (default {lp.mass})")
-    group.add_argument("--inertia", choices=["geometry", "table1"], default=None,
-                       help=f"VP disk inertias: from geometry or Table 1's printed values (default {lp.inertia})")
-    group.add_argument("--wire", choices=["paper", "tributary"], default=None,
-                       help=f"VP wire mass: L0 per disk as Table 1 (paper) or tributary to every frame "
-                            f"(default {lp.wire})")
-    group.add_argument("--planar", choices=["auto", "yes", "no"], default=None,
-                       help="solve only the in-plane unknowns (default auto: when the load allows it)")
-    group.add_argument("--backend", choices=list(BACKENDS), default=None,
-                       help=f"VP execution: the compiled kernels (numba), the reference path (numpy) or auto "
-                            f"(default {d.backend}: numba where importable, VPFEA_BACKEND overrides auto)")
+    group.add_argument(
+        "--options",
+        metavar="FILE.toml",
+        default=None,
+        help="VP options from a TOML file ([vp] table of VPOptions fields, [vp.friction] and "
+        "[vp.lumping] sub-tables; see VPOptions.from_toml); flags given override it, fields "
+        "omitted take the defaults",
+    )
+    group.add_argument(
+        "--subsegments",
+        type=positive_int,
+        default=None,
+        help=f"VP circular arcs per disk spacing (default {d.subsegments}, the paper)",
+    )
+    group.add_argument(
+        "--mu",
+        type=nonneg_float,
+        default=None,
+        help=f"friction coefficient (default {fr.mu:g}: frictionless; the paper's estimate from "
+        "Table 2 is 0.22, validation.cases.PAPER_MU_ESTIMATE)",
+    )
+    group.add_argument(
+        "--friction-iterations",
+        type=positive_int,
+        default=None,
+        help=f"fixed contact/friction iterations (default {fr.iterations}, Sec. 6.2)",
+    )
+    group.add_argument(
+        "--friction-tol",
+        type=positive_float,
+        default=None,
+        help="iterate contact/friction to this relative change instead of a fixed count",
+    )
+    group.add_argument(
+        "--contact-solver",
+        dest="contact_method",
+        choices=list(CONTACT_METHODS),
+        default=None,
+        help=f"paper contact: how its least squares is solved, closed form or the paper's lsqnonlin "
+        f"route (default {d.contact_method})",
+    )
+    group.add_argument(
+        "--contact",
+        dest="contact_method",
+        choices=list(CONTACT_METHODS),
+        default=None,
+        action=DeprecatedAlias,
+        use="--contact-solver",
+        help="deprecated: use --contact-solver",
+    )
+    group.add_argument(
+        "--contact-regularization",
+        type=nonneg_float,
+        default=None,
+        help=f"paper contact: relative Tikhonov weight of the contact least squares (default "
+        f"{fr.contact_regularization:g})",
+    )
+    group.add_argument(
+        "--contact-model",
+        choices=list(CONTACT_MODELS),
+        default=None,
+        help=f"VP contact model (default {d.contact}): 'coupled' (rod elasticity in the rod "
+        "equilibrium, contact forces as Lagrange multipliers: closest to the exact rods "
+        "reference and converging on every case) or 'paper' (Eqs. (32)-(34) with the "
+        "regularised least squares: what reproduces the paper's numbers)",
+    )
+    group.add_argument(
+        "--holes",
+        choices=list(HOLE_MODELS)[::-1],
+        default=None,
+        help=f"coupled contact: rod slope free in the holes (default {d.holes}) or tied along the disk "
+        "normal (the paper's assumption; the paper contact is always tied)",
+    )
+    group.add_argument(
+        "--rod-subsegments",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="coupled contact: arcs per disk spacing of every rod (>= 2; default 2 x --subsegments)",
+    )
+    group.add_argument(
+        "--lumped-mass",
+        choices=["table1", "geometry"],
+        default=None,
+        help=f"VP disk masses: Table 1's or from geometry (default {lp.mass})",
+    )
+    group.add_argument(
+        "--inertia",
+        choices=["geometry", "table1"],
+        default=None,
+        help=f"VP disk inertias: from geometry or Table 1's printed values (default {lp.inertia})",
+    )
+    group.add_argument(
+        "--wire",
+        choices=["paper", "tributary"],
+        default=None,
+        help=f"VP wire mass: L0 per disk as Table 1 (paper) or tributary to every frame (default {lp.wire})",
+    )
+    group.add_argument(
+        "--planar",
+        choices=["auto", "yes", "no"],
+        default=None,
+        help="solve only the in-plane unknowns (default auto: when the load allows it)",
+    )
+    group.add_argument(
+        "--backend",
+        choices=list(BACKENDS),
+        default=None,
+        help=f"VP execution: the compiled kernels (numba), the reference path (numpy) or auto "
+        f"(default {d.backend}: numba where importable, VPFEA_BACKEND overrides auto)",
+    )
 
 
 #: why each default is what it is (the README's defaults table says the same)
 REASONS = {
     "contact_model": "the well-posed contact: within 1 % of the exact rods reference on the paper's cases where the "
-                     "paper's contact errs up to ~10 %, and it converges everywhere (--contact-model paper reproduces "
-                     "the paper's numbers)",
+    "paper's contact errs up to ~10 %, and it converges everywhere (--contact-model paper reproduces "
+    "the paper's numbers)",
     "holes": "a 1.04 mm rod in a 1.75 mm by 2 mm hole can tilt: its slope is free",
     "contact_regularization": "the paper's contact least squares is singular where consecutive arcs have equal "
-                              "curvature; this Tikhonov weight makes it solvable but moves 30 N tips by up to ~10 % "
-                              "of the deflection (see the actuated cross-validation)",
+    "curvature; this Tikhonov weight makes it solvable but moves 30 N tips by up to ~10 % "
+    "of the deflection (see the actuated cross-validation)",
     "mu": "frictionless unless asked: Table 1's mu was lost; the estimate fitted to Table 2's T_2-2 column is "
-          "--mu 0.22 (validation.cases.PAPER_MU_ESTIMATE)",
+    "--mu 0.22 (validation.cases.PAPER_MU_ESTIMATE)",
     "subsegments": "the paper's discretisation (one arc per disk spacing)",
     "backend": "the compiled kernels where numba is importable and covers the case, else numpy (the same numbers "
-               "to round-off); VPFEA_BACKEND overrides auto",
+    "to round-off); VPFEA_BACKEND overrides auto",
     "tol": "Newton stops at this residual, an equivalent curvature (1/m), with at most max_iterations iterations",
 }
 
 #: ``defaults`` key -> (flag, dotted VPOptions field)
-_KEYS = {"contact_model": ("--contact-model", "contact"), "holes": ("--holes", "holes"),
-         "contact_regularization": ("--contact-regularization", "friction.contact_regularization"),
-         "mu": ("--mu", "friction.mu"), "subsegments": ("--subsegments", "subsegments"),
-         "backend": ("--backend", "backend"), "tol": ("--options", "tol")}
+_KEYS = {
+    "contact_model": ("--contact-model", "contact"),
+    "holes": ("--holes", "holes"),
+    "contact_regularization": ("--contact-regularization", "friction.contact_regularization"),
+    "mu": ("--mu", "friction.mu"),
+    "subsegments": ("--subsegments", "subsegments"),
+    "backend": ("--backend", "backend"),
+    "tol": ("--options", "tol"),
+}
 
 
 def _file_fields(args: argparse.Namespace) -> set:
@@ -146,9 +219,15 @@ def defaults_used(args: argparse.Namespace, options=None) -> dict:
     ``args``)."""
     opts = options if options is not None else options_from_args(args)
     in_file = _file_fields(args)
-    given = {"contact_model": args.contact_model, "holes": args.holes,
-             "contact_regularization": args.contact_regularization, "mu": args.mu,
-             "subsegments": args.subsegments, "backend": getattr(args, "backend", None), "tol": None}
+    given = {
+        "contact_model": args.contact_model,
+        "holes": args.holes,
+        "contact_regularization": args.contact_regularization,
+        "mu": args.mu,
+        "subsegments": args.subsegments,
+        "backend": getattr(args, "backend", None),
+        "tol": None,
+    }
     applies = {"holes": opts.contact == "coupled", "contact_regularization": opts.contact == "paper"}
     out = {}
     for key, (flag, field) in _KEYS.items():
@@ -167,27 +246,49 @@ def options_from_args(args: argparse.Namespace):
     from vp_model.options import VPOptions, read_toml
     from vp_model.results import InputError
 
-    base = VPOptions() if not getattr(args, "options", None) else \
-        _read(args.options, lambda p: VPOptions.from_dict(read_toml(p), str(p)))
+    base = (
+        VPOptions()
+        if not getattr(args, "options", None)
+        else _read(args.options, lambda p: VPOptions.from_dict(read_toml(p), str(p)))
+    )
     contact = args.contact_model or base.contact
     if contact == "coupled":
         if args.contact_regularization is not None:
-            raise CLIError("--contact-regularization applies to --contact-model paper (the coupled contact has no "
-                           "least squares to regularise)")
+            raise CLIError(
+                "--contact-regularization applies to --contact-model paper (the coupled contact has no "
+                "least squares to regularise)"
+            )
         if args.contact_method not in (None, "direct"):
             raise CLIError("--contact-solver iterative applies to --contact-model paper")
     elif args.holes == "free":
         raise CLIError("--holes free needs --contact-model coupled (the paper's contact assumes tied holes)")
     elif args.rod_subsegments is not None:
         raise CLIError("--rod-subsegments applies to --contact-model coupled")
-    fric = {k: v for k, v in (("mu", args.mu), ("iterations", args.friction_iterations), ("tol", args.friction_tol),
-                              ("contact_regularization", args.contact_regularization)) if v is not None}
-    lump = {k: v for k, v in (("mass", args.lumped_mass), ("inertia", args.inertia), ("wire", args.wire))
-            if v is not None}
-    over = {k: v for k, v in (("subsegments", args.subsegments), ("contact_method", args.contact_method),
-                              ("contact", args.contact_model), ("holes", args.holes),
-                              ("rod_subsegments", args.rod_subsegments),
-                              ("backend", getattr(args, "backend", None))) if v is not None}
+    fric = {
+        k: v
+        for k, v in (
+            ("mu", args.mu),
+            ("iterations", args.friction_iterations),
+            ("tol", args.friction_tol),
+            ("contact_regularization", args.contact_regularization),
+        )
+        if v is not None
+    }
+    lump = {
+        k: v for k, v in (("mass", args.lumped_mass), ("inertia", args.inertia), ("wire", args.wire)) if v is not None
+    }
+    over = {
+        k: v
+        for k, v in (
+            ("subsegments", args.subsegments),
+            ("contact_method", args.contact_method),
+            ("contact", args.contact_model),
+            ("holes", args.holes),
+            ("rod_subsegments", args.rod_subsegments),
+            ("backend", getattr(args, "backend", None)),
+        )
+        if v is not None
+    }
     if args.planar is not None:
         over["planar"] = {"auto": None, "yes": True, "no": False}[args.planar]
     try:

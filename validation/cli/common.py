@@ -72,10 +72,21 @@ def add_common(parser: argparse.ArgumentParser) -> None:
 def add_load_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--case", metavar="NAME", help="a named load case of the paper (see --list-cases)")
     parser.add_argument("--list-cases", action="store_true", help="list the named cases and exit")
-    parser.add_argument("--tension", metavar="ROD=N", type=tension_pair, action="append", default=[],
-                        help="rod tension at the base in newtons (repeatable), rods named 1-1, 2-2, ...")
-    parser.add_argument("--gravity", metavar="M_PER_S2", type=nonneg_float, default=None,
-                        help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)")
+    parser.add_argument(
+        "--tension",
+        metavar="ROD=N",
+        type=tension_pair,
+        action="append",
+        default=[],
+        help="rod tension at the base in newtons (repeatable), rods named 1-1, 2-2, ...",
+    )
+    parser.add_argument(
+        "--gravity",
+        metavar="M_PER_S2",
+        type=nonneg_float,
+        default=None,
+        help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)",
+    )
 
 
 def load_robot(args: argparse.Namespace):
@@ -130,7 +141,7 @@ def load_case_from_args(args: argparse.Namespace, design, dynamic: bool = False)
             raise CLIError(f"--tension: rod {rod} given more than once")
         seen.add(rod)
         if tensions.get(rod) != val:
-            name = ""          # the case's tensions were changed: not the named case any more
+            name = ""  # the case's tensions were changed: not the named case any more
         tensions[rod] = val
     if args.gravity is not None:
         if args.gravity != gravity:
@@ -149,8 +160,7 @@ def emit(args: argparse.Namespace, payload: dict[str, Any], human: str) -> None:
         nulls: dict = {}
         data = to_strict_json(payload, "", nulls)
         if nulls:
-            data["nulls"] = {"why": "standard JSON has no NaN/Infinity: these values were not finite",
-                             "values": nulls}
+            data["nulls"] = {"why": "standard JSON has no NaN/Infinity: these values were not finite", "values": nulls}
         json.dump(data, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
@@ -162,6 +172,7 @@ def progress_enabled(args: argparse.Namespace) -> bool:
 
 
 # --- output paths: checked before the computation, not after it -----------------------------------
+
 
 def _probe_dir(d, flag: str, what: str) -> None:
     import os
@@ -234,6 +245,15 @@ def emit_cases(args: argparse.Namespace, dynamic: bool = False) -> None:
     from validation.cases import DYNAMIC_CASES, STATIC_CASES, list_cases
 
     table = DYNAMIC_CASES if dynamic else STATIC_CASES
-    payload = {"cases": {c.name: {"tensions_n": dict(c.load.tensions_n), "gravity_m_s2": c.load.gravity_m_s2,
-                                  "source": c.source, "description": c.description} for c in table.values()}}
+    payload = {
+        "cases": {
+            c.name: {
+                "tensions_n": dict(c.load.tensions_n),
+                "gravity_m_s2": c.load.gravity_m_s2,
+                "source": c.source,
+                "description": c.description,
+            }
+            for c in table.values()
+        }
+    }
     emit(args, payload, list_cases(dynamic=dynamic))

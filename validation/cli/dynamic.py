@@ -7,17 +7,27 @@ import csv
 import sys
 
 from . import limits
-from .common import (CLIError, add_common, check_output_file, emit, emit_cases, load_robot, nonneg_float,
-                     positive_float, positive_int, tension_pair)
+from .common import (
+    CLIError,
+    add_common,
+    check_output_file,
+    emit,
+    emit_cases,
+    load_robot,
+    nonneg_float,
+    positive_float,
+    positive_int,
+    tension_pair,
+)
 
 #: why each integrator default is what it is (the README's defaults table says the same)
 INTEGRATOR_REASONS = {
     "method": "fixed-step trapezoidal rule (generalised-alpha), step from the period error of the lowest mode; "
-              "higher modes alias (they keep amplitude but at wrong frequencies); error-controlled solve_ivp "
-              "methods are 10-50x slower here",
+    "higher modes alias (they keep amplitude but at wrong frequencies); error-controlled solve_ivp "
+    "methods are 10-50x slower here",
     "rho_inf": "no numerical dissipation: the model has no damping and the integrator adds none",
     "period_tol": "a 1e-3 period error of mode 1 sets the step (about 2 ms for the prototype): Fig. 8's mean and "
-                  "peak-to-peak tip x within 0.1 % of a tight reference",
+    "peak-to-peak tip x within 0.1 % of a tight reference",
 }
 
 
@@ -45,50 +55,124 @@ def add_parser(sub) -> None:
     from .models import add_model_args
 
     d = _run_defaults()
-    p = sub.add_parser("dynamic", help="VP time response (steps, ramps or sampled tensions)",
-                       description="Time response of the virtual-power model, Eqs. (53)-(58), integrated "
-                                   "with the fixed-step Newmark / generalised-alpha solver (default) or "
-                                   "scipy.integrate.solve_ivp.")
+    p = sub.add_parser(
+        "dynamic",
+        help="VP time response (steps, ramps or sampled tensions)",
+        description="Time response of the virtual-power model, Eqs. (53)-(58), integrated "
+        "with the fixed-step Newmark / generalised-alpha solver (default) or "
+        "scipy.integrate.solve_ivp.",
+    )
     add_common(p)
-    p.add_argument("--case", metavar="NAME", default=None,
-                   help="a dynamic case of Sec. 6.3 (zero-actuation, rod11-10N, rod22-10N; see --list-cases); "
-                        "default zero-actuation unless --tension is given")
+    p.add_argument(
+        "--case",
+        metavar="NAME",
+        default=None,
+        help="a dynamic case of Sec. 6.3 (zero-actuation, rod11-10N, rod22-10N; see --list-cases); "
+        "default zero-actuation unless --tension is given",
+    )
     p.add_argument("--list-cases", action="store_true", help="list the dynamic cases and exit")
-    p.add_argument("--tension", metavar="ROD=N", type=tension_pair, action="append", default=[],
-                   help="rod tension step at t=0 in newtons (repeatable; adds to / overrides the case)")
-    p.add_argument("--tension-csv", metavar="FILE", default=None,
-                   help="sampled tensions: CSV with a header 't_s,<rod>,...' (s, N), linear in between")
-    p.add_argument("--ramp", metavar="SECONDS", type=nonneg_float, default=0.0,
-                   help="ramp the tensions from 0 over this time instead of a step (default 0: step)")
-    p.add_argument("--gravity", metavar="M_PER_S2", type=nonneg_float, default=None,
-                   help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)")
-    p.add_argument("--t-end", type=positive_float, default=d["t_end_s"], metavar="S",
-                   help=f"end time (s, default {d['t_end_s']:g}: the paper's FFT record)")
-    p.add_argument("--method", choices=list(METHODS), default=None,
-                   help=f"integrator (default {d['method']}): 'newmark', the fixed-step implicit trapezoidal / "
-                        "generalised-alpha, step from mode 1's period error (Fig. 8's mean and peak-to-peak tip x "
-                        "within 0.1 %% of a tight reference), or a solve_ivp method (RK45 is the paper's ode45 "
-                        "analogue; Radau for stiff settings)")
-    p.add_argument("--rho-inf", type=float, default=None, metavar="R",
-                   help=f"newmark: spectral radius at infinite step, 1 = no numerical dissipation "
-                        f"(default {d['rho_inf']:g})")
-    p.add_argument("--period-tol", type=positive_float, default=None, metavar="E",
-                   help=f"newmark: period error of the lowest mode that sets the step (default {d['period_tol']:g})")
-    p.add_argument("--rtol", type=positive_float, default=None,
-                   help=f"relative tolerance (default {d['rtol']:g}, as ode45; solve_ivp methods only)")
-    p.add_argument("--atol", type=positive_float, default=None,
-                   help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default rtol x 1e-3 = 1e-6, "
-                        "as ode45)")
-    p.add_argument("--start", choices=list(START_RULES), default=None,
-                   help="initial state: straight, or the zero-actuation equilibrium (default: the case's)")
-    p.add_argument("--dt-out", type=positive_float, default=d["dt_out"], metavar="S",
-                   help=f"output sample spacing (s, default {d['dt_out']:g})")
-    p.add_argument("--d-sat", type=positive_float, default=None, metavar="M_PER_S",
-                   help="saturation velocity of the friction law, Eq. (45) (m/s, default 0.05)")
-    p.add_argument("--fft-disk", type=positive_int, default=None, metavar="N",
-                   help="disk whose x displacement is Fourier transformed (default the tip disk)")
-    p.add_argument("--no-jac", action="store_true",
-                   help="let solve_ivp estimate the Jacobian by finite differences (implicit methods)")
+    p.add_argument(
+        "--tension",
+        metavar="ROD=N",
+        type=tension_pair,
+        action="append",
+        default=[],
+        help="rod tension step at t=0 in newtons (repeatable; adds to / overrides the case)",
+    )
+    p.add_argument(
+        "--tension-csv",
+        metavar="FILE",
+        default=None,
+        help="sampled tensions: CSV with a header 't_s,<rod>,...' (s, N), linear in between",
+    )
+    p.add_argument(
+        "--ramp",
+        metavar="SECONDS",
+        type=nonneg_float,
+        default=0.0,
+        help="ramp the tensions from 0 over this time instead of a step (default 0: step)",
+    )
+    p.add_argument(
+        "--gravity",
+        metavar="M_PER_S2",
+        type=nonneg_float,
+        default=None,
+        help="gravitational acceleration (m/s^2, default 9.81; 0 switches gravity off)",
+    )
+    p.add_argument(
+        "--t-end",
+        type=positive_float,
+        default=d["t_end_s"],
+        metavar="S",
+        help=f"end time (s, default {d['t_end_s']:g}: the paper's FFT record)",
+    )
+    p.add_argument(
+        "--method",
+        choices=list(METHODS),
+        default=None,
+        help=f"integrator (default {d['method']}): 'newmark', the fixed-step implicit trapezoidal / "
+        "generalised-alpha, step from mode 1's period error (Fig. 8's mean and peak-to-peak tip x "
+        "within 0.1 %% of a tight reference), or a solve_ivp method (RK45 is the paper's ode45 "
+        "analogue; Radau for stiff settings)",
+    )
+    p.add_argument(
+        "--rho-inf",
+        type=float,
+        default=None,
+        metavar="R",
+        help=f"newmark: spectral radius at infinite step, 1 = no numerical dissipation (default {d['rho_inf']:g})",
+    )
+    p.add_argument(
+        "--period-tol",
+        type=positive_float,
+        default=None,
+        metavar="E",
+        help=f"newmark: period error of the lowest mode that sets the step (default {d['period_tol']:g})",
+    )
+    p.add_argument(
+        "--rtol",
+        type=positive_float,
+        default=None,
+        help=f"relative tolerance (default {d['rtol']:g}, as ode45; solve_ivp methods only)",
+    )
+    p.add_argument(
+        "--atol",
+        type=positive_float,
+        default=None,
+        help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default rtol x 1e-3 = 1e-6, as ode45)",
+    )
+    p.add_argument(
+        "--start",
+        choices=list(START_RULES),
+        default=None,
+        help="initial state: straight, or the zero-actuation equilibrium (default: the case's)",
+    )
+    p.add_argument(
+        "--dt-out",
+        type=positive_float,
+        default=d["dt_out"],
+        metavar="S",
+        help=f"output sample spacing (s, default {d['dt_out']:g})",
+    )
+    p.add_argument(
+        "--d-sat",
+        type=positive_float,
+        default=None,
+        metavar="M_PER_S",
+        help="saturation velocity of the friction law, Eq. (45) (m/s, default 0.05)",
+    )
+    p.add_argument(
+        "--fft-disk",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="disk whose x displacement is Fourier transformed (default the tip disk)",
+    )
+    p.add_argument(
+        "--no-jac",
+        action="store_true",
+        help="let solve_ivp estimate the Jacobian by finite differences (implicit methods)",
+    )
     p.add_argument("--out", metavar="FILE", default=None, help="write the response to FILE.npz or FILE.csv")
     add_model_args(p, "dynamics")
     p.set_defaults(handler=run)
@@ -126,7 +210,7 @@ def _lowest_frequency_hz(spec, design, load, opts) -> float:
     """The linearised lowest natural frequency (Hz) about the rest state (a few ms), or NaN."""
     try:
         m = spec.solve_modes(design, load, 1, opts)
-    except Exception:          # the estimate only guards the inputs; the run reports its own failures
+    except Exception:  # the estimate only guards the inputs; the run reports its own failures
         return float("nan")
     return float(m.frequencies_hz[0]) if len(m.frequencies_hz) else float("nan")
 
@@ -138,9 +222,11 @@ def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:
     per = 1.0 / (f1_hz * dt_out)
     if per >= MIN_SAMPLES_PER_PERIOD:
         return []
-    return [f"--dt-out {dt_out:g} s gives {per:.2g} samples per period of the lowest mode ({f1_hz:.3g} Hz; "
-            f"fewer than {MIN_SAMPLES_PER_PERIOD}): the mean, peak-to-peak and FFT peak of the output are "
-            "aliased, not the motion's"]
+    return [
+        f"--dt-out {dt_out:g} s gives {per:.2g} samples per period of the lowest mode ({f1_hz:.3g} Hz; "
+        f"fewer than {MIN_SAMPLES_PER_PERIOD}): the mean, peak-to-peak and FFT peak of the output are "
+        "aliased, not the motion's"
+    ]
 
 
 def _tension_input(args, design, load):
@@ -172,19 +258,23 @@ def run(args: argparse.Namespace) -> int:
         return 0
     check_output_file(args.out, "--out", (".npz", ".csv"))
     design = load_robot(args)
-    load = load_case_from_args(args, design, dynamic=True)       # the one check of the rod names
+    load = load_case_from_args(args, design, dynamic=True)  # the one check of the rod names
     case = named_case(args, dynamic=True)
     start = args.start or (case.start if case is not None else "equilibrium")
     tension = _tension_input(args, design, load)
     spec, opts = model_adapter(args)
     if opts.contact_method != "direct":
-        raise CLIError("--contact-solver iterative is a statics option; dynamics uses the closed-form contact solve "
-                       "(it must be complex-step differentiable for the Jacobian)")
+        raise CLIError(
+            "--contact-solver iterative is a statics option; dynamics uses the closed-form contact solve "
+            "(it must be complex-step differentiable for the Jacobian)"
+        )
     if args.d_sat is not None:
         opts = replace(opts, friction=replace(opts.friction, d_sat_m_s=args.d_sat))
     d = _run_defaults()
-    run_kw = {k: (d[k] if getattr(args, k) is None else getattr(args, k))
-              for k in ("method", "rho_inf", "period_tol", "rtol", "atol")}
+    run_kw = {
+        k: (d[k] if getattr(args, k) is None else getattr(args, k))
+        for k in ("method", "rho_inf", "period_tol", "rtol", "atol")
+    }
     method = run_kw["method"]
     fft_disk = args.fft_disk or design.n_disks
     if fft_disk > design.n_disks:
@@ -197,11 +287,23 @@ def run(args: argparse.Namespace) -> int:
     if method == "newmark":
         limits.check_newmark_steps(args.t_end, f1, run_kw["period_tol"])
     if not args.json:
-        print(f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {method} rtol={run_kw['rtol']:g}, "
-              f"t_end={args.t_end:g} s ...", file=sys.stderr)
+        print(
+            f"vpfea dynamic: {load.label()} ({tension.kind}), start {start}, {method} rtol={run_kw['rtol']:g}, "
+            f"t_end={args.t_end:g} s ...",
+            file=sys.stderr,
+        )
     try:
-        res = spec.simulate(design, load, args.t_end, options=opts, tension=tension, start=start,
-                            dt_out=args.dt_out, jac=not args.no_jac, **run_kw)
+        res = spec.simulate(
+            design,
+            load,
+            args.t_end,
+            options=opts,
+            tension=tension,
+            start=start,
+            dt_out=args.dt_out,
+            jac=not args.no_jac,
+            **run_kw,
+        )
     except SingularMassError as exc:
         raise CLIError(f"--wire: {exc}") from None
     except NewtonConvergenceError as exc:
@@ -216,16 +318,20 @@ def run(args: argparse.Namespace) -> int:
         payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
     tip = res.tip_x_stats()
     ss = res.steady_state_disk_positions_m()[-1] * 1e3
-    human = (f"vp dynamic, {load.label()}: success={res.success} method={res.method} "
-             f"steps={res.steps} nfev={res.nfev} njev={res.njev} nlu={res.nlu}\n"
-             f"wall time {res.wall_time_s:.3f} s for {res.t_end_s:g} s simulated "
-             f"(real-time factor {res.real_time_factor:.3f}); states {res.states}\n"
-             f"tip x: mean {tip['mean_m'] * 1e3:.4f} mm, peak-to-peak {tip['peak_to_peak_m'] * 1e3:.4f} mm; "
-             f"steady-state tip (mm) x={ss[0]:.4f} y={ss[1]:.4f} z={ss[2]:.4f}")
+    human = (
+        f"vp dynamic, {load.label()}: success={res.success} method={res.method} "
+        f"steps={res.steps} nfev={res.nfev} njev={res.njev} nlu={res.nlu}\n"
+        f"wall time {res.wall_time_s:.3f} s for {res.t_end_s:g} s simulated "
+        f"(real-time factor {res.real_time_factor:.3f}); states {res.states}\n"
+        f"tip x: mean {tip['mean_m'] * 1e3:.4f} mm, peak-to-peak {tip['peak_to_peak_m'] * 1e3:.4f} mm; "
+        f"steady-state tip (mm) x={ss[0]:.4f} y={ss[1]:.4f} z={ss[2]:.4f}"
+    )
     if "fft_peak_hz" in payload:
-        human += (f"\nFFT of disk {fft_disk} x: peak {payload['fft_peak_hz']:.4f} Hz +- "
-                  f"{payload['fft_uncertainty_hz']:.4f} Hz (bin {payload['fft_bin_hz']:.6f} Hz, record "
-                  f"{payload['fft_record_s']:g} s); sine fit {payload['fft_refined_hz']:.4f} Hz (parabolic {payload['fft_parabolic_hz']:.4f} Hz, biased off the grid)")
+        human += (
+            f"\nFFT of disk {fft_disk} x: peak {payload['fft_peak_hz']:.4f} Hz +- "
+            f"{payload['fft_uncertainty_hz']:.4f} Hz (bin {payload['fft_bin_hz']:.6f} Hz, record "
+            f"{payload['fft_record_s']:g} s); sine fit {payload['fft_refined_hz']:.4f} Hz (parabolic {payload['fft_parabolic_hz']:.4f} Hz, biased off the grid)"
+        )
     if args.out:
         human += f"\nwrote {args.out}"
     for w in payload["warnings"]:

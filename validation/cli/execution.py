@@ -50,21 +50,39 @@ def add_execution_args(parser: argparse.ArgumentParser, workers_default: str | N
     text of a command whose ``--workers`` default is decided later (the flag then defaults to
     None, see :func:`default_workers`); else the default is 1."""
     g = parser.add_argument_group("execution (where grid points run; results are cached either way)")
-    g.add_argument("--workers", metavar="N", type=positive_int, default=None if workers_default else 1,
-                   help="run the grid points on N worker processes on this machine: a Dask LocalCluster "
-                        "(a process pool if dask.distributed is not installed); "
-                        + (workers_default or "default 1 = serially in this process")
-                        + ". Timed points always run serially")
-    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run the grid points as tasks on an existing Dask scheduler (e.g. tcp://host:8786, "
-                        "started with `dask scheduler` and `dask worker ADDRESS`, or by dask-jobqueue); "
-                        "this process writes the results into the cache")
-    g.add_argument("--scheduler-timeout", metavar="SECONDS", type=positive_float, default=10.0,
-                   help="how long to wait for --scheduler to answer (default 10)")
-    g.add_argument("--executor", choices=EXECUTORS, default="auto",
-                   help="auto (default): dask with --scheduler, a LocalCluster with --workers N>1, else serial; "
-                        "serial: all in this process; processes: a local process pool of --workers; "
-                        "dask: --scheduler or a LocalCluster of --workers")
+    g.add_argument(
+        "--workers",
+        metavar="N",
+        type=positive_int,
+        default=None if workers_default else 1,
+        help="run the grid points on N worker processes on this machine: a Dask LocalCluster "
+        "(a process pool if dask.distributed is not installed); "
+        + (workers_default or "default 1 = serially in this process")
+        + ". Timed points always run serially",
+    )
+    g.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run the grid points as tasks on an existing Dask scheduler (e.g. tcp://host:8786, "
+        "started with `dask scheduler` and `dask worker ADDRESS`, or by dask-jobqueue); "
+        "this process writes the results into the cache",
+    )
+    g.add_argument(
+        "--scheduler-timeout",
+        metavar="SECONDS",
+        type=positive_float,
+        default=10.0,
+        help="how long to wait for --scheduler to answer (default 10)",
+    )
+    g.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="auto",
+        help="auto (default): dask with --scheduler, a LocalCluster with --workers N>1, else serial; "
+        "serial: all in this process; processes: a local process pool of --workers; "
+        "dask: --scheduler or a LocalCluster of --workers",
+    )
 
 
 def available_cores() -> int:
@@ -73,7 +91,7 @@ def available_cores() -> int:
 
     try:
         return len(os.sched_getaffinity(0))
-    except AttributeError:          # pragma: no cover - macOS, Windows
+    except AttributeError:  # pragma: no cover - macOS, Windows
         return os.cpu_count() or 1
 
 
@@ -114,11 +132,14 @@ def make_executor(args: argparse.Namespace):
     if address is not None and kind in ("serial", "processes"):
         raise CLIError(f"--scheduler: runs the points on Dask; it cannot be combined with --executor {kind}")
     if address is not None and workers > 1:
-        raise CLIError("--workers: with --scheduler the scheduler's workers run the points; "
-                       "start more with `dask worker ADDRESS` instead")
+        raise CLIError(
+            "--workers: with --scheduler the scheduler's workers run the points; "
+            "start more with `dask worker ADDRESS` instead"
+        )
     if kind == "serial" and workers > 1:
-        raise CLIError(f"--executor serial: runs every point in this process; it cannot be combined with "
-                       f"--workers {workers}")
+        raise CLIError(
+            f"--executor serial: runs every point in this process; it cannot be combined with --workers {workers}"
+        )
     if kind == "auto":
         if address is not None:
             kind = "dask"
@@ -133,7 +154,7 @@ def make_executor(args: argparse.Namespace):
             return ProcessExecutor(workers)
         ex = DaskExecutor(address=address, n_workers=None if address else workers, timeout=timeout)
         if address is not None:
-            ex.connect()           # fail now, naming --scheduler, not after the first study
+            ex.connect()  # fail now, naming --scheduler, not after the first study
         return ex
     except ExecutorError as exc:
         raise CLIError(f"{exc.flag or '--executor'}: {exc}") from None

@@ -52,7 +52,7 @@ MODEL_NEEDS: dict[str, tuple[str, ...]] = {
     "vp": (),
     "rods": (),
     "beam": ("skfem",),
-    "solid": ("skfem", "gmsh", "meshio", "pyamg"),   # gmsh meshes even the structured cross-section
+    "solid": ("skfem", "gmsh", "meshio", "pyamg"),  # gmsh meshes even the structured cross-section
 }
 
 #: the commands that run the studies name the one extra that has all they need
@@ -79,7 +79,7 @@ def installed(module: str) -> bool:
     """Whether ``module`` can be found, without importing it."""
     try:
         return importlib.util.find_spec(module) is not None
-    except (ImportError, ValueError):       # a finder that refuses it, or a module without __spec__
+    except (ImportError, ValueError):  # a finder that refuses it, or a module without __spec__
         return False
 
 
@@ -93,11 +93,14 @@ def needs(args: argparse.Namespace) -> list[str]:
         out += ["gmsh", "meshio", "skfem"]
     elif cmd in STUDY_COMMANDS:
         if not getattr(args, "json", False) and cmd != "select":
-            out.append("tqdm")                                          # the progress bars
+            out.append("tqdm")  # the progress bars
         quick = bool(getattr(args, "quick", False))
-        solid = {"validate": not quick, "select": bool(getattr(args, "full", False)),
-                 "sweep": not quick and getattr(args, "solid", None) != 0}[cmd]     # --quick: no solid points
-        if not (cmd == "select" and getattr(args, "map", None)):       # a map answers without a model
+        solid = {
+            "validate": not quick,
+            "select": bool(getattr(args, "full", False)),
+            "sweep": not quick and getattr(args, "solid", None) != 0,
+        }[cmd]  # --quick: no solid points
+        if not (cmd == "select" and getattr(args, "map", None)):  # a map answers without a model
             out += ["skfem"] + (["gmsh", "meshio", "pyamg"] if solid else [])
         if cmd == "validate" or (cmd == "sweep" and not getattr(args, "no_figures", False)):
             out.append("matplotlib")

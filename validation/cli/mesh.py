@@ -11,13 +11,15 @@ from .common import CLIError, add_common, check_output_file, emit, load_robot
 def add_parser(sub) -> None:
     from ._solid import add_mesh_args
 
-    p = sub.add_parser("mesh", help="write a gmsh mesh of the robot",
-                       description="Mesh the robot (core, disk_k, rod_s_j volumes; clamp face) and "
-                                   "write it as gmsh .msh; the JSON has path, elements, nodes, order.")
+    p = sub.add_parser(
+        "mesh",
+        help="write a gmsh mesh of the robot",
+        description="Mesh the robot (core, disk_k, rod_s_j volumes; clamp face) and "
+        "write it as gmsh .msh; the JSON has path, elements, nodes, order.",
+    )
     add_common(p)
     add_mesh_args(p, with_rods=True)
-    p.add_argument("--out", metavar="FILE.msh", default=None,
-                   help="where to write the mesh (default: the cache file)")
+    p.add_argument("--out", metavar="FILE.msh", default=None, help="where to write the mesh (default: the cache file)")
     p.set_defaults(handler=run)
 
 
@@ -46,10 +48,22 @@ def run(args: argparse.Namespace) -> int:
         path = str(out)
     elif path is None:
         raise CLIError("--no-cache needs --out FILE.msh")
-    payload = {"path": str(path), "elements": sm.n_elements, "nodes": sm.n_nodes, "order": sm.order,
-               "route": params.route, "rods": params.rods, "subdomains": sorted(sm.subdomains),
-               "boundaries": sorted(sm.boundaries), "cached": sm.info.get("cached"),
-               "mesh_params": params.to_dict()}
-    emit(args, payload, f"mesh {path}: {sm.n_elements} elements, {sm.n_nodes} nodes, order {sm.order}, "
-                        f"groups {', '.join(sorted(sm.subdomains) + sorted(sm.boundaries))}")
+    payload = {
+        "path": str(path),
+        "elements": sm.n_elements,
+        "nodes": sm.n_nodes,
+        "order": sm.order,
+        "route": params.route,
+        "rods": params.rods,
+        "subdomains": sorted(sm.subdomains),
+        "boundaries": sorted(sm.boundaries),
+        "cached": sm.info.get("cached"),
+        "mesh_params": params.to_dict(),
+    }
+    emit(
+        args,
+        payload,
+        f"mesh {path}: {sm.n_elements} elements, {sm.n_nodes} nodes, order {sm.order}, "
+        f"groups {', '.join(sorted(sm.subdomains) + sorted(sm.boundaries))}",
+    )
     return 0

@@ -39,12 +39,20 @@ class _SharedGroup:
 def add_model_args(parser: argparse.ArgumentParser, capability: str) -> None:
     """``--model`` (the registered models with ``capability``) and every model's flags."""
     names = [n for n, m in MODELS.items() if m.can(capability)]
-    parser.add_argument("--model", choices=names, default="vp", help=f"which model (default vp): " +
-                        "; ".join(f"{n}: {MODELS[n].summary}" for n in names))
+    parser.add_argument(
+        "--model",
+        choices=names,
+        default="vp",
+        help="which model (default vp): " + "; ".join(f"{n}: {MODELS[n].summary}" for n in names),
+    )
     owners: dict[str, set] = {}
     if {"beam", "solid"} & set(names):
-        parser.add_argument("--rods", choices=["sliding", "bonded", "free", "smeared"], default=None,
-                            help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)")
+        parser.add_argument(
+            "--rods",
+            choices=["sliding", "bonded", "free", "smeared"],
+            default=None,
+            help="how rods couple to the disks in the FE models (beam default sliding, solid smeared)",
+        )
         owners["rods"] = {"beam", "solid"}
     for name in names:
         mod = MODELS[name].cli_adapter()
@@ -61,8 +69,9 @@ def check_flags(args: argparse.Namespace) -> None:
             continue
         if getattr(args, dest, None) != defaults.get(dest):
             flag = "--" + dest.replace("_", "-")
-            raise CLIError(f"{flag} does not apply to --model {args.model} (it is a flag of "
-                           f"{', '.join(sorted(models))})")
+            raise CLIError(
+                f"{flag} does not apply to --model {args.model} (it is a flag of {', '.join(sorted(models))})"
+            )
 
 
 def model_adapter(args: argparse.Namespace):

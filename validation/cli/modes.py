@@ -11,8 +11,11 @@ from .models import add_model_args, check_resources, defaults_used, model_adapte
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("modes", help="natural frequencies and mode shapes",
-                       description="Natural frequencies (Hz) and mode shapes sampled at the disks.")
+    p = sub.add_parser(
+        "modes",
+        help="natural frequencies and mode shapes",
+        description="Natural frequencies (Hz) and mode shapes sampled at the disks.",
+    )
     add_common(p)
     add_load_args(p)
     add_model_args(p, "modes")
@@ -39,8 +42,10 @@ def run(args: argparse.Namespace) -> int:
     payload["unstable"] = unstable
     if unstable:
         neg = [float(x) for x in w2 if x < 0]
-        lines.append(f"UNSTABLE equilibrium: {len(neg)} negative omega^2 ({', '.join(f'{x:.4g}' for x in neg)} "
-                     "rad^2/s^2): the listed 0 Hz modes are divergent directions, not vibrations")
+        lines.append(
+            f"UNSTABLE equilibrium: {len(neg)} negative omega^2 ({', '.join(f'{x:.4g}' for x in neg)} "
+            "rad^2/s^2): the listed 0 Hz modes are divergent directions, not vibrations"
+        )
         payload["unstable_omega2_rad2_s2"] = neg
     payload["defaults"] = defaults = defaults_used(spec, args)
     lines += [f"default {k} = {v['value']} ({v['flag']}): {v['reason']}" for k, v in defaults.items()]

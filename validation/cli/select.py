@@ -8,29 +8,43 @@ from .common import CLIError, add_common, check_cache_dir, emit, positive_float
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("select", help="pick the cheapest model meeting a tolerance",
-                       description="From the convergence data (cached; computed on first use), pick the cheapest "
-                                   "model and discretisation whose measured error meets --tol. For a --robot that is "
-                                   "not the prototype (or with --map), answer from the design sweep's map (vpfea "
-                                   "sweep): its rules and nearest designs, saying when the design lies outside the "
-                                   "sweep.")
+    p = sub.add_parser(
+        "select",
+        help="pick the cheapest model meeting a tolerance",
+        description="From the convergence data (cached; computed on first use), pick the cheapest "
+        "model and discretisation whose measured error meets --tol. For a --robot that is "
+        "not the prototype (or with --map), answer from the design sweep's map (vpfea "
+        "sweep): its rules and nearest designs, saying when the design lies outside the "
+        "sweep.",
+    )
     add_common(p)
-    p.add_argument("--case", default="zero-actuation",
-                   help="load case: zero-actuation or an actuated case of the paper (rod11-30N, rod22-30N, ...; "
-                        "default zero-actuation)")
+    p.add_argument(
+        "--case",
+        default="zero-actuation",
+        help="load case: zero-actuation or an actuated case of the paper (rod11-30N, rod22-30N, ...; "
+        "default zero-actuation)",
+    )
     p.add_argument("--output", choices=["f1", "tip"], default="tip", help="what the scene needs (default tip)")
     p.add_argument("--tol", type=positive_float, required=True, help="tolerance on that output (%%)")
-    p.add_argument("--cache", metavar="DIR", default=None,
-                   help="grid-point cache shared with vpfea validate (default $VPFEA_CACHE/validation or "
-                        "~/.cache/vpfea/validation)")
+    p.add_argument(
+        "--cache",
+        metavar="DIR",
+        default=None,
+        help="grid-point cache shared with vpfea validate (default $VPFEA_CACHE/validation or "
+        "~/.cache/vpfea/validation)",
+    )
     p.add_argument("--full", action="store_true", help="use the full convergence grids (default: quick grids)")
-    p.add_argument("--map", metavar="FILE", default=None,
-                   help="a design-sweep map (vpfea sweep's design_sweep_map.json) to answer from: the rules and the "
-                        "nearest sweep designs, saying when the design lies outside the sweep (extrapolation). Default: "
-                        "the map in the cache, used for a --robot that is not the prototype")
+    p.add_argument(
+        "--map",
+        metavar="FILE",
+        default=None,
+        help="a design-sweep map (vpfea sweep's design_sweep_map.json) to answer from: the rules and the "
+        "nearest sweep designs, saying when the design lies outside the sweep (extrapolation). Default: "
+        "the map in the cache, used for a --robot that is not the prototype",
+    )
     from .execution import add_execution_args
 
-    add_execution_args(p)       # where the studies' missing grid points run (as vpfea validate)
+    add_execution_args(p)  # where the studies' missing grid points run (as vpfea validate)
     p.set_defaults(handler=run)
 
 
@@ -53,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
     ctx = Context(quick=not args.full, cache_dir=cache, design=design)
     with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}") as runner:
-        ctx._runner = runner            # the studies' missing grid points run where the flags say
+        ctx._runner = runner  # the studies' missing grid points run where the flags say
         conv = ctx.need("convergence")
         act = ctx.need("actuated") if args.case != "zero-actuation" else None
     try:
@@ -64,9 +78,11 @@ def run(args: argparse.Namespace) -> int:
     if c is None:
         human = f"{s['message']} (case {args.case}, output {args.output})"
     else:
-        human = (f"case {args.case}, output {args.output}, tolerance {args.tol:g} %:\n"
-                 f"  choose {c['model']} at level {c['level']} ({c['dofs']} dofs)\n"
-                 f"  expected error {c['error_pct']:.3g} % against {c['reference']}, cost {c['cost_s'] * 1e3:.2f} ms")
+        human = (
+            f"case {args.case}, output {args.output}, tolerance {args.tol:g} %:\n"
+            f"  choose {c['model']} at level {c['level']} ({c['dofs']} dofs)\n"
+            f"  expected error {c['error_pct']:.3g} % against {c['reference']}, cost {c['cost_s'] * 1e3:.2f} ms"
+        )
         if s["message"]:
             human += f"\n  {s['message']}"
     emit(args, {k: v for k, v in s.items()}, human)
@@ -116,38 +132,55 @@ def run_from_map(args: argparse.Namespace, design, path) -> int:
         raise CLIError(f"--tol: {exc}") from None
     s.update({"case": args.case, "output": args.output, "map": str(path), "map_designs": len(m["designs"])})
     rec = s["recommendation"]
-    s["choice"] = None if rec.get("model") is None else {"model": rec["model"], "level": rec.get("level"),
-                                                         "source": "sweep map (nearest designs)"}
-    lines = [f"sweep map {path} ({len(m['designs'])} designs, built at {m['tol_pct']:g} %): case {args.case}, "
-             f"output {args.output}, tolerance {s['tol_pct']:g} %"]
+    s["choice"] = (
+        None
+        if rec.get("model") is None
+        else {"model": rec["model"], "level": rec.get("level"), "source": "sweep map (nearest designs)"}
+    )
+    lines = [
+        f"sweep map {path} ({len(m['designs'])} designs, built at {m['tol_pct']:g} %): case {args.case}, "
+        f"output {args.output}, tolerance {s['tol_pct']:g} %"
+    ]
     if s["extrapolation"]:
         lines.append("  EXTRAPOLATION: this design lies outside the sweep -- " + "; ".join(s["extrapolation"]))
     else:
         lines.append("  inside the sweep's parameter ranges")
     near = s["nearest_distance"]
-    lines.append(f"  {'FEW SAMPLES: ' if s['sparse'] else ''}nearest sweep design at distance {near:.3g} in the unit "
-                 f"cube of the parameters (typical spacing {s['typical_distance']:.3g}), {s['designs_nearby']} within "
-                 f"twice that" if near is not None else "  the map holds no designs")
+    lines.append(
+        f"  {'FEW SAMPLES: ' if s['sparse'] else ''}nearest sweep design at distance {near:.3g} in the unit "
+        f"cube of the parameters (typical spacing {s['typical_distance']:.3g}), {s['designs_nearby']} within "
+        f"twice that"
+        if near is not None
+        else "  the map holds no designs"
+    )
     g = s["groups"]
-    lines.append(f"  groups: L0/r_h {g['L0/r_h']:.3g}, tau = T/T_E {g['tau']:.3g}, bending of segment 1 "
-                 f"{g['theta']:.3g} rad, sag/L {g['sag/L']:.3g}, sag/theta {g['sag/theta']:.3g}")
+    lines.append(
+        f"  groups: L0/r_h {g['L0/r_h']:.3g}, tau = T/T_E {g['tau']:.3g}, bending of segment 1 "
+        f"{g['theta']:.3g} rad, sag/L {g['sag/L']:.3g}, sag/theta {g['sag/theta']:.3g}"
+    )
     for r in s["rules"]:
         if r["region"] == "(no region)":
             continue
         prec = "-" if r["held_precision"] is None else f"{100 * r['held_precision']:.0f} %"
         where = "inside" if r["inside"] else "outside"
-        lines.append(f"  rule ({where}): {r['claim']}: {r['region']} (held-out precision {prec} on "
-                     f"{r['held_support']} designs)")
+        lines.append(
+            f"  rule ({where}): {r['claim']}: {r['region']} (held-out precision {prec} on {r['held_support']} designs)"
+        )
     for n in s["neighbours"]:
-        info = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in n.items()
-                         if k not in ("id", "distance"))
+        info = ", ".join(
+            f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in n.items() if k not in ("id", "distance")
+        )
         lines.append(f"  near {n['id']} (distance {n['distance']:.3g}): {info}")
     if rec.get("model"):
-        lines.append(f"  recommendation: {rec['model']}{(' ' + rec['level']) if rec.get('level') else ''} ({rec['why']})")
+        lines.append(
+            f"  recommendation: {rec['model']}{(' ' + rec['level']) if rec.get('level') else ''} ({rec['why']})"
+        )
     else:
         lines.append(f"  recommendation: none ({rec['why']})")
     if s["extrapolation"] or s["sparse"]:
-        lines.append("  the map's answer is an extrapolation: measure it (vpfea static --model rods, or vpfea select "
-                     "without --map for the prototype's measured data)")
+        lines.append(
+            "  the map's answer is an extrapolation: measure it (vpfea static --model rods, or vpfea select "
+            "without --map for the prototype's measured data)"
+        )
     emit(args, s, "\n".join(lines))
     return 0

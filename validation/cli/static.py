@@ -9,8 +9,11 @@ from .models import add_model_args, check_resources, defaults_used, model_adapte
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("static", help="static equilibrium for a load case",
-                       description="Static equilibrium of the robot under rod tensions and gravity.")
+    p = sub.add_parser(
+        "static",
+        help="static equilibrium for a load case",
+        description="Static equilibrium of the robot under rod tensions and gravity.",
+    )
     add_common(p)
     add_load_args(p)
     add_model_args(p, "static")
@@ -27,10 +30,12 @@ def run(args: argparse.Namespace) -> int:
     check_resources(spec, options, design)
     result = spec.solve_static(design, load, options)
     tip = result.tip_position_m * 1e3
-    human = (f"{result.model} static, case {load.label()}: converged={result.converged} "
-             f"iterations={result.iterations} residual={result.residual:.3e}\n"
-             f"tip position (mm): x={tip[0]:.4f} y={tip[1]:.4f} z={tip[2]:.4f}   "
-             f"dofs={result.dofs} wall time={result.wall_time_s * 1e3:.2f} ms")
+    human = (
+        f"{result.model} static, case {load.label()}: converged={result.converged} "
+        f"iterations={result.iterations} residual={result.residual:.3e}\n"
+        f"tip position (mm): x={tip[0]:.4f} y={tip[1]:.4f} z={tip[2]:.4f}   "
+        f"dofs={result.dofs} wall time={result.wall_time_s * 1e3:.2f} ms"
+    )
     if result.message:
         human += f"\n{result.message}"
     payload = result.to_dict()

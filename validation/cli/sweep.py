@@ -29,37 +29,60 @@ def _add_execution(p) -> bool:
     except ImportError:
         add_execution_args = None
     if add_execution_args is not None:
-        add_execution_args(p, workers_default="default: a process pool on every core (1 with --quick or "
-                                              "--cached-only)")
+        add_execution_args(p, workers_default="default: a process pool on every core (1 with --quick or --cached-only)")
         return True
-    p.add_argument("--workers", metavar="N", type=positive_int, default=1,
-                   help="worker processes for the designs (default 1 = serial)")
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=positive_int,
+        default=1,
+        help="worker processes for the designs (default 1 = serial)",
+    )
     return False
 
 
 def add_parser(sub) -> None:
     from validation import sweep as ds
 
-    p = sub.add_parser("sweep", help="design sweep: where the VP model holds 1 %% (trust map, rules)",
-                       description="Sample designs around the prototype (Sobol, fixed seed), run the VP variants and "
-                                   "the references on each (cached, resumable), and write the trust map: charts, the "
-                                   "rules table (fitted on 70 %% of the designs, checked on the held-out 30 %%) and "
-                                   f"the map file {MAP_NAME} that vpfea select reads.")
+    p = sub.add_parser(
+        "sweep",
+        help="design sweep: where the VP model holds 1 %% (trust map, rules)",
+        description="Sample designs around the prototype (Sobol, fixed seed), run the VP variants and "
+        "the references on each (cached, resumable), and write the trust map: charts, the "
+        "rules table (fitted on 70 %% of the designs, checked on the held-out 30 %%) and "
+        f"the map file {MAP_NAME} that vpfea select reads.",
+    )
     add_common(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
-    p.add_argument("--designs", metavar="N", type=positive_int, default=None,
-                   help=f"designs to sample (default {ds.DEFAULT_DESIGNS}, quick {ds.default_design_count(True)}); "
-                        "the Sobol sequence is nested, so a bigger run reuses a smaller one's cached points")
+    p.add_argument(
+        "--designs",
+        metavar="N",
+        type=positive_int,
+        default=None,
+        help=f"designs to sample (default {ds.DEFAULT_DESIGNS}, quick {ds.default_design_count(True)}); "
+        "the Sobol sequence is nested, so a bigger run reuses a smaller one's cached points",
+    )
     p.add_argument("--quick", action="store_true", help="a few designs, a short subsegment ladder, no solid model")
-    p.add_argument("--solid", metavar="K", type=nonneg_int, default=None,
-                   help=f"designs that also run the solid model (serially; default {ds.DEFAULT_SOLID}, 0 with --quick)")
-    p.add_argument("--cache", metavar="DIR", default=None,
-                   help="grid-point cache (default $VPFEA_CACHE/validation or ~/.cache/vpfea/validation); the map "
-                        f"is also written there as {MAP_NAME} for vpfea select")
+    p.add_argument(
+        "--solid",
+        metavar="K",
+        type=nonneg_int,
+        default=None,
+        help=f"designs that also run the solid model (serially; default {ds.DEFAULT_SOLID}, 0 with --quick)",
+    )
+    p.add_argument(
+        "--cache",
+        metavar="DIR",
+        default=None,
+        help="grid-point cache (default $VPFEA_CACHE/validation or ~/.cache/vpfea/validation); the map "
+        f"is also written there as {MAP_NAME} for vpfea select",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the charts")
-    p.add_argument("--cached-only", action="store_true",
-                   help="compute nothing: build the map, rules and charts from the designs an earlier (interrupted) "
-                        "run finished")
+    p.add_argument(
+        "--cached-only",
+        action="store_true",
+        help="compute nothing: build the map, rules and charts from the designs an earlier (interrupted) run finished",
+    )
     p.set_defaults(handler=run, _shared_execution=_add_execution(p))
 
 
@@ -108,7 +131,7 @@ def _runner(args, cache, progress):
 
 
 def run(args: argparse.Namespace) -> int:
-    return _run(args)      # the VP's backend is VPOptions.backend's rule (vp_model.backend): no env switch
+    return _run(args)  # the VP's backend is VPOptions.backend's rule (vp_model.backend): no env switch
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -121,8 +144,10 @@ def _run(args: argparse.Namespace) -> int:
     from .common import progress_enabled
 
     if getattr(args, "robot", None):
-        raise CLIError("--robot: the sweep samples its own designs around the prototype; use vpfea select --robot "
-                       "FILE.toml to ask the sweep's map about a design")
+        raise CLIError(
+            "--robot: the sweep samples its own designs around the prototype; use vpfea select --robot "
+            "FILE.toml to ask the sweep's map about a design"
+        )
     check_output_dir(args.out, "--out")
     check_cache_dir(args.cache)
     cache = Path(args.cache) if args.cache else default_cache_dir()
@@ -132,6 +157,7 @@ def _run(args: argparse.Namespace) -> int:
 
         def progress(it, total=None, desc=None, leave=True):
             return tqdm(it, total=total, desc=desc, leave=leave, file=sys.stderr)
+
     if getattr(args, "_shared_execution", False):
         from .execution import default_workers
 
@@ -145,25 +171,41 @@ def _run(args: argparse.Namespace) -> int:
     rules = sm.fit_rules(rows, train, held)
     summary = sm.summarize(rows)
     workers = getattr(args, "workers", 1) or 1
-    meta = {"designs_sampled": res.plan.drawn, "designs_dropped": len(res.plan.dropped),
-            "dropped_by_parameter": res.plan.drop_counts(), "quick": args.quick, "seed": ds.SEED,
-            "wall_time_s": time.perf_counter() - t0, "computed": res.computed, "loaded": res.loaded,
-            "workers": workers, "solid_designs": res.solid_ids}
+    meta = {
+        "designs_sampled": res.plan.drawn,
+        "designs_dropped": len(res.plan.dropped),
+        "dropped_by_parameter": res.plan.drop_counts(),
+        "quick": args.quick,
+        "seed": ds.SEED,
+        "wall_time_s": time.perf_counter() - t0,
+        "computed": res.computed,
+        "loaded": res.loaded,
+        "workers": workers,
+        "solid_designs": res.solid_ids,
+    }
     summary.update(meta)
     tp = summary["time_s"]["time_point_s"]
     if tp.get("n"):
-        summary["projection"] = {"mean_point_s": tp["mean"],
-                                 "designs_in_10_min_per_worker": 600.0 / tp["mean"],
-                                 "hours_for_1000_designs_per_worker": 1000 * tp["mean"] / 3600}
+        summary["projection"] = {
+            "mean_point_s": tp["mean"],
+            "designs_in_10_min_per_worker": 600.0 / tp["mean"],
+            "hours_for_1000_designs_per_worker": 1000 * tp["mean"] / 3600,
+        }
     the_map = sm.make_map(rows, rules, train, held, res.ladder, meta=meta)
     _atomic_text(out / "sweep_designs.json", _json(rows))
     _atomic_text(out / "sweep_designs.csv", _csv(rows))
-    _atomic_text(out / "sweep_dropped.json", _json([{"id": i, "params": p, "reason": why, "parameter": f}
-                                                     for i, p, why, f in res.plan.dropped]))
+    _atomic_text(
+        out / "sweep_dropped.json",
+        _json([{"id": i, "params": p, "reason": why, "parameter": f} for i, p, why, f in res.plan.dropped]),
+    )
     _atomic_text(out / "sweep_rules.json", _json([r.to_dict() for r in rules]))
-    _atomic_text(out / "sweep_rules.md", "# Trust rules of the design sweep\n\n" + sm.rules_markdown(rules)
-                 + f"\nFitted on {len(train)} designs, checked on {len(held)} held-out designs (a fixed "
-                   "split). Precision: the fraction of the designs inside the region that meet the claim.\n")
+    _atomic_text(
+        out / "sweep_rules.md",
+        "# Trust rules of the design sweep\n\n"
+        + sm.rules_markdown(rules)
+        + f"\nFitted on {len(train)} designs, checked on {len(held)} held-out designs (a fixed "
+        "split). Precision: the fraction of the designs inside the region that meet the claim.\n",
+    )
     _atomic_text(out / "sweep_summary.json", _json(summary))
     _atomic_text(out / "sweep_summary.md", sm.summary_markdown(summary, rules))
     _atomic_text(out / MAP_NAME, _json(the_map))
@@ -173,21 +215,32 @@ def _run(args: argparse.Namespace) -> int:
         from validation.sweep.sweep_plots import write_all
 
         figures = write_all([r for r in rows if "point_error" not in r], out / "figures")
-    payload = {"out": str(out), "map": str(out / MAP_NAME), "map_in_cache": str(default_map_path(cache)),
-               "figures": figures, "designs": len(rows), "computed": res.computed, "loaded": res.loaded,
-               "wall_time_s": time.perf_counter() - t0, "summary": summary,
-               "rules": [r.to_dict() for r in rules]}
+    payload = {
+        "out": str(out),
+        "map": str(out / MAP_NAME),
+        "map_in_cache": str(default_map_path(cache)),
+        "figures": figures,
+        "designs": len(rows),
+        "computed": res.computed,
+        "loaded": res.loaded,
+        "wall_time_s": time.perf_counter() - t0,
+        "summary": summary,
+        "rules": [r.to_dict() for r in rules],
+    }
     c = summary["coupled"]
 
     def f(d):
         return "-" if d["fraction"] is None else f"{d['count']} of {d['of']} ({100 * d['fraction']:.0f} %)"
 
-    human = [f"{len(rows)} designs ({res.plan.drawn} sampled, {len(res.plan.dropped)} dropped: "
-             f"{res.plan.drop_counts()}), computed {res.computed}, cached {res.loaded}, "
-             f"{payload['wall_time_s']:.0f} s",
-             f"VP coupled within 1 % (actuated tip, vs rods): n=1 {f(c['n<=1'])}, n<=2 {f(c['n<=2'])}, "
-             f"n<=4 {f(c['n<=4'])}; paper contact n=1 {f(summary['paper_n1_ok'])}",
-             f"rules: {out / 'sweep_rules.md'}", f"map:   {out / MAP_NAME} (and {default_map_path(cache)})"]
+    human = [
+        f"{len(rows)} designs ({res.plan.drawn} sampled, {len(res.plan.dropped)} dropped: "
+        f"{res.plan.drop_counts()}), computed {res.computed}, cached {res.loaded}, "
+        f"{payload['wall_time_s']:.0f} s",
+        f"VP coupled within 1 % (actuated tip, vs rods): n=1 {f(c['n<=1'])}, n<=2 {f(c['n<=2'])}, "
+        f"n<=4 {f(c['n<=4'])}; paper contact n=1 {f(summary['paper_n1_ok'])}",
+        f"rules: {out / 'sweep_rules.md'}",
+        f"map:   {out / MAP_NAME} (and {default_map_path(cache)})",
+    ]
     human += [f"figure: {p}" for p in figures]
     emit(args, payload, "\n".join(human))
     return 0

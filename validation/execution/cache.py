@@ -28,8 +28,16 @@ from typing import Any
 
 from vp_model.results import to_jsonable
 
-__all__ = ["SCHEMA_VERSION", "CacheWarning", "FINGERPRINT_PACKAGES", "default_cache_dir", "code_fingerprint",
-           "point_key", "atomic_write_json", "read_record"]
+__all__ = [
+    "SCHEMA_VERSION",
+    "CacheWarning",
+    "FINGERPRINT_PACKAGES",
+    "default_cache_dir",
+    "code_fingerprint",
+    "point_key",
+    "atomic_write_json",
+    "read_record",
+]
 
 #: Version of a cached point's record layout (``{"_schema", "params", ...}``); a record of
 #: another version, of another shape, or unreadable is named in a warning and recomputed.
@@ -45,6 +53,7 @@ def default_cache_dir() -> Path:
     ``$VPFEA_CACHE/validation`` if the variable is set, else ``~/.cache/vpfea/validation``."""
     base = os.environ.get("VPFEA_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "vpfea")
     return Path(base) / "validation"
+
 
 #: Packages (and files) whose source text keys the cache: the models, the model adapter and
 #: the cases.  The studies' aggregation code is not part of the key (editing a table does not
@@ -94,7 +103,7 @@ def read_record(path: Path, params: dict) -> dict | None:
     try:
         with open(path, encoding="utf-8") as fh:
             rec = json.load(fh)
-    except (OSError, ValueError) as exc:         # ValueError: bad JSON, bad bytes
+    except (OSError, ValueError) as exc:  # ValueError: bad JSON, bad bytes
         why = f"unreadable ({type(exc).__name__})"
     else:
         if not isinstance(rec, dict):

@@ -46,11 +46,9 @@ def dask_available() -> bool:
     return True
 
 
-
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
-
 
 
 class DaskExecutor(Executor):
@@ -66,15 +64,23 @@ class DaskExecutor(Executor):
     name = "dask"
     parallel = True
 
-    def __init__(self, address: str | None = None, n_workers: int | None = None, timeout: float = 10.0,
-                 retries: int = 2, allowed_failures: int = 3):
+    def __init__(
+        self,
+        address: str | None = None,
+        n_workers: int | None = None,
+        timeout: float = 10.0,
+        retries: int = 2,
+        allowed_failures: int = 3,
+    ):
         if address is None:
             n_workers = 1 if n_workers is None else n_workers
             if not isinstance(n_workers, int) or isinstance(n_workers, bool) or n_workers < 1:
                 raise ExecutorError(f"workers must be an integer >= 1, got {n_workers!r}", "--workers")
         if not dask_available():
-            raise ExecutorError("the Dask executor needs dask[distributed] (pip install 'dask[distributed]')",
-                                "--scheduler" if address else "--executor")
+            raise ExecutorError(
+                "the Dask executor needs dask[distributed] (pip install 'dask[distributed]')",
+                "--scheduler" if address else "--executor",
+            )
         self.address = address
         self.n_workers = n_workers
         self.timeout = timeout
@@ -83,7 +89,7 @@ class DaskExecutor(Executor):
         self.client = None
         self.cluster = None
         self._futures: list = []
-        self._failed: dict[str, int] = {}         # cache key -> times its task failed
+        self._failed: dict[str, int] = {}  # cache key -> times its task failed
         self._warned_empty = False
         # a one-point grid still goes to an external cluster (this machine may be a small login
         # node); a LocalCluster is not started for one point
@@ -107,8 +113,10 @@ class DaskExecutor(Executor):
                 with sigint_deferred(mask=True):
                     self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
             except Exception as exc:  # noqa: BLE001 -- answered the probe, then failed the handshake
-                raise ExecutorError(f"cannot connect a Dask client to {self.address} ({type(exc).__name__}: "
-                                    f"{_first_line(exc)})", "--scheduler") from None
+                raise ExecutorError(
+                    f"cannot connect a Dask client to {self.address} ({type(exc).__name__}: {_first_line(exc)})",
+                    "--scheduler",
+                ) from None
         else:
             mem = physical_memory_gb()
             per_worker = (mem / self.n_workers) if mem else None
@@ -119,11 +127,16 @@ class DaskExecutor(Executor):
                 with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures}):
                     # silence_logs: the workers' and scheduler's warnings (a cancelled task at Ctrl-C,
                     # a port taken) would interleave with the progress bars; errors still show
-                    self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                                silence_logs=logging.ERROR,
-                                                # no dashboard; its HTTP routes on a free port (8787 may be taken)
-                                                dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                                                **kwargs)
+                    self.cluster = LocalCluster(
+                        n_workers=self.n_workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        silence_logs=logging.ERROR,
+                        # no dashboard; its HTTP routes on a free port (8787 may be taken)
+                        dashboard_address=None,
+                        scheduler_kwargs={"dashboard_address": ":0"},
+                        **kwargs,
+                    )
                 self.client = Client(self.cluster, set_as_default=False)
         return self.client
 
@@ -137,8 +150,10 @@ class DaskExecutor(Executor):
         try:
             parse_address(self.address, strict=True)
         except (ValueError, TypeError) as exc:
-            raise ExecutorError(f"{self.address!r} is not a scheduler address ({_first_line(exc)}); "
-                                f"expected e.g. tcp://127.0.0.1:8786", "--scheduler") from None
+            raise ExecutorError(
+                f"{self.address!r} is not a scheduler address ({_first_line(exc)}); expected e.g. tcp://127.0.0.1:8786",
+                "--scheduler",
+            ) from None
 
         async def probe():
             comm = await connect(self.address, timeout=self.timeout)
@@ -147,8 +162,11 @@ class DaskExecutor(Executor):
         try:
             asyncio.run(probe())
         except Exception as exc:  # noqa: BLE001 -- OSError, TimeoutError, CommClosedError
-            raise ExecutorError(f"no Dask scheduler answered at {self.address} within {self.timeout:g} s "
-                                f"({type(exc).__name__}: {_first_line(exc)})", "--scheduler") from None
+            raise ExecutorError(
+                f"no Dask scheduler answered at {self.address} within {self.timeout:g} s "
+                f"({type(exc).__name__}: {_first_line(exc)})",
+                "--scheduler",
+            ) from None
 
     def workers_info(self) -> dict:
         return dict(self.connect().scheduler_info(n_workers=-1).get("workers", {}))
@@ -160,8 +178,11 @@ class DaskExecutor(Executor):
         if any(c >= memory_gb for c in caps):
             return None, {"MEMORY_GB": memory_gb}
         have = f"the largest declares {max(caps):g}" if any(caps) else "none declares it"
-        return (f"memory: no Dask worker declares MEMORY_GB >= {memory_gb:g} ({have}; "
-                f"start workers with --resources MEMORY_GB=<GB>)", None)
+        return (
+            f"memory: no Dask worker declares MEMORY_GB >= {memory_gb:g} ({have}; "
+            f"start workers with --resources MEMORY_GB=<GB>)",
+            None,
+        )
 
     def run(self, jobs, resources=None):
         from distributed import as_completed
@@ -169,8 +190,11 @@ class DaskExecutor(Executor):
         client = self.connect()
         if self.address and not self._warned_empty and not self.workers_info():
             self._warned_empty = True
-            warnings.warn(f"no Dask worker is connected to {self.address} yet; the points wait for one",
-                          RuntimeWarning, stacklevel=3)
+            warnings.warn(
+                f"no Dask worker is connected to {self.address} yet; the points wait for one",
+                RuntimeWarning,
+                stacklevel=3,
+            )
         by_key: dict[str, list] = {}
         first: dict[str, tuple] = {}
         for jid, key, fn, p in jobs:
@@ -180,8 +204,7 @@ class DaskExecutor(Executor):
         for key, (fn, p) in first.items():
             # a key that failed before may still be known (erred) to the scheduler: a fresh one
             task_key = key if key not in self._failed else f"{key}-retry{self._failed[key]}"
-            fut = client.submit(call_point, fn, p, key=task_key, pure=False, retries=self.retries,
-                                resources=resources)
+            fut = client.submit(call_point, fn, p, key=task_key, pure=False, retries=self.retries, resources=resources)
             futures[fut] = (key, by_key[key])
         self._futures = list(futures)
         pending = as_completed(futures, loop=client.loop)
@@ -191,14 +214,14 @@ class DaskExecutor(Executor):
                 # scheduler computes it again (the client still wants it), so wait for it again
                 pending.add(fut)
                 continue
-            with sigint_deferred():          # Ctrl-C waits for this fetch, then stops the loop
+            with sigint_deferred():  # Ctrl-C waits for this fetch, then stops the loop
                 if fut.status == "finished":
                     try:
                         out = fut.result()
                     except Exception as exc:  # noqa: BLE001 -- the result could not be fetched
                         out = exc
                 elif fut.status == "error":
-                    out = fut.exception()     # KilledWorker after repeated worker deaths, a worker-side error
+                    out = fut.exception()  # KilledWorker after repeated worker deaths, a worker-side error
                     if not isinstance(out, BaseException):
                         out = RuntimeError(f"task {fut.key} failed")
                 else:

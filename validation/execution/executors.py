@@ -42,7 +42,7 @@ from .interrupts import interrupted
 
 __all__ = ["call_point", "Executor", "SerialExecutor", "ProcessExecutor", "ExecutorError", "physical_memory_gb"]
 
-Job = tuple[Any, str, Callable[[dict], dict], dict]         # (job_id, key, fn, point)
+Job = tuple[Any, str, Callable[[dict], dict], dict]  # (job_id, key, fn, point)
 
 
 class ExecutorError(ValueError):
@@ -68,7 +68,6 @@ def call_point(fn: Callable[[dict], dict], p: dict) -> dict:
         res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
     res.setdefault("point_wall_time_s", time.perf_counter() - t0)
     return to_jsonable(res)
-
 
 
 def physical_memory_gb() -> float | None:
@@ -142,8 +141,7 @@ class ProcessExecutor(Executor):
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
         return self._pool
 
     def run(self, jobs, resources=None):
@@ -160,7 +158,7 @@ class ProcessExecutor(Executor):
                 out, broken = exc, True
             yield futures[fut], out
         self._futures = []
-        if broken:          # the next grid gets a fresh pool
+        if broken:  # the next grid gets a fresh pool
             self.close()
 
     def abort(self) -> None:

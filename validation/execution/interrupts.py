@@ -51,7 +51,7 @@ def sigint_deferred(mask: bool = False):
         yield
     finally:
         if old_mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)     # a pending SIGINT lands in `caught`
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)  # a pending SIGINT lands in `caught`
         signal.signal(signal.SIGINT, old_handler)
     if caught:
         raise KeyboardInterrupt

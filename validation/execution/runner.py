@@ -64,8 +64,14 @@ class GridRunner:
     Counters ``computed`` and ``loaded`` say what the last :meth:`run` did.
     """
 
-    def __init__(self, cache_dir: str | Path | None, fingerprint: str | None = None, progress=None,
-                 workers: int = 1, executor: Executor | None = None):
+    def __init__(
+        self,
+        cache_dir: str | Path | None,
+        fingerprint: str | None = None,
+        progress=None,
+        workers: int = 1,
+        executor: Executor | None = None,
+    ):
         if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
         if executor is None:
@@ -125,7 +131,7 @@ class GridRunner:
         rec = to_jsonable({"_schema": SCHEMA_VERSION, "params": p, **res})
         path = self.path(study, p)
         if path is not None:
-            with sigint_deferred():    # a Ctrl-C mid-write lands after it: no stray temporary file
+            with sigint_deferred():  # a Ctrl-C mid-write lands after it: no stray temporary file
                 atomic_write_json(path, rec)
         self.computed += 1
         self.total_computed += 1
@@ -137,11 +143,19 @@ class GridRunner:
         self.computed += 1
         self.total_computed += 1
         self.total_lost += 1
-        return to_jsonable({"_schema": SCHEMA_VERSION, "params": p, "error": f"{type(exc).__name__}: {exc}",
-                            "traceback": tb, "lost": True})
+        return to_jsonable(
+            {
+                "_schema": SCHEMA_VERSION,
+                "params": p,
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": tb,
+                "lost": True,
+            }
+        )
 
-    def _plan(self, study: str, desc: str | None, fn, serial: bool, memory_gb: float | None,
-              n_todo: int) -> tuple[bool, dict | None]:
+    def _plan(
+        self, study: str, desc: str | None, fn, serial: bool, memory_gb: float | None, n_todo: int
+    ) -> tuple[bool, dict | None]:
         """(send the missing points to the executor?, the Dask resources their tasks need)."""
         ex = self.executor
         if not ex.parallel or n_todo < ex.min_points:
@@ -155,8 +169,15 @@ class GridRunner:
             return False, None
         return True, resources
 
-    def run(self, study: str, points: list[dict], fn: Callable[[dict], dict], desc: str | None = None,
-            serial: bool = False, memory_gb: float | None = None) -> list[dict]:
+    def run(
+        self,
+        study: str,
+        points: list[dict],
+        fn: Callable[[dict], dict],
+        desc: str | None = None,
+        serial: bool = False,
+        memory_gb: float | None = None,
+    ) -> list[dict]:
         """Results in the order of ``points``; each is ``{"params": point, **fn(point)}``.
 
         ``serial=True`` keeps this grid in the client process, one point at a time (timed
@@ -181,7 +202,7 @@ class GridRunner:
         bar = None
         if self.progress is not None:
             bar = self.progress(range(len(points)), total=len(points), desc=desc or study, leave=False)
-        if bar is not None and hasattr(bar, "update"):      # tqdm: count as points finish
+        if bar is not None and hasattr(bar, "update"):  # tqdm: count as points finish
             ticks = None
 
             def tick(n: int = 1) -> None:
@@ -201,10 +222,9 @@ class GridRunner:
                 out[i] = self._store(study, points[i], call_point(fn, points[i]))
                 tick()
         else:
-            jobs = [(i, f"vpfea-{study}-{point_key(study, points[i], self.fingerprint)}", fn, points[i])
-                    for i in todo]
+            jobs = [(i, f"vpfea-{study}-{point_key(study, points[i], self.fingerprint)}", fn, points[i]) for i in todo]
             try:
-                for i, res in self.executor.run(jobs, resources):     # as points finish
+                for i, res in self.executor.run(jobs, resources):  # as points finish
                     if isinstance(res, BaseException):
                         out[i] = self._lost(points[i], res)
                     else:
@@ -214,7 +234,7 @@ class GridRunner:
                 self.executor.abort()
                 raise
         if ticks is not None:
-            tick(len(points))       # exhaust the bar so it closes
+            tick(len(points))  # exhaust the bar so it closes
         elif bar is not None and hasattr(bar, "close"):
             bar.close()
         return out  # type: ignore[return-value]

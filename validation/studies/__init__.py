@@ -35,8 +35,8 @@ class Context:
 
     quick: bool = False
     cache_dir: str | Path | None = None
-    progress: Any = None          # tqdm-like callable or None
-    design: Any = None            # RobotDesign; None = the prototype
+    progress: Any = None  # tqdm-like callable or None
+    design: Any = None  # RobotDesign; None = the prototype
     fingerprint: str | None = None
     #: worker processes for the grid points (1 = serial, in this process); see
     #: :class:`~validation.execution.runner.GridRunner` for what runs in the pool
@@ -58,12 +58,20 @@ class Context:
             from validation.execution.runner import GridRunner
 
             fp = self.fingerprint or code_fingerprint()
-            self._runner = GridRunner(self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress,
-                                      workers=self.workers)
+            self._runner = GridRunner(
+                self.cache_dir, f"{fp}-{self.design.fingerprint()}", self.progress, workers=self.workers
+            )
         return self._runner
 
-    def grid(self, study: str, points: list[dict], fn, desc: str | None = None, serial: bool = False,
-             memory_gb: float | None = None) -> list[dict]:
+    def grid(
+        self,
+        study: str,
+        points: list[dict],
+        fn,
+        desc: str | None = None,
+        serial: bool = False,
+        memory_gb: float | None = None,
+    ) -> list[dict]:
         """``fn`` over ``points`` through the cached runner; ``serial=True`` keeps the grid
         in this process (timed points); ``memory_gb`` declares one point's memory (solid
         meshes) so the executor does not run more at once than fit."""
@@ -74,7 +82,7 @@ class Context:
         if self._runner is not None:
             self._runner.close()
 
-    def need(self, name: str) -> "StudyResult":
+    def need(self, name: str) -> StudyResult:
         """Another study's result (run now, from its cache, if not run yet)."""
         if name not in self.results:
             self.results[name] = run_study(name, self)

@@ -36,9 +36,19 @@ NAME = "actuated"
 TITLE = "Actuated cross-validation: VP against the exact rods reference"
 
 #: every actuated case of the paper (Secs. 6.2, 6.6)
-CASES = ("rod11-10N", "rod11-20N", "rod11-30N", "rod22-5N", "rod22-10N", "rod22-15N", "rod22-30N",
-         "rod11-25N-rod22-5N", "rod11-25N-rod22-10N", "rod11-25N-rod22-15N")
-QUICK_CASES = ("rod11-30N", "rod22-10N", "rod22-30N", "rod11-25N-rod22-5N")   # Table 2 and Sec. 6.6 cases
+CASES = (
+    "rod11-10N",
+    "rod11-20N",
+    "rod11-30N",
+    "rod22-5N",
+    "rod22-10N",
+    "rod22-15N",
+    "rod22-30N",
+    "rod11-25N-rod22-5N",
+    "rod11-25N-rod22-10N",
+    "rod11-25N-rod22-15N",
+)
+QUICK_CASES = ("rod11-30N", "rod22-10N", "rod22-30N", "rod11-25N-rod22-5N")  # Table 2 and Sec. 6.6 cases
 HOLES = ("free", "tied")
 #: the paper's VP as the suite ran it before the coupled contact: regularization 1e-3, 1 subsegment, direct
 VP_DEFAULT = {"contact": "paper", "contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
@@ -49,8 +59,12 @@ SUBSEGMENTS = (1, 2, 4, 8)
 
 
 #: the well-posed contact (rod elasticity in the rod equilibrium, contact forces as multipliers)
-COUPLED = ({"contact": "coupled", "holes": "tied", "subsegments": 1}, {"contact": "coupled", "holes": "tied", "subsegments": 4},
-           {"contact": "coupled", "holes": "free", "subsegments": 1}, {"contact": "coupled", "holes": "free", "subsegments": 2})
+COUPLED = (
+    {"contact": "coupled", "holes": "tied", "subsegments": 1},
+    {"contact": "coupled", "holes": "tied", "subsegments": 4},
+    {"contact": "coupled", "holes": "free", "subsegments": 1},
+    {"contact": "coupled", "holes": "free", "subsegments": 2},
+)
 
 
 def _paper(reg: float, n: int, method: str = "direct") -> dict:
@@ -72,8 +86,9 @@ def vp_variants(quick: bool) -> list[dict]:
 def variant_label(v: dict) -> str:
     if v.get("contact", "paper") == "coupled":
         return f"VP coupled, {v['holes']} holes, n={v['subsegments']}"
-    return (f"VP reg {v['contact_regularization']:g}, n={v['subsegments']}"
-            + ("" if v["contact_method"] == "direct" else ", iterative"))
+    return f"VP reg {v['contact_regularization']:g}, n={v['subsegments']}" + (
+        "" if v["contact_method"] == "direct" else ", iterative"
+    )
 
 
 def scenes(ctx: Context) -> list[dict]:
@@ -92,11 +107,19 @@ def _load(scene: dict):
 
 def _ref_point(p: dict, design) -> dict:
     r = get_model("rods").solve_static(design, _load(p), holes=p["holes"], mu=p["mu"])
-    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": r.wall_time_s,
-            "dofs": r.dofs, "iterations": r.iterations, "residual": r.residual, "message": r.message,
-            "contact_forces_n": r.contact_forces_n, "backbones_m": r.details.get("backbones_m"),
-            "disk_rotations": r.details.get("disk_rotations"),
-            "curvatures_per_m": r.curvatures_per_m}
+    return {
+        "converged": r.converged,
+        "disk_positions_m": r.disk_positions_m,
+        "wall_time_s": r.wall_time_s,
+        "dofs": r.dofs,
+        "iterations": r.iterations,
+        "residual": r.residual,
+        "message": r.message,
+        "contact_forces_n": r.contact_forces_n,
+        "backbones_m": r.details.get("backbones_m"),
+        "disk_rotations": r.details.get("disk_rotations"),
+        "curvatures_per_m": r.curvatures_per_m,
+    }
 
 
 def _vp_point(p: dict, design) -> dict:
@@ -108,12 +131,22 @@ def _vp_point(p: dict, design) -> dict:
     if p.get("contact", "paper") == "coupled":
         kw = {"contact": "coupled", "holes": p["holes"], "friction": Friction(mu=p["mu"])}
     else:
-        kw = {"contact": "paper", "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
-              "contact_method": p["contact_method"]}
+        kw = {
+            "contact": "paper",
+            "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
+            "contact_method": p["contact_method"],
+        }
     r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw), 1)
-    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "wall_time_s": t, "dofs": r.dofs,
-            "iterations": r.iterations, "residual": r.residual, "message": r.message,
-            "curvatures_per_m": r.curvatures_per_m}
+    return {
+        "converged": r.converged,
+        "disk_positions_m": r.disk_positions_m,
+        "wall_time_s": t,
+        "dofs": r.dofs,
+        "iterations": r.iterations,
+        "residual": r.residual,
+        "message": r.message,
+        "curvatures_per_m": r.curvatures_per_m,
+    }
 
 
 def tip_deflection_m(design, tip) -> float:
@@ -125,10 +158,22 @@ def tip_deflection_m(design, tip) -> float:
 def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
     """One model's tip error against a reference record (mm and % of the reference deflection)."""
     ok = bool(rec.get("converged")) and "error" not in rec and bool(ref.get("converged"))
-    row = {"case": scene["case"], "gravity_m_s2": scene["gravity"], "mu": scene["mu"], "model": model,
-           "converged": bool(rec.get("converged")), "wall_time_s": rec.get("wall_time_s"), "dofs": rec.get("dofs"),
-           "tip_x_mm": None, "tip_y_mm": None, "tip_z_mm": None, "tip_error_mm": None, "tip_error_pct": None,
-           "paper_pct_tip": None, "message": rec.get("message", rec.get("error", ""))}
+    row = {
+        "case": scene["case"],
+        "gravity_m_s2": scene["gravity"],
+        "mu": scene["mu"],
+        "model": model,
+        "converged": bool(rec.get("converged")),
+        "wall_time_s": rec.get("wall_time_s"),
+        "dofs": rec.get("dofs"),
+        "tip_x_mm": None,
+        "tip_y_mm": None,
+        "tip_z_mm": None,
+        "tip_error_mm": None,
+        "tip_error_pct": None,
+        "paper_pct_tip": None,
+        "message": rec.get("message", rec.get("error", "")),
+    }
     if rec.get("converged") and "error" not in rec:
         tip = np.asarray(rec["disk_positions_m"])[-1]
         row.update({"tip_x_mm": tip[0] * 1e3, "tip_y_mm": tip[1] * 1e3, "tip_z_mm": tip[2] * 1e3})
@@ -177,18 +222,27 @@ def run(ctx: Context) -> StudyResult:
             table.append(row)
         default = vp[(key(s), variant_label(VP_DEFAULT))] if (key(s), variant_label(VP_DEFAULT)) in vp else None
         kin = error_row(d, s, "tied vs free", tied, free)
-        dec = {"case": s["case"], "gravity_m_s2": s["gravity"], "mu": s["mu"],
-               "reference_tip_deflection_mm": (tip_deflection_m(d, np.asarray(free["disk_positions_m"])[-1]) * 1e3
-                                               if free.get("converged") else None),
-               "kinematic_assumption_mm (tied vs free)": kin["tip_error_mm"],
-               "kinematic_assumption_pct": kin["tip_error_pct"]}
+        dec = {
+            "case": s["case"],
+            "gravity_m_s2": s["gravity"],
+            "mu": s["mu"],
+            "reference_tip_deflection_mm": (
+                tip_deflection_m(d, np.asarray(free["disk_positions_m"])[-1]) * 1e3 if free.get("converged") else None
+            ),
+            "kinematic_assumption_mm (tied vs free)": kin["tip_error_mm"],
+            "kinematic_assumption_pct": kin["tip_error_pct"],
+        }
         if default is not None:
             e_tied = error_row(d, s, "", default, tied)
             e_free = error_row(d, s, "", default, free)
-            dec.update({"vp_default_vs_tied_mm (contact solution + discretisation)": e_tied["tip_error_mm"],
-                        "vp_default_vs_tied_pct": e_tied["tip_error_pct"],
-                        "vp_default_vs_free_mm (total)": e_free["tip_error_mm"],
-                        "vp_default_vs_free_pct": e_free["tip_error_pct"]})
+            dec.update(
+                {
+                    "vp_default_vs_tied_mm (contact solution + discretisation)": e_tied["tip_error_mm"],
+                    "vp_default_vs_tied_pct": e_tied["tip_error_pct"],
+                    "vp_default_vs_free_mm (total)": e_free["tip_error_mm"],
+                    "vp_default_vs_free_pct": e_free["tip_error_pct"],
+                }
+            )
         for v in COUPLED:
             lab = variant_label(v)
             if v["subsegments"] == 1 and (key(s), lab) in vp:
@@ -199,21 +253,33 @@ def run(ctx: Context) -> StudyResult:
         decomposition.append(dec)
     res.tables["tip_errors"] = table
     res.tables["decomposition"] = decomposition
-    res.data = ActuatedData(scenes=sc, reference={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in ref.items()},
-                            vp={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in vp.items()},
-                            variants=variants)
+    res.data = ActuatedData(
+        scenes=sc,
+        reference={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in ref.items()},
+        vp={f"{k[0][0]}|{k[0][1]}|{k[0][2]}|{k[1]}": r for k, r in vp.items()},
+        variants=variants,
+    )
     res.notes.append(default_contact_note(table))
     failed = [r for r in table if not r["converged"]]
-    worst = max((r for r in table if r["model"] == variant_label(VP_DEFAULT) and r["tip_error_pct"] is not None),
-                key=lambda r: r["tip_error_pct"], default=None)
+    worst = max(
+        (r for r in table if r["model"] == variant_label(VP_DEFAULT) and r["tip_error_pct"] is not None),
+        key=lambda r: r["tip_error_pct"],
+        default=None,
+    )
     if worst is not None:
-        res.notes.append(f"The VP default ({variant_label(VP_DEFAULT)}) is furthest from the free-hole reference on "
-                         f"{worst['case']} (g = {worst['gravity_m_s2']:g}, mu = {worst['mu']:g}): "
-                         f"{worst['tip_error_mm']:.2f} mm, {worst['tip_error_pct']:.1f} % of the tip deflection.")
-    res.notes.append(f"{len(failed)} of {len(table)} solves did not converge (rows with converged = false; the "
-                     "error columns are empty there, never a number from a non-converged answer).")
-    res.notes.append("tip_error_pct = |tip - tip_ref| / |tip_ref - straight tip| x 100 against the free-hole reference; "
-                     "paper_pct_tip = |tip - tip_ref| / |tip_ref| x 100, the paper's Sec. 6.6 measure.")
+        res.notes.append(
+            f"The VP default ({variant_label(VP_DEFAULT)}) is furthest from the free-hole reference on "
+            f"{worst['case']} (g = {worst['gravity_m_s2']:g}, mu = {worst['mu']:g}): "
+            f"{worst['tip_error_mm']:.2f} mm, {worst['tip_error_pct']:.1f} % of the tip deflection."
+        )
+    res.notes.append(
+        f"{len(failed)} of {len(table)} solves did not converge (rows with converged = false; the "
+        "error columns are empty there, never a number from a non-converged answer)."
+    )
+    res.notes.append(
+        "tip_error_pct = |tip - tip_ref| / |tip_ref - straight tip| x 100 against the free-hole reference; "
+        "paper_pct_tip = |tip - tip_ref| / |tip_ref| x 100, the paper's Sec. 6.6 measure."
+    )
     return res
 
 
@@ -231,15 +297,19 @@ def default_contact_note(table: list[dict]) -> str:
         # % of the deflection inflates where the tip hardly moves: the worst % over scenes that
         # deflect at least MIN_DEFLECTION_MM, the worst mm over all
         big = [r["tip_error_pct"] for r in done if r["tip_error_mm"] / r["tip_error_pct"] * 100 >= MIN_DEFLECTION_MM]
-        return (f"{model}: median {statistics.median(e):.2f} %, worst {max(big, default=float('nan')):.1f} % "
-                f"(scenes deflecting >= {MIN_DEFLECTION_MM:g} mm) and {max(r['tip_error_mm'] for r in done):.2f} mm, "
-                f"{ok} of {len(rs)} converged")
+        return (
+            f"{model}: median {statistics.median(e):.2f} %, worst {max(big, default=float('nan')):.1f} % "
+            f"(scenes deflecting >= {MIN_DEFLECTION_MM:g} mm) and {max(r['tip_error_mm'] for r in done):.2f} mm, "
+            f"{ok} of {len(rs)} converged"
+        )
 
     coupled = variant_label({"contact": "coupled", "holes": "free", "subsegments": 1})
-    return ("Default of vpfea static: the coupled contact with free holes (the paper's formulation stays "
-            "available as --contact-model paper, and is the default of modes, dynamic and the Python API). "
-            f"In this run, {stats(coupled)}; {stats(variant_label(VP_DEFAULT))}; "
-            f"{stats(variant_label(_paper(0.0, 1)))}.")
+    return (
+        "Default of vpfea static: the coupled contact with free holes (the paper's formulation stays "
+        "available as --contact-model paper, and is the default of modes, dynamic and the Python API). "
+        f"In this run, {stats(coupled)}; {stats(variant_label(VP_DEFAULT))}; "
+        f"{stats(variant_label(_paper(0.0, 1)))}."
+    )
 
 
 def reference_tip(data: ActuatedData, case: str, gravity: float = 9.81, mu: float = 0.0, holes: str = "free"):

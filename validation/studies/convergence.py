@@ -63,8 +63,6 @@ def repeats(ctx: Context) -> int:
     return 2 if ctx.quick else 5
 
 
-
-
 def bending_x(modal, k: int = 3) -> list[float]:
     """The first k gravity-plane bending frequencies (Hz), NaN-padded."""
     f = [float(fr) for fr, lab in zip(modal.frequencies_hz, modal.labels) if lab == "bending-x"]
@@ -96,10 +94,14 @@ def _point(p: dict, design, reps: int) -> dict:
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = median_timed(lambda: vp.solve_static(design, zero, contact="paper", subsegments=lev,
-                                                         lumping=lump), reps, TIMING_BUDGET_S)
-        md, tm, _ = median_timed(lambda: vp.solve_modes(design, zero, 8, contact="paper", subsegments=lev,
-                                                        lumping=lump), reps, TIMING_BUDGET_S)
+        st, ts, _ = median_timed(
+            lambda: vp.solve_static(design, zero, contact="paper", subsegments=lev, lumping=lump), reps, TIMING_BUDGET_S
+        )
+        md, tm, _ = median_timed(
+            lambda: vp.solve_modes(design, zero, 8, contact="paper", subsegments=lev, lumping=lump),
+            reps,
+            TIMING_BUDGET_S,
+        )
         out["h_m"] = spacing_m(design) / lev
         out["tension"] = {}
         if fam == "vp":
@@ -109,25 +111,40 @@ def _point(p: dict, design, reps: int) -> dict:
 
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
-                r, tt, _ = median_timed(lambda: vp.solve_static(design, case.load, subsegments=lev, lumping=lump,
-                                                           contact="paper",
-                                                           friction=Friction(mu=PAPER_MU_ESTIMATE)), reps,
-                                        TIMING_BUDGET_S)
-                out["tension"][name] = {"converged": r.converged, "disk_positions_m": r.disk_positions_m,
-                                        "wall_time_s": tt, "dofs": r.dofs}
+                r, tt, _ = median_timed(
+                    lambda: vp.solve_static(
+                        design,
+                        case.load,
+                        subsegments=lev,
+                        lumping=lump,
+                        contact="paper",
+                        friction=Friction(mu=PAPER_MU_ESTIMATE),
+                    ),
+                    reps,
+                    TIMING_BUDGET_S,
+                )
+                out["tension"][name] = {
+                    "converged": r.converged,
+                    "disk_positions_m": r.disk_positions_m,
+                    "wall_time_s": tt,
+                    "dofs": r.dofs,
+                }
     elif fam.startswith("beam"):
         rods = fam.split("-", 1)[1]
-        st, ts, _ = median_timed(lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps,
-                                 TIMING_BUDGET_S)
-        md, tm, _ = median_timed(lambda: beam.solve_modes(design, zero, 10, rods=rods, elements_per_spacing=lev),
-                                 reps, TIMING_BUDGET_S)
+        st, ts, _ = median_timed(
+            lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps, TIMING_BUDGET_S
+        )
+        md, tm, _ = median_timed(
+            lambda: beam.solve_modes(design, zero, 10, rods=rods, elements_per_spacing=lev), reps, TIMING_BUDGET_S
+        )
         out["h_m"] = spacing_m(design) / lev
     elif fam == "solid":
-        mesh = MeshParams(order=2, element_length_m=lev, circumferential=int(round(SOLID_N_TIMES_H_M / lev)),
-                          disk_size_m=4e-3)
+        mesh = MeshParams(
+            order=2, element_length_m=lev, circumferential=int(round(SOLID_N_TIMES_H_M / lev)), disk_size_m=4e-3
+        )
         from fea_reference.solid import reuse_assembly
 
-        with reuse_assembly():      # one K, M for both solves; the modes' time still counts the assembly
+        with reuse_assembly():  # one K, M for both solves; the modes' time still counts the assembly
             st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
             md, tm, _ = median_timed(lambda: solid.solve_modes(design, zero, 6, mesh=mesh), 1)
         if md.details.get("assembly_reused"):
@@ -137,11 +154,24 @@ def _point(p: dict, design, reps: int) -> dict:
     else:
         raise KeyError(fam)
     f = bending_x(md)
-    out.update({"f1_hz": f[0], "f2_hz": f[1], "f3_hz": f[2], "frequencies_hz": md.frequencies_hz,
-                "mode_labels": list(md.labels), "mode_shapes": md.mode_shapes[:2],
-                "tip_sag_mm": float(-st.tip_position_m[0] * 1e3), "disk_positions_m": st.disk_positions_m,
-                "static_converged": st.converged, "dofs_static": st.dofs, "dofs_modes": md.dofs,
-                "time_static_s": ts, "time_modes_s": tm, "repeats": reps})
+    out.update(
+        {
+            "f1_hz": f[0],
+            "f2_hz": f[1],
+            "f3_hz": f[2],
+            "frequencies_hz": md.frequencies_hz,
+            "mode_labels": list(md.labels),
+            "mode_shapes": md.mode_shapes[:2],
+            "tip_sag_mm": float(-st.tip_position_m[0] * 1e3),
+            "disk_positions_m": st.disk_positions_m,
+            "static_converged": st.converged,
+            "dofs_static": st.dofs,
+            "dofs_modes": md.dofs,
+            "time_static_s": ts,
+            "time_modes_s": tm,
+            "repeats": reps,
+        }
+    )
     return out
 
 
@@ -159,8 +189,10 @@ def trusted(conv, family: str, quantity: str) -> tuple[float, str]:
         return math.nan, f"{family}: no data"
     if f["status"] == "round-off" or (f["status"] == "asymptotic" and f["finest_error"] <= TRUST_FINEST_ERROR):
         return f["limit"], f"{family} (converged)"
-    return f["finest"], (f"{family} (finest mesh, NOT converged: {f['status']}, order {f['order']:.2f}, "
-                         f"Richardson estimate {f['limit']:.4g}, finest off by ~{f['finest_error'] * 100:.1f} %)")
+    return f["finest"], (
+        f"{family} (finest mesh, NOT converged: {f['status']}, order {f['order']:.2f}, "
+        f"Richardson estimate {f['limit']:.4g}, finest off by ~{f['finest_error'] * 100:.1f} %)"
+    )
 
 
 def families(ctx: Context) -> list[str]:
@@ -192,10 +224,20 @@ def run(ctx: Context) -> StudyResult:
             res.notes.append(f"{r['params']}: failed: {r['error']}")
             continue
         by_fam.setdefault(r["family"], []).append(r)
-        points.append({"family": r["family"], "level": r["level"], "h_mm": r["h_m"] * 1e3,
-                       "dofs": r["dofs_modes"], "f1_hz": r["f1_hz"], "f2_hz": r["f2_hz"], "f3_hz": r["f3_hz"],
-                       "tip_sag_mm": r["tip_sag_mm"], "time_modes_s": r["time_modes_s"],
-                       "time_static_s": r["time_static_s"]})
+        points.append(
+            {
+                "family": r["family"],
+                "level": r["level"],
+                "h_mm": r["h_m"] * 1e3,
+                "dofs": r["dofs_modes"],
+                "f1_hz": r["f1_hz"],
+                "f2_hz": r["f2_hz"],
+                "f3_hz": r["f3_hz"],
+                "tip_sag_mm": r["tip_sag_mm"],
+                "time_modes_s": r["time_modes_s"],
+                "time_static_s": r["time_static_s"],
+            }
+        )
     limits: dict = {}
     for fam, rs in by_fam.items():
         rs = sorted(rs, key=lambda r: -r["h_m"])
@@ -214,7 +256,9 @@ def run(ctx: Context) -> StudyResult:
     res.tables["points"] = points
     res.tables["fits"] = fits
     res.data = ConvergenceData(limits=limits, raw=rows)
-    res.notes.append("Status 'round-off' means the change between the two finest levels is below 1e-9 "
-                     "relative: the beam's Hermite elements with nodes at the disks are exact for the "
-                     "piecewise-cubic static field, so sag and f1 converge at the first level.")
+    res.notes.append(
+        "Status 'round-off' means the change between the two finest levels is below 1e-9 "
+        "relative: the beam's Hermite elements with nodes at the disks are exact for the "
+        "piecewise-cubic static field, so sag and f1 converge at the first level."
+    )
     return res

@@ -9,8 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["FrictionData", "ConvergenceData", "SpeedData", "DiscrepancyData", "ReproductionData", "ShapeRecord",
-           "ActuatedData"]
+__all__ = [
+    "FrictionData",
+    "ConvergenceData",
+    "SpeedData",
+    "DiscrepancyData",
+    "ReproductionData",
+    "ShapeRecord",
+    "ActuatedData",
+]
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,6 @@ Side branches (not cumulative) show what the FE model's rod coupling alone does
 from __future__ import annotations
 
 import functools
-
 import math
 
 import numpy as np
@@ -42,8 +41,7 @@ TITLE = "The 7.81 Hz vs 9.76 Hz discrepancy budget"
 
 
 #: a COMSOL-like mesh: free P2 tetrahedra at coarse settings (validation.bench.solid's COMSOL_LIKE)
-COMSOL_LIKE_MESH = {"route": "free", "order": 2, "circumferential": 4, "element_length_m": 3e-3,
-                    "disk_size_m": 6e-3}
+COMSOL_LIKE_MESH = {"route": "free", "order": 2, "circumferential": 4, "element_length_m": 3e-3, "disk_size_m": 6e-3}
 
 
 def _vp_f1(design, mass: str, inertia: str, wire: str, n: int = 1) -> dict:
@@ -53,24 +51,37 @@ def _vp_f1(design, mass: str, inertia: str, wire: str, n: int = 1) -> dict:
 
     from .convergence import bending_x
 
-    m = get_model("vp").solve_modes(design, None, 8, contact="paper", subsegments=n,
-                                    lumping=Lumping(mass, inertia, wire))
+    m = get_model("vp").solve_modes(
+        design, None, 8, contact="paper", subsegments=n, lumping=Lumping(mass, inertia, wire)
+    )
     return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs}
 
 
 def _vp_fft(design) -> dict:
-    from vp_model.lumping import Lumping
     from vp_model.loadcase import LoadCase
+    from vp_model.lumping import Lumping
 
     from validation.registry import get_model
 
-    rec = get_model("vp").simulate(design, LoadCase(), PAPER_FFT_RECORD_S + 0.01, start="straight",
-                                   lumping=Lumping("table1", "table1", "paper"), method="RK45", contact="paper")
+    rec = get_model("vp").simulate(
+        design,
+        LoadCase(),
+        PAPER_FFT_RECORD_S + 0.01,
+        start="straight",
+        lumping=Lumping("table1", "table1", "paper"),
+        method="RK45",
+        contact="paper",
+    )
     t = rec.t
     keep = t < PAPER_FFT_RECORD_S - 1e-9
     f, df = fft_peak(t[keep], rec.disk_positions_m[keep, -1, 0])
-    return {"f1_hz": f, "bin_hz": df, "record_s": float(np.sum(keep) * np.mean(np.diff(t))),
-            "wall_time_s": rec.wall_time_s, "success": rec.success}
+    return {
+        "f1_hz": f,
+        "bin_hz": df,
+        "record_s": float(np.sum(keep) * np.mean(np.diff(t))),
+        "wall_time_s": rec.wall_time_s,
+        "success": rec.success,
+    }
 
 
 def _beam_f1(design, **opt) -> dict:
@@ -150,23 +161,56 @@ def run(ctx: Context) -> StudyResult:
     df = fft_bin_width(PAPER_FFT_RECORD_S)
     if use_dyn and "f1_hz" in get.get(json_key({"kind": "vp-fft"}), {}):
         r = get[json_key({"kind": "vp-fft"})]
-        steps.append(("VP as the paper built it, FFT of a 2.56 s free response (disk 8 x)", r["f1_hz"],
-                      f"VP dynamics, bin {r['bin_hz']:.4f} Hz"))
+        steps.append(
+            (
+                "VP as the paper built it, FFT of a 2.56 s free response (disk 8 x)",
+                r["f1_hz"],
+                f"VP dynamics, bin {r['bin_hz']:.4f} Hz",
+            )
+        )
     else:
-        steps.append(("VP as the paper built it, linearised f1 on the 2.56 s FFT grid", fft_bin_frequency(f_built, PAPER_FFT_RECORD_S),
-                      f"nearest bin of {df:.4f} Hz" + ("" if ctx.quick else f"; VP dynamics: {av['vp dynamics']}")))
+        steps.append(
+            (
+                "VP as the paper built it, linearised f1 on the 2.56 s FFT grid",
+                fft_bin_frequency(f_built, PAPER_FFT_RECORD_S),
+                f"nearest bin of {df:.4f} Hz" + ("" if ctx.quick else f"; VP dynamics: {av['vp dynamics']}"),
+            )
+        )
     steps.append(("eigenvalue instead of the 2.56 s FFT", f_built, "no bin quantisation"))
-    steps.append(("disk radial inertia from geometry, not Table 1's printed value",
-                  f({"kind": "vp", "mass": "table1", "inertia": "geometry", "wire": "paper"}), ""))
-    steps.append(("masses from geometry, wire mass tributary to the frames",
-                  f({"kind": "vp", "mass": "geometry", "inertia": "geometry", "wire": "tributary"}), ""))
-    steps.append(("subsegment refinement (VP Richardson limit)", lim.get("vp", {}).get("f1_hz", math.nan),
-                  "order-2 convergence"))
-    steps.append(("FE beam, rods sliding in the holes (the VP's assumption)",
-                  f({"kind": "beam", "rods": "sliding", "beam": "euler"}), "converged Hermite beams"))
-    steps.append(("rods smeared into the core (the solid model's representation)",
-                  f({"kind": "beam", "rods": "smeared", "beam": "euler"}), ""))
-    steps.append(("shear and rotary inertia (Timoshenko)", f({"kind": "beam", "rods": "smeared", "beam": "timoshenko"}), ""))
+    steps.append(
+        (
+            "disk radial inertia from geometry, not Table 1's printed value",
+            f({"kind": "vp", "mass": "table1", "inertia": "geometry", "wire": "paper"}),
+            "",
+        )
+    )
+    steps.append(
+        (
+            "masses from geometry, wire mass tributary to the frames",
+            f({"kind": "vp", "mass": "geometry", "inertia": "geometry", "wire": "tributary"}),
+            "",
+        )
+    )
+    steps.append(
+        ("subsegment refinement (VP Richardson limit)", lim.get("vp", {}).get("f1_hz", math.nan), "order-2 convergence")
+    )
+    steps.append(
+        (
+            "FE beam, rods sliding in the holes (the VP's assumption)",
+            f({"kind": "beam", "rods": "sliding", "beam": "euler"}),
+            "converged Hermite beams",
+        )
+    )
+    steps.append(
+        (
+            "rods smeared into the core (the solid model's representation)",
+            f({"kind": "beam", "rods": "smeared", "beam": "euler"}),
+            "",
+        )
+    )
+    steps.append(
+        ("shear and rotary inertia (Timoshenko)", f({"kind": "beam", "rods": "smeared", "beam": "timoshenko"}), "")
+    )
     if use_solid and np.isfinite(lim.get("solid", {}).get("f1_hz", math.nan)):
         from .convergence import trusted
 
@@ -178,31 +222,63 @@ def run(ctx: Context) -> StudyResult:
         else:
             res.skipped.append(f"COMSOL-like mesh: {r.get('error', 'not computed')}")
     else:
-        why = "skipped in --quick" if ctx.quick else av["solid"] if not av["solid"].startswith("available") \
+        why = (
+            "skipped in --quick"
+            if ctx.quick
+            else av["solid"]
+            if not av["solid"].startswith("available")
             else "solid refinement did not give a limit"
+        )
         res.skipped.append(f"3D effects and COMSOL-like mesh steps: {why}")
     table = []
     prev = f_vp_pub
-    table.append({"step": 0, "assumption": "published VP answer (Sec. 6.5, FFT)", "f1_hz": f_vp_pub, "change_hz": 0.0,
-                  "share_of_gap_pct": 0.0, "cumulative_hz": f_vp_pub, "note": "20 bins of 1/2.56 s"})
+    table.append(
+        {
+            "step": 0,
+            "assumption": "published VP answer (Sec. 6.5, FFT)",
+            "f1_hz": f_vp_pub,
+            "change_hz": 0.0,
+            "share_of_gap_pct": 0.0,
+            "cumulative_hz": f_vp_pub,
+            "note": "20 bins of 1/2.56 s",
+        }
+    )
     for i, (name, val, note) in enumerate(steps, start=1):
         d = val - prev if np.isfinite(val) else math.nan
-        table.append({"step": i, "assumption": name, "f1_hz": val, "change_hz": d,
-                      "share_of_gap_pct": d / gap * 100 if np.isfinite(d) else math.nan,
-                      "cumulative_hz": val, "note": note})
+        table.append(
+            {
+                "step": i,
+                "assumption": name,
+                "f1_hz": val,
+                "change_hz": d,
+                "share_of_gap_pct": d / gap * 100 if np.isfinite(d) else math.nan,
+                "cumulative_hz": val,
+                "note": note,
+            }
+        )
         if np.isfinite(val):
             prev = val
     rem = f_fea_pub - prev
-    table.append({"step": len(steps) + 1, "assumption": "remaining to the published COMSOL 9.76 Hz", "f1_hz": f_fea_pub,
-                  "change_hz": rem, "share_of_gap_pct": rem / gap * 100, "cumulative_hz": f_fea_pub,
-                  "note": "published FEA is itself an FFT answer: +-0.2 Hz (25 bins of 1/2.56 s)"})
+    table.append(
+        {
+            "step": len(steps) + 1,
+            "assumption": "remaining to the published COMSOL 9.76 Hz",
+            "f1_hz": f_fea_pub,
+            "change_hz": rem,
+            "share_of_gap_pct": rem / gap * 100,
+            "cumulative_hz": f_fea_pub,
+            "note": "published FEA is itself an FFT answer: +-0.2 Hz (25 bins of 1/2.56 s)",
+        }
+    )
     res.tables["waterfall"] = table
     side = []
-    for label, params in (("rods sliding", {"kind": "beam", "rods": "sliding", "beam": "euler"}),
-                          ("rods smeared", {"kind": "beam", "rods": "smeared", "beam": "euler"}),
-                          ("rods bonded to every disk", {"kind": "beam", "rods": "bonded", "beam": "euler"}),
-                          ("rods free between base and end disk", {"kind": "beam", "rods": "free", "beam": "euler"}),
-                          ("no rods (core and disks only)", {"kind": "beam-norods"})):
+    for label, params in (
+        ("rods sliding", {"kind": "beam", "rods": "sliding", "beam": "euler"}),
+        ("rods smeared", {"kind": "beam", "rods": "smeared", "beam": "euler"}),
+        ("rods bonded to every disk", {"kind": "beam", "rods": "bonded", "beam": "euler"}),
+        ("rods free between base and end disk", {"kind": "beam", "rods": "free", "beam": "euler"}),
+        ("no rods (core and disks only)", {"kind": "beam-norods"}),
+    ):
         side.append({"fe_rod_coupling": label, "f1_hz": f(params), "vs_published_fea_hz": f(params) - f_fea_pub})
     res.tables["rod_coupling_alternatives"] = side
     res.data = DiscrepancyData(gap_hz=gap, published_vp_hz=f_vp_pub, published_fea_hz=f_fea_pub, remaining_hz=rem)
@@ -210,9 +286,12 @@ def run(ctx: Context) -> StudyResult:
     res.notes.append(
         f"Our VP model as the paper built it gives {first:.3f} Hz where the paper printed 7.81 Hz: "
         f"{first - f_vp_pub:+.3f} Hz of the budget is a difference between our rebuild and the paper's own VP "
-        "run (about one 0.39 Hz FFT bin), not a modelling assumption.")
-    res.notes.append(f"Left unexplained after the last step: {rem:+.3f} Hz ({rem / gap * 100:.0f} % of the 1.95 Hz); "
-                     "the published FEA answer carries +-0.2 Hz of FFT resolution itself.")
+        "run (about one 0.39 Hz FFT bin), not a modelling assumption."
+    )
+    res.notes.append(
+        f"Left unexplained after the last step: {rem:+.3f} Hz ({rem / gap * 100:.0f} % of the 1.95 Hz); "
+        "the published FEA answer carries +-0.2 Hz of FFT resolution itself."
+    )
     return res
 
 

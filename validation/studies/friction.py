@@ -15,7 +15,6 @@ with that mu and the mismatch reported as it is -- both directions.
 from __future__ import annotations
 
 import functools
-
 import math
 
 import numpy as np
@@ -42,16 +41,28 @@ def _point(p: dict) -> dict:
     from validation.registry import get_model
 
     case = FRICTION_CASES[f"{p['column']}-30N"]
-    res = get_model("vp").solve_static(p["_design"], case.load, contact="paper",
-                                       friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS))
+    res = get_model("vp").solve_static(
+        p["_design"], case.load, contact="paper", friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS)
+    )
     c = res.details["contact_forces"].get(ROD[p["column"]], {})
     h = np.asarray(c.get("history_n", []), float)
-    out = {"converged": res.converged, "newton_iterations": res.iterations, "message": res.message,
-           "wall_time_s": res.wall_time_s}
+    out = {
+        "converged": res.converged,
+        "newton_iterations": res.iterations,
+        "message": res.message,
+        "wall_time_s": res.wall_time_s,
+    }
     if p["mu"] == 0 and h.ndim == 2 and h.shape[0] >= 1:
-        out.update({"errors_pct": [0.0] * (REFERENCE_ITERATIONS - 1), "contact_forces_n": h[-1].tolist(),
-                    "disks": c.get("disks"), "T_end_n": c.get("T_end_n"), "contraction": 0.0,
-                    "note": "mu = 0: no friction, one contact solve is exact"})
+        out.update(
+            {
+                "errors_pct": [0.0] * (REFERENCE_ITERATIONS - 1),
+                "contact_forces_n": h[-1].tolist(),
+                "disks": c.get("disks"),
+                "T_end_n": c.get("T_end_n"),
+                "contraction": 0.0,
+                "note": "mu = 0: no friction, one contact solve is exact",
+            }
+        )
         return out
     if h.ndim != 2 or h.shape[0] < REFERENCE_ITERATIONS:
         out["error"] = f"friction history has {h.shape[0] if h.ndim == 2 else 0} rows, expected 10"
@@ -59,9 +70,15 @@ def _point(p: dict) -> dict:
     ref = h[-1]
     err = np.max(np.abs(h[:-1] - ref), axis=1) / np.max(np.abs(ref)) * 100.0
     ratios = err[1:] / np.where(err[:-1] > 0, err[:-1], np.nan)
-    out.update({"errors_pct": err.tolist(), "contact_forces_n": ref.tolist(), "disks": c.get("disks"),
-                "T_end_n": c.get("T_end_n"),
-                "contraction": float(np.nanmedian(ratios[:4])) if np.any(np.isfinite(ratios[:4])) else math.nan})
+    out.update(
+        {
+            "errors_pct": err.tolist(),
+            "contact_forces_n": ref.tolist(),
+            "disks": c.get("disks"),
+            "T_end_n": c.get("T_end_n"),
+            "contraction": float(np.nanmedian(ratios[:4])) if np.any(np.isfinite(ratios[:4])) else math.nan,
+        }
+    )
     return out
 
 
@@ -97,7 +114,8 @@ def fit_mu(ctx: Context, column: str) -> tuple[float, list[dict]]:
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
     g = (math.sqrt(5) - 1) / 2
     f = lambda m: (lambda r: objective(r.get("errors_pct", []), column) if "errors_pct" in r else math.inf)(  # noqa: E731
-        evaluate(ctx, column, [m])[0])
+        evaluate(ctx, column, [m])[0]
+    )
     a, b = lo, hi
     c, d = b - g * (b - a), a + g * (b - a)
     fc, fd = f(c), f(d)
@@ -111,8 +129,16 @@ def fit_mu(ctx: Context, column: str) -> tuple[float, list[dict]]:
             d = a + g * (b - a)
             fd = f(d)
     mu = round(float(c if fc < fd else d), 4)
-    scan = [{"column": column, "mu": r["params"]["mu"], "objective_log10_rms": o,
-             "contraction": r.get("contraction"), "converged": r.get("converged")} for r, o in zip(rows, obj)]
+    scan = [
+        {
+            "column": column,
+            "mu": r["params"]["mu"],
+            "objective_log10_rms": o,
+            "contraction": r.get("contraction"),
+            "converged": r.get("converged"),
+        }
+        for r, o in zip(rows, obj)
+    ]
     return mu, scan
 
 
@@ -145,28 +171,41 @@ def run(ctx: Context) -> StudyResult:
     fit_rows = []
     for col in COLUMNS:
         other = "T22" if col == "T11" else "T11"
-        fit_rows.append({
-            "fitted_to": col, "mu": mu[col],
-            "fit_log10_rms": objective(curves[(col, col)], col),
-            "predicted_column": other,
-            "prediction_log10_rms": objective(curves[(col, other)], other),
-            "prediction_factor": 10 ** objective(curves[(col, other)], other),
-            f"iterations_below_1pct_{col}": iterations_for(curves[(col, col)]),
-            f"iterations_below_1pct_{other}": iterations_for(curves[(col, other)]),
-        })
+        fit_rows.append(
+            {
+                "fitted_to": col,
+                "mu": mu[col],
+                "fit_log10_rms": objective(curves[(col, col)], col),
+                "predicted_column": other,
+                "prediction_log10_rms": objective(curves[(col, other)], other),
+                "prediction_factor": 10 ** objective(curves[(col, other)], other),
+                f"iterations_below_1pct_{col}": iterations_for(curves[(col, col)]),
+                f"iterations_below_1pct_{other}": iterations_for(curves[(col, other)]),
+            }
+        )
     best = min(fit_rows, key=lambda r: r["fit_log10_rms"])
     res.tables["table2"] = table
     res.tables["mu_fit"] = fit_rows
     res.tables["mu_scan"] = fits["T11"][1] + fits["T22"][1]
-    res.data = FrictionData(mu=mu, curves={f"{a}->{b}": v for (a, b), v in curves.items()}, paper=TABLE2,
-                            mu_suite=float(best["mu"]), mu_suite_column=best["fitted_to"])
+    res.data = FrictionData(
+        mu=mu,
+        curves={f"{a}->{b}": v for (a, b), v in curves.items()},
+        paper=TABLE2,
+        mu_suite=float(best["mu"]),
+        mu_suite_column=best["fitted_to"],
+    )
     res.notes.append(
         f"mu fitted to T_1-1: {mu['T11']:.4g}; fitted to T_2-2: {mu['T22']:.4g}. One mu cannot match both "
         f"columns to better than a factor {max(r['prediction_factor'] for r in fit_rows):.3g} (RMS over the "
         f"iterations with published error >= {FIT_FLOOR_PCT:g} %): the paper's contraction per iteration "
-        "differs from ours, so the lost mu is not pinned down by Table 2 alone.")
-    res.notes.append(f"The suite uses mu = {best['mu']:.3g} (the column one mu reproduces best: {best['fitted_to']}, "
-                     f"RMS {best['fit_log10_rms']:.2f} decades); validation.cases.PAPER_MU_ESTIMATE holds it.")
-    res.notes.append("Errors at the equilibrium solved with 10 iterations, as Table 2 ('relative to the "
-                     "final result at iteration 10'); direct (closed-form) contact least squares.")
+        "differs from ours, so the lost mu is not pinned down by Table 2 alone."
+    )
+    res.notes.append(
+        f"The suite uses mu = {best['mu']:.3g} (the column one mu reproduces best: {best['fitted_to']}, "
+        f"RMS {best['fit_log10_rms']:.2f} decades); validation.cases.PAPER_MU_ESTIMATE holds it."
+    )
+    res.notes.append(
+        "Errors at the equilibrium solved with 10 iterations, as Table 2 ('relative to the "
+        "final result at iteration 10'); direct (closed-form) contact least squares."
+    )
     return res

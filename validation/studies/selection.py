@@ -17,16 +17,16 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from . import Context, StudyResult
 
 NAME = "selection"
 TITLE = "Model selection: the cheapest model that meets a tolerance"
 OUTPUTS = ("f1", "tip")
-DEFAULT_SCENES = [("zero-actuation", "f1", t) for t in (10.0, 1.0, 0.1, 1e-3)] + \
-                 [("zero-actuation", "tip", t) for t in (10.0, 1.0, 0.1)] + \
-                 [("rod22-10N", "tip", t) for t in (1.0, 0.1, 0.01, 1e-3)]
+DEFAULT_SCENES = (
+    [("zero-actuation", "f1", t) for t in (10.0, 1.0, 0.1, 1e-3)]
+    + [("zero-actuation", "tip", t) for t in (10.0, 1.0, 0.1)]
+    + [("rod22-10N", "tip", t) for t in (1.0, 0.1, 0.01, 1e-3)]
+)
 
 
 def actuated_candidates(act, case: str, mu: float = 0.0, gravity: float = 9.81) -> list[dict]:
@@ -37,10 +37,16 @@ def actuated_candidates(act, case: str, mu: float = 0.0, gravity: float = 9.81) 
         if r["case"] != case or r["mu"] != mu or r["gravity_m_s2"] != gravity or "reference" in r["model"]:
             continue
         model, _, level = r["model"].partition(",")
-        out.append({"model": "vp" if model.startswith("VP") else "rods", "level": r["model"], "dofs": r["dofs"],
-                    "cost_s": r["wall_time_s"],
-                    "error_pct": r["tip_error_pct"] if r["tip_error_pct"] is not None else math.inf,
-                    "reference": "rods, free holes (exact multi-backbone reference)"})
+        out.append(
+            {
+                "model": "vp" if model.startswith("VP") else "rods",
+                "level": r["model"],
+                "dofs": r["dofs"],
+                "cost_s": r["wall_time_s"],
+                "error_pct": r["tip_error_pct"] if r["tip_error_pct"] is not None else math.inf,
+                "reference": "rods, free holes (exact multi-backbone reference)",
+            }
+        )
     return out
 
 
@@ -57,18 +63,28 @@ def candidates(conv, case: str, output: str, act=None) -> list[dict]:
         ref_family = ref_name.split(" ")[0]
         q, cost = ("f1_hz", "time_modes_s") if output == "f1" else ("tip_sag_mm", "time_static_s")
         for p in conv.tables["points"]:
-            if p["family"] == ref_family:      # never a model measured against its own limit
+            if p["family"] == ref_family:  # never a model measured against its own limit
                 continue
-            out.append({"model": p["family"], "level": p["level"], "dofs": p["dofs"], "cost_s": p[cost],
-                        "error_pct": abs(p[q] - ref[q]) / abs(ref[q]) * 100, "reference": ref_name})
+            out.append(
+                {
+                    "model": p["family"],
+                    "level": p["level"],
+                    "dofs": p["dofs"],
+                    "cost_s": p[cost],
+                    "error_pct": abs(p[q] - ref[q]) / abs(ref[q]) * 100,
+                    "reference": ref_name,
+                }
+            )
         return out
     if output != "tip":
         raise ValueError(f"case {case!r}: only output 'tip' is available for tension cases")
     act_rows = actuated_candidates(act, case)
     if not act_rows:
         cases = sorted({r["case"] for r in (act.tables.get("tip_errors", []) if act is not None else [])})
-        raise ValueError(f"case {case!r} is not in the actuated cross-validation data (cases: "
-                         f"{', '.join(cases) or 'none'}; the full grid has every paper case)")
+        raise ValueError(
+            f"case {case!r} is not in the actuated cross-validation data (cases: "
+            f"{', '.join(cases) or 'none'}; the full grid has every paper case)"
+        )
     return act_rows
 
 
@@ -92,10 +108,18 @@ def select(conv, case: str, output: str, tol_pct: float, act=None) -> dict:
     if choice is None:
         message = f"no model in the data meets {tol_pct:g} %"
         if cands and cands[0]["reference"].startswith("rods"):
-            message += (" against the rods reference; only the reference itself (vpfea static --model rods) "
-                        "answers this scene to that tolerance")
-    return {"case": case, "output": output, "tol_pct": tol_pct, "choice": choice, "candidates": cands,
-            "message": message}
+            message += (
+                " against the rods reference; only the reference itself (vpfea static --model rods) "
+                "answers this scene to that tolerance"
+            )
+    return {
+        "case": case,
+        "output": output,
+        "tol_pct": tol_pct,
+        "choice": choice,
+        "candidates": cands,
+        "message": message,
+    }
 
 
 def run(ctx: Context) -> StudyResult:
@@ -107,11 +131,24 @@ def run(ctx: Context) -> StudyResult:
     for case, out, tol in scenes:
         s = select(conv, case, out, tol, act)
         c = s["choice"] or {}
-        rows.append({"case": case, "output": out, "tol_pct": tol, "model": c.get("model", "none"),
-                     "level": c.get("level"), "expected_error_pct": c.get("error_pct"), "cost_s": c.get("cost_s"),
-                     "dofs": c.get("dofs"), "reference": c.get("reference", ""), "message": s["message"]})
+        rows.append(
+            {
+                "case": case,
+                "output": out,
+                "tol_pct": tol,
+                "model": c.get("model", "none"),
+                "level": c.get("level"),
+                "expected_error_pct": c.get("error_pct"),
+                "cost_s": c.get("cost_s"),
+                "dofs": c.get("dofs"),
+                "reference": c.get("reference", ""),
+                "message": s["message"],
+            }
+        )
     res.tables["choices"] = rows
-    res.notes.append("level = VP subsegments or beam elements per spacing (or solid element length in m); cost = "
-                     "median wall time of one solve. Errors are measured against the reference, so a model's "
-                     "own modelling error counts: the VP with the paper's lumping never meets 1 % on f1.")
+    res.notes.append(
+        "level = VP subsegments or beam elements per spacing (or solid element length in m); cost = "
+        "median wall time of one solve. Errors are measured against the reference, so a model's "
+        "own modelling error counts: the VP with the paper's lumping never meets 1 % on f1."
+    )
     return res

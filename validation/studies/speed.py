@@ -44,7 +44,7 @@ def actuated_pareto(act) -> list[dict]:
     rows = act.tables.get("tip_errors", []) if act is not None else []
     out = []
     for model in dict.fromkeys(r["model"] for r in rows):
-        if "reference" in model:        # the reference is not measured against itself
+        if "reference" in model:  # the reference is not measured against itself
             continue
         rs = [r for r in rows if r["model"] == model]
         errs = [r["tip_error_pct"] for r in rs if r["tip_error_pct"] is not None]
@@ -53,10 +53,17 @@ def actuated_pareto(act) -> list[dict]:
             continue
         e = max(errs)
         fails = sum(not r["converged"] for r in rs)
-        out.append({"model": "rods" if model.startswith("rods") else "vp",
-                    "level": model + (f" ({fails} of {len(rs)} failed)" if fails else ""), "scenes": len(rs),
-                    "failures": fails, "wall_time_s": float(np.median(times)),
-                    "error_pct": e, "error_pct_plotted": max(e, ERROR_FLOOR_PCT)})
+        out.append(
+            {
+                "model": "rods" if model.startswith("rods") else "vp",
+                "level": model + (f" ({fails} of {len(rs)} failed)" if fails else ""),
+                "scenes": len(rs),
+                "failures": fails,
+                "wall_time_s": float(np.median(times)),
+                "error_pct": e,
+                "error_pct_plotted": max(e, ERROR_FLOOR_PCT),
+            }
+        )
     front = pareto_front([r["wall_time_s"] for r in out], [r["error_pct_plotted"] for r in out])
     for r, f in zip(out, front):
         r["pareto"] = bool(f) and r["failures"] == 0
@@ -71,8 +78,17 @@ def run(ctx: Context) -> StudyResult:
         rows = []
         for p in conv.tables["points"]:
             err = abs(p[q] - ref[q]) / abs(ref[q]) * 100.0
-            rows.append({"model": p["family"], "level": p["level"], "dofs": p["dofs"], "wall_time_s": p[cost],
-                         q: p[q], "error_pct": err, "error_pct_plotted": max(err, ERROR_FLOOR_PCT)})
+            rows.append(
+                {
+                    "model": p["family"],
+                    "level": p["level"],
+                    "dofs": p["dofs"],
+                    "wall_time_s": p[cost],
+                    q: p[q],
+                    "error_pct": err,
+                    "error_pct_plotted": max(err, ERROR_FLOOR_PCT),
+                }
+            )
         front = pareto_front([r["wall_time_s"] for r in rows], [r["error_pct_plotted"] for r in rows])
         for r, f in zip(rows, front):
             r["pareto"] = bool(f)
@@ -86,11 +102,15 @@ def run(ctx: Context) -> StudyResult:
     if "solid" in conv.data.limits and not ref_name.startswith("solid"):
         from .convergence import trusted
 
-        res.notes.append("The solid refinement is not used as the reference: "
-                         + "; ".join(trusted(conv, "solid", q)[1] for q, _ in TARGETS))
-    res.notes.append(f"Reference: {ref_name}: f1 = {ref['f1_hz']:.6g} Hz, tip sag = {ref['tip_sag_mm']:.6g} mm. "
-                     "Times are medians of repeated solves measured within one run of each point; a cached point "
-                     "keeps the times of the run that computed it.")
+        res.notes.append(
+            "The solid refinement is not used as the reference: "
+            + "; ".join(trusted(conv, "solid", q)[1] for q, _ in TARGETS)
+        )
+    res.notes.append(
+        f"Reference: {ref_name}: f1 = {ref['f1_hz']:.6g} Hz, tip sag = {ref['tip_sag_mm']:.6g} mm. "
+        "Times are medians of repeated solves measured within one run of each point; a cached point "
+        "keeps the times of the run that computed it."
+    )
     if conv.skipped:
         res.skipped.extend(conv.skipped)
     return res

@@ -29,7 +29,6 @@ import math
 import numpy as np
 
 from validation.cases import STATIC_CASES
-
 from validation.registry import get_model
 
 from . import Context, StudyResult
@@ -44,10 +43,11 @@ def _tip_mm(res) -> list[float]:
 
 # --- straight starts ----------------------------------------------------------------------
 
+
 def _straight_point(p: dict, design) -> dict:
-    from vp_model.contact import Friction
-    from vp_model import solve_static as vp_solve_static
     from vp_model import cached_model
+    from vp_model import solve_static as vp_solve_static
+    from vp_model.contact import Friction
 
     from validation.cases import PAPER_MU_ESTIMATE
 
@@ -58,19 +58,39 @@ def _straight_point(p: dict, design) -> dict:
     planar = None if p["planar"] == "auto" else False
     try:
         # a VP-specific start (q0) beside the options: the VP's own entry point, not the registry
-        r = vp_solve_static(design, case.load, q0=q0, planar=planar, continuation=False, contact="paper",
-                         friction=Friction(mu=PAPER_MU_ESTIMATE))
+        r = vp_solve_static(
+            design,
+            case.load,
+            q0=q0,
+            planar=planar,
+            continuation=False,
+            contact="paper",
+            friction=Friction(mu=PAPER_MU_ESTIMATE),
+        )
     except Exception as exc:  # a crash at k = 0 is the finding this map looks for
         return {"converged": False, "message": f"{type(exc).__name__}: {exc}", "iterations": -1}
-    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
-            "tip_mm": _tip_mm(r), "finite": bool(np.all(np.isfinite(r.disk_positions_m)))}
+    return {
+        "converged": r.converged,
+        "iterations": r.iterations,
+        "residual": r.residual,
+        "message": r.message,
+        "tip_mm": _tip_mm(r),
+        "finite": bool(np.all(np.isfinite(r.disk_positions_m))),
+    }
 
 
 def straight_map(ctx: Context) -> list[dict]:
-    cases = ["zero-actuation", "rod11-10N", "rod22-10N"] if ctx.quick else \
-        ["zero-actuation", "rod11-10N", "rod22-10N", "rod11-30N", "rod11-25N-rod22-10N"]
-    pts = [{"map": "straight", "case": c, "beta0": b, "planar": pl}
-           for c in cases for b in (0.0, 1e-12, 1e-6, -1e-3) for pl in ("auto", "spatial")]
+    cases = (
+        ["zero-actuation", "rod11-10N", "rod22-10N"]
+        if ctx.quick
+        else ["zero-actuation", "rod11-10N", "rod22-10N", "rod11-30N", "rod11-25N-rod22-10N"]
+    )
+    pts = [
+        {"map": "straight", "case": c, "beta0": b, "planar": pl}
+        for c in cases
+        for b in (0.0, 1e-12, 1e-6, -1e-3)
+        for pl in ("auto", "spatial")
+    ]
     rows = ctx.grid(NAME, pts, functools.partial(_straight_point, design=ctx.design), desc="k->0 starts")
     out = []
     ref = {}
@@ -80,15 +100,27 @@ def straight_map(ctx: Context) -> list[dict]:
             ref[p["case"]] = np.asarray(r["tip_mm"])
     for r in rows:
         p = r["params"]
-        d = (float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[p["case"]]))
-             if r.get("converged") and p["case"] in ref else math.nan)
-        out.append({"case": p["case"], "beta0_per_m": p["beta0"], "solve": p["planar"],
-                    "converged": bool(r.get("converged")), "newton_iterations": r.get("iterations"),
-                    "tip_change_mm": d, "message": r.get("message", r.get("error", ""))})
+        d = (
+            float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[p["case"]]))
+            if r.get("converged") and p["case"] in ref
+            else math.nan
+        )
+        out.append(
+            {
+                "case": p["case"],
+                "beta0_per_m": p["beta0"],
+                "solve": p["planar"],
+                "converged": bool(r.get("converged")),
+                "newton_iterations": r.get("iterations"),
+                "tip_change_mm": d,
+                "message": r.get("message", r.get("error", "")),
+            }
+        )
     return out
 
 
 # --- tension sweep ---------------------------------------------------------------------------
+
 
 def _tension_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
@@ -96,23 +128,31 @@ def _tension_point(p: dict, design) -> dict:
 
     from validation.cases import PAPER_MU_ESTIMATE
 
-    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}), contact="paper",
-                                     friction=Friction(mu=PAPER_MU_ESTIMATE))
+    r = get_model("vp").solve_static(
+        design, LoadCase({p["rod"]: p["tension_n"]}), contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE)
+    )
     beta = np.asarray(r.curvatures_per_m)[:, 0]
     rh = max(s.hole_radius_m for s in design.segments)
     c = r.details["contact_forces"].get(p["rod"], {})
     f = np.asarray(c.get("contact_forces_n", []), float)
-    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
-            "steps": len(r.details.get("steps", [])), "tip_mm": _tip_mm(r),
-            "max_k_rh": float(np.max(np.abs(beta)) * rh), "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
-            "T_end_n": c.get("T_end_n"), "finite": bool(np.all(np.isfinite(r.disk_positions_m)))}
+    return {
+        "converged": r.converged,
+        "iterations": r.iterations,
+        "residual": r.residual,
+        "message": r.message,
+        "steps": len(r.details.get("steps", [])),
+        "tip_mm": _tip_mm(r),
+        "max_k_rh": float(np.max(np.abs(beta)) * rh),
+        "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
+        "T_end_n": c.get("T_end_n"),
+        "finite": bool(np.all(np.isfinite(r.disk_positions_m))),
+    }
 
 
 def tension_map(ctx: Context) -> list[dict]:
     from vp_model.design import prototype  # noqa: F401
 
-    tens = [10.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0,
-                                                          200.0, 300.0, 500.0]
+    tens = [10.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0]
     pts = [{"map": "tension", "rod": rod, "tension_n": t} for rod in ("1-1", "2-2") for t in tens]
     rows = ctx.grid(NAME, pts, functools.partial(_tension_point, design=ctx.design), desc="tension sweep")
     seg = ctx.design.segments[0]
@@ -128,20 +168,29 @@ def tension_map(ctx: Context) -> list[dict]:
             verdict = "k r_h >= 0.5: rod radius of curvature within 2 r_h (model near its limit)"
         if p["tension_n"] >= p_span:
             verdict += "; tension above the core span's Euler load (buckling between disks possible)"
-        out.append({"rod": p["rod"], "tension_n": p["tension_n"], "converged": ok,
-                    "newton_iterations": r.get("iterations"), "attempts": r.get("steps"),
-                    "tip_x_mm": r.get("tip_mm", [math.nan])[0], "max_k_rh": r.get("max_k_rh"),
-                    "max_contact_n": r.get("max_contact_n"), "span_euler_load_n": p_span,
-                    "verdict": verdict, "message": r.get("message", r.get("error", ""))})
+        out.append(
+            {
+                "rod": p["rod"],
+                "tension_n": p["tension_n"],
+                "converged": ok,
+                "newton_iterations": r.get("iterations"),
+                "attempts": r.get("steps"),
+                "tip_x_mm": r.get("tip_mm", [math.nan])[0],
+                "max_k_rh": r.get("max_k_rh"),
+                "max_contact_n": r.get("max_contact_n"),
+                "span_euler_load_n": p_span,
+                "verdict": verdict,
+                "message": r.get("message", r.get("error", "")),
+            }
+        )
     # a converged point whose tip jumps relative to its neighbours: a branch switch, not a trend
     from validation.diagnostics import sweep_jumps
 
     for rod in ("1-1", "2-2"):
         pts_ok = [(i, r) for i, r in enumerate(out) if r["rod"] == rod and r["converged"]]
         ok_rows = [rows[i] for i, _ in pts_ok]
-        if len(pts_ok) >= 5:       # a jump needs neighbours on both sides at a fine enough spacing
-            jumps = sweep_jumps([r["tension_n"] for _, r in pts_ok],
-                                [np.asarray(o["tip_mm"]) * 1e-3 for o in ok_rows])
+        if len(pts_ok) >= 5:  # a jump needs neighbours on both sides at a fine enough spacing
+            jumps = sweep_jumps([r["tension_n"] for _, r in pts_ok], [np.asarray(o["tip_mm"]) * 1e-3 for o in ok_rows])
             for j in jumps:
                 out[pts_ok[j][0]]["verdict"] += "; tip jumps from the previous tension (suspect branch)"
     return out
@@ -149,11 +198,11 @@ def tension_map(ctx: Context) -> list[dict]:
 
 # --- friction contraction ----------------------------------------------------------------------
 
+
 def friction_map(ctx: Context) -> list[dict]:
     from . import friction
 
-    mus = [0.0, 0.2, 0.5, 1.0, 2.0, 4.0] if ctx.quick else [0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0,
-                                                           4.0, 6.0]
+    mus = [0.0, 0.2, 0.5, 1.0, 2.0, 4.0] if ctx.quick else [0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0]
     out = []
     for col in friction.COLUMNS:
         for r in friction.evaluate(ctx, col, mus):
@@ -168,13 +217,22 @@ def friction_map(ctx: Context) -> list[dict]:
                 verdict = "contracting"
             else:
                 verdict = "not contracting (fixed-point iteration stalls or diverges)"
-            out.append({"column": col, "mu": r["params"]["mu"], "converged": r.get("converged"),
-                        "contraction_ratio": rho, "error_it1_pct": err[0] if err else math.nan,
-                        "error_it9_pct": last, "verdict": verdict})
+            out.append(
+                {
+                    "column": col,
+                    "mu": r["params"]["mu"],
+                    "converged": r.get("converged"),
+                    "contraction_ratio": rho,
+                    "error_it1_pct": err[0] if err else math.nan,
+                    "error_it9_pct": last,
+                    "verdict": verdict,
+                }
+            )
     return out
 
 
 # --- contact regularization and conditioning ----------------------------------------------------
+
 
 def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int = 1) -> float:
     """cond(A) of the planar contact least squares of Eqs. (32)-(34), (59) at coordinates q.
@@ -208,22 +266,32 @@ def _reg_point(p: dict, design) -> dict:
     from validation.cases import PAPER_MU_ESTIMATE
 
     load = LoadCase({"1-1": p["tension_n"]}, gravity_m_s2=p["gravity"])
-    r = get_model("vp").solve_static(design, load, contact="paper",
-                                     friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"]))
+    r = get_model("vp").solve_static(
+        design, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"])
+    )
     q = np.asarray(r.curvatures_per_m)
     c = r.details["contact_forces"].get("1-1", {})
     f = np.asarray(c.get("contact_forces_n", []), float)
-    return {"converged": r.converged, "iterations": r.iterations, "message": r.message, "tip_mm": _tip_mm(r),
-            "cond_A": contact_matrix_condition(design, q, "1-1"),
-            "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
-            "equilibrium_residual": c.get("equilibrium_residual")}
+    return {
+        "converged": r.converged,
+        "iterations": r.iterations,
+        "message": r.message,
+        "tip_mm": _tip_mm(r),
+        "cond_A": contact_matrix_condition(design, q, "1-1"),
+        "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
+        "equilibrium_residual": c.get("equilibrium_residual"),
+    }
 
 
 def regularization_map(ctx: Context) -> list[dict]:
     regs = [0.0, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
     tens = [30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
-    pts = [{"map": "regularization", "tension_n": t, "gravity": g, "reg": reg}
-           for g in (9.81, 0.0) for t in tens for reg in regs]
+    pts = [
+        {"map": "regularization", "tension_n": t, "gravity": g, "reg": reg}
+        for g in (9.81, 0.0)
+        for t in tens
+        for reg in regs
+    ]
     rows = ctx.grid(NAME, pts, functools.partial(_reg_point, design=ctx.design), desc="contact regularization")
     ref, ref_reg = {}, {}
     for r in sorted(rows, key=lambda r: r["params"]["reg"]):
@@ -236,21 +304,28 @@ def regularization_map(ctx: Context) -> list[dict]:
     for r in rows:
         p = r["params"]
         key = (p["tension_n"], p["gravity"])
-        d = (float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[key])) if r.get("converged") and key in ref
-             else math.nan)
-        out.append({"tension_n": p["tension_n"], "gravity_m_s2": p["gravity"], "regularization": p["reg"],
-                    "converged": bool(r.get("converged")), "cond_A": r.get("cond_A"),
-                    "max_contact_n": r.get("max_contact_n"), "tip_change_mm_vs_smallest_converged": d,
-                    "reference_regularization": ref_reg.get(key),
-                    "message": r.get("message", r.get("error", ""))})
+        d = float(np.linalg.norm(np.asarray(r["tip_mm"]) - ref[key])) if r.get("converged") and key in ref else math.nan
+        out.append(
+            {
+                "tension_n": p["tension_n"],
+                "gravity_m_s2": p["gravity"],
+                "regularization": p["reg"],
+                "converged": bool(r.get("converged")),
+                "cond_A": r.get("cond_A"),
+                "max_contact_n": r.get("max_contact_n"),
+                "tip_change_mm_vs_smallest_converged": d,
+                "reference_regularization": ref_reg.get(key),
+                "message": r.get("message", r.get("error", "")),
+            }
+        )
     return out
 
 
 # --- solid: P1 vs P2 locking ------------------------------------------------------------------------
 
+
 def _solid_point(p: dict, design) -> dict:
     from meshes.params import MeshParams
-
 
     from .convergence import bending_x
 
@@ -271,32 +346,51 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
         return []
     pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
     # memory: the P2 point (70 800 DOFs) peaks at 0.8 GB RSS in its process (P1: 0.25 GB)
-    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2",
-                    memory_gb=1.0)
+    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2", memory_gb=1.0)
     conv = ctx.need("convergence").data.limits.get("solid", {})
     ref = conv.get("f1_hz", math.nan)
     out = []
     for r in rows:
         p = r["params"]
         f1 = r.get("f1_hz", math.nan)
-        out.append({"order": p["order"], "element_length_mm": p["h"] * 1e3, "circumferential": p["circ"],
-                    "dofs": r.get("dofs"), "f1_hz": f1,
-                    "f1_error_pct_vs_solid_limit": (f1 - ref) / ref * 100 if np.isfinite(ref) else math.nan,
-                    "message": r.get("error", "")})
+        out.append(
+            {
+                "order": p["order"],
+                "element_length_mm": p["h"] * 1e3,
+                "circumferential": p["circ"],
+                "dofs": r.get("dofs"),
+                "f1_hz": f1,
+                "f1_error_pct_vs_solid_limit": (f1 - ref) / ref * 100 if np.isfinite(ref) else math.nan,
+                "message": r.get("error", ""),
+            }
+        )
     return out
 
 
 # --- dynamics: explicit vs implicit against d_sat and mu ------------------------------------------
 
+
 def _dyn_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
 
-
     case = STATIC_CASES["rod11-10N"]
-    rec = get_model("vp").simulate(design, case.load, p["t_end"], start="equilibrium", method=p["method"],
-                                   contact="paper", friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]), rtol=1e-5)
-    return {"success": rec.success, "nfev": rec.nfev, "wall_time_s": rec.wall_time_s, "steps": rec.steps,
-            "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3)}
+    rec = get_model("vp").simulate(
+        design,
+        case.load,
+        p["t_end"],
+        start="equilibrium",
+        method=p["method"],
+        contact="paper",
+        friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]),
+        rtol=1e-5,
+    )
+    return {
+        "success": rec.success,
+        "nfev": rec.nfev,
+        "wall_time_s": rec.wall_time_s,
+        "steps": rec.steps,
+        "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3),
+    }
 
 
 def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
@@ -310,29 +404,55 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
     if not av.startswith("available"):
         res.skipped.append(f"{label}: {av}")
         return []
-    pts = [{"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.1}
-           for m in ("RK45", "Radau") for d in (0.05, 0.005) for mu in (0.22,)]
+    pts = [
+        {"map": "integrators", "method": m, "d_sat": d, "mu": mu, "t_end": 0.1}
+        for m in ("RK45", "Radau")
+        for d in (0.05, 0.005)
+        for mu in (0.22,)
+    ]
     rows = ctx.grid(NAME, pts, functools.partial(_dyn_point, design=ctx.design), desc="integrators")
     out = []
     for r in rows:
         p = r["params"]
-        out.append({"method": p["method"], "d_sat_m_s": p["d_sat"], "mu": p["mu"], "t_end_s": p["t_end"],
-                    "converged": bool(r.get("success")), "nfev": r.get("nfev"), "steps": r.get("steps"),
-                    "wall_time_s": r.get("wall_time_s"),
-                    "tip_x_end_mm": r.get("tip_x_end_mm"), "message": r.get("error", "")})
+        out.append(
+            {
+                "method": p["method"],
+                "d_sat_m_s": p["d_sat"],
+                "mu": p["mu"],
+                "t_end_s": p["t_end"],
+                "converged": bool(r.get("success")),
+                "nfev": r.get("nfev"),
+                "steps": r.get("steps"),
+                "wall_time_s": r.get("wall_time_s"),
+                "tip_x_end_mm": r.get("tip_x_end_mm"),
+                "message": r.get("error", ""),
+            }
+        )
     return out
 
 
 # --- the coupled contact: convergence over tension, mu and the hole model ---------------------------
 
+
 def _coupled_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
     from vp_model.loadcase import LoadCase
 
-    r = get_model("vp").solve_static(design, LoadCase({p["rod"]: p["tension_n"]}, gravity_m_s2=p["gravity"]),
-                                     contact="coupled", holes=p["holes"], friction=Friction(mu=p["mu"]))
-    return {"converged": r.converged, "iterations": r.iterations, "residual": r.residual, "message": r.message,
-            "tip_mm": _tip_mm(r), "wall_time_s": r.wall_time_s}
+    r = get_model("vp").solve_static(
+        design,
+        LoadCase({p["rod"]: p["tension_n"]}, gravity_m_s2=p["gravity"]),
+        contact="coupled",
+        holes=p["holes"],
+        friction=Friction(mu=p["mu"]),
+    )
+    return {
+        "converged": r.converged,
+        "iterations": r.iterations,
+        "residual": r.residual,
+        "message": r.message,
+        "tip_mm": _tip_mm(r),
+        "wall_time_s": r.wall_time_s,
+    }
 
 
 def coupled_map(ctx: Context) -> list[dict]:
@@ -343,17 +463,33 @@ def coupled_map(ctx: Context) -> list[dict]:
     tens = [10.0, 30.0, 100.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0]
     holes = ("free",) if ctx.quick else ("free", "tied")
     grav = (9.81,) if ctx.quick else (9.81, 0.0)
-    pts = [{"map": "coupled", "rod": rod, "tension_n": t, "holes": h, "mu": mu, "gravity": g}
-           for rod in ("1-1", "2-2") for h in holes for mu in (0.0, PAPER_MU_ESTIMATE) for g in grav for t in tens]
+    pts = [
+        {"map": "coupled", "rod": rod, "tension_n": t, "holes": h, "mu": mu, "gravity": g}
+        for rod in ("1-1", "2-2")
+        for h in holes
+        for mu in (0.0, PAPER_MU_ESTIMATE)
+        for g in grav
+        for t in tens
+    ]
     rows = ctx.grid(NAME, pts, functools.partial(_coupled_point, design=ctx.design), desc="coupled contact")
     out = []
     for r in rows:
         p = r["params"]
-        out.append({"rod": p["rod"], "tension_n": p["tension_n"], "holes": p["holes"], "mu": p["mu"],
-                    "gravity_m_s2": p["gravity"], "converged": bool(r.get("converged")),
-                    "newton_iterations": r.get("iterations"), "residual": r.get("residual"),
-                    "tip_x_mm": (r.get("tip_mm") or [None])[0] if r.get("converged") else None,
-                    "wall_time_s": r.get("wall_time_s"), "message": r.get("message", r.get("error", ""))})
+        out.append(
+            {
+                "rod": p["rod"],
+                "tension_n": p["tension_n"],
+                "holes": p["holes"],
+                "mu": p["mu"],
+                "gravity_m_s2": p["gravity"],
+                "converged": bool(r.get("converged")),
+                "newton_iterations": r.get("iterations"),
+                "residual": r.get("residual"),
+                "tip_x_mm": (r.get("tip_mm") or [None])[0] if r.get("converged") else None,
+                "wall_time_s": r.get("wall_time_s"),
+                "message": r.get("message", r.get("error", "")),
+            }
+        )
     return out
 
 
@@ -371,8 +507,10 @@ def run(ctx: Context) -> StudyResult:
     if dyn:
         res.tables["integrators"] = dyn
     fails = [t for t, rows in res.tables.items() for r in rows if r.get("converged") is False]
-    res.notes.append(f"{len(fails)} failed points detected and listed (converged = False) across the maps"
-                     + (f": {', '.join(sorted(set(fails)))}" if fails else "."))
+    res.notes.append(
+        f"{len(fails)} failed points detected and listed (converged = False) across the maps"
+        + (f": {', '.join(sorted(set(fails)))}" if fails else ".")
+    )
     bad = [r for r in res.tables["straight_starts"] if r["converged"] and not (r["tip_change_mm"] < 1e-6)]
     if bad:
         res.notes.append(f"{len(bad)} straight starts converged to a different tip (> 1e-6 mm).")

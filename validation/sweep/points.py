@@ -33,8 +33,14 @@ import numpy as np
 from .protocol import ACTUATED_CASES, REFINE_GAIN, TOL_PCT, _ok, load_cases, tip_error_pct
 from .space import PARAMS, build_design, euler_load_n
 
-__all__ = ["POINT_VERSION", "TRIBUTARY_VERSION", "PAPER_REGULARIZATION", "design_point", "tributary_point",
-           "solid_point"]
+__all__ = [
+    "POINT_VERSION",
+    "TRIBUTARY_VERSION",
+    "PAPER_REGULARIZATION",
+    "design_point",
+    "tributary_point",
+    "solid_point",
+]
 
 #: bump when a point function computes something else (keys the cache with the params)
 POINT_VERSION = 2
@@ -55,7 +61,7 @@ def _timed(fn):
             r = fn()
     except KeyboardInterrupt:
         raise
-    except Exception as exc:          # a failure is data
+    except Exception as exc:  # a failure is data
         return None, time.perf_counter() - t0, f"{type(exc).__name__}: {exc}"
     return r, time.perf_counter() - t0, ""
 
@@ -64,8 +70,13 @@ def _static_rec(r, t, err) -> dict:
     if r is None:
         return {"converged": False, "error": err, "wall_time_s": t}
     tip = np.asarray(r.disk_positions_m)[-1]
-    rec = {"converged": bool(r.converged), "wall_time_s": t, "tip_m": tip.tolist(), "dofs": int(r.dofs),
-           "iterations": int(getattr(r, "iterations", 0) or 0)}
+    rec = {
+        "converged": bool(r.converged),
+        "wall_time_s": t,
+        "tip_m": tip.tolist(),
+        "dofs": int(r.dofs),
+        "iterations": int(getattr(r, "iterations", 0) or 0),
+    }
     if not r.converged:
         rec["error"] = f"not converged: {r.message}"[:300]
     return rec
@@ -98,30 +109,34 @@ def design_point(p: dict) -> dict:
     out["zero|rods"] = _static_rec(*_timed(lambda: rods.solve_static(design, g, holes="free")))
     out["beam_modes"] = _modes_rec(*_timed(lambda: beam.solve_modes(design, g, 2)))
     for n in ladder["sag"]:
-        out[f"vp_static_n{n}"] = _static_rec(*_timed(lambda: vp.solve_static(design, g, contact="paper",
-                                                                              subsegments=n)))
+        out[f"vp_static_n{n}"] = _static_rec(
+            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n))
+        )
     for n in ladder["f1"]:
-        out[f"vp_modes_n{n}"] = _modes_rec(*_timed(lambda: vp.solve_modes(design, g, 2, contact="paper",
-                                                                           subsegments=n)))
+        out[f"vp_modes_n{n}"] = _modes_rec(
+            *_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", subsegments=n))
+        )
     for c in ACTUATED_CASES:
         ld = cases[c]
         out[f"{c}|rods"] = _static_rec(*_timed(lambda: rods.solve_static(design, ld, holes="free")))
         fr = Friction(mu=0.0, contact_regularization=PAPER_REGULARIZATION)
-        out[f"{c}|paper_n1"] = _static_rec(*_timed(lambda: vp.solve_static(design, ld, contact="paper", subsegments=1,
-                                                                                  friction=fr)))
+        out[f"{c}|paper_n1"] = _static_rec(
+            *_timed(lambda: vp.solve_static(design, ld, contact="paper", subsegments=1, friction=fr))
+        )
         prev = None
         for n in ladder["coupled"]:
-            rec = _static_rec(*_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled",
-                                                               holes="free")))
+            rec = _static_rec(
+                *_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled", holes="free"))
+            )
             out[f"{c}|coupled_n{n}"] = rec
             e = tip_error_pct(design.length_m, rec, out[f"{c}|rods"])
             if e is not None and e <= p.get("tol_pct", TOL_PCT):
-                break             # the smallest level meeting the tolerance: finer ones are not needed
+                break  # the smallest level meeting the tolerance: finer ones are not needed
             if e is not None and prev is not None and e > REFINE_GAIN * prev:
-                out[f"{c}|coupled_stalled"] = n      # refinement no longer reduces the error
+                out[f"{c}|coupled_stalled"] = n  # refinement no longer reduces the error
                 break
             if e is None and not _ok(out[f"{c}|rods"]):
-                break             # no reference: nothing to climb toward
+                break  # no reference: nothing to climb toward
             prev = e
     return out
 
@@ -148,8 +163,9 @@ def tributary_point(p: dict) -> dict:
     out = {}
     g = cases["zero"]
     for n in (1, 4):
-        out[f"vp_static_n{n}"] = _static_rec(*_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n,
-                                                                                    lumping=lp)))
+        out[f"vp_static_n{n}"] = _static_rec(
+            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n, lumping=lp))
+        )
     out["vp_modes_n1"] = _modes_rec(*_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", lumping=lp)))
     refs = p.get("ref_tips") or {}
     for c in ACTUATED_CASES:
@@ -157,8 +173,9 @@ def tributary_point(p: dict) -> dict:
         ref = {"converged": True, "tip_m": refs[c]} if refs.get(c) is not None else None
         prev = None
         for n in p.get("ladder", (1,)):
-            rec = _static_rec(*_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled",
-                                                               holes="free", lumping=lp)))
+            rec = _static_rec(
+                *_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled", holes="free", lumping=lp))
+            )
             out[f"{c}|coupled_n{n}"] = rec
             e = tip_error_pct(design.length_m, rec, ref) if ref else None
             if e is None or e <= p.get("tol_pct", TOL_PCT) or (prev is not None and e > REFINE_GAIN * prev):
@@ -174,5 +191,7 @@ def solid_point(p: dict) -> dict:
     design = build_design({k: p[k] for k in PARAMS})
     solid = get_model("solid")
     g = load_cases(design, p["tension_fraction"])["zero"]
-    return {"solid_static": _static_rec(*_timed(lambda: solid.solve_static(design, g))),
-            "solid_modes": _modes_rec(*_timed(lambda: solid.solve_modes(design, g, 2)))}
+    return {
+        "solid_static": _static_rec(*_timed(lambda: solid.solve_static(design, g))),
+        "solid_modes": _modes_rec(*_timed(lambda: solid.solve_modes(design, g, 2))),
+    }

@@ -22,8 +22,16 @@ import numpy as np
 
 from .space import euler_load_n
 
-__all__ = ["LADDER", "QUICK_LADDER", "ACTUATED_CASES", "TOL_PCT", "REFINE_GAIN", "distal_rod", "load_cases",
-           "tip_error_pct"]
+__all__ = [
+    "LADDER",
+    "QUICK_LADDER",
+    "ACTUATED_CASES",
+    "TOL_PCT",
+    "REFINE_GAIN",
+    "distal_rod",
+    "load_cases",
+    "tip_error_pct",
+]
 
 #: the subsegment ladders (tip sag, f1, actuated coupled) of the full and the quick run.  The
 #: coupled ladder is climbed per case only while the coarser level misses TOL_PCT against the
@@ -55,10 +63,12 @@ def load_cases(design, tau: float) -> dict:
 
     t = tau * euler_load_n(design)
     dist = distal_rod(design)
-    return {"zero": LoadCase(tensions_n={}, name="zero"),
-            "proximal": LoadCase(tensions_n={"1-1": t}, name="proximal"),
-            "distal": LoadCase(tensions_n={dist: t}, name="distal"),
-            "mixed": LoadCase(tensions_n={"1-1": t, dist: t / 3.0}, name="mixed")}
+    return {
+        "zero": LoadCase(tensions_n={}, name="zero"),
+        "proximal": LoadCase(tensions_n={"1-1": t}, name="proximal"),
+        "distal": LoadCase(tensions_n={dist: t}, name="distal"),
+        "mixed": LoadCase(tensions_n={"1-1": t, dist: t / 3.0}, name="mixed"),
+    }
 
 
 def _ok(rec) -> bool:

@@ -56,9 +56,18 @@ DEFAULT_DESIGNS = 300
 DEFAULT_SOLID = 2
 
 
-def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: list[dict] | None = None,
-              solid: int | None = None, seed: int = SEED, point_fn=None, cached_only: bool = False,
-              tributary: bool | None = None) -> SweepResult:
+def run_sweep(
+    runner,
+    n: int | None = None,
+    *,
+    quick: bool = False,
+    explicit: list[dict] | None = None,
+    solid: int | None = None,
+    seed: int = SEED,
+    point_fn=None,
+    cached_only: bool = False,
+    tributary: bool | None = None,
+) -> SweepResult:
     """Plan (validate every design first), then run the grid through ``runner`` (a
     :class:`~validation.execution.runner.GridRunner`; resumable from its cache).
 
@@ -69,11 +78,15 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     when quick or cached-only).  ``cached_only``: use only the designs whose points are in the
     cache (an interrupted run's), computing none of the main grid."""
     t0 = time.perf_counter()
-    plan = plan_sweep(n if n is not None else default_design_count(quick), explicit, seed,
-                      max_disks=QUICK_MAX_DISKS if quick else None)
+    plan = plan_sweep(
+        n if n is not None else default_design_count(quick),
+        explicit,
+        seed,
+        max_disks=QUICK_MAX_DISKS if quick else None,
+    )
     ladder = QUICK_LADDER if quick else LADDER
     points = [{"v": POINT_VERSION, **d, "ladder": {k: list(v) for k, v in ladder.items()}} for d in plan.designs]
-    if cached_only:          # chart what an interrupted run finished, computing nothing
+    if cached_only:  # chart what an interrupted run finished, computing nothing
         points = [q for q in points if (runner.path(NAME, q) or _Missing()).exists()]
         plan.designs = [d for d in plan.designs if any(q["id"] == d["id"] for q in points)]
     recs = runner.run(NAME, points, point_fn or design_point, desc="design sweep")
@@ -84,9 +97,13 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
     if k > 0 and point_fn is None:
         # the designs nearest the prototype's size first: the solid mesh grows with the robot
         order = sorted(points, key=lambda q: q["n_segments"] * q["disks_per_segment"])[:k]
-        srecs = runner.run(NAME + "_solid", [{"v": POINT_VERSION, "solid": True, **{kk: q[kk] for kk in
-                                              ("id", *PARAMS)}} for q in order], solid_point,
-                           desc="solid subset", serial=True)
+        srecs = runner.run(
+            NAME + "_solid",
+            [{"v": POINT_VERSION, "solid": True, **{kk: q[kk] for kk in ("id", *PARAMS)}} for q in order],
+            solid_point,
+            desc="solid subset",
+            serial=True,
+        )
         computed += runner.computed
         loaded += runner.loaded
         for q, r in zip(order, srecs):
@@ -94,16 +111,33 @@ def run_sweep(runner, n: int | None = None, *, quick: bool = False, explicit: li
             solid_ids.append(q["id"])
     trib_recs: dict = {}
     if (not quick and point_fn is None if tributary is None else tributary) and points:
+
         def ref_tips(r):
             return {c: (r[f"{c}|rods"]["tip_m"] if _ok(r.get(f"{c}|rods")) else None) for c in ACTUATED_CASES}
 
-        tq = [{"v": TRIBUTARY_VERSION, "tributary": True, **{kk: q[kk] for kk in ("id", *PARAMS)},
-               "ladder": list(ladder["coupled"]), "ref_tips": ref_tips(r)} for q, r in zip(points, recs)]
+        tq = [
+            {
+                "v": TRIBUTARY_VERSION,
+                "tributary": True,
+                **{kk: q[kk] for kk in ("id", *PARAMS)},
+                "ladder": list(ladder["coupled"]),
+                "ref_tips": ref_tips(r),
+            }
+            for q, r in zip(points, recs)
+        ]
         trs = runner.run(NAME + "_tributary", tq, tributary_point, desc="VP tributary lumping")
         computed += runner.computed
         loaded += runner.loaded
         trib_recs = {q["id"]: r for q, r in zip(points, trs)}
     rows = [design_row(q, r, solid_recs.get(q["id"]), trib=trib_recs.get(q["id"])) for q, r in zip(points, recs)]
-    return SweepResult(plan=plan, rows=rows, records=recs, computed=computed, loaded=loaded,
-                       wall_time_s=time.perf_counter() - t0, ladder=ladder, solid_ids=solid_ids,
-                       serial_grids=list(getattr(runner, "serial_grids", [])))
+    return SweepResult(
+        plan=plan,
+        rows=rows,
+        records=recs,
+        computed=computed,
+        loaded=loaded,
+        wall_time_s=time.perf_counter() - t0,
+        ladder=ladder,
+        solid_ids=solid_ids,
+        serial_grids=list(getattr(runner, "serial_grids", [])),
+    )

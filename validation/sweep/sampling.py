@@ -88,8 +88,11 @@ def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None, max_d
         try:
             design_from_params(p)
             if max_disks is not None and p["n_segments"] * p["disks_per_segment"] > max_disks:
-                raise InputError(f"{p['n_segments'] * p['disks_per_segment']} disks: the quick run keeps designs of "
-                                 f"at most {max_disks}", field="disks_per_segment")
+                raise InputError(
+                    f"{p['n_segments'] * p['disks_per_segment']} disks: the quick run keeps designs of "
+                    f"at most {max_disks}",
+                    field="disks_per_segment",
+                )
         except InputError as exc:
             plan.dropped.append((f"d{i:04d}", p, str(exc), exc.field))
             continue
@@ -99,8 +102,9 @@ def sample_designs(n: int, seed: int = SEED, max_draws: int | None = None, max_d
     return plan
 
 
-def plan_sweep(n: int | None = None, explicit: list[dict] | None = None, seed: int = SEED,
-               max_disks: int | None = None) -> SweepPlan:
+def plan_sweep(
+    n: int | None = None, explicit: list[dict] | None = None, seed: int = SEED, max_disks: int | None = None
+) -> SweepPlan:
     """Sampled designs, or the ``explicit`` list (each refused with an :class:`InputError` naming
     the design and the parameter if impossible: nothing is submitted)."""
     if explicit is None:

@@ -44,10 +44,27 @@ import numpy as np
 
 from vp_model.results import InputError
 
-__all__ = ["SPACE", "PARAMS", "GROUPS", "HOLE_CLEARANCE_M", "DISK_MARGIN_M", "DISK_THICKNESS_M", "MAX_SAG_RATIO",
-           "MAX_DISKS", "MAX_BEND_RAD", "PROVENANCE_PREFIX", "euler_load_n", "bend_estimate_rad",
-           "sag_ratio_estimate", "build_design", "design_from_params", "prototype_params", "params_of_design",
-           "out_of_range", "groups"]
+__all__ = [
+    "SPACE",
+    "PARAMS",
+    "GROUPS",
+    "HOLE_CLEARANCE_M",
+    "DISK_MARGIN_M",
+    "DISK_THICKNESS_M",
+    "MAX_SAG_RATIO",
+    "MAX_DISKS",
+    "MAX_BEND_RAD",
+    "PROVENANCE_PREFIX",
+    "euler_load_n",
+    "bend_estimate_rad",
+    "sag_ratio_estimate",
+    "build_design",
+    "design_from_params",
+    "prototype_params",
+    "params_of_design",
+    "out_of_range",
+    "groups",
+]
 
 #: parameter -> (low, high, kind); kind "int" (inclusive), "lin" or "log" (uniform in log)
 SPACE: dict[str, tuple[float, float, str]] = {
@@ -78,18 +95,21 @@ PROVENANCE_PREFIX = "validation.studies.design_sweep: "
 
 def _check_param(name: str, value) -> float:
     if name not in SPACE:
-        raise InputError(f"unknown design parameter {name!r}; the sweep's parameters: {', '.join(PARAMS)}",
-                         field=name)
+        raise InputError(f"unknown design parameter {name!r}; the sweep's parameters: {', '.join(PARAMS)}", field=name)
     lo, hi, kind = SPACE[name]
     if kind == "int":
         if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)):
             raise InputError(f"design parameter {name} must be an integer in {lo}..{hi}, got {value!r}", field=name)
-    elif not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool) \
-            or not math.isfinite(value):
+    elif (
+        not isinstance(value, (int, float, np.integer, np.floating))
+        or isinstance(value, bool)
+        or not math.isfinite(value)
+    ):
         raise InputError(f"design parameter {name} must be a finite number, got {value!r}", field=name)
     if not (lo <= value <= hi):
-        raise InputError(f"design parameter {name} = {value!r} lies outside the sweep's range [{lo:g}, {hi:g}]",
-                         field=name)
+        raise InputError(
+            f"design parameter {name} = {value!r} lies outside the sweep's range [{lo:g}, {hi:g}]", field=name
+        )
     return int(value) if kind == "int" else float(value)
 
 
@@ -97,7 +117,7 @@ def euler_load_n(design) -> float:
     """T_E = pi^2 E_c J_c / (4 L_0^2) (N): the clamped-free Euler load of segment 1's core over
     one disk spacing L_0."""
     seg = design.segments[0]
-    return math.pi ** 2 * seg.core.bending_stiffness_n_m2 / (4.0 * seg.disk_spacing_m ** 2)
+    return math.pi**2 * seg.core.bending_stiffness_n_m2 / (4.0 * seg.disk_spacing_m**2)
 
 
 def bend_estimate_rad(design, tension_n: float) -> float:
@@ -108,8 +128,9 @@ def bend_estimate_rad(design, tension_n: float) -> float:
     for last in {1, design.n_segments}:
         th = 0.0
         for s, seg in enumerate(design.segments[:last], start=1):
-            ej = seg.core.bending_stiffness_n_m2 + sum(r.wire.bending_stiffness_n_m2 for r in design.rods
-                                                       if r.segment >= s)
+            ej = seg.core.bending_stiffness_n_m2 + sum(
+                r.wire.bending_stiffness_n_m2 for r in design.rods if r.segment >= s
+            )
             th += tension_n * design.segments[last - 1].hole_radius_m * seg.length_m / ej
         best = max(best, th)
     return best
@@ -124,11 +145,12 @@ def sag_ratio_estimate(design, gravity: float = 9.81) -> float:
     mass, _ = disk_rigid_bodies(design)
     L = design.length_m
     seg0 = design.segments[0]
-    wire_mass = seg0.core.line_density_kg_m * L + sum(r.wire.line_density_kg_m * design.disk_arc_lengths_m[
-        r.termination_disk - 1] for r in design.rods)
+    wire_mass = seg0.core.line_density_kg_m * L + sum(
+        r.wire.line_density_kg_m * design.disk_arc_lengths_m[r.termination_disk - 1] for r in design.rods
+    )
     q = (float(mass.sum()) + wire_mass) * gravity / L
     ej = seg0.core.bending_stiffness_n_m2 + sum(r.wire.bending_stiffness_n_m2 for r in design.rods)
-    return q * L ** 3 / (8.0 * ej)
+    return q * L**3 / (8.0 * ej)
 
 
 def build_design(p: dict):
@@ -138,12 +160,26 @@ def build_design(p: dict):
     core = Wire(diameter_m=p["core_diameter_m"], material=STEEL_A228)
     rod = Wire(diameter_m=p["rod_diameter_m"], material=STEEL_A228)
     r_h = p["hole_radius_m"]
-    disk = Disk(diameter_m=2.0 * (r_h + DISK_MARGIN_M), thickness_m=DISK_THICKNESS_M, material=ABS,
-                hole_diameter_m=p["rod_diameter_m"] + HOLE_CLEARANCE_M)
-    seg = Segment(n_disks=p["disks_per_segment"], disk_spacing_m=p["spacing_m"], core=core, rod=rod, disk=disk,
-                  n_rods=3, hole_radius_m=r_h)
-    return RobotDesign(segments=(seg,) * p["n_segments"], name="sweep design",
-                       provenance=PROVENANCE_PREFIX + ", ".join(f"{k}={p[k]:.6g}" for k in PARAMS))
+    disk = Disk(
+        diameter_m=2.0 * (r_h + DISK_MARGIN_M),
+        thickness_m=DISK_THICKNESS_M,
+        material=ABS,
+        hole_diameter_m=p["rod_diameter_m"] + HOLE_CLEARANCE_M,
+    )
+    seg = Segment(
+        n_disks=p["disks_per_segment"],
+        disk_spacing_m=p["spacing_m"],
+        core=core,
+        rod=rod,
+        disk=disk,
+        n_rods=3,
+        hole_radius_m=r_h,
+    )
+    return RobotDesign(
+        segments=(seg,) * p["n_segments"],
+        name="sweep design",
+        provenance=PROVENANCE_PREFIX + ", ".join(f"{k}={p[k]:.6g}" for k in PARAMS),
+    )
 
 
 def design_from_params(params: dict):
@@ -157,8 +193,10 @@ def design_from_params(params: dict):
         raise InputError(f"design parameters missing: {', '.join(missing)}", field=missing[0])
     extra = sorted(set(params) - set(PARAMS))
     if extra:
-        raise InputError(f"unknown design parameter(s) {', '.join(extra)}; the sweep's parameters: "
-                         f"{', '.join(PARAMS)}", field=extra[0])
+        raise InputError(
+            f"unknown design parameter(s) {', '.join(extra)}; the sweep's parameters: {', '.join(PARAMS)}",
+            field=extra[0],
+        )
     p = {k: _check_param(k, params[k]) for k in PARAMS}
     try:
         design = build_design(p)
@@ -167,18 +205,26 @@ def design_from_params(params: dict):
     except ValueError as exc:
         raise InputError(f"impossible design ({exc})", field="rod_diameter_m") from None
     if design.n_disks > MAX_DISKS:
-        raise InputError(f"{design.n_disks} disks (n_segments x disks_per_segment) exceed the sweep's "
-                         f"{MAX_DISKS}", field="disks_per_segment")
+        raise InputError(
+            f"{design.n_disks} disks (n_segments x disks_per_segment) exceed the sweep's {MAX_DISKS}",
+            field="disks_per_segment",
+        )
     sag = sag_ratio_estimate(design)
     if sag > MAX_SAG_RATIO:
-        raise InputError(f"the robot cannot hold itself up: linear gravity-sag estimate {sag:.2f} of its length "
-                         f"{design.length_m * 1e3:.0f} mm exceeds {MAX_SAG_RATIO:g} (shorter spacing, fewer disks "
-                         "or thicker wires)", field="spacing_m")
+        raise InputError(
+            f"the robot cannot hold itself up: linear gravity-sag estimate {sag:.2f} of its length "
+            f"{design.length_m * 1e3:.0f} mm exceeds {MAX_SAG_RATIO:g} (shorter spacing, fewer disks "
+            "or thicker wires)",
+            field="spacing_m",
+        )
     bend = bend_estimate_rad(design, p["tension_fraction"] * euler_load_n(design))
     if bend > MAX_BEND_RAD:
-        raise InputError(f"tension_fraction {p['tension_fraction']:.3g} bends the robot by an estimated "
-                         f"{math.degrees(bend):.0f} deg (> {math.degrees(MAX_BEND_RAD):.0f} deg: disks would "
-                         "collide, which no model here includes)", field="tension_fraction")
+        raise InputError(
+            f"tension_fraction {p['tension_fraction']:.3g} bends the robot by an estimated "
+            f"{math.degrees(bend):.0f} deg (> {math.degrees(MAX_BEND_RAD):.0f} deg: disks would "
+            "collide, which no model here includes)",
+            field="tension_fraction",
+        )
     return design
 
 
@@ -187,9 +233,15 @@ def prototype_params() -> dict:
     from vp_model.design import prototype
 
     d = prototype()
-    return {"n_segments": 2, "disks_per_segment": 4, "spacing_m": 0.030, "hole_radius_m": 0.0125,
-            "core_diameter_m": 1.04e-3, "rod_diameter_m": 1.04e-3,
-            "tension_fraction": round(30.0 / euler_load_n(d), 6)}      # 0.906: the paper's 30 N
+    return {
+        "n_segments": 2,
+        "disks_per_segment": 4,
+        "spacing_m": 0.030,
+        "hole_radius_m": 0.0125,
+        "core_diameter_m": 1.04e-3,
+        "rod_diameter_m": 1.04e-3,
+        "tension_fraction": round(30.0 / euler_load_n(d), 6),
+    }  # 0.906: the paper's 30 N
 
 
 def params_of_design(design, tension_n: float | None = None) -> tuple[dict, list[str]]:
@@ -199,29 +251,43 @@ def params_of_design(design, tension_n: float | None = None) -> tuple[dict, list
     segs = design.segments
     s0 = segs[0]
     notes = []
-    for name, get in (("disks_per_segment", lambda s: s.n_disks), ("spacing_m", lambda s: s.disk_spacing_m),
-                      ("hole_radius_m", lambda s: s.hole_radius_m), ("core_diameter_m", lambda s: s.core.diameter_m),
-                      ("rod_diameter_m", lambda s: s.rod.diameter_m), ("n_rods", lambda s: s.n_rods)):
+    for name, get in (
+        ("disks_per_segment", lambda s: s.n_disks),
+        ("spacing_m", lambda s: s.disk_spacing_m),
+        ("hole_radius_m", lambda s: s.hole_radius_m),
+        ("core_diameter_m", lambda s: s.core.diameter_m),
+        ("rod_diameter_m", lambda s: s.rod.diameter_m),
+        ("n_rods", lambda s: s.n_rods),
+    ):
         vals = {round(float(get(s)), 12) for s in segs}
         if len(vals) > 1:
-            notes.append(f"segments differ in {name} ({', '.join(f'{v:g}' for v in sorted(vals))}); the sweep's "
-                         "segments are identical (segment 1's value used)")
+            notes.append(
+                f"segments differ in {name} ({', '.join(f'{v:g}' for v in sorted(vals))}); the sweep's "
+                "segments are identical (segment 1's value used)"
+            )
     if s0.n_rods != 3:
         notes.append(f"{s0.n_rods} rods per segment (the sweep has 3)")
     if s0.disk is None:
         notes.append("no disks (the sweep's designs have disks)")
     else:
         if abs(s0.disk.radius_m - (s0.hole_radius_m + DISK_MARGIN_M)) > 1e-3:
-            notes.append(f"disk radius {s0.disk.radius_m * 1e3:.1f} mm (the sweep's disks are hole radius + "
-                         f"{DISK_MARGIN_M * 1e3:g} mm = {(s0.hole_radius_m + DISK_MARGIN_M) * 1e3:.1f} mm)")
+            notes.append(
+                f"disk radius {s0.disk.radius_m * 1e3:.1f} mm (the sweep's disks are hole radius + "
+                f"{DISK_MARGIN_M * 1e3:g} mm = {(s0.hole_radius_m + DISK_MARGIN_M) * 1e3:.1f} mm)"
+            )
     from vp_model.design import STEEL_A228
 
     if abs(s0.core.material.youngs_modulus_pa - STEEL_A228.youngs_modulus_pa) > 1e-6 * STEEL_A228.youngs_modulus_pa:
         notes.append(f"core E = {s0.core.material.youngs_modulus_pa:.3g} Pa (the sweep's wires are steel, 2.1e11 Pa)")
-    p = {"n_segments": len(segs), "disks_per_segment": s0.n_disks, "spacing_m": s0.disk_spacing_m,
-         "hole_radius_m": s0.hole_radius_m, "core_diameter_m": s0.core.diameter_m,
-         "rod_diameter_m": s0.rod.diameter_m,
-         "tension_fraction": (tension_n / euler_load_n(design)) if tension_n else 0.0}
+    p = {
+        "n_segments": len(segs),
+        "disks_per_segment": s0.n_disks,
+        "spacing_m": s0.disk_spacing_m,
+        "hole_radius_m": s0.hole_radius_m,
+        "core_diameter_m": s0.core.diameter_m,
+        "rod_diameter_m": s0.rod.diameter_m,
+        "tension_fraction": (tension_n / euler_load_n(design)) if tension_n else 0.0,
+    }
     return p, notes
 
 
@@ -233,7 +299,7 @@ def out_of_range(params: dict) -> list[str]:
         if v is None:
             continue
         if k == "tension_fraction" and v == 0:
-            continue          # zero actuation: the gravity outputs do not depend on tau
+            continue  # zero actuation: the gravity outputs do not depend on tau
         if not (lo <= v <= hi):
             out.append(f"{k} = {v:.4g} outside the sweep's [{lo:g}, {hi:g}]")
     return out
@@ -251,21 +317,36 @@ def groups(p: dict, design=None) -> dict:
     ``sag/theta`` gravity against actuation: sag/L over theta (large where the tip moves
     mostly by gravity, so that the VP's gravity error dominates the actuated tip's)."""
     d_c, d_r = p["core_diameter_m"], p["rod_diameter_m"]
-    N, nd, L0, r_h, tau = p["n_segments"], p["disks_per_segment"], p["spacing_m"], p["hole_radius_m"], \
-        p["tension_fraction"]
+    N, nd, L0, r_h, tau = (
+        p["n_segments"],
+        p["disks_per_segment"],
+        p["spacing_m"],
+        p["hole_radius_m"],
+        p["tension_fraction"],
+    )
     E = 2.1e11
-    jc, jr = math.pi * d_c ** 4 / 64, math.pi * d_r ** 4 / 64
+    jc, jr = math.pi * d_c**4 / 64, math.pi * d_r**4 / 64
     L = N * nd * L0
-    te = math.pi ** 2 * E * jc / (4 * L0 ** 2)
+    te = math.pi**2 * E * jc / (4 * L0**2)
     th_sp = tau * te * r_h * L0 / (E * (jc + 3 * N * jr))
     try:
         sag = sag_ratio_estimate(design if design is not None else build_design(p))
     except ValueError:
         sag = float("nan")
     th = th_sp * nd
-    return {"L0/r_h": L0 / r_h, "tau": tau, "n_d": nd, "N": N, "d_r/d_c": d_r / d_c, "L/r_h": L / r_h,
-            "theta_sp": th_sp, "theta": th, "L_mm": L * 1e3, "sag/L": sag,
-            "sag/theta": sag / th if th > 0 else float("inf")}
+    return {
+        "L0/r_h": L0 / r_h,
+        "tau": tau,
+        "n_d": nd,
+        "N": N,
+        "d_r/d_c": d_r / d_c,
+        "L/r_h": L / r_h,
+        "theta_sp": th_sp,
+        "theta": th,
+        "L_mm": L * 1e3,
+        "sag/L": sag,
+        "sag/theta": sag / th if th > 0 else float("inf"),
+    }
 
 
 GROUPS = ("L0/r_h", "tau", "n_d", "N", "d_r/d_c", "L/r_h", "theta_sp", "theta", "L_mm", "sag/L", "sag/theta")

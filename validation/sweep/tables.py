@@ -23,7 +23,7 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
     """One design's row of the map: groups, errors (%) of every variant, min subsegments, times."""
     L = p["n_segments"] * p["disks_per_segment"] * p["spacing_m"]
     row = {"id": p["id"], **{k: p[k] for k in PARAMS}, **groups(p)}
-    if "error" in rec and "beam_static" not in rec:            # the point function itself failed
+    if "error" in rec and "beam_static" not in rec:  # the point function itself failed
         row["point_error"] = rec["error"]
         return row
     ladder = p["ladder"]
@@ -50,8 +50,9 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
     row["rods_failed_cases"] = ",".join(c for c in ACTUATED_CASES if not _ok(rec.get(f"{c}|rods")))
     for c in ACTUATED_CASES:
         ref = rec.get(f"{c}|rods")
-        row[f"{c}_ref_deflection_mm"] = (float(np.linalg.norm(np.asarray(ref["tip_m"]) - [0, 0, L])) * 1e3
-                                         if _ok(ref) else None)
+        row[f"{c}_ref_deflection_mm"] = (
+            float(np.linalg.norm(np.asarray(ref["tip_m"]) - [0, 0, L])) * 1e3 if _ok(ref) else None
+        )
         for v in variants:
             row[f"{c}|{v}_pct"] = tip_error_pct(L, rec.get(f"{c}|{v}"), ref)
     for v in variants:
@@ -68,27 +69,49 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
     if ref_ok:
         need: list = []
         for c in ACTUATED_CASES:
-            ok_n = [n for n in ladder["coupled"] if row.get(f"{c}|coupled_n{n}_pct") is not None
-                    and row[f"{c}|coupled_n{n}_pct"] <= tol]
+            ok_n = [
+                n
+                for n in ladder["coupled"]
+                if row.get(f"{c}|coupled_n{n}_pct") is not None and row[f"{c}|coupled_n{n}_pct"] <= tol
+            ]
             need.append(min(ok_n) if ok_n else None)
             row[f"{c}_min_n_coupled"] = need[-1]
         row["min_n_coupled"] = None if any(x is None for x in need) else max(need)
         row["coupled_stalled"] = ",".join(c for c in ACTUATED_CASES if f"{c}|coupled_stalled" in rec)
         # the finest level computed in every case: its worst error (the best the ladder did)
-        row["act_coupled_best_pct"] = max((min((row[f"{c}|coupled_n{n}_pct"] for n in ladder["coupled"]
-                                                if row.get(f"{c}|coupled_n{n}_pct") is not None), default=math.inf)
-                                           for c in ACTUATED_CASES), default=None)
-    row["min_n_sag"] = next((n for n in ladder["sag"] if row[f"sag_n{n}_pct"] is not None
-                             and row[f"sag_n{n}_pct"] <= tol), None)
+        row["act_coupled_best_pct"] = max(
+            (
+                min(
+                    (
+                        row[f"{c}|coupled_n{n}_pct"]
+                        for n in ladder["coupled"]
+                        if row.get(f"{c}|coupled_n{n}_pct") is not None
+                    ),
+                    default=math.inf,
+                )
+                for c in ACTUATED_CASES
+            ),
+            default=None,
+        )
+    row["min_n_sag"] = next(
+        (n for n in ladder["sag"] if row[f"sag_n{n}_pct"] is not None and row[f"sag_n{n}_pct"] <= tol), None
+    )
     # times (s) and speed ratios (reference / VP at n = 1)
     t_rods = sum(rec[f"{c}|rods"]["wall_time_s"] for c in ACTUATED_CASES if f"{c}|rods" in rec)
     t_cpl = sum(rec[f"{c}|coupled_n1"]["wall_time_s"] for c in ACTUATED_CASES if f"{c}|coupled_n1" in rec)
     t_pap = sum(rec[f"{c}|paper_n1"]["wall_time_s"] for c in ACTUATED_CASES if f"{c}|paper_n1" in rec)
-    row.update({"time_rods_s": t_rods, "time_coupled_n1_s": t_cpl, "time_paper_n1_s": t_pap,
-                "time_beam_static_s": (bs or {}).get("wall_time_s"), "time_beam_modes_s": (bm or {}).get("wall_time_s"),
-                "time_vp_static_n1_s": (rec.get("vp_static_n1") or {}).get("wall_time_s"),
-                "time_vp_modes_n1_s": (rec.get("vp_modes_n1") or {}).get("wall_time_s"),
-                "time_point_s": rec.get("point_wall_time_s")})
+    row.update(
+        {
+            "time_rods_s": t_rods,
+            "time_coupled_n1_s": t_cpl,
+            "time_paper_n1_s": t_pap,
+            "time_beam_static_s": (bs or {}).get("wall_time_s"),
+            "time_beam_modes_s": (bm or {}).get("wall_time_s"),
+            "time_vp_static_n1_s": (rec.get("vp_static_n1") or {}).get("wall_time_s"),
+            "time_vp_modes_n1_s": (rec.get("vp_modes_n1") or {}).get("wall_time_s"),
+            "time_point_s": rec.get("point_wall_time_s"),
+        }
+    )
     row["speed_ratio_actuated"] = t_rods / t_cpl if t_cpl > 0 else None
     row["speed_ratio_paper"] = t_rods / t_pap if t_pap > 0 else None
     vs, vm = row["time_vp_static_n1_s"], row["time_vp_modes_n1_s"]
@@ -106,8 +129,11 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
             row[f"{c}|trib_coupled_n1_pct"] = e
         need = []
         for c in ACTUATED_CASES:
-            ok_n = [n for n in ladder["coupled"] if (e := tip_error_pct(L, trib.get(f"{c}|coupled_n{n}"),
-                                                                     rec.get(f"{c}|rods"))) is not None and e <= tol]
+            ok_n = [
+                n
+                for n in ladder["coupled"]
+                if (e := tip_error_pct(L, trib.get(f"{c}|coupled_n{n}"), rec.get(f"{c}|rods"))) is not None and e <= tol
+            ]
             need.append(min(ok_n) if ok_n else None)
         row["min_n_trib"] = None if (not ref_ok or any(x is None for x in need)) else max(need)
         row["trib_coupled_failed"] = any(not _ok(trib.get(f"{c}|coupled_n1")) for c in ACTUATED_CASES)
@@ -120,10 +146,14 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
         row["solid_sag_mm"] = (float(np.linalg.norm(np.asarray(ss["tip_m"]) - [0, 0, L])) * 1e3) if _ok(ss) else None
         row["solid_f1_hz"] = sm.get("f1_hz") if _ok(sm) else None
         row["beam_vs_solid_sag_pct"] = tip_error_pct(L, bs, ss)
-        row["beam_vs_solid_f1_pct"] = (abs(bm["f1_hz"] - sm["f1_hz"]) / sm["f1_hz"] * 100
-                                       if _ok(bm) and _ok(sm) else None)
+        row["beam_vs_solid_f1_pct"] = (
+            abs(bm["f1_hz"] - sm["f1_hz"]) / sm["f1_hz"] * 100 if _ok(bm) and _ok(sm) else None
+        )
         row["vp_vs_solid_sag_pct"] = tip_error_pct(L, rec.get("vp_static_n1"), ss)
-        row["vp_vs_solid_f1_pct"] = (abs(rec["vp_modes_n1"]["f1_hz"] - sm["f1_hz"]) / sm["f1_hz"] * 100
-                                     if _ok(rec.get("vp_modes_n1")) and _ok(sm) else None)
+        row["vp_vs_solid_f1_pct"] = (
+            abs(rec["vp_modes_n1"]["f1_hz"] - sm["f1_hz"]) / sm["f1_hz"] * 100
+            if _ok(rec.get("vp_modes_n1")) and _ok(sm)
+            else None
+        )
         row["time_solid_s"] = ((ss or {}).get("wall_time_s") or 0) + ((sm or {}).get("wall_time_s") or 0)
     return row

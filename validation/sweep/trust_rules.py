@@ -99,8 +99,18 @@ def wilson_lower(k, n, z: float = 1.96):
         return np.where(n > 0, (c - r) / den, 0.0)
 
 
-def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float = 0.95,
-             min_support: int | None = None, n_q: int = 24, max_conditions: int = 2, wilson: bool = False) -> Rule:
+def fit_rule(
+    target: str,
+    claim: str,
+    X: dict,
+    y,
+    features,
+    min_precision: float = 0.95,
+    min_support: int | None = None,
+    n_q: int = 24,
+    max_conditions: int = 2,
+    wilson: bool = False,
+) -> Rule:
     """The largest region (by training support) of <= ``max_conditions`` thresholds whose
     training precision (``wilson``: its 95 % Wilson lower bound) is >= ``min_precision``."""
     y = np.asarray(y, dtype=bool)
@@ -112,7 +122,7 @@ def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float
     if n == 0 or not cands:
         base.note = "no training designs"
         return base
-    C = np.array([rule_mask([c], X) for c in cands], dtype=np.float64)      # (k, n)
+    C = np.array([rule_mask([c], X) for c in cands], dtype=np.float64)  # (k, n)
     yf = y.astype(np.float64)
     best = None
 
@@ -131,8 +141,8 @@ def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float
     for i, c in enumerate(cands):
         consider([c], int(sup1[i]), int(tp1[i]))
     if max_conditions >= 2:
-        S = C @ C.T                           # pair supports
-        TP = (C * yf) @ C.T                   # pair true positives
+        S = C @ C.T  # pair supports
+        TP = (C * yf) @ C.T  # pair true positives
         feat = np.array([c[0] for c in cands])
         with np.errstate(divide="ignore", invalid="ignore"):
             prec = wilson_lower(TP, S) if wilson else np.where(S > 0, TP / S, 0.0)
@@ -141,8 +151,10 @@ def fit_rule(target: str, claim: str, X: dict, y, features, min_precision: float
         for i, j in zip(ii, jj):
             consider([cands[i], cands[j]], int(S[i, j]), int(TP[i, j]))
     if best is None:
-        base.note = (f"no region of <= {max_conditions} thresholds holds >= {min_support} training designs at "
-                     f"{'a Wilson lower bound of ' if wilson else ''}precision >= {min_precision:g}")
+        base.note = (
+            f"no region of <= {max_conditions} thresholds holds >= {min_support} training designs at "
+            f"{'a Wilson lower bound of ' if wilson else ''}precision >= {min_precision:g}"
+        )
         return base
     _, conds, sup, tp = best
     conds = sorted(conds)

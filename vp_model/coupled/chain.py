@@ -65,7 +65,7 @@ def arc_chain(b, g, h, p0) -> ArcChain:
     dp_h = R_loc[..., :, 2]
     zero = np.zeros_like(b)
     w_h = np.stack([-g, b, zero], -1)
-    dp = np.concatenate([dp_loc, dp_h[..., None, :]], -2)          # (..., A, 3, 3)
+    dp = np.concatenate([dp_loc, dp_h[..., None, :]], -2)  # (..., A, 3, 3)
     wl = np.concatenate([w_loc, w_h[..., None, :]], -2)
     A = b.shape[-1]
     dtype = np.result_type(b, g, h, p0, float)
@@ -139,8 +139,10 @@ def planar_chain(b, h, x0, z0=0.0) -> PlanarChain:
 
 def planar_chain_forces(ch: PlanarChain, Fx, Fz, My):
     """(Q_beta, Q_h) (..., A) of forces (Fx, Fz) and moments My about y (..., A) at the arc ends."""
+
     def suffix(v):
         return np.flip(np.cumsum(np.flip(v, -1), -1), -1)
+
     Fxs, Fzs = suffix(Fx), suffix(Fz)
     # sum_{i >= m} My_i + ((p_i - p_m) x F_i)_y,  (a x b)_y = a_z b_x - a_x b_z
     Ms = suffix(My + ch.z * Fx - ch.x * Fz) - (ch.z * Fxs - ch.x * Fzs)

@@ -68,12 +68,12 @@ class CondensedRods:
         self.chord_rate = 0.99
         self._tkey = None
         self._rod_row = None
-        self._conc = (None, None)       # (q bytes, concentric rod primal values) of the last predictor
+        self._conc = (None, None)  # (q bytes, concentric rod primal values) of the last predictor
         s = sysm
         self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
         self._zero_g = np.zeros(3)
         self._stiff = np.repeat(s.core_stiff, s.nc)
-        self._tb = (None, None)     # (tension bytes, backbone tensions)
+        self._tb = (None, None)  # (tension bytes, backbone tensions)
 
     def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
@@ -81,12 +81,23 @@ class CondensedRods:
         s = self.sysm
         blk, pad = s.blk, s.blk_pad
         k = s.kernel() if s.planar else None
-        if k is not None:       # the same iteration, compiled (vp_model.kernels.coupled.chord_iterations)
+        if k is not None:  # the same iteration, compiled (vp_model.kernels.coupled.chord_iterations)
             if self._rod_row is None:
                 self._rod_row = np.zeros(s.n, dtype=bool)
                 self._rod_row[self.rows] = True
-            x, r, ok, _ = k.chord(x, tb, np.ascontiguousarray(self._Kinv), blk, pad, self._rod_row, s.row_scale,
-                                  self.tol, self.chord_rate, max_iterations, phi)
+            x, r, ok, _ = k.chord(
+                x,
+                tb,
+                np.ascontiguousarray(self._Kinv),
+                blk,
+                pad,
+                self._rod_row,
+                s.row_scale,
+                self.tol,
+                self.chord_rate,
+                max_iterations,
+                phi,
+            )
             return x, r, ok
         res_old = np.inf
         for _ in range(max_iterations):
@@ -130,10 +141,12 @@ class CondensedRods:
             x[core] = qf
             if self._tkey == key[1]:
                 x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
-                if self.concentric_predictor:   # the rods' geometry moved with the core, exactly
+                if self.concentric_predictor:  # the rods' geometry moved with the core, exactly
                     pr = s.rod_primal_rows
                     new = concentric_rods(s, q)[pr]
-                    old = self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
+                    old = (
+                        self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
+                    )
                     x[pr] = self.x[pr] + (new - old)
                     self._conc = (qf.tobytes(), new)
                 x, r, ok = self._chord(x, qf, tb, phi=phi)
@@ -149,15 +162,15 @@ class CondensedRods:
                 self.stats["refreshed_chords"] += 1
                 if ok:
                     break
-        if ok:      # the latest rods and core: the next predictor starts here
+        if ok:  # the latest rods and core: the next predictor starts here
             self.x, self._q = x, qf.copy()
         if ok and not derivative:
             Q = r[core] + stiff * qf
             self._remember(key, (Q, None))
             return Q, None
         if self.x is None:
-            x = initial_guess(s, q, tb, self._zero_g)         # rods concentric with the core
-        elif not ok and not (self._norm(x, tb, phi) < 1.0):      # chord far off: the concentric rods
+            x = initial_guess(s, q, tb, self._zero_g)  # rods concentric with the core
+        elif not ok and not (self._norm(x, tb, phi) < 1.0):  # chord far off: the concentric rods
             x0 = initial_guess(s, q, tb, self._zero_g)
             if self._norm(x0, tb, phi) < self._norm(x, tb, phi):
                 x = x0
@@ -168,8 +181,12 @@ class CondensedRods:
             if res <= self.tol:
                 break
             if it >= self.max_iterations or not np.isfinite(res):
-                raise ConvergenceError(f"coupled rods: quasi-static rod solve failed after {it} Newton iterations "
-                                       f"(residual {res:.3e} 1/m)", it, res)
+                raise ConvergenceError(
+                    f"coupled rods: quasi-static rod solve failed after {it} Newton iterations "
+                    f"(residual {res:.3e} 1/m)",
+                    it,
+                    res,
+                )
             rj = np.where(pad, 0.0, r[blk])
             dy = -np.linalg.solve(s.rod_blocks(J), rj[..., None])[..., 0]
             step = 1.0
@@ -186,7 +203,7 @@ class CondensedRods:
         Kcj, Z = self._set_blocks(J, qf, key[1], x)
         dQ = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z) + np.diag(stiff)
         Q = r[core] + stiff * qf
-        if self.friction is not None:       # dQ/dphi = -K_cy K_yy^-1 dR_y/dphi
+        if self.friction is not None:  # dQ/dphi = -K_cy K_yy^-1 dR_y/dphi
             self._dQdphi = -np.einsum("rkb,rbe->kre", Kcj, self._Kinv @ self._Bphi)
             self._remember(key, (Q, dQ, self._dQdphi))
             return Q, dQ
@@ -198,7 +215,7 @@ class CondensedRods:
         s = self.sysm
         Kjc, Kcj = s.core_couplings(J)
         self._Kinv = np.linalg.inv(s.rod_blocks(J))
-        Z = self._Kinv @ Kjc                                   # (R, nb, nk): -dy/dq
+        Z = self._Kinv @ Kjc  # (R, nb, nk): -dy/dq
         self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, tkey
         return Kcj, Z
 
@@ -231,7 +248,8 @@ class CondensedRods:
             vflat = np.broadcast_to(np.asarray(xdf), xf.shape).reshape(flat.shape)
             vre = np.real(vflat)
         cplx = (np.iscomplexobj(flat) and bool(np.any(np.imag(flat)))) or (
-            fric and np.iscomplexobj(vflat) and bool(np.any(np.imag(vflat))))
+            fric and np.iscomplexobj(vflat) and bool(np.any(np.imag(vflat)))
+        )
         out = np.empty(flat.shape, dtype=np.result_type(xf, xdf if fric else xf, float))
         same = np.all(re == re[:1]) and (not fric or np.all(vre == vre[:1]))
         rows = [slice(None)] if same else [slice(k, k + 1) for k in range(flat.shape[0])]
@@ -244,7 +262,7 @@ class CondensedRods:
             else:
                 Q, dQ = self.solve(q0, tensions, derivative=cplx)
             out[sl] = Q[None, :] + ((flat[sl] - q0[None, :]) @ dQ.T if cplx else 0.0)
-            if fric and cplx:       # d Q / d q-dot through the friction forces
+            if fric and cplx:  # d Q / d q-dot through the friction forces
                 dQv = np.einsum("krc,rcj->kj", self._dQdphi, dphi)
                 out[sl] += (vflat[sl] - v0[None, :]) @ dQv.T
         return out.reshape(xf.shape)
@@ -260,7 +278,7 @@ class CondensedRods:
         D = np.zeros((R, e, s.S, s.nc))
         for b in range(R):
             eb = int(s.end_disk[b])
-            for k in range(eb - 1):                   # holes: disks before the end disk
+            for k in range(eb - 1):  # holes: disks before the end disk
                 for sp in range(k + 1, eb):
                     for m in range(sp * n, (sp + 1) * n):
                         D[b, k, m, :] = fr.lengths_m[m] * s.r_loc[b, : s.nc]
@@ -269,10 +287,10 @@ class CondensedRods:
         for b in range(R):
             for k in range(int(s.end_disk[b])):
                 i = np.flatnonzero((s.blk[b] == s.len_idx[b, k]) & ~s.blk_pad[b])
-                B[b, i, :k] = 1.0                      # length row of span k: + sum_{c < k} phi_c
+                B[b, i, :k] = 1.0  # length row of span k: + sum_{c < k} phi_c
         self._Bphi = B
         self._dQdphi = np.zeros((s.n_core, R, e))
-        self._xe = np.zeros(s.n + 1)       # x and the padding zero, for the index maps
+        self._xe = np.zeros(s.n + 1)  # x and the padding zero, for the index maps
 
     def normal_forces(self, x) -> np.ndarray:
         """|f_n| (R, e) N: the hole multipliers' parts normal to the rod (as the statics)."""
@@ -292,7 +310,7 @@ class CondensedRods:
         |f_n| of the last solution, re-solved until |f_n| changes by less than 1e-9 of its
         largest value (a fixed point: Newmark's Newton needs Q as a function of the state, not of
         the evaluation history).  (Q, dQ, phi, d phi / d q-dot)."""
-        fn_prev = self.normal_forces(self.x) if self.x is not None else None     # what phi is built from
+        fn_prev = self.normal_forces(self.x) if self.x is not None else None  # what phi is built from
         for _ in range(max_passes):
             phi, dphi = self.friction_forces(v0, fn_prev)
             Q, dQ = self.solve(q0, tensions, derivative=False, phi=phi)
@@ -301,9 +319,12 @@ class CondensedRods:
                 break
             fn_prev = fn
         else:
-            raise ConvergenceError(f"coupled rods: friction forces not consistent with the normal forces after "
-                                   f"{max_passes} passes (change {np.max(np.abs(fn - fn_prev)):.3e} N)",
-                                   max_passes, float(np.max(np.abs(fn - fn_prev))))
+            raise ConvergenceError(
+                f"coupled rods: friction forces not consistent with the normal forces after "
+                f"{max_passes} passes (change {np.max(np.abs(fn - fn_prev)):.3e} N)",
+                max_passes,
+                float(np.max(np.abs(fn - fn_prev))),
+            )
         if derivative:
             phi, dphi = self.friction_forces(v0, fn)
             Q, dQ = self.solve(q0, tensions, derivative=True, phi=phi)
@@ -326,11 +347,30 @@ class CondensedRods:
 class CoupledDynamics(VPDynamics):
     """:class:`VPDynamics` with the coupled contact (massless quasi-static rods, :class:`CondensedRods`)."""
 
-    def __init__(self, model, tension, gravity_m_s2, sysm: CoupledSystem, *, planar: bool = False,
-                 fast_planar: bool = True, check_mass: bool = True, friction=None, backend: str = "auto"):
+    def __init__(
+        self,
+        model,
+        tension,
+        gravity_m_s2,
+        sysm: CoupledSystem,
+        *,
+        planar: bool = False,
+        fast_planar: bool = True,
+        check_mass: bool = True,
+        friction=None,
+        backend: str = "auto",
+    ):
         R = model.frames.n_rods
-        super().__init__(model, np.zeros(R), gravity_m_s2, None, planar=planar, fast_planar=fast_planar,
-                         check_mass=check_mass, backend=backend)
+        super().__init__(
+            model,
+            np.zeros(R),
+            gravity_m_s2,
+            None,
+            planar=planar,
+            fast_planar=fast_planar,
+            check_mass=check_mass,
+            backend=backend,
+        )
         if callable(tension):
             self.rod_tension = tension
         else:
@@ -349,8 +389,10 @@ class CoupledDynamics(VPDynamics):
                 from ..kernels import planar as _k
 
                 self.core_kernel = _k.PlanarKernel(self.frames, self.gravity, self.friction)
-                self.kernel_note = (f"{type(self).__name__}: compiled core terms and coupled residual "
-                                    "(vp_model.kernels.planar, vp_model.kernels.coupled)")
+                self.kernel_note = (
+                    f"{type(self).__name__}: compiled core terms and coupled residual "
+                    "(vp_model.kernels.planar, vp_model.kernels.coupled)"
+                )
         self._T0 = np.zeros(R)
 
     #: Newmark settings (:class:`vp_model.dynamics.integrators.GeneralizedAlpha`): a Jacobian (the rods'
@@ -371,7 +413,7 @@ class CoupledDynamics(VPDynamics):
         rods, T = self.rods, self.rod_tension(t)
         flat, vflat, o = x.reshape(-1, x.shape[-1]), xd.reshape(-1, xd.shape[-1]), out.reshape(-1)
         for k in range(flat.shape[0]):
-            rods(flat[k], T, vflat[k])                       # the rods at this sample
+            rods(flat[k], T, vflat[k])  # the rods at this sample
             phi, _ = rods.friction_forces(vflat[k])
             o[k] = float(np.sum(phi * (rods._Dmat @ vflat[k])))
         return out
@@ -387,14 +429,16 @@ class CoupledDynamics(VPDynamics):
         return self.free(-self.core_stiff[:, None] * q) - self.free(elastic_forces(self.frames, q))
 
     def _terms_planar(self, beta, beta_dot, t, forces):
-        k = getattr(self, "core_kernel", None)     # (None during the base class's mass check)
+        k = getattr(self, "core_kernel", None)  # (None during the base class's mass check)
         if k is None or not forces:
             M, V = super()._terms_planar(beta, beta_dot, t, forces)
         elif np.ndim(beta) == 1:
             M, V = k.terms(beta, beta_dot, self._T0)
-        else:                   # complex-step lanes: one kernel call per lane
+        else:  # complex-step lanes: one kernel call per lane
             bb, bd = np.broadcast_arrays(beta, beta_dot)
-            lanes = [k.terms(b, d, self._T0) for b, d in zip(bb.reshape(-1, bb.shape[-1]), bd.reshape(-1, bd.shape[-1]))]
+            lanes = [
+                k.terms(b, d, self._T0) for b, d in zip(bb.reshape(-1, bb.shape[-1]), bd.reshape(-1, bd.shape[-1]))
+            ]
             M = np.array([m for m, _ in lanes]).reshape(bb.shape + bb.shape[-1:])
             V = np.array([v for _, v in lanes]).reshape(bb.shape)
         return (M, self._rods(beta, V, t, beta_dot)) if forces else (M, V)
@@ -404,13 +448,28 @@ class CoupledDynamics(VPDynamics):
         return (M, self._rods(x, V, t, xd)) if forces else (M, V)
 
 
-def coupled_dynamics(design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True,
-                     check_mass: bool = True) -> CoupledDynamics:
+def coupled_dynamics(
+    design, opts, model, tension, gravity, planar: bool, fast_planar: bool = True, check_mass: bool = True
+) -> CoupledDynamics:
     """The coupled dynamic system for :func:`vp_model.dynamics.simulation.simulate` and the modes."""
     from .statics import rod_subsegments_of
 
     # a system of its own (not the statics' cached one): the dynamics keeps its own state
-    sysm = CoupledSystem(model.frames, planar=planar, tied=opts.holes == "tied",
-                         rod_subsegments=rod_subsegments_of(opts), backend=opts.backend)
-    return CoupledDynamics(model, tension, gravity, sysm, planar=planar, fast_planar=fast_planar,
-                           check_mass=check_mass, friction=opts.friction, backend=opts.backend)
+    sysm = CoupledSystem(
+        model.frames,
+        planar=planar,
+        tied=opts.holes == "tied",
+        rod_subsegments=rod_subsegments_of(opts),
+        backend=opts.backend,
+    )
+    return CoupledDynamics(
+        model,
+        tension,
+        gravity,
+        sysm,
+        planar=planar,
+        fast_planar=fast_planar,
+        check_mass=check_mass,
+        friction=opts.friction,
+        backend=opts.backend,
+    )

@@ -28,7 +28,6 @@ rod's own equilibrium (the end-disk multiplier).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -52,21 +51,39 @@ def rod_subsegments_of(opts: VPOptions) -> int:
 
 def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> CoupledSystem:
     """The (cached) KKT system of a design for these options."""
-    key = (design, opts.subsegments, opts.lumping, bool(planar), opts.holes, rod_subsegments_of(opts),
-           backend.resolve(opts.backend))
+    key = (
+        design,
+        opts.subsegments,
+        opts.lumping,
+        bool(planar),
+        opts.holes,
+        rod_subsegments_of(opts),
+        backend.resolve(opts.backend),
+    )
     sysm = _SYSTEMS.get(key)
     if sysm is None:
         fr = cached_model(design, opts.subsegments, opts.lumping).frames
-        sysm = CoupledSystem(fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts),
-                             backend=opts.backend)
+        sysm = CoupledSystem(
+            fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts), backend=opts.backend
+        )
         if len(_SYSTEMS) > 64:
             _SYSTEMS.clear()
         _SYSTEMS[key] = sysm
     return sysm
 
 
-def newton_kkt(sysm: CoupledSystem, x0, tensions, gravity, phi=None, *, tol: float, max_iterations: int,
-               max_halvings: int = 30, rJ=None):
+def newton_kkt(
+    sysm: CoupledSystem,
+    x0,
+    tensions,
+    gravity,
+    phi=None,
+    *,
+    tol: float,
+    max_iterations: int,
+    max_halvings: int = 30,
+    rJ=None,
+):
     """Damped Newton on the KKT residual; (x, converged, iterations, residual, message).
     ``rJ``: residual and Jacobian at ``x0`` if already known."""
     x = np.array(x0, dtype=float)
@@ -109,7 +126,7 @@ def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | Non
     are kept (zero without it).  Exact compatibility for tied holes; the coupled dynamics'
     predictor moves the rods by the change of this map."""
     maps = getattr(sysm, "_concentric_maps", None)
-    if maps is None:            # flat index maps, once per system
+    if maps is None:  # flat index maps, once per system
         n = sysm.frames.subsegments
         cc, ca, cr, cm, lc, lr, la = [], [], [], [], [], [], []
         for j in range(sysm.R):
@@ -130,9 +147,9 @@ def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | Non
     cc, ca, cr, cm, lc, lr, la = maps
     x = np.zeros(sysm.n) if x is None else x.copy()
     x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
-    one = 1.0 - q_core @ sysm.r_loc[:, :2].T                 # 1 - k delta per core arc and rod (S, R)
-    x[cc] = q_core[ca, cm] / one[ca, cr]                     # rod arc curvature k / (1 - k delta)
-    Lr = sysm.frames.lengths_m[:, None] * one                # rod arc length L (1 - k delta) (S, R)
+    one = 1.0 - q_core @ sysm.r_loc[:, :2].T  # 1 - k delta per core arc and rod (S, R)
+    x[cc] = q_core[ca, cm] / one[ca, cr]  # rod arc curvature k / (1 - k delta)
+    Lr = sysm.frames.lengths_m[:, None] * one  # rod arc length L (1 - k delta) (S, R)
     x[lc] = Lr[la, lr[:, None]].sum(-1)
     return x
 
@@ -141,7 +158,7 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity) ->
     """Core q (S, 2); rods concentric with it; multipliers by least squares."""
     x = concentric_rods(sysm, q_core)
     r, J = sysm.residual_and_jacobian(x, tensions, gravity)
-    for j in range(sysm.R):      # each rod's multipliers: least squares of its stationarity rows
+    for j in range(sysm.R):  # each rod's multipliers: least squares of its stationarity rows
         rows, mult = sysm.rod_cols[j], sysm.rod_rows_c[j]
         lam, *_ = np.linalg.lstsq(J[np.ix_(rows, mult)], -r[rows], rcond=None)
         x[mult] = lam
@@ -192,9 +209,9 @@ def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
     L = sysm.spacings[: sysm.e_max]
     present = sysm.len_idx >= 0
     per = np.where(present, L[None, :] - ell, 0.0)
-    suffix = np.flip(np.cumsum(np.flip(per, -1), -1), -1)          # sum over spans m >= k
+    suffix = np.flip(np.cumsum(np.flip(per, -1), -1), -1)  # sum over spans m >= k
     d = np.zeros_like(per)
-    d[:, :-1] = suffix[:, 1:]                                       # spans beyond disk k (k 1-based)
+    d[:, :-1] = suffix[:, 1:]  # spans beyond disk k (k 1-based)
     holes = np.arange(1, sysm.e_max + 1)[None, :] < sysm.end_disk[:, None]
     return np.where(holes, d, 0.0)
 
@@ -203,15 +220,14 @@ def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None) -> dict:
     _, rec = sysm.residual(x[None, :], tensions, gravity, phi, record=True)
     mu = np.real(rec["mu"][0])
     t = np.real(rec["t_rod"][0])
-    fn = np.linalg.norm(mu - np.sum(mu * t, -1, keepdims=True) * t, axis=-1)   # (R, e): normal to the rod
+    fn = np.linalg.norm(mu - np.sum(mu * t, -1, keepdims=True) * t, axis=-1)  # (R, e): normal to the rod
     ell = np.real(rec["ell"][0])
-    return {"rec": rec, "normal_n": fn, "ell": ell, "d": sliding_displacements(sysm, ell),
-            "dz": np.real(rec["dz"][0])}
+    return {"rec": rec, "normal_n": fn, "ell": ell, "d": sliding_displacements(sysm, ell), "dz": np.real(rec["dz"][0])}
 
 
 def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None, opts: VPOptions) -> StaticResult:
     t0 = time.perf_counter()
-    load = bind(load, design)        # a no-op on the bound load of solve_static
+    load = bind(load, design)  # a no-op on the bound load of solve_static
     tensions = load.tensions
     g = np.asarray(load.gravity, dtype=float)
     fr = cached_model(design, opts.subsegments, opts.lumping).frames
@@ -251,8 +267,13 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
     # friction: the paper's iteration on the multipliers
     fric = opts.friction
     phi = None
-    fric_info = {"mu": fric.mu, "rule": "paper iteration (Eqs. (41), (46)) on the multipliers", "iterations": 0,
-                 "history_n": [], "converged": True}
+    fric_info = {
+        "mu": fric.mu,
+        "rule": "paper iteration (Eqs. (41), (46)) on the multipliers",
+        "iterations": 0,
+        "history_n": [],
+        "converged": True,
+    }
     if ok and fric.mu > 0 and np.any(tensions):
         ftol = fric.tol if fric.tol is not None else 1e-10
         st = contact_state(sysm, x, tensions, g)
@@ -260,18 +281,19 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
         fprev = st["normal_n"]
         fric_info["history_n"].append(fprev.tolist())
         conv = False
-        sign_updates = 1       # friction iterations after which the direction is re-taken
+        sign_updates = 1  # friction iterations after which the direction is re-taken
         fric_info["sign_flips"] = 0
-        phi_ok = np.zeros_like(fprev)     # the friction forces of the last converged equilibrium
+        phi_ok = np.zeros_like(fprev)  # the friction forces of the last converged equilibrium
         for k in range(1, fric.max_iterations + 1):
             phi = fric.mu * fprev * sigma
             xk, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}")
-            if not ok:      # too large a change of the friction forces for Newton: ramp them
+            if not ok:  # too large a change of the friction forces for Newton: ramp them
                 s_, ds, xs = 0.0, 0.25, x
                 while s_ < 1.0 and ds >= 1.0 / 1024:
                     trial = min(1.0, s_ + ds)
-                    xt, okt, res, msg = attempt(xs, tensions, phi_ok + trial * (phi - phi_ok),
-                                                f"friction iteration {k}: ramp to {trial:.4f}")
+                    xt, okt, res, msg = attempt(
+                        xs, tensions, phi_ok + trial * (phi - phi_ok), f"friction iteration {k}: ramp to {trial:.4f}"
+                    )
                     if okt:
                         s_, xs, ds = trial, xt, ds * 1.5
                     else:
@@ -309,22 +331,41 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
             msg += "; friction iteration did not reach its tolerance"
     wall = time.perf_counter() - t0
     if not ok:
-        msg = (f"VP coupled static solve failed: {msg} after {total} Newton iterations, residual {res:.3e} 1/m "
-               f"(tol {tol:g})")
+        msg = (
+            f"VP coupled static solve failed: {msg} after {total} Newton iterations, residual {res:.3e} 1/m "
+            f"(tol {tol:g})"
+        )
         if opts.raise_on_failure:
             raise ConvergenceError(msg, total, res)
-    return _assemble(design, load, opts, sysm, x, tensions, g, phi, ok and fric_info["converged"], total, res,
-                     msg, steps, fric_info, wall, planar)
+    return _assemble(
+        design,
+        load,
+        opts,
+        sysm,
+        x,
+        tensions,
+        g,
+        phi,
+        ok and fric_info["converged"],
+        total,
+        res,
+        msg,
+        steps,
+        fric_info,
+        wall,
+        planar,
+    )
 
 
-def _assemble(design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, total, res, msg, steps,
-              fric_info, wall, planar) -> StaticResult:
+def _assemble(
+    design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, total, res, msg, steps, fric_info, wall, planar
+) -> StaticResult:
     fr = sysm.frames
     _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
     kin = rec["kin"]
     q = np.real(rec["q"][0])
     disk_p = np.real(kin.p[0, fr.disk_frames])
-    F_on_rod = np.real(rec["F_on_rod"][0])                 # (R, e, 3)
+    F_on_rod = np.real(rec["F_on_rod"][0])  # (R, e, 3)
     mu = np.real(rec["mu"][0])
     nu = np.real(rec["nu"][0])
     ell = np.real(rec["ell"][0])
@@ -338,31 +379,55 @@ def _assemble(design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, 
         curv = np.stack([np.real(rec["beta"][0, j, :A]), np.real(rec["gamma"][0, j, :A])], -1)
         nominal = float(np.sum(sysm.spacings[:e]))
         for i, name in zip(sysm.groups[j], names):
-            contact[name] = F_on_rod[j, :e] / c      # planar: forces in the x-z plane, alike per rod
-            rods[name] = {"end_disk": e, "tension_n": float(tensions[j] / c),
-                          "curvatures_per_m": curv.tolist(), "span_lengths_m": ell[j, :e].tolist(),
-                          "pull_in_m": nominal - float(np.sum(ell[j, :e])),
-                          "sliding_displacement_m": d[j, : e - 1].tolist(),
-                          "point_multipliers_n": (mu[j, :e] / c).tolist(),
-                          "couple_multipliers_n_m": (nu[j, :e] / c).tolist(),
-                          "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1])) / c),
-                          "friction_n": ((phi[j, :e] / c).tolist() if phi is not None else [0.0] * e),
-                          "merged_with": [n for n in names if n != name]}
+            contact[name] = F_on_rod[j, :e] / c  # planar: forces in the x-z plane, alike per rod
+            rods[name] = {
+                "end_disk": e,
+                "tension_n": float(tensions[j] / c),
+                "curvatures_per_m": curv.tolist(),
+                "span_lengths_m": ell[j, :e].tolist(),
+                "pull_in_m": nominal - float(np.sum(ell[j, :e])),
+                "sliding_displacement_m": d[j, : e - 1].tolist(),
+                "point_multipliers_n": (mu[j, :e] / c).tolist(),
+                "couple_multipliers_n_m": (nu[j, :e] / c).tolist(),
+                "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1])) / c),
+                "friction_n": ((phi[j, :e] / c).tolist() if phi is not None else [0.0] * e),
+                "merged_with": [n for n in names if n != name],
+            }
     contact = {r.name: contact[r.name] for r in design.rods}
     rods = {r.name: rods[r.name] for r in design.rods}
     details = {
-        "planar": bool(planar), "contact": "coupled", "holes": opts.holes,
+        "planar": bool(planar),
+        "contact": "coupled",
+        "holes": opts.holes,
         "rod_subsegments": sysm.m,
         "residual_unit": "1/m (equivalent curvature: curvature rows / min L E_c J_c, length rows x L0^2, "
-                         "positions / L0^2, slopes / L0)",
+        "positions / L0^2, slopes / L0)",
         "unknowns": {"core": sysm.n_core, "rods": sysm.n_primal - sysm.n_core, "multipliers": sysm.n - sysm.n_primal},
-        "rods": rods, "friction": fric_info, "steps": steps,
-        "load_case": load.label(), "tensions_n": dict(load.tensions_n), "gravity_m_s2": load.gravity_m_s2,
+        "rods": rods,
+        "friction": fric_info,
+        "steps": steps,
+        "load_case": load.label(),
+        "tensions_n": dict(load.tensions_n),
+        "gravity_m_s2": load.gravity_m_s2,
     }
     details.update(fr.describe())
-    return StaticResult(model="vp", converged=bool(ok), disk_positions_m=disk_p, dofs=int(sysm.n), wall_time_s=wall,
-                        iterations=int(total), residual=float(res), message=msg, curvatures_per_m=q,
-                        contact_forces_n=contact, details=details,
-                        backend=backend.record(opts.backend, "numba" if sysm.kernel() is not None else "numpy",
-                                               "" if sysm.kernel() is not None or sysm.backend == "numpy"
-                                               else "the compiled coupled residual covers planar systems only"))
+    return StaticResult(
+        model="vp",
+        converged=bool(ok),
+        disk_positions_m=disk_p,
+        dofs=int(sysm.n),
+        wall_time_s=wall,
+        iterations=int(total),
+        residual=float(res),
+        message=msg,
+        curvatures_per_m=q,
+        contact_forces_n=contact,
+        details=details,
+        backend=backend.record(
+            opts.backend,
+            "numba" if sysm.kernel() is not None else "numpy",
+            ""
+            if sysm.kernel() is not None or sysm.backend == "numpy"
+            else "the compiled coupled residual covers planar systems only",
+        ),
+    )

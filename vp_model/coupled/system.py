@@ -54,8 +54,7 @@ __all__ = ["CoupledSystem"]
 class CoupledSystem:
     """Unknown layout, residual and Jacobian of the coupled model for one design and options."""
 
-    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int,
-                 backend: str = "auto"):
+    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int, backend: str = "auto"):
         self.frames = fr = frames
         #: ``"numba"`` or ``"numpy"`` (:func:`vp_model.backend.resolve` of the option)
         self.backend = _backend.resolve(backend)
@@ -72,10 +71,13 @@ class CoupledSystem:
         # merged, stiffness and tension times their count, hole on the x-z plane
         groups: list[list[int]] = []
         for j, r in enumerate(rods):
-            for gr in (groups if planar else ()):
+            for gr in groups if planar else ():
                 o = rods[gr[0]]
-                if (abs(o.hole_local_m[0] - r.hole_local_m[0]) <= 1e-12 * max(abs(r.hole_local_m[0]), 1e-30)
-                        and o.termination_disk == r.termination_disk and o.wire == r.wire):
+                if (
+                    abs(o.hole_local_m[0] - r.hole_local_m[0]) <= 1e-12 * max(abs(r.hole_local_m[0]), 1e-30)
+                    and o.termination_disk == r.termination_disk
+                    and o.wire == r.wire
+                ):
                     gr.append(j)
                     break
             else:
@@ -84,8 +86,11 @@ class CoupledSystem:
         for r in rods:
             ei = r.wire.bending_stiffness_n_m2
             if not (np.isfinite(ei) and ei > 0):
-                raise InputError(f"rod {r.name}: the coupled contact needs every rod elastic, bending stiffness "
-                                 f"E J > 0 (N m^2, finite), got {ei!r}", field="rod")
+                raise InputError(
+                    f"rod {r.name}: the coupled contact needs every rod elastic, bending stiffness "
+                    f"E J > 0 (N m^2, finite), got {ei!r}",
+                    field="rod",
+                )
         R = len(groups)
         self.R = R
         self.count = np.array([len(gr) for gr in groups], dtype=float)
@@ -149,8 +154,8 @@ class CoupledSystem:
         L0 = float(np.min(self.spacings))
         ej = float(np.min(fr.lengths_m * fr.core_ej))
         scale = np.full(self.n, ej)
-        scale[self.len_idx[self.len_idx >= 0]] = ej / L0 ** 2
-        scale[self.pt_idx[self.pt_idx >= 0]] = L0 ** 2
+        scale[self.len_idx[self.len_idx >= 0]] = ej / L0**2
+        scale[self.pt_idx[self.pt_idx >= 0]] = L0**2
         scale[self.tan_idx[self.tan_idx >= 0]] = L0
         self.row_scale = scale
         # Jacobian colouring: lane 0 real, then core columns, then shared rod columns
@@ -162,7 +167,7 @@ class CoupledSystem:
         for j in range(R):
             cols = self.rod_cols[j]
             E[1 + self.n_core + np.arange(cols.size), cols] = 1j * COMPLEX_STEP
-            rows = np.concatenate([cols, self.rod_rows_c[j]])   # rod primal rows == its primal cols
+            rows = np.concatenate([cols, self.rod_rows_c[j]])  # rod primal rows == its primal cols
             for i, col in enumerate(cols):
                 rr.append(rows)
                 cc_.append(np.full(rows.size, col))
@@ -277,35 +282,35 @@ class CoupledSystem:
         X = np.atleast_2d(X)
         if self.planar and not record:
             k = self.kernel()
-            if k is not None:       # the compiled planar residual (every lane in full; same values)
+            if k is not None:  # the compiled planar residual (every lane in full; same values)
                 return k.residual(X, load_tensions, gravity, phi)
         fr = self.frames
         q, beta, gamma, ell, mu, nu = self.unpack(X)
         kin, ch, h = self.kinematics(q, beta, gamma, ell, lanes)
         e = self.e_max
         df = fr.disk_frames[:e]
-        p_d = kin.p[:, df]                                   # (B, e, 3)
-        R_d = kin.R[:, df]                                   # (B, e, 3, 3)
-        r_w = np.einsum("bkij,rj->brki", R_d, self.r_loc)    # (B, R, e, 3)
+        p_d = kin.p[:, df]  # (B, e, 3)
+        R_d = kin.R[:, df]  # (B, e, 3, 3)
+        r_w = np.einsum("bkij,rj->brki", R_d, self.r_loc)  # (B, R, e, 3)
         p_h = p_d[:, None] + r_w
         p_r, t_r = self.rod_ends(ch)
-        dx, dy, dz = R_d[..., :, 0], R_d[..., :, 1], R_d[..., :, 2]   # (B, e, 3)
+        dx, dy, dz = R_d[..., :, 0], R_d[..., :, 1], R_d[..., :, 2]  # (B, e, 3)
         c_pt = p_r - p_h
         c_t0 = np.sum(t_r * dx[:, None], -1)
         c_t1 = np.sum(t_r * dy[:, None], -1)
         M0 = cross(t_r, np.broadcast_to(dx[:, None], t_r.shape))
         M1 = cross(t_r, np.broadcast_to(dy[:, None], t_r.shape))
-        Mt = nu[..., 0:1] * M0 + nu[..., 1:2] * M1          # couple of the disk on the rod
+        Mt = nu[..., 0:1] * M0 + nu[..., 1:2] * M1  # couple of the disk on the rod
         F_on_rod = mu
         B = X.shape[0]
         dtype = np.result_type(X, float)
-        Qr = self.rod_forces(ch, F_on_rod, Mt)                 # (B, R, A, 3)
+        Qr = self.rod_forces(ch, F_on_rod, Mt)  # (B, R, A, 3)
         ei = self.rod_ei[None, :, None]
         Qb = Qr[..., 0] - ei * beta * h
         Qg = Qr[..., 1] - ei * gamma * h
         Qh = Qr[..., 2] - ei * (beta * beta + gamma * gamma) / 2
         Ql = Qh.reshape(B, self.R, e, self.m).sum(-1) / self.m - np.asarray(load_tensions)[None, :, None]
-        if phi is not None:     # friction: virtual work phi_c on the spans beyond hole c
+        if phi is not None:  # friction: virtual work phi_c on the spans beyond hole c
             Ql = Ql + (np.cumsum(phi, -1) - phi)[None]
         # core
         Fc = np.zeros((B, self.S, 3), dtype=dtype)
@@ -328,8 +333,24 @@ class CoupledSystem:
         res = out[:, : self.n]
         extra = {}
         if record:
-            extra.update(kin=kin, chain=ch, p_hole=p_h, p_rod=p_r, t_rod=t_r, dz=dz, dx=dx, dy=dy,
-                         F_on_rod=F_on_rod, couple=Mt, q=q, beta=beta, gamma=gamma, ell=ell, mu=mu, nu=nu)
+            extra.update(
+                kin=kin,
+                chain=ch,
+                p_hole=p_h,
+                p_rod=p_r,
+                t_rod=t_r,
+                dz=dz,
+                dx=dx,
+                dy=dy,
+                F_on_rod=F_on_rod,
+                couple=Mt,
+                q=q,
+                beta=beta,
+                gamma=gamma,
+                ell=ell,
+                mu=mu,
+                nu=nu,
+            )
         return (res, extra) if record else res
 
     # ------------------------------------------------------------------ Jacobian
@@ -337,7 +358,7 @@ class CoupledSystem:
         """(r (n,), J (n, n)) at x: exact to round-off (see the module docstring)."""
         lanes = self.residual(x[None, :] + self.E, tensions, gravity, phi, lanes=self._lane_maps)
         r = np.real(lanes[0])
-        D = np.imag(lanes[1:]) / COMPLEX_STEP            # (lanes-1, n): row = lane, col = residual row
+        D = np.imag(lanes[1:]) / COMPLEX_STEP  # (lanes-1, n): row = lane, col = residual row
         n, nk, npr = self.n, self.n_core, self.n_primal
         J = np.zeros((n, n))
         J[:, :nk] = D[:nk].T
@@ -379,11 +400,11 @@ class CoupledSystem:
         Kjj = self.rod_blocks(J)
         Kjc, Kcj = self.core_couplings(J)
         rj = np.where(pad, 0.0, r[blk])
-        Z = np.linalg.solve(Kjj, np.concatenate([Kjc, rj[..., None]], -1))   # (R, nb, nk + 1)
+        Z = np.linalg.solve(Kjj, np.concatenate([Kjc, rj[..., None]], -1))  # (R, nb, nk + 1)
         Sc = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z[..., :-1])
         rc = r[core] - np.einsum("rkb,rb->k", Kcj, Z[..., -1])
         du = np.linalg.solve(Sc, -rc)
-        dy = -Z[..., -1] - Z[..., :-1] @ du                   # (R, nb)
+        dy = -Z[..., -1] - Z[..., :-1] @ du  # (R, nb)
         dx = np.zeros(self.n)
         dx[core] = du
         dx[blk[~pad]] = dy[~pad]

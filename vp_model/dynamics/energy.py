@@ -51,7 +51,7 @@ def energies(system, model, t_out, x, xd, q, p, g, tfun, tmax, friction):
                 continue
             keep_t, keep_r = system.tension, getattr(system, "rod_tension", None)
             system.tension = lambda t, Tv=Tv: Tv
-            if keep_r is not None:          # the coupled contact's rods carry the tensions
+            if keep_r is not None:  # the coupled contact's rods carry the tensions
                 system.rod_tension = system.tension
             try:
                 Pf[idx] = system.friction_power(0.0, x[idx], xd[idx])

@@ -70,14 +70,30 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import OdeSolver
-from scipy.linalg.lapack import dgetrf as _dgetrf, dgetrs as _dgetrs
+from scipy.linalg.lapack import dgetrf as _dgetrf
+from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from ..results import ConvergenceError
-from .newmark_scheme import (HermiteQuintic, NewtonConvergenceError, alpha_parameters, hermite_quintic, period_error,
-                             step_for_period_error, trapezoidal_frequency)
+from .newmark_scheme import (
+    HermiteQuintic,
+    NewtonConvergenceError,
+    alpha_parameters,
+    hermite_quintic,
+    period_error,
+    step_for_period_error,
+    trapezoidal_frequency,
+)
 
-__all__ = ["GeneralizedAlpha", "NewtonConvergenceError", "alpha_parameters", "trapezoidal_frequency",
-           "step_for_period_error", "period_error", "hermite_quintic", "integrate_fixed"]
+__all__ = [
+    "GeneralizedAlpha",
+    "NewtonConvergenceError",
+    "alpha_parameters",
+    "trapezoidal_frequency",
+    "step_for_period_error",
+    "period_error",
+    "hermite_quintic",
+    "integrate_fixed",
+]
 
 
 class GeneralizedAlpha(OdeSolver):
@@ -96,11 +112,27 @@ class GeneralizedAlpha(OdeSolver):
     the step (it is fixed); they are accepted for solve_ivp compatibility.
     """
 
-    def __init__(self, fun, t0, y0, t_bound, max_step=np.inf, rtol=1e-3, atol=1e-6, jac=None,
-                 vectorized=False, first_step=None, rho_inf: float = 1.0, period_tol: float = 1e-3,
-                 newton_tol: float = 1e-8, max_newton: int = 8, max_halvings: int = 10, monitor: list | None = None,
-                 refresh_iterations: int = 4,
-                 **extraneous):
+    def __init__(
+        self,
+        fun,
+        t0,
+        y0,
+        t_bound,
+        max_step=np.inf,
+        rtol=1e-3,
+        atol=1e-6,
+        jac=None,
+        vectorized=False,
+        first_step=None,
+        rho_inf: float = 1.0,
+        period_tol: float = 1e-3,
+        newton_tol: float = 1e-8,
+        max_newton: int = 8,
+        max_halvings: int = 10,
+        monitor: list | None = None,
+        refresh_iterations: int = 4,
+        **extraneous,
+    ):
         if extraneous:
             import warnings
 
@@ -127,8 +159,10 @@ class GeneralizedAlpha(OdeSolver):
         self._jac_user = jac
         f0 = self.fun(self.t, self.y)
         if not np.allclose(f0[:nq], self.y[nq:], rtol=1e-12, atol=0):
-            raise ValueError("GeneralizedAlpha integrates second-order systems: fun(t, y)[:n] must equal "
-                             "y[n:] (y = [q; q-dot], Eq. (58))")
+            raise ValueError(
+                "GeneralizedAlpha integrates second-order systems: fun(t, y)[:n] must equal "
+                "y[n:] (y = [q; q-dot], Eq. (58))"
+            )
         self.a = f0[nq:].copy()
         self.ah = self.a.copy()
         self.a_scale = max(float(np.max(np.abs(self.a))), 1e-300)
@@ -150,8 +184,10 @@ class GeneralizedAlpha(OdeSolver):
             h = float(max_step)
             rule = "max_step (no oscillatory mode at the start)"
         else:
-            raise ValueError("GeneralizedAlpha: no oscillatory mode at the initial state to size the step; "
-                             "give first_step or max_step")
+            raise ValueError(
+                "GeneralizedAlpha: no oscillatory mode at the initial state to size the step; "
+                "give first_step or max_step"
+            )
         h = min(h, float(max_step))
         if span > 0:
             nsteps = max(1, int(np.ceil(span / h * (1 - 1e-12))))
@@ -163,10 +199,17 @@ class GeneralizedAlpha(OdeSolver):
         self.nsteps_planned = nsteps
         self._k = 0
         self.info = {
-            "scheme": "trapezoidal Newmark (average acceleration)" if self.rho_inf == 1 else
-                      f"generalised-alpha (Arnold-Bruls), rho_inf {self.rho_inf:g}",
-            "rho_inf": self.rho_inf, "alpha_m": self.am, "alpha_f": self.af, "gamma": self.gamma,
-            "beta": self.beta, "step_s": h, "step_rule": rule, "steps_planned": nsteps,
+            "scheme": "trapezoidal Newmark (average acceleration)"
+            if self.rho_inf == 1
+            else f"generalised-alpha (Arnold-Bruls), rho_inf {self.rho_inf:g}",
+            "rho_inf": self.rho_inf,
+            "alpha_m": self.am,
+            "alpha_f": self.af,
+            "gamma": self.gamma,
+            "beta": self.beta,
+            "step_s": h,
+            "step_rule": rule,
+            "steps_planned": nsteps,
             "modes_hz": omegas / (2 * np.pi),
             "modes_aliased_hz": trapezoidal_frequency(omegas, h) / (2 * np.pi),
             "period_error": period_error(omegas, h),
@@ -202,7 +245,7 @@ class GeneralizedAlpha(OdeSolver):
             f = self.fun(t, y)
         n = self.n
         J = np.zeros((n, n))
-        J[:self.nq, self.nq:] = np.eye(self.nq)
+        J[: self.nq, self.nq :] = np.eye(self.nq)
         for k in range(n):
             dy = 1.49e-8 * max(1.0, abs(y[k]))
             yk = y.copy()
@@ -216,8 +259,12 @@ class GeneralizedAlpha(OdeSolver):
         G = np.eye(nq) - c * (self.beta * h * h * J[nq:, :nq] + self.gamma * h * J[nq:, nq:])
         lu, piv, info = _dgetrf(G)
         if info != 0:
-            raise NewtonConvergenceError(f"GeneralizedAlpha: singular iteration matrix at t = {self.t:.6g} s "
-                                         f"(LAPACK getrf info {info})", self.t, 0, np.inf)
+            raise NewtonConvergenceError(
+                f"GeneralizedAlpha: singular iteration matrix at t = {self.t:.6g} s (LAPACK getrf info {info})",
+                self.t,
+                0,
+                np.inf,
+            )
         self._lu = (lu, piv)
         self._lu_h = h
         self.nlu += 1
@@ -229,7 +276,7 @@ class GeneralizedAlpha(OdeSolver):
         last = self._k >= self.nsteps_planned - 1
         t_target = self.t_bound if last else self.t_start + (self._k + 1) * H
         while True:
-            hs = H / 2 ** self._level
+            hs = H / 2**self._level
             t_new = t + hs
             if t_new >= t_target - 1e-9 * hs:
                 t_new = t_target
@@ -244,8 +291,16 @@ class GeneralizedAlpha(OdeSolver):
                     f"(contraction rate {rate:.3g}, residual max|r| = {res:.3e} in units of q-ddot, tolerance "
                     f"{self.newton_tol:g} x {self.a_scale:.3e}); reduce the step (first_step / max_step) or add "
                     f"dissipation (rho_inf < 1)"
-                    + (f"; the right-hand side's inner solve failed {self.inner_failures} times, last: "
-                       f"{self.last_inner_failure}" if self.inner_failures else ""), t_new, it, res)
+                    + (
+                        f"; the right-hand side's inner solve failed {self.inner_failures} times, last: "
+                        f"{self.last_inner_failure}"
+                        if self.inner_failures
+                        else ""
+                    ),
+                    t_new,
+                    it,
+                    res,
+                )
             self._level += 1
             self.halvings += 1
         a_new, ahn, y_new = out
@@ -282,20 +337,20 @@ class GeneralizedAlpha(OdeSolver):
         a_pred = self._predict(a, h)
         for attempt in range(2):
             if self._lu is None or abs(h - self._lu_h) > 1e-3 * h:
-                self._factor(h)     # (round-off changes of h keep the factorisation: modified Newton)
+                self._factor(h)  # (round-off changes of h keep the factorisation: modified Newton)
             a_new = a_pred.copy()
             try:
                 ok, it, rate, res = self._newton(t_new, a_new, q_base, v_base, c * b * h * h, c * g * h)
             except NewtonConvergenceError:
                 raise
-            except ConvergenceError as exc:     # an inner solve of the right-hand side failed (the
-                self.inner_failures += 1        # coupled contact's rods): a failed attempt, so the
-                self.last_inner_failure = str(exc)      # step is halved like any other
+            except ConvergenceError as exc:  # an inner solve of the right-hand side failed (the
+                self.inner_failures += 1  # coupled contact's rods): a failed attempt, so the
+                self.last_inner_failure = str(exc)  # step is halved like any other
                 ok, it, rate, res = False, 0, np.inf, np.inf
             self.newton_iterations += it
             if ok or self._J_fresh:
                 break
-            self._refresh(t, y)      # stale Jacobian: refresh at the start of the step and retry
+            self._refresh(t, y)  # stale Jacobian: refresh at the start of the step and retry
         if not ok:
             return False, it, rate, res, None
         ahn = ah_base + c * a_new

@@ -100,15 +100,14 @@ def local_bias(q: np.ndarray, qd: np.ndarray, lengths: np.ndarray):
     L = lengths
     L2 = L * L
     C, S, A, B, S1, A1, B1, S2, A2 = series_derivatives((b * b + g * g) * L2)
-    f1 = L2 * L2 * A1            # d f / dz,  f = L^2 A
+    f1 = L2 * L2 * A1  # d f / dz,  f = L^2 A
     f2 = L2 * L2 * L2 * A2
-    s1 = L2 * L * S1             # d s / dz,  s = L S
+    s1 = L2 * L * S1  # d s / dz,  s = L S
     s2 = L2 * L2 * L * S2
     zd = 2 * (b * bd + g * gd)
     zdd = 2 * (bd * bd + gd * gd)
     common = f2 * zd * zd + f1 * zdd
-    u_hat = np.stack([2 * bd * f1 * zd + b * common, 2 * gd * f1 * zd + g * common,
-                      s2 * zd * zd + s1 * zdd], -1)
+    u_hat = np.stack([2 * bd * f1 * zd + b * common, 2 * gd * f1 * zd + g * common, s2 * zd * zd + s1 * zdd], -1)
     c = b * gd - g * bd
     L3c = L2 * L * c
     Bz = B1 * L2 * zd
@@ -133,8 +132,13 @@ def chain_bias_accelerations(kin: ChainKinematics, qd: np.ndarray, lengths: np.n
     wdot = np.cross(om_par, wm) + np.einsum("...mij,...mj->...mi", kin.R_parent, w_hat)
     udot = np.cross(om_par, um) + np.einsum("...mij,...mj->...mi", kin.R_parent, u_hat)
     alpha = np.cumsum(wdot, -2)
-    a = (np.cumsum(udot, -2) + np.cross(alpha, p) - np.cumsum(np.cross(wdot, p), -2)
-         + np.cross(om, v) - np.cumsum(np.cross(wm, v), -2))
+    a = (
+        np.cumsum(udot, -2)
+        + np.cross(alpha, p)
+        - np.cumsum(np.cross(wdot, p), -2)
+        + np.cross(om, v)
+        - np.cumsum(np.cross(wm, v), -2)
+    )
     return v, om, a, alpha
 
 

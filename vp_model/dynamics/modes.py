@@ -38,7 +38,6 @@ import scipy.linalg
 from .. import backend as _backend
 from ..contact import Friction
 from ..design import RobotDesign
-from .system import VPDynamics
 from ..kinematics import chain_kinematics, partial_velocity_matrices
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..lumping import Lumping
@@ -46,8 +45,9 @@ from ..model import cached_model
 from ..newton import complex_step_jacobian, complex_step_lanes
 from ..options import VPOptions
 from ..results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
-from .spectrum import FFTPeak, fft_peak
 from ..statics.solve import solve_static
+from .spectrum import FFTPeak, fft_peak
+from .system import VPDynamics
 
 __all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
 #: Share of a mode's squared disk displacement in one direction to call it bending in it.
@@ -71,10 +71,18 @@ class Linearisation:
     static_message: str = ""
 
 
-def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, subsegments: int = 1,
-              lumping: Lumping | None = None, friction: Friction | None = None,
-              planar: bool = False, q_eq=None, coupled: VPOptions | None = None,
-              backend: str = "auto") -> Linearisation:
+def linearise(
+    design: RobotDesign,
+    load: BoundLoad | LoadCase | None = None,
+    *,
+    subsegments: int = 1,
+    lumping: Lumping | None = None,
+    friction: Friction | None = None,
+    planar: bool = False,
+    q_eq=None,
+    coupled: VPOptions | None = None,
+    backend: str = "auto",
+) -> Linearisation:
     """Linearise the dynamic model about its rest state for ``load`` (see the module text).
 
     ``planar=False`` (default) keeps both bending planes (2 S unknowns), so in- and
@@ -83,7 +91,7 @@ def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, 
     statics, massless quasi-static rods condensed onto the core (:mod:`vp_model.coupled.dynamics`).
     ``backend``: :mod:`vp_model.backend` (``coupled`` carries its own).
     """
-    load = bind(load, design)          # a no-op on the bound load of solve_modes
+    load = bind(load, design)  # a no-op on the bound load of solve_modes
     if coupled is not None:
         return _linearise_coupled(design, load, coupled, planar, q_eq)
     lumping = lumping or Lumping()
@@ -92,16 +100,23 @@ def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, 
     fr = model.frames
     msg = "given"
     if q_eq is None:
-        st = solve_static(design, load, contact="paper", subsegments=subsegments, lumping=lumping,
-                          friction=replace(friction, mu=0.0), planar=None if not planar else True, backend=backend)
+        st = solve_static(
+            design,
+            load,
+            contact="paper",
+            subsegments=subsegments,
+            lumping=lumping,
+            friction=replace(friction, mu=0.0),
+            planar=None if not planar else True,
+            backend=backend,
+        )
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
         q_eq = np.array(st.curvatures_per_m, dtype=float)
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
-    sysd = VPDynamics(model, load.tensions, load.gravity, friction, planar=planar,
-                      check_mass=False, backend=backend)
+    sysd = VPDynamics(model, load.tensions, load.gravity, friction, planar=planar, check_mass=False, backend=backend)
     x = sysd.free(q_eq)
     n = x.size
     T = load.tensions
@@ -115,8 +130,11 @@ def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, 
         K, C = -dV[:, :n], -dV[:, n:]
     else:
         K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
-        C = (-complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
-             if rates else np.zeros((n, n)))
+        C = (
+            -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
+            if rates
+            else np.zeros((n, n))
+        )
         M = sysd.mass_matrix(x)
     kin = chain_kinematics(q_eq, fr.lengths_m)
     V, _ = partial_velocity_matrices(kin)
@@ -124,15 +142,14 @@ def linearise(design: RobotDesign, load: BoundLoad | LoadCase | None = None, *, 
     if planar:
         Vd = Vd[..., 0::2]
     asym = float(np.max(np.abs(K - K.T)) / max(np.max(np.abs(K)), 1e-300))
-    return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym,
-                         static_message=msg)
+    return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym, static_message=msg)
 
 
 def _linearise_coupled(design, load: BoundLoad, opts: VPOptions, planar: bool, q_eq) -> Linearisation:
     from ..coupled.dynamics import coupled_dynamics
 
     opts = replace(opts, planar=planar)
-    rest = replace(opts, friction=replace(opts.friction, mu=0.0))   # rest state: friction off (Eq. (45))
+    rest = replace(opts, friction=replace(opts.friction, mu=0.0))  # rest state: friction off (Eq. (45))
     model = cached_model(design, opts.subsegments, opts.lumping)
     fr = model.frames
     msg = "given"
@@ -143,8 +160,7 @@ def _linearise_coupled(design, load: BoundLoad, opts: VPOptions, planar: bool, q
         q_eq = np.array(st.curvatures_per_m, dtype=float)
         msg = st.message
     q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
-    sysd = coupled_dynamics(design, opts, model, load.tensions, load.gravity, planar,
-                            check_mass=False)
+    sysd = coupled_dynamics(design, opts, model, load.tensions, load.gravity, planar, check_mass=False)
     x = sysd.free(q_eq)
     n = x.size
     K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
@@ -167,8 +183,9 @@ def _positive_definite(M: np.ndarray) -> bool:
     return bool(w[0] > 1e-10 * w[-1])
 
 
-def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6,
-                options: VPOptions | None = None, **overrides) -> ModalResult:
+def solve_modes(
+    design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, options: VPOptions | None = None, **overrides
+) -> ModalResult:
     """Lowest ``n_modes`` natural frequencies (Hz) and disk mode shapes of the VP model.
 
     ``options`` (:class:`VPOptions`; the fields as keywords override it): subsegments,
@@ -181,13 +198,22 @@ def solve_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int 
     return _modes(design, bind(load, design), n_modes, opts)
 
 
-def vp_modes(design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, *, subsegments: int = 1,
-             lumping: Lumping | None = None, friction: Friction | None = None,
-             planar: bool = False, **fields) -> ModalResult:
+def vp_modes(
+    design: RobotDesign,
+    load: LoadCase | None = None,
+    n_modes: int = 6,
+    *,
+    subsegments: int = 1,
+    lumping: Lumping | None = None,
+    friction: Friction | None = None,
+    planar: bool = False,
+    **fields,
+) -> ModalResult:
     """:func:`solve_modes` with the model options as keywords (the original call style); ``fields``:
     any other :class:`VPOptions` field (``contact="paper"``), defaults as ``VPOptions()``."""
-    opts = VPOptions.resolve(None, subsegments=subsegments, lumping=lumping, friction=friction, planar=bool(planar),
-                             **fields)
+    opts = VPOptions.resolve(
+        None, subsegments=subsegments, lumping=lumping, friction=friction, planar=bool(planar), **fields
+    )
     return _modes(design, bind(load, design), n_modes, opts)
 
 
@@ -197,8 +223,16 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
     planar = opts.modes_planar()
     subsegments = opts.subsegments
-    lin = linearise(design, load, subsegments=subsegments, lumping=opts.lumping, friction=opts.friction,
-                    planar=planar, coupled=opts if opts.contact == "coupled" else None, backend=opts.backend)
+    lin = linearise(
+        design,
+        load,
+        subsegments=subsegments,
+        lumping=opts.lumping,
+        friction=opts.friction,
+        planar=planar,
+        coupled=opts if opts.contact == "coupled" else None,
+        backend=opts.backend,
+    )
     n = lin.M.shape[0]
     k = min(int(n_modes), n)
     mass_pd = _positive_definite(lin.M)
@@ -217,8 +251,10 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         k = min(k, int(np.count_nonzero(keep)))
         w2 = 1.0 / inv_w2[:k]
         phi = phi[:, :k]
-        solver = ("scipy.linalg.eigh(M, K) (M singular: massless frames; "
-                  f"{n - int(np.count_nonzero(keep))} infinite-frequency modes dropped)")
+        solver = (
+            "scipy.linalg.eigh(M, K) (M singular: massless frames; "
+            f"{n - int(np.count_nonzero(keep))} infinite-frequency modes dropped)"
+        )
     else:
         # tensioned rods: the contact forces are not derivable from a potential and K is
         # not symmetric; solve the general problem and keep the real parts
@@ -234,15 +270,16 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
     # damped eigenvalues of the state matrix (friction inside the saturation band)
     lam = None
     if np.any(lin.C) and mass_pd:
-        A = np.block([[np.zeros((n, n)), np.eye(n)],
-                      [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
         lam = np.linalg.eigvals(A)
     damping = []
     if lam is not None:
         lam = lam[np.imag(lam) > 0]
         lam = lam[np.argsort(np.abs(lam))][:k]
-        damping = [{"frequency_hz": float(np.abs(z) / (2 * np.pi)), "damping_ratio": float(-np.real(z) / np.abs(z))}
-                   for z in lam]
+        damping = [
+            {"frequency_hz": float(np.abs(z) / (2 * np.pi)), "damping_ratio": float(-np.real(z) / np.abs(z))}
+            for z in lam
+        ]
     wall = time.perf_counter() - t0
     fr = opts.lumping
     details = {
@@ -260,6 +297,13 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         "method": f"linearisation: K = -dV_wgt/dq (complex step), M = M_wgt, {solver}",
         "contact": opts.contact,
     }
-    return ModalResult(model="vp", frequencies_hz=freqs, mode_shapes=shapes, dofs=n, wall_time_s=wall,
-                       labels=mode_labels(shapes), details=details,
-                       backend=_backend.record(opts.backend, _backend.resolve(opts.backend)))
+    return ModalResult(
+        model="vp",
+        frequencies_hz=freqs,
+        mode_shapes=shapes,
+        dofs=n,
+        wall_time_s=wall,
+        labels=mode_labels(shapes),
+        details=details,
+        backend=_backend.record(opts.backend, _backend.resolve(opts.backend)),
+    )

@@ -28,8 +28,16 @@ from scipy.integrate import DenseOutput
 
 from ..results import ConvergenceError
 
-__all__ = ["HermiteQuintic", "NewtonConvergenceError", "alpha_parameters", "hermite_quintic", "period_error",
-           "quintic_coefficients", "step_for_period_error", "trapezoidal_frequency"]
+__all__ = [
+    "HermiteQuintic",
+    "NewtonConvergenceError",
+    "alpha_parameters",
+    "hermite_quintic",
+    "period_error",
+    "quintic_coefficients",
+    "step_for_period_error",
+    "trapezoidal_frequency",
+]
 
 
 class NewtonConvergenceError(ConvergenceError):
@@ -67,7 +75,7 @@ def step_for_period_error(omega1: float, period_tol: float) -> float:
     # omega/Omega = 1 + e  <=>  arctan(omega h/2) = omega h / (2 (1 + e))
     from scipy.optimize import brentq
 
-    x0 = np.sqrt(12 * period_tol)            # leading-order answer omega h
+    x0 = np.sqrt(12 * period_tol)  # leading-order answer omega h
     fun = lambda x: x / (2 * np.arctan(x / 2)) - 1 - period_tol  # noqa: E731
     x = brentq(fun, 0.5 * x0, 2 * x0) if fun(2 * x0) > 0 else x0
     return x / omega1
@@ -94,11 +102,11 @@ class HermiteQuintic(DenseOutput):
         self.h = h = t - t_old
         q0, v0, q1, v1 = y_old[:n], y_old[n:], y_new[:n], y_new[n:]
         d0, dd0, c3, c4, c5 = quintic_coefficients(q0, v0, a_old, q1, v1, a_new, h)
-        self.c = np.array([q0, d0, 0.5 * dd0, c3, c4, c5])   # (6, n)
+        self.c = np.array([q0, d0, 0.5 * dd0, c3, c4, c5])  # (6, n)
 
     def _call_impl(self, t):
         s = (np.atleast_1d(t) - self.t_old) / self.h
-        P = s[None, :] ** np.arange(6)[:, None]                   # (6, m)
+        P = s[None, :] ** np.arange(6)[:, None]  # (6, m)
         dP = np.arange(6)[:, None] * np.vstack([np.zeros_like(s), s[None, :] ** np.arange(5)[:, None]])
         q = self.c.T @ P
         v = (self.c.T @ dP) / self.h

@@ -36,18 +36,18 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
 from ..contact import Friction, actuation_loads, affine_contact_map, friction_fixed_point, ls_operator, sat
-from .kinematics import FramePose, series_derivatives
 from ..lumping import Frames
 from ..series import TERMS, taylor, taylor_matrix
+from .kinematics import FramePose, series_derivatives
 
 __all__ = ["PlanarDynamics"]
 
 #: (TERMS, 3): power-series coefficients in w of S = c_1, S' and S'' (vp_model.series)
 _MAT = taylor_matrix([(1, 0), (1, 1), (1, 2)], TERMS)
-_OFFS = np.array([[0.0], [np.pi / 2]])        # sin(mu + [0, pi/2]) = [sin mu, cos mu]
+_OFFS = np.array([[0.0], [np.pi / 2]])  # sin(mu + [0, pi/2]) = [sin mu, cos mu]
 _FLIP = np.array([[1.0], [-1.0]])
-_REG_FLOOR = 1e-12                             # as vp_model.contact
-_B_T0 = np.array([0.0, 1.0, 0.0])              # b_T0 / T in the planar rows (f_x, f_z, m_y)
+_REG_FLOOR = 1e-12  # as vp_model.contact
+_B_T0 = np.array([0.0, 1.0, 0.0])  # b_T0 / T in the planar rows (f_x, f_z, m_y)
 
 
 class _Rod:
@@ -64,8 +64,9 @@ class _Rod:
         S = L.size
         # sliding velocities d-dot_c = sum_{c < m <= end} L_m x_j beta-dot_m (Eq. (46))
         m = np.arange(S)
-        self.SdT = ((m[None, :] > self.contact[:, None]) & (m[None, :] <= self.end)).astype(float).T \
-            * (L * self.hx)[:, None]                                    # (S, nc)
+        self.SdT = ((m[None, :] > self.contact[:, None]) & (m[None, :] <= self.end)).astype(float).T * (L * self.hx)[
+            :, None
+        ]  # (S, nc)
         #: can the closed-form planar contact take this rod (hole in the x-z plane)?
         scale = max(np.abs(frames.holes_m).max(initial=0), 1e-30)
         self.in_plane = bool(abs(frames.holes_m[j, 1]) <= 1e-12 * scale)
@@ -92,8 +93,8 @@ class PlanarDynamics:
         self.L = L
         self.hL2 = 0.5 * L * L
         tri = np.tril(np.ones((S, S)))
-        self.triT = tri.T.copy()                                  # x @ triT = cumsum(x)
-        D = np.tril(np.ones((S, S)), -1) * L[None, :] + np.diag(L / 2)   # d mu_m / d beta_k
+        self.triT = tri.T.copy()  # x @ triT = cumsum(x)
+        D = np.tril(np.ones((S, S)), -1) * L[None, :] + np.diag(L / 2)  # d mu_m / d beta_k
         self.DT = D.T.copy()
         self.D2 = np.vstack([D, D])
         self.I2 = np.vstack([np.eye(S), np.eye(S)])
@@ -102,14 +103,14 @@ class PlanarDynamics:
         C2[S:, S:] = tri
         self.C2 = C2
         self.C2T = C2.T.copy()
-        self.T = tri * L[None, :]                                  # d Theta_i / d beta_k
+        self.T = tri * L[None, :]  # d Theta_i / d beta_k
         m = np.asarray(frames.mass_kg, dtype=float)
         self.m2 = np.concatenate([m, m])
         self.m2col = self.m2[:, None]
         Iyy = np.asarray(frames.inertia_kg_m2, dtype=float)[:, 1]
         self.M_rot = self.T.T @ (Iyy[:, None] * self.T)
         g = np.asarray(gravity, dtype=float)
-        self.g2 = np.concatenate([m * g[0], m * g[2]])            # gravity frame forces [x; z]
+        self.g2 = np.concatenate([m * g[0], m * g[2]])  # gravity frame forces [x; z]
         self.hx = np.asarray(frames.holes_m, dtype=float)[:, 0]
         self.core_ej = np.asarray(frames.core_ej, dtype=float)
         self.rod_ej = np.asarray(frames.rod_ej, dtype=float)
@@ -141,9 +142,9 @@ class PlanarDynamics:
             sig, s1, s2 = ser[..., 0], ser[..., 1], ser[..., 2]
         else:
             _, sig, _, _, s1, _, _, s2, _ = series_derivatives(w)
-        sig_h = 2.0 * h * s1                                      # d sigma / dh
-        sc = np.sin(mu[..., None, :] + _OFFS)                     # (..., 2, S): [sin mu; cos mu]
-        cs = sc[..., ::-1, :] * _FLIP                             # [cos mu; -sin mu]
+        sig_h = 2.0 * h * s1  # d sigma / dh
+        sc = np.sin(mu[..., None, :] + _OFFS)  # (..., 2, S): [sin mu; cos mu]
+        cs = sc[..., ::-1, :] * _FLIP  # [cos mu; -sin mu]
         Ls = L * sig
         # stacked linear partials G = [Vx; Vz] (..., 2S, S)
         u = (cs * Ls[..., None, :]).reshape(bshape + (2 * S,))
@@ -174,7 +175,7 @@ class PlanarDynamics:
                 dt = np.result_type(beta, beta_dot, float)
                 F = F.astype(dt, copy=True)
                 My = np.zeros(bshape + (S,), dtype=dt)
-                pos = (sc * Ls[..., None, :]).reshape(bshape + (2 * S,)) @ self.C2T   # [x; z]
+                pos = (sc * Ls[..., None, :]).reshape(bshape + (2 * S,)) @ self.C2T  # [x; z]
                 single = F.ndim == 1 and dt == np.float64
                 closed = self.supports(self.friction)
                 general = []
@@ -205,11 +206,11 @@ class PlanarDynamics:
         # p_rod = p + r - r_loc, r = x_j (cos, 0, -sin)
         prx = pos[..., idx] + hx * c - hx
         prz = pos[..., idx + S] - hx * s
-        lever = prz * s - prx * c                     # (p_rod x z_hat)_y; z_hat = (sin, 0, cos)
+        lever = prz * s - prx * c  # (p_rod x z_hat)_y; z_hat = (sin, 0, cos)
         ffr = None
         if nc:
             cC, sC = c[..., :nc], s[..., :nc]
-            la = prz[..., :nc] * cC + prx[..., :nc] * sC          # (p_rod x f_hat)_y
+            la = prz[..., :nc] * cC + prx[..., :nc] * sC  # (p_rod x f_hat)_y
             reg = max(self.friction.contact_regularization, _REG_FLOOR)
             if single:
                 X = self._operator_1(rod, cC, sC, la, reg)
@@ -217,12 +218,12 @@ class PlanarDynamics:
                 # A (..., 3, nc): columns [f_hat_x, f_hat_z, (p_rod x f_hat)_y], f_hat = (cos, 0, -sin)
                 X = ls_operator(np.stack([cC, -sC, la], -2), reg)
             if single:
-                cc = rod.cc                                          # (nc, 3) = [z; p x z]
+                cc = rod.cc  # (nc, 3) = [z; p x z]
                 cc[:, 0], cc[:, 1], cc[:, 2] = sC, cC, lever[:nc]
                 cn = np.array([s[nc], c[nc], lever[nc]])
             else:
-                cc = np.stack([sC, cC, lever[..., :nc]], -1)         # (..., nc, 3) = [z; p x z]
-                cn = np.stack([s[..., nc], c[..., nc], lever[..., nc]], -1)   # (..., 3)
+                cc = np.stack([sC, cC, lever[..., :nc]], -1)  # (..., nc, 3) = [z; p x z]
+                cn = np.stack([s[..., nc], c[..., nc], lever[..., nc]], -1)  # (..., 3)
             fr = self.friction
             fT, H = affine_contact_map(X, cn, cc, T * _B_T0, T, friction=fr.mu > 0)
             musig = fr.mu * sat(beta_dot @ rod.SdT, fr.d_sat_m_s) if fr.mu > 0 else None
@@ -259,11 +260,11 @@ class PlanarDynamics:
         K[0, 3:] = K[3:, 0] = cC
         K[1, 3:] = K[3:, 1] = -sC
         K[2, 3:] = K[3:, 2] = la
-        K[rod.diag_c, rod.diag_c] = -(reg * fro) ** 2 / a
+        K[rod.diag_c, rod.diag_c] = -((reg * fro) ** 2) / a
         _, _, sol, info = _dgesv(K, rod.rhs)
         if info != 0:
             sol = np.linalg.solve(K, rod.rhs)
-        return sol[3:]                              # (nc, 3)
+        return sol[3:]  # (nc, 3)
 
     def _actuation_general(self, rods, tensions, Theta, pos, beta, beta_dot, F, My):
         """Rods outside the closed form through :func:`vp_model.contact.actuation_loads`."""

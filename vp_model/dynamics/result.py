@@ -99,8 +99,12 @@ class DynamicResult:
 
     def tip_x_stats(self, fraction: float = 1.0) -> dict:
         x = self.tip_path_m[self.window(fraction), 0]
-        return {"mean_m": float(x.mean()), "min_m": float(x.min()), "max_m": float(x.max()),
-                "peak_to_peak_m": float(x.max() - x.min())}
+        return {
+            "mean_m": float(x.mean()),
+            "min_m": float(x.min()),
+            "max_m": float(x.max()),
+            "peak_to_peak_m": float(x.max() - x.min()),
+        }
 
     def fft_peak(self, disk: int = -1, component: int = 0, **kw) -> FFTPeak:
         """The paper's frequency route (Sec. 6.5): FFT peak of a disk's displacement.
@@ -138,18 +142,26 @@ class DynamicResult:
             "steps": self.steps,
             "dofs": self.states,
             "planar": self.planar,
-            "energy_j": {"initial": float(self.energy_j[0]), "final": float(self.energy_j[-1]),
-                         "max_abs_balance_error": float(np.max(np.abs(self.energy_balance_j))),
-                         "friction_work_final": float(self.friction_work_j[-1]),
-                         "tension_work_final": float(self.tension_work_j[-1])},
+            "energy_j": {
+                "initial": float(self.energy_j[0]),
+                "final": float(self.energy_j[-1]),
+                "max_abs_balance_error": float(np.max(np.abs(self.energy_balance_j))),
+                "friction_work_final": float(self.friction_work_j[-1]),
+                "tension_work_final": float(self.tension_work_j[-1]),
+            },
         }
         if self.t.size >= 8:
             pk = self.fft_peak(fft_disk)
-            out.update(fft_peak_hz=pk.frequency_hz, fft_bin_hz=pk.bin_hz, fft_uncertainty_hz=pk.uncertainty_hz,
-                       fft_refined_hz=pk.refined_hz, fft_parabolic_hz=pk.parabolic_hz,
-                       fft_refined_method="least-squares sinusoid fit within one bin of the peak",
-                       fft_record_s=pk.record_s, fft_disk=fft_disk if fft_disk > 0
-                       else self.disk_positions_m.shape[1])
+            out.update(
+                fft_peak_hz=pk.frequency_hz,
+                fft_bin_hz=pk.bin_hz,
+                fft_uncertainty_hz=pk.uncertainty_hz,
+                fft_refined_hz=pk.refined_hz,
+                fft_parabolic_hz=pk.parabolic_hz,
+                fft_refined_method="least-squares sinusoid fit within one bin of the peak",
+                fft_record_s=pk.record_s,
+                fft_disk=fft_disk if fft_disk > 0 else self.disk_positions_m.shape[1],
+            )
         out.update(to_jsonable(self.details))
         if self.backend:
             out["backend"] = to_jsonable(self.backend)
@@ -158,9 +170,16 @@ class DynamicResult:
     # --- files -------------------------------------------------------------------------------
     def arrays(self) -> dict[str, np.ndarray]:
         return {
-            "t_s": self.t, "q": self.q, "qdot": self.qdot, "disk_positions_m": self.disk_positions_m,
-            "tip_path_m": self.tip_path_m, "kinetic_j": self.kinetic_j, "elastic_j": self.elastic_j,
-            "gravity_j": self.gravity_j, "energy_j": self.energy_j, "friction_work_j": self.friction_work_j,
+            "t_s": self.t,
+            "q": self.q,
+            "qdot": self.qdot,
+            "disk_positions_m": self.disk_positions_m,
+            "tip_path_m": self.tip_path_m,
+            "kinetic_j": self.kinetic_j,
+            "elastic_j": self.elastic_j,
+            "gravity_j": self.gravity_j,
+            "energy_j": self.energy_j,
+            "friction_work_j": self.friction_work_j,
             "tension_work_j": self.tension_work_j,
         }
 
@@ -176,10 +195,20 @@ class DynamicResult:
         head += [f"beta_dot_{m + 1}_per_m_s" for m in range(S)] + [f"gamma_dot_{m + 1}_per_m_s" for m in range(S)]
         head += [f"disk{d + 1}_{c}_m" for d in range(nd) for c in "xyz"]
         head += ["kinetic_j", "elastic_j", "gravity_j", "energy_j", "friction_work_j", "tension_work_j"]
-        cols = [self.t[:, None], self.q[..., 0], self.q[..., 1], self.qdot[..., 0], self.qdot[..., 1],
-                self.disk_positions_m.reshape(self.t.size, -1), self.kinetic_j[:, None], self.elastic_j[:, None],
-                self.gravity_j[:, None], self.energy_j[:, None], self.friction_work_j[:, None],
-                self.tension_work_j[:, None]]
+        cols = [
+            self.t[:, None],
+            self.q[..., 0],
+            self.q[..., 1],
+            self.qdot[..., 0],
+            self.qdot[..., 1],
+            self.disk_positions_m.reshape(self.t.size, -1),
+            self.kinetic_j[:, None],
+            self.elastic_j[:, None],
+            self.gravity_j[:, None],
+            self.energy_j[:, None],
+            self.friction_work_j[:, None],
+            self.tension_work_j[:, None],
+        ]
         data = np.hstack(cols)
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
@@ -197,4 +226,3 @@ class DynamicResult:
             self.save_csv(path)
             return "csv"
         raise ValueError(f"output file must end in .npz or .csv, got {path!r}")
-

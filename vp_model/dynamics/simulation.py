@@ -35,25 +35,29 @@ from __future__ import annotations
 
 import inspect
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from .. import backend as _backend
 from ..design import RobotDesign
-from .energy import energies
-from .result import DynamicResult
 from ..loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bind_tension
 from ..model import cached_model, is_planar
 from ..options import VPOptions
 from ..statics.solve import solve_static
+from .energy import energies
+from .result import DynamicResult
 
 # VPDynamics, SingularMassError (vp_model.dynamics.system), NewtonConvergenceError and the
 # integrators (vp_model.dynamics.integrators, scipy.integrate) are imported on first use: importing this
 # module for METHODS / START_RULES (the CLI's --help) does not load scipy.
-_LAZY = {"VPDynamics": "system", "SingularMassError": "system",
-         "NewtonConvergenceError": "integrators", "integrate_fixed": "integrators"}
+_LAZY = {
+    "VPDynamics": "system",
+    "SingularMassError": "system",
+    "NewtonConvergenceError": "integrators",
+    "integrate_fixed": "integrators",
+}
 
 
 def __getattr__(name):
@@ -155,7 +159,7 @@ def _solve_ivp_run(method: str, implicit: bool):
     def run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         a, b = span
         if method in ("RK45", "Radau") and getattr(system, "kernel", None) is not None:
-            from ..kernels import ivp as kernels_ivp   # the same algorithm compiled with the planar kernel
+            from ..kernels import ivp as kernels_ivp  # the same algorithm compiled with the planar kernel
 
             if kernels_ivp.supported(system, span, s, method):
                 r = kernels_ivp.run(method, system, span, X, t_eval, s)
@@ -171,43 +175,70 @@ def _solve_ivp_run(method: str, implicit: bool):
         Y = np.empty((t_eval.size, X.size))
         if sol.sol is not None and t_eval.size:
             Y[:] = sol.sol(np.clip(t_eval, a, sol.t[-1])).T
-        return Span(Y, sol.y[:, -1], sol.nfev, sol.njev, sol.nlu, sol.t.size - 1, bool(sol.success),
-                    sol.message, float(sol.t[-1]))
+        return Span(
+            Y,
+            sol.y[:, -1],
+            sol.nfev,
+            sol.njev,
+            sol.nlu,
+            sol.t.size - 1,
+            bool(sol.success),
+            sol.message,
+            float(sol.t[-1]),
+        )
+
     return run
 
 
 def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
     """The fixed-step driver: same steps as solve_ivp(method=GeneralizedAlpha), less overhead."""
-    kw = dict(rtol=s.rtol, atol=s.atol, max_step=s.max_step, rho_inf=s.rho_inf, period_tol=s.period_tol,
-              newton_tol=s.newton_tol)
+    kw = dict(
+        rtol=s.rtol,
+        atol=s.atol,
+        max_step=s.max_step,
+        rho_inf=s.rho_inf,
+        period_tol=s.period_tol,
+        newton_tol=s.newton_tol,
+    )
     if s.first_step is not None:
         kw["first_step"] = s.first_step
     if s.jac:
         kw["jac"] = system.jac
     from .integrators import integrate_fixed
 
-    kw.update(getattr(system, "newmark_options", {}))      # a system's own Newton settings
+    kw.update(getattr(system, "newmark_options", {}))  # a system's own Newton settings
     kernels_newmark = None
     if getattr(system, "kernel", None) is not None:
         from ..kernels import newmark as kernels_newmark
 
-    if kernels_newmark is not None and kernels_newmark.supported(system, span, s):   # the same loop, compiled
+    if kernels_newmark is not None and kernels_newmark.supported(system, span, s):  # the same loop, compiled
         from .integrators import GeneralizedAlpha
 
         solver = GeneralizedAlpha(system.rhs, span[0], X, span[1], **kw)
         Y, sv, ts, ys = kernels_newmark.integrate_planar(solver, system, t_eval)
     else:
         Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
-    return Span(Y, ys[-1], sv.nfev, sv.njev, sv.nlu, ts.size - 1, True,
-                "fixed-step generalised-alpha: reached the end of the span", float(span[1]), [sv])
+    return Span(
+        Y,
+        ys[-1],
+        sv.nfev,
+        sv.njev,
+        sv.nlu,
+        ts.size - 1,
+        True,
+        "fixed-step generalised-alpha: reached the end of the span",
+        float(span[1]),
+        [sv],
+    )
 
 
 def _newmark_report(solvers: list) -> dict | None:
     if not solvers:
         return None
     info = dict(solvers[0].info)
-    info["segments"] = [{"t0_s": float(sv.t_start), "step_s": sv.info["step_s"], "steps": sv.nsteps_planned}
-                        for sv in solvers]
+    info["segments"] = [
+        {"t0_s": float(sv.t_start), "step_s": sv.info["step_s"], "steps": sv.nsteps_planned} for sv in solvers
+    ]
     info["newton_iterations"] = int(sum(sv.newton_iterations for sv in solvers))
     info["jacobian_refreshes"] = int(sum(sv.jac_refreshes for sv in solvers))
     info["step_halvings"] = int(sum(sv.halvings for sv in solvers))
@@ -285,15 +316,34 @@ def _integrate(integrator: Integrator, system: VPDynamics, X0, t_out, breaks, t_
     return t_out, Y, counts, success, message, solvers
 
 
-def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_end_s: float = 2.56, *,
-             options: VPOptions | None = None, tension: TensionInput | BoundTension | None = None,
-             method: str = "newmark",
-             rtol: float = 1e-3, atol: float | None = None, subsegments: int | None = None,
-             lumping=None, friction=None, planar: bool | None = None,
-             start: str | None = "straight", q0=None, qdot0=None, dt_out: float = 1e-3,
-             jac: bool = True, max_step: float = np.inf, first_step: float | None = None,
-             fast_planar: bool = True, energy: bool = True, rho_inf: float = 1.0,
-             period_tol: float = 1e-3, newton_tol: float = 1e-8, **overrides) -> DynamicResult:
+def simulate(
+    design: RobotDesign,
+    load: LoadCase | BoundLoad | None = None,
+    t_end_s: float = 2.56,
+    *,
+    options: VPOptions | None = None,
+    tension: TensionInput | BoundTension | None = None,
+    method: str = "newmark",
+    rtol: float = 1e-3,
+    atol: float | None = None,
+    subsegments: int | None = None,
+    lumping=None,
+    friction=None,
+    planar: bool | None = None,
+    start: str | None = "straight",
+    q0=None,
+    qdot0=None,
+    dt_out: float = 1e-3,
+    jac: bool = True,
+    max_step: float = np.inf,
+    first_step: float | None = None,
+    fast_planar: bool = True,
+    energy: bool = True,
+    rho_inf: float = 1.0,
+    period_tol: float = 1e-3,
+    newton_tol: float = 1e-8,
+    **overrides,
+) -> DynamicResult:
     """Time response of the VP model (Secs. 6.1, 6.3).
 
     Parameters
@@ -357,7 +407,7 @@ def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_en
     given = dict(subsegments=subsegments, lumping=lumping, friction=friction, planar=planar)
     opts = VPOptions.resolve(options, **{k: v for k, v in given.items() if v is not None}, **overrides)
     integrator = INTEGRATORS[method]
-    load = bind(load, design)                      # the one check of the load against the design
+    load = bind(load, design)  # the one check of the load against the design
     friction = opts.friction
     tension = bind_tension(tension, load)
     model = cached_model(design, opts.subsegments, opts.lumping)
@@ -369,6 +419,7 @@ def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_en
     q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
     if opts.contact == "coupled":
         from ..coupled.dynamics import coupled_dynamics
+
         sys_ = coupled_dynamics(design, opts, model, tfun, g, planar, fast_planar)
     else:
         from .system import VPDynamics
@@ -377,8 +428,9 @@ def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_en
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])
     settings = RunSettings(rtol, atol, max_step, first_step, jac, rho_inf, period_tol, newton_tol)
-    t_out, Y, counts, success, message, solvers = _integrate(integrator, sys_, X0, _output_times(t_end_s, dt_out),
-                                                             breaks, t_end_s, settings)
+    t_out, Y, counts, success, message, solvers = _integrate(
+        integrator, sys_, X0, _output_times(t_end_s, dt_out), breaks, t_end_s, settings
+    )
     wall = time.perf_counter() - t0
     # --- output ------------------------------------------------------------------------------
     tp = time.perf_counter()
@@ -397,8 +449,12 @@ def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_en
         "start": start_rule,
         "tension_input": tension.describe(),
         "gravity_m_s2": load.gravity_m_s2,
-        "friction": {"mu": friction.mu, "iterations": friction.iterations, "tol": friction.tol,
-                     "d_sat_m_s": friction.d_sat_m_s},
+        "friction": {
+            "mu": friction.mu,
+            "iterations": friction.iterations,
+            "tol": friction.tol,
+            "d_sat_m_s": friction.d_sat_m_s,
+        },
         "jacobian": ("complex step" if jac else integrator.fallback_jacobian) if integrator.implicit else "none",
         "subsegments": opts.subsegments,
         "lumping": opts.lumping.describe(),
@@ -406,25 +462,51 @@ def simulate(design: RobotDesign, load: LoadCase | BoundLoad | None = None, t_en
         "energy_quadrature": "trapezoid on the output samples",
         "contact": opts.contact,
         "dt_out_s": dt_out,
-        "rhs_path": ((f"compiled {'planar' if sys_.planar else 'spatial'} kernel (numba)")
-                     if getattr(sys_, "kernel", None) is not None
-                     else getattr(sys_, "kernel_note", None) or "numpy"),
+        "rhs_path": (
+            (f"compiled {'planar' if sys_.planar else 'spatial'} kernel (numba)")
+            if getattr(sys_, "kernel", None) is not None
+            else getattr(sys_, "kernel_note", None) or "numpy"
+        ),
     }
     report = integrator.report(solvers)
     if report is not None:
         details["integrator"] = report
-    return DynamicResult(success=success, message=message, method=method, t=t_out, q=q, qdot=qd,
-                         disk_positions_m=disks, kinetic_j=kinetic, elastic_j=elastic, gravity_j=grav,
-                         friction_work_j=Wf, tension_work_j=Wt, steps=counts["steps"], nfev=counts["nfev"],
-                         njev=counts["njev"], nlu=counts["nlu"], states=2 * n, wall_time_s=wall,
-                         post_time_s=post, rtol=rtol, atol=float(np.max(atol)), planar=bool(planar),
-                         details=details, backend=_backend.record(
-                             opts.backend, "numba" if (getattr(sys_, "kernel", None) is not None
-                                                       or getattr(sys_, "core_kernel", None) is not None) else "numpy",
-                             "" if sys_.backend == "numpy" else (getattr(sys_, "kernel_note", None) or "")))
+    return DynamicResult(
+        success=success,
+        message=message,
+        method=method,
+        t=t_out,
+        q=q,
+        qdot=qd,
+        disk_positions_m=disks,
+        kinetic_j=kinetic,
+        elastic_j=elastic,
+        gravity_j=grav,
+        friction_work_j=Wf,
+        tension_work_j=Wt,
+        steps=counts["steps"],
+        nfev=counts["nfev"],
+        njev=counts["njev"],
+        nlu=counts["nlu"],
+        states=2 * n,
+        wall_time_s=wall,
+        post_time_s=post,
+        rtol=rtol,
+        atol=float(np.max(atol)),
+        planar=bool(planar),
+        details=details,
+        backend=_backend.record(
+            opts.backend,
+            "numba"
+            if (getattr(sys_, "kernel", None) is not None or getattr(sys_, "core_kernel", None) is not None)
+            else "numpy",
+            "" if sys_.backend == "numpy" else (getattr(sys_, "kernel_note", None) or ""),
+        ),
+    )
 
 
 #: :func:`simulate`'s keyword defaults, read from its signature (their one definition) when this
 #: module is imported: what ``vpfea dynamic`` uses for the flags it is not given.
-RUN_DEFAULTS = {k: p.default for k, p in inspect.signature(simulate).parameters.items()
-                if p.default is not inspect.Parameter.empty}
+RUN_DEFAULTS = {
+    k: p.default for k, p in inspect.signature(simulate).parameters.items() if p.default is not inspect.Parameter.empty
+}

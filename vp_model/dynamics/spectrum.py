@@ -56,11 +56,16 @@ class FFTPeak:
     parabolic_hz: float = float("nan")
 
     def to_dict(self) -> dict:
-        return {"fft_peak_hz": self.frequency_hz, "fft_bin_hz": self.bin_hz,
-                "fft_uncertainty_hz": self.uncertainty_hz, "fft_refined_hz": self.refined_hz,
-                "fft_refined_method": "least-squares sinusoid fit within one bin of the peak",
-                "fft_parabolic_hz": self.parabolic_hz,
-                "fft_record_s": self.record_s, "fft_samples": self.n_samples}
+        return {
+            "fft_peak_hz": self.frequency_hz,
+            "fft_bin_hz": self.bin_hz,
+            "fft_uncertainty_hz": self.uncertainty_hz,
+            "fft_refined_hz": self.refined_hz,
+            "fft_refined_method": "least-squares sinusoid fit within one bin of the peak",
+            "fft_parabolic_hz": self.parabolic_hz,
+            "fft_record_s": self.record_s,
+            "fft_samples": self.n_samples,
+        }
 
 
 def _refine(spec: np.ndarray, k: int, T: float) -> float:
@@ -91,13 +96,21 @@ def sine_fit_hz(t: np.ndarray, y: np.ndarray, f0_hz: float, half_width_hz: float
         return float(r @ r)
 
     lo, hi = max(f0_hz - half_width_hz, 1e-12), f0_hz + half_width_hz
-    res = minimize_scalar(residual, bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-9 * max(f0_hz, 1.0), "maxiter": 200})
+    res = minimize_scalar(
+        residual, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * max(f0_hz, 1.0), "maxiter": 200}
+    )
     return float(res.x)
 
 
-def fft_peak(t: np.ndarray, y: np.ndarray, *, f_min_hz: float = 0.0, window: str | None = None,
-             endpoint: str = "closed", detrend: bool = True) -> FFTPeak:
+def fft_peak(
+    t: np.ndarray,
+    y: np.ndarray,
+    *,
+    f_min_hz: float = 0.0,
+    window: str | None = None,
+    endpoint: str = "closed",
+    detrend: bool = True,
+) -> FFTPeak:
     """FFT peak of a uniformly sampled signal ``y(t)`` with its bin width (Sec. 6.5's route).
 
     ``endpoint`` selects the sample rule (module text); ``detrend`` removes the mean first
@@ -145,8 +158,17 @@ def fft_peak(t: np.ndarray, y: np.ndarray, *, f_min_hz: float = 0.0, window: str
         k = int(np.flatnonzero(ok)[np.argmax(spec[ok])])
     tt = t[:N] if endpoint == "closed" else t
     fit = sine_fit_hz(tt, y, float(f[k]), 1.0 / T) if window is None else _refine(spec, k, T)
-    return FFTPeak(frequency_hz=float(f[k]), bin_hz=1.0 / T, uncertainty_hz=0.5 / T, refined_hz=fit,
-                   record_s=T, n_samples=N, bin_index=k, amplitude=float(spec[k]), parabolic_hz=_refine(spec, k, T))
+    return FFTPeak(
+        frequency_hz=float(f[k]),
+        bin_hz=1.0 / T,
+        uncertainty_hz=0.5 / T,
+        refined_hz=fit,
+        record_s=T,
+        n_samples=N,
+        bin_index=k,
+        amplitude=float(spec[k]),
+        parabolic_hz=_refine(spec, k, T),
+    )
 
 
 def zero_crossing_hz(t: np.ndarray, y: np.ndarray) -> float:

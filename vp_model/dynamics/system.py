@@ -35,12 +35,12 @@ import numpy as np
 
 from .. import backend as _backend
 from ..contact import Friction, actuation_loads
-from .kinematics import chain_bias_accelerations
-from .planar import PlanarDynamics
 from ..kinematics import chain_kinematics, generalised_forces, partial_velocity_matrices
 from ..loads import elastic_forces, sliding_displacements
 from ..model import VPModel
 from ..newton import complex_step_jacobian, complex_step_lanes
+from .kinematics import chain_bias_accelerations
+from .planar import PlanarDynamics
 
 __all__ = ["VPDynamics", "SingularMassError"]
 
@@ -75,9 +75,18 @@ class VPDynamics:
     state X = [x, x-dot] (2 n,).  Every method takes leading batch dimensions.
     """
 
-    def __init__(self, model: VPModel, tension, gravity_m_s2, friction: Friction | None = None, *,
-                 planar: bool = False, fast_planar: bool = True, check_mass: bool = True,
-                 backend: str = "auto"):
+    def __init__(
+        self,
+        model: VPModel,
+        tension,
+        gravity_m_s2,
+        friction: Friction | None = None,
+        *,
+        planar: bool = False,
+        fast_planar: bool = True,
+        check_mass: bool = True,
+        backend: str = "auto",
+    ):
         self.model = model
         #: the backend option and what :func:`vp_model.backend.resolve` made of it
         self.backend_requested = backend
@@ -112,11 +121,12 @@ class VPDynamics:
             from ..kernels import planar as _k
 
             self.kernel = _k.PlanarKernel(fr, self.gravity, self.friction)
-        else:     # the general (spatial) chain's compiled kernel
+        else:  # the general (spatial) chain's compiled kernel
             from ..kernels import spatial as kernels_spatial
 
             self.kernel, self.kernel_note = kernels_spatial.for_dynamics(
-                fr, self.gravity, self.friction, planar=self.planar, fast=self.fast, custom=custom)
+                fr, self.gravity, self.friction, planar=self.planar, fast=self.fast, custom=custom
+            )
         self.stats = {"rhs_calls": 0, "rhs_lanes": 0, "jac_calls": 0}
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)
@@ -157,9 +167,9 @@ class VPDynamics:
         q = self.full_q(x).astype(np.result_type(x, xd), copy=False)
         qd = self.full_q(xd)
         kin = chain_kinematics(q, fr.lengths_m)
-        V, W = partial_velocity_matrices(kin)          # (..., S, 3, 2S)
+        V, W = partial_velocity_matrices(kin)  # (..., S, 3, 2S)
         R = kin.R
-        Wl = np.einsum("...sji,...sjk->...sik", R, W)   # body-frame angular partials
+        Wl = np.einsum("...sji,...sjk->...sik", R, W)  # body-frame angular partials
         G = np.concatenate([np.sqrt(self.m)[:, None, None] * V, np.sqrt(self.Iloc)[:, :, None] * Wl], -2)
         if self.planar:
             G = G[..., 0::2]
@@ -170,7 +180,7 @@ class VPDynamics:
         v, om, a, al = chain_bias_accelerations(kin, qd, fr.lengths_m)
         oml = np.einsum("...sji,...sj->...si", R, om)
         all_ = np.einsum("...sji,...sj->...si", R, al)
-        Mb_l = -(self.Iloc * all_ + np.cross(oml, self.Iloc * oml))          # Eq. (55), body frame
+        Mb_l = -(self.Iloc * all_ + np.cross(oml, self.Iloc * oml))  # Eq. (55), body frame
         Mb = np.einsum("...sij,...sj->...si", R, Mb_l)
         F = self.Fg - self.m[:, None] * a
         Mt = Mb
@@ -195,8 +205,14 @@ class VPDynamics:
         """The velocity-dependent part of V_wgt (inertial bias and gyroscopic terms) (..., n)."""
         x = np.asarray(x)
         xd = np.asarray(xd)
-        bare = VPDynamics(self.model, np.zeros(self.frames.n_rods), np.zeros(3), planar=self.planar,
-                          fast_planar=self.fast, check_mass=False)
+        bare = VPDynamics(
+            self.model,
+            np.zeros(self.frames.n_rods),
+            np.zeros(3),
+            planar=self.planar,
+            fast_planar=self.fast,
+            check_mass=False,
+        )
         return bare.forcing(x, xd) - bare.forcing(x, np.zeros_like(xd))
 
     def check_mass_matrix(self, x) -> None:
@@ -209,7 +225,8 @@ class VPDynamics:
                 f"the VP mass matrix M_wgt is singular (eigenvalues {ev[0]:.3e} .. {ev[-1]:.3e}): "
                 f"{int(np.sum(self.frames.mass_kg == 0))} of {self.S} frames carry no mass "
                 f"(subsegments={self.frames.subsegments}, wire={lump.wire!r}); use Lumping(wire='tributary') "
-                "(--wire tributary) so every frame carries its share of the wire")
+                "(--wire tributary) so every frame carries its share of the wire"
+            )
 
     # --- Eq. (58) ----------------------------------------------------------------------------
     def rhs_batch(self, t: float, X: np.ndarray) -> np.ndarray:
@@ -236,7 +253,7 @@ class VPDynamics:
             n = self.n
             xd = X[n:]
             M, Q = self._terms_planar(X[:n], xd, t, True)
-            _, a, info = _dposv(M, Q)          # Cholesky: M_wgt is SPD
+            _, a, info = _dposv(M, Q)  # Cholesky: M_wgt is SPD
             if info != 0:
                 a = np.linalg.solve(M, Q)
             self.stats["rhs_lanes"] += 1
@@ -265,7 +282,7 @@ class VPDynamics:
         """d-dot_base,j (m/s) (..., R): rate at which each rod is drawn in at the base (Eq. (46))."""
         fr = self.frames
         qd = self.full_q(xd)
-        per = fr.lengths_m[:, None] * (qd @ fr.holes_m.T)                  # (..., S, R)
+        per = fr.lengths_m[:, None] * (qd @ fr.holes_m.T)  # (..., S, R)
         present = np.arange(self.S)[:, None] <= fr.rod_end_frames[None, :]
         return np.sum(per * present, -2)
 
@@ -290,8 +307,7 @@ class VPDynamics:
             Tj[j] = T[j]
             F, _, _ = actuation_loads(fr, kin, q, Tj, self.friction, planar=self.planar, qdot=qd)
             zc = kin.R[..., contact, :, :][..., :, 2]
-            ffr = -np.sum(F[..., contact, :] * zc, -1)          # F = f n_hat - f_fr z_c
+            ffr = -np.sum(F[..., contact, :] * zc, -1)  # F = f n_hat - f_fr z_c
             dd = sliding_displacements(fr, qd, j, contact)
             out = out + np.sum(ffr * dd, -1)
         return out
-

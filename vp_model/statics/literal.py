@@ -45,11 +45,13 @@ def _local(beta: float, gamma: float, L: float):
     th = k * L
     cp, sp, ct, st = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
     p = np.array([cp * (1 - ct) / k, sp * (1 - ct) / k, st / k])
-    R = np.array([
-        [cp * cp * (ct - 1) + 1, sp * cp * (ct - 1), cp * st],
-        [sp * cp * (ct - 1), cp * cp * (1 - ct) + ct, sp * st],
-        [-cp * st, -sp * st, ct],
-    ])
+    R = np.array(
+        [
+            [cp * cp * (ct - 1) + 1, sp * cp * (ct - 1), cp * st],
+            [sp * cp * (ct - 1), cp * cp * (1 - ct) + ct, sp * st],
+            [-cp * st, -sp * st, ct],
+        ]
+    )
     return p, R, k, phi
 
 
@@ -118,21 +120,21 @@ class _Literal:
     def residual(self, q: np.ndarray, contacts: bool) -> np.ndarray:
         fr, n, kin = self.fr, self.n, self.kinematics(q)
         R, p, k, phi = kin["R"], kin["p"], kin["k"], kin["phi"]
-        F = [fr.mass_kg[i] * self.g for i in range(n)]                      # Eq. (30)
+        F = [fr.mass_kg[i] * self.g for i in range(n)]  # Eq. (30)
         M = [np.zeros(3) for _ in range(n)]
         # elastic, Eqs. (23)-(29)
         Mb = []
         for i in range(n):
-            mag = fr.core_ej[i] * k[i]                                       # Eq. (23)
+            mag = fr.core_ej[i] * k[i]  # Eq. (23)
             for j in range(fr.n_rods):
                 if fr.rod_ej[i, j] > 0:
                     r = np.array([fr.holes_m[j, 0], fr.holes_m[j, 1], 0.0])
-                    delta = np.array([math.cos(phi[i]), math.sin(phi[i]), 0.0]) @ r   # Eq. (24)
-                    kij = k[i] / (1 - k[i] * delta)                          # Eq. (26)
-                    mag += fr.rod_ej[i, j] * kij                             # Eq. (27)
+                    delta = np.array([math.cos(phi[i]), math.sin(phi[i]), 0.0]) @ r  # Eq. (24)
+                    kij = k[i] / (1 - k[i] * delta)  # Eq. (26)
+                    mag += fr.rod_ej[i, j] * kij  # Eq. (27)
             Rp = R[i - 1] if i > 0 else np.eye(3)
             Mb.append(mag * Rp @ np.array([-math.sin(phi[i]), math.cos(phi[i]), 0.0]))  # Eq. (28)
-        for i in range(n):                                                   # Eq. (29)
+        for i in range(n):  # Eq. (29)
             M[i] = M[i] + (Mb[i + 1] - Mb[i] if i < n - 1 else -Mb[i])
         # actuation, Eqs. (31)-(50)
         for j in np.flatnonzero(self.T):
@@ -151,27 +153,29 @@ class _Literal:
                 if self._planar:
                     fh = R[c] @ np.array([1.0, 0.0, 0.0])
                 else:
-                    fh = R[c] @ np.array([math.cos(phi[c + 1]), math.sin(phi[c + 1]), 0.0])   # Eq. (35)
+                    fh = R[c] @ np.array([math.cos(phi[c + 1]), math.sin(phi[c + 1]), 0.0])  # Eq. (35)
                 fhat.append(fh)
-                prod.append(p[c] + R[c] @ r_loc - r_loc)                     # Eqs. (36)-(37)
+                prod.append(p[c] + R[c] @ r_loc - r_loc)  # Eqs. (36)-(37)
             p_n = p[end] + R[end] @ r_loc - r_loc
             d = []
-            for c in cs:                                                      # Eq. (46)
+            for c in cs:  # Eq. (46)
                 dd = 0.0
                 for m in range(c + 1, end + 1):
                     Lm = fr.lengths_m[m]
                     delta = np.array([math.cos(phi[m]), math.sin(phi[m]), 0.0]) @ r_loc
-                    dd += Lm - k[m] * Lm / (k[m] / (1 - k[m] * delta))       # L - L_{m,j}, Eq. (42)
+                    dd += Lm - k[m] * Lm / (k[m] / (1 - k[m] * delta))  # L - L_{m,j}, Eq. (42)
                 d.append(dd)
             rows = [0, 2, 4] if self._planar else list(range(6))
-            Jac = np.array([np.concatenate([fhat[c], np.cross(prod[c], fhat[c])])[rows]
-                            for c in range(len(cs))]).T                     # Eq. (59)
+            Jac = np.array(
+                [np.concatenate([fhat[c], np.cross(prod[c], fhat[c])])[rows] for c in range(len(cs))]
+            ).T  # Eq. (59)
             wreg = max(self.friction.contact_regularization, 1e-12) * np.sqrt(np.sum(Jac * Jac))
             f = np.zeros(len(cs))
             ffr = np.zeros(len(cs))
             T_end = Tb
             for it in range(self.friction.iterations):
-                def objective(x, ffr=ffr, T_end=T_end):                     # Eqs. (47)-(48), (34)
+
+                def objective(x, ffr=ffr, T_end=T_end):  # Eqs. (47)-(48), (34)
                     feq = Tb * np.array([0.0, 0.0, 1.0]) - T_end * zn
                     meq = -np.cross(p_n, T_end * zn)
                     for c in range(len(cs)):
@@ -179,32 +183,46 @@ class _Literal:
                         feq = feq + fc
                         meq = meq + np.cross(prod[c], fc)
                     return np.concatenate([np.concatenate([feq, meq])[rows], wreg * x])
-                sol = least_squares(objective, np.zeros(len(cs)),
-                                    jac=lambda x: np.vstack([Jac, wreg * np.eye(len(cs))]),
-                                    method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+
+                sol = least_squares(
+                    objective,
+                    np.zeros(len(cs)),
+                    jac=lambda x: np.vstack([Jac, wreg * np.eye(len(cs))]),
+                    method="lm",
+                    xtol=1e-15,
+                    ftol=1e-15,
+                    gtol=1e-15,
+                )
                 f = sol.x
                 if self.friction.mu == 0 or it == self.friction.iterations - 1:
                     break
                 ffr = np.array([self.friction.mu * abs(f[c]) * np.sign(d[c]) for c in range(len(cs))])  # Eq. (40)
-                T_end = Tb - ffr.sum()                                       # Eq. (41)
-            for c in range(len(cs)):                                         # Eqs. (49)-(50)
+                T_end = Tb - ffr.sum()  # Eq. (41)
+            for c in range(len(cs)):  # Eqs. (49)-(50)
                 fr_vec = -ffr[c] * R[cs[c]][:, 2]
                 F[cs[c]] = F[cs[c]] + f[c] * fhat[c] + fr_vec
                 M[cs[c]] = M[cs[c]] + np.cross(R[cs[c]] @ r_loc, fr_vec)
-            Fend = -T_end * zn                                               # Eq. (31)
+            Fend = -T_end * zn  # Eq. (31)
             F[end] = F[end] + Fend
-            M[end] = M[end] + np.cross(R[end] @ r_loc, Fend)                 # Eq. (39)
-        Q = np.zeros(2 * n)                                                  # Eq. (4)
+            M[end] = M[end] + np.cross(R[end] @ r_loc, Fend)  # Eq. (39)
+        Q = np.zeros(2 * n)  # Eq. (4)
         for kq in range(2 * n):
             for i in range(n):
                 Q[kq] += M[i] @ kin["W"][i, kq] + F[i] @ kin["V"][i, kq]
         return Q
 
 
-def solve_static_literal(design: RobotDesign, load: LoadCase | None = None, *,
-                         friction: Friction | None = None, lumping: Lumping | None = None,
-                         planar: bool | None = None, xtol: float = 1e-10,
-                         epsfcn: float = 1e-10, accept: float = 1e-4) -> StaticResult:
+def solve_static_literal(
+    design: RobotDesign,
+    load: LoadCase | None = None,
+    *,
+    friction: Friction | None = None,
+    lumping: Lumping | None = None,
+    planar: bool | None = None,
+    xtol: float = 1e-10,
+    epsfcn: float = 1e-10,
+    accept: float = 1e-4,
+) -> StaticResult:
     """Static equilibrium by the paper's algorithm, transcribed literally (slow baseline).
 
     ``converged`` means the final residual is below ``accept`` (1/m, as an equivalent
@@ -243,6 +261,15 @@ def solve_static_literal(design: RobotDesign, load: LoadCase | None = None, *,
     res = float(np.max(np.abs(info["fvec"]))) / float(np.min(lit.fr.lengths_m * lit.fr.core_ej))
     kin = lit.kinematics(q.ravel())
     pos = np.array(kin["p"])[lit.fr.disk_frames]
-    return StaticResult(model="vp-literal", converged=bool(res <= accept), disk_positions_m=pos, dofs=x.size,
-                        wall_time_s=time.perf_counter() - t0, iterations=nfev, residual=res,
-                        message=msg, curvatures_per_m=q.copy(), details={"planar": planar, "nfev": nfev})
+    return StaticResult(
+        model="vp-literal",
+        converged=bool(res <= accept),
+        disk_positions_m=pos,
+        dofs=x.size,
+        wall_time_s=time.perf_counter() - t0,
+        iterations=nfev,
+        residual=res,
+        message=msg,
+        curvatures_per_m=q.copy(),
+        details={"planar": planar, "nfev": nfev},
+    )

@@ -32,8 +32,14 @@ from ..results import ConvergenceError, StaticResult
 __all__ = ["solve_static", "cached_model", "NewtonReport", "newton_solve"]
 
 
-def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPOptions | None = None, *,
-                 q0: np.ndarray | None = None, **overrides) -> StaticResult:
+def solve_static(
+    design: RobotDesign,
+    load: LoadCase | None = None,
+    options: VPOptions | None = None,
+    *,
+    q0: np.ndarray | None = None,
+    **overrides,
+) -> StaticResult:
     """Static equilibrium of the VP model (Secs. 4-6.1).
 
     Parameters
@@ -65,9 +71,10 @@ def solve_static(design: RobotDesign, load: LoadCase | None = None, options: VPO
     :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails.
     """
     opts = VPOptions.resolve(options, **overrides)
-    load = bind(load, design)          # the one check of the load against the design
+    load = bind(load, design)  # the one check of the load against the design
     if opts.contact == "coupled":
         from ..coupled import solve_static_coupled
+
         return solve_static_coupled(design, load, opts)
     return _solve(design, load, opts, q0)
 
@@ -164,16 +171,22 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
 
     def make(load: BoundLoad, contacts: bool, method: str):
         def fun(X):
-            return from_q(model.generalised_forces(to_q(X), load, friction, planar=planar,
-                                                    contacts=contacts, method="direct"))
+            return from_q(
+                model.generalised_forces(to_q(X), load, friction, planar=planar, contacts=contacts, method="direct")
+            )
+
         if method == "direct":
             return fun
 
         def fun_iter(X):  # residual from the paper's route, Jacobian (imaginary parts) from direct
             out = fun(X)
-            r_it = from_q(model.generalised_forces(to_q(np.real(X[:1])), load, friction, planar=planar,
-                                                    contacts=contacts, method="iterative"))[0]
+            r_it = from_q(
+                model.generalised_forces(
+                    to_q(np.real(X[:1])), load, friction, planar=planar, contacts=contacts, method="iterative"
+                )
+            )[0]
             return out + (r_it - np.real(out[0]))[None, :]
+
         return fun_iter
 
     x = from_q(q_init)
@@ -186,14 +199,17 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
 
     def attempt(x_start, ld, contacts, method, label):
         nonlocal total_it
-        if kern is not None:     # the compiled residual, Jacobian and Newton loop (vp_model.kernels.static)
-            rep_ = kern.newton(x_start, ld.tensions, g2, contacts,
-                               scale=scale, tol=tol, max_iterations=opts.max_iterations)
+        if kern is not None:  # the compiled residual, Jacobian and Newton loop (vp_model.kernels.static)
+            rep_ = kern.newton(
+                x_start, ld.tensions, g2, contacts, scale=scale, tol=tol, max_iterations=opts.max_iterations
+            )
         else:
-            rep_ = newton_solve(make(ld, contacts, method), x_start, scale=scale, tol=tol,
-                                max_iterations=opts.max_iterations)
-        steps.append({"step": label, "iterations": rep_.iterations, "residual": rep_.residual,
-                      "converged": rep_.converged})
+            rep_ = newton_solve(
+                make(ld, contacts, method), x_start, scale=scale, tol=tol, max_iterations=opts.max_iterations
+            )
+        steps.append(
+            {"step": label, "iterations": rep_.iterations, "residual": rep_.residual, "converged": rep_.converged}
+        )
         total_it += rep_.iterations
         return rep_
 
@@ -223,16 +239,19 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         disk_p = pos[fr.disk_frames]
     else:
         kin = model.kinematics(q, planar)
-        _, info = model.generalised_forces(q, load, friction, planar=planar, method=contact_method,
-                                           record=True, kin=kin)
+        _, info = model.generalised_forces(
+            q, load, friction, planar=planar, method=contact_method, record=True, kin=kin
+        )
         disk_p = kin.p[fr.disk_frames]
     wall = time.perf_counter() - t0
     message = rep.message
     if info is not None and not info.converged:
         message += "; friction iteration did not reach its tolerance"
     if not rep.converged:
-        message = (f"VP static solve failed: {rep.message} after {total_it} Newton iterations, "
-                   f"residual {rep.residual:.3e} 1/m (tol {tol:g})")
+        message = (
+            f"VP static solve failed: {rep.message} after {total_it} Newton iterations, "
+            f"residual {rep.residual:.3e} 1/m (tol {tol:g})"
+        )
         if opts.raise_on_failure:
             raise ConvergenceError(message, total_it, rep.residual)
     details = {
@@ -247,10 +266,19 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         "gravity_m_s2": load.gravity_m_s2,
     }
     details.update(fr.describe())
-    return StaticResult(model="vp", converged=bool(rep.converged and (info is None or info.converged)),
-                        disk_positions_m=disk_p, dofs=rep.x.size, wall_time_s=wall,
-                        iterations=total_it, residual=rep.residual, message=message,
-                        curvatures_per_m=np.array(q, dtype=float),
-                        contact_forces_n=(kern.contact_forces_on_rods(info) if kern is not None
-                                          else _contact_forces_on_rods(model, info)), details=details,
-                        backend=_backend.record(opts.backend, "numba" if kern is not None else "numpy", why_numpy))
+    return StaticResult(
+        model="vp",
+        converged=bool(rep.converged and (info is None or info.converged)),
+        disk_positions_m=disk_p,
+        dofs=rep.x.size,
+        wall_time_s=wall,
+        iterations=total_it,
+        residual=rep.residual,
+        message=message,
+        curvatures_per_m=np.array(q, dtype=float),
+        contact_forces_n=(
+            kern.contact_forces_on_rods(info) if kern is not None else _contact_forces_on_rods(model, info)
+        ),
+        details=details,
+        backend=_backend.record(opts.backend, "numba" if kern is not None else "numpy", why_numpy),
+    )

@@ -10,12 +10,15 @@ import textwrap
 import numpy as np
 import pytest
 
+import vp_model.backend
 from vp_model import Friction, Lumping, cached_model, prototype
-from vp_model.dynamics.system import VPDynamics
 from vp_model.dynamics.planar import PlanarDynamics
-from vp_model.kernels import planar as kernels
+from vp_model.dynamics.system import VPDynamics
 
-pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+NUMBA, WHY = vp_model.backend.numba_importable()
+pytestmark = pytest.mark.skipif(not NUMBA, reason=WHY or "numba unavailable")
+if NUMBA:
+    from vp_model.kernels import planar as kernels
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -74,8 +77,8 @@ def test_rhs_and_jac(mu):
     model = cached_model(prototype(), 1, Lumping())
     fr = model.frames
     T = np.zeros(fr.holes_m.shape[0])
-    fast = VPDynamics(model, T, G, Friction(mu=mu), planar=True)
-    ref = VPDynamics(model, T, G, Friction(mu=mu), planar=True, kernels=False)
+    fast = VPDynamics(model, T, G, Friction(mu=mu), planar=True, backend="numba")
+    ref = VPDynamics(model, T, G, Friction(mu=mu), planar=True, backend="numpy")
     assert fast.kernel is not None and ref.kernel is None
     T[np.flatnonzero(fast.kernel.in_plane)[0]] = 10.0
     assert fast.kernel.supports(T)
@@ -98,10 +101,10 @@ def test_unsupported_falls_back_to_numpy():
     T = np.zeros(model.frames.holes_m.shape[0])
     T[0] = 10.0
     T[-1] = 5.0
-    tolmode = VPDynamics(model, T, G, Friction(mu=0.2, tol=1e-8), planar=True)
+    tolmode = VPDynamics(model, T, G, Friction(mu=0.2, tol=1e-8), planar=True, backend="numba")
     assert not tolmode.kernel.supports(T)
     X = np.zeros(2 * tolmode.n) + 0.01
-    ref = VPDynamics(model, T, G, Friction(mu=0.2, tol=1e-8), planar=True, kernels=False)
+    ref = VPDynamics(model, T, G, Friction(mu=0.2, tol=1e-8), planar=True, backend="numpy")
     np.testing.assert_array_equal(tolmode.rhs(0.0, X), ref.rhs(0.0, X))
 
 

@@ -6,21 +6,26 @@ import numpy as np
 import pytest
 from scipy.integrate import RK45, Radau
 
-import vp_model.kernels.ivp as KI
+import vp_model.backend
 from vp_model import Friction, LoadCase, TensionInput, VPOptions, cached_model, prototype, simulate
-from vp_model.kernels import planar as kernels
-from vp_model.dynamics.system import VPDynamics
 from vp_model.dynamics.simulation import RunSettings
+from vp_model.dynamics.system import VPDynamics
 
-pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+NUMBA, WHY = vp_model.backend.numba_importable()
+pytestmark = pytest.mark.skipif(not NUMBA, reason=WHY or "numba unavailable")
+if NUMBA:
+    import vp_model.kernels.ivp as KI
 
 DESIGN = prototype()
+#: the compiled kernels (what these tests are about), whatever VPFEA_BACKEND says, on the paper's
+#: contact (the planar kernel's model)
+NUMBA_OPTS = VPOptions(backend="numba", contact="paper")
 
 
 def _system(tensions: dict, mu: float) -> VPDynamics:
     model = cached_model(DESIGN, 1, VPOptions().lumping)
     tfun, _, _ = TensionInput.step(tensions).compile(DESIGN)
-    return VPDynamics(model, tfun, LoadCase().gravity_vector_m_s2, Friction(mu=mu), planar=True)
+    return VPDynamics(model, tfun, LoadCase().gravity_vector_m_s2, Friction(mu=mu), planar=True, backend="numba")
 
 
 def _scipy_steps(cls, system, X0, t_end, **kw):
@@ -79,7 +84,7 @@ def test_simulate_uses_the_loop_and_matches_solve_ivp(method, monkeypatch):
     real = KI.run
     monkeypatch.setattr(KI, "run", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     load = LoadCase(tensions_n={"1-1": 10.0})
-    kw = dict(method=method, rtol=1e-3, friction=Friction(mu=0.22), energy=False, dt_out=2e-3)
+    kw = dict(method=method, rtol=1e-3, friction=Friction(mu=0.22), energy=False, dt_out=2e-3, options=NUMBA_OPTS)
     got = simulate(DESIGN, load, 0.2, **kw)
     assert calls == [method]
     with monkeypatch.context() as m:
@@ -101,11 +106,12 @@ def test_what_stays_with_solve_ivp(monkeypatch):
     real = KI.run
     monkeypatch.setattr(KI, "run", lambda m, sys_, span, *a, **k: spans.append((m, span)) or real(m, sys_, span, *a, **k))
     load = LoadCase(tensions_n={"1-1": 10.0})
-    r = simulate(DESIGN, load, 0.06, method="RK45", tension=TensionInput.ramp({"1-1": 10.0}, 0.03), energy=False)
+    r = simulate(DESIGN, load, 0.06, method="RK45", tension=TensionInput.ramp({"1-1": 10.0}, 0.03), energy=False,
+                 options=NUMBA_OPTS)
     assert r.success and [(m, round(a, 9)) for m, (a, b) in spans] == [("RK45", 0.03)]
     spans.clear()
-    simulate(DESIGN, load, 0.02, method="Radau", jac=False, energy=False)
-    simulate(DESIGN, load, 0.02, method="DOP853", energy=False)
+    simulate(DESIGN, load, 0.02, method="Radau", jac=False, energy=False, options=NUMBA_OPTS)
+    simulate(DESIGN, load, 0.02, method="DOP853", energy=False, options=NUMBA_OPTS)
     assert spans == []
     s = _system({"1-1": 10.0}, 0.0)
     settings = RunSettings(1e-3, 1e-6, np.inf, None, False, 1.0, 1e-3, 1e-8)

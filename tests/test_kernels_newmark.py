@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import vp_model.kernels.newmark as KN
+import vp_model.backend
 from vp_model import Friction, LoadCase, VPOptions, prototype, simulate
-from vp_model.kernels import planar as kernels
 from vp_model.kinematics import chain_kinematics_planar, frame_positions_planar
 
-pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+NUMBA, WHY = vp_model.backend.numba_importable()
+pytestmark = pytest.mark.skipif(not NUMBA, reason=WHY or "numba unavailable")
+if NUMBA:
+    import vp_model.kernels.newmark as KN
 
 DESIGN = prototype()
 
@@ -28,7 +30,8 @@ def _both(load, opts, t_end, monkeypatch, **kw):
 def test_compiled_loop_equals_the_python_loop(tensions, mu, monkeypatch):
     """Same steps, iterations, refreshes and halvings; states to round-off (LU by the loop's
     own partial pivoting instead of LAPACK)."""
-    got, ref = _both(LoadCase(tensions_n=tensions), VPOptions(friction=Friction(mu=mu)), 0.3, monkeypatch)
+    got, ref = _both(LoadCase(tensions_n=tensions), VPOptions(friction=Friction(mu=mu), backend="numba", contact="paper"), 0.3,
+                     monkeypatch)
     gi, ri = got.details["integrator"], ref.details["integrator"]
     for key in ("newton_iterations", "jacobian_refreshes", "step_halvings"):
         assert gi[key] == ri[key], key
@@ -51,7 +54,7 @@ def test_ramped_span_runs_in_python_and_the_constant_span_compiled(monkeypatch):
 
     monkeypatch.setattr(KN, "integrate_planar", counting)
     ramp = TensionInput.ramp({"1-1": 10.0}, 0.04)
-    got, ref = _both(LoadCase(tensions_n={"1-1": 10.0}), VPOptions(), 0.08, monkeypatch, tension=ramp)
+    got, ref = _both(LoadCase(tensions_n={"1-1": 10.0}), VPOptions(backend="numba", contact="paper"), 0.08, monkeypatch, tension=ramp)
     assert [round(a, 9) for a, _ in calls] == [0.04]
     assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-9
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -10,12 +11,14 @@ import textwrap
 import numpy as np
 import pytest
 
+import vp_model.backend
 from vp_model import Friction, Lumping, cached_model, prototype
-from vp_model.kernels import planar as kernels
-from vp_model.kernels import spatial as ksp
 from vp_model.dynamics.system import VPDynamics
 
-pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+pytestmark = pytest.mark.skipif(not vp_model.backend.numba_importable()[0], reason="numba unavailable")
+
+if vp_model.backend.numba_importable()[0]:
+    from vp_model.kernels import spatial as ksp
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -50,7 +53,7 @@ def test_rhs_equals_reference(sub, mu, iterations):
                    straight=(1, S - 1) if trial == 2 else ())
         if trial == 5:     # |w| >= 1 on subsegment 0, bent about x (holes' |y| <= 0.011 m: 1 - k delta > 0)
             X[0:2] = (0.0, 1.05 / fr.lengths_m[0])
-        ref = VPDynamics(model, T, G, fric, planar=False, kernels=False, check_mass=False)
+        ref = VPDynamics(model, T, G, fric, planar=False, backend="numpy", check_mass=False)
         a = ref.rhs(0.0, X)
         b = k.rhs(X, T)
         M, V = ref.terms(X[:n], X[n:])
@@ -79,7 +82,7 @@ def test_jacobian_equals_reference_and_finite_differences(mu):
     T = np.zeros(fr.n_rods)
     T[[0, 4]] = (10.0, 20.0)
     T[1] = 5.0                                    # a hole off the x-z plane
-    ref = VPDynamics(model, T, G, fric, planar=False, kernels=False, check_mass=False)
+    ref = VPDynamics(model, T, G, fric, planar=False, backend="numpy", check_mass=False)
     X = _state(rng, 2 * fr.n_frames, 1.0, 0.5)
     J = k.jac(X, T)
     Jr = ref.jac(0.0, X)
@@ -96,34 +99,34 @@ def test_for_dynamics_factory():
     assert k.supports(np.ones(fr.n_rods))
     assert not ksp.SpatialKernel(fr, G, Friction(mu=0.2, tol=1e-8)).supports(np.ones(fr.n_rods))
     assert ksp.for_dynamics(fr, G, Friction(), planar=True, fast=False, custom=False)[0] is None
-    assert ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False, kernels=False) == (None, None)
-    old = kernels.ENABLED
-    try:
-        kernels.ENABLED = False
-        k, note = ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False)
-        assert k is None and "switched off" in note
-    finally:
-        kernels.ENABLED = old
+    assert ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=False, backend="numpy") == (None, None)
+    assert ksp.for_dynamics(fr, G, Friction(), planar=False, fast=False, custom=True) == (None, None)
+    # VPDynamics asks the backend rule: numpy never builds the kernel, numba does
+    model = _model(1)
+    assert VPDynamics(model, np.zeros(fr.n_rods), G, backend="numpy").kernel is None
+    assert isinstance(VPDynamics(model, np.zeros(fr.n_rods), G, backend="numba").kernel, ksp.SpatialKernel)
 
 
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
+    """A cold cache compiles the kernels (numba's dispatcher statistics say so), a second
+    process loads them: vp_model.kernels.jit.status, not timings."""
     code = textwrap.dedent("""
+        import json
         import numpy as np
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model.kernels import spatial as ksp
+        from vp_model.kernels import jit, spatial as ksp
         fr = cached_model(prototype(), 1, Lumping()).frames
         ksp.SpatialKernel(fr, np.array([0, 0, -9.81]), Friction(mu=0.2))
-        print(sum(ksp.compile_seconds().values()))
+        print(json.dumps(jit.status(["spatial.rhs", "spatial.jac"])))
     """)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
-    run = lambda: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                       check=True).stdout.split()[-1])
-    first = run()
+    run = lambda: json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,  # noqa: E731
+                                            check=True).stdout.splitlines()[-1])
+    assert run() == {"spatial.rhs": "compiled", "spatial.jac": "compiled"}
     files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
-    assert any("kernels_spatial" in f and f.endswith(".nbi") for f in files)
-    assert any(f.endswith(".nbc") for f in files)
-    second = run()
-    assert second < first
+    assert any(f.startswith("spatial.rhs-") and f.endswith(".nbi") for f in files)
+    assert any(f.startswith("spatial.jac-") and f.endswith(".nbc") for f in files)
+    assert run() == {"spatial.rhs": "loaded", "spatial.jac": "loaded"}
 
 
 @pytest.mark.parametrize("sub,lumping,mu", [(1, Lumping(), 0.22), (2, Lumping(mass="table1", inertia="geometry",
@@ -137,7 +140,7 @@ def test_forcing_jacobian_equals_the_numpy_lanes_and_finite_differences(sub, lum
     model = cached_model(prototype(), sub, lumping)
     T = np.zeros(model.frames.n_rods)
     T[0] = 10.0
-    s = VPDynamics(model, T, G, Friction(mu=mu), planar=False, kernels=False, check_mass=False)
+    s = VPDynamics(model, T, G, Friction(mu=mu), planar=False, backend="numpy", check_mass=False)
     k = ksp.SpatialKernel(model.frames, G, Friction(mu=mu))
     rng = np.random.default_rng(7)
     X = _state(rng, s.n, 3.0, 2.0)
@@ -166,11 +169,15 @@ def test_linearise_takes_the_kernel_and_equals_the_numpy_path(monkeypatch):
     from vp_model import LoadCase
     from vp_model.dynamics.modes import linearise
 
+    calls = []
+    fj = ksp.SpatialKernel.forcing_jacobian
+    monkeypatch.setattr(ksp.SpatialKernel, "forcing_jacobian", lambda self, *a: calls.append(1) or fj(self, *a))
     for load, mu in ((LoadCase(), 0.0), (LoadCase(tensions_n={"1-1": 10.0}), 0.22)):
-        a = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu))
-        with monkeypatch.context() as m:
-            m.setattr(ksp.SpatialKernel, "supports", lambda self, T: False)
-            b = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu))
+        n0 = len(calls)
+        a = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu), backend="numba")
+        assert len(calls) == n0 + 1                      # the kernel's Jacobian ran
+        b = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu), backend="numpy")
+        assert len(calls) == n0 + 1
         for u, v in ((a.K, b.K), (a.M, b.M), (a.C, b.C)):
             assert np.max(np.abs(u - v)) <= 1e-12 * max(np.max(np.abs(v)), 1e-300)
         assert (np.any(a.C) and np.any(b.C)) == (mu > 0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -10,23 +11,18 @@ import textwrap
 import numpy as np
 import pytest
 
-from vp_model import Friction, Lumping, LoadCase, VPOptions, cached_model, prototype, solve_static
-from vp_model.kernels import planar as kernels
-from vp_model.kernels import static as ks
+import vp_model.backend
+from vp_model import Friction, LoadCase, Lumping, VPOptions, cached_model, prototype, solve_static
 
 from validation.cases import get_case
 
-pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba unavailable")
+pytestmark = pytest.mark.skipif(not vp_model.backend.numba_importable()[0], reason="numba unavailable")
+
+if vp_model.backend.numba_importable()[0]:
+    from vp_model.kernels import static as ks
 
 G = np.array([0.0, 0.0, -9.81])
 DESIGN = prototype()
-
-
-@pytest.fixture
-def kernel_mode():
-    old = ks.MODE
-    yield
-    ks.MODE = old
 
 
 def _model(sub):
@@ -185,15 +181,14 @@ SPATIAL_CASES = [({"1-2": 10.0}, 0.22, (0.0, 0.0, -1.0), 1), ({"1-2": 20.0, "2-1
 
 
 @pytest.mark.parametrize("tensions,mu,gdir,sub", SPATIAL_CASES)
-def test_spatial_solve_static_equals_numpy_path(tensions, mu, gdir, sub, kernel_mode):
+def test_spatial_solve_static_equals_numpy_path(tensions, mu, gdir, sub):
     load = LoadCase(tensions_n=tensions, gravity_direction=gdir)
-    opts = VPOptions(friction=Friction(mu=mu), subsegments=sub, planar=False)
-    ks.MODE = "off"
-    ref = solve_static(DESIGN, load, opts)
-    ks.MODE = "on"
+    opts = VPOptions(contact="paper", friction=Friction(mu=mu), subsegments=sub, planar=False)
     n0 = ks.SOLVES
-    got = solve_static(DESIGN, load, opts)
-    assert ks.SOLVES > n0
+    ref = solve_static(DESIGN, load, opts, backend="numpy")
+    assert ks.SOLVES == n0 and ref.backend["ran"] == "numpy"
+    got = solve_static(DESIGN, load, opts, backend="numba")
+    assert ks.SOLVES > n0 and got.backend["ran"] == "numba"
     _assert_same(ref, got)
 
 
@@ -203,14 +198,12 @@ CASES = [("zero-actuation", 0.0, 1), ("rod11-10N", 0.0, 1), ("rod11-10N", 0.22, 
 
 
 @pytest.mark.parametrize("name,mu,sub", CASES)
-def test_solve_static_equals_numpy_path(name, mu, sub, kernel_mode):
+def test_solve_static_equals_numpy_path(name, mu, sub):
     load = get_case(name).load
-    opts = VPOptions(friction=Friction(mu=mu), subsegments=sub)
-    ks.MODE = "off"
-    ref = solve_static(DESIGN, load, opts)
-    ks.MODE = "on"
+    opts = VPOptions(contact="paper", friction=Friction(mu=mu), subsegments=sub)
+    ref = solve_static(DESIGN, load, opts, backend="numpy")
     n0 = ks.SOLVES
-    got = solve_static(DESIGN, load, opts)
+    got = solve_static(DESIGN, load, opts, backend="numba")
     assert ks.SOLVES > n0                                   # the kernel ran
     _assert_same(ref, got)
 
@@ -232,63 +225,40 @@ def _assert_same(ref, got):
         np.testing.assert_allclose(got.contact_forces_n[rod], ref.contact_forces_n[rod], rtol=0, atol=1e-6)
 
 
-def test_outside_the_closed_form_uses_numpy(kernel_mode):
-    ks.MODE = "on"
+def test_outside_the_closed_form_uses_numpy():
     load = get_case("rod11-10N").load
-    for opts in (VPOptions(friction=Friction(mu=0.22, tol=1e-10)), VPOptions(contact_method="iterative"),
-                 VPOptions(friction=Friction(mu=0.22, tol=1e-10), planar=False)):
+    for opts in (VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10)),
+                 VPOptions(contact="paper", contact_method="iterative"),
+                 VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10), planar=False)):
         n0 = ks.SOLVES
-        solve_static(DESIGN, load, opts)
+        res = solve_static(DESIGN, load, opts, backend="numba")
         assert ks.SOLVES == n0
-
-
-def test_switches(kernel_mode):
-    ks.MODE = None
-    old = kernels.ENABLED
-    try:
-        kernels.ENABLED = False
-        assert not ks.use_kernels()
-    finally:
-        kernels.ENABLED = old
-    ks.MODE = "off"
-    assert not ks.use_kernels()
-    ks.MODE = "on"
-    assert ks.use_kernels()
+        assert res.backend["requested"] == "numba" and res.backend["ran"] == "numpy"
+        assert "kernel" in res.backend["reason"]            # why this numba run took the numpy path
 
 
 def _run(code, env):
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
-                          check=True).stdout.split()
-
-
-def test_auto_mode_one_off_solve_does_not_import_numba():
-    code = """
-        import sys
-        from vp_model import prototype, solve_static
-        from vp_model.kernels import static as ks
-        from validation.cases import get_case
-        solve_static(prototype(), get_case("rod22-10N").load)
-        print("numba" in sys.modules, ks.SOLVES)
-    """
-    env = {k: v for k, v in os.environ.items() if k != "VPFEA_KERNELS"}
-    assert _run(code, env) == ["False", "0"]
-    assert _run(code, dict(env, VPFEA_KERNELS="0")) == ["False", "0"]
+                          check=True).stdout.splitlines()
 
 
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
+    """A cold cache compiles the static kernels (numba's dispatcher statistics), a second process
+    loads them (vp_model.kernels.jit.status, not timings); the cache files carry the stage modules' names."""
     code = """
-        import numpy as np
+        import json
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model.kernels import static as ks
+        from vp_model.kernels import jit, static as ks
         fr = cached_model(prototype(), 1, Lumping()).frames
         ks.StaticKernel(fr, Friction(mu=0.2))
         ks.StaticKernel(fr, Friction(mu=0.2), spatial=True)
-        print(sum(ks.compile_seconds().values()))
+        print(json.dumps(jit.status(["static_newton.newton", "static_spatial.residual_spatial"])))
     """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
-    first = float(_run(code, env)[-1])
+    names = ("static_newton.newton", "static_spatial.residual_spatial")
+    assert json.loads(_run(code, env)[-1]) == dict.fromkeys(names, "compiled")
     files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
     assert any(f.endswith(".nbi") for f in files) and any(f.endswith(".nbc") for f in files)
-    assert any("kernels_static" in f for f in files)
-    second = float(_run(code, env)[-1])
-    assert second < first
+    assert any(f.startswith("static_newton.newton-") for f in files)
+    assert any(f.startswith("static_spatial.residual_spatial-") for f in files)
+    assert json.loads(_run(code, env)[-1]) == dict.fromkeys(names, "loaded")

@@ -1,7 +1,7 @@
 """Every performance figure in one table: ``python -m validation.bench all [--repeats N]``.
 
-Today's path (the numpy reference, ``vp_model.kernels.planar.ENABLED = False``) beside the new one
-(compiled kernels), medians of ``--repeats`` runs measured alternately in one run, and the
+Today's path (the numpy reference, ``backend="numpy"``) beside the new one (the compiled
+kernels, ``backend="numba"``), medians of ``--repeats`` runs measured alternately in one run, and the
 ratio (new speed / old speed).  Rows: the right-hand side per call (planar, spatial), the
 2.56 s runs (Newmark, RK45 and Radau at rtol 1e-3) as real-time factors, the VP statics and
 the whole-process ``vpfea static --case zero-actuation`` (warm bytecode cache).
@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     ap.add_argument("--t-end", type=float, default=2.56)
     a = ap.parse_args(argv)
     from vp_model import Friction, Lumping, VPOptions, cached_model, prototype, simulate, solve_static
-    from vp_model.kernels import planar as kernels
+    from vp_model.backend import numba_importable
     from vp_model.dynamics.system import VPDynamics
 
     from validation.cases import PAPER_MU_ESTIMATE, get_case
@@ -41,27 +41,33 @@ def main(argv=None) -> int:
     design = prototype()
     rows = []          # (figure, unit, old, new, higher_is_better, target)
 
+    numba_ok = numba_importable()[0]
+    new_backend = "numba" if numba_ok else "numpy"
+
     def both(fn):
-        """(old, new) medians, alternating the two paths."""
+        """(old, new) medians of ``fn(backend)``, alternating backend "numpy" and "numba"."""
         old, new = [], []
         for _ in range(a.repeats):
-            for flag, acc in ((False, old), (True, new)):
-                kernels.ENABLED = flag
-                acc.append(fn())
-        kernels.ENABLED = True
+            for be, acc in (("numpy", old), (new_backend, new)):
+                acc.append(fn(be))
         return statistics.median(old), statistics.median(new)
 
     t_c0 = time.perf_counter()
     model = cached_model(design, 1, Lumping())
-    VPDynamics(model, np.zeros(model.frames.n_rods), np.zeros(3), planar=True)
-    compile_s = sum(kernels.compile_seconds().values())
+    VPDynamics(model, np.zeros(model.frames.n_rods), np.zeros(3), planar=True, backend=new_backend)
+    compile_s = 0.0
+    if numba_ok:
+        from vp_model.kernels import planar as kernels
+
+        compile_s = sum(kernels.compile_seconds().values())
     rng = np.random.default_rng(0)
     for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
         load = get_case(name, dynamic=True).load
         X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
 
-        def per_call_us(method: str, n: int):
-            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True)
+        def per_call_us(method: str, n: int, backend: str):
+            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True,
+                           backend=backend)
             f = getattr(s, method)
             f(0.0, X)
             t0 = time.perf_counter()
@@ -69,33 +75,31 @@ def main(argv=None) -> int:
                 f(0.0, X)
             return (time.perf_counter() - t0) / n * 1e6
 
-        o, n_ = both(lambda: per_call_us("rhs", 3000))
+        o, n_ = both(lambda be: per_call_us("rhs", 3000, be))
         rows.append((f"RHS planar, {name} (VPDynamics.rhs: Python dispatch included)", "us/call", o, n_, False, "<= 5"))
-        if kernels.available():        # what the compiled loops (Newmark, RK45, Radau) pay per call
+        if numba_ok:        # what the compiled loops (Newmark, RK45, Radau) pay per call
             c = get_case(name, dynamic=True)
             per = []
             for _ in range(a.repeats):
                 r = simulate(design, c.load, a.t_end, method="RK45", rtol=1e-3, start=c.start, friction=Friction(mu=mu),
-                             energy=False)
+                             contact="paper", energy=False, options=VPOptions(backend="numba"))
                 per.append(r.wall_time_s / r.nfev * 1e6)
             rows.append((f"RHS planar, {name}: inside the compiled RK45 loop (run wall / nfev, stage arithmetic "
                          "included; old: VPDynamics.rhs on the numpy path)", "us/call", o, statistics.median(per),
                          False, "<= 5"))
-        o, n_ = both(lambda: per_call_us("jac", 300))
+        o, n_ = both(lambda be: per_call_us("jac", 300, be))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
-    from vp_model.kernels import spatial as kernels_spatial
+    from vp_model import backend as _backend
+    have_numba = _backend.numba_importable()[0]
     for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
         T = get_case(name, dynamic=True).load.tension_vector(design)
         g = np.array([0, 0, -9.81])
-        sp = VPDynamics(model, T, g, Friction(mu=mu), planar=False, kernels=False)
+        sp = VPDynamics(model, T, g, Friction(mu=mu), planar=False, backend="numpy")
         Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
         sp.rhs(0.0, Xs)
-        sk = VPDynamics(model, T, g, Friction(mu=mu), planar=False)
+        sk = VPDynamics(model, T, g, Friction(mu=mu), planar=False, backend="numba" if have_numba else "numpy")
         if sk.kernel is not None:          # VPDynamics dispatches to the compiled spatial kernel
             new_fn, label = (lambda: sk.rhs(0.0, Xs)), f"RHS spatial, {name}"
-        elif kernels.available():           # the kernel called directly
-            ker = kernels_spatial.SpatialKernel(model.frames, g, Friction(mu=mu))
-            new_fn, label = (lambda: ker.rhs(Xs, T)), f"RHS spatial, {name} (kernel called directly)"
         else:
             new_fn, label = (lambda: sp.rhs(0.0, Xs)), f"RHS spatial, {name} (numpy both: no spatial kernel)"
         new_fn()
@@ -107,14 +111,14 @@ def main(argv=None) -> int:
         c = get_case(name, dynamic=True)
         fr = Friction(mu=mu)
         for method, target in (("newmark", ">= 100" if mu == 0 else ">= 30"), ("RK45", ">= 2"), ("Radau", ">= 1")):
-            def run():
+            def run(backend):
                 r = simulate(design, c.load, a.t_end, method=method, rtol=1e-3, start=c.start, friction=fr,
-                             energy=False)
+                             contact="paper", energy=False, options=VPOptions(backend=backend))
                 return a.t_end / r.wall_time_s
             reps = a.repeats
             o, n_ = both(run) if reps else (0, 0)
             rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
-            if method in ("RK45", "Radau") and reps and kernels.available():
+            if method in ("RK45", "Radau") and reps and numba_ok:
                 # the step loop's own share: solve_ivp around the compiled RHS (old) vs the loop compiled too
                 from vp_model.kernels import ivp as kernels_ivp
                 keep = kernels_ivp.supported
@@ -122,28 +126,25 @@ def main(argv=None) -> int:
                 for _ in range(reps):
                     kernels_ivp.supported = lambda *x: False
                     try:
-                        ivp_old.append(run())
+                        ivp_old.append(run("numba"))
                     finally:
                         kernels_ivp.supported = keep
-                    ivp_new.append(run())
+                    ivp_new.append(run("numba"))
                 rows.append((f"{method} rtol 1e-3, {name}: solve_ivp + compiled RHS -> compiled loop", "x real time",
                              statistics.median(ivp_old), statistics.median(ivp_new), True, target))
 
-    from vp_model.kernels import static as kernels_static
-    mode = kernels_static.MODE
-    kernels_static.MODE = "on"            # kernels.ENABLED (toggled by both()) picks the path
-    try:
-        for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
-            load = get_case(name).load
-            opts = VPOptions(friction=Friction(mu=mu))
-            for flag in (False, True):
-                kernels.ENABLED = flag
-                solve_static(design, load, opts)
-            o, n_ = both(lambda: _median(lambda: solve_static(design, load, opts), 30)[0] * 1e3)
-            rows.append((f"VP statics {name}", "ms", o, n_, False, target))
-    finally:
-        kernels_static.MODE = mode
-        kernels.ENABLED = True
+    for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
+        load = get_case(name).load
+        opts = {old_new: VPOptions(contact="paper", friction=Friction(mu=mu), backend=be)
+                for old_new, be in (("old", "numpy"), ("new", "numba" if have_numba else "numpy"))}
+        for o_ in opts.values():          # warm the model and kernel caches
+            solve_static(design, load, o_)
+        times = {"old": [], "new": []}
+        for _ in range(a.repeats):        # the numpy and compiled paths alternately, side by side
+            for key, acc in times.items():
+                acc.append(_median(lambda: solve_static(design, load, opts[key]), 30)[0] * 1e3)
+        rows.append((f"VP statics {name}", "ms", statistics.median(times["old"]), statistics.median(times["new"]),
+                     False, target))
 
     import os
 
@@ -163,7 +164,11 @@ def main(argv=None) -> int:
     w = statistics.median(cli(nopyc) for _ in range(max(3, a.repeats)))
     rows.append(("the same, PYTHONDONTWRITEBYTECODE=1 (sources compiled every run)", "s", 1.2, w, False, "< 0.4"))
 
-    compile_s += sum(kernels_static.compile_seconds().values()) + sum(kernels_spatial.compile_seconds().values())
+    if have_numba:
+        from vp_model.kernels import spatial as kernels_spatial
+        from vp_model.kernels import static as kernels_static
+
+        compile_s += sum(kernels_static.compile_seconds().values()) + sum(kernels_spatial.compile_seconds().values())
     print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
           f"kernels; ratio = new speed / old speed); kernels' first calls this process {compile_s:.2f} s "
           f"(compile or on-disk cache load)")

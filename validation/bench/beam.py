@@ -12,7 +12,8 @@ import argparse
 import itertools
 
 from fea_reference.beam import DISK_INERTIA_SOURCES, ROD_COUPLINGS, BeamOptions, solve_modes, solve_static
-from vp_model.design import load_design, prototype
+from vp_model.design import prototype
+from vp_model.design_io import load_design
 from vp_model.loadcase import LoadCase
 
 from validation.metrics import median_timed

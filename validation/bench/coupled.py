@@ -38,9 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dyn-repeat", type=int, default=3, help="timed repetitions of each dynamics run")
     args = ap.parse_args(argv)
 
-    from vp_model.kernels import planar as kernels, static as kernels_static
+    from vp_model import backend
 
-    kernels_static.MODE = "on"          # the compiled paths (a long run), numpy beside them
+    # the compiled paths (backend numba where numba is importable), the numpy path beside them
+    fast = "numba" if backend.numba_importable()[0] else "numpy"
     design = prototype()
     lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
     print(f"coupled VP contact benchmark on {platform.processor() or platform.machine()}, "
@@ -51,17 +52,13 @@ def main(argv: list[str] | None = None) -> int:
         load = LoadCase(tensions_n=ten, gravity_m_s2=9.81)
         row = []
         for holes in ("tied", "free"):
-            o = VPOptions(contact="coupled", holes=holes, lumping=lump)
+            o = VPOptions(contact="coupled", holes=holes, lumping=lump, backend=fast)
             solve_static(design, load, o)     # warm the caches
             r, t, _ = median_timed(lambda: solve_static(design, load, o), args.repeat)
             row.append((t, r))
-        kernels.ENABLED = False         # the coupled free-hole solve on the numpy path
-        try:
-            o = VPOptions(contact="coupled", holes="free", lumping=lump)
-            _, tn, _ = median_timed(lambda: solve_static(design, load, o), max(1, args.repeat // 4))
-        finally:
-            kernels.ENABLED = True
-        op = VPOptions(lumping=lump, contact_method="direct")
+        o = VPOptions(contact="coupled", holes="free", lumping=lump, backend="numpy")   # the numpy path
+        _, tn, _ = median_timed(lambda: solve_static(design, load, o), max(1, args.repeat // 4))
+        op = VPOptions(contact="paper", lumping=lump, contact_method="direct", backend=fast)
         solve_static(design, load, op)
         rp, tp, _ = median_timed(lambda: solve_static(design, load, op), args.repeat)
         if args.no_literal:
@@ -84,9 +81,9 @@ def _dynamics(design, repeat: int) -> None:
     is slow); wall and CPU seconds (medians), real-time factor = wall / simulated time."""
     import time
 
-    from vp_model import LoadCase, VPOptions, simulate
-    from vp_model.kernels import planar as kernels
+    from vp_model import LoadCase, VPOptions, backend, simulate
 
+    fast = "numba" if backend.numba_importable()[0] else "numpy"
     load = LoadCase(tensions_n={"1-1": 10.0})
 
     def run(opts, t_end, reps):
@@ -101,19 +98,15 @@ def _dynamics(design, repeat: int) -> None:
 
     print(f"\ndynamics: rod 1-1 10 N, trapezoidal Newmark, medians of {repeat}")
     print(f"{'path':34s} {'sim s':>6s} {'wall s':>7s} {'cpu s':>6s} {'wall/sim':>9s} {'steps':>6s} {'halv':>5s} tip x mm")
-    rows = [("coupled tied, compiled", VPOptions(contact="coupled", holes="tied"), 2.56, repeat),
-            ("coupled free, compiled", VPOptions(contact="coupled", holes="free"), 2.56, repeat),
-            ("paper contact (direct)", VPOptions(contact_method="direct"), 2.56, repeat)]
+    rows = [("coupled tied, compiled", VPOptions(contact="coupled", holes="tied", backend=fast), 2.56, repeat),
+            ("coupled free, compiled", VPOptions(contact="coupled", holes="free", backend=fast), 2.56, repeat),
+            ("paper contact (direct)", VPOptions(contact="paper", contact_method="direct", backend=fast), 2.56,
+             repeat)]
     for name, o, t_end, reps in rows:
         w, c, res = run(o, t_end, reps)
         i = res.details["integrator"]
         print(f"{name:34s} {t_end:6.2f} {w:7.2f} {c:6.2f} {w / t_end:9.2f} {res.steps:6d} {i['step_halvings']:5d} "
               f"{res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}", flush=True)
-    keep = kernels.ENABLED
-    kernels.ENABLED = False
-    try:
-        w, c, res = run(VPOptions(contact="coupled", holes="tied"), 0.5, 1)
-    finally:
-        kernels.ENABLED = keep
+    w, c, res = run(VPOptions(contact="coupled", holes="tied", backend="numpy"), 0.5, 1)
     print(f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "
           f"{res.details['integrator']['step_halvings']:5d} {res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}")

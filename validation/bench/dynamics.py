@@ -20,6 +20,10 @@ Parts (default ``speed``):
     half of the record) and final state against the static model, per disk in % of the
     disk's distance from the base and in mm, for rods 1-1 and 2-2 at 10 N.
 
+``--backend`` (auto, numba, numpy; :mod:`vp_model.backend`) picks where the runs of ``speed``,
+``profile``, ``modes`` and ``table3`` execute; the right-hand side's cost is shown for both
+backends side by side (numpy reference path and compiled kernels).
+
 Timings are noisy on a shared machine: each figure is the median of ``--repeats`` runs.
 """
 
@@ -35,8 +39,9 @@ import time
 
 import numpy as np
 
-from vp_model import (Friction, LoadCase, Lumping, VPDynamics, cached_model, fft_peak, load_design, prototype,
-                      simulate, solve_static, vp_modes)
+from vp_model import (Friction, LoadCase, Lumping, VPDynamics, VPOptions, cached_model, fft_peak, load_design,
+                      prototype, simulate, solve_static, vp_modes)
+from vp_model.backend import BACKENDS, numba_importable
 
 from validation.cases import PAPER_MU_ESTIMATE, get_case
 
@@ -72,7 +77,7 @@ def reference(design, name: str, t_end: float, mu: float, cache_dir: str | None)
         return d["t"], d["tip_x"], float(d["wall"]), str(d["label"])
     load, start = _case(name)
     r = simulate(design, load, t_end, method=method, rtol=rtol, atol=atol, start=start,
-                 friction=_friction(name, mu), energy=False)
+                 friction=_friction(name, mu), contact="paper", energy=False)
     if not r.success:
         raise RuntimeError(f"reference run {name} {method} failed: {r.message}")
     label = f"{method} rtol {rtol:g} atol {atol:g} ({r.steps} steps, {r.nfev} nfev)"
@@ -96,9 +101,10 @@ def tip_errors(t, x, t_ref, x_ref) -> dict:
             "max_abs_m": float(np.max(np.abs(x - x_ref))), "rms_m": float(np.sqrt(np.mean((x - x_ref) ** 2)))}
 
 
-def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=None) -> None:
+def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=None, backend="auto") -> None:
     """Side by side in one run: wall (median of ``repeats``), real-time factor, counts, errors."""
     newmark_kw = newmark_kw or {}
+    opts = VPOptions(backend=backend)
     print(f"VP dynamics speed, t_end = {t_end} s, rtol = {rtol:g}, atol = {rtol * 1e-3:g} (solve_ivp methods); "
           f"newmark {newmark_kw or 'defaults (rho_inf 1, period_tol 1e-3)'}; median of {repeats} for runs "
           f"under {CHEAP_S:g} s "
@@ -116,7 +122,7 @@ def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=
             for _ in range(repeats):
                 kw = newmark_kw if m == "newmark" else {}
                 r = simulate(design, load, t_end, method=m, rtol=rtol, start=start, friction=_friction(name, mu),
-                             energy=False, **kw)
+                             contact="paper", energy=False, options=opts, **kw)
                 walls.append(r.wall_time_s)
                 if r.wall_time_s > CHEAP_S:      # repeat only the cheap runs
                     break
@@ -130,18 +136,21 @@ def speed(design, methods, t_end, rtol, repeats, mu, cache_dir=None, newmark_kw=
 
 
 def rhs_cost(design, mu, n=2000) -> None:
-    """Per-call cost of the right-hand side and the complex-step Jacobian, side by side."""
+    """Per-call cost of the right-hand side and the complex-step Jacobian, side by side: the fast
+    planar path and the general chain, each on the numpy path and on the compiled kernels."""
     model = cached_model(design, 1, Lumping())
     print("\nRight-hand side cost per call (us), one real state / the 2n-lane complex-step Jacobian")
-    print("| case | path | rhs (us) | jac (us) |")
-    print("|---|---|---|---|")
+    print("| case | path | backend | rhs (us) | jac (us) |")
+    print("|---|---|---|---|---|")
     rng = np.random.default_rng(0)
+    backends = ("numpy", "numba") if numba_importable()[0] else ("numpy",)
     for name in ("zero-actuation", "rod11-10N"):
         load, _ = _case(name)
-        for label, fast in (("fast planar (dynamics_planar)", True), ("general chain, beta columns", False)):
+        X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
+        for label, fast, be in [(lb, f, b) for lb, f in (("fast planar (dynamics_planar)", True),
+                                                         ("general chain, beta columns", False)) for b in backends]:
             sysd = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, _friction(name, mu),
-                              planar=True, fast_planar=fast)
-            X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
+                              planar=True, fast_planar=fast, backend=be)
             for f in (sysd.rhs, sysd.jac):
                 f(0.0, X)
             t0 = time.perf_counter()
@@ -151,15 +160,18 @@ def rhs_cost(design, mu, n=2000) -> None:
             for _ in range(n // 10):
                 sysd.jac(0.0, X)
             t2 = time.perf_counter()
-            print(f"| {name} | {label} | {(t1 - t0) / n * 1e6:.1f} | {(t2 - t1) / (n // 10) * 1e6:.1f} |", flush=True)
+            ran = "numba" if sysd.kernel is not None else "numpy"
+            print(f"| {name} | {label} | {be} (ran {ran}) | {(t1 - t0) / n * 1e6:.1f} | "
+                  f"{(t2 - t1) / (n // 10) * 1e6:.1f} |", flush=True)
 
 
-def profile(design, name, method, t_end, rtol, mu, top) -> None:
+def profile(design, name, method, t_end, rtol, mu, top, backend="auto") -> None:
     load, start = _case(name)
     fr = Friction(mu=mu) if np.any(load.tension_vector(design)) else Friction()
     pr = cProfile.Profile()
     pr.enable()
-    r = simulate(design, load, t_end, method=method, rtol=rtol, start=start, friction=fr, energy=False)
+    r = simulate(design, load, t_end, method=method, rtol=rtol, start=start, friction=fr, contact="paper",
+                 energy=False, options=VPOptions(backend=backend))
     pr.disable()
     print(f"profile: {name}, {method}, t_end {t_end} s: wall {r.wall_time_s:.2f} s, nfev {r.nfev}, njev {r.njev}")
     s = io.StringIO()
@@ -167,7 +179,8 @@ def profile(design, name, method, t_end, rtol, mu, top) -> None:
     print(s.getvalue())
 
 
-def modes(design, fft_method, fft_rtol) -> None:
+def modes(design, fft_method, fft_rtol, backend="auto") -> None:
+    opts = VPOptions(backend=backend)
     print("VP natural frequencies by linearisation (zero actuation, both bending planes), Hz")
     print("| mass | inertia | wire | subsegments | dofs | f1 | f2 | f3 | f4 | f5 | f6 | labels |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -176,7 +189,7 @@ def modes(design, fft_method, fft_rtol) -> None:
     rows += [(Lumping(wire="tributary"), n) for n in (2, 4, 8)]
     rows += [(Lumping(wire="tributary", inertia="table1"), n) for n in (2, 4, 8)]
     for lump, n in rows:
-        r = vp_modes(design, LoadCase(), 6, subsegments=n, lumping=lump)
+        r = vp_modes(design, LoadCase(), 6, subsegments=n, lumping=lump, contact="paper", backend=backend)
         fs = " | ".join(f"{f:.4f}" for f in r.frequencies_hz)
         lab = " ".join({"bending-x": "x", "bending-y": "y"}.get(x, "m") for x in r.labels)
         print(f"| {lump.mass} | {lump.inertia} | {lump.wire} | {n} | {r.dofs} | {fs} | {lab} |", flush=True)
@@ -185,9 +198,10 @@ def modes(design, fft_method, fft_rtol) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for inertia in ("geometry", "table1"):
         lump = Lumping(inertia=inertia)
-        f1 = vp_modes(design, LoadCase(), 1, lumping=lump, planar=True).frequencies_hz[0]
+        f1 = vp_modes(design, LoadCase(), 1, lumping=lump, planar=True, contact="paper",
+                      backend=backend).frequencies_hz[0]
         r = simulate(design, LoadCase(), 2.56, method=fft_method, rtol=fft_rtol, start="straight", lumping=lump,
-                     energy=False)
+                     contact="paper", energy=False, options=opts)
         for disk in (1, 8):
             pk = r.fft_peak(disk)
             print(f"| {inertia} | {disk} | {f1:.4f} | {pk.frequency_hz:.4f} | {pk.uncertainty_hz:.4f} | "
@@ -198,14 +212,16 @@ def modes(design, fft_method, fft_rtol) -> None:
               f"(Fig. 8: 9.48 mm about -4.74 mm)")
 
 
-def table3(design, t_end, method, rtol, mu) -> None:
+def table3(design, t_end, method, rtol, mu, backend="auto") -> None:
+    opts = VPOptions(backend=backend)
     z = np.cumsum(design.disk_spacings_m)
     for name in ("rod11-10N", "rod22-10N"):
         load, start = _case(name)
         fr = Friction(mu=mu)
-        r = simulate(design, load, t_end, method=method, rtol=rtol, start=start, friction=fr)
-        st_mu = solve_static(design, load, friction=fr)
-        st_0 = solve_static(design, load, friction=Friction(mu=0.0))
+        r = simulate(design, load, t_end, method=method, rtol=rtol, start=start, friction=fr, contact="paper",
+                     options=opts)
+        st_mu = solve_static(design, load, opts, friction=fr, contact="paper")
+        st_0 = solve_static(design, load, opts, friction=Friction(mu=0.0), contact="paper")
         ss = r.steady_state_disk_positions_m()
         print(f"\n{name}, mu = {mu}, d_sat = {fr.d_sat_m_s} m/s, {method} rtol {rtol:g}, t_end {t_end} s "
               f"(wall {r.wall_time_s:.1f} s): steady-state component = mean over the last half")
@@ -239,18 +255,20 @@ def main(argv: list[str] | None = None) -> int:
                    help="directory caching the tight reference runs ('' disables)")
     p.add_argument("--rho-inf", type=float, default=1.0, help="newmark: spectral radius at infinity")
     p.add_argument("--period-tol", type=float, default=1e-3, help="newmark: period error of mode 1 setting the step")
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
+                   help="where the runs execute (vp_model.backend; the RHS cost table shows both)")
     a = p.parse_args(argv)
     design = load_design(a.robot) if a.robot else prototype()
     t0 = time.perf_counter()
     if a.part in ("speed", "all"):
         rhs_cost(design, a.mu)
         speed(design, a.methods, a.t_end, a.rtol, a.repeats, a.mu, a.ref_cache or None,
-              {"rho_inf": a.rho_inf, "period_tol": a.period_tol})
+              {"rho_inf": a.rho_inf, "period_tol": a.period_tol}, a.backend)
     if a.part in ("profile", "all"):
-        profile(design, a.case, a.method, a.t_end, a.rtol, a.mu, a.top)
+        profile(design, a.case, a.method, a.t_end, a.rtol, a.mu, a.top, a.backend)
     if a.part in ("modes", "all"):
-        modes(design, a.method, a.rtol)
+        modes(design, a.method, a.rtol, a.backend)
     if a.part in ("table3", "all"):
-        table3(design, a.t_end, a.method, a.rtol, a.mu)
+        table3(design, a.t_end, a.method, a.rtol, a.mu, a.backend)
     print(f"\n(total {time.perf_counter() - t0:.1f} s)")
     return 0

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         for g in (9.81, 0.0):
             load = LoadCase(tensions_n=tens, gravity_m_s2=g)
             t = time.perf_counter()
-            vp_solve(d, load)
+            vp_solve(d, load, contact="paper")
             t_vp = time.perf_counter() - t
             for holes in ("free", "tied"):
                 o = RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu)

@@ -10,7 +10,7 @@ cost.  :func:`run` takes the same algorithms -- scipy's own ``_step_impl`` of
 ``min_step``) and of :class:`scipy.integrate.Radau` (Radau IIA, order 5: simplified Newton on the
 transformed collocation system with a real and a complex LU, the error estimate, the
 Hairer-Wanner step predictor, Jacobian reuse) with their dense outputs -- into one compiled loop
-each (:func:`vp_model.kernels.planar._rk45_loop`, :func:`vp_model.kernels.planar._radau_loop`) for a span with
+each (:func:`vp_model.kernels.rk45_loop.rk45_loop`, :func:`vp_model.kernels.radau_loop.radau_loop`) for a span with
 constant tensions.  The scipy solver object is constructed as usual and gives the start:
 validated tolerances, f(t0), the initial step of ``select_initial_step``, the first Jacobian and
 Radau's Newton tolerance; the Butcher and transformation coefficients are read from scipy, so
@@ -28,8 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import planar as _kernels
 from ..newton import COMPLEX_STEP
+from .planar import PlanarKernel
+from .radau_loop import radau_loop
+from .rk45_loop import rk45_loop
 
 __all__ = ["METHODS", "IVPRun", "supported", "run"]
 
@@ -62,7 +64,7 @@ def constant_kernel_span(system, span) -> np.ndarray | None:
     Tensions are piecewise linear between the breakpoints that cut the spans, so the ends and the
     midpoint decide."""
     k = getattr(system, "kernel", None)
-    if k is None or not isinstance(k, _kernels.PlanarKernel):
+    if k is None or not isinstance(k, PlanarKernel):
         return None
     a, b = span
     T = np.asarray(system.tension(a), dtype=float)
@@ -89,7 +91,6 @@ def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | No
     a, b = span
     k = system.kernel
     T = np.asarray(system.tension(a), dtype=float)
-    f = _kernels._compiled()
     kw = dict(rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step)
     if settings.first_step is not None:
         kw["first_step"] = settings.first_step
@@ -107,18 +108,18 @@ def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | No
     f0 = np.ascontiguousarray(solver.f, dtype=float)
     if method == "RK45":
         counters = np.zeros(4)
-        status = f["rk45"](y0, f0, float(a), float(b), float(solver.h_abs), float(solver.max_step),
-                           float(solver.rtol), atol, RK45.A, RK45.B, RK45.C, RK45.E, RK45.P, te, Y, T, *k.args,
+        status = rk45_loop(y0, f0, float(a), float(b), float(solver.h_abs), float(solver.max_step),
+                           float(solver.rtol), atol, RK45.A, RK45.B, RK45.C, RK45.E, RK45.P, te, Y, T, k.args,
                            counters, state, t_steps)
         nfev = solver.nfev + int(counters[0])
         njev = nlu = 0
         steps = int(counters[1])
     else:
         counters = np.zeros(6)
-        status = f["radau"](y0, f0, np.ascontiguousarray(solver.J, dtype=float), float(a), float(b),
+        status = radau_loop(y0, f0, np.ascontiguousarray(solver.J, dtype=float), float(a), float(b),
                             float(solver.h_abs), float(solver.max_step), float(solver.rtol), atol,
                             float(solver.newton_tol), _radau.C, _radau.E, _radau.T, _radau.TI, _radau.P,
-                            float(_radau.MU_REAL), complex(_radau.MU_COMPLEX), te, Y, T, *k.args, COMPLEX_STEP,
+                            float(_radau.MU_REAL), complex(_radau.MU_COMPLEX), te, Y, T, k.args, COMPLEX_STEP,
                             counters, state, t_steps)
         nfev = solver.nfev + int(counters[0])
         njev = solver.njev + int(counters[1])

@@ -5,7 +5,7 @@ in Python: per Newton iteration a call into the compiled right-hand side (a few 
 and about as much again in interpreter overhead, per step the bookkeeping of ``_step_impl``.
 :func:`integrate_planar` runs the same algorithm -- the same step grid, predictor, modified
 Newton with its convergence rule, Jacobian refresh rule, step halving and resumption -- in one
-compiled loop (:func:`vp_model.kernels.planar._newmark_loop`) around the planar right-hand side and
+compiled loop (:func:`vp_model.kernels.newmark_loop.newmark_loop`) around the planar right-hand side and
 complex-step Jacobian, for a span whose tensions are constant.  The solver object is constructed as usual
 (initial acceleration, Jacobian, step rule and :attr:`~GeneralizedAlpha.info`), the loop starts
 from its state and writes its counters back, so reports are unchanged.  The iteration matrix
@@ -16,20 +16,12 @@ the answers agree to round-off amplified by the Newton tolerance (the tests hold
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from . import planar as _kernels
 from ..newton import COMPLEX_STEP
+from .newmark_loop import newmark_loop
 
 __all__ = ["integrate_planar", "supported"]
-
-
-def _compiled():
-    """The compiled loop (it lives in :mod:`vp_model.kernels.planar`, beside the right-hand side it calls:
-    numba's on-disk cache is checked against the caller's source file only, so a loop in another
-    file would keep running a changed right-hand side's old code from its cache)."""
-    return _kernels._compiled()["newmark"]
 
 
 def supported(system, span, settings) -> bool:
@@ -46,7 +38,6 @@ def integrate_planar(solver, system, t_eval):
     :func:`vp_model.dynamics.integrators.integrate_fixed`."""
     from ..dynamics.integrators import NewtonConvergenceError, hermite_quintic
 
-    loop = _compiled()
     k = system.kernel
     T = np.asarray(system.tension(solver.t), dtype=float)
     n_max = solver.nsteps_planned * (solver.max_halvings + 2) + 2
@@ -59,11 +50,11 @@ def integrate_planar(solver, system, t_eval):
     fail = np.zeros(4)
     a_prev = solver._a_prev if solver._a_prev is not None else solver.a
     h_prev = solver._h_prev if solver._a_prev is not None else 0.0
-    cnt = loop(np.ascontiguousarray(solver.y, dtype=float), solver.a.copy(), solver.ah.copy(),
+    cnt = newmark_loop(np.ascontiguousarray(solver.y, dtype=float), solver.a.copy(), solver.ah.copy(),
                np.array(a_prev, dtype=float), float(h_prev), np.ascontiguousarray(solver._J, dtype=float),
                float(solver.t), float(solver.t_bound), float(solver.h), int(solver.nsteps_planned),
                solver.am, solver.af, solver.gamma, solver.beta, solver.newton_tol, int(solver.max_newton),
-               int(solver.max_halvings), int(solver.refresh_iterations), float(solver.a_scale), T, *k.args,
+               int(solver.max_halvings), int(solver.refresh_iterations), float(solver.a_scale), T, k.args,
                COMPLEX_STEP, ts, Ys, As, counters, fail)
     solver.newton_iterations += int(counters[0])
     solver.jac_refreshes += int(counters[1])

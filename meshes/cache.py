@@ -63,7 +63,8 @@ def get_mesh(
 
     The returned mesh's ``info`` holds ``path``, ``key``, ``cached`` (was it a hit?) and
     ``route``; its ``solids`` the :class:`~meshes.geometry.MeshSolid` of every subdomain
-    (derived from the design, not stored in the file: the cache format is unchanged).  With ``use_cache=False`` the mesh is built in memory (structured) or in
+    (derived from the design, not stored in the file: the cache format is unchanged).  With
+    ``use_cache=False`` the mesh is built in memory (structured) or in
     a temporary folder (free) and nothing is stored.
     """
     from .geometry import robot_solids

@@ -33,8 +33,9 @@ def _env(**extra):
 
 
 def _py(code, env, cwd=None):
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, cwd=cwd, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=env, cwd=cwd, capture_output=True, text=True, check=True
+    )
     return json.loads(out.stdout.splitlines()[-1])
 
 
@@ -85,7 +86,7 @@ def test_bad_env_value_is_an_input_error_naming_the_variable(monkeypatch):
     with pytest.raises(InputError) as err:
         backend.decide("auto")
     assert err.value.field == backend.ENV_VAR
-    assert backend.decide("numpy") == ("numpy", "requested")      # an explicit option does not read it
+    assert backend.decide("numpy") == ("numpy", "requested")  # an explicit option does not read it
 
 
 def test_explicit_numba_without_numba_is_an_input_error_naming_backend(monkeypatch):
@@ -117,9 +118,14 @@ def _stamps(root_pkg, mods):
         d = os.path.dirname(jit.__file__)
         print(json.dumps({m: jit.source_stamp(os.path.join(d, m + ".py")) for m in sys.argv[2:]}))
     """
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code), str(root_pkg), *mods],
-                         env=_env(PYTHONPATH=str(root_pkg)), cwd=str(root_pkg), capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code), str(root_pkg), *mods],
+        env=_env(PYTHONPATH=str(root_pkg)),
+        cwd=str(root_pkg),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(out.stdout.splitlines()[-1])
 
 
@@ -145,13 +151,13 @@ def test_source_stamp_covers_exactly_the_imported_stages(tmp_path):
     # stamps hash paths relative to the package: the unedited copy stamps as the package does
     real = {m: jit.source_stamp(os.path.join(os.path.dirname(jit.__file__), m + ".py")) for m in mods}
     assert s0 == real
-    _edit_docstring(kdir / "linalg.py", "edited")            # imported by the static and spatial kernels
+    _edit_docstring(kdir / "linalg.py", "edited")  # imported by the static and spatial kernels
     s1 = _stamps(tmp_path, mods)
     for m in ("static", "static_newton", "static_spatial", "spatial", "linalg"):
         assert s1[m] != s0[m], m
-    for m in ("chain_spatial", "bias_spatial"):             # they do not import linalg
+    for m in ("chain_spatial", "bias_spatial"):  # they do not import linalg
         assert s1[m] == s0[m], m
-    _edit_docstring(kdir / "bias_spatial.py", "edited")      # imported by the dynamics only
+    _edit_docstring(kdir / "bias_spatial.py", "edited")  # imported by the dynamics only
     s2 = _stamps(tmp_path, mods)
     for m in ("spatial", "bias_spatial"):
         assert s2[m] != s1[m], m

@@ -16,13 +16,15 @@ DESIGN = prototype()
 
 def _systems(**kw):
     """(compiled, numpy) coupled systems of the prototype for the same options, planar."""
-    return tuple(coupled_system(DESIGN, VPOptions(contact="coupled", backend=b, **kw), True) for b in ("numba", "numpy"))
+    return tuple(
+        coupled_system(DESIGN, VPOptions(contact="coupled", backend=b, **kw), True) for b in ("numba", "numpy")
+    )
 
 
 def _random_state(s, rng, lanes=3):
     X = rng.normal(size=(lanes, s.n)) * 0.5
     ell = s.len_idx[s.len_idx >= 0]
-    X[:, ell] = 0.03 + 0.01 * rng.random(size=(lanes, ell.size))     # span lengths near the spacing (m)
+    X[:, ell] = 0.03 + 0.01 * rng.random(size=(lanes, ell.size))  # span lengths near the spacing (m)
     return X
 
 

@@ -177,7 +177,8 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     print("\ndisk | settled vs static mu=0: % of z, mm | vs static mu=0.3 (sign rule): % of z, mm")
     for d in range(8):
         print(
-            f"{d + 1} | {100 * err0[d] / z[d]:.5f} {1e3 * err0[d]:.5f} | {100 * err_mu[d] / z[d]:.4f} {1e3 * err_mu[d]:.4f}"
+            f"{d + 1} | {100 * err0[d] / z[d]:.5f} {1e3 * err0[d]:.5f} | "
+            f"{100 * err_mu[d] / z[d]:.4f} {1e3 * err_mu[d]:.4f}"
         )
     assert np.all(100 * err0 / z < 1e-3)  # settled on the rest state
     tip_err = np.linalg.norm(r.disk_positions_m[:, -1] - st_0.disk_positions_m[-1], axis=1)

@@ -246,7 +246,7 @@ def test_energy_error_without_friction_shrinks_like_h_squared():
         errs.append(np.max(np.abs(E - E[0])) / np.max(r.kinetic_j))
         assert np.all(r.friction_work_j == 0) and np.all(r.tension_work_j == 0)
     order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
-    print(f"\nrelative energy error over 1 s: h {hs} -> {['%.2e' % e for e in errs]}; fitted order {order:.3f}")
+    print(f"\nrelative energy error over 1 s: h {hs} -> {[f'{e:.2e}' for e in errs]}; fitted order {order:.3f}")
     assert order == pytest.approx(2.0, abs=0.15)
     assert errs[0] < 1e-2
 

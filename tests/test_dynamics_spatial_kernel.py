@@ -14,12 +14,17 @@ pytestmark = pytest.mark.skipif(not vp_model.backend.numba_importable()[0], reas
 @pytest.mark.parametrize("mu", [0.0, 0.22])
 def test_spatial_simulation_equals_the_numpy_path(mu):
     load = LoadCase(tensions_n={"1-2": 10.0})
-    run = lambda backend: simulate(prototype(), load, 0.03, method="newmark",  # noqa: E731
-                                   options=VPOptions(contact="paper", friction=Friction(mu=mu), backend=backend))
+    run = lambda backend: simulate(
+        prototype(),
+        load,
+        0.03,
+        method="newmark",  # noqa: E731
+        options=VPOptions(contact="paper", friction=Friction(mu=mu), backend=backend),
+    )
     ref = run("numpy")
     got = run("numba")
     assert got.details["rhs_path"] == "compiled spatial kernel (numba)"
     assert "numpy" in ref.details["rhs_path"]
     assert got.backend["ran"] == "numba" and ref.backend["ran"] == "numpy"
-    assert np.max(np.abs(got.disk_positions_m[..., 1])) > 1e-4          # out of plane: y moves
+    assert np.max(np.abs(got.disk_positions_m[..., 1])) > 1e-4  # out of plane: y moves
     assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-10

@@ -51,8 +51,23 @@ class _Case:
         self.X, self.x = X, X[0]
         self.T = 30 * rng.random(s.R)
         self.phi = rng.random((s.R, s.e_max)) if friction else None
-        (self.Lc, self.mass, self.kstiff, self.df, self.rx, self.ei, self.end, self.m, self.curv, self.lenx,
-         self.ptx, self.ptz, self.tan0, self.M, self.limit) = s.kernel().args
+        (
+            self.Lc,
+            self.mass,
+            self.kstiff,
+            self.df,
+            self.rx,
+            self.ei,
+            self.end,
+            self.m,
+            self.curv,
+            self.lenx,
+            self.ptx,
+            self.ptz,
+            self.tan0,
+            self.M,
+            self.limit,
+        ) = s.kernel().args
         dt = X.dtype
         A = self.curv.shape[1]
         S = self.Lc.size
@@ -66,8 +81,18 @@ class _Case:
     def chains(self):
         self.kc.core_chain(self.x, self.Lc, self.M, self.limit, self.core)
         for j in range(self.s.R):
-            self.kc.rod_chain(self.x, j, self.rx[j], self.curv, self.lenx, self.m, self.end[j] * self.m, self.M,
-                              self.limit, self.rod[j])
+            self.kc.rod_chain(
+                self.x,
+                j,
+                self.rx[j],
+                self.curv,
+                self.lenx,
+                self.m,
+                self.end[j] * self.m,
+                self.M,
+                self.limit,
+                self.rod[j],
+            )
 
     def wrenches(self):
         self.chains()
@@ -75,15 +100,30 @@ class _Case:
         self.cw[1] = self.mass * G[2]
         self.cw[2] = 0.0
         for j in range(self.s.R):
-            self.kc.multiplier_wrenches(self.x, j, self.end[j], self.m, self.df, self.rx[j], self.core, self.rod[j],
-                                        self.ptx, self.ptz, self.tan0, self.rw[j], self.cw)
+            self.kc.multiplier_wrenches(
+                self.x,
+                j,
+                self.end[j],
+                self.m,
+                self.df,
+                self.rx[j],
+                self.core,
+                self.rod[j],
+                self.ptx,
+                self.ptz,
+                self.tan0,
+                self.rw[j],
+                self.cw,
+            )
 
     def numpy_residual(self, record=False):
         return self.s_np.residual(self.X, self.T, G, self.phi, record=record)
 
 
-@pytest.fixture(params=[c + (cl,) for c in CASES for cl in (False, True)],
-                ids=lambda p: f"{p[0]}-m{p[1]}-{'fric' if p[2] else 'nofric'}-{'complex' if p[3] else 'real'}")
+@pytest.fixture(
+    params=[c + (cl,) for c in CASES for cl in (False, True)],
+    ids=lambda p: f"{p[0]}-m{p[1]}-{'fric' if p[2] else 'nofric'}-{'complex' if p[3] else 'real'}",
+)
 def case(request):
     return _Case(*request.param)
 
@@ -125,16 +165,18 @@ def test_rod_chain_equals_planar_chain(case):
     for j in range(s.R):
         na = s.end_disk[j] * s.m
         rod = case.rod[j][:, :na]
-        for row, ref in enumerate((ch.x, ch.z, ch.th, ch.Pb[..., 0], ch.Pb[..., 1], ch.Ph[..., 0], ch.Ph[..., 1],
-                                   ch.b, ch.h)):
+        for row, ref in enumerate(
+            (ch.x, ch.z, ch.th, ch.Pb[..., 0], ch.Pb[..., 1], ch.Ph[..., 0], ch.Ph[..., 1], ch.b, ch.h)
+        ):
             _close(rod[row], ref[0, j, :na])
 
 
 def test_hole_compatibility_equals_constraint_rows(case):
     case.chains()
     for j in range(case.s.R):
-        case.kc.hole_compatibility(case.o, j, case.end[j], case.m, case.df, case.rx[j], case.core, case.rod[j],
-                                   case.ptx, case.ptz, case.tan0)
+        case.kc.hole_compatibility(
+            case.o, j, case.end[j], case.m, case.df, case.rx[j], case.core, case.rod[j], case.ptx, case.ptz, case.tan0
+        )
     ref = case.numpy_residual()[0]
     rows = np.concatenate([case.ptx[case.ptx >= 0], case.ptz[case.ptz >= 0], case.tan0[case.tan0 >= 0]])
     _close(case.o[rows], ref[rows])
@@ -145,7 +187,7 @@ def test_multiplier_wrenches_equal_numpy_wrenches(case):
     s = case.s_np
     _, rec = case.numpy_residual(record=True)
     # on the rods: (Fx, Fz, My) at the span ends, zero between them
-    F, Mt = rec["F_on_rod"][0], rec["couple"][0]             # (R, e, 3)
+    F, Mt = rec["F_on_rod"][0], rec["couple"][0]  # (R, e, 3)
     for j in range(s.R):
         e = s.end_disk[j]
         a_end = s.a_end[:e]
@@ -194,8 +236,21 @@ def test_rod_forces_equal_rod_rows(case):
     has = case.phi is not None
     phi = case.phi if has else np.zeros((case.s.R, max(case.s.e_max, 1)))
     for j in range(case.s.R):
-        case.kc.rod_forces(case.o, j, case.end[j], case.m, case.T[j], phi, has, case.ei[j], case.curv, case.lenx,
-                           case.rod[j], case.rw[j], case.sw)
+        case.kc.rod_forces(
+            case.o,
+            j,
+            case.end[j],
+            case.m,
+            case.T[j],
+            phi,
+            has,
+            case.ei[j],
+            case.curv,
+            case.lenx,
+            case.rod[j],
+            case.rw[j],
+            case.sw,
+        )
     ref = case.numpy_residual()[0]
     for rows in (case.curv[case.curv >= 0], case.lenx[case.lenx >= 0]):
         _close(case.o[rows], ref[rows])

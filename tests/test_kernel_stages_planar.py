@@ -103,7 +103,7 @@ def test_chain_positions_and_partials(sub):
         _close(W[8], p[:, 2])
         V, _ = partial_velocity_matrices(chain_kinematics_planar(_q(beta), L))
         _close(G, np.concatenate([V[:, 0, 0::2], V[:, 2, 0::2]]), 1e-11)
-        assert np.all(np.triu(G[:L.size], 1) == 0) and np.all(np.triu(G[L.size:], 1) == 0)
+        assert np.all(np.triu(G[: L.size], 1) == 0) and np.all(np.triu(G[L.size :], 1) == 0)
 
 
 def test_mass_matrix_equals_planar_dynamics():
@@ -160,7 +160,7 @@ def test_elastic_equals_loads_elastic_forces():
         _close(Q, ref)
         _close(Q.imag, ref.imag)
     beta = rng.normal(size=L.size)
-    beta[1] = 1.01 / np.max(holes[:, 0])           # a rod's 1 - k delta < 0 in subsegment 1
+    beta[1] = 1.01 / np.max(holes[:, 0])  # a rod's 1 - k delta < 0 in subsegment 1
     Q = np.empty(L.size)
     assert elastic_planar(beta, L, holes, fr.core_ej, fr.rod_ej, Q)
     ref = elastic_forces(fr, _q(beta))[:, 0]
@@ -213,7 +213,7 @@ def test_geometry_least_squares_and_affine_map(reg):
         _close(V[:3, :nc].T, c_c)
         K, B = np.empty((3 + nc, 3 + nc)), np.empty((3 + nc, 3))
         assert KC.ls_operator_planar(V, nc, reg, K, B)
-        X = ls_operator(A, reg)          # LAPACK's pivots and sums: round-off times the condition number
+        X = ls_operator(A, reg)  # LAPACK's pivots and sums: round-off times the condition number
         _close(B[3:], X, 1e-10)
         T = 17.0
         H = np.empty((nc, nc))
@@ -233,8 +233,9 @@ def test_sliding_sign_equals_sat_of_sliding_displacements(scale):
         for j in _rods_with_contacts(fr):
             contact = np.ascontiguousarray(fr.contact_frames(j), dtype=np.int64)
             musig = np.empty(contact.size, dtype=x.dtype)
-            KC.sliding_sign(x, L, float(fr.holes_m[j, 0]), contact, contact.size, int(fr.rod_end_frames[j]), 0.22,
-                            scale, musig)
+            KC.sliding_sign(
+                x, L, float(fr.holes_m[j, 0]), contact, contact.size, int(fr.rod_end_frames[j]), 0.22, scale, musig
+            )
             ref = 0.22 * sat(sliding_displacements(fr, _q(x), j, contact), scale)
             _close(musig, ref)
             _close(musig.imag, np.imag(ref))
@@ -257,11 +258,30 @@ def test_rod_loads_equal_actuation_loads(mu, iterations, dynamic):
         My = np.zeros(S)
         hist = np.zeros((iterations + 1, max(nc, 1)))
         xs, sc = (bd, fric.d_sat_m_s) if dynamic else (beta, fric.static_sign_scale_m)
-        Tend, n_done, ok = KC.rod_loads(T[j], hx, nc, end, contact, W[1], W[7], W[8], xs, L, mu, sc, iterations,
-                                        max(fric.contact_regularization, 1e-12), V, hist, F, My)
+        Tend, n_done, ok = KC.rod_loads(
+            T[j],
+            hx,
+            nc,
+            end,
+            contact,
+            W[1],
+            W[7],
+            W[8],
+            xs,
+            L,
+            mu,
+            sc,
+            iterations,
+            max(fric.contact_regularization, 1e-12),
+            V,
+            hist,
+            F,
+            My,
+        )
         assert ok
-        Fr, Mr, info = actuation_loads(fr, kin, _q(beta), T, fric, planar=True, qdot=_q(bd) if dynamic else None,
-                                       record=True)
+        Fr, Mr, info = actuation_loads(
+            fr, kin, _q(beta), T, fric, planar=True, qdot=_q(bd) if dynamic else None, record=True
+        )
         _close(F, np.concatenate([Fr[:, 0], Fr[:, 2]]))
         _close(My, Mr[:, 1])
         rc = info.rods[0]
@@ -270,8 +290,9 @@ def test_rod_loads_equal_actuation_loads(mu, iterations, dynamic):
             assert n_done == rc.iterations
             _close(hist[:n_done, :nc], rc.history_n)
             _close(V[5, :nc], rc.magnitudes_n)
-            assert KC.equilibrium_residual(V, nc, T[j], Tend) == pytest.approx(rc.equilibrium_residual, rel=1e-6,
-                                                                                abs=1e-12)
+            assert KC.equilibrium_residual(V, nc, T[j], Tend) == pytest.approx(
+                rc.equilibrium_residual, rel=1e-6, abs=1e-12
+            )
 
 
 # ---- shared linalg and friction stages --------------------------------------------------------
@@ -376,13 +397,41 @@ def test_radau_stages_equal_scipy():
     scale = 1e-6 + np.abs(y) * 1e-3
     Z = np.empty((3, n))
     counters = np.zeros(6)
-    conv, n_it, rate = RL.collocation_solve(y, h, Z0, scale, 1e-2, R.MU_REAL, complex(R.MU_COMPLEX), R.T, R.TI, LUr, pr,
-                                            LUc, pc, T, k.args, Z, np.empty((12, n)), np.empty(n, complex),
-                                            np.empty(n, complex), counters)
+    conv, n_it, rate = RL.collocation_solve(
+        y,
+        h,
+        Z0,
+        scale,
+        1e-2,
+        R.MU_REAL,
+        complex(R.MU_COMPLEX),
+        R.T,
+        R.TI,
+        LUr,
+        pr,
+        LUc,
+        pc,
+        T,
+        k.args,
+        Z,
+        np.empty((12, n)),
+        np.empty(n, complex),
+        np.empty(n, complex),
+        counters,
+    )
     I = np.eye(n)
-    ref = R.solve_collocation_system(lambda t, x: k.rhs(x, T), 0.0, y, h, Z0, scale, 1e-2,
-                                     lu_factor(R.MU_REAL / h * I - J), lu_factor(R.MU_COMPLEX / h * I - J),
-                                     lambda LU, b: lu_solve(LU, b))
+    ref = R.solve_collocation_system(
+        lambda t, x: k.rhs(x, T),
+        0.0,
+        y,
+        h,
+        Z0,
+        scale,
+        1e-2,
+        lu_factor(R.MU_REAL / h * I - J),
+        lu_factor(R.MU_COMPLEX / h * I - J),
+        lambda LU, b: lu_solve(LU, b),
+    )
     assert conv == ref[0] and n_it == ref[1]
     _close(Z, ref[2], 1e-10)
     assert counters[0] == 3 * n_it
@@ -409,8 +458,9 @@ def test_newmark_iteration_matrix_equals_numpy():
     kq, kv = c * beta * h * h, c * gamma * h
     counters = np.zeros(7)
     tol = 1e-10 * np.max(np.abs(k.rhs(y, T)[nq:]))
-    ok, it, rate, res = NL.newton_solve(q_base, v_base, kq, kv, a, LU, piv, T, k.args, tol, 20, np.empty(n),
-                                        np.empty(nq), np.empty(nq), counters)
+    ok, it, rate, res = NL.newton_solve(
+        q_base, v_base, kq, kv, a, LU, piv, T, k.args, tol, 20, np.empty(n), np.empty(nq), np.empty(nq), counters
+    )
     assert ok and counters[3] == it
     f = k.rhs(np.concatenate([q_base + kq * a, v_base + kv * a]), T)
     _close(a, f[nq:], 1e-8)

@@ -115,8 +115,7 @@ def test_generalised_forces_and_mass_matrix(complex_):
         _close(Q, kin.generalised_forces(k, F, M).ravel())
         V, W = kin.partial_velocity_matrices(k)
         Wl = np.einsum("sji,sjk->sik", k.R, W)
-        ref = (np.einsum("s,sik,sil->kl", fr.mass_kg, V, V)
-               + np.einsum("si,sik,sil->kl", fr.inertia_kg_m2, Wl, Wl))
+        ref = np.einsum("s,sik,sil->kl", fr.mass_kg, V, V) + np.einsum("si,sik,sil->kl", fr.inertia_kg_m2, Wl, Wl)
         Mk = np.empty((2 * S, 2 * S), x.dtype)
         cs.mass_matrix(p, Rf, Om, Pp, fr.mass_kg, fr.inertia_kg_m2, Mk)
         _close(Mk, ref)
@@ -173,7 +172,7 @@ def test_elastic_forces_and_their_nan():
         ok = ~np.isnan(ref)
         _close(Q[ok], ref[ok])
     x = np.zeros(2 * S)
-    x[0] = 1.5 / np.abs(fr.holes_m[:, 0]).max()          # a rod's 1 - k delta <= 0
+    x[0] = 1.5 / np.abs(fr.holes_m[:, 0]).max()  # a rod's 1 - k delta <= 0
     Q = np.zeros(2 * S)
     es.add_elastic_forces(x, fr.lengths_m, fr.holes_m, fr.core_ej, fr.rod_ej, Q)
     assert np.isnan(Q[:2]).all() and not np.isnan(Q[2:]).any()
@@ -223,11 +222,11 @@ def test_contact_rows_least_squares_and_affine_map(complex_):
             fro2 = ct.contact_rows(x, hx, hy, contact, p, Rf, Am, cc, rcv)
             _close(Am, A)
             _close(cc, c_c)
-            assert abs(fro2 - np.sum(A.real ** 2)) <= 1e-13 * fro2
+            assert abs(fro2 - np.sum(A.real**2)) <= 1e-13 * fro2
             ok, Bm = ct.ls_operator(Am, fro2, reg)
             assert ok
             X = cnt.ls_operator(A, reg)
-            _close(Bm[6:], X, 1e-11, "ls_operator")       # elimination vs LAPACK: round-off x cond
+            _close(Bm[6:], X, 1e-11, "ls_operator")  # elimination vs LAPACK: round-off x cond
             T = 12.0
             fT_ref, H_ref = cnt.affine_contact_map(Bm[6:], c_n, c_c, np.array([0, 0, T, 0, 0, 0.0]), T)
             fT, gn = np.empty(nc, x.dtype), np.empty(nc, x.dtype)
@@ -248,8 +247,9 @@ def test_sliding_sign(scale):
         for j in range(fr.n_rods):
             contact = fr.contact_frames(j)
             ref = cnt.sat(loads.sliding_displacements(fr, x.reshape(S, 2), j, contact), scale)
-            got = [ct.sliding_sign(x, fr.lengths_m, c, int(fr.rod_end_frames[j]), *fr.holes_m[j], scale)
-                   for c in contact]
+            got = [
+                ct.sliding_sign(x, fr.lengths_m, c, int(fr.rod_end_frames[j]), *fr.holes_m[j], scale) for c in contact
+            ]
             _close(got, ref)
 
 
@@ -270,14 +270,38 @@ def test_rod_loads_equal_actuation_loads(mu, iterations, rates):
         for j in range(fr.n_rods):
             T = np.zeros(fr.n_rods)
             T[j] = 15.0
-            F_ref, M_ref, info = cnt.actuation_loads(fr, k, x.reshape(S, 2), T, fric, planar=False,
-                                                     qdot=xd.reshape(S, 2) if rates else None, record=not rates)
+            F_ref, M_ref, info = cnt.actuation_loads(
+                fr,
+                k,
+                x.reshape(S, 2),
+                T,
+                fric,
+                planar=False,
+                qdot=xd.reshape(S, 2) if rates else None,
+                record=not rates,
+            )
             F, Mt = np.zeros((S, 3)), np.zeros((S, 3))
             contact = np.asarray(fr.contact_frames(j), dtype=np.int64)
             hist = np.zeros((iterations, contact.size))
             ok, Tend, n_done, f, ffr = ct.rod_loads(
-                15.0, *fr.holes_m[j], int(fr.rod_end_frames[j]), contact, contact.size, x, xd if rates else x,
-                scale, fr.lengths_m, p, Rf, mu, iterations, fric.contact_regularization, F, Mt, hist)[:5]
+                15.0,
+                *fr.holes_m[j],
+                int(fr.rod_end_frames[j]),
+                contact,
+                contact.size,
+                x,
+                xd if rates else x,
+                scale,
+                fr.lengths_m,
+                p,
+                Rf,
+                mu,
+                iterations,
+                fric.contact_regularization,
+                F,
+                Mt,
+                hist,
+            )[:5]
             assert ok
             _close(F, F_ref, 1e-12)
             _close(Mt, M_ref, 1e-12)

@@ -38,9 +38,9 @@ def test_planar_terms_equal_reference(sub, mu, iterations):
     S, R = fr.n_frames, fr.holes_m.shape[0]
     for _ in range(6):
         b = rng.normal(size=S) * 6.0
-        bd = rng.normal(size=S) * rng.choice([1e-3, 0.3, 3.0])     # sat inside and beyond d_sat
+        bd = rng.normal(size=S) * rng.choice([1e-3, 0.3, 3.0])  # sat inside and beyond d_sat
         T = np.zeros(R)
-        rods = np.flatnonzero(k.in_plane)                            # the closed form's rods
+        rods = np.flatnonzero(k.in_plane)  # the closed form's rods
         T[rng.choice(rods, size=rng.integers(0, 3), replace=False)] = rng.uniform(1, 30)
         assert k.supports(T)
         M0, Q0 = pd.terms(b, bd, T)
@@ -118,8 +118,11 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
         print(sum(compile_seconds().values()))
     """)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
-    run = lambda: float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                       check=True).stdout.split()[-1])
+    run = lambda: float(
+        subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        ).stdout.split()[-1]
+    )
     first = run()
     files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
     assert any(f.endswith(".nbi") for f in files) and any(f.endswith(".nbc") for f in files)

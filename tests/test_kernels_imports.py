@@ -10,8 +10,12 @@ import vp_model.backend
 
 
 def _modules(code: str) -> set:
-    out = subprocess.run([sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     return set(out.split())
 
 
@@ -34,10 +38,20 @@ def test_static_kernel_imports_its_stages_only():
     if not vp_model.backend.numba_importable()[0]:
         pytest.skip("numba unavailable")
     mods = _modules("import vp_model.kernels.static")
-    assert {"vp_model.kernels.static_newton", "vp_model.kernels.static_spatial", "vp_model.kernels.chain_spatial",
-            "vp_model.kernels.contact_spatial", "vp_model.kernels.linalg", "vp_model.kernels.friction"} <= mods
-    for m in ("vp_model.kernels.bias_spatial", "vp_model.kernels.spatial", "vp_model.dynamics.system",
-              "scipy.integrate"):
+    assert {
+        "vp_model.kernels.static_newton",
+        "vp_model.kernels.static_spatial",
+        "vp_model.kernels.chain_spatial",
+        "vp_model.kernels.contact_spatial",
+        "vp_model.kernels.linalg",
+        "vp_model.kernels.friction",
+    } <= mods
+    for m in (
+        "vp_model.kernels.bias_spatial",
+        "vp_model.kernels.spatial",
+        "vp_model.dynamics.system",
+        "scipy.integrate",
+    ):
         assert m not in mods, m
 
 
@@ -51,7 +65,7 @@ def test_cli_flag_defaults_from_source_equal_the_dataclasses():
 
     for mod, cls in (("fea_reference.beam", BeamOptions), ("fea_reference.rods.options", RodsOptions)):
         d = source_defaults(mod, cls.__name__)
-        for f in fields(cls):                          # the declared defaults (before __post_init__)
+        for f in fields(cls):  # the declared defaults (before __post_init__)
             assert getattr(d, f.name) == f.default, f.name
     d = source_defaults("fea_reference.rods.options", "RodsOptions")
     assert d.HOLE_MODELS == HOLE_MODELS and d.METHODS == METHODS

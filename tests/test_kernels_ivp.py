@@ -43,7 +43,7 @@ def _compiled_steps(method, system, X0, t_end):
     settings = RunSettings(1e-3, 1e-6, np.inf, None, True, 1.0, 1e-3, 1e-8)
     sp = KI.run(method, system, (0.0, t_end), X0, np.array([t_end]), settings, t_steps=ts)
     assert sp.success, sp.message
-    return ts[:sp.steps], sp
+    return ts[: sp.steps], sp
 
 
 #: (method, tensions, mu, t_end, steps compared: None = all, and the counts too).  Round-off
@@ -51,10 +51,15 @@ def _compiled_steps(method, system, X0, t_end):
 #: is carried by the step controllers from step to step; with friction, sat(d-dot / d_sat)
 #: amplifies it by mu f_n / d_sat, so those runs agree over their first steps only.  A wrong
 #: coefficient or rule moves the step ends by percent at the first step.
-STEP_CASES = [("RK45", {}, 0.0, 0.1, None), ("RK45", {"1-1": 10.0}, 0.0, 0.1, None),
-              ("RK45", {"1-1": 10.0}, 0.22, 0.1, 150), ("Radau", {}, 0.0, 0.005, None),
-              ("Radau", {}, 0.0, 0.1, 40), ("Radau", {"1-1": 10.0}, 0.0, 0.1, 100),
-              ("Radau", {"1-1": 10.0}, 0.22, 0.1, 20)]
+STEP_CASES = [
+    ("RK45", {}, 0.0, 0.1, None),
+    ("RK45", {"1-1": 10.0}, 0.0, 0.1, None),
+    ("RK45", {"1-1": 10.0}, 0.22, 0.1, 150),
+    ("Radau", {}, 0.0, 0.005, None),
+    ("Radau", {}, 0.0, 0.1, 40),
+    ("Radau", {"1-1": 10.0}, 0.0, 0.1, 100),
+    ("Radau", {"1-1": 10.0}, 0.22, 0.1, 20),
+]
 
 
 @pytest.mark.parametrize("method,tensions,mu,t_end,n_cmp", STEP_CASES)
@@ -104,10 +109,19 @@ def test_what_stays_with_solve_ivp(monkeypatch):
     run in solve_ivp; the constant span after the ramp runs compiled."""
     spans = []
     real = KI.run
-    monkeypatch.setattr(KI, "run", lambda m, sys_, span, *a, **k: spans.append((m, span)) or real(m, sys_, span, *a, **k))
+    monkeypatch.setattr(
+        KI, "run", lambda m, sys_, span, *a, **k: spans.append((m, span)) or real(m, sys_, span, *a, **k)
+    )
     load = LoadCase(tensions_n={"1-1": 10.0})
-    r = simulate(DESIGN, load, 0.06, method="RK45", tension=TensionInput.ramp({"1-1": 10.0}, 0.03), energy=False,
-                 options=NUMBA_OPTS)
+    r = simulate(
+        DESIGN,
+        load,
+        0.06,
+        method="RK45",
+        tension=TensionInput.ramp({"1-1": 10.0}, 0.03),
+        energy=False,
+        options=NUMBA_OPTS,
+    )
     assert r.success and [(m, round(a, 9)) for m, (a, b) in spans] == [("RK45", 0.03)]
     spans.clear()
     simulate(DESIGN, load, 0.02, method="Radau", jac=False, energy=False, options=NUMBA_OPTS)

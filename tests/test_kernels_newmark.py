@@ -25,13 +25,16 @@ def _both(load, opts, t_end, monkeypatch, **kw):
     return got, ref
 
 
-@pytest.mark.parametrize("tensions,mu", [({}, 0.0), ({"1-1": 10.0}, 0.0), ({"1-1": 10.0}, 0.22),
-                                         ({"2-2": 10.0}, 0.22)])
+@pytest.mark.parametrize("tensions,mu", [({}, 0.0), ({"1-1": 10.0}, 0.0), ({"1-1": 10.0}, 0.22), ({"2-2": 10.0}, 0.22)])
 def test_compiled_loop_equals_the_python_loop(tensions, mu, monkeypatch):
     """Same steps, iterations, refreshes and halvings; states to round-off (LU by the loop's
     own partial pivoting instead of LAPACK)."""
-    got, ref = _both(LoadCase(tensions_n=tensions), VPOptions(friction=Friction(mu=mu), backend="numba", contact="paper"), 0.3,
-                     monkeypatch)
+    got, ref = _both(
+        LoadCase(tensions_n=tensions),
+        VPOptions(friction=Friction(mu=mu), backend="numba", contact="paper"),
+        0.3,
+        monkeypatch,
+    )
     gi, ri = got.details["integrator"], ref.details["integrator"]
     for key in ("newton_iterations", "jacobian_refreshes", "step_halvings"):
         assert gi[key] == ri[key], key
@@ -54,7 +57,9 @@ def test_ramped_span_runs_in_python_and_the_constant_span_compiled(monkeypatch):
 
     monkeypatch.setattr(KN, "integrate_planar", counting)
     ramp = TensionInput.ramp({"1-1": 10.0}, 0.04)
-    got, ref = _both(LoadCase(tensions_n={"1-1": 10.0}), VPOptions(backend="numba", contact="paper"), 0.08, monkeypatch, tension=ramp)
+    got, ref = _both(
+        LoadCase(tensions_n={"1-1": 10.0}), VPOptions(backend="numba", contact="paper"), 0.08, monkeypatch, tension=ramp
+    )
     assert [round(a, 9) for a, _ in calls] == [0.04]
     assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-9
 
@@ -64,5 +69,5 @@ def test_positions_only_planar_chain_equals_the_full_kinematics():
     L = np.linspace(0.02, 0.04, 8)
     q = np.zeros((20, 8, 2))
     q[..., 0] = rng.normal(size=(20, 8)) * 5
-    q[0, :, 0] = 0.0                      # the exact straight limit
+    q[0, :, 0] = 0.0  # the exact straight limit
     assert np.max(np.abs(frame_positions_planar(q, L) - chain_kinematics_planar(q, L).p)) < 1e-15

@@ -28,9 +28,9 @@ def _model(sub):
 
 
 def _state(rng, n, qscale, qdscale, straight=()):
-    q = np.clip(rng.normal(size=n) * qscale, -55.0, 55.0)     # every rod's 1 - k delta > 0
-    for m in straight:                       # a straight subsegment: contact direction from k < KMIN
-        q[2 * m:2 * m + 2] = 0.0
+    q = np.clip(rng.normal(size=n) * qscale, -55.0, 55.0)  # every rod's 1 - k delta > 0
+    for m in straight:  # a straight subsegment: contact direction from k < KMIN
+        q[2 * m : 2 * m + 2] = 0.0
     return np.concatenate([q, rng.normal(size=n) * qdscale])
 
 
@@ -46,12 +46,16 @@ def test_rhs_equals_reference(sub, mu, iterations):
     n = 2 * S
     for trial in range(8):
         T = np.zeros(R)
-        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)   # any rod, off-plane holes too
+        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)  # any rod, off-plane holes too
         # |w| < 0.1 (series), 0.1 <= |w| < 1 and |w| >= 1 (closed forms) for k L ~ 0.03 q
-        X = _state(rng, n, (1.0, 1.0, 0.3, 1.0, 12.0, 35.0, 35.0, 12.0)[trial],
-                   (0.3, 30.0)[trial % 2],                                       # sat inside and beyond d_sat
-                   straight=(1, S - 1) if trial == 2 else ())
-        if trial == 5:     # |w| >= 1 on subsegment 0, bent about x (holes' |y| <= 0.011 m: 1 - k delta > 0)
+        X = _state(
+            rng,
+            n,
+            (1.0, 1.0, 0.3, 1.0, 12.0, 35.0, 35.0, 12.0)[trial],
+            (0.3, 30.0)[trial % 2],  # sat inside and beyond d_sat
+            straight=(1, S - 1) if trial == 2 else (),
+        )
+        if trial == 5:  # |w| >= 1 on subsegment 0, bent about x (holes' |y| <= 0.011 m: 1 - k delta > 0)
             X[0:2] = (0.0, 1.05 / fr.lengths_m[0])
         ref = VPDynamics(model, T, G, fric, planar=False, backend="numpy", check_mass=False)
         a = ref.rhs(0.0, X)
@@ -81,7 +85,7 @@ def test_jacobian_equals_reference_and_finite_differences(mu):
     rng = np.random.default_rng(9)
     T = np.zeros(fr.n_rods)
     T[[0, 4]] = (10.0, 20.0)
-    T[1] = 5.0                                    # a hole off the x-z plane
+    T[1] = 5.0  # a hole off the x-z plane
     ref = VPDynamics(model, T, G, fric, planar=False, backend="numpy", check_mass=False)
     X = _state(rng, 2 * fr.n_frames, 1.0, 0.5)
     J = k.jac(X, T)
@@ -120,8 +124,15 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
         print(json.dumps(jit.status(["spatial.rhs", "spatial.jac"])))
     """)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
-    run = lambda: json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,  # noqa: E731
-                                            check=True).stdout.splitlines()[-1])
+    run = lambda: json.loads(
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env=env,
+            capture_output=True,
+            text=True,  # noqa: E731
+            check=True,
+        ).stdout.splitlines()[-1]
+    )
     assert run() == {"spatial.rhs": "compiled", "spatial.jac": "compiled"}
     files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
     assert any(f.startswith("spatial.rhs-") and f.endswith(".nbi") for f in files)
@@ -129,8 +140,9 @@ def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     assert run() == {"spatial.rhs": "loaded", "spatial.jac": "loaded"}
 
 
-@pytest.mark.parametrize("sub,lumping,mu", [(1, Lumping(), 0.22), (2, Lumping(mass="table1", inertia="geometry",
-                                                                                 wire="paper"), 0.0)])
+@pytest.mark.parametrize(
+    "sub,lumping,mu", [(1, Lumping(), 0.22), (2, Lumping(mass="table1", inertia="geometry", wire="paper"), 0.0)]
+)
 def test_forcing_jacobian_equals_the_numpy_lanes_and_finite_differences(sub, lumping, mu):
     """M_wgt and dV_wgt/dX of the kernel (the linearisation's K and C) equal the numpy path's
     complex-step lanes to 1e-12 on a random state, and central differences of V_wgt to 1e-6
@@ -175,7 +187,7 @@ def test_linearise_takes_the_kernel_and_equals_the_numpy_path(monkeypatch):
     for load, mu in ((LoadCase(), 0.0), (LoadCase(tensions_n={"1-1": 10.0}), 0.22)):
         n0 = len(calls)
         a = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu), backend="numba")
-        assert len(calls) == n0 + 1                      # the kernel's Jacobian ran
+        assert len(calls) == n0 + 1  # the kernel's Jacobian ran
         b = linearise(prototype(), load, subsegments=2, friction=Friction(mu=mu), backend="numpy")
         assert len(calls) == n0 + 1
         for u, v in ((a.K, b.K), (a.M, b.M), (a.C, b.C)):

@@ -32,8 +32,11 @@ def _model(sub):
 def _load(T, g=G, fr=None):
     names = DESIGN.rod_names
     gn = float(np.linalg.norm(g))
-    return LoadCase(tensions_n={n: float(t) for n, t in zip(names, T) if t},
-                    gravity_m_s2=gn, gravity_direction=tuple(g / gn) if gn else (0.0, 0.0, -1.0))
+    return LoadCase(
+        tensions_n={n: float(t) for n, t in zip(names, T) if t},
+        gravity_m_s2=gn,
+        gravity_direction=tuple(g / gn) if gn else (0.0, 0.0, -1.0),
+    )
 
 
 def _numpy_residual(model, beta, load, fric, contacts):
@@ -54,9 +57,9 @@ def test_residual_equals_reference(sub, mu, iterations, sign_scale):
     S, R = fr.n_frames, fr.n_rods
     rods = np.flatnonzero(k.in_plane)
     for trial in range(8):
-        beta = rng.normal(size=S) * rng.choice([0.05, 0.3, 1.0])   # sign rule inside and beyond its scale
+        beta = rng.normal(size=S) * rng.choice([0.05, 0.3, 1.0])  # sign rule inside and beyond its scale
         if trial == 0:
-            beta[S // 2:] = 0.0                                      # zero sliding: sgn 0
+            beta[S // 2 :] = 0.0  # zero sliding: sgn 0
         T = np.zeros(R)
         T[rng.choice(rods, size=rng.integers(0, 3), replace=False)] = rng.uniform(1, 30)
         g = G if trial % 2 else np.array([3.0, 0.0, -9.0])
@@ -85,12 +88,12 @@ def test_residual_branches_closed_form_and_nan():
     load = _load(T)
     g2 = k.g2(load.gravity_vector_m_s2)
     beta = np.full(S, 0.5)
-    beta[1] = 2.2 / fr.lengths_m[1]          # |w| = (theta/2)^2 >= 1: closed-form series functions
+    beta[1] = 2.2 / fr.lengths_m[1]  # |w| = (theta/2)^2 >= 1: closed-form series functions
     assert np.max(np.abs(beta * fr.holes_m[:, :1].T.max())) < 1
     ref = _numpy_residual(model, beta, load, fric, True)
     got = k.residual(beta, T, g2)
     assert np.max(np.abs(got - ref)) <= 1e-12 * np.max(np.abs(ref))
-    beta[3] = 1.5 / np.abs(fr.holes_m[:, 0]).max()   # a rod's 1 - k delta <= 0: NaN as the numpy path
+    beta[3] = 1.5 / np.abs(fr.holes_m[:, 0]).max()  # a rod's 1 - k delta <= 0: NaN as the numpy path
     ref = _numpy_residual(model, beta, load, fric, True)
     got = k.residual(beta, T, g2)
     assert np.array_equal(np.isnan(ref), np.isnan(got)) and np.isnan(got).any()
@@ -117,9 +120,10 @@ def test_jacobian_equals_complex_step_reference_and_finite_differences(sub, mu):
         Jref = np.imag(_numpy_residual(model, lanes, load, fric, True)).T / 1e-30
         assert np.max(np.abs(J - Jref)) <= 1e-10 * np.max(np.abs(Jref))
         h = 1e-6
-        Jfd = np.stack([(k.residual(beta + h * e, T, g2) - k.residual(beta - h * e, T, g2)) / (2 * h)
-                        for e in np.eye(S)], 1)
-        assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))   # central differences: O(h^2)
+        Jfd = np.stack(
+            [(k.residual(beta + h * e, T, g2) - k.residual(beta - h * e, T, g2)) / (2 * h) for e in np.eye(S)], 1
+        )
+        assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))  # central differences: O(h^2)
 
 
 def _numpy_residual_spatial(model, x, load, fric, contacts):
@@ -144,9 +148,9 @@ def test_spatial_residual_equals_reference(sub, mu, iterations, sign_scale):
         x = np.clip(rng.normal(size=2 * S) * (0.05, 1.0, 12.0, 30.0)[trial % 4], -55, 55)
         if trial == 1:
             x[2:4] = 0.0
-            x[2 * S - 4:] = 0.0
+            x[2 * S - 4 :] = 0.0
         T = np.zeros(R)
-        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)     # any rod, off-plane holes
+        T[rng.choice(R, size=trial % 4, replace=False)] = rng.uniform(1, 30)  # any rod, off-plane holes
         g = G if trial % 2 else np.array([3.0, -4.0, -8.0])
         load = _load(T, g)
         g3 = k.g2(load.gravity_vector_m_s2)
@@ -170,14 +174,17 @@ def test_spatial_jacobian_equals_finite_differences():
     x = np.random.default_rng(2).normal(size=2 * fr.n_frames) * 0.8
     J, _ = k.jacobian(x, T, g3)
     h = 1e-6
-    Jfd = np.stack([(k.residual(x + h * e, T, g3) - k.residual(x - h * e, T, g3)) / (2 * h)
-                    for e in np.eye(x.size)], 1)
+    Jfd = np.stack([(k.residual(x + h * e, T, g3) - k.residual(x - h * e, T, g3)) / (2 * h) for e in np.eye(x.size)], 1)
     assert np.max(np.abs(J - Jfd)) <= 1e-5 * np.max(np.abs(J))
 
 
-SPATIAL_CASES = [({"1-2": 10.0}, 0.22, (0.0, 0.0, -1.0), 1), ({"1-2": 20.0, "2-1": 5.0}, 0.0, (-1.0, 0.0, 0.0), 1),
-                 ({"1-3": 15.0}, 0.22, (0.3, -0.5, -1.0), 1), ({"2-3": 10.0}, 0.22, (-1.0, 0.0, 0.0), 2),
-                 ({"1-1": 10.0}, 0.22, (-1.0, 0.0, 0.0), 1)]
+SPATIAL_CASES = [
+    ({"1-2": 10.0}, 0.22, (0.0, 0.0, -1.0), 1),
+    ({"1-2": 20.0, "2-1": 5.0}, 0.0, (-1.0, 0.0, 0.0), 1),
+    ({"1-3": 15.0}, 0.22, (0.3, -0.5, -1.0), 1),
+    ({"2-3": 10.0}, 0.22, (-1.0, 0.0, 0.0), 2),
+    ({"1-1": 10.0}, 0.22, (-1.0, 0.0, 0.0), 1),
+]
 
 
 @pytest.mark.parametrize("tensions,mu,gdir,sub", SPATIAL_CASES)
@@ -192,9 +199,18 @@ def test_spatial_solve_static_equals_numpy_path(tensions, mu, gdir, sub):
     _assert_same(ref, got)
 
 
-CASES = [("zero-actuation", 0.0, 1), ("rod11-10N", 0.0, 1), ("rod11-10N", 0.22, 1), ("rod11-30N", 0.22, 1),
-         ("rod22-10N", 0.22, 1), ("rod22-30N", 0.22, 1), ("rod22-10N", 0.0, 1),
-         ("rod11-25N-rod22-10N", 0.22, 1), ("rod11-30N", 0.22, 2), ("rod22-10N", 0.22, 3)]
+CASES = [
+    ("zero-actuation", 0.0, 1),
+    ("rod11-10N", 0.0, 1),
+    ("rod11-10N", 0.22, 1),
+    ("rod11-30N", 0.22, 1),
+    ("rod22-10N", 0.22, 1),
+    ("rod22-30N", 0.22, 1),
+    ("rod22-10N", 0.0, 1),
+    ("rod11-25N-rod22-10N", 0.22, 1),
+    ("rod11-30N", 0.22, 2),
+    ("rod22-10N", 0.22, 3),
+]
 
 
 @pytest.mark.parametrize("name,mu,sub", CASES)
@@ -204,7 +220,7 @@ def test_solve_static_equals_numpy_path(name, mu, sub):
     ref = solve_static(DESIGN, load, opts, backend="numpy")
     n0 = ks.SOLVES
     got = solve_static(DESIGN, load, opts, backend="numba")
-    assert ks.SOLVES > n0                                   # the kernel ran
+    assert ks.SOLVES > n0  # the kernel ran
     _assert_same(ref, got)
 
 
@@ -227,19 +243,22 @@ def _assert_same(ref, got):
 
 def test_outside_the_closed_form_uses_numpy():
     load = get_case("rod11-10N").load
-    for opts in (VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10)),
-                 VPOptions(contact="paper", contact_method="iterative"),
-                 VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10), planar=False)):
+    for opts in (
+        VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10)),
+        VPOptions(contact="paper", contact_method="iterative"),
+        VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10), planar=False),
+    ):
         n0 = ks.SOLVES
         res = solve_static(DESIGN, load, opts, backend="numba")
         assert ks.SOLVES == n0
         assert res.backend["requested"] == "numba" and res.backend["ran"] == "numpy"
-        assert "kernel" in res.backend["reason"]            # why this numba run took the numpy path
+        assert "kernel" in res.backend["reason"]  # why this numba run took the numpy path
 
 
 def _run(code, env):
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
-                          check=True).stdout.splitlines()
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
 
 
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):

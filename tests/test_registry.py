@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -133,7 +134,7 @@ def test_input_errors_from_the_library_name_the_flag(capsys):
 
 def test_results_are_frozen(prototype):
     r = get_model("vp").solve_static(prototype, LoadCase())
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         r.converged = False  # type: ignore[misc]
     assert math.isfinite(r.residual)
 

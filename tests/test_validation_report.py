@@ -44,7 +44,7 @@ def test_quick_validate_writes_report_and_valid_pngs(quick_report):
         assert _png_ok(f) > 0.0, f"blank image {f}"
     assert any("render_" in f for f in summary["figures"])
     assert (out / "tables" / "reproduction_reproduction.csv").exists()
-    for name, s in summary["studies"].items():
+    for s in summary["studies"].values():
         assert s["wall_time_s"] >= 0
     assert "wall time" in md and "python" in md
 

@@ -53,7 +53,7 @@ def _add_robot(pl, design, geom, color="lightsteelblue", opacity=1.0):
             continue
         cyl = pv.Cylinder(center=c, direction=R[:, 2], radius=disk.radius_m, height=disk.thickness_m, resolution=48)
         pl.add_mesh(cyl, color=color, opacity=opacity)
-    for i, (name, pts) in enumerate(geom["rods"]):
+    for i, (_name, pts) in enumerate(geom["rods"]):
         if len(pts) < 2:
             continue
         tube = pv.lines_from_points(pts).tube(radius=design.segments[0].rod.diameter_m / 2 * 1.5)

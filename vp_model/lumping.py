@@ -173,7 +173,7 @@ def build_frames(design: RobotDesign, subsegments: int = 1, lumping: Lumping | N
     for d, f in enumerate(disk_frames):
         L0 = design.disk_spacings_m[d]
         paper_wire[d] = wire_piece(f, -L0 / 2, L0 / 2)[0]
-    for s, seg in enumerate(design.segments):
+    for s in range(len(design.segments)):
         sources[f"segment {s + 1}"] = {"mass": "geometry", "inertia": "geometry"}
     for d, f in enumerate(disk_frames):
         seg = design.segments[seg_of_disk[d]]

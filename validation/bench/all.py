@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from validation.cases import PAPER_MU_ESTIMATE, get_case
 
     design = prototype()
-    rows = []          # (figure, unit, old, new, higher_is_better, target)
+    rows = []  # (figure, unit, old, new, higher_is_better, target)
 
     numba_ok = numba_importable()[0]
     new_backend = "numba" if numba_ok else "numpy"
@@ -66,8 +66,14 @@ def main(argv=None) -> int:
         X = np.concatenate([rng.normal(size=8) * 0.5, rng.normal(size=8)])
 
         def per_call_us(method: str, n: int, backend: str):
-            s = VPDynamics(model, load.tension_vector(design), load.gravity_vector_m_s2, Friction(mu=mu), planar=True,
-                           backend=backend)
+            s = VPDynamics(
+                model,
+                load.tension_vector(design),
+                load.gravity_vector_m_s2,
+                Friction(mu=mu),
+                planar=True,
+                backend=backend,
+            )
             f = getattr(s, method)
             f(0.0, X)
             t0 = time.perf_counter()
@@ -77,19 +83,38 @@ def main(argv=None) -> int:
 
         o, n_ = both(lambda be: per_call_us("rhs", 3000, be))
         rows.append((f"RHS planar, {name} (VPDynamics.rhs: Python dispatch included)", "us/call", o, n_, False, "<= 5"))
-        if numba_ok:        # what the compiled loops (Newmark, RK45, Radau) pay per call
+        if numba_ok:  # what the compiled loops (Newmark, RK45, Radau) pay per call
             c = get_case(name, dynamic=True)
             per = []
             for _ in range(a.repeats):
-                r = simulate(design, c.load, a.t_end, method="RK45", rtol=1e-3, start=c.start, friction=Friction(mu=mu),
-                             contact="paper", energy=False, options=VPOptions(backend="numba"))
+                r = simulate(
+                    design,
+                    c.load,
+                    a.t_end,
+                    method="RK45",
+                    rtol=1e-3,
+                    start=c.start,
+                    friction=Friction(mu=mu),
+                    contact="paper",
+                    energy=False,
+                    options=VPOptions(backend="numba"),
+                )
                 per.append(r.wall_time_s / r.nfev * 1e6)
-            rows.append((f"RHS planar, {name}: inside the compiled RK45 loop (run wall / nfev, stage arithmetic "
-                         "included; old: VPDynamics.rhs on the numpy path)", "us/call", o, statistics.median(per),
-                         False, "<= 5"))
+            rows.append(
+                (
+                    f"RHS planar, {name}: inside the compiled RK45 loop (run wall / nfev, stage arithmetic "
+                    "included; old: VPDynamics.rhs on the numpy path)",
+                    "us/call",
+                    o,
+                    statistics.median(per),
+                    False,
+                    "<= 5",
+                )
+            )
         o, n_ = both(lambda be: per_call_us("jac", 300, be))
         rows.append((f"Jacobian planar, {name}", "us/call", o, n_, False, ""))
     from vp_model import backend as _backend
+
     have_numba = _backend.numba_importable()[0]
     for name, mu in (("zero-actuation", 0.0), ("rod11-10N", PAPER_MU_ESTIMATE)):
         T = get_case(name, dynamic=True).load.tension_vector(design)
@@ -98,7 +123,7 @@ def main(argv=None) -> int:
         Xs = np.concatenate([rng.normal(size=sp.n) * 0.5, rng.normal(size=sp.n)])
         sp.rhs(0.0, Xs)
         sk = VPDynamics(model, T, g, Friction(mu=mu), planar=False, backend="numba" if have_numba else "numpy")
-        if sk.kernel is not None:          # VPDynamics dispatches to the compiled spatial kernel
+        if sk.kernel is not None:  # VPDynamics dispatches to the compiled spatial kernel
             new_fn, label = (lambda: sk.rhs(0.0, Xs)), f"RHS spatial, {name}"
         else:
             new_fn, label = (lambda: sp.rhs(0.0, Xs)), f"RHS spatial, {name} (numpy both: no spatial kernel)"
@@ -111,16 +136,29 @@ def main(argv=None) -> int:
         c = get_case(name, dynamic=True)
         fr = Friction(mu=mu)
         for method, target in (("newmark", ">= 100" if mu == 0 else ">= 30"), ("RK45", ">= 2"), ("Radau", ">= 1")):
+
             def run(backend):
-                r = simulate(design, c.load, a.t_end, method=method, rtol=1e-3, start=c.start, friction=fr,
-                             contact="paper", energy=False, options=VPOptions(backend=backend))
+                r = simulate(
+                    design,
+                    c.load,
+                    a.t_end,
+                    method=method,
+                    rtol=1e-3,
+                    start=c.start,
+                    friction=fr,
+                    contact="paper",
+                    energy=False,
+                    options=VPOptions(backend=backend),
+                )
                 return a.t_end / r.wall_time_s
+
             reps = a.repeats
             o, n_ = both(run) if reps else (0, 0)
             rows.append((f"{method} rtol 1e-3, {name}", "x real time", o, n_, True, target))
             if method in ("RK45", "Radau") and reps and numba_ok:
                 # the step loop's own share: solve_ivp around the compiled RHS (old) vs the loop compiled too
                 from vp_model.kernels import ivp as kernels_ivp
+
                 keep = kernels_ivp.supported
                 ivp_old, ivp_new = [], []
                 for _ in range(reps):
@@ -130,37 +168,68 @@ def main(argv=None) -> int:
                     finally:
                         kernels_ivp.supported = keep
                     ivp_new.append(run("numba"))
-                rows.append((f"{method} rtol 1e-3, {name}: solve_ivp + compiled RHS -> compiled loop", "x real time",
-                             statistics.median(ivp_old), statistics.median(ivp_new), True, target))
+                rows.append(
+                    (
+                        f"{method} rtol 1e-3, {name}: solve_ivp + compiled RHS -> compiled loop",
+                        "x real time",
+                        statistics.median(ivp_old),
+                        statistics.median(ivp_new),
+                        True,
+                        target,
+                    )
+                )
 
     for name, mu, target in (("zero-actuation", 0.0, "<= 0.2"), ("rod22-30N", PAPER_MU_ESTIMATE, "<= 1")):
         load = get_case(name).load
-        opts = {old_new: VPOptions(contact="paper", friction=Friction(mu=mu), backend=be)
-                for old_new, be in (("old", "numpy"), ("new", "numba" if have_numba else "numpy"))}
-        for o_ in opts.values():          # warm the model and kernel caches
+        opts = {
+            old_new: VPOptions(contact="paper", friction=Friction(mu=mu), backend=be)
+            for old_new, be in (("old", "numpy"), ("new", "numba" if have_numba else "numpy"))
+        }
+        for o_ in opts.values():  # warm the model and kernel caches
             solve_static(design, load, o_)
         times = {"old": [], "new": []}
-        for _ in range(a.repeats):        # the numpy and compiled paths alternately, side by side
+        for _ in range(a.repeats):  # the numpy and compiled paths alternately, side by side
             for key, acc in times.items():
                 acc.append(_median(lambda: solve_static(design, load, opts[key]), 30)[0] * 1e3)
-        rows.append((f"VP statics {name}", "ms", statistics.median(times["old"]), statistics.median(times["new"]),
-                     False, target))
+        rows.append(
+            (
+                f"VP statics {name}",
+                "ms",
+                statistics.median(times["old"]),
+                statistics.median(times["new"]),
+                False,
+                target,
+            )
+        )
 
     import os
 
     def cli(env):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json"],
-                       check=True, capture_output=True, env=env)
+        subprocess.run(
+            [sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json"],
+            check=True,
+            capture_output=True,
+            env=env,
+        )
         return time.perf_counter() - t0
+
     # warm: the bytecode (.pyc) written by the first run is read by the next ones; with
     # PYTHONDONTWRITEBYTECODE set (as on some CI machines) every run compiles the sources again
     warm = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     nopyc = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     cli(warm)
     w = statistics.median(cli(warm) for _ in range(max(3, a.repeats)))
-    rows.append(("vpfea static --case zero-actuation, whole process, warm .pyc (old: issue figure)", "s", 1.2, w,
-                 False, "< 0.4"))
+    rows.append(
+        (
+            "vpfea static --case zero-actuation, whole process, warm .pyc (old: issue figure)",
+            "s",
+            1.2,
+            w,
+            False,
+            "< 0.4",
+        )
+    )
     w = statistics.median(cli(nopyc) for _ in range(max(3, a.repeats)))
     rows.append(("the same, PYTHONDONTWRITEBYTECODE=1 (sources compiled every run)", "s", 1.2, w, False, "< 0.4"))
 
@@ -169,9 +238,11 @@ def main(argv=None) -> int:
         from vp_model.kernels import static as kernels_static
 
         compile_s += sum(kernels_static.compile_seconds().values()) + sum(kernels_spatial.compile_seconds().values())
-    print(f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
-          f"kernels; ratio = new speed / old speed); kernels' first calls this process {compile_s:.2f} s "
-          f"(compile or on-disk cache load)")
+    print(
+        f"performance figures, medians of {a.repeats} (shared 2-core machine; old = numpy path, new = compiled "
+        f"kernels; ratio = new speed / old speed); kernels' first calls this process {compile_s:.2f} s "
+        f"(compile or on-disk cache load)"
+    )
     print("| figure | unit | old | new | ratio | target |")
     print("|---|---|---|---|---|---|")
     for fig, unit, o, n_, hib, tgt in rows:

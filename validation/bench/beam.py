@@ -26,12 +26,15 @@ def _timed(fn, repeats: int):
 
 def refinement(design, base: BeamOptions, levels: list[int], repeats: int) -> None:
     print(f"beam refinement: rods={base.rods} mass={base.mass} beam={base.beam} disk_inertia={base.disk_inertia}")
-    print(f"{'n/spacing':>9} {'dofs':>6} {'t_modes ms':>10} {'t_static ms':>11} {'f1 Hz':>12} "
-          f"{'d f1 rel':>9} {'tip sag mm':>11} {'d sag rel':>9}")
+    print(
+        f"{'n/spacing':>9} {'dofs':>6} {'t_modes ms':>10} {'t_static ms':>11} {'f1 Hz':>12} "
+        f"{'d f1 rel':>9} {'tip sag mm':>11} {'d sag rel':>9}"
+    )
     prev = None
     for n in levels:
-        o = BeamOptions(rods=base.rods, mass=base.mass, beam=base.beam, disk_inertia=base.disk_inertia,
-                        elements_per_spacing=n)
+        o = BeamOptions(
+            rods=base.rods, mass=base.mass, beam=base.beam, disk_inertia=base.disk_inertia, elements_per_spacing=n
+        )
         modes, tm = _timed(lambda: solve_modes(design, None, 6, o), repeats)
         stat, ts = _timed(lambda: solve_static(design, LoadCase(), o), repeats)
         f1, sag = modes.frequencies_hz[0], -stat.tip_position_m[0]
@@ -43,18 +46,23 @@ def refinement(design, base: BeamOptions, levels: list[int], repeats: int) -> No
 
 def table(design, n: int, beam: str, repeats: int) -> None:
     print(f"beam model, {n} elements per spacing, {beam}; tip sag = -x of disk 8 under gravity 9.81 m/s^2")
-    print("| rods | mass | disk inertia | tip sag (mm) | f1 | f2 | f3 | f4 | f5 | f6 (Hz) | modes | dofs | "
-          "t static (ms) | t modes (ms) |")
+    print(
+        "| rods | mass | disk inertia | tip sag (mm) | f1 | f2 | f3 | f4 | f5 | f6 (Hz) | modes | dofs | "
+        "t static (ms) | t modes (ms) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for rods, mass, inertia in itertools.product(ROD_COUPLINGS, ("consistent", "lumped"), DISK_INERTIA_SOURCES):
         o = BeamOptions(rods=rods, mass=mass, disk_inertia=inertia, elements_per_spacing=n, beam=beam)
         st, ts = _timed(lambda: solve_static(design, LoadCase(), o), repeats)
         md, tm = _timed(lambda: solve_modes(design, None, 6, o), repeats)
         fs = " | ".join(f"{f:.3f}" for f in md.frequencies_hz)
-        labels = " ".join({"bending-x": "bx", "bending-y": "by", "torsion": "t", "axial": "a"}.get(l, "m")
-                          for l in md.labels)
-        print(f"| {rods} | {mass} | {inertia} | {-st.tip_position_m[0] * 1e3:.4f} | {fs} | {labels} | {md.dofs} | "
-              f"{ts * 1e3:.1f} | {tm * 1e3:.1f} |")
+        labels = " ".join(
+            {"bending-x": "bx", "bending-y": "by", "torsion": "t", "axial": "a"}.get(l, "m") for l in md.labels
+        )
+        print(
+            f"| {rods} | {mass} | {inertia} | {-st.tip_position_m[0] * 1e3:.4f} | {fs} | {labels} | {md.dofs} | "
+            f"{ts * 1e3:.1f} | {tm * 1e3:.1f} |"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.table:
         table(design, a.elements_per_spacing, a.beam, a.repeats)
     else:
-        refinement(design, BeamOptions(rods=a.rods, mass=a.mass, beam=a.beam, disk_inertia=a.disk_inertia),
-                   a.levels, a.repeats)
+        refinement(
+            design, BeamOptions(rods=a.rods, mass=a.mass, beam=a.beam, disk_inertia=a.disk_inertia), a.levels, a.repeats
+        )
     return 0

@@ -22,8 +22,10 @@ import sys
 import tempfile
 import time
 
-COMMANDS = [("static zero-actuation", ["static", "--case", "zero-actuation", "--json"]),
-            ("static --help", ["static", "--help"])]
+COMMANDS = [
+    ("static zero-actuation", ["static", "--case", "zero-actuation", "--json"]),
+    ("static --help", ["static", "--help"]),
+]
 TARGET_S = 0.4
 
 
@@ -38,13 +40,14 @@ def _run(args: list[str], env: dict | None = None) -> float:
 
 def import_profile(args: list[str], top: int = 12) -> list[tuple[str, float]]:
     """(top-level package, cumulative import ms) of ``vpfea ARGS``, largest first."""
-    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "validation.cli", *args],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "validation.cli", *args], capture_output=True, text=True
+    )
     best: dict[str, float] = {}
     for line in proc.stderr.splitlines():
         if not line.startswith("import time:") or "|" not in line:
             continue
-        _, cum, name = line[len("import time:"):].split("|")
+        _, cum, name = line[len("import time:") :].split("|")
         try:
             us = float(cum)
         except ValueError:
@@ -57,15 +60,22 @@ def import_profile(args: list[str], top: int = 12) -> list[tuple[str, float]]:
 def measure(runs: int = 7) -> dict:
     out: dict = {"runs": runs, "python": sys.version.split()[0], "commands": []}
     for label, args in COMMANDS:
-        _run(args)                                   # fill the bytecode cache
+        _run(args)  # fill the bytecode cache
         warm, cold = [], []
-        for _ in range(runs):                        # alternated: the same load on both
+        for _ in range(runs):  # alternated: the same load on both
             warm.append(_run(args))
             with tempfile.TemporaryDirectory(prefix="vpfea-pyc-") as pyc:
                 cold.append(_run(args, dict(os.environ, PYTHONPYCACHEPREFIX=pyc)))
-        out["commands"].append({"command": "vpfea " + " ".join(args), "label": label,
-                                "warm_median_s": statistics.median(warm), "cold_median_s": statistics.median(cold),
-                                "warm_s": warm, "cold_s": cold})
+        out["commands"].append(
+            {
+                "command": "vpfea " + " ".join(args),
+                "label": label,
+                "warm_median_s": statistics.median(warm),
+                "cold_median_s": statistics.median(cold),
+                "warm_s": warm,
+                "cold_s": cold,
+            }
+        )
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "pass"], check=True)
     out["bare_python_s"] = time.perf_counter() - t0

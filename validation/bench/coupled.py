@@ -20,10 +20,14 @@ import numpy as np
 
 from validation.metrics import median_timed
 
-CASES = (("rod11-30N", {"1-1": 30.0}, "planar"), ("rod22-30N", {"2-2": 30.0}, "planar"),
-         ("rod11-25N-rod22-15N", {"1-1": 25.0, "2-2": 15.0}, "planar"),
-         ("rod21-10N", {"2-1": 10.0}, "spatial"), ("rod12-30N", {"1-2": 30.0}, "spatial"),
-         ("rod12-25N-rod21-10N", {"1-2": 25.0, "2-1": 10.0}, "spatial"))
+CASES = (
+    ("rod11-30N", {"1-1": 30.0}, "planar"),
+    ("rod22-30N", {"2-2": 30.0}, "planar"),
+    ("rod11-25N-rod22-15N", {"1-1": 25.0, "2-2": 15.0}, "planar"),
+    ("rod21-10N", {"2-1": 10.0}, "spatial"),
+    ("rod12-30N", {"1-2": 30.0}, "spatial"),
+    ("rod12-25N-rod21-10N", {"1-2": 25.0, "2-1": 10.0}, "spatial"),
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,19 +48,23 @@ def main(argv: list[str] | None = None) -> int:
     fast = "numba" if backend.numba_importable()[0] else "numpy"
     design = prototype()
     lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
-    print(f"coupled VP contact benchmark on {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}, numpy {np.__version__}; gravity 9.81, mu 0, 1 subsegment")
-    print(f"{'case':22s} {'path':8s} {'tied ms':>8s} {'it':>3s} {'free ms':>8s} {'it':>3s} {'n':>4s} "
-          f"{'free numpy':>10s} {'ratio':>6s} {'paper ms':>9s} {'it':>3s} {'literal ms':>11s}")
+    print(
+        f"coupled VP contact benchmark on {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; gravity 9.81, mu 0, 1 subsegment"
+    )
+    print(
+        f"{'case':22s} {'path':8s} {'tied ms':>8s} {'it':>3s} {'free ms':>8s} {'it':>3s} {'n':>4s} "
+        f"{'free numpy':>10s} {'ratio':>6s} {'paper ms':>9s} {'it':>3s} {'literal ms':>11s}"
+    )
     for name, ten, kind in CASES:
         load = LoadCase(tensions_n=ten, gravity_m_s2=9.81)
         row = []
         for holes in ("tied", "free"):
             o = VPOptions(contact="coupled", holes=holes, lumping=lump, backend=fast)
-            solve_static(design, load, o)     # warm the caches
+            solve_static(design, load, o)  # warm the caches
             r, t, _ = median_timed(lambda: solve_static(design, load, o), args.repeat)
             row.append((t, r))
-        o = VPOptions(contact="coupled", holes="free", lumping=lump, backend="numpy")   # the numpy path
+        o = VPOptions(contact="coupled", holes="free", lumping=lump, backend="numpy")  # the numpy path
         _, tn, _ = median_timed(lambda: solve_static(design, load, o), max(1, args.repeat // 4))
         op = VPOptions(contact="paper", lumping=lump, contact_method="direct", backend=fast)
         solve_static(design, load, op)
@@ -67,9 +75,12 @@ def main(argv: list[str] | None = None) -> int:
             rl, tl, _ = median_timed(lambda: solve_static_literal(design, load, lumping=lump), args.literal_repeat)
             lit = f"{tl * 1e3:11.0f}"
         flag = "" if all(r.converged for _, r in row) else "  (coupled not converged!)"
-        print(f"{name:22s} {kind:8s} {row[0][0] * 1e3:8.1f} {row[0][1].iterations:3d} {row[1][0] * 1e3:8.1f} "
-              f"{row[1][1].iterations:3d} {row[1][1].dofs:4d} {tn * 1e3:10.1f} {tn / row[1][0]:6.1f} {tp * 1e3:9.1f} {rp.iterations:3d} {lit:>11s}{flag}",
-              flush=True)
+        print(
+            f"{name:22s} {kind:8s} {row[0][0] * 1e3:8.1f} {row[0][1].iterations:3d} {row[1][0] * 1e3:8.1f} "
+            f"{row[1][1].iterations:3d} {row[1][1].dofs:4d} {tn * 1e3:10.1f} {tn / row[1][0]:6.1f} "
+            f"{tp * 1e3:9.1f} {rp.iterations:3d} {lit:>11s}{flag}",
+            flush=True,
+        )
     if args.dynamics:
         _dynamics(design, args.dyn_repeat)
     return 0
@@ -87,7 +98,7 @@ def _dynamics(design, repeat: int) -> None:
     load = LoadCase(tensions_n={"1-1": 10.0})
 
     def run(opts, t_end, reps):
-        simulate(design, load, 0.01, options=opts, method="newmark", energy=False)       # warm
+        simulate(design, load, 0.01, options=opts, method="newmark", energy=False)  # warm
         walls, cpus = [], []
         for _ in range(reps):
             c0, t0 = time.process_time(), time.perf_counter()
@@ -97,16 +108,24 @@ def _dynamics(design, repeat: int) -> None:
         return float(np.median(walls)), float(np.median(cpus)), res
 
     print(f"\ndynamics: rod 1-1 10 N, trapezoidal Newmark, medians of {repeat}")
-    print(f"{'path':34s} {'sim s':>6s} {'wall s':>7s} {'cpu s':>6s} {'wall/sim':>9s} {'steps':>6s} {'halv':>5s} tip x mm")
-    rows = [("coupled tied, compiled", VPOptions(contact="coupled", holes="tied", backend=fast), 2.56, repeat),
-            ("coupled free, compiled", VPOptions(contact="coupled", holes="free", backend=fast), 2.56, repeat),
-            ("paper contact (direct)", VPOptions(contact="paper", contact_method="direct", backend=fast), 2.56,
-             repeat)]
+    print(
+        f"{'path':34s} {'sim s':>6s} {'wall s':>7s} {'cpu s':>6s} {'wall/sim':>9s} {'steps':>6s} {'halv':>5s} tip x mm"
+    )
+    rows = [
+        ("coupled tied, compiled", VPOptions(contact="coupled", holes="tied", backend=fast), 2.56, repeat),
+        ("coupled free, compiled", VPOptions(contact="coupled", holes="free", backend=fast), 2.56, repeat),
+        ("paper contact (direct)", VPOptions(contact="paper", contact_method="direct", backend=fast), 2.56, repeat),
+    ]
     for name, o, t_end, reps in rows:
         w, c, res = run(o, t_end, reps)
         i = res.details["integrator"]
-        print(f"{name:34s} {t_end:6.2f} {w:7.2f} {c:6.2f} {w / t_end:9.2f} {res.steps:6d} {i['step_halvings']:5d} "
-              f"{res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}", flush=True)
+        print(
+            f"{name:34s} {t_end:6.2f} {w:7.2f} {c:6.2f} {w / t_end:9.2f} {res.steps:6d} {i['step_halvings']:5d} "
+            f"{res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}",
+            flush=True,
+        )
     w, c, res = run(VPOptions(contact="coupled", holes="tied", backend="numpy"), 0.5, 1)
-    print(f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "
-          f"{res.details['integrator']['step_halvings']:5d} {res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}")
+    print(
+        f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "
+        f"{res.details['integrator']['step_halvings']:5d} {res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}"
+    )

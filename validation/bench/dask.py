@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # --- point functions (module level: picklable, importable by every worker) ---------------------
 
+
 def trivial_point(p: dict) -> dict:
     return {"y": p["x"] * p["x"]}
 
@@ -68,6 +69,7 @@ def counting_point(p: dict, log_dir: str, delay: float = 0.0) -> dict:
 
 # --- a scheduler and workers as subprocesses --------------------------------------------------
 
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -81,8 +83,9 @@ class DaskProcesses:
     (:meth:`kill_worker`) is a real worker death the scheduler must recover from.  Used as a
     context manager; every process is killed on exit, whatever happened."""
 
-    def __init__(self, n_workers: int = 2, nthreads: int = 1, resources: str | None = None,
-                 startup_timeout: float = 90.0):
+    def __init__(
+        self, n_workers: int = 2, nthreads: int = 1, resources: str | None = None, startup_timeout: float = 90.0
+    ):
         self.n_workers = n_workers
         self.nthreads = nthreads
         self.resources = resources
@@ -101,25 +104,36 @@ class DaskProcesses:
         exe = shutil.which("dask")
         cmd = [exe, *args] if exe else [sys.executable, "-m", "distributed.cli.dask_" + args[0], *args[1:]]
         log = open(os.path.join(self._logdir, f"{name}.log"), "w")
-        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self._env(), cwd=str(ROOT),
-                             start_new_session=True)
+        p = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=self._env(), cwd=str(ROOT), start_new_session=True
+        )
         log.close()
         self.procs.append(p)
         return p
 
-    def start(self) -> "DaskProcesses":
+    def start(self) -> DaskProcesses:
         port = free_port()
         self.address = f"tcp://127.0.0.1:{port}"
         self._spawn(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], "scheduler")
-        for i in range(self.n_workers):
+        for _ in range(self.n_workers):
             self.add_worker()
         self.wait_for_workers(self.n_workers)
         return self
 
     def add_worker(self) -> subprocess.Popen:
         i = len(self.workers)
-        args = ["worker", self.address, "--nthreads", str(self.nthreads), "--no-dashboard", "--no-nanny",
-                "--host", "127.0.0.1", "--name", f"w{i}"]
+        args = [
+            "worker",
+            self.address,
+            "--nthreads",
+            str(self.nthreads),
+            "--no-dashboard",
+            "--no-nanny",
+            "--host",
+            "127.0.0.1",
+            "--name",
+            f"w{i}",
+        ]
         if self.resources:
             args += ["--resources", self.resources]
         w = self._spawn(args, f"worker{i}")
@@ -137,8 +151,10 @@ class DaskProcesses:
                     return
             except Exception:  # noqa: BLE001 -- scheduler not up yet
                 if time.monotonic() > deadline:
-                    raise RuntimeError(f"{n} Dask workers did not start within {self.startup_timeout:g} s; "
-                                       f"logs in {self._logdir}: {self.logs()}") from None
+                    raise RuntimeError(
+                        f"{n} Dask workers did not start within {self.startup_timeout:g} s; "
+                        f"logs in {self._logdir}: {self.logs()}"
+                    ) from None
                 time.sleep(0.3)
 
     def kill_worker(self, i: int = 0) -> None:
@@ -178,6 +194,7 @@ class DaskProcesses:
 
 
 # --- the benchmark --------------------------------------------------------------------------------
+
 
 def _realistic_grid(copies: int):
     """The actuated study's quick VP points (every scene x VP variant), ``copies`` times."""
@@ -234,13 +251,19 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m validation.bench dask")
     ap.add_argument("--points", type=int, default=400, help="points of the trivial grid (default 400)")
-    ap.add_argument("--copies", type=int, default=3,
-                    help="copies of the realistic grid (distinct points, same solves; default 3)")
+    ap.add_argument(
+        "--copies", type=int, default=3, help="copies of the realistic grid (distinct points, same solves; default 3)"
+    )
     ap.add_argument("--sleep-points", type=int, default=40, help="points of the 0.1 s sleep grid (default 40)")
     ap.add_argument("--repeat", type=int, default=30, help="round trips for the per-task overhead (default 30)")
     ap.add_argument("--workers", type=int, default=2, help="workers of each parallel executor (default 2)")
-    ap.add_argument("--skip", action="append", default=[], choices=["serial", "processes", "local", "scheduler"],
-                    help="leave an executor out (repeatable)")
+    ap.add_argument(
+        "--skip",
+        action="append",
+        default=[],
+        choices=["serial", "processes", "local", "scheduler"],
+        help="leave an executor out (repeatable)",
+    )
     args = ap.parse_args(argv)
     W = args.workers
 
@@ -250,10 +273,12 @@ def main(argv: list[str] | None = None) -> int:
     sleep_pts = [{"x": i} for i in range(args.sleep_points)]
     sleep_fn = functools.partial(sleep_point, delay=0.1)
     tmp = Path(tempfile.mkdtemp(prefix="vpfea-bench-dask-"))
-    print(f"grid executors on {platform.processor() or platform.machine()} ({os.cpu_count()} cores), "
-          f"Python {platform.python_version()}; trivial grid {len(trivial)} points, realistic grid "
-          f"{len(real_pts)} VP static solves (actuated, quick, x{args.copies}), rods grid {len(rods_pts)} rods-reference "
-          f"solves (actuated, quick), sleep grid {len(sleep_pts)} points of 0.1 s")
+    print(
+        f"grid executors on {platform.processor() or platform.machine()} ({os.cpu_count()} cores), "
+        f"Python {platform.python_version()}; trivial grid {len(trivial)} points, realistic grid "
+        f"{len(real_pts)} VP static solves (actuated, quick, x{args.copies}), rods grid {len(rods_pts)} rods-reference "
+        f"solves (actuated, quick), sleep grid {len(sleep_pts)} points of 0.1 s"
+    )
     rows = []
     ext = None
 
@@ -291,22 +316,39 @@ def main(argv: list[str] | None = None) -> int:
                 ext.close()
                 ext = None
             nw = 1 if kind == "serial" else W
-            rows.append((label, startup, len(trivial) / wt, len(real_pts) / wr, compute / len(real_pts),
-                         len(rods_pts) / wrods, rods_compute / len(rods_pts), len(sleep_pts) / ws,
-                         rt, wt * nw / len(trivial)))
+            rows.append(
+                (
+                    label,
+                    startup,
+                    len(trivial) / wt,
+                    len(real_pts) / wr,
+                    compute / len(real_pts),
+                    len(rods_pts) / wrods,
+                    rods_compute / len(rods_pts),
+                    len(sleep_pts) / ws,
+                    rt,
+                    wt * nw / len(trivial),
+                )
+            )
     finally:
         if ext is not None:
             ext.close()
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"{'executor':22s} {'start s':>7s} {'trivial pt/s':>12s} {'VP pt/s':>8s} {'VP ms/pt':>8s} "
-          f"{'rods pt/s':>9s} {'rods ms/pt':>10s} {'sleep pt/s':>10s} {'round trip ms':>13s} {'overhead ms/task':>16s}")
+    print(
+        f"{'executor':22s} {'start s':>7s} {'trivial pt/s':>12s} {'VP pt/s':>8s} {'VP ms/pt':>8s} "
+        f"{'rods pt/s':>9s} {'rods ms/pt':>10s} {'sleep pt/s':>10s} {'round trip ms':>13s} {'overhead ms/task':>16s}"
+    )
     for label, st, tps, rps, cpp, ods, ocp, sps, rt, ov in rows:
-        print(f"{label:22s} {st:7.2f} {tps:12.1f} {rps:8.2f} {cpp * 1e3:8.1f} {ods:9.2f} {ocp * 1e3:10.1f} "
-              f"{sps:10.2f} {rt * 1e3:13.2f} {ov * 1e3:16.2f}")
-    print("start s: executor start-up plus two first grids (workers import the models); pt/s: points per second "
-          "of the whole grid, written into a fresh cache by the client; ms/pt: mean compute time per point inside "
-          "its process; round trip: median of one no-op point sent alone, minus its compute; overhead/task: "
-          "trivial-grid wall x workers / points")
+        print(
+            f"{label:22s} {st:7.2f} {tps:12.1f} {rps:8.2f} {cpp * 1e3:8.1f} {ods:9.2f} {ocp * 1e3:10.1f} "
+            f"{sps:10.2f} {rt * 1e3:13.2f} {ov * 1e3:16.2f}"
+        )
+    print(
+        "start s: executor start-up plus two first grids (workers import the models); pt/s: points per second "
+        "of the whole grid, written into a fresh cache by the client; ms/pt: mean compute time per point inside "
+        "its process; round trip: median of one no-op point sent alone, minus its compute; overhead/task: "
+        "trivial-grid wall x workers / points"
+    )
     return 0
 
 

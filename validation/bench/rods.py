@@ -22,19 +22,32 @@ import warnings
 
 import numpy as np
 
-CASES = [("rod11-10N", {"1-1": 10.0}), ("rod11-20N", {"1-1": 20.0}), ("rod11-30N", {"1-1": 30.0}),
-         ("rod22-5N", {"2-2": 5.0}), ("rod22-10N", {"2-2": 10.0}), ("rod22-15N", {"2-2": 15.0}),
-         ("rod22-30N", {"2-2": 30.0}), ("rod11-25N+22-5N", {"1-1": 25.0, "2-2": 5.0}),
-         ("rod11-25N+22-10N", {"1-1": 25.0, "2-2": 10.0}), ("rod11-25N+22-15N", {"1-1": 25.0, "2-2": 15.0})]
+CASES = [
+    ("rod11-10N", {"1-1": 10.0}),
+    ("rod11-20N", {"1-1": 20.0}),
+    ("rod11-30N", {"1-1": 30.0}),
+    ("rod22-5N", {"2-2": 5.0}),
+    ("rod22-10N", {"2-2": 10.0}),
+    ("rod22-15N", {"2-2": 15.0}),
+    ("rod22-30N", {"2-2": 30.0}),
+    ("rod11-25N+22-5N", {"1-1": 25.0, "2-2": 5.0}),
+    ("rod11-25N+22-10N", {"1-1": 25.0, "2-2": 10.0}),
+    ("rod11-25N+22-15N", {"1-1": 25.0, "2-2": 15.0}),
+]
 OUT_OF_PLANE = [("rod12-20N", {"1-2": 20.0}), ("rod12-25N+21-10N", {"1-2": 25.0, "2-1": 10.0})]
 
 
 def _energy_check(d, load, o, ref_tip):
     from fea_reference.rods import solve_static
 
-    tips = np.array([solve_static(d, load, o.__class__(**{**o.__dict__, "method": "energy",
-                                                          "elements_per_spacing": n})).tip_position_m
-                     for n in (16, 32, 64)])
+    tips = np.array(
+        [
+            solve_static(
+                d, load, o.__class__(**{**o.__dict__, "method": "energy", "elements_per_spacing": n})
+            ).tip_position_m
+            for n in (16, 32, 64)
+        ]
+    )
     steps = np.linalg.norm(np.diff(tips, axis=0), axis=1)
     order = math.log2(steps[0] / steps[1]) if steps[1] > 0 else float("nan")
     rich = (4 * tips[2] - tips[1]) / 3
@@ -47,8 +60,12 @@ def main(argv: list[str] | None = None) -> int:
     from vp_model import solve_static as vp_solve
 
     ap = argparse.ArgumentParser(prog="python -m validation.bench rods")
-    ap.add_argument("--spatial", choices=("all", "some", "none"), default="some",
-                    help="run the spatial path too: on every case, on the 30 N cases, or never")
+    ap.add_argument(
+        "--spatial",
+        choices=("all", "some", "none"),
+        default="some",
+        help="run the spatial path too: on every case, on the 30 N cases, or never",
+    )
     ap.add_argument("--crosscheck", action="store_true", help="also run the DOP853 cross-check method")
     ap.add_argument("--energy", action="store_true", help="also run the independent energy method (16/32/64)")
     ap.add_argument("--out-of-plane", action="store_true", help="add the spatial cases with their DOP853 check")
@@ -57,12 +74,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     d = prototype()
-    solve_static(d, LoadCase(tensions_n={"1-1": 1.0}))            # warm the sparsity caches
-    print(f"rods reference benchmark on {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}, numpy {np.__version__}; tension_at={args.tension_at}, mu={args.mu}")
-    print(f"{'case':18s} {'g':>4s} {'holes':5s} {'tip x mm':>9s} {'tip z mm':>9s} {'it':>3s} {'planar s':>8s} "
-          f"{'spatial s':>9s} {'|dp| m':>8s} {'ivp |dtip| mm':>13s} {'E64 mm':>8s} {'Erich mm':>8s} "
-          f"{'order':>5s} {'vp s':>6s}")
+    solve_static(d, LoadCase(tensions_n={"1-1": 1.0}))  # warm the sparsity caches
+    print(
+        f"rods reference benchmark on {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; tension_at={args.tension_at}, mu={args.mu}"
+    )
+    print(
+        f"{'case':18s} {'g':>4s} {'holes':5s} {'tip x mm':>9s} {'tip z mm':>9s} {'it':>3s} {'planar s':>8s} "
+        f"{'spatial s':>9s} {'|dp| m':>8s} {'ivp |dtip| mm':>13s} {'E64 mm':>8s} {'Erich mm':>8s} "
+        f"{'order':>5s} {'vp s':>6s}"
+    )
     for name, tens in CASES:
         for g in (9.81, 0.0):
             load = LoadCase(tensions_n=tens, gravity_m_s2=g)
@@ -74,39 +95,50 @@ def main(argv: list[str] | None = None) -> int:
                 r = solve_static(d, load, o)
                 sp = dp = "-"
                 if args.spatial == "all" or (args.spatial == "some" and "30N" in name and holes == "free"):
-                    s = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu,
-                                                          planar=False))
+                    s = solve_static(
+                        d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, planar=False)
+                    )
                     sp = f"{s.wall_time_s:9.2f}"
                     dp = f"{np.max(np.abs(s.disk_positions_m - r.disk_positions_m)):8.1e}"
                 cc = "-"
                 if args.crosscheck:
-                    c = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu,
-                                                          method="ivp"))
+                    c = solve_static(
+                        d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, method="ivp")
+                    )
                     cc = f"{np.linalg.norm(c.tip_position_m - r.tip_position_m) * 1e3:13.1e}"
                 e64 = er = eo = "-"
                 if args.energy:
-                    ref = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu,
-                                                            steps_per_spacing=16)).tip_position_m
+                    ref = solve_static(
+                        d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, steps_per_spacing=16)
+                    ).tip_position_m
                     a, b, p = _energy_check(d, load, o, ref)
                     e64, er, eo = f"{a:8.1e}", f"{b:8.1e}", f"{p:5.2f}"
                 tip = r.tip_position_m * 1e3
                 flag = "" if r.converged else "  NOT CONVERGED"
-                print(f"{name:18s} {g:4.2f} {holes:5s} {tip[0]:9.3f} {tip[2]:9.3f} {r.iterations:3d} "
-                      f"{r.wall_time_s:8.3f} {sp:>9s} {dp:>8s} {cc:>13s} {e64:>8s} {er:>8s} {eo:>5s} {t_vp:6.3f}{flag}",
-                      flush=True)
+                print(
+                    f"{name:18s} {g:4.2f} {holes:5s} {tip[0]:9.3f} {tip[2]:9.3f} {r.iterations:3d} "
+                    f"{r.wall_time_s:8.3f} {sp:>9s} {dp:>8s} {cc:>13s} {e64:>8s} {er:>8s} {eo:>5s} {t_vp:6.3f}{flag}",
+                    flush=True,
+                )
     if args.out_of_plane:
-        print(f"\n{'case':18s} {'g':>4s} {'holes':5s} {'tip x mm':>9s} {'tip y mm':>9s} {'tip z mm':>9s} "
-              f"{'spatial s':>9s} {'ivp |dtip| mm':>13s}")
+        print(
+            f"\n{'case':18s} {'g':>4s} {'holes':5s} {'tip x mm':>9s} {'tip y mm':>9s} {'tip z mm':>9s} "
+            f"{'spatial s':>9s} {'ivp |dtip| mm':>13s}"
+        )
         for name, tens in OUT_OF_PLANE:
             for g in (9.81, 0.0):
                 load = LoadCase(tensions_n=tens, gravity_m_s2=g)
                 for holes in ("free", "tied"):
                     o = RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu)
                     s = solve_static(d, load, o)
-                    c = solve_static(d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu,
-                                                          method="ivp"))
+                    c = solve_static(
+                        d, load, RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, method="ivp")
+                    )
                     tip = s.tip_position_m * 1e3
                     dc = np.linalg.norm(c.tip_position_m - s.tip_position_m) * 1e3
-                    print(f"{name:18s} {g:4.2f} {holes:5s} {tip[0]:9.3f} {tip[1]:9.3f} {tip[2]:9.3f} "
-                          f"{s.wall_time_s:9.2f} {dc:13.1e}", flush=True)
+                    print(
+                        f"{name:18s} {g:4.2f} {holes:5s} {tip[0]:9.3f} {tip[1]:9.3f} {tip[2]:9.3f} "
+                        f"{s.wall_time_s:9.2f} {dc:13.1e}",
+                        flush=True,
+                    )
     return 0

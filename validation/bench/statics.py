@@ -75,15 +75,20 @@ print(t2 - t1, sum(ks.compile_seconds().values()), st)
 
 def _first_call(env) -> tuple[float, float, str]:
     """(StaticKernel() seconds, first kernel calls' seconds, "compiled" or "loaded") in a fresh process."""
-    out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True,
-                         check=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True, check=True
+    ).stdout.split()
     return float(out[0]), float(out[1]), out[2]
 
 
 def _process(args, env) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json", *args],
-                   env=env, check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "validation.cli", "static", "--case", "zero-actuation", "--json", *args],
+        env=env,
+        check=True,
+        capture_output=True,
+    )
     return time.perf_counter() - t0
 
 
@@ -96,26 +101,33 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m validation.bench statics")
     ap.add_argument("--repeat", type=int, default=50, help="timed repetitions of the kernel and numpy paths")
     ap.add_argument("--literal-repeat", type=int, default=3, help="timed repetitions of the literal path")
-    ap.add_argument("--processes", type=int, default=3, help="repetitions of the warm whole-process timings "
-                                                             "(0: skip the subprocess timings)")
+    ap.add_argument(
+        "--processes",
+        type=int,
+        default=3,
+        help="repetitions of the warm whole-process timings (0: skip the subprocess timings)",
+    )
     ap.add_argument("--mu", type=float, default=PAPER_MU_ESTIMATE, help="friction coefficient")
     args = ap.parse_args(argv)
 
     from vp_model import LoadCase
 
     design = prototype()
-    cases = [("zero-actuation", 0.0), ("rod11-30N", args.mu), ("rod22-30N", args.mu),
-             ("rod12-10N (spatial)", args.mu)]
+    cases = [("zero-actuation", 0.0), ("rod11-30N", args.mu), ("rod22-30N", args.mu), ("rod12-10N (spatial)", args.mu)]
     extra = {"rod12-10N (spatial)": LoadCase(tensions_n={"1-2": 10.0}, name="rod 1-2 pulled with 10 N")}
     have_kernel, why_not = backend.numba_importable()
-    print(f"VP statics benchmark on {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}, numpy {np.__version__}; medians of {args.repeat} "
-          f"(numpy/kernel alternating in blocks), literal of {args.literal_repeat}; paper contact, default "
-          f"VPOptions (regularisation 1e-3)")
+    print(
+        f"VP statics benchmark on {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; medians of {args.repeat} "
+        f"(numpy/kernel alternating in blocks), literal of {args.literal_repeat}; paper contact, default "
+        f"VPOptions (regularisation 1e-3)"
+    )
     if not have_kernel:
         print(f"(no compiled kernel: {why_not})")
-    print("| case | mu | numpy ms | kernel ms | ratio | target ms | iters | max dp kernel-numpy (m) "
-          "| literal ms | nfev | literal/kernel | max dp literal (m) |")
+    print(
+        "| case | mu | numpy ms | kernel ms | ratio | target ms | iters | max dp kernel-numpy (m) "
+        "| literal ms | nfev | literal/kernel | max dp literal (m) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, mu in cases:
         load = extra[name] if name in extra else get_case(name).load
@@ -125,10 +137,11 @@ def main(argv: list[str] | None = None) -> int:
         def run(be, opts=opts, load=load):
             o = replace(opts, backend=be)
             return lambda: solve_static(design, load, o)
+
         fns = {"numpy": (lambda: None, run("numpy"))}
         if have_kernel:
             fns["kernel"] = (lambda: None, run("numba"))
-        for setup, fn in fns.values():   # warm the model and kernel caches
+        for setup, fn in fns.values():  # warm the model and kernel caches
             setup()
             fn()
         med, outs = _alternate(fns, args.repeat)
@@ -137,12 +150,17 @@ def main(argv: list[str] | None = None) -> int:
         t_lit, r_lit = _median_time(lambda: solve_static_literal(design, load, friction=fr), args.literal_repeat)
         dk = float(np.max(np.abs(r_k.disk_positions_m - r_np.disk_positions_m)))
         dl = float(np.max(np.abs(r_k.disk_positions_m - r_lit.disk_positions_m)))
-        flag = "".join(f" ({k} not converged!)" for k, r in (("numpy", r_np), ("kernel", r_k), ("literal", r_lit))
-                       if not r.converged)
+        flag = "".join(
+            f" ({k} not converged!)"
+            for k, r in (("numpy", r_np), ("kernel", r_k), ("literal", r_lit))
+            if not r.converged
+        )
         tgt = TARGETS_MS.get(name)
-        print(f"| {name} | {mu:.2f} | {t_np * 1e3:.3f} | {t_k * 1e3:.3f} | {t_np / t_k:.1f}x | "
-              f"{'<= %g' % tgt if tgt else ''} | {r_k.iterations} | {dk:.1e} | {t_lit * 1e3:.1f} | "
-              f"{r_lit.iterations} | {t_lit / t_k:.0f}x | {dl:.1e}{flag} |")
+        print(
+            f"| {name} | {mu:.2f} | {t_np * 1e3:.3f} | {t_k * 1e3:.3f} | {t_np / t_k:.1f}x | "
+            f"{f'<= {tgt:g}' if tgt else ''} | {r_k.iterations} | {dk:.1e} | {t_lit * 1e3:.1f} | "
+            f"{r_lit.iterations} | {t_lit / t_k:.0f}x | {dl:.1e}{flag} |"
+        )
 
     if args.processes <= 0:
         return 0
@@ -152,20 +170,40 @@ def main(argv: list[str] | None = None) -> int:
             env = dict(base, NUMBA_CACHE_DIR=os.path.join(tmp, "first"))
             cold = _first_call(env)
             warm = _first_call(env)
-            print(f"static kernel first call in a fresh process (StaticKernel(): numba import + compile or cache "
-                  f"load): cold cache {cold[0]:.2f} s (kernels {cold[1]:.2f} s, {cold[2]}), warm cache "
-                  f"{warm[0]:.2f} s (kernels {warm[1]:.2f} s, {warm[2]})")
+            print(
+                f"static kernel first call in a fresh process (StaticKernel(): numba import + compile or cache "
+                f"load): cold cache {cold[0]:.2f} s (kernels {cold[1]:.2f} s, {cold[2]}), warm cache "
+                f"{warm[0]:.2f} s (kernels {warm[1]:.2f} s, {warm[2]})"
+            )
         print("| vpfea static --case zero-actuation, whole process | s |")
         print("|---|---|")
         cli_cache = os.path.join(tmp, "cli")
-        rows = [("default (coupled contact)", [], dict(base, NUMBA_CACHE_DIR=cli_cache), False),
-                ("--contact-model paper, VPFEA_BACKEND=numpy", ["--contact-model", "paper"],
-                 dict(base, VPFEA_BACKEND="numpy"), False)]
+        rows = [
+            ("default (coupled contact)", [], dict(base, NUMBA_CACHE_DIR=cli_cache), False),
+            (
+                "--contact-model paper, VPFEA_BACKEND=numpy",
+                ["--contact-model", "paper"],
+                dict(base, VPFEA_BACKEND="numpy"),
+                False,
+            ),
+        ]
         if have_kernel:
-            rows.append(("--contact-model paper, VPFEA_BACKEND=numba", ["--contact-model", "paper"],
-                         dict(base, VPFEA_BACKEND="numba", NUMBA_CACHE_DIR=cli_cache), True))
-        rows.append(("--contact-model paper, VPFEA_BACKEND unset (auto: numba when importable)",
-                     ["--contact-model", "paper"], dict(base, NUMBA_CACHE_DIR=cli_cache), False))
+            rows.append(
+                (
+                    "--contact-model paper, VPFEA_BACKEND=numba",
+                    ["--contact-model", "paper"],
+                    dict(base, VPFEA_BACKEND="numba", NUMBA_CACHE_DIR=cli_cache),
+                    True,
+                )
+            )
+        rows.append(
+            (
+                "--contact-model paper, VPFEA_BACKEND unset (auto: numba when importable)",
+                ["--contact-model", "paper"],
+                dict(base, NUMBA_CACHE_DIR=cli_cache),
+                False,
+            )
+        )
         for label, extra, env, cold_too in rows:
             if cold_too:
                 print(f"| {label}, cold kernel cache | {_process(extra, env):.2f} |")

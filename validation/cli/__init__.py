@@ -73,7 +73,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
                 continue  # command not built yet
             raise
         mod.add_parser(sub)
-    for name, p in sub.choices.items():
+    for p in sub.choices.values():
         p.set_defaults(_parser=p)
     return parser
 

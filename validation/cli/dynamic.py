@@ -330,7 +330,8 @@ def run(args: argparse.Namespace) -> int:
         human += (
             f"\nFFT of disk {fft_disk} x: peak {payload['fft_peak_hz']:.4f} Hz +- "
             f"{payload['fft_uncertainty_hz']:.4f} Hz (bin {payload['fft_bin_hz']:.6f} Hz, record "
-            f"{payload['fft_record_s']:g} s); sine fit {payload['fft_refined_hz']:.4f} Hz (parabolic {payload['fft_parabolic_hz']:.4f} Hz, biased off the grid)"
+            f"{payload['fft_record_s']:g} s); sine fit {payload['fft_refined_hz']:.4f} Hz "
+            f"(parabolic {payload['fft_parabolic_hz']:.4f} Hz, biased off the grid)"
         )
     if args.out:
         human += f"\nwrote {args.out}"

@@ -294,7 +294,7 @@ def params_of_design(design, tension_n: float | None = None) -> tuple[dict, list
 def out_of_range(params: dict) -> list[str]:
     """The parameters outside :data:`SPACE`, each with its value and the range."""
     out = []
-    for k, (lo, hi, kind) in SPACE.items():
+    for k, (lo, hi, _kind) in SPACE.items():
         v = params.get(k)
         if v is None:
             continue

@@ -14,7 +14,8 @@ equilibrium.
 
 Friction: the paper's iteration (Eqs. (41), (46)) on the multipliers.  From the frictionless
 equilibrium, each hole's friction phi_k = mu |f_n,k| sgn(d_k) opposes the rod's sliding
-there (the signs taken again once from the first friction-loaded equilibrium), f_n the part of the multiplier (the contact force) normal to the rod, d_k the rod's sliding
+there (the signs taken again once from the first friction-loaded equilibrium), f_n the part of the multiplier
+(the contact force) normal to the rod, d_k the rod's sliding
 displacement at the disk (Eq. (46)); it enters as virtual work on the span lengths beyond
 the hole (:mod:`.system`), so the hole multiplier carries it as its axial part; the equilibrium
 is re-solved with phi fixed (Newton, warm start; if Newton fails on a large change of phi, phi
@@ -378,7 +379,7 @@ def _assemble(
         A = e * sysm.m
         curv = np.stack([np.real(rec["beta"][0, j, :A]), np.real(rec["gamma"][0, j, :A])], -1)
         nominal = float(np.sum(sysm.spacings[:e]))
-        for i, name in zip(sysm.groups[j], names):
+        for _i, name in zip(sysm.groups[j], names):
             contact[name] = F_on_rod[j, :e] / c  # planar: forces in the x-z plane, alike per rod
             rods[name] = {
                 "end_disk": e,

@@ -271,7 +271,7 @@ class GeneralizedAlpha(OdeSolver):
 
     # --- one step -------------------------------------------------------------------------------
     def _step_impl(self):
-        t, y, nq = self.t, self.y, self.nq
+        t, y = self.t, self.y
         H = self.h
         last = self._k >= self.nsteps_planned - 1
         t_target = self.t_bound if last else self.t_start + (self._k + 1) * H
@@ -335,7 +335,7 @@ class GeneralizedAlpha(OdeSolver):
         q_base = q + h * v + h * h * ((0.5 - b) * ah + b * ah_base)
         v_base = v + h * ((1 - g) * ah + g * ah_base)
         a_pred = self._predict(a, h)
-        for attempt in range(2):
+        for _attempt in range(2):
             if self._lu is None or abs(h - self._lu_h) > 1e-3 * h:
                 self._factor(h)  # (round-off changes of h keep the factorisation: modified Newton)
             a_new = a_pred.copy()

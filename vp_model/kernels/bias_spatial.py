@@ -213,12 +213,9 @@ def bias_accelerations(q, qd, L, matb, p, Rp, wm, um, om, v, al, acc):
         sy0 = sy0 + (wm[m, 1] * v[m, 2] - wm[m, 2] * v[m, 1])
         sy1 = sy1 + (wm[m, 2] * v[m, 0] - wm[m, 0] * v[m, 2])
         sy2 = sy2 + (wm[m, 0] * v[m, 1] - wm[m, 1] * v[m, 0])
-        acc[m, 0] = (su0 + (sa1 * p[m, 2] - sa2 * p[m, 1]) - sx0
-                     + (om[m, 1] * v[m, 2] - om[m, 2] * v[m, 1]) - sy0)
-        acc[m, 1] = (su1 + (sa2 * p[m, 0] - sa0 * p[m, 2]) - sx1
-                     + (om[m, 2] * v[m, 0] - om[m, 0] * v[m, 2]) - sy1)
-        acc[m, 2] = (su2 + (sa0 * p[m, 1] - sa1 * p[m, 0]) - sx2
-                     + (om[m, 0] * v[m, 1] - om[m, 1] * v[m, 0]) - sy2)
+        acc[m, 0] = su0 + (sa1 * p[m, 2] - sa2 * p[m, 1]) - sx0 + (om[m, 1] * v[m, 2] - om[m, 2] * v[m, 1]) - sy0
+        acc[m, 1] = su1 + (sa2 * p[m, 0] - sa0 * p[m, 2]) - sx1 + (om[m, 2] * v[m, 0] - om[m, 0] * v[m, 2]) - sy1
+        acc[m, 2] = su2 + (sa0 * p[m, 1] - sa1 * p[m, 0]) - sx2 + (om[m, 0] * v[m, 1] - om[m, 1] * v[m, 0]) - sy2
 
 
 @njit

@@ -32,8 +32,15 @@ import numpy as np
 
 from .jit import njit
 
-__all__ = ["CHAIN_ROWS", "series_planar", "chain_planar", "partials_planar", "mass_matrix_planar",
-           "bias_forces_planar", "assemble_planar"]
+__all__ = [
+    "CHAIN_ROWS",
+    "series_planar",
+    "chain_planar",
+    "partials_planar",
+    "mass_matrix_planar",
+    "bias_forces_planar",
+    "assemble_planar",
+]
 
 #: rows of the chain work array: theta, Theta, sigma, sigma', sigma'', sin mu, cos mu, p_x, p_z
 CHAIN_ROWS = 9
@@ -118,7 +125,7 @@ def partials_planar(W, L, G):
         uz = -sn * Ls
         # d(L sigma)/d beta_m = L^2 h sigma'(w) (w = h^2, dw/dh = 2 h)
         dgm = 0.5 * L[m] * L[m] * 2.0 * (0.5 * W[0, m]) * W[3, m]
-        for k in range(m):          # k < m: the chord turns with mu_m
+        for k in range(m):  # k < m: the chord turns with mu_m
             G[m, k] = G[m - 1, k] + ux * L[k]
             G[S + m, k] = G[S + m - 1, k] + uz * L[k]
         D = 0.5 * L[m]
@@ -138,7 +145,7 @@ def mass_matrix_planar(G, L, mass, Iyy, M):
     for a in range(S):
         for b in range(a, S):
             s = zero
-            for r in range(b, S):     # G[r, k] = 0 for r < k
+            for r in range(b, S):  # G[r, k] = 0 for r < k
                 s = s + mass[r] * (G[r, a] * G[r, b] + G[S + r, a] * G[S + r, b])
             rot = 0.0
             for i in range(b, S):

@@ -86,8 +86,8 @@ def local_frame(b, g, Lm, matk, Rl, dpl, wll):
     C, Sf, A, B, dS, dA = series_kinematics((b * b + g * g) * Lm * Lm, matk)
     f1 = Lm * Lm * A
     s = Lm * Sf
-    f1z = Lm ** 4 * dA
-    sz = Lm ** 3 * dS
+    f1z = Lm**4 * dA
+    sz = Lm**3 * dS
     Rl[0, 0] = 1 - b * b * f1
     Rl[0, 1] = -b * g * f1
     Rl[0, 2] = b * s
@@ -191,8 +191,14 @@ def generalised_forces(p, Om, Pp, F, Mt, Q):
         mm1 = ms1 - (p[m, 2] * fs0 - p[m, 0] * fs2)
         mm2 = ms2 - (p[m, 0] * fs1 - p[m, 1] * fs0)
         for a in range(2):
-            Q[2 * m + a] = (Om[m, a, 0] * mm0 + Om[m, a, 1] * mm1 + Om[m, a, 2] * mm2
-                            + Pp[m, a, 0] * fs0 + Pp[m, a, 1] * fs1 + Pp[m, a, 2] * fs2)
+            Q[2 * m + a] = (
+                Om[m, a, 0] * mm0
+                + Om[m, a, 1] * mm1
+                + Om[m, a, 2] * mm2
+                + Pp[m, a, 0] * fs0
+                + Pp[m, a, 1] * fs1
+                + Pp[m, a, 2] * fs2
+            )
 
 
 @njit
@@ -234,8 +240,12 @@ def mass_matrix(p, Rf, Om, Pp, mass, Iloc, M):
         I2 = Iloc[i, 2]
         for k in range(nk):
             for l in range(k, nk):
-                M[k, l] += (mi * (Vi[0, k] * Vi[0, l] + Vi[1, k] * Vi[1, l] + Vi[2, k] * Vi[2, l])
-                            + I0 * Wi[0, k] * Wi[0, l] + I1 * Wi[1, k] * Wi[1, l] + I2 * Wi[2, k] * Wi[2, l])
+                M[k, l] += (
+                    mi * (Vi[0, k] * Vi[0, l] + Vi[1, k] * Vi[1, l] + Vi[2, k] * Vi[2, l])
+                    + I0 * Wi[0, k] * Wi[0, l]
+                    + I1 * Wi[1, k] * Wi[1, l]
+                    + I2 * Wi[2, k] * Wi[2, l]
+                )
     for k in range(n):
         for l in range(k + 1, n):
             M[l, k] = M[k, l]

@@ -42,8 +42,15 @@ from .friction import friction_iterate, sat_sign
 from .jit import njit
 from .linalg import gauss_solve
 
-__all__ = ["ROD_ROWS", "rod_geometry", "ls_operator_planar", "affine_map_planar", "sliding_sign", "rod_loads",
-           "equilibrium_residual"]
+__all__ = [
+    "ROD_ROWS",
+    "rod_geometry",
+    "ls_operator_planar",
+    "affine_map_planar",
+    "sliding_sign",
+    "rod_loads",
+    "equilibrium_residual",
+]
 
 #: rows of a rod's work array: sin, cos, lever, la, f_T, f, f_fr, mu sigma
 ROD_ROWS = 8
@@ -78,7 +85,7 @@ def ls_operator_planar(V, nc, reg, K, B):
         fro2 += V[1, a].real ** 2 + V[0, a].real ** 2 + V[3, a].real ** 2
     fro = math.sqrt(fro2)
     aa = fro / math.sqrt(3.0 * nc)
-    dd = -(reg * fro) ** 2 / aa
+    dd = -((reg * fro) ** 2) / aa
     for r in range(n):
         for c in range(n):
             K[r, c] = 0.0
@@ -188,4 +195,4 @@ def equilibrium_residual(V, nc, Tj, Tend):
         e0 = e0 + V[1, a] * f - ffr * V[0, a]
         e1 = e1 - V[0, a] * f - ffr * V[1, a]
         e2 = e2 + V[3, a] * f - ffr * V[2, a]
-    return math.sqrt(e0.real ** 2 + e1.real ** 2 + e2.real ** 2)
+    return math.sqrt(e0.real**2 + e1.real**2 + e2.real**2)

@@ -35,8 +35,17 @@ from .friction import friction_iterate, sat_sign
 from .jit import njit
 from .linalg import gauss_solve
 
-__all__ = ["KMIN", "contact_direction", "end_geometry", "contact_rows", "ls_operator", "affine_map",
-           "friction_matrix", "sliding_sign", "rod_loads"]
+__all__ = [
+    "KMIN",
+    "contact_direction",
+    "end_geometry",
+    "contact_rows",
+    "ls_operator",
+    "affine_map",
+    "friction_matrix",
+    "sliding_sign",
+    "rod_loads",
+]
 
 #: curvature (1/m) below which a subsegment's bending plane is taken as phi = 0 (as vp_model.contact)
 KMIN = 1e-9
@@ -55,16 +64,22 @@ def contact_direction(Rf, c, bq, gq):
     else:
         cph = zero + 1.0
         sph = zero
-    return (Rf[c, 0, 0] * cph + Rf[c, 0, 1] * sph, Rf[c, 1, 0] * cph + Rf[c, 1, 1] * sph,
-            Rf[c, 2, 0] * cph + Rf[c, 2, 1] * sph)
+    return (
+        Rf[c, 0, 0] * cph + Rf[c, 0, 1] * sph,
+        Rf[c, 1, 0] * cph + Rf[c, 1, 1] * sph,
+        Rf[c, 2, 0] * cph + Rf[c, 2, 1] * sph,
+    )
 
 
 @njit(inline="always")
 def end_geometry(Rf, en, hx, hy):
     """(z_n, r_n): the rod's end tangent z_n = R_n e_z and hole lever r_n = R_n [x_j, y_j, 0] (3-tuples)."""
     zn = (Rf[en, 0, 2], Rf[en, 1, 2], Rf[en, 2, 2])
-    rn = (Rf[en, 0, 0] * hx + Rf[en, 0, 1] * hy, Rf[en, 1, 0] * hx + Rf[en, 1, 1] * hy,
-          Rf[en, 2, 0] * hx + Rf[en, 2, 1] * hy)
+    rn = (
+        Rf[en, 0, 0] * hx + Rf[en, 0, 1] * hy,
+        Rf[en, 1, 0] * hx + Rf[en, 1, 1] * hy,
+        Rf[en, 2, 0] * hx + Rf[en, 2, 1] * hy,
+    )
     return zn, rn
 
 
@@ -136,7 +151,7 @@ def ls_operator(Am, fro2, reg):
     zero = Am[0, 0] * 0.0
     fro = math.sqrt(fro2)
     aa = fro / math.sqrt(6.0 * nc)
-    dd = -(reg * fro) ** 2 / aa
+    dd = -((reg * fro) ** 2) / aa
     nK = 6 + nc
     K = np.zeros((nK, nK), dtype=dt)
     Bm = np.zeros((nK, 6), dtype=dt)

@@ -83,7 +83,8 @@ def supported(system, span, settings, method: str) -> bool:
 
 
 def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | None = None):
-    """Integrate ``span`` with the compiled ``method`` loop; returns an :class:`IVPRun` with the states at ``t_eval`` (the dense output, as solve_ivp's ``sol``).  ``t_steps``: an array
+    """Integrate ``span`` with the compiled ``method`` loop; returns an :class:`IVPRun` with the states at
+    ``t_eval`` (the dense output, as solve_ivp's ``sol``).  ``t_steps``: an array
     that receives the first accepted step ends (a diagnostic for the tests)."""
     from scipy.integrate import RK45, Radau
     from scipy.integrate._ivp import radau as _radau
@@ -108,19 +109,60 @@ def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | No
     f0 = np.ascontiguousarray(solver.f, dtype=float)
     if method == "RK45":
         counters = np.zeros(4)
-        status = rk45_loop(y0, f0, float(a), float(b), float(solver.h_abs), float(solver.max_step),
-                           float(solver.rtol), atol, RK45.A, RK45.B, RK45.C, RK45.E, RK45.P, te, Y, T, k.args,
-                           counters, state, t_steps)
+        status = rk45_loop(
+            y0,
+            f0,
+            float(a),
+            float(b),
+            float(solver.h_abs),
+            float(solver.max_step),
+            float(solver.rtol),
+            atol,
+            RK45.A,
+            RK45.B,
+            RK45.C,
+            RK45.E,
+            RK45.P,
+            te,
+            Y,
+            T,
+            k.args,
+            counters,
+            state,
+            t_steps,
+        )
         nfev = solver.nfev + int(counters[0])
         njev = nlu = 0
         steps = int(counters[1])
     else:
         counters = np.zeros(6)
-        status = radau_loop(y0, f0, np.ascontiguousarray(solver.J, dtype=float), float(a), float(b),
-                            float(solver.h_abs), float(solver.max_step), float(solver.rtol), atol,
-                            float(solver.newton_tol), _radau.C, _radau.E, _radau.T, _radau.TI, _radau.P,
-                            float(_radau.MU_REAL), complex(_radau.MU_COMPLEX), te, Y, T, k.args, COMPLEX_STEP,
-                            counters, state, t_steps)
+        status = radau_loop(
+            y0,
+            f0,
+            np.ascontiguousarray(solver.J, dtype=float),
+            float(a),
+            float(b),
+            float(solver.h_abs),
+            float(solver.max_step),
+            float(solver.rtol),
+            atol,
+            float(solver.newton_tol),
+            _radau.C,
+            _radau.E,
+            _radau.T,
+            _radau.TI,
+            _radau.P,
+            float(_radau.MU_REAL),
+            complex(_radau.MU_COMPLEX),
+            te,
+            Y,
+            T,
+            k.args,
+            COMPLEX_STEP,
+            counters,
+            state,
+            t_steps,
+        )
         nfev = solver.nfev + int(counters[0])
         njev = solver.njev + int(counters[1])
         nlu = solver.nlu + int(counters[2])
@@ -130,7 +172,9 @@ def run(method: str, system, span, X, t_eval, settings, t_steps: np.ndarray | No
         system.stats["rhs_lanes"] += nfev - solver.nfev
     t_reached = float(state[0])
     success = status == 0
-    message = ("The solver successfully reached the end of the integration interval." if success else
-               f"Required step size is less than spacing between numbers (compiled {method}: t = {t_reached:.6g} s).")
-    return IVPRun(Y, state[2:].copy(), nfev, njev, nlu, steps, success, message,
-                  t_reached if not success else float(b))
+    message = (
+        "The solver successfully reached the end of the integration interval."
+        if success
+        else f"Required step size is less than spacing between numbers (compiled {method}: t = {t_reached:.6g} s)."
+    )
+    return IVPRun(Y, state[2:].copy(), nfev, njev, nlu, steps, success, message, t_reached if not success else float(b))

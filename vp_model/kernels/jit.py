@@ -35,7 +35,7 @@ from numba.core import caching, config
 __all__ = ["njit", "register", "status", "source_stamp", "KERNELS"]
 
 _PKG_DIR = os.path.dirname(os.path.abspath(__file__))
-_PKG_NAME = __name__.rsplit(".", 1)[0]          # "vp_model.kernels"
+_PKG_NAME = __name__.rsplit(".", 1)[0]  # "vp_model.kernels"
 _STAMPS: dict = {}
 #: name -> dispatcher of the kernels that drivers call (the entries of :func:`status`)
 KERNELS: dict = {}
@@ -46,7 +46,7 @@ def _module_file(name: str) -> str | None:
     """The source file of a module of this package (``vp_model.kernels.x``), or None."""
     if not name.startswith(_PKG_NAME + "."):
         return None
-    rel = name[len(_PKG_NAME) + 1:].split(".")
+    rel = name[len(_PKG_NAME) + 1 :].split(".")
     path = os.path.join(_PKG_DIR, *rel) + ".py"
     if os.path.exists(path):
         return path
@@ -66,7 +66,7 @@ def _package_imports(path: str) -> set:
         names = []
         if isinstance(node, ast.ImportFrom):
             if node.level:
-                pkg = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                pkg = base[: len(base) - (node.level - 1)] if node.level > 1 else base
                 mod = ".".join(pkg + ([node.module] if node.module else []))
             else:
                 mod = node.module or ""
@@ -143,7 +143,7 @@ def njit(fn=None, **options):
     """``numba.njit(cache=True, nogil=True, **options)`` for the functions of this package.
 
     Every function compiled here is registered under ``"<module>.<name>"`` (for example
-    ``"static._newton"``) for :func:`status`."""
+    ``"static_newton.newton"``) for :func:`status`."""
     opts = {"cache": True, "nogil": True, "fastmath": False}
     opts.update(options)
     if fn is None:
@@ -184,7 +184,7 @@ def status(names=None) -> dict:
         elif hits:
             out[n] = _SEEN[n] = "loaded"
         elif d.signatures:
-            out[n] = _SEEN[n] = "compiled"      # compiled without the cache (cache disabled or unwritable)
+            out[n] = _SEEN[n] = "compiled"  # compiled without the cache (cache disabled or unwritable)
         else:
             out[n] = "not run"
     return out

@@ -50,12 +50,35 @@ def integrate_planar(solver, system, t_eval):
     fail = np.zeros(4)
     a_prev = solver._a_prev if solver._a_prev is not None else solver.a
     h_prev = solver._h_prev if solver._a_prev is not None else 0.0
-    cnt = newmark_loop(np.ascontiguousarray(solver.y, dtype=float), solver.a.copy(), solver.ah.copy(),
-               np.array(a_prev, dtype=float), float(h_prev), np.ascontiguousarray(solver._J, dtype=float),
-               float(solver.t), float(solver.t_bound), float(solver.h), int(solver.nsteps_planned),
-               solver.am, solver.af, solver.gamma, solver.beta, solver.newton_tol, int(solver.max_newton),
-               int(solver.max_halvings), int(solver.refresh_iterations), float(solver.a_scale), T, k.args,
-               COMPLEX_STEP, ts, Ys, As, counters, fail)
+    cnt = newmark_loop(
+        np.ascontiguousarray(solver.y, dtype=float),
+        solver.a.copy(),
+        solver.ah.copy(),
+        np.array(a_prev, dtype=float),
+        float(h_prev),
+        np.ascontiguousarray(solver._J, dtype=float),
+        float(solver.t),
+        float(solver.t_bound),
+        float(solver.h),
+        int(solver.nsteps_planned),
+        solver.am,
+        solver.af,
+        solver.gamma,
+        solver.beta,
+        solver.newton_tol,
+        int(solver.max_newton),
+        int(solver.max_halvings),
+        int(solver.refresh_iterations),
+        float(solver.a_scale),
+        T,
+        k.args,
+        COMPLEX_STEP,
+        ts,
+        Ys,
+        As,
+        counters,
+        fail,
+    )
     solver.newton_iterations += int(counters[0])
     solver.jac_refreshes += int(counters[1])
     solver.halvings += int(counters[2])
@@ -68,9 +91,18 @@ def integrate_planar(solver, system, t_eval):
                 f"GeneralizedAlpha: Newton did not converge at t = {fail[0]:.6g} s after {int(fail[1])} iterations "
                 f"with a fresh Jacobian and the step halved {solver.max_halvings} times (contraction rate "
                 f"{fail[2]:.3g}, residual max|r| = {fail[3]:.3e} in units of q-ddot); reduce the step "
-                "(first_step / max_step) or add dissipation (rho_inf < 1)", float(fail[0]), int(fail[1]), float(fail[3]))
-        raise NewtonConvergenceError(f"GeneralizedAlpha (compiled loop): {'singular iteration matrix' if cnt == -2 else 'step buffer full'} "
-                                     f"at t = {fail[0]:.6g} s", float(fail[0]), 0, np.inf)
+                "(first_step / max_step) or add dissipation (rho_inf < 1)",
+                float(fail[0]),
+                int(fail[1]),
+                float(fail[3]),
+            )
+        raise NewtonConvergenceError(
+            f"GeneralizedAlpha (compiled loop): {'singular iteration matrix' if cnt == -2 else 'step buffer full'} "
+            f"at t = {fail[0]:.6g} s",
+            float(fail[0]),
+            0,
+            np.inf,
+        )
     solver.a_scale = float(counters[6])
     Tt, Y, A = ts[:cnt], Ys[:cnt], As[:cnt]
     solver.t, solver.y, solver.a = float(Tt[-1]), Y[-1].copy(), A[-1].copy()

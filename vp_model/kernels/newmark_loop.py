@@ -97,8 +97,35 @@ def newton_solve(q_base, v_base, kq, kv, a_new, LU, piv, T, P, tol, max_newton, 
 
 
 @njit
-def newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, af, gamma, beta, newton_tol,
-                 max_newton, max_halvings, refresh_iterations, a_scale0, T, P, hc, ts, Ys, As, counters, fail):
+def newmark_loop(
+    y0,
+    a0,
+    ah0,
+    a_prev0,
+    h_prev0,
+    J0,
+    t0,
+    t_bound,
+    H,
+    nsteps,
+    am,
+    af,
+    gamma,
+    beta,
+    newton_tol,
+    max_newton,
+    max_halvings,
+    refresh_iterations,
+    a_scale0,
+    T,
+    P,
+    hc,
+    ts,
+    Ys,
+    As,
+    counters,
+    fail,
+):
     """The loop of :meth:`GeneralizedAlpha._step_impl` / ``_attempt`` / ``_newton``; returns the
     number of step ends written (``ts``, ``Ys``, ``As`` row 0 is the start), -1 on Newton failure
     (``fail`` = t, iterations, rate, residual), -2 on a singular iteration matrix, -3 when the
@@ -134,7 +161,7 @@ def newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, 
         last = k >= nsteps - 1
         t_target = t_bound if last else t0 + (k + 1) * H
         while True:
-            hs = H / 2.0 ** level
+            hs = H / 2.0**level
             t_new = t + hs
             if t_new >= t_target - 1e-9 * hs:
                 t_new = t_target
@@ -149,7 +176,7 @@ def newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, 
             it = 0
             rate = 0.0
             res = np.inf
-            for _attempt in range(2):   # the second with a fresh Jacobian
+            for _attempt in range(2):  # the second with a fresh Jacobian
                 if (not lu_ok) or abs(h - lu_h) > 1e-3 * h:
                     if not iteration_matrix(J, c, beta, gamma, h, LU, piv):
                         fail[0] = t
@@ -160,10 +187,11 @@ def newmark_loop(y0, a0, ah0, a_prev0, h_prev0, J0, t0, t_bound, H, nsteps, am, 
                     lu_ok = True
                     lu_h = h
                     counters[5] += 1
-                for i in range(nq):     # predictor: a_{n-1} (GeneralizedAlpha._predict)
+                for i in range(nq):  # predictor: a_{n-1} (GeneralizedAlpha._predict)
                     a_new[i] = a_prev[i] if have_prev else a[i]
-                ok, it, rate, res = newton_solve(q_base, v_base, kq, kv, a_new, LU, piv, T, P, newton_tol * a_scale,
-                                                 max_newton, Y, r, da, counters)
+                ok, it, rate, res = newton_solve(
+                    q_base, v_base, kq, kv, a_new, LU, piv, T, P, newton_tol * a_scale, max_newton, Y, r, da, counters
+                )
                 counters[0] += it
                 if ok or J_fresh:
                     break

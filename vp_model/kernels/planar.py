@@ -89,7 +89,7 @@ def _planar_terms(beta, bd, T, P, want_q):
     bias_forces_planar(W, bd, L, mass, g2, F)
     Qe = np.empty_like(beta)
     if elastic_planar(beta, L, holes, core_ej, rod_ej, Qe):
-        for i in range(S):          # as PlanarDynamics: NaN everywhere
+        for i in range(S):  # as PlanarDynamics: NaN everywhere
             Qe[i] = zero + np.nan
     My = np.zeros(S, dtype=beta.dtype)
     V = np.empty((ROD_ROWS, rod_contact.shape[1] + 1), dtype=beta.dtype)
@@ -97,8 +97,26 @@ def _planar_terms(beta, bd, T, P, want_q):
     for j in range(T.shape[0]):
         if T[j] == 0.0:
             continue
-        _, _, ok = rod_loads(T[j], holes[j, 0], rod_nc[j], rod_end[j], rod_contact[j], W[1], W[7], W[8], bd, L, mu,
-                             d_sat, n_iter, reg, V, no_hist, F, My)
+        _, _, ok = rod_loads(
+            T[j],
+            holes[j, 0],
+            rod_nc[j],
+            rod_end[j],
+            rod_contact[j],
+            W[1],
+            W[7],
+            W[8],
+            bd,
+            L,
+            mu,
+            d_sat,
+            n_iter,
+            reg,
+            V,
+            no_hist,
+            F,
+            My,
+        )
         if not ok:
             for i in range(S):
                 Q[i] = zero + np.nan
@@ -163,17 +181,28 @@ class PlanarKernel:
         nc = np.array([c.size for c in contacts], dtype=np.int64)
         cmat = np.zeros((R, max(1, int(nc.max(initial=0)))), dtype=np.int64)
         for j, c in enumerate(contacts):
-            cmat[j, :c.size] = c
+            cmat[j, : c.size] = c
         scale = max(np.abs(holes).max(initial=0), 1e-30)
         self.in_plane = np.abs(holes[:, 1]) <= 1e-12 * scale
         self.closed = friction.tol is None
         self._supported: dict = {}
-        self.args = (L, m, np.ascontiguousarray(np.asarray(frames.inertia_kg_m2, dtype=float)[:, 1]),
-                     np.concatenate([m * g[0], m * g[2]]), np.ascontiguousarray(holes),
-                     np.ascontiguousarray(frames.core_ej, dtype=float),
-                     np.ascontiguousarray(frames.rod_ej, dtype=float), ends, nc, cmat,
-                     float(friction.mu), int(friction.iterations), float(friction.d_sat_m_s),
-                     float(max(friction.contact_regularization, 1e-12)), _MAT)
+        self.args = (
+            L,
+            m,
+            np.ascontiguousarray(np.asarray(frames.inertia_kg_m2, dtype=float)[:, 1]),
+            np.concatenate([m * g[0], m * g[2]]),
+            np.ascontiguousarray(holes),
+            np.ascontiguousarray(frames.core_ej, dtype=float),
+            np.ascontiguousarray(frames.rod_ej, dtype=float),
+            ends,
+            nc,
+            cmat,
+            float(friction.mu),
+            int(friction.iterations),
+            float(friction.d_sat_m_s),
+            float(max(friction.contact_regularization, 1e-12)),
+            _MAT,
+        )
         self.S = S
         self._warm()
 
@@ -214,5 +243,10 @@ class PlanarKernel:
     def terms(self, beta, beta_dot, tensions):
         """(M_wgt, V_wgt) for one state (real or complex), for the tests."""
         dt = np.result_type(beta, beta_dot, float)
-        return _planar_terms(np.ascontiguousarray(beta, dtype=dt), np.ascontiguousarray(beta_dot, dtype=dt),
-                             np.asarray(tensions, dtype=float), self.args, True)
+        return _planar_terms(
+            np.ascontiguousarray(beta, dtype=dt),
+            np.ascontiguousarray(beta_dot, dtype=dt),
+            np.asarray(tensions, dtype=float),
+            self.args,
+            True,
+        )

@@ -34,8 +34,15 @@ from .linalg import lu_factor, lu_solve
 from .planar import _planar_jac, _planar_rhs
 from .rk45_loop import rms_norm
 
-__all__ = ["radau_factor", "collocation_matrices", "collocation_solve", "radau_predictor", "radau_error", "radau_dense",
-           "radau_loop"]
+__all__ = [
+    "radau_factor",
+    "collocation_matrices",
+    "collocation_solve",
+    "radau_predictor",
+    "radau_error",
+    "radau_dense",
+    "radau_loop",
+]
 
 #: Newton iterations of the collocation system (scipy's NEWTON_MAXITER)
 MAXIT = 6
@@ -50,7 +57,7 @@ def radau_factor(h_abs, h_abs_old, error_norm, error_norm_old):
         multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** 0.25
     if error_norm == 0.0:
         return np.inf
-    return min(1.0, multiplier) * error_norm ** -0.25
+    return min(1.0, multiplier) * error_norm**-0.25
 
 
 @njit
@@ -68,8 +75,9 @@ def collocation_matrices(J, h, mu_re, mu_c, LUr, pr, LUc, pc):
 
 
 @njit
-def collocation_solve(y, h, Z0, scale, newton_tol, mu_re, mu_c, TT, TI, LUr, pr, LUc, pc, T, P, Z, work, fc, dwc,
-                      counters):
+def collocation_solve(
+    y, h, Z0, scale, newton_tol, mu_re, mu_c, TT, TI, LUr, pr, LUc, pc, T, P, Z, work, fc, dwc, counters
+):
     """scipy's ``solve_collocation_system``: the simplified Newton from ``Z0`` (3, n) into ``Z``;
     returns (converged, iterations, rate; rate < 0 means None).  ``work`` (12, n) real work rows,
     ``fc``, ``dwc`` (n,) complex work; ``counters[0]`` counts evaluations."""
@@ -109,8 +117,11 @@ def collocation_solve(y, h, Z0, scale, newton_tol, mu_re, mu_c, TT, TI, LUr, pr,
             break
         for i in range(n):
             fr[i] = F[0, i] * TI[0, 0] + F[1, i] * TI[0, 1] + F[2, i] * TI[0, 2] - m_re * W[0, i]
-            fc[i] = (F[0, i] * (TI[1, 0] + 1j * TI[2, 0]) + F[1, i] * (TI[1, 1] + 1j * TI[2, 1])
-                     + F[2, i] * (TI[1, 2] + 1j * TI[2, 2])) - m_c * (W[1, i] + 1j * W[2, i])
+            fc[i] = (
+                F[0, i] * (TI[1, 0] + 1j * TI[2, 0])
+                + F[1, i] * (TI[1, 1] + 1j * TI[2, 1])
+                + F[2, i] * (TI[1, 2] + 1j * TI[2, 2])
+            ) - m_c * (W[1, i] + 1j * W[2, i])
         lu_solve(LUr, pr, fr, dwr)
         lu_solve(LUc, pc, fc, dwc)
         s2 = 0.0
@@ -199,8 +210,33 @@ def radau_dense(y, t, t_new, Z, PP, t_eval, ie, Yout, Qs, ys_old):
 
 
 @njit
-def radau_loop(y0, f0, J0, t0, t_bound, h_abs0, max_step, rtol, atol, newton_tol, Cc, E, TT, TI, PP, mu_re, mu_c,
-               t_eval, Yout, T, P, hc, counters, state, t_steps):
+def radau_loop(
+    y0,
+    f0,
+    J0,
+    t0,
+    t_bound,
+    h_abs0,
+    max_step,
+    rtol,
+    atol,
+    newton_tol,
+    Cc,
+    E,
+    TT,
+    TI,
+    PP,
+    mu_re,
+    mu_c,
+    t_eval,
+    Yout,
+    T,
+    P,
+    hc,
+    counters,
+    state,
+    t_steps,
+):
     """scipy.integrate.Radau's ``_step_impl`` (the stages of the module text) with its dense output
     at ``t_eval``.  Returns 0 on reaching ``t_bound``, -1 if the step fell below ``min_step``.
     ``counters`` = [nfev, njev, nlu, accepted steps, rejected steps, outputs written]; the first
@@ -239,7 +275,7 @@ def radau_loop(y0, f0, J0, t0, t_bound, h_abs0, max_step, rtol, atol, newton_tol
     status = 0
     while t < t_bound:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        h_abs_stored = h_abs                # scipy's self.h_abs (before clipping): next h_abs_old
+        h_abs_stored = h_abs  # scipy's self.h_abs (before clipping): next h_abs_old
         if h_abs > max_step:
             h_abs = max_step
             h_abs_old = -1.0
@@ -277,8 +313,9 @@ def radau_loop(y0, f0, J0, t0, t_bound, h_abs0, max_step, rtol, atol, newton_tol
                     collocation_matrices(J, h, mu_re, mu_c, LUr, pr, LUc, pc)
                     counters[2] += 2
                     have_lu = True
-                converged, n_it, rate = collocation_solve(y, h, Z0, scale, newton_tol, mu_re, mu_c, TT, TI, LUr, pr,
-                                                          LUc, pc, T, P, Z, work, fc, dwc, counters)
+                converged, n_it, rate = collocation_solve(
+                    y, h, Z0, scale, newton_tol, mu_re, mu_c, TT, TI, LUr, pr, LUc, pc, T, P, Z, work, fc, dwc, counters
+                )
                 if not converged:
                     if current_jac:
                         break
@@ -291,8 +328,9 @@ def radau_loop(y0, f0, J0, t0, t_bound, h_abs0, max_step, rtol, atol, newton_tol
                 have_lu = False
                 counters[4] += 1
                 continue
-            error_norm = radau_error(y, f, Z, E, h, rtol, atol, rejected, LUr, pr, T, P, y_new, scale, ze, rhs_e,
-                                     error, ytmp, counters)
+            error_norm = radau_error(
+                y, f, Z, E, h, rtol, atol, rejected, LUr, pr, T, P, y_new, scale, ze, rhs_e, error, ytmp, counters
+            )
             safety = 0.9 * (2 * MAXIT + 1) / (2 * MAXIT + n_it)
             if error_norm > 1.0 or not np.isfinite(error_norm):
                 factor = radau_factor(h_abs, h_abs_old, error_norm, err_old)

@@ -92,8 +92,9 @@ def rk_dense(y, t, h, K, Pd, t_eval, ie, t_new, Yout):
 
 
 @njit
-def rk45_loop(y0, f0, t0, t_bound, h_abs0, max_step, rtol, atol, A, B, C, E, Pd, t_eval, Yout, T, P, counters,
-              state, t_steps):
+def rk45_loop(
+    y0, f0, t0, t_bound, h_abs0, max_step, rtol, atol, A, B, C, E, Pd, t_eval, Yout, T, P, counters, state, t_steps
+):
     """scipy.integrate.RK45's ``_step_impl`` (Dormand-Prince 5(4), the same error norm, safety 0.9,
     factors 0.2..10, ``min_step`` rule) with its dense output (``Pd``) at ``t_eval``.  Returns 0 on
     reaching ``t_bound``, -1 if the step fell below ``min_step`` (``state`` = t, h, y then).
@@ -138,14 +139,14 @@ def rk45_loop(y0, f0, t0, t_bound, h_abs0, max_step, rtol, atol, A, B, C, E, Pd,
                 if en == 0.0:
                     factor = 10.0
                 else:
-                    factor = min(10.0, 0.9 * en ** exponent)
+                    factor = min(10.0, 0.9 * en**exponent)
                 if rejected:
                     factor = min(1.0, factor)
                 h_abs *= factor
                 accepted = True
             else:
                 if np.isfinite(en):
-                    h_abs *= max(0.2, 0.9 * en ** exponent)
+                    h_abs *= max(0.2, 0.9 * en**exponent)
                 else:
                     h_abs *= 0.2
                 rejected = True

@@ -70,28 +70,28 @@ def terms(X, T, P, I):
     ntb = I[5]
     L = P[0:S]
     o = S
-    holes = P[o:o + 2 * R].reshape((R, 2))
+    holes = P[o : o + 2 * R].reshape((R, 2))
     o += 2 * R
-    core_ej = P[o:o + S]
+    core_ej = P[o : o + S]
     o += S
-    rod_ej = P[o:o + S * R].reshape((S, R))
+    rod_ej = P[o : o + S * R].reshape((S, R))
     o += S * R
-    mass = P[o:o + S]
+    mass = P[o : o + S]
     o += S
-    Iloc = P[o:o + 3 * S].reshape((S, 3))
+    Iloc = P[o : o + 3 * S].reshape((S, 3))
     o += 3 * S
-    Fg = P[o:o + 3 * S].reshape((S, 3))
+    Fg = P[o : o + 3 * S].reshape((S, 3))
     o += 3 * S
-    matk = P[o:o + 6 * ntk].reshape((ntk, 6))
+    matk = P[o : o + 6 * ntk].reshape((ntk, 6))
     o += 6 * ntk
-    matb = P[o:o + 9 * ntb].reshape((ntb, 9))
+    matb = P[o : o + 9 * ntb].reshape((ntb, 9))
     o += 9 * ntb
     mu = P[o]
     d_sat = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6:6 + R]
-    rod_nc = I[6 + R:6 + 2 * R]
-    rod_contact = I[6 + 2 * R:6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end = I[6 : 6 + R]
+    rod_nc = I[6 + R : 6 + 2 * R]
+    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
 
     dt = X.dtype
     n = 2 * S
@@ -104,19 +104,37 @@ def terms(X, T, P, I):
     chain(X, L, matk, p, Rf, Rp, Om, Pp)
     M = np.empty((n, n), dtype=dt)
     mass_matrix(p, Rf, Om, Pp, mass, Iloc, M)
-    W = np.empty((8, S, 3), dtype=dt)      # wm, um, omega, v, alpha, a, F, Mt
+    W = np.empty((8, S, 3), dtype=dt)  # wm, um, omega, v, alpha, a, F, Mt
     frame_velocities(qd, p, Om, Pp, W[0], W[1], W[2], W[3])
     bias_accelerations(X, qd, L, matb, p, Rp, W[0], W[1], W[2], W[3], W[4], W[5])
     F = W[6]
     Mt = W[7]
     inertial_wrenches(Rf, W[2], W[4], W[5], mass, Iloc, Fg, F, Mt)
     Qv = np.empty(n, dtype=dt)
-    no_hist = np.empty((0, nm))           # no friction history recorded
+    no_hist = np.empty((0, nm))  # no friction history recorded
     for j in range(R):
         if T[j] == 0.0:
             continue
-        ok = rod_loads(T[j], holes[j, 0], holes[j, 1], rod_end[j], rod_contact[j], rod_nc[j], X, qd, d_sat, L, p,
-                       Rf, mu, n_iter, reg, F, Mt, no_hist)[0]
+        ok = rod_loads(
+            T[j],
+            holes[j, 0],
+            holes[j, 1],
+            rod_end[j],
+            rod_contact[j],
+            rod_nc[j],
+            X,
+            qd,
+            d_sat,
+            L,
+            p,
+            Rf,
+            mu,
+            n_iter,
+            reg,
+            F,
+            Mt,
+            no_hist,
+        )[0]
         if not ok:
             for i in range(n):
                 Qv[i] = X[0] * 0.0 + np.nan
@@ -188,17 +206,31 @@ def pack(frames, gravity, friction):
     ncmax = max(1, int(nc.max(initial=0)))
     cmat = np.zeros((R, ncmax), dtype=np.int64)
     for j, c in enumerate(contacts):
-        cmat[j, :c.size] = c
+        cmat[j, : c.size] = c
     m = np.asarray(frames.mass_kg, dtype=float)
     g = np.asarray(gravity, dtype=float)
-    P = np.concatenate([L, holes.ravel(), np.asarray(frames.core_ej, dtype=float),
-                        np.asarray(frames.rod_ej, dtype=float).ravel(), m,
-                        np.asarray(frames.inertia_kg_m2, dtype=float).ravel(),
-                        (m[:, None] * g[None, :]).ravel(), _MAT_K.ravel(), _MAT_B.ravel(),
-                        [float(friction.mu), float(friction.d_sat_m_s),
-                         float(max(friction.contact_regularization, 1e-12))]])
-    I = np.concatenate([np.array([S, R, ncmax, int(friction.iterations), _MAT_K.shape[0], _MAT_B.shape[0]],
-                                 dtype=np.int64), ends, nc, cmat.ravel()]).astype(np.int64)
+    P = np.concatenate(
+        [
+            L,
+            holes.ravel(),
+            np.asarray(frames.core_ej, dtype=float),
+            np.asarray(frames.rod_ej, dtype=float).ravel(),
+            m,
+            np.asarray(frames.inertia_kg_m2, dtype=float).ravel(),
+            (m[:, None] * g[None, :]).ravel(),
+            _MAT_K.ravel(),
+            _MAT_B.ravel(),
+            [float(friction.mu), float(friction.d_sat_m_s), float(max(friction.contact_regularization, 1e-12))],
+        ]
+    )
+    I = np.concatenate(
+        [
+            np.array([S, R, ncmax, int(friction.iterations), _MAT_K.shape[0], _MAT_B.shape[0]], dtype=np.int64),
+            ends,
+            nc,
+            cmat.ravel(),
+        ]
+    ).astype(np.int64)
     return P, I
 
 
@@ -246,8 +278,9 @@ class SpatialKernel:
 
     def jac(self, X, tensions) -> np.ndarray:
         """d X-dot / d X (4 S, 4 S) by the complex step inside the kernel."""
-        return self._jac(np.ascontiguousarray(X, dtype=float), np.asarray(tensions, dtype=float), self.P, self.I,
-                         COMPLEX_STEP)
+        return self._jac(
+            np.ascontiguousarray(X, dtype=float), np.asarray(tensions, dtype=float), self.P, self.I, COMPLEX_STEP
+        )
 
     def forcing_jacobian(self, X, tensions, rates: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(M_wgt (2 S, 2 S), dV_wgt / dX (2 S, 4 S)) at the real state X, by the complex step

@@ -89,10 +89,9 @@ def pack(frames, friction, spatial: bool) -> Packed:
     ncmax = max(1, int(nc.max(initial=0)))
     cmat = np.zeros((R, ncmax), dtype=np.int64)
     for j, c in enumerate(contacts):
-        cmat[j, :c.size] = c
+        cmat[j, : c.size] = c
     ni = int(friction.iterations)
-    tail = [float(friction.mu), float(friction.static_sign_scale_m),
-            float(max(friction.contact_regularization, 1e-12))]
+    tail = [float(friction.mu), float(friction.static_sign_scale_m), float(max(friction.contact_regularization, 1e-12))]
     core, rod = np.asarray(frames.core_ej, dtype=float), np.asarray(frames.rod_ej, dtype=float).ravel()
     if spatial:
         P = np.concatenate([L, holes.ravel(), core, rod, _MAT_K.ravel(), tail])
@@ -100,8 +99,9 @@ def pack(frames, friction, spatial: bool) -> Packed:
     else:
         P = np.concatenate([L, holes[:, 0], core, rod, _MAT.ravel(), tail])
         nt = _MAT.shape[0]
-    I = np.concatenate([np.array([int(spatial), S, R, ncmax, ni, nt], dtype=np.int64), ends, nc,
-                        cmat.ravel()]).astype(np.int64)
+    I = np.concatenate([np.array([int(spatial), S, R, ncmax, ni, nt], dtype=np.int64), ends, nc, cmat.ravel()]).astype(
+        np.int64
+    )
     o_pos = 2 * R * ncmax + R * (ni + 1) * ncmax + 2 * R
     n_record = o_pos + (3 if spatial else 2) * S + (R * (ncmax + 1) * 3 if spatial else 0)
     return Packed(P, I, contacts, ncmax, ni, o_pos, n_record)
@@ -185,28 +185,67 @@ class StaticKernel:
     def residual(self, x, tensions, g2, contacts: bool = True) -> np.ndarray:
         """Q (n,) at one state (planar beta (S,), spatial q.ravel() (2 S,); real or complex, one
         complex128 compilation serves both)."""
-        out = self._residual(np.ascontiguousarray(x, dtype=np.complex128), np.asarray(tensions, dtype=float), g2,
-                             self.P, self.I, bool(contacts), False, np.empty(self._nrec))
+        out = self._residual(
+            np.ascontiguousarray(x, dtype=np.complex128),
+            np.asarray(tensions, dtype=float),
+            g2,
+            self.P,
+            self.I,
+            bool(contacts),
+            False,
+            np.empty(self._nrec),
+        )
         return out if np.iscomplexobj(x) else out.real.copy()
 
     def jacobian(self, x, tensions, g2, contacts: bool = True):
         """(J, r): the complex-step Jacobian dQ/dx (n, n) and the residual, inside the kernel."""
         Jout = np.empty((self.n + 1, self.n))
         ctrl = np.array([1.0, -1.0, 5.0, 100.0, COMPLEX_STEP])
-        self._newton(np.array(x, dtype=float), np.asarray(tensions, dtype=float), g2, self.P, self.I,
-                     bool(contacts), ctrl, 0, np.empty(self._nrec), Jout)
+        self._newton(
+            np.array(x, dtype=float),
+            np.asarray(tensions, dtype=float),
+            g2,
+            self.P,
+            self.I,
+            bool(contacts),
+            ctrl,
+            0,
+            np.empty(self._nrec),
+            Jout,
+        )
         return Jout[:-1], Jout[-1]
 
-    def newton(self, x0, tensions, g2, contacts: bool, *, scale: float, tol: float, max_iterations: int,
-               max_step: float = 5.0, floor: float = 100.0) -> NewtonReport:
+    def newton(
+        self,
+        x0,
+        tensions,
+        g2,
+        contacts: bool,
+        *,
+        scale: float,
+        tol: float,
+        max_iterations: int,
+        max_step: float = 5.0,
+        floor: float = 100.0,
+    ) -> NewtonReport:
         """One Newton attempt in the kernel (as :func:`vp_model.newton.newton_solve`)."""
         global SOLVES
         SOLVES += 1
         T = np.asarray(tensions, dtype=float)
         rec = np.zeros(self._nrec)
         ctrl = np.array([scale, tol, max_step, floor, COMPLEX_STEP])
-        x, status, it, res = self._newton(np.array(x0, dtype=float), T, g2, self.P, self.I, bool(contacts), ctrl,
-                                          int(max_iterations), rec, np.empty((self.n + 1, self.n)))
+        x, status, it, res = self._newton(
+            np.array(x0, dtype=float),
+            T,
+            g2,
+            self.P,
+            self.I,
+            bool(contacts),
+            ctrl,
+            int(max_iterations),
+            rec,
+            np.empty((self.n + 1, self.n)),
+        )
         rep = NewtonReport(x, status <= 1, int(it), float(res), _message(status, it, res, tol, floor, max_iterations))
         self._last = (rep, T, bool(contacts), rec)
         return rep
@@ -218,8 +257,13 @@ class StaticKernel:
         """
         T = np.asarray(tensions, dtype=float)
         last = self._last
-        if (report is not None and last is not None and last[0] is report and last[2]
-                and (last[1] is T or np.array_equal(last[1], T))):
+        if (
+            report is not None
+            and last is not None
+            and last[0] is report
+            and last[2]
+            and (last[1] is T or np.array_equal(last[1], T))
+        ):
             rec = last[3]
         else:
             rec = np.zeros(self._nrec)
@@ -247,10 +291,10 @@ def _decode(k: StaticKernel, x, T, rec):
     o_pos = k._o_pos
     pos = np.zeros((S, 3))
     if k.spatial:
-        pos[:] = rec[o_pos:o_pos + 3 * S].reshape(S, 3)
-        on_rods = rec[o_pos + 3 * S:].reshape(R, nm + 1, 3)
+        pos[:] = rec[o_pos : o_pos + 3 * S].reshape(S, 3)
+        on_rods = rec[o_pos + 3 * S :].reshape(R, nm + 1, 3)
     else:
-        pz = rec[o_pos:o_pos + 2 * S].reshape(S, 2)
+        pz = rec[o_pos : o_pos + 2 * S].reshape(S, 2)
         pos[:, 0], pos[:, 2] = pz[:, 0], pz[:, 1]
     hist = rec[o_hist:o_tend].reshape(R, ni + 1, nm)
     rods = []
@@ -267,12 +311,25 @@ def _decode(k: StaticKernel, x, T, rec):
             e = int(k.frames.rod_end_frames[j])
             end_force = Tend * np.array([np.sin(Theta[e]), 0.0, np.cos(Theta[e])])
         if nc == 0:
-            rods.append(RodContact(k.names[j], np.array([], int), np.array([]), np.array([]),
-                                   float(T[j]), float(T[j]), 0.0, np.zeros((0, 0)), 0, True,
-                                   forces_on_rod_n=end_force[None, :], end_disk=k.end_disks[j]))
+            rods.append(
+                RodContact(
+                    k.names[j],
+                    np.array([], int),
+                    np.array([]),
+                    np.array([]),
+                    float(T[j]),
+                    float(T[j]),
+                    0.0,
+                    np.zeros((0, 0)),
+                    0,
+                    True,
+                    forces_on_rod_n=end_force[None, :],
+                    end_disk=k.end_disks[j],
+                )
+            )
             continue
-        f = rec[j * nm:j * nm + nc].copy()
-        ffr = rec[R * nm + j * nm:R * nm + j * nm + nc].copy()
+        f = rec[j * nm : j * nm + nc].copy()
+        ffr = rec[R * nm + j * nm : R * nm + j * nm + nc].copy()
         it = int(hist[j, ni, 0])
         if k.spatial:
             on_rod = np.concatenate([on_rods[j, :nc], end_force[None, :]], axis=0)
@@ -282,11 +339,22 @@ def _decode(k: StaticKernel, x, T, rec):
             zc = np.stack([np.sin(th), np.zeros(nc), np.cos(th)], -1)
             Fc = f[:, None] * fhat - ffr[:, None] * zc
             on_rod = np.concatenate([-Fc, end_force[None, :]], axis=0)
-        rods.append(RodContact(name=k.names[j], disks=k.disks[j], magnitudes_n=f, friction_n=ffr,
-                               T_base_n=float(T[j]), T_end_n=Tend,
-                               equilibrium_residual=float(rec[o_tend + R + j]),
-                               history_n=hist[j, :it, :nc].copy(), iterations=it, converged=True,
-                               forces_on_rod_n=on_rod, end_disk=k.end_disks[j]))
+        rods.append(
+            RodContact(
+                name=k.names[j],
+                disks=k.disks[j],
+                magnitudes_n=f,
+                friction_n=ffr,
+                T_base_n=float(T[j]),
+                T_end_n=Tend,
+                equilibrium_residual=float(rec[o_tend + R + j]),
+                history_n=hist[j, :it, :nc].copy(),
+                iterations=it,
+                converged=True,
+                forces_on_rod_n=on_rod,
+                end_disk=k.end_disks[j],
+            )
+        )
     return pos, ContactSolution(tuple(rods))
 
 

@@ -42,7 +42,7 @@ def evaluate(x, T, g2, P, I, contacts, record, rec):
 def lanes(x, h, T, g2, P, I, contacts, rec, J, r):
     """Complex-step lanes at x: J[:, k] = Im Q(x + i h e_k) / h, r = Re Q(x + i h e_0)."""
     n = x.shape[0]
-    off = I.shape[0] < 0      # False, typed boolean: a literal False would compile one more specialisation
+    off = I.shape[0] < 0  # False, typed boolean: a literal False would compile one more specialisation
     Xc = np.empty(n, dtype=np.complex128)
     for k in range(n):
         for i in range(n):
@@ -125,7 +125,7 @@ def newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
     The final x is recorded into ``rec`` (the residual with ``record``); ``Jout`` (n + 1, n)
     receives the last Jacobian and residual (with ``max_iterations`` 0: those at x0).
     """
-    off = I.shape[0] < 0      # False and not off True, typed boolean (no literal specialisations)
+    off = I.shape[0] < 0  # False and not off True, typed boolean (no literal specialisations)
     scale = ctrl[0]
     tol = ctrl[1]
     max_step = ctrl[2]
@@ -170,7 +170,7 @@ def newton(x0, T, g2, P, I, contacts, ctrl, max_iterations, rec, Jout):
             break
         for i in range(n):
             x[i] = x_try[i]
-        if t == 1.0:        # the full step: its lanes are the Jacobian and residual at the new x
+        if t == 1.0:  # the full step: its lanes are the Jacobian and residual at the new x
             for i in range(n):
                 r[i] = rt[i]
                 for k in range(n):

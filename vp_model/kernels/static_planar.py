@@ -39,19 +39,19 @@ def _residual(beta, T, g2, P, I, contacts, record, rec):
     n_iter = I[4]
     nt = I[5]
     L = P[0:S]
-    hx_all = P[S:S + R]
-    core_ej = P[S + R:2 * S + R]
+    hx_all = P[S : S + R]
+    core_ej = P[S + R : 2 * S + R]
     o = 2 * S + R
-    rod_ej = P[o:o + S * R].reshape((S, R))
+    rod_ej = P[o : o + S * R].reshape((S, R))
     o += S * R
-    mat = P[o:o + 3 * nt].reshape((nt, 3))
+    mat = P[o : o + 3 * nt].reshape((nt, 3))
     o += 3 * nt
     mu = P[o]
     sscale = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6:6 + R]
-    rod_nc = I[6 + R:6 + 2 * R]
-    rod_contact = I[6 + 2 * R:6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end = I[6 : 6 + R]
+    rod_nc = I[6 + R : 6 + 2 * R]
+    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
     # record layout: f (R nm) | ffr (R nm) | hist (R (n_iter + 1) nm) | T_end (R) | eq (R) | pos (S 2)
     o_hist = 2 * R * nm
     o_tend = o_hist + R * (n_iter + 1) * nm
@@ -86,9 +86,27 @@ def _residual(beta, T, g2, P, I, contacts, record, rec):
             continue
         nc = rod_nc[j] if contacts else 0
         o_j = o_hist + j * (n_iter + 1) * nm
-        hist = rec[o_j:o_j + (n_iter + 1) * nm].reshape((n_iter + 1, nm)) if record else no_hist
-        Tend, n_done, ok = rod_loads(Tj, hx_all[j], nc, rod_end[j], rod_contact[j], W[1], W[7], W[8], beta, L, mu,
-                                     sscale, n_iter, reg, V, hist, F, My)
+        hist = rec[o_j : o_j + (n_iter + 1) * nm].reshape((n_iter + 1, nm)) if record else no_hist
+        Tend, n_done, ok = rod_loads(
+            Tj,
+            hx_all[j],
+            nc,
+            rod_end[j],
+            rod_contact[j],
+            W[1],
+            W[7],
+            W[8],
+            beta,
+            L,
+            mu,
+            sscale,
+            n_iter,
+            reg,
+            V,
+            hist,
+            F,
+            My,
+        )
         if not ok:
             for i in range(S):
                 Q[i] = zero + np.nan

@@ -49,7 +49,7 @@ def _record_rod(j, Tj, R, nm, n_iter, Tend, n_done, f, ffr, Am, cc, cn, zn, Rf, 
             v = (Tj if e == 2 else 0.0) - Tend * cn[e]
             for a in range(nc):
                 v = v + Am[e, a] * f[a] - ffr[a] * cc[a, e]
-            e2 += v.real ** 2
+            e2 += v.real**2
         rec[o_eq + j] = math.sqrt(e2)
         rec[o_hist + (j * (n_iter + 1) + n_iter) * nm] = n_done
         for a in range(nc):
@@ -78,20 +78,20 @@ def residual_spatial(x, T, g3, P, I, contacts, record, rec):
     ntk = I[5]
     L = P[0:S]
     o = S
-    holes = P[o:o + 2 * R].reshape((R, 2))
+    holes = P[o : o + 2 * R].reshape((R, 2))
     o += 2 * R
-    core_ej = P[o:o + S]
+    core_ej = P[o : o + S]
     o += S
-    rod_ej = P[o:o + S * R].reshape((S, R))
+    rod_ej = P[o : o + S * R].reshape((S, R))
     o += S * R
-    matk = P[o:o + 6 * ntk].reshape((ntk, 6))
+    matk = P[o : o + 6 * ntk].reshape((ntk, 6))
     o += 6 * ntk
     mu = P[o]
     sscale = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6:6 + R]
-    rod_nc = I[6 + R:6 + 2 * R]
-    rod_contact = I[6 + 2 * R:6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end = I[6 : 6 + R]
+    rod_nc = I[6 + R : 6 + 2 * R]
+    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
     # record layout: f (R nm) | ffr (R nm) | hist (R (n_iter + 1) nm) | T_end (R) | eq (R) | pos (S 3)
     # | forces on the rods (R (nm + 1) 3)
     o_pos = 2 * R * nm + R * (n_iter + 1) * nm + 2 * R
@@ -122,16 +122,34 @@ def residual_spatial(x, T, g3, P, I, contacts, record, rec):
         nc = rod_nc[j] if contacts else 0
         hist = np.zeros((n_iter if record else 0, nc))
         ok, Tend, n_done, f, ffr, Am, cc, cn, zn = rod_loads(
-            Tj, holes[j, 0], holes[j, 1], rod_end[j], rod_contact[j], nc, x, x, sscale, L, p, Rf, mu, n_iter,
-            reg, F, Mt, hist)
+            Tj,
+            holes[j, 0],
+            holes[j, 1],
+            rod_end[j],
+            rod_contact[j],
+            nc,
+            x,
+            x,
+            sscale,
+            L,
+            p,
+            Rf,
+            mu,
+            n_iter,
+            reg,
+            F,
+            Mt,
+            hist,
+        )
         if not ok:
             out = np.empty(n, dtype=dt)
             for i in range(n):
                 out[i] = zero + np.nan
             return out
         if record:
-            _record_rod(j, Tj, R, nm, n_iter, Tend, n_done, f, ffr, Am, cc, cn, zn, Rf, rod_contact[j], hist, rec,
-                        o_pos + 3 * S)
+            _record_rod(
+                j, Tj, R, nm, n_iter, Tend, n_done, f, ffr, Am, cc, cn, zn, Rf, rod_contact[j], hist, rec, o_pos + 3 * S
+            )
     Q = np.empty(n, dtype=dt)
     generalised_forces(p, Om, Pp, F, Mt, Q)
     add_elastic_forces(x, L, holes, core_ej, rod_ej, Q)

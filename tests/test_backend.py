@@ -15,6 +15,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 import vp_model
@@ -163,3 +164,32 @@ def test_source_stamp_covers_exactly_the_imported_stages(tmp_path):
         assert s2[m] != s1[m], m
     for m in ("static", "static_newton", "static_spatial", "chain_spatial", "linalg"):
         assert s2[m] == s1[m], m
+
+
+@pytest.mark.skipif(not backend.numba_importable()[0], reason="numba unavailable")
+def test_a_cold_cache_compiles_then_a_second_process_loads(tmp_path):
+    """The kernels' cache locator on a small stage (linalg.gauss_solve): a fresh NUMBA_CACHE_DIR is
+    written by the first process ("compiled", numba's dispatcher statistics) and read by the second
+    ("loaded"), with the same answer; index files carry the stage's name."""
+    code = textwrap.dedent("""
+        import json
+        import numpy as np
+        from vp_model.kernels import jit, linalg
+        K = np.array([[4.0, 1.0], [2.0, 3.0]]); B = np.array([[1.0], [2.0]])
+        ok = linalg.gauss_solve(K, B)
+        print(json.dumps({"ok": bool(ok), "x": B[:, 0].tolist(), "status": jit.status(["linalg.gauss_solve"])}))
+    """)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
+    first, second = (json.loads(_run_py(code, env)[-1]) for _ in range(2))
+    assert first["status"] == {"linalg.gauss_solve": "compiled"}
+    assert second["status"] == {"linalg.gauss_solve": "loaded"}
+    assert first["ok"] and first["x"] == second["x"]
+    np.testing.assert_allclose(first["x"], np.linalg.solve([[4.0, 1.0], [2.0, 3.0]], [1.0, 2.0]), rtol=1e-15)
+    files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
+    assert any(f.startswith("linalg.gauss_solve-") and f.endswith(".nbi") for f in files)
+
+
+def _run_py(code: str, env: dict) -> list[str]:
+    return subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout.splitlines()

@@ -108,6 +108,7 @@ def test_unsupported_falls_back_to_numpy():
     np.testing.assert_array_equal(tolmode.rhs(0.0, X), ref.rhs(0.0, X))
 
 
+@pytest.mark.slow  # a full cold compile of this kernel family (~30-60 s); the fast check is in test_backend.py
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     code = textwrap.dedent("""
         import time, numpy as np

@@ -111,6 +111,7 @@ def test_for_dynamics_factory():
     assert isinstance(VPDynamics(model, np.zeros(fr.n_rods), G, backend="numba").kernel, ksp.SpatialKernel)
 
 
+@pytest.mark.slow  # a full cold compile of this kernel family (~30-60 s); the fast check is in test_backend.py
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     """A cold cache compiles the kernels (numba's dispatcher statistics say so), a second
     process loads them: vp_model.kernels.jit.status, not timings."""

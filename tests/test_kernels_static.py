@@ -261,6 +261,7 @@ def _run(code, env):
     ).stdout.splitlines()
 
 
+@pytest.mark.slow  # a full cold compile of this kernel family (~30-60 s); the fast check is in test_backend.py
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
     """A cold cache compiles the static kernels (numba's dispatcher statistics), a second process
     loads them (vp_model.kernels.jit.status, not timings); the cache files carry the stage modules' names."""

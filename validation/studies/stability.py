@@ -19,6 +19,9 @@ a silent number):
   exactly singular.
 * ``solid``: P1 vs P2 on one coarse mesh (locking), full run only, solid model present.
 * explicit vs implicit integrators against d_sat and mu: waits for VP dynamics.
+
+What one grid point of each map computes is in :mod:`validation.studies.stability_points`;
+this module lays out the grids and turns their records into rows and verdicts.
 """
 
 from __future__ import annotations
@@ -28,55 +31,22 @@ import math
 
 import numpy as np
 
-from validation.cases import STATIC_CASES
-from validation.registry import get_model
-
 from . import Context, StudyResult
+from .stability_points import (
+    contact_matrix_condition,  # noqa: F401  (re-exported)
+    coupled_point,
+    integrator_point,
+    regularization_point,
+    solid_point,
+    straight_point,
+    tension_point,
+)
 
 NAME = "stability"
 TITLE = "Stability maps: where the solvers and models fail"
 
 
-def _tip_mm(res) -> list[float]:
-    return (np.asarray(res.disk_positions_m)[-1] * 1e3).tolist()
-
-
 # --- straight starts ----------------------------------------------------------------------
-
-
-def _straight_point(p: dict, design) -> dict:
-    from vp_model import cached_model
-    from vp_model import solve_static as vp_solve_static
-    from vp_model.contact import Friction
-
-    from validation.cases import PAPER_MU_ESTIMATE
-
-    case = STATIC_CASES[p["case"]]
-    S = cached_model(design, 1).frames.n_frames
-    q0 = np.zeros((S, 2))
-    q0[:, 0] = p["beta0"]
-    planar = None if p["planar"] == "auto" else False
-    try:
-        # a VP-specific start (q0) beside the options: the VP's own entry point, not the registry
-        r = vp_solve_static(
-            design,
-            case.load,
-            q0=q0,
-            planar=planar,
-            continuation=False,
-            contact="paper",
-            friction=Friction(mu=PAPER_MU_ESTIMATE),
-        )
-    except Exception as exc:  # a crash at k = 0 is the finding this map looks for
-        return {"converged": False, "message": f"{type(exc).__name__}: {exc}", "iterations": -1}
-    return {
-        "converged": r.converged,
-        "iterations": r.iterations,
-        "residual": r.residual,
-        "message": r.message,
-        "tip_mm": _tip_mm(r),
-        "finite": bool(np.all(np.isfinite(r.disk_positions_m))),
-    }
 
 
 def straight_map(ctx: Context) -> list[dict]:
@@ -91,7 +61,7 @@ def straight_map(ctx: Context) -> list[dict]:
         for b in (0.0, 1e-12, 1e-6, -1e-3)
         for pl in ("auto", "spatial")
     ]
-    rows = ctx.grid(NAME, pts, functools.partial(_straight_point, design=ctx.design), desc="k->0 starts")
+    rows = ctx.grid(NAME, pts, functools.partial(straight_point, design=ctx.design), desc="k->0 starts")
     out = []
     ref = {}
     for r in rows:
@@ -122,39 +92,12 @@ def straight_map(ctx: Context) -> list[dict]:
 # --- tension sweep ---------------------------------------------------------------------------
 
 
-def _tension_point(p: dict, design) -> dict:
-    from vp_model.contact import Friction
-    from vp_model.loadcase import LoadCase
-
-    from validation.cases import PAPER_MU_ESTIMATE
-
-    r = get_model("vp").solve_static(
-        design, LoadCase({p["rod"]: p["tension_n"]}), contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE)
-    )
-    beta = np.asarray(r.curvatures_per_m)[:, 0]
-    rh = max(s.hole_radius_m for s in design.segments)
-    c = r.details["contact_forces"].get(p["rod"], {})
-    f = np.asarray(c.get("contact_forces_n", []), float)
-    return {
-        "converged": r.converged,
-        "iterations": r.iterations,
-        "residual": r.residual,
-        "message": r.message,
-        "steps": len(r.details.get("steps", [])),
-        "tip_mm": _tip_mm(r),
-        "max_k_rh": float(np.max(np.abs(beta)) * rh),
-        "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
-        "T_end_n": c.get("T_end_n"),
-        "finite": bool(np.all(np.isfinite(r.disk_positions_m))),
-    }
-
-
 def tension_map(ctx: Context) -> list[dict]:
     from vp_model.design import prototype  # noqa: F401
 
     tens = [10.0, 100.0, 300.0] if ctx.quick else [5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0]
     pts = [{"map": "tension", "rod": rod, "tension_n": t} for rod in ("1-1", "2-2") for t in tens]
-    rows = ctx.grid(NAME, pts, functools.partial(_tension_point, design=ctx.design), desc="tension sweep")
+    rows = ctx.grid(NAME, pts, functools.partial(tension_point, design=ctx.design), desc="tension sweep")
     seg = ctx.design.segments[0]
     p_span = math.pi**2 * seg.core.bending_stiffness_n_m2 / seg.disk_spacing_m**2
     out = []
@@ -234,55 +177,6 @@ def friction_map(ctx: Context) -> list[dict]:
 # --- contact regularization and conditioning ----------------------------------------------------
 
 
-def contact_matrix_condition(design, q: np.ndarray, rod: str, subsegments: int = 1) -> float:
-    """cond(A) of the planar contact least squares of Eqs. (32)-(34), (59) at coordinates q.
-
-    A[:, c] = [f_hat_c . x, f_hat_c . z, (p_rod,c x f_hat_c) . y] with f_hat_c = R_c x0
-    (planar) and p_rod,c = p_c + R_c r - r (Eq. (37)).
-    """
-    from vp_model import cached_model
-
-    model = cached_model(design, subsegments)
-    fr = model.frames
-    kin = model.kinematics(np.asarray(q, float))
-    j = list(design.rod_names).index(rod)
-    r = np.array([fr.holes_m[j, 0], fr.holes_m[j, 1], 0.0])
-    cols = []
-    for c in fr.contact_frames(j):
-        R = kin.R[c]
-        fh = R[:, 0]
-        pr = kin.p[c] + R @ r - r
-        m = np.cross(pr, fh)
-        cols.append([fh[0], fh[2], m[1]])
-    A = np.array(cols).T
-    s = np.linalg.svd(A, compute_uv=False)
-    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-
-
-def _reg_point(p: dict, design) -> dict:
-    from vp_model.contact import Friction
-    from vp_model.loadcase import LoadCase
-
-    from validation.cases import PAPER_MU_ESTIMATE
-
-    load = LoadCase({"1-1": p["tension_n"]}, gravity_m_s2=p["gravity"])
-    r = get_model("vp").solve_static(
-        design, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, contact_regularization=p["reg"])
-    )
-    q = np.asarray(r.curvatures_per_m)
-    c = r.details["contact_forces"].get("1-1", {})
-    f = np.asarray(c.get("contact_forces_n", []), float)
-    return {
-        "converged": r.converged,
-        "iterations": r.iterations,
-        "message": r.message,
-        "tip_mm": _tip_mm(r),
-        "cond_A": contact_matrix_condition(design, q, "1-1"),
-        "max_contact_n": float(np.max(np.abs(f))) if f.size else 0.0,
-        "equilibrium_residual": c.get("equilibrium_residual"),
-    }
-
-
 def regularization_map(ctx: Context) -> list[dict]:
     regs = [0.0, 1e-3, 1e-1] if ctx.quick else [0.0, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1]
     tens = [30.0] if ctx.quick else [1.0, 3.0, 10.0, 30.0]
@@ -292,7 +186,9 @@ def regularization_map(ctx: Context) -> list[dict]:
         for t in tens
         for reg in regs
     ]
-    rows = ctx.grid(NAME, pts, functools.partial(_reg_point, design=ctx.design), desc="contact regularization")
+    rows = ctx.grid(
+        NAME, pts, functools.partial(regularization_point, design=ctx.design), desc="contact regularization"
+    )
     ref, ref_reg = {}, {}
     for r in sorted(rows, key=lambda r: r["params"]["reg"]):
         p = r["params"]
@@ -324,16 +220,6 @@ def regularization_map(ctx: Context) -> list[dict]:
 # --- solid: P1 vs P2 locking ------------------------------------------------------------------------
 
 
-def _solid_point(p: dict, design) -> dict:
-    from meshes.params import MeshParams
-
-    from .convergence import bending_x
-
-    mesh = MeshParams(order=p["order"], element_length_m=p["h"], circumferential=p["circ"])
-    m = get_model("solid").solve_modes(design, None, 4, mesh=mesh)
-    return {"f1_hz": bending_x(m, 1)[0], "dofs": m.dofs, "wall_time_s": m.wall_time_s}
-
-
 def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
     from validation.registry import availability
 
@@ -346,7 +232,7 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
         return []
     pts = [{"map": "solid", "order": o, "h": 8e-3, "circ": 6} for o in (1, 2)]
     # memory: the P2 point (70 800 DOFs) peaks at 0.8 GB RSS in its process (P1: 0.25 GB)
-    rows = ctx.grid(NAME, pts, functools.partial(_solid_point, design=ctx.design), desc="solid P1/P2", memory_gb=1.0)
+    rows = ctx.grid(NAME, pts, functools.partial(solid_point, design=ctx.design), desc="solid P1/P2", memory_gb=1.0)
     conv = ctx.need("convergence").data.limits.get("solid", {})
     ref = conv.get("f1_hz", math.nan)
     out = []
@@ -370,29 +256,6 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
 # --- dynamics: explicit vs implicit against d_sat and mu ------------------------------------------
 
 
-def _dyn_point(p: dict, design) -> dict:
-    from vp_model.contact import Friction
-
-    case = STATIC_CASES["rod11-10N"]
-    rec = get_model("vp").simulate(
-        design,
-        case.load,
-        p["t_end"],
-        start="equilibrium",
-        method=p["method"],
-        contact="paper",
-        friction=Friction(mu=p["mu"], d_sat_m_s=p["d_sat"]),
-        rtol=1e-5,
-    )
-    return {
-        "success": rec.success,
-        "nfev": rec.nfev,
-        "wall_time_s": rec.wall_time_s,
-        "steps": rec.steps,
-        "tip_x_end_mm": float(rec.disk_positions_m[-1, -1, 0] * 1e3),
-    }
-
-
 def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
     from validation.registry import availability
 
@@ -410,7 +273,7 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
         for d in (0.05, 0.005)
         for mu in (0.22,)
     ]
-    rows = ctx.grid(NAME, pts, functools.partial(_dyn_point, design=ctx.design), desc="integrators")
+    rows = ctx.grid(NAME, pts, functools.partial(integrator_point, design=ctx.design), desc="integrators")
     out = []
     for r in rows:
         p = r["params"]
@@ -434,27 +297,6 @@ def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
 # --- the coupled contact: convergence over tension, mu and the hole model ---------------------------
 
 
-def _coupled_point(p: dict, design) -> dict:
-    from vp_model.contact import Friction
-    from vp_model.loadcase import LoadCase
-
-    r = get_model("vp").solve_static(
-        design,
-        LoadCase({p["rod"]: p["tension_n"]}, gravity_m_s2=p["gravity"]),
-        contact="coupled",
-        holes=p["holes"],
-        friction=Friction(mu=p["mu"]),
-    )
-    return {
-        "converged": r.converged,
-        "iterations": r.iterations,
-        "residual": r.residual,
-        "message": r.message,
-        "tip_mm": _tip_mm(r),
-        "wall_time_s": r.wall_time_s,
-    }
-
-
 def coupled_map(ctx: Context) -> list[dict]:
     """Does the coupled contact converge everywhere the reference does?  Tension sweeps to 100 N
     per rod, both hole models, frictionless and at the suite's mu, with and without gravity."""
@@ -471,7 +313,7 @@ def coupled_map(ctx: Context) -> list[dict]:
         for g in grav
         for t in tens
     ]
-    rows = ctx.grid(NAME, pts, functools.partial(_coupled_point, design=ctx.design), desc="coupled contact")
+    rows = ctx.grid(NAME, pts, functools.partial(coupled_point, design=ctx.design), desc="coupled contact")
     out = []
     for r in rows:
         p = r["params"]

@@ -26,7 +26,9 @@ module                                 what it holds
 :mod:`validation.sweep.run`            :func:`run_sweep`: plan, grids (through
                                        :class:`~validation.execution.runner.GridRunner`), rows
 :mod:`validation.sweep.trust_rules`    rules: boxes of threshold conditions, fitted and held out
-:mod:`validation.sweep.sweep_map`      targets, rules, summary, the map file and its prediction
+:mod:`validation.sweep.targets`        the claims, their rules (:func:`fit_rules`), the rules table
+:mod:`validation.sweep.summary`        the headline numbers (:func:`summarize`) and their summary text
+:mod:`validation.sweep.sweep_map`      the map file and its prediction (re-exports the two above)
 :mod:`validation.sweep.sweep_plots`    the map's charts (matplotlib)
 =====================================  ===============================================================
 

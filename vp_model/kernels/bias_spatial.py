@@ -23,9 +23,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .chain_spatial import taylor_sum
 from .jit import njit
 
-__all__ = ["series_bias", "local_bias", "frame_velocities", "bias_accelerations", "inertial_wrenches"]
+__all__ = [
+    "series_bias",
+    "local_bias",
+    "transport_prefix",
+    "frame_velocities",
+    "bias_accelerations",
+    "inertial_wrenches",
+]
 
 #: |w| below which the second-order series functions use their Taylor series (as vp_model.dynamics.kinematics)
 SERIES_LIMIT = 1.0
@@ -37,29 +45,16 @@ def series_bias(w, matb):
 
     ``matb`` (terms, 9): Taylor coefficients in w of the nine functions (|w| < 1).
     """
-    zero = w * 0.0
     if abs(w) < SERIES_LIMIT:
-        C = zero
-        Sf = zero
-        A = zero
-        B = zero
-        S1 = zero
-        A1 = zero
-        B1 = zero
-        S2 = zero
-        A2 = zero
-        pw = zero + 1.0
-        for k in range(matb.shape[0]):
-            C = C + pw * matb[k, 0]
-            Sf = Sf + pw * matb[k, 1]
-            A = A + pw * matb[k, 2]
-            B = B + pw * matb[k, 3]
-            S1 = S1 + pw * matb[k, 4]
-            A1 = A1 + pw * matb[k, 5]
-            B1 = B1 + pw * matb[k, 6]
-            S2 = S2 + pw * matb[k, 7]
-            A2 = A2 + pw * matb[k, 8]
-            pw = pw * w
+        C = taylor_sum(w, matb, 0)
+        Sf = taylor_sum(w, matb, 1)
+        A = taylor_sum(w, matb, 2)
+        B = taylor_sum(w, matb, 3)
+        S1 = taylor_sum(w, matb, 4)
+        A1 = taylor_sum(w, matb, 5)
+        B1 = taylor_sum(w, matb, 6)
+        S2 = taylor_sum(w, matb, 7)
+        A2 = taylor_sum(w, matb, 8)
     else:
         th = np.sqrt(w)
         C = np.cos(th)
@@ -98,21 +93,11 @@ def local_bias(b, g, bd, gd, Lm, matb, uh, wh):
     wh[2] = L3c * A1 * Lm * zd
 
 
-@njit
-def frame_velocities(qd, p, Om, Pp, wm, um, om, v):
-    """Frame velocities of Eqs. (16)-(17) at q-dot = qd.reshape(S, 2) (:func:`vp_model.kinematics.frame_velocities`).
-
-    Fills w_m = Omega_m q-dot_m ``wm``, u_m = P_m q-dot_m ``um``, omega_i = sum_{m<=i} w_m
-    ``om`` and v_i = sum_{m<=i} [u_m + w_m x (p_i - p_m)] ``v`` (S, 3).
-    """
-    S = p.shape[0]
-    zero = p[0, 0] * 0.0
-    for m in range(S):
-        bd = qd[2 * m]
-        gd = qd[2 * m + 1]
-        for i in range(3):
-            wm[m, i] = Om[m, 0, i] * bd + Om[m, 1, i] * gd
-            um[m, i] = Pp[m, 0, i] * bd + Pp[m, 1, i] * gd
+@njit(inline="always")
+def transport_prefix(zero, wm, um, p, om, v):
+    """Prefix sums of per-subsegment rates ``wm``, ``um`` (S, 3) along the chain (frame origins ``p``):
+    om_i = sum_{m<=i} w_m and v_i = sum_{m<=i} [u_m + w_m x (p_i - p_m)], as cumulative sums
+    (Eqs. (16)-(17) for the velocities, the first terms of Eq. (54) for the bias accelerations)."""
     c_om0 = zero
     c_om1 = zero
     c_om2 = zero
@@ -122,7 +107,7 @@ def frame_velocities(qd, p, Om, Pp, wm, um, om, v):
     c_x0 = zero
     c_x1 = zero
     c_x2 = zero
-    for m in range(S):
+    for m in range(p.shape[0]):
         c_om0 = c_om0 + wm[m, 0]
         c_om1 = c_om1 + wm[m, 1]
         c_om2 = c_om2 + wm[m, 2]
@@ -139,6 +124,24 @@ def frame_velocities(qd, p, Om, Pp, wm, um, om, v):
         v[m, 0] = c_u0 + (c_om1 * p[m, 2] - c_om2 * p[m, 1]) - c_x0
         v[m, 1] = c_u1 + (c_om2 * p[m, 0] - c_om0 * p[m, 2]) - c_x1
         v[m, 2] = c_u2 + (c_om0 * p[m, 1] - c_om1 * p[m, 0]) - c_x2
+
+
+@njit
+def frame_velocities(qd, p, Om, Pp, wm, um, om, v):
+    """Frame velocities of Eqs. (16)-(17) at q-dot = qd.reshape(S, 2) (:func:`vp_model.kinematics.frame_velocities`).
+
+    Fills w_m = Omega_m q-dot_m ``wm``, u_m = P_m q-dot_m ``um``, omega_i = sum_{m<=i} w_m
+    ``om`` and v_i = sum_{m<=i} [u_m + w_m x (p_i - p_m)] ``v`` (S, 3).
+    """
+    S = p.shape[0]
+    zero = p[0, 0] * 0.0
+    for m in range(S):
+        bd = qd[2 * m]
+        gd = qd[2 * m + 1]
+        for i in range(3):
+            wm[m, i] = Om[m, 0, i] * bd + Om[m, 1, i] * gd
+            um[m, i] = Pp[m, 0, i] * bd + Pp[m, 1, i] * gd
+    transport_prefix(zero, wm, um, p, om, v)
 
 
 @njit
@@ -184,38 +187,19 @@ def bias_accelerations(q, qd, L, matb, p, Rp, wm, um, om, v, al, acc):
     wdot = np.empty((S, 3), dtype=dt)
     udot = np.empty((S, 3), dtype=dt)
     _subsegment_rates(q, qd, L, matb, Rp, wm, um, om, wdot, udot)
-    sa0 = zero
-    sa1 = zero
-    sa2 = zero
-    su0 = zero
-    su1 = zero
-    su2 = zero
-    sx0 = zero
-    sx1 = zero
-    sx2 = zero
+    # alpha_i and the first terms sum_{m<=i} [u-dot_m + w-dot_m x (p_i - p_m)] of a_i ...
+    transport_prefix(zero, wdot, udot, p, al, acc)
+    # ... then + omega_i x v_i - cumsum(wm x v) (the same left-to-right sum as one expression)
     sy0 = zero
     sy1 = zero
     sy2 = zero
     for m in range(S):
-        sa0 = sa0 + wdot[m, 0]
-        sa1 = sa1 + wdot[m, 1]
-        sa2 = sa2 + wdot[m, 2]
-        al[m, 0] = sa0
-        al[m, 1] = sa1
-        al[m, 2] = sa2
-        su0 = su0 + udot[m, 0]
-        su1 = su1 + udot[m, 1]
-        su2 = su2 + udot[m, 2]
-        # cumsum(wdot x p), cumsum(wm x v)
-        sx0 = sx0 + (wdot[m, 1] * p[m, 2] - wdot[m, 2] * p[m, 1])
-        sx1 = sx1 + (wdot[m, 2] * p[m, 0] - wdot[m, 0] * p[m, 2])
-        sx2 = sx2 + (wdot[m, 0] * p[m, 1] - wdot[m, 1] * p[m, 0])
         sy0 = sy0 + (wm[m, 1] * v[m, 2] - wm[m, 2] * v[m, 1])
         sy1 = sy1 + (wm[m, 2] * v[m, 0] - wm[m, 0] * v[m, 2])
         sy2 = sy2 + (wm[m, 0] * v[m, 1] - wm[m, 1] * v[m, 0])
-        acc[m, 0] = su0 + (sa1 * p[m, 2] - sa2 * p[m, 1]) - sx0 + (om[m, 1] * v[m, 2] - om[m, 2] * v[m, 1]) - sy0
-        acc[m, 1] = su1 + (sa2 * p[m, 0] - sa0 * p[m, 2]) - sx1 + (om[m, 2] * v[m, 0] - om[m, 0] * v[m, 2]) - sy1
-        acc[m, 2] = su2 + (sa0 * p[m, 1] - sa1 * p[m, 0]) - sx2 + (om[m, 0] * v[m, 1] - om[m, 1] * v[m, 0]) - sy2
+        acc[m, 0] = acc[m, 0] + (om[m, 1] * v[m, 2] - om[m, 2] * v[m, 1]) - sy0
+        acc[m, 1] = acc[m, 1] + (om[m, 2] * v[m, 0] - om[m, 0] * v[m, 2]) - sy1
+        acc[m, 2] = acc[m, 2] + (om[m, 0] * v[m, 1] - om[m, 1] * v[m, 0]) - sy2
 
 
 @njit

@@ -32,10 +32,23 @@ import numpy as np
 
 from .jit import njit
 
-__all__ = ["series_kinematics", "local_frame", "chain", "generalised_forces", "mass_matrix"]
+__all__ = ["taylor_sum", "series_kinematics", "local_frame", "chain", "generalised_forces", "mass_matrix"]
 
 #: |w| below which the kinematic series functions use their Taylor series (as vp_model.kinematics)
 SERIES_LIMIT = 0.1
+
+
+@njit(inline="always")
+def taylor_sum(w, mat, j):
+    """sum_k mat[k, j] w^k: column ``j`` of a Taylor-coefficient matrix (terms, n) at w, summed
+    in k order (the series branch of :func:`series_kinematics` and
+    :func:`vp_model.kernels.bias_spatial.series_bias`)."""
+    X = w * 0.0
+    pw = X + 1.0
+    for k in range(mat.shape[0]):
+        X = X + pw * mat[k, j]
+        pw = pw * w
+    return X
 
 
 @njit(inline="always")
@@ -46,23 +59,13 @@ def series_kinematics(w, matk):
     |w| < 0.1); closed forms above.  C = cos theta, S = sin theta / theta,
     A = (1 - cos theta) / theta^2, B = (theta - sin theta) / theta^3.
     """
-    zero = w * 0.0
     if abs(w) < SERIES_LIMIT:
-        C = zero
-        Sf = zero
-        A = zero
-        B = zero
-        dS = zero
-        dA = zero
-        pw = zero + 1.0
-        for k in range(matk.shape[0]):
-            C = C + pw * matk[k, 0]
-            Sf = Sf + pw * matk[k, 1]
-            A = A + pw * matk[k, 2]
-            B = B + pw * matk[k, 3]
-            dS = dS + pw * matk[k, 4]
-            dA = dA + pw * matk[k, 5]
-            pw = pw * w
+        C = taylor_sum(w, matk, 0)
+        Sf = taylor_sum(w, matk, 1)
+        A = taylor_sum(w, matk, 2)
+        B = taylor_sum(w, matk, 3)
+        dS = taylor_sum(w, matk, 4)
+        dA = taylor_sum(w, matk, 5)
     else:
         th = np.sqrt(w)
         C = np.cos(th)

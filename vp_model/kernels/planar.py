@@ -54,6 +54,7 @@ from .chain_planar import (
 from .contact_planar import ROD_ROWS, rod_loads
 from .elastic_planar import elastic_planar
 from .jit import njit
+from .layout import rod_layout
 from .linalg import gauss_solve
 
 __all__ = ["PlanarKernel", "compile_seconds"]
@@ -170,18 +171,10 @@ class PlanarKernel:
     """
 
     def __init__(self, frames, gravity, friction):
-        L = np.ascontiguousarray(frames.lengths_m, dtype=float)
+        L, holes, ends, _, nc, cmat = rod_layout(frames)
         S = L.size
         m = np.ascontiguousarray(frames.mass_kg, dtype=float)
         g = np.asarray(gravity, dtype=float)
-        holes = np.asarray(frames.holes_m, dtype=float)
-        R = holes.shape[0]
-        ends = np.asarray(frames.rod_end_frames, dtype=np.int64)
-        contacts = [np.asarray(frames.contact_frames(j), dtype=np.int64) for j in range(R)]
-        nc = np.array([c.size for c in contacts], dtype=np.int64)
-        cmat = np.zeros((R, max(1, int(nc.max(initial=0)))), dtype=np.int64)
-        for j, c in enumerate(contacts):
-            cmat[j, : c.size] = c
         scale = max(np.abs(holes).max(initial=0), 1e-30)
         self.in_plane = np.abs(holes[:, 1]) <= 1e-12 * scale
         self.closed = friction.tol is None

@@ -32,7 +32,7 @@ import numpy as np
 from .jit import njit
 from .linalg import lu_factor, lu_solve
 from .planar import _planar_jac, _planar_rhs
-from .rk45_loop import rms_norm
+from .rk45_loop import error_scale, min_step_at, rms_norm, store_state, trial_step
 
 __all__ = [
     "radau_factor",
@@ -160,8 +160,7 @@ def radau_error(y, f, Z, E, h, rtol, atol, rejected, LUr, pr, T, P, y_new, scale
         ze[i] = (Z[0, i] * E[0] + Z[1, i] * E[1] + Z[2, i] * E[2]) / h
         rhs_e[i] = f[i] + ze[i]
     lu_solve(LUr, pr, rhs_e, error)
-    for i in range(n):
-        scale[i] = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+    error_scale(y, y_new, atol, rtol, scale)
     error_norm = rms_norm(error, scale)
     if rejected and error_norm > 1.0:
         for i in range(n):
@@ -274,7 +273,7 @@ def radau_loop(
     ie = int(counters[5])
     status = 0
     while t < t_bound:
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        min_step = min_step_at(t)
         h_abs_stored = h_abs  # scipy's self.h_abs (before clipping): next h_abs_old
         if h_abs > max_step:
             h_abs = max_step
@@ -299,11 +298,7 @@ def radau_loop(
             if h_abs < min_step:
                 status = -1
                 break
-            t_new = t + h_abs
-            if t_new > t_bound:
-                t_new = t_bound
-            h = t_new - t
-            h_abs = abs(h)
+            t_new, h, h_abs = trial_step(t, h_abs, t_bound)
             radau_predictor(y, t, h, Cc, have_sol, ts_old, hs, Qs, ys_old, Z0)
             for i in range(n):
                 scale[i] = atol[i] + abs(y[i]) * rtol
@@ -374,8 +369,5 @@ def radau_loop(
             t_steps[int(counters[3])] = t
         counters[3] += 1
     counters[5] = ie
-    state[0] = t
-    state[1] = h_abs
-    for i in range(n):
-        state[2 + i] = y[i]
+    store_state(t, h_abs, y, state)
     return status

@@ -27,7 +27,7 @@ import numpy as np
 from .jit import njit
 from .planar import _planar_rhs
 
-__all__ = ["rms_norm", "rk_stages", "rk_dense", "rk45_loop"]
+__all__ = ["rms_norm", "error_scale", "min_step_at", "trial_step", "store_state", "rk_stages", "rk_dense", "rk45_loop"]
 
 
 @njit
@@ -38,6 +38,38 @@ def rms_norm(x, scale):
         v = x[i] / scale[i]
         s += v * v
     return math.sqrt(s / x.shape[0])
+
+
+@njit(inline="always")
+def error_scale(y, y_new, atol, rtol, scale):
+    """scale = atol + max(|y|, |y_new|) rtol (scipy's error scale of a step)."""
+    for i in range(y.shape[0]):
+        scale[i] = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+
+
+@njit(inline="always")
+def min_step_at(t):
+    """scipy's ``min_step`` at t: 10 |nextafter(t, inf) - t| (s)."""
+    return 10.0 * abs(np.nextafter(t, np.inf) - t)
+
+
+@njit(inline="always")
+def trial_step(t, h_abs, t_bound):
+    """(t_new, h, |h|) of a trial step of size ``h_abs`` from t, clipped at ``t_bound`` (scipy's ``_step_impl``)."""
+    t_new = t + h_abs
+    if t_new > t_bound:
+        t_new = t_bound
+    h = t_new - t
+    return t_new, h, abs(h)
+
+
+@njit(inline="always")
+def store_state(t, h_abs, y, state):
+    """state = [t, h_abs, y] where a loop stopped."""
+    state[0] = t
+    state[1] = h_abs
+    for i in range(y.shape[0]):
+        state[2 + i] = y[i]
 
 
 @njit
@@ -67,7 +99,7 @@ def rk_stages(y, f, h, A, B, E, rtol, atol, T, P, K, ytmp, y_new, err, scale):
         for j in range(ns + 1):
             acc += K[j, i] * E[j]
         err[i] = acc * h
-        scale[i] = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+    error_scale(y, y_new, atol, rtol, scale)
     return rms_norm(err, scale)
 
 
@@ -115,7 +147,7 @@ def rk45_loop(
     exponent = -1.0 / 5.0
     status = 0
     while t < t_bound:
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        min_step = min_step_at(t)
         if h_abs > max_step:
             h_abs = max_step
         elif h_abs < min_step:
@@ -128,11 +160,7 @@ def rk45_loop(
             if h_abs < min_step:
                 status = -1
                 break
-            t_new = t + h_abs
-            if t_new > t_bound:
-                t_new = t_bound
-            h = t_new - t
-            h_abs = abs(h)
+            t_new, h, h_abs = trial_step(t, h_abs, t_bound)
             en = rk_stages(y, f, h, A, B, E, rtol, atol, T, P, K, ytmp, y_new, err, scale)
             counters[0] += ns
             if en < 1.0:
@@ -162,8 +190,5 @@ def rk45_loop(
             t_steps[int(counters[1])] = t
         counters[1] += 1
     counters[3] = ie
-    state[0] = t
-    state[1] = h_abs
-    for i in range(n):
-        state[2 + i] = y[i]
+    store_state(t, h_abs, y, state)
     return status

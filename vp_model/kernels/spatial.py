@@ -41,6 +41,7 @@ from .chain_spatial import chain, generalised_forces, mass_matrix
 from .contact_spatial import rod_loads
 from .elastic_spatial import add_elastic_forces
 from .jit import njit
+from .layout import frame_parameters, rod_layout, rod_tables
 from .linalg import gauss_solve
 
 __all__ = ["SpatialKernel", "for_dynamics", "compile_seconds", "terms", "rhs", "jac", "forcing_jac"]
@@ -68,14 +69,7 @@ def terms(X, T, P, I):
     n_iter = I[3]
     ntk = I[4]
     ntb = I[5]
-    L = P[0:S]
-    o = S
-    holes = P[o : o + 2 * R].reshape((R, 2))
-    o += 2 * R
-    core_ej = P[o : o + S]
-    o += S
-    rod_ej = P[o : o + S * R].reshape((S, R))
-    o += S * R
+    L, holes, core_ej, rod_ej, o = frame_parameters(P, S, R)
     mass = P[o : o + S]
     o += S
     Iloc = P[o : o + 3 * S].reshape((S, 3))
@@ -89,9 +83,7 @@ def terms(X, T, P, I):
     mu = P[o]
     d_sat = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6 : 6 + R]
-    rod_nc = I[6 + R : 6 + 2 * R]
-    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end, rod_nc, rod_contact = rod_tables(I, R, nm)
 
     dt = X.dtype
     n = 2 * S
@@ -196,17 +188,8 @@ def jac(X, T, P, I, h):
 
 def pack(frames, gravity, friction):
     """(P, I) of :class:`SpatialKernel` (see there) for ``frames``, ``gravity`` (3,) m/s^2 and ``friction``."""
-    L = np.ascontiguousarray(frames.lengths_m, dtype=float)
-    S = L.size
-    holes = np.asarray(frames.holes_m, dtype=float)
-    R = holes.shape[0]
-    ends = np.asarray(frames.rod_end_frames, dtype=np.int64)
-    contacts = [np.asarray(frames.contact_frames(j), dtype=np.int64) for j in range(R)]
-    nc = np.array([c.size for c in contacts], dtype=np.int64)
-    ncmax = max(1, int(nc.max(initial=0)))
-    cmat = np.zeros((R, ncmax), dtype=np.int64)
-    for j, c in enumerate(contacts):
-        cmat[j, : c.size] = c
+    L, holes, ends, contacts, nc, cmat = rod_layout(frames)
+    S, R, ncmax = L.size, holes.shape[0], cmat.shape[1]
     m = np.asarray(frames.mass_kg, dtype=float)
     g = np.asarray(gravity, dtype=float)
     P = np.concatenate(

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..newton import COMPLEX_STEP, NewtonReport
 from ..series import TERMS, TERMS_SMALL, taylor_matrix
+from .layout import rod_layout
 from .static_newton import newton as _newton_kernel
 from .static_planar import _residual
 from .static_spatial import residual_spatial
@@ -79,17 +80,8 @@ class Packed:
 
 def pack(frames, friction, spatial: bool) -> Packed:
     """:class:`Packed` arguments of ``frames`` (:class:`vp_model.lumping.Frames`) and ``friction``."""
-    L = np.ascontiguousarray(frames.lengths_m, dtype=float)
-    S = L.size
-    holes = np.asarray(frames.holes_m, dtype=float)
-    R = holes.shape[0]
-    ends = np.asarray(frames.rod_end_frames, dtype=np.int64)
-    contacts = [np.asarray(frames.contact_frames(j), dtype=np.int64) for j in range(R)]
-    nc = np.array([c.size for c in contacts], dtype=np.int64)
-    ncmax = max(1, int(nc.max(initial=0)))
-    cmat = np.zeros((R, ncmax), dtype=np.int64)
-    for j, c in enumerate(contacts):
-        cmat[j, : c.size] = c
+    L, holes, ends, contacts, nc, cmat = rod_layout(frames)
+    S, R, ncmax = L.size, holes.shape[0], cmat.shape[1]
     ni = int(friction.iterations)
     tail = [float(friction.mu), float(friction.static_sign_scale_m), float(max(friction.contact_regularization, 1e-12))]
     core, rod = np.asarray(frames.core_ej, dtype=float), np.asarray(frames.rod_ej, dtype=float).ravel()

@@ -24,6 +24,7 @@ from .chain_planar import CHAIN_ROWS, assemble_planar, chain_planar, partials_pl
 from .contact_planar import ROD_ROWS, equilibrium_residual, rod_loads
 from .elastic_planar import elastic_planar
 from .jit import njit
+from .layout import rod_tables
 
 __all__ = ["_residual"]
 
@@ -49,9 +50,7 @@ def _residual(beta, T, g2, P, I, contacts, record, rec):
     mu = P[o]
     sscale = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6 : 6 + R]
-    rod_nc = I[6 + R : 6 + 2 * R]
-    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end, rod_nc, rod_contact = rod_tables(I, R, nm)
     # record layout: f (R nm) | ffr (R nm) | hist (R (n_iter + 1) nm) | T_end (R) | eq (R) | pos (S 2)
     o_hist = 2 * R * nm
     o_tend = o_hist + R * (n_iter + 1) * nm

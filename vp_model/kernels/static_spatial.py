@@ -20,6 +20,7 @@ from .chain_spatial import chain, generalised_forces
 from .contact_spatial import rod_loads
 from .elastic_spatial import add_elastic_forces
 from .jit import njit
+from .layout import frame_parameters, rod_tables
 
 __all__ = ["residual_spatial"]
 
@@ -76,22 +77,13 @@ def residual_spatial(x, T, g3, P, I, contacts, record, rec):
     nm = I[3]
     n_iter = I[4]
     ntk = I[5]
-    L = P[0:S]
-    o = S
-    holes = P[o : o + 2 * R].reshape((R, 2))
-    o += 2 * R
-    core_ej = P[o : o + S]
-    o += S
-    rod_ej = P[o : o + S * R].reshape((S, R))
-    o += S * R
+    L, holes, core_ej, rod_ej, o = frame_parameters(P, S, R)
     matk = P[o : o + 6 * ntk].reshape((ntk, 6))
     o += 6 * ntk
     mu = P[o]
     sscale = P[o + 1]
     reg = P[o + 2]
-    rod_end = I[6 : 6 + R]
-    rod_nc = I[6 + R : 6 + 2 * R]
-    rod_contact = I[6 + 2 * R : 6 + 2 * R + R * nm].reshape((R, nm))
+    rod_end, rod_nc, rod_contact = rod_tables(I, R, nm)
     # record layout: f (R nm) | ffr (R nm) | hist (R (n_iter + 1) nm) | T_end (R) | eq (R) | pos (S 3)
     # | forces on the rods (R (nm + 1) 3)
     o_pos = 2 * R * nm + R * (n_iter + 1) * nm + 2 * R

@@ -34,15 +34,25 @@ T_end z_n at the end disk (the end disk's reaction, pulling the rod towards the 
 Moments: contact forces act in the disk plane through the hole; the paper drops their
 torsional moment (Eqs. (38)-(39)), keeps the end moment r x F_end and the friction moment
 r x f_fr (Eq. (50)).  We do the same.
+
+This module assembles the rod's equilibrium (contact directions Eq. (35), rod points Eq. (37),
+A, c_n, c_c of Eqs. (47)-(48), (59)) and the wrenches (Eqs. (31), (49)-(50)) in
+:func:`actuation_loads`; the least squares are :mod:`vp_model.contact_least_squares`
+(:func:`ls_operator`, :func:`affine_contact_map`, the iterative route), the friction law and
+the iteration :mod:`vp_model.friction_law` (:class:`Friction`, :func:`sat`,
+:func:`friction_fixed_point`).  All of those names are importable from here as before.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .contact_least_squares import _iterative_solve, affine_contact_map, ls_operator
+from .contact_least_squares import _min_norm_solve as _min_norm_solve
+from .friction_law import Friction, friction_fixed_point, sat
+from .friction_law import _cabs as _cabs
 from .kinematics import ChainKinematics
 from .loads import sliding_displacements
 from .lumping import Frames
@@ -61,52 +71,7 @@ __all__ = [
 _PLANAR_ROWS = np.array([0, 2, 4])  # f_x, f_z, m_y (Sec. 6.1)
 _KMIN = 1e-9  # 1/m: below it the bending plane of a subsegment is undefined
 _REG_FLOOR = 1e-12  # contact_regularization 0 means this: exact to round-off, never singular
-
-
-@dataclass(frozen=True)
-class Friction:
-    """Sliding friction and the contact/friction iteration (Secs. 4.5, 6.2)."""
-
-    #: Coefficient of sliding friction mu (-); Table 1's value was lost.
-    mu: float = 0.0
-    #: Fixed number of contact/friction iterations (Sec. 6.2: 6); used when ``tol`` is None.
-    iterations: int = 6
-    #: Iterate until the relative change of the contact magnitudes is below ``tol``.
-    tol: float | None = None
-    #: Cap on iterations in tolerance mode.
-    max_iterations: int = 200
-    #: Saturation velocity of Eq. (45) (m/s).
-    d_sat_m_s: float = 0.05
-    #: Static direction rule: sgn(d) (0) or sat(d / scale) with this scale (m).
-    static_sign_scale_m: float = 0.0
-    #: Relative Tikhonov weight of the contact least squares (see :func:`_min_norm_solve`);
-    #: 0 gives the minimum-norm solution (floored at 1e-12 to stay solvable; ill-posed near
-    #: equal consecutive curvatures).
-    contact_regularization: float = 1e-3
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.mu) and self.mu >= 0):
-            raise ValueError(f"Friction.mu must be >= 0, got {self.mu!r}")
-        if not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
-            raise ValueError(f"Friction.iterations must be an integer >= 1, got {self.iterations!r}")
-        if self.tol is not None and not (self.tol > 0):
-            raise ValueError(f"Friction.tol must be > 0, got {self.tol!r}")
-        if not (self.d_sat_m_s > 0):
-            raise ValueError(f"Friction.d_sat_m_s must be > 0 (m/s), got {self.d_sat_m_s!r}")
-        if not (math.isfinite(self.contact_regularization) and self.contact_regularization >= 0):
-            raise ValueError(f"Friction.contact_regularization must be >= 0, got {self.contact_regularization!r}")
-        if not (self.static_sign_scale_m >= 0):
-            raise ValueError(f"Friction.static_sign_scale_m must be >= 0 (m), got {self.static_sign_scale_m!r}")
-
-
-def sat(x, scale: float):
-    """sat(x/scale) of Eq. (45); sgn(x) for scale 0.  Complex-safe (decides on the real part)."""
-    if scale != 0 and not np.iscomplexobj(x):
-        return np.minimum(np.maximum(x / scale, -1.0), 1.0)  # the same numbers, fewer calls
-    xr = np.real(x)
-    if scale == 0:
-        return np.sign(xr)
-    return np.where(np.abs(xr) <= scale, x / scale, np.sign(xr))
+_ls_operator = ls_operator  # the former private name
 
 
 def cross(a, b):
@@ -114,11 +79,6 @@ def cross(a, b):
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
-
-
-def _cabs(x):
-    """|x| that is analytic for complex-step (sign decided on the real part)."""
-    return x * np.sign(np.real(x))
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,148 +146,6 @@ def _contact_directions(kin: ChainKinematics, q, contact: np.ndarray, planar: bo
         s = np.where(ok, nxt[..., 1] / k, 0.0)
         d = np.stack([c, s, np.zeros_like(c)], -1)
     return np.einsum("...cij,...cj->...ci", Rc, d)
-
-
-def _min_norm_solve(A, b, reg: float = 1e-3):
-    """x minimising |A x + b|^2 + (reg |A|_F)^2 |x|^2, analytic for complex step.
-
-    A: (..., neq, nc), b: (..., neq).  For ``reg`` -> 0 this is the minimum-norm least-squares
-    solution (both over- and underdetermined).  Solved through the augmented system
-    [[a I, A], [A^T, -(lambda/a) I]] [r/a; x] = [-b; 0] (condition ~ cond(A), not its square as
-    the normal equations), lambda = (reg |A|_F)^2.
-
-    Why a regularisation: in planar bending the contact normals of disks c and c+1 meet at
-    the centre of arc c+1, so the normals of three consecutive disks are concurrent and A is
-    exactly singular (the moment row a combination of the force rows) whenever two
-    consecutive arcs have equal curvature, e.g. a tendon-bent segment without gravity.  Near
-    there the exact contact magnitudes grow like 1/|k_c - k_c+1|.  The Tikhonov term caps
-    them smoothly at about |b| / (2 reg |A|_F); its effect is mapped by the stability study.
-    """
-    return -np.einsum("...ce,...e->...c", ls_operator(A, reg), b)
-
-
-def ls_operator(A, reg: float = 1e-3):
-    """X with x = -X b the solution of :func:`_min_norm_solve` for any b: (..., nc, neq).
-
-    Factorised once per configuration and reused by every friction iteration.
-    """
-    neq, nc = A.shape[-2], A.shape[-1]
-    eye = np.broadcast_to(np.eye(neq), A.shape[:-2] + (neq, neq))
-    n = neq + nc
-    K = np.zeros(A.shape[:-2] + (n, n), dtype=A.dtype)
-    Ar = np.real(A)
-    fro = np.sqrt(np.sum(Ar * Ar, axis=(-2, -1)))[..., None, None]
-    a = fro / np.sqrt(neq * nc)
-    lam = (reg * fro) ** 2
-    rhs = np.zeros(A.shape[:-2] + (n, neq), dtype=A.dtype)
-    if reg == 0 and nc > neq:
-        K[..., :nc, :nc] = a * np.eye(nc)
-        K[..., :nc, nc:] = np.swapaxes(A, -1, -2)
-        K[..., nc:, :nc] = A
-        rhs[..., nc:, :] = eye
-        return np.linalg.solve(K, rhs)[..., :nc, :]
-    K[..., :neq, :neq] = a * np.eye(neq)
-    K[..., :neq, neq:] = A
-    K[..., neq:, :neq] = np.swapaxes(A, -1, -2)
-    K[..., neq:, neq:] = -(lam / a) * np.eye(nc)
-    rhs[..., :neq, :] = eye
-    return np.linalg.solve(K, rhs)[..., neq:, :]
-
-
-_ls_operator = ls_operator  # the former private name
-
-
-def affine_contact_map(X, c_n, c_c, b_T0, T, *, friction: bool = True):
-    """(f_T, H) with the contact magnitudes f = f_T + H f_fr for friction magnitudes f_fr.
-
-    The rod equilibrium rhs of Eqs. (47)-(48) is b = b_T0 - T_end c_n - c_c^T f_fr with
-    T_end = T - sum f_fr (Eq. (41)) and f = -X b (:func:`ls_operator`), so
-    f_T = X (T c_n - b_T0) and H = X c_c^T - (X c_n) 1^T.  Shapes: X (..., nc, neq), c_n
-    (..., neq), c_c (..., nc, neq), b_T0 (neq,); T the base tension (N).  ``friction=False``
-    skips H (returned as ``None``: no friction to iterate on).
-    """
-    if X.ndim == 2:  # one lane: plain products
-        fT = X @ (T * c_n - b_T0)
-        if not friction:
-            return fT, None
-        return fT, X @ c_c.T - (X @ c_n)[:, None]
-    fT = (X @ (T * c_n - b_T0)[..., None])[..., 0]
-    if not friction:
-        return fT, None
-    gn = (X @ c_n[..., None])[..., 0]
-    H = X @ np.swapaxes(c_c, -1, -2) - gn[..., None]
-    return fT, H
-
-
-def friction_fixed_point(f0, step, musig, friction: Friction, history: list | None = None):
-    """The contact/friction iteration of Secs. 4.4-4.5 and 6.2: f <- step(mu sigma |f|).
-
-    ``f0`` (..., nc): the contact magnitudes without friction (T_end = T_base); ``step(f_fr)``
-    the magnitudes for friction magnitudes f_fr (``lambda ffr: fT + H @ ffr`` for the affine
-    map of :func:`affine_contact_map`); ``musig`` (..., nc) = mu sigma.  Runs
-    ``friction.iterations`` solves, or (``friction.tol``) until the largest change of the
-    magnitudes is below tol times the largest magnitude (at most ``friction.max_iterations``).
-    ``history`` (a list) receives the magnitudes after every solve.
-
-    Returns (f, f_fr, iterations, converged); f_fr is the friction that produced f, ``None``
-    when no friction acted (mu = 0 or a single solve).
-    """
-    tol = friction.tol
-    max_it = friction.iterations if tol is None else friction.max_iterations
-    mu = friction.mu
-    f = f0
-    ffr = None
-    converged = True
-    change = scale = 0.0
-    real = not np.iscomplexobj(f0)
-    it = 1
-    for it in range(1, max_it + 1):
-        f_new = f0 if ffr is None else step(ffr)
-        if tol is not None:
-            change = np.max(np.abs(np.real(f_new - (f if it > 1 else 0.0))))
-            scale = max(np.max(np.abs(np.real(f_new))), 1e-300)
-        f = f_new
-        if history is not None:
-            history.append(f)
-        if mu == 0:
-            break
-        if it == max_it:
-            if tol is not None:
-                converged = bool(change <= tol * scale)
-            break
-        if tol is not None and change <= tol * scale and it > 1:
-            break
-        ffr = musig * (np.abs(f) if real else _cabs(f))
-    return f, ffr, it, converged
-
-
-def _iterative_solve(A, b, reg: float = 1e-3):
-    """The paper's route: lsqnonlin-style least squares from zero with Jacobian Eq. (59).
-
-    Minimises the same objective as :func:`_min_norm_solve`: |A x + b|^2 + (reg |A|_F)^2 |x|^2,
-    the first block of the Jacobian being Eq. (59)'s columns [f_hat; p x f_hat].
-    """
-    from scipy.optimize import least_squares
-
-    A = np.real(A)
-    b = np.real(b)
-    out = np.empty(A.shape[:-2] + (A.shape[-1],))
-    for idx in np.ndindex(A.shape[:-2]):
-        Ai, bi = A[idx], b[idx]
-        nc = Ai.shape[1]
-        w = reg * np.sqrt(np.sum(Ai * Ai))
-        Jac = np.vstack([Ai, w * np.eye(nc)])
-        sol = least_squares(
-            lambda x: np.concatenate([Ai @ x + bi, w * x]),
-            np.zeros(nc),
-            jac=lambda x: Jac,
-            method="trf",
-            xtol=1e-15,
-            ftol=1e-15,
-            gtol=1e-15,
-        )
-        out[idx] = sol.x
-    return out
 
 
 def actuation_loads(

@@ -3,12 +3,14 @@
 The equations of motion M_wgt(q) q-ddot = V_wgt(q, q-dot) are :class:`VPDynamics`
 (:mod:`vp_model.dynamics.system`); their first-order form Eq. (58), X = [q; q-dot], is
 integrated by one of the solvers of :data:`INTEGRATORS`, a name -> solver registry in the way
-:func:`scipy.integrate.solve_ivp` keeps its ``METHODS``: the solve_ivp methods (RK45 is the
-analogue of the paper's ode45), and ``"newmark"``, the fixed-step implicit trapezoidal Newmark
-/ generalised-alpha solver of :mod:`vp_model.dynamics.integrators`.  Adding an integrator is one
-:func:`register_integrator` call.  Where the compiled planar kernel applies (constant tensions
-on a span), RK45 and Radau run scipy's own step algorithm compiled around it
-(:mod:`vp_model.kernels.ivp`) and "newmark" its loop compiled (:mod:`vp_model.kernels.newmark`).
+:func:`scipy.integrate.solve_ivp` keeps its ``METHODS``
+(:mod:`vp_model.dynamics.integrator_registry`): the solve_ivp methods (RK45 is the analogue of
+the paper's ode45), and ``"newmark"``, the fixed-step implicit trapezoidal Newmark /
+generalised-alpha solver of :mod:`vp_model.dynamics.integrators`.  Adding an integrator is one
+:func:`register_integrator` call.  The span drivers are :mod:`vp_model.dynamics.drivers`: where
+the compiled planar kernel applies (constant tensions on a span), RK45 and Radau run scipy's own
+step algorithm compiled around it (:mod:`vp_model.kernels.ivp`) and "newmark" its loop compiled
+(:mod:`vp_model.kernels.newmark`).
 
 Releasing the robot from straight excites all its planar modes (8.8 ... 900 Hz for the
 prototype) and the model has no damping, so an error-controlled method must resolve the
@@ -22,21 +24,23 @@ cut at their breakpoints.  The load is bound to the design once, at :func:`simul
 bound vectors.  Energy bookkeeping (kinetic, elastic, gravitational energy; friction and tension
 works): :mod:`vp_model.dynamics.energy`.
 
-``TensionInput``, ``VPDynamics``, ``DynamicResult``, ``SingularMassError`` and
-``NewtonConvergenceError`` are importable from here as before; they live in
-:mod:`vp_model.loadcase`, :mod:`vp_model.dynamics.system`, :mod:`vp_model.dynamics.result` and
-:mod:`vp_model.dynamics.integrators`.
-
-:func:`simulate` and the integrator registry it reads belong together (the registry is what
-``METHODS`` lists); the lazy imports keep scipy out of ``import vp_model.dynamics.simulation``.
+This module is :func:`simulate` itself: the start state (straight, the zero-actuation
+equilibrium or given), the output times and the spans between the tension breakpoints, the
+result.  ``TensionInput``, ``VPDynamics``, ``DynamicResult``, ``SingularMassError``,
+``NewtonConvergenceError``, the registry's names (``Integrator``, ``INTEGRATORS``,
+``register_integrator``, ``METHODS``, ``IMPLICIT``) and the drivers' ``RunSettings`` and
+``Span`` are importable from here as before; they live in :mod:`vp_model.loadcase`,
+:mod:`vp_model.dynamics.system`, :mod:`vp_model.dynamics.result`,
+:mod:`vp_model.dynamics.integrators`, :mod:`vp_model.dynamics.integrator_registry` and
+:mod:`vp_model.dynamics.drivers`.  The lazy imports keep scipy out of
+``import vp_model.dynamics.simulation``.
 """
 
 from __future__ import annotations
 
 import inspect
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,8 +50,15 @@ from ..loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bi
 from ..model import cached_model, is_planar
 from ..options import VPOptions
 from ..statics.solve import solve_static
+from .drivers import RunSettings
+from .drivers import Span as Span
 from .energy import energies
+from .integrator_registry import IMPLICIT, INTEGRATORS, METHODS, Integrator, register_integrator
 from .result import DynamicResult
+
+if TYPE_CHECKING:
+    from .integrators import NewtonConvergenceError
+    from .system import SingularMassError, VPDynamics
 
 # VPDynamics, SingularMassError (vp_model.dynamics.system), NewtonConvergenceError and the
 # integrators (vp_model.dynamics.integrators, scipy.integrate) are imported on first use: importing this
@@ -87,176 +98,6 @@ __all__ = [
 
 #: Initial states: released from straight, or from the zero-actuation equilibrium (Sec. 6.1).
 START_RULES = ("straight", "equilibrium")
-
-
-# --------------------------------------------------------------------------------------------
-# the integrator registry
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class RunSettings:
-    """The integrator settings of one :func:`simulate` call (see its parameters)."""
-
-    rtol: float
-    atol: float | np.ndarray
-    max_step: float
-    first_step: float | None
-    jac: bool
-    rho_inf: float
-    period_tol: float
-    newton_tol: float
-
-
-@dataclass
-class Span:
-    """What an integrator returns for one span [a, b] between tension breakpoints."""
-
-    #: States at the requested output times of the span (len, 2 n).
-    Y: np.ndarray
-    #: State at the end of the span.
-    X_end: np.ndarray
-    nfev: int
-    njev: int
-    nlu: int
-    steps: int
-    success: bool
-    message: str
-    #: Last time reached (b on success).
-    t_reached: float
-    #: Solver objects that report details (``details["integrator"]``).
-    solvers: list = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class Integrator:
-    """One entry of :data:`INTEGRATORS`.
-
-    ``run(system, (a, b), X, t_eval, settings) -> Span``; ``implicit`` says whether it takes
-    the Jacobian (``settings.jac``: the complex-step one of :meth:`VPDynamics.jac`);
-    ``fallback_jacobian`` names the Jacobian it uses otherwise; ``report(solvers)`` turns the
-    solvers of all spans into ``details["integrator"]`` (``None``: nothing to report).
-    """
-
-    name: str
-    run: Callable[..., Span]
-    implicit: bool = False
-    fallback_jacobian: str = "none"
-    report: Callable[[list], dict | None] = lambda solvers: None
-
-
-#: name -> :class:`Integrator`, in the order of the ``--method`` choices.
-INTEGRATORS: dict[str, Integrator] = {}
-
-
-def register_integrator(integrator: Integrator) -> Integrator:
-    """Add an integrator to :data:`INTEGRATORS` (a name may be registered once)."""
-    if integrator.name in INTEGRATORS:
-        raise ValueError(f"integrator {integrator.name!r} is already registered")
-    INTEGRATORS[integrator.name] = integrator
-    return integrator
-
-
-def _solve_ivp_run(method: str, implicit: bool):
-    def run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
-        a, b = span
-        if method in ("RK45", "Radau") and getattr(system, "kernel", None) is not None:
-            from ..kernels import ivp as kernels_ivp  # the same algorithm compiled with the planar kernel
-
-            if kernels_ivp.supported(system, span, s, method):
-                r = kernels_ivp.run(method, system, span, X, t_eval, s)
-                return Span(r.Y, r.X_end, r.nfev, r.njev, r.nlu, r.steps, r.success, r.message, r.t_reached)
-        kw = dict(rtol=s.rtol, atol=s.atol, dense_output=True, max_step=s.max_step)
-        if s.first_step is not None:
-            kw["first_step"] = s.first_step
-        if implicit and s.jac:
-            kw["jac"] = system.jac
-        from scipy.integrate import solve_ivp
-
-        sol = solve_ivp(system.rhs, span, X, method=method, **kw)
-        Y = np.empty((t_eval.size, X.size))
-        if sol.sol is not None and t_eval.size:
-            Y[:] = sol.sol(np.clip(t_eval, a, sol.t[-1])).T
-        return Span(
-            Y,
-            sol.y[:, -1],
-            sol.nfev,
-            sol.njev,
-            sol.nlu,
-            sol.t.size - 1,
-            bool(sol.success),
-            sol.message,
-            float(sol.t[-1]),
-        )
-
-    return run
-
-
-def _newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
-    """The fixed-step driver: same steps as solve_ivp(method=GeneralizedAlpha), less overhead."""
-    kw = dict(
-        rtol=s.rtol,
-        atol=s.atol,
-        max_step=s.max_step,
-        rho_inf=s.rho_inf,
-        period_tol=s.period_tol,
-        newton_tol=s.newton_tol,
-    )
-    if s.first_step is not None:
-        kw["first_step"] = s.first_step
-    if s.jac:
-        kw["jac"] = system.jac
-    from .integrators import integrate_fixed
-
-    kw.update(getattr(system, "newmark_options", {}))  # a system's own Newton settings
-    kernels_newmark = None
-    if getattr(system, "kernel", None) is not None:
-        from ..kernels import newmark as kernels_newmark
-
-    if kernels_newmark is not None and kernels_newmark.supported(system, span, s):  # the same loop, compiled
-        from .integrators import GeneralizedAlpha
-
-        solver = GeneralizedAlpha(system.rhs, span[0], X, span[1], **kw)
-        Y, sv, ts, ys = kernels_newmark.integrate_planar(solver, system, t_eval)
-    else:
-        Y, sv, ts, ys = integrate_fixed(system.rhs, span, X, t_eval, **kw)
-    return Span(
-        Y,
-        ys[-1],
-        sv.nfev,
-        sv.njev,
-        sv.nlu,
-        ts.size - 1,
-        True,
-        "fixed-step generalised-alpha: reached the end of the span",
-        float(span[1]),
-        [sv],
-    )
-
-
-def _newmark_report(solvers: list) -> dict | None:
-    if not solvers:
-        return None
-    info = dict(solvers[0].info)
-    info["segments"] = [
-        {"t0_s": float(sv.t_start), "step_s": sv.info["step_s"], "steps": sv.nsteps_planned} for sv in solvers
-    ]
-    info["newton_iterations"] = int(sum(sv.newton_iterations for sv in solvers))
-    info["jacobian_refreshes"] = int(sum(sv.jac_refreshes for sv in solvers))
-    info["step_halvings"] = int(sum(sv.halvings for sv in solvers))
-    info["inner_solve_failures"] = int(sum(getattr(sv, "inner_failures", 0) for sv in solvers))
-    return info
-
-
-for _name in ("RK45", "RK23", "DOP853"):
-    register_integrator(Integrator(_name, _solve_ivp_run(_name, False)))
-for _name in ("Radau", "BDF", "LSODA"):
-    register_integrator(Integrator(_name, _solve_ivp_run(_name, True), True, "finite differences (solve_ivp)"))
-register_integrator(Integrator("newmark", _newmark_run, True, "forward differences (integrator)", _newmark_report))
-del _name
-
-#: Methods accepted (the names of :data:`INTEGRATORS` when this module was imported).
-METHODS = tuple(INTEGRATORS)
-#: Methods that take the Jacobian.
-IMPLICIT = tuple(n for n, i in INTEGRATORS.items() if i.implicit)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,338 @@
+"""Massless, quasi-static rods condensed onto the core: the coupled contact's force on the core.
+
+The rods carry no mass (their weight is lumped onto the core frames, as in statics), so at
+every instant their coordinates (curvatures, span lengths) and the contact multipliers
+satisfy their own equilibrium and the compatibility for the core's current q: they are a
+function y(q) of the core, and what they do to the core is the condensed generalised force
+
+    Q_rods(q) = R_core(q, y(q)) + L E_c J_c q         (gravity off; R_core of :mod:`.system`)
+
+-- the tension, the rods' elasticity and the contact forces together, in place of the paper's
+actuation Eqs. (31)-(50) and the rods' lumped stiffness Eqs. (26)-(28).  :class:`CondensedRods`
+solves y(q) by Newton on the rod blocks with the core fixed (warm-started from the previous
+call) and returns Q_rods and its exact derivative, the Schur complement
+dQ/dq = K_cc - K_cy K_yy^-1 K_yc (+ L E_c J_c), so complex-step lanes q + i h e_k (the
+integrators' and the linearisation's Jacobians) get Q_rods(q_r) + i h (dQ/dq) e_k, exact to
+first order, as the complex step needs.  Real states: first-order predictor from the last
+solve and chord iterations, no Jacobian; complex-step lanes: Newton and the Schur complement.
+
+Friction (``Friction.mu > 0``): Eq. (45)'s regularised Coulomb law on the coupled
+multipliers, phi_c = mu |f_n,c| sat(d-dot_c / d_sat) at every hole, entering the rods' length
+rows as in the statics.  d-dot_c is the rate of Eq. (46)'s sliding displacement from the core
+rates (the concentric rods: sum over the spans beyond the hole of L_m (q-dot_m . r)); |f_n|,
+the multiplier's part normal to the rod, is made consistent with the rods' own solution by a
+fixed point (phi from |f_n|, the rods re-solved, until |f_n| changes by < 1e-9 relative).  The
+Jacobian carries d Q/d q-dot = (d Q/d phi)(d phi/d q-dot), d Q/d phi = -K_cy K_yy^-1
+dR_y/dphi; the dependence of |f_n| on q is left out of it (the modified Newton converges
+without it).
+
+Used by :class:`vp_model.coupled.dynamics.CoupledDynamics` (and importable from
+:mod:`vp_model.coupled.dynamics` as before).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..results import ConvergenceError
+from .statics import concentric_rods, contact_state, initial_guess
+from .system import CoupledSystem
+
+__all__ = ["CondensedRods"]
+
+
+class CondensedRods:
+    """q (core) -> generalised force of the quasi-static rods on the core, and its derivative."""
+
+    def __init__(self, sysm: CoupledSystem, tol: float = 1e-9, max_iterations: int = 30, friction=None):
+        self.sysm = sysm
+        #: vp_model.contact.Friction of the holes (mu, d_sat) or None: frictionless
+        self.friction = friction if friction is not None and friction.mu > 0 else None
+        if self.friction is not None:
+            self._friction_maps()
+        self.tol, self.max_iterations = tol, max_iterations
+        self.x = None
+        self._cache: dict = {}
+        self.stats = {"solves": 0, "newton_iterations": 0, "chord_solves": 0, "refreshed_chords": 0}
+        #: predict the rods' curvatures and span lengths by the change of the concentric map
+        #: (:func:`~vp_model.coupled.statics.concentric_rods`), the multipliers by dy/dq
+        self.concentric_predictor = True
+        #: chord iterations (fixed rod blocks) go on while each one multiplies the residual by
+        #: less than this: slow contraction is still cheaper than a fresh Jacobian
+        self.chord_rate = 0.99
+        self._tkey = None
+        self._rod_row = None
+        self._conc = (None, None)  # (q bytes, concentric rod primal values) of the last predictor
+        s = sysm
+        self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
+        self._zero_g = np.zeros(3)
+        self._stiff = np.repeat(s.core_stiff, s.nc)
+        self._tb = (None, None)  # (tension bytes, backbone tensions)
+
+    def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
+        """Chord iterations on the rod blocks with the last factorisation (real residuals only);
+        (x, converged)."""
+        s = self.sysm
+        blk, pad = s.blk, s.blk_pad
+        k = s.kernel() if s.planar else None
+        if k is not None:  # the same iteration, compiled (vp_model.kernels.coupled.chord_iterations)
+            if self._rod_row is None:
+                self._rod_row = np.zeros(s.n, dtype=bool)
+                self._rod_row[self.rows] = True
+            x, r, ok, _ = k.chord(
+                x,
+                tb,
+                np.ascontiguousarray(self._Kinv),
+                blk,
+                pad,
+                self._rod_row,
+                s.row_scale,
+                self.tol,
+                self.chord_rate,
+                max_iterations,
+                phi,
+            )
+            return x, r, ok
+        res_old = np.inf
+        for _ in range(max_iterations):
+            r = np.real(s.residual(x[None, :], tb, self._zero_g, phi)[0])
+            res = self._rows_norm(r)
+            if res <= self.tol:
+                return x, r, True
+            if not res < self.chord_rate * res_old:
+                return x, r, False
+            res_old = res
+            dy = -(self._Kinv @ np.where(pad, 0.0, r[blk])[..., None])[..., 0]
+            x = x.copy()
+            x[blk[~pad]] += dy[~pad]
+        return x, r, False
+
+    def solve(self, qf: np.ndarray, tensions: np.ndarray, derivative: bool = True, phi=None):
+        """(Q (n_core,), dQ/dq (n_core, n_core) or None) at real core unknowns ``qf`` (n_core,),
+        with the friction forces ``phi`` (R, e) N at the holes (None: frictionless).
+
+        Start: the previous rods moved by their sensitivity dy/dq (a first-order predictor), then
+        chord iterations with the previous rod-block factorisation; Newton with fresh Jacobians
+        (and backtracking) when those stall, and whenever the derivative is asked for."""
+        s = self.sysm
+        key = (qf.tobytes(), np.asarray(tensions, dtype=float).tobytes(), None if phi is None else phi.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None and (hit[1] is not None or not derivative):
+            if len(hit) == 3:
+                self._dQdphi = hit[2]
+            return hit[0], hit[1]
+        q = np.zeros((s.S, 2))
+        q[:, : s.nc] = qf.reshape(s.S, s.nc)
+        if self._tb[0] != key[1]:
+            self._tb = (key[1], s.backbone_tensions(tensions))
+        tb = self._tb[1]
+        blk, pad = s.blk, s.blk_pad
+        core = s.core_rows
+        stiff = self._stiff
+        ok = False
+        if self.x is not None:
+            x = self.x.copy()
+            x[core] = qf
+            if self._tkey == key[1]:
+                x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
+                if self.concentric_predictor:  # the rods' geometry moved with the core, exactly
+                    pr = s.rod_primal_rows
+                    new = concentric_rods(s, q)[pr]
+                    old = (
+                        self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
+                    )
+                    x[pr] = self.x[pr] + (new - old)
+                    self._conc = (qf.tobytes(), new)
+                x, r, ok = self._chord(x, qf, tb, phi=phi)
+                self.stats["chord_solves"] += 1
+        if not ok and not derivative and self.x is not None:
+            # the chord stalled: fresh rod blocks, and chord again (a Newton step and its chord
+            # continuation per Jacobian; no Jacobian at the end, none is asked for); if that
+            # fails too, the concentric start and damped Newton below
+            for _ in range(3):
+                _, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
+                self._set_blocks(J, qf, key[1], x)
+                x, r, ok = self._chord(x, qf, tb, phi=phi)
+                self.stats["refreshed_chords"] += 1
+                if ok:
+                    break
+        if ok:  # the latest rods and core: the next predictor starts here
+            self.x, self._q = x, qf.copy()
+        if ok and not derivative:
+            Q = r[core] + stiff * qf
+            self._remember(key, (Q, None))
+            return Q, None
+        if self.x is None:
+            x = initial_guess(s, q, tb, self._zero_g)  # rods concentric with the core
+        elif not ok and not (self._norm(x, tb, phi) < 1.0):  # chord far off: the concentric rods
+            x0 = initial_guess(s, q, tb, self._zero_g)
+            if self._norm(x0, tb, phi) < self._norm(x, tb, phi):
+                x = x0
+        it = 0
+        while True:
+            r, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
+            res = self._rows_norm(r)
+            if res <= self.tol:
+                break
+            if it >= self.max_iterations or not np.isfinite(res):
+                raise ConvergenceError(
+                    f"coupled rods: quasi-static rod solve failed after {it} Newton iterations "
+                    f"(residual {res:.3e} 1/m)",
+                    it,
+                    res,
+                )
+            rj = np.where(pad, 0.0, r[blk])
+            dy = -np.linalg.solve(s.rod_blocks(J), rj[..., None])[..., 0]
+            step = 1.0
+            for _ in range(30):
+                xt = x.copy()
+                xt[blk[~pad]] += step * dy[~pad]
+                if self._norm(xt, tb, phi) < res:
+                    break
+                step *= 0.5
+            x = xt
+            it += 1
+        self.stats["solves"] += 1
+        self.stats["newton_iterations"] += it
+        Kcj, Z = self._set_blocks(J, qf, key[1], x)
+        dQ = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z) + np.diag(stiff)
+        Q = r[core] + stiff * qf
+        if self.friction is not None:  # dQ/dphi = -K_cy K_yy^-1 dR_y/dphi
+            self._dQdphi = -np.einsum("rkb,rbe->kre", Kcj, self._Kinv @ self._Bphi)
+            self._remember(key, (Q, dQ, self._dQdphi))
+            return Q, dQ
+        self._remember(key, (Q, dQ))
+        return Q, dQ
+
+    def _set_blocks(self, J, qf, tkey, x):
+        """Keep K_yy^-1 and the predictor dy/dq of the Jacobian J at rods x, core qf; (K_cy, Z)."""
+        s = self.sysm
+        Kjc, Kcj = s.core_couplings(J)
+        self._Kinv = np.linalg.inv(s.rod_blocks(J))
+        Z = self._Kinv @ Kjc  # (R, nb, nk): -dy/dq
+        self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, tkey
+        return Kcj, Z
+
+    def _q_full(self):
+        s = self.sysm
+        q = np.zeros((s.S, 2))
+        q[:, : s.nc] = self._q.reshape(s.S, s.nc)
+        return q
+
+    def _remember(self, key, val):
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = val
+
+    def _rows_norm(self, r) -> float:
+        v = float(np.max(np.abs(r[self.rows]) / self.sysm.row_scale[self.rows]))
+        return v if np.isfinite(v) else np.inf
+
+    def _norm(self, x, tb, phi=None) -> float:
+        return self._rows_norm(np.real(self.sysm.residual(x[None, :], tb, self._zero_g, phi)[0]))
+
+    def __call__(self, xf, tensions, xdf=None):
+        """Q_rods for free core unknowns ``xf`` (..., n_core) and rates ``xdf`` (friction only),
+        real or complex-step lanes (the derivatives are formed only for complex lanes)."""
+        xf = np.asarray(xf)
+        flat = xf.reshape(-1, xf.shape[-1])
+        re = np.real(flat)
+        fric = self.friction is not None and xdf is not None
+        if fric:
+            vflat = np.broadcast_to(np.asarray(xdf), xf.shape).reshape(flat.shape)
+            vre = np.real(vflat)
+        cplx = (np.iscomplexobj(flat) and bool(np.any(np.imag(flat)))) or (
+            fric and np.iscomplexobj(vflat) and bool(np.any(np.imag(vflat)))
+        )
+        out = np.empty(flat.shape, dtype=np.result_type(xf, xdf if fric else xf, float))
+        same = np.all(re == re[:1]) and (not fric or np.all(vre == vre[:1]))
+        rows = [slice(None)] if same else [slice(k, k + 1) for k in range(flat.shape[0])]
+        for sl in rows:
+            q0 = np.ascontiguousarray(re[sl][0])
+            phi = dphi = None
+            if fric:
+                v0 = np.ascontiguousarray(vre[sl][0])
+                Q, dQ, phi, dphi = self._solve_with_friction(q0, v0, tensions, cplx)
+            else:
+                Q, dQ = self.solve(q0, tensions, derivative=cplx)
+            out[sl] = Q[None, :] + ((flat[sl] - q0[None, :]) @ dQ.T if cplx else 0.0)
+            if fric and cplx:  # d Q / d q-dot through the friction forces
+                dQv = np.einsum("krc,rcj->kj", self._dQdphi, dphi)
+                out[sl] += (vflat[sl] - v0[None, :]) @ dQv.T
+        return out.reshape(xf.shape)
+
+    # ------------------------------------------------------------------ friction
+    def _friction_maps(self) -> None:
+        """Dmat (R, e, n_core): sliding rates toward the base at the holes from the core rates
+        (the concentric rods: d-dot_c = sum over the spans beyond hole c of L_m (q-dot_m . r),
+        the rate of Eq. (46)); Bphi (R, nb, e): d R_y / d phi on the rod blocks."""
+        s = self.sysm
+        fr = s.frames
+        n, R, e = fr.subsegments, s.R, s.e_max
+        D = np.zeros((R, e, s.S, s.nc))
+        for b in range(R):
+            eb = int(s.end_disk[b])
+            for k in range(eb - 1):  # holes: disks before the end disk
+                for sp in range(k + 1, eb):
+                    for m in range(sp * n, (sp + 1) * n):
+                        D[b, k, m, :] = fr.lengths_m[m] * s.r_loc[b, : s.nc]
+        self._Dmat = D.reshape(R, e, s.S * s.nc)
+        B = np.zeros((R, s.blk.shape[1], e))
+        for b in range(R):
+            for k in range(int(s.end_disk[b])):
+                i = np.flatnonzero((s.blk[b] == s.len_idx[b, k]) & ~s.blk_pad[b])
+                B[b, i, :k] = 1.0  # length row of span k: + sum_{c < k} phi_c
+        self._Bphi = B
+        self._dQdphi = np.zeros((s.n_core, R, e))
+        self._xe = np.zeros(s.n + 1)  # x and the padding zero, for the index maps
+
+    def normal_forces(self, x) -> np.ndarray:
+        """|f_n| (R, e) N: the hole multipliers' parts normal to the rod (as the statics)."""
+        s = self.sysm
+        if not s.planar:
+            return contact_state(s, x, np.zeros(s.R), self._zero_g)["normal_n"]
+        xe = self._xe
+        xe[:-1] = x
+        beta = xe[s.curv_idx[..., 0]]
+        h = xe[s.len_idx][:, s.arc_span] / s.m
+        th = np.cumsum(beta * h, -1)[:, s.a_end]
+        mx, mz = xe[s.pt_idx[..., 0]], xe[s.pt_idx[..., 2]]
+        return np.where(s.pt_idx[..., 0] >= 0, np.abs(mx * np.cos(th) - mz * np.sin(th)), 0.0)
+
+    def _solve_with_friction(self, q0, v0, tensions, derivative, max_passes: int = 12):
+        """The rods at (q0, v0) with friction consistent with their own normal forces: phi from
+        |f_n| of the last solution, re-solved until |f_n| changes by less than 1e-9 of its
+        largest value (a fixed point: Newmark's Newton needs Q as a function of the state, not of
+        the evaluation history).  (Q, dQ, phi, d phi / d q-dot)."""
+        fn_prev = self.normal_forces(self.x) if self.x is not None else None  # what phi is built from
+        for _ in range(max_passes):
+            phi, dphi = self.friction_forces(v0, fn_prev)
+            Q, dQ = self.solve(q0, tensions, derivative=False, phi=phi)
+            fn = self.normal_forces(self.x)
+            if fn_prev is not None and np.max(np.abs(fn - fn_prev)) <= 1e-9 * max(float(np.max(fn)), 1e-12):
+                break
+            fn_prev = fn
+        else:
+            raise ConvergenceError(
+                f"coupled rods: friction forces not consistent with the normal forces after "
+                f"{max_passes} passes (change {np.max(np.abs(fn - fn_prev)):.3e} N)",
+                max_passes,
+                float(np.max(np.abs(fn - fn_prev))),
+            )
+        if derivative:
+            phi, dphi = self.friction_forces(v0, fn)
+            Q, dQ = self.solve(q0, tensions, derivative=True, phi=phi)
+        return Q, dQ, phi, dphi
+
+    def friction_forces(self, v0, fn=None):
+        """(phi (R, e) N, d phi / d q-dot (R, e, n_core)): mu |f_n| sat(d-dot / d_sat) of Eq. (45)
+        at the core rates ``v0``, |f_n| from the last rods solution (lagged by one evaluation;
+        at a converged step they agree)."""
+        f = self.friction
+        if fn is None:
+            fn = self.normal_forces(self.x) if self.x is not None else np.zeros(self._Dmat.shape[:2])
+        u = (self._Dmat @ v0) / f.d_sat_m_s
+        inside = np.abs(u) < 1.0
+        phi = f.mu * fn * np.clip(u, -1.0, 1.0)
+        dphi = (f.mu * fn * inside / f.d_sat_m_s)[..., None] * self._Dmat
+        return phi, dphi

@@ -44,6 +44,8 @@ __all__ = [
     "save",
     "check_figure",
     "FigureCheckError",
+    "place_labels",
+    "overlapping_texts",
 ]
 
 #: Okabe & Ito (2008) colour-blind-safe palette (black last: references).
@@ -222,3 +224,97 @@ def log_limits(values, pad: float = 1.5) -> tuple[float, float]:
     if math.isclose(lo, hi):
         lo, hi = lo / 10, hi * 10
     return lo, hi
+
+
+#: candidate label offsets (points) around a marker, with the alignment that keeps the text
+#: on that side: tried in this order, then at twice the distance
+_LABEL_OFFSETS = (
+    (5, 4, "left", "bottom"),
+    (5, -4, "left", "top"),
+    (-5, 4, "right", "bottom"),
+    (-5, -4, "right", "top"),
+    (0, 7, "center", "bottom"),
+    (0, -7, "center", "top"),
+    (8, 0, "left", "center"),
+    (-8, 0, "right", "center"),
+)
+
+
+def place_labels(ax, x, y, texts, *, fontsize: float = MIN_FONT_PT, color=None) -> list:
+    """Annotate the points (x, y) of ``ax`` with ``texts`` without overlaps: each label takes the
+    first of a ring of offsets (then a ring twice as far) where it neither overlaps a label already
+    placed nor a marker of ``ax`` and stays inside the axes; where none is free, the least
+    overlapping one.  Call it once the axes' limits are final (it draws the figure to measure).
+    The labels are left out of the layout (``in_layout=False``).  Returns the annotations."""
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    scale = fig.dpi / 72.0
+    obstacles = []
+    for line in ax.lines:
+        if line.get_marker() in (None, "", " ", "None", "none"):
+            continue
+        xy = np.asarray(line.get_xydata(), dtype=float)
+        if not xy.size:
+            continue
+        disp = line.get_transform().transform(xy)
+        r = 0.5 * line.get_markersize() * scale
+        for px, py in disp[np.all(np.isfinite(disp), axis=1)]:
+            obstacles.append((px - r, py - r, px + r, py + r))
+    axbox = ax.get_window_extent(renderer)
+    placed, out = [], []
+
+    def overlap(b, o):
+        w = min(b[2], o[2]) - max(b[0], o[0])
+        h = min(b[3], o[3]) - max(b[1], o[1])
+        return w * h if w > 0 and h > 0 else 0.0
+
+    for xi, yi, text in zip(x, y, texts):
+        if not (np.isfinite(xi) and np.isfinite(yi)):
+            continue
+        ann = ax.annotate(
+            str(text), (xi, yi), xytext=(0, 0), textcoords="offset points", fontsize=fontsize, color=color
+        )
+        ann.set_in_layout(False)
+        best = None
+        for k in (1.0, 2.0):
+            for dx, dy, ha, va in _LABEL_OFFSETS:
+                ann.xyann = (dx * k, dy * k)
+                ann.set_ha(ha)
+                ann.set_va(va)
+                bb = ann.get_window_extent(renderer)
+                b = (bb.x0, bb.y0, bb.x1, bb.y1)
+                cost = sum(overlap(b, o) for o in placed) + sum(overlap(b, o) for o in obstacles)
+                outside = (b[2] - b[0]) * (b[3] - b[1]) - overlap(b, (axbox.x0, axbox.y0, axbox.x1, axbox.y1))
+                cost += 10.0 * max(outside, 0.0)
+                if best is None or cost < best[0] - 1e-9:
+                    best = (cost, dx * k, dy * k, ha, va, b)
+                if cost == 0.0:
+                    break
+            if best[0] == 0.0:
+                break
+        _, dx, dy, ha, va, b = best
+        ann.xyann = (dx, dy)
+        ann.set_ha(ha)
+        ann.set_va(va)
+        placed.append(b)
+        out.append(ann)
+    return out
+
+
+def overlapping_texts(texts, renderer=None) -> list[tuple[str, str]]:
+    """Pairs of the given text artists whose drawn boxes overlap (for the figure tests)."""
+    texts = [t for t in texts if t.get_visible() and str(t.get_text()).strip()]
+    if not texts:
+        return []
+    fig = texts[0].figure
+    if renderer is None:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in texts]
+    pairs = []
+    for i in range(len(texts)):
+        for j in range(i + 1, len(texts)):
+            if boxes[i].overlaps(boxes[j]):
+                pairs.append((texts[i].get_text(), texts[j].get_text()))
+    return pairs

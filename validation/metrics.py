@@ -24,6 +24,8 @@ import numpy as np
 
 __all__ = [
     "median_timed",
+    "warm_timed",
+    "machine_description",
     "position_errors",
     "PositionErrors",
     "paper_percent",
@@ -255,3 +257,37 @@ def median_timed(fn, repeats: int, budget_s: float | None = None):
         if budget_s is not None and sum(times) >= budget_s:
             break
     return out, statistics.median(times), times
+
+
+def warm_timed(fn, repeats: int, budget_s: float | None = None):
+    """A warm timing: one untimed-for-the-median warm-up call of ``fn`` (numba compilation or
+    cache loading, first-touch allocations, mesh loading), then :func:`median_timed` over
+    ``repeats`` further calls.  Returns (last result, median warm time in s, warm times in s,
+    first call's time in s): the first call's time is reported separately, never mixed into the
+    median, so that a Pareto chart compares solves and not compilers.  ``budget_s`` bounds the
+    warm repeats only (at least one warm call is made)."""
+    import time
+
+    t0 = time.perf_counter()
+    fn()
+    first = time.perf_counter() - t0
+    out, med, times = median_timed(fn, repeats, budget_s)
+    return out, med, times, first
+
+
+def machine_description() -> str:
+    """One line naming the machine timings were taken on: CPU model, logical cores, OS."""
+    import os
+    import platform
+
+    cpu = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    cpu = " ".join((cpu or platform.processor() or platform.machine() or "unknown CPU").split())
+    return f"{cpu}, {os.cpu_count() or '?'} logical cores, {platform.system() or '?'}"

@@ -14,8 +14,10 @@ Families (h = the discretisation length):
   when :mod:`fea_reference.solid` exists).
 
 f1..f3 are the first three bending modes in the gravity plane (x0-z0: what the paper's
-FFT of the disks' x displacements sees).  Each point also times its solves (median of
-repeats in the same run), which the speed study reuses.
+FFT of the disks' x displacements sees).  Each point also times its solves warm
+(:func:`~validation.metrics.warm_timed`: one warm-up call first, then the median of repeats in
+the same run), which the speed study reuses; the warm-up call's time (numba compilation or
+cache loading, mesh loading) is recorded separately as ``first_call_*_s``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import math
 import numpy as np
 
 from validation.cases import STATIC_CASES
-from validation.metrics import fit_convergence, median_timed
+from validation.metrics import fit_convergence, machine_description, median_timed, warm_timed
 
 from . import Context, StudyResult
 from .data import ConvergenceData
@@ -39,6 +41,11 @@ SOLID_N_TIMES_H_M = 0.036
 #: tension cases tracked by the VP refinement
 TENSION_CASES = ("rod11-10N", "rod22-10N", "rod11-30N")
 QUANTITIES = ("f1_hz", "f2_hz", "f3_hz", "tip_sag_mm")
+
+#: version of a point's record (part of its cache key): 2 = warm times (a warm-up call outside the
+#: timing) plus the first call's time in ``first_call_static_s`` / ``first_call_modes_s`` and the
+#: timing machine; version-1 records (cold first calls inside the median) are not reused
+POINT_VERSION = 2
 
 
 def levels(ctx: Context, family: str) -> list:
@@ -60,7 +67,10 @@ TIMING_BUDGET_S = 2.0
 
 
 def repeats(ctx: Context) -> int:
-    return 2 if ctx.quick else 5
+    """Warm timed calls per solve (after the warm-up; :data:`TIMING_BUDGET_S` stops earlier):
+    five in both runs, so that the median survives two calls disturbed by a loaded machine
+    (a median of two is their mean)."""
+    return 5
 
 
 def bending_x(modal, k: int = 3) -> list[float]:
@@ -94,10 +104,10 @@ def _point(p: dict, design, reps: int) -> dict:
     out: dict = {"family": fam, "level": lev}
     if fam.startswith("vp"):
         lump = _vp_lumping(fam)
-        st, ts, _ = median_timed(
+        st, ts, _, fs = warm_timed(
             lambda: vp.solve_static(design, zero, contact="paper", subsegments=lev, lumping=lump), reps, TIMING_BUDGET_S
         )
-        md, tm, _ = median_timed(
+        md, tm, _, fm = warm_timed(
             lambda: vp.solve_modes(design, zero, 8, contact="paper", subsegments=lev, lumping=lump),
             reps,
             TIMING_BUDGET_S,
@@ -111,7 +121,7 @@ def _point(p: dict, design, reps: int) -> dict:
 
             for name in TENSION_CASES:
                 case = STATIC_CASES[name]
-                r, tt, _ = median_timed(
+                r, tt, _, ft = warm_timed(
                     lambda: vp.solve_static(
                         design,
                         case.load,
@@ -127,14 +137,15 @@ def _point(p: dict, design, reps: int) -> dict:
                     "converged": r.converged,
                     "disk_positions_m": r.disk_positions_m,
                     "wall_time_s": tt,
+                    "first_call_s": ft,
                     "dofs": r.dofs,
                 }
     elif fam.startswith("beam"):
         rods = fam.split("-", 1)[1]
-        st, ts, _ = median_timed(
+        st, ts, _, fs = warm_timed(
             lambda: beam.solve_static(design, zero, rods=rods, elements_per_spacing=lev), reps, TIMING_BUDGET_S
         )
-        md, tm, _ = median_timed(
+        md, tm, _, fm = warm_timed(
             lambda: beam.solve_modes(design, zero, 10, rods=rods, elements_per_spacing=lev), reps, TIMING_BUDGET_S
         )
         out["h_m"] = spacing_m(design) / lev
@@ -144,6 +155,10 @@ def _point(p: dict, design, reps: int) -> dict:
         )
         from fea_reference.solid import reuse_assembly
 
+        # warm-up: one static solve outside the shared assembly (mesh generation or loading, first
+        # calls); its time is the solid's first call, the modes share its mesh and code paths
+        _, fs, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
+        fm = math.nan
         with reuse_assembly():  # one K, M for both solves; the modes' time still counts the assembly
             st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
             md, tm, _ = median_timed(lambda: solid.solve_modes(design, zero, 6, mesh=mesh), 1)
@@ -169,7 +184,11 @@ def _point(p: dict, design, reps: int) -> dict:
             "dofs_modes": md.dofs,
             "time_static_s": ts,
             "time_modes_s": tm,
+            "first_call_static_s": fs,
+            "first_call_modes_s": fm,
             "repeats": reps,
+            "timing": "warm",
+            "machine": machine_description(),
         }
     )
     return out
@@ -214,7 +233,11 @@ def run(ctx: Context) -> StudyResult:
     elif not avail["solid"].startswith("available"):
         res.skipped.append(f"solid refinement: {avail['solid']}")
     reps = repeats(ctx)
-    pts = [{"family": f, "level": lev, "repeats": reps} for f in families(ctx) for lev in levels(ctx, f)]
+    pts = [
+        {"v": POINT_VERSION, "family": f, "level": lev, "repeats": reps}
+        for f in families(ctx)
+        for lev in levels(ctx, f)
+    ]
     # timed points (medians of repeats): never in the worker pool, so no parallel load distorts them
     rows = ctx.grid(NAME, pts, lambda p: _point(p, ctx.design, reps), desc="convergence", serial=True)
     points, fits = [], []
@@ -236,6 +259,10 @@ def run(ctx: Context) -> StudyResult:
                 "tip_sag_mm": r["tip_sag_mm"],
                 "time_modes_s": r["time_modes_s"],
                 "time_static_s": r["time_static_s"],
+                "first_call_modes_s": r.get("first_call_modes_s", math.nan),
+                "first_call_static_s": r.get("first_call_static_s", math.nan),
+                "repeats": r.get("repeats"),
+                "machine": r.get("machine", ""),
             }
         )
     limits: dict = {}

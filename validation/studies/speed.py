@@ -1,8 +1,9 @@
 """Study 3: speed versus accuracy, with the Pareto front.
 
 Every model and discretisation of the convergence study is a point (median wall time of
-repeated solves measured in one run of that point, error against the best converged
-reference).  The reference is the solid model's Richardson limit when the solid
+repeated warm solves measured in one run of that point, after one warm-up call whose time --
+numba compilation or cache loading, mesh loading -- is its own column ``first_call_s``; error
+against the best converged reference).  The reference is the solid model's Richardson limit when the solid
 refinement ran, else the beam model's converged ``sliding`` answer (the FE model with
 the VP's rod assumption).  Errors below 1e-10 % are plotted at that floor.
 """
@@ -60,6 +61,7 @@ def actuated_pareto(act) -> list[dict]:
                 "scenes": len(rs),
                 "failures": fails,
                 "wall_time_s": float(np.median(times)),
+                "timing": "median over the scenes of one solve each (no warm-up: first calls included)",
                 "error_pct": e,
                 "error_pct_plotted": max(e, ERROR_FLOOR_PCT),
             }
@@ -84,6 +86,9 @@ def run(ctx: Context) -> StudyResult:
                     "level": p["level"],
                     "dofs": p["dofs"],
                     "wall_time_s": p[cost],
+                    "first_call_s": p.get(cost.replace("time_", "first_call_", 1), float("nan")),
+                    "repeats": p.get("repeats"),
+                    "machine": p.get("machine", ""),
                     q: p[q],
                     "error_pct": err,
                     "error_pct_plotted": max(err, ERROR_FLOOR_PCT),
@@ -108,8 +113,9 @@ def run(ctx: Context) -> StudyResult:
         )
     res.notes.append(
         f"Reference: {ref_name}: f1 = {ref['f1_hz']:.6g} Hz, tip sag = {ref['tip_sag_mm']:.6g} mm. "
-        "Times are medians of repeated solves measured within one run of each point; a cached point "
-        "keeps the times of the run that computed it."
+        "Times are warm: one warm-up call first (its time, numba compilation or cache loading and mesh "
+        "loading, is the column first_call_s), then the median of repeated solves measured within one run "
+        "of each point, serially; a cached point keeps the times (and the machine) of the run that computed it."
     )
     if conv.skipped:
         res.skipped.extend(conv.skipped)

@@ -1,0 +1,225 @@
+"""Figures of the convergence, speed and discrepancy studies (issue 26), from small hand-built
+tables with the keys the studies produce (no study is run), plus the warm timing they rely on."""
+
+import math
+
+import numpy as np
+import pytest
+
+from validation import figstyle, plots
+from validation.studies import StudyResult
+from validation.studies.data import ConvergenceData
+from validation.studies.speed import ERROR_FLOOR_PCT
+
+
+def _conv():
+    pts, fits, limits = [], [], {}
+    table = {
+        "vp": ([16, 32, 64], [9.202, 9.2071, 9.2083], 9.20875, "asymptotic", 2.01),
+        "vp-paper": ([16, 32, 64], [8.8357, 8.8150, 8.8098], 8.80814, "asymptotic", 2.01),
+        "beam-sliding": ([120, 384, 912], [9.198975, 9.1989724, 9.1989719], 9.1989719, "round-off", math.nan),
+    }
+    for fam, (dofs, f1, lim, status, order) in table.items():
+        for lev, d, f in zip((1, 2, 4), dofs, f1):
+            pts.append(
+                {
+                    "family": fam,
+                    "level": lev,
+                    "h_mm": 30 / lev,
+                    "dofs": d,
+                    "f1_hz": f,
+                    "f2_hz": math.nan,
+                    "f3_hz": math.nan,
+                    "tip_sag_mm": 4.39,
+                    "time_modes_s": 0.001 * d,
+                    "time_static_s": 0.001 * d,
+                    "first_call_modes_s": 0.5,
+                    "first_call_static_s": 0.5,
+                    "repeats": 5,
+                    "machine": "test CPU, 2 logical cores, Linux",
+                }
+            )
+        limits[fam] = {"f1_hz": lim, "tip_sag_mm": 4.39}
+        fits.append(
+            {
+                "family": fam,
+                "quantity": "f1_hz",
+                "order": order,
+                "limit": lim,
+                "finest": f1[-1],
+                "finest_error": abs(f1[-1] - lim) / lim,
+                "status": status,
+                "slope": math.nan,
+            }
+        )
+        fits.append(
+            {
+                "family": fam,
+                "quantity": "tip_sag_mm",
+                "order": math.nan,
+                "limit": 4.39,
+                "finest": 4.39,
+                "finest_error": 0.0,
+                "status": "round-off",
+                "slope": math.nan,
+            }
+        )
+    r = StudyResult("convergence", "fixture")
+    r.tables["points"], r.tables["fits"] = pts, fits
+    r.data = ConvergenceData(limits=limits, raw=[])
+    return r
+
+
+def _legend_texts(fig):
+    return [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+
+
+def test_convergence_two_panels_shared_reference_and_own_limit():
+    fig, axes = plots.convergence(_conv(), "f1_hz")
+    labels = figstyle.check_figure(fig)
+    assert len(axes) == 2
+    assert "f1_hz" not in " ".join(labels)  # quantity names, not code names
+    a, b = axes
+    ta, tb = (" ".join(ax.get_title(loc="left").split()) for ax in axes)
+    assert "beam-sliding (converged)" in ta and "9.19897" in ta
+    assert "own Richardson limit" in tb
+    for ax in axes:
+        assert ax.get_yscale() == "log" and ax.get_xscale() == "log"
+        for line in ax.lines:
+            y = np.asarray(line.get_ydata(), float)
+            assert np.all(y > 0)
+    # panel (a) shows the gap between the models: vp-paper ~4 % off the shared reference, vp ~0.1 %
+    ya = {ln.get_label().split(":")[0]: np.asarray(ln.get_ydata()) for ln in a.lines}
+    assert ya["vp-paper"].min() > 3.0 and ya["vp"].max() < 0.2
+    # the beam's finest level equals its own limit (error exactly 0): named in a note, not drawn
+    notes = " ".join(t.get_text() for t in b.texts)
+    assert "beam-sliding 4" in notes
+    names = _legend_texts(fig)
+    assert len(names) == len(set(names)) == 3
+    assert any("(the reference)" in n for n in names)
+
+
+def _pareto_rows(conv, q="f1_hz", cost="time_modes_s"):
+    ref = conv.data.limits["beam-sliding"][q]
+    rows = []
+    for p in conv.tables["points"]:
+        err = abs(p[q] - ref) / abs(ref) * 100.0
+        rows.append(
+            {
+                "model": p["family"],
+                "level": p["level"],
+                "dofs": p["dofs"],
+                "wall_time_s": p[cost],
+                "first_call_s": p["first_call_modes_s"],
+                "repeats": p["repeats"],
+                "machine": p["machine"],
+                q: p[q],
+                "error_pct": err,
+                "error_pct_plotted": max(err, ERROR_FLOOR_PCT),
+                "pareto": False,
+            }
+        )
+    for r in rows:
+        r["pareto"] = r["model"] == "beam-sliding" or r["level"] == 1
+    return rows
+
+
+def test_pareto_warm_times_caption_zero_error_on_axis_and_no_label_overlaps(tmp_path):
+    rows = _pareto_rows(_conv())
+    fig, ax = plots.pareto(rows, "f1_hz", "beam-sliding (converged)")
+    figstyle.check_figure(fig)
+    caption = fig._supxlabel.get_text()
+    assert "warm median of up to 5" in caption and "first_call_s" in caption and "test CPU" in caption
+    assert "warm solve" in ax.get_xlabel()
+    # the reference's own finest level has error 0: drawn on the axis with its own entry, not at a floor
+    zero = [ln for ln in ax.lines if ln.get_label().startswith("error 0")]
+    assert len(zero) == 1 and len(zero[0].get_xdata()) == 1
+    for ln in ax.lines:
+        if ln not in zero:
+            y = np.asarray(ln.get_ydata(), float)
+            assert np.all(y > ERROR_FLOOR_PCT)
+    names = _legend_texts(fig)
+    assert len(names) == len(set(names))
+    assert not figstyle.overlapping_texts(ax.texts)
+    plots.save(fig, tmp_path / "pareto.png")
+    assert (tmp_path / "pareto.png").stat().st_size > 0
+
+
+def test_pareto_long_labels_become_a_numbered_key():
+    rows = [
+        {
+            "model": "vp",
+            "level": f"VP variant number {i}, n=1",
+            "wall_time_s": 0.001 * (i + 1),
+            "error_pct": 10.0 / (i + 1),
+            "pareto": True,
+            "failures": int(i == 0),
+            "timing": "one solve per scene",
+        }
+        for i in range(4)
+    ]
+    fig, ax = plots.pareto(rows, "actuated tip, worst case", "rods, free holes")
+    figstyle.check_figure(fig)
+    assert sorted(t.get_text() for t in ax.texts) == ["1", "2", "3", "4"]
+    cap = fig._supxlabel.get_text()
+    assert "1: vp, VP variant number 0" in cap and "one solve per scene" in cap
+    assert "actuated scenes" in ax.get_title() and "warm" not in ax.get_xlabel()
+    assert not figstyle.overlapping_texts(ax.texts)
+
+
+def _waterfall_rows():
+    steps = [("published VP answer (Sec. 6.5, FFT)", 7.81), ("VP as the paper built it", 8.20)]
+    steps += [("eigenvalue instead of the FFT", 8.22), ("masses from geometry", 9.20), ("not computed step", math.nan)]
+    steps += [("shear and rotary inertia (Timoshenko)", 9.19992)]
+    rows, prev = [], 7.81
+    for i, (a, v) in enumerate(steps):
+        d = 0.0 if i == 0 else (v - prev if v == v else math.nan)
+        rows.append({"step": i, "assumption": a, "f1_hz": v, "change_hz": d})
+        prev = v if v == v else prev
+    rows.append({"step": len(steps), "assumption": "remaining to the published COMSOL 9.76 Hz", "f1_hz": 9.76})
+    rows[-1]["change_hz"] = 9.76 - prev
+    return rows
+
+
+def test_waterfall_colours_cut_axis_and_label_size():
+    fig, ax = plots.waterfall(_waterfall_rows())
+    figstyle.check_figure(fig)
+    bars = ax.patches
+    start, remainder = bars[0], bars[-1]
+    assert start.get_facecolor() != remainder.get_facecolor()
+    assert start.get_x() == 0.0  # the published VP bar is absolute, from 0 Hz
+    lo, _ = ax.get_xlim()
+    assert 0 < lo < 7.81
+    assert f"{lo:.1f} Hz" in fig._supxlabel.get_text() and "cut" in fig._supxlabel.get_text()
+    assert all(t.get_fontsize() >= 8 for t in ax.get_yticklabels())
+    assert len(ax.get_yticklabels()) == len(_waterfall_rows())
+    assert any("not computed" in t.get_text() for t in ax.texts)
+    for p in bars:
+        assert np.isfinite(p.get_width()) and np.isfinite(p.get_x())
+    names = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert len(names) == len(set(names)) == 5
+
+
+def test_warm_timed_keeps_the_first_call_out_of_the_median(monkeypatch):
+    import time
+
+    from validation.metrics import machine_description, warm_timed
+
+    clock = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: clock[0])
+    cost = iter([5.0, 0.01, 0.02, 0.01])
+
+    def call():
+        clock[0] += next(cost)
+        return clock[0]
+
+    out, med, times, first = warm_timed(call, 3)
+    assert first == pytest.approx(5.0) and med == pytest.approx(0.01) and len(times) == 3
+    assert out == pytest.approx(5.04)
+    assert "logical cores" in machine_description()
+
+
+def test_convergence_points_are_versioned_for_the_cache():
+    from validation.studies import convergence
+
+    assert convergence.POINT_VERSION >= 2

@@ -51,7 +51,7 @@ __all__ = [
 #: Okabe & Ito (2008) colour-blind-safe palette (black last: references).
 PALETTE = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000")
 #: Marker cycle (filled, then hollow shapes stay distinct in greyscale too).
-MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+MARKERS = ("o", "s", "^", "D", "v", "P", "h", "*")  # "X" is kept for failed points
 #: Line-style cycle, combined with the palette for more series than colours.
 LINESTYLES = ("-", "--", ":", "-.")
 #: Saved resolution (dots per inch).
@@ -110,7 +110,7 @@ def series(i: int) -> dict:
     n = len(PALETTE) - 1  # black is kept for references
     return {
         "color": PALETTE[i % n],
-        "marker": MARKERS[(i // n + i) % len(MARKERS)],
+        "marker": MARKERS[(i + 3 * (i // n)) % len(MARKERS)],
         "linestyle": LINESTYLES[(i // n) % len(LINESTYLES)],
     }
 

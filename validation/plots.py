@@ -52,11 +52,8 @@ def _axes(ax, figsize=(6.4, 4.2)):
 
 
 def save(fig, path) -> str:
-    import matplotlib.pyplot as plt
-
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    """Save at the suite's resolution (:func:`validation.figstyle.save`)."""
+    return figstyle.save(fig, path)
 
 
 def _style_axes(ax, figsize=(6.4, 4.2)):
@@ -677,11 +674,12 @@ def curvatures(t, beta, ax=None, title: str = "beta curvatures"):
     fig, ax = _axes(ax)
     beta = np.asarray(beta)
     for i in range(beta.shape[1]):
-        ax.plot(t, beta[:, i], lw=0.9, label=f"beta_{i + 1}")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("beta (1/m)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=6, ncol=2)
+        st = figstyle.series(i)
+        ax.plot(t, beta[:, i], lw=0.9, color=st["color"], linestyle=st["linestyle"], label=f"beta_{i + 1}")
+    ax.set_xlabel(figstyle.label("time t", "s"))
+    ax.set_ylabel(figstyle.label("curvature beta", "1/m"))
+    ax.set_title(title)
+    ax.legend(ncol=2)
     return fig, ax
 
 

@@ -45,14 +45,18 @@ def _no_work(monkeypatch, keep: tuple = ()) -> list:
 
     for meth in sorted({"solve_static", "solve_modes", "simulate"} - set(keep)):
         monkeypatch.setattr(ModelSpec, meth, never(f"ModelSpec.{meth}", getattr(ModelSpec, meth)))
-    for target in (
+    targets = (
         "vp_model.dynamics.simulation.simulate",
         "meshes.cache.get_mesh",
         "validation.cli.execution.make_runner",
         "validation.cli.validate.make_runner",
-    ):
-        module, name = target.rsplit(".", 1)
-        monkeypatch.setattr(target, never(target, getattr(importlib.import_module(module), name)))
+    )
+    # import every module first: a module imported while another is patched would bind the
+    # stand-in for good (``from .execution import make_runner``), and monkeypatch would
+    # "restore" that stand-in afterwards, failing later tests
+    reals = {t: getattr(importlib.import_module(t.rsplit(".", 1)[0]), t.rsplit(".", 1)[1]) for t in targets}
+    for target in targets:
+        monkeypatch.setattr(target, never(target, reals[target]))
     return calls
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from vp_model.results import to_strict_json
 
 from .execution.cache import default_cache_dir
+from .report_captions import anchor, figure_info
 from .report_figures import study_figures
 from .report_tables import html_table, md_table, write_table
 from .studies import STUDIES, Context, StudyResult, run_study
@@ -114,11 +115,9 @@ def build_report(
     figures: dict[str, list[str]] = {}
     tables: list[str] = []
     fig_notes: dict[str, list[str]] = {}
-    it = names
-    if progress is not None:
-        it = progress(names, desc="studies", total=len(names))
+    # progress: one bar per study (run_study's), no bar over the studies around them
     try:
-        for n in it:
+        for n in names:
             res = ctx.results.get(n) or run_study(n, ctx)
             t0 = time.perf_counter()
             fig_notes[n] = []
@@ -150,9 +149,12 @@ def build_report(
         "report": str(out / "report.md"),
         "report_html": str(out / "report.html"),
         "figures": [f for n in names for f in figures[n]],
+        # title, caption and HTML id of every figure, in report order (the gallery's source)
+        "figure_info": [dict(figure_info(f), study=n) for n in names for f in figures[n]],
         "tables": tables,
         "studies": {
             r.name: {
+                "title": r.title,
                 "wall_time_s": r.wall_time_s,
                 "points_computed": r.points_computed,
                 "points_cached": r.points_cached,
@@ -201,7 +203,8 @@ def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -
         lines += [f"- {n}" for n in r.notes + fig_notes.get(r.name, [])]
         lines += [f"- **not computed**: {s}" for s in r.skipped]
         for f in figures.get(r.name, []):
-            lines += ["", f"![{Path(f).stem}]({os.path.relpath(f, out)})"]
+            fi = figure_info(f)
+            lines += ["", f"![{fi['title']}]({os.path.relpath(f, out)})", "", f"_{fi['title']}._ {fi['caption']}"]
         for t, rows in r.tables.items():
             lines += ["", f"### {t}", "", f"CSV: `tables/{r.name}_{t}.csv`", "", md_table(rows)]
     return "\n".join(lines) + "\n"
@@ -212,7 +215,7 @@ def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
         "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;font-size:14px}"
         "table{border-collapse:collapse;font-size:11px;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 5px}"
         "th{background:#eee}tr.bad td{background:#fde}img{max-width:100%;border:1px solid #ddd;margin:4px 0}"
-        "h2{border-bottom:2px solid #446;margin-top:2em}"
+        "h2{border-bottom:2px solid #446;margin-top:2em}figure{margin:1em 0}figcaption{font-size:13px;color:#333}"
     )
     h = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Validation report</title><style>{css}</style>"
@@ -220,6 +223,18 @@ def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
     ]
     h += [f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in _header(env, avail, quick, wall)]
     h.append("</ul>")
+    # contents: every study section, then its figures (internal links, checked by tests/test_report_browser.py)
+    h.append("<nav><b>Contents</b><ul>")
+    for r in results:
+        figs = "".join(
+            f"<li><a href='#{fi['id']}'>{html.escape(fi['title'])}</a></li>"
+            for fi in map(figure_info, figures.get(r.name, []))
+        )
+        h.append(
+            f"<li><a href='#study-{anchor(r.name)}'>{html.escape(r.title)}</a>" + (f"<ul>{figs}</ul>" if figs else "")
+        )
+        h.append("</li>")
+    h.append("</ul></nav>")
     h.append(
         html_table(
             [
@@ -234,15 +249,25 @@ def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
         )
     )
     for r in results:
-        h.append(f"<h2>{html.escape(r.title)}</h2><ul>")
+        h.append(f"<h2 id='study-{anchor(r.name)}' data-study='{html.escape(r.name)}'>{html.escape(r.title)}</h2><ul>")
         h += [f"<li>{html.escape(n)}</li>" for n in r.notes + fig_notes.get(r.name, [])]
         h += [f"<li><b>not computed</b>: {html.escape(s)}</li>" for s in r.skipped]
         h.append("</ul>")
         for f in figures.get(r.name, []):
+            fi = figure_info(f)
             b64 = base64.b64encode(Path(f).read_bytes()).decode()
-            h.append(f"<img alt='{html.escape(Path(f).stem)}' src='data:image/png;base64,{b64}'/>")
+            h.append(
+                f"<figure id='{fi['id']}' data-file='{html.escape(fi['name'])}'>"
+                f"<img alt='{html.escape(fi['title'])}' src='data:image/png;base64,{b64}'/>"
+                f"<figcaption><b>{html.escape(fi['title'])}.</b> {html.escape(fi['caption'])}</figcaption></figure>"
+            )
         for t, rows in r.tables.items():
-            h.append(f"<h3>{html.escape(t)}</h3>")
+            base = f"tables/{r.name}_{t}"
+            h.append(f"<h3 id='table-{anchor(r.name + '_' + t)}'>{html.escape(t)}</h3>")
+            h.append(
+                f"<p>CSV: <a href='{html.escape(base)}.csv'>{html.escape(base)}.csv</a>, JSON: "
+                f"<a href='{html.escape(base)}.json'>{html.escape(base)}.json</a></p>"
+            )
             h.append(html_table(rows))
     h.append("</body></html>")
     return "\n".join(h)

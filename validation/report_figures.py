@@ -16,15 +16,18 @@ __all__ = ["study_figures"]
 
 def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
     """The figure files of study ``name``, drawn into ``figdir``; a failed render goes to ``notes``."""
-    from . import plots
+    from . import figstyle, plots
 
     out: list[str] = []
 
     def save(fig_ax, fname):
         out.append(plots.save(fig_ax[0], figdir / fname))
 
+    def styled(fig_ax, fname):  # the suite's figure style: saved at figstyle.DPI
+        out.append(figstyle.save(fig_ax[0], figdir / fname))
+
     if name == "friction":
-        save(plots.friction_table2(res), "friction_table2.png")
+        styled(plots.friction_table2(res), "friction_table2.png")
     elif name == "convergence":
         save(plots.convergence(res, "f1_hz"), "convergence_f1.png")
         save(plots.convergence(res, "tip_sag_mm"), "convergence_tip_sag.png")
@@ -39,10 +42,10 @@ def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, rende
     elif name == "actuated":
         out.extend(_actuated_figures(res, ctx, figdir, render, notes))
     elif name == "stability":
-        save(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
-        save(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")
-        save(plots.friction_contraction(res.tables["friction_contraction"]), "stability_friction_mu.png")
-        save(plots.regularization(res.tables["contact_regularization"]), "stability_regularization.png")
+        styled(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
+        styled(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")
+        styled(plots.friction_contraction(res.tables["friction_contraction"]), "stability_friction_mu.png")
+        styled(plots.regularization(res.tables["contact_regularization"]), "stability_regularization.png")
     elif name == "discrepancy":
         save(plots.waterfall(res.tables["waterfall"]), "discrepancy_waterfall.png")
     elif name == "reproduction":
@@ -53,7 +56,7 @@ def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, rende
 def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
     """Tip error against tension per VP variant, shapes of VP and reference overlaid, a render
     of the reference with its contact forces (drawing only: the solves are the study's points)."""
-    from . import plots
+    from . import figstyle, plots
     from .studies.actuated import COUPLED, VP_DEFAULT, variant_label
 
     data = res.data
@@ -65,7 +68,7 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
         for fam in ("rod11", "rod22"):
             if any(r["case"].startswith(fam) and r["gravity_m_s2"] == g for r in rows):
                 fig, _ = plots.actuated_errors(rows, gravity=g, mu=0.0, family=fam)
-                out.append(plots.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
+                out.append(figstyle.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
     cases = list(dict.fromkeys(s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0))
     shown = [(variant_label(VP_DEFAULT), "VP, paper contact (reg 1e-3)")]
     shown += [
@@ -87,9 +90,11 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
                 sh[name] = r["disk_positions_m"]
         shapes[c] = sh
     fig, _ = plots.actuated_shapes(
-        shapes, cases, title="Actuated shapes (disk centres, g = 9.81, mu = 0): VP against the exact rods reference"
+        shapes,
+        cases,
+        title="Actuated shapes (disk centres, g = 9.81 m/s$^2$, mu = 0): VP against the exact rods reference",
     )
-    out.append(plots.save(fig, figdir / "actuated_shapes.png"))
+    out.append(figstyle.save(fig, figdir / "actuated_shapes.png"))
     if render:
         try:
             from . import render as rnd
@@ -116,7 +121,7 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
 def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:
     """Shapes, curvature histories and renders of the reproduction study (drawing only: every
     solve is a cached grid point of the studies)."""
-    from . import plots
+    from . import figstyle, plots
 
     out = []
     d = ctx.design
@@ -135,9 +140,10 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
         shapes["VP dynamic, steady state"] = dyn["zero-actuation"]["steady_m"]
     fig, ax = plots.static_shapes(
         {k: v for k, v in shapes.items() if v is not None},
-        title="Zero actuation: VP vs FE (Fig. 13 style; x exaggerated by equal axes)",
+        title="Zero actuation, sag under gravity: VP vs FE (Fig. 13 style)",
+        aspect="stretch",
     )
-    out.append(plots.save(fig, figdir / "shapes_zero_actuation.png"))
+    out.append(figstyle.save(fig, figdir / "shapes_zero_actuation.png"))
     # Figs. 11-12, 16-19 style: the VP static shapes of the tension cases
     sols = data.shapes
     mu = next(iter(sols.values())).mu if sols else float("nan")
@@ -145,14 +151,14 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
         {c: np.asarray(r.disk_positions_m) for c, r in sols.items()},
         title=f"VP static shapes of the paper's cases (mu = {mu:.3g}; Figs. 11-12, 16-19)",
     )
-    out.append(plots.save(fig, figdir / "shapes_cases.png"))
+    out.append(figstyle.save(fig, figdir / "shapes_cases.png"))
     for c in ("rod11-10N", "rod22-10N"):
         if c in dyn and "steady_m" in dyn[c] and c in st:
             fig, ax = plots.static_shapes(
                 {"VP static": st[c], "VP dynamic steady state": dyn[c]["steady_m"]},
                 title=f"{c}: static vs dynamic steady state (Figs. 11-12)",
             )
-            out.append(plots.save(fig, figdir / f"shapes_static_vs_dynamic_{c}.png"))
+            out.append(figstyle.save(fig, figdir / f"shapes_static_vs_dynamic_{c}.png"))
     for c, r in dyn.items():
         if "history_beta" in r:
             fig, ax = plots.curvatures(r["history_t_s"], r["history_beta"], title=f"{c}: beta curvatures (Figs. 8-10)")
@@ -194,7 +200,17 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
                 labels = r["mode_labels"][:2]
                 k = labels.index("bending-x") if "bending-x" in labels else 0
                 f1 = r["frequencies_hz"][k]
-                modes[f"{lab} ({r['level']})"] = (f1, np.asarray(r["mode_shapes"][k]))
+                disc = (
+                    f"{r['level']} subsegment{'s' if r['level'] != 1 else ''} per spacing"
+                    if fam.startswith("vp")
+                    else f"{r['level']} elements per spacing"
+                    if fam.startswith("beam")
+                    else f"h = {r['h_m'] * 1e3:g} mm"
+                )
+                kind = {"bending-x": "1st bending, gravity plane x-z", "bending-y": "1st bending, plane y-z"}.get(
+                    labels[k], f"mode 1 ({labels[k]})"
+                )
+                modes[f"{lab} ({disc})"] = (f1, np.asarray(r["mode_shapes"][k]), kind)
             out.append(rnd.render_modes(d, modes, figdir / "render_first_modes.png"))
             if data.solid_vtu:
                 import shutil

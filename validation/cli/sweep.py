@@ -210,16 +210,29 @@ def _run(args: argparse.Namespace) -> int:
     _atomic_text(out / "sweep_summary.md", sm.summary_markdown(summary, rules))
     _atomic_text(out / MAP_NAME, _json(the_map))
     _atomic_text(default_map_path(cache), _json(the_map))
-    figures = []
+    figures: list[str] = []
+    figures_skipped: list[str] = []
     if not args.no_figures and rows:
+        import warnings
+
         from validation.sweep.sweep_plots import write_all
 
-        figures = write_all([r for r in rows if "point_error" not in r], out / "figures")
+        with warnings.catch_warnings():  # reported below, in the output and the summary, once
+            warnings.simplefilter("ignore")
+            figures = write_all([r for r in rows if "point_error" not in r], out / "figures", skipped=figures_skipped)
+        if figures_skipped:  # a figure that cannot be drawn is reported and skipped, never a failed run
+            _atomic_text(
+                out / "sweep_summary.md",
+                sm.summary_markdown(summary, rules)
+                + "\n## Figures not drawn\n\n"
+                + "".join(f"- {w}\n" for w in figures_skipped),
+            )
     payload = {
         "out": str(out),
         "map": str(out / MAP_NAME),
         "map_in_cache": str(default_map_path(cache)),
         "figures": figures,
+        "figures_skipped": figures_skipped,
         "designs": len(rows),
         "computed": res.computed,
         "loaded": res.loaded,
@@ -242,5 +255,6 @@ def _run(args: argparse.Namespace) -> int:
         f"map:   {out / MAP_NAME} (and {default_map_path(cache)})",
     ]
     human += [f"figure: {p}" for p in figures]
+    human += [f"warning: figure skipped: {w}" for w in figures_skipped]
     emit(args, payload, "\n".join(human))
     return 0

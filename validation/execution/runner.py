@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import traceback
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 
 from vp_model.results import to_jsonable
@@ -90,6 +91,8 @@ class GridRunner:
         self.total_loaded = 0
         #: points that never came back (dead worker) over every run: recorded, not cached
         self.total_lost = 0
+        #: the open study's progress bar (:meth:`study_progress`): grids count into it
+        self._study: dict | None = None
 
     @property
     def _pool(self):
@@ -116,6 +119,46 @@ class GridRunner:
             return None
         p.parent.mkdir(parents=True, exist_ok=True)
         return p.with_suffix(suffix)
+
+    @contextmanager
+    def study_progress(self, desc: str):
+        """One progress bar for a whole study: every grid run inside the block adds its points to
+        it (the grid's name shown after the counts), instead of a bar per grid.  The bar opens at
+        the first grid with points (a study that runs none shows none); a study run inside
+        another (``ctx.need``) counts into the outer study's bar."""
+        if self.progress is None or self._study is not None:
+            yield
+            return
+        st = self._study = {"desc": desc, "bar": None, "plain": False}
+        try:
+            yield
+        finally:
+            bar = st["bar"]
+            self._study = None
+            if bar is not None and hasattr(bar, "close"):
+                bar.close()
+
+    def _study_bar(self, n_points: int, desc: str | None):
+        """The open study's bar, grown by ``n_points`` (None without one, or if it cannot grow)."""
+        st = self._study
+        if st is None or st["plain"] or n_points == 0:
+            return None
+        bar = st["bar"]
+        if bar is None:
+            bar = self.progress(None, total=n_points, desc=st["desc"], leave=True)
+            if not hasattr(bar, "update"):  # a plain iterator wrapper cannot grow: a bar per grid
+                st["plain"] = True
+                return None
+            if hasattr(bar, "unit"):
+                bar.unit = " points"
+            st["bar"] = bar
+        else:
+            bar.total = (bar.total or 0) + n_points
+        if hasattr(bar, "set_postfix_str"):
+            bar.set_postfix_str(desc or "", refresh=False)
+        if hasattr(bar, "refresh"):
+            bar.refresh()
+        return bar
 
     def close(self) -> None:
         """Shut the executor's pool or cluster down (a later parallel run starts a new one)."""
@@ -199,9 +242,12 @@ class GridRunner:
                     continue
             todo.append(i)
         parallel, resources = self._plan(study, desc, fn, serial, memory_gb, len(todo))
-        bar = None
-        if self.progress is not None:
-            bar = self.progress(range(len(points)), total=len(points), desc=desc or study, leave=False)
+        bar = own = None
+        if self._study is not None:  # inside a study: its one bar counts this grid's points
+            bar = self._study_bar(len(points), desc or study)
+        plain = self._study is None or self._study["plain"]
+        if bar is None and plain and self.progress is not None and points:
+            bar = own = self.progress(range(len(points)), total=len(points), desc=desc or study, leave=False)
         if bar is not None and hasattr(bar, "update"):  # tqdm: count as points finish
             ticks = None
 
@@ -235,6 +281,6 @@ class GridRunner:
                 raise
         if ticks is not None:
             tick(len(points))  # exhaust the bar so it closes
-        elif bar is not None and hasattr(bar, "close"):
-            bar.close()
+        elif own is not None and hasattr(own, "close"):  # a study's bar is closed by study_progress
+            own.close()
         return out  # type: ignore[return-value]

@@ -120,7 +120,8 @@ def run_study(name: str, ctx: Context) -> StudyResult:
     mod = get_study(name)
     t0 = time.perf_counter()
     r0c, r0l = _counts(ctx)
-    res = mod.run(ctx)
+    with ctx.runner.study_progress(name):  # one progress bar per study, its grids' points counted in it
+        res = mod.run(ctx)
     res.wall_time_s = time.perf_counter() - t0
     c, l = _counts(ctx)
     res.points_computed, res.points_cached = c - r0c, l - r0l

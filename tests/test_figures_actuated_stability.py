@@ -123,6 +123,30 @@ def test_actuated_errors_single_tension_is_a_dot_plot():
     assert len(fails) == 1
     ax = fails[0].axes
     assert np.allclose(fails[0].get_xdata(), ax.get_xlim()[1])
+    _assert_tick_labels_in_every_panel(fig, "x")
+
+
+def _assert_tick_labels_in_every_panel(fig, axis):
+    """Shared axes must not hide a panel's tick labels: every panel shows numbers on ``axis``."""
+    fig.canvas.draw()
+    for ax in fig.axes:
+        labels = ax.get_xticklabels() if axis == "x" else ax.get_yticklabels()
+        shown = [t.get_text() for t in labels if t.get_visible() and t.get_text()]
+        assert shown, (ax.get_title(), axis)
+
+
+def test_actuated_errors_every_panel_shows_its_tick_labels():
+    """The dot plot shares x between its panels, the tension plot y between its columns: no panel
+    may lose its tick labels to the sharing."""
+    models = ["rods tied"] + [variant_label(v) for v in vp_variants(quick=True)]
+    fig, _ = plots.actuated_errors(_tip_rows(["rod11-30N"], models), family="rod11")
+    assert len(fig.axes) == 2
+    _assert_tick_labels_in_every_panel(fig, "x")
+    cases = ["rod22-5N", "rod22-10N", "rod22-30N"]
+    fig, _ = plots.actuated_errors(_tip_rows(cases, FULL_MODELS), family="rod22")
+    assert len(fig.axes) == 4
+    _assert_tick_labels_in_every_panel(fig, "x")
+    _assert_tick_labels_in_every_panel(fig, "y")
 
 
 # ---------------------------------------------------------------------------- actuated shapes

@@ -223,3 +223,59 @@ def test_convergence_points_are_versioned_for_the_cache():
     from validation.studies import convergence
 
     assert convergence.POINT_VERSION >= 2
+
+
+def _actuated_table(warm=True):
+    """tip_errors rows as the actuated study writes them (two scenes, three models)."""
+    rows = []
+    for j, case in enumerate(("rod11-30N", "rod22-10N")):
+        for k, model in enumerate(("rods free (reference)", "rods tied", "VP coupled, free holes, n=1")):
+            row = {
+                "case": case,
+                "gravity_m_s2": 9.81,
+                "mu": 0.0,
+                "model": model,
+                "converged": True,
+                "wall_time_s": 0.01 * (k + 1) * (j + 1),
+                "tip_error_pct": 0.0 if k == 0 else 1.0 / k + j,
+            }
+            if warm:
+                row.update(
+                    {
+                        "first_call_s": 4.0 if j == 0 else 0.02,
+                        "repeats": 3,
+                        "timing": "warm",
+                        "machine": "test CPU, 2 logical cores, Linux",
+                        "timed_in": "main process",
+                    }
+                )
+            rows.append(row)
+    return rows
+
+
+def test_actuated_pareto_rows_are_warm_with_the_first_call_apart():
+    from validation.studies import actuated
+    from validation.studies.speed import actuated_pareto
+
+    assert actuated.POINT_VERSION >= 2  # version-1 records (one cold solve) are not reused
+    table = _actuated_table()
+    note = actuated.timing_note(table)
+    assert "warm median of 3 solves" in note and "first_call_s" in note and "test CPU" in note
+    res = StudyResult("actuated", "t", tables={"tip_errors": table})
+    rows = actuated_pareto(res)
+    assert [r["level"] for r in rows] == ["rods tied", "VP coupled, free holes, n=1"]
+    for r in rows:
+        assert r["first_call_s"] == pytest.approx(4.0)  # the slowest warm-up, compilation included
+        assert r["wall_time_s"] < r["first_call_s"]
+        assert r["timing"].startswith("warm") and "first_call_s" in r["timing"]
+        assert r["machine"] == "test CPU, 2 logical cores, Linux"
+    fig, ax = plots.pareto(rows, "actuated tip, worst case", "rods, free holes")
+    figstyle.check_figure(fig)
+    caption = fig._supxlabel.get_text()
+    assert "warm" in caption and "first_call_s" in caption and "test CPU" in caption
+    assert "no warm-up" not in caption and "machine not recorded" not in caption
+    assert "warm solve" in ax.get_xlabel()
+    # records without a warm timing (a cache from before) say so, never pass as warm
+    cold = actuated_pareto(StudyResult("actuated", "t", tables={"tip_errors": _actuated_table(warm=False)}))
+    assert all("no warm-up" in r["timing"] for r in cold)
+    assert "cold" in actuated.timing_note(_actuated_table(warm=False))

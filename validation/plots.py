@@ -334,7 +334,8 @@ def pareto(rows, quantity: str, reference: str = "", ax=None, case: str | None =
             transform=ax.get_xaxis_transform(),
             label="error 0 (the reference itself), on the axis",
         )
-    warm = not any(r.get("timing") for r in rows)
+    # warm: rows without a timing field (the convergence points, warm by construction) or told "warm..."
+    warm = all(str(r.get("timing") or "warm").startswith("warm") for r in rows)
     ax.set_xlabel(
         figstyle.label("median wall time of one warm solve" if warm else "median wall time of one solve", "s")
     )
@@ -809,6 +810,7 @@ def actuated_errors(rows, gravity: float = 9.81, mu: float = 0.0, ax=None, famil
                 ax.legend(loc="lower right")
         for ax in axs:
             ax.set_xlabel(figstyle.label("tip error", "% of the reference tip deflection"))
+            ax.tick_params(axis="x", which="both", labelbottom=True)  # sharex hides all but the bottom row's
         return fig, axs
     cols = min(n, 2)
     nrows = int(math.ceil(n / cols))
@@ -846,6 +848,7 @@ def actuated_errors(rows, gravity: float = 9.81, mu: float = 0.0, ax=None, famil
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=1)
     for ax in flat[:n]:
         ax.set_ylabel(figstyle.label("tip error", "% of the reference tip deflection"))
+        ax.tick_params(axis="y", which="both", labelleft=True)  # sharey hides all but the left column's
     for ax in flat[n:]:
         fig.delaxes(ax)
     return fig, axs

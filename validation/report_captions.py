@@ -55,7 +55,9 @@ CAPTIONS: list[tuple[str, str, str]] = [
         r"pareto_actuated_tip",
         "Speed against accuracy: actuated tip position",
         "Solve time against the worst-case actuated tip error (against the exact rods reference, free holes) "
-        "for every VP variant; the Pareto front is joined. " + _TIMES,
+        "for every VP variant and the tied-hole rods model; the Pareto front is joined. Each time is the "
+        "median over the scenes of a warm median (one warm-up call first, its time the table's first_call_s, "
+        "not drawn). " + _TIMES,
     ),
     (
         r"actuated_errors_(?P<fam>rod\d+)_g(?P<g>[-\d.e]+)",

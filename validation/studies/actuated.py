@@ -17,6 +17,14 @@ with and without gravity, frictionless and at the suite's mu):
 
 The paper's own % measure (|p - p_ref| / |p_ref| per disk) is reported too, for the
 reproduction table's Sec. 6.6 rows.
+
+Every solve (reference and VP) is timed warm (:func:`~validation.metrics.warm_timed`): one
+warm-up call first, whose time (numba compilation or cache loading, first-touch allocations)
+is the record's ``first_call_s``, then ``wall_time_s`` = the median of up to
+:data:`TIMING_REPEATS` further calls, fewer once :data:`TIMING_BUDGET_S` were spent (a
+seconds-long solve, the rods reference or the iterative contact, is timed once after its
+warm-up).  The record says how (``timing``, ``repeats``), where (``machine``) and whether it ran
+in a worker process (``timed_in``: with ``--workers`` > 1 other points load the machine).
 """
 
 from __future__ import annotations
@@ -56,6 +64,16 @@ REGULARIZATIONS = (0.0, 1e-9, 1e-6, 1e-3)
 #: scenes whose reference tip moves less than this (mm) are left out of "worst %" summaries
 MIN_DEFLECTION_MM = 10.0
 SUBSEGMENTS = (1, 2, 4, 8)
+
+#: version of a point's record (part of its cache key): 2 = warm times (a warm-up call outside
+#: the timing, the median of repeats) plus ``first_call_s``, ``timing``, ``repeats``, ``machine``;
+#: version-1 records (one cold solve, compilation included) are not reused
+POINT_VERSION = 2
+#: warm timed calls per solve after the warm-up (:data:`TIMING_BUDGET_S` stops earlier)
+TIMING_REPEATS = 3
+#: the warm repeats of one solve stop once they took this long together (s): 40 scenes x 14 VP
+#: variants in the full run, so a slow solve (rods reference, iterative contact) is timed once
+TIMING_BUDGET_S = 0.5
 
 
 #: the well-posed contact (rod elasticity in the rod equilibrium, contact forces as multipliers)
@@ -105,12 +123,30 @@ def _load(scene: dict):
     return replace(base, gravity_m_s2=scene["gravity"], name="")
 
 
+def _timed(fn) -> tuple:
+    """(result, timing fields of the record): warm median, first call, repeats, how, where."""
+    import multiprocessing
+
+    from validation.metrics import machine_description, warm_timed
+
+    r, t, times, first = warm_timed(fn, TIMING_REPEATS, TIMING_BUDGET_S)
+    return r, {
+        "wall_time_s": t,
+        "first_call_s": first,
+        "repeats": len(times),
+        "timing": "warm",
+        "machine": machine_description(),
+        "timed_in": "worker process" if multiprocessing.parent_process() is not None else "main process",
+    }
+
+
 def _ref_point(p: dict, design) -> dict:
-    r = get_model("rods").solve_static(design, _load(p), holes=p["holes"], mu=p["mu"])
+    rods = get_model("rods")
+    r, timing = _timed(lambda: rods.solve_static(design, _load(p), holes=p["holes"], mu=p["mu"]))
     return {
         "converged": r.converged,
         "disk_positions_m": r.disk_positions_m,
-        "wall_time_s": r.wall_time_s,
+        **timing,
         "dofs": r.dofs,
         "iterations": r.iterations,
         "residual": r.residual,
@@ -125,8 +161,6 @@ def _ref_point(p: dict, design) -> dict:
 def _vp_point(p: dict, design) -> dict:
     from vp_model import Friction
 
-    from validation.metrics import median_timed
-
     vp = get_model("vp")
     if p.get("contact", "paper") == "coupled":
         kw = {"contact": "coupled", "holes": p["holes"], "friction": Friction(mu=p["mu"])}
@@ -136,11 +170,11 @@ def _vp_point(p: dict, design) -> dict:
             "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
             "contact_method": p["contact_method"],
         }
-    r, t, _ = median_timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw), 1)
+    r, timing = _timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw))
     return {
         "converged": r.converged,
         "disk_positions_m": r.disk_positions_m,
-        "wall_time_s": t,
+        **timing,
         "dofs": r.dofs,
         "iterations": r.iterations,
         "residual": r.residual,
@@ -165,6 +199,11 @@ def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
         "model": model,
         "converged": bool(rec.get("converged")),
         "wall_time_s": rec.get("wall_time_s"),
+        "first_call_s": rec.get("first_call_s"),
+        "repeats": rec.get("repeats"),
+        "timing": rec.get("timing", "cold"),
+        "machine": rec.get("machine", ""),
+        "timed_in": rec.get("timed_in", ""),
         "dofs": rec.get("dofs"),
         "tip_x_mm": None,
         "tip_y_mm": None,
@@ -198,9 +237,9 @@ def run(ctx: Context) -> StudyResult:
     d = ctx.design
     sc = scenes(ctx)
     variants = vp_variants(ctx.quick)
-    ref_pts = [{"kind": "rods", **s, "holes": h} for s in sc for h in HOLES]
+    ref_pts = [{"v": POINT_VERSION, "kind": "rods", **s, "holes": h} for s in sc for h in HOLES]
     ref_rows = ctx.grid(NAME, ref_pts, functools.partial(_ref_point, design=d), desc="rods reference")
-    vp_pts = [{"kind": "vp", **s, **v} for s in sc for v in variants]
+    vp_pts = [{"v": POINT_VERSION, "kind": "vp", **s, **v} for s in sc for v in variants]
     vp_rows = ctx.grid(NAME, vp_pts, functools.partial(_vp_point, design=d), desc="VP variants")
 
     def key(s):
@@ -276,11 +315,32 @@ def run(ctx: Context) -> StudyResult:
         f"{len(failed)} of {len(table)} solves did not converge (rows with converged = false; the "
         "error columns are empty there, never a number from a non-converged answer)."
     )
+    res.notes.append(timing_note(table))
     res.notes.append(
         "tip_error_pct = |tip - tip_ref| / |tip_ref - straight tip| x 100 against the free-hole reference; "
         "paper_pct_tip = |tip - tip_ref| / |tip_ref| x 100, the paper's Sec. 6.6 measure."
     )
     return res
+
+
+def timing_note(table: list[dict]) -> str:
+    """How this run's wall_time_s were taken and where, from the rows' timing fields."""
+    warm = [r for r in table if r.get("timing") == "warm"]
+    reps = sorted({int(r["repeats"]) for r in warm if r.get("repeats")})
+    machines = sorted({r["machine"] for r in table if r.get("machine")})
+    where = sorted({r["timed_in"] for r in table if r.get("timed_in")})
+    n = "?" if not reps else (str(reps[0]) if len(reps) == 1 else f"{reps[0]}-{reps[-1]}")
+    how = (
+        f"wall_time_s is the warm median of {n} solves (up to {TIMING_REPEATS}, fewer once "
+        f"{TIMING_BUDGET_S:g} s were spent, so a solve of {TIMING_BUDGET_S:g} s or more is timed once) "
+        "after one warm-up call whose time, numba compilation or cache loading, is the column first_call_s"
+    )
+    if len(warm) < len(table):
+        how += f"; {len(table) - len(warm)} of {len(table)} rows were timed cold (records without a warm timing)"
+    return (
+        f"Times: {how}; timed in the {' and '.join(where) or 'unrecorded process'} (a worker process "
+        f"shares the machine with other points). Machine: {'; '.join(machines) or 'not recorded'}."
+    )
 
 
 def default_contact_note(table: list[dict]) -> str:

@@ -38,11 +38,14 @@ def reference(conv) -> tuple[str, dict]:
 
 def actuated_pareto(act) -> list[dict]:
     """Cost against error on the actuated cases: per model (VP variant, rods tied/free), the
-    median wall time of one solve over the scenes and the worst tip error (% of the free-hole
-    reference deflection); a model that failed on any scene is kept with ``failures`` > 0 and
+    median over the scenes of each scene's warm solve time (``first_call_s``: the slowest warm-up
+    call over the scenes, where compilation or cache loading shows) and the worst tip error (% of
+    the free-hole reference deflection); a model that failed on any scene is kept with ``failures`` > 0 and
     its worst error over the scenes it solved (and says so in its label).  The reference itself
     is left out (zero error by definition)."""
     rows = act.tables.get("tip_errors", []) if act is not None else []
+    reps_all = sorted({int(r["repeats"]) for r in rows if r.get("repeats")})
+    n_all = "?" if not reps_all else (str(reps_all[0]) if len(reps_all) == 1 else f"{reps_all[0]} to {reps_all[-1]}")
     out = []
     for model in dict.fromkeys(r["model"] for r in rows):
         if "reference" in model:  # the reference is not measured against itself
@@ -54,6 +57,15 @@ def actuated_pareto(act) -> list[dict]:
             continue
         e = max(errs)
         fails = sum(not r["converged"] for r in rs)
+        firsts = [r["first_call_s"] for r in rs if r.get("first_call_s") is not None]
+        reps = sorted({int(r["repeats"]) for r in rs if r.get("repeats")})
+        warm = all(r.get("timing") == "warm" for r in rs)
+        timing = (
+            f"warm: per scene the median of {n_all} solves after one warm-up call (the first call, compilation "
+            "or cache loading, is the table's first_call_s, not drawn), the median over the scenes drawn"
+            if warm
+            else "median over the scenes of one solve each (no warm-up: first calls included)"
+        )
         out.append(
             {
                 "model": "rods" if model.startswith("rods") else "vp",
@@ -61,7 +73,10 @@ def actuated_pareto(act) -> list[dict]:
                 "scenes": len(rs),
                 "failures": fails,
                 "wall_time_s": float(np.median(times)),
-                "timing": "median over the scenes of one solve each (no warm-up: first calls included)",
+                "first_call_s": float(max(firsts)) if firsts else float("nan"),
+                "repeats": reps[-1] if reps else None,
+                "timing": timing,
+                "machine": "; ".join(sorted({r["machine"] for r in rs if r.get("machine")})),
                 "error_pct": e,
                 "error_pct_plotted": max(e, ERROR_FLOOR_PCT),
             }

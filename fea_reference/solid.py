@@ -64,6 +64,7 @@ from .solid_assembly import (
     assemble,
     assemble_once,
     element_materials,  # noqa: F401  (re-exported)
+    reuse_assembly,
     smeared_factors,
 )
 from .solid_elements import ASSEMBLY_CHUNK, elasticity_matrices  # noqa: F401  (re-exported)
@@ -78,6 +79,7 @@ __all__ = [
     "smeared_factors",
     "peak_memory_mb",
     "elasticity_matrices",
+    "reuse_assembly",
     "EIGENSOLVERS",
     "DIRECT_DOF_LIMIT",
     "DEFAULT_SIGMA",

@@ -340,3 +340,49 @@ def test_friction_figures_through_the_style():
     (bad,) = _failed_lines(ax)
     assert list(bad.get_ydata()) == [1.0] and list(bad.get_xdata()) == [4.0]
     assert "VP" in ax.get_title()
+
+
+def test_regularization_several_reference_weights_one_legend_entry():
+    """The full run: lines whose weight-0 solve fails are measured against their smallest converged
+    weight, so there are several reference weights; one legend entry names them all (not three
+    identical grey entries), and the lines come first in the legend."""
+    rows = []
+    for t, ref in ((1.0, 0.0), (10.0, 1e-8), (30.0, 1e-4)):
+        for w in (0.0, 1e-8, 1e-4, 1e-3):
+            ok = w >= ref
+            rows.append(
+                {
+                    "tension_n": t,
+                    "gravity_m_s2": 9.81,
+                    "regularization": w,
+                    "converged": ok,
+                    "tip_change_mm_vs_smallest_converged": (0.0 if w == ref else 1e-3 * (1 + w * 1e4)) if ok else None,
+                    "reference_regularization": ref,
+                }
+            )
+    fig, ax = plots.regularization(rows)
+    figstyle.check_figure(fig)
+    names = _legend_texts(ax)
+    refs = [n for n in names if n.startswith("reference weight")]
+    assert len(refs) == 1 and "0, 1e-08, 0.0001" in refs[0]
+    assert len([ln for ln in ax.lines if ln.get_linestyle() == ":"]) == 3  # still a guide at each
+    first_guide = min(i for i, n in enumerate(names) if n.startswith(("solve failed", "reference weight")))
+    assert all(n.startswith("T = ") for n in names[:first_guide]) and first_guide == 3
+
+
+def test_curvatures_split_into_panels_with_the_model_in_the_title():
+    """Eight subsegments of the full run's dynamics: two panels of four (no yellow, <= 8 series an
+    axes), the title names the model and the case."""
+    t = np.linspace(0, 2.5, 200)
+    beta = np.column_stack([np.sin(10 * t) * (8 - i) / 8 for i in range(8)])
+    title = "VP dynamic simulation, rod11-10N: beta curvature of each subsegment against time (Figs. 8-10)"
+    fig, axs = plots.curvatures(t, beta, title=title)
+    figstyle.check_figure(fig)
+    assert len(axs) == 2
+    for ax in axs:
+        assert len(ax.lines) == 4
+        assert figstyle.PALETTE[6] not in {ln.get_color() for ln in ax.lines}
+        names = _legend_texts(ax)
+        assert len(names) == len(set(names)) == 4
+    assert [ln.get_label() for ln in axs[1].lines] == [f"beta_{i}" for i in range(5, 9)]
+    assert "VP dynamic" in fig._suptitle.get_text() and "rod11-10N" in fig._suptitle.get_text()

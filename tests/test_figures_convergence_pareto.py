@@ -92,8 +92,9 @@ def test_convergence_two_panels_shared_reference_and_own_limit():
     ya = {ln.get_label().split(":")[0]: np.asarray(ln.get_ydata()) for ln in a.lines}
     assert ya["vp-paper"].min() > 3.0 and ya["vp"].max() < 0.2
     # the beam's finest level equals its own limit (error exactly 0): named in a note, not drawn
-    notes = " ".join(t.get_text() for t in b.texts)
+    notes = " ".join(t.get_text() for t in b.texts) + b.get_title(loc="left")
     assert "beam-sliding 4" in notes
+    assert not b.texts  # the note is under the title, not over the data (the solid fills the top right)
     names = _legend_texts(fig)
     assert len(names) == len(set(names)) == 3
     assert any("(the reference)" in n for n in names)
@@ -279,3 +280,57 @@ def test_actuated_pareto_rows_are_warm_with_the_first_call_apart():
     cold = actuated_pareto(StudyResult("actuated", "t", tables={"tip_errors": _actuated_table(warm=False)}))
     assert all("no warm-up" in r["timing"] for r in cold)
     assert "cold" in actuated.timing_note(_actuated_table(warm=False))
+
+
+def test_solid_ladder_imports_what_it_needs():
+    """The full run's solid refinement (every solid entry of the convergence and Pareto figures)
+    imports ``reuse_assembly`` from ``fea_reference.solid``: a lint pass once dropped that re-export
+    and every solid point failed with an ImportError, leaving the full-run figures without the solid."""
+    pytest.importorskip("skfem")
+    import fea_reference.solid as solid
+
+    assert "reuse_assembly" in solid.__all__
+    from fea_reference.solid import reuse_assembly  # noqa: F401  (what convergence._point imports)
+
+
+def test_pareto_one_point_front_is_visible_and_title_keeps_hyphenated_names():
+    """The full run's actuated Pareto chart: only one variant without failures, so the front is one
+    point; it is drawn as a ring (a one-point line would be a legend entry for nothing).  The
+    title is not broken inside a hyphenated model name ("beam-\\nsliding")."""
+    rows = [
+        {"model": "vp", "level": f"VP reg {w:g}, n=1", "wall_time_s": t, "error_pct": e, "pareto": p}
+        for w, t, e, p in ((0.001, 0.001, 120.0, True), (0.0, 0.003, 4.6, False), (1e-6, 0.02, 8.7, False))
+    ]
+    rows[1]["failures"] = 34
+    rows[2]["failures"] = 26
+    fig, ax = plots.pareto(rows, "actuated tip, worst case", "beam-sliding (converged)")
+    figstyle.check_figure(fig)
+    front = [ln for ln in ax.lines if ln.get_label().startswith("Pareto front")]
+    assert len(front) == 1 and front[0].get_label() == "Pareto front (one point)"
+    assert front[0].get_marker() == "D" and front[0].get_linestyle() == "None"  # not the grey "failed" ring
+    assert "beam-sliding" in ax.get_title().replace("\n", " ")
+    two = _pareto_rows(_conv())
+    fig2, ax2 = plots.pareto(two, "f1_hz", "beam-sliding (converged)")
+    (line,) = [ln for ln in ax2.lines if ln.get_label().startswith("Pareto front")]
+    assert line.get_label() == "Pareto front" and line.get_linestyle() == "-"
+
+
+def test_pareto_clustered_labels_keep_a_gap():
+    """The full run's beam levels sit almost on one point: their labels keep a gap, so that "4" and
+    "8" side by side do not read as "48"."""
+    rows = [
+        {"model": "beam-smeared", "level": lev, "wall_time_s": 0.014 * (1 + 0.03 * k), "error_pct": 0.146}
+        for k, lev in enumerate((1, 2, 4, 8, 16))
+    ]
+    rows += [{"model": "vp", "level": 1, "wall_time_s": 3e-4, "error_pct": 6.0, "pareto": True}]
+    fig, ax = plots.pareto(rows, "tip_sag_mm", "solid (converged)")
+    figstyle.check_figure(fig)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    g = 1.0 * fig.dpi / 72.0
+    boxes = [t.get_window_extent(r) for t in ax.texts]
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            a, b = boxes[i], boxes[j]
+            near = a.x0 - g < b.x1 and b.x0 - g < a.x1 and a.y0 - g < b.y1 and b.y0 - g < a.y1
+            assert not near, (ax.texts[i].get_text(), ax.texts[j].get_text())

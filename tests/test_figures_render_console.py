@@ -252,3 +252,48 @@ def test_quick_validate_prints_one_bar_per_study_and_no_vtk_warning(tmp_path):
 
     json.loads(q.stdout)  # stdout is the JSON and nothing else
     assert not _BAR.search(q.stderr) and "X server" not in q.stderr
+
+
+_SOLID = r"""
+import json, sys
+import numpy as np
+import pyvista as pv
+from validation import render as rnd
+
+texts = []
+orig_text, orig_mesh = pv.Plotter.add_text, pv.Plotter.add_mesh
+pv.Plotter.add_text = lambda self, t, *a, **k: (texts.append(t), orig_text(self, t, *a, **k))[1]
+def add_mesh(self, mesh, *a, **k):
+    if k.get("scalar_bar_args"):
+        texts.append(k["scalar_bar_args"].get("title", ""))
+    return orig_mesh(self, mesh, *a, **k)
+pv.Plotter.add_mesh = add_mesh
+m = pv.Box(bounds=(-0.004, 0.004, -0.004, 0.004, 0.0, 0.24), level=4).cast_to_unstructured_grid()
+z = np.asarray(m.points)[:, 2]
+m["displacement_m"] = np.column_stack([-(z / 0.24) ** 2 * 4.4e-3, 0 * z, 0 * z])
+m.save(sys.argv[1] + "/solid.vtu")
+rnd.render_solid(sys.argv[1] + "/solid.vtu", sys.argv[1] + "/solid.png", scale=10.0)
+print(json.dumps(texts))
+"""
+
+
+def test_render_solid_labels_in_words_with_magnification(tmp_path):
+    """The full run's solid render: the colourbar and the note say "displacement magnitude (mm)"
+    (VTK drew "|u|" as a bare "u"), the magnification and the drawn size are stated."""
+    pytest.importorskip("pyvista")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
+    p = subprocess.run(
+        [sys.executable, "-c", _SOLID, str(tmp_path)], capture_output=True, text=True, env=env, timeout=300
+    )
+    if p.returncode != 0 and ("OpenGL" in p.stderr or "EGL" in p.stderr or p.returncode < 0):
+        pytest.skip(f"pyvista cannot render here: {p.stderr[-300:]}")
+    assert p.returncode == 0, p.stderr[-2000:]
+    import json
+
+    texts = json.loads(p.stdout.strip().splitlines()[-1])
+    assert "displacement magnitude (mm)" in texts
+    assert not any("|" in t for t in texts), texts
+    note = next(t for t in texts if "magnified" in t)
+    assert "x 10" in note and "drawn as 44 mm" in note and "4.40 mm" in note
+    assert (tmp_path / "solid.png").stat().st_size > 10_000
+    assert "X server" not in p.stderr

@@ -284,7 +284,10 @@ def place_labels(ax, x, y, texts, *, fontsize: float = MIN_FONT_PT, color=None) 
                 ann.set_va(va)
                 bb = ann.get_window_extent(renderer)
                 b = (bb.x0, bb.y0, bb.x1, bb.y1)
-                cost = sum(overlap(b, o) for o in placed) + sum(overlap(b, o) for o in obstacles)
+                # a gap of ~2 pt to labels already placed: "4" and "8" side by side read as "48"
+                g = 2.0 * scale
+                bg = (b[0] - g, b[1] - g, b[2] + g, b[3] + g)
+                cost = sum(overlap(bg, o) for o in placed) + sum(overlap(b, o) for o in obstacles)
                 outside = (b[2] - b[0]) * (b[3] - b[1]) - overlap(b, (axbox.x0, axbox.y0, axbox.x1, axbox.y1))
                 cost += 10.0 * max(outside, 0.0)
                 if best is None or cost < best[0] - 1e-9:

@@ -213,20 +213,17 @@ def convergence(res, quantity: str = "f1_hz", ax=None):
                 if k == 0:
                     handles.append(h)
     ref_txt = f"{ref_name}: {sym} = {ref:.6g} {unit}" if np.isfinite(ref) else "no shared reference in the tables"
-    axes[0].set_title(textwrap.fill(f"(a) against one shared reference, {ref_txt}", 50), loc="left")
-    axes[1].set_title(textwrap.fill("(b) self-convergence: against each model's own Richardson limit", 50), loc="left")
+    titles = (
+        f"(a) against one shared reference, {ref_txt}",
+        "(b) self-convergence: against each model's own Richardson limit",
+    )
     for k, axk in enumerate(axes):
         axk.set_xlabel(figstyle.label("degrees of freedom", "-"))
-        if zeros[k]:
-            axk.text(
-                0.98,
-                0.98,
-                textwrap.fill("error exactly 0, not drawn: " + ", ".join(zeros[k]), 36, break_on_hyphens=False),
-                transform=axk.transAxes,
-                fontsize=8,
-                va="top",
-                ha="right",
-            )
+        # the zero-error note goes under the panel's title, never over the data (the full run's
+        # solid ladder fills the top right corner where a note in the axes sat)
+        zero = "error exactly 0, not drawn: " + ", ".join(zeros[k])
+        note = "\n" + textwrap.fill(zero, 50, break_on_hyphens=False) if zeros[k] else ""
+        axk.set_title(textwrap.fill(titles[k], 50, break_on_hyphens=False) + note, loc="left")
         from matplotlib.ticker import NullFormatter
 
         axk.xaxis.set_minor_formatter(NullFormatter())
@@ -311,15 +308,20 @@ def pareto(rows, quantity: str, reference: str = "", ax=None, case: str | None =
         [r for r in rows if r.get("pareto") and r["error_pct"] > 0 and r["wall_time_s"] > 0],
         key=lambda r: r["wall_time_s"],
     )
-    if front:
+    if front:  # a front of one point is a black diamond around it (a one-point line would not show)
+        one = len(front) == 1
         ax.loglog(
             [r["wall_time_s"] for r in front],
             [r["error_pct"] for r in front],
-            "-",
+            linestyle="none" if one else "-",
+            marker="D" if one else None,
+            ms=13,
+            mfc="none",
+            mew=1.6,
             color=figstyle.REFERENCE_COLOR,
             lw=1.6,
-            alpha=0.6,
-            label="Pareto front",
+            alpha=1.0 if one else 0.6,
+            label="Pareto front (one point)" if one else "Pareto front",
             zorder=0,
         )
     if zero_t:
@@ -343,7 +345,9 @@ def pareto(rows, quantity: str, reference: str = "", ax=None, case: str | None =
     ref = f"reference: {reference}" if reference else "reference not named"
     if case is None:
         case = "zero-actuation case" if quantity in _QUANTITY_NAMES else "actuated scenes"
-    ax.set_title(textwrap.fill(f"Speed vs accuracy of the {name}, {case}: all models ({ref})", 54))
+    ax.set_title(
+        textwrap.fill(f"Speed vs accuracy of the {name}, {case}: all models ({ref})", 54, break_on_hyphens=False)
+    )
     fig.legend(
         loc="outside right upper",
         title="model" if numbered else "model\n(label: subsegments or\nelements per spacing)",
@@ -488,16 +492,31 @@ def regularization(rows, ax=None, model: str | None = None):
             h.set_clip_on(False)
             n_failed += len(bad)
     refs = sorted({r.get("reference_regularization") for r in rows if r.get("reference_regularization") in pos})
-    for w in refs:
+    for k, w in enumerate(refs):  # one legend entry for every line's own reference weight
+        many = len(refs) > 1
         ax.axvline(
-            pos[w], color=figstyle.GREY, ls=":", lw=1.0, label=f"reference weight {w:g} (change 0 by definition)"
+            pos[w],
+            color=figstyle.GREY,
+            ls=":",
+            lw=1.0,
+            label=None
+            if k
+            else (
+                "reference weight of each line: its smallest\nconverged weight ("
+                + ", ".join(f"{v:g}" for v in refs)
+                + "; change 0 by definition)"
+                if many
+                else f"reference weight {w:g} (change 0 by definition)"
+            ),
         )
     ax.set_xticks(range(len(weights)), [f"{w:g}" for w in weights])
     ax.set_xlim(-0.4, len(weights) - 0.6)
     ax.set_xlabel(figstyle.label("contact regularization weight (ordinal axis)", "-"))
     ax.set_ylabel(figstyle.label("tip change vs the reference weight", "mm"))
     ax.set_title(f"{model or _vp_paper_model()}:\ncontact least-squares regularization, rod 1-1 alone")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    hs, ls = ax.get_legend_handles_labels()  # the lines first, then the failed marker and the guides
+    order = sorted(range(len(ls)), key=lambda j: (ls[j].startswith(("solve failed", "reference weight")), j))
+    ax.legend([hs[j] for j in order], [ls[j] for j in order], loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig, ax
 
 
@@ -671,17 +690,30 @@ def static_shapes(shapes: dict, ax=None, title: str = "Static shapes (x-z plane)
 
 
 def curvatures(t, beta, ax=None, title: str = "beta curvatures"):
-    """beta_i(t) of each subsegment (Figs. 8-10 style); ``beta`` (n_t, S) in 1/m."""
-    fig, ax = _axes(ax)
-    beta = np.asarray(beta)
-    for i in range(beta.shape[1]):
-        st = figstyle.series(i)
-        ax.plot(t, beta[:, i], lw=0.9, color=st["color"], linestyle=st["linestyle"], label=f"beta_{i + 1}")
-    ax.set_xlabel(figstyle.label("time t", "s"))
-    ax.set_ylabel(figstyle.label("curvature beta", "1/m"))
-    ax.set_title(title)
-    ax.legend(ncol=2)
-    return fig, ax
+    """beta_i(t) of each subsegment (Figs. 8-10 style); ``beta`` (n_t, S) in 1/m.  Up to
+    :data:`~validation.figstyle.MAX_SERIES_PER_AXES` / 2 subsegments a panel (small multiples,
+    base half above the tip half, a legend per panel); ``ax`` is ignored."""
+    beta = np.asarray(beta, dtype=float)
+    S = beta.shape[1] if beta.ndim == 2 else 0
+    per = max(1, figstyle.MAX_SERIES_PER_AXES // 2)
+    n = max(1, int(math.ceil(S / per)))
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    fig, axs = figstyle.figure(n, 1, width_in=6.8, height_in=1.2 + 2.5 * n, squeeze=False)
+    axs = list(axs[:, 0])
+    for k, axk in enumerate(axs):
+        idx = list(range(k * per, min(S, (k + 1) * per)))
+        for j, i in enumerate(idx):
+            st = _series(j)
+            axk.plot(t, beta[:, i], lw=0.9, color=st["color"], linestyle=st["linestyle"], label=f"beta_{i + 1}")
+        axk.set_ylabel(figstyle.label("curvature beta", "1/m"))
+        axk.set_xlabel(figstyle.label("time t", "s"))
+        if idx:
+            axk.set_title(f"subsegments {idx[0] + 1}-{idx[-1] + 1} (1 at the base)", loc="left")
+            axk.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.suptitle(title)
+    return fig, axs
 
 
 def _tension_of(case: str) -> float:

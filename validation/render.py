@@ -321,23 +321,26 @@ def render_modes(
 
 
 def render_solid(vtu_path, path, field: str = "displacement_m", scale: float = 10.0, window=(1000, 700)) -> str:
-    """The solid model's deformed mesh (warped by ``scale`` x displacement), coloured by |u|
-    (colourbar in mm), a scale bar (mm) and the magnification stated."""
+    """The solid model's deformed mesh (warped by ``scale`` x displacement), coloured by the
+    displacement magnitude (colourbar in mm), a scale bar (mm) and the magnification stated."""
     import pyvista as pv
 
     mesh = pv.read(str(vtu_path))
     if field not in mesh.point_data:
         raise KeyError(f"{vtu_path} has no point field {field!r} (has {list(mesh.point_data)})")
-    mesh["|u| (mm)"] = np.linalg.norm(mesh.point_data[field], axis=1) * 1e3
+    # words, not "|u|": VTK's text renderer drops the bars (the label read "u (mm)")
+    name = "displacement magnitude (mm)"
+    mesh[name] = np.linalg.norm(mesh.point_data[field], axis=1) * 1e3
     warped = mesh.warp_by_vector(field, factor=scale)
     pl = _plotter(window_size=list(window))
     pl.set_background("white")
-    pl.add_mesh(warped, scalars="|u| (mm)", cmap="viridis", scalar_bar_args={"color": "black", "title": "|u| (mm)"})
+    pl.add_mesh(warped, scalars=name, cmap="viridis", scalar_bar_args={"color": "black", "title": name})
     _scale_bar(pl, np.asarray(warped.points))
+    umax = float(np.max(mesh[name]))
     pl.add_text(
-        f"solid model under gravity: displacement magnified x {scale:g} "
-        f"(largest |u| {float(np.max(mesh['|u| (mm)'])):.2f} mm)",
-        font_size=10,
+        f"solid model under gravity, zero actuation: displacement magnified x {scale:g}\n"
+        f"largest displacement {umax:.2f} mm (drawn as {scale * umax:.0f} mm)",
+        font_size=11,
         color="black",
     )
     _camera(pl)

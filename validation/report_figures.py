@@ -161,7 +161,11 @@ def _shape_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool, n
             out.append(figstyle.save(fig, figdir / f"shapes_static_vs_dynamic_{c}.png"))
     for c, r in dyn.items():
         if "history_beta" in r:
-            fig, ax = plots.curvatures(r["history_t_s"], r["history_beta"], title=f"{c}: beta curvatures (Figs. 8-10)")
+            fig, ax = plots.curvatures(
+                r["history_t_s"],
+                r["history_beta"],
+                title=f"VP dynamic simulation, {c}: beta curvature of each subsegment against time (Figs. 8-10)",
+            )
             out.append(plots.save(fig, figdir / f"curvatures_{c}.png"))
     if not any("history_beta" in r for r in dyn.values()):
         notes.append(

@@ -334,3 +334,34 @@ def test_pareto_clustered_labels_keep_a_gap():
             a, b = boxes[i], boxes[j]
             near = a.x0 - g < b.x1 and b.x0 - g < a.x1 and a.y0 - g < b.y1 and b.y0 - g < a.y1
             assert not near, (ax.texts[i].get_text(), ax.texts[j].get_text())
+
+
+def test_actuated_pareto_front_is_over_the_models_that_solved_every_scene():
+    """A model that failed somewhere is never on the front and does not hide the others from it."""
+    from types import SimpleNamespace
+
+    from validation.studies.speed import actuated_pareto
+
+    def row(model, t, e, ok=True):
+        return {
+            "model": model,
+            "tip_error_pct": e,
+            "wall_time_s": t,
+            "converged": ok,
+            "first_call_s": t,
+            "repeats": 3,
+            "timing": "warm",
+            "machine": "m",
+        }
+
+    rows = [
+        row("fast-but-failing", 0.001, 0.1),
+        row("fast-but-failing", 0.001, 0.1, ok=False),
+        row("mid", 0.01, 1.0),
+        row("slow-exact", 0.1, 0.2),
+        row("dominated", 0.2, 5.0),
+    ]
+    out = {r["level"].split(" (")[0]: r for r in actuated_pareto(SimpleNamespace(tables={"tip_errors": rows}))}
+    assert not out["fast-but-failing"]["pareto"] and out["fast-but-failing"]["failures"] == 1
+    assert out["mid"]["pareto"] and out["slow-exact"]["pareto"]  # not hidden by the failing model
+    assert not out["dominated"]["pareto"]

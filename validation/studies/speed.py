@@ -81,9 +81,13 @@ def actuated_pareto(act) -> list[dict]:
                 "error_pct_plotted": max(e, ERROR_FLOOR_PCT),
             }
         )
-    front = pareto_front([r["wall_time_s"] for r in out], [r["error_pct_plotted"] for r in out])
-    for r, f in zip(out, front):
-        r["pareto"] = bool(f) and r["failures"] == 0
+    # the front among the models that solved every scene (a model with failures is drawn, never on it)
+    ok = [r for r in out if r["failures"] == 0]
+    front = pareto_front([r["wall_time_s"] for r in ok], [r["error_pct_plotted"] for r in ok])
+    for r in out:
+        r["pareto"] = False
+    for r, f in zip(ok, front):
+        r["pareto"] = bool(f)
     return out
 
 

@@ -184,6 +184,13 @@ def test_renders_draw_without_an_x_server_warning(tmp_path):
         assert (q < 200).mean() > 1e-3
     for f in ("robot.png", "cases.png"):
         assert (tmp_path / f).stat().st_size > 10_000
+    # the case panels are filled: 2 shapes + the key in a 1 x 3 grid, each third holds drawing
+    # across most of its width (the robot spans the panel, it is not a thumbnail in the middle)
+    cases = np.asarray(Image.open(tmp_path / "cases.png").convert("L"))
+    assert cases.shape == (320, 1500)
+    for panel in np.array_split(cases, 3, axis=1)[:2]:
+        cols = np.flatnonzero((panel < 200).any(axis=0))
+        assert cols.size and (cols[-1] - cols[0]) > 0.6 * panel.shape[1]
 
 
 def test_runner_counts_every_grid_of_a_study_in_one_bar(tmp_path):

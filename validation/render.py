@@ -208,11 +208,16 @@ def render_robot(design, beta, gamma, path, title: str = "", window=(900, 700), 
     return str(path)
 
 
-def render_cases(design, shapes: dict, path, window=(1500, 900), cols: int = 3) -> str:
+def render_cases(design, shapes: dict, path, window=None, cols: int = 3) -> str:
     """Several static VP shapes side by side: ``shapes`` = {label: (beta, gamma)}; each panel with
     a scale bar (mm) and its magnification stated; a spare panel of the grid holds the key."""
     n = len(shapes)
     rows = int(np.ceil((n + 1) / cols)) if n % cols else n // cols
+    if window is None:  # panels of 500 x 320 px
+        window = (500 * cols, 320 * rows)
+    # reset_camera frames the bounding sphere; a robot about as long as that sphere's diameter
+    # fills 90 % of a panel's width at zoom = 0.9 x the panel's aspect ratio
+    zoom = float(np.clip(0.9 * (window[0] / cols) / (window[1] / rows), 0.8, 2.2))
     pl = _plotter(shape=(rows, cols), window_size=list(window), border=False)
     for i, (lab, (b, g)) in enumerate(shapes.items()):
         pl.subplot(i // cols, i % cols)
@@ -220,17 +225,17 @@ def render_cases(design, shapes: dict, path, window=(1500, 900), cols: int = 3) 
         geom, _k, how = _shape(design, b, g)
         _add_robot(pl, design, geom)
         _scale_bar(pl, geom["core"])
-        pl.add_text(f"{lab}\n{how.replace('; ', chr(10))}", font_size=8, color="black")
-        _camera(pl, 0.9)
-    if n < rows * cols:  # the spare panel: what the colours are
-        pl.subplot((rows * cols - 1) // cols, (rows * cols - 1) % cols)
+        pl.add_text(f"{lab}\n{how.replace('; ', chr(10))}", font_size=10, color="black")
+        _camera(pl, zoom)  # a long, thin robot: fill the panel's width (parallel projection)
+    if n < rows * cols:  # the first spare panel: what the colours are
+        pl.subplot(n // cols, n % cols)
         pl.set_background("white")
         key = "\n".join(f"{ROD_COLOURS[i % 6]}: rod {r.name}" for i, r in enumerate(design.rods))
         pl.add_text(
             "VP static shapes (disk centres through the\nkinematics); core dark grey, disks light blue\n\n"
             + key
             + "\n\nscale bar: black, in mm (parallel projection)",
-            font_size=9,
+            font_size=10,
             color="black",
             position="upper_left",
         )

@@ -20,7 +20,9 @@ from validation.cli.execution import add_execution_args, make_runner  # noqa: E4
 from validation.execution.dask_executor import DaskExecutor  # noqa: E402
 from validation.execution.runner import GridRunner  # noqa: E402
 
-TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
+# timings and what depends on them: a warm-timed point records its first call, how many timed
+# repeats fit its budget and where it ran (validation.metrics.warm_timed)
+TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback", "first_call_s", "repeats", "timed_in")
 
 
 def _strip(rec: dict) -> dict:
@@ -224,7 +226,7 @@ def test_bad_execution_flags_are_clear_errors(capsys, tmp_path, monkeypatch):
     assert ran == [] and not (tmp_path / "o" / "report.md").exists()  # refused before any point
 
 
-TIMING = ("time", "_s", "speed", "real_time", "rtf")
+TIMING = ("time", "_s", "speed", "real_time", "rtf", "repeats", "timed_in")
 #: columns decided by measured times (timed in this process in both runs, but a loaded machine
 #: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
 #: selection's choice among models of similar cost, and the speed study's Pareto flags
@@ -232,6 +234,7 @@ TIMING_DERIVED = {
     "selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
     "speed_pareto_f1_hz.csv": ("pareto",),
     "speed_pareto_tip_sag_mm.csv": ("pareto",),
+    "speed_pareto_actuated_tip.csv": ("pareto", "timing"),
 }
 
 

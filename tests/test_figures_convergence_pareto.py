@@ -365,3 +365,15 @@ def test_actuated_pareto_front_is_over_the_models_that_solved_every_scene():
     assert not out["fast-but-failing"]["pareto"] and out["fast-but-failing"]["failures"] == 1
     assert out["mid"]["pareto"] and out["slow-exact"]["pareto"]  # not hidden by the failing model
     assert not out["dominated"]["pareto"]
+
+
+def test_pareto_has_no_minor_tick_labels_to_collide():
+    from validation import plots
+
+    rows = [
+        {"model": "vp", "level": lv, "wall_time_s": t, "error_pct": e, "error_pct_plotted": e, "pareto": True}
+        for lv, t, e in ((1, 0.0025, 3.0), (2, 0.005, 1.0), (4, 0.02, 0.3))
+    ]
+    fig, ax = plots.pareto(rows, "f1_hz", reference="test")
+    fig.canvas.draw()
+    assert not [t.get_text() for t in ax.xaxis.get_minorticklabels() if t.get_text()]

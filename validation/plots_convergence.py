@@ -237,6 +237,10 @@ def pareto(rows, quantity: str, reference: str = "", ax=None, case: str | None =
     if numbered:
         caption = "; ".join(key) + ".\n" + caption
     fig.supxlabel(textwrap.fill(caption, 110), fontsize=8, ha="center")
+    # log-axis minor tick labels (2x10^-3, 3x10^-3, ...) run into each other over short decades
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())
     return fig, ax
 
 

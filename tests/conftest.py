@@ -59,3 +59,18 @@ def cli_json(capsys):
         return run_cli_json(capsys, *argv, expect=expect)
 
     return run
+
+
+def cheap_design_params(**kw) -> dict:
+    """Parameters of a small, fast sweep design (validation.sweep.space), overridden by ``kw``."""
+    p = {
+        "n_segments": 1,
+        "disks_per_segment": 2,
+        "spacing_m": 0.03,
+        "hole_radius_m": 0.0125,
+        "core_diameter_m": 1.04e-3,
+        "rod_diameter_m": 1.04e-3,
+        "tension_fraction": 0.3,
+    }
+    p.update(kw)
+    return p

@@ -12,23 +12,13 @@ import pytest
 pytest.importorskip("distributed")
 jq = pytest.importorskip("dask_jobqueue")
 
+from conftest import cheap_design_params  # noqa: E402
 from validation import sweep as ds  # noqa: E402
 
 TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback")
 
 
-def _cheap(**kw) -> dict:
-    p = {
-        "n_segments": 1,
-        "disks_per_segment": 2,
-        "spacing_m": 0.03,
-        "hole_radius_m": 0.0125,
-        "core_diameter_m": 1.04e-3,
-        "rod_diameter_m": 1.04e-3,
-        "tension_fraction": 0.3,
-    }
-    p.update(kw)
-    return p
+_cheap = cheap_design_params
 
 
 def _strip(value):

@@ -9,24 +9,13 @@ import pytest
 
 from vp_model.results import InputError
 
+from conftest import cheap_design_params  # noqa: E402
 from validation import sweep as ds
 from validation.execution.runner import GridRunner
 from validation.sweep import sweep_map as sm
 from validation.sweep.trust_rules import evaluate, fit_rule
 
-
-def _cheap(**kw) -> dict:
-    p = {
-        "n_segments": 1,
-        "disks_per_segment": 2,
-        "spacing_m": 0.03,
-        "hole_radius_m": 0.0125,
-        "core_diameter_m": 1.04e-3,
-        "rod_diameter_m": 1.04e-3,
-        "tension_fraction": 0.3,
-    }
-    p.update(kw)
-    return p
+_cheap = cheap_design_params
 
 
 def test_sampling_deterministic_nested_and_within_ranges():

@@ -412,6 +412,10 @@ def _assemble(
         "gravity_m_s2": load.gravity_m_s2,
     }
     details.update(fr.describe())
+    compiled = sysm.kernel() is not None
+    why_numpy = (
+        "" if compiled or sysm.backend == "numpy" else "the compiled coupled residual covers planar systems only"
+    )
     return StaticResult(
         model="vp",
         converged=bool(ok),
@@ -424,11 +428,5 @@ def _assemble(
         curvatures_per_m=q,
         contact_forces_n=contact,
         details=details,
-        backend=backend.record(
-            opts.backend,
-            "numba" if sysm.kernel() is not None else "numpy",
-            ""
-            if sysm.kernel() is not None or sysm.backend == "numpy"
-            else "the compiled coupled residual covers planar systems only",
-        ),
+        backend=backend.record(opts.backend, "numba" if compiled else "numpy", why_numpy),
     )

@@ -68,6 +68,7 @@ Modules: :mod:`.options` (RodsOptions), :mod:`.layout` (arrays from the design),
 """
 
 from .api import solve_static
-from .options import HOLE_MODELS, METHODS, TENSION_READINGS, RodsOptions
+from .dynamics_api import solve_modes
+from .options import HOLE_MODELS, METHODS, ROD_CONTROLS, TENSION_READINGS, RodsOptions
 
-__all__ = ["HOLE_MODELS", "METHODS", "TENSION_READINGS", "RodsOptions", "solve_static"]
+__all__ = ["HOLE_MODELS", "METHODS", "ROD_CONTROLS", "TENSION_READINGS", "RodsOptions", "solve_modes", "solve_static"]

@@ -43,30 +43,15 @@ measured tip order 2.0; Richardson extrapolation of N and 2N is then O(h^4).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from .kkt import KKTSystem, Term
 from .layout import Layout
 
 __all__ = ["PlanarEnergy"]
 
-_H = 1e-30
 
-
-@dataclass
-class _Term:
-    """One kind of local contribution: ``fun(vals)`` (..., nt, nl) -> row contributions (..., nt, nl)
-    to the global rows ``idx`` (nt, nl) from the local unknowns v[idx]."""
-
-    name: str
-    idx: np.ndarray
-    fun: object
-
-
-class PlanarEnergy:
+class PlanarEnergy(KKTSystem):
     """KKT residual and sparse Jacobian of the planar discrete-energy problem."""
 
     planar = True
@@ -103,7 +88,7 @@ class PlanarEnergy:
         rho_a = np.concatenate([[lay.core_rho_a], lay.rod_rho_a])
         hx = np.concatenate([[0.0], lay.hole_local_m[:, 0]])
         gx, gz = float(lay.gravity[0]), float(lay.gravity[2])
-        terms: list[_Term] = []
+        terms: list[Term] = []
 
         def mult(k):
             nonlocal c
@@ -168,7 +153,7 @@ class PlanarEnergy:
                 axis=-1,
             )
 
-        terms.append(_Term("element", np.concatenate(rows), element))
+        terms.append(Term("element", np.concatenate(rows), element))
         # fixed values: base clamp / guides, core span lengths
         fix_idx, fix_val = [], []
         self.base_mult = []
@@ -187,7 +172,7 @@ class PlanarEnergy:
         def fix(v, val=fix_val):
             return np.stack([v[..., 1], v[..., 0] - val], axis=-1)
 
-        terms.append(_Term("fix", np.array(fix_idx), fix))
+        terms.append(Term("fix", np.array(fix_idx), fix))
         # holes (rod span-end node on the hole point) and ties
         hole_idx, hole_hx, tie_idx = [], [], []
         self.hole_mult = np.full((nr, nd, 2), -1, dtype=int)
@@ -221,13 +206,13 @@ class PlanarEnergy:
             s, co = np.sin(tc), np.cos(tc)
             return np.stack([mx, mz, -mx, -mz, hx * (mx * s + mz * co), xr - xc - hx * co, zr - zc + hx * s], axis=-1)
 
-        terms.append(_Term("hole", np.array(hole_idx), hole))
+        terms.append(Term("hole", np.array(hole_idx), hole))
         if tie_idx:
 
             def tie(v):
                 return np.stack([v[..., 2], -v[..., 2], v[..., 0] - v[..., 1]], axis=-1)
 
-            terms.append(_Term("tie", np.array(tie_idx), tie))
+            terms.append(Term("tie", np.array(tie_idx), tie))
         # disk weights (constant row terms)
         wd = lay.disk_mass_kg
         disk_nodes = np.arange(1, nd + 1) * N
@@ -235,9 +220,7 @@ class PlanarEnergy:
         def disk_weight(v, wd=wd):
             return np.stack([-wd * gx + 0 * v[..., 0], -wd * gz + 0 * v[..., 1]], axis=-1)
 
-        terms.append(
-            _Term("disk_weight", np.stack([self.X[0][disk_nodes], self.Z[0][disk_nodes]], axis=1), disk_weight)
-        )
+        terms.append(Term("disk_weight", np.stack([self.X[0][disk_nodes], self.Z[0][disk_nodes]], axis=1), disk_weight))
         # actuators (and the weight pulled in behind the plate) on the rod span lengths
         act_idx, act_T, act_W, act_EI = [], [], [], []
         for r in range(nr):
@@ -252,7 +235,7 @@ class PlanarEnergy:
             extra = v[..., 1] ** 2 / (2 * EI) if plate else 0.0 * v[..., 1]
             return np.stack([T * self._lam_scale + W + extra, 0.0 * v[..., 1]], axis=-1)
 
-        terms.append(_Term("actuator", np.array(act_idx).reshape(-1, 2), actuator_term))
+        terms.append(Term("actuator", np.array(act_idx).reshape(-1, 2), actuator_term))
         # Coulomb friction (:mod:`.friction`): per hole an auxiliary unknown d_c with its own
         # row d_c - sum_{j > c} (L_j - l_j) = 0, and -phi_c = -mu |f_n| tanh(d_c / eps) on the
         # rows of the span lengths l_j beyond the hole (the friction's virtual work)
@@ -286,9 +269,9 @@ class PlanarEnergy:
                 return np.stack([-mu * afn * np.tanh(d / eps), z, z, z, z], axis=-1)
 
             terms += [
-                _Term("disp", np.array(d_idx), disp_self),
-                _Term("disp_sum", np.array(sum_idx), disp_sum),
-                _Term("friction", np.array(fr_idx), friction),
+                Term("disp", np.array(d_idx), disp_self),
+                Term("disp_sum", np.array(sum_idx), disp_sum),
+                Term("friction", np.array(fr_idx), friction),
             ]
         self.terms = terms
         self.n = c
@@ -315,27 +298,6 @@ class PlanarEnergy:
         self.row_scale = scale
         self._pattern = None
 
-    # ------------------------------------------------------------------ residual / Jacobian
-    def residual(self, v: np.ndarray) -> np.ndarray:
-        F = np.zeros(self.n)
-        for t in self.terms:
-            F += np.bincount(t.idx.ravel(), weights=np.real(t.fun(v[t.idx])).ravel(), minlength=self.n)
-        return F
-
-    def jacobian(self, v: np.ndarray) -> sp.csc_matrix:
-        data, rows, cols = [], [], []
-        for t in self.terms:
-            V = v[t.idx].astype(complex)
-            nl = t.idx.shape[1]
-            lanes = np.repeat(V[None], nl, axis=0)
-            lanes[np.arange(nl), :, np.arange(nl)] += 1j * _H
-            D = np.imag(t.fun(lanes)) / _H  # (col, nt, row)
-            data.append(D.ravel())
-            rows.append(np.broadcast_to(t.idx[None, :, :], D.shape).ravel())
-            cols.append(np.broadcast_to(t.idx.T[:, :, None], D.shape).ravel())
-        J = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(self.n, self.n))
-        return J.tocsc()
-
     # ------------------------------------------------------------------ start and read-out
     def initial_guess(self) -> np.ndarray:
         lay, N = self.lay, self.N
@@ -350,77 +312,6 @@ class PlanarEnergy:
             v[self.ELL[b]] = spans
             v[self.lam[b][:, 1]] = -T if b == 0 else lay.tension[b - 1]
         return v
-
-    def newton(self, v0: np.ndarray, *, tol: float, max_iterations: int, max_halvings: int = 12):
-        v = np.array(v0, dtype=float)
-
-        def norm(F):
-            return float(np.max(np.abs(F * self.row_scale))) if np.all(np.isfinite(F)) else np.inf
-
-        F = self.residual(v)
-        res = norm(F)
-        for it in range(max_iterations + 1):
-            if res <= tol:
-                return v, True, it, res, "converged"
-            if it == max_iterations:
-                break
-            J = self.jacobian(v)
-            try:
-                dv = spla.splu(J).solve(-F)
-            except RuntimeError:
-                return v, False, it, res, f"singular KKT matrix at iteration {it}"
-            t = 1.0
-            for _ in range(max_halvings):
-                vt = v + t * dv
-                Ft = self.residual(vt)
-                rt = norm(Ft)
-                if rt < res:
-                    break
-                t *= 0.5
-            else:
-                ok = res <= 100 * tol
-                return v, ok, it, res, "converged (round-off floor)" if ok else "no residual decrease"
-            v, F, res = vt, Ft, rt
-        return v, False, max_iterations, res, f"not converged in {max_iterations} iterations"
-
-    def solve(self, tol: float, max_iterations: int, ramps=(1, 4, 16), v0=None, ramp: str = "load"):
-        """Newton with the tensions (``ramp="load"``) or the friction (``"friction"``) ramped in
-        1, then 4, 16 ... steps; (v, converged, iterations, residual, message, attempts)."""
-        attr = "_lam_scale" if ramp == "load" else "_fr_scale"
-        attempts, total = [], 0
-        start = self.initial_guess() if v0 is None else v0
-        last = None
-        for nsteps in ramps:
-            v = start.copy()
-            ok = True
-            steps = []
-            for i in range(1, nsteps + 1):
-                setattr(self, attr, i / nsteps)
-                v2, ok, it, res, msg = self.newton(v, tol=tol, max_iterations=max_iterations)
-                total += it
-                last = (v2, res, msg)
-                steps.append(
-                    {"load_factor": i / nsteps, "iterations": it, "residual": res, "converged": ok, "message": msg}
-                )
-                if not ok:
-                    break
-                v = v2
-            attempts.append({"ramp_steps": nsteps, "converged": ok, "steps": steps})
-            if ok:
-                setattr(self, attr, 1.0)
-                return v, True, total, last[1], f"converged ({nsteps} {ramp} step(s))", attempts
-        setattr(self, attr, 1.0)
-        return (
-            last[0],
-            False,
-            total,
-            last[1],
-            (
-                f"not converged: {total} Newton iterations in {len(attempts)} attempt(s), "
-                f"last residual {last[1]:.3e} m ({last[2]})"
-            ),
-            attempts,
-        )
 
     def state(self, v: np.ndarray) -> dict:
         """Named quantities of a solution ``v``."""

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from vp_model.results import InputError
 
-__all__ = ["HOLE_MODELS", "METHODS", "TENSION_READINGS", "RodsOptions"]
+__all__ = ["HOLE_MODELS", "METHODS", "ROD_CONTROLS", "TENSION_READINGS", "RodsOptions"]
 
 #: Hole models: "free" (rod slope free through the thin disk) or "tied" (rod held along
 #: the disk normal in every hole, the VP's kinematic assumption).
@@ -20,6 +20,10 @@ TENSION_READINGS = ("actuator", "plate")
 #: at rtol 1e-13 (planar: theta form; spatial: rotation-matrix form, re-orthonormalised);
 #: "energy": the independent discretised-energy / KKT formulation (planar cases).
 METHODS = ("shooting", "ivp", "energy")
+#: How the actuator holds a rod in the dynamics and modes: "force" (T a dead load, the rod
+#: slides freely at constant T) or "displacement" (the rod's length in front of the base
+#: plate held at its equilibrium value: a position-controlled actuator).
+ROD_CONTROLS = ("force", "displacement")
 
 
 def _bad(field: str, allowed: str, value) -> InputError:
@@ -79,6 +83,20 @@ class RodsOptions:
     raise_on_failure
         Raise :class:`vp_model.results.ConvergenceError` instead of returning
         ``converged=False``.
+    dyn_elements_per_spacing
+        Modes and dynamics (:mod:`fea_reference.rods.director`): elements per disk spacing
+        of every backbone (>= 1).  Second order; the default 4 puts f1 within about 0.1 %
+        of the converged value on the paper's robot (see the convergence test).
+    rod_control
+        Modes and dynamics: ``"force"`` (default; T a dead load of the actuator) or
+        ``"displacement"`` (each rod's length in front of the plate held), see
+        :data:`ROD_CONTROLS`.
+    rayleigh_alpha_per_s, rayleigh_beta_s
+        Dynamics: Rayleigh damping C = alpha M + beta K, with M and K the mass and stiffness
+        about the start state (1/s and s, >= 0; default 0: undamped).
+    actuator_mass_kg
+        Dynamics: a mass (kg, >= 0) moving axially with each rod behind the base (the
+        actuator's moving part); the rod length pulled in behind the plate moves too.
     """
 
     holes: str = "free"
@@ -93,6 +111,11 @@ class RodsOptions:
     max_iterations: int = 30
     continuation_steps: tuple[int, ...] = (1, 4, 16)
     raise_on_failure: bool = False
+    dyn_elements_per_spacing: int = 4
+    rod_control: str = "force"
+    rayleigh_alpha_per_s: float = 0.0
+    rayleigh_beta_s: float = 0.0
+    actuator_mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.holes not in HOLE_MODELS:
@@ -125,3 +148,11 @@ class RodsOptions:
         if not steps or any(not _is_int(s) or s < 1 for s in steps):
             raise _bad("continuation_steps", "a non-empty tuple of integers >= 1", self.continuation_steps)
         object.__setattr__(self, "continuation_steps", steps)
+        if not _is_int(self.dyn_elements_per_spacing) or not 1 <= self.dyn_elements_per_spacing <= 64:
+            raise _bad("dyn_elements_per_spacing", "an integer in 1..64", self.dyn_elements_per_spacing)
+        if self.rod_control not in ROD_CONTROLS:
+            raise _bad("rod_control", f"one of {', '.join(ROD_CONTROLS)}", self.rod_control)
+        for name, unit in (("rayleigh_alpha_per_s", "1/s"), ("rayleigh_beta_s", "s"), ("actuator_mass_kg", "kg")):
+            x = getattr(self, name)
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
+                raise _bad(name, f"a finite number >= 0 ({unit})", x)

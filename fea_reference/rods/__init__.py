@@ -70,5 +70,16 @@ Modules: :mod:`.options` (RodsOptions), :mod:`.layout` (arrays from the design),
 from .api import solve_static
 from .dynamics_api import solve_modes
 from .options import HOLE_MODELS, METHODS, ROD_CONTROLS, TENSION_READINGS, RodsOptions
+from .simulate import START_RULES, simulate
 
-__all__ = ["HOLE_MODELS", "METHODS", "ROD_CONTROLS", "TENSION_READINGS", "RodsOptions", "solve_modes", "solve_static"]
+__all__ = [
+    "HOLE_MODELS",
+    "METHODS",
+    "ROD_CONTROLS",
+    "START_RULES",
+    "TENSION_READINGS",
+    "RodsOptions",
+    "simulate",
+    "solve_modes",
+    "solve_static",
+]

@@ -160,7 +160,11 @@ class DirectorRods(KKTSystem):
             scale_rows.append((um, L0))
         if nr:
             terms.append(
-                Term("rod_element", np.concatenate(rod_el), _rod_element(np.concatenate(ei_el), np.concatenate(ra_el), N, g))
+                Term(
+                    "rod_element",
+                    np.concatenate(rod_el),
+                    _rod_element(np.concatenate(ei_el), np.concatenate(ra_el), N, g),
+                )
             )
             terms.append(Term("rod_unit", np.concatenate(unit_idx), _unit))
         # --- holes and ties -------------------------------------------------------------------
@@ -202,7 +206,9 @@ class DirectorRods(KKTSystem):
             [lay.rod_rho_a[r] * float(g @ np.array([hole[r, 0], hole[r, 1], 0.0])) for r in range(nr)]
         )
         if act_idx:
-            terms.append(Term("actuator", np.array(act_idx)[:, None], self._actuator(np.array(act_rod), np.array(act_W))))
+            terms.append(
+                Term("actuator", np.array(act_idx)[:, None], self._actuator(np.array(act_rod), np.array(act_W)))
+            )
         if rod_control == "displacement" and nr:
             held = np.asarray(held_lengths_m, float)
             for r in range(nr):
@@ -263,7 +269,10 @@ class DirectorRods(KKTSystem):
             "rods_m": [v[p] for p in self.PR],
             "ell": [v[e] for e in self.ELL],
             "pull_in_m": np.array(
-                [float(np.sum(self.lay.spans_m[: self.term_r[r]]) - np.sum(v[self.ELL[r]])) for r in range(self.lay.n_rods)]
+                [
+                    float(np.sum(self.lay.spans_m[: self.term_r[r]]) - np.sum(v[self.ELL[r]]))
+                    for r in range(self.lay.n_rods)
+                ]
             ),
         }
         return out
@@ -274,59 +283,10 @@ class DirectorRods(KKTSystem):
 
     # ------------------------------------------------------------------ kinetic energy
     def kinetic_terms(self, design=None):
-        """Local kinetic-energy terms: list of (idx (nt, nl), fun(q, v) -> (dT/dq, dT/dv), each (..., nt, nl))."""
-        from vp_model.design import disk_rigid_bodies
+        """Local kinetic-energy terms (:func:`.director_kinetic.kinetic_terms`)."""
+        from .director_kinetic import kinetic_terms
 
-        lay, N = self.lay, self.N
-        nd = lay.n_disks
-        n0 = nd * N
-        h0 = self.h_core
-        trib = np.zeros(n0 + 1)
-        trib[:-1] += 0.5 * h0
-        trib[1:] += 0.5 * h0
-        m = lay.core_rho_a * trib
-        m[self.stations] += lay.disk_mass_kg
-        # principal inertia per core node: the core's section (rho I, rho I, rho J_p per length) + disks
-        J = np.zeros((n0 + 1, 3))
-        if design is not None:
-            core = design.segments[0].core
-            i_area = np.pi * core.diameter_m**4 / 64.0  # m^4
-            rho_i = core.material.density_kg_m3 * i_area  # kg m per m of wire
-            J += trib[:, None] * rho_i * np.array([1.0, 1.0, 2.0])[None, :]
-            _, Jd = disk_rigid_bodies(design)
-            J[self.stations] += Jd
-        E = 0.5 * np.sum(J, axis=1, keepdims=True) - J
-        E = np.maximum(E, 0.0)
-        out = []
-        idx = np.concatenate([self.P0, self.D0.reshape(n0 + 1, 9)], axis=1)
-        diag = np.concatenate([np.repeat(m[:, None], 3, axis=1), np.repeat(E, 3, axis=1)], axis=1)
-        out.append((idx, _diagonal(diag)))
-        for r in range(lay.n_rods):
-            T = self.term_r[r]
-            nn = T * N + 1
-            A = np.zeros((nn, T))  # node mass = rho A sum_k A[j, k] l_k
-            C = np.zeros((nn, T))  # sigma-dot = sum_k C[j, k] l-dot_k
-            for k in range(T):
-                for i in range(N):
-                    e0, e1 = k * N + i, k * N + i + 1
-                    A[e0, k] += 0.5 / N
-                    A[e1, k] += 0.5 / N
-            for j in range(nn):
-                k, i = divmod(j, N)
-                if k < T:
-                    C[j, k] = 1.0 - i / N
-                    C[j, k + 1 :] = 1.0
-            idx = np.concatenate([self.PR[r], self.TR[r], np.repeat(self.ELL[r][None, :], nn, axis=0)], axis=1)
-            # the wire's rotary (bending) inertia rho I per length at nominal span lengths
-            rho_i = 0.0
-            if design is not None:
-                w = design.rod(lay.names[r][0]).wire
-                rho_i = w.material.density_kg_m3 * np.pi * w.diameter_m**4 / 64.0 * lay.count[r]
-            Jt = rho_i * (A @ lay.spans_m[:T])
-            out.append((idx, _rod_kinetic(lay.rod_rho_a[r] * A, C, Jt)))
-            L_r = float(np.sum(lay.spans_m[:T]))
-            out.append((self.ELL[r][None, :], _behind_plate(lay.rod_rho_a[r], L_r, self.actuator_mass * lay.count[r])))
-        return out
+        return kinetic_terms(self, design)
 
 
 # ---------------------------------------------------------------------- local term functions
@@ -340,7 +300,7 @@ def _core_element(h, K, rho_a, g):
         rows = [None] * 27
         gda = [0.0 * da[0] for _ in range(3)]
         gdb = [0.0 * db[0] for _ in range(3)]
-        for i, (ii, j, k) in enumerate(_CYC):
+        for i, (_, j, k) in enumerate(_CYC):
             kap = (np.sum(da[k] * db[j], axis=-1) - np.sum(da[j] * db[k], axis=-1)) / (2 * h)
             Mi = (K[i] * kap)[..., None] / 2  # h K kappa * 1/(2h)
             gda[k] = gda[k] + Mi * db[j]
@@ -437,45 +397,5 @@ def _held(value):
     def fun(v):
         nu = v[..., -1:]
         return np.concatenate([nu + 0.0 * v[..., :-1], np.sum(v[..., :-1], axis=-1, keepdims=True) - value], axis=-1)
-
-    return fun
-
-
-# ---------------------------------------------------------------------- kinetic term functions
-def _diagonal(diag):
-    """T = 1/2 sum diag * v^2 (constant mass)."""
-
-    def fun(q, v):
-        return 0.0 * v, diag * v
-
-    return fun
-
-
-def _rod_kinetic(A, C, Jt):
-    """T = 1/2 m(l) |p-dot + t (C l-dot)|^2 + 1/2 J |t-dot|^2 per rod node, m = A l (A already
-    times rho A), J the section's rotary inertia at the node (kg m^2)."""
-
-    def fun(q, v):
-        t, ell = q[..., 3:6], q[..., 6:]
-        pd, ld = v[..., 0:3], v[..., 6:]
-        m = np.sum(A * ell, axis=-1)[..., None]
-        s = np.sum(C * ld, axis=-1)[..., None]
-        w = pd + t * s
-        tw = np.sum(t * w, axis=-1, keepdims=True)
-        w2 = np.sum(w * w, axis=-1, keepdims=True)
-        dq = np.concatenate([0.0 * pd, m * s * w, 0.5 * w2 * A + 0.0 * ell], axis=-1)
-        dv = np.concatenate([m * w, Jt[:, None] * v[..., 3:6], m * tw * C], axis=-1)
-        return dq, dv
-
-    return fun
-
-
-def _behind_plate(rho_a, length, m_act):
-    """T = 1/2 (rho A (L - sum l) + m_act) (sum l-dot)^2: the rod behind the plate (and actuator)."""
-
-    def fun(q, v):
-        S = np.sum(v, axis=-1, keepdims=True)
-        mu = rho_a * (length - np.sum(q, axis=-1, keepdims=True)) + m_act
-        return -0.5 * rho_a * S * S + 0.0 * q, mu * S + 0.0 * v
 
     return fun

@@ -19,7 +19,14 @@ import numpy as np
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import BoundLoad, LoadCase, bind
-from vp_model.results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
+from vp_model.results import (
+    ConvergenceError,
+    InputError,
+    ModalResult,
+    align_degenerate_modes,
+    mode_labels,
+    normalise_shape,
+)
 
 from .director import DirectorRods
 from .layout import build_layout
@@ -61,9 +68,7 @@ def equilibrium(design: RobotDesign, load: BoundLoad, o: RodsOptions, *, tension
     fails: a frequency about a non-equilibrium is meaningless.
     """
     if not tensions:
-        load = LoadCase(
-            tensions_n={}, gravity_m_s2=load.case.gravity_m_s2, gravity_direction=load.case.gravity_direction
-        ).bind(design)
+        load = load.without_tensions()
     lay = build_layout(design, load, False)
     tied = o.holes == "tied"
     N = o.dyn_elements_per_spacing
@@ -129,15 +134,27 @@ def solve_modes(
     freqs = np.full(n_modes, np.nan)
     for k, ev in enumerate(lam):
         if abs(ev.imag) > EIG_TOL * scale:
-            unstable.append({"mode": k + 1, "kind": "flutter (complex pair)", "eigenvalue_rad2_s2": [ev.real, ev.imag],
-                             "growth_rate_per_s": float(np.abs(np.sqrt(complex(ev)).imag))})
+            kind, growth = "flutter (complex pair)", float(np.abs(np.sqrt(complex(ev)).imag))
         elif ev.real < -EIG_TOL * scale:
-            unstable.append({"mode": k + 1, "kind": "divergence (negative stiffness)", "eigenvalue_rad2_s2": [ev.real, 0.0],
-                             "growth_rate_per_s": float(np.sqrt(-ev.real))})
+            kind, growth = "divergence (negative stiffness)", float(np.sqrt(-ev.real))
         else:
             freqs[k] = np.sqrt(max(ev.real, 0.0)) / (2 * np.pi)
+            continue
+        unstable.append(
+            {
+                "mode": k + 1,
+                "kind": kind,
+                "eigenvalue_rad2_s2": [float(ev.real), float(ev.imag)],
+                "growth_rate_per_s": growth,
+            }
+        )
     X = np.real(vec * np.exp(-1j * np.angle(vec[np.argmax(np.abs(vec), axis=0), np.arange(vec.shape[1])])))
     st = model.stations
+    # canonical basis for repeated (bending pair) frequencies: the most x content at the disks first
+    import scipy.sparse as sp
+
+    sel = sp.csr_matrix((np.ones(st.size), (np.arange(st.size), model.P0[st, 0])), shape=(st.size, model.n))
+    X = align_degenerate_modes(np.where(np.isfinite(freqs), freqs, -1.0), X, sel)
     D0 = v[model.D0[st]]
     shapes, rots = [], []
     for k in range(n_modes):

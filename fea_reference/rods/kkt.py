@@ -52,6 +52,17 @@ class KKTSystem:
             F += np.bincount(t.idx.ravel(), weights=np.real(t.fun(v[t.idx])).ravel(), minlength=self.n)
         return F
 
+    def residuals(self, X: np.ndarray) -> np.ndarray:
+        """:meth:`residual` of several states at once: ``X`` (b, n) -> (b, n)."""
+        X = np.asarray(X, dtype=float)
+        b, n = X.shape
+        F = np.zeros(b * n)
+        off = (n * np.arange(b))[:, None, None]
+        for t in self.terms:
+            vals = np.real(t.fun(X[:, t.idx]))
+            F += np.bincount((t.idx[None] + off).ravel(), weights=vals.ravel(), minlength=b * n)
+        return F.reshape(b, n)
+
     def jacobian(self, v: np.ndarray) -> sp.csc_matrix:
         data, rows, cols = [], [], []
         for t in self.terms:

@@ -116,6 +116,8 @@ def integrate(
     damping: sp.spmatrix | None = None,
     newton_tol: float = 1e-10,
     max_iterations: int = 25,
+    energy_every_s: float = 0.01,
+    refactor_ratio: float = 0.25,
     debug: bool = False,
 ) -> dict:
     """Integrate from rest at ``x0`` (primal state and multiplier guess) to ``t_end_s``.
@@ -130,6 +132,8 @@ def integrate(
     sub = max(1, int(round(dt_out_s / dt_s)))
     dt = dt_out_s / sub
     n_steps = int(round(t_end_s / dt))
+    # the energies need a KKT solve (the velocity from the momentum): every energy_every_s only
+    energy_stride = max(1, int(round(energy_every_s / dt_out_s)))
     x = np.array(x0, float)
     q0 = x[:npr].copy()
     p_mom = np.zeros(npr)
@@ -156,20 +160,20 @@ def integrate(
         t_mid = (step + 0.5) * dt
         model.set_tensions(tension_fun(t_mid))
         x1 = x.copy()
-        if x_prev is not None:  # constant-velocity predictor
-            x1[:npr] += x[:npr] - x_prev[:npr]
+        if x_prev is not None:  # constant-velocity predictor (multipliers too)
+            x1 = 2.0 * x - x_prev
         res_hist = []
         for it in range(max_iterations + 1):
             q1 = x1[:npr]
             xm = x1.copy()
             xm[:npr] = 0.5 * (q0 + q1)
-            Fm = static_rows(xm)
+            Fm, F1 = model.residuals(np.stack([xm, x1]))
             d1, _, _ = _assemble_rows(kinetic, q0, q1, dt, npr)
             vv = (q1 - q0) / dt
             fd = -(C @ vv) if C is not None else 0.0
             R = np.empty(n)
             R[:npr] = p_mom + d1 - 0.5 * dt * Fm[:npr] + 0.5 * dt * fd
-            R[npr:] = static_rows(x1)[npr:]
+            R[npr:] = F1[npr:]
             res = float(np.max(np.abs(R * scale)))
             res_hist.append(res)
             if res <= newton_tol:
@@ -177,9 +181,9 @@ def integrate(
             if it == max_iterations or not np.isfinite(res):
                 ok = False
                 break
-            if lu is None or (it >= 1 and res > 0.25 * res_hist[-2]):
-                J_m = model.jacobian(xm).tocsr()
-                J_1 = model.jacobian(x1).tocsr()
+            if lu is None or (it >= 1 and res > refactor_ratio * res_hist[-2]):
+                J_m = model.jacobian(xm).tocsr()  # its constraint rows at q_m stand for G(q_1)
+                J_1 = J_m
                 top = _kinetic_jacobian(kinetic, q0, q1, dt, npr) - 0.25 * dt * J_m[:npr][:, :npr]
                 if C is not None:
                     top = top - 0.5 * C
@@ -211,11 +215,15 @@ def integrate(
         if (step + 1) % sub == 0:
             out_t.append((step + 1) * dt)
             out_disk.append(x[model.P0[st]].copy())
-            el, gr = energies(model, x)
+            out_w.append(work)
+            if len(out_t) % energy_stride == 1 or step + 1 == n_steps:
+                out_kin.append(_nodal_kinetic(model, x, p_mom, kinetic))
+                el, gr = energies(model, x)
+            else:
+                out_kin.append(np.nan)
+                el = gr = np.nan
             out_el.append(el)
             out_gr.append(gr)
-            out_w.append(work)
-            out_kin.append(_nodal_kinetic(model, x, p_mom, kinetic))
     return {
         "success": ok,
         "message": msg,

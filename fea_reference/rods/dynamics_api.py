@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import BoundLoad, LoadCase, bind
@@ -32,6 +33,7 @@ from .director import DirectorRods
 from .layout import build_layout
 from .linearise import frame_rotation, mass_matrix, modes_about
 from .options import RodsOptions
+from .solve import _planar_decision
 
 __all__ = ["equilibrium", "solve_modes"]
 
@@ -97,6 +99,77 @@ def equilibrium(design: RobotDesign, load: BoundLoad, o: RodsOptions, *, tension
     return model, v, info
 
 
+def _m_orthonormal_clusters(freqs, X, M):
+    """Eigenvectors scaled to unit modal mass, and each repeated-frequency cluster made
+    M-orthonormal (an Arnoldi basis of a degenerate pair is not), so that aligning a cluster
+    (:func:`~vp_model.results.align_degenerate_modes`) rotates an orthonormal pair."""
+    from vp_model.results import degenerate_clusters
+
+    X = np.array(X, dtype=float)
+    npr = M.shape[0]
+    for k in range(X.shape[1]):
+        m = float(X[:npr, k] @ (M @ X[:npr, k]))
+        if m > 0:
+            X[:, k] /= np.sqrt(m)
+    for k, j in degenerate_clusters(freqs, 1e-6):
+        V = X[:, k:j]
+        G = V[:npr].T @ (M @ V[:npr])
+        w, U = np.linalg.eigh(G)
+        if np.all(w > 0):
+            X[:, k:j] = V @ (U / np.sqrt(w)) @ U.T
+    return X
+
+
+def _spatial_view(model, v) -> dict:
+    """How to read disk displacements / rotations and the static tip from a director-model vector."""
+    st = model.stations
+    D0 = v[model.D0[st]]
+    sel = sp.csr_matrix((np.ones(st.size), (np.arange(st.size), model.P0[st, 0])), shape=(st.size, model.n))
+    return {
+        "disp": lambda x: x[model.P0[st]],
+        "rot": lambda x: frame_rotation(D0, x[model.D0[st]]),
+        "x_selector": sel,
+        "tip": v[model.P0[st[-1]]],
+    }
+
+
+def _planar_system(design, load, o):
+    """(model, v, info, M, view) of the planar path: the energy method and its own mass."""
+    from .energy_planar import PlanarEnergy
+    from .planar_modes import planar_mass_matrix
+
+    if o.rod_control != "force":
+        raise InputError(
+            "RodsOptions.planar=True supports rod_control='force' only; use planar=None (the spatial model)",
+            field="rod_control",
+        )
+    lay = build_layout(design, load, True)
+    pe = PlanarEnergy(lay, tied=o.holes == "tied", actuator=True, n_el=o.dyn_elements_per_spacing)
+    v, ok, iters, res, msg, _ = pe.solve(o.tol, o.max_iterations, o.continuation_steps)
+    if not ok:
+        raise ConvergenceError(
+            f"rods reference (planar energy method) static start: {msg}", iterations=iters, residual=res
+        )
+    M = planar_mass_matrix(pe, v, design, o.actuator_mass_kg)
+    st = np.arange(1, lay.n_disks + 1) * pe.N
+    X, Z, TH = pe.X[0][st], pe.Z[0][st], pe.TH[0][st]
+
+    def disp(x):
+        out = np.zeros((st.size, 3))
+        out[:, 0], out[:, 2] = x[X], x[Z]
+        return out
+
+    def rot(x):
+        out = np.zeros((st.size, 3))
+        out[:, 1] = x[TH]
+        return out
+
+    sel = sp.csr_matrix((np.ones(st.size), (np.arange(st.size), X)), shape=(st.size, pe.n))
+    tip = np.array([v[X[-1]], 0.0, v[Z[-1]]])
+    info = {"iterations": iters, "residual": res, "message": msg}
+    return pe, v, info, M, {"disp": disp, "rot": rot, "x_selector": sel, "tip": tip}
+
+
 def solve_modes(
     design: RobotDesign,
     load: LoadCase | BoundLoad | None = None,
@@ -112,19 +185,29 @@ def solve_modes(
     negative (divergence) or complex (flutter); those modes are listed in
     ``details["unstable_modes"]`` with their growth rate (1/s) and are not given as
     frequencies (their ``frequencies_hz`` entries are NaN).
+
+    ``options.planar=True`` on a planar case: the in-plane modes only, from the independent
+    planar energy method with its own mass (:mod:`.planar_modes`); otherwise (default) the
+    spatial director model, all modes (about a bent pose the lowest is often out of plane).
     """
     t0 = time.perf_counter()
     o = _check(design, options)
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
     load = bind(load, design)
-    model, v, info = equilibrium(design, load, o)
-    M = mass_matrix(model, v, design)
+    planar = o.planar is True and _planar_decision(design, load, o)
+    if planar:
+        model, v, info, M, view = _planar_system(design, load, o)
+    else:
+        model, v, info = equilibrium(design, load, o)
+        M = mass_matrix(model, v, design)
+        view = _spatial_view(model, v)
     n_dof = model.n_primal - model.n + model.n_primal  # primal unknowns minus constraints
     if n_modes > n_dof - 2:
         raise InputError(
-            f"n_modes = {n_modes}: the director model at {o.dyn_elements_per_spacing} elements per spacing "
-            f"has {n_dof} degrees of freedom; ask for at most {n_dof - 2} (or raise dyn_elements_per_spacing)",
+            f"n_modes = {n_modes}: the {'planar' if planar else 'director'} model at "
+            f"{o.dyn_elements_per_spacing} elements per spacing has {n_dof} degrees of freedom; "
+            f"ask for at most {n_dof - 2} (or raise dyn_elements_per_spacing)",
             field="n_modes",
         )
     lam, vec = modes_about(model, v, M, n_modes + 2)
@@ -149,23 +232,18 @@ def solve_modes(
             }
         )
     X = np.real(vec * np.exp(-1j * np.angle(vec[np.argmax(np.abs(vec), axis=0), np.arange(vec.shape[1])])))
-    st = model.stations
     # canonical basis for repeated (bending pair) frequencies: the most x content at the disks first
-    import scipy.sparse as sp
-
-    sel = sp.csr_matrix((np.ones(st.size), (np.arange(st.size), model.P0[st, 0])), shape=(st.size, model.n))
-    X = align_degenerate_modes(np.where(np.isfinite(freqs), freqs, -1.0), X, sel)
-    D0 = v[model.D0[st]]
+    fkey = np.where(np.isfinite(freqs), freqs, -1.0)
+    X = _m_orthonormal_clusters(fkey, X, M)
+    X = align_degenerate_modes(fkey, X, view["x_selector"])
     shapes, rots = [], []
     for k in range(n_modes):
-        disp = X[model.P0[st], k]
-        rot = frame_rotation(D0, X[model.D0[st], k])
+        disp, rot = view["disp"](X[:, k]), view["rot"](X[:, k])
         s = float(np.linalg.norm(disp, axis=1).max())
         shapes.append(normalise_shape(disp) if s > 0 else disp)
         rots.append(rot / s if s > 0 else rot)
     radius = max((seg.disk.radius_m if seg.disk is not None else seg.core.diameter_m / 2) for seg in design.segments)
     labels = mode_labels(np.array(shapes), np.array(rots), radius_m=radius)
-    static = model.state(v)
     details = {
         "stable": not unstable,
         "unstable_modes": unstable,
@@ -176,13 +254,16 @@ def solve_modes(
         if o.rod_control == "force"
         else "rod length in front of the plate held (position-controlled actuator)",
         "elements_per_spacing": o.dyn_elements_per_spacing,
-        "path": "spatial",
-        "static_tip_m": static["disk_p"][-1].tolist(),
+        "path": "planar" if planar else "spatial",
+        "modes_found": "in-plane (x-z) modes only" if planar else "all",
+        "static_tip_m": view["tip"].tolist(),
         "static_start": info,
         "mode_rotations_rad": np.array(rots),
         "classification_radius_m": radius,
         "eigensolver": "ARPACK shift-invert on the bordered (KKT) pencil, SuperLU",
-        "model": "director model of the multi-backbone rods (fea_reference.rods.director)",
+        "model": "planar energy method with its own mass (fea_reference.rods.planar_modes)"
+        if planar
+        else "director model of the multi-backbone rods (fea_reference.rods.director)",
     }
     return ModalResult(
         model="rods",

@@ -71,7 +71,8 @@ def modes_about(model, v: np.ndarray, M: sp.spmatrix, n_modes: int, sigma: float
     op = spla.LinearOperator((n, n), matvec=lambda x: lu.solve(np.asarray(B @ x)), dtype=float)
     k = min(int(n_modes), npr - 2)
     ncv = min(n - 1, max(2 * k + 20, 40))
-    nu, vec = spla.eigs(op, k=k, which="LM", ncv=ncv, tol=1e-12, maxiter=20 * n)
+    v0 = np.random.default_rng(0).standard_normal(n)  # a fixed start: reproducible bases of repeated modes
+    nu, vec = spla.eigs(op, k=k, which="LM", ncv=ncv, tol=1e-12, maxiter=20 * n, v0=v0)
     lam = sigma + 1.0 / nu
     order = np.argsort(lam.real)
     return lam[order], vec[:, order]

@@ -1,0 +1,101 @@
+"""In-plane modes on the planar energy method (:mod:`.energy_planar`): the independent planar path.
+
+The planar discrete-energy / KKT formulation (node positions x, z and tangent angles theta,
+the rods' span lengths, mirror rods merged) gets its kinetic energy here, written apart from
+the spatial director model's (:mod:`.director_kinetic`): core nodes with their trapezoidal wire
+mass and the disks' mass on (x, z), the disks' and the core section's rotary inertia about y
+on theta-dot; rod nodes with their (merged) wire mass moving with the material velocity
+(x-dot + sin(theta) sigma-dot, z-dot + cos(theta) sigma-dot) and their section's rotary
+inertia; the pulled-in length behind the plate moving with the pull-in rate.  The modes are
+the same bordered pencil (:func:`.linearise.modes_about`) about the planar equilibrium: the
+in-plane modes only, which on a planar case must equal the spatial model's in-plane modes to
+their discretisation error (a check of both, the two sharing no element code).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vp_model.design import disk_rigid_bodies
+
+from .linearise import mass_matrix_from_terms
+
+__all__ = ["planar_kinetic_terms", "planar_mass_matrix"]
+
+
+def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
+    """Local kinetic terms (idx, fun(q, v) -> (dT/dq, dT/dv)) of a :class:`.energy_planar.PlanarEnergy`."""
+    lay, N = pe.lay, pe.N
+    nd = lay.n_disks
+    h0 = np.repeat(np.asarray(lay.spans_m, float) / N, N)
+    trib = np.zeros(nd * N + 1)
+    trib[:-1] += 0.5 * h0
+    trib[1:] += 0.5 * h0
+    st = np.arange(1, nd + 1) * N
+    m = lay.core_rho_a * trib
+    m[st] += lay.disk_mass_kg
+    core = design.segments[0].core
+    J = core.material.density_kg_m3 * np.pi * core.diameter_m**4 / 64.0 * trib
+    _, Jd = disk_rigid_bodies(design)
+    J[st] += Jd[:, 1]  # about y
+    idx = np.stack([pe.X[0], pe.Z[0], pe.TH[0]], axis=1)
+    diag = np.stack([m, m, J], axis=1)
+    out = [(idx, lambda q, v, d=diag: (0.0 * v, d * v))]
+    for r in range(lay.n_rods):
+        b, T = r + 1, int(lay.term[r])
+        nn = T * N + 1
+        A = np.zeros((nn, T))
+        C = np.zeros((nn, T))
+        for k in range(T):
+            A[k * N : (k + 1) * N, k] += 0.5 / N
+            A[k * N + 1 : (k + 1) * N + 1, k] += 0.5 / N
+        for j in range(nn):
+            k, i = divmod(j, N)
+            if k < T:
+                C[j, k] = 1.0 - i / N
+                C[j, k + 1 :] = 1.0
+        w = design.rod(lay.names[r][0]).wire
+        Jt = w.material.density_kg_m3 * np.pi * w.diameter_m**4 / 64.0 * lay.count[r] * (A @ lay.spans_m[:T])
+        idx = np.concatenate(
+            [pe.X[b][:, None], pe.Z[b][:, None], pe.TH[b][:, None], np.repeat(pe.ELL[b][None, :], nn, axis=0)], axis=1
+        )
+        out.append((idx, _rod(lay.rod_rho_a[r] * A, C, Jt)))
+        L = float(np.sum(lay.spans_m[:T]))
+        out.append((pe.ELL[b][None, :], _plate(lay.rod_rho_a[r], L, actuator_mass_kg * lay.count[r])))
+    return out
+
+
+def planar_mass_matrix(pe, v: np.ndarray, design, actuator_mass_kg: float = 0.0):
+    """Mass matrix (primal x primal) of the planar energy method at ``v`` (SI units)."""
+    return mass_matrix_from_terms(planar_kinetic_terms(pe, design, actuator_mass_kg), v, pe.n_primal)
+
+
+def _rod(A, C, Jt):
+    def fun(q, v):
+        th, ell = q[..., 2], q[..., 3:]
+        xd, zd, thd, ld = v[..., 0], v[..., 1], v[..., 2], v[..., 3:]
+        s, c = np.sin(th), np.cos(th)
+        m = np.sum(A * ell, axis=-1)
+        sig = np.sum(C * ld, axis=-1)
+        wx, wz = xd + s * sig, zd + c * sig
+        dq = np.concatenate(
+            [(0 * xd)[..., None], (0 * xd)[..., None], (m * sig * (c * wx - s * wz))[..., None],
+             0.5 * (wx * wx + wz * wz)[..., None] * A + 0.0 * ell],
+            axis=-1,
+        )  # fmt: skip
+        dv = np.concatenate(
+            [(m * wx)[..., None], (m * wz)[..., None], (Jt * thd)[..., None], (m * (s * wx + c * wz))[..., None] * C],
+            axis=-1,
+        )
+        return dq, dv
+
+    return fun
+
+
+def _plate(rho_a, length, m_act):
+    def fun(q, v):
+        S = np.sum(v, axis=-1, keepdims=True)
+        mu = rho_a * (length - np.sum(q, axis=-1, keepdims=True)) + m_act
+        return -0.5 * rho_a * S * S + 0.0 * q, mu * S + 0.0 * v
+
+    return fun

@@ -177,3 +177,16 @@ def test_damped_step_settles_on_the_static_solution(design):
     start = r.disk_positions_m[0]
     defl = np.linalg.norm(static[-1] - start[-1])
     assert np.linalg.norm(r.disk_positions_m[-1, -1] - static[-1]) < 1e-3 * defl
+
+
+def test_planar_and_spatial_transients_agree(design):
+    """rod 1-1 stepped to 10 N under gravity: the planar energy method and the spatial director
+    model (no shared element or inertia code) give the same tip path to 0.2 % of its swing."""
+    load = LoadCase(tensions_n={"1-1": 10.0})
+    o = dict(dyn_elements_per_spacing=2)
+    p = simulate(design, load, 0.1, RodsOptions(**o), dt_s=2e-3, dt_out=2e-3)
+    s = simulate(design, load, 0.1, RodsOptions(planar=False, **o), dt_s=2e-3, dt_out=2e-3)
+    assert p.details["path"] == "planar" and s.details["path"] == "spatial"
+    swing = np.ptp(s.tip_path_m[:, 0])
+    assert swing > 0.02
+    assert np.max(np.abs(p.tip_path_m - s.tip_path_m)) < 2e-3 * swing

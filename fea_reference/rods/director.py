@@ -277,6 +277,16 @@ class DirectorRods(KKTSystem):
         }
         return out
 
+    def disk_positions(self, v: np.ndarray) -> np.ndarray:
+        """Disk centres (n_disks, 3) (m), base frame."""
+        return v[self.P0[self.stations]]
+
+    def energies(self, v: np.ndarray) -> tuple[float, float]:
+        """(elastic, gravitational) energy (J): :func:`.transient.energies`."""
+        from .transient import energies
+
+        return energies(self, v)
+
     def rod_lengths(self, v: np.ndarray) -> np.ndarray:
         """Each rod's length in front of the base plate, sum_k l_k (m)."""
         return np.array([float(np.sum(v[e])) for e in self.ELL])

@@ -136,7 +136,7 @@ def _spatial_view(model, v) -> dict:
 def _planar_system(design, load, o):
     """(model, v, info, M, view) of the planar path: the energy method and its own mass."""
     from .energy_planar import PlanarEnergy
-    from .planar_modes import planar_mass_matrix
+    from .planar_dynamics import planar_mass_matrix
 
     if o.rod_control != "force":
         raise InputError(
@@ -187,7 +187,7 @@ def solve_modes(
     frequencies (their ``frequencies_hz`` entries are NaN).
 
     ``options.planar=True`` on a planar case: the in-plane modes only, from the independent
-    planar energy method with its own mass (:mod:`.planar_modes`); otherwise (default) the
+    planar energy method with its own mass (:mod:`.planar_dynamics`); otherwise (default) the
     spatial director model, all modes (about a bent pose the lowest is often out of plane).
     """
     t0 = time.perf_counter()
@@ -261,7 +261,7 @@ def solve_modes(
         "mode_rotations_rad": np.array(rots),
         "classification_radius_m": radius,
         "eigensolver": "ARPACK shift-invert on the bordered (KKT) pencil, SuperLU",
-        "model": "planar energy method with its own mass (fea_reference.rods.planar_modes)"
+        "model": "planar energy method with its own mass (fea_reference.rods.planar_dynamics)"
         if planar
         else "director model of the multi-backbone rods (fea_reference.rods.director)",
     }

@@ -222,14 +222,17 @@ class PlanarEnergy(KKTSystem):
 
         terms.append(Term("disk_weight", np.stack([self.X[0][disk_nodes], self.Z[0][disk_nodes]], axis=1), disk_weight))
         # actuators (and the weight pulled in behind the plate) on the rod span lengths
-        act_idx, act_T, act_W, act_EI = [], [], [], []
+        act_idx, act_T, act_W, act_EI, act_r = [], [], [], [], []
         for r in range(nr):
             for k in range(int(lay.term[r])):
                 act_idx.append([self.ELL[r + 1][k], self.base_mult[r + 1][2]])
                 act_T.append(lay.tension[r])
+                act_r.append(r)
                 act_W.append(lay.rod_rho_a[r] * gx * hx[r + 1])
                 act_EI.append(lay.rod_ei[r])
         act_T, act_W, act_EI = np.array(act_T), np.array(act_W), np.array(act_EI)
+        # the actuator rows' tensions (N, times count) and backbones: mutable for the dynamics
+        self.act_T, self.act_rod, self.act_W = act_T, np.array(act_r, dtype=int), act_W
 
         def actuator_term(v, T=act_T, W=act_W, EI=act_EI, plate=not actuator):
             extra = v[..., 1] ** 2 / (2 * EI) if plate else 0.0 * v[..., 1]

@@ -9,13 +9,13 @@ import numpy as np
 
 from vp_model.design import RobotDesign
 from vp_model.loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bind_tension
-from vp_model.results import InputError
+from vp_model.results import ConvergenceError, InputError
 
 from .director import DirectorRods
 from .dynamic_result import RodsDynamicResult
 from .dynamics_api import _check, equilibrium
 from .layout import build_layout
-from .linearise import mass_matrix
+from .linearise import mass_matrix_from_terms
 from .options import RodsOptions
 from .transient import integrate
 
@@ -34,6 +34,55 @@ def _positive(name: str, value, unit: str, upper: float | None = None) -> float:
         rng = f"in (0, {upper:g}]" if upper is not None else "> 0"
         raise InputError(f"{name} must be a finite number {rng} ({unit}), got {value!r}", field=name)
     return float(value)
+
+
+def _planar_path(design, load, o, tension_given: bool) -> bool:
+    """The planar energy method steps a planar case (``o.planar`` None: a planar load's own step;
+    True: asked for, refused on a non-planar case); the spatial director model everything else."""
+    from .solve import _planar_decision
+
+    if o.planar is False or o.rod_control != "force":
+        if o.planar is True:
+            raise InputError("RodsOptions.planar=True: the planar path has force control only", field="planar")
+        return False
+    planar = _planar_decision(design, load, o)
+    if planar and tension_given and o.planar is None:
+        return False  # a user's tension series may break the mirror symmetry the planar path merges
+    return bool(planar)
+
+
+def _planar_start(design, load, o, start):
+    from .planar_dynamics import PlanarDynamics
+
+    lay = build_layout(design, load, True)
+    model = PlanarDynamics(lay, design, tied=o.holes == "tied", n_el=o.dyn_elements_per_spacing)
+    model.set_tensions(np.zeros(len(design.rods)))
+    if start == "straight":
+        x = model.initial_guess()
+        x[model.n_primal :] = 0.0
+        return model, x, {"rule": "straight pose, at rest"}
+    x, ok, iters, res, msg, _ = model.solve(o.tol, o.max_iterations, o.continuation_steps)
+    if not ok:
+        raise ConvergenceError(f"rods reference (planar) static start: {msg}", iterations=iters, residual=res)
+    return model, x, {"rule": "zero-tension equilibrium", "iterations": iters, "residual": res}
+
+
+def _spatial_start(design, load, o, start):
+    if start == "equilibrium":
+        return equilibrium(design, load, o, tensions=False)
+    lay = build_layout(design, load, False)
+    held = [float(np.sum(lay.spans_m[:t])) for t in lay.term] if o.rod_control == "displacement" else None
+    model = DirectorRods(
+        lay,
+        tied=o.holes == "tied",
+        n_el=o.dyn_elements_per_spacing,
+        rod_control=o.rod_control,
+        actuator_mass_kg=o.actuator_mass_kg,
+        held_lengths_m=held,
+    )
+    x = model.initial_guess()
+    x[model.n_primal :] = 0.0
+    return model, x, {"rule": "straight pose, at rest"}
 
 
 def simulate(
@@ -89,6 +138,7 @@ def simulate(
     if n_steps > 2_000_000:
         raise InputError(f"t_end_s / dt_s = {n_steps} steps: at most 2e6 (raise dt_s)", field="dt_s")
     load = bind(load, design)
+    tension_given = tension is not None
     tension = bind_tension(tension, load)
     if o.rod_control == "displacement" and np.any(tension.max_abs > 0):
         raise InputError(
@@ -96,27 +146,12 @@ def simulate(
             "(or give the tensions in the load and start='equilibrium' for a release at fixed rod lengths)",
             field="rod_control",
         )
-    # the start state and the model the run uses (tensions set per step by tension.fun)
-    if start == "equilibrium":
-        model, x, info = equilibrium(design, load, o, tensions=False)
-    else:
-        lay = build_layout(design, load, False)
-        held = [float(np.sum(lay.spans_m[:t])) for t in lay.term] if o.rod_control == "displacement" else None
-        model = DirectorRods(
-            lay,
-            tied=o.holes == "tied",
-            n_el=o.dyn_elements_per_spacing,
-            rod_control=o.rod_control,
-            actuator_mass_kg=o.actuator_mass_kg,
-            held_lengths_m=held,
-        )
-        x = model.initial_guess()
-        x[model.n_primal :] = 0.0
-        info = {"rule": "straight pose, at rest"}
+    planar = _planar_path(design, load, o, tension_given)
+    model, x, info = (_planar_start if planar else _spatial_start)(design, load, o, start)
     kinetic = model.kinetic_terms(design)
     damping = None
     if o.rayleigh_alpha_per_s > 0 or o.rayleigh_beta_s > 0:
-        M = mass_matrix(model, x, design)
+        M = mass_matrix_from_terms(kinetic, x, model.n_primal)
         K = model.jacobian(x).tocsr()[: model.n_primal][:, : model.n_primal]
         damping = (o.rayleigh_alpha_per_s * M + o.rayleigh_beta_s * K).tocsr()
     setup_s = time.perf_counter() - t0
@@ -134,6 +169,7 @@ def simulate(
     )
     n_con = model.n - model.n_primal
     details = {
+        "path": "planar" if planar else "spatial",
         "holes": o.holes,
         "rod_control": o.rod_control,
         "elements_per_spacing": o.dyn_elements_per_spacing,
@@ -169,6 +205,6 @@ def simulate(
         newton_iterations=int(out["newton_iterations"]),
         dofs=int(model.n_primal - n_con),
         wall_time_s=float(out["wall_time_s"]),
-        planar=False,
+        planar=planar,
         details=details,
     )

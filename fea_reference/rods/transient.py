@@ -140,10 +140,9 @@ def integrate(
     C = damping
     scale = model.row_scale.copy()
     scale[:npr] = scale[:npr] / dt  # impulse rows -> force rows -> equivalent length
-    st = model.stations
     lengths = model.rod_lengths(x)
-    out_t, out_disk, out_kin, out_el, out_gr, out_w = [0.0], [x[model.P0[st]].copy()], [0.0], [], [], [0.0]
-    el, gr = energies(model, x)
+    out_t, out_disk, out_kin, out_el, out_gr, out_w = [0.0], [model.disk_positions(x).copy()], [0.0], [], [], [0.0]
+    el, gr = model.energies(x)
     out_el.append(el)
     out_gr.append(gr)
     work = 0.0
@@ -214,11 +213,11 @@ def integrate(
             print(step, it, [f"{r:.1e}" for r in res_hist])
         if (step + 1) % sub == 0:
             out_t.append((step + 1) * dt)
-            out_disk.append(x[model.P0[st]].copy())
+            out_disk.append(model.disk_positions(x).copy())
             out_w.append(work)
             if len(out_t) % energy_stride == 1 or step + 1 == n_steps:
                 out_kin.append(_nodal_kinetic(model, x, p_mom, kinetic))
-                el, gr = energies(model, x)
+                el, gr = model.energies(x)
             else:
                 out_kin.append(np.nan)
                 el = gr = np.nan

@@ -18,9 +18,61 @@ import numpy as np
 
 from vp_model.design import disk_rigid_bodies
 
+from .energy_planar import PlanarEnergy
 from .linearise import mass_matrix_from_terms
 
-__all__ = ["planar_kinetic_terms", "planar_mass_matrix"]
+__all__ = ["PlanarDynamics", "planar_kinetic_terms", "planar_mass_matrix"]
+
+
+class PlanarDynamics(PlanarEnergy):
+    """The planar energy method as a system :func:`.transient.integrate` can step: tensions per
+    design rod, rod lengths, disk centres and energies (force control, actuator reading of T)."""
+
+    def __init__(self, lay, design, *, tied: bool, n_el: int):
+        super().__init__(lay, tied=tied, actuator=True, n_el=n_el)
+        self.design = design
+        self.rod_tension = np.array(lay.tension, float)  # per backbone, times count (N)
+        self._group = {name: r for r, names in enumerate(lay.names) for name in names}
+        self._order = [self._group[rod.name] for rod in design.rods]
+
+    def set_tensions(self, tensions_n) -> None:
+        """Each design rod's actuator force (N); mirror rods of one backbone must be equal."""
+        T = np.zeros(self.lay.n_rods)
+        for j, r in enumerate(self._order):
+            T[r] = tensions_n[j]  # merged rods carry equal tensions (checked when the path is chosen)
+        self.rod_tension = T * self.lay.count
+        self.act_T[:] = self.rod_tension[self.act_rod]
+
+    def rod_lengths(self, v: np.ndarray) -> np.ndarray:
+        return np.array([float(np.sum(v[self.ELL[b + 1]])) for b in range(self.lay.n_rods)])
+
+    def disk_positions(self, v: np.ndarray) -> np.ndarray:
+        st = np.arange(1, self.lay.n_disks + 1) * self.N
+        out = np.zeros((st.size, 3))
+        out[:, 0], out[:, 2] = v[self.X[0][st]], v[self.Z[0][st]]
+        return out
+
+    def energies(self, v: np.ndarray) -> tuple[float, float]:
+        """(elastic, gravitational) energy (J), as the energy method's potential."""
+        lay, N = self.lay, self.N
+        gx, gz = float(lay.gravity[0]), float(lay.gravity[2])
+        rho = np.concatenate([[lay.core_rho_a], lay.rod_rho_a])
+        el = grav = 0.0
+        for b in range(lay.n_rods + 1):
+            h = np.repeat(v[self.ELL[b]] / N, N)
+            el += float(np.sum(0.5 * self.ei_b[b] * np.diff(v[self.TH[b]]) ** 2 / h))
+            w = np.zeros(h.size + 1)
+            w[:-1] += 0.5 * h
+            w[1:] += 0.5 * h
+            grav -= float(np.sum(rho[b] * w * (gx * v[self.X[b]] + gz * v[self.Z[b]])))
+            if b:
+                grav += float(self.act_W[self.act_rod == b - 1][0] * np.sum(v[self.ELL[b]])) if lay.term[b - 1] else 0.0
+        p = self.disk_positions(v)
+        grav -= float(np.sum(lay.disk_mass_kg * (gx * p[:, 0] + gz * p[:, 2])))
+        return el, grav
+
+    def kinetic_terms(self, design=None) -> list:
+        return planar_kinetic_terms(self, self.design if design is None else design)
 
 
 def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:

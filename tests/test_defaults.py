@@ -113,7 +113,7 @@ def test_dynamic_resolves_its_model_through_the_registry():
     p = build_parser(["dynamic"])
     sub = p._subparsers._group_actions[0].choices["dynamic"]
     model = sub._option_string_actions["--model"]
-    assert list(model.choices) == model_names("dynamics") == ["vp"] and model.default == "vp"
+    assert list(model.choices) == model_names("dynamics") == ["vp", "rods"] and model.default == "vp"
     for flag in ("--backend", "--options", "--contact-solver", "--contact-model"):
         assert flag in sub._option_string_actions
 

@@ -276,8 +276,9 @@ register_model(
         "fea_reference.rods",
         "RodsOptions",
         "validation.cli._rods",
-        {"static", "tensions", "gravity"},
-        "exact multi-backbone Kirchhoff rods (every backbone its own rod), rod-actuated statics",
+        {"static", "modes", "dynamics", "tensions", "gravity"},
+        "exact multi-backbone Kirchhoff rods (every backbone its own rod, with mass): rod-actuated statics, "
+        "modes about any actuated equilibrium, transients",
     )
 )
 

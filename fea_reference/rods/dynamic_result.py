@@ -13,7 +13,10 @@ without damping (Rayleigh damping, when asked for, dissipates and makes it negat
 flowed through the run, the largest of max |W_tension|, max |W_friction|, max kinetic energy and
 max |V(t) - V(0)| (V = elastic + gravitational): a tension step is measured against the actuator's
 work, a release (no tension) against the potential energy it turns into motion; a run in which
-nothing moves has scale 0 and relative balance 0 (or inf if the balance is not 0).
+nothing moves has scale 0 and relative balance 0 (or inf if the balance is not 0).  The
+energies may be sampled more sparsely than the positions (NaN between their samples, see
+:func:`fea_reference.rods.simulate`'s ``energy_every_s``): every energy measure is taken over the
+finite samples, and the summary says how many there were.
 """
 
 from __future__ import annotations
@@ -28,6 +31,21 @@ from vp_model.dynamics.spectrum import FFTPeak, fft_peak
 from vp_model.results import to_jsonable
 
 __all__ = ["RodsDynamicResult", "BALANCE_RULE"]
+
+
+def _max_abs(a: np.ndarray) -> float:
+    """max |a| over the finite samples (0 if there are none)."""
+    a = np.abs(np.asarray(a, float))
+    a = a[np.isfinite(a)]
+    return float(a.max()) if a.size else 0.0
+
+
+def _first_last(a: np.ndarray) -> tuple[float, float]:
+    """The first and the last finite sample (NaN if there are none)."""
+    a = np.asarray(a, float)
+    k = np.flatnonzero(np.isfinite(a))
+    return (float(a[k[0]]), float(a[k[-1]])) if k.size else (float("nan"), float("nan"))
+
 
 #: how :attr:`RodsDynamicResult.energy_balance_relative` is normalised (in the summary)
 BALANCE_RULE = (
@@ -87,26 +105,26 @@ class RodsDynamicResult:
 
     @property
     def energy_balance_j(self) -> np.ndarray:
-        """E(t) - E(0) - W_tension(t) + W_friction(t) (J): zero for an exact, consistent model."""
-        return self.energy_j - self.energy_j[0] - self.tension_work_j + self.friction_work_j
+        """E(t) - E(0) - W_tension(t) + W_friction(t) (J): zero for an exact, consistent model
+        (NaN where the energies were not sampled)."""
+        return self.energy_j - _first_last(self.energy_j)[0] - self.tension_work_j + self.friction_work_j
 
     @property
     def energy_scale_j(self) -> float:
         """The energy that flowed through the run (J): the largest of max |W_tension|,
         max |W_friction|, max kinetic and max |V(t) - V(0)| (module text)."""
         pot = self.potential_j
-        parts = (
-            np.abs(self.tension_work_j),
-            np.abs(self.friction_work_j),
-            np.abs(self.kinetic_j),
-            np.abs(pot - pot[0]),
+        return max(
+            _max_abs(self.tension_work_j),
+            _max_abs(self.friction_work_j),
+            _max_abs(self.kinetic_j),
+            _max_abs(pot - _first_last(pot)[0]),
         )
-        return float(max(np.max(p) for p in parts))
 
     @property
     def energy_balance_relative(self) -> float:
         """max |energy_balance_j| / :attr:`energy_scale_j` (-): 0 for an exact integration."""
-        err = float(np.max(np.abs(self.energy_balance_j)))
+        err = _max_abs(self.energy_balance_j)
         scale = self.energy_scale_j
         if scale > 0:
             return err / scale
@@ -153,6 +171,7 @@ class RodsDynamicResult:
         ``newton_iterations`` and the relative energy balance."""
         tip = self.tip_x_stats()
         bal = self.energy_balance_j
+        e0, e1 = _first_last(self.energy_j)
         out = {
             "model": "rods",
             "success": bool(self.success),
@@ -180,15 +199,16 @@ class RodsDynamicResult:
             "dofs": int(self.dofs),
             "planar": bool(self.planar),
             "energy_j": {
-                "initial": float(self.energy_j[0]),
-                "final": float(self.energy_j[-1]),
-                "max_abs_balance_error": float(np.max(np.abs(bal))),
-                "final_balance_error": float(bal[-1]),
+                "initial": e0,
+                "final": e1,
+                "max_abs_balance_error": _max_abs(bal),
+                "final_balance_error": _first_last(bal)[1],
                 "balance_scale": self.energy_scale_j,
                 "max_abs_balance_relative": self.energy_balance_relative,
                 "balance_rule": BALANCE_RULE,
-                "friction_work_final": float(self.friction_work_j[-1]),
-                "tension_work_final": float(self.tension_work_j[-1]),
+                "samples": int(np.count_nonzero(np.isfinite(self.energy_j))),
+                "friction_work_final": _first_last(self.friction_work_j)[1],
+                "tension_work_final": _first_last(self.tension_work_j)[1],
             },
         }
         if self.t.size >= 8:

@@ -261,7 +261,7 @@ def solve_modes(
         "mode_rotations_rad": np.array(rots),
         "classification_radius_m": radius,
         "eigensolver": "ARPACK shift-invert on the bordered (KKT) pencil, SuperLU",
-        "model": "planar energy method with its own mass (fea_reference.rods.planar_dynamics)"
+        "formulation": "planar energy method with its own mass (fea_reference.rods.planar_dynamics)"
         if planar
         else "director model of the multi-backbone rods (fea_reference.rods.director)",
     }

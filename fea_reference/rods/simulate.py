@@ -188,7 +188,9 @@ def simulate(
         "unknowns": model.n,
         "constraints": n_con,
         "degrees_of_freedom": model.n_primal - n_con,
-        "model": "director model of the multi-backbone rods (fea_reference.rods.director)",
+        "formulation": "planar energy method (fea_reference.rods.planar_dynamics)"
+        if planar
+        else "director model of the multi-backbone rods (fea_reference.rods.director)",
     }
     return RodsDynamicResult(
         success=bool(out["success"]),

@@ -211,7 +211,7 @@ def integrate(
         x, q0 = x1, x1[:npr].copy()
         if debug:
             print(step, it, [f"{r:.1e}" for r in res_hist])
-        if (step + 1) % sub == 0:
+        if (step + 1) % sub == 0 or step + 1 == n_steps:
             out_t.append((step + 1) * dt)
             out_disk.append(model.disk_positions(x).copy())
             out_w.append(work)

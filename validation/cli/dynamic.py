@@ -1,4 +1,6 @@
-"""``vpfea dynamic``: time response of the VP model (Secs. 6.1, 6.3): fixed-step Newmark or solve_ivp."""
+"""``vpfea dynamic``: time response of the VP model (Secs. 6.1, 6.3): fixed-step Newmark or solve_ivp;
+of the rods reference (``--model rods``, :func:`validation.cli._rods.run_dynamic`: its own fixed-step
+implicit integrator, step ``--dt``; the VP's integrator flags are refused there)."""
 
 from __future__ import annotations
 
@@ -57,10 +59,11 @@ def add_parser(sub) -> None:
     d = _run_defaults()
     p = sub.add_parser(
         "dynamic",
-        help="VP time response (steps, ramps or sampled tensions)",
+        help="time response (steps, ramps or sampled tensions): VP or rods reference",
         description="Time response of the virtual-power model, Eqs. (53)-(58), integrated "
         "with the fixed-step Newmark / generalised-alpha solver (default) or "
-        "scipy.integrate.solve_ivp.",
+        "scipy.integrate.solve_ivp; with --model rods, of the rods reference (its implicit "
+        "fixed-step integrator, step --dt).",
     )
     add_common(p)
     p.add_argument(
@@ -146,6 +149,14 @@ def add_parser(sub) -> None:
         choices=list(START_RULES),
         default=None,
         help="initial state: straight, or the zero-actuation equilibrium (default: the case's)",
+    )
+    p.add_argument(
+        "--dt",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="rods: the fixed time step (s, default fea_reference.rods.simulate's, 1 ms); the VP's "
+        "Newmark step comes from --period-tol",
     )
     p.add_argument(
         "--dt-out",
@@ -263,6 +274,16 @@ def run(args: argparse.Namespace) -> int:
     start = args.start or (case.start if case is not None else "equilibrium")
     tension = _tension_input(args, design, load)
     spec, opts = model_adapter(args)
+    fft_disk = args.fft_disk or design.n_disks
+    if fft_disk > design.n_disks:
+        raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
+    if spec.name == "rods":
+        from . import _rods
+
+        _rods.refuse_vp_dynamic_flags(args)
+        return _rods.run_dynamic(args, design, load, tension, start, spec, opts, fft_disk)
+    if args.dt is not None:
+        raise CLIError("--dt applies to --model rods (the VP's Newmark step comes from --period-tol)")
     if opts.contact_method != "direct":
         raise CLIError(
             "--contact-solver iterative is a statics option; dynamics uses the closed-form contact solve "
@@ -276,9 +297,6 @@ def run(args: argparse.Namespace) -> int:
         for k in ("method", "rho_inf", "period_tol", "rtol", "atol")
     }
     method = run_kw["method"]
-    fft_disk = args.fft_disk or design.n_disks
-    if fft_disk > design.n_disks:
-        raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
     if not (0.0 <= run_kw["rho_inf"] <= 1.0):
         raise CLIError(f"--rho-inf must be in [0, 1], got {run_kw['rho_inf']!r}")
     check_resources(spec, opts, design)

@@ -1,4 +1,12 @@
-"""``vpfea select``: the cheapest model and discretisation that meets a tolerance."""
+"""``vpfea select``: the cheapest model and discretisation that meets a tolerance.
+
+Static tolerances (``--tol`` on ``--output f1|tip``) are answered from the convergence and actuated
+studies (or a sweep map); dynamic ones (``--freq-tol``: the first natural frequency about the case's
+equilibrium, ``--step-tol``: the step response's final value and overshoot, both in % against the rods
+reference) from the dynamic scene grid of :mod:`validation.studies.selection` (the VP variants: paper
+and coupled contact at 1, 2, 4 subsegments; cached), where ``--tol`` then is the static tip error on
+the same grid and every tolerance given must hold.
+"""
 
 from __future__ import annotations
 
@@ -25,7 +33,23 @@ def add_parser(sub) -> None:
         "default zero-actuation)",
     )
     p.add_argument("--output", choices=["f1", "tip"], default="tip", help="what the scene needs (default tip)")
-    p.add_argument("--tol", type=positive_float, required=True, help="tolerance on that output (%%)")
+    p.add_argument("--tol", type=positive_float, default=None, help="tolerance on that output (%%)")
+    p.add_argument(
+        "--freq-tol",
+        type=positive_float,
+        default=None,
+        metavar="PCT",
+        help="dynamic: tolerance on the first natural frequency about the case's equilibrium (%%, against the "
+        "rods reference); --case one of zero-actuation, rod11-10N, rod22-10N",
+    )
+    p.add_argument(
+        "--step-tol",
+        type=positive_float,
+        default=None,
+        metavar="PCT",
+        help="dynamic: tolerance on the step response, final value and overshoot of the tip in %% of the "
+        "reference's step (against the rods reference)",
+    )
     p.add_argument(
         "--cache",
         metavar="DIR",
@@ -55,9 +79,20 @@ def run(args: argparse.Namespace) -> int:
 
     from .common import load_robot
 
+    dynamic = args.freq_tol is not None or args.step_tol is not None
+    if args.tol is None and not dynamic:
+        raise CLIError("give --tol (static output), --freq-tol or --step-tol (dynamic)")
+    if dynamic and args.map:
+        raise CLIError(
+            "--map answers static tolerances only (--tol); --freq-tol/--step-tol measure the prototype's grid"
+        )
+    if dynamic and args.tol is not None and args.output != "tip":
+        raise CLIError("--output f1 with dynamic tolerances: the frequency's tolerance is --freq-tol")
     check_cache_dir(args.cache)
     cache = args.cache or default_cache_dir()
     design = load_robot(args)
+    if dynamic:
+        return run_dynamic(args, cache, design)
     map_path = _map_to_use(args, cache, design)
     if map_path is not None:
         return run_from_map(args, design, map_path)
@@ -86,6 +121,45 @@ def run(args: argparse.Namespace) -> int:
         if s["message"]:
             human += f"\n  {s['message']}"
     emit(args, {k: v for k, v in s.items()}, human)
+    return 0 if c is not None else 1
+
+
+def run_dynamic(args: argparse.Namespace, cache, design) -> int:
+    """``--freq-tol`` / ``--step-tol`` (and ``--tol`` on the tip): the dynamic scene grid."""
+    from validation.execution.cache import code_fingerprint
+    from validation.studies import Context
+    from validation.studies.selection import dynamic_records, select_dynamic
+
+    from . import ComputationFailed
+    from .execution import make_runner
+
+    tols = {m: v for m, v in (("freq", args.freq_tol), ("step", args.step_tol), ("tip", args.tol)) if v is not None}
+    ctx = Context(quick=not args.full, cache_dir=cache, design=design)
+    try:
+        with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}") as runner:
+            ctx._runner = runner
+            ref, recs = dynamic_records(ctx, args.case)
+    except ValueError as exc:
+        raise CLIError(f"--case: {exc}") from None
+    try:
+        s = select_dynamic(ref, recs, design, args.case, tols)
+    except RuntimeError as exc:
+        raise ComputationFailed(f"case {args.case}: {exc}") from None
+    want = ", ".join(f"{m} {v:g} %" for m, v in s["tolerances_pct"].items())
+    lines = [f"case {args.case}, dynamic tolerances {want} (record {s['record_s']:g} s), against the rods reference:"]
+    c = s["choice"]
+    if c is None:
+        lines.append(f"  {s['message']}")
+    else:
+        lines.append(f"  choose {c['level']} ({c['dofs']} dofs), cost {c['cost_s']:.3g} {c['cost_measure']}")
+    lines.append(f"  reference f1 {s['reference_f1_hz']:.4f} Hz")
+    for k in s["candidates"]:
+        flags = f"  [{'; '.join(k['flags'])}]" if k["flags"] else ""
+        lines.append(
+            f"  {k['level']:26s} f1 {k['freq_error_pct']:8.3g} %  step {k['step_error_pct']:8.3g} %  "
+            f"tip {k['tip_error_pct']:8.3g} %  cost {k['cost_s']:.3g}{flags}"
+        )
+    emit(args, s, "\n".join(lines))
     return 0 if c is not None else 1
 
 

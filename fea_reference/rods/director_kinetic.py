@@ -13,7 +13,26 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["kinetic_terms"]
+__all__ = ["kinetic_terms", "rod_node_tables"]
+
+
+def rod_node_tables(n_spans: int, n_el: int) -> tuple[np.ndarray, np.ndarray]:
+    """(A, C), each (n_spans n_el + 1, n_spans), of a rod with ``n_el`` elements per span: node j's
+    trapezoidal length is sum_k A[j, k] l_k and its material coordinate's rate sum_k C[j, k] l-dot_k
+    (sigma_j = the rod length beyond node j to the end disk)."""
+    T, N = n_spans, n_el
+    nn = T * N + 1
+    A = np.zeros((nn, T))
+    C = np.zeros((nn, T))
+    for k in range(T):
+        A[k * N : (k + 1) * N, k] += 0.5 / N
+        A[k * N + 1 : (k + 1) * N + 1, k] += 0.5 / N
+    for j in range(nn):
+        k, i = divmod(j, N)
+        if k < T:
+            C[j, k] = 1.0 - i / N
+            C[j, k + 1 :] = 1.0
+    return A, C
 
 
 def kinetic_terms(model, design=None) -> list:
@@ -48,16 +67,7 @@ def kinetic_terms(model, design=None) -> list:
     for r in range(lay.n_rods):
         T = model.term_r[r]
         nn = T * N + 1
-        A = np.zeros((nn, T))  # node mass = rho A sum_k A[j, k] l_k
-        C = np.zeros((nn, T))  # sigma-dot = sum_k C[j, k] l-dot_k
-        for k in range(T):
-            A[k * N : (k + 1) * N, k] += 0.5 / N
-            A[k * N + 1 : (k + 1) * N + 1, k] += 0.5 / N
-        for j in range(nn):
-            k, i = divmod(j, N)
-            if k < T:
-                C[j, k] = 1.0 - i / N
-                C[j, k + 1 :] = 1.0
+        A, C = rod_node_tables(T, N)
         idx = np.concatenate([model.PR[r], model.TR[r], np.repeat(model.ELL[r][None, :], nn, axis=0)], axis=1)
         # the wire's rotary (bending) inertia rho I per length at nominal span lengths
         rho_i = 0.0

@@ -18,6 +18,7 @@ import numpy as np
 
 from vp_model.design import disk_rigid_bodies
 
+from .director_kinetic import rod_node_tables
 from .energy_planar import PlanarEnergy
 from .linearise import mass_matrix_from_terms
 
@@ -96,16 +97,7 @@ def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
     for r in range(lay.n_rods):
         b, T = r + 1, int(lay.term[r])
         nn = T * N + 1
-        A = np.zeros((nn, T))
-        C = np.zeros((nn, T))
-        for k in range(T):
-            A[k * N : (k + 1) * N, k] += 0.5 / N
-            A[k * N + 1 : (k + 1) * N + 1, k] += 0.5 / N
-        for j in range(nn):
-            k, i = divmod(j, N)
-            if k < T:
-                C[j, k] = 1.0 - i / N
-                C[j, k + 1 :] = 1.0
+        A, C = rod_node_tables(T, N)
         w = design.rod(lay.names[r][0]).wire
         Jt = w.material.density_kg_m3 * np.pi * w.diameter_m**4 / 64.0 * lay.count[r] * (A @ lay.spans_m[:T])
         idx = np.concatenate(

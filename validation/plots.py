@@ -5,7 +5,8 @@ and ``ax=None``; it returns ``(fig, ax)``, creating the figure when ``ax`` is No
 
 The charts live in themed modules; this module is their one face (``plots.<name>``):
 :mod:`validation.plots_stability` (friction, stability), :mod:`validation.plots_convergence`
-(convergence, speed, discrepancy), :mod:`validation.plots_shapes` (shapes, actuated errors) and
+(convergence, speed, discrepancy), :mod:`validation.plots_shapes` (shapes, actuated errors),
+:mod:`validation.plots_dynamics` (actuated dynamics: frequencies, step responses, dynamic Pareto) and
 their shared helpers :mod:`validation.plot_helpers`; the style is :mod:`validation.figstyle`.
 """
 
@@ -13,6 +14,8 @@ from __future__ import annotations
 
 from .plot_helpers import save
 from .plots_convergence import convergence, pareto, shared_reference, waterfall
+from .plots_dynamics import dynamics_frequencies, dynamics_frequency_errors, dynamics_pareto, dynamics_steps
+from .plots_dynamics import study_figures as dynamics_study_figures
 from .plots_shapes import actuated_errors, actuated_shapes, curvatures, static_shapes
 from .plots_stability import friction_contraction, friction_table2, regularization, straight_starts, tension_sweep
 
@@ -31,4 +34,9 @@ __all__ = [
     "save",
     "actuated_errors",
     "actuated_shapes",
+    "dynamics_frequencies",
+    "dynamics_frequency_errors",
+    "dynamics_steps",
+    "dynamics_pareto",
+    "dynamics_study_figures",
 ]

@@ -191,6 +191,9 @@ def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -
         f"| {r.name} | {r.wall_time_s:.2f} (+{r.figure_time_s:.1f} figures) | {r.points_computed} | {r.points_cached} |"
         for r in results
     ]
+    verdicts = _verdicts(results)
+    if verdicts:
+        lines += ["", "## Verdicts", ""] + [f"- {v}" for v in verdicts]
     for r in results:
         lines += [
             "",
@@ -208,6 +211,11 @@ def _markdown(results, figures, fig_notes, env, avail, quick, wall, out: Path) -
         for t, rows in r.tables.items():
             lines += ["", f"### {t}", "", f"CSV: `tables/{r.name}_{t}.csv`", "", md_table(rows)]
     return "\n".join(lines) + "\n"
+
+
+def _verdicts(results) -> list[str]:
+    """The studies' verdicts (their notes that begin "Verdict"), for the report's summary."""
+    return [n for r in results for n in r.notes if n.startswith("Verdict")]
 
 
 def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
@@ -248,6 +256,10 @@ def _html(results, figures, fig_notes, env, avail, quick, wall) -> str:
             ]
         )
     )
+    verdicts = _verdicts(results)
+    if verdicts:
+        h.append("<section id='verdicts'><b>Verdicts</b><ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in verdicts))
+        h.append("</ul></section>")
     for r in results:
         h.append(f"<h2 id='study-{anchor(r.name)}' data-study='{html.escape(r.name)}'>{html.escape(r.title)}</h2><ul>")
         h += [f"<li>{html.escape(n)}</li>" for n in r.notes + fig_notes.get(r.name, [])]

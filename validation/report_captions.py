@@ -79,6 +79,38 @@ CAPTIONS: list[tuple[str, str, str]] = [
         "backbone and the hole contact forces on the rods as arrows (scale in the image).",
     ),
     (
+        r"dynamics_frequencies",
+        "Natural frequencies against tension: VP against the rods reference",
+        "The first two natural frequencies (four for the out-of-plane rod 2-1) about the actuated equilibrium "
+        "with gravity, against the rod's tension: the rods reference with mass (free holes, black; tied holes), "
+        "the VP with the paper's and the coupled contact (one subsegment per spacing and the finest), the beam "
+        "model at 0 N. Filled markers the lower mode of each pair, hollow the upper; unstable linearisations "
+        "(complex or negative eigenvalues) are failed markers at their real parts, not frequencies.",
+    ),
+    (
+        r"dynamics_frequency_errors",
+        "Frequency error against the rods reference, against tension",
+        "Error of each VP variant (and of the tied-hole reference) against the rods reference with free holes, "
+        "modes matched by shape (MAC of the disk translations), the worst mode of each pair, against the rod's "
+        "tension; the dashed line is the verdict's threshold on the first two modes. Unstable linearisations "
+        "are failed markers.",
+    ),
+    (
+        r"dynamics_steps",
+        "Step responses: disk 8 x against time",
+        "The paper's actuated runs (Sec. 6.3): a rod stepped to 10 N at t = 0 from the zero-tension equilibrium "
+        "under gravity; the tip (disk 8) x displacement of the rods reference (black, frictionless) and of each "
+        "VP variant, frictionless and with friction (no reference: the rods transient is frictionless).",
+    ),
+    (
+        r"dynamics_pareto",
+        "Dynamic Pareto: runtime per simulated second against error",
+        "Wall time per simulated second of each frictionless step run against its dominant-frequency error and "
+        "its step-response error (RMS of the disk-8 x difference over the first period, % of the step) against "
+        "the rods reference, whose own runtime is the dotted line (its error is 0 by definition). Each run timed "
+        "once after a short warm-up run of the same model (compilation excluded), alone in the main process.",
+    ),
+    (
         r"stability_straight_starts",
         "Straight starts: Newton iterations from k -> 0",
         "Newton iterations of the VP static solve started from (nearly) straight configurations (initial "

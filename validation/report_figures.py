@@ -41,6 +41,8 @@ def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, rende
             )
     elif name == "actuated":
         out.extend(_actuated_figures(res, ctx, figdir, render, notes))
+    elif name == "actuated_dynamics":
+        out.extend(plots.dynamics_study_figures(res, figdir))
     elif name == "stability":
         styled(plots.straight_starts(res.tables["straight_starts"]), "stability_straight_starts.png")
         styled(plots.tension_sweep(res.tables["tension_sweep"]), "stability_tension.png")

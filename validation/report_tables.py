@@ -83,7 +83,7 @@ def html_table(rows: list[dict]) -> str:
     for r in rows[:MAX_ROWS]:
         cls = ""
         v = str(r.get("verdict", "")) + str(r.get("converged", ""))
-        if "differs" in v or "False" in v:
+        if "differs" in v or "False" in v or r.get("stable") is False:  # stable: a linearisation's flag
             cls = ' class="bad"'
         h.append(f"<tr{cls}>" + "".join(f"<td>{html.escape(_fmt(r.get(c)))}</td>" for c in cols) + "</tr>")
     h.append("</tbody></table>")

@@ -21,6 +21,7 @@ STUDIES = {
     "friction": "validation.studies.friction",
     "convergence": "validation.studies.convergence",
     "actuated": "validation.studies.actuated",
+    "actuated_dynamics": "validation.studies.actuated_dynamics",
     "speed": "validation.studies.speed",
     "stability": "validation.studies.stability",
     "discrepancy": "validation.studies.discrepancy",

@@ -117,6 +117,8 @@ class StaticResult:
     details: dict = field(default_factory=dict)
     #: Where the solve ran (VP: :func:`vp_model.backend.record`; empty for models without a choice).
     backend: dict = field(default_factory=dict)
+    #: Anything accepted but suspicious about this answer, one sentence each (empty: nothing).
+    warnings: tuple = ()
 
     @property
     def tip_position_m(self) -> np.ndarray:
@@ -135,6 +137,8 @@ class StaticResult:
             "wall_time_s": float(self.wall_time_s),
             "dofs": int(self.dofs),
         }
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         if self.curvatures_per_m is not None:
             out["curvatures_per_m"] = np.asarray(self.curvatures_per_m).tolist()
         if self.contact_forces_n is not None:
@@ -163,6 +167,15 @@ class ModalResult:
     details: dict = field(default_factory=dict)
     #: Where the solve ran (VP: :func:`vp_model.backend.record`; empty for models without a choice).
     backend: dict = field(default_factory=dict)
+    #: False when the linearisation has a negative (divergence) or complex (flutter)
+    #: eigenvalue; those modes are in :attr:`unstable_modes` and their frequencies are NaN.
+    #: ``None``: the model does not check (a linear model about a stable straight pose).
+    stable: bool | None = None
+    #: One dict per unstable mode: "mode" (1-based), "kind", "eigenvalue_rad2_s2" [re, im],
+    #: "growth_rate_per_s".
+    unstable_modes: tuple = ()
+    #: Anything accepted but suspicious about this answer, one sentence each.
+    warnings: tuple = ()
 
     def to_dict(self) -> dict:
         out = {
@@ -173,6 +186,11 @@ class ModalResult:
             "dofs": int(self.dofs),
             "wall_time_s": float(self.wall_time_s),
         }
+        if self.stable is not None:
+            out["stable"] = bool(self.stable)
+            out["unstable_modes"] = to_jsonable(list(self.unstable_modes))
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         out.update(to_jsonable(self.details))
         if self.backend:
             out["backend"] = to_jsonable(self.backend)

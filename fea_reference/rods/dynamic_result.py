@@ -88,6 +88,8 @@ class RodsDynamicResult:
     def tip_path_m(self) -> np.ndarray:
         """Centre of the last disk over time (N, 3) (m)."""
         return self.disk_positions_m[:, -1, :]
+    #: Anything accepted but suspicious about this run, one sentence each.
+    warnings: tuple = ()
 
     @property
     def t_end_s(self) -> float:
@@ -224,6 +226,8 @@ class RodsDynamicResult:
                 fft_disk=fft_disk if fft_disk > 0 else self.disk_positions_m.shape[1],
             )
         out.update(to_jsonable({k: v for k, v in self.details.items() if k not in out}))
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         return to_jsonable(out)
 
     # --- files -------------------------------------------------------------------------------

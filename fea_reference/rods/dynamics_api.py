@@ -273,4 +273,6 @@ def solve_modes(
         wall_time_s=time.perf_counter() - t0,
         labels=labels,
         details=details,
+        stable=not unstable,
+        unstable_modes=tuple(unstable),
     )

@@ -55,6 +55,8 @@ class DynamicResult:
     details: dict = field(default_factory=dict)
     #: Where the run ran (:func:`vp_model.backend.record`).
     backend: dict = field(default_factory=dict)
+    #: Anything accepted but suspicious about this run, one sentence each.
+    warnings: tuple = ()
 
     @property
     def tip_path_m(self) -> np.ndarray:
@@ -165,6 +167,8 @@ class DynamicResult:
         out.update(to_jsonable(self.details))
         if self.backend:
             out["backend"] = to_jsonable(self.backend)
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         return to_jsonable(out)
 
     # --- files -------------------------------------------------------------------------------

@@ -96,7 +96,8 @@ def _iterative_solve(A, b, reg: float = 1e-3):
     """The paper's route: lsqnonlin-style least squares from zero with Jacobian Eq. (59).
 
     Minimises the same objective as :func:`_min_norm_solve`: |A x + b|^2 + (reg |A|_F)^2 |x|^2,
-    the first block of the Jacobian being Eq. (59)'s columns [f_hat; p x f_hat].
+    the first block of the Jacobian being Eq. (59)'s columns [f_hat; p x f_hat].  A solve that
+    stops before its tolerances is replaced by that closed form (never returned as it is).
     """
     from scipy.optimize import least_squares
 
@@ -117,5 +118,7 @@ def _iterative_solve(A, b, reg: float = 1e-3):
             ftol=1e-15,
             gtol=1e-15,
         )
-        out[idx] = sol.x
+        # a linear least squares: trf meets its tolerances (status > 0) on every case measured; if it
+        # ever stops short (status 0: evaluation limit), the closed form of the same objective stands in
+        out[idx] = sol.x if sol.success else _min_norm_solve(Ai, bi, reg)
     return out

@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Friction", "sat", "friction_fixed_point"]
+from .results import InputError
+
+__all__ = ["Friction", "sat", "friction_fixed_point", "MAX_FRICTION_ITERATIONS", "REGULARIZATION_WARN"]
 
 
 @dataclass(frozen=True)
@@ -30,7 +32,11 @@ class Friction:
 
     #: Coefficient of sliding friction mu (-); Table 1's value was lost.
     mu: float = 0.0
-    #: Fixed number of contact/friction iterations (Sec. 6.2: 6); used when ``tol`` is None.
+    #: Fixed number of contact/friction iterations (Sec. 6.2: 6); used when ``tol`` is None.  A
+    #: fixed count has no tolerance of its own: the VP statics measure how far it stopped from the
+    #: friction fixed point (``details["friction"]["fixed_point"]``, the tip distance in mm) and
+    #: warn beyond 0.001 mm (one iteration leaves friction out altogether: 14 mm on rod 2-2 30 N,
+    #: mu 0.22; the paper's 6 stay within 2e-5 mm there).
     iterations: int = 6
     #: Iterate until the relative change of the contact magnitudes is below ``tol``.
     tol: float | None = None
@@ -46,18 +52,40 @@ class Friction:
     contact_regularization: float = 1e-3
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.mu) and self.mu >= 0):
-            raise ValueError(f"Friction.mu must be >= 0, got {self.mu!r}")
-        if not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
-            raise ValueError(f"Friction.iterations must be an integer >= 1, got {self.iterations!r}")
-        if self.tol is not None and not (self.tol > 0):
-            raise ValueError(f"Friction.tol must be > 0, got {self.tol!r}")
-        if not (self.d_sat_m_s > 0):
-            raise ValueError(f"Friction.d_sat_m_s must be > 0 (m/s), got {self.d_sat_m_s!r}")
-        if not (math.isfinite(self.contact_regularization) and self.contact_regularization >= 0):
-            raise ValueError(f"Friction.contact_regularization must be >= 0, got {self.contact_regularization!r}")
-        if not (self.static_sign_scale_m >= 0):
-            raise ValueError(f"Friction.static_sign_scale_m must be >= 0 (m), got {self.static_sign_scale_m!r}")
+        _real("mu", self.mu, "(-)", lo=0.0)
+        _count("iterations", self.iterations)
+        if self.tol is not None:
+            _real("tol", self.tol, "(relative change of the contact magnitudes)", lo=0.0, lo_open=True, hi=1.0)
+        _count("max_iterations", self.max_iterations)
+        _real("d_sat_m_s", self.d_sat_m_s, "(m/s)", lo=0.0, lo_open=True)
+        _real("static_sign_scale_m", self.static_sign_scale_m, "(m)", lo=0.0)
+        _real("contact_regularization", self.contact_regularization, "(relative Tikhonov weight)", lo=0.0)
+
+
+#: Largest ``Friction.iterations`` / ``Friction.max_iterations`` (each iteration is a contact solve).
+MAX_FRICTION_ITERATIONS = 10_000
+#: ``Friction.contact_regularization`` above this moves the paper contact's tips by millimetres
+#: (measured, rod 2-2 30 N: 1e-3 -> 1e-2 moves the tip 8.6 mm, 1e-1 bends it the other way):
+#: the statics accept it with a warning in ``result.warnings``.
+REGULARIZATION_WARN = 1e-2
+
+
+def _real(name: str, v, unit: str, *, lo: float, lo_open: bool = False, hi: float | None = None) -> None:
+    ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+    ok = ok and math.isfinite(v) and (v > lo if lo_open else v >= lo) and (hi is None or v < hi)
+    if not ok:
+        rng = f"{'>' if lo_open else '>='} {lo:g}" + (f" and < {hi:g}" if hi is not None else "")
+        raise InputError(f"Friction.{name} must be a finite number {rng} {unit}, got {v!r}", field=name)
+
+
+def _count(name: str, v) -> None:
+    ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+    if not (ok and 1 <= v <= MAX_FRICTION_ITERATIONS):
+        raise InputError(
+            f"Friction.{name} must be an integer in [1, {MAX_FRICTION_ITERATIONS}] (contact/friction "
+            f"iterations), got {v!r}",
+            field=name,
+        )
 
 
 def sat(x, scale: float):

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .design import RobotDesign, disk_rigid_bodies
+from .results import InputError
 
 __all__ = ["Lumping", "Frames", "build_frames"]
 
@@ -50,7 +51,7 @@ class Lumping:
     def __post_init__(self) -> None:
         for name, allowed in (("mass", _MASS), ("inertia", _INERTIA), ("wire", _WIRE)):
             if getattr(self, name) not in allowed:
-                raise ValueError(f"Lumping.{name} must be one of {allowed}, got {getattr(self, name)!r}")
+                raise InputError(f"Lumping.{name} must be one of {allowed}, got {getattr(self, name)!r}", field=name)
 
     def describe(self) -> dict:
         return {"mass": self.mass, "inertia": self.inertia, "wire": self.wire}
@@ -182,6 +183,13 @@ def build_frames(design: RobotDesign, subsegments: int = 1, lumping: Lumping | N
         if lumping.mass == "table1" and seg.published_disk_mass_kg is not None:
             # the disk body implied by Table 1: published lumped mass minus its L_0 of wire
             m_body = seg.published_disk_mass_kg - paper_wire[d]
+            if m_body < 0:
+                raise InputError(
+                    f"segments[{seg_of_disk[d]}].published_disk_mass_kg = {seg.published_disk_mass_kg:g} kg is less "
+                    f"than the wire's own mass over one disk spacing ({paper_wire[d]:.6g} kg): Table 1 lumping "
+                    "cannot represent this design (check the wire density), use Lumping(mass='geometry')",
+                    field="published_disk_mass_kg",
+                )
             sources[key]["mass"] = "table1"
         elif lumping.mass == "table1":
             sources[key]["mass"] = "geometry (no published value)"

@@ -15,6 +15,7 @@ and :meth:`VPOptions.from_toml` of an empty file give.  The integrator's default
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +39,10 @@ CONTACT_MODELS = ("paper", "coupled")
 HOLE_MODELS = ("tied", "free")
 #: The table of an options file that holds the VP options (:meth:`VPOptions.from_toml`).
 TOML_TABLE = "vp"
+#: Largest Newton tolerance ``VPOptions.tol`` (1/m): about 0.03 mm of tip error on the prototype.
+MAX_TOL = 1e-3
+#: Largest ``VPOptions.max_iterations`` (Newton iterations per attempt).
+MAX_NEWTON_ITERATIONS = 10_000
 #: Sub-tables of the options table: field name -> the dataclass it holds.
 _NESTED = {"friction": Friction, "lumping": Lumping}
 
@@ -53,7 +58,15 @@ class VPOptions:
         (:class:`vp_model.contact.Friction`; mu (-), d_sat (m/s)).  ``planar``: solve only the
         in-plane unknowns beta; ``None`` decides from the load (statics and dynamics, see
         :func:`vp_model.model.is_planar`); the modes read ``None`` as ``False`` (both bending
-        planes, so out-of-plane modes are found).
+        planes, so out-of-plane modes are found).  ``planar=True`` on a load that leaves the
+        x-z plane (a rod tensioned off it, gravity with a y component, a layout that is not
+        mirror-symmetric) is refused (:meth:`planar_for`), never solved as gamma = 0.
+    Types
+        Every field is checked on construction (:class:`~vp_model.results.InputError` naming
+        it): the bool fields (``planar``, ``two_step``, ``continuation``, ``raise_on_failure``)
+        take only ``True``/``False`` (``planar`` also ``None``; ``"no"``, 0 and 1 are refused,
+        not read as truth values), integers only integers (not ``True``, not ``2.0``), and
+        ``tol`` lies in (0, :data:`MAX_TOL`], ``max_iterations`` in [0, :data:`MAX_NEWTON_ITERATIONS`].
     Statics (:func:`vp_model.statics.solve.solve_static`)
         ``contact_method`` (the contact SOLVER of the paper contact; ``vpfea --contact-solver``):
         ``"direct"`` (closed-form least squares) or ``"iterative"`` (the paper's lsqnonlin route;
@@ -70,7 +83,12 @@ class VPOptions:
         ``rod_subsegments`` (coupled only): arcs per disk spacing of every rod, >= 2 (``None``:
         2 x ``subsegments``; one arc per spacing over-determines a free rod and leaves the tied
         multipliers non-unique).
-        ``tol``: Newton residual tolerance as an equivalent curvature (1/m).
+        ``tol``: Newton residual tolerance as an equivalent curvature (1/m); a result is
+        ``converged`` only if every inner iteration met its own tolerance (Newton, the friction
+        iteration in tolerance mode), and ``result.warnings`` names what was accepted but is
+        suspicious (the Newton round-off floor, the fixed friction iterations' distance from
+        their fixed point, a large ``contact_regularization``, a pushing rod beyond its span's
+        Euler load, :mod:`vp_model.buckling`).
         ``max_iterations``: Newton iterations per attempt.  ``two_step``: first solve without
         contact forces, then with them (Sec. 6.1).  ``continuation``: if Newton fails, ramp the
         tensions from zero with adaptive increments.  ``raise_on_failure``: raise
@@ -103,31 +121,35 @@ class VPOptions:
         if self.friction is None:
             object.__setattr__(self, "friction", Friction())
         if not isinstance(self.lumping, Lumping):
-            raise ValueError(f"VPOptions.lumping must be a Lumping, got {type(self.lumping).__name__}")
+            raise InputError(
+                f"VPOptions.lumping must be a Lumping, got {self.lumping!r} ({type(self.lumping).__name__})",
+                field="lumping",
+            )
         if not isinstance(self.friction, Friction):
-            raise ValueError(f"VPOptions.friction must be a Friction, got {type(self.friction).__name__}")
-        s = self.subsegments
-        if not isinstance(s, (int, np.integer)) or isinstance(s, bool) or s < 1:
-            raise ValueError(f"subsegments must be an integer >= 1, got {s!r}")
-        if self.contact_method not in CONTACT_METHODS:
-            raise ValueError(f"contact_method must be 'direct' or 'iterative', got {self.contact_method!r}")
-        if not (self.tol > 0):
-            raise ValueError(f"tol must be > 0 (1/m), got {self.tol!r}")
-        m = self.max_iterations
-        if not isinstance(m, (int, np.integer)) or isinstance(m, bool) or m < 0:
-            raise ValueError(f"max_iterations must be an integer >= 0, got {m!r}")
+            raise InputError(
+                f"VPOptions.friction must be a Friction, got {self.friction!r} ({type(self.friction).__name__})",
+                field="friction",
+            )
+        _check_int("subsegments", self.subsegments, 1)
+        _check_choice("contact_method", self.contact_method, CONTACT_METHODS)
+        t = self.tol
+        if not (_is_real(t) and math.isfinite(t) and 0 < t <= MAX_TOL):
+            raise InputError(
+                f"VPOptions.tol must be a number in (0, {MAX_TOL:g}] (1/m, an equivalent curvature: the tip "
+                f"error is about tol L^2 / 2), got {t!r}",
+                field="tol",
+            )
+        _check_int("max_iterations", self.max_iterations, 0, MAX_NEWTON_ITERATIONS)
+        _check_bool("planar", self.planar, none_ok=True)
+        for name in ("two_step", "continuation", "raise_on_failure"):
+            _check_bool(name, getattr(self, name))
+            object.__setattr__(self, name, bool(getattr(self, name)))
         if self.planar is not None:
             object.__setattr__(self, "planar", bool(self.planar))
-        if self.contact not in CONTACT_MODELS:
-            raise InputError(
-                f"VPOptions.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}", field="contact"
-            )
+        _check_choice("contact", self.contact, CONTACT_MODELS)
         if self.holes is None:  # the contact's own hole model
             object.__setattr__(self, "holes", "free" if self.contact == "coupled" else "tied")
-        if self.holes not in HOLE_MODELS:
-            raise InputError(
-                f"VPOptions.holes must be one of {', '.join(HOLE_MODELS)}, got {self.holes!r}", field="holes"
-            )
+        _check_choice("holes", self.holes, HOLE_MODELS)
         if self.contact == "paper" and self.holes != "tied":
             raise InputError(
                 "VPOptions.holes='free' needs contact='coupled': the paper's contact model "
@@ -136,12 +158,22 @@ class VPOptions:
             )
         _backend.check(self.backend)
         rs = self.rod_subsegments
-        if rs is not None and (not isinstance(rs, (int, np.integer)) or isinstance(rs, bool) or rs < 2):
+        if rs is not None and (not _is_int(rs) or rs < 2):
             raise InputError(
                 f"VPOptions.rod_subsegments must be None or an integer >= 2 (arcs per disk spacing "
                 f"of every rod), got {rs!r}",
                 field="rod_subsegments",
             )
+
+    def planar_for(self, frames, tensions, gravity, *, known: bool | None = None) -> bool:
+        """``planar`` as a solve of this load takes it: ``None`` decides from the load
+        (:func:`vp_model.model.is_planar`), ``False`` is ``False``, and ``True`` is refused
+        (:class:`~vp_model.results.InputError` naming ``planar``, before any work) when the load
+        leaves the x-z plane: a planar solve sets gamma = 0 and would report a converged,
+        wrong, in-plane answer.  ``frames`` (:class:`~vp_model.lumping.Frames`), ``tensions``
+        (R,) N (any rod ever tensioned, pulling or pushing), ``gravity`` (3,) m/s^2; ``known``:
+        :func:`is_planar` of these if already computed."""
+        return planar_for(self.planar, frames, tensions, gravity, known=known)
 
     @classmethod
     def resolve(cls, options: VPOptions | None = None, **overrides) -> VPOptions:
@@ -220,9 +252,81 @@ class VPOptions:
             Path(path).write_text(text)
         return text
 
-    def modes_planar(self) -> bool:
-        """``planar`` as the modes read it (None -> False: both bending planes)."""
+    def modes_planar(self, frames=None, tensions=None, gravity=None) -> bool:
+        """``planar`` as the modes read it (None -> False: both bending planes); with ``frames``,
+        ``tensions`` and ``gravity`` given, ``True`` is checked as :meth:`planar_for` does."""
+        if self.planar and frames is not None:
+            return self.planar_for(frames, tensions, gravity)
         return bool(self.planar)
+
+
+def planar_for(planar, frames, tensions, gravity, *, known: bool | None = None) -> bool:
+    """:meth:`VPOptions.planar_for` for a ``planar`` value (None, True or False)."""
+    from .model import is_planar
+
+    _check_bool("planar", planar, none_ok=True)
+    tensions = np.asarray(tensions, dtype=float)
+    gravity = np.asarray(gravity, dtype=float)
+    if planar is False:
+        return False
+    ok = is_planar(frames, tensions, gravity) if known is None else bool(known)
+    if planar is None or ok:
+        return ok
+    raise InputError(
+        f"VPOptions.planar=True cannot represent this load: {_why_not_planar(frames, tensions, gravity)}, so "
+        "the robot leaves the x-z plane, and a planar solve (gamma = 0) would report a converged in-plane "
+        "answer; use planar=None (decide from the load) or False",
+        field="planar",
+    )
+
+
+def _why_not_planar(frames, tensions, gravity) -> str:
+    holes = frames.holes_m
+    scale = max(float(np.abs(holes).max(initial=0.0)), 1e-30)
+    names = [r.name for r in frames.design.rods]
+    off = [j for j in np.flatnonzero(tensions) if abs(holes[j, 1]) > 1e-12 * scale]
+    why = []
+    if off:
+        why.append(
+            "rod(s) "
+            + ", ".join(f"{names[j]} (hole y = {holes[j, 1] * 1e3:.2f} mm)" for j in off)
+            + " are tensioned off the x-z plane"
+        )
+    if abs(gravity[1]) > 1e-12 * max(float(np.linalg.norm(gravity)), 1e-30):
+        why.append(f"gravity has a y component ({gravity[1]:g} m/s^2)")
+    if not why:
+        why.append("the rod layout (holes, stiffness, end disks) is not mirror-symmetric about the x-z plane")
+    return " and ".join(why)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _check_int(name: str, v, lo: int, hi: int | None = None) -> None:
+    if not _is_int(v) or v < lo or (hi is not None and v > hi):
+        rng = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
+        raise InputError(f"VPOptions.{name} must be {rng}, got {v!r}", field=name)
+
+
+def _check_bool(name: str, v, none_ok: bool = False) -> None:
+    if isinstance(v, (bool, np.bool_)) or (none_ok and v is None):
+        return
+    allowed = "True, False or None" if none_ok else "True or False"
+    raise InputError(
+        f"VPOptions.{name} must be {allowed} (a bool; strings such as 'no' and numbers are not read as "
+        f"booleans), got {v!r}",
+        field=name,
+    )
+
+
+def _check_choice(name: str, v, allowed) -> None:
+    if not isinstance(v, str) or v not in allowed:
+        raise InputError(f"VPOptions.{name} must be one of {', '.join(allowed)}, got {v!r}", field=name)
 
 
 def _checked_fields(cls, data, where: str) -> dict:

@@ -39,6 +39,7 @@ from ..model import cached_model, is_planar
 from ..newton import newton_solve
 from ..options import VPOptions
 from ..results import ConvergenceError, StaticResult
+from ..statics import checks
 from .system import CoupledSystem
 
 __all__ = ["solve_static_coupled", "coupled_system", "newton_kkt", "rod_subsegments_of"]
@@ -232,7 +233,7 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
     tensions = load.tensions
     g = np.asarray(load.gravity, dtype=float)
     fr = cached_model(design, opts.subsegments, opts.lumping).frames
-    planar = opts.planar if opts.planar is not None else is_planar(fr, tensions, g)
+    planar = False if opts.planar is False else opts.planar_for(fr, tensions, g, known=is_planar(fr, tensions, g))
     sysm = coupled_system(design, opts, planar)
     tensions = sysm.backbone_tensions(tensions)
     tol, maxit = opts.tol, opts.max_iterations
@@ -329,7 +330,12 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
         fric_info["converged"] = conv
         fric_info["sigma"] = sigma.tolist()
         if ok and not conv:
-            msg += "; friction iteration did not reach its tolerance"
+            msg = (
+                "VP coupled static solve: the friction iteration did not reach its tolerance "
+                f"({fric_info['iterations']} iterations, last relative change "
+                f"{checks.relative_change(fric_info['history_n']):.3g} > tol {ftol:g}; Newton converged, "
+                f"{total} iterations in all, residual {res:.3e} 1/m)"
+            )
     wall = time.perf_counter() - t0
     if not ok:
         msg = (
@@ -338,6 +344,8 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
         )
         if opts.raise_on_failure:
             raise ConvergenceError(msg, total, res)
+    elif not fric_info["converged"] and opts.raise_on_failure:
+        raise ConvergenceError(f"VP coupled static solve: {msg}", total, res)
     return _assemble(
         design,
         load,
@@ -411,6 +419,15 @@ def _assemble(
         "tensions_n": dict(load.tensions_n),
         "gravity_m_s2": load.gravity_m_s2,
     }
+    bad, warns = checks.answer_checks(
+        fr, q, newton_ok=ok, residual=res, tol=opts.tol, gravity=g, subsegments=sysm.frames.subsegments
+    )
+    if bad is not None:
+        ok, msg = False, f"VP coupled static solve left the model: {bad}"
+        if opts.raise_on_failure:
+            raise ConvergenceError(msg, total, res)
+    warns += checks.regularization_warnings(opts.friction, "coupled") if np.any(tensions) else []
+    warns += checks.pushing_rods(design, load.tensions, {n: r["friction_n"] for n, r in rods.items()}, details)
     details.update(fr.describe())
     compiled = sysm.kernel() is not None
     why_numpy = (
@@ -429,4 +446,5 @@ def _assemble(
         contact_forces_n=contact,
         details=details,
         backend=backend.record(opts.backend, "numba" if compiled else "numpy", why_numpy),
+        warnings=tuple(warns),
     )

@@ -32,7 +32,7 @@ from ..contact import Friction
 from ..design import RobotDesign
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..lumping import Lumping, build_frames
-from ..model import is_planar
+from ..options import planar_for
 from ..results import StaticResult
 
 __all__ = ["solve_static_literal"]
@@ -233,8 +233,7 @@ def solve_static_literal(
     load = bind(load, design)
     friction = friction or Friction()
     lit = _Literal(design, load, friction, lumping or Lumping())
-    if planar is None:
-        planar = is_planar(lit.fr, lit.T, lit.g)
+    planar = planar_for(planar, lit.fr, lit.T, lit.g)  # None: from the load; True refused off the plane
     lit._planar = planar
     n = lit.n
     x0 = np.full(n, -0.001) if planar else np.column_stack([np.full(n, -0.001), np.zeros(n)]).ravel()

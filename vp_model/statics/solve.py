@@ -15,6 +15,7 @@ Residuals are reported as an equivalent curvature, |Q|_inf / min_m(L_m E_c J_c) 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -26,6 +27,7 @@ from ..model import VPModel, cached_model, is_planar
 from ..newton import NewtonReport, newton_solve
 from ..options import VPOptions
 from ..results import ConvergenceError, StaticResult
+from . import checks
 
 # cached_model, NewtonReport and newton_solve live in vp_model.model / vp_model.newton; the
 # names stay importable from here for existing callers
@@ -68,7 +70,19 @@ def solve_static(
     design, the forces of the disks on it (N, base frame), rows = disks 1 .. the rod's end
     disk: -(f_c f_hat_c - f_fr,c z_c) at the contact disks and, in the end disk's row, its
     reaction T_end z_n (zeros for an untensioned rod).  ``converged`` False (or
-    :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails.
+    :class:`ConvergenceError` with ``raise_on_failure``) when Newton fails, when a tolerance-mode
+    friction iteration stops at its cap, or when the answer leaves the arc model (k delta >= 1,
+    Eq. (26)); ``planar=True`` on a load leaving the x-z plane is refused before any work
+    (:meth:`VPOptions.planar_for`).  ``warnings``: what was accepted but is suspicious
+    (:mod:`vp_model.statics.checks`): the Newton round-off floor, the fixed friction iterations'
+    tip distance from their fixed point, arcs near the model's limit, overlapping disks, lumped
+    masses that do not carry the design's weight, a large ``contact_regularization`` or an
+    unbalanced rod equilibrium, a pushing rod beyond its span's Euler load.
+
+    Pushing rods: a negative tension is a compressive rod force (the paper's rods transmit
+    compression); every rod in compression has its spans checked against Euler buckling in
+    ``details["rod_buckling"]`` (:mod:`vp_model.buckling`), with a warning where a span's
+    compressive force exceeds its critical load.
     """
     opts = VPOptions.resolve(options, **overrides)
     load = bind(load, design)  # the one check of the load against the design
@@ -154,8 +168,8 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
     S = fr.n_frames
     tensions = load.tensions
     g = load.gravity
-    if planar is None:
-        planar = _is_planar(fr, tensions, g)
+    if planar is not False:  # None: decided from the load; True: refused on a load leaving the plane
+        planar = opts.planar_for(fr, tensions, g, known=_is_planar(fr, tensions, g))
     q_init = np.zeros((S, 2)) if q0 is None else np.array(q0, dtype=float).reshape(S, 2)
     scale = float(np.min(fr.lengths_m * fr.core_ej))
 
@@ -243,32 +257,58 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
             q, load, friction, planar=planar, method=contact_method, record=True, kin=kin
         )
         disk_p = kin.p[fr.disk_frames]
-    wall = time.perf_counter() - t0
+    contact_dict = info.to_dict() if info is not None else {}
+    converged = bool(rep.converged and (info is None or info.converged))
     message = rep.message
     if info is not None and not info.converged:
-        message += "; friction iteration did not reach its tolerance"
+        message = (
+            "VP static solve: the friction iteration did not reach its tolerance "
+            f"({_friction_shortfall(info, friction)}; Newton converged in {total_it} iterations, "
+            f"residual {rep.residual:.3e} 1/m)"
+        )
+    bad, warns = checks.answer_checks(
+        fr, q, newton_ok=rep.converged, residual=rep.residual, tol=tol, gravity=g, subsegments=opts.subsegments
+    )
+    if bad is not None and converged:
+        converged, message = False, f"VP static solve left the model: {bad}"
+    if actuated:
+        warns += checks.regularization_warnings(friction, "paper")
+        warns += checks.equilibrium_warnings(contact_dict)
+    buckling: dict = {}
+    warns += checks.pushing_rods(design, tensions, _friction_at_disks(fr, info), buckling)
+    fixed_point, fw = ({}, [])
+    if converged and actuated:
+        fixed_point, fw = _fixed_point_check(design, load, opts, q, disk_p[-1], info)
+        warns += fw
     if not rep.converged:
         message = (
             f"VP static solve failed: {rep.message} after {total_it} Newton iterations, "
             f"residual {rep.residual:.3e} 1/m (tol {tol:g})"
         )
-        if opts.raise_on_failure:
-            raise ConvergenceError(message, total_it, rep.residual)
+    if not converged and opts.raise_on_failure:
+        raise ConvergenceError(message, total_it, rep.residual)
+    wall = time.perf_counter() - t0
     details = {
         "planar": bool(planar),
         "residual_unit": "1/m (|Q|_inf / min L E_c J_c)",
-        "contact_forces": info.to_dict() if info is not None else {},
-        "friction": {"mu": friction.mu, "iterations": friction.iterations, "tol": friction.tol},
+        "contact_forces": contact_dict,
+        "friction": {
+            "mu": friction.mu,
+            "iterations": friction.iterations,
+            "tol": friction.tol,
+            **({"fixed_point": fixed_point} if fixed_point else {}),
+        },
         "contact_method": contact_method,
         "steps": steps,
         "load_case": load.label(),
         "tensions_n": dict(load.tensions_n),
         "gravity_m_s2": load.gravity_m_s2,
     }
+    details.update(buckling)
     details.update(fr.describe())
     return StaticResult(
         model="vp",
-        converged=bool(rep.converged and (info is None or info.converged)),
+        converged=converged,
         disk_positions_m=disk_p,
         dofs=rep.x.size,
         wall_time_s=wall,
@@ -281,4 +321,79 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         ),
         details=details,
         backend=_backend.record(opts.backend, "numba" if kern is not None else "numpy", why_numpy),
+        warnings=tuple(warns),
     )
+
+
+#: Relative change of the contact magnitudes in the last of the fixed friction iterations above
+#: which the statics measure the distance to the friction fixed point (a re-solve in tolerance
+#: mode).  The paper's 6 iterations stay below it on the paper's cases up to mu = 0.5 (largest
+#: measured: 8.7e-5, rod 2-2 30 N, mu 0.5, a 0.001 mm tip gap).
+FIXED_POINT_RECHECK = 1e-4
+#: Tip distance (mm) from the friction fixed point above which the fixed iterations warn.
+FIXED_POINT_WARN_MM = 1e-3
+
+
+def _fixed_point_check(design, load: BoundLoad, opts: VPOptions, q, tip_m, info) -> tuple[dict, list[str]]:
+    """How far the paper's fixed friction iterations (``Friction.tol`` None: the documented
+    semantics, 6 in the paper) stopped from the friction fixed point.  The relative change of the
+    contact magnitudes in the last iteration (infinite after a single one: friction never acted);
+    above :data:`FIXED_POINT_RECHECK`, the tolerance-mode solve from this answer gives the tip
+    distance (mm) and a warning above :data:`FIXED_POINT_WARN_MM`."""
+    fric = opts.friction
+    if fric.tol is not None or fric.mu == 0 or info is None:
+        return {}, []
+    rel = 0.0
+    for r in info.rods:
+        if r.disks.size == 0:
+            continue
+        rel = max(rel, checks.relative_change(r.history_n))
+    out = {"iterations": fric.iterations, "last_relative_change": rel, "checked": bool(rel > FIXED_POINT_RECHECK)}
+    if rel <= FIXED_POINT_RECHECK:
+        return out, []
+    ref_opts = dataclasses.replace(
+        opts, friction=dataclasses.replace(fric, tol=1e-10), two_step=False, raise_on_failure=False
+    )
+    ref = _solve(design, load, ref_opts, q)
+    its = f"the {fric.iterations} fixed friction iteration(s) (Friction.iterations, Sec. 6.2)"
+    if not ref.converged:
+        out["reference"] = ref.message
+        return out, [
+            f"{its} changed the contact forces by {rel:.3g} (relative) in the last one, and the solve to the "
+            f"friction fixed point (Friction.tol = 1e-10) failed: {ref.message}"
+        ]
+    gap = float(np.linalg.norm(np.asarray(tip_m) - ref.tip_position_m)) * 1e3
+    n_ref = max((v["iterations"] for v in ref.details["contact_forces"].values()), default=0)
+    out["tip_gap_mm"] = gap
+    out["fixed_point_iterations"] = n_ref
+    if gap <= FIXED_POINT_WARN_MM:
+        return out, []
+    return out, [
+        f"{its} stopped {gap:.3g} mm (tip) from the friction fixed point (last relative change of the contact "
+        f"forces {rel:.3g}; Friction.tol = 1e-10 reaches it in {n_ref} iterations): this answer is not a "
+        "friction equilibrium; set Friction.tol or more iterations"
+    ]
+
+
+def _friction_shortfall(info, friction) -> str:
+    """rod: iterations and last relative change of the rods whose friction iteration fell short."""
+    parts = []
+    for r in info.rods:
+        if r.converged:
+            continue
+        ch = checks.relative_change(r.history_n)
+        parts.append(f"rod {r.name}: {r.iterations} iterations, last relative change {ch:.3g} > tol {friction.tol:g}")
+    return "; ".join(parts)
+
+
+def _friction_at_disks(fr, info) -> dict | None:
+    """rod name -> friction force (N) at disks 1 .. its end disk - 1 (zeros where it has no contact)."""
+    if info is None:
+        return None
+    out = {}
+    for r in info.rods:
+        arr = np.zeros(max(r.end_disk - 1, 0))
+        if r.disks.size and r.friction_n.size:
+            arr[r.disks - 1] = r.friction_n
+        out[r.name] = arr
+    return out

@@ -1,0 +1,202 @@
+"""The checks behind a VP static result's flags: what ``converged`` needs, what ``warnings`` say.
+
+Both contact models (:mod:`vp_model.statics.solve`, :mod:`vp_model.coupled.statics`) run them
+on their answer:
+
+* the Newton round-off floor: Newton accepts a residual up to 100 tol when no step can lower
+  it any further; the answer is kept, with a warning giving the residual and the tolerance;
+* the arcs' model limit, Eq. (26): a rod's arc radius 1/k - delta must stay positive; k delta
+  >= 1 anywhere makes the answer not an equilibrium of the model (``converged`` False), k r_h
+  >= 0.5 is near that limit (a warning, as the stability study marks it);
+* disk-disk contact, which no model here has: consecutive disks whose rims overlap at the
+  equilibrium's curvature (k R > 1 - t / L0 with disk radius R, thickness t, spacing L0);
+* the lumped masses: a disk frame without mass under gravity, or Table 1's published masses
+  standing in for a design whose densities give a very different mass;
+* the paper contact's least squares: a rod-equilibrium residual above 1 % of the rod's tension
+  (the contact forces do not balance the rod) and a ``contact_regularization`` above
+  :data:`vp_model.friction_law.REGULARIZATION_WARN`;
+* pushing rods against Euler buckling (:mod:`vp_model.buckling`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..buckling import buckling_report, buckling_warnings
+from ..friction_law import REGULARIZATION_WARN, Friction
+
+__all__ = [
+    "NEAR_LIMIT_K_RH",
+    "EQUILIBRIUM_WARN",
+    "MASS_RATIO_WARN",
+    "answer_checks",
+    "relative_change",
+    "floor_warning",
+    "curvature_checks",
+    "mass_warnings",
+    "regularization_warnings",
+    "equilibrium_warnings",
+    "pushing_rods",
+]
+
+#: k delta (= k r_h for a rod in the bending plane) at which the arc model is "near its limit".
+NEAR_LIMIT_K_RH = 0.5
+#: Rod-equilibrium residual of the paper contact's least squares, relative to |T|, above which it warns.
+EQUILIBRIUM_WARN = 1e-2
+#: Table 1 mass / geometric mass outside [1 / r, r] warns.
+MASS_RATIO_WARN = 2.0
+
+
+def answer_checks(frames, q, *, newton_ok: bool, residual: float, tol: float, gravity, subsegments: int):
+    """(error or None, warnings) common to both contact models: the round-off floor, the arcs'
+    limit and disk overlap (of a Newton answer, ``newton_ok``), the lumped masses.  An error
+    makes the answer not converged."""
+    bad_arc, arc_warns = curvature_checks(frames, q)
+    warns = floor_warning(residual, tol) + arc_warns if newton_ok else []
+    warns += mass_warnings(frames, gravity, subsegments)
+    return (bad_arc if newton_ok else None), warns
+
+
+def relative_change(history) -> float:
+    """max |h[-1] - h[-2]| / max |h[-1]| of a sequence of contact magnitudes (inf for one entry)."""
+    if len(history) < 2:
+        return float("inf")
+    last = np.asarray(history[-1], dtype=float)
+    return float(np.max(np.abs(last - np.asarray(history[-2], dtype=float))) / max(float(np.max(np.abs(last))), 1e-300))
+
+
+def floor_warning(residual: float, tol: float, what: str = "Newton") -> list[str]:
+    """A warning when an accepted residual is above the tolerance (the round-off floor rule)."""
+    if residual > tol:
+        return [
+            f"{what} stopped at its round-off floor: residual {residual:.3e} 1/m is above tol {tol:g} "
+            "(accepted up to 100 tol when no step lowers it further)"
+        ]
+    return []
+
+
+def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
+    """(error or None, warnings) of the core arcs ``q`` (S, 2) in 1/m: Eq. (26)'s limit for the
+    rods present in each arc, and the overlap of consecutive disks."""
+    q = np.asarray(q, dtype=float)
+    S = frames.n_frames
+    design = frames.design
+    names = [r.name for r in design.rods]
+    error, warns = None, []
+    if frames.n_rods:
+        present = np.arange(S)[:, None] <= frames.rod_end_frames[None, :]
+        eps = np.where(present, q @ frames.holes_m.T, -np.inf)  # k delta (S, R)
+        m, j = np.unravel_index(int(np.argmax(eps)), eps.shape)
+        worst = float(eps[m, j])
+        if worst >= 1.0:
+            error = (
+                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= 1: its radius of curvature "
+                "1/k - delta is not positive (Eq. (26)), the answer is outside the arc model"
+            )
+        elif worst >= NEAR_LIMIT_K_RH:
+            warns.append(
+                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= {NEAR_LIMIT_K_RH}: its arc radius "
+                "1/k - delta is no larger than its offset delta from the core, the arc model (Eq. (26)) is near "
+                "its limit"
+            )
+    n = frames.subsegments
+    L = frames.lengths_m
+    bad = []
+    for i in range(design.n_disks - 1):  # disk i+1 to disk i+2 (1-based)
+        a, b = design.segments[design.disk_segment[i]].disk, design.segments[design.disk_segment[i + 1]].disk
+        if a is None or b is None:
+            continue
+        arcs = slice((i + 1) * n, (i + 2) * n)
+        L0 = float(np.sum(L[arcs]))
+        k = float(np.linalg.norm(np.sum(q[arcs] * L[arcs, None], axis=0))) / L0
+        R = max(a.radius_m, b.radius_m)
+        t = 0.5 * (a.thickness_m + b.thickness_m)
+        if k * R > 1.0 - t / L0:
+            bad.append((i + 1, k * R, 1.0 - t / L0))
+    if bad:
+        d, kr, lim = max(bad, key=lambda x: x[1])
+        warns.append(
+            f"disks {d} and {d + 1} overlap at their rims (k R = {kr:.3f} > 1 - t / L0 = {lim:.3f}; {len(bad)} "
+            "pair(s) of consecutive disks): disk-disk contact is not modelled, so this pose is not reachable"
+        )
+    return error, warns
+
+
+def mass_warnings(frames, gravity: np.ndarray, subsegments: int) -> list[str]:
+    """Disk frames without mass under gravity; Table 1's masses far from the design's own."""
+    if not np.any(np.asarray(gravity) != 0):
+        return []
+    from ..model import cached_model
+
+    warns = []
+    m = frames.mass_kg[frames.disk_frames]
+    zero = np.flatnonzero(~(m > 0))
+    if zero.size:
+        warns.append(
+            f"the lumped mass of disk(s) {', '.join(str(int(k) + 1) for k in zero[:8])} is {m[zero[0]]:.3g} kg "
+            "(not > 0): the gravity load is not represented there"
+        )
+    lump = frames.lumping
+    if lump.mass == "table1" and any(s.published_disk_mass_kg is not None for s in frames.design.segments):
+        geo = cached_model(frames.design, subsegments, dataclasses.replace(lump, mass="geometry")).frames
+        a, b = float(np.sum(frames.mass_kg)), float(np.sum(geo.mass_kg))
+        if not (b / MASS_RATIO_WARN <= a <= b * MASS_RATIO_WARN):
+            warns.append(
+                f"Table 1's published disk masses (total {a:.4g} kg, Lumping(mass='table1')) stand in for a design "
+                f"whose densities give {b:.4g} kg: the published masses override the design's densities "
+                "(Lumping(mass='geometry') uses them)"
+            )
+    return warns
+
+
+def regularization_warnings(friction: Friction, contact: str) -> list[str]:
+    """The paper contact's Tikhonov weight above :data:`REGULARIZATION_WARN`; the coupled contact's
+    unused paper-contact settings."""
+    reg = friction.contact_regularization
+    default = Friction()
+    if contact == "paper":
+        if reg > REGULARIZATION_WARN:
+            return [
+                f"contact_regularization = {reg:g} > {REGULARIZATION_WARN:g}: the Tikhonov term caps the contact "
+                "forces and moves the tip by millimetres (rod 2-2 30 N: 1e-3 -> 1e-2 moves it 8.6 mm, 1e-1 bends "
+                "the robot the other way); the rod equilibrium is no longer met"
+            ]
+        return []
+    out = []
+    if reg != default.contact_regularization:
+        out.append(f"contact_regularization = {reg:g} is not used by the coupled contact (no least squares)")
+    if friction.mu > 0 and friction.iterations != default.iterations:
+        out.append(
+            f"Friction.iterations = {friction.iterations} is not used by the coupled contact: it iterates the "
+            "friction to Friction.tol (default 1e-10) within Friction.max_iterations"
+        )
+    return out
+
+
+def equilibrium_warnings(contact_dict: dict) -> list[str]:
+    """Rods of the paper contact whose least squares leave their equilibrium unbalanced by more
+    than :data:`EQUILIBRIUM_WARN` of their tension (``contact_dict``: ContactSolution.to_dict())."""
+    bad = []
+    for name, rc in contact_dict.items():
+        T = abs(float(rc.get("T_base_n", 0.0)))
+        res = float(rc.get("equilibrium_residual", 0.0))
+        if T > 0 and res > EQUILIBRIUM_WARN * T:
+            bad.append((name, res, T))
+    if not bad:
+        return []
+    return [
+        "the contact least squares leave the rod equilibrium (Eqs. (32)-(34)) unbalanced: "
+        + ", ".join(f"rod {n} by {r:.3g} (N and N m rows) at {T:g} N ({100 * r / T:.1f} %)" for n, r, T in bad)
+    ]
+
+
+def pushing_rods(design, tensions, friction_n: dict | None, details: dict) -> list[str]:
+    """Warnings of :mod:`vp_model.buckling` for the pushing rods; ``details["rod_buckling"]`` set to
+    the check of every rod in compression (nothing without one)."""
+    if not np.any(np.asarray(tensions) < 0):
+        return []
+    rep = buckling_report(design, tensions, friction_n)
+    details["rod_buckling"] = rep
+    return list(buckling_warnings(rep))

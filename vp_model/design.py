@@ -71,6 +71,23 @@ def _check_nonneg_int(owner: str, name: str, value: int, minimum: int = 0) -> No
         raise InputError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}", field=name)
 
 
+def _check_type(owner: str, name: str, value, cls: type, optional: bool = False) -> None:
+    """``value`` must be a ``cls`` (or None when ``optional``): a dict or a number where a part of
+    the design belongs is refused here, not deep inside a model."""
+    if not (isinstance(value, cls) or (optional and value is None)):
+        allowed = f"a {cls.__name__}" + (" or None" if optional else "")
+        raise InputError(f"{owner}.{name} must be {allowed}, got {type(value).__name__} {value!r:.60}", field=name)
+
+
+def _check_angles(value, n_rods: int) -> tuple[float, ...]:
+    """Segment.hole_angles_rad: ``n_rods`` finite real numbers (rad); booleans and text refused."""
+    ok = not isinstance(value, (str, bytes, dict)) and hasattr(value, "__len__") and len(value) == n_rods
+    if not (ok and all(_is_number(a) and math.isfinite(a) for a in value)):
+        msg = f"Segment.hole_angles_rad must be a list of n_rods = {n_rods} finite numbers (rad), got {value!r}"
+        raise InputError(msg, field="hole_angles_rad")
+    return tuple(float(a) for a in value)
+
+
 @dataclass(frozen=True)
 class Material:
     """An isotropic linear-elastic material."""
@@ -87,6 +104,8 @@ class Material:
     provenance: str = ""
 
     def __post_init__(self) -> None:
+        _check_type("Material", "name", self.name, str)
+        _check_type("Material", "provenance", self.provenance, str)
         _check_positive("Material", "youngs_modulus_pa", self.youngs_modulus_pa)
         _check_positive("Material", "density_kg_m3", self.density_kg_m3)
         if not (_is_number(self.poisson_ratio) and 0.0 <= self.poisson_ratio < 0.5):
@@ -110,6 +129,7 @@ class Wire:
 
     def __post_init__(self) -> None:
         _check_positive("Wire", "diameter_m", self.diameter_m)
+        _check_type("Wire", "material", self.material, Material)
 
     @property
     def area_m2(self) -> float:
@@ -152,8 +172,12 @@ class Disk:
     def __post_init__(self) -> None:
         _check_positive("Disk", "diameter_m", self.diameter_m)
         _check_positive("Disk", "thickness_m", self.thickness_m)
+        _check_type("Disk", "material", self.material, Material)
         if not (_is_number(self.hole_diameter_m) and math.isfinite(self.hole_diameter_m) and self.hole_diameter_m >= 0):
-            raise InputError(f"Disk.hole_diameter_m must be >= 0 and finite, got {self.hole_diameter_m!r}")
+            raise InputError(
+                f"Disk.hole_diameter_m must be a finite number >= 0 (m), got {self.hole_diameter_m!r}",
+                field="hole_diameter_m",
+            )
 
     @property
     def radius_m(self) -> float:
@@ -196,14 +220,15 @@ class Segment:
         _check_nonneg_int("Segment", "n_disks", self.n_disks, minimum=1)
         _check_positive("Segment", "disk_spacing_m", self.disk_spacing_m)
         _check_nonneg_int("Segment", "n_rods", self.n_rods, minimum=0)
+        _check_type("Segment", "core", self.core, Wire)
+        _check_type("Segment", "rod", self.rod, Wire)
+        _check_type("Segment", "disk", self.disk, Disk, optional=True)
         if self.n_rods > 0:
             _check_positive("Segment", "hole_radius_m", self.hole_radius_m)
         if self.hole_angles_rad is not None:
-            object.__setattr__(self, "hole_angles_rad", tuple(float(a) for a in self.hole_angles_rad))
-            if len(self.hole_angles_rad) != self.n_rods:
-                raise ValueError(
-                    f"Segment.hole_angles_rad must have n_rods = {self.n_rods} entries, got {len(self.hole_angles_rad)}"
-                )
+            object.__setattr__(self, "hole_angles_rad", _check_angles(self.hole_angles_rad, self.n_rods))
+        if self.rod_termination_disk is not None:  # True is not disk 1
+            _check_nonneg_int("Segment", "rod_termination_disk", self.rod_termination_disk, minimum=1)
         for name in ("published_disk_mass_kg", "published_radial_inertia_kg_m2"):
             value = getattr(self, name)
             if value is not None:
@@ -246,9 +271,10 @@ class Segment:
                 field="n_rods",
             )
         if self.disk is not None and self.rod.diameter_m > self.disk.hole_diameter_m > 0:
-            raise ValueError(
+            raise InputError(
                 f"Disk.hole_diameter_m = {self.disk.hole_diameter_m} m is smaller than the rod "
-                f"diameter {self.rod.diameter_m} m"
+                f"diameter {self.rod.diameter_m} m (0 ignores the holes)",
+                field="hole_diameter_m",
             )
 
     @property
@@ -267,23 +293,25 @@ class RobotDesign:
     provenance: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "segments", tuple(self.segments))
+        segs = self.segments
+        if isinstance(segs, (str, bytes, dict, Segment)) or not hasattr(segs, "__iter__"):
+            raise InputError(
+                f"RobotDesign.segments must be a sequence of Segment, got {type(segs).__name__}", field="segments"
+            )
+        object.__setattr__(self, "segments", tuple(segs))
+        _check_type("RobotDesign", "name", self.name, str)
+        _check_type("RobotDesign", "provenance", self.provenance, str)
         if len(self.segments) == 0:
-            raise ValueError("RobotDesign.segments must hold at least one segment, got 0")
-        n_total = self.n_disks
-        first = 1
-        for s, seg in enumerate(self.segments, start=1):
-            if not isinstance(seg, Segment):
-                raise TypeError(f"RobotDesign.segments[{s - 1}] must be a Segment")
-            last = first + seg.n_disks - 1
-            if seg.rod_termination_disk is not None:
-                t = seg.rod_termination_disk
-                if not isinstance(t, (int, np.integer)) or not (1 <= t <= n_total):
-                    raise ValueError(
-                        f"segments[{s - 1}].rod_termination_disk = {t!r}: rods must end at a disk "
-                        f"in 1..{n_total} (the last disk)"
-                    )
-            first = last + 1
+            raise InputError("RobotDesign.segments must hold at least one segment, got 0", field="segments")
+        for s, seg in enumerate(self.segments):
+            _check_type("RobotDesign", f"segments[{s}]", seg, Segment)
+        for s, seg in enumerate(self.segments):
+            if seg.rod_termination_disk is not None and not (1 <= seg.rod_termination_disk <= self.n_disks):
+                raise InputError(
+                    f"segments[{s}].rod_termination_disk = {seg.rod_termination_disk!r}: rods must end at a disk in "
+                    f"1..{self.n_disks} (the last disk)",
+                    field="rod_termination_disk",
+                )
         check_rod_holes(self)
 
     # --- derived geometry -------------------------------------------------------------

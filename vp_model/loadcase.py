@@ -13,16 +13,57 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from .design import RobotDesign
+from .design_io import finite_number as _finite
+from .design_io import require_design
 from .results import InputError
 
-__all__ = ["LoadCase", "BoundLoad", "bind", "TensionInput", "BoundTension", "bind_tension", "STANDARD_GRAVITY_M_S2"]
+__all__ = [
+    "LoadCase",
+    "BoundLoad",
+    "bind",
+    "TensionInput",
+    "BoundTension",
+    "bind_tension",
+    "require_design",
+    "require_load",
+    "STANDARD_GRAVITY_M_S2",
+]
 
 #: Gravitational acceleration g (m/s^2).  Table 1's value was lost; standard gravity assumed.
 STANDARD_GRAVITY_M_S2 = 9.81
+
+
+def _number(owner: str, name: str, value: Any, minimum: float | None = None, unit: str = "") -> float:
+    """A finite real number (>= ``minimum``), else InputError naming ``owner.name``, the value and the range."""
+    v = _finite(value)
+    if v is None or (minimum is not None and v < minimum):
+        rng = f" >= {minimum:g}" if minimum is not None else ""
+        raise InputError(f"{owner}.{name} must be a finite number{rng}{unit}, got {value!r}", field=name)
+    return v
+
+
+def _tension_map(owner: str, name: str, mapping: Any) -> dict[str, float]:
+    """rod name (text) -> finite tension (N), as a new dict; anything else is an InputError."""
+    if not isinstance(mapping, Mapping):
+        raise InputError(
+            f"{owner}.{name} must map rod names to tensions in N, e.g. {{'1-1': 10.0}}, got "
+            f"{type(mapping).__name__} {mapping!r:.60}",
+            field=name,
+        )
+    out = {}
+    for k, v in mapping.items():
+        if not isinstance(k, str):
+            raise InputError(f"{owner}.{name}: rod names are text such as '1-1', got {k!r}", field=name)
+        t = _finite(v)
+        if t is None:
+            raise InputError(f"{owner}.{name}[{k!r}] must be a finite number (N), got {v!r}", field=name)
+        out[k] = t
+    return out
 
 
 @dataclass(frozen=True)
@@ -41,17 +82,18 @@ class LoadCase:
     name: str = ""
 
     def __post_init__(self) -> None:
-        t = {str(k): float(v) for k, v in dict(self.tensions_n).items()}
-        for k, v in t.items():
-            if not math.isfinite(v):
-                raise ValueError(f"LoadCase.tensions_n[{k!r}] must be finite, got {v!r}")
-        object.__setattr__(self, "tensions_n", t)
-        if not (math.isfinite(self.gravity_m_s2) and self.gravity_m_s2 >= 0):
-            raise ValueError(f"LoadCase.gravity_m_s2 must be >= 0 (m/s^2), got {self.gravity_m_s2!r}")
-        g = np.asarray(self.gravity_direction, dtype=float)
-        if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0:
-            raise ValueError(f"LoadCase.gravity_direction must be a nonzero 3-vector, got {self.gravity_direction!r}")
-        object.__setattr__(self, "gravity_direction", tuple(float(x) for x in g / np.linalg.norm(g)))
+        object.__setattr__(self, "tensions_n", _tension_map("LoadCase", "tensions_n", self.tensions_n))
+        object.__setattr__(self, "gravity_m_s2", _number("LoadCase", "gravity_m_s2", self.gravity_m_s2, 0, " (m/s^2)"))
+        d = self.gravity_direction
+        g = [_finite(x) for x in d] if isinstance(d, (tuple, list, np.ndarray)) and np.ndim(d) == 1 else []
+        if len(g) != 3 or None in g or math.hypot(*g) == 0:
+            raise InputError(
+                f"LoadCase.gravity_direction must be a nonzero vector of 3 finite numbers, got {d!r}",
+                field="gravity_direction",
+            )
+        object.__setattr__(self, "gravity_direction", tuple(x / math.hypot(*g) for x in g))
+        if not isinstance(self.name, str):
+            raise InputError(f"LoadCase.name must be text, got {self.name!r}", field="name")
 
     @property
     def gravity_vector_m_s2(self) -> np.ndarray:
@@ -78,7 +120,7 @@ class LoadCase:
 
 def _check_rods(design: RobotDesign, names) -> tuple:
     """The design's rod names; an unknown name in ``names`` raises InputError (the one check)."""
-    have = design.rod_names
+    have = require_design(design).rod_names
     for k in names:
         if k not in have:
             raise InputError(
@@ -160,14 +202,27 @@ class BoundLoad:
         return BoundLoad(self.design, replace(self.case, tensions_n={}), t, self.gravity)
 
 
+def require_load(load: Any, field: str = "load") -> LoadCase | BoundLoad:
+    """``load`` if it is a :class:`LoadCase` or a :class:`BoundLoad` (None: gravity only, rods
+    slack), else an :class:`~vp_model.results.InputError` naming ``field`` and how to make one."""
+    if load is None:
+        return LoadCase()
+    if isinstance(load, (LoadCase, BoundLoad)):
+        return load
+    hint = {
+        dict: "; rod tensions go in LoadCase(tensions_n={'1-1': 10.0})",
+        str: "; a named case is validation.cases.get_case(name).load",
+        TensionInput: "; a TensionInput is a time history: pass it as tension=, with the load a LoadCase",
+    }.get(type(load), "")
+    raise InputError(f"{field} must be a LoadCase, got {type(load).__name__}{hint}", field=field)
+
+
 def bind(load: LoadCase | BoundLoad | None, design: RobotDesign) -> BoundLoad:
     """The load of a model's public entry point, bound to ``design`` (None: gravity only, rods
-    slack); a load already bound to it is returned as is."""
-    if load is None:
-        load = LoadCase()
-    if not isinstance(load, (LoadCase, BoundLoad)):
-        raise InputError(f"load must be a LoadCase, got {type(load).__name__}", field="load")
-    return load.bind(design)
+    slack); a load already bound to it is returned as is.  A design or a load of the wrong kind
+    is refused here (:func:`require_design`, :func:`require_load`), before any model looks at it."""
+    require_design(design)
+    return require_load(load).bind(design)
 
 
 @dataclass(frozen=True)
@@ -190,22 +245,70 @@ class TensionInput:
     samples_n: Mapping[str, tuple] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        own = "TensionInput"
         if self.kind not in ("step", "ramp", "samples"):
-            raise ValueError(f"TensionInput.kind must be 'step', 'ramp' or 'samples', got {self.kind!r}")
-        if not (np.isfinite(self.t_start_s) and self.t_start_s >= 0):
-            raise ValueError(f"TensionInput.t_start_s must be >= 0 (s), got {self.t_start_s!r}")
+            raise InputError(f"{own}.kind must be 'step', 'ramp' or 'samples', got {self.kind!r}", field="kind")
+        for name in ("tensions_n", "initial_n"):
+            object.__setattr__(self, name, _tension_map(own, name, getattr(self, name)))
+        object.__setattr__(self, "t_start_s", _number(own, "t_start_s", self.t_start_s, 0, " (s)"))
+        object.__setattr__(self, "duration_s", _number(own, "duration_s", self.duration_s, 0, " (s)"))
         if self.kind == "ramp" and not (self.duration_s > 0):
-            raise ValueError(f"TensionInput.duration_s must be > 0 (s) for a ramp, got {self.duration_s!r}")
+            raise InputError(
+                f"{own}.duration_s must be > 0 (s) for a ramp, got {self.duration_s!r}", field="duration_s"
+            )
+        # a field the kind does not read would be ignored without a word: refuse it
+        unread = {
+            "step": ("duration_s", "times_s", "samples_n"),
+            "ramp": ("times_s", "samples_n"),
+            "samples": ("tensions_n", "initial_n", "t_start_s", "duration_s"),
+        }[self.kind]
+        for name in unread:
+            if getattr(self, name) not in ((), {}, 0.0):
+                raise InputError(f"{own}.{name} does not apply to kind={self.kind!r} (it would be ignored)", field=name)
         if self.kind == "samples":
-            t = np.asarray(self.times_s, dtype=float)
-            if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-                raise ValueError("TensionInput.times_s must be at least two increasing times (s)")
-            for rod, vals in self.samples_n.items():
-                if np.asarray(vals).shape != t.shape:
-                    raise ValueError(
-                        f"TensionInput.samples_n[{rod!r}] must have one value per time "
-                        f"({t.size}), got shape {np.asarray(vals).shape}"
-                    )
+            self._check_samples(own)
+
+    def _check_samples(self, own: str) -> None:
+        """times_s: at least two increasing finite times >= 0 (s; the run starts at t = 0);
+        samples_n: rod -> one finite tension (N) per time."""
+        times = self.times_s
+        t = [_finite(x) for x in times] if isinstance(times, (tuple, list, np.ndarray)) and np.ndim(times) == 1 else []
+        if None in t or len(t) < 2 or any(b <= a for a, b in zip(t[:-1], t[1:])):
+            raise InputError(
+                f"{own}.times_s must be at least two increasing finite times (s), got {times!r:.80}", field="times_s"
+            )
+        if t[0] < 0:
+            raise InputError(
+                f"{own}.times_s must be >= 0 (s): the run starts at t = 0, a sample at {t[0]:g} s would be cut "
+                "off without a word",
+                field="times_s",
+            )
+        if not isinstance(self.samples_n, Mapping):
+            raise InputError(
+                f"{own}.samples_n must map rod names to tension series (N), got {self.samples_n!r:.60}",
+                field="samples_n",
+            )
+        samples = {}
+        for rod, vals in self.samples_n.items():
+            v = (
+                [_finite(x) for x in vals]
+                if isinstance(vals, (tuple, list, np.ndarray)) and np.ndim(vals) == 1
+                else None
+            )
+            if not isinstance(rod, str) or v is None or len(v) != len(t):
+                raise InputError(
+                    f"{own}.samples_n[{rod!r}] must have one value per time ({len(t)}), got {vals!r:.80}",
+                    field="samples_n",
+                )
+            if None in v:
+                raise InputError(
+                    f"{own}.samples_n[{rod!r}] must be finite numbers (N), got {vals[v.index(None)]!r} at t = "
+                    f"{t[v.index(None)]:g} s",
+                    field="samples_n",
+                )
+            samples[rod] = tuple(v)
+        object.__setattr__(self, "times_s", tuple(t))
+        object.__setattr__(self, "samples_n", samples)
 
     @classmethod
     def step(
@@ -333,6 +436,12 @@ class BoundTension:
 def bind_tension(tension: TensionInput | BoundTension | None, load: BoundLoad) -> BoundTension:
     """The tension input of :func:`vp_model.simulate` bound to the load's design (None: the load's
     tensions as a step at t = 0)."""
+    if not isinstance(tension, (TensionInput, BoundTension, type(None))):
+        hint = {
+            dict: "; a step is TensionInput.step({'1-1': 10.0}), a series TensionInput.sampled(times_s, samples_n)",
+            LoadCase: "; the load's tensions as a step at t = 0 are the default (tension=None)",
+        }.get(type(tension), "")
+        raise InputError(f"tension must be a TensionInput or None, got {type(tension).__name__}{hint}", field="tension")
     if tension is None:
         return BoundTension.step_of(load)
     return tension.bind(load.design)

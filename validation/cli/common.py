@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
 from typing import Any
 
@@ -14,15 +16,62 @@ class CLIError(Exception):
     """A user error on the command line; the message names the flag."""
 
 
+#: a plain decimal number: what Python's float() accepts beyond this ('1_0' = 10, 'nan', 'inf',
+#: 'Infinity', non-ASCII digits such as '١٠') is refused, not read as something else
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+
+
+def parse_number(text: str, integer: bool = False) -> float | int:
+    """``text`` as a finite number (an int with ``integer``), or ValueError saying why: only plain
+    decimal digits with an optional point and exponent (10, 0.5, 1e-3), surrounding blanks
+    allowed.  The one number parser of the command line and the tension CSV."""
+    s = str(text).strip()
+    kind = "an integer" if integer else "a number"
+    if "_" in s:
+        raise ValueError(f"expected {kind}, got {text!r}: no underscores (Python would read '1_0' as 10)")
+    if not (_INTEGER if integer else _NUMBER).fullmatch(s):
+        raise ValueError(
+            f"expected {kind} in plain decimal digits (e.g. {'3' if integer else '10, 0.5, 1e-3'}), got {text!r}"
+        )
+    v = int(s) if integer else float(s)
+    if not math.isfinite(v):
+        raise ValueError(f"{text!r} is beyond the floating-point range")
+    return v
+
+
+def number_in(
+    lo: float | None = None, hi: float | None = None, lo_open: bool = False, hi_open: bool = False, unit: str = ""
+):
+    """An argparse type: a finite number in the interval [lo, hi] (``lo_open``/``hi_open``: open
+    ends; None: unbounded); the message gives the value and the allowed range."""
+    left = "(-inf" if lo is None else ("(" if lo_open else "[") + f"{lo:g}"
+    right = "inf)" if hi is None else f"{hi:g}" + (")" if hi_open else "]")
+    rng = f"{left}, {right}{unit}"
+
+    def parse(text: str) -> float:
+        try:
+            v = parse_number(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{exc}; allowed {rng}") from None
+        if (lo is not None and (v < lo or (lo_open and v == lo))) or (
+            hi is not None and (v > hi or (hi_open and v == hi))
+        ):
+            raise argparse.ArgumentTypeError(f"must be a number in {rng}, got {text}")
+        return v
+
+    return parse
+
+
 def int_at_least(minimum: int, what: str = ""):
     """An argparse type: an integer >= ``minimum`` (``what`` explains it in the message)."""
     note = f" ({what})" if what else ""
 
     def parse(text: str) -> int:
         try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
+            v = parse_number(text, integer=True)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{exc}; allowed >= {minimum}{note}") from None
         if v < minimum:
             raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}{note}, got {v}")
         return v
@@ -32,36 +81,22 @@ def int_at_least(minimum: int, what: str = ""):
 
 positive_int = int_at_least(1)
 nonneg_int = int_at_least(0)
-
-
-def positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not v > 0 or v != v or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return v
-
-
-def nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not v >= 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return v
+#: argparse types: a finite number > 0, >= 0, or any finite number
+positive_float = number_in(0.0, lo_open=True)
+nonneg_float = number_in(0.0)
+finite_float = number_in()
 
 
 def tension_pair(text: str) -> tuple[str, float]:
     if "=" not in text:
         raise argparse.ArgumentTypeError(f"expected ROD=NEWTONS (e.g. 1-1=10), got {text!r}")
     rod, val = text.split("=", 1)
+    if not rod.strip():
+        raise argparse.ArgumentTypeError(f"expected ROD=NEWTONS (e.g. 1-1=10), got {text!r}: no rod name")
     try:
-        return rod.strip(), float(val)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"tension of rod {rod!r} must be a number (N), got {val!r}") from None
+        return rod.strip(), float(parse_number(val))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"tension of rod {rod.strip()!r} (N): {exc}") from None
 
 
 def add_common(parser: argparse.ArgumentParser) -> None:
@@ -90,6 +125,8 @@ def add_load_args(parser: argparse.ArgumentParser) -> None:
 
 
 def load_robot(args: argparse.Namespace):
+    """``--robot FILE.toml`` (every problem with the file is one line naming the flag and the file)
+    or the paper's prototype."""
     from vp_model.design import prototype
     from vp_model.design_io import load_design
 
@@ -101,7 +138,7 @@ def load_robot(args: argparse.Namespace):
         except ValueError as exc:
             raise CLIError(f"--robot {args.robot}: {exc}") from None
         except OSError as exc:
-            raise CLIError(f"--robot {args.robot}: {exc.strerror or exc}") from None
+            raise CLIError(f"--robot {args.robot}: cannot read it ({exc.strerror or exc})") from None
         check_design(design, f"--robot {args.robot}")
         return design
     return prototype()
@@ -151,6 +188,21 @@ def load_case_from_args(args: argparse.Namespace, design, dynamic: bool = False)
         return LoadCase(tensions_n=tensions, gravity_m_s2=gravity, name=name).bind(design)
     except ValueError as exc:
         raise CLIError(f"--tension: {exc}") from None
+
+
+def rodless_contact(spec, design, options):
+    """(spec, options, warnings): the VP's coupled contact on a design without rods runs the
+    paper's path, which is the same model there (no rod, no contact force, nothing to couple),
+    with a sentence saying so; every other case is returned as it is."""
+    if spec.name != "vp" or design.rods or getattr(options, "contact", None) != "coupled":
+        return spec, options, []
+    from vp_model.options import VPOptions
+
+    note = (
+        "this design has no rods (n_rods = 0 on every segment): the coupled and the paper contact are the "
+        "same model without rods (no contact force); ran the paper path"
+    )
+    return spec, VPOptions.resolve(options, contact="paper", holes=None, rod_subsegments=None), [note]
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str) -> None:
@@ -204,6 +256,104 @@ def check_output_file(path, flag: str, suffixes: tuple[str, ...] = ()) -> None:
     if not parent.is_dir():
         raise CLIError(f"{flag} {path}: {parent} is not a directory")
     _probe_dir(parent, flag, str(path))
+
+
+# --- existing outputs: replaced only if vpfea wrote them, or with --force ------------------------
+
+
+def add_force_arg(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help=f"overwrite an existing {what} that vpfea did not write (one it wrote is replaced without --force; "
+        "the file is written whole or not at all)",
+    )
+
+
+def written_by_vpfea(path) -> bool:
+    """Whether ``path`` is a file this tool writes, recognised by its content: a response NPZ
+    (``vpfea dynamic --out``) holds ``summary_json``; a response CSV's header starts with ``t_s,``
+    and ends with ``,tension_work_j``; a solid export (``--export``, VTU) names the point field
+    ``displacement_m`` and the cell field ``subdomain``."""
+    import zipfile
+    from pathlib import Path
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    try:
+        if suffix == ".npz":
+            with zipfile.ZipFile(p) as z:
+                return "summary_json.npy" in z.namelist()
+        with p.open("rb") as fh:
+            head = fh.read(1 << 16)
+    except (OSError, zipfile.BadZipFile):
+        return False
+    if suffix == ".csv":
+        first = head.split(b"\n", 1)[0].strip()
+        return first.startswith(b"t_s,") and first.endswith(b",tension_work_j")
+    if suffix == ".vtu" and head.startswith(b"<?xml") and b"<VTKFile" in head:
+        return _vtu_has_fields(p, (b'Name="displacement_m"', b'Name="subdomain"'))
+    return False
+
+
+def _vtu_has_fields(path, names: tuple[bytes, ...], chunk: int = 1 << 22) -> bool:
+    """Whether the VTU file names every field of ``names`` (read in chunks: the fields follow the
+    point and cell arrays, megabytes into a large mesh)."""
+    missing, tail = set(names), b""
+    with open(path, "rb") as fh:
+        while missing and (block := fh.read(chunk)):
+            text = tail + block
+            missing = {n for n in missing if n not in text}
+            tail = text[-64:]
+    return not missing
+
+
+def check_overwrite(path, flag: str, force: bool = False) -> None:
+    """Before any work: an output path that exists is replaced only if vpfea wrote it
+    (:func:`written_by_vpfea`) or with ``--force``; a symbolic link or a special file is
+    refused (``--force`` replaces a link itself, never its target)."""
+    from pathlib import Path
+
+    if path is None:
+        return
+    p = Path(path)
+    if not (p.exists() or p.is_symlink()):
+        return
+    if p.is_symlink():
+        if force:
+            return
+        raise CLIError(f"{flag} {path}: is a symbolic link; give another name, or --force to replace the link")
+    if not p.is_file():
+        raise CLIError(f"{flag} {path}: exists and is not a regular file")
+    if not (force or written_by_vpfea(p)):
+        raise CLIError(
+            f"{flag} {path}: exists and vpfea did not write it; give another name, or --force to overwrite it"
+        )
+
+
+def write_atomic(path, write):
+    """``write(tmp)`` on a fresh temporary file beside ``path`` (an unpredictable name with the
+    same suffix in lower case, so a writer that appends a missing suffix appends none), then
+    :func:`os.replace` onto ``path``: the file written is exactly ``path`` (``x.NPZ`` stays
+    ``x.NPZ``), a failed or interrupted write leaves ``path`` as it was, and a symbolic link at
+    ``path`` is replaced, not written through.  Returns what ``write`` returns."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=p.suffix.lower())
+    os.close(fd)
+    try:
+        out = write(tmp)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # as an ordinary new file, not mkstemp's 0600
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out
 
 
 def check_output_dir(path, flag: str, create: bool = True) -> None:

@@ -5,22 +5,35 @@ implicit integrator, step ``--dt``; the VP's integrator flags are refused there)
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 
 from . import limits
 from .common import (
     CLIError,
     add_common,
+    add_force_arg,
     check_output_file,
+    check_overwrite,
     emit,
     emit_cases,
     load_robot,
     nonneg_float,
+    number_in,
     positive_float,
     positive_int,
     tension_pair,
+    write_atomic,
 )
+from .tension_csv import read_tension_csv
+
+#: --period-tol above this leaves fewer than about 8 Newmark steps per period of mode 1, where
+#: h = sqrt(12 tol) / omega_1 (the small-step period error of the trapezoidal rule) no longer holds
+MAX_PERIOD_TOL = 0.05
+#: --rtol: scipy raises a tolerance below 100 machine epsilons to it with a warning; above 0.1
+#: the "solution" is not one
+RTOL_RANGE = (1e-12, 0.1)
+#: --atol (1/m, 1/(m s)): the prototype's curvatures are 0.1-10 1/m
+MAX_ATOL = 1e-2
 
 #: why each integrator default is what it is (the README's defaults table says the same)
 INTEGRATOR_REASONS = {
@@ -86,7 +99,9 @@ def add_parser(sub) -> None:
         "--tension-csv",
         metavar="FILE",
         default=None,
-        help="sampled tensions: CSV with a header 't_s,<rod>,...' (s, N), linear in between",
+        help="sampled tensions: CSV with a header 't_s,<rod>,...' (s, N), comma-separated, times from 0 "
+        "increasing, each rod once, linear in between and held outside; an all-zero file is the "
+        "zero-actuation run (as no tension at all)",
     )
     p.add_argument(
         "--ramp",
@@ -120,29 +135,32 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--rho-inf",
-        type=float,
+        type=number_in(0.0, 1.0),
         default=None,
         metavar="R",
         help=f"newmark: spectral radius at infinite step, 1 = no numerical dissipation (default {d['rho_inf']:g})",
     )
     p.add_argument(
         "--period-tol",
-        type=positive_float,
+        type=number_in(0.0, MAX_PERIOD_TOL, lo_open=True),
         default=None,
         metavar="E",
-        help=f"newmark: period error of the lowest mode that sets the step (default {d['period_tol']:g})",
+        help=f"newmark: period error of the lowest mode that sets the step (default {d['period_tol']:g}, "
+        f"at most {MAX_PERIOD_TOL:g}: about 8 steps per period of mode 1)",
     )
     p.add_argument(
         "--rtol",
-        type=positive_float,
+        type=number_in(*RTOL_RANGE),
         default=None,
-        help=f"relative tolerance (default {d['rtol']:g}, as ode45; solve_ivp methods only)",
+        help=f"relative tolerance (default {d['rtol']:g}, as ode45; solve_ivp methods only; "
+        f"{RTOL_RANGE[0]:g} to {RTOL_RANGE[1]:g})",
     )
     p.add_argument(
         "--atol",
-        type=positive_float,
+        type=number_in(0.0, MAX_ATOL, lo_open=True),
         default=None,
-        help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default rtol x 1e-3 = 1e-6, as ode45)",
+        help="absolute tolerance on curvatures (1/m) and rates (1/(m s)) (default rtol x 1e-3 = 1e-6, as ode45; "
+        f"at most {MAX_ATOL:g})",
     )
     p.add_argument(
         "--start",
@@ -184,32 +202,16 @@ def add_parser(sub) -> None:
         action="store_true",
         help="let solve_ivp estimate the Jacobian by finite differences (implicit methods)",
     )
-    p.add_argument("--out", metavar="FILE", default=None, help="write the response to FILE.npz or FILE.csv")
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        default=None,
+        help="write the response to FILE.npz or FILE.csv (exactly that name; an existing file is replaced only "
+        "if vpfea wrote it, else give --force)",
+    )
+    add_force_arg(p, "--out file")
     add_model_args(p, "dynamics")
     p.set_defaults(handler=run)
-
-
-def _read_tension_csv(path: str):
-    from vp_model.dynamics.simulation import TensionInput
-
-    try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise CLIError(f"--tension-csv {path}: {exc.strerror}") from None
-    if len(rows) < 3 or not rows[0] or rows[0][0].strip() != "t_s":
-        raise CLIError(f"--tension-csv {path}: expected a header 't_s,<rod>,...' and at least two rows")
-    head = [h.strip() for h in rows[0]]
-    try:
-        data = [[float(v) for v in r] for r in rows[1:] if r]
-    except ValueError as exc:
-        raise CLIError(f"--tension-csv {path}: {exc}") from None
-    if any(len(r) != len(head) for r in data):
-        raise CLIError(f"--tension-csv {path}: every row needs {len(head)} values")
-    try:
-        return TensionInput.sampled([r[0] for r in data], {h: [r[i] for r in data] for i, h in enumerate(head) if i})
-    except ValueError as exc:
-        raise CLIError(f"--tension-csv {path}: {exc}") from None
 
 
 #: fewer output samples per period of the lowest mode than this and the summary statistics
@@ -241,19 +243,51 @@ def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:
 
 
 def _tension_input(args, design, load):
-    """The tension input bound to the design (:class:`vp_model.loadcase.BoundTension`)."""
+    """(the tension input bound to the design, a :class:`vp_model.loadcase.BoundTension`; its label)."""
     from vp_model.loadcase import BoundTension
 
     if args.tension_csv:
         if load.tensions_n:
             raise CLIError("--tension-csv replaces the case's and --tension's step; give one of them")
-        try:
-            return _read_tension_csv(args.tension_csv).bind(design)
-        except ValueError as exc:
-            raise CLIError(f"--tension-csv {args.tension_csv}: {exc}") from None
+        if args.ramp > 0:
+            raise CLIError(f"--ramp {args.ramp:g} applies to a step (--case, --tension), not to --tension-csv")
+        bound = read_tension_csv(args.tension_csv, design).bind(design)
+        peaks = [f"{r} up to {m:g} N" for r, m in zip(design.rod_names, bound.max_abs) if m]
+        if not peaks:
+            return bound, f"zero actuation (all-zero --tension-csv {args.tension_csv})"
+        return bound, f"tensions sampled from {args.tension_csv} ({', '.join(peaks)})"
     if args.ramp > 0:
-        return BoundTension.ramp_of(load, args.ramp)
-    return BoundTension.step_of(load)
+        return BoundTension.ramp_of(load, args.ramp), load.label()
+    return BoundTension.step_of(load), load.label()
+
+
+def _labelled(load, label: str):
+    """The bound load under ``label`` (what the text, the JSON and the rods path print as the case)."""
+    from dataclasses import replace
+
+    from vp_model.loadcase import BoundLoad
+
+    return BoundLoad(load.design, replace(load.case, name=label), load.tensions, load.gravity)
+
+
+def input_warnings(args, tension) -> list[str]:
+    """Inputs accepted as given but worth a sentence."""
+    out = []
+    if args.ramp > args.t_end:
+        out.append(
+            f"--ramp {args.ramp:g} s is longer than --t-end {args.t_end:g} s: the tensions reach only "
+            f"{100 * args.t_end / args.ramp:.3g} % of their value"
+        )
+    if (
+        tension.kind == "samples"
+        and tension.source.times_s[0] > 0
+        and any(v[0] for v in tension.source.samples_n.values())
+    ):
+        out.append(
+            f"--tension-csv starts at {tension.source.times_s[0]:g} s with nonzero tensions: they are held from "
+            "t = 0 (a step at t = 0)"
+        )
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -261,19 +295,29 @@ def run(args: argparse.Namespace) -> int:
 
     from vp_model.dynamics.simulation import NewtonConvergenceError, SingularMassError
 
-    from .common import load_case_from_args, named_case
+    from .common import load_case_from_args, named_case, rodless_contact
     from .models import check_resources, model_adapter
 
     if args.list_cases:
         emit_cases(args, dynamic=True)
         return 0
     check_output_file(args.out, "--out", (".npz", ".csv"))
+    check_overwrite(args.out, "--out", args.force)
+    if args.dt_out > args.t_end:
+        raise CLIError(f"--dt-out {args.dt_out:g} s must be <= --t-end {args.t_end:g} s (one output sample otherwise)")
     design = load_robot(args)
     load = load_case_from_args(args, design, dynamic=True)  # the one check of the rod names
+    tension, label = _tension_input(args, design, load)
+    load = _labelled(load, label)
     case = named_case(args, dynamic=True)
+    if case is None and not tension.max_abs.any():  # an all-zero CSV: the zero-actuation run
+        from validation.cases import get_case
+
+        case = get_case("zero-actuation", dynamic=True)
     start = args.start or (case.start if case is not None else "equilibrium")
-    tension = _tension_input(args, design, load)
     spec, opts = model_adapter(args)
+    spec, opts, notes = rodless_contact(spec, design, opts)
+    notes += input_warnings(args, tension)
     fft_disk = args.fft_disk or design.n_disks
     if fft_disk > design.n_disks:
         raise CLIError(f"--fft-disk must be between 1 and {design.n_disks}, got {fft_disk}")
@@ -297,8 +341,6 @@ def run(args: argparse.Namespace) -> int:
         for k in ("method", "rho_inf", "period_tol", "rtol", "atol")
     }
     method = run_kw["method"]
-    if not (0.0 <= run_kw["rho_inf"] <= 1.0):
-        raise CLIError(f"--rho-inf must be in [0, 1], got {run_kw['rho_inf']!r}")
     check_resources(spec, opts, design)
     limits.check_dynamic(args.t_end, args.dt_out, design.n_disks, 2 * opts.subsegments * design.n_disks)
     f1 = _lowest_frequency_hz(spec, design, load, opts)
@@ -329,11 +371,11 @@ def run(args: argparse.Namespace) -> int:
         return 1
     payload = res.summary(fft_disk=fft_disk)
     payload["case"] = load.label()
-    payload["warnings"] = sampling_warnings(args.dt_out, f1)
+    payload["warnings"] = list(payload.get("warnings", [])) + notes + sampling_warnings(args.dt_out, f1)
     payload["defaults"] = spec.cli_adapter().defaults_used(args, opts)
     payload["defaults"].update(integrator_defaults(args, run_kw))
     if args.out:
-        payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
+        payload["out"] = {"path": str(args.out), "format": write_atomic(args.out, res.save)}
     tip = res.tip_x_stats()
     ss = res.steady_state_disk_positions_m()[-1] * 1e3
     human = (

@@ -3,8 +3,19 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
-from .common import add_common, add_load_args, emit, emit_cases, load_case_from_args, load_robot
+from .common import (
+    add_common,
+    add_force_arg,
+    add_load_args,
+    check_overwrite,
+    emit,
+    emit_cases,
+    load_case_from_args,
+    load_robot,
+    rodless_contact,
+)
 from .models import add_model_args, check_resources, defaults_used, model_adapter
 
 
@@ -17,6 +28,7 @@ def add_parser(sub) -> None:
     add_common(p)
     add_load_args(p)
     add_model_args(p, "static")
+    add_force_arg(p, "--export file")
     p.set_defaults(handler=run)
 
 
@@ -24,11 +36,15 @@ def run(args: argparse.Namespace) -> int:
     if args.list_cases:
         emit_cases(args)
         return 0
+    check_overwrite(getattr(args, "export", None), "--export", args.force)
     design = load_robot(args)
     load = load_case_from_args(args, design)
     spec, options = model_adapter(args)
+    spec, options, notes = rodless_contact(spec, design, options)
     check_resources(spec, options, design)
     result = spec.solve_static(design, load, options)
+    if notes:
+        result = replace(result, warnings=tuple(result.warnings) + tuple(notes))
     tip = result.tip_position_m * 1e3
     human = (
         f"{result.model} static, case {load.label()}: converged={result.converged} "
@@ -38,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if result.message:
         human += f"\n{result.message}"
+    for w in result.warnings:
+        human += f"\nwarning: {w}"
     payload = result.to_dict()
     if spec.name == "vp":
         from validation.diagnostics import negative_stiffness, suspect_branch

@@ -131,7 +131,12 @@ class ModelSpec:
             )
 
     def check_load(self, load) -> None:
-        """Refuse a load the model cannot take (tensions on a gravity-only model)."""
+        """Refuse a load the model cannot take (tensions on a gravity-only model), or what is not
+        a load at all (:func:`vp_model.loadcase.require_load`)."""
+        if load is not None:
+            from vp_model.loadcase import require_load
+
+            require_load(load)
         nonzero = {} if load is None else {k: v for k, v in load.tensions_n.items() if v}
         if nonzero and "tensions" not in self.capabilities:
             able = [m.name for m in MODELS.values() if "tensions" in m.capabilities]
@@ -144,11 +149,13 @@ class ModelSpec:
     # --- the contract ------------------------------------------------------------------------
     def solve_static(self, design, load=None, options=None, **overrides):
         self.require("static", "solve statics")
+        _require_design(design)
         self.check_load(load)
         return self.implementation().solve_static(design, load, self.make_options(options, **overrides))
 
     def solve_modes(self, design, load=None, n_modes: int = 6, options=None, **overrides):
         self.require("modes", "compute natural modes")
+        _require_design(design)
         self.check_load(load)
         return self.implementation().solve_modes(design, load, n_modes, self.make_options(options, **overrides))
 
@@ -156,6 +163,7 @@ class ModelSpec:
         """A time response; keywords that are fields of the options class go into the
         options, the rest (method, start, rtol, ...) to the model's ``simulate``."""
         self.require("dynamics", "integrate in time")
+        _require_design(design)
         self.check_load(load)
         names = {f.name for f in fields(self.options_class())}
         opts = self.make_options(options, **{k: v for k, v in kw.items() if k in names})
@@ -173,6 +181,13 @@ class ModelSpec:
             "capabilities": sorted(self.capabilities),
             "summary": self.summary,
         }
+
+
+def _require_design(design) -> None:
+    """A :class:`~vp_model.design.RobotDesign`, or an InputError naming ``design`` with a hint."""
+    from vp_model.design_io import require_design
+
+    require_design(design)
 
 
 #: name -> :class:`ModelSpec`, in the order of ``--model`` choices.

@@ -344,14 +344,10 @@ def _checked_fields(cls, data, where: str) -> dict:
 
 def read_toml(path: str | Path) -> dict:
     """The options table of a TOML options file (see :meth:`VPOptions.from_toml`), as a dict."""
-    import tomllib
+    from .design_io import read_toml as _read  # missing, directory, device, size, encoding, depth
 
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = _read(path, "a VPOptions TOML file")
     if TOML_TABLE in data:
         extra = sorted(set(data) - {TOML_TABLE})
         if extra:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import CLIError, nonneg_float, positive_int
+from .common import CLIError, nonneg_float, number_in, positive_int
 
 #: flag dest -> RodsOptions field of the dynamics / modes flags (refused by ``vpfea static``)
 DYNAMIC_FLAGS = {
@@ -76,7 +76,10 @@ def add_args(group) -> None:
         "the rod's axial force just in front of the plate",
     )
     group.add_argument(
-        "--mu", type=float, default=None, help="friction coefficient at the holes (rods default 0: frictionless)"
+        "--mu",
+        type=number_in(0.0, 10.0),
+        default=None,
+        help="friction coefficient at the holes (rods default 0: frictionless)",
     )
     group.add_argument(
         "--rod-method", choices=METHODS, default=None, help=f"rods: solution method (default {d.method})"
@@ -97,7 +100,7 @@ def add_args(group) -> None:
     )
     group.add_argument(
         "--friction-regularization",
-        type=float,
+        type=number_in(0.0, 1.0, lo_open=True, unit=" m"),
         default=None,
         metavar="M",
         help=f"rods: sliding displacement (m) of the tanh-regularised Coulomb law (default "
@@ -316,7 +319,9 @@ def run_dynamic(args: argparse.Namespace, design, load, tension, start: str, spe
             "reason": "the rods' fixed time step (fea_reference.rods.simulate's default)",
         }
     if args.out:
-        payload["out"] = {"path": str(args.out), "format": res.save(args.out)}
+        from .common import write_atomic
+
+        payload["out"] = {"path": str(args.out), "format": write_atomic(args.out, res.save)}
     emit(args, payload, _human(res, payload, load, fft_disk, args))
     return 0 if res.success else 1
 

@@ -186,15 +186,20 @@ def _with_density(design, rho):
 
 
 @pytest.mark.parametrize("contact", ["paper", "coupled"])
-def test_absurd_density_is_flagged(contact):
-    # Table 1 lumping: published mass - wire mass + wire mass cancels to 0 kg at 1e30 kg/m^3, so the
-    # robot weighs nothing and the straight start "converges after 0 iterations"
-    r = solve_static(_with_density(DESIGN, 1e30), LoadCase(), contact=contact)
-    assert r.iterations == 0 and r.tip_position_m[0] == 0.0
-    assert any("gravity load is not represented" in w for w in r.warnings)
-    assert any("override the design's densities" in w for w in r.warnings)
+def test_absurd_density_is_refused(contact):
+    # Table 1 lumping: published mass - wire mass + wire mass cancelled to 0 kg at 1e30 kg/m^3, so the
+    # robot weighed nothing and the straight start "converged after 0 iterations"; a published disk
+    # mass below the wire's own mass over one spacing is now refused before any work
+    with pytest.raises(InputError) as exc:
+        solve_static(_with_density(DESIGN, 1e30), LoadCase(), contact=contact)
+    assert exc.value.field == "published_disk_mass_kg"
     ok = solve_static(DESIGN, LoadCase(), contact=contact)
     assert ok.iterations > 0 and not ok.warnings
+    # geometry lumping takes the heavy design and weighs it
+    from vp_model import Lumping
+
+    heavy = solve_static(_with_density(DESIGN, 1e5), LoadCase(), contact=contact, lumping=Lumping(mass="geometry"))
+    assert heavy.iterations > 0 and heavy.tip_position_m[0] < ok.tip_position_m[0]
 
 
 def test_large_contact_regularization_warns():
@@ -283,7 +288,13 @@ def test_pushing_rod_buckling_warning(contact):
 def test_table1_vs_geometry_mass_warning_only_when_far_apart():
     fr = cached_model(DESIGN).frames
     assert checks.mass_warnings(fr, np.array([-9.81, 0, 0]), 1) == []
-    heavy = cached_model(_with_density(DESIGN, 1e6), 1, Lumping()).frames
+    segs = tuple(
+        dataclasses.replace(
+            s, disk=dataclasses.replace(s.disk, material=dataclasses.replace(s.disk.material, density_kg_m3=2.0e4))
+        )
+        for s in DESIGN.segments
+    )
+    heavy = cached_model(dataclasses.replace(DESIGN, segments=segs), 1, Lumping()).frames  # disks of ~20x ABS
     (w,) = checks.mass_warnings(heavy, np.array([-9.81, 0, 0]), 1)
     assert "Table 1" in w
     assert checks.mass_warnings(heavy, np.zeros(3), 1) == []  # no gravity, no mass to represent

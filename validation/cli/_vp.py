@@ -291,9 +291,19 @@ def options_from_args(args: argparse.Namespace):
     }
     if args.planar is not None:
         over["planar"] = {"auto": None, "yes": True, "no": False}[args.planar]
+    flags = {
+        "mu": "--mu",
+        "iterations": "--friction-iterations",
+        "tol": "--friction-tol",
+        "d_sat_m_s": "--d-sat",
+        "contact_regularization": "--contact-regularization",
+    }
     try:
         if fric:
-            over["friction"] = dataclasses.replace(base.friction, **fric)
+            try:
+                over["friction"] = dataclasses.replace(base.friction, **fric)
+            except InputError as exc:
+                raise CLIError(f"{flags.get(exc.field, '--options')}: {exc}") from None
         if lump:
             over["lumping"] = dataclasses.replace(base.lumping, **lump)
         return VPOptions.resolve(base, **over)

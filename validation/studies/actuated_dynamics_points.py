@@ -5,14 +5,14 @@ and returns a JSON-serialisable record; a failure (a static start that does not 
 input a model refuses) is data (``converged = False`` with the message), never a silent number.
 The grids, tables and verdict are in :mod:`validation.studies.actuated_dynamics`.
 
-Stability of a linearisation (``stable``, ``stability_source``): the rods reference reports it
-itself (``ModalResult.details["stable"]``, its eigenvalues).  The VP's
-:class:`~vp_model.results.ModalResult` keeps the *real parts* of the eigenvalues of K phi =
-omega^2 M phi only (``details["omega2_rad2_s2"]``), so a complex pair (flutter: the paper
-contact's K is not symmetric under tension) would print as two ordinary frequencies; the flag is
-computed here from what the VP exposes, its linearisation (:func:`vp_model.dynamics.modes.linearise`:
-K, M), by the general eigenproblem: unstable where an eigenvalue omega^2 is complex (|Im| >
-:data:`COMPLEX_TOL` |omega^2|) or negative; growth rate = max |Im sqrt(omega^2)| (1/s).
+Stability of a linearisation (``stable``, ``stability_source``): every model reports it itself.
+The VP's :class:`~vp_model.results.ModalResult` carries ``stable`` and ``unstable_modes`` (every
+finite eigenvalue omega^2 of its linearisation classified by the rods reference's rule,
+:func:`vp_model.dynamics.modes.classify_spectrum`: complex = flutter, negative = divergence; their
+frequencies are NaN), read by :func:`vp_stability` (``stability_source`` "model"); the rods
+reference's own flag and eigenvalues (:func:`eigen_stability` on them); the beam is linear about
+the straight pose.  Until POINT_VERSION 3 the VP's flag was recomputed here from its K and M (the
+VP kept real parts only); on the study's grid the two agree at every point.
 
 Timings: modal solves are warm medians (:func:`validation.metrics.warm_timed`); a step run is
 timed once after a short warm-up run of the same model and options (:data:`WARMUP_S` simulated
@@ -30,9 +30,10 @@ import numpy as np
 from validation.registry import get_model
 
 #: version of a point's record (part of its cache key: the studies are not in the code fingerprint, so a
-#: change of what a point computes bumps it); 2 = mode shapes stored; 3 = a failed warm-up is not the run's failure
-POINT_VERSION = 3
-#: |Im omega^2| / |omega^2| above which an eigenvalue counts as complex (flutter)
+#: change of what a point computes bumps it); 2 = mode shapes stored; 3 = a failed warm-up is not the run's failure;
+#: 4 = the VP's stability from its own ModalResult (unstable modes' frequencies NaN)
+POINT_VERSION = 4
+#: |Im omega^2| / |omega^2| above which an eigenvalue counts as complex (flutter; :func:`eigen_stability`)
 COMPLEX_TOL = 1e-6
 #: warm modal solves after the warm-up (fewer once TIMING_BUDGET_S were spent)
 TIMING_REPEATS = 3
@@ -88,28 +89,25 @@ def eigen_stability(omega2) -> dict:
     }
 
 
-def _vp_stability(design, load, opts) -> dict:
-    import scipy.linalg
-
-    from vp_model.dynamics.modes import linearise
-
-    lin = linearise(
-        design,
-        load,
-        subsegments=opts.subsegments,
-        lumping=opts.lumping,
-        friction=opts.friction,
-        planar=opts.modes_planar(),
-        coupled=opts if opts.contact == "coupled" else None,
-        backend=opts.backend,
-    )
-    out = eigen_stability(scipy.linalg.eigvals(lin.K, lin.M))
-    out["stability_source"] = (
-        "computed: general eigenvalues of the VP linearisation (K, M of vp_model.dynamics.modes.linearise); "
-        "the VP ModalResult keeps real parts only"
-    )
-    out["stiffness_asymmetry"] = lin.asymmetry
-    return out
+def vp_stability(r) -> dict:
+    """The stability columns of a VP :class:`~vp_model.results.ModalResult` from its own ``stable`` and
+    ``unstable_modes`` (the keys of :func:`eigen_stability`; a complex pair counts once)."""
+    u = list(r.unstable_modes)
+    n_c = sum(m["kind"].startswith("flutter") for m in u)
+    n_n = sum(m["kind"].startswith("divergence") for m in u)
+    n_d = len(u) - n_c - n_n  # negative damping (friction inside its saturation band)
+    s = [np.sqrt(complex(*m["eigenvalue_rad2_s2"])) for m in u]
+    return {
+        "stable": bool(r.stable),
+        "n_unstable": n_c // 2 + n_c % 2 + n_n + n_d,
+        "n_complex": n_c,
+        "n_negative": n_n,
+        "n_negatively_damped": n_d,
+        "max_growth_rate_per_s": max((float(m["growth_rate_per_s"]) for m in u), default=0.0),
+        "unstable_frequencies_hz": sorted({round(float(abs(z.real)) / (2 * np.pi), 4) for z in s}),
+        "stability_source": "model",
+        "stiffness_asymmetry": r.details.get("stiffness_asymmetry"),
+    }
 
 
 def modes_point(p: dict, design) -> dict:
@@ -128,7 +126,7 @@ def modes_point(p: dict, design) -> dict:
             if p["contact"] == "coupled":
                 kw["holes"] = p["holes"]
             r, *tm = warm_timed(lambda: vp.solve_modes(design, load, n, **kw), TIMING_REPEATS, TIMING_BUDGET_S)
-            stab = _vp_stability(design, load.bind(design), vp.make_options(None, **kw))
+            stab = vp_stability(r)
         elif model == "rods":
             rods = get_model("rods")
             kw = {"holes": p["holes"], "dyn_elements_per_spacing": p["elements"]}
@@ -295,7 +293,9 @@ def n_compared(rod: str) -> int:
 
 
 def pct(a, b):
-    return (a - b) / b * 100.0 if a is not None and b not in (None, 0) else None
+    """(a - b) / b in %; None without both (an unstable mode's frequency is NaN: no error)."""
+    ok = a is not None and b not in (None, 0) and math.isfinite(a) and math.isfinite(b)
+    return (a - b) / b * 100.0 if ok else None
 
 
 def frequency_rows(pts: list[dict], recs: list[dict], rods: tuple, tensions: tuple) -> list[dict]:

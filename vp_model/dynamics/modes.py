@@ -9,9 +9,17 @@ About a rest state q_e of the dynamic model (V_wgt(q_e, 0) = 0)::
 with K and C exact by the complex step (every term is analytic, see :mod:`vp_model.dynamics.simulation`).
 The velocity terms of V_wgt are quadratic in q-dot, so they add nothing to K or C; C comes
 only from friction inside its saturation band (Eq. (45): sat(d-dot/d_sat) = d-dot/d_sat,
-a viscous damper).  Undamped natural frequencies solve K phi = omega^2 M phi
-(:func:`scipy.linalg.eigh` on the symmetric part of K; the asymmetry is reported); the
-damped eigenvalues of the state matrix give damping ratios.
+a viscous damper).  Undamped natural frequencies solve K phi = omega^2 M phi (symmetric K:
+:func:`scipy.linalg.eigh`; the paper contact under tension is not derived from a potential, its
+K is asymmetric: the general eigensolver, complex eigenvalues kept); the damped eigenvalues of
+the state matrix give damping ratios.
+
+Stability (``ModalResult.stable``, ``unstable_modes``): every finite eigenvalue omega^2 is
+classified by the rods reference's rule (:func:`classify_spectrum`): complex (flutter, growth
+|Im sqrt(omega^2)|) or negative (divergence, growth sqrt(-omega^2)), and with friction a damped
+eigenvalue with Re s > 0 (negative damping); those modes' frequencies are NaN, never the real
+part.  Example: the paper contact about rod 2-1 at 5-30 N with gravity has complex pairs
+(growth 400-1350 1/s); the coupled contact there is stable.
 
 Rest state: Eq. (45) makes friction vanish at zero sliding velocity, so the dynamic model
 comes to rest at the static equilibrium *without* friction (contact forces kept).  That is
@@ -49,8 +57,8 @@ from ..statics.solve import solve_static
 from .spectrum import FFTPeak, fft_peak
 from .system import VPDynamics
 
-__all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "FFTPeak", "fft_peak", "mode_labels"]
-#: Share of a mode's squared disk displacement in one direction to call it bending in it.
+__all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "max_modes", "classify_spectrum"]
+__all__ += ["EIG_TOL", "FFTPeak", "fft_peak", "mode_labels"]
 #: Relative asymmetry of K up to which the symmetric eigensolver is used.
 _SYMMETRY_TOL = 1e-9
 
@@ -183,6 +191,123 @@ def _positive_definite(M: np.ndarray) -> bool:
     return bool(w[0] > 1e-10 * w[-1])
 
 
+#: Relative size of an imaginary part (or a negative real part) of an eigenvalue omega^2, against
+#: the largest |omega^2| of the lowest max(k, n_modes) modes, above which it is not round-off
+#: (the rods reference's rule, :data:`fea_reference.rods.dynamics_api.EIG_TOL`).
+EIG_TOL = 1e-7
+#: Massless directions (M_wgt singular): omega^2 above this multiple of the lowest |omega^2| is
+#: an infinite-frequency direction and dropped.
+_INFINITE = 1e12
+DIVERGENCE, FLUTTER, NEGATIVE_DAMPING = (
+    "divergence (negative stiffness)",
+    "flutter (complex pair)",
+    "negative damping (growing oscillation)",
+)
+
+
+def max_modes(design: RobotDesign, opts: VPOptions) -> int:
+    """The most modes the VP can give for ``opts`` (before any solve): its unknowns (S planar, 2 S
+    spatial), at most the rows of M_wgt the frames with mass or inertia contribute (massless frames,
+    ``wire="paper"`` with subsegments > 1, add infinite-frequency directions, not modes)."""
+    fr = cached_model(design, opts.subsegments, opts.lumping).frames
+    planar = opts.modes_planar()
+    m, inertia = np.asarray(fr.mass_kg) > 0, np.asarray(fr.inertia_kg_m2) > 0
+    rows = int(np.sum(m)) * (2 if planar else 3) + int(np.sum(inertia[:, 1] if planar else inertia))
+    return min(fr.n_frames * (1 if planar else 2), rows)
+
+
+def classify_spectrum(lam, n_modes: int, tol: float = EIG_TOL) -> list[dict]:
+    """The unstable eigenvalues omega^2 (rad^2/s^2, complex, sorted by real part) of K phi = omega^2 M phi.
+
+    Mode k (0-based) is flutter where |Im| > tol s_k, divergence where Re < -tol s_k, with s_k the
+    largest |omega^2| of the lowest max(k + 1, n_modes) modes (the rods reference's rule on its
+    window of n_modes).  Growth rate (1/s): |Im sqrt(omega^2)| (flutter), sqrt(-omega^2) (divergence).
+    """
+    lam = np.asarray(lam, dtype=complex).ravel()
+    if not lam.size:
+        return []
+    top = np.maximum.accumulate(np.abs(lam))
+    scale = np.maximum(top[np.maximum(np.arange(lam.size), min(int(n_modes), lam.size) - 1)], 1e-300)
+    out = []
+    for k, ev in enumerate(lam):
+        if abs(ev.imag) > tol * scale[k]:
+            kind, growth = FLUTTER, float(abs(np.sqrt(ev).imag))
+        elif ev.real < -tol * scale[k]:
+            kind, growth = DIVERGENCE, float(np.sqrt(-ev.real))
+        else:
+            continue
+        out.append({"mode": k + 1, "kind": kind, "eigenvalue_rad2_s2": [float(ev.real), float(ev.imag)]})
+        out[-1]["growth_rate_per_s"] = growth
+    return out
+
+
+def _spectrum(lin: Linearisation):
+    """(omega^2 (m,) complex sorted by real part, vectors (n, m), solver text, mass_pd): every finite
+    eigenvalue of K phi = omega^2 M phi."""
+    n = lin.M.shape[0]
+    mass_pd = _positive_definite(lin.M)
+    sym = lin.asymmetry <= _SYMMETRY_TOL
+    Ks, Ms = 0.5 * (lin.K + lin.K.T), 0.5 * (lin.M + lin.M.T)
+    if mass_pd:
+        if sym:
+            lam, vec = scipy.linalg.eigh(Ks, lin.M)
+            solver = "scipy.linalg.eigh (K symmetric)"
+        else:  # tensioned rods, paper contact: not derived from a potential, K asymmetric
+            lam, vec = scipy.linalg.eig(lin.K, lin.M)
+            solver = f"scipy.linalg.eig (K asymmetric, {lin.asymmetry:.2e}; complex eigenvalues kept)"
+    else:
+        # massless frames (wire="paper", subsegments > 1): M singular; solve M x = (1/omega^2) K x
+        # and drop the infinite-frequency directions (1/omega^2 = 0)
+        try:
+            if not sym:
+                raise np.linalg.LinAlgError
+            mu, vec = scipy.linalg.eigh(Ms, Ks)  # needs K positive definite (a stable pose)
+            solver = "scipy.linalg.eigh(M, K) (M singular: massless frames"
+        except np.linalg.LinAlgError:
+            mu, vec = scipy.linalg.eig(Ms if sym else lin.M, Ks if sym else lin.K)
+            solver = "scipy.linalg.eig(M, K) (M singular: massless frames"
+        mu = np.asarray(mu, dtype=complex)
+        fin = np.isfinite(mu)  # mu infinite: a zero-stiffness direction, omega^2 = 0
+        keep = ~fin | (np.abs(mu) > np.max(np.abs(mu[fin]), initial=0.0) / _INFINITE)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam, vec = np.where(fin, 1.0 / mu, 0.0)[keep], vec[:, keep]
+        solver += f"; {n - int(np.count_nonzero(keep))} infinite-frequency modes dropped)"
+    lam = np.asarray(lam, dtype=complex)
+    quantum = 1e-11 * max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)  # a conjugate pair: -Im first
+    order = np.lexsort((lam.imag, np.round(lam.real / quantum)))
+    return lam[order], vec[:, order], solver, mass_pd
+
+
+def _damped(lin: Linearisation) -> np.ndarray:
+    """Eigenvalues s (1/s) of the state matrix [[0, I], [-M^-1 K, -M^-1 C]] (M positive definite)."""
+    n = lin.M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
+    return np.linalg.eigvals(A)
+
+
+def _negative_damping(s_all, lam, unstable: list[dict], tol: float = EIG_TOL) -> list[dict]:
+    """Modes stable without damping whose damped eigenvalue s (``s_all``: friction inside its
+    saturation band) has Re s > 0: friction that feeds a mode (a non-conservative K and an
+    asymmetric C).  Mode = the undamped mode nearest to -s^2; growth rate Re s (1/s)."""
+    done = {u["mode"] for u in unstable}
+    top = np.maximum.accumulate(np.abs(lam))
+    out: dict[int, dict] = {}
+    for s in s_all[(np.real(s_all) > 0) & (np.imag(s_all) >= 0)]:
+        z = -(s**2)
+        j = int(np.argmin(np.abs(lam - z)))
+        if j + 1 in done or s.real * max(2 * abs(s.imag), s.real) <= tol * top[j]:
+            continue
+        if j + 1 not in out or s.real > out[j + 1]["growth_rate_per_s"]:
+            out[j + 1] = {
+                "mode": j + 1,
+                "kind": NEGATIVE_DAMPING,
+                "eigenvalue_rad2_s2": [float(z.real), float(z.imag)],
+                "growth_rate_per_s": float(s.real),
+                "frequency_hz": float(abs(s.imag) / (2 * np.pi)),
+            }
+    return list(out.values())
+
+
 def solve_modes(
     design: RobotDesign, load: LoadCase | None = None, n_modes: int = 6, options: VPOptions | None = None, **overrides
 ) -> ModalResult:
@@ -193,6 +318,9 @@ def solve_modes(
     and ``False``: both bending planes).  Massless frames (``wire="paper"`` with subsegments
     > 1: M_wgt singular) are handled by solving M x = K x / omega^2 and dropping the
     infinite-frequency directions; tensioned loads (K asymmetric) by the general eigensolver.
+    ``n_modes`` above :func:`max_modes` is refused (:class:`InputError`, field ``n_modes``) before
+    any solve.  An unstable linearisation: ``stable`` False, the modes in ``unstable_modes``
+    (their frequencies NaN) and a warning (see the module text).
     """
     opts = VPOptions.resolve(options, **overrides)
     return _modes(design, bind(load, design), n_modes, opts)
@@ -219,67 +347,70 @@ def vp_modes(
 
 def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) -> ModalResult:
     t0 = time.perf_counter()
-    if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
+    if isinstance(n_modes, bool) or not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
         raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
-    planar = opts.modes_planar()
-    subsegments = opts.subsegments
-    lin = linearise(
-        design,
-        load,
-        subsegments=subsegments,
-        lumping=opts.lumping,
-        friction=opts.friction,
-        planar=planar,
-        coupled=opts if opts.contact == "coupled" else None,
-        backend=opts.backend,
-    )
-    n = lin.M.shape[0]
-    k = min(int(n_modes), n)
-    mass_pd = _positive_definite(lin.M)
-    if lin.asymmetry <= _SYMMETRY_TOL and mass_pd:
-        w2, phi = scipy.linalg.eigh(0.5 * (lin.K + lin.K.T), lin.M)
-        solver = "scipy.linalg.eigh (K symmetric)"
-    elif lin.asymmetry <= _SYMMETRY_TOL:
-        # massless intermediate frames (wire="paper" with subsegments > 1): M is singular, so
-        # solve M x = (1/omega^2) K x (K positive definite at a stable equilibrium); the
-        # massless directions have 1/omega^2 = 0 (infinite frequency) and are dropped
-        Ks = 0.5 * (lin.K + lin.K.T)
-        inv_w2, phi = scipy.linalg.eigh(0.5 * (lin.M + lin.M.T), Ks)
-        order = np.argsort(-inv_w2)
-        inv_w2, phi = inv_w2[order], phi[:, order]
-        keep = inv_w2 > 1e-12 * inv_w2[0]
-        k = min(k, int(np.count_nonzero(keep)))
-        w2 = 1.0 / inv_w2[:k]
-        phi = phi[:, :k]
-        solver = (
-            "scipy.linalg.eigh(M, K) (M singular: massless frames; "
-            f"{n - int(np.count_nonzero(keep))} infinite-frequency modes dropped)"
+    fr = cached_model(design, opts.subsegments, opts.lumping).frames
+    planar = opts.modes_planar(fr, load.tensions, load.gravity)  # planar=True on an out-of-plane load: refused
+    top = max_modes(design, opts)
+    if n_modes > top:
+        raise InputError(
+            f"n_modes = {n_modes}: the VP model ({'planar' if planar else 'spatial'}, subsegments = "
+            f"{opts.subsegments}) has at most {top} modes; ask for 1 ... {top} (or raise subsegments)",
+            field="n_modes",
         )
-    else:
-        # tensioned rods: the contact forces are not derivable from a potential and K is
-        # not symmetric; solve the general problem and keep the real parts
-        lam, vec = scipy.linalg.eig(lin.K, lin.M)
-        order = np.argsort(np.real(lam))
-        w2, phi = np.real(lam[order]), np.real(vec[:, order])
-        solver = f"scipy.linalg.eig (K asymmetric, {lin.asymmetry:.2e}; real parts)"
-    w2, phi = w2[:k], phi[:, :k]
-    freqs = np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi)
+    subsegments, coupled = opts.subsegments, (opts if opts.contact == "coupled" else None)
+    kw = {"lumping": opts.lumping, "friction": opts.friction, "planar": planar, "backend": opts.backend}
+    lin = linearise(design, load, subsegments=subsegments, coupled=coupled, **kw)
+    n = lin.M.shape[0]
+    lam, vec, solver, mass_pd = _spectrum(lin)
+    k = int(n_modes)
+    if lam.size < k:
+        raise InputError(
+            f"n_modes = {n_modes}: the VP model has {lam.size} finite-frequency modes here (massless "
+            f"frames: {n - lam.size} infinite-frequency directions dropped); ask for at most {lam.size}",
+            field="n_modes",
+        )
+    unstable = classify_spectrum(lam, k)
+    warnings, damping = [], []
+    if np.any(lin.C) and mass_pd:  # friction inside its saturation band: damped eigenvalues
+        s_d = _damped(lin)
+        unstable = sorted(unstable + _negative_damping(s_d, lam, unstable), key=lambda u: u["mode"])
+        s_d = s_d[np.imag(s_d) > 0]
+        damping = [
+            {"frequency_hz": float(np.abs(z) / (2 * np.pi)), "damping_ratio": float(-np.real(z) / np.abs(z))}
+            for z in s_d[np.argsort(np.abs(s_d))][:k]
+        ]
+    elif np.any(lin.C):
+        warnings.append(
+            "friction damping not analysed (M_wgt singular: massless frames; use wire='tributary'): "
+            "`stable` refers to the undamped linearisation only"
+        )
+    bad = {u["mode"] - 1 for u in unstable}
+    w2c = lam[:k]
+    freqs = np.array([np.nan if m in bad else np.sqrt(max(w2c[m].real, 0.0)) / (2 * np.pi) for m in range(k)])
+    w2 = np.array([np.nan if abs(z.imag) > 0 and m in bad else z.real for m, z in enumerate(w2c)])
+    phi = vec[:, :k]
+    if np.iscomplexobj(phi):  # rotate each vector to its largest entry real, keep the real part
+        big = phi[np.argmax(np.abs(phi), axis=0), np.arange(k)]
+        phi = np.real(phi * np.exp(-1j * np.angle(big)))
     shapes = np.einsum("dcn,nm->mdc", lin.V_disks, phi)
     for m in range(k):
         shapes[m] = normalise_shape(shapes[m], by="component")
-    # damped eigenvalues of the state matrix (friction inside the saturation band)
-    lam = None
-    if np.any(lin.C) and mass_pd:
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(lin.M, lin.K), -np.linalg.solve(lin.M, lin.C)]])
-        lam = np.linalg.eigvals(A)
-    damping = []
-    if lam is not None:
-        lam = lam[np.imag(lam) > 0]
-        lam = lam[np.argsort(np.abs(lam))][:k]
-        damping = [
-            {"frequency_hz": float(np.abs(z) / (2 * np.pi)), "damping_ratio": float(-np.real(z) / np.abs(z))}
-            for z in lam
-        ]
+    if unstable:
+        beyond = [u["mode"] for u in unstable if u["mode"] > k]
+        worst = max(unstable, key=lambda u: u["growth_rate_per_s"])
+        kinds = ", ".join(sorted({u["kind"] for u in unstable}))
+        warnings.append(
+            f"UNSTABLE linearisation: {len(unstable)} unstable mode(s) ({kinds}); fastest growth "
+            f"{worst['growth_rate_per_s']:.4g} 1/s (mode {worst['mode']}); their frequencies are NaN"
+            + (f"; modes {beyond} lie beyond the {k} asked" if beyond else "")
+        )
+    if np.any(load.tensions < 0):
+        warnings.append(
+            "rods pushed (negative tensions): the VP has no torsion unknowns, so a torsional divergence of "
+            "the pushed rods (the rods reference finds one with all six rods at -20 N) cannot appear; "
+            "`stable` covers the bending modes only"
+        )
     wall = time.perf_counter() - t0
     fr = opts.lumping
     details = {
@@ -292,6 +423,12 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         "gamma_eq": lin.q_eq[:, 1],
         "stiffness_asymmetry": lin.asymmetry,
         "omega2_rad2_s2": w2,
+        "eigenvalues_rad2_s2": [[float(z.real), float(z.imag)] for z in lam],
+        "stable": not unstable,
+        "unstable_modes": unstable,
+        "stability_rule": f"unstable: |Im omega^2| or -Re omega^2 above {EIG_TOL:g} of the largest |omega^2| of "
+        "the lowest max(k, n_modes) modes, over every finite eigenvalue; with friction, Re s > 0 of the damped "
+        "eigenvalues",
         "damped_modes": damping,
         "load_case": load.label(),
         "method": f"linearisation: K = -dV_wgt/dq (complex step), M = M_wgt, {solver}",
@@ -306,4 +443,7 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         labels=mode_labels(shapes),
         details=details,
         backend=_backend.record(opts.backend, _backend.resolve(opts.backend)),
+        stable=not unstable,
+        unstable_modes=tuple(unstable),
+        warnings=tuple(warnings),
     )

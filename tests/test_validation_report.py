@@ -49,14 +49,24 @@ def test_quick_validate_writes_report_and_valid_pngs(quick_report):
     assert "wall time" in md and "python" in md
 
 
+def _verdict_from_numbers(r: dict) -> str:
+    """The interval rule, restated here: paper +- tolerance against ours +- uncertainty."""
+    d, tol, u = abs(r["ours"] - r["paper"]), r["tolerance"], r["uncertainty"] or 0.0
+    if d + u <= tol * (1 + 1e-12):
+        return "reproduced"
+    return "differs" if d > (tol + u) * (1 + 1e-12) else "inconclusive"
+
+
 def test_reproduction_table_has_every_published_number(quick_report):
+    from validation.studies.reproduction_verdicts import VERDICTS
+
     out, _ = quick_report
     rows = json.loads((out / "tables" / "reproduction_reproduction.json").read_text())
     keys = [r["key"] for r in rows]
     assert sorted(keys) == sorted(p.key for p in PUBLISHED)
     for p in PUBLISHED:
         r = rows[keys.index(p.key)]
-        assert r["verdict"] in ("reproduced", "differs", "input", "not available", "not reproducible")
+        assert r["verdict"] in VERDICTS
         assert r["reason"]
         assert r["paper"] is not None
     md = (out / "report.md").read_text()
@@ -64,26 +74,120 @@ def test_reproduction_table_has_every_published_number(quick_report):
         assert key in md
     # numbers the harness can answer without dynamics or the solid are answered
     by = {r["key"]: r for r in rows}
-    for key in ("sec65-f1-vp", "sec65-f1-fea", "sec65-vp-vs-fea", "table3-mm", "sec44-coords", "table2-T22-it1"):
+    for key in ("sec65-f1-vp", "sec65-f1-fea", "sec65-vp-vs-fea", "sec44-coords", "table2-T22-it1"):
         assert by[key]["ours"] is not None, key
-    assert round(by["table3-mm"]["ours"], 0) == 5.0
+    # the 5.3 mm of Table 3 needs a dynamic run: without one there is no number (it was the
+    # paper's own 2.2165 % converted with our disk-8 distance, and marked reproduced)
+    for key in ("table3-mm", "table3-disk8", "fig8-tip-p2p", "fig8-tip-mean"):
+        assert by[key]["ours"] is None and by[key]["verdict"] == "not available", key
+        assert "dynamics" in by[key]["reason"]
 
 
-def test_quick_discrepancy_budget_adds_up(quick_report):
+def test_reproduction_verdicts_follow_from_the_numbers(quick_report):
+    """Every compared row states its tolerance and its basis, and its verdict is what the interval
+    rule gives for its own numbers; input rows hold the paper's value within its printed precision;
+    known differences are reported as such."""
+    out, _ = quick_report
+    rows = json.loads((out / "tables" / "reproduction_reproduction.json").read_text())
+    by = {r["key"]: r for r in rows}
+    compared = 0
+    for r in rows:
+        if r["verdict"] == "reproduced":
+            assert r["tolerance_basis"], r["key"]
+        if r["ours"] is None or r["tolerance"] is None:
+            continue
+        assert r["tolerance_basis"], r["key"]
+        if r["verdict"] == "input":
+            assert abs(r["ours"] - r["paper"]) <= r["tolerance"], r["key"]
+            continue
+        compared += 1
+        assert r["verdict"] == _verdict_from_numbers(r), r
+        if r["tolerance_basis"].startswith("published precision"):  # no +-50 % any more
+            assert r["tolerance"] <= 0.05 * abs(r["paper"]) or r["key"] == "sec61-beta0", r
+    assert compared >= 20
+    # the VP as built is a bin above the paper's 7.81 Hz, the FE beam 0.56 Hz below 9.76 Hz
+    assert by["sec65-f1-vp"]["verdict"] == "differs" and 8.1 < by["sec65-f1-vp"]["ours"] < 8.4
+    assert by["sec65-f1-fea"]["verdict"] == "differs"
+    assert by["sec65-f1-vp"]["tolerance"] == pytest.approx(0.5 / 2.56 + 0.01)
+    # Table 2: mu fitted to the other column predicts this one (no row is its own fit)
+    assert all(by[f"table2-{c}-it{k}"]["verdict"] == "differs" for c in ("T11", "T22") for k in range(1, 10))
+
+
+def test_quick_discrepancy_budget_measures_each_step(quick_report):
+    """Each step of the budget is measured on its own (two recomputed here from the model), its
+    change is its own f1 minus the previous measured f1, and the remainder is one row labelled
+    unexplained, never counted among the explained steps; the budget does not close."""
+    from vp_model import prototype
+    from vp_model.lumping import Lumping
+
+    from validation.registry import get_model
+    from validation.studies.convergence import bending_x
+
     out, _ = quick_report
     rows = json.loads((out / "tables" / "discrepancy_waterfall.json").read_text())
-    total = sum(r["change_hz"] for r in rows if r["change_hz"] == r["change_hz"])
-    assert total == pytest.approx(9.76 - 7.81, abs=1e-9)
-    assert rows[0]["f1_hz"] == 7.81 and rows[-1]["f1_hz"] == 9.76
+    assert rows[0]["f1_hz"] == 7.81 and rows[0]["kind"] == "published" and not rows[0]["explained"]
+    unexplained = [r for r in rows if r["kind"] == "unexplained"]
+    assert unexplained == [rows[-1]] and not rows[-1]["explained"] and "unexplained" in rows[-1]["assumption"]
+    prev = 7.81
+    for r in rows[1:-1]:
+        if r["f1_hz"] is None:
+            assert not r["explained"] and r["change_hz"] is None
+            continue
+        assert r["explained"] and r["change_hz"] == pytest.approx(r["f1_hz"] - prev, abs=1e-12), r
+        prev = r["f1_hz"]
+    assert rows[-1]["change_hz"] == pytest.approx(9.76 - prev, abs=1e-12)
+    explained = sum(r["change_hz"] for r in rows if r["explained"])
+    assert explained == pytest.approx(prev - 7.81, abs=1e-9)
+    # measured independently: the VP as built and with geometric inertia
+    d = prototype()
+    for name, lump in (("eigenvalue", ("table1", "table1", "paper")), ("disk radial", ("table1", "geometry", "paper"))):
+        m = get_model("vp").solve_modes(d, None, 8, contact="paper", subsegments=1, lumping=Lumping(*lump))
+        row = next(r for r in rows if r["assumption"].startswith(name))
+        assert row["f1_hz"] == pytest.approx(bending_x(m, 1)[0], rel=1e-9)
+    # two independent models agree where they should: the converged VP (tributary wire) and the
+    # FE beam with the same rod assumption, within 0.2 %
+    vp_lim = next(r for r in rows if r["assumption"].startswith("subsegment refinement"))["f1_hz"]
+    beam = next(r for r in rows if r["assumption"].startswith("FE beam, rods sliding"))["f1_hz"]
+    assert abs(vp_lim - beam) / beam < 2e-3
+    # the quick budget (no solid) leaves about a quarter of the 1.95 Hz unexplained, and says so
+    assert 0.3 < rows[-1]["change_hz"] < 0.8
+    md = (out / "report.md").read_text()
+    assert f"left unexplained: {rows[-1]['change_hz']:+.3f} Hz" in md
+    assert f"{explained:+.3f} Hz" in md
 
 
 def test_stability_failures_are_reported_not_hidden(quick_report):
+    """The tension sweep's flags and verdicts follow from its numbers, and the 10 N points,
+    solved again here, have the same flag and tip."""
+    from vp_model import prototype
+    from vp_model.contact import Friction
+    from vp_model.loadcase import LoadCase
+
+    from validation.cases import PAPER_MU_ESTIMATE
+    from validation.registry import get_model
+
     out, _ = quick_report
     rows = json.loads((out / "tables" / "stability_tension_sweep.json").read_text())
+    assert {r["tension_n"] for r in rows} >= {10.0, 100.0}
     for r in rows:
         assert r["converged"] in (True, False)
+        assert ("failed" in r["verdict"]) == (not r["converged"]), r
+        assert ("Euler load" in r["verdict"]) == (r["tension_n"] >= r["span_euler_load_n"]), r
         if not r["converged"]:
-            assert "failed" in r["verdict"] and r["message"]
+            assert r["message"]
+            continue
+        assert r["tip_x_mm"] is not None and np.isfinite(r["tip_x_mm"]) and r["newton_iterations"] >= 1
+        assert ("k r_h >= 0.5" in r["verdict"]) == (r["max_k_rh"] >= 0.5), r
+    d = prototype()
+    for r in (r for r in rows if r["tension_n"] == 10.0):
+        s = get_model("vp").solve_static(
+            d, LoadCase({r["rod"]: 10.0}), contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE)
+        )
+        assert r["converged"] is bool(s.converged) is True
+        assert r["tip_x_mm"] == pytest.approx(s.disk_positions_m[-1][0] * 1e3, abs=1e-9)
+    # a 10 N pull bends the robot by tens of mm (rod 1-1 ends at disk 4, rod 2-2 at the tip)
+    tip = {r["rod"]: r["tip_x_mm"] for r in rows if r["tension_n"] == 10.0}
+    assert 15.0 < tip["1-1"] < 40.0 and -70.0 < tip["2-2"] < -30.0
 
 
 def test_report_only_draws_every_solve_is_a_cached_point(quick_report, tmp_path, monkeypatch):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from vp_model.loadcase import LoadCase
@@ -20,6 +21,7 @@ __all__ = [
     "TABLE3",
     "PAPER_FFT_RECORD_S",
     "published",
+    "printed_resolution",
 ]
 
 
@@ -127,6 +129,32 @@ class PublishedNumber:
     #: Disk (1-based) or iteration the number refers to, if any.
     index: int | None = None
     note: str = ""
+    #: significant digits as printed in the paper, where the float's shortest form hides them
+    #: (trailing zeros: "2.100e11", "30 mm", "2.20e-9"); None = the digits of ``value`` itself
+    digits: int | None = None
+
+    @property
+    def resolution(self) -> float:
+        """Half a unit in the last printed digit (in ``unit``): the published precision."""
+        return printed_resolution(self.value, self.digits)
+
+
+def _significant_digits(value: float) -> int:
+    """Significant digits of the shortest decimal form of ``value`` (``repr``), trailing ".0" dropped."""
+    mant = repr(float(value)).lower().split("e")[0].lstrip("-")
+    if mant.endswith(".0"):
+        mant = mant[:-2]
+    return max(1, len(mant.replace(".", "").lstrip("0")))
+
+
+def printed_resolution(value: float, digits: int | None = None) -> float:
+    """Half a unit in the last of ``digits`` significant digits of ``value`` (its own unit): what a
+    number printed to that many digits is known to (0 for 0)."""
+    v = abs(float(value))
+    if v == 0.0:
+        return 0.0
+    n = digits if digits is not None else _significant_digits(value)
+    return 0.5 * 10.0 ** (math.floor(math.log10(v)) - n + 1)
 
 
 def _t2(col: str, values: list[float]) -> list[PublishedNumber]:
@@ -141,6 +169,7 @@ def _t2(col: str, values: list[float]) -> list[PublishedNumber]:
             "friction",
             f"{col}-30N",
             k,
+            digits=3,
         )
         for k, v in enumerate(values, start=1)
     ]
@@ -161,7 +190,7 @@ PUBLISHED: tuple[PublishedNumber, ...] = tuple(
         PublishedNumber("table1-mass-P", "lumped disk mass, proximal", 2.869e-3, "kg", "Table 1", "input"),
         PublishedNumber("table1-mass-D", "lumped disk mass, distal", 2.269e-3, "kg", "Table 1", "input"),
         PublishedNumber("table1-J", "core and rod second moment of area", 5.743e-14, "m^4", "Table 1", "input"),
-        PublishedNumber("table1-E", "core and rod Young's modulus", 2.100e11, "Pa", "Table 1", "input"),
+        PublishedNumber("table1-E", "core and rod Young's modulus", 2.100e11, "Pa", "Table 1", "input", digits=4),
         PublishedNumber("table1-rh", "routing hole radius", 12.5e-3, "m", "Table 1", "input"),
         PublishedNumber("table1-dsat", "saturation velocity d_sat", 0.05, "m/s", "Table 1, Sec. 4.5", "input"),
         PublishedNumber(
@@ -172,6 +201,7 @@ PUBLISHED: tuple[PublishedNumber, ...] = tuple(
             "Table 1",
             "input",
             note="doubtful: about 30x the geometric value",
+            digits=4,
         ),
         PublishedNumber(
             "table1-Ixx-D",
@@ -182,10 +212,10 @@ PUBLISHED: tuple[PublishedNumber, ...] = tuple(
             "input",
             note="doubtful: about 30x the geometric value",
         ),
-        PublishedNumber("sec66-L0", "disk spacing L_0", 30e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-L0", "disk spacing L_0", 30e-3, "m", "Sec. 6.6", "input", digits=2),
         PublishedNumber("sec66-d", "core and rod diameter", 1.04e-3, "m", "Sec. 6.6", "input"),
-        PublishedNumber("sec66-length", "core length", 0.240, "m", "Sec. 6.6", "input"),
-        PublishedNumber("sec66-disk-d", "disk diameter", 30e-3, "m", "Sec. 6.6", "input"),
+        PublishedNumber("sec66-length", "core length", 0.240, "m", "Sec. 6.6", "input", digits=3),
+        PublishedNumber("sec66-disk-d", "disk diameter", 30e-3, "m", "Sec. 6.6", "input", digits=2),
         PublishedNumber("sec66-disk-t", "disk thickness", 2e-3, "m", "Sec. 6.6", "input"),
         PublishedNumber("sec66-hole-d", "routing hole diameter", 1.75e-3, "m", "Sec. 6.6", "input"),
         PublishedNumber(
@@ -256,7 +286,7 @@ PUBLISHED: tuple[PublishedNumber, ...] = tuple(
             "dynamic-vs-static",
             "rod22-10N",
             8,
-            note="2.2165 % of the disk's ~239 mm distance from the base",
+            note="the paper's own conversion: 2.2165 % of the disk's ~239 mm distance from the base",
         ),
         # Sec. 6.5
         PublishedNumber(

@@ -196,13 +196,16 @@ def solve_modes(
         raise InputError(f"n_modes must be an integer >= 1, got {n_modes!r}", field="n_modes")
     load = bind(load, design)
     planar = o.planar is True and _planar_decision(design, load, o)
+    # the degrees of freedom, before any solve: unknowns minus constraints of the model to be built
     if planar:
-        model, v, info, M, view = _planar_system(design, load, o)
+        from .energy_planar import PlanarEnergy
+
+        probe = PlanarEnergy(
+            build_layout(design, load, True), tied=o.holes == "tied", actuator=True, n_el=o.dyn_elements_per_spacing
+        )
     else:
-        model, v, info = equilibrium(design, load, o)
-        M = mass_matrix(model, v, design)
-        view = _spatial_view(model, v)
-    n_dof = model.n_primal - model.n + model.n_primal  # primal unknowns minus constraints
+        probe = DirectorRods(build_layout(design, load, False), tied=o.holes == "tied", n_el=o.dyn_elements_per_spacing)
+    n_dof = 2 * probe.n_primal - probe.n - (len(design.rods) if o.rod_control == "displacement" else 0)
     if n_modes > n_dof - 2:
         raise InputError(
             f"n_modes = {n_modes}: the {'planar' if planar else 'director'} model at "
@@ -210,6 +213,13 @@ def solve_modes(
             f"ask for at most {n_dof - 2} (or raise dyn_elements_per_spacing)",
             field="n_modes",
         )
+    if planar:
+        model, v, info, M, view = _planar_system(design, load, o)
+    else:
+        model, v, info = equilibrium(design, load, o)
+        M = mass_matrix(model, v, design)
+        view = _spatial_view(model, v)
+    n_dof = model.n_primal - model.n + model.n_primal  # primal unknowns minus constraints
     lam, vec = modes_about(model, v, M, n_modes + 2)
     lam, vec = lam[:n_modes], vec[:, :n_modes]
     scale = float(np.max(np.abs(lam)))

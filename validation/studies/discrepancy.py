@@ -2,8 +2,11 @@
 
 Start from the VP model as the paper built it and switch one assumption at a time
 toward the converged 3D reference, recording f1 (the first bending mode in the gravity
-plane) after each switch.  Each step's change is its share of the published 1.95 Hz;
-what is left between the last step and 9.76 Hz is unexplained.  The chain:
+plane) after each switch.  Each step's f1 is measured (a solve of its own); its change is
+its f1 minus the previous measured f1, its share of the published 1.95 Hz.  What is left
+between the last measured step and 9.76 Hz is the last row, ``kind = "unexplained"``,
+``explained = False``: a remainder, never counted among the explained steps (the notes give
+the explained sum and the remainder separately).  The chain:
 
 1. VP as built: one arc per spacing, Table 1 masses, Table 1's printed radial inertia,
    wire lumped at the disks (``Lumping("table1", "table1", "paper")``), answered as the
@@ -230,9 +233,7 @@ def run(ctx: Context) -> StudyResult:
             else "solid refinement did not give a limit"
         )
         res.skipped.append(f"3D effects and COMSOL-like mesh steps: {why}")
-    table = []
-    prev = f_vp_pub
-    table.append(
+    table = [
         {
             "step": 0,
             "assumption": "published VP answer (Sec. 6.5, FFT)",
@@ -240,10 +241,14 @@ def run(ctx: Context) -> StudyResult:
             "change_hz": 0.0,
             "share_of_gap_pct": 0.0,
             "cumulative_hz": f_vp_pub,
+            "kind": "published",
+            "explained": False,
             "note": "20 bins of 1/2.56 s",
         }
-    )
+    ]
+    prev = f_vp_pub
     for i, (name, val, note) in enumerate(steps, start=1):
+        # each step is its own measurement: its change is its f1 minus the previous measured f1
         d = val - prev if np.isfinite(val) else math.nan
         table.append(
             {
@@ -253,23 +258,31 @@ def run(ctx: Context) -> StudyResult:
                 "change_hz": d,
                 "share_of_gap_pct": d / gap * 100 if np.isfinite(d) else math.nan,
                 "cumulative_hz": val,
+                "kind": "measured" if np.isfinite(val) else "not computed",
+                "explained": bool(np.isfinite(val)),
                 "note": note,
             }
         )
         if np.isfinite(val):
             prev = val
+    explained = sum(r["change_hz"] for r in table if r["explained"])
     rem = f_fea_pub - prev
     table.append(
         {
             "step": len(steps) + 1,
-            "assumption": "remaining to the published COMSOL 9.76 Hz",
+            "assumption": "unexplained: remainder to the published COMSOL 9.76 Hz",
             "f1_hz": f_fea_pub,
             "change_hz": rem,
             "share_of_gap_pct": rem / gap * 100,
             "cumulative_hz": f_fea_pub,
-            "note": "published FEA is itself an FFT answer: +-0.2 Hz (25 bins of 1/2.56 s)",
+            "kind": "unexplained",
+            "explained": False,
+            "note": "no step measures it (not a modelling assumption); the published FEA is itself an FFT "
+            "answer: +-0.2 Hz (25 bins of 1/2.56 s)",
         }
     )
+    if not table[1]["assumption"].startswith("VP as the paper built it, FFT"):  # no dynamics: not a measurement
+        table[1]["kind"] = "derived: step 2's eigenvalue placed on the 2.56 s FFT grid"
     res.tables["waterfall"] = table
     side = []
     for label, params in (
@@ -289,7 +302,9 @@ def run(ctx: Context) -> StudyResult:
         "run (about one 0.39 Hz FFT bin), not a modelling assumption."
     )
     res.notes.append(
-        f"Left unexplained after the last step: {rem:+.3f} Hz ({rem / gap * 100:.0f} % of the 1.95 Hz); "
+        f"Explained by the {sum(r['explained'] for r in table)} steps computed here: {explained:+.3f} Hz "
+        f"({explained / gap * 100:.0f} % of the {gap:.2f} Hz gap, their rebuild step included); left "
+        f"unexplained: {rem:+.3f} Hz ({rem / gap * 100:.0f} %), reported as a remainder, not as a step; "
         "the published FEA answer carries +-0.2 Hz of FFT resolution itself."
     )
     return res

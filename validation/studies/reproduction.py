@@ -1,13 +1,23 @@
 """Study 1: the reproduction table -- every published number beside this suite's answer.
 
 One row per :data:`validation.cases.PUBLISHED` record: the paper's value, ours, the
-difference, and a verdict with its reason.  Verdicts:
+difference, the tolerance and our own uncertainty, and a verdict with its reason.  Verdicts
+(:func:`validation.studies.reproduction_verdicts.judge`):
 
-* ``reproduced`` -- within the stated tolerance;
-* ``differs`` -- outside it; the reason says by how much and, where known, why;
+* ``reproduced`` -- ours +- our uncertainty lies within the paper's value +- its tolerance (the
+  published precision, half a unit in the last printed digit; for an FFT answer half a bin);
+* ``differs`` -- the two intervals are disjoint; the reason says by how much and, where known, why;
+* ``inconclusive`` -- they overlap: our own number (an unsettled dynamic record) is not known
+  well enough to decide;
 * ``input`` -- a Table 1 / Sec. 6.6 value the design holds (checked, not computed);
-* ``not available`` -- needs a model that does not exist yet (the reason names it);
+* ``not available`` -- needs a run this report did not make or a solve that did not converge
+  (the reason names it);
 * ``not reproducible`` -- needs data the paper did not publish (experimental shapes).
+
+No "ours" is computed from a published number.  The steady state of a dynamic run is
+:func:`dynamic_summary`'s (every disk coordinate's final value by
+:func:`validation.step_response.step_response`, with how far it moves between the whole record
+and its second half as its uncertainty), not the mean of the record's last half.
 
 This module runs the grids (the VP statics and dynamics of the cases, the shapes of the
 figures, the solid's render mesh) and assembles the study; the comparison of each published
@@ -29,8 +39,65 @@ from .reproduction_verdicts import published_rows, vp_vs_exact_pct  # noqa: F401
 
 NAME = "reproduction"
 TITLE = "Reproduction table: every published number"
-#: dynamic-record length of the dynamic comparisons (s) (Figs. 8-12 show about 2.5 s)
+#: dynamic-record length of the dynamic comparisons (s) (Figs. 8-12 show about 2.5 s); the steady
+#: state of a record is :func:`dynamic_summary`'s, not the mean of its last half
 T_DYNAMIC_S = 2.56
+
+
+def _final_value(t: np.ndarray, x: np.ndarray) -> tuple[float, str]:
+    """(final value, rule) of one coordinate of a step response by :func:`validation.step_response.step_response`
+    (settled: the mean of the last period; decaying: the offset of a damped-sinusoid fit; undamped:
+    the centre over the largest integer number of dominant periods); a coordinate that does not move
+    (below 1e-12 m, as y in a planar run): its value."""
+    from validation.step_response import step_response
+
+    if not np.ptp(x) > 1e-12:
+        return float(np.mean(x)), "constant"
+    r = step_response(t, x, t0=float(t[0]))
+    return r.final_value, r.final_value_method.split(" (")[0]
+
+
+def dynamic_summary(t, disk_positions_m) -> dict:
+    """The steady state and tip statistics of a dynamic record (``t`` s, disk positions (n, disks, 3) m).
+
+    ``steady_m``: every disk coordinate's final value by :func:`_final_value`, over the whole record;
+    ``steady_half_m``: the same over its second half; ``steady_uncertainty_m`` (per disk, m): their
+    distance -- how far the answer still moves with the record (0 for a settled or undamped-periodic
+    record, large for an unsettled one).  ``tip_x_p2p_m``: max - min of the tip's x over the record,
+    with ``tip_x_p2p_sampling_m``, the bound 2 A (1 - cos(pi f dt)) on what sampling at dt misses
+    of a sinusoid's extremes (A the half range, f the dominant frequency)."""
+    from validation.step_response import step_response
+
+    t = np.asarray(t, dtype=float)
+    p = np.asarray(disk_positions_m, dtype=float)
+    second = t >= t[0] + 0.5 * (t[-1] - t[0])
+    ss, ss2 = np.empty(p.shape[1:]), np.empty(p.shape[1:])
+    rules: dict = {}
+    for i in range(p.shape[1]):
+        for j in range(p.shape[2]):
+            ss[i, j], rule = _final_value(t, p[:, i, j])
+            ss2[i, j], _ = _final_value(t[second], p[second, i, j])
+            rules[rule] = rules.get(rule, 0) + 1
+    tipx = p[:, -1, 0]
+    tip = step_response(t, tipx, t0=float(t[0]))
+    f, dt = tip.dominant_frequency_hz, float(np.mean(np.diff(t)))
+    unc = np.linalg.norm(ss - ss2, axis=1)
+    rule = (
+        "steady state: each disk coordinate's final value by validation.step_response ("
+        + ", ".join(f"{k} {n}" for k, n in sorted(rules.items()))
+        + f" of {ss.size}; tip x {f:.3f} Hz, {tip.settling_note}), uncertainty: whole record vs its second half"
+    )
+    return {
+        "steady_m": ss,
+        "steady_half_m": ss2,
+        "steady_uncertainty_m": unc,
+        "steady_rule": rule,
+        "tip_x_p2p_m": float(np.ptp(tipx)),
+        "tip_x_p2p_sampling_m": float(np.ptp(tipx) * (1 - np.cos(np.pi * f * dt))),
+        "tip_x_centre_m": float(ss[-1, 0]),
+        "tip_x_centre_uncertainty_m": float(abs(ss[-1, 0] - ss2[-1, 0])),
+        "dominant_frequency_hz": f,
+    }
 
 
 def _dyn_point(p: dict, design) -> dict:
@@ -53,18 +120,18 @@ def _dyn_point(p: dict, design) -> dict:
         **extra,
     )
     n = rec.t.size
-    half = rec.disk_positions_m[n // 2 :]
     tipx = rec.disk_positions_m[:, -1, 0]
     step = max(1, n // 600)
     out = {
-        "success": rec.success,
-        "steady_m": half.mean(axis=0),
-        "tip_x_p2p_m": float(tipx.max() - tipx.min()),
-        "tip_x_mean_m": float(tipx.mean()),
+        "success": bool(rec.success),
+        "message": str(getattr(rec, "message", "")),
+        "warnings": [str(w) for w in getattr(rec, "warnings", ())],
         "wall_time_s": rec.wall_time_s,
         "history_t_s": rec.t[::step],
         "history_tip_x_m": tipx[::step],
     }
+    if rec.success and np.all(np.isfinite(rec.disk_positions_m)):  # no steady state of a failed run
+        out.update(dynamic_summary(rec.t, rec.disk_positions_m))
     q = getattr(rec, "q", None)
     if q is not None:
         out["history_beta"] = np.asarray(q)[::step, :, 0]
@@ -82,7 +149,7 @@ def _static_point(p: dict, design) -> dict:
     r = get_model("vp").solve_static(
         design, STATIC_CASES[p["case"]].load, friction=Friction(mu=p["mu"]), lumping=Lumping(*p["lumping"]), **extra
     )
-    return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
+    return {"converged": r.converged, "message": r.message, "disk_positions_m": r.disk_positions_m, "dofs": r.dofs}
 
 
 #: the paper's actuated cases drawn as VP static shapes (Figs. 11-12, 16-19)

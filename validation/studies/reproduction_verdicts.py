@@ -2,10 +2,18 @@
 
 :func:`published_rows` walks :data:`validation.cases.PUBLISHED` and, per record, finds what
 this suite computed for it (a design value, a row of another study's table, a grid point of
-the reproduction study), the difference, and the verdict with its reason (``reproduced``,
-``differs``, ``input``, ``not available``, ``not reproducible``: see
+the reproduction study), the difference, and the verdict with its reason (see
 :mod:`validation.studies.reproduction`, which runs the grids and hands their records here).
-Comparison only: nothing here solves a model.
+Comparison only: nothing here solves a model, and no "ours" is computed from a published number
+(``tests/test_rel24_reproduction.py`` changes every published value and checks that no "ours" moves).
+
+Every compared row states its ``tolerance`` (the published precision: half a unit in the last
+printed digit, :attr:`~validation.cases.PublishedNumber.resolution`; for an FFT answer half a bin
+of the 2.56 s record plus the printed digit) and its ``uncertainty`` (how far our own number is
+known: for a dynamic steady state, how far it moves between the whole record and its second half),
+and :func:`judge` gives the verdict from the two intervals paper +- tolerance and ours +- uncertainty:
+``reproduced`` (ours inside the paper's), ``differs`` (disjoint) or ``inconclusive`` (overlapping:
+our own number is not known well enough to decide).
 """
 
 from __future__ import annotations
@@ -14,15 +22,28 @@ import math
 
 import numpy as np
 
-from validation.cases import PUBLISHED, TABLE3, PublishedNumber
-from validation.metrics import paper_percent, percent_to_mm
+from validation.cases import PAPER_FFT_RECORD_S, PUBLISHED, STATIC_CASES, PublishedNumber
+from validation.metrics import paper_percent
+
+#: every verdict a row can carry
+VERDICTS = ("reproduced", "differs", "inconclusive", "input", "not available", "not reproducible")
+PRECISION = "published precision (half a unit in the last printed digit)"
 
 
-def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale: float = 1.0, unit: str | None = None) -> dict:
+def judge(ours: float, paper: float, tolerance: float, uncertainty: float = 0.0) -> str:
+    """``reproduced`` if |ours - paper| + uncertainty <= tolerance (ours +- uncertainty inside
+    paper +- tolerance), ``differs`` if |ours - paper| > tolerance + uncertainty (disjoint), else
+    ``inconclusive``."""
+    d = abs(float(ours) - float(paper))
+    if d + uncertainty <= tolerance:
+        return "reproduced"
+    return "differs" if d > tolerance + uncertainty else "inconclusive"
+
+
+def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale=1.0, unit=None, tol=None, unc=None, basis=""):
     pv = p.value * scale
     ov = None if ours is None or (isinstance(ours, float) and not math.isfinite(ours)) else float(ours) * scale
     diff = None if ov is None else ov - pv
-    rel = None if ov is None or pv == 0 else diff / abs(pv) * 100
     return {
         "key": p.key,
         "quantity": p.quantity,
@@ -31,10 +52,36 @@ def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale: float = 1.0
         "paper": pv,
         "ours": ov,
         "difference": diff,
-        "difference_pct": rel,
+        "difference_pct": None if ov is None or pv == 0 else diff / abs(pv) * 100,
+        "tolerance": None if tol is None else tol * scale,
+        "uncertainty": None if unc is None else unc * scale,
+        "tolerance_basis": basis,
         "verdict": verdict,
         "reason": reason,
     }
+
+
+def _compared(p, ours, reason, tol, basis, unc=0.0, scale=1.0, unit=None) -> dict:
+    """A row whose verdict is :func:`judge`'s, the numbers it used in its reason."""
+    if ours is None or not math.isfinite(float(ours)):
+        return _row(p, None, "not available", f"{reason}; ours is not a finite number", scale, unit, tol, None, basis)
+    v = judge(ours, p.value, tol, unc)
+    u = "" if (unit or p.unit) == "-" else (unit or p.unit)
+    why = f"{reason}; |ours - paper| = {abs(ours - p.value) * scale:.3g} {u} against +-{tol * scale:.3g} {u}"
+    why += f" and our uncertainty +-{unc * scale:.3g} {u}" if unc else ""
+    return _row(p, ours, v, why, scale, unit, tol, unc, basis)
+
+
+def _converged_positions(rec) -> tuple[np.ndarray | None, str]:
+    """(disk positions (m) of a converged static grid point, or None with why not)."""
+    if not rec:
+        return None, "no static solve in this run"
+    if "error" in rec or not rec.get("converged") or rec.get("disk_positions_m") is None:
+        return (
+            None,
+            f"the static solve did not converge ({rec.get('error') or rec.get('message') or 'converged = False'})",
+        )
+    return np.asarray(rec["disk_positions_m"], dtype=float), ""
 
 
 def vp_vs_exact_pct(act, case: str, disk: int | None, mu: float) -> tuple[float | None, str]:
@@ -90,6 +137,8 @@ def design_inputs(d) -> tuple[dict, dict]:
         "sec66-disk-d": seg[0].disk.diameter_m,
         "sec66-disk-t": seg[0].disk.thickness_m,
         "sec66-hole-d": seg[0].disk.hole_diameter_m,
+        # the largest tension of the paper's cases this suite runs (N)
+        "sec62-max-tension": max(max(c.load.tensions_n.values(), default=0.0) for c in STATIC_CASES.values()),
     }
     inputs["table1-dsat"] = Friction().d_sat_m_s
     ixx_geo = {
@@ -99,6 +148,121 @@ def design_inputs(d) -> tuple[dict, dict]:
     return inputs, ixx_geo
 
 
+def _dynamic_row(p, statics, dyn, statics_c, dyn_c, dyn_reason, mu) -> dict:
+    """Sec. 6.4 / Table 3: the VP dynamic run's steady state against the static equilibrium."""
+    st, why_st = _converged_positions(statics.get(p.case))
+    r = dyn.get(p.case) or {}
+    if st is None:
+        return _row(p, None, "not available", f"static equilibrium of {p.case}: {why_st}")
+    if "steady_m" not in r:
+        why = (
+            f"the dynamic run failed: {r.get('error') or r.get('message')}" if r else f"needs VP dynamics: {dyn_reason}"
+        )
+        return _row(p, None, "not available", why)
+
+    def measure(rec, ref):
+        ss, unc_m = np.asarray(rec["steady_m"]), np.asarray(rec["steady_uncertainty_m"])
+        err, dist = paper_percent(ss, ref), np.linalg.norm(ref, axis=1)
+        i = int(np.argmax(err)) if p.key.startswith("sec64") else p.index - 1
+        if p.key == "table3-mm":
+            return float(np.linalg.norm(ss[i] - ref[i])), float(unc_m[i])
+        return float(err[i]), float(unc_m[i] / dist[i] * 100)
+
+    ours, unc = measure(r, st)
+    mm = p.key == "table3-mm"
+    why = (
+        f"VP dynamic run ({p.case}, {r.get('steady_rule', 'steady state')}) against the static equilibrium "
+        f"(paper contact, mu = {mu:.3g}; the dynamic friction vanishes at rest, so the run settles where "
+        "friction does not hold it)"
+    )
+    if r.get("warnings"):
+        why += "; the run's warnings: " + "; ".join(r["warnings"])
+    if "steady_m" in (dyn_c.get(p.case) or {}):
+        sc, _ = _converged_positions(statics_c.get(p.case))
+        if sc is not None:
+            oc, uc = measure(dyn_c[p.case], sc)
+            f = 1e3 if mm else 1.0
+            why += f"; the coupled contact (tied holes, same run): {oc * f:.4g} +- {uc * f:.2g}"
+    return _compared(p, ours, why, p.resolution, PRECISION, unc, *((1e3, "mm") if mm else (1.0, None)))
+
+
+def _oscillation_row(p, statics, dyn, dyn_c, dyn_reason) -> dict:
+    """Fig. 8: the zero-actuation tip oscillation (released from straight, undamped)."""
+    r = dyn.get("zero-actuation") or {}
+    p2p = p.key == "fig8-tip-p2p"
+    if "tip_x_p2p_m" not in r:
+        z, _ = _converged_positions(statics.get("zero-actuation"))
+        est = "" if z is None else f" (a linear estimate from the static sag, 2 x sag = {2e3 * abs(z[-1, 0]):.3f} mm "
+        est += "" if z is None else f"about x = {z[-1, 0] * 1e3:.3f} mm, is not a measurement of the oscillation)"
+        why = "the run failed" if r else dyn_reason
+        return _row(p, None, "not available", f"needs VP dynamics: {why}{est}", 1e3, "mm")
+    ours = r["tip_x_p2p_m"] if p2p else r["tip_x_centre_m"]
+    unc = r["tip_x_p2p_sampling_m"] if p2p else r["tip_x_centre_uncertainty_m"]
+    src = "VP dynamics, 2.56 s from straight, frictionless: " + (
+        "max - min of the tip's x (uncertainty: what sampling misses of the extremes)"
+        if p2p
+        else "centre of the oscillation of the tip's x (validation.step_response)"
+    )
+    zc = dyn_c.get("zero-actuation") or {}
+    if "tip_x_p2p_m" in zc:
+        oc = zc["tip_x_p2p_m"] if p2p else zc["tip_x_centre_m"]
+        src += f"; the coupled contact (tied holes): {oc * 1e3:.3f} mm"
+    return _compared(p, ours, src, p.resolution, PRECISION, unc, 1e3, "mm")
+
+
+def _fe_rows(p, statics, conv, wf) -> dict:
+    """Sec. 6.5: VP vs static FEA, and the two published frequencies (FFT answers)."""
+    from .speed import reference
+
+    ref_name, ref_vals = reference(conv)
+    fam = "solid" if ref_name.startswith("solid") else "beam-sliding"
+    fe_name = ref_name if fam == "solid" else "beam, rods sliding (converged)"
+    bin_hz = 1.0 / PAPER_FFT_RECORD_S
+    fft_tol, fft_basis = (
+        bin_hz / 2 + 2 * p.resolution,
+        (
+            f"half an FFT bin of the paper's {PAPER_FFT_RECORD_S} s record ({bin_hz / 2:.4f} Hz) + one unit of "
+            "the printed 0.01 Hz (9.765625 Hz is printed 9.76)"
+        ),
+    )
+    if p.key == "sec65-vp-vs-fea":
+        vp, why = _converged_positions(statics.get("zero-actuation"))
+        fe_pts = sorted((r for r in conv.data.raw if r.get("family") == fam), key=lambda r: r["h_m"])
+        if vp is None or not fe_pts:
+            return _row(p, None, "not available", f"VP zero actuation: {why or 'ok'}; FE points: {len(fe_pts)}")
+        errs = [paper_percent(vp, np.asarray(r["disk_positions_m"])) for r in fe_pts[:2]]
+        fe = np.asarray(fe_pts[0]["disk_positions_m"])
+        unc = abs(float(np.max(errs[0]) - np.max(errs[1]))) if len(errs) > 1 else 0.0
+        why = (
+            f"VP as built vs {fe_name}, finest mesh: max {np.max(errs[0]):.3f} % = "
+            f"{np.max(np.linalg.norm(vp - fe, axis=1)) * 1e3:.3f} mm = "
+            f"{np.linalg.norm(vp[-1] - fe[-1]) / np.linalg.norm(fe[-1, :2]) * 100:.1f} % of the tip deflection "
+            "(uncertainty: the change from the next coarser FE mesh)"
+        )
+        return _compared(p, float(np.max(errs[0])), why, p.resolution, PRECISION, unc)
+    if p.key == "sec65-f1-vp":
+        eig = next((r for r in wf if r["assumption"].startswith("eigenvalue")), None)
+        if eig is None or not np.isfinite(eig["f1_hz"]):
+            return _row(p, None, "not available", "no VP eigenvalue in the discrepancy budget")
+        why = (
+            f"eigenvalue of the VP as the paper built it (no bin quantisation); answered the paper's way: "
+            f"{wf[1]['f1_hz']:.4f} Hz ({wf[1]['assumption']}, {wf[1]['note']}); see the discrepancy budget"
+        )
+        return _compared(p, eig["f1_hz"], why, fft_tol, fft_basis)
+    fits = {(f["family"], f["quantity"]): f for f in conv.tables.get("fits", [])}
+    fit = fits.get((fam, "f1_hz")) or {}
+    unc = abs(fit["finest"] - fit["limit"]) if {"finest", "limit"} <= set(fit) else 0.0
+    extra = ""
+    if "solid" in conv.data.limits and fam != "solid":
+        from .convergence import trusted
+
+        extra = f"; solid: {trusted(conv, 'solid', 'f1_hz')[1]}"
+    why = (
+        f"{fe_name} eigenvalue (uncertainty: its finest mesh against the Richardson limit); see the discrepancy budget"
+    )
+    return _compared(p, ref_vals["f1_hz"], why + extra, fft_tol, fft_basis, unc)
+
+
 def published_rows(
     design, *, fric, conv, disc, stab, act, statics: dict, dyn: dict, statics_c: dict, dyn_c: dict, dyn_reason: str
 ) -> list[dict]:
@@ -106,194 +270,80 @@ def published_rows(
     convergence, discrepancy, stability, actuated) and the reproduction grids' records by case
     (``statics``/``dyn``: the paper contact; ``statics_c``/``dyn_c``: the coupled contact, tied
     holes; ``dyn_reason``: why the dynamic runs are missing, if they are)."""
-    from .speed import reference
-
     mu = fric.data.mu
     mu_suite = fric.data.mu_suite
     inputs, ixx_geo = design_inputs(design)
     table2 = {row["iteration"]: row for row in fric.tables["table2"]}
     fits = {r["fitted_to"]: r for r in fric.tables["mu_fit"]}
     wf = disc.tables["waterfall"]
-    lim = conv.data.limits
-    ref_name, ref_vals = reference(conv)
-    fe_name = ref_name if ref_name.startswith("solid") else "beam, rods sliding (converged)"
-    fe_f1 = ref_vals["f1_hz"]
     tension_ok = [r for r in stab.tables["tension_sweep"] if r["converged"]]
     rows = []
     for p in PUBLISHED:
         k = p.key
-        if p.kind == "input" and k in inputs:
-            ours = inputs[k]
+        if p.kind == "input" or k == "sec62-max-tension":
+            ours = inputs.get(k)
+            if ours is None:
+                rows.append(_row(p, None, "not available", "not held by the design"))
+                continue
+            ok = abs(ours - p.value) <= p.resolution
+            why = "design value" + ("" if ok else " differs from the paper beyond its printed precision")
             if k in ixx_geo:
-                rows.append(
-                    _row(
-                        p,
-                        ours,
-                        "input",
-                        f"held by the design as a named alternative; the geometry gives "
-                        f"{ixx_geo[k]:.3e} kg m^2 ({p.value / ixx_geo[k]:.0f}x smaller), the default",
-                    )
+                why = (
+                    f"held by the design as a named alternative; the geometry gives {ixx_geo[k]:.3e} kg m^2 "
+                    f"({p.value / ixx_geo[k]:.0f}x smaller), the default"
                 )
-            else:
-                ok = abs(ours - p.value) <= 1e-3 * abs(p.value)
-                rows.append(
-                    _row(
-                        p,
-                        ours,
-                        "input" if ok else "differs",
-                        "design value" + ("" if ok else " differs from the paper"),
-                    )
-                )
-        elif k == "sec62-max-tension":
-            tmax = max((r["tension_n"] for r in tension_ok), default=math.nan)
-            rows.append(
-                _row(
-                    p,
-                    30.0,
-                    "input",
-                    f"tension range of the cases; the static solve converges up to {tmax:g} N in the stability sweep",
-                )
-            )
+            elif k == "sec62-max-tension":
+                tmax = max((r["tension_n"] for r in tension_ok), default=math.nan)
+                why = f"largest tension of the paper's cases; the static solve converges up to {tmax:g} N (stability)"
+            rows.append(_row(p, ours, "input" if ok else "differs", why, tol=p.resolution, unc=0.0, basis=PRECISION))
         elif k.startswith("table2-"):
             col, it = k.split("-")[1], p.index
             other = "T22" if col == "T11" else "T11"
-            ours = table2[it][f"fitted_{col}_pct"]
-            pred = table2[it][f"predicted_{col}_pct"]
-            ratio = ours / p.value if ours and p.value else math.nan
-            ok = np.isfinite(ratio) and 0.5 <= ratio <= 2.0
-            rows.append(
-                _row(
-                    p,
-                    ours,
-                    "reproduced" if ok else "differs",
-                    f"mu = {mu[col]:.3g} fitted to this column (x{ratio:.2g}); with mu fitted to {other} "
-                    f"({mu[other]:.3g}) the prediction is {pred:.3g} %",
-                )
+            pred, fitted = table2[it][f"predicted_{col}_pct"], table2[it][f"fitted_{col}_pct"]
+            why = (
+                f"mu (lost from Table 1) fitted to the other column, {other} (mu = {mu[other]:.3g}): a prediction "
+                f"(x{pred / p.value:.2g}); with mu fitted to this column itself ({mu[col]:.3g}, a fit, not a "
+                f"reproduction) {fitted:.3g} % (x{fitted / p.value:.2g}); no single mu fits both columns"
             )
+            rows.append(_compared(p, pred, why, p.resolution, PRECISION + ": three digits"))
         elif k == "sec62-iterations":
-            n = fits["T11"]["iterations_below_1pct_T11"]
+            n = max(int(fits[c][f"iterations_below_1pct_{col}"]) for c in fits for col in ("T11", "T22"))
+            at = ", ".join(f"{c}: {fits[c]['mu']:.3g}" for c in fits)
             rows.append(
                 _row(
                     p,
                     n,
-                    "reproduced" if n <= 6 else "differs",
-                    f"first iteration below 1 % for T_1-1 at the fitted mu {mu['T11']:.3g}; six iterations "
-                    "are enough here too",
+                    "reproduced" if n <= p.value else "differs",
+                    f"the most iterations to reach < 1 % for either case at either fitted mu "
+                    f"({at}): six are " + ("enough here too" if n <= p.value else "NOT enough here"),
+                    basis="the claim is an upper bound: six iterations reach < 1 %",
                 )
             )
         elif k == "sec61-beta0":
-            allok = all(r["converged"] and r["tip_change_mm"] < 1e-6 for r in stab.tables["straight_starts"])
-            rows.append(
-                _row(
-                    p,
-                    0.0,
-                    "reproduced" if allok else "differs",
-                    "not needed: the kinematics are exact at k = 0; starts at 0, 1e-12, 1e-6 and -0.001 1/m "
-                    + ("all reach the same equilibrium" if allok else "do NOT all agree (stability study)"),
+            starts = stab.tables["straight_starts"]
+            good = [abs(r["beta0_per_m"]) for r in starts if r["converged"] and r["tip_change_mm"] < 1e-6]
+            allok = len(good) == len(starts)
+            why = (
+                "the paper starts at -0.001 1/m to avoid k = 0; this suite's kinematics are exact at k = 0, so ours "
+                "is the smallest start that reaches the common equilibrium; starts at 0, 1e-12, 1e-6 and -0.001 1/m "
+                + (
+                    "all reach it (tip within 1e-6 mm): the paper's offset is not needed"
+                    if allok
+                    else "do NOT all agree"
                 )
+            )
+            ours = min(good) if good else None
+            rows.append(
+                _row(p, None, "not available", why)
+                if ours is None
+                else _compared(p, ours, why, p.resolution, PRECISION)
             )
         elif p.kind == "oscillation":
-            z = statics["zero-actuation"]
-            tip_x = float(np.asarray(z["disk_positions_m"])[-1, 0])
-            if "zero-actuation" in dyn and "tip_x_p2p_m" in dyn["zero-actuation"]:
-                r = dyn["zero-actuation"]
-                ours = r["tip_x_p2p_m"] if k == "fig8-tip-p2p" else r["tip_x_mean_m"]
-                src = "VP dynamics, 2.56 s from straight, frictionless"
-            else:
-                ours = 2 * abs(tip_x) if k == "fig8-tip-p2p" else tip_x
-                src = (
-                    "linear estimate from the static sag (released from straight, undamped: peak to peak = "
-                    f"2 x sag, centre = static tip); VP dynamics: {dyn_reason}"
-                )
-            rel = abs(ours - p.value) / abs(p.value) * 100
-            zc = dyn_c.get("zero-actuation") or {}
-            if "tip_x_p2p_m" in zc:  # the coupled contact (tied holes): the rods elastic, no tension
-                oc = zc["tip_x_p2p_m"] if k == "fig8-tip-p2p" else zc["tip_x_mean_m"]
-                src += f"; the coupled contact (tied holes): {oc * 1e3:.3f} mm"
-            rows.append(
-                _row(p, ours, "reproduced" if rel <= 5 else "differs", f"{src}; {rel:.1f} % off", scale=1e3, unit="mm")
-            )
+            rows.append(_oscillation_row(p, statics, dyn, dyn_c, dyn_reason))
         elif p.kind == "dynamic-vs-static":
-            case = p.case
-            st = np.asarray(statics[case]["disk_positions_m"])
-            if k == "table3-mm":
-                mm = percent_to_mm(TABLE3[-1], float(np.linalg.norm(st[-1])))
-                rows.append(
-                    _row(
-                        p,
-                        mm / 1e3,
-                        "reproduced" if abs(mm - 5.3) < 0.15 else "differs",
-                        f"2.2165 % of our disk 8's distance from the base ({np.linalg.norm(st[-1]) * 1e3:.1f} mm)"
-                        " in the paper's measure",
-                        scale=1e3,
-                        unit="mm",
-                    )
-                )
-                continue
-            if case in dyn and "steady_m" in dyn[case]:
-                err = paper_percent(np.asarray(dyn[case]["steady_m"]), st)
-                ours = float(err[p.index - 1]) if p.key.startswith("table3") else float(np.max(err))
-                why = (
-                    "mean of the last half of a 2.56 s VP dynamic run vs the static equilibrium "
-                    "(the dynamic model's friction vanishes at rest, so it settles where friction "
-                    "does not hold it)"
-                )
-                dc, sc = dyn_c.get(case) or {}, statics_c.get(case) or {}
-                if "steady_m" in dc and sc.get("disk_positions_m") is not None:
-                    errc = paper_percent(np.asarray(dc["steady_m"]), np.asarray(sc["disk_positions_m"]))
-                    oc = float(errc[p.index - 1]) if p.key.startswith("table3") else float(np.max(errc))
-                    why += f"; the coupled contact (tied holes, same friction and run): {oc:.4f} %"
-                rows.append(
-                    _row(p, ours, "reproduced" if abs(ours - p.value) <= max(0.5 * p.value, 0.05) else "differs", why)
-                )
-            else:
-                rows.append(_row(p, None, "not available", f"needs VP dynamics: {dyn_reason}"))
-        elif k == "sec65-vp-vs-fea":
-            vp = np.asarray(statics["zero-actuation"]["disk_positions_m"])
-            fe_pts = [
-                r
-                for r in conv.data.raw
-                if r.get("family") == ("solid" if fe_name.startswith("solid") else "beam-sliding")
-            ]
-            fe = np.asarray(sorted(fe_pts, key=lambda r: r["h_m"])[0]["disk_positions_m"])
-            err = paper_percent(vp, fe)
-            defl = np.linalg.norm(fe[-1, :2])
-            rows.append(
-                _row(
-                    p,
-                    float(np.max(err)),
-                    "reproduced" if abs(np.max(err) - p.value) <= 0.15 else "differs",
-                    f"VP as built vs {fe_name}: max {np.max(err):.3f} % = "
-                    f"{np.max(np.linalg.norm(vp - fe, axis=1)) * 1e3:.3f} mm = "
-                    f"{np.linalg.norm(vp[-1] - fe[-1]) / defl * 100:.1f} % of the tip deflection",
-                )
-            )
-        elif k == "sec65-f1-vp":
-            ours = wf[1]["f1_hz"]
-            rows.append(
-                _row(
-                    p,
-                    ours,
-                    "reproduced" if abs(ours - p.value) <= 0.2 else "differs",
-                    f"{wf[1]['assumption']} ({wf[1]['note']}); eigenvalue {wf[2]['f1_hz']:.3f} Hz; "
-                    "see the discrepancy budget",
-                )
-            )
-        elif k == "sec65-f1-fea":
-            extra = ""
-            if "solid" in lim and not fe_name.startswith("solid"):
-                from .convergence import trusted
-
-                extra = f"; solid: {trusted(conv, 'solid', 'f1_hz')[1]}"
-            rows.append(
-                _row(
-                    p,
-                    fe_f1,
-                    "reproduced" if abs(fe_f1 - p.value) <= 0.2 else "differs",
-                    f"{fe_name} eigenvalue; the published value is an FFT answer (+-0.2 Hz); see the "
-                    "discrepancy budget" + extra,
-                )
-            )
+            rows.append(_dynamic_row(p, statics, dyn, statics_c, dyn_c, dyn_reason, mu_suite))
+        elif k in ("sec65-vp-vs-fea", "sec65-f1-vp", "sec65-f1-fea"):
+            rows.append(_fe_rows(p, statics, conv, wf))
         elif k == "sec65-fea-elements":
             el = [r for r in wf if "COMSOL-like" in r["assumption"]]
             rows.append(
@@ -308,20 +358,15 @@ def published_rows(
         elif k in ("sec44-coords", "sec65-states"):
             n1 = [r for r in conv.data.raw if r.get("family") == "vp" and r["level"] == 1][0]["dofs_modes"]
             ours = n1 if k == "sec44-coords" else 2 * n1
-            rows.append(
-                _row(
-                    p,
-                    ours,
-                    "reproduced" if ours == p.value else "differs",
-                    "2 curvatures per subsegment x 8 subsegments"
-                    + ("" if k == "sec44-coords" else ", doubled for the rates"),
-                )
+            why = "2 curvatures per subsegment x 8 subsegments" + (
+                "" if k == "sec44-coords" else ", doubled for the rates"
             )
+            rows.append(_compared(p, ours, why, 0.0, "a count: exact"))
         elif p.kind == "experiment":
             extra = ""
-            if p.case in statics:
-                tip = np.asarray(statics[p.case]["disk_positions_m"])[-1] * 1e3
-                extra = f"; our VP static tip for the case: x = {tip[0]:.1f} mm, z = {tip[2]:.1f} mm"
+            st, _ = _converged_positions(statics.get(p.case))
+            if st is not None:
+                extra = f"; our VP static tip for the case: x = {st[-1, 0] * 1e3:.1f} mm, z = {st[-1, 2] * 1e3:.1f} mm"
             ours, why = vp_vs_exact_pct(act, p.case, p.index, mu_suite)
             rows.append(
                 _row(p, ours, "not reproducible", "measured shapes were only in the lost figures; " + why + extra)

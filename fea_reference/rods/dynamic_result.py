@@ -200,6 +200,8 @@ class RodsDynamicResult:
             "newton_iterations": int(self.newton_iterations),
             "dofs": int(self.dofs),
             "planar": bool(self.planar),
+            "energy_balance_relative": self.energy_balance_relative,
+            "energy_balance_reference": "the energy that flowed through the run: " + BALANCE_RULE,
             "energy_j": {
                 "initial": e0,
                 "final": e1,

@@ -26,12 +26,55 @@ import numpy as np
 if TYPE_CHECKING:
     from .system import VPDynamics
 
-__all__ = ["RunSettings", "Span", "solve_ivp_run", "newmark_run", "newmark_report"]
+__all__ = [
+    "RANGES",
+    "START_RULES",
+    "in_range",
+    "RunSettings",
+    "Span",
+    "solve_ivp_run",
+    "newmark_run",
+    "newmark_report",
+]
+
+
+#: The sane ranges of the integrator settings (closed intervals unless said): what
+#: :class:`RunSettings` accepts, refused with :class:`~vp_model.results.InputError` otherwise.
+RANGES = {
+    "rtol": (1e-12, 0.1),
+    # (0, 0.05]: above it fewer than ~8 steps per period of mode 1, where the small-step period
+    # error h = sqrt(12 tol) / omega_1 no longer holds (vpfea dynamic --period-tol: the same range)
+    "period_tol": (0.0, 0.05),
+    "atol": (0.0, 1e-2),  # (0, 0.01] (1/m, 1/(m s)): the prototype's curvatures are 0.1-10 1/m
+    "newton_tol": (1e-14, 1e-4),
+    "rho_inf": (0.0, 1.0),
+    "energy_tol": (0.0, 0.1),  # (0, 0.1]
+    "step_factor": (0.0, 1.0),  # (0, 1]
+}
+
+
+def in_range(name: str, value, unit: str = "", open_low: bool = False) -> float:
+    from ..results import InputError
+
+    lo, hi = RANGES[name]
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    v = float(value) if ok else float("nan")
+    if not (ok and np.isfinite(v) and (v > lo if open_low else v >= lo) and v <= hi):
+        raise InputError(
+            f"{name} must be a number in {'(' if open_low else '['}{lo:g}, {hi:g}]{unit}, got {value!r}", field=name
+        )
+    return v
+
+
+#: Initial states: released from straight, or from the zero-actuation equilibrium (Sec. 6.1).
+START_RULES = ("straight", "equilibrium")
 
 
 @dataclass(frozen=True)
 class RunSettings:
-    """The integrator settings of one :func:`simulate` call (see its parameters)."""
+    """The integrator settings of one :func:`simulate` call (see its parameters), checked at
+    construction (before any work): :data:`RANGES`, positive steps, booleans that are booleans;
+    a setting out of range is an :class:`~vp_model.results.InputError` naming it."""
 
     rtol: float
     atol: float | np.ndarray
@@ -41,6 +84,38 @@ class RunSettings:
     rho_inf: float
     period_tol: float
     newton_tol: float
+    #: Newmark: the step of the period rule times this factor (the energy control's refinement)
+    step_factor: float = 1.0
+    #: Newmark: None, or the output spacing (s) the step is aligned to (a whole fraction of it)
+    step_align: float | None = None
+
+    def __post_init__(self) -> None:
+        from ..results import InputError
+
+        in_range("rtol", self.rtol)
+        in_range("rho_inf", self.rho_inf)
+        in_range("period_tol", self.period_tol, " (relative period error of mode 1)", open_low=True)
+        in_range("newton_tol", self.newton_tol, " (relative to the largest |q-ddot|)")
+        in_range("step_factor", self.step_factor, open_low=True)
+        try:
+            a = np.asarray(self.atol, dtype=float)
+        except (TypeError, ValueError):
+            a = np.array(np.nan)
+        lo, hi = RANGES["atol"]
+        if isinstance(self.atol, (bool, np.bool_)) or a.size == 0 or not np.all(np.isfinite(a) & (a > lo) & (a <= hi)):
+            raise InputError(f"atol must be in ({lo:g}, {hi:g}] (1/m, 1/(m s)), got {self.atol!r}", field="atol")
+        ms = self.max_step
+        if isinstance(ms, (bool, np.bool_)) or not isinstance(ms, (int, float, np.integer, np.floating)) or not ms > 0:
+            raise InputError(f"max_step must be > 0 (s; inf: no cap), got {ms!r}", field="max_step")
+        fs = self.first_step
+        if fs is not None and (
+            isinstance(fs, (bool, np.bool_))
+            or not isinstance(fs, (int, float, np.integer, np.floating))
+            or not (np.isfinite(fs) and fs > 0)
+        ):
+            raise InputError(f"first_step must be None or a finite step > 0 (s), got {fs!r}", field="first_step")
+        if not isinstance(self.jac, (bool, np.bool_)):
+            raise InputError(f"jac must be True or False, got {self.jac!r}", field="jac")
 
 
 @dataclass
@@ -61,6 +136,10 @@ class Span:
     t_reached: float
     #: Solver objects that report details (``details["integrator"]``).
     solvers: list = field(default_factory=list)
+    #: The fixed-step solvers' own step times (s) and states (their energy balance is the scheme's,
+    #: not the dense output's); None for the error-controlled solve_ivp methods.
+    t_steps: np.ndarray | None = None
+    Y_steps: np.ndarray | None = None
 
 
 def solve_ivp_run(method: str, implicit: bool):
@@ -109,6 +188,8 @@ def newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         rho_inf=s.rho_inf,
         period_tol=s.period_tol,
         newton_tol=s.newton_tol,
+        step_factor=s.step_factor,
+        step_align=s.step_align,
     )
     if s.first_step is not None:
         kw["first_step"] = s.first_step
@@ -139,6 +220,8 @@ def newmark_run(system: VPDynamics, span, X, t_eval, s: RunSettings) -> Span:
         "fixed-step generalised-alpha: reached the end of the span",
         float(span[1]),
         [sv],
+        ts,
+        ys,
     )
 
 

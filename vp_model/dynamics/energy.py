@@ -1,18 +1,69 @@
 """Energy bookkeeping of :func:`vp_model.dynamics.simulation.simulate` (Secs. 4.5, 5).
 
-Kinetic + elastic + gravitational energy at the output samples; the dissipated friction work
-int sum_c f_fr,c d-dot_c dt (Eqs. (45)-(46)) and the work of the rod tensions
-int sum_j T_j d-dot_base,j dt, integrated by the trapezoid rule on the output samples (so their
-accuracy follows the output rate, ``dt_out``).  SI units: J, W, s.
+At every point of an evaluation grid (the output samples, and for the Newmark steps the
+scheme's own step points): the kinetic energy, the elastic and gravitational energy of the
+model that was integrated, and the cumulative works of the rod tensions and of friction.  The
+balance E(t) - E(0) - W_tension(t) + W_friction(t) is zero for an exact solution of a model
+whose forces derive from a potential.  SI units: J, W, s, N, m.
+
+Which elastic energy and which sliding (the bookkeeping of each contact model):
+
+* the paper's contact (:class:`~vp_model.dynamics.system.VPDynamics`): the lumped elastic
+  energy of Eqs. (23)-(29) (:func:`vp_model.loads.elastic_energy`) and the base sliding
+  d_base,j = sum_m L_m (q_m . r_j) of Eq. (46), linear in q;
+* the coupled contact (:class:`~vp_model.coupled.dynamics.CoupledDynamics`): the core's own
+  bending energy sum_m L_m E_c J_c |q_m|^2 / 2 plus every rod's own, sum E_r J_r k^2 h / 2 over
+  its arcs, and the rods' own base sliding sum_k (L_k - l_k) from their span lengths, all from
+  the massless rods solved at the point (:class:`~vp_model.coupled.condensed_rods.CondensedRods`);
+  the condensed rod force on the core is minus the gradient of that energy plus T d_base (the
+  rods' equilibrium is a stationary point of it), so the balance closes to the integrator's
+  error.  (The lumped energy and the concentric sliding of the paper's formulas are not this
+  model's: they missed ~10 % of the tension work on rod 1-1 10 N.)
+
+The tension work is the Stieltjes trapezoid W_{k+1} = W_k + (T_k + T_{k+1})/2 . (d_{k+1} - d_k)
+with T_k, T_{k+1} the tensions on the interval (left and right limits at a jump): exact for the
+constant tensions of a step whatever d does between the points; at a tension jump the grid
+carries the state twice, before and after (:func:`grid_tensions`).  The trapezoidal Newmark
+rule integrates d exactly as the trapezoid of its rate at its step points, so the work at the
+step points is the scheme's own.  The friction work is the trapezoid of the dissipated power
+int sum_c f_fr,c d-dot_c dt (Eqs. (45)-(46)) on the grid (second order in its spacing).
+
+:func:`balance_relative` is the balance relative to the largest tension work (or, unactuated,
+to the largest kinetic energy): the number every :class:`~vp_model.dynamics.result.DynamicResult`
+reports.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..kinematics import frame_positions_planar
 from ..loads import elastic_energy, gravity_energy
 
-__all__ = ["cumtrapz", "energies"]
+#: ``details["energy_quadrature"]`` of a run: how the works are integrated.
+ENERGY_QUADRATURE = (
+    "tension work: Stieltjes trapezoid (T_k + T_k+1)/2 . (d_k+1 - d_k) on the output samples and both "
+    "sides of every tension jump (exact for constant tensions); friction work: trapezoid of its power"
+)
+#: ``details["elastic_energy"]``: whose elastic energy ``elastic_j`` is, per contact model.
+ELASTIC_ENERGY = {
+    "paper": "the lumped rods and core of Eqs. (23)-(29); tension work on the base sliding of Eq. (46)",
+    "coupled": "the core's own bending energy plus every rod's own (the rods solved at each sample); "
+    "tension work on the rods' own base sliding sum (L_k - l_k)",
+}
+
+__all__ = [
+    "cumtrapz",
+    "energies",
+    "grid_tensions",
+    "balance_relative",
+    "is_coupled",
+    "output_grid",
+    "step_grid",
+    "ENERGY_QUADRATURE",
+    "ELASTIC_ENERGY",
+    "energy_control_skip",
+]
 
 
 def cumtrapz(t, y):
@@ -23,40 +74,158 @@ def cumtrapz(t, y):
     return out
 
 
-def energies(system, model, t_out, x, xd, q, p, g, tfun, tmax, friction):
-    """Kinetic, elastic, gravitational energy (J) and the friction and tension works (J) at ``t_out``.
+def grid_tensions(tfun, t, left) -> np.ndarray:
+    """Tensions (N, R) N at the grid points ``t``: T(t) (right-continuous, as the tension inputs),
+    or the left limit T(t-) where ``left`` is true (the copy of a state just before a jump)."""
+    t = np.asarray(t, dtype=float)
+    left = np.broadcast_to(np.asarray(left, dtype=bool), t.shape)
+    return np.array([tfun(float(np.nextafter(tk, -np.inf)) if lk else float(tk)) for tk, lk in zip(t, left)])
+
+
+def is_coupled(system) -> bool:
+    """Does ``system`` carry the coupled contact's condensed rods?"""
+    return getattr(system, "rods", None) is not None and hasattr(system, "rod_tension")
+
+
+def _coupled_terms(system, x, xd, T):
+    """The coupled rods at every point: (elastic energy (N,) J of the core and the rods,
+    base sliding (N, B) m and tensions (N, B) N of the rods' backbones, dissipated friction power
+    (N,) W, as :meth:`~vp_model.coupled.dynamics.CoupledDynamics.friction_power`, from the same
+    solve)."""
+    rods = system.rods
+    s = rods.sysm
+    fric = getattr(system, "hole_friction", None) is not None
+    N = x.shape[0]
+    U = np.empty(N)
+    d = np.empty((N, s.R))
+    Tb = np.empty((N, s.R))
+    P = np.zeros(N)
+    L = s.spacings[: s.e_max]
+    present = s.len_idx >= 0
+    for k in range(N):
+        rods._cache.clear()  # a memo hit would leave rods.x at another state
+        rods(x[k], T[k], xd[k] if fric else None)
+        q, beta, gamma, ell, _, _ = s.unpack(rods.x[None, :])
+        h = ell[0][:, s.arc_span] / s.m  # (B, A): arcs beyond a rod's end have zero curvature
+        U[k] = 0.5 * float(np.sum(s.rod_ei[:, None] * (beta[0] ** 2 + gamma[0] ** 2) * h))
+        U[k] += 0.5 * float(np.sum(s.core_stiff[:, None] * q[0] ** 2))
+        d[k] = np.sum(np.where(present, L[None, :] - ell[0], 0.0), -1)
+        Tb[k] = s.backbone_tensions(T[k])
+        if fric and np.any(T[k]):
+            phi, _ = rods.friction_forces(xd[k])
+            P[k] = float(np.sum(phi * (rods._Dmat @ xd[k])))
+    return U, d, Tb, P
+
+
+def _friction_power(system, x, xd, T) -> np.ndarray:
+    """Dissipated friction power (N,) W, batched over points that share their tensions."""
+    keep_t, keep_r = system.tension, getattr(system, "rod_tension", None)
+    P = np.zeros(x.shape[0])
+    groups: dict = {}
+    for k in range(x.shape[0]):
+        groups.setdefault(T[k].tobytes(), []).append(k)
+    for idx in groups.values():
+        idx = np.array(idx)
+        Tv = T[idx[0]]
+        if not np.any(Tv):
+            continue
+        system.tension = lambda t, Tv=Tv: Tv
+        if keep_r is not None:  # the coupled contact's rods carry the tensions
+            system.rod_tension = system.tension
+        try:
+            P[idx] = system.friction_power(0.0, x[idx], xd[idx])
+        finally:
+            system.tension = keep_t
+            if keep_r is not None:
+                system.rod_tension = keep_r
+    return P
+
+
+def energies(system, model, t, x, xd, T, g, friction, planar: bool):
+    """Kinetic, elastic, gravitational energy (J) and the friction and tension works (J) on a grid.
 
     ``system`` the dynamic system (:class:`~vp_model.dynamics.system.VPDynamics` or the coupled
-    one), ``x``, ``xd`` its free states and rates per sample, ``q`` (N, S, 2) and ``p`` (N, S, 3)
-    the coordinates and frame positions, ``g`` (3,) m/s^2, ``tfun`` T(t) (N) in Eq. (51) order,
-    ``tmax`` the largest |T| per rod, ``friction`` the contact/friction rule.
+    one), ``t`` (N,) s the grid (non-decreasing; a tension jump appears as two points at the same
+    time), ``x``, ``xd`` (N, n) its free states and rates, ``T`` (N, R) N the tensions the system
+    sees at each point (Eq. (51) order; :func:`grid_tensions`), ``g`` (3,) m/s^2, ``friction`` the
+    contact/friction rule, ``planar`` whether the frames are planar.
     """
     fr = model.frames
-    N = t_out.size
+    q = system.full_q(x)
+    p = frame_positions_planar(q, fr.lengths_m) if planar else model.kinematics(q).p
     kinetic = system.kinetic_energy(x, xd)
-    elastic = elastic_energy(fr, q)
     grav = gravity_energy(fr, p, g)
-    Pf = np.zeros(N)
-    Tk = np.array([tfun(tk) for tk in t_out])
-    Pt = np.sum(system.base_sliding_rates(xd) * Tk, -1)
-    # friction power: batched over samples sharing the same tensions (one call for steps)
-    if friction.mu > 0 and np.any(tmax):
-        groups: dict = {}
-        for k in range(N):
-            groups.setdefault(Tk[k].tobytes(), []).append(k)
-        for idx in groups.values():
-            idx = np.array(idx)
-            Tv = Tk[idx[0]]
-            if not np.any(Tv):
-                continue
-            keep_t, keep_r = system.tension, getattr(system, "rod_tension", None)
-            system.tension = lambda t, Tv=Tv: Tv
-            if keep_r is not None:  # the coupled contact's rods carry the tensions
-                system.rod_tension = system.tension
-            try:
-                Pf[idx] = system.friction_power(0.0, x[idx], xd[idx])
-            finally:
-                system.tension = keep_t
-                if keep_r is not None:
-                    system.rod_tension = keep_r
-    return kinetic, elastic, grav, cumtrapz(t_out, Pf), cumtrapz(t_out, Pt)
+    Pf = np.zeros(t.size)
+    if is_coupled(system):
+        elastic, d, Tb, Pf = _coupled_terms(system, x, xd, T)
+    else:
+        elastic, d, Tb = elastic_energy(fr, q), system.base_sliding_rates(x), T  # d_base: linear in q
+        if friction.mu > 0 and np.any(T):
+            Pf = _friction_power(system, x, xd, T)
+    Wt = np.zeros(t.size)
+    if t.size > 1:
+        Wt[1:] = np.cumsum(np.sum(0.5 * (Tb[1:] + Tb[:-1]) * np.diff(d, axis=0), -1))
+    return kinetic, elastic, grav, cumtrapz(np.asarray(t, dtype=float), Pf), Wt
+
+
+def balance_relative(kinetic, elastic, grav, Wf, Wt) -> tuple[float, str, float]:
+    """(max |E - E0 - W_t + W_f| / reference, reference name, reference (J)): the reference is the
+    largest |tension work|, or without tension work the largest kinetic energy; NaN when both are
+    zero (nothing moved) or an energy is not finite."""
+    E = kinetic + elastic + grav
+    b = E - E[0] - Wt + Wf
+    wt = float(np.max(np.abs(Wt))) if Wt.size else 0.0
+    ref, name = (wt, "tension work") if wt > 0 else (float(np.max(kinetic)) if kinetic.size else 0.0, "kinetic energy")
+    err = float(np.max(np.abs(b))) if b.size else 0.0
+    if not (np.isfinite(err) and np.isfinite(ref)) or ref <= 0:
+        return float("nan"), name, ref
+    return err / ref, name, ref
+
+
+def output_grid(t_out, Y, break_states, tfun):
+    """The output samples with every tension breakpoint inserted twice (the state just before the
+    jump with the tension before it, and just after): (t (M,), X (M, 2 n), T (M, R), rows (N,) the
+    positions of the output samples in the grid).  ``break_states``: [(t_b, X_b)] of the
+    breakpoints reached."""
+    pts = [(float(tk), 0, k) for k, tk in enumerate(t_out)]
+    pts += [(float(tb), r, -1 - i) for i, (tb, _) in enumerate(break_states) for r in (-1, 1)]
+    pts.sort(key=lambda p: (p[0], p[1]))
+    t = np.array([p[0] for p in pts])
+    X = np.array([Y[k] if k >= 0 else break_states[-1 - k][1] for _, _, k in pts]).reshape(len(pts), -1)
+    T = grid_tensions(tfun, t, [r < 0 for _, r, _ in pts])
+    rows = np.array([i for i, p in enumerate(pts) if p[2] >= 0], dtype=int)
+    return t, X, T, rows
+
+
+def step_grid(steps, tfun):
+    """The fixed-step solvers' step points of every span [(t_steps, Y_steps)] in order: (t, X, T),
+    the last point of a span with the tension just before its end (the span's own)."""
+    t = np.concatenate([ts for ts, _ in steps])
+    X = np.concatenate([ys for _, ys in steps])
+    left = np.concatenate([np.arange(ts.size) == ts.size - 1 for ts, _ in steps])
+    return t, X, grid_tensions(tfun, t, left)
+
+
+def energy_control_skip(method, energy, first_step, energy_tol, contact, tmax, mu: float = 0.0) -> str | None:
+    """None if :func:`~vp_model.dynamics.simulation.simulate` refines the Newmark step until the
+    energy balance closes (``energy_tol``), else why not (``details["energy_control"]["reason"]``)."""
+    if method != "newmark":
+        return f"{method} controls its error by rtol/atol, not by the energy balance"
+    if not energy:
+        return "energy=False: no energies computed"
+    if energy_tol is None:
+        return "energy_tol=None"
+    if first_step is not None:
+        return "first_step given: the step is the caller's"
+    if contact == "paper" and np.any(tmax):
+        return (
+            "the paper's contact under tension is not derived from a potential (its linearised "
+            "stiffness is asymmetric): its balance does not close as the step shrinks"
+        )
+    if mu > 0:
+        return (
+            "friction (mu > 0): its work is a quadrature of a non-smooth power (the saturation band of "
+            "Eq. (45)) on the samples, and refining costs up to 8x without closing it (rod 1-1 10 N, tied "
+            "holes, mu 0.22: 13 % at the rule's step, 0.6 % at 1/16 of it)"
+        )
+    return None

@@ -41,7 +41,9 @@ h = sqrt(12 period_tol) / omega_1, omega_1^2 the smallest positive eigenvalue of
 initial state; the span is then cut into equal steps.  Modes with omega h >~ 1 are not
 resolved but aliased to lower frequencies with their amplitude (and energy) kept: the
 trade-off against an error-controlled method, which must resolve them all (the VP model of
-the prototype has modes up to ~900 Hz).  ``first_step`` overrides h; ``max_step`` caps it.
+the prototype has modes up to ~900 Hz).  ``first_step`` overrides h; ``max_step`` caps it;
+``step_factor`` / ``step_align`` scale it and align it to the output spacing (the energy control
+of :func:`~vp_model.dynamics.simulation.simulate`: a tension step needs ~1/6 of the rule's h).
 :attr:`GeneralizedAlpha.info` reports h, omega_1, the period error of every linearised mode
 and its aliased frequency.
 
@@ -108,7 +110,11 @@ class GeneralizedAlpha(OdeSolver):
     grid step, afterwards), ``refresh_iterations`` (the Jacobian is refreshed after a step that
     needed more Newton iterations than this; a system whose Jacobian costs several right-hand
     sides, such as the coupled contact's, sets it higher), ``monitor`` (a list the solver
-    appends itself to, for its :attr:`info` and counters after solve_ivp returns).  ``rtol``/``atol`` do not set
+    appends itself to, for its :attr:`info` and counters after solve_ivp returns), ``step_factor``
+    (the rule's step times this, in (0, 1]: :func:`~vp_model.dynamics.simulation.simulate`'s
+    energy control; not applied to a given ``first_step``), ``step_align`` (None, or the output
+    spacing (s): the step is then the largest step_align / m, m integer, not above the rule's, so
+    that output samples a whole number of spacings from the span's start are step points).  ``rtol``/``atol`` do not set
     the step (it is fixed); they are accepted for solve_ivp compatibility.
     """
 
@@ -131,6 +137,8 @@ class GeneralizedAlpha(OdeSolver):
         max_halvings: int = 10,
         monitor: list | None = None,
         refresh_iterations: int = 4,
+        step_factor: float = 1.0,
+        step_align: float | None = None,
         **extraneous,
     ):
         if extraneous:
@@ -145,6 +153,8 @@ class GeneralizedAlpha(OdeSolver):
             raise ValueError("GeneralizedAlpha needs y = [q; q-dot] with an even number of states")
         if not (period_tol > 0):
             raise ValueError(f"period_tol must be > 0, got {period_tol!r}")
+        if not (0 < step_factor <= 1):
+            raise ValueError(f"step_factor must be in (0, 1], got {step_factor!r}")
         if not (newton_tol > 0):
             raise ValueError(f"newton_tol must be > 0, got {newton_tol!r}")
         if not (isinstance(max_newton, (int, np.integer)) and max_newton >= 2):
@@ -188,6 +198,16 @@ class GeneralizedAlpha(OdeSolver):
                 "GeneralizedAlpha: no oscillatory mode at the initial state to size the step; "
                 "give first_step or max_step"
             )
+        h_rule = h
+        if first_step is None and step_factor != 1:  # the energy control's refinement (simulate)
+            h *= float(step_factor)
+            rule += f", x {step_factor:.4g} (refined until the energy balance closes)"
+        if first_step is None and step_align is not None:  # every output sample a step point
+            if not (step_align > 0):
+                raise ValueError(f"step_align must be > 0 (s), got {step_align!r}")
+            m = max(1, int(np.ceil(step_align / h * (1 - 1e-12))))
+            h = float(step_align) / m
+            rule += f", aligned to the output spacing {step_align:g} s / {m}"
         h = min(h, float(max_step))
         if span > 0:
             nsteps = max(1, int(np.ceil(span / h * (1 - 1e-12))))
@@ -209,6 +229,8 @@ class GeneralizedAlpha(OdeSolver):
             "beta": self.beta,
             "step_s": h,
             "step_rule": rule,
+            "step_factor": float(step_factor) if first_step is None else 1.0,
+            "rule_step_s": float(h_rule),
             "steps_planned": nsteps,
             "modes_hz": omegas / (2 * np.pi),
             "modes_aliased_hz": trapezoidal_frequency(omegas, h) / (2 * np.pi),

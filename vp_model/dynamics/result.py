@@ -16,7 +16,17 @@ import numpy as np
 from ..results import to_jsonable
 from .spectrum import FFTPeak, fft_peak
 
-__all__ = ["DynamicResult"]
+__all__ = ["DynamicResult", "energy_warnings", "step_warnings", "ENERGY_WARN", "PERIOD_ERROR_WARN"]
+
+#: A run whose energy balance misses more than this share of its reference gets a warning.
+ENERGY_WARN = 0.01
+#: A Newmark step that stretches mode 1's period by more than this (the largest ``period_tol``
+#: accepted) gets a warning: the response is not resolved (a given ``first_step``/``max_step``).
+PERIOD_ERROR_WARN = 0.05
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +90,27 @@ class DynamicResult:
     def energy_balance_j(self) -> np.ndarray:
         """E(t) - E(0) - W_tension(t) + W_friction(t) (J): zero for an exact, consistent model."""
         return self.energy_j - self.energy_j[0] - self.tension_work_j + self.friction_work_j
+
+    @property
+    def energy_balance_relative(self) -> float:
+        """max |energy_balance_j| relative to the largest |tension work| (unactuated: to the largest
+        kinetic energy); NaN without energies.  Closes to the integrator's error for the coupled
+        contact and any unactuated run; the paper's contact under tension is not derived from a
+        potential, so part of its imbalance is the model's (see :func:`energy_warnings`)."""
+        from .energy import balance_relative
+
+        return balance_relative(
+            self.kinetic_j, self.elastic_j, self.gravity_j, self.friction_work_j, self.tension_work_j
+        )[0]
+
+    @property
+    def energy_balance_reference(self) -> str:
+        """What :attr:`energy_balance_relative` is relative to: "tension work" or "kinetic energy"."""
+        from .energy import balance_relative
+
+        return balance_relative(
+            self.kinetic_j, self.elastic_j, self.gravity_j, self.friction_work_j, self.tension_work_j
+        )[1]
 
     @property
     def real_time_factor(self) -> float:
@@ -151,6 +182,8 @@ class DynamicResult:
                 "friction_work_final": float(self.friction_work_j[-1]),
                 "tension_work_final": float(self.tension_work_j[-1]),
             },
+            "energy_balance_relative": _finite_or_none(self.energy_balance_relative),
+            "energy_balance_reference": self.energy_balance_reference,
         }
         if self.t.size >= 8:
             pk = self.fft_peak(fft_disk)
@@ -230,3 +263,59 @@ class DynamicResult:
             self.save_csv(path)
             return "csv"
         raise ValueError(f"output file must end in .npz or .csv, got {path!r}")
+
+
+def energy_warnings(result: DynamicResult, contact: str, actuated: bool, skip: str | None) -> tuple:
+    """The warnings of a run about its energy balance: one sentence where it misses more than
+    :data:`ENERGY_WARN` (1 %) of its reference.  ``contact`` the contact model, ``actuated``
+    whether any rod carries tension, ``skip`` why the Newmark energy control did not run (None:
+    it ran)."""
+    rel = result.energy_balance_relative
+    if not (np.isfinite(rel) and rel > ENERGY_WARN):
+        return tuple(result.warnings)
+    ref = result.energy_balance_reference
+    runs = result.details.get("energy_control", {}).get("runs", [])
+    at_steps = runs[-1].get("balance_relative_steps") if runs else None
+    steps = f"; {100 * at_steps:.3g} % at the integrator's step points" if at_steps is not None else ""
+    msg = (
+        f"the energy balance E - E0 - W_tension + W_friction misses {100 * rel:.3g} % of the {ref} "
+        f"({float(np.max(np.abs(result.energy_balance_j))):.3g} J{steps})"
+    )
+    b = np.abs(result.energy_balance_j)
+    q = max(b.size // 4, 1)
+    grows = b.size >= 8 and float(np.max(b[-q:])) > 2 * float(np.max(b[:q]))
+    if grows:
+        msg += (
+            f" and grows over the record ({float(np.max(b[:q])):.3g} J in its first quarter, "
+            f"{float(np.max(b[-q:])):.3g} J in its last), so the step is too coarse for this model"
+        )
+    if contact == "paper" and actuated:
+        msg += (
+            "; the paper's contact (Eqs. (31)-(44)) is not derived from a potential (its linearised stiffness "
+            "is asymmetric), so its balance does not close as the step shrinks and part of this is the "
+            "model's, not the integrator's (a smaller first_step shows how much); the coupled contact "
+            "(contact='coupled') conserves energy"
+        )
+    elif skip is None:
+        info = result.details.get("integrator", {})
+        msg += f" even at the refined step {info.get('step_s', float('nan')):.3g} s"
+    elif result.method == "newmark":
+        msg += f": {skip}; a smaller step (first_step) or the energy control (energy_tol) closes it"
+    else:
+        msg += f": tighten rtol/atol ({result.method})"
+    return tuple(result.warnings) + (msg,)
+
+
+def step_warnings(result: DynamicResult) -> tuple:
+    """A warning where the fixed step leaves the lowest mode unresolved: its period error above
+    :data:`PERIOD_ERROR_WARN` (5 %), which a given ``first_step`` can do (the period rule
+    cannot: ``period_tol`` <= 0.05)."""
+    info = result.details.get("integrator") or {}
+    pe = np.asarray(info.get("period_error", ()), dtype=float)
+    if pe.size == 0 or not pe[0] > PERIOD_ERROR_WARN:
+        return ()
+    return (
+        f"the Newmark step {info.get('step_s', float('nan')):.3g} s ({info.get('step_rule', '')}) stretches the "
+        f"period of the lowest mode ({float(np.asarray(info['modes_hz'])[0]):.3g} Hz) by {100 * pe[0]:.3g} %: "
+        "the response is not resolved; a smaller first_step or the period rule (period_tol) resolves it",
+    )

@@ -22,7 +22,19 @@ Tension inputs (:class:`vp_model.loadcase.TensionInput`) may jump (a step): the 
 cut at their breakpoints.  The load is bound to the design once, at :func:`simulate`
 (:func:`vp_model.loadcase.bind`, :func:`~vp_model.loadcase.bind_tension`); the systems take the
 bound vectors.  Energy bookkeeping (kinetic, elastic, gravitational energy; friction and tension
-works): :mod:`vp_model.dynamics.energy`.
+works, each contact model's own): :mod:`vp_model.dynamics.energy`.
+
+Energy balance.  E - E0 - W_tension + W_friction, relative to the largest tension work, is
+``result.energy_balance_relative`` (and the summary's), with a warning where it exceeds 1 %.  A
+tension step excites modes that mode 1's period rule leaves coarse: rod 1-1 10 N with the
+coupled contact misses 1.3 % at the rule's ~2 ms step (at the step points; 6 % at output samples
+between the steps, which see the dense output's interpolant of the aliased modes).  So "newmark"
+repeats such a run with a smaller step, aligned to ``dt_out`` (``energy_tol``, default 1e-3:
+0.02 % at 1/3 ms; the cost is the pilot run plus ~6x its steps), and an unactuated run, which
+closes to ~1e-6 J at the rule's step, is not repeated.  The paper's contact (Eqs. (31)-(44))
+is **not conservative**: its contact forces are not derived from a potential (their linearised
+stiffness is asymmetric), so under tension its balance does not close as the step shrinks
+(2.6-5 % on rod 1-1 10 N): it is measured, reported and warned about, not refined.
 
 This module is :func:`simulate` itself: the start state (straight, the zero-actuation
 equilibrium or given), the output times and the spans between the tension breakpoints, the
@@ -40,6 +52,7 @@ from __future__ import annotations
 
 import inspect
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,11 +63,21 @@ from ..loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bi
 from ..model import cached_model, is_planar
 from ..options import VPOptions
 from ..statics.solve import solve_static
-from .drivers import RunSettings
+from .drivers import START_RULES
+from .drivers import RunSettings as RunSettings
 from .drivers import Span as Span
-from .energy import energies
-from .integrator_registry import IMPLICIT, INTEGRATORS, METHODS, Integrator, register_integrator
-from .result import DynamicResult
+from .energy import (
+    ELASTIC_ENERGY,
+    ENERGY_QUADRATURE,
+    balance_relative,
+    energies,
+    energy_control_skip,
+    is_coupled,
+    output_grid,
+    step_grid,
+)
+from .integrator_registry import IMPLICIT, INTEGRATORS, METHODS, Integrator, check_run_arguments, register_integrator
+from .result import DynamicResult, energy_warnings, step_warnings
 
 if TYPE_CHECKING:
     from .integrators import NewtonConvergenceError
@@ -96,8 +119,8 @@ __all__ = [
     "RUN_DEFAULTS",
 ]
 
-#: Initial states: released from straight, or from the zero-actuation equilibrium (Sec. 6.1).
-START_RULES = ("straight", "equilibrium")
+#: The energy control's smallest step: this times the period rule's (one repeat at most).
+MIN_STEP_FACTOR = 1 / 8
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,28 +156,44 @@ def _initial_state(design, load: BoundLoad, opts: VPOptions, planar: bool, S: in
 
 
 def _integrate(integrator: Integrator, system: VPDynamics, X0, t_out, breaks, t_end_s, settings):
-    """Run the integrator span by span between the tension breakpoints."""
+    """Run the integrator span by span between the tension breakpoints: (t_out, Y, counts, success,
+    message, solvers, the states at the breakpoints reached [(t_b, X_b)], the fixed-step solvers'
+    step points per span [(t_steps, Y_steps)] or None)."""
     edges = [0.0] + [b for b in sorted(set(breaks)) if 0 < b < t_end_s] + [float(t_end_s)]
     Y = np.empty((t_out.size, X0.size))
     counts = dict(nfev=0, njev=0, nlu=0, steps=0)
-    success, message, solvers = True, "", []
+    success, message, solvers, at_breaks, steps = True, "", [], [], []
     X = X0
     for a, b in zip(edges[:-1], edges[1:]):
         last = b == edges[-1]
         sel = (t_out >= a) & ((t_out <= b) if last else (t_out < b))
-        sp = integrator.run(system, (a, b), X, t_out[sel], settings)
+        # the span sees its own tensions up to b: T(b-), not the jump at b (right-continuous T(b))
+        attr = "rod_tension" if hasattr(system, "rod_tension") else "tension"
+        keep = getattr(system, attr)
+        b_in = float(np.nextafter(b, -np.inf))
+        setattr(system, attr, lambda t, f=keep, b=b, b_in=b_in: f(b_in) if t >= b else f(t))
+        try:
+            sp = integrator.run(system, (a, b), X, t_out[sel], settings)
+        finally:
+            setattr(system, attr, keep)
         Y[sel] = sp.Y
         for k in counts:
             counts[k] += getattr(sp, k)
         solvers += sp.solvers
         message = sp.message
+        if steps is not None and sp.t_steps is not None:
+            steps.append((np.asarray(sp.t_steps, dtype=float), np.asarray(sp.Y_steps, dtype=float)))
+        else:
+            steps = None
         if not sp.success:
             success = False
             keep = t_out <= sp.t_reached
             t_out, Y = t_out[keep], Y[keep]
             break
         X = sp.X_end
-    return t_out, Y, counts, success, message, solvers
+        if not last:
+            at_breaks.append((float(b), np.array(X, dtype=float)))
+    return t_out, Y, counts, success, message, solvers, at_breaks, steps
 
 
 def simulate(
@@ -183,6 +222,7 @@ def simulate(
     rho_inf: float = 1.0,
     period_tol: float = 1e-3,
     newton_tol: float = 1e-8,
+    energy_tol: float | None = 1e-3,
     **overrides,
 ) -> DynamicResult:
     """Time response of the VP model (Secs. 6.1, 6.3).
@@ -209,13 +249,26 @@ def simulate(
         ``period_tol`` (1e-3 of mode 1's period); or a solve_ivp method (RK45 is the paper's
         ode45 analogue; Radau for stiff settings).
     rtol, atol
-        Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45);
-        ``atol`` applies to curvatures (1/m) and curvature rates (1/(m s)).  Not used by
-        "newmark" (fixed step).
+        Integrator tolerances (defaults 1e-3 and rtol * 1e-3 = 1e-6, as MATLAB's ode45; rtol in
+        [1e-12, 0.1], atol in (0, 0.01]); ``atol`` applies to curvatures (1/m) and curvature rates
+        (1/(m s)).  Not used by "newmark" (fixed step).
     rho_inf, period_tol, newton_tol
-        "newmark" only: spectral radius at infinite step (1: no numerical dissipation), the
-        period error of the lowest linearised mode that sets the step (``first_step``
-        overrides it), and the Newton tolerance (relative to the largest |q-ddot|).
+        "newmark" only: spectral radius at infinite step in [0, 1] (1: no numerical
+        dissipation), the period error in (0, 0.05] of the lowest linearised mode that sets the
+        step (``first_step`` overrides it), and the Newton tolerance in [1e-14, 1e-4]
+        (relative to the largest |q-ddot|).
+    energy_tol
+        "newmark" only, in (0, 0.1] or None (off): the energy balance's target, relative to the
+        largest tension work (unactuated: to the largest kinetic energy).  A run whose balance
+        exceeds it is repeated with the period rule's step times a factor from the balance at
+        its step points (second order: factor ~ sqrt(energy_tol / 2 balance), one repeat, down
+        to 1/8 of the rule's step, aligned to dt_out): a tension step excites modes that mode 1's period
+        rule leaves too coarse (rod 1-1 10 N, coupled contact: 1.3 % at the rule's ~2 ms step,
+        0.04 % at 0.5 ms).  Not applied with ``first_step`` (the caller's step), with
+        ``energy=False``, and to the paper's contact under tension, whose contact forces are
+        not derived from a potential: its balance does not close as the step shrinks (2-5 %
+        on rod 1-1 10 N), and is reported and warned about, never called conservation.
+        ``details["energy_control"]`` lists the runs.
     planar
         Integrate only beta, beta-dot; None decides from the load (:func:`is_planar`).
     start
@@ -224,27 +277,23 @@ def simulate(
     q0, qdot0
         Initial coordinates / rates (S, 2) (1/m, 1/(m s)).
     dt_out
-        Output sample spacing (s); samples at k dt_out from the dense output.
+        Output sample spacing in (0, t_end_s] (s); samples at k dt_out from the dense output.
     jac
         Pass the complex-step Jacobian to the implicit methods (else their own differences).
     fast_planar, energy
         Use the fast planar right-hand side; compute energies and works (else NaN).
+
+    Every setting is checked before any work: out of its range (or a string where a boolean
+    belongs) it is an :class:`~vp_model.results.InputError` naming it.  The result's
+    ``energy_balance_relative`` is the balance relative to the tension work, with a warning
+    (``result.warnings``) where it exceeds 1 %.
     """
     t0 = time.perf_counter()
-    if method not in INTEGRATORS:
-        raise ValueError(f"method must be one of {', '.join(INTEGRATORS)}, got {method!r}")
-    if not (np.isfinite(t_end_s) and t_end_s > 0):
-        raise ValueError(f"t_end_s must be > 0 (s), got {t_end_s!r}")
-    if not (rtol > 0):
-        raise ValueError(f"rtol must be > 0, got {rtol!r}")
-    if atol is None:
-        atol = rtol * 1e-3
-    if not (np.all(np.asarray(atol) > 0)):
-        raise ValueError(f"atol must be > 0, got {atol!r}")
-    if not (dt_out > 0):
-        raise ValueError(f"dt_out must be > 0 (s), got {dt_out!r}")
-    if start is not None and start not in START_RULES:
-        raise ValueError(f"start must be one of {START_RULES}, got {start!r}")
+    settings = check_run_arguments(
+        method, t_end_s, dt_out, start, energy_tol, rtol, atol, max_step, first_step, jac, rho_inf, period_tol,
+        newton_tol, energy=energy, fast_planar=fast_planar,
+    )  # fmt: skip
+    atol = settings.atol
     given = dict(subsegments=subsegments, lumping=lumping, friction=friction, planar=planar)
     opts = VPOptions.resolve(options, **{k: v for k, v in given.items() if v is not None}, **overrides)
     integrator = INTEGRATORS[method]
@@ -268,24 +317,49 @@ def simulate(
         sys_ = VPDynamics(model, tfun, g, friction, planar=planar, fast_planar=fast_planar, backend=opts.backend)
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])
-    settings = RunSettings(rtol, atol, max_step, first_step, jac, rho_inf, period_tol, newton_tol)
-    t_out, Y, counts, success, message, solvers = _integrate(
-        integrator, sys_, X0, _output_times(t_end_s, dt_out), breaks, t_end_s, settings
-    )
+    t_req = _output_times(t_end_s, dt_out)
+    skip = energy_control_skip(method, energy, first_step, energy_tol, opts.contact, tmax, friction.mu)
+    runs, factor, post = [], 1.0, 0.0
+    while True:
+        refined = replace(settings, step_factor=factor, step_align=dt_out if factor < 1 else None)
+        run = _integrate(integrator, sys_, X0, t_req, breaks, t_end_s, refined)
+        t_out, Y, counts, success, message, solvers, at_breaks, steps = run
+        tp = time.perf_counter()
+        if energy:
+            tg, Xg, Tg, rows = output_grid(t_out, Y, at_breaks, tfun)
+            works = energies(sys_, model, tg, Xg[:, :n], Xg[:, n:], Tg, g, friction, planar)
+            kinetic, elastic, grav, Wf, Wt = (w[rows] for w in works)
+            rel = balance_relative(*works)[0]
+        else:
+            kinetic = elastic = grav = Wf = Wt = np.full(t_out.size, np.nan)
+            rel = float("nan")
+        h_run = max((sv.info["step_s"] for sv in solvers), default=float("nan"))
+        runs.append({"step_factor": factor, "step_s": h_run, "steps": counts["steps"], "balance_relative": rel})
+        tol = 1e-3 if energy_tol is None else energy_tol
+        if steps is None or not (success and rel > tol) or (skip is not None and is_coupled(sys_)):
+            post += time.perf_counter() - tp
+            break
+        # the scheme's own error: the balance at its step points (samples between the steps see the
+        # dense output's interpolant of the aliased modes, which a smaller step does not cure)
+        ts, Xs, Ts = step_grid(steps, tfun)
+        rel_steps = balance_relative(*energies(sys_, model, ts, Xs[:, :n], Xs[:, n:], Ts, g, friction, planar))[0]
+        runs[-1]["balance_relative_steps"] = rel_steps
+        post += time.perf_counter() - tp
+        if skip is not None or len(runs) > 1 or not rel_steps > energy_tol:
+            break
+        # next step: its predicted balance rel_steps (h / h_run)^2 at half energy_tol (the order is
+        # 1.5-2.2 here before the high modes are resolved), aligned to dt_out (step_align: the
+        # samples become step points)
+        target = h_run * min(np.sqrt(0.5 * energy_tol / rel_steps), 0.9)
+        factor = float(max(target / solvers[0].info["rule_step_s"], MIN_STEP_FACTOR))
     wall = time.perf_counter() - t0
     # --- output ------------------------------------------------------------------------------
-    tp = time.perf_counter()
     x, xd = Y[:, :n], Y[:, n:]
     q, qd = sys_.full_q(x), sys_.full_q(xd)
     from ..kinematics import frame_positions_planar
 
     p_frames = frame_positions_planar(q, fr.lengths_m) if planar else model.kinematics(q).p
     disks = p_frames[:, fr.disk_frames, :]
-    if energy:
-        kinetic, elastic, grav, Wf, Wt = energies(sys_, model, t_out, x, xd, q, p_frames, g, tfun, tmax, friction)
-    else:
-        kinetic = elastic = grav = Wf = Wt = np.full(t_out.size, np.nan)
-    post = time.perf_counter() - tp
     details = {
         "start": start_rule,
         "tension_input": tension.describe(),
@@ -300,7 +374,14 @@ def simulate(
         "subsegments": opts.subsegments,
         "lumping": opts.lumping.describe(),
         "rhs_lanes": sys_.stats["rhs_lanes"],
-        "energy_quadrature": "trapezoid on the output samples",
+        "energy_quadrature": ENERGY_QUADRATURE,
+        "elastic_energy": ELASTIC_ENERGY[opts.contact],
+        "energy_control": {
+            "energy_tol": energy_tol,
+            "applied": skip is None,
+            "reason": skip or "the Newmark step is refined (step_factor) until the balance closes to energy_tol",
+            "runs": runs,
+        },
         "contact": opts.contact,
         "dt_out_s": dt_out,
         "rhs_path": (
@@ -312,7 +393,7 @@ def simulate(
     report = integrator.report(solvers)
     if report is not None:
         details["integrator"] = report
-    return DynamicResult(
+    result = DynamicResult(
         success=success,
         message=message,
         method=method,
@@ -332,7 +413,7 @@ def simulate(
         states=2 * n,
         wall_time_s=wall,
         post_time_s=post,
-        rtol=rtol,
+        rtol=float(rtol),
         atol=float(np.max(atol)),
         planar=bool(planar),
         details=details,
@@ -344,6 +425,8 @@ def simulate(
             "" if sys_.backend == "numpy" else (getattr(sys_, "kernel_note", None) or ""),
         ),
     )
+    warned = step_warnings(result) + energy_warnings(result, opts.contact, bool(np.any(tmax)), skip)
+    return replace(result, warnings=warned)
 
 
 #: :func:`simulate`'s keyword defaults, read from its signature (their one definition) when this

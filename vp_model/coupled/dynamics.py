@@ -13,8 +13,8 @@ at the holes (:class:`CondensedRods`).  The linearised modes take the rest state
 friction and friction's damping inside the saturation band, as the paper contact's
 (:mod:`vp_model.dynamics.modes`).  Energies: the friction work is the exact sum of phi d-dot
 from the rods solved at each sample (:meth:`CoupledDynamics.friction_power`); the elastic
-energy reported by simulate is still the paper's lumped one, not the coupled rods' own bending
-energy.
+energy simulate reports is the core's own plus the rods' own bending energy, and the tension
+works on the rods' own base sliding (:mod:`vp_model.dynamics.energy`).
 """
 
 from __future__ import annotations

@@ -28,6 +28,25 @@ def prototype():
     return _prototype()
 
 
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory):
+    """``vpfea validate --quick --out DIR --json`` once per session: (DIR, the printed summary).
+
+    Shared by every test that reads the full quick report (test_rel24_strength.py; a module that
+    defines its own ``quick_report`` builds another one)."""
+    import contextlib
+    import io
+
+    from validation.cli import main
+
+    out = tmp_path_factory.mktemp("report")
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["validate", "--quick", "--out", str(out), "--json"])
+    assert rc == 0
+    return out, json.loads(buf.getvalue())
+
+
 def run_cli_json(capsys, *argv, expect: int | None = 0):
     """Run ``vpfea ARGV --json`` in-process; return (exit code, the parsed JSON object).
 
@@ -74,3 +93,53 @@ def cheap_design_params(**kw) -> dict:
     }
     p.update(kw)
     return p
+
+
+def cantilever_sag_m(design, g_m_s2: float = 9.81) -> float:
+    """Closed-form small-deflection tip sag (m) of a design as one stepped Euler-Bernoulli
+    cantilever: at every station the bending stiffness and weight per length of the core plus the
+    rods passing there (they share the core's deflection and slope at every disk, the beam
+    reference's "sliding" coupling), the bare disks (geometry masses) as point loads.  Unit-load
+    method, integrated exactly (Gauss-Legendre on each span, the integrand a polynomial there)."""
+    import numpy as np
+
+    from vp_model.design_derived import disk_rigid_bodies
+
+    mass, _ = disk_rigid_bodies(design)
+    z_d = np.cumsum(design.disk_spacings_m)
+    length = z_d[-1]
+    bounds = np.concatenate([[0.0], z_d])
+    core = [s.core for s in design.segments for _ in range(s.n_disks)]
+
+    def span_props(k: int) -> tuple[float, float]:  # (EI, weight per length) of span k (0-based)
+        wires = [core[k]] + [r.wire for r in design.rods if r.termination_disk >= k + 1]
+        return sum(w.bending_stiffness_n_m2 for w in wires), sum(w.line_density_kg_m * g_m_s2 for w in wires)
+
+    props = [span_props(k) for k in range(len(z_d))]
+
+    def moment(z: float) -> float:  # bending moment at z from every load beyond it
+        m = sum(mass[k] * g_m_s2 * (z_d[k] - z) for k in range(len(z_d)) if z_d[k] > z)
+        for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+            lo = max(a, z)
+            if b > lo:
+                m += props[k][1] * ((b - z) ** 2 - (lo - z) ** 2) / 2
+        return m
+
+    xg, wg = np.polynomial.legendre.leggauss(8)
+    sag = 0.0
+    for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+        zz = 0.5 * (b - a) * xg + 0.5 * (a + b)
+        sag += 0.5 * (b - a) * sum(w * moment(z) * (length - z) for z, w in zip(zz, wg)) / props[k][0]
+    return float(sag)
+
+
+def assert_png(path, min_px: int = 50) -> None:
+    """``path`` is a readable PNG of at least ``min_px`` pixels a side that is not one flat colour."""
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    with open(path, "rb") as fh:
+        assert fh.read(8) == b"\x89PNG\r\n\x1a\n", path
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and min(img.shape[:2]) >= min_px, (path, img.shape)
+    assert float(np.std(img[..., :3])) > 0.01, f"{path}: a blank image"

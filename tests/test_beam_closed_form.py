@@ -17,15 +17,22 @@ from fea_reference.beam_elements import assemble_line, bending_plane_matrices, c
 from vp_model.design import ABS, STEEL_A228, Disk, RobotDesign, Segment, Wire, bare_wire, disk_rigid_bodies
 from vp_model.loadcase import LoadCase
 
-#: Accuracy demanded of the model against closed forms (relative).
-REL_TOL_CLOSED_FORM = 1e-3
+#: Accuracy demanded of a frequency against the closed form (relative): the Hermite elements'
+#: discretisation and the section's Rayleigh rotary inertia (on by default), measured <= 1.4e-5.
+REL_TOL_FREQUENCY = 5e-5
+#: Accuracy demanded where the elements are exact (static tip under a uniform load, a tip mass on
+#: a short wire): round-off only, measured <= 4e-12 relative.
+REL_TOL_EXACT = 1e-9
+#: How much a left-out term must move the answer for a test of it to mean something (relative).
+REL_MEANINGFUL = 1e-2
 #: Agreement of two assemblies of the same matrices (relative to the largest entry).  Round-off
 #: only: scikit-fem's ElementGlobal (Hermite) builds its basis by inverting a per-element
 #: Vandermonde matrix, so it loses a few digits on short elements; a formula error is O(1).
 REL_TOL_SAME_MATRIX = 1e-9
 
 L_WIRE = 0.24
-#: beta_n L of the clamped-free Euler-Bernoulli beam (Blevins, Table 8-1).
+#: beta_n L of the clamped-free Euler-Bernoulli beam (Blevins, Table 8-1), 5 digits: the tests
+#: use the roots of 1 + cos x cosh x (``_cantilever_roots``), checked against these.
 BETA_L_PRINTED = (1.8751, 4.6941, 7.8548)
 
 
@@ -45,12 +52,13 @@ def test_bare_cantilever_first_three_bending_frequencies():
     # round wire: each bending frequency is a pair (x and y)
     assert res.labels == ("bending-x", "bending-y") * 3
     f = res.frequencies_hz
-    for n, beta_l in enumerate(BETA_L_PRINTED):
+    roots = _cantilever_roots(3)
+    assert roots == pytest.approx(BETA_L_PRINTED, abs=5e-5)  # the printed table, to its digits
+    for n, beta_l in enumerate(roots):
         exact = _ebl_frequency_hz(beta_l, wire, L_WIRE)
-        assert f[2 * n] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
-        assert f[2 * n + 1] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
+        assert f[2 * n] == pytest.approx(exact, rel=REL_TOL_FREQUENCY)  # measured 2.6e-6, 1.4e-5, 5.6e-6
+        assert f[2 * n + 1] == pytest.approx(f[2 * n], rel=1e-9)  # the x/y pair of a round wire
     assert res.dofs == 6 * 8 * BeamOptions().elements_per_spacing  # core nodes x 6, clamp removed
-    assert res.wall_time_s >= 0  # measured, never asserted on (a fast machine may read 0)
 
 
 @pytest.mark.parametrize("beam", ["euler", "timoshenko"])
@@ -60,8 +68,10 @@ def test_bare_cantilever_tip_deflection_under_self_weight(beam):
     res = solve_static(design, LoadCase(), BeamOptions(beam=beam))
     w = wire.line_density_kg_m * 9.81
     exact = w * L_WIRE**4 / (8 * wire.bending_stiffness_n_m2)
+    if beam == "timoshenko":  # plus the shear deflection w L^2 / (2 kappa G A): 1.4e-5 of the sag here
+        exact += w * L_WIRE**2 / (2 * wire_section(wire).shear_stiffness_n)
     tip = res.tip_position_m
-    assert -tip[0] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
+    assert -tip[0] == pytest.approx(exact, rel=REL_TOL_EXACT)  # measured 3.7e-12 (Euler)
     assert abs(tip[1]) < 1e-9 * exact
     assert tip[2] == pytest.approx(L_WIRE, abs=1e-12)
     assert res.converged and res.residual < 1e-8
@@ -79,8 +89,8 @@ def test_timoshenko_thick_cantilever_includes_shear_deflection():
     assert shear > 0.05 * bending  # the check is meaningful
     tim = -solve_static(design, options=BeamOptions(beam="timoshenko")).tip_position_m[0]
     eb = -solve_static(design, options=BeamOptions(beam="euler")).tip_position_m[0]
-    assert tim == pytest.approx(bending + shear, rel=REL_TOL_CLOSED_FORM)
-    assert eb == pytest.approx(bending, rel=REL_TOL_CLOSED_FORM)
+    assert tim == pytest.approx(bending + shear, rel=REL_TOL_EXACT)  # measured 6e-15
+    assert eb == pytest.approx(bending, rel=REL_TOL_EXACT)
 
 
 #: A short wire with a disk of the prototype's size at its tip: the disk's rotary inertia
@@ -121,11 +131,12 @@ def test_cantilever_with_tip_mass_and_rotary_inertia():
     beta_l = brentq(freq_eq, grid[k], grid[k + 1], xtol=1e-14)
     exact = _ebl_frequency_hz(beta_l, wire, L_TIP)
     res = solve_modes(design, n_modes=2, options=BeamOptions(section_rotary_inertia=False))
-    assert res.frequencies_hz[0] == pytest.approx(exact, rel=REL_TOL_CLOSED_FORM)
+    # a short wire under a heavy disk: the discretisation error is tiny (measured 1.1e-12)
+    assert res.frequencies_hz[0] == pytest.approx(exact, rel=REL_TOL_EXACT)
     # without the rotary inertia the answer is measurably different: the test sees J
     j0 = lambda l: 1 + math.cos(l) * math.cosh(l) + m * l * (math.cos(l) * math.sinh(l) - math.sin(l) * math.cosh(l))
     f_no_j = _ebl_frequency_hz(brentq(j0, 0.3, 1.8), wire, L_TIP)
-    assert abs(f_no_j - exact) > 10 * REL_TOL_CLOSED_FORM * exact
+    assert abs(f_no_j - exact) > REL_MEANINGFUL * exact
 
 
 def test_hermite_frequency_error_converges_with_order_four():
@@ -143,7 +154,7 @@ def test_hermite_frequency_error_converges_with_order_four():
     errs = np.array(errs)  # (refinements, modes)
     for mode in range(3):
         slope = np.polyfit(np.log(1.0 / ns), np.log(errs[:, mode]), 1)[0]
-        assert 3.5 < slope < 4.5, f"mode {mode + 1}: order {slope:.2f}"
+        assert abs(slope - 4.0) < 0.25, f"mode {mode + 1}: order {slope:.2f}"  # measured 3.98, 3.92, 3.80
 
 
 def test_lumped_mass_converges_with_order_two_to_closed_form():
@@ -162,8 +173,8 @@ def test_lumped_mass_converges_with_order_two_to_closed_form():
         for n in ns
     ]
     slope = np.polyfit(np.log(1.0 / ns), np.log(errs), 1)[0]
-    assert 1.7 < slope < 2.3
-    assert errs[-1] < REL_TOL_CLOSED_FORM
+    assert abs(slope - 2.0) < 0.05  # measured 1.994 (errors 8.0e-3, 2.0e-3, 5.1e-4)
+    assert errs[-1] < 1e-3
 
 
 def test_skfem_assembly_equals_native_hermite_matrices():
@@ -209,11 +220,21 @@ def test_timoshenko_element_stiffness_is_the_closed_form():
 
 
 def test_shear_is_negligible_for_the_wire():
-    """Timoshenko lowers f1 of a 1.04 mm wire by a tiny, nonzero amount."""
+    """Timoshenko lowers f1 of a 1.04 mm wire by a tiny amount: Rayleigh's first-order estimate
+    with the Euler-Bernoulli mode, df/f = (1/2) int V^2 / (kappa G A) / int M^2 / (E I) = 8.0e-6
+    (measured 7.993e-6: 9e-4 apart, the second-order shear terms and the discretisation)."""
     design = bare_wire(length_m=L_WIRE)
     eb = solve_modes(design, None, 2, BeamOptions(beam="euler")).frequencies_hz[0]
     ti = solve_modes(design, None, 2, BeamOptions(beam="timoshenko")).frequencies_hz[0]
-    assert 0 < (eb - ti) / eb < 1e-4
+    sec = wire_section(design.segments[0].core)
+    b = _cantilever_roots(1)[0] / L_WIRE
+    x = np.linspace(0.0, L_WIRE, 20001) * b
+    s = (math.cosh(b * L_WIRE) + math.cos(b * L_WIRE)) / (math.sinh(b * L_WIRE) + math.sin(b * L_WIRE))
+    curvature = np.cosh(x) + np.cos(x) - s * (np.sinh(x) + np.sin(x))  # the mode's 2nd derivative / b^2
+    shear = np.sinh(x) - np.sin(x) - s * (np.cosh(x) + np.cos(x))  # its 3rd derivative / b^3
+    rayleigh = 0.5 * b**2 * sec.bending_stiffness_n_m2 / sec.shear_stiffness_n
+    rayleigh *= np.trapezoid(shear**2, x) / np.trapezoid(curvature**2, x)
+    assert (eb - ti) / eb == pytest.approx(rayleigh, rel=5e-3)
 
 
 def test_model_counts_every_mass_once():

@@ -10,8 +10,10 @@ from fea_reference.beam_constraints import rigid_offset_rows
 from vp_model.design import disk_rigid_bodies, prototype
 from vp_model.loadcase import LoadCase
 
-#: "Sliding and smeared agree within a few percent", on f1 and the static sag.
-SLIDING_VS_SMEARED_REL = 0.03
+#: Sliding and smeared rods on f1 (measured 0.18 % apart: the smeared section moves the rods'
+#: mass onto the core's line); their static sags are the same stepped cantilever (round-off).
+SLIDING_VS_SMEARED_F1_REL = 5e-3
+SLIDING_VS_SMEARED_SAG_REL = 1e-9
 #: Constraint residuals: round-off of one product T q.
 CONSTRAINT_ABS = 1e-13
 
@@ -32,7 +34,7 @@ def test_fundamental_frequency_orders_by_coupling(f1_by_coupling):
     f = f1_by_coupling
     assert f["free"] < f["smeared"] < f["bonded"]
     assert f["free"] < f["sliding"] < f["bonded"]
-    assert abs(f["sliding"] - f["smeared"]) / f["smeared"] < SLIDING_VS_SMEARED_REL
+    assert abs(f["sliding"] - f["smeared"]) / f["smeared"] < SLIDING_VS_SMEARED_F1_REL
     # composite action of bonded rods is far stiffer (parallel-axis term), free far softer
     assert f["bonded"] > 3 * f["sliding"]
     assert f["free"] < 0.75 * f["sliding"]
@@ -43,7 +45,10 @@ def test_static_sag_orders_by_coupling(sag_by_coupling):
     assert all(v > 0 for v in s.values())  # gravity along -x pulls the tip down
     assert s["free"] > s["sliding"] > s["bonded"]
     assert s["free"] > s["smeared"] > s["bonded"]
-    assert abs(s["sliding"] - s["smeared"]) / s["smeared"] < SLIDING_VS_SMEARED_REL
+    assert abs(s["sliding"] - s["smeared"]) / s["smeared"] < SLIDING_VS_SMEARED_SAG_REL  # measured 1.6e-12
+    from conftest import cantilever_sag_m
+
+    assert s["sliding"] == pytest.approx(cantilever_sag_m(PROTO), rel=1e-9)  # measured 1.4e-12
 
 
 def test_static_result_shape_and_symmetry():

@@ -13,10 +13,13 @@ from vp_model.design_io import save_design
 from conftest import run_cli_json
 from validation.cli import main
 
-#: Closed-form accuracy demanded from the command line as from the API.
-REL_TOL_CLOSED_FORM = 1e-3
-#: beta_n L of the clamped-free Euler-Bernoulli beam.
-BETA_L = (1.8751, 4.6941, 7.8548)
+#: Closed-form accuracy demanded from the command line as from the API (test_beam_closed_form):
+#: the static tip is exact to round-off, a frequency to the elements' discretisation and the
+#: section's rotary inertia (measured <= 1.4e-5).
+REL_TOL_EXACT = 1e-9
+REL_TOL_FREQUENCY = 5e-5
+#: beta_n L of the clamped-free Euler-Bernoulli beam: the roots of 1 + cos x cosh x.
+BETA_L = (1.8751040687119611, 4.694091132974175, 7.854757438237613)
 
 
 def _run_json(capsys, argv):
@@ -93,11 +96,11 @@ def test_bare_wire_toml_against_closed_forms(capsys, bare_toml):
     L = 0.24
     data = _run_json(capsys, ["static", "--model", "beam", "--robot", str(bare_toml), "--json"])
     sag = wire.line_density_kg_m * 9.81 * L**4 / (8 * wire.bending_stiffness_n_m2)
-    assert -data["tip_position_m"][0] == pytest.approx(sag, rel=REL_TOL_CLOSED_FORM)
+    assert -data["tip_position_m"][0] == pytest.approx(sag, rel=REL_TOL_EXACT)
     data = _run_json(capsys, ["modes", "--model", "beam", "--robot", str(bare_toml), "--json", "--n-modes", "6"])
     c = math.sqrt(wire.bending_stiffness_n_m2 / wire.line_density_kg_m) / (2 * math.pi * L**2)
     for n, b in enumerate(BETA_L):
-        assert data["frequencies_hz"][2 * n] == pytest.approx(b**2 * c, rel=REL_TOL_CLOSED_FORM)
+        assert data["frequencies_hz"][2 * n] == pytest.approx(b**2 * c, rel=REL_TOL_FREQUENCY)
     assert data["mode_labels"][:2] == ["bending-x", "bending-y"]
 
 

@@ -27,9 +27,20 @@ def test_static_rods_json_has_the_reference_outputs(cli_json, prototype):
     assert d["model"] == "rods" and d["converged"] and d["holes"] == "free" and d["tension_at"] == "actuator"
     ref = solve_static(prototype, LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=0.0), RodsOptions())
     assert d["tip_position_m"] == pytest.approx(ref.tip_position_m.tolist(), abs=1e-12)
-    assert len(d["curvatures_per_m"]) == prototype.n_disks and d["rod_pull_in_m"]["1-1"] > 0
-    # the pulled rod's last row is the end-disk reaction: about T along the rod
-    assert np.linalg.norm(d["contact_forces_n"]["1-1"][-1]) == pytest.approx(10.0, rel=0.05)
+    assert len(d["curvatures_per_m"]) == prototype.n_disks
+    # every output is the API's (the command line adds nothing): pull-in, curvatures, contact rows
+    assert d["rod_pull_in_m"]["1-1"] == pytest.approx(ref.details["rod_pull_in_m"]["1-1"], abs=1e-15)
+    assert d["rod_pull_in_m"]["1-1"] > 1e-4
+    np.testing.assert_allclose(d["curvatures_per_m"], ref.curvatures_per_m, rtol=0, atol=1e-12)
+    for name, rows in ref.contact_forces_n.items():
+        np.testing.assert_allclose(d["contact_forces_n"][name], rows, rtol=0, atol=1e-12, err_msg=name)
+    # each rod is in equilibrium: its contact rows (the last one the end-disk reaction) and its
+    # guide force at the base plate sum to zero (no gravity; measured 1e-16 N)
+    for name, rows in d["contact_forces_n"].items():
+        guide = d["base_reactions"]["rod_guide_force_n"][name]
+        assert np.max(np.abs(np.sum(rows, axis=0) + guide)) < 1e-12, name
+    # the end-disk reaction of the pulled rod: T less the friction-free configurational loss (0.1 %)
+    assert np.linalg.norm(d["contact_forces_n"]["1-1"][-1]) == pytest.approx(9.9903, abs=1e-4)
 
 
 def test_rods_flags_reach_the_model(cli_json):

@@ -29,7 +29,13 @@ def test_static_zero_actuation_json(capsys):
     ):
         assert key in d
     assert d["model"] == "vp" and d["converged"] and d["dofs"] == 8
-    assert len(d["disk_positions_m"]) == 8 and d["tip_position_m"][0] < 0
+    # the command line adds nothing to the API's answer (the paper's contact, the defaults)
+    from vp_model import LoadCase, VPOptions, prototype, solve_static
+
+    api = solve_static(prototype(), LoadCase(), VPOptions(contact="paper"))
+    np.testing.assert_allclose(d["disk_positions_m"], api.disk_positions_m, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d["curvatures_per_m"], api.curvatures_per_m, rtol=0, atol=1e-12)
+    assert d["tip_position_m"][0] == pytest.approx(-4.669e-3, abs=1e-6)  # test_registry: 6.26 % above the beam
 
 
 def test_static_tension_flags_and_friction(capsys):
@@ -51,7 +57,18 @@ def test_static_tension_flags_and_friction(capsys):
     )
     assert code == 0 and d["dofs"] == 16 and d["friction"]["iterations"] == 4
     c = d["contact_forces"]["1-1"]
-    assert c["disks"] == [1, 2, 3] and c["T_end_n"] < 10.0
+    from vp_model import Friction, LoadCase, Lumping, VPOptions, prototype, solve_static
+
+    opts = VPOptions(
+        contact="paper", friction=Friction(mu=0.2, iterations=4), subsegments=2, lumping=Lumping(wire="tributary")
+    )
+    api = solve_static(prototype(), LoadCase(tensions_n={"1-1": 10.0}), opts)
+    np.testing.assert_allclose(d["tip_position_m"], api.tip_position_m, rtol=0, atol=1e-15)
+    ref = api.details["contact_forces"]["1-1"]
+    assert c["disks"] == [1, 2, 3] and c["T_end_n"] == pytest.approx(ref["T_end_n"], abs=1e-12)
+    # Eq. (41): the tension left at the end disk is T less the friction taken at the holes (2.95 %)
+    assert c["T_end_n"] == pytest.approx(10.0 - sum(c["friction_forces_n"]), abs=1e-12)
+    assert 0.02 < 1 - c["T_end_n"] / 10.0 < 0.04
 
 
 def test_gravity_off_and_robot_file(capsys, tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import functools
 import json
 
 import numpy as np
@@ -16,6 +18,34 @@ from validation.sweep import sweep_map as sm
 from validation.sweep.trust_rules import evaluate, fit_rule
 
 _cheap = cheap_design_params
+
+
+@functools.cache
+def _direct_errors(**params) -> dict:
+    """A design's errors (%) computed here, outside the sweep: the VP coupled contact (free holes,
+    n = 1) against the free-hole rods on each actuated case, and the paper VP's gravity sag
+    (n = 1) against the rods (the sweep's sag reference)."""
+    from fea_reference.rods import RodsOptions
+    from fea_reference.rods import solve_static as rods_static
+    from vp_model import solve_static
+
+    from validation.sweep.protocol import ACTUATED_CASES, load_cases
+
+    design = ds.build_design(params)
+    cases = load_cases(design, params["tension_fraction"])
+    straight = np.array([0.0, 0.0, design.length_m])
+
+    def err(tip, ref):
+        return float(np.linalg.norm(tip - ref) / np.linalg.norm(ref - straight) * 100)
+
+    out = {}
+    for c in ACTUATED_CASES:
+        ref = rods_static(design, cases[c], RodsOptions(holes="free")).tip_position_m
+        vp = solve_static(design, cases[c], contact="coupled", holes="free", subsegments=1).tip_position_m
+        out[c] = err(vp, ref)
+    ref = rods_static(design, cases["zero"], RodsOptions(holes="free")).tip_position_m
+    out["sag"] = err(solve_static(design, cases["zero"], contact="paper", subsegments=1).tip_position_m, ref)
+    return out
 
 
 def test_sampling_deterministic_nested_and_within_ranges():
@@ -106,9 +136,17 @@ def test_tiny_sweep_runs_and_resumes(tmp_path):
     res = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=fn)
     assert fn.calls == 1 and res.computed == 1 and res.loaded == 2  # only the missing point ran
     assert len(res.rows) == 3
-    for r in res.rows:
-        assert r["rods_converged"] and r["act_coupled_n1_pct"] is not None and r["sag_n1_pct"] is not None
-        assert r["time_rods_s"] >= 0 and r["speed_ratio_actuated"] >= 0  # measured, not asserted on
+    for r in res.rows:  # each row: the worst of its three cases, and the smallest level meeting 1 %
+        cases = [r[f"{c}|coupled_n1_pct"] for c in ("proximal", "distal", "mixed")]
+        assert r["rods_converged"] and r["act_coupled_n1_pct"] == max(cases)
+        assert (r["min_n_coupled"] == 1) == (max(cases) <= 1.0)
+    # the first design's numbers are the models' own, computed outside the sweep (measured 0.147,
+    # 0.178 and 0.010 % for the coupled contact, 9.40 % for the paper VP's sag)
+    direct = _direct_errors(**_cheap())
+    row = res.rows[0]
+    for c in ("proximal", "distal", "mixed"):
+        assert row[f"{c}|coupled_n1_pct"] == pytest.approx(direct[c], rel=1e-9), c
+    assert row["sag_n1_pct"] == pytest.approx(direct["sag"], rel=1e-9)
     res2 = ds.run_sweep(runner, explicit=designs, quick=True, point_fn=Interrupting(0))
     assert res2.computed == 0 and res2.loaded == 3
     assert [r["act_coupled_n1_pct"] for r in res2.rows] == [r["act_coupled_n1_pct"] for r in res.rows]
@@ -260,10 +298,31 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
         ]
     )
     d = json.loads(capsys.readouterr().out)
-    assert rc == 0 and d["designs"] == 2
-    for f in ("sweep_designs.csv", "sweep_rules.md", "sweep_rules.json", "design_sweep_map.json", "sweep_summary.json"):
-        assert (tmp_path / "out" / f).is_file()
-    assert (tmp_path / "cache" / "design_sweep_map.json").is_file()
+    assert rc == 0 and d["designs"] == 2 and (d["computed"], d["loaded"]) == (2, 0)
+    out = tmp_path / "out"
+    with open(out / "sweep_designs.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["id"] for r in rows] == ["a", "b"]
+    for r, params in zip(rows, (_cheap(), _cheap(n_segments=2))):
+        assert {k: float(r[k]) for k in ds.PARAMS} == pytest.approx({k: float(params[k]) for k in ds.PARAMS})
+    # the numbers in the table are the models' own (computed here, outside the sweep)
+    direct = _direct_errors(**_cheap())
+    for c in ("proximal", "distal", "mixed"):
+        assert float(rows[0][f"{c}|coupled_n1_pct"]) == pytest.approx(direct[c], rel=1e-9), c
+    assert float(rows[0]["act_coupled_n1_pct"]) == pytest.approx(
+        max(direct[c] for c in ("proximal", "distal", "mixed"))
+    )
+    assert float(rows[0]["sag_n1_pct"]) == pytest.approx(direct["sag"], rel=1e-9)
+    # design b (two segments) needs n = 2 to meet 1 % (measured 5.56 % at n = 1), design a n = 1
+    assert [r["min_n_coupled"] for r in rows] == ["1", "2"] and float(rows[1]["act_coupled_n1_pct"]) > 1.0
+    summary = json.loads((out / "sweep_summary.json").read_text())
+    assert summary["designs"] == 2 and summary["coupled"]["n<=1"] == {"count": 1, "of": 2, "fraction": 0.5}
+    m = json.loads((out / "design_sweep_map.json").read_text())
+    assert [x["id"] for x in m["designs"]] == ["a", "b"] and m["quick"] is True
+    assert json.loads((tmp_path / "cache" / "design_sweep_map.json").read_text()) == m
+    rules = json.loads((out / "sweep_rules.json").read_text())
+    md = (out / "sweep_rules.md").read_text()
+    assert rules and all(r["claim"] in md for r in rules)
 
 
 @pytest.mark.slow

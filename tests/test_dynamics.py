@@ -169,7 +169,6 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     q0 = st_mu.curvatures_per_m
     r = simulate(DESIGN, ROD22, 1.0, contact="paper", method="Radau", rtol=1e-4, q0=q0, friction=fr, dt_out=1e-3)
     assert r.success
-    dist = np.linalg.norm(st_0.disk_positions_m, axis=1)  # ~ disk distance from the base
     z = DESIGN.disk_spacings_m.cumsum()
     final = r.disk_positions_m[-1]
     err0 = np.linalg.norm(final - st_0.disk_positions_m, axis=1)
@@ -185,11 +184,12 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
     assert tip_err[-1] < 1e-3 * tip_err[0]  # and it got there by decaying motion
     assert r.friction_work_j[-1] > 0
     assert np.all(np.diff(r.friction_work_j) >= -1e-15)
-    assert dist[-1] > 0
 
 
 def test_zero_actuation_from_straight_oscillates_about_the_sag_with_twice_its_amplitude():
-    """Fig. 8: undamped release from straight; peak-to-peak about twice the static sag."""
+    """Fig. 8: undamped release from straight; peak-to-peak about twice the static sag (measured
+    2.064: the higher modes ride on mode 1; Newmark over 2.56 s: 2.066), the swing centred on the
+    static sag (measured 0.2 % off)."""
     st = solve_static(DESIGN, LoadCase(), contact="paper")
     sag = st.tip_position_m[0]
     r = simulate(DESIGN, LoadCase(), 0.25, contact="paper", method="RK45", rtol=1e-3, start="straight", dt_out=2.5e-4)
@@ -200,9 +200,9 @@ def test_zero_actuation_from_straight_oscillates_about_the_sag_with_twice_its_am
         f"{tip['max_m'] * 1e3:.4f} p2p {tip['peak_to_peak_m'] * 1e3:.4f} mm; p2p/|sag| = {ratio:.4f} "
         f"(Fig. 8: 9.48 mm about -4.74 mm)"
     )
-    assert ratio == pytest.approx(2.0, rel=0.05)
+    assert ratio == pytest.approx(2.064, abs=0.01)
     # about the sag: the midpoint of the swing is the static sag (higher modes ride on top)
-    assert 0.5 * (tip["max_m"] + tip["min_m"]) == pytest.approx(sag, rel=0.05)
+    assert 0.5 * (tip["max_m"] + tip["min_m"]) == pytest.approx(sag, rel=0.01)
 
 
 def test_stiff_setting_implicit_needs_far_fewer_steps_than_rk45():
@@ -268,7 +268,12 @@ def test_ramp_run_and_files(tmp_path):
         dt_out=1e-3,
     )
     assert r.success and r.t.size == 21 and r.t[-1] == pytest.approx(0.02)
-    assert r.tension_work_j[-1] > 0 and r.friction_work_j[-1] >= 0
+    assert r.tension_work_j[-1] > 1e-3 and r.friction_work_j[-1] > 0
+    # the energy balance closes on the tension work: kinetic + potential - tension work + friction
+    # work stays at its start (measured 1.1e-3 of the tension work: the paper's contact is not a
+    # potential's, and Radau's rtol 1e-3)
+    E = r.energy_j - r.energy_j[0] - r.tension_work_j + r.friction_work_j
+    assert np.max(np.abs(E)) < 5e-3 * r.tension_work_j[-1]
     assert r.details["tension_input"]["kind"] == "ramp"
     npz = tmp_path / "r.npz"
     csvf = tmp_path / "r.csv"

@@ -217,7 +217,7 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
     f1 = info["modes_hz"][0]
     h = step_for_period_error(2 * np.pi * f1, 1e-3)
     assert r.success and r.steps == int(np.ceil(2.56 / h))
-    assert info["period_error"][0] == pytest.approx(1e-3, rel=0.02)
+    assert info["period_error"][0] == pytest.approx(1e-3, rel=2e-3)  # measured 0.99931e-3 (the step rounded down)
     assert 8.0 < f1 < 9.5 and len(info["modes_hz"]) == 8 and info["modes_hz"][-1] > 800
     # the unresolved modes alias below the step's Nyquist frequency 1/(2 h)
     assert (
@@ -231,7 +231,8 @@ def test_zero_actuation_counts_step_from_f1_and_aliasing_report():
     assert r.nfev < 2.6 * r.steps and r.njev <= 3 and r.nlu <= 3
     tip = r.tip_x_stats()
     st = solve_static(DESIGN, LoadCase(), contact="paper")
-    assert tip["peak_to_peak_m"] / abs(st.tip_position_m[0]) == pytest.approx(2.0, rel=0.05)
+    # twice the static sag and the higher modes on top (measured 2.066; RK45 over 0.25 s: 2.064)
+    assert tip["peak_to_peak_m"] / abs(st.tip_position_m[0]) == pytest.approx(2.064, abs=0.01)
 
 
 # --- (a) energy: O(h^2), no drift -------------------------------------------------------------------
@@ -247,8 +248,8 @@ def test_energy_error_without_friction_shrinks_like_h_squared():
         assert np.all(r.friction_work_j == 0) and np.all(r.tension_work_j == 0)
     order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
     print(f"\nrelative energy error over 1 s: h {hs} -> {[f'{e:.2e}' for e in errs]}; fitted order {order:.3f}")
-    assert order == pytest.approx(2.0, abs=0.15)
-    assert errs[0] < 1e-2
+    assert order == pytest.approx(2.0, abs=0.15)  # measured 2.056
+    assert errs[0] < 1e-5  # measured 2.0e-6 of the peak kinetic energy at h = 2 ms
 
 
 # --- (b) small-amplitude free response: period = linearised f1 within the stated period error ---------
@@ -271,8 +272,8 @@ def test_small_free_response_period_matches_linearised_f1_within_the_stated_erro
         f"\nf1 {f1:.5f} Hz; measured period elongation {elong:.3e} (stated {info['period_error'][0]:.3e}); "
         f"FFT peak {pk.frequency_hz:.4f} +- {pk.uncertainty_hz:.4f} Hz, refined {pk.refined_hz:.4f}"
     )
-    assert f1 == pytest.approx(info["modes_hz"][0], rel=1e-3)
-    assert elong == pytest.approx(info["period_error"][0], abs=2e-4)
+    assert f1 == pytest.approx(info["modes_hz"][0], rel=1e-4)  # measured 1.2e-5 (about the sag vs its start)
+    assert elong == pytest.approx(info["period_error"][0], abs=2e-7)  # measured 2e-8 apart
     assert abs(pk.frequency_hz - f1) <= pk.bin_hz
 
 

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from conftest import assert_png  # noqa: E402
 from validation import figstyle, plots  # noqa: E402
 from validation.studies.actuated import variant_label, vp_variants  # noqa: E402
 
@@ -100,7 +101,7 @@ def test_actuated_errors_full_grid_split_into_panels(tmp_path):
         assert np.allclose(ln.get_ydata(), ax.get_ylim()[1])
         assert not np.any(np.asarray(ln.get_ydata(), float) == 0)
     fig.savefig(tmp_path / "a.png")
-    assert (tmp_path / "a.png").stat().st_size > 0
+    assert_png(tmp_path / "a.png")
 
 
 def test_actuated_errors_single_tension_is_a_dot_plot():

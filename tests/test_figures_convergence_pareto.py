@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import assert_png  # noqa: E402
 from validation import figstyle, plots
 from validation.studies import StudyResult
 from validation.studies.data import ConvergenceData
@@ -143,7 +144,7 @@ def test_pareto_warm_times_caption_zero_error_on_axis_and_no_label_overlaps(tmp_
     assert len(names) == len(set(names))
     assert not figstyle.overlapping_texts(ax.texts)
     plots.save(fig, tmp_path / "pareto.png")
-    assert (tmp_path / "pareto.png").stat().st_size > 0
+    assert_png(tmp_path / "pareto.png")
 
 
 def test_pareto_long_labels_become_a_numbered_key():

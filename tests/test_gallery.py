@@ -35,8 +35,11 @@ def test_gallery_page_pngs_and_stale_files(tmp_path):
     page = (out / "README.md").read_text()
     assert page.startswith(MARKER)
     assert "python -m validation.gallery --out docs/gallery" in page
+    from PIL import Image
+
     for i, n in enumerate(["a.png", "b.png"]):
-        assert (out / n).is_file()
+        with Image.open(out / n) as img:  # the figure itself (recompressed), at its own size
+            assert img.format == "PNG" and img.size == (160, 120)
         assert f"![Title {i}]({n})" in page and f"Caption {i}." in page
     assert page.index("## Study one") < page.index("### Title 0") < page.index("### Title 1")
     assert "Two (`s2`): no figures" in page and "**git revision**: abc123" in page

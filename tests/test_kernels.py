@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -110,22 +111,29 @@ def test_unsupported_falls_back_to_numpy():
 
 @pytest.mark.slow  # a full cold compile of this kernel family (~30-60 s); the fast check is in test_backend.py
 def test_cold_cache_compile_leaves_usable_cache(tmp_path):
+    """A fresh NUMBA_CACHE_DIR: the first process compiles every kernel the planar family runs, the
+    second loads the ones it runs from the cache (numba's dispatcher statistics, not timings)."""
     code = textwrap.dedent("""
-        import time, numpy as np
+        import json, numpy as np
         from vp_model import Friction, Lumping, cached_model, prototype
-        from vp_model.kernels.planar import PlanarKernel, compile_seconds
+        from vp_model.kernels import jit
+        from vp_model.kernels.planar import PlanarKernel
         fr = cached_model(prototype(), 1, Lumping()).frames
         PlanarKernel(fr, np.array([0, 0, -9.81]), Friction(mu=0.2))
-        print(sum(compile_seconds().values()))
+        print(json.dumps(jit.status()))
     """)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nbcache"))
-    run = lambda: float(
+    run = lambda: json.loads(
         subprocess.run(
             [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-        ).stdout.split()[-1]
+        ).stdout.splitlines()[-1]
     )
     first = run()
     files = [f for _, _, fs in os.walk(tmp_path / "nbcache") for f in fs]
     assert any(f.endswith(".nbi") for f in files) and any(f.endswith(".nbc") for f in files)
     second = run()
-    assert second < first
+    assert first and set(first.values()) == {"compiled"}, first
+    # the second process loads the drivers' kernels (their helpers are linked into them, so they
+    # never run as kernels of their own there): every kernel it ran came from the cache
+    assert {"planar._planar_rhs", "planar._planar_jac"} <= set(second) <= set(first), second
+    assert set(second.values()) == {"loaded"}, second

@@ -123,7 +123,8 @@ def test_the_mesh_carries_each_solids_kind_bounds_and_material(rods):
 
 
 def test_quadratic_nodes_lie_on_the_true_circle():
-    """A straight-sided 8-gon loses 10 % of the area and ~19 % of I; the curved P2 mesh neither."""
+    """A straight-sided 8-gon loses 10 % of the area and ~19 % of I (P1: the polygon's exactly); the
+    curved P2 mesh neither."""
     d = bare_wire(length_m=0.02)
     r = d.segments[0].core.diameter_m / 2
     L = d.length_m
@@ -138,10 +139,12 @@ def test_quadratic_nodes_lie_on_the_true_circle():
     I2 = Functional(lambda w: w.x[0] ** 2).assemble(b2) / L
     vol1 = _volumes(p1, np.arange(p1.n_elements))
     I1 = _second_moment(p1, np.arange(p1.n_elements)) / L
-    assert vol2 == pytest.approx(math.pi * r**2 * L, rel=2e-3)
-    assert I2 == pytest.approx(I_true, rel=5e-3)
-    assert vol1 / (math.pi * r**2 * L) < 0.91
-    assert I1 / I_true < 0.85
+    assert vol2 == pytest.approx(math.pi * r**2 * L, rel=2e-3)  # measured -7.8e-4
+    assert I2 == pytest.approx(I_true, rel=5e-3)  # measured -1.6e-3
+    # P1 integrates the inscribed 8-gon exactly: area n r^2 sin(a) / 2, I = n r^4 sin(a) (2 + cos a) / 24
+    a = 2 * math.pi / 8
+    assert vol1 == pytest.approx(8 * r**2 * math.sin(a) / 2 * L, rel=1e-12)  # 0.900 of the circle's
+    assert I1 == pytest.approx(8 * r**4 * math.sin(a) * (2 + math.cos(a)) / 24, rel=1e-12)  # 0.812 of it
     # radial distance of every boundary node (vertices and edge nodes) is r
     nodes = p2.mesh.doflocs
     rad = np.hypot(nodes[0], nodes[1])

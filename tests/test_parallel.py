@@ -11,10 +11,30 @@ import pytest
 from validation.execution.runner import GridRunner
 
 
-def _slow_point(p: dict, *, delay: float = 0.05) -> dict:
+def _paired_point(p: dict, *, records: str = "") -> dict:
+    """Point ``x``; with ``records`` (the grid's cache folder) an even point waits until the parent
+    has written the record of point ``x + 1`` (polled, at most 60 s), so x + 1 finishes first on
+    any machine, loaded or not (an event, not a sleep)."""
+    import json
+    import os
+
+    if records and p["x"] % 2 == 0:
+
+        def written(x):
+            for f in os.listdir(records) if os.path.isdir(records) else ():
+                if f.endswith(".json") and not f.startswith("."):
+                    with open(os.path.join(records, f)) as fh:
+                        if json.load(fh)["params"]["x"] == x:
+                            return True
+            return False
+
+        deadline = time.monotonic() + 60
+        while not written(p["x"] + 1):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"point {p['x'] + 1} never finished")
+            time.sleep(0.01)
     if p["x"] == 3:
         raise ValueError("three is bad")
-    time.sleep(delay * (6 - p["x"]))  # later points finish first
     return {"y": p["x"] ** 2, "pair": [p["x"], -p["x"]]}
 
 
@@ -41,10 +61,12 @@ POINTS = [{"x": x} for x in range(6)]
 
 
 def test_parallel_results_equal_the_serial_ones_in_point_order(tmp_path):
-    fn = functools.partial(_slow_point, delay=0.05)
-    serial = GridRunner(tmp_path / "a", "fp").run("demo", POINTS, fn)
+    """Two workers finish the points in the order 1, 0, 3, 2, 5, 4 (each even point waits for the
+    next one's record); the results come back in point order, equal to the serial run's."""
+    serial = GridRunner(tmp_path / "a", "fp").run("demo", POINTS, _paired_point)
+    fn = functools.partial(_paired_point, records=str(tmp_path / "b" / "demo"))
     with GridRunner(tmp_path / "b", "fp", workers=2) as r:
-        ticks = []
+        ticks, finished = [], []
 
         class Bar:
             def __init__(self, it, total=None, desc=None, leave=True):
@@ -58,12 +80,15 @@ def test_parallel_results_equal_the_serial_ones_in_point_order(tmp_path):
                 ticks.append("closed")
 
         r.progress = Bar
+        store = r._store
+        r._store = lambda study, p, res: finished.append(p["x"]) or store(study, p, res)
         par = r.run("demo", POINTS, fn)
         assert r.computed == 6 and not r.serial_grids
+    assert finished == [1, 0, 3, 2, 5, 4]  # out of order: the reordering below is exercised
     assert [_strip(a) for a in serial] == [_strip(b) for b in par]
     assert [p["params"] for p in par] == POINTS
     assert par[3]["error"].startswith("ValueError: three is bad")  # recorded as data, as serially
-    assert ticks[-2] == 6 and ticks[-1] == "closed"
+    assert ticks == [1, 2, 3, 4, 5, 6, "closed"]
     # the parent wrote every point's record: a rerun loads them all
     again = GridRunner(tmp_path / "b", "fp", workers=2)
     assert [_strip(x) for x in again.run("demo", POINTS, fn)] == [_strip(x) for x in par]
@@ -74,7 +99,7 @@ def test_unpicklable_or_marked_grids_run_serially(tmp_path):
     with GridRunner(tmp_path, "fp", workers=2) as r:
         out = r.run("lam", POINTS[:3], lambda p: {"y": p["x"]})
         assert [o["y"] for o in out] == [0, 1, 2]
-        r.run("marked", POINTS[:3], functools.partial(_slow_point, delay=0.0), desc="timed", serial=True)
+        r.run("marked", POINTS[:3], _paired_point, desc="timed", serial=True)
         assert [(s, d) for s, d, _ in r.serial_grids] == [("lam", "lam"), ("marked", "timed")]
         assert r._pool is None  # no pool was ever started
     with pytest.raises(ValueError, match="workers"):
@@ -173,4 +198,4 @@ def test_a_ctrl_c_wrapped_by_compiled_code_is_an_interrupt_not_a_failed_point():
             raise SystemError("outer")
 
     rec = call_point(failing, {"x": 1})
-    assert rec["error"] == "SystemError: outer" and rec["point_wall_time_s"] >= 0
+    assert rec["error"] == "SystemError: outer" and "point_wall_time_s" in rec

@@ -72,10 +72,13 @@ def test_capabilities_refuse_what_a_model_cannot_do(toy_model, prototype):
 
 def test_every_registered_model_honours_the_contract(prototype):
     """solve_static(design, load, options) for every model with statics: common result shape, the
-    sag under gravity along -x.  VP and beam agree to 7 % (the VP's Table 1 lumping, 4.67 vs
-    4.39 mm); the solid runs on a coarse locking mesh here (its accuracy is test_solid's business),
-    so only its sign and shape are checked."""
+    sag under gravity along -x.  The beam is the closed-form stepped cantilever (measured 1.4e-12
+    relative); the paper's VP sags 6.26 % more (its Table 1 lumping: 4.669 vs 4.394 mm); the solid
+    runs on a coarse locking mesh here (its accuracy is test_solid's business), so only its sign
+    and shape are checked."""
     from meshes.params import MeshParams
+
+    from conftest import cantilever_sag_m
 
     opts = {
         "solid": get_model("solid").make_options(
@@ -90,12 +93,12 @@ def test_every_registered_model_honours_the_contract(prototype):
         spec = get_model(name)
         r = spec.solve_static(prototype, LoadCase(), opts.get(name))
         assert isinstance(r, StaticResult) and r.converged and r.model == name
-        assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0 and r.wall_time_s >= 0
+        assert r.disk_positions_m.shape == (prototype.n_disks, 3) and r.dofs > 0
         assert np.all(np.diff(-r.disk_positions_m[:, 0]) > 0)  # sag grows toward the tip
         sags[name] = -r.tip_position_m[0]
     assert set(sags) >= {"vp", "beam", "solid"}
-    assert sags["beam"] == pytest.approx(4.3938e-3, rel=1e-3)
-    assert sags["vp"] == pytest.approx(sags["beam"], rel=0.07)
+    assert sags["beam"] == pytest.approx(cantilever_sag_m(prototype), rel=1e-9)
+    assert sags["vp"] / sags["beam"] - 1 == pytest.approx(0.0626, abs=1e-3)
 
 
 def test_unknown_model_names_the_choices():

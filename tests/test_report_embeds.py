@@ -10,6 +10,7 @@ each PNG and names each CSV; ``summary.json`` lists each figure with its title.
 from __future__ import annotations
 
 import base64
+import csv
 import html.parser
 import json
 import re
@@ -18,6 +19,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("matplotlib")
+
+from validation.report_tables import MAX_ROWS, _fmt  # noqa: E402
 
 
 class _Page(html.parser.HTMLParser):
@@ -31,7 +34,12 @@ class _Page(html.parser.HTMLParser):
         self.ids: list[str] = []
         self.h3: list[str] = []
         self.tables = 0
+        #: h3 id of a table section -> {"cols": header cells, "rows": [cells of each body row]} or "empty"
+        self.sections: dict[str, dict | str] = {}
         self._in: str | None = None
+        self._section: str | None = None  # a table section waiting for its table
+        self._table: dict | None = None  # the table being read
+        self._cell: list[str] | None = None
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -47,18 +55,37 @@ class _Page(html.parser.HTMLParser):
             self.links.append(a["href"])
         elif tag == "table":
             self.tables += 1
-        if tag in ("figcaption", "h3"):
+            if self._section is not None:
+                self._table = self.sections[self._section] = {"cols": [], "rows": []}
+                self._section = None
+        elif tag == "tr" and self._table is not None and self._table["cols"]:
+            self._table["rows"].append([])
+        elif tag in ("th", "td") and self._table is not None:
+            self._cell = []
+        if tag in ("figcaption", "h3", "em"):
             self._in = tag
             if tag == "h3":
                 self.h3.append(a.get("id", ""))
+                self._section = a["id"] if a.get("id", "").startswith("table-") else None
 
     def handle_endtag(self, tag):
         if tag == self._in:
             self._in = None
+        if tag in ("th", "td") and self._cell is not None and self._table is not None:
+            text = "".join(self._cell)
+            (self._table["cols"] if tag == "th" else self._table["rows"][-1]).append(text)
+            self._cell = None
+        elif tag == "table":
+            self._table = None
 
     def handle_data(self, data):
         if self._in == "figcaption":
             self.figures[-1]["caption"] += data
+        elif self._in == "em" and self._section is not None and data == "(empty)":
+            self.sections[self._section] = "empty"
+            self._section = None
+        if self._cell is not None:
+            self._cell.append(data)
 
 
 def _png_bytes(src: str) -> bytes:
@@ -93,6 +120,10 @@ def _check_report(out: Path) -> _Page:
 
     csvs = sorted((out / "tables").glob("*.csv"))
     assert csvs, "the report wrote no table"
+    # the report's own list of tables is what tables/ holds, each as CSV and JSON
+    assert sorted(Path(t).name for t in summary["tables"]) == sorted(
+        p.name for p in (out / "tables").iterdir() if p.suffix in (".csv", ".json")
+    )
     for c in csvs:
         for ext in (".csv", ".json"):
             rel = f"tables/{c.stem}{ext}"
@@ -100,6 +131,21 @@ def _check_report(out: Path) -> _Page:
             assert (out / rel).is_file()
         assert f"table-{c.stem}" in page.h3, f"report.html has no section for table {c.stem}"
         assert f"`tables/{c.stem}.csv`" in md, f"report.md does not name {c.stem}.csv"
+        # the table shown is the table written: its columns, its rows (the first MAX_ROWS), its cells
+        with open(c, newline="") as fh:
+            header, *body = list(csv.reader(fh))
+        rows = json.loads((out / "tables" / f"{c.stem}.json").read_text())
+        shown = page.sections.get(f"table-{c.stem}")
+        if not rows:
+            assert shown == "empty", c.stem
+            continue
+        assert isinstance(shown, dict), f"{c.stem}: no table under its section"
+        assert shown["cols"] == header, c.stem
+        assert len(shown["rows"]) == min(len(body), MAX_ROWS) == min(len(rows), MAX_ROWS), c.stem
+        for cells, row in zip(shown["rows"], rows):
+            for col, cell in zip(header, cells):
+                if row.get(col) is not None:  # null in JSON: a non-finite number, shown as nan/inf
+                    assert cell == _fmt(row[col]), (c.stem, col, cell, row[col])
     # every table section is followed by its table (or the empty-table note); the studies table is one more
     assert page.tables >= len([h for h in page.h3 if h.startswith("table-")])
     # every internal link resolves (the browser test checks the same in chromium)

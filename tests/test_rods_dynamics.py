@@ -48,11 +48,13 @@ def test_zero_tension_modes_equal_the_beam_reference(design):
     from fea_reference.beam import solve_modes as beam_modes
 
     f_beam = beam_modes(design, LoadCase(gravity_m_s2=0.0), 2).frequencies_hz[0]
-    for holes in ("free", "tied"):
+    # tied holes hold the rods along the disk normal as the beam's sliding rods do (measured
+    # 2.4e-5 apart); free holes let them tilt, a softer robot (measured -0.24 %)
+    for holes, tol in (("free", 3e-3), ("tied", 1e-4)):
         r = solve_modes(design, LoadCase(gravity_m_s2=0.0), 4, RodsOptions(holes=holes))
         assert r.details["stable"]
-        assert abs(r.frequencies_hz[0] / f_beam - 1) < 3e-3, (holes, r.frequencies_hz[0], f_beam)
-        assert r.frequencies_hz[0] == pytest.approx(r.frequencies_hz[1], rel=1e-6)  # the bending pair
+        assert abs(r.frequencies_hz[0] / f_beam - 1) < tol, (holes, r.frequencies_hz[0], f_beam)
+        assert r.frequencies_hz[0] == pytest.approx(r.frequencies_hz[1], rel=1e-12)  # the bending pair
         assert {r.labels[0], r.labels[1]} == {"bending-x", "bending-y"}
 
 
@@ -135,8 +137,9 @@ def test_bad_input_is_refused_before_work(design):
 
 
 def test_small_step_frequency_and_energy(design):
-    """A 1 N step without gravity: the tip's refined FFT frequency is the modal f1 (0.5 %), and the
-    energy closes on the tension work (undamped, frictionless)."""
+    """A 1 N step without gravity: the tip's refined FFT frequency is the modal f1 (0.5 %; measured
+    -0.10 %), and the energy closes on the tension work (undamped, frictionless: measured 3.0e-6 of
+    it, the midpoint rule's energy error)."""
     o = RodsOptions(dyn_elements_per_spacing=2)
     load = LoadCase(tensions_n={"1-1": 1.0}, gravity_m_s2=0.0)
     f1 = solve_modes(design, load, 2, o).frequencies_hz
@@ -151,7 +154,7 @@ def test_small_step_frequency_and_energy(design):
         - (r.kinetic_j + r.elastic_j + r.gravity_j)[0]
         - r.tension_work_j[ok]
     )
-    assert np.max(np.abs(bal)) < 1e-4 * np.max(r.tension_work_j)
+    assert np.max(np.abs(bal)) < 2e-5 * np.max(r.tension_work_j)
 
 
 def test_release_under_gravity_conserves_energy(design):
@@ -162,7 +165,7 @@ def test_release_under_gravity_conserves_energy(design):
     E = r.kinetic_j + r.elastic_j + r.gravity_j
     ok = np.isfinite(E)
     assert np.max(r.kinetic_j[ok]) > 1e-5  # it moved
-    assert np.max(np.abs(E[ok] - E[0])) < 1e-5 * np.max(r.kinetic_j[ok])
+    assert np.max(np.abs(E[ok] - E[0])) < 2e-6 * np.max(r.kinetic_j[ok])  # measured 2.8e-7
     assert np.all(r.tension_work_j == 0)
 
 

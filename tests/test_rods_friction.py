@@ -39,7 +39,7 @@ def test_axial_force_drops_by_mu_normal_force_at_every_hole():
 @pytest.mark.parametrize("holes", ["free", "tied"])
 def test_table2_cases_converge_and_energy_agrees(rod, holes):
     """Table-2 style: 30 N at mu = 0.22 converges in both methods; the energy method
-    (Richardson of 32 and 64 elements) agrees with the shooting to 1e-3 mm (measured 1-2e-5
+    (Richardson of 32 and 64 elements) agrees with the shooting to 1e-4 mm (measured 1.3-2.2e-5
     mm).  Friction holds the tip back (measured 4.6 / 3.3 mm for rod 1-1, 12.9 / 11.2 mm for
     rod 2-2, free / tied)."""
     load = LoadCase(tensions_n={rod: 30.0})
@@ -52,7 +52,7 @@ def test_table2_cases_converge_and_energy_agrees(rod, holes):
     ]
     assert all(e.converged for e in t)
     rich = (4 * t[1].tip_position_m - t[0].tip_position_m) / 3
-    assert np.linalg.norm(rich - s.tip_position_m) < 1e-6
+    assert np.linalg.norm(rich - s.tip_position_m) < 1e-7
     assert np.linalg.norm(s.tip_position_m - a.tip_position_m) > 3e-3
 
 

@@ -1,6 +1,7 @@
 """Planar vs spatial path, cross-check method, refinement order, VP convergence, bad input."""
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -10,6 +11,16 @@ from fea_reference.rods import RodsOptions, solve_static
 from vp_model import LoadCase, prototype
 
 D = prototype()
+#: the out-of-plane case of the spatial path: rod 1-2 (hole at 120 deg) at 20 N, gravity along -x0
+OUT_OF_PLANE = LoadCase(tensions_n={"1-2": 20.0})
+
+
+@functools.cache
+def _out_of_plane(steps: int = 8, holes: str = "free"):
+    """The rods reference on OUT_OF_PLANE (cached for the module: two tests share the default)."""
+    r = solve_static(D, OUT_OF_PLANE, RodsOptions(holes=holes, steps_per_spacing=steps))
+    assert r.converged and r.details["path"] == "spatial"
+    return r
 
 
 def test_planar_equals_spatial():
@@ -37,9 +48,8 @@ def test_spatial_out_of_plane_twists_and_adaptive_integrator_agrees():
     cross-check (method="ivp": every span by adaptive DOP853 on the rotation-matrix form, not
     the Lie-group RKMK4) agrees with the shooting tip to 1e-3 mm (measured 7.8e-5 mm at 8
     steps per spacing, 5.9e-6 mm at 16)."""
-    load = LoadCase(tensions_n={"1-2": 20.0})
-    r = solve_static(D, load)
-    assert r.converged and r.details["path"] == "spatial"
+    load = OUT_OF_PLANE
+    r = _out_of_plane()
     twist = np.asarray(r.details["core_twist_per_span_rad"])
     assert np.max(np.abs(twist)) > 1e-5
     assert np.max(np.abs(r.details["global_force_balance_n"])) < 1e-9
@@ -81,6 +91,31 @@ def test_refinement_order():
     orders = [math.log2(d[i] / d[i + 1]) for i in range(2)]
     assert all(3.5 < p < 4.5 for p in orders)
     assert d[-1] < 1e-6  # 8 -> 16 changes the tip by less than 1e-3 mm: 8 meets 0.01 mm
+
+
+def test_spatial_refinement_order():
+    """Out of plane (rod 1-2 20 N, gravity: the spatial RKMK4 shooting): the tip converges at
+    4th order in the step.  Successive tip changes for 2 -> 4 -> 8 steps per spacing 1.6e-5 and
+    1.1e-6 m (measured order 3.87; 8 -> 16: 7.2e-8 m, order 3.93: test_spatial_refinement_order_to_16)."""
+    tips = [_out_of_plane(n).tip_position_m for n in (2, 4, 8)]
+    d = [np.linalg.norm(tips[i + 1] - tips[i]) for i in range(2)]
+    assert 3.7 < math.log2(d[0] / d[1]) < 4.2, d
+    assert d[1] < 3e-6  # 4 -> 8 moves the tip by 1.1e-3 mm
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("holes", ["free", "tied"])
+def test_spatial_refinement_order_to_16(holes):
+    """The spatial order fitted over 2, 4, 8, 16 steps per spacing, free and tied holes (measured
+    3.87 / 3.93 free, 3.91 / 3.96 tied for the two finer pairs; fitted 3.90 / 3.94), and 8 steps
+    within 1e-4 mm of 16 (measured 7.2e-5 / 7.3e-5 mm)."""
+    ns = np.array([2, 4, 8, 16])
+    tips = [_out_of_plane(int(n), holes).tip_position_m for n in ns]
+    d = np.array([np.linalg.norm(tips[i + 1] - tips[i]) for i in range(3)])
+    order = -np.polyfit(np.log(ns[:-1]), np.log(d), 1)[0]
+    assert abs(order - 4.0) < 0.2, (order, d)
+    assert abs(math.log2(d[1] / d[2]) - 4.0) < 0.15, d
+    assert d[2] < 1e-7
 
 
 def test_vp_converges_to_a_limit_near_the_tied_reference():
@@ -194,7 +229,8 @@ def test_rendering_data(tensions, o):
     each rod from the base plate to its end disk, several points per span) passing through
     every hole point disk centre + R @ hole_local_m, with R = details["disk_rotations"] (columns
     disk x, y, normal: orthonormal, the normal along the core tangent)."""
-    r = solve_static(D, LoadCase(tensions_n=tensions), RodsOptions(**o))
+    same = (tensions, o) == (dict(OUT_OF_PLANE.tensions_n), {})
+    r = _out_of_plane() if same else solve_static(D, LoadCase(tensions_n=tensions), RodsOptions(**o))
     assert r.converged
     R = np.asarray(r.details["disk_rotations"])
     assert R.shape == (D.n_disks, 3, 3)

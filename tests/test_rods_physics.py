@@ -47,19 +47,21 @@ def test_free_holes_differ_from_arc():
 
 
 def test_gravity_linear_limit_vs_beam():
-    """Gravity only: tip sag within 1 % of the beam FE model (sliding rods, which hold the rods
-    along the disk normal like holes="tied"); tied comes much closer than free (free holes
-    let the rods tilt, a softer robot)."""
+    """Gravity only: the beam FE model (sliding rods, which hold the rods along the disk normal like
+    holes="tied") is the closed-form stepped cantilever to round-off (measured 1.4e-12 relative);
+    the exact nonlinear rods come within 0.03 % of it with tied holes (measured -2.8e-4) and sag
+    0.48 % more with free holes (free holes let the rods tilt, a softer robot)."""
     from fea_reference.beam import BeamOptions
     from fea_reference.beam import solve_static as beam_solve
+
+    from conftest import cantilever_sag_m
 
     beam = beam_solve(D, LoadCase(), BeamOptions(rods="sliding")).tip_position_m[0]
     free = solve_static(D, LoadCase(), RodsOptions(holes="free")).tip_position_m[0]
     tied = solve_static(D, LoadCase(), RodsOptions(holes="tied")).tip_position_m[0]
-    assert abs(beam + 4.394e-3) < 0.01e-3
-    assert abs(free / beam - 1) < 0.01 and abs(tied / beam - 1) < 0.01
-    assert abs(tied / beam - 1) < 0.2 * abs(free / beam - 1)
-    assert abs(free) > abs(tied)
+    assert -beam == pytest.approx(cantilever_sag_m(D), rel=1e-9)
+    assert abs(tied / beam - 1) < 1e-3
+    assert free / beam - 1 == pytest.approx(4.81e-3, abs=5e-4)
 
 
 def test_small_tension_linearity():
@@ -115,10 +117,34 @@ def test_plate_and_actuator_readings_differ_by_configurational_force():
     assert p.tip_position_m[0] > r.tip_position_m[0] + 1e-6  # plate reading pulls harder
 
 
+def _backbone_tangent(line: np.ndarray, i: int) -> np.ndarray:
+    """Unit tangent of a backbone polyline at its sample ``i`` (a hole): the mean of the two
+    one-sided second-order differences (the curvature jumps at a hole, the tangent does not)."""
+    tl = 3 * line[i] - 4 * line[i - 1] + line[i - 2]
+    tr = -(3 * line[i] - 4 * line[i + 1] + line[i + 2])
+    t = tl / np.linalg.norm(tl) + tr / np.linalg.norm(tr)
+    return t / np.linalg.norm(t)
+
+
 def test_pull_in_and_contact_rows():
+    """Frictionless free holes: the contact force on a rod at each hole it passes is normal to the
+    rod.  Two independent checks: the rod's axial force (its own tangent) is continuous across every
+    hole to round-off (measured 6e-17 N), and the force is perpendicular to the tangent estimated
+    from the backbone polyline (|f . t| / |f| measured <= 4.4e-4, the polyline's O(h^2) error; with
+    mu = 0.22 it is 0.215, at tied holes up to 0.99)."""
     r = solve_static(D, LoadCase(tensions_n={"1-1": 30.0}))
     assert r.details["rod_pull_in_m"]["1-1"] > 1e-3
     assert r.contact_forces_n["1-1"].shape == (4, 3)
     assert r.contact_forces_n["2-2"].shape == (8, 3)
-    # frictionless free holes: the contact force on the rod is normal to it (no axial part)
     assert r.details["holes"] == "free" and r.curvatures_per_m.shape == (8, 2)
+    lines = r.details["backbones_m"]
+    for rod in D.rods:
+        ax = r.details["rod_axial_force_at_holes"][rod.name]
+        before, after = np.array(ax["before_n"]), np.array(ax["after_n"])
+        assert np.max(np.abs(before[:-1] - after)) < 1e-12, rod.name
+        F = r.contact_forces_n[rod.name]
+        line = np.asarray(lines[rod.name])
+        per_span = (len(line) - 1) // rod.termination_disk
+        for j in range(1, rod.termination_disk):  # the holes passed (the last row is the end disk)
+            f = F[j - 1]
+            assert abs(f @ _backbone_tangent(line, per_span * j)) < 2e-3 * np.linalg.norm(f), (rod.name, j)

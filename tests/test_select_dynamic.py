@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from validation.cli import main
+from validation.execution.runner import GridRunner
 from validation.studies import selection as sel
 
 T_END, DT = 1.28, 1e-3
@@ -173,16 +173,27 @@ def test_select_dynamic_cli_runs_the_grid_once(tmp_path, capsys, monkeypatch):
         sel, "DYNAMIC_VARIANTS", ({"contact": "paper", "subsegments": 1}, {"contact": "coupled", "subsegments": 1})
     )
     argv = ["select", "--case", "rod11-10N", "--freq-tol", "5", "--step-tol", "50", "--cache", str(tmp_path), "--json"]
-    t0 = time.perf_counter()
+    # one code fingerprint for both runs (a source file edited meanwhile must not make this a miss)
+    monkeypatch.setattr("validation.execution.cache.code_fingerprint", lambda *a, **k: "test-fingerprint")
+    stored = []  # the grid points computed and written to the cache (the runner's statistics, not a clock)
+    store = GridRunner._store
+    monkeypatch.setattr(
+        GridRunner, "_store", lambda self, study, p, res: stored.append(p) or store(self, study, p, res)
+    )
     rc = main(argv)
-    first = time.perf_counter() - t0
     d = json.loads(capsys.readouterr().out)
     assert [c["level"] for c in d["candidates"]] == ["VP paper contact, n=1", "VP coupled contact, n=1"]
     assert d["reference_f1_hz"] == pytest.approx(9.1, rel=0.03) and d["record_s"] == pytest.approx(0.3)
     for c in d["candidates"]:
         assert 0 <= c["freq_error_pct"] < 10 and 0 <= c["step_error_pct"] < 100 and c["cost_s"] > 0
     assert (rc == 0) == (d["choice"] is not None)
-    t0 = time.perf_counter()
+    assert sorted(p["kind"] for p in stored) == ["rods", "vp", "vp"]  # the reference and both variants
+    stored.clear()
+
+    def refuse(*a, **k):
+        raise AssertionError("a grid point was computed again")
+
+    monkeypatch.setattr(sel, "dynamic_point", refuse)
     assert main(argv) == rc
     again = json.loads(capsys.readouterr().out)
-    assert again["candidates"] == d["candidates"] and time.perf_counter() - t0 < 0.5 * first
+    assert again["candidates"] == d["candidates"] and stored == []

@@ -26,13 +26,15 @@ def oscillator(t, zeta, fn_hz, x0, xf):
 def test_damped_oscillator(zeta):
     x, fd = oscillator(T, zeta, 9.17, -4.7, 27.0)
     r = step_response(T, x, unit="mm")
-    assert r.final_value == pytest.approx(27.0, abs=1e-3 * 31.7)
-    assert r.step_size == pytest.approx(31.7, rel=1e-3)
-    assert r.overshoot_pct == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=1e-3)
-    assert r.dominant_frequency_hz == pytest.approx(fd, rel=5e-3)
-    assert r.peak_time_s == pytest.approx(1 / (2 * fd), rel=5e-3)
-    assert r.damping_ratio == pytest.approx(zeta, rel=1e-2)
-    assert r.decay_rate_per_s > 0
+    # the fitted decay recovers the oscillator to round-off; the sampled peak and final value to
+    # the 1 ms sampling (measured <= 9.2e-5 relative peak time, 4.6e-5 overshoot, 6.5e-4 mm final)
+    assert r.final_value == pytest.approx(27.0, abs=3e-3)
+    assert r.step_size == pytest.approx(31.7, rel=1e-4)
+    assert r.overshoot_pct == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=2e-4)
+    assert r.dominant_frequency_hz == pytest.approx(fd, rel=1e-9)
+    assert r.peak_time_s == pytest.approx(1 / (2 * fd), rel=3e-4)
+    assert r.damping_ratio == pytest.approx(zeta, rel=1e-9)
+    assert r.decay_rate_per_s == pytest.approx(zeta * 2 * math.pi * 9.17, rel=1e-9)
 
 
 def test_damped_record_settles_at_the_two_percent_time():
@@ -59,10 +61,10 @@ def test_lightly_damped_final_value_from_the_decay_fit():
 def test_undamped_oscillator_never_settles_and_centres_over_whole_periods():
     x, f = oscillator(T, 0.0, 9.17, -4.7, 27.0)  # 9.17 Hz: the record is not a whole number of periods
     r = step_response(T, x, unit="mm", damped=False)
-    assert r.dominant_frequency_hz == pytest.approx(9.17, rel=5e-3)
+    assert r.dominant_frequency_hz == pytest.approx(9.17, rel=1e-9)
     assert r.final_value_method.startswith("centre of oscillation")
-    assert r.final_value == pytest.approx(27.0, abs=1e-3 * 31.7)
-    assert r.overshoot_pct == pytest.approx(100.0, rel=1e-3)
+    assert r.final_value == pytest.approx(27.0, abs=3e-6)  # measured 3.3e-7 mm off
+    assert r.overshoot_pct == pytest.approx(100.0, rel=3e-6)  # measured 2.6e-7
     assert r.settling_time_s == math.inf and not r.settled
     assert "undamped" in r.settling_note and "never settles" in r.settling_note
     # the mean of the last half would be off: the whole-period mean is not
@@ -74,18 +76,18 @@ def test_undamped_without_the_flag_is_recognised_from_the_envelope():
     x, _ = oscillator(T, 0.0, 9.0, 0.0, 1.0)
     r = step_response(T, x)
     assert r.settling_note.startswith("undamped record")
-    assert abs(r.decay_rate_per_s) < 1e-3
+    assert abs(r.decay_rate_per_s) < 1e-9  # measured 1.3e-16 1/s
 
 
 def test_negative_step_and_growing_oscillation():
     x, _ = oscillator(T, 0.05, 8.0, 0.0, -50.0)
     r = step_response(T, x)
-    assert r.step_size == pytest.approx(-50.0, rel=1e-3)
-    assert r.overshoot_pct == pytest.approx(100 * math.exp(-0.05 * math.pi / math.sqrt(1 - 0.0025)), rel=1e-3)
+    assert r.step_size == pytest.approx(-50.0, rel=2e-4)  # measured 4.7e-5
+    assert r.overshoot_pct == pytest.approx(100 * math.exp(-0.05 * math.pi / math.sqrt(1 - 0.0025)), rel=5e-4)
     w = 2 * math.pi * 8.0
     grow = 1.0 - np.exp(0.5 * T) * np.cos(w * T)  # growing: unstable
     g = step_response(T, grow)
-    assert g.decay_rate_per_s == pytest.approx(-0.5, rel=1e-2)
+    assert g.decay_rate_per_s == pytest.approx(-0.5, rel=1e-9)
     assert not g.settled and "growing" in g.settling_note
 
 
@@ -95,7 +97,7 @@ def test_step_at_t0_inside_the_record():
     y = np.concatenate([np.full(200, 2.0), x])
     r = step_response(t, y, t0=0.0)
     assert r.x_initial == pytest.approx(2.0)
-    assert r.overshoot_pct == pytest.approx(100 * math.exp(-0.1 * math.pi / math.sqrt(0.99)), rel=1e-3)
+    assert r.overshoot_pct == pytest.approx(100 * math.exp(-0.1 * math.pi / math.sqrt(0.99)), rel=1e-5)
 
 
 def test_period_mean_is_exact_for_a_sinusoid():

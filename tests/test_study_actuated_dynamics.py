@@ -199,7 +199,13 @@ def test_step_rows_errors_against_the_reference_run():
     assert paper["frequency_error_pct"] == pytest.approx(5.0)
     assert paper["final_error_pct"] == pytest.approx(-1 / 31.7 * 100)
     assert paper["overshoot_error_pp"] == pytest.approx(-2.0)
-    assert coupled["step_error_pct"] > 0 and coupled["step_error_pct"] < paper["trajectory_rms_error_pct"]
+    # the coupled record is the reference 2 ms late: an RMS difference of sqrt(2) sin(pi f 2 ms) of the
+    # step over whole periods (7.99 %); over the first period's samples 7.96 %, the 0.5 s record 7.98 %
+    shifted = math.sqrt(2) * math.sin(math.pi * 9.0 * 0.002) * 100
+    assert coupled["step_error_pct"] == pytest.approx(shifted, rel=1e-2)
+    assert coupled["trajectory_rms_error_pct"] == pytest.approx(shifted, rel=3e-3)
+    assert coupled["frequency_error_pct"] == 0 and coupled["final_error_pct"] == 0
+    assert coupled["step_error_pct"] < paper["trajectory_rms_error_pct"]
     # the run with friction has no reference (the rods transient is frictionless): no errors, not zeros
     assert friction["final_error_pct"] is None and friction["frequency_error_pct"] is None
     assert set(traj) == {f"{r['model']}|rod11-10N|{r['mu']}" for r in rows}

@@ -18,19 +18,7 @@ def _png_ok(path) -> float:
     return float(np.std(img[..., :3]))
 
 
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory):
-    from validation.cli import main
-
-    out = tmp_path_factory.mktemp("report")
-    import contextlib
-    import io
-
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = main(["validate", "--quick", "--out", str(out), "--json"])
-    assert rc == 0
-    return out, json.loads(buf.getvalue())
+# quick_report: the session fixture of tests/conftest.py (one quick report for every module)
 
 
 def test_quick_validate_writes_report_and_valid_pngs(quick_report):

@@ -63,7 +63,7 @@ def test_rod11_30N_within_one_percent_of_the_same_hole_reference(holes):
     ref = reference((("1-1", 30.0),), holes, 9.81)
     defl = np.linalg.norm(ref - STRAIGHT_TIP)
     err = np.linalg.norm(tip({"1-1": 30.0}, 9.81, coupled(holes)) - ref)
-    assert err < 0.01 * defl  # measured 0.16 % tied, 0.78 % free
+    assert err < {"tied": 0.005, "free": 0.01}[holes] * defl  # measured 0.16 % tied, 0.78 % free
     paper = np.linalg.norm(tip({"1-1": 30.0}, 9.81, VPOptions(contact="paper", lumping=LUMP)) - ref)
     assert paper > 5 * err  # the paper's contact solution is the error
 
@@ -92,7 +92,7 @@ def test_gravity_response_of_rod21_points_the_right_way():
     d_ref = reference(key, "tied", 9.81) - reference(key, "tied", 0.0)
     d_cpl = tip(ten, 9.81, coupled("tied")) - tip(ten, 0.0, coupled("tied"))
     cos = d_cpl @ d_ref / np.linalg.norm(d_cpl) / np.linalg.norm(d_ref)
-    assert cos > 0.999
+    assert cos > 1 - 1e-4  # measured 1 - 1.1e-5
     assert abs(np.linalg.norm(d_cpl) / np.linalg.norm(d_ref) - 1) < 0.02
     assert np.linalg.norm(d_cpl - d_ref) < 1e-4  # measured 0.06 mm
     paper = VPOptions(contact="paper", lumping=LUMP)
@@ -244,7 +244,7 @@ def test_end_tension_and_friction_drop():
     r0 = solve_static(DESIGN, load, coupled("free", subsegments=2))
     r1 = solve_static(DESIGN, load, coupled("free", subsegments=2, friction=Friction(mu=0.22)))
     rod0, rod1 = r0.details["rods"]["1-1"], r1.details["rods"]["1-1"]
-    assert abs(rod0["end_tension_n"] / 30.0 - 1) < 0.02
+    assert rod0["end_tension_n"] / 30.0 - 1 == pytest.approx(-0.0133, abs=3e-3)  # measured -1.33 %
     drop = rod0["end_tension_n"] - rod1["end_tension_n"]
     assert abs(drop / np.sum(rod1["friction_n"]) - 1) < 0.1  # measured 5 %
     F = r0.contact_forces_n["1-1"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vp_model import Friction, LoadCase, VPOptions, prototype, simulate, solve_modes, solve_static
 from vp_model.coupled import coupled_system
@@ -45,13 +46,14 @@ def test_modes_zero_actuation_and_symmetric_stiffness_under_tension():
     a = solve_modes(DESIGN, None, 4, VPOptions(contact="paper"))
     b = solve_modes(DESIGN, None, 4, OPTS)
     # at zero tension the elastic rods stiffen the robot as the paper's lumped rods do
-    assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=2e-3)
+    assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=2e-5)  # measured <= 4.4e-6 apart
     m = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, OPTS)
     p = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, VPOptions(contact="paper"))
     # frictionless coupled contact is conservative: K symmetric (the paper's contact is not)
     assert m.details["stiffness_asymmetry"] < 1e-10 < 1e-3 < p.details["stiffness_asymmetry"]
     assert m.details["contact"] == "coupled"
-    assert 8.0 < m.frequencies_hz[0] < 9.5
+    # the 10 N tension moves the coupled f1 by -0.07 % (measured 8.8298 vs 8.8357 Hz)
+    assert abs(m.frequencies_hz[0] / b.frequencies_hz[0] - 1) < 2e-3
 
 
 def test_simulation_started_at_the_static_equilibrium_stays_there():
@@ -64,9 +66,17 @@ def test_simulation_started_at_the_static_equilibrium_stays_there():
 
 
 def test_simulation_from_straight_moves_toward_the_pulled_rod():
-    r = simulate(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 0.05, options=OPTS, method="newmark", energy=False)
+    """A 10 N step from straight: the tip swings toward +x (rod 1-1) as mode 1's undamped step
+    response, x(t) = x_static (1 - cos 2 pi f1 t): at 50 ms 1.933 x_static (measured 1.925: the
+    higher modes and the geometric nonlinearity)."""
+    load = LoadCase(tensions_n={"1-1": 10.0})
+    r = simulate(DESIGN, load, 0.05, options=OPTS, method="newmark", energy=False)
     assert r.success
-    assert r.disk_positions_m[-1, -1, 0] > 5e-3  # the tip swings toward +x (rod 1-1)
+    x_static = solve_static(DESIGN, load, OPTS).tip_position_m[0]
+    f1 = solve_modes(DESIGN, load, 2, OPTS).frequencies_hz[0]
+    assert r.disk_positions_m[0, -1] == pytest.approx([0.0, 0.0, DESIGN.length_m], abs=1e-12)
+    t = r.t[-1]
+    assert r.disk_positions_m[-1, -1, 0] / x_static == pytest.approx(1 - np.cos(2 * np.pi * f1 * t), rel=0.02)
 
 
 def test_friction_dissipates_and_the_swing_decays():

@@ -27,7 +27,7 @@ def test_modes_solve_the_generalised_eigenproblem_in_pairs():
         ev = np.linalg.eigvals(np.linalg.solve(lin.M, lin.K))
         assert np.min(np.abs(ev - w2[k])) < 1e-8 * w2[k]
     # the prototype is axisymmetric in stiffness (gravity sag breaks it slightly): bending pairs
-    assert r.frequencies_hz[1] == pytest.approx(r.frequencies_hz[0], rel=1e-3)
+    assert r.frequencies_hz[1] == pytest.approx(r.frequencies_hz[0], rel=3e-4)  # measured 8.4e-5 apart
     assert set(r.labels[:2]) == {"bending-x", "bending-y"}
     assert r.mode_shapes.shape == (6, 8, 3)
     assert np.allclose(np.max(np.abs(r.mode_shapes), axis=(1, 2)), 1.0)
@@ -46,7 +46,7 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
     t1 = vp_modes(
         DESIGN, LoadCase(), contact="paper", n_modes=2, planar=True, lumping=Lumping(inertia="table1")
     ).frequencies_hz[0]
-    assert t1 < geo
+    assert -0.08 < t1 / geo - 1 < -0.06  # measured -6.9 %: Table 1's radial inertias are larger
     lump = Lumping(wire="tributary")
     f = [
         vp_modes(
@@ -54,7 +54,7 @@ def test_table1_inertia_lowers_the_frequencies_and_refinement_converges():
         ).frequencies_hz[0]
         for n in (1, 2, 4)
     ]
-    assert abs(f[2] - f[1]) < abs(f[1] - f[0])
+    assert np.log2((f[1] - f[0]) / (f[2] - f[1])) == pytest.approx(2.0, abs=0.05)  # second order: measured 2.012
     # the time integration cannot use a singular M_wgt (massless frames) and says so;
     # the modes handle it (test_massless_frames_are_handled_and_converge_at_second_order)
     from vp_model.dynamics.simulation import VPDynamics
@@ -71,8 +71,9 @@ def test_tensioned_modes_use_the_general_eigensolver_and_friction_damps():
     )
     assert r.details["stiffness_asymmetry"] > 1e-9 and "eig " in r.details["method"]
     damped = r.details["damped_modes"]
-    assert damped and 0 < damped[0]["damping_ratio"] < 1
-    assert damped[0]["frequency_hz"] == pytest.approx(r.frequencies_hz[0], rel=0.05)
+    # friction damps mode 1 by 3.8 % and moves its frequency up by 1.16 % (measured)
+    assert damped and damped[0]["damping_ratio"] == pytest.approx(0.038, abs=0.004)
+    assert damped[0]["frequency_hz"] / r.frequencies_hz[0] - 1 == pytest.approx(0.0116, abs=0.002)
 
 
 def test_fft_peak_bin_width_and_uncertainty():
@@ -104,4 +105,4 @@ def test_massless_frames_are_handled_and_converge_at_second_order():
         f1.append(r.frequencies_hz[0])
     d = np.abs(np.diff(f1))
     orders = np.log2(d[:-1] / d[1:])
-    assert np.all((orders > 1.7) & (orders < 2.3)), orders
+    assert np.all(np.abs(orders - 2.0) < 0.03), orders  # measured 2.006, 2.001

@@ -25,7 +25,8 @@ def test_single_rod_gives_constant_curvature_tendon_result(tension):
     assert r.converged
     k_ref = tension * R_H / (7 * EJ)  # core + six rods in segment 1
     beta = r.curvatures_per_m[:, 0]
-    assert np.all(np.abs(beta[:4] / k_ref - 1) < 5e-3 * tension / 0.1)
+    # the deviation from the formula grows like T (measured 5.33e-3 x T / N: 1.1e-4 and 5.3e-4 here)
+    assert np.all(np.abs(beta[:4] / k_ref - 1) < 1e-3 * tension / 0.1)
     assert np.all(beta[:4] > 0)  # towards rod 1-1 at +x
     assert np.abs(beta[4:]).max() < 1e-9 * k_ref  # segment 2 straight
     assert np.all(r.curvatures_per_m[:, 1] == 0)
@@ -37,7 +38,7 @@ def test_tendon_deviation_from_constant_curvature_is_linear_in_tension():
         r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": t}, gravity_m_s2=0.0), contact="paper")
         devs.append(np.abs(r.curvatures_per_m[:, 0][:4] / (t * R_H / (7 * EJ)) - 1).max())
     ratios = np.log2(np.array(devs[1:]) / np.array(devs[:-1]))
-    assert np.allclose(ratios, 1.0, atol=0.05)
+    assert np.allclose(ratios, 1.0, rtol=0, atol=3e-4)  # measured 1 - 2.3e-5, 1 - 4.4e-5
 
 
 def test_pulling_rod_12_rotates_rod_11_shape_by_120_degrees():
@@ -101,10 +102,11 @@ def test_friction_tolerance_mode_converges_to_fixed_point():
     r6 = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, iterations=6))
     rt = solve_static(DESIGN, load, contact="paper", friction=Friction(mu=PAPER_MU_ESTIMATE, tol=1e-12))
     assert rt.converged and rt.details["contact_forces"]["2-2"]["iterations"] > 6
-    # six iterations are within the paper's 1 % of the converged contact forces (Sec. 6.2)
+    # six iterations are within the paper's 1 % of the converged contact forces (Sec. 6.2), in
+    # fact within 6.6e-7 (measured: the fixed point contracts fast here)
     f6 = np.array(r6.details["contact_forces"]["2-2"]["contact_forces_n"])
     ft = np.array(rt.details["contact_forces"]["2-2"]["contact_forces_n"])
-    assert np.abs(f6 - ft).max() < 0.01 * np.abs(ft).max()
+    assert np.abs(f6 - ft).max() < 5e-6 * np.abs(ft).max()
 
 
 def test_subsegment_refinement_converges_at_second_order():
@@ -117,7 +119,7 @@ def test_subsegment_refinement_converges_at_second_order():
         xs.append(r.tip_position_m[0])
     d = np.abs(np.diff(xs))
     orders = np.log2(d[:-1] / d[1:])
-    assert np.all(np.abs(orders - 2.0) < 0.05)
+    assert np.all(np.abs(orders - 2.0) < 1e-4)  # measured 2.0000055, 2.0000014
 
 
 def test_zero_actuation_sag_near_paper():
@@ -134,8 +136,8 @@ def test_literal_transcription_agrees_with_optimised_path():
         fr = Friction(mu=PAPER_MU_ESTIMATE)
         a = solve_static(DESIGN, load, contact="paper", friction=fr)
         b = solve_static_literal(DESIGN, load, friction=fr)
-        assert b.residual < 1e-4
-        assert np.abs(a.disk_positions_m - b.disk_positions_m).max() < 1e-7
+        assert b.residual < 1e-5  # measured 1.0e-6, 6.1e-7
+        assert np.abs(a.disk_positions_m - b.disk_positions_m).max() < 1e-8  # measured 8.6e-10 m
 
 
 def test_failure_is_reported_not_hidden():

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from vp_model.design import RobotDesign
 
-from .io import SolidMesh, read_msh, write_msh
+from .io import SolidMesh, atomic_output, read_msh, write_msh
 from .params import MeshParams
 
 __all__ = ["cache_dir", "cache_key", "get_mesh", "MESH_FORMAT_VERSION", "MeshCacheWarning"]
@@ -104,14 +104,8 @@ def get_mesh(
             write_msh(sm, path)
             extra = dict(sm.info)
         else:
-            fd, tmpname = tempfile.mkstemp(dir=folder, prefix=f".{key}.", suffix=".msh")
-            os.close(fd)
-            try:
+            with atomic_output(path) as tmpname:
                 extra = {"gmsh": _build_free(design, params, Path(tmpname), timeout_s, verbose)}
-                os.replace(tmpname, path)
-            finally:
-                if os.path.exists(tmpname):
-                    os.unlink(tmpname)
         _write_checksum(path)
     try:
         sm = read_msh(path)
@@ -144,10 +138,8 @@ def _sha256(path: Path) -> str:
 
 
 def _write_checksum(path: Path) -> None:
-    side = path.with_name(path.name + ".sha256")
-    tmp = side.with_name(side.name + ".tmp")
-    tmp.write_text(_sha256(path))
-    os.replace(tmp, side)
+    with atomic_output(path.with_name(path.name + ".sha256")) as tmp:
+        Path(tmp).write_text(_sha256(path))
 
 
 def _valid(path: Path) -> bool:

@@ -13,7 +13,9 @@ It also drops nodes no volume element uses (an unused node would be a zero row o
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +24,7 @@ import numpy as np
 
 from vp_model.results import InputError
 
-__all__ = ["SolidMesh", "read_msh", "write_msh", "export_vtu"]
+__all__ = ["SolidMesh", "read_msh", "write_msh", "export_vtu", "atomic_output", "copy_atomic"]
 
 _VOLUME_TYPES = {"tetra": 1, "tetra10": 2}
 _FACET_TYPES = {"triangle": 1, "triangle6": 2}
@@ -61,6 +63,52 @@ class SolidMesh:
         for name, idx in self.subdomains.items():
             out[idx] = name
         return out
+
+
+# --- atomic output (the suite's pattern: validation.execution.cache.atomic_write_json) ----------
+
+
+def _file_mode() -> int:
+    """The mode a plain ``open(path, "w")`` would give a new file (0o666 less the umask)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path):
+    """Write a file whole or not at all: yields the name of a fresh temporary file in the same
+    folder (``tempfile.mkstemp``: an unpredictable name created with ``O_EXCL``, so nothing
+    planted there, a symbolic link included, is written through), moved onto ``path`` with
+    :func:`os.replace` when the block ends without an error (which replaces a symbolic link at
+    ``path`` instead of following it) and removed otherwise.  The file gets the mode a plain
+    ``open`` would give it (the umask's)."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    # the real suffix last: writers that pick the format by it (gmsh) see the right one
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+    os.close(fd)
+    try:
+        yield tmp
+        os.chmod(tmp, _file_mode())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def copy_atomic(src: str | Path, dst: str | Path) -> Path:
+    """Copy ``src`` onto ``dst`` through :func:`atomic_output`."""
+    with atomic_output(dst) as tmp:
+        shutil.copyfile(src, tmp)
+    return Path(dst)
 
 
 def _facet_index(mesh, tri_vertices: np.ndarray) -> np.ndarray:
@@ -213,7 +261,8 @@ def _check_edge_nodes(mesh, path) -> None:
 def write_msh(sm: SolidMesh, path: str | Path) -> Path:
     """Write ``sm`` as gmsh MSH 2.2 through meshio, with named physical groups.
 
-    Written to ``path`` + ``.tmp`` first and moved into place (atomic on one filesystem).
+    Written through :func:`atomic_output` (an unpredictable temporary file in the same folder,
+    then :func:`os.replace`): never half a file, never through a planted symbolic link.
     """
     import meshio
 
@@ -242,14 +291,8 @@ def write_msh(sm: SolidMesh, path: str | Path) -> Path:
     out = meshio.Mesh(
         mesh.doflocs.T, cells, cell_data={"gmsh:physical": phys, "gmsh:geometrical": phys}, field_data=field_data
     )
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         meshio.write(tmp, out, file_format="gmsh22", binary=True)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
@@ -298,9 +341,16 @@ def export_vtu(path: str | Path, sm: SolidMesh, point_data: dict | None = None, 
     if path.suffix not in (".vtu", ".xdmf"):
         raise InputError(f"export: expected a .vtu or .xdmf file, got {str(path)!r}", field="export")
     if path.suffix == ".xdmf":  # its heavy data sits in a sibling .h5 named after the file
-        meshio.write(path, out)
+        # written in a fresh folder beside it (the .xdmf names its .h5 by base name), then moved
+        tmpdir = tempfile.mkdtemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.")
+        try:
+            meshio.write(os.path.join(tmpdir, path.name), out)
+            for name in sorted(os.listdir(tmpdir), key=lambda n: n.endswith(".xdmf")):  # the .xdmf last
+                os.chmod(os.path.join(tmpdir, name), _file_mode())
+                os.replace(os.path.join(tmpdir, name), path.parent / name)
+        finally:
+            shutil.rmtree(tmpdir, ignore_errors=True)
         return path
-    tmp = path.with_name(path.name + ".tmp" + path.suffix)
-    meshio.write(tmp, out)
-    tmp.replace(path)
+    with atomic_output(path) as tmp:
+        meshio.write(tmp, out, file_format="vtu")
     return path

@@ -177,10 +177,17 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
             seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
     assert finished_points() and proc.poll() is None, f"no grid point finished while running:\n{seen[-2000:]}"
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=600)  # the point being computed finishes first (not cached)
     err = seen + err
+    # 130, not -2: on a cold kernel cache the interrupt lands in numba's compilation, where it can
+    # be swallowed (a ctypes callback of LLVM), wrapped, or pass through an exec() of generated
+    # code (which makes a `python -m` process kill itself with SIGINT at exit); see
+    # validation/execution/interrupts.py and tests/test_rel24_resources.py for each path
     assert proc.returncode == 130, err[-2000:]
-    assert "Traceback" not in err and "interrupted" in err and "rerun to resume" in err
+    last = [ln for ln in err.replace("\r", "\n").splitlines() if ln.strip()][-1]
+    assert last == "vpfea validate: interrupted; finished results are cached, rerun to resume", err[-2000:]
+    assert "Traceback" not in err and "Exception ignored" not in err
+    assert not list(grids.glob("*/.tmp-*"))  # every record whole or absent
 
 
 @pytest.mark.parametrize(

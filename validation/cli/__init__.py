@@ -6,8 +6,6 @@ import argparse
 import importlib
 import sys
 
-import numpy as np
-
 from vp_model.results import InputError
 
 from .common import CLIError
@@ -85,21 +83,50 @@ class ComputationFailed(Exception):
 def main(argv: list[str] | None = None) -> int:
     """Run ``vpfea ARGV``.  Every failure ends in one line on stderr: exit 2 for bad input
     (naming the flag, file or variable), 1 for a computation that failed (with its iterations
-    and residual), 130 for an interrupt; finished cache entries are kept for a rerun."""
-    import warnings
+    and residual), 130 for Ctrl-C (SIGINT) and 143 for SIGTERM, whatever the work was doing when
+    the signal came (compiling, loading a cache, waiting for Dask); finished cache entries are
+    kept for a rerun.  As the process's entry point (``argv`` None) a further signal during the
+    exit is recorded and ignored, so the exit code stays 130/143."""
+    from validation.execution import interrupts
 
-    from meshes._gmsh import MeshingError
-    from vp_model.results import ConvergenceError
+    prog = "vpfea"
+    with interrupts.handle_signals(keep_quiet=argv is None):
+        try:
+            argv = sys.argv[1:] if argv is None else list(argv)
+            parsed = _parse(argv)
+            if isinstance(parsed, int):
+                code = parsed
+            else:
+                parser, args = parsed
+                prog = f"vpfea {args.command}"
+                code = _dispatch(parser, args, prog)
+            interrupts.check()  # an interrupt whose exception was swallowed on the way up
+            return code
+        except SystemExit:
+            if interrupts.requested() is None:
+                raise
+            exc: BaseException = interrupts.requested()  # an error exit after a signal: still an interrupt
+        except BaseException as caught:  # noqa: BLE001 -- only interrupts are handled here
+            if not interrupts.interrupted(caught):
+                raise
+            exc = caught
+        sig = interrupts.requested() or exc
+        interrupts.quiet()
+        interrupts.clear_unhandled_flag()
+        code = getattr(sig, "exit_code", 130)
+        word = getattr(sig, "word", "interrupted")
+        sys.stderr.write(f"{prog}: {word}; finished results are cached, rerun to resume\n")
+        sys.stderr.flush()
+        raise SystemExit(code)
 
+
+def _parse(argv: list[str]):
+    """(parser, args), or the exit code of a missing extra that a command's flags import."""
     from . import extras
 
     try:
-        argv = sys.argv[1:] if argv is None else list(argv)
         parser = build_parser(argv)
-        args = parser.parse_args(argv)
-    except KeyboardInterrupt:
-        sys.stderr.write("vpfea: interrupted\n")
-        return 130
+        return parser, parser.parse_args(argv)
     except ModuleNotFoundError as exc:  # an optional package that a command's flags import
         command = argv[0] if argv and argv[0] in COMMANDS else None
         missing = extras.from_import_error(exc, command)
@@ -107,7 +134,14 @@ def main(argv: list[str] | None = None) -> int:
             raise
         sys.stderr.write(f"vpfea{' ' + command if command else ''}: error: {missing}\n")
         return 2
-    prog = f"vpfea {args.command}"
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: str) -> int:
+    import warnings
+
+    from validation.execution.interrupts import interrupted
+
+    from . import extras, limits
 
     def one_line(message, category, filename, lineno, file=None, line=None):
         sys.stderr.write(f"{prog}: warning: {message}\n")
@@ -115,36 +149,50 @@ def main(argv: list[str] | None = None) -> int:
     old_show, warnings.showwarning = warnings.showwarning, one_line
     try:
         extras.check(args)  # a missing extra is refused before any work
+        limits.preflight(args)  # cost estimates that need the design: refused or announced first
         return int(args.handler(args) or 0)
-    except CLIError as exc:
+    except Exception as exc:
+        if interrupted(exc):  # a Ctrl-C that came back wrapped (numba), or after a signal
+            raise KeyboardInterrupt from exc
+        _failure(parser, args, prog, exc)
+        raise
+    finally:
+        warnings.showwarning = old_show
+
+
+def _failure(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: str, exc: Exception) -> None:
+    """Exit with the one line of a known failure (returns for an unknown one: a bug, re-raised)."""
+    import numpy as np
+
+    from meshes._gmsh import MeshingError
+    from vp_model.results import ConvergenceError
+
+    from . import extras
+
+    if isinstance(exc, CLIError):
         parser.exit(2, f"{prog}: error: {exc}\n")
-    except ModuleNotFoundError as exc:
+    if isinstance(exc, ModuleNotFoundError):
         missing = extras.from_import_error(exc, args.command)
-        if missing is None:
-            raise
-        parser.exit(2, f"{prog}: error: {missing}\n")
-    except InputError as exc:
+        if missing is not None:
+            parser.exit(2, f"{prog}: error: {missing}\n")
+        return
+    if isinstance(exc, InputError):
         flag = flag_for(exc.field, parser, args)
         where = f"{flag}: " if flag else ""
         parser.exit(2, f"{prog}: error: {where}{exc}\n")
-    except ValueError as exc:
+    if isinstance(exc, ValueError):
         parser.exit(2, f"{prog}: error: {exc}\n")
-    except (ConvergenceError, ComputationFailed) as exc:
+    if isinstance(exc, (ConvergenceError, ComputationFailed)):
         parser.exit(1, f"{prog}: failed: {exc}\n")
-    except MeshingError as exc:
+    if isinstance(exc, MeshingError):
         parser.exit(1, f"{prog}: meshing failed: {exc}\n")
-    except np.linalg.LinAlgError as exc:
+    if isinstance(exc, np.linalg.LinAlgError):
         parser.exit(1, f"{prog}: failed: linear algebra: {exc}\n")
-    except OSError as exc:
+    if isinstance(exc, OSError):
         where = f" {exc.filename}" if exc.filename else ""
         parser.exit(1, f"{prog}: failed: cannot use{where}: {exc.strerror or exc}\n")
-    except MemoryError:
+    if isinstance(exc, MemoryError):
         parser.exit(1, f"{prog}: failed: out of memory (coarsen the discretisation)\n")
-    except KeyboardInterrupt:
-        parser.exit(130, f"{prog}: interrupted; finished results are cached, rerun to resume\n")
-    finally:
-        warnings.showwarning = old_show
-    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

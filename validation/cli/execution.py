@@ -24,6 +24,8 @@ manager: leaving the block closes its pool or cluster).  Flag semantics:
 ``--executor dask``
     ``--scheduler ADDRESS`` if given, else a LocalCluster of ``--workers`` workers.
 
+``--workers N`` above this machine's cores is announced (a warning line: they share the cores),
+above what its memory holds (:data:`WORKER_MEMORY_GB` each) refused.
 ``--workers`` together with ``--scheduler`` is refused: the scheduler's workers are the ones
 that run.  A scheduler that does not answer within ``--scheduler-timeout`` seconds (default
 10) is an error naming ``--scheduler`` (exit 2), before any point runs.  Whatever the
@@ -113,6 +115,38 @@ def default_workers(args: argparse.Namespace, parallel: bool) -> None:
         args.workers = 1
 
 
+#: memory of one worker process with the models imported and a point running (GB; a VP or rods
+#: point peaks at 0.2-0.35 GB measured, a solid point declares its own with ``memory_gb``)
+WORKER_MEMORY_GB = 0.3
+
+
+def check_workers(workers: int, local: bool = True) -> None:
+    """``--workers N`` on this machine: more processes than its memory holds are refused; more
+    than its cores are announced (a warning: they share the cores, each point runs slower and
+    the run is not faster)."""
+    import warnings
+
+    from validation.execution.executors import physical_memory_gb
+
+    if not local or workers <= 1:
+        return
+    mem = physical_memory_gb()
+    if mem is not None and workers * WORKER_MEMORY_GB > mem:
+        raise CLIError(
+            f"--workers {workers}: {workers} worker processes need about {workers * WORKER_MEMORY_GB:.0f} GB "
+            f"({WORKER_MEMORY_GB:g} GB each), this machine has {mem:.0f} GB; use --workers "
+            f"{max(1, min(available_cores(), int(mem / WORKER_MEMORY_GB)))} or fewer"
+        )
+    cores = available_cores()
+    if workers > cores:
+        warnings.warn(
+            f"--workers {workers} on {cores} core(s): the workers share them, so the run is not faster "
+            f"than with --workers {cores}; use --scheduler to run on more machines",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+
+
 def make_executor(args: argparse.Namespace):
     """The executor the flags ask for (see the module docstring); :class:`CLIError` naming
     the flag for a bad combination or a scheduler that does not answer."""
@@ -140,6 +174,7 @@ def make_executor(args: argparse.Namespace):
         raise CLIError(
             f"--executor serial: runs every point in this process; it cannot be combined with --workers {workers}"
         )
+    check_workers(workers, local=address is None and kind != "serial")
     if kind == "auto":
         if address is not None:
             kind = "dask"

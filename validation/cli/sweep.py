@@ -9,7 +9,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .common import CLIError, add_common, check_cache_dir, check_output_dir, emit, nonneg_int, positive_int
+from .common import CLIError, add_common, check_cache_dir, emit, nonneg_int, positive_int
+from .validate import OUTPUT_MARKER, add_force_arg, claim_output_dir
 
 #: the map's file name, in --out and in the cache (where ``vpfea select`` looks by default)
 MAP_NAME = "design_sweep_map.json"
@@ -53,7 +54,13 @@ def add_parser(sub) -> None:
         f"the map file {MAP_NAME} that vpfea select reads.",
     )
     add_common(p)
-    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        required=True,
+        help=f"output directory: new, empty, or written by vpfea before (it holds a {OUTPUT_MARKER} file); "
+        "anything else needs --force",
+    )
     p.add_argument(
         "--designs",
         metavar="N",
@@ -78,6 +85,7 @@ def add_parser(sub) -> None:
         f"is also written there as {MAP_NAME} for vpfea select",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the charts")
+    add_force_arg(p)
     p.add_argument(
         "--cached-only",
         action="store_true",
@@ -148,7 +156,7 @@ def _run(args: argparse.Namespace) -> int:
             "--robot: the sweep samples its own designs around the prototype; use vpfea select --robot "
             "FILE.toml to ask the sweep's map about a design"
         )
-    check_output_dir(args.out, "--out")
+    claim_output_dir(args.out, "--out", "sweep", getattr(args, "force", False))
     check_cache_dir(args.cache)
     cache = Path(args.cache) if args.cache else default_cache_dir()
     progress = None
@@ -162,6 +170,14 @@ def _run(args: argparse.Namespace) -> int:
         from .execution import default_workers
 
         default_workers(args, parallel=not (args.quick or args.cached_only))
+    if not args.cached_only:
+        from .limits import check_sweep
+
+        check_sweep(
+            args.designs if args.designs is not None else ds.default_design_count(args.quick),
+            getattr(args, "workers", 1) or 1,
+            remote=bool(getattr(args, "scheduler", None)),
+        )
     t0 = time.perf_counter()
     with _runner(args, cache, progress) as runner:
         res = ds.run_sweep(runner, args.designs, quick=args.quick, solid=args.solid, cached_only=args.cached_only)

@@ -1,12 +1,63 @@
-"""``vpfea validate``: run the validation studies and write the report."""
+"""``vpfea validate``: run the validation studies and write the report.
+
+The output directory (``--out DIR``) is *claimed* before any work (:func:`claim_output_dir`,
+shared with ``vpfea sweep``): a new or empty directory, or one that holds the marker file
+:data:`OUTPUT_MARKER` that a vpfea command leaves in every directory it writes, is used; a
+directory with other files in it is refused (exit 2), since the report's files (report.md,
+report.html, summary.json, figures/, tables/) would overwrite files of the same name, unless
+``--force`` is given.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from .common import add_common, check_cache_dir, check_output_dir, emit
+from .common import CLIError, add_common, check_cache_dir, check_output_dir, emit
 from .execution import add_execution_args, make_runner
+
+#: the marker file a vpfea command leaves in an output directory it writes (a directory holding
+#: it is vpfea's own: a rerun may overwrite it)
+OUTPUT_MARKER = ".vpfea-output"
+
+
+def add_force_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help=f"write into --out DIR even if it holds files vpfea did not write (no {OUTPUT_MARKER} marker "
+        "file); files of the same name are overwritten",
+    )
+
+
+def claim_output_dir(path, flag: str, command: str, force: bool = False) -> Path:
+    """Check, before any work, that ``vpfea COMMAND`` may write into the directory ``path``: new,
+    empty, or holding :data:`OUTPUT_MARKER` (else :class:`CLIError` naming ``flag`` and a few of
+    the files, unless ``force``); create it if needed and leave the marker in it (so an
+    interrupted run's directory is reused without ``--force``)."""
+    from meshes.io import atomic_output
+
+    p = Path(path)
+    if p.is_dir() and not force and not (p / OUTPUT_MARKER).is_file():
+        names = sorted(e.name for e in p.iterdir())
+        if names:
+            shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+            raise CLIError(
+                f"{flag} {path}: holds files vpfea did not write ({shown}; no {OUTPUT_MARKER} marker file): "
+                f"vpfea {command} would overwrite its own file names there; choose a new or empty "
+                "directory, or pass --force"
+            )
+    check_output_dir(path, flag)
+    marker = p / OUTPUT_MARKER
+    if marker.is_symlink() or (marker.exists() and not marker.is_file()):
+        raise CLIError(f"{flag} {path}: {OUTPUT_MARKER} is not a regular file")
+    with atomic_output(marker) as tmp:
+        Path(tmp).write_text(
+            f"written by vpfea {command}: vpfea may overwrite the files of this directory "
+            f"(see vpfea {command} --help)\n"
+        )
+    return p
 
 
 def add_parser(sub) -> None:
@@ -19,7 +70,13 @@ def add_parser(sub) -> None:
         "DIR/report.html, figures (PNG) and tables (CSV/JSON).",
     )
     add_common(p)
-    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        required=True,
+        help=f"output directory: new, empty, or written by vpfea before (it holds a {OUTPUT_MARKER} file); "
+        "anything else needs --force",
+    )
     p.add_argument("--quick", action="store_true", help="reduced grids, no solid/dynamics points (a few minutes)")
     p.add_argument(
         "--only",
@@ -36,6 +93,7 @@ def add_parser(sub) -> None:
         "or ~/.cache/vpfea/validation)",
     )
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
+    add_force_arg(p)
     add_execution_args(
         p,
         workers_default="default: a process pool on every core for the full run "
@@ -60,7 +118,7 @@ def _run(args: argparse.Namespace) -> int:
         def progress(it, total=None, desc=None, leave=True):
             return tqdm(it, total=total, desc=desc, leave=leave, file=sys.stderr)
 
-    check_output_dir(args.out, "--out")
+    claim_output_dir(args.out, "--out", "validate", getattr(args, "force", False))
     check_cache_dir(args.cache)
     design = load_robot(args)
     from .execution import default_workers

@@ -34,7 +34,11 @@ import warnings
 from .executors import Executor, ExecutorError, call_point, physical_memory_gb
 from .interrupts import sigint_deferred
 
-__all__ = ["DaskExecutor", "dask_available"]
+__all__ = ["DaskExecutor", "dask_available", "MAX_RESUBMISSIONS"]
+
+#: times a task that comes back "cancelled" without this run cancelling it is submitted again
+#: under a fresh key before it counts as lost
+MAX_RESUBMISSIONS = 3
 
 
 def dask_available() -> bool:
@@ -44,6 +48,30 @@ def dask_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+class _ShutdownHeartbeat(logging.Filter):
+    """Drop a LocalCluster worker's "Failed to communicate with scheduler during heartbeat"
+    record: that scheduler lives in the client process, so the failure is the client's own
+    shutdown (a Ctrl-C, SIGTERM) racing the heartbeat (dask/distributed#7192), and its traceback
+    would follow the command's one-line message."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith("Failed to communicate with scheduler during heartbeat")
+
+
+def dask_setup(worker) -> None:
+    """Preload of the LocalCluster's workers (``preload=[this module]``): ignore SIGINT and drop
+    the heartbeat record of a closing scheduler (:class:`_ShutdownHeartbeat`).  A terminal's
+    Ctrl-C reaches the whole process group; the client cancels the tasks and its nannies stop
+    the workers, while a worker that took the signal itself would die printing its event loop's
+    KeyboardInterrupt traceback after the command's one-line message."""
+    import signal
+    import threading
+
+    logging.getLogger("distributed.worker").addFilter(_ShutdownHeartbeat())
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _first_line(exc: BaseException) -> str:
@@ -135,6 +163,9 @@ class DaskExecutor(Executor):
                         # no dashboard; its HTTP routes on a free port (8787 may be taken)
                         dashboard_address=None,
                         scheduler_kwargs={"dashboard_address": ":0"},
+                        # the workers ignore SIGINT (dask_setup below): a terminal's Ctrl-C reaches the
+                        # whole process group, and a worker would print its asyncio traceback
+                        preload=[__name__],
                         **kwargs,
                     )
                 self.client = Client(self.cluster, set_as_default=False)
@@ -184,6 +215,13 @@ class DaskExecutor(Executor):
             None,
         )
 
+    def _task_key(self, key: str) -> str:
+        """The Dask key of a point's task: its cache key, with a fresh suffix once a task of that
+        key failed, was cancelled or was aborted (the scheduler may still hold the old one, in
+        state "erred" or "cancelled", and would hand that back to a resubmission)."""
+        n = self._failed.get(key, 0)
+        return key if n == 0 else f"{key}-retry{n}"
+
     def run(self, jobs, resources=None):
         from distributed import as_completed
 
@@ -201,18 +239,34 @@ class DaskExecutor(Executor):
             by_key.setdefault(key, []).append(jid)
             first.setdefault(key, (fn, p))
         futures = {}
-        for key, (fn, p) in first.items():
-            # a key that failed before may still be known (erred) to the scheduler: a fresh one
-            task_key = key if key not in self._failed else f"{key}-retry{self._failed[key]}"
-            fut = client.submit(call_point, fn, p, key=task_key, pure=False, retries=self.retries, resources=resources)
+
+        def submit(key):
+            fn, p = first[key]
+            fut = client.submit(
+                call_point, fn, p, key=self._task_key(key), pure=False, retries=self.retries, resources=resources
+            )
             futures[fut] = (key, by_key[key])
-        self._futures = list(futures)
-        pending = as_completed(futures, loop=client.loop)
+            self._futures.append(fut)
+            return fut
+
+        self._futures = []
+        for key in first:
+            submit(key)
+        resubmitted: dict[str, int] = {}
+        pending = as_completed(list(futures), loop=client.loop)
         for fut in pending:
+            key, jids = futures[fut]
             if fut.status not in ("finished", "error", "cancelled"):
                 # "lost": it finished on a worker that died before the result was fetched; the
                 # scheduler computes it again (the client still wants it), so wait for it again
                 pending.add(fut)
+                continue
+            if fut.status == "cancelled" and resubmitted.get(key, 0) < MAX_RESUBMISSIONS:
+                # not cancelled by this run (abort() ends it): a task of the same key cancelled an
+                # instant ago (a Ctrl-C, another client) -- compute it again under a fresh key
+                resubmitted[key] = resubmitted.get(key, 0) + 1
+                self._failed[key] = self._failed.get(key, 0) + 1
+                pending.add(submit(key))
                 continue
             with sigint_deferred():  # Ctrl-C waits for this fetch, then stops the loop
                 if fut.status == "finished":
@@ -225,8 +279,10 @@ class DaskExecutor(Executor):
                     if not isinstance(out, BaseException):
                         out = RuntimeError(f"task {fut.key} failed")
                 else:
-                    out = RuntimeError(f"task {fut.key} {fut.status}")
-            key, jids = futures[fut]
+                    out = RuntimeError(
+                        f"task {fut.key} was cancelled by the scheduler {MAX_RESUBMISSIONS + 1} times "
+                        "(another client cancelling the same points?)"
+                    )
             if isinstance(out, BaseException):
                 self._failed[key] = self._failed.get(key, 0) + 1
             for jid in jids:
@@ -235,22 +291,33 @@ class DaskExecutor(Executor):
         self._futures = []
 
     def abort(self) -> None:
-        if self.client is not None and self._futures:
+        """Cancel the pending tasks (after an interrupt); their keys get fresh names in a later
+        run, so a resubmission right away computes them instead of returning "cancelled"."""
+        futures, self._futures = self._futures, []
+        if self.client is not None and futures:
+            for fut in futures:
+                key = str(fut.key).split("-retry")[0]
+                self._failed[key] = self._failed.get(key, 0) + 1
             try:
-                self.client.cancel(self._futures)
+                with sigint_deferred():  # a second Ctrl-C waits for the cancellation
+                    self.client.cancel(futures)
             except Exception:  # noqa: BLE001 -- the connection may be gone already
                 pass
-        self._futures = []
 
     def close(self) -> None:
-        self.abort()
-        if self.client is not None:
+        """Cancel what is pending and shut the client (and a LocalCluster started here) down;
+        Ctrl-C and SIGTERM wait for it (a half-closed cluster reports with tracebacks)."""
+        with sigint_deferred():
+            self.abort()
             try:
-                self.client.close()
+                if self.client is not None:
+                    try:
+                        self.client.close()
+                    finally:
+                        self.client = None
             finally:
-                self.client = None
-        if self.cluster is not None:
-            try:
-                self.cluster.close()
-            finally:
-                self.cluster = None
+                if self.cluster is not None:
+                    try:
+                        self.cluster.close()
+                    finally:
+                        self.cluster = None

@@ -38,7 +38,7 @@ from typing import Any
 
 from vp_model.results import to_jsonable
 
-from .interrupts import interrupted
+from .interrupts import interrupted, requested, sigint_deferred
 
 __all__ = ["call_point", "Executor", "SerialExecutor", "ProcessExecutor", "ExecutorError", "physical_memory_gb"]
 
@@ -63,8 +63,8 @@ def call_point(fn: Callable[[dict], dict], p: dict) -> dict:
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # recorded, never hidden
-        if interrupted(exc):
-            raise KeyboardInterrupt from exc
+        if interrupted(exc):  # a wrapped Ctrl-C, or any failure while a signal is pending
+            raise (requested() or KeyboardInterrupt()) from exc
         res = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}
     res.setdefault("point_wall_time_s", time.perf_counter() - t0)
     return to_jsonable(res)
@@ -141,7 +141,9 @@ class ProcessExecutor(Executor):
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint
+            )
         return self._pool
 
     def run(self, jobs, resources=None):
@@ -162,12 +164,30 @@ class ProcessExecutor(Executor):
             self.close()
 
     def abort(self) -> None:
+        """Cancel the queued points and stop the workers at once (their running points are lost,
+        not cached: a rerun computes them)."""
         for f in self._futures:
             f.cancel()
         self._futures = []
+        pool = self._pool
+        if pool is not None:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                try:
+                    proc.terminate()
+                except Exception:  # noqa: BLE001 -- already gone
+                    pass
         self.close()
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            with sigint_deferred():  # a second Ctrl-C waits for the pool to stop
+                self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+
+def _ignore_sigint() -> None:
+    """Initializer of the pool's processes: a terminal's Ctrl-C reaches the whole process group;
+    the parent stops the pool, while a worker taking it would print a traceback of its own."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

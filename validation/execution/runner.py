@@ -22,7 +22,9 @@ A point function returns a JSON-serialisable dict.  Failures *inside* a point ar
 point function's business (stability studies record them as data); an exception that
 escapes is recorded as ``{"error": ...}`` and cached as well, unless it is a
 :class:`KeyboardInterrupt`, which stops the run with finished points kept (pending pool or
-Dask tasks are cancelled).  A point that never comes back (its worker process died, a Dask
+Dask tasks are cancelled).  A point computed in this process while a signal was pending (its
+:class:`KeyboardInterrupt` swallowed by a library, see :mod:`validation.execution.interrupts`)
+is not cached either: the run stops before it.  A point that never comes back (its worker process died, a Dask
 task ended in ``KilledWorker`` after its retries) is recorded as ``{"error": ...}`` in the
 results but not cached, so a rerun tries it again: no point is ever lost.
 """
@@ -36,6 +38,7 @@ from pathlib import Path
 
 from vp_model.results import to_jsonable
 
+from . import interrupts
 from .cache import SCHEMA_VERSION, atomic_write_json, code_fingerprint, point_key, read_record
 from .executors import Executor, ProcessExecutor, SerialExecutor, call_point
 from .interrupts import sigint_deferred
@@ -265,7 +268,10 @@ class GridRunner:
         tick(len(points) - len(todo))
         if not parallel:
             for i in todo:
-                out[i] = self._store(study, points[i], call_point(fn, points[i]))
+                interrupts.check()  # a Ctrl-C whose exception a library swallowed stops here
+                res = call_point(fn, points[i])
+                interrupts.check()  # computed while an interrupt was pending: not cached
+                out[i] = self._store(study, points[i], res)
                 tick()
         else:
             jobs = [(i, f"vpfea-{study}-{point_key(study, points[i], self.fingerprint)}", fn, points[i]) for i in todo]

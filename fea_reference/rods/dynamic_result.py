@@ -82,14 +82,14 @@ class RodsDynamicResult:
     wall_time_s: float
     planar: bool
     details: dict = field(default_factory=dict)
+    #: Anything accepted but suspicious about this run, one sentence each.
+    warnings: tuple = ()
 
     # --- derived series ------------------------------------------------------------------------
     @property
     def tip_path_m(self) -> np.ndarray:
         """Centre of the last disk over time (N, 3) (m)."""
         return self.disk_positions_m[:, -1, :]
-    #: Anything accepted but suspicious about this run, one sentence each.
-    warnings: tuple = ()
 
     @property
     def t_end_s(self) -> float:

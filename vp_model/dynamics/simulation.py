@@ -60,7 +60,7 @@ import numpy as np
 from .. import backend as _backend
 from ..design import RobotDesign
 from ..loadcase import BoundLoad, BoundTension, LoadCase, TensionInput, bind, bind_tension
-from ..model import cached_model, is_planar
+from ..model import cached_model
 from ..options import VPOptions
 from ..statics.solve import solve_static
 from .drivers import START_RULES
@@ -305,7 +305,7 @@ def simulate(
     S = fr.n_frames
     tfun, breaks, tmax = tension.fun, tension.breaks, tension.max_abs
     g = load.gravity
-    planar = is_planar(fr, tmax, g) if opts.planar is None else opts.planar
+    planar = opts.planar_for(fr, tmax, g)  # planar=True on an out-of-plane load: InputError, before work
     q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
     if opts.contact == "coupled":
         from ..coupled.dynamics import coupled_dynamics

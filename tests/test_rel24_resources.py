@@ -214,9 +214,15 @@ def test_deferred_signals_are_delivered_when_the_block_ends():
                 signal.raise_signal(signal.SIGTERM)
                 seen.append("block finished")
     assert seen == ["block finished"]
-    with pytest.raises(KeyboardInterrupt):  # outside a command: the default Ctrl-C
-        with interrupts.sigint_deferred():
-            signal.raise_signal(signal.SIGINT)
+    # outside a command: the default Ctrl-C (installed here: an imported library, e.g. dask_jobqueue's
+    # runner, may have replaced the process's SIGINT handler in an earlier test)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts.sigint_deferred():
+                signal.raise_signal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 # --- Dask -------------------------------------------------------------------------------------

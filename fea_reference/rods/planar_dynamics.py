@@ -18,7 +18,7 @@ import numpy as np
 
 from vp_model.design import disk_rigid_bodies
 
-from .director_kinetic import rod_node_tables
+from .director_kinetic import _behind_plate, rod_node_tables
 from .energy_planar import PlanarEnergy
 from .linearise import mass_matrix_from_terms
 
@@ -105,7 +105,7 @@ def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
         )
         out.append((idx, _rod(lay.rod_rho_a[r] * A, C, Jt)))
         L = float(np.sum(lay.spans_m[:T]))
-        out.append((pe.ELL[b][None, :], _plate(lay.rod_rho_a[r], L, actuator_mass_kg * lay.count[r])))
+        out.append((pe.ELL[b][None, :], _behind_plate(lay.rod_rho_a[r], L, actuator_mass_kg * lay.count[r])))
     return out
 
 
@@ -132,14 +132,5 @@ def _rod(A, C, Jt):
             axis=-1,
         )
         return dq, dv
-
-    return fun
-
-
-def _plate(rho_a, length, m_act):
-    def fun(q, v):
-        S = np.sum(v, axis=-1, keepdims=True)
-        mu = rho_a * (length - np.sum(q, axis=-1, keepdims=True)) + m_act
-        return -0.5 * rho_a * S * S + 0.0 * q, mu * S + 0.0 * v
 
     return fun

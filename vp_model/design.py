@@ -83,9 +83,13 @@ class Material:
     poisson_ratio: float
     #: Where the numbers come from ("Table 1", "assumed: typical ...").
     provenance: str = ""
+    #: Shear modulus G (Pa) when given; ``None`` (default): from E and nu (:attr:`shear_modulus_pa`).
+    given_shear_modulus_pa: float | None = None
 
     def __post_init__(self) -> None:
         _check_type("Material", "name", self.name, str)
+        if self.given_shear_modulus_pa is not None:
+            _check_positive("Material", "given_shear_modulus_pa", self.given_shear_modulus_pa)
         _check_type("Material", "provenance", self.provenance, str)
         _check_positive("Material", "youngs_modulus_pa", self.youngs_modulus_pa)
         _check_positive("Material", "density_kg_m3", self.density_kg_m3)
@@ -96,7 +100,9 @@ class Material:
 
     @property
     def shear_modulus_pa(self) -> float:
-        """G = E / (2 (1 + nu)) (Pa)."""
+        """G (Pa): the given value, else E / (2 (1 + nu))."""
+        if self.given_shear_modulus_pa is not None:
+            return float(self.given_shear_modulus_pa)
         return self.youngs_modulus_pa / (2.0 * (1.0 + self.poisson_ratio))
 
 
@@ -131,6 +137,11 @@ class Wire:
     def bending_stiffness_n_m2(self) -> float:
         """E J (N m^2), the factor of Eqs. (23) and (27)."""
         return self.material.youngs_modulus_pa * self.second_moment_m4
+
+    @property
+    def torsional_stiffness_n_m2(self) -> float:
+        """G J_p (N m^2), G = E / (2 (1 + nu)): the twist stiffness of the torsion model."""
+        return self.material.shear_modulus_pa * self.polar_moment_m4
 
     @property
     def line_density_kg_m(self) -> float:

@@ -54,6 +54,7 @@ __all__ = [
     "ChainKinematics",
     "chain_kinematics",
     "chain_kinematics_planar",
+    "as_coordinates",
     "frame_positions_planar",
     "generalised_forces",
     "frame_velocities",
@@ -137,8 +138,13 @@ class ChainKinematics:
 def local_kinematics(q: np.ndarray, lengths: np.ndarray):
     """Eqs. (9)-(12) per subsegment: p_loc, R_loc, dp_loc/dq, omega_loc partials.
 
-    ``q`` has shape (..., S, 2); ``lengths`` (S,) in metres.
+    ``q`` has shape (..., S, 2); ``lengths`` (S,) in metres.  With torsion, (..., S, 3) =
+    (beta, gamma, tau): :func:`vp_model.twist_kinematics.local_kinematics_twist`.
     """
+    if q.shape[-1] == 3:
+        from .twist_kinematics import local_kinematics_twist
+
+        return local_kinematics_twist(q, lengths)
     b, g = q[..., 0], q[..., 1]
     L = lengths
     w = (b * b + g * g) * L * L
@@ -171,13 +177,13 @@ def local_kinematics(q: np.ndarray, lengths: np.ndarray):
 def chain_kinematics(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
     """Global frame positions and orientations, Eqs. (13)-(15), and partial velocities (Eq. (2)).
 
-    ``q``: (..., S, 2) (or (..., 2S), reshaped) curvatures in 1/m; ``lengths``: (S,) m.
+    ``q``: (..., S, 2) (or (..., 2S), reshaped) curvatures in 1/m; ``lengths``: (S,) m.  With
+    torsion ``q`` is (..., S, 3) (or (..., 3S)): (beta, gamma, tau) per subsegment, the twist rate
+    tau in rad/m (:mod:`vp_model.twist_kinematics`); every output then has 3 coordinate rows.
     """
     lengths = np.asarray(lengths, dtype=float)
     S = lengths.size
-    q = np.asarray(q)
-    if q.shape[-1] != 2 or (q.ndim >= 2 and q.shape[-2] != S):
-        q = q.reshape(q.shape[:-1] + (S, 2))
+    q = as_coordinates(q, S)
     p_loc, R_loc, dp_loc, w_loc = local_kinematics(q, lengths)
     batch = q.shape[:-2]
     dtype = np.result_type(q.dtype, float)
@@ -199,6 +205,18 @@ def chain_kinematics(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
     return ChainKinematics(
         q=q, p_loc=p_loc, R_loc=R_loc, dp_loc=dp_loc, w_loc=w_loc, p=p, R=R, p_parent=pp, R_parent=Rp, Omega=Omega, P=P
     )
+
+
+def as_coordinates(q, S: int) -> np.ndarray:
+    """``q`` as (..., S, nc) with nc = 2 (beta, gamma) or 3 (with the twist tau), from (..., S, nc)
+    or the flat (..., nc S) layout of the solvers (coordinate k = nc m + a)."""
+    q = np.asarray(q)
+    if q.ndim >= 2 and q.shape[-2] == S and q.shape[-1] in (2, 3):
+        return q
+    nc = q.shape[-1] // S if S else 2
+    if nc not in (2, 3) or nc * S != q.shape[-1]:
+        raise ValueError(f"coordinates of shape {q.shape} do not fit {S} subsegments x 2 or 3 coordinates")
+    return q.reshape(q.shape[:-1] + (S, nc))
 
 
 def chain_kinematics_planar(q: np.ndarray, lengths: np.ndarray) -> ChainKinematics:
@@ -317,18 +335,20 @@ def generalised_forces(kin: ChainKinematics, F: np.ndarray, M: np.ndarray) -> np
 def partial_velocity_matrices(kin: ChainKinematics) -> tuple[np.ndarray, np.ndarray]:
     """Dense partial velocities: V (..., S, 3, 2S) linear and W (..., S, 3, 2S) angular.
 
-    Column k = 2 m + a holds v_{i,(m,a)} and omega_{i,(m,a)} (zero for m > i), Eq. (2).
+    Column k = nc m + a holds v_{i,(m,a)} and omega_{i,(m,a)} (zero for m > i), Eq. (2); nc = 2,
+    or 3 with torsion (then the matrices are (..., S, 3, 3S)).
     """
     S = kin.p.shape[-2]
+    nc = kin.Omega.shape[-2]
     batch = kin.p.shape[:-2]
     mask = np.arange(S)[:, None] >= np.arange(S)[None, :]  # i >= m
     rel = kin.p[..., :, None, :] - kin.p[..., None, :, :]  # (..., i, m, 3) p_i - p_m
     Om = kin.Omega  # (..., m, a, 3)
     v = kin.P[..., None, :, :, :] + np.cross(Om[..., None, :, :, :], rel[..., :, :, None, :])
     v = v * mask[:, :, None, None]
-    w = np.broadcast_to(Om[..., None, :, :, :], batch + (S, S, 2, 3)) * mask[:, :, None, None]
-    V = np.moveaxis(v, -1, -3).reshape(batch + (S, 3, 2 * S))
-    W = np.moveaxis(w, -1, -3).reshape(batch + (S, 3, 2 * S))
+    w = np.broadcast_to(Om[..., None, :, :, :], batch + (S, S, nc, 3)) * mask[:, :, None, None]
+    V = np.moveaxis(v, -1, -3).reshape(batch + (S, 3, nc * S))
+    W = np.moveaxis(w, -1, -3).reshape(batch + (S, 3, nc * S))
     return V, W
 
 
@@ -378,7 +398,7 @@ def frame_accelerations(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, leng
     """
     lengths = np.asarray(lengths, dtype=float)
     S = lengths.size
-    q = np.asarray(q, dtype=float).reshape(S, 2)
+    q = as_coordinates(np.asarray(q, dtype=float), S)
     kin = chain_kinematics(q, lengths)
     pdot, pddot, wl, wdl = local_rates(q, qdot, qddot, lengths)
     v = np.zeros((S, 3))

@@ -45,18 +45,26 @@ __all__ = [
 
 
 def rod_strain_offsets(frames: Frames, q: np.ndarray) -> np.ndarray:
-    """k_m delta_{m,j} = beta_m x_j + gamma_m y_j, shape (..., S, R) (dimensionless)."""
-    return np.einsum("...ma,ja->...mj", q, frames.holes_m)
+    """k_m delta_{m,j} = beta_m x_j + gamma_m y_j, shape (..., S, R) (dimensionless).
+
+    ``q`` (..., S, 2), or (..., S, 3) with the twist (which does not strain the rods' arcs)."""
+    return np.einsum("...ma,ja->...mj", q[..., :2], frames.holes_m)
 
 
 def elastic_forces(frames: Frames, q: np.ndarray) -> np.ndarray:
-    """Generalised elastic forces (N m^2), shape (..., S, 2), from Eqs. (23)-(29)."""
+    """Generalised elastic forces (N m^2), shape (..., S, 2), from Eqs. (23)-(29).
+
+    With torsion (``q`` (..., S, 3)) the third column is the core's twist, -G_c J_c L_m tau_m
+    (:mod:`vp_model.twist_kinematics`; the rods carry no torsion)."""
     eps = rod_strain_offsets(frames, q)
     with np.errstate(divide="ignore", invalid="ignore"):
         denom = 1.0 - eps
         bad = np.real(denom) <= 0
         ej = frames.core_ej + np.sum(frames.rod_ej / np.where(bad, np.nan, denom), axis=-1)
-    return -(frames.lengths_m * ej)[..., None] * q
+    Q = -(frames.lengths_m * ej)[..., None] * q[..., :2]
+    if q.shape[-1] == 3:
+        Q = np.concatenate([Q, -(frames.lengths_m * frames.core_gj * q[..., 2])[..., None]], -1)
+    return Q
 
 
 def elastic_energy(frames: Frames, q: np.ndarray) -> np.ndarray:
@@ -66,6 +74,8 @@ def elastic_energy(frames: Frames, q: np.ndarray) -> np.ndarray:
     = -(ln(1 - e) + e)/delta^2 with e = k delta (series for small e).
     """
     q = np.asarray(q)
+    twist = frames.lengths_m * frames.core_gj * q[..., 2] ** 2 / 2 if q.shape[-1] == 3 else 0.0
+    q = q[..., :2]
     k2 = np.sum(q * q, axis=-1)  # (..., S)
     eps = rod_strain_offsets(frames, q)  # k delta
     # phi = k^2 * g(e), g(e) = -(ln(1-e) + e)/e^2 = sum_{n>=0} e^n/(n+2)
@@ -77,7 +87,7 @@ def elastic_energy(frames: Frames, q: np.ndarray) -> np.ndarray:
         g_closed = -(np.log(1 - el) + el) / el**2
     g = np.where(small, g_series, g_closed)
     per = frames.core_ej * k2 / 2 + np.sum(frames.rod_ej * g, axis=-1) * k2
-    return np.sum(frames.lengths_m * per, axis=-1)
+    return np.sum(frames.lengths_m * per + twist, axis=-1)
 
 
 def gravity_forces(frames: Frames, gravity_m_s2: np.ndarray) -> np.ndarray:

@@ -73,6 +73,9 @@ class Frames:
     disk_frames: np.ndarray
     #: Core bending stiffness E_c J_c per subsegment (N m^2), shape (S,).
     core_ej: np.ndarray
+    #: Core torsional stiffness G_c J_p,c per subsegment (N m^2), shape (S,): the torsion model
+    #: (:mod:`vp_model.twist_kinematics`); the rods carry no torsion.
+    core_gj: np.ndarray
     #: Rod bending stiffness E_r J_r per subsegment and rod, 0 where the rod is absent (N m^2), (S, R).
     rod_ej: np.ndarray
     #: Local hole positions of the rods (x, y) (m), shape (R, 2).
@@ -132,6 +135,7 @@ def build_frames(design: RobotDesign, subsegments: int = 1, lumping: Lumping | N
     rod_ej_each = np.array([r.wire.bending_stiffness_n_m2 for r in rods]).reshape(R)
     rod_ej = present * rod_ej_each[None, :]
     core_ej = np.array([design.segments[s].core.bending_stiffness_n_m2 for s in seg_of_frame])
+    core_gj = np.array([design.segments[s].core.torsional_stiffness_n_m2 for s in seg_of_frame])
     lam_core = np.array([design.segments[s].core.line_density_kg_m for s in seg_of_frame])
     lam_rod = np.array([r.wire.line_density_kg_m for r in rods]).reshape(R)
 
@@ -208,6 +212,7 @@ def build_frames(design: RobotDesign, subsegments: int = 1, lumping: Lumping | N
         lengths_m=lengths,
         disk_frames=disk_frames,
         core_ej=core_ej,
+        core_gj=core_gj,
         rod_ej=rod_ej,
         holes_m=holes,
         rod_end_frames=rod_end,

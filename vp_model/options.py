@@ -97,6 +97,13 @@ class VPOptions:
         ``tendon_mu``: the eyelet friction coefficient of every tendon in [0, 2] (default 0,
         frictionless): capstan law, the tension drops by exp(-mu theta) across each eyelet (theta
         the tendon's turn there), the tendon assumed pulling (drawn towards the base).
+    Torsion (the paper's Sec. 7 future work, :mod:`vp_model.twist_kinematics`)
+        ``torsion``: ``None`` (default) or ``True``: every spatial solve (statics, modes,
+        dynamics) carries a twist rate tau (rad/m) per subsegment with the core's G J (from E and
+        Poisson's ratio, :attr:`vp_model.design.Wire.torsional_stiffness_n_m2`); planar solves have
+        none (exactly zero there, :meth:`torsion_for`).  ``False``: the torsion-free model (the
+        paper's two curvatures per subsegment), kept by name.  The compiled kernels have no twist
+        coordinate: a torsion solve runs on the numpy path and ``result.backend`` says so.
     Execution
         ``backend``: ``"auto"`` (default), ``"numba"`` (the compiled kernels) or ``"numpy"``
         (the reference path); the one rule is :func:`vp_model.backend.decide`, and every
@@ -118,6 +125,7 @@ class VPOptions:
     rod_subsegments: int | None = None
     backend: str = "auto"
     tendon_mu: float = 0.0
+    torsion: bool | None = None
 
     def __post_init__(self) -> None:
         # None means the default, as the keyword interface always allowed
@@ -146,6 +154,7 @@ class VPOptions:
             )
         _check_int("max_iterations", self.max_iterations, 0, MAX_NEWTON_ITERATIONS)
         _check_bool("planar", self.planar, none_ok=True)
+        _check_bool("torsion", self.torsion, none_ok=True)
         for name in ("two_step", "continuation", "raise_on_failure"):
             _check_bool(name, getattr(self, name))
             object.__setattr__(self, name, bool(getattr(self, name)))
@@ -172,6 +181,16 @@ class VPOptions:
                 f"of every rod), got {rs!r}",
                 field="rod_subsegments",
             )
+
+    def torsion_for(self, planar: bool) -> bool:
+        """Does a solve with this ``planar`` decision carry the core's twist coordinate?
+
+        ``torsion=None`` (default) and ``True``: yes for every spatial solve (three coordinates
+        (beta, gamma, tau) per subsegment, :mod:`vp_model.twist_kinematics`); a planar solve has no
+        twist either way (in a load mirror-symmetric about the x-z plane the twist is identically
+        zero, so dropping it is exact).  ``False``: the torsion-free model of the paper (two
+        coordinates per subsegment) everywhere."""
+        return (not planar) and self.torsion is not False
 
     def planar_for(self, frames, tensions, gravity, *, known: bool | None = None) -> bool:
         """``planar`` as a solve of this load takes it: ``None`` decides from the load

@@ -48,7 +48,7 @@ def test_cli_dynamic_json_and_files(capsys, tmp_path):
         (["--case", "nope"], "--case"),
         (["--tension", "9-9=3"], "--tension"),
         (["--fft-disk", "12"], "--fft-disk"),
-        (["--subsegments", "4"], "--wire"),
+        (["--subsegments", "4", "--wire", "paper"], "--wire"),  # massless frames: the paper's wire lumping
         (["--out", "x.txt"], "--out"),
     ],
 )

@@ -35,7 +35,15 @@ def test_static_zero_actuation_json(capsys):
     api = solve_static(prototype(), LoadCase(), VPOptions(contact="paper"))
     np.testing.assert_allclose(d["disk_positions_m"], api.disk_positions_m, rtol=0, atol=1e-15)
     np.testing.assert_allclose(d["curvatures_per_m"], api.curvatures_per_m, rtol=0, atol=1e-12)
-    assert d["tip_position_m"][0] == pytest.approx(-4.669e-3, abs=1e-6)  # test_registry: 6.26 % above the beam
+    # the default (tributary) lumping: the gravity sag within 0.5 % of the beam FE at one subsegment
+    # (issue 22's target; measured -0.35 %); the paper's lumping by name: -4.669 mm, 6.26 % above it
+    from fea_reference.beam import BeamOptions
+    from fea_reference.beam import solve_static as beam_static
+
+    beam_x = beam_static(prototype(), LoadCase(), BeamOptions(elements_per_spacing=8)).tip_position_m[0]
+    assert abs(d["tip_position_m"][0] / beam_x - 1.0) < 0.005
+    code, p = run_json(capsys, "static", "--case", "zero-actuation", "--contact-model", "paper", "--lumping", "paper")
+    assert code == 0 and p["tip_position_m"][0] == pytest.approx(-4.669e-3, abs=1e-6)
 
 
 def test_static_tension_flags_and_friction(capsys):

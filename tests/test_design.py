@@ -25,10 +25,11 @@ def test_prototype_matches_table1_and_eq52():
 
 
 def test_geometric_disk_masses_match_table1_within_one_percent():
-    f = build_frames(prototype(), 1, Lumping(mass="geometry"))
+    # Table 1's masses are the geometry with the paper's wire lumping (one spacing per disk)
+    f = build_frames(prototype(), 1, Lumping(mass="geometry", wire="paper"))
     assert f.mass_kg[0] == pytest.approx(2.869e-3, rel=0.01)
     assert f.mass_kg[7] == pytest.approx(2.269e-3, rel=0.01)
-    ft = build_frames(prototype(), 1, Lumping(mass="table1"))
+    ft = build_frames(prototype(), 1, Lumping.paper())
     assert np.allclose(ft.mass_kg, [2.869e-3] * 4 + [2.269e-3] * 4)
     assert ft.sources["segment 1"]["mass"] == "table1"
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import RK45, Radau
 
 import vp_model.backend
-from vp_model import Friction, LoadCase, TensionInput, VPOptions, cached_model, prototype, simulate
+from vp_model import Friction, LoadCase, Lumping, TensionInput, VPOptions, cached_model, prototype, simulate
 from vp_model.dynamics.simulation import RunSettings
 from vp_model.dynamics.system import VPDynamics
 
@@ -23,7 +23,9 @@ NUMBA_OPTS = VPOptions(backend="numba", contact="paper")
 
 
 def _system(tensions: dict, mu: float) -> VPDynamics:
-    model = cached_model(DESIGN, 1, VPOptions().lumping)
+    # the lumping the compared step counts of STEP_CASES were measured with (the paper's; under the
+    # default tributary lumping the Radau 1-1 10 N run's round-off drifts past 1e-9 by its 100th step)
+    model = cached_model(DESIGN, 1, Lumping.paper())
     tfun, _, _ = TensionInput.step(tensions).compile(DESIGN)
     return VPDynamics(model, tfun, LoadCase().gravity_vector_m_s2, Friction(mu=mu), planar=True, backend="numba")
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from vp_model import LoadCase, StaticResult
+from vp_model import LoadCase, Lumping, StaticResult
 from vp_model.results import InputError
 
 from validation.registry import MODELS, ModelSpec, get_model, model_names, register_model
@@ -84,10 +84,10 @@ def test_every_registered_model_honours_the_contract(prototype):
         "solid": get_model("solid").make_options(
             mesh=MeshParams(element_length_m=0.02, circumferential=6, disk_size_m=8e-3, order=1)
         ),
-        "vp": get_model("vp").make_options(contact="paper"),
-    }  # the paper's VP: 4.67 mm
+        "vp": get_model("vp").make_options(contact="paper", lumping=Lumping.paper()),
+    }  # the paper's VP (its contact and lumping, Table 1's masses): 4.67 mm
     sags = {}
-    opts["pcc"] = get_model("pcc").make_options(vp=get_model("vp").make_options(contact="paper"))
+    opts["pcc"] = get_model("pcc").make_options(vp=opts["vp"])
     for name in model_names("static"):
         # rods: its own tests; pyelastica: a minutes-long relaxation (test_peers); the tendon rungs
         # refuse a rod robot (test_the_tendon_rungs_honour_the_contract)

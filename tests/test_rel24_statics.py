@@ -189,15 +189,14 @@ def _with_density(design, rho):
 def test_absurd_density_is_refused(contact):
     # Table 1 lumping: published mass - wire mass + wire mass cancelled to 0 kg at 1e30 kg/m^3, so the
     # robot weighed nothing and the straight start "converged after 0 iterations"; a published disk
-    # mass below the wire's own mass over one spacing is now refused before any work
+    # mass below the wire's own mass over one spacing is now refused before any work (the paper's
+    # lumping, Lumping.paper(): the default takes the masses from the geometry)
     with pytest.raises(InputError) as exc:
-        solve_static(_with_density(DESIGN, 1e30), LoadCase(), contact=contact)
+        solve_static(_with_density(DESIGN, 1e30), LoadCase(), contact=contact, lumping=Lumping.paper())
     assert exc.value.field == "published_disk_mass_kg"
-    ok = solve_static(DESIGN, LoadCase(), contact=contact)
+    ok = solve_static(DESIGN, LoadCase(), contact=contact, lumping=Lumping.paper())
     assert ok.iterations > 0 and not ok.warnings
     # geometry lumping takes the heavy design and weighs it
-    from vp_model import Lumping
-
     heavy = solve_static(_with_density(DESIGN, 1e5), LoadCase(), contact=contact, lumping=Lumping(mass="geometry"))
     assert heavy.iterations > 0 and heavy.tip_position_m[0] < ok.tip_position_m[0]
 
@@ -286,7 +285,7 @@ def test_pushing_rod_buckling_warning(contact):
 
 
 def test_table1_vs_geometry_mass_warning_only_when_far_apart():
-    fr = cached_model(DESIGN).frames
+    fr = cached_model(DESIGN, 1, Lumping.paper()).frames  # Table 1's masses: the paper's lumping
     assert checks.mass_warnings(fr, np.array([-9.81, 0, 0]), 1) == []
     segs = tuple(
         dataclasses.replace(
@@ -294,7 +293,7 @@ def test_table1_vs_geometry_mass_warning_only_when_far_apart():
         )
         for s in DESIGN.segments
     )
-    heavy = cached_model(dataclasses.replace(DESIGN, segments=segs), 1, Lumping()).frames  # disks of ~20x ABS
+    heavy = cached_model(dataclasses.replace(DESIGN, segments=segs), 1, Lumping.paper()).frames  # disks ~20x ABS
     (w,) = checks.mass_warnings(heavy, np.array([-9.81, 0, 0]), 1)
     assert "Table 1" in w
     assert checks.mass_warnings(heavy, np.zeros(3), 1) == []  # no gravity, no mass to represent

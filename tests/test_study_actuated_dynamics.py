@@ -277,7 +277,8 @@ def test_study_vp_only_without_the_rods_reference(monkeypatch, tmp_path):
     assert all(r["converged"] for r in freq)
     assert all(r["max_abs_error_pct"] is None for r in freq)  # no reference, no error
     vp0 = [r for r in freq if r["model"].startswith("VP") and r["tension_n"] == 0]
-    assert all(8.5 < r["f1_hz"] < 9.2 and r["stable"] for r in vp0)
+    # the default lumping (tributary, geometry masses): 9.20 Hz, the beam's 9.20 Hz (8.84 Hz with Table 1's)
+    assert all(9.1 < r["f1_hz"] < 9.3 and r["stable"] and r["lumping"] == "tributary" for r in vp0)
     assert "verdict" not in res.tables and res.notes[0].startswith("No verdict")
     assert any("cannot compute modes" in s for s in res.skipped)
     steps = res.tables["step_responses"]

@@ -3,25 +3,47 @@
 The VP model carries one rigid body per frame.  With one subsegment per disk spacing
 (the paper) the frames are the disks; with ``subsegments = n > 1`` each spacing is split
 into n circular arcs (2 n coordinates per spacing) and the intermediate frames carry
-either no mass (``wire="paper"``: the wire stays lumped at the disks) or the wire's
-tributary mass (``wire="tributary"``).  Contacts with rods happen only at disks.
+either the wire's tributary mass (``wire="tributary"``, the default) or no mass
+(``wire="paper"``: the wire stays lumped at the disks).  Contacts with rods happen only at disks.
+
+The default and the presets (:data:`LUMPINGS`, :meth:`Lumping.named`)
+--------------------------------------------------------------------
+``Lumping()`` = ``Lumping.named("tributary")``: masses and inertias from the geometry of the
+core, the rods and the disks, each arc's wire split between the frames that bound it.  It is
+the actual mass distribution lumped over the subsegments, so the VP converges with refinement
+to the rods and beam references (which use the same geometry masses): the prototype's gravity
+tip sag (coupled contact) is -0.25 % from the rods reference at n = 1, -0.04 % at n = 2,
+-0.009 % at n = 4 (Table 1's disk masses with tributary wire stay +0.16 % off at n = 4).  It
+runs in the compiled kernels unchanged.  A consistent treatment (the
+wire spread along each arc) was measured and not taken: with the arcs' kinematics it is
+further from the references than tributary lumping at n = 1 and 2 on the prototype and five
+sweep designs (:mod:`validation.studies.lumping_choice`).
+
+``Lumping.paper()`` = ``Lumping.named("paper")`` (``mass="table1", inertia="geometry",
+wire="paper"``): what Table 1 implies, kept by name to reproduce the paper's numbers
+(Figs. 5-14, Table 2; the paper's f1 = 7.81 Hz also takes Table 1's printed radial inertia,
+``Lumping("table1", "table1", "paper")``).  It drops half of subsegment 1's wire and puts disk
+8's rods beyond the tip, and Table 1's disk masses are not the geometry's, so it does not
+converge to the references (coupled contact, prototype gravity sag: +6.9 % from the beam
+reference at n = 1, +7.4 % at n = 4).  :attr:`Lumping.name` is the preset's name
+(``"custom"`` for any other combination), :attr:`Lumping.label` the name or the three fields.
 
 Mass and inertia choices (:class:`Lumping`)
 -------------------------------------------
 ``mass``
-    ``"table1"``: Table 1's lumped disk masses (2.869 g proximal, 2.269 g distal) where
-    the design publishes them, geometry otherwise; ``"geometry"``: disk body from its
-    geometry (:func:`vp_model.design.disk_rigid_bodies`) plus wire.
+    ``"geometry"`` (default): disk body from its geometry
+    (:func:`vp_model.design.disk_rigid_bodies`) plus wire; ``"table1"``: Table 1's lumped disk
+    masses (2.869 g proximal, 2.269 g distal) where the design publishes them, geometry otherwise.
 ``inertia``
     ``"geometry"`` (default): disk body plus wire pieces by the parallel-axis theorem;
     ``"table1"``: Table 1's printed radial inertia (7.690e-6 / 3.894e-6 kg m^2; doubtful,
     about 30x the geometric value) for I_xx = I_yy, I_zz from geometry.
 ``wire``
+    ``"tributary"`` (default): every arc's wire is split half-and-half between the two frames
+    that bound it, with the rods actually present (the half at the clamp is held by it);
     ``"paper"``: each disk carries one spacing L_0 of core and of the rods of the
     subsegment before it, centred on the disk (what Table 1's masses imply: the first
-    half of subsegment 1 is dropped and disk 8 carries rods beyond the tip, Sec. 6.5);
-    ``"tributary"``: every arc's wire is split half-and-half between the two frames
-    that bound it, with the rods actually present (the half at the clamp is held by it).
+    half of subsegment 1 is dropped and disk 8 carries rods beyond the tip, Sec. 6.5).
 """
 
 from __future__ import annotations
@@ -33,7 +55,7 @@ import numpy as np
 from .design import RobotDesign, disk_rigid_bodies
 from .results import InputError
 
-__all__ = ["Lumping", "Frames", "build_frames"]
+__all__ = ["Lumping", "LUMPINGS", "Frames", "build_frames"]
 
 _MASS = ("table1", "geometry")
 _INERTIA = ("geometry", "table1")
@@ -42,19 +64,51 @@ _WIRE = ("paper", "tributary")
 
 @dataclass(frozen=True)
 class Lumping:
-    """How wire and disk mass are lumped onto the VP model's rigid bodies."""
+    """How wire and disk mass are lumped onto the VP model's rigid bodies.
 
-    mass: str = "table1"
+    The default is tributary lumping of the geometry's masses (see the module text);
+    :meth:`paper` is the paper's (Table 1), :meth:`named` any preset of :data:`LUMPINGS`."""
+
+    mass: str = "geometry"
     inertia: str = "geometry"
-    wire: str = "paper"
+    wire: str = "tributary"
 
     def __post_init__(self) -> None:
         for name, allowed in (("mass", _MASS), ("inertia", _INERTIA), ("wire", _WIRE)):
             if getattr(self, name) not in allowed:
                 raise InputError(f"Lumping.{name} must be one of {allowed}, got {getattr(self, name)!r}", field=name)
 
+    @classmethod
+    def paper(cls) -> Lumping:
+        """The paper's lumping (Table 1's disk masses, one spacing of wire centred on each disk):
+        for reproducing the paper's numbers, not for comparisons with the references."""
+        return cls(mass="table1", inertia="geometry", wire="paper")
+
+    @classmethod
+    def named(cls, name: str) -> Lumping:
+        """The preset ``name`` of :data:`LUMPINGS` (``"tributary"``: the default; ``"paper"``)."""
+        if not isinstance(name, str) or name not in LUMPINGS:
+            raise InputError(f"lumping preset must be one of {', '.join(LUMPINGS)}, got {name!r}", field="lumping")
+        return LUMPINGS[name]
+
+    @property
+    def name(self) -> str:
+        """The preset this is (a key of :data:`LUMPINGS`), or ``"custom"``."""
+        return next((k for k, v in LUMPINGS.items() if v == self), "custom")
+
+    @property
+    def label(self) -> str:
+        """The preset's name, or (not a preset) ``"mass/inertia/wire"`` (a table column's text)."""
+        name = self.name
+        return name if name != "custom" else f"{self.mass}/{self.inertia}/{self.wire}"
+
     def describe(self) -> dict:
-        return {"mass": self.mass, "inertia": self.inertia, "wire": self.wire}
+        return {"name": self.name, "mass": self.mass, "inertia": self.inertia, "wire": self.wire}
+
+
+#: The named lumpings: ``"tributary"`` (the default, ``Lumping()``) and ``"paper"``
+#: (:meth:`Lumping.paper`, Table 1's).
+LUMPINGS: dict[str, Lumping] = {"tributary": Lumping(), "paper": Lumping.paper()}
 
 
 @dataclass(frozen=True, eq=False)

@@ -53,7 +53,12 @@ class VPOptions:
 
     Model
         ``subsegments``: circular arcs per disk spacing (1 = the paper; 2 n coordinates per
-        spacing).  ``lumping``: mass and inertia lumping (:class:`vp_model.lumping.Lumping`).
+        spacing).  ``lumping``: mass and inertia lumping (:class:`vp_model.lumping.Lumping`;
+        default ``Lumping()``: tributary lumping of the geometry's masses, which converges to the
+        references with ``subsegments``; ``Lumping.paper()``, Table 1's masses with the wire
+        lumped one spacing per disk, reproduces the paper's numbers; a preset's name is taken
+        too, ``VPOptions(lumping="paper")``, ``lumping = "paper"`` in an options file, or the
+        fields in a ``[vp.lumping]`` sub-table).
         ``friction``: friction coefficient and contact/friction iteration rule
         (:class:`vp_model.contact.Friction`; mu (-), d_sat (m/s)).  ``planar``: solve only the
         in-plane unknowns beta; ``None`` decides from the load (statics and dynamics, see
@@ -73,9 +78,10 @@ class VPOptions:
         the Newton Jacobian always uses the direct solver).
         ``contact`` (the contact MODEL; ``vpfea --contact-model``): ``"coupled"`` (default:
         :mod:`vp_model.coupled`, rod elasticity inside the rod equilibrium, contact forces as
-        Lagrange multipliers; within 1 % of the exact rods reference on the paper's cases and
-        converging on every one) or ``"paper"`` (Eqs. (32)-(34) with the regularised contact
-        least squares: what reproduces the paper's numbers).  ``holes`` (coupled only):
+        Lagrange multipliers; converging to the exact rods reference on every one of the paper's
+        cases: with the default lumping 0.4-3.7 % of the tip deflection at ``subsegments=1`` and
+        0.03-0.34 % at 2, on the cases deflecting more than 10 mm) or ``"paper"`` (Eqs. (32)-(34)
+        with the regularised contact least squares: what reproduces the paper's numbers).  ``holes`` (coupled only):
         ``"free"`` (the coupled contact's default: a 1.04 mm rod in a 1.75 mm by 2 mm hole can
         tilt) or ``"tied"`` (rod along the disk normal in every hole, the paper's kinematic
         assumption); ``None`` (the field default) is the contact's own: ``"free"`` for the
@@ -131,6 +137,8 @@ class VPOptions:
         # None means the default, as the keyword interface always allowed
         if self.lumping is None:
             object.__setattr__(self, "lumping", Lumping())
+        elif isinstance(self.lumping, str):  # a preset by name: VPOptions(lumping="paper")
+            object.__setattr__(self, "lumping", Lumping.named(self.lumping))
         if self.friction is None:
             object.__setattr__(self, "friction", Friction())
         if not isinstance(self.lumping, Lumping):
@@ -231,12 +239,13 @@ class VPOptions:
     @classmethod
     def from_dict(cls, data: dict, where: str = "options") -> VPOptions:
         """Options from a mapping of field names (``friction`` and ``lumping`` as mappings of their
-        own fields); omitted fields take the defaults; an unknown name raises InputError."""
+        own fields; ``lumping`` also as a preset name of :data:`vp_model.lumping.LUMPINGS`);
+        omitted fields take the defaults; an unknown name raises InputError."""
         if not isinstance(data, dict):
             raise InputError(f"{where}: expected a table of VPOptions fields, got {type(data).__name__}")
         kw = _checked_fields(cls, data, where)
         for name, sub in _NESTED.items():
-            if name in kw:
+            if name in kw and not isinstance(kw[name], (sub, str)):  # lumping = "paper": a preset's name
                 kw[name] = sub(**_checked_fields(sub, kw[name], f"{where}.{name}"))
         try:
             return cls(**kw)
@@ -249,7 +258,8 @@ class VPOptions:
     def from_toml(cls, path: str | Path) -> VPOptions:
         """Options from a TOML file: its ``[vp]`` table, or (a file without one) its top level, with
         the field names of :class:`VPOptions` and ``[vp.friction]`` / ``[vp.lumping]`` sub-tables
-        (fields of :class:`~vp_model.contact.Friction`, :class:`~vp_model.lumping.Lumping`).
+        (fields of :class:`~vp_model.contact.Friction`, :class:`~vp_model.lumping.Lumping`; or
+        ``lumping = "paper"`` / ``"tributary"``, a preset by name).
         Omitted fields take the defaults (an empty file gives ``VPOptions()``); TOML has no null,
         so a field whose value is ``None`` is written by leaving it out.  Unknown keys raise
         :class:`~vp_model.results.InputError`."""

@@ -41,6 +41,7 @@ def _defaults():
 
 def add_args(group) -> None:
     from vp_model.backend import BACKENDS
+    from vp_model.lumping import LUMPINGS
     from vp_model.options import CONTACT_METHODS, CONTACT_MODELS, HOLE_MODELS
 
     d = _defaults()
@@ -126,6 +127,15 @@ def add_args(group) -> None:
         help="coupled contact: arcs per disk spacing of every rod (>= 2; default 2 x --subsegments)",
     )
     group.add_argument(
+        "--lumping",
+        choices=list(LUMPINGS),
+        default=None,
+        help=f"VP mass lumping preset: tributary (geometry masses, each arc's wire split between its "
+        f"frames: converges to the references) or paper (Table 1's masses, one spacing of wire per "
+        f"disk: reproduces the paper); --lumped-mass, --inertia, --wire override its fields "
+        f"(default {lp.label})",
+    )
+    group.add_argument(
         "--lumped-mass",
         choices=["table1", "geometry"],
         default=None,
@@ -160,9 +170,9 @@ def add_args(group) -> None:
 
 #: why each default is what it is (the README's defaults table says the same)
 REASONS = {
-    "contact_model": "the well-posed contact: within 1 % of the exact rods reference on the paper's cases where the "
-    "paper's contact errs up to ~10 %, and it converges everywhere (--contact-model paper reproduces "
-    "the paper's numbers)",
+    "contact_model": "the well-posed contact: it converges to the exact rods reference on the paper's cases (0.4-3.7 "
+    "% of the tip deflection at --subsegments 1, 0.03-0.34 % at 2) where the paper's contact errs up to ~10 %, and "
+    "it converges everywhere (--contact-model paper reproduces the paper's numbers)",
     "holes": "a 1.04 mm rod in a 1.75 mm by 2 mm hole can tilt: its slope is free",
     "contact_regularization": "the paper's contact least squares is singular where consecutive arcs have equal "
     "curvature; this Tikhonov weight makes it solvable but moves 30 N tips by up to ~10 % "
@@ -170,11 +180,16 @@ REASONS = {
     "mu": "frictionless unless asked: Table 1's mu was lost; the estimate fitted to Table 2's T_2-2 column is "
     "--mu 0.22 (validation.cases.PAPER_MU_ESTIMATE)",
     "subsegments": "the paper's discretisation (one arc per disk spacing)",
+    "lumping": "masses from the geometry, each arc's wire split between its frames: it converges to the rods "
+    "and beam references with --subsegments (--lumping paper, Table 1's masses with one spacing of wire per "
+    "disk, reproduces the paper's numbers and sags 6-7 % more under gravity)",
     "backend": "the compiled kernels where numba is importable and covers the case, else numpy (the same numbers "
     "to round-off); VPFEA_BACKEND overrides auto",
     "tol": "Newton stops at this residual, an equivalent curvature (1/m), with at most max_iterations iterations",
 }
 
+#: the flags that set the lumping (a preset, or its fields)
+_LUMP_FLAGS = ("lumping", "lumped_mass", "inertia", "wire")
 #: ``defaults`` key -> (flag, dotted VPOptions field)
 _KEYS = {
     "contact_model": ("--contact-model", "contact"),
@@ -182,6 +197,7 @@ _KEYS = {
     "contact_regularization": ("--contact-regularization", "friction.contact_regularization"),
     "mu": ("--mu", "friction.mu"),
     "subsegments": ("--subsegments", "subsegments"),
+    "lumping": ("--lumping", "lumping"),
     "backend": ("--backend", "backend"),
     "tol": ("--options", "tol"),
 }
@@ -225,6 +241,7 @@ def defaults_used(args: argparse.Namespace, options=None) -> dict:
         "contact_regularization": args.contact_regularization,
         "mu": args.mu,
         "subsegments": args.subsegments,
+        "lumping": next((v for v in (getattr(args, k, None) for k in _LUMP_FLAGS) if v is not None), None),
         "backend": getattr(args, "backend", None),
         "tol": None,
     }
@@ -236,6 +253,7 @@ def defaults_used(args: argparse.Namespace, options=None) -> dict:
         value = opts
         for part in field.split("."):
             value = getattr(value, part)
+        value = value.label if key == "lumping" else value  # the preset's name
         out[key] = {"value": value, "flag": flag, "reason": REASONS[key]}
     return out
 
@@ -304,8 +322,11 @@ def options_from_args(args: argparse.Namespace):
                 over["friction"] = dataclasses.replace(base.friction, **fric)
             except InputError as exc:
                 raise CLIError(f"{flags.get(exc.field, '--options')}: {exc}") from None
-        if lump:
-            over["lumping"] = dataclasses.replace(base.lumping, **lump)
+        preset = getattr(args, "lumping", None)
+        if preset is not None or lump:
+            from vp_model.lumping import Lumping
+
+            over["lumping"] = dataclasses.replace(Lumping.named(preset) if preset else base.lumping, **lump)
         return VPOptions.resolve(base, **over)
     except InputError:
         raise

@@ -31,8 +31,9 @@ from validation.registry import get_model
 
 #: version of a point's record (part of its cache key: the studies are not in the code fingerprint, so a
 #: change of what a point computes bumps it); 2 = mode shapes stored; 3 = a failed warm-up is not the run's failure;
-#: 4 = the VP's stability from its own ModalResult (unstable modes' frequencies NaN)
-POINT_VERSION = 4
+#: 4 = the VP's stability from its own ModalResult (unstable modes' frequencies NaN); 5 = the VP's default lumping
+POINT_VERSION = 5
+LUMPING = "tributary"  #: the VP's lumping (a preset of vp_model.lumping.LUMPINGS): the default, converging
 #: |Im omega^2| / |omega^2| above which an eigenvalue counts as complex (flutter; :func:`eigen_stability`)
 COMPLEX_TOL = 1e-6
 #: warm modal solves after the warm-up (fewer once TIMING_BUDGET_S were spent)
@@ -122,7 +123,7 @@ def modes_point(p: dict, design) -> dict:
     try:
         if model == "vp":
             vp = get_model("vp")
-            kw = {"contact": p["contact"], "subsegments": p["subsegments"]}
+            kw = {"contact": p["contact"], "subsegments": p["subsegments"], "lumping": LUMPING}
             if p["contact"] == "coupled":
                 kw["holes"] = p["holes"]
             r, *tm = warm_timed(lambda: vp.solve_modes(design, load, n, **kw), TIMING_REPEATS, TIMING_BUDGET_S)
@@ -176,6 +177,7 @@ def step_point(p: dict, design) -> dict:
         if model == "vp":
             spec = get_model("vp")
             kw = {"contact": p["contact"], "subsegments": p["subsegments"], "friction": Friction(mu=p["mu"])}
+            kw["lumping"] = LUMPING
             if p["contact"] == "coupled":
                 kw["holes"] = p["holes"]
             stat_kw = dict(kw)
@@ -348,6 +350,7 @@ def _freq_row(rod, t, lab, p, r, ref, tied, n) -> dict:
         "model": lab,
         "contact": p.get("contact", ""),
         "subsegments": p.get("subsegments"),
+        "lumping": LUMPING if p["model"] == "vp" else None,
         "holes": p.get("holes", ""),
         "converged": ok,
     }
@@ -394,6 +397,7 @@ def step_rows(pts: list[dict], recs: list[dict]) -> tuple[list[dict], dict]:
             "model": lab,
             "contact": p.get("contact", ""),
             "subsegments": p.get("subsegments"),
+            "lumping": LUMPING if p["model"] == "vp" else None,
             "converged": ok,
             "x_initial_mm": m.get("x_initial"),
             "final_value_mm": m.get("final_value"),

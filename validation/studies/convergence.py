@@ -2,12 +2,14 @@
 
 Families (h = the discretisation length):
 
-* ``vp``: VP subsegments per disk spacing n (h = L_0 / n), wire mass tributary to every
-  frame (``Lumping(mass="geometry", inertia="geometry", wire="tributary")``: the VP
+* ``vp``: VP subsegments per disk spacing n (h = L_0 / n), the default lumping (``Lumping()``
+  = ``Lumping.named("tributary")``: geometry masses, wire mass tributary to every frame: the VP
   model that can converge to the continuum); outputs f1..f3, the zero-actuation tip
   sag, and the tip of the tension cases (VP only: the FE models take gravity only).
-* ``vp-paper``: the same refinement with the paper's lumping (Table 1 masses at the disks,
-  massless intermediate frames) -- it converges too, to a different limit.
+* ``vp-paper``: the same refinement with the paper's lumping (``Lumping.paper()``: Table 1
+  masses at the disks, massless intermediate frames) -- it converges too, to a different limit.
+
+Every point and row of a VP family names its lumping (``lumping``: the preset's name).
 * ``beam-sliding`` / ``beam-smeared``: beam elements per spacing (h = L_0 / n).
 * ``solid``: P2 structured tetrahedra, element length along the wire and circumferential
   count refined together (full run only,
@@ -82,9 +84,7 @@ def bending_x(modal, k: int = 3) -> list[float]:
 def _vp_lumping(family: str):
     from vp_model.lumping import Lumping
 
-    if family == "vp":
-        return Lumping(mass="geometry", inertia="geometry", wire="tributary")
-    return Lumping(mass="table1", inertia="geometry", wire="paper")
+    return Lumping() if family == "vp" else Lumping.paper()
 
 
 def spacing_m(design) -> float:
@@ -113,6 +113,7 @@ def _point(p: dict, design, reps: int) -> dict:
             TIMING_BUDGET_S,
         )
         out["h_m"] = spacing_m(design) / lev
+        out["lumping"] = lump.label
         out["tension"] = {}
         if fam == "vp":
             from vp_model.contact import Friction
@@ -251,6 +252,7 @@ def run(ctx: Context) -> StudyResult:
             {
                 "family": r["family"],
                 "level": r["level"],
+                "lumping": r.get("lumping"),
                 "h_mm": r["h_m"] * 1e3,
                 "dofs": r["dofs_modes"],
                 "f1_hz": r["f1_hz"],

@@ -37,13 +37,14 @@ ROD = {"T11": "1-1", "T22": "2-2"}
 
 def _point(p: dict) -> dict:
     from vp_model.contact import Friction
+    from vp_model.lumping import Lumping
 
     from validation.registry import get_model
 
     case = FRICTION_CASES[f"{p['column']}-30N"]
-    res = get_model("vp").solve_static(
-        p["_design"], case.load, contact="paper", friction=Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS)
-    )
+    fric = Friction(mu=p["mu"], iterations=REFERENCE_ITERATIONS)
+    # Table 2 reproduced: the paper's contact and its lumping (Table 1's masses), by name
+    res = get_model("vp").solve_static(p["_design"], case.load, contact="paper", friction=fric, lumping=Lumping.paper())
     c = res.details["contact_forces"].get(ROD[p["column"]], {})
     h = np.asarray(c.get("history_n", []), float)
     out = {

@@ -35,7 +35,7 @@ from validation.cases import STATIC_CASES
 
 from . import Context, StudyResult
 from .data import ReproductionData, ShapeRecord
-from .reproduction_verdicts import published_rows, vp_vs_exact_pct  # noqa: F401  (vp_vs_exact_pct re-exported)
+from .reproduction_verdicts import VP_AS_BUILT, published_rows, vp_vs_exact_pct  # noqa: F401  (vp_vs_exact_pct re-exported)
 
 NAME = "reproduction"
 TITLE = "Reproduction table: every published number"
@@ -169,11 +169,13 @@ SHAPE_CASES_QUICK = ("rod11-10N", "rod11-30N", "rod22-10N", "rod11-25N-rod22-5N"
 
 def _shape_point(p: dict, design) -> dict:
     from vp_model.contact import Friction
+    from vp_model.lumping import Lumping
 
     from validation.registry import get_model
 
+    # the paper's figures: its contact and its lumping (Table 1's masses), by name
     r = get_model("vp").solve_static(
-        design, STATIC_CASES[p["case"]].load, contact="paper", friction=Friction(mu=p["mu"])
+        design, STATIC_CASES[p["case"]].load, contact="paper", friction=Friction(mu=p["mu"]), lumping=Lumping.paper()
     )
     return {"converged": r.converged, "disk_positions_m": r.disk_positions_m, "curvatures_per_m": r.curvatures_per_m}
 
@@ -235,7 +237,7 @@ def run(ctx: Context) -> StudyResult:
     stab = ctx.need("stability")
     act = ctx.need("actuated")
     mu_suite = fric.data.mu_suite
-    built = ("table1", "table1", "paper")
+    built = VP_AS_BUILT  # the VP as the paper built it (Table 1's masses and inertia, the paper's wire)
     statics = {
         c: r
         for c, r in zip(

@@ -25,9 +25,24 @@ import numpy as np
 from validation.cases import PAPER_FFT_RECORD_S, PUBLISHED, STATIC_CASES, PublishedNumber
 from validation.metrics import paper_percent
 
+from .actuated import LUMPING as ACTUATED_LUMPING
+
 #: every verdict a row can carry
 VERDICTS = ("reproduced", "differs", "inconclusive", "input", "not available", "not reproducible")
 PRECISION = "published precision (half a unit in the last printed digit)"
+#: the VP as the paper built it (the reproduction grids' and the discrepancy budget's first step):
+#: Lumping(mass, inertia, wire) of Table 1's masses and printed radial inertia, the paper's wire
+VP_AS_BUILT = ("table1", "table1", "paper")
+
+
+def _label(lumping) -> str:
+    """A row's ``lumping`` text: the preset's name or mass/inertia/wire, of a Lumping, its three fields
+    or a preset's name."""
+    from vp_model.lumping import Lumping
+
+    if isinstance(lumping, str):
+        return Lumping.named(lumping).label
+    return (lumping if isinstance(lumping, Lumping) else Lumping(*lumping)).label
 
 
 def judge(ours: float, paper: float, tolerance: float, uncertainty: float = 0.0) -> str:
@@ -40,7 +55,19 @@ def judge(ours: float, paper: float, tolerance: float, uncertainty: float = 0.0)
     return "differs" if d > tolerance + uncertainty else "inconclusive"
 
 
-def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale=1.0, unit=None, tol=None, unc=None, basis=""):
+def _row(
+    p: PublishedNumber,
+    ours,
+    verdict: str,
+    reason: str,
+    scale=1.0,
+    unit=None,
+    tol=None,
+    unc=None,
+    basis="",
+    lumping=None,
+):
+    """A row; ``lumping``: the VP lumping of ours (see :func:`_label`), None if ours is no VP number."""
     pv = p.value * scale
     ov = None if ours is None or (isinstance(ours, float) and not math.isfinite(ours)) else float(ours) * scale
     diff = None if ov is None else ov - pv
@@ -56,20 +83,22 @@ def _row(p: PublishedNumber, ours, verdict: str, reason: str, scale=1.0, unit=No
         "tolerance": None if tol is None else tol * scale,
         "uncertainty": None if unc is None else unc * scale,
         "tolerance_basis": basis,
+        "lumping": None if lumping is None else _label(lumping),
         "verdict": verdict,
         "reason": reason,
     }
 
 
-def _compared(p, ours, reason, tol, basis, unc=0.0, scale=1.0, unit=None) -> dict:
+def _compared(p, ours, reason, tol, basis, unc=0.0, scale=1.0, unit=None, lumping=None) -> dict:
     """A row whose verdict is :func:`judge`'s, the numbers it used in its reason."""
     if ours is None or not math.isfinite(float(ours)):
-        return _row(p, None, "not available", f"{reason}; ours is not a finite number", scale, unit, tol, None, basis)
+        why = f"{reason}; ours is not a finite number"
+        return _row(p, None, "not available", why, scale, unit, tol, None, basis, lumping)
     v = judge(ours, p.value, tol, unc)
     u = "" if (unit or p.unit) == "-" else (unit or p.unit)
     why = f"{reason}; |ours - paper| = {abs(ours - p.value) * scale:.3g} {u} against +-{tol * scale:.3g} {u}"
     why += f" and our uncertainty +-{unc * scale:.3g} {u}" if unc else ""
-    return _row(p, ours, v, why, scale, unit, tol, unc, basis)
+    return _row(p, ours, v, why, scale, unit, tol, unc, basis, lumping)
 
 
 def _converged_positions(rec) -> tuple[np.ndarray | None, str]:
@@ -102,7 +131,8 @@ def vp_vs_exact_pct(act, case: str, disk: int | None, mu: float) -> tuple[float 
             p_ref = np.asarray(ref["disk_positions_m"])[disk - 1]
             pct = float(paper_percent(np.asarray(vp["disk_positions_m"])[disk - 1], p_ref)[0])
             why = (
-                f"ours = the paper's VP ({lab}) against the exact rods reference (free holes, mu = {m:g}) "
+                f"ours = the paper's VP contact ({lab}, lumping {ACTUATED_LUMPING}) against the exact rods reference "
+                f"(free holes, mu = {m:g}) "
                 f"at disk {disk} in the paper's % measure: the model error alone, beside the paper's "
                 "model-vs-experiment figure"
             )
@@ -183,7 +213,7 @@ def _dynamic_row(p, statics, dyn, statics_c, dyn_c, dyn_reason, mu) -> dict:
             oc, uc = measure(dyn_c[p.case], sc)
             f = 1e3 if mm else 1.0
             why += f"; the coupled contact (tied holes, same run): {oc * f:.4g} +- {uc * f:.2g}"
-    return _compared(p, ours, why, p.resolution, PRECISION, unc, *((1e3, "mm") if mm else (1.0, None)))
+    return _compared(p, ours, why, p.resolution, PRECISION, unc, *((1e3, "mm") if mm else (1.0, None)), VP_AS_BUILT)
 
 
 def _oscillation_row(p, statics, dyn, dyn_c, dyn_reason) -> dict:
@@ -207,7 +237,7 @@ def _oscillation_row(p, statics, dyn, dyn_c, dyn_reason) -> dict:
     if "tip_x_p2p_m" in zc:
         oc = zc["tip_x_p2p_m"] if p2p else zc["tip_x_centre_m"]
         src += f"; the coupled contact (tied holes): {oc * 1e3:.3f} mm"
-    return _compared(p, ours, src, p.resolution, PRECISION, unc, 1e3, "mm")
+    return _compared(p, ours, src, p.resolution, PRECISION, unc, 1e3, "mm", VP_AS_BUILT)
 
 
 def _fe_rows(p, statics, conv, wf) -> dict:
@@ -239,7 +269,7 @@ def _fe_rows(p, statics, conv, wf) -> dict:
             f"{np.linalg.norm(vp[-1] - fe[-1]) / np.linalg.norm(fe[-1, :2]) * 100:.1f} % of the tip deflection "
             "(uncertainty: the change from the next coarser FE mesh)"
         )
-        return _compared(p, float(np.max(errs[0])), why, p.resolution, PRECISION, unc)
+        return _compared(p, float(np.max(errs[0])), why, p.resolution, PRECISION, unc, lumping=VP_AS_BUILT)
     if p.key == "sec65-f1-vp":
         eig = next((r for r in wf if r["assumption"].startswith("eigenvalue")), None)
         if eig is None or not np.isfinite(eig["f1_hz"]):
@@ -248,7 +278,7 @@ def _fe_rows(p, statics, conv, wf) -> dict:
             f"eigenvalue of the VP as the paper built it (no bin quantisation); answered the paper's way: "
             f"{wf[1]['f1_hz']:.4f} Hz ({wf[1]['assumption']}, {wf[1]['note']}); see the discrepancy budget"
         )
-        return _compared(p, eig["f1_hz"], why, fft_tol, fft_basis)
+        return _compared(p, eig["f1_hz"], why, fft_tol, fft_basis, lumping=VP_AS_BUILT)
     fits = {(f["family"], f["quantity"]): f for f in conv.tables.get("fits", [])}
     fit = fits.get((fam, "f1_hz")) or {}
     unc = abs(fit["finest"] - fit["limit"]) if {"finest", "limit"} <= set(fit) else 0.0
@@ -305,7 +335,8 @@ def published_rows(
                 f"(x{pred / p.value:.2g}); with mu fitted to this column itself ({mu[col]:.3g}, a fit, not a "
                 f"reproduction) {fitted:.3g} % (x{fitted / p.value:.2g}); no single mu fits both columns"
             )
-            rows.append(_compared(p, pred, why, p.resolution, PRECISION + ": three digits"))
+            # the friction study runs the paper's lumping (Lumping.paper())
+            rows.append(_compared(p, pred, why, p.resolution, PRECISION + ": three digits", lumping="paper"))
         elif k == "sec62-iterations":
             n = max(int(fits[c][f"iterations_below_1pct_{col}"]) for c in fits for col in ("T11", "T22"))
             at = ", ".join(f"{c}: {fits[c]['mu']:.3g}" for c in fits)
@@ -368,9 +399,8 @@ def published_rows(
             if st is not None:
                 extra = f"; our VP static tip for the case: x = {st[-1, 0] * 1e3:.1f} mm, z = {st[-1, 2] * 1e3:.1f} mm"
             ours, why = vp_vs_exact_pct(act, p.case, p.index, mu_suite)
-            rows.append(
-                _row(p, ours, "not reproducible", "measured shapes were only in the lost figures; " + why + extra)
-            )
+            why = "measured shapes were only in the lost figures; " + why + extra
+            rows.append(_row(p, ours, "not reproducible", why, lumping=None if ours is None else ACTUATED_LUMPING))
         else:
             rows.append(_row(p, None, "not available", "no comparison implemented"))
     return rows

@@ -170,7 +170,7 @@ def error_scatter(rows: list[dict], tol: float = 1.0):
     N = np.array([r.get("N") for r in rows], dtype=object)
     ref = np.array([bool(r.get("rods_converged")) for r in rows], bool)
     for ax, key, fail, title in (
-        (axes[0], "act_coupled_n1_pct", "coupled_failed", "VP coupled contact, n = 1"),
+        (axes[0], "act_coupled_n1_pct", "coupled_failed", "VP coupled contact, paper lumping, n = 1"),
         (axes[1], "act_paper_n1_pct", "paper_failed", "VP paper contact (reg 1e-3), n = 1"),
         (axes[2], "act_trib_coupled_n1_pct", "trib_coupled_failed", "VP coupled, tributary lumping, n = 1"),
     ):
@@ -289,7 +289,7 @@ def gravity_errors(rows: list[dict], tol: float = 1.0):
     axes[0].set_title("Gravity tip sag: VP at n subsegments (paper lumping; tributary)")
     axes[1].set_xlabel(fs.label("disks per segment", "-"))
     axes[1].set_ylabel(fs.label("|f1 - f1 beam| / f1 beam", "%"))
-    axes[1].set_title("First natural frequency: VP at n = 1 against the beam FE")
+    axes[1].set_title("First natural frequency: VP (paper lumping) at n = 1 against the beam FE")
     fig.suptitle(f"Design sweep, gravity only ({len(rows)} designs)")
     return fig
 

@@ -36,7 +36,7 @@ def targets(tol: float) -> list[dict]:
     return [
         {
             "key": "coupled_n1",
-            "claim": f"VP (coupled contact, free holes) at n = 1 within {tol:g} % of the rods "
+            "claim": f"VP (coupled contact, free holes, paper lumping) at n = 1 within {tol:g} % of the rods "
             "reference on all three actuated cases",
             "features": ACT_FEATURES,
             "value": act(lambda r: r.get("min_n_coupled") == 1),
@@ -44,35 +44,36 @@ def targets(tol: float) -> list[dict]:
         },
         {
             "key": "coupled_n2",
-            "claim": f"VP (coupled contact) at n <= 2 within {tol:g} % on all three actuated cases",
+            "claim": f"VP (coupled contact, paper lumping) at n <= 2 within {tol:g} % on all three actuated cases",
             "features": ACT_FEATURES,
             "value": act(lambda r: r.get("min_n_coupled") in (1, 2)),
             "negative": True,
         },
         {
             "key": "paper_n1",
-            "claim": f"VP (the paper's contact) at n = 1 within {tol:g} % on all three actuated cases",
+            "claim": f"VP (the paper's contact and lumping) at n = 1 within {tol:g} % on all three actuated cases",
             "features": ACT_FEATURES,
             "value": act(lambda r: bool(r.get("act_paper_n1_pct") is not None and r["act_paper_n1_pct"] <= tol)),
             "negative": False,
         },
         {
             "key": "paper_converges",
-            "claim": "VP (the paper's contact) converges on all three actuated cases",
+            "claim": "VP (the paper's contact and lumping) converges on all three actuated cases",
             "features": ACT_FEATURES,
             "value": lambda r: None if r.get("paper_failed") is None else not r["paper_failed"],
             "negative": True,
         },
         {
             "key": "sag_n1",
-            "claim": f"VP at n = 1 within {tol:g} % of the gravity tip sag (exact rods model under gravity)",
+            "claim": f"VP (paper lumping) at n = 1 within {tol:g} % of the gravity tip sag (exact rods model "
+            "under gravity)",
             "features": GRAV_FEATURES,
             "value": lambda r: _le(r.get("sag_n1_pct"), tol),
             "negative": True,
         },
         {
             "key": "f1_n1",
-            "claim": f"VP at n = 1 within {tol:g} % of the beam FE's f1",
+            "claim": f"VP (paper lumping) at n = 1 within {tol:g} % of the beam FE's f1",
             "features": GRAV_FEATURES,
             "value": lambda r: _le(r.get("f1_n1_pct"), tol),
             "negative": False,

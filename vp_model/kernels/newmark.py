@@ -40,17 +40,54 @@ def integrate_planar(solver, system, t_eval):
 
     k = system.kernel
     T = np.asarray(system.tension(solver.t), dtype=float)
-    n_max = solver.nsteps_planned * (solver.max_halvings + 2) + 2
-    n_max = min(n_max, 64 * solver.nsteps_planned + 2)
+    # step-end buffers: a guess first; the loop copies its inputs, so a full buffer (-3: more halved
+    # steps than guessed, as in a stick-slip run) is run again with twice the rows, up to the most
+    # the halving rule can take (every planned step cut 2^max_halvings times)
+    n_max = min(solver.nsteps_planned * (solver.max_halvings + 2) + 2, 64 * solver.nsteps_planned + 2)
+    n_cap = solver.nsteps_planned * 2 ** min(solver.max_halvings, 16) + 2
     n2 = solver.n
-    ts = np.empty(n_max)
-    Ys = np.empty((n_max, n2))
-    As = np.empty((n_max, solver.nq))
-    counters = np.zeros(7)
-    fail = np.zeros(4)
     a_prev = solver._a_prev if solver._a_prev is not None else solver.a
     h_prev = solver._h_prev if solver._a_prev is not None else 0.0
-    cnt = newmark_loop(
+    while True:
+        ts, Ys, As = np.empty(n_max), np.empty((n_max, n2)), np.empty((n_max, solver.nq))
+        counters, fail = np.zeros(7), np.zeros(4)
+        cnt = _loop(solver, k, T, a_prev, h_prev, ts, Ys, As, counters, fail)
+        if cnt != -3 or n_max >= n_cap:
+            break
+        n_max = min(2 * n_max, n_cap)
+    solver.newton_iterations += int(counters[0])
+    solver.jac_refreshes += int(counters[1])
+    solver.halvings += int(counters[2])
+    solver.nfev += int(counters[3])
+    solver.njev += int(counters[4])
+    solver.nlu += int(counters[5])
+    if cnt < 0:
+        if cnt == -1:
+            raise NewtonConvergenceError(
+                f"GeneralizedAlpha: Newton did not converge at t = {fail[0]:.6g} s after {int(fail[1])} iterations "
+                f"with a fresh Jacobian and the step halved {solver.max_halvings} times (contraction rate "
+                f"{fail[2]:.3g}, residual max|r| = {fail[3]:.3e} in units of q-ddot); reduce the step "
+                "(first_step / max_step) or add dissipation (rho_inf < 1)",
+                float(fail[0]),
+                int(fail[1]),
+                float(fail[3]),
+            )
+        why = "singular iteration matrix" if cnt == -2 else f"step buffer full ({n_max} step ends)"
+        raise NewtonConvergenceError(
+            f"GeneralizedAlpha (compiled loop): {why} at t = {fail[0]:.6g} s", float(fail[0]), 0, np.inf
+        )
+    solver.a_scale = float(counters[6])
+    Tt, Y, A = ts[:cnt], Ys[:cnt], As[:cnt]
+    solver.t, solver.y, solver.a = float(Tt[-1]), Y[-1].copy(), A[-1].copy()
+    solver.status = "finished"
+    if Tt.size < 2:
+        return np.broadcast_to(Y[0], (np.size(t_eval), n2)).copy(), solver, Tt, Y
+    return hermite_quintic(Tt, Y, A, t_eval), solver, Tt, Y
+
+
+def _loop(solver, k, T, a_prev, h_prev, ts, Ys, As, counters, fail) -> int:
+    """One run of :func:`newmark_loop` from the solver's state into the given buffers."""
+    return newmark_loop(
         np.ascontiguousarray(solver.y, dtype=float),
         solver.a.copy(),
         solver.ah.copy(),
@@ -79,34 +116,3 @@ def integrate_planar(solver, system, t_eval):
         counters,
         fail,
     )
-    solver.newton_iterations += int(counters[0])
-    solver.jac_refreshes += int(counters[1])
-    solver.halvings += int(counters[2])
-    solver.nfev += int(counters[3])
-    solver.njev += int(counters[4])
-    solver.nlu += int(counters[5])
-    if cnt < 0:
-        if cnt == -1:
-            raise NewtonConvergenceError(
-                f"GeneralizedAlpha: Newton did not converge at t = {fail[0]:.6g} s after {int(fail[1])} iterations "
-                f"with a fresh Jacobian and the step halved {solver.max_halvings} times (contraction rate "
-                f"{fail[2]:.3g}, residual max|r| = {fail[3]:.3e} in units of q-ddot); reduce the step "
-                "(first_step / max_step) or add dissipation (rho_inf < 1)",
-                float(fail[0]),
-                int(fail[1]),
-                float(fail[3]),
-            )
-        raise NewtonConvergenceError(
-            f"GeneralizedAlpha (compiled loop): {'singular iteration matrix' if cnt == -2 else 'step buffer full'} "
-            f"at t = {fail[0]:.6g} s",
-            float(fail[0]),
-            0,
-            np.inf,
-        )
-    solver.a_scale = float(counters[6])
-    Tt, Y, A = ts[:cnt], Ys[:cnt], As[:cnt]
-    solver.t, solver.y, solver.a = float(Tt[-1]), Y[-1].copy(), A[-1].copy()
-    solver.status = "finished"
-    if Tt.size < 2:
-        return np.broadcast_to(Y[0], (np.size(t_eval), n2)).copy(), solver, Tt, Y
-    return hermite_quintic(Tt, Y, A, t_eval), solver, Tt, Y

@@ -190,7 +190,8 @@ SPATIAL_CASES = [
 @pytest.mark.parametrize("tensions,mu,gdir,sub", SPATIAL_CASES)
 def test_spatial_solve_static_equals_numpy_path(tensions, mu, gdir, sub):
     load = LoadCase(tensions_n=tensions, gravity_direction=gdir)
-    opts = VPOptions(contact="paper", friction=Friction(mu=mu), subsegments=sub, planar=False)
+    # torsion=False: the model the compiled kernels implement (a torsion solve runs on numpy)
+    opts = VPOptions(contact="paper", friction=Friction(mu=mu), subsegments=sub, planar=False, torsion=False)
     n0 = ks.SOLVES
     ref = solve_static(DESIGN, load, opts, backend="numpy")
     assert ks.SOLVES == n0 and ref.backend["ran"] == "numpy"
@@ -246,7 +247,7 @@ def test_outside_the_closed_form_uses_numpy():
     for opts in (
         VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10)),
         VPOptions(contact="paper", contact_method="iterative"),
-        VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10), planar=False),
+        VPOptions(contact="paper", friction=Friction(mu=0.22, tol=1e-10), planar=False, torsion=False),
     ):
         n0 = ks.SOLVES
         res = solve_static(DESIGN, load, opts, backend="numba")

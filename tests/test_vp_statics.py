@@ -57,9 +57,10 @@ def test_planar_cases_have_zero_gamma_and_match_spatial_solve(name):
     fr = Friction(mu=PAPER_MU_ESTIMATE)
     rp = solve_static(DESIGN, load, contact="paper", friction=fr)
     rs = solve_static(DESIGN, load, contact="paper", friction=fr, planar=False)
-    assert rp.details["planar"] and rp.dofs == 8 and rs.dofs == 16
+    assert rp.details["planar"] and rp.dofs == 8 and rs.dofs == 24  # spatial: (beta, gamma, tau) per arc
     assert np.all(rp.curvatures_per_m[:, 1] == 0.0)
     assert np.abs(rs.curvatures_per_m[:, 1]).max() < 1e-10
+    assert np.abs(rs.details["twist_per_m"]).max() < 1e-10  # a mirror-symmetric load does not twist
     assert np.abs(rp.disk_positions_m - rs.disk_positions_m).max() < 1e-10
 
 
@@ -124,7 +125,7 @@ def test_subsegment_refinement_converges_at_second_order():
 
 def test_zero_actuation_sag_near_paper():
     """Fig. 8 caption: tip oscillates about x = -4.74 mm (Table 1 masses, paper lumping)."""
-    r = solve_static(DESIGN, LoadCase(), contact="paper")
+    r = solve_static(DESIGN, LoadCase(), contact="paper", lumping=Lumping.paper())
     assert r.converged and r.iterations <= 3
     tip_mm = r.tip_position_m[0] * 1e3
     assert tip_mm < 0 and abs(tip_mm + 4.74) / 4.74 < 0.03, tip_mm

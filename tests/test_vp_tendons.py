@@ -86,7 +86,7 @@ def test_compiled_static_kernel_equals_the_numpy_path_with_tendons_tip_and_frict
     design = RAO if which == "rao2021" else helical()
     ten = {"1-2": 5.0, "2-1": 2.0} if which == "rao2021" else {"1-1": 3.0, "1-2": 1.0}
     load = no_g(tensions_n=ten, tip_force_n=(0.1, 0.0, -0.2), tip_moment_n_m=(0.0, 0.01, 0.003))
-    opts = VPOptions(contact="paper", tendon_mu=0.3)
+    opts = VPOptions(contact="paper", tendon_mu=0.3, torsion=False)  # the model the kernels implement
     a = solve_static(design, load, opts, backend="numpy")
     b = solve_static(design, load, opts, backend="numba")
     assert a.converged and b.converged
@@ -263,7 +263,8 @@ def test_every_entry_point_includes_the_tendons_and_the_tip_load():
         assert run.disk_positions_m[-1, -1, 1] > 1e-4  # moving towards the tendon
         for r in (st, md, run):
             if r.backend["requested"] == "auto" and HAVE_NUMBA and r.backend["ran"] == "numpy":
-                assert "tendon" in r.details["backend_note"]  # the numpy path, said
+                note = r.details["backend_note"]  # the numpy path, said: the tendons' or the twist's
+                assert "tendon" in note or "torsion" in note, note
 
 
 def test_the_rao2021_robot_without_rods_solves_with_the_coupled_contact():

@@ -138,7 +138,7 @@ def _contact_directions(kin: ChainKinematics, q, contact: np.ndarray, planar: bo
         d = np.zeros(q.shape[:-2] + (contact.size, 3), dtype=Rc.dtype)
         d[..., 0] = 1.0
     else:
-        nxt = q[..., contact + 1, :]
+        nxt = q[..., contact + 1, :2]  # (beta, gamma): a twist does not turn the bending plane
         k2 = np.sum(nxt * nxt, axis=-1)
         ok = np.real(k2) > _KMIN**2
         k = np.sqrt(np.where(ok, k2, 1.0))
@@ -163,7 +163,9 @@ def actuation_loads(
 ):
     """Actuation wrenches on the frames (Eqs. (31), (38)-(41), (49)-(50)).
 
-    ``q`` (..., S, 2); ``tensions`` (R,) base tensions (N); ``qdot`` given -> dynamic friction
+    ``q`` (..., S, 2), or (..., S, 3) with the core's twist (its curvatures (beta, gamma) give
+    the contact directions and the sliding; ``kin`` the chain of the same q); ``tensions`` (R,)
+    base tensions (N); ``qdot`` given -> dynamic friction
     with sat(d-dot/d_sat), else the static sign rule.  ``contacts=False`` applies only the end
     forces with T_end = T_base (the first step of the paper's two-step statics, Sec. 6.1).
     Returns (F, M, ContactSolution or None): F, M (..., S, 3) in N and N m.
@@ -223,10 +225,10 @@ def actuation_loads(
         c_c = np.concatenate([zc, cross(p_rod, zc)], axis=-1)[..., rows]  # (..., nc, neq)
         b_T0 = np.concatenate([T * z0, np.zeros(3)])[rows]
         if qdot is None:
-            d = sliding_displacements(frames, q, j, contact)
+            d = sliding_displacements(frames, q[..., :2], j, contact)
             sigma = sat(d, friction.static_sign_scale_m)
         else:
-            dd = sliding_displacements(frames, qdot, j, contact)
+            dd = sliding_displacements(frames, qdot[..., :2], j, contact)
             sigma = sat(dd, friction.d_sat_m_s)
         musig = friction.mu * sigma
         reg = max(friction.contact_regularization, _REG_FLOOR)

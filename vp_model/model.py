@@ -97,6 +97,9 @@ class VPModel:
     ):
         """Sum of elastic, gravitational and actuation generalised forces (N m^2), (..., S, 2).
 
+        With the core's twist ``q`` is (..., S, 3) = (beta, gamma, tau) and so is the result (the
+        twist's row in N m^2 per rad/m; :mod:`vp_model.statics.twist`).
+
         Elastic via Eqs. (23)-(29) (telescoped, :mod:`vp_model.loads`); gravity Eq. (30),
         actuation Eqs. (31)-(50), the tendons and the tip load (:mod:`vp_model.tendons`) as frame
         wrenches through Eq. (4).  ``load``: a :class:`~vp_model.loadcase.BoundLoad` of this design

@@ -334,7 +334,8 @@ def continuum_start(frames, tendon_tensions) -> np.ndarray:
 
 
 def tendon_details(model, load, q, planar: bool, tendon_mu: float = 0.0, kin=None) -> dict:
-    """``details["tendons"]`` of a static result at coordinates ``q`` (S, 2): per tendon its
+    """``details["tendons"]`` of a static result at coordinates ``q`` (S, 2) (or (S, 3) with the
+    core's twist): per tendon its
     tension (N), path length (m), pull-in (straight length - length, m: how far the actuator drew
     it in), end tension (N, after the eyelet friction) and the force on every disk it passes (N,
     base frame, disks 1 .. its termination); the tip load and the friction law.  ``kin``: the frames'

@@ -66,7 +66,7 @@ class CondensedRods:
         s = sysm
         self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
         self._zero_g = np.zeros(3)
-        self._stiff = np.repeat(s.core_stiff, s.nc)
+        self._stiff = s.core_stiff_q[:, : s.nq].ravel()  # L E_c J_c per coordinate (twist: L G_c J_c)
         self._tb = (None, None)  # (tension bytes, backbone tensions)
 
     def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
@@ -121,8 +121,8 @@ class CondensedRods:
             if len(hit) == 3:
                 self._dQdphi = hit[2]
             return hit[0], hit[1]
-        q = np.zeros((s.S, 2))
-        q[:, : s.nc] = qf.reshape(s.S, s.nc)
+        q = np.zeros((s.S, 3 if s.torsion else 2))
+        q[:, : s.nq] = qf.reshape(s.S, s.nq)
         if self._tb[0] != key[1]:
             self._tb = (key[1], s.backbone_tensions(tensions))
         tb = self._tb[1]
@@ -215,8 +215,8 @@ class CondensedRods:
 
     def _q_full(self):
         s = self.sysm
-        q = np.zeros((s.S, 2))
-        q[:, : s.nc] = self._q.reshape(s.S, s.nc)
+        q = np.zeros((s.S, 3 if s.torsion else 2))
+        q[:, : s.nq] = self._q.reshape(s.S, s.nq)
         return q
 
     def _remember(self, key, val):
@@ -271,14 +271,14 @@ class CondensedRods:
         s = self.sysm
         fr = s.frames
         n, R, e = fr.subsegments, s.R, s.e_max
-        D = np.zeros((R, e, s.S, s.nc))
+        D = np.zeros((R, e, s.S, s.nq))  # the twist (torsion) does not slide the rods (first order)
         for b in range(R):
             eb = int(s.end_disk[b])
             for k in range(eb - 1):  # holes: disks before the end disk
                 for sp in range(k + 1, eb):
                     for m in range(sp * n, (sp + 1) * n):
-                        D[b, k, m, :] = fr.lengths_m[m] * s.r_loc[b, : s.nc]
-        self._Dmat = D.reshape(R, e, s.S * s.nc)
+                        D[b, k, m, : s.nc] = fr.lengths_m[m] * s.r_loc[b, : s.nc]
+        self._Dmat = D.reshape(R, e, s.S * s.nq)
         B = np.zeros((R, s.blk.shape[1], e))
         for b in range(R):
             for k in range(int(s.end_disk[b])):

@@ -15,6 +15,12 @@ friction and friction's damping inside the saturation band, as the paper contact
 from the rods solved at each sample (:meth:`CoupledDynamics.friction_power`); the elastic
 energy simulate reports is the core's own plus the rods' own bending energy, and the tension
 works on the rods' own base sliding (:mod:`vp_model.dynamics.energy`).
+
+Torsion (spatial, ``VPOptions.torsion``): the core carries its twist rate tau per subsegment
+(:class:`CoupledSystem` with ``torsion``; :mod:`vp_model.twist_kinematics`), the twisted disks
+move the holes tangentially and the condensed rods resist by bending; the core's own twist
+stiffness -L G_c J_c tau is the paper terms' (the rods carry no torque), so
+:meth:`CoupledDynamics.lumped_rods_removed` has no twist column.
 """
 
 from __future__ import annotations
@@ -46,8 +52,11 @@ class CoupledDynamics(VPDynamics):
         friction=None,
         backend: str = "auto",
         external=None,
+        torsion: bool | None = None,
     ):
         R = model.frames.n_rods
+        if torsion is None:  # the coupled system's own choice
+            torsion = bool(getattr(sysm, "torsion", False))
         super().__init__(
             model,
             np.zeros(R),
@@ -58,6 +67,7 @@ class CoupledDynamics(VPDynamics):
             check_mass=check_mass,
             backend=backend,
             external=external,
+            torsion=torsion,
         )
         if callable(tension):
             self.rod_tension = tension
@@ -66,6 +76,8 @@ class CoupledDynamics(VPDynamics):
             self.rod_tension = lambda t: Tc
         if sysm.planar != self.planar:
             raise InputError("CoupledDynamics: the coupled system's planar reduction must match", field="planar")
+        if bool(getattr(sysm, "torsion", False)) != self.torsion:
+            raise InputError("CoupledDynamics: the coupled system's twist coordinate must match", field="torsion")
         #: the holes' Coulomb friction (Eq. (45) on the coupled multipliers), or None
         self.hole_friction = friction if friction is not None and friction.mu > 0 else None
         self.rods = CondensedRods(sysm, friction=self.hole_friction)
@@ -114,7 +126,10 @@ class CoupledDynamics(VPDynamics):
         """own core stiffness - paper's lumped stiffness (Eqs. (23)-(29)) as generalised forces
         (..., n) (N m^2): what :func:`elastic_forces` adds beyond the core's own -L E_c J_c q."""
         q = self.full_q(x)
-        return self.free(-self.core_stiff[:, None] * q) - self.free(elastic_forces(self.frames, q))
+        d = -self.core_stiff[:, None] * q - elastic_forces(self.frames, q)
+        if self.torsion:  # the twist column is the core's own in both: nothing to remove
+            d[..., 2] = 0.0
+        return self.free(d)
 
     def _terms_planar(self, beta, beta_dot, t, forces):
         k = getattr(self, "core_kernel", None)  # (None during the base class's mass check)
@@ -151,6 +166,7 @@ def coupled_dynamics(
     ``external`` the tendons and tip load (:class:`vp_model.tendons.ExternalDrive`) or None."""
     from .statics import rod_subsegments_of
 
+    torsion = opts.torsion_for(planar)  # the core's twist (spatial only)
     # a system of its own (not the statics' cached one): the dynamics keeps its own state
     sysm = CoupledSystem(
         model.frames,
@@ -158,6 +174,7 @@ def coupled_dynamics(
         tied=opts.holes == "tied",
         rod_subsegments=rod_subsegments_of(opts),
         backend=opts.backend,
+        torsion=torsion,
     )
     return CoupledDynamics(
         model,
@@ -170,4 +187,5 @@ def coupled_dynamics(
         friction=opts.friction,
         backend=opts.backend,
         external=external,
+        torsion=torsion,
     )

@@ -2,7 +2,8 @@
 
 :class:`vp_model.coupled.system.CoupledSystem` with R = 0 has only the core's unknowns q; its
 residual is the VP's with the core's own stiffness, -L E_c J_c q + Q(gravity, tendons, tip load)
-(Eq. (4); :mod:`vp_model.tendons`), and the record carries empty rod arrays.
+(Eq. (4); :mod:`vp_model.tendons`; with ``torsion`` the twist rows -L G_c J_c tau too: a tendon
+robot bent out of plane twists), and the record carries empty rod arrays.
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ def core_only_residual(sysm, X, q, gravity, record: bool, lanes, ext):
     Mc = np.zeros((B, sysm.S, 3), dtype=dtype)
     if ext is not None:
         ext.wrenches(fr, kin, Fc, Mc)
-    Qc = -sysm.core_stiff[None, :, None] * q + generalised_forces(kin, Fc, Mc)
-    res = np.ascontiguousarray(Qc[..., : sysm.nc].reshape(B, sysm.n))
+    Qc = -sysm.core_stiff_q[None] * q + generalised_forces(kin, Fc, Mc)
+    res = np.ascontiguousarray(Qc[..., : sysm.nq].reshape(B, sysm.n))
     if not record:
         return res
     z = np.zeros((B, 0, 0, 3), dtype=dtype)

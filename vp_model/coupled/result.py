@@ -7,7 +7,7 @@ import numpy as np
 from .. import backend
 from ..model import cached_model
 from ..results import ConvergenceError, StaticResult
-from ..statics import checks
+from ..statics import checks, twist
 from ..tendons import has_external, tendon_details
 from .system import CoupledSystem
 
@@ -34,7 +34,7 @@ def assemble_result(
     fr = sysm.frames
     _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
     kin = rec["kin"]
-    q = np.real(rec["q"][0])
+    q = np.real(rec["q"][0])  # (S, 2), with the twist (S, 3)
     disk_p = np.real(kin.p[0, fr.disk_frames])
     F_on_rod = np.real(rec["F_on_rod"][0])  # (R, e, 3)
     mu = np.real(rec["mu"][0])
@@ -82,7 +82,7 @@ def assemble_result(
         "gravity_m_s2": load.gravity_m_s2,
     }
     bad, warns = checks.answer_checks(
-        fr, q, newton_ok=ok, residual=res, tol=opts.tol, gravity=g, subsegments=sysm.frames.subsegments
+        fr, q[:, :2], newton_ok=ok, residual=res, tol=opts.tol, gravity=g, subsegments=sysm.frames.subsegments
     )
     if bad is not None:
         ok, msg = False, f"VP coupled static solve left the model: {bad}"
@@ -94,6 +94,7 @@ def assemble_result(
     if external or design.tendons:
         model = cached_model(design, opts.subsegments, opts.lumping)
         details["tendons"] = tendon_details(model, load, q, planar, opts.tendon_mu)
+    details.update(twist.twist_details(q, fr.lengths_m, np.real(kin.R[0, -1]), sysm.torsion))
     details.update(fr.describe())
     compiled = sysm.kernel() is not None and not external
     why_numpy = (
@@ -102,7 +103,8 @@ def assemble_result(
         else (
             "tendon or tip loads: numpy path (the compiled coupled residual has no tendon terms)"
             if external
-            else "the compiled coupled residual covers planar systems only"
+            else (twist.NUMPY_NOTE + "; " if sysm.torsion else "")
+            + "the compiled coupled residual covers planar systems only"
         )
     )
     if external and why_numpy:
@@ -116,7 +118,7 @@ def assemble_result(
         iterations=int(total),
         residual=float(res),
         message=msg,
-        curvatures_per_m=q,
+        curvatures_per_m=q[:, :2].copy(),
         contact_forces_n=contact,
         details=details,
         backend=backend.record(opts.backend, "numba" if compiled else "numpy", why_numpy),

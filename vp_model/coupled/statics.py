@@ -55,7 +55,9 @@ def rod_subsegments_of(opts: VPOptions) -> int:
 
 
 def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> CoupledSystem:
-    """The (cached) KKT system of a design for these options."""
+    """The (cached) KKT system of a design for these options (with the core's twist when
+    ``opts.torsion_for(planar)``, :mod:`vp_model.statics.twist`)."""
+    torsion = opts.torsion_for(planar)
     key = (
         design,
         opts.subsegments,
@@ -64,12 +66,18 @@ def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> Couple
         opts.holes,
         rod_subsegments_of(opts),
         backend.resolve(opts.backend),
+        torsion,
     )
     sysm = _SYSTEMS.get(key)
     if sysm is None:
         fr = cached_model(design, opts.subsegments, opts.lumping).frames
         sysm = CoupledSystem(
-            fr, planar=planar, tied=opts.holes == "tied", rod_subsegments=rod_subsegments_of(opts), backend=opts.backend
+            fr,
+            planar=planar,
+            tied=opts.holes == "tied",
+            rod_subsegments=rod_subsegments_of(opts),
+            backend=opts.backend,
+            torsion=torsion,
         )
         if len(_SYSTEMS) > 64:
             _SYSTEMS.clear()
@@ -128,13 +136,18 @@ def newton_kkt(
 
 
 def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
-    """x (n,) with the core q (S, 2) and every rod concentric with it (its arcs parallel to the
-    core's: curvature k/(1 - k delta), span lengths L (1 - k delta)); the multipliers of ``x``
-    are kept (zero without it).  Exact compatibility for tied holes; the coupled dynamics'
-    predictor moves the rods by the change of this map."""
+    """x (n,) with the core q (S, 2) (or (S, 3) with its twist: a missing twist is zero) and every
+    rod concentric with it (its arcs parallel to the core's: curvature k/(1 - k delta), span
+    lengths L (1 - k delta)); the multipliers of ``x`` are kept (zero without it).  Exact
+    compatibility for tied holes and an untwisted core; the coupled dynamics' predictor moves the
+    rods by the change of this map."""
+    qc = np.zeros((sysm.S, sysm.nq))
+    k = min(sysm.nq, q_core.shape[-1])
+    qc[:, :k] = q_core[:, :k]
+    q_core = q_core[:, :2]
     if sysm.R == 0:  # no rods: only the core
         x = np.zeros(sysm.n) if x is None else x.copy()
-        x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
+        x[sysm.core_idx.ravel()] = qc.ravel()
         return x
     maps = getattr(sysm, "_concentric_maps", None)
     if maps is None:  # flat index maps, once per system
@@ -157,7 +170,7 @@ def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | Non
         sysm._concentric_maps = maps
     cc, ca, cr, cm, lc, lr, la = maps
     x = np.zeros(sysm.n) if x is None else x.copy()
-    x[sysm.core_idx.ravel()] = q_core[:, : sysm.nc].ravel()
+    x[sysm.core_idx.ravel()] = qc.ravel()
     one = 1.0 - q_core @ sysm.r_loc[:, :2].T  # 1 - k delta per core arc and rod (S, R)
     x[cc] = q_core[ca, cm] / one[ca, cr]  # rod arc curvature k / (1 - k delta)
     Lr = sysm.frames.lengths_m[:, None] * one  # rod arc length L (1 - k delta) (S, R)
@@ -166,7 +179,7 @@ def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | Non
 
 
 def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity, ext=None) -> np.ndarray:
-    """Core q (S, 2); rods concentric with it; multipliers by least squares."""
+    """Core q (S, 2) or (S, 3); rods concentric with it; multipliers by least squares."""
     x = concentric_rods(sysm, q_core)
     if sysm.R == 0:
         return x
@@ -230,7 +243,12 @@ def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None, ext=None)
     return {"rec": rec, "normal_n": fn, "ell": ell, "d": sliding_displacements(sysm, ell), "dz": np.real(rec["dz"][0])}
 
 
-def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None, opts: VPOptions) -> StaticResult:
+def solve_static_coupled(
+    design: RobotDesign, load: BoundLoad | LoadCase | None, opts: VPOptions, q0: np.ndarray | None = None
+) -> StaticResult:
+    """The coupled contact's static equilibrium; ``q0`` (S, 2) or (S, 3) core curvatures (1/m) and
+    twist (rad/m): a start tried first (rods concentric with it, multipliers by least squares),
+    the usual starts after it if Newton fails from there."""
     t0 = time.perf_counter()
     load = bind(load, design)  # a no-op on the bound load of solve_static
     tensions = load.tensions
@@ -255,8 +273,18 @@ def solve_static_coupled(design: RobotDesign, load: BoundLoad | LoadCase | None,
         steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
         return x, ok, res, msg
 
-    x0 = initial_guess(sysm, tendon_start(fr, load.tensions, planar, load.tendon_tensions), tensions, g, ext)
-    x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
+    ok = False
+    if q0 is not None:
+        q_start = np.array(q0, dtype=float).reshape(fr.n_frames, -1)
+        if planar:
+            q_start[:, 1:] = 0.0
+        if q_start.shape[1] == 3 and not sysm.torsion:
+            q_start = q_start[:, :2]
+        x0 = initial_guess(sysm, q_start, tensions, g, ext)
+        x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the given start (q0)")
+    if not ok:
+        x0 = initial_guess(sysm, tendon_start(fr, load.tensions, planar, load.tendon_tensions), tensions, g, ext)
+        x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
     loaded = bool(np.any(tensions)) or ext is not None
     if not ok and opts.two_step and loaded:
         x0 = initial_guess(sysm, _first_step(design, load, opts, planar), tensions, g, ext)

@@ -1,7 +1,11 @@
 """The coupled contact model's KKT system: residual, exact Jacobian, unknown layout.
 
 Unknowns (``x``, one vector)
-    * the core's arc curvatures q (S, 2) as in :mod:`vp_model.kinematics` (planar: beta only);
+    * the core's arc curvatures q (S, 2) as in :mod:`vp_model.kinematics` (planar: beta only),
+      with ``torsion`` (spatial only) (S, 3): and the core's twist rate tau (rad/m) per arc
+      (:mod:`vp_model.twist_kinematics`, :mod:`vp_model.statics.twist`); the rods have no
+      twist coordinate (they transmit no torque): they resist the core's twist by bending, the
+      holes of the twisted disks moving tangentially;
     * every rod's own arc curvatures: ``m`` arcs per disk spacing (``rod_subsegments``), a
       chain from the base guide (held along z0 at the hole point) to its end disk;
     * every rod's span lengths l_k between consecutive disks (the rod slides; arc length of
@@ -11,7 +15,7 @@ Unknowns (``x``, one vector)
       nu_a (the end disk always, every hole with ``holes="tied"``).
 
 Equations (the stationarity of Pi - mu . c written as virtual power, and c = 0)
-    * core rows: -L E_c J_c q + Q(gravity of the lumped frames) + Q(-mu at the hole points
+    * core rows: -L E_c J_c q (twist: -L G_c J_c tau) + Q(gravity of the lumped frames) + Q(-mu at the hole points
       of the disks, -nu_a (t_r x d_a) couples) = 0;  the rods' stiffness is *not* lumped into
       the core here (each rod carries its own);
     * rod curvature rows: -E_r J_r kappa h + Q(mu, nu on the rod) = 0;
@@ -55,14 +59,27 @@ __all__ = ["CoupledSystem"]
 class CoupledSystem:
     """Unknown layout, residual and Jacobian of the coupled model for one design and options."""
 
-    def __init__(self, frames: Frames, *, planar: bool, tied: bool, rod_subsegments: int, backend: str = "auto"):
+    def __init__(
+        self,
+        frames: Frames,
+        *,
+        planar: bool,
+        tied: bool,
+        rod_subsegments: int,
+        backend: str = "auto",
+        torsion: bool = False,
+    ):
         self.frames = fr = frames
         #: ``"numba"`` or ``"numpy"`` (:func:`vp_model.backend.resolve` of the option)
         self.backend = _backend.resolve(backend)
         self.planar, self.tied, self.m = bool(planar), bool(tied), int(rod_subsegments)
         m = self.m
         nc = 1 if planar else 2
+        #: coordinates per arc of the rods (and of the core without torsion); ``nq`` the core's
         self.nc = nc
+        #: does the core carry its twist rate (spatial only: a planar solve has none)
+        self.torsion = bool(torsion) and not self.planar
+        self.nq = nq = 3 if self.torsion else nc
         S = fr.n_frames
         self.S = S
         design = fr.design
@@ -116,8 +133,8 @@ class CoupledSystem:
         for b, gr in enumerate(groups):
             self._tmap[b, gr] = 1.0
         c = 0
-        self.core_idx = np.arange(S * nc).reshape(S, nc)
-        c = S * nc
+        self.core_idx = np.arange(S * nq).reshape(S, nq)
+        c = S * nq
         self.n_core = c
         self.curv_idx = np.full((R, A_max, 2), -1, dtype=int)
         self.len_idx = np.full((R, e_max), -1, dtype=int)
@@ -193,6 +210,8 @@ class CoupledSystem:
         self.blk = np.where(self.blk_pad, 0, blk)
         self.core_lengths = fr.lengths_m
         self.core_stiff = fr.lengths_m * fr.core_ej
+        #: the core's stiffness per coordinate (S, 2 or 3): L E_c J_c, L E_c J_c[, L G_c J_c]
+        self.core_stiff_q = np.stack([self.core_stiff] * 2 + ([fr.lengths_m * fr.core_gj] if self.torsion else []), -1)
         self.mass = fr.mass_kg
 
     def kernel(self):
@@ -214,11 +233,12 @@ class CoupledSystem:
 
     # ------------------------------------------------------------------ unpacking
     def unpack(self, X):
-        """Named arrays from X (B, n): q (B,S,2), beta, gamma (B,R,A), l (B,R,e), mu (B,R,e,3), nu (B,R,e,2)."""
+        """Named arrays from X (B, n): q (B,S,2) (torsion: (B,S,3)), beta, gamma (B,R,A), l (B,R,e),
+        mu (B,R,e,3), nu (B,R,e,2)."""
         B = X.shape[0]
         Xe = np.concatenate([X, np.zeros((B, 1), dtype=X.dtype)], axis=1)
-        q = np.zeros((B, self.S, 2), dtype=X.dtype)
-        q[..., : self.nc] = X[:, self.core_idx]
+        q = np.zeros((B, self.S, 3 if self.torsion else 2), dtype=X.dtype)
+        q[..., : self.nq] = X[:, self.core_idx]
         beta = Xe[:, self.curv_idx[..., 0]]
         gamma = Xe[:, self.curv_idx[..., 1]]
         ell = Xe[:, self.len_idx]
@@ -329,9 +349,9 @@ class CoupledSystem:
         Mc[:, df] -= (cross(r_w, Fd) + np.where(valid, Mt, 0.0)).sum(1)
         if ext is not None:  # tendons and tip load: frame wrenches of the core (vp_model.tendons)
             ext.wrenches(fr, kin, Fc, Mc)
-        Qc = -self.core_stiff[None, :, None] * q + generalised_forces(kin, Fc, Mc)
+        Qc = -self.core_stiff_q[None] * q + generalised_forces(kin, Fc, Mc)
         out = np.zeros((B, self.n + 1), dtype=dtype)
-        out[:, self.core_idx] = Qc[..., : self.nc]
+        out[:, self.core_idx] = Qc[..., : self.nq]
         out[:, self.curv_idx[..., 0]] = Qb
         if not self.planar:
             out[:, self.curv_idx[..., 1]] = Qg

@@ -78,9 +78,10 @@ def floor_warning(residual: float, tol: float, what: str = "Newton") -> list[str
 
 
 def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
-    """(error or None, warnings) of the core arcs ``q`` (S, 2) in 1/m: Eq. (26)'s limit for the
-    rods present in each arc, and the overlap of consecutive disks."""
-    q = np.asarray(q, dtype=float)
+    """(error or None, warnings) of the core arcs ``q`` (S, 2) in 1/m (or (S, 3): the twist is
+    not read): Eq. (26)'s limit for the rods present in each arc, and the overlap of consecutive
+    disks."""
+    q = np.asarray(q, dtype=float)[:, :2]
     S = frames.n_frames
     design = frames.design
     names = [r.name for r in design.rods]

@@ -8,7 +8,9 @@ analytic in q, see :mod:`vp_model.kinematics`), all lanes evaluated in one batch
 Two steps, as the paper (Sec. 6.1): first without contact forces (elastic, gravity and the
 rods' end forces only), then from that solution with contact and friction.
 
-Planar cases (Sec. 6.1) solve only the n in-plane unknowns beta; spatial cases solve 2n.
+Planar cases (Sec. 6.1) solve only the n in-plane unknowns beta; spatial cases solve 2n, or 3n
+with the core's twist (``VPOptions.torsion``, on by default for spatial solves; numpy path:
+:mod:`vp_model.statics.twist`).
 
 Residuals are reported as an equivalent curvature, |Q|_inf / min_m(L_m E_c J_c) (1/m).
 """
@@ -29,7 +31,7 @@ from ..options import VPOptions
 from ..results import ConvergenceError, StaticResult
 from ..tendon_loads import planar_known, scaled_load
 from ..tendons import continuum_start, has_external, tendon_details
-from . import checks
+from . import checks, twist
 
 # cached_model, NewtonReport and newton_solve live in vp_model.model / vp_model.newton; the
 # names stay importable from here for existing callers
@@ -61,14 +63,16 @@ def solve_static(
         Any :class:`VPOptions` field as a keyword (``friction=Friction(mu=0.2)``); overrides
         ``options``.
     q0
-        Initial coordinates (S, 2) in 1/m; default straight (a regular point here).
+        Initial coordinates (S, 2) in 1/m, or (S, 3) with the twist rate (rad/m, used by a torsion
+        solve, zero when (S, 2) is given); default straight (a regular point here).
 
     Continuation: if Newton fails from the two-step start, the tensions are ramped from zero
     with adaptive increments (each from the previous equilibrium); every attempt is listed in
     ``details['steps']``.
 
     Returns a :class:`~vp_model.results.StaticResult` with the arc curvatures
-    ``curvatures_per_m`` (S, 2) = (beta, gamma) and ``contact_forces_n``: for every rod of the
+    ``curvatures_per_m`` (S, 2) = (beta, gamma) (the twist rates in ``details["twist_per_m"]``,
+    :func:`vp_model.statics.twist.twist_details`) and ``contact_forces_n``: for every rod of the
     design, the forces of the disks on it (N, base frame), rows = disks 1 .. the rod's end
     disk: -(f_c f_hat_c - f_fr,c z_c) at the contact disks and, in the end disk's row, its
     reaction T_end z_n (zeros for an untensioned rod).  ``converged`` False (or
@@ -91,7 +95,7 @@ def solve_static(
     if opts.contact == "coupled":
         from ..coupled import solve_static_coupled
 
-        return solve_static_coupled(design, load, opts)
+        return solve_static_coupled(design, load, opts, q0=q0)
     return _solve(design, load, opts, q0)
 
 
@@ -142,7 +146,9 @@ def _is_planar(frames, tensions, g) -> bool:
     return out
 
 
-def _static_kernel(frames, friction, tensions, planar: bool, method: str, backend: str, load=None, tendon_mu=0.0):
+def _static_kernel(
+    frames, friction, tensions, planar: bool, method: str, backend: str, load=None, tendon_mu=0.0, torsion=False
+):
     """(the compiled static kernel for this solve or None for the numpy path, why numpy).
 
     The kernel covers the direct contact solve with fixed-iteration friction (planar:
@@ -153,6 +159,8 @@ def _static_kernel(frames, friction, tensions, planar: bool, method: str, backen
     """
     if backend == "numpy":
         return None, ""
+    if torsion:  # the kernels implement the torsion-free model
+        return None, twist.NUMPY_NOTE
     if method != "direct":
         return None, "the compiled kernel covers contact_method='direct' only"
     if friction.tol is not None:
@@ -184,10 +192,12 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
     if planar is not False:  # None: decided from the load; True: refused on a load leaving the plane
         known = planar_known(planar, fr, load, _is_planar(fr, tensions, g))
         planar = opts.planar_for(fr, tensions, g, known=known)
-    q_init = np.zeros((S, 2)) if q0 is None else np.array(q0, dtype=float).reshape(S, 2)
+    torsion = opts.torsion_for(planar)
+    nc = 3 if torsion else 2  # coordinates per subsegment: (beta, gamma[, tau])
+    q_init = np.zeros((S, nc)) if q0 is None else twist.coordinates(q0, S, nc)
     q_ramp = q_init  # where a continuation starts
     if q0 is None and load.has_tendon_tension:  # the tendons' continuum arcs: a near start
-        q_init = continuum_start(fr, load.tendon_tensions)
+        q_init = twist.coordinates(continuum_start(fr, load.tendon_tensions), S, nc)
         if planar:
             q_init[:, 1] = 0.0
     scale = float(np.min(fr.lengths_m * fr.core_ej))
@@ -197,10 +207,10 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
             Q = np.zeros(X.shape[:-1] + (S, 2), dtype=X.dtype)
             Q[..., 0] = X
             return Q
-        return X.reshape(X.shape[:-1] + (S, 2))
+        return X.reshape(X.shape[:-1] + (S, nc))
 
     def from_q(Q):
-        return Q[..., 0] if planar else Q.reshape(Q.shape[:-2] + (2 * S,))
+        return Q[..., 0] if planar else Q.reshape(Q.shape[:-2] + (nc * S,))
 
     tendon_mu = opts.tendon_mu
 
@@ -238,7 +248,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
     actuated = bool(np.any(tensions))  # rods: the two-step start (their contact forces)
     loaded = actuated or external  # anything to ramp in a continuation
     ran = _backend.resolve(opts.backend)
-    kern, why_numpy = _static_kernel(fr, friction, tensions, planar, contact_method, ran, load, tendon_mu)
+    kern, why_numpy = _static_kernel(fr, friction, tensions, planar, contact_method, ran, load, tendon_mu, torsion)
     g2 = kern.g2(g) if kern is not None else None
 
     def attempt(x_start, ld, contacts, method, label):
@@ -282,7 +292,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         T_k, g_k = (tensions, g2) if not external else kern.external_arguments(load, g2, tendon_mu)
         pos, info = kern.record(rep.x, T_k, g_k, rep)
         disk_p = pos[fr.disk_frames]
-        kin = kern.pose(rep.x) if design.tendons else None
+        kin = kern.pose(rep.x)
     else:
         kin = model.kinematics(q, planar)
         _, info = model.generalised_forces(
@@ -299,7 +309,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
             f"residual {rep.residual:.3e} 1/m)"
         )
     bad, warns = checks.answer_checks(
-        fr, q, newton_ok=rep.converged, residual=rep.residual, tol=tol, gravity=g, subsegments=opts.subsegments
+        fr, q[:, :2], newton_ok=rep.converged, residual=rep.residual, tol=tol, gravity=g, subsegments=opts.subsegments
     )
     if bad is not None and converged:
         converged, message = False, f"VP static solve left the model: {bad}"
@@ -337,6 +347,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         "gravity_m_s2": load.gravity_m_s2,
     }
     details.update(buckling)
+    details.update(twist.twist_details(q, fr.lengths_m, kin.R[-1], torsion))
     if external or design.tendons:
         details["tendons"] = tendon_details(model, load, q, planar, tendon_mu, kin)
     if why_numpy and external:
@@ -351,7 +362,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         iterations=total_it,
         residual=rep.residual,
         message=message,
-        curvatures_per_m=np.array(q, dtype=float),
+        curvatures_per_m=np.array(q[:, :2], dtype=float),
         contact_forces_n=(
             kern.contact_forces_on_rods(info) if kern is not None else _contact_forces_on_rods(model, info)
         ),

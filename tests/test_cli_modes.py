@@ -12,7 +12,8 @@ from validation.cli import main
 def test_cli_modes_vp_json(capsys):
     assert main(["modes", "--model", "vp", "--n-modes", "4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["model"] == "vp" and out["dofs"] == 16 and len(out["frequencies_hz"]) == 4
+    # 3 S unknowns: the spatial modes carry the twist by default (VPOptions.torsion)
+    assert out["model"] == "vp" and out["dofs"] == 24 and len(out["frequencies_hz"]) == 4
     # the command line's defaults are the API's (VPOptions): the same frequencies, to round-off
     assert out["frequencies_hz"] == pytest.approx(solve_modes(prototype(), None, 4).frequencies_hz, rel=1e-12)
     assert out["frequencies_hz"][1] == pytest.approx(out["frequencies_hz"][0], rel=1e-3)  # the bending pair
@@ -39,5 +40,5 @@ def test_cli_modes_vp_json(capsys):
     api = solve_modes(
         prototype(), LoadCase(tensions_n={"1-1": 10.0}), 2, VPOptions(subsegments=2, lumping=Lumping(wire="tributary"))
     )
-    assert out2["dofs"] == 32 and out2["frequencies_hz"] == pytest.approx(api.frequencies_hz, rel=1e-12)
+    assert out2["dofs"] == 48 and out2["frequencies_hz"] == pytest.approx(api.frequencies_hz, rel=1e-12)
     assert abs(out2["frequencies_hz"][0] / out["frequencies_hz"][0] - 1) > 1e-3  # the flags changed the answer

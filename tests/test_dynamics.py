@@ -189,10 +189,21 @@ def test_friction_settles_at_the_dynamic_rest_state_and_table3_measure():
 def test_zero_actuation_from_straight_oscillates_about_the_sag_with_twice_its_amplitude():
     """Fig. 8: undamped release from straight; peak-to-peak about twice the static sag (measured
     2.064: the higher modes ride on mode 1; Newmark over 2.56 s: 2.066), the swing centred on the
-    static sag (measured 0.2 % off)."""
-    st = solve_static(DESIGN, LoadCase(), contact="paper")
+    static sag (measured 0.2 % off).  The paper's lumping (Table 1's masses), as Fig. 8."""
+    paper = Lumping.paper()
+    st = solve_static(DESIGN, LoadCase(), contact="paper", lumping=paper)
     sag = st.tip_position_m[0]
-    r = simulate(DESIGN, LoadCase(), 0.25, contact="paper", method="RK45", rtol=1e-3, start="straight", dt_out=2.5e-4)
+    r = simulate(
+        DESIGN,
+        LoadCase(),
+        0.25,
+        contact="paper",
+        lumping=paper,
+        method="RK45",
+        rtol=1e-3,
+        start="straight",
+        dt_out=2.5e-4,
+    )
     tip = r.tip_x_stats()
     ratio = tip["peak_to_peak_m"] / abs(sag)
     print(

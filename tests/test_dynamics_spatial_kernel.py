@@ -19,7 +19,8 @@ def test_spatial_simulation_equals_the_numpy_path(mu):
         load,
         0.03,
         method="newmark",  # noqa: E731
-        options=VPOptions(contact="paper", friction=Friction(mu=mu), backend=backend),
+        # torsion=False: the model the compiled kernels implement (a twist runs on numpy)
+        options=VPOptions(contact="paper", friction=Friction(mu=mu), backend=backend, torsion=False),
     )
     ref = run("numpy")
     got = run("numba")

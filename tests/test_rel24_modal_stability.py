@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from vp_model import Friction, LoadCase, VPOptions, prototype
+from vp_model import Friction, LoadCase, Lumping, VPOptions, prototype
 from vp_model.dynamics import modes as vpm
 from vp_model.dynamics.modes import EIG_TOL, classify_spectrum, linearise, solve_modes
 from vp_model.results import InputError
@@ -21,6 +21,10 @@ from vp_model.results import InputError
 from validation.cli import main
 
 DESIGN = prototype()
+#: The torsion-free model (two curvatures per subsegment), whose numbers these tests pin (issue 24);
+#: with the twist (the default for spatial modes) see tests/test_torsion_dynamics.py.
+#: and the paper's lumping (Table 1 masses, the wire one spacing per disk: the default when they were measured)
+NO_TWIST = {"torsion": False, "lumping": Lumping.paper()}
 ROD21_10N = LoadCase({"2-1": 10.0})  # the paper's gravity (9.81 m/s^2 along -x0)
 ALL_PUSHED = LoadCase({r: -20.0 for r in ("1-1", "1-2", "1-3", "2-1", "2-2", "2-3")})
 
@@ -95,7 +99,7 @@ def test_massless_direction_with_negative_stiffness_is_a_divergence_not_a_crash(
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])
 def test_paper_contact_rod21_10N_is_flutter_never_a_frequency(backend):
-    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", backend=backend))
+    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", backend=backend, **NO_TWIST))
     assert r.stable is False and r.details["stable"] is False
     flutter = [u for u in r.unstable_modes if u["kind"] == vpm.FLUTTER]
     assert [u["mode"] for u in flutter][:2] == [6, 7]  # a complex pair: modes 6 and 7
@@ -109,20 +113,20 @@ def test_paper_contact_rod21_10N_is_flutter_never_a_frequency(backend):
     assert not np.any(np.isclose(f[np.isfinite(f)], np.sqrt(re) / (2 * np.pi), rtol=1e-3))
     assert np.isnan(r.details["omega2_rad2_s2"][5])
     # the fastest growth reported is the state matrix's (every finite eigenvalue is checked)
-    lin = linearise(DESIGN, ROD21_10N, planar=False, backend=backend)
+    lin = linearise(DESIGN, ROD21_10N, planar=False, backend=backend, lumping=Lumping.paper())
     assert max(u["growth_rate_per_s"] for u in r.unstable_modes) == pytest.approx(_state_growth(lin), rel=1e-6)
     assert any("UNSTABLE" in w and "beyond the 6 asked" in w for w in r.warnings)
 
 
 @pytest.mark.parametrize("tension, growth", [(5.0, 420.5), (30.0, 730.6)])
 def test_paper_contact_rod21_is_unstable_from_5_to_30N(tension, growth):
-    r = solve_modes(DESIGN, LoadCase({"2-1": tension}), 4, VPOptions(contact="paper"))
+    r = solve_modes(DESIGN, LoadCase({"2-1": tension}), 4, VPOptions(contact="paper", **NO_TWIST))
     assert r.stable is False
     assert max(u["growth_rate_per_s"] for u in r.unstable_modes) == pytest.approx(growth, rel=1e-3)
 
 
 def test_coupled_contact_there_is_stable():
-    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="coupled"))
+    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="coupled", **NO_TWIST))
     assert r.stable is True and r.unstable_modes == () and r.details["unstable_modes"] == []
     w2 = np.array(r.details["eigenvalues_rad2_s2"])
     assert w2.shape == (16, 2) and np.all(w2[:, 1] == 0) and np.all(w2[:, 0] > 0)
@@ -139,9 +143,11 @@ def test_straight_pose_is_stable(contact):
 def test_planar_paper_contact_rod11_is_stable_and_massless_frames_find_the_flutter():
     """The planar path (rod 1-1 in the bending plane, K asymmetric) has no complex pair; with
     massless frames (4 subsegments, wire='paper': M_wgt singular) the flutter of rod 2-1 is found."""
-    p = solve_modes(DESIGN, LoadCase({"1-1": 10.0}), 4, VPOptions(contact="paper", planar=True))
+    p = solve_modes(
+        DESIGN, LoadCase({"1-1": 10.0}), 4, VPOptions(contact="paper", planar=True, lumping=Lumping.paper())
+    )
     assert p.stable is True and p.details["stiffness_asymmetry"] > 0.1 and "eig " in p.details["method"]
-    m = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", subsegments=4))
+    m = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", subsegments=4, **NO_TWIST))
     assert "massless" in m.details["method"] and m.stable is False
     assert [u["mode"] for u in m.unstable_modes][:2] == [5, 6] and np.all(np.isnan(m.frequencies_hz[4:6]))
     assert m.unstable_modes[0]["growth_rate_per_s"] == pytest.approx(51.08, rel=1e-3)
@@ -154,26 +160,34 @@ def test_friction_feeds_a_mode_of_the_paper_contact():
     """Negative damping: with mu = 0.22 the paper contact's mode 2 (stable without damping) grows
     at about 0.49 1/s (K not symmetric, C not symmetric); the coupled contact damps every mode."""
     fr = Friction(mu=0.22)
-    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", friction=fr))
+    r = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="paper", friction=fr, **NO_TWIST))
     (u,) = [u for u in r.unstable_modes if u["mode"] == 2]
     assert u["kind"] == vpm.NEGATIVE_DAMPING and u["growth_rate_per_s"] == pytest.approx(0.4933, rel=1e-3)
     assert u["frequency_hz"] == pytest.approx(11.45, abs=0.01) and np.isnan(r.frequencies_hz[1])
-    c = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="coupled", friction=fr))
+    c = solve_modes(DESIGN, ROD21_10N, 6, VPOptions(contact="coupled", friction=fr, **NO_TWIST))
     assert c.stable is True and all(d["damping_ratio"] > 0 for d in c.details["damped_modes"])
 
 
-def test_pushed_rods_the_vp_cannot_see_the_torsional_divergence_and_says_so():
-    """All six rods at -20 N: the rods reference diverges in torsion (omega^2 about -1.8e4); the
-    VP has no torsion unknowns: its coupled contact is stable in bending and warns; its paper
-    contact has a complex pair."""
+def test_pushed_rods_torsional_divergence_with_the_twist_and_without_it():
+    """All six rods at -20 N: the rods reference diverges in torsion (omega^2 about -1.8e4).  With
+    the twist (the default) the VP's coupled contact finds it: mode 1, a torsion mode, omega^2
+    -1.65e4 (measured, 8 % from the rods reference; -1.56e4 with Table 1's lumping).  The
+    torsion-free VP has no twist unknowns: its coupled contact is stable in bending and warns; its
+    paper contact has a complex pair."""
     from fea_reference.rods import solve_modes as rods_modes
 
     rods = rods_modes(DESIGN, ALL_PUSHED, 2)
     assert rods.stable is False and rods.unstable_modes[0]["kind"] == vpm.DIVERGENCE
-    assert rods.unstable_modes[0]["eigenvalue_rad2_s2"][0] == pytest.approx(-1.79e4, rel=0.02)
-    c = solve_modes(DESIGN, ALL_PUSHED, 4, VPOptions(contact="coupled"))
+    w2_rods = rods.unstable_modes[0]["eigenvalue_rad2_s2"][0]
+    assert w2_rods == pytest.approx(-1.79e4, rel=0.02)
+    t = solve_modes(DESIGN, ALL_PUSHED, 4, VPOptions(contact="coupled"))
+    (u,) = t.unstable_modes
+    assert t.stable is False and u["mode"] == 1 and u["kind"] == vpm.DIVERGENCE and t.labels[0] == "torsion"
+    assert u["eigenvalue_rad2_s2"][0] == pytest.approx(w2_rods, rel=0.15)
+    assert not any("no twist unknowns" in w for w in t.warnings)
+    c = solve_modes(DESIGN, ALL_PUSHED, 4, VPOptions(contact="coupled", **NO_TWIST))
     assert c.stable is True and any("torsion" in w for w in c.warnings)
-    p = solve_modes(DESIGN, ALL_PUSHED, 6, VPOptions(contact="paper"))
+    p = solve_modes(DESIGN, ALL_PUSHED, 6, VPOptions(contact="paper", **NO_TWIST))
     assert p.stable is False and [u["kind"] for u in p.unstable_modes] == [vpm.FLUTTER] * 2
 
 
@@ -185,7 +199,14 @@ def test_too_many_modes_are_refused_before_the_linearisation(monkeypatch):
         raise AssertionError("linearised before the refusal")
 
     monkeypatch.setattr(vpm, "linearise", never)
-    for opts, top in ((VPOptions(), 16), (VPOptions(planar=True), 8), (VPOptions(subsegments=2), 32)):
+    # spatial: 3 S unknowns with the twist (the default), 2 S without
+    cases = (
+        (VPOptions(), 24),
+        (VPOptions(**NO_TWIST), 16),
+        (VPOptions(planar=True), 8),
+        (VPOptions(subsegments=2), 48),
+    )
+    for opts, top in cases:
         with pytest.raises(InputError, match=f"at most {top} modes") as exc:
             solve_modes(DESIGN, None, top + 1, opts)
         assert exc.value.field == "n_modes"
@@ -197,7 +218,7 @@ def test_too_many_modes_are_refused_before_the_linearisation(monkeypatch):
 def test_massless_frames_refuse_more_modes_than_they_have():
     """4 subsegments, wire='paper': 64 unknowns, at most 48 rows of M_wgt (refused before the solve),
     and the finite-frequency modes counted after it: never fewer modes than asked."""
-    opts = VPOptions(contact="paper", subsegments=4)
+    opts = VPOptions(contact="paper", subsegments=4, **NO_TWIST)
     assert vpm.max_modes(DESIGN, opts) == 48
     with pytest.raises(InputError, match="infinite-frequency") as exc:
         solve_modes(DESIGN, LoadCase(gravity_m_s2=0.0), 48, opts)
@@ -207,8 +228,10 @@ def test_massless_frames_refuse_more_modes_than_they_have():
 # --- the command line ------------------------------------------------------------------------
 
 
-def test_cli_says_unstable_with_growth_and_exit_1(capsys):
-    argv = ["modes", "--tension", "2-1=10", "--contact-model", "paper", "--n-modes", "6"]
+def test_cli_says_unstable_with_growth_and_exit_1(capsys, tmp_path):
+    toml = tmp_path / "no_twist.toml"
+    toml.write_text('[vp]\ntorsion = false\nlumping = "paper"\n')  # the torsion-free model these numbers are of
+    argv = ["modes", "--tension", "2-1=10", "--contact-model", "paper", "--n-modes", "6", "--options", str(toml)]
     assert main(argv + ["--json"]) == 1
     cap = capsys.readouterr()
     d = json.loads(cap.out)
@@ -241,7 +264,7 @@ def test_cli_stability_for_a_model_that_does_not_check(capsys, monkeypatch):
 @pytest.mark.parametrize(
     "argv, words",
     [
-        (["--n-modes", "1000"], ("--n-modes", "n_modes = 1000", "at most 16")),
+        (["--n-modes", "1000"], ("--n-modes", "n_modes = 1000", "at most 24")),  # 3 S: with the twist
         (["--n-modes", "9", "--planar", "yes"], ("--n-modes", "at most 8")),
         (["--n-modes", "1000", "--model", "beam"], ("--n-modes", "dofs - 1 = 383")),
         (["--n-modes", "1000", "--model", "rods", "--dyn-elements", "2"], ("--n-modes", "ask for at most")),
@@ -262,10 +285,13 @@ def test_actuated_dynamics_study_reads_the_vps_own_flag():
 
     base = {"model": "vp", "rod": "2-1", "tension_n": 10.0, "gravity": 9.81, "n_modes": 6, "subsegments": 1}
     p = modes_point({**base, "contact": "paper", "holes": "tied"}, DESIGN)
-    assert p["stable"] is False and p["stability_source"] == "model" and p["n_complex"] == 8
+    # with the twist (the default; measured): five flutter pairs, all beyond the six modes asked
+    assert p["stable"] is False and p["stability_source"] == "model" and p["n_complex"] == 10
     assert (
-        p["n_unstable"] == 4 and p["n_negative"] == 0 and p["max_growth_rate_per_s"] == pytest.approx(736.1, rel=1e-3)
+        p["n_unstable"] == 5 and p["n_negative"] == 0 and p["max_growth_rate_per_s"] == pytest.approx(659.8, rel=1e-3)
     )
-    assert np.isnan(p["frequencies_hz"][5]) and min(p["unstable_frequencies_hz"]) == pytest.approx(184.95, abs=0.01)
+    assert np.all(np.isfinite(p["frequencies_hz"])) and min(p["unstable_frequencies_hz"]) == pytest.approx(
+        146.14, abs=0.01
+    )
     c = modes_point({**base, "contact": "coupled", "holes": "free"}, DESIGN)
     assert c["stable"] is True and c["n_unstable"] == 0 and c["max_growth_rate_per_s"] == 0.0

@@ -46,8 +46,9 @@ def test_options_and_keyword_styles_give_the_same_answer():
     m1 = vp_modes(DESIGN, LoadCase(), 4, contact="paper", planar=True)
     m2 = solve_modes(DESIGN, LoadCase(), 4, VPOptions(contact="paper", planar=True))
     assert np.array_equal(m1.frequencies_hz, m2.frequencies_hz)
-    # modes: planar None reads as both bending planes
-    assert solve_modes(DESIGN, None, 2, contact="paper").dofs == 16
+    # modes: planar None reads as both bending planes (3 S with the twist, the default; 2 S without)
+    assert solve_modes(DESIGN, None, 2, contact="paper").dofs == 24
+    assert solve_modes(DESIGN, None, 2, contact="paper", torsion=False).dofs == 16
     with pytest.raises(TypeError, match="VPOptions fields"):
         solve_static(DESIGN, ROD11, contact="paper", frcition=fr)
     with pytest.raises(ValueError, match="contact_method"):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -43,9 +45,11 @@ def test_condensed_rod_jacobian_matches_finite_differences():
 
 
 def test_modes_zero_actuation_and_symmetric_stiffness_under_tension():
-    a = solve_modes(DESIGN, None, 4, VPOptions(contact="paper"))
-    b = solve_modes(DESIGN, None, 4, OPTS)
-    # at zero tension the elastic rods stiffen the robot as the paper's lumped rods do
+    # torsion-free (the twist is not lumped into the paper's rods: its torsion mode, 31.9 Hz, sits
+    # below the coupled one, where the rods resist the twist by bending)
+    a = solve_modes(DESIGN, None, 4, VPOptions(contact="paper", torsion=False))
+    b = solve_modes(DESIGN, None, 4, replace(OPTS, torsion=False))
+    # at zero tension the elastic rods stiffen the robot as the paper's lumped rods do (in bending)
     assert np.allclose(b.frequencies_hz, a.frequencies_hz, rtol=2e-5)  # measured <= 4.4e-6 apart
     m = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, OPTS)
     p = solve_modes(DESIGN, LoadCase(tensions_n={"1-1": 10.0}), 4, VPOptions(contact="paper"))

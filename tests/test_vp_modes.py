@@ -16,7 +16,7 @@ DESIGN = prototype()
 
 
 def test_modes_solve_the_generalised_eigenproblem_in_pairs():
-    r = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=6)
+    r = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=6, torsion=False)  # the 2 S model
     lin = linearise(DESIGN, LoadCase())
     assert r.model == "vp" and r.dofs == 16 and r.frequencies_hz.shape == (6,)
     assert lin.asymmetry < 1e-9
@@ -34,7 +34,8 @@ def test_modes_solve_the_generalised_eigenproblem_in_pairs():
 
 
 def test_planar_modes_are_the_in_plane_subset():
-    sp = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=6)
+    # torsion on (the default): the twist modes (31.9 and 88.9 Hz) sit among the bending ones
+    sp = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=9)
     pl = vp_modes(DESIGN, LoadCase(), contact="paper", n_modes=3, planar=True)
     inplane = sp.frequencies_hz[[i for i, lab in enumerate(sp.labels) if lab == "bending-x"]]
     assert np.allclose(pl.frequencies_hz, inplane[:3], rtol=1e-9)

@@ -20,6 +20,9 @@ Which elastic energy and which sliding (the bookkeeping of each contact model):
   error.  (The lumped energy and the concentric sliding of the paper's formulas are not this
   model's: they missed ~10 % of the tension work on rod 1-1 10 N.)
 
+With torsion (:mod:`vp_model.twist_kinematics`) both include the core's twist energy
+sum_m L_m G_c J_c tau_m^2 / 2 (the rods carry no torque; the twist slides no rod, Eq. (46)).
+
 The tension work is the Stieltjes trapezoid W_{k+1} = W_k + (T_k + T_{k+1})/2 . (d_{k+1} - d_k)
 with T_k, T_{k+1} the tensions on the interval (left and right limits at a jump): exact for the
 constant tensions of a step whatever d does between the points; at a tension jump the grid
@@ -94,6 +97,15 @@ def is_coupled(system) -> bool:
     return getattr(system, "rods", None) is not None and hasattr(system, "rod_tension")
 
 
+def _core_stiffness(sysm) -> np.ndarray:
+    """The core's own stiffness per coordinate (S, 2) L E_c J_c, or (S, 3) with the twist's L G_c J_c
+    (N m^2): its elastic energy is 1/2 sum k q^2."""
+    k = getattr(sysm, "core_stiff_q", None)
+    if k is None:
+        k = np.stack([sysm.core_stiff] * 2, -1)
+    return k[:, : (3 if getattr(sysm, "torsion", False) else 2)]
+
+
 def _coupled_terms(system, x, xd, T):
     """The coupled rods at every point: (elastic energy (N,) J of the core and the rods,
     base sliding (N, B) m and tensions (N, B) N of the rods' backbones, dissipated friction power
@@ -103,9 +115,10 @@ def _coupled_terms(system, x, xd, T):
     s = rods.sysm
     fric = getattr(system, "hole_friction", None) is not None
     N = x.shape[0]
-    if s.R == 0:  # no rods: the core's own bending energy only
+    k = _core_stiffness(s)  # (S, 2 or 3): the core's own, with its twist
+    if s.R == 0:  # no rods: the core's own bending (and twist) energy only
         q = system.full_q(x)
-        U = 0.5 * np.sum(s.core_stiff[None, :, None] * q**2, axis=(-2, -1))
+        U = 0.5 * np.sum(k[None] * q[..., : k.shape[-1]] ** 2, axis=(-2, -1))
         return U, np.zeros((N, 0)), np.zeros((N, 0)), np.zeros(N)
     U = np.empty(N)
     d = np.empty((N, s.R))
@@ -113,18 +126,18 @@ def _coupled_terms(system, x, xd, T):
     P = np.zeros(N)
     L = s.spacings[: s.e_max]
     present = s.len_idx >= 0
-    for k in range(N):
+    for i in range(N):
         rods._cache.clear()  # a memo hit would leave rods.x at another state
-        rods(x[k], T[k], xd[k] if fric else None)
+        rods(x[i], T[i], xd[i] if fric else None)
         q, beta, gamma, ell, _, _ = s.unpack(rods.x[None, :])
         h = ell[0][:, s.arc_span] / s.m  # (B, A): arcs beyond a rod's end have zero curvature
-        U[k] = 0.5 * float(np.sum(s.rod_ei[:, None] * (beta[0] ** 2 + gamma[0] ** 2) * h))
-        U[k] += 0.5 * float(np.sum(s.core_stiff[:, None] * q[0] ** 2))
-        d[k] = np.sum(np.where(present, L[None, :] - ell[0], 0.0), -1)
-        Tb[k] = s.backbone_tensions(T[k])
-        if fric and np.any(T[k]):
-            phi, _ = rods.friction_forces(xd[k])
-            P[k] = float(np.sum(phi * (rods._Dmat @ xd[k])))
+        U[i] = 0.5 * float(np.sum(s.rod_ei[:, None] * (beta[0] ** 2 + gamma[0] ** 2) * h))
+        U[i] += 0.5 * float(np.sum(k * q[0][:, : k.shape[-1]] ** 2))
+        d[i] = np.sum(np.where(present, L[None, :] - ell[0], 0.0), -1)
+        Tb[i] = s.backbone_tensions(T[i])
+        if fric and np.any(T[i]):
+            phi, _ = rods.friction_forces(xd[i])
+            P[i] = float(np.sum(phi * (rods._Dmat @ xd[i])))
     return U, d, Tb, P
 
 

@@ -94,7 +94,13 @@ def local_bias(q: np.ndarray, qd: np.ndarray, lengths: np.ndarray):
     """u_hat = d^2 p_loc/dt^2 and w_hat = d omega_loc/dt with q-ddot = 0, (..., S, 3) each.
 
     In the parent frame of each subsegment (Eqs. (9), (12) corrected, see the module text).
+    With torsion (``q`` (..., S, 3) = (beta, gamma, tau)):
+    :func:`vp_model.dynamics.twist_bias.local_bias_twist`.
     """
+    if q.shape[-1] == 3:
+        from .twist_bias import local_bias_twist
+
+        return local_bias_twist(q, qd, lengths)
     b, g = q[..., 0], q[..., 1]
     bd, gd = qd[..., 0], qd[..., 1]
     L = lengths

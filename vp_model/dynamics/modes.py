@@ -29,6 +29,12 @@ an equilibrium of the dynamic model when mu > 0.
 Mode shapes are disk displacements per unit modal coordinate, u_d = V_d phi (V_d the
 partial linear velocities of the disk frames), normalised to unit maximum displacement.
 
+Torsion (``VPOptions.torsion``, default on for the spatial modes: :meth:`VPOptions.torsion_for`):
+3 S coordinates (beta, gamma, tau), the rest state's twist from the statics or by Newton in 3 S,
+the disk rotations and twist shapes in ``details`` (:mod:`vp_model.dynamics.modes_twist`); the
+numpy path (the compiled kernels have no twist), for both contacts (the coupled contact's
+condensed rods resist the core's twist by bending: :mod:`vp_model.coupled.dynamics`).
+
 FFT route (Sec. 6.5)
 --------------------
 :func:`fft_peak` and :class:`FFTPeak` (the FFT of a simulated free response) live in
@@ -38,7 +44,7 @@ FFT route (Sec. 6.5)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 import scipy.linalg
@@ -46,15 +52,16 @@ import scipy.linalg
 from .. import backend as _backend
 from ..contact import Friction
 from ..design import RobotDesign
-from ..kinematics import chain_kinematics, partial_velocity_matrices
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..lumping import Lumping
 from ..model import cached_model
 from ..newton import complex_step_jacobian, complex_step_lanes
 from ..options import VPOptions
-from ..results import ConvergenceError, InputError, ModalResult, mode_labels, normalise_shape
+from ..results import ConvergenceError, InputError, ModalResult, align_degenerate_modes, mode_labels, normalise_shape
 from ..statics.solve import solve_static
 from ..tendon_loads import ExternalDrive, modal_backend, planar_known
+from .linearisation import Linearisation, assemble, linearise_coupled, rest_coordinates
+from .modes_twist import classification_radius, disk_rotations, settle, twist_of
 from .spectrum import FFTPeak, fft_peak
 from .stability import DIVERGENCE, EIG_TOL, FLUTTER, NEGATIVE_DAMPING, classify_spectrum  # noqa: F401 (re-exported)
 from .stability import damped_eigenvalues as _damped
@@ -66,22 +73,6 @@ __all__ = ["Linearisation", "linearise", "solve_modes", "vp_modes", "max_modes",
 __all__ += ["EIG_TOL", "FFTPeak", "fft_peak", "mode_labels"]
 #: Relative asymmetry of K up to which the symmetric eigensolver is used.
 _SYMMETRY_TOL = 1e-9
-
-
-@dataclass(frozen=True, eq=False)
-class Linearisation:
-    """M, C, K (n x n) of the free unknowns about the rest state ``q_eq`` (S, 2)."""
-
-    q_eq: np.ndarray
-    M: np.ndarray
-    C: np.ndarray
-    K: np.ndarray
-    planar: bool
-    #: Disk partial velocities (n_disks, 3, n): disk displacement per unit coordinate.
-    V_disks: np.ndarray
-    #: max |K - K^T| / max |K|.
-    asymmetry: float
-    static_message: str = ""
 
 
 def linearise(
@@ -96,6 +87,7 @@ def linearise(
     coupled: VPOptions | None = None,
     backend: str = "auto",
     tendon_mu: float = 0.0,
+    torsion: bool = False,
 ) -> Linearisation:
     """Linearise the dynamic model about its rest state for ``load`` (see the module text).
 
@@ -105,12 +97,15 @@ def linearise(
     statics, massless quasi-static rods condensed onto the core (:mod:`vp_model.coupled.dynamics`).
     ``backend``: :mod:`vp_model.backend` (``coupled`` carries its own).  Tendons and tip loads
     (:mod:`vp_model.tendons`, eyelet friction ``tendon_mu``) are constant loads of the rest state
-    and of the linearised dynamics (their stiffness -T d^2L/dq^2 in K).
+    and of the linearised dynamics (their stiffness -T d^2L/dq^2 in K).  ``torsion`` (spatial
+    only): 3 S coordinates with the twist (:mod:`vp_model.dynamics.modes_twist`); ``q_eq`` may then
+    be (S, 3), or (S, 2) with zero twist before the rest state's Newton.
     """
     load = bind(load, design)  # a no-op on the bound load of solve_modes
     external = ExternalDrive.active_of(load, tendon_mu)
+    torsion = bool(torsion) and not planar
     if coupled is not None:
-        return _linearise_coupled(design, load, coupled, planar, q_eq, external)
+        return linearise_coupled(design, load, coupled, planar, q_eq, external, torsion)
     lumping = lumping or Lumping()
     friction = friction or Friction()
     model = cached_model(design, subsegments, lumping)
@@ -127,14 +122,19 @@ def linearise(
             planar=None if not planar else True,
             backend=backend,
             tendon_mu=tendon_mu,
+            torsion=torsion,
         )
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
         q_eq = np.array(st.curvatures_per_m, dtype=float)
         msg = st.message
-    q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
+        if torsion:
+            tau, src = twist_of(st, fr.n_frames)
+            q_eq = np.concatenate([q_eq[:, :2], tau[:, None]], -1)
+            msg += f"; twist: {src}"
+    q_eq = rest_coordinates(q_eq, fr.n_frames, torsion)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
-    kw = {"planar": planar, "check_mass": False, "backend": backend, "external": external}
+    kw = {"planar": planar, "check_mass": False, "backend": backend, "external": external, "torsion": torsion}
     sysd = VPDynamics(model, load.tensions, load.gravity, friction, **kw)
     x = sysd.free(q_eq)
     n = x.size
@@ -142,55 +142,27 @@ def linearise(
     # q-dot enters V_wgt quadratically (bias accelerations, gyroscopic moments) except through
     # friction, so at q-dot = 0 the damping C is exactly zero without friction or tension
     rates = bool(friction.mu > 0 and np.any(T))
-    if sysd.kernel is not None and hasattr(sysd.kernel, "forcing_jacobian") and sysd.kernel.supports(T):
-        # the compiled spatial terms: one complex lane per unknown, no solve by M (equal to the
-        # numpy path below to 1e-13; at 16 subsegments about 3 s instead of 11-18 s)
-        M, dV = sysd.kernel.forcing_jacobian(np.concatenate([x, np.zeros(n)]), T, rates)
-        K, C = -dV[:, :n], -dV[:, n:]
-    else:
+
+    def matrices(x):
+        if sysd.kernel is not None and hasattr(sysd.kernel, "forcing_jacobian") and sysd.kernel.supports(T):
+            # the compiled spatial terms: one complex lane per unknown, no solve by M (equal to the
+            # numpy path below to 1e-13; at 16 subsegments about 3 s instead of 11-18 s)
+            M, dV = sysd.kernel.forcing_jacobian(np.concatenate([x, np.zeros(n)]), T, rates)
+            return -dV[:, :n], -dV[:, n:], M
         K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
         C = (
             -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
             if rates
             else np.zeros((n, n))
         )
-        M = sysd.mass_matrix(x)
-    kin = chain_kinematics(q_eq, fr.lengths_m)
-    V, _ = partial_velocity_matrices(kin)
-    Vd = V[fr.disk_frames]
-    if planar:
-        Vd = Vd[..., 0::2]
-    asym = float(np.max(np.abs(K - K.T)) / max(np.max(np.abs(K)), 1e-300))
-    return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym, static_message=msg)
+        return K, C, sysd.mass_matrix(x)
 
-
-def _linearise_coupled(design, load: BoundLoad, opts: VPOptions, planar: bool, q_eq, external=None) -> Linearisation:
-    from ..coupled.dynamics import coupled_dynamics
-
-    opts = replace(opts, planar=planar)
-    rest = replace(opts, friction=replace(opts.friction, mu=0.0))  # rest state: friction off (Eq. (45))
-    model = cached_model(design, opts.subsegments, opts.lumping)
-    fr = model.frames
-    msg = "given"
-    if q_eq is None:
-        st = solve_static(design, load, rest)
-        if not st.converged:
-            raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
-        q_eq = np.array(st.curvatures_per_m, dtype=float)
-        msg = st.message
-    q_eq = np.asarray(q_eq, dtype=float).reshape(fr.n_frames, 2)
-    sysd = coupled_dynamics(design, opts, model, load.tensions, load.gravity, planar, True, False, external)
-    x = sysd.free(q_eq)
-    n = x.size
-    K = -complex_step_jacobian(sysd.forcing(complex_step_lanes(x), np.zeros((n, n))))
-    C = -complex_step_jacobian(sysd.forcing(np.broadcast_to(x, (n, n)), complex_step_lanes(np.zeros(n))))
-    M = sysd.mass_matrix(x)
-    V, _ = partial_velocity_matrices(chain_kinematics(q_eq, fr.lengths_m))
-    Vd = V[fr.disk_frames]
-    if planar:
-        Vd = Vd[..., 0::2]
-    asym = float(np.max(np.abs(K - K.T)) / max(np.max(np.abs(K)), 1e-300))
-    return Linearisation(q_eq=q_eq, M=M, C=C, K=K, planar=planar, V_disks=Vd, asymmetry=asym, static_message=msg)
+    if torsion:  # the rest state in 3 S coordinates (the statics' twist, or Newton from zero)
+        x, (K, C, M), settled = settle(sysd, x, matrices)
+        q_eq, msg = sysd.full_q(x), f"{msg}; {settled}"
+    else:
+        K, C, M = matrices(x)
+    return assemble(fr, q_eq, M, C, K, planar, msg, torsion)
 
 
 #: Massless directions (M_wgt singular): omega^2 above this multiple of the lowest |omega^2| is
@@ -200,13 +172,15 @@ _INFINITE = 1e12
 
 def max_modes(design: RobotDesign, opts: VPOptions) -> int:
     """The most modes the VP can give for ``opts`` (before any solve): its unknowns (S planar, 2 S
-    spatial), at most the rows of M_wgt the frames with mass or inertia contribute (massless frames,
-    ``wire="paper"`` with subsegments > 1, add infinite-frequency directions, not modes)."""
+    spatial, 3 S with torsion), at most the rows of M_wgt the frames with mass or inertia contribute
+    (massless frames, ``wire="paper"`` with subsegments > 1, add infinite-frequency directions, not
+    modes)."""
     fr = cached_model(design, opts.subsegments, opts.lumping).frames
     planar = opts.modes_planar()
     m, inertia = np.asarray(fr.mass_kg) > 0, np.asarray(fr.inertia_kg_m2) > 0
     rows = int(np.sum(m)) * (2 if planar else 3) + int(np.sum(inertia[:, 1] if planar else inertia))
-    return min(fr.n_frames * (1 if planar else 2), rows)
+    per = 1 if planar else (3 if opts.torsion_for(planar) else 2)
+    return min(fr.n_frames * per, rows)
 
 
 def _spectrum(lin: Linearisation):
@@ -301,6 +275,7 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
     subsegments, coupled = opts.subsegments, (opts if opts.contact == "coupled" else None)
     kw = {"lumping": opts.lumping, "friction": opts.friction, "planar": planar, "backend": opts.backend}
     kw["tendon_mu"] = opts.tendon_mu
+    kw["torsion"] = opts.torsion_for(planar)
     lin = linearise(design, load, subsegments=subsegments, coupled=coupled, **kw)
     n = lin.M.shape[0]
     lam, vec, solver, mass_pd = _spectrum(lin)
@@ -334,9 +309,21 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
     if np.iscomplexobj(phi):  # rotate each vector to its largest entry real, keep the real part
         big = phi[np.argmax(np.abs(phi), axis=0), np.arange(k)]
         phi = np.real(phi * np.exp(-1j * np.angle(big)))
-    shapes = np.einsum("dcn,nm->mdc", lin.V_disks, phi)
-    for m in range(k):
-        shapes[m] = normalise_shape(shapes[m], by="component")
+    extra = {}
+    if lin.torsion:  # disk rotations and twist shapes (vp_model.dynamics.modes_twist)
+        radius = classification_radius(design)
+        # a repeated pair (bending of a straight robot): the most disk x first, as the rods reference
+        phi = align_degenerate_modes(np.where(np.isfinite(freqs), freqs, -1.0), phi, lin.V_disks[:, 0, :])
+        shapes, rots, tw = disk_rotations(lin.V_disks, lin.W_disks, phi, radius, fr.n_frames)
+        labels = mode_labels(shapes, rots, radius_m=radius)
+        extra = {"mode_rotations_rad": rots, "twist_shapes": tw, "classification_radius_m": radius}
+        extra["tau_eq"] = lin.q_eq[:, 2]
+    else:
+        shapes = np.einsum("dcn,nm->mdc", lin.V_disks, phi)
+        for m in range(k):
+            shapes[m] = normalise_shape(shapes[m], by="component")
+        labels = mode_labels(shapes)
+    warnings += list(lin.notes)
     if unstable:
         beyond = [u["mode"] for u in unstable if u["mode"] > k]
         worst = max(unstable, key=lambda u: u["growth_rate_per_s"])
@@ -346,17 +333,17 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
             f"{worst['growth_rate_per_s']:.4g} 1/s (mode {worst['mode']}); their frequencies are NaN"
             + (f"; modes {beyond} lie beyond the {k} asked" if beyond else "")
         )
-    if np.any(load.tensions < 0):
+    if np.any(load.tensions < 0) and not lin.torsion:
         warnings.append(
-            "rods pushed (negative tensions): the VP has no torsion unknowns, so a torsional divergence of "
-            "the pushed rods (the rods reference finds one with all six rods at -20 N) cannot appear; "
+            "rods pushed (negative tensions): the torsion-free VP (torsion=False) has no twist unknowns, so a "
+            "torsional divergence of the pushed rods (the rods reference finds one with all six rods at -20 N; "
+            "the VP with its twist does too) cannot appear; "
             "`stable` covers the bending modes only"
         )
     wall = time.perf_counter() - t0
-    fr = opts.lumping
     details = {
         "subsegments": subsegments,
-        "lumping": fr.describe(),
+        "lumping": opts.lumping.describe(),
         "planar": planar,
         "rest_state": "static equilibrium with friction off (the dynamic model's rest state, Eq. (45))",
         "rest_state_solve": lin.static_message,
@@ -374,15 +361,20 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         "load_case": load.label(),
         "method": f"linearisation: K = -dV_wgt/dq (complex step), M = M_wgt, {solver}",
         "contact": opts.contact,
+        "torsion": "on: (beta, gamma, tau) per subsegment" if lin.torsion else "off",
+        **extra,
     }
     ran, why = modal_backend(load, opts, details)  # tendon or tip loads: numpy (vp_model.tendon_loads)
+    if lin.torsion and ran == "numba":
+        ran, why = "numpy", "torsion: numpy path (the compiled kernels have no twist coordinate)"
+        details["backend_note"] = why
     return ModalResult(
         model="vp",
         frequencies_hz=freqs,
         mode_shapes=shapes,
         dofs=n,
         wall_time_s=wall,
-        labels=mode_labels(shapes),
+        labels=labels,
         details=details,
         backend=_backend.record(opts.backend, ran, why),
         stable=not unstable,

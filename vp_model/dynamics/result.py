@@ -38,7 +38,8 @@ class DynamicResult:
     method: str
     #: Output times (s), (N,).
     t: np.ndarray
-    #: Coordinates (N, S, 2) (1/m) and rates (N, S, 2) (1/(m s)).
+    #: Coordinates (N, S, 2) (1/m) and rates (N, S, 2) (1/(m s)): the curvatures (beta, gamma)
+    #: (with torsion the twist is :attr:`twist_per_m`).
     q: np.ndarray
     qdot: np.ndarray
     #: Disk centre positions (N, n_disks, 3) (m).
@@ -67,6 +68,10 @@ class DynamicResult:
     backend: dict = field(default_factory=dict)
     #: Anything accepted but suspicious about this run, one sentence each.
     warnings: tuple = ()
+    #: With torsion (:mod:`vp_model.twist_kinematics`): the core's twist rate tau (N, S) (rad/m) and
+    #: its rate (N, S) (rad/(m s)); ``None`` for a torsion-free run.
+    twist_per_m: np.ndarray | None = None
+    twist_rate_per_m_s: np.ndarray | None = None
 
     @property
     def tip_path_m(self) -> np.ndarray:
@@ -218,18 +223,25 @@ class DynamicResult:
             "energy_j": self.energy_j,
             "friction_work_j": self.friction_work_j,
             "tension_work_j": self.tension_work_j,
-        }
+        } | (
+            {}
+            if self.twist_per_m is None
+            else {"twist_per_m": self.twist_per_m, "twist_rate_per_m_s": self.twist_rate_per_m_s}
+        )
 
     def save_npz(self, path) -> None:
         """All arrays plus the JSON summary (key ``summary_json``)."""
         np.savez_compressed(path, **self.arrays(), summary_json=np.array(json.dumps(self.summary())))
 
     def save_csv(self, path) -> None:
-        """One row per output time: t, beta/gamma per subsegment, rates, disk positions, energies."""
+        """One row per output time: t, beta/gamma per subsegment, rates (with torsion: tau and its rate),
+        disk positions, energies."""
         S = self.q.shape[1]
         nd = self.disk_positions_m.shape[1]
         head = ["t_s"] + [f"beta_{m + 1}_per_m" for m in range(S)] + [f"gamma_{m + 1}_per_m" for m in range(S)]
         head += [f"beta_dot_{m + 1}_per_m_s" for m in range(S)] + [f"gamma_dot_{m + 1}_per_m_s" for m in range(S)]
+        tw = [] if self.twist_per_m is None else [self.twist_per_m, self.twist_rate_per_m_s]
+        head += [f"tau_{m + 1}_per_m" for m in range(S)] + [f"tau_dot_{m + 1}_per_m_s" for m in range(S)] if tw else []
         head += [f"disk{d + 1}_{c}_m" for d in range(nd) for c in "xyz"]
         head += ["kinetic_j", "elastic_j", "gravity_j", "energy_j", "friction_work_j", "tension_work_j"]
         cols = [
@@ -238,6 +250,7 @@ class DynamicResult:
             self.q[..., 1],
             self.qdot[..., 0],
             self.qdot[..., 1],
+            *tw,
             self.disk_positions_m.reshape(self.t.size, -1),
             self.kinetic_j[:, None],
             self.elastic_j[:, None],

@@ -61,7 +61,6 @@ from ..design import RobotDesign
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..model import cached_model, is_planar
 from ..options import VPOptions
-from ..statics.solve import solve_static
 from ..tendon_loads import run_setup, with_tendon_tensions
 from ..tension_input import BoundTension, TensionInput, bind_tension
 from .drivers import START_RULES
@@ -79,6 +78,7 @@ from .energy import (
 )
 from .integrator_registry import IMPLICIT, INTEGRATORS, METHODS, Integrator, check_run_arguments, register_integrator
 from .result import DynamicResult, energy_warnings, step_warnings
+from .start import initial_state, output_times
 
 if TYPE_CHECKING:
     from .integrators import NewtonConvergenceError
@@ -127,35 +127,6 @@ MIN_STEP_FACTOR = 1 / 8
 # --------------------------------------------------------------------------------------------
 # simulate
 # --------------------------------------------------------------------------------------------
-def _output_times(t_end_s: float, dt_out: float) -> np.ndarray:
-    """k dt_out up to t_end_s, and t_end_s itself."""
-    t_out = np.arange(0.0, t_end_s + 0.5 * dt_out, dt_out)
-    t_out = t_out[t_out <= t_end_s + 1e-12 * t_end_s]
-    if t_out[-1] < t_end_s * (1 - 1e-12):
-        t_out = np.append(t_out, t_end_s)
-    return t_out
-
-
-def _initial_state(design, load: BoundLoad, opts: VPOptions, planar: bool, S: int, start, q0, qdot0):
-    """(q (S, 2), q-dot (S, 2), start rule) for :func:`simulate`."""
-    if q0 is not None:
-        q_init = np.array(q0, dtype=float).reshape(S, 2)
-        start_rule = "given"
-    elif start == "equilibrium":
-        st = solve_static(design, load.without_tensions(), opts, planar=planar)
-        if not st.converged:
-            raise RuntimeError(f"zero-actuation equilibrium for the initial state failed: {st.message}")
-        q_init = np.array(st.curvatures_per_m, dtype=float)
-        start_rule = "equilibrium"
-    else:
-        q_init = np.zeros((S, 2))
-        start_rule = "straight"
-    qd_init = np.zeros((S, 2)) if qdot0 is None else np.array(qdot0, dtype=float).reshape(S, 2)
-    if planar and (np.any(q_init[:, 1] != 0) or np.any(qd_init[:, 1] != 0)):
-        raise ValueError("planar=True needs gamma = 0 and gamma-dot = 0 initially")
-    return q_init, qd_init, start_rule
-
-
 def _integrate(integrator: Integrator, system: VPDynamics, X0, t_out, breaks, t_end_s, settings):
     """Run the integrator span by span between the tension breakpoints: (t_out, Y, counts, success,
     message, solvers, the states at the breakpoints reached [(t_b, X_b)], the fixed-step solvers'
@@ -280,7 +251,14 @@ def simulate(
         ``"straight"`` (q = 0; exact here, no -0.001 1/m offset needed) or ``"equilibrium"``
         (the zero-actuation static equilibrium); ignored when ``q0`` is given.
     q0, qdot0
-        Initial coordinates / rates (S, 2) (1/m, 1/(m s)).
+        Initial coordinates / rates (S, 2) (1/m, 1/(m s)); with torsion (S, 3) = (beta, gamma, tau)
+        (tau in rad/m; an (S, 2) state has zero twist).
+
+    Torsion (``torsion`` of the options, on by default for a spatial run): the core's twist rate
+    per subsegment is a coordinate (:mod:`vp_model.twist_kinematics`), on the numpy path (the
+    compiled kernels have no twist; ``result.backend`` says so); ``result.q`` stays the (beta,
+    gamma) series and ``result.twist_per_m`` is the twist's; the elastic energy includes
+    1/2 G J L tau^2 (both contacts).
     dt_out
         Output sample spacing in (0, t_end_s] (s); samples at k dt_out from the dense output.
     jac
@@ -313,7 +291,8 @@ def simulate(
     g = load.gravity
     external, breaks, known = run_setup(load, tension_in, opts, fr, tmax, g, breaks, is_planar)  # tendons, tip
     planar = opts.planar_for(fr, tmax, g, known=known)  # planar=True on an out-of-plane load: InputError
-    q_init, qd_init, start_rule = _initial_state(design, load, opts, planar, S, start, q0, qdot0)
+    torsion = opts.torsion_for(planar)  # the core's twist: spatial runs (both contacts, numpy path)
+    q_init, qd_init, start_rule = initial_state(design, load, opts, planar, S, start, q0, qdot0, torsion)
     if opts.contact == "coupled":
         from ..coupled.dynamics import coupled_dynamics
 
@@ -322,11 +301,11 @@ def simulate(
         from .system import VPDynamics
 
         kw = {"planar": planar, "fast_planar": fast_planar, "backend": opts.backend, "external": external}
-        sys_ = VPDynamics(model, tfun, g, friction, **kw)
+        sys_ = VPDynamics(model, tfun, g, friction, torsion=torsion, **kw)
     tfun = with_tendon_tensions(tfun, external)  # the energy grids: rods, then tendons
     n = sys_.n
     X0 = np.concatenate([sys_.free(q_init), sys_.free(qd_init)])
-    t_req = _output_times(t_end_s, dt_out)
+    t_req = output_times(t_end_s, dt_out)
     t_fric = bool(external is not None and external.history.active and opts.tendon_mu > 0)
     skip = energy_control_skip(method, energy, first_step, energy_tol, opts.contact, tmax, friction.mu, t_fric)
     runs, factor, post = [], 1.0, 0.0
@@ -393,6 +372,7 @@ def simulate(
             "runs": runs,
         },
         "contact": opts.contact,
+        "torsion": "on: (beta, gamma, tau) per subsegment" if torsion else "off",
         "dt_out_s": dt_out,
         "rhs_path": (
             (f"compiled {'planar' if sys_.planar else 'spatial'} kernel (numba)")
@@ -412,8 +392,8 @@ def simulate(
         message=message,
         method=method,
         t=t_out,
-        q=q,
-        qdot=qd,
+        q=q[..., :2],
+        qdot=qd[..., :2],
         disk_positions_m=disks,
         kinetic_j=kinetic,
         elastic_j=elastic,
@@ -440,7 +420,8 @@ def simulate(
         ),
     )
     warned = step_warnings(result) + energy_warnings(result, opts.contact, bool(np.any(tmax)), skip)
-    return replace(result, warnings=warned)
+    twist = {"twist_per_m": q[..., 2], "twist_rate_per_m_s": qd[..., 2]} if torsion else {}
+    return replace(result, warnings=warned, **twist)
 
 
 #: :func:`simulate`'s keyword defaults, read from its signature (their one definition) when this

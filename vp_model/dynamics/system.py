@@ -27,6 +27,15 @@ step (:mod:`vp_model.newton`), all 2 n lanes X + i h e_k in one batched call.
 Planar cases (Sec. 6.1) integrate only beta and beta-dot; their right-hand side is the fast
 planar path of :mod:`vp_model.dynamics.planar` (equal to the general chain to round-off).
 One real state goes through :meth:`VPDynamics.rhs` with a LAPACK Cholesky solve of M_wgt.
+
+Torsion (``torsion=True``, spatial only; :mod:`vp_model.twist_kinematics`): three coordinates
+(beta, gamma, tau) per subsegment, n = 3 S; the same Eqs. (53)-(57) with the partial velocities
+of the twisting arc (the polar inertia I_zz of each frame enters M_wgt through the body-frame
+angular partials), the bias terms of :mod:`vp_model.dynamics.twist_bias` and the core's twist
+stiffness -G J L tau in Q_el.  The rods' actuation (the paper's contact, Eqs. (31)-(50)) reads
+the frames' poses (twist included) and the bending curvatures (beta, gamma) only (their sliding,
+Eq. (46), is linear in the curvatures).  The compiled kernels have no twist coordinate: the
+numpy path, said in ``kernel_note``.
 """
 
 from __future__ import annotations
@@ -71,8 +80,13 @@ class VPDynamics:
         Use the fast planar path (:mod:`vp_model.dynamics.planar`) for planar runs (default);
         False evaluates the general chain and keeps only the beta columns (for cross-checks).
 
-    Coordinates: the free unknowns x (n,) are beta (planar, n = S) or q.ravel() (n = 2 S);
-    state X = [x, x-dot] (2 n,).  Every method takes leading batch dimensions.
+    torsion
+        Spatial only: carry the core's twist rate tau (rad/m) per subsegment (n = 3 S; ignored
+        when ``planar``).
+
+    Coordinates: the free unknowns x (n,) are beta (planar, n = S) or q.ravel() (n = 2 S; with
+    torsion n = 3 S, q (S, 3) = (beta, gamma, tau)); state X = [x, x-dot] (2 n,).  Every method
+    takes leading batch dimensions.
     """
 
     def __init__(
@@ -87,6 +101,7 @@ class VPDynamics:
         check_mass: bool = True,
         backend: str = "auto",
         external=None,
+        torsion: bool = False,
     ):
         self.model = model
         #: the backend option and what :func:`vp_model.backend.resolve` made of it
@@ -96,7 +111,11 @@ class VPDynamics:
         self.friction = friction or Friction()
         self.planar = bool(planar)
         self.S = S = fr.n_frames
-        self.n = S if planar else 2 * S
+        #: the twist coordinate tau per subsegment (spatial runs only)
+        self.torsion = bool(torsion) and not self.planar
+        #: coordinates per subsegment of q: 2 (beta, gamma) or 3 (with the twist tau)
+        self.nq = 3 if self.torsion else 2
+        self.n = S if planar else self.nq * S
         self.gravity = np.asarray(gravity_m_s2, dtype=float)
         if callable(tension):
             self.tension = tension
@@ -125,6 +144,8 @@ class VPDynamics:
             )
         elif custom:
             self.kernel_note = f"{type(self).__name__}: numpy path (its terms are not in the compiled kernel)"
+        elif self.torsion:
+            self.kernel_note = "torsion: numpy path (the compiled dynamics kernels have no twist coordinate)"
         elif self.backend == "numpy":
             self.kernel_note = "backend numpy: numpy path"
         elif self.fast:
@@ -143,18 +164,22 @@ class VPDynamics:
 
     # --- coordinates ------------------------------------------------------------------------
     def full_q(self, x: np.ndarray) -> np.ndarray:
-        """(..., n) free unknowns -> (..., S, 2) coordinates."""
+        """(..., n) free unknowns -> (..., S, 2) coordinates ((..., S, 3) with torsion)."""
         x = np.asarray(x)
         if self.planar:
             q = np.zeros(x.shape[:-1] + (self.S, 2), dtype=x.dtype)
             q[..., 0] = x
             return q
-        return x.reshape(x.shape[:-1] + (self.S, 2))
+        return x.reshape(x.shape[:-1] + (self.S, self.nq))
 
     def free(self, q: np.ndarray) -> np.ndarray:
-        """(..., S, 2) -> (..., n)."""
+        """(..., S, 2) (or (..., S, 3) with torsion; a (..., S, 2) q then has zero twist) -> (..., n)."""
         q = np.asarray(q)
-        return q[..., 0] if self.planar else q.reshape(q.shape[:-2] + (2 * self.S,))
+        if self.planar:
+            return q[..., 0]
+        if self.torsion and q.shape[-1] == 2:
+            q = np.concatenate([q, np.zeros(q.shape[:-1] + (1,), dtype=q.dtype)], -1)
+        return q.reshape(q.shape[:-2] + (self.nq * self.S,))
 
     # --- Eqs. (53)-(57) ---------------------------------------------------------------------------
     def terms(self, x, xd, t: float = 0.0, *, forces: bool = True):
@@ -177,7 +202,7 @@ class VPDynamics:
         q = self.full_q(x).astype(np.result_type(x, xd), copy=False)
         qd = self.full_q(xd)
         kin = chain_kinematics(q, fr.lengths_m)
-        V, W = partial_velocity_matrices(kin)  # (..., S, 3, 2S)
+        V, W = partial_velocity_matrices(kin)  # (..., S, 3, 2S) (3S with torsion)
         R = kin.R
         Wl = np.einsum("...sji,...sjk->...sik", R, W)  # body-frame angular partials
         G = np.concatenate([np.sqrt(self.m)[:, None, None] * V, np.sqrt(self.Iloc)[:, :, None] * Wl], -2)
@@ -196,7 +221,9 @@ class VPDynamics:
         Mt = Mb
         tensions = self.tension(t)
         if np.any(tensions):
-            Fa, Ma, _ = actuation_loads(fr, kin, q, tensions, self.friction, planar=self.planar, qdot=qd)
+            Fa, Ma, _ = actuation_loads(
+                fr, kin, q[..., :2], tensions, self.friction, planar=self.planar, qdot=qd[..., :2]
+            )
             F = F + Fa
             Mt = Mt + Ma
         if self.external is not None:  # tendons and tip load (vp_model.tendons), frame wrenches
@@ -226,6 +253,7 @@ class VPDynamics:
             planar=self.planar,
             fast_planar=self.fast,
             check_mass=False,
+            torsion=self.torsion,
         )
         return bare.forcing(x, xd) - bare.forcing(x, np.zeros_like(xd))
 
@@ -295,7 +323,7 @@ class VPDynamics:
     def base_sliding_rates(self, xd) -> np.ndarray:
         """d-dot_base,j (m/s) (..., R): rate at which each rod is drawn in at the base (Eq. (46))."""
         fr = self.frames
-        qd = self.full_q(xd)
+        qd = self.full_q(xd)[..., :2]  # the twist does not slide the rods (Eq. (46))
         per = fr.lengths_m[:, None] * (qd @ fr.holes_m.T)  # (..., S, R)
         present = np.arange(self.S)[:, None] <= fr.rod_end_frames[None, :]
         return np.sum(per * present, -2)
@@ -316,7 +344,7 @@ class VPDynamics:
         """sum_{j,c} f_fr,c,j d-dot_c,j >= 0 (W): power dissipated at the rod-disk contacts."""
         fr = self.frames
         T = self.tension(t)
-        q, qd = self.full_q(x), self.full_q(xd)
+        q, qd = self.full_q(x), self.full_q(xd)[..., :2]
         out = np.zeros(np.shape(x)[:-1])
         if self.friction.mu == 0 or not np.any(T):
             return out
@@ -327,7 +355,7 @@ class VPDynamics:
                 continue
             Tj = np.zeros_like(T)
             Tj[j] = T[j]
-            F, _, _ = actuation_loads(fr, kin, q, Tj, self.friction, planar=self.planar, qdot=qd)
+            F, _, _ = actuation_loads(fr, kin, q[..., :2], Tj, self.friction, planar=self.planar, qdot=qd)
             zc = kin.R[..., contact, :, :][..., :, 2]
             ffr = -np.sum(F[..., contact, :] * zc, -1)  # F = f n_hat - f_fr z_c
             dd = sliding_displacements(fr, qd, j, contact)

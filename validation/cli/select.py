@@ -134,8 +134,46 @@ def run(args: argparse.Namespace) -> int:
         )
         if s["message"]:
             human += f"\n  {s['message']}"
+    human += _vp_estimate(args, design, s)
     emit(args, {k: v for k, v in s.items()}, human)
     return 0 if c is not None else 1
+
+
+def _vp_estimate(args: argparse.Namespace, design, s: dict) -> str:
+    """The VP level its own error estimate asks for at ``--tol`` % (:mod:`vp_model.refinement`,
+    default options), into ``s["vp_estimate"]``; one line for the text (empty for ``--output f1``).
+    Not a candidate: the estimate is the discretisation error against the VP's own converged
+    limit, not the model's error against a reference, so it is reported beside the choice."""
+    if args.output != "tip":
+        return ""
+    from vp_model.refinement import Tolerance, solve_static_refined
+
+    from validation.cases import get_case
+
+    try:
+        r = solve_static_refined(design, get_case(args.case).load, None, Tolerance(pct=args.tol))
+    except (KeyError, ValueError) as exc:  # an unknown case, a load the design does not take
+        s["vp_estimate"] = {"error": str(exc)}
+        return f"\n  VP own estimate: not available ({exc})"
+    e = r.estimate
+    s["vp_estimate"] = {
+        "kind": "estimated (the VP's own Richardson estimate of its discretisation error; not measured "
+        "against a reference, the model's error not included)",
+        "model": "vp",
+        "level": e.level,
+        "estimate_pct": e.estimate_pct,
+        "estimate_mm": e.estimate_m * 1e3,
+        "met": r.met,
+        "wall_time_s": e.wall_time_s,
+        "message": r.message,
+        "command": f"vpfea static --tol {args.tol:g}%",
+    }
+    verdict = "within" if r.met else "NOT within"
+    return (
+        f"\n  VP own estimate (discretisation error only, not against a reference): vpfea static --tol "
+        f"{args.tol:g}% takes level {e.level} subsegments, estimated {e.estimate_pct:.3g} % ({verdict} the "
+        f"tolerance), {e.wall_time_s * 1e3:.1f} ms"
+    )
 
 
 def run_ladder(args: argparse.Namespace, cache, design) -> int:
@@ -321,6 +359,7 @@ def run_from_map(args: argparse.Namespace, design, path) -> int:
         )
     else:
         lines.append(f"  recommendation: none ({rec['why']})")
+    lines.append(_vp_estimate(args, design, s).lstrip("\n"))
     if s["extrapolation"] or s["sparse"]:
         lines.append(
             "  the map's answer is an extrapolation: measure it (vpfea static --model rods, or vpfea select "

@@ -24,10 +24,10 @@ _cheap = cheap_design_params
 def _direct_errors(**params) -> dict:
     """A design's errors (%) computed here, outside the sweep: the VP coupled contact (free holes,
     n = 1) against the free-hole rods on each actuated case, and the paper VP's gravity sag
-    (n = 1) against the rods (the sweep's sag reference)."""
+    (n = 1) against the rods (the sweep's sag reference); the paper's lumping, as the sweep's main grid."""
     from fea_reference.rods import RodsOptions
     from fea_reference.rods import solve_static as rods_static
-    from vp_model import solve_static
+    from vp_model import Lumping, solve_static
 
     from validation.sweep.protocol import ACTUATED_CASES, load_cases
 
@@ -41,10 +41,19 @@ def _direct_errors(**params) -> dict:
     out = {}
     for c in ACTUATED_CASES:
         ref = rods_static(design, cases[c], RodsOptions(holes="free")).tip_position_m
-        vp = solve_static(design, cases[c], contact="coupled", holes="free", subsegments=1).tip_position_m
+        vp = solve_static(
+            design, cases[c], contact="coupled", holes="free", lumping=Lumping.paper(), torsion=False
+        ).tip_position_m
         out[c] = err(vp, ref)
+        # the adaptive grid: today's default VP refined to --tol 1% (quick: up to n = 4)
+        from vp_model.refinement import solve_static_refined
+
+        r = solve_static_refined(design, cases[c], tol="1%", max_subsegments=4)
+        out[f"adapt_{c}"] = (err(r.result.tip_position_m, ref), r.estimate.level, r.estimate.estimate_m)
+        out[f"adapt_{c}_err_m"] = float(np.linalg.norm(r.result.tip_position_m - ref))
     ref = rods_static(design, cases["zero"], RodsOptions(holes="free")).tip_position_m
-    out["sag"] = err(solve_static(design, cases["zero"], contact="paper", subsegments=1).tip_position_m, ref)
+    sag = solve_static(design, cases["zero"], contact="paper", lumping=Lumping.paper(), torsion=False).tip_position_m
+    out["sag"] = err(sag, ref)
     return out
 
 
@@ -298,7 +307,8 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
         ]
     )
     d = json.loads(capsys.readouterr().out)
-    assert rc == 0 and d["designs"] == 2 and (d["computed"], d["loaded"]) == (2, 0)
+    # the main grid and the adaptive grid (today's default VP refined to --tol 1%), 2 designs each
+    assert rc == 0 and d["designs"] == 2 and (d["computed"], d["loaded"]) == (4, 0)
     out = tmp_path / "out"
     with open(out / "sweep_designs.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -313,6 +323,11 @@ def test_sweep_cli_quick(tmp_path, capsys, monkeypatch):
         max(direct[c] for c in ("proximal", "distal", "mixed"))
     )
     assert float(rows[0]["sag_n1_pct"]) == pytest.approx(direct["sag"], rel=1e-9)
+    for c in ("proximal", "distal", "mixed"):
+        err, level, est_m = direct[f"adapt_{c}"]
+        assert float(rows[0][f"adapt_{c}_true_pct"]) == pytest.approx(err, rel=1e-9), c
+        assert int(rows[0][f"adapt_{c}_level"]) == level and float(rows[0][f"adapt_{c}_est_pct"]) > 0
+        assert (rows[0][f"adapt_{c}_bracket"] == "True") == (est_m >= direct[f"adapt_{c}_err_m"])
     # design b (two segments) needs n = 2 to meet 1 % (measured 5.56 % at n = 1), design a n = 1
     assert [r["min_n_coupled"] for r in rows] == ["1", "2"] and float(rows[1]["act_coupled_n1_pct"]) > 1.0
     summary = json.loads((out / "sweep_summary.json").read_text())

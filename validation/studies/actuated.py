@@ -18,6 +18,10 @@ with and without gravity, frictionless and at the suite's mu):
 The paper's own % measure (|p - p_ref| / |p_ref| per disk) is reported too, for the
 reproduction table's Sec. 6.6 rows.
 
+Every VP variant runs with the VP's default lumping (:data:`LUMPING`, ``Lumping()``: geometry
+masses, tributary wire, the lumping that converges to the references): a comparison with the
+reference, not a reproduction of the paper's numbers.  The rows name it (``lumping``).
+
 Every solve (reference and VP) is timed warm (:func:`~validation.metrics.warm_timed`): one
 warm-up call first, whose time (numba compilation or cache loading, first-touch allocations)
 is the record's ``first_call_s``, then ``wall_time_s`` = the median of up to
@@ -57,6 +61,12 @@ CASES = (
     "rod11-25N-rod22-15N",
 )
 QUICK_CASES = ("rod11-30N", "rod22-10N", "rod22-30N", "rod11-25N-rod22-5N")  # Table 2 and Sec. 6.6 cases
+#: out-of-plane scenes (not the paper's): rod 2-1 (hole at 90 deg, off the gravity plane) bends the
+#: robot out of plane and gravity twists it -- the case of the VP's torsion (issue 22); full run only
+SPATIAL_CASES = {"rod21-30N": {"2-1": 30.0}}
+#: the default VP refined by its own error estimate (:func:`vp_model.refinement.solve_static_refined`):
+#: the issue's target "within 1 % of the deflection or 0.2 mm, whichever is larger, at --tol 1%"
+TOL_VARIANT = {"contact": "coupled", "holes": "free", "tol": "1%|0.2mm", "subsegments": 1}
 HOLES = ("free", "tied")
 #: the paper's VP as the suite ran it before the coupled contact: regularization 1e-3, 1 subsegment, direct
 VP_DEFAULT = {"contact": "paper", "contact_regularization": 1e-3, "subsegments": 1, "contact_method": "direct"}
@@ -67,8 +77,11 @@ SUBSEGMENTS = (1, 2, 4, 8)
 
 #: version of a point's record (part of its cache key): 2 = warm times (a warm-up call outside
 #: the timing, the median of repeats) plus ``first_call_s``, ``timing``, ``repeats``, ``machine``;
-#: version-1 records (one cold solve, compilation included) are not reused
-POINT_VERSION = 2
+#: version-1 records (one cold solve, compilation included) are not reused; 3 = the VP with the
+#: default lumping (tributary, geometry masses; Table 1's masses and paper wire before) and its name
+POINT_VERSION = 3
+#: the VP's lumping in this study (a preset of :data:`vp_model.lumping.LUMPINGS`): the default
+LUMPING = "tributary"
 #: warm timed calls per solve after the warm-up (:data:`TIMING_BUDGET_S` stops earlier)
 TIMING_REPEATS = 3
 #: the warm repeats of one solve stop once they took this long together (s): 40 scenes x 14 VP
@@ -94,14 +107,16 @@ def vp_variants(quick: bool) -> list[dict]:
     regularization 0 and 1e-3, the iterative solve at 0 and 1e-3; and the coupled contact
     (tied at n = 1 and 4, free at n = 1 and 2)."""
     if quick:
-        return [_paper(0.0, 1), _paper(1e-3, 1), COUPLED[0], COUPLED[2]]
+        return [_paper(0.0, 1), _paper(1e-3, 1), COUPLED[0], COUPLED[2], dict(TOL_VARIANT)]
     out = [_paper(r, 1) for r in REGULARIZATIONS]
     out += [_paper(r, n) for r in (0.0, 1e-3) for n in SUBSEGMENTS[1:]]
     out += [_paper(r, 1, "iterative") for r in (0.0, 1e-3)]
-    return out + [dict(v) for v in COUPLED]
+    return out + [dict(v) for v in COUPLED] + [dict(TOL_VARIANT)]
 
 
 def variant_label(v: dict) -> str:
+    if "tol" in v:
+        return f"VP default, --tol {v['tol']}"
     if v.get("contact", "paper") == "coupled":
         return f"VP coupled, {v['holes']} holes, n={v['subsegments']}"
     return f"VP reg {v['contact_regularization']:g}, n={v['subsegments']}" + (
@@ -113,13 +128,17 @@ def scenes(ctx: Context) -> list[dict]:
     """(case, gravity m/s^2, mu) of the grid."""
     if ctx.quick:
         return [{"case": c, "gravity": 9.81, "mu": 0.0} for c in QUICK_CASES]
-    return [{"case": c, "gravity": g, "mu": mu} for c in CASES for g in (9.81, 0.0) for mu in (0.0, PAPER_MU_ESTIMATE)]
+    cases = CASES + tuple(SPATIAL_CASES)
+    return [{"case": c, "gravity": g, "mu": mu} for c in cases for g in (9.81, 0.0) for mu in (0.0, PAPER_MU_ESTIMATE)]
 
 
 def _load(scene: dict):
     from dataclasses import replace
 
-    base = STATIC_CASES[scene["case"]].load
+    from vp_model import LoadCase
+
+    c = scene["case"]
+    base = LoadCase(tensions_n=SPATIAL_CASES[c], name=c) if c in SPATIAL_CASES else STATIC_CASES[c].load
     return replace(base, gravity_m_s2=scene["gravity"], name="")
 
 
@@ -159,9 +178,12 @@ def _ref_point(p: dict, design) -> dict:
 
 
 def _vp_point(p: dict, design) -> dict:
-    from vp_model import Friction
+    from vp_model import Friction, Lumping
 
+    if "tol" in p:
+        return _tol_point(p, design)
     vp = get_model("vp")
+    lump = Lumping.named(LUMPING)
     if p.get("contact", "paper") == "coupled":
         kw = {"contact": "coupled", "holes": p["holes"], "friction": Friction(mu=p["mu"])}
     else:
@@ -170,9 +192,10 @@ def _vp_point(p: dict, design) -> dict:
             "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
             "contact_method": p["contact_method"],
         }
-    r, timing = _timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], **kw))
+    r, timing = _timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], lumping=lump, **kw))
     return {
         "converged": r.converged,
+        "lumping": lump.name,
         "disk_positions_m": r.disk_positions_m,
         **timing,
         "dofs": r.dofs,
@@ -180,6 +203,32 @@ def _vp_point(p: dict, design) -> dict:
         "residual": r.residual,
         "message": r.message,
         "curvatures_per_m": r.curvatures_per_m,
+    }
+
+
+def _tol_point(p: dict, design) -> dict:
+    """The default VP (coupled, free holes, default lumping and torsion) refined to ``p["tol"]``."""
+    from vp_model import Friction, Lumping, VPOptions
+    from vp_model.refinement import solve_static_refined
+
+    lump = Lumping.named(LUMPING)
+    opts = VPOptions(contact="coupled", holes=p["holes"], friction=Friction(mu=p["mu"]), lumping=lump)
+    r, timing = _timed(lambda: solve_static_refined(design, _load(p), opts, tol=p["tol"]))
+    res = r.result
+    return {
+        "converged": bool(res.converged and r.met),
+        "disk_positions_m": res.disk_positions_m,
+        **timing,
+        "dofs": res.dofs,
+        "iterations": res.iterations,
+        "residual": res.residual,
+        "message": r.message,
+        "curvatures_per_m": res.curvatures_per_m,
+        "lumping": lump.name,
+        "level": int(r.estimate.level),
+        "estimate_mm": float(r.estimate.estimate_m) * 1e3,
+        "estimate_pct": float(r.estimate.estimate_pct),
+        "torsion": bool(res.details.get("torsion", False)),
     }
 
 
@@ -197,6 +246,7 @@ def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
         "gravity_m_s2": scene["gravity"],
         "mu": scene["mu"],
         "model": model,
+        "lumping": rec.get("lumping"),
         "converged": bool(rec.get("converged")),
         "wall_time_s": rec.get("wall_time_s"),
         "first_call_s": rec.get("first_call_s"),
@@ -213,6 +263,9 @@ def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
         "paper_pct_tip": None,
         "message": rec.get("message", rec.get("error", "")),
     }
+    if "level" in rec:  # the --tol variant: the level its estimate asked for, and the estimate
+        row["vp_level"] = rec["level"]
+        row["vp_estimate_mm"] = rec.get("estimate_mm")
     if rec.get("converged") and "error" not in rec:
         tip = np.asarray(rec["disk_positions_m"])[-1]
         row.update({"tip_x_mm": tip[0] * 1e3, "tip_y_mm": tip[1] * 1e3, "tip_z_mm": tip[2] * 1e3})

@@ -14,7 +14,8 @@ actuated tip    VP paper contact n = 1 (reg 1e-3, the    exact multi-backbone ro
 ==============  =======================================  ==========================================
 
 :func:`tributary_point` is a second VP grid with the wire's mass lumped by tributary length
-(``Lumping(wire="tributary")``: gravity statics, f1 and the coupled contact), and
+(``Lumping.named("tributary")``, the VP's default: gravity statics, f1 and the coupled contact;
+the main grid runs the paper's lumping, ``Lumping.paper()``, by name), and
 :func:`solid_point` the solid model on a small subset (gravity sag and f1, heavy, serial),
 which checks the beam reference itself.
 
@@ -95,7 +96,7 @@ def _modes_rec(r, t, err) -> dict:
 
 def design_point(p: dict) -> dict:
     """Every model and variant of one design (a grid point): records of each solve."""
-    from vp_model import Friction
+    from vp_model import Friction, Lumping
 
     from validation.registry import get_model
 
@@ -103,6 +104,9 @@ def design_point(p: dict) -> dict:
     ladder = p["ladder"]
     cases = load_cases(design, p["tension_fraction"])
     vp, beam, rods = get_model("vp"), get_model("beam"), get_model("rods")
+    # the main grid's VP: the paper's lumping and no torsion, by name (the model the sweep measured
+    # before issue 22; tributary_point: the default lumping; validation.sweep.adaptive: today's default)
+    lp = Lumping.paper()
     out: dict = {"tensions_n": {k: dict(c.tensions_n) for k, c in cases.items()}, "euler_load_n": euler_load_n(design)}
     g = cases["zero"]
     out["beam_static"] = _static_rec(*_timed(lambda: beam.solve_static(design, g)))
@@ -110,23 +114,31 @@ def design_point(p: dict) -> dict:
     out["beam_modes"] = _modes_rec(*_timed(lambda: beam.solve_modes(design, g, 2)))
     for n in ladder["sag"]:
         out[f"vp_static_n{n}"] = _static_rec(
-            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n))
+            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n, lumping=lp, torsion=False))
         )
     for n in ladder["f1"]:
         out[f"vp_modes_n{n}"] = _modes_rec(
-            *_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", subsegments=n))
+            *_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", subsegments=n, lumping=lp, torsion=False))
         )
     for c in ACTUATED_CASES:
         ld = cases[c]
         out[f"{c}|rods"] = _static_rec(*_timed(lambda: rods.solve_static(design, ld, holes="free")))
         fr = Friction(mu=0.0, contact_regularization=PAPER_REGULARIZATION)
         out[f"{c}|paper_n1"] = _static_rec(
-            *_timed(lambda: vp.solve_static(design, ld, contact="paper", subsegments=1, friction=fr))
+            *_timed(
+                lambda: vp.solve_static(
+                    design, ld, contact="paper", subsegments=1, friction=fr, lumping=lp, torsion=False
+                )
+            )
         )
         prev = None
         for n in ladder["coupled"]:
             rec = _static_rec(
-                *_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled", holes="free"))
+                *_timed(
+                    lambda: vp.solve_static(
+                        design, ld, subsegments=n, contact="coupled", holes="free", lumping=lp, torsion=False
+                    )
+                )
             )
             out[f"{c}|coupled_n{n}"] = rec
             e = tip_error_pct(design.length_m, rec, out[f"{c}|rods"])
@@ -141,8 +153,9 @@ def design_point(p: dict) -> dict:
     return out
 
 
-#: the VP with the wire's mass lumped by tributary length (``Lumping(wire="tributary")``)
-#: instead of the paper's one spacing per disk: a second grid over the same designs
+#: the VP with the wire's mass lumped by tributary length (``Lumping.named("tributary")``, the VP's
+#: default) instead of the paper's one spacing per disk: a second grid over the same designs (the
+#: sweep's designs publish no Table 1 masses, so both grids' disk masses are the geometry's)
 TRIBUTARY_VERSION = 2
 
 
@@ -159,14 +172,16 @@ def tributary_point(p: dict) -> dict:
     design = build_design({k: p[k] for k in PARAMS})
     cases = load_cases(design, p["tension_fraction"])
     vp = get_model("vp")
-    lp = Lumping(wire="tributary")
+    lp = Lumping.named("tributary")
     out = {}
     g = cases["zero"]
     for n in (1, 4):
         out[f"vp_static_n{n}"] = _static_rec(
-            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n, lumping=lp))
+            *_timed(lambda: vp.solve_static(design, g, contact="paper", subsegments=n, lumping=lp, torsion=False))
         )
-    out["vp_modes_n1"] = _modes_rec(*_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", lumping=lp)))
+    out["vp_modes_n1"] = _modes_rec(
+        *_timed(lambda: vp.solve_modes(design, g, 2, contact="paper", lumping=lp, torsion=False))
+    )
     refs = p.get("ref_tips") or {}
     for c in ACTUATED_CASES:
         ld = cases[c]
@@ -174,7 +189,11 @@ def tributary_point(p: dict) -> dict:
         prev = None
         for n in p.get("ladder", (1,)):
             rec = _static_rec(
-                *_timed(lambda: vp.solve_static(design, ld, subsegments=n, contact="coupled", holes="free", lumping=lp))
+                *_timed(
+                    lambda: vp.solve_static(
+                        design, ld, subsegments=n, contact="coupled", holes="free", lumping=lp, torsion=False
+                    )
+                )
             )
             out[f"{c}|coupled_n{n}"] = rec
             e = tip_error_pct(design.length_m, rec, ref) if ref else None

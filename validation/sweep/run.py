@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from .adaptive import ADAPTIVE_MAX, ADAPTIVE_VERSION, QUICK_ADAPTIVE_MAX, adaptive_point
 from .points import POINT_VERSION, TRIBUTARY_VERSION, design_point, solid_point, tributary_point
 from .protocol import ACTUATED_CASES, LADDER, QUICK_LADDER, _ok
 from .sampling import QUICK_MAX_DISKS, SEED, SweepPlan, plan_sweep
@@ -67,12 +68,15 @@ def run_sweep(
     point_fn=None,
     cached_only: bool = False,
     tributary: bool | None = None,
+    adaptive: bool | None = None,
 ) -> SweepResult:
     """Plan (validate every design first), then run the grid through ``runner`` (a
     :class:`~validation.execution.runner.GridRunner`; resumable from its cache).
 
     ``tributary`` (default: not when quick): also run :func:`tributary_point` on every design
-    (the VP with tributary wire lumping, a grid of its own).  ``point_fn`` replaces
+    (the VP with tributary wire lumping, a grid of its own); ``adaptive`` (default: unless
+    ``point_fn`` is given): :func:`~validation.sweep.adaptive.adaptive_point`, today's default VP
+    refined by its error estimate to ``--tol 1%``.  ``point_fn`` replaces
     :func:`design_point` (tests).  ``solid``: how many designs (the
     smallest of the plan) also run the solid model, serially (default :data:`DEFAULT_SOLID`, 0
     when quick or cached-only).  ``cached_only``: use only the designs whose points are in the
@@ -129,7 +133,21 @@ def run_sweep(
         computed += runner.computed
         loaded += runner.loaded
         trib_recs = {q["id"]: r for q, r in zip(points, trs)}
-    rows = [design_row(q, r, solid_recs.get(q["id"]), trib=trib_recs.get(q["id"])) for q, r in zip(points, recs)]
+    adapt_recs: dict = {}
+    if (point_fn is None if adaptive is None else adaptive) and points:
+        top = QUICK_ADAPTIVE_MAX if quick else ADAPTIVE_MAX
+        aq = [
+            {"v": ADAPTIVE_VERSION, "adaptive": True, "max": top, **{kk: q[kk] for kk in ("id", *PARAMS)}}
+            for q in points
+        ]
+        ars = runner.run(NAME + "_adaptive", aq, adaptive_point, desc="VP default, --tol 1%")
+        computed += runner.computed
+        loaded += runner.loaded
+        adapt_recs = {q["id"]: r for q, r in zip(points, ars)}
+    rows = [
+        design_row(q, r, solid_recs.get(q["id"]), trib=trib_recs.get(q["id"]), adapt=adapt_recs.get(q["id"]))
+        for q, r in zip(points, recs)
+    ]
     return SweepResult(
         plan=plan,
         rows=rows,

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .adaptive import adaptive_markdown, adaptive_summary
 from .protocol import TOL_PCT
 from .targets import rules_markdown
 from .trust_rules import Rule
@@ -129,6 +130,7 @@ def summarize(rows: list[dict], tol: float = TOL_PCT) -> dict:
                 )
             },
         }
+    out["adaptive"] = adaptive_summary(rows, tol)
     return out
 
 
@@ -186,7 +188,8 @@ def summary_markdown(summary: dict, rules: list[Rule], tol: float = TOL_PCT) -> 
         "",
         f"Actuated tip (worst of the proximal, distal and mixed cases, % of the reference tip deflection, "
         f"against the exact rods reference with free holes; {summary['with_reference']} designs with a "
-        f"converged reference, {f(summary['reference_failed'])} without):",
+        f"converged reference, {f(summary['reference_failed'])} without; the paper's lumping, Lumping.paper(), "
+        "unless the line says tributary):",
         "",
         f"- VP coupled contact within {tol:g} % at n = 1: {f(summary['coupled']['n<=1'])}; at n <= 2: "
         f"{f(summary['coupled']['n<=2'])}; at n <= 4: {f(summary['coupled']['n<=4'])}; at no level tried: "
@@ -198,14 +201,15 @@ def summary_markdown(summary: dict, rules: list[Rule], tol: float = TOL_PCT) -> 
         "",
         "Gravity only (zero actuation):",
         "",
-        f"- tip sag, VP n = 1 vs the rods model under gravity: {st(e['sag_n1_vs_rods'])} (n = 4: "
+        f"- tip sag, VP (paper lumping) n = 1 vs the rods model under gravity: {st(e['sag_n1_vs_rods'])} (n = 4: "
         f"{st(e['sag_n4_vs_rods'])}); within {tol:g} %: {f(summary['sag_n1_ok'])}",
-        f"- tip sag, VP n = 1 vs the beam FE: {st(e['sag_n1_vs_beam'])}; the beam FE vs the rods model: "
-        f"{st(e['beam_vs_rods_sag'])}",
-        f"- f1, VP n = 1 vs the beam FE: {st(e['f1_n1_vs_beam'])}; within {tol:g} %: {f(summary['f1_n1_ok'])}",
+        f"- tip sag, VP (paper lumping) n = 1 vs the beam FE: {st(e['sag_n1_vs_beam'])}; the beam FE vs the "
+        f"rods model: {st(e['beam_vs_rods_sag'])}",
+        f"- f1, VP (paper lumping) n = 1 vs the beam FE: {st(e['f1_n1_vs_beam'])}; within {tol:g} %: "
+        f"{f(summary['f1_n1_ok'])}",
         "",
-        "The VP with tributary wire lumping (Lumping(wire='tributary'): each arc's wire split between "
-        "its two frames, instead of the paper's one spacing per disk):",
+        "The VP with tributary wire lumping (Lumping.named('tributary'), the VP's default: each arc's wire split "
+        "between its two frames, instead of the paper's one spacing per disk):",
         "",
         f"- tip sag n = 1 vs rods: {st(e['trib_sag_n1_vs_rods'])} (n = 4: {st(e['trib_sag_n4_vs_rods'])}); "
         f"within {tol:g} %: {f(summary['trib_sag_n1_ok'])}",
@@ -222,6 +226,7 @@ def summary_markdown(summary: dict, rules: list[Rule], tol: float = TOL_PCT) -> 
             f"f1 {st(s['beam_vs_solid_f1_pct'])}; VP vs solid sag {st(s['vp_vs_solid_sag_pct'])}, f1 "
             f"{st(s['vp_vs_solid_f1_pct'])}; solid time {st(s['time_solid_s'], 's')}",
         ]
+    lines += adaptive_markdown(summary.get("adaptive"), tol)
     lines += [
         "",
         "## Rules (fitted on the training designs, checked on the held-out designs)",

@@ -13,13 +13,21 @@ import math
 
 import numpy as np
 
+from .adaptive import adaptive_columns
 from .protocol import ACTUATED_CASES, TOL_PCT, _ok, tip_error_pct
 from .space import PARAMS, groups
 
 __all__ = ["design_row"]
 
 
-def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_PCT, trib: dict | None = None) -> dict:
+def design_row(
+    p: dict,
+    rec: dict,
+    solid: dict | None = None,
+    tol: float = TOL_PCT,
+    trib: dict | None = None,
+    adapt: dict | None = None,
+) -> dict:
     """One design's row of the map: groups, errors (%) of every variant, min subsegments, times."""
     L = p["n_segments"] * p["disks_per_segment"] * p["spacing_m"]
     row = {"id": p["id"], **{k: p[k] for k in PARAMS}, **groups(p)}
@@ -156,4 +164,6 @@ def design_row(p: dict, rec: dict, solid: dict | None = None, tol: float = TOL_P
             else None
         )
         row["time_solid_s"] = ((ss or {}).get("wall_time_s") or 0) + ((sm or {}).get("wall_time_s") or 0)
+    if adapt:
+        row.update(adaptive_columns(p, rec, adapt, tol))
     return row

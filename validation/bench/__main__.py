@@ -5,7 +5,20 @@ from __future__ import annotations
 import importlib
 import sys
 
-NAMES = ("statics", "dynamics", "beam", "solid", "rods", "rods_dynamics", "coupled", "cli", "all", "dask", "vp_tendons")
+NAMES = (
+    "statics",
+    "dynamics",
+    "beam",
+    "solid",
+    "rods",
+    "rods_dynamics",
+    "coupled",
+    "cli",
+    "all",
+    "dask",
+    "vp_tendons",
+    "refinement",
+)
 
 
 def main(argv: list[str] | None = None) -> int:

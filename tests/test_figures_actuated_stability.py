@@ -65,8 +65,9 @@ FULL_MODELS = ["rods free (reference)", "rods tied"] + [variant_label(v) for v i
 
 
 def test_actuated_errors_full_grid_split_into_panels(tmp_path):
-    """17 series of the full run: panels by VP family, at most 8 series each, styles unique."""
-    assert len(FULL_MODELS) - 1 == 17
+    """18 series of the full run (with the --tol variant): panels by VP family, at most 8 series each,
+    styles unique."""
+    assert len(FULL_MODELS) - 1 == 18
     cases = ["rod22-5N", "rod22-10N", "rod22-30N"]
     failed = {("rod22-30N", "VP reg 0, n=1"), ("rod22-10N", "VP reg 0, n=2")}
     fig, axs = plots.actuated_errors(_tip_rows(cases, FULL_MODELS, failed), family="rod22")
@@ -93,7 +94,7 @@ def test_actuated_errors_full_grid_split_into_panels(tmp_path):
             )
         assert len(colours) == len(set(colours)), ax.get_title()  # no colour twice in a panel
     assert all(len(v) == 1 for v in by_model.values())  # a model looks the same in every panel
-    assert len(by_model) == 16
+    assert len(by_model) == 17
     # failed points: the failed marker at the top edge, never at zero
     fails = [(ax, ln) for ax in panels for ln in _failed_lines(ax)]
     assert fails

@@ -90,14 +90,17 @@ def curvatures(t, beta, ax=None, title: str = "beta curvatures"):
 def _tension_of(case: str) -> float:
     """Total rod tension (N) of a named case (for the x axis of the actuated charts)."""
     from validation.cases import STATIC_CASES
+    from validation.studies.actuated import SPATIAL_CASES
 
+    if case in SPATIAL_CASES:
+        return float(sum(SPATIAL_CASES[case].values()))
     return float(sum(STATIC_CASES[case].load.tensions_n.values()))
 
 
 def _actuated_group(model: str) -> str:
     """The panel of a VP variant label (``variant_label``): paper contact at one subsegment,
     the paper contact's refinement at one regularization, or the coupled contact."""
-    if model.startswith("VP coupled"):
+    if model.startswith(("VP coupled", "VP default")):  # "VP default, --tol": the coupled contact refined
         return "coupled contact"
     m = re.match(r"VP reg ([^,]+), n=(\d+)", model)
     if m and int(m.group(2)) > 1:

@@ -86,7 +86,13 @@ def _actuated_figures(res: StudyResult, ctx: Context, figdir: Path, render: bool
             if any(r["case"].startswith(fam) and r["gravity_m_s2"] == g for r in rows):
                 fig, _ = plots.actuated_errors(rows, gravity=g, mu=0.0, family=fam)
                 out.append(figstyle.save(fig, figdir / f"actuated_errors_{fam}_g{g:g}.png"))
-    cases = list(dict.fromkeys(s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0))
+    from .studies.actuated import SPATIAL_CASES  # x-z shapes: the out-of-plane scenes are not drawn
+
+    cases = list(
+        dict.fromkeys(
+            s["case"] for s in data.scenes if s["gravity"] == 9.81 and s["mu"] == 0.0 and s["case"] not in SPATIAL_CASES
+        )
+    )
     shown = [(variant_label(VP_DEFAULT), "VP, paper contact (reg 1e-3)")]
     shown += [
         (variant_label(v), f"VP coupled, {v['holes']} holes")

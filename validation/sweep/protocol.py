@@ -6,7 +6,8 @@ Every design runs the paper's kind of load cases (:func:`load_cases`; tau the de
 * ``zero``: gravity only (the outputs tip sag and f1);
 * ``proximal``: rod 1-1 (ends at segment 1's last disk) at tau T_E, gravity on;
 * ``distal``: the rod of the last segment whose hole is most nearly opposite to 1-1 (2-2 on
-  two segments, in the gravity plane as in the paper; 1-2 on one segment) at tau T_E;
+  two segments, in the gravity plane as in the paper; on one segment 1-3: the 120 and 240 deg
+  holes tie and round-off picks 1-3, out of the gravity plane) at tau T_E;
 * ``mixed``: rod 1-1 at tau T_E and the distal rod at tau T_E / 3 (the paper's 25 N + 5-15 N).
 
 Each VP output is computed on a ladder of subsegment counts (:data:`LADDER`, :data:`QUICK_LADDER`)

@@ -35,7 +35,16 @@ from dataclasses import dataclass, field
 
 from .results import InputError
 
-__all__ = ["BACKENDS", "ENV_VAR", "Backend", "resolve", "decide", "numba_importable", "record"]
+__all__ = [
+    "BACKENDS",
+    "ENV_VAR",
+    "Backend",
+    "resolve",
+    "decide",
+    "numba_importable",
+    "record",
+    "announce_compilation",
+]
 
 #: The values of ``VPOptions.backend``.
 BACKENDS = ("auto", "numba", "numpy")
@@ -45,6 +54,23 @@ _LEGACY_VAR = "VPFEA_KERNELS"  # deprecated spelling (0 / 1), read only when ENV
 
 _ENV: list = []  # [value or None], read once
 _NUMBA: list = []  # [(importable, reason)], probed once
+
+
+def announce_compilation(stream, command: str = "vpfea") -> None:
+    """Write a line to ``stream`` whenever numba compiles a kernel of :mod:`vp_model` in this
+    process (a fresh install's first use: :mod:`vp_model.kernels.compile_notice`), not when it loads
+    one from the cache.  Numba is not imported here: the listener goes in when the kernels are first
+    imported (at once if they already are).  The command line calls this when its progress output
+    is on."""
+    import sys
+
+    from .kernels.notice_request import REQUEST
+
+    REQUEST[:] = [(stream, command)]
+    if "vp_model.kernels.jit" in sys.modules:
+        from .kernels.compile_notice import install
+
+        install(stream, command)
 
 
 def _env_choice() -> str | None:

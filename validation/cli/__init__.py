@@ -158,6 +158,7 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: s
     try:
         extras.check(args)  # a missing extra is refused before any work
         limits.preflight(args)  # cost estimates that need the design: refused or announced first
+        _announce_compilation(args, prog)
         return int(args.handler(args) or 0)
     except Exception as exc:
         if interrupted(exc):  # a Ctrl-C that came back wrapped (numba), or after a signal
@@ -166,6 +167,24 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: s
         raise
     finally:
         warnings.showwarning = old_show
+
+
+def _announce_compilation(args: argparse.Namespace, prog: str) -> None:
+    """A line on a terminal's stderr while numba compiles (a fresh install's first use): not with
+    ``--json``, not for ``vpfea warmup`` (which reports its own steps), not when stderr is no terminal
+    (a log or a test capture; ``VPFEA_COMPILE_NOTICE=1`` forces it there)."""
+    import os
+
+    from .common import progress_enabled
+
+    forced = os.environ.get("VPFEA_COMPILE_NOTICE", "").strip() == "1"
+    if getattr(args, "command", "") == "warmup" or not progress_enabled(args):
+        return
+    if not (forced or sys.stderr.isatty()):
+        return
+    from vp_model.backend import announce_compilation
+
+    announce_compilation(sys.stderr, prog)
 
 
 def _failure(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: str, exc: Exception) -> None:

@@ -139,6 +139,19 @@ if _StageLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, _StageLocator)
 
 
+def _announce() -> None:
+    """The compile notice asked for before the kernels were imported (vp_model.backend)."""
+    from .notice_request import REQUEST
+
+    if REQUEST:
+        from .compile_notice import install
+
+        install(*REQUEST[0])
+
+
+_announce()
+
+
 def njit(fn=None, **options):
     """``numba.njit(cache=True, nogil=True, **options)`` for the functions of this package.
 

@@ -48,3 +48,23 @@ def taylor_matrix(columns, nterms: int = TERMS) -> np.ndarray:
 def taylor(w, matrix: np.ndarray) -> np.ndarray:
     """The series of :func:`taylor_matrix` at w: shape w.shape + (columns,) (complex-safe)."""
     return (np.asarray(w)[..., None] ** np.arange(matrix.shape[0])) @ matrix
+
+
+def closed_forms(wl):
+    """C, S, A, B and S', A', B', S'', A'', B'' (d/dw) in closed form at w = ``wl`` (nonzero).
+
+    From c_0 = cos theta, c_1 = sin theta / theta, c_{k+2} = (1/k! - c_k) / w and the derivative rule
+    d c_k / dw = (c_{k-1} - k c_k) / (2 w); cancellation makes them inaccurate for small w, where
+    the series of :func:`taylor_matrix` are used instead (the callers switch by their own limit)."""
+    th = np.sqrt(wl)
+    C = np.cos(th)
+    S = np.sin(th) / th
+    A = (1 - C) / wl
+    B = (1 - S) / wl
+    S1 = (C - S) / (2 * wl)
+    A1 = (S - 2 * A) / (2 * wl)
+    B1 = (A - 3 * B) / (2 * wl)
+    S2 = (-S / 2 - 3 * S1) / (2 * wl)
+    A2 = (S1 - 4 * A1) / (2 * wl)
+    B2 = (A1 - 5 * B1) / (2 * wl)
+    return C, S, A, B, S1, A1, B1, S2, A2, B2

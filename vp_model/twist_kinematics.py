@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .series import TERMS_SMALL, taylor, taylor_matrix
+from .series import TERMS_SMALL, closed_forms, taylor, taylor_matrix
 
 __all__ = ["twist_series", "local_kinematics_twist", "N_COORD_TWIST"]
 
@@ -47,16 +47,7 @@ def twist_series(w):
     if np.all(small):
         out = series
     else:
-        wl = np.where(small, 1.0, w)
-        th = np.sqrt(wl)
-        c, s = np.cos(th), np.sin(th)
-        S = s / th
-        A = (1 - c) / wl
-        B = (th - s) / (th * wl)
-        dS = (c - S) / (2 * wl)
-        dA = (S / 2 - A) / wl
-        dB = -(dS + B) / wl  # B = (1 - S) / w
-        closed = np.stack([c, S, A, B, dS, dA, dB], -1)
+        closed = np.stack(closed_forms(np.where(small, 1.0, w))[:7], -1)  # C, S, A, B, S', A', B'
         out = np.where(small[..., None], series, closed)
     return tuple(np.moveaxis(out, -1, 0))
 

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import ChainKinematics
-from ..series import TERMS, taylor, taylor_matrix
+from ..series import TERMS, closed_forms, taylor, taylor_matrix
 
 __all__ = ["series_derivatives", "local_bias", "chain_bias_accelerations", "FramePose"]
 
@@ -75,18 +75,7 @@ def series_derivatives(w):
     if np.all(small):
         return _series(w)
     ws = np.where(small, w, 0.0)
-    wl = np.where(small, 1.0, w)
-    th = np.sqrt(wl)
-    C = np.cos(th)
-    S = np.sin(th) / th
-    A = (1 - C) / wl
-    B = (1 - S) / wl
-    S1 = (C - S) / (2 * wl)
-    A1 = (S - 2 * A) / (2 * wl)
-    B1 = (A - 3 * B) / (2 * wl)
-    S2 = (-S / 2 - 3 * S1) / (2 * wl)
-    A2 = (S1 - 4 * A1) / (2 * wl)
-    closed = (C, S, A, B, S1, A1, B1, S2, A2)
+    closed = closed_forms(np.where(small, 1.0, w))[:9]  # C ... A'' (B'' is the twist's: twist_bias)
     return tuple(np.where(small, s, c) for s, c in zip(_series(ws), closed))
 
 

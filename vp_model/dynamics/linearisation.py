@@ -83,7 +83,7 @@ def linearise_coupled(
     design, load: BoundLoad, opts: VPOptions, planar: bool, q_eq, external=None, torsion: bool = False
 ) -> Linearisation:
     from ..coupled.dynamics import coupled_dynamics
-    from .modes_twist import settle, twist_of
+    from .modes_twist import rest_state, settle
 
     torsion = bool(torsion) and not planar
     opts = replace(opts, planar=planar, torsion=torsion)
@@ -95,12 +95,7 @@ def linearise_coupled(
         st = solve_static(design, load, rest)
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
-        q_eq = np.array(st.curvatures_per_m, dtype=float)
-        msg = st.message
-        if torsion:
-            tau, src = twist_of(st, fr.n_frames)
-            q_eq = np.concatenate([q_eq[:, :2], tau[:, None]], -1)
-            msg += f"; twist: {src}"
+        q_eq, msg = rest_state(st, fr.n_frames, torsion)
     q_eq = rest_coordinates(q_eq, fr.n_frames, torsion)
     sysd = coupled_dynamics(design, opts, model, load.tensions, load.gravity, planar, True, False, external)
     x = sysd.free(q_eq)

@@ -61,7 +61,7 @@ from ..results import ConvergenceError, InputError, ModalResult, align_degenerat
 from ..statics.solve import solve_static
 from ..tendon_loads import ExternalDrive, modal_backend, planar_known
 from .linearisation import Linearisation, assemble, linearise_coupled, rest_coordinates
-from .modes_twist import classification_radius, disk_rotations, settle, twist_of
+from .modes_twist import classification_radius, disk_rotations, rest_state, settle
 from .spectrum import FFTPeak, fft_peak
 from .stability import DIVERGENCE, EIG_TOL, FLUTTER, NEGATIVE_DAMPING, classify_spectrum  # noqa: F401 (re-exported)
 from .stability import damped_eigenvalues as _damped
@@ -126,12 +126,7 @@ def linearise(
         )
         if not st.converged:
             raise ConvergenceError(f"rest state for the linearisation: {st.message}", st.iterations, st.residual)
-        q_eq = np.array(st.curvatures_per_m, dtype=float)
-        msg = st.message
-        if torsion:
-            tau, src = twist_of(st, fr.n_frames)
-            q_eq = np.concatenate([q_eq[:, :2], tau[:, None]], -1)
-            msg += f"; twist: {src}"
+        q_eq, msg = rest_state(st, fr.n_frames, torsion)
     q_eq = rest_coordinates(q_eq, fr.n_frames, torsion)
     # no mass check: a singular M_wgt (massless frames) is handled by vp_modes
     kw = {"planar": planar, "check_mass": False, "backend": backend, "external": external, "torsion": torsion}

@@ -50,6 +50,18 @@ def twist_of(static_result, S: int) -> tuple[np.ndarray, str]:
     return np.asarray(tw, dtype=float).reshape(S), "the statics' twist_per_m"
 
 
+def rest_state(static_result, S: int, torsion: bool) -> tuple[np.ndarray, str]:
+    """(q_eq (S, 2) or with the twist (S, 3), message) of a converged static result: its
+    curvatures, and with ``torsion`` its twist (:func:`twist_of`)."""
+    q_eq = np.array(static_result.curvatures_per_m, dtype=float)
+    msg = static_result.message
+    if torsion:
+        tau, src = twist_of(static_result, S)
+        q_eq = np.concatenate([q_eq[:, :2], tau[:, None]], -1)
+        msg += f"; twist: {src}"
+    return q_eq, msg
+
+
 def _scale(frames) -> np.ndarray:
     """Per coordinate (beta, gamma, tau) of each subsegment: L E_c J_c, L E_c J_c, L G_c J_c (N m^2)."""
     L = frames.lengths_m

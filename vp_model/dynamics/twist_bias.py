@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..series import TERMS, taylor, taylor_matrix
+from ..series import TERMS, closed_forms, taylor, taylor_matrix
 
 __all__ = ["twist_series_derivatives", "local_bias_twist"]
 
@@ -40,19 +40,7 @@ def twist_series_derivatives(w):
     series = tuple(np.moveaxis(taylor(np.where(small, w, 0.0), _MAT), -1, 0))
     if np.all(small):
         return series
-    wl = np.where(small, 1.0, w)
-    th = np.sqrt(wl)
-    C = np.cos(th)
-    S = np.sin(th) / th
-    A = (1 - C) / wl
-    B = (1 - S) / wl
-    S1 = (C - S) / (2 * wl)
-    A1 = (S - 2 * A) / (2 * wl)
-    B1 = (A - 3 * B) / (2 * wl)
-    S2 = (-S / 2 - 3 * S1) / (2 * wl)
-    A2 = (S1 - 4 * A1) / (2 * wl)
-    B2 = (A1 - 5 * B1) / (2 * wl)
-    closed = (S, A, B, S1, A1, B1, S2, A2, B2)
+    _, *closed = closed_forms(np.where(small, 1.0, w))  # S ... B'' (the series' columns)
     return tuple(np.where(small, s, c) for s, c in zip(series, closed))
 
 

@@ -52,6 +52,13 @@ CAPTIONS: list[tuple[str, str, str]] = [
         "front is joined. " + _TIMES,
     ),
     (
+        r"scaling_cost",
+        "Cost against robot size",
+        "Warm static solve time against each model's own number of unknowns n on the scaled prototype (more disks "
+        "per segment, more segments, more VP subsegments), one line per model with the fitted slope p of "
+        "t = C n^p; grey guides of slope 1 and 3. " + _TIMES,
+    ),
+    (
         r"pareto_actuated_tip",
         "Speed against accuracy: actuated tip position",
         "Solve time against the worst-case actuated tip error (against the exact rods reference, free holes) "

@@ -39,6 +39,10 @@ def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, rende
                 plots.pareto(res.tables["pareto_actuated_tip"], "actuated tip, worst case", "rods, free holes"),
                 "pareto_actuated_tip.png",
             )
+    elif name == "scaling" and res.data is not None and res.data.fits:
+        from .report_scaling import scaling_chart
+
+        styled((scaling_chart(res.data),), "scaling_cost.png")
     elif name == "ladder":
         from . import plots_ladder
 

@@ -18,6 +18,7 @@ NAMES = (
     "dask",
     "vp_tendons",
     "refinement",
+    "scaling",
 )
 
 

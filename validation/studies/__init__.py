@@ -23,6 +23,7 @@ STUDIES = {
     "actuated": "validation.studies.actuated",
     "actuated_dynamics": "validation.studies.actuated_dynamics",
     "speed": "validation.studies.speed",
+    "scaling": "validation.studies.scaling",
     "ladder": "validation.studies.ladder",
     "stability": "validation.studies.stability",
     "discrepancy": "validation.studies.discrepancy",

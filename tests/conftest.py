@@ -5,9 +5,31 @@ from __future__ import annotations
 import json
 import os
 
-import pytest
+# One BLAS thread per test process (before numpy is imported): the suite's linear algebra is small
+# dense blocks, and two pytest-xdist workers each running OpenBLAS's threads on a 2-core machine
+# oversubscribe it (a batched 6 x 320 x 320 solve measured 254 ms against 8 ms single-threaded on a
+# loaded 2-core machine).  A value set by the user wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from vp_model import prototype as _prototype
+import pytest  # noqa: E402
+
+from vp_model import prototype as _prototype  # noqa: E402
+
+#: tests that share the session's ``vpfea validate --quick`` report (:func:`quick_report`) run in one
+#: pytest-xdist worker, so the report is built once per test run and not once per worker
+QUICK_REPORT_GROUP = "quick-report"
+
+
+def pytest_collection_modifyitems(config, items):
+    """Scheduling for ``pytest -n N --dist loadgroup`` (pyproject's default): a test file's tests run in
+    one worker (its module fixtures are built once), except that every test using the session's quick
+    report joins one group across files (the report is built once).  Without xdist the marks are inert."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is not None:
+            continue
+        name = QUICK_REPORT_GROUP if "quick_report" in getattr(item, "fixturenames", ()) else item.nodeid.split("::")[0]
+        item.add_marker(pytest.mark.xdist_group(name))
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -140,10 +140,12 @@ def _tables(out) -> dict:
 def test_parallel_quick_report_has_the_serial_tables(tmp_path):
     from validation.report import build_report
 
-    only = ["discrepancy"]
+    # the stability study: 60 cheap points of both contacts (the VP's planar and spatial statics,
+    # friction, the coupled contact), so a worker's result is compared with the serial one many times
+    only = ["stability"]
     s = build_report(tmp_path / "s", quick=True, only=only, cache_dir=tmp_path / "cs", render=False)
     p = build_report(tmp_path / "p", quick=True, only=only, cache_dir=tmp_path / "cp", render=False, workers=2)
-    assert s["studies"]["discrepancy"]["points_computed"] == p["studies"]["discrepancy"]["points_computed"] > 0
+    assert s["studies"]["stability"]["points_computed"] == p["studies"]["stability"]["points_computed"] > 0
     ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
     assert ts and ts.keys() == tp.keys()
     for name in ts:

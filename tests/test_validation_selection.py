@@ -69,8 +69,12 @@ def test_impossible_tolerance_returns_none_and_bad_input_raises():
         select(conv, "zero-actuation", "stress", 1.0)
 
 
-def test_selection_on_real_quick_convergence(tmp_path):
-    ctx = Context(quick=True, cache_dir=tmp_path)
+def test_selection_on_real_quick_convergence(quick_report):
+    """On the quick report's own grid points (the session's cache: the studies' tables are rebuilt
+    from the points the report computed, not recomputed)."""
+    from validation.execution.cache import default_cache_dir
+
+    ctx = Context(quick=True, cache_dir=default_cache_dir())
     conv, act = ctx.need("convergence"), ctx.need("actuated")
     loose = select(conv, "rod22-10N", "tip", 10.0, act)["choice"]
     tight = select(conv, "rod22-10N", "tip", 1e-3, act)["choice"]

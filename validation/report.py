@@ -33,6 +33,14 @@ from .studies import STUDIES, Context, StudyResult, run_study
 __all__ = ["build_report", "environment", "write_table"]
 
 
+def _blas_threads() -> str:
+    """The bundled OpenBLAS thread counts (``vpfea`` sets one: :mod:`vp_model.blas_threads`)."""
+    from vp_model.blas_threads import threads
+
+    counts = sorted(set(threads().values()))
+    return ", ".join(map(str, counts)) or "no bundled OpenBLAS found"
+
+
 def environment() -> dict:
     """Versions, machine and code revision."""
     import importlib
@@ -68,6 +76,7 @@ def environment() -> dict:
         "machine": platform.machine(),
         "processor": platform.processor() or "unknown",
         "cpu_count": os.cpu_count(),
+        "blas_threads": _blas_threads(),
         "git_revision": rev + (" (working tree modified)" if dirty else ""),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }

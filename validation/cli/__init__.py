@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     with interrupts.handle_signals(keep_quiet=argv is None):
         try:
             argv = sys.argv[1:] if argv is None else list(argv)
+            _blas_default()
             parsed = _parse(argv)
             if isinstance(parsed, int):
                 code = parsed
@@ -126,6 +127,19 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"{prog}: {word}; finished results are cached, rerun to resume\n")
         sys.stderr.flush()
         raise SystemExit(code)
+
+
+def _blas_default() -> None:
+    """One OpenBLAS thread per ``vpfea`` process unless the user chose (:mod:`vp_model.blas_threads`:
+    small dense blocks; threads that spin on a busy 2-core machine cost 30x)."""
+    from vp_model.blas_threads import default_for_cli
+    from vp_model.results import InputError
+
+    try:
+        default_for_cli()
+    except InputError as exc:  # a bad VPFEA_BLAS_THREADS: bad input, exit 2 before any work
+        sys.stderr.write(f"vpfea: error: {exc}\n")
+        raise SystemExit(2) from None
 
 
 def _parse(argv: list[str]):

@@ -219,12 +219,23 @@ MIN_SAMPLES_PER_PERIOD = 10
 
 
 def _lowest_frequency_hz(spec, design, load, opts) -> float:
-    """The linearised lowest natural frequency (Hz) about the rest state (a few ms), or NaN."""
-    try:
-        m = spec.solve_modes(design, load, 1, opts)
-    except Exception:  # the estimate only guards the inputs; the run reports its own failures
-        return float("nan")
-    return float(m.frequencies_hz[0]) if len(m.frequencies_hz) else float("nan")
+    """The linearised lowest natural frequency (Hz) about the rest state (a few ms), or NaN.
+
+    A load that keeps the robot in its plane gets the in-plane modes only (``planar=True``; a
+    spatial load refuses it and gets both planes): on a fresh install the spatial modes would
+    compile the spatial coupled kernel (36-64 s measured) for a number that only guards the
+    sampling and the Newmark step count, and the out-of-plane twin of the lowest mode lies within
+    1 % of the in-plane one (9.11 against 9.17 Hz on rod 1-1 10 N)."""
+    from dataclasses import replace
+
+    tries = (replace(opts, planar=True), opts) if getattr(opts, "planar", False) is None else (opts,)
+    for o in tries:
+        try:
+            m = spec.solve_modes(design, load, 1, o)
+        except Exception:  # noqa: BLE001 -- the estimate only guards the inputs; the run reports its own failures
+            continue
+        return float(m.frequencies_hz[0]) if len(m.frequencies_hz) else float("nan")
+    return float("nan")
 
 
 def sampling_warnings(dt_out: float, f1_hz: float) -> list[str]:

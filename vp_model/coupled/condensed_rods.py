@@ -65,33 +65,50 @@ class CondensedRods:
         self._conc = (None, None)  # (q bytes, concentric rod primal values) of the last predictor
         s = sysm
         self.rows = np.setdiff1d(np.arange(s.n), s.core_rows)
+        self._yi = s.blk[~s.blk_pad]  # the rods' unknowns, in the blocks' order
         self._zero_g = np.zeros(3)
         self._stiff = s.core_stiff_q[:, : s.nq].ravel()  # L E_c J_c per coordinate (twist: L G_c J_c)
         self._tb = (None, None)  # (tension bytes, backbone tensions)
+        #: the compiled planar residual and Jacobian (:mod:`vp_model.kernels.coupled_fast`) or None
+        from .statics import _fast
+
+        self._fast = _fast(s)
+        #: a chord solve that needed more iterations than this refreshes the rod blocks (compiled
+        #: Jacobian only; the numpy path keeps its blocks until a derivative is asked for)
+        self.refresh_chord = 10**9
+
+    def _rj(self, x, tb, phi):
+        """(r, J) at x with the core's gravity off: compiled where it applies."""
+        if self._fast is not None:
+            return self._fast.residual_and_jacobian(x, tb, self._zero_g, phi)
+        return self.sysm.residual_and_jacobian(x, tb, self._zero_g, phi)
 
     def _chord(self, x, qf, tb, max_iterations: int = 50, phi=None):
         """Chord iterations on the rod blocks with the last factorisation (real residuals only);
         (x, converged)."""
         s = self.sysm
         blk, pad = s.blk, s.blk_pad
-        k = s.kernel() if s.planar else None
-        if k is not None:  # the same iteration, compiled (vp_model.kernels.coupled.chord_iterations)
+        f = self._fast
+        k = s.kernel() if s.planar and f is None else None
+        if f is not None or k is not None:  # the same iteration, compiled
             if self._rod_row is None:
                 self._rod_row = np.zeros(s.n, dtype=bool)
                 self._rod_row[self.rows] = True
-            x, r, ok, _ = k.chord(
-                x,
-                tb,
-                np.ascontiguousarray(self._Kinv),
-                blk,
-                pad,
-                self._rod_row,
-                s.row_scale,
-                self.tol,
-                self.chord_rate,
-                max_iterations,
-                phi,
-            )
+            if f is not None:  # on the Jacobian's residual (vp_model.kernels.coupled_chord)
+                x, r, ok, its = f.chord(
+                    x, tb, self._Kinv, self._rod_row, self.tol, self.chord_rate, max_iterations, phi
+                )
+            else:  # the previous path (vp_model.kernels.coupled.chord_iterations)
+                x, r, ok, its = k.chord(
+                    x, tb, np.ascontiguousarray(self._Kinv), blk, pad, self._rod_row, s.row_scale, self.tol,
+                    self.chord_rate, max_iterations, phi,
+                )  # fmt: skip
+            self.stats["chord_iterations"] = self.stats.get("chord_iterations", 0) + its
+            if ok and its > self.refresh_chord and self._fast is not None:
+                # slow contraction: fresh rod blocks at the converged rods for the next calls
+                _, J = self._rj(x, tb, phi)
+                self._set_blocks(J, qf, self._tkey, x)
+                self.stats["refreshed_chords"] += 1
             return x, r, ok
         res_old = np.inf
         for _ in range(max_iterations):
@@ -134,13 +151,11 @@ class CondensedRods:
             x = self.x.copy()
             x[core] = qf
             if self._tkey == key[1]:
-                x[blk[~pad]] += (self._Y @ (qf - self._q))[~pad]
+                x[self._yi] += self._Yf @ (qf - self._q)
                 if self.concentric_predictor:  # the rods' geometry moved with the core, exactly
                     pr = s.rod_primal_rows
-                    new = concentric_rods(s, q)[pr]
-                    old = (
-                        self._conc[1] if self._conc[0] == self._q.tobytes() else concentric_rods(s, self._q_full())[pr]
-                    )
+                    new = self._concentric(q)
+                    old = self._conc[1] if self._conc[0] == self._q.tobytes() else self._concentric(self._q_full())
                     x[pr] = self.x[pr] + (new - old)
                     self._conc = (qf.tobytes(), new)
                 x, r, ok = self._chord(x, qf, tb, phi=phi)
@@ -150,7 +165,7 @@ class CondensedRods:
             # continuation per Jacobian; no Jacobian at the end, none is asked for); if that
             # fails too, the concentric start and damped Newton below
             for _ in range(3):
-                _, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
+                _, J = self._rj(x, tb, phi)
                 self._set_blocks(J, qf, key[1], x)
                 x, r, ok = self._chord(x, qf, tb, phi=phi)
                 self.stats["refreshed_chords"] += 1
@@ -170,7 +185,7 @@ class CondensedRods:
                 x = x0
         it = 0
         while True:
-            r, J = s.residual_and_jacobian(x, tb, self._zero_g, phi)
+            r, J = self._rj(x, tb, phi)
             res = self._rows_norm(r)
             if res <= self.tol:
                 break
@@ -211,7 +226,31 @@ class CondensedRods:
         self._Kinv = np.linalg.inv(s.rod_blocks(J))
         Z = self._Kinv @ Kjc  # (R, nb, nk): -dy/dq
         self._Y, self._q, self.x, self._tkey = -Z, qf.copy(), x, tkey
+        self._Yf = np.ascontiguousarray(self._Y[~s.blk_pad])  # (rod unknowns, nk): dy/dq on blk[~pad]
         return Kcj, Z
+
+    def _concentric(self, q) -> np.ndarray:
+        """The rods' primal unknowns (rod_primal_rows) of :func:`~vp_model.coupled.statics.concentric_rods`
+        for the core q (S, nq), from its index maps (the same values, without the full vector)."""
+        s = self.sysm
+        maps = self.__dict__.get("_conc_maps")
+        if maps is None:
+            x0 = concentric_rods(s, np.zeros((s.S, 2)))  # builds the system's maps once
+            cc, ca, cr, cm, lc, lr, la = s._concentric_maps
+            where = {int(r): i for i, r in enumerate(s.rod_primal_rows)}
+            pc = np.array([where[int(i)] for i in cc], dtype=int)
+            pl = np.array([where[int(i)] for i in lc], dtype=int)
+            base = x0[s.rod_primal_rows].copy()
+            base[pc] = 0.0
+            base[pl] = 0.0
+            maps = self._conc_maps = (base, pc, ca, cr, cm, pl, lr[:, None], la, s.r_loc[:, :2].T.copy())
+        base, pc, ca, cr, cm, pl, lr, la, rT = maps
+        qc = q[:, :2]
+        one = 1.0 - qc @ rT  # 1 - k delta per core arc and rod (S, R)
+        out = base.copy()
+        out[pc] = qc[ca, cm] / one[ca, cr]
+        out[pl] = (s.frames.lengths_m[:, None] * one)[la, lr].sum(-1)
+        return out
 
     def _q_full(self):
         s = self.sysm
@@ -229,6 +268,8 @@ class CondensedRods:
         return v if np.isfinite(v) else np.inf
 
     def _norm(self, x, tb, phi=None) -> float:
+        if self._fast is not None:
+            return self._rows_norm(self._fast.residual(x, tb, self._zero_g, phi))
         return self._rows_norm(np.real(self.sysm.residual(x[None, :], tb, self._zero_g, phi)[0]))
 
     def __call__(self, xf, tensions, xdf=None):

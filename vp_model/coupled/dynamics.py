@@ -84,14 +84,24 @@ class CoupledDynamics(VPDynamics):
         self.core_stiff = model.frames.lengths_m * model.frames.core_ej
         #: the core's own planar terms (no tension) by the compiled kernel, or None (numpy)
         self.core_kernel = None
+        #: the core's own terms by :mod:`vp_model.kernels.coupled_core` (True) or the paper's planar
+        #: kernel less the lumped rods (False: the previous path, ``statics.fast_planar(False)``)
+        self.core_only = False
         if self.fast:
             if self.backend == "numba":
-                from ..kernels import planar as _k
+                from .statics import fast_planar
 
-                self.core_kernel = _k.PlanarKernel(self.frames, self.gravity, self.friction)
+                self.core_only = fast_planar()
+                if self.core_only:
+                    from ..kernels.coupled_core import CoreTerms
+
+                    self.core_kernel = CoreTerms(self.frames, self.gravity)
+                else:
+                    self.core_kernel = _terms_kernel(self.frames, self.gravity, self.friction)
                 self.kernel_note = (
                     f"{type(self).__name__}: compiled core terms and coupled residual "
-                    "(vp_model.kernels.planar, vp_model.kernels.coupled)"
+                    f"(vp_model.kernels.{'coupled_core' if self.core_only else 'planar'}, "
+                    f"vp_model.kernels.{'coupled_chord' if self.core_only else 'coupled'})"
                 )
         self._T0 = np.zeros(R)
 
@@ -135,6 +145,9 @@ class CoupledDynamics(VPDynamics):
         k = getattr(self, "core_kernel", None)  # (None during the base class's mass check)
         if k is None or not forces:
             M, V = super()._terms_planar(beta, beta_dot, t, forces)
+        elif self.core_only:  # the core's own terms (no lumped rods to remove), every lane in one call
+            M, V = k.terms(beta, beta_dot)
+            return M, V + self.rods(beta, self.rod_tension(t), beta_dot)
         elif np.ndim(beta) == 1:
             M, V = k.terms(beta, beta_dot, self._T0)
         else:  # complex-step lanes: one kernel call per lane
@@ -149,6 +162,19 @@ class CoupledDynamics(VPDynamics):
     def _terms_general(self, x, xd, t, forces):
         M, V = super()._terms_general(x, xd, t, forces)
         return (M, self._rods(x, V, t, xd)) if forces else (M, V)
+
+
+def _terms_kernel(frames, gravity, friction):
+    """The planar kernel's core terms (:meth:`vp_model.kernels.planar.PlanarKernel.terms`) without
+    its first-call warm-up: the coupled dynamics calls only the terms, so the paper contact's
+    right-hand side and Jacobian kernels (about 40 s to compile cold, measured) are not compiled."""
+    from ..kernels import planar as _k
+
+    class _TermsOnly(_k.PlanarKernel):
+        def _warm(self) -> None:  # terms only: compiled on their first call
+            return None
+
+    return _TermsOnly(frames, gravity, friction)
 
 
 def coupled_dynamics(

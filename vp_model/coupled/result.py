@@ -11,7 +11,54 @@ from ..statics import checks, twist
 from ..tendons import has_external, tendon_details
 from .system import CoupledSystem
 
-__all__ = ["assemble_result", "sliding_displacements"]
+__all__ = ["assemble_result", "planar_record", "sliding_displacements"]
+
+
+#: read the planar result off x (:func:`planar_record`); False: the recorded residual (the
+#: previous path, :func:`vp_model.coupled.statics.fast_planar`)
+FAST_RECORD = {"on": True}
+
+
+class _PlanarKin:
+    """The core frames' positions ``p`` (1, S, 3) (m) and orientations ``R`` (1, S, 3, 3) of a
+    planar chain (rotations about y by the cumulative angle)."""
+
+    def __init__(self, x, z, th):
+        S = x.size
+        self.p = np.zeros((1, S, 3))
+        self.p[0, :, 0] = x
+        self.p[0, :, 2] = z
+        c, s_ = np.cos(th), np.sin(th)
+        R = np.zeros((1, S, 3, 3))
+        R[0, :, 0, 0] = c
+        R[0, :, 0, 2] = s_
+        R[0, :, 1, 1] = 1.0
+        R[0, :, 2, 0] = -s_
+        R[0, :, 2, 2] = c
+        self.R = R
+
+
+def planar_record(sysm: CoupledSystem, x):
+    """What :func:`assemble_result` reads of :meth:`CoupledSystem.residual`'s ``record`` (kin,
+    q, beta, gamma, ell, mu, nu, F_on_rod, dz, t_rod), without the residual: the core chain by the
+    compiled stage :func:`vp_model.kernels.coupled_stages.core_chain` (the twin of
+    :func:`vp_model.kinematics.chain_kinematics_planar`), the rest read off x.  None where it
+    does not apply (spatial, numpy backend, no rods)."""
+    if not (FAST_RECORD["on"] and sysm.planar and sysm.backend == "numba" and sysm.R > 0):
+        return None
+    from ..kernels.coupled_fast import core_frames
+
+    X = np.asarray(x, dtype=float)[None, :]
+    q, beta, gamma, ell, mu, nu = sysm.unpack(X)
+    kin = _PlanarKin(*core_frames(X[0, : sysm.S], sysm.frames.lengths_m))
+    dz = kin.R[:, sysm.frames.disk_frames[: sysm.e_max]][..., :, 2]
+    h = ell[..., sysm.arc_span] / sysm.m
+    th = np.cumsum(beta * h, -1)[..., sysm.a_end]  # the rods' angles at the stations
+    t_rod = np.stack([np.sin(th), np.zeros_like(th), np.cos(th)], -1)
+    return {
+        "kin": kin, "q": q, "beta": beta, "gamma": gamma, "ell": ell, "mu": mu, "nu": nu, "F_on_rod": mu, "dz": dz,
+        "t_rod": t_rod,
+    }  # fmt: skip
 
 
 def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
@@ -32,7 +79,10 @@ def assemble_result(
 ) -> StaticResult:
     """The :class:`~vp_model.results.StaticResult` of a coupled solve at its final unknowns ``x``."""
     fr = sysm.frames
-    _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
+    external = has_external(load)
+    rec = None if external else planar_record(sysm, x)
+    if rec is None:
+        _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
     kin = rec["kin"]
     q = np.real(rec["q"][0])  # (S, 2), with the twist (S, 3)
     disk_p = np.real(kin.p[0, fr.disk_frames])
@@ -90,13 +140,13 @@ def assemble_result(
             raise ConvergenceError(msg, total, res)
     warns += checks.regularization_warnings(opts.friction, "coupled") if np.any(tensions) else []
     warns += checks.pushing_rods(design, load.tensions, {n: r["friction_n"] for n, r in rods.items()}, details)
-    external = has_external(load)
     if external or design.tendons:
         model = cached_model(design, opts.subsegments, opts.lumping)
         details["tendons"] = tendon_details(model, load, q, planar, opts.tendon_mu)
     details.update(twist.twist_details(q, fr.lengths_m, np.real(kin.R[0, -1]), sysm.torsion))
     details.update(fr.describe())
-    compiled = sysm.kernel() is not None and not external
+    # (as sysm.kernel() is not None, planar or spatial, without building the kernel: the statics do not need it)
+    compiled = sysm.backend != "numpy" and sysm.R > 0 and not external
     why_numpy = (
         ""
         if compiled or sysm.backend == "numpy"

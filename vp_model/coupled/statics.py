@@ -42,12 +42,33 @@ from ..results import ConvergenceError, StaticResult
 from ..statics import checks
 from ..tendon_loads import planar_known
 from ..tendons import external_loads, has_external
-from .result import assemble_result, sliding_displacements
+from .result import FAST_RECORD, assemble_result, planar_record, sliding_displacements
 from .system import CoupledSystem
 
-__all__ = ["solve_static_coupled", "coupled_system", "newton_kkt", "rod_subsegments_of"]
+__all__ = ["solve_static_coupled", "coupled_system", "fast_planar", "newton_kkt", "rod_subsegments_of"]
 
 _SYSTEMS: dict = {}
+#: use the compiled planar Newton (:mod:`vp_model.kernels.coupled_fast`) where it applies;
+#: False keeps the previous path (Newton in Python on :meth:`CoupledSystem.residual_and_jacobian`)
+#: for the benchmark and the tests (:func:`fast_planar`)
+_FAST = {"planar": True}
+
+
+def fast_planar(enabled: bool | None = None) -> bool:
+    """Whether the compiled planar Newton is used (set it with ``enabled``); the previous value."""
+    old = _FAST["planar"]
+    if enabled is not None:
+        _FAST["planar"] = FAST_RECORD["on"] = bool(enabled)
+    return old
+
+
+def _fast(sysm: CoupledSystem, ext=None):
+    """The compiled planar Newton of ``sysm`` or None (numpy backend, spatial, tendons or tip loads)."""
+    if not _FAST["planar"] or ext is not None or not sysm.planar or sysm.R == 0 or sysm.backend != "numba":
+        return None
+    from ..kernels.coupled_fast import fast_for
+
+    return fast_for(sysm)
 
 
 def rod_subsegments_of(opts: VPOptions) -> int:
@@ -100,7 +121,13 @@ def newton_kkt(
 ):
     """Damped Newton on the KKT residual; (x, converged, iterations, residual, message).
     ``rJ``: residual and Jacobian at ``x0`` if already known; ``ext`` the tendons and tip load
-    (:class:`vp_model.tendons.ExternalLoads`)."""
+    (:class:`vp_model.tendons.ExternalLoads`).  Planar systems without tendons on the ``numba``
+    backend: the whole loop compiled (:mod:`vp_model.kernels.coupled_newton`, same steps)."""
+    k = _fast(sysm, ext if ext is not None and ext.active else None)
+    if k is not None:
+        return k.newton(
+            x0, tensions, gravity, phi, tol=tol, max_iterations=max_iterations, max_halvings=max_halvings, rJ=rJ
+        )
     x = np.array(x0, dtype=float)
     r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi, ext) if rJ is None else rJ
     res = sysm.scaled_norm(r)
@@ -183,6 +210,11 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity, ex
     x = concentric_rods(sysm, q_core)
     if sysm.R == 0:
         return x
+    k = _fast(sysm, ext if ext is not None and ext.active else None)
+    if k is not None:  # compiled: the normal equations of the same least squares
+        xm = k.multipliers(x, tensions, gravity)
+        if xm is not None:
+            return xm
     r, J = sysm.residual_and_jacobian(x, tensions, gravity, None, ext)
     for j in range(sysm.R):  # each rod's multipliers: least squares of its stationarity rows
         rows, mult = sysm.rod_cols[j], sysm.rod_rows_c[j]
@@ -235,7 +267,9 @@ def _first_step(design, load: BoundLoad, opts: VPOptions, planar: bool) -> np.nd
 
 
 def contact_state(sysm: CoupledSystem, x, tensions, gravity, phi=None, ext=None) -> dict:
-    _, rec = sysm.residual(x[None, :], tensions, gravity, phi, record=True, ext=ext)
+    rec = planar_record(sysm, x) if ext is None or not ext.active else None
+    if rec is None:
+        _, rec = sysm.residual(x[None, :], tensions, gravity, phi, record=True, ext=ext)
     mu = np.real(rec["mu"][0])
     t = np.real(rec["t_rod"][0])
     fn = np.linalg.norm(mu - np.sum(mu * t, -1, keepdims=True) * t, axis=-1)  # (R, e): normal to the rod

@@ -1,0 +1,333 @@
+"""The coupled contact's planar residual and exact Jacobian in one compiled call (numba).
+
+:meth:`vp_model.coupled.system.CoupledSystem.residual_and_jacobian` in the x-z plane, with
+the same complex-step colouring (one lane per core coordinate, one lane per rod unknown
+shared by all rods, the multiplier columns and the core rows x rod columns from the
+structure: d R_x / d mu = (d c / d x)^T, d R_core / d x_rod = (d R_rod / d q)^T), but each
+lane computes only what its perturbation changes:
+
+* the arc-local quantities (the series of :func:`~vp_model.kernels.coupled_stages.arc_series`:
+  the chord and its partials in the arc's own frame, :func:`arc_local`) are formed once per
+  arc at the real point and recomputed only for the perturbed arcs (one core arc; one rod arc,
+  or the ``m`` arcs of a perturbed span length);
+* a core lane leaves the rods' chains at their real values, a rod lane the core's chain, and
+  a rod lane forms only its rods' rows (the core rows of rod columns come from the symmetry).
+
+So a Jacobian costs about the arithmetic of one residual per lane, without a series per arc.
+Complex lanes only: the real residual is lane 0 (a complex lane with zero imaginary part has
+the real lane's values; one specialisation to compile).  The stages are the twins of
+:mod:`vp_model.kernels.coupled_stages` (:func:`place_chain` is
+:func:`~vp_model.kernels.coupled_stages.arc_chain` split into :func:`arc_local` and the
+rotation by the parent angle, Eqs. (9), (13), (15) in the plane).  Units: SI.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import _SERIES, _SERIES_LIMIT
+from .coupled_stages import (
+    CORE_ROWS,
+    ROD_ROWS,
+    arc_series,
+    core_forces,
+    hole_compatibility,
+    multiplier_wrenches,
+    rod_forces,
+)
+from .jit import njit
+
+__all__ = ["LOCAL_ROWS", "arc_local", "place_chain", "residual_jacobian", "residual_lane0"]
+
+#: rows of the arc-local work arrays: l_x, s (chord, m), d/d beta (x, z; m^2), d/d h of x (-),
+#: cos theta (-), theta (rad)
+LOCAL_ROWS = 7
+
+
+@njit
+def arc_local(b, h, loc, a):
+    """The arc-local chord and partials of an arc of curvature ``b`` (1/m) and length ``h``
+    (m) into column ``a`` of ``loc`` (7, A) (real or complex): l_x = (1 - cos) / b, s = sin / b, d/d beta
+    (x, z), d/d h of x, cos theta, theta = b h (as
+    :func:`~vp_model.kernels.coupled_stages.arc_kinematics` before the rotation)."""
+    th = b * h
+    C, Sf, A, dS, dA = arc_series_c(th * th)
+    h2 = h * h
+    f1 = h2 * A
+    s = h * Sf
+    f1z = h2 * h2 * dA
+    sz = h2 * h * dS
+    loc[0, a] = b * f1
+    loc[1, a] = s
+    loc[2, a] = f1 + 2 * b * b * f1z
+    loc[3, a] = 2 * b * sz
+    loc[4, a] = b * s
+    loc[5, a] = C
+    loc[6, a] = th
+
+
+#: the Taylor coefficients of :data:`vp_model.kinematics._SERIES` and their limit on theta^2
+#: (compile-time constants of :func:`arc_series_c`)
+_M_SERIES = np.ascontiguousarray(_SERIES, dtype=float)
+_LIMIT = float(_SERIES_LIMIT)
+
+
+@njit
+def arc_series_c(w):
+    """:func:`~vp_model.kernels.coupled_stages.arc_series` with the module's series constants."""
+    return arc_series(w, _M_SERIES, _LIMIT)
+
+
+@njit
+def place_chain(loc, n, x0, out):
+    """A planar chain of ``n`` arcs of the arc-local quantities ``loc`` (7, n) (:func:`arc_local`)
+    from (x0, 0) along z0: ``out`` (>= 7, n) <- arc-end x, z (m), cumulative angle (rad),
+    P_beta x, z (m^2), P_h x, z (-), as :func:`~vp_model.kernels.coupled_stages.arc_chain`."""
+    zero = loc[0, 0] * 0.0
+    tp = zero
+    xx = x0 + zero
+    zz = zero
+    for a in range(n):
+        cP = np.cos(tp)
+        sP = np.sin(tp)
+        lx = loc[0, a]
+        s = loc[1, a]
+        xx = xx + (cP * lx + sP * s)
+        zz = zz + (-sP * lx + cP * s)
+        tp = tp + loc[6, a]
+        out[0, a] = xx
+        out[1, a] = zz
+        out[2, a] = tp
+        out[3, a] = cP * loc[2, a] + sP * loc[3, a]
+        out[4, a] = -sP * loc[2, a] + cP * loc[3, a]
+        out[5, a] = cP * loc[4, a] + sP * loc[5, a]
+        out[6, a] = -sP * loc[4, a] + cP * loc[5, a]
+
+
+@njit
+def _rod_locals(xl, j, curv, lenx, m, na, rod, loc, a0, a1):
+    """Rod ``j``'s beta, h rows of ``rod`` from the lane ``xl`` and its arc locals for the arcs
+    a0 <= a < a1 (the others are left as they are)."""
+    for a in range(na):
+        rod[7, a] = xl[curv[j, a]]
+        rod[8, a] = xl[lenx[j, a // m]] / m
+    for a in range(a0, a1):
+        arc_local(rod[7, a], rod[8, a], loc, a)
+
+
+@njit
+def residual_lane0(
+    xl, o, locc, core0, locr, rod0, cw, rw, sw, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx,
+    ptx, ptz, tan0,
+):  # fmt: skip
+    """The residual ``o`` (n,) at the (complex, zero imaginary part) point ``xl`` (n,): the arc
+    locals ``locc`` (7, S), ``locr`` (R, 7, A) and the chains ``core0`` (7, S), ``rod0`` (R, 9, A)
+    of every arc on the way (the Jacobian's lanes start from them); ``cw``, ``rw``, ``sw`` work."""
+    S = Lc.size
+    for i in range(o.size):
+        o[i] = 0.0
+    for k in range(S):
+        arc_local(xl[k], Lc[k] + 0j, locc, k)
+    place_chain(locc, S, 0.0, core0)
+    for j in range(rx.size):
+        na = end[j] * m
+        _rod_locals(xl, j, curv, lenx, m, na, rod0[j], locr[j], 0, na)
+        place_chain(locr[j], na, rx[j], rod0[j])
+    _lane(
+        xl, o, core0, rod0, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0, cw,
+        rw, sw, True,
+    )  # fmt: skip
+
+
+@njit
+def residual_jacobian(
+    x,
+    r,
+    J,
+    want_j,
+    h,
+    T,
+    g,
+    phi,
+    has_phi,
+    Lc,
+    mass,
+    kstiff,
+    df,
+    rx,
+    ei,
+    end,
+    m,
+    curv,
+    lenx,
+    ptx,
+    ptz,
+    tan0,
+    blk,
+    pad,
+    npr,
+):
+    """r (n,) and, if ``want_j``, the exact Jacobian J (n, n) of the planar KKT residual at
+    real x (n,); ``h`` the complex step.  ``blk``, ``pad`` (R, nb): the rods' blocks (their
+    primal columns first, then their constraint rows; :attr:`CoupledSystem.blk`), ``npr`` the
+    number of primal unknowns (the multipliers follow); the rest as
+    :func:`vp_model.kernels.coupled.planar_residual`."""
+    n = x.size
+    S = Lc.size
+    R = rx.size
+    A_max = curv.shape[1]
+    ct = np.complex128
+    xl = np.empty(n, ct)
+    for i in range(n):
+        xl[i] = x[i]
+    o = np.zeros(n, ct)
+    core0 = np.empty((CORE_ROWS, S), ct)
+    core = np.empty((CORE_ROWS, S), ct)
+    locc = np.empty((LOCAL_ROWS, S), ct)
+    rod0 = np.empty((R, ROD_ROWS, max(A_max, 1)), ct)
+    rod = np.empty((ROD_ROWS, max(A_max, 1)), ct)
+    locr = np.empty((R, LOCAL_ROWS, max(A_max, 1)), ct)
+    lw = np.empty((LOCAL_ROWS, max(A_max, 1)), ct)
+    cw = np.empty((3, S), ct)
+    rw = np.empty((3, max(A_max, 1)), ct)
+    sw = np.empty((3, max(S, A_max)), ct)
+    # lane 0: the real point (locals of every arc, chains, residual)
+    residual_lane0(
+        xl, o, locc, core0, locr, rod0, cw, rw, sw, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv,
+        lenx, ptx, ptz, tan0,
+    )  # fmt: skip
+    for i in range(n):
+        r[i] = o[i].real
+    if not want_j:
+        return
+    for i in range(n):
+        for c in range(n):
+            J[i, c] = 0.0
+    # core lanes: column k of every row
+    for k in range(S):
+        xl[k] = x[k] + 1j * h
+        arc_local(xl[k], Lc[k] + 0j, locc, k)
+        place_chain(locc, S, 0.0, core)
+        for i in range(n):
+            o[i] = 0.0
+        _lane(
+            xl,
+            o,
+            core,
+            rod0,
+            T,
+            g,
+            phi,
+            has_phi,
+            Lc,
+            mass,
+            kstiff,
+            df,
+            rx,
+            ei,
+            end,
+            m,
+            curv,
+            lenx,
+            ptx,
+            ptz,
+            tan0,
+            cw,
+            rw,
+            sw,
+            True,
+        )
+        for i in range(n):
+            J[i, k] = o[i].imag / h
+        xl[k] = x[k]
+        arc_local(xl[k], Lc[k] + 0j, locc, k)
+    # rod lanes: column blk[j, i] of rod j's rows, every rod at once
+    nb = blk.shape[1]
+    for i in range(nb):
+        any_col = False
+        for j in range(R):
+            if not pad[j, i] and i < end[j] * m + end[j]:
+                xl[blk[j, i]] = x[blk[j, i]] + 1j * h
+                any_col = True
+        if not any_col:
+            continue
+        for ii in range(n):
+            o[ii] = 0.0
+        for j in range(R):
+            e = end[j]
+            na = e * m
+            if pad[j, i] or i >= na + e:
+                continue
+            a0, a1 = (i, i + 1) if i < na else ((i - na) * m, (i - na + 1) * m)
+            for rr in range(LOCAL_ROWS):
+                for a in range(a0, a1):
+                    lw[rr, a - a0] = locr[j, rr, a]
+            _rod_locals(xl, j, curv, lenx, m, na, rod, locr[j], a0, a1)
+            place_chain(locr[j], na, rx[j], rod)
+            hole_compatibility(o, j, e, m, df, rx[j], core0, rod, ptx, ptz, tan0)
+            multiplier_wrenches(xl, j, e, m, df, rx[j], core0, rod, ptx, ptz, tan0, rw, cw)
+            rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
+            for rr in range(LOCAL_ROWS):  # the real locals back
+                for a in range(a0, a1):
+                    locr[j, rr, a] = lw[rr, a - a0]
+            col = blk[j, i]
+            for q in range(nb):
+                if not pad[j, q]:
+                    J[blk[j, q], col] = o[blk[j, q]].imag / h
+            xl[col] = x[col]
+    # core rows x rod primal columns: the transpose of rod primal rows x core columns
+    for j in range(R):
+        np_j = end[j] * m + end[j]
+        for q in range(np_j):
+            c = blk[j, q]
+            for k in range(S):
+                J[k, c] = J[c, k]
+    # multiplier columns: (dc/dx)^T
+    for i in range(npr, n):
+        for c in range(npr):
+            J[c, i] = J[i, c]
+
+
+@njit
+def _lane(
+    xl,
+    o,
+    core,
+    rods,
+    T,
+    g,
+    phi,
+    has_phi,
+    Lc,
+    mass,
+    kstiff,
+    df,
+    rx,
+    ei,
+    end,
+    m,
+    curv,
+    lenx,
+    ptx,
+    ptz,
+    tan0,
+    cw,
+    rw,
+    sw,
+    with_core,
+):
+    """One lane's rows from given chains: the rods' rows and constraints, then the core rows."""
+    S = Lc.size
+    zero = xl[0] * 0.0
+    for k in range(S):  # gravity of the lumped frames
+        cw[0, k] = mass[k] * g[0] + zero
+        cw[1, k] = mass[k] * g[2] + zero
+        cw[2, k] = zero
+    for j in range(rx.size):
+        e = end[j]
+        rod = rods[j]
+        hole_compatibility(o, j, e, m, df, rx[j], core, rod, ptx, ptz, tan0)
+        multiplier_wrenches(xl, j, e, m, df, rx[j], core, rod, ptx, ptz, tan0, rw, cw)
+        rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
+    if with_core:
+        core_forces(xl, o, Lc, kstiff, core, cw, sw)

@@ -217,10 +217,13 @@ def test_start_coordinates_with_or_without_twist_and_bad_ones_refused():
 
 @pytest.mark.skipif(not HAVE_NUMBA, reason="numba not importable")
 def test_the_numpy_path_of_a_torsion_solve_is_recorded():
-    for opts in (VPOptions(contact="paper"), VPOptions(contact="coupled")):
-        r = solve_static(SMALL, LoadCase(tensions_n={"1-2": 5.0}), opts)
-        assert r.converged and r.details["torsion"] and r.backend["ran"] == "numpy"
-        assert "torsion" in r.backend["reason"], r.backend
+    r = solve_static(SMALL, LoadCase(tensions_n={"1-2": 5.0}), VPOptions(contact="paper"))
+    assert r.converged and r.details["torsion"] and r.backend["ran"] == "numpy"
+    assert "torsion" in r.backend["reason"], r.backend
+    # the coupled contact's twist is compiled (vp_model.kernels.coupled_spatial) where numba is
+    r = solve_static(SMALL, LoadCase(tensions_n={"1-2": 5.0}), VPOptions(contact="coupled"))
+    assert r.converged and r.details["torsion"]
+    assert r.backend["ran"] == backend.resolve("auto"), r.backend
 
 
 def test_swing_twist_angle_of_frames():

@@ -13,6 +13,7 @@ NAMES = (
     "rods",
     "rods_dynamics",
     "coupled",
+    "coupled_spatial",
     "cli",
     "all",
     "dask",

@@ -5,8 +5,11 @@ its kernels (tens of seconds on a 2-core machine); the compiled code is cached o
 (``NUMBA_CACHE_DIR``, default ``vp_model/kernels/__pycache__``), so every later process only loads
 it.  This command pays that cost up front, step by step, and says for each step how long it took
 and which kernels were compiled here or loaded from the cache.  Steps: the VP's planar and spatial
-statics with the paper's contact, the default (coupled) contact's statics, its modes, a short
-step response, and a tendon robot's statics (:func:`vp_model.shipped.rao2021`).
+statics with the paper's contact, the default (coupled) contact's planar and spatial statics, its
+modes, a short step response of each contact, and a tendon robot's statics
+(:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install line run it before the
+tests, so the test run (every core, pytest-xdist) loads the kernels instead of compiling them once
+per worker.
 """
 
 from __future__ import annotations
@@ -31,8 +34,10 @@ def _steps():
     return [
         ("statics, paper contact, planar (rod 1-1 10 N)", lambda: vp_model.solve_static(d, rod11, contact="paper")),
         ("statics, paper contact, spatial (rod 2-1 10 N)", lambda: vp_model.solve_static(d, rod21, contact="paper")),
-        ("statics, coupled contact (the default)", lambda: vp_model.solve_static(d, rod11)),
+        ("statics, coupled contact (the default), planar (rod 1-1 10 N)", lambda: vp_model.solve_static(d, rod11)),
+        ("statics, coupled contact, spatial (rod 2-1 10 N)", lambda: vp_model.solve_static(d, rod21)),
         ("modes, coupled contact", lambda: vp_model.solve_modes(d, rod11, 4)),
+        ("step response, coupled contact (0.02 s)", lambda: vp_model.simulate(d, rod11, 0.02)),
         ("step response, paper contact (0.05 s)", lambda: vp_model.simulate(d, rod11, 0.05, contact="paper")),
         (
             "statics, tendon robot rao2021 (tendon 1-1 4 N)",
@@ -45,8 +50,10 @@ def _steps():
 STEPS = (
     "statics, paper contact, planar",
     "statics, paper contact, spatial",
-    "statics, coupled contact",
+    "statics, coupled contact (the default), planar",
+    "statics, coupled contact, spatial",
     "modes, coupled contact",
+    "step response, coupled contact",
     "step response, paper contact",
     "statics, tendon robot rao2021",
 )

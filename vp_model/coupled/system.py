@@ -50,13 +50,14 @@ from ..kinematics import chain_kinematics, chain_kinematics_planar, generalised_
 from ..lumping import Frames
 from ..newton import COMPLEX_STEP
 from ..results import InputError
+from .blocks import BlockArrow
 from .chain import arc_chain, chain_forces, cross, planar_chain, planar_chain_forces
 from .no_rods import core_only_residual
 
 __all__ = ["CoupledSystem"]
 
 
-class CoupledSystem:
+class CoupledSystem(BlockArrow):
     """Unknown layout, residual and Jacobian of the coupled model for one design and options."""
 
     def __init__(
@@ -132,7 +133,6 @@ class CoupledSystem:
         self._tmap = np.zeros((R, len(rods)))
         for b, gr in enumerate(groups):
             self._tmap[b, gr] = 1.0
-        c = 0
         self.core_idx = np.arange(S * nq).reshape(S, nq)
         c = S * nq
         self.n_core = c
@@ -215,15 +215,16 @@ class CoupledSystem:
         self.mass = fr.mass_kg
 
     def kernel(self):
-        """The compiled planar residual (:mod:`vp_model.kernels.coupled`) or None (numpy path).
-
-        Built on the ``numba`` backend (:mod:`vp_model.backend`) for planar systems."""
+        """The compiled residual on the ``numba`` backend (:mod:`vp_model.backend`), or None (numpy
+        path): :mod:`vp_model.kernels.coupled` (planar), :mod:`vp_model.kernels.coupled_spatial`."""
         if self.backend == "numpy" or self.R == 0:  # no rods: the core-only residual is cheap numpy
             return None
         k = getattr(self, "_kernel", False)
         if k is False:
-            from ..kernels.coupled import kernel_for
-
+            if self.planar:
+                from ..kernels.coupled import kernel_for
+            else:  # spatial, with the core's twist when torsion: residual and Jacobian
+                from ..kernels.coupled_spatial import kernel_for
             self._kernel = k = kernel_for(self)
         return k
 
@@ -305,10 +306,11 @@ class CoupledSystem:
         X = np.atleast_2d(X)
         if ext is not None and not ext.active:
             ext = None
-        if self.planar and not record and ext is None:
-            k = self.kernel()
-            if k is not None:  # the compiled planar residual (every lane in full; same values)
-                return k.residual(X, load_tensions, gravity, phi)
+        k = self.kernel() if ext is None else None
+        if k is not None and not record:  # the compiled residual (every lane in full; same values)
+            return k.residual(X, load_tensions, gravity, phi)
+        if k is not None and hasattr(k, "record"):  # spatial: the record off the kernel's chains
+            return k.record(self, X, load_tensions, gravity, phi)
         fr = self.frames
         q, beta, gamma, ell, mu, nu = self.unpack(X)
         if self.R == 0:  # no rods (a tendon-driven design): the core alone
@@ -386,6 +388,9 @@ class CoupledSystem:
     def residual_and_jacobian(self, x, tensions, gravity, phi=None, ext=None):
         """(r (n,), J (n, n)) at x: exact to round-off (see the module docstring).  The tendons and
         tip load (``ext``) act on the core only: the core lanes differentiate them."""
+        k = self.kernel() if ext is None or not ext.active else None
+        if k is not None and hasattr(k, "residual_and_jacobian"):  # compiled (spatial), the same J
+            return k.residual_and_jacobian(x, tensions, gravity, phi)
         lanes = self.residual(x[None, :] + self.E, tensions, gravity, phi, lanes=self._lane_maps, ext=ext)
         r = np.real(lanes[0])
         D = np.imag(lanes[1:]) / COMPLEX_STEP  # (lanes-1, n): row = lane, col = residual row
@@ -402,45 +407,6 @@ class CoupledSystem:
         # multiplier columns: (dc/dx)^T
         J[:npr, npr:] = J[npr:, :npr].T
         return r, J
-
-    def rod_blocks(self, J):
-        """K_yy (R, nb, nb): each rod's diagonal block of J (its primal unknowns and multipliers,
-        :attr:`blk`), identity on the padding."""
-        blk, pad = self.blk, self.blk_pad
-        Kjj = J[blk[:, :, None], blk[:, None, :]]
-        Kjj[pad[:, :, None] | pad[:, None, :]] = 0.0
-        jj, ii = np.nonzero(pad)
-        Kjj[jj, ii, ii] = 1.0
-        return Kjj
-
-    def core_couplings(self, J):
-        """(K_yc (R, nb, n_core), K_cy (R, n_core, nb)): the rod blocks' columns and rows of the
-        core in J, zero on the padding."""
-        blk, pad, core = self.blk, self.blk_pad, self.core_rows
-        Kjc = J[blk][:, :, core]
-        Kjc[pad] = 0.0
-        Kcj = np.where(pad[:, None, :], 0.0, np.swapaxes(J[core][:, blk], 0, 1))
-        return Kjc, Kcj
-
-    def newton_step(self, J, r):
-        """dx with J dx = -r by the block-arrow structure (core + independent rod blocks): the rod
-        blocks in one batched solve, then the core's Schur complement (no large dense LU)."""
-        core = self.core_rows
-        if self.R == 0:  # the core alone
-            return np.linalg.solve(J, -r)
-        blk, pad = self.blk, self.blk_pad
-        Kjj = self.rod_blocks(J)
-        Kjc, Kcj = self.core_couplings(J)
-        rj = np.where(pad, 0.0, r[blk])
-        Z = np.linalg.solve(Kjj, np.concatenate([Kjc, rj[..., None]], -1))  # (R, nb, nk + 1)
-        Sc = J[np.ix_(core, core)] - np.einsum("rkb,rbc->kc", Kcj, Z[..., :-1])
-        rc = r[core] - np.einsum("rkb,rb->k", Kcj, Z[..., -1])
-        du = np.linalg.solve(Sc, -rc)
-        dy = -Z[..., -1] - Z[..., :-1] @ du  # (R, nb)
-        dx = np.zeros(self.n)
-        dx[core] = du
-        dx[blk[~pad]] = dy[~pad]
-        return dx
 
     def scaled_norm(self, r) -> float:
         v = float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0

@@ -360,9 +360,9 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         **extra,
     }
     ran, why = modal_backend(load, opts, details)  # tendon or tip loads: numpy (vp_model.tendon_loads)
+    kernels = None
     if lin.torsion and ran == "numba":
-        ran, why = "numpy", "torsion: numpy path (the compiled kernels have no twist coordinate)"
-        details["backend_note"] = why
+        ran, why, kernels = _twist_backend(opts, planar, fr.n_rods, details)
     return ModalResult(
         model="vp",
         frequencies_hz=freqs,
@@ -371,8 +371,34 @@ def _modes(design: RobotDesign, load: BoundLoad, n_modes: int, opts: VPOptions) 
         wall_time_s=wall,
         labels=labels,
         details=details,
-        backend=_backend.record(opts.backend, ran, why),
+        backend=_backend.record(opts.backend, ran, why, kernels),
         stable=not unstable,
         unstable_modes=tuple(unstable),
         warnings=tuple(warnings),
     )
+
+
+#: the compiled kernels of the coupled contact's spatial statics and condensed rods
+_COUPLED_SPATIAL_KERNELS = ("coupled_spatial.spatial_kernel", "coupled_spatial_step.block_step")
+
+
+def _twist_backend(opts, planar: bool, n_rods: int, details: dict):
+    """(ran, why, kernels) of modes with the core's twist on the numba backend: the twist dynamics
+    terms (M_wgt, V_wgt of Eqs. (53)-(57)) are numpy; the coupled contact's statics and condensed
+    rods run compiled (:mod:`vp_model.kernels.coupled_spatial`), the paper contact's not.  Which
+    part ran where is ``details["backend_parts"]``."""
+    twist = "numpy (the compiled dynamics kernels have no twist coordinate)"
+    if opts.contact == "coupled" and not planar and n_rods > 0:
+        parts = {
+            "coupled contact (rest-state statics, condensed rods: residual, Jacobian, Newton step)": "numba "
+            "(vp_model.kernels.coupled_spatial)",
+            "core twist dynamics terms (M_wgt, V_wgt, Eqs. (53)-(57))": twist,
+        }
+        why = "partly compiled: the coupled contact's statics and rods compiled, the twist dynamics terms numpy"
+        details["backend_parts"] = parts
+        details["backend_note"] = why
+        return "numba", why, list(_COUPLED_SPATIAL_KERNELS)
+    why = "torsion: numpy path (the compiled kernels have no twist coordinate)"
+    details["backend_parts"] = {"paper contact statics and twist dynamics terms": twist}
+    details["backend_note"] = why
+    return "numpy", why, None

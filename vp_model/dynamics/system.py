@@ -202,14 +202,16 @@ class VPDynamics:
         q = self.full_q(x).astype(np.result_type(x, xd), copy=False)
         qd = self.full_q(xd)
         kin = chain_kinematics(q, fr.lengths_m)
-        V, W = partial_velocity_matrices(kin)  # (..., S, 3, 2S) (3S with torsion)
         R = kin.R
-        Wl = np.einsum("...sji,...sjk->...sik", R, W)  # body-frame angular partials
-        G = np.concatenate([np.sqrt(self.m)[:, None, None] * V, np.sqrt(self.Iloc)[:, :, None] * Wl], -2)
-        if self.planar:
-            G = G[..., 0::2]
-        Gf = G.reshape(G.shape[:-3] + (6 * self.S, self.n))
-        M = np.swapaxes(Gf, -1, -2) @ Gf
+        M = None
+        if not (forces and getattr(self, "_no_mass", False)):  # M_wgt, Eq. (57)
+            V, W = partial_velocity_matrices(kin)  # (..., S, 3, 2S) (3S with torsion)
+            Wl = np.einsum("...sji,...sjk->...sik", R, W)  # body-frame angular partials
+            G = np.concatenate([np.sqrt(self.m)[:, None, None] * V, np.sqrt(self.Iloc)[:, :, None] * Wl], -2)
+            if self.planar:
+                G = G[..., 0::2]
+            Gf = G.reshape(G.shape[:-3] + (6 * self.S, self.n))
+            M = np.swapaxes(Gf, -1, -2) @ Gf
         if not forces:
             return M, None
         v, om, a, al = chain_bias_accelerations(kin, qd, fr.lengths_m)
@@ -239,8 +241,13 @@ class VPDynamics:
         return self.terms(x, np.zeros_like(x), forces=False)[0]
 
     def forcing(self, x, xd, t: float = 0.0) -> np.ndarray:
-        """V_wgt(q, q-dot) (..., n) of Eq. (57) (N m^2)."""
-        return self.terms(x, xd, t)[1]
+        """V_wgt(q, q-dot) (..., n) of Eq. (57) (N m^2).  The general chain skips M_wgt here (its
+        n x n product per lane is most of a complex-step lane's cost, and V_wgt does not need it)."""
+        self._no_mass = True
+        try:
+            return self.terms(x, xd, t)[1]
+        finally:
+            self._no_mass = False
 
     def velocity_terms(self, x, xd) -> np.ndarray:
         """The velocity-dependent part of V_wgt (inertial bias and gyroscopic terms) (..., n)."""

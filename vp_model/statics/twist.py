@@ -18,8 +18,10 @@ Residuals keep their unit: the twist rows of Q (N m^2 per rad/m) are scaled by t
 min_m(L_m E_c J_c) as the bending rows (G J and E J are of the same order, G J = E J / (1 + nu)
 for a round wire).
 
-The compiled kernels (:mod:`vp_model.kernels`) implement the torsion-free model only: a torsion
-solve runs on the numpy path and ``result.backend["reason"]`` says so (:data:`NUMPY_NOTE`).
+The coupled contact's twist is compiled (:mod:`vp_model.kernels.coupled_spatial`, the arcs of
+:mod:`vp_model.kernels.twist_arc`: residual, Jacobian and Newton step on the ``numba`` backend).
+The paper contact's compiled kernels implement the torsion-free model only: its torsion solve
+runs on the numpy path and ``result.backend["reason"]`` says so (:data:`NUMPY_NOTE`).
 """
 
 from __future__ import annotations
@@ -28,10 +30,11 @@ import numpy as np
 
 __all__ = ["NUMPY_NOTE", "coordinates", "twist_details", "swing_twist_angle"]
 
-#: Why a torsion solve runs on numpy (``result.backend["reason"]``).
+#: Why a torsion solve of the paper contact runs on numpy (``result.backend["reason"]``).
 NUMPY_NOTE = (
-    "torsion (VPOptions.torsion: a twist rate per subsegment) runs on the numpy path: the compiled kernels "
-    "have no twist coordinate (torsion=False is the model they implement)"
+    "torsion (VPOptions.torsion: a twist rate per subsegment) runs on the numpy path: the paper contact's "
+    "compiled kernels have no twist coordinate (torsion=False is the model they implement; the coupled "
+    "contact's twist is compiled)"
 )
 
 

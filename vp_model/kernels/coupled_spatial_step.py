@@ -1,0 +1,104 @@
+"""The coupled KKT system's Newton step, compiled (numba): the block-arrow elimination.
+
+:meth:`vp_model.coupled.blocks.BlockArrow.newton_step_numpy` (its numpy twin, held to it by
+``tests/test_coupled_spatial_kernel.py``) without numpy temporaries: each rod's block K_yy
+(its primal unknowns and multipliers) solved against its core columns and residual, the
+core's Schur complement S = K_cc - K_cy K_yy^-1 K_yc, then the rods back-substituted.  The
+core unknowns are the first ``nk`` of x.  The dense solves are :func:`gauss_solve` (Gaussian
+elimination with partial pivoting, written out: ``numpy.linalg.solve`` inside numba costs
+about 20 s of cold compile for no run-time gain at these sizes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import njit
+
+__all__ = ["block_step", "gauss_solve"]
+
+
+@njit(error_model="numpy")
+def gauss_solve(W, n, m):
+    """W[:n, :n] X = W[:n, n:n + m] in place, X into W[:n, n:n + m] (the augmented matrix, rows
+    contiguous): Gaussian elimination with partial pivoting (the row of the largest |pivot|, as
+    LAPACK's ``getrf``); False if a pivot is zero or not finite (singular)."""
+    e = n + m
+    for c in range(n):
+        p = c
+        big = abs(W[c, c])
+        for i in range(c + 1, n):
+            v = abs(W[i, c])
+            if v > big:
+                big = v
+                p = i
+        if not (big > 0.0 and big < np.inf):
+            return False
+        if p != c:
+            for k in range(c, e):
+                t = W[c, k]
+                W[c, k] = W[p, k]
+                W[p, k] = t
+        d = W[c, c]
+        for i in range(c + 1, n):
+            f = W[i, c] / d
+            if f != 0.0:
+                for k in range(c + 1, e):
+                    W[i, k] -= f * W[c, k]
+    for c in range(n - 1, -1, -1):
+        for i in range(c + 1, n):
+            f = W[c, i]
+            if f != 0.0:
+                for k in range(n, e):
+                    W[c, k] -= f * W[i, k]
+        d = W[c, c]
+        for k in range(n, e):
+            W[c, k] /= d
+    return True
+
+
+@njit(error_model="numpy")
+def block_step(J, r, nk, blk, pad, dx):
+    """dx (n,) <- the solution of J dx = -r (``blk``, ``pad`` (R, nb): each rod's unknowns,
+    padding); False (dx untouched) if a block or the Schur complement is singular."""
+    R, nb = blk.shape
+    Sc = np.empty((nk, nk + 1))  # the Schur complement, augmented by its right-hand side
+    for a in range(nk):
+        Sc[a, nk] = r[a]  # solved: -du
+        for c in range(nk):
+            Sc[a, c] = J[a, c]
+    Zs = np.empty((R, nb, nb + nk + 1))  # per rod: [K_yy | K_yc | r_y] -> [. | Z_u | Z_r]
+    for j in range(R):
+        Z = Zs[j]
+        for a in range(nb):
+            for b in range(nb):
+                Z[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
+            if pad[j, a]:
+                Z[a, a] = 1.0
+            for c in range(nk):
+                Z[a, nb + c] = 0.0 if pad[j, a] else J[blk[j, a], c]
+            Z[a, nb + nk] = 0.0 if pad[j, a] else r[blk[j, a]]
+        if not gauss_solve(Z, nb, nk + 1):
+            return False
+        for a in range(nk):  # Schur complement: [S | r_c] -= K_cy [Z_u | Z_r]
+            for b in range(nb):
+                if pad[j, b]:
+                    continue
+                kcy = J[a, blk[j, b]]
+                if kcy != 0.0:
+                    for c in range(nk + 1):
+                        Sc[a, c] -= kcy * Z[b, nb + c]
+    if not gauss_solve(Sc, nk, nk - nk + 1):  # (not a literal 1: one compiled signature)
+        return False
+    for i in range(dx.size):
+        dx[i] = 0.0
+    for a in range(nk):
+        dx[a] = -Sc[a, nk]
+    for j in range(R):
+        for a in range(nb):
+            if not pad[j, a]:
+                v = -Zs[j, a, nb + nk]
+                for c in range(nk):
+                    v += Zs[j, a, nb + c] * Sc[c, nk]
+                dx[blk[j, a]] = v
+    return True

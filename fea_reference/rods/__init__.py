@@ -33,6 +33,11 @@ Methods (``RodsOptions.method``):
   damped Newton with a coloured complex-step Jacobian and SuperLU (:mod:`.newton`), load
   continuation (:mod:`.solve`).  Measured order 4 in the step (2-16 steps per spacing); the
   default 8 steps is within 2.4e-4 mm of the converged tip on the 30 N cases.
+  ``RodsOptions.fast`` (default True): the spans integrated by
+  compiled kernels with their tangents (:mod:`.flow_kernels`, :mod:`.spatial_kernel`) and the
+  coloured lanes run through the linearised span flows into a sparse Jacobian
+  (:mod:`.flow_jacobian`): the same iterates as ``fast=False`` (the previous path) to
+  round-off.  :func:`.sweep.solve_tension_sweep` warm-starts Newton along a tension sweep.
 * ``"ivp"``: the same shooting equations with every span by scipy's adaptive DOP853 (rtol
   1e-13; planar in the tangent angle, spatial on the rotation-matrix form without the
   Lie-group structure), chord iterations from the fixed-step solution: a check of the
@@ -64,7 +69,8 @@ carry no torsion (zero at the guide and conserved), the actuator does not spin t
 
 Modules: :mod:`.options` (RodsOptions), :mod:`.layout` (arrays from the design),
 :mod:`.unknowns`, :mod:`.shooting_planar`, :mod:`.shooting_spatial`, :mod:`.energy_planar`,
-:mod:`.friction`, :mod:`.newton`, :mod:`.solve`, :mod:`.result`, :mod:`.api`.
+:mod:`.friction`, :mod:`.newton`, :mod:`.solve`, :mod:`.result`, :mod:`.api`,
+:mod:`.flow_jacobian`, :mod:`.flow_kernels`, :mod:`.spatial_kernel`, :mod:`.sweep`.
 """
 
 from .api import solve_static

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -88,6 +89,21 @@ def _friction_details(prob, x, o):
     return out
 
 
+def _warm_continuation(prob, o: RodsOptions, warm):
+    """Newton from ``warm`` = (structure key, x) of a previous load of the same design (a
+    tension sweep), the load at once; the usual continuation from the straight guess if the
+    structure differs or that fails.  Returns continuation's tuple."""
+    key = (type(prob).__name__, prob.lay.names, prob.unk.n)
+    if warm is not None and warm[0] == key:
+        x, ok, iters, res, msg, attempts = continuation(prob, warm[1], dataclasses.replace(o, continuation_steps=(1,)))
+        attempts = [{"warm_start": True, **a} for a in attempts]
+        if ok:
+            return x, ok, iters, res, f"{msg}, warm start from the previous load", attempts
+        x, ok, it2, res, msg, att2 = continuation(prob, initial_guess(prob), o)
+        return x, ok, iters + it2, res, msg, attempts + att2
+    return continuation(prob, initial_guess(prob), o)
+
+
 def solve_static(
     design: RobotDesign, load: LoadCase | BoundLoad | None = None, options: RodsOptions | None = None
 ) -> StaticResult:
@@ -102,6 +118,12 @@ def solve_static(
     Never returns a silently non-converged answer: ``converged=False`` with iterations and
     residual in ``message``, or ConvergenceError with ``options.raise_on_failure``.
     """
+    return _solve(design, load, options)[0]
+
+
+def _solve(design, load, options, warm=None):
+    """(StaticResult, (structure key, x) of the shooting solution or None); ``warm`` a previous
+    solution's pair to start Newton from (:func:`.sweep.solve_tension_sweep`)."""
     t0 = time.perf_counter()
     if not isinstance(design, RobotDesign):
         raise InputError(f"design must be a RobotDesign, got {type(design).__name__}", field="design")
@@ -117,10 +139,11 @@ def solve_static(
             "formulation": "discrete energy + KKT (trapezoidal inextensibility, midpoint bending), "
             "Newton with element complex-step tangents (sparse LU)",
         }
-        lanes = None
+        lanes = solution = None
     else:
         _, prob = build_problem(design, load, o, planar)
-        x, ok, iters, res, msg, attempts = continuation(prob, initial_guess(prob), o)
+        x, ok, iters, res, msg, attempts = _warm_continuation(prob, o, warm)
+        solution = ((type(prob).__name__, prob.lay.names, prob.unk.n), x) if ok else None
         if o.mu > 0 and ok:
             x, ok, it2, res, msg, att2 = solve_friction(prob, x, o)
             iters += it2
@@ -160,7 +183,7 @@ def solve_static(
             "jacobian_lanes": lanes,
         }
     )
-    return StaticResult(
+    result = StaticResult(
         model="rods",
         converged=bool(ok),
         disk_positions_m=disk_p,
@@ -173,3 +196,4 @@ def solve_static(
         contact_forces_n=contact,
         details=details,
     )
+    return result, solution

@@ -28,18 +28,16 @@ def color_columns(pattern: np.ndarray) -> np.ndarray:
     colour share no row, so one complex-step lane per colour recovers all of them."""
     n = pattern.shape[1]
     colors = np.full(n, -1, dtype=int)
-    used_rows: list[np.ndarray] = []
+    used = np.zeros((n, pattern.shape[0]), dtype=bool)  # used[c]: rows taken by colour c
+    nc = 0
     order = np.argsort(-pattern.sum(axis=0), kind="stable")
-    for j in order:
-        rows = pattern[:, j]
-        for c, u in enumerate(used_rows):
-            if not np.any(u & rows):
-                colors[j] = c
-                u |= rows
-                break
-        else:
-            colors[j] = len(used_rows)
-            used_rows.append(rows.copy())
+    for j in order:  # first fit in this order
+        rows = np.flatnonzero(pattern[:, j])
+        free = ~used[:nc][:, rows].any(axis=1)
+        c = int(np.argmax(free)) if free.any() else nc
+        nc = max(nc, c + 1)
+        colors[j] = c
+        used[c, rows] = True
     return colors
 
 
@@ -57,7 +55,13 @@ def colored_jacobian(fun, x: np.ndarray, pattern: np.ndarray, colors: np.ndarray
 def complex_step_jacobian(fun, x: np.ndarray, chunk: int | None = None):
     """r(x) and J = dr/dx, exact to round-off: J e_k = Im r(x + i h e_k) / h.
 
-    ``fun`` may carry a ``sparsity`` attribute (pattern, colours): then one lane per colour."""
+    ``fun`` may carry a ``sparsity`` attribute (pattern, colours): then one lane per colour.
+    A shooting problem with ``fast`` set: the linearised-flow Jacobian (scipy CSC) of
+    :func:`.flow_jacobian.flow_jacobian` instead (the same values to round-off)."""
+    if getattr(fun, "fast", False) and getattr(fun, "sparsity", None) is not None:
+        from .flow_jacobian import flow_jacobian
+
+        return flow_jacobian(fun, x)
     sparsity = getattr(fun, "sparsity", None)
     if sparsity is not None:
         return colored_jacobian(fun, x, *sparsity)
@@ -79,6 +83,8 @@ def complex_step_jacobian(fun, x: np.ndarray, chunk: int | None = None):
 def sparse_lu(J: np.ndarray):
     """SuperLU factors of a (dense-stored, sparse) Jacobian.  Also much faster here than dense
     LAPACK, whose threaded BLAS can be oversubscribed (measured 0.13 s vs 2 ms at n = 237)."""
+    if hasattr(J, "factor"):  # the fast path's disk-ordered Jacobian (:mod:`.disk_order`)
+        return J.factor()
     lu = spla.splu(sp.csc_matrix(J))
     if not np.all(np.isfinite(lu.U.data)) or np.min(np.abs(lu.U.diagonal())) == 0.0:
         raise np.linalg.LinAlgError("singular Jacobian")
@@ -108,9 +114,15 @@ def newton(
         except (np.linalg.LinAlgError, RuntimeError):
             return NewtonResult(x, False, it, res, f"singular Jacobian at iteration {it}")
         t = 1.0
+        fast = getattr(fun, "fast", False) and getattr(fun, "sparsity", None) is not None
         for _ in range(max_halvings):
             xt = x + t * dx
-            rt = np.real(fun(xt[None, :].astype(complex))[0])
+            if fast:  # the same r, remembered for the Jacobian at the accepted step
+                from .flow_jacobian import residual
+
+                rt = residual(fun, xt)
+            else:
+                rt = np.real(fun(xt[None, :].astype(complex))[0])
             rest = float(np.max(np.abs(rt))) if np.all(np.isfinite(rt)) else np.inf
             if rest < res:
                 break

@@ -94,6 +94,13 @@ class RodsOptions:
     rayleigh_alpha_per_s, rayleigh_beta_s
         Dynamics: Rayleigh damping C = alpha M + beta K, with M and K the mass and stiffness
         about the start state (1/s and s, >= 0; default 0: undamped).
+    fast
+        Shooting statics: ``True`` (default) integrates the spans by the compiled kernels of
+        :mod:`fea_reference.rods.flow_kernels` (numba; the numpy twins where the suite's
+        backend is numpy) and forms the Newton Jacobian from the span-flow Jacobians
+        (:mod:`fea_reference.rods.flow_jacobian`, sparse); ``False`` is the previous path
+        (complex steps through the numpy integrator, one lane per column colour).  Both give
+        the same iterates to round-off.
     actuator_mass_kg
         Dynamics: a mass (kg, >= 0) moving axially with each rod behind the base (the
         actuator's moving part); the rod length pulled in behind the plate moves too.
@@ -116,6 +123,7 @@ class RodsOptions:
     rayleigh_alpha_per_s: float = 0.0
     rayleigh_beta_s: float = 0.0
     actuator_mass_kg: float = 0.0
+    fast: bool = True
 
     def __post_init__(self) -> None:
         if self.holes not in HOLE_MODELS:
@@ -140,6 +148,8 @@ class RodsOptions:
                 raise _bad(name, "an integer >= 1", v)
         if not _is_int(self.elements_per_spacing) or self.elements_per_spacing < 2:
             raise _bad("elements_per_spacing", "an integer >= 2", self.elements_per_spacing)
+        if self.fast not in (True, False):
+            raise _bad("fast", "True or False", self.fast)
         if self.planar not in (None, True, False):
             raise _bad("planar", "None, True or False", self.planar)
         if not (isinstance(self.tol, (int, float)) and math.isfinite(self.tol) and self.tol > 0):

@@ -38,6 +38,9 @@ class PlanarShooting:
     """Residual r(X) of the planar problem on a batch of unknown vectors X (B, n)."""
 
     planar = True
+    #: span flow: False the numpy RK4 below (the previous path), True the compiled twin with
+    #: the linearised-flow Jacobian (:mod:`.flow_jacobian`); set from ``RodsOptions.fast``
+    fast = False
 
     def __init__(self, lay: Layout, unk: Unknowns, *, tied: bool, actuator: bool, steps: int):
         self.lay, self.unk, self.tied, self.actuator, self.steps = lay, unk, tied, actuator, steps
@@ -107,6 +110,14 @@ class PlanarShooting:
                 out[i][0, k] = yk[i]
         return tuple(out)
 
+    def _flow(self, y, h, trace, S):
+        """End states of every span: the compiled RK4 (``self.fast``) or :meth:`_integrate`."""
+        if self.fast and not getattr(self, "ivp", False):
+            from .flow_jacobian import compiled_flow
+
+            return compiled_flow(self, y, h, trace)
+        return self._integrate(y, h, trace)
+
     def start_states(self, xp):
         """(x, z, th, nx, nz, m) start states (B, nd, nb) from padded unknowns."""
         lay, unk = self.lay, self.unk
@@ -132,7 +143,8 @@ class PlanarShooting:
 
         self.sparsity = sparsity_of(self)
 
-    def __call__(self, X, record: bool = False):
+    def __call__(self, X, record: bool = False, flow=None):
+        """r(X) (B, n); ``flow(y, h, trace, S)`` replaces the span integration (default :meth:`_flow`)."""
         lay, unk = self.lay, self.unk
         X = np.atleast_2d(X)
         xp = np.concatenate([X, np.zeros((X.shape[0], 1), dtype=X.dtype)], axis=1)
@@ -145,7 +157,7 @@ class PlanarShooting:
         zero = 0.0 * S[..., 0]
         y = tuple(S[..., i] for i in range(6)) + (zero, zero, zero, zero)
         trace = [] if record else None
-        y = self._integrate(y, h, trace)
+        y = (flow or self._flow)(y, h, trace, S)
         x, z, th, nx, nz, m, eb, vg, ix, iz = y
         xc, zc, tc = x[..., :1], z[..., :1], th[..., :1]  # (B, nd, 1)
         cc, sc = np.cos(tc), np.sin(tc)

@@ -52,7 +52,9 @@ def _cross(a, b):
 
 
 def _dot(a, b):
-    return np.sum(a * b, axis=-1)
+    if a.shape[-1] != 3:
+        return np.sum(a * b, axis=-1)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def expm_so3(psi):
@@ -73,6 +75,9 @@ class SpatialShooting:
     """Residual r(X) of the spatial shooting problem on a batch X (B, n)."""
 
     planar = False
+    #: span flow: False the numpy RKMK4 below (the previous path), True the compiled twin with
+    #: the linearised-flow Jacobian (:mod:`.flow_jacobian`); set from ``RodsOptions.fast``
+    fast = False
 
     def __init__(self, lay: Layout, unk: Unknowns, *, tied: bool, actuator: bool, steps: int):
         self.lay, self.unk, self.tied, self.actuator, self.steps = lay, unk, tied, actuator, steps
@@ -119,6 +124,33 @@ class SpatialShooting:
         inc = [sum(wi * ki[j] for wi, ki in zip(w6, k)) for j in range(7)]
         return (p + inc[0], R @ expm_so3(inc[1]), n + inc[2], m + inc[3], eb + inc[4], vg + inc[5], ip + inc[6])
 
+    def _integrate(self, y, h, trace=None):
+        """``steps`` RKMK4 steps of every span (numpy); ``trace`` (a list) receives the positions."""
+        for _ in range(self.steps):
+            y = self._step(y, h)
+            if trace is not None:
+                trace.append(y[0])
+        return y
+
+    def _rotations(self, psi):
+        """exp([psi]x) of the start states: :func:`expm_so3`, compiled with ``self.fast``."""
+        if self.fast:
+            from .flow_jacobian import compiled_expm
+
+            return compiled_expm(psi)
+        return expm_so3(psi)
+
+    def _flow(self, y, h, trace, S):
+        """End states of every span: DOP853 (``self.ivp``), the compiled RKMK4 (``self.fast``)
+        or :meth:`_integrate`."""
+        if getattr(self, "ivp", False):
+            return self._integrate_ivp(y, h * self.steps)
+        if self.fast:
+            from .flow_jacobian import compiled_flow
+
+            return compiled_flow(self, y, h, trace)
+        return self._integrate(y, h, trace)
+
     def refresh_sparsity(self) -> None:
         """Jacobian pattern and colouring for the current friction / stick set."""
         from .solve import sparsity_of
@@ -155,14 +187,16 @@ class SpatialShooting:
         out = (v[..., 0:3], Rn, v[..., 12:15], v[..., 15:18], v[..., 18], v[..., 19], v[..., 20:23])
         return tuple(a[None] for a in out)
 
-    def __call__(self, X, record: bool = False):
+    def __call__(self, X, record: bool = False, flow=None):
+        """r(X) (B, n); ``flow(y, h, trace, S)`` replaces the span integration (default :meth:`_flow`)
+        and its ``rotations(psi)``, if any, the start rotations (default :meth:`_rotations`)."""
         lay, unk = self.lay, self.unk
         X = np.atleast_2d(X)
         B, nd = X.shape[0], lay.n_disks
         xp = np.concatenate([X, np.zeros((B, 1), dtype=X.dtype)], axis=1)
         S = np.concatenate(
             [xp[:, unk.core_state][:, :, None, :], np.transpose(xp[:, unk.rod_state], (0, 2, 1, 3))], axis=2
-        ).copy()  # (B, nd, nb, 12)
+        )  # (B, nd, nb, 12), a new array
         S[:, 0] = 0.0
         S[:, 0, 0, 6:12] = xp[:, unk.core0]
         base = xp[:, unk.base]
@@ -175,24 +209,18 @@ class SpatialShooting:
         frc = np.transpose(xp[:, unk.force], (0, 2, 1, 3))  # (B, nd, nr, 2)
         cpl = np.transpose(xp[:, unk.couple], (0, 2, 1, 3))
         h = np.concatenate([np.broadcast_to(lay.spans_m[None, :, None], (B, nd, 1)), ell], axis=2) / self.steps
-        Rs = expm_so3(S[..., 3:6])
+        Rs = getattr(flow, "rotations", self._rotations)(S[..., 3:6])
         zero = 0.0 * S[..., 0]
         y = (S[..., 0:3], Rs, S[..., 6:9], S[..., 9:12], zero, zero, 0.0 * S[..., 0:3])
         trace = [y[0]] if record else None
-        if getattr(self, "ivp", False):
-            y = self._integrate_ivp(y, h * self.steps)
-        else:
-            for _ in range(self.steps):
-                y = self._step(y, h)
-                if record:
-                    trace.append(y[0])
+        y = (flow or self._flow)(y, h, trace, S)
         p, R, n, m, eb, vg, ip = y
         pc, Rc = p[:, :, 0], R[:, :, 0]  # (B, nd, 3), (B, nd, 3, 3)
-        q = pc[:, :, None, :] + np.einsum("bkij,rj->bkri", Rc, lay.hole_local_m)
+        q = pc[:, :, None, :] + np.swapaxes(Rc @ lay.hole_local_m.T, -1, -2)
         pr, Rr, mr = p[:, :, 1:], R[:, :, 1:], m[:, :, 1:]
         d1, d2, d3 = Rr[..., :, 0], Rr[..., :, 1], Rr[..., :, 2]
         L0 = lay.spans_m[0]
-        tloc = np.einsum("bkji,bkrj->bkri", Rc, d3)[..., :2]
+        tloc = (d3 @ Rc)[..., :2]  # d3 in the disk frame
         res = [(pr - q)[:, self.reach].reshape(B, -1), (tloc[:, self.held] * L0).reshape(B, -1)]
         hm, em, rm = self.holes[..., None], self.ends[..., None], self.reach[..., None]
         F = np.where(hm, frc[..., 0:1] * d1 + frc[..., 1:2] * d2, 0.0)
@@ -277,7 +305,8 @@ class SpatialShooting:
 
 def _vee_mismatch(Ra, Rb):
     """vee((Ra^T Rb - Rb^T Ra) / 2): zero iff Ra = Rb (near identity mismatch = rotation vector)."""
-    D = np.einsum("...ji,...jk->...ik", Ra, Rb)
-    return 0.5 * np.stack(
-        [D[..., 2, 1] - D[..., 1, 2], D[..., 0, 2] - D[..., 2, 0], D[..., 1, 0] - D[..., 0, 1]], axis=-1
-    )
+
+    def D(i, k):  # (Ra^T Rb)_ik = column i of Ra . column k of Rb
+        return _dot(Ra[..., :, i], Rb[..., :, k])
+
+    return 0.5 * np.stack([D(2, 1) - D(1, 2), D(0, 2) - D(2, 0), D(1, 0) - D(0, 1)], axis=-1)

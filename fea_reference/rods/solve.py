@@ -47,6 +47,7 @@ def build_problem(design: RobotDesign, load: BoundLoad, o: RodsOptions, planar: 
     cls = PlanarShooting if planar else SpatialShooting
     kw = {"tied": o.holes == "tied", "actuator": o.tension_at == "actuator"}
     prob = cls(lay, unk, steps=o.steps_per_spacing, **kw)
+    prob.fast = bool(o.fast)
     prob.sparsity = sparsity_of(prob)
     return lay, prob
 
@@ -82,8 +83,17 @@ def sparsity_of(prob):
         coarse.mu, coarse.fric_eps = (0.3 if prob.mu else 0.0), 1e-3
         rng = np.random.default_rng(0)
         coarse_x = initial_guess(coarse) + 1e-3 * rng.standard_normal(unk.n)
-        _, J = complex_step_jacobian(coarse, coarse_x)
-        pattern = J != 0.0
+        if getattr(prob, "fast", False):  # the same dense Jacobian by the linearised flow
+            from .disk_order import probed_pattern
+            from .flow_jacobian import dense_jacobian
+
+            coarse.fast = True
+            pattern = None if prob.mu else probed_pattern(coarse, coarse_x)
+            if pattern is None:
+                pattern = dense_jacobian(coarse, coarse_x) != 0.0
+        else:
+            _, J = complex_step_jacobian(coarse, coarse_x)
+            pattern = J != 0.0
         _SPARSITY_CACHE[key] = (pattern, color_columns(pattern))
     return _SPARSITY_CACHE[key]
 

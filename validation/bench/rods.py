@@ -10,6 +10,16 @@ against the shooting at 16 steps per spacing, with the fitted order from 16/32/6
 VP's default solve time for the ratio.  ``--mu`` solves every case with Coulomb friction;
 ``--out-of-plane`` adds the spatial cases rod 1-2 20 N and rod 1-2 25 N + rod 2-1 10 N with
 their DOP853 rotation-matrix cross-check.
+
+``--compare`` (issue 25) instead times the fast shooting path (``RodsOptions.fast=True``:
+compiled span flows, linearised-flow Jacobian, sparse) and the previous path
+(``fast=False``: complex steps through the numpy integrator) side by side in one process,
+interleaved, ``--repeats`` times per case: median wall and CPU ms, the ratio, Newton
+iterations and the largest disk difference, planar on every case, spatial on
+``--spatial`` (``some``: the 30 N cases and rod 1-1 25 N + rod 2-2 15 N), then the tension
+sweeps warm-started (:func:`fea_reference.rods.sweep.solve_tension_sweep`) against solve by
+solve.  ``--cold`` times a first solve in a fresh process with an empty NUMBA_CACHE_DIR
+(compile) and again with that cache filled (load).
 """
 
 from __future__ import annotations
@@ -54,6 +64,119 @@ def _energy_check(d, load, o, ref_tip):
     return (np.linalg.norm(tips[2] - ref_tip) * 1e3, np.linalg.norm(rich - ref_tip) * 1e3, order)
 
 
+def _timed(f):
+    w, c = time.perf_counter(), time.process_time()
+    r = f()
+    return r, time.perf_counter() - w, time.process_time() - c
+
+
+def _compare(args) -> int:
+    """Fast vs previous shooting path, side by side (see the module text)."""
+    import dataclasses
+    import os
+    import statistics as st
+
+    from fea_reference.rods import RodsOptions, solve_static
+    from fea_reference.rods.sweep import solve_tension_sweep
+    from vp_model import LoadCase, prototype
+
+    d = prototype()
+    for planar in (None, False):  # warm the kernels and the sparsity caches
+        for holes in ("free", "tied"):
+            for fast in (True, False):
+                solve_static(d, LoadCase(tensions_n={"1-1": 1.0}), RodsOptions(holes=holes, planar=planar, fast=fast))
+    print(
+        f"rods reference fast vs previous shooting path on {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}; "
+        f"median of {args.repeats} interleaved repeats, tension_at={args.tension_at}, mu={args.mu}"
+    )
+    print(
+        f"{'case':18s} {'g':>4s} {'holes':5s} {'path':7s} {'new ms':>8s} {'old ms':>8s} {'ratio':>6s} "
+        f"{'new cpu':>8s} {'old cpu':>8s} {'it':>5s} {'|dp| m':>8s}"
+    )
+    summary: dict = {}
+    spatial_some = {"rod11-30N", "rod22-30N", "rod11-25N+22-15N"}
+    for name, tens in CASES:
+        for g in (9.81, 0.0):
+            load = LoadCase(tensions_n=tens, gravity_m_s2=g)
+            for holes in ("free", "tied"):
+                for planar in (None, False):
+                    if planar is False and not (
+                        args.spatial == "all" or (args.spatial == "some" and name in spatial_some)
+                    ):
+                        continue
+                    o = RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, planar=planar)
+                    runs = {True: [], False: []}
+                    for _ in range(args.repeats):
+                        for fast in (True, False):
+                            runs[fast].append(_timed(lambda: solve_static(d, load, dataclasses.replace(o, fast=fast))))
+                    new, old = runs[True][-1][0], runs[False][-1][0]
+                    tn, to = (st.median(t[1] for t in runs[k]) * 1e3 for k in (True, False))
+                    cn, co = (st.median(t[2] for t in runs[k]) * 1e3 for k in (True, False))
+                    path = new.details["path"]
+                    summary.setdefault(path, []).append((tn, to))
+                    dp = np.max(np.abs(new.disk_positions_m - old.disk_positions_m))
+                    flag = "" if new.converged and old.converged else "  NOT CONVERGED"
+                    print(
+                        f"{name:18s} {g:4.2f} {holes:5s} {path:7s} {tn:8.1f} {to:8.1f} {to / tn:6.1f} {cn:8.1f} "
+                        f"{co:8.1f} {new.iterations:2d}/{old.iterations:<2d} {dp:8.1e}{flag}",
+                        flush=True,
+                    )
+    for path, v in summary.items():
+        tn, to = st.median(a for a, _ in v), st.median(b for _, b in v)
+        print(f"median over the {len(v)} {path} solves: new {tn:.1f} ms, previous {to:.1f} ms, ratio {to / tn:.1f}")
+    sweeps = {"rod 1-1 10/20/30 N": [{"1-1": t} for t in (10.0, 20.0, 30.0)]}
+    sweeps["rod 2-2 5/10/15/30 N"] = [{"2-2": t} for t in (5.0, 10.0, 15.0, 30.0)]
+    sweeps["rod 1-1 25 N + rod 2-2 5/10/15 N"] = [{"1-1": 25.0, "2-2": t} for t in (5.0, 10.0, 15.0)]
+    print(
+        f"\n{'tension sweep (fast path)':34s} {'path':7s} {'warm ms':>8s} {'cold ms':>8s} "
+        f"{'it warm':>8s} {'it cold':>8s}"
+    )
+    for label, ts in sweeps.items():
+        for planar in (None, False):
+            o = RodsOptions(tension_at=args.tension_at, mu=args.mu, planar=planar)
+            loads = [LoadCase(tensions_n=t) for t in ts]
+            w = [_timed(lambda: solve_tension_sweep(d, loads, o)) for _ in range(args.repeats)]
+            c = [_timed(lambda: [solve_static(d, ld, o) for ld in loads]) for _ in range(args.repeats)]
+            iw, ic = sum(r.iterations for r in w[-1][0]), sum(r.iterations for r in c[-1][0])
+            print(
+                f"{label:34s} {w[-1][0][0].details['path']:7s} {st.median(t[1] for t in w) * 1e3:8.1f} "
+                f"{st.median(t[1] for t in c) * 1e3:8.1f} {iw:8d} {ic:8d}",
+                flush=True,
+            )
+    return 0
+
+
+_COLD = """
+import time, warnings
+warnings.simplefilter("ignore")
+t = time.perf_counter()
+from fea_reference.rods import RodsOptions, solve_static
+from vp_model import LoadCase, prototype
+d = prototype()
+t1 = time.perf_counter()
+solve_static(d, LoadCase(tensions_n={"1-1": 30.0}))
+t2 = time.perf_counter()
+solve_static(d, LoadCase(tensions_n={"1-1": 30.0}), RodsOptions(planar=False))
+t3 = time.perf_counter()
+print(f"import {t1 - t:.2f} s, first planar solve {t2 - t1:.2f} s, first spatial solve {t3 - t2:.2f} s")
+"""
+
+
+def _cold() -> int:
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty NUMBA_CACHE_DIR (compile)", "same cache again (load)"):
+            out = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True, check=True)
+            print(f"{label}: {out.stdout.strip()}", flush=True)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     from fea_reference.rods import RodsOptions, solve_static
     from vp_model import LoadCase, prototype
@@ -71,8 +194,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out-of-plane", action="store_true", help="add the spatial cases with their DOP853 check")
     ap.add_argument("--mu", type=float, default=0.0, help="Coulomb friction at the holes")
     ap.add_argument("--tension-at", choices=("actuator", "plate"), default="actuator")
+    ap.add_argument("--compare", action="store_true", help="fast vs previous path side by side (issue 25)")
+    ap.add_argument("--repeats", type=int, default=5, help="--compare: interleaved repeats per case")
+    ap.add_argument("--cold", action="store_true", help="first solve in a fresh process, empty numba cache")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
+    if args.cold:
+        return _cold()
+    if args.compare:
+        return _compare(args)
     d = prototype()
     solve_static(d, LoadCase(tensions_n={"1-1": 1.0}))  # warm the sparsity caches
     print(

@@ -6,7 +6,8 @@ its kernels (tens of seconds on a 2-core machine); the compiled code is cached o
 it.  This command pays that cost up front, step by step, and says for each step how long it took
 and which kernels were compiled here or loaded from the cache.  Steps: the VP's planar and spatial
 statics with the paper's contact, the default (coupled) contact's planar and spatial statics, its
-modes, a short step response of each contact, and a tendon robot's statics
+modes, a short step response of each contact, the rods reference's planar and spatial statics, and a
+tendon robot's statics
 (:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install line run it before the
 tests, so the test run (every core, pytest-xdist) loads the kernels instead of compiling them once
 per worker.
@@ -20,6 +21,13 @@ import time
 from .common import emit
 
 __all__ = ["add_parser", "run", "STEPS"]
+
+
+def _rods(design, load):
+    """The rods reference's statics (its compiled shooting kernels, :mod:`fea_reference.rods`)."""
+    from fea_reference.rods import solve_static
+
+    return solve_static(design, load)
 
 
 def _steps():
@@ -39,6 +47,8 @@ def _steps():
         ("modes, coupled contact", lambda: vp_model.solve_modes(d, rod11, 4)),
         ("step response, coupled contact (0.02 s)", lambda: vp_model.simulate(d, rod11, 0.02)),
         ("step response, paper contact (0.05 s)", lambda: vp_model.simulate(d, rod11, 0.05, contact="paper")),
+        ("statics, rods reference, planar (rod 1-1 10 N)", lambda: _rods(d, rod11)),
+        ("statics, rods reference, spatial (rod 2-1 10 N)", lambda: _rods(d, rod21)),
         (
             "statics, tendon robot rao2021 (tendon 1-1 4 N)",
             lambda: vp_model.solve_static(rao2021(), LoadCase(tensions_n={"1-1": 4.0}, gravity_m_s2=0.0)),
@@ -55,6 +65,8 @@ STEPS = (
     "modes, coupled contact",
     "step response, coupled contact",
     "step response, paper contact",
+    "statics, rods reference, planar",
+    "statics, rods reference, spatial",
     "statics, tendon robot rao2021",
 )
 

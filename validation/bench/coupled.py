@@ -8,7 +8,9 @@ Python on the compiled residual, :func:`vp_model.coupled.statics.fast_planar` of
 with the ratio), of the paper contact (``contact_method="direct"``) and of the paper-literal
 transcription (:mod:`vp_model.statics.literal`), measured side by side in one run, with Newton
 iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run with the coupled
-contact (tied, free; mu 0 and 0.22; the compiled kernels and the previous path side by side),
+contact (tied, free; mu 0 and 0.22; the compiled kernels, the same with the chord's rod blocks
+fixed (before the Broyden update of :func:`vp_model.kernels.coupled_chord.chord_broyden`) and the
+previous path side by side),
 the paper contact beside it and 0.5 s of the coupled numpy path: wall and CPU seconds and the
 real-time factor (wall / simulated time; on a shared machine the CPU time is the steadier
 figure).
@@ -135,11 +137,15 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
         for holes in ("tied", "free"):
             o = VPOptions(contact="coupled", holes=holes, backend=fast, friction=Friction(mu=mu))
             rows += [(f"coupled {holes} mu {mu:g}, previous path", o, t_end, repeat, False)]
+            rows += [(f"coupled {holes} mu {mu:g}, fixed rod blocks", o, t_end, repeat, "fixed")]
             rows += [(f"coupled {holes} mu {mu:g}, compiled", o, t_end, repeat, True)]
     o = VPOptions(contact="paper", contact_method="direct", backend=fast)
     rows.append(("paper contact (direct)", o, t_end, repeat, True))
+    from vp_model.coupled.condensed_rods import broyden_chord
+
     for name, o, t_end, reps, on in rows:
-        fast_planar(on)
+        fast_planar(bool(on))  # "fixed": the compiled path with the chord's blocks not updated (before Broyden)
+        broyden_chord(on != "fixed")
         w, c, res = run(o, t_end, reps)
         i = res.details["integrator"]
         print(
@@ -148,6 +154,7 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
             flush=True,
         )
     fast_planar(True)
+    broyden_chord(True)
     w, c, res = run(VPOptions(contact="coupled", holes="tied", backend="numpy"), 0.5, 1)
     print(
         f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "

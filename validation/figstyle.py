@@ -141,10 +141,16 @@ def positive(values) -> np.ndarray:
 
 
 def save(fig, path) -> str:
-    """Save ``fig`` at :data:`DPI` (PNG), close it, return the path."""
+    """Save ``fig`` at :data:`DPI` (PNG), close it, return the path.  Inside
+    :func:`validation.execution.figure_saves.figure_saves` the PNG is written by a worker process
+    (the same figure, pickled): the file exists once that block flushes."""
     import matplotlib.pyplot as plt
 
-    fig.savefig(path, dpi=DPI)
+    from .execution.figure_saves import active_saver
+
+    saver = active_saver()
+    if saver is None or not saver.submit(fig, path, DPI):
+        fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return str(path)
 
@@ -247,7 +253,7 @@ def place_labels(ax, x, y, texts, *, fontsize: float = MIN_FONT_PT, color=None) 
     overlapping one.  Call it once the axes' limits are final (it draws the figure to measure).
     The labels are left out of the layout (``in_layout=False``).  Returns the annotations."""
     fig = ax.figure
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # the layout and the text sizes, without rasterising the figure
     renderer = fig.canvas.get_renderer()
     scale = fig.dpi / 72.0
     obstacles = []

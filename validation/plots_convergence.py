@@ -123,6 +123,11 @@ def _timing_note(rows) -> str:
     reps = sorted({int(r["repeats"]) for r in rows if r.get("repeats")})
     if told:
         how = "; ".join(told)
+    elif reps == [1]:  # the quick run: one warm solve per point, no median
+        how = (
+            "one warm solve per point (quick run: no median of repeats), run serially, after one warm-up "
+            "call (the first call, compilation / cache loading, is the table's first_call_s, not drawn)"
+        )
     elif reps:
         n = str(reps[0]) if len(reps) == 1 else f"{reps[0]}-{reps[-1]}"
         how = (

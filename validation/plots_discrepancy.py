@@ -40,6 +40,16 @@ __all__ = [
 
 #: width of one bin of the paper's 2.56 s FFT record (Hz)
 BIN_HZ = 1.0 / PAPER_FFT_RECORD_S
+
+
+def _hz_to_bin(f):  # frequency (Hz) -> the paper's FFT bin index (-)
+    return f / BIN_HZ
+
+
+def _bin_to_hz(k):  # the paper's FFT bin index (-) -> frequency (Hz)
+    return k * BIN_HZ
+
+
 #: the published FEA (COMSOL) frequency, 25 bins (Hz; Sec. 6.5)
 PUBLISHED_FEA_HZ = PUBLISHED_BIN * BIN_HZ
 #: the published VP frequency, 20 bins (Hz; Sec. 6.5)
@@ -300,7 +310,7 @@ def inverse_budget_chart(
             color=figstyle.GREY,
         )
     ax.set_xlabel(figstyle.label("first bending frequency f1 (eigenvalue)", "Hz"))
-    top = ax.secondary_xaxis("top", functions=(lambda f: f / BIN_HZ, lambda k: k * BIN_HZ))
+    top = ax.secondary_xaxis("top", functions=(_hz_to_bin, _bin_to_hz))  # functions, not lambdas: it pickles
     top.set_xticks(list(_EDGE_BINS))
     top.set_xlabel(figstyle.label("FFT bin of the 2.56 s record", "-"), fontsize=8)
     top.tick_params(labelsize=8)

@@ -7,6 +7,7 @@ the study's figures into a directory (what the report calls).
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
@@ -115,8 +116,17 @@ def _plain_log(axis, lim: tuple[float, float]) -> None:
     from matplotlib import ticker
 
     every = lim[1] / lim[0] < 10 if lim[0] > 0 else False
-    axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-    axis.set_minor_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}" if every or f"{v:.0e}"[0] in "25" else ""))
+    # module-level functions, not lambdas: the figure pickles (figures are written by a worker process)
+    axis.set_major_formatter(ticker.FuncFormatter(_plain))
+    axis.set_minor_formatter(ticker.FuncFormatter(functools.partial(_plain_minor, every=every)))
+
+
+def _plain(v, _pos=None) -> str:
+    return f"{v:g}"
+
+
+def _plain_minor(v, _pos=None, *, every: bool = False) -> str:
+    return f"{v:g}" if every or f"{v:.0e}"[0] in "25" else ""
 
 
 def dynamics_frequencies(rows: list[dict], *, title: str = ""):

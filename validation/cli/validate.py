@@ -125,9 +125,14 @@ def _run(args: argparse.Namespace) -> int:
 
     default_workers(args, parallel=not args.quick)
     from validation.execution.cache import code_fingerprint, default_cache_dir
+    from validation.execution.figure_saves import figure_saves
 
     cache = args.cache if args.cache is not None else default_cache_dir()
-    with make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}", progress) as runner:
+    with (
+        make_runner(args, cache, f"{code_fingerprint()}-{design.fingerprint()}", progress) as runner,
+        figure_saves() as saver,  # PNGs written by a second process, overlapping the next study's solves
+    ):
+        runner.on_close(saver.flush)  # the report closes the runner before it reads the PNGs
         summary = build_report(
             args.out,
             quick=args.quick,

@@ -15,6 +15,7 @@ module                                     what it holds
                                            and the local process pool
 :mod:`validation.execution.dask_executor`  ``DaskExecutor``: a Dask scheduler or a LocalCluster
 :mod:`validation.execution.interrupts`     Ctrl-C: wrapped interrupts, deferring SIGINT in blocking calls
+:mod:`validation.execution.figure_saves`   the report's PNGs written by a second process (``figure_saves``)
 =========================================  ===============================================================
 
 The command-line flags that choose an executor are :mod:`validation.cli.execution`.

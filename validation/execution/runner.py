@@ -96,6 +96,8 @@ class GridRunner:
         self.total_lost = 0
         #: the open study's progress bar (:meth:`study_progress`): grids count into it
         self._study: dict | None = None
+        #: called (in order) by every :meth:`close` before the executor shuts down (:meth:`on_close`)
+        self._on_close: list[Callable[[], None]] = []
 
     @property
     def _pool(self):
@@ -163,9 +165,20 @@ class GridRunner:
             bar.refresh()
         return bar
 
+    def on_close(self, fn: Callable[[], None]) -> None:
+        """Call ``fn()`` at every :meth:`close`, before the executor shuts down (``vpfea validate``
+        waits there for the figures written in a worker process: the report closes its runner
+        before it reads them)."""
+        self._on_close.append(fn)
+
     def close(self) -> None:
-        """Shut the executor's pool or cluster down (a later parallel run starts a new one)."""
-        self.executor.close()
+        """Run the :meth:`on_close` hooks, shut the executor's pool or cluster down (a later
+        parallel run starts a new one)."""
+        try:
+            for fn in self._on_close:
+                fn()
+        finally:
+            self.executor.close()
 
     def __enter__(self):
         return self

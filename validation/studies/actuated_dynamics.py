@@ -39,6 +39,7 @@ from .actuated_dynamics_points import (  # noqa: F401  (label, matched, trajecto
     N_MODES,
     N_MODES_DEFAULT,
     POINT_VERSION,
+    QUICK_TIMING_REPEATS,
     REFERENCE,
     frequency_rows,
     label,
@@ -72,7 +73,11 @@ QUICK_STEP_RODS_ELEMENTS = 2
 STEP_CASES = ("rod11-10N", "rod22-10N")
 QUICK_STEP_CASES = ("rod11-10N",)
 STEP_T_END_S = 2.56
-QUICK_STEP_T_END_S = 0.64
+#: the quick record: about three periods of the 9.2 Hz response (the cost is linear in it: the
+#: reference's transient was most of the quick study); truncating the 0.64 s records to 0.32 s moved
+#: the dominant frequency by < 0.02 %, the final value by < 0.1 % of the step and the VP's frequency
+#: and final-value errors against the reference by < 0.03 percentage points (measured, rod11-10N)
+QUICK_STEP_T_END_S = 0.32
 STEP_MUS = (0.0, PAPER_MU_ESTIMATE)
 QUICK_STEP_MUS = (0.0,)
 STEP_SUBSEGMENTS = (1, 2)
@@ -115,21 +120,20 @@ def modal_points(ctx: Context, rods_ok: bool) -> list[dict]:
     nm = max(N_MODES.get(r, N_MODES_DEFAULT) for r in rods) + SPARE_MODES
     loads = list(dict.fromkeys((r if t else "-", t) for r in rods for t in tens))  # 0 N: one load
     base = {"v": POINT_VERSION, "kind": "modes", "gravity": g, "n_modes": nm}
+    fast = {"repeats": QUICK_TIMING_REPEATS} if ctx.quick else {}  # quick: one warm call, no median
     pts = []
     for rod, t in loads:
         for c in CONTACTS:
             holes = "free" if c == "coupled" else "tied"
-            pts += [
-                {**base, "model": "vp", "rod": rod, "tension_n": t, "contact": c, "holes": holes, "subsegments": n}
-                for n in subs
-            ]
+            vp = {**base, **fast, "model": "vp", "rod": rod, "tension_n": t, "contact": c, "holes": holes}
+            pts += [{**vp, "subsegments": n} for n in subs]
         if rods_ok:
             el = QUICK_RODS_ELEMENTS if ctx.quick else RODS_ELEMENTS
             pts += [
                 {**base, "model": "rods", "rod": rod, "tension_n": t, "holes": h, "elements": el}
                 for h in ("free", "tied")
             ]
-    pts.append({**base, "model": "beam", "rod": "-", "tension_n": 0.0})
+    pts.append({**base, **fast, "model": "beam", "rod": "-", "tension_n": 0.0})
     return pts
 
 
@@ -369,6 +373,7 @@ def notes(freq: list[dict], steps: list[dict], quick: bool) -> list[str]:
             f"Quick mode: rods {', '.join(QUICK_RODS)} at {', '.join(f'{t:g}' for t in QUICK_TENSIONS_N)} N, "
             f"n = 1, step records of {QUICK_STEP_T_END_S:g} s of {', '.join(QUICK_STEP_CASES)} frictionless, "
             f"the reference at {QUICK_RODS_ELEMENTS} (modes) and {QUICK_STEP_RODS_ELEMENTS} (transients) elements "
-            "per spacing."
+            f"per spacing; VP and beam modal times one warm solve after the warm-up ({QUICK_TIMING_REPEATS} "
+            "repeat, no median)."
         )
     return out

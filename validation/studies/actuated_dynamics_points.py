@@ -36,8 +36,8 @@ POINT_VERSION = 5
 LUMPING = "tributary"  #: the VP's lumping (a preset of vp_model.lumping.LUMPINGS): the default, converging
 #: |Im omega^2| / |omega^2| above which an eigenvalue counts as complex (flutter; :func:`eigen_stability`)
 COMPLEX_TOL = 1e-6
-#: warm modal solves after the warm-up (fewer once TIMING_BUDGET_S were spent)
-TIMING_REPEATS = 3
+#: warm modal solves after the warm-up (fewer once TIMING_BUDGET_S were spent); a point's ``repeats`` wins (quick: 1)
+TIMING_REPEATS, QUICK_TIMING_REPEATS = 3, 1
 TIMING_BUDGET_S = 0.5
 #: simulated seconds of the untimed warm-up run before a timed step run
 WARMUP_S = 0.01
@@ -118,15 +118,14 @@ def modes_point(p: dict, design) -> dict:
     from validation.metrics import warm_timed
 
     load = load_for(p["rod"], p["tension_n"], p["gravity"])
-    n = int(p["n_modes"])
-    model = p["model"]
+    n, model, reps = int(p["n_modes"]), p["model"], p.get("repeats", TIMING_REPEATS)
     try:
         if model == "vp":
             vp = get_model("vp")
             kw = {"contact": p["contact"], "subsegments": p["subsegments"], "lumping": LUMPING}
             if p["contact"] == "coupled":
                 kw["holes"] = p["holes"]
-            r, *tm = warm_timed(lambda: vp.solve_modes(design, load, n, **kw), TIMING_REPEATS, TIMING_BUDGET_S)
+            r, *tm = warm_timed(lambda: vp.solve_modes(design, load, n, **kw), reps, TIMING_BUDGET_S)
             stab = vp_stability(r)
         elif model == "rods":
             rods = get_model("rods")
@@ -139,7 +138,7 @@ def modes_point(p: dict, design) -> dict:
             stab["stability_source"] = "rods reference (its own eigenvalues)"
         elif model == "beam":
             beam = get_model("beam")
-            r, *tm = warm_timed(lambda: beam.solve_modes(design, load, n), TIMING_REPEATS, TIMING_BUDGET_S)
+            r, *tm = warm_timed(lambda: beam.solve_modes(design, load, n), reps, TIMING_BUDGET_S)
             stab = {"stable": True, "stability_source": "beam: linear model about the straight pose (K, M symmetric)"}
         else:
             raise ValueError(f"unknown model {model!r}")
@@ -366,8 +365,10 @@ def _freq_row(rod, t, lab, p, r, ref, tied, n) -> dict:
     row["f12_max_abs_error_pct"] = max(abs(e) for e in good[:2]) if len(good) >= 2 and None not in errs[:2] else None
     row["min_mac"] = min((m for m in mac if m is not None), default=None)
     ft = matched(r, tied, n)[0] if ok and tied.get("converged") else []
-    et = [abs(pct(f[i], ft[i])) for i in range(len(ft)) if ft[i] is not None]
-    row["max_abs_error_vs_tied_pct"] = max(et) if len(et) == n and p["model"] == "vp" else None
+    et = [pct(f[i], ft[i]) for i in range(len(ft))]  # None where either is missing or NaN (an unstable mode)
+    row["max_abs_error_vs_tied_pct"] = (
+        max(map(abs, et)) if len(et) == n and None not in et and p["model"] == "vp" else None
+    )
     row["mode_labels"] = "/".join(r.get("labels", [])[:n])
     row["stable"] = r.get("stable") if ok else None
     row["stability_agrees"] = (r.get("stable") == ref.get("stable")) if ok and ref.get("converged") else None

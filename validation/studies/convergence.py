@@ -68,11 +68,18 @@ def levels(ctx: Context, family: str) -> list:
 TIMING_BUDGET_S = 2.0
 
 
+#: warm timed calls per solve of the full run (the median survives two calls disturbed by a loaded
+#: machine; a median of two is their mean) and of the quick run (one warm call: the quick report is
+#: a fast check, its times are single warm solves, which its notes say)
+FULL_REPEATS = 5
+QUICK_REPEATS = 1
+
+
 def repeats(ctx: Context) -> int:
-    """Warm timed calls per solve (after the warm-up; :data:`TIMING_BUDGET_S` stops earlier):
-    five in both runs, so that the median survives two calls disturbed by a loaded machine
-    (a median of two is their mean)."""
-    return 5
+    """Warm timed calls per solve after the warm-up (:data:`TIMING_BUDGET_S` stops earlier):
+    :data:`FULL_REPEATS` in the full run, :data:`QUICK_REPEATS` in ``--quick`` (measured: the
+    repeats were two thirds of the quick convergence study's time)."""
+    return QUICK_REPEATS if ctx.quick else FULL_REPEATS
 
 
 def bending_x(modal, k: int = 3) -> list[float]:
@@ -285,6 +292,12 @@ def run(ctx: Context) -> StudyResult:
     res.tables["points"] = points
     res.tables["fits"] = fits
     res.data = ConvergenceData(limits=limits, raw=rows)
+    if reps == 1:
+        res.notes.append(
+            "Quick mode: every time is one warm solve after the warm-up call (no median of repeats; the "
+            f"full run takes the median of up to {FULL_REPEATS} within {TIMING_BUDGET_S:g} s per solve), so "
+            "it carries the noise of a single run on this machine."
+        )
     res.notes.append(
         "Status 'round-off' means the change between the two finest levels is below 1e-9 "
         "relative: the beam's Hermite elements with nodes at the disks are exact for the "

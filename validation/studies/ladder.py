@@ -51,7 +51,7 @@ from .ladder_cases import (
     prototype_rungs,
     tendon_rungs,
 )
-from .ladder_points import POINT_VERSION, gravity_point, tendon_point
+from .ladder_points import POINT_VERSION, QUICK_TIMING_REPEATS, gravity_point, tendon_point
 from .ladder_table import ladder_row, summarize
 
 __all__ = ["NAME", "TITLE", "LadderData", "tendon_design", "rod_design", "tendon_ladder", "rod_ladder", "run"]
@@ -157,6 +157,8 @@ def tendon_ladder(ctx: Context, design=None) -> tuple[list[dict], list[str]]:
             "options": r.options,
             "case": c.name,
             "timing": _timing(r),
+            # quick: one warm call after the warm-up (the full run's points keep their keys)
+            **({"repeats": QUICK_TIMING_REPEATS} if ctx.quick and _timing(r) == "warm" else {}),
         }
         for r in rungs
         for c in cases
@@ -332,7 +334,8 @@ def run(ctx: Context) -> StudyResult:
     if ctx.quick:
         res.notes.append(
             "Quick run: the tendon robot's cases on the fast rungs only (vp n=1, 2; cc; prb joints=1; the "
-            "reference) and the prototype's rod22-10N on the VP at one subsegment; the full run has every rung."
+            "reference) and the prototype's rod22-10N on the VP at one subsegment; the full run has every rung. "
+            f"Its warm rungs are timed by {QUICK_TIMING_REPEATS} warm solve after the warm-up (no median)."
         )
     res.notes.append(_timing_note(t_rows + p_rows))
     return res

@@ -17,7 +17,15 @@ import numpy as np
 
 from vp_model.results import InputError
 
-__all__ = ["POINT_VERSION", "TIMING_REPEATS", "TIMING_BUDGET_S", "timed", "tendon_point", "gravity_point"]
+__all__ = [
+    "POINT_VERSION",
+    "TIMING_REPEATS",
+    "QUICK_TIMING_REPEATS",
+    "TIMING_BUDGET_S",
+    "timed",
+    "tendon_point",
+    "gravity_point",
+]
 
 #: version of a point's record (part of its cache key)
 POINT_VERSION = 1
@@ -25,16 +33,19 @@ POINT_VERSION = 1
 TIMING_REPEATS = 3
 #: the warm repeats stop once they took this long together (s)
 TIMING_BUDGET_S = 0.3
+#: warm timed calls per solve in ``--quick`` (a point's ``repeats``: one warm call, no median)
+QUICK_TIMING_REPEATS = 1
 
 
-def timed(fn, how: str) -> tuple:
-    """(result, timing fields): ``how`` "warm" or "single" (module text)."""
+def timed(fn, how: str, repeats: int = TIMING_REPEATS) -> tuple:
+    """(result, timing fields): ``how`` "warm" or "single" (module text); ``repeats`` the warm
+    timed calls after the warm-up (:data:`TIMING_REPEATS`; the quick run's points say 1)."""
     import multiprocessing
 
     from validation.metrics import machine_description, median_timed, warm_timed
 
     if how == "warm":
-        r, t, times, first = warm_timed(fn, TIMING_REPEATS, TIMING_BUDGET_S)
+        r, t, times, first = warm_timed(fn, repeats, TIMING_BUDGET_S)
     elif how == "single":
         r, t, times = median_timed(fn, 1)
         first = t
@@ -57,7 +68,7 @@ def _solve(p: dict, design, load) -> dict:
     try:
         spec.check_load(load, design)
         opts = spec.make_options(**p.get("options", {}))
-        r, timing = timed(lambda: spec.solve_static(design, load, opts), p["timing"])
+        r, timing = timed(lambda: spec.solve_static(design, load, opts), p["timing"], p.get("repeats", TIMING_REPEATS))
     except InputError as exc:
         return {"status": f"not applicable: {exc}", "converged": False, "message": str(exc)}
     pos = np.asarray(r.disk_positions_m, dtype=float)

@@ -135,6 +135,11 @@ def run(ctx: Context) -> StudyResult:
         "Times are warm: one warm-up call first (its time, numba compilation or cache loading and mesh "
         "loading, is the column first_call_s), then the median of repeated solves measured within one run "
         "of each point, serially; a cached point keeps the times (and the machine) of the run that computed it."
+        + (
+            " Quick mode: one warm solve per point, no median (repeats = 1 in the tables)."
+            if any(p.get("repeats") == 1 for p in conv.tables["points"])
+            else ""
+        )
     )
     if conv.skipped:
         res.skipped.extend(conv.skipped)

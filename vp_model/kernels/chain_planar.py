@@ -46,7 +46,7 @@ __all__ = [
 CHAIN_ROWS = 9
 
 
-@njit
+@njit(inline="always")
 def series_planar(w, mat, second):
     """(sigma, sigma', sigma'') of w = h^2 (h = theta / 2): S = c_1(w) = sin h / h and its
     w-derivatives (:mod:`vp_model.series`).  Taylor series of ``mat`` (TERMS, 3) for |w| < 1,

@@ -56,7 +56,7 @@ __all__ = [
 ROD_ROWS = 8
 
 
-@njit
+@njit(inline="always")
 def rod_geometry(Theta, posx, posz, hx, contact, nc, end, V):
     """Rows 0-3 of ``V``: sin Theta, cos Theta, lever = (p_rod x z_hat)_y and
     la = (p_rod x f_hat)_y at the rod's ``nc`` contact frames ``contact`` and its ``end``
@@ -74,7 +74,7 @@ def rod_geometry(Theta, posx, posz, hx, contact, nc, end, V):
         V[3, a] = prz * ca + prx * sa
 
 
-@njit
+@njit(inline="always")
 def ls_operator_planar(V, nc, reg, K, B):
     """The augmented system of :func:`vp_model.contact.ls_operator` for A = [cos; -sin; la]
     (3, nc) into ``K`` (3 + nc, 3 + nc), solved in place against [I; 0] in ``B`` (3 + nc, 3):
@@ -105,7 +105,7 @@ def ls_operator_planar(V, nc, reg, K, B):
     return gauss_solve(K, B)
 
 
-@njit
+@njit(inline="always")
 def affine_map_planar(B, V, nc, Tj, with_H, H):
     """f_T = X (T c_n - b_T0) into ``V[4]`` (and f = f_T into ``V[5]``), and with ``with_H``
     H = X c_c^T - (X c_n) 1^T into ``H`` (nc, nc); X = B[3:, :] of :func:`ls_operator_planar`,
@@ -124,7 +124,7 @@ def affine_map_planar(B, V, nc, Tj, with_H, H):
                 H[a, b] = B[3 + a, 0] * V[0, b] + B[3 + a, 1] * V[1, b] + B[3 + a, 2] * V[2, b] - gn
 
 
-@njit
+@njit(inline="always")
 def sliding_sign(x, L, hx, contact, nc, end, mu, scale, musig):
     """musig_c = mu sat(d_c / scale) (:func:`~vp_model.kernels.friction.sat_sign`) with
     d_c = sum_{m = c+1}^{end} L_m x_j x_m the rod's sliding at contact c (Eq. (46)): ``x`` beta

@@ -16,7 +16,7 @@ from .jit import njit
 __all__ = ["sat_sign", "friction_iterate"]
 
 
-@njit
+@njit(inline="always")
 def sat_sign(d, scale):
     """sat(d / scale): d / scale for |Re d| <= scale, else sgn(Re d); ``scale == 0``: sgn(Re d) (0 at 0)."""
     zero = d * 0.0
@@ -33,7 +33,7 @@ def sat_sign(d, scale):
     return zero - 1.0
 
 
-@njit
+@njit(inline="always")
 def friction_iterate(fT, H, musig, n_iter, f, ffr, hist):
     """The fixed-iteration contact/friction rule of Sec. 6.2 (:func:`vp_model.contact.friction_fixed_point`).
 

@@ -28,7 +28,7 @@ from .planar import _planar_jac, _planar_rhs
 __all__ = ["iteration_matrix", "newton_solve", "newmark_loop"]
 
 
-@njit
+@njit(inline="always")
 def iteration_matrix(J, c, beta, gamma, h, LU, piv):
     """LU (in place, pivots ``piv``) of I - c (beta h^2 J[nq:, :nq] + gamma h J[nq:, nq:]); False if singular."""
     nq = LU.shape[0]
@@ -39,7 +39,7 @@ def iteration_matrix(J, c, beta, gamma, h, LU, piv):
     return lu_factor(LU, piv)
 
 
-@njit
+@njit(inline="always")
 def newton_solve(q_base, v_base, kq, kv, a_new, LU, piv, T, P, tol, max_newton, Y, r, da, counters):
     """Modified Newton on r(a) = a - f(q_base + kq a, v_base + kv a)[nq:] from ``a_new`` (updated in
     place): returns (converged, iterations, contraction rate, max |r|).  ``counters[3]`` counts
@@ -150,10 +150,15 @@ def newmark_loop(
     t = t0
     k = 0
     ts[0] = t
-    Ys[0] = y
-    As[0] = a
+    for i in range(n2):  # row writes as loops (a slice assignment compiles the shape-error machinery)
+        Ys[0, i] = y[i]
+    for i in range(nq):
+        As[0, i] = a[i]
     count = 1
     a_new = np.empty(nq)
+    ah_base = np.empty(nq)
+    q_base = np.empty(nq)
+    v_base = np.empty(nq)
     Y = np.empty(n2)
     da = np.empty(nq)
     r = np.empty(nq)
@@ -167,9 +172,11 @@ def newmark_loop(
                 t_new = t_target
             h = t_new - t
             # ---- _attempt
-            ah_base = (af * a - am * ah) / (1 - am)
-            q_base = y[:nq] + h * y[nq:] + h * h * ((0.5 - beta) * ah + beta * ah_base)
-            v_base = y[nq:] + h * ((1 - gamma) * ah + gamma * ah_base)
+            for i in range(nq):  # scalar loops: array expressions compile numba's broadcasting checks
+                ahb = (af * a[i] - am * ah[i]) / (1 - am)
+                ah_base[i] = ahb
+                q_base[i] = y[i] + h * y[nq + i] + h * h * ((0.5 - beta) * ah[i] + beta * ahb)
+                v_base[i] = y[nq + i] + h * ((1 - gamma) * ah[i] + gamma * ahb)
             kq = c * beta * h * h
             kv = c * gamma * h
             ok = False
@@ -211,7 +218,6 @@ def newmark_loop(
             level += 1
             counters[2] += 1
         # ---- accept
-        ahn = ah_base + c * a_new
         for i in range(nq):
             y[i] = q_base[i] + kq * a_new[i]
             y[nq + i] = v_base[i] + kv * a_new[i]
@@ -220,15 +226,17 @@ def newmark_loop(
         have_prev = True
         for i in range(nq):
             a[i] = a_new[i]
-            ah[i] = ahn[i]
+            ah[i] = ah_base[i] + c * a_new[i]
             if abs(a_new[i]) > a_scale:
                 a_scale = abs(a_new[i])
         t = t_new
         if count >= ts.shape[0]:
             return -3
         ts[count] = t
-        Ys[count] = y
-        As[count] = a
+        for i in range(n2):
+            Ys[count, i] = y[i]
+        for i in range(nq):
+            As[count, i] = a[i]
         count += 1
         if t_new == t_target:
             k += 1

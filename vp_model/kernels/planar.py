@@ -70,7 +70,7 @@ def compile_seconds() -> dict:
     return dict(_COMPILE_S)
 
 
-@njit
+@njit(inline="always")
 def _planar_terms(beta, bd, T, P, want_q):
     """(M_wgt (S, S), V_wgt (S,)) of the planar chain at (beta, beta-dot), tensions ``T`` (R,);
     ``want_q`` False returns V_wgt uninitialised (M only)."""
@@ -78,7 +78,8 @@ def _planar_terms(beta, bd, T, P, want_q):
     S = beta.shape[0]
     zero = beta[0] * 0.0
     W = np.empty((CHAIN_ROWS, S), dtype=beta.dtype)
-    chain_planar(beta, L, mat, True, W)
+    second = S >= 0  # True, typed boolean (a literal compiles one more specialisation)
+    chain_planar(beta, L, mat, second, W)
     G = np.empty((2 * S, S), dtype=beta.dtype)
     partials_planar(W, L, G)
     M = np.empty((S, S), dtype=beta.dtype)

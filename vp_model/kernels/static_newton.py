@@ -10,7 +10,9 @@
   test, step cap, backtracking line search and round-off floor, Gaussian elimination with
   partial pivoting (:func:`vp_model.kernels.linalg.gauss_solve`) in place of LAPACK, so that
   a Newton attempt costs one Python call.  It is also the one entry point for the Jacobian
-  (``max_iterations`` 0): numba optimises the linked residuals once per entry point.
+  (``max_iterations`` 0): numba optimises the linked residuals once per entry point.  The
+  stages above are inlined into it (``inline="always"``): each compiled function of its own
+  would re-optimise the linked residuals once more on a cold compile.
 
 Packed parameters P, I, the gravity vector and the record as
 :class:`vp_model.kernels.static.StaticKernel`.
@@ -30,7 +32,7 @@ from .static_spatial import residual_spatial
 __all__ = ["evaluate", "lanes", "norm", "newton"]
 
 
-@njit
+@njit(inline="always")
 def evaluate(x, T, g2, P, I, contacts, record, rec):
     """The residual of the kernel's kind: I[0] = 0 planar, 1 spatial (complex128 x)."""
     if I[0] == 1:
@@ -38,7 +40,7 @@ def evaluate(x, T, g2, P, I, contacts, record, rec):
     return _residual(x, T, g2, P, I, contacts, record, rec)
 
 
-@njit
+@njit(inline="always")
 def lanes(x, h, T, g2, P, I, contacts, rec, J, r):
     """Complex-step lanes at x: J[:, k] = Im Q(x + i h e_k) / h, r = Re Q(x + i h e_0)."""
     n = x.shape[0]
@@ -56,7 +58,7 @@ def lanes(x, h, T, g2, P, I, contacts, rec, J, r):
                 r[i] = f[i].real
 
 
-@njit
+@njit(inline="always")
 def norm(r, scale):
     """max |r| / scale, inf when not finite (as newton_solve's norm)."""
     v = 0.0
@@ -70,7 +72,7 @@ def norm(r, scale):
     return v if math.isfinite(v) else math.inf
 
 
-@njit
+@njit(inline="always")
 def _step(J, r, max_step, Kc, dx):
     """The Newton step dx = -J^-1 r (n, 1), scaled down to max |dx| <= max_step; False if singular."""
     n = r.shape[0]
@@ -95,7 +97,7 @@ def _step(J, r, max_step, Kc, dx):
     return True
 
 
-@njit
+@njit(inline="always")
 def _backtrack(x, dx, res, nt, scale, T, g2, P, I, contacts, rec, x_try, rt):
     """Halve t from 1 until |r(x + t dx)| <= (1 - 1e-4 t) |r(x)| or t < 1e-6 (newton_solve's
     line search); ``nt`` the norm at t = 1.  Returns (t, norm at x_try = x + t dx); ``rt`` the

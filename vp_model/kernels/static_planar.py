@@ -59,7 +59,8 @@ def _residual(beta, T, g2, P, I, contacts, record, rec):
 
     zero = beta[0] * 0.0
     W = np.empty((CHAIN_ROWS, S), dtype=beta.dtype)
-    chain_planar(beta, L, mat, False, W)
+    no_second = I.shape[0] < 0  # False, typed boolean (a literal compiles one more specialisation)
+    chain_planar(beta, L, mat, no_second, W)
     G = np.empty((2 * S, S), dtype=beta.dtype)
     partials_planar(W, L, G)
     if record:

@@ -8,8 +8,8 @@ and, per size axis, the fitted exponent p of t = C n^p with its fit range and wh
 model's linear algebra implies.  ``--quick``: disks 4-16, segments 1-2, subsegments 1-4.
 The solid runs on a coarse P1 mesh and on disks per segment <= 32 (<= 8 with ``--quick``).
 ``--chart PNG`` also draws the log-log chart (:mod:`validation.report_scaling`).
-``--blas-threads N`` sets the thread count of numpy's and scipy's bundled OpenBLAS (ctypes,
-their ``scipy_openblas_set_num_threads64_``) before timing: on a loaded 2-core machine the
+``--blas-threads N`` sets the thread count of numpy's and scipy's bundled OpenBLAS
+(:func:`vp_model.blas_threads.set_threads`) before timing: on a loaded 2-core machine the
 default (one thread per core) makes the coupled contact's batched dense solves much slower.
 """
 
@@ -21,28 +21,6 @@ import os
 import platform
 
 import numpy as np
-
-
-def set_blas_threads(n: int) -> list[str]:
-    """Set the threads of every bundled OpenBLAS of numpy and scipy (the libraries in
-    ``numpy.libs`` / ``scipy.libs``) to ``n``; returns the libraries set."""
-    import ctypes
-    import glob
-
-    import scipy
-
-    done = []
-    for pkg in (np, scipy):
-        root = os.path.dirname(os.path.dirname(pkg.__file__))
-        for lib in glob.glob(os.path.join(root, f"{pkg.__name__}.libs", "*openblas*")):
-            h = ctypes.CDLL(lib)
-            for sym in ("scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_", "openblas_set_num_threads"):
-                fn = getattr(h, sym, None)
-                if fn is not None:
-                    fn(ctypes.c_int(n))
-                    done.append(os.path.basename(lib))
-                    break
-    return done
 
 
 def machine_lines(blas: str = "default") -> list[str]:
@@ -108,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.blas_threads is not None:
         if a.blas_threads < 1:
             ap.error("--blas-threads must be >= 1")
-        libs = set_blas_threads(a.blas_threads)
+        from vp_model.blas_threads import set_threads
+
+        libs = set_threads(a.blas_threads)
         blas = f"{a.blas_threads} ({', '.join(libs) or 'no bundled OpenBLAS found'})"
     pts = grid("quick" if a.quick else "full", a.models, repeats=a.repeat, budget_s=None)
     print("\n".join(machine_lines(blas)))

@@ -170,36 +170,42 @@ def chord_iterations(
     return 0, max_it
 
 
+def planar_layout(sysm) -> tuple:
+    """The planar system's layout as the compiled kernels take it (contiguous, typed): Lc (m), mass,
+    kstiff, df, rx (m), ei (N m^2), end, m, curv, lenx, ptx, ptz, tan0 (the index maps of
+    :class:`~vp_model.coupled.system.CoupledSystem`); shared by :class:`PlanarCoupledKernel` and
+    :class:`vp_model.kernels.coupled_fast.PlanarCoupledFast`."""
+    fr = sysm.frames
+    c = np.ascontiguousarray
+    return (
+        c(fr.lengths_m, dtype=float),
+        c(sysm.mass, dtype=float),
+        c(sysm.core_stiff, dtype=float),
+        c(fr.disk_frames[: sysm.e_max], dtype=np.int64),
+        c(sysm.r_loc[:, 0], dtype=float),
+        c(sysm.rod_ei, dtype=float),
+        c(sysm.end_disk, dtype=np.int64),
+        int(sysm.m),
+        c(sysm.curv_idx[..., 0], dtype=np.int64),
+        c(sysm.len_idx, dtype=np.int64),
+        c(sysm.pt_idx[..., 0], dtype=np.int64),
+        c(sysm.pt_idx[..., 2], dtype=np.int64),
+        c(sysm.tan_idx[..., 0], dtype=np.int64),
+    )
+
+
 class PlanarCoupledKernel:
     """The compiled planar residual of one :class:`~vp_model.coupled.system.CoupledSystem`."""
 
     def __init__(self, sysm):
         if not sysm.planar:
             raise ValueError("PlanarCoupledKernel: the system must be the planar reduction")
-        fr = sysm.frames
         R, e_max = sysm.R, sysm.e_max
         self.n = sysm.n
         self.e_max = e_max
-        c = np.ascontiguousarray
         #: the layout arguments of :func:`planar_residual` after (X, out, T, g, phi, has_phi):
         #: Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0, M, limit
-        self.args = (
-            c(fr.lengths_m, dtype=float),
-            c(sysm.mass, dtype=float),
-            c(sysm.core_stiff, dtype=float),
-            c(fr.disk_frames[:e_max], dtype=np.int64),
-            c(sysm.r_loc[:, 0], dtype=float),
-            c(sysm.rod_ei, dtype=float),
-            c(sysm.end_disk, dtype=np.int64),
-            int(sysm.m),
-            c(sysm.curv_idx[..., 0], dtype=np.int64),
-            c(sysm.len_idx, dtype=np.int64),
-            c(sysm.pt_idx[..., 0], dtype=np.int64),
-            c(sysm.pt_idx[..., 2], dtype=np.int64),
-            c(sysm.tan_idx[..., 0], dtype=np.int64),
-            c(_SERIES, dtype=float),
-            float(_SERIES_LIMIT),
-        )
+        self.args = planar_layout(sysm) + (np.ascontiguousarray(_SERIES, dtype=float), float(_SERIES_LIMIT))
         self._nophi = np.zeros((R, max(e_max, 1)))
         if "coupled_planar_residual" not in _COMPILE_S:
             X = np.zeros((1, self.n))

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..kinematics import series_functions
 from ..newton import COMPLEX_STEP
+from .coupled import planar_layout
 from .coupled_jacobian import residual_jacobian
 from .coupled_newton import (
     CONVERGED,
@@ -50,25 +51,11 @@ class PlanarCoupledFast:
     def __init__(self, sysm):
         if not sysm.planar or sysm.R == 0:
             raise ValueError("PlanarCoupledFast: a planar coupled system with rods")
-        fr = sysm.frames
         c = np.ascontiguousarray
         self.sysm = sysm
         self.n = sysm.n
         #: Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0, blk, pad, n_primal
-        self.args = (
-            c(fr.lengths_m, dtype=float),
-            c(sysm.mass, dtype=float),
-            c(sysm.core_stiff, dtype=float),
-            c(fr.disk_frames[: sysm.e_max], dtype=np.int64),
-            c(sysm.r_loc[:, 0], dtype=float),
-            c(sysm.rod_ei, dtype=float),
-            c(sysm.end_disk, dtype=np.int64),
-            int(sysm.m),
-            c(sysm.curv_idx[..., 0], dtype=np.int64),
-            c(sysm.len_idx, dtype=np.int64),
-            c(sysm.pt_idx[..., 0], dtype=np.int64),
-            c(sysm.pt_idx[..., 2], dtype=np.int64),
-            c(sysm.tan_idx[..., 0], dtype=np.int64),
+        self.args = planar_layout(sysm) + (
             c(sysm.blk, dtype=np.int64),
             c(sysm.blk_pad, dtype=np.bool_),
             int(sysm.n_primal),

@@ -64,14 +64,80 @@ def planar_record(sysm: CoupledSystem, x):
 def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
     """d (R, e): rod displacement toward the base at every disk passed (Eq. (46)), from the
     span lengths ``ell`` (R, e) (0 where the rod has no hole)."""
-    L = sysm.spacings[: sysm.e_max]
-    present = sysm.len_idx >= 0
+    maps = sysm.__dict__.get("_slide_maps")
+    if maps is None:  # once per system: the nominal spacings, the spans and holes present
+        L = sysm.spacings[: sysm.e_max]
+        present = sysm.len_idx >= 0
+        holes = np.arange(1, sysm.e_max + 1)[None, :] < sysm.end_disk[:, None]
+        sysm._slide_maps = maps = (L, present, holes)
+    L, present, holes = maps
     per = np.where(present, L[None, :] - ell, 0.0)
     suffix = np.flip(np.cumsum(np.flip(per, -1), -1), -1)  # sum over spans m >= k
     d = np.zeros_like(per)
     d[:, :-1] = suffix[:, 1:]  # spans beyond disk k (k 1-based)
-    holes = np.arange(1, sysm.e_max + 1)[None, :] < sysm.end_disk[:, None]
     return np.where(holes, d, 0.0)
+
+
+def _pieces_record(sysm: CoupledSystem, x, tensions, g, phi, external):
+    """(q, disk positions, mu, nu, ell, beta, gamma, dz, tip rotation) of the recorded residual
+    (the previous path; :func:`planar_record` where it applies)."""
+    rec = None if external else planar_record(sysm, x)
+    if rec is None:
+        _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
+    kin = rec["kin"]
+    return (
+        np.real(rec["q"][0]), np.real(kin.p[0, sysm.frames.disk_frames]), np.real(rec["mu"][0]),
+        np.real(rec["nu"][0]), np.real(rec["ell"][0]), np.real(rec["beta"][0]), np.real(rec["gamma"][0]),
+        np.real(rec["dz"][0]), np.real(kin.R[0, -1]),
+    )  # fmt: skip
+
+
+def _pieces_fast(sysm: CoupledSystem, x, tensions, g):
+    """:func:`_pieces_record` read off x with the core frames alone (planar:
+    :func:`vp_model.kernels.coupled_fast.core_frames`, as :func:`planar_record`; spatial: the
+    kernel's recorded lane, :meth:`~vp_model.kernels.coupled_spatial.SpatialCoupledKernel.core_frames`),
+    or None where it does not apply (numpy backend, no rods, tendons or tip loads)."""
+    if not (FAST_RECORD["on"] and sysm.backend == "numba" and sysm.R > 0):
+        return None
+    X = np.asarray(x, dtype=float)[None, :]
+    q, beta, gamma, ell, mu, nu = (a[0] for a in sysm.unpack(X))
+    fr = sysm.frames
+    df = fr.disk_frames
+    if sysm.planar:
+        from ..kernels.coupled_fast import core_frames
+
+        xs, zs, th = core_frames(X[0, : sysm.S], fr.lengths_m)
+        disk_p = np.zeros((df.size, 3))
+        disk_p[:, 0] = xs[df]
+        disk_p[:, 2] = zs[df]
+        te = th[df[: sysm.e_max]]
+        dz = np.zeros((te.size, 3))
+        dz[:, 0] = np.sin(te)
+        dz[:, 2] = np.cos(te)
+        c, s_ = np.cos(th[-1]), np.sin(th[-1])
+        R_tip = np.array([[c, 0.0, s_], [0.0, 1.0, 0.0], [-s_, 0.0, c]])
+    else:
+        k = sysm.kernel()
+        if not hasattr(k, "core_frames"):
+            return None
+        kp, kR = k.core_frames(X[0], tensions, g)
+        disk_p = kp[df]
+        dz = kR[df[: sysm.e_max]][..., :, 2]
+        R_tip = kR[-1]
+    return q, disk_p, mu, nu, ell, beta, gamma, dz, R_tip
+
+
+def _rod_groups(sysm: CoupledSystem) -> tuple:
+    """Per backbone j (once per system): (j, end disk, count, arcs, nominal length (m), names)."""
+    g = sysm.__dict__.get("_result_groups")
+    if g is None:
+        g = tuple(
+            (j, int(sysm.end_disk[j]), float(sysm.count[j]), int(sysm.end_disk[j]) * sysm.m,
+             float(np.sum(sysm.spacings[: int(sysm.end_disk[j])])), names)
+            for j, names in enumerate(sysm.names)
+        )  # fmt: skip
+        sysm._result_groups = g
+    return g
 
 
 def assemble_result(
@@ -80,38 +146,37 @@ def assemble_result(
     """The :class:`~vp_model.results.StaticResult` of a coupled solve at its final unknowns ``x``."""
     fr = sysm.frames
     external = has_external(load)
-    rec = None if external else planar_record(sysm, x)
-    if rec is None:
-        _, rec = sysm.residual(x[None, :], tensions, g, phi, record=True)
-    kin = rec["kin"]
-    q = np.real(rec["q"][0])  # (S, 2), with the twist (S, 3)
-    disk_p = np.real(kin.p[0, fr.disk_frames])
-    F_on_rod = np.real(rec["F_on_rod"][0])  # (R, e, 3)
-    mu = np.real(rec["mu"][0])
-    nu = np.real(rec["nu"][0])
-    ell = np.real(rec["ell"][0])
+    pieces = None if external else _pieces_fast(sysm, x, tensions, g)
+    if pieces is None:
+        pieces = _pieces_record(sysm, x, tensions, g, phi, external)
+    q, disk_p, F_on_rod, nu, ell, beta, gamma, dz, R_tip = pieces  # F_on_rod: the multipliers mu
+    mu = F_on_rod
     contact = {}
     rods = {}
     d = sliding_displacements(sysm, ell)
-    for j, names in enumerate(sysm.names):
-        e = int(sysm.end_disk[j])
-        c = float(sysm.count[j])
-        A = e * sysm.m
-        curv = np.stack([np.real(rec["beta"][0, j, :A]), np.real(rec["gamma"][0, j, :A])], -1)
-        nominal = float(np.sum(sysm.spacings[:e]))
-        for _i, name in zip(sysm.groups[j], names):
+    curv_all = np.stack([beta, gamma], -1)  # (R, A, 2)
+    for j, e, c, A, nominal, names in _rod_groups(sysm):
+        curv = curv_all[j, :A].tolist()
+        spans = ell[j, :e].tolist()
+        pull_in = nominal - float(np.sum(ell[j, :e]))
+        slide = d[j, : e - 1].tolist()
+        point = (mu[j, :e] / c).tolist()
+        couple = (nu[j, :e] / c).tolist()
+        end_t = float(np.dot(mu[j, e - 1], dz[e - 1]) / c)
+        fric = (phi[j, :e] / c).tolist() if phi is not None else None
+        for name in names:
             contact[name] = F_on_rod[j, :e] / c  # planar: forces in the x-z plane, alike per rod
             rods[name] = {
                 "end_disk": e,
                 "tension_n": float(tensions[j] / c),
-                "curvatures_per_m": curv.tolist(),
-                "span_lengths_m": ell[j, :e].tolist(),
-                "pull_in_m": nominal - float(np.sum(ell[j, :e])),
-                "sliding_displacement_m": d[j, : e - 1].tolist(),
-                "point_multipliers_n": (mu[j, :e] / c).tolist(),
-                "couple_multipliers_n_m": (nu[j, :e] / c).tolist(),
-                "end_tension_n": float(np.dot(mu[j, e - 1], np.real(rec["dz"][0, e - 1])) / c),
-                "friction_n": ((phi[j, :e] / c).tolist() if phi is not None else [0.0] * e),
+                "curvatures_per_m": [list(v) for v in curv],
+                "span_lengths_m": list(spans),
+                "pull_in_m": pull_in,
+                "sliding_displacement_m": list(slide),
+                "point_multipliers_n": [list(v) for v in point],
+                "couple_multipliers_n_m": [list(v) for v in couple],
+                "end_tension_n": end_t,
+                "friction_n": (list(fric) if fric is not None else [0.0] * e),
                 "merged_with": [n for n in names if n != name],
             }
     contact = {r.name: contact[r.name] for r in design.rods}
@@ -143,7 +208,7 @@ def assemble_result(
     if external or design.tendons:
         model = cached_model(design, opts.subsegments, opts.lumping)
         details["tendons"] = tendon_details(model, load, q, planar, opts.tendon_mu)
-    details.update(twist.twist_details(q, fr.lengths_m, np.real(kin.R[0, -1]), sysm.torsion))
+    details.update(twist.twist_details(q, fr.lengths_m, R_tip, sysm.torsion))
     details.update(fr.describe())
     # (as sysm.kernel() is not None, planar or spatial, without building the kernel: the statics do not need it)
     compiled = sysm.backend != "numpy" and sysm.R > 0 and not external

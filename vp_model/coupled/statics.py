@@ -42,33 +42,13 @@ from ..results import ConvergenceError, StaticResult
 from ..statics import checks
 from ..tendon_loads import planar_known
 from ..tendons import external_loads, has_external
-from .result import FAST_RECORD, assemble_result, planar_record, sliding_displacements
+from .result import assemble_result, planar_record, sliding_displacements
+from .static_newton import _fast, _fast_spatial, fast_planar, newton_kkt
 from .system import CoupledSystem
 
 __all__ = ["solve_static_coupled", "coupled_system", "fast_planar", "newton_kkt", "rod_subsegments_of"]
 
 _SYSTEMS: dict = {}
-#: use the compiled planar Newton (:mod:`vp_model.kernels.coupled_fast`) where it applies;
-#: False keeps the previous path (Newton in Python on :meth:`CoupledSystem.residual_and_jacobian`)
-#: for the benchmark and the tests (:func:`fast_planar`)
-_FAST = {"planar": True}
-
-
-def fast_planar(enabled: bool | None = None) -> bool:
-    """Whether the compiled planar Newton is used (set it with ``enabled``); the previous value."""
-    old = _FAST["planar"]
-    if enabled is not None:
-        _FAST["planar"] = FAST_RECORD["on"] = bool(enabled)
-    return old
-
-
-def _fast(sysm: CoupledSystem, ext=None):
-    """The compiled planar Newton of ``sysm`` or None (numpy backend, spatial, tendons or tip loads)."""
-    if not _FAST["planar"] or ext is not None or not sysm.planar or sysm.R == 0 or sysm.backend != "numba":
-        return None
-    from ..kernels.coupled_fast import fast_for
-
-    return fast_for(sysm)
 
 
 def rod_subsegments_of(opts: VPOptions) -> int:
@@ -104,62 +84,6 @@ def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> Couple
             _SYSTEMS.clear()
         _SYSTEMS[key] = sysm
     return sysm
-
-
-def newton_kkt(
-    sysm: CoupledSystem,
-    x0,
-    tensions,
-    gravity,
-    phi=None,
-    *,
-    tol: float,
-    max_iterations: int,
-    max_halvings: int = 30,
-    rJ=None,
-    ext=None,
-):
-    """Damped Newton on the KKT residual; (x, converged, iterations, residual, message).
-    ``rJ``: residual and Jacobian at ``x0`` if already known; ``ext`` the tendons and tip load
-    (:class:`vp_model.tendons.ExternalLoads`).  Planar systems without tendons on the ``numba``
-    backend: the whole loop compiled (:mod:`vp_model.kernels.coupled_newton`, same steps)."""
-    k = _fast(sysm, ext if ext is not None and ext.active else None)
-    if k is not None:
-        return k.newton(
-            x0, tensions, gravity, phi, tol=tol, max_iterations=max_iterations, max_halvings=max_halvings, rJ=rJ
-        )
-    x = np.array(x0, dtype=float)
-    r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi, ext) if rJ is None else rJ
-    res = sysm.scaled_norm(r)
-    for it in range(max_iterations + 1):
-        if res <= tol:
-            return x, True, it, res, "converged"
-        if it == max_iterations:
-            break
-        try:
-            dx = sysm.newton_step(J, r)
-        except np.linalg.LinAlgError:
-            return x, False, it, res, f"singular KKT matrix at iteration {it}"
-        if not np.all(np.isfinite(dx)):
-            return x, False, it, res, f"singular KKT matrix at iteration {it}"
-        t = 1.0
-        for _ in range(max_halvings):
-            xt = x + t * dx
-            if t == 1.0:
-                rt, Jt = sysm.residual_and_jacobian(xt, tensions, gravity, phi, ext)
-            else:
-                rt, Jt = np.real(sysm.residual(xt[None, :], tensions, gravity, phi, ext=ext)[0]), None
-            rest = sysm.scaled_norm(rt)
-            if rest < (1 - 1e-4 * t) * res or (rest < res and t < 1e-3):
-                break
-            t *= 0.5
-        else:
-            if res <= 100 * tol:
-                return x, True, it, res, f"converged to the round-off floor (residual {res:.3e} 1/m)"
-            return x, False, it, res, f"line search failed (residual {res:.3e} 1/m)"
-        x, r, res = xt, rt, rest
-        J = Jt if Jt is not None else sysm.residual_and_jacobian(x, tensions, gravity, phi, ext)[1]
-    return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
 
 
 def concentric_rods(sysm: CoupledSystem, q_core: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
@@ -211,8 +135,13 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity, ex
     if sysm.R == 0:
         return x
     k = _fast(sysm, ext if ext is not None and ext.active else None)
-    if k is not None:  # compiled: the normal equations of the same least squares
+    if k is not None:  # compiled: the same least squares on the rods' compatibility rows alone
         xm = k.multipliers(x, tensions, gravity)
+        if xm is not None:
+            return xm
+    ks = _fast_spatial(sysm, ext)
+    if ks is not None:  # compiled spatial: the compatibility rows only, each rod's QR
+        xm = ks.start_multipliers(sysm, x, tensions, gravity)
         if xm is not None:
             return xm
     r, J = sysm.residual_and_jacobian(x, tensions, gravity, None, ext)

@@ -2,16 +2,20 @@
 
 :class:`PlanarCoupledFast` holds one planar :class:`~vp_model.coupled.system.CoupledSystem`'s
 layout for :func:`vp_model.kernels.coupled_jacobian.residual_jacobian` (residual and exact
-Jacobian in one call), the block-arrow step (:func:`vp_model.kernels.coupled_newton.block_step`),
+Jacobian in one call), the block-arrow step (:func:`vp_model.kernels.coupled_newton.block_step`;
+the statics take its ``square`` route for the tied rods' KKT blocks, :meth:`PlanarCoupledFast.kkt_step`),
 the damped Newton loop (:meth:`PlanarCoupledFast.newton`, in Python on those calls:
 :func:`vp_model.kernels.coupled_newton.newton_planar`, the same loop compiled, is not used:
-~30 s more cold compilation, measured) and the condensed rods' chord iterations
-(:func:`vp_model.kernels.coupled_chord.chord_planar`).  Cold compilation: these three
-kernels, all on the residual's complex specialisation (no real one); the start's least squares
-and the result's core frames are numpy (a compiled least squares cost ~2 s cold for ~0.1 ms per
-start).  Built by :func:`fast_for` on the ``numba`` backend for planar systems with rods; the
-statics use it without tendons or tip loads (the compiled residual has no tendon terms).
-Units: SI.
+~30 s more cold compilation, measured; the trial point of a full step takes its Jacobian in
+the same call unless the step is likely the last) and the condensed rods' chord iterations
+(:func:`vp_model.kernels.coupled_chord.chord_planar`).  The statics' start
+(:meth:`PlanarCoupledFast.multipliers`) forms only the rods' compatibility rows of J
+(``want_j`` 2) and solves each rod's least squares in numpy (:func:`rod_least_squares`: a
+compiled least squares cost ~1 s of cold compilation for ~0.05 ms per start); the result's
+core frames are numpy.  Cold compilation: these kernels, all on the residual's complex
+specialisation (no real one).  Built by :func:`fast_for` on the ``numba`` backend for planar
+systems with rods; the statics use it without tendons or tip loads (the compiled residual has
+no tendon terms).  Units: SI.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from .coupled_newton import (
     block_step,
 )
 
-__all__ = ["PlanarCoupledFast", "compile_seconds", "core_frames", "fast_for"]
+__all__ = ["PlanarCoupledFast", "compile_seconds", "core_frames", "fast_for", "rod_least_squares"]
 
 _COMPILE_S: dict = {}
 _NO_KINV = np.zeros((0, 1, 1))
@@ -65,6 +69,7 @@ class PlanarCoupledFast:
         self._nophi = np.zeros((sysm.R, max(sysm.e_max, 1)))
         self._r = np.zeros(self.n)
         self._J = np.zeros((self.n, self.n))
+        self._Jw = np.zeros((self.n, self.n))  # the start's work Jacobian (only its rods' rows read)
         if "coupled_residual_jacobian" not in _COMPILE_S:
             t0 = time.perf_counter()
             self.residual_and_jacobian(np.zeros(self.n), np.zeros(sysm.R), np.zeros(3))
@@ -84,7 +89,7 @@ class PlanarCoupledFast:
             np.ascontiguousarray(x, dtype=float),
             r,
             J,
-            bool(jacobian),
+            1 if jacobian else 0,
             COMPLEX_STEP,
             np.ascontiguousarray(tensions, dtype=float),
             np.ascontiguousarray(gravity, dtype=float),
@@ -105,10 +110,26 @@ class PlanarCoupledFast:
         s = self.sysm
         K = np.empty((s.R,) + (s.blk.shape[1],) * 2) if kinv else _NO_KINV
         if not block_step(
-            np.ascontiguousarray(J), np.ascontiguousarray(r), s.n_core, self.args[13], self.args[14], dx, K
-        ):
+            np.ascontiguousarray(J), np.ascontiguousarray(r), s.n_core, self.args[13], self.args[14], dx, K,
+            self._np_rows, False,
+        ):  # fmt: skip
             raise np.linalg.LinAlgError("singular KKT matrix")
         return dx, (K if kinv else None)
+
+    def kkt_step(self, J, r):
+        """dx with J dx = -r as :meth:`step` (no blocks' inverses), the tied rods' KKT blocks by
+        compatibility rows (:func:`vp_model.kernels.coupled_newton.block_step` with ``square``:
+        :func:`~vp_model.kernels.coupled_newton._square_block`, the statics' Newton; :meth:`step`,
+        the dynamics', keeps the whole blocks' elimination); raises numpy.linalg.LinAlgError if
+        singular."""
+        dx = np.empty(self.n)
+        s = self.sysm
+        if not block_step(
+            np.ascontiguousarray(J), np.ascontiguousarray(r), s.n_core, self.args[13], self.args[14], dx, _NO_KINV,
+            self._np_rows, True,
+        ):  # fmt: skip
+            raise np.linalg.LinAlgError("singular KKT matrix")
+        return dx
 
     def chord(self, x, tensions, Kinv, rod_row, tol, rate, max_it, phi=None):
         """Chord iterations from x (n,) with the rod blocks' inverses ``Kinv`` (R, nb, nb), gravity
@@ -127,9 +148,23 @@ class PlanarCoupledFast:
 
     def multipliers(self, x, tensions, gravity):
         """x with each rod's multipliers by least squares of its stationarity rows (the statics'
-        start, as :func:`vp_model.coupled.statics.initial_guess`), or None if that is singular.
-        The residual and Jacobian compiled, the small least squares in numpy (a compiled one
-        costs ~2 s of cold compilation for ~0.1 ms per start)."""
+        start, as :func:`vp_model.coupled.statics.initial_guess`), or None if that is singular:
+        the residual and only the rods' compatibility rows x primal columns of J in one call
+        (``want_j`` 2 of :func:`~vp_model.kernels.coupled_jacobian.residual_jacobian`), each rod's
+        normal equations in numpy (:func:`rod_least_squares`); :meth:`multipliers_numpy` is its
+        twin (the full Jacobian)."""
+        x = np.array(x, dtype=float)
+        r = np.empty(self.n)
+        J = self._Jw
+        residual_jacobian(
+            x, r, J, 2, COMPLEX_STEP, np.ascontiguousarray(tensions, dtype=float),
+            np.ascontiguousarray(gravity, dtype=float), self._nophi, False, *self.args,
+        )  # fmt: skip
+        return rod_least_squares(self.sysm, J, r, x)
+
+    def multipliers_numpy(self, x, tensions, gravity):
+        """:meth:`multipliers` by the full residual and Jacobian and numpy's normal equations (the
+        previous start; the twin the tests hold the compiled one to)."""
         x = np.array(x, dtype=float)
         r, J = self.residual_and_jacobian(x, tensions, gravity)
         s = self.sysm
@@ -145,25 +180,37 @@ class PlanarCoupledFast:
     def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0):
         """:func:`vp_model.kernels.coupled_newton.newton_planar`'s loop in Python on the compiled
         residual, Jacobian and block step (a few calls per iteration; the loop compiled costs
-        about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations)."""
+        about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations).
+
+        The same iterates as the loop with a residual per trial: the full step's trial point is
+        evaluated with its Jacobian at once (one call instead of a residual then a Jacobian at
+        the accepted point) unless the step is likely the last (the quadratic-convergence
+        estimate res (res / res_prev)^2 <= tol: the residual alone, as the Jacobian of a
+        converged point is not needed); a halved step takes the residual alone."""
         if not with_j0:
             r[:], J[:] = self.residual_and_jacobian(x, T, g, phi)
         res = _norm(r, self.scale)
+        prev = np.inf
         for it in range(max_iterations + 1):
             if res <= tol:
                 return CONVERGED, it, res
             if it == max_iterations:
                 break
             try:
-                dx, _ = self.step(J, r)
+                dx = self.kkt_step(J, r)
             except np.linalg.LinAlgError:
                 return SINGULAR, it, res
             if not np.all(np.isfinite(dx)):
                 return SINGULAR, it, res
-            t, ok = 1.0, False
+            more = it + 1 < max_iterations  # another step may follow: its Jacobian is needed
+            final = prev < np.inf and res * (res / prev) ** 2 <= tol
+            t, ok, Jt = 1.0, False, None
             for _ in range(max_halvings):
                 xt = x + t * dx
-                rt = self.residual(xt, T, g, phi)
+                if t == 1.0 and more and not final:
+                    rt, Jt = self.residual_and_jacobian(xt, T, g, phi)
+                else:
+                    rt, Jt = self.residual(xt, T, g, phi), None
                 rest = _norm(rt, self.scale)
                 if rest < (1 - 1e-4 * t) * res or (rest < res and t < 1e-3):
                     ok = True
@@ -171,9 +218,9 @@ class PlanarCoupledFast:
                 t *= 0.5
             if not ok:
                 return (FLOOR if res <= 100 * tol else LINE_SEARCH), it, res
-            x[:], r[:], res = xt, rt, rest
-            if res > tol and it + 1 < max_iterations:  # the Jacobian only where another step follows
-                J[:] = self.residual_and_jacobian(x, T, g, phi)[1]
+            x[:], r[:], prev, res = xt, rt, res, rest
+            if res > tol and more:  # the Jacobian only where another step follows
+                J[:] = Jt if Jt is not None else self.residual_and_jacobian(x, T, g, phi)[1]
         return MAX_ITERATIONS, max_iterations, res
 
     def newton(self, x0, tensions, gravity, phi=None, *, tol, max_iterations, max_halvings=30, rJ=None):
@@ -215,6 +262,42 @@ def core_frames(beta, lengths):
     tp = np.concatenate([[0.0], Th[:-1]])
     cP, sP = np.cos(tp), np.sin(tp)
     return np.cumsum(cP * lx + sP * sn), np.cumsum(-sP * lx + cP * sn), Th
+
+
+def rod_least_squares(sysm, J, r, x):
+    """x (n,) with each rod's multipliers set to the least squares of its primal rows r + G^T lam
+    = 0, G = J[its compatibility rows, its primal columns] (only those entries of J are read),
+    by the normal equations (G G^T) lam = -G r, every rod in one batched numpy solve (padded
+    with the identity); None if singular or not finite (the planar and the spatial start; a
+    compiled least squares costs more cold compilation than it saves per start)."""
+    maps = sysm.__dict__.get("_lsq_maps")
+    if maps is None:  # once per system: the padded flat indices of each rod's G and rows
+        R = len(sysm.rod_cols)
+        pm = max(c.size for c in sysm.rod_cols)
+        cm = max(c.size for c in sysm.rod_rows_c)
+        gi = np.zeros((R, cm, pm), dtype=np.int64)
+        gm = np.zeros((R, cm, pm))
+        ri = np.zeros((R, pm), dtype=np.int64)
+        rm = np.zeros((R, pm))
+        eye = np.zeros((R, cm, cm))
+        valid = np.zeros((R, cm), dtype=bool)
+        for j, (cols, mult) in enumerate(zip(sysm.rod_cols, sysm.rod_rows_c)):
+            gi[j, : mult.size, : cols.size] = mult[:, None] * J.shape[1] + cols[None, :]
+            gm[j, : mult.size, : cols.size] = 1.0
+            ri[j, : cols.size] = cols
+            rm[j, : cols.size] = 1.0
+            eye[j, np.arange(mult.size, cm), np.arange(mult.size, cm)] = 1.0
+            valid[j, : mult.size] = True
+        sysm._lsq_maps = maps = (gi, gm, ri, rm, eye, valid, np.concatenate(sysm.rod_rows_c))
+    gi, gm, ri, rm, eye, valid, mult_all = maps
+    G = J.ravel()[gi] * gm  # (R, c, p), zero on the padding
+    b = -(G @ (r[ri] * rm)[..., None])  # (R, c, 1)
+    try:
+        lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2) + eye, b)[..., 0]
+    except np.linalg.LinAlgError:
+        return None
+    x[mult_all] = lam[valid]
+    return x if np.all(np.isfinite(x)) else None
 
 
 def _norm(r, scale) -> float:

@@ -14,6 +14,11 @@ lane computes only what its perturbation changes:
   a rod lane forms only its rods' rows (the core rows of rod columns come from the symmetry).
 
 So a Jacobian costs about the arithmetic of one residual per lane, without a series per arc.
+A rod lane also continues the rod's chain from its first perturbed arc only (the arcs before
+it are the real ones, :func:`place_chain_from`), and every lane takes the cosines and sines of
+the disk frames' and the rods' station angles once, where they change
+(:mod:`vp_model.kernels.coupled_lanes`: the same values to the bit, a third of the
+transcendental calls of the stages' complex ``cos``/``sin`` in each stage).
 Complex lanes only: the real residual is lane 0 (a complex lane with zero imaginary part has
 the real lane's values; one specialisation to compile).  The stages are the twins of
 :mod:`vp_model.kernels.coupled_stages` (:func:`place_chain` is
@@ -26,18 +31,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..kinematics import _SERIES, _SERIES_LIMIT
+from .coupled_lanes import chain_from, cos_sin, station_rows
 from .coupled_stages import (
     CORE_ROWS,
     ROD_ROWS,
     arc_series,
     core_forces,
-    hole_compatibility,
-    multiplier_wrenches,
     rod_forces,
 )
 from .jit import njit
 
-__all__ = ["LOCAL_ROWS", "arc_local", "place_chain", "residual_jacobian", "residual_lane0"]
+__all__ = ["LOCAL_ROWS", "arc_local", "place_chain", "place_chain_from", "residual_jacobian", "residual_lane0"]
 
 #: rows of the arc-local work arrays: l_x, s (chord, m), d/d beta (x, z; m^2), d/d h of x (-),
 #: cos theta (-), theta (rad)
@@ -88,6 +92,38 @@ def place_chain(loc, n, x0, out):
     xx = x0 + zero
     zz = zero
     for a in range(n):
+        cP = np.cos(tp)
+        sP = np.sin(tp)
+        lx = loc[0, a]
+        s = loc[1, a]
+        xx = xx + (cP * lx + sP * s)
+        zz = zz + (-sP * lx + cP * s)
+        tp = tp + loc[6, a]
+        out[0, a] = xx
+        out[1, a] = zz
+        out[2, a] = tp
+        out[3, a] = cP * loc[2, a] + sP * loc[3, a]
+        out[4, a] = -sP * loc[2, a] + cP * loc[3, a]
+        out[5, a] = cP * loc[4, a] + sP * loc[5, a]
+        out[6, a] = -sP * loc[4, a] + cP * loc[5, a]
+
+
+@njit
+def place_chain_from(loc, a_start, n, x0, base, out):
+    """:func:`place_chain` from arc ``a_start`` on: the arcs before it (unchanged) copied from
+    ``base`` (>= 7, n), the chain of the same arcs at the real point, and the chain continued
+    from its end of arc ``a_start - 1`` (the same recurrence, so the same values to the bit).
+    A rod column's lane moves the rod's chain from its first perturbed arc on only."""
+    if a_start <= 0:
+        place_chain(loc, n, x0, out)
+        return
+    for a in range(a_start):
+        for rr in range(7):
+            out[rr, a] = base[rr, a]
+    xx = base[0, a_start - 1]
+    zz = base[1, a_start - 1]
+    tp = base[2, a_start - 1]
+    for a in range(a_start, n):
         cP = np.cos(tp)
         sP = np.sin(tp)
         lx = loc[0, a]
@@ -167,8 +203,11 @@ def residual_jacobian(
     pad,
     npr,
 ):
-    """r (n,) and, if ``want_j``, the exact Jacobian J (n, n) of the planar KKT residual at
-    real x (n,); ``h`` the complex step.  ``blk``, ``pad`` (R, nb): the rods' blocks (their
+    """r (n,) and, if ``want_j`` is 1, the exact Jacobian J (n, n) of the planar KKT residual at
+    real x (n,); ``want_j`` 0: the residual alone; 2: the residual and only each rod's
+    compatibility rows x its primal columns of J (the statics' start, the least squares of
+    :meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast.multipliers`; the rest of J is not
+    written); ``h`` the complex step.  ``blk``, ``pad`` (R, nb): the rods' blocks (their
     primal columns first, then their constraint rows; :attr:`CoupledSystem.blk`), ``npr`` the
     number of primal unknowns (the multipliers follow); the rest as
     :func:`vp_model.kernels.coupled.planar_residual`."""
@@ -198,50 +237,55 @@ def residual_jacobian(
     )  # fmt: skip
     for i in range(n):
         r[i] = o[i].real
-    if not want_j:
+    if want_j == 0:
         return
-    for i in range(n):
+    full = want_j == 1
+    for i in range(n if full else 0):
         for c in range(n):
             J[i, c] = 0.0
-    # core lanes: column k of every row
+    # the cosines and sines of the disk frames' and the rods' station angles at the real point
+    e_max = tan0.shape[1]
+    ctr0 = np.empty((2, S), ct)
+    ctr = np.empty((2, S), ct)
+    rtr0 = np.empty((R, 2, max(e_max, 1)), ct)
+    rtr = np.empty((2, max(e_max, 1)), ct)
     for k in range(S):
+        ctr0[0, k], ctr0[1, k] = cos_sin(core0[2, k])
+    yes = S >= 0  # runtime flags (a literal argument compiles a function once per value)
+    no = not yes
+    for j in range(R):  # the rods' station cos, sin (their compatibility rows again: the same)
+        station_rows(o, xl, j, end[j], m, df, rx[j], core0, ctr0, rod0[j], rtr0[j], ptx, ptz, tan0, 0, yes, rw, cw, no,
+                     no)  # fmt: skip
+    # core lanes: column k of every row (the core's chain from arc k on; the rods real)
+    zero = xl[0] * 0.0
+    for k in range(S if full else 0):
         xl[k] = x[k] + 1j * h
         arc_local(xl[k], Lc[k] + 0j, locc, k)
-        place_chain(locc, S, 0.0, core)
+        chain_from(locc, k, S, 0.0, core0, core)
+        for kk in range(S):
+            if kk < k:
+                ctr[0, kk] = ctr0[0, kk]
+                ctr[1, kk] = ctr0[1, kk]
+            else:
+                ctr[0, kk], ctr[1, kk] = cos_sin(core[2, kk])
         for i in range(n):
             o[i] = 0.0
-        _lane(
-            xl,
-            o,
-            core,
-            rod0,
-            T,
-            g,
-            phi,
-            has_phi,
-            Lc,
-            mass,
-            kstiff,
-            df,
-            rx,
-            ei,
-            end,
-            m,
-            curv,
-            lenx,
-            ptx,
-            ptz,
-            tan0,
-            cw,
-            rw,
-            sw,
-            True,
-        )
+        for kk in range(S):  # gravity of the lumped frames
+            cw[0, kk] = mass[kk] * g[0] + zero
+            cw[1, kk] = mass[kk] * g[2] + zero
+            cw[2, kk] = zero
+        for j in range(R):
+            e = end[j]
+            station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod0[j], rtr0[j], ptx, ptz, tan0, 0, no, rw, cw, yes,
+                         yes)  # fmt: skip
+            rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod0[j], rw, sw)
+        core_forces(xl, o, Lc, kstiff, core, cw, sw)
         for i in range(n):
             J[i, k] = o[i].imag / h
         xl[k] = x[k]
         arc_local(xl[k], Lc[k] + 0j, locc, k)
-    # rod lanes: column blk[j, i] of rod j's rows, every rod at once
+    # rod lanes: column blk[j, i] of rod j's rows, every rod at once (the rod's chain from its
+    # first perturbed arc a0 on, its stations from k0 = a0 // m on; the core real)
     nb = blk.shape[1]
     for i in range(nb):
         any_col = False
@@ -259,22 +303,29 @@ def residual_jacobian(
             if pad[j, i] or i >= na + e:
                 continue
             a0, a1 = (i, i + 1) if i < na else ((i - na) * m, (i - na + 1) * m)
+            k0 = a0 // m
             for rr in range(LOCAL_ROWS):
                 for a in range(a0, a1):
                     lw[rr, a - a0] = locr[j, rr, a]
             _rod_locals(xl, j, curv, lenx, m, na, rod, locr[j], a0, a1)
-            place_chain(locr[j], na, rx[j], rod)
-            hole_compatibility(o, j, e, m, df, rx[j], core0, rod, ptx, ptz, tan0)
-            multiplier_wrenches(xl, j, e, m, df, rx[j], core0, rod, ptx, ptz, tan0, rw, cw)
-            rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
+            chain_from(locr[j], a0, na, rx[j], rod0[j], rod)  # the arcs before a0 are real
+            for kk in range(k0):
+                rtr[0, kk] = rtr0[j, 0, kk]
+                rtr[1, kk] = rtr0[j, 1, kk]
+            # rows before k0: 0 (unchanged); with the Jacobian the station wrenches and rod rows
+            station_rows(o, xl, j, e, m, df, rx[j], core0, ctr0, rod, rtr, ptx, ptz, tan0, k0, yes, rw, cw, full, no)
+            if full:
+                rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
             for rr in range(LOCAL_ROWS):  # the real locals back
                 for a in range(a0, a1):
                     locr[j, rr, a] = lw[rr, a - a0]
             col = blk[j, i]
-            for q in range(nb):
+            for q in range(0 if full else na + e, nb):
                 if not pad[j, q]:
                     J[blk[j, q], col] = o[blk[j, q]].imag / h
             xl[col] = x[col]
+    if not full:
+        return
     # core rows x rod primal columns: the transpose of rod primal rows x core columns
     for j in range(R):
         np_j = end[j] * m + end[j]
@@ -316,9 +367,17 @@ def _lane(
     sw,
     with_core,
 ):
-    """One lane's rows from given chains: the rods' rows and constraints, then the core rows."""
+    """One lane's rows from given chains: the rods' rows and constraints, then the core rows
+    (the stations by :func:`~vp_model.kernels.coupled_lanes.station_rows`: the values of
+    :func:`~vp_model.kernels.coupled_stages.hole_compatibility` and
+    :func:`~vp_model.kernels.coupled_stages.multiplier_wrenches`, each cosine and sine once)."""
     S = Lc.size
     zero = xl[0] * 0.0
+    ctr = np.empty((2, S), np.complex128)
+    rtr = np.empty((2, max(tan0.shape[1], 1)), np.complex128)
+    for k in range(S):
+        ctr[0, k], ctr[1, k] = cos_sin(core[2, k])
+    yes = S >= 0  # a runtime flag (a literal argument compiles a function once per value)
     for k in range(S):  # gravity of the lumped frames
         cw[0, k] = mass[k] * g[0] + zero
         cw[1, k] = mass[k] * g[2] + zero
@@ -326,8 +385,7 @@ def _lane(
     for j in range(rx.size):
         e = end[j]
         rod = rods[j]
-        hole_compatibility(o, j, e, m, df, rx[j], core, rod, ptx, ptz, tan0)
-        multiplier_wrenches(xl, j, e, m, df, rx[j], core, rod, ptx, ptz, tan0, rw, cw)
+        station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod, rtr, ptx, ptz, tan0, 0, yes, rw, cw, yes, yes)
         rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
     if with_core:
         core_forces(xl, o, Lc, kstiff, core, cw, sw)

@@ -71,11 +71,55 @@ def lu_solve(A, B, n, nr):
 
 
 @njit
-def block_step(J, r, nk, blk, pad, dx, Kinv):
+def _square_block(J, blk, j, p, nk, r, Z, G, W):
+    """Z (2p, nk + 1) <- K_yy^-1 [K_yc | r_y] of rod ``j`` whose KKT block [[H, G^T], [G, 0]] has
+    as many compatibility rows as primal unknowns ``p`` (tied holes, 2 arcs per spacing): G z_y
+    = b_lam, then G^T z_lam = b_y - H z_y, two eliminations of size p (:func:`lu_solve`) instead
+    of one of size 2p (about a third of the arithmetic); False if G is singular."""
+    nz = nk + 1
+    for a in range(p):  # G and b_lam (the compatibility rows of [K_yc | r_y])
+        ra = blk[j, p + a]
+        for b in range(p):
+            G[a, b] = J[ra, blk[j, b]]
+        for c in range(nk):
+            W[a, c] = J[ra, c]
+        W[a, nk] = r[ra]
+    if not lu_solve(G, W, p, nz):  # z_y = G^-1 b_lam
+        return False
+    for a in range(p):  # b_y - H z_y (H = J[primal rows, primal columns])
+        ya = blk[j, a]
+        for c in range(nz):
+            acc = J[ya, c] if c < nk else r[ya]
+            for b in range(p):
+                acc -= J[ya, blk[j, b]] * W[b, c]
+            Z[p + a, c] = acc
+            Z[a, c] = W[a, c]
+    for a in range(p):  # G^T (J's primal rows x compatibility columns)
+        ya = blk[j, a]
+        for b in range(p):
+            G[a, b] = J[ya, blk[j, p + b]]
+        for c in range(nz):
+            W[a, c] = Z[p + a, c]
+    if not lu_solve(G, W, p, nz):  # z_lam = G^-T (b_y - H z_y)
+        return False
+    for a in range(p):
+        for c in range(nz):
+            Z[p + a, c] = W[a, c]
+    for a in range(2 * p, Z.shape[0]):  # the padding
+        for c in range(nz):
+            Z[a, c] = 0.0
+    return True
+
+
+@njit
+def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
     """dx (n,) with J dx = -r by the block-arrow structure (core ``nk`` unknowns first, rod blocks
     ``blk``/``pad`` (R, nb) independent of each other); ``Kinv`` (R, nb, nb) <- each rod block's
     inverse K_yy^-1 (identity on the padding; the condensed rods' chord iterations reuse it) if
-    it has R rows (an empty array: not formed).  False if a block or the Schur complement is
+    it has R rows (an empty array: not formed).  With ``square`` (and no ``Kinv``) a rod whose
+    block has as many compatibility rows as primal unknowns ``npr[j]`` (R,) takes
+    :func:`_square_block` (the statics' Newton; the same dx to round-off); else each block by
+    Gaussian elimination of the whole block.  False if a block or the Schur complement is
     singular."""
     R, nb = blk.shape
     n = r.size
@@ -90,8 +134,16 @@ def block_step(J, r, nk, blk, pad, dx, Kinv):
         for c in range(nk):
             Sc[a, c] = J[a, c]
     Zs = np.empty((R, nb, nk + 1))
+    G = np.empty((nb, nb) if square else (1, 1))
+    W = np.empty((nb, nk + 1) if square else (1, 1))
     for j in range(R):
-        for a in range(nb):
+        p = npr[j]
+        nc = 0
+        for a in range(p, nb):
+            if not pad[j, a]:
+                nc += 1
+        done = square and not want and nc == p and _square_block(J, blk, j, p, nk, r, Z, G, W)
+        for a in range(0 if done else nb):
             for b in range(nb):
                 A[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
             if pad[j, a]:
@@ -102,7 +154,7 @@ def block_step(J, r, nk, blk, pad, dx, Kinv):
             if want:
                 for b in range(nb):
                     Z[a, nk + 1 + b] = 1.0 if a == b else 0.0
-        if not lu_solve(A, Z, nb, nz):
+        if not done and not lu_solve(A, Z, nb, nz):
             return False
         for a in range(nb):
             for c in range(nk + 1):
@@ -162,9 +214,10 @@ def newton_planar(
     dx = np.empty(n)
     xt = np.empty(n)
     rt = np.empty(n)
+    np_rows = np.zeros(blk.shape[0], np.int64)
     if not with_j0:
         residual_jacobian(
-            x, r, J, True, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0,
+            x, r, J, 1, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0,
             blk, pad, npr,
         )  # fmt: skip
     res = scaled_norm(r, scale)
@@ -173,7 +226,7 @@ def newton_planar(
             return CONVERGED, it, res
         if it == max_iterations:
             break
-        if not block_step(J, r, nk, blk, pad, dx, Kinv):
+        if not block_step(J, r, nk, blk, pad, dx, Kinv, np_rows, False):
             return SINGULAR, it, res
         for i in range(n):
             if not np.isfinite(dx[i]):
@@ -185,7 +238,7 @@ def newton_planar(
             for i in range(n):
                 xt[i] = x[i] + t * dx[i]
             residual_jacobian(
-                xt, rt, J, False, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
+                xt, rt, J, 0, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
                 tan0, blk, pad, npr,
             )  # fmt: skip
             rest = scaled_norm(rt, scale)
@@ -203,7 +256,7 @@ def newton_planar(
         res = rest
         if res > tol and it + 1 < max_iterations:  # the Jacobian only where another step follows
             residual_jacobian(
-                x, r, J, True, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
+                x, r, J, 1, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
                 tan0, blk, pad, npr,
             )  # fmt: skip
     return MAX_ITERATIONS, max_iterations, res

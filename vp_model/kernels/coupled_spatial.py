@@ -52,7 +52,9 @@ def spatial_kernel(
     lane has zero imaginary parts); ``mode`` 2: also lane 0's core frames ``kp`` (S, 3), ``kR``
     (S, 3, 3) and the rods' station points ``sp`` and tangents ``st`` (R, e, 3).  ``mode`` 1: at
     the real x = X[0], out[0] <- R(x) and ``J`` (n, n) (zeroed by the caller) <- dR/dx, exact to
-    round-off (see the module text).
+    round-off (see the module text).  ``mode`` 3: out[0] <- R(x) and only the rods'
+    compatibility rows x their primal columns of ``J`` (the start's least squares,
+    :meth:`SpatialCoupledKernel.start_multipliers`; no core columns, no force rows).
 
     ``lane_col`` (R, nl) a rod's primal columns (-1: none), ``lane_a0``, ``lane_a1`` the arcs
     whose locals each moves, ``rows`` (R, nr) the rod's rows (primal and compatibility, -1:
@@ -121,7 +123,7 @@ def spatial_kernel(
                     for i in range(3):
                         sp[j, k, i] = rp[j, (k + 1) * m - 1, i]
                         st[j, k, i] = rR[j, (k + 1) * m - 1, i, 2]
-    if mode != 1:
+    if mode != 1 and mode != 3:
         return
     x = X[0]
     z = x.copy()
@@ -129,7 +131,7 @@ def spatial_kernel(
     zl = (clp.copy(), clR.copy(), cldp.copy(), clw.copy())
     zc = (cp.copy(), cR.copy(), cOm.copy(), cP.copy())
     # core columns: the core chain from the perturbed arc on, every rod's rows (real rod chains)
-    for k in range(S):
+    for k in range(S if mode == 1 else 0):
         for c in range(nq):
             col = ci[k, c]
             z[col] = x[col] + 1j * h
@@ -184,13 +186,15 @@ def spatial_kernel(
             else:
                 chain_run(rR[j], rp[j], a0 - 1, a0, na, lp, lR, ldp, lw, i3, qp, qR, qOm, qP)
             hole_rows(o, z, j, e, m, df, rl[j], cp, cR, qp, qR, pt, tan, Fr, Mr, Fc, Mc, no)
-            suffix_forces(na, qp, Fr, Mr, qOm, qP, i3, Q)
-            rod_rows(o, z, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, Q)
+            if mode == 1:  # mode 3: the compatibility rows alone
+                suffix_forces(na, qp, Fr, Mr, qOm, qP, i3, Q)
+                rod_rows(o, z, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, Q)
             for ri in range(rows.shape[1]):
                 rr = rows[j, ri]
                 if rr < 0:
                     break
-                J[rr, col] = o[rr].imag / h
+                if mode == 1 or rr >= n_primal:
+                    J[rr, col] = o[rr].imag / h
             z[col] = x[col]
             for a in range(a0, na):
                 for i in range(3):
@@ -206,11 +210,11 @@ def spatial_kernel(
                             ldp[a, i, c2] = rldp[j, a, i, c2]
                             lw[a, i, c2] = rlw[j, a, i, c2]
             # core rows x this rod column: the transpose of the rod row x core columns
-            for kk in range(S):
+            for kk in range(S if mode == 1 else 0):
                 for c in range(nq):
                     J[ci[kk, c], col] = J[col, ci[kk, c]]
     # multiplier columns: (dc/dx)^T
-    for i in range(n_primal):
+    for i in range(n_primal if mode == 1 else 0):
         for mc in range(n_primal, n):
             J[i, mc] = J[mc, i]
 
@@ -290,6 +294,7 @@ class SpatialCoupledKernel:
         )
         self.n_core = sysm.n_core
         self._blocks = (c(sysm.blk, dtype=i64), c(sysm.blk_pad, dtype=np.bool_))
+        self._np_rows = np.array([cc.size for cc in sysm.rod_cols], dtype=i64).reshape(R)
         if "coupled_spatial_residual" not in _COMPILE_S:
             x = np.zeros(self.n)
             t0 = time.perf_counter()
@@ -349,13 +354,45 @@ class SpatialCoupledKernel:
                      dy=dy, F_on_rod=mu, couple=Mt, q=q, beta=beta, gamma=gamma, ell=ell, mu=mu, nu=nu)  # fmt: skip
         return res, extra
 
-    def newton_step(self, J, r):
-        """dx with J dx = -r (:func:`vp_model.kernels.coupled_spatial_step.block_step`)."""
+    def newton_step(self, J, r, square: bool = False):
+        """dx with J dx = -r (:func:`vp_model.kernels.coupled_spatial_step.block_step`; with
+        ``square`` the tied rods' KKT blocks by their compatibility rows, the statics' Newton)."""
         dx = np.empty(self.n)
         J = np.ascontiguousarray(J, dtype=float)
-        if not block_step(J, np.ascontiguousarray(r, dtype=float), self.n_core, *self._blocks, dx):
+        if not block_step(J, np.ascontiguousarray(r, dtype=float), self.n_core, *self._blocks, dx, self._np_rows,
+                          bool(square)):  # fmt: skip
             raise np.linalg.LinAlgError("Singular matrix (a rod block or the core's Schur complement)")
         return dx
+
+    def core_frames(self, x, tensions, gravity):
+        """The core frames at real x (n,): positions (S, 3) (m) and orientations (S, 3, 3), as
+        :meth:`record`'s ``kin`` (the same recorded lane, without the rest of the record)."""
+        Z = np.ascontiguousarray(np.real(x), dtype=np.complex128).reshape(1, self.n)
+        out = np.zeros_like(Z)
+        T = np.ascontiguousarray(tensions, dtype=float)
+        g = np.ascontiguousarray(gravity, dtype=float)
+        kp, kR, sp, st = (a.copy() for a in self._rec)
+        spatial_kernel(
+            2, Z, out, self._J0, *self.lanes, self.n_primal, T, g, self._nophi, False, *self.args, kp, kR, sp, st
+        )
+        return kp.real.copy(), kR.real.copy()
+
+    def start_multipliers(self, sysm, x, tensions, gravity):
+        """x (n,) with each rod's multipliers by least squares of its primal rows at x (the
+        statics' start, :func:`vp_model.coupled.statics.initial_guess`), or None if singular:
+        the residual and the rods' compatibility rows x primal columns in one call (``mode`` 3
+        of :func:`spatial_kernel`), each rod's normal equations in numpy
+        (:func:`vp_model.kernels.coupled_fast.rod_least_squares`)."""
+        from .coupled_fast import rod_least_squares
+
+        x = np.array(np.real(x), dtype=float)
+        Z = np.ascontiguousarray(x, dtype=np.complex128).reshape(1, self.n)
+        out = np.zeros_like(Z)
+        J = np.empty((self.n, self.n))  # only the entries read are written
+        T = np.ascontiguousarray(tensions, dtype=float)
+        g = np.ascontiguousarray(gravity, dtype=float)
+        spatial_kernel(3, Z, out, J, *self.lanes, self.n_primal, T, g, self._nophi, False, *self.args, *self._rec)
+        return rod_least_squares(sysm, J, out[0].real.copy(), x)
 
     def residual_and_jacobian(self, x, tensions, gravity, phi=None):
         """(r (n,), J (n, n)) at real x (n,), as :meth:`CoupledSystem.residual_and_jacobian`."""

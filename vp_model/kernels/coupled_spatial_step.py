@@ -58,9 +58,53 @@ def gauss_solve(W, n, m):
 
 
 @njit(error_model="numpy")
-def block_step(J, r, nk, blk, pad, dx):
+def _square_block(J, r, nk, blk, j, p, Z, W):
+    """Z[:, nb:] <- K_yy^-1 [K_yc | r_y] of rod ``j`` whose KKT block [[H, G^T], [G, 0]] has as
+    many compatibility rows as primal unknowns ``p`` (tied holes, 2 arcs per spacing): G z_y =
+    b_lam, then G^T z_lam = b_y - H z_y, two eliminations of size p (:func:`gauss_solve`)
+    instead of one of size 2p; ``W`` (p, p + nk + 1) work; False if G is singular."""
+    nb = Z.shape[0]
+    nz = nk + 1
+    for a in range(p):  # [G | b_lam]
+        ra = blk[j, p + a]
+        for b in range(p):
+            W[a, b] = J[ra, blk[j, b]]
+        for c in range(nk):
+            W[a, p + c] = J[ra, c]
+        W[a, p + nk] = r[ra]
+    if not gauss_solve(W, p, nz):
+        return False
+    for a in range(p):  # z_y, and b_y - H z_y into Z's multiplier rows
+        ya = blk[j, a]
+        for c in range(nz):
+            acc = J[ya, c] if c < nk else r[ya]
+            for b in range(p):
+                acc -= J[ya, blk[j, b]] * W[b, p + c]
+            Z[p + a, nb + c] = acc
+            Z[a, nb + c] = W[a, p + c]
+    for a in range(p):  # [G^T | b_y - H z_y]
+        ya = blk[j, a]
+        for b in range(p):
+            W[a, b] = J[ya, blk[j, p + b]]
+        for c in range(nz):
+            W[a, p + c] = Z[p + a, nb + c]
+    if not gauss_solve(W, p, nz):
+        return False
+    for a in range(p):
+        for c in range(nz):
+            Z[p + a, nb + c] = W[a, p + c]
+    for a in range(2 * p, nb):  # the padding
+        for c in range(nz):
+            Z[a, nb + c] = 0.0
+    return True
+
+
+@njit(error_model="numpy")
+def block_step(J, r, nk, blk, pad, dx, npr, square):
     """dx (n,) <- the solution of J dx = -r (``blk``, ``pad`` (R, nb): each rod's unknowns,
-    padding); False (dx untouched) if a block or the Schur complement is singular."""
+    padding); False (dx untouched) if a block or the Schur complement is singular.  With
+    ``square`` a rod whose block has as many compatibility rows as primal unknowns ``npr[j]``
+    (R,) takes :func:`_square_block` (the statics' Newton; the same dx to round-off)."""
     R, nb = blk.shape
     Sc = np.empty((nk, nk + 1))  # the Schur complement, augmented by its right-hand side
     for a in range(nk):
@@ -68,18 +112,27 @@ def block_step(J, r, nk, blk, pad, dx):
         for c in range(nk):
             Sc[a, c] = J[a, c]
     Zs = np.empty((R, nb, nb + nk + 1))  # per rod: [K_yy | K_yc | r_y] -> [. | Z_u | Z_r]
+    W = np.empty((nb, nb + nk + 1) if square else (1, 1))
     for j in range(R):
         Z = Zs[j]
-        for a in range(nb):
-            for b in range(nb):
-                Z[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
-            if pad[j, a]:
-                Z[a, a] = 1.0
-            for c in range(nk):
-                Z[a, nb + c] = 0.0 if pad[j, a] else J[blk[j, a], c]
-            Z[a, nb + nk] = 0.0 if pad[j, a] else r[blk[j, a]]
-        if not gauss_solve(Z, nb, nk + 1):
-            return False
+        p = npr[j]
+        nc = 0
+        for a in range(p, nb):
+            if not pad[j, a]:
+                nc += 1
+        if square and nc == p and _square_block(J, r, nk, blk, j, p, Z, W):
+            pass
+        else:
+            for a in range(nb):
+                for b in range(nb):
+                    Z[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
+                if pad[j, a]:
+                    Z[a, a] = 1.0
+                for c in range(nk):
+                    Z[a, nb + c] = 0.0 if pad[j, a] else J[blk[j, a], c]
+                Z[a, nb + nk] = 0.0 if pad[j, a] else r[blk[j, a]]
+            if not gauss_solve(Z, nb, nk + 1):
+                return False
         for a in range(nk):  # Schur complement: [S | r_c] -= K_cy [Z_u | Z_r]
             for b in range(nb):
                 if pad[j, b]:

@@ -21,6 +21,7 @@ on their answer:
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -105,24 +106,25 @@ def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
     n = frames.subsegments
     L = frames.lengths_m
     bad = []
-    disks = [design.segments[s].disk for s in design.disk_segment]  # one look-up per solve, not per disk
-    if len(L) == design.n_disks * n:  # the spans' mean curvature, all disks at once
-        L0s = L.reshape(design.n_disks, n).sum(axis=1)
-        ks = np.linalg.norm((q * L[:, None]).reshape(design.n_disks, n, 2).sum(axis=1), axis=1) / L0s
-    for i in range(design.n_disks - 1):  # disk i+1 to disk i+2 (1-based)
-        a, b = disks[i], disks[i + 1]
-        if a is None or b is None:
-            continue
-        if len(L) == design.n_disks * n:
-            L0, k = float(L0s[i + 1]), float(ks[i + 1])
-        else:
+    if len(L) == frames.design.n_disks * n:  # the spans' mean curvature, all disks at once
+        nd, L0s, Rm, lim, pair = _overlap_layout(frames)
+        ks = np.linalg.norm((q * L[:, None]).reshape(nd, n, 2).sum(axis=1), axis=1) / L0s
+        kR = ks[1:] * Rm  # disk i+1 to disk i+2 (1-based): the second disk's span
+        over = pair & (kR > lim)
+        bad = [(int(i) + 1, float(kR[i]), float(lim[i])) for i in np.flatnonzero(over)]
+    else:
+        disks = [design.segments[s].disk for s in design.disk_segment]  # one look-up per solve, not per disk
+        for i in range(design.n_disks - 1):  # disk i+1 to disk i+2 (1-based)
+            a, b = disks[i], disks[i + 1]
+            if a is None or b is None:
+                continue
             arcs = slice((i + 1) * n, (i + 2) * n)
             L0 = float(np.sum(L[arcs]))
             k = float(np.linalg.norm(np.sum(q[arcs] * L[arcs, None], axis=0))) / L0
-        R = max(a.radius_m, b.radius_m)
-        t = 0.5 * (a.thickness_m + b.thickness_m)
-        if k * R > 1.0 - t / L0:
-            bad.append((i + 1, k * R, 1.0 - t / L0))
+            R = max(a.radius_m, b.radius_m)
+            t = 0.5 * (a.thickness_m + b.thickness_m)
+            if k * R > 1.0 - t / L0:
+                bad.append((i + 1, k * R, 1.0 - t / L0))
     if bad:
         d, kr, lim = max(bad, key=lambda x: x[1])
         warns.append(
@@ -132,10 +134,31 @@ def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
     return error, warns
 
 
+@functools.lru_cache(maxsize=64)
+def _overlap_layout(frames):
+    """Per frames (once): disks, span lengths L0 (m), the larger radius R (m) and 1 - t / L0 of
+    each pair of consecutive disks, and whether both disks of the pair exist."""
+    design = frames.design
+    nd, n = design.n_disks, frames.subsegments
+    L0s = frames.lengths_m.reshape(nd, n).sum(axis=1)
+    disks = [design.segments[s].disk for s in design.disk_segment]
+    pair = np.array([disks[i] is not None and disks[i + 1] is not None for i in range(nd - 1)], dtype=bool)
+    Rm = np.array([max(disks[i].radius_m, disks[i + 1].radius_m) if pair[i] else 0.0 for i in range(nd - 1)])
+    t = np.array([0.5 * (disks[i].thickness_m + disks[i + 1].thickness_m) if pair[i] else 0.0 for i in range(nd - 1)])
+    lim = 1.0 - t / L0s[1:]
+    return nd, L0s, Rm, lim, pair
+
+
 def mass_warnings(frames, gravity: np.ndarray, subsegments: int) -> list[str]:
     """Disk frames without mass under gravity; Table 1's masses far from the design's own."""
     if not np.any(np.asarray(gravity) != 0):
         return []
+    return list(_mass_warnings(frames, subsegments))
+
+
+@functools.lru_cache(maxsize=64)
+def _mass_warnings(frames, subsegments: int) -> tuple:
+    """:func:`mass_warnings` under gravity (a property of the frames alone, once per frames)."""
     from ..model import cached_model
 
     warns = []
@@ -156,14 +179,19 @@ def mass_warnings(frames, gravity: np.ndarray, subsegments: int) -> list[str]:
                 f"whose densities give {b:.4g} kg: the published masses override the design's densities "
                 "(Lumping(mass='geometry') uses them)"
             )
-    return warns
+    return tuple(warns)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_friction() -> Friction:
+    return Friction()
 
 
 def regularization_warnings(friction: Friction, contact: str) -> list[str]:
     """The paper contact's Tikhonov weight above :data:`REGULARIZATION_WARN`; the coupled contact's
     unused paper-contact settings."""
     reg = friction.contact_regularization
-    default = Friction()
+    default = _default_friction()
     if contact == "paper":
         if reg > REGULARIZATION_WARN:
             return [

@@ -99,13 +99,17 @@ def test_chord_matches_numpy_loop(holes, friction):
 @pytest.mark.parametrize("holes,mu", [("tied", 0.0), ("free", 0.22)])
 def test_short_run_matches_previous_path(holes, mu):
     o = VPOptions(contact="coupled", holes=holes, backend="numba", friction=Friction(mu=mu))
+    from vp_model.coupled.newmark import monolithic
+
     out = []
+    monolithic(False)  # the nested paths (the monolithic step: tests/test_coupled_monolithic.py)
     try:
         for on in (False, True):
             fast_planar(on)
             out.append(simulate(DESIGN, LOAD, 0.02, options=o, method="newmark", energy=False))
     finally:
         fast_planar(True)
+        monolithic(True)
     a, b = out
     assert a.steps == b.steps
     assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) <= 1e-10

@@ -103,7 +103,13 @@ def test_dynamics_with_kernels_equal_numpy_path():
         o = VPOptions(contact="coupled", holes="tied", backend=backend)
         return simulate(DESIGN, load, 0.03, options=o, method="newmark")
 
+    from vp_model.coupled.newmark import monolithic
+
     ref = run("numpy")
-    got = run("numba")
+    monolithic(False)  # the nested path's compiled kernels (the monolithic step: tests/test_coupled_monolithic.py)
+    try:
+        got = run("numba")
+    finally:
+        monolithic(True)
     assert "compiled" in got.details["rhs_path"] and "numpy" in ref.details["rhs_path"]
     assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-9

@@ -7,18 +7,19 @@ residual, and the free-hole solve on the numpy path beside it; the previous path
 Python on the compiled residual, :func:`vp_model.coupled.statics.fast_planar` off) below it
 with the ratio), of the paper contact (``contact_method="direct"``) and of the paper-literal
 transcription (:mod:`vp_model.statics.literal`), measured side by side in one run, with Newton
-iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run with the coupled
-contact (tied, free; mu 0 and 0.22; the compiled kernels, the same with the chord's rod blocks
-fixed (before the Broyden update of :func:`vp_model.kernels.coupled_chord.chord_broyden`) and the
-previous path side by side),
-the paper contact beside it and 0.5 s of the coupled numpy path: wall and CPU seconds and the
-real-time factor (wall / simulated time; on a shared machine the CPU time is the steadier
-figure).
+iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run (gravity 9.81,
+energy off) with the coupled contact (tied, free; mu 0 and 0.22): the monolithic step of
+:mod:`vp_model.coupled.newmark` (its Python loop, the default, and its compiled chunks) beside the
+nested path (``monolithic(False)``) in one run, the
+paper contact beside them and 0.5 s of the coupled numpy path: CPU and wall seconds (medians),
+simulated / CPU seconds, Newton iterations, Jacobian refreshes, the tip x at the end and its
+difference from the nested path (on a shared machine the CPU time is the steadier figure).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 
 import numpy as np
@@ -103,60 +104,74 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
-    """The 2.56 s rod 1-1 10 N Newmark run: coupled contact (tied, free) with the compiled
-    kernels, beside the paper contact and the coupled numpy path (0.5 s of it: the numpy path
-    is slow); wall and CPU seconds (medians), real-time factor = wall / simulated time."""
+    """The 2.56 s rod 1-1 10 N Newmark run (gravity 9.81, energy=False, the issue's case): the
+    coupled contact (tied, free; mu 0 and 0.22) with the monolithic step
+    (:mod:`vp_model.coupled.newmark`) beside the nested path (``monolithic(False)``: the rods solved
+    inside every right-hand side) in one run, then the paper contact and 0.5 s of the coupled
+    numpy path; CPU and wall seconds (medians), simulated / CPU seconds (the real-time factor:
+    > 1 is faster than real time), Newton iterations and Jacobian refreshes, the tip x at the end
+    and the monolithic path's difference from the nested one."""
     import time
 
     from vp_model import LoadCase, VPOptions, backend, simulate
+    from vp_model.blas_threads import set_threads
+    from vp_model.contact import Friction
+    from vp_model.coupled.newmark import compiled, monolithic
 
+    set_threads(1)
     fast = "numba" if backend.numba_importable()[0] else "numpy"
-    load = LoadCase(tensions_n={"1-1": 10.0})
+    load = LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=9.81)
 
     def run(opts, t_end, reps):
         simulate(design, load, 0.01, options=opts, method="newmark", energy=False)  # warm
         walls, cpus = [], []
         for _ in range(reps):
             c0, t0 = time.process_time(), time.perf_counter()
-            res = simulate(design, load, t_end, options=opts, method="newmark")
+            res = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - c0)
         return float(np.median(walls)), float(np.median(cpus)), res
 
-    from vp_model.coupled.statics import fast_planar
-
-    fast_planar(True)
-    print(f"\ndynamics: rod 1-1 10 N, trapezoidal Newmark, medians of {repeat}")
     print(
-        f"{'path':38s} {'sim s':>6s} {'wall s':>7s} {'cpu s':>6s} {'wall/sim':>9s} {'steps':>6s} {'halv':>5s} tip x mm"
+        f"\ndynamics: rod 1-1 10 N, gravity 9.81, trapezoidal Newmark, energy=False, medians of {repeat} "
+        f"({platform.machine()}, {os.cpu_count()} cores, BLAS 1 thread)"
     )
-    from vp_model.contact import Friction
+    print(
+        f"{'path':34s} {'sim s':>5s} {'cpu s':>6s} {'wall s':>6s} {'sim/cpu':>7s} {'newton':>6s} {'jac':>4s} "
+        f"{'steps':>5s} {'halv':>4s} {'tip x mm':>9s} {'d tip mm':>9s}"
+    )
 
-    rows = []
-    for mu in (0.0, 0.22):
-        for holes in ("tied", "free"):
-            o = VPOptions(contact="coupled", holes=holes, backend=fast, friction=Friction(mu=mu))
-            rows += [(f"coupled {holes} mu {mu:g}, previous path", o, t_end, repeat, False)]
-            rows += [(f"coupled {holes} mu {mu:g}, fixed rod blocks", o, t_end, repeat, "fixed")]
-            rows += [(f"coupled {holes} mu {mu:g}, compiled", o, t_end, repeat, True)]
-    o = VPOptions(contact="paper", contact_method="direct", backend=fast)
-    rows.append(("paper contact (direct)", o, t_end, repeat, True))
-    from vp_model.coupled.condensed_rods import broyden_chord
-
-    for name, o, t_end, reps, on in rows:
-        fast_planar(bool(on))  # "fixed": the compiled path with the chord's blocks not updated (before Broyden)
-        broyden_chord(on != "fixed")
-        w, c, res = run(o, t_end, reps)
+    def row(name, w, c, res, t, ref=None):
         i = res.details["integrator"]
+        tip = res.disk_positions_m[-1, -1, 0] * 1e3
+        d = "" if ref is None else f"{tip - ref:9.2e}"
         print(
-            f"{name:38s} {t_end:6.2f} {w:7.2f} {c:6.2f} {w / t_end:9.2f} {res.steps:6d} {i['step_halvings']:5d} "
-            f"{res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}",
+            f"{name:34s} {t:5.2f} {c:6.3f} {w:6.3f} {t / c:7.2f} {i['newton_iterations']:6d} "
+            f"{i['jacobian_refreshes']:4d} {res.steps:5d} {i['step_halvings']:4d} {tip:9.4f} {d:>9s}",
             flush=True,
         )
-    fast_planar(True)
-    broyden_chord(True)
+        return tip
+
+    try:
+        for mu in (0.0, 0.22):
+            for holes in ("tied", "free"):
+                o = VPOptions(contact="coupled", holes=holes, backend=fast, friction=Friction(mu=mu))
+                monolithic(False)
+                w, c, res = run(o, t_end, repeat)
+                ref = row(f"coupled {holes} mu {mu:g}, nested", w, c, res, t_end)
+                monolithic(True)
+                ratios = []
+                for on in (False, True):  # the Python loop (default), the compiled chunks
+                    compiled(on)
+                    w2, c2, res2 = run(o, t_end, repeat)
+                    step = res2.details["integrator"].get("coupled_step")
+                    row(f"coupled {holes} mu {mu:g}, {step}{', compiled' if on else ''}", w2, c2, res2, t_end, ref)
+                    ratios.append(c / c2)
+                print(f"{'':34s} x{ratios[0]:.1f} / x{ratios[1]:.1f} CPU (nested / monolithic, Python / compiled)")
+    finally:
+        monolithic(True)
+        compiled(False)
+    w, c, res = run(VPOptions(contact="paper", contact_method="direct", backend=fast), t_end, repeat)
+    row("paper contact (direct)", w, c, res, t_end)
     w, c, res = run(VPOptions(contact="coupled", holes="tied", backend="numpy"), 0.5, 1)
-    print(
-        f"{'coupled tied, numpy path':34s} {0.5:6.2f} {w:7.2f} {c:6.2f} {w / 0.5:9.2f} {res.steps:6d} "
-        f"{res.details['integrator']['step_halvings']:5d} {res.disk_positions_m[-1, -1, 0] * 1e3:8.3f}"
-    )
+    row("coupled tied, numpy path (nested)", w, c, res, 0.5)

@@ -109,8 +109,14 @@ class CoupledDynamics(VPDynamics):
     #: exact Schur complement) costs about three right-hand sides here, so it is refreshed only
     #: after a step that needed more than 6 Newton iterations (4 for the paper's contact).
     #: Measured on the 2.56 s rod 1-1 10 N run: CPU 2.40 s -> 1.55 s (tied), 3.51 s -> 2.67 s
-    #: (free), tips unchanged to 1e-4 mm.
-    newmark_options = {"refresh_iterations": 6}
+    #: (free), tips unchanged to 1e-4 mm.  ``solver_class``: the monolithic step where it applies
+    #: (:func:`vp_model.coupled.newmark.solver_for`; ``monolithic(False)``: this nested path).
+    @property
+    def newmark_options(self) -> dict:
+        """The Newmark driver's options for this system (see above)."""
+        from .newmark import solver_for
+
+        return {"refresh_iterations": 6, "solver_class": solver_for(self)}
 
     def friction_power(self, t: float, x, xd) -> np.ndarray:
         """sum_{j,c} phi_{j,c} d-dot_{j,c} >= 0 (W): power dissipated at the holes, from the rods

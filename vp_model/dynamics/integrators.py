@@ -432,9 +432,9 @@ def integrate_fixed(fun, t_span, y0, t_eval, **options):
 
     Returns (Y at ``t_eval`` (len, 2 n), the solver, step times (N+1,), states (N+1, 2 n)).
     Same steps and answers as ``solve_ivp(fun, t_span, y0, method=GeneralizedAlpha,
-    dense_output=True)`` (the tests check it); only the bookkeeping is cheaper.
+    dense_output=True)`` (the tests check it); only the bookkeeping is cheaper (``solver_class``: a subclass).
     """
-    solver = GeneralizedAlpha(fun, t_span[0], y0, t_span[1], **options)
+    solver = (options.pop("solver_class", None) or GeneralizedAlpha)(fun, t_span[0], y0, t_span[1], **options)
     ts, ys, acc = [solver.t], [solver.y.copy()], [solver.a.copy()]
     while solver.status == "running":
         msg = solver.step()

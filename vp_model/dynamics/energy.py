@@ -106,9 +106,9 @@ def _core_stiffness(sysm) -> np.ndarray:
     return k[:, : (3 if getattr(sysm, "torsion", False) else 2)]
 
 
-def _coupled_terms(system, x, xd, T):
-    """The coupled rods at every point: (elastic energy (N,) J of the core and the rods,
-    base sliding (N, B) m and tensions (N, B) N of the rods' backbones, dissipated friction power
+def _coupled_terms(system, x, xd, T, t=None):
+    """The coupled rods at every point (times ``t`` (N,) s, or None): (elastic energy (N,) J of
+    the core and the rods, base sliding (N, B) m and tensions (N, B) N of the rods' backbones, dissipated friction power
     (N,) W, as :meth:`~vp_model.coupled.dynamics.CoupledDynamics.friction_power`, from the same
     solve)."""
     rods = system.rods
@@ -126,8 +126,13 @@ def _coupled_terms(system, x, xd, T):
     P = np.zeros(N)
     L = s.spacings[: s.e_max]
     present = s.len_idx >= 0
+    path = getattr(rods, "path", None) if t is not None else None  # the monolithic run's steps
     for i in range(N):
         rods._cache.clear()  # a memo hit would leave rods.x at another state
+        X0 = path.start(t[i]) if path is not None else None
+        if X0 is not None:  # start at the run's own rods (vp_model.coupled.joint_path): a few chord
+            X0[s.core_rows] = x[i]  # iterations instead of the predictor's from the last sample
+            rods.x, rods._q = X0, np.array(x[i], dtype=float)
         rods(x[i], T[i], xd[i] if fric else None)
         q, beta, gamma, ell, _, _ = s.unpack(rods.x[None, :])
         h = ell[0][:, s.arc_span] / s.m  # (B, A): arcs beyond a rod's end have zero curvature
@@ -183,7 +188,7 @@ def energies(system, model, t, x, xd, T, g, friction, planar: bool):
     T, T_tendon = T[:, : fr.n_rods], T[:, fr.n_rods :]  # rods, then tendons (simulate's grid)
     Pf = np.zeros(t.size)
     if is_coupled(system):
-        elastic, d, Tb, Pf = _coupled_terms(system, x, xd, T)
+        elastic, d, Tb, Pf = _coupled_terms(system, x, xd, T, t)
     else:
         elastic, d, Tb = elastic_energy(fr, q), system.base_sliding_rates(x), T  # d_base: linear in q
         if friction.mu > 0 and np.any(T):

@@ -12,6 +12,7 @@ from vp_model.loadcase import BoundLoad, LoadCase, bind
 from vp_model.results import ConvergenceError, InputError, StaticResult
 
 from .options import RodsOptions
+from .planar_start import planar_start
 from .result import assemble, assemble_energy
 from .solve import (
     RESIDUAL_UNIT,
@@ -104,6 +105,32 @@ def _warm_continuation(prob, o: RodsOptions, warm):
     return continuation(prob, initial_guess(prob), o)
 
 
+def _from_planar(prob, o: RodsOptions, warm, x0, planar_iterations: int, planar_msg: str):
+    """Spatial Newton from the planar solution (:func:`.planar_start.planar_start`), the load at
+    once; the usual start (:func:`_warm_continuation`) if that fails.  Iterations: both solves."""
+    x, ok, iters, res, msg, attempts = continuation(prob, x0, dataclasses.replace(o, continuation_steps=(1,)))
+    attempts = [{"planar_start": True, "planar_iterations": planar_iterations, **a} for a in attempts]
+    iters += planar_iterations
+    if ok:
+        return x, ok, iters, res, f"{msg}, from the planar solution ({planar_msg})", attempts
+    x, ok, it2, res, msg, att2 = _warm_continuation(prob, o, warm)
+    return x, ok, iters + it2, res, msg, attempts + att2
+
+
+def _friction(prob, x, o: RodsOptions, x_planar_friction):
+    """The friction stage (:func:`.solve.solve_friction`): from the planar friction solution where
+    the planar start gave one (mu at once), else (or if that fails) ramped from ``x``."""
+    if x_planar_friction is not None:
+        at_once = dataclasses.replace(o, continuation_steps=(1,))
+        xf, ok, it, res, msg, att = solve_friction(prob, x_planar_friction, at_once)
+        att = [{"planar_start": True, **a} for a in att]
+        if ok:
+            return xf, ok, it, res, f"{msg}, from the planar friction solution", att
+        x2, ok, it2, res, msg, att2 = solve_friction(prob, x, o)
+        return x2, ok, it + it2, res, msg, att + att2
+    return solve_friction(prob, x, o)
+
+
 def solve_static(
     design: RobotDesign, load: LoadCase | BoundLoad | None = None, options: RodsOptions | None = None
 ) -> StaticResult:
@@ -142,10 +169,14 @@ def _solve(design, load, options, warm=None):
         lanes = solution = None
     else:
         _, prob = build_problem(design, load, o, planar)
-        x, ok, iters, res, msg, attempts = _warm_continuation(prob, o, warm)
+        start = None if planar else planar_start(design, load, o, prob)
+        if start is None:
+            x, ok, iters, res, msg, attempts = _warm_continuation(prob, o, warm)
+        else:
+            x, ok, iters, res, msg, attempts = _from_planar(prob, o, warm, *start[:3])
         solution = ((type(prob).__name__, prob.lay.names, prob.unk.n), x) if ok else None
         if o.mu > 0 and ok:
-            x, ok, it2, res, msg, att2 = solve_friction(prob, x, o)
+            x, ok, it2, res, msg, att2 = _friction(prob, x, o, start[3] if start is not None else None)
             iters += it2
             attempts += att2
         if o.method == "ivp" and ok:

@@ -89,18 +89,37 @@ def disk_order(prob, pattern):
     order = np.lexsort((rpos[rows], cpos[cols]))  # column-major in the new order
     indptr = np.searchsorted(cpos[cols][order], np.arange(n + 1))
     out = (rowp, colp, rows[order], cols[order], rpos[rows][order].astype(np.int32), indptr.astype(np.int32))
-    _CACHE[id(pattern)] = (pattern, out)
+    _CACHE[id(pattern)] = (pattern, out, {})
     return out
 
 
-class _Factors:
-    """SuperLU factors of the reordered matrix; ``solve(b)`` in the original order."""
+def _extra(pattern) -> dict:
+    """Per-pattern memo beside :func:`disk_order`'s tables (lane gather index, column order)."""
+    return _CACHE[id(pattern)][2]
 
-    def __init__(self, lu, rowp, colp):
-        self.lu, self.rowp, self.colp = lu, rowp, colp
+
+def _fixed_columns(pattern, Jp, lu):
+    """COLAMD's column order of this pattern (structural: the same at every Newton iterate),
+    remembered from the first factorisation as (gather index of the column-permuted CSC data,
+    its row indices and column pointers, the permutation)."""
+    q = np.argsort(lu.perm_c)
+    pos = sp.csc_matrix((np.arange(1.0, Jp.nnz + 1), Jp.indices, Jp.indptr), shape=Jp.shape)[:, q]
+    if pos.nnz != Jp.nnz:
+        return
+    _extra(pattern)["columns"] = (pos.data.astype(np.int64) - 1, pos.indices, pos.indptr, q)
+
+
+class _Factors:
+    """SuperLU factors of the reordered matrix; ``solve(b)`` in the original order (``check``:
+    LinAlgError where the solution is not finite)."""
+
+    def __init__(self, lu, rowp, colp, check=False):
+        self.lu, self.rowp, self.colp, self.check = lu, rowp, colp, check
 
     def solve(self, b):
         y = self.lu.solve(np.asarray(b)[self.rowp])
+        if self.check and not np.all(np.isfinite(y)):
+            raise np.linalg.LinAlgError("singular Jacobian")
         x = np.empty_like(y)
         x[self.colp] = y
         return x
@@ -109,8 +128,13 @@ class _Factors:
 class DiskOrderedJacobian:
     """J (rows, n) stored as the disk-ordered CSC ``Jp`` = J[rowp][:, colp]."""
 
-    def __init__(self, Jp, rowp, colp):
-        self.Jp, self.rowp, self.colp = Jp, rowp, colp
+    #: reuse the first factorisation's COLAMD column order for a pattern, and check J and the
+    #: solution for finite values instead of copying U out of SuperLU (False: COLAMD at every
+    #: factorisation and the U check, the previous path)
+    fixed_order = True
+
+    def __init__(self, Jp, rowp, colp, pattern=None):
+        self.Jp, self.rowp, self.colp, self.pattern = Jp, rowp, colp, pattern
         self.shape = Jp.shape
 
     @classmethod
@@ -118,7 +142,18 @@ class DiskOrderedJacobian:
         """``values_of(rows, cols)``: the entries J[rows, cols] on the pattern."""
         rowp, colp, rows, cols, ri, indptr = disk_order(prob, pattern)
         Jp = sp.csc_matrix((values_of(rows, cols), ri, indptr), shape=pattern.shape)
-        return cls(Jp, rowp, colp)
+        return cls(Jp, rowp, colp, pattern)
+
+    @classmethod
+    def from_lanes(cls, prob, pattern, colors, D):
+        """J[i, j] = D[colors[j], i] (D (colours, rows): the coloured lanes' derivatives), gathered
+        straight into the CSC data array by an index cached with the pattern."""
+        rowp, colp, rows, cols, ri, indptr = disk_order(prob, pattern)
+        ex = _extra(pattern)
+        if ex.get("lanes") is None or ex["lanes"][0] != D.shape:
+            ex["lanes"] = (D.shape, colors[cols].astype(np.int64) * D.shape[1] + rows)
+        Jp = sp.csc_matrix((np.take(D, ex["lanes"][1]), ri, indptr), shape=pattern.shape)
+        return cls(Jp, rowp, colp, pattern)
 
     def toarray(self) -> np.ndarray:
         J = np.empty(self.shape)
@@ -128,7 +163,22 @@ class DiskOrderedJacobian:
     def factor(self) -> _Factors:
         """SuperLU: in the disk order with natural columns from :data:`NATURAL_FROM` unknowns on,
         COLAMD on the original order below; LinAlgError when singular."""
-        lu = spla.splu(self.Jp, permc_spec="NATURAL" if self.shape[1] >= NATURAL_FROM else "COLAMD")
+        natural = self.shape[1] >= NATURAL_FROM
+        if self.fixed_order and not np.all(np.isfinite(self.Jp.data)):
+            raise np.linalg.LinAlgError("singular Jacobian")
+        fixed = None
+        if not natural and self.fixed_order and self.pattern is not None:
+            fixed = _extra(self.pattern).get("columns")
+        if fixed is not None:  # COLAMD's order, applied here once and for all
+            gather, ri, indptr, q = fixed
+            Jq = sp.csc_matrix((self.Jp.data[gather], ri, indptr), shape=self.shape)
+            lu, colp = spla.splu(Jq, permc_spec="NATURAL"), self.colp[q]
+        else:
+            lu, colp = spla.splu(self.Jp, permc_spec="NATURAL" if natural else "COLAMD"), self.colp
+            if not natural and self.fixed_order and self.pattern is not None:
+                _fixed_columns(self.pattern, self.Jp, lu)
+        if self.fixed_order:  # a zero pivot raised in splu; a finite J here, a finite solution there
+            return _Factors(lu, self.rowp, colp, check=True)
         if not np.all(np.isfinite(lu.U.data)) or np.min(np.abs(lu.U.diagonal())) == 0.0:
             raise np.linalg.LinAlgError("singular Jacobian")
-        return _Factors(lu, self.rowp, self.colp)
+        return _Factors(lu, self.rowp, colp)

@@ -15,7 +15,14 @@ n, m and h (p a translation) -- 5 / 10 directions.  So:
    E0 + i (dE/dz) Im z (for a complex step of size 1e-30 this *is* the complex-step value
    of the flow, to round-off), so no lane integrates anything;
 3. the Jacobian is assembled straight into compressed sparse columns from the cached
-   pattern (no dense n x n array), in disk order for SuperLU (:mod:`.disk_order`).
+   pattern (no dense n x n array), in disk order for SuperLU (:mod:`.disk_order`);
+4. spatial, numba in use: the algebra A on the lanes (and at real points) is compiled, a
+   lane's items without an imaginary part taken from the real point
+   (:mod:`.spatial_algebra`, driven by :mod:`.spatial_lanes`; numpy on the lanes had been
+   ~3/4 of a spatial Newton iteration), the start rotations and their complex steps in one
+   compiled call, the lanes' derivatives gathered into the CSC data by a cached index, and
+   SuperLU reuses the pattern's COLAMD column order
+   (:meth:`.disk_order.DiskOrderedJacobian.factor`).
 
 Same Newton, same residual, same pattern: the iterates agree with the previous path to
 round-off (``tests/test_rods_fast.py``).  The quadratures (energies, int p ds) enter only the
@@ -23,6 +30,8 @@ recorded results, not r, so the linearised lanes carry their real values.
 """
 
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
@@ -33,11 +42,15 @@ __all__ = [
     "directional_derivatives",
     "flow_jacobian",
     "lane_derivatives",
+    "previous_fast_path",
     "residual",
     "uses_numba",
 ]
 
 _H = 1e-30
+#: [True]: the spatial residual's algebra on the lanes and at real points by the compiled
+#: :mod:`.spatial_algebra` (where numba is used); [False]: the previous fast path (numpy)
+COMPILED_ALGEBRA = [True]
 _NUMBA: list = []
 _COEF: list = []
 
@@ -165,6 +178,17 @@ def _spatial_jacobian(prob, S0, h0):
 
     S0, h0 = np.real(S0), np.real(h0)
     nd, nb = h0.shape[1:]
+    if _compiled_algebra(prob):  # start rotations and their complex steps in one compiled call
+        lanes = np.repeat(S0[..., 3:6], 4, axis=0).astype(complex)  # (4, nd, nb, 3)
+        lanes[[1, 2, 3], :, :, [0, 1, 2]] += 1j * _H
+        Rl = compiled_expm(lanes)
+        R0, dRpsi = np.real(Rl[0]), np.moveaxis(np.imag(Rl[1:]) / _H, 0, 2)
+        dR0, dn0, dm0, dh = _seeds(nd, nb)
+        dR0[0, :, :, :3] = dRpsi
+        y0 = (S0[..., 0:3], R0[None], S0[..., 6:9], S0[..., 9:12])
+        out, dout = _kernel_flow(prob, y0, h0, None, (dR0, dn0, dm0, dh))
+        J = np.concatenate([a[0].reshape(nd, nb, 10, -1) for a in dout], axis=-1)
+        return [a[0] for a in out], J, R0, dRpsi
     psi = np.repeat(S0[..., 3:6], 3, axis=0).astype(complex)  # (3, nd, nb, 3)
     psi[[0, 1, 2], :, :, [0, 1, 2]] += 1j * _H
     Rl = expm_so3(psi)
@@ -190,6 +214,22 @@ def _spatial_jacobian(prob, S0, h0):
     out = prob._integrate(yl + (0.0 * hl, 0.0 * hl, 0.0 * S[..., 0:3]), hl, None)
     J = np.concatenate([np.imag(a).reshape(10, nd, nb, -1) for a in out[:4]], axis=-1) / _H
     return [np.real(a[0]) for a in out], np.moveaxis(J, 0, 2), R0, dRpsi
+
+
+_SEEDS: dict = {}
+
+
+def _seeds(nd, nb):
+    """The input tangents of the spatial span flow: dR0 (rows 0-2 the caller's dR/dpsi), the unit
+    directions in n (3-5), m (6-8) and h (9); cached per shape (dR0's psi rows overwritten)."""
+    if (nd, nb) not in _SEEDS:
+        dR0 = np.zeros((1, nd, nb, 10, 3, 3))
+        dn0, dm0, dh = np.zeros((1, nd, nb, 10, 3)), np.zeros((1, nd, nb, 10, 3)), np.zeros((1, nd, nb, 10))
+        dn0[..., [3, 4, 5], [0, 1, 2]] = 1.0
+        dm0[..., [6, 7, 8], [0, 1, 2]] = 1.0
+        dh[..., 9] = 1.0
+        _SEEDS[nd, nb] = (dR0, dn0, dm0, dh)
+    return _SEEDS[nd, nb]
 
 
 def _linear_spatial(prob, S0, h0):
@@ -222,6 +262,12 @@ def residual(prob, x: np.ndarray) -> np.ndarray:
     """r(x) (real) of a shooting problem; remembers the span inputs of this x for the
     Jacobian that Newton asks for next at an accepted step."""
     x = np.array(x, dtype=float)
+    if _compiled_algebra(prob):
+        from .spatial_lanes import residual as compiled_residual
+
+        r, cap = compiled_residual(prob, x)
+        prob._memo = (_state(prob), x, r, cap)
+        return r
     cap = {}
 
     def base(y, h, trace, S):
@@ -231,6 +277,29 @@ def residual(prob, x: np.ndarray) -> np.ndarray:
     r = prob(x[None, :], flow=base)[0]
     prob._memo = (_state(prob), x, r, cap)
     return r
+
+
+@contextlib.contextmanager
+def previous_fast_path():
+    """Within: the fast path as it was before the compiled algebra (issue 26), for the benchmark
+    and the tests: the spatial algebra in numpy (:data:`COMPILED_ALGEBRA`), COLAMD at every
+    factorisation (:attr:`.disk_order.DiskOrderedJacobian.fixed_order`) and a Jacobian at every
+    iterate (:data:`.newton.LAZY_JACOBIAN`).  (The planar start is ``RodsOptions.planar_start``.)"""
+    from .disk_order import DiskOrderedJacobian
+    from .newton import LAZY_JACOBIAN
+
+    saved = (COMPILED_ALGEBRA[0], DiskOrderedJacobian.fixed_order, LAZY_JACOBIAN[0])
+    COMPILED_ALGEBRA[0], DiskOrderedJacobian.fixed_order, LAZY_JACOBIAN[0] = False, False, False
+    try:
+        yield
+    finally:
+        COMPILED_ALGEBRA[0], DiskOrderedJacobian.fixed_order, LAZY_JACOBIAN[0] = saved
+
+
+def _compiled_algebra(prob) -> bool:
+    """The spatial residual algebra compiled (:mod:`.spatial_algebra`): numba in use and
+    :data:`COMPILED_ALGEBRA` on (off: the previous fast path, numpy algebra on the lanes)."""
+    return COMPILED_ALGEBRA[0] and not prob.planar and uses_numba()
 
 
 def _state(prob):
@@ -245,6 +314,8 @@ def flow_jacobian(prob, x: np.ndarray):
 
     pattern, colors = prob.sparsity
     r, D = lane_derivatives(prob, x, colors)
+    if _compiled_algebra(prob):
+        return r, DiskOrderedJacobian.from_lanes(prob, pattern, colors, D)
     return r, DiskOrderedJacobian.from_values(prob, pattern, lambda rows, cols: D[colors[cols], rows])
 
 
@@ -276,11 +347,18 @@ def lane_derivatives(prob, x: np.ndarray, colors: np.ndarray):
         residual(prob, x)
         memo = prob._memo
     _, _, r, cap = memo
+    nc = int(colors.max()) + 1
+    if _compiled_algebra(prob):
+        from .spatial_lanes import lanes
+
+        X = np.zeros((nc, x.size + 1), dtype=complex)  # padded for the kernels
+        X[:, :-1] = x
+        X[colors, np.arange(x.size)] += 1j * _H
+        return r, np.imag(lanes(prob, X, _spatial_jacobian(prob, cap["S"], cap["h"]), padded=True)) / _H
+    X = np.repeat(x[None, :].astype(complex), nc, axis=0)
+    X[colors, np.arange(x.size)] += 1j * _H
     if prob.planar:
         lin = _linear_planar(prob, cap["y"], cap["h"])
     else:
         lin = _linear_spatial(prob, cap["S"], cap["h"])
-    nc = int(colors.max()) + 1
-    X = np.repeat(x[None, :].astype(complex), nc, axis=0)
-    X[colors, np.arange(x.size)] += 1j * _H
     return r, np.imag(prob(X, flow=lin)) / _H

@@ -9,9 +9,12 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["NewtonResult", "complex_step_jacobian", "newton", "sparse_lu", "sparse_solve"]
+__all__ = ["LAZY_JACOBIAN", "NewtonResult", "complex_step_jacobian", "newton", "sparse_lu", "sparse_solve"]
 
 _H = 1e-30
+#: [True]: the fast path forms the Jacobian only where Newton takes a step (see :func:`newton`);
+#: [False]: at every iterate, as before (the same iterates)
+LAZY_JACOBIAN = [True]
 
 
 @dataclass
@@ -100,26 +103,34 @@ def newton(
 ) -> NewtonResult:
     """Solve r(x) = 0, |r|_inf <= tol (r already scaled to the residual unit).
 
-    Each step solves J dx = -r and backtracks (halving) until |r|_inf decreases."""
+    Each step solves J dx = -r and backtracks (halving) until |r|_inf decreases.  The fast
+    path forms J only where a step is taken (not at a start or an iterate that is already
+    converged): the same iterates, one Jacobian fewer per solve."""
     x = np.array(x0, dtype=float)
-    r, J = complex_step_jacobian(fun, x, chunk)
+    fast = getattr(fun, "fast", False) and getattr(fun, "sparsity", None) is not None
+    lazy = fast and LAZY_JACOBIAN[0]
+    if fast:
+        from .flow_jacobian import residual
+    if lazy:
+        r, J = residual(fun, x), None
+    else:
+        r, J = complex_step_jacobian(fun, x, chunk)
     res = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else np.inf
     for it in range(max_iterations + 1):
         if res <= tol:
             return NewtonResult(x, True, it, res, "converged")
         if it == max_iterations or not np.isfinite(res):
             break
+        if J is None:  # fast path: r(x) remembered, the lanes only
+            r, J = complex_step_jacobian(fun, x, chunk)
         try:
             dx = sparse_solve(J, -r)
         except (np.linalg.LinAlgError, RuntimeError):
             return NewtonResult(x, False, it, res, f"singular Jacobian at iteration {it}")
         t = 1.0
-        fast = getattr(fun, "fast", False) and getattr(fun, "sparsity", None) is not None
         for _ in range(max_halvings):
             xt = x + t * dx
             if fast:  # the same r, remembered for the Jacobian at the accepted step
-                from .flow_jacobian import residual
-
                 rt = residual(fun, xt)
             else:
                 rt = np.real(fun(xt[None, :].astype(complex))[0])
@@ -132,6 +143,9 @@ def newton(
             msg = f"no residual decrease after {max_halvings} halvings at iteration {it}"
             return NewtonResult(x, res <= 100 * tol, it, res, msg if res > 100 * tol else "converged (round-off floor)")
         x = xt
-        r, J = complex_step_jacobian(fun, x, chunk)
+        if lazy:
+            r, J = rt, None
+        else:
+            r, J = complex_step_jacobian(fun, x, chunk)
         res = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else np.inf
     return NewtonResult(x, False, max_iterations, res, f"not converged in {max_iterations} iterations")

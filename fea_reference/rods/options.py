@@ -104,6 +104,12 @@ class RodsOptions:
     actuator_mass_kg
         Dynamics: a mass (kg, >= 0) moving axially with each rod behind the base (the
         actuator's moving part); the rod length pulled in behind the plate moves too.
+    planar_start
+        Shooting statics, fast path, spatial solve of an in-plane load (``planar=False`` on a
+        planar case): ``True`` (default) starts the spatial Newton from the planar path's
+        solution mapped to the spatial unknowns (:mod:`fea_reference.rods.planar_start`; the
+        same equilibrium to round-off, ``iterations`` counts both solves); ``False`` from the
+        straight guess, as before.
     """
 
     holes: str = "free"
@@ -124,6 +130,7 @@ class RodsOptions:
     rayleigh_beta_s: float = 0.0
     actuator_mass_kg: float = 0.0
     fast: bool = True
+    planar_start: bool = True
 
     def __post_init__(self) -> None:
         if self.holes not in HOLE_MODELS:
@@ -150,6 +157,8 @@ class RodsOptions:
             raise _bad("elements_per_spacing", "an integer >= 2", self.elements_per_spacing)
         if self.fast not in (True, False):
             raise _bad("fast", "True or False", self.fast)
+        if not isinstance(self.planar_start, bool):
+            raise _bad("planar_start", "True or False", self.planar_start)
         if self.planar not in (None, True, False):
             raise _bad("planar", "None, True or False", self.planar)
         if not (isinstance(self.tol, (int, float)) and math.isfinite(self.tol) and self.tol > 0):

@@ -8,7 +8,9 @@ design and options, so the same unknowns wherever the planar merge of mirror rod
 same; otherwise, or if Newton fails from there, the usual continuation from the straight
 guess of :func:`~fea_reference.rods.solve_static`).  The equilibria are the same as
 ``solve_static``'s one by one to the Newton tolerance (``tests/test_rods_fast.py``); what
-changes is the number of iterations (``details["attempts"]`` marks the warm starts).
+changes is the number of iterations (``details["attempts"]`` marks the warm starts).  A spatial
+solve of an in-plane load starts from the planar solution instead
+(``RodsOptions.planar_start``, :mod:`~fea_reference.rods.planar_start`): a better start.
 """
 
 from __future__ import annotations

@@ -11,12 +11,15 @@ VP's default solve time for the ratio.  ``--mu`` solves every case with Coulomb 
 ``--out-of-plane`` adds the spatial cases rod 1-2 20 N and rod 1-2 25 N + rod 2-1 10 N with
 their DOP853 rotation-matrix cross-check.
 
-``--compare`` (issue 25) instead times the fast shooting path (``RodsOptions.fast=True``:
-compiled span flows, linearised-flow Jacobian, sparse) and the previous path
-(``fast=False``: complex steps through the numpy integrator) side by side in one process,
-interleaved, ``--repeats`` times per case: median wall and CPU ms, the ratio, Newton
-iterations and the largest disk difference, planar on every case, spatial on
-``--spatial`` (``some``: the 30 N cases and rod 1-1 25 N + rod 2-2 15 N), then the tension
+``--compare`` (issues 25, 26) instead times the fast shooting path (``RodsOptions.fast=True``:
+compiled span flows, linearised-flow Jacobian, sparse; compiled spatial algebra, fixed-order
+LU, the planar start of in-plane spatial solves), the fast path before issue 26
+(``prev``: :func:`fea_reference.rods.flow_jacobian.previous_fast_path`, ``planar_start=False``)
+and the previous path (``fast=False``: complex steps through the numpy integrator) side by
+side in one process, interleaved, ``--repeats`` times per case: median wall and CPU ms, the
+ratios, Newton iterations and the largest disk differences from ``prev`` and from
+``fast=False``, planar on every case, spatial on ``--spatial`` (``some``: the 30 N cases and
+rod 1-1 25 N + rod 2-2 15 N forced spatial, plus the out-of-plane cases), then the tension
 sweeps warm-started (:func:`fea_reference.rods.sweep.solve_tension_sweep`) against solve by
 solve.  ``--cold`` times a first solve in a fresh process with an empty NUMBA_CACHE_DIR
 (compile) and again with that cache filled (load).
@@ -71,60 +74,86 @@ def _timed(f):
 
 
 def _compare(args) -> int:
-    """Fast vs previous shooting path, side by side (see the module text)."""
+    """Fast vs the fast path before issue 26 vs the previous path, side by side (see the module text)."""
     import dataclasses
     import os
     import statistics as st
 
     from fea_reference.rods import RodsOptions, solve_static
+    from fea_reference.rods.flow_jacobian import previous_fast_path
     from fea_reference.rods.sweep import solve_tension_sweep
     from vp_model import LoadCase, prototype
+    from vp_model.blas_threads import set_threads
 
+    set_threads(1)
     d = prototype()
+
+    def prev(load, o):
+        with previous_fast_path():
+            return solve_static(d, load, dataclasses.replace(o, fast=True, planar_start=False))
+
+    paths = {
+        "new": lambda load, o: solve_static(d, load, o),
+        "prev": prev,
+        "old": lambda load, o: solve_static(d, load, dataclasses.replace(o, fast=False)),
+    }
     for planar in (None, False):  # warm the kernels and the sparsity caches
         for holes in ("free", "tied"):
-            for fast in (True, False):
-                solve_static(d, LoadCase(tensions_n={"1-1": 1.0}), RodsOptions(holes=holes, planar=planar, fast=fast))
+            for f in paths.values():
+                f(LoadCase(tensions_n={"1-1": 1.0}), RodsOptions(holes=holes, planar=planar))
     print(
-        f"rods reference fast vs previous shooting path on {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}; "
-        f"median of {args.repeats} interleaved repeats, tension_at={args.tension_at}, mu={args.mu}"
+        f"rods reference fast vs fast before issue 26 (prev) vs previous shooting path (old) on "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"numpy {np.__version__}; median of {args.repeats} interleaved repeats, tension_at={args.tension_at}, "
+        f"mu={args.mu}"
     )
     print(
-        f"{'case':18s} {'g':>4s} {'holes':5s} {'path':7s} {'new ms':>8s} {'old ms':>8s} {'ratio':>6s} "
-        f"{'new cpu':>8s} {'old cpu':>8s} {'it':>5s} {'|dp| m':>8s}"
+        f"{'case':18s} {'g':>4s} {'holes':5s} {'path':7s} {'new ms':>7s} {'prev ms':>7s} {'old ms':>7s} "
+        f"{'p/n':>5s} {'o/n':>5s} {'new cpu':>7s} {'prevcpu':>7s} {'old cpu':>7s} {'it n/p/o':>9s} "
+        f"{'|dp|prev':>8s} {'|dp|old':>8s}"
     )
     summary: dict = {}
     spatial_some = {"rod11-30N", "rod22-30N", "rod11-25N+22-15N"}
-    for name, tens in CASES:
+    rows = [(name, tens, (None, False)) for name, tens in CASES]
+    if args.spatial != "none":
+        rows += [(name, tens, (None,)) for name, tens in OUT_OF_PLANE]
+    for name, tens, planars in rows:
         for g in (9.81, 0.0):
             load = LoadCase(tensions_n=tens, gravity_m_s2=g)
             for holes in ("free", "tied"):
-                for planar in (None, False):
+                for planar in planars:
                     if planar is False and not (
                         args.spatial == "all" or (args.spatial == "some" and name in spatial_some)
                     ):
                         continue
                     o = RodsOptions(holes=holes, tension_at=args.tension_at, mu=args.mu, planar=planar)
-                    runs = {True: [], False: []}
+                    runs = {k: [] for k in paths}
                     for _ in range(args.repeats):
-                        for fast in (True, False):
-                            runs[fast].append(_timed(lambda: solve_static(d, load, dataclasses.replace(o, fast=fast))))
-                    new, old = runs[True][-1][0], runs[False][-1][0]
-                    tn, to = (st.median(t[1] for t in runs[k]) * 1e3 for k in (True, False))
-                    cn, co = (st.median(t[2] for t in runs[k]) * 1e3 for k in (True, False))
-                    path = new.details["path"]
-                    summary.setdefault(path, []).append((tn, to))
-                    dp = np.max(np.abs(new.disk_positions_m - old.disk_positions_m))
-                    flag = "" if new.converged and old.converged else "  NOT CONVERGED"
+                        for k, f in paths.items():
+                            runs[k].append(_timed(lambda: f(load, o)))
+                    res = {k: runs[k][-1][0] for k in paths}
+                    t = {k: st.median(r[1] for r in runs[k]) * 1e3 for k in paths}
+                    c = {k: st.median(r[2] for r in runs[k]) * 1e3 for k in paths}
+                    path = res["new"].details["path"]
+                    kind = "in-plane" if planar is False else "out-of-plane"
+                    kind = path if path == "planar" else f"spatial ({kind} load)"
+                    summary.setdefault(kind, []).append((t["new"], t["prev"], t["old"], c["new"], c["prev"]))
+                    pn = res["new"].disk_positions_m
+                    dp = {k: np.max(np.abs(pn - res[k].disk_positions_m)) for k in ("prev", "old")}
+                    flag = "" if all(r.converged for r in res.values()) else "  NOT CONVERGED"
+                    its = "/".join(str(res[k].iterations) for k in paths)
                     print(
-                        f"{name:18s} {g:4.2f} {holes:5s} {path:7s} {tn:8.1f} {to:8.1f} {to / tn:6.1f} {cn:8.1f} "
-                        f"{co:8.1f} {new.iterations:2d}/{old.iterations:<2d} {dp:8.1e}{flag}",
+                        f"{name:18s} {g:4.2f} {holes:5s} {path:7s} {t['new']:7.1f} {t['prev']:7.1f} {t['old']:7.1f} "
+                        f"{t['prev'] / t['new']:5.1f} {t['old'] / t['new']:5.1f} {c['new']:7.1f} {c['prev']:7.1f} "
+                        f"{c['old']:7.1f} {its:>9s} {dp['prev']:8.1e} {dp['old']:8.1e}{flag}",
                         flush=True,
                     )
     for path, v in summary.items():
-        tn, to = st.median(a for a, _ in v), st.median(b for _, b in v)
-        print(f"median over the {len(v)} {path} solves: new {tn:.1f} ms, previous {to:.1f} ms, ratio {to / tn:.1f}")
+        tn, tp, to, cn, cp = (st.median(a[i] for a in v) for i in range(5))
+        print(
+            f"median over the {len(v)} {path} solves: new {tn:.1f} ms (cpu {cn:.1f}), before issue 26 {tp:.1f} ms "
+            f"(cpu {cp:.1f}), previous {to:.1f} ms; ratios {tp / tn:.1f}, {to / tn:.1f}"
+        )
     sweeps = {"rod 1-1 10/20/30 N": [{"1-1": t} for t in (10.0, 20.0, 30.0)]}
     sweeps["rod 2-2 5/10/15/30 N"] = [{"2-2": t} for t in (5.0, 10.0, 15.0, 30.0)]
     sweeps["rod 1-1 25 N + rod 2-2 5/10/15 N"] = [{"1-1": 25.0, "2-2": t} for t in (5.0, 10.0, 15.0)]
@@ -159,7 +188,10 @@ solve_static(d, LoadCase(tensions_n={"1-1": 30.0}))
 t2 = time.perf_counter()
 solve_static(d, LoadCase(tensions_n={"1-1": 30.0}), RodsOptions(planar=False))
 t3 = time.perf_counter()
-print(f"import {t1 - t:.2f} s, first planar solve {t2 - t1:.2f} s, first spatial solve {t3 - t2:.2f} s")
+solve_static(d, LoadCase(tensions_n={"1-2": 20.0}))
+t4 = time.perf_counter()
+print(f"import {t1 - t:.2f} s, first planar solve {t2 - t1:.2f} s, first spatial solve {t3 - t2:.2f} s, "
+      f"then an out-of-plane solve {t4 - t3:.2f} s")
 """
 
 

@@ -58,3 +58,11 @@ def test_a_vpfea_process_runs_on_one_thread_and_refuses_a_bad_variable():
         [sys.executable, "-m", "validation.cli", "static"], capture_output=True, text=True, env=env, timeout=120
     )
     assert bad.returncode == 2 and "VPFEA_BLAS_THREADS" in bad.stderr and "positive integer" in bad.stderr
+
+
+def test_bench_refuses_a_bad_thread_count_before_any_work(monkeypatch, capsys):
+    from validation.bench.__main__ import main
+
+    monkeypatch.setenv("VPFEA_BLAS_THREADS", "0")
+    assert main(["coupled", "--repeat", "1"]) == 2
+    assert "VPFEA_BLAS_THREADS" in capsys.readouterr().err

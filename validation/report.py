@@ -8,6 +8,8 @@ reports.  The HTML embeds the PNGs as base64 (one file to mail around).
 
 Each study's figures are drawn by :mod:`validation.report_figures`, its tables written and
 formatted by :mod:`validation.report_tables` (:func:`write_table` is importable from here too).
+Inside ``vpfea validate`` the figures of a finished study are drawn by the figure worker process
+while the next study runs (:mod:`validation.report_drawing`); called directly, here.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from vp_model.results import to_strict_json
 
 from .execution.cache import default_cache_dir
 from .report_captions import anchor, figure_info
+from .report_drawing import FigureDrawer
 from .report_figures import study_figures
 from .report_tables import html_table, md_table, write_table
 from .studies import STUDIES, Context, StudyResult, run_study
@@ -96,12 +99,15 @@ def build_report(
     design=None,
     workers: int = 1,
     runner=None,
+    prefetch: bool = False,
 ) -> dict:
     """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}.
 
     ``runner`` (a :class:`~validation.execution.runner.GridRunner`, e.g. from
     :func:`validation.cli.execution.make_runner`) replaces the one made from ``cache_dir`` and
-    ``workers``; its cache fingerprint must include the design's."""
+    ``workers``; its cache fingerprint must include the design's.  ``prefetch``: the leaf studies of
+    :data:`~validation.execution.study_prefetch.PREFETCH` computed by a second process meanwhile
+    (for a serial runner: ``vpfea validate --quick``)."""
     t_all = time.perf_counter()
     out = Path(out)
     figdir, tabdir = out / "figures", out / "tables"
@@ -125,18 +131,41 @@ def build_report(
     tables: list[str] = []
     fig_notes: dict[str, list[str]] = {}
     # progress: one bar per study (run_study's), no bar over the studies around them
+    from .execution.figure_saves import active_saver
+
+    # inside vpfea validate the figures are drawn by the figure worker while the next study runs
+    drawer = FigureDrawer(ctx, figdir, render, active_saver(), draw=study_figures)
+    pre = None
+    if prefetch and not ctx.runner.parallel:
+        from .execution.study_prefetch import StudyPrefetch
+
+        pre = ctx.prefetch = StudyPrefetch(names, quick, ctx.runner.cache_dir, ctx.runner.fingerprint, ctx.design)
     try:
-        for n in names:
-            res = ctx.results.get(n) or run_study(n, ctx)
-            t0 = time.perf_counter()
-            fig_notes[n] = []
-            figures[n] = study_figures(n, res, ctx, figdir, render, fig_notes[n])
-            res.figure_time_s = time.perf_counter() - t0
+        done: dict[str, StudyResult] = {}
+        pending = list(names)
+        while pending:  # report order, but a prefetched study still running waits for the others
+            n = next((m for m in pending if pre is None or not pre.has(m) or pre.ready(m)), pending[0])
+            pending.remove(n)
+            res = ctx.results.get(n) or (pre.take(n) if pre is not None else None) or run_study(n, ctx)
+            ctx.results[n] = done[n] = res
+            drawer.submit(n, res)
+        results = [done[n] for n in names]
+        for n, res in zip(names, results):
             for tname, rows in res.tables.items():
                 tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
-            results.append(res)
+        drawn = drawer.collect()
+        for n, res in zip(names, results):
+            figures[n], fig_notes[n], res.figure_time_s = drawn[n]
+    except BaseException:
+        if pre is not None:
+            pre.close(wait=False)
+            pre = None
+        raise
     finally:
+        if pre is not None:
+            pre.close()
         ctx.close()
+    prefetched = list(pre.taken) if pre is not None else []
     if ctx.runner.parallel:
         serial = ctx.runner.serial_grids
         for res in results:
@@ -172,6 +201,7 @@ def build_report(
             for r in results
         },
         "wall_time_s": wall,
+        "prefetched_studies": prefetched,
         "quick": quick,
         "availability": avail,
     }

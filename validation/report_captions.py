@@ -129,7 +129,7 @@ CAPTIONS: list[tuple[str, str, str]] = [
         "Wall time per simulated second of each frictionless step run against its dominant-frequency error and "
         "its step-response error (RMS of the disk-8 x difference over the first period, % of the step) against "
         "the rods reference, whose own runtime is the dotted line (its error is 0 by definition). Each run timed "
-        "once after a short warm-up run of the same model (compilation excluded), alone in the main process.",
+        "once after a short warm-up run of the same model (compilation excluded), one run at a time in one process.",
     ),
     (
         r"stability_straight_starts",

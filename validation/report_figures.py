@@ -11,7 +11,10 @@ import numpy as np
 
 from .studies import Context, StudyResult
 
-__all__ = ["study_figures"]
+__all__ = ["study_figures", "FIGURE_NEEDS"]
+
+#: the other studies whose results a study's figures read (``ctx.need``)
+FIGURE_NEEDS = {"reproduction": ("convergence",)}
 
 
 def study_figures(name: str, res: StudyResult, ctx: Context, figdir: Path, render: bool, notes: list[str]) -> list[str]:

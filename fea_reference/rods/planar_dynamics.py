@@ -72,12 +72,17 @@ class PlanarDynamics(PlanarEnergy):
         grav -= float(np.sum(lay.disk_mass_kg * (gx * p[:, 0] + gz * p[:, 2])))
         return el, grav
 
-    def kinetic_terms(self, design=None) -> list:
-        return planar_kinetic_terms(self, self.design if design is None else design)
+    def kinetic_terms(self, design=None, fused: bool = True) -> list:
+        return planar_kinetic_terms(self, self.design if design is None else design, fused=fused)
 
 
-def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
-    """Local kinetic terms (idx, fun(q, v) -> (dT/dq, dT/dv)) of a :class:`.energy_planar.PlanarEnergy`."""
+def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0, fused: bool = True) -> list:
+    """Local kinetic terms (idx, fun(q, v) -> (dT/dq, dT/dv)) of a :class:`.energy_planar.PlanarEnergy`.
+
+    ``fused`` (default): the rods' node terms as one term over every rod's nodes (the span-length
+    columns padded to the longest rod's with zero weights: the same kinetic energy, one vectorised
+    call instead of one per rod, the transient's kinetic rows and Jacobians at round-off of the
+    per-rod terms of ``fused=False``)."""
     lay, N = pe.lay, pe.N
     nd = lay.n_disks
     h0 = np.repeat(np.asarray(lay.spans_m, float) / N, N)
@@ -94,6 +99,7 @@ def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
     idx = np.stack([pe.X[0], pe.Z[0], pe.TH[0]], axis=1)
     diag = np.stack([m, m, J], axis=1)
     out = [(idx, lambda q, v, d=diag: (0.0 * v, d * v))]
+    rods, plates = [], []
     for r in range(lay.n_rods):
         b, T = r + 1, int(lay.term[r])
         nn = T * N + 1
@@ -103,10 +109,48 @@ def planar_kinetic_terms(pe, design, actuator_mass_kg: float = 0.0) -> list:
         idx = np.concatenate(
             [pe.X[b][:, None], pe.Z[b][:, None], pe.TH[b][:, None], np.repeat(pe.ELL[b][None, :], nn, axis=0)], axis=1
         )
-        out.append((idx, _rod(lay.rod_rho_a[r] * A, C, Jt)))
+        rods.append((idx, lay.rod_rho_a[r] * A, C, Jt))
         L = float(np.sum(lay.spans_m[:T]))
-        out.append((pe.ELL[b][None, :], _behind_plate(lay.rod_rho_a[r], L, actuator_mass_kg * lay.count[r])))
-    return out
+        plates.append((pe.ELL[b], lay.rod_rho_a[r], L, actuator_mass_kg * lay.count[r]))
+    if fused and len(rods) > 1:
+        return out + [_fused_rods(rods), _fused_plates(plates)]
+    return out + [
+        t
+        for (idx, A, C, Jt), (ell, rho, L, m_act) in zip(rods, plates)
+        for t in ((idx, _rod(A, C, Jt)), (ell[None, :], _behind_plate(rho, L, m_act)))
+    ]
+
+
+def _fused_plates(plates) -> tuple:
+    """The rods behind the plate (:func:`.director_kinetic._behind_plate`) as one term, a row per rod,
+    the span lengths padded with zero weights: T = 1/2 (rho A (L - sum l) + m_act) (sum l-dot)^2."""
+    w = max(ell.size for ell, *_ in plates)
+    idx = np.stack([np.concatenate([ell, np.repeat(ell[-1:], w - ell.size)]) for ell, *_ in plates])
+    mask = np.stack([np.arange(w) < ell.size for ell, *_ in plates]).astype(float)
+    rho = np.array([p[1] for p in plates])[:, None]
+    L = np.array([p[2] for p in plates])[:, None]
+    m_act = np.array([p[3] for p in plates])[:, None]
+
+    def fun(q, v):
+        S = np.sum(mask * v, axis=-1, keepdims=True)
+        mu = rho * (L - np.sum(mask * q, axis=-1, keepdims=True)) + m_act
+        return -0.5 * rho * S * S * mask + 0.0 * q, mu * S * mask + 0.0 * v
+
+    return idx, fun
+
+
+def _fused_rods(rods) -> tuple:
+    """One node term over every rod: idx, A and C padded to the most spans with zero weights
+    (a padded column repeats the row's last span-length index: its contributions are exact zeros)."""
+    w = max(idx.shape[1] for idx, *_ in rods) - 3
+    I, As, Cs = [], [], []
+    for idx, A, C, _ in rods:
+        pad = w - A.shape[1]
+        I.append(np.concatenate([idx, np.repeat(idx[:, -1:], pad, axis=1)], axis=1))
+        As.append(np.pad(A, ((0, 0), (0, pad))))
+        Cs.append(np.pad(C, ((0, 0), (0, pad))))
+    Jt = np.concatenate([J for *_, J in rods])
+    return np.concatenate(I), _rod(np.concatenate(As), np.concatenate(Cs), Jt)
 
 
 def planar_mass_matrix(pe, v: np.ndarray, design, actuator_mass_kg: float = 0.0):

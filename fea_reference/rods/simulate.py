@@ -18,7 +18,7 @@ from .dynamics_api import _check, equilibrium
 from .layout import build_layout
 from .linearise import mass_matrix_from_terms
 from .options import RodsOptions
-from .transient import integrate
+from .transient import Stepping, integrate
 
 __all__ = ["simulate", "START_RULES"]
 
@@ -98,6 +98,7 @@ def simulate(
     dt_out: float = 1e-3,
     newton_tol: float = 1e-9,
     energy_every_s: float = 0.01,
+    stepping: Stepping | None = None,
 ) -> RodsDynamicResult:
     """Time response of the rods reference (director model, :mod:`.transient`).
 
@@ -125,6 +126,10 @@ def simulate(
     energy_every_s
         Spacing (s) of the energy samples (each needs a solve for the velocity from the
         momentum); the energies are NaN between them.
+    stepping
+        How each step's Newton iteration runs (:class:`.transient.Stepping`: the LU refresh rule;
+        default ``Stepping()``, :data:`.transient.PREVIOUS_STEPPING` the previous path); the scheme
+        and ``newton_tol`` are the same either way.
     """
     t0 = time.perf_counter()
     o = _check(design, options)
@@ -133,6 +138,10 @@ def simulate(
     dt_s = _positive("dt_s", dt_s, "s", upper=dt_out)
     _positive("newton_tol", newton_tol, "m")
     _positive("energy_every_s", energy_every_s, "s")
+    if stepping is not None and not isinstance(stepping, Stepping):
+        raise InputError(
+            f"stepping must be a fea_reference.rods.transient.Stepping, got {stepping!r}", field="stepping"
+        )
     if start not in START_RULES:
         raise InputError(f"start must be one of {', '.join(START_RULES)}, got {start!r}", field="start")
     n_steps = int(round(t_end_s / dt_s))
@@ -149,7 +158,8 @@ def simulate(
         )
     planar = _planar_path(design, load, o, tension_given)
     model, x, info = (_planar_start if planar else _spatial_start)(design, load, o, start)
-    kinetic = model.kinetic_terms(design)
+    fused = (stepping or Stepping()).fused_kinetic
+    kinetic = model.kinetic_terms(design, fused=fused) if planar else model.kinetic_terms(design)
     damping = None
     if o.rayleigh_alpha_per_s > 0 or o.rayleigh_beta_s > 0:
         M = mass_matrix_from_terms(kinetic, x, model.n_primal)
@@ -167,6 +177,7 @@ def simulate(
         damping=damping,
         newton_tol=newton_tol,
         energy_every_s=energy_every_s,
+        stepping=stepping,
     )
     n_con = model.n - model.n_primal
     details = {
@@ -184,6 +195,7 @@ def simulate(
         "friction": "none (the reference's dynamics are frictionless)",
         "newton_tol_m": newton_tol,
         "factorizations": out["factorizations"],
+        "stepping": out["stepping"],
         "setup_s": setup_s,
         "energy_every_s": energy_every_s,
         "unknowns": model.n,

@@ -19,14 +19,56 @@ release is a time-dependent potential whose work, sum T (pull-in increment), is 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["integrate", "energies"]
+__all__ = ["integrate", "energies", "Stepping", "PREVIOUS_STEPPING"]
 
 _H = 1e-30
+
+
+@dataclass(frozen=True)
+class Stepping:
+    """How each step's Newton iteration is run (the scheme, its equations and ``newton_tol`` are not
+    changed by these: only how many iterations and factorizations reach the tolerance).
+
+    The iteration is a modified Newton from the constant-velocity predictor 2 x_n - x_{n-1}: the
+    sparse LU of the step Jacobian is kept across iterations and steps and refreshed (at the current
+    iterate) when the scaled residual contracts by less than ``refactor_ratio`` (in (0, 1)) in an
+    iteration.  Measured side by side (``python -m validation.bench rods_dynamics --compare
+    [--refactor-ratio 0.5]``, 2 cores, load 2.3, medians of 3): 0.5 instead of 0.25 trades more
+    iterations for fewer factorizations (40 instead of 100 on the quick report's 0.32 s record, 7.1
+    instead of 5.8 iterations per step): 7.9 against 8.0 ms per step there, 10.4 against 11.4 at 4
+    elements per spacing, but 27 against 19 on the spatial path; so 0.25 stays the default.  A
+    quadratic (constant-acceleration) predictor and Anderson mixing of the iterates were tried and
+    did not reduce the iterations.
+
+    ``fused_kinetic`` (the planar path): the rods' kinetic terms as one vectorised term each for the
+    rod nodes and the rods behind the plate (:func:`.planar_dynamics.planar_kinetic_terms`), the same
+    kinetic rows at round-off for a sixth of their cost per iteration (0.2 against 1.35 ms): the quick
+    record 8.0 against 10.8 ms per step, 11.4 against 13.4 at 4 elements per spacing, the same
+    iterations and factorizations, the disk positions within 3e-16 m of the previous path's."""
+
+    refactor_ratio: float = 0.25
+    fused_kinetic: bool = True
+
+    def __post_init__(self) -> None:
+        from vp_model.results import InputError
+
+        r = self.refactor_ratio
+        if not isinstance(r, (int, float)) or isinstance(r, bool) or not 0.0 < r < 1.0:
+            raise InputError(f"Stepping.refactor_ratio must be a number in (0, 1), got {r!r}", field="refactor_ratio")
+        if not isinstance(self.fused_kinetic, bool):
+            raise InputError(
+                f"Stepping.fused_kinetic must be True or False, got {self.fused_kinetic!r}", field="fused_kinetic"
+            )
+
+
+#: the previous path's stepping (kept for the benchmark and the tests)
+PREVIOUS_STEPPING = Stepping(refactor_ratio=0.25, fused_kinetic=False)
 
 
 def energies(model, v: np.ndarray) -> tuple[float, float]:
@@ -69,6 +111,16 @@ def _assemble_rows(terms, q0, q1, dt, n):
         d2 += np.bincount(idx.ravel(), weights=(0.5 * dt * dq + dv).ravel(), minlength=n)
         kin += 0.5 * float(np.sum(dv * vv[idx]))
     return d1, d2, kin
+
+
+def _assemble_d1(terms, q0, q1, dt, n):
+    """The D1 rows of :func:`_assemble_rows` alone (the Newton residual needs nothing else)."""
+    qm, vv = 0.5 * (q0 + q1), (q1 - q0) / dt
+    d1 = np.zeros(n)
+    for idx, fun in terms:
+        dq, dv = fun(qm[idx], vv[idx])
+        d1 += np.bincount(idx.ravel(), weights=(0.5 * dt * dq - dv).ravel(), minlength=n)
+    return d1
 
 
 def _kinetic_jacobian(terms, q0, q1, dt, n):
@@ -117,7 +169,7 @@ def integrate(
     newton_tol: float = 1e-10,
     max_iterations: int = 25,
     energy_every_s: float = 0.01,
-    refactor_ratio: float = 0.25,
+    stepping: Stepping | None = None,
     debug: bool = False,
 ) -> dict:
     """Integrate from rest at ``x0`` (primal state and multiplier guess) to ``t_end_s``.
@@ -125,9 +177,12 @@ def integrate(
     ``tension_fun(t)`` -> each rod's actuator force (N) at time t (s).  Returns a dict of the
     sampled outputs (every ``dt_out_s``), energies, works and statistics; ``success`` False with
     the step, iterations and residual in ``message`` when Newton fails (the samples up to
-    there are kept).
+    there are kept).  ``stepping``: the Newton iteration's LU refresh rule (:class:`Stepping`;
+    default ``Stepping()``; :data:`PREVIOUS_STEPPING` the previous path's).
     """
     t_start = time.perf_counter()
+    stepping = Stepping() if stepping is None else stepping
+    refactor_ratio = stepping.refactor_ratio
     n, npr = model.n, model.n_primal
     sub = max(1, int(round(dt_out_s / dt_s)))
     dt = dt_out_s / sub
@@ -167,7 +222,7 @@ def integrate(
             xm = x1.copy()
             xm[:npr] = 0.5 * (q0 + q1)
             Fm, F1 = model.residuals(np.stack([xm, x1]))
-            d1, _, _ = _assemble_rows(kinetic, q0, q1, dt, npr)
+            d1 = _assemble_d1(kinetic, q0, q1, dt, npr)
             vv = (q1 - q0) / dt
             fd = -(C @ vv) if C is not None else 0.0
             R = np.empty(n)
@@ -235,6 +290,7 @@ def integrate(
         "steps": step + 1 if n_steps else 0,
         "newton_iterations": iters_total,
         "factorizations": factorizations,
+        "stepping": {"refactor_ratio": stepping.refactor_ratio, "fused_kinetic": stepping.fused_kinetic},
         "dt_s": dt,
         "wall_time_s": time.perf_counter() - t_start,
         "final_state": x,

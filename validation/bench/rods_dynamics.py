@@ -6,6 +6,13 @@ gravity) on the planar path and on the spatial director model, the out-of-plane 
 step (spatial only), and the modes about rod 2-2 at 30 N at 4 and 8 elements per spacing, with
 the VP's (coupled contact, the default) for the ratio.  Prints wall time, real-time factor,
 Newton iterations per step, energy balance relative to the tension work, and the machine.
+
+``--compare``: the transient's Newton stepping (:class:`fea_reference.rods.transient.Stepping`)
+against the previous path's (:data:`~fea_reference.rods.transient.PREVIOUS_STEPPING`), side by side
+in one run, interleaved, on the quick report's step record (rod 1-1 10 N, 2 elements per spacing,
+0.32 s, the planar path; 0.1 s of it at the full report's 4 elements) and the spatial rod 2-1 10 N
+step: the median wall time per step, Newton iterations per step, factorizations and the largest
+disk-position difference between the two.
 """
 
 from __future__ import annotations
@@ -26,7 +33,11 @@ def main(argv=None) -> int:
     ap.add_argument("--elements", type=int, default=4, help="director / energy elements per disk spacing")
     ap.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
     ap.add_argument("--no-spatial", action="store_true", help="skip the spatial runs of the planar cases")
+    ap.add_argument("--compare", action="store_true", help="the transient's stepping, new against previous only")
+    ap.add_argument("--refactor-ratio", type=float, default=None, help="with --compare: the new arm's LU refresh ratio")
     a = ap.parse_args(argv)
+    if a.compare:
+        return compare(a.repeats, a.refactor_ratio)
     from fea_reference.rods import RodsOptions, simulate, solve_modes
     from vp_model import VPOptions, prototype
     from vp_model import simulate as vp_simulate
@@ -71,6 +82,57 @@ def main(argv=None) -> int:
         )
     wall, r = _median(lambda: vp_modes(d, load, 6, VPOptions()), a.repeats)
     print(f"{'vp (coupled) modes rod22-30N':34s} {'':8s} {wall:8.3f}  f1 {np.nanmin(r.frequencies_hz):.4f} Hz")
+    return 0
+
+
+def compare(repeats: int = 3, refactor_ratio: float | None = None) -> int:
+    """The transient's stepping, new (``Stepping()``, or with ``refactor_ratio``) against the previous
+    path's, side by side."""
+    import time
+
+    from fea_reference.rods import RodsOptions, simulate
+    from fea_reference.rods.transient import PREVIOUS_STEPPING, Stepping
+    from vp_model import prototype
+    from vp_model.loadcase import LoadCase
+
+    d = prototype()
+    repeats = max(1, repeats)
+    print(
+        f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}; median of {repeats}, interleaved"
+    )
+    new = Stepping() if refactor_ratio is None else Stepping(refactor_ratio=refactor_ratio)
+    old = PREVIOUS_STEPPING
+    print(f"new: {new}; previous: {old}")
+    head = (
+        f"{'run':30s} {'path':8s} {'ms/step new':>11s} {'previous':>9s} {'ratio':>6s} {'Newton/step':>13s} "
+        f"{'LU new/prev':>11s} {'max |dx| m':>10s}"
+    )
+    print(head)
+    print("-" * len(head))
+    cases = [
+        ("rod11-10N, 2/spacing, 0.32 s", {"1-1": 10.0}, 2, 0.32),
+        ("rod11-10N, 4/spacing, 0.1 s", {"1-1": 10.0}, 4, 0.1),
+        ("rod21-10N, 2/spacing, 0.1 s", {"2-1": 10.0}, 2, 0.1),
+    ]
+    for name, T, el, t_end in cases:
+        load, o = LoadCase(tensions_n=T), RodsOptions(dyn_elements_per_spacing=el)
+        simulate(d, load, 0.01, o, stepping=new)  # warm-up: compilation, first touch
+        walls = {"new": [], "old": []}
+        res = {}
+        for _ in range(repeats):
+            for key, st in (("new", new), ("old", old)):
+                t0 = time.perf_counter()
+                res[key] = simulate(d, load, t_end, o, stepping=st)
+                walls[key].append((time.perf_counter() - t0) / max(res[key].steps, 1))
+        rn, ro = res["new"], res["old"]
+        dx = float(np.max(np.abs(np.asarray(rn.disk_positions_m) - np.asarray(ro.disk_positions_m))))
+        mn, mo = 1e3 * float(np.median(walls["new"])), 1e3 * float(np.median(walls["old"]))
+        print(
+            f"{name:30s} {rn.details['path']:8s} {mn:11.2f} {mo:9.2f} {mn / mo:6.2f} "
+            f"{rn.newton_iterations / rn.steps:6.2f}/{ro.newton_iterations / ro.steps:<6.2f} "
+            f"{rn.details['factorizations']:5d}/{ro.details['factorizations']:<5d} {dx:10.2e}"
+        )
     return 0
 
 

@@ -60,6 +60,18 @@ def claim_output_dir(path, flag: str, command: str, force: bool = False) -> Path
     return p
 
 
+def prefetch_default(cores: int | None = None) -> bool:
+    """Whether a serial ``vpfea validate`` computes the leaf studies in a second process meanwhile
+    (:mod:`validation.execution.study_prefetch`): with three cores or more.  The figure worker already
+    keeps a second core busy, and on two cores the three processes are CPU-bound (the quick report's
+    CPU time is about twice its wall time either way, and the second process adds about 2 s of it:
+    imports, kernel loading).  Measured side by side on the 2-core machine at load 2.5-3, medians of
+    three: 42.4 s with it, 44.8 s without, within the runs' spread (36.8-53.0 s)."""
+    import os
+
+    return (cores if cores is not None else os.cpu_count() or 1) >= 3
+
+
 def add_parser(sub) -> None:
     from validation.studies import STUDIES
 
@@ -142,6 +154,7 @@ def _run(args: argparse.Namespace) -> int:
             render=not args.no_render,
             design=design,
             runner=runner,
+            prefetch=prefetch_default(),
         )
         summary["execution"] = {
             "where": runner.describe(),
@@ -159,6 +172,8 @@ def _run(args: argparse.Namespace) -> int:
             f"cached {s['points_cached']:4d}" + (f"  ({len(s['skipped'])} parts skipped)" if s["skipped"] else "")
         )
     human.append(f"grid points ran {summary['execution']['where']}")
+    if summary.get("prefetched_studies"):
+        human.append(f"computed by a second process meanwhile: {', '.join(summary['prefetched_studies'])}")
     if runner.total_lost:
         human.append(
             f"{runner.total_lost} points never came back (their worker died) and are recorded as "

@@ -16,6 +16,7 @@ module                                     what it holds
 :mod:`validation.execution.dask_executor`  ``DaskExecutor``: a Dask scheduler or a LocalCluster
 :mod:`validation.execution.interrupts`     Ctrl-C: wrapped interrupts, deferring SIGINT in blocking calls
 :mod:`validation.execution.figure_saves`   the report's PNGs written by a second process (``figure_saves``)
+:mod:`validation.execution.study_prefetch` leaf studies computed by a second process meanwhile (serial runs)
 =========================================  ===============================================================
 
 The command-line flags that choose an executor are :mod:`validation.cli.execution`.

@@ -11,6 +11,10 @@ the worker is redone here at :meth:`FigureSaver.flush`, so its exception is the 
 ``savefig`` raises.  :meth:`FigureSaver.flush` waits for every pending PNG: call it before
 anything reads the files (``vpfea validate`` flushes when the report closes its grid runner,
 before it writes report.md and report.html).
+
+The same worker also runs whole jobs (:meth:`FigureSaver.call`): ``vpfea validate`` draws each
+study's figures and renders there (:mod:`validation.report_drawing`), in submission order, while
+this process runs the next study.
 """
 
 from __future__ import annotations
@@ -71,12 +75,7 @@ class FigureSaver:
         self.written_in_worker = 0
         self.written_here = 0
 
-    def submit(self, fig, path, dpi: float) -> bool:
-        """Queue ``fig`` for ``path``; False if it cannot go to the worker (write it here)."""
-        try:
-            blob = pickle.dumps(fig)
-        except Exception:  # noqa: BLE001 -- an unpicklable artist: the caller writes it
-            return False
+    def _worker(self):
         if self._pool is None:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
@@ -84,6 +83,19 @@ class FigureSaver:
             self._pool = ProcessPoolExecutor(
                 1, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
             )
+        return self._pool
+
+    def call(self, fn, *args):
+        """Run the picklable ``fn(*args)`` in the worker (after what is queued); returns its future."""
+        return self._worker().submit(fn, *args)
+
+    def submit(self, fig, path, dpi: float) -> bool:
+        """Queue ``fig`` for ``path``; False if it cannot go to the worker (write it here)."""
+        try:
+            blob = pickle.dumps(fig)
+        except Exception:  # noqa: BLE001 -- an unpicklable artist: the caller writes it
+            return False
+        self._worker()
         rc = _rc()
         self._pending.append((self._pool.submit(_write, blob, str(path), dpi, rc), blob, str(path), dpi, rc))
         return True

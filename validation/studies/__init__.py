@@ -46,6 +46,8 @@ class Context:
     workers: int = 1
     #: results of studies run earlier in this session (name -> StudyResult)
     results: dict = field(default_factory=dict)
+    #: studies computed by a second process meanwhile (:class:`~validation.execution.study_prefetch.StudyPrefetch`)
+    prefetch: Any = None
     _runner: Any = None
 
     def __post_init__(self) -> None:
@@ -86,9 +88,10 @@ class Context:
             self._runner.close()
 
     def need(self, name: str) -> StudyResult:
-        """Another study's result (run now, from its cache, if not run yet)."""
+        """Another study's result (the prefetch process's, or run now, from its cache, if not run yet)."""
         if name not in self.results:
-            self.results[name] = run_study(name, self)
+            res = self.prefetch.take(name) if self.prefetch is not None else None
+            self.results[name] = res if res is not None else run_study(name, self)
         return self.results[name]
 
 

@@ -354,7 +354,9 @@ def notes(freq: list[dict], steps: list[dict], quick: bool) -> list[str]:
     )
     out.append(
         "Times: modal solves are warm medians (a warm-up call first, its time first_call_s); a step run is "
-        "timed once after a short warm-up run of the same model (first_call_s), alone in the main process; "
+        "timed once after a short warm-up run of the same model (first_call_s), one point at a time in one "
+        "process (the main process, or in vpfea validate with serial grids the second process that computes "
+        "this study meanwhile; the figure worker may draw on the other core); "
         "runtime_per_simulated_s = wall_time_s / t_end_s."
     )
     if any(r["mu"] > 0 for r in steps):

@@ -180,3 +180,20 @@ def test_new_fast_path_equals_the_previous_fast_path(tensions, holes, g, mu, pla
 def test_planar_start_option_is_checked():
     with pytest.raises(InputError, match="planar_start"):
         RodsOptions(planar_start=1)
+
+
+def test_a_solve_does_not_depend_on_what_was_solved_before():
+    """The kept column order (:attr:`DiskOrderedJacobian.fixed_order`) is applied from a pattern's
+    first factorisation on, so the first solve of a design takes the same arithmetic as a repeat
+    (before, the first one factored with COLAMD inside SuperLU and differed by ~7e-16 m)."""
+    from validation.studies import model_form as mf
+    from validation.sweep.protocol import load_cases
+
+    design, tau = mf.design_of("d0211")  # a sweep design no other test solves: a fresh pattern
+    load = load_cases(design, tau)["distal"]
+    first = solve_static(design, load, RodsOptions(holes="free"))
+    other = load_cases(design, tau)["proximal"]
+    solve_static(design, other, RodsOptions(holes="free"))
+    again = solve_static(design, load, RodsOptions(holes="free"))
+    assert first.converged and again.converged
+    assert np.array_equal(first.disk_positions_m, again.disk_positions_m)

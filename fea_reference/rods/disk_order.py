@@ -169,14 +169,16 @@ class DiskOrderedJacobian:
         fixed = None
         if not natural and self.fixed_order and self.pattern is not None:
             fixed = _extra(self.pattern).get("columns")
+            if fixed is None:  # the pattern's first factorisation: COLAMD's order, then the same
+                # path as every later one, so a solve does not depend on what was solved before
+                _fixed_columns(self.pattern, self.Jp, spla.splu(self.Jp, permc_spec="COLAMD"))
+                fixed = _extra(self.pattern).get("columns")
         if fixed is not None:  # COLAMD's order, applied here once and for all
             gather, ri, indptr, q = fixed
             Jq = sp.csc_matrix((self.Jp.data[gather], ri, indptr), shape=self.shape)
             lu, colp = spla.splu(Jq, permc_spec="NATURAL"), self.colp[q]
         else:
             lu, colp = spla.splu(self.Jp, permc_spec="NATURAL" if natural else "COLAMD"), self.colp
-            if not natural and self.fixed_order and self.pattern is not None:
-                _fixed_columns(self.pattern, self.Jp, lu)
         if self.fixed_order:  # a zero pivot raised in splu; a finite J here, a finite solution there
             return _Factors(lu, self.rowp, colp, check=True)
         if not np.all(np.isfinite(lu.U.data)) or np.min(np.abs(lu.U.diagonal())) == 0.0:

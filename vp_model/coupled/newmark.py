@@ -62,6 +62,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
+from ..dynamics.newmark_scheme import newton_verdict
 from ..kernels.coupled_core import core_terms
 from ..newton import COMPLEX_STEP
 from .joint_path import JointPath
@@ -412,17 +413,10 @@ class MonolithicNewmark(GeneralizedAlpha):
             a_new -= d[:nk]
             X[nk:] -= d[nk:]
             dn = float(np.abs(d[:nk]).max())
-            if dn_old is not None:
-                rate = dn / dn_old if dn_old > 0 else 0.0
-                if rate >= 1:
-                    return False, it, rate, res
-                if rate / (1 - rate) * dn <= tol:
-                    return True, it, rate, res
-            elif dn <= 1e-3 * tol:
-                return True, it, rate, res
+            done, ok, rate = newton_verdict(dn, dn_old, tol, rate)
+            if done:
+                return ok, it, rate, res
             dn_old = dn
-            if dn == 0:
-                return True, it, rate, res
         return False, self.max_newton, rate, res
 
     def _nested_attempt(self, t, y, h, t_new):

@@ -81,6 +81,7 @@ from .newmark_scheme import (
     NewtonConvergenceError,
     alpha_parameters,
     hermite_quintic,
+    newton_verdict,
     period_error,
     step_for_period_error,
     trapezoidal_frequency,
@@ -409,17 +410,10 @@ class GeneralizedAlpha(OdeSolver):
             da, _ = _dgetrs(self._lu[0], self._lu[1], r)
             a_new -= da
             dn = float(np.max(np.abs(da)))
-            if dn_old is not None:
-                rate = dn / dn_old if dn_old > 0 else 0.0
-                if rate >= 1:
-                    return False, it, rate, res
-                if rate / (1 - rate) * dn <= tol:
-                    return True, it, rate, res
-            elif dn <= 1e-3 * tol:
-                return True, it, rate, res
+            done, ok, rate = newton_verdict(dn, dn_old, tol, rate)
+            if done:
+                return ok, it, rate, res
             dn_old = dn
-            if dn == 0:
-                return True, it, rate, res
         return False, self.max_newton, rate, res
 
     def _dense_output_impl(self):

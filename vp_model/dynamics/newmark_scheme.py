@@ -29,6 +29,7 @@ from scipy.integrate import DenseOutput
 from ..results import ConvergenceError
 
 __all__ = [
+    "newton_verdict",
     "HermiteQuintic",
     "NewtonConvergenceError",
     "alpha_parameters",
@@ -132,3 +133,20 @@ def hermite_quintic(t_steps, Y, A, t_eval):
     q = q0 + s * (d0 + s * (0.5 * dd0 + s * (c3 + s * (c4 + s * c5))))
     v = (d0 + s * (dd0 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
     return np.hstack([q, v])
+
+
+def newton_verdict(dn: float, dn_old, tol: float, rate: float):
+    """The modified Newton's verdict after a correction of max-norm ``dn`` that followed one of
+    ``dn_old`` (None at the first): (done, converged, contraction rate).  Converged when the
+    estimated remaining error rate / (1 - rate) dn is within ``tol`` (at the first correction:
+    dn <= 1e-3 tol), failed when the rate reaches 1 (the loops of
+    :class:`~vp_model.dynamics.integrators.GeneralizedAlpha` and the coupled monolithic step)."""
+    if dn_old is not None:
+        rate = dn / dn_old if dn_old > 0 else 0.0
+        if rate >= 1:
+            return True, False, rate
+        if rate / (1 - rate) * dn <= tol:
+            return True, True, rate
+    elif dn <= 1e-3 * tol:
+        return True, True, rate
+    return dn == 0, True, rate

@@ -31,6 +31,7 @@ rotation, ``rho J_p L / 2`` for twist.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -312,7 +313,7 @@ def assemble_line(
             raise ValueError(
                 "backend='skfem' assembles the Euler-Bernoulli beam only; use backend='native' for beam='timoshenko'"
             )
-        K, Mc = _assemble_line_skfem(np.asarray(z, float), sections, rotary_inertia)
+        K, Mc = _assemble_line_skfem_kept(np.asarray(z, float), sections, rotary_inertia)
     elif backend == "native":
         K, Mc = _assemble_line_native(h, sections, beam, rotary_inertia)
     else:
@@ -343,6 +344,26 @@ def _assemble_line_native(h, sections, beam, rotary_inertia):
     K = sp.coo_matrix((np.concatenate(kv), (r, c)), shape=(n, n)).tocsr()
     M = sp.coo_matrix((np.concatenate(mv), (r, c)), shape=(n, n)).tocsr()
     return K, M
+
+
+#: the last scikit-fem line assemblies, (z bytes, sections, rotary_inertia) -> (K, M): a study
+#: builds the same lines again and again (the quick report: 246 assemblies of 15 distinct lines,
+#: 2.6 s CPU); each call returns copies, so a caller may change its matrices
+_KEPT: OrderedDict = OrderedDict()
+_KEPT_MAX = 64
+
+
+def _assemble_line_skfem_kept(z, sections, rotary_inertia):
+    """:func:`_assemble_line_skfem` through :data:`_KEPT` (copies of the kept matrices)."""
+    key = (np.ascontiguousarray(z).tobytes(), tuple(sections), bool(rotary_inertia))
+    got = _KEPT.get(key)
+    if got is None:
+        got = _KEPT[key] = _assemble_line_skfem(z, sections, rotary_inertia)
+        while len(_KEPT) > _KEPT_MAX:
+            _KEPT.popitem(last=False)
+    else:
+        _KEPT.move_to_end(key)
+    return got[0].copy(), got[1].copy()
 
 
 def _assemble_line_skfem(z, sections, rotary_inertia):

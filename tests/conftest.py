@@ -44,6 +44,18 @@ def _private_cache(tmp_path_factory):
         os.environ["VPFEA_CACHE"] = old
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Figures a test leaves open are closed after it (they piled up per xdist worker: matplotlib's
+    "more than 20 figures" warning); matplotlib is not imported for a test that did not."""
+    yield
+    import sys
+
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
+
+
 @pytest.fixture(scope="session")
 def prototype():
     """The paper's prototype design (frozen, so one instance serves every test)."""

@@ -14,6 +14,8 @@ non-convergence raises :class:`NewtonConvergenceError`.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
@@ -120,17 +122,41 @@ def test_joint_matrix_is_the_residuals_derivative(holes, mu):
     assert np.all(np.abs(G @ d - r) <= 1e-9 * (np.abs(G) @ np.abs(d) + np.abs(r)))
 
 
-@pytest.mark.slow  # the compiled chunks and attempts: ~30 s of cold compilation (CPU, loaded machine)
+@pytest.mark.parametrize("holes,mu", [("tied", 0.0), ("free", 0.22)])
+def test_compiled_chunks_the_default_match_the_python_loop(holes, mu):
+    """The default (regular steps in compiled chunks, loaded from the cache ``vpfea warmup``
+    fills) takes the Python loop's steps, iterations and states."""
+    assert NM.compiled() is True and NM.ATTEMPTS_COMPILED[0] is False  # the defaults
+    chunks = _run(holes, mu, 0.03)
+    NM.compiled(False)
+    try:
+        loop = _run(holes, mu, 0.03)
+    finally:
+        NM.compiled(True)
+    assert chunks.steps == loop.steps
+    np.testing.assert_allclose(chunks.q, loop.q, rtol=0, atol=1e-9)
+    i, j = chunks.details["integrator"], loop.details["integrator"]
+    assert i["step_halvings"] == j["step_halvings"] and i["jacobian_refreshes"] == j["jacobian_refreshes"]
+    extra = i["newton_iterations"] - j["newton_iterations"]
+    if mu == 0:  # no failed attempt: the same iterations
+        assert extra == 0
+    else:  # a chunk's failed attempt is counted, then retried by the Python step (at most one per refresh)
+        max_newton = inspect.signature(NM.GeneralizedAlpha.__init__).parameters["max_newton"].default
+        assert 0 <= extra <= i["jacobian_refreshes"] * max_newton
+
+
+@pytest.mark.slow  # the compiled attempts: ~14 s more cold compilation (CPU, loaded machine)
 @pytest.mark.parametrize("holes,mu", [("tied", 0.0), ("free", 0.22)])
 def test_compiled_loop_and_chunks_match_their_numpy_twins(holes, mu):
     runs = []
+    keep = NM.compiled(), NM.ATTEMPTS_COMPILED[0]
     for chunks, attempts in ((True, True), (True, False), (False, False)):
         NM.compiled(chunks, attempts)
         try:
             runs.append(_run(holes, mu, 0.03))
         finally:
-            NM.compiled(False, False)
-    base = runs[-1]  # the numpy twin in the Python loop (the default)
+            NM.compiled(*keep)
+    base = runs[-1]  # the numpy twin in the Python loop
     for r in runs[:-1]:
         np.testing.assert_allclose(r.q, base.q, rtol=0, atol=1e-9)
         assert r.steps == base.steps
@@ -140,7 +166,7 @@ def test_compiled_loop_and_chunks_match_their_numpy_twins(holes, mu):
     try:
         one = _run(holes, mu, 0.03)
     finally:
-        NM.compiled(False, False)
+        NM.compiled(*keep)
     assert one.details["integrator"]["newton_iterations"] == base.details["integrator"]["newton_iterations"]
     np.testing.assert_allclose(one.q, base.q, rtol=0, atol=1e-11)
 

@@ -9,7 +9,7 @@ with the ratio), of the paper contact (``contact_method="direct"``) and of the p
 transcription (:mod:`vp_model.statics.literal`), measured side by side in one run, with Newton
 iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run (gravity 9.81,
 energy off) with the coupled contact (tied, free; mu 0 and 0.22): the monolithic step of
-:mod:`vp_model.coupled.newmark` (its Python loop, the default, and its compiled chunks) beside the
+:mod:`vp_model.coupled.newmark` (its compiled chunks, the default, and its Python loop) beside the
 nested path (``monolithic(False)``) in one run, the
 paper contact beside them and 0.5 s of the coupled numpy path: CPU and wall seconds (medians),
 simulated / CPU seconds, Newton iterations, Jacobian refreshes, the tip x at the end and its
@@ -161,7 +161,7 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
                 ref = row(f"coupled {holes} mu {mu:g}, nested", w, c, res, t_end)
                 monolithic(True)
                 ratios = []
-                for on in (False, True):  # the Python loop (default), the compiled chunks
+                for on in (False, True):  # the Python loop, the compiled chunks (the default)
                     compiled(on)
                     w2, c2, res2 = run(o, t_end, repeat)
                     step = res2.details["integrator"].get("coupled_step")
@@ -170,7 +170,7 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
                 print(f"{'':34s} x{ratios[0]:.1f} / x{ratios[1]:.1f} CPU (nested / monolithic, Python / compiled)")
     finally:
         monolithic(True)
-        compiled(False)
+        compiled(True)  # the defaults
     w, c, res = run(VPOptions(contact="paper", contact_method="direct", backend=fast), t_end, repeat)
     row("paper contact (direct)", w, c, res, t_end)
     w, c, res = run(VPOptions(contact="coupled", holes="tied", backend="numpy"), 0.5, 1)

@@ -36,11 +36,12 @@ Jacobian is tried once by the nested path's own iteration (:meth:`MonolithicNewm
 ``info["nested_steps"]``) before it is halved: in friction's saturation band the rods' own inner
 solve is the more robust.
 
-The Newton iteration runs in Python on the compiled residual and core terms
-(:meth:`MonolithicNewmark._newton_python`); :func:`compiled` ``(True)`` runs the regular grid steps
-in compiled chunks (:mod:`vp_model.coupled.newmark_steps`,
-:func:`vp_model.kernels.coupled_newmark.run_steps`; 2.3-2.9x faster warm on the 2.56 s rod 1-1
-10 N runs, but ~14 s CPU more cold compilation on a loaded 2-core machine: off by default).
+The regular grid steps run in compiled chunks (:mod:`vp_model.coupled.newmark_steps`,
+:func:`vp_model.kernels.coupled_newmark.run_steps`; 2.3-2.9x faster warm than the Python loop on
+the 2.56 s rod 1-1 10 N runs, for ~14 s CPU more cold compilation on a loaded 2-core machine, paid
+once per install: ``vpfea warmup``); the other steps (halved, retried, ramped tensions) and
+:func:`compiled` ``(False)`` iterate in Python on the compiled residual and core terms
+(:meth:`MonolithicNewmark._newton_python`, the numpy twin).
 Against the nested path: ~5x fewer residual evaluations (one per iteration instead of ~6
 chord / Broyden ones), but more iterations per step (~7 against ~5 at the rule's step, ~6
 against ~3.3 at a third of it): the joint matrix goes stale faster than the condensed one
@@ -71,12 +72,13 @@ from .newmark_steps import STEP_LOOP, constant_tensions, pop_step, run_chunk
 __all__ = ["MonolithicNewmark", "applies", "compiled", "monolithic", "solver_for"]
 
 _ON = [True]
-#: [on]: the regular steps in compiled chunks (:mod:`vp_model.coupled.newmark_steps`).  Off by
+#: [on]: the regular steps in compiled chunks (:mod:`vp_model.coupled.newmark_steps`), the
 #: default: the chunk kernel links the coupled residual and the core terms into a new compiled
-#: function, ~14 s CPU of cold compilation (loaded 2-core machine) for 2.3-2.9x on the warm run
-#: (2.56 s of rod 1-1 10 N, tied, mu 0, loaded machine: 0.62 s CPU against 1.43 s in Python; the
-#: nested path 3.84 s; python -m validation.bench coupled --dynamics)
-_COMPILED = [False]
+#: function, ~14 s CPU of cold compilation (loaded 2-core machine, once per install: ``vpfea
+#: warmup`` pays it) for 2.3-2.9x on the warm run (2.56 s of rod 1-1 10 N, tied, mu 0, loaded
+#: machine: 0.62 s CPU against 1.43 s in Python; the nested path 3.84 s; python -m validation.bench
+#: coupled --dynamics); ``simulate``'s default run of it (energy control: two runs) 7.0 -> 4.4 s CPU
+_COMPILED = [True]
 #: [on]: the Python steps' attempts (halved steps, retries) compiled too (a second entry point,
 #: as much cold compilation again)
 ATTEMPTS_COMPILED = [False]
@@ -89,8 +91,8 @@ REFRESH_ITERATIONS = 8
 
 def compiled(on: bool | None = None, attempts: bool | None = None) -> bool:
     """Whether the monolithic step's regular steps run in compiled chunks (set it with ``on``;
-    ``attempts``: the other steps' Newton attempts too); off (the default): the numpy twin,
-    :meth:`MonolithicNewmark._newton_python`, in the Python loop."""
+    ``attempts``: the other steps' Newton attempts too, off by default); on by default; off: every
+    step's iteration is the numpy twin, :meth:`MonolithicNewmark._newton_python`, in the Python loop."""
     if attempts is not None:
         ATTEMPTS_COMPILED[0] = bool(attempts)
     if on is not None:

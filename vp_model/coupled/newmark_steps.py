@@ -50,7 +50,7 @@ def run_chunk(solver) -> None:
     y, a, ah = solver.y.copy(), solver.a.copy(), solver.ah.copy()
     ap = np.array(solver._a_prev if solver._a_prev is not None else solver.a, dtype=float)
     X = solver.X.copy()
-    out = np.empty((CHUNK, 1 + 4 * nk))
+    out = np.empty((CHUNK, 1 + 4 * nk + X.size))  # rows [t, y, a, ah, X] of the accepted steps
     m, status, its = run_steps(
         st, ist, y, a, ah, ap, X, solver.am, solver.af, solver.gamma, solver.beta, float(solver.newton_tol),
         int(solver.max_newton), int(solver.refresh_iterations), solver._tb(solver.t + h), solver._zero_g,
@@ -69,7 +69,9 @@ def run_chunk(solver) -> None:
 
 
 def pop_step(solver):
-    """Hand the next buffered step to the solver (its t, y, a, ah and dense output)."""
+    """Hand the next buffered step to the solver (its t, y, a, ah, the rods X at its end, and dense
+    output): the step points' X are each step's own (the energies' rod starts,
+    :mod:`vp_model.coupled.joint_path`)."""
     nk = solver.nq
     row = solver._buf[solver._pos]
     solver._pos += 1
@@ -80,5 +82,6 @@ def pop_step(solver):
     a_new = row[1 + 2 * nk : 1 + 3 * nk].copy()
     solver._dense = (solver.t, solver.y.copy(), solver.a.copy(), t_new, y_new, a_new)
     solver.t_old, solver.t, solver.y = solver.t, t_new, y_new
-    solver.a, solver.ah = a_new, row[1 + 3 * nk :].copy()
+    solver.a, solver.ah = a_new, row[1 + 3 * nk : 1 + 4 * nk].copy()
+    solver.X = row[1 + 4 * nk :].copy()
     return True, None

@@ -283,8 +283,8 @@ def run_steps(
     """Grid steps of :class:`~vp_model.dynamics.integrators.GeneralizedAlpha` (level 0: no halving)
     with the kept factors, from st = [t, t_start, t_bound, H, h of the factors, a_scale] and
     ist = [k, planned steps, a_prev given], state y (2 nk), a, ah, a_prev, rods X, all updated in
-    place per accepted step; am, af, gm, bt the scheme's alpha_m, alpha_f, gamma, beta; ``out`` (m, 1 + 4 nk)
-    <- rows [t, y, a, ah] of the accepted steps.  Stops after a step that needed more than
+    place per accepted step; am, af, gm, bt the scheme's alpha_m, alpha_f, gamma, beta; ``out`` (m, 1 + 4 nk + n)
+    <- rows [t, y, a, ah, X] of the accepted steps.  Stops after a step that needed more than
     ``refresh_it`` iterations (status 1: refresh the Jacobian), before a step whose attempt
     fails (status 2: the Python step takes it, the state is that step's start) or whose h
     differs from the factors' (4: likewise), at the span's end (0) or when ``out`` is full (3).  (accepted steps,
@@ -383,6 +383,8 @@ def run_steps(
         for i in range(nk):
             out[s, 1 + 2 * nk + i] = a[i]
             out[s, 1 + 3 * nk + i] = ah[i]
+        for i in range(X.size):
+            out[s, 1 + 4 * nk + i] = X[i]
         if it > refresh_it:
             return s + 1, 1, total
     return out.shape[0], 3, total

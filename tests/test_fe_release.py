@@ -2,8 +2,9 @@
 
 :mod:`fea_reference.release` on small systems with exact answers (step responses by the matrix
 exponential of the state-space system, an independent route), the generalised-alpha order and
-energy conservation, then on the prototype's beam model (cheap) and a coarse solid mesh: the
-FFT peak bin is the bin of the model's own eigenvalue, the refined frequency the eigenvalue.
+energy conservation, then on the prototype's beam model (cheap) and a coarse solid mesh (of the
+prototype with two disks per segment; the full prototype is the slow case): the FFT peak bin is
+the bin of the model's own eigenvalue, the refined frequency the eigenvalue.
 """
 
 from __future__ import annotations
@@ -251,15 +252,42 @@ def test_beam_release_refuses_tensions(prototype):
 # --- (6) a coarse solid mesh -------------------------------------------------------------------------
 
 
-def test_solid_fft_peak_is_the_bin_of_its_eigenvalue(prototype):
+def _short_prototype(n_disks: int = 2):
+    """Both segments of the prototype with ``n_disks`` each (same wires, disks, spacing)."""
+    import dataclasses
+
+    from vp_model.design import RobotDesign, prototype
+
+    segs = tuple(dataclasses.replace(seg, n_disks=n_disks) for seg in prototype().segments)
+    return RobotDesign(segments=segs, name=f"prototype, {n_disks} disks per segment")
+
+
+def _full_prototype():
+    from vp_model.design import prototype
+
+    return prototype()
+
+
+@pytest.mark.parametrize(
+    "make_design",
+    [
+        pytest.param(_full_prototype, id="prototype", marks=pytest.mark.slow),
+        pytest.param(_short_prototype, id="2+2 disks"),
+    ],
+)
+def test_solid_fft_peak_is_the_bin_of_its_eigenvalue(make_design):
+    """The full prototype (f1 9.40 Hz: 24.07 bins, refined -1.8e-3) is the slow case; the default run
+    takes the 2 + 2 disk prototype (120 mm, f1 34.46 Hz: 88.23 bins, refined -1.3e-4), half the mesh."""
     from fea_reference.release import solid_release
     from fea_reference.solid import SolidOptions
     from meshes.params import MeshParams
 
+    design = make_design()
+    n = design.n_disks
     mesh = MeshParams(route="free", order=2, circumferential=4, element_length_m=6e-3, disk_size_m=8e-3)
-    run = solid_release(prototype, options=SolidOptions(mesh=mesh))
-    tip = run.peak(8)
+    run = solid_release(design, options=SolidOptions(mesh=mesh))
+    tip = run.peak(n)
     assert tip.bin_index == run.eigen_bin_index() == int(round(run.f1_x_hz * 2.56))
     assert tip.refined_hz == pytest.approx(run.f1_x_hz, rel=5e-3)
     assert run.peak(1).bin_index == tip.bin_index
-    assert run.model == "solid" and run.disk_displacements_m.shape == (2561, 8, 3)
+    assert run.model == "solid" and run.disk_displacements_m.shape == (2561, n, 3)

@@ -170,14 +170,34 @@ def test_roundtrip_of_a_quadratic_structured_mesh_keeps_groups_and_clamp(tmp_pat
     assert set(geo.tolist()) == set(back.boundaries["clamp"].tolist())
 
 
-def test_loading_a_quadratic_gmsh_mesh_keeps_every_subdomain_and_the_clamp(tmp_path):
-    """A real gmsh (OCC, fragment) second-order mesh: skfem's reader would drop the triangle6 clamp."""
-    d = prototype()
+def _short_prototype():
+    """Both segments of the prototype with one disk each: core, two disks, six rods (three ending
+    at each disk), a quarter of the length."""
+    import dataclasses
+
+    from vp_model.design import RobotDesign
+
+    return RobotDesign(
+        segments=tuple(dataclasses.replace(seg, n_disks=1) for seg in prototype().segments),
+        name="prototype, one disk per segment",
+    )
+
+
+@pytest.mark.parametrize(
+    "make_design",
+    [pytest.param(prototype, id="prototype", marks=pytest.mark.slow), pytest.param(_short_prototype, id="1+1 disks")],
+)
+def test_loading_a_quadratic_gmsh_mesh_keeps_every_subdomain_and_the_clamp(tmp_path, make_design):
+    """A real gmsh (OCC, fragment) second-order mesh: skfem's reader would drop the triangle6 clamp.
+    Default run on the two-segment prototype with one disk per segment (every kind of solid and both
+    rod terminations, a quarter of the gmsh work); the full prototype is the slow case."""
+    d = make_design()
     params = MeshParams(route="free", rods="bonded", circumferential=4, element_length_m=3e-3, disk_size_m=8e-3)
     sm = get_mesh(d, params, cache_dir_override=tmp_path)
     raw = meshio.read(sm.info["path"])
     assert "tetra10" in raw.cells_dict and "triangle6" in raw.cells_dict
-    expected = {"core"} | {f"disk_{k}" for k in range(1, 9)} | {"rod_" + r.name.replace("-", "_") for r in d.rods}
+    disks = {f"disk_{k}" for k in range(1, d.n_disks + 1)}
+    expected = {"core"} | disks | {"rod_" + r.name.replace("-", "_") for r in d.rods}
     assert set(sm.subdomains) == expected
     assert sm.order == 2
     clamp = sm.boundaries["clamp"]
@@ -242,8 +262,10 @@ def test_gmsh_time_limit_is_enforced():
         "centres": [],
         "out": "/tmp/never.msh",
     }
-    with pytest.raises(MeshingError, match="time limit"):
-        run_gmsh_job("free", payload, timeout_s=2.0)
+    # 1 s: a trivial job's child takes about 0.7 s from start to reply, so this one is killed while
+    # meshing (it would mesh for hours); the parent's limit is the same at any value
+    with pytest.raises(MeshingError, match="time limit of 1 s"):
+        run_gmsh_job("free", payload, timeout_s=1.0)
 
 
 # --- export ---------------------------------------------------------------------------------

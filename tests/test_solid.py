@@ -87,15 +87,31 @@ def test_element_matrices_match_skfem_vector_assembly():
     assert abs(M - M2).max() < 1e-12 * abs(M2).max()
 
 
-def test_bare_wire_p2_matches_euler_bernoulli(toml_wire):
-    p = MeshParams(order=2, circumferential=8, element_length_m=1e-3)
-    modes = solve_modes(toml_wire, None, 4, _uncached(p))
+#: The 1 mm mesh of the wire: four modes and the gravity sag within 1 % of Euler-Bernoulli need it
+#: (measured +3.4e-3 on f1..f4 and -6.8e-3 on the sag; at 2 mm f2 is already +1.1 % off).
+WIRE_1MM = MeshParams(order=2, circumferential=8, element_length_m=1e-3)
+
+
+@pytest.fixture(scope="module")
+def wire_1mm(toml_wire):
+    """Modes (4) and gravity sag of the wire on :data:`WIRE_1MM`, one mesh and one assembly, shared by
+    the Euler-Bernoulli and convergence tests (reuse_assembly changes nothing: tested below)."""
+    import fea_reference.solid_assembly as S
+
+    sm = build_structured(toml_wire, WIRE_1MM)
+    with S.reuse_assembly():
+        modes = solve_modes(toml_wire, None, 4, _uncached(WIRE_1MM), sm=sm)
+        static = solve_static(toml_wire, LoadCase(), _uncached(WIRE_1MM), sm=sm)
+    return modes, static
+
+
+def test_bare_wire_p2_matches_euler_bernoulli(toml_wire, wire_1mm):
+    modes, static = wire_1mm
     f = modes.frequencies_hz
     # two degenerate pairs: first and second bending mode in x and y
     assert modes.labels == ("bending-x", "bending-y", "bending-x", "bending-y")
     for k, bl in ((0, BETA_L[0]), (1, BETA_L[0]), (2, BETA_L[1]), (3, BETA_L[1])):
         assert f[k] == pytest.approx(_eb(toml_wire, bl), rel=1e-2)
-    static = solve_static(toml_wire, LoadCase(), _uncached(p))
     w = toml_wire.segments[0].core
     L = toml_wire.length_m
     q = w.line_density_kg_m * 9.81
@@ -116,15 +132,18 @@ def test_p1_locks_p2_does_not_on_the_same_coarse_mesh(toml_wire):
     assert err[1] > 0.5  # P1 more than 50 % too stiff here
 
 
-def test_f1_converges_with_the_fitted_order_and_extrapolates_to_euler_bernoulli(toml_wire):
+def test_f1_converges_with_the_fitted_order_and_extrapolates_to_euler_bernoulli(toml_wire, wire_1mm):
     hs = np.array([4e-3, 2e-3, 1e-3])
+    # the 1 mm f1 is the shared 4-mode solve's (eigsh gives the 1-mode solve's f1 to the last bit: measured)
+    assert WIRE_1MM == MeshParams(circumferential=8, element_length_m=hs[2])
     f = np.array(
         [
             solve_modes(
                 toml_wire, None, 1, _uncached(MeshParams(circumferential=8, element_length_m=h))
             ).frequencies_hz[0]
-            for h in hs
+            for h in hs[:2]
         ]
+        + [wire_1mm[0].frequencies_hz[0]]
     )
     order = math.log((f[0] - f[1]) / (f[1] - f[2])) / math.log(2.0)
     f_rich = f[2] - (f[1] - f[2]) / (2**order - 1)
@@ -183,8 +202,23 @@ def test_wire_with_tip_disk_matches_tip_mass_and_rotary_inertia_equation():
     assert res.frequencies_hz[0] == pytest.approx(f_ref, rel=2e-2)
 
 
-def test_prototype_smeared_mass_and_factors():
-    d = prototype()
+def _short_prototype(n_disks: int = 1) -> RobotDesign:
+    """The prototype with ``n_disks`` per segment: both segments, six rods beside the core in the
+    first and three in the second, the same wires, disks and spacing, a quarter of the mesh."""
+    return RobotDesign(
+        segments=tuple(dataclasses.replace(seg, n_disks=n_disks) for seg in prototype().segments),
+        name=f"prototype, {n_disks} disk(s) per segment",
+    )
+
+
+@pytest.mark.parametrize(
+    "design",
+    [pytest.param(prototype, id="prototype", marks=pytest.mark.slow), pytest.param(_short_prototype, id="1+1 disks")],
+)
+def test_prototype_smeared_mass_and_factors(design):
+    """The smeared model's mass and core factors; default run on the two-segment prototype with one
+    disk per segment (mass off by +1.0e-3 there, -6.5e-4 on the full prototype: tolerance 3e-3)."""
+    d = design()
     sm = solve_modes(
         d, None, 2, _uncached(MeshParams(rods="smeared", circumferential=8, element_length_m=6e-3, disk_size_m=8e-3))
     )
@@ -209,7 +243,8 @@ def test_bonded_rods_stiffen_far_beyond_smeared():
         ),
         name="2 disks",
     )
-    coarse = dict(circumferential=8, element_length_m=4e-3, disk_size_m=8e-3)
+    # 10 mm along the wires: ratio 2.73 (2.82 with 4 mm), a fifth less work
+    coarse = dict(circumferential=8, element_length_m=10e-3, disk_size_m=8e-3)
     sm = solve_modes(d, None, 1, _uncached(MeshParams(rods="smeared", **coarse)))
     bo = solve_modes(d, None, 1, _uncached(MeshParams(rods="bonded", **coarse)))
     assert bo.details["elements"] > sm.details["elements"]
@@ -293,13 +328,13 @@ def test_free_comsol_like_mesh_is_close_to_structured():
 def test_static_cholesky_equals_superlu_and_reused_assembly_changes_nothing(toml_wire, monkeypatch):
     """The gravity solve by CHOLMOD equals the SuperLU one to 1e-5 (K of a slender wire has a
     condition number ~1e12, so two backward-stable solves differ by ~1e-6 relative, and
-    iterative refinement does not bring them closer: measured 8e-7 here) and satisfies the
-    backward-error check; a
+    iterative refinement does not bring them closer: measured 2.2e-6 on this 4 mm mesh, 1.2e-6 on
+    2 mm) and satisfies the backward-error check; a
     static solve and the modes inside reuse_assembly() assemble once and give the same numbers."""
     import fea_reference.solid_assembly as S
     from fea_reference.eigen import cholmod_available
 
-    p = MeshParams(order=2, circumferential=6, element_length_m=2e-3)
+    p = MeshParams(order=2, circumferential=6, element_length_m=4e-3)
     opts = _uncached(p)
     sm = build_structured(toml_wire, p)
     st = solve_static(toml_wire, LoadCase(), opts, sm=sm)

@@ -62,6 +62,23 @@ def _wire_system(length_m: float = 0.05, h: float = 5e-3):
     return d, sm, assemble(sm, d, "smeared")
 
 
+@pytest.fixture(scope="module")
+def vertical_wire_meshes():
+    """The vertical wire and ``mesh(h)``: its structured mesh (8 elements around, ``h`` m along) as
+    (MeshParams, SolidMesh), built once per module; the zero-gravity test and the Rayleigh-quotient
+    test share the 8 mm one."""
+    d = bare_wire(length_m=WIRE_LENGTH_M)
+    built = {}
+
+    def mesh(h: float):
+        if h not in built:
+            p = MeshParams(circumferential=8, element_length_m=h)
+            built[h] = (p, build_structured(d, p))
+        return built[h]
+
+    return d, mesh
+
+
 def _gravity_displacement(system, g) -> np.ndarray:
     f = system.gravity_load(np.asarray(g, dtype=float))
     u = np.zeros(system.K.shape[0])
@@ -141,10 +158,9 @@ def test_gravity_k_sigma_is_symmetric_and_annihilates_translations():
     assert zero.nnz == 0 or abs(zero).max() == 0.0
 
 
-def test_zero_gravity_prestress_gives_the_unstressed_modes():
-    d = bare_wire(length_m=WIRE_LENGTH_M)
-    p = MeshParams(circumferential=8, element_length_m=8e-3)
-    sm = build_structured(d, p)
+def test_zero_gravity_prestress_gives_the_unstressed_modes(vertical_wire_meshes):
+    d, mesh = vertical_wire_meshes
+    p, sm = mesh(8e-3)
     with reuse_assembly():
         off = solve_modes(d, LoadCase(gravity_m_s2=0), 2, _options(p, False), sm=sm)
         on = solve_modes(d, LoadCase(gravity_m_s2=0), 2, _options(p, True), sm=sm)
@@ -162,19 +178,18 @@ def test_prestress_option_is_validated():
     assert exc.value.field == "order"
 
 
-def test_vertical_wire_self_weight_matches_the_beam_rayleigh_quotient():
+def test_vertical_wire_self_weight_matches_the_beam_rayleigh_quotient(vertical_wire_meshes):
     """Hanging (tension) raises, standing (compression) lowers omega_1^2 by the same first-order
     amount: (w^2(+g) - w^2(-g)) / 2g equals the Rayleigh coefficient of a cantilever under its own
     weight, on two meshes (the coarser one already converged to 1e-3).  The static state is the
     one of solve_static (same tip displacement), rho g L^2 / (2 E) axially."""
-    d = bare_wire(length_m=WIRE_LENGTH_M)
+    d, mesh = vertical_wire_meshes
     wire = d.segments[0].core
     g = 9.81
     coeff = _cantilever_rayleigh_coefficient(WIRE_LENGTH_M)
     ratios = []
     for h in (8e-3, 4e-3):
-        p = MeshParams(circumferential=8, element_length_m=h)
-        sm = build_structured(d, p)
+        p, sm = mesh(h)
         with reuse_assembly():
             w2 = {}
             for name, load, pre in (

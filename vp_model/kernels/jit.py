@@ -193,7 +193,7 @@ def status(names=None) -> dict:
     afterwards (its later calls neither compile nor load).
     """
     if names is None:
-        names = [n for n, d in KERNELS.items() if d.signatures]
+        names = [n for n, d in KERNELS.items() if n in _SEEN or d.overloads]  # (not the signatures list)
     out = {}
     for n in names:
         d = KERNELS.get(n)

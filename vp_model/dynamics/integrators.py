@@ -105,7 +105,8 @@ class GeneralizedAlpha(OdeSolver):
     Options (beyond OdeSolver's): ``rho_inf`` (1: trapezoidal Newmark, energy-conserving;
     < 1: high-frequency dissipation), ``period_tol`` (period error of the lowest mode that
     fixes h), ``newton_tol`` (on the estimated remaining Newton error of a, relative to the
-    largest |a| met), ``max_newton`` (iterations per attempt), ``max_halvings`` (how often a
+    largest |a| met and at least omega_1^2 max|q0|, the acceleration of a mode-1 swing as large as
+    the start's deformation), ``max_newton`` (iterations per attempt), ``max_halvings`` (how often a
     step whose Newton iteration fails with a fresh Jacobian is halved before
     :class:`NewtonConvergenceError` is raised; the grid step is resumed, one level per completed
     grid step, afterwards), ``refresh_iterations`` (the Jacobian is refreshed after a step that
@@ -176,13 +177,19 @@ class GeneralizedAlpha(OdeSolver):
             )
         self.a = f0[nq:].copy()
         self.ah = self.a.copy()
-        self.a_scale = max(float(np.max(np.abs(self.a))), 1e-300)
         J = self._jacobian(self.t, self.y, f0)
         span = abs(t_bound - t0)
         # lowest mode of the linearisation at the start: omega^2 = eigenvalues of -A_q
         lam = np.linalg.eigvals(-J[nq:, :nq])
         w2 = np.sort(np.real(lam[(np.real(lam) > 0) & (np.abs(np.imag(lam)) <= 1e-6 * np.abs(lam))]))
         omegas = np.sqrt(w2)
+        # the Newton tolerance's scale: the largest |a| met, at least omega_1^2 max|q0|, the
+        # acceleration of a mode-1 swing as large as the start's deformation (a start at rest, as
+        # the static equilibrium, has |a0| at round-off: 1e-8 of it cannot be met and the steps
+        # halved, measured 399 steps, 134 halvings for 150 planned over 0.03 s)
+        a_floor = float(w2[0] * np.max(np.abs(self.y[:nq]))) if w2.size and nq else 0.0
+        self.a_scale = max(float(np.max(np.abs(self.a))), a_floor, 1e-300)
+        self.a_floor = a_floor
         if first_step is not None:
             if not (first_step > 0):
                 raise ValueError(f"first_step must be > 0, got {first_step!r}")
@@ -237,6 +244,7 @@ class GeneralizedAlpha(OdeSolver):
             "modes_aliased_hz": trapezoidal_frequency(omegas, h) / (2 * np.pi),
             "period_error": period_error(omegas, h),
             "newton_tol": self.newton_tol,
+            "newton_scale_floor": a_floor,
         }
         self._lu = None
         self._J = J

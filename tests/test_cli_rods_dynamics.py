@@ -233,24 +233,25 @@ def test_flags_that_do_not_apply_are_refused(capsys, argv, words):
 @needs_simulate
 def test_dynamic_rods_short_step(cli_json, tmp_path):
     npz, csvf = tmp_path / "r.npz", tmp_path / "r.csv"
-    argv = ("dynamic", "--model", "rods", "--case", "rod11-10N", "--t-end", "0.2", "--dyn-elements", "2")
+    # 0.1 s (100 steps; 0.2 s cost twice): the tip swings past the 10 N pose (max 58.6 mm, final -1.0 mm)
+    argv = ("dynamic", "--model", "rods", "--case", "rod11-10N", "--t-end", "0.1", "--dyn-elements", "2")
     _, d = cli_json(*argv, "--out", str(npz))
     for key in ("fft_peak_hz", "fft_bin_hz", "fft_refined_hz", "fft_uncertainty_hz", "tip_x_mean_m", "steps"):
         assert key in d, key
     assert d["model"] == "rods" and d["success"] and d["start"] == "equilibrium" and d["case"] == "rod11-10N"
-    assert d["t_end_s"] == pytest.approx(0.2) and d["samples"] == 201 and d["fft_bin_hz"] == pytest.approx(5.0)
+    assert d["t_end_s"] == pytest.approx(0.1) and d["samples"] == 101 and d["fft_bin_hz"] == pytest.approx(10.0)
     e = d["energy_j"]
     assert {"initial", "final", "max_abs_balance_error", "max_abs_balance_relative", "tension_work_final"} <= set(e)
     assert e["tension_work_final"] > 0  # the 10 N step pulls rod 1-1 in
-    assert e["max_abs_balance_relative"] < 2e-3  # undamped, frictionless: balanced (2e-4 measured)
+    assert e["max_abs_balance_relative"] < 2e-3  # undamped, frictionless: balanced (1.1e-4 measured; 0.2 s: 2.1e-4)
     assert d["defaults"]["dt"]["value"] == d["dt_s"] and "rod_control" in d["defaults"]
     # the tip swings toward +x (rod 1-1 bends the robot) about the 10 N static answer, first mode ~9 Hz
     assert d["tip_x_max_m"] > d["final_disk_positions_m"][-1][0] - 1e-9 and d["tip_x_peak_to_peak_m"] > 5e-3
-    assert np.load(npz)["disk_positions_m"].shape == (201, 8, 3)
-    _, c = cli_json(*argv, "--t-end", "0.05", "--dt", "2.5e-3", "--dt-out", "5e-3", "--out", str(csvf))
+    assert np.load(npz)["disk_positions_m"].shape == (101, 8, 3)
+    _, c = cli_json(*argv, "--t-end", "0.02", "--dt", "2.5e-3", "--dt-out", "5e-3", "--out", str(csvf))
     assert (
         c["dt_s"] == 2.5e-3
-        and c["samples"] == 11
+        and c["samples"] == 5
         and "dt" not in c["defaults"]
         and csvf.read_text().startswith("t_s,disk1_x_m")
     )

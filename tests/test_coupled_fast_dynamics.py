@@ -96,8 +96,10 @@ def test_chord_matches_numpy_loop(holes, friction):
     assert np.max(np.abs(rc - rn)) <= 1e-9 * max(np.max(np.abs(rn)), 1.0)
 
 
-@pytest.mark.parametrize("holes,mu", [("tied", 0.0), ("free", 0.22)])
-def test_short_run_matches_previous_path(holes, mu):
+@pytest.mark.parametrize("holes,mu,t_end", [("tied", 0.0, 0.02), ("free", 0.22, 0.005)])
+def test_short_run_matches_previous_path(holes, mu, t_end):
+    """Free holes with friction over 5 ms (s): 89 steps, 7 of them halved (20 ms: 149 steps, the
+    halvings of the start dominate); measured 1.5e-14 m apart (20 ms: 1.9e-13 m)."""
     o = VPOptions(contact="coupled", holes=holes, backend="numba", friction=Friction(mu=mu))
     from vp_model.coupled.newmark import monolithic
 
@@ -106,7 +108,7 @@ def test_short_run_matches_previous_path(holes, mu):
     try:
         for on in (False, True):
             fast_planar(on)
-            out.append(simulate(DESIGN, LOAD, 0.02, options=o, method="newmark", energy=False))
+            out.append(simulate(DESIGN, LOAD, t_end, options=o, method="newmark", energy=False))
     finally:
         fast_planar(True)
         monolithic(True)

@@ -101,7 +101,8 @@ def test_dynamics_with_kernels_equal_numpy_path():
 
     def run(backend):
         o = VPOptions(contact="coupled", holes="tied", backend=backend)
-        return simulate(DESIGN, load, 0.03, options=o, method="newmark")
+        # 10 ms, 20 steps (the numpy path costs 1/4 of 30 ms's): measured 9e-14 m apart (1.9e-13 over 30 ms)
+        return simulate(DESIGN, load, 0.01, options=o, method="newmark")
 
     from vp_model.coupled.newmark import monolithic
 

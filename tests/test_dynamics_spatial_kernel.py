@@ -17,7 +17,8 @@ def test_spatial_simulation_equals_the_numpy_path(mu):
     run = lambda backend: simulate(
         prototype(),
         load,
-        0.03,
+        # 10 ms (45-46 steps, 6-7 halvings; y moves 3.7 mm): the numpy twin costs 1/5 of 30 ms's
+        0.01,
         method="newmark",  # noqa: E731
         # torsion=False: the model the compiled kernels implement (a twist runs on numpy)
         options=VPOptions(contact="paper", friction=Friction(mu=mu), backend=backend, torsion=False),
@@ -28,4 +29,4 @@ def test_spatial_simulation_equals_the_numpy_path(mu):
     assert "numpy" in ref.details["rhs_path"]
     assert got.backend["ran"] == "numba" and ref.backend["ran"] == "numpy"
     assert np.max(np.abs(got.disk_positions_m[..., 1])) > 1e-4  # out of plane: y moves
-    assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-10
+    assert np.max(np.abs(got.disk_positions_m - ref.disk_positions_m)) < 1e-10  # measured 6e-16 / 8e-16

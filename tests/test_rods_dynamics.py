@@ -138,12 +138,12 @@ def test_bad_input_is_refused_before_work(design):
 
 def test_small_step_frequency_and_energy(design):
     """A 1 N step without gravity: the tip's refined FFT frequency is the modal f1 (0.5 %; measured
-    -0.10 %), and the energy closes on the tension work (undamped, frictionless: measured 3.0e-6 of
-    it, the midpoint rule's energy error)."""
+    -0.10 % over 0.25 s, 2.3 periods, as over 0.5 s), and the energy closes on the tension work
+    (undamped, frictionless: measured 3.2e-6 of it, the midpoint rule's energy error)."""
     o = RodsOptions(dyn_elements_per_spacing=2)
     load = LoadCase(tensions_n={"1-1": 1.0}, gravity_m_s2=0.0)
     f1 = solve_modes(design, load, 2, o).frequencies_hz
-    r = simulate(design, load, 0.5, o, start="equilibrium", dt_s=2e-3, dt_out=2e-3, energy_every_s=0.004)
+    r = simulate(design, load, 0.25, o, start="equilibrium", dt_s=2e-3, dt_out=2e-3, energy_every_s=0.004)
     assert r.success, r.message
     pk = r.fft_peak(-1, 0)
     target = f1[np.argmin(np.abs(f1 - pk.refined_hz))]
@@ -184,11 +184,12 @@ def test_damped_step_settles_on_the_static_solution(design):
 
 def test_planar_and_spatial_transients_agree(design):
     """rod 1-1 stepped to 10 N under gravity: the planar energy method and the spatial director
-    model (no shared element or inertia code) give the same tip path to 0.2 % of its swing."""
+    model (no shared element or inertia code) give the same tip path to 0.2 % of its swing (over
+    60 ms, the first swing's peak: measured 0.023 %; over 0.1 s 0.056 %)."""
     load = LoadCase(tensions_n={"1-1": 10.0})
     o = dict(dyn_elements_per_spacing=2)
-    p = simulate(design, load, 0.1, RodsOptions(**o), dt_s=2e-3, dt_out=2e-3)
-    s = simulate(design, load, 0.1, RodsOptions(planar=False, **o), dt_s=2e-3, dt_out=2e-3)
+    p = simulate(design, load, 0.06, RodsOptions(**o), dt_s=2e-3, dt_out=2e-3)
+    s = simulate(design, load, 0.06, RodsOptions(planar=False, **o), dt_s=2e-3, dt_out=2e-3)
     assert p.details["path"] == "planar" and s.details["path"] == "spatial"
     swing = np.ptp(s.tip_path_m[:, 0])
     assert swing > 0.02

@@ -39,16 +39,17 @@ def test_axial_force_drops_by_mu_normal_force_at_every_hole():
 @pytest.mark.parametrize("holes", ["free", "tied"])
 def test_table2_cases_converge_and_energy_agrees(rod, holes):
     """Table-2 style: 30 N at mu = 0.22 converges in both methods; the energy method
-    (Richardson of 32 and 64 elements) agrees with the shooting to 1e-4 mm (measured 1.3-2.2e-5
-    mm).  Friction holds the tip back (measured 4.6 / 3.3 mm for rod 1-1, 12.9 / 11.2 mm for
-    rod 2-2, free / tied)."""
+    (Richardson of 16 and 32 elements) agrees with the shooting to 1e-4 mm (measured 1.1-2.4e-5
+    mm; of 32 and 64 elements 1.3-2.2e-5 mm, of 8 and 16 1.8-5.8e-5 mm: the floor is reached at
+    16).  Friction holds the tip back (measured 4.6 / 3.3 mm for rod 1-1, 12.9 / 11.2 mm for rod
+    2-2, free / tied)."""
     load = LoadCase(tensions_n={rod: 30.0})
     a = solve_static(D, load, RodsOptions(holes=holes))
     s = solve_static(D, load, RodsOptions(holes=holes, mu=0.22, steps_per_spacing=16))
     assert s.converged
     t = [
         solve_static(D, load, RodsOptions(holes=holes, mu=0.22, method="energy", elements_per_spacing=n))
-        for n in (32, 64)
+        for n in (16, 32)
     ]
     assert all(e.converged for e in t)
     rich = (4 * t[1].tip_position_m - t[0].tip_position_m) / 3

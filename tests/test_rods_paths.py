@@ -118,6 +118,48 @@ def test_spatial_refinement_order_to_16(holes):
     assert d[2] < 1e-7
 
 
+def _vp_tips(load, ns):
+    """The VP tips (m) of the rod 1-1 cases at n subsegments (exact contact solve, regularisation 0,
+    continuum-consistent lumping), each converged."""
+    from vp_model import Friction, Lumping
+    from vp_model import solve_static as vp_solve
+
+    fr = Friction(mu=0, contact_regularization=0.0)
+    lump = Lumping(mass="geometry", inertia="geometry", wire="tributary")
+    runs = [vp_solve(D, load, contact="paper", subsegments=n, friction=fr, lumping=lump) for n in ns]
+    assert all(r.converged for r in runs)
+    return np.array([r.tip_position_m for r in runs])
+
+
+def test_vp_converges_to_a_limit_near_the_tied_reference_up_to_n16():
+    """The default run's counterpart of the next test (its n = 32 solves take 2/3 of its time):
+    n = 1, 2, 4, 8, 16.  Gravity only, order 2 to the reference; under tension the VP converges in
+    itself at order 2, approaches the reference up to n = 8, and its limit (Richardson of 8 and
+    16: measured 3.5378e-6 / 2.1331e-5 / 6.1613e-5 m at 10 / 20 / 30 N, the same as of 16 and 32
+    to 1e-10 m) is not the reference: > 100 times the change of the Richardson estimate from
+    (4, 8) to (8, 16) (measured 2.1e-9 / 1.9e-8 / 6.8e-8 m, the limit >= 911 times it)."""
+    ns = (1, 2, 4, 8, 16)
+    g_ref = solve_static(D, LoadCase(), RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
+    g = np.linalg.norm(_vp_tips(LoadCase(), (4, 8, 16)) - g_ref, axis=1)
+    assert g[2] < 1e-7 and 1.8 < math.log2(g[0] / g[1]) < 2.3 and 1.8 < math.log2(g[1] / g[2]) < 2.3
+    limits = []
+    for T in (10.0, 20.0, 30.0):
+        load = LoadCase(tensions_n={"1-1": T})
+        ref = solve_static(D, load, RodsOptions(holes="tied", steps_per_spacing=16)).tip_position_m
+        tips = _vp_tips(load, ns)
+        dist = np.linalg.norm(tips - ref, axis=1)
+        steps = np.linalg.norm(np.diff(tips, axis=0), axis=1)
+        assert np.all(np.diff(dist[:4]) < 0)  # n = 1, 2, 4, 8 approach the reference
+        orders = np.log2(steps[:-1] / steps[1:])
+        assert np.all(orders[1:] > 1.9) and np.all(orders[1:] < 2.1)  # the VP converges (order 2)
+        rich, rich_before = (4 * tips[-1] - tips[-2]) / 3, (4 * tips[-2] - tips[-3]) / 3
+        limit = np.linalg.norm(rich - ref)
+        assert limit > 100 * np.linalg.norm(rich - rich_before)  # ... but not to the reference
+        limits.append(limit)
+    assert 3.0e-6 < limits[0] < 4.0e-6 and 1.9e-5 < limits[1] < 2.3e-5 and 5.6e-5 < limits[2] < 6.6e-5
+
+
+@pytest.mark.slow
 def test_vp_converges_to_a_limit_near_the_tied_reference():
     """VP (exact contact solve, regularisation 0, continuum-consistent lumping: geometry masses
     and inertia, tributary wire) with n = 1, 2, 4, 8, 16, 32 subsegments against the tied

@@ -269,9 +269,16 @@ def tiny(monkeypatch, rods: bool):
         monkeypatch.setattr(ad, "_rods_can", lambda capability: False)
 
 
-def test_study_vp_only_without_the_rods_reference(monkeypatch, tmp_path):
+@pytest.fixture(scope="module")
+def tiny_cache(tmp_path_factory):
+    """One point cache for the two tiny studies: their VP points (same parameters) are computed
+    once and read back from their JSON records by the other (each test alone computes them)."""
+    return tmp_path_factory.mktemp("actuated_dynamics_cache")
+
+
+def test_study_vp_only_without_the_rods_reference(monkeypatch, tiny_cache):
     tiny(monkeypatch, rods=False)
-    res = ad.run(Context(quick=True, cache_dir=tmp_path))
+    res = ad.run(Context(quick=True, cache_dir=tiny_cache))
     freq = res.tables["frequencies"]
     assert {r["model"] for r in freq} == {"VP paper contact, n=1", "VP coupled contact, n=1", "beam (straight pose)"}
     assert all(r["converged"] for r in freq)
@@ -286,9 +293,9 @@ def test_study_vp_only_without_the_rods_reference(monkeypatch, tmp_path):
     assert all(r["converged"] and r["final_error_pct"] is None for r in steps)
 
 
-def test_study_with_the_rods_reference_at_a_coarse_discretisation(monkeypatch, tmp_path):
+def test_study_with_the_rods_reference_at_a_coarse_discretisation(monkeypatch, tiny_cache):
     tiny(monkeypatch, rods=True)
-    res = ad.run(Context(quick=True, cache_dir=tmp_path))
+    res = ad.run(Context(quick=True, cache_dir=tiny_cache))
     freq = res.tables["frequencies"]
     ref = [r for r in freq if r["model"] == ad.REFERENCE]
     assert len(ref) == 2 and all(r["converged"] and r["max_abs_error_pct"] == 0 for r in ref)

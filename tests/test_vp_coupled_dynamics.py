@@ -61,12 +61,18 @@ def test_modes_zero_actuation_and_symmetric_stiffness_under_tension():
 
 
 def test_simulation_started_at_the_static_equilibrium_stays_there():
-    """Sec. 6.4's check in its exact form: the coupled static answer is the dynamics' rest state."""
+    """Sec. 6.4's check in its exact form: the coupled static answer is the dynamics' rest state.
+    At rest |q-ddot| is round-off: the Newton tolerance's scale is then omega_1^2 max|q0|
+    (without that floor 1e-8 of round-off could not be met: 30 ms took 1156 steps, 22 halvings
+    for 16 planned); the run takes its planned steps."""
     load = LoadCase(tensions_n={"1-1": 10.0})
     st = solve_static(DESIGN, load, OPTS)
     r = simulate(DESIGN, load, 0.03, options=OPTS, method="newmark", q0=st.curvatures_per_m, energy=False)
     assert r.success and r.details["contact"] == "coupled"
     assert np.max(np.abs(r.disk_positions_m - st.disk_positions_m[None])) < 1e-9
+    i = r.details["integrator"]
+    assert i["step_halvings"] == 0 and r.steps == i["steps_planned"]
+    assert i["newton_scale_floor"] > 0
 
 
 def test_simulation_from_straight_moves_toward_the_pulled_rod():
@@ -83,6 +89,40 @@ def test_simulation_from_straight_moves_toward_the_pulled_rod():
     assert r.disk_positions_m[-1, -1, 0] / x_static == pytest.approx(1 - np.cos(2 * np.pi * f1 * t), rel=0.02)
 
 
+def _mu_to_zero_is_the_frictionless_run(load):
+    a = simulate(
+        DESIGN,
+        load,
+        0.1,
+        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=1e-9)),
+        method="newmark",
+        energy=False,
+    )
+    b = simulate(DESIGN, load, 0.1, options=OPTS, method="newmark", energy=False)
+    assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7  # measured 2.4e-12
+
+
+def test_friction_dissipates_and_the_swing_decays_over_0_4_s():
+    """The default run's counterpart of the 1 s check below: rod 1-1 10 N, mu 0.22 over 0.4 s:
+    the friction work grows monotonically (4.6 mJ at 0.4 s) and the tip's swing over the last
+    0.1 s is 0.950 of the first 0.1 s's (frictionless: 1.023, no decay); mu -> 0 is the
+    frictionless run."""
+    load = LoadCase(tensions_n={"1-1": 10.0})
+    r = simulate(
+        DESIGN,
+        load,
+        0.4,
+        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
+        method="newmark",
+    )
+    Wf = r.friction_work_j
+    assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
+    x = r.disk_positions_m[:, -1, 0]
+    assert x.size == 401 and np.ptp(x[-100:]) < 0.97 * np.ptp(x[:100])
+    _mu_to_zero_is_the_frictionless_run(load)
+
+
+@pytest.mark.slow
 def test_friction_dissipates_and_the_swing_decays():
     """rod 1-1 10 N, mu 0.22 (Eq. (45) on the coupled multipliers): the friction work grows
     monotonically and the tip's swing decays, at a rate like the paper contact's (swing over the
@@ -99,17 +139,8 @@ def test_friction_dissipates_and_the_swing_decays():
     Wf = r.friction_work_j
     assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
     x = r.disk_positions_m[:, -1, 0]
-    assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])
-    a = simulate(
-        DESIGN,
-        load,
-        0.1,
-        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=1e-9)),
-        method="newmark",
-        energy=False,
-    )
-    b = simulate(DESIGN, load, 0.1, options=OPTS, method="newmark", energy=False)
-    assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7
+    assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])  # measured 0.832
+    _mu_to_zero_is_the_frictionless_run(load)
 
 
 def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
@@ -152,8 +183,8 @@ def test_modes_with_friction_keep_the_frequencies_and_report_damping():
 def test_large_swing_with_failing_rod_solves_halves_steps_and_completes():
     """rod 2-2 30 N from straight: some quasi-static rod solves of far Newton iterates fail; the
     integrator halves those steps (counted) instead of stopping, and the motion is toward the
-    pulled rod (-x)."""
-    r = simulate(DESIGN, LoadCase(tensions_n={"2-2": 30.0}), 0.06, options=OPTS, method="newmark", energy=False)
+    pulled rod (-x).  30 ms: 12 halvings, the tip at x = -145 mm (60 ms: 25, -160 mm)."""
+    r = simulate(DESIGN, LoadCase(tensions_n={"2-2": 30.0}), 0.03, options=OPTS, method="newmark", energy=False)
     info = r.details["integrator"]
     assert r.success and info["step_halvings"] >= 1
     assert r.disk_positions_m[-1, -1, 0] < -0.01

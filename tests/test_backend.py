@@ -72,13 +72,18 @@ def test_env_numpy_overrides_auto_but_not_an_explicit_option():
     assert lean and a["kernels"] == {}
     assert b_ran == "numba" and b_reason == "requested" and c_ran == "numpy"
     assert diff < 1e-10
-    # VPFEA_BACKEND=numba steers auto too
-    code = """
-        import json
-        from vp_model import backend
-        print(json.dumps([backend.decide("auto"), backend.decide("numpy")]))
-    """
-    assert _py(code, _env(VPFEA_BACKEND="numba")) == [["numba", "VPFEA_BACKEND=numba"], ["numpy", "requested"]]
+
+
+@needs_numba
+def test_env_numba_steers_auto_but_not_an_explicit_option(monkeypatch):
+    """VPFEA_BACKEND=numba steers auto too (in this process: the variable is read once, into
+    backend._ENV, which a fresh process starts empty as this test does)."""
+    monkeypatch.setattr(backend, "_ENV", [])
+    monkeypatch.setenv(backend.ENV_VAR, "numba")
+    assert [backend.decide("auto"), backend.decide("numpy")] == [
+        ("numba", "VPFEA_BACKEND=numba"),
+        ("numpy", "requested"),
+    ]
 
 
 def test_bad_env_value_is_an_input_error_naming_the_variable(monkeypatch):
@@ -110,24 +115,50 @@ def test_unknown_backend_option_is_an_input_error():
     assert err.value.field == "backend"
 
 
-def _stamps(root_pkg, mods):
-    """source_stamp of vp_model.kernels.<mod> computed by the package copy at ``root_pkg``."""
-    code = """
+class _Stamper:
+    """One child process importing the package copy at ``root_pkg``: :meth:`stamps` has it compute
+    source_stamp of vp_model.kernels.<mod> afresh (its memo cleared) from the files as they are now,
+    so the copy can be edited between calls without starting another process (numba's import)."""
+
+    CODE = """
         import json, os, sys
         from vp_model.kernels import jit
         assert jit.__file__.startswith(sys.argv[1]), jit.__file__       # the copy, not the installed package
         d = os.path.dirname(jit.__file__)
-        print(json.dumps({m: jit.source_stamp(os.path.join(d, m + ".py")) for m in sys.argv[2:]}))
+        for line in sys.stdin:                                          # one request per line: module names
+            jit._STAMPS.clear()
+            print(json.dumps({m: jit.source_stamp(os.path.join(d, m + ".py")) for m in line.split()}), flush=True)
     """
-    out = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code), str(root_pkg), *mods],
-        env=_env(PYTHONPATH=str(root_pkg)),
-        cwd=str(root_pkg),
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    return json.loads(out.stdout.splitlines()[-1])
+
+    def __init__(self, root_pkg):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", textwrap.dedent(self.CODE), str(root_pkg)],
+            env=_env(PYTHONPATH=str(root_pkg)),
+            cwd=str(root_pkg),
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+
+    def stamps(self, mods) -> dict:
+        self.proc.stdin.write(" ".join(mods) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            self.proc.kill()
+            raise AssertionError(f"the stamping child died: {self.proc.communicate()[1][-3000:]}")
+        return json.loads(line)
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
 
 
 def _edit_docstring(path, marker):
@@ -148,18 +179,27 @@ def test_source_stamp_covers_exactly_the_imported_stages(tmp_path):
     shutil.copytree(pkg, tmp_path / "vp_model", ignore=shutil.ignore_patterns("__pycache__"))
     kdir = tmp_path / "vp_model" / "kernels"
     mods = ["static", "static_newton", "static_spatial", "spatial", "chain_spatial", "bias_spatial", "linalg"]
-    s0 = _stamps(tmp_path, mods)
+    child = _Stamper(tmp_path)
+    try:
+        _check_stamps(child.stamps, kdir, mods, jit)
+    finally:
+        child.close()
+    assert child.proc.returncode == 0
+
+
+def _check_stamps(_stamps, kdir, mods, jit):
+    s0 = _stamps(mods)
     # stamps hash paths relative to the package: the unedited copy stamps as the package does
     real = {m: jit.source_stamp(os.path.join(os.path.dirname(jit.__file__), m + ".py")) for m in mods}
     assert s0 == real
     _edit_docstring(kdir / "linalg.py", "edited")  # imported by the static and spatial kernels
-    s1 = _stamps(tmp_path, mods)
+    s1 = _stamps(mods)
     for m in ("static", "static_newton", "static_spatial", "spatial", "linalg"):
         assert s1[m] != s0[m], m
     for m in ("chain_spatial", "bias_spatial"):  # they do not import linalg
         assert s1[m] == s0[m], m
     _edit_docstring(kdir / "bias_spatial.py", "edited")  # imported by the dynamics only
-    s2 = _stamps(tmp_path, mods)
+    s2 = _stamps(mods)
     for m in ("spatial", "bias_spatial"):
         assert s2[m] != s1[m], m
     for m in ("static", "static_newton", "static_spatial", "chain_spatial", "linalg"):

@@ -151,7 +151,9 @@ def test_to_strict_json_lists_what_it_replaced():
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_sigint_is_one_line_and_exit_130(tmp_path):
-    env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"))
+    # the numpy backend: the first grid point then waits for no numba import and kernel loading
+    # (compilation on a fresh clone); an interrupt inside numba is tests/test_rel24_resources.py's
+    env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"), VPFEA_BACKEND="numpy")
     proc = subprocess.Popen(
         [sys.executable, "-m", "validation.cli", "validate", "--quick", "--out", str(tmp_path / "r"), "--no-render"],
         stdout=subprocess.PIPE,
@@ -179,9 +181,10 @@ def test_sigint_is_one_line_and_exit_130(tmp_path):
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=600)  # the point being computed finishes first (not cached)
     err = seen + err
-    # 130, not -2: on a cold kernel cache the interrupt lands in numba's compilation, where it can
-    # be swallowed (a ctypes callback of LLVM), wrapped, or pass through an exec() of generated
-    # code (which makes a `python -m` process kill itself with SIGINT at exit); see
+    # 130, not -2: on a cold kernel cache (the compiled backend) the interrupt lands in numba's
+    # compilation, where it can be swallowed (a ctypes callback of LLVM), wrapped, or pass through
+    # an exec() of generated code (which makes a `python -m` process kill itself with SIGINT at
+    # exit); see
     # validation/execution/interrupts.py and tests/test_rel24_resources.py for each path
     assert proc.returncode == 130, err[-2000:]
     last = [ln for ln in err.replace("\r", "\n").splitlines() if ln.strip()][-1]

@@ -85,6 +85,90 @@ def test_local_cluster_gives_the_serial_results_bit_for_bit(tmp_path, local_clus
     assert [_strip(a) for a in _records(tmp_path / "s", "vp")] == [_strip(b) for b in _records(tmp_path / "d", "vp")]
 
 
+TIMING = ("time", "_s", "speed", "real_time", "rtf", "repeats", "timed_in")
+#: columns decided by measured times (timed in this process in both runs, but a loaded machine
+#: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
+#: selection's choice among models of similar cost, and the speed study's Pareto flags
+TIMING_DERIVED = {
+    "selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
+    "speed_pareto_f1_hz.csv": ("pareto",),
+    "speed_pareto_tip_sag_mm.csv": ("pareto",),
+    "speed_pareto_actuated_tip.csv": ("pareto", "timing"),
+}
+
+
+def _tables(out) -> dict:
+    tabs = {}
+    for f in sorted((out / "tables").glob("*.csv")):
+        with open(f, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        drop = TIMING_DERIVED.get(f.name, ())
+        tabs[f.name] = [
+            {k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING) and k not in drop} for row in rows
+        ]
+    return tabs
+
+
+def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str], execution: list[str], described: str):
+    # One backend rule (vp_model.backend: auto = numba wherever it is importable) in this
+    # process and in the cluster's workers, so "same tables" can mean equal strings.
+    sel = [a for s in only for a in ("--only", s)]
+    _, s = cli_json(
+        "validate", "--quick", "--no-render", "--out", str(tmp_path / "s"), "--cache", str(tmp_path / "cs"), *sel
+    )
+    _, p = cli_json(
+        "validate",
+        "--quick",
+        "--no-render",
+        "--out",
+        str(tmp_path / "p"),
+        "--cache",
+        str(tmp_path / "cp"),
+        *execution,
+        *sel,
+    )
+    for name in s["studies"]:
+        assert s["studies"][name]["points_computed"] == p["studies"][name]["points_computed"]
+    ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
+    assert ts and ts.keys() == tp.keys()
+    differ = {}
+    for name in ts:
+        if ts[name] != tp[name]:
+            rows = [(a, b) for a, b in zip(ts[name], tp[name]) if a != b]
+            differ[name] = {k: (a[k], b[k]) for a, b in rows[:1] for k in a if a[k] != b.get(k)}
+    assert not differ, differ
+    assert described in (tmp_path / "p" / "report.md").read_text()
+
+
+def test_validate_workers_2_on_a_local_cluster_has_the_serial_tables(cli_json, tmp_path, monkeypatch, local_cluster):
+    """The friction study through ``--scheduler`` on the module's LocalCluster of 2 workers (started
+    once, its workers' kernels loaded by the first test: with a cluster of its own this test took
+    20 s against 8.5 s, side by side on a loaded 2-core machine), every grid on it (an external
+    scheduler takes one-point grids too); ``--workers 2``, which starts a LocalCluster of its own,
+    is the slow full-report test below, the Ctrl-C test at the end and the test after this one."""
+    address = local_cluster.connect().scheduler.address
+    _validate_same_tables(
+        cli_json,
+        tmp_path,
+        monkeypatch,
+        ["friction"],
+        ["--scheduler", address],
+        f"as Dask tasks on the scheduler at {address}",
+    )
+
+
+def test_validate_workers_2_is_a_local_cluster_of_2_workers(tmp_path):
+    """``--workers 2`` (no scheduler) is the Dask executor starting a LocalCluster of 2 workers at its
+    first parallel grid (not here: describing the runner starts nothing)."""
+    from validation.execution.dask_executor import DaskExecutor
+
+    with make_runner(_args("--workers", "2"), tmp_path / "cache", "fp") as r:
+        assert isinstance(r.executor, DaskExecutor) and r.executor.address is None and r.executor.cluster is None
+        assert r.executor.n_workers == 2
+        assert r.describe() == "as Dask tasks on a LocalCluster of 2 worker processes"
+        assert r.executor.cluster is None
+
+
 def test_timed_and_memory_heavy_grids_are_placed_as_declared(tmp_path, local_cluster):
     from validation.bench.dask import trivial_point
 
@@ -171,8 +255,11 @@ def test_an_interrupted_dask_run_resumes_without_recomputing(tmp_path, local_clu
 def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
     log = tmp_path / "log"
     log.mkdir()
-    pts = [{"x": i} for i in range(12)]
-    fn = functools.partial(counting_point, log_dir=str(log), delay=0.3)
+    # 8 points of 0.2 s: the kill comes after 3 finished, while both workers are inside a point
+    # (12 points of 0.3 s took 2 s longer for the same checks)
+    n_pts = 8
+    pts = [{"x": i} for i in range(n_pts)]
+    fn = functools.partial(counting_point, log_dir=str(log), delay=0.2)
     with DaskProcesses(n_workers=2) as procs:
         killed = []
 
@@ -193,13 +280,13 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path):
             assert [o["y"] for o in heavy] == [0, 1, 4] and r.serial_grids[-1][0] == "heavy"
     assert [o["params"] for o in out] == pts
     assert all("error" not in o for o in out), [o.get("error") for o in out]
-    assert [o["y"] for o in out] == [x * x for x in range(12)]
+    assert [o["y"] for o in out] == [x * x for x in range(n_pts)]
     recs = _records(tmp_path / "cache", "sweep")
-    assert sorted(rec["params"]["x"] for rec in recs) == list(range(12))  # each point once
+    assert sorted(rec["params"]["x"] for rec in recs) == list(range(n_pts))  # each point once
     assert not list((tmp_path / "cache" / "sweep").glob(".tmp-*"))
     # a point the dead worker was running was computed again elsewhere (or a result it held)
     computed = len(list(log.iterdir())) - 3
-    assert 12 <= computed <= 14
+    assert n_pts <= computed <= n_pts + 2
 
 
 def test_bad_execution_flags_are_clear_errors(capsys, tmp_path, monkeypatch):
@@ -226,69 +313,16 @@ def test_bad_execution_flags_are_clear_errors(capsys, tmp_path, monkeypatch):
     assert ran == [] and not (tmp_path / "o" / "report.md").exists()  # refused before any point
 
 
-TIMING = ("time", "_s", "speed", "real_time", "rtf", "repeats", "timed_in")
-#: columns decided by measured times (timed in this process in both runs, but a loaded machine
-#: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
-#: selection's choice among models of similar cost, and the speed study's Pareto flags
-TIMING_DERIVED = {
-    "selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
-    "speed_pareto_f1_hz.csv": ("pareto",),
-    "speed_pareto_tip_sag_mm.csv": ("pareto",),
-    "speed_pareto_actuated_tip.csv": ("pareto", "timing"),
-}
-
-
-def _tables(out) -> dict:
-    tabs = {}
-    for f in sorted((out / "tables").glob("*.csv")):
-        with open(f, newline="") as fh:
-            rows = list(csv.DictReader(fh))
-        drop = TIMING_DERIVED.get(f.name, ())
-        tabs[f.name] = [
-            {k: v for k, v in row.items() if not any(t in k.lower() for t in TIMING) and k not in drop} for row in rows
-        ]
-    return tabs
-
-
-def _validate_same_tables(cli_json, tmp_path, monkeypatch, only: list[str]):
-    # One backend rule (vp_model.backend: auto = numba wherever it is importable) in this
-    # process and in the cluster's workers, so "same tables" can mean equal strings.
-    sel = [a for s in only for a in ("--only", s)]
-    _, s = cli_json(
-        "validate", "--quick", "--no-render", "--out", str(tmp_path / "s"), "--cache", str(tmp_path / "cs"), *sel
-    )
-    _, p = cli_json(
-        "validate",
-        "--quick",
-        "--no-render",
-        "--out",
-        str(tmp_path / "p"),
-        "--cache",
-        str(tmp_path / "cp"),
-        "--workers",
-        "2",
-        *sel,
-    )
-    for name in s["studies"]:
-        assert s["studies"][name]["points_computed"] == p["studies"][name]["points_computed"]
-    ts, tp = _tables(tmp_path / "s"), _tables(tmp_path / "p")
-    assert ts and ts.keys() == tp.keys()
-    differ = {}
-    for name in ts:
-        if ts[name] != tp[name]:
-            rows = [(a, b) for a, b in zip(ts[name], tp[name]) if a != b]
-            differ[name] = {k: (a[k], b[k]) for a, b in rows[:1] for k in a if a[k] != b.get(k)}
-    assert not differ, differ
-    assert "as Dask tasks on a LocalCluster of 2 worker processes" in (tmp_path / "p" / "report.md").read_text()
-
-
-def test_validate_workers_2_on_a_local_cluster_has_the_serial_tables(cli_json, tmp_path, monkeypatch):
-    _validate_same_tables(cli_json, tmp_path, monkeypatch, ["friction"])
-
-
 @pytest.mark.slow
 def test_full_quick_validate_workers_2_has_the_serial_tables(cli_json, tmp_path, monkeypatch):
-    _validate_same_tables(cli_json, tmp_path, monkeypatch, [])
+    _validate_same_tables(
+        cli_json,
+        tmp_path,
+        monkeypatch,
+        [],
+        ["--workers", "2"],
+        "as Dask tasks on a LocalCluster of 2 worker processes",
+    )
 
 
 @pytest.mark.skipif(not hasattr(__import__("signal"), "SIGINT") or os.name != "posix", reason="POSIX signals")
@@ -297,7 +331,10 @@ def test_ctrl_c_on_a_local_cluster_keeps_finished_points_and_exits_130(tmp_path)
     import subprocess
     import sys
 
-    env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"))
+    # the numpy backend (the client's and, inherited, the workers'): the first record then waits
+    # for no numba import and kernel loading in three processes (compilation on a fresh clone),
+    # and a friction point takes about 0.4 s there, so the grid is still running at the signal
+    env = dict(os.environ, MPLBACKEND="Agg", VPFEA_CACHE=str(tmp_path / "cache"), VPFEA_BACKEND="numpy")
     grid = tmp_path / "cache" / "validation" / "friction"
     errfile = tmp_path / "stderr.txt"
 

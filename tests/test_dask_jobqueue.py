@@ -53,6 +53,23 @@ def test_sweep_through_a_jobqueue_cluster_equals_the_serial_sweep(tmp_path, monk
     cluster = LocalCluster(cores=1, processes=1, memory="2GB", scheduler_options={"host": "127.0.0.1"})
     try:
         cluster.scale(jobs=2)
+        # the serial sweep (this process) while the two jobs start their workers: their start-up
+        # (a bash job, a Python with distributed, the kernels loaded at the first point) is most
+        # of this test, and the serial run needs no cluster
+        rc = main(
+            [
+                "sweep",
+                "--out",
+                str(tmp_path / "out-serial"),
+                "--quick",
+                "--cache",
+                str(tmp_path / "serial"),
+                "--no-figures",
+                "--json",
+            ]
+        )
+        capsys.readouterr()
+        assert rc == 0
         with Client(cluster) as client:
             client.wait_for_workers(2, timeout=120)
             assert "dask_worker" in cluster.job_script() or "dask-worker" in cluster.job_script()
@@ -76,20 +93,6 @@ def test_sweep_through_a_jobqueue_cluster_equals_the_serial_sweep(tmp_path, monk
             assert len(ran_on) == 2
     finally:
         cluster.close()
-    rc = main(
-        [
-            "sweep",
-            "--out",
-            str(tmp_path / "out-serial"),
-            "--quick",
-            "--cache",
-            str(tmp_path / "serial"),
-            "--no-figures",
-            "--json",
-        ]
-    )
-    capsys.readouterr()
-    assert rc == 0
     jqr, ser = _records(tmp_path / "jq"), _records(tmp_path / "serial")
     assert sorted(jqr) == ["a", "b", "c"] and len(list((tmp_path / "jq" / ds.NAME).glob("*.json"))) == 3
 

@@ -8,6 +8,8 @@ probe (``import x``, ``importlib.util.find_spec``) fail.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import subprocess
@@ -67,8 +69,11 @@ VP_SCRIPT = textwrap.dedent("""
     out["modes_hz"] = [float(f) for f in solve_modes(design, None, 4, contact="paper").frequencies_hz]
     # Radau at rtol 1e-5: its Newton stopping rule scales with rtol, so at the default 1e-3 the
     # compiled and numpy loops end 2e-8 m apart (round-off inside that tolerance); at 1e-5, 7e-12 m
-    for method, rtol in (("Radau", 1e-5), ("newmark", 1e-3)):
-        dyn = simulate(design, load, 0.05, method=method, rtol=rtol, contact="paper")
+    # after 0.05 s.  Radau runs 0.01 s (the tip has moved 3.2 mm; the loops end 2e-16 m apart):
+    # scipy's Radau on the numpy right-hand side is the slow part of this test (about 0.5 s of
+    # wall time per simulated ms), the compiled run takes 0.1 s; newmark (0.5 s in numpy) 0.05 s
+    for method, rtol, t_end in (("Radau", 1e-5, 0.01), ("newmark", 1e-3, 0.05)):
+        dyn = simulate(design, load, t_end, method=method, rtol=rtol, contact="paper")
         assert dyn.success, dyn.message
         out["dynamic_" + method] = dyn.tip_path_m[-1].tolist()
     out["loaded"] = sorted({m.partition(".")[0] for m in sys.modules} & set(BLOCKED_NAMES))
@@ -105,17 +110,33 @@ def _finish(proc: subprocess.Popen, timeout: float = 900) -> tuple[int, str, str
     return proc.returncode, out, err
 
 
-def test_vp_model_runs_on_numpy_and_scipy_alone():
+def _vp_script_here(monkeypatch) -> dict:
+    """VP_SCRIPT run in this process (which has every package), its backend decided as the bare
+    child's is: ``auto``, VPFEA_BACKEND not read (the child's environment drops it)."""
+    from vp_model import backend
+
+    monkeypatch.setattr(backend, "_ENV", [None])
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(compile(VP_SCRIPT, "<VP_SCRIPT>", "exec"), {"BLOCKED_NAMES": OPTIONAL, "__name__": "vp_script"})
+    return json.loads(buf.getvalue().splitlines()[-1])
+
+
+def test_vp_model_runs_on_numpy_and_scipy_alone(monkeypatch):
     """statics, modes and dynamics with every optional package hidden: the same tips (to 1e-9 m)
-    and frequencies as a process that has them all (whose backend may be the compiled one)."""
+    and frequencies as a process that has them all (this one, whose backend may be the compiled
+    one; it computes while the child does)."""
     names = f"BLOCKED_NAMES = {OPTIONAL!r}\n"
     bare = _python(BLOCKER.format(blocked=OPTIONAL) + names + VP_SCRIPT)
-    full = _python(names + VP_SCRIPT)
+    try:
+        full_r = _vp_script_here(monkeypatch)
+    except BaseException:
+        bare.kill()
+        bare.communicate()
+        raise
     rc_b, out_b, err_b = _finish(bare)
-    rc_f, out_f, err_f = _finish(full)
     assert rc_b == 0, f"without the optional packages:\n{err_b[-3000:]}"
-    assert rc_f == 0, f"with every package:\n{err_f[-3000:]}"
-    bare_r, full_r = json.loads(out_b.splitlines()[-1]), json.loads(out_f.splitlines()[-1])
+    bare_r = json.loads(out_b.splitlines()[-1])
     assert bare_r["loaded"] == []
     assert "numba" in bare_r["asked"]  # the backend rule looked for numba and fell back
     if bare_r["static_backend"] is not None:  # results that record their backend

@@ -183,13 +183,11 @@ class GeneralizedAlpha(OdeSolver):
         lam = np.linalg.eigvals(-J[nq:, :nq])
         w2 = np.sort(np.real(lam[(np.real(lam) > 0) & (np.abs(np.imag(lam)) <= 1e-6 * np.abs(lam))]))
         omegas = np.sqrt(w2)
-        # the Newton tolerance's scale: the largest |a| met, at least omega_1^2 max|q0|, the
-        # acceleration of a mode-1 swing as large as the start's deformation (a start at rest, as
-        # the static equilibrium, has |a0| at round-off: 1e-8 of it cannot be met and the steps
-        # halved, measured 399 steps, 134 halvings for 150 planned over 0.03 s)
+        # the Newton tolerance's scale: the largest |a| met, at least omega_1^2 max|q0| (a mode-1
+        # swing as large as the start's deformation): at rest (the static equilibrium) |a0| is
+        # round-off and 1e-8 of it unreachable (0.03 s: 399 steps, 134 halvings for 150 planned)
         a_floor = float(w2[0] * np.max(np.abs(self.y[:nq]))) if w2.size and nq else 0.0
         self.a_scale = max(float(np.max(np.abs(self.a))), a_floor, 1e-300)
-        self.a_floor = a_floor
         if first_step is not None:
             if not (first_step > 0):
                 raise ValueError(f"first_step must be > 0, got {first_step!r}")

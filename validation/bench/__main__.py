@@ -1,4 +1,4 @@
-"""Run a benchmark: ``python -m validation.bench statics|dynamics|beam|solid|...|dask [options]``.
+"""Run a benchmark: ``python -m validation.bench statics|dynamics|beam|solid|solid_assembly|...|dask [options]``.
 
 Every benchmark runs OpenBLAS on one thread, as ``vpfea`` does, unless the user chose otherwise
 (``VPFEA_BLAS_THREADS``, ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``;
@@ -14,6 +14,7 @@ NAMES = (
     "dynamics",
     "beam",
     "solid",
+    "solid_assembly",
     "rods",
     "rods_dynamics",
     "coupled",

@@ -12,12 +12,32 @@ first study runs).  :meth:`FigureDrawer.collect` waits for every study's files a
 whose drawing failed in the worker (or whose result does not pickle) is drawn again here, so its
 exception is the one a direct draw raises.  The figures are the same artists either way: the same
 functions on the same data under the same rcParams.
+
+Work stealing: the studies wait in a queue here and only one drawing at a time is in the worker's
+hands (the next one is sent when it finishes, from the future's done-callback), so at
+:meth:`FigureDrawer.collect` every study the worker has not started is still ours: this process
+draws them, from the back of the queue, while the worker goes on from the front (each study
+writes its own files; a stolen study's PNGs are written here, not queued behind the worker,
+:func:`~validation.execution.figure_saves.saves_here`).  The worker thus draws a prefix of the
+studies, whose pickles carry every result that prefix reads.  The PNGs are the same bytes
+wherever a study is drawn (measured: the 28 figures and renders of ``vpfea validate --quick``).
+It steals when a core is to spare at collect (``VPFEA_FIGURE_STEAL`` unset:
+:func:`idle_core`, the 1-minute load average below the cores + 0.5; ``1`` always, ``0`` never,
+or ``steal=``): on the quiet 2-core machine a second run of ``vpfea validate --quick`` (every
+study cached: the drawing is the critical path) took 14.3 / 17.7 s against 18.3 / 25.0 s
+without it (alternating), the first run (empty grid cache) 28.2 / 32.9 against 32.3 / 31.5 s;
+on the loaded machine (load 3.5-6.5) two processes drawing at once each drew 2-3 times slower
+and the median cached run went from 29 s to 34 s (11 runs each): there it does not steal, and
+sends every queued study to the worker at collect.
 """
 
 from __future__ import annotations
 
+import os
 import pickle
+import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,21 +104,65 @@ def warm_worker(render: bool) -> float:
     return time.perf_counter() - t0
 
 
+@dataclass
+class _Job:
+    """A study to draw: its result, its pickle for the worker (None: drawn here), the worker's
+    future once sent, and the drawing (files, notes, seconds) once done here."""
+
+    name: str
+    res: Any
+    blob: bytes | None = None
+    fut: Any = None
+    done: tuple | None = None
+    carries: tuple = ()  # the results in ``blob`` (this study's and the ones not sent before)
+
+
+def steal_default() -> bool | None:
+    """Whether :meth:`FigureDrawer.collect` draws here what the worker has not started: the
+    environment variable ``VPFEA_FIGURE_STEAL`` ``1`` (True), ``0`` (False), unset or other (None:
+    when :func:`idle_core` says so at collect)."""
+    v = os.environ.get("VPFEA_FIGURE_STEAL", "").strip()
+    return True if v == "1" else False if v == "0" else None
+
+
+def idle_core() -> bool:
+    """A core to spare: at least 2 cores and the 1-minute load average below the cores + 0.5
+    (this process and the figure worker are about 1-2 of it; False where there is no load average)."""
+    n = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return False
+    return n >= 2 and load < n + 0.5
+
+
 class FigureDrawer:
     """Draws each study's figures: in the figure worker of ``saver`` (a
     :class:`~validation.execution.figure_saves.FigureSaver`), else here at :meth:`submit`.
     ``draw`` (default :func:`~validation.report_figures.study_figures`, the worker's): another
-    function is called here, never in the worker."""
+    function is called here, never in the worker.  ``steal`` (default :func:`steal_default`): at
+    :meth:`collect` this process draws the studies the worker has not started (None: when
+    :func:`idle_core`)."""
 
-    def __init__(self, ctx, figdir: Path, render: bool, saver=None, draw=None):
+    #: drawings in the worker's hands at once (the rest stay here, to be stolen at collect)
+    in_flight = 1
+
+    def __init__(self, ctx, figdir: Path, render: bool, saver=None, draw=None, steal: bool | None = None):
         from .report_figures import study_figures
 
         if draw is not None and draw is not study_figures:
             saver = None
         self.draw = draw
         self.ctx, self.figdir, self.render, self.saver = ctx, Path(figdir), render, saver
-        self._jobs: dict[str, tuple[Any, Any, tuple | None]] = {}
+        self.steal = steal_default() if steal is None else bool(steal)  # (None: decided at collect)
+        self._jobs: dict[str, _Job] = {}
         self._sent: set[str] = set()
+        self._queue: deque[_Job] = deque()  # pickled, not yet sent to the worker (steal)
+        self._lock = threading.RLock()  # the queue is fed from the worker's done-callbacks too
+        self._busy = 0  # of the worker's drawings not finished
+        self._feeding = True
+        #: the studies drawn here at collect (stolen from the worker's queue)
+        self.stolen: list[str] = []
         if saver is not None:
             saver.call(warm_worker, render)
 
@@ -108,28 +172,80 @@ class FigureDrawer:
 
         for other in FIGURE_NEEDS.get(name, ()):  # run (or read from the cache) here, as a direct draw would
             self.ctx.need(other)
-        fut = None
+        job = self._jobs[name] = _Job(name, res)
         if self.saver is not None:
             others = {k: v for k, v in self.ctx.results.items() if k not in self._sent and k != name}
             try:
-                blob = pickle.dumps((res, self.ctx.design, others))
+                job.blob = pickle.dumps((res, self.ctx.design, others))
             except Exception:  # noqa: BLE001 -- what does not pickle is drawn here
-                blob = None
-            if blob is not None:
-                fut = self.saver.call(draw_study, name, blob, str(self.figdir), self.render)
-                self._sent.update(others)
-                self._sent.add(name)
-        done = None if fut is not None else _draw(name, res, self.ctx, self.figdir, self.render, self.draw)
-        self._jobs[name] = (fut, res, done)
+                job.blob = None
+            if job.blob is not None:
+                job.carries = (*others, name)
+                self._sent.update(job.carries)
+                if self.steal is not False:  # queued here: the worker holds one at a time
+                    with self._lock:
+                        self._queue.append(job)
+                        self._feed()
+                    return
+                job.fut = self._send(job)
+                return
+        job.done = _draw(name, res, self.ctx, self.figdir, self.render, self.draw)
+
+    def _send(self, job: _Job):
+        return self.saver.call(draw_study, job.name, job.blob, str(self.figdir), self.render)
+
+    def _feed(self) -> None:
+        """Send the front of the queue while fewer than :attr:`in_flight` drawings are in the
+        worker (a worker that takes no more leaves them here, drawn at :meth:`collect`)."""
+        with self._lock:
+            while self._feeding and self._queue and self._busy < self.in_flight:
+                job = self._queue.popleft()
+                try:
+                    job.fut = self._send(job)
+                except Exception:  # noqa: BLE001 -- the pool is shut down or broken: drawn here at collect
+                    self._queue.appendleft(job)
+                    self._feeding = False
+                    return
+                self._busy += 1
+                job.fut.add_done_callback(self._finished)
+
+    def _finished(self, _fut) -> None:
+        """Done-callback (the executor's thread): the worker is free, send it the next study."""
+        with self._lock:
+            self._busy -= 1
+            self._feed()
+
+    def _steal(self) -> _Job | None:
+        with self._lock:
+            return self._queue.pop() if self._queue else None
 
     def collect(self) -> dict[str, tuple[list[str], list[str], float]]:
-        """study -> (figure files, figure notes, drawing seconds), once every drawing is done."""
+        """study -> (figure files, figure notes, drawing seconds), once every drawing is done
+        (in study order); with :attr:`steal` the studies not sent to the worker are drawn here."""
+        from .execution.figure_saves import saves_here
+
+        if not (self.steal if self.steal is not None else idle_core()):
+            with self._lock:  # no core to spare: every queued study to the worker now
+                self.in_flight = 1 << 30
+                self._feed()
+        try:
+            while (job := self._steal()) is not None:  # from the back, the worker goes on from the front
+                self.stolen.append(job.name)
+                with saves_here():  # written here: the worker is busy with its own studies
+                    job.done = _draw(job.name, job.res, self.ctx, self.figdir, self.render, self.draw)
+        except BaseException:
+            with self._lock:
+                self._feeding = False
+                self._queue.clear()
+            raise
+        if self.stolen:  # what the worker holds: the results of the studies it was sent
+            self._sent = {k for j in self._jobs.values() if j.fut is not None for k in j.carries}
         out = {}
-        for name, (fut, res, done) in self._jobs.items():
-            if fut is not None:
+        for name, job in self._jobs.items():
+            if job.done is None:
                 try:
-                    done = fut.result()
+                    job.done = job.fut.result()
                 except Exception:  # noqa: BLE001 -- drawn again here: the exception a direct draw raises
-                    done = _draw(name, res, self.ctx, self.figdir, self.render, self.draw)
-            out[name] = done
+                    job.done = _draw(name, job.res, self.ctx, self.figdir, self.render, self.draw)
+            out[name] = job.done
         return out

@@ -14,7 +14,8 @@ before it writes report.md and report.html).
 
 The same worker also runs whole jobs (:meth:`FigureSaver.call`): ``vpfea validate`` draws each
 study's figures and renders there (:mod:`validation.report_drawing`), in submission order, while
-this process runs the next study.
+this process runs the next study; a study this process draws itself meanwhile (taken from the
+worker's queue) writes its PNGs here, within :func:`saves_here`.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from __future__ import annotations
 import pickle
 from contextlib import contextmanager
 
-__all__ = ["FigureSaver", "figure_saves", "active_saver"]
+__all__ = ["FigureSaver", "figure_saves", "active_saver", "saves_here"]
 
 _ACTIVE: FigureSaver | None = None
 
@@ -30,6 +31,19 @@ _ACTIVE: FigureSaver | None = None
 def active_saver() -> FigureSaver | None:
     """The saver of the innermost ``with figure_saves():`` block (None: write in this process)."""
     return _ACTIVE
+
+
+@contextmanager
+def saves_here():
+    """Within the block :func:`validation.figstyle.save` writes in this process even inside a
+    ``with figure_saves():`` block (a study drawn here while the worker is busy drawing others:
+    its PNGs are not queued behind the worker's jobs)."""
+    global _ACTIVE
+    prev, _ACTIVE = _ACTIVE, None
+    try:
+        yield
+    finally:
+        _ACTIVE = prev
 
 
 def _init_worker() -> None:

@@ -6,9 +6,8 @@ its kernels (tens of seconds on a 2-core machine); the compiled code is cached o
 it.  This command pays that cost up front, step by step, and says for each step how long it took
 and which kernels were compiled here or loaded from the cache.  Steps: the VP's planar and spatial
 statics with the paper's contact, the default (coupled) contact's planar and spatial statics, its
-modes, a short step response of each contact (the paper's model also out of plane without
-torsion, as the paper, and by RK45 and Radau), the rods reference's planar and spatial statics,
-and a tendon robot's statics
+modes, a short step response of each contact, the rods reference's planar and spatial statics, and a
+tendon robot's statics
 (:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install line run it before the
 tests, so the test run (every core, pytest-xdist) loads the kernels instead of compiling them once
 per worker.
@@ -31,14 +30,6 @@ def _rods(design, load):
     return solve_static(design, load)
 
 
-def _ivp(design, load):
-    """The compiled solve_ivp loops (``vpfea dynamic --method RK45 / Radau``), paper contact."""
-    import vp_model
-
-    vp_model.simulate(design, load, 0.01, contact="paper", method="RK45")
-    return vp_model.simulate(design, load, 0.01, contact="paper", method="Radau")
-
-
 def _steps():
     """(name, callable) of every warm-up step (each a small solve on a shipped design)."""
     import vp_model
@@ -56,11 +47,6 @@ def _steps():
         ("modes, coupled contact", lambda: vp_model.solve_modes(d, rod11, 4)),
         ("step response, coupled contact (0.02 s)", lambda: vp_model.simulate(d, rod11, 0.02)),
         ("step response, paper contact (0.05 s)", lambda: vp_model.simulate(d, rod11, 0.05, contact="paper")),
-        (
-            "step response, the paper's model out of plane (no torsion, rod 2-1 10 N, 0.01 s)",
-            lambda: vp_model.simulate(d, rod21, 0.01, contact="paper", torsion=False),
-        ),
-        ("step responses by RK45 and Radau (0.01 s)", lambda: _ivp(d, rod11)),
         ("statics, rods reference, planar (rod 1-1 10 N)", lambda: _rods(d, rod11)),
         ("statics, rods reference, spatial (rod 2-1 10 N)", lambda: _rods(d, rod21)),
         (
@@ -79,8 +65,6 @@ STEPS = (
     "modes, coupled contact",
     "step response, coupled contact",
     "step response, paper contact",
-    "step response, the paper's model out of plane",
-    "step responses by RK45 and Radau",
     "statics, rods reference, planar",
     "statics, rods reference, spatial",
     "statics, tendon robot rao2021",

@@ -102,22 +102,28 @@ def _mu_to_zero_is_the_frictionless_run(load):
     assert np.max(np.abs(a.disk_positions_m - b.disk_positions_m)) < 1e-7  # measured 2.4e-12
 
 
-def test_friction_dissipates_and_the_swing_decays_over_0_4_s():
-    """The default run's counterpart of the 1 s check below: rod 1-1 10 N, mu 0.22 over 0.4 s:
-    the friction work grows monotonically (4.6 mJ at 0.4 s) and the tip's swing over the last
-    0.1 s is 0.950 of the first 0.1 s's (frictionless: 1.023, no decay); mu -> 0 is the
-    frictionless run."""
+def _friction_swing(t_end):
+    """Rod 1-1 10 N, tied holes, mu 0.22 over ``t_end`` s: the friction work grows monotonically
+    past 1 mJ; (load, the tip's x (m) per sample)."""
     load = LoadCase(tensions_n={"1-1": 10.0})
     r = simulate(
         DESIGN,
         load,
-        0.4,
+        t_end,
         options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
         method="newmark",
     )
     Wf = r.friction_work_j
     assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
-    x = r.disk_positions_m[:, -1, 0]
+    return load, r.disk_positions_m[:, -1, 0]
+
+
+def test_friction_dissipates_and_the_swing_decays_over_0_4_s():
+    """The default run's counterpart of the 1 s check below: rod 1-1 10 N, mu 0.22 over 0.4 s:
+    the friction work grows monotonically (4.6 mJ at 0.4 s) and the tip's swing over the last
+    0.1 s is 0.950 of the first 0.1 s's (frictionless: 1.023, no decay); mu -> 0 is the
+    frictionless run."""
+    load, x = _friction_swing(0.4)
     assert x.size == 401 and np.ptp(x[-100:]) < 0.97 * np.ptp(x[:100])
     _mu_to_zero_is_the_frictionless_run(load)
 
@@ -128,17 +134,7 @@ def test_friction_dissipates_and_the_swing_decays():
     monotonically and the tip's swing decays, at a rate like the paper contact's (swing over the
     last 0.3 s of 1 s: 0.84 of the first 0.3 s; the paper contact's 0.77; friction work 6.8 mJ
     against the paper contact's 6.4 mJ); mu -> 0 is the frictionless run."""
-    load = LoadCase(tensions_n={"1-1": 10.0})
-    r = simulate(
-        DESIGN,
-        load,
-        1.0,
-        options=VPOptions(contact="coupled", holes="tied", friction=Friction(mu=0.22)),
-        method="newmark",
-    )
-    Wf = r.friction_work_j
-    assert np.all(np.diff(Wf) >= -1e-12) and Wf[-1] > 1e-3
-    x = r.disk_positions_m[:, -1, 0]
+    load, x = _friction_swing(1.0)
     assert np.ptp(x[-300:]) < 0.9 * np.ptp(x[:300])  # measured 0.832
     _mu_to_zero_is_the_frictionless_run(load)
 

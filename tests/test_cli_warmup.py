@@ -42,3 +42,36 @@ def test_every_warmup_step_runs(capsys):
     assert all(r["success"] for r in out["steps"])
     _, again = run_cli_json(capsys, "warmup")
     assert again["kernels_compiled"] == 0
+
+
+def test_lanes_partition_the_steps():
+    """Every step is in exactly one lane (the parallel warmup runs each once)."""
+    from validation.cli.warmup import LANES, STEPS, _steps
+
+    flat = sorted(i for lane in LANES for i in lane)
+    assert flat == list(range(len(STEPS))) == list(range(len(_steps())))
+
+
+@pytest.mark.parametrize("jobs", ["0", "3"])
+def test_jobs_out_of_range_is_refused_before_any_work(capsys, jobs):
+    from validation.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["warmup", "--jobs", jobs])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "--jobs must be 1 to 2" in err and f"got {jobs}" in err
+
+
+def test_two_lanes_run_in_two_processes_in_step_order():
+    """The parallel path on two cheap steps (the tendon robot's and the paper's spatial statics):
+    each lane in its own process, the rows back in step order, every solve converged."""
+    import os
+
+    from validation.cli.warmup import _run_lanes
+
+    rows = _run_lanes(((9,), (1,)), 2, quiet=True)
+    assert [r["index"] for r in rows] == [1, 9]
+    assert all(r["success"] for r in rows)
+    pids = {r["process"] for r in rows}
+    assert len(pids) == 2 and os.getpid() not in pids

@@ -7,20 +7,28 @@ it.  This command pays that cost up front, step by step, and says for each step 
 and which kernels were compiled here or loaded from the cache.  Steps: the VP's planar and spatial
 statics with the paper's contact, the default (coupled) contact's planar and spatial statics, its
 modes, a short step response of each contact, the rods reference's planar and spatial statics, and a
-tendon robot's statics
-(:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install line run it before the
-tests, so the test run (every core, pytest-xdist) loads the kernels instead of compiling them once
-per worker.
+tendon robot's statics (:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install
+line run it before the tests, so the test run (every core, pytest-xdist) loads the kernels instead
+of compiling them once per worker.
+
+Numba compiles in one thread per process, so the steps run in two lanes (:data:`LANES`: the paper
+contact's kernels, the coupled contact's and the rods reference's), each in its own ``spawn``
+process, on as many cores as ``--jobs`` allows (default: every core, at most one process per
+lane); a lane's steps run in order, so a later step loads what an earlier one compiled.  The lanes
+share few kernels (those both compile are counted as ``duplicates``); ``--jobs 1`` runs every step
+in this process, one after the other (the previous behaviour).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 from .common import emit
 
-__all__ = ["add_parser", "run", "STEPS"]
+__all__ = ["add_parser", "run", "STEPS", "LANES"]
 
 
 def _rods(design, load):
@@ -70,6 +78,10 @@ STEPS = (
     "statics, tendon robot rao2021",
 )
 
+#: the steps (indices into :data:`STEPS`) of each lane, in the order a lane runs them; the lanes
+#: compile disjoint kernels but for a few shared ones (balanced by their cold times)
+LANES = ((0, 1, 6, 9), (2, 3, 4, 5, 7, 8))
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
@@ -79,57 +91,120 @@ def add_parser(sub) -> None:
         "a fresh install's first static/modes/dynamic call otherwise pays for it.  Steps: " + "; ".join(STEPS) + ".",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help=f"processes compiling at once, 1 to {len(LANES)} (one per lane of steps; default: the machine's "
+        "cores, at most one per lane); 1 runs every step in this process",
+    )
     p.set_defaults(handler=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    import sys
-
-    from vp_model import backend
-
-    ok, why = backend.numba_importable()
-    rows = []
-    t_all = time.perf_counter()
-    if ok:
+def _run_steps(indices, quiet: bool, numba_ok: bool) -> list[dict]:
+    """Run the steps ``indices`` of :func:`_steps` in this process, in order: one row each (its
+    wall and CPU seconds, the kernels it compiled and loaded, whether its solve succeeded)."""
+    steps = _steps()
+    if numba_ok:
         from vp_model.kernels import jit
-
-    for name, fn in _steps():
-        if not args.json:
+    rows = []
+    for i in indices:
+        name, fn = steps[i]
+        if not quiet:
             print(f"warmup: {name} ...", file=sys.stderr, flush=True)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = fn()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         # the solver records what its own kernels did (result.backend); anything else it ran: jit.status
-        kernels = dict((getattr(res, "backend", None) or {}).get("kernels", {})) if ok else {}
-        if ok:
+        kernels = dict((getattr(res, "backend", None) or {}).get("kernels", {})) if numba_ok else {}
+        if numba_ok:
             kernels.update({k: v for k, v in jit.status().items() if k not in kernels})
         fresh = {k: v for k, v in kernels.items() if v in ("compiled", "loaded")}
         rows.append(
             {
                 "step": name,
+                "index": i,
                 "wall_time_s": wall,
+                "cpu_time_s": cpu,
+                "process": os.getpid(),
                 "compiled": sorted(k for k, v in fresh.items() if v == "compiled"),
                 "loaded": sorted(k for k, v in fresh.items() if v == "loaded"),
                 "success": bool(getattr(res, "converged", getattr(res, "success", True))),
             }
         )
+    return rows
+
+
+def _lane_worker(indices, quiet: bool) -> list[dict]:
+    """A lane in a fresh (``spawn``) process: its steps in order, one BLAS thread."""
+    from vp_model.blas_threads import set_threads
+
+    set_threads(1)
+    return _run_steps(indices, quiet, True)
+
+
+def _run_lanes(lanes, jobs: int, quiet: bool) -> list[dict]:
+    """Every lane in a pool of ``jobs`` fresh (``spawn``) processes, a lane's steps in order in one
+    of them: the rows of every step, in step order."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_lane_worker, lane, quiet) for lane in lanes]
+        return sorted((r for f in futures for r in f.result()), key=lambda r: r["index"])
+
+
+def _jobs(args, ok: bool, n_steps: int) -> int:
+    """The processes to use: ``--jobs`` (checked by :func:`run` first), else the cores, at most
+    one per lane; 1 when numba is unavailable (nothing to compile) or only a subset of steps runs."""
+    jobs = getattr(args, "jobs", None)
+    if not ok or n_steps != len(STEPS):
+        return 1
+    return min(len(LANES), os.cpu_count() or 1) if jobs is None else jobs
+
+
+def run(args: argparse.Namespace) -> int:
+    from vp_model import backend
+    from vp_model.results import InputError
+
+    jobs = getattr(args, "jobs", None)
+    if jobs is not None and not 1 <= jobs <= len(LANES):
+        raise InputError(f"--jobs must be 1 to {len(LANES)} (processes compiling at once), got {jobs}")
+    ok, why = backend.numba_importable()
+    quiet = bool(getattr(args, "json", False))
+    n_steps = len(_steps())
+    jobs = _jobs(args, ok, n_steps)
+    t_all = time.perf_counter()
+    if jobs == 1:
+        rows = _run_steps(range(n_steps), quiet, ok)
+    else:
+        rows = _run_lanes(LANES, jobs, quiet)
     total = time.perf_counter() - t_all
+    compiled = [k for r in rows for k in r["compiled"]]
     payload = {
         "numba": ok,
         "numba_reason": why,
+        "jobs": jobs,
         "steps": rows,
         "wall_time_s": total,
-        "kernels_compiled": sum(len(r["compiled"]) for r in rows),
-        "kernels_loaded": sum(len(r["loaded"]) for r in rows),
+        "cpu_time_s": sum(r["cpu_time_s"] for r in rows),
+        "kernels_compiled": len(set(compiled)),
+        "kernels_loaded": len({k for r in rows for k in r["loaded"]} - set(compiled)),
+        # compiled in more than one process (each lane its own): the lanes' overlap
+        "duplicates": sorted({k for k in compiled if compiled.count(k) > 1}),
     }
-    lines = [f"vpfea warmup: {'numba kernels' if ok else 'numba unavailable (' + why + '): nothing to compile'}"]
+    lines = [
+        f"vpfea warmup: {'numba kernels' if ok else 'numba unavailable (' + why + '): nothing to compile'}"
+        + (f", {jobs} processes" if jobs > 1 else "")
+    ]
     for r in rows:
         lines.append(
             f"  {r['wall_time_s']:7.2f} s  {r['step']}: {len(r['compiled'])} compiled, {len(r['loaded'])} loaded"
             + ("" if r["success"] else "  (the solve did not converge)")
         )
+    dup = f" ({len(payload['duplicates'])} compiled by both processes)" if payload["duplicates"] else ""
     lines.append(
-        f"  {total:7.2f} s  in all; {payload['kernels_compiled']} kernels compiled, "
+        f"  {total:7.2f} s  in all; {payload['kernels_compiled']} kernels compiled{dup}, "
         f"{payload['kernels_loaded']} loaded from the cache; later processes load them"
     )
     emit(args, payload, "\n".join(lines))

@@ -72,7 +72,7 @@ def sliding_displacements(sysm: CoupledSystem, ell: np.ndarray) -> np.ndarray:
         sysm._slide_maps = maps = (L, present, holes)
     L, present, holes = maps
     per = np.where(present, L[None, :] - ell, 0.0)
-    suffix = np.flip(np.cumsum(np.flip(per, -1), -1), -1)  # sum over spans m >= k
+    suffix = per[:, ::-1].cumsum(-1)[:, ::-1]  # sum over spans m >= k
     d = np.zeros_like(per)
     d[:, :-1] = suffix[:, 1:]  # spans beyond disk k (k 1-based)
     return np.where(holes, d, 0.0)
@@ -92,6 +92,19 @@ def _pieces_record(sysm: CoupledSystem, x, tensions, g, phi, external):
     )  # fmt: skip
 
 
+_CORE_FRAMES: list = []
+
+
+def _core_frames():
+    """:func:`vp_model.kernels.coupled_fast.core_frames`, imported once (the kernels' module
+    imports numba: not at this module's import)."""
+    if not _CORE_FRAMES:
+        from ..kernels.coupled_fast import core_frames
+
+        _CORE_FRAMES.append(core_frames)
+    return _CORE_FRAMES[0]
+
+
 def _pieces_fast(sysm: CoupledSystem, x, tensions, g):
     """:func:`_pieces_record` read off x with the core frames alone (planar:
     :func:`vp_model.kernels.coupled_fast.core_frames`, as :func:`planar_record`; spatial: the
@@ -104,9 +117,7 @@ def _pieces_fast(sysm: CoupledSystem, x, tensions, g):
     fr = sysm.frames
     df = fr.disk_frames
     if sysm.planar:
-        from ..kernels.coupled_fast import core_frames
-
-        xs, zs, th = core_frames(X[0, : sysm.S], fr.lengths_m)
+        xs, zs, th = _core_frames()(X[0, : sysm.S], fr.lengths_m)
         disk_p = np.zeros((df.size, 3))
         disk_p[:, 0] = xs[df]
         disk_p[:, 2] = zs[df]
@@ -140,6 +151,14 @@ def _rod_groups(sysm: CoupledSystem) -> tuple:
     return g
 
 
+def _rod_counts(sysm: CoupledSystem) -> np.ndarray:
+    """(R,) the rods merged into each backbone, as floats (once per system)."""
+    c = sysm.__dict__.get("_result_counts")
+    if c is None:
+        c = sysm._result_counts = np.array([float(v) for v in sysm.count], dtype=float).reshape(sysm.R)
+    return c
+
+
 def assemble_result(
     design, load, opts, sysm: CoupledSystem, x, tensions, g, phi, ok, total, res, msg, steps, fric_info, wall, planar
 ) -> StaticResult:
@@ -154,21 +173,28 @@ def assemble_result(
     contact = {}
     rods = {}
     d = sliding_displacements(sysm, ell)
-    curv_all = np.stack([beta, gamma], -1)  # (R, A, 2)
+    # every rod's numbers as lists at once (a few numpy calls, not a few per rod), sliced per rod
+    counts = _rod_counts(sysm)
+    curv_l = np.stack([beta, gamma], -1).tolist()  # (R, A, 2)
+    ell_l, d_l = ell.tolist(), d.tolist()
+    point_l = (mu / counts[:, None, None]).tolist()
+    couple_l = (nu / counts[:, None, None]).tolist()
+    fric_l = (phi / counts[:, None]).tolist() if phi is not None else None
+    tension_l = (np.asarray(tensions, dtype=float) / counts).tolist()
     for j, e, c, A, nominal, names in _rod_groups(sysm):
-        curv = curv_all[j, :A].tolist()
-        spans = ell[j, :e].tolist()
-        pull_in = nominal - float(np.sum(ell[j, :e]))
-        slide = d[j, : e - 1].tolist()
-        point = (mu[j, :e] / c).tolist()
-        couple = (nu[j, :e] / c).tolist()
+        curv = curv_l[j][:A]
+        spans = ell_l[j][:e]
+        pull_in = nominal - float(ell[j, :e].sum())
+        slide = d_l[j][: e - 1]
+        point = point_l[j][:e]
+        couple = couple_l[j][:e]
         end_t = float(np.dot(mu[j, e - 1], dz[e - 1]) / c)
-        fric = (phi[j, :e] / c).tolist() if phi is not None else None
+        fric = fric_l[j][:e] if fric_l is not None else None
         for name in names:
             contact[name] = F_on_rod[j, :e] / c  # planar: forces in the x-z plane, alike per rod
             rods[name] = {
                 "end_disk": e,
-                "tension_n": float(tensions[j] / c),
+                "tension_n": tension_l[j],
                 "curvatures_per_m": [list(v) for v in curv],
                 "span_lengths_m": list(spans),
                 "pull_in_m": pull_in,

@@ -13,6 +13,8 @@ result) for the benchmark and the tests.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .result import FAST_RECORD
@@ -35,6 +37,13 @@ def fast_planar(enabled: bool | None = None) -> bool:
     if enabled is not None:
         _FAST["planar"] = FAST_RECORD["on"] = bool(enabled)
     return old
+
+
+def _norm(r, scale) -> float:
+    """max |r_i| / scale_i, inf if not finite: :meth:`CoupledSystem.scaled_norm`'s value (the
+    ufuncs and the array method called directly, a few microseconds less per call)."""
+    v = float(np.divide(np.abs(r), scale).max()) if r.size else 0.0
+    return v if math.isfinite(v) else np.inf
 
 
 def _fast(sysm: CoupledSystem, ext=None):
@@ -124,8 +133,12 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
     from .blocks import COMPILED_STEP_MAX_BLOCK
 
     k = sysm.kernel() if sysm.blk.shape[1] <= COMPILED_STEP_MAX_BLOCK else None  # else numpy's batched solve
-    r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi) if rJ is None else rJ
-    res, prev = sysm.scaled_norm(r), np.inf
+    kr = sysm.kernel()  # the compiled residual and Jacobian (as sysm's, without its dispatch)
+    tensions = np.ascontiguousarray(tensions, dtype=float)
+    gravity = np.ascontiguousarray(gravity, dtype=float)
+    scale = sysm.row_scale
+    r, J = kr.residual_and_jacobian(x, tensions, gravity, phi) if rJ is None else rJ
+    res, prev = _norm(r, scale), np.inf
     for it in range(max_iterations + 1):
         if res <= tol:
             return x, True, it, res, "converged"
@@ -135,7 +148,7 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
             dx = k.newton_step(J, r, square=True) if k is not None else sysm.newton_step(J, r)
         except np.linalg.LinAlgError:
             return x, False, it, res, f"singular KKT matrix at iteration {it}"
-        if not np.all(np.isfinite(dx)):
+        if not np.isfinite(dx).all():
             return x, False, it, res, f"singular KKT matrix at iteration {it}"
         more = it + 1 < max_iterations
         final = prev < np.inf and res * (res / prev) ** 2 <= tol
@@ -143,10 +156,10 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
         for _ in range(max_halvings):
             xt = x + t * dx
             if t == 1.0 and more and not final:
-                rt, Jt = sysm.residual_and_jacobian(xt, tensions, gravity, phi)
+                rt, Jt = kr.residual_and_jacobian(xt, tensions, gravity, phi)
             else:
-                rt, Jt = sysm.residual(xt[None, :], tensions, gravity, phi)[0], None
-            rest = sysm.scaled_norm(rt)
+                rt, Jt = kr.residual(xt[None, :], tensions, gravity, phi)[0], None
+            rest = _norm(rt, scale)
             if rest < (1 - 1e-4 * t) * res or (rest < res and t < 1e-3):
                 break
             t *= 0.5
@@ -156,5 +169,5 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
             return x, False, it, res, f"line search failed (residual {res:.3e} 1/m)"
         x, r, prev, res = xt, rt, res, rest
         if res > tol and more:
-            J = Jt if Jt is not None else sysm.residual_and_jacobian(x, tensions, gravity, phi)[1]
+            J = Jt if Jt is not None else kr.residual_and_jacobian(x, tensions, gravity, phi)[1]
     return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"

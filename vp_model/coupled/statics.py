@@ -51,6 +51,38 @@ __all__ = ["solve_static_coupled", "coupled_system", "fast_planar", "newton_kkt"
 _SYSTEMS: dict = {}
 
 
+_FRAMES: dict = {}
+_PLANAR: dict = {}
+
+
+def _frames(design: RobotDesign, subsegments: int, lumping):
+    """``cached_model(...).frames`` memoised on the objects' identity (the design and lumping
+    are frozen; hashing a design costs microseconds per solve); the entry keeps them alive, so
+    an id is never reused while its entry stands."""
+    key = (id(design), subsegments, id(lumping))
+    hit = _FRAMES.get(key)
+    if hit is not None and hit[0] is design and hit[1] is lumping:
+        return hit[2]
+    fr = cached_model(design, subsegments, lumping).frames
+    if len(_FRAMES) > 64:
+        _FRAMES.clear()
+    _FRAMES[key] = (design, lumping, fr)
+    return fr
+
+
+def _is_planar(fr, tensions, g) -> bool:
+    """:func:`vp_model.model.is_planar` memoised on (the frames, the tensions' and gravity's bytes)."""
+    key = (id(fr), np.asarray(tensions, dtype=float).tobytes(), np.asarray(g, dtype=float).tobytes())
+    hit = _PLANAR.get(key)
+    if hit is not None and hit[0] is fr:
+        return hit[1]
+    out = is_planar(fr, tensions, g)
+    if len(_PLANAR) > 256:
+        _PLANAR.clear()
+    _PLANAR[key] = (fr, out)
+    return out
+
+
 def rod_subsegments_of(opts: VPOptions) -> int:
     return int(opts.rod_subsegments) if opts.rod_subsegments is not None else 2 * int(opts.subsegments)
 
@@ -216,11 +248,11 @@ def solve_static_coupled(
     load = bind(load, design)  # a no-op on the bound load of solve_static
     tensions = load.tensions
     g = np.asarray(load.gravity, dtype=float)
-    fr = cached_model(design, opts.subsegments, opts.lumping).frames
+    fr = _frames(design, opts.subsegments, opts.lumping)
     if opts.planar is False:
         planar = False
     else:
-        known = planar_known(opts.planar, fr, load, is_planar(fr, tensions, g))
+        known = planar_known(opts.planar, fr, load, _is_planar(fr, tensions, g))
         planar = opts.planar_for(fr, tensions, g, known=known)
     ext = external_loads(load, opts.tendon_mu) if has_external(load) else None
     sysm = coupled_system(design, opts, planar)

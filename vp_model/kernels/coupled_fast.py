@@ -20,11 +20,12 @@ no tendon terms).  Units: SI.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
-from ..kinematics import series_functions
+from ..kinematics import _SERIES, _SERIES_LIMIT, series_functions
 from ..newton import COMPLEX_STEP
 from .coupled import planar_layout
 from .coupled_jacobian import residual_jacobian
@@ -37,9 +38,19 @@ from .coupled_newton import (
     block_step,
 )
 
-__all__ = ["PlanarCoupledFast", "compile_seconds", "core_frames", "fast_for", "rod_least_squares"]
+__all__ = [
+    "PlanarCoupledFast",
+    "compile_seconds",
+    "core_frames",
+    "core_frames_reference",
+    "fast_for",
+    "rod_least_squares",
+]
 
 _COMPILE_S: dict = {}
+#: the Taylor rows of S and A (:data:`vp_model.kinematics._SERIES` columns 1, 2) and their powers
+_SERIES_SA = np.ascontiguousarray(_SERIES[:, 1:3])
+_POWERS = np.arange(_SERIES.shape[0])
 _NO_KINV = np.zeros((0, 1, 1))
 _NO_G = np.zeros(3)
 
@@ -180,28 +191,32 @@ class PlanarCoupledFast:
     def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0):
         """:func:`vp_model.kernels.coupled_newton.newton_planar`'s loop in Python on the compiled
         residual, Jacobian and block step (a few calls per iteration; the loop compiled costs
-        about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations).
+        about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations):
+        (status, iterations, scaled residual, x, r, J) at the last point (the arrays passed in
+        or the ones the loop moved on to: accepted points are taken over, not copied).
 
         The same iterates as the loop with a residual per trial: the full step's trial point is
         evaluated with its Jacobian at once (one call instead of a residual then a Jacobian at
         the accepted point) unless the step is likely the last (the quadratic-convergence
         estimate res (res / res_prev)^2 <= tol: the residual alone, as the Jacobian of a
         converged point is not needed); a halved step takes the residual alone."""
+        T = np.ascontiguousarray(T, dtype=float)
+        g = np.ascontiguousarray(g, dtype=float)
         if not with_j0:
-            r[:], J[:] = self.residual_and_jacobian(x, T, g, phi)
+            r, J = self.residual_and_jacobian(x, T, g, phi)
         res = _norm(r, self.scale)
         prev = np.inf
         for it in range(max_iterations + 1):
             if res <= tol:
-                return CONVERGED, it, res
+                return CONVERGED, it, res, x, r, J
             if it == max_iterations:
                 break
             try:
                 dx = self.kkt_step(J, r)
             except np.linalg.LinAlgError:
-                return SINGULAR, it, res
-            if not np.all(np.isfinite(dx)):
-                return SINGULAR, it, res
+                return SINGULAR, it, res, x, r, J
+            if not np.isfinite(dx).all():
+                return SINGULAR, it, res, x, r, J
             more = it + 1 < max_iterations  # another step may follow: its Jacobian is needed
             final = prev < np.inf and res * (res / prev) ** 2 <= tol
             t, ok, Jt = 1.0, False, None
@@ -217,11 +232,11 @@ class PlanarCoupledFast:
                     break
                 t *= 0.5
             if not ok:
-                return (FLOOR if res <= 100 * tol else LINE_SEARCH), it, res
-            x[:], r[:], prev, res = xt, rt, res, rest
+                return (FLOOR if res <= 100 * tol else LINE_SEARCH), it, res, x, r, J
+            x, r, prev, res = xt, rt, res, rest
             if res > tol and more:  # the Jacobian only where another step follows
-                J[:] = Jt if Jt is not None else self.residual_and_jacobian(x, T, g, phi)[1]
-        return MAX_ITERATIONS, max_iterations, res
+                J = Jt if Jt is not None else self.residual_and_jacobian(x, T, g, phi)[1]
+        return MAX_ITERATIONS, max_iterations, res, x, r, J
 
     def newton(self, x0, tensions, gravity, phi=None, *, tol, max_iterations, max_halvings=30, rJ=None):
         """Damped Newton from x0: (x, converged, iterations, residual, message) as
@@ -231,8 +246,10 @@ class PlanarCoupledFast:
             r = np.array(rJ[0], dtype=float)
             J = np.array(rJ[1], dtype=float)
         else:
-            r, J = np.empty(self.n), np.empty((self.n, self.n))
-        code, it, res = self._loop(x, r, J, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ is not None)
+            r = J = None
+        code, it, res, x, r, J = self._loop(
+            x, r, J, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ is not None
+        )
         self.last = (r, J)
         res = float(res)
         if code == CONVERGED:
@@ -251,7 +268,34 @@ def core_frames(beta, lengths):
     """(x, z, theta) (S,) of the planar core chain of curvatures ``beta`` (1/m) on arcs of
     ``lengths`` (m): frame positions (m) and cumulative angles (rad), as
     :func:`vp_model.kinematics.chain_kinematics_planar` and the loop of
-    :func:`vp_model.kernels.coupled_jacobian.place_chain` (numpy: nothing to compile)."""
+    :func:`vp_model.kernels.coupled_jacobian.place_chain` (numpy: nothing to compile).  Only the
+    two series it needs, S = sin theta / theta and A = (1 - cos theta) / theta^2 (those of
+    :func:`~vp_model.kinematics.series_functions`: its Taylor rows below its limit, the closed
+    forms above)."""
+    b = np.asarray(beta, dtype=float)
+    L = np.asarray(lengths, dtype=float)
+    th = b * L
+    w = th * th
+    small = np.abs(w) < _SERIES_LIMIT
+    SA = (np.where(small, w, 0.0)[:, None] ** _POWERS) @ _SERIES_SA  # (S, 2): S, A by their series
+    Sf, A = SA[:, 0], SA[:, 1]
+    if not small.all():
+        wl = np.where(small, 1.0, w)
+        t = np.sqrt(wl)
+        c = np.cos(t)
+        Sf = np.where(small, Sf, np.sin(t) / t)
+        A = np.where(small, A, (1 - c) / wl)
+    lx = b * (L * L * A)
+    sn = L * Sf
+    Th = np.cumsum(th)
+    tp = np.concatenate([[0.0], Th[:-1]])
+    cP, sP = np.cos(tp), np.sin(tp)
+    return np.cumsum(cP * lx + sP * sn), np.cumsum(-sP * lx + cP * sn), Th
+
+
+def core_frames_reference(beta, lengths):
+    """:func:`core_frames` through :func:`~vp_model.kinematics.series_functions` (all six
+    series; the previous code, the tests' reference)."""
     b = np.asarray(beta, dtype=float)
     L = np.asarray(lengths, dtype=float)
     th = b * L
@@ -301,8 +345,10 @@ def rod_least_squares(sysm, J, r, x):
 
 
 def _norm(r, scale) -> float:
-    v = float(np.max(np.abs(r) / scale)) if r.size else 0.0
-    return v if np.isfinite(v) else np.inf
+    """max |r_i| / scale_i (inf if not finite), :meth:`CoupledSystem.scaled_norm`'s value (the
+    ufuncs and the array method called directly: a few microseconds less per call)."""
+    v = float(np.divide(np.abs(r), scale).max()) if r.size else 0.0
+    return v if math.isfinite(v) else np.inf
 
 
 def fast_for(sysm):

@@ -119,8 +119,9 @@ def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
     it has R rows (an empty array: not formed).  With ``square`` (and no ``Kinv``) a rod whose
     block has as many compatibility rows as primal unknowns ``npr[j]`` (R,) takes
     :func:`_square_block` (the statics' Newton; the same dx to round-off); else each block by
-    Gaussian elimination of the whole block.  False if a block or the Schur complement is
-    singular."""
+    Gaussian elimination of the whole block (without ``Kinv``: up to the block's last unknown,
+    the trailing padding of a shorter rod left out, the same bits).  False if a block or the
+    Schur complement is singular."""
     R, nb = blk.shape
     n = r.size
     want = Kinv.shape[0] == R and R > 0
@@ -143,8 +144,17 @@ def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
             if not pad[j, a]:
                 nc += 1
         done = square and not want and nc == p and _square_block(J, blk, j, p, nk, r, Z, G, W)
-        for a in range(0 if done else nb):
-            for b in range(nb):
+        # the block's extent: up to its last unknown (the padding trails; padded rows and
+        # columns are an identity that the elimination leaves as it is, so eliminating the
+        # leading ``nj`` alone gives the same bits); the whole block where K_yy^-1 is wanted
+        nj = nb
+        if not want:
+            nj = 0
+            for a in range(nb):
+                if not pad[j, a]:
+                    nj = a + 1
+        for a in range(0 if done else nj):
+            for b in range(nj):
                 A[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
             if pad[j, a]:
                 A[a, a] = 1.0
@@ -154,9 +164,9 @@ def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
             if want:
                 for b in range(nb):
                     Z[a, nk + 1 + b] = 1.0 if a == b else 0.0
-        if not done and not lu_solve(A, Z, nb, nz):
+        if not done and not lu_solve(A, Z, nj, nz):
             return False
-        for a in range(nb):
+        for a in range(nb if done else nj):
             for c in range(nk + 1):
                 Zs[j, a, c] = Z[a, c]
             if want:

@@ -173,12 +173,24 @@ def spatial_kernel(
         qp, qR, qOm, qP = rp[j].copy(), rR[j].copy(), rOm[j].copy(), rP[j].copy()
         for i in range(3):
             p0[1, i] = rl[j, i]
+        dirty = na  # the chain (qp, qR, qOm, qP) is the real one before arc ``dirty``
         for li in range(lane_col.shape[1]):
             col = lane_col[j, li]
             if col < 0:
                 break
             a0 = lane_a0[j, li]
             a1 = lane_a1[j, li]
+            # back to the real chain on the arcs the last lane moved and this one does not
+            # (this lane's chain_run rewrites arcs a0 on): each arc restored once per advance
+            # of a0, not once per lane
+            for a in range(dirty, a0):
+                for i in range(3):
+                    qp[a, i] = rp[j, a, i]
+                    for c2 in range(3):
+                        qR[a, i, c2] = rR[j, a, i, c2]
+                        qOm[a, i, c2] = rOm[j, a, i, c2]
+                        qP[a, i, c2] = rP[j, a, i, c2]
+            dirty = a0
             z[col] = x[col] + 1j * h
             arc_locals(z, ridx[j], Lr, m, yes, M, limit, a0, a1, lp, lR, ldp, lw)
             if a0 == 0:
@@ -196,19 +208,13 @@ def spatial_kernel(
                 if mode == 1 or rr >= n_primal:
                     J[rr, col] = o[rr].imag / h
             z[col] = x[col]
-            for a in range(a0, na):
+            for a in range(a0, a1):  # the real locals back on the perturbed arcs
                 for i in range(3):
-                    qp[a, i] = rp[j, a, i]
-                    if a < a1:
-                        lp[a, i] = rlp[j, a, i]
+                    lp[a, i] = rlp[j, a, i]
                     for c2 in range(3):
-                        qR[a, i, c2] = rR[j, a, i, c2]
-                        qOm[a, i, c2] = rOm[j, a, i, c2]
-                        qP[a, i, c2] = rP[j, a, i, c2]
-                        if a < a1:
-                            lR[a, i, c2] = rlR[j, a, i, c2]
-                            ldp[a, i, c2] = rldp[j, a, i, c2]
-                            lw[a, i, c2] = rlw[j, a, i, c2]
+                        lR[a, i, c2] = rlR[j, a, i, c2]
+                        ldp[a, i, c2] = rldp[j, a, i, c2]
+                        lw[a, i, c2] = rlw[j, a, i, c2]
             # core rows x this rod column: the transpose of the rod row x core columns
             for kk in range(S if mode == 1 else 0):
                 for c in range(nq):

@@ -104,7 +104,9 @@ def block_step(J, r, nk, blk, pad, dx, npr, square):
     """dx (n,) <- the solution of J dx = -r (``blk``, ``pad`` (R, nb): each rod's unknowns,
     padding); False (dx untouched) if a block or the Schur complement is singular.  With
     ``square`` a rod whose block has as many compatibility rows as primal unknowns ``npr[j]``
-    (R,) takes :func:`_square_block` (the statics' Newton; the same dx to round-off)."""
+    (R,) takes :func:`_square_block` (the statics' Newton; the same dx to round-off); the others
+    are eliminated up to their last unknown (a shorter rod's trailing padding left out, the
+    same bits)."""
     R, nb = blk.shape
     Sc = np.empty((nk, nk + 1))  # the Schur complement, augmented by its right-hand side
     for a in range(nk):
@@ -123,16 +125,27 @@ def block_step(J, r, nk, blk, pad, dx, npr, square):
         if square and nc == p and _square_block(J, r, nk, blk, j, p, Z, W):
             pass
         else:
+            # the leading nj rows and columns only (the block up to its last unknown: the
+            # padding trails), [K_yy | K_yc | r_y] packed with K_yc from column nj, the solution
+            # moved to column nb after: the padding (an identity the elimination leaves as it
+            # is) changes no bit of the solution
+            nj = 0
             for a in range(nb):
-                for b in range(nb):
+                if not pad[j, a]:
+                    nj = a + 1
+            for a in range(nj):
+                for b in range(nj):
                     Z[a, b] = 0.0 if (pad[j, a] or pad[j, b]) else J[blk[j, a], blk[j, b]]
                 if pad[j, a]:
                     Z[a, a] = 1.0
                 for c in range(nk):
-                    Z[a, nb + c] = 0.0 if pad[j, a] else J[blk[j, a], c]
-                Z[a, nb + nk] = 0.0 if pad[j, a] else r[blk[j, a]]
-            if not gauss_solve(Z, nb, nk + 1):
+                    Z[a, nj + c] = 0.0 if pad[j, a] else J[blk[j, a], c]
+                Z[a, nj + nk] = 0.0 if pad[j, a] else r[blk[j, a]]
+            if not gauss_solve(Z, nj, nk + 1):
                 return False
+            for a in range(nj):
+                for c in range(nk, -1, -1):  # right to left: the columns may overlap
+                    Z[a, nb + c] = Z[a, nj + c]
         for a in range(nk):  # Schur complement: [S | r_c] -= K_cy [Z_u | Z_r]
             for b in range(nb):
                 if pad[j, b]:

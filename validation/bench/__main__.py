@@ -19,6 +19,7 @@ NAMES = (
     "rods_dynamics",
     "coupled",
     "coupled_spatial",
+    "coupled_spatial_dynamics",
     "cli",
     "all",
     "dask",

@@ -110,11 +110,12 @@ class CoupledDynamics(VPDynamics):
     #: after a step that needed more than 6 Newton iterations (4 for the paper's contact).
     #: Measured on the 2.56 s rod 1-1 10 N run: CPU 2.40 s -> 1.55 s (tied), 3.51 s -> 2.67 s
     #: (free), tips unchanged to 1e-4 mm.  ``solver_class``: the monolithic step where it applies
-    #: (:func:`vp_model.coupled.newmark.solver_for`; ``monolithic(False)``: this nested path).
+    #: (:func:`vp_model.coupled.newmark.solver_for`; out of the plane
+    #: :func:`vp_model.coupled.newmark_spatial.solver_for`; ``monolithic(False)``: this nested path).
     @property
     def newmark_options(self) -> dict:
         """The Newmark driver's options for this system (see above)."""
-        from .newmark import solver_for
+        from .newmark_spatial import solver_for
 
         return {"refresh_iterations": 6, "solver_class": solver_for(self)}
 

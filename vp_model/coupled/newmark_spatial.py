@@ -1,0 +1,264 @@
+"""The coupled contact's monolithic Newmark step out of the plane: core accelerations and rods together.
+
+:class:`SpatialMonolithicNewmark` is :class:`~vp_model.coupled.newmark.MonolithicNewmark` (read
+its module text: the index-1 DAE, the joint residual, the block-arrow factorisation of the joint
+iteration matrix, the refresh rules, the nested fallback) on the spatial coupled system (curvatures
+beta, gamma per arc and, with ``torsion``, the core's twist rate tau; free and tied holes; with
+and without friction), with the spatial pieces in place of the planar ones:
+
+* the coupled residual and its exact Jacobian (the K_cc, K_cy, K_yc, K_yy blocks) from the
+  compiled spatial kernel (:class:`vp_model.kernels.coupled_spatial.SpatialCoupledKernel`,
+  ``mode`` 2 of :func:`~vp_model.kernels.coupled_spatial.spatial_kernel` for the residual: the
+  rods' station tangents come with it, which friction's normal forces need; ``mode`` 1 for the
+  Jacobian), gravity off (the rods' weight is lumped onto the core frames);
+* the core's own terms M_wgt, V_wgt (Eqs. (53)-(57)) and the iteration matrix's dV/dq, dV/dq-dot,
+  (dM/dq) a from :mod:`vp_model.kernels.coupled_core_spatial` (differences of the exact terms:
+  the matrix of a modified Newton need not be exact; the tests hold it to differences of the
+  joint residual);
+* friction (``Friction.mu > 0``): Eq. (45)'s phi = mu |f_n| sat(d-dot / d_sat) at the iterate,
+  |f_n| = |mu_c - (mu_c . t) t| the hole multiplier's part normal to the rod's tangent t there
+  (:func:`vp_model.coupled.statics.contact_state`'s), added to the rods' length rows as
+  d R / d phi phi (the residual is linear in phi); the matrix carries d phi / d q-dot and
+  d |f_n| / d y (the multipliers exactly; the tangents' dependence on the rods' curvatures and
+  span lengths by coloured forward differences, :meth:`SpatialMonolithicNewmark._dphi_dy`).
+
+Friction runs take it only with ``spatial(friction=True)`` (off by default: see :data:`_FRICTION`).
+Every step iterates in Python on the compiled residual and core terms (no compiled chunks).
+:func:`solver_for` picks it where :func:`applies` and :func:`spatial` (on by default) and
+:func:`vp_model.coupled.newmark.monolithic` hold, else the planar choice of
+:func:`vp_model.coupled.newmark.solver_for` (the planar monolithic step, or the nested path);
+``info["coupled_step"]`` says "monolithic".  Measured (``python -m validation.bench
+coupled_spatial_dynamics``, rod 2-1 10 N, torsion on, heavily loaded 2-core machine, CPU
+medians): 2.56 s simulated in 4.0 s (free holes) and 4.1 s (tied), 0.64x / 0.63x real time; over
+0.1 s 0.12 / 0.21 s against the nested path's 1.86 / 2.18 s (16x / 11x), the tips 1.9e-7 /
+6.3e-7 m apart on the same step grid (over 0.03 s 1.4e-7 / 6e-8 m, where the nested path's own
+answer moves by 1.35e-7 / 1.2e-7 m between newton_tol 1e-8 and 2e-9).  With friction (mu 0.22,
+0.1 s): 6.0 / 4.1 s against 38 / 33 s, but each path halves its own steps.  Against the planar
+step's ~7, ~10 iterations per step (the joint iteration meets the rods' nonlinearity, which the
+nested path's exact inner solves hide) and a refresh every ~9 steps (~11 ms: the coupled Jacobian
+~2 ms, the core terms' differences ~3 ms, the rods' block inverses and the Schur complement).
+Units: SI.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
+
+from ..dynamics.integrators import GeneralizedAlpha
+from ..kernels.coupled_core_spatial import SpatialCoreTerms
+from . import newmark as _planar
+from .joint_path import JointPath
+from .newmark import MonolithicNewmark
+
+__all__ = ["SpatialMonolithicNewmark", "applies", "solver_for", "spatial"]
+
+_ON = [True]
+#: [off]: friction runs (``Friction.mu > 0``) take the spatial monolithic step too (off by default:
+#: in friction's saturation band its steps fail and fall back to the nested iteration or halve
+#: more often than the nested path's, so the two paths leave the common step grid)
+_FRICTION = [False]
+#: Newton iterations per attempt (``max_newton``, where not given) and the refresh threshold
+#: (``refresh_iterations``) of the spatial monolithic step: its joint iteration contracts
+#: steadily but slowly after a tension step (rates 0.05-0.5), and a refresh (the coupled
+#: Jacobian, the core terms' differences, the rods' block inverses) costs ~11 ms, ~35 iterations
+MAX_NEWTON = 16
+REFRESH_ITERATIONS = 12
+
+
+def spatial(on: bool | None = None, friction: bool | None = None) -> bool:
+    """Whether "newmark" runs of the spatial coupled contact take the monolithic step (set it with
+    ``on``; off: the nested path, the rods solved inside each right-hand side); ``friction``: runs
+    with hole friction too (off by default: the nested path, see :data:`_FRICTION`)."""
+    if friction is not None:
+        _FRICTION[0] = bool(friction)
+    if on is not None:
+        _ON[0] = bool(on)
+    return _ON[0]
+
+
+def applies(system) -> bool:
+    """Does the spatial monolithic step apply to ``system``: the spatial coupled contact with rods
+    on the numba backend (the compiled spatial residual and Jacobian), no tendons or tip loads, and
+    no hole friction unless ``spatial(friction=True)``?"""
+    rods = getattr(system, "rods", None)
+    if rods is None or system.planar or getattr(system, "external", None) is not None:
+        return False
+    s = rods.sysm
+    if s.R == 0 or s.planar or s.backend != "numba" or (rods.friction is not None and not _FRICTION[0]):
+        return False
+    return hasattr(s.kernel(), "residual_and_jacobian")
+
+
+def solver_for(system):
+    """The solver "newmark" uses for the coupled ``system``: :class:`SpatialMonolithicNewmark`
+    where :func:`applies` (and :func:`spatial`, :func:`~vp_model.coupled.newmark.monolithic` are
+    on), else :func:`vp_model.coupled.newmark.solver_for`'s choice."""
+    if not (_planar.monolithic() and spatial() and applies(system)):
+        return _planar.solver_for(system)
+
+    def make(fun, t0, y0, t_bound, **options):
+        ri = max(int(options.get("refresh_iterations", 4)), REFRESH_ITERATIONS)
+        options = {"max_newton": MAX_NEWTON, **options, "refresh_iterations": ri}
+        return SpatialMonolithicNewmark(fun, t0, y0, t_bound, system=system, **options)
+
+    return make
+
+
+class SpatialMonolithicNewmark(MonolithicNewmark):
+    """:class:`MonolithicNewmark` on the spatial coupled system (see the module text); ``system``
+    the :class:`~vp_model.coupled.dynamics.CoupledDynamics` (``planar=False``)."""
+
+    def __init__(self, fun, t0, y0, t_bound, *, system, **options):
+        self.system = system
+        rods = system.rods
+        s = rods.sysm
+        self._fast = None
+        self._nk, self._n = s.n_core, s.n
+        self._stiff = rods._stiff
+        self._zero_g = np.zeros(3)
+        self._fric = rods.friction
+        self._kernel = k = s.kernel()
+        self._core = SpatialCoreTerms(system.frames, system.gravity, s.core_stiff_q[:, : s.nq])
+        self._rec = tuple(np.zeros_like(b) for b in k._rec)
+        self._out = np.zeros((1, s.n), complex)
+        self._Z = np.zeros((1, s.n), complex)
+        self._xe = np.zeros(s.n + 1)
+        self._work = None
+        GeneralizedAlpha.__init__(self, fun, t0, y0, t_bound, **options)  # f0, the step rule: nested
+        self.info["coupled_step"] = "monolithic"
+        self.X = np.array(rods.x, dtype=float)
+        self.X[: self._nk] = self.y[: self.nq]
+        rods.path = JointPath(self.t, self.X)
+        if self._fric is not None:  # dR/d phi (n, R e) in the coupled rows
+            B = rods._Bphi
+            R, nb, e = B.shape
+            Bg = np.zeros((self._n, R * e))
+            for b in range(R):
+                for i in range(nb):
+                    if not s.blk_pad[b, i]:
+                        Bg[s.blk[b, i], b * e : (b + 1) * e] = B[b, i]
+            self._Bg = Bg
+        self._joint = self._joint_jacobian(self.t, self.y, self.X)
+        self._lu = self._blocks = self._kargs = self._buf = None
+        self._chunks = False
+
+    # --- the spatial pieces ------------------------------------------------------------------
+    def _rows(self, X, tb):
+        """(R(X) (n,) without friction, the rods' station tangents (R, e, 3)): ``mode`` 2 of the
+        compiled spatial kernel, gravity off."""
+        from ..kernels.coupled_spatial import spatial_kernel
+
+        k = self._kernel
+        Z, out = self._Z, self._out
+        Z[0] = X
+        out[:] = 0.0
+        T = np.ascontiguousarray(tb, dtype=float)
+        spatial_kernel(
+            2, Z, out, k._J0, *k.lanes, k.n_primal, T, self._zero_g, k._nophi, False, *k.args, *self._rec
+        )  # fmt: skip
+        return out[0].real.copy(), self._rec[3].real
+
+    def _normal(self, X, st):
+        """(|f_n| (R, e) N, its unit direction (R, e, 3)): the hole multipliers' parts normal to the
+        rods' tangents ``st`` (padding zero)."""
+        s = self.system.rods.sysm
+        xe = self._xe
+        xe[:-1] = X
+        mu = xe[s.pt_idx]
+        fv = mu - np.sum(mu * st, -1, keepdims=True) * st
+        fn = np.linalg.norm(fv, axis=-1)
+        fn = np.where(s.pt_idx[..., 0] >= 0, fn, 0.0)
+        nhat = fv / np.where(fn > 0, fn, 1.0)[..., None]
+        return fn, nhat
+
+    def _phi(self, X, v, st=None):
+        """(phi (R, e) N, d phi / d v (R, e, nk)) of Eq. (45) at the iterate's multipliers and rates."""
+        if st is None:
+            st = self._rows(X, self._tb(self.t))[1]
+        return self.system.rods.friction_forces(v, self._normal(X, st)[0])
+
+    def _dphi_dy(self, X, v, st):
+        """d phi / d y (R e, n - nk) = mu sat(d-dot / d_sat) d|f_n|/dy: through the multipliers
+        (n-hat) and the rods' tangents at the holes (their primal columns, by forward differences
+        coloured as the kernel's lanes: column ``li`` of every rod in one residual, the rods being
+        independent)."""
+        s, nk, f = self.system.rods.sysm, self._nk, self._fric
+        fn, nhat = self._normal(X, st)
+        sat = np.clip((self.system.rods._Dmat @ v) / f.d_sat_m_s, -1.0, 1.0)
+        out = np.zeros((s.R * s.e_max, self._n - nk))
+        w = f.mu * sat[..., None] * nhat  # (R, e, 3)
+        ok = s.pt_idx >= 0
+        row = np.broadcast_to((np.arange(s.R)[:, None] * s.e_max + np.arange(s.e_max)[None, :])[..., None], ok.shape)
+        out[row[ok], s.pt_idx[ok] - nk] = w[ok]
+        col = self._kernel.lanes[0]  # (R, nl) the rods' primal columns (-1: none)
+        tb = self._tb(self.t)
+        rows = np.arange(s.R)[:, None] * s.e_max + np.arange(s.e_max)[None, :]  # (R, e)
+        for li in range(col.shape[1]):
+            cj = col[:, li]
+            use = cj >= 0
+            if not use.any():
+                break
+            e = 1e-7 * np.maximum(np.abs(X[cj[use]]), 1e-2)
+            Xp = X.copy()
+            Xp[cj[use]] += e
+            fp = self._normal(Xp, self._rows(Xp, tb)[1])[0]
+            for j in np.flatnonzero(use):
+                out[rows[j], cj[j] - nk] += f.mu * sat[j] * (fp[j] - fn[j]) / e[np.flatnonzero(use) == j][0]
+        return out
+
+    def _joint_jacobian(self, t, y, X, a=None):
+        """The pieces of the iteration matrix (see :meth:`MonolithicNewmark._joint_jacobian`)."""
+        nk = self._nk
+        q, v = y[:nk], y[nk:]
+        Xc = X.copy()
+        Xc[:nk] = q
+        tb = self._tb(t)
+        phi = dphi = st = None
+        if self._fric is not None:
+            st = self._rows(Xc, tb)[1].copy()
+            phi, dphi = self._phi(Xc, v, st)
+        _, K = self._kernel.residual_and_jacobian(Xc, tb, self._zero_g, phi)
+        M, _, dV, dMa = self._core.jacobian(q, v, self.a if a is None else a)
+        Minv = np.linalg.inv(M)
+        Aq = Minv @ (dV[:, :nk] - dMa + K[:nk, :nk] + np.diag(self._stiff))
+        Av = Minv @ dV[:, nk:]
+        Ky_v, Kyy = None, K[nk:, nk:]
+        if self._fric is not None:
+            Ky_v = (self._Bg @ dphi.reshape(-1, nk))[nk:]
+            Kyy = Kyy + self._Bg[nk:] @ self._dphi_dy(Xc, v, st)
+        return Aq, Av, Minv @ K[:nk, nk:], K[nk:, :nk], Kyy, Ky_v
+
+    def _residual(self, a, X, q_base, v_base, kq, kv, tb):
+        """(n,) at the iterate: r[:nk] = a - M^-1 (V_core + Q), r[nk:] = R_y."""
+        nk = self._nk
+        q = q_base + kq * a
+        v = v_base + kv * a
+        X[:nk] = q
+        r, st = self._rows(X, tb)
+        if self._fric is not None:
+            phi = self._phi(X, v, st)[0]
+            r += self._Bg @ phi.ravel()
+        M, V = self._core.terms(q, v)
+        F = V + r[:nk] + self._stiff * q
+        _, acc, info = _dposv(M, F)
+        if info != 0:
+            acc = np.linalg.solve(M, F)
+        r[:nk] = a - acc
+        return r
+
+    def _solve(self, r):
+        """d with G d = r by the kept block-arrow factors, compiled
+        (:func:`vp_model.kernels.coupled_newmark.arrow_apply`, the planar chunks' own; its numpy
+        twin :meth:`MonolithicNewmark._solve`)."""
+        from ..kernels.coupled_newmark import arrow_apply
+
+        blk = self._lu[4]
+        if self._work is None or self._work[0].shape != blk.shape:
+            self._work = (np.empty(blk.shape), np.empty(self._nk))
+        d = np.empty_like(r)
+        arrow_apply(*self._lu, np.ascontiguousarray(r), d, *self._work)
+        return d
+
+    def _newton_joint(self, a_new, X, q_base, v_base, kq, kv, tb):
+        return self._newton_python(a_new, X, q_base, v_base, kq, kv, tb)

@@ -6,13 +6,14 @@ its kernels (tens of seconds on a 2-core machine); the compiled code is cached o
 it.  This command pays that cost up front, step by step, and says for each step how long it took
 and which kernels were compiled here or loaded from the cache.  Steps: the VP's planar and spatial
 statics with the paper's contact, the default (coupled) contact's planar and spatial statics, its
-modes, a short step response of each contact, the rods reference's planar and spatial statics, and a
-tendon robot's statics (:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install
-line run it before the tests, so the test run (every core, pytest-xdist) loads the kernels instead
-of compiling them once per worker.
+modes, a short step response of each contact (and of the coupled contact out of the plane), the
+rods reference's planar and spatial statics, and a tendon robot's statics
+(:func:`vp_model.shipped.rao2021`).  ``.ci/run`` and the README's install line run it before the
+tests, so the test run (every core, pytest-xdist) loads the kernels instead of compiling them
+once per worker.
 
 Numba compiles in one thread per process, so the steps run in two lanes (:data:`LANES`: the paper
-contact's kernels, the coupled contact's and the rods reference's), each in its own ``spawn``
+contact's kernels and the rods reference's, the coupled contact's), each in its own ``spawn``
 process, on as many cores as ``--jobs`` allows (default: every core, at most one process per
 lane); a lane's steps run in order, so a later step loads what an earlier one compiled.  The lanes
 share few kernels (those both compile are counted as ``duplicates``); ``--jobs 1`` runs every step
@@ -61,6 +62,7 @@ def _steps():
             "statics, tendon robot rao2021 (tendon 1-1 4 N)",
             lambda: vp_model.solve_static(rao2021(), LoadCase(tensions_n={"1-1": 4.0}, gravity_m_s2=0.0)),
         ),
+        ("step response, coupled contact, spatial (rod 2-1 10 N, 0.005 s)", lambda: vp_model.simulate(d, rod21, 0.005)),
     ]
 
 
@@ -76,11 +78,14 @@ STEPS = (
     "statics, rods reference, planar",
     "statics, rods reference, spatial",
     "statics, tendon robot rao2021",
+    "step response, coupled contact, spatial",
 )
 
-#: the steps (indices into :data:`STEPS`) of each lane, in the order a lane runs them; the lanes
-#: compile disjoint kernels but for a few shared ones (balanced by their cold times)
-LANES = ((0, 1, 6, 9), (2, 3, 4, 5, 7, 8))
+#: the steps (indices into :data:`STEPS`) of each lane, in the order a lane runs them: the paper
+#: contact's and the rods reference's; the coupled contact's.  They compile disjoint kernels but for
+#: three of the paper's planar chain (balanced by their cold CPU seconds: about 80 and 65 s on a
+#: loaded 2-core machine)
+LANES = ((0, 1, 6, 9, 7, 8), (2, 3, 4, 5, 10))
 
 
 def add_parser(sub) -> None:

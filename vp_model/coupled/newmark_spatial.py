@@ -120,9 +120,7 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         self._fric = rods.friction
         self._kernel = k = s.kernel()
         self._core = SpatialCoreTerms(system.frames, system.gravity, s.core_stiff_q[:, : s.nq])
-        self._rec = tuple(np.zeros_like(b) for b in k._rec)
-        self._out = np.zeros((1, s.n), complex)
-        self._Z = np.zeros((1, s.n), complex)
+        self._bufs = k.record_buffers()
         self._xe = np.zeros(s.n + 1)
         self._work = None
         GeneralizedAlpha.__init__(self, fun, t0, y0, t_bound, **options)  # f0, the step rule: nested
@@ -146,18 +144,9 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
     # --- the spatial pieces ------------------------------------------------------------------
     def _rows(self, X, tb):
         """(R(X) (n,) without friction, the rods' station tangents (R, e, 3)): ``mode`` 2 of the
-        compiled spatial kernel, gravity off."""
-        from ..kernels.coupled_spatial import spatial_kernel
-
-        k = self._kernel
-        Z, out = self._Z, self._out
-        Z[0] = X
-        out[:] = 0.0
-        T = np.ascontiguousarray(tb, dtype=float)
-        spatial_kernel(
-            2, Z, out, k._J0, *k.lanes, k.n_primal, T, self._zero_g, k._nophi, False, *k.args, *self._rec
-        )  # fmt: skip
-        return out[0].real.copy(), self._rec[3].real
+        compiled spatial kernel, gravity off
+        (:meth:`~vp_model.kernels.coupled_spatial.SpatialCoupledKernel.residual_and_tangents`)."""
+        return self._kernel.residual_and_tangents(X, tb, self._zero_g, self._bufs)
 
     def _normal(self, X, st):
         """(|f_n| (R, e) N, its unit direction (R, e, 3)): the hole multipliers' parts normal to the

@@ -360,6 +360,25 @@ class SpatialCoupledKernel:
                      dy=dy, F_on_rod=mu, couple=Mt, q=q, beta=beta, gamma=gamma, ell=ell, mu=mu, nu=nu)  # fmt: skip
         return res, extra
 
+    def record_buffers(self):
+        """The work arrays of :meth:`residual_and_tangents`, for a caller that calls it every
+        iteration: (Z (1, n), out (1, n), the kernel's records (core frames p, R; rod points,
+        tangents))."""
+        z = np.zeros((1, self.n), np.complex128)
+        return z, z.copy(), tuple(np.zeros_like(b) for b in self._rec)
+
+    def residual_and_tangents(self, x, tensions, gravity, bufs):
+        """(R(x) (n,) without friction, the rods' unit tangents (R, e_max, 3) at their stations, a
+        view into ``bufs``) of a real x: ``mode`` 2 of :func:`spatial_kernel` (the dynamics'
+        friction, :mod:`vp_model.coupled.newmark_spatial`); ``bufs`` from :meth:`record_buffers`."""
+        Z, out, rec = bufs
+        Z[0] = x
+        out[:] = 0.0
+        T = np.ascontiguousarray(tensions, dtype=float)
+        g = np.ascontiguousarray(gravity, dtype=float)
+        spatial_kernel(2, Z, out, self._J0, *self.lanes, self.n_primal, T, g, self._nophi, False, *self.args, *rec)
+        return out[0].real.copy(), rec[3].real
+
     def newton_step(self, J, r, square: bool = False):
         """dx with J dx = -r (:func:`vp_model.kernels.coupled_spatial_step.block_step`; with
         ``square`` the tied rods' KKT blocks by their compatibility rows, the statics' Newton)."""

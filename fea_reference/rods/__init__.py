@@ -36,8 +36,15 @@ Methods (``RodsOptions.method``):
   ``RodsOptions.fast`` (default True): the spans integrated by
   compiled kernels with their tangents (:mod:`.flow_kernels`, :mod:`.spatial_kernel`) and the
   coloured lanes run through the linearised span flows into a sparse Jacobian
-  (:mod:`.flow_jacobian`): the same iterates as ``fast=False`` (the previous path) to
-  round-off.  :func:`.sweep.solve_tension_sweep` warm-starts Newton along a tension sweep.
+  (:mod:`.flow_jacobian`, the lanes' inputs compiled by :mod:`.lane_inputs`): the same
+  iterates as ``fast=False`` (the previous path) to round-off.
+  :func:`.sweep.solve_tension_sweep` warm-starts Newton along a tension sweep.  Spatial
+  solves start better (``RodsOptions.planar_start``): an in-plane load from the planar
+  solution (:mod:`.planar_start`), a load exactly planar in another mirror plane of the rod
+  layout from that turned planar solution (:mod:`.rotated_start`), any other from the
+  constant-curvature arcs of the pulled rods (:mod:`.arc_start`), the last two with chord
+  steps on the last LU factors (:func:`.newton.newton` ``reuse``): the same equilibrium to
+  round-off, fewer Jacobians.
 * ``"ivp"``: the same shooting equations with every span by scipy's adaptive DOP853 (rtol
   1e-13; planar in the tangent angle, spatial on the rotation-matrix form without the
   Lie-group structure), chord iterations from the fixed-step solution: a check of the
@@ -70,7 +77,8 @@ carry no torsion (zero at the guide and conserved), the actuator does not spin t
 Modules: :mod:`.options` (RodsOptions), :mod:`.layout` (arrays from the design),
 :mod:`.unknowns`, :mod:`.shooting_planar`, :mod:`.shooting_spatial`, :mod:`.energy_planar`,
 :mod:`.friction`, :mod:`.newton`, :mod:`.solve`, :mod:`.result`, :mod:`.api`,
-:mod:`.flow_jacobian`, :mod:`.flow_kernels`, :mod:`.spatial_kernel`, :mod:`.sweep`.
+:mod:`.flow_jacobian`, :mod:`.flow_kernels`, :mod:`.spatial_kernel`, :mod:`.lane_inputs`,
+:mod:`.planar_start`, :mod:`.rotated_start`, :mod:`.arc_start`, :mod:`.sweep`.
 """
 
 from .api import solve_static

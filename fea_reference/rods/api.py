@@ -11,9 +11,12 @@ from vp_model.design import RobotDesign
 from vp_model.loadcase import BoundLoad, LoadCase, bind
 from vp_model.results import ConvergenceError, InputError, StaticResult
 
+from .arc_start import arc_start
+from .newton import CHORD_CONTRACTION
 from .options import RodsOptions
 from .planar_start import planar_start
 from .result import assemble, assemble_energy
+from .rotated_start import rotated_start
 from .solve import (
     RESIDUAL_UNIT,
     _planar_decision,
@@ -90,6 +93,11 @@ def _friction_details(prob, x, o):
     return out
 
 
+def _warm_fits(prob, warm) -> bool:
+    """A previous load's solution (a tension sweep) fits this problem's unknowns."""
+    return warm is not None and warm[0] == (type(prob).__name__, prob.lay.names, prob.unk.n)
+
+
 def _warm_continuation(prob, o: RodsOptions, warm):
     """Newton from ``warm`` = (structure key, x) of a previous load of the same design (a
     tension sweep), the load at once; the usual continuation from the straight guess if the
@@ -105,14 +113,27 @@ def _warm_continuation(prob, o: RodsOptions, warm):
     return continuation(prob, initial_guess(prob), o)
 
 
-def _from_planar(prob, o: RodsOptions, warm, x0, planar_iterations: int, planar_msg: str):
-    """Spatial Newton from the planar solution (:func:`.planar_start.planar_start`), the load at
-    once; the usual start (:func:`_warm_continuation`) if that fails.  Iterations: both solves."""
-    x, ok, iters, res, msg, attempts = continuation(prob, x0, dataclasses.replace(o, continuation_steps=(1,)))
-    attempts = [{"planar_start": True, "planar_iterations": planar_iterations, **a} for a in attempts]
+#: The better starts of spatial solves (``RodsOptions.planar_start``): attempts key, what the
+#: message says, chord steps (:func:`.newton.newton` ``reuse``) from there or not
+_STARTS = {
+    "planar": ("planar_start", "the planar solution", None),
+    "turned": ("turned_planar_start", "the turned planar solution", CHORD_CONTRACTION),
+    "arc": ("arc_start", "the constant-curvature arcs", CHORD_CONTRACTION),
+}
+
+
+def _from_start(prob, o: RodsOptions, warm, kind: str, x0, planar_iterations: int = 0, planar_msg: str = ""):
+    """Spatial Newton from a better start (``kind``: the planar solution,
+    :func:`.planar_start.planar_start`; that of the case turned into its rods' plane,
+    :func:`.rotated_start.rotated_start`; the constant-curvature arcs,
+    :func:`.arc_start.arc_start`), the load at once; the usual start (:func:`_warm_continuation`)
+    if that fails.  Iterations: the planar solve's too."""
+    key, what, reuse = _STARTS[kind]
+    x, ok, iters, res, msg, attempts = continuation(prob, x0, dataclasses.replace(o, continuation_steps=(1,)), reuse)
+    attempts = [{key: True, "planar_iterations": planar_iterations, **a} for a in attempts]
     iters += planar_iterations
     if ok:
-        return x, ok, iters, res, f"{msg}, from the planar solution ({planar_msg})", attempts
+        return x, ok, iters, res, f"{msg}, from {what}" + (f" ({planar_msg})" if planar_msg else ""), attempts
     x, ok, it2, res, msg, att2 = _warm_continuation(prob, o, warm)
     return x, ok, iters + it2, res, msg, attempts + att2
 
@@ -170,10 +191,17 @@ def _solve(design, load, options, warm=None):
     else:
         _, prob = build_problem(design, load, o, planar)
         start = None if planar else planar_start(design, load, o, prob)
-        if start is None:
-            x, ok, iters, res, msg, attempts = _warm_continuation(prob, o, warm)
+        other = not planar and start is None and not _warm_fits(prob, warm)  # out of plane, no sweep
+        turned = rotated_start(design, load, o, prob) if other else None
+        arc = arc_start(prob, o) if other and turned is None else None
+        if start is not None:
+            x, ok, iters, res, msg, attempts = _from_start(prob, o, warm, "planar", *start[:3])
+        elif turned is not None:
+            x, ok, iters, res, msg, attempts = _from_start(prob, o, warm, "turned", *turned)
+        elif arc is not None:
+            x, ok, iters, res, msg, attempts = _from_start(prob, o, warm, "arc", arc)
         else:
-            x, ok, iters, res, msg, attempts = _from_planar(prob, o, warm, *start[:3])
+            x, ok, iters, res, msg, attempts = _warm_continuation(prob, o, warm)
         solution = ((type(prob).__name__, prob.lay.names, prob.unk.n), x) if ok else None
         if o.mu > 0 and ok:
             x, ok, it2, res, msg, att2 = _friction(prob, x, o, start[3] if start is not None else None)

@@ -22,7 +22,10 @@ n, m and h (p a translation) -- 5 / 10 directions.  So:
    ~3/4 of a spatial Newton iteration), the start rotations and their complex steps in one
    compiled call, the lanes' derivatives gathered into the CSC data by a cached index, and
    SuperLU reuses the pattern's COLAMD column order
-   (:meth:`.disk_order.DiskOrderedJacobian.factor`).
+   (:meth:`.disk_order.DiskOrderedJacobian.factor`);
+5. the lanes' start states and linearised flow (the ~3 MB of complex inputs of the spatial
+   algebra per Jacobian) by the compiled :mod:`.lane_inputs` into work arrays kept per thread
+   (numpy had been ~half of the Jacobian's time; :func:`issue26_fast_path` is the path before).
 
 Same Newton, same residual, same pattern: the iterates agree with the previous path to
 round-off (``tests/test_rods_fast.py``).  The quadratures (energies, int p ds) enter only the
@@ -41,6 +44,7 @@ __all__ = [
     "dense_jacobian",
     "directional_derivatives",
     "flow_jacobian",
+    "issue26_fast_path",
     "lane_derivatives",
     "previous_fast_path",
     "residual",
@@ -294,6 +298,24 @@ def previous_fast_path():
         yield
     finally:
         COMPILED_ALGEBRA[0], DiskOrderedJacobian.fixed_order, LAZY_JACOBIAN[0] = saved
+
+
+@contextlib.contextmanager
+def issue26_fast_path():
+    """Within: the fast path as it was after issue 26, for the benchmark and the tests: the
+    Jacobian lanes' start states and linearised flow in numpy
+    (:data:`.spatial_lanes.COMPILED_INPUTS`) and out-of-plane loads from the straight guess
+    (:data:`.rotated_start.TURNED_START`, :data:`.arc_start.ARC_START`)."""
+    from .arc_start import ARC_START
+    from .rotated_start import TURNED_START
+    from .spatial_lanes import COMPILED_INPUTS
+
+    saved = (COMPILED_INPUTS[0], TURNED_START[0], ARC_START[0])
+    COMPILED_INPUTS[0], TURNED_START[0], ARC_START[0] = False, False, False
+    try:
+        yield
+    finally:
+        COMPILED_INPUTS[0], TURNED_START[0], ARC_START[0] = saved
 
 
 def _compiled_algebra(prob) -> bool:

@@ -108,8 +108,14 @@ class RodsOptions:
         Shooting statics, fast path, spatial solve of an in-plane load (``planar=False`` on a
         planar case): ``True`` (default) starts the spatial Newton from the planar path's
         solution mapped to the spatial unknowns (:mod:`fea_reference.rods.planar_start`; the
-        same equilibrium to round-off, ``iterations`` counts both solves); ``False`` from the
-        straight guess, as before.
+        same equilibrium to round-off, ``iterations`` counts both solves); a spatial load whose
+        pulled rods and gravity lie in one mirror plane of the rod layout (rod 1-2 alone
+        without gravity) from the planar solution of the case turned into that plane
+        (:mod:`fea_reference.rods.rotated_start`); any other spatial load from the pulled rods'
+        constant-curvature arcs (:mod:`fea_reference.rods.arc_start`, which also starts the
+        turned planar solve).  From these starts Newton takes chord steps on its last LU factors
+        while they contract the residual (counted in ``iterations``).  ``False`` from the
+        straight guess with plain Newton, as before.
     """
 
     holes: str = "free"

@@ -148,6 +148,7 @@ def _ramp(solve_at, x_start: np.ndarray, o: RodsOptions, key: str, attempt_key: 
                 {
                     key: i / nsteps,
                     "iterations": rep.iterations,
+                    "jacobians": rep.jacobians,
                     "residual": rep.residual,
                     "converged": rep.converged,
                     "message": rep.message,
@@ -163,12 +164,14 @@ def _ramp(solve_at, x_start: np.ndarray, o: RodsOptions, key: str, attempt_key: 
     return last.x, False, total, last, attempts, None
 
 
-def continuation(prob, x_start: np.ndarray, o: RodsOptions):
+def continuation(prob, x_start: np.ndarray, o: RodsOptions, reuse: float | None = None):
     """Newton on the full load, then ramps of ``o.continuation_steps`` steps; returns
-    (x, converged, total iterations, residual, message, attempts)."""
+    (x, converged, total iterations, residual, message, attempts).  ``reuse``: chord steps on
+    the last factors where they contract |r| by that factor (:func:`.newton.newton`)."""
 
     def solve_at(lam, x):
-        return newton(scaled_problem(prob, lam) if lam != 1.0 else prob, x, tol=o.tol, max_iterations=o.max_iterations)
+        p = scaled_problem(prob, lam) if lam != 1.0 else prob
+        return newton(p, x, tol=o.tol, max_iterations=o.max_iterations, reuse=reuse)
 
     x, ok, total, last, attempts, nsteps = _ramp(solve_at, x_start, o, "load_factor", "ramp_steps")
     if ok:

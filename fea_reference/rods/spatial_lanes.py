@@ -10,11 +10,16 @@ structure (:func:`plan`).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
-__all__ = ["lanes", "plan", "residual"]
+__all__ = ["COMPILED_INPUTS", "lanes", "plan", "residual"]
 
 _PLANS: dict = {}
+#: [True]: the lanes' start states and linearised flow by the compiled :mod:`.lane_inputs`;
+#: [False]: by the numpy code of :func:`lanes` (its twin, the path before)
+COMPILED_INPUTS = [True]
 
 
 def plan(prob) -> dict:
@@ -52,6 +57,7 @@ def plan(prob) -> dict:
         "masks": tuple(np.ascontiguousarray(a, dtype=np.bool_) for a in (prob.holes, prob.ends, held, su)),
         "rows": (row_pos, row_slope, row_jr, row_jc, unk.n - 6),
         "term": i64(lay.term),
+        "starts": (i64(unk.core_state), i64(unk.rod_state), i64(unk.core0), i64(unk.base), i64(unk.ell)),
     }
     _PLANS[key] = (unk, out)
     return out
@@ -136,6 +142,8 @@ def lanes(prob, X, lin, padded: bool = False, skip: bool = True) -> np.ndarray:
     :func:`_algebra` (False: every item of every lane computed, as the numpy twin)."""
     E0, J, R0, dR = lin
     xp = X if padded else _padded(X)
+    if COMPILED_INPUTS[0]:
+        return _algebra(prob, xp, *_compiled_inputs(prob, xp, lin), skip=skip)
     S, h = _starts(prob, xp)
     B, nd, nb = h.shape
     psi = np.imag(S[..., 3:6]).reshape(B, nd * nb, 3).transpose(1, 0, 2)
@@ -147,6 +155,38 @@ def lanes(prob, X, lin, padded: bool = False, skip: bool = True) -> np.ndarray:
     N, M = E0[2] + 1j * im[..., 12:15], E0[3] + 1j * im[..., 15:18]
     c = [np.ascontiguousarray(a, dtype=complex) for a in (Rs, P, R, N, M)]
     return _algebra(prob, xp, S, h, *c, skip=skip)
+
+
+def _compiled_inputs(prob, xp, lin):
+    """(S, h, Rs, P, R, N, M) of the lanes by :func:`.lane_inputs.lane_inputs`."""
+    from .lane_inputs import lane_inputs
+
+    E0, J, R0, dR = lin
+    lay, f = prob.lay, np.ascontiguousarray
+    real = tuple(f(a, dtype=float) for a in (E0[0], E0[1], E0[2], E0[3], J, R0, dR))
+    geo = (f(lay.hole_local_m, dtype=float), f(lay.tension, dtype=float), f(lay.rod_ei, dtype=float))
+    B, (nd, nb) = xp.shape[0], R0.shape[:2]
+    out = _buffers((B, nd, nb))
+    lane_inputs(
+        f(xp, dtype=complex), *plan(prob)["starts"], *geo, bool(prob.actuator),
+        f(lay.spans_m, dtype=float), int(prob.steps), real, out,
+    )  # fmt: skip
+    return out
+
+
+_LOCAL = threading.local()
+
+
+def _buffers(shape):
+    """(S, h, Rs, P, R, N, M) work arrays of the lanes, kept per thread and shape: each Jacobian
+    overwrites them (~3 MB on the prototype; fresh pages cost more than the kernel that fills them)."""
+    store = getattr(_LOCAL, "buffers", None)
+    if store is None or store[0] != shape:
+        B, nd, nb = shape
+        dims = ((12,), (), (3, 3), (3,), (3, 3), (3,), (3,))
+        store = (shape, tuple(np.empty((B, nd, nb) + d, dtype=complex) for d in dims))
+        _LOCAL.buffers = store
+    return store[1]
 
 
 def residual(prob, x: np.ndarray):

@@ -8,21 +8,26 @@ difference (``--crosscheck``), the independent energy method's tip difference
 (``--energy``: at 64 elements per spacing and Richardson-extrapolated from 32 and 64, both
 against the shooting at 16 steps per spacing, with the fitted order from 16/32/64), and the
 VP's default solve time for the ratio.  ``--mu`` solves every case with Coulomb friction;
-``--out-of-plane`` adds the spatial cases rod 1-2 20 N and rod 1-2 25 N + rod 2-1 10 N with
-their DOP853 rotation-matrix cross-check.
+``--out-of-plane`` adds the spatial cases rod 1-2 20 N, rod 1-2 25 N + rod 2-1 10 N and rod 2-1
+10 N with their DOP853 rotation-matrix cross-check.
 
 ``--compare`` (issues 25, 26) instead times the fast shooting path (``RodsOptions.fast=True``:
-compiled span flows, linearised-flow Jacobian, sparse; compiled spatial algebra, fixed-order
-LU, the planar start of in-plane spatial solves), the fast path before issue 26
-(``prev``: :func:`fea_reference.rods.flow_jacobian.previous_fast_path`, ``planar_start=False``)
-and the previous path (``fast=False``: complex steps through the numpy integrator) side by
-side in one process, interleaved, ``--repeats`` times per case: median wall and CPU ms, the
-ratios, Newton iterations and the largest disk differences from ``prev`` and from
-``fast=False``, planar on every case, spatial on ``--spatial`` (``some``: the 30 N cases and
-rod 1-1 25 N + rod 2-2 15 N forced spatial, plus the out-of-plane cases), then the tension
-sweeps warm-started (:func:`fea_reference.rods.sweep.solve_tension_sweep`) against solve by
-solve.  ``--cold`` times a first solve in a fresh process with an empty NUMBA_CACHE_DIR
-(compile) and again with that cache filled (load).
+compiled span flows, linearised-flow Jacobian, sparse; compiled spatial algebra and lane inputs,
+fixed-order LU, the planar start of in-plane spatial solves; out of plane the turned planar
+start where the case is planar in another mirror plane, else the constant-curvature arcs, with
+chord steps), the fast path as it was after issue 26 (``i26``:
+:func:`fea_reference.rods.flow_jacobian.issue26_fast_path`: numpy lane inputs, the straight
+guess out of plane), the fast path before issue 26 (``prev``:
+:func:`fea_reference.rods.flow_jacobian.previous_fast_path`, ``planar_start=False``) and the
+previous path (``fast=False``: complex steps through the numpy integrator) side by side in one
+process (``--paths``, default all four), interleaved, ``--repeats`` times per case: median wall
+and CPU ms, the ratios to the new path, iterations (chord steps and the planar solve of a start
+included) and the largest disk differences from the others, planar on every case, spatial on
+``--spatial`` (``some``: the 30 N cases and rod 1-1 25 N + rod 2-2 15 N forced spatial, plus
+the out-of-plane cases), then the tension sweeps warm-started
+(:func:`fea_reference.rods.sweep.solve_tension_sweep`) against solve by solve.  ``--cold`` times
+a first solve in a fresh process with an empty NUMBA_CACHE_DIR (compile) and again with that
+cache filled (load).
 """
 
 from __future__ import annotations
@@ -47,7 +52,11 @@ CASES = [
     ("rod11-25N+22-10N", {"1-1": 25.0, "2-2": 10.0}),
     ("rod11-25N+22-15N", {"1-1": 25.0, "2-2": 15.0}),
 ]
-OUT_OF_PLANE = [("rod12-20N", {"1-2": 20.0}), ("rod12-25N+21-10N", {"1-2": 25.0, "2-1": 10.0})]
+OUT_OF_PLANE = [
+    ("rod12-20N", {"1-2": 20.0}),
+    ("rod12-25N+21-10N", {"1-2": 25.0, "2-1": 10.0}),
+    ("rod21-10N", {"2-1": 10.0}),
+]
 
 
 def _energy_check(d, load, o, ref_tip):
@@ -74,13 +83,13 @@ def _timed(f):
 
 
 def _compare(args) -> int:
-    """Fast vs the fast path before issue 26 vs the previous path, side by side (see the module text)."""
+    """New vs the fast path after and before issue 26 vs the previous path, side by side (see the module text)."""
     import dataclasses
     import os
     import statistics as st
 
     from fea_reference.rods import RodsOptions, solve_static
-    from fea_reference.rods.flow_jacobian import previous_fast_path
+    from fea_reference.rods.flow_jacobian import issue26_fast_path, previous_fast_path
     from fea_reference.rods.sweep import solve_tension_sweep
     from vp_model import LoadCase, prototype
     from vp_model.blas_threads import set_threads
@@ -88,29 +97,45 @@ def _compare(args) -> int:
     set_threads(1)
     d = prototype()
 
+    def i26(load, o):
+        with issue26_fast_path():
+            return solve_static(d, load, o)
+
     def prev(load, o):
         with previous_fast_path():
             return solve_static(d, load, dataclasses.replace(o, fast=True, planar_start=False))
 
     paths = {
         "new": lambda load, o: solve_static(d, load, o),
+        "i26": i26,
         "prev": prev,
         "old": lambda load, o: solve_static(d, load, dataclasses.replace(o, fast=False)),
     }
+    unknown = set(args.paths.split(",")) - set(paths)
+    if "new" not in args.paths.split(",") or unknown:
+        raise SystemExit(f"--paths: a comma list of {', '.join(paths)} with new in it, got {args.paths!r}")
+    paths = {k: f for k, f in paths.items() if k in args.paths.split(",")}
+    others = tuple(k for k in paths if k != "new")
     for planar in (None, False):  # warm the kernels and the sparsity caches
         for holes in ("free", "tied"):
             for f in paths.values():
                 f(LoadCase(tensions_n={"1-1": 1.0}), RodsOptions(holes=holes, planar=planar))
+                f(LoadCase(tensions_n={"1-2": 1.0}), RodsOptions(holes=holes, planar=planar))
     print(
-        f"rods reference fast vs fast before issue 26 (prev) vs previous shooting path (old) on "
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"numpy {np.__version__}; median of {args.repeats} interleaved repeats, tension_at={args.tension_at}, "
-        f"mu={args.mu}"
+        f"rods reference: fast (new) vs fast after issue 26 (i26) vs fast before issue 26 (prev) vs previous "
+        f"shooting path (old) on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; median of {args.repeats} interleaved "
+        f"repeats, tension_at={args.tension_at}, mu={args.mu}; load average {os.getloadavg()[0]:.1f}"
     )
     print(
-        f"{'case':18s} {'g':>4s} {'holes':5s} {'path':7s} {'new ms':>7s} {'prev ms':>7s} {'old ms':>7s} "
-        f"{'p/n':>5s} {'o/n':>5s} {'new cpu':>7s} {'prevcpu':>7s} {'old cpu':>7s} {'it n/p/o':>9s} "
-        f"{'|dp|prev':>8s} {'|dp|old':>8s}"
+        f"{'case':18s} {'g':>4s} {'holes':5s} {'path':7s} "
+        + " ".join(f"{k + ' ms':>8s}" for k in paths)
+        + " "
+        + " ".join(f"{k[0] + '/n':>5s}" for k in others)
+        + " "
+        + " ".join(f"{k + ' cpu':>8s}" for k in paths)
+        + f" {'it ' + '/'.join(k[0] for k in paths):>12s} "
+        + " ".join(f"{'|dp|' + k:>8s}" for k in others)
     )
     summary: dict = {}
     spatial_some = {"rod11-30N", "rod22-30N", "rod11-25N+22-15N"}
@@ -137,23 +162,28 @@ def _compare(args) -> int:
                     path = res["new"].details["path"]
                     kind = "in-plane" if planar is False else "out-of-plane"
                     kind = path if path == "planar" else f"spatial ({kind} load)"
-                    summary.setdefault(kind, []).append((t["new"], t["prev"], t["old"], c["new"], c["prev"]))
+                    summary.setdefault(kind, []).append([t[k] for k in paths] + [c[k] for k in paths])
                     pn = res["new"].disk_positions_m
-                    dp = {k: np.max(np.abs(pn - res[k].disk_positions_m)) for k in ("prev", "old")}
+                    dp = {k: np.max(np.abs(pn - res[k].disk_positions_m)) for k in others}
                     flag = "" if all(r.converged for r in res.values()) else "  NOT CONVERGED"
                     its = "/".join(str(res[k].iterations) for k in paths)
                     print(
-                        f"{name:18s} {g:4.2f} {holes:5s} {path:7s} {t['new']:7.1f} {t['prev']:7.1f} {t['old']:7.1f} "
-                        f"{t['prev'] / t['new']:5.1f} {t['old'] / t['new']:5.1f} {c['new']:7.1f} {c['prev']:7.1f} "
-                        f"{c['old']:7.1f} {its:>9s} {dp['prev']:8.1e} {dp['old']:8.1e}{flag}",
+                        f"{name:18s} {g:4.2f} {holes:5s} {path:7s} "
+                        + " ".join(f"{t[k]:8.1f}" for k in paths)
+                        + " "
+                        + " ".join(f"{t[k] / t['new']:5.1f}" for k in others)
+                        + " "
+                        + " ".join(f"{c[k]:8.1f}" for k in paths)
+                        + f" {its:>12s} "
+                        + " ".join(f"{dp[k]:8.1e}" for k in others)
+                        + flag,
                         flush=True,
                     )
     for path, v in summary.items():
-        tn, tp, to, cn, cp = (st.median(a[i] for a in v) for i in range(5))
-        print(
-            f"median over the {len(v)} {path} solves: new {tn:.1f} ms (cpu {cn:.1f}), before issue 26 {tp:.1f} ms "
-            f"(cpu {cp:.1f}), previous {to:.1f} ms; ratios {tp / tn:.1f}, {to / tn:.1f}"
-        )
+        m = [st.median(a[i] for a in v) for i in range(2 * len(paths))]
+        walls = ", ".join(f"{k} {m[i]:.1f} ms (cpu {m[len(paths) + i]:.1f})" for i, k in enumerate(paths))
+        ratios = ", ".join(f"{k}/new {m[i + 1] / m[0]:.1f}" for i, k in enumerate(others))
+        print(f"median over the {len(v)} {path} solves: {walls}; {ratios}")
     sweeps = {"rod 1-1 10/20/30 N": [{"1-1": t} for t in (10.0, 20.0, 30.0)]}
     sweeps["rod 2-2 5/10/15/30 N"] = [{"2-2": t} for t in (5.0, 10.0, 15.0, 30.0)]
     sweeps["rod 1-1 25 N + rod 2-2 5/10/15 N"] = [{"1-1": 25.0, "2-2": t} for t in (5.0, 10.0, 15.0)]
@@ -228,6 +258,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tension-at", choices=("actuator", "plate"), default="actuator")
     ap.add_argument("--compare", action="store_true", help="fast vs previous path side by side (issue 25)")
     ap.add_argument("--repeats", type=int, default=5, help="--compare: interleaved repeats per case")
+    ap.add_argument(
+        "--paths", default="new,i26,prev,old", help="--compare: the paths timed (old: ~2 s per spatial solve)"
+    )
     ap.add_argument("--cold", action="store_true", help="first solve in a fresh process, empty numba cache")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")

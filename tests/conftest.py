@@ -177,3 +177,31 @@ def assert_png(path, min_px: int = 50) -> None:
     img = mpimg.imread(path)
     assert img.ndim == 3 and min(img.shape[:2]) >= min_px, (path, img.shape)
     assert float(np.std(img[..., :3])) > 0.01, f"{path}: a blank image"
+
+
+def stub_rasterisation(monkeypatch) -> None:
+    """Figures and renders are built as usual (every artist from its data, so whatever a figure
+    computes or reads still runs), but not rasterised: matplotlib's ``Figure.savefig`` and
+    pyvista's ``Plotter.screenshot`` write a 1 x 1 PNG at the path instead.  For tests whose
+    assertions are about what a report computes, not its pixels (those are checked on the
+    session's quick report, test_validation_report.py and test_rel24_strength.py)."""
+    import matplotlib.figure
+    from PIL import Image
+
+    def tiny_png(path):  # a path or a binary file object, as savefig takes
+        Image.new("RGB", (1, 1)).save(path if hasattr(path, "write") else str(path), format="PNG")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda self, fname, *a, **k: tiny_png(fname))
+    try:
+        import pyvista as pv
+    except ImportError:  # no renders then
+        return
+
+    def screenshot(self, filename=None, *a, **k):
+        if filename is not None:
+            tiny_png(filename)
+        import numpy as np
+
+        return np.zeros((1, 1, 3), dtype=np.uint8)
+
+    monkeypatch.setattr(pv.Plotter, "screenshot", screenshot)

@@ -137,9 +137,13 @@ def _tables(out) -> dict:
     return tabs
 
 
-def test_parallel_quick_report_has_the_serial_tables(tmp_path):
+def test_parallel_quick_report_has_the_serial_tables(tmp_path, monkeypatch):
+    from conftest import stub_rasterisation
     from validation.report import build_report
 
+    # the stability figures are drawn from each run's tables, but not rasterised: the tables are
+    # compared here, the pixels are the session quick report's business
+    stub_rasterisation(monkeypatch)
     # the stability study: 60 cheap points of both contacts (the VP's planar and spatial statics,
     # friction, the coupled contact), so a worker's result is compared with the serial one many times
     only = ["stability"]

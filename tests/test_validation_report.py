@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from conftest import stub_rasterisation
 from validation.cases import PUBLISHED
 
 
@@ -189,6 +190,9 @@ def test_report_only_draws_every_solve_is_a_cached_point(quick_report, tmp_path,
 
     for name in ("solve_static", "solve_modes", "simulate"):
         monkeypatch.setattr(registry.ModelSpec, name, refuse)
+    # figures and renders built from the studies' results as in the report, their pixels not
+    # rasterised (those are the first report's, checked above): 18.6 s -> 5.6 s, side by side
+    stub_rasterisation(monkeypatch)
     _, first = quick_report
     summary = build_report(tmp_path / "again", quick=True)
     assert all(s["points_computed"] == 0 for s in summary["studies"].values()), summary["studies"]

@@ -165,17 +165,35 @@ CASES = [
 ]
 
 
+def _jacobians(r) -> int:
+    """Jacobians formed (factorisations) by a shooting solve, a planar start's solve included."""
+    att = r.details["attempts"]
+    steps = sum(s.get("jacobians", 0) for a in att for s in a.get("steps", ()))
+    return steps + sum(a.get("planar_jacobians", 0) for a in att)
+
+
 @pytest.mark.parametrize("planar,holes,tensions,g,mu", CASES)
 def test_fast_solve_equals_previous_solve(planar, holes, tensions, g, mu):
+    """The fast path against the previous path: the fast path after issue 26 (the straight guess
+    and plain Newton for the planar solves) takes the previous path's iterations; the new one
+    (the planar arcs with chord steps, :func:`fea_reference.rods.arc_start.planar_path_start`)
+    a different algorithm, so the same answer to round-off (disk positions and backbones 1e-12 m,
+    hole forces 1e-12 of the largest tension) with no more Jacobians formed."""
     load = LoadCase(tensions_n=tensions, gravity_m_s2=g)
     o = RodsOptions(holes=holes, planar=planar, mu=mu)
     new = solve_static(D, load, o)
+    with fj.issue26_fast_path():
+        i26 = solve_static(D, load, o)
     old = solve_static(D, load, dataclasses.replace(o, fast=False))
-    assert new.converged and old.converged and new.iterations == old.iterations
+    assert new.converged and i26.converged and old.converged and i26.iterations == old.iterations
+    assert _jacobians(new) <= _jacobians(i26)
     assert new.details["path"] == ("spatial" if planar is False else "planar")
-    assert np.max(np.abs(new.disk_positions_m - old.disk_positions_m)) < 1e-12
-    for name, pts in old.details["backbones_m"].items():
-        assert np.max(np.abs(new.details["backbones_m"][name] - pts)) < 1e-12
+    for r in (new, i26):
+        assert np.max(np.abs(r.disk_positions_m - old.disk_positions_m)) < 1e-12
+        for name, pts in old.details["backbones_m"].items():
+            assert np.max(np.abs(r.details["backbones_m"][name] - pts)) < 1e-12
+        for name, f in old.contact_forces_n.items():  # 1e-12 of the largest tension (N)
+            assert np.max(np.abs(r.contact_forces_n[name] - f)) < 1e-12 * max(tensions.values())
     assert np.max(np.abs(np.array(new.details["global_force_balance_n"]))) < 1e-9
 
 
@@ -213,3 +231,38 @@ def test_non_convergence_raises_with_iterations_and_residual():
 def test_fast_option_is_checked():
     with pytest.raises(InputError, match="fast"):
         RodsOptions(fast="yes")
+
+
+@pytest.mark.parametrize("planar", [None, False])
+def test_planar_arcs_start_the_planar_solves_and_can_be_switched_off(planar, monkeypatch):
+    """The planar path (``planar=None``) and the planar solve of an in-plane spatial load
+    (``planar=False``) from the planar arcs with chord steps: said so, one or two Jacobians in
+    all, the previous algorithm's equilibrium to round-off; with
+    :data:`fea_reference.rods.arc_start.PLANAR_PATH_ARC` off the iterations of the fast path after
+    issue 26 (the straight guess, plain Newton)."""
+    from fea_reference.rods import arc_start
+
+    load = LoadCase(tensions_n={"1-1": 25.0, "2-2": 15.0}, gravity_m_s2=9.81)
+    o = RodsOptions(holes="tied", planar=planar)
+    new = solve_static(D, load, o)
+    with fj.issue26_fast_path():
+        i26 = solve_static(D, load, o)
+    monkeypatch.setattr(arc_start, "PLANAR_PATH_ARC", [False])
+    off = solve_static(D, load, o)
+    assert new.converged and i26.converged and off.converged and off.iterations == i26.iterations
+    assert _jacobians(new) <= 2 < _jacobians(i26) == _jacobians(off)
+    if planar is None:
+        assert new.details["attempts"][0]["arc_start"] and "constant-curvature arcs" in new.message
+        assert not off.details["attempts"][0].get("arc_start")
+    for r in (new, off):
+        assert np.max(np.abs(r.disk_positions_m - i26.disk_positions_m)) < 1e-12
+
+
+def test_planar_path_falls_back_to_the_ramps_from_the_straight_guess():
+    """Where the load at once from the arcs fails (here: 2 iterations allowed), the ramps of the
+    remaining ``continuation_steps`` from the straight guess follow, their iterations counted."""
+    o = RodsOptions(max_iterations=2, continuation_steps=(1, 4))
+    r = solve_static(D, LoadCase(tensions_n={"1-1": 30.0}), o)
+    att = r.details["attempts"]
+    assert att[0]["arc_start"] and not att[0]["converged"] and att[1]["ramp_steps"] == 4
+    assert r.iterations == sum(s["iterations"] for a in att for s in a["steps"])

@@ -43,7 +43,8 @@ Methods (``RodsOptions.method``):
   solution (:mod:`.planar_start`), a load exactly planar in another mirror plane of the rod
   layout from that turned planar solution (:mod:`.rotated_start`), any other from the
   constant-curvature arcs of the pulled rods (:mod:`.arc_start`), the last two with chord
-  steps on the last LU factors (:func:`.newton.newton` ``reuse``): the same equilibrium to
+  steps on the last LU factors (:func:`.newton.newton` ``reuse``); the planar path and the
+  planar solves start from the planar arcs with chord steps too: the same equilibrium to
   round-off, fewer Jacobians.
 * ``"ivp"``: the same shooting equations with every span by scipy's adaptive DOP853 (rtol
   1e-13; planar in the tangent angle, spatial on the rotation-matrix form without the

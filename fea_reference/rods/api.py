@@ -11,7 +11,7 @@ from vp_model.design import RobotDesign
 from vp_model.loadcase import BoundLoad, LoadCase, bind
 from vp_model.results import ConvergenceError, InputError, StaticResult
 
-from .arc_start import arc_start
+from .arc_start import PLANAR_CHORD, arc_start, planar_path_start
 from .newton import CHORD_CONTRACTION
 from .options import RodsOptions
 from .planar_start import planar_start
@@ -113,12 +113,14 @@ def _warm_continuation(prob, o: RodsOptions, warm):
     return continuation(prob, initial_guess(prob), o)
 
 
-#: The better starts of spatial solves (``RodsOptions.planar_start``): attempts key, what the
-#: message says, chord steps (:func:`.newton.newton` ``reuse``) from there or not
+#: The better starts of spatial solves (``RodsOptions.planar_start``) and of the planar path
+#: (``planar_arc``): attempts key, what the message says, chord steps (:func:`.newton.newton`
+#: ``reuse``; a list: read at the call) from there or not
 _STARTS = {
     "planar": ("planar_start", "the planar solution", None),
     "turned": ("turned_planar_start", "the turned planar solution", CHORD_CONTRACTION),
     "arc": ("arc_start", "the constant-curvature arcs", CHORD_CONTRACTION),
+    "planar_arc": ("arc_start", "the constant-curvature arcs", PLANAR_CHORD),
 }
 
 
@@ -135,6 +137,22 @@ def _from_start(prob, o: RodsOptions, warm, kind: str, x0, planar_iterations: in
     if ok:
         return x, ok, iters, res, f"{msg}, from {what}" + (f" ({planar_msg})" if planar_msg else ""), attempts
     x, ok, it2, res, msg, att2 = _warm_continuation(prob, o, warm)
+    return x, ok, iters + it2, res, msg, attempts + att2
+
+
+def _from_planar_arcs(prob, o: RodsOptions, x0):
+    """The planar path from the planar arcs (:func:`.arc_start.planar_path_start`) with chord
+    steps: they replace the straight guess of the load-at-once attempt (the first of
+    ``o.continuation_steps``, a 1); the ramps of the others from the straight guess if that fails
+    (the iterations of both counted)."""
+    key, what, reuse = _STARTS["planar_arc"]
+    at_once = dataclasses.replace(o, continuation_steps=(1,))
+    x, ok, iters, res, msg, attempts = continuation(prob, x0, at_once, reuse[0])
+    attempts = [{key: True, **a} for a in attempts]
+    if ok or len(o.continuation_steps) == 1:
+        return x, ok, iters, res, f"{msg}, from {what}" if ok else msg, attempts
+    rest = dataclasses.replace(o, continuation_steps=o.continuation_steps[1:])
+    x, ok, it2, res, msg, att2 = continuation(prob, initial_guess(prob), rest)
     return x, ok, iters + it2, res, msg, attempts + att2
 
 
@@ -194,8 +212,13 @@ def _solve(design, load, options, warm=None):
         other = not planar and start is None and not _warm_fits(prob, warm)  # out of plane, no sweep
         turned = rotated_start(design, load, o, prob) if other else None
         arc = arc_start(prob, o) if other and turned is None else None
-        if start is not None:
+        flat = planar and o.continuation_steps[0] == 1 and not _warm_fits(prob, warm)
+        flat = planar_path_start(prob, o) if flat else None
+        if flat is not None:
+            x, ok, iters, res, msg, attempts = _from_planar_arcs(prob, o, flat)
+        elif start is not None:
             x, ok, iters, res, msg, attempts = _from_start(prob, o, warm, "planar", *start[:3])
+            attempts[0]["planar_jacobians"] = start[4]
         elif turned is not None:
             x, ok, iters, res, msg, attempts = _from_start(prob, o, warm, "turned", *turned)
         elif arc is not None:

@@ -21,15 +21,17 @@ The spatial Newton on the full equations then starts from there instead of the s
 a better start only (``RodsOptions.planar_start``), the same equilibrium to round-off
 (``tests/test_rods_spatial_fast.py``).  :func:`planar_arc` is the same in the x-z plane (theta
 the tangent angle, kappa = sum T h_x / EI): the start of the planar solve that makes the turned
-start of :mod:`.rotated_start` (not of the planar path, nor of :mod:`.planar_start`, whose
-iterations the tests hold equal to the spatial solve's from the straight guess).
+start of :mod:`.rotated_start`, of the planar solve of an in-plane spatial load
+(:mod:`.planar_start`) and of the planar path (:func:`planar_path_start`, :data:`PLANAR_PATH_ARC`),
+each with chord steps (measured on the prototype: 1-2 Jacobians instead of 5-8, about 1.6 x
+faster; the same equilibrium to round-off, ``tests/test_rods_fast.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ARC_START", "arc_start", "planar_arc"]
+__all__ = ["ARC_START", "PLANAR_PATH_ARC", "arc_start", "planar_arc", "planar_path_start"]
 
 #: [True]: out-of-plane loads without a turned start begin at the constant-curvature arcs, and
 #: the planar solve of the turned start too; [False]: at the straight guess, as before
@@ -38,6 +40,19 @@ ARC_START = [True]
 #: ``reuse`` of those planar solves (None: plain Newton; measured: chord steps at the same
 #: contraction as the spatial ones, :data:`.newton.CHORD_CONTRACTION`, are faster there too)
 PLANAR_CHORD = [0.3]
+#: [True]: the planar path and the planar solve of in-plane spatial loads (:mod:`.planar_start`)
+#: start at the planar arcs with those chord steps too (with :data:`ARC_START`); [False]: from
+#: the straight guess with plain Newton, as before
+PLANAR_PATH_ARC = [True]
+
+
+def planar_path_start(prob, o) -> np.ndarray | None:
+    """The planar arcs (:func:`planar_arc`) as the start of a planar-path solve ``prob``, or None
+    where they do not apply (switched off, options, nothing pulled)."""
+    on = ARC_START[0] and PLANAR_PATH_ARC[0] and o.fast and o.planar_start and o.method == "shooting"
+    if not on or not prob.planar or not np.any(prob.lay.tension):
+        return None
+    return planar_arc(prob)
 
 
 def planar_start_solve(pp, o):

@@ -304,7 +304,8 @@ def previous_fast_path():
 def issue26_fast_path():
     """Within: the fast path as it was after issue 26, for the benchmark and the tests: the
     Jacobian lanes' start states and linearised flow in numpy
-    (:data:`.spatial_lanes.COMPILED_INPUTS`) and out-of-plane loads from the straight guess
+    (:data:`.spatial_lanes.COMPILED_INPUTS`) and out-of-plane loads, the planar path and the
+    planar solve of in-plane spatial loads from the straight guess with plain Newton
     (:data:`.rotated_start.TURNED_START`, :data:`.arc_start.ARC_START`)."""
     from .arc_start import ARC_START
     from .rotated_start import TURNED_START

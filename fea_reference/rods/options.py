@@ -113,7 +113,8 @@ class RodsOptions:
         without gravity) from the planar solution of the case turned into that plane
         (:mod:`fea_reference.rods.rotated_start`); any other spatial load from the pulled rods'
         constant-curvature arcs (:mod:`fea_reference.rods.arc_start`, which also starts the
-        turned planar solve).  From these starts Newton takes chord steps on its last LU factors
+        turned planar solve, the planar solve of an in-plane spatial load and the planar path
+        itself, a sweep's warm start excepted).  From these starts Newton takes chord steps on its last LU factors
         while they contract the residual (counted in ``iterations``).  ``False`` from the
         straight guess with plain Newton, as before.
     """

@@ -60,9 +60,12 @@ def to_spatial(planar_prob, x_planar: np.ndarray, spatial_prob) -> np.ndarray:
 
 def planar_start(design, load, o, spatial_prob):
     """(spatial start x (frictionless, as the start it replaces), planar Newton iterations, what
-    was done, the start of the friction stage or None) from the planar solves of an in-plane
-    load (with ``o.mu``: the planar friction solve too), or None where the load leaves the
-    plane, the method or options do not apply, or the planar solve fails."""
+    was done, the start of the friction stage or None, planar Jacobians formed) from the planar
+    solves of an in-plane load (with ``o.mu``: the planar friction solve too; from the planar
+    arcs with chord steps, :func:`.arc_start.planar_path_start`, where they apply), or None
+    where the load leaves the plane, the method or options do not apply, or the planar solve
+    fails."""
+    from .arc_start import PLANAR_CHORD, planar_path_start
     from .layout import is_planar_case
     from .solve import build_problem, continuation, initial_guess, solve_friction
 
@@ -71,13 +74,20 @@ def planar_start(design, load, o, spatial_prob):
     if not is_planar_case(design, load.tensions, load.gravity):
         return None
     _, pp = build_problem(design, load, dataclasses.replace(o, planar=True), True)
-    x, ok, iters, _, msg, _ = continuation(pp, initial_guess(pp), o)
+    arc = planar_path_start(pp, o)
+    if arc is not None:  # from the planar arcs with chord steps (:mod:`.arc_start`)
+        x, ok, iters, _, msg, att = continuation(pp, arc, o, reuse=PLANAR_CHORD[0])
+    if arc is None or not ok:
+        x, ok, it0, _, msg, att0 = continuation(pp, initial_guess(pp), o)
+        iters, att = (it0, att0) if arc is None else (iters + it0, att + att0)
+    nj = sum(s["jacobians"] for a in att for s in a["steps"])
     if not ok:
         return None
     xs, xf = to_spatial(pp, x, spatial_prob), None
     if o.mu > 0:
-        x2, ok, it2, _, msg2, _ = solve_friction(pp, x, o)
+        x2, ok, it2, _, msg2, att2 = solve_friction(pp, x, o)
         iters += it2
+        nj += sum(s["jacobians"] for a in att2 for s in a["steps"])
         msg = f"{msg}; {msg2}"
         xf = to_spatial(pp, x2, spatial_prob) if ok else None
-    return xs, iters, f"planar solve: {msg}, {iters} iteration(s)", xf
+    return xs, iters, f"planar solve: {msg}, {iters} iteration(s)", xf, nj

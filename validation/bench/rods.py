@@ -13,18 +13,22 @@ VP's default solve time for the ratio.  ``--mu`` solves every case with Coulomb 
 
 ``--compare`` (issues 25, 26) instead times the fast shooting path (``RodsOptions.fast=True``:
 compiled span flows, linearised-flow Jacobian, sparse; compiled spatial algebra and lane inputs,
-fixed-order LU, the planar start of in-plane spatial solves; out of plane the turned planar
+fixed-order LU, the planar start of in-plane spatial solves; the planar path and the planar
+solves from the planar constant-curvature arcs with chord steps; out of plane the turned planar
 start where the case is planar in another mirror plane, else the constant-curvature arcs, with
-chord steps), the fast path as it was after issue 26 (``i26``:
+chord steps), the new path without the planar arcs of the planar path and of the planar solve
+of in-plane spatial loads (``flat``: :data:`fea_reference.rods.arc_start.PLANAR_PATH_ARC` off),
+the fast path as it was after issue 26 (``i26``:
 :func:`fea_reference.rods.flow_jacobian.issue26_fast_path`: numpy lane inputs, the straight
-guess out of plane), the fast path before issue 26 (``prev``:
-:func:`fea_reference.rods.flow_jacobian.previous_fast_path`, ``planar_start=False``) and the
-previous path (``fast=False``: complex steps through the numpy integrator) side by side in one
-process (``--paths``, default all four), interleaved, ``--repeats`` times per case: median wall
-and CPU ms, the ratios to the new path, iterations (chord steps and the planar solve of a start
-included) and the largest disk differences from the others, planar on every case, spatial on
-``--spatial`` (``some``: the 30 N cases and rod 1-1 25 N + rod 2-2 15 N forced spatial, plus
-the out-of-plane cases), then the tension sweeps warm-started
+guess and plain Newton out of plane and for the planar solves), the fast path before issue 26
+(``prev``: :func:`fea_reference.rods.flow_jacobian.previous_fast_path`,
+``planar_start=False``) and the previous path (``fast=False``: complex steps through the numpy
+integrator) side by side in one process (``--paths``, default all five), interleaved,
+``--repeats`` times per case: median wall and CPU ms, the ratios to the new path, iterations
+(chord steps and the planar solve of a start included), Jacobians formed (factorisations, the
+planar solve's included) and the largest disk differences from the others, planar on every
+case, spatial on ``--spatial`` (``some``: the 30 N cases and rod 1-1 25 N + rod 2-2 15 N
+forced spatial, plus the out-of-plane cases), then the tension sweeps warm-started
 (:func:`fea_reference.rods.sweep.solve_tension_sweep`) against solve by solve.  ``--cold`` times
 a first solve in a fresh process with an empty NUMBA_CACHE_DIR (compile) and again with that
 cache filled (load).
@@ -82,6 +86,14 @@ def _timed(f):
     return r, time.perf_counter() - w, time.process_time() - c
 
 
+def _jacobians(r) -> int:
+    """Jacobians formed by a shooting solve (its attempts' steps and a planar start's solve)."""
+    att = r.details["attempts"]
+    return sum(s.get("jacobians", 0) for a in att for s in a.get("steps", ())) + sum(
+        a.get("planar_jacobians", 0) for a in att
+    )
+
+
 def _compare(args) -> int:
     """New vs the fast path after and before issue 26 vs the previous path, side by side (see the module text)."""
     import dataclasses
@@ -89,6 +101,7 @@ def _compare(args) -> int:
     import statistics as st
 
     from fea_reference.rods import RodsOptions, solve_static
+    from fea_reference.rods.arc_start import PLANAR_PATH_ARC
     from fea_reference.rods.flow_jacobian import issue26_fast_path, previous_fast_path
     from fea_reference.rods.sweep import solve_tension_sweep
     from vp_model import LoadCase, prototype
@@ -105,8 +118,16 @@ def _compare(args) -> int:
         with previous_fast_path():
             return solve_static(d, load, dataclasses.replace(o, fast=True, planar_start=False))
 
+    def flat(load, o):  # the new path without the planar arcs of the planar solves
+        PLANAR_PATH_ARC[0] = False
+        try:
+            return solve_static(d, load, o)
+        finally:
+            PLANAR_PATH_ARC[0] = True
+
     paths = {
         "new": lambda load, o: solve_static(d, load, o),
+        "flat": flat,
         "i26": i26,
         "prev": prev,
         "old": lambda load, o: solve_static(d, load, dataclasses.replace(o, fast=False)),
@@ -134,7 +155,7 @@ def _compare(args) -> int:
         + " ".join(f"{k[0] + '/n':>5s}" for k in others)
         + " "
         + " ".join(f"{k + ' cpu':>8s}" for k in paths)
-        + f" {'it ' + '/'.join(k[0] for k in paths):>12s} "
+        + f" {'it ' + '/'.join(k[0] for k in paths):>12s} {'jac ' + '/'.join(k[0] for k in paths):>12s} "
         + " ".join(f"{'|dp|' + k:>8s}" for k in others)
     )
     summary: dict = {}
@@ -167,6 +188,7 @@ def _compare(args) -> int:
                     dp = {k: np.max(np.abs(pn - res[k].disk_positions_m)) for k in others}
                     flag = "" if all(r.converged for r in res.values()) else "  NOT CONVERGED"
                     its = "/".join(str(res[k].iterations) for k in paths)
+                    jac = "/".join(str(_jacobians(res[k])) for k in paths)
                     print(
                         f"{name:18s} {g:4.2f} {holes:5s} {path:7s} "
                         + " ".join(f"{t[k]:8.1f}" for k in paths)
@@ -174,7 +196,7 @@ def _compare(args) -> int:
                         + " ".join(f"{t[k] / t['new']:5.1f}" for k in others)
                         + " "
                         + " ".join(f"{c[k]:8.1f}" for k in paths)
-                        + f" {its:>12s} "
+                        + f" {its:>12s} {jac:>12s} "
                         + " ".join(f"{dp[k]:8.1e}" for k in others)
                         + flag,
                         flush=True,
@@ -259,7 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compare", action="store_true", help="fast vs previous path side by side (issue 25)")
     ap.add_argument("--repeats", type=int, default=5, help="--compare: interleaved repeats per case")
     ap.add_argument(
-        "--paths", default="new,i26,prev,old", help="--compare: the paths timed (old: ~2 s per spatial solve)"
+        "--paths",
+        default="new,flat,i26,prev,old",
+        help="--compare: the paths timed (flat: new without the planar arcs; old: ~2 s per spatial solve)",
     )
     ap.add_argument("--cold", action="store_true", help="first solve in a fresh process, empty numba cache")
     args = ap.parse_args(argv)

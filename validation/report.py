@@ -44,17 +44,32 @@ def _blas_threads() -> str:
     return ", ".join(map(str, counts)) or "no bundled OpenBLAS found"
 
 
+#: (module, distribution) of the packages whose versions the report states
+_PACKAGES = (
+    ("numpy", "numpy"),
+    ("scipy", "scipy"),
+    ("skfem", "scikit-fem"),
+    ("matplotlib", "matplotlib"),
+    ("pyvista", "pyvista"),
+    ("meshio", "meshio"),
+    ("gmsh", "gmsh"),
+    ("tqdm", "tqdm"),
+)
+
+
 def environment() -> dict:
-    """Versions, machine and code revision."""
-    import importlib
+    """Versions, machine and code revision.  The versions are the installed distributions'
+    (:mod:`importlib.metadata`: importing pyvista, gmsh and scikit-fem only to read their
+    ``__version__`` cost 2-4 s of every report; whether a model imports is
+    :func:`validation.registry.availability`'s to say)."""
+    from importlib import metadata
 
     vers = {}
-    for mod in ("numpy", "scipy", "skfem", "matplotlib", "pyvista", "meshio", "gmsh", "tqdm"):
+    for mod, dist in _PACKAGES:
         try:
-            m = importlib.import_module(mod)
-            vers[mod] = getattr(m, "__version__", "?")
-        except Exception as exc:  # an optional package missing is a fact to report
-            vers[mod] = f"not importable ({type(exc).__name__})"
+            vers[mod] = metadata.version(dist)
+        except metadata.PackageNotFoundError:  # an optional package missing is a fact to report
+            vers[mod] = "not installed"
     try:
         rev = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"],

@@ -43,6 +43,7 @@ __all__ = [
     "decide",
     "numba_importable",
     "record",
+    "record_reference",
     "announce_compilation",
 ]
 
@@ -165,7 +166,25 @@ class Backend:
 def record(requested: str, ran: str, reason: str = "", kernels=None) -> dict:
     """The ``backend`` dict of a result: ``ran`` with ``reason`` and the compile/load status of
     ``kernels`` (names of :func:`vp_model.kernels.jit.status` entries; ``None``: every kernel
-    the process has run so far; only asked for on numba)."""
+    the process has run so far; only asked for on numba).
+
+    The same dict as :func:`record_reference` (the previous code), with the reason of an
+    unchanged backend rule and the steady status of every kernel run so far memoised
+    (:func:`_status_all`): a warm solve does not scan the registered kernels' statistics."""
+    status = {}
+    if ran == "numba":
+        status = _status_all() if kernels is None else _jit().status(kernels)
+    if not reason:
+        key = (requested, ran, tuple(_ENV), tuple(_NUMBA))
+        reason = _REASONS.get(key)
+        if reason is None:
+            reason = decide(requested)[1] if ran == resolve(requested) else "kernel does not cover this case"
+            _REASONS[(requested, ran, tuple(_ENV), tuple(_NUMBA))] = reason  # the rule's inputs, once read
+    return {"requested": requested, "ran": ran, "reason": reason, "kernels": status}
+
+
+def record_reference(requested: str, ran: str, reason: str = "", kernels=None) -> dict:
+    """:func:`record` as it was (no memo): the tests hold :func:`record` to it."""
     status = {}
     if ran == "numba":
         from .kernels import jit
@@ -174,3 +193,46 @@ def record(requested: str, ran: str, reason: str = "", kernels=None) -> dict:
     if not reason:
         reason = decide(requested)[1] if ran == resolve(requested) else "kernel does not cover this case"
     return Backend(requested, ran, reason, status).as_dict()
+
+
+#: (requested, ran, the environment choice and numba probe as read) -> reason (:func:`record`)
+_REASONS: dict = {}
+#: [(key, the steady status dict, the unseen kernels' overload dicts)] of :func:`_status_all`
+_STATUS: list = []
+
+
+def _jit():
+    """:mod:`vp_model.kernels.jit`, imported once (it imports numba: not at this module's import)."""
+    if not _JIT:
+        from .kernels import jit
+
+        _JIT.append(jit)
+    return _JIT[0]
+
+
+_JIT: list = []
+
+
+def _status_all() -> dict:
+    """``jit.status(None)`` (a new dict), memoised: after a call every kernel it lists is in
+    ``jit._SEEN`` (its later status "in memory"), so the answer stands while no kernel is
+    registered, no kernel is added to ``_SEEN`` and no unlisted kernel has been run (compiled or
+    loaded: its dispatcher has an overload) since (:func:`vp_model.kernels.jit.register` names each
+    kernel once, at import: a dispatcher put in place of a registered one is not looked at)."""
+    jit = _jit()
+    seen = jit._SEEN
+    if _STATUS:
+        key, steady, unseen = _STATUS[0]
+        if (
+            key[0] is jit.KERNELS
+            and key[1] is seen
+            and key[2:] == (len(jit.KERNELS), len(seen))
+            and not any(map(len, unseen))
+        ):
+            return dict(steady)
+    out = jit.status(None)
+    steady = {n: "in memory" for n in out}  # what status(None) answers from now on
+    if all(n in seen for n in out):
+        unseen = [d.overloads for n, d in jit.KERNELS.items() if n not in seen]  # their overloads' dicts
+        _STATUS[:] = [((jit.KERNELS, seen, len(jit.KERNELS), len(seen)), steady, unseen)]
+    return out

@@ -215,6 +215,8 @@ class VPOptions:
         """``options`` (default: the defaults) with ``overrides`` (field names) applied.  A changed
         ``contact`` without ``holes`` takes the new contact's own hole model when ``options`` had
         its contact's default (``resolve(VPOptions(), contact="paper")`` is tied, not an error)."""
+        if not overrides and type(options) is cls:  # the solvers' usual call: the options as given
+            return options
         if options is not None and not isinstance(options, cls):
             raise TypeError(f"options must be a VPOptions, got {type(options).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}

@@ -28,6 +28,7 @@ rod's own equilibrium (the end-disk multiplier).
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -42,13 +43,15 @@ from ..results import ConvergenceError, StaticResult
 from ..statics import checks
 from ..tendon_loads import planar_known
 from ..tendons import external_loads, has_external
-from .result import assemble_result, planar_record, sliding_displacements
+from .result import LEAN, assemble_result, planar_record, sliding_displacements
+from .result_reference import assemble_result_reference
 from .static_newton import _fast, _fast_spatial, fast_planar, newton_kkt
 from .system import CoupledSystem
 
 __all__ = ["solve_static_coupled", "coupled_system", "fast_planar", "newton_kkt", "rod_subsegments_of"]
 
 _SYSTEMS: dict = {}
+_SYSTEMS_ID: dict = {}
 
 
 _FRAMES: dict = {}
@@ -89,8 +92,26 @@ def rod_subsegments_of(opts: VPOptions) -> int:
 
 def coupled_system(design: RobotDesign, opts: VPOptions, planar: bool) -> CoupledSystem:
     """The (cached) KKT system of a design for these options (with the core's twist when
-    ``opts.torsion_for(planar)``, :mod:`vp_model.statics.twist`)."""
+    ``opts.torsion_for(planar)``, :mod:`vp_model.statics.twist`); looked up first on the design's
+    and lumping's identity (:data:`_SYSTEMS_ID`, as :func:`_frames`: hashing a design costs
+    microseconds), then on their value."""
     torsion = opts.torsion_for(planar)
+    ran = backend.resolve(opts.backend)
+    rs = rod_subsegments_of(opts)
+    lump = opts.lumping
+    ikey = (id(design), id(lump), opts.subsegments, bool(planar), opts.holes, rs, ran, torsion)
+    hit = _SYSTEMS_ID.get(ikey)
+    if hit is not None and hit[0] is design and hit[1] is lump:
+        return hit[2]
+    sysm = _coupled_system(design, opts, planar, torsion)
+    if len(_SYSTEMS_ID) > 64:
+        _SYSTEMS_ID.clear()
+    _SYSTEMS_ID[ikey] = (design, lump, sysm)  # the entry keeps both alive: an id is not reused
+    return sysm
+
+
+def _coupled_system(design: RobotDesign, opts: VPOptions, planar: bool, torsion: bool) -> CoupledSystem:
+    """:func:`coupled_system` keyed on the design's value."""
     key = (
         design,
         opts.subsegments,
@@ -189,9 +210,8 @@ def tendon_start(fr, tensions, planar: bool, tendon_tensions=None) -> np.ndarray
     k = sum_j T_j r_j / (E_c J_c + sum_j E_r J_r) (vector r_j = hole (x, y)), exact for tied holes
     without gravity; gravity and friction left to Newton.  ``tendon_tensions`` (K,) N: the
     design's tendons alike (r = their first eyelet; the continuum limit of :mod:`vp_model.tendons`)."""
-    ej = fr.core_ej + fr.rod_ej.sum(-1)
-    present = np.arange(fr.n_frames)[:, None] <= fr.rod_end_frames[None, :]
-    q = ((present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m) / ej[:, None]
+    ej, present, ej_col = _tendon_layout(fr)
+    q = ((present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m) / ej_col
     if tendon_tensions is not None and np.any(tendon_tensions):
         for T, route in zip(tendon_tensions, fr.design.tendon_routes):
             end = fr.disk_frames[route.termination_disk - 1]
@@ -199,6 +219,22 @@ def tendon_start(fr, tensions, planar: bool, tendon_tensions=None) -> np.ndarray
     if planar:
         q[:, 1] = 0.0
     return q
+
+
+@functools.lru_cache(maxsize=64)
+def _tendon_layout(fr):
+    """Per frames (identity-hashed, once): E_c J_c + sum E_r J_r (S,), the rods present in each
+    arc (S, R) and the stiffness as a column (S, 1) (:func:`tendon_start`)."""
+    ej = fr.core_ej + fr.rod_ej.sum(-1)
+    present = np.arange(fr.n_frames)[:, None] <= fr.rod_end_frames[None, :]
+    return ej, present, ej[:, None]
+
+
+def clear_caches() -> None:
+    """Empty this module's memos (the tests' fresh, uncached computation)."""
+    for c in (_SYSTEMS, _SYSTEMS_ID, _FRAMES, _PLANAR):
+        c.clear()
+    _tendon_layout.cache_clear()
 
 
 def _first_step(design, load: BoundLoad, opts: VPOptions, planar: bool) -> np.ndarray:
@@ -249,12 +285,14 @@ def solve_static_coupled(
     tensions = load.tensions
     g = np.asarray(load.gravity, dtype=float)
     fr = _frames(design, opts.subsegments, opts.lumping)
+    external = has_external(load)
     if opts.planar is False:
         planar = False
-    else:
-        known = planar_known(opts.planar, fr, load, _is_planar(fr, tensions, g))
-        planar = opts.planar_for(fr, tensions, g, known=known)
-    ext = external_loads(load, opts.tendon_mu) if has_external(load) else None
+    else:  # planar_known is the rods' decision itself without tendon tension or a tip load
+        known = _is_planar(fr, tensions, g)
+        known = planar_known(opts.planar, fr, load, known) if external else known
+        planar = bool(known) if opts.planar is None else opts.planar_for(fr, tensions, g, known=known)
+    ext = external_loads(load, opts.tendon_mu) if external else None
     sysm = coupled_system(design, opts, planar)
     tensions = sysm.backbone_tensions(tensions)
     tol, maxit = opts.tol, opts.max_iterations
@@ -384,6 +422,11 @@ def solve_static_coupled(
             raise ConvergenceError(msg, total, res)
     elif not fric_info["converged"] and opts.raise_on_failure:
         raise ConvergenceError(f"VP coupled static solve: {msg}", total, res)
+    if not LEAN["on"]:  # the previous result assembly
+        return assemble_result_reference(
+            design, load, opts, sysm, x, tensions, g, phi, ok and fric_info["converged"], total, res, msg, steps,
+            fric_info, wall, planar,
+        )  # fmt: skip
     return assemble_result(
         design,
         load,
@@ -401,4 +444,5 @@ def solve_static_coupled(
         fric_info,
         wall,
         planar,
+        external,
     )

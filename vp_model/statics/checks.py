@@ -33,6 +33,7 @@ __all__ = [
     "EQUILIBRIUM_WARN",
     "MASS_RATIO_WARN",
     "answer_checks",
+    "answer_checks_lean",
     "relative_change",
     "floor_warning",
     "curvature_checks",
@@ -58,6 +59,71 @@ def answer_checks(frames, q, *, newton_ok: bool, residual: float, tol: float, gr
     warns = floor_warning(residual, tol) + arc_warns if newton_ok else []
     warns += mass_warnings(frames, gravity, subsegments)
     return (bad_arc if newton_ok else None), warns
+
+
+def answer_checks_lean(frames, q, *, newton_ok: bool, residual: float, tol: float, gravity):
+    """:func:`answer_checks` (the same answer) with the per-frames parts memoised
+    (:func:`_arc_layout`, :func:`_overlap_layout`, :func:`_mass_warnings`) and fewer numpy calls;
+    ``q`` (S, 2) or (S, 3) (the twist is not read); the frames' own subsegments."""
+    if newton_ok:
+        bad_arc, arc_warns = _curvature_checks_lean(frames, q)
+        warns = floor_warning(residual, tol) + arc_warns
+    else:
+        bad_arc, warns = None, []
+    if np.asarray(gravity).any():  # mass_warnings
+        warns += _mass_warnings(frames, frames.subsegments)
+    return bad_arc, warns
+
+
+@functools.lru_cache(maxsize=64)
+def _arc_layout(frames):
+    """Per frames (once): the rod names, the rods present in each arc (S, R), the holes'
+    transpose (2, R) (the view :func:`curvature_checks` multiplies by) and the span lengths as a
+    column (S, 1) (m)."""
+    names = [r.name for r in frames.design.rods]
+    present = np.arange(frames.n_frames)[:, None] <= frames.rod_end_frames[None, :]
+    return names, present, frames.holes_m.T, frames.lengths_m[:, None]
+
+
+def _curvature_checks_lean(frames, q):
+    """:func:`curvature_checks` (the same operations on the same arrays, the per-frames ones
+    memoised; a sum over one subsegment per disk is the value itself)."""
+    q = np.asarray(q, dtype=float)[:, :2]
+    names, present, holes_t, L_col = _arc_layout(frames)
+    error, warns = None, []
+    if frames.n_rods:
+        eps = np.where(present, q @ holes_t, -np.inf)  # k delta (S, R)
+        m, j = divmod(int(eps.argmax()), eps.shape[1])
+        worst = float(eps[m, j])
+        if worst >= 1.0:
+            error = (
+                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= 1: its radius of curvature "
+                "1/k - delta is not positive (Eq. (26)), the answer is outside the arc model"
+            )
+        elif worst >= NEAR_LIMIT_K_RH:
+            warns.append(
+                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= {NEAR_LIMIT_K_RH}: its arc radius "
+                "1/k - delta is no larger than its offset delta from the core, the arc model (Eq. (26)) is near "
+                "its limit"
+            )
+    n = frames.subsegments
+    if len(frames.lengths_m) != frames.design.n_disks * n:
+        return error, warns + curvature_checks(frames, q)[1][len(warns) :]
+    nd, L0s, Rm, lim, pair = _overlap_layout(frames)
+    w = q * L_col
+    if n > 1:
+        w = w.reshape(nd, n, 2).sum(axis=1)
+    ks = np.sqrt(np.add.reduce(w * w, axis=1)) / L0s  # np.linalg.norm(w, axis=1) / L0s
+    over = pair & (ks[1:] * Rm > lim)  # disk i+1 to disk i+2 (1-based): the second disk's span
+    if over.any():
+        kR = ks[1:] * Rm
+        bad = [(int(i) + 1, float(kR[i]), float(lim[i])) for i in np.flatnonzero(over)]
+        d, kr, lm = max(bad, key=lambda x: x[1])
+        warns.append(
+            f"disks {d} and {d + 1} overlap at their rims (k R = {kr:.3f} > 1 - t / L0 = {lm:.3f}; {len(bad)} "
+            "pair(s) of consecutive disks): disk-disk contact is not modelled, so this pose is not reachable"
+        )
+    return error, warns
 
 
 def relative_change(history) -> float:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NUMPY_NOTE", "coordinates", "twist_details", "swing_twist_angle"]
+__all__ = ["NUMPY_NOTE", "coordinates", "twist_details", "twist_entries", "swing_twist_angle"]
 
 #: Why a torsion solve of the paper contact runs on numpy (``result.backend["reason"]``).
 NUMPY_NOTE = (
@@ -86,4 +86,22 @@ def twist_details(q, lengths_m, R_tip, torsion: bool) -> dict:
         "twist_unit": "rad/m (twist rate per subsegment)",
         "tip_twist_rad": float(np.sum(tau * np.asarray(lengths_m, dtype=float))),
         "tip_swing_twist_rad": swing_twist_angle(np.real(R_tip)),
+    }
+
+
+def twist_entries(q, lengths_m, swing_rad: float, torsion: bool) -> dict:
+    """:func:`twist_details` with the tip's swing twist already known (``swing_rad``,
+    :func:`swing_twist_angle` of the tip rotation): the same entries.  Without a twist column the
+    integrated twist is 0.0 (the sum of zeros times the positive lengths) without computing it."""
+    if q.shape[-1] == 3:
+        tau = q[:, 2].copy()
+        tip = float(np.sum(tau * np.asarray(lengths_m, dtype=float)))
+    else:
+        tau, tip = np.zeros(q.shape[0]), 0.0
+    return {
+        "torsion": bool(torsion),
+        "twist_per_m": tau,
+        "twist_unit": "rad/m (twist rate per subsegment)",
+        "tip_twist_rad": tip,
+        "tip_swing_twist_rad": swing_rad,
     }

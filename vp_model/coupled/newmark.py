@@ -154,6 +154,21 @@ class MonolithicNewmark(GeneralizedAlpha):
         self._zero_g = np.zeros(3)
         self._fric = rods.friction
         super().__init__(fun, t0, y0, t_bound, **options)  # f0 and the condensed Jacobian: the rods at q0
+        self._start_joint(rods, s)
+        nk = self._nk
+        self._cbuf = (
+            np.empty((1, nk), complex),
+            np.empty((1, nk), complex),
+            np.empty((1, nk, nk), complex),
+            np.empty((1, nk), complex),
+        )
+        #: grid steps in compiled chunks (constant tensions on the span, the compiled iteration on)
+        self._chunks = _COMPILED[0] and STEP_LOOP[0] and constant_tensions(self)
+
+    # --- the joint system ------------------------------------------------------------------------
+    def _start_joint(self, rods, s) -> None:
+        """The start's joint unknowns and :class:`JointPath`, friction's dR/d phi in the coupled rows
+        and the first joint Jacobian (the planar and the spatial step alike)."""
         self.info["coupled_step"] = "monolithic"
         self.X = np.array(rods.x, dtype=float)  # the coupled unknowns (core and rods) at the step start
         self.X[: self._nk] = self.y[: self.nq]
@@ -169,17 +184,7 @@ class MonolithicNewmark(GeneralizedAlpha):
             self._Bg = Bg
         self._joint = self._joint_jacobian(self.t, self.y, self.X)
         self._lu = self._blocks = self._kargs = self._buf = None
-        nk = self._nk
-        self._cbuf = (
-            np.empty((1, nk), complex),
-            np.empty((1, nk), complex),
-            np.empty((1, nk, nk), complex),
-            np.empty((1, nk), complex),
-        )
-        #: grid steps in compiled chunks (constant tensions on the span, the compiled iteration on)
-        self._chunks = _COMPILED[0] and STEP_LOOP[0] and constant_tensions(self)
 
-    # --- the joint system ------------------------------------------------------------------------
     def _tb(self, t):
         return self.system.rods.sysm.backbone_tensions(self.system.rod_tension(t))
 

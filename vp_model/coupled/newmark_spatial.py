@@ -48,7 +48,6 @@ from scipy.linalg.lapack import dposv as _dposv
 from ..dynamics.integrators import GeneralizedAlpha
 from ..kernels.coupled_core_spatial import SpatialCoreTerms
 from . import newmark as _planar
-from .joint_path import JointPath
 from .newmark import MonolithicNewmark
 
 __all__ = ["SpatialMonolithicNewmark", "applies", "solver_for", "spatial"]
@@ -124,21 +123,7 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         self._xe = np.zeros(s.n + 1)
         self._work = None
         GeneralizedAlpha.__init__(self, fun, t0, y0, t_bound, **options)  # f0, the step rule: nested
-        self.info["coupled_step"] = "monolithic"
-        self.X = np.array(rods.x, dtype=float)
-        self.X[: self._nk] = self.y[: self.nq]
-        rods.path = JointPath(self.t, self.X)
-        if self._fric is not None:  # dR/d phi (n, R e) in the coupled rows
-            B = rods._Bphi
-            R, nb, e = B.shape
-            Bg = np.zeros((self._n, R * e))
-            for b in range(R):
-                for i in range(nb):
-                    if not s.blk_pad[b, i]:
-                        Bg[s.blk[b, i], b * e : (b + 1) * e] = B[b, i]
-            self._Bg = Bg
-        self._joint = self._joint_jacobian(self.t, self.y, self.X)
-        self._lu = self._blocks = self._kargs = self._buf = None
+        self._start_joint(rods, s)
         self._chunks = False
 
     # --- the spatial pieces ------------------------------------------------------------------

@@ -94,21 +94,10 @@ def _curvature_checks_lean(frames, q):
     if frames.n_rods:
         eps = np.where(present, q @ holes_t, -np.inf)  # k delta (S, R)
         m, j = divmod(int(eps.argmax()), eps.shape[1])
-        worst = float(eps[m, j])
-        if worst >= 1.0:
-            error = (
-                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= 1: its radius of curvature "
-                "1/k - delta is not positive (Eq. (26)), the answer is outside the arc model"
-            )
-        elif worst >= NEAR_LIMIT_K_RH:
-            warns.append(
-                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= {NEAR_LIMIT_K_RH}: its arc radius "
-                "1/k - delta is no larger than its offset delta from the core, the arc model (Eq. (26)) is near "
-                "its limit"
-            )
+        error, warns = _arc_limit(names[j], int(m), float(eps[m, j]))
     n = frames.subsegments
-    if len(frames.lengths_m) != frames.design.n_disks * n:
-        return error, warns + curvature_checks(frames, q)[1][len(warns) :]
+    if len(frames.lengths_m) != frames.design.n_disks * n:  # not one span per disk: the general loop
+        return curvature_checks(frames, q)
     nd, L0s, Rm, lim, pair = _overlap_layout(frames)
     w = q * L_col
     if n > 1:
@@ -118,11 +107,7 @@ def _curvature_checks_lean(frames, q):
     if over.any():
         kR = ks[1:] * Rm
         bad = [(int(i) + 1, float(kR[i]), float(lim[i])) for i in np.flatnonzero(over)]
-        d, kr, lm = max(bad, key=lambda x: x[1])
-        warns.append(
-            f"disks {d} and {d + 1} overlap at their rims (k R = {kr:.3f} > 1 - t / L0 = {lm:.3f}; {len(bad)} "
-            "pair(s) of consecutive disks): disk-disk contact is not modelled, so this pose is not reachable"
-        )
+        warns.append(_overlap_warning(bad))
     return error, warns
 
 
@@ -144,6 +129,33 @@ def floor_warning(residual: float, tol: float, what: str = "Newton") -> list[str
     return []
 
 
+def _arc_limit(rod: str, m: int, worst: float) -> tuple[str | None, list[str]]:
+    """(error or None, warnings) of the largest k delta ``worst`` (rod ``rod``, 0-based arc ``m``):
+    Eq. (26)'s limit (>= 1: an error) and its neighbourhood (>= :data:`NEAR_LIMIT_K_RH`: a warning)."""
+    if worst >= 1.0:
+        return (
+            f"rod {rod} in arc {m + 1} has k delta = {worst:.3f} >= 1: its radius of curvature "
+            "1/k - delta is not positive (Eq. (26)), the answer is outside the arc model"
+        ), []
+    if worst >= NEAR_LIMIT_K_RH:
+        return None, [
+            f"rod {rod} in arc {m + 1} has k delta = {worst:.3f} >= {NEAR_LIMIT_K_RH}: its arc radius "
+            "1/k - delta is no larger than its offset delta from the core, the arc model (Eq. (26)) is near "
+            "its limit"
+        ]
+    return None, []
+
+
+def _overlap_warning(bad) -> str:
+    """The warning for the pairs of consecutive disks ``bad`` [(disk, k R, 1 - t / L0)] whose rims
+    overlap (the worst named)."""
+    d, kr, lim = max(bad, key=lambda x: x[1])
+    return (
+        f"disks {d} and {d + 1} overlap at their rims (k R = {kr:.3f} > 1 - t / L0 = {lim:.3f}; {len(bad)} "
+        "pair(s) of consecutive disks): disk-disk contact is not modelled, so this pose is not reachable"
+    )
+
+
 def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
     """(error or None, warnings) of the core arcs ``q`` (S, 2) in 1/m (or (S, 3): the twist is
     not read): Eq. (26)'s limit for the rods present in each arc, and the overlap of consecutive
@@ -157,18 +169,7 @@ def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
         present = np.arange(S)[:, None] <= frames.rod_end_frames[None, :]
         eps = np.where(present, q @ frames.holes_m.T, -np.inf)  # k delta (S, R)
         m, j = np.unravel_index(int(np.argmax(eps)), eps.shape)
-        worst = float(eps[m, j])
-        if worst >= 1.0:
-            error = (
-                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= 1: its radius of curvature "
-                "1/k - delta is not positive (Eq. (26)), the answer is outside the arc model"
-            )
-        elif worst >= NEAR_LIMIT_K_RH:
-            warns.append(
-                f"rod {names[j]} in arc {m + 1} has k delta = {worst:.3f} >= {NEAR_LIMIT_K_RH}: its arc radius "
-                "1/k - delta is no larger than its offset delta from the core, the arc model (Eq. (26)) is near "
-                "its limit"
-            )
+        error, warns = _arc_limit(names[j], int(m), float(eps[m, j]))
     n = frames.subsegments
     L = frames.lengths_m
     bad = []
@@ -192,11 +193,7 @@ def curvature_checks(frames, q: np.ndarray) -> tuple[str | None, list[str]]:
             if k * R > 1.0 - t / L0:
                 bad.append((i + 1, k * R, 1.0 - t / L0))
     if bad:
-        d, kr, lim = max(bad, key=lambda x: x[1])
-        warns.append(
-            f"disks {d} and {d + 1} overlap at their rims (k R = {kr:.3f} > 1 - t / L0 = {lim:.3f}; {len(bad)} "
-            "pair(s) of consecutive disks): disk-disk contact is not modelled, so this pose is not reachable"
-        )
+        warns.append(_overlap_warning(bad))
     return error, warns
 
 

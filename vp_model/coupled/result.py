@@ -111,6 +111,19 @@ def _core_frames():
     return _CORE_FRAMES[0]
 
 
+def _planar_disks(xs, zs, th, df, e_max: int):
+    """(disk centres (D, 3) m, the first ``e_max`` disks' axes (e_max, 3)) of a planar core from
+    its frames' x, z (m) and angles th (rad); ``df`` the disks' frames."""
+    disk_p = np.zeros((df.size, 3))
+    disk_p[:, 0] = xs[df]
+    disk_p[:, 2] = zs[df]
+    te = th[df[:e_max]]
+    dz = np.zeros((te.size, 3))
+    dz[:, 0] = np.sin(te)
+    dz[:, 2] = np.cos(te)
+    return disk_p, dz
+
+
 def _pieces_fast(sysm: CoupledSystem, x, tensions, g):
     """:func:`_pieces_record` read off x with the core frames alone (planar:
     :func:`vp_model.kernels.coupled_fast.core_frames`, as :func:`planar_record`; spatial: the
@@ -124,13 +137,7 @@ def _pieces_fast(sysm: CoupledSystem, x, tensions, g):
     df = fr.disk_frames
     if sysm.planar:
         xs, zs, th = _core_frames()(X[0, : sysm.S], fr.lengths_m)
-        disk_p = np.zeros((df.size, 3))
-        disk_p[:, 0] = xs[df]
-        disk_p[:, 2] = zs[df]
-        te = th[df[: sysm.e_max]]
-        dz = np.zeros((te.size, 3))
-        dz[:, 0] = np.sin(te)
-        dz[:, 2] = np.cos(te)
+        disk_p, dz = _planar_disks(xs, zs, th, df, sysm.e_max)
         c, s_ = np.cos(th[-1]), np.sin(th[-1])
         R_tip = np.array([[c, 0.0, s_], [0.0, 1.0, 0.0], [-s_, 0.0, c]])
     else:
@@ -206,13 +213,7 @@ def _pieces_lean(sysm: CoupledSystem, x, tensions, g):
         return q, kp[df], mu, nu, ell, beta, gamma, dz, twist.swing_twist_angle(np.real(kR[-1]))
     q, beta, gamma, ell, mu, nu = _unpack_lean(sysm, x)
     xs, zs, th = _core_frames()(x[: sysm.S], sysm.frames.lengths_m)
-    disk_p = np.zeros((df.size, 3))
-    disk_p[:, 0] = xs[df]
-    disk_p[:, 2] = zs[df]
-    te = th[df[: sysm.e_max]]
-    dz = np.zeros((te.size, 3))
-    dz[:, 0] = np.sin(te)
-    dz[:, 2] = np.cos(te)
+    disk_p, dz = _planar_disks(xs, zs, th, df, sysm.e_max)
     c = float(np.cos(th[-1]))
     cc = 1.0 + c + 1.0 + c  # swing_twist_angle's 1 + tr R of [[c, 0, s], [0, 1, 0], [-s, 0, c]]; its s is 0
     swing = 0.0 if cc <= 0.0 else float(2.0 * math.atan2(0.0, cc))

@@ -14,7 +14,12 @@ their integrators) asks :func:`resolve` which backend to use, and nothing else d
     1. the environment variable :data:`ENV_VAR` (``VPFEA_BACKEND``) if it is set to
        ``numba`` or ``numpy``; it is read once per process, here, at the first decision
        (the 0.1 spelling ``VPFEA_KERNELS=0|1`` is still read, with a deprecation warning);
-    2. otherwise ``numba`` if numba can be imported, else ``numpy`` (with the reason).
+    2. a process the command line declared one-off (:func:`declare_one_off`: ``vpfea static``
+       and ``vpfea modes``, one solve of a small model, then exit) runs ``numpy``: numba is not
+       even imported, which is what such a process would mostly spend its time on (importing
+       numba ~0.9 s and loading the cached kernels ~0.5-1.5 s; on a fresh install compiling them,
+       10-40 s), against a numpy solve of tens to hundreds of milliseconds at these sizes;
+    3. otherwise ``numba`` if numba can be imported, else ``numpy`` (with the reason).
 
 An explicit ``"numba"`` or ``"numpy"`` option is never overridden (the environment variable
 only steers ``"auto"``); asking for ``"numba"`` where numba cannot be imported is an
@@ -45,6 +50,10 @@ __all__ = [
     "record",
     "record_reference",
     "announce_compilation",
+    "declare_one_off",
+    "end_one_off",
+    "one_off_arcs",
+    "ONE_OFF_ARCS",
 ]
 
 #: The values of ``VPOptions.backend``.
@@ -55,6 +64,16 @@ _LEGACY_VAR = "VPFEA_KERNELS"  # deprecated spelling (0 / 1), read only when ENV
 
 _ENV: list = []  # [value or None], read once
 _NUMBA: list = []  # [(importable, reason)], probed once
+_ONE_OFF: list = []  # [reason] once the command line declared the process one-off (rule 2)
+
+#: The largest one-off job (:func:`one_off_arcs`: the core's arcs plus the rods' arcs) rule 2 runs
+#: on numpy, per command.  Measured whole ``vpfea`` processes on the prototype (8 disks, 6 rods;
+#: quiet 2-core x86_64, kernels cached, numpy path against auto = numba):
+#: static, coupled contact, rod 2-1 10 N out of plane: 80 arcs (1 subsegment) 0.78 s against
+#: 2.07 s, 160 arcs (2) 1.05 against 2.41 s, 320 arcs (4) 3.24 against 2.21 s; the paper's contact
+#: (core arcs only) 0.47-1.28 s against 0.76-1.75 s up to 64 arcs (8 subsegments).  modes, coupled
+#: contact: 80 arcs 1.4 s against 2.9 s, 160 arcs 2.1 against 2.2 s.
+ONE_OFF_ARCS = {"static": 200, "modes": 120}
 
 
 def announce_compilation(stream, command: str = "vpfea") -> None:
@@ -72,6 +91,43 @@ def announce_compilation(stream, command: str = "vpfea") -> None:
         from .kernels.compile_notice import install
 
         install(stream, command)
+
+
+def one_off_arcs(design, subsegments: int, rod_subsegments: int | None, contact_model: str = "coupled") -> int:
+    """The size rule 2 looks at: the core's arcs (``design.n_disks * subsegments``) plus, for the
+    coupled contact (``contact_model``), every rod's arcs up to its end disk (``rod_subsegments``
+    per spacing, default twice ``subsegments`` as the coupled contact's).  A count, no unit."""
+    arcs = int(design.n_disks) * int(subsegments)
+    if contact_model == "coupled":
+        rs = int(rod_subsegments) if rod_subsegments is not None else 2 * int(subsegments)
+        arcs += sum(int(r.termination_disk) for r in design.rods) * rs
+    return arcs
+
+
+def declare_one_off(command: str, arcs: int) -> bool:
+    """Declare this process one-off (rule 2 of the module text): ``command`` (``"static"`` or
+    ``"modes"``, a key of :data:`ONE_OFF_ARCS`) solves once a model of ``arcs``
+    (:func:`one_off_arcs`) and exits.  Where ``arcs`` is at most the command's limit, ``"auto"``
+    decides ``numpy`` from now on in this process (the environment variable still comes first);
+    returns whether it does.  Called by the command line only, before its solve; the library's
+    ``"auto"`` is unchanged, and :func:`end_one_off` ends the declaration."""
+    limit = ONE_OFF_ARCS.get(command)
+    if limit is None:
+        raise InputError(f"command must be one of {', '.join(ONE_OFF_ARCS)}, got {command!r}", field="command")
+    if int(arcs) > limit:
+        _ONE_OFF[:] = []
+        return False
+    _ONE_OFF[:] = [
+        f"auto: a one-off vpfea {command} of {int(arcs)} arcs (at most {limit}): numpy, faster than "
+        "importing numba and loading or compiling the kernels"
+    ]
+    return True
+
+
+def end_one_off() -> None:
+    """Undo :func:`declare_one_off` (the command line calls it when the command returns, so a
+    process that runs several commands, such as a test session, gets rule 3 again)."""
+    _ONE_OFF[:] = []
 
 
 def _env_choice() -> str | None:
@@ -128,6 +184,8 @@ def decide(requested: str = "auto") -> tuple[str, str]:
     env = _env_choice()
     if env == "numpy":
         return "numpy", f"{ENV_VAR}=numpy"
+    if env is None and _ONE_OFF:
+        return "numpy", _ONE_OFF[0]
     ok, why = numba_importable()
     if env == "numba":
         if not ok:
@@ -175,11 +233,12 @@ def record(requested: str, ran: str, reason: str = "", kernels=None) -> dict:
     if ran == "numba":
         status = _status_all() if kernels is None else _jit().status(kernels)
     if not reason:
-        key = (requested, ran, tuple(_ENV), tuple(_NUMBA))
+        key = (requested, ran, tuple(_ENV), tuple(_NUMBA), tuple(_ONE_OFF))
         reason = _REASONS.get(key)
         if reason is None:
             reason = decide(requested)[1] if ran == resolve(requested) else "kernel does not cover this case"
-            _REASONS[(requested, ran, tuple(_ENV), tuple(_NUMBA))] = reason  # the rule's inputs, once read
+            key = (requested, ran, tuple(_ENV), tuple(_NUMBA), tuple(_ONE_OFF))  # the rule's inputs, once read
+            _REASONS[key] = reason
     return {"requested": requested, "ran": ran, "reason": reason, "kernels": status}
 
 

@@ -181,6 +181,8 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, prog: s
         raise
     finally:
         warnings.showwarning = old_show
+        if "vp_model.backend" in sys.modules:  # a one-off command's backend rule ends with it
+            sys.modules["vp_model.backend"].end_one_off()
 
 
 def _announce_compilation(args: argparse.Namespace, prog: str) -> None:

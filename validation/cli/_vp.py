@@ -164,7 +164,8 @@ def add_args(group) -> None:
         choices=list(BACKENDS),
         default=None,
         help=f"VP execution: the compiled kernels (numba), the reference path (numpy) or auto "
-        f"(default {d.backend}: numba where importable, VPFEA_BACKEND overrides auto)",
+        f"(default {d.backend}: numba where importable, numpy for a one-off static or modes of a small model; "
+        f"VPFEA_BACKEND overrides auto)",
     )
 
 
@@ -184,7 +185,8 @@ REASONS = {
     "and beam references with --subsegments (--lumping paper, Table 1's masses with one spacing of wire per "
     "disk, reproduces the paper's numbers and sags 6-7 % more under gravity)",
     "backend": "the compiled kernels where numba is importable and covers the case, else numpy (the same numbers "
-    "to round-off); VPFEA_BACKEND overrides auto",
+    "to round-off); a one-off vpfea static or modes of a small model runs numpy, faster than loading the "
+    "kernels (vp_model.backend.ONE_OFF_ARCS); VPFEA_BACKEND overrides auto",
     "tol": "Newton stops at this residual, an equivalent curvature (1/m), with at most max_iterations iterations",
 }
 

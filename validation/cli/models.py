@@ -98,3 +98,16 @@ def defaults_used(spec, args: argparse.Namespace) -> dict:
     output; an adapter without ``defaults_used`` has none to declare."""
     fn = getattr(spec.cli_adapter(), "defaults_used", None)
     return fn(args) if fn is not None else {}
+
+
+def one_off(command: str, spec, options, design) -> None:
+    """A ``vpfea static`` or ``vpfea modes`` of the VP model under ``--backend auto``: declare the
+    process one-off (:func:`vp_model.backend.declare_one_off`, rule 2 of :mod:`vp_model.backend`),
+    so a small model solves on numpy instead of importing numba and loading its kernels (whole
+    processes 0.5-1.4 s instead of 0.8-2.9 s with cached kernels, tens of seconds cold).  Other
+    models, explicit backends and larger models are left as they are."""
+    if spec.name != "vp" or getattr(options, "backend", None) != "auto":
+        return
+    from vp_model.backend import declare_one_off, one_off_arcs
+
+    declare_one_off(command, one_off_arcs(design, options.subsegments, options.rod_subsegments, options.contact))

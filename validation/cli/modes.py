@@ -25,7 +25,7 @@ import numpy as np
 
 from .common import add_common, emit, load_robot, positive_int
 from .loads import add_load_args, emit_cases, load_case_from_args
-from .models import add_model_args, check_resources, defaults_used, model_adapter
+from .models import add_model_args, check_resources, defaults_used, model_adapter, one_off
 
 
 def add_parser(sub) -> None:
@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
     spec, options = model_adapter(args)
     spec.check_load(load, design)  # tendons or a tip load the model cannot take: refused before any work
     check_resources(spec, options, design)
+    one_off("modes", spec, options, design)
     result = spec.solve_modes(design, load, args.n_modes, options)
     stable, unstable, source = stability(result)
     by_mode = {u["mode"]: u for u in unstable if u.get("mode") is not None}

@@ -16,7 +16,7 @@ from .common import (
     rodless_contact,
 )
 from .loads import add_load_args, emit_cases, load_case_from_args
-from .models import add_model_args, check_resources, defaults_used, model_adapter
+from .models import add_model_args, check_resources, defaults_used, model_adapter, one_off
 
 
 def add_parser(sub) -> None:
@@ -98,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     tol, top = _refinement_args(args, spec, design, options)
     refined = None
     if tol is None:
+        one_off("static", spec, options, design)
         result = spec.solve_static(design, load, options)
     else:
         from vp_model.refinement import solve_static_refined

@@ -14,6 +14,10 @@ coefficient:
 * the nested path (``spatial(False)``: the rods solved inside every right-hand side) over
   ``--nested-t-end``;
 
+and the spatial monolithic step's previous path (``compiled_loop(False)``: every Newton iteration
+in Python on the compiled residual) beside the compiled one (``monolithic``: frictionless grid
+steps in compiled chunks, :mod:`vp_model.kernels.coupled_newmark_spatial`; with friction both are
+the Python iteration), interleaved per repetition over both spans;
 each row: CPU and wall medians over ``--repeat`` runs (the monolithic; the nested path once
 unless ``--nested-repeat``), the real-time factor (simulated s / CPU s), Newton iterations,
 Jacobian refreshes, step halvings, nested fallback steps, and the largest difference of the tip
@@ -53,6 +57,21 @@ def _timed(fn, repeat: int):
     return out, statistics.median(cpu), statistics.median(wall)
 
 
+def _interleaved(fns, repeat: int):
+    """[(result of the last run, CPU median s, wall median s)] per function, the functions run in
+    turn within each repetition (on a loaded machine the paths see the same load)."""
+    cpu = [[] for _ in fns]
+    wall = [[] for _ in fns]
+    out = [None] * len(fns)
+    for _ in range(max(repeat, 1)):
+        for i, fn in enumerate(fns):
+            c0, w0 = time.process_time(), time.perf_counter()
+            out[i] = fn()
+            cpu[i].append(time.process_time() - c0)
+            wall[i].append(time.perf_counter() - w0)
+    return [(o, statistics.median(c), statistics.median(w)) for o, c, w in zip(out, cpu, wall)]
+
+
 def main(argv: list[str] | None = None) -> int:
     from vp_model import Friction, LoadCase, VPOptions, prototype, simulate
     from vp_model.blas_threads import set_threads
@@ -73,43 +92,70 @@ def main(argv: list[str] | None = None) -> int:
     cases = [(c.split(":")[0], float(c.split(":")[1])) for c in args.cases.split(",") if c]
     print(f"spatial coupled dynamics, rod 2-1 10 N, prototype; {_machine()}; BLAS {args.blas_threads} thread(s)")
 
-    def run(holes, mu, t_end, mono):
+    def run(holes, mu, t_end, mono, compiled=True):
         NS.spatial(mono, friction=mono)
+        NS.compiled_loop(compiled)
         try:
             o = VPOptions(contact="coupled", holes=holes, friction=Friction(mu=mu))
             return simulate(design, load, t_end, options=o, method="newmark", energy=False)
         finally:
             NS.spatial(True, friction=False)
+            NS.compiled_loop(True)
 
     head = (
         f"{'holes':5s} {'mu':>4s} {'path':10s} {'sim s':>6s} {'CPU s':>8s} {'wall s':>8s} {'x real':>7s} "
         f"{'newton':>7s} {'refr':>5s} {'halv':>5s} {'fallb':>5s} {'tip diff m':>10s}"
+        "  (tip diff: monolithic against nested, mono-prev against monolithic)"
     )
     print(head)
     for holes, mu in cases:
         run(holes, mu, 0.004, True)  # the kernels compiled or loaded, outside the timings
+        run(holes, mu, 0.004, True, False)
         rows = []
         t_short = min(args.nested_t_end, args.t_end)
         nested, cn, wn = _timed(lambda: run(holes, mu, t_short, False), args.nested_repeat)
-        mono_s, cs, ws = _timed(lambda: run(holes, mu, t_short, True), args.repeat)
+        (prev_s, cp, wp), (mono_s, cs, ws) = _interleaved(
+            [lambda: run(holes, mu, t_short, True, False), lambda: run(holes, mu, t_short, True)], args.repeat
+        )
         rows.append(("nested", t_short, nested, cn, wn))
+        rows.append(("mono-prev", t_short, prev_s, cp, wp))
         rows.append(("monolithic", t_short, mono_s, cs, ws))
         t_long = args.friction_t_end if (mu > 0 and args.friction_t_end is not None) else args.t_end
+        long = None
         if t_long > t_short:
-            mono, cm, wm = _timed(lambda: run(holes, mu, t_long, True), args.repeat)
-            rows.append(("monolithic", t_long, mono, cm, wm))
+            long = _interleaved(
+                [lambda: run(holes, mu, t_long, True, False), lambda: run(holes, mu, t_long, True)], args.repeat
+            )
+            rows.append(("mono-prev", t_long) + long[0])
+            rows.append(("monolithic", t_long) + long[1])
         a, b = nested.details["integrator"], mono_s.details["integrator"]  # the same steps: neither halved
         same = a["step_s"] == b["step_s"] and a["step_halvings"] == b["step_halvings"] == 0
         diff = float(np.max(np.abs(nested.tip_path_m - mono_s.tip_path_m))) if same else float("nan")
+
+        def apart(p, q):  # the tips of the previous and the compiled monolithic path (the same grid)
+            if not np.array_equal(p.t, q.t):
+                return float("nan")
+            return float(np.max(np.abs(p.tip_path_m - q.tip_path_m)))
+
+        pdiff = {t_short: apart(prev_s, mono_s)}
+        if long is not None:
+            pdiff[t_long] = apart(long[0][0], long[1][0])
         for name, te, r, c, w in rows:
             it = r.details["integrator"]
-            d = f"{diff:10.2e}" if (name == "monolithic" and te == t_short) else f"{'':10s}"
+            d = f"{'':10s}"
+            if name == "monolithic" and te == t_short:
+                d = f"{diff:10.2e}"
+            elif name == "mono-prev":
+                d = f"{pdiff[te]:10.2e}"
             print(
                 f"{holes:5s} {mu:4.2f} {name:10s} {te:6.2f} {c:8.2f} {w:8.2f} {te / c:7.3f} "
                 f"{it['newton_iterations']:7d} {it['jacobian_refreshes']:5d} {it['step_halvings']:5d} "
                 f"{it.get('nested_steps', 0):5d} {d}"
             )
         print(f"      nested / monolithic CPU over {t_short:g} s: {cn / cs:.1f}x; same step grid: {same}", flush=True)
+        if long is not None:
+            ratio = long[0][1] / long[1][1]
+            print(f"      previous / compiled monolithic CPU over {t_long:g} s: {ratio:.2f}x", flush=True)
     return 0
 
 

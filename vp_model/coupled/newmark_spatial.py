@@ -23,20 +23,37 @@ and without friction), with the spatial pieces in place of the planar ones:
   span lengths by coloured forward differences, :meth:`SpatialMonolithicNewmark._dphi_dy`).
 
 Friction runs take it only with ``spatial(friction=True)`` (off by default: see :data:`_FRICTION`).
-Every step iterates in Python on the compiled residual and core terms (no compiled chunks).
+Frictionless, the attempts iterate in one compiled call
+(:func:`vp_model.kernels.coupled_newmark_spatial.newton_loop`: the residual on a real float64
+lane, the core terms, the core solve and the block-arrow solve) and the regular grid steps run in
+compiled chunks (:func:`run_chunk`, :func:`~vp_model.kernels.coupled_newmark_spatial.run_steps`,
+handed out as the planar chunks are, :mod:`vp_model.coupled.newmark_steps`), and the refresh
+inverts each rod's block up to its last unknown (:meth:`SpatialMonolithicNewmark._rod_blocks`);
+:func:`compiled_loop` ``(False)`` keeps the previous path (every iteration in Python on the
+compiled residual, the complex lane), the tests hold the two together (the same iterations,
+the tips ~1e-12 m apart).  Friction keeps the Python iteration.
 :func:`solver_for` picks it where :func:`applies` and :func:`spatial` (on by default) and
 :func:`vp_model.coupled.newmark.monolithic` hold, else the planar choice of
 :func:`vp_model.coupled.newmark.solver_for` (the planar monolithic step, or the nested path);
 ``info["coupled_step"]`` says "monolithic".  Measured (``python -m validation.bench
-coupled_spatial_dynamics``, rod 2-1 10 N, torsion on, heavily loaded 2-core machine, CPU
-medians): 2.56 s simulated in 4.0 s (free holes) and 4.1 s (tied), 0.64x / 0.63x real time; over
-0.1 s 0.12 / 0.21 s against the nested path's 1.86 / 2.18 s (16x / 11x), the tips 1.9e-7 /
-6.3e-7 m apart on the same step grid (over 0.03 s 1.4e-7 / 6e-8 m, where the nested path's own
-answer moves by 1.35e-7 / 1.2e-7 m between newton_tol 1e-8 and 2e-9).  With friction (mu 0.22,
-0.1 s): 6.0 / 4.1 s against 38 / 33 s, but each path halves its own steps.  Against the planar
-step's ~7, ~10 iterations per step (the joint iteration meets the rods' nonlinearity, which the
-nested path's exact inner solves hide) and a refresh every ~9 steps (~11 ms: the coupled Jacobian
-~2 ms, the core terms' differences ~3 ms, the rods' block inverses and the Schur complement).
+coupled_spatial_dynamics``, rod 2-1 10 N, torsion on, 2-core machine at load ~4.5, CPU medians
+of 3 interleaved runs): 2.56 s simulated in 0.82 s (free holes) and 1.33 s (tied), 3.1x / 1.9x
+real time, against the previous path's 1.75 / 2.14 s (2.15x / 1.6x faster; both paths share
+the core terms' real lane and mass-matrix sums, bit for bit the previous ones; the same 13435 /
+~12860 Newton iterations, 156 / 149 refreshes, the tips 7e-13 / 6e-12 m apart; the tied run's 8
+nested fallbacks, fresh-Jacobian attempts that diverge at rates 1.06-3, take ~25 % of its time);
+over 0.1 s 0.05 / 0.05 s against the nested path's 1.28 / 1.04 s, the tips 1.9e-7 / 6.3e-7 m
+apart on the same step grid (over 0.03 s 1.4e-7 / 6e-8 m, where the nested path's own answer moves by
+1.35e-7 / 1.2e-7 m between newton_tol 1e-8 and 2e-9).  With friction (mu 0.22, 0.1 s, the Python
+iteration): 6.0 / 4.1 s against 38 / 33 s, but each path halves its own steps.  ~10 iterations
+per step: the predictor a_{n-1} is off by ~0.6 max|a| at the first correction (the unresolved
+high modes), then the iteration contracts linearly at rates ~0.1-0.2 even with a fresh matrix
+(refreshing after any step of more than 4 iterations still takes ~7.6 per step); of the matrix's
+core pieces dV/dq matters (without it 2.6x the iterations), (dM/dq) a and dV/dq-dot hardly
+(without them +1 % / -0 %).  A refresh every ~9 steps, ~3.6 ms unloaded (the coupled Jacobian
+~0.7 ms, the core terms' differences ~1 ms, the rods' block inverses ~1 ms, the rest Python),
+takes ~40 % of the run; an iteration ~45 us (the real residual ~18 us, the core terms ~20 us, the
+block-arrow solve ~15 us).
 Units: SI.
 """
 
@@ -45,14 +62,21 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
-from ..dynamics.integrators import GeneralizedAlpha
+from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
 from ..kernels.coupled_core_spatial import SpatialCoreTerms
 from . import newmark as _planar
 from .newmark import MonolithicNewmark
+from .newmark_steps import CHUNK, constant_tensions, pop_step
 
-__all__ = ["SpatialMonolithicNewmark", "applies", "solver_for", "spatial"]
+__all__ = ["SpatialMonolithicNewmark", "applies", "compiled_loop", "run_chunk", "solver_for", "spatial"]
 
 _ON = [True]
+#: [on]: frictionless attempts iterate in one compiled call
+#: (:func:`vp_model.kernels.coupled_newmark_spatial.newton_loop`); off: the Python iteration
+_COMPILED = [True]
+#: [on]: with the compiled iteration, regular grid steps in compiled chunks
+#: (:func:`vp_model.kernels.coupled_newmark_spatial.run_steps`, :func:`run_chunk`)
+_CHUNKS = [True]
 #: [off]: friction runs (``Friction.mu > 0``) take the spatial monolithic step too (off by default:
 #: in friction's saturation band its steps fail and fall back to the nested iteration or halve
 #: more often than the nested path's, so the two paths leave the common step grid)
@@ -74,6 +98,55 @@ def spatial(on: bool | None = None, friction: bool | None = None) -> bool:
     if on is not None:
         _ON[0] = bool(on)
     return _ON[0]
+
+
+def compiled_loop(on: bool | None = None, chunks: bool | None = None) -> bool:
+    """Whether frictionless spatial monolithic attempts run the compiled Newton iteration (set it
+    with ``on``; off: the previous path, every iteration in Python on the compiled residual);
+    ``chunks``: with it, the regular grid steps in compiled chunks too (on by default; off: one
+    compiled iteration per attempt, the steps in Python)."""
+    if chunks is not None:
+        _CHUNKS[0] = bool(chunks)
+    if on is not None:
+        _COMPILED[0] = bool(on)
+    return _COMPILED[0]
+
+
+def run_chunk(solver) -> None:
+    """Grid steps compiled from the solver's state, buffered (``solver._buf``) and handed out by
+    :func:`vp_model.coupled.newmark_steps.pop_step`: :func:`vp_model.coupled.newmark_steps.run_chunk`
+    on :func:`vp_model.kernels.coupled_newmark_spatial.run_steps` (the same hand-over: a slow step
+    refreshes the Jacobian at its end, a failed attempt at its start before the Python step
+    retries it)."""
+    from ..kernels.coupled_newmark_spatial import run_steps
+
+    h = solver.h
+    if solver._lu is None or abs(h - solver._lu_h) > 1e-3 * h:
+        solver._factor(h)
+    if solver._kargs is None:
+        solver._kargs = solver._kernel_args()
+    nk = solver.nq
+    st = np.array([solver.t, solver.t_start, solver.t_bound, h, solver._lu_h, solver.a_scale])
+    ist = np.array([solver._k, solver.nsteps_planned, solver._a_prev is not None], dtype=np.int64)
+    y, a, ah = solver.y.copy(), solver.a.copy(), solver.ah.copy()
+    ap = np.array(solver._a_prev if solver._a_prev is not None else solver.a, dtype=float)
+    X = solver.X.copy()
+    out = np.empty((CHUNK, 1 + 4 * nk + X.size))  # rows [t, y, a, ah, X] of the accepted steps
+    T = np.ascontiguousarray(solver._tb(solver.t + h), dtype=float)
+    m, status, its = run_steps(
+        st, ist, y, a, ah, ap, X, solver.am, solver.af, solver.gamma, solver.beta, float(solver.newton_tol),
+        int(solver.max_newton), int(solver.refresh_iterations), T, solver._zero_g, *solver._lu, *solver._kargs, out,
+    )  # fmt: skip
+    solver.newton_iterations += int(its)
+    if m:  # the state after the chunk (t, y, a, ah follow as the buffer is handed out)
+        solver._a_prev, solver._h_prev = ap, h
+        solver._k, solver.a_scale, solver.X = int(ist[0]), float(st[5]), X
+        solver._buf, solver._pos = out[:m], 0
+        solver._J_fresh = False
+    if status == 1:  # a slow step: the Jacobian refreshed at its end
+        solver._refresh(float(st[0]), y.copy(), a.copy())
+    elif status == 2 and not solver._J_fresh:  # a failed attempt: refreshed at its start, the Python
+        solver._refresh(float(st[0]), y.copy(), a.copy())  # step retries (nested fallback, halving)
 
 
 def applies(system) -> bool:
@@ -117,6 +190,7 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         self._stiff = rods._stiff
         self._zero_g = np.zeros(3)
         self._fric = rods.friction
+        self._nj = None  # the rods' groups by leading block size (_rod_blocks)
         self._kernel = k = s.kernel()
         self._core = SpatialCoreTerms(system.frames, system.gravity, s.core_stiff_q[:, : s.nq])
         self._bufs = k.record_buffers()
@@ -124,7 +198,17 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         self._work = None
         GeneralizedAlpha.__init__(self, fun, t0, y0, t_bound, **options)  # f0, the step rule: nested
         self._start_joint(rods, s)
-        self._chunks = False
+        #: grid steps in compiled chunks (frictionless, constant tensions, the compiled iteration on)
+        self._chunks = _COMPILED[0] and _CHUNKS[0] and self._fric is None and constant_tensions(self)
+
+    def _step_impl(self):
+        """A grid step from the compiled chunk (:func:`run_chunk`), or :class:`GeneralizedAlpha`'s
+        step (halved steps, failed attempts, varying tensions, friction)."""
+        if self._chunks and self._buf is None and self._level == 0:
+            run_chunk(self)
+        out = pop_step(self) if self._buf is not None else GeneralizedAlpha._step_impl(self)
+        self.system.rods.path.record(self.t, self.X)
+        return out
 
     # --- the spatial pieces ------------------------------------------------------------------
     def _rows(self, X, tb):
@@ -234,5 +318,104 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         arrow_apply(*self._lu, np.ascontiguousarray(r), d, *self._work)
         return d
 
+    def _factor(self, h):
+        """:meth:`MonolithicNewmark._factor`; on the compiled path (frictionless) with the rods'
+        blocks of :meth:`_rod_blocks` (each inverted up to its last unknown) and the Schur
+        complement's sum over the rods as one matrix product (the parent's ``einsum``, ~0.4 ms,
+        in another order of the sums)."""
+        if self._fric is not None or not _COMPILED[0]:
+            return MonolithicNewmark._factor(self, h)
+        if self._blocks is None:
+            try:
+                blocks = self._rod_blocks()
+            except np.linalg.LinAlgError as exc:
+                raise NewtonConvergenceError(
+                    f"SpatialMonolithicNewmark: singular rod block at t = {self.t:.6g} s ({exc})", self.t, 0, np.inf
+                ) from exc
+            if blocks is None:  # padding inside a block: the general path
+                return MonolithicNewmark._factor(self, h)
+            self._blocks = blocks
+        nk, c = self._nk, (1 - self.af) / (1 - self.am)
+        kq, kv = c * self.beta * h * h, c * self.gamma * h
+        Aq, Av = self._joint[:2]
+        DT, Cb, Z0, _ = self._blocks
+        s = self.system.rods.sysm
+        R, nb = s.blk.shape
+        Z = kq * Z0
+        Sc = np.eye(nk) - kq * Aq - kv * Av - Cb.reshape(R * nb, nk).T @ Z.reshape(R * nb, nk)
+        try:
+            Sinv = np.linalg.inv(Sc)
+        except np.linalg.LinAlgError as exc:
+            raise NewtonConvergenceError(
+                f"SpatialMonolithicNewmark: singular iteration matrix at t = {self.t:.6g} s ({exc})", self.t, 0, np.inf
+            ) from exc
+        if not (np.all(np.isfinite(Sinv)) and np.all(np.isfinite(Z))):
+            raise NewtonConvergenceError(
+                f"SpatialMonolithicNewmark: singular iteration matrix at t = {self.t:.6g} s", self.t, 0, np.inf
+            )
+        self._lu = (DT, Cb, Z, Sinv, np.ascontiguousarray(s.blk), np.ascontiguousarray(s.blk_pad))
+        self._flat = (np.where(s.blk_pad, 0, s.blk).ravel(), ~s.blk_pad.ravel())
+        self._lu_h = h
+        self.nlu += 1
+
+    def _rod_blocks(self):
+        """(K_yy blocks^-1 transposed (R, nb, nb), K_cy's block columns (R, nb, nk), K_yy^-1 K_yc
+        (R, nb, nk), None): the blocks of :meth:`MonolithicNewmark._factor`, each rod's inverse of
+        its leading nj x nj block alone (a shorter rod's trailing padding is an identity: the
+        prototype's three short rods invert 34 x 34 blocks instead of 66 x 66, one LAPACK call
+        per rod instead of a batch)."""
+        nk = self._nk
+        _, _, Acy, Kyc, Kyy, _ = self._joint
+        s = self.system.rods.sysm
+        if self._nj is None:  # the rods grouped by their blocks' leading size nj (None: padding inside)
+            groups = {}
+            for j in range(s.R):
+                keep = np.flatnonzero(~s.blk_pad[j])
+                nj = int(keep[-1]) + 1 if keep.size else 0
+                if keep.size != nj:
+                    self._nj = ()
+                    break
+                groups.setdefault(nj, []).append(j)
+            else:
+                self._nj = tuple((nj, np.array(js)) for nj, js in groups.items())
+        if not self._nj:
+            return None
+        blk = s.blk - nk
+        R, nb = blk.shape
+        DT = np.zeros((R, nb, nb))
+        Z0 = np.zeros((R, nb, nk))
+        Cb = np.zeros((R, nb, nk))
+        for nj, js in self._nj:
+            ij = blk[js, :nj]  # (g, nj)
+            Dinv = np.linalg.inv(Kyy[ij[:, :, None], ij[:, None, :]])
+            DT[js, :nj, :nj] = np.transpose(Dinv, (0, 2, 1))
+            DT[js, nj:, nj:] = np.eye(nb - nj)
+            Z0[js, :nj] = Dinv @ Kyc[ij]
+            Cb[js, :nj] = -np.transpose(Acy[:, ij], (1, 2, 0))
+        return DT, Cb, Z0, None
+
+    def _kernel_args(self):
+        """The flat arguments of :func:`vp_model.kernels.coupled_newmark_spatial.newton_loop` after
+        the factors: L E_c J_c, the friction placeholder, the core terms' and the residual's layout."""
+        s = self.system.rods.sysm
+        phi = np.zeros((s.R, max(s.e_max, 1)))
+        return (np.ascontiguousarray(self._stiff, dtype=float), phi) + tuple(self._core.args) + tuple(self._kernel.args)
+
     def _newton_joint(self, a_new, X, q_base, v_base, kq, kv, tb):
-        return self._newton_python(a_new, X, q_base, v_base, kq, kv, tb)
+        """Modified Newton on (a, y) in place; (converged, iterations, rate, max|r_a|): compiled
+        (:func:`vp_model.kernels.coupled_newmark_spatial.newton_loop`, the chunks' own callee:
+        the attempts off their grid, and every attempt with varying tensions or ``chunks=False``)
+        when frictionless and :func:`compiled_loop` is on, else
+        :meth:`MonolithicNewmark._newton_python`."""
+        if self._fric is not None or not _COMPILED[0]:
+            return self._newton_python(a_new, X, q_base, v_base, kq, kv, tb)
+        from ..kernels.coupled_newmark_spatial import newton_loop
+
+        if self._kargs is None:
+            self._kargs = self._kernel_args()
+        T = np.ascontiguousarray(tb, dtype=float)
+        ok, it, rate, res = newton_loop(
+            a_new, X, q_base, v_base, float(kq), float(kv), float(self.newton_tol * self.a_scale),
+            int(self.max_newton), T, self._zero_g, *self._lu, *self._kargs,
+        )  # fmt: skip
+        return bool(ok), int(it), float(rate), float(res)

@@ -56,18 +56,23 @@ def spatial_core_terms(q, qd, cidx, Lc, mass, Iloc, g, stiff, Mser, limit, with_
     i0 = S - S  # runtime integers and flags (no literals: one compiled signature per stage)
     i1 = i0 + 1
     no = i0 != 0
-    X = np.empty(n, c16)
+    # the state's own chain on a real lane (float64: the stages' real specialisation, the same
+    # bits as a complex lane's real parts), the locals' rates on a complex one
+    X = np.empty(n)
     Xd = np.empty(n, c16)
     for i in range(n):
         X[i] = q[i]
         Xd[i] = q[i] + 1j * h * qd[i]
-    lv = np.zeros((5, S, 3), c16)
-    lp, dlp, p, F, Mt = lv[0], lv[1], lv[2], lv[3], lv[4]
-    lm = np.zeros((10, S, 3, 3), c16)
-    lR, ldp, lw, dlR, dldp, dlw, R, Om, P = lm[0], lm[1], lm[2], lm[3], lm[4], lm[5], lm[6], lm[7], lm[8]
-    Q = np.zeros((S, 3), c16)
-    eye = np.zeros((2, 3, 3), c16)
-    p0 = np.zeros((2, 3), c16)
+    lv = np.zeros((4, S, 3))
+    lp, p, F, Mt = lv[0], lv[1], lv[2], lv[3]
+    dlp = np.zeros((S, 3), c16)
+    lm = np.zeros((6, S, 3, 3))
+    lR, ldp, lw, R, Om, P = lm[0], lm[1], lm[2], lm[3], lm[4], lm[5]
+    dm = np.zeros((3, S, 3, 3), c16)
+    dlR, dldp, dlw = dm[0], dm[1], dm[2]
+    Q = np.zeros((S, 3))
+    eye = np.zeros((2, 3, 3))
+    p0 = np.zeros((2, 3))
     for i in range(3):
         eye[0, i, i] = 1.0
         eye[1, i, i] = 1.0
@@ -137,9 +142,14 @@ def spatial_core_terms(q, qd, cidx, Lc, mass, Iloc, g, stiff, Mser, limit, with_
             V[a * nq + c] = Q[a, c].real - stiff[a, c] * q[a * nq + c]
     if not with_mass:
         return
-    G = np.zeros((6 * S, n))  # [sqrt(m) V_i; sqrt(I_loc) R_i^T W_i] per frame i (Eq. (57))
+    # G^T (n, 6 S): G = [sqrt(m) V_i; sqrt(I_loc) R_i^T W_i] per frame i (Eq. (57)), stored by
+    # columns so that M's sums run contiguously; column a nq + c of G is zero above frame a's rows
+    # (frame i moves with the arcs a <= i), so M[r, c] sums from row 6 max(a_r, a_c) on (the
+    # terms left out are exact zeros: the same sums, the same bits)
+    Gt = np.zeros((n, 6 * S))
     for i in range(S):
         sm = np.sqrt(mass[i])
+        sI0, sI1, sI2 = np.sqrt(Iloc[i, 0]), np.sqrt(Iloc[i, 1]), np.sqrt(Iloc[i, 2])
         for a in range(i + 1):
             dx = p[i, 0].real - p[a, 0].real
             dy = p[i, 1].real - p[a, 1].real
@@ -147,18 +157,17 @@ def spatial_core_terms(q, qd, cidx, Lc, mass, Iloc, g, stiff, Mser, limit, with_
             for c in range(nq):
                 o0, o1, o2 = Om[a, c, 0].real, Om[a, c, 1].real, Om[a, c, 2].real
                 col = a * nq + c
-                G[6 * i, col] = sm * (P[a, c, 0].real + (o1 * dz - o2 * dy))
-                G[6 * i + 1, col] = sm * (P[a, c, 1].real + (o2 * dx - o0 * dz))
-                G[6 * i + 2, col] = sm * (P[a, c, 2].real + (o0 * dy - o1 * dx))
-                for j in range(3):
-                    G[6 * i + 3 + j, col] = np.sqrt(Iloc[i, j]) * (
-                        R[i, 0, j].real * o0 + R[i, 1, j].real * o1 + R[i, 2, j].real * o2
-                    )
+                Gt[col, 6 * i] = sm * (P[a, c, 0].real + (o1 * dz - o2 * dy))
+                Gt[col, 6 * i + 1] = sm * (P[a, c, 1].real + (o2 * dx - o0 * dz))
+                Gt[col, 6 * i + 2] = sm * (P[a, c, 2].real + (o0 * dy - o1 * dx))
+                Gt[col, 6 * i + 3] = sI0 * (R[i, 0, 0].real * o0 + R[i, 1, 0].real * o1 + R[i, 2, 0].real * o2)
+                Gt[col, 6 * i + 4] = sI1 * (R[i, 0, 1].real * o0 + R[i, 1, 1].real * o1 + R[i, 2, 1].real * o2)
+                Gt[col, 6 * i + 5] = sI2 * (R[i, 0, 2].real * o0 + R[i, 1, 2].real * o1 + R[i, 2, 2].real * o2)
     for r0 in range(n):
         for c0 in range(r0, n):
             acc = 0.0
-            for k in range(6 * S):
-                acc += G[k, r0] * G[k, c0]
+            for k in range(6 * (c0 // nq), 6 * S):
+                acc += Gt[r0, k] * Gt[c0, k]
             M[r0, c0] = acc
             M[c0, r0] = acc
 

@@ -22,9 +22,13 @@ vector is rho = L (-gamma, beta, tau) (Eqs. (9)-(10) with twist)::
 The series functions switch at |w| < 0.1 between the Taylor series of
 :data:`vp_model.twist_kinematics._SERIES` and the closed forms, as the numpy path does, so
 both are analytic in the coordinates and complex-step safe (exact at rho = 0).  The kernels
-call these with complex arguments only (one compiled signature); the closed forms are written
-in real arithmetic (principal square root, cos and sin through cosh and sinh, 1 / w through the
-modulus), as numba's own complex sqrt, cos, sin and division cost seconds of cold compile each.
+call these with complex arguments (the complex-step lanes) and, in the spatial monolithic
+step's compiled Newton iteration (:mod:`vp_model.kernels.coupled_newmark_spatial`), with real
+ones: two compiled signatures.  The complex closed forms are written in real arithmetic on the
+parts (principal square root, cos and sin through cosh and sinh, 1 / w through the modulus), as
+numba's own complex sqrt, cos, sin and division cost seconds of cold compile each; the real
+closed forms are the same operations with zero imaginary parts (the same bits as the complex
+lane's real parts), chosen by the argument's type at compile time (``_closed_forms``).
 The three functions are inlined into their caller (``inline="always"``): one compiled function
 :func:`vp_model.kernels.coupled_spatial_stages.arc_locals` instead of four nested ones (numba
 re-optimises a callee's code inside every caller).  Units: SI.
@@ -33,6 +37,8 @@ re-optimises a callee's code inside every caller).  Units: SI.
 from __future__ import annotations
 
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from ..twist_kinematics import _SERIES, _SERIES_LIMIT
 from .jit import njit
@@ -43,6 +49,57 @@ __all__ = ["SERIES", "SERIES_LIMIT", "twist_series", "arc_local"]
 SERIES = np.ascontiguousarray(_SERIES, dtype=float)
 #: |w| below which the series are used.
 SERIES_LIMIT = float(_SERIES_LIMIT)
+
+
+def _closed_forms(w):  # pragma: no cover - the compiled dispatch below is the implementation
+    """C, S, A, B, dS/dw, dA/dw, dB/dw of w = theta^2 by the closed forms (|w| >= the series limit)."""
+    raise NotImplementedError
+
+
+@overload(_closed_forms, inline="always", jit_options={"error_model": "numpy"})
+def _closed_forms_typed(w):
+    """The closed forms by the type of w: a complex w (the complex-step lanes) in real arithmetic
+    on its parts (numba's complex sqrt, cos, sin and division compile slowly); a real w (the
+    real lanes of :mod:`vp_model.kernels.coupled_newmark_spatial`) by the same operations with
+    zero imaginary parts, so a real lane's results are the complex lane's real parts."""
+    if isinstance(w, types.Complex):
+
+        def closed_complex(w):
+            # th = sqrt(w) (principal branch), cos th, sin th / th, and 1 / w
+            a = w.real
+            b = w.imag
+            r = np.hypot(a, b)
+            if a >= 0.0:
+                u = np.sqrt(0.5 * (r + a))
+                v = 0.5 * b / u
+            else:
+                v = np.copysign(np.sqrt(0.5 * (r - a)), b)
+                u = 0.5 * b / v
+            ch = np.cosh(v)
+            sh = np.sinh(v)
+            C = complex(np.cos(u) * ch, -np.sin(u) * sh)
+            sn = complex(np.sin(u) * ch, np.cos(u) * sh)
+            d = u * u + v * v
+            S = sn * complex(u / d, -v / d)
+            iw = complex(a / (r * r), -b / (r * r))
+            A = (1 - C) * iw
+            B = (1 - S) * iw
+            h = 0.5 * iw
+            return C, S, A, B, (C - S) * h, (S - 2 * A) * h, (A - 3 * B) * h
+
+        return closed_complex
+
+    def closed_real(w):  # w >= the series limit > 0
+        u = np.sqrt(w)
+        C = np.cos(u)
+        S = np.sin(u) * (u / (u * u))
+        iw = w / (w * w)
+        A = (1 - C) * iw
+        B = (1 - S) * iw
+        h = 0.5 * iw
+        return C, S, A, B, (C - S) * h, (S - 2 * A) * h, (A - 3 * B) * h
+
+    return closed_real
 
 
 @njit(error_model="numpy", inline="always")
@@ -62,28 +119,7 @@ def twist_series(w, M, limit):
             dB += p * M[j, 6]
             p = p * w
         return C, S, A, B, dS, dA, dB
-    # the closed forms in real arithmetic (numba's complex sqrt, cos, sin and division compile
-    # slowly): th = sqrt(w) (principal branch), cos th, sin th / th, and 1 / w
-    a = w.real
-    b = w.imag
-    r = np.hypot(a, b)
-    if a >= 0.0:
-        u = np.sqrt(0.5 * (r + a))
-        v = 0.5 * b / u
-    else:
-        v = np.copysign(np.sqrt(0.5 * (r - a)), b)
-        u = 0.5 * b / v
-    ch = np.cosh(v)
-    sh = np.sinh(v)
-    C = complex(np.cos(u) * ch, -np.sin(u) * sh)
-    sn = complex(np.sin(u) * ch, np.cos(u) * sh)
-    d = u * u + v * v
-    S = sn * complex(u / d, -v / d)
-    iw = complex(a / (r * r), -b / (r * r))
-    A = (1 - C) * iw
-    B = (1 - S) * iw
-    h = 0.5 * iw
-    return C, S, A, B, (C - S) * h, (S - 2 * A) * h, (A - 3 * B) * h
+    return _closed_forms(w)
 
 
 @njit(error_model="numpy", inline="always")

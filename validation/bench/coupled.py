@@ -10,7 +10,10 @@ transcription (:mod:`vp_model.statics.literal`), measured side by side in one ru
 iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run (gravity 9.81,
 energy off) with the coupled contact (tied, free; mu 0 and 0.22): the monolithic step of
 :mod:`vp_model.coupled.newmark` (its compiled chunks, the default, and its Python loop) beside the
-nested path (``monolithic(False)``) in one run, the
+nested path (``monolithic(False)``) in one run, the compiled chunks' previous path
+(:func:`vp_model.coupled.newmark_refresh.set_fast` ``(False)``: the numpy refresh, complex
+residual lanes, Python attempts, the nested attempt at every halving level) timed interleaved
+with the default, the
 paper contact beside them and 0.5 s of the coupled numpy path: CPU and wall seconds (medians),
 simulated / CPU seconds, Newton iterations, Jacobian refreshes, the tip x at the end and its
 difference from the nested path (on a shared machine the CPU time is the steadier figure).
@@ -117,6 +120,7 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
     from vp_model.blas_threads import set_threads
     from vp_model.contact import Friction
     from vp_model.coupled.newmark import compiled, monolithic
+    from vp_model.coupled.newmark_refresh import set_fast
 
     set_threads(1)
     fast = "numba" if backend.numba_importable()[0] else "numpy"
@@ -132,12 +136,31 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
             cpus.append(time.process_time() - c0)
         return float(np.median(walls)), float(np.median(cpus)), res
 
+    def run_ab(opts, t_end, reps):
+        """The compiled chunks' previous path and the default, interleaved: {on: (wall, cpu, res)}."""
+        times = {False: ([], []), True: ([], [])}
+        res = {}
+        try:
+            for on in (False, True):  # warm both (the nested fallback's kernels too)
+                set_fast(on)
+                simulate(design, load, 0.01, options=opts, method="newmark", energy=False)
+            for _ in range(reps):
+                for on in (False, True):
+                    set_fast(on)
+                    c0, t0 = time.process_time(), time.perf_counter()
+                    res[on] = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
+                    times[on][0].append(time.perf_counter() - t0)
+                    times[on][1].append(time.process_time() - c0)
+        finally:
+            set_fast(True)
+        return {on: (float(np.median(w)), float(np.median(c)), res[on]) for on, (w, c) in times.items()}
+
     print(
         f"\ndynamics: rod 1-1 10 N, gravity 9.81, trapezoidal Newmark, energy=False, medians of {repeat} "
         f"({platform.machine()}, {os.cpu_count()} cores, BLAS 1 thread)"
     )
     print(
-        f"{'path':34s} {'sim s':>5s} {'cpu s':>6s} {'wall s':>6s} {'sim/cpu':>7s} {'newton':>6s} {'jac':>4s} "
+        f"{'path':53s} {'sim s':>5s} {'cpu s':>6s} {'wall s':>6s} {'sim/cpu':>7s} {'newton':>6s} {'jac':>4s} "
         f"{'steps':>5s} {'halv':>4s} {'tip x mm':>9s} {'d tip mm':>9s}"
     )
 
@@ -146,7 +169,7 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
         tip = res.disk_positions_m[-1, -1, 0] * 1e3
         d = "" if ref is None else f"{tip - ref:9.2e}"
         print(
-            f"{name:34s} {t:5.2f} {c:6.3f} {w:6.3f} {t / c:7.2f} {i['newton_iterations']:6d} "
+            f"{name:53s} {t:5.2f} {c:6.3f} {w:6.3f} {t / c:7.2f} {i['newton_iterations']:6d} "
             f"{i['jacobian_refreshes']:4d} {res.steps:5d} {i['step_halvings']:4d} {tip:9.4f} {d:>9s}",
             flush=True,
         )
@@ -160,14 +183,21 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
                 w, c, res = run(o, t_end, repeat)
                 ref = row(f"coupled {holes} mu {mu:g}, nested", w, c, res, t_end)
                 monolithic(True)
-                ratios = []
-                for on in (False, True):  # the Python loop, the compiled chunks (the default)
-                    compiled(on)
-                    w2, c2, res2 = run(o, t_end, repeat)
-                    step = res2.details["integrator"].get("coupled_step")
-                    row(f"coupled {holes} mu {mu:g}, {step}{', compiled' if on else ''}", w2, c2, res2, t_end, ref)
-                    ratios.append(c / c2)
-                print(f"{'':34s} x{ratios[0]:.1f} / x{ratios[1]:.1f} CPU (nested / monolithic, Python / compiled)")
+                compiled(False)  # the Python loop
+                w2, c2, res2 = run(o, t_end, repeat)
+                step = res2.details["integrator"].get("coupled_step")
+                row(f"coupled {holes} mu {mu:g}, {step}", w2, c2, res2, t_end, ref)
+                compiled(True)
+                ab = run_ab(o, t_end, repeat)
+                for on, label in ((False, "compiled, previous"), (True, "compiled")):
+                    w3, c3, res3 = ab[on]
+                    row(f"coupled {holes} mu {mu:g}, {step}, {label}", w3, c3, res3, t_end, ref)
+                print(
+                    f"{'':53s} x{c / c2:.1f} / x{c / ab[False][1]:.1f} / x{c / ab[True][1]:.1f} CPU (nested / "
+                    f"monolithic: Python, compiled previous, compiled); previous / compiled "
+                    f"x{ab[False][1] / ab[True][1]:.2f}",
+                    flush=True,
+                )
     finally:
         monolithic(True)
         compiled(True)  # the defaults

@@ -39,9 +39,9 @@ solve is the more robust.
 The regular grid steps run in compiled chunks (:mod:`vp_model.coupled.newmark_steps`,
 :func:`vp_model.kernels.coupled_newmark.run_steps`; 2.3-2.9x faster warm than the Python loop on
 the 2.56 s rod 1-1 10 N runs, for ~14 s CPU more cold compilation on a loaded 2-core machine, paid
-once per install: ``vpfea warmup``); the other steps (halved, retried, ramped tensions) and
-:func:`compiled` ``(False)`` iterate in Python on the compiled residual and core terms
-(:meth:`MonolithicNewmark._newton_python`, the numpy twin).
+once per install: ``vpfea warmup``), the other steps (halved, retried) as one-step runs of it, the
+refreshes compiled (:mod:`~vp_model.coupled.newmark_refresh`; ``set_fast(False)``: the previous
+path); :func:`compiled` ``(False)`` iterates in Python (:meth:`~MonolithicNewmark._newton_python`).
 Against the nested path: ~5x fewer residual evaluations (one per iteration instead of ~6
 chord / Broyden ones), but more iterations per step (~7 against ~5 at the rule's step, ~6
 against ~3.3 at a third of it): the joint matrix goes stale faster than the condensed one
@@ -66,6 +66,7 @@ from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
 from ..dynamics.newmark_scheme import newton_verdict
 from ..kernels.coupled_core import core_terms
 from ..newton import COMPLEX_STEP
+from . import newmark_refresh, newmark_steps
 from .joint_path import JointPath
 from .newmark_steps import STEP_LOOP, constant_tensions, pop_step, run_chunk
 
@@ -222,13 +223,15 @@ class MonolithicNewmark(GeneralizedAlpha):
         Ky_v, Kyy = None, K[nk:, nk:]
         if self._fric is not None:
             Ky_v = (self._Bg @ dphi.reshape(-1, nk))[nk:]
-            Kyy = Kyy + self._Bg[nk:] @ self._dphi_dy(Xc, v)
+            Kyy = newmark_refresh.friction_rows(self, Kyy, self._dphi_dy(Xc, v))
         return Aq, Av, Minv @ K[:nk, nk:], K[nk:, :nk], Kyy, Ky_v
 
     def _dphi_dy(self, X, v):
         """d phi / d y (R e, n - nk): phi = mu |f_n(y)| sat(d-dot / d_sat) through the multipliers
         and the rods' angles at the holes (:meth:`CondensedRods.normal_forces`), by the complex
-        step on the signed normal force (all rod columns in one batch)."""
+        step on the signed normal force (all rod columns in one batch); compiled: newmark_refresh."""
+        if newmark_refresh.uses_compiled(self):
+            return newmark_refresh.dphi_dy(self, X, v)
         s, nk, n = self.system.rods.sysm, self._nk, self._n
         f = self._fric
         h = COMPLEX_STEP
@@ -249,7 +252,9 @@ class MonolithicNewmark(GeneralizedAlpha):
         blocks K_yy independent of each other, :func:`vp_model.kernels.coupled_newton.block_step`'s):
         (K_yy blocks^-1 (R, nb, nb) transposed, K_cy's block columns (R, nb, nk), Z = K_yy^-1 G_ya
         (R, nb, nk), the core's Schur complement^-1 (nk, nk)); the block inverses are kept per
-        Jacobian (they do not depend on h)."""
+        Jacobian (they do not depend on h); compiled: newmark_refresh."""
+        if newmark_refresh.uses_compiled(self):
+            return newmark_refresh.factor(self, h)
         nk, c = self._nk, (1 - self.af) / (1 - self.am)
         kq, kv = c * self.beta * h * h, c * self.gamma * h
         Aq, Av, Acy, Kyc, Kyy, Kyv = self._joint
@@ -340,6 +345,7 @@ class MonolithicNewmark(GeneralizedAlpha):
         v_base = v + h * ((1 - g) * ah + g * ah_base)
         a_pred = self._predict(a, h)
         tb = self._tb(t_new)
+        self._att = (t, y, h, t_new) if type(self)._predict is MonolithicNewmark._predict else None
         for _attempt in range(2):
             if self._lu is None or abs(h - self._lu_h) > 1e-3 * h:
                 self._factor(h)
@@ -351,7 +357,7 @@ class MonolithicNewmark(GeneralizedAlpha):
                 break
             self._refresh(t, y)
         if not ok:  # the nested attempt (rods solved inside the right-hand side) before a halving
-            return self._nested_attempt(t, y, h, t_new)
+            return newmark_steps.nested_attempt(self, t, y, h, t_new, (False, it, rate, res, None))
         ahn = ah_base + c * a_new
         y_new = np.concatenate([q_base + (c * b * h * h) * a_new, v_base + (c * g * h) * a_new])
         X[: self._nk] = y_new[:nq]
@@ -378,26 +384,17 @@ class MonolithicNewmark(GeneralizedAlpha):
         return r
 
     def _kernel_args(self):
-        """The friction, core-term and residual-layout arguments of
-        :func:`vp_model.kernels.coupled_newmark.newton_loop` (flat)."""
-        rods, s, c = self.system.rods, self.system.rods.sysm, np.ascontiguousarray
-        f = self._fric
-        phi = np.zeros((s.R, max(s.e_max, 1)))
-        idx = (c(s.arc_span, dtype=np.int64), c(s.a_end, dtype=np.int64), phi)
-        if f is not None:
-            fr = (True, float(f.mu), float(f.d_sat_m_s), c(rods._Dmat.reshape(s.R, s.e_max, self._nk))) + idx
-        else:
-            fr = (False, 0.0, 1.0, np.zeros((1, 1, self._nk))) + idx
-        core = (c(self._stiff, dtype=float),) + tuple(self.system.core_kernel.args)
-        return fr + core + tuple(self._fast.args[:13])
+        """The flat friction, core-term and layout arguments of the compiled Newton loop."""
+        return newmark_refresh.kernel_args(self)
 
     def _newton_joint(self, a_new, X, q_base, v_base, kq, kv, tb):
         """Modified Newton on (a, y) in place; (converged, iterations, rate, max|r_a|): compiled
         (:func:`vp_model.kernels.coupled_newmark.newton_joint`) unless :func:`compiled` is off."""
+        if newmark_steps.attempts_compiled(self, _COMPILED[0]):  # a one-step run of the chunk kernel
+            return newmark_steps.attempt(self, a_new, X, q_base, v_base, kq, kv, tb)
         if not ATTEMPTS_COMPILED[0]:
             return self._newton_python(a_new, X, q_base, v_base, kq, kv, tb)
-        from ..kernels.coupled_newmark import newton_loop
-
+        newton_loop = newmark_steps.kernel("newton_loop")
         if self._kargs is None:
             self._kargs = self._kernel_args()
         ok, it, rate, res = newton_loop(

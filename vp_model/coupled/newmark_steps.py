@@ -10,19 +10,54 @@ own step takes it: the retry with a fresh Jacobian, the nested fallback, halving
 span's end.  The accepted steps are buffered and handed to the solver one per
 :meth:`~scipy.integrate.OdeSolver.step` (:func:`pop_step`), so the drivers, the counters and the
 dense output see the same steps as the Python loop (the tests hold them together);
-:data:`STEP_LOOP` ``[0] = False`` runs every step in Python.  Units: SI.
+:data:`STEP_LOOP` ``[0] = False`` runs every step in Python.  The Python steps' Newton attempts
+(retries, halved steps, ramped tensions) run as one-step calls of the same kernel
+(:func:`attempt`, :data:`ATTEMPTS_IN_CHUNKS`; no second compiled entry point, unlike
+``ATTEMPTS_COMPILED``), the kernel's iteration in real arithmetic (:data:`LEAN`), and a failed
+monolithic attempt skips the nested one where one already failed from the same step start
+(:data:`NESTED_SKIP`, planar steps).
+Measured on the 2.56 s rod 1-1 10 N runs side by side (``python -m validation.bench coupled
+--dynamics``; the previous path: :func:`vp_model.coupled.newmark_refresh.set_fast` ``(False)``).
+Units: SI.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CHUNK", "STEP_LOOP", "constant_tensions", "pop_step", "run_chunk"]
+__all__ = [
+    "ATTEMPTS_IN_CHUNKS",
+    "CHUNK",
+    "LEAN",
+    "NESTED_SKIP",
+    "STEP_LOOP",
+    "attempt",
+    "attempts_compiled",
+    "constant_tensions",
+    "kernel",
+    "nested_attempt",
+    "pop_step",
+    "run_chunk",
+]
 
 #: steps per compiled chunk (a full chunk simply starts the next)
 CHUNK = 512
 #: [on]: regular steps in compiled chunks (False: every step through the Python loop)
 STEP_LOOP = [True]
+#: [on]: the Python steps' attempts (halved steps, retries, ramped tensions) as one-step runs of
+#: the chunk kernel (:func:`attempt`: no second compiled entry point); off: the numpy twin
+ATTEMPTS_IN_CHUNKS = [True]
+#: [on]: the compiled iteration's residual and core terms in real arithmetic, its block solve over
+#: the unpadded positions (:func:`vp_model.kernels.coupled_newmark.newton_loop`); off: the complex
+#: lanes (the previous path, :mod:`vp_model.kernels.coupled_newmark_reference`; :func:`kernel`)
+LEAN = [True]
+#: [on]: a failed monolithic attempt goes on to the nested one (:func:`nested_attempt`) unless a
+#: nested attempt already failed from the same step start (a longer step, before its halving),
+#: and always at ``max_halvings`` (the last resort, whose figures the error reports); off: every
+#: time (the previous path).  Measured on the 2.56 s rod 1-1 10 N run (tied, mu 0.22): of 26
+#: nested attempts 18 failed (each ~15 ms: a condensed Jacobian and rod solves), 5 of them after
+#: one had failed from the same start (none of those succeeded)
+NESTED_SKIP = [True]
 
 
 def constant_tensions(solver) -> bool:
@@ -35,10 +70,22 @@ def constant_tensions(solver) -> bool:
     return all(np.array_equal(np.asarray(f(t), dtype=float), T) for t in (0.5 * (a + b), b))
 
 
+def kernel(name: str):
+    """The compiled ``run_steps`` / ``newton_loop`` of :mod:`vp_model.kernels.coupled_newmark`, or
+    their previous (complex-lane) twins of :mod:`~vp_model.kernels.coupled_newmark_reference`
+    with :data:`LEAN` off (the same arguments)."""
+    if LEAN[0]:
+        from ..kernels import coupled_newmark as k
+
+        return getattr(k, name)
+    from ..kernels import coupled_newmark_reference as k
+
+    return getattr(k, name + "_reference")
+
+
 def run_chunk(solver) -> None:
     """Run grid steps compiled from the solver's state and buffer them (``solver._buf``)."""
-    from ..kernels.coupled_newmark import run_steps
-
+    run_steps = kernel("run_steps")
     h = solver.h
     if solver._lu is None or abs(h - solver._lu_h) > 1e-3 * h:
         solver._factor(h)
@@ -66,6 +113,57 @@ def run_chunk(solver) -> None:
         solver._refresh(float(st[0]), y.copy(), a.copy())
     elif status == 2 and not solver._J_fresh:  # a failed attempt: refreshed at its start, the Python
         solver._refresh(float(st[0]), y.copy(), a.copy())  # step retries (nested fallback, halving)
+
+
+def nested_attempt(solver, t, y, h, t_new, failed):
+    """The nested attempt after a failed monolithic one (:meth:`MonolithicNewmark._nested_attempt`),
+    or ``failed`` (the monolithic attempt's verdict) where :data:`NESTED_SKIP` skips it."""
+    skip = NESTED_SKIP[0] and getattr(solver, "_fast", None) is not None  # (planar steps only)
+    skip = skip and getattr(solver, "_nested_failed_t", None) == t
+    if skip and solver._level < solver.max_halvings:
+        return failed
+    out = solver._nested_attempt(t, y, h, t_new)
+    solver._nested_failed_t = None if out[0] else t
+    return out
+
+
+def attempts_compiled(solver, compiled: bool) -> bool:
+    """Does the solver's next Python attempt run as a one-step chunk (:func:`attempt`)?  With the
+    compiled chunks on (``compiled``: :func:`vp_model.coupled.newmark.compiled`, and
+    :data:`STEP_LOOP`) and :data:`ATTEMPTS_IN_CHUNKS`, planar steps only."""
+    return ATTEMPTS_IN_CHUNKS[0] and compiled and STEP_LOOP[0] and getattr(solver, "_att", None) is not None
+
+
+def attempt(solver, a_new, X, q_base, v_base, kq, kv, tb):
+    """One Newton attempt of :meth:`MonolithicNewmark._attempt` (its step ``solver._att`` = (t, y,
+    h, t_new) with solver.a, solver.ah, the kept factors) as a one-step run of
+    :func:`~vp_model.kernels.coupled_newmark.run_steps` (the same predictor a_{n-1}, bases and
+    iteration as the numpy twin): ``a_new``, ``X`` <- the step's end when it converges;
+    (converged, iterations, rate, residual) with rate and residual NaN (the kernel does not return
+    them; a failed attempt goes on to the nested one, whose figures the errors report).  A step
+    the kernel does not take (its h off the factors') goes to the twin."""
+    run_steps = kernel("run_steps")
+    t, y0, h, t_new = solver._att
+    nk = solver.nq
+    if solver._kargs is None:
+        solver._kargs = solver._kernel_args()
+    st = np.array([t, t, t_new, h, solver._lu_h, solver.a_scale])
+    ist = np.array([0, 1, solver._a_prev is not None], dtype=np.int64)
+    y, a, ah = y0.copy(), solver.a.copy(), solver.ah.copy()
+    ap = np.array(solver._a_prev if solver._a_prev is not None else solver.a, dtype=float)
+    Xw = X.copy()
+    out = np.empty((1, 1 + 4 * nk + X.size))
+    m, status, its = run_steps(
+        st, ist, y, a, ah, ap, Xw, solver.am, solver.af, solver.gamma, solver.beta, float(solver.newton_tol),
+        int(solver.max_newton), 1 << 30, tb, solver._zero_g, *solver._lu, *solver._kargs, out,
+    )  # fmt: skip
+    if status == 4:
+        return solver._newton_python(a_new, X, q_base, v_base, kq, kv, tb)
+    if m != 1:
+        return False, int(its), np.nan, np.nan
+    a_new[:] = a
+    X[nk:] = Xw[nk:]
+    return True, int(its), np.nan, np.nan
 
 
 def pop_step(solver):

@@ -4,52 +4,65 @@
 numpy twin; the tests hold them together) in one call, :func:`run_steps` a run of grid steps on
 it: the modified Newton iteration on the core's accelerations a_{n+1} and the rods' unknowns
 y_{n+1} of one step with the kept factors of the joint iteration matrix (its block-arrow
-structure, :func:`arrow_apply`).  Per iteration: the coupled residual with gravity off
-(:func:`vp_model.kernels.coupled_jacobian.residual_lane0`, the compiled residual of
-:class:`~vp_model.kernels.coupled_fast.PlanarCoupledFast`), the core's own terms M_wgt, V_wgt
-(Eqs. (56)-(57), :func:`vp_model.kernels.coupled_core.core_terms`), r_a = a - M_wgt^-1 (V_wgt +
-R_core + L E_c J_c q) and the block-arrow solve; with friction, Eq. (45)'s phi = mu |f_n|
-sat(d-dot / d_sat) from the iterate's multipliers and core rates (as
+structure, :func:`arrow_lean`).  Per iteration: the coupled residual with gravity off in real
+arithmetic (:func:`vp_model.kernels.coupled_newmark_real.residual_recurrent`: the stages of
+:mod:`vp_model.kernels.coupled_stages` with the chains' cosines and sines by recurrence, equal to
+the complex lane of :class:`~vp_model.kernels.coupled_fast.PlanarCoupledFast`'s residual to
+round-off), the core's
+own terms M_wgt, V_wgt (Eqs. (56)-(57), :func:`~vp_model.kernels.coupled_newmark_real.core_real`),
+r_a = a - M_wgt^-1 (V_wgt + R_core + L E_c J_c q) and the block-arrow solve over each block's
+unpadded positions; with friction, Eq. (45)'s phi = mu |f_n| sat(d-dot / d_sat) from the
+iterate's multipliers and core rates (as
 :meth:`vp_model.coupled.condensed_rods.CondensedRods.normal_forces` and ``friction_forces``,
-:func:`_friction`).  The kernels it calls are the ones the coupled dynamics compiles anyway
-(one complex specialisation each).  Units: SI.
+:func:`_friction`).  ~8 us per iteration on the prototype against ~17 us for the previous
+complex-lane iteration (:mod:`vp_model.kernels.coupled_newmark_reference`, kept as its own entry
+point; measured side by side on a chunk of the rod 1-1 10 N run, the same iterates to round-off).
+Units: SI.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .coupled_core import core_terms
-from .coupled_jacobian import LOCAL_ROWS, residual_lane0
+from .chain_planar import CHAIN_ROWS
+from .coupled_newmark_real import TRIG_ROWS, core_real, residual_recurrent
 from .coupled_newton import lu_solve as gauss_in_place
-from .coupled_stages import CORE_ROWS, ROD_ROWS
 from .jit import njit
 
-__all__ = ["arrow_apply", "newton_loop", "run_steps"]
+__all__ = ["arrow_apply", "arrow_lean", "newton_loop", "run_steps"]
 
 
 @njit
 def arrow_apply(DT, Cb, Z, Sinv, blk, pad, r, d, w, t):
+    """:func:`arrow_lean` over every block position (see there)."""
+    R, nb = blk.shape
+    arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, np.full(R, nb, np.int64))
+
+
+@njit
+def arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, nv):
     """d (n,) with G d = r by the block-arrow factors of
     :meth:`vp_model.coupled.newmark.MonolithicNewmark._factor`: w_j = K_yy,j^-1 r_y,j (``DT`` the
     blocks' inverses transposed, so the sums run as column sweeps), d_a = S^-1 (r_a - sum_j
     C_j w_j) (``Cb`` (R, nb, nk) the core rows' block columns), d_y,j = w_j - Z_j d_a; ``w``
-    (R, nb) and ``t`` (nk,) work."""
+    (R, nb) and ``t`` (nk,) work; ``nv`` (R,): the positions past the last unpadded one of each
+    block are skipped (padding: a zero of DT's off-diagonal, Cb and Z; the same sums)."""
     R, nb = blk.shape
     nk = Sinv.shape[0]
     for k in range(nk):
         t[k] = r[k]
     for j in range(R):
+        nj = nv[j]
         for c in range(nb):
             w[j, c] = 0.0
-        for b in range(nb):
+        for b in range(nj):
             if pad[j, b]:
                 continue
             g = r[blk[j, b]]
             if g != 0.0:
-                for c in range(nb):
+                for c in range(nj):
                     w[j, c] += DT[j, b, c] * g
-        for b in range(nb):
+        for b in range(nj):
             wb = w[j, b]
             for k in range(nk):
                 t[k] -= Cb[j, b, k] * wb
@@ -59,7 +72,7 @@ def arrow_apply(DT, Cb, Z, Sinv, blk, pad, r, d, w, t):
             acc += Sinv[k, c] * t[c]
         d[k] = acc
     for j in range(R):
-        for b in range(nb):
+        for b in range(nv[j]):
             if pad[j, b]:
                 continue
             acc = w[j, b]
@@ -144,27 +157,29 @@ def newton_loop(
     (:func:`arrow_apply`), ``fric ... phi`` the friction (on, mu, d_sat, Dmat, arc_span, a_end, phi
     work), ``stiff ... cmat`` (L E_c J_c, the :func:`~vp_model.kernels.coupled_core.core_terms`
     arguments), ``Lc ... tan0`` the coupled residual's layout; ``tol`` on the estimated remaining
-    error of a (q-ddot units).  (converged, iterations, contraction rate, max|r_a|).  The arguments
-    are flat (no tuples: large heterogeneous tuples cost ~10 s of cold compilation here, measured)."""
+    error of a (q-ddot units); the residual and core terms in real arithmetic
+    (:mod:`vp_model.kernels.coupled_newmark_real`), the block solve over the unpadded positions
+    (:func:`arrow_lean`; the previous path, complex lanes:
+    :mod:`vp_model.kernels.coupled_newmark_reference`).  (converged, iterations, contraction
+    rate, max|r_a|).  The arguments are flat (no tuples: large heterogeneous tuples cost ~10 s of
+    cold compilation here, measured)."""
     n = X.size
     nk = a.size
     S = Lc.size
-    R = rx.size
     A_max = max(curv.shape[1], 1)
-    ct = np.complex128
-    xl = np.empty(n, ct)
-    o = np.empty(n, ct)
-    locc = np.empty((LOCAL_ROWS, S), ct)
-    core0 = np.empty((CORE_ROWS, S), ct)
-    locr = np.empty((R, LOCAL_ROWS, A_max), ct)
-    rod0 = np.empty((R, ROD_ROWS, A_max), ct)
-    cw = np.empty((3, S), ct)
-    rw = np.empty((3, A_max), ct)
-    sw = np.empty((3, max(S, A_max)), ct)
-    B = np.empty((1, nk), ct)
-    Bd = np.empty((1, nk), ct)
-    M = np.empty((1, nk, nk), ct)
-    V = np.empty((1, nk), ct)
+    o = np.empty(n)
+    kc = np.empty((TRIG_ROWS, S))
+    kw = np.empty((3, S))
+    kr = np.empty((TRIG_ROWS, A_max))
+    krw = np.empty((3, A_max))
+    ksw = np.empty((3, max(S, A_max)))
+    qr = np.empty(nk)
+    Vr = np.empty(nk)
+    cW = np.empty((CHAIN_ROWS, nk))
+    cG = np.empty((2 * nk, nk))
+    cF = np.empty(2 * nk)
+    cQ = np.empty(nk)
+    cM = np.zeros(nk)
     Mr = np.empty((nk, nk))
     F = np.empty((nk, 1))
     v = np.empty(nk)
@@ -172,26 +187,28 @@ def newton_loop(
     d = np.zeros(n)
     w = np.empty(blk.shape)
     t = np.empty(nk)
+    nv = np.zeros(blk.shape[0], np.int64)  # past each block's last unpadded position
+    for j in range(blk.shape[0]):
+        for b in range(blk.shape[1]):
+            if not pad[j, b]:
+                nv[j] = b + 1
     rate, dn_old, res = 0.0, -1.0, np.inf
     for it in range(1, max_newton + 1):
         for i in range(nk):
             X[i] = q_base[i] + kq * a[i]
             v[i] = v_base[i] + kv * a[i]
-            B[0, i] = X[i]
-            Bd[0, i] = v[i]
+            qr[i] = X[i]
         if fric:
             _friction(X, v, Dmat, mu, dsat, arc_span, a_end, m, curv, lenx, ptx, ptz, phi)
         for i in range(n):
-            xl[i] = X[i]
-        residual_lane0(
-            xl, o, locc, core0, locr, rod0, cw, rw, sw, T, g, phi, fric, Lc, mass, kstiff, df, rx, ei, end, m,
-            curv, lenx, ptx, ptz, tan0,
+            o[i] = 0.0
+        residual_recurrent(
+            X, o, T, g, phi, fric, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0, kc, kw, kr, krw,
+            ksw,
         )  # fmt: skip
-        core_terms(B, Bd, cL, cmass, cIyy, cg2, ckstiff, cmat, M, V)
+        core_real(qr, v, cL, cmass, cIyy, cg2, ckstiff, cmat, Mr, Vr, cW, cG, cF, cQ, cM)
         for i in range(nk):
-            F[i, 0] = V[0, i].real + o[i].real + stiff[i] * X[i]
-            for k in range(nk):
-                Mr[i, k] = M[0, i, k].real
+            F[i, 0] = Vr[i] + o[i] + stiff[i] * X[i]
         if not gauss_in_place(Mr, F, nk, 1):
             return False, it, np.inf, np.inf
         res = 0.0
@@ -201,12 +218,12 @@ def newton_loop(
                 res = abs(r[i])
         ok = np.isfinite(res)
         for i in range(nk, n):
-            r[i] = o[i].real
+            r[i] = o[i]
             if not np.isfinite(r[i]):
                 ok = False
         if not ok:
             return False, it, np.inf, res
-        arrow_apply(DT, Cb, Z, Sinv, blk, pad, r, d, w, t)
+        arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, nv)
         dn = 0.0
         for i in range(nk):
             a[i] -= d[i]

@@ -65,8 +65,9 @@ from scipy.linalg.lapack import dposv as _dposv
 from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
 from ..kernels.coupled_core_spatial import SpatialCoreTerms
 from . import newmark as _planar
+from . import newmark_steps as _steps
 from .newmark import MonolithicNewmark
-from .newmark_steps import CHUNK, constant_tensions, pop_step
+from .newmark_steps import constant_tensions, pop_step
 
 __all__ = ["SpatialMonolithicNewmark", "applies", "compiled_loop", "run_chunk", "solver_for", "spatial"]
 
@@ -120,33 +121,7 @@ def run_chunk(solver) -> None:
     retries it)."""
     from ..kernels.coupled_newmark_spatial import run_steps
 
-    h = solver.h
-    if solver._lu is None or abs(h - solver._lu_h) > 1e-3 * h:
-        solver._factor(h)
-    if solver._kargs is None:
-        solver._kargs = solver._kernel_args()
-    nk = solver.nq
-    st = np.array([solver.t, solver.t_start, solver.t_bound, h, solver._lu_h, solver.a_scale])
-    ist = np.array([solver._k, solver.nsteps_planned, solver._a_prev is not None], dtype=np.int64)
-    y, a, ah = solver.y.copy(), solver.a.copy(), solver.ah.copy()
-    ap = np.array(solver._a_prev if solver._a_prev is not None else solver.a, dtype=float)
-    X = solver.X.copy()
-    out = np.empty((CHUNK, 1 + 4 * nk + X.size))  # rows [t, y, a, ah, X] of the accepted steps
-    T = np.ascontiguousarray(solver._tb(solver.t + h), dtype=float)
-    m, status, its = run_steps(
-        st, ist, y, a, ah, ap, X, solver.am, solver.af, solver.gamma, solver.beta, float(solver.newton_tol),
-        int(solver.max_newton), int(solver.refresh_iterations), T, solver._zero_g, *solver._lu, *solver._kargs, out,
-    )  # fmt: skip
-    solver.newton_iterations += int(its)
-    if m:  # the state after the chunk (t, y, a, ah follow as the buffer is handed out)
-        solver._a_prev, solver._h_prev = ap, h
-        solver._k, solver.a_scale, solver.X = int(ist[0]), float(st[5]), X
-        solver._buf, solver._pos = out[:m], 0
-        solver._J_fresh = False
-    if status == 1:  # a slow step: the Jacobian refreshed at its end
-        solver._refresh(float(st[0]), y.copy(), a.copy())
-    elif status == 2 and not solver._J_fresh:  # a failed attempt: refreshed at its start, the Python
-        solver._refresh(float(st[0]), y.copy(), a.copy())  # step retries (nested fallback, halving)
+    _steps.run_chunk(solver, run_steps)
 
 
 def applies(system) -> bool:

@@ -83,9 +83,12 @@ def kernel(name: str):
     return getattr(k, name + "_reference")
 
 
-def run_chunk(solver) -> None:
-    """Run grid steps compiled from the solver's state and buffer them (``solver._buf``)."""
-    run_steps = kernel("run_steps")
+def run_chunk(solver, run_steps=None) -> None:
+    """Run grid steps compiled from the solver's state and buffer them (``solver._buf``):
+    ``run_steps`` the chunk kernel (default the planar one, :func:`kernel` ``("run_steps")``; the
+    spatial step passes :func:`vp_model.kernels.coupled_newmark_spatial.run_steps`)."""
+    if run_steps is None:
+        run_steps = kernel("run_steps")
     h = solver.h
     if solver._lu is None or abs(h - solver._lu_h) > 1e-3 * h:
         solver._factor(h)
@@ -100,8 +103,8 @@ def run_chunk(solver) -> None:
     out = np.empty((CHUNK, 1 + 4 * nk + X.size))  # rows [t, y, a, ah, X] of the accepted steps
     m, status, its = run_steps(
         st, ist, y, a, ah, ap, X, solver.am, solver.af, solver.gamma, solver.beta, float(solver.newton_tol),
-        int(solver.max_newton), int(solver.refresh_iterations), solver._tb(solver.t + h), solver._zero_g,
-        *solver._lu, *solver._kargs, out,
+        int(solver.max_newton), int(solver.refresh_iterations),
+        np.ascontiguousarray(solver._tb(solver.t + h), dtype=float), solver._zero_g, *solver._lu, *solver._kargs, out,
     )  # fmt: skip
     solver.newton_iterations += int(its)
     if m:  # the state after the chunk (t, y, a, ah follow as the buffer is handed out)

@@ -194,7 +194,8 @@ def test_report_only_draws_every_solve_is_a_cached_point(quick_report, tmp_path,
     # rasterised (those are the first report's, checked above): 18.6 s -> 5.6 s, side by side
     stub_rasterisation(monkeypatch)
     _, first = quick_report
-    summary = build_report(tmp_path / "again", quick=True)
+    # figure_cache=False: every figure drawn again (a figure-cache hit would draw nothing)
+    summary = build_report(tmp_path / "again", quick=True, figure_cache=False)
     assert all(s["points_computed"] == 0 for s in summary["studies"].values()), summary["studies"]
     assert len(summary["figures"]) == len(first["figures"])
 

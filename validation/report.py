@@ -115,6 +115,7 @@ def build_report(
     workers: int = 1,
     runner=None,
     prefetch: bool = False,
+    figure_cache: bool | None = None,
 ) -> dict:
     """Run the studies, write the report; returns {"report", "report_html", "figures", "tables", ...}.
 
@@ -122,7 +123,10 @@ def build_report(
     :func:`validation.cli.execution.make_runner`) replaces the one made from ``cache_dir`` and
     ``workers``; its cache fingerprint must include the design's.  ``prefetch``: the leaf studies of
     :data:`~validation.execution.study_prefetch.PREFETCH` computed by a second process meanwhile
-    (for a serial runner: ``vpfea validate --quick``)."""
+    (for a serial runner: ``vpfea validate --quick``).  ``figure_cache`` (default
+    :func:`~validation.execution.figure_cache.figure_cache_default`): a study whose figures were drawn
+    before from the same inputs gets those PNGs back (:mod:`validation.execution.figure_cache`,
+    under the grid cache); False draws every figure (the previous path)."""
     t_all = time.perf_counter()
     out = Path(out)
     figdir, tabdir = out / "figures", out / "tables"
@@ -146,10 +150,16 @@ def build_report(
     tables: list[str] = []
     fig_notes: dict[str, list[str]] = {}
     # progress: one bar per study (run_study's), no bar over the studies around them
+    from .execution.figure_cache import FigureCache, figure_cache_default
     from .execution.figure_saves import active_saver
 
-    # inside vpfea validate the figures are drawn by the figure worker while the next study runs
-    drawer = FigureDrawer(ctx, figdir, render, active_saver(), draw=study_figures)
+    # inside vpfea validate the figures are drawn by the figure worker while the next study runs;
+    # a study drawn before from the same inputs gets those PNGs (the figure cache, under the grid cache)
+    if figure_cache is None:
+        figure_cache = figure_cache_default()
+    root = getattr(ctx.runner, "cache_dir", None)  # (None: no grid cache, no figure cache)
+    fcache = FigureCache(Path(root) / "_figures") if figure_cache and root else None
+    drawer = FigureDrawer(ctx, figdir, render, active_saver(), draw=study_figures, figure_cache=fcache)
     pre = None
     if prefetch and not ctx.runner.parallel:
         from .execution.study_prefetch import StudyPrefetch
@@ -168,6 +178,11 @@ def build_report(
         for n, res in zip(names, results):
             for tname, rows in res.tables.items():
                 tables.extend(write_table(rows, tabdir / f"{n}_{tname}"))
+        # the environment and the models' imports (availability) while the figure worker draws
+        env = environment()
+        from .registry import availability
+
+        avail = availability()
         drawn = drawer.collect()
         for n, res in zip(names, results):
             figures[n], fig_notes[n], res.figure_time_s = drawn[n]
@@ -190,10 +205,6 @@ def build_report(
                 + (f"; run serially in the parent: {', '.join(mine)}" if mine else "")
                 + ". Timed points (the convergence study's medians) always run serially, alone."
             )
-    env = environment()
-    from .registry import availability
-
-    avail = availability()
     wall = time.perf_counter() - t_all
     md = _markdown(results, figures, fig_notes, env, avail, quick, wall, out)
     (out / "report.md").write_text(md)

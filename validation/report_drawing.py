@@ -115,6 +115,7 @@ class _Job:
     fut: Any = None
     done: tuple | None = None
     carries: tuple = ()  # the results in ``blob`` (this study's and the ones not sent before)
+    key: str | None = None  # its figure-cache key (:class:`~validation.execution.figure_cache.FigureCache`)
 
 
 def steal_default() -> bool | None:
@@ -147,11 +148,15 @@ class FigureDrawer:
     #: drawings in the worker's hands at once (the rest stay here, to be stolen at collect)
     in_flight = 1
 
-    def __init__(self, ctx, figdir: Path, render: bool, saver=None, draw=None, steal: bool | None = None):
+    def __init__(
+        self, ctx, figdir: Path, render: bool, saver=None, draw=None, steal: bool | None = None, figure_cache=None
+    ):
         from .report_figures import study_figures
 
         if draw is not None and draw is not study_figures:
-            saver = None
+            saver = figure_cache = None  # the cache's key holds study_figures' inputs, not another function's
+        #: a :class:`~validation.execution.figure_cache.FigureCache` (None: every study drawn)
+        self.figure_cache = figure_cache
         self.draw = draw
         self.ctx, self.figdir, self.render, self.saver = ctx, Path(figdir), render, saver
         self.steal = steal_default() if steal is None else bool(steal)  # (None: decided at collect)
@@ -173,6 +178,12 @@ class FigureDrawer:
         for other in FIGURE_NEEDS.get(name, ()):  # run (or read from the cache) here, as a direct draw would
             self.ctx.need(other)
         job = self._jobs[name] = _Job(name, res)
+        if self.figure_cache is not None:  # drawn before from the same inputs: its PNGs copied
+            needs = {o: self.ctx.need(o) for o in FIGURE_NEEDS.get(name, ())}
+            job.key = self.figure_cache.key(name, res, self.ctx.design, needs, self.render)
+            job.done = self.figure_cache.load(job.key, self.figdir)
+            if job.done is not None:
+                return
         if self.saver is not None:
             others = {k: v for k, v in self.ctx.results.items() if k not in self._sent and k != name}
             try:
@@ -248,4 +259,8 @@ class FigureDrawer:
                 except Exception:  # noqa: BLE001 -- drawn again here: the exception a direct draw raises
                     job.done = _draw(name, job.res, self.ctx, self.figdir, self.render, self.draw)
             out[name] = job.done
+        if self.figure_cache is not None:
+            for job in self._jobs.values():
+                if job.key is not None and job.key not in self.figure_cache.hits:
+                    self.figure_cache.store(job.key, self.figdir, job.done[0], job.done[1])
         return out

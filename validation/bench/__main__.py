@@ -26,6 +26,7 @@ NAMES = (
     "vp_tendons",
     "refinement",
     "scaling",
+    "quick_report",
 )
 
 

@@ -102,7 +102,8 @@ def add_parser(sub) -> None:
         metavar="DIR",
         default=None,
         help="grid-point cache, shared with vpfea select (default $VPFEA_CACHE/validation "
-        "or ~/.cache/vpfea/validation)",
+        "or ~/.cache/vpfea/validation); the figures of a study drawn before from the same inputs are "
+        "kept in DIR/_figures and reused (VPFEA_FIGURE_CACHE=0: every figure drawn)",
     )
     p.add_argument("--no-render", action="store_true", help="skip the pyvista renders")
     add_force_arg(p)

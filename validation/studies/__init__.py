@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["STUDIES", "Context", "StudyResult", "get_study", "run_study"]
+__all__ = ["STUDIES", "Context", "StudyResult", "get_study", "run_study", "model_availability"]
 
 #: study name -> module (report order)
 STUDIES = {
@@ -138,3 +138,24 @@ def run_study(name: str, ctx: Context) -> StudyResult:
 def _counts(ctx: Context) -> tuple[int, int]:
     r = ctx.runner
     return getattr(r, "total_computed", 0), getattr(r, "total_loaded", 0)
+
+
+def model_availability(*names: str) -> dict[str, str]:
+    """:func:`validation.registry.availability` of the named models only (name -> "available" or
+    why its module does not import; "not registered ..." for a name the registry lacks): a study
+    imports the models it asks about, not every registered one (the report states them all)."""
+    from validation.registry import MODELS
+
+    out = {}
+    for name in names:
+        spec = MODELS.get(name)
+        if spec is None:
+            out[name] = f"not registered (validation.registry has no model {name!r})"
+            continue
+        try:
+            spec.implementation()
+        except ImportError as exc:
+            out[name] = f"not available: importing {spec.module} failed ({exc})"
+        else:
+            out[name] = "available"
+    return out

@@ -279,10 +279,10 @@ def error_row(design, scene: dict, model: str, rec: dict, ref: dict) -> dict:
 
 
 def run(ctx: Context) -> StudyResult:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
     res = StudyResult(NAME, TITLE)
-    av = availability().get("rods", "not registered")
+    av = model_availability("rods")["rods"]
     if not av.startswith("available"):
         res.skipped.append(f"actuated cross-validation: rods reference {av}")
         res.data = ActuatedData(scenes=[], reference={}, vp={}, variants=[])

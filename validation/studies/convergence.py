@@ -232,10 +232,10 @@ def families(ctx: Context) -> list[str]:
 
 
 def run(ctx: Context) -> StudyResult:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
     res = StudyResult(NAME, TITLE)
-    avail = availability()
+    avail = model_availability("solid")
     if ctx.quick:
         res.skipped.append("solid refinement: skipped in --quick (tens of seconds per mesh)")
     elif not avail["solid"].startswith("available"):

@@ -51,10 +51,10 @@ COMSOL_LIKE_MESH = {"route": "free", "order": 2, "circumferential": 4, "element_
 
 
 def run(ctx: Context) -> StudyResult:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
     res = StudyResult(NAME, TITLE)
-    av = availability()
+    av = model_availability("vp", "solid")
     f_vp_pub = published("sec65-f1-vp").value
     f_fea_pub = published("sec65-f1-fea").value
     gap = f_fea_pub - f_vp_pub

@@ -110,9 +110,10 @@ def _robot_context(ctx: Context, design) -> tuple[Context, bool]:
 
 def _available(rungs: list[Rung], robot: str, tendons: bool) -> tuple[list[Rung], list[str]]:
     """The rungs whose model is registered, importable and static; the rest with their reason."""
-    from validation.registry import MODELS, availability
+    from validation.registry import MODELS
+    from validation.studies import model_availability
 
-    av = availability()
+    av = model_availability(*dict.fromkeys(r.model for r in rungs))
     keep, skipped = [], []
     for r in rungs:
         a = av.get(r.model) or f"not registered (validation.registry has no model {r.model!r})"

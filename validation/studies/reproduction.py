@@ -208,11 +208,11 @@ def solid_render_mesh(ctx: Context) -> tuple[str, str]:
     """(path of the solid's deformed mesh under gravity, note): a cached grid point (full run only)."""
     import tempfile
 
-    from validation.registry import availability
+    from validation.studies import model_availability
 
     if ctx.quick:
         return "", "solid deformed-mesh render: skipped in --quick"
-    av = availability()["solid"]
+    av = model_availability("solid")["solid"]
     if not av.startswith("available"):
         return "", f"solid deformed-mesh render: {av}"
     pt = {"kind": "solid-vtu", "mesh": "default"}
@@ -226,10 +226,10 @@ def solid_render_mesh(ctx: Context) -> tuple[str, str]:
 
 
 def run(ctx: Context) -> StudyResult:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
     res = StudyResult(NAME, TITLE)
-    av = availability()
+    av = model_availability("vp")
     d = ctx.design
     fric = ctx.need("friction")
     conv = ctx.need("convergence")

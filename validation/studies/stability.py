@@ -221,9 +221,9 @@ def regularization_map(ctx: Context) -> list[dict]:
 
 
 def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
-    av = availability()["solid"]
+    av = model_availability("solid")["solid"]
     if ctx.quick:
         res.skipped.append("solid P1 vs P2 / coarse meshes: skipped in --quick")
         return []
@@ -257,9 +257,9 @@ def solid_map(ctx: Context, res: StudyResult) -> list[dict]:
 
 
 def dynamics_map(ctx: Context, res: StudyResult) -> list[dict]:
-    from validation.registry import availability
+    from validation.studies import model_availability
 
-    av = availability()["vp"]
+    av = model_availability("vp")["vp"]
     label = "explicit vs implicit integrators against d_sat and mu"
     if ctx.quick:
         res.skipped.append(f"{label}: skipped in --quick")

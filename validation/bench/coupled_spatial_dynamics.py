@@ -14,15 +14,18 @@ coefficient:
 * the nested path (``spatial(False)``: the rods solved inside every right-hand side) over
   ``--nested-t-end``;
 
-and the spatial monolithic step's previous path (``compiled_loop(False)``: every Newton iteration
-in Python on the compiled residual) beside the compiled one (``monolithic``: frictionless grid
-steps in compiled chunks, :mod:`vp_model.kernels.coupled_newmark_spatial`; with friction both are
-the Python iteration), interleaved per repetition over both spans;
+and the spatial monolithic step's earlier paths beside the default (``monolithic``: frictionless
+grid steps in compiled chunks, :mod:`vp_model.kernels.coupled_newmark_spatial`, and the two-step
+retry before a nested fallback, :mod:`vp_model.coupled.newmark_spatial_refresh`): ``mono-py``
+(``compiled_loop(False)``: every Newton iteration in Python on the compiled residual) and
+``mono-prev`` (the compiled iteration with ``newmark_spatial_refresh.set_fast(False)``: the
+previous round's default); with friction all are the Python iteration; interleaved per
+repetition over both spans;
 each row: CPU and wall medians over ``--repeat`` runs (the monolithic; the nested path once
 unless ``--nested-repeat``), the real-time factor (simulated s / CPU s), Newton iterations,
-Jacobian refreshes, step halvings, nested fallback steps, and the largest difference of the tip
-path between the two paths over the common span (NaN unless on the same step grid: the same
-step and neither halved).
+Jacobian refreshes, step halvings, nested fallback steps, retried steps, and the largest
+difference of the tip path between the two paths over the common span (NaN unless on the same
+step grid: the same step and neither halved).
 The machine (platform, cores, load) is printed; on a loaded machine the CPU seconds are the
 comparable figure.  OpenBLAS runs one thread (``--blas-threads``).
 """
@@ -76,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     from vp_model import Friction, LoadCase, VPOptions, prototype, simulate
     from vp_model.blas_threads import set_threads
     from vp_model.coupled import newmark_spatial as NS
+    from vp_model.coupled import newmark_spatial_refresh as NSR
 
     ap = argparse.ArgumentParser(prog="python -m validation.bench coupled_spatial_dynamics")
     ap.add_argument("--t-end", type=float, default=2.56, help="simulated seconds of the monolithic run (2.56)")
@@ -92,42 +96,49 @@ def main(argv: list[str] | None = None) -> int:
     cases = [(c.split(":")[0], float(c.split(":")[1])) for c in args.cases.split(",") if c]
     print(f"spatial coupled dynamics, rod 2-1 10 N, prototype; {_machine()}; BLAS {args.blas_threads} thread(s)")
 
-    def run(holes, mu, t_end, mono, compiled=True):
+    def run(holes, mu, t_end, mono, compiled=True, fast=True):
         NS.spatial(mono, friction=mono)
         NS.compiled_loop(compiled)
+        NSR.set_fast(fast)
         try:
             o = VPOptions(contact="coupled", holes=holes, friction=Friction(mu=mu))
             return simulate(design, load, t_end, options=o, method="newmark", energy=False)
         finally:
             NS.spatial(True, friction=False)
             NS.compiled_loop(True)
+            NSR.set_fast(True)
 
     head = (
         f"{'holes':5s} {'mu':>4s} {'path':10s} {'sim s':>6s} {'CPU s':>8s} {'wall s':>8s} {'x real':>7s} "
-        f"{'newton':>7s} {'refr':>5s} {'halv':>5s} {'fallb':>5s} {'tip diff m':>10s}"
-        "  (tip diff: monolithic against nested, mono-prev against monolithic)"
+        f"{'newton':>7s} {'refr':>5s} {'halv':>5s} {'fallb':>5s} {'retry':>5s} {'tip diff m':>10s}"
+        "  (tip diff: monolithic against nested, mono-py / mono-prev against monolithic)"
     )
     print(head)
     for holes, mu in cases:
         run(holes, mu, 0.004, True)  # the kernels compiled or loaded, outside the timings
         run(holes, mu, 0.004, True, False)
+        run(holes, mu, 0.004, True, fast=False)
         rows = []
         t_short = min(args.nested_t_end, args.t_end)
         nested, cn, wn = _timed(lambda: run(holes, mu, t_short, False), args.nested_repeat)
-        (prev_s, cp, wp), (mono_s, cs, ws) = _interleaved(
-            [lambda: run(holes, mu, t_short, True, False), lambda: run(holes, mu, t_short, True)], args.repeat
-        )
+        (py_s, cy, wy), (prev_s, cp, wp), (mono_s, cs, ws) = _interleaved(
+            [lambda: run(holes, mu, t_short, True, False), lambda: run(holes, mu, t_short, True, fast=False),
+             lambda: run(holes, mu, t_short, True)], args.repeat,
+        )  # fmt: skip
         rows.append(("nested", t_short, nested, cn, wn))
+        rows.append(("mono-py", t_short, py_s, cy, wy))
         rows.append(("mono-prev", t_short, prev_s, cp, wp))
         rows.append(("monolithic", t_short, mono_s, cs, ws))
         t_long = args.friction_t_end if (mu > 0 and args.friction_t_end is not None) else args.t_end
         long = None
         if t_long > t_short:
             long = _interleaved(
-                [lambda: run(holes, mu, t_long, True, False), lambda: run(holes, mu, t_long, True)], args.repeat
-            )
-            rows.append(("mono-prev", t_long) + long[0])
-            rows.append(("monolithic", t_long) + long[1])
+                [lambda: run(holes, mu, t_long, True, False), lambda: run(holes, mu, t_long, True, fast=False),
+                 lambda: run(holes, mu, t_long, True)], args.repeat,
+            )  # fmt: skip
+            rows.append(("mono-py", t_long) + long[0])
+            rows.append(("mono-prev", t_long) + long[1])
+            rows.append(("monolithic", t_long) + long[2])
         a, b = nested.details["integrator"], mono_s.details["integrator"]  # the same steps: neither halved
         same = a["step_s"] == b["step_s"] and a["step_halvings"] == b["step_halvings"] == 0
         diff = float(np.max(np.abs(nested.tip_path_m - mono_s.tip_path_m))) if same else float("nan")
@@ -137,25 +148,29 @@ def main(argv: list[str] | None = None) -> int:
                 return float("nan")
             return float(np.max(np.abs(p.tip_path_m - q.tip_path_m)))
 
-        pdiff = {t_short: apart(prev_s, mono_s)}
+        pdiff = {("mono-py", t_short): apart(py_s, mono_s), ("mono-prev", t_short): apart(prev_s, mono_s)}
         if long is not None:
-            pdiff[t_long] = apart(long[0][0], long[1][0])
+            pdiff[("mono-py", t_long)] = apart(long[0][0], long[2][0])
+            pdiff[("mono-prev", t_long)] = apart(long[1][0], long[2][0])
         for name, te, r, c, w in rows:
             it = r.details["integrator"]
             d = f"{'':10s}"
             if name == "monolithic" and te == t_short:
                 d = f"{diff:10.2e}"
-            elif name == "mono-prev":
-                d = f"{pdiff[te]:10.2e}"
+            elif name in ("mono-py", "mono-prev"):
+                d = f"{pdiff[(name, te)]:10.2e}"
             print(
                 f"{holes:5s} {mu:4.2f} {name:10s} {te:6.2f} {c:8.2f} {w:8.2f} {te / c:7.3f} "
                 f"{it['newton_iterations']:7d} {it['jacobian_refreshes']:5d} {it['step_halvings']:5d} "
-                f"{it.get('nested_steps', 0):5d} {d}"
+                f"{it.get('nested_steps', 0):5d} {it.get('retried_steps', 0):5d} {d}"
             )
         print(f"      nested / monolithic CPU over {t_short:g} s: {cn / cs:.1f}x; same step grid: {same}", flush=True)
         if long is not None:
-            ratio = long[0][1] / long[1][1]
-            print(f"      previous / compiled monolithic CPU over {t_long:g} s: {ratio:.2f}x", flush=True)
+            print(
+                f"      python / previous / new monolithic CPU over {t_long:g} s: {long[0][1]:.3f} / "
+                f"{long[1][1]:.3f} / {long[2][1]:.3f} s (new {long[1][1] / long[2][1]:.2f}x the previous)",
+                flush=True,
+            )
     return 0
 
 

@@ -53,7 +53,15 @@ core pieces dV/dq matters (without it 2.6x the iterations), (dM/dq) a and dV/dq-
 (without them +1 % / -0 %).  A refresh every ~9 steps, ~3.6 ms unloaded (the coupled Jacobian
 ~0.7 ms, the core terms' differences ~1 ms, the rods' block inverses ~1 ms, the rest Python),
 takes ~40 % of the run; an iteration ~45 us (the real residual ~18 us, the core terms ~20 us, the
-block-arrow solve ~15 us).
+block-arrow solve ~15 us).  Since (:mod:`vp_model.coupled.newmark_spatial_refresh`, frictionless;
+``set_fast(False)`` there keeps the previous path): the matrix's core pieces by one-sided
+differences (0.75-1.1 -> 0.3-0.5 ms, the tips ~1e-14 m apart over 0.03 s), the tied holes'
+square rod blocks inverted by their halves (the factors 1.45 -> 0.8-1.2 ms), and a step whose
+fresh-Jacobian attempt fails is retried with a two-step verdict before the nested attempt (the
+tied run's 8 nested attempts, ~0.3 s, replaced by 8 retries of ~13 iterations, on the same
+grid; the tips 1.3e-7 m from the previous path's over 2.56 s): in the same run 1.05 -> 0.98 s
+(free) and 1.44 -> 0.97 s (tied), 2.6x real time (refreshes 3.4 -> 2.8 ms / 4.1 -> 3.3 ms in the
+run, where caches are colder than alone).
 Units: SI.
 """
 
@@ -65,6 +73,7 @@ from scipy.linalg.lapack import dposv as _dposv
 from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
 from ..kernels.coupled_core_spatial import SpatialCoreTerms
 from . import newmark as _planar
+from . import newmark_spatial_refresh as _refresh
 from . import newmark_steps as _steps
 from .newmark import MonolithicNewmark
 from .newmark_steps import constant_tensions, pop_step
@@ -252,10 +261,10 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
             st = self._rows(Xc, tb)[1].copy()
             phi, dphi = self._phi(Xc, v, st)
         _, K = self._kernel.residual_and_jacobian(Xc, tb, self._zero_g, phi)
-        M, _, dV, dMa = self._core.jacobian(q, v, self.a if a is None else a)
+        M, dW, dVv = _refresh.core_pieces(self, q, v, self.a if a is None else a)
         Minv = np.linalg.inv(M)
-        Aq = Minv @ (dV[:, :nk] - dMa + K[:nk, :nk] + np.diag(self._stiff))
-        Av = Minv @ dV[:, nk:]
+        Aq = Minv @ (dW + K[:nk, :nk] + np.diag(self._stiff))
+        Av = Minv @ dVv
         Ky_v, Kyy = None, K[nk:, nk:]
         if self._fric is not None:
             Ky_v = (self._Bg @ dphi.reshape(-1, nk))[nk:]
@@ -337,8 +346,9 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         """(K_yy blocks^-1 transposed (R, nb, nb), K_cy's block columns (R, nb, nk), K_yy^-1 K_yc
         (R, nb, nk), None): the blocks of :meth:`MonolithicNewmark._factor`, each rod's inverse of
         its leading nj x nj block alone (a shorter rod's trailing padding is an identity: the
-        prototype's three short rods invert 34 x 34 blocks instead of 66 x 66, one LAPACK call
-        per rod instead of a batch)."""
+        prototype's three short rods invert 34 x 34 blocks instead of 66 x 66, a batch per
+        block size; tied holes' square blocks by their halves,
+        :func:`vp_model.coupled.newmark_spatial_refresh.block_inverses`)."""
         nk = self._nk
         _, _, Acy, Kyc, Kyy, _ = self._joint
         s = self.system.rods.sysm
@@ -350,9 +360,9 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
                 if keep.size != nj:
                     self._nj = ()
                     break
-                groups.setdefault(nj, []).append(j)
+                groups.setdefault((nj, len(s.rod_cols[j])), []).append(j)  # (and the primal unknowns)
             else:
-                self._nj = tuple((nj, np.array(js)) for nj, js in groups.items())
+                self._nj = tuple((nj, p, np.array(js)) for (nj, p), js in groups.items())
         if not self._nj:
             return None
         blk = s.blk - nk
@@ -360,14 +370,21 @@ class SpatialMonolithicNewmark(MonolithicNewmark):
         DT = np.zeros((R, nb, nb))
         Z0 = np.zeros((R, nb, nk))
         Cb = np.zeros((R, nb, nk))
-        for nj, js in self._nj:
+        for nj, p, js in self._nj:
             ij = blk[js, :nj]  # (g, nj)
-            Dinv = np.linalg.inv(Kyy[ij[:, :, None], ij[:, None, :]])
+            Dinv = _refresh.block_inverses(Kyy[ij[:, :, None], ij[:, None, :]], p)
             DT[js, :nj, :nj] = np.transpose(Dinv, (0, 2, 1))
             DT[js, nj:, nj:] = np.eye(nb - nj)
             Z0[js, :nj] = Dinv @ Kyc[ij]
             Cb[js, :nj] = -np.transpose(Acy[:, ij], (1, 2, 0))
         return DT, Cb, Z0, None
+
+    def _nested_attempt(self, t, y, h, t_new):
+        """The fallback of an attempt that failed with a fresh Jacobian: the two-step retry
+        (:func:`vp_model.coupled.newmark_spatial_refresh.retry`, frictionless; with the Python
+        iteration its numpy twin), then :meth:`MonolithicNewmark._nested_attempt`."""
+        out = _refresh.retry(self, t, y, h, t_new, compiled=_COMPILED[0])
+        return out if out is not None else MonolithicNewmark._nested_attempt(self, t, y, h, t_new)
 
     def _kernel_args(self):
         """The flat arguments of :func:`vp_model.kernels.coupled_newmark_spatial.newton_loop` after

@@ -4,7 +4,8 @@
 on :class:`vp_model.coupled.newmark_spatial.SpatialMonolithicNewmark`'s residual (its numpy
 twin; the tests hold them together) in one compiled call, :func:`run_steps` a run of grid steps on
 it (as the planar :func:`vp_model.kernels.coupled_newmark.run_steps`); both are Python faces of one
-compiled function, :func:`newton_steps` (``mode`` 0 and 1: a separate compiled step loop calling
+compiled function, :func:`newton_steps` (``mode`` 0 and 1, and 2: one attempt with the two-step
+verdict of the retry, :mod:`vp_model.coupled.newmark_spatial_refresh`; a separate compiled step loop calling
 the compiled attempt cost ~4 s more cold compile, numba optimising the callee's code again
 inside the caller).  Per iteration
 
@@ -148,7 +149,9 @@ def newton_steps(
     * ``mode`` 0, one attempt (:func:`newton_loop`): modified Newton on (a (nk,), X[nk:]) in
       place from the bases q_base, v_base with k_q = c beta h^2 = ``kq``, k_v = c gamma h =
       ``kv``, ``tol`` on the estimated remaining error of a (q-ddot units); (converged 1/0,
-      iterations, contraction rate, max|r_a|);
+      iterations, contraction rate, max|r_a|); ``mode`` 2 the same with the two-step verdict
+      (the retry of :mod:`vp_model.coupled.newmark_spatial_refresh`: the rate over two
+      corrections, sqrt(|d_k| / |d_{k-2}|), and the remaining error from the larger of the last two);
     * ``mode`` 1, grid steps (:func:`run_steps`) of :class:`~vp_model.dynamics.integrators.GeneralizedAlpha`
       (level 0: no halving) as :func:`vp_model.kernels.coupled_newmark.run_steps`: from st = [t,
       t_start, t_bound, H, h of the factors, a_scale] and ist = [k, planned steps, a_prev
@@ -228,7 +231,7 @@ def newton_steps(
         for i in range(n):
             Xn[i] = X[i]
         # --- the modified Newton iteration on (an, Xn[nk:])
-        ok, it, rate, dn_old, res = False, max_newton, 0.0, -1.0, np.inf
+        ok, it, rate, dn_old, dn_old2, res = False, max_newton, 0.0, -1.0, -1.0, np.inf
         for it1 in range(1, max_newton + 1):
             it = it1
             for i in range(nk):
@@ -266,7 +269,21 @@ def newton_steps(
                 dn = max(dn, abs(d[i]))
             for i in range(nk, n):
                 Xn[i] -= d[i]
-            if dn_old >= 0.0:
+            if mode == 2:  # the retry's two-step verdict (two_step_verdict's)
+                if dn_old2 >= 0.0:
+                    rho = dn / dn_old2 if dn_old2 > 0 else 0.0
+                    if rho >= 1:
+                        rate = rho
+                        break
+                    rate = np.sqrt(rho)
+                    if rate / (1 - rate) * max(dn, dn_old) <= tol_:
+                        ok = True
+                        break
+                elif dn_old < 0.0 and dn <= 1e-3 * tol_:
+                    ok = True
+                    break
+                dn_old2 = dn_old
+            elif dn_old >= 0.0:
                 rate = dn / dn_old if dn_old > 0 else 0.0
                 if rate >= 1:
                     break
@@ -280,7 +297,7 @@ def newton_steps(
             if dn == 0:
                 ok = True
                 break
-        if mode == 0:  # the iterate back in place (as the Python iteration leaves it)
+        if mode != 1:  # the iterate back in place (as the Python iteration leaves it)
             for i in range(nk):
                 a[i] = an[i]
             for i in range(n):
@@ -321,15 +338,16 @@ _NO_IST = np.zeros(3, dtype=np.int64)
 _NO_OUT = np.zeros((1, 1))
 
 
-def newton_loop(a, X, q_base, v_base, kq, kv, tol, max_newton, T, g, *layout):
-    """One attempt (``mode`` 0 of :func:`newton_steps`): modified Newton on (a, X[nk:]) in place;
-    ``layout`` the joint matrix's factors (DT, Cb, Z, Sinv, blk, pad) and the iteration's
-    arguments (:meth:`~vp_model.coupled.newmark_spatial.SpatialMonolithicNewmark._kernel_args`).
+def newton_loop(a, X, q_base, v_base, kq, kv, tol, max_newton, T, g, *layout, two_step=False):
+    """One attempt (``mode`` 0 of :func:`newton_steps`; ``two_step``: ``mode`` 2, the verdict of
+    :func:`vp_model.coupled.newmark_spatial_refresh.two_step_verdict`): modified Newton on (a,
+    X[nk:]) in place; ``layout`` the joint matrix's factors (DT, Cb, Z, Sinv, blk, pad) and the
+    iteration's arguments (:meth:`~vp_model.coupled.newmark_spatial.SpatialMonolithicNewmark._kernel_args`).
     (converged, iterations, contraction rate, max|r_a|)."""
     z = np.zeros(a.size)
     ok, it, rate, res = newton_steps(
-        0, _NO_ST, _NO_IST, z, a, z, z, X, q_base, v_base, 0.5, 0.5, 0.5, 0.25, float(kq), float(kv), float(tol),
-        int(max_newton), 0, T, g, *layout, _NO_OUT,
+        2 if two_step else 0, _NO_ST, _NO_IST, z, a, z, z, X, q_base, v_base, 0.5, 0.5, 0.5, 0.25, float(kq),
+        float(kv), float(tol), int(max_newton), 0, T, g, *layout, _NO_OUT,
     )  # fmt: skip
     return bool(ok), int(it), float(rate), float(res)
 

@@ -137,7 +137,26 @@ class FigureSaver:
         finally:
             if self._pool is not None:
                 self._pool.shutdown(wait=wait, cancel_futures=not wait)
+                if not wait:
+                    stop_now(self._pool)
                 self._pool = None
+
+
+def stop_now(pool, timeout_s: float = 5.0) -> None:
+    """After ``pool.shutdown(wait=False)`` (a Ctrl-C or an exception on its way): terminate the
+    pool's processes and join its management thread (at most ``timeout_s`` s).  Left running, that
+    thread closes its wake-up pipe while the interpreter's exit hook of
+    :mod:`concurrent.futures.process` writes to it, which Python 3.11 reports as a traceback
+    ("Exception ignored in threading._shutdown ... Bad file descriptor") after the one-line
+    interrupt message."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.terminate()
+        except Exception:  # noqa: BLE001 -- already gone
+            pass
+    thread = getattr(pool, "_executor_manager_thread", None)
+    if thread is not None and thread.is_alive():
+        thread.join(timeout_s)
 
 
 @contextmanager

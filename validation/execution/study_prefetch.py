@@ -91,4 +91,8 @@ class StudyPrefetch:
         """Shut the process down (``wait=False``: cancel what has not started, do not wait)."""
         if self._pool is not None:
             self._pool.shutdown(wait=wait, cancel_futures=True)
+            if not wait:
+                from .figure_saves import stop_now
+
+                stop_now(self._pool)
             self._pool = None

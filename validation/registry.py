@@ -388,10 +388,16 @@ from validation import registry_ladder  # noqa: E402, F401  (the ladder's tendon
 _entry_point_models()
 
 
-def availability() -> dict[str, str]:
-    """Model name -> ``"available"`` or why its module cannot be imported (for the report)."""
+def availability(*names: str) -> dict[str, str]:
+    """Model name -> ``"available"`` or why its module cannot be imported (for the report): every
+    registered model, or only ``names`` (a study imports the models it asks about, not all;
+    "not registered ..." for a name the registry lacks)."""
     out = {}
-    for name, spec in MODELS.items():
+    for name in names or tuple(MODELS):
+        spec = MODELS.get(name)
+        if spec is None:
+            out[name] = f"not registered (validation.registry has no model {name!r})"
+            continue
         try:
             spec.implementation()
         except ImportError as exc:
@@ -402,4 +408,4 @@ def availability() -> dict[str, str]:
 
 
 def is_available(name: str) -> bool:
-    return availability().get(name, "").startswith("available")
+    return availability(name)[name].startswith("available")

@@ -133,17 +133,17 @@ def _rc_drawn() -> dict[str, str]:
 def environment_key(root: str | Path | None = None) -> str:
     """sha256 over the drawing code, the model packages, the libraries' versions, the render
     window's environment and matplotlib's rcParams (module text)."""
-    from .cache import FINGERPRINT_PACKAGES
+    from .cache import FINGERPRINT_PACKAGES, code_fingerprint
 
     root = Path(root) if root else Path(__file__).resolve().parents[2]
+    drawing = [  # validation/ but the benchmarks (no drawing imports them)
+        str(p.relative_to(root))
+        for p in sorted((root / "validation").iterdir())
+        if p.name != "bench" and (p.is_dir() or p.suffix == ".py")
+    ]
+    packages = drawing + [p for p in FINGERPRINT_PACKAGES if not p.startswith("validation/")]
     h = hashlib.sha256(f"figure-cache-{ENTRY_VERSION}".encode())
-    for pkg in ("validation", *FINGERPRINT_PACKAGES):
-        base = root / pkg
-        for f in [base] if base.is_file() else sorted(base.rglob("*.py")):
-            if f.is_relative_to(root / "validation" / "bench"):
-                continue  # the benchmarks: no drawing imports them
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
+    h.update(code_fingerprint(root, packages).encode())
     h.update(repr(_versions()).encode())
     for var in ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND"):
         h.update(f"{var}={os.environ.get(var)}".encode())

@@ -142,20 +142,8 @@ def _counts(ctx: Context) -> tuple[int, int]:
 
 def model_availability(*names: str) -> dict[str, str]:
     """:func:`validation.registry.availability` of the named models only (name -> "available" or
-    why its module does not import; "not registered ..." for a name the registry lacks): a study
-    imports the models it asks about, not every registered one (the report states them all)."""
-    from validation.registry import MODELS
+    why its module does not import): a study imports the models it asks about, not every
+    registered one (the report states them all)."""
+    from validation.registry import availability
 
-    out = {}
-    for name in names:
-        spec = MODELS.get(name)
-        if spec is None:
-            out[name] = f"not registered (validation.registry has no model {name!r})"
-            continue
-        try:
-            spec.implementation()
-        except ImportError as exc:
-            out[name] = f"not available: importing {spec.module} failed ({exc})"
-        else:
-            out[name] = "available"
-    return out
+    return availability(*names)

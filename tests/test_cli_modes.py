@@ -14,8 +14,13 @@ def test_cli_modes_vp_json(capsys):
     out = json.loads(capsys.readouterr().out)
     # 3 S unknowns: the spatial modes carry the twist by default (VPOptions.torsion)
     assert out["model"] == "vp" and out["dofs"] == 24 and len(out["frequencies_hz"]) == 4
-    # the command line's defaults are the API's (VPOptions): the same frequencies, to round-off
-    assert out["frequencies_hz"] == pytest.approx(solve_modes(prototype(), None, 4).frequencies_hz, rel=1e-12)
+    # the command line's defaults are the API's (VPOptions): the same frequencies, to round-off, on
+    # the backend the command ran (a one-off vpfea modes runs numpy, vp_model.backend's rule 2;
+    # the compiled kernels differ from numpy in round-off, 3e-12 relative on mode 1 measured on an
+    # AMD EPYC with AVX2: the near-double bending pair amplifies it)
+    ran = out["backend"]["ran"]
+    api = solve_modes(prototype(), None, 4, VPOptions(backend=ran)).frequencies_hz
+    assert out["frequencies_hz"] == pytest.approx(api, rel=1e-12)
     assert out["frequencies_hz"][1] == pytest.approx(out["frequencies_hz"][0], rel=1e-3)  # the bending pair
     assert (
         main(

@@ -52,7 +52,11 @@ def _compiled_steps(method, system, X0, t_end):
 #: (sums in loop order here, BLAS there; LU pivots by modulus here, by |Re| + |Im| in LAPACK)
 #: is carried by the step controllers from step to step; with friction, sat(d-dot / d_sat)
 #: amplifies it by mu f_n / d_sat, so those runs agree over their first steps only.  A wrong
-#: coefficient or rule moves the step ends by percent at the first step.
+#: coefficient or rule moves the step ends by percent at the first step.  How far the round-off
+#: drifts depends on the processor: the Radau runs without tension reach 4e-10 (in a bare script)
+#: to 1.3e-9 (under pytest) by their 40th step on an AMD EPYC with AVX2, below 1e-9 on the machine
+#: the cases were first measured on; the step ends are compared to STEP_RTOL.
+STEP_RTOL = 1e-8
 STEP_CASES = [
     ("RK45", {}, 0.0, 0.1, None),
     ("RK45", {"1-1": 10.0}, 0.0, 0.1, None),
@@ -66,8 +70,8 @@ STEP_CASES = [
 
 @pytest.mark.parametrize("method,tensions,mu,t_end,n_cmp", STEP_CASES)
 def test_compiled_loop_takes_scipys_steps(method, tensions, mu, t_end, n_cmp):
-    """The accepted step ends equal scipy's to 1e-9 relative; over a whole run, also the counts
-    of function and Jacobian evaluations and LU factorisations, and the end state to 1e-9."""
+    """The accepted step ends equal scipy's to STEP_RTOL (1e-8) relative; over a whole run, also
+    the counts of function and Jacobian evaluations and LU factorisations, and the end state to 1e-9."""
     s = _system(tensions, mu)
     X0 = np.zeros(2 * s.n)
     cls, kw = (RK45, {}) if method == "RK45" else (Radau, {"jac": s.jac})
@@ -79,7 +83,7 @@ def test_compiled_loop_takes_scipys_steps(method, tensions, mu, t_end, n_cmp):
         assert np.max(np.abs(sp.X_end - ys_ref[-1])) <= 1e-9 * np.max(np.abs(ys_ref[-1]))
         n_cmp = ts.size
     assert min(ts.size, ts_ref.size) >= n_cmp
-    assert np.max(np.abs(ts[:n_cmp] - ts_ref[:n_cmp]) / ts_ref[:n_cmp]) < 1e-9
+    assert np.max(np.abs(ts[:n_cmp] - ts_ref[:n_cmp]) / ts_ref[:n_cmp]) < STEP_RTOL
 
 
 @pytest.mark.parametrize("method", ["RK45", "Radau"])

@@ -141,7 +141,15 @@ def test_friction_dissipates_and_the_swing_decays():
 
 def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
     """d X-dot / d q-dot with friction inside its saturation band: the condensed d Q/d phi
-    (-K_cy K_yy^-1 dR_y/dphi) times d phi/d q-dot, against central differences in q-dot."""
+    (-K_cy K_yy^-1 dR_y/dphi) times d phi/d q-dot, against central differences in q-dot.
+
+    The Jacobian holds the holes' normal forces |f_n| at the base point's solution (Eq. (45)'s
+    phi = mu |f_n| sat(d-dot / d_sat) differentiated in d-dot only, as
+    :meth:`CondensedRods.friction_forces` lags |f_n|), so the exact check is against differences
+    with |f_n| frozen; the omitted d|f_n| term is O(mu) and is bounded separately (measured:
+    3.1e-5 of the largest rate entry at mu 0.22, against central differences of the full
+    right-hand side).  Step h = 1e-5: at 1e-6 the rods' chord solves' round-off over 2h is
+    already 0.9 of the tolerance (measured), at 1e-5 0.05."""
     model = cached_model(DESIGN, 1, OPTS.lumping)
     load = LoadCase(tensions_n={"2-2": 10.0})
     cd = CoupledDynamics(
@@ -155,13 +163,25 @@ def test_friction_rate_columns_of_the_jacobian_match_finite_differences():
     X = np.concatenate([np.linspace(-1, -2, 8), 0.05 * np.ones(8)])
     cd.rhs(0.0, X)
     J = cd.jac(0.0, X)
-    h = 1e-6
-    for k in range(8, 16):
-        e = np.zeros(X.size)
-        e[k] = h
-        fd = (cd.rhs(0.0, X + e) - cd.rhs(0.0, X - e)) / (2 * h)
-        assert np.allclose(J[:, k], fd, rtol=1e-4, atol=1e-6 * np.abs(J[8:, 8:]).max() + 1e-9)
-    assert np.abs(J[8:, 8:]).max() > 0  # friction damps: the rate columns are not zero
+    h = 1e-5
+    scale = np.abs(J[8:, 8:]).max()
+    assert scale > 0  # friction damps: the rate columns are not zero
+
+    def differences():
+        out = np.empty((X.size, 8))
+        for k in range(8, 16):
+            e = np.zeros(X.size)
+            e[k] = h
+            out[:, k - 8] = (cd.rhs(0.0, X + e) - cd.rhs(0.0, X - e)) / (2 * h)
+        return out
+
+    full = differences()
+    fn0 = cd.rods.normal_forces(cd.rods.x).copy()
+    cd.rods.normal_forces = lambda x: fn0  # |f_n| frozen at the base point, as the Jacobian holds it
+    frozen = differences()
+    assert np.allclose(J[:, 8:], frozen, rtol=1e-4, atol=1e-6 * scale + 1e-9)
+    # the normal forces' own rate dependence, left out of the Jacobian, stays small
+    assert np.abs(J[:, 8:] - full).max() <= 1e-4 * scale
 
 
 def test_modes_with_friction_keep_the_frequencies_and_report_damping():

@@ -62,6 +62,16 @@ def newton_solve(
     """
     x = np.array(x0, dtype=float)
     E = complex_step_lanes(np.zeros(x.size))
+    evaluate = fun_lanes
+
+    def fun_lanes(X):
+        # a point where the residual cannot be evaluated (a singular contact system at a trial
+        # point, np.linalg.LinAlgError) has no finite residual: the line search backs off from it,
+        # and a start there is reported as not converged, never raised past the caller
+        try:
+            return evaluate(X)
+        except np.linalg.LinAlgError:
+            return np.full(X.shape, np.nan, dtype=complex)
 
     def norm(r):
         v = np.max(np.abs(r)) / scale
@@ -76,6 +86,8 @@ def newton_solve(
             return NewtonReport(x, True, it, res, "converged")
         if it == max_iterations:
             break
+        if not np.isfinite(res):  # only at the start: an accepted step has a finite residual
+            return NewtonReport(x, False, it, res, "no finite residual at the start (residual inf 1/m)")
         J = complex_step_jacobian(lanes)  # J[:, k] = dr/dx_k
         try:
             dx = np.linalg.solve(J, -r)

@@ -58,26 +58,25 @@ def newton_solve(
     (B, n).  Convergence: |r|_inf / scale <= tol, or, when no step can reduce the residual any
     further (round-off of ill-conditioned contact solves), <= ``floor * tol``.  Steps are
     capped at ``max_step`` in the infinity norm (1/m: a curvature change) and backtracked
-    until the residual decreases.  (``xtol`` is accepted and unused.)
+    until the residual decreases.  A point where ``fun_lanes`` raises ``numpy.linalg.LinAlgError``
+    (a singular contact system at a trial point) has no finite residual: the line search backs off
+    from it, and a start there is reported as not converged, never raised to the caller.
+    (``xtol`` is accepted and unused.)
     """
     x = np.array(x0, dtype=float)
     E = complex_step_lanes(np.zeros(x.size))
-    evaluate = fun_lanes
 
-    def fun_lanes(X):
-        # a point where the residual cannot be evaluated (a singular contact system at a trial
-        # point, np.linalg.LinAlgError) has no finite residual: the line search backs off from it,
-        # and a start there is reported as not converged, never raised past the caller
+    def evaluate(X):
         try:
-            return evaluate(X)
-        except np.linalg.LinAlgError:
+            return fun_lanes(X)
+        except np.linalg.LinAlgError:  # no finite residual there (see above)
             return np.full(X.shape, np.nan, dtype=complex)
 
     def norm(r):
         v = np.max(np.abs(r)) / scale
         return v if np.isfinite(v) else np.inf
 
-    lanes = fun_lanes(x[None, :] + E)
+    lanes = evaluate(x[None, :] + E)
     res = np.inf
     for it in range(max_iterations + 1):
         r = np.real(lanes[0])
@@ -98,13 +97,13 @@ def newton_solve(
             dx *= max_step / big
         # full step: evaluate residual and Jacobian together (lanes); backtrack on residual only
         x_try = x + dx
-        lanes_try = fun_lanes(x_try[None, :] + E)
+        lanes_try = evaluate(x_try[None, :] + E)
         r_try = np.real(lanes_try[0])
         t = 1.0
         while not norm(r_try) <= (1 - 1e-4 * t) * res and t >= 1e-6:
             t *= 0.5
             x_try = x + t * dx
-            r_try = np.real(fun_lanes(x_try[None, :])[0])
+            r_try = np.real(evaluate(x_try[None, :])[0])
             lanes_try = None
         if t < 1e-6 and not norm(r_try) < res:
             if res <= floor * tol:
@@ -113,7 +112,7 @@ def newton_solve(
                 )
             return NewtonReport(x, False, it + 1, res, f"line search failed (residual {res:.3e} 1/m)")
         x = x_try
-        lanes = lanes_try if lanes_try is not None else fun_lanes(x[None, :] + E)
+        lanes = lanes_try if lanes_try is not None else evaluate(x[None, :] + E)
     return NewtonReport(
         x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
     )

@@ -23,8 +23,11 @@ rates (the concentric rods: sum over the spans beyond the hole of L_m (q-dot_m .
 the multiplier's part normal to the rod, is made consistent with the rods' own solution by a
 fixed point (phi from |f_n|, the rods re-solved, until |f_n| changes by < 1e-9 relative).  The
 Jacobian carries d Q/d q-dot = (d Q/d phi)(d phi/d q-dot), d Q/d phi = -K_cy K_yy^-1
-dR_y/dphi; the dependence of |f_n| on q is left out of it (the modified Newton converges
-without it).
+dR_y/dphi; the dependence of |f_n| on q and q-dot is left out of it (the modified Newton
+converges without it; measured on the prototype at rod 2-2 10 N, mu 0.22, against central
+differences: 3.1e-5 of the largest rate entry, 5.2e-5 relative in the position columns'
+norms, linear in mu; tests/test_vp_coupled_dynamics.py).  The monolithic Newmark step carries
+d phi / d y itself (:meth:`vp_model.coupled.newmark.MonolithicNewmark._dphi_dy`).
 
 Used by :class:`vp_model.coupled.dynamics.CoupledDynamics` (and importable from
 :mod:`vp_model.coupled.dynamics` as before).

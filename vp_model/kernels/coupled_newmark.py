@@ -24,61 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arrow import arrow_apply, arrow_lean, last_unknowns
 from .chain_planar import CHAIN_ROWS
 from .coupled_newmark_real import TRIG_ROWS, core_real, residual_recurrent
 from .coupled_newton import lu_solve as gauss_in_place
 from .jit import njit
 
 __all__ = ["arrow_apply", "arrow_lean", "newton_loop", "run_steps"]
-
-
-@njit
-def arrow_apply(DT, Cb, Z, Sinv, blk, pad, r, d, w, t):
-    """:func:`arrow_lean` over every block position (see there)."""
-    R, nb = blk.shape
-    arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, np.full(R, nb, np.int64))
-
-
-@njit
-def arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, nv):
-    """d (n,) with G d = r by the block-arrow factors of
-    :meth:`vp_model.coupled.newmark.MonolithicNewmark._factor`: w_j = K_yy,j^-1 r_y,j (``DT`` the
-    blocks' inverses transposed, so the sums run as column sweeps), d_a = S^-1 (r_a - sum_j
-    C_j w_j) (``Cb`` (R, nb, nk) the core rows' block columns), d_y,j = w_j - Z_j d_a; ``w``
-    (R, nb) and ``t`` (nk,) work; ``nv`` (R,): the positions past the last unpadded one of each
-    block are skipped (padding: a zero of DT's off-diagonal, Cb and Z; the same sums)."""
-    R, nb = blk.shape
-    nk = Sinv.shape[0]
-    for k in range(nk):
-        t[k] = r[k]
-    for j in range(R):
-        nj = nv[j]
-        for c in range(nb):
-            w[j, c] = 0.0
-        for b in range(nj):
-            if pad[j, b]:
-                continue
-            g = r[blk[j, b]]
-            if g != 0.0:
-                for c in range(nj):
-                    w[j, c] += DT[j, b, c] * g
-        for b in range(nj):
-            wb = w[j, b]
-            for k in range(nk):
-                t[k] -= Cb[j, b, k] * wb
-    for k in range(nk):
-        acc = 0.0
-        for c in range(nk):
-            acc += Sinv[k, c] * t[c]
-        d[k] = acc
-    for j in range(R):
-        for b in range(nv[j]):
-            if pad[j, b]:
-                continue
-            acc = w[j, b]
-            for c in range(nk):
-                acc -= Z[j, b, c] * d[c]
-            d[blk[j, b]] = acc
 
 
 @njit
@@ -187,11 +139,7 @@ def newton_loop(
     d = np.zeros(n)
     w = np.empty(blk.shape)
     t = np.empty(nk)
-    nv = np.zeros(blk.shape[0], np.int64)  # past each block's last unpadded position
-    for j in range(blk.shape[0]):
-        for b in range(blk.shape[1]):
-            if not pad[j, b]:
-                nv[j] = b + 1
+    nv = last_unknowns(pad)  # past each block's last unpadded position
     rate, dn_old, res = 0.0, -1.0, np.inf
     for it in range(1, max_newton + 1):
         for i in range(nk):

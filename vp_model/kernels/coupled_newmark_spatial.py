@@ -17,9 +17,8 @@ inside the caller).  Per iteration
 * the core's own terms M_wgt, V_wgt (Eqs. (53)-(57),
   :func:`vp_model.kernels.coupled_core_spatial.spatial_core_terms`),
 * r_a = a - M_wgt^-1 (V_wgt + R_core + L E_c J_c q) (:func:`~vp_model.kernels.coupled_spatial_step.gauss_solve`)
-  and the block-arrow solve with the kept factors (:func:`arrow_solve`, the planar chunks'
-  :func:`vp_model.kernels.coupled_newmark.arrow_apply` restated here so that this module's
-  compiled cache does not depend on the planar kernels' sources; numpy twin
+  and the block-arrow solve with the kept factors over each block's unknowns
+  (:mod:`vp_model.kernels.arrow`, shared with the planar chunks; numpy twin
   :meth:`MonolithicNewmark._solve`),
 
 and the modified Newton's verdict of :func:`vp_model.dynamics.newmark_scheme.newton_verdict`.
@@ -32,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arrow import arrow_lean, arrow_solve, last_unknowns
 from .coupled_core_spatial import spatial_core_terms
 from .coupled_spatial_stages import arc_locals, chain_run, core_rows, hole_rows, rod_rows, suffix_forces
 from .coupled_spatial_step import gauss_solve
@@ -93,51 +93,6 @@ def residual_real(
 
 
 @njit(error_model="numpy")
-def arrow_solve(DT, Cb, Z, Sinv, blk, pad, r, d, w, t):
-    """d (n,) with G d = r by the block-arrow factors of
-    :meth:`vp_model.coupled.newmark.MonolithicNewmark._factor` (the sums of
-    :func:`vp_model.kernels.coupled_newmark.arrow_apply`): w_j = K_yy,j^-1 r_y,j, d_a = S^-1
-    (r_a - sum_j C_j w_j), d_y,j = w_j - Z_j d_a; ``w`` (R, nb) and ``t`` (nk,) work.  Each
-    block's sums stop at its last unknown (a shorter rod's trailing padding: zeros in ``DT`` and
-    ``Cb`` off the diagonal, so the same sums)."""
-    R, nb = blk.shape
-    nk = Sinv.shape[0]
-    for k in range(nk):
-        t[k] = r[k]
-    for j in range(R):
-        nj = 0  # the block up to its last unknown (the padding trails: its entries are zero)
-        for b in range(nb):
-            if not pad[j, b]:
-                nj = b + 1
-        for c in range(nb):
-            w[j, c] = 0.0
-        for b in range(nj):
-            if pad[j, b]:
-                continue
-            gb = r[blk[j, b]]
-            if gb != 0.0:
-                for c in range(nj):
-                    w[j, c] += DT[j, b, c] * gb
-        for b in range(nj):
-            wb = w[j, b]
-            for k in range(nk):
-                t[k] -= Cb[j, b, k] * wb
-    for k in range(nk):
-        acc = 0.0
-        for c in range(nk):
-            acc += Sinv[k, c] * t[c]
-        d[k] = acc
-    for j in range(R):
-        for b in range(nb):
-            if pad[j, b]:
-                continue
-            acc = w[j, b]
-            for c in range(nk):
-                acc -= Z[j, b, c] * d[c]
-            d[blk[j, b]] = acc
-
-
-@njit(error_model="numpy")
 def newton_steps(
     mode, st, ist, y, a, ah, a_prev, X, q_base, v_base, am, af, gm, bt, kq, kv, tol, max_newton, refresh_it, T, g,
     DT, Cb, Z, Sinv, blk, pad, stiff_q, phi, ccidx, cLc, cmass, cIloc, cg, cstiff, cM, climit,
@@ -164,7 +119,7 @@ def newton_steps(
     Per iteration: R(X) with gravity ``g`` (zero) on a real lane (:func:`residual_real`), the core
     terms (:func:`~vp_model.kernels.coupled_core_spatial.spatial_core_terms`, ``ccidx ...
     climit``), r_a = a - M_wgt^-1 (V_wgt + R_core + ``stiff_q`` q), the block-arrow solve (``DT
-    ... pad``, :func:`arrow_solve`) and :func:`vp_model.dynamics.newmark_scheme.newton_verdict`;
+    ... pad``, :func:`~vp_model.kernels.arrow.arrow_lean`) and :func:`vp_model.dynamics.newmark_scheme.newton_verdict`;
     ``T`` the rods' tensions (N), ``phi`` a placeholder (frictionless), ``Lc ... limit`` the
     residual's layout.  The arguments are flat (no tuples: they cost cold compile)."""
     n = X.size
@@ -192,6 +147,7 @@ def newton_steps(
     d = np.zeros(n)
     w = np.empty(blk.shape)
     t = np.empty(nk)
+    nv = last_unknowns(pad)  # each block's sums stop at its last unknown
     withM = nk == nk
     no = nk != nk
     c = (1 - af) / (1 - am)
@@ -262,7 +218,7 @@ def newton_steps(
             if not fin:
                 rate = np.inf
                 break
-            arrow_solve(DT, Cb, Z, Sinv, blk, pad, r, d, w, t)
+            arrow_lean(DT, Cb, Z, Sinv, blk, pad, r, d, w, t, nv)
             dn = 0.0
             for i in range(nk):
                 an[i] -= d[i]

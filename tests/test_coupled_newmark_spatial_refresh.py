@@ -13,35 +13,13 @@ import numpy as np
 import pytest
 
 import vp_model.backend
-from vp_model import LoadCase, VPOptions, prototype, simulate
-from vp_model.coupled import newmark_spatial as NS
+from vp_model import simulate
 from vp_model.coupled import newmark_spatial_refresh as NSR
 
 pytestmark = pytest.mark.skipif(not vp_model.backend.numba_importable()[0], reason="numba unavailable")
 
-DESIGN = prototype()
-LOAD = LoadCase(tensions_n={"2-1": 10.0}, gravity_m_s2=9.81)
-
-
-def _opts(holes):
-    return VPOptions(contact="coupled", holes=holes, backend="numba")
-
-
-def _solver(holes, steps=4):
-    from vp_model.coupled.dynamics import coupled_dynamics
-    from vp_model.model import cached_model
-
-    o = _opts(holes)
-    model = cached_model(DESIGN, o.subsegments, o.lumping)
-    T = np.array([10.0 if r.name == "2-1" else 0.0 for r in DESIGN.rods])
-    sysd = coupled_dynamics(DESIGN, o, model, T, LOAD.gravity_vector_m_s2, False)
-    opts = dict(sysd.newmark_options)
-    make = opts.pop("solver_class")
-    sv = make(sysd.rhs, 0.0, np.zeros(2 * sysd.n), 0.05, jac=sysd.jac, **opts)
-    assert isinstance(sv, NS.SpatialMonolithicNewmark)
-    for _ in range(steps):
-        sv.step()
-    return sv
+# the prototype, rod 2-1 10 N under gravity, and a few steps of its compiled spatial solver
+from test_coupled_newmark_spatial_compiled import DESIGN, LOAD, _opts, _solver  # noqa: E402
 
 
 def test_one_sided_core_pieces():

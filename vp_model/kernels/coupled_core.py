@@ -48,7 +48,7 @@ def core_terms(B, Bd, L, mass, Iyy, g2, kstiff, mat, M, V):
     My = np.zeros(S, np.complex128)
     for lane in range(nl):
         beta = B[lane]
-        chain_planar(beta, L, mat, True, W)
+        chain_planar(beta, L, mat, S >= 0, W)  # (a runtime True: the signature planar.py compiles)
         partials_planar(W, L, G)
         mass_matrix_planar(G, L, mass, Iyy, M[lane])
         bias_forces_planar(W, Bd[lane], L, mass, g2, F)

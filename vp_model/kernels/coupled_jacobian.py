@@ -167,7 +167,7 @@ def residual_lane0(
     place_chain(locc, S, 0.0, core0)
     for j in range(rx.size):
         na = end[j] * m
-        _rod_locals(xl, j, curv, lenx, m, na, rod0[j], locr[j], 0, na)
+        _rod_locals(xl, j, curv, lenx, m, na, rod0[j], locr[j], na - na, na)  # (a runtime 0: not a literal)
         place_chain(locr[j], na, rx[j], rod0[j])
     _lane(
         xl, o, core0, rod0, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0, cw,
@@ -251,10 +251,11 @@ def residual_jacobian(
     rtr = np.empty((2, max(e_max, 1)), ct)
     for k in range(S):
         ctr0[0, k], ctr0[1, k] = cos_sin(core0[2, k])
-    yes = S >= 0  # runtime flags (a literal argument compiles a function once per value)
+    yes = S >= 0  # runtime flags and zero (a literal argument compiles a function once per value)
     no = not yes
+    i0 = S - S
     for j in range(R):  # the rods' station cos, sin (their compatibility rows again: the same)
-        station_rows(o, xl, j, end[j], m, df, rx[j], core0, ctr0, rod0[j], rtr0[j], ptx, ptz, tan0, 0, yes, rw, cw, no,
+        station_rows(o, xl, j, end[j], m, df, rx[j], core0, ctr0, rod0[j], rtr0[j], ptx, ptz, tan0, i0, yes, rw, cw, no,
                      no)  # fmt: skip
     # core lanes: column k of every row (the core's chain from arc k on; the rods real)
     zero = xl[0] * 0.0
@@ -276,7 +277,7 @@ def residual_jacobian(
             cw[2, kk] = zero
         for j in range(R):
             e = end[j]
-            station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod0[j], rtr0[j], ptx, ptz, tan0, 0, no, rw, cw, yes,
+            station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod0[j], rtr0[j], ptx, ptz, tan0, i0, no, rw, cw, yes,
                          yes)  # fmt: skip
             rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod0[j], rw, sw)
         core_forces(xl, o, Lc, kstiff, core, cw, sw)
@@ -377,7 +378,8 @@ def _lane(
     rtr = np.empty((2, max(tan0.shape[1], 1)), np.complex128)
     for k in range(S):
         ctr[0, k], ctr[1, k] = cos_sin(core[2, k])
-    yes = S >= 0  # a runtime flag (a literal argument compiles a function once per value)
+    yes = S >= 0  # a runtime flag and zero (a literal argument compiles a function once per value)
+    i0 = S - S
     for k in range(S):  # gravity of the lumped frames
         cw[0, k] = mass[k] * g[0] + zero
         cw[1, k] = mass[k] * g[2] + zero
@@ -385,7 +387,7 @@ def _lane(
     for j in range(rx.size):
         e = end[j]
         rod = rods[j]
-        station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod, rtr, ptx, ptz, tan0, 0, yes, rw, cw, yes, yes)
+        station_rows(o, xl, j, e, m, df, rx[j], core, ctr, rod, rtr, ptx, ptz, tan0, i0, yes, rw, cw, yes, yes)
         rod_forces(o, j, e, m, T[j], phi, has_phi, ei[j], curv, lenx, rod, rw, sw)
     if with_core:
         core_forces(xl, o, Lc, kstiff, core, cw, sw)

@@ -157,7 +157,7 @@ def newton_loop(
         core_real(qr, v, cL, cmass, cIyy, cg2, ckstiff, cmat, Mr, Vr, cW, cG, cF, cQ, cM)
         for i in range(nk):
             F[i, 0] = Vr[i] + o[i] + stiff[i] * X[i]
-        if not gauss_in_place(Mr, F, nk, 1):
+        if not gauss_in_place(Mr, F, nk, nk - nk + 1):  # (a runtime 1: one compiled signature)
             return False, it, np.inf, np.inf
         res = 0.0
         for i in range(nk):

@@ -98,7 +98,7 @@ def arrow_blocks(Kyy, Acy, Kyc, Kyv, has_v, blk, pad, nk, npr, DT, Cb, Z0, Zv, A
     nv = 2 * nk if has_v else nk
     idx = np.empty(nb, np.int64)
     for j in range(R):
-        p = 0
+        p = nb - nb  # a runtime 0: a literal one makes numba compile the solves for Literal[int](0) too
         for b in range(nb):
             if not pad[j, b]:
                 idx[p] = blk[j, b] - nk

@@ -66,7 +66,7 @@ def core_real(beta, beta_dot, L, mass, Iyy, g2, kstiff, mat, M, V, W, G, F, Qe, 
     :func:`~vp_model.kernels.coupled_core.core_terms`); ``W`` (CHAIN_ROWS, S), ``G`` (2 S, S),
     ``F`` (2 S,), ``Qe``, ``My`` (S,) work (``My`` zero)."""
     S = beta.size
-    chain_planar(beta, L, mat, True, W)
+    chain_planar(beta, L, mat, S >= 0, W)  # (a runtime True: the signature planar.py compiles)
     partials_planar(W, L, G)
     mass_matrix_planar(G, L, mass, Iyy, M)
     bias_forces_planar(W, beta_dot, L, mass, g2, F)

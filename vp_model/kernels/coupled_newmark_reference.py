@@ -125,7 +125,7 @@ def newton_loop_reference(
             F[i, 0] = V[0, i].real + o[i].real + stiff[i] * X[i]
             for k in range(nk):
                 Mr[i, k] = M[0, i, k].real
-        if not gauss_in_place(Mr, F, nk, 1):
+        if not gauss_in_place(Mr, F, nk, nk - nk + 1):  # (a runtime 1: one compiled signature)
             return False, it, np.inf, np.inf
         res = 0.0
         for i in range(nk):

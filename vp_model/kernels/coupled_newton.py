@@ -149,7 +149,7 @@ def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
         # leading ``nj`` alone gives the same bits); the whole block where K_yy^-1 is wanted
         nj = nb
         if not want:
-            nj = 0
+            nj = nb - nb  # a runtime 0: a literal one makes numba compile lu_solve for Literal[int](0) too
             for a in range(nb):
                 if not pad[j, a]:
                     nj = a + 1
@@ -182,7 +182,7 @@ def block_step(J, r, nk, blk, pad, dx, Kinv, npr, square):
                     for c in range(nk):
                         Sc[a, c] -= kcy * Z[b, c]
                     rc[a, 0] += kcy * Z[b, nk]
-    if not lu_solve(Sc, rc, nk, 1):
+    if not lu_solve(Sc, rc, nk, nk - nk + 1):  # (a runtime 1, not a literal: one compiled signature)
         return False
     for i in range(n):
         dx[i] = 0.0
@@ -225,9 +225,11 @@ def newton_planar(
     xt = np.empty(n)
     rt = np.empty(n)
     np_rows = np.zeros(blk.shape[0], np.int64)
+    # runtime flags, not literals: a literal argument compiles the callee once more per value
+    j_none, j_full, no = n - n, n - n + 1, n < 0
     if not with_j0:
         residual_jacobian(
-            x, r, J, 1, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0,
+            x, r, J, j_full, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz, tan0,
             blk, pad, npr,
         )  # fmt: skip
     res = scaled_norm(r, scale)
@@ -236,7 +238,7 @@ def newton_planar(
             return CONVERGED, it, res
         if it == max_iterations:
             break
-        if not block_step(J, r, nk, blk, pad, dx, Kinv, np_rows, False):
+        if not block_step(J, r, nk, blk, pad, dx, Kinv, np_rows, no):
             return SINGULAR, it, res
         for i in range(n):
             if not np.isfinite(dx[i]):
@@ -248,7 +250,7 @@ def newton_planar(
             for i in range(n):
                 xt[i] = x[i] + t * dx[i]
             residual_jacobian(
-                xt, rt, J, 0, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
+                xt, rt, J, j_none, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
                 tan0, blk, pad, npr,
             )  # fmt: skip
             rest = scaled_norm(rt, scale)
@@ -266,7 +268,7 @@ def newton_planar(
         res = rest
         if res > tol and it + 1 < max_iterations:  # the Jacobian only where another step follows
             residual_jacobian(
-                x, r, J, 1, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
+                x, r, J, j_full, h, T, g, phi, has_phi, Lc, mass, kstiff, df, rx, ei, end, m, curv, lenx, ptx, ptz,
                 tan0, blk, pad, npr,
             )  # fmt: skip
     return MAX_ITERATIONS, max_iterations, res
@@ -296,7 +298,7 @@ def rod_multipliers(J, r, blk, pad, n_primal_rows, x):
                 b[c1, 0] -= g1 * r[blk[j, a]]
                 for c2 in range(nc):
                     N[c1, c2] += g1 * J[blk[j, a], blk[j, pj + c2]]
-        if not lu_solve(N, b, nc, 1):
+        if not lu_solve(N, b, nc, nc - nc + 1):  # (a runtime 1: see block_step)
             return False
         for c in range(nc):
             x[blk[j, pj + c]] = b[c, 0]

@@ -129,7 +129,7 @@ def block_step(J, r, nk, blk, pad, dx, npr, square):
             # padding trails), [K_yy | K_yc | r_y] packed with K_yc from column nj, the solution
             # moved to column nb after: the padding (an identity the elimination leaves as it
             # is) changes no bit of the solution
-            nj = 0
+            nj = nb - nb  # a runtime 0: a literal one makes numba compile gauss_solve for Literal[int](0) too
             for a in range(nb):
                 if not pad[j, a]:
                     nj = a + 1

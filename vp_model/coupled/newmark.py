@@ -83,11 +83,13 @@ _COMPILED = [True]
 #: [on]: the Python steps' attempts (halved steps, retries) compiled too (a second entry point,
 #: as much cold compilation again)
 ATTEMPTS_COMPILED = [False]
-#: the monolithic step refreshes its Jacobian only after a step that needed more Newton iterations
-#: than this (the nested path: 6): a refresh (the coupled Jacobian, the rods' block inverses) costs
-#: about 40 iterations here.  Measured on 0.5 s of rod 1-1 10 N (tied, mu 0): 1608 iterations and
-#: 55 refreshes at 6, 1892 and 28 at 8; CPU 0.185 -> 0.152 s.
-REFRESH_ITERATIONS = 8
+#: Newton iterations per attempt and the refresh threshold of a frictionless monolithic step (as
+#: the spatial one's): a refresh and its factors cost ~0.5 ms, ~65 compiled iterations, and at
+#: 8 / 8 every refresh followed a failed attempt.  2.56 s of rod 1-1 10 N, mu 0, tied / free, CPU
+#: medians of 5: 0.158 / 0.153 s (137 / 122 refreshes) at 8 / 8 -> 0.112 / 0.097 s (39 / 9), the
+#: tip path within 1.4e-4 mm, the same 2561 samples.  With friction 8 / 8 stay (:data:`REFRESH_FRICTION`):
+#: 16 / 12 moved the tied tip path 1.7 mm from the nested path's (8 / 8: 0.19 mm), free holes slower
+MAX_NEWTON, REFRESH_ITERATIONS, REFRESH_FRICTION = 16, 12, 8
 
 
 def compiled(on: bool | None = None, attempts: bool | None = None) -> bool:
@@ -132,8 +134,9 @@ def solver_for(system):
 
     def make(fun, t0, y0, t_bound, **options):
         if mono:
-            ri = max(int(options.get("refresh_iterations", 4)), REFRESH_ITERATIONS)
-            options = {**options, "refresh_iterations": ri}
+            fric = system.rods.friction is not None  # with friction GeneralizedAlpha's max_newton (8)
+            ri = max(int(options.get("refresh_iterations", 4)), REFRESH_FRICTION if fric else REFRESH_ITERATIONS)
+            options = {**({} if fric else {"max_newton": MAX_NEWTON}), **options, "refresh_iterations": ri}
             return MonolithicNewmark(fun, t0, y0, t_bound, system=system, **options)
         solver = GeneralizedAlpha(fun, t0, y0, t_bound, **options)
         solver.info["coupled_step"] = "nested"

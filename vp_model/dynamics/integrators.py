@@ -243,6 +243,8 @@ class GeneralizedAlpha(OdeSolver):
             "period_error": period_error(omegas, h),
             "newton_tol": self.newton_tol,
             "newton_scale_floor": a_floor,
+            "max_newton": int(max_newton),  # iterations per attempt
+            "refresh_iterations": int(refresh_iterations),
         }
         self._lu = None
         self._J = J
@@ -254,8 +256,7 @@ class GeneralizedAlpha(OdeSolver):
         self._lu_h = None
         self._level = 0
         self.halvings = 0
-        #: refresh the Jacobian after a step that needed more Newton iterations than this
-        self.refresh_iterations = int(refresh_iterations)
+        self.refresh_iterations = int(refresh_iterations)  # refresh J after a step needing more iterations
         self.max_halvings = int(max_halvings)
         #: attempts whose right-hand side raised ConvergenceError (an inner solve), and the last message
         self.inner_failures = 0

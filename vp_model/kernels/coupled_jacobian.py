@@ -78,8 +78,34 @@ _LIMIT = float(_SERIES_LIMIT)
 
 @njit
 def arc_series_c(w):
-    """:func:`~vp_model.kernels.coupled_stages.arc_series` with the module's series constants."""
-    return arc_series(w, _M_SERIES, _LIMIT)
+    """:func:`~vp_model.kernels.coupled_stages.arc_series` (C, S, A, dS/dw, dA/dw, with the module's
+    series constants) of a complex-step lane's w = a + i b, b of the order of the step (1e-30) times
+    a derivative: f(a) + i b f'(a) of each, the real series once and their derivatives in w (dC/dw =
+    -S/2; d2S/dw2, d2A/dw2 by the Taylor rows' derivatives below the limit, by the closed forms'
+    above it, which lose ~eps / w^2 < 1e-13 relative there).  The complex evaluation to first order
+    in b; b^2 is ~1e-60 and below round-off, so the lanes' imaginary parts agree to round-off, for a
+    real series instead of a complex one (complex sqrt, cos, sin and division; the complex
+    specialisation also took ~2.5 s of cold compilation)."""
+    a = w.real
+    b = w.imag
+    C, S, A, dS, dA = arc_series(a, _M_SERIES, _LIMIT)
+    if abs(a) < _LIMIT:
+        d2S = d2A = 0.0
+        p = 1.0
+        for j in range(1, _M_SERIES.shape[0]):
+            d2S += j * p * _M_SERIES[j, 4]
+            d2A += j * p * _M_SERIES[j, 5]
+            p = p * a
+    else:
+        d2S = (-0.5 * S - dS) / (2.0 * a) - dS / a
+        d2A = (0.5 * dS - dA) / a - dA / a
+    return (
+        complex(C, -0.5 * S * b),
+        complex(S, dS * b),
+        complex(A, dA * b),
+        complex(dS, d2S * b),
+        complex(dA, d2A * b),
+    )
 
 
 @njit

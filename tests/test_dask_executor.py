@@ -88,8 +88,10 @@ def test_local_cluster_gives_the_serial_results_bit_for_bit(tmp_path, local_clus
 TIMING = ("time", "_s", "speed", "real_time", "rtf", "repeats", "timed_in")
 #: columns decided by measured times (timed in this process in both runs, but a loaded machine
 #: moves a cost ratio across the 25 % tie margin between any two runs, serial or not): the
-#: selection's choice among models of similar cost, and the speed study's Pareto flags
+#: selection's choice among models of similar cost, and the speed study's and the ladder's Pareto
+#: flags (the ladder's flipped once in a parallel slow run: ('True', 'False') for one rung)
 TIMING_DERIVED = {
+    "ladder_ladder_summary.csv": ("pareto",),
     "selection_choices.csv": ("model", "level", "expected_error_pct", "dofs", "reference", "message"),
     "speed_pareto_f1_hz.csv": ("pareto",),
     "speed_pareto_tip_sag_mm.csv": ("pareto",),

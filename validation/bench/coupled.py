@@ -155,6 +155,26 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
             set_fast(True)
         return {on: (float(np.median(w)), float(np.median(c)), res[on]) for on, (w, c) in times.items()}
 
+    def run_budget(opts, t_end, reps):
+        """The frictionless step's Newton budget (16 / 12, :data:`vp_model.coupled.newmark.MAX_NEWTON`,
+        ``REFRESH_ITERATIONS``) against the previous 8 / 8, interleaved: {budget: (wall, cpu, res)}."""
+        from vp_model.coupled import newmark as nm
+
+        keep = nm.MAX_NEWTON, nm.REFRESH_ITERATIONS
+        times = {b: ([], []) for b in ((8, 8), keep)}
+        res = {}
+        try:
+            for _ in range(reps):
+                for b in times:
+                    nm.MAX_NEWTON, nm.REFRESH_ITERATIONS = b
+                    c0, t0 = time.process_time(), time.perf_counter()
+                    res[b] = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
+                    times[b][0].append(time.perf_counter() - t0)
+                    times[b][1].append(time.process_time() - c0)
+        finally:
+            nm.MAX_NEWTON, nm.REFRESH_ITERATIONS = keep
+        return {b: (float(np.median(w)), float(np.median(c)), res[b]) for b, (w, c) in times.items()}
+
     print(
         f"\ndynamics: rod 1-1 10 N, gravity 9.81, trapezoidal Newmark, energy=False, medians of {repeat} "
         f"({platform.machine()}, {os.cpu_count()} cores, BLAS 1 thread)"
@@ -198,6 +218,14 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
                     f"x{ab[False][1] / ab[True][1]:.2f}",
                     flush=True,
                 )
+                if mu == 0:  # the frictionless step's Newton budget against the previous one
+                    bud = run_budget(o, t_end, repeat)
+                    (b0, r0), (b1, r1) = bud.items()
+                    for b, (w4, c4, res4) in bud.items():
+                        row(f"coupled {holes} mu 0, {step}, compiled, budget {b[0]} / {b[1]}", w4, c4, res4, t_end, ref)
+                    print(
+                        f"{'':53s} budget {b0[0]} / {b0[1]} -> {b1[0]} / {b1[1]}: x{r0[1] / r1[1]:.2f} CPU", flush=True
+                    )
     finally:
         monolithic(True)
         compiled(True)  # the defaults

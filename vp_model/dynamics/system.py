@@ -162,6 +162,17 @@ class VPDynamics:
         if check_mass:
             self.check_mass_matrix(np.zeros(self.n) + 0.01)
 
+    @property
+    def newmark_options(self) -> dict:
+        """The Newmark driver's Newton budget for this system (:func:`~vp_model.dynamics.drivers.newmark_run`):
+        16 iterations per attempt, a Jacobian refresh after a step that needed more than 12.
+        GeneralizedAlpha's own 8 / 4 halved the paper contact's 2.56 s rod 1-1 10 N step (from
+        straight, gravity on) 330 times, 2265 steps for 1372: the halvings' step changes left its tip
+        path 31.6 mm from a 100x finer step's (peak-to-peak 70.0 against 55.8 mm) at 12x real time;
+        16 / 12 halves none, 10.3 mm and 56.9 mm at 90x.  Fig. 8's case (no tension) never halved
+        and is unchanged to the bit."""
+        return {"max_newton": 16, "refresh_iterations": 12}
+
     # --- coordinates ------------------------------------------------------------------------
     def full_q(self, x: np.ndarray) -> np.ndarray:
         """(..., n) free unknowns -> (..., S, 2) coordinates ((..., S, 3) with torsion)."""

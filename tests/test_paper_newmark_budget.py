@@ -56,3 +56,16 @@ def test_an_unactuated_run_never_halved_and_is_unchanged(monkeypatch):
     )
     assert old.details["integrator"]["step_halvings"] == 0
     np.testing.assert_array_equal(new.disk_positions_m, old.disk_positions_m)
+
+
+def test_spatial_runs_keep_generalized_alphas_budget():
+    """Out of the plane 16 / 12 measured worse (see `VPDynamics.newmark_options`): spatial runs keep 8 / 4."""
+    r = simulate(
+        DESIGN,
+        LoadCase(tensions_n={"2-1": 10.0}, gravity_m_s2=9.81),
+        0.01,
+        options=VPOptions(contact="paper", backend="numba"),
+        energy=False,
+    )
+    info = r.details["integrator"]
+    assert (info["max_newton"], info["refresh_iterations"]) == (8, 4)

@@ -170,8 +170,10 @@ class VPDynamics:
         straight, gravity on) 330 times, 2265 steps for 1372: the halvings' step changes left its tip
         path 31.6 mm from a 100x finer step's (peak-to-peak 70.0 against 55.8 mm) at 12x real time;
         16 / 12 halves none, 10.3 mm and 56.9 mm at 90x.  Fig. 8's case (no tension) never halved
-        and is unchanged to the bit."""
-        return {"max_newton": 16, "refresh_iterations": 12}
+        and is unchanged to the bit.  Planar runs only: out of the plane (rod 2-1 10 N, 1 s) 16 / 12
+        was worse, 449 halvings, 136 s CPU and 373 mm from the fine run against 554, 75 s and 77 mm
+        at 8 / 4 (the fine run itself took 65 s), so spatial runs keep GeneralizedAlpha's own."""
+        return {"max_newton": 16, "refresh_iterations": 12} if self.planar else {}
 
     # --- coordinates ------------------------------------------------------------------------
     def full_q(self, x: np.ndarray) -> np.ndarray:

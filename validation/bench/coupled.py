@@ -136,44 +136,39 @@ def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:
             cpus.append(time.process_time() - c0)
         return float(np.median(walls)), float(np.median(cpus)), res
 
-    def run_ab(opts, t_end, reps):
-        """The compiled chunks' previous path and the default, interleaved: {on: (wall, cpu, res)}."""
-        times = {False: ([], []), True: ([], [])}
+    def interleaved(opts, t_end, reps, apply, keys):
+        """Runs under each setting of ``keys`` (``apply(key)`` sets it; the last key is the default,
+        set again at the end), each warmed first, then interleaved: {key: (wall, cpu, res)}."""
+        times = {k: ([], []) for k in keys}
         res = {}
         try:
-            for on in (False, True):  # warm both (the nested fallback's kernels too)
-                set_fast(on)
+            for k in keys:  # warm each (the nested fallback's kernels too)
+                apply(k)
                 simulate(design, load, 0.01, options=opts, method="newmark", energy=False)
             for _ in range(reps):
-                for on in (False, True):
-                    set_fast(on)
+                for k in keys:
+                    apply(k)
                     c0, t0 = time.process_time(), time.perf_counter()
-                    res[on] = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
-                    times[on][0].append(time.perf_counter() - t0)
-                    times[on][1].append(time.process_time() - c0)
+                    res[k] = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
+                    times[k][0].append(time.perf_counter() - t0)
+                    times[k][1].append(time.process_time() - c0)
         finally:
-            set_fast(True)
-        return {on: (float(np.median(w)), float(np.median(c)), res[on]) for on, (w, c) in times.items()}
+            apply(keys[-1])
+        return {k: (float(np.median(w)), float(np.median(c)), res[k]) for k, (w, c) in times.items()}
+
+    def run_ab(opts, t_end, reps):
+        """The compiled chunks' previous path and the default: {on: (wall, cpu, res)}."""
+        return interleaved(opts, t_end, reps, set_fast, (False, True))
 
     def run_budget(opts, t_end, reps):
-        """The frictionless step's Newton budget (16 / 12, :data:`vp_model.coupled.newmark.MAX_NEWTON`,
-        ``REFRESH_ITERATIONS``) against the previous 8 / 8, interleaved: {budget: (wall, cpu, res)}."""
+        """The frictionless step's Newton budget (:data:`vp_model.coupled.newmark.MAX_NEWTON`,
+        ``REFRESH_ITERATIONS``) against the previous 8 / 8: {budget: (wall, cpu, res)}."""
         from vp_model.coupled import newmark as nm
 
-        keep = nm.MAX_NEWTON, nm.REFRESH_ITERATIONS
-        times = {b: ([], []) for b in ((8, 8), keep)}
-        res = {}
-        try:
-            for _ in range(reps):
-                for b in times:
-                    nm.MAX_NEWTON, nm.REFRESH_ITERATIONS = b
-                    c0, t0 = time.process_time(), time.perf_counter()
-                    res[b] = simulate(design, load, t_end, options=opts, method="newmark", energy=False)
-                    times[b][0].append(time.perf_counter() - t0)
-                    times[b][1].append(time.process_time() - c0)
-        finally:
-            nm.MAX_NEWTON, nm.REFRESH_ITERATIONS = keep
-        return {b: (float(np.median(w)), float(np.median(c)), res[b]) for b, (w, c) in times.items()}
+        def apply(b):
+            nm.MAX_NEWTON, nm.REFRESH_ITERATIONS = b
+
+        return interleaved(opts, t_end, reps, apply, ((8, 8), (nm.MAX_NEWTON, nm.REFRESH_ITERATIONS)))
 
     print(
         f"\ndynamics: rod 1-1 10 N, gravity 9.81, trapezoidal Newmark, energy=False, medians of {repeat} "

@@ -63,7 +63,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
-from ..dynamics.newmark_scheme import newton_verdict
+from ..dynamics.newmark_scheme import STEP_BUDGET, newton_verdict
 from ..kernels.coupled_core import core_terms
 from ..newton import COMPLEX_STEP
 from . import newmark_refresh, newmark_steps
@@ -83,13 +83,12 @@ _COMPILED = [True]
 #: [on]: the Python steps' attempts (halved steps, retries) compiled too (a second entry point,
 #: as much cold compilation again)
 ATTEMPTS_COMPILED = [False]
-#: Newton iterations per attempt and the refresh threshold of a frictionless monolithic step (as
-#: the spatial one's): a refresh and its factors cost ~0.5 ms, ~65 compiled iterations, and at
-#: 8 / 8 every refresh followed a failed attempt.  2.56 s of rod 1-1 10 N, mu 0, tied / free, CPU
-#: medians of 5: 0.158 / 0.153 s (137 / 122 refreshes) at 8 / 8 -> 0.112 / 0.097 s (39 / 9), the
-#: tip path within 1.4e-4 mm, the same 2561 samples.  With friction 8 / 8 stay (:data:`REFRESH_FRICTION`):
-#: 16 / 12 moved the tied tip path 1.7 mm from the nested path's (8 / 8: 0.19 mm), free holes slower
-MAX_NEWTON, REFRESH_ITERATIONS, REFRESH_FRICTION = 16, 12, 8
+#: a frictionless monolithic step's Newton budget (:data:`~vp_model.dynamics.newmark_scheme.STEP_BUDGET`): a refresh and
+#: its factors cost ~0.5 ms, ~65 compiled iterations; at 8 / 8 every refresh followed a failed attempt.  2.56 s of
+#: rod 1-1 10 N, mu 0, tied / free, CPU medians of 5: 0.158 / 0.153 s (137 / 122 refreshes) at 8 / 8 -> 0.112 /
+#: 0.097 s (39 / 9), the tip path within 1.4e-4 mm, the same 2561 samples.  With friction 8 / 8 stay
+#: (:data:`REFRESH_FRICTION`): 16 / 12 moved the tied tip path 1.7 mm from the nested path's (8 / 8: 0.19 mm)
+(MAX_NEWTON, REFRESH_ITERATIONS), REFRESH_FRICTION = STEP_BUDGET, 8
 
 
 def compiled(on: bool | None = None, attempts: bool | None = None) -> bool:

@@ -71,6 +71,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..dynamics.integrators import GeneralizedAlpha, NewtonConvergenceError
+from ..dynamics.newmark_scheme import STEP_BUDGET
 from ..kernels.coupled_core_spatial import SpatialCoreTerms
 from . import newmark as _planar
 from . import newmark_spatial_refresh as _refresh
@@ -95,8 +96,7 @@ _FRICTION = [False]
 #: (``refresh_iterations``) of the spatial monolithic step: its joint iteration contracts
 #: steadily but slowly after a tension step (rates 0.05-0.5), and a refresh (the coupled
 #: Jacobian, the core terms' differences, the rods' block inverses) costs ~11 ms, ~35 iterations
-MAX_NEWTON = 16
-REFRESH_ITERATIONS = 12
+MAX_NEWTON, REFRESH_ITERATIONS = STEP_BUDGET
 
 
 def spatial(on: bool | None = None, friction: bool | None = None) -> bool:

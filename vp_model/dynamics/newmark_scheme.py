@@ -29,6 +29,7 @@ from scipy.integrate import DenseOutput
 from ..results import ConvergenceError
 
 __all__ = [
+    "STEP_BUDGET",
     "newton_verdict",
     "HermiteQuintic",
     "NewtonConvergenceError",
@@ -39,6 +40,14 @@ __all__ = [
     "step_for_period_error",
     "trapezoidal_frequency",
 ]
+
+#: (max_newton, refresh_iterations): Newton iterations per attempt and the refresh threshold the
+#: VP's Newmark steps take where their measurements chose them over GeneralizedAlpha's 8 / 4 (a
+#: refresh costs tens of iterations there): the planar paper contact
+#: (:attr:`vp_model.dynamics.system.VPDynamics.newmark_options`) and the coupled contact's
+#: frictionless monolithic steps, planar and spatial (:mod:`vp_model.coupled.newmark`,
+#: :mod:`vp_model.coupled.newmark_spatial`; their docs give the measurements)
+STEP_BUDGET = (16, 12)
 
 
 class NewtonConvergenceError(ConvergenceError):

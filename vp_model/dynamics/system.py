@@ -49,6 +49,7 @@ from ..loads import elastic_forces, sliding_displacements
 from ..model import VPModel
 from ..newton import complex_step_jacobian, complex_step_lanes
 from .kinematics import chain_bias_accelerations
+from .newmark_scheme import STEP_BUDGET
 from .planar import PlanarDynamics
 
 __all__ = ["VPDynamics", "SingularMassError"]
@@ -165,7 +166,8 @@ class VPDynamics:
     @property
     def newmark_options(self) -> dict:
         """The Newmark driver's Newton budget for this system (:func:`~vp_model.dynamics.drivers.newmark_run`):
-        16 iterations per attempt, a Jacobian refresh after a step that needed more than 12.
+        :data:`~vp_model.dynamics.newmark_scheme.STEP_BUDGET`, 16 iterations per attempt, a Jacobian
+        refresh after a step that needed more than 12.
         GeneralizedAlpha's own 8 / 4 halved the paper contact's 2.56 s rod 1-1 10 N step (from
         straight, gravity on) 330 times, 2265 steps for 1372: the halvings' step changes left its tip
         path 31.6 mm from a 100x finer step's (peak-to-peak 70.0 against 55.8 mm) at 12x real time;
@@ -173,7 +175,7 @@ class VPDynamics:
         and is unchanged to the bit.  Planar runs only: out of the plane (rod 2-1 10 N, 1 s) 16 / 12
         was worse, 449 halvings, 136 s CPU and 373 mm from the fine run against 554, 75 s and 77 mm
         at 8 / 4 (the fine run itself took 65 s), so spatial runs keep GeneralizedAlpha's own."""
-        return {"max_newton": 16, "refresh_iterations": 12} if self.planar else {}
+        return dict(zip(("max_newton", "refresh_iterations"), STEP_BUDGET)) if self.planar else {}
 
     # --- coordinates ------------------------------------------------------------------------
     def full_q(self, x: np.ndarray) -> np.ndarray:

@@ -3,7 +3,9 @@
 Newton on the KKT system of :mod:`vp_model.coupled.system` with its exact Jacobian (block
 solve, backtracking on the scaled residual).  Start: the core from the continuum tendon
 estimate (each arc a tensioned rod passes bent by sum T r_h / (E_c J_c + sum E_r J_r), exact
-for tied holes without gravity; 3-5 Newton iterations on every paper case), or, if Newton
+for tied holes without gravity), with tied holes the moment of the frames' weights added
+(:mod:`vp_model.coupled.start`: 1-3 Newton iterations with tied holes, 3-4 free, on the
+paper's cases), or, if Newton
 fails from it and ``two_step`` is set, the paper model's first step (Sec. 6.1: no contact
 forces, rods lumped into the core); every rod starts concentric with the core (arc
 curvature k / (1 - k delta), length L (1 - k delta), so every compatibility condition holds
@@ -28,7 +30,6 @@ rod's own equilibrium (the end-disk multiplier).
 
 from __future__ import annotations
 
-import functools
 import time
 
 import numpy as np
@@ -45,10 +46,19 @@ from ..tendon_loads import planar_known
 from ..tendons import external_loads, has_external
 from .result import LEAN, assemble_result, planar_record, sliding_displacements
 from .result_reference import assemble_result_reference
+from .start import _tendon_layout, gravity_start, tendon_start
 from .static_newton import _fast, _fast_spatial, fast_planar, newton_kkt
 from .system import CoupledSystem
 
-__all__ = ["solve_static_coupled", "coupled_system", "fast_planar", "newton_kkt", "rod_subsegments_of"]
+__all__ = [
+    "solve_static_coupled",
+    "coupled_system",
+    "fast_planar",
+    "gravity_start",
+    "newton_kkt",
+    "rod_subsegments_of",
+    "tendon_start",
+]
 
 _SYSTEMS: dict = {}
 _SYSTEMS_ID: dict = {}
@@ -205,31 +215,6 @@ def initial_guess(sysm: CoupledSystem, q_core: np.ndarray, tensions, gravity, ex
     return x
 
 
-def tendon_start(fr, tensions, planar: bool, tendon_tensions=None) -> np.ndarray:
-    """The continuum tendon estimate (S, 2): every arc a rod passes bends with
-    k = sum_j T_j r_j / (E_c J_c + sum_j E_r J_r) (vector r_j = hole (x, y)), exact for tied holes
-    without gravity; gravity and friction left to Newton.  ``tendon_tensions`` (K,) N: the
-    design's tendons alike (r = their first eyelet; the continuum limit of :mod:`vp_model.tendons`)."""
-    ej, present, ej_col = _tendon_layout(fr)
-    q = ((present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m) / ej_col
-    if tendon_tensions is not None and np.any(tendon_tensions):
-        for T, route in zip(tendon_tensions, fr.design.tendon_routes):
-            end = fr.disk_frames[route.termination_disk - 1]
-            q[: end + 1] += T * np.asarray(route.entry_m[:2]) / ej[: end + 1, None]
-    if planar:
-        q[:, 1] = 0.0
-    return q
-
-
-@functools.lru_cache(maxsize=64)
-def _tendon_layout(fr):
-    """Per frames (identity-hashed, once): E_c J_c + sum E_r J_r (S,), the rods present in each
-    arc (S, R) and the stiffness as a column (S, 1) (:func:`tendon_start`)."""
-    ej = fr.core_ej + fr.rod_ej.sum(-1)
-    present = np.arange(fr.n_frames)[:, None] <= fr.rod_end_frames[None, :]
-    return ej, present, ej[:, None]
-
-
 def clear_caches() -> None:
     """Empty this module's memos (the tests' fresh, uncached computation)."""
     for c in (_SYSTEMS, _SYSTEMS_ID, _FRAMES, _PLANAR):
@@ -316,7 +301,10 @@ def solve_static_coupled(
         x0 = initial_guess(sysm, q_start, tensions, g, ext)
         x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the given start (q0)")
     if not ok:
-        x0 = initial_guess(sysm, tendon_start(fr, load.tensions, planar, load.tendon_tensions), tensions, g, ext)
+        q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
+        if sysm.tied:  # free holes: the rods' own shapes carry the start's residual (no iteration saved)
+            q_t = gravity_start(fr, q_t, g, planar)
+        x0 = initial_guess(sysm, q_t, tensions, g, ext)
         x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
     loaded = bool(np.any(tensions)) or ext is not None
     if not ok and opts.two_step and loaded:

@@ -1,11 +1,12 @@
-"""The coupled statics' gravity start (:mod:`vp_model.coupled.start`).
+"""The coupled statics' start for tied holes (:mod:`vp_model.coupled.start`).
 
 Held to: the scalar chain against :func:`vp_model.kinematics.chain_kinematics` (round-off, both
-sides of the series limit); the curvature change against the exact generalised gravity forces of
+sides of the series limit); the weights' moment against the exact generalised gravity forces of
 Eq. (2) (:func:`vp_model.kinematics.generalised_forces`): equal at the straight robot, where the
 moment about an arc's midpoint is exact, and to O(theta^2) bent; the planar route against the
-spatial one; and its use: a smaller start residual and one Newton iteration fewer with tied holes,
-the same equilibrium.
+spatial one; G(k) against the complex-step gradient of the concentric rods' energy; without
+gravity the start is the KKT equilibrium itself; and its use: fewer Newton iterations to the same
+equilibrium, one Jacobian for a one-step solve.
 """
 
 from __future__ import annotations
@@ -34,84 +35,129 @@ def test_chain_is_the_model_kinematics(scale):
     assert np.all(p[0] == 0.0)
 
 
-def _exact_correction(q, g):
-    """The generalised gravity forces of the frames' weights at q, over L EJ (1/m)."""
+def _exact_moment(q, g):
+    """The generalised gravity forces of the frames' weights at q (Eq. (2)) over each arc's length (N m)."""
     kin = chain_kinematics(q, FR.lengths_m)
     F = FR.mass_kg[:, None] * np.asarray(g)[None, :]
-    Q = generalised_forces(kin, F, np.zeros_like(F))
-    ej = FR.core_ej + FR.rod_ej.sum(-1)
-    return Q / (FR.lengths_m * ej)[:, None]
+    return generalised_forces(kin, F, np.zeros_like(F)) / FR.lengths_m[:, None]
 
 
 @pytest.mark.parametrize("g", [(-9.81, 0.0, 0.0), (-6.0, 4.0, -5.0)])
-def test_straight_correction_is_the_exact_generalised_gravity_force(g):
+def test_straight_moment_is_the_exact_generalised_gravity_force(g):
     q = np.zeros((FR.n_frames, 2))
-    dq = cs.gravity_start(FR, q, g, planar=False) - q
-    ref = _exact_correction(q, g)
-    assert np.max(np.abs(ref)) > 0.1  # 1/m: a correction that matters
-    assert np.max(np.abs(dq - ref)) <= 1e-12 * np.max(np.abs(ref))
+    M = cs.gravity_moments(FR, q, g, planar=False)
+    ref = _exact_moment(q, g)
+    assert np.max(np.abs(ref)) > 1e-4  # N m
+    assert np.max(np.abs(M - ref)) <= 1e-12 * np.max(np.abs(ref))
 
 
-def test_bent_correction_agrees_to_second_order_in_the_arc_angle():
+def test_bent_moment_agrees_to_second_order_in_the_arc_angle():
     rng = np.random.default_rng(5)
     base = rng.normal(size=(FR.n_frames, 2))
     errs = []
     for s in (0.5, 0.25, 0.125):  # arc angles theta = |k| L ~ 0.015 s
         q = base * s
-        dq = cs.gravity_start(FR, q, (-9.81, 0.0, 0.0), planar=False) - q
-        ref = _exact_correction(q, (-9.81, 0.0, 0.0))
-        errs.append(np.max(np.abs(dq - ref)) / np.max(np.abs(ref)))
+        M = cs.gravity_moments(FR, q, (-9.81, 0.0, 0.0), planar=False)
+        ref = _exact_moment(q, (-9.81, 0.0, 0.0))
+        errs.append(np.max(np.abs(M - ref)) / np.max(np.abs(ref)))
     order = np.polyfit(np.log([0.5, 0.25, 0.125]), np.log(errs), 1)[0]
-    assert errs[0] < 1e-3
-    assert order > 1.8, (errs, order)
+    assert errs[0] < 1e-3  # measured 6.1e-5
+    assert order > 1.8, (errs, order)  # measured 2.00
 
 
-def test_planar_route_is_the_spatial_route_in_the_plane():
+def test_planar_moment_is_the_spatial_moment_in_the_plane():
     q = np.random.default_rng(2).normal(size=(FR.n_frames, 2)) * 3.0
     q[:, 1] = 0.0
     g = (-9.81, 0.0, 2.0)
-    qp = cs.gravity_start(FR, q, g, planar=True)
-    qs = cs.gravity_start(FR, q, g, planar=False)
-    assert np.max(np.abs(qp - qs)) <= 1e-15
-    assert np.all(qp[:, 1] == 0.0)
+    Mp = cs.gravity_moments(FR, q, g, planar=True)
+    Ms = cs.gravity_moments(FR, q, g, planar=False)
+    assert np.max(np.abs(Mp[:, 0] - Ms[:, 0])) <= 1e-15
+    assert np.all(Mp[:, 1] == 0.0)
 
 
-def test_no_gravity_returns_the_start_itself():
-    q = np.ones((FR.n_frames, 2))
-    assert cs.gravity_start(FR, q, (0.0, 0.0, 0.0), planar=False) is q
+def test_concentric_moments_are_the_gradient_of_the_concentric_energy():
+    """G(k) against the complex-step gradient of E_c J_c |k|^2 / 2 + sum_r E_r J_r |k|^2 / (2 (1 - k.r))."""
+    q = np.random.default_rng(4).normal(size=(FR.n_frames, 2)) * 2.0
+    G = cs.concentric_moments(FR, q, planar=False)
+    h = 1e-30
+    for c in range(2):
+        k = q.astype(complex)
+        k[:, c] += 1j * h
+        d = 1.0 - k @ FR.holes_m.T
+        k2 = np.sum(k * k, axis=1)
+        E = FR.core_ej * k2 / 2 + np.sum(FR.rod_ej * k2[:, None] / (2 * d), axis=1)
+        assert np.max(np.abs(G[:, c] - E.imag / h)) <= 1e-12 * np.max(np.abs(G))
 
 
-def _start_residual(holes, tensions, with_gravity):
-    opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP)
-    load = bind(LoadCase(tensions_n=tensions, gravity_m_s2=9.81), DESIGN)
-    sysm = cst.coupled_system(DESIGN, opts, True)
+def _opts(holes="tied"):
+    return VPOptions(contact="coupled", holes=holes, lumping=LUMP)
+
+
+def _start_residual(tensions, planar, gravity, start):
+    load = bind(LoadCase(tensions_n=tensions, gravity_m_s2=gravity), DESIGN)
+    sysm = cst.coupled_system(DESIGN, _opts(), planar)
     g = np.asarray(load.gravity, dtype=float)
-    q = cs.tendon_start(FR, load.tensions, True)
-    if with_gravity:
-        q = cs.gravity_start(FR, q, g, True)
+    q = cs.tied_start(FR, load.tensions, g, planar) if start == "tied" else cs.tendon_start(FR, load.tensions, planar)
     T = sysm.backbone_tensions(load.tensions)
     x0 = cst.initial_guess(sysm, q, T, g)
-    r = np.real(sysm.residual(x0[None, :], T, g)[0])
-    return sysm.scaled_norm(r)
+    return sysm.scaled_norm(np.real(sysm.residual(x0[None, :], T, g)[0]))
 
 
-def test_tied_start_residual_falls_to_that_of_the_weightless_estimate():
-    before = _start_residual("tied", {"1-1": 30.0}, False)
-    after = _start_residual("tied", {"1-1": 30.0}, True)
-    assert after < 0.1 * before, (before, after)  # measured 1.74 -> 0.077
+@pytest.mark.parametrize("tensions,planar", [({"1-1": 30.0}, True), ({"2-2": 30.0}, True), ({"2-1": 10.0}, False)])
+def test_without_gravity_the_tied_start_is_the_equilibrium(tensions, planar):
+    before = _start_residual(tensions, planar, 0.0, "continuum")
+    after = _start_residual(tensions, planar, 0.0, "tied")
+    assert before > 5e-3  # measured 0.083, 0.24, 0.0072
+    assert after < 1e-5, after  # measured 2.4e-7, 1.7e-6, 3.3e-7
+
+
+def test_with_gravity_the_tied_start_residual_falls_a_hundredfold():
+    before = _start_residual({"1-1": 30.0}, True, 9.81, "continuum")
+    after = _start_residual({"1-1": 30.0}, True, 9.81, "tied")
+    assert after < 0.01 * before, (before, after)  # measured 1.74 -> 0.0098
+
+
+def test_an_arc_bent_past_the_limit_keeps_the_continuum_estimate():
+    T = np.zeros(FR.holes_m.shape[0])
+    T[0] = 1e5  # N: k.r far above 1 - MIN_ONE_MINUS_KR
+    q = cs.tied_start(FR, T, np.zeros(3), True)
+    assert np.array_equal(q, cs.tendon_start(FR, T, True))
 
 
 @pytest.mark.parametrize(
-    "tensions,planar",
-    [({"1-1": 30.0}, True), ({"1-1": 25.0, "2-2": 15.0}, True), ({"2-1": 10.0}, False)],
+    "tensions,planar,gravity,iterations",
+    [
+        ({"1-1": 30.0}, True, 9.81, (3, 2)),
+        ({"2-2": 30.0}, True, 9.81, (3, 2)),
+        ({"1-1": 25.0, "2-2": 15.0}, True, 9.81, (3, 2)),
+        ({"2-1": 10.0}, False, 9.81, (3, 2)),
+        ({"2-2": 30.0}, True, 0.0, (3, 1)),
+        ({"2-1": 10.0}, False, 0.0, (2, 1)),
+    ],
 )
-def test_tied_solve_takes_one_iteration_fewer_to_the_same_equilibrium(monkeypatch, tensions, planar):
-    opts = VPOptions(contact="coupled", holes="tied", lumping=LUMP)
-    load = LoadCase(tensions_n=tensions, gravity_m_s2=9.81)
-    new = solve_static(DESIGN, load, opts)
-    monkeypatch.setattr(cst, "gravity_start", lambda fr, q, g, planar: q)
-    old = solve_static(DESIGN, load, opts)
+def test_tied_solves_take_fewer_iterations_to_the_same_equilibrium(monkeypatch, tensions, planar, gravity, iterations):
+    load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity)
+    new = solve_static(DESIGN, load, _opts())
+    monkeypatch.setattr(cst, "tied_start", lambda fr, t, g, planar, tt=None: cs.tendon_start(fr, t, planar, tt))
+    old = solve_static(DESIGN, load, _opts())
     assert new.converged and old.converged
     assert new.details["planar"] is planar
-    assert (old.iterations, new.iterations) == (3, 2)
+    assert (old.iterations, new.iterations) == iterations
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-10
+
+
+def test_a_one_step_solve_forms_one_jacobian(monkeypatch):
+    """A start within sqrt(tol) takes its trial point's residual alone (res^2 <= tol: likely the last step)."""
+    from vp_model.kernels.coupled_fast import PlanarCoupledFast
+
+    calls = {"J": 0, "r": 0}
+    orig = PlanarCoupledFast.residual_and_jacobian
+
+    def counted(self, x, tensions, gravity, phi=None, jacobian=True):
+        calls["J" if jacobian else "r"] += 1
+        return orig(self, x, tensions, gravity, phi, jacobian)
+
+    monkeypatch.setattr(PlanarCoupledFast, "residual_and_jacobian", counted)
+    res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=0.0), _opts())
+    assert res.converged and res.iterations == 1
+    assert calls == {"J": 1, "r": 1}

@@ -185,8 +185,8 @@ def test_newton_forms_the_jacobian_only_where_a_step_follows(monkeypatch):
 
     monkeypatch.setattr(PlanarCoupledFast, "residual_and_jacobian", counted)
     res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=9.81), _opts("tied"))
-    assert res.converged and res.iterations == 3
-    assert calls == {"J": 3, "r": 1}  # at the start and the first two iterates; the last: a residual
+    assert res.converged and res.iterations == 2  # from the tied start (vp_model.coupled.start)
+    assert calls == {"J": 2, "r": 1}  # at the start and the first iterate; the last: a residual
 
 
 def _compare(ref, new, path=""):

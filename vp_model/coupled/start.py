@@ -1,19 +1,27 @@
-"""The coupled statics' start for the core: the continuum tendon estimate and its gravity moment.
+"""The coupled statics' start for the core: the tendon estimate, its tied-holes equilibrium and gravity.
 
-:func:`tendon_start`: every arc a rod passes bends with k = sum_j T_j r_j / (E_c J_c + sum_j
-E_r J_r) (r_j the hole's (x, y), m), exact for tied holes without gravity.  :func:`gravity_start`
-adds the weight of the lumped frames: each arc's curvature takes the moment (N m) about its
-midpoint of the weights beyond it, at the shape of the tendon estimate, over the same stiffness
-(N m^2): beta += M_y / EJ, gamma -= M_x / EJ in the arc's start frame (the tendons' moment
--T r x e_z gives the first formula's k the same way).  It is the first-order term of the
-generalised gravity forces of Eq. (2) (Omega ~ L R e_y, L R (-e_x) at the arc's midpoint), so
-with tied holes Newton starts from about the residual of the estimate without gravity.  Measured
-on the prototype (g 9.81 m/s^2, tied holes, medians of 40 solves interleaved): rod 1-1 30 N planar,
-the start's scaled residual 1.74 -> 0.077, Newton 3 -> 2 iterations, 1.14 -> 0.99 ms; rod 2-1
-10 N spatial 3 -> 2 iterations, 4.48 -> 3.37 ms; rod 2-2 30 N stays at 3 (its start residual
-without gravity is 0.24 already).  The statics use it with tied holes only: with free holes the
-rods' own shapes between the holes carry the start's residual (2.57 -> 2.24 on rod 1-1 30 N) and
-no iteration was saved, so it only cost its ~30 us.  Units: SI.
+:func:`tendon_start`: every arc a rod passes bends with k = sum_j T_j r_j / (E_c J_c + sum_j E_r
+J_r) (r_j the hole's (x, y), m), the continuum estimate (the start with free holes).
+:func:`tied_start` (the start with tied holes) solves each arc's equilibrium with every rod
+concentric with the core (:func:`vp_model.coupled.statics.concentric_rods`: curvature
+k / (1 - k.r), span length L (1 - k.r)):
+
+    G(k) = E_c J_c k + sum_r E_r J_r (k / (1 - k.r) + |k|^2 r / (2 (1 - k.r)^2)) = sum_j T_j r_j + M_g
+
+(N m; G is the gradient over L of the arc's elastic energy E_c J_c |k|^2 L / 2 + sum_r E_r J_r
+|k|^2 L / (2 (1 - k.r)), the tensions' work on the pull-ins L k.r gives sum T r), where M_g
+(:func:`gravity_moments`) is the moment of the frames' weights beyond the arc about its midpoint,
+in the arc's start frame, at the shape of the continuum estimate: the first-order term of the
+generalised gravity forces of Eq. (2) (Omega ~ L R e_y, L R (-e_x) at the arc's midpoint; the
+twist it drives is left to Newton).  Without gravity this is the tied holes' exact equilibrium:
+measured, the start's scaled residual 1e-7 - 1e-6 on the paper's cases (rod 1-1 30 N: 0.083 with
+the continuum estimate), so Newton takes one iteration.
+
+Measured on the prototype (g 9.81 m/s^2, tied holes, medians interleaved): rod 1-1 30 N planar,
+the start's scaled residual 1.74 -> 0.0096, Newton 3 -> 2 iterations; rod 2-2 30 N 3 -> 2; rod 2-1
+10 N spatial 3 -> 2 (its start's residual 1.8 -> 0.2, in the twist rows).  With free holes the rods'
+own shapes between the holes carry the start's residual (2.57 -> 2.24 on rod 1-1 30 N with the
+gravity moment) and no iteration was saved: free holes keep the continuum estimate.  Units: SI.
 """
 
 from __future__ import annotations
@@ -25,27 +33,86 @@ import numpy as np
 
 from ..kinematics import _SERIES, _SERIES_LIMIT
 
-__all__ = ["gravity_start", "tendon_start"]
+__all__ = ["arc_chain", "concentric_moments", "gravity_moments", "tendon_start", "tied_start"]
 
 #: the Taylor coefficients of S and A in w (vp_model.kinematics' series), highest power first
 _SA_ROWS = tuple(tuple(float(v) for v in row) for row in _SERIES[::-1, 1:3])
+#: the fixed point of :func:`tied_start`: its iterations without gravity (rate ~ max |k.r|, 0.05-0.1
+#: on the paper's cases; measured start residual after 0 / 1 / 2 / 3 iterations, rod 1-1 30 N:
+#: 8.2e-2 / 5.5e-4 / 3.6e-6 / 2.4e-7, rod 2-2 30 N: 0.24 / 4.6e-3 / 8.8e-5 / 1.7e-6), and with
+#: gravity, whose first-order moment leaves ~1e-2 planar (0.2-0.7 spatial, in the twist rows) that
+#: one iteration already reaches (9.8e-3 / 9.1e-3 after one on those cases); the smallest 1 - k.r
+#: it accepts (else the continuum estimate is kept)
+TIED_ITERATIONS = 3
+TIED_ITERATIONS_GRAVITY = 1
+MIN_ONE_MINUS_KR = 0.2
+
+
+def _tendon_rhs(fr, tensions, planar: bool, tendon_tensions=None) -> np.ndarray:
+    """sum_j T_j r_j (S, 2) (N m) over the rods (and the design's tendons) each arc passes."""
+    _, present, _ = _tendon_layout(fr)
+    rhs = (present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m
+    if tendon_tensions is not None and np.any(tendon_tensions):
+        for T, route in zip(tendon_tensions, fr.design.tendon_routes):
+            end = fr.disk_frames[route.termination_disk - 1]
+            rhs[: end + 1] += T * np.asarray(route.entry_m[:2])
+    if planar:
+        rhs[:, 1] = 0.0
+    return rhs
 
 
 def tendon_start(fr, tensions, planar: bool, tendon_tensions=None) -> np.ndarray:
     """The continuum tendon estimate (S, 2) (1/m): every arc a rod passes bends with
-    k = sum_j T_j r_j / (E_c J_c + sum_j E_r J_r) (vector r_j = hole (x, y)), exact for tied holes
-    without gravity; gravity by :func:`gravity_start`, friction left to Newton.  ``tendon_tensions``
-    (K,) N: the design's tendons alike (r = their first eyelet; the continuum limit of
-    :mod:`vp_model.tendons`)."""
-    ej, present, ej_col = _tendon_layout(fr)
-    q = ((present * np.asarray(tensions, dtype=float)[None, :]) @ fr.holes_m) / ej_col
-    if tendon_tensions is not None and np.any(tendon_tensions):
-        for T, route in zip(tendon_tensions, fr.design.tendon_routes):
-            end = fr.disk_frames[route.termination_disk - 1]
-            q[: end + 1] += T * np.asarray(route.entry_m[:2]) / ej[: end + 1, None]
-    if planar:
-        q[:, 1] = 0.0
-    return q
+    k = sum_j T_j r_j / (E_c J_c + sum_j E_r J_r) (vector r_j = hole (x, y)); gravity and friction
+    left to Newton (:func:`tied_start` with tied holes).  ``tendon_tensions`` (K,) N: the design's
+    tendons alike (r = their first eyelet; the continuum limit of :mod:`vp_model.tendons`)."""
+    return _tendon_rhs(fr, tensions, planar, tendon_tensions) / _tendon_layout(fr)[2]
+
+
+def tied_start(fr, tensions, gravity, planar: bool, tendon_tensions=None) -> np.ndarray:
+    """The tied holes' start (S, 2) (1/m): G(k) = sum_j T_j r_j + M_g (module text) by the fixed
+    point k <- (rhs - sum_r E_r J_r |k|^2 r / (2 (1 - k.r)^2)) / (E_c J_c + sum_r E_r J_r / (1 - k.r))
+    from the continuum estimate, :data:`TIED_ITERATIONS` times (:data:`TIED_ITERATIONS_GRAVITY`
+    with gravity); ``gravity`` (3,) m/s^2.  The
+    continuum estimate (with M_g) if 1 - k.r falls below :data:`MIN_ONE_MINUS_KR` or the iterate is
+    not finite (a start only: Newton decides)."""
+    ej, _, ej_col = _tendon_layout(fr)
+    rhs = _tendon_rhs(fr, tensions, planar, tendon_tensions)
+    q0 = rhs / ej_col
+    g = np.asarray(gravity, dtype=float)
+    iterations = TIED_ITERATIONS
+    if g.any():
+        rhs = rhs + gravity_moments(fr, q0, g, planar)
+        q0 = rhs / ej_col
+        iterations = TIED_ITERATIONS_GRAVITY
+    H = fr.holes_m[:, :1] if planar else fr.holes_m  # planar: the offsets in the plane
+    nc = H.shape[1]
+    r, k = rhs[:, :nc], q0[:, :nc]
+    for _ in range(iterations):
+        d = 1.0 - k @ H.T  # (S, R)
+        if not d.min() >= MIN_ONE_MINUS_KR:
+            return q0
+        k2 = np.sum(k * k, axis=1)
+        k = (r - (fr.rod_ej * (0.5 * k2[:, None]) / (d * d)) @ H) / (fr.core_ej + (fr.rod_ej / d).sum(1))[:, None]
+    if not np.isfinite(k).all():
+        return q0
+    out = np.zeros_like(q0)
+    out[:, :nc] = k
+    return out
+
+
+def concentric_moments(fr, q: np.ndarray, planar: bool) -> np.ndarray:
+    """G(k) (S, 2) (N m) of the module text at curvatures ``q`` (S, 2) (1/m) (planar: the offsets
+    in the plane, x, alone); :func:`tied_start` solves G(k) = rhs."""
+    H = fr.holes_m[:, :1] if planar else fr.holes_m
+    k = q[:, : H.shape[1]]
+    d = 1.0 - k @ H.T
+    k2 = np.sum(k * k, axis=1)
+    G = np.zeros((q.shape[0], 2))
+    G[:, : H.shape[1]] = (fr.core_ej + (fr.rod_ej / d).sum(1))[:, None] * k + (
+        fr.rod_ej * (0.5 * k2[:, None]) / (d * d)
+    ) @ H
+    return G
 
 
 @functools.lru_cache(maxsize=64)
@@ -110,20 +177,17 @@ def _chain_lists(b, c, L):
     return p, Rs
 
 
-def gravity_start(fr, q: np.ndarray, gravity, planar: bool) -> np.ndarray:
-    """``q`` (S, 2) (1/m) with each arc's curvature changed by the moment of the frames' weights
-    beyond it (m_k g at frame k, ``fr.mass_kg``) about the arc's midpoint at the shape ``q``,
-    over E_c J_c + sum E_r J_r (the module text); ``gravity`` (3,) m/s^2.  Returns ``q`` itself
-    when gravity is zero.  Planar systems (x-z plane) change beta alone."""
+def gravity_moments(fr, q: np.ndarray, gravity, planar: bool) -> np.ndarray:
+    """M_g (S, 2) (N m): for each arc, (M_y, -M_x) of the moment of the frames' weights beyond it
+    (m_k g at frame k, ``fr.mass_kg``) about its midpoint, in its start frame, at the shape ``q``
+    (S, 2) (1/m); ``gravity`` (3,) m/s^2.  Divided by the arc's bending stiffness it is the
+    curvature the weights add (the module text); planar: the first column alone."""
     g = np.asarray(gravity, dtype=float)
-    if not g.any():
-        return q
-    ej = _tendon_layout(fr)[0].tolist()
     m = fr.mass_kg.tolist()
     gx, gy, gz = g.tolist()
     b = q[:, 0].tolist()
     p, Rs = _chain_lists(b, [0.0] * len(b) if planar else q[:, 1].tolist(), fr.lengths_m.tolist())
-    out = q.copy()
+    Ml = np.zeros((len(b), 2))
     sfx = sfy = sfz = smx = smy = smz = 0.0  # suffix sums of F_k and p_k x F_k
     for i in range(len(b) - 1, -1, -1):
         fx, fy, fz = m[i] * gx, m[i] * gy, m[i] * gz
@@ -136,7 +200,7 @@ def gravity_start(fr, q: np.ndarray, gravity, planar: bool) -> np.ndarray:
         My = smy - (cz * sfx - cx * sfz)
         Mz = smz - (cx * sfy - cy * sfx)
         r = Rs[i]  # R^T M: the moment in the arc's start frame
-        out[i, 0] += (r[1] * Mx + r[4] * My + r[7] * Mz) / ej[i]
+        Ml[i, 0] = r[1] * Mx + r[4] * My + r[7] * Mz
         if not planar:
-            out[i, 1] -= (r[0] * Mx + r[3] * My + r[6] * Mz) / ej[i]
-    return out
+            Ml[i, 1] = -(r[0] * Mx + r[3] * My + r[6] * Mz)
+    return Ml

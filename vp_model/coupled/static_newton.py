@@ -126,9 +126,9 @@ def newton_kkt(
 
 def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ):
     """:func:`newton_kkt` on the compiled spatial kernel: the same iterates, the Jacobian only
-    where another step follows (the quadratic-convergence estimate res (res / res_prev)^2 <= tol
-    marks a step as likely the last: its trial point takes the residual alone, and the Jacobian
-    follows only if it did not converge)."""
+    where another step follows (the quadratic-convergence estimate res (res / res_prev)^2 <= tol,
+    or res^2 <= tol for the first step, marks a step as likely the last: its trial point takes the
+    residual alone, and the Jacobian follows only if it did not converge)."""
     x = np.array(x0, dtype=float)
     from .blocks import COMPILED_STEP_MAX_BLOCK
 
@@ -151,7 +151,7 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
         if not np.isfinite(dx).all():
             return x, False, it, res, f"singular KKT matrix at iteration {it}"
         more = it + 1 < max_iterations
-        final = prev < np.inf and res * (res / prev) ** 2 <= tol
+        final = res * (res / prev) ** 2 <= tol if prev < np.inf else res * res <= tol
         t = 1.0
         for _ in range(max_halvings):
             xt = x + t * dx

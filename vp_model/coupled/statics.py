@@ -2,10 +2,10 @@
 
 Newton on the KKT system of :mod:`vp_model.coupled.system` with its exact Jacobian (block
 solve, backtracking on the scaled residual).  Start: the core from the continuum tendon
-estimate (each arc a tensioned rod passes bent by sum T r_h / (E_c J_c + sum E_r J_r), exact
-for tied holes without gravity), with tied holes the moment of the frames' weights added
-(:mod:`vp_model.coupled.start`: 1-3 Newton iterations with tied holes, 3-4 free, on the
-paper's cases), or, if Newton
+estimate (each arc a tensioned rod passes bent by sum T r_h / (E_c J_c + sum E_r J_r); with
+tied holes instead the concentric rods' equilibrium with
+the moment of the frames' weights, :func:`vp_model.coupled.start.tied_start`: 1-2 Newton
+iterations with tied holes, 3-4 free, on the paper's cases), or, if Newton
 fails from it and ``two_step`` is set, the paper model's first step (Sec. 6.1: no contact
 forces, rods lumped into the core); every rod starts concentric with the core (arc
 curvature k / (1 - k delta), length L (1 - k delta), so every compatibility condition holds
@@ -46,7 +46,7 @@ from ..tendon_loads import planar_known
 from ..tendons import external_loads, has_external
 from .result import LEAN, assemble_result, planar_record, sliding_displacements
 from .result_reference import assemble_result_reference
-from .start import _tendon_layout, gravity_start, tendon_start
+from .start import _tendon_layout, tendon_start, tied_start
 from .static_newton import _fast, _fast_spatial, fast_planar, newton_kkt
 from .system import CoupledSystem
 
@@ -54,10 +54,10 @@ __all__ = [
     "solve_static_coupled",
     "coupled_system",
     "fast_planar",
-    "gravity_start",
     "newton_kkt",
     "rod_subsegments_of",
     "tendon_start",
+    "tied_start",
 ]
 
 _SYSTEMS: dict = {}
@@ -301,9 +301,10 @@ def solve_static_coupled(
         x0 = initial_guess(sysm, q_start, tensions, g, ext)
         x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the given start (q0)")
     if not ok:
-        q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
-        if sysm.tied:  # free holes: the rods' own shapes carry the start's residual (no iteration saved)
-            q_t = gravity_start(fr, q_t, g, planar)
+        if sysm.tied:  # the concentric rods' equilibrium with the weights' moment (.start)
+            q_t = tied_start(fr, load.tensions, g, planar, load.tendon_tensions)
+        else:  # free holes: the rods' own shapes carry the start's residual
+            q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
         x0 = initial_guess(sysm, q_t, tensions, g, ext)
         x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
     loaded = bool(np.any(tensions)) or ext is not None

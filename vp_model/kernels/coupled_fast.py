@@ -198,8 +198,9 @@ class PlanarCoupledFast:
         The same iterates as the loop with a residual per trial: the full step's trial point is
         evaluated with its Jacobian at once (one call instead of a residual then a Jacobian at
         the accepted point) unless the step is likely the last (the quadratic-convergence
-        estimate res (res / res_prev)^2 <= tol: the residual alone, as the Jacobian of a
-        converged point is not needed); a halved step takes the residual alone."""
+        estimate res (res / res_prev)^2 <= tol, or res^2 <= tol for the first step: the residual
+        alone, as the Jacobian of a converged point is not needed); a halved step takes the
+        residual alone."""
         T = np.ascontiguousarray(T, dtype=float)
         g = np.ascontiguousarray(g, dtype=float)
         if not with_j0:
@@ -218,7 +219,7 @@ class PlanarCoupledFast:
             if not np.isfinite(dx).all():
                 return SINGULAR, it, res, x, r, J
             more = it + 1 < max_iterations  # another step may follow: its Jacobian is needed
-            final = prev < np.inf and res * (res / prev) ** 2 <= tol
+            final = res * (res / prev) ** 2 <= tol if prev < np.inf else res * res <= tol
             t, ok, Jt = 1.0, False, None
             for _ in range(max_halvings):
                 xt = x + t * dx

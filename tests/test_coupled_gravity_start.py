@@ -125,7 +125,7 @@ def test_an_arc_bent_past_the_limit_keeps_the_continuum_estimate():
 
 
 @pytest.mark.parametrize(
-    "tensions,planar,gravity,iterations",
+    "tensions,planar,gravity,iterations",  # (with the continuum estimate, at most with the tied start)
     [
         ({"1-1": 30.0}, True, 9.81, (3, 2)),
         ({"2-2": 30.0}, True, 9.81, (3, 2)),
@@ -142,7 +142,7 @@ def test_tied_solves_take_fewer_iterations_to_the_same_equilibrium(monkeypatch, 
     old = solve_static(DESIGN, load, _opts())
     assert new.converged and old.converged
     assert new.details["planar"] is planar
-    assert (old.iterations, new.iterations) == iterations
+    assert old.iterations == iterations[0] and new.iterations <= iterations[1]  # (0: the start met tol)
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-10
 
 

@@ -129,8 +129,9 @@ def test_start_multipliers_match_numpy_lstsq(planar, holes):
         ref = cst.initial_guess(s, q, T, g)  # numpy's lstsq on the full Jacobian
     finally:
         cst.fast_planar(old)
-    # the normal equations square G's condition number: ~4e-8 of numpy's lstsq (SVD) here
-    assert np.max(np.abs(new - ref)) <= 1e-6 * np.max(np.abs(ref))
+    # free holes: the normal equations square G's condition number, ~4e-8 of numpy's lstsq (SVD)
+    # here; tied holes: G is square, solved as G^T lam = -r (measured 7.6e-13 / 4.1e-12)
+    assert np.max(np.abs(new - ref)) <= (1e-10 if holes == "tied" else 1e-6) * np.max(np.abs(ref))
     assert np.array_equal(new[: s.n_primal], ref[: s.n_primal])  # the primal unknowns untouched
     # and each rod's least-squares optimality G (r_rows + G^T lam) = 0 (the full numpy Jacobian)
     sn = cst.coupled_system(DESIGN, _opts(holes, "numpy"), planar)

@@ -306,7 +306,8 @@ def solve_static_coupled(
         else:  # free holes: the rods' own shapes carry the start's residual
             q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
         x0 = initial_guess(sysm, q_t, tensions, g, ext)
-        x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the tendon-continuum start")
+        how = "the tied rods' concentric equilibrium" if sysm.tied else "the tendon-continuum start"
+        x, ok, res, msg = attempt(x0, tensions, None, f"coupled KKT from {how}")
     loaded = bool(np.any(tensions)) or ext is not None
     if not ok and opts.two_step and loaded:
         x0 = initial_guess(sysm, _first_step(design, load, opts, planar), tensions, g, ext)

@@ -138,7 +138,7 @@ def test_an_arc_bent_past_the_limit_keeps_the_continuum_estimate():
 def test_tied_solves_take_fewer_iterations_to_the_same_equilibrium(monkeypatch, tensions, planar, gravity, iterations):
     load = LoadCase(tensions_n=tensions, gravity_m_s2=gravity)
     new = solve_static(DESIGN, load, _opts())
-    monkeypatch.setattr(cst, "tied_start", lambda fr, t, g, planar, tt=None: cs.tendon_start(fr, t, planar, tt))
+    monkeypatch.setitem(cst.TIED_START, "on", False)  # the continuum estimate (the benchmark's switch)
     old = solve_static(DESIGN, load, _opts())
     assert new.converged and old.converged
     assert new.details["planar"] is planar
@@ -161,3 +161,13 @@ def test_a_one_step_solve_forms_one_jacobian(monkeypatch):
     res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=0.0), _opts())
     assert res.converged and res.iterations == 1
     assert calls == {"J": 1, "r": 1}
+
+
+def test_the_benchmark_row_compares_the_two_starts(capsys):
+    """``python -m validation.bench coupled``'s start row: both starts timed, the switch restored."""
+    from validation.bench.coupled import _start_row
+
+    _start_row(DESIGN, LoadCase(tensions_n={"1-1": 30.0}, gravity_m_s2=9.81), _opts(), repeat=1)
+    line = capsys.readouterr().out
+    assert "(3 it) from the continuum estimate" in line and "(2 it) from the tied start" in line
+    assert cst.TIED_START["on"] is True

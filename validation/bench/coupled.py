@@ -5,7 +5,8 @@
 9.81), the median static solve time of the coupled contact (tied and free holes; compiled
 residual, and the free-hole solve on the numpy path beside it; the previous path (Newton in
 Python on the compiled residual, :func:`vp_model.coupled.statics.fast_planar` off) below it
-with the ratio), of the paper contact (``contact_method="direct"``) and of the paper-literal
+with the ratio; the tied holes' start against the continuum estimate before it, alternating, below
+that), of the paper contact (``contact_method="direct"``) and of the paper-literal
 transcription (:mod:`vp_model.statics.literal`), measured side by side in one run, with Newton
 iterations and unknowns.  ``--dynamics``: the 2.56 s rod 1-1 10 N Newmark run (gravity 9.81,
 energy off) with the coupled contact (tied, free; mu 0 and 0.22): the monolithic step of
@@ -101,9 +102,42 @@ def main(argv: list[str] | None = None) -> int:
             "  (previous path: Newton in Python; ratio previous / compiled, tied / free)",
             flush=True,
         )
+        _start_row(design, load, VPOptions(contact="coupled", holes="tied", lumping=lump, backend=fast), args.repeat)
     if args.dynamics:
         _dynamics(design, args.dyn_repeat, args.dyn_t_end)
     return 0
+
+
+def _start_row(design, load, opts, repeat: int) -> None:
+    """The tied holes' start (:func:`vp_model.coupled.start.tied_start`) against the continuum
+    estimate before it (``TIED_START`` off), timed alternating in this process: medians, Newton
+    iterations, the largest disk-position difference."""
+    import time
+
+    from vp_model import solve_static
+    from vp_model.coupled.statics import TIED_START
+
+    times, res = {False: [], True: []}, {}
+    try:
+        for on in (False, True):
+            TIED_START["on"] = on
+            res[on] = solve_static(design, load, opts)
+        for _ in range(repeat):
+            for on in (False, True):
+                TIED_START["on"] = on
+                t0 = time.perf_counter()
+                solve_static(design, load, opts)
+                times[on].append(time.perf_counter() - t0)
+    finally:
+        TIED_START["on"] = True
+    old, new = (float(np.median(times[k])) for k in (False, True))
+    d = float(np.max(np.abs(np.asarray(res[True].disk_positions_m) - np.asarray(res[False].disk_positions_m))))
+    print(
+        f"{'':22s} {'start':8s} tied: {old * 1e3:.2f} ms ({res[False].iterations} it) from the continuum estimate, "
+        f"{new * 1e3:.2f} ms ({res[True].iterations} it) from the tied start, x{old / new:.2f} (alternating); "
+        f"disks {d:.1e} m apart",
+        flush=True,
+    )
 
 
 def _dynamics(design, repeat: int, t_end: float = 2.56) -> None:

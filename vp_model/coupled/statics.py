@@ -62,6 +62,9 @@ __all__ = [
 
 _SYSTEMS: dict = {}
 _SYSTEMS_ID: dict = {}
+#: the tied holes' start (:func:`vp_model.coupled.start.tied_start`); False: the continuum estimate
+#: (the previous start, :func:`~vp_model.coupled.start.tendon_start`), the benchmark's comparison
+TIED_START = {"on": True}
 
 
 _FRAMES: dict = {}
@@ -301,12 +304,13 @@ def solve_static_coupled(
         x0 = initial_guess(sysm, q_start, tensions, g, ext)
         x, ok, res, msg = attempt(x0, tensions, None, "coupled KKT from the given start (q0)")
     if not ok:
-        if sysm.tied:  # the concentric rods' equilibrium with the weights' moment (.start)
+        tied = sysm.tied and TIED_START["on"]
+        if tied:  # the concentric rods' equilibrium with the weights' moment
             q_t = tied_start(fr, load.tensions, g, planar, load.tendon_tensions)
         else:  # free holes: the rods' own shapes carry the start's residual
             q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
         x0 = initial_guess(sysm, q_t, tensions, g, ext)
-        how = "the tied rods' concentric equilibrium" if sysm.tied else "the tendon-continuum start"
+        how = "the tied rods' concentric equilibrium" if tied else "the tendon-continuum start"
         x, ok, res, msg = attempt(x0, tensions, None, f"coupled KKT from {how}")
     loaded = bool(np.any(tensions)) or ext is not None
     if not ok and opts.two_step and loaded:

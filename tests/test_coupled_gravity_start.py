@@ -171,3 +171,43 @@ def test_the_benchmark_row_compares_the_two_starts(capsys):
     line = capsys.readouterr().out
     assert "(3 it) from the continuum estimate" in line and "(2 it) from the tied start" in line
     assert cst.TIED_START["on"] is True
+
+
+def test_chord_rules():
+    from vp_model.newton import CHORD_MARGIN, chord_converges, chord_plausible
+
+    tol = 1e-9
+    assert chord_converges(3e-7, 1e-2, tol)  # 9e-12 <= 0.15 tol
+    assert not chord_converges(1e-6, 1e-3, tol)  # 1e-9 > 0.15 tol
+    assert not chord_converges(1e-12, np.inf, tol)  # no previous step: no chord
+    assert chord_converges(np.sqrt(CHORD_MARGIN * tol * 1e-2) * 0.999, 1e-2, tol)
+    assert chord_plausible(1e-2, np.inf, tol) and not chord_plausible(2.6, np.inf, tol)
+    assert not chord_plausible(6.7e-2, 2.6, tol)  # a free solve's second step: lands too far
+
+
+def test_a_chord_step_that_misses_is_followed_by_a_fresh_jacobian():
+    """Chords forced on from the continuum estimate (rods 1-1 25 N + 2-2 15 N, tied): the chord
+    step misses the tolerance, the next step takes a fresh Jacobian, the same equilibrium."""
+    load = bind(LoadCase(tensions_n={"1-1": 25.0, "2-2": 15.0}, gravity_m_s2=9.81), DESIGN)
+    sysm = cst.coupled_system(DESIGN, _opts(), True)
+    g = np.asarray(load.gravity, dtype=float)
+    T = sysm.backbone_tensions(load.tensions)
+    x0 = cst.initial_guess(sysm, cs.tendon_start(FR, load.tensions, True), T, g)
+    runs = {c: cst.newton_kkt(sysm, x0, T, g, tol=1e-9, max_iterations=30, chords=c) for c in (False, True)}
+    (xa, oka, ita, _, _), (xb, okb, itb, resb, _) = runs[False], runs[True]
+    assert oka and okb and resb <= 1e-9
+    assert (ita, itb) == (3, 4)  # the missed chord step costs one iteration
+    assert np.max(np.abs(xa[: sysm.n_primal] - xb[: sysm.n_primal])) <= 1e-9 * np.max(np.abs(xa[: sysm.n_primal]))
+
+
+@pytest.mark.parametrize("tensions", [{"1-1": 5.0}, {"2-2": 30.0}, {"1-1": 45.0}])
+def test_chord_solves_meet_the_tolerance_at_the_same_equilibrium(monkeypatch, tensions):
+    from vp_model.kernels import coupled_fast
+
+    load = LoadCase(tensions_n=tensions, gravity_m_s2=9.81)
+    new = solve_static(DESIGN, load, _opts())
+    monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
+    old = solve_static(DESIGN, load, _opts())
+    assert new.converged and new.residual <= 1e-9 and new.iterations == old.iterations
+    assert old.residual < 1e-12 and new.residual > old.residual  # measured 6e-14 - 9e-14 against 4e-13 - 5.5e-10
+    assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12

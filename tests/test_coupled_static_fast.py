@@ -185,9 +185,16 @@ def test_newton_forms_the_jacobian_only_where_a_step_follows(monkeypatch):
         return orig(self, x, tensions, gravity, phi, jacobian)
 
     monkeypatch.setattr(PlanarCoupledFast, "residual_and_jacobian", counted)
-    res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=9.81), _opts("tied"))
-    assert res.converged and res.iterations == 2  # from the tied start (vp_model.coupled.start)
-    assert calls == {"J": 2, "r": 1}  # at the start and the first iterate; the last: a residual
+    from vp_model.kernels import coupled_fast
+
+    for chords, expect in ((False, {"J": 2, "r": 1}), (True, {"J": 1, "r": 2})):
+        monkeypatch.setitem(coupled_fast.CHORDS, "on", chords)
+        calls.update(J=0, r=0)
+        res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=9.81), _opts("tied"))
+        assert res.converged and res.iterations == 2  # from the tied start (vp_model.coupled.start)
+        # without chords: a Jacobian at the start and the first iterate, the last a residual; with
+        # them the first iterate's residual alone, its step a chord step on the start's Jacobian
+        assert calls == expect, chords
 
 
 def _compare(ref, new, path=""):

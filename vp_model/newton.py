@@ -10,15 +10,52 @@ h = :data:`COMPLEX_STEP`, all lanes x + i h e_k evaluated in one batched call.  
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["COMPLEX_STEP", "complex_step_lanes", "complex_step_jacobian", "NewtonReport", "newton_solve"]
+__all__ = [
+    "CHORD_MARGIN",
+    "COMPLEX_STEP",
+    "NewtonReport",
+    "chord_converges",
+    "chord_plausible",
+    "complex_step_jacobian",
+    "complex_step_lanes",
+    "newton_solve",
+]
 
 #: The complex step h: small enough that h^2 terms vanish below round-off, and no
 #: subtraction, so the derivative is exact to round-off whatever h.
 COMPLEX_STEP = 1e-30
+
+
+#: a chord step (the previous point's Jacobian kept) is taken where its expected residual
+#: res^2 / res_prev is below this fraction of the tolerance (quadratic convergence, e_k+1 ~ C e_k^2,
+#: a chord step from x_k+1 with J(x_k) leaves ~C' e_k e_k+1); measured on the coupled statics'
+#: tied solves the actual residual was 4-5x the estimate (rod 1-1 / 2-2 30 N: 1.4e-10 / 5.5e-10
+#: against 3.3e-11 / 1.1e-10), so 0.15 keeps it below the tolerance with that factor to spare
+CHORD_MARGIN = 0.15
+#: the quadratic-convergence constant assumed before a second residual is known (the coupled
+#: statics measured 3e-3 - 6e-3 for residuals of 1e-2 - 3 (1/m); r_k+1 ~ C0 r_k^2)
+CHORD_C0 = 1e-2
+
+
+def chord_converges(res: float, prev: float, tol: float) -> bool:
+    """Whether a chord step from scaled residual ``res`` (1/m), reached by a Newton step from
+    ``prev`` whose Jacobian it would keep, is expected to meet ``tol``: res^2 / prev <=
+    :data:`CHORD_MARGIN` tol."""
+    return prev < math.inf and res * res <= CHORD_MARGIN * tol * prev
+
+
+def chord_plausible(res: float, prev: float, tol: float) -> bool:
+    """Whether the Newton step from ``res`` (after ``prev``; inf at the first) is likely to land
+    where :func:`chord_converges` holds (within 10x of it): its next residual predicted as res
+    (res / prev)^2, or :data:`CHORD_C0` res^2 at the first step.  Where it is, the loop evaluates
+    that point's residual alone first and forms its Jacobian only if the chord does not apply."""
+    p = res * (res / prev) ** 2 if prev < math.inf else CHORD_C0 * res * res
+    return p * p <= 10.0 * CHORD_MARGIN * tol * res
 
 
 def complex_step_lanes(x: np.ndarray) -> np.ndarray:

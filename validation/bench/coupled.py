@@ -109,9 +109,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _start_row(design, load, opts, repeat: int) -> None:
-    """The tied holes' start (:func:`vp_model.coupled.start.tied_start`) against the continuum
-    estimate before it (``TIED_START`` off), timed alternating in this process: medians, Newton
-    iterations, the largest disk-position difference."""
+    """The tied holes' start (:func:`vp_model.coupled.start.tied_start`, with its chord steps,
+    :meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast.newton`) against the continuum estimate
+    before it (``TIED_START`` off: no chord steps), timed alternating in this process: medians,
+    Newton iterations, the largest disk-position difference."""
     import time
 
     from vp_model import solve_static

@@ -78,16 +78,20 @@ def newton_kkt(
     max_halvings: int = 30,
     rJ=None,
     ext=None,
+    chords: bool = False,
 ):
     """Damped Newton on the KKT residual; (x, converged, iterations, residual, message).
     ``rJ``: residual and Jacobian at ``x0`` if already known; ``ext`` the tendons and tip load
-    (:class:`vp_model.tendons.ExternalLoads`).  Planar systems without tendons on the ``numba``
-    backend: the whole loop compiled (:mod:`vp_model.kernels.coupled_newton`, same steps)."""
+    (:class:`vp_model.tendons.ExternalLoads`); ``chords``: chord steps where they apply (the
+    compiled planar loop, :meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast.newton`).
+    Planar systems without tendons on the ``numba`` backend: the whole loop compiled
+    (:mod:`vp_model.kernels.coupled_newton`, same steps)."""
     k = _fast(sysm, ext if ext is not None and ext.active else None)
     if k is not None:
         return k.newton(
-            x0, tensions, gravity, phi, tol=tol, max_iterations=max_iterations, max_halvings=max_halvings, rJ=rJ
-        )
+            x0, tensions, gravity, phi, tol=tol, max_iterations=max_iterations, max_halvings=max_halvings, rJ=rJ,
+            chords=chords,
+        )  # fmt: skip
     if _fast_spatial(sysm, ext) is not None:
         return _newton_spatial(sysm, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ)
     x = np.array(x0, dtype=float)

@@ -287,9 +287,11 @@ def solve_static_coupled(
     steps = []
     total = 0
 
-    def attempt(x_start, ten, phi, label, rJ=None, ext_=ext):
+    def attempt(x_start, ten, phi, label, rJ=None, ext_=ext, chords=False):
         nonlocal total
-        x, ok, it, res, msg = newton_kkt(sysm, x_start, ten, g, phi, tol=tol, max_iterations=maxit, rJ=rJ, ext=ext_)
+        x, ok, it, res, msg = newton_kkt(
+            sysm, x_start, ten, g, phi, tol=tol, max_iterations=maxit, rJ=rJ, ext=ext_, chords=chords
+        )
         total += it
         steps.append({"step": label, "iterations": it, "residual": res, "converged": ok})
         return x, ok, res, msg
@@ -311,7 +313,7 @@ def solve_static_coupled(
             q_t = tendon_start(fr, load.tensions, planar, load.tendon_tensions)
         x0 = initial_guess(sysm, q_t, tensions, g, ext)
         how = "the tied rods' concentric equilibrium" if tied else "the tendon-continuum start"
-        x, ok, res, msg = attempt(x0, tensions, None, f"coupled KKT from {how}")
+        x, ok, res, msg = attempt(x0, tensions, None, f"coupled KKT from {how}", chords=tied)
     loaded = bool(np.any(tensions)) or ext is not None
     if not ok and opts.two_step and loaded:
         x0 = initial_guess(sysm, _first_step(design, load, opts, planar), tensions, g, ext)

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from ..kinematics import _SERIES, _SERIES_LIMIT, series_functions
-from ..newton import COMPLEX_STEP
+from ..newton import COMPLEX_STEP, chord_converges, chord_plausible
 from .coupled import planar_layout
 from .coupled_jacobian import residual_jacobian
 from .coupled_newton import (
@@ -49,6 +49,9 @@ __all__ = [
 ]
 
 _COMPILE_S: dict = {}
+#: the statics' chord steps (:meth:`PlanarCoupledFast._loop`); False: a Jacobian at every point
+#: where another step follows (the previous loop, the benchmark's and the tests' switch)
+CHORDS = {"on": True}
 #: the Taylor rows of S and A (:data:`vp_model.kinematics._SERIES` columns 1, 2) and their powers
 _SERIES_SA = np.ascontiguousarray(_SERIES[:, 1:3])
 _POWERS = np.arange(_SERIES.shape[0])
@@ -189,7 +192,7 @@ class PlanarCoupledFast:
                 return None
         return x if np.all(np.isfinite(x)) else None
 
-    def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0):
+    def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0, chords=True):
         """:func:`vp_model.kernels.coupled_newton.newton_planar`'s loop in Python on the compiled
         residual, Jacobian and block step (a few calls per iteration; the loop compiled costs
         about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations):
@@ -201,13 +204,21 @@ class PlanarCoupledFast:
         the accepted point) unless the step is likely the last (the quadratic-convergence
         estimate res (res / res_prev)^2 <= tol, or res^2 <= tol for the first step: the residual
         alone, as the Jacobian of a converged point is not needed); a halved step takes the
-        residual alone."""
+        residual alone.  ``chords``: where the step is likely to land close enough
+        (:func:`vp_model.newton.chord_plausible`) its trial point takes the residual alone, and
+        if :func:`~vp_model.newton.chord_converges` holds there the next step keeps this
+        Jacobian (a chord step: its residual ~C' e_k e_k+1, below the tolerance but not at the
+        round-off floor); a chord step that does not converge is followed by a fresh Jacobian.
+        Measured on the tied solves from :func:`vp_model.coupled.start.tied_start` (rod 1-1 /
+        2-2 30 N, gravity): 2 Jacobians -> 1, final residuals 1.4e-10 / 5.5e-10 (1/m) instead
+        of 4.6e-14 / 9.3e-14, tol 1e-9; free holes unchanged (their steps land too far)."""
         T = np.ascontiguousarray(T, dtype=float)
         g = np.ascontiguousarray(g, dtype=float)
         if not with_j0:
             r, J = self.residual_and_jacobian(x, T, g, phi)
         res = _norm(r, self.scale)
         prev = np.inf
+        stale = False  # J is the previous point's: the step is a chord step
         for it in range(max_iterations + 1):
             if res <= tol:
                 return CONVERGED, it, res, x, r, J
@@ -221,10 +232,11 @@ class PlanarCoupledFast:
                 return SINGULAR, it, res, x, r, J
             more = it + 1 < max_iterations  # another step may follow: its Jacobian is needed
             final = res * (res / prev) ** 2 <= tol if prev < np.inf else res * res <= tol
+            chord = chords and more and not (final or stale) and chord_plausible(res, prev, tol)
             t, ok, Jt = 1.0, False, None
             for _ in range(max_halvings):
                 xt = x + t * dx
-                if t == 1.0 and more and not final:
+                if t == 1.0 and more and not (final or chord):
                     rt, Jt = self.residual_and_jacobian(xt, T, g, phi)
                 else:
                     rt, Jt = self.residual(xt, T, g, phi), None
@@ -237,12 +249,20 @@ class PlanarCoupledFast:
                 return (FLOOR if res <= 100 * tol else LINE_SEARCH), it, res, x, r, J
             x, r, prev, res = xt, rt, res, rest
             if res > tol and more:  # the Jacobian only where another step follows
-                J = Jt if Jt is not None else self.residual_and_jacobian(x, T, g, phi)[1]
+                stale = chord and t == 1.0 and chord_converges(res, prev, tol)  # else a fresh one
+                if not stale:
+                    J = Jt if Jt is not None else self.residual_and_jacobian(x, T, g, phi)[1]
         return MAX_ITERATIONS, max_iterations, res, x, r, J
 
-    def newton(self, x0, tensions, gravity, phi=None, *, tol, max_iterations, max_halvings=30, rJ=None):
+    def newton(self, x0, tensions, gravity, phi=None, *, tol, max_iterations, max_halvings=30, rJ=None, chords=False):
         """Damped Newton from x0: (x, converged, iterations, residual, message) as
-        :func:`vp_model.coupled.statics.newton_kkt`."""
+        :func:`vp_model.coupled.statics.newton_kkt`; ``chords`` as :meth:`_loop` (unless
+        :data:`CHORDS` is off; False: a Jacobian at every point where another step follows).  The
+        statics ask for them from the tied start (:func:`vp_model.coupled.start.tied_start`)
+        alone: there the chord residual measured 4-5x its estimate and every solve of a sweep
+        converged in as many iterations; free holes measured 4-40x (2 of 56 solves, rod 2-2 5 /
+        10 N with gravity, then took a fourth iteration), and from the continuum estimate with
+        tied holes 1 of 3 bench cases (rods 1-1 25 N + 2-2 15 N) did."""
         x = np.array(x0, dtype=float)
         if rJ is not None:
             r = np.array(rJ[0], dtype=float)
@@ -250,7 +270,17 @@ class PlanarCoupledFast:
         else:
             r = J = None
         code, it, res, x, r, J = self._loop(
-            x, r, J, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ is not None
+            x,
+            r,
+            J,
+            tensions,
+            gravity,
+            phi,
+            tol,
+            max_iterations,
+            max_halvings,
+            rJ is not None,
+            bool(chords) and CHORDS["on"],
         )
         self.last = (r, J)
         res = float(res)

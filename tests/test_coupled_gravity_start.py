@@ -211,3 +211,29 @@ def test_chord_solves_meet_the_tolerance_at_the_same_equilibrium(monkeypatch, te
     assert new.converged and new.residual <= 1e-9 and new.iterations == old.iterations
     assert old.residual < 1e-12 and new.residual > old.residual  # measured 6e-14 - 9e-14 against 4e-13 - 5.5e-10
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
+
+
+@pytest.mark.parametrize("holes", ["tied", "free"])
+def test_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
+    """Each friction iteration's Newton starts from the last equilibrium: chord steps there (both
+    hole models) leave the iterations and the equilibrium as they were (measured on 64 solves)."""
+    from vp_model.friction_law import Friction
+    from vp_model.kernels import coupled_fast
+
+    opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
+    load = LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=9.81)
+    calls = {"J": 0}
+    orig = coupled_fast.PlanarCoupledFast.residual_and_jacobian
+
+    def counted(self, x, tensions, gravity, phi=None, jacobian=True):
+        calls["J"] += bool(jacobian)
+        return orig(self, x, tensions, gravity, phi, jacobian)
+
+    monkeypatch.setattr(coupled_fast.PlanarCoupledFast, "residual_and_jacobian", counted)
+    new = solve_static(DESIGN, load, opts)
+    j_new, calls["J"] = calls["J"], 0
+    monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
+    old = solve_static(DESIGN, load, opts)
+    assert new.converged and old.converged and new.iterations == old.iterations
+    assert calls["J"] - j_new >= 3  # measured 13 -> 8 (tied), 21 -> 17 (free) Jacobians
+    assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12

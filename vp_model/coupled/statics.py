@@ -360,14 +360,16 @@ def solve_static_coupled(
         phi_ok = np.zeros_like(fprev)  # the friction forces of the last converged equilibrium
         for k in range(1, fric.max_iterations + 1):
             phi = fric.mu * fprev * sigma
-            xk, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}")
+            # from the last equilibrium: chord steps (measured: the same iterations on 64 solves)
+            xk, ok, res, msg = attempt(x, tensions, phi, f"friction iteration {k}", chords=True)
             if not ok:  # too large a change of the friction forces for Newton: ramp them
                 s_, ds, xs = 0.0, 0.25, x
                 while s_ < 1.0 and ds >= 1.0 / 1024:
                     trial = min(1.0, s_ + ds)
                     xt, okt, res, msg = attempt(
-                        xs, tensions, phi_ok + trial * (phi - phi_ok), f"friction iteration {k}: ramp to {trial:.4f}"
-                    )
+                        xs, tensions, phi_ok + trial * (phi - phi_ok), f"friction iteration {k}: ramp to {trial:.4f}",
+                        chords=True,
+                    )  # fmt: skip
                     if okt:
                         s_, xs, ds = trial, xt, ds * 1.5
                     else:

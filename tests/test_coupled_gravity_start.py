@@ -214,6 +214,31 @@ def test_chord_solves_meet_the_tolerance_at_the_same_equilibrium(monkeypatch, te
 
 
 @pytest.mark.parametrize("holes", ["tied", "free"])
+def test_spatial_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
+    """Out of the plane (the Python loop on the compiled spatial kernel) as in the plane below."""
+    from vp_model.friction_law import Friction
+    from vp_model.kernels import coupled_fast, coupled_spatial
+
+    opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
+    load = LoadCase(tensions_n={"2-1": 10.0}, gravity_m_s2=9.81)
+    calls = {"J": 0}
+    orig = coupled_spatial.SpatialCoupledKernel.residual_and_jacobian
+
+    def counted(self, *a, **k):
+        calls["J"] += 1
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(coupled_spatial.SpatialCoupledKernel, "residual_and_jacobian", counted)
+    new = solve_static(DESIGN, load, opts)
+    j_new, calls["J"] = calls["J"], 0
+    monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
+    old = solve_static(DESIGN, load, opts)
+    assert new.converged and old.converged and new.iterations == old.iterations
+    assert not new.details["planar"] and calls["J"] > j_new
+    assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
+
+
+@pytest.mark.parametrize("holes", ["tied", "free"])
 def test_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
     """Each friction iteration's Newton starts from the last equilibrium: chord steps there (both
     hole models) leave the iterations and the equilibrium as they were (measured on 64 solves)."""

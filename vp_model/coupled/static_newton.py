@@ -93,7 +93,7 @@ def newton_kkt(
             chords=chords,
         )  # fmt: skip
     if _fast_spatial(sysm, ext) is not None:
-        return _newton_spatial(sysm, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ)
+        return _newton_spatial(sysm, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ, chords)
     x = np.array(x0, dtype=float)
     r, J = sysm.residual_and_jacobian(x, tensions, gravity, phi, ext) if rJ is None else rJ
     res = sysm.scaled_norm(r)
@@ -128,11 +128,19 @@ def newton_kkt(
     return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"
 
 
-def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ):
+def _newton_spatial(
+    sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_iterations, max_halvings, rJ, chords=False
+):
     """:func:`newton_kkt` on the compiled spatial kernel: the same iterates, the Jacobian only
     where another step follows (the quadratic-convergence estimate res (res / res_prev)^2 <= tol,
     or res^2 <= tol for the first step, marks a step as likely the last: its trial point takes the
-    residual alone, and the Jacobian follows only if it did not converge)."""
+    residual alone, and the Jacobian follows only if it did not converge); ``chords`` the chord
+    steps of :meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast._loop` (their switch
+    :data:`~vp_model.kernels.coupled_fast.CHORDS` too)."""
+    from ..kernels.coupled_fast import CHORDS
+    from ..newton import chord_converges, chord_plausible
+
+    chords = bool(chords) and CHORDS["on"]
     x = np.array(x0, dtype=float)
     from .blocks import COMPILED_STEP_MAX_BLOCK
 
@@ -143,6 +151,7 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
     scale = sysm.row_scale
     r, J = kr.residual_and_jacobian(x, tensions, gravity, phi) if rJ is None else rJ
     res, prev = _norm(r, scale), np.inf
+    stale = False  # J is the previous point's: the step is a chord step
     for it in range(max_iterations + 1):
         if res <= tol:
             return x, True, it, res, "converged"
@@ -156,10 +165,11 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
             return x, False, it, res, f"singular KKT matrix at iteration {it}"
         more = it + 1 < max_iterations
         final = res * (res / prev) ** 2 <= tol if prev < np.inf else res * res <= tol
+        chord = chords and more and not (final or stale) and chord_plausible(res, prev, tol)
         t = 1.0
         for _ in range(max_halvings):
             xt = x + t * dx
-            if t == 1.0 and more and not final:
+            if t == 1.0 and more and not (final or chord):
                 rt, Jt = kr.residual_and_jacobian(xt, tensions, gravity, phi)
             else:
                 rt, Jt = kr.residual(xt[None, :], tensions, gravity, phi)[0], None
@@ -173,5 +183,7 @@ def _newton_spatial(sysm: CoupledSystem, x0, tensions, gravity, phi, tol, max_it
             return x, False, it, res, f"line search failed (residual {res:.3e} 1/m)"
         x, r, prev, res = xt, rt, res, rest
         if res > tol and more:
-            J = Jt if Jt is not None else kr.residual_and_jacobian(x, tensions, gravity, phi)[1]
+            stale = chord and t == 1.0 and chord_converges(res, prev, tol)  # else a fresh Jacobian
+            if not stale:
+                J = Jt if Jt is not None else kr.residual_and_jacobian(x, tensions, gravity, phi)[1]
     return x, False, max_iterations, res, f"no convergence in {max_iterations} iterations (residual {res:.3e} 1/m)"

@@ -13,9 +13,14 @@ k / (1 - k.r), span length L (1 - k.r)):
 (:func:`gravity_moments`) is the moment of the frames' weights beyond the arc about its midpoint,
 in the arc's start frame, at the shape of the continuum estimate: the first-order term of the
 generalised gravity forces of Eq. (2) (Omega ~ L R e_y, L R (-e_x) at the arc's midpoint; the
-twist it drives is left to Newton).  Without gravity this is the tied holes' exact equilibrium:
-measured, the start's scaled residual 1e-7 - 1e-6 on the paper's cases (rod 1-1 30 N: 0.083 with
-the continuum estimate), so Newton takes one iteration.
+twist it drives is left to Newton).  Why it is nearly exact: with one core subsegment per spacing
+and two rod arcs per span (the defaults) a tied rod's span has 3 unknowns (2 curvatures, a length)
+and 3 constraints (the far hole's position and tangent in the plane), so the rods are concentric
+with the core at equilibrium and the tied equilibrium is this equation with the exact generalised
+gravity forces.  Without gravity it is the tied holes' equilibrium itself: measured, the start's
+scaled residual 1e-7 - 1e-6 on the paper's cases (rod 1-1 30 N: 0.083 with the continuum
+estimate), so Newton takes one iteration; with gravity the first-order moment leaves ~1e-2, from
+where the second step is a chord step (:meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast.newton`).
 
 Measured on the prototype (g 9.81 m/s^2, tied holes, medians interleaved): rod 1-1 30 N planar,
 the start's scaled residual 1.74 -> 0.0096, Newton 3 -> 2 iterations; rod 2-2 30 N 3 -> 2; rod 2-1

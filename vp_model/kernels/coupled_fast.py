@@ -192,7 +192,7 @@ class PlanarCoupledFast:
                 return None
         return x if np.all(np.isfinite(x)) else None
 
-    def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0, chords=True):
+    def _loop(self, x, r, J, T, g, phi, tol, max_iterations, max_halvings, with_j0, chords=False):
         """:func:`vp_model.kernels.coupled_newton.newton_planar`'s loop in Python on the compiled
         residual, Jacobian and block step (a few calls per iteration; the loop compiled costs
         about 30 s of compilation cold, measured, for no measurable gain at 3-5 iterations):
@@ -211,7 +211,7 @@ class PlanarCoupledFast:
         round-off floor); a chord step that does not converge is followed by a fresh Jacobian.
         Measured on the tied solves from :func:`vp_model.coupled.start.tied_start` (rod 1-1 /
         2-2 30 N, gravity): 2 Jacobians -> 1, final residuals 1.4e-10 / 5.5e-10 (1/m) instead
-        of 4.6e-14 / 9.3e-14, tol 1e-9; free holes unchanged (their steps land too far)."""
+        of 4.6e-14 / 9.3e-14, tol 1e-9; which solves take them: :meth:`newton`."""
         T = np.ascontiguousarray(T, dtype=float)
         g = np.ascontiguousarray(g, dtype=float)
         if not with_j0:

@@ -262,3 +262,28 @@ def test_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatc
     assert new.converged and old.converged and new.iterations == old.iterations
     assert calls["J"] - j_new >= 3  # measured 13 -> 8 (tied), 21 -> 17 (free) Jacobians
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
+
+
+@pytest.mark.parametrize("tensions,planar", [({"2-2": 30.0}, True), ({"1-1": 30.0}, True), ({"1-2": 30.0}, False)])
+def test_paper_contact_frictionless_starts_from_the_tied_start(tensions, planar):
+    """The paper contact without friction tries the tied start first (vp_model.statics.solve): the
+    same equilibrium as the paper's two steps (q0 given: straight, the previous default), in a few
+    iterations (rod 2-2 30 N: 4 against 66, whose second step failed into the continuation)."""
+    opts = VPOptions(contact="paper", lumping=LUMP, contact_method="direct")
+    load = LoadCase(tensions_n=tensions, gravity_m_s2=9.81)
+    new = solve_static(DESIGN, load, opts)
+    old = solve_static(DESIGN, load, opts, q0=np.zeros((FR.n_frames, 2)))
+    assert new.converged and old.converged and new.details["planar"] is planar
+    assert [s["step"] for s in new.details["steps"]] == ["with contact and friction from the tendon start"]
+    assert old.details["steps"][0]["step"] == "without contact forces"
+    assert new.iterations <= 6 and new.iterations < old.iterations
+    assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-11
+
+
+def test_paper_contact_with_friction_keeps_the_papers_two_steps():
+    """Fixed friction iterations make the paper model's answer depend on the path (Table 2)."""
+    from vp_model.friction_law import Friction
+
+    opts = VPOptions(contact="paper", lumping=LUMP, contact_method="direct", friction=Friction(mu=0.22))
+    r = solve_static(DESIGN, LoadCase(tensions_n={"1-1": 30.0}, gravity_m_s2=9.81), opts)
+    assert [s["step"] for s in r.details["steps"]][:2] == ["without contact forces", "with contact and friction"]

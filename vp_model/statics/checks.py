@@ -36,6 +36,8 @@ __all__ = [
     "answer_checks_lean",
     "relative_change",
     "floor_warning",
+    "friction_at_disks",
+    "friction_shortfall",
     "curvature_checks",
     "mass_warnings",
     "regularization_warnings",
@@ -299,3 +301,27 @@ def pushing_rods(design, tensions, friction_n: dict | None, details: dict) -> li
     rep = buckling_report(design, tensions, friction_n)
     details["rod_buckling"] = rep
     return list(buckling_warnings(rep))
+
+
+def friction_shortfall(info, friction) -> str:
+    """rod: iterations and last relative change of the rods whose friction iteration fell short."""
+    parts = []
+    for r in info.rods:
+        if r.converged:
+            continue
+        ch = relative_change(r.history_n)
+        parts.append(f"rod {r.name}: {r.iterations} iterations, last relative change {ch:.3g} > tol {friction.tol:g}")
+    return "; ".join(parts)
+
+
+def friction_at_disks(fr, info) -> dict | None:
+    """rod name -> friction force (N) at disks 1 .. its end disk - 1 (zeros where it has no contact)."""
+    if info is None:
+        return None
+    out = {}
+    for r in info.rods:
+        arr = np.zeros(max(r.end_disk - 1, 0))
+        if r.disks.size and r.friction_n.size:
+            arr[r.disks - 1] = r.friction_n
+        out[r.name] = arr
+    return out

@@ -6,7 +6,12 @@ by damped Newton iterations with a Jacobian from the complex step
 analytic in q, see :mod:`vp_model.kinematics`), all lanes evaluated in one batched call.
 
 Two steps, as the paper (Sec. 6.1): first without contact forces (elastic, gravity and the
-rods' end forces only), then from that solution with contact and friction.
+rods' end forces only), then from that solution with contact and friction.  Frictionless rod loads
+(no ``q0``, tendons or tip load) first try the coupled contact's tied start
+(:func:`vp_model.coupled.start.tied_start`): 3-6 iterations against 7-12, and 61-66 on rod 2-2
+30 / 35 N where the second step failed (measured, the same equilibria to 3.4e-13 m).  With friction
+the paper's fixed friction iterations make the answer depend on the path (Table 2's reproduction
+follows the two steps), so friction keeps them.
 
 Planar cases (Sec. 6.1) solve only the n in-plane unknowns beta; spatial cases solve 2n, or 3n
 with the core's twist (``VPOptions.torsion``, on by default for spatial solves; numpy path:
@@ -23,6 +28,7 @@ import time
 import numpy as np
 
 from .. import backend as _backend
+from ..coupled.start import tied_start
 from ..design import RobotDesign
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..model import VPModel, cached_model, is_planar
@@ -266,11 +272,16 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         total_it += rep_.iterations
         return rep_
 
-    if opts.two_step and actuated:
-        rep1 = attempt(x, load, False, "direct", "without contact forces")
-        if rep1.converged:
-            x = rep1.x
-    rep = attempt(x, load, True, contact_method, "with contact and friction" if actuated else "single step")
+    rep = None
+    if q0 is None and actuated and not external and friction.mu == 0:  # the tendon start (module text)
+        x_t = from_q(twist.coordinates(tied_start(fr, tensions, g, planar), S, nc))
+        rep = attempt(x_t, load, True, contact_method, "with contact and friction from the tendon start")
+    if rep is None or not rep.converged:
+        if opts.two_step and actuated:
+            rep1 = attempt(x, load, False, "direct", "without contact forces")
+            if rep1.converged:
+                x = rep1.x
+        rep = attempt(x, load, True, contact_method, "with contact and friction" if actuated else "single step")
     if not rep.converged and loaded and opts.continuation:
         # adaptive load continuation: ramp the tensions from zero, halving the increment
         # after a failed step and growing it after a success
@@ -305,7 +316,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
     if info is not None and not info.converged:
         message = (
             "VP static solve: the friction iteration did not reach its tolerance "
-            f"({_friction_shortfall(info, friction)}; Newton converged in {total_it} iterations, "
+            f"({checks.friction_shortfall(info, friction)}; Newton converged in {total_it} iterations, "
             f"residual {rep.residual:.3e} 1/m)"
         )
     bad, warns = checks.answer_checks(
@@ -317,7 +328,7 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
         warns += checks.regularization_warnings(friction, "paper")
         warns += checks.equilibrium_warnings(contact_dict)
     buckling: dict = {}
-    warns += checks.pushing_rods(design, tensions, _friction_at_disks(fr, info), buckling)
+    warns += checks.pushing_rods(design, tensions, checks.friction_at_disks(fr, info), buckling)
     fixed_point, fw = ({}, [])
     if converged and actuated:
         fixed_point, fw = _fixed_point_check(design, load, opts, q, disk_p[-1], info)
@@ -420,27 +431,3 @@ def _fixed_point_check(design, load: BoundLoad, opts: VPOptions, q, tip_m, info)
         f"forces {rel:.3g}; Friction.tol = 1e-10 reaches it in {n_ref} iterations): this answer is not a "
         "friction equilibrium; set Friction.tol or more iterations"
     ]
-
-
-def _friction_shortfall(info, friction) -> str:
-    """rod: iterations and last relative change of the rods whose friction iteration fell short."""
-    parts = []
-    for r in info.rods:
-        if r.converged:
-            continue
-        ch = checks.relative_change(r.history_n)
-        parts.append(f"rod {r.name}: {r.iterations} iterations, last relative change {ch:.3g} > tol {friction.tol:g}")
-    return "; ".join(parts)
-
-
-def _friction_at_disks(fr, info) -> dict | None:
-    """rod name -> friction force (N) at disks 1 .. its end disk - 1 (zeros where it has no contact)."""
-    if info is None:
-        return None
-    out = {}
-    for r in info.rods:
-        arr = np.zeros(max(r.end_disk - 1, 0))
-        if r.disks.size and r.friction_n.size:
-            arr[r.disks - 1] = r.friction_n
-        out[r.name] = arr
-    return out

@@ -96,7 +96,9 @@ class VPOptions:
         their fixed point, a large ``contact_regularization``, a pushing rod beyond its span's
         Euler load, :mod:`vp_model.buckling`).
         ``max_iterations``: Newton iterations per attempt.  ``two_step``: first solve without
-        contact forces, then with them (Sec. 6.1).  ``continuation``: if Newton fails, ramp the
+        contact forces, then with them (Sec. 6.1; frictionless rod loads first try the tied start,
+        :mod:`vp_model.statics.solve`, and the coupled contact its own start, the two steps where
+        Newton fails from those).  ``continuation``: if Newton fails, ramp the
         tensions from zero with adaptive increments.  ``raise_on_failure``: raise
         :class:`vp_model.results.ConvergenceError` instead of returning ``converged=False``.
     Tendons (:mod:`vp_model.tendons`)

@@ -28,7 +28,6 @@ import time
 import numpy as np
 
 from .. import backend as _backend
-from ..coupled.start import tied_start
 from ..design import RobotDesign
 from ..loadcase import BoundLoad, LoadCase, bind
 from ..model import VPModel, cached_model, is_planar
@@ -274,6 +273,8 @@ def _solve(design: RobotDesign, load: BoundLoad, opts: VPOptions, q0) -> StaticR
 
     rep = None
     if q0 is None and actuated and not external and friction.mu == 0:  # the tendon start (module text)
+        from ..coupled.start import tied_start  # (the coupled package: imported only here)
+
         x_t = from_q(twist.coordinates(tied_start(fr, tensions, g, planar), S, nc))
         rep = attempt(x_t, load, True, contact_method, "with contact and friction from the tendon start")
     if rep is None or not rep.converged:

@@ -25,6 +25,19 @@ LUMP = Lumping(mass="geometry", inertia="geometry", wire="tributary")
 FR = cst._frames(DESIGN, 1, LUMP)
 
 
+def _count_jacobians(monkeypatch, kernel_class) -> dict:
+    """{"J": Jacobian calls, "r": residual-only calls} of ``kernel_class.residual_and_jacobian`` from now on."""
+    calls = {"J": 0, "r": 0}
+    orig = kernel_class.residual_and_jacobian
+
+    def counted(self, *a, **k):
+        calls["J" if k.get("jacobian", a[4] if len(a) > 4 else True) else "r"] += 1
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(kernel_class, "residual_and_jacobian", counted)
+    return calls
+
+
 @pytest.mark.parametrize("scale", [1e-3, 0.5, 8.0])  # below and above the series limit
 def test_chain_is_the_model_kinematics(scale):
     q = np.random.default_rng(3).normal(size=(FR.n_frames, 2)) * scale
@@ -150,14 +163,7 @@ def test_a_one_step_solve_forms_one_jacobian(monkeypatch):
     """A start within sqrt(tol) takes its trial point's residual alone (res^2 <= tol: likely the last step)."""
     from vp_model.kernels.coupled_fast import PlanarCoupledFast
 
-    calls = {"J": 0, "r": 0}
-    orig = PlanarCoupledFast.residual_and_jacobian
-
-    def counted(self, x, tensions, gravity, phi=None, jacobian=True):
-        calls["J" if jacobian else "r"] += 1
-        return orig(self, x, tensions, gravity, phi, jacobian)
-
-    monkeypatch.setattr(PlanarCoupledFast, "residual_and_jacobian", counted)
+    calls = _count_jacobians(monkeypatch, PlanarCoupledFast)
     res = solve_static(DESIGN, LoadCase(tensions_n={"2-2": 30.0}, gravity_m_s2=0.0), _opts())
     assert res.converged and res.iterations == 1
     assert calls == {"J": 1, "r": 1}
@@ -221,14 +227,7 @@ def test_spatial_friction_iterations_take_chord_steps_to_the_same_equilibrium(mo
 
     opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
     load = LoadCase(tensions_n={"2-1": 10.0}, gravity_m_s2=9.81)
-    calls = {"J": 0}
-    orig = coupled_spatial.SpatialCoupledKernel.residual_and_jacobian
-
-    def counted(self, *a, **k):
-        calls["J"] += 1
-        return orig(self, *a, **k)
-
-    monkeypatch.setattr(coupled_spatial.SpatialCoupledKernel, "residual_and_jacobian", counted)
+    calls = _count_jacobians(monkeypatch, coupled_spatial.SpatialCoupledKernel)
     new = solve_static(DESIGN, load, opts)
     j_new, calls["J"] = calls["J"], 0
     monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
@@ -247,14 +246,7 @@ def test_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatc
 
     opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
     load = LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=9.81)
-    calls = {"J": 0}
-    orig = coupled_fast.PlanarCoupledFast.residual_and_jacobian
-
-    def counted(self, x, tensions, gravity, phi=None, jacobian=True):
-        calls["J"] += bool(jacobian)
-        return orig(self, x, tensions, gravity, phi, jacobian)
-
-    monkeypatch.setattr(coupled_fast.PlanarCoupledFast, "residual_and_jacobian", counted)
+    calls = _count_jacobians(monkeypatch, coupled_fast.PlanarCoupledFast)
     new = solve_static(DESIGN, load, opts)
     j_new, calls["J"] = calls["J"], 0
     monkeypatch.setitem(coupled_fast.CHORDS, "on", False)

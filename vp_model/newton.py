@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "CHORDS",
     "CHORD_MARGIN",
     "COMPLEX_STEP",
     "NewtonReport",
@@ -37,6 +38,10 @@ COMPLEX_STEP = 1e-30
 #: tied solves the actual residual was 4-5x the estimate (rod 1-1 / 2-2 30 N: 1.4e-10 / 5.5e-10
 #: against 3.3e-11 / 1.1e-10), so 0.15 keeps it below the tolerance with that factor to spare
 CHORD_MARGIN = 0.15
+#: the coupled statics' chord steps (:meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast.newton`
+#: and the spatial loop of :mod:`vp_model.coupled.static_newton`); False: a Jacobian at every point
+#: where another step follows (the previous loops, the benchmark's and the tests' switch)
+CHORDS = {"on": True}
 #: the quadratic-convergence constant assumed before a second residual is known (the coupled
 #: statics measured 3e-3 - 6e-3 for residuals of 1e-2 - 3 (1/m); r_k+1 ~ C0 r_k^2)
 CHORD_C0 = 1e-2

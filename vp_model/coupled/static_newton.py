@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from ..newton import CHORDS, chord_converges, chord_plausible
 from .result import FAST_RECORD
 from .system import CoupledSystem
 
@@ -136,10 +137,7 @@ def _newton_spatial(
     or res^2 <= tol for the first step, marks a step as likely the last: its trial point takes the
     residual alone, and the Jacobian follows only if it did not converge); ``chords`` the chord
     steps of :meth:`vp_model.kernels.coupled_fast.PlanarCoupledFast._loop` (their switch
-    :data:`~vp_model.kernels.coupled_fast.CHORDS` too)."""
-    from ..kernels.coupled_fast import CHORDS
-    from ..newton import chord_converges, chord_plausible
-
+    :data:`vp_model.newton.CHORDS` too)."""
     chords = bool(chords) and CHORDS["on"]
     x = np.array(x0, dtype=float)
     from .blocks import COMPILED_STEP_MAX_BLOCK

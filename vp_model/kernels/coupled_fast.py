@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from ..kinematics import _SERIES, _SERIES_LIMIT, series_functions
-from ..newton import COMPLEX_STEP, chord_converges, chord_plausible
+from ..newton import CHORDS, COMPLEX_STEP, chord_converges, chord_plausible
 from .coupled import planar_layout
 from .coupled_jacobian import residual_jacobian
 from .coupled_newton import (
@@ -49,9 +49,6 @@ __all__ = [
 ]
 
 _COMPILE_S: dict = {}
-#: the statics' chord steps (:meth:`PlanarCoupledFast._loop`); False: a Jacobian at every point
-#: where another step follows (the previous loop, the benchmark's and the tests' switch)
-CHORDS = {"on": True}
 #: the Taylor rows of S and A (:data:`vp_model.kinematics._SERIES` columns 1, 2) and their powers
 _SERIES_SA = np.ascontiguousarray(_SERIES[:, 1:3])
 _POWERS = np.arange(_SERIES.shape[0])

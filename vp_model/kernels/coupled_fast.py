@@ -257,7 +257,7 @@ class PlanarCoupledFast:
         :data:`CHORDS` is off; False: a Jacobian at every point where another step follows).  The
         statics ask for them from the tied start (:func:`vp_model.coupled.start.tied_start`)
         alone: there the chord residual measured 4-5x its estimate and every solve of a sweep
-        converged in as many iterations; free holes measured 4-40x (2 of 56 solves, rod 2-2 5 /
+        converged in as many iterations; free holes measured 4-60x (2 of 56 solves, rod 2-2 5 /
         10 N with gravity, then took a fourth iteration), and from the continuum estimate with
         tied holes 1 of 3 bench cases (rods 1-1 25 N + 2-2 15 N) did."""
         x = np.array(x0, dtype=float)

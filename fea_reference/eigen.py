@@ -21,6 +21,8 @@ from vp_model.results import label_mode as classify_mode
 __all__ = [
     "lowest_modes_shift_invert",
     "lowest_modes_factorised",
+    "shifted_factor",
+    "shifted_matrix",
     "cholmod_factor",
     "cholmod_available",
     "FACTORS",
@@ -187,35 +189,23 @@ def cholmod_factor(A) -> tuple:
     }
 
 
-def lowest_modes_factorised(
-    K, M, n_modes: int, sigma: float, permc_spec: str = "MMD_AT_PLUS_A", tol: float = 1e-10, factor: str = "superlu"
-) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen factorisation.
+def shifted_matrix(K, M, sigma: float):
+    """K - sigma M (CSC), exactly as :func:`shifted_factor` forms it: the same operations give
+    the same floating-point entries, so ``K - shifted_matrix(K, M, sigma)`` is the shift that
+    the factor holds (sigma M less what rounding lost against K's stiff entries), exactly."""
+    return (sp.csc_matrix(K) - sigma * sp.csc_matrix(M)).tocsc()
 
-    ``factor`` is one of :data:`FACTORS`.  "superlu" is SciPy's SuperLU LU with the fill
-    ordering ``permc_spec``: its default column ordering (COLAMD) ignores the symmetry
-    of K - sigma M, and minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill
-    and the time for the 3D solid model.  "cholmod" / "auto": with ``sigma`` below the
-    lowest eigenvalue K - sigma M is symmetric positive definite, and a sparse Cholesky
-    (:func:`cholmod_factor`) stores one triangle and needs no pivoting; it falls back
-    to SuperLU when kvxopt is not importable or the matrix is not SPD, and
-    ``info["factor"]`` says which ran (``info["factor_fallback"]`` why).  ``sigma``
-    (rad^2/s^2) is explicit.  Returns ``(frequencies_hz, vectors, info)`` with the
-    factorisation time in ``info`` (and the LU fill ``lu_nnz`` for SuperLU).  The
-    Lanczos start vector is fixed (seeded), so repeated runs give identical frequencies.
-    """
+
+def shifted_factor(K, M, sigma: float, factor: str = "auto", permc_spec: str = "MMD_AT_PLUS_A") -> tuple:
+    """``(solve, info)``: a direct factorisation of K - sigma M (``sigma`` rad^2/s^2), as
+    :func:`lowest_modes_factorised` makes it (``factor`` one of :data:`FACTORS`; CHOLMOD
+    when importable and the matrix is SPD, else SuperLU with ``permc_spec``).  ``solve(b)``
+    for a 1-D ``b``; ``info`` names the factorisation and its time (``factor_time_s``)."""
     import time
 
-    if n_modes < 1:
-        raise InputError(f"n_modes must be >= 1, got {n_modes}", field="n_modes")
     if factor not in FACTORS:
         raise InputError(f"factor must be one of {', '.join(FACTORS)}, got {factor!r}", field="factor")
-    n = K.shape[0]
-    if n_modes >= n - 1:
-        raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}", field="n_modes")
-    K = sp.csc_matrix(K)
-    M = sp.csc_matrix(M)
-    A = (K - sigma * M).tocsc()
+    A = shifted_matrix(K, M, sigma)
     t0 = time.perf_counter()
     info: dict = {}
     solve = None
@@ -237,8 +227,49 @@ def lowest_modes_factorised(
                 "lu_nnz": int(lu.L.nnz + lu.U.nnz),
             }
         )
-    del A
     info["factor_time_s"] = time.perf_counter() - t0
+    return solve, info
+
+
+def lowest_modes_factorised(
+    K,
+    M,
+    n_modes: int,
+    sigma: float,
+    permc_spec: str = "MMD_AT_PLUS_A",
+    tol: float = 1e-10,
+    factor: str = "superlu",
+    factored: tuple | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Shift-invert Lanczos like :func:`lowest_modes_shift_invert`, with a chosen factorisation.
+
+    ``factor`` is one of :data:`FACTORS`.  "superlu" is SciPy's SuperLU LU with the fill
+    ordering ``permc_spec``: its default column ordering (COLAMD) ignores the symmetry
+    of K - sigma M, and minimum degree on A^T + A (``"MMD_AT_PLUS_A"``) halves the fill
+    and the time for the 3D solid model.  "cholmod" / "auto": with ``sigma`` below the
+    lowest eigenvalue K - sigma M is symmetric positive definite, and a sparse Cholesky
+    (:func:`cholmod_factor`) stores one triangle and needs no pivoting; it falls back
+    to SuperLU when kvxopt is not importable or the matrix is not SPD, and
+    ``info["factor"]`` says which ran (``info["factor_fallback"]`` why).  ``sigma``
+    (rad^2/s^2) is explicit.  ``factored``: a ``(solve, info)`` of K - sigma M made
+    already by :func:`shifted_factor` (the caller reuses it, e.g. for the static solve),
+    in place of factorising here.  Returns ``(frequencies_hz, vectors, info)`` with the
+    factorisation time in ``info`` (and the LU fill ``lu_nnz`` for SuperLU).  The
+    Lanczos start vector is fixed (seeded), so repeated runs give identical frequencies.
+    """
+    import time
+
+    if n_modes < 1:
+        raise InputError(f"n_modes must be >= 1, got {n_modes}", field="n_modes")
+    if factor not in FACTORS:
+        raise InputError(f"factor must be one of {', '.join(FACTORS)}, got {factor!r}", field="factor")
+    n = K.shape[0]
+    if n_modes >= n - 1:
+        raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1}", field="n_modes")
+    K = sp.csc_matrix(K)
+    M = sp.csc_matrix(M)
+    solve, info = factored if factored is not None else shifted_factor(K, M, sigma, factor, permc_spec)
+    info = dict(info)
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     # a fixed start vector: ARPACK's default is random, which makes two runs differ at 1e-10
     v0 = np.random.default_rng(12345).standard_normal(n)

@@ -49,7 +49,7 @@ import scipy.sparse.linalg as spla
 from vp_model.dynamics.newmark_scheme import alpha_parameters
 from vp_model.results import InputError
 
-from .eigen import NotPositiveDefinite, cholmod_factor, lowest_modes_factorised
+from .eigen import NotPositiveDefinite, cholmod_factor, lowest_modes_factorised, shifted_factor, shifted_matrix
 
 __all__ = [
     "ReleaseOptions",
@@ -209,8 +209,10 @@ def _factor(A: sp.spmatrix) -> tuple:
         return spla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A").solve, "superlu"
 
 
-def _modes(K, M, n_modes: int, sigma: float | None) -> tuple[np.ndarray, np.ndarray, dict]:
-    """The ``n_modes`` lowest (omega^2, M-orthonormal phi) of K phi = omega^2 M phi."""
+def _modes(K, M, n_modes: int, sigma: float | None) -> tuple[np.ndarray, np.ndarray, dict, tuple | None]:
+    """The ``n_modes`` lowest (omega^2, M-orthonormal phi) of K phi = omega^2 M phi, their
+    info, and the factorisation ``(solve, info)`` of K - sigma M that shift-invert made
+    (``None`` for the dense path)."""
     n = K.shape[0]
     if n > DENSE_DOF_LIMIT and n_modes >= n - 1:
         raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1} above {DENSE_DOF_LIMIT} dofs", "n_modes")
@@ -222,18 +224,58 @@ def _modes(K, M, n_modes: int, sigma: float | None) -> tuple[np.ndarray, np.ndar
 
         lam, vecs = eigh(K.toarray(), M.toarray(), subset_by_index=[0, n_modes - 1])
         info = {"eigensolver": "scipy.linalg.eigh (dense)"}
+        factored = None
     else:
         if sigma is None:  # the scaled negative shift of lowest_modes_shift_invert
             dk = np.abs(K.diagonal()).mean()
             dm = np.abs(M.diagonal()).mean() or 1.0
             sigma = -1e-6 * dk / dm
-        freqs, vecs, info = lowest_modes_factorised(K, M, n_modes, sigma=float(sigma), factor="auto")
+        factored = shifted_factor(K, M, float(sigma), "auto")
+        freqs, vecs, info = lowest_modes_factorised(K, M, n_modes, sigma=float(sigma), factored=factored)
         lam = (2 * math.pi * freqs) ** 2
         info = dict(info, eigensolver="eigsh shift-invert", sigma_rad2_s2=float(sigma))
     vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
     if np.any(lam <= 0):
         raise InputError("K must be positive definite (restrained): a zero or negative eigenvalue was found", "K")
-    return np.asarray(lam, float), vecs, info
+    return np.asarray(lam, float), vecs, info, factored
+
+
+#: the static solve on the shifted factor: at most this many fixed-point steps, to a relative
+#: change of REFINE_TOL; each contracts the error by |sigma| / (lambda_1 - sigma), and a first
+#: contraction above REFINE_RATE (a shift far from the spectrum's bottom) factorises K instead
+REFINE_STEPS = 8
+REFINE_TOL = 1e-13
+REFINE_RATE = 1e-2
+
+
+def _static(K, M, f: np.ndarray, sigma: float | None, factored: tuple | None) -> tuple[np.ndarray, str]:
+    """(u, how): K u = f.  With the shift-invert factor of A = K - sigma M: the fixed point
+    u = A^-1 (f - (K - A) u) from u = A^-1 f, so that one factorisation serves the modes and
+    the static solve.  K - A is formed from A as the factor holds it
+    (:func:`~fea_reference.eigen.shifted_matrix`), exactly: sigma M itself would differ from
+    it where rounding lost sigma M's entries against K's stiff ones, and the fixed point would
+    carry that (7e-7 of u in the lowest modes, measured on the solid).  The iteration is not
+    written on the residual f - K u either: that is round-off of K's stiff entries (steel rods on
+    ABS disks: 2e-4 of |f|), while the error left by the shift lies in the lowest modes, where
+    each step contracts it by |sigma| / (lambda_1 - sigma).  Else (no factor, a contraction
+    slower than :data:`REFINE_RATE`, no convergence in :data:`REFINE_STEPS`) a factorisation of K."""
+    if factored is not None and sigma is not None:
+        solve, finfo = factored
+        D = (sp.csc_matrix(K) - shifted_matrix(K, M, sigma)).tocsr()
+        u = solve(f)
+        prev = None
+        for k in range(1, REFINE_STEPS + 1):
+            u_new = solve(f - D @ u)
+            du = float(np.linalg.norm(u_new - u))
+            nu = max(float(np.linalg.norm(u_new)), 1e-300)
+            u = u_new
+            if du <= REFINE_TOL * nu:
+                return u, f"{finfo.get('factor', '?')} of K - sigma M, {k} fixed-point steps"
+            if k == 2 and prev is not None and du > REFINE_RATE * prev:
+                break
+            prev = du
+    solve, name = _factor(K)
+    return solve(f), name
 
 
 def _free_response(w: np.ndarray, zeta: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -337,10 +379,10 @@ def release_response(K, M, f, sample_dofs, options: ReleaseOptions | None = None
     sample, shape = _sampler(sample_dofs, n)
 
     t0 = time.perf_counter()
-    lam, phi, info = _modes(K, M, int(o.n_modes), sigma)
+    lam, phi, info, factored = _modes(K, M, int(o.n_modes), sigma)
     t1 = time.perf_counter()
-    solve, factor = _factor(K)
-    u_s = solve(f)
+    u_s, factor = _static(K, M, f, info.get("sigma_rad2_s2"), factored)
+    del factored
     t2 = time.perf_counter()
     w = np.sqrt(lam)
     zeta = o.rayleigh_alpha_per_s / (2 * w) + o.rayleigh_beta_s * w / 2

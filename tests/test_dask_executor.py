@@ -22,7 +22,7 @@ from validation.execution.runner import GridRunner  # noqa: E402
 
 # timings and what depends on them: a warm-timed point records its first call, how many timed
 # repeats fit its budget and where it ran (validation.metrics.warm_timed)
-TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback", "first_call_s", "repeats", "timed_in")
+TIMING_KEYS = ("point_wall_time_s", "wall_time_s", "traceback", "first_call_s", "warm_up", "repeats", "timed_in")
 
 
 def _strip(rec: dict) -> dict:

@@ -83,6 +83,71 @@ def test_static_correction_keeps_the_exact_static_centre():
     np.testing.assert_allclose(x[0], phi2 * (phi2 @ f) / lam[1], rtol=1e-10)
 
 
+def _chain(n=400, stiff_every=7):
+    """A clamped spring-mass chain (n dofs) with every stiff_every-th spring 1e6 times stiffer:
+    K with entries of very different size (like steel rods on ABS disks), M consistent (tridiagonal)."""
+    k = np.where(np.arange(n + 1) % stiff_every == 0, 1e10, 1e4)
+    main = k[:-1] + k[1:]
+    K = sp.diags([-k[1:-1], main, -k[1:-1]], [-1, 0, 1], format="csc")
+    h = 1e-3
+    M = sp.diags([np.full(n - 1, h / 6), np.full(n, 2 * h / 3), np.full(n - 1, h / 6)], [-1, 0, 1], format="csc")
+    f = -9.81 * (M @ np.ones(n))
+    return K, M, f
+
+
+def _thomas(K, f) -> np.ndarray:
+    """K^-1 f for the tridiagonal M-matrix K by elimination in extended precision (np.longdouble)."""
+    a, b, c = (np.array(K.diagonal(j), dtype=np.longdouble) for j in (-1, 0, 1))
+    d = np.array(f, dtype=np.longdouble)
+    for i in range(1, b.size):
+        w = a[i - 1] / b[i - 1]
+        b[i] -= w * c[i - 1]
+        d[i] -= w * d[i - 1]
+    x = np.zeros(b.size, dtype=np.longdouble)
+    x[-1] = d[-1] / b[-1]
+    for i in range(b.size - 2, -1, -1):
+        x[i] = (d[i] - c[i] * x[i + 1]) / b[i]
+    return x
+
+
+def _err(u, ref) -> float:
+    return float(np.max(np.abs(np.asarray(u, dtype=np.longdouble) - ref)) / np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("sigma", [-0.39, -3.0])
+def test_static_solve_on_the_shifted_factor_is_as_accurate_as_a_direct_solve(sigma):
+    """The release's static solve reuses the shift-invert factor of A = K - sigma M (the fixed
+    point u = A^-1 (f - (K - A) u)): as close to K^-1 f as a factorisation of K, in the steps
+    that the contraction |sigma| / (lambda_1 - sigma) predicts."""
+    from fea_reference import release_response as rr
+
+    K, M, f = _chain()
+    lam, _, info, factored = rr._modes(K, M, 6, sigma)
+    assert factored is not None and info["sigma_rad2_s2"] == sigma
+    rate = abs(sigma) / (lam[0] - sigma)
+    u, how = rr._static(K, M, f, sigma, factored)
+    assert "K - sigma M" in how
+    steps = int(how.split(",")[1].split()[0])
+    assert steps <= math.ceil(math.log(1e-13) / math.log(rate)) + 1
+    ref = _thomas(K, f)
+    direct = max(_err(rr._factor(K)[0](f), ref), _err(sp.linalg.spsolve(K, f), ref))
+    # the stiff springs make K ill-conditioned: every double-precision solve is off by ~1e-8
+    assert 1e-10 < direct < 1e-6
+    assert _err(u, ref) <= 2 * direct
+
+
+def test_static_solve_factorises_K_when_the_shift_contracts_slowly():
+    from fea_reference import release_response as rr
+
+    K, M, f = _chain()
+    sigma = -1e-6 * np.abs(K.diagonal()).mean() / np.abs(M.diagonal()).mean()  # the scaled shift
+    lam, _, _, factored = rr._modes(K, M, 6, sigma)
+    assert abs(sigma) / (lam[0] - sigma) > rr.REFINE_RATE
+    u, how = rr._static(K, M, f, sigma, factored)
+    assert "K - sigma M" not in how
+    assert _err(u, _thomas(K, f)) < 1e-6
+
+
 # --- (2) generalised-alpha ---------------------------------------------------------------------
 
 

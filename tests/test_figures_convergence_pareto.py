@@ -221,6 +221,34 @@ def test_warm_timed_keeps_the_first_call_out_of_the_median(monkeypatch):
     assert "logical cores" in machine_description()
 
 
+def test_warm_timed_makes_one_warm_up_per_key_and_process(monkeypatch):
+    from validation import metrics
+    from validation.studies.actuated import SPATIAL_CASES, warm_key
+
+    monkeypatch.setattr(metrics, "_WARMED", set())
+    calls = []
+
+    def call():
+        calls.append(1)
+        return len(calls)
+
+    p = {"v": 3, "kind": "vp", "case": "rod11-10N", "gravity": 9.81, "mu": 0.0, "contact": "paper", "subsegments": 1}
+    _, _, times, first = metrics.warm_timed(call, 2, warm_key=warm_key(p))
+    assert first is not None and len(calls) == 3 and len(times) == 2
+    # another case on the same code path: no warm-up of its own
+    _, _, times, first = metrics.warm_timed(call, 2, warm_key=warm_key({**p, "case": "rod22-30N"}))
+    assert first is None and len(calls) == 5
+    # friction, gravity, out of plane or another option: code paths of their own
+    spatial = next(iter(SPATIAL_CASES))
+    for q in ({**p, "mu": 0.22}, {**p, "gravity": 0.0}, {**p, "case": spatial}, {**p, "subsegments": 2}):
+        n = len(calls)
+        _, _, _, first = metrics.warm_timed(call, 1, warm_key=warm_key(q))
+        assert first is not None and len(calls) == n + 2
+    # no key: always a warm-up
+    n = len(calls)
+    assert metrics.warm_timed(call, 1)[3] is not None and len(calls) == n + 2
+
+
 def test_convergence_points_are_versioned_for_the_cache():
     from validation.studies import convergence
 

@@ -259,18 +259,33 @@ def median_timed(fn, repeats: int, budget_s: float | None = None):
     return out, statistics.median(times), times
 
 
-def warm_timed(fn, repeats: int, budget_s: float | None = None):
+#: warm-up keys already paid in this process (see :func:`warm_timed`)
+_WARMED: set = set()
+
+
+def warm_timed(fn, repeats: int, budget_s: float | None = None, warm_key=None):
     """A warm timing: one untimed-for-the-median warm-up call of ``fn`` (numba compilation or
     cache loading, first-touch allocations, mesh loading), then :func:`median_timed` over
     ``repeats`` further calls.  Returns (last result, median warm time in s, warm times in s,
     first call's time in s): the first call's time is reported separately, never mixed into the
     median, so that a Pareto chart compares solves and not compilers.  ``budget_s`` bounds the
-    warm repeats only (at least one warm call is made)."""
+    warm repeats only (at least one warm call is made).
+
+    ``warm_key`` (hashable, optional) names the code path ``fn`` runs (the solver and its
+    options, not its input): once one call with that key has made its warm-up in this process,
+    later calls with the key skip theirs -- the kernels are compiled or loaded and the constants
+    cached already -- and return ``None`` as the first call's time.  A grid of 40 scenes per
+    solver then pays 1 warm-up per worker process instead of 40 (in the full ``vpfea validate``
+    the warm-ups were 180 s of the actuated study's 398 s CPU)."""
     import time
 
-    t0 = time.perf_counter()
-    fn()
-    first = time.perf_counter() - t0
+    first = None
+    if warm_key is None or warm_key not in _WARMED:
+        t0 = time.perf_counter()
+        fn()
+        first = time.perf_counter() - t0
+        if warm_key is not None:
+            _WARMED.add(warm_key)
     out, med, times = median_timed(fn, repeats, budget_s)
     return out, med, times, first
 

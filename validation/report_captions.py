@@ -63,8 +63,8 @@ CAPTIONS: list[tuple[str, str, str]] = [
         "Speed against accuracy: actuated tip position",
         "Solve time against the worst-case actuated tip error (against the exact rods reference, free holes) "
         "for every VP variant and the tied-hole rods model; the Pareto front is joined. Each time is the "
-        "median over the scenes of a warm median (one warm-up call first, its time the table's first_call_s, "
-        "not drawn). " + _TIMES,
+        "median over the scenes of a warm median (one warm-up call per solver and worker process first, its "
+        "time the table's first_call_s, not drawn). " + _TIMES,
     ),
     (
         r"ladder_chart",

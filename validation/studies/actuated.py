@@ -27,7 +27,10 @@ warm-up call first, whose time (numba compilation or cache loading, first-touch 
 is the record's ``first_call_s``, then ``wall_time_s`` = the median of up to
 :data:`TIMING_REPEATS` further calls, fewer once :data:`TIMING_BUDGET_S` were spent (a
 seconds-long solve, the rods reference or the iterative contact, is timed once after its
-warm-up).  The record says how (``timing``, ``repeats``), where (``machine``) and whether it ran
+warm-up).  The warm-up is made once per code path (:func:`warm_key`: the solver and its
+options, friction on or off, gravity on or off, in or out of plane) and worker process; the
+points after it in that process are warm already, and their ``first_call_s`` is None
+(``warm_up`` "earlier point").  The record says how (``timing``, ``repeats``), where (``machine``) and whether it ran
 in a worker process (``timed_in``: with ``--workers`` > 1 other points load the machine).
 """
 
@@ -142,16 +145,28 @@ def _load(scene: dict):
     return replace(base, gravity_m_s2=scene["gravity"], name="")
 
 
-def _timed(fn) -> tuple:
-    """(result, timing fields of the record): warm median, first call, repeats, how, where."""
+def warm_key(p: dict) -> tuple:
+    """The code path of a grid point, for :func:`~validation.metrics.warm_timed`: every
+    parameter but the case, with whether the case is out of plane (spatial kernels), friction
+    on and gravity on (their kernels and branches)."""
+    rest = tuple(sorted((k, repr(v)) for k, v in p.items() if k not in ("case", "gravity", "mu")))
+    return (NAME, rest, p["case"] in SPATIAL_CASES, p.get("mu", 0.0) > 0, p.get("gravity", 0.0) != 0)
+
+
+def _timed(fn, key=None) -> tuple:
+    """(result, timing fields of the record): warm median, first call, repeats, how, where.
+
+    ``key`` (:func:`warm_key`): the warm-up is made once per code path and worker process;
+    the records after it have ``first_call_s`` None and ``warm_up`` "earlier point"."""
     import multiprocessing
 
     from validation.metrics import machine_description, warm_timed
 
-    r, t, times, first = warm_timed(fn, TIMING_REPEATS, TIMING_BUDGET_S)
+    r, t, times, first = warm_timed(fn, TIMING_REPEATS, TIMING_BUDGET_S, warm_key=key)
     return r, {
         "wall_time_s": t,
         "first_call_s": first,
+        "warm_up": "own" if first is not None else "earlier point",
         "repeats": len(times),
         "timing": "warm",
         "machine": machine_description(),
@@ -161,7 +176,7 @@ def _timed(fn) -> tuple:
 
 def _ref_point(p: dict, design) -> dict:
     rods = get_model("rods")
-    r, timing = _timed(lambda: rods.solve_static(design, _load(p), holes=p["holes"], mu=p["mu"]))
+    r, timing = _timed(lambda: rods.solve_static(design, _load(p), holes=p["holes"], mu=p["mu"]), warm_key(p))
     return {
         "converged": r.converged,
         "disk_positions_m": r.disk_positions_m,
@@ -192,7 +207,9 @@ def _vp_point(p: dict, design) -> dict:
             "friction": Friction(mu=p["mu"], contact_regularization=p["contact_regularization"]),
             "contact_method": p["contact_method"],
         }
-    r, timing = _timed(lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], lumping=lump, **kw))
+    r, timing = _timed(
+        lambda: vp.solve_static(design, _load(p), subsegments=p["subsegments"], lumping=lump, **kw), warm_key(p)
+    )
     return {
         "converged": r.converged,
         "lumping": lump.name,
@@ -213,7 +230,7 @@ def _tol_point(p: dict, design) -> dict:
 
     lump = Lumping.named(LUMPING)
     opts = VPOptions(contact="coupled", holes=p["holes"], friction=Friction(mu=p["mu"]), lumping=lump)
-    r, timing = _timed(lambda: solve_static_refined(design, _load(p), opts, tol=p["tol"]))
+    r, timing = _timed(lambda: solve_static_refined(design, _load(p), opts, tol=p["tol"]), warm_key(p))
     res = r.result
     return {
         "converged": bool(res.converged and r.met),
@@ -386,7 +403,9 @@ def timing_note(table: list[dict]) -> str:
     how = (
         f"wall_time_s is the warm median of {n} solves (up to {TIMING_REPEATS}, fewer once "
         f"{TIMING_BUDGET_S:g} s were spent, so a solve of {TIMING_BUDGET_S:g} s or more is timed once) "
-        "after one warm-up call whose time, numba compilation or cache loading, is the column first_call_s"
+        "after one warm-up call whose time, numba compilation or cache loading, is the column first_call_s; "
+        "the warm-up is made once per solver, options and worker process, so first_call_s is empty on the "
+        "rows that ran after it, already warm"
     )
     if len(warm) < len(table):
         how += f"; {len(table) - len(warm)} of {len(table)} rows were timed cold (records without a warm timing)"

@@ -222,3 +222,22 @@ def test_select_answers_a_tendon_robot_from_the_ladder_table(quick_report, cli_j
         assert "reference" not in data["choice"]["level"]
     _, tendons = cli_json("select", "--robot", "rao2021", "--tol", "1", "--case", "tendons", expect=None)
     assert tendons["scope"] == "tendons" and "tip-0.5N" not in tendons["cases"]
+
+
+def test_ladder_points_share_one_warm_up_per_rung_and_kind_of_load(monkeypatch):
+    from validation import metrics
+    from validation.studies.ladder_cases import benchmark_load
+    from validation.studies.ladder_points import timed, warm_key
+
+    monkeypatch.setattr(metrics, "_WARMED", set())
+    tendon = [c for c, b in BENCHMARK_CASES.items() if b.tensions_n and not b.has_tip_load]
+    tip = [c for c, b in BENCHMARK_CASES.items() if b.has_tip_load]
+    assert len(tendon) >= 2 and tip
+    p = {"v": 1, "kind": "tendon", "model": "cc", "options": {}, "timing": "warm"}
+    keys = {c: warm_key({**p, "case": c}, benchmark_load(c)) for c in (*tendon, *tip)}
+    assert keys[tendon[0]] == keys[tendon[1]] != keys[tip[0]]
+    assert warm_key({**p, "options": {"x": 1}}, benchmark_load(tendon[0])) != keys[tendon[0]]
+    calls = []
+    firsts = [timed(lambda: calls.append(1), "warm", 1, keys[c])[1] for c in (tendon[0], tendon[1], tip[0])]
+    assert [f["warm_up"] for f in firsts] == ["own", "earlier point", "own"]
+    assert firsts[1]["first_call_s"] is None and firsts[0]["first_call_s"] >= 0 and len(calls) == 5

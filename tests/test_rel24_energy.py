@@ -51,6 +51,8 @@ def test_default_coupled_run_closes_to_a_tenth_of_a_percent(coupled_default):
     # record, and misses the default energy_tol 1e-3 (measured 4.6e-3; 1.5e-2 with the paper's lumping)
     rule = r.details["integrator"]["rule_step_s"]
     assert 0.98 * rule < pilot["step_s"] <= rule and pilot["balance_relative_steps"] > 1e-3
+    # judged on its step points, the pilot's output samples were not worth their energies
+    assert pilot["balance_relative"] is None and final["balance_relative"] == r.energy_balance_relative
     assert final["step_s"] <= 0.5e-3 and r.details["integrator"]["step_factor"] < 1
     assert "energy balance" in r.details["integrator"]["step_rule"]
     # the summary carries the number
@@ -198,3 +200,24 @@ def test_a_step_that_leaves_mode_1_unresolved_is_warned():
     r = simulate(DESIGN, LoadCase(), 0.5, first_step=0.05, contact="paper")
     assert r.success and r.details["integrator"]["steps_planned"] == 10
     assert any("period of the lowest mode" in w for w in r.warnings)
+
+
+def test_a_refined_pilot_costs_its_step_points_energies_only(monkeypatch):
+    """The energy control judges an actuated pilot on its step points; refined there, the pilot's
+    output samples are never re-solved for energies: energies run on the pilot's step grid and
+    the final run's samples, nothing else."""
+    from vp_model.dynamics import simulation as S
+
+    grids = []
+    orig = S.energies
+
+    def counted(system, model, t, *a, **k):
+        grids.append(t.size)
+        return orig(system, model, t, *a, **k)
+
+    monkeypatch.setattr(S, "energies", counted)
+    r = simulate(DESIGN, ROD11, 0.2)
+    pilot, final = r.details["energy_control"]["runs"]
+    assert pilot["balance_relative"] is None and pilot["balance_relative_steps"] > 1e-3
+    assert grids == [pilot["steps"] + 1, r.t.size]  # the step points with the start; the samples
+    assert final["balance_relative"] == r.energy_balance_relative <= 1e-3

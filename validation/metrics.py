@@ -25,6 +25,7 @@ import numpy as np
 __all__ = [
     "median_timed",
     "warm_timed",
+    "warm_record",
     "machine_description",
     "position_errors",
     "PositionErrors",
@@ -288,6 +289,24 @@ def warm_timed(fn, repeats: int, budget_s: float | None = None, warm_key=None):
             _WARMED.add(warm_key)
     out, med, times = median_timed(fn, repeats, budget_s)
     return out, med, times, first
+
+
+def warm_record(fn, repeats: int, budget_s: float | None = None, warm_key=None) -> tuple:
+    """(last result, a grid point's timing fields) of :func:`warm_timed`: ``wall_time_s`` (the warm
+    median), ``first_call_s`` (None after an earlier point's warm-up, ``warm_up`` says which),
+    ``repeats``, ``timing`` "warm", ``machine`` and ``timed_in`` (a worker or the main process)."""
+    import multiprocessing
+
+    r, t, times, first = warm_timed(fn, repeats, budget_s, warm_key=warm_key)
+    return r, {
+        "wall_time_s": t,
+        "first_call_s": first,
+        "warm_up": "own" if first is not None else "earlier point",
+        "repeats": len(times),
+        "timing": "warm",
+        "machine": machine_description(),
+        "timed_in": "worker process" if multiprocessing.parent_process() is not None else "main process",
+    }
 
 
 def machine_description() -> str:

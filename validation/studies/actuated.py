@@ -154,24 +154,11 @@ def warm_key(p: dict) -> tuple:
 
 
 def _timed(fn, key=None) -> tuple:
-    """(result, timing fields of the record): warm median, first call, repeats, how, where.
+    """(result, timing fields of the record) (:func:`~validation.metrics.warm_record`); ``key``
+    (:func:`warm_key`): one warm-up per code path and worker process."""
+    from validation.metrics import warm_record
 
-    ``key`` (:func:`warm_key`): the warm-up is made once per code path and worker process;
-    the records after it have ``first_call_s`` None and ``warm_up`` "earlier point"."""
-    import multiprocessing
-
-    from validation.metrics import machine_description, warm_timed
-
-    r, t, times, first = warm_timed(fn, TIMING_REPEATS, TIMING_BUDGET_S, warm_key=key)
-    return r, {
-        "wall_time_s": t,
-        "first_call_s": first,
-        "warm_up": "own" if first is not None else "earlier point",
-        "repeats": len(times),
-        "timing": "warm",
-        "machine": machine_description(),
-        "timed_in": "worker process" if multiprocessing.parent_process() is not None else "main process",
-    }
+    return warm_record(fn, TIMING_REPEATS, TIMING_BUDGET_S, key)
 
 
 def _ref_point(p: dict, design) -> dict:

@@ -273,7 +273,8 @@ def _timing_note(rows: list[dict]) -> str:
     machines = sorted({r.get("machine", "") for r in rows if r.get("machine")})
     return (
         "Times per solve: warm rungs (timing = warm): one warm-up call (numba compilation or cache loading, "
-        "its time the column first_call_s), then the median of up to 3 solves, fewer once 0.3 s were spent; "
+        "its time the column first_call_s, made once per rung, kind of load and process: empty on the points "
+        "after it), then the median of up to 3 solves, fewer once 0.3 s were spent; "
         "the tendon robot's reference and PyElastica (timing = single, PyElastica up to minutes per solve): one "
         "timed call. This study's points run serially in the main process; the prototype's rods and VP points "
         "are the actuated study's (up to 3 warm solves within 0.5 s, timed where that study ran them). A "

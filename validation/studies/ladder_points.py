@@ -3,7 +3,9 @@ case, timed (module-level functions: a process pool can run them).
 
 Timing (``p["timing"]``): ``"warm"`` = :func:`validation.metrics.warm_timed`, one warm-up call
 (numba compilation or cache loading; its time is ``first_call_s``) and the median of up to
-:data:`TIMING_REPEATS` further calls, fewer once :data:`TIMING_BUDGET_S` were spent; ``"single"``
+:data:`TIMING_REPEATS` further calls, fewer once :data:`TIMING_BUDGET_S` were spent; the warm-up
+is made once per rung, kind of load and process (:func:`warm_key`), so the points after it have
+``first_call_s`` None; ``"single"``
 = one timed call (the slow rungs, seconds per solve: the reference and PyElastica, whose relative
 timing noise is small; a first call in the process includes any compilation, which the record's
 ``timing`` says).  A load the model cannot take (its registry capabilities, or an
@@ -23,6 +25,7 @@ __all__ = [
     "QUICK_TIMING_REPEATS",
     "TIMING_BUDGET_S",
     "timed",
+    "warm_key",
     "tendon_point",
     "gravity_point",
 ]
@@ -37,23 +40,32 @@ TIMING_BUDGET_S = 0.3
 QUICK_TIMING_REPEATS = 1
 
 
-def timed(fn, how: str, repeats: int = TIMING_REPEATS) -> tuple:
+def warm_key(p: dict, load) -> tuple:
+    """The code path of a point, for :func:`~validation.metrics.warm_timed`: the robot (``kind``),
+    the rung (model, options) and which loads the case has (tensions, a tip force, gravity), not
+    the case itself."""
+    tip = any(float(f) != 0.0 for f in (*load.tip_force_n, *load.tip_moment_n_m))
+    sig = (bool(load.tensions_n), tip, float(load.gravity_m_s2) != 0.0)
+    return ("ladder", p.get("kind"), p["model"], repr(sorted(p.get("options", {}).items())), sig)
+
+
+def timed(fn, how: str, repeats: int = TIMING_REPEATS, key=None) -> tuple:
     """(result, timing fields): ``how`` "warm" or "single" (module text); ``repeats`` the warm
-    timed calls after the warm-up (:data:`TIMING_REPEATS`; the quick run's points say 1)."""
+    timed calls after the warm-up (:data:`TIMING_REPEATS`; the quick run's points say 1).
+    ``key`` (:func:`warm_key`): a warm timing makes its warm-up once per code path and process;
+    the points after it have ``first_call_s`` None and ``warm_up`` "earlier point"."""
     import multiprocessing
 
-    from validation.metrics import machine_description, median_timed, warm_timed
+    from validation.metrics import machine_description, median_timed, warm_record
 
     if how == "warm":
-        r, t, times, first = warm_timed(fn, repeats, TIMING_BUDGET_S)
-    elif how == "single":
-        r, t, times = median_timed(fn, 1)
-        first = t
-    else:
+        return warm_record(fn, repeats, TIMING_BUDGET_S, key)
+    if how != "single":
         raise ValueError(f"timing must be 'warm' or 'single', got {how!r}")
+    r, t, times = median_timed(fn, 1)
     return r, {
         "wall_time_s": t,
-        "first_call_s": first,
+        "first_call_s": t,
         "repeats": len(times),
         "timing": how,
         "machine": machine_description(),
@@ -68,7 +80,12 @@ def _solve(p: dict, design, load) -> dict:
     try:
         spec.check_load(load, design)
         opts = spec.make_options(**p.get("options", {}))
-        r, timing = timed(lambda: spec.solve_static(design, load, opts), p["timing"], p.get("repeats", TIMING_REPEATS))
+        r, timing = timed(
+            lambda: spec.solve_static(design, load, opts),
+            p["timing"],
+            p.get("repeats", TIMING_REPEATS),
+            warm_key(p, load),
+        )
     except InputError as exc:
         return {"status": f"not applicable: {exc}", "converged": False, "message": str(exc)}
     pos = np.asarray(r.disk_positions_m, dtype=float)

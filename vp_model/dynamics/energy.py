@@ -72,6 +72,7 @@ __all__ = [
     "ENERGY_QUADRATURE",
     "ELASTIC_ENERGY",
     "energy_control_skip",
+    "refined_step_factor",
     "external_work",
 ]
 
@@ -292,3 +293,12 @@ def energy_control_skip(
             "holes, mu 0.22: 13 % at the rule's step, 0.6 % at 1/16 of it)"
         )
     return None
+
+
+def refined_step_factor(h_run: float, energy_tol: float, rel_steps: float, rule_step_s: float, min_factor: float):
+    """The energy control's next step factor (times the period rule's step ``rule_step_s``, s):
+    the balance at the step points ``rel_steps`` of a run at step ``h_run`` (s) scaled by
+    (h / h_run)^2 to half ``energy_tol`` (the order is 1.5-2.2 here before the high modes are
+    resolved), at most 0.9 h_run and at least ``min_factor``."""
+    target = h_run * min(np.sqrt(0.5 * energy_tol / rel_steps), 0.9)
+    return float(max(target / rule_step_s, min_factor))

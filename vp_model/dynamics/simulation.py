@@ -74,10 +74,11 @@ from .energy import (
     energy_control_skip,
     is_coupled,
     output_grid,
+    refined_step_factor,
     step_grid,
 )
 from .integrator_registry import IMPLICIT, INTEGRATORS, METHODS, Integrator, check_run_arguments, register_integrator
-from .result import DynamicResult, energy_warnings, step_warnings
+from .result import ENERGY_WARN, DynamicResult, energy_warnings, step_warnings
 from .start import initial_state, output_times
 
 if TYPE_CHECKING:
@@ -238,9 +239,10 @@ def simulate(
         largest tension work (unactuated: to the largest kinetic energy).  A run whose balance
         exceeds it is repeated with the period rule's step times a factor from the balance at
         its step points (second order: factor ~ sqrt(energy_tol / 2 balance), one repeat, down
-        to 1/8 of the rule's step, aligned to dt_out): a tension step excites modes that mode 1's period
-        rule leaves too coarse (rod 1-1 10 N, coupled contact: 1.3 % at the rule's ~2 ms step,
-        0.04 % at 0.5 ms).  Not applied with ``first_step`` (the caller's step), with
+        to 1/8 of the rule's step, aligned to dt_out; an actuated run is judged on its step points
+        first, and its samples' energies are computed only if it is not repeated): a tension step
+        excites modes that mode 1's period rule leaves too coarse (rod 1-1 10 N, coupled contact:
+        1.3 % at the rule's ~2 ms step, 0.04 % at 0.5 ms).  Not applied with ``first_step`` (the caller's step), with
         ``energy=False``, and to the paper's contact under tension, whose contact forces are
         not derived from a potential: its balance does not close as the step shrinks (2-5 %
         on rod 1-1 10 N), and is reported and warned about, never called conservation.
@@ -309,11 +311,30 @@ def simulate(
     t_fric = bool(external is not None and external.history.active and opts.tendon_mu > 0)
     skip = energy_control_skip(method, energy, first_step, energy_tol, opts.contact, tmax, friction.mu, t_fric)
     runs, factor, post = [], 1.0, 0.0
+    tol = 1e-3 if energy_tol is None else energy_tol
+
+    def step_balance() -> float:  # the scheme's own error: the balance at its step points
+        ts, Xs, Ts = step_grid(steps, tfun)
+        return balance_relative(*energies(sys_, model, ts, Xs[:, :n], Xs[:, n:], Ts, g, friction, planar))[0]
+
     while True:
         refined = replace(settings, step_factor=factor, step_align=dt_out if factor < 1 else None)
         run = _integrate(integrator, sys_, X0, t_req, breaks, t_end_s, refined)
         t_out, Y, counts, success, message, solvers, at_breaks, steps = run
         tp = time.perf_counter()
+        h_run = max((sv.info["step_s"] for sv in solvers), default=float("nan"))
+        runs.append({"step_factor": factor, "step_s": h_run, "steps": counts["steps"]})
+        # an actuated run's pilot (a tension step excites modes the period rule leaves coarse) is
+        # judged on its step points first: refined there, its output samples' energies (the dearer
+        # grid, and discarded with the run) are not computed ("balance_relative" None)
+        if energy and success and steps is not None and skip is None and len(runs) == 1 and np.any(tmax):
+            runs[-1]["balance_relative_steps"] = rel_steps = step_balance()
+            if rel_steps > energy_tol:
+                runs[-1]["balance_relative"] = None
+                rule = solvers[0].info["rule_step_s"]
+                factor = refined_step_factor(h_run, energy_tol, rel_steps, rule, MIN_STEP_FACTOR)
+                post += time.perf_counter() - tp
+                continue
         if energy:
             tg, Xg, Tg, rows = output_grid(t_out, Y, at_breaks, tfun)
             works = energies(sys_, model, tg, Xg[:, :n], Xg[:, n:], Tg, g, friction, planar)
@@ -322,25 +343,21 @@ def simulate(
         else:
             kinetic = elastic = grav = Wf = Wt = np.full(t_out.size, np.nan)
             rel = float("nan")
-        h_run = max((sv.info["step_s"] for sv in solvers), default=float("nan"))
-        runs.append({"step_factor": factor, "step_s": h_run, "steps": counts["steps"], "balance_relative": rel})
-        tol = 1e-3 if energy_tol is None else energy_tol
+        runs[-1]["balance_relative"] = rel
         if steps is None or not (success and rel > tol) or (skip is not None and is_coupled(sys_)):
             post += time.perf_counter() - tp
             break
-        # the scheme's own error: the balance at its step points (samples between the steps see the
-        # dense output's interpolant of the aliased modes, which a smaller step does not cure)
-        ts, Xs, Ts = step_grid(steps, tfun)
-        rel_steps = balance_relative(*energies(sys_, model, ts, Xs[:, :n], Xs[:, n:], Ts, g, friction, planar))[0]
-        runs[-1]["balance_relative_steps"] = rel_steps
+        # the balance at the step points (samples between the steps see the dense output's
+        # interpolant of the aliased modes, which a smaller step does not cure): the last run's
+        # only where a warning quotes it (above ENERGY_WARN)
+        rel_steps = runs[-1].get("balance_relative_steps")
+        if rel_steps is None and (len(runs) == 1 or rel > ENERGY_WARN):
+            runs[-1]["balance_relative_steps"] = rel_steps = step_balance()
         post += time.perf_counter() - tp
         if skip is not None or len(runs) > 1 or not rel_steps > energy_tol:
             break
-        # next step: its predicted balance rel_steps (h / h_run)^2 at half energy_tol (the order is
-        # 1.5-2.2 here before the high modes are resolved), aligned to dt_out (step_align: the
-        # samples become step points)
-        target = h_run * min(np.sqrt(0.5 * energy_tol / rel_steps), 0.9)
-        factor = float(max(target / solvers[0].info["rule_step_s"], MIN_STEP_FACTOR))
+        rule = solvers[0].info["rule_step_s"]
+        factor = refined_step_factor(h_run, energy_tol, rel_steps, rule, MIN_STEP_FACTOR)
     wall = time.perf_counter() - t0
     # --- output ------------------------------------------------------------------------------
     x, xd = Y[:, :n], Y[:, n:]

@@ -244,6 +244,10 @@ def test_warm_timed_makes_one_warm_up_per_key_and_process(monkeypatch):
         n = len(calls)
         _, _, _, first = metrics.warm_timed(call, 1, warm_key=warm_key(q))
         assert first is not None and len(calls) == n + 2
+    # the paper's contact out of plane runs numpy (its torsion): one warm-up for friction and gravity
+    sp = {**p, "case": spatial}
+    assert warm_key({**sp, "mu": 0.22, "gravity": 0.0}) == warm_key(sp) != warm_key({**sp, "contact": "coupled"})
+    assert warm_key({**sp, "contact": "coupled", "mu": 0.22}) != warm_key({**sp, "contact": "coupled"})
     # no key: always a warm-up
     n = len(calls)
     assert metrics.warm_timed(call, 1)[3] is not None and len(calls) == n + 2

@@ -148,9 +148,14 @@ def _load(scene: dict):
 def warm_key(p: dict) -> tuple:
     """The code path of a grid point, for :func:`~validation.metrics.warm_timed`: every
     parameter but the case, with whether the case is out of plane (spatial kernels), friction
-    on and gravity on (their kernels and branches)."""
+    on and gravity on (their kernels and branches).  The paper's contact out of plane runs on
+    the numpy path (its torsion; ``result.backend``): nothing to compile, so friction and
+    gravity share its warm-up."""
     rest = tuple(sorted((k, repr(v)) for k, v in p.items() if k not in ("case", "gravity", "mu")))
-    return (NAME, rest, p["case"] in SPATIAL_CASES, p.get("mu", 0.0) > 0, p.get("gravity", 0.0) != 0)
+    spatial = p["case"] in SPATIAL_CASES
+    if spatial and p.get("kind") == "vp" and p.get("contact", "paper") == "paper":
+        return (NAME, rest, spatial)
+    return (NAME, rest, spatial, p.get("mu", 0.0) > 0, p.get("gravity", 0.0) != 0)
 
 
 def _timed(fn, key=None) -> tuple:

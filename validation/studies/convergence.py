@@ -19,7 +19,10 @@ f1..f3 are the first three bending modes in the gravity plane (x0-z0: what the p
 FFT of the disks' x displacements sees).  Each point also times its solves warm
 (:func:`~validation.metrics.warm_timed`: one warm-up call first, then the median of repeats in
 the same run), which the speed study reuses; the warm-up call's time (numba compilation or
-cache loading, mesh loading) is recorded separately as ``first_call_*_s``.
+cache loading, mesh loading) is recorded separately as ``first_call_*_s``.  The solid's warm-up
+is its mesh's generation or loading alone, and its static and modal solves are timed once each
+(seconds per solve, little relative noise; the modes reuse the static solve's assembly and count
+its time).
 """
 
 from __future__ import annotations
@@ -46,8 +49,9 @@ QUANTITIES = ("f1_hz", "f2_hz", "f3_hz", "tip_sag_mm")
 
 #: version of a point's record (part of its cache key): 2 = warm times (a warm-up call outside the
 #: timing) plus the first call's time in ``first_call_static_s`` / ``first_call_modes_s`` and the
-#: timing machine; version-1 records (cold first calls inside the median) are not reused
-POINT_VERSION = 2
+#: timing machine; version-1 records (cold first calls inside the median) are not reused; 3 = the
+#: solid's first call is its mesh's generation or loading (a warm-up static solve before)
+POINT_VERSION = 3
 
 
 def levels(ctx: Context, family: str) -> list:
@@ -163,9 +167,11 @@ def _point(p: dict, design, reps: int) -> dict:
         )
         from fea_reference.solid import reuse_assembly
 
-        # warm-up: one static solve outside the shared assembly (mesh generation or loading, first
-        # calls); its time is the solid's first call, the modes share its mesh and code paths
-        _, fs, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)
+        # warm-up: the mesh's generation or loading (gmsh, minutes for a new fine mesh), its time the
+        # solid's first call; not a static solve (12 s at the finest level: a third of the study)
+        from meshes.cache import get_mesh
+
+        _, fs, _ = median_timed(lambda: get_mesh(design, mesh), 1)
         fm = math.nan
         with reuse_assembly():  # one K, M for both solves; the modes' time still counts the assembly
             st, ts, _ = median_timed(lambda: solid.solve_static(design, zero, mesh=mesh), 1)

@@ -312,3 +312,17 @@ def test_study_with_the_rods_reference_at_a_coarse_discretisation(monkeypatch, t
     steps = {r["model"]: r for r in res.tables["step_responses"]}
     assert steps[ad.REFERENCE]["converged"] and steps[ad.REFERENCE]["frequency_error_pct"] == 0
     assert all(r["frequency_error_pct"] is not None for r in steps.values())
+
+
+def test_a_friction_step_run_skips_the_energies_a_frictionless_one_keeps():
+    """With friction no energy control applies, so the study's VP step run computes no energies
+    (the coupled rods' energies cost 5-10x the integration); frictionless, they set the step."""
+    from vp_model.design import prototype
+
+    from validation.studies.actuated_dynamics_points import step_point
+
+    base = {"kind": "step", "t_end": 0.05, "model": "vp", "case": "rod11-10N", "contact": "coupled"}
+    recs = {mu: step_point({**base, "mu": mu, "holes": "tied", "subsegments": 1}, prototype()) for mu in (0.0, 0.22)}
+    assert all(r["converged"] for r in recs.values())
+    assert "energies off" in recs[0.22]["timing"] and "energy_balance_max_j" not in recs[0.22]
+    assert "energies off" not in recs[0.0]["timing"] and recs[0.0]["energy_balance_max_j"] >= 0.0

@@ -49,7 +49,7 @@ import numpy as np
 from vp_model.dynamics.spectrum import fft_peak
 from vp_model.results import InputError
 
-__all__ = ["StepResponse", "step_response", "period_mean", "DECAYED_RATIO", "SETTLING_BAND"]
+__all__ = ["StepResponse", "step_response", "period_mean", "steady_positions", "DECAYED_RATIO", "SETTLING_BAND"]
 
 #: default settling band: a fraction of the step size (2 %)
 SETTLING_BAND = 0.02
@@ -272,3 +272,12 @@ def step_response(
         n_samples=int(tp.size),
         unit=unit,
     )
+
+
+def steady_positions(t: np.ndarray, P: np.ndarray, period_s: float) -> np.ndarray:
+    """Disk centres (n_disks, 3) (m) of positions ``P`` (n_t, n_disks, 3) m at times ``t`` (s)
+    averaged over the largest whole number of ``period_s`` (s) ending at the record's end (the
+    centre of oscillation, :func:`period_mean`)."""
+    n, d, c = P.shape
+    flat = P.reshape(n, d * c)
+    return np.array([period_mean(t, flat[:, j], period_s)[0] for j in range(d * c)]).reshape(d, c)

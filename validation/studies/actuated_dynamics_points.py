@@ -17,7 +17,8 @@ VP kept real parts only); on the study's grid the two agree at every point.
 Timings: modal solves are warm medians (:func:`validation.metrics.warm_timed`); a step run is
 timed once after a short warm-up run of the same model and options (:data:`WARMUP_S` simulated
 seconds: numba compilation, cache loading and the static start's first touch happen there), so
-``wall_time_s`` / ``t_end_s`` compares integrators, not compilers.
+``wall_time_s`` / ``t_end_s`` compares integrators, not compilers.  A VP step run with friction has
+``energy=False``: no energy control applies there, and the coupled rods' energies cost 2.1-3.8 s.
 """
 
 from __future__ import annotations
@@ -31,8 +32,9 @@ from validation.registry import get_model
 
 #: version of a point's record (part of its cache key: the studies are not in the code fingerprint, so a
 #: change of what a point computes bumps it); 2 = mode shapes stored; 3 = a failed warm-up is not the run's failure;
-#: 4 = the VP's stability from its own ModalResult (unstable modes' frequencies NaN); 5 = the VP's default lumping
-POINT_VERSION = 5
+#: 4 = the VP's stability from its own ModalResult (unstable modes' frequencies NaN); 5 = the VP's default lumping;
+#: 6 = the VP's step runs with friction without energies
+POINT_VERSION = 6
 LUMPING = "tributary"  #: the VP's lumping (a preset of vp_model.lumping.LUMPINGS): the default, converging
 #: |Im omega^2| / |omega^2| above which an eigenvalue counts as complex (flutter; :func:`eigen_stability`)
 COMPLEX_TOL = 1e-6
@@ -168,7 +170,7 @@ def step_point(p: dict, design) -> dict:
     from vp_model.results import ConvergenceError, InputError
 
     from validation.cases import DYNAMIC_CASES
-    from validation.step_response import step_response
+    from validation.step_response import steady_positions, step_response
 
     load = DYNAMIC_CASES[p["case"]].load
     model = p["model"]
@@ -180,6 +182,8 @@ def step_point(p: dict, design) -> dict:
             if p["contact"] == "coupled":
                 kw["holes"] = p["holes"]
             stat_kw = dict(kw)
+            if p["mu"] > 0:  # the energies would only be reported (no energy control with friction)
+                kw["energy"] = False
         else:
             spec = get_model("rods")
             kw = {"holes": p["holes"], "dyn_elements_per_spacing": p["elements"], "mu": p["mu"]}
@@ -210,7 +214,7 @@ def step_point(p: dict, design) -> dict:
         m = step_response(t, x_mm, t0=0.0, unit="mm", damped=damped)
     except InputError as exc:
         return {"converged": False, "message": f"step metrics: {exc}", "wall_time_s": wall}
-    steady = steady_state(t, P, 1.0 / m.dominant_frequency_hz)
+    steady = steady_positions(t, P, 1.0 / m.dominant_frequency_hz)
     static = _static_compare(spec, design, load, stat_kw, steady)
     k = _decimate(t.size)
     rec = {
@@ -222,7 +226,8 @@ def step_point(p: dict, design) -> dict:
         "solver_wall_time_s": float(r.wall_time_s),
         "runtime_per_simulated_s": wall / float(t[-1]),
         "timing": f"one run after a {WARMUP_S:g} s warm-up run"
-        + (f" (the warm-up failed, so compilation may be timed: {warm})" if warm else ""),
+        + (f" (the warm-up failed, so compilation may be timed: {warm})" if warm else "")
+        + ("; energies off (friction)" if kw.get("energy") is False else ""),
         "dofs": int(getattr(r, "dofs", 0) or getattr(r, "states", 0)),
         "method": str(r.method),
         "steady_state_m": steady.tolist(),
@@ -236,16 +241,6 @@ def step_point(p: dict, design) -> dict:
     if eb is not None and np.all(np.isfinite(eb)):
         rec["energy_balance_max_j"] = float(np.max(np.abs(eb)))
     return rec
-
-
-def steady_state(t: np.ndarray, P: np.ndarray, period_s: float) -> np.ndarray:
-    """Disk centres (n_disks, 3) (m) averaged over the largest whole number of ``period_s``
-    ending at the record's end (the centre of oscillation, :func:`validation.step_response.period_mean`)."""
-    from validation.step_response import period_mean
-
-    n, d, c = P.shape
-    flat = P.reshape(n, d * c)
-    return np.array([period_mean(t, flat[:, j], period_s)[0] for j in range(d * c)]).reshape(d, c)
 
 
 def _static_compare(spec, design, load, kw, steady) -> dict:

@@ -357,7 +357,9 @@ def notes(freq: list[dict], steps: list[dict], quick: bool) -> list[str]:
         "timed once after a short warm-up run of the same model (first_call_s), one point at a time in one "
         "process (the main process, or in vpfea validate with serial grids the second process that computes "
         "this study meanwhile; the figure worker may draw on the other core); "
-        "runtime_per_simulated_s = wall_time_s / t_end_s."
+        "runtime_per_simulated_s = wall_time_s / t_end_s. The VP's frictionless runs include their energies "
+        "(the Newmark step is refined until their balance closes); its runs with friction compute none "
+        "(no energy control applies: the coupled rods' energies would cost 2-4 s of a 2.56 s run)."
     )
     if any(r["mu"] > 0 for r in steps):
         out.append(

@@ -25,7 +25,14 @@ from vp_model.design import RobotDesign
 from .io import SolidMesh, atomic_output, read_msh, write_msh
 from .params import MeshParams
 
-__all__ = ["cache_dir", "cache_key", "get_mesh", "MESH_FORMAT_VERSION", "MeshCacheWarning"]
+__all__ = [
+    "cache_dir",
+    "cache_key",
+    "geometry_fingerprint",
+    "get_mesh",
+    "MESH_FORMAT_VERSION",
+    "MeshCacheWarning",
+]
 
 
 class MeshCacheWarning(UserWarning):
@@ -44,10 +51,69 @@ def cache_dir(override: str | Path | None = None) -> Path:
     return d
 
 
+def _without_materials(x):
+    if isinstance(x, dict):
+        return {k: _without_materials(v) for k, v in x.items() if k != "material"}
+    if isinstance(x, list):
+        return [_without_materials(v) for v in x]
+    return x
+
+
+def geometry_fingerprint(design: RobotDesign) -> str:
+    """A stable hash of the design without its materials: the mesh is geometry only (the
+    materials reach the solid model through :attr:`SolidMesh.solids`, derived from the design
+    when the mesh is loaded), so designs that differ in E, rho or nu share one mesh."""
+    import json
+
+    from vp_model.design_io import design_to_dict
+
+    blob = json.dumps(_without_materials(design_to_dict(design)), sort_keys=True).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
 def cache_key(design: RobotDesign, params: MeshParams) -> str:
-    """sha256 of the design fingerprint, the mesh parameters and the format version."""
-    blob = f"{design.fingerprint()}|{params.key()}|v{MESH_FORMAT_VERSION}".encode()
+    """sha256 of the design's geometry (:func:`geometry_fingerprint`), the mesh parameters and the
+    format version."""
+    blob = f"g{geometry_fingerprint(design)}|{params.key()}|v{MESH_FORMAT_VERSION}".encode()
     return hashlib.sha256(blob).hexdigest()[:20]
+
+
+#: meshes read in this process: path -> ((mtime_ns, size), SolidMesh); the last MEMO_SIZE kept
+_MEMO: dict = {}
+MEMO_SIZE = 4
+
+
+def _remembered(path: Path):
+    """The mesh read from ``path`` earlier in this process if the file has not changed since."""
+    hit = _MEMO.get(str(path))
+    if hit is None:
+        return None
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return hit[1] if hit[0] == (st.st_mtime_ns, st.st_size) else None
+
+
+def _remember(path: Path, sm: SolidMesh) -> None:
+    st = path.stat()
+    _MEMO.pop(str(path), None)
+    _MEMO[str(path)] = ((st.st_mtime_ns, st.st_size), sm)
+    while len(_MEMO) > MEMO_SIZE:
+        _MEMO.pop(next(iter(_MEMO)))
+
+
+def _copy(sm: SolidMesh, design: RobotDesign, rods: str, info: dict) -> SolidMesh:
+    """A :class:`SolidMesh` sharing ``sm``'s mesh, subdomains and boundaries (read-only), with its
+    own ``info`` and the solids (materials) of ``design``."""
+    from dataclasses import replace
+
+    from .geometry import robot_solids
+
+    out = replace(sm, info=dict(sm.info), solids={})
+    out.info.update(info)
+    out.solids = robot_solids(design, rods).parts()
+    return out
 
 
 def get_mesh(
@@ -96,6 +162,9 @@ def get_mesh(
         )
         return get_mesh(design, params, use_cache=False, timeout_s=timeout_s, verbose=verbose)
     path = folder / f"{key}.msh"
+    memo = _remembered(path)
+    if memo is not None:  # read before in this process (the skfem mesh keeps its facets and edges)
+        return _copy(memo, design, params.rods, {**info, "cached": True, "path": str(path), "memo": True})
     hit = _valid(path)
     extra = {}
     if not hit:
@@ -126,7 +195,8 @@ def get_mesh(
     sm.info.update(extra)
     sm.info.update(info, cached=hit, path=str(path))
     sm.solids = robot_solids(design, params.rods).parts()
-    return sm
+    _remember(path, sm)
+    return _copy(sm, design, params.rods, {})
 
 
 def _sha256(path: Path) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import meshio
@@ -233,6 +234,38 @@ def test_cache_hits_keys_and_atomic_files(tmp_path, monkeypatch):
     monkeypatch.setenv("VPFEA_CACHE", str(tmp_path / "env"))
     c = get_mesh(d, p)
     assert c.info["path"].startswith(str(tmp_path / "env"))
+
+
+def test_meshes_are_keyed_by_geometry_and_remembered_in_the_process(tmp_path, monkeypatch):
+    """A change of materials (E, rho, nu) keeps the mesh: one key, one file, read once per
+    process; each design still gets its own materials in ``solids``; a change of geometry or of
+    the file on disk reads again."""
+    from dataclasses import replace
+
+    from meshes import cache as mc
+
+    d = bare_wire(length_m=0.05)
+    seg = d.segments[0]
+    stiff = replace(
+        d, segments=(replace(seg, core=replace(seg.core, material=replace(seg.core.material, youngs_modulus_pa=3e11))),)
+    )
+    p = MeshParams(circumferential=8, element_length_m=5e-3)
+    assert cache_key(d, p) == cache_key(stiff, p) != cache_key(bare_wire(length_m=0.06), p)
+    assert d.fingerprint() != stiff.fingerprint()  # the design caches still tell them apart
+    monkeypatch.setattr(mc, "_MEMO", {})
+    reads = []
+    real = mc.read_msh
+    monkeypatch.setattr(mc, "read_msh", lambda path: reads.append(path) or real(path))
+    a = get_mesh(d, p, cache_dir_override=tmp_path)
+    b = get_mesh(stiff, p, cache_dir_override=tmp_path)
+    assert len(reads) == 1 and b.info["memo"] and b.info["path"] == a.info["path"]
+    assert b.mesh is a.mesh and b.info is not a.info
+    assert a.solids["core"].material.youngs_modulus_pa == seg.core.material.youngs_modulus_pa
+    assert b.solids["core"].material.youngs_modulus_pa == 3e11
+    path = Path(a.info["path"])
+    os.utime(path, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns + 10**9))  # the file changed
+    c = get_mesh(d, p, cache_dir_override=tmp_path)
+    assert len(reads) == 2 and "memo" not in c.info
 
 
 # --- gmsh failures ----------------------------------------------------------------------------

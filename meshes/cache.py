@@ -1,4 +1,10 @@
-"""A cache of generated meshes keyed by the design's fingerprint and the mesh parameters.
+"""A cache of generated meshes keyed by the design's geometry and the mesh parameters.
+
+The key hashes the design without its materials (:func:`geometry_fingerprint`): a mesh is
+geometry only, and the materials reach the solid model through :attr:`SolidMesh.solids`, made
+from the design each time a mesh is loaded.  The last :data:`MEMO_SIZE` meshes read are kept in
+the process (by path, modification time and size), so a second design with other materials on
+the same mesh shares the skfem mesh and what it built (facets, edges).
 
 Directory: ``cache_dir`` if given, else ``$VPFEA_CACHE``, else ``~/.cache/vpfea``; the
 meshes live in its ``meshes/`` subfolder as ``<key>.msh``.  Writes are atomic: a mesh is

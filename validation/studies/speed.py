@@ -61,8 +61,9 @@ def actuated_pareto(act) -> list[dict]:
         reps = sorted({int(r["repeats"]) for r in rs if r.get("repeats")})
         warm = all(r.get("timing") == "warm" for r in rs)
         timing = (
-            f"warm: per scene the median of {n_all} solves after one warm-up call (the first call, compilation "
-            "or cache loading, is the table's first_call_s, not drawn), the median over the scenes drawn"
+            f"warm: per scene the median of {n_all} solves after a warm-up call (one per solver and worker "
+            "process; the first call, compilation or cache loading, is the table's first_call_s, not drawn), "
+            "the median over the scenes drawn"
             if warm
             else "median over the scenes of one solve each (no warm-up: first calls included)"
         )

@@ -22,6 +22,7 @@ __all__ = [
     "lowest_modes_shift_invert",
     "lowest_modes_factorised",
     "shifted_factor",
+    "factor_matrix",
     "shifted_matrix",
     "cholmod_factor",
     "cholmod_available",
@@ -196,16 +197,16 @@ def shifted_matrix(K, M, sigma: float):
     return (sp.csc_matrix(K) - sigma * sp.csc_matrix(M)).tocsc()
 
 
-def shifted_factor(K, M, sigma: float, factor: str = "auto", permc_spec: str = "MMD_AT_PLUS_A") -> tuple:
-    """``(solve, info)``: a direct factorisation of K - sigma M (``sigma`` rad^2/s^2), as
-    :func:`lowest_modes_factorised` makes it (``factor`` one of :data:`FACTORS`; CHOLMOD
-    when importable and the matrix is SPD, else SuperLU with ``permc_spec``).  ``solve(b)``
-    for a 1-D ``b``; ``info`` names the factorisation and its time (``factor_time_s``)."""
+def factor_matrix(A, factor: str = "auto", permc_spec: str = "MMD_AT_PLUS_A") -> tuple:
+    """``(solve, info)``: a direct factorisation of the sparse matrix ``A`` (``factor`` one of
+    :data:`FACTORS`: CHOLMOD when importable and ``A`` is SPD, else SuperLU with ``permc_spec``).
+    ``solve(b)`` for a 1-D ``b``; ``info`` names the factorisation (``factor``), why CHOLMOD was
+    not used (``factor_fallback``) and its time (``factor_time_s``)."""
     import time
 
     if factor not in FACTORS:
         raise InputError(f"factor must be one of {', '.join(FACTORS)}, got {factor!r}", field="factor")
-    A = shifted_matrix(K, M, sigma)
+    A = sp.csc_matrix(A)
     t0 = time.perf_counter()
     info: dict = {}
     solve = None
@@ -229,6 +230,14 @@ def shifted_factor(K, M, sigma: float, factor: str = "auto", permc_spec: str = "
         )
     info["factor_time_s"] = time.perf_counter() - t0
     return solve, info
+
+
+def shifted_factor(K, M, sigma: float, factor: str = "auto", permc_spec: str = "MMD_AT_PLUS_A") -> tuple:
+    """``(solve, info)`` of :func:`factor_matrix` for K - sigma M (``sigma`` rad^2/s^2, formed by
+    :func:`shifted_matrix`), as :func:`lowest_modes_factorised` makes it."""
+    if factor not in FACTORS:
+        raise InputError(f"factor must be one of {', '.join(FACTORS)}, got {factor!r}", field="factor")
+    return factor_matrix(shifted_matrix(K, M, sigma), factor, permc_spec)
 
 
 def lowest_modes_factorised(

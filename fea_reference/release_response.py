@@ -44,12 +44,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from vp_model.dynamics.newmark_scheme import alpha_parameters
 from vp_model.results import InputError
 
-from .eigen import NotPositiveDefinite, cholmod_factor, lowest_modes_factorised, shifted_factor, shifted_matrix
+from .eigen import factor_matrix, lowest_modes_factorised, shifted_matrix
 
 __all__ = [
     "ReleaseOptions",
@@ -202,17 +201,14 @@ def _sampler(sample_dofs, n: int):
 
 def _factor(A: sp.spmatrix) -> tuple:
     """(solve, name): sparse Cholesky (CHOLMOD) of the SPD ``A``, else SuperLU."""
-    try:
-        solve, _ = cholmod_factor(A)
-        return solve, "cholmod"
-    except (ImportError, NotPositiveDefinite):
-        return spla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A").solve, "superlu"
+    solve, info = factor_matrix(A, "auto")
+    return solve, info["factor"]
 
 
 def _modes(K, M, n_modes: int, sigma: float | None) -> tuple[np.ndarray, np.ndarray, dict, tuple | None]:
     """The ``n_modes`` lowest (omega^2, M-orthonormal phi) of K phi = omega^2 M phi, their
-    info, and the factorisation ``(solve, info)`` of K - sigma M that shift-invert made
-    (``None`` for the dense path)."""
+    info, and the factorisation ``(solve, info, K - A)`` of A = K - sigma M that shift-invert
+    made (``None`` for the dense path)."""
     n = K.shape[0]
     if n > DENSE_DOF_LIMIT and n_modes >= n - 1:
         raise InputError(f"n_modes = {n_modes} must be < dofs - 1 = {n - 1} above {DENSE_DOF_LIMIT} dofs", "n_modes")
@@ -230,8 +226,11 @@ def _modes(K, M, n_modes: int, sigma: float | None) -> tuple[np.ndarray, np.ndar
             dk = np.abs(K.diagonal()).mean()
             dm = np.abs(M.diagonal()).mean() or 1.0
             sigma = -1e-6 * dk / dm
-        factored = shifted_factor(K, M, float(sigma), "auto")
-        freqs, vecs, info = lowest_modes_factorised(K, M, n_modes, sigma=float(sigma), factored=factored)
+        A = shifted_matrix(K, M, float(sigma))
+        solve, finfo = factor_matrix(A, "auto")
+        factored = (solve, finfo, (sp.csc_matrix(K) - A).tocsr())  # and K - A exactly (see _static)
+        del A
+        freqs, vecs, info = lowest_modes_factorised(K, M, n_modes, sigma=float(sigma), factored=(solve, finfo))
         lam = (2 * math.pi * freqs) ** 2
         info = dict(info, eigensolver="eigsh shift-invert", sigma_rad2_s2=float(sigma))
     vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
@@ -248,11 +247,11 @@ REFINE_TOL = 1e-13
 REFINE_RATE = 1e-2
 
 
-def _static(K, M, f: np.ndarray, sigma: float | None, factored: tuple | None) -> tuple[np.ndarray, str]:
-    """(u, how): K u = f.  With the shift-invert factor of A = K - sigma M: the fixed point
-    u = A^-1 (f - (K - A) u) from u = A^-1 f, so that one factorisation serves the modes and
-    the static solve.  K - A is formed from A as the factor holds it
-    (:func:`~fea_reference.eigen.shifted_matrix`), exactly: sigma M itself would differ from
+def _static(K, f: np.ndarray, sigma: float | None, factored: tuple | None) -> tuple[np.ndarray, str]:
+    """(u, how): K u = f.  With the shift-invert factor ``factored`` = (solve, info, K - A) of
+    A = K - sigma M (:func:`_modes`): the fixed point u = A^-1 (f - (K - A) u) from u = A^-1 f,
+    so that one factorisation serves the modes and the static solve.  K - A is formed from A as
+    the factor holds it (:func:`~fea_reference.eigen.shifted_matrix`), exactly: sigma M itself would differ from
     it where rounding lost sigma M's entries against K's stiff ones, and the fixed point would
     carry that (7e-7 of u in the lowest modes, measured on the solid).  The iteration is not
     written on the residual f - K u either: that is round-off of K's stiff entries (steel rods on
@@ -260,8 +259,7 @@ def _static(K, M, f: np.ndarray, sigma: float | None, factored: tuple | None) ->
     each step contracts it by |sigma| / (lambda_1 - sigma).  Else (no factor, a contraction
     slower than :data:`REFINE_RATE`, no convergence in :data:`REFINE_STEPS`) a factorisation of K."""
     if factored is not None and sigma is not None:
-        solve, finfo = factored
-        D = (sp.csc_matrix(K) - shifted_matrix(K, M, sigma)).tocsr()
+        solve, finfo, D = factored
         u = solve(f)
         prev = None
         for k in range(1, REFINE_STEPS + 1):
@@ -381,7 +379,7 @@ def release_response(K, M, f, sample_dofs, options: ReleaseOptions | None = None
     t0 = time.perf_counter()
     lam, phi, info, factored = _modes(K, M, int(o.n_modes), sigma)
     t1 = time.perf_counter()
-    u_s, factor = _static(K, M, f, info.get("sigma_rad2_s2"), factored)
+    u_s, factor = _static(K, f, info.get("sigma_rad2_s2"), factored)
     del factored
     t2 = time.perf_counter()
     w = np.sqrt(lam)

@@ -200,8 +200,7 @@ def get_mesh(
         )
     sm.info.update(extra)
     sm.info.update(info, cached=hit, path=str(path))
-    sm.solids = robot_solids(design, params.rods).parts()
-    _remember(path, sm)
+    _remember(path, sm)  # the mesh as read: each copy gets its design's solids
     return _copy(sm, design, params.rods, {})
 
 

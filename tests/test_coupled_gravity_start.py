@@ -219,21 +219,31 @@ def test_chord_solves_meet_the_tolerance_at_the_same_equilibrium(monkeypatch, te
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
 
 
-@pytest.mark.parametrize("holes", ["tied", "free"])
-def test_spatial_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
-    """Out of the plane (the Python loop on the compiled spatial kernel) as in the plane below."""
+def _friction_with_and_without_chords(monkeypatch, kernel_cls, holes: str, tensions: dict):
+    """(solve with chord steps, solve without, Jacobians of each) of a mu 0.22 solve under gravity."""
     from vp_model.friction_law import Friction
-    from vp_model.kernels import coupled_fast, coupled_spatial
+    from vp_model.kernels import coupled_fast
 
     opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
-    load = LoadCase(tensions_n={"2-1": 10.0}, gravity_m_s2=9.81)
-    calls = _count_jacobians(monkeypatch, coupled_spatial.SpatialCoupledKernel)
+    load = LoadCase(tensions_n=tensions, gravity_m_s2=9.81)
+    calls = _count_jacobians(monkeypatch, kernel_cls)
     new = solve_static(DESIGN, load, opts)
     j_new, calls["J"] = calls["J"], 0
     monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
     old = solve_static(DESIGN, load, opts)
+    return new, old, j_new, calls["J"]
+
+
+@pytest.mark.parametrize("holes", ["tied", "free"])
+def test_spatial_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
+    """Out of the plane (the Python loop on the compiled spatial kernel) as in the plane below."""
+    from vp_model.kernels import coupled_spatial
+
+    new, old, j_new, j_old = _friction_with_and_without_chords(
+        monkeypatch, coupled_spatial.SpatialCoupledKernel, holes, {"2-1": 10.0}
+    )
     assert new.converged and old.converged and new.iterations == old.iterations
-    assert not new.details["planar"] and calls["J"] > j_new
+    assert not new.details["planar"] and j_old > j_new
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
 
 
@@ -241,18 +251,13 @@ def test_spatial_friction_iterations_take_chord_steps_to_the_same_equilibrium(mo
 def test_friction_iterations_take_chord_steps_to_the_same_equilibrium(monkeypatch, holes):
     """Each friction iteration's Newton starts from the last equilibrium: chord steps there (both
     hole models) leave the iterations and the equilibrium as they were (measured on 64 solves)."""
-    from vp_model.friction_law import Friction
     from vp_model.kernels import coupled_fast
 
-    opts = VPOptions(contact="coupled", holes=holes, lumping=LUMP, friction=Friction(mu=0.22, tol=1e-10))
-    load = LoadCase(tensions_n={"1-1": 10.0}, gravity_m_s2=9.81)
-    calls = _count_jacobians(monkeypatch, coupled_fast.PlanarCoupledFast)
-    new = solve_static(DESIGN, load, opts)
-    j_new, calls["J"] = calls["J"], 0
-    monkeypatch.setitem(coupled_fast.CHORDS, "on", False)
-    old = solve_static(DESIGN, load, opts)
+    new, old, j_new, j_old = _friction_with_and_without_chords(
+        monkeypatch, coupled_fast.PlanarCoupledFast, holes, {"1-1": 10.0}
+    )
     assert new.converged and old.converged and new.iterations == old.iterations
-    assert calls["J"] - j_new >= 3  # measured 13 -> 8 (tied), 21 -> 17 (free) Jacobians
+    assert j_old - j_new >= 3  # measured 13 -> 8 (tied), 21 -> 17 (free) Jacobians
     assert np.max(np.abs(np.asarray(new.disk_positions_m) - np.asarray(old.disk_positions_m))) <= 1e-12
 
 

@@ -125,7 +125,7 @@ def test_static_solve_on_the_shifted_factor_is_as_accurate_as_a_direct_solve(sig
     lam, _, info, factored = rr._modes(K, M, 6, sigma)
     assert factored is not None and info["sigma_rad2_s2"] == sigma
     rate = abs(sigma) / (lam[0] - sigma)
-    u, how = rr._static(K, M, f, sigma, factored)
+    u, how = rr._static(K, f, sigma, factored)
     assert "K - sigma M" in how
     steps = int(how.split(",")[1].split()[0])
     assert steps <= math.ceil(math.log(1e-13) / math.log(rate)) + 1
@@ -143,7 +143,7 @@ def test_static_solve_factorises_K_when_the_shift_contracts_slowly():
     sigma = -1e-6 * np.abs(K.diagonal()).mean() / np.abs(M.diagonal()).mean()  # the scaled shift
     lam, _, _, factored = rr._modes(K, M, 6, sigma)
     assert abs(sigma) / (lam[0] - sigma) > rr.REFINE_RATE
-    u, how = rr._static(K, M, f, sigma, factored)
+    u, how = rr._static(K, f, sigma, factored)
     assert "K - sigma M" not in how
     assert _err(u, _thomas(K, f)) < 1e-6
 
